@@ -1,0 +1,1 @@
+"""Built-in energies plugin (see plugins/__init__.py)."""

@@ -1,0 +1,1 @@
+"""Built-in patterns plugin (see plugins/__init__.py)."""

@@ -1,0 +1,1 @@
+"""Built-in solvers plugin (see plugins/__init__.py)."""

@@ -1,0 +1,1 @@
+"""Built-in strips plugin (see plugins/__init__.py)."""

@@ -1,0 +1,1 @@
+"""Built-in surfaces plugin (see plugins/__init__.py)."""

@@ -1,0 +1,1 @@
+"""Built-in symmetry plugin (see plugins/__init__.py)."""

@@ -1,0 +1,84 @@
+"""polypat: polyhedral patterns on freeform surfaces.
+
+Turn a coarse triangle, quad or hex mesh on a reference surface into a
+semi-regular pattern with planar faces (Jiang, Tang, Vaxman, Wonka, Pottmann:
+"Polyhedral Patterns", SIGGRAPH Asia 2015).
+
+Public API
+----------
+PolyMesh            the polygon mesh model
+load, load_all, save    file I/O (USD native; OBJ, OFF, PLY; trimesh formats for reading)
+get_registry        the plugin registry (patterns, energies, solvers, formats, ...)
+hookimpl            decorator for plugin hook implementations
+"""
+
+from __future__ import annotations
+
+__version__ = "0.1.0"
+
+from .descriptors import (
+    EnergyTermDescriptor,
+    FormatDescriptor,
+    PatternDescriptor,
+    SolverDescriptor,
+    StripDescriptor,
+    SurfaceDescriptor,
+    SymmetryDescriptor,
+)
+from .errors import (
+    ConfigError,
+    FormatError,
+    MeshError,
+    OptimizationError,
+    PatternError,
+    PluginError,
+    PolypatError,
+)
+from .hookspecs import hookimpl
+from .io import load, load_all, save
+from .mesh import PolyMesh
+from .registry import get_registry
+from .validation import ValidationReport, validate
+
+__all__ = [
+    "__version__",
+    "PolyMesh",
+    "load",
+    "load_all",
+    "save",
+    "validate",
+    "ValidationReport",
+    "get_registry",
+    "hookimpl",
+    "PolypatError",
+    "MeshError",
+    "FormatError",
+    "PluginError",
+    "ConfigError",
+    "PatternError",
+    "OptimizationError",
+    "PatternDescriptor",
+    "SymmetryDescriptor",
+    "StripDescriptor",
+    "EnergyTermDescriptor",
+    "SolverDescriptor",
+    "FormatDescriptor",
+    "SurfaceDescriptor",
+]
+
+# Public functions that live in heavier modules are imported on first use.
+# Each entry: attribute -> "module:object".
+_LAZY = {
+}
+
+
+def __getattr__(name):
+    target = _LAZY.get(name)
+    if target is None:
+        raise AttributeError(f"module 'polypat' has no attribute {name!r}")
+    import importlib
+
+    module, obj = target.split(":")
+    value = getattr(importlib.import_module(module), obj)
+    globals()[name] = value
+    return value

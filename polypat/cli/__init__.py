@@ -1,0 +1,99 @@
+"""The ``polypat`` command line: a thin layer over the Python API.
+
+Each subcommand lives in its own module in this package and exposes
+``register(subparsers)`` which adds its parser and sets ``func(args) -> int``.
+User errors (:class:`~polypat.errors.PolypatError`) print one line and exit 2;
+``--verbose`` shows the traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import logging
+import sys
+import traceback
+
+from ..errors import PolypatError
+
+#: subcommand modules, in the order ``--help`` lists them
+COMMANDS = [
+    "info",
+    "convert",
+    "metrics",
+    "plugins",
+]
+
+EPILOG = """\
+pipeline:  reference surface + base mesh -> pattern -> strips + symmetries -> optimize -> planar pattern
+Run 'polypat COMMAND --help' for a command's options. Docs: README.md."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from .. import __version__
+
+    parser = argparse.ArgumentParser(
+        prog="polypat",
+        description="Polyhedral patterns: planar-faced semi-regular tilings on freeform surfaces.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"polypat {__version__}")
+    parser.add_argument("-v", "--verbose", action="store_true", help="show details and tracebacks")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMANDS:
+        module = importlib.import_module(f".{name}", __name__)
+        module.register(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    """Entry point of the ``polypat`` command. Returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="polypat: %(levelname)s: %(message)s")
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 1
+    try:
+        return int(args.func(args) or 0)
+    except PolypatError as exc:
+        if args.verbose:
+            traceback.print_exc()
+        print(f"polypat: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("polypat: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+
+
+def print_json(obj) -> None:
+    """Write ``obj`` as JSON to stdout (for ``--json`` options)."""
+    json.dump(obj, sys.stdout, indent=2, sort_keys=False, default=_json_default)
+    sys.stdout.write("\n")
+
+
+def _json_default(o):
+    import numpy as np
+
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (np.integer,)):
+        return int(o)
+    if isinstance(o, (np.floating,)):
+        return float(o)
+    if isinstance(o, (np.bool_,)):
+        return bool(o)
+    raise TypeError(f"not JSON serializable: {type(o).__name__}")
+
+
+def add_json_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--json", action="store_true", help="print machine-readable JSON to stdout")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,640 @@
+"""The polygon mesh model.
+
+A :class:`PolyMesh` stores vertices as an ``(n, 3) float64`` array and faces of
+any degree compactly as ``face_counts`` (degree of each face) plus
+``face_indices`` (all corners, face after face). Every derived topological
+quantity (edges, halfedge twins, boundary loops, vertex rings, ...) is computed
+once, vectorized, and cached. Meshes are treated as immutable: geometry changes
+go through :meth:`PolyMesh.with_vertices`, which shares the cached topology.
+
+Terminology
+-----------
+corner / halfedge
+    Position ``c`` in ``face_indices``. Corner ``c`` of face ``f`` is also the
+    halfedge from vertex ``face_indices[c]`` to ``face_indices[next_corner[c]]``.
+edge
+    An undirected vertex pair, ``edges[e] = (a, b)`` with ``a < b``.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+from typing import Iterable, Mapping, Sequence
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from .errors import MeshError
+
+__all__ = ["PolyMesh"]
+
+
+def _as_attr_dict(data: Mapping | None, length: int, what: str) -> dict[str, np.ndarray]:
+    out: dict[str, np.ndarray] = {}
+    for key, value in (data or {}).items():
+        arr = np.asarray(value)
+        if arr.ndim == 0 or arr.shape[0] != length:
+            raise MeshError(
+                f"{what} attribute {key!r} has {arr.shape[0] if arr.ndim else 0} entries, "
+                f"expected {length}"
+            )
+        out[str(key)] = arr
+    return out
+
+
+class PolyMesh:
+    """A polygon mesh with faces of arbitrary degree.
+
+    Parameters
+    ----------
+    vertices : array_like, shape (n, 3)
+        Vertex positions; stored as float64.
+    faces : sequence of sequences of int, or array_like of shape (m, k), optional
+        Faces as vertex-index lists. Give either ``faces`` or
+        ``face_counts`` + ``face_indices``.
+    face_counts, face_indices : array_like of int, optional
+        Compact face storage: the degree of each face and the flat corner list.
+    vertex_data, face_data, corner_data : mapping of str to array_like, optional
+        Per-vertex, per-face and per-corner attributes; the first axis of each
+        array must match the element count. Carried through I/O where the
+        format can hold them.
+    name : str, optional
+        A name (USD prim name on write).
+    metadata : mapping, optional
+        Free-form, JSON-serializable metadata (pattern name, provenance, ...).
+
+    Notes
+    -----
+    The constructor checks only shapes and index ranges. Call
+    :meth:`validate` for manifoldness, orientation and degeneracy checks.
+
+    Examples
+    --------
+    >>> m = PolyMesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], [[0, 1, 2, 3]])
+    >>> m.n_faces, m.n_edges, m.euler_characteristic
+    (1, 4, 1)
+    """
+
+    def __init__(
+        self,
+        vertices,
+        faces=None,
+        *,
+        face_counts=None,
+        face_indices=None,
+        vertex_data: Mapping | None = None,
+        face_data: Mapping | None = None,
+        corner_data: Mapping | None = None,
+        name: str | None = None,
+        metadata: Mapping | None = None,
+    ):
+        V = np.asarray(vertices, dtype=np.float64)
+        if V.size == 0:
+            V = V.reshape(0, 3)
+        if V.ndim != 2 or V.shape[1] != 3:
+            raise MeshError(f"vertices must have shape (n, 3), got {V.shape}")
+        if faces is not None:
+            if face_counts is not None or face_indices is not None:
+                raise MeshError("give either faces or face_counts + face_indices, not both")
+            counts, flat = self._flatten_faces(faces)
+        else:
+            if face_counts is None or face_indices is None:
+                raise MeshError("no faces given")
+            counts = np.asarray(face_counts, dtype=np.int64).ravel()
+            flat = np.asarray(face_indices, dtype=np.int64).ravel()
+            if counts.sum() != flat.size:
+                raise MeshError(
+                    f"face_counts sum to {int(counts.sum())} but there are {flat.size} face indices"
+                )
+        if np.any(counts < 0):
+            raise MeshError("negative face count")
+        self._V = V
+        self._V.setflags(write=False)
+        self._counts = counts
+        self._flat = flat
+        self._counts.setflags(write=False)
+        self._flat.setflags(write=False)
+        self.vertex_data = _as_attr_dict(vertex_data, len(V), "vertex")
+        self.face_data = _as_attr_dict(face_data, len(counts), "face")
+        self.corner_data = _as_attr_dict(corner_data, len(flat), "corner")
+        self.name = name
+        self.metadata = dict(metadata or {})
+
+    @staticmethod
+    def _flatten_faces(faces) -> tuple[np.ndarray, np.ndarray]:
+        if isinstance(faces, np.ndarray) and faces.ndim == 2:
+            arr = faces.astype(np.int64, copy=False)
+            return np.full(len(arr), arr.shape[1], dtype=np.int64), arr.ravel().copy()
+        faces = list(faces)
+        counts = np.fromiter((len(f) for f in faces), dtype=np.int64, count=len(faces))
+        flat = (
+            np.concatenate([np.asarray(f, dtype=np.int64).ravel() for f in faces])
+            if faces
+            else np.zeros(0, dtype=np.int64)
+        )
+        return counts, flat
+
+    # ------------------------------------------------------------------ basics
+    @property
+    def vertices(self) -> np.ndarray:
+        """(n, 3) float64 vertex positions (read-only view)."""
+        return self._V
+
+    @property
+    def face_counts(self) -> np.ndarray:
+        """(m,) int64 degree of each face."""
+        return self._counts
+
+    @property
+    def face_indices(self) -> np.ndarray:
+        """(H,) int64 vertex index of every corner, face after face."""
+        return self._flat
+
+    @property
+    def n_vertices(self) -> int:
+        return int(self._V.shape[0])
+
+    @property
+    def n_faces(self) -> int:
+        return int(self._counts.shape[0])
+
+    @property
+    def n_corners(self) -> int:
+        return int(self._flat.shape[0])
+
+    @property
+    def n_edges(self) -> int:
+        return int(self.edges.shape[0])
+
+    @cached_property
+    def face_offsets(self) -> np.ndarray:
+        """(m + 1,) start of each face in :attr:`face_indices`."""
+        off = np.zeros(self.n_faces + 1, dtype=np.int64)
+        np.cumsum(self._counts, out=off[1:])
+        return off
+
+    def face(self, f: int) -> np.ndarray:
+        """Vertex indices of face ``f``."""
+        o = self.face_offsets
+        return self._flat[o[f] : o[f + 1]]
+
+    @property
+    def faces(self) -> list[np.ndarray]:
+        """Faces as a list of index arrays (convenience; not for inner loops)."""
+        return np.split(self._flat, self.face_offsets[1:-1]) if self.n_faces else []
+
+    def faces_of_degree(self, k: int) -> np.ndarray:
+        """``(m_k, k)`` vertex indices of all faces of degree ``k`` (in face order)."""
+        sel = np.flatnonzero(self._counts == k)
+        idx = self.face_offsets[sel][:, None] + np.arange(k)[None, :]
+        return self._flat[idx]
+
+    @cached_property
+    def is_uniform(self) -> bool:
+        """True if all faces have the same degree."""
+        return bool(self.n_faces == 0 or np.all(self._counts == self._counts[0]))
+
+    def __repr__(self) -> str:
+        degrees = np.unique(self._counts)
+        return (
+            f"<PolyMesh{' ' + repr(self.name) if self.name else ''}: {self.n_vertices} vertices, "
+            f"{self.n_faces} faces (degrees {', '.join(map(str, degrees))})>"
+        )
+
+    # --------------------------------------------------------------- corners
+    @cached_property
+    def corner_face(self) -> np.ndarray:
+        """(H,) face of each corner."""
+        return np.repeat(np.arange(self.n_faces, dtype=np.int64), self._counts)
+
+    @cached_property
+    def corner_position(self) -> np.ndarray:
+        """(H,) position of each corner within its face (0 .. degree-1)."""
+        return np.arange(self.n_corners, dtype=np.int64) - self.face_offsets[self.corner_face]
+
+    @cached_property
+    def next_corner(self) -> np.ndarray:
+        """(H,) next corner in the same face (cyclic)."""
+        nxt = np.arange(1, self.n_corners + 1, dtype=np.int64)
+        off = self.face_offsets
+        nonempty = self._counts > 0
+        nxt[off[1:][nonempty] - 1] = off[:-1][nonempty]
+        return nxt
+
+    @cached_property
+    def prev_corner(self) -> np.ndarray:
+        """(H,) previous corner in the same face (cyclic)."""
+        prv = np.empty(self.n_corners, dtype=np.int64)
+        prv[self.next_corner] = np.arange(self.n_corners, dtype=np.int64)
+        return prv
+
+    @property
+    def halfedge_origin(self) -> np.ndarray:
+        """(H,) tail vertex of each halfedge (= corner vertex)."""
+        return self._flat
+
+    @cached_property
+    def halfedge_target(self) -> np.ndarray:
+        """(H,) head vertex of each halfedge."""
+        return self._flat[self.next_corner]
+
+    # ----------------------------------------------------------------- edges
+    @cached_property
+    def _edge_build(self) -> tuple[np.ndarray, np.ndarray]:
+        a, b = self.halfedge_origin, self.halfedge_target
+        lo, hi = np.minimum(a, b), np.maximum(a, b)
+        key = lo * max(self.n_vertices, 1) + hi
+        uniq, inverse = np.unique(key, return_inverse=True)
+        n = max(self.n_vertices, 1)
+        edges = np.stack([uniq // n, uniq % n], axis=1).astype(np.int64)
+        return edges, inverse.astype(np.int64).ravel()
+
+    @property
+    def edges(self) -> np.ndarray:
+        """(E, 2) unique undirected edges, ``edges[:, 0] < edges[:, 1]``, sorted."""
+        return self._edge_build[0]
+
+    @property
+    def halfedge_edge(self) -> np.ndarray:
+        """(H,) edge index of each halfedge."""
+        return self._edge_build[1]
+
+    @cached_property
+    def edge_face_count(self) -> np.ndarray:
+        """(E,) number of faces incident to each edge (1 boundary, 2 interior, >2 non-manifold)."""
+        return np.bincount(self.halfedge_edge, minlength=self.n_edges)
+
+    @cached_property
+    def edge_halfedges(self) -> np.ndarray:
+        """(E, 2) the (up to) two halfedges of each edge, -1 where missing.
+
+        For non-manifold edges only the first two halfedges are listed.
+        """
+        order = np.argsort(self.halfedge_edge, kind="stable")
+        e_sorted = self.halfedge_edge[order]
+        first = np.searchsorted(e_sorted, np.arange(self.n_edges))
+        out = np.full((self.n_edges, 2), -1, dtype=np.int64)
+        out[:, 0] = order[first]
+        has2 = self.edge_face_count >= 2
+        out[has2, 1] = order[first[has2] + 1]
+        return out
+
+    @property
+    def edge_faces(self) -> np.ndarray:
+        """(E, 2) faces on either side of each edge, -1 on the boundary side."""
+        eh = self.edge_halfedges
+        out = np.where(eh >= 0, self.corner_face[np.maximum(eh, 0)], -1)
+        return out
+
+    @cached_property
+    def twin(self) -> np.ndarray:
+        """(H,) opposite halfedge, -1 on the boundary or at non-manifold edges."""
+        eh = self.edge_halfedges
+        tw = np.full(self.n_corners, -1, dtype=np.int64)
+        ok = (self.edge_face_count == 2)
+        h0, h1 = eh[ok, 0], eh[ok, 1]
+        tw[h0] = h1
+        tw[h1] = h0
+        return tw
+
+    @cached_property
+    def boundary_edge_mask(self) -> np.ndarray:
+        """(E,) True for edges with exactly one incident face."""
+        return self.edge_face_count == 1
+
+    @cached_property
+    def boundary_vertex_mask(self) -> np.ndarray:
+        """(n,) True for vertices on a boundary edge."""
+        mask = np.zeros(self.n_vertices, dtype=bool)
+        mask[self.edges[self.boundary_edge_mask].ravel()] = True
+        return mask
+
+    @cached_property
+    def boundary_loops(self) -> list[np.ndarray]:
+        """Boundary loops as vertex-index arrays, each following the boundary halfedges.
+
+        Assumes a manifold, consistently oriented boundary; vertices where the
+        boundary is ambiguous end a loop early (``validate`` reports them).
+        """
+        bh = np.flatnonzero(self.edge_face_count[self.halfedge_edge] == 1)
+        if bh.size == 0:
+            return []
+        start_of = {}
+        for h in bh:  # boundary length is O(sqrt(n)); a dict walk is fine
+            start_of.setdefault(int(self.halfedge_origin[h]), int(h))
+        seen: set[int] = set()
+        loops = []
+        for h0 in bh:
+            h0 = int(h0)
+            if h0 in seen:
+                continue
+            loop = []
+            h = h0
+            while h not in seen:
+                seen.add(h)
+                loop.append(int(self.halfedge_origin[h]))
+                nxt = start_of.get(int(self.halfedge_target[h]))
+                if nxt is None:
+                    break
+                h = nxt
+            loops.append(np.asarray(loop, dtype=np.int64))
+        return loops
+
+    @cached_property
+    def face_adjacency(self) -> np.ndarray:
+        """(K, 2) pairs of faces sharing a manifold interior edge."""
+        ok = self.edge_face_count == 2
+        return self.edge_faces[ok]
+
+    @cached_property
+    def face_adjacency_edges(self) -> np.ndarray:
+        """(K,) the shared edge of each :attr:`face_adjacency` pair."""
+        return np.flatnonzero(self.edge_face_count == 2)
+
+    # ------------------------------------------------------ vertex incidence
+    @cached_property
+    def vertex_face_matrix(self) -> sp.csr_matrix:
+        """(n, m) sparse incidence: entry (v, f) = 1 if v is a corner of f."""
+        return sp.csr_matrix(
+            (np.ones(self.n_corners), (self._flat, self.corner_face)),
+            shape=(self.n_vertices, self.n_faces),
+        )
+
+    @cached_property
+    def adjacency_matrix(self) -> sp.csr_matrix:
+        """(n, n) symmetric vertex adjacency along edges."""
+        e = self.edges
+        data = np.ones(2 * len(e))
+        A = sp.csr_matrix(
+            (data, (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])),
+            shape=(self.n_vertices, self.n_vertices),
+        )
+        A.data[:] = 1.0
+        return A
+
+    def vertex_neighbors(self, v: int) -> np.ndarray:
+        """Indices of the vertices sharing an edge with ``v`` (unordered)."""
+        A = self.adjacency_matrix
+        return A.indices[A.indptr[v] : A.indptr[v + 1]]
+
+    def vertex_faces(self, v: int) -> np.ndarray:
+        """Indices of the faces incident to ``v`` (unordered)."""
+        M = self.vertex_face_matrix
+        return M.indices[M.indptr[v] : M.indptr[v + 1]]
+
+    @cached_property
+    def vertex_degree(self) -> np.ndarray:
+        """(n,) number of edges at each vertex."""
+        return np.diff(self.adjacency_matrix.indptr)
+
+    @cached_property
+    def vertex_face_count(self) -> np.ndarray:
+        """(n,) number of faces at each vertex."""
+        return np.bincount(self._flat, minlength=self.n_vertices)
+
+    # ------------------------------------------------------------- counts
+    @property
+    def euler_characteristic(self) -> int:
+        """V - E + F."""
+        return self.n_vertices - self.n_edges + self.n_faces
+
+    @cached_property
+    def n_components(self) -> int:
+        """Number of edge-connected components (isolated vertices count as one each)."""
+        if self.n_vertices == 0:
+            return 0
+        return int(connected_components(self.adjacency_matrix, directed=False)[0])
+
+    def degree_histogram(self) -> dict[int, int]:
+        """Face degree -> number of faces."""
+        deg, cnt = np.unique(self._counts, return_counts=True)
+        return {int(d): int(c) for d, c in zip(deg, cnt)}
+
+    # ------------------------------------------------------------- geometry
+    @property
+    def corner_points(self) -> np.ndarray:
+        """(H, 3) position of each corner."""
+        return self._V[self._flat]
+
+    @cached_property
+    def face_centroids(self) -> np.ndarray:
+        """(m, 3) vertex average (barycenter) of each face."""
+        sums = np.zeros((self.n_faces, 3))
+        np.add.at(sums, self.corner_face, self.corner_points)
+        return sums / np.maximum(self._counts, 1)[:, None]
+
+    @cached_property
+    def face_vector_areas(self) -> np.ndarray:
+        """(m, 3) Newell vector area of each face (normal times area)."""
+        P = self.corner_points
+        Q = P[self.next_corner]
+        cr = np.cross(P, Q) * 0.5
+        out = np.zeros((self.n_faces, 3))
+        np.add.at(out, self.corner_face, cr)
+        return out
+
+    @cached_property
+    def face_areas(self) -> np.ndarray:
+        """(m,) area of each face (norm of the Newell vector area)."""
+        return np.linalg.norm(self.face_vector_areas, axis=1)
+
+    @cached_property
+    def face_normals(self) -> np.ndarray:
+        """(m, 3) unit Newell normals; zero for degenerate faces."""
+        va = self.face_vector_areas
+        nrm = np.linalg.norm(va, axis=1)
+        out = np.zeros_like(va)
+        ok = nrm > 0
+        out[ok] = va[ok] / nrm[ok, None]
+        return out
+
+    @cached_property
+    def vertex_normals(self) -> np.ndarray:
+        """(n, 3) area-weighted unit vertex normals."""
+        acc = np.zeros((self.n_vertices, 3))
+        np.add.at(acc, self._flat, self.face_vector_areas[self.corner_face])
+        nrm = np.linalg.norm(acc, axis=1)
+        ok = nrm > 0
+        acc[ok] /= nrm[ok, None]
+        return acc
+
+    @cached_property
+    def edge_lengths(self) -> np.ndarray:
+        """(E,) length of each edge."""
+        e = self.edges
+        return np.linalg.norm(self._V[e[:, 1]] - self._V[e[:, 0]], axis=1)
+
+    @cached_property
+    def mean_edge_length(self) -> float:
+        """Mean edge length (0 for a mesh without edges)."""
+        return float(self.edge_lengths.mean()) if self.n_edges else 0.0
+
+    @property
+    def bounds(self) -> np.ndarray:
+        """(2, 3) axis-aligned bounding box (min, max)."""
+        if self.n_vertices == 0:
+            return np.zeros((2, 3))
+        return np.stack([self._V.min(axis=0), self._V.max(axis=0)])
+
+    # ---------------------------------------------------------- derivation
+    def with_vertices(self, vertices) -> "PolyMesh":
+        """A new mesh with the same topology and attributes but new vertex positions.
+
+        Cached topology (edges, twins, boundary, ...) is shared, geometry caches are not.
+        """
+        V = np.asarray(vertices, dtype=np.float64)
+        if V.shape != self._V.shape:
+            raise MeshError(f"expected vertices of shape {self._V.shape}, got {V.shape}")
+        new = PolyMesh.__new__(PolyMesh)
+        new._V = V.copy()
+        new._V.setflags(write=False)
+        new._counts = self._counts
+        new._flat = self._flat
+        new.vertex_data = dict(self.vertex_data)
+        new.face_data = dict(self.face_data)
+        new.corner_data = dict(self.corner_data)
+        new.name = self.name
+        new.metadata = dict(self.metadata)
+        for key in _TOPOLOGY_CACHES:
+            if key in self.__dict__:
+                new.__dict__[key] = self.__dict__[key]
+        return new
+
+    def copy(self, **changes) -> "PolyMesh":
+        """A copy, optionally replacing constructor arguments (``name=...``, ``face_data=...``)."""
+        args = dict(
+            vertices=self._V,
+            face_counts=self._counts,
+            face_indices=self._flat,
+            vertex_data=self.vertex_data,
+            face_data=self.face_data,
+            corner_data=self.corner_data,
+            name=self.name,
+            metadata=self.metadata,
+        )
+        args.update(changes)
+        return PolyMesh(**args)
+
+    def submesh(self, face_mask) -> "PolyMesh":
+        """The faces selected by ``face_mask`` (bool or index array), unused vertices removed.
+
+        Attributes are carried over; the original vertex / face indices are stored in
+        ``vertex_data['polypat:source_vertex']`` and ``face_data['polypat:source_face']``.
+        """
+        sel = np.zeros(self.n_faces, dtype=bool)
+        sel[np.asarray(face_mask)] = True
+        corner_sel = sel[self.corner_face]
+        used = np.zeros(self.n_vertices, dtype=bool)
+        used[self._flat[corner_sel]] = True
+        remap = np.full(self.n_vertices, -1, dtype=np.int64)
+        remap[used] = np.arange(int(used.sum()))
+        vd = {k: v[used] for k, v in self.vertex_data.items()}
+        vd["polypat:source_vertex"] = np.flatnonzero(used)
+        fd = {k: v[sel] for k, v in self.face_data.items()}
+        fd["polypat:source_face"] = np.flatnonzero(sel)
+        cd = {k: v[corner_sel] for k, v in self.corner_data.items()}
+        return PolyMesh(
+            self._V[used],
+            face_counts=self._counts[sel],
+            face_indices=remap[self._flat[corner_sel]],
+            vertex_data=vd,
+            face_data=fd,
+            corner_data=cd,
+            name=self.name,
+            metadata=self.metadata,
+        )
+
+    def flipped(self, face_mask=None) -> "PolyMesh":
+        """Reverse the orientation of the selected faces (all by default)."""
+        sel = np.ones(self.n_faces, dtype=bool) if face_mask is None else np.zeros(self.n_faces, bool)
+        if face_mask is not None:
+            sel[np.asarray(face_mask)] = True
+        # reversed order within a face: corner k -> corner (deg - k) % deg, keeping corner 0 first
+        pos = self.corner_position
+        deg = self._counts[self.corner_face]
+        newpos = np.where(sel[self.corner_face], (deg - pos) % np.maximum(deg, 1), pos)
+        src = self.face_offsets[self.corner_face] + newpos
+        cd = {k: v[src] for k, v in self.corner_data.items()}
+        return self.copy(face_indices=self._flat[src], corner_data=cd)
+
+    def triangulate(self) -> tuple[np.ndarray, np.ndarray]:
+        """Fan triangulation of every face.
+
+        Returns
+        -------
+        triangles : (T, 3) int64
+            Vertex indices.
+        triangle_face : (T,) int64
+            The face each triangle came from.
+        """
+        c = self._counts
+        ntri = np.maximum(c - 2, 0)
+        tface = np.repeat(np.arange(self.n_faces), ntri)
+        if len(tface):
+            first_tri = np.zeros(self.n_faces + 1, dtype=np.int64)
+            np.cumsum(ntri, out=first_tri[1:])
+            k = np.arange(len(tface)) - first_tri[tface]
+            off = self.face_offsets[tface]
+            tris = np.stack([self._flat[off], self._flat[off + k + 1], self._flat[off + k + 2]], axis=1)
+        else:
+            tris = np.zeros((0, 3), dtype=np.int64)
+        return tris, tface
+
+    def to_trimesh(self):
+        """A :class:`trimesh.Trimesh` of the fan triangulation (``process=False``)."""
+        import trimesh
+
+        tris, _ = self.triangulate()
+        return trimesh.Trimesh(self._V.copy(), tris, process=False)
+
+    @classmethod
+    def from_trimesh(cls, tm, name: str | None = None) -> "PolyMesh":
+        """Wrap a :class:`trimesh.Trimesh` as a triangle PolyMesh."""
+        return cls(np.asarray(tm.vertices), np.asarray(tm.faces), name=name)
+
+    # ---------------------------------------------------------- validation
+    def validate(self):
+        """Check the mesh and report every problem with element indices.
+
+        Returns
+        -------
+        polypat.validation.ValidationReport
+        """
+        from .validation import validate
+
+        return validate(self)
+
+    def repaired(self, *, remove_unused: bool = True, orient: bool = True) -> "PolyMesh":
+        """Fix what is safe to fix: drop unused vertices, make orientation consistent.
+
+        See :func:`polypat.validation.repair`.
+        """
+        from .validation import repair
+
+        return repair(self, remove_unused=remove_unused, orient=orient)
+
+
+_TOPOLOGY_CACHES = (
+    "face_offsets",
+    "is_uniform",
+    "corner_face",
+    "corner_position",
+    "next_corner",
+    "prev_corner",
+    "halfedge_target",
+    "_edge_build",
+    "edge_face_count",
+    "edge_halfedges",
+    "twin",
+    "boundary_edge_mask",
+    "boundary_vertex_mask",
+    "boundary_loops",
+    "face_adjacency",
+    "face_adjacency_edges",
+    "vertex_face_matrix",
+    "adjacency_matrix",
+    "vertex_degree",
+    "vertex_face_count",
+    "n_components",
+)

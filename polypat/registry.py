@@ -1,0 +1,247 @@
+"""The plugin registry.
+
+:func:`get_registry` returns the process-wide :class:`Registry`, built on first
+use. It registers the core's own built-in plugins (file formats), then every
+entry point of the ``polypat`` group, each in isolation: a plugin that fails to
+import or to register is recorded in :attr:`Registry.broken` and reported, the
+others load. Duplicate names within a kind are rejected with a clear message.
+
+Environment variables
+---------------------
+``POLYPAT_DISABLE_PLUGIN_AUTOLOAD=1``
+    Load only the entry points of the ``polypat`` distribution itself (the
+    built-in plugins), no third-party ones. Tests use this.
+``POLYPAT_BLOCK_PLUGINS=a,b``
+    Entry-point names never to load.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata as md
+import logging
+import os
+import threading
+from dataclasses import dataclass
+from typing import Any, Iterable
+
+import pluggy
+
+from . import hookspecs
+from .descriptors import KINDS, Descriptor
+from .errors import PluginError
+
+__all__ = ["Registry", "PluginInfo", "BrokenPlugin", "get_registry", "reset_registry"]
+
+log = logging.getLogger(__name__)
+
+ENTRY_POINT_GROUP = "polypat"
+CORE_DISTRIBUTION = "polypat"
+
+
+@dataclass(frozen=True)
+class PluginInfo:
+    """A loaded plugin: its registration name, distribution, version and what it provides."""
+
+    name: str
+    distribution: str
+    version: str
+    provides: dict[str, list[str]]
+
+    def to_dict(self) -> dict:
+        return {
+            "name": self.name,
+            "distribution": self.distribution,
+            "version": self.version,
+            "provides": self.provides,
+        }
+
+
+@dataclass(frozen=True)
+class BrokenPlugin:
+    """A plugin that could not be loaded, and why."""
+
+    name: str
+    distribution: str
+    error: str
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "distribution": self.distribution, "error": self.error}
+
+
+def _normalize(name: str) -> str:
+    return name.strip().lower().replace("_", "-")
+
+
+class Registry:
+    """All plugin-provided components, indexed by kind and name.
+
+    Parameters
+    ----------
+    autoload : bool or None
+        Load third-party entry points. ``None`` reads ``POLYPAT_DISABLE_PLUGIN_AUTOLOAD``.
+    builtins : bool
+        Load the ``polypat`` distribution's own entry points and the core plugins.
+    entry_points : iterable of importlib.metadata.EntryPoint, optional
+        Use these instead of the installed ones (tests).
+    """
+
+    def __init__(self, *, autoload: bool | None = None, builtins: bool = True,
+                 entry_points: Iterable[Any] | None = None):
+        if autoload is None:
+            autoload = os.environ.get("POLYPAT_DISABLE_PLUGIN_AUTOLOAD", "") in ("", "0")
+        blocked = {b.strip() for b in os.environ.get("POLYPAT_BLOCK_PLUGINS", "").split(",") if b.strip()}
+        self.pm = pluggy.PluginManager(hookspecs.PROJECT)
+        self.pm.add_hookspecs(hookspecs)
+        self._components: dict[str, dict[str, Descriptor]] = {k: {} for k in KINDS}
+        self._aliases: dict[str, dict[str, str]] = {k: {} for k in KINDS}
+        self._owner: dict[tuple[str, str], str] = {}
+        self.plugins: list[PluginInfo] = []
+        self.broken: list[BrokenPlugin] = []
+        if builtins:
+            from . import _core_plugins
+
+            self._add_plugin(_core_plugins, "polypat.core", CORE_DISTRIBUTION, _version(CORE_DISTRIBUTION))
+        eps = list(md.entry_points(group=ENTRY_POINT_GROUP)) if entry_points is None else list(entry_points)
+        for ep in sorted(eps, key=lambda e: (_dist_name(e) != CORE_DISTRIBUTION, e.name)):
+            dist = _dist_name(ep)
+            is_core = dist == CORE_DISTRIBUTION
+            if ep.name in blocked or (is_core and not builtins) or (not is_core and not autoload):
+                continue
+            if self.pm.has_plugin(ep.name):
+                continue
+            self.load_entry_point(ep)
+
+    # ------------------------------------------------------------ loading
+    def load_entry_point(self, ep) -> bool:
+        """Load and register one entry point; on failure record it in :attr:`broken`."""
+        dist = _dist_name(ep)
+        try:
+            obj = ep.load()
+        except Exception as exc:  # a broken plugin must not take the others down
+            self._broken(ep.name, dist, f"import failed: {type(exc).__name__}: {exc}")
+            return False
+        return self._add_plugin(obj, ep.name, dist, _version(dist))
+
+    def register(self, plugin: Any, name: str, distribution: str = "<local>", version: str = "") -> bool:
+        """Register a plugin object (module, instance) directly, e.g. from a script or a test.
+
+        Raises
+        ------
+        PluginError
+            If the plugin is invalid or provides a name that is already taken.
+        """
+        ok = self._add_plugin(plugin, name, distribution, version)
+        if not ok:
+            raise PluginError(self.broken[-1].error)
+        return ok
+
+    def _broken(self, name: str, dist: str, error: str) -> None:
+        log.warning("plugin %s (%s) not loaded: %s", name, dist, error)
+        self.broken.append(BrokenPlugin(name, dist, error))
+
+    def _add_plugin(self, obj: Any, name: str, dist: str, version: str) -> bool:
+        try:
+            self.pm.register(obj, name=name)
+        except Exception as exc:
+            self._broken(name, dist, f"registration failed: {type(exc).__name__}: {exc}")
+            return False
+        provided: dict[str, list[Descriptor]] = {}
+        try:
+            self.pm.check_pending()
+            for kind, (cls, hook) in KINDS.items():
+                impls = [i for i in getattr(self.pm.hook, hook).get_hookimpls() if i.plugin is obj]
+                items: list[Descriptor] = []
+                for impl in impls:
+                    result = impl.function()
+                    for d in result or []:
+                        if not isinstance(d, cls):
+                            raise TypeError(f"{hook} returned {type(d).__name__}, expected {cls.__name__}")
+                        items.append(d)
+                if items:
+                    provided[kind] = items
+            for kind, items in provided.items():
+                seen = set()
+                for d in items:
+                    for key in (d.name, *d.aliases):
+                        k = _normalize(key)
+                        if k in seen:
+                            raise PluginError(f"provides {kind} {key!r} twice")
+                        seen.add(k)
+                        owner = self._owner.get((kind, k))
+                        if owner is not None:
+                            raise PluginError(
+                                f"{kind} {key!r} is already provided by plugin {owner!r}"
+                            )
+        except Exception as exc:
+            self.pm.unregister(obj)
+            reason = exc.reason if isinstance(exc, PluginError) else f"{type(exc).__name__}: {exc}"
+            self._broken(name, dist, reason)
+            return False
+        for kind, items in provided.items():
+            for d in items:
+                self._components[kind][d.name] = d
+                for key in (d.name, *d.aliases):
+                    self._aliases[kind][_normalize(key)] = d.name
+                    self._owner[(kind, _normalize(key))] = name
+        self.plugins.append(
+            PluginInfo(name, dist, version, {k: [d.name for d in v] for k, v in provided.items()})
+        )
+        return True
+
+    # ------------------------------------------------------------ queries
+    def names(self, kind: str) -> list[str]:
+        """Sorted names of the components of ``kind``."""
+        return sorted(self._components[kind])
+
+    def all(self, kind: str) -> list[Descriptor]:
+        """The descriptors of ``kind``, sorted by name."""
+        return [self._components[kind][n] for n in self.names(kind)]
+
+    def find(self, kind: str, name: str) -> Descriptor | None:
+        """The descriptor called ``name`` (or an alias of it), or None."""
+        canon = self._aliases[kind].get(_normalize(name))
+        return None if canon is None else self._components[kind][canon]
+
+    def get(self, kind: str, name: str) -> Descriptor:
+        """Like :meth:`find`, but raise :class:`PluginError` listing the known names."""
+        d = self.find(kind, name)
+        if d is None:
+            known = ", ".join(self.names(kind)) or "none installed"
+            raise PluginError(f"unknown {kind} {name!r}; known: {known}")
+        return d
+
+    def owner(self, kind: str, name: str) -> str | None:
+        """The plugin that registered ``name``."""
+        return self._owner.get((kind, _normalize(name)))
+
+
+def _dist_name(ep) -> str:
+    dist = getattr(ep, "dist", None)
+    return dist.name if dist is not None else "<unknown>"
+
+
+def _version(dist: str) -> str:
+    try:
+        return md.version(dist)
+    except md.PackageNotFoundError:
+        return ""
+
+
+_REGISTRY: Registry | None = None
+_LOCK = threading.Lock()
+
+
+def get_registry() -> Registry:
+    """The process-wide registry (built on first call)."""
+    global _REGISTRY
+    with _LOCK:
+        if _REGISTRY is None:
+            _REGISTRY = Registry()
+        return _REGISTRY
+
+
+def reset_registry(registry: Registry | None = None) -> None:
+    """Drop (or replace) the process-wide registry; the next :func:`get_registry` rebuilds it."""
+    global _REGISTRY
+    with _LOCK:
+        _REGISTRY = registry

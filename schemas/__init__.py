@@ -1,0 +1,1 @@
+"""polypat data schemas: the USD schema (schema.usda and its generated files) and config JSON schemas."""
