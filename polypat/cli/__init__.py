@@ -23,6 +23,7 @@ COMMANDS = [
     "convert",
     "metrics",
     "plugins",
+    "render",
 ]
 
 EPILOG = """\

@@ -1,0 +1,71 @@
+"""``polypat render``: draw a mesh as a PNG with a heat map or category colours."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..errors import PolypatError
+
+HELP = "render a mesh to a PNG (planarity/closeness heat map, tile types, strips, ...)"
+
+DESCRIPTION = """\
+Render MESH with Embree rays (shadows, flat panels, edges drawn) and write a PNG with a
+colour bar and the figure of merit (e.g. "max planarity 3.2e-04"). Planarity is the
+paper's measure: max vertex distance to the face's PCA plane / mean edge length; its
+colour bar spans at least 0..1e-2 (the paper's tolerance). The same input always gives
+the same PNG bytes."""
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """Parse ``WxH`` (e.g. ``800x600``)."""
+    try:
+        w, h = text.lower().split("x")
+        return int(w), int(h)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT like 800x600, got {text!r}") from None
+
+
+def register(subparsers) -> None:
+    from ..render import COLOR_MODES, VIEWS
+    from . import add_json_flag
+
+    p = subparsers.add_parser("render", help=HELP, description=DESCRIPTION,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("mesh", metavar="MESH", help="mesh file (USD, OBJ, OFF, PLY, ...)")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.png", help="PNG file to write")
+    p.add_argument("--color", default="planarity", choices=COLOR_MODES,
+                   help="what the face colours show (default: planarity)")
+    p.add_argument("--view", default="iso", choices=list(VIEWS), help="camera direction (default: iso)")
+    p.add_argument("--size", default=(800, 600), type=parse_size, metavar="WxH",
+                   help="image size in pixels (default: 800x600)")
+    p.add_argument("--reference", metavar="REF", help="reference surface mesh (needed for --color closeness)")
+    p.add_argument("--title", help="text written at the top left (default: the mesh file name)")
+    p.add_argument("--name", help="which mesh of a multi-mesh file (USD prim name or path)")
+    add_json_flag(p)
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from pathlib import Path
+
+    from ..io import load
+    from ..render import render
+
+    mesh = load(args.mesh, args.name)
+    reference = load(args.reference) if args.reference else None
+    if args.color == "closeness" and reference is None:
+        raise PolypatError("--color closeness needs --reference REF")
+    title = args.title if args.title is not None else Path(args.mesh).name
+    img = render(mesh, args.output, color=args.color, view=args.view, size=args.size,
+                 reference=reference, title=title)
+    scale = img.info["polypat:scale"]
+    info = {"output": str(args.output), "size": list(args.size), "color": args.color,
+            "view": args.view, "merit": scale.merit, "vmin": scale.vmin, "vmax": scale.vmax}
+    if args.json:
+        from . import print_json
+
+        print_json(info)
+    else:
+        print(f"wrote {args.output} ({args.size[0]}x{args.size[1]}, {scale.merit})", file=sys.stderr)
+    return 0

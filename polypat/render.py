@@ -1,0 +1,540 @@
+"""A small built-in renderer: Embree rays, numpy shading, PNG via Pillow.
+
+:func:`render` draws a polygon mesh as flat-shaded panels with their edges,
+coloured by a per-face quantity (a planarity or closeness heat map, tile type,
+strip, symmetry class, or values you pass), with a colour bar / legend and the
+figure of merit written into the picture. It is meant for looking at results,
+batch thumbnails and image regression tests, not for beauty.
+
+How it works
+------------
+* Orthographic camera along a fixed view direction, fitted to the mesh's
+  projected bounding box.
+* Primary rays through every (super-sampled) pixel and shadow rays towards one
+  directional light, both cast by Embree (``embreex``) on the fan triangulation.
+* Lambert + ambient shading with the polygon's (Newell) normal, two-sided, so
+  each planar panel is uniformly lit.
+* Panel edges: wherever neighbouring samples see different polygons (or the
+  background) -- exactly the polygon boundaries, never triangulation diagonals.
+* Colour maps are fixed tables in this module, so output is deterministic:
+  the same input gives the same PNG bytes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from .errors import PolypatError
+from .mesh import PolyMesh
+
+__all__ = [
+    "render",
+    "face_colors",
+    "heat_colors",
+    "category_colors",
+    "ColorScale",
+    "project",
+    "COLOR_MODES",
+    "VIEWS",
+    "PLANARITY_TOLERANCE",
+]
+
+#: the ``color=`` choices
+COLOR_MODES = ("planarity", "closeness", "tile-type", "strips", "symmetry", "none")
+
+#: view name -> (direction from the scene towards the camera, screen "up")
+VIEWS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
+    "iso": ((1.0, -1.0, 0.9), (0.0, 0.0, 1.0)),
+    "top": ((0.0, 0.0, 1.0), (0.0, 1.0, 0.0)),
+    "front": ((0.0, -1.0, 0.0), (0.0, 0.0, 1.0)),
+    "side": ((1.0, 0.0, 0.0), (0.0, 0.0, 1.0)),
+}
+
+#: the paper's acceptance threshold for planarity (max PCA-plane distance / mean edge)
+PLANARITY_TOLERANCE = 1e-2
+
+# Perceptually ordered sequential map (samples of matplotlib's "viridis", CC0), low -> high.
+_HEAT = np.array(
+    [
+        [68, 1, 84], [72, 36, 117], [65, 68, 135], [53, 95, 141], [42, 120, 142],
+        [33, 145, 140], [34, 168, 132], [68, 191, 112], [122, 209, 81], [189, 223, 38],
+        [253, 231, 37],
+    ],
+    dtype=np.float64,
+)
+
+# Categorical palette (Okabe-Ito first, then Tableau-like tints), for tile types, strips, ...
+_CATEGORIES = np.array(
+    [
+        [230, 159, 0], [86, 180, 233], [0, 158, 115], [240, 228, 66], [0, 114, 178],
+        [213, 94, 0], [204, 121, 167], [148, 103, 189], [140, 86, 75], [188, 189, 34],
+        [23, 190, 207], [255, 152, 150], [174, 199, 232], [152, 223, 138], [197, 176, 213],
+        [196, 156, 148],
+    ],
+    dtype=np.uint8,
+)
+_NEUTRAL = np.array([200, 200, 200], dtype=np.uint8)
+_BACKGROUND = np.array([250, 250, 250], dtype=np.float64)
+_EDGE = np.array([35, 35, 40], dtype=np.float64)
+_TEXT = (20, 20, 20)
+
+_DEGREE_NAMES = {3: "triangle", 4: "quad", 5: "pentagon", 6: "hexagon", 7: "heptagon",
+                 8: "octagon", 12: "dodecagon"}
+
+
+# --------------------------------------------------------------------------- colours
+def heat_colors(values, vmin: float, vmax: float) -> np.ndarray:
+    """Map values linearly onto the fixed sequential colour map.
+
+    Parameters
+    ----------
+    values : array_like of float
+    vmin, vmax : float
+        The values shown as the first and last colour; outside values are clipped.
+        Non-finite values get a neutral grey.
+
+    Returns
+    -------
+    (n, 3) uint8
+    """
+    v = np.asarray(values, dtype=np.float64)
+    span = vmax - vmin
+    t = np.zeros_like(v) if span <= 0 else (v - vmin) / span
+    t = np.clip(np.nan_to_num(t, nan=0.0), 0.0, 1.0) * (len(_HEAT) - 1)
+    i = np.minimum(np.floor(t).astype(np.int64), len(_HEAT) - 2)
+    w = (t - i)[..., None]
+    rgb = _HEAT[i] * (1 - w) + _HEAT[i + 1] * w
+    out = np.rint(rgb).astype(np.uint8)
+    out[~np.isfinite(v)] = _NEUTRAL
+    return out
+
+
+def category_colors(codes) -> np.ndarray:
+    """Colours of integer category codes (``code % palette size``); negative codes are grey."""
+    c = np.asarray(codes, dtype=np.int64)
+    out = _CATEGORIES[np.mod(c, len(_CATEGORIES))]
+    out[c < 0] = _NEUTRAL
+    return out
+
+
+@dataclass(frozen=True)
+class ColorScale:
+    """What the colour bar or legend of a picture shows.
+
+    Attributes
+    ----------
+    label : str
+        Quantity name ("planarity", "tile type", ...).
+    vmin, vmax : float or None
+        Range of a continuous heat map (None for categories).
+    categories : tuple of (str, (r, g, b))
+        Legend entries of a categorical colouring.
+    merit : str
+        The figure of merit written into the picture ("max planarity 3.2e-04").
+    """
+
+    label: str
+    vmin: float | None = None
+    vmax: float | None = None
+    categories: tuple = ()
+    merit: str = ""
+
+
+def _fmt(x: float) -> str:
+    if x == 0:
+        return "0"
+    if 1e-2 <= abs(x) < 1e3:
+        return f"{x:.3g}"
+    return f"{x:.1e}"
+
+
+def _planarity(mesh: PolyMesh) -> np.ndarray:
+    from .metrics import planarity
+
+    return planarity(mesh)
+
+
+def _closeness(mesh: PolyMesh, reference) -> np.ndarray:
+    """Per-face closeness: the largest of its vertices' closeness (distance to the reference
+    surface / mean edge length, :func:`polypat.metrics.compute`)."""
+    from .metrics import compute
+
+    if isinstance(reference, (str, Path)):
+        from .io import load
+
+        reference = load(reference)
+    d = np.asarray(compute(mesh, reference=reference).closeness, dtype=np.float64)
+    out = np.zeros(mesh.n_faces)
+    np.maximum.at(out, mesh.corner_face, d[mesh.face_indices])
+    return out
+
+
+def _categorical(mesh: PolyMesh, key: str, label: str):
+    raw = mesh.face_data.get(key)
+    if raw is None:
+        if key == "polypat:tile_type":
+            # no provenance tags: fall back to the face degree, the visible tile type
+            deg = mesh.face_counts
+            names, codes = np.unique(deg, return_inverse=True)
+            labels = [_DEGREE_NAMES.get(int(d), f"{int(d)}-gon") for d in names]
+            return codes, labels, "tile type (face degree)"
+        return np.full(mesh.n_faces, -1), [], f"{label} (none)"
+    raw = np.asarray(raw)
+    if raw.dtype.kind in "iub":
+        vals = raw.astype(np.int64)
+        uniq = np.unique(vals[vals >= 0])
+        codes = np.full(len(vals), -1, dtype=np.int64)
+        codes[vals >= 0] = np.searchsorted(uniq, vals[vals >= 0])
+        return codes, [str(int(u)) for u in uniq], label
+    names, codes = np.unique(raw.astype(str), return_inverse=True)
+    return codes.astype(np.int64), [str(n) for n in names], label
+
+
+def face_colors(mesh: PolyMesh, color: str = "planarity", *, reference=None, values=None,
+                vmin: float | None = None, vmax: float | None = None
+                ) -> tuple[np.ndarray, ColorScale]:
+    """Per-face colours of a picture and what its colour bar shows.
+
+    Parameters
+    ----------
+    mesh : PolyMesh
+    color : str
+        One of :data:`COLOR_MODES`. Ignored when ``values`` is given.
+    reference : ReferenceSurface, PolyMesh or path, optional
+        Needed for ``color='closeness'``.
+    values : array_like, shape (n_faces,), optional
+        Your own per-face values, shown as a heat map.
+    vmin, vmax : float, optional
+        Heat map range. Default: 0 to the largest value; for planarity at least
+        the paper's tolerance 1e-2 (so a planar mesh reads as "all low").
+
+    Returns
+    -------
+    colors : (n_faces, 3) uint8
+    scale : ColorScale
+    """
+    m = mesh.n_faces
+    if values is not None:
+        vals = np.asarray(values, dtype=np.float64).ravel()
+        if vals.shape != (m,):
+            raise PolypatError(f"values must have one entry per face ({m}), got {vals.size}")
+        label, floor = "value", None
+    elif color in ("planarity", "closeness"):
+        if color == "closeness" and reference is None:
+            raise PolypatError("color='closeness' needs a reference surface (reference=...)")
+        vals = _planarity(mesh) if color == "planarity" else _closeness(mesh, reference)
+        label, floor = color, (PLANARITY_TOLERANCE if color == "planarity" else None)
+    elif color in ("tile-type", "strips", "symmetry"):
+        key = {"tile-type": "polypat:tile_type", "strips": "polypat:strip",
+               "symmetry": "polypat:symmetry"}[color]
+        codes, labels, label = _categorical(mesh, key, color.replace("-", " "))
+        cats = tuple((lab, tuple(int(c) for c in category_colors([i])[0]))
+                     for i, lab in enumerate(labels))
+        noun = {"tile-type": "tile type", "strips": "strip", "symmetry": "symmetry class"}[color]
+        n = len(labels)
+        merit = f"{n} {noun}{'' if n == 1 else ('es' if noun.endswith('s') else 's')}" if labels \
+            else f"no {noun} tags"
+        return category_colors(codes), ColorScale(label=label, categories=cats, merit=merit)
+    elif color == "none":
+        return np.tile(_NEUTRAL, (m, 1)), ColorScale(label="")
+    else:
+        raise PolypatError(f"unknown color {color!r}; choose one of {', '.join(COLOR_MODES)}")
+    finite = vals[np.isfinite(vals)]
+    top = float(finite.max()) if finite.size else 0.0
+    lo = 0.0 if vmin is None else float(vmin)
+    hi = top if vmax is None else float(vmax)
+    if vmax is None and floor is not None:
+        hi = max(hi, floor)
+    if hi <= lo:
+        hi = lo + 1.0
+    merit = f"max {label} {_fmt(top)}"
+    return heat_colors(vals, lo, hi), ColorScale(label=label, vmin=lo, vmax=hi, merit=merit)
+
+
+# --------------------------------------------------------------------------- geometry
+@dataclass(frozen=True)
+class _Camera:
+    center: np.ndarray
+    back: np.ndarray
+    right: np.ndarray
+    up: np.ndarray
+    scale: float  # world units per sample
+    width: int
+    height: int
+
+
+def _camera(mesh: PolyMesh, view: str, width: int, height: int) -> _Camera:
+    """Orthographic camera along ``view`` fitting the mesh into width x height samples."""
+    if view not in VIEWS:
+        raise PolypatError(f"unknown view {view!r}; choose one of {', '.join(VIEWS)}")
+    back, up = (np.asarray(a, dtype=np.float64) for a in VIEWS[view])
+    back /= np.linalg.norm(back)
+    right = np.cross(up, back)
+    right /= np.linalg.norm(right)
+    up = np.cross(back, right)
+    V = mesh.vertices
+    fin = V[np.all(np.isfinite(V), axis=1)]
+    center = 0.5 * (fin.min(axis=0) + fin.max(axis=0)) if len(fin) else np.zeros(3)
+    X = fin - center
+    half_w = max(float(np.abs(X @ right).max(initial=0.0)), 1e-12)
+    half_h = max(float(np.abs(X @ up).max(initial=0.0)), 1e-12)
+    scale = max(half_w / width, half_h / height) * 2.0 * 1.06  # 3 % margin on each side
+    return _Camera(center, back, right, up, scale, width, height)
+
+
+def project(mesh: PolyMesh, points, *, view: str = "iso", viewport: Sequence[int]) -> np.ndarray:
+    """Pixel coordinates (x right, y down, pixel centres at .5) of world ``points`` in the
+    mesh viewport of a :func:`render` (``image.info["polypat:viewport"]`` gives its
+    offset and size)."""
+    w, h = (int(v) for v in viewport)
+    cam = _camera(mesh, view, w, h)
+    X = np.asarray(points, dtype=np.float64) - cam.center
+    return np.stack([X @ cam.right / cam.scale + w / 2, h / 2 - X @ cam.up / cam.scale], axis=-1)
+
+
+def _trace(mesh: PolyMesh, view: str, width: int, height: int):
+    """Cast primary + shadow rays; return per-sample polygon id (-1: background) and shade."""
+    from embreex import rtcore_scene as rtcs
+    from embreex.mesh_construction import TriangleMesh
+
+    cam = _camera(mesh, view, width, height)
+    back, right, up = cam.back, cam.right, cam.up
+    V = mesh.vertices
+    tris, tface = mesh.triangulate()
+    face_id = np.full((height, width), -1, dtype=np.int64)
+    shade = np.zeros((height, width))
+    if len(tris) == 0 or not np.all(np.isfinite(V)):
+        return face_id, shade
+    px = (np.arange(width) + 0.5 - width / 2) * cam.scale
+    py = (height / 2 - np.arange(height) - 0.5) * cam.scale
+    gx, gy = np.meshgrid(px, py)
+    sz = (V - cam.center) @ back
+    depth = float(sz.max()) + 1.0 + float(np.ptp(sz))
+    origins = (cam.center + gx[..., None] * right + gy[..., None] * up + depth * back).reshape(-1, 3)
+    dirs = np.broadcast_to(-back, origins.shape)
+
+    scene = rtcs.EmbreeScene()
+    TriangleMesh(scene, V.astype(np.float32), tris.astype(np.int32))
+    hit = scene.run(origins.astype(np.float32), np.ascontiguousarray(dirs, dtype=np.float32), output=1)
+    prim = hit["primID"].astype(np.int64)
+    ok = prim >= 0
+    fid = np.full(len(prim), -1, dtype=np.int64)
+    fid[ok] = tface[prim[ok]]
+
+    # flat two-sided Lambert with the polygon normal; light from the upper left, towards the scene
+    light = 0.7 * back - 0.35 * right + 0.6 * up
+    light /= np.linalg.norm(light)
+    n = mesh.face_normals[fid[ok]]
+    flip = (n @ back) < 0
+    n[flip] *= -1.0
+    lam = np.clip(n @ light, 0.0, None)
+
+    # shadow rays from the hit points towards the light; a panel never shadows itself (a
+    # slightly non-planar polygon's fan triangles would otherwise darken each other)
+    t = hit["tfar"][ok].astype(np.float64)
+    pts = origins[ok] - back * t[:, None]
+    eps = 1e-4 * max(float(np.ptp(V, axis=0).max()), 1e-12)
+    lit = lam > 0
+    occluded = np.zeros(len(lam), dtype=bool)
+    if lit.any():
+        o = (pts[lit] + n[lit] * eps + light * eps).astype(np.float32)
+        d = np.broadcast_to(light, o.shape).astype(np.float32)
+        sprim = scene.run(o, np.ascontiguousarray(d), output=1)["primID"].astype(np.int64)
+        blocked = sprim >= 0
+        occluded[np.flatnonzero(lit)[blocked]] = tface[sprim[blocked]] != fid[ok][lit][blocked]
+    ambient, diffuse = 0.38, 0.62
+    s = ambient + diffuse * lam * (~occluded)
+    face_id.reshape(-1)[:] = fid
+    shade.reshape(-1)[ok] = s
+    return face_id, shade
+
+
+def _edges(face_id: np.ndarray, width: int) -> np.ndarray:
+    """Samples within ``width`` samples of a polygon boundary (a change of polygon id)."""
+    e = np.zeros(face_id.shape, dtype=bool)
+    for axis in (0, 1):
+        d = np.diff(face_id, axis=axis) != 0
+        sl_lo = [slice(None)] * 2
+        sl_hi = [slice(None)] * 2
+        sl_lo[axis] = slice(0, -1)
+        sl_hi[axis] = slice(1, None)
+        e[tuple(sl_lo)] |= d
+        e[tuple(sl_hi)] |= d
+    for _ in range(max(width - 1, 0)):
+        g = e.copy()
+        g[1:] |= e[:-1]
+        g[:-1] |= e[1:]
+        g[:, 1:] |= e[:, :-1]
+        g[:, :-1] |= e[:, 1:]
+        e = g
+    # only edges on the mesh or its silhouette, not the background itself
+    return e & ((face_id >= 0) | _dilate(face_id >= 0))
+
+
+def _dilate(mask: np.ndarray) -> np.ndarray:
+    g = mask.copy()
+    g[1:] |= mask[:-1]
+    g[:-1] |= mask[1:]
+    g[:, 1:] |= mask[:, :-1]
+    g[:, :-1] |= mask[:, 1:]
+    return g
+
+
+# --------------------------------------------------------------------------- text
+def _font(px: int):
+    from PIL import ImageFont
+
+    try:
+        return ImageFont.load_default(size=px)
+    except TypeError:  # Pillow < 10.1: the fixed bitmap font
+        return ImageFont.load_default()
+
+
+def _draw_overlay(img, scale: ColorScale, title: str | None, panel: tuple[int, int, int, int],
+                  font_px: int) -> None:
+    from PIL import ImageDraw
+
+    draw = ImageDraw.Draw(img)
+    font = _font(font_px)
+    W, H = img.size
+    pad = max(2, font_px // 3)
+    header = " - ".join(t for t in (title, scale.merit) if t)
+    if header:
+        draw.text((pad, pad), header, fill=_TEXT, font=font)
+    x0, y0, x1, y1 = panel
+    if scale.vmin is not None and scale.vmax is not None and x1 > x0:
+        draw.text((x0, y0), scale.label, fill=_TEXT, font=font)
+        bar_w = max(6, font_px)
+        top, bot = y0 + 2 * font_px, y1 - font_px // 2
+        n = max(bot - top, 2)
+        ramp = heat_colors(np.linspace(scale.vmax, scale.vmin, n), scale.vmin, scale.vmax)
+        bar = np.repeat(ramp[:, None, :], bar_w, axis=1)
+        from PIL import Image
+
+        img.paste(Image.fromarray(bar, "RGB"), (x0, top))
+        draw.rectangle([x0 - 1, top - 1, x0 + bar_w, top + n], outline=_TEXT)
+        for frac in (0.0, 0.5, 1.0):
+            v = scale.vmax - frac * (scale.vmax - scale.vmin)
+            y = top + int(round(frac * (n - 1)))
+            draw.line([x0 + bar_w, y, x0 + bar_w + pad, y], fill=_TEXT)
+            draw.text((x0 + bar_w + pad + 1, y - (3 * font_px) // 5), _fmt(v), fill=_TEXT, font=font)
+    elif scale.categories and x1 > x0:
+        draw.text((x0, y0), scale.label, fill=_TEXT, font=font)
+        y = y0 + 2 * font_px
+        step = font_px + pad
+        max_rows = max((y1 - y) // step, 1)
+        cats = scale.categories
+        shown = cats if len(cats) <= max_rows else cats[: max_rows - 1]
+        for lab, rgb in shown:
+            draw.rectangle([x0, y, x0 + font_px - 1, y + font_px - 1], fill=rgb, outline=_TEXT)
+            draw.text((x0 + font_px + pad, y - 1), lab, fill=_TEXT, font=font)
+            y += step
+        if len(shown) < len(cats):
+            draw.text((x0, y - 1), f"+{len(cats) - len(shown)} more", fill=_TEXT, font=font)
+
+
+# --------------------------------------------------------------------------- entry point
+def render(mesh: PolyMesh, path=None, *, color: str = "planarity", view: str = "iso",
+           size: Sequence[int] = (800, 600), reference=None, values=None,
+           title: str | None = None, vmin: float | None = None, vmax: float | None = None,
+           shading: str = "lambert", edges: bool = True, supersample: int = 2,
+           legend: bool = True):
+    """Render a mesh to an image (and optionally a PNG file).
+
+    Parameters
+    ----------
+    mesh : PolyMesh
+    path : str or os.PathLike, optional
+        Write a PNG here (atomically). None: only return the image.
+    color : str
+        ``'planarity'`` (paper's measure: max vertex distance to the face's PCA
+        plane / mean edge length), ``'closeness'`` (needs ``reference``),
+        ``'tile-type'`` (face_data ``polypat:tile_type``, else face degree),
+        ``'strips'`` (``polypat:strip``), ``'symmetry'`` (``polypat:symmetry``)
+        or ``'none'``.
+    view : str
+        ``'iso'``, ``'top'``, ``'front'`` or ``'side'`` (Z is up).
+    size : (int, int)
+        Width and height in pixels.
+    reference : optional
+        Reference surface for closeness.
+    values : array_like, optional
+        Per-face values to show instead of ``color``.
+    title : str, optional
+        Written at the top left, before the figure of merit.
+    vmin, vmax : float, optional
+        Heat map range (see :func:`face_colors`).
+    shading : str
+        ``'lambert'`` (ambient + diffuse + shadows) or ``'flat'`` (pure face colours;
+        for checking colours exactly).
+    edges : bool
+        Draw the polygon edges.
+    supersample : int
+        Samples per pixel along each axis (anti-aliasing); 1 is fastest.
+    legend : bool
+        Draw the colour bar / legend and the header text.
+
+    Returns
+    -------
+    PIL.Image.Image
+        RGB image of the given size. Same input -> same pixels and same PNG bytes.
+        ``image.info["polypat:scale"]`` is the :class:`ColorScale` shown (range, merit),
+        ``image.info["polypat:viewport"]`` the mesh area ``(x, y, width, height)``
+        (see :func:`project`).
+    """
+    from PIL import Image
+
+    if not isinstance(mesh, PolyMesh):
+        raise PolypatError(f"render() needs a PolyMesh, got {type(mesh).__name__}")
+    try:
+        W, H = (int(s) for s in size)
+    except (TypeError, ValueError):
+        raise PolypatError(f"size must be (width, height), got {size!r}") from None
+    if W < 16 or H < 16 or W > 8192 or H > 8192:
+        raise PolypatError(f"image size must be between 16 and 8192 pixels per side, got {W}x{H}")
+    if shading not in ("lambert", "flat"):
+        raise PolypatError(f"unknown shading {shading!r}; choose lambert or flat")
+    ss = max(1, int(supersample))
+    colors, scale = face_colors(mesh, color, reference=reference, values=values, vmin=vmin, vmax=vmax)
+
+    font_px = int(np.clip(round(H / 32), 10, 28))
+    show_panel = legend and (scale.vmin is not None or bool(scale.categories))
+    panel_w = int(np.clip(W * 0.2, 7 * font_px, 16 * font_px)) if show_panel else 0
+    panel_w = min(panel_w, W // 2)
+    header_h = (font_px + font_px // 2) if legend and (title or scale.merit) else 0
+    vw, vh = W - panel_w, H - header_h
+    fid, shade = _trace(mesh, view, vw * ss, vh * ss)
+
+    hit = fid >= 0
+    rgb = np.broadcast_to(_BACKGROUND, fid.shape + (3,)).copy()
+    base = colors[fid[hit]].astype(np.float64)
+    rgb[hit] = base if shading == "flat" else base * shade[hit][:, None]
+    if edges:
+        e = _edges(fid, ss)
+        rgb[e] = _EDGE
+    if ss > 1:
+        rgb = rgb.reshape(vh, ss, vw, ss, 3).mean(axis=(1, 3))
+    view_img = np.rint(rgb).clip(0, 255).astype(np.uint8)
+
+    canvas = np.broadcast_to(_BACKGROUND.astype(np.uint8), (H, W, 3)).copy()
+    canvas[header_h:, :vw] = view_img
+    img = Image.fromarray(canvas, "RGB")
+    if legend:
+        pad = max(2, font_px // 3)
+        panel = (vw + pad, header_h + pad, W - pad, H - pad)
+        _draw_overlay(img, scale, title, panel, font_px)
+    img.info["polypat:scale"] = scale
+    img.info["polypat:viewport"] = (0, header_h, vw, vh)
+    if path is not None:
+        from .io.atomic import atomic_path
+
+        p = Path(path)
+        if not p.parent.exists():
+            raise PolypatError("the folder does not exist", path=p)
+        with atomic_path(p, suffix=".png") as tmp:
+            img.save(tmp, format="PNG", optimize=False, compress_level=6)
+    return img

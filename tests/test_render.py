@@ -1,0 +1,145 @@
+"""The built-in renderer: determinism, heat-map correctness, a stored reference image."""
+
+from __future__ import annotations
+
+import io
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from polypat import PolyMesh, lattice
+from polypat.errors import PolypatError
+from polypat.metrics import planarity
+from polypat.render import heat_colors, project, render
+
+DATA = Path(__file__).parent / "data"
+REFERENCE_IMAGE = DATA / "render_quad_iso.png"
+
+
+def bumpy_quads(nx=5, ny=4) -> PolyMesh:
+    """A quad lattice on a wavy surface: non-planar quads whose planarity varies per face."""
+    return lattice.lift(lattice.planar("quad", nx, ny),
+                        lambda x, y: 0.35 * np.sin(1.3 * x) * np.cos(0.9 * y) + 0.05 * x * y)
+
+
+def png_bytes(img: Image.Image) -> bytes:
+    buf = io.BytesIO()
+    img.save(buf, format="PNG")
+    return buf.getvalue()
+
+
+def test_same_input_same_bytes(tmp_path):
+    mesh = bumpy_quads()
+    a, b = tmp_path / "a.png", tmp_path / "b.png"
+    render(mesh, a, size=(160, 120), title="t")
+    render(bumpy_quads(), b, size=(160, 120), title="t")
+    assert a.read_bytes() == b.read_bytes()
+    assert Image.open(a).size == (160, 120)
+    # a different mesh gives a different picture
+    moved = mesh.with_vertices(mesh.vertices * [1, 1, 2])
+    assert png_bytes(render(moved, None, size=(160, 120), title="t")) != a.read_bytes()
+
+
+@pytest.mark.parametrize("view", ["top", "iso"])
+def test_heat_map_pixel_matches_face_metric(view):
+    mesh = bumpy_quads()
+    plan = planarity(mesh)
+    assert np.ptp(plan) > 1e-3  # the faces really differ
+    img = render(mesh, None, size=(240, 180), view=view, shading="flat", edges=False, supersample=1)
+    x0, y0, vw, vh = img.info["polypat:viewport"]
+    scale = img.info["polypat:scale"]
+    assert scale.vmin == 0 and scale.vmax == pytest.approx(max(plan.max(), 1e-2))
+    expected = heat_colors(plan, 0.0, max(plan.max(), 1e-2)).astype(int)
+    pix = np.asarray(img).astype(int)
+    xy = project(mesh, mesh.face_centroids, view=view, viewport=(vw, vh))
+    checked = 0
+    for f, (x, y) in enumerate(xy):
+        c = pix[y0 + int(y), x0 + int(x)]
+        # the centroid of a quad on this surface is seen on that quad (no occlusion here)
+        assert np.abs(c - expected[f]).max() <= 1, (f, c, expected[f])
+        checked += 1
+    assert checked == mesh.n_faces
+    # and the colours really distinguish faces: the worst face is not the best face's colour
+    assert np.abs(expected[plan.argmax()] - expected[plan.argmin()]).max() > 30
+
+
+def test_lambert_keeps_face_hue():
+    mesh = bumpy_quads()
+    img = render(mesh, None, size=(240, 180), view="top", edges=False, supersample=1)
+    x0, y0, vw, vh = img.info["polypat:viewport"]
+    pix = np.asarray(img).astype(float)
+    expected = heat_colors(planarity(mesh), 0.0, max(planarity(mesh).max(), 1e-2)).astype(float)
+    xy = project(mesh, mesh.face_centroids, view="top", viewport=(vw, vh))
+    for f, (x, y) in enumerate(xy):
+        c = pix[y0 + int(y), x0 + int(x)]
+        k = c @ expected[f] / (expected[f] @ expected[f])  # shaded = k * base colour
+        assert 0.35 <= k <= 1.0 + 1e-9
+        assert np.abs(c - k * expected[f]).max() <= 2.0
+
+
+def test_edges_are_drawn_between_panels():
+    mesh = lattice.planar("quad", 3, 3)
+    plain = np.asarray(render(mesh, None, color="none", view="top", size=(200, 200), edges=False))
+    lined = np.asarray(render(mesh, None, color="none", view="top", size=(200, 200)))
+    dark = (lined.sum(axis=2) < 300) & (plain.sum(axis=2) >= 300)
+    # 4 + 4 grid lines of a 3x3 quad grid, each ~ 1 pixel wide and ~ the viewport wide
+    assert dark.sum() > 8 * 100
+    assert dark.sum() < 8 * 200 * 3
+
+
+def test_categorical_colours_and_legend():
+    base = lattice.planar("hex", 3, 2)
+    kinds = np.array(["face-hexagon", "vertex-triangle"] * 3)
+    mesh = base.copy(face_data={"polypat:tile_type": kinds})
+    img = render(mesh, None, color="tile-type", view="top", size=(300, 200), shading="flat",
+                 edges=False, supersample=1)
+    scale = img.info["polypat:scale"]
+    assert [c[0] for c in scale.categories] == ["face-hexagon", "vertex-triangle"]
+    assert scale.merit == "2 tile types"
+    x0, y0, vw, vh = img.info["polypat:viewport"]
+    xy = project(mesh, mesh.face_centroids, view="top", viewport=(vw, vh))
+    pix = np.asarray(img)
+    colours = {tuple(pix[y0 + int(y), x0 + int(x)]) for x, y in xy}
+    assert colours == {scale.categories[0][1], scale.categories[1][1]}
+    # strips with -1 (no strip) -> grey, others coloured
+    strips = np.array([0, 0, 1, 1, -1, 2])
+    img = render(base.copy(face_data={"polypat:strip": strips}), None, color="strips", size=(200, 150))
+    assert img.info["polypat:scale"].merit == "3 strips"
+
+
+def test_values_and_closeness_and_errors(tmp_path):
+    mesh = bumpy_quads(3, 3)
+    img = render(mesh, None, values=np.arange(mesh.n_faces, dtype=float), size=(120, 90))
+    assert img.info["polypat:scale"].vmax == mesh.n_faces - 1
+    flat = lattice.planar("tri", 8, 8)
+    img = render(mesh, None, color="closeness", reference=flat, size=(120, 90))
+    assert img.info["polypat:scale"].label == "closeness"
+    with pytest.raises(PolypatError, match="closeness"):
+        render(mesh, None, color="closeness")
+    with pytest.raises(PolypatError, match="choose one of"):
+        render(mesh, None, color="rainbow")
+    with pytest.raises(PolypatError, match="iso, top, front, side"):
+        render(mesh, None, view="below")
+    with pytest.raises(PolypatError, match="folder"):
+        render(mesh, tmp_path / "missing" / "x.png")
+
+
+def test_matches_stored_reference_image():
+    """Image regression: the same scene as the stored PNG, within a small tolerance
+    (font rasterization and float rounding may differ a little between platforms).
+    Regenerate with POLYPAT_UPDATE_IMAGES=1 after an intended change and look at it."""
+    img = render(bumpy_quads(), None, size=(160, 120), title="quads")
+    if os.environ.get("POLYPAT_UPDATE_IMAGES") == "1":
+        img.save(REFERENCE_IMAGE)
+    ref = np.asarray(Image.open(REFERENCE_IMAGE).convert("RGB")).astype(int)
+    got = np.asarray(img).astype(int)
+    assert got.shape == ref.shape
+    diff = np.abs(got - ref).max(axis=2)
+    assert diff.mean() < 2.0
+    assert (diff > 48).mean() < 0.01
+    # the tolerance is meaningful: a different view fails it
+    other = np.asarray(render(bumpy_quads(), None, size=(160, 120), title="quads", view="top")).astype(int)
+    assert np.abs(other - ref).max(axis=2).mean() > 4.0
