@@ -1,0 +1,61 @@
+"""``polypat metrics MESH [--reference REF] [--json]``: quality figures of a pattern."""
+
+from __future__ import annotations
+
+import argparse
+
+from . import add_json_flag, print_json
+
+HELP = "planarity, closeness, edge lengths, flips, self-intersections, symmetry of a mesh"
+
+DESCRIPTION = """\
+Measure a polygon mesh the way the paper does (all lengths / mean edge length):
+  planarity      max vertex distance to the face's PCA plane
+  closeness      vertex distance to the reference surface (with --reference)
+  min edge       shortest edge (collapse indicator)
+  flipped        faces whose normal opposes the reference normal (with --reference)
+  self-intersecting  faces with a folded corner (barycenter-corner triangles)
+  symmetry       central-symmetry defect of even faces"""
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("metrics", help=HELP, description=DESCRIPTION,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("mesh", metavar="MESH", help="polygon mesh (USD, OBJ, OFF, PLY, ...)")
+    p.add_argument("--reference", metavar="REF", help="reference surface (triangle mesh)")
+    p.add_argument("--intersections", action="store_true",
+                   help="also test for crossings between vertex-disjoint faces (slower)")
+    p.add_argument("--per-element", action="store_true",
+                   help="with --json: include per-face / per-edge / per-vertex arrays")
+    add_json_flag(p)
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..io import load
+    from ..metrics import compute
+
+    mesh = load(args.mesh)
+    ref = load(args.reference, validate=False) if args.reference else None
+    m = compute(mesh, ref, face_intersections=args.intersections)
+    if args.json:
+        print_json(m.to_dict(arrays=args.per_element))
+        return 0
+    print(format_summary(m.summary))
+    return 0
+
+
+def format_summary(s: dict) -> str:
+    """Human-readable lines of a metrics summary."""
+    lines = [
+        f"vertices {s['n_vertices']}, faces {s['n_faces']}, mean edge {s['mean_edge_length']:.6g}",
+        f"planarity      max {s['planarity_max']:.3e}  mean {s['planarity_mean']:.3e}",
+    ]
+    if "closeness_max" in s:
+        lines.append(f"closeness      max {s['closeness_max']:.3e}  mean {s['closeness_mean']:.3e}")
+    lines.append(f"edge / mean    min {s['min_edge_ratio']:.3f}  max {s['max_edge_ratio']:.3f}")
+    lines.append(f"flipped faces  {s['n_flipped']}")
+    lines.append(f"self-intersecting faces {s['n_self_intersecting']}")
+    if s.get("symmetry_max") is not None:
+        lines.append(f"symmetry       max {s['symmetry_max']:.3e}  mean {s['symmetry_mean']:.3e}")
+    return "\n".join(lines)

@@ -1,0 +1,292 @@
+"""Quality metrics of a polyhedral pattern, independent of any optimizer.
+
+All lengths are divided by the mesh's mean edge length, so the numbers mean the
+same on any model size and unit (the paper's convention, section 7):
+
+planarity (per face)
+    max distance of the face's vertices to its PCA (least-squares) plane / mean edge.
+    Triangles are 0.
+closeness (per vertex, needs a reference)
+    distance to the closest point of the reference surface / mean edge.
+edge ratio (per edge)
+    edge length / mean edge; ``min_edge_ratio`` is the collapse indicator.
+flipped (per face)
+    the face normal points against the reference normal at the closest point
+    of the face barycenter (orientation taken from the majority of faces, so a
+    consistently reversed pattern is not "flipped"), or against the face's own
+    normal in an ``initial`` mesh of the same topology.
+self-intersecting (per face)
+    some corner triangle (barycenter, v_i, v_{i+1}) has non-positive area along
+    the face normal (a fold / bow-tie, the configuration Eq. 9 of the paper
+    forbids), or, with ``face_intersections=True``, the face's triangulation
+    crosses a non-adjacent face (a global test with an AABB tree).
+symmetry defect (per even face)
+    max over i of |v_i + v_{i+n/2} - 2 c| / mean edge (central symmetry about
+    the barycenter c); NaN for odd faces.
+
+Examples
+--------
+>>> from polypat import lattice
+>>> m = compute(lattice.planar("hex", 3, 3))
+>>> m.summary["planarity_max"] < 1e-12, m.summary["n_flipped"]
+(True, 0)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .mesh import PolyMesh
+
+__all__ = ["Metrics", "compute", "planarity", "symmetry_defect", "corner_areas"]
+
+
+@dataclass
+class Metrics:
+    """Per-element quality arrays and a JSON-friendly summary (see the module docstring)."""
+
+    planarity: np.ndarray
+    edge_ratio: np.ndarray
+    flipped: np.ndarray
+    self_intersecting: np.ndarray
+    symmetry: np.ndarray
+    mean_edge_length: float
+    closeness: np.ndarray | None = None
+    summary: dict = field(default_factory=dict)
+
+    def to_dict(self, arrays: bool = False) -> dict:
+        """The summary; with ``arrays=True`` also the per-element lists."""
+        out = dict(self.summary)
+        if arrays:
+            out["per_face"] = {
+                "planarity": self.planarity.tolist(),
+                "flipped": self.flipped.tolist(),
+                "self_intersecting": self.self_intersecting.tolist(),
+                "symmetry": [None if not np.isfinite(s) else float(s) for s in self.symmetry],
+            }
+            out["per_edge"] = {"edge_ratio": self.edge_ratio.tolist()}
+            if self.closeness is not None:
+                out["per_vertex"] = {"closeness": self.closeness.tolist()}
+        return out
+
+
+def planarity(mesh: PolyMesh, vertices: np.ndarray | None = None, *, normalize: bool = True) -> np.ndarray:
+    """Per-face max vertex distance to the PCA plane (divided by the mean edge by default).
+
+    Vectorized per degree group: one batched 3x3 eigen-decomposition per face degree.
+    ``vertices`` overrides the mesh's positions (same topology).
+    """
+    V = mesh.vertices if vertices is None else np.asarray(vertices, dtype=float)
+    out = np.zeros(mesh.n_faces)
+    counts = mesh.face_counts
+    for k in np.unique(counts):
+        if k <= 3:
+            continue
+        sel = np.flatnonzero(counts == k)
+        idx = mesh.face_offsets[sel][:, None] + np.arange(k)[None, :]
+        P = V[mesh.face_indices[idx]]  # (m, k, 3)
+        D = P - P.mean(axis=1, keepdims=True)
+        C = np.einsum("mki,mkj->mij", D, D)
+        _, vecs = np.linalg.eigh(C)
+        n = vecs[:, :, 0]
+        out[sel] = np.abs(np.einsum("mki,mi->mk", D, n)).max(axis=1)
+    if normalize:
+        mel = _mean_edge(mesh, V)
+        out = out / mel if mel > 0 else out
+    return out
+
+
+def corner_areas(mesh: PolyMesh, vertices: np.ndarray | None = None) -> np.ndarray:
+    """(H,) signed area of each corner triangle (barycenter, v_i, v_{i+1}) along the face normal.
+
+    The face normal is the Newell normal of the face (its area-weighted average
+    orientation), so a fold shows up as a negative corner.
+    """
+    V = mesh.vertices if vertices is None else np.asarray(vertices, dtype=float)
+    cf = mesh.corner_face
+    P = V[mesh.face_indices]
+    Q = P[mesh.next_corner]
+    c = np.zeros((mesh.n_faces, 3))
+    np.add.at(c, cf, P)
+    c /= np.maximum(mesh.face_counts, 1)[:, None]
+    cr = 0.5 * np.cross(P - c[cf], Q - c[cf])
+    va = np.zeros((mesh.n_faces, 3))
+    np.add.at(va, cf, cr)
+    ln = np.linalg.norm(va, axis=1)
+    n = np.divide(va, ln[:, None], out=np.zeros_like(va), where=ln[:, None] > 0)
+    return np.einsum("hi,hi->h", cr, n[cf])
+
+
+def symmetry_defect(mesh: PolyMesh, vertices: np.ndarray | None = None, *, normalize: bool = True) -> np.ndarray:
+    """Per-face central-symmetry defect max_i |v_i + v_{i+n/2} - 2c| (NaN for odd faces)."""
+    V = mesh.vertices if vertices is None else np.asarray(vertices, dtype=float)
+    out = np.full(mesh.n_faces, np.nan)
+    counts = mesh.face_counts
+    for k in np.unique(counts):
+        if k % 2 or k == 0:
+            continue
+        sel = np.flatnonzero(counts == k)
+        idx = mesh.face_offsets[sel][:, None] + np.arange(k)[None, :]
+        P = V[mesh.face_indices[idx]]
+        c = P.mean(axis=1, keepdims=True)
+        h = k // 2
+        d = P[:, :h] + P[:, h:] - 2 * c
+        out[sel] = np.linalg.norm(d, axis=2).max(axis=1)
+    if normalize:
+        mel = _mean_edge(mesh, V)
+        out = out / mel if mel > 0 else out
+    return out
+
+
+def _mean_edge(mesh: PolyMesh, V: np.ndarray) -> float:
+    e = mesh.edges
+    if len(e) == 0:
+        return 0.0
+    return float(np.linalg.norm(V[e[:, 1]] - V[e[:, 0]], axis=1).mean())
+
+
+def _face_normals(mesh: PolyMesh, V: np.ndarray) -> np.ndarray:
+    P = V[mesh.face_indices]
+    cr = np.cross(P, P[mesh.next_corner])
+    va = np.zeros((mesh.n_faces, 3))
+    np.add.at(va, mesh.corner_face, cr)
+    ln = np.linalg.norm(va, axis=1)
+    return np.divide(va, ln[:, None], out=np.zeros_like(va), where=ln[:, None] > 0)
+
+
+def _face_face_intersections(mesh: PolyMesh, V: np.ndarray) -> np.ndarray:
+    """Faces crossed by an edge of a face they share no vertex with (embree segment test).
+
+    Every edge of the fan triangulation is cast as a segment both ways; a hit on a
+    triangle of a vertex-disjoint face flags both faces. Two triangles intersect
+    (generically) iff an edge of one crosses the other, so this finds crossings;
+    a hit on a face sharing a vertex with the segment is ignored (it can hide a
+    crossing right behind it, so the test is a cheap lower bound).
+    """
+    from embreex import rtcore_scene
+    from embreex.mesh_construction import TriangleMesh
+
+    flagged = np.zeros(mesh.n_faces, dtype=bool)
+    tris, tface = mesh.triangulate()
+    if len(tris) < 2:
+        return flagged
+    origin = V.min(axis=0)
+    scene = rtcore_scene.EmbreeScene()
+    TriangleMesh(scene=scene, vertices=(V - origin).astype(np.float32), indices=tris.astype(np.int32))
+    seg = np.unique(np.sort(np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]]), axis=1), axis=0)
+    M = mesh.vertex_face_matrix.tocsr()
+    for a, b in ((0, 1), (1, 0)):
+        A, B = V[seg[:, a]], V[seg[:, b]]
+        d = B - A
+        L = np.linalg.norm(d, axis=1)
+        ok = L > 0
+        u = np.divide(d, L[:, None], out=np.zeros_like(d), where=L[:, None] > 0)
+        eps = 1e-4 * L
+        org = (A + eps[:, None] * u - origin).astype(np.float32)
+        res = scene.run(org, u.astype(np.float32), dists=np.maximum(L - 2 * eps, 0).astype(np.float32),
+                        output=1)
+        hit = np.asarray(res["geomID"]) != -1
+        prim = np.asarray(res["primID"], dtype=np.int64)
+        idx = np.flatnonzero(hit & ok)
+        if not idx.size:
+            continue
+        hf = tface[prim[idx]]
+        # ignore hits on faces touching the segment's endpoints
+        Mf = M.T.tocsr()  # faces x vertices
+        sa = np.asarray(Mf[hf, seg[idx, 0]]).ravel() > 0
+        sb = np.asarray(Mf[hf, seg[idx, 1]]).ravel() > 0
+        touch = sa | sb
+        owner_rows = M[seg[idx, 0]].multiply(M[seg[idx, 1]]).tocsr()  # faces owning the segment
+        for j in np.flatnonzero(~touch):
+            own = owner_rows.indices[owner_rows.indptr[j]:owner_rows.indptr[j + 1]]
+            fh = hf[j]
+            verts_h = set(mesh.face(int(fh)).tolist())
+            for f in own:
+                if not verts_h.intersection(mesh.face(int(f)).tolist()):
+                    flagged[f] = True
+                    flagged[fh] = True
+    return flagged
+
+
+def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
+            face_intersections: bool = False) -> Metrics:
+    """All metrics of ``mesh``.
+
+    Parameters
+    ----------
+    mesh : PolyMesh
+    reference : ReferenceSurface, PolyMesh, trimesh.Trimesh or (V, F), optional
+        The reference surface; enables closeness and reference-based flip detection.
+    initial : PolyMesh, optional
+        A mesh with the same topology (e.g. the optimizer's input); flips are then
+        measured against its face normals (takes precedence over the reference).
+    face_intersections : bool
+        Also test for intersections between vertex-disjoint faces (global, slower).
+
+    Returns
+    -------
+    Metrics
+    """
+    V = mesh.vertices
+    mel = _mean_edge(mesh, V)
+    scale = mel if mel > 0 else 1.0
+    plan = planarity(mesh, V, normalize=False) / scale
+    er = mesh.edge_lengths / scale if mesh.n_edges else np.zeros(0)
+    normals = _face_normals(mesh, V)
+    degenerate = np.linalg.norm(normals, axis=1) == 0
+    flipped = np.zeros(mesh.n_faces, dtype=bool)
+    closeness = None
+    ref = None
+    if reference is not None:
+        from .reference import ReferenceSurface
+
+        ref = reference if isinstance(reference, ReferenceSurface) else ReferenceSurface(reference)
+        hit = ref.closest(V, exact=True)
+        closeness = hit.distances / scale
+    if initial is not None:
+        if initial.n_faces != mesh.n_faces:
+            from .errors import MeshError
+
+            raise MeshError("initial mesh has a different number of faces")
+        n0 = _face_normals(initial, initial.vertices)
+        flipped = np.einsum("ij,ij->i", normals, n0) < 0
+    elif ref is not None and mesh.n_faces:
+        fh = ref.closest(_centroids(mesh, V),
+                         exact=True)
+        dots = np.einsum("ij,ij->i", normals, fh.normals)
+        sign = 1.0 if dots[~degenerate].sum() >= 0 else -1.0
+        flipped = sign * dots < 0
+    flipped |= degenerate
+    ca = corner_areas(mesh, V)
+    bad_corner = ca <= 1e-9 * scale * scale
+    selfx = np.zeros(mesh.n_faces, dtype=bool)
+    np.logical_or.at(selfx, mesh.corner_face, bad_corner)
+    if face_intersections:
+        selfx |= _face_face_intersections(mesh, V)
+    sym = symmetry_defect(mesh, V, normalize=False) / scale
+    summary = {
+        "n_vertices": mesh.n_vertices,
+        "n_faces": mesh.n_faces,
+        "mean_edge_length": mel,
+        "planarity_max": float(plan.max(initial=0.0)),
+        "planarity_mean": float(plan.mean()) if len(plan) else 0.0,
+        "min_edge_ratio": float(er.min(initial=np.inf)) if len(er) else 0.0,
+        "max_edge_ratio": float(er.max(initial=0.0)),
+        "n_flipped": int(flipped.sum()),
+        "n_self_intersecting": int(selfx.sum()),
+        "symmetry_max": float(np.nanmax(sym)) if np.any(np.isfinite(sym)) else None,
+        "symmetry_mean": float(np.nanmean(sym)) if np.any(np.isfinite(sym)) else None,
+    }
+    if closeness is not None:
+        summary["closeness_max"] = float(closeness.max(initial=0.0))
+        summary["closeness_mean"] = float(closeness.mean()) if len(closeness) else 0.0
+    return Metrics(planarity=plan, edge_ratio=er, flipped=flipped, self_intersecting=selfx,
+                   symmetry=sym, mean_edge_length=mel, closeness=closeness, summary=summary)
+
+
+def _centroids(mesh: PolyMesh, V: np.ndarray) -> np.ndarray:
+    c = np.zeros((mesh.n_faces, 3))
+    np.add.at(c, mesh.corner_face, V[mesh.face_indices])
+    return c / np.maximum(mesh.face_counts, 1)[:, None]
