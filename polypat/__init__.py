@@ -16,6 +16,12 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+# Make polypat's USD schema known to USD before anything builds USD's schema
+# registry (cheap: no pxr import if pxr is not loaded yet; see polypat.io.usd_schema).
+from .io import usd_schema as _usd_schema
+
+_usd_schema.register()
+
 from .descriptors import (
     EnergyTermDescriptor,
     FormatDescriptor,

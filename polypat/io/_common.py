@@ -1,0 +1,81 @@
+"""Helpers shared by the text and binary mesh formats (OBJ, OFF, PLY)."""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+from ..errors import FormatError
+
+log = logging.getLogger("polypat.io")
+
+
+def read_text(path, fmt: str) -> str:
+    """The file's text; :class:`FormatError` if it is not text."""
+    data = path.read_bytes() if hasattr(path, "read_bytes") else open(path, "rb").read()
+    if b"\x00" in data[:4096]:
+        raise FormatError(f"not a text {fmt} file (binary content)", path=path)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        try:
+            return data.decode("latin-1")
+        except UnicodeDecodeError:  # pragma: no cover - latin-1 decodes any byte
+            raise FormatError(f"not a text {fmt} file", path=path) from None
+
+
+def number_tokens(tokens, what: str, path, dtype=float) -> np.ndarray:
+    """Convert string tokens to numbers, naming the first bad token on failure."""
+    try:
+        return np.asarray(tokens, dtype=str).astype(dtype) if len(tokens) else np.zeros(0, dtype)
+    except ValueError:
+        for t in tokens:
+            try:
+                dtype(t)
+            except ValueError:
+                raise FormatError(f"bad {what} value {t!r}", path=path) from None
+        raise  # pragma: no cover
+
+
+def format_rows(values: np.ndarray, prefix: str = "") -> list[str]:
+    """Each row of a 1- or 2-D numeric array as a line (shortest round-trip float text)."""
+    arr = np.asarray(values)
+    if arr.ndim == 1:
+        arr = arr[:, None]
+    if arr.dtype.kind == "f":
+        cols = [_float_strings(c) for c in arr.T]
+    else:
+        cols = [np.char.mod("%d", c.astype(np.int64)) for c in arr.T]
+    if not cols:
+        return [prefix.rstrip()] * len(arr)
+    out = np.asarray(cols[0], dtype=object)
+    for c in cols[1:]:
+        out = out + " " + np.asarray(c, dtype=object)
+    if prefix:
+        out = prefix + out
+    return list(out)
+
+
+def _float_strings(col: np.ndarray) -> np.ndarray:
+    # numpy's str() of float64 is the shortest text that reads back exactly
+    return np.asarray(col.astype(np.float64).astype(str), dtype=object)
+
+
+def face_rows(counts: np.ndarray, tokens: np.ndarray, prefix: str = "") -> list[str]:
+    """One line per face: ``prefix`` + the face's corner ``tokens`` (strings) joined by spaces."""
+    offsets = np.zeros(len(counts) + 1, dtype=np.int64)
+    np.cumsum(counts, out=offsets[1:])
+    tok = list(np.asarray(tokens, dtype=object))
+    return [prefix + " ".join(tok[a:b]) for a, b in zip(offsets[:-1].tolist(), offsets[1:].tolist())]
+
+
+def warn_dropped(path, fmt: str, mesh, kinds=("vertex", "face", "corner"), keep=()) -> None:
+    """Log the attributes a format cannot hold (one warning line per file)."""
+    dropped = []
+    for kind in kinds:
+        for key in getattr(mesh, f"{kind}_data"):
+            if (kind, key) not in keep:
+                dropped.append(f"{kind} {key!r}")
+    if dropped:
+        log.warning("%s: %s cannot hold %s; not written", path, fmt, ", ".join(dropped))

@@ -1,0 +1,625 @@
+"""USD (``.usda``, ``.usdc``, ``.usd``): polypat's native format.
+
+Writing
+-------
+One stage, ``upAxis = "Z"``, ``metersPerUnit`` and ``defaultPrim`` authored, a
+root ``Xform`` (default ``/World``) and one ``UsdGeom.Mesh`` per
+:class:`~polypat.mesh.PolyMesh` named after ``mesh.name``:
+
+* ``points`` (float32, as USD requires) plus ``polypat:points`` (``double3[]``,
+  the exact float64 coordinates; preferred on read), ``faceVertexCounts``,
+  ``faceVertexIndices``, ``subdivisionScheme = "none"``,
+  ``orientation = "rightHanded"``, ``extent``;
+* ``vertex_data`` -> ``vertex`` primvars, ``face_data`` -> ``uniform``
+  primvars, ``corner_data`` -> ``faceVarying`` primvars (numeric arrays of any
+  shape, bool and string arrays; a key such as ``polypat:planarity`` becomes
+  ``primvars:polypat:planarity``);
+* ``face_data["polypat:tile_type"]`` (strings) -> one ``UsdGeom.Subset`` per
+  tile type in the family ``polypat:tileType`` (a partition of the faces);
+* ``metadata`` (JSON-serializable) -> the string attribute ``polypat:metadata``
+  (JSON). If it has ``"pattern"``, ``PolypatPatternAPI`` is applied
+  (``pattern`` a name or a dict with ``name``/``base_kind``/``operator``/
+  ``provenance``; top-level ``base_kind``, ``operator``, ``provenance`` keys
+  are used too). If it has ``"symmetry"`` (a dict with any of ``kinds``,
+  ``centers``, ``center_kinds``, ``pairs``, ``pair_centers``, ``strip_ids``),
+  ``PolypatSymmetryAPI`` is applied and those arrays are written as its typed
+  attributes.
+
+Reading
+-------
+Every ``UsdGeom.Mesh`` of the stage (meshes under the default prim first),
+world transforms baked in, Y-up stages rotated to Z-up, left-handed meshes
+re-oriented. ``mesh.name`` is the prim name, ``metadata["prim_path"]`` its path,
+``metadata["meters_per_unit"]`` the stage's unit (``units=`` converts).
+Files open in plain USD without polypat's schema; they also read back here
+without it (the authored ``polypat:*`` values are used directly).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..descriptors import FormatDescriptor
+from ..errors import FormatError
+from ..mesh import PolyMesh
+from . import usd_schema
+from .atomic import atomic_path
+
+__all__ = ["formats", "read_usd", "write_usd", "UNITS", "TILE_TYPE_KEY", "TILE_FAMILY"]
+
+log = logging.getLogger(__name__)
+
+#: face attribute written as UsdGeom.Subset family (one subset per tile type)
+TILE_TYPE_KEY = "polypat:tile_type"
+TILE_FAMILY = "polypat:tileType"
+#: metadata keys set by the reader (never written back)
+_READER_KEYS = ("prim_path", "meters_per_unit", "source_up_axis")
+#: named units for ``units=`` / ``meters_per_unit=``
+UNITS = {"m": 1.0, "meters": 1.0, "cm": 0.01, "mm": 0.001, "km": 1000.0, "in": 0.0254, "ft": 0.3048}
+
+_SYMMETRY_ATTRS = {  # metadata['symmetry'] key -> (attribute, value type name, columns, dtype)
+    "kinds": ("polypat:symmetry:kinds", "TokenArray", 1, str),
+    "centers": ("polypat:symmetry:centers", "Double3Array", 3, np.float64),
+    "center_kinds": ("polypat:symmetry:centerKinds", "IntArray", 1, np.int64),
+    "pairs": ("polypat:symmetry:pairs", "Int2Array", 2, np.int64),
+    "pair_centers": ("polypat:symmetry:pairCenters", "IntArray", 1, np.int64),
+    "strip_ids": ("polypat:symmetry:stripIds", "IntArray", 1, np.int64),
+}
+_PATTERN_ATTRS = {  # metadata key -> attribute
+    "pattern": "polypat:pattern:name",
+    "base_kind": "polypat:pattern:baseKind",
+    "operator": "polypat:pattern:operator",
+    "provenance": "polypat:pattern:provenance",
+}
+_BASE_KINDS = ("tri", "quad", "hex", "mixed", "unknown")
+
+
+def formats() -> list[FormatDescriptor]:
+    """The USD format descriptor."""
+    return [
+        FormatDescriptor(
+            name="usd",
+            description="Universal Scene Description (native): n-gons, primvars, several meshes, schema",
+            factory=read_usd,
+            extensions=(".usda", ".usdc", ".usd"),
+            reader=read_usd,
+            writer=write_usd,
+            polygons=True,
+            multiple=True,
+        )
+    ]
+
+
+# --------------------------------------------------------------------- helpers
+def _pxr():
+    from pxr import Gf, Sdf, Tf, Usd, UsdGeom, Vt
+
+    return Gf, Sdf, Tf, Usd, UsdGeom, Vt
+
+
+def _unit_scale(units) -> float:
+    """meters per unit for a name or number."""
+    if isinstance(units, str):
+        try:
+            return UNITS[units.strip().lower()]
+        except KeyError:
+            raise FormatError(f"unknown unit {units!r}; known: {', '.join(UNITS)}") from None
+    value = float(units)
+    if not math.isfinite(value) or value <= 0:
+        raise FormatError(f"units must be a positive number of meters, got {units!r}")
+    return value
+
+
+def _json_default(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, (set, tuple)):
+        return list(o)
+    raise TypeError(f"{type(o).__name__} is not JSON-serializable")
+
+
+def _valid_name(Tf, name: str, used: set[str], default: str) -> str:
+    base = Tf.MakeValidIdentifier(name) if name else default
+    out, k = base, 1
+    while out in used:
+        out = f"{base}_{k}"
+        k += 1
+    used.add(out)
+    return out
+
+
+def _value_type(Sdf, key: str, arr: np.ndarray):
+    """(Sdf value type name, Vt-ready array, element size) for a numpy attribute array."""
+    n = arr.shape[0]
+    if arr.dtype.kind in "USO":
+        if arr.ndim != 1:
+            raise FormatError(f"string attribute {key!r} must be one-dimensional")
+        return Sdf.ValueTypeNames.StringArray, [str(s) for s in arr], 1
+    cols = int(np.prod(arr.shape[1:])) if arr.ndim > 1 else 1
+    flat2 = arr.reshape(n, cols)
+    T = Sdf.ValueTypeNames
+    if key == "displayColor" and cols == 3:
+        return T.Color3fArray, flat2.astype(np.float32), 1
+    if key == "displayOpacity" and cols == 1:
+        return T.FloatArray, flat2[:, 0].astype(np.float32), 1
+    if arr.dtype.kind == "b":
+        return T.BoolArray, arr.ravel().astype(bool), cols
+    if arr.dtype.kind in "iu":
+        big = arr.size and (arr.max() > np.iinfo(np.int32).max or arr.min() < np.iinfo(np.int32).min)
+        if big:
+            return T.Int64Array, arr.ravel().astype(np.int64), cols
+        table = {1: T.IntArray, 2: T.Int2Array, 3: T.Int3Array, 4: T.Int4Array}
+        if cols in table:
+            return table[cols], (flat2[:, 0] if cols == 1 else flat2).astype(np.int32), 1
+        return T.IntArray, arr.ravel().astype(np.int32), cols
+    if arr.dtype.kind == "f":
+        single = arr.dtype.itemsize <= 4
+        table = (
+            {1: T.FloatArray, 2: T.Float2Array, 3: T.Float3Array, 4: T.Float4Array}
+            if single
+            else {1: T.DoubleArray, 2: T.Double2Array, 3: T.Double3Array, 4: T.Double4Array}
+        )
+        dtype = np.float32 if single else np.float64
+        if cols in table:
+            return table[cols], (flat2[:, 0] if cols == 1 else flat2).astype(dtype), 1
+        return table[1], arr.ravel().astype(dtype), cols
+    raise FormatError(f"attribute {key!r} of dtype {arr.dtype} cannot be stored in USD")
+
+
+def _to_vt(Vt, Sdf, type_name, values):
+    """Convert a numpy array / list to the Vt array type of ``type_name``."""
+    vt_type = type_name.type.pythonClass
+    if isinstance(values, list):
+        return vt_type(values)
+    return vt_type.FromNumpy(np.ascontiguousarray(values))
+
+
+def _vt_to_numpy(value) -> np.ndarray:
+    """A Vt array as numpy (strings/tokens as a str array, ints as int64)."""
+    if value is None:
+        return np.zeros(0)
+    if type(value).__name__ in ("StringArray", "TokenArray"):
+        return np.asarray([str(s) for s in value], dtype=str)
+    arr = np.asarray(value)
+    if arr.dtype.kind in "iu":
+        arr = arr.astype(np.int64)
+    elif arr.dtype == np.float16:
+        arr = arr.astype(np.float32)
+    return arr
+
+
+# ----------------------------------------------------------------------- write
+def write_usd(path, meshes, *, meters_per_unit=None, up_axis: str = "Z", root: str = "World",
+              double_points: bool = True) -> None:
+    """Write ``meshes`` to a USD stage at ``path`` atomically.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        ``.usda`` (text), ``.usdc`` or ``.usd`` (binary crate).
+    meshes : list of PolyMesh
+    meters_per_unit : float or str, optional
+        The stage unit; default: the meshes' ``metadata["meters_per_unit"]``
+        if they agree, else 1.0 (meters). Names such as ``"cm"`` work too.
+    up_axis : {"Z", "Y"}
+        Z (polypat's convention) or Y (points are rotated on write).
+    root : str
+        Name of the root Xform, the stage's default prim.
+    double_points : bool
+        Also store the float64 coordinates as ``polypat:points``.
+    """
+    Gf, Sdf, Tf, Usd, UsdGeom, Vt = _pxr()
+    if meters_per_unit is None:
+        units = {m.metadata.get("meters_per_unit") for m in meshes} - {None}
+        meters_per_unit = units.pop() if len(units) == 1 else 1.0
+    mpu = _unit_scale(meters_per_unit)
+    up = str(up_axis).upper()
+    if up not in ("Z", "Y"):
+        raise FormatError(f"up_axis must be 'Z' or 'Y', got {up_axis!r}")
+    schema_ok = usd_schema.verify()
+
+    stage = Usd.Stage.CreateInMemory(f"polypat{Path(path).suffix or '.usda'}")
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z if up == "Z" else UsdGeom.Tokens.y)
+    UsdGeom.SetStageMetersPerUnit(stage, mpu)
+    root_name = Tf.MakeValidIdentifier(root or "World")
+    root_prim = UsdGeom.Xform.Define(stage, f"/{root_name}").GetPrim()
+    stage.SetDefaultPrim(root_prim)
+    from .. import __version__
+
+    stage.GetRootLayer().documentation = f"written by polypat {__version__}"
+
+    used: set[str] = set()
+    for mesh in meshes:
+        name = _valid_name(Tf, mesh.name or "", used, "mesh")
+        _write_mesh(stage, f"/{root_name}/{name}", mesh, up == "Y", double_points, schema_ok)
+
+    with atomic_path(path) as tmp:
+        if not stage.GetRootLayer().Export(str(tmp)):
+            raise FormatError("USD export failed", path=path)
+
+
+def _write_mesh(stage, prim_path: str, mesh: PolyMesh, y_up: bool, double_points: bool,
+                schema_ok: bool) -> None:
+    Gf, Sdf, Tf, Usd, UsdGeom, Vt = _pxr()
+    V = mesh.vertices
+    if y_up:  # Z-up -> Y-up: (x, y, z) -> (x, z, -y)
+        V = np.stack([V[:, 0], V[:, 2], -V[:, 1]], axis=1)
+    if not np.all(np.isfinite(V)):
+        raise FormatError(f"mesh {mesh.name or prim_path!r} has non-finite coordinates")
+    um = UsdGeom.Mesh.Define(stage, prim_path)
+    prim = um.GetPrim()
+    P32 = np.ascontiguousarray(V, dtype=np.float32)
+    um.CreatePointsAttr().Set(Vt.Vec3fArray.FromNumpy(P32))
+    um.CreateFaceVertexCountsAttr().Set(Vt.IntArray.FromNumpy(mesh.face_counts.astype(np.int32)))
+    um.CreateFaceVertexIndicesAttr().Set(Vt.IntArray.FromNumpy(mesh.face_indices.astype(np.int32)))
+    um.CreateSubdivisionSchemeAttr().Set(UsdGeom.Tokens.none)
+    um.CreateOrientationAttr().Set(UsdGeom.Tokens.rightHanded)
+    if len(P32):
+        lo, hi = P32.min(axis=0), P32.max(axis=0)
+        um.CreateExtentAttr().Set(Vt.Vec3fArray([Gf.Vec3f(*map(float, lo)), Gf.Vec3f(*map(float, hi))]))
+    if double_points:
+        attr = prim.CreateAttribute("polypat:points", Sdf.ValueTypeNames.Double3Array, custom=True)
+        attr.Set(Vt.Vec3dArray.FromNumpy(np.ascontiguousarray(V, dtype=np.float64)))
+
+    pv_api = UsdGeom.PrimvarsAPI(prim)
+    used: set[str] = set()
+    face_data = dict(mesh.face_data)
+    tile = face_data.get(TILE_TYPE_KEY)
+    if tile is not None and tile.dtype.kind in "USO" and tile.ndim == 1:
+        del face_data[TILE_TYPE_KEY]
+        _write_tile_subsets(stage, um, np.asarray(tile, dtype=str))
+    for data, interp in (
+        (mesh.vertex_data, UsdGeom.Tokens.vertex),
+        (face_data, UsdGeom.Tokens.uniform),
+        (mesh.corner_data, UsdGeom.Tokens.faceVarying),
+    ):
+        for key, arr in data.items():
+            arr = np.asarray(arr)
+            type_name, values, elem = _value_type(Sdf, key, arr)
+            pv_name = _primvar_name(Sdf, Tf, key, used, str(interp))
+            pv = pv_api.CreatePrimvar(pv_name, type_name, interp, elem if elem > 1 else -1)
+            pv.Set(_to_vt(Vt, Sdf, type_name, values))
+            attr = pv.GetAttr()
+            if pv_name != key:
+                attr.SetCustomDataByKey("polypat:name", key)
+            if arr.ndim > 2:
+                attr.SetCustomDataByKey("polypat:shape", Vt.IntArray([int(s) for s in arr.shape[1:]]))
+
+    md = {k: v for k, v in mesh.metadata.items() if k not in _READER_KEYS}
+    sym = md.pop("symmetry", None)
+    if isinstance(sym, dict):
+        rest = _write_symmetry(prim, sym, schema_ok, mesh)
+        if rest:
+            md["symmetry"] = rest
+    elif sym is not None:
+        md["symmetry"] = sym
+    if "pattern" in md:
+        _write_pattern(prim, md, schema_ok)
+    if md:
+        try:
+            text = json.dumps(md, default=_json_default, sort_keys=True, allow_nan=False)
+        except (TypeError, ValueError) as exc:
+            raise FormatError(f"metadata of mesh {mesh.name or prim_path!r} is not JSON-serializable: {exc}")
+        prim.CreateAttribute("polypat:metadata", Sdf.ValueTypeNames.String, custom=True).Set(text)
+
+
+def _primvar_name(Sdf, Tf, key: str, used: set[str], interp: str) -> str:
+    name = key
+    if not Sdf.Path.IsValidNamespacedIdentifier(name) or name.startswith("primvars:"):
+        parts = [Tf.MakeValidIdentifier(p) for p in key.split(":") if p] or ["attr"]
+        name = ":".join(parts)
+    if name in used:
+        name = f"{name}_{interp}"
+    k = 1
+    base = name
+    while name in used:
+        name = f"{base}{k}"
+        k += 1
+    used.add(name)
+    return name
+
+
+def _write_tile_subsets(stage, um, tile: np.ndarray) -> None:
+    Gf, Sdf, Tf, Usd, UsdGeom, Vt = _pxr()
+    values, inverse = np.unique(tile, return_inverse=True)
+    order = np.argsort(inverse, kind="stable")
+    bounds = np.searchsorted(inverse[order], np.arange(len(values) + 1))
+    used: set[str] = set()
+    for i, value in enumerate(values):
+        faces = np.sort(order[bounds[i] : bounds[i + 1]]).astype(np.int32)
+        name = _valid_name(Tf, f"tile_{value}", used, "tile")
+        subset = UsdGeom.Subset.CreateGeomSubset(
+            um, name, UsdGeom.Tokens.face, Vt.IntArray.FromNumpy(faces), TILE_FAMILY,
+            UsdGeom.Tokens.partition,
+        )
+        subset.GetPrim().CreateAttribute("polypat:tileType", Sdf.ValueTypeNames.String, custom=True).Set(
+            str(value)
+        )
+
+
+def _apply(prim, schema: str, schema_ok: bool) -> None:
+    if schema_ok:
+        prim.ApplyAPI(schema)
+    else:
+        prim.AddAppliedSchema(schema)
+
+
+def _write_pattern(prim, md: dict, schema_ok: bool) -> None:
+    from pxr import Sdf
+
+    pattern = md.get("pattern")
+    fields = dict(pattern) if isinstance(pattern, dict) else {"name": pattern}
+    for key in ("base_kind", "operator", "provenance"):
+        if key not in fields and key in md:
+            fields[key] = md[key]
+    _apply(prim, "PolypatPatternAPI", schema_ok)
+    T = Sdf.ValueTypeNames
+    if fields.get("name") is not None:
+        prim.CreateAttribute("polypat:pattern:name", T.String, custom=False).Set(str(fields["name"]))
+    if fields.get("base_kind") is not None:
+        kind = str(fields["base_kind"])
+        prim.CreateAttribute("polypat:pattern:baseKind", T.Token, custom=False).Set(
+            kind if kind in _BASE_KINDS else "unknown"
+        )
+    if fields.get("operator") is not None:
+        prim.CreateAttribute("polypat:pattern:operator", T.String, custom=False).Set(str(fields["operator"]))
+    prov = fields.get("provenance")
+    if prov is not None:
+        text = prov if isinstance(prov, str) else json.dumps(prov, default=_json_default, sort_keys=True)
+        prim.CreateAttribute("polypat:pattern:provenance", T.String, custom=False).Set(text)
+
+
+def _write_symmetry(prim, sym: dict, schema_ok: bool, mesh: PolyMesh) -> dict:
+    """Write the known symmetry arrays as PolypatSymmetryAPI attributes; return the other keys."""
+    from pxr import Sdf, Vt
+
+    rest = {k: v for k, v in sym.items() if k not in _SYMMETRY_ATTRS}
+    known = {k: v for k, v in sym.items() if k in _SYMMETRY_ATTRS}
+    if not known:
+        return rest
+    _apply(prim, "PolypatSymmetryAPI", schema_ok)
+    for key, value in known.items():
+        attr_name, type_name, cols, dtype = _SYMMETRY_ATTRS[key]
+        T = getattr(Sdf.ValueTypeNames, type_name)
+        if dtype is str:
+            vt = Vt.TokenArray([str(s) for s in value])
+        else:
+            arr = np.asarray(value, dtype=dtype)
+            if arr.size == 0:
+                arr = arr.reshape((0, cols) if cols > 1 else (0,))
+            if (cols > 1 and (arr.ndim != 2 or arr.shape[1] != cols)) or (cols == 1 and arr.ndim != 1):
+                raise FormatError(
+                    f"metadata['symmetry'][{key!r}] of mesh {mesh.name!r} must have shape "
+                    f"{'(k, %d)' % cols if cols > 1 else '(k,)'}, got {arr.shape}"
+                )
+            if dtype is np.int64:
+                arr = arr.astype(np.int32)
+            vt = T.type.pythonClass.FromNumpy(np.ascontiguousarray(arr))
+        prim.CreateAttribute(attr_name, T, custom=False).Set(vt)
+    return rest
+
+
+# ------------------------------------------------------------------------ read
+def read_usd(path, *, units=None, time=None) -> list[PolyMesh]:
+    """Read every ``UsdGeom.Mesh`` of the stage at ``path``.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    units : float or str, optional
+        Convert coordinates to this unit (meters per unit, or a name in
+        :data:`UNITS`); default: keep the file's unit.
+    time : float, optional
+        Time code to read animated points at; default: the default value, or
+        the last time sample if points are only animated (an optimization
+        history ends with its result).
+
+    Returns
+    -------
+    list of PolyMesh
+    """
+    Gf, Sdf, Tf, Usd, UsdGeom, Vt = _pxr()
+    p = Path(path)
+    if p.stat().st_size == 0:
+        raise FormatError("empty file", path=path)
+    usd_schema.verify()
+    try:
+        stage = Usd.Stage.Open(str(p), Usd.Stage.LoadAll)
+    except Tf.ErrorException as exc:
+        raise FormatError(f"not a readable USD file: {_first_line(exc)}", path=path) from None
+    if stage is None:
+        raise FormatError("not a readable USD file", path=path)
+    up = UsdGeom.GetStageUpAxis(stage)
+    mpu = float(UsdGeom.GetStageMetersPerUnit(stage))
+    scale = 1.0
+    out_mpu = mpu
+    if units is not None:
+        out_mpu = _unit_scale(units)
+        scale = mpu / out_mpu
+    default = stage.GetDefaultPrim()
+    default_path = default.GetPath() if default else None
+    prims = [prim for prim in stage.Traverse() if prim.IsA(UsdGeom.Mesh)]
+    if default_path is not None:
+        prims.sort(key=lambda q: not q.GetPath().HasPrefix(default_path))  # stable
+    cache = UsdGeom.XformCache(Usd.TimeCode.Default() if time is None else Usd.TimeCode(time))
+    meshes = []
+    for prim in prims:
+        mesh = _read_mesh(prim, cache, time, path)
+        if mesh is None:
+            continue
+        V = mesh.vertices
+        if up == UsdGeom.Tokens.y:  # Y-up -> Z-up: (x, y, z) -> (x, -z, y)
+            V = np.stack([V[:, 0], -V[:, 2], V[:, 1]], axis=1)
+        if scale != 1.0:
+            V = V * scale
+        if V is not mesh.vertices:
+            mesh = mesh.with_vertices(V)
+        mesh.metadata["meters_per_unit"] = out_mpu
+        if up != UsdGeom.Tokens.z:
+            mesh.metadata["source_up_axis"] = str(up)
+        meshes.append(mesh)
+    return meshes
+
+
+def _first_line(exc) -> str:
+    text = str(exc).strip().splitlines()
+    line = next((t.strip() for t in text if t.strip()), type(exc).__name__)
+    return line[:200]
+
+
+def _get(attr, time):
+    from pxr import Usd
+
+    if not attr or not attr.HasValue():
+        return None
+    if time is not None:
+        return attr.Get(Usd.TimeCode(time))
+    value = attr.Get()
+    if value is None and attr.GetNumTimeSamples():
+        value = attr.Get(attr.GetTimeSamples()[-1])
+    return value
+
+
+def _read_mesh(prim, cache, time, path) -> PolyMesh | None:
+    Gf, Sdf, Tf, Usd, UsdGeom, Vt = _pxr()
+    um = UsdGeom.Mesh(prim)
+    where = str(prim.GetPath())
+    pts = _get(um.GetPointsAttr(), time)
+    counts = _get(um.GetFaceVertexCountsAttr(), time)
+    idx = _get(um.GetFaceVertexIndicesAttr(), time)
+    if pts is None or counts is None or idx is None:
+        missing = [n for n, v in (("points", pts), ("faceVertexCounts", counts), ("faceVertexIndices", idx))
+                   if v is None]
+        raise FormatError(f"mesh {where} has no {', '.join(missing)}", path=path)
+    V = np.asarray(pts, dtype=np.float64).reshape(-1, 3)
+    dpts = _get(prim.GetAttribute("polypat:points"), time)
+    if dpts is not None:
+        D = np.asarray(dpts, dtype=np.float64).reshape(-1, 3)
+        # use the exact copy only if nobody edited points without updating it
+        if D.shape == V.shape and np.allclose(D.astype(np.float32), V, rtol=1e-6, atol=1e-30):
+            V = D
+        else:
+            log.warning("%s: %s: polypat:points disagrees with points; using points", path, where)
+    counts = np.asarray(counts, dtype=np.int64)
+    idx = np.asarray(idx, dtype=np.int64)
+    if counts.sum() != idx.size:
+        raise FormatError(
+            f"mesh {where}: faceVertexCounts sum to {int(counts.sum())} but there are "
+            f"{idx.size} faceVertexIndices", path=path)
+    xf = cache.GetLocalToWorldTransform(prim)
+    flip = False
+    if xf != Gf.Matrix4d(1.0):
+        M = np.array(xf, dtype=np.float64).reshape(4, 4)
+        V = V @ M[:3, :3] + M[3, :3]
+        flip = np.linalg.det(M[:3, :3]) < 0
+    if um.GetOrientationAttr().Get() == UsdGeom.Tokens.leftHanded:
+        flip = not flip
+
+    n, m, H = len(V), len(counts), len(idx)
+    data = {"vertex": {}, "face": {}, "corner": {}}
+    lengths = {"vertex": n, "face": m, "corner": H}
+    for pv in UsdGeom.PrimvarsAPI(prim).GetPrimvarsWithValues():
+        interp = pv.GetInterpolation()
+        target = {"vertex": "vertex", "varying": "vertex", "uniform": "face", "faceVarying": "corner"}.get(
+            str(interp))
+        if target is None:
+            continue  # constant primvars: not per-element data
+        attr = pv.GetAttr()
+        key = attr.GetCustomDataByKey("polypat:name") or str(pv.GetPrimvarName())
+        value = pv.ComputeFlattened(Usd.TimeCode(time) if time is not None else Usd.TimeCode.Default())
+        if value is None:
+            continue
+        arr = _vt_to_numpy(value)
+        elem = pv.GetElementSize()
+        shape = attr.GetCustomDataByKey("polypat:shape")
+        if shape is not None:
+            arr = arr.reshape((-1, *[int(s) for s in shape]))
+        elif elem > 1:
+            arr = arr.reshape((-1, elem) + arr.shape[1:])
+        if arr.shape[0] != lengths[target]:
+            log.warning("%s: %s: primvar %s has %d %s values, expected %d; skipped",
+                        path, where, key, arr.shape[0], interp, lengths[target])
+            continue
+        data[target][str(key)] = arr
+    tile = _read_tile_subsets(um, m, path, where)
+    if tile is not None:
+        data["face"][TILE_TYPE_KEY] = tile
+
+    metadata = {}
+    md_attr = prim.GetAttribute("polypat:metadata")
+    if md_attr and md_attr.HasAuthoredValue():
+        try:
+            metadata = json.loads(md_attr.Get())
+        except (TypeError, ValueError):
+            log.warning("%s: %s: polypat:metadata is not valid JSON; ignored", path, where)
+        if not isinstance(metadata, dict):
+            metadata = {}
+    _read_pattern(prim, metadata)
+    _read_symmetry(prim, metadata)
+    metadata["prim_path"] = where
+    mesh = PolyMesh(
+        V, face_counts=counts, face_indices=idx, vertex_data=data["vertex"], face_data=data["face"],
+        corner_data=data["corner"], name=prim.GetName(), metadata=metadata,
+    )
+    if flip:
+        mesh = mesh.flipped()
+    return mesh
+
+
+def _read_tile_subsets(um, n_faces: int, path, where) -> np.ndarray | None:
+    from pxr import UsdGeom
+
+    subsets = UsdGeom.Subset.GetGeomSubsets(um, UsdGeom.Tokens.face, TILE_FAMILY)
+    if not subsets:
+        return None
+    values = []
+    for s in subsets:
+        attr = s.GetPrim().GetAttribute("polypat:tileType")
+        values.append(str(attr.Get()) if attr and attr.HasValue() else s.GetPrim().GetName())
+    width = max(len(v) for v in values) if values else 1
+    tile = np.full(n_faces, "", dtype=f"<U{max(width, 1)}")
+    for s, value in zip(subsets, values):
+        ind = np.asarray(s.GetIndicesAttr().Get() or [], dtype=np.int64)
+        if ind.size and (ind.min() < 0 or ind.max() >= n_faces):
+            raise FormatError(f"mesh {where}: subset {s.GetPrim().GetName()} has face indices out of range",
+                              path=path)
+        tile[ind] = value
+    return tile
+
+
+def _read_pattern(prim, metadata: dict) -> None:
+    """Fill pattern keys from authored PolypatPatternAPI attributes (files from other tools)."""
+    if "pattern" in metadata:  # written by polypat: the JSON metadata is complete
+        return
+    for key, attr_name in _PATTERN_ATTRS.items():
+        attr = prim.GetAttribute(attr_name)
+        if key in metadata or not attr or not attr.HasAuthoredValue():
+            continue
+        value = str(attr.Get())
+        if key == "provenance":
+            try:
+                value = json.loads(value)
+            except ValueError:
+                pass
+        metadata[key] = value
+
+
+def _read_symmetry(prim, metadata: dict) -> None:
+    sym = {}
+    for key, (attr_name, _type, cols, dtype) in _SYMMETRY_ATTRS.items():
+        attr = prim.GetAttribute(attr_name)
+        if not attr or not attr.HasAuthoredValue():
+            continue
+        value = attr.Get()
+        sym[key] = [str(s) for s in value] if dtype is str else _vt_to_numpy(value).reshape(
+            (-1, cols) if cols > 1 else (-1,)).astype(dtype)
+    if sym:
+        extra = metadata.get("symmetry")
+        metadata["symmetry"] = {**(extra if isinstance(extra, dict) else {}), **sym}
