@@ -70,11 +70,15 @@ __all__ = [
     "SolverDescriptor",
     "FormatDescriptor",
     "SurfaceDescriptor",
+    "run",
+    "batch",
 ]
 
 # Public functions that live in heavier modules are imported on first use.
 # Each entry: attribute -> "module:object".
 _LAZY = {
+    "run": "polypat.pipeline:run",
+    "batch": "polypat.batch:batch",
 }
 
 

@@ -24,6 +24,8 @@ COMMANDS = [
     "metrics",
     "plugins",
     "render",
+    "run",
+    "batch",
 ]
 
 EPILOG = """\

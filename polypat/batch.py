@@ -1,0 +1,508 @@
+"""Batches: many pipelines, parameter sweeps, resumable, serial / processes / Dask.
+
+:func:`batch` takes config files and folders of config files. A config with a
+``[sweep]`` section expands to the grid of its lists::
+
+    [sweep]
+    pattern = ["3.6.3.6", "3.4.6.4", "4.6.12"]   # -> pattern.name
+    symmetry = ["none", "vertex"]                # -> symmetry.kind
+    weights = [{closeness = 0.1}, {closeness = 1.0}]  # merged into optimize.weights
+    iterations = [10, 40]                        # -> optimize.iterations
+
+Every job is validated before any job starts (a malformed config fails the
+batch at once). While running, one failing job does not stop the others: its
+error is recorded and the batch goes on. Each job writes into
+``OUT/<job id>/`` and finishes by writing ``job.json``; a re-run skips every job
+whose ``job.json`` says it succeeded with the same *input hash* (config values +
+input file contents + polypat version), so an interrupted batch resumes where
+it stopped. ``OUT/summary.csv``, ``summary.json`` and ``index.html`` (a table
+with thumbnails) summarize all jobs, reused ones included.
+
+Execution: in this process (``jobs=1``), in ``jobs`` worker processes
+(:mod:`concurrent.futures`), or on a Dask cluster (``scheduler="tcp://host:port"``
+or ``"local:N"`` for a local ``dask.distributed`` cluster with N workers; needs
+the ``distributed`` extra).
+"""
+
+from __future__ import annotations
+
+import csv
+import html
+import io
+import itertools
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable, Sequence
+
+from .errors import ConfigError, PolypatError
+from .pipeline import PipelineConfig, load_config
+
+__all__ = ["Job", "JobResult", "BatchResult", "expand", "batch", "SWEEP_KEYS"]
+
+#: [sweep] key -> the config key each value replaces
+SWEEP_KEYS = {"pattern": "pattern.name", "symmetry": "symmetry.kind", "weights": "optimize.weights",
+              "iterations": "optimize.iterations"}
+
+JOB_FILE = "job.json"
+THUMBNAIL = "thumbnail.png"
+THUMBNAIL_SIZE = (240, 180)
+
+#: summary columns: metric keys of :func:`polypat.metrics.compute` shown in CSV/HTML
+SUMMARY_METRICS = ("planarity_max", "planarity_mean", "closeness_max", "closeness_mean",
+                   "min_edge_ratio", "n_flipped", "n_self_intersecting")
+
+
+@dataclass
+class Job:
+    """One pipeline run of a batch.
+
+    Attributes
+    ----------
+    id : str
+        Unique, file-name-safe job name (also its output folder name).
+    config : PipelineConfig
+        The validated config of this run (sweep values applied).
+    params : dict
+        The sweep values of this job (``{"pattern": "3.4.6.4", ...}``); empty without a sweep.
+    input_hash : str
+        See :meth:`PipelineConfig.input_hash`.
+    """
+
+    id: str
+    config: PipelineConfig
+    params: dict = field(default_factory=dict)
+    input_hash: str = ""
+
+
+@dataclass
+class JobResult:
+    """The outcome of one job.
+
+    Attributes
+    ----------
+    id : str
+    status : str
+        ``"ok"``, ``"failed"`` or ``"skipped"`` (an earlier identical run reused).
+    params : dict
+    metrics : dict
+    outputs : dict of str to str
+        File names inside the job folder by kind.
+    error : str or None
+    elapsed : float
+        Seconds the run took (for a skipped job: the original run's time).
+    input_hash : str
+    """
+
+    id: str
+    status: str
+    params: dict = field(default_factory=dict)
+    metrics: dict = field(default_factory=dict)
+    outputs: dict = field(default_factory=dict)
+    error: str | None = None
+    elapsed: float = 0.0
+    input_hash: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.status in ("ok", "skipped")
+
+    def to_dict(self) -> dict:
+        return {"id": self.id, "status": self.status, "params": self.params, "metrics": self.metrics,
+                "outputs": self.outputs, "error": self.error, "elapsed": self.elapsed,
+                "input_hash": self.input_hash}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "JobResult":
+        return cls(**{k: d.get(k, v) for k, v in
+                      (("id", ""), ("status", "failed"), ("params", {}), ("metrics", {}),
+                       ("outputs", {}), ("error", None), ("elapsed", 0.0), ("input_hash", ""))})
+
+
+@dataclass
+class BatchResult:
+    """All job results of a batch, in job order, and the summary files."""
+
+    results: list[JobResult]
+    out_dir: Path
+    summary: dict[str, Path] = field(default_factory=dict)
+    elapsed: float = 0.0
+
+    def count(self, status: str) -> int:
+        return sum(r.status == status for r in self.results)
+
+    @property
+    def n_failed(self) -> int:
+        return self.count("failed")
+
+    def __getitem__(self, job_id: str) -> JobResult:
+        for r in self.results:
+            if r.id == job_id:
+                return r
+        raise KeyError(job_id)
+
+    def to_dict(self) -> dict:
+        return {"out_dir": str(self.out_dir), "elapsed": round(self.elapsed, 3),
+                "counts": {s: self.count(s) for s in ("ok", "skipped", "failed")},
+                "summary": {k: str(v) for k, v in self.summary.items()},
+                "jobs": [r.to_dict() for r in self.results]}
+
+
+# --------------------------------------------------------------------------- expansion
+def _safe(text: str) -> str:
+    out = "".join(c if c.isalnum() or c in "._-" else "_" for c in str(text))
+    return out.strip("._") or "job"
+
+
+def _config_files(items: Iterable) -> list:
+    files: list = []
+    for item in items:
+        if isinstance(item, (dict, PipelineConfig)):
+            files.append(item)
+            continue
+        p = Path(item)
+        if p.is_dir():
+            found = sorted(p.glob("*.toml"))
+            if not found:
+                raise ConfigError("folder holds no *.toml config", path=p)
+            files.extend(found)
+        elif p.exists():
+            files.append(p)
+        else:
+            raise ConfigError("no such config file or folder", path=p)
+    if not files:
+        raise ConfigError("no configs given")
+    return files
+
+
+def expand(configs: Sequence | str | os.PathLike) -> list[Job]:
+    """Configs (files, folders of ``*.toml``, dicts) -> validated jobs, sweeps expanded.
+
+    Raises
+    ------
+    ConfigError
+        If any config (or any sweep combination) is invalid; nothing has run yet.
+    """
+    if isinstance(configs, (str, os.PathLike, dict, PipelineConfig)):
+        configs = [configs]
+    jobs: list[Job] = []
+    for item in _config_files(configs):
+        cfg = load_config(item, allow_sweep=True)
+        sweep = cfg.data.get("sweep", {})
+        keys = [k for k in SWEEP_KEYS if k in sweep]
+        if not keys:
+            jobs.append(Job(_safe(cfg.name), load_config(cfg.with_overrides({})), {}))
+            continue
+        base_weights = cfg.section("optimize").get("weights", {})
+        for combo in itertools.product(*(list(enumerate(sweep[k])) for k in keys)):
+            params, overrides, tags = {}, {}, []
+            for key, (i, value) in zip(keys, combo):
+                params[key] = value
+                if key == "weights":
+                    overrides[SWEEP_KEYS[key]] = {**base_weights, **value}
+                    tags.append(f"w{i}")
+                else:
+                    overrides[SWEEP_KEYS[key]] = value
+                    tags.append(f"{'it' if key == 'iterations' else ''}{value}")
+            job_cfg = cfg.with_overrides(overrides)
+            try:
+                job_cfg = load_config(job_cfg)
+            except ConfigError as exc:
+                raise ConfigError(f"sweep combination {params}: {exc.reason}", path=cfg.source) from None
+            jobs.append(Job(_safe("__".join([cfg.name, *tags])), job_cfg, params))
+    seen: dict[str, int] = {}
+    for job in jobs:  # unique ids (two configs with the same name in different folders)
+        n = seen.get(job.id, 0)
+        seen[job.id] = n + 1
+        if n:
+            job.id = f"{job.id}-{n + 1}"
+        job.input_hash = job.config.input_hash()
+    return jobs
+
+
+# --------------------------------------------------------------------------- one job
+def _execute(job_id: str, config: PipelineConfig, job_dir: str, params: dict, input_hash: str) -> dict:
+    """Run one job (in any process / on any worker); never raises, returns a JobResult dict."""
+    from .io.atomic import atomic_write_text
+    from .pipeline import run
+
+    t0 = time.perf_counter()
+    out = Path(job_dir)
+    result = JobResult(job_id, "failed", params=params, input_hash=input_hash)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / JOB_FILE).unlink(missing_ok=True)
+        r = run(config, out)
+        from .render import render
+
+        render(r.mesh, out / THUMBNAIL, size=THUMBNAIL_SIZE, title=job_id[-40:])
+        result.status = "ok"
+        result.metrics = r.metrics
+        result.outputs = {**{k: p.name for k, p in r.outputs.items()}, "thumbnail": THUMBNAIL}
+    except PolypatError as exc:
+        result.error = str(exc)
+    except Exception as exc:  # a crashing job must not take the batch down
+        result.error = f"{type(exc).__name__}: {exc}"
+    result.elapsed = round(time.perf_counter() - t0, 4)
+    d = result.to_dict()
+    try:
+        atomic_write_text(out / JOB_FILE, json.dumps(d, indent=2) + "\n")
+    except OSError as exc:
+        d["status"], d["error"] = "failed", f"cannot write {JOB_FILE}: {exc}"
+    return d
+
+
+def _previous(job: Job, job_dir: Path) -> JobResult | None:
+    """The recorded result of an identical finished run, if its outputs are still there."""
+    try:
+        d = json.loads((job_dir / JOB_FILE).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if d.get("status") != "ok" or d.get("input_hash") != job.input_hash:
+        return None
+    if not all((job_dir / name).exists() for name in d.get("outputs", {}).values()):
+        return None
+    r = JobResult.from_dict(d)
+    r.status = "skipped"
+    return r
+
+
+# --------------------------------------------------------------------------- progress
+class _ProgressBar:
+    """``[#####.....] 3/6 50% 0:04 elapsed, ETA 0:04  last: job (ok)`` on stderr."""
+
+    def __init__(self, total: int, stream=None, enabled: bool = True):
+        self.total = max(total, 1)
+        self.stream = stream or sys.stderr
+        self.enabled = enabled
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.t0 = time.perf_counter()
+        self.done = 0
+        self.ran = 0
+
+    @staticmethod
+    def _clock(s: float) -> str:
+        s = int(round(s))
+        return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60}:{s % 60:02d}"
+
+    def update(self, result: JobResult) -> None:
+        self.done += 1
+        if result.status != "skipped":
+            self.ran += 1
+        if not self.enabled:
+            return
+        el = time.perf_counter() - self.t0
+        left = self.total - self.done
+        eta = self._clock(el / self.ran * left) if self.ran else "?"
+        n = 24
+        fill = int(n * self.done / self.total)
+        line = (f"[{'#' * fill}{'.' * (n - fill)}] {self.done}/{self.total} "
+                f"{100 * self.done // self.total:3d}% {self._clock(el)} elapsed, ETA {eta}  "
+                f"{result.id} ({result.status})")
+        if self.tty:
+            self.stream.write("\r" + line[:160].ljust(100) + ("\n" if left == 0 else ""))
+        else:
+            self.stream.write(line + "\n")
+        self.stream.flush()
+
+
+# --------------------------------------------------------------------------- executors
+def _scheduler_client(scheduler: str):
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError:
+        raise ConfigError("--scheduler needs Dask: pip install 'polypat[distributed]'") from None
+    if scheduler.startswith("local"):
+        _, _, n = scheduler.partition(":")
+        try:
+            workers = int(n) if n else os.cpu_count() or 1
+        except ValueError:
+            raise ConfigError(f"scheduler {scheduler!r}: expected local:N with N a number") from None
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, host="127.0.0.1")
+        return Client(cluster), cluster
+    if "://" not in scheduler:
+        raise ConfigError(f"scheduler {scheduler!r}: expected tcp://HOST:PORT or local:N")
+    try:
+        return Client(scheduler, timeout="10s"), None
+    except (OSError, TimeoutError) as exc:
+        raise PolypatError(f"cannot connect to the Dask scheduler {scheduler}: {exc}") from None
+
+
+def _run_pending(pending: list[tuple[Job, Path]], jobs: int, scheduler, on_done: Callable) -> None:
+    args = [(j.id, j.config, str(d), j.params, j.input_hash) for j, d in pending]
+    if scheduler is not None:
+        client, cluster = (scheduler, None) if not isinstance(scheduler, str) else _scheduler_client(scheduler)
+        try:
+            from dask.distributed import as_completed
+
+            futures = {client.submit(_execute, *a, key=f"polypat-{a[0]}-{a[4][:12]}", pure=False): a
+                       for a in args}
+            for fut in as_completed(futures):
+                a = futures[fut]
+                try:
+                    on_done(fut.result())
+                except Exception as exc:  # worker died, lost connection, ...
+                    on_done(JobResult(a[0], "failed", a[3], error=f"worker failed: {exc}",
+                                      input_hash=a[4]).to_dict())
+        finally:
+            if isinstance(scheduler, str):
+                client.close()
+                if cluster is not None:
+                    cluster.close()
+        return
+    if jobs <= 1 or len(args) <= 1:
+        for a in args:
+            on_done(_execute(*a))
+        return
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    method = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
+    ctx = mp.get_context(method)
+    if method == "forkserver":
+        ctx.set_forkserver_preload(["polypat.batch", "polypat.pipeline", "polypat.render"])
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+        futures = {pool.submit(_execute, *a): a for a in args}
+        for fut in as_completed(futures):
+            a = futures[fut]
+            try:
+                on_done(fut.result())
+            except Exception as exc:  # BrokenProcessPool: a worker was killed
+                on_done(JobResult(a[0], "failed", a[3], error=f"worker failed: {exc}",
+                                  input_hash=a[4]).to_dict())
+
+
+def batch(configs, out_dir=None, *, jobs: int = 1, scheduler=None, resume: bool = True,
+          progress: bool = True) -> BatchResult:
+    """Run many pipelines (and sweeps), resumably, and write a summary.
+
+    Parameters
+    ----------
+    configs : path, dict, or a sequence of them
+        Config files, folders (every ``*.toml`` inside), or config dicts.
+    out_dir : path, optional
+        Output folder. Default: ``<config folder>/<name>-batch`` for one config,
+        else ``./polypat-batch``.
+    jobs : int
+        Worker processes (1: run in this process).
+    scheduler : str or dask.distributed.Client, optional
+        Run on Dask instead: ``"tcp://HOST:PORT"`` (an existing scheduler),
+        ``"local:N"`` (start a local cluster with N worker processes) or a ``Client``.
+    resume : bool
+        Skip jobs whose identical earlier run finished (see module docs).
+    progress : bool
+        Progress bar with ETA on stderr.
+
+    Returns
+    -------
+    BatchResult
+        ``results`` in job order; failed jobs carry their error message.
+
+    Raises
+    ------
+    ConfigError
+        Before any job runs, if any config is invalid.
+    """
+    t0 = time.perf_counter()
+    all_jobs = expand(configs)
+    if out_dir is None:
+        items = configs if isinstance(configs, (list, tuple)) else [configs]
+        first = all_jobs[0].config
+        out_dir = (first.base_dir / f"{first.name}-batch") if len(items) == 1 else Path("polypat-batch")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    results: dict[str, JobResult] = {}
+    bar = _ProgressBar(len(all_jobs), enabled=progress)
+    pending = []
+    for job in all_jobs:
+        prev = _previous(job, out / job.id) if resume else None
+        if prev is not None:
+            results[job.id] = prev
+            bar.update(prev)
+        else:
+            pending.append((job, out / job.id))
+
+    def on_done(d: dict) -> None:
+        r = JobResult.from_dict(d)
+        results[r.id] = r
+        bar.update(r)
+
+    _run_pending(pending, int(jobs), scheduler, on_done)
+    ordered = [results[j.id] for j in all_jobs]
+    res = BatchResult(ordered, out, elapsed=time.perf_counter() - t0)
+    res.summary = _write_summary(res, all_jobs)
+    return res
+
+
+# --------------------------------------------------------------------------- summary
+def _param_text(value) -> str:
+    return json.dumps(value, sort_keys=True) if isinstance(value, (dict, list)) else str(value)
+
+
+def _write_summary(res: BatchResult, jobs: list[Job]) -> dict[str, Path]:
+    from .io.atomic import atomic_write_text
+
+    out = res.out_dir
+    param_keys = [k for k in SWEEP_KEYS if any(k in r.params for r in res.results)]
+    by_id = {j.id: j for j in jobs}
+    rows = []
+    for r in res.results:
+        cfg = by_id[r.id].config
+        row = {"job": r.id, "status": r.status, "config": str(cfg.source or ""),
+               "pattern": r.params.get("pattern", cfg.section("pattern").get("name", "")),
+               **{f"param:{k}": _param_text(r.params[k]) for k in param_keys if k in r.params},
+               **{m: r.metrics.get(m, "") for m in SUMMARY_METRICS},
+               "elapsed_s": r.elapsed, "error": r.error or "",
+               "thumbnail": f"{r.id}/{r.outputs['thumbnail']}" if "thumbnail" in r.outputs else ""}
+        rows.append(row)
+    columns = list(dict.fromkeys(k for row in rows for k in row))
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
+    w.writeheader()
+    for row in rows:
+        w.writerow({k: row.get(k, "") for k in columns})
+    paths = {"csv": out / "summary.csv", "json": out / "summary.json", "html": out / "index.html"}
+    atomic_write_text(paths["csv"], buf.getvalue())
+    atomic_write_text(paths["json"], json.dumps(res.to_dict() | {"summary": {k: p.name for k, p in paths.items()}},
+                                                indent=2, default=str) + "\n")
+    atomic_write_text(paths["html"], _html(rows, columns, res))
+    return paths
+
+
+def _html(rows: list[dict], columns: list[str], res: BatchResult) -> str:
+    esc = html.escape
+    shown = [c for c in columns if c not in ("thumbnail", "config")]
+    head = "".join(f"<th>{esc(c.removeprefix('param:'))}</th>" for c in ["picture", *shown])
+    body = []
+    for row in rows:
+        thumb = (f'<a href="{esc(row["thumbnail"])}"><img src="{esc(row["thumbnail"])}" '
+                 f'alt="{esc(row["job"])}" width="{THUMBNAIL_SIZE[0]}" height="{THUMBNAIL_SIZE[1]}"></a>'
+                 if row["thumbnail"] else "")
+        cells = []
+        for c in shown:
+            v = row.get(c, "")
+            text = f"{v:.3g}" if isinstance(v, float) else str(v)
+            cells.append(f'<td class="{esc(c.replace(":", "-"))}">{esc(text)}</td>')
+        body.append(f'<tr class="{esc(row["status"])}"><td>{thumb}</td>{"".join(cells)}</tr>')
+    counts = ", ".join(f"{res.count(s)} {s}" for s in ("ok", "skipped", "failed"))
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>polypat batch</title>
+<style>
+body {{ font-family: sans-serif; margin: 1.5em; }}
+table {{ border-collapse: collapse; }}
+td, th {{ border: 1px solid #ccc; padding: 4px 8px; text-align: left; vertical-align: middle; }}
+tr.failed td {{ background: #fde8e8; }}
+tr.skipped td {{ color: #555; }}
+</style></head>
+<body><h1>polypat batch</h1>
+<p>{len(rows)} jobs: {esc(counts)}. Planarity: max vertex distance to the face's PCA plane / mean edge length
+(paper tolerance 1e-2); closeness: distance to the reference / mean edge length.
+Also as <a href="summary.csv">CSV</a> and <a href="summary.json">JSON</a>.</p>
+<table><thead><tr>{head}</tr></thead><tbody>
+{chr(10).join(body)}
+</tbody></table></body></html>
+"""

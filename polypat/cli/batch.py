@@ -1,0 +1,63 @@
+"""``polypat batch``: many pipelines or a parameter sweep, resumable, local or on Dask."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+HELP = "run many pipeline configs or a [sweep] grid (resumable; processes or Dask)"
+
+DESCRIPTION = """\
+Run every CONFIG (a .toml file, or a folder: all *.toml in it). A config with a [sweep]
+section expands to the grid of its lists:
+
+  [sweep]
+  pattern = ["3.6.3.6", "3.4.6.4", "4.6.12"]     # replaces pattern.name
+  symmetry = ["none", "vertex"]                  # replaces symmetry.kind
+  weights = [{closeness = 0.1}, {closeness = 1}] # merged into optimize.weights
+  iterations = [10, 40]                          # replaces optimize.iterations
+
+All jobs are validated before any starts. A failing job does not stop the others. Each job
+writes OUT/<job>/ and OUT/<job>/job.json; re-running skips jobs that finished with the same
+config and input files, so an interrupted batch resumes. OUT/summary.csv, summary.json and
+index.html (with thumbnails) summarize all jobs. Exit code 1 if any job failed."""
+
+
+def register(subparsers) -> None:
+    from . import add_json_flag
+
+    p = subparsers.add_parser("batch", help=HELP, description=DESCRIPTION,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("configs", nargs="+", metavar="CONFIG_OR_DIR", help="config files or folders of them")
+    p.add_argument("-o", "--output", metavar="DIR",
+                   help="output folder (default: <config folder>/<name>-batch for one config, "
+                        "else ./polypat-batch)")
+    p.add_argument("-j", "--jobs", type=int, default=1, metavar="N",
+                   help="worker processes on this machine (default: 1, in this process)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT|local:N",
+                   help="run on Dask: an existing scheduler, or local:N for a local cluster of N workers")
+    p.add_argument("--no-resume", action="store_true", help="re-run jobs even if an identical run finished")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    add_json_flag(p)
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..batch import batch
+    from ..errors import ConfigError
+
+    if args.jobs < 1:
+        raise ConfigError(f"--jobs must be at least 1, got {args.jobs}")
+    res = batch(args.configs, args.output, jobs=args.jobs, scheduler=args.scheduler,
+                resume=not args.no_resume, progress=not args.quiet)
+    if args.json:
+        from . import print_json
+
+        print_json(res.to_dict())
+    counts = ", ".join(f"{res.count(s)} {s}" for s in ("ok", "skipped", "failed"))
+    print(f"polypat: batch: {len(res.results)} jobs ({counts}) in {res.elapsed:.1f} s; "
+          f"summary: {res.summary['html']}", file=sys.stderr)
+    for r in res.results:
+        if r.status == "failed":
+            print(f"polypat: job {r.id} failed: {r.error}", file=sys.stderr)
+    return 1 if res.n_failed else 0

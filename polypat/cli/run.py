@@ -1,0 +1,58 @@
+"""``polypat run``: run one pipeline described by a TOML config."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+HELP = "run a pipeline from a TOML config (inputs -> pattern -> optimize -> USD/OBJ/PNG/report)"
+
+DESCRIPTION = """\
+Run the pipeline described by CONFIG.toml. The whole config is validated before any work:
+unknown keys, wrong types, missing input files and unknown pattern / symmetry / energy /
+solver names are errors naming the key and the allowed values. Paths in the config are
+relative to the config file. Progress goes to stderr; --json prints the report to stdout.
+
+Example config:
+
+{example}
+The schema (every key, its type and meaning) is schemas/config.schema.json."""
+
+
+def register(subparsers) -> None:
+    from ..pipeline import EXAMPLE_CONFIG
+    from . import add_json_flag
+
+    example = "\n".join("  " + line for line in EXAMPLE_CONFIG.splitlines())
+    p = subparsers.add_parser("run", help=HELP, description=DESCRIPTION.format(example=example),
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("config", metavar="CONFIG.toml", help="pipeline config")
+    p.add_argument("-o", "--output", metavar="DIR",
+                   help="output folder (default: [output].dir, else <config folder>/<name>-out)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    add_json_flag(p)
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..pipeline import main_progress, run as run_pipeline
+
+    progress = None if args.quiet else main_progress()
+    result = run_pipeline(args.config, args.output, progress=progress)
+    if args.json:
+        from . import print_json
+
+        print_json(result.to_dict())
+    else:
+        m = result.metrics
+        parts = [f"planarity max {m.get('planarity_max', float('nan')):.2e}"]
+        if "closeness_max" in m:
+            parts.append(f"closeness max {m['closeness_max']:.2e}")
+        opt = result.report.get("optimization")
+        if opt:
+            parts.append(f"{opt.get('iterations')} iterations"
+                         + ("" if opt.get("converged", True) else " (not converged)"))
+        print(f"polypat: {result.name}: {', '.join(parts)} ({result.elapsed:.1f} s)", file=sys.stderr)
+        for kind, path in result.outputs.items():
+            print(f"polypat: wrote {kind}: {path}", file=sys.stderr)
+    return 0

@@ -1,0 +1,625 @@
+"""Config-driven runs: a TOML file describes one whole polypat pipeline.
+
+A config names its inputs (reference surface, base mesh or pattern), the
+pattern and its options, strips and symmetries, energy weights and solver
+options, and which outputs to write (USD, OBJ, PNG, JSON report); see
+:data:`EXAMPLE_CONFIG` and ``schemas/config.schema.json`` for every key.
+
+:func:`run` validates *everything* first -- the TOML syntax, the structure
+against ``schemas/config.schema.json`` (unknown keys and wrong types are
+errors naming the key path and the allowed keys or values), that the input
+files exist, and that every pattern, symmetry, strip generator, energy term and
+solver name is known to the plugin registry -- and only then starts working.
+Configs are data only: nothing in them is ever executed.
+
+The run's provenance (the config, polypat and dependency versions, loaded
+plugins, input file hashes, metrics, optimizer summary, timings) is written to
+the output USD (mesh metadata ``run``, stored in the ``polypat:metadata``
+attribute) and to the JSON report.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import importlib.metadata as md
+import inspect
+import json
+import platform
+import sys
+import time
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from .errors import ConfigError, PolypatError
+from .mesh import PolyMesh
+
+__all__ = ["PipelineConfig", "RunResult", "load_config", "run", "config_schema", "provenance",
+           "DEPENDENCIES", "EXAMPLE_CONFIG"]
+
+#: a complete small config (paths relative to the config file)
+EXAMPLE_CONFIG = """\
+[input]
+reference = "surface.obj"   # reference surface (triangle mesh)
+base = "hex_base.usda"      # base mesh; or: pattern = "finished_pattern.usda"
+
+[pattern]
+name = "3.4.6.4"
+
+[optimize]
+iterations = 30
+weights = { planarity = 1.0, closeness = 0.1 }
+
+[output]
+usd = true
+png = true
+render = { color = "planarity", view = "iso", size = [800, 600] }
+"""
+
+#: distributions whose versions go into every report
+DEPENDENCIES = ("numpy", "scipy", "usd-core", "trimesh", "pluggy", "embreex", "libigl", "pillow",
+                "jsonschema")
+
+#: [output] file kinds -> default file name suffix
+OUTPUT_KINDS = {"usd": ".usda", "obj": ".obj", "png": ".png", "report": ".report.json"}
+_DEFAULT_OUTPUTS = {"usd": True, "obj": False, "png": True, "report": True}
+
+Progress = Callable[[str], None]
+
+
+# --------------------------------------------------------------------------- schema
+def config_schema() -> dict:
+    """The JSON Schema of pipeline configs (``schemas/config.schema.json``)."""
+    from importlib.resources import files
+
+    return json.loads(files("polypat.schemas").joinpath("config.schema.json").read_text("utf-8"))
+
+
+def _key_path(parts) -> str:
+    return ".".join(str(p) for p in parts) or "(top level)"
+
+
+_TYPE_NAMES = {"string": "a string", "integer": "an integer", "number": "a number",
+               "boolean": "true or false", "object": "a table", "array": "a list"}
+
+
+_TOML_TYPES = ((bool, "boolean"), (int, "integer"), (float, "number"), (str, "string"),
+               (dict, "table"), (list, "list"))
+
+
+def _toml_type(value) -> str:
+    return next((name for t, name in _TOML_TYPES if isinstance(value, t)), type(value).__name__)
+
+
+def _schema_message(err) -> str:
+    """One readable line for a jsonschema error, naming the key path and what is allowed."""
+    path = list(err.absolute_path)
+    where = _key_path(path)
+    v, sch, inst = err.validator, err.schema, err.instance
+    if v == "additionalProperties" and isinstance(inst, dict):
+        allowed = sorted(sch.get("properties", {}))
+        unknown = sorted(k for k in inst if k not in sch.get("properties", {}))
+        keys = ", ".join(_key_path(path + [k]) for k in unknown)
+        section = f"[{where}]" if path else "the top level"
+        return (f"unknown key {keys}; allowed keys in {section}: {', '.join(allowed)}"
+                if allowed else f"unknown key {keys}")
+    if v == "type":
+        types = sch["type"] if isinstance(sch["type"], list) else [sch["type"]]
+        want = " or ".join(_TYPE_NAMES.get(t, t) for t in types)
+        return f"{where}: expected {want}, got {_toml_type(inst)} {json.dumps(inst, default=str)}"
+    if v == "enum":
+        return f"{where}: {inst!r} is not allowed; allowed values: {', '.join(map(str, sch['enum']))}"
+    if v == "required":
+        missing = [k for k in sch["required"] if k not in inst]
+        return f"missing key {', '.join(_key_path(path + [k]) for k in missing)}"
+    if v in ("minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum"):
+        return f"{where}: {inst!r} must be {'>=' if 'min' in v.lower() else '<='} {err.validator_value}"
+    if v in ("minItems", "maxItems"):
+        return f"{where}: needs {'at least' if v == 'minItems' else 'at most'} {err.validator_value} entries"
+    if v == "pattern":
+        return f"{where}: {inst!r} may only contain letters, digits, '.', '_' and '-'"
+    if v == "minLength":
+        return f"{where}: must not be empty"
+    if v == "minProperties":
+        return f"[{where}] must not be empty"
+    return f"{where}: {err.message}"
+
+
+@dataclass
+class PipelineConfig:
+    """A parsed and validated config.
+
+    Attributes
+    ----------
+    data : dict
+        The config as parsed (TOML tables as dicts), after validation.
+    base_dir : pathlib.Path
+        Folder relative paths are resolved against (the config file's folder).
+    source : pathlib.Path or None
+        The config file, if it came from one.
+    """
+
+    data: dict
+    base_dir: Path
+    source: Path | None = None
+
+    @property
+    def name(self) -> str:
+        """Run name: ``name`` key, else the config file's stem, else ``"run"``."""
+        return self.data.get("name") or (self.source.stem if self.source else "run")
+
+    def section(self, key: str) -> dict:
+        return self.data.get(key) or {}
+
+    def input_path(self, key: str) -> Path | None:
+        value = self.section("input").get(key)
+        return None if value is None else (self.base_dir / value)
+
+    def where(self) -> str:
+        return str(self.source) if self.source else "config"
+
+    def with_overrides(self, overrides: Mapping[str, Any]) -> "PipelineConfig":
+        """A copy with dotted-key values replaced (``{"pattern.name": "ambo"}``); drops [sweep]."""
+        data = copy.deepcopy(self.data)
+        data.pop("sweep", None)
+        for dotted, value in overrides.items():
+            *parents, last = dotted.split(".")
+            node = data
+            for p in parents:
+                node = node.setdefault(p, {})
+            node[last] = copy.deepcopy(value)
+        return PipelineConfig(data, self.base_dir, self.source)
+
+    def input_hash(self) -> str:
+        """sha256 over the config data, every input file's bytes and the polypat version:
+        what decides whether a finished batch job can be reused."""
+        from . import __version__
+
+        h = hashlib.sha256()
+        h.update(json.dumps(self.data, sort_keys=True, default=str).encode())
+        h.update(__version__.encode())
+        for key in ("reference", "base", "pattern"):
+            p = self.input_path(key)
+            if p is not None:
+                h.update(key.encode())
+                h.update(_file_sha256(p).encode())
+        return h.hexdigest()
+
+
+def _file_sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def load_config(config, *, base_dir=None, allow_sweep: bool = False) -> PipelineConfig:
+    """Parse and fully validate a config, without doing any work.
+
+    Parameters
+    ----------
+    config : str, os.PathLike, dict or PipelineConfig
+        A TOML file, or the config as a dict (then relative paths resolve
+        against ``base_dir``, default the current folder).
+    allow_sweep : bool
+        Accept a ``[sweep]`` section (:func:`polypat.batch` expands it).
+
+    Raises
+    ------
+    ConfigError
+        Unreadable TOML, a schema violation (message names the key path and the
+        allowed keys or values), a missing input file, or a name the registry
+        does not know (message lists the known names).
+    """
+    if isinstance(config, PipelineConfig):
+        cfg = config
+    elif isinstance(config, Mapping):
+        cfg = PipelineConfig(copy.deepcopy(dict(config)), Path(base_dir or ".").resolve())
+    else:
+        path = Path(config)
+        if not path.exists():
+            raise ConfigError("no such config file", path=path)
+        if path.is_dir():
+            raise ConfigError("is a folder, expected a .toml config file", path=path)
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(f"not valid TOML: {exc}", path=path) from None
+        except UnicodeDecodeError:
+            raise ConfigError("not a text file (expected TOML)", path=path) from None
+        cfg = PipelineConfig(data, path.resolve().parent if base_dir is None else Path(base_dir), path)
+    _validate(cfg, allow_sweep=allow_sweep)
+    return cfg
+
+
+def _validate(cfg: PipelineConfig, *, allow_sweep: bool) -> None:
+    import jsonschema
+
+    where = cfg.source
+    validator = jsonschema.Draft202012Validator(config_schema())
+    errors = sorted(validator.iter_errors(cfg.data), key=lambda e: (list(map(str, e.absolute_path)), e.validator))
+    if errors:
+        raise ConfigError("; ".join(_schema_message(e) for e in errors), path=where)
+    data = cfg.data
+    if "sweep" in data and not allow_sweep:
+        raise ConfigError("[sweep] expands to several runs: use 'polypat batch' (polypat.batch) for it",
+                          path=where)
+    inp = data["input"]
+    if ("base" in inp) == ("pattern" in inp):
+        raise ConfigError("[input] needs exactly one of input.base (a base mesh to make a pattern from) "
+                          "or input.pattern (a finished pattern)", path=where)
+    for key in ("reference", "base", "pattern"):
+        p = cfg.input_path(key)
+        if p is not None and not p.is_file():
+            raise ConfigError(f"input.{key}: file not found: {inp[key]} (relative to "
+                              f"{'the config file' if cfg.source else cfg.base_dir})", path=where)
+    if "base" in inp and "pattern" not in data:
+        raise ConfigError("input.base needs a [pattern] section with pattern.name "
+                          "(or give input.pattern for a finished pattern)", path=where)
+    if "pattern" in inp and "pattern" in data:
+        raise ConfigError("input.pattern is already a pattern; remove the [pattern] section "
+                          "or give input.base instead", path=where)
+    sweep = data.get("sweep", {})
+    if "pattern" in sweep and "base" not in inp:
+        raise ConfigError("sweep.pattern needs input.base (patterns are generated from a base mesh)",
+                          path=where)
+    reg = _registry()
+    for name in sweep.get("pattern", [data.get("pattern", {}).get("name")]):
+        if name is not None:
+            _check_pattern(reg, name, "sweep.pattern" if "pattern" in sweep else "pattern.name", where)
+    sym = data.get("symmetry", {})
+    for name in sweep.get("symmetry", [sym.get("kind")]):
+        if name is not None:
+            _check_name(reg, "symmetry", name, "sweep.symmetry" if "symmetry" in sweep else "symmetry.kind",
+                        where, extra=("none",))
+    if "strips" in sym:
+        _check_name(reg, "strips", sym["strips"], "symmetry.strips", where, extra=("none",))
+    opt = data.get("optimize", {})
+    weight_sets = [(f"sweep.weights[{i}]", w) for i, w in enumerate(sweep.get("weights", []))]
+    if "weights" in opt:
+        weight_sets.append(("optimize.weights", opt["weights"]))
+    for key, weights in weight_sets:
+        for wname in weights:
+            _check_name(reg, "energy", wname, f"{key}.{wname}", where, what="energy term")
+    if "solver" in opt:
+        _check_name(reg, "solver", opt["solver"], "optimize.solver", where)
+    if opt.get("enabled") and "reference" not in inp:
+        raise ConfigError("optimize.enabled = true needs input.reference (the surface to stay close to)",
+                          path=where)
+    if "reference" in inp and opt.get("enabled", True):
+        _check_optimize_options(opt.get("options", {}), where)
+    if "base" in inp:
+        _api("generate", "pattern generation")
+    render = data.get("output", {}).get("render", {})
+    if render.get("color") == "closeness" and "reference" not in inp:
+        raise ConfigError("output.render.color = 'closeness' needs input.reference", path=where)
+
+
+def _registry():
+    from .registry import get_registry
+
+    return get_registry()
+
+
+def _check_name(reg, kind: str, name: str, key: str, where, *, extra=(), what: str | None = None) -> None:
+    if name in extra or reg.find(kind, name) is not None:
+        return
+    known = list(extra) + reg.names(kind)
+    raise ConfigError(f"{key}: unknown {what or kind} {name!r}; allowed values: "
+                      f"{', '.join(known) if known else '(none installed)'}", path=where)
+
+
+def _pattern_names(reg) -> list[str]:
+    names = set()
+    for d in reg.all("pattern"):
+        names.add(d.name)
+        names.update(d.aliases)
+        names.update(d.produces.values())
+    return sorted(names)
+
+
+def _check_pattern(reg, name: str, key: str, where) -> None:
+    if reg.find("pattern", name) is not None or name in _pattern_names(reg):
+        return
+    known = _pattern_names(reg)
+    raise ConfigError(f"{key}: unknown pattern {name!r}; allowed values: "
+                      f"{', '.join(known) if known else '(no pattern plugins installed)'}", path=where)
+
+
+def _api(name: str, what: str):
+    """``polypat.<name>``, or a ConfigError if this installation lacks it."""
+    import polypat
+
+    try:
+        return getattr(polypat, name)
+    except (AttributeError, ImportError):
+        raise ConfigError(f"{what} is not available in this installation (polypat.{name} missing)") from None
+
+
+def _check_optimize_options(options: Mapping, where) -> None:
+    fn = _api("optimize", "the optimizer")
+    params = inspect.signature(fn).parameters
+    reserved = {"mesh", "reference", "weights", "iterations", "solver"}
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
+        return
+    allowed = sorted(n for n, p in params.items()
+                     if p.kind is inspect.Parameter.KEYWORD_ONLY and n not in reserved)
+    for k in options:
+        if k not in allowed:
+            raise ConfigError(f"optimize.options.{k}: unknown optimizer option; allowed keys: "
+                              f"{', '.join(allowed) or '(none)'}", path=where)
+
+
+# --------------------------------------------------------------------------- provenance
+def provenance() -> dict:
+    """polypat, Python and dependency versions and the loaded plugins (JSON-friendly)."""
+    from . import __version__
+
+    versions = {}
+    for dist in DEPENDENCIES:
+        try:
+            versions[dist] = md.version(dist)
+        except md.PackageNotFoundError:
+            versions[dist] = None
+    reg = _registry()
+    return {
+        "polypat": __version__,
+        "python": platform.python_version(),
+        "platform": platform.platform(terse=True),
+        "dependencies": versions,
+        "plugins": [p.to_dict() for p in reg.plugins],
+        "broken_plugins": [b.to_dict() for b in reg.broken],
+    }
+
+
+# --------------------------------------------------------------------------- result
+@dataclass
+class RunResult:
+    """What :func:`run` produced.
+
+    Attributes
+    ----------
+    name : str
+    mesh : PolyMesh
+        The final pattern (optimized if the optimizer ran).
+    metrics : dict
+        :func:`polypat.metrics.compute` summary of the final mesh.
+    outputs : dict of str to pathlib.Path
+        Written files by kind (``usd``, ``obj``, ``png``, ``report``).
+    report : dict
+        The JSON report (also written to ``outputs['report']`` if enabled).
+    optimization : object or None
+        The optimizer's result (``OptimizeResult``), if it ran.
+    elapsed : float
+        Wall-clock seconds.
+    """
+
+    name: str
+    mesh: PolyMesh
+    metrics: dict
+    outputs: dict[str, Path] = field(default_factory=dict)
+    report: dict = field(default_factory=dict)
+    optimization: Any = None
+    elapsed: float = 0.0
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "metrics": self.metrics,
+                "outputs": {k: str(v) for k, v in self.outputs.items()},
+                "elapsed": self.elapsed, "report": self.report}
+
+
+def _json_safe(obj):
+    if isinstance(obj, dict):
+        return {str(k): _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_safe(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _json_safe(obj.tolist())
+    if isinstance(obj, (np.bool_,)):
+        return bool(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        x = float(obj)
+        return x if np.isfinite(x) else None
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+# --------------------------------------------------------------------------- run
+def _out_dir(cfg: PipelineConfig, out_dir) -> Path:
+    if out_dir is not None:
+        return Path(out_dir)
+    if "dir" in cfg.section("output"):
+        return cfg.base_dir / cfg.section("output")["dir"]
+    return cfg.base_dir / f"{cfg.name}-out"
+
+
+def _output_paths(cfg: PipelineConfig, out: Path) -> dict[str, Path]:
+    sec = cfg.section("output")
+    stem = sec.get("name") or cfg.name
+    paths = {}
+    for kind, suffix in OUTPUT_KINDS.items():
+        value = sec.get(kind, _DEFAULT_OUTPUTS[kind])
+        if value is False:
+            continue
+        paths[kind] = out / (value if isinstance(value, str) else stem + suffix)
+    return paths
+
+
+def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
+    """Run one pipeline from a TOML config (or a dict / :class:`PipelineConfig`).
+
+    Parameters
+    ----------
+    config : str, os.PathLike, dict or PipelineConfig
+    out_dir : str or os.PathLike, optional
+        Output folder (created). Default: ``[output].dir``, else
+        ``<config folder>/<name>-out``.
+    progress : callable, optional
+        Called with a short message at the start of every stage.
+
+    Returns
+    -------
+    RunResult
+
+    Raises
+    ------
+    ConfigError
+        Before any work, for anything wrong in the config (see :func:`load_config`).
+    PolypatError
+        From the stages (unreadable input, pattern or optimizer errors).
+    """
+    t0 = time.perf_counter()
+    cfg = load_config(config)
+    say = progress or (lambda msg: None)
+    out = _out_dir(cfg, out_dir)
+    paths = _output_paths(cfg, out)
+    out.mkdir(parents=True, exist_ok=True)
+    timings: dict[str, float] = {}
+
+    def stage(name):
+        timings[name] = time.perf_counter()
+        say(name)
+
+    def done(name):
+        timings[name] = round(time.perf_counter() - timings[name], 4)
+
+    from .io import load, save
+
+    inp = cfg.section("input")
+    stage("load inputs")
+    reference = load(cfg.input_path("reference")) if "reference" in inp else None
+    mesh_name = inp.get("mesh")
+    if "base" in inp:
+        start = load(cfg.input_path("base"), mesh_name)
+    else:
+        start = load(cfg.input_path("pattern"), mesh_name)
+    done("load inputs")
+
+    mesh = start
+    if "base" in inp:
+        stage("generate pattern")
+        mesh = _generate(start, cfg, reference)
+        done("generate pattern")
+
+    sym = cfg.section("symmetry")
+    if sym.get("kind", "none") != "none" or sym.get("strips", "none") != "none":
+        stage("configure symmetry")
+        mesh = _configure_symmetry(mesh, cfg)
+        done("configure symmetry")
+
+    optimization = None
+    opt = cfg.section("optimize")
+    if reference is not None and opt.get("enabled", True):
+        stage("optimize")
+        optimization = _optimize(mesh, reference, cfg)
+        mesh = optimization.mesh
+        done("optimize")
+
+    stage("metrics")
+    from .metrics import compute
+
+    metrics = _json_safe(compute(mesh, reference=reference).summary)
+    done("metrics")
+
+    report = {
+        "name": cfg.name,
+        "config": _json_safe(cfg.data),
+        "config_file": str(cfg.source) if cfg.source else None,
+        "input_hash": cfg.input_hash(),
+        "inputs": {k: {"path": str(inp[k]), "sha256": _file_sha256(cfg.input_path(k))}
+                   for k in ("reference", "base", "pattern") if k in inp},
+        "mesh": {"n_vertices": mesh.n_vertices, "n_faces": mesh.n_faces,
+                 "degrees": mesh.degree_histogram(), "pattern": mesh.metadata.get("pattern")},
+        "metrics": metrics,
+        "optimization": _optimization_summary(optimization),
+        "provenance": provenance(),
+        "outputs": {k: p.name for k, p in paths.items()},
+    }
+    mesh = mesh.copy(name=mesh.name or _prim_name(cfg.name),
+                     metadata={**mesh.metadata, "run": _json_safe({k: v for k, v in report.items()
+                                                                   if k != "outputs"})})
+    if "usd" in paths:
+        stage("write USD")
+        save(paths["usd"], mesh)
+        done("write USD")
+    if "obj" in paths:
+        stage("write OBJ")
+        save(paths["obj"], mesh)
+        done("write OBJ")
+    if "png" in paths:
+        stage("render")
+        _render(mesh, paths["png"], cfg, reference)
+        done("render")
+    elapsed = time.perf_counter() - t0
+    report["timings"] = timings
+    report["elapsed"] = round(elapsed, 4)
+    if "report" in paths:
+        from .io.atomic import atomic_write_text
+
+        atomic_write_text(paths["report"], json.dumps(_json_safe(report), indent=2) + "\n")
+    return RunResult(cfg.name, mesh, metrics, paths, report, optimization, elapsed)
+
+
+def _prim_name(name: str) -> str:
+    s = "".join(c if c.isalnum() or c == "_" else "_" for c in name)
+    return s if s and not s[0].isdigit() else f"m_{s}"
+
+
+def _generate(base: PolyMesh, cfg: PipelineConfig, reference) -> PolyMesh:
+    pat = cfg.section("pattern")
+    kwargs = dict(pat.get("options", {}))
+    for key in ("boundary", "hand"):
+        if key in pat:
+            kwargs[key] = pat[key]
+    return _api("generate", "pattern generation")(base, pat["name"], reference=reference, **kwargs)
+
+
+def _configure_symmetry(mesh: PolyMesh, cfg: PipelineConfig) -> PolyMesh:
+    raise ConfigError("symmetry configuration is not available yet in this version "
+                      "(symmetry.kind / symmetry.strips must be 'none')", path=cfg.source)
+
+
+def _optimize(mesh: PolyMesh, reference, cfg: PipelineConfig):
+    opt = cfg.section("optimize")
+    kwargs = dict(opt.get("options", {}))
+    for key in ("iterations", "weights", "solver"):
+        if key in opt:
+            kwargs[key] = opt[key]
+    return _api("optimize", "the optimizer")(mesh, reference, **kwargs)
+
+
+def _optimization_summary(result) -> dict | None:
+    if result is None:
+        return None
+    if hasattr(result, "to_dict"):
+        d = dict(result.to_dict())
+    else:
+        d = {k: getattr(result, k, None) for k in ("converged", "message", "iterations")}
+    d.pop("mesh", None)
+    return _json_safe(d)
+
+
+def _render(mesh: PolyMesh, path: Path, cfg: PipelineConfig, reference) -> None:
+    from .render import render
+
+    r = cfg.section("output").get("render", {})
+    color = r.get("color", "planarity")
+    render(mesh, path, color=color, view=r.get("view", "iso"), size=tuple(r.get("size", (800, 600))),
+           reference=reference if color == "closeness" else None, title=cfg.name)
+
+
+def main_progress(prefix: str = "polypat") -> Progress:
+    """A progress callback printing ``polypat: <stage> ...`` lines to stderr."""
+
+    def say(msg: str) -> None:
+        print(f"{prefix}: {msg} ...", file=sys.stderr, flush=True)
+
+    return say

@@ -1,0 +1,208 @@
+"""Pipeline configs: validation before any work, runs, provenance in USD and the report."""
+
+from __future__ import annotations
+
+import json
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import polypat
+from polypat import lattice
+from polypat.errors import ConfigError
+from polypat.io import load, save
+from polypat.pipeline import load_config, run
+
+
+@pytest.fixture()
+def inputs(tmp_path):
+    """A small non-planar hex pattern and a flat reference triangle mesh, as files."""
+    pattern = lattice.lift(lattice.planar("hex", 3, 2), lambda x, y: 0.08 * x * y)
+    save(tmp_path / "pattern.usda", pattern)
+    save(tmp_path / "base.usda", lattice.planar("hex", 3, 2))
+    save(tmp_path / "reference.obj", lattice.planar("tri", 8, 6))
+    return tmp_path
+
+
+def write(tmp_path, text, name="job.toml") -> Path:
+    p = tmp_path / name
+    p.write_text(textwrap.dedent(text))
+    return p
+
+
+GOOD = """
+[input]
+pattern = "pattern.usda"
+reference = "reference.obj"
+
+[optimize]
+enabled = false
+
+[output]
+obj = true
+render = { color = "planarity", view = "top", size = [120, 90] }
+"""
+
+
+def error_of(path_or_cfg) -> str:
+    with pytest.raises(ConfigError) as exc:
+        run(path_or_cfg)
+    return str(exc.value)
+
+
+# ------------------------------------------------------------------ malformed configs
+def test_wrong_type_names_key_and_expected_type(inputs):
+    msg = error_of(write(inputs, GOOD.replace("enabled = false", 'enabled = false\niterations = "ten"')))
+    assert "optimize.iterations: expected an integer, got string" in msg
+    assert "job.toml" in msg
+
+
+def test_unknown_key_names_key_and_allowed_keys(inputs):
+    msg = error_of(write(inputs, GOOD.replace("enabled = false", "enabled = false\niteratons = 3")))
+    assert "unknown key optimize.iteratons" in msg
+    assert "allowed keys in [optimize]: enabled, iterations, options, solver, weights" in msg
+    msg = error_of(write(inputs, GOOD + "\n[outptu]\npng = true\n"))
+    assert "unknown key outptu" in msg and "input, name, optimize, output, pattern, sweep" in msg
+
+
+def test_enum_lists_allowed_values(inputs):
+    msg = error_of(write(inputs, GOOD.replace('color = "planarity"', 'color = "rainbow"')))
+    assert "output.render.color: 'rainbow' is not allowed" in msg
+    assert "planarity, closeness, tile-type, strips, symmetry, none" in msg
+
+
+def test_missing_file(inputs):
+    msg = error_of(write(inputs, GOOD.replace("reference.obj", "nowhere/ref.obj")))
+    assert "input.reference: file not found: nowhere/ref.obj" in msg
+
+
+def test_unknown_pattern_lists_known_patterns(inputs):
+    cfg = write(inputs, """
+        [input]
+        base = "base.usda"
+        [pattern]
+        name = "no-such-pattern"
+    """)
+    msg = error_of(cfg)
+    assert "pattern.name: unknown pattern 'no-such-pattern'; allowed values:" in msg
+    reg = polypat.get_registry()
+    for d in reg.all("pattern"):
+        assert d.name in msg
+
+
+def test_unknown_weight_and_symmetry_names(inputs):
+    msg = error_of(write(inputs, GOOD.replace("enabled = false", "weights = { planarty = 1.0 }")))
+    assert "optimize.weights.planarty: unknown energy term 'planarty'; allowed values:" in msg
+    for name in polypat.get_registry().names("energy"):
+        assert name in msg
+    msg = error_of(write(inputs, GOOD + '\n[symmetry]\nkind = "sideways"\n'))
+    assert "symmetry.kind: unknown symmetry 'sideways'; allowed values: none" in msg
+
+
+def test_negative_weight_and_bad_size(inputs):
+    msg = error_of(write(inputs, GOOD.replace("enabled = false", "weights = { closeness = -1 }")))
+    assert "optimize.weights.closeness: -1 must be >= 0" in msg
+    msg = error_of(write(inputs, GOOD.replace("size = [120, 90]", "size = [120]")))
+    assert "output.render.size: needs at least 2 entries" in msg
+
+
+def test_toml_syntax_error_and_structure_errors(inputs):
+    msg = error_of(write(inputs, "[input\npattern = 'x'\n"))
+    assert "job.toml: not valid TOML" in msg and "line 1" in msg
+    msg = error_of(write(inputs, '[input]\nreference = "reference.obj"\n'))
+    assert "exactly one of input.base" in msg
+    msg = error_of(write(inputs, GOOD + '\n[sweep]\npattern = ["a"]\n'))
+    assert "polypat batch" in msg
+
+
+def test_fails_before_any_work(inputs, monkeypatch):
+    """A bad config never loads a mesh nor creates the output folder."""
+    import polypat.io
+
+    def no_work(*a, **k):
+        raise AssertionError("work started")
+
+    monkeypatch.setattr(polypat.io, "load", no_work)
+    bad = write(inputs, GOOD.replace('view = "top"', 'view = "below"'))
+    msg = error_of(bad)
+    assert "output.render.view: 'below' is not allowed; allowed values: iso, top, front, side" in msg
+    assert not (inputs / "job-out").exists()
+
+
+def test_config_is_data_only(inputs):
+    """Strings that look like code are only names; nothing is evaluated."""
+    msg = error_of(write(inputs, GOOD + '\n[symmetry]\nkind = "__import__(\'os\').system(\'false\')"\n'))
+    assert "unknown symmetry" in msg
+
+
+# ------------------------------------------------------------------ successful runs
+def test_run_writes_outputs_with_provenance(inputs, tmp_path, monkeypatch):
+    cfg = write(inputs, GOOD)
+    monkeypatch.chdir(tmp_path.parent)  # relative paths resolve against the config, not the cwd
+    messages = []
+    res = run(cfg, progress=messages.append)
+    out = inputs / "job-out"
+    assert set(res.outputs) == {"usd", "obj", "png", "report"}
+    for p in res.outputs.values():
+        assert p.parent == out and p.exists()
+    assert messages[0] == "load inputs" and "render" in messages
+    # metrics are the metrics module's numbers for the written mesh
+    from polypat.metrics import compute
+
+    written = load(res.outputs["usd"])
+    expect = compute(written, reference=load(inputs / "reference.obj")).summary
+    assert res.metrics["planarity_max"] == pytest.approx(expect["planarity_max"], rel=1e-9)
+    assert res.metrics["closeness_max"] == pytest.approx(expect["closeness_max"], rel=1e-9)
+    assert res.metrics["planarity_max"] > 1e-3  # the lifted hexagons are not planar
+    # provenance in the USD metadata and in the report
+    runmeta = written.metadata["run"]
+    report = json.loads(res.outputs["report"].read_text())
+    for prov in (runmeta["provenance"], report["provenance"]):
+        assert prov["polypat"] == polypat.__version__
+        assert prov["dependencies"]["numpy"] == np.__version__
+        assert {"usd-core", "embreex", "pillow"} <= set(prov["dependencies"])
+        assert any(p["name"] == "polypat.core" for p in prov["plugins"])
+    assert runmeta["config"]["input"]["pattern"] == "pattern.usda"
+    assert report["config"]["output"]["render"]["size"] == [120, 90]
+    assert report["metrics"] == res.metrics
+    assert len(report["inputs"]["pattern"]["sha256"]) == 64
+    assert report["optimization"] is None  # disabled
+    np.testing.assert_allclose(written.vertices, load(inputs / "pattern.usda").vertices)
+
+
+def test_run_from_dict_and_out_dir(inputs, tmp_path):
+    import tomllib
+
+    data = tomllib.loads(GOOD)
+    data["output"] = {"usd": False, "report": "r.json", "png": False, "name": "x"}
+    res = run(load_config(data, base_dir=inputs), tmp_path / "elsewhere")
+    assert set(res.outputs) == {"report"}
+    assert res.outputs["report"] == tmp_path / "elsewhere" / "r.json"
+    assert res.outputs["report"].exists()
+
+
+def test_input_hash_tracks_config_and_files(inputs):
+    a = load_config(write(inputs, GOOD))
+    b = load_config(write(inputs, GOOD.replace("[120, 90]", "[121, 90]"), "b.toml"))
+    assert a.input_hash() == load_config(write(inputs, GOOD, "c.toml")).input_hash()
+    assert a.input_hash() != b.input_hash()
+    h = a.input_hash()
+    save(inputs / "reference.obj", lattice.planar("tri", 8, 7))
+    assert a.input_hash() != h
+
+
+def test_cli_run_reports_errors(inputs, capsys):
+    from polypat.cli import main
+
+    bad = write(inputs, GOOD.replace("enabled = false", "enabled = 1"))
+    assert main(["run", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("polypat: error: ") and "optimize.enabled: expected true or false" in err
+    assert "Traceback" not in err
+    good = write(inputs, GOOD, "good.toml")
+    assert main(["run", str(good), "-o", str(inputs / "cli-out"), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["metrics"]["planarity_max"] > 0
+    assert (inputs / "cli-out" / "good.usda").exists()
