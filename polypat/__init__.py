@@ -47,6 +47,7 @@ from .registry import get_registry
 from .validation import ValidationReport, validate
 
 __all__ = [
+    "optimize",
     "__version__",
     "PolyMesh",
     "load",
@@ -77,6 +78,7 @@ __all__ = [
 # Public functions that live in heavier modules are imported on first use.
 # Each entry: attribute -> "module:object".
 _LAZY = {
+    "optimize": "polypat.optimize:optimize",
     "run": "polypat.pipeline:run",
     "batch": "polypat.batch:batch",
 }

@@ -1,1 +1,44 @@
-"""Built-in energies plugin (see plugins/__init__.py)."""
+"""Built-in energy terms of the optimizer (one module per term).
+
+Registered names and default weights (paper, section 7; normalized frame, mean edge 1):
+
+=======================  ======  ===========  ==========================================
+name                     weight  residual     module
+=======================  ======  ===========  ==========================================
+planarity                1.0     length       planarity.py (Eq. 2, unit normals)
+closeness                0.1     length       closeness.py (Eq. 3, vertices)
+closeness-barycenter     0.1     length       closeness.py (Eq. 3, face barycenters)
+self-intersection        1.0     length^2     self_intersection.py (Eq. 9, slacks)
+edge-ratio               0.01    length^2     edge_length.py (Eq. 10, r = 0.8, slacks)
+min-edge                 0.01    length^2     edge_length.py (Eq. 11, slacks)
+boundary                 1.0     length       boundary.py (boundary slides on the reference's boundary)
+=======================  ======  ===========  ==========================================
+"""
+
+from __future__ import annotations
+
+from polypat import EnergyTermDescriptor, hookimpl
+
+
+def _descriptor(cls, description: str) -> EnergyTermDescriptor:
+    return EnergyTermDescriptor(name=cls.name, description=description, factory=cls,
+                                default_weight=cls.default_weight, role=cls.role)
+
+
+@hookimpl
+def polypat_register_energy_terms():
+    from .boundary import GuidedBoundary
+    from .closeness import BarycenterCloseness, Closeness
+    from .edge_length import EdgeRatio, MinEdge
+    from .planarity import Planarity
+    from .self_intersection import SelfIntersection
+
+    return [
+        _descriptor(Planarity, "face planarity: edges orthogonal to unit face normals (Eq. 2)"),
+        _descriptor(Closeness, "vertices on the tangent plane of their closest reference point (Eq. 3)"),
+        _descriptor(BarycenterCloseness, "face barycenters on the reference's tangent planes (Eq. 3 variant)"),
+        _descriptor(SelfIntersection, "barycenter-corner triangles keep positive area (Eq. 9, slacks)"),
+        _descriptor(EdgeRatio, "neighbouring edge lengths within ratio r = 0.8 (Eq. 10, slacks)"),
+        _descriptor(MinEdge, "edges no shorter than l_min (Eq. 11, slacks)"),
+        _descriptor(GuidedBoundary, "boundary vertices slide along the reference's boundary curve"),
+    ]

@@ -1,1 +1,25 @@
-"""Built-in solvers plugin (see plugins/__init__.py)."""
+"""Built-in optimization solvers.
+
+guided-projection  regularized Gauss-Newton (the paper's guided projection) with
+                   Levenberg-Marquardt step control, Schur elimination of face normals
+                   and a reusable sparse LDL^T factorization (guided_projection.py,
+                   backends.py).
+"""
+
+from __future__ import annotations
+
+from polypat import SolverDescriptor, hookimpl
+
+
+@hookimpl
+def polypat_register_solvers():
+    from .guided_projection import GuidedProjection
+
+    return [
+        SolverDescriptor(
+            name="guided-projection",
+            description="regularized Gauss-Newton with LM step control and Schur-eliminated normals",
+            factory=GuidedProjection,
+            aliases=("gauss-newton",),
+        )
+    ]

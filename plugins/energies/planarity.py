@@ -1,0 +1,89 @@
+"""Face planarity with unit face normals (paper Eq. 2).
+
+Residuals, per non-triangular face ``k`` with normal variable ``n_k``:
+``(v_j - v_i) . n_k`` for every edge ``(i, j)`` of the face, and ``n_k . n_k - 1``.
+Both vanish iff all face edges are orthogonal to a unit normal, i.e. the face is planar.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from polypat.optimize import EnergyTerm, ResidualGroup
+
+
+def pca_normals(V: np.ndarray, mesh, faces: np.ndarray) -> np.ndarray:
+    """Unit least-squares plane normals (smallest PCA axis) of the given faces, batched per degree."""
+    out = np.zeros((len(faces), 3))
+    counts = mesh.face_counts[faces]
+    for k in np.unique(counts):
+        sel = np.flatnonzero(counts == k)
+        idx = mesh.face_offsets[faces[sel]][:, None] + np.arange(k)[None, :]
+        P = V[mesh.face_indices[idx]]
+        D = P - P.mean(axis=1, keepdims=True)
+        _, vecs = np.linalg.eigh(np.einsum("mki,mkj->mij", D, D))
+        out[sel] = vecs[:, :, 0]
+    return out
+
+
+class Planarity(EnergyTerm):
+    """Eq. 2: edges orthogonal to a unit face normal (faces of degree >= 4).
+
+    Parameters
+    ----------
+    refit_normals : bool
+        At the start of every iteration set each face normal to its least-squares
+        plane normal (the exact minimizer of the edge residuals over unit normals; a
+        block-coordinate step that cannot raise the energy). Default True.
+    """
+
+    name = "planarity"
+    default_weight = 1.0
+    units = "length"
+    role = "core"
+
+    def __init__(self, problem, *, refit_normals: bool = True):
+        self.problem = problem
+        self.refit_normals = bool(refit_normals)
+        problem.face_normals()
+        m = problem.mesh
+        self.faces = np.flatnonzero(m.face_counts >= 4)
+        corner_sel = m.face_counts[m.corner_face] >= 4
+        self.h = np.flatnonzero(corner_sel)
+        self.vi = m.halfedge_origin[self.h]
+        self.vj = m.halfedge_target[self.h]
+        self.f = m.corner_face[self.h]
+
+    def groups(self, problem):
+        cn = problem.cols("normals")
+        edge_cols = np.concatenate([problem.vertex_cols(self.vi), problem.vertex_cols(self.vj), cn[self.f]], axis=1)
+        return [ResidualGroup(edge_cols, name="edges"), ResidualGroup(cn[self.faces], name="unit")]
+
+    def update(self, problem, x):
+        if not self.refit_normals or not len(self.faces):
+            return
+        V = problem.vertices_of(x)
+        N = problem.block_of(x, "normals")
+        n_new = pca_normals(V, problem.mesh, self.faces)
+        old = N[self.faces]
+        ref = np.where(np.linalg.norm(old, axis=1, keepdims=True) > 0, old, problem.mesh.face_normals[self.faces])
+        sign = np.where(np.einsum("ij,ij->i", n_new, ref) < 0, -1.0, 1.0)
+        b = problem.blocks["normals"]
+        xs = x[b.slice].reshape(-1, 3)
+        xs[self.faces] = n_new * sign[:, None]
+        x[b.slice] = xs.ravel()
+
+    def residuals(self, x):
+        p = self.problem
+        V = p.vertices_of(x)
+        N = p.block_of(x, "normals")
+        e = V[self.vj] - V[self.vi]
+        n = N[self.f]
+        r_e = np.einsum("ij,ij->i", e, n)
+        J_e = np.concatenate([-n, n, e], axis=1)
+        nf = N[self.faces]
+        r_u = np.einsum("ij,ij->i", nf, nf) - 1.0
+        return [(r_e, J_e), (r_u, 2.0 * nf)]
+
+    def info(self):
+        return {**super().info(), "refit_normals": self.refit_normals, "faces": int(len(self.faces))}

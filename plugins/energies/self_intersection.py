@@ -1,0 +1,70 @@
+"""Self-intersection avoidance (paper Eq. 9).
+
+For every corner ``i`` of face ``k``: ``(v_i - c_k) x (v_{i+1} - c_k) . n_k >= margin``,
+with the barycenter ``c_k`` and unit normal ``n_k`` evaluated at the start of each
+iteration and constant during it. As in the paper the inequality is a slack residual
+``a - nu^2``; the framework eliminates the slack exactly.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from polypat.optimize import EnergyTerm, ResidualGroup
+
+
+class SelfIntersection(EnergyTerm):
+    """Eq. 9: every barycenter-corner triangle keeps a non-negative area along the face normal.
+
+    Parameters
+    ----------
+    margin : float
+        Lower bound for twice the corner-triangle area (normalized frame, mean edge 1);
+        the paper uses 0.
+    """
+
+    name = "self-intersection"
+    default_weight = 1.0
+    units = "length^2"
+    role = "degeneracy"
+
+    def __init__(self, problem, *, margin: float = 0.0):
+        self.problem = problem
+        self.margin = float(margin)
+        m = problem.mesh
+        self.vi = m.halfedge_origin.copy()
+        self.vj = m.halfedge_target.copy()
+        self.f = m.corner_face.copy()
+        self.c = None
+        self.n = None
+
+    def groups(self, problem):
+        cols = np.concatenate([problem.vertex_cols(self.vi), problem.vertex_cols(self.vj)], axis=1)
+        return [ResidualGroup(cols, inequality=True, name="corners")]
+
+    def update(self, problem, x):
+        m = problem.mesh
+        V = problem.vertices_of(x)
+        P = V[m.face_indices]
+        c = np.zeros((m.n_faces, 3))
+        np.add.at(c, m.corner_face, P)
+        c /= np.maximum(m.face_counts, 1)[:, None]
+        va = np.zeros((m.n_faces, 3))
+        np.add.at(va, m.corner_face, np.cross(P - c[m.corner_face], P[m.next_corner] - c[m.corner_face]))
+        ln = np.linalg.norm(va, axis=1)
+        fallback = problem.mesh.face_normals
+        self.n = np.where(ln[:, None] > 1e-12, va / np.maximum(ln, 1e-300)[:, None], fallback)
+        self.c = c
+
+    def residuals(self, x):
+        V = self.problem.vertices_of(x)
+        c = self.c[self.f]
+        n = self.n[self.f]
+        a = V[self.vi] - c
+        b = V[self.vj] - c
+        r = np.einsum("ij,ij->i", np.cross(a, b), n) - self.margin
+        J = np.concatenate([np.cross(b, n), np.cross(n, a)], axis=1)
+        return [(r, J)]
+
+    def info(self):
+        return {**super().info(), "margin": self.margin}

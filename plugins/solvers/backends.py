@@ -1,0 +1,84 @@
+"""Sparse symmetric positive definite solvers for the reduced guided-projection system.
+
+Each backend has ``solve(S, b) -> x`` for a symmetric positive definite CSR/CSC ``S``
+and keeps whatever it can between calls with the same sparsity pattern:
+
+superlu   scipy ``splu`` in symmetric mode (``MMD_AT_PLUS_A`` ordering, no pivoting);
+          refactorizes from scratch each call (SuperLU has no refactorization entry point).
+qdldl     LDL^T with AMD ordering; the symbolic analysis is reused and only the numeric
+          factorization is redone (``Solver.update``) while the pattern is unchanged.
+cholespy  supernodal Cholesky (CHOLMOD-derived); rebuilt each call.
+
+Measured on the benchmark patterns (see ``benchmarks/bench_optimize.py``); the default
+``auto`` picks ``qdldl``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from polypat.errors import OptimizationError
+
+__all__ = ["BACKENDS", "make_backend"]
+
+
+class SuperLUBackend:
+    name = "superlu"
+
+    def solve(self, S, b):
+        lu = spla.splu(sp.csc_matrix(S), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                       options={"SymmetricMode": True})
+        return lu.solve(b)
+
+
+class QDLDLBackend:
+    name = "qdldl"
+
+    def __init__(self):
+        self._solver = None
+        self._pattern = None
+        self.refactorizations = 0
+        self.factorizations = 0
+
+    def solve(self, S, b):
+        import qdldl
+
+        U = sp.triu(S, format="csc")
+        U.sort_indices()
+        pat = (U.shape, U.indptr.tobytes(), U.indices.tobytes())
+        if self._solver is not None and pat == self._pattern:
+            self._solver.update(U, upper=True)
+            self.refactorizations += 1
+        else:
+            self._solver = qdldl.Solver(U, upper=True)
+            self._pattern = pat
+            self.factorizations += 1
+        return self._solver.solve(b)
+
+
+class CholespyBackend:
+    name = "cholespy"
+
+    def solve(self, S, b):
+        from cholespy import CholeskySolverD, MatrixType
+
+        C = sp.csc_matrix(S)
+        C.sort_indices()
+        solver = CholeskySolverD(C.shape[0], C.indptr.astype(np.int32), C.indices.astype(np.int32),
+                                 C.data.astype(np.float64), MatrixType.CSC)
+        x = np.zeros_like(b, dtype=np.float64)
+        solver.solve(np.ascontiguousarray(b, dtype=np.float64), x)
+        return x
+
+
+BACKENDS = {"superlu": SuperLUBackend, "qdldl": QDLDLBackend, "cholespy": CholespyBackend}
+
+
+def make_backend(name: str):
+    """A fresh backend instance (``"auto"`` = ``"qdldl"``)."""
+    key = "qdldl" if name == "auto" else name
+    if key not in BACKENDS:
+        raise OptimizationError(f"unknown linear solver backend {name!r}; choose auto, {', '.join(BACKENDS)}")
+    return BACKENDS[key]()

@@ -1,0 +1,247 @@
+"""Guided projection: regularized Gauss-Newton with Levenberg-Marquardt step control.
+
+Each iteration:
+
+1. ``problem.update(x)`` -- terms re-estimate their per-iteration constants (closest
+   points and normals on the reference, barycenters and normals of Eq. 9) and refit
+   auxiliary variables (face normals).
+2. Linearize: weighted residuals ``r`` and Jacobian ``J`` in a fixed CSR pattern
+   (only the values change), inequality slacks eliminated exactly by row weights.
+3. Solve ``min |r + J dx|^2 + (beta + mu) |dx|^2`` (beta = 1e-6 is the paper's Eq. 4
+   damping, ``mu`` the adaptive LM term). The eliminated variable blocks (face
+   normals; 3x3-block-diagonal in ``J^T J``) are removed by a Schur complement, so the
+   factorized matrix is over the vertex coordinates (and kept auxiliary blocks) only::
+
+       [A  B] [dK]   [gK]        S = A - B D^-1 B^T
+       [B' D] [dL] = [gL]   ->   S dK = gK - B D^-1 gL,   dL = D^-1 (gL - B' dK)
+
+4. Step control: evaluate the energy at ``x + dx`` with the same constants; accept if
+   it did not rise (then ``mu /= 3``), else ``mu *= 10`` and solve again. A step moving
+   a vertex farther than ``max_step`` mean edges is rejected the same way. Without
+   this control faces fold into bow-ties and flip (measured).
+5. Stop when max planarity < tolerance and the largest vertex step < step tolerance,
+   after ``iterations`` accepted steps, or when no step is accepted with ``mu`` at its
+   maximum. Non-finite values never reach the returned iterate.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+import scipy.sparse as sp
+
+from polypat.metrics import planarity as face_planarity
+from polypat.optimize import SolverOutcome
+
+from .backends import make_backend
+
+log = logging.getLogger("polypat.optimize")
+
+
+class GuidedProjection:
+    """The guided-projection solver.
+
+    Parameters
+    ----------
+    backend : {'auto', 'qdldl', 'superlu', 'cholespy'}
+        Sparse SPD solver for the reduced system.
+    mu0 : float
+        Initial LM damping (normalized frame).
+    mu_min, mu_max : float
+        Bounds of the LM damping; reaching ``mu_max`` without an accepted step stops the run.
+    max_step : float
+        Largest accepted vertex move per iteration, in mean edges.
+    max_rejections : int
+        Consecutive rejected trials per iteration before giving up.
+    lm : bool
+        Step control on (default). ``lm=False`` takes every full Gauss-Newton step
+        with only the beta damping, as a plain implementation of the paper would.
+    """
+
+    def __init__(self, *, backend: str = "auto", mu0: float = 1e-3, mu_min: float = 1e-8,
+                 mu_max: float = 1e6, max_step: float = 0.5, max_rejections: int = 12, lm: bool = True):
+        self.backend_name = backend
+        self.backend = make_backend(backend)
+        self.mu0 = float(mu0)
+        self.mu_min = float(mu_min)
+        self.mu_max = float(mu_max)
+        self.max_step = float(max_step)
+        self.max_rejections = int(max_rejections)
+        self.lm = bool(lm)
+
+    # ------------------------------------------------------------ one solve
+    def _eliminated_ranges(self, problem):
+        return [(b.offset, b.size, b.block_size) for b in problem.blocks.values() if b.eliminate]
+
+    def _solve_step(self, problem, lin, damping, timing):
+        t0 = time.perf_counter()
+        J, r = lin.J, lin.r
+        nk = problem.n_kept
+        n = problem.n_variables
+        Jc = J.tocsc()
+        JK = Jc[:, :nk]
+        g = -(Jc.T @ r)  # right-hand side of the normal equations (J^T J + c I) dx = -J^T r
+        gK = g[:nk]
+        A = (JK.T @ JK).tocsr()
+        A = A + damping * sp.identity(nk, format="csr")
+        if nk < n:
+            JL = Jc[:, nk:]
+            B = (JK.T @ JL).tocsr()
+            gL = g[nk:]
+            Dinv = self._block_inverse(JL, problem, nk, damping)
+            BD = (B @ Dinv).tocsr()
+            S = (A - BD @ B.T).tocsr()
+            rhs = gK - BD @ gL
+        else:
+            S, rhs = A, gK
+        t1 = time.perf_counter()
+        dK = self.backend.solve(S, rhs)
+        t2 = time.perf_counter()
+        if nk < n:
+            dL = Dinv @ (gL - B.T @ dK)
+            dx = np.concatenate([dK, dL])
+        else:
+            dx = dK
+        timing["assembly"] += t1 - t0 + (time.perf_counter() - t2)
+        timing["factorization"] += t2 - t1
+        return dx
+
+    def _block_inverse(self, JL, problem, nk, damping):
+        D = (JL.T @ JL).tocsr()
+        mats = []
+        for off, size, bs in self._eliminated_ranges(problem):
+            a, b = off - nk, off - nk + size
+            Db = D[a:b, a:b] + damping * sp.identity(size, format="csr")
+            nb = size // bs
+            blocks = Db.tobsr(blocksize=(bs, bs))
+            blocks.sort_indices()
+            if blocks.nnz != size * bs or not np.array_equal(blocks.indices, np.arange(nb)):
+                # not block diagonal: the contract was broken; invert generally (slow, but correct)
+                dense = np.zeros((nb, bs, bs))
+                rows = np.repeat(np.arange(nb), np.diff(blocks.indptr))
+                diag = blocks.indices == rows
+                dense[rows[diag]] = blocks.data[diag]
+                if not np.all(diag):
+                    raise RuntimeError("eliminated variable block is coupled across items")
+                data = dense
+            else:
+                data = blocks.data
+            inv = np.linalg.inv(data)
+            mats.append(sp.bsr_matrix((inv, np.arange(nb), np.arange(nb + 1)), shape=(size, size)))
+        return sp.block_diag(mats, format="csr")
+
+    # ----------------------------------------------------------------- loop
+    def solve(self, problem, *, iterations=100, tolerance=1e-3, step_tolerance=1e-3, callback=None,
+              verbose=False) -> SolverOutcome:
+        t_start = time.perf_counter()
+        x = problem.initial_x()
+        mesh = problem.mesh
+        vsl = problem.blocks["vertices"].slice
+        V0 = x[vsl].reshape(-1, 3).copy()
+        timing = {"closest_point": 0.0, "assembly": 0.0, "factorization": 0.0, "energy": 0.0}
+        history = []
+        mu = self.mu0 if self.lm else 0.0
+        plan0 = face_planarity(mesh, V0)
+        pmax = float(plan0.max(initial=0.0))
+        converged = False
+        message = f"reached the iteration limit ({iterations})"
+        accepted = 0
+        last_step = np.inf
+        if iterations == 0:
+            message = "no iterations requested"
+        it = 0
+        while accepted < iterations:
+            it += 1
+            t_it = time.perf_counter()
+            split = {"closest_point": 0.0, "assembly": 0.0, "factorization": 0.0, "energy": 0.0}
+            t0 = time.perf_counter()
+            problem.update(x)
+            split["closest_point"] += time.perf_counter() - t0
+            t0 = time.perf_counter()
+            E0, _ = problem.energy(x)
+            split["energy"] += time.perf_counter() - t0
+            if not np.isfinite(E0):
+                message = "non-finite energy at the current iterate; returning the last good iterate"
+                break
+            ok = False
+            rejections = 0
+            while True:
+                damping = problem.beta + mu
+                t0 = time.perf_counter()
+                lin = problem.linearize(x, damping=damping)
+                split["assembly"] += time.perf_counter() - t0
+                try:
+                    dx = self._solve_step(problem, lin, damping, split)
+                except (RuntimeError, ValueError, np.linalg.LinAlgError) as exc:
+                    dx = None
+                    log.info("linear solve failed: %s", exc)
+                if dx is not None and np.all(np.isfinite(dx)):
+                    x1 = x + dx
+                    step = float(np.linalg.norm(dx[vsl].reshape(-1, 3), axis=1).max(initial=0.0))
+                    t0 = time.perf_counter()
+                    E1, energies1 = problem.energy(x1)
+                    split["energy"] += time.perf_counter() - t0
+                    if not self.lm:
+                        ok = bool(np.isfinite(E1))
+                    else:
+                        ok = bool(np.isfinite(E1) and E1 <= E0 * (1 + 1e-12) + 1e-300 and step <= self.max_step)
+                else:
+                    ok = False
+                if ok:
+                    break
+                rejections += 1
+                if not self.lm or rejections > self.max_rejections or mu >= self.mu_max:
+                    break
+                mu = min(max(mu * 10.0, 1e-6), self.mu_max)
+            if not ok:
+                message = ("no step reduced the energy (LM damping at its limit); "
+                           "returning the last good iterate")
+                if dx is None or not np.all(np.isfinite(dx)):
+                    message = "non-finite step; returning the last good iterate"
+                break
+            x = x1
+            accepted += 1
+            if self.lm:
+                mu = max(mu / 3.0, self.mu_min)
+            V = x[vsl].reshape(-1, 3)
+            pmax = float(face_planarity(mesh, V).max(initial=0.0))
+            last_step = step
+            for k in split:
+                timing[k] += split[k]
+            entry = {
+                "iteration": accepted,
+                "energy": float(E1),
+                "energies": {k: float(v) for k, v in energies1.items()},
+                "planarity_max": pmax,
+                "step": step,
+                "damping": float(damping),
+                "rejected_trials": rejections,
+                "time": time.perf_counter() - t_it,
+                "timing": dict(split),
+            }
+            history.append(entry)
+            if verbose:
+                log.info("iteration %d: energy %.4e, max planarity %.3e, step %.2e, mu %.1e",
+                         accepted, E1, pmax, step, mu)
+            if callback is not None and callback(entry):
+                message = "stopped by the callback"
+                break
+            drift = float(np.abs(V - V0).max(initial=0.0))
+            if drift > 1e3:
+                message = "diverged (vertices moved more than 1000 mean edges); returning the last iterate"
+                break
+            if pmax < tolerance and step < step_tolerance:
+                converged = True
+                message = (f"converged: max planarity {pmax:.2e} < {tolerance:.0e}, "
+                           f"step {step:.1e} < {step_tolerance:.0e}")
+                break
+        if iterations and accepted == 0 and not converged and pmax < tolerance:
+            converged = True
+            message = f"converged: max planarity {pmax:.2e} < {tolerance:.0e} with no step to take"
+        info = {"backend": getattr(self.backend, "name", self.backend_name), "lm": self.lm,
+                "max_step": self.max_step, "final_damping": float(problem.beta + mu),
+                "wall_time": time.perf_counter() - t_start}
+        return SolverOutcome(x=x, converged=converged, message=message, iterations=accepted,
+                             history=history, timing=timing, info=info)

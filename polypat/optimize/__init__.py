@@ -1,0 +1,93 @@
+"""Guided-projection optimization of polyhedral patterns (paper sections 5 and 6).
+
+:func:`optimize` makes the faces of a pattern planar while keeping it close to
+the reference surface and regular::
+
+    from polypat.optimize import optimize
+    res = optimize(pattern, reference)          # reference: PolyMesh / trimesh / (V, F)
+    res.mesh, res.converged, res.metrics.summary, res.to_dict()
+
+How it works
+------------
+* **Normalized frame.** The pattern is translated and scaled so its mean edge
+  length is 1 (:class:`Frame`); the reference surface goes along. All weights,
+  tolerances and term options (``l_min``, margins) are in this frame, so the
+  defaults mean the same on a model in millimetres or metres. Results and metrics
+  are reported in the user's frame (metrics as fractions of the mean edge).
+* **Variables** (:class:`Problem`): vertex coordinates, unit face normals
+  (Eq. 2), any block a term allocates (e.g. a symmetry axis ``a_k`` and scales
+  ``lambda``), and one slack per inequality row (Eqs. 9-11).
+* **Energy terms** are plugins (registry kind ``"energy"``) implementing
+  :class:`EnergyTerm`; the solver is a plugin too (kind ``"solver"``). The core
+  never imports them; it looks them up by name.
+* **Guided projection.** Each iteration linearizes all residuals (at most
+  quadratic in the variables) and solves one sparse linear least-squares system
+  with the damping ``beta |x - x_prev|^2`` (beta = 1e-6) plus a Levenberg-Marquardt
+  term the solver adapts (a step that raises the energy is rejected).
+
+The energy-term contract (for plugin authors)
+---------------------------------------------
+A term is a subclass of :class:`EnergyTerm` registered with an
+:class:`~polypat.descriptors.EnergyTermDescriptor` whose ``factory(problem, **options)``
+returns the term. The term
+
+1. allocates variables in ``__init__`` with ``problem.add_variables(name, init,
+   block_size=..., eliminate=...)`` or shares the face normals with
+   ``problem.face_normals()``. A block may be marked ``eliminate=True`` only if every
+   residual row touches at most one of its ``block_size`` items (normals: one face
+   per row); the solver then removes it exactly by a Schur complement, so the
+   factorized system holds the vertex coordinates (and kept blocks like symmetry
+   axes) only;
+2. declares its fixed sparsity pattern once in ``groups(problem)``: a list of
+   :class:`ResidualGroup` -- ``cols`` (rows, k) of global variable indices (from
+   ``problem.vertex_cols(v)``, ``problem.cols(block)``) and ``inequality`` (the value
+   ``a(x)`` must be ``>= 0``; the framework adds the slack ``nu`` with residual
+   ``a - nu^2`` and eliminates it exactly: ``nu^2 = max(a, 0)`` at every
+   linearization and the linearized slack step is folded into the row weight);
+3. re-estimates per-iteration constants in ``update(problem, x)`` -- closest points
+   and normals on ``problem.reference`` (``problem.reference.closest(P, hint=...)``),
+   barycenters, the axis normals ``n_k*`` of the symmetry terms;
+4. returns ``[(r, J), ...]`` per group from ``residuals(x)``, with ``r`` (rows,) and
+   ``J`` (rows, k) in the order of ``cols``. The framework scatters ``J`` into the
+   fixed CSR pattern (``np.bincount`` over a precomputed map), so a term never
+   builds sparse matrices.
+
+Weights multiply energies: ``E = sum_t w_t sum_i r_ti^2``. Defaults (paper,
+section 7): planarity 1.0, closeness 0.1, regularizers 0.01, edge length =
+regularizer weight, self-intersection = planarity weight.
+"""
+
+from __future__ import annotations
+
+from .api import DEFAULT_TERMS, optimize
+from .problem import Block, Frame, Linearization, Problem
+from .result import OptimizeResult, SolverOutcome
+from .terms import EnergyTerm, ResidualGroup
+
+__all__ = [
+    "optimize",
+    "DEFAULT_TERMS",
+    "OptimizeResult",
+    "SolverOutcome",
+    "EnergyTerm",
+    "ResidualGroup",
+    "Problem",
+    "Frame",
+    "Block",
+    "Linearization",
+]
+
+
+class _CallableModule(__import__("types").ModuleType):
+    """``polypat.optimize`` is both this subpackage and the function :func:`optimize`.
+
+    Importing the subpackage makes ``polypat.optimize`` the module object (Python sets
+    submodules as package attributes), so the module itself forwards calls to
+    :func:`optimize`: ``polypat.optimize(mesh, reference)`` works either way.
+    """
+
+    def __call__(self, *args, **kwargs):
+        return optimize(*args, **kwargs)
+
+
+__import__("sys").modules[__name__].__class__ = _CallableModule

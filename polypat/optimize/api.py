@@ -1,0 +1,219 @@
+"""``optimize()``: build the problem from registry plugins, run a solver plugin, report."""
+
+from __future__ import annotations
+
+import time
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+
+from ..errors import OptimizationError, PluginError
+from ..mesh import PolyMesh
+from .problem import Frame, Problem
+from .result import OptimizeResult
+
+__all__ = ["optimize", "DEFAULT_TERMS", "BOUNDARY_MODES"]
+
+#: energy terms used when ``terms`` is not given (registry names)
+DEFAULT_TERMS = ("planarity", "closeness", "self-intersection", "edge-ratio", "min-edge")
+BOUNDARY_MODES = ("free", "fixed", "guided")
+
+
+def _reference_surface(reference, frame: Frame):
+    from ..reference import ReferenceSurface, _as_vf
+
+    V, F = _as_vf(reference)
+    return ReferenceSurface((frame.to_normalized(V), F))
+
+
+def _term_specs(terms, boundary: str) -> list[tuple[str, dict]]:
+    if terms is None:
+        specs = [(n, {}) for n in DEFAULT_TERMS]
+        if boundary == "guided":
+            specs.append(("boundary", {}))
+        return specs
+    if isinstance(terms, Mapping):
+        return [(str(k), dict(v or {})) for k, v in terms.items()]
+    out = []
+    for t in terms:
+        if isinstance(t, str):
+            out.append((t, {}))
+        else:
+            name, opts = t
+            out.append((str(name), dict(opts or {})))
+    return out
+
+
+def optimize(
+    mesh: PolyMesh,
+    reference=None,
+    *,
+    weights: Mapping[str, float] | None = None,
+    iterations: int = 100,
+    tolerance: float = 1e-3,
+    step_tolerance: float = 1e-3,
+    terms: Sequence | Mapping | None = None,
+    fixed_vertices=None,
+    boundary: str = "free",
+    solver: str = "guided-projection",
+    solver_options: Mapping | None = None,
+    beta: float = 1e-6,
+    callback: Callable[[dict], bool | None] | None = None,
+    verbose: bool = False,
+) -> OptimizeResult:
+    """Make the faces of ``mesh`` planar, close to ``reference`` and regular.
+
+    Parameters
+    ----------
+    mesh : PolyMesh
+        The pattern (any face degrees; triangles need no planarity).
+    reference : PolyMesh, trimesh.Trimesh, (V, F) or ReferenceSurface, optional
+        The reference surface (triangulated). Required by the closeness and boundary terms.
+    weights : mapping, optional
+        Term name -> weight, overriding the defaults (planarity 1, closeness 0.1,
+        self-intersection 1, edge-ratio and min-edge 0.01).
+    iterations : int
+        Maximum number of (accepted) iterations.
+    tolerance : float
+        Converged when the max face planarity (max vertex distance to the PCA plane /
+        mean edge) is below this ...
+    step_tolerance : float
+        ... and the largest vertex step of the last iteration is below this (mean edges).
+    terms : sequence or mapping, optional
+        Registry names of the energy terms, or ``{name: options}``; default
+        :data:`DEFAULT_TERMS` (+ ``"boundary"`` with ``boundary="guided"``).
+    fixed_vertices : array of int or bool mask, optional
+        Vertices that must not move.
+    boundary : {'free', 'fixed', 'guided'}
+        Boundary vertices move freely, stay fixed, or slide along the reference
+        surface's boundary curve (the ``boundary`` term).
+    solver : str
+        Registry name of the solver.
+    solver_options : mapping, optional
+        Passed to the solver factory (``backend=``, ``max_step=``, ...).
+    beta : float
+        Damping weight of Eq. 4.
+    callback : callable, optional
+        ``callback(info) -> bool | None`` after each iteration with the history entry;
+        returning True stops the run.
+    verbose : bool
+        Log per-iteration progress (logging, INFO).
+
+    Returns
+    -------
+    OptimizeResult
+
+    Raises
+    ------
+    OptimizationError
+        Bad inputs (no edges, unknown boundary mode, a term needs a reference ...).
+    PluginError
+        Unknown term or solver name.
+    """
+    from ..registry import get_registry
+    from .. import metrics as metrics_mod
+
+    t0 = time.perf_counter()
+    if not isinstance(mesh, PolyMesh):
+        raise OptimizationError(f"expected a PolyMesh pattern, got {type(mesh).__name__}")
+    if boundary not in BOUNDARY_MODES:
+        raise OptimizationError(f"unknown boundary mode {boundary!r}; choose one of {', '.join(BOUNDARY_MODES)}")
+    if int(iterations) < 0:
+        raise OptimizationError("iterations must be >= 0")
+    if not np.all(np.isfinite(mesh.vertices)):
+        raise OptimizationError("the pattern has non-finite vertex coordinates")
+    reg = get_registry()
+    frame = Frame.for_mesh(mesh)
+    ref = _reference_surface(reference, frame) if reference is not None else None
+    fixed = np.zeros(mesh.n_vertices, dtype=bool)
+    if fixed_vertices is not None:
+        fv = np.asarray(fixed_vertices)
+        if fv.dtype == bool:
+            fixed |= fv
+        else:
+            fixed[fv.astype(np.int64)] = True
+    if boundary == "fixed":
+        fixed |= mesh.boundary_vertex_mask
+    problem = Problem(mesh, ref, frame, fixed_vertices=fixed, beta=beta)
+    user_w = {str(k): float(v) for k, v in (weights or {}).items()}
+    used_w: dict[str, float] = {}
+    specs = _term_specs(terms, boundary)
+    known = {n for n, _ in specs}
+    for k in user_w:
+        if reg.find("energy", k) is None:
+            raise PluginError(f"unknown energy term {k!r} in weights; known: {', '.join(reg.names('energy'))}")
+    for name, opts in specs:
+        d = reg.get("energy", name)
+        w = user_w.get(name, user_w.get(d.name, d.default_weight))
+        if w == 0:
+            continue
+        try:
+            term = d.factory(problem, **opts)
+        except TypeError as exc:
+            raise OptimizationError(f"energy term {d.name!r}: {exc}") from exc
+        problem.add_term(term, w)
+        used_w[d.name] = w
+    for k, w in user_w.items():  # a weight for a term not in the list switches it on
+        d = reg.get("energy", k)
+        if d.name not in used_w and k not in known and d.name not in known and w > 0:
+            problem.add_term(d.factory(problem), w)
+            used_w[d.name] = w
+    if not problem.terms:
+        raise OptimizationError("no energy terms with a positive weight")
+    problem.setup()
+    sd = reg.get("solver", solver)
+    slv = sd.factory(**dict(solver_options or {}))
+    outcome = slv.solve(problem, iterations=int(iterations), tolerance=float(tolerance),
+                        step_tolerance=float(step_tolerance), callback=callback, verbose=verbose)
+    V = problem.user_vertices(outcome.x)
+    out_mesh = mesh.with_vertices(V)
+    ref_u = None
+    if reference is not None:
+        from ..reference import ReferenceSurface
+
+        ref_u = reference if isinstance(reference, ReferenceSurface) else ReferenceSurface(reference)
+    m = metrics_mod.compute(out_mesh, ref_u)
+    m0 = metrics_mod.compute(mesh, ref_u)
+    flips_vs_input = int(np.count_nonzero(np.einsum("ij,ij->i", out_mesh.face_normals, mesh.face_normals) < 0))
+    m.summary["n_flipped_vs_input"] = flips_vs_input
+    out_mesh.face_data = dict(out_mesh.face_data)
+    out_mesh.face_data["polypat:planarity"] = m.planarity.copy()
+    out_mesh.metadata = dict(out_mesh.metadata)
+    out_mesh.metadata["polypat:optimize"] = {"converged": bool(outcome.converged),
+                                             "iterations": int(outcome.iterations),
+                                             "planarity_max": m.summary["planarity_max"]}
+    warnings = _warnings(m, outcome, tolerance, flips_vs_input)
+    return OptimizeResult(
+        mesh=out_mesh,
+        converged=bool(outcome.converged),
+        message=outcome.message,
+        iterations=int(outcome.iterations),
+        time=time.perf_counter() - t0,
+        history=outcome.history,
+        metrics=m,
+        initial_metrics=m0,
+        warnings=warnings,
+        weights=used_w,
+        problem=problem.describe(),
+        solver={"name": sd.name, **outcome.info, "timing": outcome.timing},
+    )
+
+
+def _warnings(m, outcome, tolerance: float, flips_vs_input: int) -> list[str]:
+    s = m.summary
+    out = []
+    if not outcome.converged:
+        out.append(f"not converged: {outcome.message}")
+    if s["planarity_max"] > tolerance:
+        out.append(f"planarity max {s['planarity_max']:.2e} above tolerance {tolerance:.0e}")
+    if s["min_edge_ratio"] < 0.1:
+        out.append(f"collapsed edges: min edge / mean edge = {s['min_edge_ratio']:.3f}")
+    if s["n_flipped"]:
+        out.append(f"{s['n_flipped']} faces flipped against the reference normal")
+    if flips_vs_input:
+        out.append(f"{flips_vs_input} faces flipped against the input pattern")
+    if s["n_self_intersecting"]:
+        out.append(f"{s['n_self_intersecting']} self-intersecting (folded) faces")
+    if s.get("closeness_max", 0.0) > 0.25:
+        out.append(f"vertices far from the reference: closeness max {s['closeness_max']:.3f} mean edges")
+    return out

@@ -1,0 +1,302 @@
+"""The optimization problem: normalized frame, variable layout, terms and their assembly."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..errors import OptimizationError
+from ..mesh import PolyMesh
+from .terms import EnergyTerm, ResidualGroup
+
+__all__ = ["Frame", "Block", "Problem", "Linearization"]
+
+
+@dataclass(frozen=True)
+class Frame:
+    """Similarity between the user's frame and the optimizer's: ``x_norm = (x - center) / scale``.
+
+    ``scale`` is the pattern's mean edge length, so in the normalized frame the mean
+    edge is 1 and the default weights mean the same on any model size and unit.
+    """
+
+    center: np.ndarray
+    scale: float
+
+    @classmethod
+    def for_mesh(cls, mesh: PolyMesh) -> "Frame":
+        s = mesh.mean_edge_length
+        if not np.isfinite(s) or s <= 0:
+            raise OptimizationError("the pattern has no edges of positive length")
+        return cls(center=mesh.vertices.mean(axis=0), scale=float(s))
+
+    def to_normalized(self, P: np.ndarray) -> np.ndarray:
+        return (np.asarray(P, dtype=float) - self.center) / self.scale
+
+    def to_user(self, P: np.ndarray) -> np.ndarray:
+        return np.asarray(P, dtype=float) * self.scale + self.center
+
+
+@dataclass
+class Block:
+    """A named block of optimization variables.
+
+    ``eliminate=True`` marks variables whose rows of J^T J form independent
+    ``block_size`` x ``block_size`` blocks (each residual row touches at most one such
+    block): the solver removes them by a Schur complement before factorizing.
+    """
+
+    name: str
+    init: np.ndarray
+    block_size: int = 1
+    eliminate: bool = False
+    offset: int = -1
+
+    @property
+    def size(self) -> int:
+        return int(self.init.size)
+
+    @property
+    def slice(self) -> slice:
+        if self.offset < 0:
+            raise OptimizationError("variable layout not frozen yet")
+        return slice(self.offset, self.offset + self.size)
+
+
+@dataclass
+class Linearization:
+    """Weighted residuals and Jacobian at one point (rows already scaled by sqrt(weight)).
+
+    ``J`` is CSR with a fixed sparsity pattern (only ``J.data`` changes between iterations).
+    """
+
+    r: np.ndarray
+    J: sp.csr_matrix
+    energy: float
+    energies: dict = field(default_factory=dict)
+
+
+class Problem:
+    """A pattern, its reference surface and the energy terms, in the normalized frame.
+
+    Parameters
+    ----------
+    mesh : PolyMesh
+        The pattern (user frame).
+    reference : ReferenceSurface or None
+        Built in the *normalized* frame (see :meth:`from_user`), or None.
+    frame : Frame
+    fixed_vertices : array of int, optional
+        Vertices that must not move.
+    beta : float
+        The damping weight of Eq. 4, ``beta |x - x_prev|^2``.
+    """
+
+    def __init__(self, mesh: PolyMesh, reference, frame: Frame, *, fixed_vertices=None, beta: float = 1e-6):
+        self.user_mesh = mesh
+        self.frame = frame
+        self.mesh = mesh.with_vertices(frame.to_normalized(mesh.vertices))
+        self.reference = reference
+        self.beta = float(beta)
+        self.blocks: dict[str, Block] = {}
+        self.terms: list[EnergyTerm] = []
+        self.weights: list[float] = []
+        self._frozen = False
+        self.add_variables("vertices", self.mesh.vertices.ravel(), block_size=3)
+        fixed = np.zeros(mesh.n_vertices, dtype=bool)
+        if fixed_vertices is not None:
+            idx = np.asarray(fixed_vertices)
+            if idx.dtype == bool:
+                if idx.shape != (mesh.n_vertices,):
+                    raise OptimizationError("fixed_vertices mask has the wrong length")
+                fixed = idx.copy()
+            else:
+                idx = idx.astype(np.int64).ravel()
+                if idx.size and (idx.min() < 0 or idx.max() >= mesh.n_vertices):
+                    raise OptimizationError("fixed_vertices index out of range")
+                fixed[idx] = True
+        self.fixed_vertices = fixed
+
+    # ------------------------------------------------------------- variables
+    def add_variables(self, name: str, init, *, block_size: int = 1, eliminate: bool = False) -> Block:
+        """Allocate a block of variables (before :meth:`freeze`); returns the :class:`Block`."""
+        if self._frozen:
+            raise OptimizationError("cannot add variables after the layout is frozen")
+        if name in self.blocks:
+            raise OptimizationError(f"variable block {name!r} already exists")
+        init = np.asarray(init, dtype=float).ravel().copy()
+        if init.size % block_size:
+            raise OptimizationError(f"block {name!r}: size {init.size} not a multiple of {block_size}")
+        b = Block(name, init, int(block_size), bool(eliminate))
+        self.blocks[name] = b
+        return b
+
+    def face_normals(self) -> Block:
+        """The shared unit face-normal variables (one 3-vector per face), created on first call."""
+        if "normals" not in self.blocks:
+            self.add_variables("normals", self.mesh.face_normals.ravel(), block_size=3, eliminate=True)
+        return self.blocks["normals"]
+
+    def freeze(self) -> None:
+        """Fix the layout: kept blocks first (vertices first of all), eliminated blocks last."""
+        if self._frozen:
+            return
+        off = 0
+        order = [b for b in self.blocks.values() if not b.eliminate] + [b for b in self.blocks.values() if b.eliminate]
+        for b in order:
+            b.offset = off
+            off += b.size
+        self.n_variables = off
+        self.n_kept = sum(b.size for b in self.blocks.values() if not b.eliminate)
+        self._frozen = True
+
+    def cols(self, name: str, index=None) -> np.ndarray:
+        """Global indices of block ``name`` as (n_items, block_size), optionally of selected items."""
+        b = self.blocks[name]
+        idx = np.arange(b.offset, b.offset + b.size).reshape(-1, b.block_size)
+        return idx if index is None else idx[np.asarray(index)]
+
+    def vertex_cols(self, vertices) -> np.ndarray:
+        """(..., 3) global indices of the x, y, z of the given vertices."""
+        v = np.asarray(vertices, dtype=np.int64)
+        return self.blocks["vertices"].offset + 3 * v[..., None] + np.arange(3)
+
+    def initial_x(self) -> np.ndarray:
+        self.freeze()
+        x = np.empty(self.n_variables)
+        for b in self.blocks.values():
+            x[b.slice] = b.init
+        return x
+
+    def vertices_of(self, x: np.ndarray) -> np.ndarray:
+        """(n, 3) vertex positions (normalized frame) in ``x``."""
+        return x[self.blocks["vertices"].slice].reshape(-1, 3)
+
+    def block_of(self, x: np.ndarray, name: str) -> np.ndarray:
+        b = self.blocks[name]
+        return x[b.slice].reshape(-1, b.block_size)
+
+    # ----------------------------------------------------------------- terms
+    def add_term(self, term: EnergyTerm, weight: float) -> None:
+        if self._frozen:
+            raise OptimizationError("cannot add terms after the layout is frozen")
+        w = float(weight)
+        if not np.isfinite(w) or w < 0:
+            raise OptimizationError(f"weight of {term.name!r} must be a non-negative number, got {weight!r}")
+        self.terms.append(term)
+        self.weights.append(w)
+
+    def setup(self) -> None:
+        """Freeze the layout and build the fixed sparsity pattern of the Jacobian."""
+        self.freeze()
+        self._groups: list[tuple[int, ResidualGroup]] = []
+        for ti, t in enumerate(self.terms):
+            for g in t.groups(self):
+                if g.cols.size and (g.cols.min() < 0 or g.cols.max() >= self.n_variables):
+                    raise OptimizationError(f"term {t.name!r} group {g.name!r}: column index out of range")
+                self._groups.append((ti, g))
+        rows, cols = [], []
+        row0 = 0
+        self._group_rows = []
+        for _, g in self._groups:
+            k = g.cols.shape[1]
+            rr = np.repeat(np.arange(row0, row0 + g.n_rows), k)
+            rows.append(rr)
+            cols.append(g.cols.ravel())
+            self._group_rows.append(slice(row0, row0 + g.n_rows))
+            row0 += g.n_rows
+        self.n_residuals = row0
+        rows = np.concatenate(rows) if rows else np.zeros(0, np.int64)
+        cols = np.concatenate(cols) if cols else np.zeros(0, np.int64)
+        # CSR pattern with duplicates merged; map each ELL entry to its CSR slot
+        key = rows * self.n_variables + cols
+        uniq, pos = np.unique(key, return_inverse=True)
+        self._ell_to_csr = pos.ravel()
+        ur, uc = uniq // self.n_variables, uniq % self.n_variables
+        indptr = np.zeros(self.n_residuals + 1, dtype=np.int64)
+        np.add.at(indptr, ur + 1, 1)
+        np.cumsum(indptr, out=indptr)
+        self._J_indptr = indptr
+        self._J_indices = uc.astype(np.int64)
+        self._J_nnz = len(uniq)
+        # fixed vertices: their Jacobian columns are zeroed, so the step leaves them alone
+        fixed_cols = np.zeros(self.n_variables, dtype=bool)
+        if self.fixed_vertices.any():
+            fixed_cols[self.vertex_cols(np.flatnonzero(self.fixed_vertices)).ravel()] = True
+        self._fixed_entry = fixed_cols[cols]
+        self.fixed_cols = fixed_cols
+
+    def update(self, x: np.ndarray) -> None:
+        """Per-iteration re-estimation in every term (may reset auxiliary variables in ``x``)."""
+        for t in self.terms:
+            t.update(self, x)
+
+    def _evaluate(self, x: np.ndarray, with_jacobian: bool, damping: float):
+        rs, vals = [], []
+        energies: dict[str, float] = {}
+        out = [t.residuals(x) for t in self.terms]
+        gi = 0
+        for ti, t in enumerate(self.terms):
+            w = self.weights[ti]
+            e_t = 0.0
+            res = out[ti]
+            for r, J in res:
+                _, g = self._groups[gi]
+                gi += 1
+                r = np.asarray(r, dtype=float).ravel()
+                if r.shape[0] != g.n_rows:
+                    raise OptimizationError(f"term {t.name!r} returned {r.shape[0]} residuals, expected {g.n_rows}")
+                if g.inequality:
+                    # slack nu^2 = max(a, 0) minimizes (a - nu^2)^2; eliminating the linearized slack
+                    # step exactly (Schur on a 1x1 block) scales the row weight by d / (d + 4 nu^2 w)
+                    nu2 = np.maximum(r, 0.0)
+                    r = r - nu2
+                    wr = w * damping / (damping + 4.0 * nu2 * w) if with_jacobian else np.full(len(r), w)
+                else:
+                    wr = np.full(len(r), w)
+                e_t += float(w * np.dot(r, r))
+                rs.append(r * np.sqrt(wr))
+                if with_jacobian:
+                    J = np.asarray(J, dtype=float).reshape(g.cols.shape)
+                    vals.append((J * np.sqrt(wr)[:, None]).ravel())
+            energies[t.name] = energies.get(t.name, 0.0) + e_t
+        r_all = np.concatenate(rs) if rs else np.zeros(0)
+        return r_all, vals, energies
+
+    def energy(self, x: np.ndarray) -> tuple[float, dict]:
+        """Total and per-term energy at ``x`` with the current frozen per-iteration data."""
+        _, _, energies = self._evaluate(x, False, 1.0)
+        return float(sum(energies.values())), energies
+
+    def linearize(self, x: np.ndarray, damping: float | None = None) -> Linearization:
+        """Weighted residuals and Jacobian at ``x`` (call :meth:`update` first).
+
+        ``damping`` is the total diagonal damping the solver will add (beta + LM term); it
+        enters the exact elimination of the slack variables.
+        """
+        d = self.beta if damping is None else float(damping)
+        r, vals, energies = self._evaluate(x, True, d)
+        v = np.concatenate(vals) if vals else np.zeros(0)
+        v = np.where(self._fixed_entry, 0.0, v)
+        data = np.bincount(self._ell_to_csr, weights=v, minlength=self._J_nnz)
+        J = sp.csr_matrix((data, self._J_indices, self._J_indptr), shape=(self.n_residuals, self.n_variables))
+        return Linearization(r=r, J=J, energy=float(sum(energies.values())), energies=energies)
+
+    def user_vertices(self, x: np.ndarray) -> np.ndarray:
+        return self.frame.to_user(self.vertices_of(x))
+
+    def describe(self) -> dict:
+        """Layout summary for reports."""
+        self.freeze()
+        return {
+            "n_variables": int(self.n_variables),
+            "n_kept": int(self.n_kept),
+            "n_residuals": int(getattr(self, "n_residuals", 0)),
+            "n_slacks": int(sum(g.n_rows for _, g in getattr(self, "_groups", []) if g.inequality)),
+            "blocks": {b.name: {"size": b.size, "block_size": b.block_size, "eliminate": b.eliminate}
+                       for b in self.blocks.values()},
+            "frame": {"center": self.frame.center.tolist(), "scale": self.frame.scale},
+            "terms": [{**t.info(), "weight": w} for t, w in zip(self.terms, self.weights)],
+        }

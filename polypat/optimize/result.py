@@ -1,0 +1,124 @@
+"""The optimizer's result object."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..mesh import PolyMesh
+
+__all__ = ["OptimizeResult", "SolverOutcome"]
+
+
+@dataclass
+class SolverOutcome:
+    """What a solver plugin returns from ``solve(problem, ...)``.
+
+    Attributes
+    ----------
+    x : ndarray
+        The final (last good) variable vector, normalized frame.
+    converged : bool
+    message : str
+    iterations : int
+        Accepted iterations.
+    history : list of dict
+        One entry per iteration: ``iteration``, ``energy``, ``energies`` (per term),
+        ``planarity_max``, ``step``, ``damping``, ``accepted``, ``time`` and a ``timing``
+        split (``closest_point`` (term updates), ``assembly``, ``factorization``).
+    timing : dict
+        Totals of the per-iteration split, seconds.
+    info : dict
+        Solver details (backend, options).
+    """
+
+    x: np.ndarray
+    converged: bool
+    message: str
+    iterations: int
+    history: list = field(default_factory=list)
+    timing: dict = field(default_factory=dict)
+    info: dict = field(default_factory=dict)
+
+
+@dataclass
+class OptimizeResult:
+    """Result of :func:`polypat.optimize.optimize` (modelled on ``scipy.optimize.OptimizeResult``).
+
+    Attributes
+    ----------
+    mesh : PolyMesh
+        The optimized pattern in the user's frame, with ``face_data['polypat:planarity']``.
+    converged : bool
+        Planarity and step tolerances met.
+    message : str
+    iterations : int
+    time : float
+        Wall time in seconds (setup included).
+    history : list of dict
+        Per-iteration energies (per term, in the normalized frame), max planarity, step.
+    metrics : polypat.metrics.Metrics
+        Final quality metrics (user frame, lengths / mean edge).
+    initial_metrics : polypat.metrics.Metrics
+    warnings : list of str
+        Collapsed edges, flipped or self-intersecting faces, far-off vertices, non-convergence.
+    weights : dict
+        Weight of every term used.
+    problem : dict
+        Layout summary (variables, slacks, frame, terms).
+    solver : dict
+        Solver name, backend and timings.
+    """
+
+    mesh: PolyMesh
+    converged: bool
+    message: str
+    iterations: int
+    time: float
+    history: list
+    metrics: object
+    initial_metrics: object
+    warnings: list
+    weights: dict
+    problem: dict
+    solver: dict
+
+    @property
+    def success(self) -> bool:
+        """Converged and no warnings about the geometry."""
+        return self.converged and not self.warnings
+
+    def to_dict(self) -> dict:
+        """JSON-friendly report (what ``--report`` writes)."""
+        return {
+            "converged": bool(self.converged),
+            "message": self.message,
+            "iterations": int(self.iterations),
+            "time": float(self.time),
+            "warnings": list(self.warnings),
+            "weights": dict(self.weights),
+            "metrics": self.metrics.to_dict(),
+            "initial_metrics": self.initial_metrics.to_dict(),
+            "history": [_plain(h) for h in self.history],
+            "problem": _plain(self.problem),
+            "solver": _plain(self.solver),
+        }
+
+    def __repr__(self) -> str:
+        s = self.metrics.summary
+        return (f"<OptimizeResult converged={self.converged} iterations={self.iterations} "
+                f"planarity_max={s['planarity_max']:.2e} min_edge={s['min_edge_ratio']:.3f} "
+                f"warnings={len(self.warnings)} time={self.time:.2f}s: {self.message}>")
+
+
+def _plain(o):
+    if isinstance(o, dict):
+        return {str(k): _plain(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_plain(v) for v in o]
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    return o
