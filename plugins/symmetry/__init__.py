@@ -1,1 +1,51 @@
-"""Built-in symmetry plugin (see plugins/__init__.py)."""
+"""Built-in symmetry plugin: symmetry generators (pairs about centers) and their energy terms.
+
+Generators (registry kind ``"symmetry"``): ``face``, ``vertex``, ``edge-midpoint``
+(axial, Eq. 5), ``edge`` (plane-reflective, Eq. 6) and ``tangential-face``,
+``tangential-vertex``, ``tangential-edge-midpoint`` (Eqs. 7-8).
+Energy terms (registry kind ``"energy"``): ``symmetry-axial``,
+``symmetry-reflective``, ``symmetry-tangential``.
+"""
+
+from polypat import EnergyTermDescriptor, SymmetryDescriptor, hookimpl
+
+
+@hookimpl
+def polypat_register_symmetries():
+    from .edge import EdgeReflection
+    from .edge_midpoint import EdgeMidpointSymmetry, TangentialEdgeMidpointSymmetry
+    from .face import FaceSymmetry, TangentialFaceSymmetry
+    from .vertex import TangentialVertexSymmetry, VertexSymmetry
+
+    return [
+        SymmetryDescriptor("face", "half-turn about the axis through each even face's barycenter (Eq. 5)",
+                           FaceSymmetry, center="face", aliases=("face-barycenter",)),
+        SymmetryDescriptor("vertex", "half-turn about the axis through each even-valence vertex (Eq. 5)",
+                           VertexSymmetry, center="vertex"),
+        SymmetryDescriptor("edge-midpoint", "half-turn about the axis through each edge midpoint (Eq. 5)",
+                           EdgeMidpointSymmetry, center="edge-midpoint"),
+        SymmetryDescriptor("edge", "reflection in the bisecting plane through each edge (Eq. 6)",
+                           EdgeReflection, center="edge", aliases=("edge-plane",)),
+        SymmetryDescriptor("tangential-face", "face symmetry in the tangential projection (Eqs. 7-8)",
+                           TangentialFaceSymmetry, center="face"),
+        SymmetryDescriptor("tangential-vertex", "vertex symmetry in the tangential projection (Eqs. 7-8)",
+                           TangentialVertexSymmetry, center="vertex"),
+        SymmetryDescriptor("tangential-edge-midpoint", "edge-midpoint symmetry in the tangential projection (Eqs. 7-8)",
+                           TangentialEdgeMidpointSymmetry, center="edge-midpoint"),
+    ]
+
+
+@hookimpl
+def polypat_register_energy_terms():
+    from .axial import AxialSymmetry
+    from .reflective import ReflectiveSymmetry
+    from .tangential import TangentialSymmetry
+
+    return [
+        EnergyTermDescriptor("symmetry-axial", "affine reflection of vertex pairs in axes through vertices, "
+                             "edge midpoints or face barycenters (Eq. 5)", AxialSymmetry, default_weight=0.01),
+        EnergyTermDescriptor("symmetry-reflective", "affine reflection of vertex pairs in planes through edges (Eq. 6)",
+                             ReflectiveSymmetry, default_weight=0.01),
+        EnergyTermDescriptor("symmetry-tangential", "point symmetry of vertex pairs in the tangential projection "
+                             "(Eqs. 7-8)", TangentialSymmetry, default_weight=0.01),
+    ]

@@ -1,0 +1,100 @@
+"""Plane-reflective affine symmetry (paper Eq. 6), the energy term ``symmetry-reflective``.
+
+For each pair (i, j) mirrored in the plane P_k through edge k (point ``b_k`` =
+edge midpoint, normal ``n_bar_k``) in the direction ``r_k``::
+
+    r_plane = ((v_i + v_j) / 2 - b_k) . n_bar_k             (1 row)
+    r_dir   = (v_i - v_j) - lambda_kl r_k                   (3 rows; the symbol lost from the paper's Eq. 6)
+    r_unit  = r_k . r_k - 1                                 (1 row per center, affine variant only)
+
+``r_k`` and ``lambda_kl`` are variables; ``n_bar_k`` is re-estimated every
+iteration as the normal of the plane that contains the edge and the mean normal
+of its two faces (the bisecting plane of the faces). ``euclidean=True`` fixes
+``r_k = n_bar_k`` (a Euclidean reflection).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from polypat.optimize import ResidualGroup
+
+from ._term import SymmetryTermBase, _unit
+
+
+class ReflectiveSymmetry(SymmetryTermBase):
+    """Affine (or Euclidean) reflection of vertex pairs in the bisecting plane through each edge (Eq. 6)."""
+
+    name = "symmetry-reflective"
+
+    def __init__(self, problem, **options):
+        super().__init__(problem, **options)
+        if np.any(self.config.center_element != 1):
+            from polypat.errors import ConfigError
+
+            raise ConfigError("symmetry-reflective needs edge centers")
+        V = problem.mesh.vertices
+        self.edges = problem.mesh.edges[self.config.center_index]
+        self.nbar = self.bisector_normals(V)
+        P = len(self.pairs)
+        lam0 = np.einsum("ij,ij->i", V[self.pairs[:, 0]] - V[self.pairs[:, 1]], self.nbar[self.pc]) if P else np.zeros(0)
+        if not self.euclidean:
+            self.block_r = problem.add_variables(f"{self.name}:directions", self.nbar.ravel(), block_size=3)
+        self.block_l = problem.add_variables(f"{self.name}:lambda", lam0, block_size=1)
+
+    def bisector_normals(self, V):
+        """Unit normal of the plane through each center edge and its faces' mean normal."""
+        m = self.mesh.with_vertices(V)
+        fn = m.face_normals
+        ef = m.edge_faces[self.config.center_index]
+        nsum = fn[np.maximum(ef[:, 0], 0)] + np.where(ef[:, 1:] >= 0, fn[np.maximum(ef[:, 1], 0)], 0)
+        e = V[self.edges[:, 1]] - V[self.edges[:, 0]]
+        return _unit(np.cross(e, nsum))
+
+    def groups(self, problem):
+        i, j = self.pairs[:, 0], self.pairs[:, 1]
+        P = len(i)
+        vi, vj = problem.vertex_cols(i), problem.vertex_cols(j)
+        ea = problem.vertex_cols(self.edges[self.pc, 0])
+        eb = problem.vertex_cols(self.edges[self.pc, 1])
+        g_plane = ResidualGroup(np.concatenate([vi, vj, ea, eb], 1), name="plane")
+        lc = problem.cols(self.block_l.name)[:, 0]
+        parts = [vi[:, :, None], vj[:, :, None]]
+        if not self.euclidean:
+            parts.append(problem.cols(self.block_r.name)[self.pc][:, :, None])
+        parts.append(np.repeat(lc[:, None], 3, 1)[:, :, None])
+        cols = np.concatenate(parts, 2)
+        self._k = cols.shape[2]
+        groups = [g_plane, ResidualGroup(cols.reshape(3 * P, self._k), name="direction")]
+        if not self.euclidean:
+            groups.append(ResidualGroup(problem.cols(self.block_r.name), name="unit"))
+        self._sv = problem.blocks["vertices"].slice
+        return groups
+
+    def update(self, problem, x):
+        self.nbar = self.bisector_normals(problem.vertices_of(x))
+
+    def residuals(self, x):
+        V = x[self._sv].reshape(-1, 3)
+        L = x[self.block_l.slice]
+        i, j, pc = self.pairs[:, 0], self.pairs[:, 1], self.pc
+        P = len(i)
+        nb = self.nbar[pc]
+        b = 0.5 * (V[self.edges[pc, 0]] + V[self.edges[pc, 1]])
+        r_plane = np.einsum("ij,ij->i", 0.5 * (V[i] + V[j]) - b, nb)
+        J_plane = np.concatenate([0.5 * nb, 0.5 * nb, -0.5 * nb, -0.5 * nb], 1)
+        R = nb if self.euclidean else x[self.block_r.slice].reshape(-1, 3)[pc]
+        r_dir = (V[i] - V[j]) - L[:, None] * R
+        J = np.empty((P, 3, self._k))
+        J[:, :, 0] = 1.0
+        J[:, :, 1] = -1.0
+        if self.euclidean:
+            J[:, :, 2] = -R
+        else:
+            J[:, :, 2] = -L[:, None]
+            J[:, :, 3] = -R
+        out = [(r_plane, J_plane), (r_dir.ravel(), J.reshape(3 * P, self._k))]
+        if not self.euclidean:
+            Rk = x[self.block_r.slice].reshape(-1, 3)
+            out.append((np.einsum("ij,ij->i", Rk, Rk) - 1.0, 2.0 * Rk))
+        return out

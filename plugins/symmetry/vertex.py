@@ -1,0 +1,53 @@
+"""Vertex symmetry: half-turn about the axis through a vertex (paper Fig. 16, first).
+
+At an interior vertex of even valence d, the faces at rotational positions j
+and j + d/2 correspond (if their degrees agree); walking both from the vertex
+pairs their corners, which covers the one-ring neighbours and the ring of faces.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from polypat.symmetry import propagate
+
+from ._walk import unique_pairs, vertex_rings, walk_pairs
+
+
+class VertexSymmetry:
+    """Pairs of the half-turn about each even-valence interior vertex."""
+
+    element = "vertex"
+    energy = "symmetry-axial"
+
+    def centers(self, mesh, *, strips=None, element=None, tile_type=None):
+        v = propagate(mesh, "vertex", element=element, tile_type=tile_type, strips=strips)
+        ok = (mesh.vertex_face_count[v] % 2 == 0) & ~mesh.boundary_vertex_mask[v]
+        return v[ok]
+
+    def pairs(self, mesh, centers, *, ring: bool = True):
+        centers = np.asarray(centers, dtype=np.int64)
+        pos = {int(v): i for i, v in enumerate(centers)}
+        P, C = [], []
+        for d, (vs, corners) in vertex_rings(mesh, centers).items():
+            if d % 2:
+                continue
+            loc = np.array([pos[int(v)] for v in vs], dtype=np.int64)
+            h = d // 2
+            ca = corners[:, :h].ravel()
+            cb = corners[:, h:].ravel()
+            cc = np.repeat(loc, h)
+            # k = 1: the neighbour along the outgoing edge; k = 2.. the rest of the face (ring)
+            steps = (lambda m: range(1, m)) if ring else (lambda m: [1])
+            rp, rc = walk_pairs(mesh, ca, cb, cc, steps)
+            P.append(rp)
+            C.append(rc)
+        if not P:
+            return np.zeros((0, 2), np.int64), np.zeros(0, np.int64)
+        return unique_pairs(np.concatenate(P), np.concatenate(C))
+
+
+class TangentialVertexSymmetry(VertexSymmetry):
+    """Vertex symmetry in a tangential projection (Eqs. 7-8)."""
+
+    energy = "symmetry-tangential"

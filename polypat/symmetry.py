@@ -1,0 +1,451 @@
+"""Symmetry configuration: centers, kinds and symmetric vertex pairs (paper sections 4 and 6).
+
+A *symmetry configuration* says which vertex pairs ``(v_i, v_j)`` of a pattern
+must be (affinely) symmetric about which *center* ``k``, and with which kind of
+symmetry. The optimizer turns it into energy terms (Eqs. 5-8)::
+
+    from polypat import symmetry, strips
+    dec = strips.decompose(pattern, "canonical", reference=ref)
+    cfg = symmetry.configure(pattern, "face", strips=dec)          # all even faces
+    cfg = symmetry.configure(pattern, "face", element=12, strips=dec)  # one face, propagated
+    configured = cfg.attach(pattern)            # metadata['symmetry'] (USD: PolypatSymmetryAPI)
+    terms = cfg.energy_terms()                  # [("symmetry-axial", {...}), ...]
+
+Kinds (registry kind ``"symmetry"``; the built-in generators live in
+``polypat_plugins.symmetry``):
+
+=========================  ==========  ===========================================
+kind                        center      energy term
+=========================  ==========  ===========================================
+``vertex``                  vertex      ``symmetry-axial`` (Eq. 5)
+``edge-midpoint``           edge        ``symmetry-axial`` (Eq. 5)
+``face``                    face        ``symmetry-axial`` (Eq. 5)
+``edge``                    edge        ``symmetry-reflective`` (Eq. 6)
+``tangential-face`` ...     face ...    ``symmetry-tangential`` (Eqs. 7-8)
+=========================  ==========  ===========================================
+
+A generator object (``descriptor.factory()``) provides
+
+``centers(mesh, *, strips=None, element=None, tile_type=None) -> ndarray``
+    the center element indices (vertices, edges or faces) the kind applies to;
+    with ``element`` or ``tile_type`` the assignment is *propagated* over the
+    mesh (see :func:`propagate`);
+``pairs(mesh, centers, *, ring=True) -> (pairs (P, 2), local_center (P,))``
+    the symmetric vertex pairs of each center over its neighbourhood;
+``energy`` (str)
+    the registry name of the energy term that enforces it.
+
+Storage: ``mesh.metadata["symmetry"]`` holds the arrays the USD writer puts
+under ``PolypatSymmetryAPI`` (``kinds``, ``centers``, ``center_kinds``,
+``pairs``, ``pair_centers``, ``strip_ids``) plus JSON extras
+(``center_elements``, ``euclidean``); ``face_data["polypat:symmetry"]`` names
+the kind of each face center ("" for none).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import provenance
+from .errors import ConfigError
+from .mesh import PolyMesh
+
+__all__ = [
+    "ELEMENTS",
+    "SymmetryConfig",
+    "configure",
+    "combine",
+    "from_mesh",
+    "propagate",
+    "edge_classes",
+    "center_vertices",
+    "suggest",
+]
+
+#: center element types
+ELEMENTS = ("vertex", "edge", "face")
+
+
+def center_vertices(mesh: PolyMesh, element: np.ndarray, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and weights whose combination is each center point.
+
+    Parameters
+    ----------
+    element : (K,) int
+        Element type per center (index into :data:`ELEMENTS`).
+    index : (K,) int
+        Element index per center.
+
+    Returns
+    -------
+    idx, w : (K, m) int64 and float64
+        ``c_k = sum_m w[k, m] * V[idx[k, m]]``; rows padded with weight 0.
+    """
+    element = np.asarray(element, dtype=np.int64)
+    index = np.asarray(index, dtype=np.int64)
+    K = len(index)
+    deg = np.ones(K, dtype=np.int64)
+    deg[element == 1] = 2
+    fsel = element == 2
+    deg[fsel] = mesh.face_counts[index[fsel]]
+    m = int(deg.max()) if K else 1
+    idx = np.zeros((K, m), dtype=np.int64)
+    w = np.zeros((K, m))
+    vs = element == 0
+    idx[vs, 0] = index[vs]
+    w[vs, 0] = 1.0
+    es = element == 1
+    if es.any():
+        idx[es, :2] = mesh.edges[index[es]]
+        w[es, :2] = 0.5
+    if fsel.any():
+        fi = index[fsel]
+        n = mesh.face_counts[fi]
+        cols = np.arange(m)[None, :]
+        valid = cols < n[:, None]
+        corner = mesh.face_offsets[fi][:, None] + np.minimum(cols, n[:, None] - 1)
+        idx[fsel] = mesh.face_indices[corner]
+        w[fsel] = np.where(valid, 1.0 / n[:, None], 0.0)
+    return idx, w
+
+
+@dataclass
+class SymmetryConfig:
+    """Symmetry centers and their vertex pairs.
+
+    Attributes
+    ----------
+    kinds : list of str
+        Symmetry kinds used; ``center_kind`` indexes into it.
+    center_kind : (K,) int64
+    center_element : (K,) int64
+        Center element type, index into :data:`ELEMENTS`.
+    center_index : (K,) int64
+        Vertex, edge or face index of each center.
+    pairs : (P, 2) int64
+        Symmetric vertex pairs.
+    pair_center : (P,) int64
+        Center of each pair.
+    euclidean : bool
+        Euclidean instead of affine symmetry (``n_k* = a_k`` in Eq. 5, ``r_k = n_bar_k`` in Eq. 6).
+    strip_ids : (F,) int64 or None
+        Per-face strip id of the decomposition the configuration was propagated along.
+    """
+
+    kinds: list = field(default_factory=list)
+    center_kind: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    center_element: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    center_index: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    pairs: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
+    pair_center: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    euclidean: bool = False
+    strip_ids: np.ndarray | None = None
+
+    @property
+    def n_centers(self) -> int:
+        return int(len(self.center_index))
+
+    @property
+    def n_pairs(self) -> int:
+        return int(len(self.pairs))
+
+    def center_points(self, mesh: PolyMesh) -> np.ndarray:
+        """(K, 3) center positions on ``mesh``."""
+        idx, w = center_vertices(mesh, self.center_element, self.center_index)
+        return np.einsum("km,kmd->kd", w, mesh.vertices[idx])
+
+    def select(self, kinds) -> "SymmetryConfig":
+        """The sub-configuration of the given kind names (centers renumbered)."""
+        kinds = [kinds] if isinstance(kinds, str) else list(kinds)
+        keep_k = np.isin(np.asarray(self.kinds, dtype=object)[self.center_kind] if self.n_centers else
+                         np.zeros(0, object), kinds)
+        new_id = np.full(self.n_centers, -1, dtype=np.int64)
+        new_id[keep_k] = np.arange(int(keep_k.sum()))
+        keep_p = keep_k[self.pair_center] if self.n_pairs else np.zeros(0, bool)
+        kind_list = [k for k in self.kinds if k in kinds]
+        remap = np.array([kind_list.index(k) if k in kind_list else -1 for k in self.kinds], dtype=np.int64)
+        return SymmetryConfig(
+            kinds=kind_list,
+            center_kind=remap[self.center_kind[keep_k]] if keep_k.any() else np.zeros(0, np.int64),
+            center_element=self.center_element[keep_k],
+            center_index=self.center_index[keep_k],
+            pairs=self.pairs[keep_p],
+            pair_center=new_id[self.pair_center[keep_p]],
+            euclidean=self.euclidean,
+            strip_ids=self.strip_ids,
+        )
+
+    def energy_terms(self) -> list[tuple[str, dict]]:
+        """``[(energy term name, options), ...]`` enforcing this configuration (for ``optimize(terms=...)``)."""
+        from .registry import get_registry
+
+        reg = get_registry()
+        by_term: dict[str, list[str]] = {}
+        for k in self.kinds:
+            gen = reg.get("symmetry", k).factory()
+            by_term.setdefault(gen.energy, []).append(k)
+        out = []
+        for term, kinds in by_term.items():
+            out.append((term, {"config": self.select(kinds)}))
+        return out
+
+    def to_metadata(self, mesh: PolyMesh) -> dict:
+        """The ``metadata['symmetry']`` dict (USD ``PolypatSymmetryAPI`` arrays + JSON extras)."""
+        md = {
+            "kinds": list(self.kinds),
+            "centers": self.center_points(mesh),
+            "center_kinds": self.center_kind.astype(np.int64),
+            "pairs": self.pairs.astype(np.int64).reshape(-1, 2),
+            "pair_centers": self.pair_center.astype(np.int64),
+            "center_elements": [[ELEMENTS[int(e)], int(i)] for e, i in zip(self.center_element, self.center_index)],
+            "euclidean": bool(self.euclidean),
+        }
+        if self.strip_ids is not None:
+            md["strip_ids"] = np.asarray(self.strip_ids, dtype=np.int64)
+        return md
+
+    def attach(self, mesh: PolyMesh) -> PolyMesh:
+        """A copy of ``mesh`` carrying this configuration (metadata and per-face kind)."""
+        out = mesh.with_vertices(mesh.vertices)
+        out.metadata["symmetry"] = self.to_metadata(mesh)
+        face_kind = np.full(mesh.n_faces, "", dtype=object)
+        fs = self.center_element == 2
+        if fs.any():
+            face_kind[self.center_index[fs]] = np.asarray(self.kinds, dtype=object)[self.center_kind[fs]]
+        out.face_data[provenance.SYMMETRY] = face_kind.astype(str)
+        if self.strip_ids is not None:
+            out.face_data[provenance.STRIP] = np.asarray(self.strip_ids, dtype=np.int64)
+        return out
+
+    def summary(self) -> dict:
+        per = {}
+        for i, k in enumerate(self.kinds):
+            ck = self.center_kind == i
+            per[k] = {"centers": int(ck.sum()), "pairs": int(np.isin(self.pair_center, np.flatnonzero(ck)).sum())}
+        return {"kinds": per, "centers": self.n_centers, "pairs": self.n_pairs, "euclidean": self.euclidean}
+
+
+def from_mesh(mesh: PolyMesh) -> SymmetryConfig | None:
+    """The configuration stored in ``mesh.metadata['symmetry']`` (e.g. read from USD), or None."""
+    md = mesh.metadata.get("symmetry")
+    if not md or "pairs" not in md:
+        return None
+    pairs = np.asarray(md.get("pairs", []), dtype=np.int64).reshape(-1, 2)
+    pc = np.asarray(md.get("pair_centers", []), dtype=np.int64).ravel()
+    ck = np.asarray(md.get("center_kinds", []), dtype=np.int64).ravel()
+    elems = md.get("center_elements")
+    if elems is None:
+        raise ConfigError("metadata['symmetry'] has no 'center_elements': cannot tell which vertices form each center")
+    el = np.array([ELEMENTS.index(str(e)) for e, _ in elems], dtype=np.int64)
+    ix = np.array([int(i) for _, i in elems], dtype=np.int64)
+    if not (len(el) == len(ck)) or (len(pc) != len(pairs)):
+        raise ConfigError("metadata['symmetry'] arrays have inconsistent lengths")
+    if pairs.size and (pairs.min() < 0 or pairs.max() >= mesh.n_vertices):
+        raise ConfigError("metadata['symmetry'] pairs reference vertices out of range")
+    sid = md.get("strip_ids")
+    return SymmetryConfig(kinds=[str(k) for k in md.get("kinds", [])], center_kind=ck, center_element=el,
+                          center_index=ix, pairs=pairs, pair_center=pc, euclidean=bool(md.get("euclidean", False)),
+                          strip_ids=None if sid is None else np.asarray(sid, dtype=np.int64))
+
+
+def combine(configs) -> SymmetryConfig:
+    """Merge several configurations into one (kinds united, centers renumbered)."""
+    configs = [c for c in configs if c is not None]
+    kinds: list[str] = []
+    parts = {k: [] for k in ("ck", "ce", "ci", "p", "pc")}
+    off = 0
+    for c in configs:
+        remap = np.array([kinds.index(k) if k in kinds else (kinds.append(k) or len(kinds) - 1) for k in c.kinds],
+                         dtype=np.int64)
+        parts["ck"].append(remap[c.center_kind] if c.n_centers else np.zeros(0, np.int64))
+        parts["ce"].append(c.center_element)
+        parts["ci"].append(c.center_index)
+        parts["p"].append(c.pairs.reshape(-1, 2))
+        parts["pc"].append(c.pair_center + off)
+        off += c.n_centers
+    cat = lambda k, shape: np.concatenate(parts[k]) if parts[k] else np.zeros(shape, np.int64)  # noqa: E731
+    return SymmetryConfig(kinds=kinds, center_kind=cat("ck", 0), center_element=cat("ce", 0),
+                          center_index=cat("ci", 0), pairs=cat("p", (0, 2)), pair_center=cat("pc", 0),
+                          euclidean=any(c.euclidean for c in configs),
+                          strip_ids=next((c.strip_ids for c in configs if c.strip_ids is not None), None))
+
+
+# ------------------------------------------------------------------ propagation
+def _face_class(mesh: PolyMesh) -> np.ndarray:
+    """Per-face class label: the tile type if tagged, else the degree."""
+    tt = mesh.face_data.get(provenance.TILE_TYPE)
+    if tt is not None:
+        return np.asarray(tt).astype(str)
+    return np.char.add("deg-", mesh.face_counts.astype(str))
+
+
+def edge_classes(mesh: PolyMesh, strips=None) -> np.ndarray:
+    """Per-edge class label for propagation: the face classes on both sides + strip role.
+
+    Strip role (with a decomposition): ``rung`` (the edge joins two faces of one
+    strip), ``rail`` (faces of two different strips), ``free`` (otherwise).
+    Boundary edges get ``"boundary"``.
+    """
+    fc = _face_class(mesh)
+    ef = mesh.edge_faces
+    inner = (ef[:, 0] >= 0) & (ef[:, 1] >= 0)
+    out = np.full(mesh.n_edges, "boundary", dtype=object)
+    a, b = fc[np.maximum(ef[:, 0], 0)], fc[np.maximum(ef[:, 1], 0)]
+    swap = a > b
+    lo, hi = np.where(swap, b, a), np.where(swap, a, b)
+    lab = np.char.add(np.char.add(lo.astype(str), "|"), hi.astype(str))
+    if strips is not None:
+        sid = strips.face_strip
+        s0, s1 = sid[np.maximum(ef[:, 0], 0)], sid[np.maximum(ef[:, 1], 0)]
+        rung = strips.rung_edge_mask(mesh)
+        role = np.where(rung, "rung", np.where((s0 >= 0) & (s1 >= 0) & (s0 != s1), "rail", "free"))
+        lab = np.char.add(np.char.add(lab, "|"), role.astype(str))
+    out[inner] = lab[inner]
+    return out.astype(str)
+
+
+def _vertex_class(mesh: PolyMesh) -> np.ndarray:
+    src = provenance.source(mesh.vertex_data)
+    val = mesh.vertex_face_count.astype(str)
+    if src is None:
+        return np.char.add("val-", val)
+    kind = np.asarray(provenance.SOURCE_KINDS, dtype=object)[src[0]].astype(str)
+    return np.char.add(np.char.add(kind, "|val-"), val)
+
+
+def propagate(mesh: PolyMesh, center: str, *, element: int | None = None, tile_type: str | None = None,
+              strips=None) -> np.ndarray:
+    """Propagate a symmetry assignment from one element (or a tile type) over the mesh.
+
+    The assignment spreads to every element of the same class: faces of the same
+    tile type (or degree) and the same strip membership; vertices of the same
+    provenance kind and valence; edges with the same faces on both sides and the
+    same role relative to the strips (rung / rail / free). Without ``element`` and
+    ``tile_type`` all elements of ``center`` type are returned.
+
+    Parameters
+    ----------
+    center : {'vertex', 'edge', 'face'}
+    element : int, optional
+        The element the user assigned the symmetry to.
+    tile_type : str, optional
+        Assign to every face of this tile type (``center='face'``) or to every
+        vertex / edge of a face of this tile type.
+    strips : StripDecomposition, optional
+
+    Returns
+    -------
+    ndarray of int64
+        Indices of the elements that get the symmetry.
+    """
+    if center not in ELEMENTS:
+        raise ConfigError(f"unknown center element {center!r}; choose one of {', '.join(ELEMENTS)}")
+    n = {"vertex": mesh.n_vertices, "edge": mesh.n_edges, "face": mesh.n_faces}[center]
+    if element is not None and not (0 <= int(element) < n):
+        raise ConfigError(f"{center} {element} is out of range (the mesh has {n} {center}s)")
+    fcls = _face_class(mesh)
+    if tile_type is not None:
+        if tile_type not in set(fcls.tolist()):
+            raise ConfigError(f"no face of tile type {tile_type!r}; the mesh has {', '.join(sorted(set(fcls.tolist())))}")
+        fmask = fcls == tile_type
+        if center == "face":
+            return np.flatnonzero(fmask)
+        if center == "vertex":
+            vm = np.zeros(mesh.n_vertices, bool)
+            vm[mesh.face_indices[fmask[mesh.corner_face]]] = True
+            return np.flatnonzero(vm)
+        em = np.zeros(mesh.n_edges, bool)
+        em[mesh.halfedge_edge[fmask[mesh.corner_face]]] = True
+        return np.flatnonzero(em)
+    if element is None:
+        return np.arange(n, dtype=np.int64)
+    if center == "face":
+        cls = fcls.astype(object)
+        if strips is not None:
+            cls = np.char.add(fcls, np.where(strips.face_strip >= 0, "|strip", "|free")).astype(object)
+    elif center == "vertex":
+        cls = _vertex_class(mesh).astype(object)
+    else:
+        cls = edge_classes(mesh, strips).astype(object)
+    return np.flatnonzero(cls == cls[int(element)])
+
+
+def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = None,
+              tile_type: str | None = None, ring: bool = True, euclidean: bool = False) -> SymmetryConfig:
+    """Build the symmetry configuration of one kind.
+
+    Parameters
+    ----------
+    kind : str
+        A registered symmetry kind (``face``, ``vertex``, ``edge-midpoint``, ``edge``,
+        ``tangential-face``, ...; see ``polypat plugins``).
+    strips : StripDecomposition, optional
+        Propagation follows it; its strip ids are stored with the configuration.
+    element, tile_type : optional
+        Assign to one element / a tile type and propagate (see :func:`propagate`);
+        default: every element the kind applies to.
+    ring : bool
+        Include the ring of vertices around each center (Figs. 13c, 16), not only
+        the center face's own vertices.
+    euclidean : bool
+        Euclidean instead of affine symmetry.
+    """
+    from .registry import get_registry
+
+    gen = get_registry().get("symmetry", kind).factory()
+    name = get_registry().get("symmetry", kind).name
+    centers = np.asarray(gen.centers(mesh, strips=strips, element=element, tile_type=tile_type), dtype=np.int64)
+    pairs, local = gen.pairs(mesh, centers, ring=ring)
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    local = np.asarray(local, dtype=np.int64)
+    used = np.unique(local)
+    new_id = np.full(len(centers), -1, dtype=np.int64)
+    new_id[used] = np.arange(len(used))
+    el = ELEMENTS.index(gen.element)
+    return SymmetryConfig(kinds=[name], center_kind=np.zeros(len(used), np.int64),
+                          center_element=np.full(len(used), el, np.int64), center_index=centers[used],
+                          pairs=pairs, pair_center=new_id[local], euclidean=bool(euclidean),
+                          strip_ids=None if strips is None else strips.face_strip.copy())
+
+
+def suggest(mesh: PolyMesh, strips=None) -> list[dict]:
+    """Feasible symmetry kinds for a pattern (and strip decomposition), best first.
+
+    Uses :mod:`polypat.analysis.symmetry` (the paper's section-3 survival table) when
+    it is installed; otherwise a combinatorial rule derived from the paper: a
+    center is feasible if the local half-turn (axial kinds) or mirror (edge kind)
+    maps the pattern's neighbourhood onto itself, i.e. the generator finds pairs.
+    Each entry: ``kind``, ``centers``, ``pairs``, ``source``, ``note``.
+    """
+    try:  # the analysis agent's table, if present
+        from .analysis import symmetry as _analysis  # type: ignore
+
+        table = getattr(_analysis, "suggest", None)
+    except Exception:  # pragma: no cover - optional module
+        table = None
+    if table is not None:
+        try:
+            res = table(mesh, strips=strips)
+            if res:
+                return list(res)
+        except TypeError:
+            pass
+    from .registry import get_registry
+
+    reg = get_registry()
+    out = []
+    for d in reg.all("symmetry"):
+        gen = d.factory()
+        centers = np.asarray(gen.centers(mesh, strips=strips), dtype=np.int64)
+        pairs, local = gen.pairs(mesh, centers, ring=False)
+        nc = int(len(np.unique(local))) if len(local) else 0
+        n_el = {"vertex": mesh.n_vertices, "edge": mesh.n_edges, "face": mesh.n_faces}[gen.element]
+        if nc == 0:
+            continue
+        out.append({"kind": d.name, "element": gen.element, "energy": gen.energy, "centers": nc,
+                    "coverage": nc / max(n_el, 1), "pairs": int(len(pairs)),
+                    "source": "combinatorial (paper sections 3.4, 6)", "note": d.description})
+    out.sort(key=lambda s: (s["kind"].startswith("tangential"), -s["coverage"]))
+    return out
