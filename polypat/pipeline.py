@@ -279,6 +279,11 @@ def _validate(cfg: PipelineConfig, *, allow_sweep: bool) -> None:
                         where, extra=("none",))
     if "strips" in sym:
         _check_name(reg, "strips", sym["strips"], "symmetry.strips", where, extra=("none",))
+    if sym.get("options"):
+        from . import symmetry
+
+        _check_options(symmetry.configure, sym["options"], "symmetry.options", where,
+                       reserved={"mesh", "kind", "strips"})
     opt = data.get("optimize", {})
     weight_sets = [(f"sweep.weights[{i}]", w) for i, w in enumerate(sweep.get("weights", []))]
     if "weights" in opt:
@@ -292,7 +297,8 @@ def _validate(cfg: PipelineConfig, *, allow_sweep: bool) -> None:
         raise ConfigError("optimize.enabled = true needs input.reference (the surface to stay close to)",
                           path=where)
     if "reference" in inp and opt.get("enabled", True):
-        _check_optimize_options(opt.get("options", {}), where)
+        _check_options(_api("optimize", "the optimizer"), opt.get("options", {}), "optimize.options", where,
+                       reserved=_OPTIMIZE_RESERVED)
     if "base" in inp:
         _api("generate", "pattern generation")
     render = data.get("output", {}).get("render", {})
@@ -336,23 +342,27 @@ def _api(name: str, what: str):
     import polypat
 
     try:
-        return getattr(polypat, name)
+        obj = getattr(polypat, name)
+        if inspect.ismodule(obj):  # the subpackage polypat.<name> shadows the lazy function
+            obj = getattr(obj, name)
+        return obj
     except (AttributeError, ImportError):
         raise ConfigError(f"{what} is not available in this installation (polypat.{name} missing)") from None
 
 
-def _check_optimize_options(options: Mapping, where) -> None:
-    fn = _api("optimize", "the optimizer")
+def _check_options(fn, options: Mapping, key: str, where, *, reserved=()) -> None:
+    """Every key of ``options`` must be a keyword-only parameter of ``fn`` (minus ``reserved``)."""
     params = inspect.signature(fn).parameters
-    reserved = {"mesh", "reference", "weights", "iterations", "solver"}
-    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
-        return
     allowed = sorted(n for n, p in params.items()
                      if p.kind is inspect.Parameter.KEYWORD_ONLY and n not in reserved)
     for k in options:
         if k not in allowed:
-            raise ConfigError(f"optimize.options.{k}: unknown optimizer option; allowed keys: "
-                              f"{', '.join(allowed) or '(none)'}", path=where)
+            raise ConfigError(f"{key}.{k}: unknown option; allowed keys: {', '.join(allowed) or '(none)'}",
+                              path=where)
+
+
+#: optimize() parameters a config may not set through [optimize.options] (set elsewhere, or code)
+_OPTIMIZE_RESERVED = {"mesh", "reference", "weights", "iterations", "solver", "callback", "verbose"}
 
 
 # --------------------------------------------------------------------------- provenance
@@ -510,16 +520,17 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
         done("generate pattern")
 
     sym = cfg.section("symmetry")
+    extra_terms, symmetry_summary = [], None
     if sym.get("kind", "none") != "none" or sym.get("strips", "none") != "none":
         stage("configure symmetry")
-        mesh = _configure_symmetry(mesh, cfg)
+        mesh, extra_terms, symmetry_summary = _configure_symmetry(mesh, cfg, reference)
         done("configure symmetry")
 
     optimization = None
     opt = cfg.section("optimize")
     if reference is not None and opt.get("enabled", True):
         stage("optimize")
-        optimization = _optimize(mesh, reference, cfg)
+        optimization = _optimize(mesh, reference, cfg, extra_terms)
         mesh = optimization.mesh
         done("optimize")
 
@@ -539,6 +550,7 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
         "mesh": {"n_vertices": mesh.n_vertices, "n_faces": mesh.n_faces,
                  "degrees": mesh.degree_histogram(), "pattern": mesh.metadata.get("pattern")},
         "metrics": metrics,
+        "symmetry": symmetry_summary,
         "optimization": _optimization_summary(optimization),
         "provenance": provenance(),
         "outputs": {k: p.name for k, p in paths.items()},
@@ -582,17 +594,34 @@ def _generate(base: PolyMesh, cfg: PipelineConfig, reference) -> PolyMesh:
     return _api("generate", "pattern generation")(base, pat["name"], reference=reference, **kwargs)
 
 
-def _configure_symmetry(mesh: PolyMesh, cfg: PipelineConfig) -> PolyMesh:
-    raise ConfigError("symmetry configuration is not available yet in this version "
-                      "(symmetry.kind / symmetry.strips must be 'none')", path=cfg.source)
+def _configure_symmetry(mesh: PolyMesh, cfg: PipelineConfig, reference):
+    """Strip decomposition + symmetry configuration -> (mesh carrying it, extra energy terms, summary)."""
+    import importlib
+
+    sym = cfg.section("symmetry")
+    strips = None
+    if sym.get("strips", "none") != "none":
+        strips = importlib.import_module("polypat.strips").decompose(mesh, sym["strips"], reference=reference)
+    kind = sym.get("kind", "none")
+    if kind == "none":
+        return mesh, [], {"strips": sym.get("strips")}
+    from . import symmetry
+
+    config = symmetry.configure(mesh, kind, strips=strips, **sym.get("options", {}))
+    return config.attach(mesh), config.energy_terms(), _json_safe(config.summary())
 
 
-def _optimize(mesh: PolyMesh, reference, cfg: PipelineConfig):
+def _optimize(mesh: PolyMesh, reference, cfg: PipelineConfig, extra_terms=()):
     opt = cfg.section("optimize")
     kwargs = dict(opt.get("options", {}))
     for key in ("iterations", "weights", "solver"):
         if key in opt:
             kwargs[key] = opt[key]
+    if extra_terms:
+        from .optimize import DEFAULT_TERMS
+
+        terms = kwargs.get("terms") or list(DEFAULT_TERMS)
+        kwargs["terms"] = [t if isinstance(t, (tuple, list)) else (t, {}) for t in terms] + list(extra_terms)
     return _api("optimize", "the optimizer")(mesh, reference, **kwargs)
 
 

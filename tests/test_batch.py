@@ -1,0 +1,206 @@
+"""Batches: sweeps, summaries with thumbnails, resume after interruption, processes and Dask."""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from polypat import lattice
+from polypat.batch import JOB_FILE, THUMBNAIL_SIZE, batch, expand
+from polypat.errors import ConfigError
+from polypat.io import save
+
+# 3 weight sets x 2 symmetry kinds = 6 jobs. (Patterns: see test_pattern_sweep below.)
+SWEEP = """
+[input]
+pattern = "pattern.usda"
+reference = "reference.obj"
+
+[optimize]
+iterations = 3
+
+[output]
+usd = true
+png = false
+report = true
+
+[sweep]
+weights = [{closeness = 0.1}, {closeness = 1.0}, {closeness = 0.1, "edge-ratio" = 0.1}]
+symmetry = ["none", "face"]
+"""
+
+
+def height(x, y):
+    return 0.04 * (x**2 - y**2)
+
+
+@pytest.fixture(scope="module")
+def inputs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("inputs")
+    hexes = lattice.planar("hex", 3, 2)
+    V = hexes.vertices.copy()
+    V[:, 2] = height(V[:, 0], V[:, 1]) + 0.05 * np.sin(3.0 * V[:, 0] + 2.0 * V[:, 1])
+    save(d / "pattern.usda", hexes.with_vertices(V))
+    save(d / "reference.obj", lattice.lift(lattice.planar("tri", 12, 10, edge_length=0.7), height))
+    (d / "sweep.toml").write_text(textwrap.dedent(SWEEP))
+    return d
+
+
+@pytest.fixture(scope="module")
+def serial(inputs, tmp_path_factory):
+    out = tmp_path_factory.mktemp("serial")
+    return batch(inputs / "sweep.toml", out, progress=False)
+
+
+def metrics_by_id(res):
+    return {r.id: r.metrics for r in res.results}
+
+
+def test_sweep_gives_six_results_with_summary_and_thumbnails(serial):
+    res = serial
+    assert len(res.results) == 6 and res.count("ok") == 6, [r.error for r in res.results]
+    assert len({r.id for r in res.results}) == 6
+    assert {(r.params["symmetry"], json.dumps(r.params["weights"], sort_keys=True)) for r in res.results} \
+        == {(s, json.dumps(w, sort_keys=True)) for s in ("none", "face")
+            for w in ({"closeness": 0.1}, {"closeness": 1.0}, {"closeness": 0.1, "edge-ratio": 0.1})}
+    rows = list(csv.DictReader(open(res.summary["csv"])))
+    assert [r["job"] for r in rows] == [r.id for r in res.results]
+    html = res.summary["html"].read_text()
+    summary = json.loads(res.summary["json"].read_text())
+    assert summary["counts"] == {"ok": 6, "skipped": 0, "failed": 0}
+    for r, row in zip(res.results, rows):
+        job_dir = res.out_dir / r.id
+        report = json.loads((job_dir / r.outputs["report"]).read_text())
+        # the summary's numbers are the job's own metrics
+        assert float(row["planarity_max"]) == pytest.approx(report["metrics"]["planarity_max"], rel=1e-12)
+        assert float(row["closeness_max"]) == pytest.approx(report["metrics"]["closeness_max"], rel=1e-12)
+        assert report["config"]["symmetry"]["kind"] == r.params["symmetry"]
+        assert report["config"]["optimize"]["weights"]["closeness"] == r.params["weights"]["closeness"]
+        thumb = job_dir / r.outputs["thumbnail"]
+        assert Image.open(thumb).size == THUMBNAIL_SIZE
+        assert f'src="{r.id}/thumbnail.png"' in html
+    # the optimizer did something, and the parameters matter
+    plan = [r.metrics["planarity_max"] for r in res.results]
+    assert max(plan) < 0.05
+    close = {json.dumps(r.params["weights"]): r.metrics["closeness_max"] for r in res.results
+             if r.params["symmetry"] == "none"}
+    assert len(set(np.round(list(close.values()), 12))) == 3
+
+
+def test_interrupted_batch_resumes_with_only_the_rest(inputs, serial, tmp_path, monkeypatch):
+    """Kill half way (an interrupt after three jobs), re-run: only the other three run."""
+    import polypat.pipeline
+
+    real_run = polypat.pipeline.run
+    calls = []
+
+    def interrupted(*args, **kw):
+        if len(calls) == 3:
+            raise KeyboardInterrupt  # what Ctrl-C / a kill does to a serial batch
+        calls.append(1)
+        return real_run(*args, **kw)
+
+    monkeypatch.setattr(polypat.pipeline, "run", interrupted)
+    out = tmp_path / "out"
+    with pytest.raises(KeyboardInterrupt):
+        batch(inputs / "sweep.toml", out, progress=False)
+    done = sorted(p.parent.name for p in out.glob(f"*/{JOB_FILE}"))
+    assert len(done) == 3
+    monkeypatch.setattr(polypat.pipeline, "run", real_run)
+    stamps = {d: (out / d / JOB_FILE).stat().st_mtime_ns for d in done}
+    res = batch(inputs / "sweep.toml", out, progress=False)
+    assert res.count("skipped") == 3 and res.count("ok") == 3
+    assert sorted(r.id for r in res.results if r.status == "skipped") == done
+    assert {d: (out / d / JOB_FILE).stat().st_mtime_ns for d in done} == stamps
+    assert metrics_by_id(res) == metrics_by_id(serial)
+    # a third run has nothing left to do
+    assert batch(inputs / "sweep.toml", out, progress=False).count("skipped") == 6
+
+
+def test_changed_inputs_rerun(inputs, serial, tmp_path):
+    work = tmp_path / "in"
+    shutil.copytree(inputs, work)
+    out = tmp_path / "out"
+    assert batch(work / "sweep.toml", out, progress=False).count("ok") == 6
+    (work / "sweep.toml").write_text(textwrap.dedent(SWEEP).replace("iterations = 3", "iterations = 2"))
+    assert batch(work / "sweep.toml", out, progress=False).count("ok") == 6  # config changed
+    assert batch(work / "sweep.toml", out, progress=False).count("skipped") == 6
+    save(work / "reference.obj", lattice.lift(lattice.planar("tri", 12, 10, edge_length=0.7),
+                                              lambda x, y: 1.1 * height(x, y)))
+    assert batch(work / "sweep.toml", out, progress=False).count("ok") == 6  # an input file changed
+
+
+def test_failing_job_does_not_stop_the_others(inputs, tmp_path, capsys):
+    from polypat.cli import main
+
+    cfgs = tmp_path / "configs"
+    cfgs.mkdir()
+    for name in ("pattern.usda", "reference.obj"):
+        shutil.copy(inputs / name, cfgs / name)
+    (cfgs / "broken.usda").write_text("#usda 1.0\nthis is not usd\n")
+    good = textwrap.dedent(SWEEP).split("[sweep]")[0]
+    (cfgs / "a_good.toml").write_text(good)
+    (cfgs / "b_broken.toml").write_text(good.replace("pattern.usda", "broken.usda"))
+    (cfgs / "c_good.toml").write_text(good.replace("iterations = 3", "iterations = 1"))
+    out = tmp_path / "out"
+    code = main(["batch", str(cfgs), "-o", str(out), "-q", "--json"])
+    assert code == 1
+    summary = json.loads(capsys.readouterr().out)
+    status = {j["id"]: j["status"] for j in summary["jobs"]}
+    assert status == {"a_good": "ok", "b_broken": "failed", "c_good": "ok"}
+    err = next(j["error"] for j in summary["jobs"] if j["id"] == "b_broken")
+    assert "broken.usda" in err
+    assert 'class="failed"' in (out / "index.html").read_text()
+    # fix the file: only the failed job runs again
+    shutil.copy(inputs / "pattern.usda", cfgs / "broken.usda")
+    res = batch(cfgs, out, progress=False)
+    assert {r.id: r.status for r in res.results} == {"a_good": "skipped", "b_broken": "ok", "c_good": "skipped"}
+
+
+def test_invalid_sweep_fails_before_any_job(inputs, tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(textwrap.dedent(SWEEP).replace('"face"]', '"sideways"]')
+                   .replace('pattern = "', f'pattern = "{inputs}/').replace('reference = "', f'reference = "{inputs}/'))
+    with pytest.raises(ConfigError, match=r"sweep.symmetry: unknown symmetry 'sideways'; allowed values: none, "):
+        batch(bad, tmp_path / "out", progress=False)
+    assert not (tmp_path / "out").exists()
+    with pytest.raises(ConfigError, match="no such config"):
+        expand([tmp_path / "missing.toml"])
+
+
+def test_process_pool_equals_serial(inputs, serial, tmp_path):
+    res = batch(inputs / "sweep.toml", tmp_path / "out", jobs=2, progress=False)
+    assert res.count("ok") == 6
+    assert metrics_by_id(res) == metrics_by_id(serial)
+
+
+def test_dask_cluster_equals_serial(inputs, serial, tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, protocol="tcp",
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        address = cluster.scheduler_address
+        assert address.startswith("tcp://127.0.0.1:")
+        res = batch(inputs / "sweep.toml", tmp_path / "out", scheduler=address, progress=False)
+    assert res.count("ok") == 6, [r.error for r in res.results]
+    assert [r.id for r in res.results] == [r.id for r in serial.results]
+    assert metrics_by_id(res) == metrics_by_id(serial)
+    from polypat.io import load
+
+    for r in res.results:
+        a = load(tmp_path / "out" / r.id / r.outputs["usd"])
+        b = load(serial.out_dir / r.id / r.outputs["usd"])
+        np.testing.assert_array_equal(a.vertices, b.vertices)
+
+
+def test_progress_bar_with_eta(inputs, serial, capsys):
+    batch(inputs / "sweep.toml", serial.out_dir, progress=True)  # all skipped: instant
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 6
+    assert err[-1].startswith("[########################] 6/6 100%") and "ETA" in err[-1]
