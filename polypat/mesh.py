@@ -593,6 +593,57 @@ class PolyMesh:
         """Wrap a :class:`trimesh.Trimesh` as a triangle PolyMesh."""
         return cls(np.asarray(tm.vertices), np.asarray(tm.faces), name=name)
 
+    # ------------------------------------------------------------- summary
+    def summary(self, *, report=None) -> dict:
+        """JSON-friendly description: counts, face degrees, boundary, topology, validation, bounds.
+
+        Parameters
+        ----------
+        report : ValidationReport, optional
+            Reuse a report already computed (default: validate now).
+
+        Returns
+        -------
+        dict
+            ``name``, ``vertices``, ``faces``, ``corners``, ``face_degrees``
+            (degree -> count), ``valid`` and ``findings`` (see
+            :meth:`ValidationReport.to_dict`), ``bounds``, ``attributes``
+            (per kind: name -> dtype and shape) and ``metadata``; when the indices
+            are in range also ``edges``, ``boundary_loops`` (count and lengths),
+            ``euler_characteristic``, ``components`` and ``mean_edge_length``.
+        """
+        report = self.validate() if report is None else report
+        out: dict = {
+            "name": self.name,
+            "vertices": self.n_vertices,
+            "faces": self.n_faces,
+            "corners": self.n_corners,
+            "face_degrees": {str(k): v for k, v in self.degree_histogram().items()},
+        }
+        if "index-out-of-range" not in report:
+            loops = self.boundary_loops
+            out.update(
+                edges=self.n_edges,
+                boundary_loops={"count": len(loops), "lengths": [int(len(lp)) for lp in loops]},
+                euler_characteristic=self.euler_characteristic,
+                components=self.n_components,
+                mean_edge_length=self.mean_edge_length if np.isfinite(self.mean_edge_length) else None,
+            )
+        finite = np.all(np.isfinite(self._V), axis=1)
+        V = self._V[finite]
+        out["bounds"] = (
+            {"min": V.min(axis=0).tolist(), "max": V.max(axis=0).tolist()} if len(V) else None
+        )
+        out["valid"] = report.ok
+        out["findings"] = report.to_dict()["findings"]
+        out["attributes"] = {
+            kind: {k: {"dtype": str(v.dtype), "shape": list(v.shape)} for k, v in data.items()}
+            for kind, data in (("vertex", self.vertex_data), ("face", self.face_data),
+                               ("corner", self.corner_data))
+        }
+        out["metadata"] = self.metadata
+        return out
+
     # ---------------------------------------------------------- validation
     def validate(self):
         """Check the mesh and report every problem with element indices.

@@ -204,7 +204,13 @@ def validate(mesh, *, area_tol: float = 1e-12) -> ValidationReport:
 
 
 def _orientation_flips(mesh) -> np.ndarray:
-    """Per face: True if it must be flipped to agree with its component's first face."""
+    """Per face: True if it must be flipped so each component is consistently oriented.
+
+    A spanning forest of the face-adjacency graph (breadth-first from each
+    component's first face) fixes every face's orientation relative to its root;
+    the parity to the root is found by pointer jumping (vectorized, O(m log m)).
+    Each component then keeps the orientation most of its faces already have.
+    """
     efc = mesh.edge_face_count
     two = np.flatnonzero(efc == 2)
     eh = mesh.edge_halfedges[two]
@@ -218,17 +224,28 @@ def _orientation_flips(mesh) -> np.ndarray:
     rel = sp.coo_matrix(
         (np.r_[same, same] + 1, (np.r_[f0, f1], np.r_[f1, f0])), shape=(m, m)
     ).tocsr()
-    flip = np.zeros(m, dtype=bool)
-    done = np.zeros(m, dtype=bool)
-    for root in range(m):
-        if done[root]:
-            continue
-        order, pred = breadth_first_order(rel, root, directed=False, return_predecessors=True)
-        done[order] = True
-        for f in order[1:]:  # tree order: parents come before children
-            p = pred[f]
-            flip[f] = flip[p] ^ bool(rel[p, f] - 1)
-    return flip
+    n_comp, label = connected_components(rel, directed=False)
+    roots = np.zeros(n_comp, dtype=np.int64)
+    roots[label[::-1]] = np.arange(m)[::-1]  # first face of each component
+    parent = np.arange(m)
+    for root in roots:
+        if (rel.indptr[root + 1] - rel.indptr[root]) == 0:
+            continue  # a lone face
+        order, pred = breadth_first_order(rel, int(root), directed=False, return_predecessors=True)
+        child = order[1:]
+        parent[child] = pred[child]
+    kids = np.flatnonzero(parent != np.arange(m))
+    parity = np.zeros(m, dtype=bool)
+    parity[kids] = np.asarray(rel[parent[kids], kids]).ravel() == 2  # 2: same direction -> flip
+    anc = parent.copy()
+    while np.any(anc[anc] != anc):  # pointer jumping: parity relative to the root
+        parity = parity ^ parity[anc]  # the root's own parity is False
+        anc = anc[anc]
+    # keep the majority orientation of each component
+    flips = np.bincount(label, weights=parity.astype(float), minlength=n_comp)
+    sizes = np.bincount(label, minlength=n_comp)
+    invert = flips > sizes / 2
+    return parity ^ invert[label]
 
 
 def repair(mesh, *, remove_unused: bool = True, orient: bool = True):

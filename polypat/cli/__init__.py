@@ -46,7 +46,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-v", "--verbose", action="store_true", help="show details and tracebacks")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
-        module = importlib.import_module(f".{name}", __name__)
+        try:
+            module = importlib.import_module(f".{name}", __name__)
+        except ModuleNotFoundError as exc:
+            if exc.name == f"{__name__}.{name}":
+                continue  # a command whose module is not written yet
+            raise
         module.register(sub)
     return parser
 
@@ -72,6 +77,25 @@ def main(argv=None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+    except Exception as exc:  # a bug: one line, the traceback with --verbose
+        if args.verbose:
+            traceback.print_exc()
+        print(f"polypat: internal error: {type(exc).__name__}: {exc} (run with --verbose for details)",
+              file=sys.stderr)
+        return 1
+    finally:
+        _warn_broken_plugins()
+
+
+def _warn_broken_plugins() -> None:
+    """One stderr line if the plugin registry was built and some plugins failed to load."""
+    from .. import registry
+
+    reg = registry._REGISTRY
+    if reg is not None and reg.broken:
+        names = ", ".join(b.name for b in reg.broken)
+        print(f"polypat: warning: {len(reg.broken)} plugin(s) not loaded ({names}); "
+              "see 'polypat plugins'", file=sys.stderr)
 
 
 def print_json(obj) -> None:

@@ -54,6 +54,8 @@ def load_all(path, **options) -> list[PolyMesh]:
         raise FormatError("no such file", path=path)
     if p.is_dir():
         raise FormatError("is a directory, expected a mesh file", path=path)
+    if p.stat().st_size == 0:
+        raise FormatError("empty file", path=path)
     fmt = format_for(p, mode="read")
     try:
         meshes = fmt.reader(p, **options)
@@ -61,6 +63,10 @@ def load_all(path, **options) -> list[PolyMesh]:
         if exc.path is None:
             raise type(exc)(exc.reason, path=path) from exc
         raise
+    except TypeError as exc:
+        if "unexpected keyword argument" not in str(exc):
+            raise
+        raise FormatError(f"{fmt.name} reader: {exc}", path=path) from None
     except (OSError, ValueError, UnicodeDecodeError, IndexError, KeyError) as exc:
         raise FormatError(f"cannot read as {fmt.name}: {exc}", path=path) from exc
     if not meshes:
@@ -131,6 +137,10 @@ def save(path, meshes: PolyMesh | Sequence[PolyMesh], **options) -> Path:
         if exc.path is None:
             raise type(exc)(exc.reason, path=path) from exc
         raise
+    except TypeError as exc:
+        if "unexpected keyword argument" not in str(exc):
+            raise
+        raise FormatError(f"{fmt.name} writer: {exc}", path=path) from None
     except OSError as exc:
         raise FormatError(f"cannot write: {exc.strerror or exc}", path=path) from exc
     return p
