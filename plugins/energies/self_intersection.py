@@ -19,8 +19,11 @@ class SelfIntersection(EnergyTerm):
     Parameters
     ----------
     margin : float
-        Lower bound for twice the corner-triangle area (normalized frame, mean edge 1);
-        the paper uses 0.
+        Lower bound for twice the corner-triangle area (normalized frame, mean edge 1).
+        The paper uses 0; with 0 the soft inequality let 12-18 corners per small hex
+        patch end slightly negative (folded) on negatively curved and mixed test
+        surfaces, with 0.1 none did (a regular hexagon's value is 0.87), so 0.1 is
+        the default.
     """
 
     name = "self-intersection"
@@ -28,7 +31,7 @@ class SelfIntersection(EnergyTerm):
     units = "length^2"
     role = "degeneracy"
 
-    def __init__(self, problem, *, margin: float = 0.0):
+    def __init__(self, problem, *, margin: float = 0.1):
         self.problem = problem
         self.margin = float(margin)
         m = problem.mesh

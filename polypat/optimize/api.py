@@ -166,6 +166,7 @@ def optimize(
     outcome = slv.solve(problem, iterations=int(iterations), tolerance=float(tolerance),
                         step_tolerance=float(step_tolerance), callback=callback, verbose=verbose)
     V = problem.user_vertices(outcome.x)
+    V[fixed] = mesh.vertices[fixed]  # bit-exact (the frame round trip is not)
     out_mesh = mesh.with_vertices(V)
     ref_u = None
     if reference is not None:

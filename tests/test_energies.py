@@ -1,0 +1,85 @@
+"""Every energy term's Jacobian matches central finite differences of its residuals."""
+
+import numpy as np
+import pytest
+
+from _surfaces import lifted
+from polypat import get_registry, lattice
+from polypat.optimize import Frame, Problem
+from polypat.reference import ReferenceSurface
+
+BUILTIN = ["planarity", "closeness", "closeness-barycenter", "self-intersection", "edge-ratio",
+           "min-edge", "boundary"]
+
+
+def _problem(name, mesh, ref, **opts):
+    frame = Frame.for_mesh(mesh)
+    V, F = ref
+    p = Problem(mesh, ReferenceSurface((frame.to_normalized(V), F)), frame)
+    term = get_registry().get("energy", name).factory(p, **opts)
+    p.add_term(term, 1.0)
+    p.setup()
+    return p, term
+
+
+def _check_jacobian(p, term, seed=0):
+    x = p.initial_x() + np.random.default_rng(seed).normal(0, 0.05, p.n_variables)
+    p.update(x)
+    groups = term.groups(p)
+    res = term.residuals(x)
+    assert len(res) == len(groups)
+    h = 1e-6
+    worst = 0.0
+    for gi, (g, (r, J)) in enumerate(zip(groups, res)):
+        assert r.shape == (g.n_rows,) and J.shape == g.cols.shape
+        dense = np.zeros((g.n_rows, p.n_variables))
+        np.add.at(dense, (np.repeat(np.arange(g.n_rows), g.cols.shape[1]), g.cols.ravel()), J.ravel())
+        for c in np.unique(g.cols):
+            xp, xm = x.copy(), x.copy()
+            xp[c] += h
+            xm[c] -= h
+            fd = (term.residuals(xp)[gi][0] - term.residuals(xm)[gi][0]) / (2 * h)
+            worst = max(worst, float(np.abs(fd - dense[:, c]).max()))
+    return worst
+
+
+@pytest.mark.parametrize("name", BUILTIN)
+@pytest.mark.parametrize("pattern", ["hex", "quad"])
+def test_jacobian_matches_finite_differences(name, pattern):
+    mesh, ref = lifted(lattice.planar(pattern, 3, 3), "negative", grid=30)
+    p, term = _problem(name, mesh, ref)
+    assert _check_jacobian(p, term) < 1e-6
+
+
+def test_every_registered_builtin_term_is_checked():
+    reg = get_registry()
+    ours = [d.name for d in reg.all("energy") if reg.owner("energy", d.name) == "energies"]
+    assert sorted(ours) == sorted(BUILTIN)
+
+
+def test_edge_ratio_consecutive_pairs_and_mixed_degrees():
+    from _surfaces import expand
+
+    mesh, ref = lifted(expand(lattice.planar("hex", 3, 3)), "mixed", grid=30)
+    for opts in ({"pairs": "consecutive"}, {"pairs": "opposite", "ratio": 0.7}):
+        p, term = _problem("edge-ratio", mesh, ref, **opts)
+        assert _check_jacobian(p, term, seed=3) < 1e-6
+    p, term = _problem("closeness-barycenter", mesh, ref)
+    assert _check_jacobian(p, term, seed=4) < 1e-6
+
+
+def test_inequality_terms_vanish_when_satisfied():
+    mesh, ref = lifted(lattice.planar("hex", 3, 3), "positive", grid=30)
+    for name in ("self-intersection", "edge-ratio", "min-edge"):
+        p, term = _problem(name, mesh, ref)
+        x = p.initial_x()
+        p.update(x)
+        E, per = p.energy(x)
+        assert E == 0.0, name  # a regular lattice satisfies every inequality
+    # and a collapsed edge violates min-edge
+    p, term = _problem("min-edge", mesh, ref)
+    x = p.initial_x()
+    V = p.vertices_of(x).copy()
+    a, b = mesh.edges[0]
+    x[p.vertex_cols(a)] = V[b]
+    assert p.energy(x)[0] > 0.0

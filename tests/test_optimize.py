@@ -1,0 +1,156 @@
+"""Guided-projection optimizer: known answers, quality on curved surfaces, degeneration without Eqs. 9-11."""
+
+import json
+
+import numpy as np
+import pytest
+
+from _surfaces import expand, height_grid, lifted
+from polypat import OptimizationError, PluginError, lattice
+from polypat.optimize import optimize
+
+# The paper raises the planarity weight to 5-10 for harder patterns (section 7); on these small,
+# fairly curved patches the default 1.0 stalls at planarity ~1-3e-3 (see the report), 10 reaches < 1e-3.
+W = {"planarity": 10.0}
+
+
+def _pattern(name):
+    if name == "hex":
+        return lattice.planar("hex", 5, 5)
+    if name == "quad":
+        m = lattice.planar("quad", 8, 8)
+        c, s = np.cos(0.5), np.sin(0.5)  # rotated: axis-aligned quads on z = f(x) + g(y) are planar already
+        return m.with_vertices(m.vertices @ np.array([[c, s, 0], [-s, c, 0], [0, 0, 1.0]]))
+    return expand(lattice.planar("hex", 4, 4))  # (3, 4, 6, 4)
+
+
+def test_planar_pattern_on_its_plane_stays_put():
+    m = lattice.planar("hex", 4, 4)
+    ref = lattice.planar("tri", 12, 12, edge_length=1.5)
+    res = optimize(m, ref, iterations=20)
+    assert res.converged
+    assert np.abs(res.mesh.vertices - m.vertices).max() < 1e-9
+    assert not res.warnings
+
+
+def test_lifted_onto_rotational_paraboloid_stays_planar():
+    for kind in ("hex", "quad"):
+        m, ref = lifted(lattice.planar(kind, 5, 5), "rotational", grid=120)
+        assert optimize(m, ref, iterations=0).metrics.summary["planarity_max"] < 1e-12  # exact lift
+        res = optimize(m, ref, iterations=30)
+        s = res.metrics.summary
+        assert res.converged and s["planarity_max"] < 1e-3
+        assert np.abs(res.mesh.vertices - m.vertices).max() < 0.05 * m.mean_edge_length
+
+
+@pytest.mark.parametrize("surface", ["positive", "negative", "mixed"])
+@pytest.mark.parametrize("pattern", ["hex", "quad", "3.4.6.4"])
+def test_quality_on_curved_surfaces(pattern, surface):
+    m, ref = lifted(_pattern(pattern), surface)
+    res = optimize(m, ref, iterations=100, weights=W)
+    s = res.metrics.summary
+    assert res.initial_metrics.summary["planarity_max"] > 4e-3  # a real problem to solve
+    assert s["planarity_max"] < 1e-3
+    assert s["min_edge_ratio"] >= 0.3
+    assert s["n_flipped"] == 0 and s["n_flipped_vs_input"] == 0
+    assert s["n_self_intersecting"] == 0
+    assert s["closeness_max"] <= 0.05
+    assert not [w for w in res.warnings if "flipped" in w or "collapsed" in w or "self-intersecting" in w]
+
+
+@pytest.mark.parametrize("pattern,surface", [("quad", "negative"), ("hex", "mixed"), ("3.4.6.4", "mixed")])
+def test_without_degeneracy_terms_the_run_degenerates(pattern, surface):
+    m, ref = lifted(_pattern(pattern), surface)
+    bare = optimize(m, ref, iterations=100, weights=W, terms=["planarity", "closeness"])
+    s = bare.metrics.summary
+    # planar and on the surface -- by collapsing edges and folding faces (the paper's Fig. 4, middle)
+    assert s["planarity_max"] < 1e-3
+    assert s["min_edge_ratio"] < 0.1 and s["n_self_intersecting"] > 0
+    assert any("collapsed" in w for w in bare.warnings)
+    full = optimize(m, ref, iterations=100, weights=W)
+    assert full.metrics.summary["min_edge_ratio"] >= 0.3 and full.metrics.summary["n_self_intersecting"] == 0
+
+
+def test_scale_and_translation_invariance():
+    m, (V, F) = lifted(lattice.planar("hex", 4, 4), "negative", grid=60)
+    a = optimize(m, (V, F), iterations=15)
+    k, t = 1000.0, np.array([5.0, -3.0, 2.0])
+    big = m.with_vertices(m.vertices * k + t)
+    b = optimize(big, (V * k + t, F), iterations=15)
+    assert a.iterations == b.iterations
+    assert np.allclose((b.mesh.vertices - t) / k, a.mesh.vertices, atol=1e-7)
+    assert b.metrics.summary["planarity_max"] == pytest.approx(a.metrics.summary["planarity_max"], rel=1e-4, abs=1e-9)
+
+
+def test_result_report_history_and_json():
+    m, ref = lifted(lattice.planar("quad", 4, 4), "mixed", grid=40)
+    seen = []
+    res = optimize(m, ref, iterations=5, tolerance=1e-12, callback=lambda e: seen.append(e["iteration"]))
+    assert seen == list(range(1, res.iterations + 1)) and res.iterations == 5
+    assert not res.converged and any("not converged" in w for w in res.warnings)
+    d = json.loads(json.dumps(res.to_dict()))
+    assert set(d["history"][0]["energies"]) == {"planarity", "closeness", "self-intersection", "edge-ratio", "min-edge"}
+    assert d["history"][0]["timing"]["factorization"] >= 0
+    assert d["weights"]["closeness"] == 0.1 and d["weights"]["planarity"] == 1.0
+    assert d["problem"]["blocks"]["normals"]["eliminate"] is True
+    assert d["problem"]["n_slacks"] > 0
+    assert res.mesh.face_data["polypat:planarity"].shape == (m.n_faces,)
+    energies = [h["energy"] for h in res.history]
+    assert energies[-1] < energies[0]
+
+
+def test_callback_can_stop():
+    m, ref = lifted(lattice.planar("quad", 4, 4), "mixed", grid=40)
+    res = optimize(m, ref, iterations=50, callback=lambda e: e["iteration"] >= 2)
+    assert res.iterations == 2 and "callback" in res.message
+
+
+def test_fixed_and_guided_boundary():
+    m, ref = lifted(lattice.planar("quad", 5, 5), "negative", grid=40)
+    rng = np.random.default_rng(0)
+    V = m.vertices + rng.normal(0, 0.05, m.vertices.shape)
+    m = m.with_vertices(V)
+    fixed = optimize(m, ref, iterations=10, boundary="fixed")
+    b = m.boundary_vertex_mask
+    assert np.array_equal(fixed.mesh.vertices[b], m.vertices[b])
+    assert np.abs(fixed.mesh.vertices[~b] - m.vertices[~b]).max() > 1e-4
+    # guided: boundary vertices of a pattern covering the reference slide along its boundary curve
+    m2 = lattice.planar("quad", 6, 6)
+    f = lambda x, y: 0.05 * (x * x - y * y)  # noqa: E731
+    m2 = lattice.lift(m2, f)
+    ref2 = height_grid(f, 3.0, 61)
+    g = optimize(m2.with_vertices(m2.vertices + rng.normal(0, 0.05, m2.vertices.shape)), ref2, iterations=30,
+                 boundary="guided")
+    Vb = g.mesh.vertices[m2.boundary_vertex_mask]
+    assert np.abs(np.abs(Vb[:, :2]).max(axis=1) - 3.0).max() < 0.02
+
+
+def test_solver_backends_agree():
+    m, ref = lifted(lattice.planar("hex", 3, 3), "mixed", grid=40)
+    out = [optimize(m, ref, iterations=5, solver_options={"backend": b}).mesh.vertices
+           for b in ("qdldl", "superlu", "cholespy")]
+    assert np.allclose(out[0], out[1], atol=1e-8) and np.allclose(out[0], out[2], atol=1e-8)
+
+
+def test_user_errors():
+    m, ref = lifted(lattice.planar("quad", 3, 3), "mixed", grid=20)
+    with pytest.raises(PluginError):
+        optimize(m, ref, terms=["planarity", "no-such-term"])
+    with pytest.raises(PluginError):
+        optimize(m, ref, weights={"no-such-term": 1.0})
+    with pytest.raises(OptimizationError):
+        optimize(m, None)  # closeness needs a reference
+    with pytest.raises(OptimizationError):
+        optimize(m, ref, boundary="sticky")
+    V = m.vertices.copy()
+    V[0, 0] = np.nan
+    with pytest.raises(OptimizationError):
+        optimize(m.with_vertices(V), ref)
+
+
+def test_polypat_optimize_is_callable_after_subpackage_import():
+    import polypat
+    import polypat.optimize  # noqa: F401  (makes polypat.optimize the module)
+
+    m, ref = lifted(lattice.planar("quad", 3, 3), "positive", grid=20)
+    assert polypat.optimize(m, ref, iterations=2).iterations <= 2
