@@ -1,0 +1,648 @@
+"""Base meshes: coarse tri / quad / hex meshes on a reference surface.
+
+Two routes, as in practice (see the paper's Sec. 5, "Pre-processing"):
+
+Parametric surfaces (:func:`parametric_base`)
+    A regular lattice from :mod:`polypat.lattice` is laid out in the
+    parameter domain (welded across periodic seams, so a torus or cyclide
+    gets a closed lattice without singularities), sized from the first
+    fundamental form so the cells are close to isotropic in 3D, and lifted
+    with ``X(u, v)``. Where the natural chart is far from isometric (the
+    Dupin cyclide) each parameter is first reparametrized by mean arc length.
+    ``align='curvature'`` turns the lattice so its axes follow the principal
+    curvature directions as well as one global rotation can (open surfaces);
+    charts made of curvature lines are aligned already.
+
+Triangle meshes (:func:`mesh_base`), e.g. a user's scan
+    ``tri``: isotropic remeshing (gpytoolbox's Botsch-Kobbelt
+    ``remesh_botsch``); ``hex``: the centroid dual of such a triangle mesh
+    (hex-dominant: 5- and 7-gons at valence-5/7 vertices); or the
+    field-aligned route (Instant Meshes via ``pyinstantmeshes``) for
+    ``quad`` and ``hex`` with far fewer singularities. Both are optional
+    dependencies: ``pip install 'polypat[remesh]'``.
+
+Every result carries ``metadata['base']``: a :func:`base_report` with the
+edge-length coefficient of variation and the singularity count.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import lattice
+from .errors import ConfigError, MeshError, PolypatError
+from .mesh import PolyMesh
+
+__all__ = [
+    "KINDS",
+    "ArcLengthChart",
+    "parametric_base",
+    "mesh_base",
+    "remesh_isotropic",
+    "remesh_field_aligned",
+    "centroid_dual",
+    "singularities",
+    "base_report",
+    "make_base",
+]
+
+KINDS = lattice.KINDS
+_SQ3 = np.sqrt(3.0)
+#: regular face degree and interior vertex valence per kind
+REGULAR = {"tri": (3, 6), "quad": (4, 4), "hex": (6, 3)}
+#: face area of a regular cell with unit edge
+_CELL_AREA = {"tri": _SQ3 / 4, "quad": 1.0, "hex": 1.5 * _SQ3}
+REMESH_EXTRA = "pip install 'polypat[remesh]'"
+
+
+def _check_kind(kind: str) -> None:
+    if kind not in KINDS:
+        raise ConfigError(f"unknown base kind {kind!r}; choose one of {', '.join(KINDS)}")
+
+
+# ---------------------------------------------------------------- reports
+def singularities(mesh: PolyMesh, kind: str) -> dict[str, Any]:
+    """Irregular faces and irregular interior vertices for a ``kind`` base.
+
+    Returns
+    -------
+    dict
+        ``faces`` (faces whose degree is not the kind's), ``vertices``
+        (interior vertices whose valence is not the kind's), ``total`` and
+        ``face_degrees`` / ``vertex_valences`` histograms of the irregular ones.
+    """
+    _check_kind(kind)
+    fdeg, vval = REGULAR[kind]
+    bad_f = mesh.face_counts != fdeg
+    interior = ~mesh.boundary_vertex_mask
+    used = mesh.vertex_face_count > 0
+    bad_v = interior & used & (mesh.vertex_degree != vval)
+
+    def hist(a):
+        d, c = np.unique(a, return_counts=True)
+        return {int(x): int(y) for x, y in zip(d, c)}
+
+    return {
+        "faces": int(bad_f.sum()),
+        "vertices": int(bad_v.sum()),
+        "total": int(bad_f.sum() + bad_v.sum()),
+        "face_degrees": hist(mesh.face_counts[bad_f]),
+        "vertex_valences": hist(mesh.vertex_degree[bad_v]),
+    }
+
+
+def base_report(mesh: PolyMesh, kind: str) -> dict[str, Any]:
+    """Counts, edge-length statistics (mean, CV = std / mean, min, max) and singularities."""
+    el = mesh.edge_lengths
+    mean = float(el.mean()) if len(el) else 0.0
+    return {
+        "kind": kind,
+        "vertices": mesh.n_vertices,
+        "faces": mesh.n_faces,
+        "edges": mesh.n_edges,
+        "closed": bool(not mesh.boundary_edge_mask.any()),
+        "euler_characteristic": mesh.euler_characteristic,
+        "edge_length_mean": mean,
+        "edge_length_cv": float(el.std() / mean) if mean > 0 else 0.0,
+        "edge_length_min": float(el.min()) if len(el) else 0.0,
+        "edge_length_max": float(el.max()) if len(el) else 0.0,
+        "singularities": singularities(mesh, kind),
+    }
+
+
+# ------------------------------------------------------------------ charts
+class ArcLengthChart:
+    """A chart ``(s, t) in [0, 1]^2 -> (u, v)`` of a parametric surface.
+
+    With ``arc_length=True`` each parameter is reparametrized separately by
+    its mean arc length, ``s(u) = int_0^u mean_v |X_u| du / total`` (and the
+    same for ``t(v)``): parameter lines stay parameter lines (curvature lines
+    stay curvature lines) while the spacing along them becomes uniform on
+    average. ``Ls`` and ``Lt`` are the mean 3D lengths of the ``s``- and
+    ``t``-lines, so ``(s Ls, t Lt)`` are approximately metric coordinates.
+    """
+
+    def __init__(self, surface, *, arc_length: bool = True, samples: int = 513):
+        self.surface = surface
+        self.arc_length = bool(arc_length)
+        (u0, u1), (v0, v1) = surface.domain
+        n = int(samples)
+        uu = np.linspace(u0, u1, n)
+        vv = np.linspace(v0, v1, n)
+        U, V = np.meshgrid(uu, vv, indexing="ij")
+        E, _, G = surface.first_fundamental_form(U, V)
+        su = np.sqrt(E).mean(axis=1)  # mean speed along u, per u
+        sv = np.sqrt(G).mean(axis=0)
+        self._speed_cv = (float(su.std() / su.mean()), float(sv.std() / sv.mean()))
+        self.Ls = float(np.trapezoid(np.sqrt(E), uu, axis=0).mean())
+        self.Lt = float(np.trapezoid(np.sqrt(G), vv, axis=1).mean())
+        self._u, self._v = uu, vv
+        if self.arc_length:
+            self._s = _cumulative(su, uu)
+            self._t = _cumulative(sv, vv)
+        else:
+            self._s = (uu - u0) / (u1 - u0)
+            self._t = (vv - v0) / (v1 - v0)
+
+    @property
+    def speed_cv(self) -> tuple[float, float]:
+        """Coefficient of variation of the mean parameter speed along ``u`` and ``v``."""
+        return self._speed_cv
+
+    def to_uv(self, s, t) -> tuple[np.ndarray, np.ndarray]:
+        """Parameters ``(u, v)`` of chart points ``(s, t)``."""
+        return np.interp(s, self._s, self._u), np.interp(t, self._t, self._v)
+
+    def from_uv(self, u, v) -> tuple[np.ndarray, np.ndarray]:
+        """Chart coordinates ``(s, t)`` of parameters ``(u, v)``."""
+        return np.interp(u, self._u, self._s), np.interp(v, self._v, self._t)
+
+    def metric_scale(self, u, v) -> tuple[np.ndarray, np.ndarray]:
+        """``(Ls ds/du, Lt dt/dv)``: metres per parameter unit in metric chart coordinates."""
+        dsdu = np.interp(u, self._u, np.gradient(self._s, self._u))
+        dtdv = np.interp(v, self._v, np.gradient(self._t, self._v))
+        return self.Ls * dsdu, self.Lt * dtdv
+
+
+def _cumulative(speed: np.ndarray, x: np.ndarray) -> np.ndarray:
+    c = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(x))])
+    return c / c[-1]
+
+
+# --------------------------------------------------------------- lattices
+def _lattice_counts(kind: str, Lx: float, Ly: float, L: float, periodic) -> tuple[int, int]:
+    """Cells per row and rows so that a unit lattice scaled by ``L`` spans ``Lx x Ly``."""
+    if kind == "quad":
+        fx, fy, ox, oy = 1.0, 1.0, 0.0, 0.0
+    elif kind == "tri":
+        fx, fy, ox, oy = 1.0, _SQ3 / 2, 0.5, 0.0
+    else:
+        fx, fy, ox, oy = _SQ3, 1.5, _SQ3 / 2, 0.5
+    nx = (Lx / L) / fx if periodic[0] else (Lx / L - ox) / fx
+    ny = (Ly / L) / fy if periodic[1] else (Ly / L - oy) / fy
+    nx = max(3 if periodic[0] else 1, int(round(nx)))
+    ny = max(3 if periodic[1] else 1, int(round(ny)))
+    if periodic[1] and kind in ("tri", "hex") and ny % 2:
+        ny += 1 if (Ly / L) / fy > ny else -1
+        ny = max(ny, 4)
+    return nx, ny
+
+
+def _periods(kind: str, nx: int, ny: int) -> tuple[float, float]:
+    if kind == "quad":
+        return float(nx), float(ny)
+    if kind == "tri":
+        return float(nx), ny * _SQ3 / 2
+    return nx * _SQ3, ny * 1.5
+
+
+def _weld(P: np.ndarray, faces: np.ndarray, counts: np.ndarray, period, periodic):
+    """Wrap coordinates modulo the periods along periodic axes and merge coincident vertices."""
+    Q = P[:, :2].copy()
+    for ax in range(2):
+        if periodic[ax]:
+            Q[:, ax] = np.mod(Q[:, ax] + 1e-7, period[ax]) - 1e-7
+    key = np.round(Q * 1e5).astype(np.int64)
+    _, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first)
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    inv = rank[inv.ravel()]
+    return Q[first[order]], inv[faces], counts
+
+
+def _planar_layout(kind, Lx, Ly, L, periodic, angle=0.0):
+    """A lattice in metric chart coordinates ``[0, Lx] x [0, Ly]``.
+
+    Returns ``(xy, counts, indices, (nx, ny))``; periodic axes are welded.
+    Without rotation the lattice is scaled per axis to fill the rectangle;
+    with a rotation (open surfaces only) a larger lattice is turned and the
+    faces lying completely inside are kept.
+    """
+    if angle and any(periodic):
+        raise ConfigError("a rotated lattice needs a surface open in both directions")
+    if not angle:
+        nx, ny = _lattice_counts(kind, Lx, Ly, L, periodic)
+        m = lattice.planar(kind, nx, ny, center=False)
+        P = m.vertices[:, :2]
+        flat, counts = m.face_indices, m.face_counts
+        per = _periods(kind, nx, ny)
+        xy, flat, counts = _weld(P, flat, counts, per, periodic)
+        lo = P.min(axis=0)
+        ext = P.max(axis=0) - lo
+        for ax, Lax in enumerate((Lx, Ly)):
+            if periodic[ax]:
+                xy[:, ax] = xy[:, ax] / per[ax] * Lax
+            else:
+                xy[:, ax] = (xy[:, ax] - lo[ax]) / ext[ax] * Lax
+        return xy, counts, flat, (nx, ny)
+    # rotated: cover the rectangle's circumscribed square, rotate about its centre, clip
+    D = float(np.hypot(Lx, Ly)) * 1.05
+    nx, ny = _lattice_counts(kind, D, D, L, (False, False))
+    m = lattice.planar(kind, nx, ny, edge_length=L, center=True)
+    c, s = np.cos(angle), np.sin(angle)
+    P = m.vertices[:, :2] @ np.array([[c, s], [-s, c]]) + np.array([Lx / 2, Ly / 2])
+    tol = 1e-9 * max(Lx, Ly)
+    inside = (P[:, 0] >= -tol) & (P[:, 0] <= Lx + tol) & (P[:, 1] >= -tol) & (P[:, 1] <= Ly + tol)
+    keep = np.add.reduceat(inside[m.face_indices].astype(np.int64), m.face_offsets[:-1]) == m.face_counts
+    if not keep.any():
+        raise ConfigError(f"edge length {L:g} is too large for a rotated lattice on this surface")
+    sub = m.with_vertices(np.c_[P, np.zeros(len(P))]).submesh(np.flatnonzero(keep))
+    sub = _largest_component(sub)
+    return sub.vertices[:, :2].copy(), sub.face_counts, sub.face_indices, (nx, ny)
+
+
+def _largest_component(mesh: PolyMesh) -> PolyMesh:
+    from scipy.sparse.csgraph import connected_components
+
+    if mesh.n_faces == 0:
+        return mesh
+    ncomp, lab = connected_components(mesh.adjacency_matrix, directed=False)
+    if ncomp <= 1:
+        return mesh
+    big = np.argmax(np.bincount(lab))
+    fmask = lab[mesh.face_indices[mesh.face_offsets[:-1]]] == big
+    return mesh.submesh(np.flatnonzero(fmask))
+
+
+# ---------------------------------------------------------- alignment
+def _principal_angle(surface, chart: ArcLengthChart, samples: int = 48) -> tuple[float, float]:
+    """Best global lattice angle in metric chart coordinates for the principal cross field.
+
+    Averages ``exp(4 i phi)`` of the principal direction angle ``phi``,
+    weighted by the curvature anisotropy ``|k1 - k2|`` and the area element.
+    Returns the angle and the coherence ``|mean| / mean |weight|`` in [0, 1]
+    (1: one rotation aligns everywhere).
+    """
+    (u0, u1), (v0, v1) = surface.domain
+    uu = np.linspace(u0, u1, samples + 2)[1:-1]
+    vv = np.linspace(v0, v1, samples + 2)[1:-1]
+    U, V = np.meshgrid(uu, vv, indexing="ij")
+    pc = surface.principal_curvatures(U, V)
+    E, F, G = surface.first_fundamental_form(U, V)
+    sx, sy = chart.metric_scale(U, V)
+    phi = np.arctan2(pc.uv1[..., 1] * sy, pc.uv1[..., 0] * sx)
+    w = np.abs(pc.k1 - pc.k2) * np.sqrt(np.maximum(E * G - F * F, 0))
+    z = (w * np.exp(4j * phi)).sum()
+    tot = w.sum()
+    if tot <= 0:
+        return 0.0, 0.0
+    return float(np.angle(z) / 4), float(abs(z) / tot)
+
+
+def _alignment_error(surface, chart, uv_points, angle, samples=None) -> float:
+    """Anisotropy-weighted mean angle (degrees, 0..45) between the lattice's x axis and the
+    nearest principal direction, measured in 3D at the given parameter points."""
+    u, v = uv_points[:, 0], uv_points[:, 1]
+    Xu, Xv = surface.derivatives(u, v)
+    sx, sy = chart.metric_scale(u, v)
+    # lattice x axis in metric coords (cos a, sin a) -> parameter direction -> 3D
+    du, dv = np.cos(angle) / sx, np.sin(angle) / sy
+    d = du[..., None] * Xu + dv[..., None] * Xv if np.ndim(du) else du * Xu + dv * Xv
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    pc = surface.principal_curvatures(u, v)
+    c = np.clip(np.abs((d * pc.d1).sum(-1)), 0, 1)
+    ang = np.degrees(np.arccos(c))
+    ang = np.minimum(ang, 90 - ang)
+    w = np.abs(pc.k1 - pc.k2) / (np.abs(pc.k1) + np.abs(pc.k2) + 1e-300)
+    return float((ang * w).sum() / max(w.sum(), 1e-300))
+
+
+# ------------------------------------------------------ parametric bases
+def parametric_base(
+    surface,
+    kind: str = "hex",
+    *,
+    edge_length: float | None = None,
+    faces: int | None = None,
+    align: str | None = None,
+    reparametrize: str | bool = "auto",
+    angle: float | None = None,
+) -> PolyMesh:
+    """A regular tri / quad / hex base mesh on a parametric surface.
+
+    Parameters
+    ----------
+    surface : ParametricSurface or str
+        The surface (or a registered surface name, default parameters).
+    kind : {'hex', 'quad', 'tri'}
+    edge_length : float, optional
+        Target 3D edge length (metres).
+    faces : int, optional
+        Target face count instead (from the surface area). Default: about 200 faces.
+    align : {None, 'curvature'}
+        ``'curvature'``: follow the principal curvature directions. Charts of
+        curvature lines are aligned as they are; open surfaces get the one
+        global lattice rotation that best matches the principal cross field.
+    reparametrize : {'auto', True, False}
+        Reparametrize by mean arc length (:class:`ArcLengthChart`). ``'auto'``
+        does so when the mean parameter speed varies by more than 5 %.
+    angle : float, optional
+        Explicit lattice rotation in radians (open surfaces); overrides ``align``.
+
+    Returns
+    -------
+    PolyMesh
+        Consistently oriented along the surface normal, ``vertex_data['polypat:uv']``
+        the parameters of each vertex, ``metadata['base']`` the :func:`base_report`
+        plus the layout (lattice size, chart, rotation, alignment error).
+    """
+    if isinstance(surface, str):
+        from .surfaces import get
+
+        surface = get(surface)
+    _check_kind(kind)
+    if edge_length is not None and faces is not None:
+        raise ConfigError("give either edge_length or faces, not both")
+    if align not in (None, "none", "curvature"):
+        raise ConfigError(f"unknown alignment {align!r}; use 'curvature' or none")
+    periodic = tuple(bool(p) for p in surface.periodic)
+    if any(surface.poles):
+        raise ConfigError(f"surface {surface.name!r} has poles: a lattice in its chart would "
+                          "degenerate there; mesh it and use a triangle-mesh base instead")
+    if reparametrize == "auto":
+        probe = ArcLengthChart(surface, arc_length=False, samples=129)
+        arc = max(probe.speed_cv) > 0.05
+    else:
+        arc = bool(reparametrize)
+    chart = ArcLengthChart(surface, arc_length=arc)
+    Lx, Ly = chart.Ls, chart.Lt
+    area = surface.area()
+    if edge_length is None:
+        n = 200 if faces is None else int(faces)
+        if n < 1:
+            raise ConfigError(f"face count must be positive, got {faces}")
+        edge_length = float(np.sqrt(area / (n * _CELL_AREA[kind])))
+    L = float(edge_length)
+    if not L > 0:
+        raise ConfigError(f"edge length must be positive, got {edge_length}")
+    if L > max(Lx, Ly):
+        raise ConfigError(f"edge length {L:g} m exceeds the surface's extent ({max(Lx, Ly):.3g} m)")
+    coherence = None
+    if angle is None:
+        angle = 0.0
+        if align == "curvature" and not surface.curvature_chart and not any(periodic):
+            angle, coherence = _principal_angle(surface, chart)
+    xy, counts, flat, (nx, ny) = _planar_layout(kind, Lx, Ly, L, periodic, angle)
+    s, t = xy[:, 0] / Lx, xy[:, 1] / Ly
+    if periodic[0]:
+        s = np.mod(s, 1.0)
+    if periodic[1]:
+        t = np.mod(t, 1.0)
+    u, v = chart.to_uv(s, t)
+    P = surface.evaluate(u, v)
+    mesh = PolyMesh(P, face_counts=counts, face_indices=flat,
+                    vertex_data={"polypat:uv": np.stack([u, v], 1)},
+                    name=f"{kind}_base")
+    if surface.orientation < 0:
+        mesh = mesh.flipped()
+    report = base_report(mesh, kind)
+    report.update({
+        "route": "parametric",
+        "surface": surface.name,
+        "surface_params": dict(surface.params),
+        "lattice": [int(nx), int(ny)],
+        "target_edge_length": L,
+        "chart": "arc-length" if arc else "natural",
+        "rotation_deg": float(np.degrees(angle)),
+        "alignment_error_deg": _alignment_error(surface, chart, np.stack([u, v], 1), angle),
+    })
+    if coherence is not None:
+        report["cross_field_coherence"] = coherence
+    mesh.metadata.update({"base": report, "base_kind": kind,
+                          "surface": {"name": surface.name, "params": dict(surface.params)}})
+    return mesh
+
+
+# ------------------------------------------------------- triangle meshes
+def _area(mesh: PolyMesh) -> float:
+    return float(mesh.face_areas.sum())
+
+
+def _target_length(mesh: PolyMesh, kind: str, edge_length, faces) -> float:
+    if edge_length is not None and faces is not None:
+        raise ConfigError("give either edge_length or faces, not both")
+    if edge_length is None:
+        n = 500 if faces is None else int(faces)
+        if n < 1:
+            raise ConfigError(f"face count must be positive, got {faces}")
+        edge_length = np.sqrt(_area(mesh) / (n * _CELL_AREA[kind]))
+    if not float(edge_length) > 0:
+        raise ConfigError(f"edge length must be positive, got {edge_length}")
+    return float(edge_length)
+
+
+def _need(module: str, what: str):
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise PolypatError(f"{what} needs the optional package {module!r}: {REMESH_EXTRA}") from None
+
+
+@contextlib.contextmanager
+def _quiet_fds():
+    """Silence C/C++ libraries that print to the process's stdout/stderr."""
+    import sys
+
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        saved = [os.dup(1), os.dup(2)]
+    except (OSError, ValueError):
+        yield
+        return
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 1)
+        os.dup2(null, 2)
+        yield
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, null):
+            os.close(fd)
+
+
+def remesh_isotropic(mesh: PolyMesh, edge_length: float, *, iterations: int = 10) -> PolyMesh:
+    """Isotropic triangle remeshing (Botsch-Kobbelt, ``gpytoolbox.remesh_botsch``).
+
+    The input is triangulated first; boundaries are kept. Result vertices
+    are projected back onto the input surface.
+    """
+    gpy = _need("gpytoolbox", "isotropic remeshing")
+    tris, _ = mesh.triangulate()
+    V = np.ascontiguousarray(mesh.vertices, dtype=np.float64)
+    F = np.ascontiguousarray(tris, dtype=np.int32)
+    # split long input edges first: remesh_botsch only collapses/splits towards h locally
+    with _quiet_fds():
+        V2, F2 = gpy.remesh_botsch(V, F, i=int(iterations), h=float(edge_length), project=True)
+    out = PolyMesh(np.asarray(V2, float), np.asarray(F2, np.int64), name="tri_base")
+    return _consistent(out, mesh)
+
+
+def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
+                         pure: bool = False, seed_deterministic: bool = True) -> PolyMesh:
+    """Field-aligned remeshing with Instant Meshes (``pyinstantmeshes.remesh_file``).
+
+    ``quad``: 4-RoSy / 4-PoSy, quad-dominant (``pure=True``: quads only);
+    ``tri``: 6-RoSy / 3-PoSy triangles; ``hex``: the centroid dual of the
+    6-RoSy triangle mesh at ``sqrt(3)`` times the edge length (a hexagon's
+    edge is the dual triangle edge over sqrt(3)). Polygons are kept (the
+    in-memory API would fan-triangulate them).
+    """
+    _check_kind(kind)
+    pim = _need("pyinstantmeshes", "field-aligned remeshing")
+    from .io import load, save
+
+    rosy, posy, L = (4, 4, edge_length) if kind == "quad" else (6, 3, edge_length * (_SQ3 if kind == "hex" else 1.0))
+    with tempfile.TemporaryDirectory(prefix="polypat-im-") as tmp:
+        src = Path(tmp) / "in.obj"
+        dst = Path(tmp) / "out.obj"
+        tris, _ = mesh.triangulate()
+        save(src, PolyMesh(mesh.vertices, tris))
+        with _quiet_fds():
+            pim.remesh_file(str(src), str(dst), target_edge_length=float(L), rosy=rosy, posy=posy,
+                            pure_quad=bool(pure and kind == "quad"),
+                            align_to_boundaries=bool(mesh.boundary_edge_mask.any()),
+                            deterministic=bool(seed_deterministic))
+        if not dst.exists():
+            raise MeshError("Instant Meshes produced no output")
+        out = load(dst, validate=False)
+    out = out.copy(name=f"{kind}_base")
+    out = _clean(out)
+    out = _consistent(out, mesh)
+    if kind == "hex":
+        out = centroid_dual(out, reference=mesh)
+    return out
+
+
+def _clean(mesh: PolyMesh) -> PolyMesh:
+    """Drop degenerate faces and unused vertices; make orientation consistent."""
+    c = mesh.face_counts
+    ok = c >= 3
+    if not ok.all():
+        mesh = mesh.submesh(np.flatnonzero(ok))
+    try:
+        return mesh.repaired()
+    except PolypatError:
+        return mesh
+
+
+def _consistent(out: PolyMesh, ref: PolyMesh) -> PolyMesh:
+    """Orient ``out`` like ``ref`` (compare normals at the nearest reference vertices)."""
+    from scipy.spatial import cKDTree
+
+    if out.n_faces == 0:
+        raise MeshError("remeshing produced an empty mesh")
+    _, idx = cKDTree(ref.vertices).query(out.face_centroids)
+    agree = (out.face_normals * ref.vertex_normals[idx]).sum(1)
+    return out.flipped() if agree.sum() < 0 else out
+
+
+def centroid_dual(mesh: PolyMesh, *, reference: PolyMesh | None = None) -> PolyMesh:
+    """The dual: one vertex per face (its centroid), one face per interior vertex.
+
+    Boundary vertices have no complete ring and give no dual face. With
+    ``reference`` the dual vertices are projected onto that surface (closest
+    points). A triangle mesh's dual is hex-dominant: valence-``k`` vertices
+    become ``k``-gons. Orientation follows the input's.
+    """
+    nxt, prv, twin = mesh.next_corner, mesh.prev_corner, mesh.twin
+    # rotate around the corner's vertex: the halfedge entering v in this face, seen from the other side
+    rot = twin[prv]
+    interior = ~mesh.boundary_vertex_mask & (mesh.vertex_face_count > 0)
+    first = np.full(mesh.n_vertices, -1, dtype=np.int64)
+    first[mesh.face_indices[::-1]] = np.arange(mesh.n_corners)[::-1]
+    verts = np.flatnonzero(interior)
+    val = mesh.vertex_face_count[verts]
+    ring = np.full((len(verts), int(val.max()) if len(verts) else 0), -1, dtype=np.int64)
+    cur = first[verts]
+    for k in range(ring.shape[1]):
+        live = k < val
+        ring[live, k] = cur[live]
+        cur = np.where(live, rot[np.maximum(cur, 0)], cur)
+    if np.any(ring[np.arange(ring.shape[1])[None, :] < val[:, None]] < 0):
+        raise MeshError("cannot take the dual: the mesh is not manifold around some vertex")
+    faces_of = mesh.corner_face[np.maximum(ring, 0)]
+    sel = np.arange(ring.shape[1])[None, :] < val[:, None]
+    # rot walks clockwise around v for counter-clockwise faces: reverse to keep the orientation
+    flat = faces_of[:, ::-1][sel[:, ::-1]]
+    P = mesh.face_centroids
+    if reference is not None:
+        from .reference import ReferenceSurface
+
+        P = ReferenceSurface(reference).closest(P).points
+    dual = PolyMesh(P, face_counts=val, face_indices=flat, name="hex_base")
+    return _clean(dual)
+
+
+def mesh_base(
+    mesh: PolyMesh,
+    kind: str = "hex",
+    *,
+    edge_length: float | None = None,
+    faces: int | None = None,
+    method: str = "auto",
+    pure: bool = False,
+) -> PolyMesh:
+    """A tri / quad / hex base mesh on an arbitrary triangle mesh (a scan, a CAD export).
+
+    Parameters
+    ----------
+    mesh : PolyMesh
+        The reference surface (any polygons; triangulated first).
+    kind : {'hex', 'quad', 'tri'}
+    edge_length, faces : optional
+        Target edge length or face count (default about 500 faces).
+    method : {'auto', 'isotropic', 'field-aligned'}
+        ``isotropic``: Botsch-Kobbelt triangles (``tri``) or their centroid
+        dual (``hex``); ``field-aligned``: Instant Meshes (``quad``, ``hex``,
+        ``tri``). ``auto``: field-aligned for quad and hex, isotropic for tri.
+
+    Returns
+    -------
+    PolyMesh
+        ``metadata['base']`` holds the :func:`base_report` (singularity count
+        included) and the method used.
+    """
+    _check_kind(kind)
+    if method not in ("auto", "isotropic", "field-aligned"):
+        raise ConfigError(f"unknown remeshing method {method!r}; use auto, isotropic or field-aligned")
+    if method == "auto":
+        method = "isotropic" if kind == "tri" else "field-aligned"
+    L = _target_length(mesh, kind, edge_length, faces)
+    if method == "isotropic":
+        if kind == "quad":
+            raise ConfigError("isotropic remeshing makes triangles; use method='field-aligned' for quads")
+        if kind == "tri":
+            out = remesh_isotropic(mesh, L)
+        else:
+            out = centroid_dual(remesh_isotropic(mesh, L * _SQ3), reference=mesh)
+    else:
+        out = remesh_field_aligned(mesh, kind, L, pure=pure)
+    out = out.copy(name=f"{kind}_base")
+    report = base_report(out, kind)
+    report.update({"route": "mesh", "method": method, "target_edge_length": L})
+    out.metadata.update({"base": report, "base_kind": kind})
+    return out
+
+
+def make_base(reference, kind: str = "hex", **options) -> PolyMesh:
+    """Dispatch: a surface (object or registered name) -> :func:`parametric_base`,
+    a :class:`PolyMesh` -> :func:`mesh_base`."""
+    if isinstance(reference, PolyMesh):
+        opts = {k: options[k] for k in ("edge_length", "faces", "method", "pure") if k in options}
+        if options.get("align"):
+            raise ConfigError("alignment with curvature directions needs a parametric surface")
+        return mesh_base(reference, kind, **opts)
+    opts = {k: options[k] for k in ("edge_length", "faces", "align", "reparametrize", "angle")
+            if k in options}
+    return parametric_base(reference, kind, **opts)
