@@ -1,0 +1,95 @@
+"""Metrics: exact values on small meshes, and the metrics CLI."""
+
+import json
+
+import numpy as np
+
+from polypat import PolyMesh, lattice
+from polypat.metrics import compute, corner_areas, planarity, symmetry_defect
+
+
+def test_regular_lattices_are_perfect():
+    for kind in ("tri", "quad", "hex"):
+        s = compute(lattice.planar(kind, 3, 3), face_intersections=True).summary
+        assert s["planarity_max"] < 1e-14
+        assert abs(s["min_edge_ratio"] - 1) < 1e-12 and abs(s["max_edge_ratio"] - 1) < 1e-12
+        assert s["n_flipped"] == 0 and s["n_self_intersecting"] == 0
+
+
+def test_planarity_of_a_lifted_quad_is_known():
+    # saddle quad: corners at heights +h, -h, +h, -h; by symmetry the PCA plane is z = 0
+    h = 0.2
+    m = PolyMesh([[0, 0, h], [1, 0, -h], [1, 1, h], [0, 1, -h]], [[0, 1, 2, 3]])
+    assert np.isclose(planarity(m, normalize=False)[0], h, rtol=1e-12)
+    assert np.isclose(planarity(m)[0], h / m.mean_edge_length, rtol=1e-12)
+    # one lifted corner: compare with an independent SVD plane fit
+    m = PolyMesh([[0, 0, 0], [1, 0, 0], [1, 1, h], [0, 1, 0]], [[0, 1, 2, 3]])
+    D = m.vertices - m.vertices.mean(axis=0)
+    n = np.linalg.svd(D)[2][-1]
+    assert np.isclose(planarity(m, normalize=False)[0], np.abs(D @ n).max(), rtol=1e-12)
+
+
+def test_closeness_and_scale_invariance():
+    m = lattice.planar("quad", 3, 3)
+    ref = lattice.planar("tri", 6, 6)
+    up = m.with_vertices(m.vertices + [0, 0, 0.25])
+    s = compute(up, ref).summary
+    assert np.isclose(s["closeness_max"], 0.25) and np.isclose(s["closeness_mean"], 0.25)
+    k = 7.0
+    s2 = compute(up.with_vertices(up.vertices * k), ref.with_vertices(ref.vertices * k)).summary
+    for key in ("closeness_max", "planarity_max", "min_edge_ratio"):
+        assert np.isclose(s[key], s2[key])
+
+
+def test_flips_against_reference_and_initial():
+    m = lattice.planar("quad", 3, 3)
+    ref = lattice.planar("tri", 6, 6)
+    f = m.flipped([4])  # reverse one face
+    met = compute(f, ref)
+    assert met.flipped.tolist() == [i == 4 for i in range(9)]
+    whole = compute(m.flipped(), ref)  # consistently reversed: not flipped
+    assert whole.summary["n_flipped"] == 0
+    assert compute(m.flipped(), initial=m).summary["n_flipped"] == 9
+
+
+def test_folded_face_is_self_intersecting_and_corner_areas():
+    # a bow-tie quad: its corner triangles change sign
+    bow = PolyMesh([[0, 0, 0], [1, 1, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2, 3]])
+    assert compute(bow).self_intersecting[0]
+    sq = lattice.planar("quad", 1, 1)
+    assert np.allclose(corner_areas(sq), 0.25)
+    # crossing faces that share no vertex
+    q = PolyMesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0],
+                  [0.5, 0.5, -0.5], [0.5, 0.5, 0.5], [0.5, 1.5, 0.5], [0.5, 1.5, -0.5]],
+                 [[0, 1, 2, 3], [4, 5, 6, 7]])
+    assert compute(q).summary["n_self_intersecting"] == 0
+    assert compute(q, face_intersections=True).self_intersecting.tolist() == [True, True]
+
+
+def test_symmetry_defect():
+    hexes = lattice.planar("hex", 2, 2)
+    assert np.nanmax(symmetry_defect(hexes)) < 1e-12
+    V = hexes.vertices.copy()
+    f0 = hexes.face(0)
+    V[f0[0]] += [0.1, 0, 0]
+    d = symmetry_defect(hexes.with_vertices(V), normalize=False)
+    assert np.isclose(d[0], 0.1 * (1 - 2 / 6))  # |dv0 - 2 dc| with dc = dv0 / 6
+    tri = symmetry_defect(lattice.planar("tri", 1, 1))
+    assert np.all(np.isnan(tri))
+
+
+def test_metrics_cli(tmp_path, capsys):
+    from polypat import save
+    from polypat.cli import main
+
+    p = tmp_path / "hex.obj"
+    r = tmp_path / "ref.obj"
+    save(p, lattice.planar("hex", 2, 2))
+    save(r, lattice.planar("tri", 8, 8))
+    assert main(["metrics", str(p), "--reference", str(r), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["planarity_max"] < 1e-12 and d["n_faces"] == 4 and d["closeness_max"] < 1e-12
+    assert main(["metrics", str(p)]) == 0
+    assert "planarity" in capsys.readouterr().out
+    assert main(["metrics", str(tmp_path / "missing.obj")]) == 2
+    assert "polypat: error:" in capsys.readouterr().err
