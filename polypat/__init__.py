@@ -73,6 +73,8 @@ __all__ = [
     "SurfaceDescriptor",
     "run",
     "batch",
+    "generate",
+    "list_patterns",
 ]
 
 # Public functions that live in heavier modules are imported on first use.
@@ -80,6 +82,8 @@ __all__ = [
 _LAZY = {
     "optimize": "polypat.optimize:optimize",
     "run": "polypat.pipeline:run",
+    "generate": "polypat.patterns:generate",
+    "list_patterns": "polypat.patterns:list_patterns",
     "batch": "polypat.batch:batch",
 }
 

@@ -23,7 +23,15 @@ as primvars):
 ``face_data["polypat:tile_type"]``
     str, the tile type (e.g. ``"face-hexagon"``, ``"edge-quad"``,
     ``"vertex-triangle"``), see :func:`tile_type_name`. Written to USD as a
-    ``UsdGeom.Subset`` family ``polypat:tileType`` as well.
+    ``UsdGeom.Subset`` family ``polypat:tileType`` as well. Partial tiles along
+    an open boundary that a pattern operator closed through the base boundary
+    (``boundary='close'``) carry the prefix :data:`BOUNDARY_TILE_PREFIX`
+    (``"boundary-vertex-quad"``), so they never mix with the regular interior tiles.
+
+Points on a base edge near one of its ends (truncate, gyro) are tagged as the
+flag ``2 * c`` of the halfedge ``c`` leaving that end along the edge, or, on a
+boundary edge without such a halfedge, ``2 * next(c) + 1`` for the halfedge
+``c`` arriving there: either way the flag's vertex and edge are that end.
 
 ``metadata["pattern"]``, ``metadata["operator"]``, ``metadata["base_kind"]``
     the pattern name (``"3.4.6.4"``), the operator (``"expand"``) and the
@@ -46,6 +54,7 @@ __all__ = [
     "source",
     "tile_type_name",
     "POLYGON_NAMES",
+    "BOUNDARY_TILE_PREFIX",
 ]
 
 #: base element kinds, in code order
@@ -60,6 +69,9 @@ TILE_TYPE = "polypat:tile_type"
 STRIP = "polypat:strip"
 #: per-face symmetry kind assigned to the face's center (str, "" for none)
 SYMMETRY = "polypat:symmetry"
+
+#: tile type prefix of partial boundary tiles closed through the base boundary
+BOUNDARY_TILE_PREFIX = "boundary-"
 
 POLYGON_NAMES = {
     3: "triangle",

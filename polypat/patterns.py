@@ -1,0 +1,467 @@
+"""Pattern generation: ask for a target pattern, get a pattern mesh.
+
+Users name the **pattern** they want (``"3.4.6.4"``, ``"4.8.8*"``,
+``"rhombitrihexagonal"``, ``"cairo"``, a Conway letter such as ``"e"`` ...);
+:func:`generate` finds the base mesh's kind (:func:`polypat.lattice.kind_of`)
+and picks the pattern operator registered for that (kind, pattern) pair
+(:attr:`polypat.descriptors.PatternDescriptor.produces`). The operators are
+plugins (the built-in ones live in ``polypat_plugins.patterns``); this module
+imports none of them, it only asks the registry.
+
+Examples
+--------
+>>> from polypat import lattice
+>>> from polypat.patterns import generate
+>>> p = generate(lattice.planar("hex", 4, 4), "3.4.6.4")          # doctest: +SKIP
+>>> p.metadata["operator"], p.metadata["base_kind"]                # doctest: +SKIP
+('expand', 'hex')
+
+Pattern names
+-------------
+Vertex configurations (the cyclic sequence of face degrees around a vertex)
+are matched up to rotation and reflection, commas/dots/spaces/parentheses
+are interchangeable and powers are expanded: ``"(3,4,6,4)"``, ``"4.6.4.3"``,
+``"3^4.6"``, ``"3^2 4 3 4"`` all work. A trailing ``*`` or a leading ``V``
+(Laves notation) asks for the dual pattern.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any, Iterable
+
+import numpy as np
+
+from .errors import MeshError, PatternError
+from .mesh import PolyMesh
+
+__all__ = [
+    "PATTERNS",
+    "canonical_pattern",
+    "resolve",
+    "generate",
+    "list_patterns",
+    "vertex_fans",
+    "vertex_configurations",
+    "configuration_counts",
+]
+
+#: canonical pattern name -> (readable name, description)
+PATTERNS: dict[str, tuple[str, str]] = {
+    "6.6.6": ("hexagonal", "regular hexagons"),
+    "4.4.4.4": ("square", "regular squares"),
+    "3.3.3.3.3.3": ("triangular", "regular triangles"),
+    "3.6.3.6": ("trihexagonal", "hexagons and triangles, alternating (kagome)"),
+    "3.12.12": ("truncated hexagonal", "dodecagons and triangles"),
+    "3.4.6.4": ("rhombitrihexagonal", "hexagons, squares and triangles"),
+    "4.6.12": ("truncated trihexagonal", "dodecagons, hexagons and squares"),
+    "3.3.3.3.6": ("snub hexagonal", "hexagons, each in a ring of triangles (chiral)"),
+    "4.8.8": ("truncated square", "octagons and squares"),
+    "3.3.4.3.4": ("snub square", "squares and triangles (chiral)"),
+    "3.6.3.6*": ("rhombille", "60-degree rhombi"),
+    "3.12.12*": ("triakis triangular", "isosceles triangles, three per triangle"),
+    "3.4.6.4*": ("deltoidal trihexagonal", "kites"),
+    "4.6.12*": ("kisrhombille", "30-60-90 triangles"),
+    "3.3.3.3.6*": ("floret pentagonal", "pentagons in six-petal florets (chiral)"),
+    "4.8.8*": ("tetrakis square", "right isosceles triangles, four per square"),
+    "3.3.4.3.4*": ("cairo pentagonal", "Cairo pentagons (chiral)"),
+}
+
+_EXTRA_ALIASES = {
+    "honeycomb": "6.6.6",
+    "hexagons": "6.6.6",
+    "hex": "6.6.6",
+    "squares": "4.4.4.4",
+    "quad": "4.4.4.4",
+    "quadrille": "4.4.4.4",
+    "triangles": "3.3.3.3.3.3",
+    "tri": "3.3.3.3.3.3",
+    "deltille": "3.3.3.3.3.3",
+    "kagome": "3.6.3.6",
+    "hexadeltille": "3.6.3.6",
+    "truncated-hexagonal": "3.12.12",
+    "rhombihexadeltille": "3.4.6.4",
+    "truncated-trihexagonal": "4.6.12",
+    "great-rhombitrihexagonal": "4.6.12",
+    "snub-trihexagonal": "3.3.3.3.6",
+    "snub-hexagonal": "3.3.3.3.6",
+    "truncated-square": "4.8.8",
+    "truncated-quadrille": "4.8.8",
+    "snub-square": "3.3.4.3.4",
+    "snub-quadrille": "3.3.4.3.4",
+    "rhombic": "3.6.3.6*",
+    "kisdeltille": "3.12.12*",
+    "triakis-triangular": "3.12.12*",
+    "deltoidal-trihexagonal": "3.4.6.4*",
+    "tetrille": "3.4.6.4*",
+    "kisrhombille": "4.6.12*",
+    "floret": "3.3.3.3.6*",
+    "floret-pentagonal": "3.3.3.3.6*",
+    "kisquadrille": "4.8.8*",
+    "tetrakis-square": "4.8.8*",
+    "cairo": "3.3.4.3.4*",
+    "cairo-pentagonal": "3.3.4.3.4*",
+}
+
+
+def _slug(name: str) -> str:
+    s = re.sub(r"[\s_]+", "-", name.strip().lower())
+    s = re.sub(r"-(tiling|pattern)$", "", s)
+    return s
+
+
+_ALIASES: dict[str, str] = {_slug(readable): key for key, (readable, _) in PATTERNS.items()}
+_ALIASES.update(_EXTRA_ALIASES)
+
+
+def _config_key(degrees: Iterable[int]) -> tuple[int, ...]:
+    """The lexicographically smallest rotation / reflection of a cyclic degree sequence."""
+    seq = [int(d) for d in degrees]
+    k = len(seq)
+    cands = [tuple(s[i:] + s[:i]) for s in (seq, seq[::-1]) for i in range(k)]
+    return min(cands)
+
+
+_BY_KEY: dict[tuple[tuple[int, ...], bool], str] = {}
+for _name in PATTERNS:
+    _dual = _name.endswith("*")
+    _BY_KEY[(_config_key(_name.rstrip("*").split(".")), _dual)] = _name
+
+
+def canonical_pattern(name: str) -> str | None:
+    """The canonical pattern name for ``name`` (a configuration or an alias), or None.
+
+    Examples
+    --------
+    >>> canonical_pattern("(3,4,6,4)"), canonical_pattern("3^4.6"), canonical_pattern("V4.8.8")
+    ('3.4.6.4', '3.3.3.3.6', '4.8.8*')
+    >>> canonical_pattern("Cairo tiling")
+    '3.3.4.3.4*'
+    """
+    if not isinstance(name, str) or not name.strip():
+        return None
+    slug = _slug(name)
+    if slug in _ALIASES:
+        return _ALIASES[slug]
+    s = name.strip().replace(" ", ".")
+    dual = False
+    if s.endswith("*"):
+        dual, s = True, s[:-1]
+    elif s[:1] in "vV" and s[1:2] in "(0123456789[":
+        dual, s = True, s[1:]
+    s = re.sub(r"[()\[\]]", "", s)
+    s = re.sub(r"[,;x.]+", ".", s).strip(".")
+    if not re.fullmatch(r"\d+(\^\d+)?(\.\d+(\^\d+)?)*", s):
+        return None
+    degrees: list[int] = []
+    for part in s.split("."):
+        base, _, power = part.partition("^")
+        degrees += [int(base)] * (int(power) if power else 1)
+    return _BY_KEY.get((_config_key(degrees), dual))
+
+
+def _registry():
+    from .registry import get_registry
+
+    return get_registry()
+
+
+def _base_kind(base: PolyMesh) -> str | None:
+    from .lattice import kind_of
+
+    return kind_of(base)
+
+
+def _label(pattern: str) -> str:
+    readable = PATTERNS.get(pattern, (None,))[0]
+    return f"{pattern} ({readable})" if readable else pattern
+
+
+def patterns_for(kind: str, registry=None) -> dict[str, str]:
+    """Pattern name -> operator name for every pattern a ``kind`` base can give."""
+    reg = registry or _registry()
+    out: dict[str, str] = {}
+    for d in reg.all("pattern"):
+        p = d.produces.get(kind)
+        if p is not None and p not in out:
+            out[p] = d.name
+    order = list(PATTERNS)
+    return dict(sorted(out.items(), key=lambda t: (order.index(t[0]) if t[0] in order else len(order), t[0])))
+
+
+def resolve(pattern: str, kind: str | None, registry=None):
+    """The operator descriptor and pattern name for ``pattern`` on a ``kind`` base.
+
+    ``pattern`` may also name an operator directly (``"ambo"``, Conway letter ``"a"``).
+
+    Returns
+    -------
+    (PatternDescriptor, str)
+        The descriptor and the canonical pattern name (the operator's name if the
+        operator was named directly and makes no named pattern from this kind).
+
+    Raises
+    ------
+    PatternError
+        Unknown name, unknown base kind, or a pattern this base cannot give
+        (the message lists the patterns it can give).
+    """
+    reg = registry or _registry()
+    if not isinstance(pattern, str) or not pattern.strip():
+        raise PatternError("no pattern given")
+    direct = reg.find("pattern", pattern)
+    if direct is not None:
+        return direct, (direct.produces.get(kind) if kind else None) or direct.name
+    canon = canonical_pattern(pattern)
+    if canon is None:
+        known = ", ".join(PATTERNS)
+        ops = ", ".join(reg.names("pattern")) or "none installed"
+        raise PatternError(f"unknown pattern {pattern!r}; known patterns: {known}; operators: {ops}")
+    if kind is None:
+        raise PatternError(
+            f"cannot tell whether the base mesh is a tri, quad or hex mesh (no face degree covers half "
+            f"the faces), so pattern {canon} cannot be chosen; name an operator instead "
+            f"(one of {', '.join(reg.names('pattern'))}) or pass base_kind=")
+    matches = [d for d in reg.all("pattern") if d.produces.get(kind) == canon]
+    if not matches:
+        can = patterns_for(kind, reg)
+        gives = ", ".join(f"{_label(p)} [{op}]" for p, op in can.items()) or "none"
+        other = sorted({k for d in reg.all("pattern") for k, p in d.produces.items() if p == canon})
+        hint = f"; {canon} needs a {' or '.join(other)} base" if other else ""
+        raise PatternError(f"a {kind} base mesh cannot give pattern {_label(canon)}{hint}; "
+                           f"a {kind} base gives: {gives}")
+    return matches[0], canon
+
+
+def _reference_surface(reference):
+    from .reference import ReferenceSurface
+
+    if isinstance(reference, ReferenceSurface):
+        return reference
+    if isinstance(reference, (str,)) or hasattr(reference, "__fspath__"):
+        from .io import load
+
+        reference = load(reference, validate=False)
+    return ReferenceSurface(reference)
+
+
+def generate(base: PolyMesh, pattern: str, *, reference=None, boundary: str = "complete",
+             hand: str = "right", base_kind: str | None = None, **options: Any) -> PolyMesh:
+    """Turn a base mesh into the pattern mesh ``pattern``.
+
+    Parameters
+    ----------
+    base : PolyMesh
+        A consistently oriented, manifold tri, quad or hex(-dominant) mesh, open or closed.
+    pattern : str
+        Target pattern (``"3.4.6.4"``, ``"4.8.8*"``, ``"trihexagonal"``, ``"cairo"``, ...) or an
+        operator name / Conway letter (``"expand"``, ``"e"``). See :func:`list_patterns`.
+    reference : PolyMesh, ReferenceSurface or path, optional
+        Move every new vertex (every vertex not taken over from the base) to its closest
+        point on this surface.
+    boundary : {'complete', 'close'}
+        On open bases: keep only complete tiles (every face tile; edge tiles of interior
+        edges; vertex tiles of interior vertices), or also close the partial tiles along the
+        boundary with the base boundary's vertices (tile types ``boundary-...``).
+    hand : {'right', 'left'}
+        Chirality of snub / gyro patterns (ignored by the others). ``'right'`` turns the face
+        tiles counter-clockwise seen from the front side of the base.
+    base_kind : {'tri', 'quad', 'hex'}, optional
+        Override the detected base kind.
+    **options
+        Operator options (geometric ratios), e.g. ``ratio=0.3`` for truncate / expand,
+        ``weights=(a_c, a_v, a_n)`` for bevel / snub, ``offset=(along, sideways)`` for gyro;
+        a dict ``{face_degree: value}`` sets them per face degree.
+
+    Returns
+    -------
+    PolyMesh
+        Tagged with provenance (:mod:`polypat.provenance`) and ``metadata['pattern']``,
+        ``['operator']``, ``['base_kind']``, ``['options']``.
+
+    Raises
+    ------
+    PatternError
+        Unknown pattern, a pattern this base cannot give, bad options, an invalid base mesh,
+        or a result that would fall apart (then ``boundary='close'`` helps).
+    """
+    if not isinstance(base, PolyMesh):
+        raise PatternError(f"base must be a PolyMesh, got {type(base).__name__}")
+    if boundary not in ("complete", "close"):
+        raise PatternError(f"boundary must be 'complete' or 'close', got {boundary!r}")
+    if hand not in ("right", "left"):
+        raise PatternError(f"hand must be 'right' or 'left', got {hand!r}")
+    if base_kind is not None and base_kind not in ("tri", "quad", "hex"):
+        raise PatternError(f"base_kind must be 'tri', 'quad' or 'hex', got {base_kind!r}")
+    kind = base_kind or _base_kind(base)
+    desc, name = resolve(pattern, kind)
+    try:
+        op = desc.factory()
+        out = op.apply(base, boundary=boundary, hand=hand, base_kind=kind, **options)
+    except MeshError as exc:
+        raise PatternError(f"{desc.name}: {exc.reason}") from exc
+    meta = out.metadata
+    meta["pattern"] = name
+    meta.setdefault("operator", desc.name)
+    meta.setdefault("base_kind", kind)
+    meta.setdefault("options", {})
+    meta["boundary"] = boundary
+    if desc.chiral:
+        meta["hand"] = hand
+    if reference is not None:
+        out = project_new_vertices(out, reference)
+    return out
+
+
+def project_new_vertices(mesh: PolyMesh, reference) -> PolyMesh:
+    """Move the vertices not taken over from the base onto ``reference`` (closest points).
+
+    Vertices tagged with source kind ``vertex`` (see :mod:`polypat.provenance`) stay;
+    untagged meshes have every vertex projected.
+    """
+    from .provenance import KIND_CODE, source
+
+    ref = _reference_surface(reference)
+    tags = source(mesh.vertex_data)
+    new = np.ones(mesh.n_vertices, dtype=bool) if tags is None else tags[0] != KIND_CODE["vertex"]
+    V = mesh.vertices.copy()
+    if new.any():
+        V[new] = ref.closest(V[new]).points
+    out = mesh.with_vertices(V)
+    out.metadata["projected"] = int(new.sum())
+    return out
+
+
+def list_patterns(registry=None) -> list[dict]:
+    """Every pattern the installed operators make.
+
+    Returns
+    -------
+    list of dict
+        One row per (pattern, operator): ``pattern``, ``name`` (readable), ``bases``
+        (base kinds), ``operator``, ``chiral``, ``description``; named patterns first in
+        :data:`PATTERNS` order.
+    """
+    reg = registry or _registry()
+    rows: dict[tuple[str, str], dict] = {}
+    for d in reg.all("pattern"):
+        for kind, p in d.produces.items():
+            row = rows.setdefault((p, d.name), {
+                "pattern": p,
+                "name": PATTERNS.get(p, ("", ""))[0],
+                "bases": [],
+                "operator": d.name,
+                "chiral": bool(d.chiral),
+                "description": PATTERNS.get(p, ("", d.description))[1] or d.description,
+            })
+            row["bases"].append(kind)
+    order = list(PATTERNS)
+    kinds = ["hex", "quad", "tri"]
+    for row in rows.values():
+        row["bases"].sort(key=lambda k: kinds.index(k) if k in kinds else 9)
+    return sorted(rows.values(), key=lambda r: (order.index(r["pattern"]) if r["pattern"] in order
+                                                else len(order), r["pattern"], r["operator"]))
+
+
+# ---------------------------------------------------------------- vertex fans
+def vertex_fans(mesh: PolyMesh) -> dict[str, np.ndarray]:
+    """Counter-clockwise fans of outgoing halfedges around every vertex.
+
+    For a consistently oriented manifold mesh, the outgoing halfedges (corners)
+    of vertex ``v`` in counter-clockwise order (seen from the front) are
+    ``fan[offsets[v]:offsets[v + 1]]``; the next one after halfedge ``h`` is
+    ``twin[prev_corner[h]]``. On a boundary vertex the fan starts with the
+    outgoing boundary halfedge and ends with the halfedge whose previous corner
+    is the incoming boundary halfedge.
+
+    Returns
+    -------
+    dict
+        ``fan`` (H,), ``offsets`` (n + 1,), ``step`` (H,: position of each halfedge in its
+        fan), ``boundary`` (n,: bool), ``incoming`` (n,: incoming boundary halfedge, -1 for
+        interior or unused vertices).
+
+    Raises
+    ------
+    MeshError
+        If the fans cannot be walked (non-manifold or inconsistently oriented mesh).
+    """
+    H, n = mesh.n_corners, mesh.n_vertices
+    orig = mesh.halfedge_origin
+    twin = mesh.twin
+    prv = mesh.prev_corner
+    tp = twin[prv]
+    rot = np.where(tp >= 0, tp, -1)
+    start = np.full(n, H, dtype=np.int64)
+    np.minimum.at(start, orig, np.arange(H, dtype=np.int64))
+    bnd_out = np.flatnonzero(twin < 0)
+    counts_b = np.bincount(orig[bnd_out], minlength=n)
+    if np.any(counts_b > 1):
+        raise MeshError(f"vertex {int(np.flatnonzero(counts_b > 1)[0])} has several boundary fans "
+                        "(non-manifold vertex)")
+    start[orig[bnd_out]] = bnd_out
+    used = start < H
+    step = np.full(H, -1, dtype=np.int64)
+    verts = np.flatnonzero(used)
+    cur = start[verts]
+    k = 0
+    while cur.size:
+        if k > H or np.any(step[cur] >= 0):
+            raise MeshError("vertex fans do not close (non-manifold or inconsistently oriented mesh)")
+        step[cur] = k
+        nx = rot[cur]
+        keep = (nx >= 0) & (nx != start[verts])
+        cur, verts = nx[keep], verts[keep]
+        k += 1
+    if np.any(step < 0):
+        bad = int(orig[np.flatnonzero(step < 0)[0]])
+        raise MeshError(f"vertex {bad} has several fans (non-manifold vertex)")
+    fan = np.lexsort((step, orig))
+    offsets = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(orig, minlength=n), out=offsets[1:])
+    boundary = np.zeros(n, dtype=bool)
+    boundary[orig[bnd_out]] = True
+    incoming = np.full(n, -1, dtype=np.int64)
+    bv = np.flatnonzero(boundary)
+    incoming[bv] = prv[fan[offsets[bv + 1] - 1]]
+    return {"fan": fan, "offsets": offsets, "step": step, "boundary": boundary, "incoming": incoming}
+
+
+def vertex_configurations(mesh: PolyMesh, *, interior_only: bool = True) -> np.ndarray:
+    """Vertex configuration of every vertex, e.g. ``"3.4.6.4"`` (smallest rotation / reflection).
+
+    Returns
+    -------
+    (n,) str array
+        ``""`` for unused vertices and, with ``interior_only``, boundary vertices.
+    """
+    fans = vertex_fans(mesh)
+    deg = mesh.face_counts[mesh.corner_face[fans["fan"]]]
+    off = fans["offsets"]
+    lengths = np.diff(off)
+    keep = lengths > 0
+    if interior_only:
+        keep &= ~fans["boundary"]
+    out = np.full(mesh.n_vertices, "", dtype=object)
+    for k in np.unique(lengths[keep]):  # one pass per fan length (a handful)
+        vs = np.flatnonzero(keep & (lengths == k))
+        rows = deg[off[vs][:, None] + np.arange(k)[None, :]]
+        cands = [np.roll(r, -i, axis=1) for r in (rows, rows[:, ::-1]) for i in range(k)]
+        best = cands[0].copy()
+        idx = np.arange(len(vs))
+        for c in cands[1:]:  # lexicographic minimum over the 2k rotations / reflections
+            diff = c != best
+            first = np.argmax(diff, axis=1)
+            less = diff.any(axis=1) & (c[idx, first] < best[idx, first])
+            best[less] = c[less]
+        uniq, inv = np.unique(best, axis=0, return_inverse=True)
+        names = np.array([".".join(str(int(x)) for x in u) for u in uniq], dtype=object)
+        out[vs] = names[np.asarray(inv).ravel()]
+    return out.astype(str)
+
+
+def configuration_counts(mesh: PolyMesh, *, interior_only: bool = True) -> dict[str, int]:
+    """Vertex configuration -> number of (interior) vertices with it."""
+    conf = vertex_configurations(mesh, interior_only=interior_only)
+    names, counts = np.unique(conf[conf != ""], return_counts=True)
+    return {str(a): int(b) for a, b in zip(names, counts)}
