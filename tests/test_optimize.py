@@ -154,3 +154,26 @@ def test_polypat_optimize_is_callable_after_subpackage_import():
 
     m, ref = lifted(lattice.planar("quad", 3, 3), "positive", grid=20)
     assert polypat.optimize(m, ref, iterations=2).iterations <= 2
+
+
+def test_optimize_cli_usd_report_and_errors(tmp_path, capsys):
+    from polypat import PolyMesh, load, save
+    from polypat.cli import main
+
+    m, (V, F) = lifted(lattice.planar("hex", 3, 3), "negative", grid=40)
+    pat, ref, out, rep = tmp_path / "p.usda", tmp_path / "ref.obj", tmp_path / "out.usda", tmp_path / "r.json"
+    save(pat, m)
+    save(ref, PolyMesh(V, F))
+    rc = main(["optimize", str(pat), "--reference", str(ref), "-o", str(out), "--report", str(rep),
+               "--iterations", "30", "--weight", "planarity=10", "--symmetry", "none"])
+    assert rc == 0
+    err = capsys.readouterr().err
+    assert "iteration    1" in err and "max planarity" in err
+    got = load(out)
+    d = json.loads(rep.read_text())
+    assert d["weights"]["planarity"] == 10.0 and len(d["history"]) == d["iterations"]
+    assert got.face_data["polypat:planarity"].max() == pytest.approx(d["metrics"]["planarity_max"], rel=1e-6)
+    assert got.face_data["displayColor"].shape == (m.n_faces, 3)
+    assert main(["optimize", str(pat), "--reference", str(ref), "-o", str(out), "--weight", "nope=1"]) == 2
+    assert "unknown energy term" in capsys.readouterr().err
+    assert main(["optimize", str(tmp_path / "missing.obj"), "--reference", str(ref), "-o", str(out)]) == 2

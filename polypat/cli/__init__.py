@@ -22,6 +22,7 @@ COMMANDS = [
     "info",
     "convert",
     "metrics",
+    "optimize",
     "plugins",
     "render",
     "run",

@@ -1,0 +1,135 @@
+"""``polypat optimize PATTERN --reference REF -o OUT``: planarize a pattern on its reference surface."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..errors import ConfigError
+
+HELP = "make the faces of a pattern planar, close to the reference surface and regular"
+
+DESCRIPTION = """\
+Guided projection (regularized Gauss-Newton with step control) of PATTERN:
+planar faces (Eq. 2), vertices on the tangent planes of REF (Eq. 3), no folded
+corners (Eq. 9), neighbouring edge ratios within 0.8 (Eq. 10), no short edges
+(Eq. 11), plus symmetry regularizers with --symmetry. Weights are in a frame
+where the mean edge is 1, so they mean the same at any model scale.
+Progress (iteration, energy, max planarity) goes to stderr. USD output stores
+the per-face planarity as primvar 'polypat:planarity' and a displayColor heat
+map (0 .. 1e-2, the paper's tolerance)."""
+
+EPILOG = """\
+examples:
+  polypat optimize hex.usda --reference surface.obj -o planar.usda --report report.json
+  polypat optimize p.obj --reference s.obj -o out.obj --weight planarity=5,closeness=0.1
+  polypat optimize p.usda --reference s.obj -o out.usda --symmetry face"""
+
+
+def parse_weights(text: str) -> dict[str, float]:
+    """``"planarity=1,closeness=0.1"`` -> dict (argparse type)."""
+    out: dict[str, float] = {}
+    for part in filter(None, (p.strip() for p in text.split(","))):
+        name, sep, value = part.partition("=")
+        if not sep:
+            raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {part!r}")
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"weight {name.strip()!r}: not a number: {value!r}") from None
+    return out
+
+
+def register(subparsers) -> None:
+    from . import add_json_flag
+
+    p = subparsers.add_parser("optimize", help=HELP, description=DESCRIPTION, epilog=EPILOG,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("pattern", metavar="PATTERN", help="pattern mesh (USD, OBJ, OFF, PLY, ...)")
+    p.add_argument("--reference", required=True, metavar="REF", help="reference surface (triangle mesh)")
+    p.add_argument("-o", "--output", required=True, metavar="OUT", help="optimized mesh to write (any format)")
+    p.add_argument("--report", metavar="R.json", help="write the JSON report (history, metrics, warnings)")
+    p.add_argument("--iterations", type=int, default=100, metavar="N", help="maximum iterations (default 100)")
+    p.add_argument("--tolerance", type=float, default=1e-3,
+                   help="stop when max planarity (/ mean edge) is below this (default 1e-3)")
+    p.add_argument("--weight", type=parse_weights, default={}, metavar="NAME=W,...",
+                   help="term weights, e.g. planarity=1,closeness=0.1,edge-ratio=0.01")
+    p.add_argument("--symmetry", default="none", metavar="KIND",
+                   help="symmetry regularizer: none (default), 'file' (the configuration stored in "
+                        "PATTERN) or a symmetry kind (see 'polypat plugins')")
+    p.add_argument("--boundary", default="free", choices=("free", "fixed", "guided"),
+                   help="boundary vertices: move freely, stay fixed, or slide along REF's boundary")
+    p.add_argument("--backend", default="auto", choices=("auto", "qdldl", "superlu", "cholespy"),
+                   help="sparse solver of the linear systems (default auto = qdldl)")
+    p.add_argument("--name", help="which mesh of a multi-mesh PATTERN file")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    add_json_flag(p)
+    p.set_defaults(func=run)
+
+
+def _symmetry_terms(mesh, kind: str):
+    if kind == "none":
+        return []
+    from .. import symmetry
+
+    if kind == "file":
+        cfg = symmetry.from_mesh(mesh)
+        if cfg is None:
+            raise ConfigError("--symmetry file: the pattern holds no symmetry configuration")
+    else:
+        cfg = symmetry.configure(mesh, kind)
+    return cfg.energy_terms()
+
+
+def heat_map(values):
+    """(m, 3) float32 displayColor in 0..1 for per-face planarity (range 0 .. 1e-2)."""
+    import numpy as np
+
+    from ..render import heat_colors
+
+    return (heat_colors(values, 0.0, 1e-2).astype(np.float32) / 255.0)
+
+
+def run(args) -> int:
+    import json
+
+    from ..io import atomic, format_for, load, save
+    from ..optimize import DEFAULT_TERMS, optimize
+    from .metrics import format_summary
+
+    out_fmt = format_for(args.output, mode="write")  # fail before the work if OUT is not writable
+    mesh = load(args.pattern, args.name)
+    reference = load(args.reference, validate=False)
+    terms = [(t, {}) for t in DEFAULT_TERMS]
+    if args.boundary == "guided":
+        terms.append(("boundary", {}))
+    terms += _symmetry_terms(mesh, args.symmetry)
+
+    def progress(e):
+        if not args.quiet:
+            print(f"iteration {e['iteration']:4d}  energy {e['energy']:.4e}  "
+                  f"max planarity {e['planarity_max']:.3e}  step {e['step']:.2e}", file=sys.stderr)
+
+    res = optimize(mesh, reference, weights=args.weight, iterations=args.iterations, tolerance=args.tolerance,
+                   terms=terms, boundary=args.boundary, solver_options={"backend": args.backend},
+                   callback=progress)
+    out = res.mesh
+    if "usd" in out_fmt.name.lower():
+        out.face_data["displayColor"] = heat_map(res.metrics.planarity)
+    save(args.output, out)
+    report = res.to_dict()
+    report["input"] = {"pattern": str(args.pattern), "reference": str(args.reference)}
+    report["output"] = str(args.output)
+    if args.report:
+        atomic.atomic_write_text(args.report, json.dumps(report, indent=2))
+    if not args.quiet:
+        print(res.message, file=sys.stderr)
+        for w in res.warnings:
+            print(f"warning: {w}", file=sys.stderr)
+    if args.json:
+        from . import print_json
+
+        print_json(report)
+    elif not args.quiet:
+        print(format_summary(res.metrics.summary), file=sys.stderr)
+    return 0
