@@ -360,7 +360,8 @@ def list_patterns(registry=None) -> list[dict]:
     for row in rows.values():
         row["bases"].sort(key=lambda k: kinds.index(k) if k in kinds else 9)
     return sorted(rows.values(), key=lambda r: (order.index(r["pattern"]) if r["pattern"] in order
-                                                else len(order), r["pattern"], r["operator"]))
+                                                else len(order), r["pattern"],
+                                                kinds.index(r["bases"][0]) if r["bases"][0] in kinds else 9))
 
 
 # ---------------------------------------------------------------- vertex fans

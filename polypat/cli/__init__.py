@@ -21,6 +21,7 @@ from ..errors import PolypatError
 COMMANDS = [
     "info",
     "convert",
+    "pattern",
     "metrics",
     "optimize",
     "plugins",

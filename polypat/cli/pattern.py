@@ -1,0 +1,122 @@
+"""``polypat pattern BASE --pattern P -o OUT``: turn a base mesh into a semi-regular pattern."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from . import add_json_flag, print_json
+from ..errors import PatternError
+
+HELP = "turn a tri / quad / hex base mesh into a pattern (3.4.6.4, 4.8.8*, ...)"
+
+DESCRIPTION = """\
+Apply the pattern operator that turns BASE into the requested pattern. The
+operator is chosen from the base mesh kind (tri / quad / hex(-dominant)):
+  hex  -> 3.6.3.6, 3.12.12, 3.4.6.4, 4.6.12, 3.3.3.3.6 and their duals (*)
+  quad -> 4.8.8, 3.3.4.3.4 (snub square), 4.8.8*, 3.3.4.3.4* (Cairo)
+  tri  -> 3.12.12* and most hex patterns
+Patterns may be given as vertex configurations ("(3,4,6,4)", "3^4.6", "V4.8.8"),
+readable names (rhombitrihexagonal, cairo, floret, ...) or Conway letters (a, t, e, ...).
+Every output vertex and face is tagged with its base element (provenance) and a
+tile type; USD output carries them as primvars and UsdGeom.Subsets.
+
+examples:
+  polypat pattern --list
+  polypat pattern hex.usda --pattern 3.4.6.4 -o pattern.usda
+  polypat pattern quad.obj --pattern cairo --hand left -o cairo.ply
+  polypat pattern hex.usda --pattern 3.12.12 --boundary close --reference surface.obj -o p.usda"""
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("pattern", help=HELP, description=DESCRIPTION,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("base", metavar="BASE", nargs="?", help="base mesh (USD, OBJ, OFF, PLY, ...)")
+    p.add_argument("--pattern", "-p", metavar="P", help="target pattern, e.g. 3.4.6.4, 4.8.8*, cairo")
+    p.add_argument("-o", "--output", metavar="OUT", help="output mesh (.usda, .usdc, .obj, .ply, .off)")
+    p.add_argument("--reference", metavar="REF",
+                   help="reference surface: move the new vertices to their closest points on it")
+    p.add_argument("--boundary", choices=("complete", "close"), default="complete",
+                   help="open bases: keep complete tiles only (default) or close partial boundary tiles")
+    p.add_argument("--hand", choices=("right", "left"), default="right",
+                   help="chirality of snub / gyro patterns (default right)")
+    p.add_argument("--option", metavar="NAME=VALUE", action="append", default=[],
+                   help="operator option, VALUE as JSON (e.g. ratio=0.3, weights=[0.3,0.5,0.2]); repeatable")
+    p.add_argument("--list", action="store_true", help="list the available patterns and exit")
+    add_json_flag(p)
+    p.set_defaults(func=run, _parser=p)
+
+
+def _options(items: list[str]) -> dict:
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise PatternError(f"--option expects NAME=VALUE, got {item!r}")
+        try:
+            val = json.loads(value)
+        except json.JSONDecodeError:
+            raise PatternError(f"--option {name}: value {value!r} is not valid JSON") from None
+        if isinstance(val, dict):
+            val = {int(k) if str(k).isdigit() else k: v for k, v in val.items()}
+        out[name.strip()] = val
+    return out
+
+
+def run(args) -> int:
+    from ..patterns import generate, list_patterns
+
+    if args.list:
+        rows = list_patterns()
+        if args.json:
+            print_json(rows)
+            return 0
+        width = max(len(r["pattern"]) for r in rows) if rows else 7
+        print(f"{'pattern':<{width}}  {'bases':<13} {'operator':<9} description")
+        for r in rows:
+            name = f"{r['name']}: " if r["name"] else ""
+            print(f"{r['pattern']:<{width}}  {','.join(r['bases']):<13} {r['operator']:<9} {name}{r['description']}")
+        return 0
+    if not args.base or not args.pattern or not args.output:
+        args._parser.print_usage(sys.stderr)
+        raise PatternError("BASE, --pattern and -o OUT are required (or use --list)")
+    from ..io import load, save
+
+    base = load(args.base)
+    print(f"polypat: generating {args.pattern} from {args.base} ...", file=sys.stderr)
+    mesh = generate(base, args.pattern, reference=args.reference, boundary=args.boundary,
+                    hand=args.hand, **_options(args.option))
+    path = save(args.output, mesh)
+    summary = summarize(mesh)
+    summary["output"] = str(path)
+    if args.json:
+        print_json(summary)
+    else:
+        tiles = ", ".join(f"{n} {t}" for t, n in summary["tiles"].items())
+        print(f"{summary['pattern']} ({summary['operator']} on a {summary['base_kind']} base): "
+              f"{summary['n_vertices']} vertices, {summary['n_faces']} faces -> {path}")
+        print(f"tiles: {tiles}")
+    return 0
+
+
+def summarize(mesh) -> dict:
+    """JSON-friendly summary of a generated pattern."""
+    import numpy as np
+
+    from ..provenance import TILE_TYPE
+
+    tiles = {}
+    if TILE_TYPE in mesh.face_data:
+        names, counts = np.unique(mesh.face_data[TILE_TYPE], return_counts=True)
+        tiles = {str(n): int(c) for n, c in zip(names, counts)}
+    meta = mesh.metadata
+    keys = ("pattern", "operator", "base_kind", "boundary", "hand", "options", "omitted_partial_tiles",
+            "projected")
+    return {
+        **{k: meta[k] for k in keys if k in meta},
+        "n_vertices": mesh.n_vertices,
+        "n_edges": mesh.n_edges,
+        "n_faces": mesh.n_faces,
+        "tiles": tiles,
+    }
