@@ -108,6 +108,8 @@ class Registry:
             if ep.name in blocked or (is_core and not builtins) or (not is_core and not autoload):
                 continue
             if self.pm.has_plugin(ep.name):
+                taken = next((p.distribution for p in self.plugins if p.name == ep.name), "another plugin")
+                self._broken(ep.name, dist, f"plugin name {ep.name!r} is already taken by {taken}")
                 continue
             self.load_entry_point(ep)
 

@@ -433,7 +433,7 @@ def read_usd(path, *, units=None, time=None) -> list[PolyMesh]:
     try:
         stage = Usd.Stage.Open(str(p), Usd.Stage.LoadAll)
     except Tf.ErrorException as exc:
-        raise FormatError(f"not a readable USD file: {_first_line(exc)}", path=path) from None
+        raise FormatError(f"not a readable USD file: {_first_line(exc, p)}", path=path) from None
     if stage is None:
         raise FormatError("not a readable USD file", path=path)
     up = UsdGeom.GetStageUpAxis(stage)
@@ -468,10 +468,17 @@ def read_usd(path, *, units=None, time=None) -> list[PolyMesh]:
     return meshes
 
 
-def _first_line(exc) -> str:
-    text = str(exc).strip().splitlines()
-    line = next((t.strip() for t in text if t.strip()), type(exc).__name__)
-    return line[:200]
+def _first_line(exc, path=None) -> str:
+    """The first USD error message of a Tf.ErrorException, without USD's source locations."""
+    import re
+
+    text = str(exc)
+    found = re.findall(r" : '(.*?)'\s*(?:\n|$)", text, flags=re.S)
+    line = (found[0] if found else text.strip().splitlines()[0] if text.strip() else type(exc).__name__)
+    if path is not None:
+        full = str(Path(path).resolve())
+        line = line.replace(f"<{full}>", "the file").replace(f"{full}:", "line ").replace(full, "the file")
+    return " ".join(line.split())[:200]
 
 
 def _get(attr, time):

@@ -1,0 +1,371 @@
+"""USD: round trips, stage metadata, units and up axis, subsets, the schema with and without registration."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import polypat
+from polypat import FormatError, PolyMesh
+from polypat.io import usd_schema
+
+pxr = pytest.importorskip("pxr")
+from pxr import Gf, Sdf, Usd, UsdGeom, UsdValidation, Vt  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def sample_mesh(name="pattern") -> PolyMesh:
+    """A triangle, a quad and a pentagon with attributes of every supported kind."""
+    rng = np.random.default_rng(1)
+    V = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [2, 0, 0.5], [2.2, 1, 0.3], [1.5, 2, 0.1],
+                  [0.5, 2.2, 0.2]]) + np.array([1e5, 2e5, 0.1])  # large site coordinates
+    faces = [[0, 1, 2], [1, 4, 5, 2], [2, 5, 6, 7, 3]]
+    return PolyMesh(
+        V, faces, name=name,
+        vertex_data={"polypat:weight": rng.random(8), "uv": rng.random((8, 2)), "tensor": rng.random((8, 2, 3)),
+                     "polypat:source_kind": np.arange(8, dtype=np.int8), "flag": np.arange(8) % 2 == 0},
+        face_data={"polypat:tile_type": np.array(["face-triangle", "edge-quad", "vertex-pentagon"]),
+                   "polypat:planarity": np.array([0.0, 1e-3, 2e-3]), "id": np.array([7, 8, 9]),
+                   "label": np.array(["a", "b", "c"]), "displayColor": rng.random((3, 3)).astype(np.float32)},
+        corner_data={"st": rng.random((12, 2)).astype(np.float32), "k": np.arange(12)},
+        metadata={"pattern": "3.4.6.4", "operator": "expand", "base_kind": "hex",
+                  "provenance": {"base": "hex_patch", "options": {"t": 0.5}}, "note": [1, 2.5, "x"],
+                  "symmetry": {"kinds": ["vertex", "face"], "centers": rng.random((2, 3)), "center_kinds": [0, 1],
+                               "pairs": [[0, 2], [1, 3]], "pair_centers": [0, 1], "strip_ids": [0, 0, 1],
+                               "weights": {"vertex": 1.0}}},
+    )
+
+
+def validation_errors(path) -> list[str]:
+    stage = Usd.Stage.Open(str(path))
+    ctx = UsdValidation.ValidationContext(UsdValidation.ValidationRegistry().GetOrLoadAllValidators())
+    return [f"{e.GetName()}: {e.GetMessage()}" for e in ctx.Validate(stage)
+            if e.GetType() == UsdValidation.ValidationErrorType.Error]
+
+
+def assert_same(a: PolyMesh, b: PolyMesh, exact_points=True):
+    assert b.name == a.name
+    assert b.face_counts.tolist() == a.face_counts.tolist()
+    assert b.face_indices.tolist() == a.face_indices.tolist()
+    if exact_points:
+        assert np.array_equal(b.vertices, a.vertices)
+    else:
+        assert np.allclose(b.vertices, a.vertices, rtol=1e-6)
+    for kind in ("vertex", "face", "corner"):
+        da, db = getattr(a, f"{kind}_data"), getattr(b, f"{kind}_data")
+        assert set(db) == set(da), kind
+        for k in da:
+            assert db[k].shape == np.asarray(da[k]).shape, (kind, k)
+            if db[k].dtype.kind in "US":
+                assert db[k].tolist() == np.asarray(da[k]).tolist()
+            else:
+                assert np.array_equal(db[k], da[k]), (kind, k)
+
+
+@pytest.mark.parametrize("ext", [".usda", ".usdc", ".usd"])
+def test_round_trip_every_attribute(tmp_path, ext):
+    m = sample_mesh()
+    path = tmp_path / f"p{ext}"
+    polypat.save(path, [m, m.copy(name="second")], meters_per_unit=0.001)
+    meshes = polypat.load_all(path)
+    assert [x.name for x in meshes] == ["pattern", "second"]
+    back = meshes[0]
+    assert_same(m, back)
+    md = back.metadata
+    assert md["prim_path"] == "/World/pattern" and md["meters_per_unit"] == 0.001
+    assert md["pattern"] == "3.4.6.4" and md["operator"] == "expand" and md["note"] == [1, 2.5, "x"]
+    assert md["provenance"] == {"base": "hex_patch", "options": {"t": 0.5}}
+    sym = md["symmetry"]
+    assert sym["kinds"] == ["vertex", "face"] and sym["pairs"].tolist() == [[0, 2], [1, 3]]
+    assert np.array_equal(sym["centers"], m.metadata["symmetry"]["centers"])
+    assert sym["strip_ids"].tolist() == [0, 0, 1] and sym["weights"] == {"vertex": 1.0}
+    assert not validation_errors(path)
+    # in-memory metadata of the source mesh is untouched by writing
+    assert "prim_path" not in m.metadata
+
+
+def test_stage_layout_and_mesh_attributes(tmp_path):
+    path = tmp_path / "p.usda"
+    polypat.save(path, sample_mesh())
+    stage = Usd.Stage.Open(str(path))
+    assert UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z
+    assert UsdGeom.GetStageMetersPerUnit(stage) == 1.0
+    assert stage.GetDefaultPrim().GetPath() == Sdf.Path("/World")
+    assert stage.GetDefaultPrim().IsA(UsdGeom.Xform)
+    um = UsdGeom.Mesh(stage.GetPrimAtPath("/World/pattern"))
+    assert um.GetSubdivisionSchemeAttr().Get() == UsdGeom.Tokens.none
+    assert um.GetOrientationAttr().Get() == UsdGeom.Tokens.rightHanded
+    assert list(um.GetFaceVertexCountsAttr().Get()) == [3, 4, 5]
+    ext = np.asarray(um.GetExtentAttr().Get())
+    P = np.asarray(um.GetPointsAttr().Get())
+    assert np.all(P >= ext[0]) and np.all(P <= ext[1])
+    pv = UsdGeom.PrimvarsAPI(um)
+    assert pv.GetPrimvar("polypat:planarity").GetInterpolation() == UsdGeom.Tokens.uniform
+    assert pv.GetPrimvar("polypat:weight").GetInterpolation() == UsdGeom.Tokens.vertex
+    assert pv.GetPrimvar("st").GetInterpolation() == UsdGeom.Tokens.faceVarying
+    assert pv.GetPrimvar("displayColor").GetTypeName() == Sdf.ValueTypeNames.Color3fArray
+    assert pv.GetPrimvar("label").GetTypeName() == Sdf.ValueTypeNames.StringArray
+    # float32 points, exact float64 copy
+    dp = np.asarray(stage.GetPrimAtPath("/World/pattern").GetAttribute("polypat:points").Get())
+    assert np.array_equal(dp, sample_mesh().vertices)
+    assert not np.array_equal(P.astype(np.float64), dp)  # 1e5 + 0.1 is not a float32
+
+
+def test_tile_types_as_subsets(tmp_path):
+    path = tmp_path / "p.usda"
+    m = sample_mesh()
+    tiles = np.array(["hex", "quad", "hex"])
+    m.face_data["polypat:tile_type"] = tiles
+    polypat.save(path, m)
+    stage = Usd.Stage.Open(str(path))
+    um = UsdGeom.Mesh(stage.GetPrimAtPath("/World/pattern"))
+    subsets = UsdGeom.Subset.GetGeomSubsets(um, UsdGeom.Tokens.face, "polypat:tileType")
+    got = {s.GetPrim().GetName(): list(s.GetIndicesAttr().Get()) for s in subsets}
+    assert got == {"tile_hex": [0, 2], "tile_quad": [1]}
+    assert UsdGeom.Subset.GetFamilyType(um, "polypat:tileType") == UsdGeom.Tokens.partition
+    assert not UsdGeom.PrimvarsAPI(um).HasPrimvar("polypat:tile_type")
+    assert polypat.load(path).face_data["polypat:tile_type"].tolist() == tiles.tolist()
+    assert not validation_errors(path)
+
+
+def test_schema_applied_and_typed(tmp_path):
+    assert usd_schema.status() == "registered"
+    path = tmp_path / "p.usda"
+    polypat.save(path, sample_mesh())
+    stage = Usd.Stage.Open(str(path))
+    prim = stage.GetPrimAtPath("/World/pattern")
+    assert prim.HasAPI("PolypatPatternAPI") and prim.HasAPI("PolypatSymmetryAPI")
+    assert prim.GetAttribute("polypat:pattern:name").Get() == "3.4.6.4"
+    assert prim.GetAttribute("polypat:pattern:baseKind").Get() == "hex"
+    assert prim.GetAttribute("polypat:symmetry:pairs").GetTypeName() == Sdf.ValueTypeNames.Int2Array
+    defn = Usd.SchemaRegistry().FindAppliedAPIPrimDefinition("PolypatPatternAPI")
+    assert "polypat:pattern:provenance" in defn.GetPropertyNames()
+    # schema fallbacks exist for unauthored values
+    plain = Usd.Stage.CreateInMemory()
+    p = UsdGeom.Mesh.Define(plain, "/m").GetPrim()
+    p.ApplyAPI("PolypatPatternAPI")
+    assert p.GetAttribute("polypat:pattern:baseKind").Get() == "unknown"
+
+
+def test_meshes_without_pattern_get_no_schema(tmp_path):
+    path = tmp_path / "plain.usda"
+    polypat.save(path, PolyMesh(np.eye(3), [[0, 1, 2]], name="t"))
+    stage = Usd.Stage.Open(str(path))
+    prim = stage.GetPrimAtPath("/World/t")
+    assert prim.GetAppliedSchemas() == []
+
+
+def test_pattern_metadata_from_other_tools_is_read(tmp_path):
+    """A stage authored without polypat's JSON metadata: the schema attributes fill metadata."""
+    path = tmp_path / "foreign.usda"
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
+    um = UsdGeom.Mesh.Define(stage, "/m")
+    um.CreatePointsAttr(Vt.Vec3fArray([(0, 0, 0), (1, 0, 0), (0, 1, 0)]))
+    um.CreateFaceVertexCountsAttr(Vt.IntArray([3]))
+    um.CreateFaceVertexIndicesAttr(Vt.IntArray([0, 1, 2]))
+    um.GetPrim().ApplyAPI("PolypatPatternAPI")
+    um.GetPrim().GetAttribute("polypat:pattern:name").Set("4.8.8")
+    stage.GetRootLayer().Save()
+    m = polypat.load(path)
+    assert m.metadata["pattern"] == "4.8.8" and "operator" not in m.metadata
+
+
+def _run(code: str, env_extra: dict, cwd) -> dict:
+    env = {k: v for k, v in os.environ.items() if k != "PXR_PLUGINPATH_NAME"}
+    env.update(env_extra)
+    out = subprocess.run([sys.executable, "-c", code], env=env, cwd=cwd, capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+CHILD = """
+import json, sys
+{pre}
+import polypat
+from pxr import Usd
+stage = Usd.Stage.Open(sys.argv[1] if len(sys.argv) > 1 else {src!r})
+prim = stage.GetPrimAtPath('/World/pattern')
+m = polypat.load({src!r})
+polypat.save({dst!r}, m)
+print(json.dumps({{'status': polypat.io.usd_schema.status(), 'has_api': prim.HasAPI('PolypatPatternAPI'),
+    'name': prim.GetAttribute('polypat:pattern:name').Get(), 'pattern': m.metadata['pattern'],
+    'pairs': m.metadata['symmetry']['pairs'].tolist(), 'tiles': m.face_data['polypat:tile_type'].tolist()}}))
+"""
+
+
+def test_file_opens_without_the_schema(tmp_path):
+    """Same file, schema unregistered (POLYPAT_NO_USD_SCHEMA=1): values read, HasAPI False, same output."""
+    src = tmp_path / "with.usda"
+    polypat.save(src, sample_mesh())
+    res = _run(CHILD.format(pre="", src=str(src), dst=str(tmp_path / "a.usda")),
+               {"POLYPAT_NO_USD_SCHEMA": "1"}, tmp_path)
+    assert res["status"] == "disabled" and res["has_api"] is False
+    assert res["name"] == "3.4.6.4" and res["pattern"] == "3.4.6.4"
+    assert res["pairs"] == [[0, 2], [1, 3]] and res["tiles"][1] == "edge-quad"
+    # written without the schema: the same scene description as with it, still validator-clean
+    polypat.save(tmp_path / "b.usda", polypat.load(src))
+    assert (tmp_path / "a.usda").read_text() == (tmp_path / "b.usda").read_text()
+    assert not validation_errors(tmp_path / "a.usda")
+
+
+def test_registration_too_late_falls_back(tmp_path):
+    """pxr builds its schema registry before polypat is imported: writing still applies the schemas."""
+    src = tmp_path / "with.usda"
+    polypat.save(src, sample_mesh())
+    pre = "from pxr import Usd\nUsd.SchemaRegistry()"
+    res = _run(CHILD.format(pre=pre, src=str(src), dst=str(tmp_path / "late.usda")), {}, tmp_path)
+    assert res["status"] == "unregistered" and res["pattern"] == "3.4.6.4"
+    polypat.save(tmp_path / "b.usda", polypat.load(src))
+    assert (tmp_path / "late.usda").read_text() == (tmp_path / "b.usda").read_text()
+
+
+def test_registration_after_pxr_import_uses_plug(tmp_path):
+    code = ("import json\nfrom pxr import Usd\nimport polypat\n"
+            "print(json.dumps({'m': polypat.io.usd_schema.register(), 's': polypat.io.usd_schema.status()}))")
+    res = _run(code, {}, tmp_path)
+    assert res == {"m": "plug", "s": "registered"}
+
+
+def test_import_polypat_does_not_load_pxr(tmp_path):
+    code = "import json, sys, polypat\nprint(json.dumps(sorted(m for m in sys.modules if m.startswith('pxr'))))"
+    assert _run(code, {}, tmp_path) == []
+
+
+def test_generated_schema_files_are_current(tmp_path):
+    pytest.importorskip("jinja2")  # usdGenSchema needs it
+    for name in ("schema.usda", "generatedSchema.usda", "plugInfo.json"):
+        shutil.copy(ROOT / "schemas" / name, tmp_path / name)
+    out = subprocess.run([sys.executable, "-m", "pxr.Usd.usdGenSchema", "-v", "-q", "schema.usda", "."],
+                         cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stdout + out.stderr
+
+
+def _foreign_stage(path, up="Y", mpu=0.01, orientation="rightHanded", xform=None):
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageUpAxis(stage, up)
+    UsdGeom.SetStageMetersPerUnit(stage, mpu)
+    root = UsdGeom.Xform.Define(stage, "/Root")
+    if xform is not None:
+        root.AddTranslateOp().Set(Gf.Vec3d(*xform))
+    stage.SetDefaultPrim(root.GetPrim())
+    um = UsdGeom.Mesh.Define(stage, "/Root/quad")
+    um.CreatePointsAttr(Vt.Vec3fArray([(0, 0, 0), (100, 0, 0), (100, 0, -100), (0, 0, -100)]))
+    um.CreateFaceVertexCountsAttr(Vt.IntArray([4]))
+    um.CreateFaceVertexIndicesAttr(Vt.IntArray([0, 1, 2, 3]))
+    um.CreateOrientationAttr(orientation)
+    stage.GetRootLayer().Save()
+
+
+def test_y_up_centimeters_are_converted(tmp_path):
+    path = tmp_path / "rhino.usda"
+    _foreign_stage(path)
+    m = polypat.load(path)
+    # Y-up (x, y, z) -> Z-up (x, -z, y): the quad lies in the Y-up ground plane, so in z = 0 now
+    assert np.allclose(m.vertices, [[0, 0, 0], [100, 0, 0], [100, 100, 0], [0, 100, 0]])
+    assert np.allclose(m.face_normals, [0, 0, 1])  # the Y-up normal (0, 1, 0) becomes +z
+    assert m.metadata["meters_per_unit"] == 0.01 and m.metadata["source_up_axis"] == "Y"
+    meters = polypat.load(path, units="m")
+    assert np.allclose(meters.vertices, m.vertices * 0.01) and meters.metadata["meters_per_unit"] == 1.0
+    mm = polypat.load(path, units=0.001)
+    assert np.allclose(mm.vertices, m.vertices * 10)
+    with pytest.raises(FormatError, match="unknown unit"):
+        polypat.load(path, units="furlong")
+    # writing keeps the unit the mesh came in
+    out = tmp_path / "out.usda"
+    polypat.save(out, m)
+    assert UsdGeom.GetStageMetersPerUnit(Usd.Stage.Open(str(out))) == 0.01
+
+
+def test_left_handed_and_transforms_are_baked(tmp_path):
+    path = tmp_path / "lh.usda"
+    _foreign_stage(path, up="Z", mpu=1.0, orientation="leftHanded", xform=(10, 0, 0))
+    m = polypat.load(path)
+    assert m.vertices[:, 0].min() == 10  # the parent's translation is applied
+    # left-handed -> re-ordered so that the right-hand rule gives the same side
+    assert m.face_indices.tolist() == [0, 3, 2, 1]
+
+
+def test_y_up_write(tmp_path):
+    path = tmp_path / "y.usda"
+    m = PolyMesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], name="t")
+    polypat.save(path, m, up_axis="Y")
+    stage = Usd.Stage.Open(str(path))
+    assert UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.y
+    assert np.allclose(polypat.load(path).vertices, m.vertices)
+
+
+def test_animated_points_read_last_sample(tmp_path):
+    path = tmp_path / "anim.usda"
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
+    um = UsdGeom.Mesh.Define(stage, "/m")
+    attr = um.CreatePointsAttr()
+    for t in range(3):
+        attr.Set(Vt.Vec3fArray([(0, 0, t), (1, 0, t), (0, 1, t)]), Usd.TimeCode(t))
+    um.CreateFaceVertexCountsAttr(Vt.IntArray([3]))
+    um.CreateFaceVertexIndicesAttr(Vt.IntArray([0, 1, 2]))
+    stage.GetRootLayer().Save()
+    assert np.allclose(polypat.load(path).vertices[:, 2], 2)
+    assert np.allclose(polypat.load(path, time=1).vertices[:, 2], 1)
+
+
+def test_default_prim_mesh_comes_first(tmp_path):
+    path = tmp_path / "two.usda"
+    stage = Usd.Stage.CreateNew(str(path))
+    for root in ("/A", "/B"):
+        UsdGeom.Xform.Define(stage, root)
+        um = UsdGeom.Mesh.Define(stage, root + "/m")
+        um.CreatePointsAttr(Vt.Vec3fArray([(0, 0, 0), (1, 0, 0), (0, 1, 0)]))
+        um.CreateFaceVertexCountsAttr(Vt.IntArray([3]))
+        um.CreateFaceVertexIndicesAttr(Vt.IntArray([0, 1, 2]))
+    stage.SetDefaultPrim(stage.GetPrimAtPath("/B"))
+    stage.GetRootLayer().Save()
+    assert polypat.load(path).metadata["prim_path"] == "/B/m"
+    assert polypat.load(path, "/A/m").metadata["prim_path"] == "/A/m"
+    with pytest.raises(FormatError, match="no mesh named 'nope'"):
+        polypat.load(path, "nope")
+
+
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        ("", "empty file"),
+        ("this is not usd at all\x00\x01", "not a readable USD file"),
+        ("#usda 1.0\ndef Xform \"W\" {\n", "not a readable USD file"),
+        ("#usda 1.0\ndef Xform \"W\" {}\n", "holds no mesh"),
+        ("#usda 1.0\ndef Mesh \"m\" {\n int[] faceVertexCounts = [3]\n}\n", "has no points, faceVertexIndices"),
+        ("#usda 1.0\ndef Mesh \"m\" {\n point3f[] points = [(0,0,0),(1,0,0),(0,1,0)]\n int[] faceVertexCounts = [4]\n"
+         " int[] faceVertexIndices = [0, 1, 2]\n}\n", "sum to 4"),
+        ("#usda 1.0\ndef Mesh \"m\" {\n point3f[] points = [(0,0,0),(1,0,nan),(0,1,0)]\n int[] faceVertexCounts = [3]\n"
+         " int[] faceVertexIndices = [0, 1, 2]\n}\n", "NaN or infinite"),
+    ],
+)
+def test_bad_usd_files(tmp_path, content, message):
+    path = tmp_path / "bad.usda"
+    path.write_text(content)
+    with pytest.raises(polypat.PolypatError, match=message) as info:
+        polypat.load(path)
+    text = str(info.value)
+    assert text.startswith(str(path)) and "\n" not in text
+
+
+def test_failed_write_leaves_nothing(tmp_path):
+    path = tmp_path / "out.usda"
+    m = PolyMesh(np.eye(3), [[0, 1, 2]], metadata={"bad": object()})
+    with pytest.raises(FormatError, match="not JSON-serializable"):
+        polypat.save(path, m)
+    assert list(tmp_path.iterdir()) == []
+    path.write_text("keep")
+    with pytest.raises(FormatError):
+        polypat.save(path, m)
+    assert path.read_text() == "keep" and len(list(tmp_path.iterdir())) == 1

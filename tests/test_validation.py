@@ -1,0 +1,120 @@
+"""Every validation finding, triggered by a crafted bad file; safe repair."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import polypat
+from polypat import MeshError, PolyMesh
+from polypat.validation import FINDING_CODES, repair, validate
+
+SQUARE = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
+
+# code -> (file name, content, offending element indices)
+BAD_FILES = {
+    "empty": ("empty.obj", SQUARE, []),
+    "index-out-of-range": ("oob.off", "OFF\n4 2 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 9\n", [1]),
+    "degenerate-face": ("deg.off", "OFF\n4 2 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n2 2 3\n", [1]),
+    "repeated-vertex": ("rep.obj", SQUARE + "f 1 2 3\nf 1 3 3 4\n", [1]),
+    "non-finite": ("nan.obj", "v 0 0 0\nv 1 0 nan\nv 1 1 0\nf 1 2 3\n", [1]),
+    "non-manifold-edge": (
+        "fin.obj",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nf 1 2 3\nf 2 1 4\nf 1 2 5\n",
+        [0],  # edge (0, 1)
+    ),
+    "non-manifold-vertex": (
+        "bowtie.obj",
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv -1 0 0\nv -1 -1 0\nf 1 2 3\nf 1 4 5\n",
+        [0],
+    ),
+    # both faces run the shared edge 2 -> 0; edges sorted: (0,1) (0,2) (0,3) (1,2) (2,3)
+    "inconsistent-orientation": ("flip.obj", SQUARE + "f 1 2 3\nf 1 4 3\n", [1]),
+    "zero-area-face": ("flat.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 1 1 0\nf 1 2 4\nf 2 3 4\nf 1 3 2\n", [2]),
+    "unused-vertex": ("unused.obj", SQUARE + "v 5 5 5\nf 1 2 3 4\n", [4]),
+}
+
+
+def test_every_code_has_a_crafted_file():
+    assert set(BAD_FILES) == set(FINDING_CODES)
+
+
+@pytest.mark.parametrize("code", sorted(BAD_FILES))
+def test_finding_from_crafted_file(tmp_path, code):
+    name, text, indices = BAD_FILES[code]
+    path = tmp_path / name
+    path.write_text(text)
+    (mesh,) = polypat.load_all(path)
+    report = validate(mesh)
+    assert code in report, report.summary()
+    finding = report[code]
+    if indices is not None:
+        assert finding.indices.tolist() == indices
+    assert finding.severity == FINDING_CODES[code][0]
+    if finding.severity == "error":
+        with pytest.raises(MeshError) as info:
+            polypat.load(path)
+        message = str(info.value)
+        assert message.startswith(str(path)) and "\n" not in message
+        assert FINDING_CODES[code][1] in message
+    else:
+        polypat.load(path)  # warnings do not stop loading
+
+
+def test_report_api():
+    m = PolyMesh(np.r_[np.eye(3), [[5.0, 5, 5]]], [[0, 1, 2]])
+    rep = validate(m)
+    assert rep.ok and rep.codes() == {"unused-vertex"} and rep.warnings and not rep.errors
+    d = rep.to_dict()
+    assert d["ok"] and d["findings"][0]["indices"] == [3] and d["findings"][0]["element"] == "vertex"
+    assert "vertex 3" in rep.summary()
+    rep.raise_if_invalid()  # warnings only: no error
+
+
+def test_repair_orientation_and_unused(tmp_path):
+    # a 3x3 quad grid with three faces flipped and two unused vertices
+    x, y = np.meshgrid(np.arange(4.0), np.arange(4.0))
+    V = np.c_[x.ravel(), y.ravel(), np.zeros(16)]
+    i = (np.arange(3)[:, None] * 4 + np.arange(3)[None, :]).ravel()
+    F = np.stack([i, i + 1, i + 5, i + 4], axis=1)
+    F[[0, 4, 7]] = F[[0, 4, 7], ::-1]
+    m = PolyMesh(np.r_[V, [[9.0, 9, 9], [8.0, 8, 8]]], F, vertex_data={"id": np.arange(18)},
+                 corner_data={"c": np.arange(36)})
+    assert {"inconsistent-orientation", "unused-vertex"} <= validate(m).codes()
+    r = repair(m)
+    assert validate(r).findings == []
+    assert r.n_vertices == 16 and r.vertex_data["id"].tolist() == list(range(16))
+    # the majority (6 of 9 faces point up) wins
+    assert np.allclose(r.face_normals[:, 2], 1.0)
+    # corner data follows its vertex through the flips
+    for f in range(9):
+        src = dict(zip(m.face(f).tolist(), m.corner_data["c"][m.face_offsets[f]:m.face_offsets[f + 1]].tolist()))
+        got = dict(zip(r.face(f).tolist(), r.corner_data["c"][r.face_offsets[f]:r.face_offsets[f + 1]].tolist()))
+        assert got == src
+    # through load(repair=True) as well
+    path = tmp_path / "m.ply"
+    polypat.save(path, m)
+    with pytest.raises(MeshError):
+        polypat.load(path)
+    assert polypat.load(path, repair=True).validate().findings == []
+
+
+def test_repair_refuses_mobius_strip():
+    n = 8
+    t = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    inner = np.c_[np.cos(t) * 0.8, np.sin(t) * 0.8, np.zeros(n)]
+    outer = np.c_[np.cos(t) * 1.2, np.sin(t) * 1.2, np.zeros(n)]
+    V = np.r_[inner, outer]
+    F = [[k, (k + 1) % n, n + (k + 1) % n, n + k] for k in range(n - 1)]
+    F.append([n - 1, n, 0, 2 * n - 1])  # the half twist: the last quad joins inner to outer
+    m = PolyMesh(V, F)
+    assert "inconsistent-orientation" in validate(m)
+    with pytest.raises(MeshError, match="non-orientable"):
+        repair(m)
+
+
+def test_repair_refuses_non_manifold(tmp_path):
+    name, text, _ = BAD_FILES["non-manifold-edge"]
+    (tmp_path / name).write_text(text)
+    with pytest.raises(MeshError, match=str(tmp_path / name)):
+        polypat.load(tmp_path / name, repair=True)
