@@ -479,9 +479,8 @@ def remesh_isotropic(mesh: PolyMesh, edge_length: float, *, iterations: int = 10
     """
     gpy = _need("gpytoolbox", "isotropic remeshing")
     tris, _ = mesh.triangulate()
-    V = np.ascontiguousarray(mesh.vertices, dtype=np.float64)
-    F = np.ascontiguousarray(tris, dtype=np.int32)
-    # split long input edges first: remesh_botsch only collapses/splits towards h locally
+    V = np.array(mesh.vertices, dtype=np.float64, order="C", copy=True)  # the binding needs writeable arrays
+    F = np.array(tris, dtype=np.int32, order="C", copy=True)
     with _quiet_fds():
         V2, F2 = gpy.remesh_botsch(V, F, i=int(iterations), h=float(edge_length), project=True)
     out = PolyMesh(np.asarray(V2, float), np.asarray(F2, np.int64), name="tri_base")

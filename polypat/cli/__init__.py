@@ -21,6 +21,8 @@ from ..errors import PolypatError
 COMMANDS = [
     "info",
     "convert",
+    "surface",
+    "base",
     "pattern",
     "metrics",
     "optimize",
@@ -28,6 +30,7 @@ COMMANDS = [
     "render",
     "run",
     "batch",
+    "sample",
 ]
 
 EPILOG = """\

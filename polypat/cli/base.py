@@ -1,0 +1,99 @@
+"""``polypat base REF --kind hex -o BASE.usda``: a coarse tri / quad / hex base mesh."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from . import add_json_flag, print_json
+from .surface import add_param_option, parse_params
+
+HELP = "make a tri / quad / hex base mesh on a parametric surface or a triangle mesh"
+DESCRIPTION = """\
+REF is a surface name (see 'polypat surface --list') or a mesh file.
+
+On a parametric surface a regular lattice is laid out in the parameter domain
+(closed without singularities across periodic seams), sized so the cells are
+near isotropic in 3D, reparametrized by arc length where the chart is far from
+isometric, optionally turned to follow the principal curvature directions
+(--align curvature), and lifted onto the surface.
+
+On a triangle mesh (a scan, a CAD export): tri by isotropic remeshing, hex as
+the centroid dual of that, or field-aligned (Instant Meshes) quad / hex with
+few singularities. These need the optional extra: pip install 'polypat[remesh]'.
+
+The report (stderr, or --json) gives the edge-length coefficient of variation
+and the singularity count.
+
+examples:
+  polypat base cyclide --kind hex --faces 400 -o base.usda
+  polypat base roof --kind quad --edge-length 1.5 --align curvature -o base.usda
+  polypat base scan.ply --kind hex --edge-length 0.5 -o base.usda"""
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("base", help=HELP, description=DESCRIPTION,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("reference", metavar="REF", help="surface name or triangle mesh file")
+    p.add_argument("--kind", choices=("hex", "quad", "tri"), default="hex", help="base mesh kind (default hex)")
+    size = p.add_mutually_exclusive_group()
+    size.add_argument("--edge-length", type=float, metavar="L", help="target edge length (metres)")
+    size.add_argument("--faces", type=int, metavar="N", help="target face count")
+    p.add_argument("--align", choices=("curvature", "none"), default="none",
+                   help="follow principal curvature directions (parametric surfaces)")
+    p.add_argument("--method", choices=("auto", "isotropic", "field-aligned"), default="auto",
+                   help="triangle-mesh route (default: field-aligned for quad/hex, isotropic for tri)")
+    p.add_argument("--no-reparametrize", action="store_true",
+                   help="parametric surfaces: keep the natural chart (no arc-length reparametrization)")
+    add_param_option(p)
+    p.add_argument("-o", "--output", required=True, metavar="BASE", help="mesh file to write (.usda, .obj, ...)")
+    add_json_flag(p)
+    p.set_defaults(func=run)
+
+
+def build(args):
+    """The base mesh for parsed arguments (shared with ``polypat sample``)."""
+    from .. import basemesh, surfaces
+    from ..errors import ConfigError
+    from ..io import load
+    from ..registry import get_registry
+
+    ref = args.reference
+    params = parse_params(args.param)
+    is_surface = get_registry().find("surface", ref) is not None and not Path(ref).is_file()
+    if is_surface:
+        surf = surfaces.get(ref, **params)
+        return basemesh.parametric_base(
+            surf, args.kind, edge_length=args.edge_length, faces=args.faces,
+            align=None if args.align == "none" else args.align,
+            reparametrize=False if args.no_reparametrize else "auto")
+    if not Path(ref).exists():
+        known = ", ".join(get_registry().names("surface"))
+        raise ConfigError(f"{ref!r} is neither a mesh file nor a surface name (surfaces: {known})")
+    if params:
+        raise ConfigError("--param applies to surface names, not to mesh files", path=ref)
+    if args.align != "none":
+        raise ConfigError("--align curvature needs a parametric surface, not a mesh file", path=ref)
+    mesh = load(ref, repair=True)
+    return basemesh.mesh_base(mesh, args.kind, edge_length=args.edge_length, faces=args.faces,
+                              method=args.method)
+
+
+def summary_line(report: dict) -> str:
+    s = report["singularities"]
+    return (f"{report['kind']} base: {report['faces']} faces, {report['vertices']} vertices, "
+            f"edge length mean {report['edge_length_mean']:.4g} CV {report['edge_length_cv']:.3f}, "
+            f"singularities {s['total']} ({s['faces']} faces, {s['vertices']} vertices)")
+
+
+def run(args) -> int:
+    from ..io import save
+
+    mesh = build(args)
+    path = save(args.output, mesh)
+    report = mesh.metadata["base"]
+    if args.json:
+        print_json({**report, "output": str(path)})
+    print(f"polypat: wrote {path}: {summary_line(report)}", file=sys.stderr)
+    return 0

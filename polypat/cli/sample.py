@@ -1,0 +1,332 @@
+"""``polypat sample NAME -o DIR``: a complete, runnable example for a paper figure.
+
+Writes into DIR the reference surface (OBJ), the base mesh(es) (USD), one
+pipeline config per variant of the figure (TOML, validated against
+``schemas/config.schema.json``) and a README with the commands. The catalogue
+below is the single source of the ``samples/`` folders of the repository.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from . import add_json_flag, print_json
+
+HELP = "write a runnable example (reference, base mesh, pipeline configs, README) for a paper figure"
+DESCRIPTION = """\
+Write a complete example for one of the paper's figures into DIR:
+  reference_<surface>.obj   fine reference triangle mesh
+  base_<kind>.usda          coarse base mesh on it
+  <variant>.toml            pipeline configs (run with: polypat run DIR/<variant>.toml)
+  README.md                 what it shows and the commands that rebuild it
+
+--coarse writes a small, fast variant (fewer faces and iterations, for CI).
+
+examples:
+  polypat sample --list
+  polypat sample fig17_cyclide_patterns -o fig17 && polypat run fig17/3464_face.toml"""
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One pipeline config of a sample."""
+
+    base: str  # key into Sample.bases
+    pattern: str
+    symmetry: str | None = None
+    strips: str | None = None
+    weights: dict = field(default_factory=lambda: {"planarity": 1.0, "closeness": 0.1})
+    note: str = ""
+
+
+@dataclass(frozen=True)
+class Sample:
+    title: str
+    summary: str
+    surfaces: dict  # key -> (surface name, params)
+    bases: dict  # key -> (surface key, kind, faces, coarse faces, align)
+    variants: dict  # config stem -> Variant
+    pending: str = ""
+    iterations: tuple[int, int] = (40, 8)  # full, coarse
+    resolution: tuple[int, int] = (160, 64)
+
+
+_W = {"planarity": 1.0, "closeness": 0.1}
+
+SAMPLES: dict[str, Sample] = {
+    "fig01_knot_3464": Sample(
+        title="Fig. 1: (3,4,6,4) patterns on a knot",
+        summary="Three (3,4,6,4) patterns on a tube around a trefoil torus knot, from one hex "
+                "base and different symmetry choices.",
+        surfaces={"knot": ("torus-knot", {})},
+        bases={"hex": ("knot", "hex", 360, 150, None)},
+        variants={
+            "face": Variant("hex", "3.4.6.4", "face", "canonical"),
+            "vertex": Variant("hex", "3.4.6.4", "vertex", "canonical"),
+            "edge_midpoint": Variant("hex", "3.4.6.4", "edge-midpoint", "canonical"),
+        },
+        pending="The paper's three solutions differ in their strip decompositions; the strip "
+                "generators installed here are 'canonical', 'straight' and 'seed' (try them in "
+                "symmetry.strips).",
+    ),
+    "fig04_bilinear_quads": Sample(
+        title="Fig. 4: planar quads on a bilinear surface",
+        summary="A quad mesh along the parameter lines (rulings) of a hyperbolic paraboloid, "
+                "planarized with edge-midpoint symmetries (Fig. 4 right) and without any "
+                "regularizer (Fig. 4 middle: planar but chaotic).",
+        surfaces={"hp": ("hyperbolic-paraboloid", {})},
+        bases={"quad": ("hp", "quad", 196, 64, None)},
+        variants={
+            "edge_midpoint": Variant("quad", "4.4.4.4", "edge-midpoint"),
+            "no_regularizer": Variant("quad", "4.4.4.4", "none", note="under-constrained"),
+        },
+    ),
+    "fig17_cyclide_patterns": Sample(
+        title="Fig. 17: semi-regular patterns on a Dupin cyclide",
+        summary="(3,4,6,4) with face symmetries, (3,6,3,6)* with edge symmetries and (4,8,8) "
+                "with face symmetries on a ring Dupin cyclide (curvature-line chart, "
+                "arc-length reparametrized).",
+        surfaces={"cyclide": ("cyclide", {})},
+        bases={"hex": ("cyclide", "hex", 300, 120, None), "quad": ("cyclide", "quad", 300, 120, None)},
+        variants={
+            "3464_face": Variant("hex", "3.4.6.4", "face"),
+            "3636star_edge": Variant("hex", "3.6.3.6*", "edge"),
+            "488_face": Variant("quad", "4.8.8", "face"),
+        },
+    ),
+    "fig23_freeform_patterns": Sample(
+        title="Figs. 23/24: patterns on a freeform roof and on the architectural six",
+        summary="Fig. 23 on a roof with positive, negative and transition regions: (3,4,6,4) "
+                "face, (3,6,3,6) vertex and (4,6,12) face symmetries. Fig. 24 on the six-like "
+                "vault: (4,6,12) face and (3^4,6)* vertex symmetries.",
+        surfaces={"roof": ("roof", {}), "six": ("six", {})},
+        bases={"hex": ("roof", "hex", 300, 110, None), "six_hex": ("six", "hex", 300, 110, None)},
+        variants={
+            "3464_face": Variant("hex", "3.4.6.4", "face"),
+            "3636_vertex": Variant("hex", "3.6.3.6", "vertex"),
+            "4612_face": Variant("hex", "4.6.12", "face"),
+            "six_4612_face": Variant("six_hex", "4.6.12", "face"),
+            "six_floret_vertex": Variant("six_hex", "3.3.3.3.6*", "vertex"),
+        },
+    ),
+    "fig29_two_symmetries": Sample(
+        title="Fig. 29: one base, two symmetries",
+        summary="The same hexagonal base on the freeform roof planarized with face symmetries "
+                "(with closeness of face barycenters, as in the paper) and with edge-midpoint "
+                "symmetries.",
+        surfaces={"roof": ("roof", {})},
+        bases={"hex": ("roof", "hex", 220, 90, None)},
+        variants={
+            "face": Variant("hex", "6.6.6", "face",
+                            weights={"planarity": 1.0, "closeness-barycenter": 0.1}),
+            "edge_midpoint": Variant("hex", "6.6.6", "edge-midpoint"),
+        },
+        pending="The paper does not name Fig. 29's surface; the freeform roof stands in.",
+    ),
+    "fig30_488_strips": Sample(
+        title="Fig. 30: (4,8,8) on the knot with three strip decompositions",
+        summary="A (4,8,8) pattern (truncated quads) on the knot tube with face symmetries "
+                "induced by three different strip decompositions.",
+        surfaces={"knot": ("torus-knot", {})},
+        bases={"quad": ("knot", "quad", 360, 150, None)},
+        variants={
+            "canonical": Variant("quad", "4.8.8", "face", "canonical"),
+            "straight": Variant("quad", "4.8.8", "face", "straight"),
+            "seed": Variant("quad", "4.8.8", "face", "seed"),
+        },
+    ),
+}
+
+
+# ----------------------------------------------------------------- TOML
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()) + " }"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def _toml_key(k: str) -> str:
+    return k if k.replace("-", "").replace("_", "").isalnum() else json.dumps(k)
+
+
+def to_toml(data: dict, header: str = "") -> str:
+    """Write a two-level dict (scalars, then ``[sections]`` of scalars / inline tables) as TOML."""
+    lines = [f"# {h}" if h else "#" for h in header.splitlines()] if header else []
+    for k, v in data.items():
+        if not isinstance(v, dict):
+            lines.append(f"{_toml_key(k)} = {_toml_value(v)}")
+    for k, v in data.items():
+        if isinstance(v, dict):
+            lines += ["", f"[{k}]"] + [f"{_toml_key(a)} = {_toml_value(b)}" for a, b in v.items()]
+    return "\n".join(lines) + "\n"
+
+
+# ---------------------------------------------------------------- writing
+def file_names(sample: Sample) -> tuple[dict, dict]:
+    """Reference and base file names of a sample, by key."""
+    refs = {k: f"reference_{k}.obj" for k in sample.surfaces}
+    bases = {k: f"base_{k}.usda" for k in sample.bases}
+    return refs, bases
+
+
+def sample_configs(name: str, *, coarse: bool = False) -> dict[str, dict]:
+    """The pipeline configs of sample ``name`` as dicts (config stem -> config)."""
+    sample = _get(name)
+    refs, bases = file_names(sample)
+    out = {}
+    for stem, var in sample.variants.items():
+        surf_key = sample.bases[var.base][0]
+        cfg: dict = {
+            "name": stem,
+            "description": f"{sample.title} -- {stem.replace('_', ' ')}",
+            "input": {"reference": refs[surf_key], "base": bases[var.base]},
+            "pattern": {"name": var.pattern},
+        }
+        sym = {}
+        if var.symmetry:
+            sym["kind"] = var.symmetry
+        if var.strips:
+            sym["strips"] = var.strips
+        if sym:
+            cfg["symmetry"] = sym
+        cfg["optimize"] = {"iterations": sample.iterations[1 if coarse else 0], "weights": dict(var.weights)}
+        cfg["output"] = {"dir": "out", "name": stem, "usd": True, "png": True, "report": True,
+                         "render": {"color": "planarity", "view": "iso", "size": [800, 600]}}
+        out[stem] = cfg
+    return out
+
+
+def readme(name: str, *, coarse: bool = False) -> str:
+    """The README of sample ``name``."""
+    sample = _get(name)
+    refs, bases = file_names(sample)
+    res = sample.resolution[1 if coarse else 0]
+    flag = " --coarse" if coarse else ""
+    lines = [f"# {sample.title}", "", sample.summary, "", "## Rebuild", "", "```sh",
+             f"polypat sample {name} -o {name}{flag}   # writes everything below"]
+    first = next(iter(sample.variants))
+    lines += [f"polypat run {name}/{first}.toml           # one variant, end to end", "```", "",
+              "The inputs step by step (what `polypat sample` does):", "", "```sh"]
+    for key, (sname, params) in sample.surfaces.items():
+        ps = "".join(f" --param {k}={v}" for k, v in params.items())
+        lines.append(f"polypat surface {sname}{ps} --resolution {res} -o {refs[key]}")
+    for key, (skey, kind, faces, cfaces, align) in sample.bases.items():
+        sname, params = sample.surfaces[skey]
+        ps = "".join(f" --param {k}={v}" for k, v in params.items())
+        al = f" --align {align}" if align else ""
+        lines.append(f"polypat base {sname}{ps} --kind {kind} --faces {cfaces if coarse else faces}{al} "
+                     f"-o {bases[key]}")
+    lines += ["```", "", "## Variants", "", "| config | base | pattern | symmetry | strips |",
+              "|---|---|---|---|---|"]
+    for stem, v in sample.variants.items():
+        lines.append(f"| `{stem}.toml` | {bases[v.base]} | {v.pattern} | {v.symmetry or '-'} | "
+                     f"{v.strips or '-'} |")
+    lines += ["", "Each run writes `out/<variant>.usda`, a PNG render and a JSON report; check with "
+              "`polypat metrics out/<variant>.usda --reference <reference>` (planarity < 1e-2 is the "
+              "paper's tolerance)."]
+    if sample.pending:
+        lines += ["", "## Notes", "", sample.pending]
+    return "\n".join(lines) + "\n"
+
+
+def _get(name: str) -> Sample:
+    from ..errors import ConfigError
+
+    if name not in SAMPLES:
+        raise ConfigError(f"unknown sample {name!r}; samples: {', '.join(SAMPLES)}")
+    return SAMPLES[name]
+
+
+def write_sample(name: str, out_dir, *, coarse: bool = False, meshes: bool = True,
+                 progress=None) -> dict:
+    """Write sample ``name`` into ``out_dir`` (created if missing).
+
+    Returns a dict of what was written (files, base reports).
+    """
+    from .. import basemesh, surfaces
+    from ..errors import FormatError
+    from ..io import save
+    from ..io.atomic import atomic_write_text
+
+    sample = _get(name)
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise FormatError("exists and is not a folder", path=out)
+    out.mkdir(parents=True, exist_ok=True)
+    refs, bases = file_names(sample)
+    written: dict = {"sample": name, "dir": str(out), "files": [], "bases": {}}
+    say = progress or (lambda msg: None)
+    if meshes:
+        res = sample.resolution[1 if coarse else 0]
+        surf_objs = {}
+        for key, (sname, params) in sample.surfaces.items():
+            surf = surfaces.get(sname, **params)
+            surf_objs[key] = surf
+            say(f"reference {sname} ({res})")
+            save(out / refs[key], surf.mesh(res).copy(vertex_data={}))
+            written["files"].append(refs[key])
+        for key, (skey, kind, faces, cfaces, align) in sample.bases.items():
+            say(f"base {key}: {kind} on {sample.surfaces[skey][0]}")
+            base = basemesh.parametric_base(surf_objs[skey], kind, faces=cfaces if coarse else faces,
+                                            align=align)
+            save(out / bases[key], base)
+            written["files"].append(bases[key])
+            written["bases"][key] = base.metadata["base"]
+    header = "polypat pipeline config, written by 'polypat sample {}'{}\nrun: polypat run {{}}".format(
+        name, " --coarse" if coarse else "")
+    for stem, cfg in sample_configs(name, coarse=coarse).items():
+        atomic_write_text(out / f"{stem}.toml", to_toml(cfg, header.format(f"{stem}.toml")))
+        written["files"].append(f"{stem}.toml")
+    atomic_write_text(out / "README.md", readme(name, coarse=coarse))
+    written["files"].append("README.md")
+    return written
+
+
+# -------------------------------------------------------------------- CLI
+def register(subparsers) -> None:
+    p = subparsers.add_parser("sample", help=HELP, description=DESCRIPTION,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("name", metavar="NAME", nargs="?", help="sample name (see --list)")
+    p.add_argument("-o", "--output", metavar="DIR", help="folder to write into (created if missing)")
+    p.add_argument("--coarse", action="store_true", help="small and fast variant (CI)")
+    p.add_argument("--configs-only", action="store_true",
+                   help="write only the configs and README, no meshes")
+    p.add_argument("--list", action="store_true", help="list the samples")
+    add_json_flag(p)
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..errors import ConfigError
+
+    if args.list:
+        if args.json:
+            print_json([{"name": n, "title": s.title, "variants": list(s.variants)} for n, s in SAMPLES.items()])
+            return 0
+        for n, s in SAMPLES.items():
+            print(f"{n:26s} {s.title}")
+        return 0
+    if not args.name:
+        raise ConfigError("give a sample NAME (or --list)")
+    if not args.output:
+        raise ConfigError("give the output folder with -o DIR")
+    info = write_sample(args.name, args.output, coarse=args.coarse, meshes=not args.configs_only,
+                        progress=lambda m: print(f"polypat: {m}", file=sys.stderr))
+    if args.json:
+        print_json(info)
+    first = next(iter(SAMPLES[args.name].variants))
+    print(f"polypat: wrote {len(info['files'])} files to {args.output}; run: "
+          f"polypat run {Path(args.output) / (first + '.toml')}", file=sys.stderr)
+    return 0
