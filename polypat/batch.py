@@ -34,6 +34,7 @@ import json
 import os
 import sys
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
@@ -332,6 +333,21 @@ def _scheduler_client(scheduler: str):
         raise PolypatError(f"cannot connect to the Dask scheduler {scheduler}: {exc}") from None
 
 
+_SINGLE_THREADED = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+@contextmanager
+def _environment(values: dict):
+    """Set environment variables the user has not set, for the duration of the block."""
+    added = [k for k in values if k not in os.environ]
+    os.environ.update({k: values[k] for k in added})
+    try:
+        yield
+    finally:
+        for k in added:
+            os.environ.pop(k, None)
+
+
 def _run_pending(pending: list[tuple[Job, Path]], jobs: int, scheduler, on_done: Callable) -> None:
     args = [(j.id, j.config, str(d), j.params, j.input_hash) for j, d in pending]
     if scheduler is not None:
@@ -363,9 +379,16 @@ def _run_pending(pending: list[tuple[Job, Path]], jobs: int, scheduler, on_done:
 
     method = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
     ctx = mp.get_context(method)
-    if method == "forkserver":
-        ctx.set_forkserver_preload(["polypat.batch", "polypat.pipeline", "polypat.render"])
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+    # one BLAS thread per worker process (N workers x N BLAS threads oversubscribes the cores);
+    # the fork server reads the environment when it starts, and imports polypat warm once
+    with _environment(_SINGLE_THREADED):
+        if method == "forkserver":
+            from multiprocessing import forkserver
+
+            ctx.set_forkserver_preload(["polypat._worker_warmup"])
+            forkserver.ensure_running()
+        pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx)
+    with pool:
         futures = {pool.submit(_execute, *a): a for a in args}
         for fut in as_completed(futures):
             a = futures[fut]

@@ -21,6 +21,7 @@ attribute) and to the JSON report.
 from __future__ import annotations
 
 import copy
+import functools
 import hashlib
 import importlib.metadata as md
 import inspect
@@ -271,14 +272,16 @@ def _validate(cfg: PipelineConfig, *, allow_sweep: bool) -> None:
     reg = _registry()
     for name in sweep.get("pattern", [data.get("pattern", {}).get("name")]):
         if name is not None:
-            _check_pattern(reg, name, "sweep.pattern" if "pattern" in sweep else "pattern.name", where)
+            _check_pattern(name, "sweep.pattern" if "pattern" in sweep else "pattern.name", cfg)
     sym = data.get("symmetry", {})
     for name in sweep.get("symmetry", [sym.get("kind")]):
         if name is not None:
             _check_name(reg, "symmetry", name, "sweep.symmetry" if "symmetry" in sweep else "symmetry.kind",
                         where, extra=("none",))
     if "strips" in sym:
-        _check_name(reg, "strips", sym["strips"], "symmetry.strips", where, extra=("none",))
+        method = sym["strips"].split(":")[0]  # a generator name, or a spec like "seed:12:x"
+        if not method.isdigit():
+            _check_name(reg, "strips", method, "symmetry.strips", where, extra=("none",))
     if sym.get("options"):
         from . import symmetry
 
@@ -320,21 +323,30 @@ def _check_name(reg, kind: str, name: str, key: str, where, *, extra=(), what: s
                       f"{', '.join(known) if known else '(none installed)'}", path=where)
 
 
-def _pattern_names(reg) -> list[str]:
-    names = set()
-    for d in reg.all("pattern"):
-        names.add(d.name)
-        names.update(d.aliases)
-        names.update(d.produces.values())
-    return sorted(names)
+@functools.lru_cache(maxsize=64)
+def _base_kind(path: str, mtime_ns: int, size: int, mesh_name: str | None) -> str | None:
+    """tri / quad / hex of a base mesh file (cached per file version)."""
+    from .io import load
+    from .lattice import kind_of
+
+    return kind_of(load(path, mesh_name, validate=False))
 
 
-def _check_pattern(reg, name: str, key: str, where) -> None:
-    if reg.find("pattern", name) is not None or name in _pattern_names(reg):
-        return
-    known = _pattern_names(reg)
-    raise ConfigError(f"{key}: unknown pattern {name!r}; allowed values: "
-                      f"{', '.join(known) if known else '(no pattern plugins installed)'}", path=where)
+def _check_pattern(name: str, key: str, cfg: PipelineConfig) -> None:
+    """The pattern must be one the base mesh can give (reads the base file, runs nothing)."""
+    from .errors import PatternError
+    from .patterns import resolve
+
+    path = cfg.input_path("base")
+    st = path.stat()
+    kind = cfg.section("pattern").get("options", {}).get("base_kind")
+    try:
+        kind = kind or _base_kind(str(path), st.st_mtime_ns, st.st_size, cfg.section("input").get("mesh"))
+        resolve(name, kind)
+    except PolypatError as exc:
+        if not isinstance(exc, PatternError):
+            raise ConfigError(f"input.base: {exc}", path=cfg.source) from None
+        raise ConfigError(f"{key}: {exc.reason}", path=cfg.source) from None
 
 
 def _api(name: str, what: str):

@@ -190,8 +190,12 @@ def _categorical(mesh: PolyMesh, key: str, label: str):
         codes = np.full(len(vals), -1, dtype=np.int64)
         codes[vals >= 0] = np.searchsorted(uniq, vals[vals >= 0])
         return codes, [str(int(u)) for u in uniq], label
-    names, codes = np.unique(raw.astype(str), return_inverse=True)
-    return codes.astype(np.int64), [str(n) for n in names], label
+    text = raw.astype(str)
+    tagged = text != ""  # "" = no tag (e.g. a face that is no symmetry center): grey
+    names, inv = np.unique(text[tagged], return_inverse=True)
+    codes = np.full(len(text), -1, dtype=np.int64)
+    codes[tagged] = inv
+    return codes, [str(n) for n in names], label
 
 
 def face_colors(mesh: PolyMesh, color: str = "planarity", *, reference=None, values=None,

@@ -17,14 +17,18 @@ from polypat.batch import JOB_FILE, THUMBNAIL_SIZE, batch, expand
 from polypat.errors import ConfigError
 from polypat.io import save
 
-# 3 weight sets x 2 symmetry kinds = 6 jobs. (Patterns: see test_pattern_sweep below.)
+# 3 patterns x 2 symmetry kinds = 6 jobs, generated from one hex base on a saddle surface
 SWEEP = """
 [input]
-pattern = "pattern.usda"
+base = "base.usda"
 reference = "reference.obj"
+
+[pattern]
+name = "3.6.3.6"
 
 [optimize]
 iterations = 3
+weights = { closeness = 0.5 }
 
 [output]
 usd = true
@@ -32,7 +36,7 @@ png = false
 report = true
 
 [sweep]
-weights = [{closeness = 0.1}, {closeness = 1.0}, {closeness = 0.1, "edge-ratio" = 0.1}]
+pattern = ["3.6.3.6", "3.4.6.4", "4.6.12"]
 symmetry = ["none", "face"]
 """
 
@@ -44,10 +48,7 @@ def height(x, y):
 @pytest.fixture(scope="module")
 def inputs(tmp_path_factory):
     d = tmp_path_factory.mktemp("inputs")
-    hexes = lattice.planar("hex", 3, 2)
-    V = hexes.vertices.copy()
-    V[:, 2] = height(V[:, 0], V[:, 1]) + 0.05 * np.sin(3.0 * V[:, 0] + 2.0 * V[:, 1])
-    save(d / "pattern.usda", hexes.with_vertices(V))
+    save(d / "base.usda", lattice.lift(lattice.planar("hex", 3, 2), height))
     save(d / "reference.obj", lattice.lift(lattice.planar("tri", 12, 10, edge_length=0.7), height))
     (d / "sweep.toml").write_text(textwrap.dedent(SWEEP))
     return d
@@ -67,14 +68,14 @@ def test_sweep_gives_six_results_with_summary_and_thumbnails(serial):
     res = serial
     assert len(res.results) == 6 and res.count("ok") == 6, [r.error for r in res.results]
     assert len({r.id for r in res.results}) == 6
-    assert {(r.params["symmetry"], json.dumps(r.params["weights"], sort_keys=True)) for r in res.results} \
-        == {(s, json.dumps(w, sort_keys=True)) for s in ("none", "face")
-            for w in ({"closeness": 0.1}, {"closeness": 1.0}, {"closeness": 0.1, "edge-ratio": 0.1})}
+    assert {(r.params["pattern"], r.params["symmetry"]) for r in res.results} == {
+        (p, s) for p in ("3.6.3.6", "3.4.6.4", "4.6.12") for s in ("none", "face")}
     rows = list(csv.DictReader(open(res.summary["csv"])))
     assert [r["job"] for r in rows] == [r.id for r in res.results]
     html = res.summary["html"].read_text()
     summary = json.loads(res.summary["json"].read_text())
     assert summary["counts"] == {"ok": 6, "skipped": 0, "failed": 0}
+    degrees = set()
     for r, row in zip(res.results, rows):
         job_dir = res.out_dir / r.id
         report = json.loads((job_dir / r.outputs["report"]).read_text())
@@ -82,16 +83,35 @@ def test_sweep_gives_six_results_with_summary_and_thumbnails(serial):
         assert float(row["planarity_max"]) == pytest.approx(report["metrics"]["planarity_max"], rel=1e-12)
         assert float(row["closeness_max"]) == pytest.approx(report["metrics"]["closeness_max"], rel=1e-12)
         assert report["config"]["symmetry"]["kind"] == r.params["symmetry"]
-        assert report["config"]["optimize"]["weights"]["closeness"] == r.params["weights"]["closeness"]
+        assert report["config"]["pattern"]["name"] == r.params["pattern"] == row["pattern"]
+        assert report["mesh"]["pattern"] == r.params["pattern"]
+        degrees.add(json.dumps(report["mesh"]["degrees"], sort_keys=True))
+        if r.params["symmetry"] == "face":
+            assert report["symmetry"]["centers"] > 0
         thumb = job_dir / r.outputs["thumbnail"]
         assert Image.open(thumb).size == THUMBNAIL_SIZE
         assert f'src="{r.id}/thumbnail.png"' in html
     # the optimizer did something, and the parameters matter
-    plan = [r.metrics["planarity_max"] for r in res.results]
-    assert max(plan) < 0.05
-    close = {json.dumps(r.params["weights"]): r.metrics["closeness_max"] for r in res.results
-             if r.params["symmetry"] == "none"}
-    assert len(set(np.round(list(close.values()), 12))) == 3
+    assert max(r.metrics["planarity_max"] for r in res.results) < 0.05
+    assert len(degrees) == 3  # three different patterns were made
+    for p in ("3.4.6.4", "4.6.12"):
+        sym = {r.params["symmetry"]: r.metrics["symmetry_max"] for r in res.results if r.params["pattern"] == p}
+        assert sym["none"] != sym["face"]
+
+
+def test_weight_and_iteration_sweeps_expand_to_a_grid(inputs, tmp_path):
+    cfg = tmp_path / "grid.toml"
+    cfg.write_text(textwrap.dedent(SWEEP).split("[sweep]")[0].replace("base.usda", str(inputs / "base.usda"))
+                   .replace("reference.obj", str(inputs / "reference.obj"))
+                   + '[sweep]\nweights = [{closeness = 0.1}, {planarity = 2.0}]\niterations = [1, 5]\n')
+    jobs = expand(cfg)
+    assert [j.id for j in jobs] == ["grid__w0__it1", "grid__w0__it5", "grid__w1__it1", "grid__w1__it5"]
+    # sweep weights are merged into the config's weights
+    assert jobs[0].config.data["optimize"]["weights"] == {"closeness": 0.1}
+    assert jobs[2].config.data["optimize"]["weights"] == {"closeness": 0.5, "planarity": 2.0}
+    assert [j.config.data["optimize"]["iterations"] for j in jobs] == [1, 5, 1, 5]
+    assert "sweep" not in jobs[0].config.data
+    assert len({j.input_hash for j in jobs}) == 4
 
 
 def test_interrupted_batch_resumes_with_only_the_rest(inputs, serial, tmp_path, monkeypatch):
@@ -142,12 +162,14 @@ def test_failing_job_does_not_stop_the_others(inputs, tmp_path, capsys):
 
     cfgs = tmp_path / "configs"
     cfgs.mkdir()
-    for name in ("pattern.usda", "reference.obj"):
+    for name in ("base.usda", "reference.obj"):
         shutil.copy(inputs / name, cfgs / name)
     (cfgs / "broken.usda").write_text("#usda 1.0\nthis is not usd\n")
     good = textwrap.dedent(SWEEP).split("[sweep]")[0]
     (cfgs / "a_good.toml").write_text(good)
-    (cfgs / "b_broken.toml").write_text(good.replace("pattern.usda", "broken.usda"))
+    # a finished-pattern input is read only when the job runs: it fails then, not at validation
+    (cfgs / "b_broken.toml").write_text('[input]\npattern = "broken.usda"\nreference = "reference.obj"\n'
+                                        "[optimize]\niterations = 1\n")
     (cfgs / "c_good.toml").write_text(good.replace("iterations = 3", "iterations = 1"))
     out = tmp_path / "out"
     code = main(["batch", str(cfgs), "-o", str(out), "-q", "--json"])
@@ -159,7 +181,7 @@ def test_failing_job_does_not_stop_the_others(inputs, tmp_path, capsys):
     assert "broken.usda" in err
     assert 'class="failed"' in (out / "index.html").read_text()
     # fix the file: only the failed job runs again
-    shutil.copy(inputs / "pattern.usda", cfgs / "broken.usda")
+    shutil.copy(inputs / "base.usda", cfgs / "broken.usda")
     res = batch(cfgs, out, progress=False)
     assert {r.id: r.status for r in res.results} == {"a_good": "skipped", "b_broken": "ok", "c_good": "skipped"}
 
@@ -167,7 +189,7 @@ def test_failing_job_does_not_stop_the_others(inputs, tmp_path, capsys):
 def test_invalid_sweep_fails_before_any_job(inputs, tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text(textwrap.dedent(SWEEP).replace('"face"]', '"sideways"]')
-                   .replace('pattern = "', f'pattern = "{inputs}/').replace('reference = "', f'reference = "{inputs}/'))
+                   .replace('base = "', f'base = "{inputs}/').replace('reference = "', f'reference = "{inputs}/'))
     with pytest.raises(ConfigError, match=r"sweep.symmetry: unknown symmetry 'sideways'; allowed values: none, "):
         batch(bad, tmp_path / "out", progress=False)
     assert not (tmp_path / "out").exists()

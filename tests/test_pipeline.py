@@ -86,10 +86,15 @@ def test_unknown_pattern_lists_known_patterns(inputs):
         name = "no-such-pattern"
     """)
     msg = error_of(cfg)
-    assert "pattern.name: unknown pattern 'no-such-pattern'; allowed values:" in msg
-    reg = polypat.get_registry()
-    for d in reg.all("pattern"):
+    assert "pattern.name: unknown pattern 'no-such-pattern'; known patterns: 6.6.6, " in msg
+    for d in polypat.get_registry().all("pattern"):
         assert d.name in msg
+    # a known pattern this base cannot give: the message lists what it can give
+    save(inputs / "quads.obj", lattice.planar("quad", 2, 2))
+    cfg.write_text('[input]\nbase = "quads.obj"\n[pattern]\nname = "3.4.6.4"\n')
+    msg = error_of(cfg)
+    assert "pattern.name: a quad base mesh cannot give pattern 3.4.6.4" in msg
+    assert "a quad base gives: 4.4.4.4 (square) [identity], 4.8.8 (truncated square) [truncate]" in msg
 
 
 def test_unknown_weight_and_symmetry_names(inputs):
@@ -206,3 +211,44 @@ def test_cli_run_reports_errors(inputs, capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["metrics"]["planarity_max"] > 0
     assert (inputs / "cli-out" / "good.usda").exists()
+
+
+def test_full_pipeline_base_to_optimized_pattern(inputs):
+    """base -> 3.4.6.4 pattern -> face symmetry -> a few optimizer iterations -> outputs."""
+    cfg = write(inputs, """
+        name = "expand-run"
+        [input]
+        base = "base.usda"
+        reference = "reference.obj"
+        [pattern]
+        name = "rhombitrihexagonal"
+        [symmetry]
+        kind = "face"
+        [optimize]
+        iterations = 4
+        weights = { closeness = 0.5 }
+        [output]
+        render = { color = "tile-type", size = [160, 120] }
+    """)
+    res = run(cfg)
+    assert res.mesh.degree_histogram() == {3: 4, 4: 9, 6: 6}
+    assert res.mesh.metadata["pattern"] == "3.4.6.4"
+    # every even face is a center: 6 hexagons + 9 squares
+    assert res.report["symmetry"]["kinds"]["face"]["centers"] == 15
+    opt = res.report["optimization"]
+    assert opt["weights"]["closeness"] == 0.5 and opt["weights"]["symmetry-axial"] > 0
+    assert 1 <= opt["iterations"] <= 4
+    written = load(res.outputs["usd"])
+    assert written.metadata["run"]["optimization"]["iterations"] == opt["iterations"]
+    assert set(written.face_data["polypat:tile_type"]) == {"face-hexagon", "edge-quad", "vertex-triangle"}
+    assert res.outputs["png"].exists() and res.outputs["report"].name == "expand-run.report.json"
+
+
+def test_example_config_matches_schema():
+    import tomllib
+
+    import jsonschema
+
+    from polypat.pipeline import EXAMPLE_CONFIG, config_schema
+
+    jsonschema.validate(tomllib.loads(EXAMPLE_CONFIG), config_schema())

@@ -143,3 +143,19 @@ def test_matches_stored_reference_image():
     # the tolerance is meaningful: a different view fails it
     other = np.asarray(render(bumpy_quads(), None, size=(160, 120), title="quads", view="top")).astype(int)
     assert np.abs(other - ref).max(axis=2).mean() > 4.0
+
+
+def test_symmetry_colouring_greys_untagged_faces():
+    base = lattice.planar("hex", 3, 2)
+    kinds = np.array(["face", "", "face", "", "vertex", ""])
+    img = render(base.copy(face_data={"polypat:symmetry": kinds}), None, color="symmetry", view="top",
+                 size=(300, 200), shading="flat", edges=False, supersample=1)
+    scale = img.info["polypat:scale"]
+    assert [c[0] for c in scale.categories] == ["face", "vertex"]
+    x0, y0, vw, vh = img.info["polypat:viewport"]
+    xy = project(base, base.face_centroids, view="top", viewport=(vw, vh))
+    pix = np.asarray(img)
+    grey = (200, 200, 200)
+    for k, (x, y) in zip(kinds, xy):
+        c = tuple(int(v) for v in pix[y0 + int(y), x0 + int(x)])
+        assert c == (grey if k == "" else dict(scale.categories)[k])

@@ -1,0 +1,88 @@
+"""Batch throughput: the same sweep serially, with --jobs 2 (processes) and on a local Dask cluster.
+
+    python benchmarks/bench_batch.py [--grid 6] [--iterations 20] [--dask]
+
+Builds a small sweep (a lifted hex lattice pattern on a saddle reference surface,
+3 closeness weights x 2 symmetry kinds = 6 jobs), runs it from scratch each way
+(resume off) and prints jobs per second and the speed-up over serial. The ratio
+is bounded by the cores that are free; on a busy machine the numbers are noisy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+
+from polypat import lattice
+from polypat.batch import batch
+from polypat.io import save
+
+SWEEP = """
+[input]
+pattern = "pattern.usda"
+reference = "reference.obj"
+
+[optimize]
+iterations = {iterations}
+
+[output]
+png = true
+render = {{ size = [640, 480] }}
+
+[sweep]
+weights = [{{closeness = 0.1}}, {{closeness = 0.5}}, {{closeness = 1.0}}]
+symmetry = ["none", "face"]
+"""
+
+
+def make_inputs(folder: Path, grid: int, iterations: int) -> Path:
+    def height(x, y):
+        return 0.02 * (x**2 - y**2)
+
+    hexes = lattice.planar("hex", grid, grid)
+    V = hexes.vertices.copy()
+    V[:, 2] = height(V[:, 0], V[:, 1]) + 0.05 * np.sin(3.0 * V[:, 0] + 2.0 * V[:, 1])
+    save(folder / "pattern.usda", hexes.with_vertices(V))
+    save(folder / "reference.obj", lattice.lift(lattice.planar("tri", 4 * grid, 4 * grid, edge_length=0.6), height))
+    cfg = folder / "sweep.toml"
+    cfg.write_text(textwrap.dedent(SWEEP.format(iterations=iterations)))
+    return cfg
+
+
+def timed(label: str, cfg: Path, out: Path, **kw) -> float:
+    t0 = time.perf_counter()
+    res = batch(cfg, out, resume=False, progress=False, **kw)
+    dt = time.perf_counter() - t0
+    assert res.n_failed == 0, [r.error for r in res.results if r.error]
+    n = len(res.results)
+    print(f"{label:<22} {n} jobs in {dt:6.2f} s  ({n / dt:5.2f} jobs/s)")
+    return dt
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--grid", type=int, default=6, help="hex lattice size (grid x grid faces)")
+    ap.add_argument("--iterations", type=int, default=20)
+    ap.add_argument("--dask", action="store_true", help="also run on a local Dask cluster (local:2)")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        d = Path(tmp)
+        cfg = make_inputs(d, args.grid, args.iterations)
+        print(f"sweep: 6 jobs, hex {args.grid}x{args.grid} pattern, {args.iterations} iterations, "
+              f"{os.cpu_count()} cores")
+        serial = timed("serial (--jobs 1)", cfg, d / "serial")
+        two = timed("processes (--jobs 2)", cfg, d / "jobs2", jobs=2)
+        print(f"speed-up --jobs 2 vs serial: {serial / two:.2f}x")
+        if args.dask:
+            dsk = timed("dask (local:2)", cfg, d / "dask", scheduler="local:2")
+            print(f"speed-up dask local:2 vs serial: {serial / dsk:.2f}x")
+
+
+if __name__ == "__main__":
+    main()
