@@ -1,1 +1,23 @@
-"""Built-in strips plugin (see plugins/__init__.py)."""
+"""Built-in strips plugin: strip-decomposition generators (paper section 3.3).
+
+``straight`` (families through a face's edge pairs), ``seed`` (from a user face
+and direction), ``canonical`` (along the reference surface's rulings).
+"""
+
+from polypat import StripDescriptor, hookimpl
+
+
+@hookimpl
+def polypat_register_strip_generators():
+    from .canonical import CanonicalStrips
+    from .seed import SeedStrips
+    from .straight import StraightStrips
+
+    return [
+        StripDescriptor("canonical", "straight strips along the reference surface's ruling "
+                        "(minimum-curvature) directions", CanonicalStrips),
+        StripDescriptor("seed", "straight strips grown from a seed face and direction, parallel family filled in",
+                        SeedStrips),
+        StripDescriptor("straight", "the straight strip families through the edge pairs of a central face",
+                        StraightStrips, aliases=("family",)),
+    ]

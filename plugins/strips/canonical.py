@@ -1,0 +1,48 @@
+"""Generator ``canonical``: strips along the reference surface's ruling directions.
+
+The paper's canonical decomposition aligns the dual strip axis with the
+rulings: the principal direction of smaller absolute curvature (the zero
+curvature direction on a cylinder). Principal directions are estimated on the
+reference triangle mesh with libigl (``igl.principal_curvature``), carried to
+each pattern face from the reference vertex nearest its centroid, and the
+strips follow this (sign-free) direction field face by face. Without a
+reference the pattern itself (triangulated) is the reference.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .walk import StripGrower, central_face
+
+
+def ruling_field(mesh, reference=None, *, radius: int = 5):
+    """Per-face unit ruling direction (min |curvature| principal direction) and the curvature ratio."""
+    import igl
+    from scipy.spatial import cKDTree
+
+    from polypat.reference import _as_vf
+
+    V, F = _as_vf(mesh if reference is None else reference)
+    V = np.ascontiguousarray(V, dtype=np.float64)
+    F = np.ascontiguousarray(F, dtype=np.int64)
+    pd1, pd2, k1, k2, _ = igl.principal_curvature(V, F, radius, True)
+    # pd1: direction of k1 (the smaller value of libigl's pair); the ruling is the one of smaller |k|
+    ruling = np.where((np.abs(k1) <= np.abs(k2))[:, None], pd1, pd2)
+    _, nearest = cKDTree(V).query(mesh.face_centroids)
+    d = ruling[nearest]
+    d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-300)
+    ratio = np.minimum(np.abs(k1), np.abs(k2)) / np.maximum(np.maximum(np.abs(k1), np.abs(k2)), 1e-300)
+    return d, ratio[nearest]
+
+
+class CanonicalStrips:
+    """Strips aligned with the reference surface's ruling (minimum |curvature|) directions."""
+
+    def decompose(self, mesh, *, reference=None, seed_face=None, **_ignored):
+        field, ratio = ruling_field(mesh, reference)
+        f = central_face(mesh) if seed_face is None else int(seed_face)
+        g = StripGrower(mesh)
+        return g.family(f, field[f], field=field, method="canonical",
+                        info={"curvature_ratio_median": float(np.median(ratio)),
+                              "direction_source": "igl.principal_curvature (min |k| direction)"})

@@ -1,0 +1,121 @@
+"""Strip decompositions: validity, coverage, the undecomposable patterns, seed and canonical strips."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import polypat
+from polypat import lattice, strips
+from polypat.errors import ConfigError
+
+
+def _pattern(base, name, n=8):
+    from polypat.patterns import generate
+
+    return generate(lattice.planar(base, n, n), name)
+
+
+DECOMPOSABLE = [("hex", None), ("quad", None), ("tri", None), ("hex", "3.4.6.4"), ("hex", "4.6.12"),
+                ("quad", "4.8.8")]
+
+
+@pytest.mark.parametrize("base,name", DECOMPOSABLE)
+def test_every_family_is_a_valid_decomposition_and_one_covers_the_pattern(base, name):
+    mesh = lattice.planar(base, 8, 8) if name is None else _pattern(base, name)
+    fams = strips.enumerate_decompositions(mesh)
+    assert fams
+    for dec in fams:
+        res = strips.check(mesh, dec)
+        assert res.valid, res.problems
+        # disjoint and claiming exactly the faces listed
+        allf = np.concatenate(dec.strips)
+        assert len(allf) == len(np.unique(allf)) == res.covered
+    ok, reason = strips.feasible(mesh.copy(metadata={}))  # decided combinatorially, not by the name
+    assert ok, reason
+
+
+@pytest.mark.parametrize("name", ["3.6.3.6", "3.12.12"])
+def test_trihexagonal_and_truncated_hexagonal_report_no_decomposition(name):
+    mesh = _pattern("hex", name)
+    with pytest.raises(strips.NoDecomposition, match="no strip decomposition"):
+        strips.decompose(mesh, "canonical")
+    ok, reason = strips.feasible(mesh)
+    assert not ok and name.split(".")[0] in reason or "(" in reason
+    # without the pattern name the combinatorial test reaches the same verdict
+    ok, reason = strips.feasible(mesh.copy(metadata={}))
+    assert not ok, reason
+
+
+def test_checker_rejects_bad_decompositions():
+    mesh = lattice.planar("quad", 3, 3)  # faces row by row: 0 1 2 / 3 4 5 / 6 7 8
+    good = strips.StripDecomposition([[0, 1, 2], [3, 4, 5]], [False, False], 9)
+    assert strips.check(mesh, good).valid and not good.complete
+    gap = strips.StripDecomposition([[0, 2]], [False], 9)
+    assert "share no edge" in strips.check(mesh, gap).problems[0]
+    overlap = strips.StripDecomposition([[0, 1], [1, 2]], [False, False], 9)
+    assert "more than one strip" in strips.check(mesh, overlap).problems[0]
+    u_turn = strips.StripDecomposition([[0, 1, 4, 3]], [False], 9)  # 0 and 3 share an edge
+    assert "not a dual path" in strips.check(mesh, u_turn).problems[0]
+
+
+def test_seed_strips_follow_the_seed_direction():
+    mesh = lattice.planar("quad", 6, 4)  # 6 faces per row
+    rows = strips.decompose(mesh, "seed", seed_face=7, direction=[1, 0, 0])
+    assert rows.complete and rows.n_strips == 4
+    assert all(len(np.unique(s // 6)) == 1 for s in rows.strips)
+    cols = strips.decompose(mesh, "seed:7:y")
+    assert cols.n_strips == 6 and all(len(np.unique(s % 6)) == 1 for s in cols.strips)
+    with pytest.raises(ConfigError):
+        strips.decompose(mesh, "seed:99:x")
+    with pytest.raises(ConfigError):
+        strips.parse_method("seed:1:sideways")
+
+
+def _axes(mesh, dec):
+    C = mesh.face_centroids
+    ax = np.array([C[s[-1]] - C[s[0]] for s in dec.strips if len(s) >= 4])
+    return ax / np.linalg.norm(ax, axis=1, keepdims=True)
+
+
+def _cylinder(kind, n, along):
+    """A lattice and a fine reference on a parabolic cylinder whose rulings run along x or y."""
+    h = (lambda x, y: 0.15 * y * y) if along == "x" else (lambda x, y: 0.15 * x * x)
+    return (lattice.lift(lattice.planar(kind, n, n), h),
+            lattice.lift(lattice.planar("tri", 40, 40, edge_length=0.5), h))
+
+
+@pytest.mark.parametrize("kind,along", [("hex", "x"), ("quad", "x"), ("quad", "y")])
+def test_canonical_strips_follow_the_rulings_of_a_cylinder(kind, along):
+    mesh, ref = _cylinder(kind, 9, along)
+    dec = strips.decompose(mesh, "canonical", reference=ref)
+    assert strips.check(mesh, dec).valid and dec.complete
+    ax = _axes(mesh, dec)
+    assert len(ax) >= 3
+    assert np.abs(ax[:, 0 if along == "x" else 1]).mean() > 0.95
+
+
+def test_singularities_bend_or_end_strips_without_failing():
+    # a quad grid with one quad split into two triangles and one into a pentagon + triangle
+    base = lattice.planar("quad", 6, 6)
+    faces = [list(f) for f in base.faces]
+    a, b, c, d = faces[14]
+    faces[14:15] = [[a, b, c], [a, c, d]]
+    mesh = polypat.PolyMesh(base.vertices, faces)
+    for method in ("canonical", "straight", "seed:0:x"):
+        dec = strips.decompose(mesh, method)
+        assert strips.check(mesh, dec).valid
+        assert dec.complete
+
+
+def test_decomposition_round_trips_through_face_data_and_usd(tmp_path):
+    mesh = _pattern("hex", "3.4.6.4", n=5)
+    dec = strips.decompose(mesh, "straight")
+    tagged = dec.attach(mesh)
+    np.testing.assert_array_equal(tagged.face_data["polypat:strip"], dec.face_strip)
+    path = tmp_path / "strips.usda"
+    polypat.save(path, tagged)
+    back = strips.from_mesh(polypat.load(path))
+    assert back.n_strips == dec.n_strips
+    for s0, s1 in zip(dec.strips, back.strips):
+        np.testing.assert_array_equal(s0, s1)
