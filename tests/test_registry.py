@@ -1,0 +1,234 @@
+"""The plugin registry: built-ins, entry points in isolation, broken and duplicate plugins, the example plugin."""
+
+from __future__ import annotations
+
+import importlib.metadata as md
+import json
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import polypat
+from polypat import PatternDescriptor, PluginError, hookimpl
+from polypat.registry import Registry
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+class Op:
+    def apply(self, base, **options):
+        return base
+
+
+def pattern_plugin(*names, aliases=()):
+    class Plugin:
+        @hookimpl
+        def polypat_register_patterns(self):
+            return [PatternDescriptor(name=n, description=f"pattern {n}", factory=Op, aliases=tuple(aliases))
+                    for n in names]
+
+    return Plugin()
+
+
+def test_builtin_formats_registered():
+    reg = Registry(autoload=False)
+    assert {"usd", "obj", "off", "ply", "trimesh"} <= set(reg.names("format"))
+    core = next(p for p in reg.plugins if p.name == "polypat.core")
+    assert core.distribution == "polypat" and core.version == polypat.__version__
+    assert reg.owner("format", "usd") == "polypat.core" and not reg.broken
+
+
+def test_register_find_get_and_aliases():
+    reg = Registry(autoload=False, builtins=False)
+    reg.register(pattern_plugin("My_Pattern", aliases=("mine",)), name="local")
+    assert reg.find("pattern", "my-pattern").name == "My_Pattern"  # case / underscore insensitive
+    assert reg.get("pattern", "MINE").name == "My_Pattern"
+    with pytest.raises(PluginError, match="unknown pattern 'nope'; known: My_Pattern"):
+        reg.get("pattern", "nope")
+    assert reg.plugins[0].provides == {"pattern": ["My_Pattern"]}
+
+
+def test_duplicate_component_rejected_clearly():
+    reg = Registry(autoload=False, builtins=False)
+    reg.register(pattern_plugin("ambo"), name="first")
+    with pytest.raises(PluginError, match="pattern 'Ambo' is already provided by plugin 'first'"):
+        reg.register(pattern_plugin("Ambo"), name="second")
+    with pytest.raises(PluginError, match="provides pattern 'X' twice"):
+        reg.register(pattern_plugin("x", "X"), name="third")
+    assert reg.names("pattern") == ["ambo"] and [b.name for b in reg.broken] == ["second", "third"]
+    # the rejected plugins are not half-registered
+    assert not reg.pm.has_plugin("second")
+
+
+def test_invalid_plugins_are_reported():
+    class Misspelt:
+        @hookimpl
+        def polypat_register_pattern(self):  # no such hook
+            return []
+
+    class WrongType:
+        @hookimpl
+        def polypat_register_energy_terms(self):
+            return [PatternDescriptor(name="p", description="", factory=Op)]
+
+    class Raises:
+        @hookimpl
+        def polypat_register_solvers(self):
+            raise RuntimeError("solver backend missing")
+
+    reg = Registry(autoload=False, builtins=False)
+    for name, plugin in (("misspelt", Misspelt()), ("wrong", WrongType()), ("raises", Raises())):
+        with pytest.raises(PluginError):
+            reg.register(plugin, name=name)
+    errors = {b.name: b.error for b in reg.broken}
+    assert "polypat_register_pattern" in errors["misspelt"]
+    assert "returned PatternDescriptor, expected EnergyTermDescriptor" in errors["wrong"]
+    assert "solver backend missing" in errors["raises"]
+
+
+def write_dist(site: Path, dist: str, version: str, entry_points: dict[str, str], modules: dict[str, str]):
+    """A minimal installed distribution: *.dist-info with METADATA and entry_points.txt, plus modules."""
+    info = site / f"{dist.replace('-', '_')}-{version}.dist-info"
+    info.mkdir(parents=True)
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {dist}\nVersion: {version}\n")
+    eps = "\n".join(f"{k} = {v}" for k, v in entry_points.items())
+    (info / "entry_points.txt").write_text(f"[polypat]\n{eps}\n")
+    for name, code in modules.items():
+        (site / f"{name}.py").write_text(textwrap.dedent(code))
+
+
+GOOD = """
+from polypat import hookimpl, PatternDescriptor
+
+class Op:
+    def apply(self, base, **options):
+        return base
+
+@hookimpl
+def polypat_register_patterns():
+    return [PatternDescriptor(name="{name}", description="from {dist}", factory=Op)]
+"""
+
+
+@pytest.fixture
+def fake_site(tmp_path, monkeypatch):
+    site = tmp_path / "site"
+    site.mkdir()
+    write_dist(site, "good-dist", "1.2.3", {"goodplug": "pp_good"}, {"pp_good": GOOD.format(name="good", dist="a")})
+    write_dist(site, "broken-dist", "0.1", {"brokenplug": "pp_broken"},
+               {"pp_broken": "import polypat_no_such_dependency_xyz\n"})
+    write_dist(site, "dup-one", "1.0", {"dupplug": "pp_dup1"}, {"pp_dup1": GOOD.format(name="dup-a", dist="one")})
+    write_dist(site, "dup-two", "2.0", {"dupplug": "pp_dup2"}, {"pp_dup2": GOOD.format(name="dup-b", dist="two")})
+    write_dist(site, "clash-dist", "3.0", {"zclashplug": "pp_clash"},
+               {"pp_clash": GOOD.format(name="good", dist="clash")})
+    monkeypatch.syspath_prepend(str(site))
+    yield site
+    for mod in ("pp_good", "pp_broken", "pp_dup1", "pp_dup2", "pp_clash"):
+        sys.modules.pop(mod, None)
+
+
+def test_entry_points_loaded_in_isolation(fake_site):
+    reg = Registry(autoload=True)
+    plugins = {p.name: p for p in reg.plugins}
+    broken = {b.name: b for b in reg.broken}
+    # the good plugin loads with its distribution and version, despite the broken ones
+    assert plugins["goodplug"].distribution == "good-dist" and plugins["goodplug"].version == "1.2.3"
+    assert reg.get("pattern", "good").description == "from a"
+    # an import error is reported, not fatal
+    assert broken["brokenplug"].distribution == "broken-dist"
+    assert "import failed: ModuleNotFoundError" in broken["brokenplug"].error
+    # two distributions claiming the same plugin name: the second is reported
+    assert "dupplug" in plugins and "already taken by dup-" in broken["dupplug"].error
+    # a component name clash between plugins is reported with the owner
+    assert broken["zclashplug"].error == "pattern 'good' is already provided by plugin 'goodplug'"
+    # built-ins still there
+    assert "usd" in reg.names("format")
+
+
+def test_autoload_disabled_and_blocking(fake_site, monkeypatch):
+    reg = Registry(autoload=False)
+    assert "goodplug" not in {p.name for p in reg.plugins} and not reg.broken
+    monkeypatch.setenv("POLYPAT_DISABLE_PLUGIN_AUTOLOAD", "1")
+    assert "goodplug" not in {p.name for p in Registry().plugins}
+    monkeypatch.setenv("POLYPAT_DISABLE_PLUGIN_AUTOLOAD", "0")
+    monkeypatch.setenv("POLYPAT_BLOCK_PLUGINS", "brokenplug, zclashplug")
+    reg = Registry()
+    assert "goodplug" in {p.name for p in reg.plugins}
+    assert {b.name for b in reg.broken} == {"dupplug"}
+
+
+def test_explicit_entry_points():
+    eps = [md.EntryPoint("bad", "polypat_missing_module_abc", "polypat"),
+           md.EntryPoint("attr", "polypat.mesh:NoSuchThing", "polypat")]
+    reg = Registry(autoload=True, builtins=False, entry_points=eps)
+    assert {b.name for b in reg.broken} == {"bad", "attr"}
+    assert all(b.distribution == "<unknown>" for b in reg.broken)
+
+
+# ------------------------------------------------------------- example plugin
+@pytest.fixture(scope="module")
+def example_site(tmp_path_factory):
+    """plugins/example_plugin installed for real with pip into a private target folder."""
+    work = tmp_path_factory.mktemp("example")
+    src = work / "src"
+    shutil.copytree(ROOT / "plugins" / "example_plugin", src,
+                    ignore=shutil.ignore_patterns("build", "*.egg-info", "__pycache__"))
+    target = work / "site"
+    out = subprocess.run(
+        [sys.executable, "-m", "pip", "install", "--no-deps", "--no-build-isolation", "--no-index", "-q",
+         "--target", str(target), str(src)],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    return target
+
+
+def _child_env(site: Path, **extra) -> dict:
+    env = {k: v for k, v in os.environ.items() if k not in ("POLYPAT_DISABLE_PLUGIN_AUTOLOAD", "PYTHONPATH")}
+    env["PYTHONPATH"] = str(site)
+    env.update(extra)
+    return env
+
+
+def test_example_plugin_found_through_its_entry_point(example_site):
+    assert (example_site / "polypat_example_plugin-0.1.0.dist-info" / "entry_points.txt").exists()
+    out = subprocess.run([sys.executable, "-m", "polypat", "plugins", "--json"], env=_child_env(example_site),
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    plugin = next(p for p in report["plugins"] if p["name"] == "example")
+    assert plugin == {"name": "example", "distribution": "polypat-example-plugin", "version": "0.1.0",
+                      "provides": {"pattern": ["example-centroid-subdivision"]}}
+    pattern = next(d for d in report["components"]["pattern"] if d["name"] == "example-centroid-subdivision")
+    assert pattern["plugin"] == "example" and pattern["produces"]["hex"] == "3.3.3.3.3.3"
+    # with autoloading disabled, the third-party plugin is not loaded
+    off = subprocess.run([sys.executable, "-m", "polypat", "plugins", "--json"],
+                         env=_child_env(example_site, POLYPAT_DISABLE_PLUGIN_AUTOLOAD="1"),
+                         capture_output=True, text=True, timeout=120)
+    assert "example" not in {p["name"] for p in json.loads(off.stdout)["plugins"]}
+
+
+def test_example_plugin_operator_works(example_site, monkeypatch, plugin_autoload):
+    monkeypatch.syspath_prepend(str(example_site))
+    try:
+        reg = polypat.get_registry()
+        op = reg.get("pattern", "example-centroid-subdivision").factory()
+        base = polypat.load(ROOT / "samples" / "meshes" / "hex_patch.usda")
+        out = op.apply(base)
+        assert (out.n_vertices, out.n_faces) == (base.n_vertices + base.n_faces, base.n_corners)
+        assert out.degree_histogram() == {3: 6 * base.n_faces}
+        assert out.validate().ok and out.metadata["pattern"] == "3.3.3.3.3.3"
+        # every interior original vertex of a hex mesh has degree 3 -> 6 triangles around it
+        interior = ~base.boundary_vertex_mask
+        assert np.all(out.vertex_face_count[:base.n_vertices][interior] == 6)
+        assert np.all(out.vertex_face_count[base.n_vertices:] == 6)
+        assert np.allclose(out.vertices[base.n_vertices:], base.face_centroids)
+    finally:
+        sys.modules.pop("polypat_example_plugin", None)
+        sys.modules.pop("polypat_example_plugin.centroid", None)
