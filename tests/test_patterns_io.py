@@ -1,0 +1,81 @@
+"""Patterns through files and the command line: USD round trip of provenance and tile subsets."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import polypat
+from polypat import lattice
+from polypat.cli import main
+from polypat.patterns import generate
+from polypat.provenance import SOURCE_INDEX, SOURCE_KIND, TILE_TYPE
+
+
+def usd_errors(path) -> list[str]:
+    from pxr import Usd, UsdValidation
+
+    stage = Usd.Stage.Open(str(path))
+    ctx = UsdValidation.ValidationContext(UsdValidation.ValidationRegistry().GetOrLoadAllValidators())
+    return [e.GetMessage() for e in ctx.Validate(stage)]
+
+
+@pytest.mark.parametrize("pattern, boundary", [("3.4.6.4", "complete"), ("3.12.12", "close"),
+                                               ("3.3.3.3.6*", "complete")])
+def test_usd_round_trip_keeps_provenance_and_tile_subsets(tmp_path, pattern, boundary):
+    from pxr import Usd, UsdGeom
+
+    out = generate(lattice.planar("hex", 4, 3), pattern, boundary=boundary)
+    path = polypat.save(tmp_path / "p.usda", out)
+    back = polypat.load(path)
+    assert np.allclose(back.vertices, out.vertices)
+    assert np.array_equal(back.face_counts, out.face_counts)
+    assert np.array_equal(back.face_indices, out.face_indices)
+    for data, orig in ((back.vertex_data, out.vertex_data), (back.face_data, out.face_data)):
+        for key in (SOURCE_KIND, SOURCE_INDEX):
+            assert np.array_equal(np.asarray(data[key], dtype=np.int64), np.asarray(orig[key], dtype=np.int64))
+    assert np.array_equal(back.face_data[TILE_TYPE], out.face_data[TILE_TYPE])
+    for key in ("pattern", "operator", "base_kind"):
+        assert back.metadata[key] == out.metadata[key]
+    # one UsdGeom.Subset per tile type, partitioning the faces
+    stage = Usd.Stage.Open(str(path))
+    mesh = next(UsdGeom.Mesh(p) for p in stage.Traverse() if p.IsA(UsdGeom.Mesh))
+    subsets = UsdGeom.Subset.GetGeomSubsets(mesh, UsdGeom.Tokens.face, "polypat:tileType")
+    assert len(subsets) == len(np.unique(out.face_data[TILE_TYPE]))
+    faces = np.sort(np.concatenate([np.asarray(s.GetIndicesAttr().Get()) for s in subsets]))
+    assert np.array_equal(faces, np.arange(out.n_faces))
+    assert usd_errors(path) == []
+
+
+def test_cli_list_json(capsys):
+    assert main(["pattern", "--list", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    cairo = next(r for r in rows if r["pattern"] == "3.3.4.3.4*")
+    assert cairo["operator"] == "gyro" and cairo["bases"] == ["quad"]
+
+
+def test_cli_generates_pattern_file(tmp_path, capsys):
+    base = tmp_path / "quad.usda"
+    polypat.save(base, lattice.planar("quad", 4, 4))
+    out = tmp_path / "cairo.usda"
+    code = main(["pattern", str(base), "--pattern", "cairo", "--hand", "left", "-o", str(out), "--json",
+                 "--option", 'offset={"4": [0.4, 0.1]}'])
+    assert code == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["pattern"] == "3.3.4.3.4*" and summary["hand"] == "left"
+    assert summary["options"]["offset"] == {"4": [0.4, 0.1]}
+    mesh = polypat.load(out)
+    assert mesh.n_faces == summary["n_faces"] == 4 * 16
+    assert set(mesh.face_counts.tolist()) == {5}
+
+
+def test_cli_error_is_one_line_exit_2(tmp_path, capsys):
+    base = tmp_path / "quad.obj"
+    polypat.save(base, lattice.planar("quad", 2, 2))
+    code = main(["pattern", str(base), "--pattern", "3.4.6.4", "-o", str(tmp_path / "x.obj")])
+    err = capsys.readouterr().err
+    assert code == 2 and "polypat: error:" in err and "4.8.8" in err
+    assert not (tmp_path / "x.obj").exists()
+    assert main(["pattern", str(base), "-o", str(tmp_path / "x.obj")]) == 2
