@@ -604,7 +604,10 @@ def mesh_base(
     method : {'auto', 'isotropic', 'field-aligned'}
         ``isotropic``: Botsch-Kobbelt triangles (``tri``) or their centroid
         dual (``hex``); ``field-aligned``: Instant Meshes (``quad``, ``hex``,
-        ``tri``). ``auto``: field-aligned for quad and hex, isotropic for tri.
+        ``tri``). ``auto``: field-aligned for quad and hex, isotropic for tri
+        on closed meshes; gpytoolbox's remeshing keeps every boundary vertex,
+        so on open meshes its boundary edges stay as short as the input's and
+        ``auto`` goes field-aligned there too.
 
     Returns
     -------
@@ -616,7 +619,10 @@ def mesh_base(
     if method not in ("auto", "isotropic", "field-aligned"):
         raise ConfigError(f"unknown remeshing method {method!r}; use auto, isotropic or field-aligned")
     if method == "auto":
-        method = "isotropic" if kind == "tri" else "field-aligned"
+        # remesh_botsch keeps every boundary vertex: on open meshes the boundary would stay at
+        # the input's resolution (roof, 300 faces asked: CV 0.62), so open meshes go field-aligned
+        closed = not mesh.boundary_edge_mask.any()
+        method = "isotropic" if kind == "tri" and closed else "field-aligned"
     L = _target_length(mesh, kind, edge_length, faces)
     if method == "isotropic":
         if kind == "quad":

@@ -221,7 +221,9 @@ class ParametricSurface:
         d1 = w1[..., :1] * Xu + w1[..., 1:] * Xv
         # at umbilics (or for numerically equal k) use X_u; d2 is always n x d1
         scale = np.maximum(np.abs(k1), np.abs(k2)) + 1e-300
-        umb = (disc / scale < 1e-9)[..., None] | (np.linalg.norm(d1, axis=-1, keepdims=True) == 0)
+        # (second derivatives by differences are good to about 1e-9: treat k1 ~ k2 as umbilic)
+        tiny = np.linalg.norm(d1, axis=-1) <= 1e-9 * np.linalg.norm(Xu, axis=-1) * (np.abs(E) + np.abs(G)) * scale
+        umb = ((disc / scale < 1e-6) | tiny)[..., None]
         d1 = _normalize(np.where(umb, Xu, d1))
         n = self.normal(u, v)
         d2 = np.cross(n, d1)
