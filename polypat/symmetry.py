@@ -62,6 +62,7 @@ __all__ = [
     "edge_classes",
     "center_vertices",
     "suggest",
+    "vertex_rings",
 ]
 
 #: center element types
@@ -270,6 +271,38 @@ def combine(configs) -> SymmetryConfig:
                           center_index=cat("ci", 0), pairs=cat("p", (0, 2)), pair_center=cat("pc", 0),
                           euclidean=any(c.euclidean for c in configs),
                           strip_ids=next((c.strip_ids for c in configs if c.strip_ids is not None), None))
+
+
+def vertex_rings(mesh: PolyMesh, vertices) -> dict:
+    """Counter-clockwise corner rings of interior vertices.
+
+    Returns a dict degree -> (vertex ids (m,), corners (m, degree)) where
+    ``corners[:, j]`` is the j-th corner at the vertex in rotational order.
+    Boundary vertices and non-manifold rings are left out.
+    """
+    vertices = np.asarray(vertices, dtype=np.int64)
+    interior = ~mesh.boundary_vertex_mask[vertices]
+    vertices = vertices[interior]
+    # one corner per vertex
+    first = np.full(mesh.n_vertices, -1, dtype=np.int64)
+    first[mesh.face_indices[::-1]] = np.arange(mesh.n_corners - 1, -1, -1)
+    rot = mesh.twin[mesh.prev_corner]          # next corner around the same vertex
+    out = {}
+    val = mesh.vertex_face_count[vertices]
+    for d in np.unique(val):
+        vs = vertices[val == d]
+        ring = np.empty((len(vs), int(d)), dtype=np.int64)
+        ring[:, 0] = first[vs]
+        good = ring[:, 0] >= 0
+        for j in range(1, int(d)):
+            prev = np.where(good, ring[:, j - 1], 0)
+            nxt = rot[prev]
+            good &= nxt >= 0
+            ring[:, j] = np.where(good, nxt, 0)
+        closes = good & (rot[np.where(good, ring[:, -1], 0)] == ring[:, 0])
+        if closes.any():
+            out[int(d)] = (vs[closes], ring[closes])
+    return out
 
 
 # ------------------------------------------------------------------ propagation

@@ -122,3 +122,24 @@ def polypat_errors():
     import polypat.errors as e
 
     return e
+
+
+@pytest.mark.parametrize("name", ["fairness", "laplacian", "edge-length", "angles", "area"])
+def test_comparison_regularizer_jacobians_match_finite_differences(name):
+    mesh = _bumpy("quad", 3, 3)
+    problem = Problem(mesh, None, Frame.for_mesh(mesh))
+    term = get_registry().get("energy", name).factory(problem)
+    problem.add_term(term, 1.0)
+    problem.setup()
+    x0 = problem.initial_x()
+    r0 = _residual_vector(term, x0)
+    assert np.abs(r0).max() < 1e-9 or name in ("fairness", "laplacian")  # preservation terms vanish at the start
+    x = x0 + 0.05 * np.random.default_rng(2).standard_normal(problem.n_variables)
+    J = _dense_jacobian(problem, term, x)
+    eps = 1e-6
+    Jfd = np.empty_like(J)
+    for c in range(problem.n_variables):
+        dx = np.zeros_like(x)
+        dx[c] = eps
+        Jfd[:, c] = (_residual_vector(term, x + dx) - _residual_vector(term, x - dx)) / (2 * eps)
+    assert np.abs(J - Jfd).max() < 1e-6 * max(1.0, np.abs(Jfd).max())

@@ -52,35 +52,3 @@ def unique_pairs(pairs: np.ndarray, center: np.ndarray):
     _, first = np.unique(key, axis=0, return_index=True)
     first = np.sort(first)
     return pairs[first], center[first]
-
-
-def vertex_rings(mesh, vertices: np.ndarray):
-    """Counter-clockwise corner rings of interior vertices.
-
-    Returns a dict degree -> (vertex ids (m,), corners (m, degree)) where
-    ``corners[:, j]`` is the j-th corner at the vertex in rotational order.
-    Boundary vertices and non-manifold rings are left out.
-    """
-    vertices = np.asarray(vertices, dtype=np.int64)
-    interior = ~mesh.boundary_vertex_mask[vertices]
-    vertices = vertices[interior]
-    # one corner per vertex
-    first = np.full(mesh.n_vertices, -1, dtype=np.int64)
-    first[mesh.face_indices[::-1]] = np.arange(mesh.n_corners - 1, -1, -1)
-    rot = mesh.twin[mesh.prev_corner]          # next corner around the same vertex
-    out = {}
-    val = mesh.vertex_face_count[vertices]
-    for d in np.unique(val):
-        vs = vertices[val == d]
-        ring = np.empty((len(vs), int(d)), dtype=np.int64)
-        ring[:, 0] = first[vs]
-        good = ring[:, 0] >= 0
-        for j in range(1, int(d)):
-            prev = np.where(good, ring[:, j - 1], 0)
-            nxt = rot[prev]
-            good &= nxt >= 0
-            ring[:, j] = np.where(good, nxt, 0)
-        closes = good & (rot[np.where(good, ring[:, -1], 0)] == ring[:, 0])
-        if closes.any():
-            out[int(d)] = (vs[closes], ring[closes])
-    return out

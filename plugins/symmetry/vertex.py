@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from polypat.symmetry import propagate
+from polypat.symmetry import propagate, vertex_rings
 
-from ._walk import unique_pairs, vertex_rings, walk_pairs
+from ._walk import unique_pairs, walk_pairs
 
 
 class VertexSymmetry:
