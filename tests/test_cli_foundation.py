@@ -1,0 +1,174 @@
+"""The foundation CLI: polypat info / convert / plugins, one-line errors, no partial output."""
+
+from __future__ import annotations
+
+import importlib.metadata as md
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import polypat
+from polypat.cli import build_parser, main
+from polypat.registry import Registry, reset_registry
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLES = ROOT / "samples" / "meshes"
+
+
+def run(argv, capsys):
+    code = main([str(a) for a in argv])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_help_runs_in_a_fresh_process():
+    out = subprocess.run([sys.executable, "-m", "polypat", "--help"], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and "info" in out.stdout and "convert" in out.stdout and "plugins" in out.stdout
+
+
+def test_missing_command_module_is_skipped(monkeypatch):
+    import polypat.cli as cli
+
+    monkeypatch.setattr(cli, "COMMANDS", [*cli.COMMANDS, "not_written_yet"])
+    parser = build_parser()
+    assert "info" in parser.format_help()
+
+    real = cli.importlib.import_module
+
+    def failing(name, package=None):
+        if name == ".info":
+            raise ModuleNotFoundError("No module named 'somedependency'", name="somedependency")
+        return real(name, package)
+
+    monkeypatch.setattr(cli.importlib, "import_module", failing)
+    with pytest.raises(ModuleNotFoundError, match="somedependency"):
+        build_parser()  # a missing dependency of a command is a real error, not skipped
+
+
+def test_info_sample_text(capsys):
+    code, out, err = run(["info", SAMPLES / "hex_patch.usda"], capsys)
+    assert code == 0, err
+    assert "2 meshes" in out
+    assert "96 vertices, 132 edges, 37 faces, 222 corners" in out
+    assert "face degrees: 6: 37" in out and "boundary loops: 1 (lengths 42)" in out
+    assert "Euler characteristic: 1, components: 1" in out and "validation: ok" in out
+
+
+def test_info_json(capsys):
+    code, out, _ = run(["info", "--json", SAMPLES / "quad_patch.obj"], capsys)
+    assert code == 0
+    (s,) = json.loads(out)["meshes"]
+    assert (s["vertices"], s["edges"], s["faces"]) == (81, 144, 64)
+    assert s["face_degrees"] == {"4": 64} and s["euler_characteristic"] == 1
+    assert s["boundary_loops"] == {"count": 1, "lengths": [32]} and s["valid"] is True
+    assert s["mean_edge_length"] == pytest.approx(polypat.load(SAMPLES / "quad_patch.obj").mean_edge_length)
+    code, out, _ = run(["info", "--json", "--mesh", "reference", SAMPLES / "hex_patch.usda"], capsys)
+    (s,) = json.loads(out)["meshes"]
+    assert s["name"] == "reference" and s["face_degrees"] == {"3": 1152}
+
+
+def test_info_reports_findings_and_repairs(tmp_path, capsys):
+    path = tmp_path / "bad.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 7 7 7\nf 1 2 3\nf 1 4 3\n")
+    code, out, _ = run(["info", path], capsys)
+    assert code == 1
+    assert "INVALID" in out and "error: inconsistent-orientation" in out and "(edge 1)" in out
+    assert "warning: unused-vertex" in out and "(vertex 4)" in out
+    code, out, _ = run(["info", "--json", "--repair", path], capsys)
+    (s,) = json.loads(out)["meshes"]
+    assert code == 0 and s["findings"] == [] and s["vertices"] == 4
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["info", "missing.obj"], "missing.obj: no such file"),
+        (["info", "bad.ply"], "bad.ply: not a PLY file"),
+        (["info", "--mesh", "nope", "good.obj"], "no mesh named 'nope'"),
+        (["convert", "bad.ply", "out.usda"], "bad.ply: not a PLY file"),
+        (["convert", "nan.obj", "out.usda"], "nan.obj: invalid mesh: vertex coordinate is NaN"),
+        (["convert", "good.obj", "out.docx"], "out.docx: cannot write this file type"),
+        (["convert", "good.obj", "out.obj", "--ascii"], "--ascii applies to PLY output only"),
+        (["convert", "two.usda", "out.off"], "holds 2 meshes (a, b) but off holds one"),
+    ],
+)
+def test_user_errors_are_one_line(tmp_path, capsys, monkeypatch, argv, message):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "bad.ply").write_text("not a ply file\n")
+    (tmp_path / "nan.obj").write_text("v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n")
+    (tmp_path / "good.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    tri = polypat.PolyMesh(np.eye(3), [[0, 1, 2]])
+    polypat.save(tmp_path / "two.usda", [tri.copy(name="a"), tri.copy(name="b")])
+    before = set(p.name for p in tmp_path.iterdir())
+    code, out, err = run(argv, capsys)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("polypat: error: ") and message in lines[0]
+    assert "Traceback" not in err and out == ""
+    assert set(p.name for p in tmp_path.iterdir()) == before  # no output, no temporary files
+
+
+def test_verbose_shows_traceback(tmp_path, capsys):
+    code, _, err = run(["--verbose", "info", tmp_path / "missing.obj"], capsys)
+    assert code == 2 and "Traceback" in err and "no such file" in err
+
+
+@pytest.mark.parametrize("dst", ["out.usda", "out.usdc", "out.obj", "out.off", "out.ply", "out.glb"])
+def test_convert_samples(tmp_path, capsys, dst):
+    src = SAMPLES / "quad_patch.obj"
+    code, out, err = run(["convert", src, tmp_path / dst], capsys)
+    assert code == 0 and "wrote" in err
+    a, b = polypat.load(src), polypat.load(tmp_path / dst)
+    if dst.endswith(".glb"):
+        assert b.n_faces == 2 * a.n_faces
+    else:
+        assert np.array_equal(a.vertices, b.vertices) and np.array_equal(a.face_indices, b.face_indices)
+
+
+def test_convert_multi_mesh_and_options(tmp_path, capsys):
+    src = SAMPLES / "hex_patch.usda"
+    code, _, _ = run(["convert", src, tmp_path / "both.obj"], capsys)
+    assert code == 0 and [m.name for m in polypat.load_all(tmp_path / "both.obj")] == ["hex_patch", "reference"]
+    code, _, _ = run(["convert", "--mesh", "hex_patch", "--ascii", src, tmp_path / "hex.ply"], capsys)
+    assert code == 0 and (tmp_path / "hex.ply").read_bytes().startswith(b"ply\nformat ascii")
+    assert polypat.load(tmp_path / "hex.ply").degree_histogram() == {6: 37}
+    code, _, _ = run(["convert", "--meters-per-unit", "0.001", SAMPLES / "tri_patch.ply", tmp_path / "t.usda"],
+                     capsys)
+    assert code == 0 and polypat.load(tmp_path / "t.usda").metadata["meters_per_unit"] == 0.001
+    # --repair
+    bad = tmp_path / "bad.off"
+    bad.write_text("OFF\n5 2 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n9 9 9\n3 0 1 2\n3 0 3 2\n")
+    assert run(["convert", bad, tmp_path / "r.obj"], capsys)[0] == 2
+    assert run(["convert", "--repair", bad, tmp_path / "r.obj"], capsys)[0] == 0
+    assert polypat.load(tmp_path / "r.obj").validate().findings == []
+    assert run(["convert", "--no-validate", bad, tmp_path / "raw.obj"], capsys)[0] == 0
+
+
+def test_plugins_listing(capsys, fresh_registry):
+    code, out, err = run(["plugins"], capsys)
+    assert code == 0 and err == ""
+    assert "polypat.core" in out and "format: usd, obj, off, ply, trimesh" in out
+    assert "USD schema (PolypatPatternAPI, PolypatSymmetryAPI): registered" in out
+    code, out, _ = run(["plugins", "--json"], capsys)
+    report = json.loads(out)
+    core = next(p for p in report["plugins"] if p["name"] == "polypat.core")
+    assert core["distribution"] == "polypat" and core["version"] == polypat.__version__
+    assert {d["name"] for d in report["components"]["format"]} >= {"usd", "obj", "off", "ply", "trimesh"}
+    assert report["broken"] == [] and report["usd_schema"] == "registered"
+    code, out, _ = run(["plugins", "--long"], capsys)
+    assert "Universal Scene Description" in out
+
+
+def test_broken_plugins_warn_on_every_command(capsys, fresh_registry):
+    reset_registry(Registry(autoload=True, entry_points=[md.EntryPoint("oops", "polypat_missing_xyz", "polypat")]))
+    code, out, err = run(["info", SAMPLES / "quad_patch.obj"], capsys)
+    assert code == 0
+    assert err.strip() == "polypat: warning: 1 plugin(s) not loaded (oops); see 'polypat plugins'"
+    code, out, err = run(["plugins"], capsys)
+    assert "not loaded:" in out and "oops (<unknown>): import failed: ModuleNotFoundError" in out
+    code, out, _ = run(["plugins", "--json"], capsys)
+    assert json.loads(out)["broken"][0]["name"] == "oops"
