@@ -311,26 +311,33 @@ class _ProgressBar:
 
 
 # --------------------------------------------------------------------------- executors
-def _scheduler_client(scheduler: str):
+def _parse_scheduler(scheduler: str, jobs: int) -> tuple[str, int | str]:
+    """``"local:N"`` -> ("local", N); ``"tcp://host:port"`` -> ("address", it). Checked before work."""
+    if scheduler == "local" or scheduler.startswith("local:"):
+        n = scheduler.partition(":")[2]
+        if n and not (n.isdigit() and int(n) > 0):
+            raise ConfigError(f"scheduler {scheduler!r}: expected local:N with N a positive number")
+        return "local", int(n) if n else max(jobs, 1) if jobs > 1 else (os.cpu_count() or 1)
+    if "://" not in scheduler:
+        raise ConfigError(f"scheduler {scheduler!r}: expected tcp://HOST:PORT (a running Dask scheduler) "
+                          f"or local:N (start a local cluster of N workers)")
+    return "address", scheduler
+
+
+def _scheduler_client(scheduler: str, jobs: int):
+    kind, value = _parse_scheduler(scheduler, jobs)
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError:
         raise ConfigError("--scheduler needs Dask: pip install 'polypat[distributed]'") from None
-    if scheduler.startswith("local"):
-        _, _, n = scheduler.partition(":")
-        try:
-            workers = int(n) if n else os.cpu_count() or 1
-        except ValueError:
-            raise ConfigError(f"scheduler {scheduler!r}: expected local:N with N a number") from None
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+    if kind == "local":
+        cluster = LocalCluster(n_workers=value, threads_per_worker=1, processes=True,
                                dashboard_address=None, host="127.0.0.1")
         return Client(cluster), cluster
-    if "://" not in scheduler:
-        raise ConfigError(f"scheduler {scheduler!r}: expected tcp://HOST:PORT or local:N")
     try:
-        return Client(scheduler, timeout="10s"), None
+        return Client(value, timeout="10s"), None
     except (OSError, TimeoutError) as exc:
-        raise PolypatError(f"cannot connect to the Dask scheduler {scheduler}: {exc}") from None
+        raise PolypatError(f"cannot connect to the Dask scheduler {value}: {exc}") from None
 
 
 _SINGLE_THREADED = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
@@ -351,7 +358,8 @@ def _environment(values: dict):
 def _run_pending(pending: list[tuple[Job, Path]], jobs: int, scheduler, on_done: Callable) -> None:
     args = [(j.id, j.config, str(d), j.params, j.input_hash) for j, d in pending]
     if scheduler is not None:
-        client, cluster = (scheduler, None) if not isinstance(scheduler, str) else _scheduler_client(scheduler)
+        client, cluster = ((scheduler, None) if not isinstance(scheduler, str)
+                           else _scheduler_client(scheduler, jobs))
         try:
             from dask.distributed import as_completed
 
@@ -414,7 +422,8 @@ def batch(configs, out_dir=None, *, jobs: int = 1, scheduler=None, resume: bool 
         Worker processes (1: run in this process).
     scheduler : str or dask.distributed.Client, optional
         Run on Dask instead: ``"tcp://HOST:PORT"`` (an existing scheduler),
-        ``"local:N"`` (start a local cluster with N worker processes) or a ``Client``.
+        ``"local:N"`` (start a local cluster with N worker processes; plain ``"local"``:
+        ``jobs`` workers if ``jobs > 1``, else one per core) or a ``Client``.
     resume : bool
         Skip jobs whose identical earlier run finished (see module docs).
     progress : bool
@@ -431,6 +440,10 @@ def batch(configs, out_dir=None, *, jobs: int = 1, scheduler=None, resume: bool 
         Before any job runs, if any config is invalid.
     """
     t0 = time.perf_counter()
+    if int(jobs) < 1:
+        raise ConfigError(f"jobs must be at least 1, got {jobs}")
+    if isinstance(scheduler, str):
+        _parse_scheduler(scheduler, int(jobs))
     all_jobs = expand(configs)
     if out_dir is None:
         items = configs if isinstance(configs, (list, tuple)) else [configs]

@@ -226,3 +226,13 @@ def test_progress_bar_with_eta(inputs, serial, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 6
     assert err[-1].startswith("[########################] 6/6 100%") and "ETA" in err[-1]
+
+
+@pytest.mark.parametrize("scheduler, message", [
+    ("local:zero", "expected local:N with N a positive number"),
+    ("somehost:8786", "expected tcp://HOST:PORT"),
+])
+def test_bad_scheduler_fails_before_any_job(inputs, tmp_path, scheduler, message):
+    with pytest.raises(ConfigError, match=message):
+        batch(inputs / "sweep.toml", tmp_path / "out", scheduler=scheduler, progress=False)
+    assert not (tmp_path / "out").exists()

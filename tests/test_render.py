@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import json
 import os
 from pathlib import Path
 
@@ -10,7 +11,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from polypat import PolyMesh, lattice
+from polypat import PolyMesh, lattice, load
 from polypat.errors import PolypatError
 from polypat.metrics import planarity
 from polypat.render import heat_colors, project, render
@@ -159,3 +160,24 @@ def test_symmetry_colouring_greys_untagged_faces():
     for k, (x, y) in zip(kinds, xy):
         c = tuple(int(v) for v in pix[y0 + int(y), x0 + int(x)])
         assert c == (grey if k == "" else dict(scale.categories)[k])
+
+
+def test_cli_render(tmp_path, capsys):
+    from polypat.cli import main
+    from polypat.io import save
+
+    mesh_file = tmp_path / "m.obj"
+    save(mesh_file, bumpy_quads(3, 2))
+    out = tmp_path / "m.png"
+    assert main(["render", str(mesh_file), "-o", str(out), "--size", "200x150", "--view", "top", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert Image.open(out).size == (200, 150)
+    assert info["merit"].startswith("max planarity ")
+    # same bytes as the Python API with the same arguments
+    assert out.read_bytes() == png_bytes(render(load(mesh_file), None, size=(200, 150), view="top", title="m.obj"))
+    assert main(["render", str(mesh_file), "-o", str(out), "--color", "closeness"]) == 2
+    assert "--color closeness needs --reference" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:  # argparse usage error
+        main(["render", str(mesh_file), "-o", str(out), "--size", "big"])
+    assert exc.value.code == 2
+    assert "expected WIDTHxHEIGHT like 800x600, got 'big'" in capsys.readouterr().err

@@ -44,10 +44,7 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     from ..batch import batch
-    from ..errors import ConfigError
 
-    if args.jobs < 1:
-        raise ConfigError(f"--jobs must be at least 1, got {args.jobs}")
     res = batch(args.configs, args.output, jobs=args.jobs, scheduler=args.scheduler,
                 resume=not args.no_resume, progress=not args.quiet)
     if args.json:
