@@ -102,6 +102,12 @@ def tile_shapes(m: PolyMesh, sel: np.ndarray):
     return L, np.arccos(np.clip(cos, -1, 1))
 
 
+def has_ears(base: PolyMesh) -> bool:
+    """A face with every vertex on the boundary: its ambo face tile would hang by corners only."""
+    bnd = base.boundary_vertex_mask[base.face_indices]
+    return bool(np.any(np.bincount(base.corner_face, weights=~bnd, minlength=base.n_faces) == 0))
+
+
 def flip_edge(tris: np.ndarray, a: int, b: int) -> np.ndarray:
     """Flip the interior edge a-b of a consistently oriented triangle list."""
     tris = tris.copy()
@@ -322,7 +328,8 @@ OPEN_BASES = {
 def test_open_patch_counts_follow_boundary_policy(name, boundary, op):
     base = OPEN_BASES[name]()
     c = base_counts(base)
-    if (name, op, boundary) == ("tri", "ambo", "complete"):
+    if op == "ambo" and boundary == "complete" and has_ears(base):
+        assert name == "tri"
         # the ears of a tri patch touch the rest only at a midpoint: refuse to cut them off
         with pytest.raises(PatternError, match="close"):
             generate(base, op, boundary=boundary)
@@ -484,3 +491,54 @@ def test_reference_projection_moves_new_vertices_onto_the_surface():
     vk, vi = out.vertex_data[SOURCE_KIND], out.vertex_data[SOURCE_INDEX]
     sel = vk == KIND_CODE["vertex"]
     assert np.array_equal(out.vertices[sel], base.vertices[vi[sel]])
+
+
+# ------------------------------------------------------------------ a real remeshed base
+@pytest.fixture(scope="module")
+def remeshed_cap():
+    """An isotropically remeshed open spherical cap (tri) and its centroid dual (hex-dominant)."""
+    gpy = pytest.importorskip("gpytoolbox")
+    import trimesh
+
+    ico = trimesh.creation.icosphere(subdivisions=3, radius=3.0)
+    keep = ico.vertices[ico.faces].mean(axis=1)[:, 2] > 0.5
+    cap = PolyMesh(ico.vertices, ico.faces[keep]).repaired()
+    V, F = gpy.remesh_botsch(np.array(cap.vertices, order="C"), np.array(cap.face_indices.reshape(-1, 3),
+                             dtype=np.int32, order="C"), i=5, h=0.6, project=True)
+    tri = PolyMesh(np.asarray(V, float), np.asarray(F, np.int64)).repaired()
+    hexes = generate(tri, "dual")
+    hexes = PolyMesh(hexes.vertices, face_counts=hexes.face_counts, face_indices=hexes.face_indices)
+    return tri, hexes
+
+
+@pytest.mark.parametrize("op", OPERATORS)
+def test_remeshed_hex_dominant_cap(remeshed_cap, op):
+    tri, hexes = remeshed_cap
+    hist = hexes.degree_histogram()
+    assert lattice.kind_of(hexes) == "hex" and hist.get(5, 0) > 0 and hist.get(7, 0) > 0
+    for base in (hexes, tri):
+        for boundary in ("complete", "close"):
+            if op == "ambo" and boundary == "complete" and has_ears(base):
+                with pytest.raises(PatternError, match="pieces"):
+                    generate(base, op, boundary=boundary)
+                continue
+            out = generate(base, op, boundary=boundary)
+            assert out.validate().ok and out.n_components == 1
+            assert vef(out) == open_counts(op, boundary, base_counts(base))
+
+
+def test_right_hand_turns_face_tiles_counter_clockwise():
+    import polypat
+
+    assert polypat.generate is generate and polypat.list_patterns is list_patterns
+    base = lattice.planar("hex", 3, 3)
+    for hand, sign in (("right", 1), ("left", -1)):
+        out = generate(base, "snub", hand=hand)
+        kind, idx = out.face_data[SOURCE_KIND], out.face_data[SOURCE_INDEX]
+        vk, vi = out.vertex_data[SOURCE_KIND], out.vertex_data[SOURCE_INDEX]
+        assert np.all(vk == KIND_CODE["corner"])
+        c = base.face_centroids[base.corner_face[vi]]
+        a, b = base.vertices[base.face_indices[vi]] - c, out.vertices - c
+        turn = np.arctan2(np.cross(a, b)[:, 2], (a * b).sum(1))
+        assert np.all(sign * turn > 0.05), hand
+        assert np.count_nonzero(kind == KIND_CODE["face"]) == base.n_faces

@@ -216,7 +216,8 @@ class PatternBuilder:
             raise PatternError(f"{self.operator} would give an invalid mesh ({report.summary()}){hint}")
         if topo.n_components == 1 and mesh.n_components > 1:
             raise PatternError(f"{self.operator} with complete tiles only would split this base into "
-                               f"{mesh.n_components} pieces; use boundary='close'")
+                               f"{mesh.n_components} pieces (tiles that touch the rest only at a corner); "
+                               "use boundary='close'")
         return mesh
 
 
