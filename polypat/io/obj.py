@@ -138,31 +138,27 @@ def read_obj(path, *, split: str = "object") -> list[PolyMesh]:
 
     V, colors = _vertices(v_tok, path)
     counts_a = np.asarray(counts, dtype=np.int64)
-    # split every corner token "v/vt/vn" into its three fields
-    fields = [c.split("/") for c in corners]
-    nf = np.fromiter((len(f) for f in fields), dtype=np.int64, count=len(fields))
-    if np.any(nf > 3):
-        bad = corners[int(np.argmax(nf > 3))]
-        raise FormatError(f"bad face corner {bad!r}", path=path)
-    padded = [(f + ["", ""])[:3] for f in fields]
-    cols = list(zip(*padded)) if padded else [(), (), ()]
     corner_face = np.repeat(np.arange(len(counts_a)), counts_a)
-    vi = _indices(cols[0], np.asarray(face_nv, np.int64)[corner_face], "vertex", path, f_lines, corner_face)
-    has_vt = np.asarray([s != "" for s in cols[1]], dtype=bool)
-    has_vn = np.asarray([s != "" for s in cols[2]], dtype=bool)
+    where = (path, f_lines, corner_face)
+    if not any("/" in c for c in corners):  # plain "f 1 2 3": no texture or normal indices
+        cols = [corners, (), ()]
+    else:  # split every corner token "v/vt/vn" into its three fields
+        fields = [c.split("/") for c in corners]
+        if any(len(f) > 3 for f in fields):
+            bad = next(c for c, f in zip(corners, fields) if len(f) > 3)
+            raise FormatError(f"bad face corner {bad!r}", path=path)
+        cols = list(zip(*[(f + ["", ""])[:3] for f in fields]))
+    vi = _indices(cols[0], np.asarray(face_nv, np.int64)[corner_face], "vertex", *where)
     corner_data = {}
-    if len(corners) and has_vt.all() and n_vt:
-        ti = _indices(cols[1], np.asarray(face_nvt, np.int64)[corner_face], "texture", path, f_lines,
-                      corner_face)
-        UV = number_tokens(vt_tok, "vt", path).reshape(-1, 2)
-        _check_range(ti, len(UV), "vt", path, f_lines, corner_face)
-        corner_data["uv"] = UV[ti]
-    if len(corners) and has_vn.all() and n_vn:
-        ni = _indices(cols[2], np.asarray(face_nvn, np.int64)[corner_face], "normal", path, f_lines,
-                      corner_face)
-        N = number_tokens(vn_tok, "vn", path).reshape(-1, 3)
-        _check_range(ni, len(N), "vn", path, f_lines, corner_face)
-        corner_data["normal"] = N[ni]
+    for key, col, tokens, n_defined, before, width, what in (
+        ("uv", cols[1], vt_tok, n_vt, face_nvt, 2, "vt"),
+        ("normal", cols[2], vn_tok, n_vn, face_nvn, 3, "vn"),
+    ):
+        if n_defined and len(col) and all(t != "" for t in col):
+            idx = _indices(col, np.asarray(before, np.int64)[corner_face], what, *where)
+            values = number_tokens(tokens, what, path).reshape(-1, width)
+            _check_range(idx, len(values), what, *where)
+            corner_data[key] = values[idx]
 
     vertex_data = {"color": colors} if colors is not None else {}
     face_block = np.asarray(face_obj, dtype=np.int64) if split != "none" else np.zeros(len(counts_a), np.int64)
