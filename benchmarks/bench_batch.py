@@ -2,8 +2,8 @@
 
     python benchmarks/bench_batch.py [--grid 6] [--iterations 20] [--dask]
 
-Builds a small sweep (a lifted hex lattice pattern on a saddle reference surface,
-3 closeness weights x 2 symmetry kinds = 6 jobs), runs it from scratch each way
+Builds the acceptance sweep (a hex base on a saddle reference surface, 3 patterns
+(3.6.3.6, 3.4.6.4, 4.6.12) x 2 symmetry kinds (none, face) = 6 jobs), runs it from scratch each way
 (resume off) and prints jobs per second and the speed-up over serial. The ratio
 is bounded by the cores that are free; on a busy machine the numbers are noisy.
 """
@@ -17,16 +17,17 @@ import textwrap
 import time
 from pathlib import Path
 
-import numpy as np
-
 from polypat import lattice
 from polypat.batch import batch
 from polypat.io import save
 
 SWEEP = """
 [input]
-pattern = "pattern.usda"
+base = "base.usda"
 reference = "reference.obj"
+
+[pattern]
+name = "3.4.6.4"
 
 [optimize]
 iterations = {iterations}
@@ -36,7 +37,7 @@ png = true
 render = {{ size = [640, 480] }}
 
 [sweep]
-weights = [{{closeness = 0.1}}, {{closeness = 0.5}}, {{closeness = 1.0}}]
+pattern = ["3.6.3.6", "3.4.6.4", "4.6.12"]
 symmetry = ["none", "face"]
 """
 
@@ -45,10 +46,7 @@ def make_inputs(folder: Path, grid: int, iterations: int) -> Path:
     def height(x, y):
         return 0.02 * (x**2 - y**2)
 
-    hexes = lattice.planar("hex", grid, grid)
-    V = hexes.vertices.copy()
-    V[:, 2] = height(V[:, 0], V[:, 1]) + 0.05 * np.sin(3.0 * V[:, 0] + 2.0 * V[:, 1])
-    save(folder / "pattern.usda", hexes.with_vertices(V))
+    save(folder / "base.usda", lattice.lift(lattice.planar("hex", grid, grid), height))
     save(folder / "reference.obj", lattice.lift(lattice.planar("tri", 4 * grid, 4 * grid, edge_length=0.6), height))
     cfg = folder / "sweep.toml"
     cfg.write_text(textwrap.dedent(SWEEP.format(iterations=iterations)))
@@ -67,14 +65,14 @@ def timed(label: str, cfg: Path, out: Path, **kw) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--grid", type=int, default=6, help="hex lattice size (grid x grid faces)")
+    ap.add_argument("--grid", type=int, default=6, help="hex base size (grid x grid faces)")
     ap.add_argument("--iterations", type=int, default=20)
     ap.add_argument("--dask", action="store_true", help="also run on a local Dask cluster (local:2)")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
         cfg = make_inputs(d, args.grid, args.iterations)
-        print(f"sweep: 6 jobs, hex {args.grid}x{args.grid} pattern, {args.iterations} iterations, "
+        print(f"sweep: 6 jobs, hex {args.grid}x{args.grid} base, {args.iterations} iterations, "
               f"{os.cpu_count()} cores")
         serial = timed("serial (--jobs 1)", cfg, d / "serial")
         two = timed("processes (--jobs 2)", cfg, d / "jobs2", jobs=2)
