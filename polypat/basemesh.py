@@ -572,8 +572,8 @@ def centroid_dual(mesh: PolyMesh, *, reference: PolyMesh | None = None) -> PolyM
         raise MeshError("cannot take the dual: the mesh is not manifold around some vertex")
     faces_of = mesh.corner_face[np.maximum(ring, 0)]
     sel = np.arange(ring.shape[1])[None, :] < val[:, None]
-    # rot walks clockwise around v for counter-clockwise faces: reverse to keep the orientation
-    flat = faces_of[:, ::-1][sel[:, ::-1]]
+    # rot = twin(prev) walks counter-clockwise around v for counter-clockwise faces
+    flat = faces_of[sel]
     P = mesh.face_centroids
     if reference is not None:
         from .reference import ReferenceSurface

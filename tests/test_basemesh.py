@@ -1,0 +1,244 @@
+"""Base meshes: parametric lattices and remeshed triangle meshes."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from polypat import basemesh, load, surfaces
+from polypat.cli import main
+from polypat.errors import ConfigError
+
+GENUS1 = ["torus", "cyclide", "torus-knot"]
+OPEN = ["hyperbolic-paraboloid", "monkey-saddle", "catenoid", "roof", "six"]
+
+
+def _check_base(mesh, surf, kind):
+    report = mesh.validate()
+    assert report.ok, report.summary()
+    assert "inconsistent-orientation" not in report
+    assert mesh.n_components == 1
+    # oriented along the surface normal
+    uv = mesh.vertex_data["polypat:uv"]
+    n = surf.normal(uv[:, 0], uv[:, 1])
+    vn = np.zeros((mesh.n_faces, 3))
+    np.add.at(vn, mesh.corner_face, n[mesh.face_indices])
+    assert np.all((mesh.face_normals * vn).sum(1) > 0)
+    # vertices lie on the surface
+    assert np.allclose(mesh.vertices, surf.evaluate(uv[:, 0], uv[:, 1]))
+    r = mesh.metadata["base"]
+    el = mesh.edge_lengths
+    assert r["edge_length_cv"] == pytest.approx(el.std() / el.mean())
+    assert r["kind"] == kind and r["faces"] == mesh.n_faces
+    return r
+
+
+@pytest.mark.parametrize("kind", ["hex", "quad", "tri"])
+@pytest.mark.parametrize("name", GENUS1)
+def test_closed_genus1_bases_have_no_singularities(name, kind):
+    surf = surfaces.get(name)
+    mesh = basemesh.parametric_base(surf, kind, faces=250)
+    r = _check_base(mesh, surf, kind)
+    assert r["closed"] and mesh.euler_characteristic == 0
+    assert r["singularities"]["total"] == 0
+    assert set(mesh.degree_histogram()) == {basemesh.REGULAR[kind][0]}
+    assert np.all(mesh.vertex_degree == basemesh.REGULAR[kind][1])
+    assert 150 < mesh.n_faces < 400
+
+
+@pytest.mark.parametrize("kind", ["hex", "quad", "tri"])
+@pytest.mark.parametrize("name", OPEN)
+def test_open_surface_bases(name, kind):
+    surf = surfaces.get(name)
+    mesh = basemesh.parametric_base(surf, kind, faces=150)
+    r = _check_base(mesh, surf, kind)
+    assert not r["closed"]
+    assert r["singularities"]["faces"] == 0 and r["singularities"]["vertices"] == 0
+    assert r["edge_length_cv"] < 0.25
+
+
+def test_density_by_edge_length_and_by_faces():
+    surf = surfaces.get("roof")
+    a = basemesh.parametric_base(surf, "quad", edge_length=2.0)
+    assert a.metadata["base"]["edge_length_mean"] == pytest.approx(2.0, rel=0.08)
+    b = basemesh.parametric_base(surf, "hex", faces=300)
+    assert b.n_faces == pytest.approx(300, rel=0.15)
+    with pytest.raises(ConfigError, match="either edge_length or faces"):
+        basemesh.parametric_base(surf, "hex", faces=10, edge_length=1.0)
+    with pytest.raises(ConfigError, match="exceeds"):
+        basemesh.parametric_base(surf, "hex", edge_length=100.0)
+    with pytest.raises(ConfigError, match="unknown base kind"):
+        basemesh.parametric_base(surf, "pent")
+    with pytest.raises(ConfigError, match="poles"):
+        basemesh.parametric_base(surfaces.get("sphere"), "quad")
+
+
+def test_cyclide_reparametrization_and_cv():
+    # the default (eccentric) cyclide: arc length never makes it worse; its CV stays high because
+    # the tube's circles range over 2 pi (d - c) .. 2 pi (d + c), which a singularity-free lattice
+    # with a fixed count around each circle cannot equalize
+    cyc = surfaces.get("cyclide")
+    nat = basemesh.parametric_base(cyc, "hex", faces=400, reparametrize=False)
+    arc = basemesh.parametric_base(cyc, "hex", faces=400, reparametrize=True)
+    assert nat.metadata["base"]["chart"] == "natural" and arc.metadata["base"]["chart"] == "arc-length"
+    assert arc.metadata["base"]["edge_length_cv"] < nat.metadata["base"]["edge_length_cv"]
+    # a slender cyclide: after reparametrization below 0.15 for every kind
+    slender = surfaces.get("cyclide", a=10.0, c=0.4, d=2.0)
+    for kind in ("hex", "quad", "tri"):
+        m = basemesh.parametric_base(slender, kind, faces=400, reparametrize=True)
+        assert m.metadata["base"]["edge_length_cv"] < 0.15, kind
+
+
+def test_arc_length_chart_equalizes_mean_speed():
+    six = surfaces.get("six")  # plan radius shrinks from 18 to 8 m: natural chart 2.2 x denser at the end
+    chart = basemesh.ArcLengthChart(six)
+    s = np.linspace(0.02, 0.98, 25)
+    u, _ = chart.to_uv(s, np.full_like(s, 0.5))
+    du = np.gradient(u, s)
+    vv = np.linspace(-1, 1, 33)
+    speed = np.array([np.sqrt(six.first_fundamental_form(ui, vv)[0]).mean() for ui in u])
+    ds_dist = (speed * du)[1:-1]  # metres per unit s, should be constant = Ls (ends: one-sided)
+    assert np.ptp(ds_dist) / ds_dist.mean() < 0.02
+    assert chart.speed_cv[0] > 0.2
+    s2, t2 = chart.from_uv(*chart.to_uv(s, s))
+    assert np.allclose(s2, s, atol=1e-6) and np.allclose(t2, s, atol=1e-6)
+
+
+def test_curvature_alignment_on_the_bilinear_surface():
+    hp = surfaces.get("hyperbolic-paraboloid")  # rulings = parameter lines, principal directions at 45 deg
+    plain = basemesh.parametric_base(hp, "quad", faces=200)
+    aligned = basemesh.parametric_base(hp, "quad", faces=200, align="curvature")
+    assert plain.metadata["base"]["alignment_error_deg"] > 40
+    assert aligned.metadata["base"]["alignment_error_deg"] < 2
+    assert abs(abs(aligned.metadata["base"]["rotation_deg"]) - 45) < 2
+    _check_base(aligned, hp, "quad")
+    # curvature-line charts are aligned as they are
+    cyc = basemesh.parametric_base("cyclide", "quad", faces=200, align="curvature")
+    assert cyc.metadata["base"]["rotation_deg"] == 0 and cyc.metadata["base"]["alignment_error_deg"] < 1e-3
+
+
+def test_centroid_dual_of_a_periodic_triangle_lattice_is_the_hex_lattice():
+    tri = basemesh.parametric_base("torus", "tri", faces=300)
+    dual = basemesh.centroid_dual(tri)
+    assert dual.validate().ok
+    assert set(dual.degree_histogram()) == {6}
+    assert dual.n_faces == tri.n_vertices and dual.n_vertices == tri.n_faces
+    # same orientation as the primal: outward on the torus
+    assert dual.to_trimesh().volume > 0
+
+
+def test_singularity_report():
+    tri = basemesh.parametric_base("roof", "tri", faces=100)
+    s = basemesh.singularities(tri, "tri")
+    assert s["total"] == 0
+    hexish = basemesh.centroid_dual(tri)  # boundary rings dropped; interior all valence 6
+    assert basemesh.singularities(hexish, "hex")["faces"] == 0
+
+
+# ------------------------------------------------------------ triangle-mesh route
+@pytest.fixture(scope="module")
+def torus_ref():
+    return surfaces.get("torus").mesh(64)
+
+
+def test_isotropic_tri_and_dual_hex(torus_ref):
+    pytest.importorskip("gpytoolbox")
+    tri = basemesh.mesh_base(torus_ref, "tri", faces=300, method="isotropic")
+    assert tri.validate().ok and set(tri.degree_histogram()) == {3}
+    assert tri.metadata["base"]["closed"] and tri.euler_characteristic == 0
+    assert tri.n_faces == pytest.approx(300, rel=0.3)
+    assert tri.metadata["base"]["edge_length_cv"] < 0.2
+    assert tri.to_trimesh().volume > 0  # oriented like the reference
+    hexd = basemesh.mesh_base(torus_ref, "hex", faces=200, method="isotropic")
+    r = hexd.metadata["base"]
+    assert hexd.validate().ok and r["closed"] and hexd.euler_characteristic == 0
+    # the dual of an isotropic (not field-aligned) triangulation has 5- and 7-gons
+    assert r["singularities"]["faces"] > 0
+    assert set(r["singularities"]["face_degrees"]) <= {4, 5, 7, 8}
+    assert hexd.to_trimesh().volume > 0
+
+
+@pytest.mark.parametrize("kind", ["quad", "hex"])
+def test_field_aligned(torus_ref, kind):
+    pytest.importorskip("pyinstantmeshes")
+    m = basemesh.mesh_base(torus_ref, kind, faces=200, method="field-aligned")
+    r = m.metadata["base"]
+    assert m.validate().ok and r["closed"] and m.euler_characteristic == 0
+    assert r["method"] == "field-aligned"
+    regular = basemesh.REGULAR[kind][0]
+    assert m.degree_histogram().get(regular, 0) > 0.8 * m.n_faces
+    assert m.to_trimesh().volume > 0
+
+
+def test_field_aligned_hex_has_fewer_singularities_than_the_isotropic_dual(torus_ref):
+    pytest.importorskip("pyinstantmeshes")
+    pytest.importorskip("gpytoolbox")
+    iso = basemesh.mesh_base(torus_ref, "hex", faces=300, method="isotropic")
+    fa = basemesh.mesh_base(torus_ref, "hex", faces=300, method="field-aligned")
+    assert fa.metadata["base"]["singularities"]["total"] < iso.metadata["base"]["singularities"]["total"]
+
+
+def test_missing_extra_names_it(monkeypatch, torus_ref):
+    import sys
+
+    from polypat.errors import PolypatError
+
+    monkeypatch.setitem(sys.modules, "gpytoolbox", None)  # import now raises ImportError
+    monkeypatch.setitem(sys.modules, "pyinstantmeshes", None)
+    with pytest.raises(PolypatError, match=r"polypat\[remesh\]"):
+        basemesh.mesh_base(torus_ref, "tri", method="isotropic")
+    with pytest.raises(PolypatError, match=r"polypat\[remesh\]"):
+        basemesh.mesh_base(torus_ref, "quad")
+
+
+# ------------------------------------------------------------------- CLI
+def test_cli_base_from_surface_and_from_file(tmp_path, capsys):
+    out = tmp_path / "base.usda"
+    assert main(["base", "cyclide", "--kind", "hex", "--faces", "200", "-o", str(out), "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["singularities"]["total"] == 0 and "edge_length_cv" in rep
+    mesh = load(out)
+    assert mesh.metadata["base"]["faces"] == mesh.n_faces
+    assert main(["base", "hexagons", "-o", str(out)]) == 2
+    assert "neither a mesh file nor a surface" in capsys.readouterr().err
+    pytest.importorskip("gpytoolbox")
+    ref = tmp_path / "ref.obj"
+    assert main(["surface", "torus", "-o", str(ref), "--resolution", "48"]) == 0
+    assert main(["base", str(ref), "--kind", "tri", "--faces", "200", "-o", str(out)]) == 0
+    assert "singularities" in capsys.readouterr().err
+    assert set(load(out).degree_histogram()) == {3}
+
+
+def test_samples_write_valid_configs(tmp_path):
+    from polypat.cli.sample import SAMPLES, write_sample
+    from polypat.pipeline import load_config
+
+    for name in SAMPLES:
+        info = write_sample(name, tmp_path / name, coarse=True, meshes=(name == "fig04_bilinear_quads"))
+        assert "README.md" in info["files"]
+        for stem in SAMPLES[name].variants:
+            cfg = tmp_path / name / f"{stem}.toml"
+            if name == "fig04_bilinear_quads":
+                load_config(cfg)  # schema + names + files: raises on any problem
+            else:
+                import tomllib
+
+                data = tomllib.loads(cfg.read_text())
+                assert data["input"]["base"].startswith("base_")
+
+
+def test_committed_samples_match_the_catalogue():
+    from pathlib import Path
+
+    from polypat.cli.sample import SAMPLES, readme, sample_configs, to_toml
+
+    root = Path(__file__).resolve().parents[1] / "samples"
+    for name in SAMPLES:
+        d = root / name
+        assert (d / "README.md").read_text() == readme(name), name
+        for stem, cfg in sample_configs(name).items():
+            import tomllib
+
+            assert tomllib.loads((d / f"{stem}.toml").read_text()) == tomllib.loads(to_toml(cfg)), (name, stem)
