@@ -97,6 +97,10 @@ def run(args) -> int:
         print(f"{summary['pattern']} ({summary['operator']} on a {summary['base_kind']} base): "
               f"{summary['n_vertices']} vertices, {summary['n_faces']} faces -> {path}")
         print(f"tiles: {tiles}")
+        omitted = summary.get("omitted_partial_tiles")
+        if omitted:
+            parts = ", ".join(f"{n} {k}" for k, n in omitted.items())
+            print(f"left out partial boundary tiles: {parts} (--boundary close keeps them)")
     return 0
 
 
