@@ -218,7 +218,9 @@ def readme(name: str, *, coarse: bool = False) -> str:
              f"polypat sample {name} -o {name}{flag}   # writes everything below"]
     first = next(iter(sample.variants))
     lines += [f"polypat run {name}/{first}.toml           # one variant, end to end", "```", "",
-              "The inputs step by step (what `polypat sample` does):", "", "```sh"]
+              "`-o` names the folder (here: this one, when run from `samples/`); `--coarse` writes a "
+              "small, fast variant (fewer faces and iterations). The inputs step by step (what "
+              "`polypat sample` does):", "", "```sh"]
     for key, (sname, params) in sample.surfaces.items():
         ps = "".join(f" --param {k}={v}" for k, v in params.items())
         lines.append(f"polypat surface {sname}{ps} --resolution {res} -o {refs[key]}")
