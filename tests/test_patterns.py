@@ -542,3 +542,28 @@ def test_right_hand_turns_face_tiles_counter_clockwise():
         turn = np.arctan2(np.cross(a, b)[:, 2], (a * b).sum(1))
         assert np.all(sign * turn > 0.05), hand
         assert np.count_nonzero(kind == KIND_CODE["face"]) == base.n_faces
+
+
+def test_tiles_touching_at_a_point_get_separate_vertices():
+    """Two holes next to one edge: with complete tiles only, the two face tiles at that edge meet
+    only at its midpoint; the vertex is split per fan so the mesh stays manifold (and connected)."""
+    base = lattice.planar("hex", 7, 7)
+    C, M = base.face_centroids, base.vertex_face_matrix.tocsr()
+    e = next(int(e) for e in np.flatnonzero(base.edge_face_count == 2)
+             if np.linalg.norm(C[base.edge_faces[e]], axis=1).max() < 3)
+    f, g = base.edge_faces[e]
+    holes = [int(x) for v in base.edges[e] for x in M.indices[M.indptr[v]:M.indptr[v + 1]] if x not in (f, g)]
+    keep = np.ones(base.n_faces, bool)
+    keep[holes] = False
+    holed = base.submesh(keep)
+    assert holed.euler_characteristic == -1
+    c = base_counts(holed)
+    bv = holed.boundary_vertex_mask
+    pinches = int(((holed.edge_face_count == 2) & bv[holed.edges[:, 0]] & bv[holed.edges[:, 1]]).sum())
+    assert pinches >= 1
+    out = generate(holed, "ambo")
+    assert out.metadata["pinched_vertices_split"] == pinches
+    assert vef(out) == (c["E0"] + pinches, c["H"], c["F0"] + c["Vi"])
+    assert out.validate().ok and out.n_components == 1
+    closed = generate(holed, "ambo", boundary="close")
+    assert "pinched_vertices_split" not in closed.metadata and closed.validate().ok
