@@ -257,9 +257,14 @@ def test_torus_counts_and_vertex_configuration(kind, op):
 
 @pytest.mark.parametrize("op", OPERATORS)
 def test_closed_singular_sphere_counts(goldberg, op):
-    out = generate(goldberg, op)
-    assert vef(out) == CLOSED[op](goldberg.n_vertices, goldberg.n_edges, goldberg.n_faces)
-    assert out.validate().ok and out.euler_characteristic == 2
+    # hex sphere with 12 pentagons, and a quad sphere (its ortho) with valence-3, -5 and -6 vertices
+    quads = generate(goldberg, "ortho")
+    quads = PolyMesh(quads.vertices, face_counts=quads.face_counts, face_indices=quads.face_indices)
+    assert lattice.kind_of(quads) == "quad" and set(quads.vertex_face_count.tolist()) == {3, 4, 5, 6}
+    for base in (goldberg, quads):
+        out = generate(base, op)
+        assert vef(out) == CLOSED[op](base.n_vertices, base.n_edges, base.n_faces)
+        assert out.validate().ok and out.euler_characteristic == 2
 
 
 # ------------------------------------------------------------------ regular planar lattices
