@@ -191,8 +191,7 @@ class PatternBuilder:
             degs, inv = np.unique(c, return_inverse=True)
             names = np.array([tile_type_name(family, d) for d in degs.tolist()])
             tiles.append(names[np.asarray(inv).ravel()])
-        tiles = np.concatenate(tiles)
-        tiles = tiles.astype(f"<U{max(1, max(len(t) for t in tiles))}")
+        tiles = np.concatenate(tiles)  # numpy str array, width of the longest name
         used = np.zeros(self._nv, dtype=bool)
         used[flat] = True
         remap = np.full(self._nv, -1, dtype=np.int64)
@@ -212,7 +211,7 @@ class PatternBuilder:
             mesh.metadata["pinched_vertices_split"] = n_split
             report = mesh.validate()
         if not report.ok:
-            hint = " ; boundary='close' avoids this" if self.omitted else ""
+            hint = "; boundary='close' avoids this" if self.omitted else ""
             raise PatternError(f"{self.operator} would give an invalid mesh ({report.summary()}){hint}")
         if topo.n_components == 1 and mesh.n_components > 1:
             raise PatternError(f"{self.operator} with complete tiles only would split this base into "
