@@ -493,7 +493,8 @@ def _write_summary(res: BatchResult, jobs: list[Job]) -> dict[str, Path]:
                **{f"param:{k}": _param_text(r.params[k]) for k in param_keys if k in r.params},
                **{m: r.metrics.get(m, "") for m in SUMMARY_METRICS},
                "elapsed_s": r.elapsed, "error": r.error or "",
-               "thumbnail": f"{r.id}/{r.outputs['thumbnail']}" if "thumbnail" in r.outputs else ""}
+               "thumbnail": f"{r.id}/{r.outputs['thumbnail']}" if "thumbnail" in r.outputs else "",
+               "picture": f"{r.id}/{r.outputs.get('png', r.outputs.get('thumbnail', ''))}"}
         rows.append(row)
     columns = list(dict.fromkeys(k for row in rows for k in row))
     buf = io.StringIO()
@@ -511,11 +512,11 @@ def _write_summary(res: BatchResult, jobs: list[Job]) -> dict[str, Path]:
 
 def _html(rows: list[dict], columns: list[str], res: BatchResult) -> str:
     esc = html.escape
-    shown = [c for c in columns if c not in ("thumbnail", "config")]
+    shown = [c for c in columns if c not in ("thumbnail", "picture", "config")]
     head = "".join(f"<th>{esc(c.removeprefix('param:'))}</th>" for c in ["picture", *shown])
     body = []
     for row in rows:
-        thumb = (f'<a href="{esc(row["thumbnail"])}"><img src="{esc(row["thumbnail"])}" '
+        thumb = (f'<a href="{esc(row["picture"])}"><img src="{esc(row["thumbnail"])}" '
                  f'alt="{esc(row["job"])}" width="{THUMBNAIL_SIZE[0]}" height="{THUMBNAIL_SIZE[1]}"></a>'
                  if row["thumbnail"] else "")
         cells = []

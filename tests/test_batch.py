@@ -219,6 +219,9 @@ def test_dask_cluster_equals_serial(inputs, serial, tmp_path):
         a = load(tmp_path / "out" / r.id / r.outputs["usd"])
         b = load(serial.out_dir / r.id / r.outputs["usd"])
         np.testing.assert_array_equal(a.vertices, b.vertices)
+        # and the pictures are the same bytes
+        assert (tmp_path / "out" / r.id / "thumbnail.png").read_bytes() == \
+            (serial.out_dir / r.id / "thumbnail.png").read_bytes()
 
 
 def test_progress_bar_with_eta(inputs, serial, capsys):
