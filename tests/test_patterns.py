@@ -34,6 +34,14 @@ CLOSED = {
 }
 
 
+def corner_angle_sums(base: PolyMesh) -> np.ndarray:
+    P = base.vertices
+    a = P[base.face_indices[base.prev_corner]] - P[base.face_indices]
+    b = P[base.halfedge_target] - P[base.face_indices]
+    cos = (a * b).sum(1) / np.linalg.norm(a, axis=1) / np.linalg.norm(b, axis=1)
+    return np.bincount(base.face_indices, weights=np.arccos(np.clip(cos, -1, 1)), minlength=base.n_vertices)
+
+
 def base_counts(base: PolyMesh) -> dict:
     fans = vertex_fans(base)
     nfaces = np.diff(fans["offsets"])
@@ -45,6 +53,7 @@ def base_counts(base: PolyMesh) -> dict:
         V0=base.n_vertices, E0=base.n_edges, F0=base.n_faces, H=base.n_corners,
         Vi=int(interior_v.sum()), Vb=int(bnd.sum()), Ei=int(interior_e.sum()), Eb=int((~interior_e).sum()),
         Vb1=int((bnd & (nfaces == 1)).sum()),
+        Vc=int((bnd & (corner_angle_sums(base) < np.pi - 1e-9)).sum()),
         # for the dual with complete tiles only
         F_iv=int(np.unique(base.corner_face[interior_v[base.face_indices]]).size),
         E_iv=int((interior_e & (interior_v[e[:, 0]] | interior_v[e[:, 1]])).sum()),
@@ -71,9 +80,9 @@ def open_counts(op: str, boundary: str, c: dict) -> tuple[int, int, int]:
     }
     close = dict(complete)
     close.update({
-        "dual": (F0 + Eb + Vb, E0 + 2 * Eb, V0),
-        "ambo": (E0 + Vb, H + 2 * Vb, F0 + V0),
-        "truncate": (2 * E0 + Vb, E0 + H + 2 * Vb, F0 + V0),
+        "dual": (F0 + Eb + c["Vc"], E0 + Vb + c["Vc"], V0),
+        "ambo": (E0 + c["Vc"], H + Vb + c["Vc"], F0 + V0),
+        "truncate": (2 * E0 + c["Vc"], E0 + H + Vb + c["Vc"], F0 + V0),
         "expand": (H + Vb, H + 2 * Ei + Eb + 2 * Vb - Vb1, F0 + E0 + V0 - Vb1),
         "bevel": (2 * H + Vb, 2 * H + 2 * Ei + Eb + 2 * Vb, F0 + E0 + V0),
         "snub": (H + Vb, H + 3 * Ei + Eb + 2 * Vb - Vb1, F0 + 2 * Ei + Eb + Vi + Vb - Vb1),
@@ -572,3 +581,22 @@ def test_tiles_touching_at_a_point_get_separate_vertices():
     assert out.validate().ok and out.n_components == 1
     closed = generate(holed, "ambo", boundary="close")
     assert "pinched_vertices_split" not in closed.metadata and closed.validate().ok
+
+
+@pytest.mark.parametrize("kind", ["hex", "quad", "tri"])
+@pytest.mark.parametrize("op", ["dual", "ambo", "truncate"])
+def test_closed_vertex_tiles_stay_convex(kind, op):
+    """Closing tiles take the boundary vertex only where the boundary turns convexly."""
+    base = lattice.planar(kind, 4, 4)
+    out = generate(base, op, boundary="close")
+    P = out.corner_points
+    turn = np.cross(P - P[out.prev_corner], P[out.next_corner] - P)[:, 2]
+    assert turn.min() > 1e-9
+    if kind == "hex" and op != "dual":  # boundary vertices with all three edges: the regular triangle
+        tiles = out.face_data[TILE_TYPE]
+        L, A = tile_shapes(out, np.flatnonzero(tiles == "boundary-vertex-triangle"))
+        full = np.abs(L - L.mean(axis=1, keepdims=True)).max(axis=1) < 1e-12
+        fans = vertex_fans(base)
+        assert full.sum() == np.sum(fans["boundary"] & (np.diff(fans["offsets"]) == 2)) > 0
+        ref = tile_shapes(out, np.flatnonzero(tiles == "vertex-triangle"))[0]
+        assert np.allclose(L[full], ref[0, 0])

@@ -10,8 +10,10 @@ mesh: V = E0, E = 2 E0, F = F0 + V0):
 - ``boundary='complete'``: V = E0, E = H, F = F0 + Vi. Face tiles touch only at the
   midpoint of an interior edge whose two ends lie on the boundary; where that would
   cut a tile off (the ears of a tri patch) this raises, use ``'close'``.
-- ``boundary='close'``: a boundary vertex ``v`` gets (midpoints of its fan edges, ``v``):
-  V = E0 + Vb, E = H + 2 Vb, F = F0 + V0.
+- ``boundary='close'``: a boundary vertex ``v`` gets the midpoints of its edges, plus ``v``
+  itself where the boundary turns convexly at it (Vc of the boundary vertices: corner angles
+  summing to less than pi; elsewhere a chord closes the tile, which on a hex patch is then
+  the complete regular triangle): V = E0 + Vc, E = H + Vb + Vc, F = F0 + V0.
 """
 
 from __future__ import annotations
@@ -30,5 +32,6 @@ class Ambo(Operator):
         (M,) = element_vertices(topo, b, "edge")
         Mh = M[topo.ce]
         b.faces("face", range(topo.nF), face_cycles(topo, Mh))
-        vertex_tiles(topo, b, [Mh], boundary, closing=lambda first, incoming: ([Mh[incoming]], []))
+        vertex_tiles(topo, b, [Mh], boundary, chord=True,
+                     closing=lambda first, incoming: ([Mh[incoming]], []))
         return {}

@@ -310,13 +310,17 @@ def element_vertices(topo: Topology, b: PatternBuilder, *kinds: str) -> list[np.
 
 
 def vertex_tiles(topo: Topology, b: PatternBuilder, per_halfedge: list[np.ndarray], boundary: str, *,
-                 closing: Callable | None = None, min_faces: int = 1) -> None:
+                 closing: Callable | None = None, min_faces: int = 1, chord: bool = False) -> None:
     """A fan tile per interior vertex; with ``boundary='close'`` also per boundary vertex.
 
     The closed tile of boundary vertex ``v`` is its fan, then the ids ``before`` (e.g. the
     point on the incoming boundary edge), ``v`` itself, then ``after``, where
     ``closing(first, incoming) -> (before, after)`` gets the fan's outgoing and incoming
     boundary halfedges. Boundary vertices in fewer than ``min_faces`` faces get no tile.
+    With ``chord``, ``v`` is a corner only where the base boundary turns convexly there
+    (corner angles summing to less than pi); elsewhere the tile closes with a straight
+    chord, so it stays convex (and is the complete regular tile where ``v`` has all its
+    edges, as for ambo / truncate on a hex patch).
     """
     verts, counts, flat = fan_cycles(topo, per_halfedge, topo.v_interior)
     if len(verts):
@@ -332,7 +336,8 @@ def vertex_tiles(topo: Topology, b: PatternBuilder, per_halfedge: list[np.ndarra
     first, incoming = topo.fan[topo.fan_off[sv]], topo.v_incoming[sv]
     before, after = closing(first, incoming) if closing else ([], [])
     Vb = b.base_boundary_vertices()
-    extra = [(sv, ids) for ids in before] + [(sv, Vb[sv])] + [(sv, ids) for ids in after]
+    corner = sv[topo.v_angle_sum[sv] < np.pi - 1e-9] if chord else sv
+    extra = [(sv, ids) for ids in before] + [(corner, Vb[corner])] + [(sv, ids) for ids in after]
     verts, counts, flat = fan_cycles(topo, per_halfedge, sel, extra)
     b.faces("vertex", verts, (counts, flat), closed=True)
 

@@ -9,8 +9,9 @@ edges; closed mesh: V = F0, E = E0, F = V0):
 - ``boundary='complete'``: a tile per interior vertex: F = Vi, V = faces with an
   interior vertex, E = interior edges with an interior end.
 - ``boundary='close'``: boundary vertex ``v`` gets (centroids of its fan, midpoint of
-  the incoming boundary edge, ``v``, midpoint of the outgoing one):
-  V = F0 + Eb + Vb, E = E0 + 2 Eb, F = V0.
+  the incoming boundary edge, ``v``, midpoint of the outgoing one), without ``v`` where the
+  boundary does not turn convexly at it (Vc of the boundary vertices do, see ambo):
+  V = F0 + Eb + Vc, E = E0 + Vb + Vc, F = V0.
 """
 
 from __future__ import annotations
@@ -36,5 +37,5 @@ class Dual(Operator):
         def closing(first, incoming):
             return [M[topo.ce[incoming]]], [M[topo.ce[first]]]
 
-        vertex_tiles(topo, b, [F[topo.cf]], boundary, closing=closing)
+        vertex_tiles(topo, b, [F[topo.cf]], boundary, closing=closing, chord=True)
         return {}

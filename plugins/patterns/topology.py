@@ -104,6 +104,14 @@ class Topology:
         return np.divide(acc, nrm, out=np.zeros_like(acc), where=nrm > 0)
 
     @cached_property
+    def v_angle_sum(self) -> np.ndarray:
+        """(n,) sum of the base faces' corner angles at each vertex (2 pi inside a flat mesh)."""
+        a = self.V[self.orig[self.prv]] - self.V[self.orig]
+        b = self.V[self.tgt] - self.V[self.orig]
+        ang = np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), (a * b).sum(axis=1))
+        return np.bincount(self.orig, weights=ang, minlength=self.nV)
+
+    @cached_property
     def end_flag(self) -> np.ndarray:
         """(2E,) provenance flag of each edge end (see the module docstring)."""
         tag = np.full(2 * self.nE, -1, dtype=np.int64)

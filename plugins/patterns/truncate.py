@@ -10,8 +10,9 @@ Counts (H = sum of face degrees, Vi / Vb interior / boundary vertices; closed
 mesh: V = 2 E0, E = 3 E0, F = F0 + V0):
 
 - ``boundary='complete'``: V = 2 E0, E = E0 + H, F = F0 + Vi.
-- ``boundary='close'``: a boundary vertex ``v`` gets (its cut points, ``v``):
-  V = 2 E0 + Vb, E = E0 + H + 2 Vb, F = F0 + V0.
+- ``boundary='close'``: a boundary vertex ``v`` gets its cut points, plus ``v`` where the
+  boundary turns convexly at it (Vc of the boundary vertices, see ambo; elsewhere a chord):
+  V = 2 E0 + Vc, E = E0 + H + Vb + Vc, F = F0 + V0.
 """
 
 from __future__ import annotations
@@ -39,5 +40,6 @@ class Truncate(Operator):
         T = b.vertices("flag", topo.end_flag, P)
         To, Tt = T[topo.end_o], T[topo.end_t]
         b.faces("face", np.arange(topo.nF), face_cycles(topo, To, Tt))
-        vertex_tiles(topo, b, [To], boundary, closing=lambda first, incoming: ([Tt[incoming]], []))
+        vertex_tiles(topo, b, [To], boundary, chord=True,
+                     closing=lambda first, incoming: ([Tt[incoming]], []))
         return {"ratio": used}
