@@ -242,3 +242,20 @@ def test_committed_samples_match_the_catalogue():
             import tomllib
 
             assert tomllib.loads((d / f"{stem}.toml").read_text()) == tomllib.loads(to_toml(cfg)), (name, stem)
+
+
+@pytest.mark.slow
+def test_a_coarse_sample_runs_end_to_end(tmp_path):
+    from polypat.cli.sample import write_sample
+    from polypat.metrics import compute
+    from polypat.pipeline import run
+
+    write_sample("fig04_bilinear_quads", tmp_path, coarse=True)
+    result = run(tmp_path / "edge_midpoint.toml")
+    assert result.outputs["usd"].is_file() and result.outputs["png"].is_file()
+    mesh = load(result.outputs["usd"])
+    ref = load(tmp_path / "reference_hp.obj", validate=False)
+    m = compute(mesh, ref).summary
+    assert m["planarity_max"] < 1e-2  # the paper's tolerance
+    # the boundary term keeps the open pattern spanning the surface (it shrank without it)
+    assert np.ptp(mesh.vertices[:, 0]) > 9.5

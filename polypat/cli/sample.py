@@ -51,7 +51,7 @@ class Sample:
     bases: dict  # key -> (surface key, kind, faces, coarse faces, align)
     variants: dict  # config stem -> Variant
     pending: str = ""
-    iterations: tuple[int, int] = (40, 8)  # full, coarse
+    iterations: tuple[int, int] = (40, 20)  # full, coarse
     resolution: tuple[int, int] = (160, 64)
 
 
@@ -183,6 +183,8 @@ def file_names(sample: Sample) -> tuple[dict, dict]:
 
 def sample_configs(name: str, *, coarse: bool = False) -> dict[str, dict]:
     """The pipeline configs of sample ``name`` as dicts (config stem -> config)."""
+    from .. import surfaces
+
     sample = _get(name)
     refs, bases = file_names(sample)
     out = {}
@@ -201,7 +203,12 @@ def sample_configs(name: str, *, coarse: bool = False) -> dict[str, dict]:
             sym["strips"] = var.strips
         if sym:
             cfg["symmetry"] = sym
-        cfg["optimize"] = {"iterations": sample.iterations[1 if coarse else 0], "weights": dict(var.weights)}
+        weights = dict(var.weights)
+        sname, params = sample.surfaces[surf_key]
+        if not surfaces.get(sname, **params).closed:
+            # open surface: without it the pattern slides inwards and shrinks (HP: 10 m -> 5.8 m)
+            weights.setdefault("boundary", 1.0)
+        cfg["optimize"] = {"iterations": sample.iterations[1 if coarse else 0], "weights": weights}
         cfg["output"] = {"dir": "out", "name": stem, "usd": True, "png": True, "report": True,
                          "render": {"color": "planarity", "view": "iso", "size": [800, 600]}}
         out[stem] = cfg
