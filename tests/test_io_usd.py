@@ -155,6 +155,21 @@ def test_schema_applied_and_typed(tmp_path):
     assert p.GetAttribute("polypat:pattern:baseKind").Get() == "unknown"
 
 
+def test_names_and_attribute_keys_that_are_not_identifiers(tmp_path):
+    path = tmp_path / "names.usda"
+    m = PolyMesh(np.eye(3), [[0, 1, 2]], name="base mesh (v2)", vertex_data={"id": [1, 2, 3], "a b": [1.0, 2, 3]},
+                 face_data={"id": [7]}, corner_data={"id": [4, 5, 6]})
+    polypat.save(path, [m, m, m.copy(name=None)])
+    meshes = polypat.load_all(path)
+    assert [x.metadata["prim_path"] for x in meshes] == ["/World/base_mesh__v2_", "/World/base_mesh__v2__1",
+                                                         "/World/mesh"]
+    assert [x.name for x in meshes] == ["base mesh (v2)", "base mesh (v2)", "mesh"]
+    r = meshes[0]
+    assert r.vertex_data["id"].tolist() == [1, 2, 3] and r.vertex_data["a b"].tolist() == [1, 2, 3]
+    assert r.face_data["id"].tolist() == [7] and r.corner_data["id"].tolist() == [4, 5, 6]
+    assert not validation_errors(path)
+
+
 def test_meshes_without_pattern_get_no_schema(tmp_path):
     path = tmp_path / "plain.usda"
     polypat.save(path, PolyMesh(np.eye(3), [[0, 1, 2]], name="t"))

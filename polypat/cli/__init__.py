@@ -67,6 +67,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="polypat: %(levelname)s: %(message)s")
+    if not args.verbose:  # broken plugins get one summary line at the end instead
+        logging.getLogger("polypat.registry").setLevel(logging.ERROR)
     if not getattr(args, "func", None):
         parser.print_help()
         return 1

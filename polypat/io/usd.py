@@ -255,6 +255,8 @@ def _write_mesh(stage, prim_path: str, mesh: PolyMesh, y_up: bool, double_points
         raise FormatError(f"mesh {mesh.name or prim_path!r} has non-finite coordinates")
     um = UsdGeom.Mesh.Define(stage, prim_path)
     prim = um.GetPrim()
+    if mesh.name and mesh.name != prim.GetName():  # the prim name had to be made a valid identifier
+        prim.SetCustomDataByKey("polypat:name", str(mesh.name))
     P32 = np.ascontiguousarray(V, dtype=np.float32)
     um.CreatePointsAttr().Set(Vt.Vec3fArray.FromNumpy(P32))
     um.CreateFaceVertexCountsAttr().Set(Vt.IntArray.FromNumpy(mesh.face_counts.astype(np.int32)))
@@ -573,7 +575,8 @@ def _read_mesh(prim, cache, time, path) -> PolyMesh | None:
     metadata["prim_path"] = where
     mesh = PolyMesh(
         V, face_counts=counts, face_indices=idx, vertex_data=data["vertex"], face_data=data["face"],
-        corner_data=data["corner"], name=prim.GetName(), metadata=metadata,
+        corner_data=data["corner"], name=prim.GetCustomDataByKey("polypat:name") or prim.GetName(),
+        metadata=metadata,
     )
     if flip:
         mesh = mesh.flipped()
