@@ -75,6 +75,9 @@ __all__ = [
     "batch",
     "generate",
     "list_patterns",
+    "surface",
+    "list_surfaces",
+    "make_base",
 ]
 
 # Public functions that live in heavier modules are imported on first use.
@@ -85,6 +88,9 @@ _LAZY = {
     "generate": "polypat.patterns:generate",
     "list_patterns": "polypat.patterns:list_patterns",
     "batch": "polypat.batch:batch",
+    "surface": "polypat.surfaces:get",
+    "list_surfaces": "polypat.surfaces:list_surfaces",
+    "make_base": "polypat.basemesh:make_base",
 }
 
 
