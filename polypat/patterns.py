@@ -177,11 +177,22 @@ def _label(pattern: str) -> str:
     return f"{pattern} ({readable})" if readable else pattern
 
 
+def _ranked(reg) -> list:
+    """Pattern descriptors, polypat's own operators first (a plugin cannot take over a
+    built-in pattern; it is still reachable by its operator name), then by name."""
+    dist = {p.name: p.distribution for p in reg.plugins}
+
+    def key(d):
+        return (dist.get(reg.owner("pattern", d.name)) != "polypat", d.name)
+
+    return sorted(reg.all("pattern"), key=key)
+
+
 def patterns_for(kind: str, registry=None) -> dict[str, str]:
     """Pattern name -> operator name for every pattern a ``kind`` base can give."""
     reg = registry or _registry()
     out: dict[str, str] = {}
-    for d in reg.all("pattern"):
+    for d in _ranked(reg):
         p = d.produces.get(kind)
         if p is not None and p not in out:
             out[p] = d.name
@@ -222,7 +233,7 @@ def resolve(pattern: str, kind: str | None, registry=None):
             f"cannot tell whether the base mesh is a tri, quad or hex mesh (no face degree covers half "
             f"the faces), so pattern {canon} cannot be chosen; name an operator instead "
             f"(one of {', '.join(reg.names('pattern'))}) or pass base_kind=")
-    matches = [d for d in reg.all("pattern") if d.produces.get(kind) == canon]
+    matches = [d for d in _ranked(reg) if d.produces.get(kind) == canon]
     if not matches:
         can = patterns_for(kind, reg)
         gives = ", ".join(f"{_label(p)} [{op}]" for p, op in can.items()) or "none"

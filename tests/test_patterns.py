@@ -600,3 +600,24 @@ def test_closed_vertex_tiles_stay_convex(kind, op):
         assert full.sum() == np.sum(fans["boundary"] & (np.diff(fans["offsets"]) == 2)) > 0
         ref = tile_shapes(out, np.flatnonzero(tiles == "vertex-triangle"))[0]
         assert np.allclose(L[full], ref[0, 0])
+
+
+def test_a_plugin_cannot_take_over_a_builtin_pattern():
+    import types
+
+    from polypat import PatternDescriptor, hookimpl
+    from polypat.patterns import resolve
+    from polypat.registry import Registry
+
+    class Other:
+        def apply(self, base, **options):
+            return base
+
+    plugin = types.SimpleNamespace()
+    plugin.polypat_register_patterns = hookimpl(lambda: [PatternDescriptor(
+        name="aaa-other", description="x", factory=Other, produces={"hex": "3.4.6.4", "quad": "3.4.6.4"})])
+    reg = Registry(autoload=False)
+    reg.register(plugin, "aaa-plugin")
+    assert resolve("3.4.6.4", "hex", registry=reg)[0].name == "expand"
+    assert resolve("3.4.6.4", "quad", registry=reg)[0].name == "aaa-other"
+    assert resolve("aaa-other", "hex", registry=reg)[0].name == "aaa-other"
