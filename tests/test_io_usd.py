@@ -310,6 +310,28 @@ def test_left_handed_and_transforms_are_baked(tmp_path):
     assert m.face_indices.tolist() == [0, 3, 2, 1]
 
 
+def test_instanced_meshes_are_read_with_their_transforms(tmp_path):
+    path = tmp_path / "inst.usda"
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
+    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+    proto = UsdGeom.Xform.Define(stage, "/Proto")
+    um = UsdGeom.Mesh.Define(stage, "/Proto/panel")
+    um.CreatePointsAttr(Vt.Vec3fArray([(0, 0, 0), (1, 0, 0), (0, 1, 0)]))
+    um.CreateFaceVertexCountsAttr(Vt.IntArray([3]))
+    um.CreateFaceVertexIndicesAttr(Vt.IntArray([0, 1, 2]))
+    proto.GetPrim().SetSpecifier(Sdf.SpecifierClass)
+    for k in range(2):
+        inst = UsdGeom.Xform.Define(stage, f"/World/p{k}")
+        inst.AddTranslateOp().Set(Gf.Vec3d(5.0 * (k + 1), 0, 0))
+        inst.GetPrim().GetReferences().AddInternalReference("/Proto")
+        inst.GetPrim().SetInstanceable(True)
+    stage.GetRootLayer().Save()
+    meshes = polypat.load_all(path)
+    assert [m.metadata["prim_path"] for m in meshes] == ["/World/p0/panel", "/World/p1/panel"]
+    assert [m.vertices[0, 0] for m in meshes] == [5.0, 10.0]
+
+
 def test_y_up_write(tmp_path):
     path = tmp_path / "y.usda"
     m = PolyMesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], name="t")

@@ -447,7 +447,8 @@ def read_usd(path, *, units=None, time=None) -> list[PolyMesh]:
         scale = mpu / out_mpu
     default = stage.GetDefaultPrim()
     default_path = default.GetPath() if default else None
-    prims = [prim for prim in stage.Traverse() if prim.IsA(UsdGeom.Mesh)]
+    # instance proxies too: repeated panels are often exported as instances of one prototype
+    prims = [prim for prim in stage.Traverse(Usd.TraverseInstanceProxies()) if prim.IsA(UsdGeom.Mesh)]
     if default_path is not None:
         prims.sort(key=lambda q: not q.GetPath().HasPrefix(default_path))  # stable
     cache = UsdGeom.XformCache(Usd.TimeCode.Default() if time is None else Usd.TimeCode(time))
