@@ -43,8 +43,18 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    import logging
+
     from ..batch import batch
 
+    if args.scheduler and not args.verbose:  # Dask logs every worker start/stop at INFO
+        try:
+            import distributed  # noqa: F401  (its import sets its loggers' levels)
+        except ImportError:
+            pass
+        for name in list(logging.root.manager.loggerDict):
+            if name.split(".")[0] in ("distributed", "dask"):
+                logging.getLogger(name).setLevel(logging.WARNING)
     res = batch(args.configs, args.output, jobs=args.jobs, scheduler=args.scheduler,
                 resume=not args.no_resume, progress=not args.quiet)
     if args.json:
