@@ -131,9 +131,15 @@ def test_tile_types_as_subsets(tmp_path):
     got = {s.GetPrim().GetName(): list(s.GetIndicesAttr().Get()) for s in subsets}
     assert got == {"tile_hex": [0, 2], "tile_quad": [1]}
     assert UsdGeom.Subset.GetFamilyType(um, "polypat:tileType") == UsdGeom.Tokens.partition
-    assert not UsdGeom.PrimvarsAPI(um).HasPrimvar("polypat:tile_type")
+    pv = UsdGeom.PrimvarsAPI(um).GetPrimvar("polypat:tile_type")
+    assert pv.GetInterpolation() == UsdGeom.Tokens.uniform and list(pv.Get()) == tiles.tolist()
     assert polypat.load(path).face_data["polypat:tile_type"].tolist() == tiles.tolist()
     assert not validation_errors(path)
+    # a file with the subsets only (another tool dropped the primvar): read from the subsets
+    pv.GetAttr().Clear()
+    stage.GetRootLayer().Save()
+    del stage, um, pv, subsets
+    assert polypat.load(path).face_data["polypat:tile_type"].tolist() == tiles.tolist()
 
 
 def test_schema_applied_and_typed(tmp_path):

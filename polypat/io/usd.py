@@ -14,8 +14,9 @@ root ``Xform`` (default ``/World``) and one ``UsdGeom.Mesh`` per
   primvars, ``corner_data`` -> ``faceVarying`` primvars (numeric arrays of any
   shape, bool and string arrays; a key such as ``polypat:planarity`` becomes
   ``primvars:polypat:planarity``);
-* ``face_data["polypat:tile_type"]`` (strings) -> one ``UsdGeom.Subset`` per
-  tile type in the family ``polypat:tileType`` (a partition of the faces);
+* ``face_data["polypat:tile_type"]`` (strings) -> also one ``UsdGeom.Subset``
+  per tile type in the family ``polypat:tileType`` (a partition of the faces;
+  read back when a file has the subsets but not the primvar);
 * ``metadata`` (JSON-serializable) -> the string attribute ``polypat:metadata``
   (JSON). If it has ``"pattern"``, ``PolypatPatternAPI`` is applied
   (``pattern`` a name or a dict with ``name``/``base_kind``/``operator``/
@@ -272,10 +273,10 @@ def _write_mesh(stage, prim_path: str, mesh: PolyMesh, y_up: bool, double_points
 
     pv_api = UsdGeom.PrimvarsAPI(prim)
     used: set[str] = set()
-    face_data = dict(mesh.face_data)
+    face_data = mesh.face_data
     tile = face_data.get(TILE_TYPE_KEY)
     if tile is not None and tile.dtype.kind in "USO" and tile.ndim == 1:
-        del face_data[TILE_TYPE_KEY]
+        # the uniform primvar (below) for viewers and scripts, subsets for material binding / selection
         _write_tile_subsets(stage, um, np.asarray(tile, dtype=str))
     for data, interp in (
         (mesh.vertex_data, UsdGeom.Tokens.vertex),
@@ -558,9 +559,10 @@ def _read_mesh(prim, cache, time, path) -> PolyMesh | None:
                         path, where, key, arr.shape[0], interp, lengths[target])
             continue
         data[target][str(key)] = arr
-    tile = _read_tile_subsets(um, m, path, where)
-    if tile is not None:
-        data["face"][TILE_TYPE_KEY] = tile
+    if TILE_TYPE_KEY not in data["face"]:  # written by another tool: subsets only
+        tile = _read_tile_subsets(um, m, path, where)
+        if tile is not None:
+            data["face"][TILE_TYPE_KEY] = tile
 
     metadata = {}
     md_attr = prim.GetAttribute("polypat:metadata")
