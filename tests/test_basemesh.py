@@ -259,3 +259,13 @@ def test_a_coarse_sample_runs_end_to_end(tmp_path):
     assert m["planarity_max"] < 1e-2  # the paper's tolerance
     # the boundary term keeps the open pattern spanning the surface (it shrank without it)
     assert np.ptp(mesh.vertices[:, 0]) > 9.5
+
+
+def test_auto_method_on_an_open_mesh_goes_field_aligned():
+    pytest.importorskip("pyinstantmeshes")
+    roof = surfaces.get("roof").mesh(40)
+    tri = basemesh.mesh_base(roof, "tri", faces=150)
+    r = tri.metadata["base"]
+    # gpytoolbox keeps every boundary vertex, so 'auto' avoids it on open meshes
+    assert r["method"] == "field-aligned" and not r["closed"]
+    assert tri.validate().ok and r["edge_length_cv"] < 0.3
