@@ -307,7 +307,7 @@ def _write_mesh(stage, prim_path: str, mesh: PolyMesh, y_up: bool, double_points
         _write_pattern(prim, md, schema_ok)
     if md:
         try:
-            text = json.dumps(md, default=_json_default, sort_keys=True, allow_nan=False)
+            text = json.dumps(md, default=_json_default, sort_keys=True)  # NaN kept as NaN
         except (TypeError, ValueError) as exc:
             raise FormatError(f"metadata of mesh {mesh.name or prim_path!r} is not JSON-serializable: {exc}")
         prim.CreateAttribute("polypat:metadata", Sdf.ValueTypeNames.String, custom=True).Set(text)
