@@ -87,7 +87,8 @@ class JobResult:
     ----------
     id : str
     status : str
-        ``"ok"``, ``"failed"`` or ``"skipped"`` (an earlier identical run reused).
+        ``"ok"``, ``"failed"``, ``"skipped"`` (an earlier identical run reused) or
+        ``"not run"`` (the batch was interrupted before it).
     params : dict
     metrics : dict
     outputs : dict of str to str
@@ -147,7 +148,8 @@ class BatchResult:
 
     def to_dict(self) -> dict:
         return {"out_dir": str(self.out_dir), "elapsed": round(self.elapsed, 3),
-                "counts": {s: self.count(s) for s in ("ok", "skipped", "failed")},
+                "counts": {s: self.count(s) for s in ("ok", "skipped", "failed", "not run") if
+                           s != "not run" or self.count(s)},
                 "summary": {k: str(v) for k, v in self.summary.items()},
                 "jobs": [r.to_dict() for r in self.results]}
 
@@ -467,10 +469,13 @@ def batch(configs, out_dir=None, *, jobs: int = 1, scheduler=None, resume: bool 
         results[r.id] = r
         bar.update(r)
 
-    _run_pending(pending, int(jobs), scheduler, on_done)
-    ordered = [results[j.id] for j in all_jobs]
-    res = BatchResult(ordered, out, elapsed=time.perf_counter() - t0)
-    res.summary = _write_summary(res, all_jobs)
+    try:
+        _run_pending(pending, int(jobs), scheduler, on_done)
+    finally:  # interrupted too: summarize what finished (the rest shows as "not run")
+        ordered = [results.get(j.id) or JobResult(j.id, "not run", j.params, input_hash=j.input_hash)
+                   for j in all_jobs]
+        res = BatchResult(ordered, out, elapsed=time.perf_counter() - t0)
+        res.summary = _write_summary(res, all_jobs)
     return res
 
 
@@ -525,7 +530,8 @@ def _html(rows: list[dict], columns: list[str], res: BatchResult) -> str:
             text = f"{v:.3g}" if isinstance(v, float) else str(v)
             cells.append(f'<td class="{esc(c.replace(":", "-"))}">{esc(text)}</td>')
         body.append(f'<tr class="{esc(row["status"])}"><td>{thumb}</td>{"".join(cells)}</tr>')
-    counts = ", ".join(f"{res.count(s)} {s}" for s in ("ok", "skipped", "failed"))
+    counts = ", ".join(f"{res.count(s)} {s}" for s in ("ok", "skipped", "failed", "not run")
+                       if s != "not run" or res.count(s))
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>polypat batch</title>
 <style>

@@ -259,6 +259,12 @@ def _validate(cfg: PipelineConfig, *, allow_sweep: bool) -> None:
         if p is not None and not p.is_file():
             raise ConfigError(f"input.{key}: file not found: {inp[key]} (relative to "
                               f"{'the config file' if cfg.source else cfg.base_dir})", path=where)
+        if p is not None:
+            _check_format(p, "read", f"input.{key}", where)
+    out_sec = data.get("output", {})
+    for kind in OUTPUT_KINDS:
+        if isinstance(out_sec.get(kind), str):
+            _check_output_name(kind, out_sec[kind], where)
     if "base" in inp and "pattern" not in data:
         raise ConfigError("input.base needs a [pattern] section with pattern.name "
                           "(or give input.pattern for a finished pattern)", path=where)
@@ -307,6 +313,30 @@ def _validate(cfg: PipelineConfig, *, allow_sweep: bool) -> None:
     render = data.get("output", {}).get("render", {})
     if render.get("color") == "closeness" and "reference" not in inp:
         raise ConfigError("output.render.color = 'closeness' needs input.reference", path=where)
+
+
+def _check_format(path: Path, mode: str, key: str, where) -> None:
+    """The file ending must be one a registered format can ``mode`` (read / write)."""
+    from .io import format_for
+
+    try:
+        format_for(path, mode=mode)
+    except PolypatError as exc:
+        raise ConfigError(f"{key}: {exc.reason}", path=where) from None
+
+
+#: [output] kind -> the endings its file name may have (usd/obj: any format of that family)
+_OUTPUT_ENDINGS = {"usd": (".usda", ".usdc", ".usd"), "obj": (".obj",), "png": (".png",),
+                   "report": (".json",)}
+
+
+def _check_output_name(kind: str, name: str, where) -> None:
+    if Path(name).name != name:
+        raise ConfigError(f"output.{kind}: {name!r} must be a file name, not a path "
+                          "(use output.dir for the folder)", path=where)
+    if not name.lower().endswith(_OUTPUT_ENDINGS[kind]):
+        raise ConfigError(f"output.{kind}: {name!r} must end with {' or '.join(_OUTPUT_ENDINGS[kind])}",
+                          path=where)
 
 
 def _registry():

@@ -133,6 +133,9 @@ def test_interrupted_batch_resumes_with_only_the_rest(inputs, serial, tmp_path, 
         batch(inputs / "sweep.toml", out, progress=False)
     done = sorted(p.parent.name for p in out.glob(f"*/{JOB_FILE}"))
     assert len(done) == 3
+    # the summary of the interrupted batch shows what finished and what did not run
+    partial = json.loads((out / "summary.json").read_text())
+    assert partial["counts"] == {"ok": 3, "skipped": 0, "failed": 0, "not run": 3}
     monkeypatch.setattr(polypat.pipeline, "run", real_run)
     stamps = {d: (out / d / JOB_FILE).stat().st_mtime_ns for d in done}
     res = batch(inputs / "sweep.toml", out, progress=False)

@@ -252,3 +252,13 @@ def test_example_config_matches_schema():
     from polypat.pipeline import EXAMPLE_CONFIG, config_schema
 
     jsonschema.validate(tomllib.loads(EXAMPLE_CONFIG), config_schema())
+
+
+def test_unreadable_input_type_and_bad_output_names(inputs):
+    (inputs / "notes.txt").write_text("not a mesh")
+    msg = error_of(write(inputs, GOOD.replace("reference.obj", "notes.txt")))
+    assert "input.reference: cannot read this file type; supported:" in msg and ".obj" in msg
+    msg = error_of(write(inputs, GOOD.replace("obj = true", 'obj = "result.ply"')))
+    assert "output.obj: 'result.ply' must end with .obj" in msg
+    msg = error_of(write(inputs, GOOD.replace("obj = true", 'usd = "../up.usda"')))
+    assert "output.usd: '../up.usda' must be a file name, not a path" in msg
