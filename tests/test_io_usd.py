@@ -347,6 +347,23 @@ def test_y_up_write(tmp_path):
     assert np.allclose(polypat.load(path).vertices, m.vertices)
 
 
+def test_history_as_time_samples(tmp_path):
+    path = tmp_path / "hist.usda"
+    m = PolyMesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], name="t")
+    frames = [m.vertices + [0, 0, k + 0.1] for k in range(3)]
+    polypat.save(path, [m, m.copy(name="other")], history={"t": frames})
+    stage = Usd.Stage.Open(str(path))
+    assert (stage.GetStartTimeCode(), stage.GetEndTimeCode()) == (0, 2)
+    points = stage.GetPrimAtPath("/World/t").GetAttribute("points")
+    assert points.GetTimeSamples() == [0, 1, 2]
+    assert stage.GetPrimAtPath("/World/other").GetAttribute("points").GetTimeSamples() == []
+    assert np.array_equal(polypat.load(path).vertices, m.vertices)  # the default value: the result
+    assert np.array_equal(polypat.load(path, time=1).vertices, frames[1])  # exact via polypat:points
+    assert not validation_errors(path)
+    with pytest.raises(FormatError, match="history frame 0"):
+        polypat.save(path, m, history=[np.zeros((2, 3))])
+
+
 def test_animated_points_read_last_sample(tmp_path):
     path = tmp_path / "anim.usda"
     stage = Usd.Stage.CreateNew(str(path))

@@ -198,7 +198,7 @@ def _vt_to_numpy(value) -> np.ndarray:
 
 # ----------------------------------------------------------------------- write
 def write_usd(path, meshes, *, meters_per_unit=None, up_axis: str = "Z", root: str = "World",
-              double_points: bool = True) -> None:
+              double_points: bool = True, history=None) -> None:
     """Write ``meshes`` to a USD stage at ``path`` atomically.
 
     Parameters
@@ -215,6 +215,11 @@ def write_usd(path, meshes, *, meters_per_unit=None, up_axis: str = "Z", root: s
         Name of the root Xform, the stage's default prim.
     double_points : bool
         Also store the float64 coordinates as ``polypat:points``.
+    history : sequence of (n, 3) arrays, or mapping of mesh name to such sequences, optional
+        Earlier vertex positions (an optimization run), written as time samples
+        0, 1, ... of ``points`` (and ``extent``, ``polypat:points``) so a USD
+        viewer plays the run back; the default value stays the mesh itself. A
+        plain sequence applies to the first mesh.
     """
     Gf, Sdf, Tf, Usd, UsdGeom, Vt = _pxr()
     if meters_per_unit is None:
@@ -236,40 +241,69 @@ def write_usd(path, meshes, *, meters_per_unit=None, up_axis: str = "Z", root: s
 
     stage.GetRootLayer().documentation = f"written by polypat {__version__}"
 
+    if history is not None and not isinstance(history, dict):
+        history = {id(meshes[0]): history}
     used: set[str] = set()
+    n_samples = 0
     for mesh in meshes:
         name = _valid_name(Tf, mesh.name or "", used, "mesh")
-        _write_mesh(stage, f"/{root_name}/{name}", mesh, up == "Y", double_points, schema_ok)
+        um = _write_mesh(stage, f"/{root_name}/{name}", mesh, up == "Y", double_points, schema_ok)
+        frames = None if history is None else history.get(id(mesh), history.get(mesh.name))
+        if frames is not None:
+            n_samples = max(n_samples, _write_history(um, mesh, frames, up == "Y", double_points))
+    if n_samples:
+        stage.SetStartTimeCode(0)
+        stage.SetEndTimeCode(n_samples - 1)
 
     with atomic_path(path) as tmp:
         if not stage.GetRootLayer().Export(str(tmp)):
             raise FormatError("USD export failed", path=path)
 
 
-def _write_mesh(stage, prim_path: str, mesh: PolyMesh, y_up: bool, double_points: bool,
-                schema_ok: bool) -> None:
+def _set_points(um, V: np.ndarray, double_points: bool, time=None) -> None:
+    """Author points, extent and the float64 copy (at a time code, or the default value)."""
     Gf, Sdf, Tf, Usd, UsdGeom, Vt = _pxr()
-    V = mesh.vertices
-    if y_up:  # Z-up -> Y-up: (x, y, z) -> (x, z, -y)
-        V = np.stack([V[:, 0], V[:, 2], -V[:, 1]], axis=1)
+    t = Usd.TimeCode.Default() if time is None else Usd.TimeCode(time)
+    P32 = np.ascontiguousarray(V, dtype=np.float32)
+    um.CreatePointsAttr().Set(Vt.Vec3fArray.FromNumpy(P32), t)
+    if len(P32):
+        lo, hi = P32.min(axis=0), P32.max(axis=0)
+        um.CreateExtentAttr().Set(Vt.Vec3fArray([Gf.Vec3f(*map(float, lo)), Gf.Vec3f(*map(float, hi))]), t)
+    if double_points:
+        attr = um.GetPrim().CreateAttribute("polypat:points", Sdf.ValueTypeNames.Double3Array, custom=True)
+        attr.Set(Vt.Vec3dArray.FromNumpy(np.ascontiguousarray(V, dtype=np.float64)), t)
+
+
+def _to_y_up(V: np.ndarray) -> np.ndarray:
+    """Z-up -> Y-up: (x, y, z) -> (x, z, -y)."""
+    return np.stack([V[:, 0], V[:, 2], -V[:, 1]], axis=1)
+
+
+def _write_history(um, mesh: PolyMesh, frames, y_up: bool, double_points: bool) -> int:
+    frames = [np.asarray(f, dtype=np.float64) for f in frames]
+    for k, V in enumerate(frames):
+        if V.shape != mesh.vertices.shape or not np.all(np.isfinite(V)):
+            raise FormatError(f"history frame {k} of mesh {mesh.name!r} must be finite with shape "
+                              f"{mesh.vertices.shape}, got {V.shape}")
+        _set_points(um, _to_y_up(V) if y_up else V, double_points, time=k)
+    return len(frames)
+
+
+def _write_mesh(stage, prim_path: str, mesh: PolyMesh, y_up: bool, double_points: bool,
+                schema_ok: bool):
+    Gf, Sdf, Tf, Usd, UsdGeom, Vt = _pxr()
+    V = _to_y_up(mesh.vertices) if y_up else mesh.vertices
     if not np.all(np.isfinite(V)):
         raise FormatError(f"mesh {mesh.name or prim_path!r} has non-finite coordinates")
     um = UsdGeom.Mesh.Define(stage, prim_path)
     prim = um.GetPrim()
     if mesh.name and mesh.name != prim.GetName():  # the prim name had to be made a valid identifier
         prim.SetCustomDataByKey("polypat:name", str(mesh.name))
-    P32 = np.ascontiguousarray(V, dtype=np.float32)
-    um.CreatePointsAttr().Set(Vt.Vec3fArray.FromNumpy(P32))
+    _set_points(um, V, double_points)
     um.CreateFaceVertexCountsAttr().Set(Vt.IntArray.FromNumpy(mesh.face_counts.astype(np.int32)))
     um.CreateFaceVertexIndicesAttr().Set(Vt.IntArray.FromNumpy(mesh.face_indices.astype(np.int32)))
     um.CreateSubdivisionSchemeAttr().Set(UsdGeom.Tokens.none)
     um.CreateOrientationAttr().Set(UsdGeom.Tokens.rightHanded)
-    if len(P32):
-        lo, hi = P32.min(axis=0), P32.max(axis=0)
-        um.CreateExtentAttr().Set(Vt.Vec3fArray([Gf.Vec3f(*map(float, lo)), Gf.Vec3f(*map(float, hi))]))
-    if double_points:
-        attr = prim.CreateAttribute("polypat:points", Sdf.ValueTypeNames.Double3Array, custom=True)
-        attr.Set(Vt.Vec3dArray.FromNumpy(np.ascontiguousarray(V, dtype=np.float64)))
 
     pv_api = UsdGeom.PrimvarsAPI(prim)
     used: set[str] = set()
@@ -311,6 +345,7 @@ def _write_mesh(stage, prim_path: str, mesh: PolyMesh, y_up: bool, double_points
         except (TypeError, ValueError) as exc:
             raise FormatError(f"metadata of mesh {mesh.name or prim_path!r} is not JSON-serializable: {exc}")
         prim.CreateAttribute("polypat:metadata", Sdf.ValueTypeNames.String, custom=True).Set(text)
+    return um
 
 
 def _primvar_name(Sdf, Tf, key: str, used: set[str], interp: str) -> str:
