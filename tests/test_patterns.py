@@ -278,21 +278,22 @@ def test_closed_singular_sphere_counts(goldberg, op):
 
 # ------------------------------------------------------------------ regular planar lattices
 REGULAR = [(k, op) for k in ("hex", "quad", "tri") for op in OPERATORS
-           if get_registry().find("pattern", op).produces.get(k) and not (k == "tri" and op == "ambo")]
+           if get_registry().find("pattern", op).produces.get(k)]
 
 
 @pytest.mark.parametrize("kind, op", REGULAR)
 def test_default_ratios_give_regular_or_congruent_tiles(kind, op):
     base = lattice.planar(kind, 4, 4)
     pattern = get_registry().find("pattern", op).produces[kind]
+    boundary = "close" if (kind, op) == ("tri", "ambo") else "complete"  # tri patch ears, see ambo
     for hand in (("right", "left") if op in CHIRAL else ("right",)):
-        out = generate(base, op, hand=hand)
+        out = generate(base, op, hand=hand, boundary=boundary)
         assert np.all(signed_areas_z(out) > 1e-9)  # every tile counter-clockwise, none folded
         L_all = out.edge_lengths
-        if not pattern.endswith("*"):  # semi-regular: one edge length, regular polygons
+        if not pattern.endswith("*") and boundary == "complete":  # one edge length, regular polygons
             assert L_all.std() / L_all.mean() < 1e-12
         tiles = out.face_data[TILE_TYPE]
-        for t in np.unique(tiles):
+        for t in np.unique(tiles[~np.char.startswith(tiles, "boundary-")]):
             L, A = tile_shapes(out, np.flatnonzero(tiles == t))
             if not pattern.endswith("*"):
                 assert L.std() / L.mean() < 1e-12, t
