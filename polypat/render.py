@@ -28,6 +28,7 @@ from typing import Sequence
 
 import numpy as np
 
+from . import provenance
 from .errors import PolypatError
 from .mesh import PolyMesh
 
@@ -81,9 +82,6 @@ _NEUTRAL = np.array([200, 200, 200], dtype=np.uint8)
 _BACKGROUND = np.array([250, 250, 250], dtype=np.float64)
 _EDGE = np.array([35, 35, 40], dtype=np.float64)
 _TEXT = (20, 20, 20)
-
-_DEGREE_NAMES = {3: "triangle", 4: "quad", 5: "pentagon", 6: "hexagon", 7: "heptagon",
-                 8: "octagon", 12: "dodecagon"}
 
 
 # --------------------------------------------------------------------------- colours
@@ -176,11 +174,11 @@ def _closeness(mesh: PolyMesh, reference) -> np.ndarray:
 def _categorical(mesh: PolyMesh, key: str, label: str):
     raw = mesh.face_data.get(key)
     if raw is None:
-        if key == "polypat:tile_type":
+        if key == provenance.TILE_TYPE:
             # no provenance tags: fall back to the face degree, the visible tile type
             deg = mesh.face_counts
             names, codes = np.unique(deg, return_inverse=True)
-            labels = [_DEGREE_NAMES.get(int(d), f"{int(d)}-gon") for d in names]
+            labels = [provenance.POLYGON_NAMES.get(int(d), f"{int(d)}-gon") for d in names]
             return codes, labels, "tile type (face degree)"
         return np.full(mesh.n_faces, -1), [], f"{label} (none)"
     raw = np.asarray(raw)
@@ -233,8 +231,8 @@ def face_colors(mesh: PolyMesh, color: str = "planarity", *, reference=None, val
         vals = _planarity(mesh) if color == "planarity" else _closeness(mesh, reference)
         label, floor = color, (PLANARITY_TOLERANCE if color == "planarity" else None)
     elif color in ("tile-type", "strips", "symmetry"):
-        key = {"tile-type": "polypat:tile_type", "strips": "polypat:strip",
-               "symmetry": "polypat:symmetry"}[color]
+        key = {"tile-type": provenance.TILE_TYPE, "strips": provenance.STRIP,
+               "symmetry": provenance.SYMMETRY}[color]
         codes, labels, label = _categorical(mesh, key, color.replace("-", " "))
         cats = tuple((lab, tuple(int(c) for c in category_colors([i])[0]))
                      for i, lab in enumerate(labels))

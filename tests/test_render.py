@@ -105,6 +105,13 @@ def test_categorical_colours_and_legend():
     pix = np.asarray(img)
     colours = {tuple(pix[y0 + int(y), x0 + int(x)]) for x, y in xy}
     assert colours == {scale.categories[0][1], scale.categories[1][1]}
+    # untagged meshes: tile type falls back to the face degree
+    from polypat import generate
+
+    untagged = generate(base, "3.4.6.4").copy(face_data={})
+    scale = render(untagged, None, color="tile-type", size=(200, 150)).info["polypat:scale"]
+    assert [c[0] for c in scale.categories] == ["triangle", "quad", "hexagon"]
+    assert scale.label == "tile type (face degree)"
     # strips with -1 (no strip) -> grey, others coloured
     strips = np.array([0, 0, 1, 1, -1, 2])
     img = render(base.copy(face_data={"polypat:strip": strips}), None, color="strips", size=(200, 150))
