@@ -60,7 +60,7 @@ f -4//-1 -2//-1 -1//-1
     assert m.face_counts.tolist() == [4, 3] and m.face_indices.tolist() == [0, 1, 2, 3, 0, 2, 3]
     assert "uv" not in m.corner_data  # the second face has no vt
     assert np.allclose(m.corner_data["normal"], [0, 0, 1])
-    path.write_text(text.replace("f -4//-1 -2//-1 -1//-1", "f -4/1 -2/3 -1/4"))
+    path.write_text(text.replace("v 0 1 0", "v\t0\t1\t0").replace("f -4//-1 -2//-1 -1//-1", "f -4/1 -2/3 -1/4"))
     (m,) = polypat.load_all(path)
     assert m.corner_data["uv"].tolist()[4:] == [[0, 0], [1, 1], [0, 1]]
 

@@ -97,7 +97,8 @@ def read_obj(path, *, split: str = "object") -> list[PolyMesh]:
     face_nvn: list[int] = []
     seen_statement = False
     for no, line in _logical_lines(text):
-        key, _, rest = line.partition(" ")
+        key, *tail = line.split(None, 1)
+        rest = tail[0] if tail else ""
         if key == "v":
             v_tok.append(rest.split())
             seen_statement = True
