@@ -302,9 +302,9 @@ def _validate(cfg: PipelineConfig, *, allow_sweep: bool) -> None:
             _check_name(reg, "energy", wname, f"{key}.{wname}", where, what="energy term")
     if "solver" in opt:
         _check_name(reg, "solver", opt["solver"], "optimize.solver", where)
-    if opt.get("enabled") and "reference" not in inp:
-        raise ConfigError("optimize.enabled = true needs input.reference (the surface to stay close to)",
-                          path=where)
+    if opt and opt.get("enabled", True) and "reference" not in inp:
+        raise ConfigError("[optimize] needs input.reference (the surface to stay close to); "
+                          "set optimize.enabled = false to skip the optimizer", path=where)
     if "reference" in inp and opt.get("enabled", True):
         _check_options(_api("optimize", "the optimizer"), opt.get("options", {}), "optimize.options", where,
                        reserved=_OPTIMIZE_RESERVED)
@@ -533,7 +533,10 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
     say = progress or (lambda msg: None)
     out = _out_dir(cfg, out_dir)
     paths = _output_paths(cfg, out)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise PolypatError(f"cannot create the output folder: {exc.strerror or exc}", path=out) from None
     timings: dict[str, float] = {}
 
     def stage(name):

@@ -262,3 +262,11 @@ def test_unreadable_input_type_and_bad_output_names(inputs):
     assert "output.obj: 'result.ply' must end with .obj" in msg
     msg = error_of(write(inputs, GOOD.replace("obj = true", 'usd = "../up.usda"')))
     assert "output.usd: '../up.usda' must be a file name, not a path" in msg
+
+
+def test_optimize_without_reference_and_bad_out_dir(inputs):
+    msg = error_of(write(inputs, '[input]\npattern = "pattern.usda"\n[optimize]\niterations = 3\n'))
+    assert "[optimize] needs input.reference" in msg and "optimize.enabled = false" in msg
+    (inputs / "afile").write_text("x")
+    with pytest.raises(polypat.PolypatError, match="cannot create the output folder"):
+        run(write(inputs, GOOD), inputs / "afile" / "out")
