@@ -146,8 +146,14 @@ def test_matches_stored_reference_image():
     got = np.asarray(img).astype(int)
     assert got.shape == ref.shape
     diff = np.abs(got - ref).max(axis=2)
-    assert diff.mean() < 2.0
-    assert (diff > 48).mean() < 0.01
+    # the mesh itself must match closely; the text (font rasterization varies between
+    # Pillow / FreeType versions) only roughly
+    x0, y0, vw, vh = img.info["polypat:viewport"]
+    view = np.zeros(diff.shape, dtype=bool)
+    view[y0:y0 + vh, x0:x0 + vw] = True
+    assert diff[view].mean() < 1.0
+    assert (diff[view] > 24).mean() < 0.005
+    assert diff[~view].mean() < 12.0
     # the tolerance is meaningful: a different view fails it
     other = np.asarray(render(bumpy_quads(), None, size=(160, 120), title="quads", view="top")).astype(int)
     assert np.abs(other - ref).max(axis=2).mean() > 4.0
