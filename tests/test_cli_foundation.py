@@ -151,13 +151,13 @@ def test_convert_multi_mesh_and_options(tmp_path, capsys):
 def test_plugins_listing(capsys, fresh_registry):
     code, out, err = run(["plugins"], capsys)
     assert code == 0 and err == ""
-    assert "polypat.core" in out and "format: usd, obj, off, ply, trimesh" in out
+    assert "polypat.core" in out and "format: usd, obj, off, ply, stl, gltf" in out
     assert "USD schema (PolypatPatternAPI, PolypatSymmetryAPI): registered" in out
     code, out, _ = run(["plugins", "--json"], capsys)
     report = json.loads(out)
     core = next(p for p in report["plugins"] if p["name"] == "polypat.core")
     assert core["distribution"] == "polypat" and core["version"] == polypat.__version__
-    assert {d["name"] for d in report["components"]["format"]} >= {"usd", "obj", "off", "ply", "trimesh"}
+    assert {d["name"] for d in report["components"]["format"]} >= {"usd", "obj", "off", "ply", "stl", "gltf"}
     assert report["broken"] == [] and report["usd_schema"] == "registered"
     code, out, _ = run(["plugins", "--long"], capsys)
     assert "Universal Scene Description" in out

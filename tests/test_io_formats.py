@@ -259,6 +259,8 @@ def test_reference_surfaces_via_trimesh(tmp_path):
     m = polypat.load(tmp_path / "box.stl")
     assert m.n_faces == 12 and set(m.face_counts.tolist()) == {3}
     assert np.allclose(m.bounds, [[-0.5] * 3, [0.5] * 3])
+    # STL's separate triangle corners are merged back into a closed surface
+    assert m.n_vertices == 8 and m.euler_characteristic == 2 and m.validate().findings == []
     # GLB with two named meshes; polygons are fan-triangulated on write (with a warning)
     a = ngon_mesh()
     b = a.copy(name="other", vertices=a.vertices + 10)
@@ -267,7 +269,7 @@ def test_reference_surfaces_via_trimesh(tmp_path):
     assert set(meshes) == {"ngons", "other"}
     assert meshes["ngons"].n_faces == 1 + 2 + 4 + 6
     assert np.allclose(meshes["other"].vertices, b.vertices, atol=1e-3)  # glTF stores float32
-    with pytest.raises(FormatError, match="STL holds one mesh"):
+    with pytest.raises(FormatError, match="stl holds one mesh per file, got 2"):
         polypat.save(tmp_path / "two.stl", [a, b])
 
 

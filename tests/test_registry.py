@@ -38,7 +38,7 @@ def pattern_plugin(*names, aliases=()):
 
 def test_builtin_formats_registered():
     reg = Registry(autoload=False)
-    assert {"usd", "obj", "off", "ply", "trimesh"} <= set(reg.names("format"))
+    assert {"usd", "obj", "off", "ply", "stl", "gltf"} <= set(reg.names("format"))
     core = next(p for p in reg.plugins if p.name == "polypat.core")
     assert core.distribution == "polypat" and core.version == polypat.__version__
     assert reg.owner("format", "usd") == "polypat.core" and not reg.broken

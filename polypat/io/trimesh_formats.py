@@ -1,8 +1,9 @@
 """Triangle formats through trimesh (STL, glTF / GLB): reference surfaces.
 
 Reading uses ``trimesh.load(..., process=False)`` so vertex order and count are
-kept; a scene (GLB/glTF) gives one mesh per geometry node with its transform
-applied. Writing triangulates (fan) every face, so it is meant for handing
+kept (STL, which stores every triangle's corners separately, gets its exactly
+coincident vertices merged); a scene (GLB/glTF) gives one mesh per geometry
+node with its transform applied. Writing triangulates (fan) every face, so it is meant for handing
 reference or result surfaces to tools that only take triangles.
 """
 
@@ -27,15 +28,25 @@ _TYPES = {".stl": "stl", ".glb": "glb", ".gltf": "gltf"}
 def formats() -> list[FormatDescriptor]:
     return [
         FormatDescriptor(
-            name="trimesh",
-            description="triangle formats via trimesh (STL, glTF/GLB); writing triangulates",
+            name="stl",
+            description="STL triangles via trimesh (coincident vertices merged on read); writing triangulates",
             factory=read_trimesh,
-            extensions=tuple(_TYPES),
+            extensions=(".stl",),
+            reader=read_trimesh,
+            writer=write_trimesh,
+            polygons=False,
+            multiple=False,
+        ),
+        FormatDescriptor(
+            name="gltf",
+            description="glTF / GLB triangle meshes via trimesh, several named meshes; writing triangulates",
+            factory=read_trimesh,
+            extensions=(".glb", ".gltf"),
             reader=read_trimesh,
             writer=write_trimesh,
             polygons=False,
             multiple=True,
-        )
+        ),
     ]
 
 
@@ -65,8 +76,12 @@ def read_trimesh(path) -> list[PolyMesh]:
         raise FormatError(f"holds no triangle mesh (trimesh gave {type(loaded).__name__})", path=path)
     if len(loaded.faces) == 0:
         return []
-    return [PolyMesh(np.asarray(loaded.vertices, np.float64), np.asarray(loaded.faces, np.int64),
-                     name=p.stem)]
+    V = np.asarray(loaded.vertices, np.float64)
+    F = np.asarray(loaded.faces, np.int64)
+    if _TYPES.get(p.suffix.lower()) == "stl":  # STL stores each triangle's corners separately
+        V, inverse = np.unique(V, axis=0, return_inverse=True)
+        F = inverse.reshape(-1)[F]
+    return [PolyMesh(V, F, name=p.stem)]
 
 
 def write_trimesh(path, meshes, **options) -> None:
@@ -77,11 +92,11 @@ def write_trimesh(path, meshes, **options) -> None:
     ftype = _TYPES[p.suffix.lower()]
     if options:
         raise FormatError(f"unknown option(s): {', '.join(options)}", path=path)
+    if len(meshes) > 1 and ftype == "stl":
+        raise FormatError("STL holds one mesh per file", path=path)
     if any(not m.is_uniform or (m.n_faces and m.face_counts[0] != 3) for m in meshes):
         log.warning("%s: %s holds triangles only; polygons were triangulated", path, ftype.upper())
     tms = [m.to_trimesh() for m in meshes]
-    if len(tms) > 1 and ftype == "stl":
-        raise FormatError("STL holds one mesh per file", path=path)
     if ftype == "stl":
         data = tms[0].export(file_type="stl")
     else:
