@@ -259,7 +259,8 @@ def _reference_surface(reference):
 
 
 def generate(base: PolyMesh, pattern: str, *, reference=None, boundary: str = "complete",
-             hand: str = "right", base_kind: str | None = None, **options: Any) -> PolyMesh:
+             hand: str = "right", base_kind: str | None = None, attributes: Iterable[str] = (),
+             **options: Any) -> PolyMesh:
     """Turn a base mesh into the pattern mesh ``pattern``.
 
     Parameters
@@ -281,6 +282,12 @@ def generate(base: PolyMesh, pattern: str, *, reference=None, boundary: str = "c
         tiles counter-clockwise seen from the front side of the base.
     base_kind : {'tri', 'quad', 'hex'}, optional
         Override the detected base kind.
+    attributes : iterable of str
+        Float vertex attributes of the base (at most 3 components) to carry over, each
+        placed by the operator's rules in its own space. For a base laid out in a
+        parameter domain (``vertex_data['polypat:uv']``) this gives the pattern's exact
+        (u, v), ready to lift with the surface's X(u, v). The attribute must be continuous
+        over the mesh (no periodic seam).
     **options
         Operator options (geometric ratios), e.g. ``ratio=0.3`` for truncate / expand,
         ``weights=(a_c, a_v, a_n)`` for bevel / snub, ``offset=(along, sideways)`` for gyro;
@@ -310,6 +317,9 @@ def generate(base: PolyMesh, pattern: str, *, reference=None, boundary: str = "c
     desc, name = resolve(pattern, kind)
     try:
         op = desc.factory()
+        attributes = list(attributes)
+        if attributes:
+            options["attributes"] = attributes
         out = op.apply(base, boundary=boundary, hand=hand, base_kind=kind, **options)
     except MeshError as exc:
         raise PatternError(f"{desc.name}: {exc.reason}") from exc

@@ -622,3 +622,28 @@ def test_a_plugin_cannot_take_over_a_builtin_pattern():
     assert resolve("3.4.6.4", "hex", registry=reg)[0].name == "expand"
     assert resolve("3.4.6.4", "quad", registry=reg)[0].name == "aaa-other"
     assert resolve("aaa-other", "hex", registry=reg)[0].name == "aaa-other"
+
+
+@pytest.mark.parametrize("op", OPERATORS)
+def test_carried_uv_is_the_pattern_of_the_parameter_domain(op):
+    """A base laid out in (u, v) and lifted by a nonlinear X(u, v): the carried uv of the
+    pattern equals the pattern generated in the flat (u, v) domain (exact 2D ratios)."""
+    flat = lattice.planar("hex", 4, 3)
+    uv = flat.vertices[:, :2]
+    X = np.stack([uv[:, 0] + 0.1 * uv[:, 1] ** 2, np.sin(uv[:, 1]), 0.2 * uv[:, 0] * uv[:, 1]], axis=1)
+    lifted = PolyMesh(X, face_counts=flat.face_counts, face_indices=flat.face_indices,
+                      vertex_data={"polypat:uv": uv})
+    for boundary in ("complete", "close"):
+        ref = generate(flat, op, boundary=boundary, base_kind="hex")
+        out = generate(lifted, op, boundary=boundary, attributes=["polypat:uv"])
+        # match vertices by provenance (closed boundary tiles may take different corners: the
+        # convexity of the boundary is judged on the real geometry)
+        key = lambda m: m.vertex_data[SOURCE_KIND].astype(np.int64) * 10 ** 6 + m.vertex_data[SOURCE_INDEX]
+        common, i, j = np.intersect1d(key(out), key(ref), return_indices=True)
+        assert len(common) >= 0.9 * ref.n_vertices
+        assert np.allclose(out.vertex_data["polypat:uv"][i], ref.vertices[j, :2], atol=1e-12)
+        if boundary == "complete":
+            assert np.array_equal(out.face_indices, ref.face_indices)
+        assert not np.allclose(out.vertices[i], ref.vertices[j])
+    with pytest.raises(PatternError, match="no vertex attribute"):
+        generate(lifted, op, attributes=["nope"])

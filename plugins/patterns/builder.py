@@ -11,7 +11,7 @@ mesh from a connected base.
 
 from __future__ import annotations
 
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 import scipy.sparse as sp
@@ -173,8 +173,15 @@ class PatternBuilder:
         if count:
             self.omitted[what] = self.omitted.get(what, 0) + int(count)
 
-    def finish(self, *, name: str | None, metadata: dict) -> PolyMesh:
-        """The pattern mesh; raises PatternError if it is empty, invalid or falls apart."""
+    def points(self) -> np.ndarray:
+        """All vertex positions added so far, in id order."""
+        return np.concatenate([g[0] for g in self._v])
+
+    def finish(self, *, name: str | None, metadata: dict, attributes: Mapping | None = None) -> PolyMesh:
+        """The pattern mesh; raises PatternError if it is empty, invalid or falls apart.
+
+        ``attributes`` are extra per-vertex arrays (in id order) stored as vertex attributes.
+        """
         topo = self.topo
         if not self._f:
             raise PatternError(f"{self.operator} makes no complete tile from this base mesh "
@@ -201,7 +208,8 @@ class PatternBuilder:
             meta["omitted_partial_tiles"] = dict(self.omitted)
         mesh = PolyMesh(
             P[used], face_counts=counts, face_indices=remap[flat],
-            vertex_data={SOURCE_KIND: vk[used], SOURCE_INDEX: vi[used]},
+            vertex_data={SOURCE_KIND: vk[used], SOURCE_INDEX: vi[used],
+                         **{k: np.asarray(v)[used] for k, v in (attributes or {}).items()}},
             face_data={SOURCE_KIND: fk, SOURCE_INDEX: fi, TILE_TYPE: tiles},
             name=name, metadata=meta,
         )
@@ -241,6 +249,18 @@ def split_pinched_vertices(mesh: PolyMesh) -> tuple[PolyMesh, int]:
                      vertex_data={k: v[src] for k, v in mesh.vertex_data.items()}), n_split
 
 
+def _attribute(base: PolyMesh, name: str) -> np.ndarray:
+    """A float vertex attribute of ``base`` as an (n, d <= 3) array, or a PatternError."""
+    if name not in base.vertex_data:
+        have = ", ".join(sorted(base.vertex_data)) or "none"
+        raise PatternError(f"the base mesh has no vertex attribute {name!r} (it has: {have})")
+    A = np.asarray(base.vertex_data[name])
+    if A.dtype.kind != "f" or A.ndim > 2 or (A.ndim == 2 and not 1 <= A.shape[1] <= 3):
+        raise PatternError(f"vertex attribute {name!r} must be float with at most 3 components "
+                           f"to be carried over, got {A.dtype} {A.shape}")
+    return A.reshape(len(A), -1).astype(float)
+
+
 # ------------------------------------------------------------------ operator base
 class Operator:
     """Base class of the built-in pattern operators.
@@ -270,8 +290,13 @@ class Operator:
             raise PatternError(f"{self.name} has no option {', '.join(unknown)} (options: {accepted})")
 
     def apply(self, base: PolyMesh, *, boundary: str = "complete", hand: str = "right",
-              base_kind: str | None = None, **options: Any) -> PolyMesh:
-        """Apply the operator to ``base`` (see :func:`polypat.patterns.generate`)."""
+              base_kind: str | None = None, attributes: Sequence[str] = (), **options: Any) -> PolyMesh:
+        """Apply the operator to ``base`` (see :func:`polypat.patterns.generate`).
+
+        ``attributes`` names float vertex attributes of ``base`` (up to 3 components, e.g.
+        ``polypat:uv``) to carry over: each is placed by the same rules in its own space, as
+        if the operator ran on a copy of the base whose vertices are the attribute values.
+        """
         if boundary not in BOUNDARIES:
             raise PatternError(f"boundary must be 'complete' or 'close', got {boundary!r}")
         if hand not in HANDS:
@@ -280,15 +305,24 @@ class Operator:
         opts = {**self.defaults, **options}
         topo = Topology(base)
         kind = base_kind or kind_of(base)
+        args = dict(boundary=boundary, hand=hand, kind=kind, **opts)
         builder = PatternBuilder(topo, self.name)
-        used = self.build(topo, builder, boundary=boundary, hand=hand, kind=kind, **opts) or {}
+        used = self.build(topo, builder, **args) or {}
+        carried = {}
+        for name in attributes:
+            A = _attribute(base, name)
+            P = np.zeros((topo.nV, 3))
+            P[:, :A.shape[1]] = A
+            twin = PatternBuilder(topo.with_points(P), self.name)
+            self.build(twin.topo, twin, **args)
+            carried[name] = twin.points()[:, :A.shape[1]].reshape((-1,) + base.vertex_data[name].shape[1:])
         meta = {"operator": self.name, "base_kind": kind, "options": used, "boundary": boundary}
         if self.chiral:
             meta["hand"] = hand
         p = self.produces.get(kind) if kind else None
         if p:
             meta["pattern"] = p
-        return builder.finish(name=f"{base.name or 'base'}_{self.name}", metadata=meta)
+        return builder.finish(name=f"{base.name or 'base'}_{self.name}", metadata=meta, attributes=carried)
 
     def build(self, topo: Topology, b: PatternBuilder, *, boundary: str, hand: str,
               kind: str | None, **options) -> dict | None:  # pragma: no cover - abstract

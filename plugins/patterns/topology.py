@@ -17,6 +17,7 @@ Conventions (base faces counter-clockwise seen from the front):
 
 from __future__ import annotations
 
+import copy
 from functools import cached_property
 
 import numpy as np
@@ -68,6 +69,20 @@ class Topology:
         e0 = self.edges[self.ce, 0]
         self.end_o = 2 * self.ce + (self.orig != e0)
         self.end_t = 2 * self.ce + (self.tgt != e0)
+
+    def with_points(self, P: np.ndarray) -> "Topology":
+        """The same base with other vertex positions (an attribute space, e.g. uv).
+
+        Geometry is recomputed from ``P``; decisions taken on the real geometry (which
+        boundary corners are convex) are kept, so the result has the same connectivity.
+        """
+        self.v_angle_sum  # computed on the real geometry before copying
+        t = copy.copy(self)
+        for key in ("centroids", "midpoints", "face_normals", "edge_normals"):
+            t.__dict__.pop(key, None)
+        t.mesh = self.mesh.with_vertices(P)
+        t.V = t.mesh.vertices
+        return t
 
     # ------------------------------------------------------------- counts
     @property

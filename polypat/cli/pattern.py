@@ -43,6 +43,9 @@ def register(subparsers) -> None:
                    help="chirality of snub / gyro patterns (default right)")
     p.add_argument("--option", metavar="NAME=VALUE", action="append", default=[],
                    help="operator option, VALUE as JSON (e.g. ratio=0.3, weights=[0.3,0.5,0.2]); repeatable")
+    p.add_argument("--carry", metavar="ATTR", action="append", default=[],
+                   help="carry a float vertex attribute of BASE (e.g. polypat:uv) into the pattern, "
+                        "placed by the same rules; repeatable")
     p.add_argument("--list", action="store_true", help="list the available patterns and exit")
     add_json_flag(p)
     p.set_defaults(func=run, _parser=p)
@@ -86,7 +89,7 @@ def run(args) -> int:
     base = load(args.base)
     print(f"polypat: generating {args.pattern} from {args.base} ...", file=sys.stderr)
     mesh = generate(base, args.pattern, reference=args.reference, boundary=args.boundary,
-                    hand=args.hand, **_options(args.option))
+                    hand=args.hand, attributes=args.carry, **_options(args.option))
     path = save(args.output, mesh)
     summary = summarize(mesh)
     summary["output"] = str(path)
