@@ -9,9 +9,9 @@ from _surfaces import expand, height_grid, lifted
 from polypat import OptimizationError, PluginError, lattice
 from polypat.optimize import optimize
 
-# The paper raises the planarity weight to 5-10 for harder patterns (section 7); on these small,
-# fairly curved patches the default 1.0 stalls at planarity ~1-3e-3 (see the report), 10 reaches < 1e-3.
-W = {"planarity": 10.0}
+# The paper's default weights; on these small, fairly curved patches planarity 1.0 alone stalls at
+# ~1-3e-3, so the solver's planarity continuation (x10 on a stall) does the rest.
+W: dict = {}
 
 
 def _pattern(name):
@@ -99,6 +99,16 @@ def test_result_report_history_and_json():
     assert energies[-1] < energies[0]
 
 
+def test_continuation_is_what_reaches_the_tolerance_with_paper_weights():
+    m, ref = lifted(_pattern("3.4.6.4"), "mixed")
+    off = optimize(m, ref, iterations=40, solver_options={"continuation": False})
+    on = optimize(m, ref, iterations=40)
+    assert off.metrics.summary["planarity_max"] > 1e-3 and not off.converged
+    assert on.metrics.summary["planarity_max"] < 1e-3
+    w = on.solver["final_weights"]
+    assert w["planarity"] > 1.0 and w["closeness"] == 0.1 and w["edge-ratio"] == 0.01 and any("planarity_weight" in h for h in on.history)
+
+
 def test_callback_can_stop():
     m, ref = lifted(lattice.planar("quad", 4, 4), "mixed", grid=40)
     res = optimize(m, ref, iterations=50, callback=lambda e: e["iteration"] >= 2)
@@ -177,3 +187,17 @@ def test_optimize_cli_usd_report_and_errors(tmp_path, capsys):
     assert main(["optimize", str(pat), "--reference", str(ref), "-o", str(out), "--weight", "nope=1"]) == 2
     assert "unknown energy term" in capsys.readouterr().err
     assert main(["optimize", str(tmp_path / "missing.obj"), "--reference", str(ref), "-o", str(out)]) == 2
+
+
+def test_fast_assembly_matches_sparse_products():
+    from _surfaces import expand
+
+    m, ref = lifted(expand(lattice.planar("hex", 3, 3)), "mixed", grid=40)
+    V = m.vertices + np.random.default_rng(2).normal(0, 0.03, m.vertices.shape)
+    m = m.with_vertices(V)
+    fixed = [0, 5]
+    a = optimize(m, ref, iterations=6, fixed_vertices=fixed, solver_options={"fast_assembly": True})
+    b = optimize(m, ref, iterations=6, fixed_vertices=fixed, solver_options={"fast_assembly": False})
+    assert a.solver["assembly"] == "fixed-pattern" and b.solver["assembly"] == "sparse-products"
+    assert a.iterations == b.iterations
+    assert np.allclose(a.mesh.vertices, b.mesh.vertices, atol=1e-8)

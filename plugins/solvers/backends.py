@@ -1,7 +1,9 @@
 """Sparse symmetric positive definite solvers for the reduced guided-projection system.
 
-Each backend has ``solve(S, b) -> x`` for a symmetric positive definite CSR/CSC ``S``
-and keeps whatever it can between calls with the same sparsity pattern:
+Each backend has ``solve(S, b, upper=None, pattern=None) -> x`` for a symmetric positive
+definite ``S`` (full, CSR/CSC); ``upper`` may give its upper triangle in CSC and
+``pattern`` a key that is equal between calls with the same sparsity pattern. Each
+keeps what it can between calls with the same pattern:
 
 superlu   scipy ``splu`` in symmetric mode (``MMD_AT_PLUS_A`` ordering, no pivoting);
           refactorizes from scratch each call (SuperLU has no refactorization entry point).
@@ -27,7 +29,7 @@ __all__ = ["BACKENDS", "make_backend"]
 class SuperLUBackend:
     name = "superlu"
 
-    def solve(self, S, b):
+    def solve(self, S, b, upper=None, pattern=None):
         lu = spla.splu(sp.csc_matrix(S), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                        options={"SymmetricMode": True})
         return lu.solve(b)
@@ -42,12 +44,12 @@ class QDLDLBackend:
         self.refactorizations = 0
         self.factorizations = 0
 
-    def solve(self, S, b):
+    def solve(self, S, b, upper=None, pattern=None):
         import qdldl
 
-        U = sp.triu(S, format="csc")
+        U = upper if upper is not None else sp.triu(S, format="csc")
         U.sort_indices()
-        pat = (U.shape, U.indptr.tobytes(), U.indices.tobytes())
+        pat = pattern if pattern is not None else (U.shape, U.indptr.tobytes(), U.indices.tobytes())
         if self._solver is not None and pat == self._pattern:
             self._solver.update(U, upper=True)
             self.refactorizations += 1
@@ -61,7 +63,7 @@ class QDLDLBackend:
 class CholespyBackend:
     name = "cholespy"
 
-    def solve(self, S, b):
+    def solve(self, S, b, upper=None, pattern=None):
         from cholespy import CholeskySolverD, MatrixType
 
         C = sp.csc_matrix(S)

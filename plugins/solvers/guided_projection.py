@@ -19,7 +19,10 @@ Each iteration:
    it did not rise (then ``mu /= 3``), else ``mu *= 10`` and solve again. A step moving
    a vertex farther than ``max_step`` mean edges is rejected the same way. Without
    this control faces fold into bow-ties and flip (measured).
-5. Stop when max planarity < tolerance and the largest vertex step < step tolerance,
+5. Continuation: if the max planarity stalls above the tolerance, the planarity weight
+   is raised x3 (up to 100x); see ``GuidedProjection(continuation=...)``.
+6. Stop when max planarity < tolerance and either the largest vertex step < step
+   tolerance or the energy stalls (relative change < ``energy_tolerance``),
    after ``iterations`` accepted steps, or when no step is accepted with ``mu`` at its
    maximum. Non-finite values never reach the returned iterate.
 """
@@ -35,6 +38,7 @@ import scipy.sparse as sp
 from polypat.metrics import planarity as face_planarity
 from polypat.optimize import SolverOutcome
 
+from .assembly import SchurAssembly, Unsupported
 from .backends import make_backend
 
 log = logging.getLogger("polypat.optimize")
@@ -58,10 +62,31 @@ class GuidedProjection:
     lm : bool
         Step control on (default). ``lm=False`` takes every full Gauss-Newton step
         with only the beta damping, as a plain implementation of the paper would.
+    continuation : bool
+        Weight continuation (default on): when the max planarity stalls above the
+        tolerance (not below ``stall_ratio`` times its value ``patience`` iterations
+        earlier), multiply the weights of ``boost_terms`` (default: planarity only) by
+        ``boost_factor``, up to ``max_boost`` times the user's weights. The paper's weights
+        (planarity 1, closeness 0.1, regularizers 0.01) guide the early iterations, and
+        planarity wins at the end. (Boosting closeness too was measured to collapse edges:
+        closeness, not planarity, is what fights the degeneracy terms.) Once the planarity
+        is below ``relax_below`` x tolerance the boost is divided by ``boost_factor`` again
+        (never below the user's weight), so closeness recovers what it can.
+    patience, stall_ratio, max_boost, boost_factor, boost_terms, relax_below : see ``continuation``.
+    energy_tolerance : float
+        Also converged when the planarity is below tolerance and the energy did not get
+        lower than the best of the previous 5 iterations by this fraction (the iterates
+        then only slide in the tangent planes, which the paper's terms leave free).
+    fast_assembly : bool
+        Assemble the Schur-reduced normal equations directly into a fixed pattern
+        (:mod:`.assembly`, default); False uses scipy sparse products (reference path).
     """
 
     def __init__(self, *, backend: str = "auto", mu0: float = 1e-3, mu_min: float = 1e-8,
-                 mu_max: float = 1e6, max_step: float = 0.5, max_rejections: int = 12, lm: bool = True):
+                 mu_max: float = 1e6, max_step: float = 0.5, max_rejections: int = 12, lm: bool = True,
+                 fast_assembly: bool = True, continuation: bool = True, patience: int = 3,
+                 stall_ratio: float = 0.7, max_boost: float = 100.0, boost_factor: float = 3.0,
+                 boost_terms=("planarity",), relax_below: float = 0.25, energy_tolerance: float = 1e-3):
         self.backend_name = backend
         self.backend = make_backend(backend)
         self.mu0 = float(mu0)
@@ -70,10 +95,31 @@ class GuidedProjection:
         self.max_step = float(max_step)
         self.max_rejections = int(max_rejections)
         self.lm = bool(lm)
+        self.fast_assembly = bool(fast_assembly)
+        self.continuation = bool(continuation)
+        self.patience = int(patience)
+        self.stall_ratio = float(stall_ratio)
+        self.max_boost = float(max_boost)
+        self.boost_factor = float(boost_factor)
+        self.boost_terms = tuple(boost_terms)
+        self.relax_below = float(relax_below)
+        self.energy_tolerance = float(energy_tolerance)
 
     # ------------------------------------------------------------ one solve
     def _eliminated_ranges(self, problem):
         return [(b.offset, b.size, b.block_size) for b in problem.blocks.values() if b.eliminate]
+
+    def _solve_fast(self, problem, asm, raw, x, damping, timing):
+        t0 = time.perf_counter()
+        rs, Js, _ = problem.linearize_groups(x, damping, raw)
+        S, rhs, ctx = asm.assemble(rs, Js, damping)
+        t1 = time.perf_counter()
+        dK = self.backend.solve(asm.matrix(S), rhs, upper=asm.upper_csc(S), pattern=id(asm))
+        t2 = time.perf_counter()
+        dx = asm.back_substitute(dK, ctx)
+        timing["assembly"] += t1 - t0 + (time.perf_counter() - t2)
+        timing["factorization"] += t2 - t1
+        return dx
 
     def _solve_step(self, problem, lin, damping, timing):
         t0 = time.perf_counter()
@@ -132,6 +178,39 @@ class GuidedProjection:
             mats.append(sp.bsr_matrix((inv, np.arange(nb), np.arange(nb + 1)), shape=(size, size)))
         return sp.block_diag(mats, format="csr")
 
+    def _continuation(self, problem, history, entry, tolerance):
+        """Raise the core-term weights (x boost_factor) when max planarity stalled above tolerance.
+
+        A penalty continuation: the run starts with the paper's weights; if the max planarity
+        has not dropped below ``stall_ratio`` times its value ``patience`` iterations earlier
+        while still above tolerance, the weights of ``boost_terms`` are multiplied by
+        ``boost_factor``, at most ``max_boost`` times their initial values. Returns the new
+        planarity weight or None.
+        """
+        if not self.continuation or not self._core:
+            return None
+        pmax = entry["planarity_max"]
+        if len(history) < self.patience:
+            return None
+        if self._last_boost is not None and entry["iteration"] - self._last_boost < self.patience:
+            return None
+        if pmax < self.relax_below * tolerance and self._boost > 1.0:
+            new = max(self._boost / self.boost_factor, 1.0)  # planar with room to spare: relax
+        elif pmax < tolerance:
+            return None
+        elif pmax <= self.stall_ratio * history[-self.patience]["planarity_max"]:
+            return None
+        elif self._boost >= self.max_boost * (1 - 1e-12):
+            return None
+        else:
+            new = min(self._boost * self.boost_factor, self.max_boost)
+        for i, w0 in self._core.items():
+            problem.weights[i] = w0 * new
+        self._boost = new
+        self._last_boost = entry["iteration"]
+        log.info("planarity stalled at %.2e: core weights x%g", pmax, new)
+        return problem.weights[self._planarity] if self._planarity is not None else new
+
     # ----------------------------------------------------------------- loop
     def solve(self, problem, *, iterations=100, tolerance=1e-3, step_tolerance=1e-3, callback=None,
               verbose=False) -> SolverOutcome:
@@ -151,6 +230,18 @@ class GuidedProjection:
         last_step = np.inf
         if iterations == 0:
             message = "no iterations requested"
+        self._core = {i: w for i, (t, w) in enumerate(zip(problem.terms, problem.weights))
+                      if t.name in self.boost_terms and w > 0}
+        self._planarity = next((i for i, t in enumerate(problem.terms) if t.name == "planarity"), None)
+        if self._planarity is None:
+            self._core = {}
+        self._boost = 1.0
+        self._last_boost = None
+        try:
+            asm = SchurAssembly(problem) if self.fast_assembly else None
+        except Unsupported as exc:
+            log.info("fast assembly not applicable (%s); using sparse products", exc)
+            asm = None
         it = 0
         while accepted < iterations:
             it += 1
@@ -160,7 +251,8 @@ class GuidedProjection:
             problem.update(x)
             split["closest_point"] += time.perf_counter() - t0
             t0 = time.perf_counter()
-            E0, _ = problem.energy(x)
+            raw = problem.raw_residuals(x)
+            E0, _ = problem.energy_raw(raw)
             split["energy"] += time.perf_counter() - t0
             if not np.isfinite(E0):
                 message = "non-finite energy at the current iterate; returning the last good iterate"
@@ -169,11 +261,14 @@ class GuidedProjection:
             rejections = 0
             while True:
                 damping = problem.beta + mu
-                t0 = time.perf_counter()
-                lin = problem.linearize(x, damping=damping)
-                split["assembly"] += time.perf_counter() - t0
                 try:
-                    dx = self._solve_step(problem, lin, damping, split)
+                    if asm is not None:
+                        dx = self._solve_fast(problem, asm, raw, x, damping, split)
+                    else:
+                        t0 = time.perf_counter()
+                        lin = problem.linearize(x, damping=damping)
+                        split["assembly"] += time.perf_counter() - t0
+                        dx = self._solve_step(problem, lin, damping, split)
                 except (RuntimeError, ValueError, np.linalg.LinAlgError) as exc:
                     dx = None
                     log.info("linear solve failed: %s", exc)
@@ -221,6 +316,9 @@ class GuidedProjection:
                 "time": time.perf_counter() - t_it,
                 "timing": dict(split),
             }
+            boost = self._continuation(problem, history, entry, tolerance)
+            if boost:
+                entry["planarity_weight"] = boost
             history.append(entry)
             if verbose:
                 log.info("iteration %d: energy %.4e, max planarity %.3e, step %.2e, mu %.1e",
@@ -237,10 +335,21 @@ class GuidedProjection:
                 message = (f"converged: max planarity {pmax:.2e} < {tolerance:.0e}, "
                            f"step {step:.1e} < {step_tolerance:.0e}")
                 break
+            window = [h["energy"] for h in history[-6:-1]]
+            boosted = any(h.get("planarity_weight") for h in history[-6:])
+            rel = (min(window) - E1) / min(window) if len(window) == 5 and min(window) > 0 else np.inf
+            if pmax < tolerance and rel < self.energy_tolerance and not boosted:
+                converged = True
+                message = (f"converged: max planarity {pmax:.2e} < {tolerance:.0e}, energy improved "
+                           f"by {max(rel, 0):.1e} < {self.energy_tolerance:.0e} over 5 iterations")
+                break
         if iterations and accepted == 0 and not converged and pmax < tolerance:
             converged = True
             message = f"converged: max planarity {pmax:.2e} < {tolerance:.0e} with no step to take"
         info = {"backend": getattr(self.backend, "name", self.backend_name), "lm": self.lm,
+                "assembly": "fixed-pattern" if asm is not None else "sparse-products",
+                "continuation": self.continuation,
+                "final_weights": {t.name: float(w) for t, w in zip(problem.terms, problem.weights)},
                 "max_step": self.max_step, "final_damping": float(problem.beta + mu),
                 "wall_time": time.perf_counter() - t_start}
         return SolverOutcome(x=x, converged=converged, message=message, iterations=accepted,

@@ -225,49 +225,71 @@ class Problem:
         fixed_cols = np.zeros(self.n_variables, dtype=bool)
         if self.fixed_vertices.any():
             fixed_cols[self.vertex_cols(np.flatnonzero(self.fixed_vertices)).ravel()] = True
-        self._fixed_entry = fixed_cols[cols]
         self.fixed_cols = fixed_cols
+        self._group_fixed = [fixed_cols[g.cols] if fixed_cols.any() else None for _, g in self._groups]
 
     def update(self, x: np.ndarray) -> None:
         """Per-iteration re-estimation in every term (may reset auxiliary variables in ``x``)."""
         for t in self.terms:
             t.update(self, x)
 
-    def _evaluate(self, x: np.ndarray, with_jacobian: bool, damping: float):
-        rs, vals = [], []
-        energies: dict[str, float] = {}
-        out = [t.residuals(x) for t in self.terms]
-        gi = 0
-        for ti, t in enumerate(self.terms):
+    def raw_residuals(self, x: np.ndarray) -> list:
+        """Unweighted ``[(r, J), ...]`` of every group (terms' :meth:`EnergyTerm.residuals`)."""
+        out = []
+        for t in self.terms:
+            out.extend(t.residuals(x))
+        if len(out) != len(self._groups):
+            raise OptimizationError(f"terms returned {len(out)} residual groups, expected {len(self._groups)}")
+        return out
+
+    def _evaluate(self, x: np.ndarray, with_jacobian: bool, damping: float, raw=None):
+        rs, Js = [], []
+        energies: dict[str, float] = {t.name: 0.0 for t in self.terms}
+        raw = self.raw_residuals(x) if raw is None else raw
+        for gi, ((ti, g), (r, J)) in enumerate(zip(self._groups, raw)):
+            t = self.terms[ti]
             w = self.weights[ti]
-            e_t = 0.0
-            res = out[ti]
-            for r, J in res:
-                _, g = self._groups[gi]
-                gi += 1
-                r = np.asarray(r, dtype=float).ravel()
-                if r.shape[0] != g.n_rows:
-                    raise OptimizationError(f"term {t.name!r} returned {r.shape[0]} residuals, expected {g.n_rows}")
-                if g.inequality:
-                    # slack nu^2 = max(a, 0) minimizes (a - nu^2)^2; eliminating the linearized slack
-                    # step exactly (Schur on a 1x1 block) scales the row weight by d / (d + 4 nu^2 w)
-                    nu2 = np.maximum(r, 0.0)
-                    r = r - nu2
-                    wr = w * damping / (damping + 4.0 * nu2 * w) if with_jacobian else np.full(len(r), w)
-                else:
-                    wr = np.full(len(r), w)
-                e_t += float(w * np.dot(r, r))
-                rs.append(r * np.sqrt(wr))
-                if with_jacobian:
-                    J = np.asarray(J, dtype=float).reshape(g.cols.shape)
-                    vals.append((J * np.sqrt(wr)[:, None]).ravel())
-            energies[t.name] = energies.get(t.name, 0.0) + e_t
-        r_all = np.concatenate(rs) if rs else np.zeros(0)
-        return r_all, vals, energies
+            r = np.asarray(r, dtype=float).ravel()
+            if r.shape[0] != g.n_rows:
+                raise OptimizationError(f"term {t.name!r} returned {r.shape[0]} residuals, expected {g.n_rows}")
+            if g.inequality:
+                # slack nu^2 = max(a, 0) minimizes (a - nu^2)^2; eliminating the linearized slack
+                # step exactly (Schur on a 1x1 block) scales the row weight by d / (d + 4 nu^2 w)
+                nu2 = np.maximum(r, 0.0)
+                r = r - nu2
+                wr = w * damping / (damping + 4.0 * nu2 * w) if with_jacobian else w
+            else:
+                wr = w
+            energies[t.name] += float(w * np.dot(r, r))
+            sw = np.sqrt(wr)
+            rs.append(r * sw)
+            if with_jacobian:
+                J = np.asarray(J, dtype=float).reshape(g.cols.shape)
+                J = J * (sw[:, None] if np.ndim(sw) else sw)
+                fx = self._group_fixed[gi]
+                if fx is not None:
+                    J = np.where(fx, 0.0, J)
+                Js.append(J)
+        return rs, Js, energies
+
+    def linearize_groups(self, x: np.ndarray, damping: float, raw=None):
+        """Per-group weighted residuals and Jacobian blocks ``(rs, Js, energies)`` (Js[g] matches
+        ``group.cols``; fixed-vertex entries zeroed). ``raw`` reuses :meth:`raw_residuals` output."""
+        return self._evaluate(x, True, float(damping), raw)
+
+    @property
+    def groups(self) -> list[ResidualGroup]:
+        """All residual groups in assembly order (after :meth:`setup`)."""
+        return [g for _, g in self._groups]
 
     def energy(self, x: np.ndarray) -> tuple[float, dict]:
         """Total and per-term energy at ``x`` with the current frozen per-iteration data."""
         _, _, energies = self._evaluate(x, False, 1.0)
+        return float(sum(energies.values())), energies
+
+    def energy_raw(self, raw) -> tuple[float, dict]:
+        """Like :meth:`energy` from :meth:`raw_residuals` output."""
+        _, _, energies = self._evaluate(None, False, 1.0, raw)
         return float(sum(energies.values())), energies
 
     def linearize(self, x: np.ndarray, damping: float | None = None) -> Linearization:
@@ -277,9 +299,9 @@ class Problem:
         enters the exact elimination of the slack variables.
         """
         d = self.beta if damping is None else float(damping)
-        r, vals, energies = self._evaluate(x, True, d)
-        v = np.concatenate(vals) if vals else np.zeros(0)
-        v = np.where(self._fixed_entry, 0.0, v)
+        rs, Js, energies = self._evaluate(x, True, d)
+        r = np.concatenate(rs) if rs else np.zeros(0)
+        v = np.concatenate([J.ravel() for J in Js]) if Js else np.zeros(0)
         data = np.bincount(self._ell_to_csr, weights=v, minlength=self._J_nnz)
         J = sp.csr_matrix((data, self._J_indices, self._J_indptr), shape=(self.n_residuals, self.n_variables))
         return Linearization(r=r, J=J, energy=float(sum(energies.values())), energies=energies)
