@@ -276,7 +276,8 @@ def generate(base: PolyMesh, pattern: str, *, reference=None, boundary: str = "c
     boundary : {'complete', 'close'}
         On open bases: keep only complete tiles (every face tile; edge tiles of interior
         edges; vertex tiles of interior vertices), or also close the partial tiles along the
-        boundary with the base boundary's vertices (tile types ``boundary-...``).
+        boundary through the base boundary (tile types ``boundary-...``; the exact rules and
+        the resulting counts are in each operator module's docstring).
     hand : {'right', 'left'}
         Chirality of snub / gyro patterns (ignored by the others). ``'right'`` turns the face
         tiles counter-clockwise seen from the front side of the base.
