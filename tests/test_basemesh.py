@@ -76,14 +76,14 @@ def test_density_by_edge_length_and_by_faces():
 
 
 def test_cyclide_reparametrization_and_cv():
-    # the default (eccentric) cyclide: arc length never makes it worse; its CV stays high because
-    # the tube's circles range over 2 pi (d - c) .. 2 pi (d + c), which a singularity-free lattice
-    # with a fixed count around each circle cannot equalize
-    cyc = surfaces.get("cyclide")
+    # an eccentric cyclide: arc length helps a little (0.34 -> 0.32); its CV stays high because the
+    # tube's circles range over 2 pi (d - c) .. 2 pi (d + c), which a singularity-free lattice with
+    # a fixed count around each circle cannot equalize
+    cyc = surfaces.get("cyclide", a=10.0, c=2.5, d=4.5)
     nat = basemesh.parametric_base(cyc, "hex", faces=400, reparametrize=False)
     arc = basemesh.parametric_base(cyc, "hex", faces=400, reparametrize=True)
     assert nat.metadata["base"]["chart"] == "natural" and arc.metadata["base"]["chart"] == "arc-length"
-    assert arc.metadata["base"]["edge_length_cv"] < nat.metadata["base"]["edge_length_cv"]
+    assert arc.metadata["base"]["edge_length_cv"] < nat.metadata["base"]["edge_length_cv"] - 0.01
     # a slender cyclide: after reparametrization below 0.15 for every kind
     slender = surfaces.get("cyclide", a=10.0, c=0.4, d=2.0)
     for kind in ("hex", "quad", "tri"):

@@ -20,7 +20,7 @@ class DupinCyclide(ParametricSurface):
 
     name = "cyclide"
     description = "ring Dupin cyclide (a: size, d: tube, c: eccentricity; 0 <= c < d < a, metres)"
-    defaults = {"a": 10.0, "c": 2.5, "d": 4.5}
+    defaults = {"a": 10.0, "c": 1.5, "d": 4.0}
     periodic = (True, True)
     curvature_chart = True
 
