@@ -89,7 +89,8 @@ class PolyMesh:
         name: str | None = None,
         metadata: Mapping | None = None,
     ):
-        V = np.asarray(vertices, dtype=np.float64)
+        # copies: the mesh freezes its arrays, and must not see the caller's later edits
+        V = np.array(vertices, dtype=np.float64)
         if V.size == 0:
             V = V.reshape(0, 3)
         if V.ndim != 2 or V.shape[1] != 3:
@@ -101,8 +102,8 @@ class PolyMesh:
         else:
             if face_counts is None or face_indices is None:
                 raise MeshError("no faces given")
-            counts = np.asarray(face_counts, dtype=np.int64).ravel()
-            flat = np.asarray(face_indices, dtype=np.int64).ravel()
+            counts = np.array(face_counts, dtype=np.int64).ravel()
+            flat = np.array(face_indices, dtype=np.int64).ravel()
             if counts.sum() != flat.size:
                 raise MeshError(
                     f"face_counts sum to {int(counts.sum())} but there are {flat.size} face indices"

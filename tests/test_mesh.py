@@ -36,6 +36,19 @@ def test_face_storage_both_ways():
     assert not a.is_uniform and grid(2, 2).is_uniform
 
 
+def test_callers_arrays_are_copied_not_frozen():
+    V, counts, idx = np.zeros((3, 3)), np.array([3]), np.array([0, 1, 2])
+    m = PolyMesh(V, face_counts=counts, face_indices=idx)
+    assert V.flags.writeable and counts.flags.writeable and idx.flags.writeable
+    _ = m.edges
+    idx[:] = [2, 1, 0]
+    V[0] = 5.0
+    assert m.face_indices.tolist() == [0, 1, 2] and m.vertices[0].tolist() == [0, 0, 0]
+    F = np.array([[0, 1, 2]])
+    PolyMesh(V, F)
+    assert V.flags.writeable and F.flags.writeable
+
+
 @pytest.mark.parametrize(
     "kwargs, message",
     [
