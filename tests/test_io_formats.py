@@ -309,6 +309,28 @@ def test_unknown_endings_and_options(tmp_path):
     assert format_for("X.USDA").name == "usd" and format_for("a.b.ply").name == "ply"
 
 
+def test_explicit_format_and_third_party_endings(tmp_path, fresh_registry):
+    m = ngon_mesh()
+    polypat.save(tmp_path / "m.dat", m, format="ply")
+    assert (tmp_path / "m.dat").read_bytes().startswith(b"ply\n")
+    assert polypat.load(tmp_path / "m.dat", format="PLY").face_indices.tolist() == m.face_indices.tolist()
+    with pytest.raises(FormatError, match="no format 'nope' that can read; known: "):
+        polypat.load(tmp_path / "m.dat", format="nope")
+    # a third-party format claiming .obj as well does not replace the built-in reader
+    from polypat import FormatDescriptor, hookimpl
+    from polypat.registry import get_registry
+
+    class Plugin:
+        @hookimpl
+        def polypat_register_formats(self):
+            return [FormatDescriptor(name="aaa-obj", description="", factory=None, extensions=(".obj", ".xobj"),
+                                     reader=lambda path: [ngon_mesh()])]
+
+    get_registry().register(Plugin(), name="third")
+    assert format_for("x.obj").name == "obj" and format_for("x.xobj").name == "aaa-obj"
+    assert format_for("x.obj", format="aaa-obj").name == "aaa-obj"
+
+
 @pytest.mark.parametrize("ext", [".obj", ".off", ".ply", ".usda", ".glb"])
 def test_writes_are_atomic(tmp_path, ext, monkeypatch):
     """A writer failing half-way leaves neither a partial file nor a temporary file."""

@@ -2,8 +2,8 @@
 
 :func:`load` and :func:`save` dispatch on the file ending to a
 :class:`~polypat.descriptors.FormatDescriptor` from the registry. The core
-ships USD (native), polygon OBJ, OFF and PLY, plus any triangle format trimesh
-reads (for reference surfaces). Third-party formats register through the
+ships USD (native), polygon OBJ, OFF and PLY, plus STL and glTF/GLB through
+trimesh (triangles, for reference surfaces). Third-party formats register through the
 ``polypat_register_formats`` hook.
 """
 
@@ -20,29 +20,41 @@ from .atomic import atomic_path
 __all__ = ["load", "load_all", "save", "format_for", "atomic_path"]
 
 
-def format_for(path, *, mode: str = "read"):
-    """The format descriptor that handles ``path``'s ending (``mode`` is 'read' or 'write')."""
+def format_for(path, *, mode: str = "read", format: str | None = None):
+    """The format descriptor for ``path`` (``mode`` is 'read' or 'write').
+
+    ``format`` names a format explicitly (``"ply"``, ``"usd"``, ...); otherwise
+    the longest matching file ending decides, and on a tie polypat's own
+    formats win over third-party ones (which add endings, not replace them).
+    """
     from ..registry import get_registry
 
     reg = get_registry()
+    usable = (lambda d: d.reader is not None) if mode == "read" else (lambda d: d.writer is not None)
+    if format is not None:
+        d = reg.find("format", format)
+        if d is None or not usable(d):
+            known = ", ".join(x.name for x in reg.all("format") if usable(x))
+            raise FormatError(f"no format {format!r} that can {mode}; known: {known}", path=path)
+        return d
     name = Path(path).name.lower()
-    candidates = []
-    for d in reg.all("format"):
-        for ext in d.extensions:
-            if name.endswith(ext):
-                candidates.append((len(ext), d))
-    candidates.sort(key=lambda t: -t[0])
-    for _, d in candidates:
-        if (d.reader if mode == "read" else d.writer) is not None:
-            return d
-    exts = sorted(
-        {e for d in reg.all("format") for e in d.extensions if (d.reader if mode == "read" else d.writer)}
-    )
+    candidates = [
+        (len(ext), reg.owner("format", d.name) != "polypat.core", d.name, d)
+        for d in reg.all("format") if usable(d)
+        for ext in d.extensions if name.endswith(ext)
+    ]
+    if candidates:
+        return min(candidates, key=lambda t: (-t[0], t[1], t[2]))[3]
+    exts = sorted({e for d in reg.all("format") if usable(d) for e in d.extensions})
     raise FormatError(f"cannot {mode} this file type; supported: {', '.join(exts)}", path=path)
 
 
-def load_all(path, **options) -> list[PolyMesh]:
+def load_all(path, *, format: str | None = None, **options) -> list[PolyMesh]:
     """Read every mesh in ``path``.
+
+    ``format`` forces a format by name (default: from the file ending); other
+    keyword options go to the format's reader (``units=`` for USD, ``split=``
+    for OBJ, ...).
 
     Raises
     ------
@@ -56,7 +68,7 @@ def load_all(path, **options) -> list[PolyMesh]:
         raise FormatError("is a directory, expected a mesh file", path=path)
     if p.stat().st_size == 0:
         raise FormatError("empty file", path=path)
-    fmt = format_for(p, mode="read")
+    fmt = format_for(p, mode="read", format=format)
     try:
         meshes = fmt.reader(p, **options)
     except PolypatError as exc:
@@ -114,8 +126,12 @@ def load(path, name: str | None = None, *, validate: bool = True, repair: bool =
     return mesh
 
 
-def save(path, meshes: PolyMesh | Sequence[PolyMesh], **options) -> Path:
+def save(path, meshes: PolyMesh | Sequence[PolyMesh], *, format: str | None = None, **options) -> Path:
     """Write one mesh, or several (formats that hold several, like USD), atomically.
+
+    ``format`` forces a format by name (default: from the file ending); other
+    keyword options go to the writer (``binary=`` for PLY, ``meters_per_unit=``,
+    ``history=`` for USD, ...).
 
     Returns
     -------
@@ -125,7 +141,7 @@ def save(path, meshes: PolyMesh | Sequence[PolyMesh], **options) -> Path:
     items = [meshes] if isinstance(meshes, PolyMesh) else list(meshes)
     if not items:
         raise FormatError("nothing to write", path=path)
-    fmt = format_for(path, mode="write")
+    fmt = format_for(path, mode="write", format=format)
     if len(items) > 1 and not fmt.multiple:
         raise FormatError(f"{fmt.name} holds one mesh per file, got {len(items)}", path=path)
     p = Path(path)
