@@ -63,6 +63,7 @@ __all__ = [
     "center_vertices",
     "suggest",
     "vertex_rings",
+    "pair_defects",
 ]
 
 #: center element types
@@ -303,6 +304,44 @@ def vertex_rings(mesh: PolyMesh, vertices) -> dict:
         if closes.any():
             out[int(d)] = (vs[closes], ring[closes])
     return out
+
+
+def pair_defects(mesh: PolyMesh, config: SymmetryConfig, reference=None, *, normalize: bool = True) -> np.ndarray:
+    """Per-pair affine-symmetry defect: how far each pair's midpoint is from its center's axis.
+
+    The distance of ``(v_i + v_j)/2`` from the line through ``c_k`` along the normal
+    ``n_k`` (the reference surface's normal at the point closest to ``c_k``, or the
+    mesh normal there), i.e. the residual of Eqs. 7-8; for plane-reflective (edge)
+    centers the distance of the midpoint from the bisecting plane (Eq. 6, first
+    term). Divided by the mean edge length with ``normalize``.
+    """
+    V = mesh.vertices
+    C = config.center_points(mesh)
+    i, j, pc = config.pairs[:, 0], config.pairs[:, 1], config.pair_center
+    mid = 0.5 * (V[i] + V[j]) - C[pc]
+    el, ix = config.center_element, config.center_index
+    fn = mesh.face_normals
+    N = np.zeros((config.n_centers, 3))
+    N[el == 2] = fn[ix[el == 2]]
+    N[el == 0] = mesh.vertex_normals[ix[el == 0]]
+    ef = mesh.edge_faces[ix[el == 1]]
+    N[el == 1] = fn[np.maximum(ef[:, 0], 0)] + np.where(ef[:, 1:] >= 0, fn[np.maximum(ef[:, 1], 0)], 0)
+    if reference is not None and config.n_centers:
+        from .reference import ReferenceSurface
+
+        ref = reference if hasattr(reference, "closest") else ReferenceSurface(reference)
+        N = ref.closest(C).normals
+    N = N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
+    reflective = np.asarray([k == "edge" for k in config.kinds], dtype=bool)
+    is_plane = reflective[config.center_kind[pc]] if len(config.kinds) else np.zeros(len(pc), bool)
+    d = np.linalg.norm(np.cross(mid, N[pc]), axis=1)
+    if is_plane.any():
+        e = mesh.edges[ix[pc[is_plane]]]
+        t = V[e[:, 1]] - V[e[:, 0]]
+        nb = np.cross(t, N[pc[is_plane]])
+        nb /= np.maximum(np.linalg.norm(nb, axis=1, keepdims=True), 1e-300)
+        d[is_plane] = np.abs(np.einsum("ij,ij->i", mid[is_plane], nb))
+    return d / mesh.mean_edge_length if normalize else d
 
 
 # ------------------------------------------------------------------ propagation

@@ -30,7 +30,7 @@ def _residual_vector(term, x):
 
 
 @pytest.mark.parametrize("kind,euclidean", [
-    ("face", False), ("face", True), ("vertex", False), ("edge-midpoint", True),
+    ("face", False), ("face", True), ("vertex", False), ("vertex", True), ("edge-midpoint", True),
     ("edge", False), ("edge", True), ("tangential-face", False), ("tangential-vertex", False),
 ])
 def test_symmetry_jacobian_matches_finite_differences(kind, euclidean):

@@ -85,9 +85,14 @@ class SymmetryTermBase(EnergyTerm):
         C = self.centers_at(V)
         self._hit = problem.reference.closest(C, hint=self._hit)
         n = _unit(np.asarray(self._hit.normals, dtype=float))
-        # orient like the pattern (the sign does not matter to the residuals, only to initial axes)
-        s = np.sign(np.einsum("ij,ij->i", n, mn))
-        return n * np.where(s == 0, 1.0, s)[:, None]
+        # orient like the previous estimate (at the start: like the pattern). The sign enters the
+        # axis gauge a_k . n_k* = 1, so it must not follow a face that is about to flip.
+        prev = getattr(self, "_n_prev", None)
+        ref_dir = mn if prev is None or prev.shape != n.shape else prev
+        s = np.sign(np.einsum("ij,ij->i", n, ref_dir))
+        n = n * np.where(s == 0, 1.0, s)[:, None]
+        self._n_prev = n
+        return n
 
     def info(self) -> dict:
         return {**super().info(), "centers": int(self.config.n_centers), "pairs": int(len(self.pairs)),

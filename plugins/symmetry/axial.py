@@ -5,13 +5,27 @@ face barycenter, ``c_k = sum w_m v_m``)::
 
     r_mid = (v_i + v_j) / 2 - (c_k + lambda_kl a_k)        (3 rows)
     r_dir = (v_i - v_j) . n_k*                              (1 row)
-    r_unit = a_k . a_k - 1                                  (1 row per center, fixes the scale of a_k)
+    r_gauge = a_k . n_k* - 1                                (1 row per center)
+
+The gauge row fixes the scale of ``a_k`` *and* keeps the axis transverse to
+the reference plane T_k, as Eq. 5 requires (an axis lying in T_k would turn the
+point symmetry into a much weaker skew symmetry along a line). In the Euclidean
+variant the gauge is ``a_k . a_k - 1``.
 
 ``a_k`` (axis direction) and ``lambda_kl`` (position of the pair's midpoint on
 the axis) are optimization variables. ``n_k*`` (normal of the reference plane
 T_k) is re-estimated every iteration as the reference surface's normal at the
 point closest to ``c_k``. With ``euclidean=True`` the reference plane is
 orthogonal to the axis, ``n_k* = a_k``, and ``r_dir`` becomes bilinear.
+
+Option ``direction`` chooses the pairs that get ``r_dir``: ``"local"`` (default)
+every pair of vertex and edge-midpoint centers and none of face centers --
+as the paper notes, the symmetry of a planar face about its barycenter needs
+no reference plane, planarity already holds the pairs in the face plane;
+``"all"``; or ``"none"`` (Eq. 7 with a free axis). Measured on (3,4,6,4) over
+a mixed-curvature surface (200 iterations): with ``r_dir`` on the face
+centers' pairs the optimizer stalled at planarity 1.6-2.4e-3 with 6-12 flipped
+faces (also with the face's own pairs only); without it, 1.0e-3 and no flips.
 """
 
 from __future__ import annotations
@@ -28,8 +42,13 @@ class AxialSymmetry(SymmetryTermBase):
 
     name = "symmetry-axial"
 
-    def __init__(self, problem, **options):
+    def __init__(self, problem, *, direction: str = "local", **options):
         super().__init__(problem, **options)
+        if direction not in ("local", "all", "none"):
+            from polypat.errors import ConfigError
+
+            raise ConfigError(f"symmetry-axial: direction must be 'local', 'all' or 'none', got {direction!r}")
+        self.direction = direction
         V = problem.mesh.vertices
         K, P = self.config.n_centers, len(self.pairs)
         a0 = self.reference_normals(problem, V) if K else np.zeros((0, 3))
@@ -37,6 +56,14 @@ class AxialSymmetry(SymmetryTermBase):
         C = self.centers_at(V)
         mid = 0.5 * (V[self.pairs[:, 0]] + V[self.pairs[:, 1]]) if P else np.zeros((0, 3))
         lam0 = np.einsum("ij,ij->i", mid - C[self.pc], a0[self.pc]) if P else np.zeros(0)
+        # pairs with the direction residual
+        P = len(self.pairs)
+        if direction == "none":
+            self.dmask = np.zeros(P, dtype=bool)
+        elif direction == "all":
+            self.dmask = np.ones(P, dtype=bool)
+        else:
+            self.dmask = self.config.center_element[self.pc] != 2 if P else np.zeros(0, bool)
         self.block_a = problem.add_variables(f"{self.name}:axes", a0.ravel(), block_size=3)
         self.block_l = problem.add_variables(f"{self.name}:lambda", lam0, block_size=1)
 
@@ -52,11 +79,12 @@ class AxialSymmetry(SymmetryTermBase):
                                ac[:, :, None], np.repeat(lc[:, None], 3, 1)[:, :, None]], axis=2)
         self._m = m
         g_mid = ResidualGroup(cols.reshape(3 * P, m + 4), name="midpoint")
+        dm = self.dmask
         if self.euclidean:
-            g_dir = ResidualGroup(np.concatenate([vi, vj, ac], 1), name="direction")
+            g_dir = ResidualGroup(np.concatenate([vi, vj, ac], 1)[dm], name="direction")
         else:
-            g_dir = ResidualGroup(np.concatenate([vi, vj], 1), name="direction")
-        g_unit = ResidualGroup(problem.cols(self.block_a.name), name="unit")
+            g_dir = ResidualGroup(np.concatenate([vi, vj], 1)[dm], name="direction")
+        g_unit = ResidualGroup(problem.cols(self.block_a.name), name="gauge")
         self._slices = (problem.blocks["vertices"].slice, self.block_a.slice, self.block_l.slice)
         return [g_mid, g_dir, g_unit]
 
@@ -81,13 +109,18 @@ class AxialSymmetry(SymmetryTermBase):
         J_mid[:, :, 2:2 + m] = -self.cw[pc][:, None, :]
         J_mid[:, :, 2 + m] = -L[:, None]
         J_mid[:, :, 3 + m] = -a
-        d = V[i] - V[j]
+        dm = self.dmask
+        d = (V[i] - V[j])[dm]
         if self.euclidean:
+            a = a[dm]
             r_dir = np.einsum("ij,ij->i", d, a)
             J_dir = np.concatenate([a, -a, d], 1)
         else:
-            n = self.nstar[pc]
+            n = self.nstar[pc[dm]]
             r_dir = np.einsum("ij,ij->i", d, n)
             J_dir = np.concatenate([n, -n], 1)
-        r_unit = np.einsum("ij,ij->i", A, A) - 1.0
-        return [(r_mid.ravel(), J_mid.reshape(3 * P, m + 4)), (r_dir, J_dir), (r_unit, 2.0 * A)]
+        if self.euclidean:
+            r_g, J_g = np.einsum("ij,ij->i", A, A) - 1.0, 2.0 * A
+        else:
+            r_g, J_g = np.einsum("ij,ij->i", A, self.nstar) - 1.0, self.nstar
+        return [(r_mid.ravel(), J_mid.reshape(3 * P, m + 4)), (r_dir, J_dir), (r_g, J_g)]
