@@ -19,7 +19,7 @@ edge
 from __future__ import annotations
 
 from functools import cached_property
-from typing import Iterable, Mapping, Sequence
+from typing import Mapping
 
 import numpy as np
 import scipy.sparse as sp

@@ -33,14 +33,10 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     from ..errors import FormatError, PolypatError
-    from ..io import format_for, load_all, save
+    from ..io import format_for, load_all, save, select
 
     out_fmt = format_for(args.output, mode="write")  # fail before reading if OUT is not writable
-    meshes = load_all(args.input)
-    if args.name is not None:
-        meshes = [m for m in meshes if args.name in (m.name, m.metadata.get("prim_path"))]
-        if not meshes:
-            raise FormatError(f"no mesh named {args.name!r}", path=args.input)
+    meshes = select(load_all(args.input), args.name, args.input)
     if len(meshes) > 1 and not out_fmt.multiple:
         names = ", ".join(str(m.name) for m in meshes)
         raise FormatError(f"holds {len(meshes)} meshes ({names}) but {out_fmt.name} holds one; "

@@ -31,16 +31,9 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ..errors import FormatError
-    from ..io import load_all
+    from ..io import load_all, select
 
-    meshes = load_all(args.mesh)
-    if args.name is not None:
-        chosen = [m for m in meshes if args.name in (m.name, m.metadata.get("prim_path"))]
-        if not chosen:
-            names = ", ".join(str(m.name) for m in meshes)
-            raise FormatError(f"no mesh named {args.name!r}; the file holds: {names}", path=args.mesh)
-        meshes = chosen
+    meshes = select(load_all(args.mesh), args.name, args.mesh)
     if args.repair:
         from ..errors import PolypatError
 

@@ -9,7 +9,6 @@ trimesh (triangles, for reference surfaces). Third-party formats register throug
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Sequence
 
@@ -17,7 +16,7 @@ from ..errors import FormatError, PolypatError
 from ..mesh import PolyMesh
 from .atomic import atomic_path
 
-__all__ = ["load", "load_all", "save", "format_for", "atomic_path"]
+__all__ = ["load", "load_all", "save", "select", "format_for", "atomic_path"]
 
 
 def format_for(path, *, mode: str = "read", format: str | None = None):
@@ -86,6 +85,23 @@ def load_all(path, *, format: str | None = None, **options) -> list[PolyMesh]:
     return meshes
 
 
+def select(meshes: Sequence[PolyMesh], name: str | None, path=None) -> list[PolyMesh]:
+    """The meshes called ``name`` (mesh name or USD prim path); all of them if ``name`` is None.
+
+    Raises
+    ------
+    FormatError
+        No mesh has that name (the message lists the names there are).
+    """
+    if name is None:
+        return list(meshes)
+    chosen = [m for m in meshes if name in (m.name, m.metadata.get("prim_path"))]
+    if not chosen:
+        names = ", ".join(str(m.name) for m in meshes)
+        raise FormatError(f"no mesh named {name!r}; the file holds: {names}", path=path)
+    return chosen
+
+
 def load(path, name: str | None = None, *, validate: bool = True, repair: bool = False,
          **options) -> PolyMesh:
     """Read one mesh.
@@ -109,13 +125,7 @@ def load(path, name: str | None = None, *, validate: bool = True, repair: bool =
     meshes = load_all(path, **options)
     mesh = meshes[0]
     if name is not None:
-        for m in meshes:
-            if m.name == name or m.metadata.get("prim_path") == name:
-                mesh = m
-                break
-        else:
-            names = ", ".join(str(m.name) for m in meshes)
-            raise FormatError(f"no mesh named {name!r}; the file holds: {names}", path=path)
+        mesh = select(meshes, name, path)[0]
     if repair:
         try:
             mesh = mesh.repaired()

@@ -16,7 +16,6 @@ as ``int`` when it fits). String attributes cannot be stored in PLY.
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
