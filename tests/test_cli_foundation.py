@@ -14,6 +14,7 @@ import pytest
 import polypat
 from polypat.cli import build_parser, main
 from polypat.registry import Registry, reset_registry
+from test_validation import BAD_FILES
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLES = ROOT / "samples" / "meshes"
@@ -110,6 +111,30 @@ def test_user_errors_are_one_line(tmp_path, capsys, monkeypatch, argv, message):
     assert len(lines) == 1 and lines[0].startswith("polypat: error: ") and message in lines[0]
     assert "Traceback" not in err and out == ""
     assert set(p.name for p in tmp_path.iterdir()) == before  # no output, no temporary files
+
+
+@pytest.mark.parametrize("code", sorted(BAD_FILES))
+def test_info_on_every_crafted_bad_file(tmp_path, capsys, code):
+    name, text, _ = BAD_FILES[code]
+    (tmp_path / name).write_text(text)
+    status, out, err = run(["info", "--json", tmp_path / name], capsys)
+    severity = polypat.validation.FINDING_CODES[code][0]
+    assert status == (1 if severity == "error" else 0), err
+    assert code in {f["code"] for f in json.loads(out)["meshes"][0]["findings"]}
+    status, out, err = run(["info", tmp_path / name], capsys)  # the text form too
+    assert "internal error" not in err and code in out
+
+
+def test_bugs_are_one_line_with_exit_3(monkeypatch, capsys, tmp_path):
+    import polypat.cli.info as info
+
+    def broken(args):
+        raise ZeroDivisionError("division by zero")
+
+    monkeypatch.setattr(info, "run", broken)
+    code, _, err = run(["info", tmp_path / "x.obj"], capsys)
+    assert code == 3 and err.strip() == ("polypat: internal error: ZeroDivisionError: division by zero "
+                                         "(run with --verbose for details)")
 
 
 def test_verbose_shows_traceback(tmp_path, capsys):

@@ -3,7 +3,7 @@
 Each subcommand lives in its own module in this package and exposes
 ``register(subparsers)`` which adds its parser and sets ``func(args) -> int``.
 User errors (:class:`~polypat.errors.PolypatError`) print one line and exit 2;
-``--verbose`` shows the traceback.
+anything else is a bug: one line and exit 3. ``--verbose`` shows the traceback.
 """
 
 from __future__ import annotations
@@ -89,7 +89,7 @@ def main(argv=None) -> int:
             traceback.print_exc()
         print(f"polypat: internal error: {type(exc).__name__}: {exc} (run with --verbose for details)",
               file=sys.stderr)
-        return 1
+        return 3
     finally:
         _warn_broken_plugins()
 
