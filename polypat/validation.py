@@ -227,13 +227,15 @@ def _orientation_flips(mesh) -> np.ndarray:
     n_comp, label = connected_components(rel, directed=False)
     roots = np.zeros(n_comp, dtype=np.int64)
     roots[label[::-1]] = np.arange(m)[::-1]  # first face of each component
-    parent = np.arange(m)
-    for root in roots:
-        if (rel.indptr[root + 1] - rel.indptr[root]) == 0:
-            continue  # a lone face
-        order, pred = breadth_first_order(rel, int(root), directed=False, return_predecessors=True)
-        child = order[1:]
-        parent[child] = pred[child]
+    # one breadth-first search for all components: a virtual node m linked to every root
+    aug = sp.coo_matrix(
+        (np.r_[rel.tocoo().data, np.ones(2 * n_comp)],
+         (np.r_[rel.tocoo().row, np.full(n_comp, m), roots], np.r_[rel.tocoo().col, roots, np.full(n_comp, m)])),
+        shape=(m + 1, m + 1),
+    ).tocsr()
+    _, pred = breadth_first_order(aug, m, directed=False, return_predecessors=True)
+    parent = pred[:m].astype(np.int64)
+    parent[roots] = roots
     kids = np.flatnonzero(parent != np.arange(m))
     parity = np.zeros(m, dtype=bool)
     parity[kids] = np.asarray(rel[parent[kids], kids]).ravel() == 2  # 2: same direction -> flip
