@@ -143,3 +143,107 @@ def test_comparison_regularizer_jacobians_match_finite_differences(name):
         dx[c] = eps
         Jfd[:, c] = (_residual_vector(term, x + dx) - _residual_vector(term, x - dx)) / (2 * eps)
     assert np.abs(J - Jfd).max() < 1e-6 * max(1.0, np.abs(Jfd).max())
+
+
+# --------------------------------------------------------------------------- optimization runs
+# Shared setup of the paper's acceptance runs: planarity 1, closeness 0.1, the degeneracy terms
+# (Eq. 9 with the paper's margin 0, Eqs. 10-11) and a regularizer at weight 0.1 in the
+# normalized frame (mean edge 1). Planarity-weight continuation is off so the regularizer
+# keeps its weight for the whole run.
+_SOLVER = {"continuation": False}
+
+
+def _degeneracy_terms():
+    return ["planarity", "closeness", "min-edge", "edge-ratio", ("self-intersection", {"margin": 0.0})]
+
+
+def _run(mesh, ref, extra, weights, iterations=150):
+    from polypat.optimize import optimize
+
+    res = optimize(mesh, ref, terms=_degeneracy_terms() + list(extra), weights=weights, iterations=iterations,
+                   solver_options=_SOLVER)
+    flips = int(np.count_nonzero(np.einsum("ij,ij->i", res.mesh.face_normals, mesh.face_normals) < 0))
+    return res, res.metrics.summary, flips
+
+
+def _hyperbolic_paraboloid():
+    """Fig. 4: a quad grid along the rulings (parameter lines) of z = 0.08 x y -- not conjugate directions."""
+    h = lambda x, y: 0.08 * x * y  # noqa: E731
+    return (lattice.lift(lattice.planar("quad", 10, 10), h),
+            lattice.lift(lattice.planar("tri", 60, 60, edge_length=0.2), h))
+
+
+@pytest.mark.slow
+def test_fig4_edge_midpoint_symmetry_planarizes_bilinear_quads_regularly():
+    mesh, ref = _hyperbolic_paraboloid()
+    cfg = symmetry.configure(mesh, "edge-midpoint")
+    res, s, flips = _run(mesh, ref, cfg.energy_terms(), {"symmetry-axial": 0.1})
+    assert s["planarity_max"] < 1e-3
+    assert symmetry.pair_defects(res.mesh, cfg, ref).max() < 0.05     # affine symmetric about edge midpoints
+    assert s["min_edge_ratio"] >= 0.3 and flips == 0 and s["n_flipped"] == 0
+    assert s["closeness_max"] < 0.05
+    # no regularizer: the faces get planar too, but the pattern is irregular and folds
+    free, s0, flips0 = _run(mesh, ref, [], None)
+    assert s0["planarity_max"] < 1e-2
+    assert s0["symmetry_max"] > 10 * max(s["symmetry_max"], 0.01)
+    assert flips0 > 0 or symmetry.pair_defects(free.mesh, cfg, ref).max() > 0.5
+
+
+@pytest.mark.slow
+def test_fig4_polyline_fairness_is_over_constrained_where_symmetry_is_not():
+    # At weight 1 the symmetry regularizer still gives planar, regular, close quads; polyline fairness
+    # (straight rulings are perfectly fair, planar quads need bent polylines) does not.
+    mesh, ref = _hyperbolic_paraboloid()
+    cfg = symmetry.configure(mesh, "edge-midpoint")
+    _, s, flips = _run(mesh, ref, cfg.energy_terms(), {"symmetry-axial": 1.0})
+    assert s["planarity_max"] < 1e-3 and s["min_edge_ratio"] >= 0.3 and flips == 0 and s["closeness_max"] < 0.05
+    _, sf, flips_f = _run(mesh, ref, ["fairness"], {"fairness": 1.0})
+    good = sf["planarity_max"] < 1e-3 and sf["min_edge_ratio"] >= 0.3 and flips_f == 0 and sf["closeness_max"] < 0.1
+    assert not good, sf
+
+
+def _mixed(kind, name, n):
+    """A pattern on z = 0.03 x^2 + 0.005 x y^2 (Gaussian curvature 6e-4 x - 1e-4 y^2 changes sign)."""
+    from polypat.patterns import generate
+
+    h = lambda x, y: 0.03 * x * x + 0.005 * x * y * y  # noqa: E731
+    m = generate(lattice.planar(kind, n, n), name) if name else lattice.planar(kind, n, n)
+    m = m.with_vertices(np.c_[m.vertices[:, :2], h(m.vertices[:, 0], m.vertices[:, 1])])
+    ext = np.abs(m.vertices[:, :2]).max() * 1.1
+    ref = lattice.lift(lattice.planar("tri", 70, 70, edge_length=2 * ext / 70), h)
+    K = 6e-4 * m.vertices[:, 0] - 1e-4 * m.vertices[:, 1] ** 2
+    assert (K > 0).any() and (K < 0).any()
+    return m, ref
+
+
+@pytest.mark.slow
+def test_hexagons_with_face_symmetry_on_a_mixed_surface():
+    mesh, ref = _mixed("hex", None, 8)
+    _, s0, _ = _run(mesh, ref, [], None)
+    cfg = symmetry.configure(mesh, "face")
+    _, s, flips = _run(mesh, ref, cfg.energy_terms(), {"symmetry-axial": 0.1}, iterations=200)
+    assert s["planarity_max"] < 1e-3
+    assert s["symmetry_max"] <= 0.2 * s0["symmetry_max"]
+    assert s["min_edge_ratio"] >= 0.3 and flips == 0 and s["n_flipped"] == 0
+
+
+SEMI_REGULAR = [
+    ("hex", "3.4.6.4", "face", 5),
+    ("hex", "3.6.3.6", "vertex", 5),
+    pytest.param("hex", "4.6.12", "face", 5, marks=pytest.mark.xfail(
+        reason="measured: planarity ~1e-3 reached only with folded (flipped) quads, see the symmetry report",
+        strict=False)),
+    pytest.param("quad", "4.8.8", "face", 6, marks=pytest.mark.xfail(
+        reason="measured: 4-7 flipped faces at planarity 1.5-2.6e-3, see the symmetry report", strict=False)),
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind,name,sym,n", SEMI_REGULAR)
+def test_semi_regular_patterns_with_symmetries_optimize_to_planarity(kind, name, sym, n):
+    mesh, ref = _mixed(kind, name, n)
+    cfg = symmetry.configure(mesh, sym)
+    assert cfg.n_pairs > 0
+    _, s, flips = _run(mesh, ref, cfg.energy_terms(), {"symmetry-axial": 0.1}, iterations=200)
+    assert s["planarity_max"] < 1e-3
+    assert s["min_edge_ratio"] >= 0.3 and flips == 0
