@@ -5,7 +5,9 @@
 Builds the acceptance sweep (a hex base on a saddle reference surface, 3 patterns
 (3.6.3.6, 3.4.6.4, 4.6.12) x 2 symmetry kinds (none, face) = 6 jobs), runs it from scratch each way
 (resume off) and prints jobs per second and the speed-up over serial. The ratio
-is bounded by the cores that are free; on a busy machine the numbers are noisy.
+is bounded by the cores that are free; on a busy machine the numbers are noisy, so
+a pure-Python CPU-bound control (the same work in 1 vs 2 processes) is measured too:
+it shows the parallelism the machine actually offers at that moment.
 """
 
 from __future__ import annotations
@@ -63,6 +65,29 @@ def timed(label: str, cfg: Path, out: Path, **kw) -> float:
     return dt
 
 
+def _burn(_) -> float:
+    x = 0
+    for i in range(2_000_000):
+        x += i * i
+    return x
+
+
+def control_ratio(n: int = 4) -> float:
+    """Speed-up of 2 processes over 1 on pure CPU work: what the machine offers right now."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    t0 = time.perf_counter()
+    for i in range(n):
+        _burn(i)
+    serial = time.perf_counter() - t0
+    with ProcessPoolExecutor(2) as pool:
+        list(pool.map(_burn, range(2)))  # start the workers
+        t0 = time.perf_counter()
+        list(pool.map(_burn, range(n)))
+        two = time.perf_counter() - t0
+    return serial / two
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--grid", type=int, default=6, help="hex base size (grid x grid faces)")
@@ -76,7 +101,8 @@ def main() -> None:
               f"{os.cpu_count()} cores")
         serial = timed("serial (--jobs 1)", cfg, d / "serial")
         two = timed("processes (--jobs 2)", cfg, d / "jobs2", jobs=2)
-        print(f"speed-up --jobs 2 vs serial: {serial / two:.2f}x")
+        print(f"speed-up --jobs 2 vs serial: {serial / two:.2f}x "
+              f"(CPU-bound control on this machine now: {control_ratio():.2f}x)")
         if args.dask:
             dsk = timed("dask (local:2)", cfg, d / "dask", scheduler="local:2")
             print(f"speed-up dask local:2 vs serial: {serial / dsk:.2f}x")
