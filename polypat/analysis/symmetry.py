@@ -1,0 +1,320 @@
+"""Which local symmetries survive the section-3 deformations (paper sections 3.3, 3.4, 6).
+
+The deformed, lifted tiling of :func:`polypat.analysis.deform` is an exact
+polyhedral pattern on the paraboloid. This module tests, on that 3D pattern,
+the affine symmetries of section 6.1 about every candidate center:
+
+``vertex``, ``edge-midpoint``, ``face``  (axial, Eq. 5)
+    an axis through the center contains the midpoints of all symmetric pairs and
+    all pair differences are parallel to one reference plane;
+``edge``  (reflective, Eq. 6)
+    a plane through the edge contains all pair midpoints and all pair
+    differences are parallel to one direction.
+
+The symmetric pairs come from the registered symmetry generators (the same
+pairs the optimizer regularizes), without the ring: only the faces at the
+center. A symmetry *survives* at a center if its defect (max distance, over
+the mean edge length) is below ``tol``. Symmetries that survive in the
+elliptic, cylindrical *and* hyperbolic cases are the invariants the paper
+regularizes with (section 3.4); :func:`suggest` ranks them for
+``polypat symmetry suggest``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+
+from ..mesh import PolyMesh
+from .deformation import Deformation, candidate_strip_directions, deform, tile_classes
+from .lifting import AnalysisError, Paraboloid
+
+__all__ = ["KINDS", "CASES", "SymmetryTable", "symmetry_defects", "survival", "analyze_pattern",
+           "pattern_table", "suggest", "center_classes"]
+
+#: symmetry kinds tested (the tangential variants are relaxations of these)
+KINDS = ("vertex", "edge-midpoint", "face", "edge")
+#: the curvature cases of Fig. 8 (k1 along the strip direction, k2 across it)
+CASES = {"rotational": (1.0, 1.0), "elliptic": (0.5, 1.0), "cylindrical": (0.0, 1.0),
+         "hyperbolic": (-0.5, 1.0)}
+
+
+def _generator(kind: str):
+    from ..registry import get_registry
+
+    return get_registry().get("symmetry", kind).factory()
+
+
+def center_classes(mesh: PolyMesh, element: str, centers: np.ndarray) -> np.ndarray:
+    """(k,) str class of each center: tile class (faces), the two tile classes (edges),
+    the sorted incident tile classes (vertices)."""
+    tc = tile_classes(mesh)
+    centers = np.asarray(centers, dtype=np.int64)
+    if element == "face":
+        return tc[centers]
+    if element == "edge":
+        ef = mesh.edge_faces[centers]
+        a = np.where(ef[:, 0] >= 0, tc[np.maximum(ef[:, 0], 0)], "boundary")
+        b = np.where(ef[:, 1] >= 0, tc[np.maximum(ef[:, 1], 0)], "boundary")
+        return np.array(["|".join(sorted(p)) for p in zip(a, b)])
+    vf = mesh.vertex_face_matrix.tocsr()
+    return np.array(["+".join(sorted(tc[vf.indices[vf.indptr[v]:vf.indptr[v + 1]]])) for v in centers])
+
+
+def _center_points(mesh: PolyMesh, V: np.ndarray, element: str, centers: np.ndarray) -> np.ndarray:
+    if element == "vertex":
+        return V[centers]
+    if element == "edge":
+        e = mesh.edges[centers]
+        return 0.5 * (V[e[:, 0]] + V[e[:, 1]])
+    sums = np.zeros((mesh.n_faces, 3))
+    np.add.at(sums, mesh.corner_face, V[mesh.face_indices])
+    return sums[centers] / mesh.face_counts[centers, None]
+
+
+def _line_defect(X: np.ndarray) -> np.ndarray:
+    """(g, m, 3) -> (g,) max distance of the points to the best line through the origin."""
+    _, _, vt = np.linalg.svd(X, full_matrices=False)
+    a = vt[:, 0, :]
+    proj = np.einsum("gmi,gi->gm", X, a)[..., None] * a[:, None, :]
+    return np.linalg.norm(X - proj, axis=2).max(axis=1)
+
+
+def _plane_defect(X: np.ndarray) -> np.ndarray:
+    """(g, m, 3) -> (g,) max distance of the vectors to the best plane through the origin."""
+    if X.shape[1] < 3:
+        return np.zeros(len(X))
+    _, _, vt = np.linalg.svd(X, full_matrices=True)
+    return np.abs(np.einsum("gmi,gi->gm", X, vt[:, 2, :])).max(axis=1)
+
+
+def symmetry_defects(mesh: PolyMesh, kind: str, vertices=None) -> tuple[np.ndarray, np.ndarray]:
+    """Affine symmetry defect at every candidate center of ``kind``.
+
+    Returns
+    -------
+    centers : (k,) element indices (vertices, edges or faces)
+    defect : (k,) dimensionless defect (distance / mean edge length); 0 = exact
+    """
+    if kind not in KINDS:
+        raise AnalysisError(f"unknown symmetry kind {kind!r}; choose one of {', '.join(KINDS)}")
+    V = mesh.vertices if vertices is None else np.asarray(vertices, float)
+    gen = _generator(kind)
+    centers = np.asarray(gen.centers(mesh), dtype=np.int64)
+    pairs, local = gen.pairs(mesh, centers, ring=False)
+    pairs, local = np.asarray(pairs, np.int64).reshape(-1, 2), np.asarray(local, np.int64)
+    defect = np.full(len(centers), np.nan)
+    if len(centers) == 0:
+        return centers, defect
+    e = mesh.edges
+    L = float(np.linalg.norm(V[e[:, 1]] - V[e[:, 0]], axis=1).mean()) or 1.0
+    C = _center_points(mesh, V, gen.element, centers)
+    M = 0.5 * (V[pairs[:, 0]] + V[pairs[:, 1]]) - C[local]
+    D = V[pairs[:, 0]] - V[pairs[:, 1]]
+    order = np.argsort(local, kind="stable")
+    counts = np.bincount(local, minlength=len(centers))
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    for m in np.unique(counts[counts > 0]):
+        cs = np.flatnonzero(counts == m)
+        rows = order[starts[cs][:, None] + np.arange(m)[None, :]]
+        Mg, Dg = M[rows], D[rows]
+        if kind == "edge":
+            ends = V[e[centers[cs]]] - C[cs][:, None, :]           # the edge lies in the plane
+            planar = _plane_defect(np.concatenate([Mg, ends], axis=1))
+            Dn = Dg / np.maximum(np.linalg.norm(Dg, axis=2, keepdims=True), 1e-300) * \
+                np.linalg.norm(Dg, axis=2, keepdims=True)
+            defect[cs] = np.maximum(planar, _line_defect(Dn)) / L
+        else:
+            defect[cs] = np.maximum(_line_defect(Mg), _plane_defect(Dg)) / L
+    return centers, defect
+
+
+@dataclass
+class SymmetryTable:
+    """Survival of each symmetry kind, per center class, in each curvature case.
+
+    ``rows``: list of dicts with ``case``, ``kind``, ``element``, ``class``,
+    ``centers``, ``surviving``, ``fraction``, ``max_defect``.
+    """
+
+    rows: list = field(default_factory=list)
+    info: dict = field(default_factory=dict)
+
+    def survives(self, kind: str, case: str, cls: str | None = None) -> bool:
+        """All centers of ``kind`` (of class ``cls``) keep the symmetry in ``case``."""
+        sel = [r for r in self.rows if r["kind"] == kind and r["case"] == case
+               and (cls is None or r["class"] == cls)]
+        return bool(sel) and all(r["surviving"] == r["centers"] for r in sel)
+
+    def invariant(self, cases=("elliptic", "cylindrical", "hyperbolic")) -> list[tuple[str, str]]:
+        """(kind, class) pairs surviving at every center in every one of ``cases``."""
+        have = {r["case"] for r in self.rows}
+        if not set(cases) <= have:
+            return []
+        keys = sorted({(r["kind"], r["class"]) for r in self.rows})
+        return [(k, c) for k, c in keys if all(self.survives(k, case, c) for case in cases)]
+
+    def to_dict(self) -> dict:
+        return {"rows": list(self.rows), "invariant": [list(t) for t in self.invariant()], **self.info}
+
+
+def survival(result: Deformation | PolyMesh, *, case: str | None = None, tol: float = 1e-8,
+             kinds=KINDS) -> SymmetryTable:
+    """Symmetry survival table of one (deformed, lifted) pattern.
+
+    Parameters
+    ----------
+    result : Deformation or PolyMesh
+        A :class:`Deformation` (its lifted mesh is tested) or any 3D mesh.
+    case : str, optional
+        Label of the rows (default: the paraboloid's kind).
+    tol : float
+        Defect below which a symmetry counts as kept.
+    """
+    mesh = result.lifted if isinstance(result, Deformation) else result
+    roles = _edge_roles(result) if isinstance(result, Deformation) else None
+    if case is None:
+        case = result.paraboloid.kind if isinstance(result, Deformation) else "mesh"
+        if isinstance(result, Deformation) and result.paraboloid.rotational:
+            case = "rotational"
+    rows = []
+    for kind in kinds:
+        gen = _generator(kind)
+        centers, dfc = symmetry_defects(mesh, kind)
+        cls = center_classes(mesh, gen.element, centers)
+        if gen.element == "edge" and roles is not None:
+            cls = np.char.add(np.char.add(cls.astype(str), "@"), roles[centers])
+        for c in sorted(set(cls.tolist())):
+            sel = cls == c
+            d = dfc[sel]
+            rows.append({"case": case, "kind": kind, "element": gen.element, "class": str(c),
+                         "centers": int(sel.sum()), "surviving": int((d < tol).sum()),
+                         "fraction": float((d < tol).mean()), "max_defect": float(np.nanmax(d))})
+    return SymmetryTable(rows)
+
+
+def _edge_roles(result: Deformation) -> np.ndarray:
+    """(E,) 'rung' (dual edge along the strip direction: inside a strip) or 'rail'."""
+    from .consistency import circumcenters
+
+    C = circumcenters(result.original)
+    ef = result.original.edge_faces
+    c = C[np.maximum(ef[:, 1], 0)] - C[np.maximum(ef[:, 0], 0)]
+    d = result.strip_direction
+    cr = np.abs(c[:, 0] * d[1] - c[:, 1] * d[0])
+    rung = (ef[:, 0] >= 0) & (ef[:, 1] >= 0) & (cr <= 1e-6 * np.linalg.norm(c, axis=1))
+    return np.where(rung, "rung", "rail")
+
+
+def _planar_patch(pattern: str, size: int) -> PolyMesh:
+    from .. import generate, lattice
+    from ..errors import PolypatError
+
+    errors = []
+    for base in ("hex", "quad", "tri"):
+        try:
+            return generate(lattice.planar(base, size, size), pattern)
+        except PolypatError as exc:
+            errors.append(f"{base}: {exc}")
+    raise AnalysisError(f"cannot build a planar {pattern!r} tiling ({'; '.join(errors)})")
+
+
+def analyze_pattern(pattern: str | PolyMesh, *, size: int = 3, cases=None, strips=None,
+                    tol: float = 1e-8) -> dict:
+    """Deform a planar patch of ``pattern`` for each curvature case and tabulate symmetries.
+
+    The principal axes are aligned with the strip direction: the first candidate
+    strip direction (:func:`candidate_strip_directions`) for which the elliptic
+    case deforms consistently, unless ``strips`` (degrees) is given.
+
+    Returns
+    -------
+    dict with ``pattern``, ``strip_direction_deg``, ``cases`` (per case: the
+    :class:`Deformation` summary), ``deformations`` (case -> Deformation) and
+    ``table`` (:class:`SymmetryTable` over the consistent cases).
+    """
+    mesh = _planar_patch(pattern, size) if isinstance(pattern, str) else pattern
+    cases = dict(CASES if cases is None else cases)
+    angles = [float(strips)] if strips is not None else list(candidate_strip_directions(mesh))
+    chosen, defs = None, {}
+    for a in angles:
+        par = Paraboloid(*cases.get("elliptic", (0.5, 1.0)), np.radians(a))
+        D = deform(mesh, par, "canonical")
+        if D.consistent or strips is not None:
+            chosen = a
+            break
+    if chosen is None:
+        chosen = angles[0] if angles else 0.0
+    table = SymmetryTable(info={"strip_direction_deg": chosen})
+    out_cases = {}
+    for name, (k1, k2) in cases.items():
+        par = Paraboloid(k1, k2, np.radians(chosen))
+        try:
+            D = deform(mesh, par, "canonical")
+        except AnalysisError as exc:
+            out_cases[name] = {"consistent": False, "problems": [str(exc)]}
+            continue
+        defs[name] = D
+        out_cases[name] = D.summary()
+        if D.consistent:
+            table.rows += survival(D, case=name, tol=tol).rows
+    return {"pattern": pattern if isinstance(pattern, str) else mesh.metadata.get("pattern"),
+            "strip_direction_deg": chosen, "cases": out_cases, "deformations": defs, "table": table}
+
+
+@lru_cache(maxsize=64)
+def pattern_table(pattern: str, size: int = 3) -> SymmetryTable:
+    """Cached :attr:`analyze_pattern` table of a named pattern."""
+    return analyze_pattern(pattern, size=size)["table"]
+
+
+def suggest(mesh: PolyMesh, strips=None) -> list[dict]:
+    """Symmetry kinds for ``mesh``'s pattern that section 3 proves invariant, best first.
+
+    A (kind, class) is suggested if it survives at every center in the elliptic,
+    cylindrical and hyperbolic deformations of the planar pattern; its centers
+    on ``mesh`` are the generator's centers of that class. Returns ``[]`` when the
+    pattern is unknown or cannot be made consistent (not strip-decomposable), so
+    callers fall back to combinatorial rules.
+    """
+    pattern = mesh.metadata.get("pattern")
+    if not pattern:
+        return []
+    try:
+        table = pattern_table(str(pattern))
+    except AnalysisError:
+        return []
+    inv = table.invariant()
+    out = []
+    for kind in KINDS:
+        classes = [c for k, c in inv if k == kind]
+        if not classes:
+            continue
+        gen = _generator(kind)
+        centers = np.asarray(gen.centers(mesh, strips=strips), dtype=np.int64)
+        if len(centers) == 0:
+            continue
+        cls = center_classes(mesh, gen.element, centers)
+        if gen.element == "edge":
+            if strips is not None:  # the strip decomposition tells rungs from rails
+                rung = np.asarray(strips.rung_edge_mask(mesh))[centers]
+                cls = np.char.add(np.char.add(cls.astype(str), "@"), np.where(rung, "rung", "rail"))
+            else:  # without strips: only edge classes invariant in both roles
+                both = {c.split("@")[0] for c in classes
+                        if c.replace("@rung", "@rail") in classes and c.replace("@rail", "@rung") in classes}
+                both |= {c for c in classes if "@" not in c}
+                classes = sorted(both)
+        keep = centers[np.isin(cls, classes)]
+        if len(keep) == 0:
+            continue
+        pairs, _ = gen.pairs(mesh, keep, ring=False)
+        n_el = {"vertex": mesh.n_vertices, "edge": mesh.n_edges, "face": mesh.n_faces}[gen.element]
+        out.append({"kind": kind, "element": gen.element, "energy": gen.energy, "centers": int(len(keep)),
+                    "coverage": len(keep) / max(n_el, 1), "pairs": int(len(pairs)), "classes": classes,
+                    "source": "section 3 analysis (polypat.analysis.symmetry)",
+                    "note": f"kept by the strip deformation on elliptic, cylindrical and hyperbolic "
+                            f"paraboloids for {', '.join(classes)}"})
+    out.sort(key=lambda s: -s["coverage"])
+    return out
