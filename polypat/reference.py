@@ -131,7 +131,6 @@ class ReferenceSurface:
         self._inv_den = np.divide(1.0, den, out=np.zeros_like(den), where=den > 0)
         self._aabb = None
         self._embree = None
-        self._face_ring = None
         ext = np.ptp(self.V, axis=0)
         self.scale = float(np.linalg.norm(ext)) or 1.0
 
@@ -164,18 +163,6 @@ class ReferenceSurface:
                          indices=self.F.astype(np.int32))
             self._embree = scene
         return self._embree
-
-    @property
-    def face_ring(self):
-        """Sparse (T, T) boolean matrix: triangles sharing a vertex (incl. the triangle itself)."""
-        if self._face_ring is None:
-            import scipy.sparse as sp
-
-            T = len(self.F)
-            M = sp.csr_matrix((np.ones(3 * T), (np.repeat(np.arange(T), 3), self.F.ravel())),
-                              shape=(T, len(self.V)))
-            self._face_ring = (M @ M.T).astype(bool).tocsr()
-        return self._face_ring
 
     # ---------------------------------------------------------------- queries
     def closest(self, points, *, hint: ClosestPoints | None = None, exact: bool = False) -> ClosestPoints:
@@ -317,8 +304,8 @@ class ReferenceSurface:
         # a foot point that jumped away from the previous face's neighbourhood is not trusted
         has = np.flatnonzero(best >= 0)
         if has.size:
-            ring = self.face_ring
-            near = np.asarray(ring[prev_faces[has], best[has]]).ravel().astype(bool)
+            a, b = self.F[prev_faces[has]], self.F[best[has]]
+            near = (a[:, :, None] == b[:, None, :]).any(axis=(1, 2))  # share a vertex
             has_ok = has[near]
             out_f[has_ok] = best[has_ok]
         return out_f, out_b, out_q

@@ -36,6 +36,9 @@ class Closeness(EnergyTerm):
         self.exact = bool(exact)
         self._hit = None
         self.stats: dict = {}
+        problem.reference.aabb  # build the search structures now, not inside the first iterations
+        if not self.exact:
+            problem.reference.embree
 
     def points(self, V):
         return V

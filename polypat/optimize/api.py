@@ -168,13 +168,10 @@ def optimize(
     V = problem.user_vertices(outcome.x)
     V[fixed] = mesh.vertices[fixed]  # bit-exact (the frame round trip is not)
     out_mesh = mesh.with_vertices(V)
-    ref_u = None
-    if reference is not None:
-        from ..reference import ReferenceSurface
-
-        ref_u = reference if isinstance(reference, ReferenceSurface) else ReferenceSurface(reference)
-    m = metrics_mod.compute(out_mesh, ref_u)
-    m0 = metrics_mod.compute(mesh, ref_u)
+    # metrics are scale-free (lengths / mean edge): measure in the normalized frame with the
+    # reference already built there, then restore the user-frame mean edge length
+    m = _metrics(metrics_mod, problem.mesh.with_vertices(problem.vertices_of(outcome.x)), ref, frame)
+    m0 = _metrics(metrics_mod, problem.mesh, ref, frame)
     flips_vs_input = int(np.count_nonzero(np.einsum("ij,ij->i", out_mesh.face_normals, mesh.face_normals) < 0))
     m.summary["n_flipped_vs_input"] = flips_vs_input
     out_mesh.face_data = dict(out_mesh.face_data)
@@ -198,6 +195,13 @@ def optimize(
         problem=problem.describe(),
         solver={"name": sd.name, **outcome.info, "timing": outcome.timing},
     )
+
+
+def _metrics(metrics_mod, normalized_mesh, ref, frame):
+    m = metrics_mod.compute(normalized_mesh, ref)
+    m.mean_edge_length *= frame.scale
+    m.summary["mean_edge_length"] = m.mean_edge_length
+    return m
 
 
 def _warnings(m, outcome, tolerance: float, flips_vs_input: int) -> list[str]:
