@@ -119,3 +119,36 @@ def test_decomposition_round_trips_through_face_data_and_usd(tmp_path):
     assert back.n_strips == dec.n_strips
     for s0, s1 in zip(dec.strips, back.strips):
         np.testing.assert_array_equal(s0, s1)
+
+
+def test_cli_strips_and_symmetry(tmp_path, capsys):
+    from polypat.cli import main
+
+    mesh = _pattern("hex", "3.4.6.4", n=5)
+    src = tmp_path / "p.usda"
+    polypat.save(src, mesh)
+    out, png = tmp_path / "s.usda", tmp_path / "s.png"
+    assert main(["strips", str(src), "--method", "seed:3:x", "-o", str(out), "--png", str(png)]) == 0
+    back = polypat.load(out)
+    dec = strips.from_mesh(back)
+    assert strips.check(back, dec).valid and dec.complete
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["strips", str(src), "--method", "feasible"]) == 0
+    kag = tmp_path / "k.usda"
+    polypat.save(kag, _pattern("hex", "3.6.3.6", n=4))
+    capsys.readouterr()
+    assert main(["strips", str(kag), "-o", str(tmp_path / "k2.usda")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("polypat: error:") and "no strip decomposition" in err and "Traceback" not in err
+    assert main(["strips", str(src), "--method", "seed:1:sideways", "-o", str(out)]) == 2
+    assert main(["symmetry", "suggest", str(src), "--json"]) == 0
+    import json
+
+    sugg = json.loads(capsys.readouterr().out)["suggestions"]
+    assert {s["kind"] for s in sugg} >= {"face"}
+    conf = tmp_path / "c.usda"
+    assert main(["symmetry", "configure", str(src), "--kind", "face", "--strips", "0", "-o", str(conf)]) == 0
+    from polypat import symmetry
+
+    cfg = symmetry.from_mesh(polypat.load(conf))
+    assert cfg.kinds == ["face"] and cfg.n_pairs > 0 and cfg.strip_ids is not None

@@ -227,23 +227,25 @@ def test_hexagons_with_face_symmetry_on_a_mixed_surface():
     assert s["min_edge_ratio"] >= 0.3 and flips == 0 and s["n_flipped"] == 0
 
 
+# (base, pattern, symmetry kind, tile types carrying it (None: all), planarity weight, base size).
+# The paper raises the planarity weight to 5-10 for (4,6,12) (section 7); measured here: with all even
+# faces symmetric and planarity weight 1, (4,6,12) reached planarity 2-6e-3 with 11-24 flipped faces
+# and (4,8,8) 1.5-2.6e-3 with 4-7 flipped faces.
 SEMI_REGULAR = [
-    ("hex", "3.4.6.4", "face", 5),
-    ("hex", "3.6.3.6", "vertex", 5),
-    pytest.param("hex", "4.6.12", "face", 5, marks=pytest.mark.xfail(
-        reason="measured: planarity ~1e-3 reached only with folded (flipped) quads, see the symmetry report",
-        strict=False)),
-    pytest.param("quad", "4.8.8", "face", 6, marks=pytest.mark.xfail(
-        reason="measured: 4-7 flipped faces at planarity 1.5-2.6e-3, see the symmetry report", strict=False)),
+    ("hex", "3.4.6.4", "face", None, 1.0, 5),
+    ("hex", "3.6.3.6", "vertex", None, 1.0, 5),
+    ("hex", "4.6.12", "face", ["face-dodecagon", "vertex-hexagon"], 10.0, 5),
+    ("quad", "4.8.8", "face", ["face-octagon"], 5.0, 6),
 ]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("kind,name,sym,n", SEMI_REGULAR)
-def test_semi_regular_patterns_with_symmetries_optimize_to_planarity(kind, name, sym, n):
+@pytest.mark.parametrize("kind,name,sym,tiles,w_plan,n", SEMI_REGULAR)
+def test_semi_regular_patterns_with_symmetries_optimize_to_planarity(kind, name, sym, tiles, w_plan, n):
     mesh, ref = _mixed(kind, name, n)
-    cfg = symmetry.configure(mesh, sym)
+    cfgs = [symmetry.configure(mesh, sym, tile_type=t) for t in tiles] if tiles else [symmetry.configure(mesh, sym)]
+    cfg = symmetry.combine(cfgs)
     assert cfg.n_pairs > 0
-    _, s, flips = _run(mesh, ref, cfg.energy_terms(), {"symmetry-axial": 0.1}, iterations=200)
+    _, s, flips = _run(mesh, ref, cfg.energy_terms(), {"symmetry-axial": 0.1, "planarity": w_plan}, iterations=200)
     assert s["planarity_max"] < 1e-3
-    assert s["min_edge_ratio"] >= 0.3 and flips == 0
+    assert s["min_edge_ratio"] >= 0.3 and flips == 0 and s["n_flipped"] == 0

@@ -1,0 +1,85 @@
+"""``polypat strips PATTERN [--reference REF] [--method M] -o OUT [--png P]``: strip decomposition."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+HELP = "decompose a pattern into strips of faces (dual paths) and store them with the mesh"
+
+DESCRIPTION = """\
+A strip is a string of faces, each sharing an edge with the next (a dual path);
+a decomposition is a set of disjoint strips (paper section 3.3). The strip id of
+every face is written as face attribute 'polypat:strip' (USD: primvar and the
+PolypatSymmetryAPI stripIds), so 'polypat optimize --symmetry ...' and other
+tools can use it. Patterns without a decomposition ((3,6,3,6), (3,12,12) and
+their duals) are reported as an error with the reason.
+
+methods:
+  canonical              along the reference surface's rulings (min-curvature directions)
+  seed:<face>:<dir>      from face <face> along <dir> (x, y, z, -x, ..., dx,dy,dz, or e<k>:
+                         through the face's k-th edge), parallel strips filled in
+  <N>                    straight family N through the edges of a central face
+  feasible               only report whether the pattern admits a decomposition"""
+
+EPILOG = """\
+examples:
+  polypat strips pattern.usda --reference surface.obj -o strips.usda --png strips.png
+  polypat strips pattern.usda --method seed:12:e0 -o strips.usda --json"""
+
+
+def register(subparsers) -> None:
+    from . import add_json_flag
+
+    p = subparsers.add_parser("strips", help=HELP, description=DESCRIPTION, epilog=EPILOG,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("pattern", metavar="PATTERN", help="pattern mesh (USD, OBJ, OFF, PLY, ...)")
+    p.add_argument("--reference", metavar="REF", help="reference surface (triangle mesh); default: the pattern")
+    p.add_argument("--method", default="canonical", metavar="M",
+                   help="canonical (default), seed:<face>:<dir>, a family number, or feasible")
+    p.add_argument("-o", "--output", metavar="OUT", help="mesh with the strip ids to write (any format)")
+    p.add_argument("--png", metavar="P", help="also render the strips to this PNG")
+    p.add_argument("--complete", action="store_true", help="fail unless every face is in a strip")
+    p.add_argument("--name", help="which mesh of a multi-mesh PATTERN file")
+    add_json_flag(p)
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from .. import strips
+    from ..errors import ConfigError
+    from ..io import format_for, load, save
+    from . import print_json
+
+    if args.method != "feasible" and not args.output and not args.png and not args.json:
+        raise ConfigError("nothing to do: give -o OUT, --png P or --json")
+    if args.output:
+        format_for(args.output, mode="write")  # fail before the work
+    mesh = load(args.pattern, args.name)
+    if args.method == "feasible":
+        ok, reason = strips.feasible(mesh)
+        if args.json:
+            print_json({"feasible": ok, "reason": reason})
+        else:
+            print(f"{'decomposable' if ok else 'not decomposable'}: {reason}")
+        return 0 if ok else 1
+    reference = load(args.reference, validate=False) if args.reference else None
+    dec = strips.decompose(mesh, args.method, reference=reference, require_complete=args.complete)
+    report = strips.check(mesh, dec)
+    tagged = dec.attach(mesh)
+    if args.output:
+        save(args.output, tagged)
+    if args.png:
+        from ..render import render
+
+        render(tagged, args.png, color="strips", title=f"strips ({dec.method})")
+    summary = {**dec.summary(), "check": report.to_dict(), "output": args.output, "png": args.png}
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"{dec.n_strips} strips ({dec.method}) covering {report.covered} of {report.n_faces} faces, "
+              f"lengths {summary['length_min']}-{summary['length_max']} (mean {summary['length_mean']:.1f}), "
+              f"{summary['closed']} closed", file=sys.stderr)
+        if dec.info.get("reason"):
+            print(f"note: {dec.info['reason']}", file=sys.stderr)
+    return 0

@@ -1,0 +1,108 @@
+"""``polypat symmetry suggest|configure ...``: symmetry suggestions and configurations."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+_PLURAL = {"vertex": "vertices", "edge": "edges", "face": "faces"}
+
+HELP = "suggest feasible symmetries of a pattern, or store a symmetry configuration with it"
+
+DESCRIPTION = """\
+suggest    list the symmetry kinds that apply to PATTERN (and its strip decomposition):
+           how many centers and symmetric vertex pairs each kind finds.
+configure  assign a symmetry kind (to every element, one element, or a tile type;
+           the assignment is propagated along the strips) and write the pattern with
+           its configuration (USD: PolypatSymmetryAPI attributes), ready for
+           'polypat optimize --symmetry file'."""
+
+EPILOG = """\
+examples:
+  polypat symmetry suggest pattern.usda --json
+  polypat symmetry configure pattern.usda --kind face --strips canonical --reference s.obj -o configured.usda
+  polypat symmetry configure pattern.usda --kind vertex --element 17 -o configured.usda"""
+
+
+def register(subparsers) -> None:
+    from . import add_json_flag
+
+    p = subparsers.add_parser("symmetry", help=HELP, description=DESCRIPTION, epilog=EPILOG,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="action", metavar="ACTION")
+    s = sub.add_parser("suggest", help="feasible symmetry kinds of a pattern")
+    s.add_argument("pattern", metavar="PATTERN")
+    s.add_argument("--reference", metavar="REF", help="reference surface (for canonical strips)")
+    s.add_argument("--strips", default="none", metavar="M",
+                   help="strip decomposition to take into account: none (default), canonical, seed:..., N")
+    s.add_argument("--name", help="which mesh of a multi-mesh PATTERN file")
+    add_json_flag(s)
+    s.set_defaults(func=run_suggest)
+    c = sub.add_parser("configure", help="store a symmetry configuration with a pattern")
+    c.add_argument("pattern", metavar="PATTERN")
+    c.add_argument("--kind", required=True, action="append", metavar="KIND",
+                   help="symmetry kind (repeat for several), see 'polypat plugins'")
+    c.add_argument("--element", type=int, metavar="I", help="assign to element I only, propagated")
+    c.add_argument("--tile-type", metavar="T", help="assign to the faces of tile type T")
+    c.add_argument("--strips", default="none", metavar="M", help="none, canonical, seed:<face>:<dir>, N")
+    c.add_argument("--reference", metavar="REF", help="reference surface (for canonical strips)")
+    c.add_argument("--euclidean", action="store_true", help="Euclidean instead of affine symmetries")
+    c.add_argument("--no-ring", action="store_true", help="only each center's own face(s), not the ring around")
+    c.add_argument("-o", "--output", required=True, metavar="OUT")
+    c.add_argument("--name", help="which mesh of a multi-mesh PATTERN file")
+    add_json_flag(c)
+    c.set_defaults(func=run_configure)
+    p.set_defaults(func=lambda args: (p.print_help(), 1)[1])
+
+
+def _strips(mesh, spec, reference_path):
+    if spec in (None, "", "none"):
+        return None
+    from .. import strips
+    from ..io import load
+
+    reference = load(reference_path, validate=False) if reference_path else None
+    return strips.decompose(mesh, spec, reference=reference)
+
+
+def run_suggest(args) -> int:
+    from .. import symmetry
+    from ..io import load
+    from . import print_json
+
+    mesh = load(args.pattern, args.name)
+    dec = _strips(mesh, args.strips, args.reference)
+    out = symmetry.suggest(mesh, strips=dec)
+    if args.json:
+        print_json({"pattern": mesh.metadata.get("pattern"), "strips": None if dec is None else dec.summary(),
+                    "suggestions": out})
+        return 0
+    if not out:
+        print("no symmetry kind finds symmetric pairs on this mesh")
+        return 0
+    for s in out:
+        print(f"{s['kind']:26s} {s['centers']:6d} centers ({100 * s['coverage']:5.1f} % of the {_PLURAL.get(s['element'], s['element'])})  "
+              f"{s['pairs']:7d} pairs  -> {s['energy']}")
+    return 0
+
+
+def run_configure(args) -> int:
+    from .. import symmetry
+    from ..io import format_for, load, save
+    from . import print_json
+
+    format_for(args.output, mode="write")
+    mesh = load(args.pattern, args.name)
+    dec = _strips(mesh, args.strips, args.reference)
+    cfgs = [symmetry.configure(mesh, k, strips=dec, element=args.element, tile_type=args.tile_type,
+                               ring=not args.no_ring, euclidean=args.euclidean) for k in args.kind]
+    cfg = symmetry.combine(cfgs)
+    out = cfg.attach(dec.attach(mesh) if dec is not None else mesh)
+    save(args.output, out)
+    summary = cfg.summary()
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"{summary['centers']} centers, {summary['pairs']} pairs ({', '.join(cfg.kinds)}) -> {args.output}",
+              file=sys.stderr)
+    return 0
