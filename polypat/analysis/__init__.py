@@ -7,6 +7,7 @@ See :mod:`polypat.analysis.lifting` for the paraboloid convention
 from __future__ import annotations
 
 from .consistency import ConicFit, ConsistencyReport, circumcenters, conic_fit, consistency
+from .decomposability import strip_decomposability
 from .deformation import Deformation, candidate_strip_directions, deform, strip_vector, tile_classes
 from .lifting import AnalysisError, InvalidStripError, Paraboloid, lift
 
@@ -25,4 +26,5 @@ __all__ = [
     "strip_vector",
     "tile_classes",
     "candidate_strip_directions",
+    "strip_decomposability",
 ]

@@ -1,0 +1,163 @@
+"""``polypat analyze``: section 3 of the paper -- deform a planar pattern so it lifts to a paraboloid."""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+
+HELP = "lift a planar pattern to a paraboloid: consistency, strip deformation, symmetries (paper section 3)"
+
+DESCRIPTION = """\
+Build a planar PATTERN (a pattern name, generated on a regular lattice, or a planar
+tiling file in z = 0), deform it for the paraboloid z = k1 x'^2 + k2 y'^2 so that every
+tile lifts to a planar polygon (fixed dual centers, vertices moving conjugate to the
+strip direction; paper sections 3.2-3.3), and write the lifted pattern to OUT, the
+deformed planar tiling next to it (<OUT stem>.planar<suffix>) and a top + lifted view
+PNG (<OUT stem>.png). --json prints the per-edge conjugacy/bisection table and the
+symmetries that survive. Exit code 2 (and nothing written) when the construction has
+no exact solution, unless --allow-inconsistent.
+
+Note: z = k1 x^2 + k2 y^2 is the Appendix's form; the principal curvatures at the apex
+are 2 k1 and 2 k2. Only the ratio k1 : k2 changes the tiling."""
+
+EPILOG = """\
+examples:
+  polypat analyze 6.6.6 --curvature 0,1 -o cyl.usda            # hexagons on a cylinder (Fig. 8)
+  polypat analyze 4.8.8 --curvature -0.5,1 -o hyp.obj --json   # octagons turn non-convex
+  polypat analyze 6.6.6 --curvature 1,0 --strips 0 --axes 30 -o mismatch.usda"""
+
+
+def _pair(text: str) -> tuple[float, float]:
+    try:
+        a, b = (float(t) for t in text.split(","))
+        return a, b
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected K1,K2 like 0.5,1 or -1,1, got {text!r}") from None
+
+
+def register(subparsers) -> None:
+    from . import add_json_flag
+
+    p = subparsers.add_parser("analyze", help=HELP, description=DESCRIPTION, epilog=EPILOG,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("pattern", metavar="PATTERN",
+                   help="pattern name (6.6.6, 3.4.6.4, 4.8.8, ...; see 'polypat pattern --list') or a planar tiling file")
+    p.add_argument("--curvature", required=True, type=_pair, metavar="K1,K2",
+                   help="paraboloid coefficients along the first and second principal axis "
+                        "(negative values: --curvature -1,1 or --curvature=-1,1)")
+    # let "-1,1" / "-0.5,1" be an option value, not an option (argparse only knows plain negative numbers)
+    p._negative_number_matcher = re.compile(r"^-\d*\.?\d+(e-?\d+)?(,-?\d*\.?\d+(e-?\d+)?)?$")
+    p.add_argument("--strips", default="canonical", metavar="ANGLE_DEG|canonical",
+                   help="strip direction in degrees in the tiling's frame; canonical (default): "
+                        "the flatter principal direction (the ruling of a cylinder)")
+    p.add_argument("--axes", default="auto", metavar="ANGLE_DEG|auto",
+                   help="angle of the first principal axis in the tiling's frame; auto (default): put the "
+                        "flatter principal direction along the strips (with canonical strips: along the "
+                        "first dual-edge direction that deforms consistently)")
+    p.add_argument("--free", default="auto", metavar="auto|none|CLASS[,CLASS]",
+                   help="tile classes whose centers may move too (paper Fig. 9); default auto")
+    p.add_argument("--size", type=int, default=4, metavar="N",
+                   help="lattice cells per side for a pattern name (default 4)")
+    p.add_argument("-o", "--output", required=True, metavar="OUT", help="lifted pattern (.usda/.usd/.obj/...)")
+    p.add_argument("--no-png", action="store_true", help="do not write the PNG")
+    p.add_argument("--allow-inconsistent", action="store_true",
+                   help="write the best attempt even if it is not exactly consistent")
+    add_json_flag(p)
+    p.set_defaults(func=run)
+
+
+def _planar_input(args):
+    from pathlib import Path
+
+    from ..analysis.symmetry import _planar_patch
+    from ..errors import PolypatError
+    from ..io import load
+
+    if Path(args.pattern).exists():
+        return load(args.pattern)
+    if args.size < 1 or args.size > 40:
+        raise PolypatError(f"--size must be between 1 and 40, got {args.size}")
+    return _planar_patch(args.pattern, args.size)
+
+
+def run(args) -> int:
+    from pathlib import Path
+
+    import numpy as np
+
+    from ..analysis import (AnalysisError, Paraboloid, candidate_strip_directions, deform,
+                            strip_decomposability)
+    from ..analysis.symmetry import survival
+    from ..errors import PolypatError
+    from ..io import save
+    from . import print_json
+
+    out = Path(args.output)
+    if not out.parent.exists():
+        raise PolypatError("the folder does not exist", path=out)
+    mesh = _planar_input(args)
+    k1, k2 = args.curvature
+    free = None if args.free == "none" else ("auto" if args.free == "auto" else args.free.split(","))
+    decomposable, why = strip_decomposability(mesh)
+
+    def flat_axes(angle_deg: float) -> float:
+        return angle_deg if abs(k1) <= abs(k2) else angle_deg - 90.0
+
+    if args.axes != "auto":
+        try:
+            axes_list = [float(args.axes)]
+        except ValueError:
+            raise PolypatError(f"--axes must be an angle in degrees or auto, got {args.axes!r}") from None
+    elif args.strips != "canonical":
+        try:
+            axes_list = [flat_axes(float(args.strips))]
+        except ValueError:
+            raise PolypatError(f"--strips must be an angle in degrees or canonical, got {args.strips!r}") from None
+    else:
+        axes_list = [flat_axes(a) for a in candidate_strip_directions(mesh)] or [0.0]
+    result = None
+    for ax in axes_list:
+        par = Paraboloid(k1, k2, np.radians(ax))
+        print(f"polypat: deforming for {par.kind} k=({k1:g}, {k2:g}), axes {ax:g} deg", file=sys.stderr)
+        try:
+            D = deform(mesh, par, args.strips, free=free)
+        except AnalysisError:
+            if len(axes_list) == 1:
+                raise
+            continue
+        if result is None or (D.consistent and not result.consistent):
+            result = D
+        if D.consistent:
+            break
+    if result is None:
+        raise AnalysisError("no strip direction could be tried (all asymptotic)")
+    if not result.consistent and not args.allow_inconsistent:
+        note = "" if decomposable else f" (not strip-decomposable: {why})"
+        raise AnalysisError("; ".join(result.problems) + note)
+    planar_path = out.with_name(out.stem + ".planar" + out.suffix)
+    lifted = result.lifted.copy(name="lifted")
+    save(out, lifted)
+    save(planar_path, result.mesh.copy(name="planar"))
+    png = None
+    if not args.no_png:
+        from ..analysis.figure import figure
+
+        png = out.with_suffix(".png")
+        figure(result, png)
+    summary = result.summary()
+    summary.pop("attempts", None)
+    summary.update({"strip_decomposable": decomposable, "strip_decomposability": why,
+                    "outputs": {"lifted": str(out), "planar": str(planar_path), "png": None if png is None else str(png)}})
+    if args.json:
+        print_json({"summary": summary, "consistency": result.report.to_dict(rows=True),
+                    "symmetry": survival(result).rows})
+    else:
+        state = "consistent" if result.consistent else "NOT consistent"
+        print(f"{state}: residual {result.residual:.1e}, max lifted planarity "
+              f"{summary['max_lifted_planarity']:.1e} (before: {summary['max_lifted_planarity_before']:.1e}), "
+              f"free centers: {', '.join(result.free_classes) or 'none'}")
+        if not decomposable:
+            print(f"note: {why}")
+        print(f"wrote {out}, {planar_path}" + (f", {png}" if png else ""))
+    return 0
