@@ -172,6 +172,23 @@ class StripDecomposition:
         s0, s1 = sid[np.maximum(ef[:, 0], 0)], sid[np.maximum(ef[:, 1], 0)]
         return inner & (s0 >= 0) & (s1 >= 0) & (s0 != s1)
 
+    def edge_pairs(self, mesh: PolyMesh) -> np.ndarray:
+        """(P, 2) halfedge pairs for the edge-length regularizer (paper Eq. 10) chosen by the strips.
+
+        In every strip face with an entry and an exit edge (two rung edges), those
+        two edges form a pair: the edges the strip's dual axis crosses keep similar
+        lengths along the strip. Pass it as ``("edge-ratio", {"pairs": dec.edge_pairs(mesh)})``.
+        """
+        rung = self.rung_edge_mask(mesh)[mesh.halfedge_edge]
+        f = mesh.corner_face[rung]
+        h = np.flatnonzero(rung)
+        cnt = np.bincount(f, minlength=mesh.n_faces)
+        two = cnt[f] == 2
+        h, f = h[two], f[two]
+        order = np.argsort(f, kind="stable")
+        h = h[order]
+        return h.reshape(-1, 2) if len(h) else np.zeros((0, 2), np.int64)
+
     def attach(self, mesh: PolyMesh) -> PolyMesh:
         """A copy of ``mesh`` with ``face_data['polypat:strip']`` and ``metadata['strips']``."""
         if mesh.n_faces != self.n_faces:

@@ -152,3 +152,18 @@ def test_cli_strips_and_symmetry(tmp_path, capsys):
 
     cfg = symmetry.from_mesh(polypat.load(conf))
     assert cfg.kinds == ["face"] and cfg.n_pairs > 0 and cfg.strip_ids is not None
+
+
+def test_strip_edge_pairs_are_the_entry_and_exit_edges_of_strip_faces():
+    mesh = lattice.planar("quad", 5, 3)
+    dec = strips.decompose(mesh, "seed", seed_face=0, direction=[1, 0, 0])
+    pairs = dec.edge_pairs(mesh)
+    # inner faces of each 5-face row: 3 per row, their two vertical (rung) edges
+    assert len(pairs) == 3 * 3
+    e = mesh.halfedge_edge[pairs]
+    V = mesh.vertices
+    for a, b in e:
+        for k in (a, b):
+            d = V[mesh.edges[k, 1]] - V[mesh.edges[k, 0]]
+            assert abs(d[0]) < 1e-12  # rungs of horizontal strips are vertical edges
+    assert (mesh.corner_face[pairs[:, 0]] == mesh.corner_face[pairs[:, 1]]).all()
