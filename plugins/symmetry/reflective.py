@@ -8,8 +8,12 @@ edge midpoint, normal ``n_bar_k``) in the direction ``r_k``::
     r_unit  = r_k . r_k - 1                                 (1 row per center, affine variant only)
 
 ``r_k`` and ``lambda_kl`` are variables; ``n_bar_k`` is re-estimated every
-iteration as the normal of the plane that contains the edge and the mean normal
-of its two faces (the bisecting plane of the faces). ``euclidean=True`` fixes
+iteration as the normal of the plane that contains the edge and the surface
+normal there: the reference surface's normal at the point closest to the edge
+midpoint (without a reference: the mean normal of the edge's two faces), i.e.
+the bisecting plane of the faces that is orthogonal to the surface. Taking the
+normal from the reference keeps the other bisecting plane (the one a folded
+pair of faces is symmetric about) out of reach. ``euclidean=True`` fixes
 ``r_k = n_bar_k`` (a Euclidean reflection).
 """
 
@@ -35,6 +39,7 @@ class ReflectiveSymmetry(SymmetryTermBase):
             raise ConfigError("symmetry-reflective needs edge centers")
         V = problem.mesh.vertices
         self.edges = problem.mesh.edges[self.config.center_index]
+        self._problem = problem
         self.nbar = self.bisector_normals(V)
         P = len(self.pairs)
         lam0 = np.einsum("ij,ij->i", V[self.pairs[:, 0]] - V[self.pairs[:, 1]], self.nbar[self.pc]) if P else np.zeros(0)
@@ -43,11 +48,8 @@ class ReflectiveSymmetry(SymmetryTermBase):
         self.block_l = problem.add_variables(f"{self.name}:lambda", lam0, block_size=1)
 
     def bisector_normals(self, V):
-        """Unit normal of the plane through each center edge and its faces' mean normal."""
-        m = self.mesh.with_vertices(V)
-        fn = m.face_normals
-        ef = m.edge_faces[self.config.center_index]
-        nsum = fn[np.maximum(ef[:, 0], 0)] + np.where(ef[:, 1:] >= 0, fn[np.maximum(ef[:, 1], 0)], 0)
+        """Unit normal of the plane through each center edge and the surface normal at its midpoint."""
+        nsum = self.reference_normals(self._problem, V) if len(self.edges) else np.zeros((0, 3))
         e = V[self.edges[:, 1]] - V[self.edges[:, 0]]
         return _unit(np.cross(e, nsum))
 
