@@ -106,7 +106,9 @@ def test_continuation_is_what_reaches_the_tolerance_with_paper_weights():
     assert off.metrics.summary["planarity_max"] > 1e-3 and not off.converged
     assert on.metrics.summary["planarity_max"] < 1e-3
     w = on.solver["final_weights"]
-    assert w["planarity"] > 1.0 and w["closeness"] == 0.1 and w["edge-ratio"] == 0.01 and any("planarity_weight" in h for h in on.history)
+    boost = w["planarity"]
+    assert boost > 1.0 and w["closeness"] == 0.1  # closeness is relaxed relative to the rest
+    assert w["edge-ratio"] == pytest.approx(0.01 * boost) and w["self-intersection"] == pytest.approx(boost) and any("planarity_weight" in h for h in on.history)
 
 
 def test_callback_can_stop():

@@ -19,8 +19,8 @@ Each iteration:
    it did not rise (then ``mu /= 3``), else ``mu *= 10`` and solve again. A step moving
    a vertex farther than ``max_step`` mean edges is rejected the same way. Without
    this control faces fold into bow-ties and flip (measured).
-5. Continuation: if the max planarity stalls above the tolerance, the planarity weight
-   is raised x3 (up to 100x); see ``GuidedProjection(continuation=...)``.
+5. Continuation: if the max planarity stalls above the tolerance, the weights of all
+   terms but closeness are raised x3 (up to 100x); see ``GuidedProjection(continuation=...)``.
 6. Stop when max planarity < tolerance and either the largest vertex step < step
    tolerance or the energy stalls (relative change < ``energy_tolerance``),
    after ``iterations`` accepted steps, or when no step is accepted with ``mu`` at its
@@ -65,14 +65,17 @@ class GuidedProjection:
     continuation : bool
         Weight continuation (default on): when the max planarity stalls above the
         tolerance (not below ``stall_ratio`` times its value ``patience`` iterations
-        earlier), multiply the weights of ``boost_terms`` (default: planarity only) by
-        ``boost_factor``, up to ``max_boost`` times the user's weights. The paper's weights
-        (planarity 1, closeness 0.1, regularizers 0.01) guide the early iterations, and
-        planarity wins at the end. (Boosting closeness too was measured to collapse edges:
-        closeness, not planarity, is what fights the degeneracy terms.) Once the planarity
-        is below ``relax_below`` x tolerance the boost is divided by ``boost_factor`` again
-        (never below the user's weight), so closeness recovers what it can.
-    patience, stall_ratio, max_boost, boost_factor, boost_terms, relax_below : see ``continuation``.
+        earlier), multiply the weights of ``boost_terms`` (default: every term except
+        ``keep_terms``, i.e. all but closeness and boundary) by ``boost_factor``, up to
+        ``max_boost`` times the user's weights: closeness to the reference is relaxed
+        relative to planarity *and* the degeneracy terms, never the degeneracy terms
+        relative to planarity. (Measured on hex patterns of 2,000 vertices: boosting only
+        planarity collapsed edges to 0.28 / 0.09 mean edge; boosting closeness too collapsed
+        them further; this choice kept 0.40 at the cost of closeness, as the paper notes for
+        coarse meshes.) Once the planarity is below ``relax_below`` x tolerance the boost is
+        divided by ``boost_factor`` again (never below the user's weights).
+    patience, stall_ratio, max_boost, boost_factor, boost_terms, keep_terms, relax_below :
+        see ``continuation``.
     energy_tolerance : float
         Also converged when the planarity is below tolerance and the energy did not get
         lower than the best of the previous 5 iterations by this fraction (the iterates
@@ -86,7 +89,8 @@ class GuidedProjection:
                  mu_max: float = 1e6, max_step: float = 0.5, max_rejections: int = 12, lm: bool = True,
                  fast_assembly: bool = True, continuation: bool = True, patience: int = 3,
                  stall_ratio: float = 0.7, max_boost: float = 100.0, boost_factor: float = 3.0,
-                 boost_terms=("planarity",), relax_below: float = 0.25, energy_tolerance: float = 1e-3):
+                 boost_terms=None, keep_terms=("closeness", "closeness-barycenter", "boundary"),
+                 relax_below: float = 0.25, energy_tolerance: float = 1e-3):
         self.backend_name = backend
         self.backend = make_backend(backend)
         self.mu0 = float(mu0)
@@ -101,7 +105,8 @@ class GuidedProjection:
         self.stall_ratio = float(stall_ratio)
         self.max_boost = float(max_boost)
         self.boost_factor = float(boost_factor)
-        self.boost_terms = tuple(boost_terms)
+        self.boost_terms = None if boost_terms is None else tuple(boost_terms)
+        self.keep_terms = tuple(keep_terms)
         self.relax_below = float(relax_below)
         self.energy_tolerance = float(energy_tolerance)
 
@@ -183,9 +188,9 @@ class GuidedProjection:
 
         A penalty continuation: the run starts with the paper's weights; if the max planarity
         has not dropped below ``stall_ratio`` times its value ``patience`` iterations earlier
-        while still above tolerance, the weights of ``boost_terms`` are multiplied by
-        ``boost_factor``, at most ``max_boost`` times their initial values. Returns the new
-        planarity weight or None.
+        while still above tolerance, the weights of the boosted terms (see the class
+        docstring) are multiplied by ``boost_factor``, at most ``max_boost`` times their
+        initial values. Returns the new planarity weight or None.
         """
         if not self.continuation or not self._core:
             return None
@@ -231,7 +236,8 @@ class GuidedProjection:
         if iterations == 0:
             message = "no iterations requested"
         self._core = {i: w for i, (t, w) in enumerate(zip(problem.terms, problem.weights))
-                      if t.name in self.boost_terms and w > 0}
+                      if (t.name in self.boost_terms if self.boost_terms is not None
+                          else t.name not in self.keep_terms) and w > 0}
         self._planarity = next((i for i, t in enumerate(problem.terms) if t.name == "planarity"), None)
         if self._planarity is None:
             self._core = {}
