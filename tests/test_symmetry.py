@@ -249,3 +249,23 @@ def test_semi_regular_patterns_with_symmetries_optimize_to_planarity(kind, name,
     _, s, flips = _run(mesh, ref, cfg.energy_terms(), {"symmetry-axial": 0.1, "planarity": w_plan}, iterations=200)
     assert s["planarity_max"] < 1e-3
     assert s["min_edge_ratio"] >= 0.3 and flips == 0 and s["n_flipped"] == 0
+
+
+@pytest.mark.slow
+def test_rhombille_with_edge_reflections_stays_mirror_symmetric():
+    # Fig. 17 middle: (3,6,3,6)* with symmetries about edges (Eq. 6, affine). A flattened rhombus is
+    # mirror symmetric too, so Eq. 9 needs its positive margin here (measured with margin 0: 29 faces
+    # collapsed/flipped); planarity weight 5 as the paper uses for harder patterns.
+    mesh, ref = _mixed("hex", "3.6.3.6*", 5)
+    cfg = symmetry.configure(mesh, "edge")
+    terms = ["planarity", "closeness", "min-edge", "edge-ratio", ("self-intersection", {"margin": 0.1})]
+    from polypat.optimize import optimize
+
+    res = optimize(mesh, ref, terms=terms + cfg.energy_terms(), weights={"symmetry-reflective": 0.1, "planarity": 5.0},
+                   iterations=200, solver_options=_SOLVER)
+    s = res.metrics.summary
+    flips = int(np.count_nonzero(np.einsum("ij,ij->i", res.mesh.face_normals, mesh.face_normals) < 0))
+    assert s["planarity_max"] < 1e-3 and s["min_edge_ratio"] >= 0.3 and flips == 0
+    assert symmetry.pair_defects(res.mesh, cfg, ref).max() < 0.05
+    free = optimize(mesh, ref, terms=terms, weights={"planarity": 5.0}, iterations=200, solver_options=_SOLVER)
+    assert symmetry.pair_defects(free.mesh, cfg, ref).max() > 0.2
