@@ -17,7 +17,7 @@ def _pattern(base, name, n=8):
 
 
 DECOMPOSABLE = [("hex", None), ("quad", None), ("tri", None), ("hex", "3.4.6.4"), ("hex", "4.6.12"),
-                ("quad", "4.8.8")]
+                ("quad", "4.8.8"), ("quad", "4.8.8*")]
 
 
 @pytest.mark.parametrize("base,name", DECOMPOSABLE)

@@ -28,7 +28,7 @@ class SeedStrips:
             if not (0 <= int(edge) < n):
                 raise ConfigError(f"seed face {f} has {n} edges, no edge {edge}")
             c = mesh.face_offsets[f] + int(edge)
-            d = g.M[c] - g.C[f]
+            d = g.D[c]
         elif direction is not None:
             d = np.asarray(direction, dtype=float).ravel()
             if d.shape != (3,) or not np.isfinite(d).all() or np.linalg.norm(d) == 0:

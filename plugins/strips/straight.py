@@ -26,7 +26,7 @@ class StraightStrips:
         out = []
         for k in ks:
             c = mesh.face_offsets[f] + k
-            d = g.M[c] - g.C[f]
+            d = g.D[c]
             out.append(g.family(f, d, method="straight", info={"family": int(k), "seed_edge": int(k)}))
         return out
 

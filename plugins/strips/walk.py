@@ -39,6 +39,10 @@ class StripGrower:
         self.M = 0.5 * (P[mesh.halfedge_origin] + P[mesh.halfedge_target])     # edge midpoint per corner
         tw = mesh.twin
         self.nb = np.where(tw >= 0, mesh.corner_face[np.maximum(tw, 0)], -1)  # face across each corner's edge
+        # dual step direction of each corner: towards the neighbour's centroid (the edge midpoint on the boundary)
+        own = self.C[mesh.corner_face]
+        tgt = np.where((self.nb >= 0)[:, None], self.C[np.maximum(self.nb, 0)], self.M)
+        self.D = _unit(tgt - own)
         self.off = mesh.face_offsets
         self.deg = mesh.face_counts
         self.pos = mesh.corner_position
@@ -76,7 +80,7 @@ class StripGrower:
                 h = self.nb[c]
                 if self._blocked(h, owner, mark, g, start) and h != start:
                     continue
-                dot = float(np.dot(_unit(self.M[c] - self.C[g]), axis))
+                dot = float(np.dot(self.D[c], axis))
                 if (t > 0 and dot < 0.5) or dot < 0.3:
                     continue
                 if dot > best_dot:
@@ -123,21 +127,21 @@ class StripGrower:
         """One strip through face ``f0`` along ``direction``; returns (faces in order, closed)."""
         d = _unit(np.asarray(direction, dtype=float))
         cs = self._corners(f0)
-        dots = np.einsum("ij,j->i", _unit(self.M[cs] - self.C[f0]), d)
+        dots = np.einsum("ij,j->i", self.D[cs], d)
         order = np.argsort(-dots)
         mark = np.zeros(self.mesh.n_faces, dtype=bool)
         mark[f0] = True
         n = int(self.deg[f0])
         free = [int(cs[i]) for i in order if not self._blocked(int(self.nb[cs[i]]), owner, mark, f0)]
-        cand = [c for c in free if float(np.dot(_unit(self.M[c] - self.C[f0]), d)) > 0.3] or \
+        cand = [c for c in free if float(np.dot(self.D[c], d)) > 0.3] or \
             [int(cs[order[0]])]
         # an even face keeps its straight axis even where that is blocked (e.g. cut by the boundary)
         fwd_c = int(cs[order[0]]) if n % 2 == 0 else cand[0]
         if n % 2 == 0:
             bwd_c = int(self.off[f0] + (self.pos[fwd_c] + n // 2) % n)
         else:
-            rest = [c for c in free if c != fwd_c and float(np.dot(_unit(self.M[c] - self.C[f0]), d)) < 0]
-            bwd_c = max(rest, key=lambda c: float(np.dot(_unit(self.M[c] - self.C[f0]), -d))) if rest else -1
+            rest = [c for c in free if c != fwd_c and float(np.dot(self.D[c], d)) < 0]
+            bwd_c = max(rest, key=lambda c: float(np.dot(self.D[c], -d))) if rest else -1
         fwd, closed = self._walk(f0, fwd_c, owner, mark, f0, d)
         bwd = []
         if not closed and bwd_c >= 0:
