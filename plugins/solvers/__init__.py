@@ -2,8 +2,8 @@
 
 guided-projection  regularized Gauss-Newton (the paper's guided projection) with
                    Levenberg-Marquardt step control, Schur elimination of face normals
-                   and a reusable sparse LDL^T factorization (guided_projection.py,
-                   backends.py).
+                   and a fixed-pattern reduced system (guided_projection.py, assembly.py,
+                   backends.py: SuperLU symmetric mode by default, qdldl, cholespy).
 """
 
 from __future__ import annotations

@@ -11,8 +11,10 @@ qdldl     LDL^T with AMD ordering; the symbolic analysis is reused and only the 
           factorization is redone (``Solver.update``) while the pattern is unchanged.
 cholespy  supernodal Cholesky (CHOLMOD-derived); rebuilt each call.
 
-Measured on the benchmark patterns (see ``benchmarks/bench_optimize.py``); the default
-``auto`` picks ``qdldl``.
+Measured on the 6,960-vertex hex benchmark system (20,880 unknowns, 793k non-zeros; loaded
+2-core machine, two runs): superlu 0.30 / 0.30 s, qdldl 0.36 s first and 0.33-0.34 s
+refactorized, cholespy 0.33 s. ``auto`` therefore picks ``superlu``; the symbolic reuse of
+qdldl does not pay off here because AMD ordering + numeric factorization dominate.
 """
 
 from __future__ import annotations
@@ -79,8 +81,8 @@ BACKENDS = {"superlu": SuperLUBackend, "qdldl": QDLDLBackend, "cholespy": Choles
 
 
 def make_backend(name: str):
-    """A fresh backend instance (``"auto"`` = ``"qdldl"``)."""
-    key = "qdldl" if name == "auto" else name
+    """A fresh backend instance (``"auto"`` = ``"superlu"``)."""
+    key = "superlu" if name == "auto" else name
     if key not in BACKENDS:
         raise OptimizationError(f"unknown linear solver backend {name!r}; choose auto, {', '.join(BACKENDS)}")
     return BACKENDS[key]()
