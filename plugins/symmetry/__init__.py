@@ -5,6 +5,12 @@ Generators (registry kind ``"symmetry"``): ``face``, ``vertex``, ``edge-midpoint
 ``tangential-vertex``, ``tangential-edge-midpoint`` (Eqs. 7-8).
 Energy terms (registry kind ``"energy"``): ``symmetry-axial``,
 ``symmetry-reflective``, ``symmetry-tangential``.
+
+Default weight 0.1 (the paper's 0.01 is for its own frame and pair counts). Measured with the
+optimizer's default terms (planarity 1, closeness 0.1, degeneracy terms, continuation on), 150
+iterations: quads along the rulings of z = 0.08 x y with edge-midpoint symmetry reach planarity
+9.5e-4 at weight 0.1 vs 2.7e-3 at 0.01; hexagons on a mixed surface with face symmetry keep a
+central-symmetry defect of 0.001 at 0.1 vs 0.149 at 0.01 (planarity 5.9e-4 / 5.5e-4).
 """
 
 from polypat import EnergyTermDescriptor, SymmetryDescriptor, hookimpl
@@ -43,9 +49,9 @@ def polypat_register_energy_terms():
 
     return [
         EnergyTermDescriptor("symmetry-axial", "affine reflection of vertex pairs in axes through vertices, "
-                             "edge midpoints or face barycenters (Eq. 5)", AxialSymmetry, default_weight=0.01),
+                             "edge midpoints or face barycenters (Eq. 5)", AxialSymmetry, default_weight=0.1),
         EnergyTermDescriptor("symmetry-reflective", "affine reflection of vertex pairs in planes through edges (Eq. 6)",
-                             ReflectiveSymmetry, default_weight=0.01),
+                             ReflectiveSymmetry, default_weight=0.1),
         EnergyTermDescriptor("symmetry-tangential", "point symmetry of vertex pairs in the tangential projection "
-                             "(Eqs. 7-8)", TangentialSymmetry, default_weight=0.01),
+                             "(Eqs. 7-8)", TangentialSymmetry, default_weight=0.1),
     ]
