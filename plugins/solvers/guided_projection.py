@@ -16,7 +16,8 @@ Each iteration:
        [B' D] [dL] = [gL]   ->   S dK = gK - B D^-1 gL,   dL = D^-1 (gL - B' dK)
 
 4. Step control: evaluate the energy at ``x + dx`` with the same constants; accept if
-   it did not rise (then ``mu /= 3``), else ``mu *= 10`` and solve again. A step moving
+   it did not rise, then update ``mu`` from the gain ratio (actual / predicted decrease,
+   Nielsen's rule), else ``mu *= 2, 4, 8, ...`` and solve again. A step moving
    a vertex farther than ``max_step`` mean edges is rejected the same way. Without
    this control faces fold into bow-ties and flip (measured).
 5. Continuation: if the max planarity stalls above the tolerance, the weights of all
@@ -122,9 +123,12 @@ class GuidedProjection:
         dK = self.backend.solve(asm.matrix(S), rhs, upper=asm.upper_csc(S), pattern=id(asm))
         t2 = time.perf_counter()
         dx = asm.back_substitute(dK, ctx)
+        # energy of the linear model at the step (for the LM gain ratio)
+        model = sum(float(np.sum((r + np.einsum("ij,ij->i", J, dx[g.cols])) ** 2))
+                    for g, r, J in zip(problem.groups, rs, Js))
         timing["assembly"] += t1 - t0 + (time.perf_counter() - t2)
         timing["factorization"] += t2 - t1
-        return dx
+        return dx, model
 
     def _solve_step(self, problem, lin, damping, timing):
         t0 = time.perf_counter()
@@ -157,7 +161,7 @@ class GuidedProjection:
             dx = dK
         timing["assembly"] += t1 - t0 + (time.perf_counter() - t2)
         timing["factorization"] += t2 - t1
-        return dx
+        return dx, float(np.sum((lin.r + lin.J @ dx) ** 2))
 
     def _block_inverse(self, JL, problem, nk, damping):
         D = (JL.T @ JL).tocsr()
@@ -265,16 +269,17 @@ class GuidedProjection:
                 break
             ok = False
             rejections = 0
+            nu = 2.0
             while True:
                 damping = problem.beta + mu
                 try:
                     if asm is not None:
-                        dx = self._solve_fast(problem, asm, raw, x, damping, split)
+                        dx, model = self._solve_fast(problem, asm, raw, x, damping, split)
                     else:
                         t0 = time.perf_counter()
                         lin = problem.linearize(x, damping=damping)
                         split["assembly"] += time.perf_counter() - t0
-                        dx = self._solve_step(problem, lin, damping, split)
+                        dx, model = self._solve_step(problem, lin, damping, split)
                 except (RuntimeError, ValueError, np.linalg.LinAlgError) as exc:
                     dx = None
                     log.info("linear solve failed: %s", exc)
@@ -295,7 +300,8 @@ class GuidedProjection:
                 rejections += 1
                 if not self.lm or rejections > self.max_rejections or mu >= self.mu_max:
                     break
-                mu = min(max(mu * 10.0, 1e-6), self.mu_max)
+                mu = min(max(mu * nu, 1e-6), self.mu_max)
+                nu *= 2.0
             if not ok:
                 message = ("no step reduced the energy (LM damping at its limit); "
                            "returning the last good iterate")
@@ -305,7 +311,11 @@ class GuidedProjection:
             x = x1
             accepted += 1
             if self.lm:
-                mu = max(mu / 3.0, self.mu_min)
+                # Nielsen's update from the gain ratio (actual / predicted decrease)
+                pred = E0 - model
+                rho = (E0 - E1) / pred if pred > 0 else 0.0
+                mu = max(mu * max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), self.mu_min)
+                nu = 2.0
             V = x[vsl].reshape(-1, 3)
             pmax = float(face_planarity(mesh, V).max(initial=0.0))
             last_step = step
