@@ -150,7 +150,9 @@ class ConsistencyReport:
     All defects are dimensionless:
 
     ``conjugacy``  ``<p_ij, c_ij> / (scale |p_ij| |c_ij|)`` (a cosine in the metric's units),
-    ``bisection``  distance of the midpoint of ``p_ij`` to the line ``c_i c_j``, over ``|p_ij|``,
+    ``bisection``  distance of the midpoint of ``p_ij`` to the line ``c_i c_j``, over ``|p_ij|``
+                   (on a cylinder, where the Appendix's argument needs k1 k2 != 0, Lemma 2's
+                   metric form ``max_c |<p_ij, m_ij - c>| / (scale |p_ij| |m_ij - c|)`` instead),
     ``face_residual`` see :class:`ConicFit`.
 
     Only interior edges (two tiles) have a dual edge; boundary tiles are covered
@@ -249,7 +251,22 @@ def consistency(mesh: PolyMesh, paraboloid: Paraboloid, *, xy=None, centers=None
         conj = paraboloid.metric(pij, cij) / (paraboloid.scale * lp * lc)
         rel = mid - C[F2[:, 0]]
         bis = (cij[:, 0] * rel[:, 1] - cij[:, 1] * rel[:, 0]) / (lc * lp)
-    # coincident centers: no dual edge, the pair cannot be consistent
-    conj = np.where(lc > 1e-12 * max(float(lp.max(initial=0.0)), 1e-300), conj, np.inf)
-    bis = np.where(np.isfinite(conj), bis, np.inf)
+    if paraboloid.kind == "cylindrical":
+        # the Appendix assumes k1 k2 != 0; on a cylinder the dual line need not pass through
+        # the Euclidean midpoint: what planarity needs is Lemma 2's metric form
+        # <p_ij, m_ij - c> = 0 for both centers (e.g. rail edges along the ruling satisfy it anywhere)
+        ref = np.maximum(np.maximum(np.linalg.norm(mid - C[F2[:, 0]], axis=1),
+                                    np.linalg.norm(mid - C[F2[:, 1]], axis=1)), lp)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            bis = np.maximum(np.abs(paraboloid.metric(pij, mid - C[F2[:, 0]])),
+                             np.abs(paraboloid.metric(pij, mid - C[F2[:, 1]]))) / (paraboloid.scale * lp * ref)
+    # coincident centers (two tiles on one conic, e.g. the two halves of a rectangle):
+    # conjugacy holds trivially; "bisection" then asks the common center to lie on the
+    # edge's bisector in the metric (Lemma 2's form)
+    same = lc <= 1e-9 * np.maximum(lp, 1e-300)
+    if same.any():
+        rel0 = mid[same] - C[F2[same, 0]]
+        lm = np.maximum(np.linalg.norm(rel0, axis=1), lp[same])
+        conj[same] = 0.0
+        bis[same] = paraboloid.metric(pij[same], rel0) / (paraboloid.scale * lp[same] * lm)
     return ConsistencyReport(paraboloid, inner, E, F2, conj, bis, C, fit.residual, tol)

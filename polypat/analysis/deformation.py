@@ -154,6 +154,7 @@ class Deformation:
 def _solve(mesh, P0, C0, free, paraboloid, d, steps, x0=None):
     """Continuation + Gauss-Newton; returns (P, C, t, n, residual)."""
     from scipy.optimize import least_squares
+    from scipy.sparse.linalg import lsmr
 
     V = mesh.n_vertices
     fidx = np.flatnonzero(free)
@@ -198,9 +199,21 @@ def _solve(mesh, P0, C0, free, paraboloid, d, steps, x0=None):
             vals = np.concatenate([-a + b, a + b, -(2 * b)[hf]]) * norm
             return sp.csr_matrix((vals, (J_rows, J_cols)), shape=(nh, len(x)))
 
+        # Gauss-Newton converges in a handful of evaluations when an exact solution exists;
+        # the cap only bounds the time spent on configurations without one
         sol = least_squares(fun, x, jac=jac, method="trf", xtol=1e-15, ftol=1e-15, gtol=1e-15,
-                            max_nfev=200)
+                            max_nfev=40)
         x = sol.x
+    # Where the equations leave freedom (on a cylinder: where the primal rulings sit), take
+    # the solution closest to the original tiling, as the paper does: project the
+    # displacements onto the row space of the Jacobian (min-norm), then polish.
+    Jx = jac(x)
+    y = lsmr(Jx, Jx @ x, atol=1e-14, btol=1e-14, maxiter=20 * Jx.shape[1])[0]
+    if np.linalg.norm(y - x) > 1e-12 * max(np.linalg.norm(x), 1.0):
+        sol = least_squares(fun, y, jac=jac, method="trf", xtol=1e-15, ftol=1e-15, gtol=1e-15,
+                            max_nfev=30)
+        if np.abs(sol.fun).max(initial=0.0) <= max(np.abs(fun(x)).max(initial=0.0), 1e-13):
+            x = sol.x
     P, C = unpack(x)
     r = float(np.abs(fun(x)).max(initial=0.0))
     return P, C, x, n, r

@@ -222,12 +222,13 @@ def _planar_patch(pattern: str, size: int) -> PolyMesh:
 
 
 def analyze_pattern(pattern: str | PolyMesh, *, size: int = 3, cases=None, strips=None,
-                    tol: float = 1e-8) -> dict:
+                    tol: float = 1e-8, max_directions: int = 4) -> dict:
     """Deform a planar patch of ``pattern`` for each curvature case and tabulate symmetries.
 
-    The principal axes are aligned with the strip direction: the first candidate
-    strip direction (:func:`candidate_strip_directions`) for which the elliptic
-    case deforms consistently, unless ``strips`` (degrees) is given.
+    The principal axes are aligned with the strip direction: among the first
+    ``max_directions`` candidate strip directions (:func:`candidate_strip_directions`)
+    the one for which most curved cases deform consistently, unless ``strips``
+    (degrees) is given.
 
     Returns
     -------
@@ -237,27 +238,33 @@ def analyze_pattern(pattern: str | PolyMesh, *, size: int = 3, cases=None, strip
     """
     mesh = _planar_patch(pattern, size) if isinstance(pattern, str) else pattern
     cases = dict(CASES if cases is None else cases)
-    angles = [float(strips)] if strips is not None else list(candidate_strip_directions(mesh))
-    chosen, defs = None, {}
+    angles = [float(strips)] if strips is not None else \
+        list(candidate_strip_directions(mesh))[:max(int(max_directions), 1)] or [0.0]
+    curved = [c for c in cases if c != "rotational"]
+
+    def run(angle):
+        out, defs = {}, {}
+        for name, (k1, k2) in cases.items():
+            try:
+                D = deform(mesh, Paraboloid(k1, k2, np.radians(angle)), "canonical")
+            except AnalysisError as exc:
+                out[name] = {"consistent": False, "problems": [str(exc)]}
+                continue
+            defs[name] = D
+            out[name] = D.summary()
+        return out, defs
+
+    best = None
     for a in angles:
-        par = Paraboloid(*cases.get("elliptic", (0.5, 1.0)), np.radians(a))
-        D = deform(mesh, par, "canonical")
-        if D.consistent or strips is not None:
-            chosen = a
+        out, defs = run(a)
+        score = sum(bool(out[c]["consistent"]) for c in curved)
+        if best is None or score > best[0]:
+            best = (score, a, out, defs)
+        if score == len(curved):
             break
-    if chosen is None:
-        chosen = angles[0] if angles else 0.0
+    _, chosen, out_cases, defs = best
     table = SymmetryTable(info={"strip_direction_deg": chosen})
-    out_cases = {}
-    for name, (k1, k2) in cases.items():
-        par = Paraboloid(k1, k2, np.radians(chosen))
-        try:
-            D = deform(mesh, par, "canonical")
-        except AnalysisError as exc:
-            out_cases[name] = {"consistent": False, "problems": [str(exc)]}
-            continue
-        defs[name] = D
-        out_cases[name] = D.summary()
+    for name, D in defs.items():
         if D.consistent:
             table.rows += survival(D, case=name, tol=tol).rows
     return {"pattern": pattern if isinstance(pattern, str) else mesh.metadata.get("pattern"),
@@ -266,8 +273,14 @@ def analyze_pattern(pattern: str | PolyMesh, *, size: int = 3, cases=None, strip
 
 @lru_cache(maxsize=64)
 def pattern_table(pattern: str, size: int = 3) -> SymmetryTable:
-    """Cached :attr:`analyze_pattern` table of a named pattern."""
-    return analyze_pattern(pattern, size=size)["table"]
+    """Cached :func:`analyze_pattern` table of a named pattern (empty if its tiles are not
+    cyclic: section 3 starts from orthogonal circle patterns)."""
+    from .consistency import conic_fit
+
+    mesh = _planar_patch(pattern, size)
+    if conic_fit(mesh, Paraboloid(1.0, 1.0)).residual.max() > 1e-9:
+        return SymmetryTable(info={"skipped": "tiles are not cyclic"})
+    return analyze_pattern(mesh, size=size)["table"]
 
 
 def suggest(mesh: PolyMesh, strips=None) -> list[dict]:
@@ -279,8 +292,10 @@ def suggest(mesh: PolyMesh, strips=None) -> list[dict]:
     pattern is unknown or cannot be made consistent (not strip-decomposable), so
     callers fall back to combinatorial rules.
     """
+    from .decomposability import strip_decomposability
+
     pattern = mesh.metadata.get("pattern")
-    if not pattern:
+    if not pattern or not strip_decomposability(str(pattern))[0]:
         return []
     try:
         table = pattern_table(str(pattern))
