@@ -213,6 +213,11 @@ def test_not_strip_decomposable_patterns():
     mesh = _patch("3.6.3.6", 2)
     D = deform(mesh, Paraboloid(0.5, 1.0, np.radians(30)), free=None)
     assert not D.consistent and D.residual > 1e-3
+    # letting the (3,12,12) triangle centers move gives exact planarity on a hyperbolic
+    # paraboloid, but only with overlapping tiles: reported, not returned as valid
+    D = deform(_patch("3.12.12", 3), Paraboloid(-0.5, 1.0), free=["vertex-triangle"])
+    assert D.residual < 1e-12 and not D.consistent
+    assert any(p.startswith("folded") for p in D.problems)
 
 
 def test_4_6_12_needs_moving_hexagon_centers_on_the_cylinder():

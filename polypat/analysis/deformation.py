@@ -237,6 +237,17 @@ def _problems(mesh, P0, P, residual, tol) -> list:
     if (ratio <= 1e-6).any():
         out.append(f"degenerate: {int((ratio <= 1e-6).sum())} tile(s) collapsed or flipped "
                    f"(min area ratio {ratio.min():.2e})")
+    # tiles must not overlap: around every interior vertex the tile angles sum to 360 degrees
+    v = mesh.face_indices
+    a = P[mesh.face_indices[mesh.next_corner]] - P[v]
+    b = P[mesh.face_indices[mesh.prev_corner]] - P[v]
+    ang = np.mod(np.arctan2(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], (a * b).sum(axis=1)), 2 * np.pi)
+    total = np.bincount(v, weights=ang, minlength=mesh.n_vertices)
+    inner = ~mesh.boundary_vertex_mask
+    folded = inner & (np.abs(total - 2 * np.pi) > 1e-6)
+    if folded.any():
+        out.append(f"folded: the tiles overlap around {int(folded.sum())} interior vertex(es) "
+                   "(angles do not sum to 360 degrees)")
     e = mesh.edges
     l0 = np.linalg.norm(P0[e[:, 1]] - P0[e[:, 0]], axis=1)
     l1 = np.linalg.norm(P[e[:, 1]] - P[e[:, 0]], axis=1)
