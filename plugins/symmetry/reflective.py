@@ -45,7 +45,7 @@ class ReflectiveSymmetry(SymmetryTermBase):
         lam0 = np.einsum("ij,ij->i", V[self.pairs[:, 0]] - V[self.pairs[:, 1]], self.nbar[self.pc]) if P else np.zeros(0)
         if not self.euclidean:
             self.block_r = problem.add_variables(f"{self.name}:directions", self.nbar.ravel(), block_size=3)
-        self.block_l = problem.add_variables(f"{self.name}:lambda", lam0, block_size=1)
+        self.block_l = problem.add_variables(f"{self.name}:lambda", lam0, block_size=1, eliminate=True)
 
     def bisector_normals(self, V):
         """Unit normal of the plane through each center edge and the surface normal at its midpoint."""
