@@ -66,6 +66,9 @@ def test_edge_ratio_consecutive_pairs_and_mixed_degrees():
         assert _check_jacobian(p, term, seed=3) < 1e-6
     p, term = _problem("closeness-barycenter", mesh, ref)
     assert _check_jacobian(p, term, seed=4) < 1e-6
+    for normal in ("face", "reference"):
+        p, term = _problem("self-intersection", mesh, ref, normal=normal)
+        assert term.normal == normal and _check_jacobian(p, term, seed=5) < 1e-6
 
 
 def test_inequality_terms_vanish_when_satisfied():

@@ -7,7 +7,7 @@ import pytest
 
 from _surfaces import expand, height_grid, lifted
 from polypat import OptimizationError, PluginError, lattice
-from polypat.optimize import optimize
+from polypat.optimize import DEFAULT_TERMS, optimize
 
 # The paper's default weights; on these small, fairly curved patches planarity 1.0 alone stalls at
 # ~1-3e-3, so the solver's planarity continuation (x10 on a stall) does the rest.

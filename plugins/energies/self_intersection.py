@@ -2,7 +2,8 @@
 
 For every corner ``i`` of face ``k``: ``(v_i - c_k) x (v_{i+1} - c_k) . n_k >= margin``,
 with the barycenter ``c_k`` and unit normal ``n_k`` evaluated at the start of each
-iteration and constant during it. As in the paper the inequality is a slack residual
+iteration and constant during it (``n_k``: the reference normal at ``c_k``'s closest
+point by default, the face normal as in the paper with ``normal="face"``). As in the paper the inequality is a slack residual
 ``a - nu^2``; the framework eliminates the slack exactly.
 """
 
@@ -24,6 +25,14 @@ class SelfIntersection(EnergyTerm):
         patch end slightly negative (folded) on negatively curved and mixed test
         surfaces, with 0.1 none did (a regular hexagon's value is 0.87), so 0.1 is
         the default.
+    normal : {'reference', 'face'}
+        The direction the corner areas are measured along: the reference surface's normal
+        at the barycenter's closest point (default; 'face' without a reference), which also
+        keeps a face from turning over as a whole, or the face's own normal at the start
+        of the iteration (the paper). On the 9 quality cases of the tests (hex, quad,
+        (3,4,6,4) x three surfaces) both gave the same results; a face normal cannot see a
+        face that turns over without folding (seen: 2 flipped faces in the 7,000-vertex quad
+        benchmark with 'face').
     """
 
     name = "self-intersection"
@@ -31,9 +40,17 @@ class SelfIntersection(EnergyTerm):
     units = "length^2"
     role = "degeneracy"
 
-    def __init__(self, problem, *, margin: float = 0.1):
+    def __init__(self, problem, *, margin: float = 0.1, normal: str = "reference"):
         self.problem = problem
         self.margin = float(margin)
+        if normal not in ("face", "reference"):
+            from polypat.errors import OptimizationError
+
+            raise OptimizationError(f"self-intersection: normal must be 'face' or 'reference', got {normal!r}")
+        if normal == "reference" and problem.reference is None:
+            normal = "face"
+        self.normal = normal
+        self._hit = None
         m = problem.mesh
         self.vi = m.halfedge_origin.copy()
         self.vj = m.halfedge_target.copy()
@@ -57,6 +74,14 @@ class SelfIntersection(EnergyTerm):
         ln = np.linalg.norm(va, axis=1)
         fallback = problem.mesh.face_normals
         self.n = np.where(ln[:, None] > 1e-12, va / np.maximum(ln, 1e-300)[:, None], fallback)
+        if self.normal == "reference":
+            # the reference normal at the barycenter's closest point, oriented like the face
+            # started: a face can then neither fold nor turn over relative to the surface
+            self._hit = problem.reference.closest(c, hint=self._hit)
+            nr = self._hit.normals
+            if not hasattr(self, "_sign"):
+                self._sign = np.where(np.einsum("ij,ij->i", nr, fallback) < 0, -1.0, 1.0)
+            self.n = nr * self._sign[:, None]
         self.c = c
 
     def residuals(self, x):
@@ -70,4 +95,4 @@ class SelfIntersection(EnergyTerm):
         return [(r, J)]
 
     def info(self):
-        return {**super().info(), "margin": self.margin}
+        return {**super().info(), "margin": self.margin, "normal": self.normal}
