@@ -2,8 +2,8 @@
 
 For every corner ``i`` of face ``k``: ``(v_i - c_k) x (v_{i+1} - c_k) . n_k >= margin``,
 with the barycenter ``c_k`` and unit normal ``n_k`` evaluated at the start of each
-iteration and constant during it (``n_k``: the reference normal at ``c_k``'s closest
-point by default, the face normal as in the paper with ``normal="face"``). As in the paper the inequality is a slack residual
+iteration and constant during it (``n_k``: the face normal as in the paper, or with
+``normal="reference"`` the reference normal at ``c_k``'s closest point). As in the paper the inequality is a slack residual
 ``a - nu^2``; the framework eliminates the slack exactly.
 """
 
@@ -25,14 +25,14 @@ class SelfIntersection(EnergyTerm):
         patch end slightly negative (folded) on negatively curved and mixed test
         surfaces, with 0.1 none did (a regular hexagon's value is 0.87), so 0.1 is
         the default.
-    normal : {'reference', 'face'}
-        The direction the corner areas are measured along: the reference surface's normal
-        at the barycenter's closest point (default; 'face' without a reference), which also
-        keeps a face from turning over as a whole, or the face's own normal at the start
-        of the iteration (the paper). On the 9 quality cases of the tests (hex, quad,
-        (3,4,6,4) x three surfaces) both gave the same results; a face normal cannot see a
-        face that turns over without folding (seen: 2 flipped faces in the 7,000-vertex quad
-        benchmark with 'face').
+    normal : {'face', 'reference'}
+        The direction the corner areas are measured along: the face's own normal at the
+        start of the iteration (default, the paper), or the reference surface's normal at
+        the barycenter's closest point ('face' without a reference), which also sees a face
+        that turns over as a whole without folding (the face normal cannot; 2 such flips
+        were seen in the 7,000-vertex quad benchmark). On the 9 quality cases of the tests
+        both gave the same results; with face symmetry on a mixed surface (the symmetry
+        tests) 'reference' stalled at planarity 1.4e-3 where 'face' reached 9.9e-4.
     """
 
     name = "self-intersection"
@@ -40,7 +40,7 @@ class SelfIntersection(EnergyTerm):
     units = "length^2"
     role = "degeneracy"
 
-    def __init__(self, problem, *, margin: float = 0.1, normal: str = "reference"):
+    def __init__(self, problem, *, margin: float = 0.1, normal: str = "face"):
         self.problem = problem
         self.margin = float(margin)
         if normal not in ("face", "reference"):
