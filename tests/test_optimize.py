@@ -203,3 +203,63 @@ def test_fast_assembly_matches_sparse_products():
     assert a.solver["assembly"] == "fixed-pattern" and b.solver["assembly"] == "sparse-products"
     assert a.iterations == b.iterations
     assert np.allclose(a.mesh.vertices, b.mesh.vertices, atol=1e-8)
+
+
+def test_fast_assembly_with_eliminated_blocks_of_two_sizes():
+    """A plugin term with its own eliminated 1-vector block (like the symmetry scales lambda)."""
+    from polypat import EnergyTermDescriptor, get_registry
+    from polypat.optimize import EnergyTerm, ResidualGroup
+
+    class Scaled(EnergyTerm):
+        # residual: v_j - v_i - s_e * (initial edge vector), one scale s_e per edge (eliminated)
+        name = "test-scaled-edges"
+
+        def __init__(self, problem):
+            self.p = problem
+            self.e = problem.mesh.edges
+            V = problem.mesh.vertices
+            self.d0 = V[self.e[:, 1]] - V[self.e[:, 0]]
+            problem.add_variables("test:scale", np.ones(len(self.e)), block_size=1, eliminate=True)
+
+        def groups(self, problem):
+            vc, sc = problem.vertex_cols, problem.cols("test:scale")
+            return [ResidualGroup(np.concatenate([vc(self.e[:, 0])[:, [k]], vc(self.e[:, 1])[:, [k]], sc], axis=1))
+                    for k in range(3)]
+
+        def residuals(self, x):
+            V = self.p.vertices_of(x)
+            s = self.p.block_of(x, "test:scale")[:, 0]
+            out = []
+            for k in range(3):
+                r = V[self.e[:, 1], k] - V[self.e[:, 0], k] - s * self.d0[:, k]
+                J = np.stack([-np.ones(len(s)), np.ones(len(s)), -self.d0[:, k]], axis=1)
+                out.append((r, J))
+            return out
+
+    import types
+
+    from polypat import hookimpl
+    from polypat.registry import Registry, reset_registry
+
+    @hookimpl
+    def polypat_register_energy_terms():
+        return [EnergyTermDescriptor(name=Scaled.name, description="test", factory=Scaled, default_weight=0.01)]
+
+    old = get_registry()
+    reg = Registry(autoload=False)  # a private registry: nothing leaks into other tests
+    reg.register(types.SimpleNamespace(polypat_register_energy_terms=polypat_register_energy_terms), "test-scaled")
+    reset_registry(reg)
+    try:
+        _compare_assembly_paths(Scaled.name)
+    finally:
+        reset_registry(old)
+
+
+def _compare_assembly_paths(extra_term):
+    m, ref = lifted(lattice.planar("hex", 3, 3), "mixed", grid=40)
+    terms = list(DEFAULT_TERMS) + [extra_term]
+    a = optimize(m, ref, iterations=5, terms=terms, solver_options={"fast_assembly": True})
+    b = optimize(m, ref, iterations=5, terms=terms, solver_options={"fast_assembly": False})
+    assert a.solver["assembly"] == "fixed-pattern"
+    assert a.problem["blocks"]["test:scale"]["eliminate"] is True
+    assert np.allclose(a.mesh.vertices, b.mesh.vertices, atol=1e-8)

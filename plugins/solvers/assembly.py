@@ -4,15 +4,15 @@ Built once from the problem's residual groups; every iteration only refills valu
 
 * kept-kept part ``A = J_K^T J_K``: per row the outer product of its kept Jacobian
   entries, scattered into the fixed CSR pattern of ``S`` by one ``np.bincount``;
-* eliminated items (e.g. one face normal = one 3-vector item): per item the dense
-  ``D_i`` (bs x bs), ``B_i`` (bs x q_i, q_i = kept columns the item's rows touch: its
-  *clique*), inverted in one batched ``np.linalg.inv``; the Schur term
-  ``B_i^T D_i^-1 B_i`` (q_i x q_i) is scattered into the same pattern.
+* eliminated items (a face normal = one 3-vector item, a symmetry scale ``lambda`` = one
+  1-vector item, ...): per item the dense ``D_i`` (bs x bs) and ``B_i`` (bs x q_i, q_i =
+  kept columns the item's rows touch: its *clique*), inverted in one batched
+  ``np.linalg.inv`` per eliminated block; the Schur term ``B_i^T D_i^-1 B_i`` (q_i x q_i)
+  is scattered into the same pattern.
 
 Requirements checked at construction (else :class:`Unsupported` and the solver falls
-back to sparse matrix products): every group touches eliminated variables in the same
-positions in all rows, those positions cover exactly one item per row, and all
-eliminated blocks have the same block size.
+back to sparse matrix products): in every group the eliminated columns sit in the same
+positions in all rows and cover exactly one item of one eliminated block per row.
 """
 
 from __future__ import annotations
@@ -25,91 +25,107 @@ class Unsupported(Exception):
     """The problem's structure does not fit the fast assembly."""
 
 
+class _Eliminated:
+    """Per eliminated block: item layout, cliques and scatter maps."""
+
+    def __init__(self, block, nk):
+        self.name = block.name
+        self.bs = block.block_size
+        self.base = block.offset - nk  # offset within the eliminated part
+        self.size = block.size
+        self.n_items = block.size // block.block_size
+        self.pairs = []  # (item, kept col) for the cliques
+        self.q = 0
+        self.clique = None
+
+
 class SchurAssembly:
-    def __init__(self, problem):
+    """See the module docstring. ``max_kept``: refuse (:class:`Unsupported`) groups whose rows
+    touch more kept columns than this (per-row outer products grow with its square; the
+    sparse-product path was faster on symmetry terms with ~28 columns per row)."""
+
+    def __init__(self, problem, max_kept: int | None = None):
         self.nk = nk = int(problem.n_kept)
-        elim_blocks = [b for b in problem.blocks.values() if b.eliminate]
-        bss = {b.block_size for b in elim_blocks}
-        if len(bss) > 1:
-            raise Unsupported("eliminated blocks of different sizes")
-        self.bs = bs = bss.pop() if bss else 1
-        self.n_elim = n_elim = int(problem.n_variables - nk)
-        self.n_items = n_items = n_elim // bs if bs else 0
-        self.plan = []  # per group: (kept positions, elim positions ordered by coordinate, slots...)
+        self.n_elim = int(problem.n_variables - nk)
+        self.elim = [_Eliminated(b, nk) for b in problem.blocks.values() if b.eliminate]
+        self.elim.sort(key=lambda e: e.base)
+        starts = np.array([e.base for e in self.elim] + [self.n_elim], dtype=np.int64)
+        self.plan = []
         keys = [np.arange(nk, dtype=np.int64) * (nk + 1)]  # diagonal
-        clique_pairs = []
         for g in problem.groups:
             C = g.cols
             R, k = C.shape
-            em = C >= nk
             if R == 0:
                 self.plan.append(None)
                 continue
+            em = C >= nk
             if not np.all(em == em[0]):
                 raise Unsupported("eliminated columns in varying positions")
             Kpos = np.flatnonzero(~em[0])
             Epos = np.flatnonzero(em[0])
+            if max_kept is not None and len(Kpos) > max_kept:
+                raise Unsupported(f"rows with {len(Kpos)} kept columns (more than {max_kept})")
             entry = {"K": Kpos, "E": Epos}
             if len(Kpos):
                 CK = C[:, Kpos]
-                a = np.repeat(CK, len(Kpos), axis=1)  # (R, nK*nK): row index of each pair
+                a = np.repeat(CK, len(Kpos), axis=1)
                 b = np.tile(CK, (1, len(Kpos)))
                 entry["kk_keys"] = (a * nk + b).ravel()
                 entry["CK"] = CK
             if len(Epos):
-                if len(Epos) != bs:
-                    raise Unsupported("a row touches a partial eliminated item")
                 e = C[:, Epos] - nk
-                item = e // bs
+                bi = np.searchsorted(starts, e, side="right") - 1
+                if not np.all(bi == bi[0, 0]):
+                    raise Unsupported("a group touches two eliminated blocks")
+                el = self.elim[int(bi[0, 0])]
+                if len(Epos) != el.bs:
+                    raise Unsupported("a row touches a partial eliminated item")
+                e = e - el.base
+                item = e // el.bs
                 if not np.all(item == item[:, :1]):
                     raise Unsupported("a row touches two eliminated items")
-                coord = e % bs
+                coord = e % el.bs
                 order = np.argsort(coord, axis=1)
-                if not np.all(np.take_along_axis(coord, order, 1) == np.arange(bs)):
+                if not np.all(np.take_along_axis(coord, order, 1) == np.arange(el.bs)):
                     raise Unsupported("a row repeats an eliminated coordinate")
                 if not np.all(order == order[0]):
                     raise Unsupported("eliminated coordinates in varying order")
                 entry["E"] = Epos[order[0]]
                 entry["item"] = item[:, 0]
+                entry["elim"] = el
                 if len(Kpos):
-                    clique_pairs.append((item[:, 0].repeat(len(Kpos)), entry["CK"].ravel()))
+                    el.pairs.append((item[:, 0].repeat(len(Kpos)), entry["CK"].ravel()))
             self.plan.append(entry)
-        # cliques: kept columns each item couples to
-        if clique_pairs:
-            it = np.concatenate([p[0] for p in clique_pairs])
-            kc = np.concatenate([p[1] for p in clique_pairs])
+        for el in self.elim:
+            if not el.pairs:
+                continue
+            it = np.concatenate([p[0] for p in el.pairs])
+            kc = np.concatenate([p[1] for p in el.pairs])
             key = np.unique(it * nk + kc)
             it_u, kc_u = key // nk, key % nk
-            counts = np.bincount(it_u, minlength=n_items)
-            self.q = q = int(counts.max(initial=0))
-            start = np.zeros(n_items + 1, dtype=np.int64)
+            counts = np.bincount(it_u, minlength=el.n_items)
+            el.q = q = int(counts.max(initial=0))
+            start = np.zeros(el.n_items + 1, dtype=np.int64)
             np.cumsum(counts, out=start[1:])
-            local = np.arange(len(key)) - start[it_u]
-            clique = np.full((n_items, max(q, 1)), -1, dtype=np.int64)
-            clique[it_u, local] = kc_u
-            self.clique = clique
-            valid = clique >= 0
-            self.clique_valid = valid
-            # local index of (item, kept col) for each group's rows
+            clique = np.full((el.n_items, max(q, 1)), -1, dtype=np.int64)
+            clique[it_u, np.arange(len(key)) - start[it_u]] = kc_u
+            el.clique, el.clique_valid = clique, clique >= 0
             for entry in self.plan:
-                if entry is None or "item" not in entry or not len(entry["K"]):
+                if entry is None or entry.get("elim") is not el or not len(entry["K"]):
                     continue
                 kk = entry["item"][:, None] * nk + entry["CK"]
-                pos = np.searchsorted(key, kk.ravel()).reshape(kk.shape)
-                entry["local"] = pos - start[entry["item"]][:, None]
+                entry["local"] = np.searchsorted(key, kk.ravel()).reshape(kk.shape) - start[entry["item"]][:, None]
             ii = np.repeat(clique[:, :, None], q, axis=2)
             jj = np.repeat(clique[:, None, :], q, axis=1)
             vv = (ii >= 0) & (jj >= 0)
-            self.schur_valid = vv.ravel()
+            el.schur_valid = vv.ravel()
+            el.n_schur = int(vv.sum())
             keys.append((ii * nk + jj)[vv])
-        else:
-            self.q = 0
-            self.clique = None
+            el.pairs = None
         for entry in self.plan:
             if entry is not None and "kk_keys" in entry:
                 keys.append(entry["kk_keys"])
-        allkeys = np.concatenate(keys)
-        uniq, inv = np.unique(allkeys, return_inverse=True)
+        uniq, inv = np.unique(np.concatenate(keys), return_inverse=True)
         inv = inv.ravel()
         self.nnz = len(uniq)
         rows, cols = uniq // nk, uniq % nk
@@ -117,14 +133,12 @@ class SchurAssembly:
         np.add.at(indptr, rows + 1, 1)
         np.cumsum(indptr, out=indptr)
         self.indptr, self.indices = indptr, cols
-        # split the inverse map back per contribution
-        off = 0
-        self.diag_slots = inv[off:off + nk]
-        off += nk
-        if self.clique is not None:
-            n_s = int(self.schur_valid.sum())
-            self.schur_slots = inv[off:off + n_s]
-            off += n_s
+        off = nk
+        self.diag_slots = inv[:nk]
+        for el in self.elim:
+            if el.clique is not None:
+                el.schur_slots = inv[off:off + el.n_schur]
+                off += el.n_schur
         for entry in self.plan:
             if entry is not None and "kk_keys" in entry:
                 n_e = len(entry["kk_keys"])
@@ -133,23 +147,19 @@ class SchurAssembly:
                 del entry["kk_keys"]
         lower = cols <= rows
         self.lower_sel = np.flatnonzero(lower)
-        lr = rows[lower]
         lptr = np.zeros(nk + 1, dtype=np.int64)
-        np.add.at(lptr, lr + 1, 1)
+        np.add.at(lptr, rows[lower] + 1, 1)
         np.cumsum(lptr, out=lptr)
         self.lower_indptr, self.lower_indices = lptr, cols[lower]
 
     # ------------------------------------------------------------------ values
     def assemble(self, rs, Js, damping: float):
         """Reduced system ``S dK = rhs`` and what :meth:`back_substitute` needs."""
-        nk, bs, n_items = self.nk, self.bs, self.n_items
+        nk = self.nk
         S = np.zeros(self.nnz)
         gK = np.zeros(nk)
-        q = self.q
-        if n_items:
-            D = np.zeros(n_items * bs * bs)
-            B = np.zeros(n_items * bs * max(q, 1))
-            gE = np.zeros(n_items * bs)
+        acc = {id(el): (np.zeros(el.n_items * el.bs * el.bs), np.zeros(el.n_items * el.bs * max(el.q, 1)),
+                        np.zeros(el.n_items * el.bs)) for el in self.elim}
         for entry, r, J in zip(self.plan, rs, Js):
             if entry is None:
                 continue
@@ -160,35 +170,36 @@ class SchurAssembly:
                                  minlength=self.nnz)
                 gK += np.bincount(entry["CK"].ravel(), weights=(JK * r[:, None]).ravel(), minlength=nk)
             if len(E):
+                el = entry["elim"]
+                D, B, gE = acc[id(el)]
+                bs, q = el.bs, el.q
                 JE = J[:, E]
                 item = entry["item"]
-                ab = (item[:, None, None] * bs + np.arange(bs)[None, :, None]) * bs + np.arange(bs)[None, None, :]
-                D += np.bincount(ab.ravel(), weights=(JE[:, :, None] * JE[:, None, :]).ravel(),
-                                 minlength=len(D))
-                gE += np.bincount((item[:, None] * bs + np.arange(bs)).ravel(), weights=(JE * r[:, None]).ravel(),
+                ar = np.arange(bs)
+                ab = (item[:, None, None] * bs + ar[None, :, None]) * bs + ar[None, None, :]
+                D += np.bincount(ab.ravel(), weights=(JE[:, :, None] * JE[:, None, :]).ravel(), minlength=len(D))
+                gE += np.bincount((item[:, None] * bs + ar).ravel(), weights=(JE * r[:, None]).ravel(),
                                   minlength=len(gE))
                 if len(K):
-                    sl = ((item[:, None, None] * bs + np.arange(bs)[None, :, None]) * q
-                          + entry["local"][:, None, :])
-                    B += np.bincount(sl.ravel(), weights=(JE[:, :, None] * JK[:, None, :]).ravel(),
-                                     minlength=len(B))
+                    sl = (item[:, None, None] * bs + ar[None, :, None]) * q + entry["local"][:, None, :]
+                    B += np.bincount(sl.ravel(), weights=(JE[:, :, None] * JK[:, None, :]).ravel(), minlength=len(B))
         S[self.diag_slots] += damping
         rhs = -gK
-        ctx = None
-        if n_items:
-            D = D.reshape(n_items, bs, bs) + damping * np.eye(bs)
-            Dinv = np.linalg.inv(D)
-            gE = gE.reshape(n_items, bs)
-            if q:
-                B = B.reshape(n_items, bs, q)
-                T = np.einsum("nab,nbq->naq", Dinv, B)  # D^-1 B
-                schur = np.einsum("naq,nar->nqr", B, T)
-                S -= np.bincount(self.schur_slots, weights=schur.ravel()[self.schur_valid], minlength=self.nnz)
-                # rhs = -gK + B^T D^-1 gE
-                u = np.einsum("naq,na->nq", T, gE)  # (D^-1 B)^T gE = B^T D^-1 gE
-                valid = self.clique_valid
-                rhs = rhs + np.bincount(self.clique[valid], weights=u[valid], minlength=nk)
-            ctx = (Dinv, gE, B if q else None)
+        ctx = []
+        for el in self.elim:
+            D, B, gE = acc[id(el)]
+            bs, q = el.bs, el.q
+            Dinv = np.linalg.inv(D.reshape(el.n_items, bs, bs) + damping * np.eye(bs))
+            gE = gE.reshape(el.n_items, bs)
+            Bm = None
+            if el.clique is not None and q:
+                Bm = B.reshape(el.n_items, bs, q)
+                T = np.einsum("nab,nbq->naq", Dinv, Bm)  # D^-1 B
+                schur = np.einsum("naq,nar->nqr", Bm, T)
+                S -= np.bincount(el.schur_slots, weights=schur.ravel()[el.schur_valid], minlength=self.nnz)
+                u = np.einsum("naq,na->nq", T, gE)  # B^T D^-1 gE
+                rhs = rhs + np.bincount(el.clique[el.clique_valid], weights=u[el.clique_valid], minlength=nk)
+            ctx.append((el, Dinv, gE, Bm))
         return S, rhs, ctx
 
     def matrix(self, S) -> sp.csr_matrix:
@@ -200,13 +211,12 @@ class SchurAssembly:
         return sp.csc_matrix((S[self.lower_sel], self.lower_indices, self.lower_indptr), shape=(self.nk, self.nk))
 
     def back_substitute(self, dK, ctx):
-        """Full step (kept then eliminated variables) from the kept step."""
-        if ctx is None:
-            return dK
-        Dinv, gE, B = ctx
-        rhs = -gE
-        if B is not None:
-            dKc = np.where(self.clique_valid, dK[np.maximum(self.clique, 0)], 0.0)
-            rhs = rhs - np.einsum("naq,nq->na", B, dKc)
-        dE = np.einsum("nab,nb->na", Dinv, rhs)
-        return np.concatenate([dK, dE.ravel()])
+        """Full step (kept then eliminated variables, in layout order) from the kept step."""
+        dE = np.zeros(self.n_elim)
+        for el, Dinv, gE, Bm in ctx:
+            rhs = -gE
+            if Bm is not None:
+                dKc = np.where(el.clique_valid, dK[np.maximum(el.clique, 0)], 0.0)
+                rhs = rhs - np.einsum("naq,nq->na", Bm, dKc)
+            dE[el.base:el.base + el.size] = np.einsum("nab,nb->na", Dinv, rhs).ravel()
+        return np.concatenate([dK, dE])

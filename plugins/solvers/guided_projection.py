@@ -85,14 +85,18 @@ class GuidedProjection:
     damping_update : {'nielsen', 'classic'}
         How ``mu`` follows the gain ratio: Nielsen's rule (default; measured 28 instead of
         45 iterations on a 1,920-vertex hex pattern) or ``/3`` on success, ``x10`` on failure.
-    fast_assembly : bool
+    fast_assembly : True, False or 'auto'
         Assemble the Schur-reduced normal equations directly into a fixed pattern
-        (:mod:`.assembly`, default); False uses scipy sparse products (reference path).
+        (:mod:`.assembly`); False uses scipy sparse products (the reference path);
+        'auto' (default) takes the fixed pattern unless some residual row touches more
+        than 16 kept variables (measured: the symmetry terms' ~28-column rows made the
+        fixed-pattern path 1.6x slower than sparse products on a 160-vertex run, while
+        it saves ~40 % of the assembly on the planarity/degeneracy terms).
     """
 
     def __init__(self, *, backend: str = "auto", mu0: float = 1e-3, mu_min: float = 1e-8,
                  mu_max: float = 1e6, max_step: float = 0.5, max_rejections: int = 12, lm: bool = True,
-                 fast_assembly: bool = True, damping_update: str = "nielsen", continuation: bool = True, patience: int = 3,
+                 fast_assembly="auto", damping_update: str = "nielsen", continuation: bool = True, patience: int = 3,
                  stall_ratio: float = 0.7, max_boost: float = 100.0, boost_factor: float = 3.0,
                  boost_terms=None, keep_terms=("closeness", "closeness-barycenter", "boundary"),
                  relax_below: float = 0.25, energy_tolerance: float = 1e-3):
@@ -104,7 +108,9 @@ class GuidedProjection:
         self.max_step = float(max_step)
         self.max_rejections = int(max_rejections)
         self.lm = bool(lm)
-        self.fast_assembly = bool(fast_assembly)
+        if fast_assembly not in (True, False, "auto"):
+            raise OptimizationError(f"fast_assembly must be True, False or 'auto', got {fast_assembly!r}")
+        self.fast_assembly = fast_assembly
         if damping_update not in ("classic", "nielsen"):
             raise OptimizationError(f"damping_update must be 'classic' or 'nielsen', got {damping_update!r}")
         self.damping_update = damping_update
@@ -255,7 +261,8 @@ class GuidedProjection:
         self._boost = 1.0
         self._last_boost = None
         try:
-            asm = SchurAssembly(problem) if self.fast_assembly else None
+            asm = (SchurAssembly(problem, max_kept=None if self.fast_assembly is True else 16)
+                   if self.fast_assembly else None)
         except Unsupported as exc:
             log.info("fast assembly not applicable (%s); using sparse products", exc)
             asm = None
