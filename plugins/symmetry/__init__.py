@@ -6,11 +6,10 @@ Generators (registry kind ``"symmetry"``): ``face``, ``vertex``, ``edge-midpoint
 Energy terms (registry kind ``"energy"``): ``symmetry-axial``,
 ``symmetry-reflective``, ``symmetry-tangential``.
 
-Default weight 0.1 (the paper's 0.01 is for its own frame and pair counts). Measured with the
-optimizer's default terms (planarity 1, closeness 0.1, degeneracy terms, continuation on), 150
-iterations: quads along the rulings of z = 0.08 x y with edge-midpoint symmetry reach planarity
-9.5e-4 at weight 0.1 vs 2.7e-3 at 0.01; hexagons on a mixed surface with face symmetry keep a
-central-symmetry defect of 0.001 at 0.1 vs 0.149 at 0.01 (planarity 5.9e-4 / 5.5e-4).
+Default weight 0.01, the paper's. Measured with the optimizer's default terms on open surfaces
+(quads on z = 0.08 x y, hexagons on a mixed surface; 150 iterations): at 0.01 and at 0.1 the
+symmetric patterns slide and shrink on the surface (mean edge 0.5, extent 0.25-0.73 of the input)
+while their faces get planar; tests/test_symmetry.py uses weight 0.1 with l_min = 0.8.
 """
 
 from polypat import EnergyTermDescriptor, SymmetryDescriptor, hookimpl
@@ -49,9 +48,9 @@ def polypat_register_energy_terms():
 
     return [
         EnergyTermDescriptor("symmetry-axial", "affine reflection of vertex pairs in axes through vertices, "
-                             "edge midpoints or face barycenters (Eq. 5)", AxialSymmetry, default_weight=0.1),
+                             "edge midpoints or face barycenters (Eq. 5)", AxialSymmetry, default_weight=0.01),
         EnergyTermDescriptor("symmetry-reflective", "affine reflection of vertex pairs in planes through edges (Eq. 6)",
-                             ReflectiveSymmetry, default_weight=0.1),
+                             ReflectiveSymmetry, default_weight=0.01),
         EnergyTermDescriptor("symmetry-tangential", "point symmetry of vertex pairs in the tangential projection "
-                             "(Eqs. 7-8)", TangentialSymmetry, default_weight=0.1),
+                             "(Eqs. 7-8)", TangentialSymmetry, default_weight=0.01),
     ]

@@ -26,7 +26,7 @@ class SymmetryTermBase(EnergyTerm):
         Override the configuration's Euclidean flag.
     """
 
-    default_weight = 0.1
+    default_weight = 0.01
     units = "length"
     role = "regularizer"
     #: the generator attribute ``energy`` that selects kinds for this term

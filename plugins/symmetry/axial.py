@@ -18,14 +18,13 @@ T_k) is re-estimated every iteration as the reference surface's normal at the
 point closest to ``c_k``. With ``euclidean=True`` the reference plane is
 orthogonal to the axis, ``n_k* = a_k``, and ``r_dir`` becomes bilinear.
 
+For face centers the axis is dropped: ``r_mid = (v_i + v_j) / 2 - c_k`` (the
+paper: the symmetry of a planar face about its barycenter needs no axis).
+
 Option ``direction`` chooses the pairs that get ``r_dir``: ``"local"`` (default)
-every pair of vertex and edge-midpoint centers and none of face centers --
-as the paper notes, the symmetry of a planar face about its barycenter needs
-no reference plane, planarity already holds the pairs in the face plane;
-``"all"``; or ``"none"`` (Eq. 7 with a free axis). Measured on (3,4,6,4) over
-a mixed-curvature surface (200 iterations): with ``r_dir`` on the face
-centers' pairs the optimizer stalled at planarity 1.6-2.4e-3 with 6-12 flipped
-faces (also with the face's own pairs only); without it, 1.0e-3 and no flips.
+every pair of vertex and edge-midpoint centers and none of face centers (a planar
+face's pairs already lie in its plane); ``"all"``; or ``"none"`` (Eq. 7 with a
+free axis).
 """
 
 from __future__ import annotations
@@ -56,6 +55,12 @@ class AxialSymmetry(SymmetryTermBase):
         C = self.centers_at(V)
         mid = 0.5 * (V[self.pairs[:, 0]] + V[self.pairs[:, 1]]) if P else np.zeros((0, 3))
         lam0 = np.einsum("ij,ij->i", mid - C[self.pc], a0[self.pc]) if P else np.zeros(0)
+        # face centers: "the symmetry of a planar face with respect to its barycenter does not require an
+        # axis" (paper, section 6.1): their pairs' midpoints must be the barycenter itself (lambda = 0).
+        # Measured with a free axis on a hex torus (480 faces): the axis tilted towards the face plane
+        # and the central-symmetry defect grew from 0.16 (no regularizer) to 0.23.
+        self.on_axis = (self.config.center_element[self.pc] != 2).astype(float) if len(self.pairs) else np.zeros(0)
+        lam0 = lam0 * self.on_axis if len(self.pairs) else lam0
         # lambda_kl appears only in its own pair's three midpoint rows: the solver eliminates it
         # exactly (Schur). Measured on 2,400 vertices / 11,059 pairs, 30 iterations: 32 s instead of 52 s.
         # pairs with the direction residual
@@ -104,13 +109,14 @@ class AxialSymmetry(SymmetryTermBase):
         P, m = len(i), self._m
         C = self.centers_at(V)
         a = A[pc]
+        L = L * self.on_axis                                                 # face centers: no axis
         r_mid = 0.5 * (V[i] + V[j]) - C[pc] - L[:, None] * a                  # (P, 3)
         J_mid = np.empty((P, 3, m + 4))
         J_mid[:, :, 0] = 0.5
         J_mid[:, :, 1] = 0.5
         J_mid[:, :, 2:2 + m] = -self.cw[pc][:, None, :]
         J_mid[:, :, 2 + m] = -L[:, None]
-        J_mid[:, :, 3 + m] = -a
+        J_mid[:, :, 3 + m] = -a * self.on_axis[:, None]
         dm = self.dmask
         d = (V[i] - V[j])[dm]
         if self.euclidean:
