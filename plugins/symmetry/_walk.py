@@ -39,8 +39,14 @@ def walk_pairs(mesh, ca: np.ndarray, cb: np.ndarray, center: np.ndarray, ks, rev
     return np.concatenate(P), np.concatenate(C)
 
 
-def unique_pairs(pairs: np.ndarray, center: np.ndarray):
-    """Drop self-pairs and duplicates (per center, order-insensitive)."""
+def unique_pairs(pairs, center):
+    """Drop self-pairs and duplicates (per center, order-insensitive).
+
+    ``pairs`` and ``center`` may be arrays or lists of arrays (concatenated; empty lists allowed).
+    """
+    if isinstance(pairs, list):
+        pairs = np.concatenate(pairs) if pairs else np.zeros((0, 2), np.int64)
+        center = np.concatenate(center) if center else np.zeros(0, np.int64)
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
     center = np.asarray(center, dtype=np.int64)
     keep = pairs[:, 0] != pairs[:, 1]

@@ -46,9 +46,7 @@ class FaceSymmetry:
                 rp, rc = walk_pairs(mesh, ta, tb, np.repeat(loc, h), lambda m: range(2, m))
                 P.append(rp)
                 C.append(rc)
-        if not P:
-            return np.zeros((0, 2), np.int64), np.zeros(0, np.int64)
-        return unique_pairs(np.concatenate(P), np.concatenate(C))
+        return unique_pairs(P, C)
 
 
 class TangentialFaceSymmetry(FaceSymmetry):

@@ -42,9 +42,7 @@ class VertexSymmetry:
             rp, rc = walk_pairs(mesh, ca, cb, cc, steps)
             P.append(rp)
             C.append(rc)
-        if not P:
-            return np.zeros((0, 2), np.int64), np.zeros(0, np.int64)
-        return unique_pairs(np.concatenate(P), np.concatenate(C))
+        return unique_pairs(P, C)
 
 
 class TangentialVertexSymmetry(VertexSymmetry):
