@@ -138,6 +138,7 @@ def test_fixed_and_guided_boundary():
 
 
 def test_solver_backends_agree():
+    pytest.importorskip("cholespy")  # optional backend, not a dependency
     m, ref = lifted(lattice.planar("hex", 3, 3), "mixed", grid=40)
     out = [optimize(m, ref, iterations=5, solver_options={"backend": b}).mesh.vertices
            for b in ("qdldl", "superlu", "cholespy")]

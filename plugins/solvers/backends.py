@@ -9,7 +9,7 @@ superlu   scipy ``splu`` in symmetric mode (``MMD_AT_PLUS_A`` ordering, no pivot
           refactorizes from scratch each call (SuperLU has no refactorization entry point).
 qdldl     LDL^T with AMD ordering; the symbolic analysis is reused and only the numeric
           factorization is redone (``Solver.update``) while the pattern is unchanged.
-cholespy  supernodal Cholesky (CHOLMOD-derived); rebuilt each call.
+cholespy  sparse Cholesky (``pip install cholespy``; optional, not a dependency); rebuilt each call.
 
 Measured on the 6,960-vertex hex benchmark system (20,880 unknowns, 793k non-zeros; loaded
 2-core machine, two runs): superlu 0.30 / 0.30 s, qdldl 0.36 s first and 0.33-0.34 s
@@ -66,7 +66,10 @@ class CholespyBackend:
     name = "cholespy"
 
     def solve(self, S, b, upper=None, pattern=None):
-        from cholespy import CholeskySolverD, MatrixType
+        try:
+            from cholespy import CholeskySolverD, MatrixType
+        except ImportError:
+            raise OptimizationError("backend 'cholespy' needs the cholespy package (pip install cholespy)") from None
 
         C = sp.csc_matrix(S)
         C.sort_indices()
