@@ -559,28 +559,76 @@ class PolyMesh:
         cd = {k: v[src] for k, v in self.corner_data.items()}
         return self.copy(face_indices=self._flat[src], corner_data=cd)
 
-    def triangulate(self) -> tuple[np.ndarray, np.ndarray]:
-        """Fan triangulation of every face.
+    def triangulate(self, method: str = "fan") -> tuple[np.ndarray, np.ndarray]:
+        """Triangulate every face into ``degree - 2`` triangles.
+
+        Parameters
+        ----------
+        method : {"fan", "ear"}
+            ``"fan"`` (default): triangles ``(v0, vk, vk+1)``; exact for convex faces,
+            but a fan of a non-convex face covers area outside it.
+            ``"ear"``: faces that are not convex in their best-fit plane (the plane
+            through the centroid perpendicular to the Newell normal) are ear-clipped
+            in that plane, so every triangle lies inside the polygon; triangles and
+            convex faces keep their fan triangles.
 
         Returns
         -------
         triangles : (T, 3) int64
-            Vertex indices.
+            Vertex indices, in each face's winding order; the triangles of a face
+            are consecutive and faces come in order.
         triangle_face : (T,) int64
             The face each triangle came from.
         """
+        if method not in ("fan", "ear"):
+            raise MeshError(f"unknown triangulation method {method!r}; choose fan or ear")
         c = self._counts
         ntri = np.maximum(c - 2, 0)
         tface = np.repeat(np.arange(self.n_faces), ntri)
+        first_tri = np.zeros(self.n_faces + 1, dtype=np.int64)
+        np.cumsum(ntri, out=first_tri[1:])
         if len(tface):
-            first_tri = np.zeros(self.n_faces + 1, dtype=np.int64)
-            np.cumsum(ntri, out=first_tri[1:])
             k = np.arange(len(tface)) - first_tri[tface]
             off = self.face_offsets[tface]
             tris = np.stack([self._flat[off], self._flat[off + k + 1], self._flat[off + k + 2]], axis=1)
         else:
             tris = np.zeros((0, 3), dtype=np.int64)
+        if method == "ear":
+            bad = np.flatnonzero(self._nonconvex_faces())
+            if len(bad):
+                off = self.face_offsets
+                for f, xy in zip(bad, self._plane_coordinates(bad)):
+                    local = np.asarray(_ear_clip(xy), dtype=np.int64)
+                    tris[first_tri[f]:first_tri[f + 1]] = self._flat[off[f] + local]
         return tris, tface
+
+    def _nonconvex_faces(self) -> np.ndarray:
+        """(m,) bool: faces with a reflex corner in their Newell-normal plane (vectorized)."""
+        P = self.corner_points
+        a, b = P[self.prev_corner], P[self.next_corner]
+        e0, e1 = P - a, b - P
+        turn = np.einsum("ij,ij->i", np.cross(e0, e1), self.face_normals[self.corner_face])
+        tol = 1e-12 * np.linalg.norm(e0, axis=1) * np.linalg.norm(e1, axis=1)
+        bad = np.zeros(self.n_faces, dtype=bool)
+        np.logical_or.at(bad, self.corner_face, turn < -tol)
+        return bad & (self._counts > 3)
+
+    def _plane_coordinates(self, faces: np.ndarray) -> list[np.ndarray]:
+        """2-D corner coordinates of ``faces`` in their best-fit planes, counter-clockwise
+        (x, y axes with x cross y along the Newell normal)."""
+        n = self.face_normals[faces]
+        # a unit vector perpendicular to n: cross with the coordinate axis least aligned to it
+        axis = np.eye(3)[np.argmin(np.abs(n), axis=1)]
+        x = np.cross(n, axis)
+        x /= np.linalg.norm(x, axis=1, keepdims=True)
+        y = np.cross(n, x)
+        cnt = self._counts[faces]
+        owner = np.repeat(np.arange(len(faces)), cnt)
+        start = self.face_offsets[faces]
+        corner = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt) + np.repeat(start, cnt)
+        Q = self._V[self._flat[corner]] - self.face_centroids[faces][owner]
+        xy = np.stack([np.einsum("ij,ij->i", Q, x[owner]), np.einsum("ij,ij->i", Q, y[owner])], axis=1)
+        return np.split(xy, np.cumsum(cnt)[:-1])
 
     def to_trimesh(self):
         """A :class:`trimesh.Trimesh` of the fan triangulation (``process=False``)."""
@@ -690,3 +738,44 @@ _TOPOLOGY_CACHES = (
     "vertex_face_count",
     "n_components",
 )
+
+
+def _ear_clip(xy: np.ndarray) -> list[tuple[int, int, int]]:
+    """Ear clipping of one counter-clockwise simple polygon given by 2-D points.
+
+    Returns ``len(xy) - 2`` triangles of local corner indices, each counter-clockwise.
+    A corner is an ear when it turns left and no other remaining corner lies in (or on)
+    its triangle. If no ear is found (self-intersecting or degenerate input) the
+    corner with the largest left turn is cut, so the count is always n - 2.
+    Plain Python on small lists: faster than numpy for polygons of a few corners.
+    """
+    pts = [(float(p[0]), float(p[1])) for p in xy]
+    span = max(max(p[0] for p in pts) - min(p[0] for p in pts),
+               max(p[1] for p in pts) - min(p[1] for p in pts), 1e-300)
+    eps = 1e-12 * span * span
+
+    def orient(i: int, j: int, k: int) -> float:
+        (ax, ay), (bx, by), (cx, cy) = pts[i], pts[j], pts[k]
+        return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+
+    idx = list(range(len(pts)))
+    tris: list[tuple[int, int, int]] = []
+    while len(idx) > 3:
+        m = len(idx)
+        cut = -1
+        for k in range(m):
+            i, j, l = idx[k - 1], idx[k], idx[(k + 1) % m]
+            if orient(i, j, l) <= eps:
+                continue
+            tri = {pts[i], pts[j], pts[l]}
+            if not any(pts[q] not in tri and orient(i, j, q) >= -eps and orient(j, l, q) >= -eps
+                       and orient(l, i, q) >= -eps for q in idx):
+                cut = k
+                break
+        if cut < 0:  # no ear: not a simple polygon; cut the most convex corner
+            turns = [orient(idx[k - 1], idx[k], idx[(k + 1) % m]) for k in range(m)]
+            cut = int(np.argmax(turns))
+        tris.append((idx[cut - 1], idx[cut], idx[(cut + 1) % m]))
+        del idx[cut]
+    tris.append((idx[0], idx[1], idx[2]))
+    return tris
