@@ -78,10 +78,22 @@ _CATEGORIES = np.array(
     ],
     dtype=np.uint8,
 )
-_NEUTRAL = np.array([200, 200, 200], dtype=np.uint8)
+_NEUTRAL = np.array([178, 180, 186], dtype=np.uint8)
 _BACKGROUND = np.array([250, 250, 250], dtype=np.float64)
 _EDGE = np.array([35, 35, 40], dtype=np.float64)
 _TEXT = (20, 20, 20)
+_LUMA = np.array([0.299, 0.587, 0.114])
+_MIN_FONT_PX = 8  # texts shrink down to this size to fit, then get cut with "..."
+
+# Lighting: light = ambient + diffuse * key (Lambert, times _SHADOW where the key light is
+# blocked) + hemisphere * sky (1 facing world up, 0 facing down); it lies in 0.15 .. 1.
+_AMBIENT, _DIFFUSE, _HEMI, _SHADOW = 0.15, 0.6, 0.25, 0.45
+_KEY_UP, _KEY_LEFT = 0.45, 0.35  # key light offset from the view direction
+# Light -> colour: base * (_DARK + (1 - _DARK) * light) + (255 - base) * tint, with
+# tint = _TINT * (1 - luminance(base) / 255) * light^1.5. The tint towards white lifts dark
+# colours (a multiplicative shade alone turns the dark purple end of the heat map black)
+# and leaves bright ones saturated; both terms keep the hue.
+_DARK, _TINT = 0.4, 0.45
 
 
 # --------------------------------------------------------------------------- colours
@@ -257,6 +269,13 @@ def face_colors(mesh: PolyMesh, color: str = "planarity", *, reference=None, val
     return heat_colors(vals, lo, hi), ColorScale(label=label, vmin=lo, vmax=hi, merit=merit)
 
 
+def _shade(base: np.ndarray, light: np.ndarray) -> np.ndarray:
+    """Shaded float colours of base colours ``(k, 3)`` under per-sample ``light`` ``(k,)``."""
+    L = light[:, None]
+    dark = 1.0 - (base @ _LUMA)[:, None] / 255.0
+    return base * (_DARK + (1.0 - _DARK) * L) + (255.0 - base) * (_TINT * dark * L ** 1.5)
+
+
 # --------------------------------------------------------------------------- geometry
 @dataclass(frozen=True)
 class _Camera:
@@ -306,7 +325,7 @@ def _trace(mesh: PolyMesh, view: str, width: int, height: int):
     cam = _camera(mesh, view, width, height)
     back, right, up = cam.back, cam.right, cam.up
     V = mesh.vertices
-    tris, tface = mesh.triangulate()
+    tris, tface = mesh.triangulate(method="ear")  # non-convex panels stay inside
     face_id = np.full((height, width), -1, dtype=np.int64)
     shade = np.zeros((height, width))
     if len(tris) == 0 or not np.all(np.isfinite(V)):
@@ -327,16 +346,18 @@ def _trace(mesh: PolyMesh, view: str, width: int, height: int):
     fid = np.full(len(prim), -1, dtype=np.int64)
     fid[ok] = tface[prim[ok]]
 
-    # flat two-sided Lambert with the polygon normal; light from the upper left, towards the scene
-    light = 0.7 * back - 0.35 * right + 0.6 * up
+    # two-sided Lambert with the polygon normal: a key light near the camera (a little from
+    # the upper left, so neighbouring panels differ) plus a sky/ground hemisphere term
+    light = back + _KEY_UP * up - _KEY_LEFT * right
     light /= np.linalg.norm(light)
     n = mesh.face_normals[fid[ok]]
     flip = (n @ back) < 0
     n[flip] *= -1.0
     lam = np.clip(n @ light, 0.0, None)
+    sky = 0.5 * (1.0 + n[:, 2])  # world Z is up
 
     # shadow rays from the hit points towards the light; a panel never shadows itself (a
-    # slightly non-planar polygon's fan triangles would otherwise darken each other)
+    # slightly non-planar polygon's triangles would otherwise darken each other)
     t = hit["tfar"][ok].astype(np.float64)
     pts = origins[ok] - back * t[:, None]
     eps = 1e-4 * max(float(np.ptp(V, axis=0).max()), 1e-12)
@@ -348,8 +369,8 @@ def _trace(mesh: PolyMesh, view: str, width: int, height: int):
         sprim = scene.run(o, np.ascontiguousarray(d), output=1)["primID"].astype(np.int64)
         blocked = sprim >= 0
         occluded[np.flatnonzero(lit)[blocked]] = tface[sprim[blocked]] != fid[ok][lit][blocked]
-    ambient, diffuse = 0.38, 0.62
-    s = ambient + diffuse * lam * (~occluded)
+    key = lam * np.where(occluded, _SHADOW, 1.0)
+    s = _AMBIENT + _DIFFUSE * key + _HEMI * sky
     face_id.reshape(-1)[:] = fid
     shade.reshape(-1)[ok] = s
     return face_id, shade
@@ -396,47 +417,129 @@ def _font(px: int):
         return ImageFont.load_default()
 
 
-def _draw_overlay(img, scale: ColorScale, title: str | None, panel: tuple[int, int, int, int],
-                  font_px: int) -> None:
-    from PIL import ImageDraw
+def _width(font, text: str) -> float:
+    return float(font.getlength(text)) if hasattr(font, "getlength") else float(font.getbbox(text)[2])
+
+
+def _ellipsize(font, text: str, width: float) -> str:
+    """``text`` cut (with "...") to at most ``width`` pixels in ``font``."""
+    if _width(font, text) <= width:
+        return text
+    lo, hi = 0, len(text)
+    while lo < hi:  # the longest prefix that fits with the dots
+        mid = (lo + hi + 1) // 2
+        lo, hi = (mid, hi) if _width(font, text[:mid].rstrip() + "...") <= width else (lo, mid - 1)
+    return text[:lo].rstrip() + "..." if lo else ""
+
+
+def _fit_font(texts: Sequence[str], px: int, width: float, min_px: int = _MIN_FONT_PX):
+    """The largest font size <= ``px`` (>= ``min_px``) at which every text is at most
+    ``width`` pixels wide; returns ``(size, font)``."""
+    while True:
+        font = _font(px)
+        if px <= min_px or max((_width(font, t) for t in texts), default=0.0) <= width:
+            return px, font
+        px -= 1
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """Where the header, the mesh viewport and the legend panel go (all in pixels)."""
+
+    header: str
+    header_font: object
+    header_h: int
+    legend_font: object
+    legend_px: int
+    panel_w: int
+    pad: int
+
+
+def _legend_texts(scale: ColorScale) -> tuple[list[str], float]:
+    """Texts of the legend and the width of what precedes them (bar, ticks / swatch), in
+    font-size units."""
+    if scale.vmin is not None and scale.vmax is not None:
+        ticks = [_fmt(scale.vmax - f * (scale.vmax - scale.vmin)) for f in (0.0, 0.5, 1.0)]
+        return ticks, 1.0 + 0.6
+    return [lab for lab, _ in scale.categories] + [f"+{len(scale.categories)} more"], 1.0 + 0.4
+
+
+def _layout(W: int, H: int, scale: ColorScale, title: str | None, legend: bool) -> _Layout:
+    """Measure the texts with the font: the header fits the image width (smaller font, then
+    cut with "..."), and the legend panel is as wide as its widest entry (up to 40 % of
+    the image; beyond that the font shrinks, then entries are cut)."""
+    px = int(np.clip(round(H / 32), 10, 28))
+    pad = max(2, px // 3)
+    header = " - ".join(t for t in (title, scale.merit) if t) if legend else ""
+    header_px, header_font = _fit_font([header], px, W - 2 * pad)
+    header = _ellipsize(header_font, header, W - 2 * pad)
+    header_h = (2 * pad + header_font.getbbox("Ag")[3]) if header else 0
+    show_panel = legend and (scale.vmin is not None or bool(scale.categories))
+    if not show_panel:
+        return _Layout(header, header_font, header_h, _font(px), px, 0, pad)
+    texts, lead = _legend_texts(scale)
+    room = 0.4 * W - 3 * pad
+    legend_px = px
+    while True:  # entries after the bar / swatch, and the label above it, must fit the room
+        font = _font(legend_px)
+        need = max(lead * legend_px + pad + max(_width(font, t) for t in texts), _width(font, scale.label))
+        if need <= room or legend_px <= _MIN_FONT_PX:
+            break
+        legend_px -= 1
+    panel_w = int(np.ceil(min(need, room))) + 3 * pad
+    return _Layout(header, header_font, header_h, font, legend_px, panel_w, pad)
+
+
+def _draw_overlay(img, scale: ColorScale, lay: _Layout) -> None:
+    from PIL import Image, ImageDraw
 
     draw = ImageDraw.Draw(img)
-    font = _font(font_px)
     W, H = img.size
-    pad = max(2, font_px // 3)
-    header = " - ".join(t for t in (title, scale.merit) if t)
-    if header:
-        draw.text((pad, pad), header, fill=_TEXT, font=font)
-    x0, y0, x1, y1 = panel
-    if scale.vmin is not None and scale.vmax is not None and x1 > x0:
-        draw.text((x0, y0), scale.label, fill=_TEXT, font=font)
-        bar_w = max(6, font_px)
-        top, bot = y0 + 2 * font_px, y1 - font_px // 2
+    pad = lay.pad
+    if lay.header:
+        draw.text((pad, pad), lay.header, fill=_TEXT, font=lay.header_font)
+    if not lay.panel_w:
+        return
+    font, fpx = lay.legend_font, lay.legend_px
+    x0, y0, x1, y1 = W - lay.panel_w + 2 * pad, lay.header_h + pad, W - pad, H - pad
+    room = x1 - x0
+
+    def mid_y(text: str, y: float) -> float:  # top coordinate that centres text on y
+        b = font.getbbox(text)
+        return y - 0.5 * (b[1] + b[3])
+
+    draw.text((x0, y0), _ellipsize(font, scale.label, room), fill=_TEXT, font=font)
+    top = y0 + font.getbbox("Ag")[3] + 2 * pad
+    if scale.vmin is not None and scale.vmax is not None:
+        bar_w = max(6, fpx)
+        bot = y1 - fpx // 2
         n = max(bot - top, 2)
         ramp = heat_colors(np.linspace(scale.vmax, scale.vmin, n), scale.vmin, scale.vmax)
-        bar = np.repeat(ramp[:, None, :], bar_w, axis=1)
-        from PIL import Image
-
-        img.paste(Image.fromarray(bar, "RGB"), (x0, top))
+        img.paste(Image.fromarray(np.repeat(ramp[:, None, :], bar_w, axis=1), "RGB"), (x0, top))
         draw.rectangle([x0 - 1, top - 1, x0 + bar_w, top + n], outline=_TEXT)
+        tick = max(2, int(0.6 * fpx) - pad)
+        tx = x0 + bar_w + tick + pad
         for frac in (0.0, 0.5, 1.0):
             v = scale.vmax - frac * (scale.vmax - scale.vmin)
             y = top + int(round(frac * (n - 1)))
-            draw.line([x0 + bar_w, y, x0 + bar_w + pad, y], fill=_TEXT)
-            draw.text((x0 + bar_w + pad + 1, y - (3 * font_px) // 5), _fmt(v), fill=_TEXT, font=font)
-    elif scale.categories and x1 > x0:
-        draw.text((x0, y0), scale.label, fill=_TEXT, font=font)
-        y = y0 + 2 * font_px
-        step = font_px + pad
-        max_rows = max((y1 - y) // step, 1)
-        cats = scale.categories
-        shown = cats if len(cats) <= max_rows else cats[: max_rows - 1]
-        for lab, rgb in shown:
-            draw.rectangle([x0, y, x0 + font_px - 1, y + font_px - 1], fill=rgb, outline=_TEXT)
-            draw.text((x0 + font_px + pad, y - 1), lab, fill=_TEXT, font=font)
-            y += step
-        if len(shown) < len(cats):
-            draw.text((x0, y - 1), f"+{len(cats) - len(shown)} more", fill=_TEXT, font=font)
+            draw.line([x0 + bar_w, y, x0 + bar_w + tick, y], fill=_TEXT)
+            lab = _ellipsize(font, _fmt(v), x1 - tx)
+            draw.text((tx, mid_y(lab, y)), lab, fill=_TEXT, font=font)
+        return
+    step = fpx + pad
+    cats = scale.categories
+    max_rows = max((y1 - top) // step, 1)
+    shown = cats if len(cats) <= max_rows else cats[: max_rows - 1]
+    tx = x0 + int(round(0.4 * fpx)) + fpx
+    y = top
+    for lab, rgb in shown:
+        draw.rectangle([x0, y, x0 + fpx - 1, y + fpx - 1], fill=rgb, outline=_TEXT)
+        text = _ellipsize(font, lab, x1 - tx)
+        draw.text((tx, mid_y(text, y + fpx / 2)), text, fill=_TEXT, font=font)
+        y += step
+    if len(shown) < len(cats):
+        more = _ellipsize(font, f"+{len(cats) - len(shown)} more", room)
+        draw.text((x0, mid_y(more, y + fpx / 2)), more, fill=_TEXT, font=font)
 
 
 # --------------------------------------------------------------------------- entry point
@@ -503,18 +606,15 @@ def render(mesh: PolyMesh, path=None, *, color: str = "planarity", view: str = "
     ss = max(1, int(supersample))
     colors, scale = face_colors(mesh, color, reference=reference, values=values, vmin=vmin, vmax=vmax)
 
-    font_px = int(np.clip(round(H / 32), 10, 28))
-    show_panel = legend and (scale.vmin is not None or bool(scale.categories))
-    panel_w = int(np.clip(W * 0.2, 7 * font_px, 16 * font_px)) if show_panel else 0
-    panel_w = min(panel_w, W // 2)
-    header_h = (font_px + font_px // 2) if legend and (title or scale.merit) else 0
-    vw, vh = W - panel_w, H - header_h
+    lay = _layout(W, H, scale, title, legend)
+    header_h = lay.header_h
+    vw, vh = W - lay.panel_w, H - header_h
     fid, shade = _trace(mesh, view, vw * ss, vh * ss)
 
     hit = fid >= 0
     rgb = np.broadcast_to(_BACKGROUND, fid.shape + (3,)).copy()
     base = colors[fid[hit]].astype(np.float64)
-    rgb[hit] = base if shading == "flat" else base * shade[hit][:, None]
+    rgb[hit] = base if shading == "flat" else _shade(base, shade[hit])
     if edges:
         e = _edges(fid, ss)
         rgb[e] = _EDGE
@@ -526,9 +626,7 @@ def render(mesh: PolyMesh, path=None, *, color: str = "planarity", view: str = "
     canvas[header_h:, :vw] = view_img
     img = Image.fromarray(canvas, "RGB")
     if legend:
-        pad = max(2, font_px // 3)
-        panel = (vw + pad, header_h + pad, W - pad, H - pad)
-        _draw_overlay(img, scale, title, panel, font_px)
+        _draw_overlay(img, scale, lay)
     img.info["polypat:scale"] = scale
     img.info["polypat:viewport"] = (0, header_h, vw, vh)
     if path is not None:

@@ -14,7 +14,7 @@ from PIL import Image
 from polypat import PolyMesh, lattice, load
 from polypat.errors import PolypatError
 from polypat.metrics import planarity
-from polypat.render import heat_colors, project, render
+from polypat.render import _DARK, _NEUTRAL, _TINT, heat_colors, project, render
 
 DATA = Path(__file__).parent / "data"
 REFERENCE_IMAGE = DATA / "render_quad_iso.png"
@@ -68,6 +68,7 @@ def test_heat_map_pixel_matches_face_metric(view):
 
 
 def test_lambert_keeps_face_hue():
+    """Shaded panel = k * base + t * (white - base): darkened and/or tinted, same hue."""
     mesh = bumpy_quads()
     img = render(mesh, None, size=(240, 180), view="top", edges=False, supersample=1)
     x0, y0, vw, vh = img.info["polypat:viewport"]
@@ -76,9 +77,38 @@ def test_lambert_keeps_face_hue():
     xy = project(mesh, mesh.face_centroids, view="top", viewport=(vw, vh))
     for f, (x, y) in enumerate(xy):
         c = pix[y0 + int(y), x0 + int(x)]
-        k = c @ expected[f] / (expected[f] @ expected[f])  # shaded = k * base colour
-        assert 0.35 <= k <= 1.0 + 1e-9
-        assert np.abs(c - k * expected[f]).max() <= 2.0
+        A = np.stack([expected[f], 255.0 - expected[f]], axis=1)
+        (k, t), *_ = np.linalg.lstsq(A, c, rcond=None)
+        assert _DARK - 1e-6 <= k <= 1.0 + 1e-6 and -1e-6 <= t <= _TINT + 1e-6, (f, k, t)
+        assert np.abs(A @ [k, t] - c).max() <= 1.5
+
+
+def cylinder_quads(n_around=16, n_up=4) -> PolyMesh:
+    """Half a cylinder of planar quads, open towards the iso camera."""
+    th = np.linspace(-0.5 * np.pi, 0.5 * np.pi, n_around + 1)
+    z = np.linspace(0.0, 2.0, n_up + 1)
+    T, Z = np.meshgrid(th, z, indexing="ij")
+    V = np.stack([np.cos(T).ravel() * 0.7071 + np.sin(T).ravel() * 0.7071,
+                  np.sin(T).ravel() * 0.7071 - np.cos(T).ravel() * 0.7071, Z.ravel()], axis=1)
+    idx = np.arange(V.shape[0]).reshape(n_around + 1, n_up + 1)
+    F = np.stack([idx[:-1, :-1], idx[1:, :-1], idx[1:, 1:], idx[:-1, 1:]], axis=-1).reshape(-1, 4)
+    return PolyMesh(V, F)
+
+
+def test_planar_result_shows_its_form():
+    """All panels planar = all the darkest heat-map colour; the shading must still tell the
+    panels facing the light from those turned away, without going black."""
+    mesh = cylinder_quads()
+    assert planarity(mesh).max() < 1e-9
+    img = render(mesh, None, size=(320, 240), view="iso", edges=False, supersample=1)
+    x0, y0, vw, vh = img.info["polypat:viewport"]
+    pix = np.asarray(img).astype(float)
+    xy = project(mesh, mesh.face_centroids, view="iso", viewport=(vw, vh))
+    seen = (mesh.face_normals @ np.array([1.0, -1.0, 0.9])) > 0.2  # facing the camera
+    lum = np.array([pix[y0 + int(y), x0 + int(x)] @ [0.299, 0.587, 0.114] for x, y in xy[seen]])
+    # the base colour (68, 1, 84) has luminance 30: a multiply-only shade spans about 12 .. 30
+    assert lum.min() > 20
+    assert lum.max() - lum.min() > 30
 
 
 def test_edges_are_drawn_between_panels():
@@ -169,7 +199,7 @@ def test_symmetry_colouring_greys_untagged_faces():
     x0, y0, vw, vh = img.info["polypat:viewport"]
     xy = project(base, base.face_centroids, view="top", viewport=(vw, vh))
     pix = np.asarray(img)
-    grey = (200, 200, 200)
+    grey = tuple(int(v) for v in _NEUTRAL)
     for k, (x, y) in zip(kinds, xy):
         c = tuple(int(v) for v in pix[y0 + int(y), x0 + int(x)])
         assert c == (grey if k == "" else dict(scale.categories)[k])
@@ -194,3 +224,49 @@ def test_cli_render(tmp_path, capsys):
         main(["render", str(mesh_file), "-o", str(out), "--size", "big"])
     assert exc.value.code == 2
     assert "expected WIDTHxHEIGHT like 800x600, got 'big'" in capsys.readouterr().err
+
+
+def test_legend_and_header_fit_the_image():
+    """Long category names and a long title at thumbnail size: nothing runs off the right
+    edge (texts shrink, then get cut), and the header stays above the mesh viewport."""
+    base = lattice.planar("hex", 3, 2)
+    kinds = np.array(["face-hexagon", "vertex-triangle", "a-very-long-tile-type-name"] * 2)
+    mesh = base.copy(face_data={"polypat:tile_type": kinds})
+    for size in ((240, 180), (160, 120), (800, 600)):
+        img = render(mesh, None, color="tile-type", view="top", size=size,
+                     title="a long title that does not fit into a thumbnail header " * 2)
+        pix = np.asarray(img).astype(int)
+        W, H = size
+        bg = np.abs(pix - 250).max(axis=2) <= 2
+        margin = max(2, round(H / 32) // 3)
+        assert bg[:, W - margin:].all(), size  # right margin untouched
+        x0, y0, vw, vh = img.info["polypat:viewport"]
+        assert y0 > 0 and not bg[:y0].all()  # a header band with text in it
+        legend = ~bg[y0:, x0 + vw:]
+        assert legend.sum() > 50  # swatches and names are there
+        # the mesh fills its viewport sensibly (the legend does not eat the picture)
+        assert vw >= 0.6 * W
+
+
+def test_non_convex_panel_is_drawn_inside_its_outline():
+    """A star-shaped decagon seen from the top covers its own area, not its fan's."""
+    ang = np.pi / 2 + np.arange(10) * np.pi / 5
+    r = np.where(np.arange(10) % 2 == 0, 1.0, 0.4)
+    p = np.stack([r * np.cos(ang), r * np.sin(ang)], axis=1)
+    # the first corner is a tip: its fan covers the gaps between the other tips
+    mesh = PolyMesh(np.c_[p, np.zeros(10)], [list(range(10))])
+    img = render(mesh, None, color="none", view="top", size=(400, 400), shading="flat",
+                 edges=False, supersample=1, legend=False)
+    x0, y0, vw, vh = img.info["polypat:viewport"]
+    grey = np.all(np.asarray(img)[y0:y0 + vh, x0:x0 + vw] == _NEUTRAL, axis=2)
+    q = np.roll(p, -1, axis=0)
+    area = 0.5 * abs(np.sum(p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0]))
+    px_area = project(mesh, [[0, 0, 0], [1, 0, 0]], view="top", viewport=(vw, vh))
+    px_per_unit = px_area[1, 0] - px_area[0, 0]
+    assert grey.sum() == pytest.approx(area * px_per_unit ** 2, rel=0.02)
+    # the fan of the same polygon covers clearly more
+    fan, _ = mesh.triangulate()
+    A = p[fan]
+    fan_area = 0.5 * np.abs((A[:, 1, 0] - A[:, 0, 0]) * (A[:, 2, 1] - A[:, 0, 1])
+                            - (A[:, 1, 1] - A[:, 0, 1]) * (A[:, 2, 0] - A[:, 0, 0])).sum()
+    assert fan_area > 1.2 * area
