@@ -4,16 +4,22 @@
 coloured by a per-face quantity (a planarity or closeness heat map, tile type,
 strip, symmetry class, or values you pass), with a colour bar / legend and the
 figure of merit written into the picture. It is meant for looking at results,
-batch thumbnails and image regression tests, not for beauty.
+reports, batch thumbnails and image regression tests.
 
 How it works
 ------------
 * Orthographic camera along a fixed view direction, fitted to the mesh's
   projected bounding box.
-* Primary rays through every (super-sampled) pixel and shadow rays towards one
-  directional light, both cast by Embree (``embreex``) on the fan triangulation.
-* Lambert + ambient shading with the polygon's (Newell) normal, two-sided, so
-  each planar panel is uniformly lit.
+* Primary rays through every (super-sampled) pixel and shadow rays towards the
+  key light, both cast by Embree (``embreex``) on the ear triangulation
+  (:meth:`PolyMesh.triangulate`), so non-convex panels cover only their own area.
+* Two-sided shading with the polygon's (Newell) normal, so each planar panel is
+  uniformly lit: ambient + Lambert key light close to the view direction (shadowed
+  to 45 %) + a sky/ground hemisphere term. Light darkens the panel colour and lifts
+  dark colours towards white a little, so the form reads in every colour mode,
+  also where the heat map is all its darkest colour (a planar result).
+* Header (title, figure of merit) above the mesh and the legend / colour bar at its
+  right are measured with the font: they shrink, then get cut with "...", to fit.
 * Panel edges: wherever neighbouring samples see different polygons (or the
   background) -- exactly the polygon boundaries, never triangulation diagonals.
 * Colour maps are fixed tables in this module, so output is deterministic:
@@ -432,13 +438,14 @@ def _ellipsize(font, text: str, width: float) -> str:
     return text[:lo].rstrip() + "..." if lo else ""
 
 
-def _fit_font(texts: Sequence[str], px: int, width: float, min_px: int = _MIN_FONT_PX):
-    """The largest font size <= ``px`` (>= ``min_px``) at which every text is at most
-    ``width`` pixels wide; returns ``(size, font)``."""
+def _fit_font(need, px: int, width: float):
+    """The largest font size <= ``px`` (down to :data:`_MIN_FONT_PX`) at which
+    ``need(font, size)`` pixels are at most ``width``; returns ``(size, font, need)``."""
     while True:
         font = _font(px)
-        if px <= min_px or max((_width(font, t) for t in texts), default=0.0) <= width:
-            return px, font
+        w = need(font, px)
+        if w <= width or px <= _MIN_FONT_PX:
+            return px, font, w
         px -= 1
 
 
@@ -471,7 +478,7 @@ def _layout(W: int, H: int, scale: ColorScale, title: str | None, legend: bool) 
     px = int(np.clip(round(H / 32), 10, 28))
     pad = max(2, px // 3)
     header = " - ".join(t for t in (title, scale.merit) if t) if legend else ""
-    header_px, header_font = _fit_font([header], px, W - 2 * pad)
+    _, header_font, _ = _fit_font(lambda font, _px: _width(font, header), px, W - 2 * pad)
     header = _ellipsize(header_font, header, W - 2 * pad)
     header_h = (2 * pad + header_font.getbbox("Ag")[3]) if header else 0
     show_panel = legend and (scale.vmin is not None or bool(scale.categories))
@@ -479,14 +486,12 @@ def _layout(W: int, H: int, scale: ColorScale, title: str | None, legend: bool) 
         return _Layout(header, header_font, header_h, _font(px), px, 0, pad)
     texts, lead = _legend_texts(scale)
     room = 0.4 * W - 3 * pad
-    legend_px = px
-    while True:  # entries after the bar / swatch, and the label above it, must fit the room
-        font = _font(legend_px)
-        need = max(lead * legend_px + pad + max(_width(font, t) for t in texts), _width(font, scale.label))
-        if need <= room or legend_px <= _MIN_FONT_PX:
-            break
-        legend_px -= 1
-    panel_w = int(np.ceil(min(need, room))) + 3 * pad
+
+    def need(font, size):  # entries after the bar / swatch, and the label above them
+        return max(lead * size + pad + max(_width(font, t) for t in texts), _width(font, scale.label))
+
+    legend_px, font, need_w = _fit_font(need, px, room)
+    panel_w = int(np.ceil(min(need_w, room))) + 3 * pad
     return _Layout(header, header_font, header_h, font, legend_px, panel_w, pad)
 
 
@@ -574,8 +579,8 @@ def render(mesh: PolyMesh, path=None, *, color: str = "planarity", view: str = "
     vmin, vmax : float, optional
         Heat map range (see :func:`face_colors`).
     shading : str
-        ``'lambert'`` (ambient + diffuse + shadows) or ``'flat'`` (pure face colours;
-        for checking colours exactly).
+        ``'lambert'`` (key light + sky/ground hemisphere + subtle shadows) or ``'flat'``
+        (pure face colours; for checking colours exactly).
     edges : bool
         Draw the polygon edges.
     supersample : int
