@@ -621,7 +621,8 @@ def render(mesh: PolyMesh, path=None, *, color: str = "planarity", view: str = "
     base = colors[fid[hit]].astype(np.float64)
     rgb[hit] = base if shading == "flat" else _shade(base, shade[hit])
     if edges:
-        e = _edges(fid, ss)
+        # lines 2 px wide from 500 px up, 1 px in thumbnails (dense meshes stay readable)
+        e = _edges(fid, max(1, round(ss * min(vw, vh) / 500)))
         rgb[e] = _EDGE
     if ss > 1:
         rgb = rgb.reshape(vh, ss, vw, ss, 3).mean(axis=(1, 3))
