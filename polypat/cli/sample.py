@@ -41,6 +41,8 @@ class Variant:
     strips: str | None = None
     weights: dict = field(default_factory=lambda: {"planarity": 1.0, "closeness": 0.1})
     note: str = ""
+    symmetry_options: dict = field(default_factory=dict)  # [symmetry.options]
+    iterations: tuple[int, int] | None = None  # full, coarse; default: the sample's
 
 
 @dataclass(frozen=True)
@@ -52,21 +54,29 @@ class Sample:
     variants: dict  # config stem -> Variant
     pending: str = ""
     iterations: tuple[int, int] = (40, 20)  # full, coarse
+    figure: str = ""  # what the paper's figure shows
     resolution: tuple[int, int] = (160, 64)
 
 
 _W = {"planarity": 1.0, "closeness": 0.1}
+# section 7: planarity 5-10 for (4,6,12), self-intersection weight equal to the planarity weight
+_W5 = {"planarity": 5.0, "closeness": 0.1, "self-intersection": 5.0}
+# symmetry pairs from the center's own vertices only: with the ring of vertices around each
+# center (Figs. 13c, 16) the closed knot / cyclide patterns shrank off the surface (coarse knot
+# (3,4,6,4) face: closeness 2.1 mean edges, 127 flipped faces; without: 0.011, none flipped)
+_NO_RING = {"ring": False}
 
 SAMPLES: dict[str, Sample] = {
     "fig01_knot_3464": Sample(
+        figure='Figure 1 shows three (3,4,6,4) patterns tiling a knot, each induced by a different strip decomposition and its affine symmetries.',
         title="Fig. 1: (3,4,6,4) patterns on a knot",
         summary="Three (3,4,6,4) patterns on a tube around a trefoil torus knot, from one hex "
                 "base and different symmetry choices.",
         surfaces={"knot": ("torus-knot", {})},
         bases={"hex": ("knot", "hex", 360, 150, None)},
         variants={
-            "face": Variant("hex", "3.4.6.4", "face", "canonical"),
-            "vertex": Variant("hex", "3.4.6.4", "vertex", "canonical"),
+            "face": Variant("hex", "3.4.6.4", "face", "canonical", symmetry_options=_NO_RING),
+            "vertex": Variant("hex", "3.4.6.4", "vertex", "canonical", symmetry_options=_NO_RING),
             "edge_midpoint": Variant("hex", "3.4.6.4", "edge-midpoint", "canonical"),
         },
         pending="The paper's three solutions differ in their strip decompositions; the strip "
@@ -74,31 +84,34 @@ SAMPLES: dict[str, Sample] = {
                 "symmetry.strips).",
     ),
     "fig04_bilinear_quads": Sample(
+        figure='Figure 4 planarizes a quad mesh along the parameter lines of a bilinear surface: over-constrained with a smoothness regularizer (left), planar but chaotic without one (middle), regular with edge-midpoint symmetries (right).',
         title="Fig. 4: planar quads on a bilinear surface",
         summary="A quad mesh along the parameter lines (rulings) of a hyperbolic paraboloid, "
                 "planarized with edge-midpoint symmetries (Fig. 4 right) and without any "
                 "regularizer (Fig. 4 middle: planar but chaotic).",
         surfaces={"hp": ("hyperbolic-paraboloid", {})},
-        bases={"quad": ("hp", "quad", 196, 64, None)},
+        bases={"quad": ("hp", "quad", 196, 144, None)},
         variants={
             "edge_midpoint": Variant("quad", "4.4.4.4", "edge-midpoint"),
             "no_regularizer": Variant("quad", "4.4.4.4", "none", note="under-constrained"),
         },
     ),
     "fig17_cyclide_patterns": Sample(
+        figure='Figure 17 shows a (3,4,6,4) pattern with face symmetries, a (3,6,3,6)* pattern with edge symmetries and a (4,8,8) pattern with face symmetries on a Dupin cyclide.',
         title="Fig. 17: semi-regular patterns on a Dupin cyclide",
         summary="(3,4,6,4) with face symmetries, (3,6,3,6)* with edge symmetries and (4,8,8) "
                 "with face symmetries on a ring Dupin cyclide (curvature-line chart, "
                 "arc-length reparametrized).",
         surfaces={"cyclide": ("cyclide", {})},
-        bases={"hex": ("cyclide", "hex", 300, 120, None), "quad": ("cyclide", "quad", 300, 120, None)},
+        bases={"hex": ("cyclide", "hex", 300, 300, None), "quad": ("cyclide", "quad", 300, 120, None)},
         variants={
-            "3464_face": Variant("hex", "3.4.6.4", "face"),
+            "3464_face": Variant("hex", "3.4.6.4", "face", symmetry_options=_NO_RING),
             "3636star_edge": Variant("hex", "3.6.3.6*", "edge"),
-            "488_face": Variant("quad", "4.8.8", "face"),
+            "488_face": Variant("quad", "4.8.8", "face", weights=_W5, symmetry_options=_NO_RING),
         },
     ),
     "fig23_freeform_patterns": Sample(
+        figure='Figure 23 shows (3,4,6,4) face, (3,6,3,6) vertex and (4,6,12) face-symmetry patterns on a freeform surface; Figure 24 a (4,6,12) face and a (3^4,6)* vertex pattern on an architectural six shape (planarity weight 5 and 10 for the (4,6,12) patterns, section 7).',
         title="Figs. 23/24: patterns on a freeform roof and on the architectural six",
         summary="Fig. 23 on a roof with positive, negative and transition regions: (3,4,6,4) "
                 "face, (3,6,3,6) vertex and (4,6,12) face symmetries. Fig. 24 on the six-like "
@@ -108,12 +121,14 @@ SAMPLES: dict[str, Sample] = {
         variants={
             "3464_face": Variant("hex", "3.4.6.4", "face"),
             "3636_vertex": Variant("hex", "3.6.3.6", "vertex"),
-            "4612_face": Variant("hex", "4.6.12", "face"),
-            "six_4612_face": Variant("six_hex", "4.6.12", "face"),
-            "six_floret_vertex": Variant("six_hex", "3.3.3.3.6*", "vertex"),
+            "4612_face": Variant("hex", "4.6.12", "face", weights=_W5, symmetry_options=_NO_RING),
+            "six_4612_face": Variant("six_hex", "4.6.12", "face",
+                                     weights={"planarity": 10.0, "closeness": 0.1}),
+            "six_floret_vertex": Variant("six_hex", "3.3.3.3.6*", "vertex", iterations=(80, 40)),
         },
     ),
     "fig29_two_symmetries": Sample(
+        figure='Figure 29 shows two patterns from different symmetries: face symmetries (left) and edge-midpoint symmetries (right).',
         title="Fig. 29: one base, two symmetries",
         summary="The same hexagonal base on the freeform roof planarized with face symmetries "
                 "(with closeness of face barycenters, as in the paper) and with edge-midpoint "
@@ -123,24 +138,61 @@ SAMPLES: dict[str, Sample] = {
         variants={
             "face": Variant("hex", "6.6.6", "face",
                             weights={"planarity": 1.0, "closeness-barycenter": 0.1}),
-            "edge_midpoint": Variant("hex", "6.6.6", "edge-midpoint"),
+            "edge_midpoint": Variant("hex", "6.6.6", "edge-midpoint", weights=_W5),
         },
         pending="The paper does not name Fig. 29's surface; the freeform roof stands in.",
     ),
     "fig30_488_strips": Sample(
+        figure='Figure 30 shows three strip decompositions of a (4,8,8) pattern on the knot model.',
         title="Fig. 30: (4,8,8) on the knot with three strip decompositions",
         summary="A (4,8,8) pattern (truncated quads) on the knot tube with face symmetries "
                 "induced by three different strip decompositions.",
         surfaces={"knot": ("torus-knot", {})},
         bases={"quad": ("knot", "quad", 360, 150, None)},
         variants={
-            "canonical": Variant("quad", "4.8.8", "face", "canonical"),
-            "straight": Variant("quad", "4.8.8", "face", "straight"),
-            "seed": Variant("quad", "4.8.8", "face", "seed"),
+            "canonical": Variant("quad", "4.8.8", "face", "canonical", symmetry_options=_NO_RING),
+            "straight": Variant("quad", "4.8.8", "face", "straight", symmetry_options=_NO_RING),
+            "seed": Variant("quad", "4.8.8", "face", "seed:0:e1", symmetry_options=_NO_RING),
         },
     ),
 }
 
+
+#: measured on the coarse variants by tests/test_samples.py (``pytest -s`` prints these lines):
+#: config -> (planarity max, min edge, closeness max, closeness mean, flipped, self-intersecting,
+#: seconds of ``polypat run``); lengths in mean edges. Shown in the README; not used by any check.
+MEASURED: dict[str, dict[str, tuple]] = {
+    "fig01_knot_3464": {
+        "face": (4.97e-4, 0.405, 0.011, 0.003, 0, 0, 2.5),
+        "vertex": (1.93e-3, 0.416, 0.521, 0.267, 0, 0, 15.9),
+        "edge_midpoint": (1.38e-4, 0.460, 0.007, 0.001, 0, 0, 2.3),
+    },
+    "fig04_bilinear_quads": {
+        "edge_midpoint": (8.88e-3, 0.237, 0.202, 0.051, 0, 0, 2.1),
+        "no_regularizer": (3.05e-3, 0.325, 0.199, 0.060, 0, 0, 1.9),
+    },
+    "fig17_cyclide_patterns": {
+        "3464_face": (2.42e-4, 0.427, 0.009, 0.002, 0, 0, 4.2),
+        "3636star_edge": (5.05e-3, 0.368, 1.337, 0.331, 0, 0, 7.3),
+        "488_face": (8.33e-3, 0.133, 0.988, 0.244, 14, 0, 3.2),
+    },
+    "fig23_freeform_patterns": {
+        "3464_face": (4.51e-3, 0.280, 0.386, 0.085, 0, 0, 4.5),
+        "3636_vertex": (5.78e-3, 0.320, 0.239, 0.041, 0, 0, 2.4),
+        "4612_face": (6.06e-3, 0.047, 0.305, 0.068, 0, 0, 4.9),
+        "six_4612_face": (7.57e-3, 0.036, 0.554, 0.174, 0, 0, 9.2),
+        "six_floret_vertex": (6.57e-3, 0.328, 0.669, 0.157, 0, 0, 4.1),
+    },
+    "fig29_two_symmetries": {
+        "face": (4.37e-3, 0.403, 1.412, 0.324, 0, 0, 2.2),
+        "edge_midpoint": (5.13e-3, 0.161, 0.192, 0.065, 0, 0, 2.2),
+    },
+    "fig30_488_strips": {
+        "canonical": (4.56e-2, 0.229, 1.871, 0.713, 82, 6, 2.7),
+        "straight": (4.56e-2, 0.229, 1.871, 0.713, 82, 6, 2.8),
+        "seed": (4.56e-2, 0.229, 1.871, 0.713, 82, 6, 2.6),
+    },
+}
 
 # ----------------------------------------------------------------- TOML
 def _toml_value(v) -> str:
@@ -201,6 +253,8 @@ def sample_configs(name: str, *, coarse: bool = False) -> dict[str, dict]:
             sym["kind"] = var.symmetry
         if var.strips:
             sym["strips"] = var.strips
+        if var.symmetry_options:
+            sym["options"] = dict(var.symmetry_options)
         if sym:
             cfg["symmetry"] = sym
         weights = dict(var.weights)
@@ -208,7 +262,8 @@ def sample_configs(name: str, *, coarse: bool = False) -> dict[str, dict]:
         if not surfaces.get(sname, **params).closed:
             # open surface: without it the pattern slides inwards and shrinks (HP: 10 m -> 5.8 m)
             weights.setdefault("boundary", 1.0)
-        cfg["optimize"] = {"iterations": sample.iterations[1 if coarse else 0], "weights": weights}
+        its = var.iterations or sample.iterations
+        cfg["optimize"] = {"iterations": its[1 if coarse else 0], "weights": weights}
         cfg["output"] = {"dir": "out", "name": stem, "usd": True, "png": True, "report": True,
                          "render": {"color": "planarity", "view": "iso", "size": [800, 600]}}
         out[stem] = cfg
@@ -216,18 +271,25 @@ def sample_configs(name: str, *, coarse: bool = False) -> dict[str, dict]:
 
 
 def readme(name: str, *, coarse: bool = False) -> str:
-    """The README of sample ``name``."""
+    """The README of sample ``name`` (``coarse``: the step-by-step inputs at the coarse sizes)."""
     sample = _get(name)
     refs, bases = file_names(sample)
     res = sample.resolution[1 if coarse else 0]
-    flag = " --coarse" if coarse else ""
-    lines = [f"# {sample.title}", "", sample.summary, "", "## Rebuild", "", "```sh",
-             f"polypat sample {name} -o {name}{flag}   # writes everything below"]
     first = next(iter(sample.variants))
-    lines += [f"polypat run {name}/{first}.toml           # one variant, end to end", "```", "",
-              "`-o` names the folder (here: this one, when run from `samples/`); `--coarse` writes a "
-              "small, fast variant (fewer faces and iterations). The inputs step by step (what "
-              "`polypat sample` does):", "", "```sh"]
+    lines = [f"# {sample.title}", "", sample.summary, ""]
+    if sample.figure:
+        lines += [f"**Paper:** {sample.figure}", ""]
+    lines += ["## Rebuild", "", "Full size (the paper-like example):", "", "```sh",
+              f"polypat sample {name} -o {name}",
+              f"polypat run {name}/{first}.toml", "```", "",
+              "Coarse (fewer faces and iterations; what CI runs for every config, "
+              "`tests/test_samples.py`):", "", "```sh",
+              f"polypat sample {name} -o {name} --coarse"]
+    lines += [f"polypat run {name}/{stem}.toml" for stem in sample.variants]
+    lines += [f"polypat metrics {name}/out/{first}.usda --reference {name}/"
+              f"{refs[sample.bases[sample.variants[first].base][0]]} --json", "```", "",
+              "`-o` names the folder (here: this one, when run from `samples/`). The inputs step by "
+              f"step (what `polypat sample{' --coarse' if coarse else ''}` does):", "", "```sh"]
     for key, (sname, params) in sample.surfaces.items():
         ps = "".join(f" --param {k}={v}" for k, v in params.items())
         lines.append(f"polypat surface {sname}{ps} --resolution {res} -o {refs[key]}")
@@ -237,14 +299,29 @@ def readme(name: str, *, coarse: bool = False) -> str:
         al = f" --align {align}" if align else ""
         lines.append(f"polypat base {sname}{ps} --kind {kind} --faces {cfaces if coarse else faces}{al} "
                      f"-o {bases[key]}")
-    lines += ["```", "", "## Variants", "", "| config | base | pattern | symmetry | strips |",
-              "|---|---|---|---|---|"]
+    lines += ["```", "", "## Variants", "", "| config | base | pattern | symmetry | strips | weights |",
+              "|---|---|---|---|---|---|"]
     for stem, v in sample.variants.items():
-        lines.append(f"| `{stem}.toml` | {bases[v.base]} | {v.pattern} | {v.symmetry or '-'} | "
-                     f"{v.strips or '-'} |")
-    lines += ["", "Each run writes `out/<variant>.usda`, a PNG render and a JSON report; check with "
-              "`polypat metrics out/<variant>.usda --reference <reference>` (planarity < 1e-2 is the "
-              "paper's tolerance)."]
+        sym = (v.symmetry or "-") + "".join(f", {k}={_toml_value(x)}" for k, x in v.symmetry_options.items())
+        w = ", ".join(f"{k} {x:g}" for k, x in v.weights.items())
+        lines.append(f"| `{stem}.toml` | {bases[v.base]} | {v.pattern} | {sym} | {v.strips or '-'} | {w} |")
+    lines += ["", "Each run writes `out/<variant>.usda`, a PNG render and a JSON report. Planarity "
+              "< 1e-2 (max vertex distance to the face's PCA plane / mean edge) is the paper's "
+              "tolerance."]
+    measured = MEASURED.get(name)
+    if measured:
+        lines += ["", "## Measured (coarse)", "",
+                  "`polypat metrics` on the coarse outputs (lengths in mean edges; time of "
+                  "`polypat run`, noisy: a 2-core machine shared with other jobs). CI asserts "
+                  "planarity < 1e-2, no flipped or self-intersecting faces and min edge > 0.1; "
+                  "'xfail' rows do not reach that yet and are kept as expected failures. "
+                  "Full-size runs are not measured here.", "",
+                  "| config | planarity max | min edge | closeness max / mean | flipped | "
+                  "self-int. | time | CI |", "|---|---|---|---|---|---|---|---|"]
+        for stem, (pl, me, cmax, cmean, fl, si, t) in measured.items():
+            ok = pl < 1e-2 and fl == 0 and si == 0 and me > 0.1
+            lines.append(f"| `{stem}` | {pl:.1e} | {me:.2f} | {cmax:.2f} / {cmean:.2f} | {fl} | {si} | "
+                         f"{t:.0f} s | {'pass' if ok else 'xfail'} |")
     if sample.pending:
         lines += ["", "## Notes", "", sample.pending]
     return "\n".join(lines) + "\n"

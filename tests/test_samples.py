@@ -1,0 +1,128 @@
+"""Every sample of the catalogue, coarse, exactly as its README says, checked by ``polypat metrics``.
+
+For each sample: ``polypat sample NAME -o DIR --coarse`` (once per sample), then for each config
+it writes ``polypat run DIR/<config>.toml`` and ``polypat metrics OUT --reference REF --json``,
+all through the installed command line (subprocesses). Checked: the paper's planarity tolerance
+(max vertex distance to the PCA plane < 1e-2 mean edges), no faces flipped against the reference
+normal, no self-intersecting faces, and no collapsed edges (min edge > 0.1 mean edge).
+
+Cases that do not reach this are kept with the same assertion and marked ``xfail(strict=True)``
+with the numbers measured on a coarse run (the optimizer and symmetry code are not this file's to
+fix); a case that starts passing makes the suite fail so the mark gets removed.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from polypat.cli.sample import SAMPLES
+
+PLANARITY_TOL = 1e-2  # the paper's tolerance (section 7)
+MIN_EDGE_FLOOR = 0.1  # shortest edge / mean edge
+
+#: (sample, config) -> measured reason; strict: an unexpected pass fails the suite
+XFAIL = {
+    ("fig17_cyclide_patterns", "488_face"):
+        "(4,8,8) face symmetry on the coarse cyclide: planarity 8.3e-3 but 14 octagons flipped "
+        "(inner, negatively curved ring), min edge 0.13, closeness 0.99; also without symmetry "
+        "(17 flipped) and on a 570-face base (54 flipped)",
+    ("fig23_freeform_patterns", "4612_face"):
+        "(4,6,12) on the roof, planarity weight 5: planarity 6.1e-3 but min edge 0.047 "
+        "(with the symmetry ring: planarity 1.4e-2, min edge 0.25, 35 s)",
+    ("fig23_freeform_patterns", "six_4612_face"):
+        "(4,6,12) on the six, planarity weight 10: planarity 7.6e-3 but min edge 0.036",
+    ("fig30_488_strips", "canonical"):
+        "(4,8,8) on the knot tube: planarity 4.6e-2, 82 flipped, 6 self-intersecting faces, "
+        "min edge 0.23 (on a 728-face base: 2.5e-2, 10 flipped, min edge 0.04)",
+    ("fig30_488_strips", "straight"):
+        "(4,8,8) on the knot tube: planarity 4.6e-2, 82 flipped, 6 self-intersecting faces",
+    ("fig30_488_strips", "seed"):
+        "(4,8,8) on the knot tube: planarity 4.6e-2, 82 flipped, 6 self-intersecting faces",
+}
+
+#: measured > 7 s each on a coarse run (still part of CI); the whole file took 103 s
+SLOW = {("fig01_knot_3464", "vertex"), ("fig23_freeform_patterns", "six_4612_face"),
+        ("fig17_cyclide_patterns", "3636star_edge")}
+
+
+def _cases():
+    for name, sample in SAMPLES.items():
+        for stem in sample.variants:
+            marks = []
+            if (name, stem) in SLOW:
+                marks.append(pytest.mark.slow)
+            if (name, stem) in XFAIL:
+                marks.append(pytest.mark.xfail(strict=True, reason=XFAIL[name, stem]))
+            yield pytest.param(name, stem, marks=marks, id=f"{name}/{stem}")
+
+
+def _polypat(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    exe = shutil.which("polypat", path=os.path.dirname(sys.executable)) or shutil.which("polypat")
+    cmd = [exe] if exe else [sys.executable, "-m", "polypat"]
+    proc = subprocess.run(cmd + list(args), capture_output=True, text=True, timeout=timeout)
+    assert proc.returncode == 0, f"polypat {' '.join(args)} failed:\n{proc.stderr[-2000:]}"
+    return proc
+
+
+@pytest.fixture(scope="module")
+def sample_dirs(tmp_path_factory):
+    """``polypat sample NAME -o DIR --coarse``, once per sample (lazily)."""
+    root = tmp_path_factory.mktemp("samples")
+    made: dict[str, Path] = {}
+
+    def get(name: str) -> Path:
+        if name not in made:
+            d = root / name
+            _polypat("sample", name, "-o", str(d), "--coarse")
+            made[name] = d
+        return made[name]
+
+    return get
+
+
+def test_every_sample_and_config_is_covered():
+    ids = {(p.values[0], p.values[1]) for p in _cases()}
+    assert len(ids) == sum(len(s.variants) for s in SAMPLES.values())
+    assert set(XFAIL) <= ids and SLOW <= ids  # no stale marks
+
+
+@pytest.mark.parametrize("name,stem", list(_cases()))
+def test_coarse_sample_is_planar_and_regular(sample_dirs, name, stem):
+    d = sample_dirs(name)
+    config = d / f"{stem}.toml"
+    assert config.is_file(), f"{name} does not write {stem}.toml"
+    t0 = time.perf_counter()
+    _polypat("run", str(config), "-q")
+    elapsed = time.perf_counter() - t0
+    cfg = tomllib.loads(config.read_text())
+    out = d / cfg["output"].get("dir", "out") / f"{cfg['output'].get('name', stem)}.usda"
+    ref = d / cfg["input"]["reference"]
+    assert out.is_file() and ref.is_file()
+    m = json.loads(_polypat("metrics", str(out), "--reference", str(ref), "--json").stdout)
+    line = (f"{name}/{stem}: planarity {m['planarity_max']:.2e}, min edge {m['min_edge_ratio']:.3f}, "
+            f"closeness max {m['closeness_max']:.3f} mean {m['closeness_mean']:.3f}, "
+            f"flipped {m['n_flipped']}, self-intersecting {m['n_self_intersecting']}, {elapsed:.1f} s")
+    print(line)
+    assert m["n_faces"] > 0 and m["mean_edge_length"] > 0
+    assert m["planarity_max"] < PLANARITY_TOL, line
+    assert m["n_flipped"] == 0, line
+    assert m["n_self_intersecting"] == 0, line
+    assert m["min_edge_ratio"] > MIN_EDGE_FLOOR, line
+
+
+def test_quickstart_sample_is_quick(sample_dirs):
+    """The main README's set-up command: fig17 coarse, 3464_face, well under 30 s."""
+    d = sample_dirs("fig17_cyclide_patterns")
+    t0 = time.perf_counter()
+    _polypat("run", str(d / "3464_face.toml"), "-q", "-o", str(d / "quick"))
+    assert time.perf_counter() - t0 < 30
+    assert (d / "quick" / "3464_face.usda").is_file()
