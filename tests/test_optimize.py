@@ -264,3 +264,22 @@ def _compare_assembly_paths(extra_term):
     assert a.solver["assembly"] == "fixed-pattern"
     assert a.problem["blocks"]["test:scale"]["eliminate"] is True
     assert np.allclose(a.mesh.vertices, b.mesh.vertices, atol=1e-8)
+
+
+def test_guided_boundary_keeps_an_inner_pattern_from_shrinking_without_stretching():
+    # complete tiles well inside a larger reference: no vertex starts on the reference boundary,
+    # so 'guided' holds each boundary vertex on its own boundary line instead of dragging it outward
+    f = lambda x, y: 0.08 * (x * x - y * y)  # noqa: E731
+    m = lattice.lift(lattice.planar("hex", 7, 7), f)
+    R = np.abs(m.vertices[:, :2]).max()
+    ref = height_grid(f, 1.6 * R, 81)
+    ext0 = np.ptp(m.vertices[:, :2], axis=0)
+    free = optimize(m, ref, iterations=60)
+    guided = optimize(m, ref, iterations=60, boundary="guided")
+    shrink_free = (np.ptp(free.mesh.vertices[:, :2], axis=0) / ext0).min()
+    shrink_guided = (np.ptp(guided.mesh.vertices[:, :2], axis=0) / ext0).min()
+    assert shrink_free < 0.96 and shrink_guided > 0.975  # measured 0.946 and 0.982
+    s = guided.metrics.summary
+    assert s["planarity_max"] < 1e-3 and s["min_edge_ratio"] >= 0.3 and s["n_self_intersecting"] == 0
+    b = [t for t in guided.problem["terms"] if t["name"] == "boundary"][0]
+    assert b["on_reference_boundary"] == 0 and b["on_own_boundary"] == int(m.boundary_vertex_mask.sum())

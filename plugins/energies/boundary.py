@@ -1,10 +1,22 @@
-"""Guided boundary: boundary vertices of the pattern slide along the reference's boundary curve.
+"""Guided boundary: boundary vertices neither drift inward nor get dragged across the surface.
 
-For each boundary vertex ``v`` of the pattern, ``b*`` is the closest point on the
-boundary polyline of the reference surface and ``t`` the polyline's unit tangent
-there (re-estimated each iteration). The residuals are the two components of
-``v - b*`` orthogonal to ``t``, so the vertex may move along the curve only.
-Without it, open patterns drift off the reference's boundary (measured).
+Each boundary vertex ``v`` of the pattern (initial position ``v0``) is one of two kinds,
+decided once from the initial pattern:
+
+* **on the reference boundary** (``v0`` within ``on_boundary`` mean edges of the reference
+  surface's boundary polyline): ``b*`` is the closest point on that polyline and ``t`` its
+  unit tangent, both re-estimated each iteration; the residuals are the two components
+  of ``v - b*`` orthogonal to ``t``, so the vertex slides along the curve only;
+* **inside the reference** (e.g. a pattern of complete tiles whose boundary lies within
+  the surface's): one residual ``(v - v0) . o``, with ``o`` the pattern's outward
+  in-surface boundary direction at ``v0`` (orthogonal to the pattern's boundary tangent
+  and its vertex normal), so the vertex may slide along the pattern's own boundary (and
+  off the surface, which the closeness term governs) but not inward or outward.
+
+Measured on the (4,6,12) roof sample, whose complete-tile boundary lies well inside the
+reference boundary: pulling every boundary vertex onto the reference curve started with
+energy ~746 and stretched the boundary tiles (min edge / mean 0.028); without any
+boundary term an open hyperbolic-paraboloid pattern shrank from 10 m to 5.8 m across.
 """
 
 from __future__ import annotations
@@ -23,50 +35,94 @@ def boundary_segments(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     return u[cnt == 1]
 
 
+def outward_directions(mesh, verts: np.ndarray) -> np.ndarray:
+    """(len(verts), 3) unit outward in-surface directions of the mesh's boundary at ``verts``."""
+    V = mesh.vertices
+    bh = np.flatnonzero(mesh.edge_face_count[mesh.halfedge_edge] == 1)
+    o, t = mesh.halfedge_origin[bh], mesh.halfedge_target[bh]
+    d = V[t] - V[o]
+    d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-300)
+    tan = np.zeros_like(V)
+    np.add.at(tan, o, d)
+    np.add.at(tan, t, d)
+    # away from the incident faces' centroids: decides the sign, and the direction where the
+    # boundary tangent vanishes (a spike)
+    vf = mesh.vertex_face_matrix
+    cnt = np.asarray(vf.sum(axis=1)).ravel()
+    away = V - (vf @ mesh.face_centroids) / np.maximum(cnt, 1)[:, None]
+    n = mesh.vertex_normals[verts]
+    tv = tan[verts]
+    out = np.cross(tv, n)
+    weak = np.linalg.norm(out, axis=1) < 1e-6
+    a = away[verts]
+    out[weak] = a[weak] - np.einsum("ij,ij->i", a[weak], n[weak])[:, None] * n[weak]
+    out *= np.where(np.einsum("ij,ij->i", out, a) < 0, -1.0, 1.0)[:, None]
+    return out / np.maximum(np.linalg.norm(out, axis=1, keepdims=True), 1e-300)
+
+
 class GuidedBoundary(EnergyTerm):
-    """Boundary vertices stay on the reference surface's boundary curve (two residuals each)."""
+    """Boundary vertices slide along the reference boundary where they start on it, else along
+    the pattern's own boundary (see the module docstring).
+
+    Parameters
+    ----------
+    on_boundary : float
+        A boundary vertex starting within this distance (normalized frame, mean edges) of
+        the reference surface's boundary curve is held on that curve. Default 0.25.
+    candidates : int
+        Reference boundary segments examined per vertex (nearest midpoints).
+    """
 
     name = "boundary"
     default_weight = 1.0
     units = "length"
     role = "constraint"
 
-    def __init__(self, problem, *, candidates: int = 8):
+    def __init__(self, problem, *, on_boundary: float = 0.25, candidates: int = 8):
         if problem.reference is None:
             raise OptimizationError("energy term 'boundary' needs a reference surface")
         self.problem = problem
+        self.on_boundary = float(on_boundary)
         ref = problem.reference
+        mesh = problem.mesh
+        allb = np.flatnonzero(mesh.boundary_vertex_mask)
         seg = boundary_segments(ref.V, ref.F)
-        if not len(seg):
-            raise OptimizationError("boundary='guided' needs a reference surface with a boundary")
-        self.A = ref.V[seg[:, 0]]
-        self.B = ref.V[seg[:, 1]]
-        self.tree = cKDTree(0.5 * (self.A + self.B))
+        self.A = ref.V[seg[:, 0]] if len(seg) else np.zeros((0, 3))
+        self.B = ref.V[seg[:, 1]] if len(seg) else np.zeros((0, 3))
         self.k = int(min(candidates, len(seg)))
-        self.verts = np.flatnonzero(problem.mesh.boundary_vertex_mask)
+        if len(seg):
+            self.tree = cKDTree(0.5 * (self.A + self.B))
+            foot, _ = self._closest_on_curve(mesh.vertices[allb])
+            on = np.linalg.norm(mesh.vertices[allb] - foot, axis=1) <= self.on_boundary
+        else:
+            on = np.zeros(len(allb), dtype=bool)
+        self.verts = allb[on]  # held on the reference boundary curve
+        self.inner = allb[~on]  # held on their own boundary line
+        self.v0 = mesh.vertices[self.inner].copy()
+        self.out = outward_directions(mesh, self.inner) if len(self.inner) else np.zeros((0, 3))
         self.foot = np.zeros((len(self.verts), 3))
         self.U = np.zeros((len(self.verts), 2, 3))
 
     def groups(self, problem):
         vc = problem.vertex_cols(self.verts)
-        return [ResidualGroup(np.concatenate([vc, vc]), name="boundary")]
+        return [ResidualGroup(np.concatenate([vc, vc, problem.vertex_cols(self.inner)]), name="boundary")]
 
-    def update(self, problem, x):
-        if not len(self.verts):
-            return
-        P = problem.vertices_of(x)[self.verts]
+    def _closest_on_curve(self, P):
         _, cand = self.tree.query(P, k=self.k)
         cand = cand.reshape(len(P), -1)
         A, B = self.A[cand], self.B[cand]  # (n, k, 3)
         d = B - A
         t = np.einsum("nkj,nkj->nk", P[:, None, :] - A, d) / np.maximum(np.einsum("nkj,nkj->nk", d, d), 1e-300)
         Q = A + np.clip(t, 0, 1)[..., None] * d
-        dist = np.linalg.norm(Q - P[:, None, :], axis=2)
-        best = np.argmin(dist, axis=1)
+        best = np.argmin(np.linalg.norm(Q - P[:, None, :], axis=2), axis=1)
         rows = np.arange(len(P))
-        self.foot = Q[rows, best]
-        tan = d[rows, best]
-        tan /= np.maximum(np.linalg.norm(tan, axis=1, keepdims=True), 1e-300)
+        return Q[rows, best], d[rows, best]
+
+    def update(self, problem, x):
+        if not len(self.verts):
+            return
+        self.foot, tan = self._closest_on_curve(problem.vertices_of(x)[self.verts])
+        tan = tan / np.maximum(np.linalg.norm(tan, axis=1, keepdims=True), 1e-300)
         # two unit vectors orthogonal to the tangent
         helper = np.where(np.abs(tan[:, [0]]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
         u1 = np.cross(tan, helper)
@@ -75,8 +131,14 @@ class GuidedBoundary(EnergyTerm):
         self.U = np.stack([u1, u2], axis=1)
 
     def residuals(self, x):
-        P = self.problem.vertices_of(x)[self.verts]
-        d = P - self.foot
-        r = np.concatenate([np.einsum("ij,ij->i", d, self.U[:, 0]), np.einsum("ij,ij->i", d, self.U[:, 1])])
-        J = np.concatenate([self.U[:, 0], self.U[:, 1]])
+        V = self.problem.vertices_of(x)
+        d = V[self.verts] - self.foot
+        di = V[self.inner] - self.v0
+        r = np.concatenate([np.einsum("ij,ij->i", d, self.U[:, 0]), np.einsum("ij,ij->i", d, self.U[:, 1]),
+                            np.einsum("ij,ij->i", di, self.out)])
+        J = np.concatenate([self.U[:, 0], self.U[:, 1], self.out])
         return [(r, J)]
+
+    def info(self):
+        return {**super().info(), "on_boundary": self.on_boundary, "on_reference_boundary": int(len(self.verts)),
+                "on_own_boundary": int(len(self.inner))}
