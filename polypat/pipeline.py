@@ -575,7 +575,7 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
     opt = cfg.section("optimize")
     if reference is not None and opt.get("enabled", True):
         stage("optimize")
-        optimization = _optimize(mesh, reference, cfg, extra_terms)
+        optimization = _optimize(mesh, reference, cfg, extra_terms, progress)
         mesh = optimization.mesh
         done("optimize")
 
@@ -656,9 +656,13 @@ def _configure_symmetry(mesh: PolyMesh, cfg: PipelineConfig, reference):
     return config.attach(mesh), config.energy_terms(), _json_safe(config.summary())
 
 
-def _optimize(mesh: PolyMesh, reference, cfg: PipelineConfig, extra_terms=()):
+def _optimize(mesh: PolyMesh, reference, cfg: PipelineConfig, extra_terms=(), progress=None):
     opt = cfg.section("optimize")
     kwargs = dict(opt.get("options", {}))
+    if progress is not None:  # per-iteration life signs on long runs (quiet: progress is None)
+        from .optimize import progress_line
+
+        kwargs["callback"] = lambda entry: progress(f"optimize {progress_line(entry)}")
     for key in ("iterations", "weights", "solver"):
         if key in opt:
             kwargs[key] = opt[key]

@@ -94,7 +94,7 @@ def run(args) -> int:
     import json
 
     from ..io import atomic, format_for, load, save
-    from ..optimize import DEFAULT_TERMS, optimize
+    from ..optimize import DEFAULT_TERMS, optimize, progress_line
     from .metrics import format_summary
 
     out_fmt = format_for(args.output, mode="write")  # fail before the work if OUT is not writable
@@ -107,8 +107,7 @@ def run(args) -> int:
 
     def progress(e):
         if not args.quiet:
-            print(f"iteration {e['iteration']:4d}  energy {e['energy']:.4e}  "
-                  f"max planarity {e['planarity_max']:.3e}  step {e['step']:.2e}", file=sys.stderr)
+            print(progress_line(e), file=sys.stderr, flush=True)
 
     res = optimize(mesh, reference, weights=args.weight, iterations=args.iterations, tolerance=args.tolerance,
                    terms=terms, boundary=args.boundary, solver_options={"backend": args.backend},

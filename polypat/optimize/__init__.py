@@ -66,13 +66,14 @@ regularizer weight, self-intersection = planarity weight.
 
 from __future__ import annotations
 
-from .api import DEFAULT_TERMS, optimize
+from .api import DEFAULT_TERMS, optimize, progress_line
 from .problem import Block, Frame, Linearization, Problem
 from .result import OptimizeResult, SolverOutcome
 from .terms import EnergyTerm, ResidualGroup
 
 __all__ = [
     "optimize",
+    "progress_line",
     "DEFAULT_TERMS",
     "OptimizeResult",
     "SolverOutcome",

@@ -12,11 +12,17 @@ from ..mesh import PolyMesh
 from .problem import Frame, Problem
 from .result import OptimizeResult
 
-__all__ = ["optimize", "DEFAULT_TERMS", "BOUNDARY_MODES"]
+__all__ = ["optimize", "DEFAULT_TERMS", "BOUNDARY_MODES", "progress_line"]
 
 #: energy terms used when ``terms`` is not given (registry names)
 DEFAULT_TERMS = ("planarity", "closeness", "self-intersection", "edge-ratio", "min-edge")
 BOUNDARY_MODES = ("free", "fixed", "guided")
+
+
+def progress_line(entry: Mapping) -> str:
+    """One line of per-iteration progress from a history entry (what the CLIs print on stderr)."""
+    return (f"iteration {entry['iteration']:4d}  energy {entry['energy']:.4e}  "
+            f"max planarity {entry['planarity_max']:.3e}  step {entry['step']:.2e}")
 
 
 def _reference_surface(reference, frame: Frame):
