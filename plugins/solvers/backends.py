@@ -25,16 +25,19 @@ import scipy.sparse.linalg as spla
 
 from polypat.errors import OptimizationError
 
-__all__ = ["BACKENDS", "make_backend"]
+__all__ = ["BACKENDS", "make_backend", "pcg"]
 
 
 class SuperLUBackend:
     name = "superlu"
 
+    def factorize(self, S, upper=None, pattern=None):
+        """A factorization of ``S`` with a ``solve(b)`` method (kept by the solver for reuse)."""
+        return spla.splu(sp.csc_matrix(S), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                         options={"SymmetricMode": True})
+
     def solve(self, S, b, upper=None, pattern=None):
-        lu = spla.splu(sp.csc_matrix(S), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                       options={"SymmetricMode": True})
-        return lu.solve(b)
+        return self.factorize(S, upper, pattern).solve(b)
 
 
 class QDLDLBackend:
@@ -46,7 +49,8 @@ class QDLDLBackend:
         self.refactorizations = 0
         self.factorizations = 0
 
-    def solve(self, S, b, upper=None, pattern=None):
+    def factorize(self, S, upper=None, pattern=None):
+        """The (re)factorized solver; a numeric refactorization updates the previous one in place."""
         import qdldl
 
         U = upper if upper is not None else sp.triu(S, format="csc")
@@ -59,13 +63,16 @@ class QDLDLBackend:
             self._solver = qdldl.Solver(U, upper=True)
             self._pattern = pat
             self.factorizations += 1
-        return self._solver.solve(b)
+        return self._solver
+
+    def solve(self, S, b, upper=None, pattern=None):
+        return self.factorize(S, upper, pattern).solve(b)
 
 
 class CholespyBackend:
     name = "cholespy"
 
-    def solve(self, S, b, upper=None, pattern=None):
+    def factorize(self, S, upper=None, pattern=None):
         try:
             from cholespy import CholeskySolverD, MatrixType
         except ImportError:
@@ -75,9 +82,56 @@ class CholespyBackend:
         C.sort_indices()
         solver = CholeskySolverD(C.shape[0], C.indptr.astype(np.int32), C.indices.astype(np.int32),
                                  C.data.astype(np.float64), MatrixType.CSC)
-        x = np.zeros_like(b, dtype=np.float64)
-        solver.solve(np.ascontiguousarray(b, dtype=np.float64), x)
+        return _CholespyFactor(solver)
+
+    def solve(self, S, b, upper=None, pattern=None):
+        return self.factorize(S, upper, pattern).solve(b)
+
+
+class _CholespyFactor:
+    def __init__(self, solver):
+        self._solver = solver
+
+    def solve(self, b):
+        x = np.zeros(len(b), dtype=np.float64)
+        self._solver.solve(np.ascontiguousarray(b, dtype=np.float64), x)
         return x
+
+
+def pcg(A, b, precondition, *, rtol: float, maxiter: int):
+    """Preconditioned conjugate gradients from ``x0 = precondition(b)``.
+
+    Returns ``(x, iterations)``, or ``(x, -1)`` if ``|b - A x| <= rtol |b|`` was not reached
+    in ``maxiter`` iterations. ``precondition`` is an older factorization's ``solve``:
+    between guided-projection iterations the reduced matrix changes little (new values,
+    same pattern; a different LM damping on a rejected trial), so a few iterations
+    with it replace a new factorization (measured ~30x dearer than one solve).
+    """
+    x = precondition(b)
+    r = b - A @ x
+    nb = float(np.linalg.norm(b))
+    if nb == 0.0:
+        return np.zeros_like(b), 0
+    z = precondition(r)
+    p = z.copy()
+    rz = float(r @ z)
+    for k in range(maxiter + 1):
+        if float(np.linalg.norm(r)) <= rtol * nb:
+            return x, k
+        if k == maxiter or not np.isfinite(rz):
+            break
+        Ap = A @ p
+        pAp = float(p @ Ap)
+        if not pAp > 0:
+            break
+        a = rz / pAp
+        x += a * p
+        r -= a * Ap
+        z = precondition(r)
+        rz_new = float(r @ z)
+        p = z + (rz_new / rz) * p
+        rz = rz_new
+    return x, -1
 
 
 BACKENDS = {"superlu": SuperLUBackend, "qdldl": QDLDLBackend, "cholespy": CholespyBackend}

@@ -41,7 +41,7 @@ from polypat.metrics import planarity as face_planarity
 from polypat.optimize import SolverOutcome
 
 from .assembly import SchurAssembly, Unsupported
-from .backends import make_backend
+from .backends import make_backend, pcg
 
 log = logging.getLogger("polypat.optimize")
 
@@ -85,6 +85,16 @@ class GuidedProjection:
     damping_update : {'nielsen', 'classic'}
         How ``mu`` follows the gain ratio: Nielsen's rule (default; measured 28 instead of
         45 iterations on a 1,920-vertex hex pattern) or ``/3`` on success, ``x10`` on failure.
+    reuse_factorization : int
+        Solve with conjugate gradients preconditioned by the last factorization while it is
+        at most this many accepted iterations old (0: factorize every solve); a solve that
+        does not reach ``pcg_rtol`` in ``pcg_maxiter`` iterations, or needs more than half
+        of them, factorizes anew. Measured on the 6,960-vertex hex benchmark (60 iterations,
+        loaded machine): the same iterates, linear-solve time 29.7 s instead of 35.0 s; a
+        factorization costs ~30 solves with it there (0.28 s vs 9 ms). The gain is small
+        because the reduced matrix changes a lot between iterations (inequality rows switch
+        on and off), so PCG often fails and the factorization is redone.
+    pcg_rtol, pcg_maxiter : see ``reuse_factorization``.
     fast_assembly : True, False or 'auto'
         Assemble the Schur-reduced normal equations directly into a fixed pattern
         (:mod:`.assembly`); False uses scipy sparse products (the reference path);
@@ -99,8 +109,12 @@ class GuidedProjection:
                  fast_assembly="auto", damping_update: str = "nielsen", continuation: bool = True, patience: int = 3,
                  stall_ratio: float = 0.7, max_boost: float = 100.0, boost_factor: float = 3.0,
                  boost_terms=None, keep_terms=("closeness", "closeness-barycenter", "boundary"),
-                 relax_below: float = 0.25, energy_tolerance: float = 1e-3):
+                 relax_below: float = 0.25, energy_tolerance: float = 1e-3, reuse_factorization: int = 10,
+                 pcg_rtol: float = 1e-8, pcg_maxiter: int = 20):
         self.backend_name = backend
+        self.reuse_factorization = int(reuse_factorization)
+        self.pcg_rtol = float(pcg_rtol)
+        self.pcg_maxiter = int(pcg_maxiter)
         self.backend = make_backend(backend)
         self.mu0 = float(mu0)
         self.mu_min = float(mu_min)
@@ -133,7 +147,7 @@ class GuidedProjection:
         rs, Js, _ = problem.linearize_groups(x, damping, raw)
         S, rhs, ctx = asm.assemble(rs, Js, damping)
         t1 = time.perf_counter()
-        dK = self.backend.solve(asm.matrix(S), rhs, upper=asm.upper_csc(S), pattern=id(asm))
+        dK = self._linear_solve(asm.matrix(S), rhs, lambda: asm.upper_csc(S), id(asm))
         t2 = time.perf_counter()
         dx = asm.back_substitute(dK, ctx)
         # energy of the linear model at the step (for the LM gain ratio)
@@ -165,7 +179,7 @@ class GuidedProjection:
         else:
             S, rhs = A, gK
         t1 = time.perf_counter()
-        dK = self.backend.solve(S, rhs)
+        dK = self._linear_solve(S, rhs, lambda: None, None)
         t2 = time.perf_counter()
         if nk < n:
             dL = Dinv @ (gL - B.T @ dK)
@@ -175,6 +189,22 @@ class GuidedProjection:
         timing["assembly"] += t1 - t0 + (time.perf_counter() - t2)
         timing["factorization"] += t2 - t1
         return dx, float(np.sum((lin.r + lin.J @ dx) ** 2))
+
+    def _linear_solve(self, A, rhs, upper, pattern):
+        """Solve ``A x = rhs``: PCG preconditioned by a recent factorization, else factorize anew."""
+        f = self._factor
+        if f is not None and self._factor_age <= self.reuse_factorization:
+            x, k = pcg(A, rhs, f.solve, rtol=self.pcg_rtol, maxiter=self.pcg_maxiter)
+            if k >= 0:
+                self._counts["pcg_solves"] += 1
+                self._counts["pcg_iterations"] += k
+                if k > self.pcg_maxiter // 2:
+                    self._factor_age = self.reuse_factorization + 1  # getting stale: refactorize next time
+                return x
+        self._factor = self.backend.factorize(A, upper=upper(), pattern=pattern)
+        self._factor_age = 0
+        self._counts["factorizations"] += 1
+        return self._factor.solve(rhs)
 
     def _block_inverse(self, JL, problem, nk, damping):
         D = (JL.T @ JL).tocsr()
@@ -260,6 +290,8 @@ class GuidedProjection:
             self._core = {}
         self._boost = 1.0
         self._last_boost = None
+        self._factor, self._factor_age = None, 0
+        self._counts = {"factorizations": 0, "pcg_solves": 0, "pcg_iterations": 0}
         try:
             asm = (SchurAssembly(problem, max_kept=None if self.fast_assembly is True else 16)
                    if self.fast_assembly else None)
@@ -327,6 +359,7 @@ class GuidedProjection:
                 break
             x = x1
             accepted += 1
+            self._factor_age += 1
             if self.lm and self.damping_update == "nielsen":
                 # Nielsen's update from the gain ratio (actual / predicted decrease)
                 pred = E0 - model
@@ -385,6 +418,7 @@ class GuidedProjection:
                 "continuation": self.continuation,
                 "final_weights": {t.name: float(w) for t, w in zip(problem.terms, problem.weights)},
                 "max_step": self.max_step, "final_damping": float(problem.beta + mu),
+                "reuse_factorization": self.reuse_factorization, **self._counts,
                 "wall_time": time.perf_counter() - t_start}
         return SolverOutcome(x=x, converged=converged, message=message, iterations=accepted,
                              history=history, timing=timing, info=info)
