@@ -32,26 +32,20 @@ MIN_EDGE_FLOOR = 0.1  # shortest edge / mean edge
 #: (sample, config) -> measured reason; strict: an unexpected pass fails the suite
 XFAIL = {
     ("fig17_cyclide_patterns", "488_face"):
-        "(4,8,8) face symmetry on the coarse cyclide: planarity 8.3e-3 but 14 octagons flipped "
-        "(inner, negatively curved ring), min edge 0.13, closeness 0.99; also without symmetry "
-        "(17 flipped) and on a 570-face base (54 flipped)",
-    ("fig23_freeform_patterns", "4612_face"):
-        "(4,6,12) on the roof, planarity weight 5: planarity 6.1e-3 but min edge 0.047 "
-        "(with the symmetry ring: planarity 1.4e-2, min edge 0.25, 35 s)",
-    ("fig23_freeform_patterns", "six_4612_face"):
-        "(4,6,12) on the six, planarity weight 10: planarity 7.6e-3 but min edge 0.036",
+        "(4,8,8) face symmetry on the coarse cyclide: planarity 6.7e-3, min edge 0.22, but 1 face "
+        "flipped and 11 self-intersecting (earlier optimizer: 14 octagons flipped on the inner, "
+        "negatively curved ring; also without symmetry, and on a 570-face base)",
     ("fig30_488_strips", "canonical"):
-        "(4,8,8) on the knot tube: planarity 4.6e-2, 82 flipped, 6 self-intersecting faces, "
-        "min edge 0.23 (on a 728-face base: 2.5e-2, 10 flipped, min edge 0.04)",
+        "(4,8,8) on the knot tube: planarity 1.8e-2, 56 flipped, 18 self-intersecting faces, "
+        "min edge 0.05 (on a 728-face base, earlier optimizer: 2.5e-2, 10 flipped, min edge 0.04)",
     ("fig30_488_strips", "straight"):
-        "(4,8,8) on the knot tube: planarity 4.6e-2, 82 flipped, 6 self-intersecting faces",
+        "(4,8,8) on the knot tube: planarity 1.8e-2, 56 flipped, 18 self-intersecting faces",
     ("fig30_488_strips", "seed"):
-        "(4,8,8) on the knot tube: planarity 4.6e-2, 82 flipped, 6 self-intersecting faces",
+        "(4,8,8) on the knot tube: planarity 1.8e-2, 56 flipped, 18 self-intersecting faces",
 }
 
-#: measured > 7 s each on a coarse run (still part of CI); the whole file took 103 s
-SLOW = {("fig01_knot_3464", "vertex"), ("fig23_freeform_patterns", "six_4612_face"),
-        ("fig17_cyclide_patterns", "3636star_edge")}
+#: measured > 7 s each on a coarse run (still part of CI); the whole file took 95-103 s
+SLOW = {("fig01_knot_3464", "vertex")}
 
 
 def _cases():

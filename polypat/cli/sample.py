@@ -65,6 +65,9 @@ _W5 = {"planarity": 5.0, "closeness": 0.1, "self-intersection": 5.0}
 # center (Figs. 13c, 16) the closed knot / cyclide patterns shrank off the surface (coarse knot
 # (3,4,6,4) face: closeness 2.1 mean edges, 127 flipped faces; without: 0.011, none flipped)
 _NO_RING = {"ring": False}
+# stronger degeneracy terms (defaults 0.01) where the 12-gon / hexagon patterns collapsed short
+# edges (coarse roof (4,6,12): min edge 0.047 -> 0.36 mean edges)
+_EDGES = {"min-edge": 0.1, "edge-ratio": 0.05}
 
 SAMPLES: dict[str, Sample] = {
     "fig01_knot_3464": Sample(
@@ -76,7 +79,8 @@ SAMPLES: dict[str, Sample] = {
         bases={"hex": ("knot", "hex", 360, 150, None)},
         variants={
             "face": Variant("hex", "3.4.6.4", "face", "canonical", symmetry_options=_NO_RING),
-            "vertex": Variant("hex", "3.4.6.4", "vertex", "canonical", symmetry_options=_NO_RING),
+            "vertex": Variant("hex", "3.4.6.4", "vertex", "canonical", symmetry_options=_NO_RING,
+                              weights={"planarity": 1.0, "closeness": 0.5}),
             "edge_midpoint": Variant("hex", "3.4.6.4", "edge-midpoint", "canonical"),
         },
         pending="The paper's three solutions differ in their strip decompositions; the strip "
@@ -92,7 +96,7 @@ SAMPLES: dict[str, Sample] = {
         surfaces={"hp": ("hyperbolic-paraboloid", {})},
         bases={"quad": ("hp", "quad", 196, 144, None)},
         variants={
-            "edge_midpoint": Variant("quad", "4.4.4.4", "edge-midpoint"),
+            "edge_midpoint": Variant("quad", "4.4.4.4", "edge-midpoint", weights={**_W5, **_EDGES}),
             "no_regularizer": Variant("quad", "4.4.4.4", "none", note="under-constrained"),
         },
     ),
@@ -106,7 +110,7 @@ SAMPLES: dict[str, Sample] = {
         bases={"hex": ("cyclide", "hex", 300, 300, None), "quad": ("cyclide", "quad", 300, 120, None)},
         variants={
             "3464_face": Variant("hex", "3.4.6.4", "face", symmetry_options=_NO_RING),
-            "3636star_edge": Variant("hex", "3.6.3.6*", "edge"),
+            "3636star_edge": Variant("hex", "3.6.3.6*", "edge", weights={"planarity": 1.0, "closeness": 0.5}),
             "488_face": Variant("quad", "4.8.8", "face", weights=_W5, symmetry_options=_NO_RING),
         },
     ),
@@ -121,9 +125,10 @@ SAMPLES: dict[str, Sample] = {
         variants={
             "3464_face": Variant("hex", "3.4.6.4", "face"),
             "3636_vertex": Variant("hex", "3.6.3.6", "vertex"),
-            "4612_face": Variant("hex", "4.6.12", "face", weights=_W5, symmetry_options=_NO_RING),
-            "six_4612_face": Variant("six_hex", "4.6.12", "face",
-                                     weights={"planarity": 10.0, "closeness": 0.1}),
+            "4612_face": Variant("hex", "4.6.12", "face", weights={**_W5, "min-edge": 0.1},
+                                 symmetry_options=_NO_RING),
+            "six_4612_face": Variant("six_hex", "4.6.12", "face", symmetry_options=_NO_RING,
+                                     weights={"planarity": 10.0, "closeness": 0.1, **_EDGES}),
             "six_floret_vertex": Variant("six_hex", "3.3.3.3.6*", "vertex", iterations=(80, 40)),
         },
     ),
@@ -136,8 +141,8 @@ SAMPLES: dict[str, Sample] = {
         surfaces={"roof": ("roof", {})},
         bases={"hex": ("roof", "hex", 220, 90, None)},
         variants={
-            "face": Variant("hex", "6.6.6", "face",
-                            weights={"planarity": 1.0, "closeness-barycenter": 0.1}),
+            "face": Variant("hex", "6.6.6", "face", symmetry_options=_NO_RING,
+                            weights={"planarity": 1.0, "closeness-barycenter": 0.1, **_EDGES}),
             "edge_midpoint": Variant("hex", "6.6.6", "edge-midpoint", weights=_W5),
         },
         pending="The paper does not name Fig. 29's surface; the freeform roof stands in.",
@@ -158,39 +163,40 @@ SAMPLES: dict[str, Sample] = {
 }
 
 
-#: measured on the coarse variants by tests/test_samples.py (``pytest -s`` prints these lines):
+#: measured on the coarse variants by tests/test_samples.py (``pytest -s`` prints these lines;
+#: optimizer of 2026-12-13, the numbers move as the optimizer changes):
 #: config -> (planarity max, min edge, closeness max, closeness mean, flipped, self-intersecting,
 #: seconds of ``polypat run``); lengths in mean edges. Shown in the README; not used by any check.
 MEASURED: dict[str, dict[str, tuple]] = {
     "fig01_knot_3464": {
-        "face": (4.97e-4, 0.405, 0.011, 0.003, 0, 0, 2.5),
-        "vertex": (1.93e-3, 0.416, 0.521, 0.267, 0, 0, 15.9),
-        "edge_midpoint": (1.38e-4, 0.460, 0.007, 0.001, 0, 0, 2.3),
+        "face": (3.82e-04, 0.406, 0.010, 0.003, 0, 0, 3.1),
+        "vertex": (3.73e-03, 0.414, 0.317, 0.105, 0, 0, 13.1),
+        "edge_midpoint": (3.67e-04, 0.451, 0.012, 0.002, 0, 0, 2.8),
     },
     "fig04_bilinear_quads": {
-        "edge_midpoint": (8.88e-3, 0.237, 0.202, 0.051, 0, 0, 2.1),
-        "no_regularizer": (3.05e-3, 0.325, 0.199, 0.060, 0, 0, 1.9),
+        "edge_midpoint": (3.85e-03, 0.355, 0.183, 0.066, 0, 0, 2.0),
+        "no_regularizer": (4.18e-03, 0.245, 0.257, 0.065, 0, 0, 1.7),
     },
     "fig17_cyclide_patterns": {
-        "3464_face": (2.42e-4, 0.427, 0.009, 0.002, 0, 0, 4.2),
-        "3636star_edge": (5.05e-3, 0.368, 1.337, 0.331, 0, 0, 7.3),
-        "488_face": (8.33e-3, 0.133, 0.988, 0.244, 14, 0, 3.2),
+        "3464_face": (2.03e-04, 0.428, 0.007, 0.002, 0, 0, 4.9),
+        "3636star_edge": (3.63e-03, 0.239, 0.575, 0.163, 0, 0, 7.5),
+        "488_face": (6.73e-03, 0.219, 1.140, 0.182, 1, 11, 2.9),
     },
     "fig23_freeform_patterns": {
-        "3464_face": (4.51e-3, 0.280, 0.386, 0.085, 0, 0, 4.5),
-        "3636_vertex": (5.78e-3, 0.320, 0.239, 0.041, 0, 0, 2.4),
-        "4612_face": (6.06e-3, 0.047, 0.305, 0.068, 0, 0, 4.9),
-        "six_4612_face": (7.57e-3, 0.036, 0.554, 0.174, 0, 0, 9.2),
-        "six_floret_vertex": (6.57e-3, 0.328, 0.669, 0.157, 0, 0, 4.1),
+        "3464_face": (2.98e-03, 0.677, 0.644, 0.178, 0, 0, 3.4),
+        "3636_vertex": (3.64e-03, 0.551, 0.137, 0.034, 0, 0, 2.1),
+        "4612_face": (3.99e-03, 0.449, 0.214, 0.044, 0, 0, 3.9),
+        "six_4612_face": (8.45e-04, 0.445, 0.141, 0.038, 0, 0, 2.9),
+        "six_floret_vertex": (5.82e-03, 0.498, 0.701, 0.135, 0, 0, 3.9),
     },
     "fig29_two_symmetries": {
-        "face": (4.37e-3, 0.403, 1.412, 0.324, 0, 0, 2.2),
-        "edge_midpoint": (5.13e-3, 0.161, 0.192, 0.065, 0, 0, 2.2),
+        "face": (2.35e-03, 0.482, 0.280, 0.083, 0, 0, 2.0),
+        "edge_midpoint": (3.80e-03, 0.291, 0.146, 0.063, 0, 0, 2.0),
     },
     "fig30_488_strips": {
-        "canonical": (4.56e-2, 0.229, 1.871, 0.713, 82, 6, 2.7),
-        "straight": (4.56e-2, 0.229, 1.871, 0.713, 82, 6, 2.8),
-        "seed": (4.56e-2, 0.229, 1.871, 0.713, 82, 6, 2.6),
+        "canonical": (1.78e-02, 0.050, 1.047, 0.316, 56, 18, 2.7),
+        "straight": (1.78e-02, 0.050, 1.047, 0.316, 56, 18, 2.9),
+        "seed": (1.78e-02, 0.050, 1.047, 0.316, 56, 18, 2.6),
     },
 }
 
