@@ -59,7 +59,8 @@ class Sample:
 
 
 _W = {"planarity": 1.0, "closeness": 0.1}
-# section 7: planarity 5-10 for (4,6,12), self-intersection weight equal to the planarity weight
+# section 7: planarity 5-10 for (4,6,12), self-intersection weight equal to the planarity weight;
+# also where the default weights left folded (self-intersecting) faces (Figs. 4, 29 edge-midpoint)
 _W5 = {"planarity": 5.0, "closeness": 0.1, "self-intersection": 5.0}
 # symmetry pairs from the center's own vertices only: with the ring of vertices around each
 # center (Figs. 13c, 16) the closed knot / cyclide patterns shrank off the surface (coarse knot
@@ -71,7 +72,8 @@ _EDGES = {"min-edge": 0.1, "edge-ratio": 0.05}
 
 SAMPLES: dict[str, Sample] = {
     "fig01_knot_3464": Sample(
-        figure='Figure 1 shows three (3,4,6,4) patterns tiling a knot, each induced by a different strip decomposition and its affine symmetries.',
+        figure=("Figure 1 shows three (3,4,6,4) patterns tiling a knot, each induced by a different "
+                "strip decomposition and its affine symmetries."),
         title="Fig. 1: (3,4,6,4) patterns on a knot",
         summary="Three (3,4,6,4) patterns on a tube around a trefoil torus knot, from one hex "
                 "base and different symmetry choices.",
@@ -88,7 +90,9 @@ SAMPLES: dict[str, Sample] = {
                 "symmetry.strips).",
     ),
     "fig04_bilinear_quads": Sample(
-        figure='Figure 4 planarizes a quad mesh along the parameter lines of a bilinear surface: over-constrained with a smoothness regularizer (left), planar but chaotic without one (middle), regular with edge-midpoint symmetries (right).',
+        figure=("Figure 4 planarizes a quad mesh along the parameter lines of a bilinear surface: "
+                "over-constrained with a smoothness regularizer (left), planar but chaotic without "
+                "one (middle), regular with edge-midpoint symmetries (right)."),
         title="Fig. 4: planar quads on a bilinear surface",
         summary="A quad mesh along the parameter lines (rulings) of a hyperbolic paraboloid, "
                 "planarized with edge-midpoint symmetries (Fig. 4 right) and without any "
@@ -101,7 +105,8 @@ SAMPLES: dict[str, Sample] = {
         },
     ),
     "fig17_cyclide_patterns": Sample(
-        figure='Figure 17 shows a (3,4,6,4) pattern with face symmetries, a (3,6,3,6)* pattern with edge symmetries and a (4,8,8) pattern with face symmetries on a Dupin cyclide.',
+        figure=("Figure 17 shows a (3,4,6,4) pattern with face symmetries, a (3,6,3,6)* pattern with "
+                "edge symmetries and a (4,8,8) pattern with face symmetries on a Dupin cyclide."),
         title="Fig. 17: semi-regular patterns on a Dupin cyclide",
         summary="(3,4,6,4) with face symmetries, (3,6,3,6)* with edge symmetries and (4,8,8) "
                 "with face symmetries on a ring Dupin cyclide (curvature-line chart, "
@@ -115,7 +120,10 @@ SAMPLES: dict[str, Sample] = {
         },
     ),
     "fig23_freeform_patterns": Sample(
-        figure='Figure 23 shows (3,4,6,4) face, (3,6,3,6) vertex and (4,6,12) face-symmetry patterns on a freeform surface; Figure 24 a (4,6,12) face and a (3^4,6)* vertex pattern on an architectural six shape (planarity weight 5 and 10 for the (4,6,12) patterns, section 7).',
+        figure=("Figure 23 shows (3,4,6,4) face, (3,6,3,6) vertex and (4,6,12) face-symmetry patterns"
+                " on a freeform surface; Figure 24 a (4,6,12) face and a (3^4,6)* vertex pattern on "
+                "an architectural six shape (planarity weight 5 and 10 for the (4,6,12) patterns, "
+                "section 7)."),
         title="Figs. 23/24: patterns on a freeform roof and on the architectural six",
         summary="Fig. 23 on a roof with positive, negative and transition regions: (3,4,6,4) "
                 "face, (3,6,3,6) vertex and (4,6,12) face symmetries. Fig. 24 on the six-like "
@@ -133,7 +141,8 @@ SAMPLES: dict[str, Sample] = {
         },
     ),
     "fig29_two_symmetries": Sample(
-        figure='Figure 29 shows two patterns from different symmetries: face symmetries (left) and edge-midpoint symmetries (right).',
+        figure=("Figure 29 shows two patterns from different symmetries: face symmetries (left) and "
+                "edge-midpoint symmetries (right)."),
         title="Fig. 29: one base, two symmetries",
         summary="The same hexagonal base on the freeform roof planarized with face symmetries "
                 "(with closeness of face barycenters, as in the paper) and with edge-midpoint "
@@ -148,7 +157,7 @@ SAMPLES: dict[str, Sample] = {
         pending="The paper does not name Fig. 29's surface; the freeform roof stands in.",
     ),
     "fig30_488_strips": Sample(
-        figure='Figure 30 shows three strip decompositions of a (4,8,8) pattern on the knot model.',
+        figure=("Figure 30 shows three strip decompositions of a (4,8,8) pattern on the knot model."),
         title="Fig. 30: (4,8,8) on the knot with three strip decompositions",
         summary="A (4,8,8) pattern (truncated quads) on the knot tube with face symmetries "
                 "induced by three different strip decompositions.",
@@ -159,6 +168,10 @@ SAMPLES: dict[str, Sample] = {
             "straight": Variant("quad", "4.8.8", "face", "straight", symmetry_options=_NO_RING),
             "seed": Variant("quad", "4.8.8", "face", "seed:0:e1", symmetry_options=_NO_RING),
         },
+        pending="The three strip decompositions differ (165, 138 and 121 strips on the coarse "
+                "pattern), but the face symmetries do not use them yet: the three runs give "
+                "identical results. None of the (4,8,8) runs is planar without folded faces yet "
+                "(see the table).",
     ),
 }
 
