@@ -4,7 +4,8 @@ For each sample: ``polypat sample NAME -o DIR --coarse`` (once per sample), then
 it writes ``polypat run DIR/<config>.toml`` and ``polypat metrics OUT --reference REF --json``,
 all through the installed command line (subprocesses). Checked: the paper's planarity tolerance
 (max vertex distance to the PCA plane < 1e-2 mean edges), no faces flipped against the reference
-normal, no self-intersecting faces, and no collapsed edges (min edge > 0.1 mean edge).
+normal, no self-intersecting faces, no collapsed edges (min edge > 0.1 mean edge), no vertex
+more than one mean edge off the reference, and the PNG and JSON report written.
 
 Cases that do not reach this are kept with the same assertion and marked ``xfail(strict=True)``
 with the numbers measured on a coarse run (the optimizer and symmetry code are not this file's to
@@ -28,6 +29,10 @@ from polypat.cli.sample import SAMPLES
 
 PLANARITY_TOL = 1e-2  # the paper's tolerance (section 7)
 MIN_EDGE_FLOOR = 0.1  # shortest edge / mean edge
+CLOSENESS_CEILING = 1.0  # max vertex distance to the reference / mean edge (measured <= 0.70)
+
+_KNOT_488 = ("(4,8,8) on the knot tube: planarity 1.8e-2 to 6.0e-2 over today's optimizer revisions, "
+             "56-82 flipped and 18 self-intersecting faces (a 728-face base did not help)")
 
 #: (sample, config) -> measured reason; strict: an unexpected pass fails the suite
 XFAIL = {
@@ -36,15 +41,14 @@ XFAIL = {
         "flipped and 11 self-intersecting (earlier optimizer: 14 octagons flipped on the inner, "
         "negatively curved ring; also without symmetry, and on a 570-face base)",
     ("fig30_488_strips", "canonical"):
-        "(4,8,8) on the knot tube: planarity 1.8e-2, 56 flipped, 18 self-intersecting faces, "
-        "min edge 0.05 (on a 728-face base, earlier optimizer: 2.5e-2, 10 flipped, min edge 0.04)",
+        _KNOT_488,
     ("fig30_488_strips", "straight"):
-        "(4,8,8) on the knot tube: planarity 1.8e-2, 56 flipped, 18 self-intersecting faces",
+        _KNOT_488,
     ("fig30_488_strips", "seed"):
-        "(4,8,8) on the knot tube: planarity 1.8e-2, 56 flipped, 18 self-intersecting faces",
+        _KNOT_488,
 }
 
-#: measured > 7 s each on a coarse run (still part of CI); the whole file took 95-103 s
+#: measured > 7 s each on a coarse run (still part of CI); the whole file took 91-103 s (149 s next to other runs)
 SLOW = {("fig01_knot_3464", "vertex")}
 
 
@@ -111,6 +115,8 @@ def test_coarse_sample_is_planar_and_regular(sample_dirs, name, stem):
     assert m["n_flipped"] == 0, line
     assert m["n_self_intersecting"] == 0, line
     assert m["min_edge_ratio"] > MIN_EDGE_FLOOR, line
+    assert m["closeness_max"] < CLOSENESS_CEILING, line
+    assert out.with_suffix(".png").is_file() and out.with_name(f"{out.stem}.report.json").is_file()
 
 
 def test_quickstart_sample_is_quick(sample_dirs):

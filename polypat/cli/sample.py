@@ -170,8 +170,9 @@ SAMPLES: dict[str, Sample] = {
         },
         pending="The three strip decompositions differ (165, 138 and 121 strips on the coarse "
                 "pattern), but the face symmetries do not use them yet: the three runs give "
-                "identical results. None of the (4,8,8) runs is planar without folded faces yet "
-                "(see the table).",
+                "identical results. None of the (4,8,8) runs is planar without folded faces yet; "
+                "their numbers swing between optimizer revisions (planarity 1.8e-2 to 6.0e-2, "
+                "56 to 82 flipped faces).",
     ),
 }
 
@@ -207,9 +208,9 @@ MEASURED: dict[str, dict[str, tuple]] = {
         "edge_midpoint": (3.80e-03, 0.291, 0.146, 0.063, 0, 0, 2.0),
     },
     "fig30_488_strips": {
-        "canonical": (1.78e-02, 0.050, 1.047, 0.316, 56, 18, 2.7),
-        "straight": (1.78e-02, 0.050, 1.047, 0.316, 56, 18, 2.9),
-        "seed": (1.78e-02, 0.050, 1.047, 0.316, 56, 18, 2.6),
+        "canonical": (5.99e-02, 0.145, 1.700, 0.616, 82, 18, 6.0),
+        "straight": (5.99e-02, 0.145, 1.700, 0.616, 82, 18, 5.7),
+        "seed": (5.99e-02, 0.145, 1.700, 0.616, 82, 18, 5.9),
     },
 }
 
@@ -332,7 +333,8 @@ def readme(name: str, *, coarse: bool = False) -> str:
         lines += ["", "## Measured (coarse)", "",
                   "`polypat metrics` on the coarse outputs (lengths in mean edges; time of "
                   "`polypat run`, noisy: a 2-core machine shared with other jobs). CI asserts "
-                  "planarity < 1e-2, no flipped or self-intersecting faces and min edge > 0.1; "
+                  "planarity < 1e-2, no flipped or self-intersecting faces, min edge > 0.1 and "
+                  "closeness max < 1; "
                   "'xfail' rows do not reach that yet and are kept as expected failures. "
                   "Full-size runs are not measured here.", "",
                   "| config | planarity max | min edge | closeness max / mean | flipped | "
