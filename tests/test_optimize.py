@@ -9,8 +9,7 @@ from _surfaces import expand, height_grid, lifted
 from polypat import OptimizationError, PluginError, lattice
 from polypat.optimize import DEFAULT_TERMS, optimize
 
-# The paper's default weights; on these small, fairly curved patches planarity 1.0 alone stalls at
-# ~1-3e-3, so the solver's planarity continuation (x10 on a stall) does the rest.
+# The paper's default weights (the solver's continuation raises them where planarity stalls).
 W: dict = {}
 
 
@@ -101,10 +100,12 @@ def test_result_report_history_and_json():
 
 def test_continuation_is_what_reaches_the_tolerance_with_paper_weights():
     m, ref = lifted(_pattern("3.4.6.4"), "mixed")
-    off = optimize(m, ref, iterations=40, solver_options={"continuation": False})
-    on = optimize(m, ref, iterations=40)
-    assert off.metrics.summary["planarity_max"] > 1e-3 and not off.converged
-    assert on.metrics.summary["planarity_max"] < 1e-3
+    # with the Eq. 9 margin 0.05 the paper's weights alone now reach 1e-3 here (9.2e-4), so ask for
+    # 3e-4: without continuation the run stalls at 9.5e-4 (measured), with it it gets there
+    off = optimize(m, ref, iterations=40, tolerance=3e-4, solver_options={"continuation": False})
+    on = optimize(m, ref, iterations=40, tolerance=3e-4)
+    assert off.metrics.summary["planarity_max"] > 3e-4 and not off.converged
+    assert on.metrics.summary["planarity_max"] < 3e-4 and on.converged
     w = on.solver["final_weights"]
     boost = w["planarity"]
     assert boost > 1.0 and w["closeness"] == 0.1  # closeness is relaxed relative to the rest
@@ -283,3 +284,15 @@ def test_guided_boundary_keeps_an_inner_pattern_from_shrinking_without_stretchin
     assert s["planarity_max"] < 1e-3 and s["min_edge_ratio"] >= 0.3 and s["n_self_intersecting"] == 0
     b = [t for t in guided.problem["terms"] if t["name"] == "boundary"][0]
     assert b["on_reference_boundary"] == 0 and b["on_own_boundary"] == int(m.boundary_vertex_mask.sum())
+
+
+def test_no_convergence_while_a_corner_is_folded():
+    # hex on the mixed patch: with margin 0 (the paper's Eq. 9) the soft inequality lets corners fold;
+    # the solver must then not report convergence (it keeps going / boosts), and a reported
+    # convergence comes with no folded faces
+    m, ref = lifted(_pattern("hex"), "mixed")
+    terms = [(t, {"margin": 0.0} if t == "self-intersection" else {}) for t in DEFAULT_TERMS]
+    res = optimize(m, ref, iterations=100, terms=terms)
+    folded = res.metrics.summary["n_self_intersecting"]
+    assert res.converged == (folded == 0)
+    assert any(h.get("defects") for h in res.history)  # folds were seen on the way

@@ -22,7 +22,6 @@ boundary term an open hyperbolic-paraboloid pattern shrank from 10 m to 5.8 m ac
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from polypat.errors import OptimizationError
 from polypat.optimize import EnergyTerm, ResidualGroup
@@ -91,6 +90,8 @@ class GuidedBoundary(EnergyTerm):
         self.B = ref.V[seg[:, 1]] if len(seg) else np.zeros((0, 3))
         self.k = int(min(candidates, len(seg)))
         if len(seg):
+            from scipy.spatial import cKDTree  # imported here: scipy.spatial costs ~0.2 s to import
+
             self.tree = cKDTree(0.5 * (self.A + self.B))
             foot, _ = self._closest_on_curve(mesh.vertices[allb])
             on = np.linalg.norm(mesh.vertices[allb] - foot, axis=1) <= self.on_boundary

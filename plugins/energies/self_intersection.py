@@ -20,11 +20,19 @@ class SelfIntersection(EnergyTerm):
     Parameters
     ----------
     margin : float
-        Lower bound for twice the corner-triangle area (normalized frame, mean edge 1).
-        The paper uses 0; with 0 the soft inequality let 12-18 corners per small hex
-        patch end slightly negative (folded) on negatively curved and mixed test
-        surfaces, with 0.1 none did (a regular hexagon's value is 0.87), so 0.1 is
-        the default.
+        Lower bound for twice the corner-triangle area (normalized frame, mean edge 1) in
+        triangles and quads (a unit square's value is 0.5). The paper uses 0; the soft
+        inequality then leaves corners slightly negative (folded) on small curved test
+        patches, with 0.1 none did. Default 0.1.
+    nonconvex_margin : float
+        The same bound in faces of degree >= 5 (a regular hexagon's value is 0.87). Planar
+        hexagons in negatively curved regions must go non-convex (paper, section 3): with
+        0.1 the worst faces of the 6,960-vertex hex benchmark sat at corners ~0.06 and the
+        max planarity stalled at 1.2e-3 after 100 iterations; with 0.05 it reached < 1e-3
+        after 41. (0.05 for quads too made the 7,056-vertex quad run oscillate: not
+        converged after 100 iterations, 5 flipped faces.) Folds that the softer bound
+        lets through are caught by :meth:`defects`: the solver does not report convergence
+        while a corner is folded. Default ``min(margin, 0.05)``.
     normal : {'face', 'reference'}
         The direction the corner areas are measured along: the face's own normal at the
         start of the iteration (default, the paper), or the reference surface's normal at
@@ -40,9 +48,10 @@ class SelfIntersection(EnergyTerm):
     units = "length^2"
     role = "degeneracy"
 
-    def __init__(self, problem, *, margin: float = 0.1, normal: str = "face"):
+    def __init__(self, problem, *, margin: float = 0.1, nonconvex_margin: float | None = None, normal: str = "face"):
         self.problem = problem
         self.margin = float(margin)
+        self.nonconvex_margin = min(self.margin, 0.05) if nonconvex_margin is None else float(nonconvex_margin)
         if normal not in ("face", "reference"):
             from polypat.errors import OptimizationError
 
@@ -57,6 +66,8 @@ class SelfIntersection(EnergyTerm):
         self.f = m.corner_face.copy()
         self.c = None
         self.n = None
+        deg = m.face_counts[self.f]
+        self._margin = np.where(deg >= 5, self.nonconvex_margin, self.margin)
 
     def groups(self, problem):
         cols = np.concatenate([problem.vertex_cols(self.vi), problem.vertex_cols(self.vj)], axis=1)
@@ -90,9 +101,16 @@ class SelfIntersection(EnergyTerm):
         n = self.n[self.f]
         a = V[self.vi] - c
         b = V[self.vj] - c
-        r = np.einsum("ij,ij->i", np.cross(a, b), n) - self.margin
+        r = np.einsum("ij,ij->i", np.cross(a, b), n) - self._margin
         J = np.concatenate([np.cross(b, n), np.cross(n, a)], axis=1)
         return [(r, J)]
 
+    def defects(self, x):
+        """Folded corners at ``x``: barycenter-corner triangles with non-positive area along the
+        face's Newell normal (the definition of :func:`polypat.metrics.corner_areas`)."""
+        from polypat.metrics import corner_areas
+
+        return int(np.count_nonzero(corner_areas(self.problem.mesh, self.problem.vertices_of(x)) <= 1e-9))
+
     def info(self):
-        return {**super().info(), "margin": self.margin, "normal": self.normal}
+        return {**super().info(), "margin": self.margin, "nonconvex_margin": self.nonconvex_margin, "normal": self.normal}

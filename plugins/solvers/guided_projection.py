@@ -94,7 +94,10 @@ class GuidedProjection:
         factorization costs ~30 solves with it there (0.28 s vs 9 ms). The gain is small
         because the reduced matrix changes a lot between iterations (inequality rows switch
         on and off), so PCG often fails and the factorization is redone.
-    pcg_rtol, pcg_maxiter : see ``reuse_factorization``.
+        Only for reduced systems of at least ``reuse_min_unknowns`` unknowns: on the 390-vertex
+        hex benchmark (1,170 unknowns) the failed PCG attempts cost more (0.23 s in 31 calls)
+        than the factorizations they saved (26 in 0.20 s).
+    pcg_rtol, pcg_maxiter, reuse_min_unknowns : see ``reuse_factorization``.
     fast_assembly : True, False or 'auto'
         Assemble the Schur-reduced normal equations directly into a fixed pattern
         (:mod:`.assembly`); False uses scipy sparse products (the reference path);
@@ -110,8 +113,9 @@ class GuidedProjection:
                  stall_ratio: float = 0.7, max_boost: float = 100.0, boost_factor: float = 3.0,
                  boost_terms=None, keep_terms=("closeness", "closeness-barycenter", "boundary"),
                  relax_below: float = 0.25, energy_tolerance: float = 1e-3, reuse_factorization: int = 10,
-                 pcg_rtol: float = 1e-8, pcg_maxiter: int = 20):
+                 pcg_rtol: float = 1e-8, pcg_maxiter: int = 20, reuse_min_unknowns: int = 5000):
         self.backend_name = backend
+        self.reuse_min_unknowns = int(reuse_min_unknowns)
         self.reuse_factorization = int(reuse_factorization)
         self.pcg_rtol = float(pcg_rtol)
         self.pcg_maxiter = int(pcg_maxiter)
@@ -193,7 +197,7 @@ class GuidedProjection:
     def _linear_solve(self, A, rhs, upper, pattern):
         """Solve ``A x = rhs``: PCG preconditioned by a recent factorization, else factorize anew."""
         f = self._factor
-        if f is not None and self._factor_age <= self.reuse_factorization:
+        if f is not None and self._factor_age <= self.reuse_factorization and A.shape[0] >= self.reuse_min_unknowns:
             x, k = pcg(A, rhs, f.solve, rtol=self.pcg_rtol, maxiter=self.pcg_maxiter)
             if k >= 0:
                 self._counts["pcg_solves"] += 1
@@ -230,14 +234,15 @@ class GuidedProjection:
             mats.append(sp.bsr_matrix((inv, np.arange(nb), np.arange(nb + 1)), shape=(size, size)))
         return sp.block_diag(mats, format="csr")
 
-    def _continuation(self, problem, history, entry, tolerance):
+    def _continuation(self, problem, history, entry, tolerance, defects=0):
         """Raise the core-term weights (x boost_factor) when max planarity stalled above tolerance.
 
         A penalty continuation: the run starts with the paper's weights; if the max planarity
         has not dropped below ``stall_ratio`` times its value ``patience`` iterations earlier
         while still above tolerance, the weights of the boosted terms (see the class
         docstring) are multiplied by ``boost_factor``, at most ``max_boost`` times their
-        initial values. Returns the new planarity weight or None.
+        initial values. While some term reports defects (folded corners) the weights are not
+        relaxed. Returns the new planarity weight or None.
         """
         if not self.continuation or not self._core:
             return None
@@ -246,7 +251,7 @@ class GuidedProjection:
             return None
         if self._last_boost is not None and entry["iteration"] - self._last_boost < self.patience:
             return None
-        if pmax < self.relax_below * tolerance and self._boost > 1.0:
+        if pmax < self.relax_below * tolerance and self._boost > 1.0 and not defects:
             new = max(self._boost / self.boost_factor, 1.0)  # planar with room to spare: relax
         elif pmax < tolerance:
             return None
@@ -254,7 +259,7 @@ class GuidedProjection:
             return None
         elif self._boost >= self.max_boost * (1 - 1e-12):
             return None
-        else:
+        else:  # planarity stalled above the tolerance
             new = min(self._boost * self.boost_factor, self.max_boost)
         for i, w0 in self._core.items():
             problem.weights[i] = w0 * new
@@ -383,7 +388,10 @@ class GuidedProjection:
                 "time": time.perf_counter() - t_it,
                 "timing": dict(split),
             }
-            boost = self._continuation(problem, history, entry, tolerance)
+            defects = sum(t.defects(x) for t in problem.terms) if pmax < tolerance else 0
+            if defects:
+                entry["defects"] = defects
+            boost = self._continuation(problem, history, entry, tolerance, defects)
             if boost:
                 entry["planarity_weight"] = boost
             history.append(entry)
@@ -397,7 +405,7 @@ class GuidedProjection:
             if drift > 1e3:
                 message = "diverged (vertices moved more than 1000 mean edges); returning the last iterate"
                 break
-            if pmax < tolerance and step < step_tolerance:
+            if pmax < tolerance and step < step_tolerance and not defects:
                 converged = True
                 message = (f"converged: max planarity {pmax:.2e} < {tolerance:.0e}, "
                            f"step {step:.1e} < {step_tolerance:.0e}")
@@ -405,7 +413,7 @@ class GuidedProjection:
             window = [h["energy"] for h in history[-6:-1]]
             boosted = any(h.get("planarity_weight") for h in history[-6:])
             rel = (min(window) - E1) / min(window) if len(window) == 5 and min(window) > 0 else np.inf
-            if pmax < tolerance and rel < self.energy_tolerance and not boosted:
+            if pmax < tolerance and rel < self.energy_tolerance and not boosted and not defects:
                 converged = True
                 message = (f"converged: max planarity {pmax:.2e} < {tolerance:.0e}, energy improved "
                            f"by {max(rel, 0):.1e} < {self.energy_tolerance:.0e} over 5 iterations")

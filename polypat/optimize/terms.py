@@ -97,6 +97,15 @@ class EnergyTerm:
     def residuals(self, x: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:  # pragma: no cover
         raise NotImplementedError
 
+    def defects(self, x: np.ndarray) -> int:
+        """Number of places where the hard requirement this term guards is broken at ``x``.
+
+        A soft term can be satisfied only approximately; e.g. Eq. 9 asks corners for a
+        margin, and a corner below zero is a fold. The solver does not report convergence
+        while any term has defects (default: none).
+        """
+        return 0
+
     def info(self) -> dict:
         """JSON-friendly description for reports (override to add options)."""
         return {"name": self.name, "units": self.units, "role": self.role}
