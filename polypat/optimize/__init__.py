@@ -27,9 +27,10 @@ How it works
   planarity stalls above the tolerance, the solver raises every weight but
   closeness x3 (up to 100x; ``solver_options={"continuation": False}`` turns it
   off); the final weights are in ``OptimizeResult.solver["final_weights"]``.
-* **Stopping.** Max planarity below ``tolerance`` and either the largest vertex step
-  below ``step_tolerance`` or no energy progress over 5 iterations; or the iteration
-  limit; or no acceptable step (the last good iterate is returned, with a message).
+* **Stopping.** Max planarity below ``tolerance``, no term reporting defects (folded
+  corners, :meth:`EnergyTerm.defects`), and either the largest vertex step below
+  ``step_tolerance`` or no energy progress over 5 iterations; or the iteration limit; or
+  no acceptable step (the last good iterate is returned, with a message).
   Collapsed edges, flipped and folded faces are listed in ``OptimizeResult.warnings``.
 
 The energy-term contract (for plugin authors)
@@ -58,6 +59,8 @@ returns the term. The term
    ``J`` (rows, k) in the order of ``cols``. The framework scatters ``J`` into the
    fixed CSR pattern (``np.bincount`` over a precomputed map), so a term never
    builds sparse matrices.
+5. optionally counts in ``defects(x)`` the places where the hard requirement it guards
+   is broken (default 0); the solver does not report convergence while any are left.
 
 Weights multiply energies: ``E = sum_t w_t sum_i r_ti^2``. Defaults (paper,
 section 7): planarity 1.0, closeness 0.1, regularizers 0.01, edge length =
