@@ -13,8 +13,8 @@ cholespy  sparse Cholesky (``pip install cholespy``; optional, not a dependency)
 
 Measured on the 6,960-vertex hex benchmark system (20,880 unknowns, 793k non-zeros; loaded
 2-core machine, two runs): superlu 0.30 / 0.30 s, qdldl 0.36 s first and 0.33-0.34 s
-refactorized, cholespy 0.33 s. ``auto`` therefore picks ``superlu``; the symbolic reuse of
-qdldl does not pay off here because AMD ordering + numeric factorization dominate.
+refactorized, cholespy 0.33 s: ``auto`` picks ``superlu`` for large systems; on small ones
+(< 5,000 unknowns) it picks qdldl (see :class:`AutoBackend`).
 """
 
 from __future__ import annotations
@@ -134,12 +134,37 @@ def pcg(A, b, precondition, *, rtol: float, maxiter: int):
     return x, -1
 
 
+class AutoBackend:
+    """qdldl below ``threshold`` unknowns, SuperLU from there on.
+
+    Measured (loaded 2-core machine, alternating runs): on the 390-vertex hex benchmark
+    (1,170 unknowns, 33 factorizations) qdldl took 0.18-0.22 s where SuperLU took
+    0.31-0.35 s; on the 6,960-vertex system (20,880 unknowns) SuperLU 0.30 s, qdldl 0.39 s.
+    """
+
+    name = "auto"
+
+    def __init__(self, threshold: int = 5000):
+        self.threshold = int(threshold)
+        self._small, self._large = QDLDLBackend(), SuperLUBackend()
+
+    def _pick(self, S):
+        return self._small if S.shape[0] < self.threshold else self._large
+
+    def factorize(self, S, upper=None, pattern=None):
+        return self._pick(S).factorize(S, upper, pattern)
+
+    def solve(self, S, b, upper=None, pattern=None):
+        return self._pick(S).solve(S, b, upper, pattern)
+
+
 BACKENDS = {"superlu": SuperLUBackend, "qdldl": QDLDLBackend, "cholespy": CholespyBackend}
 
 
 def make_backend(name: str):
-    """A fresh backend instance (``"auto"`` = ``"superlu"``)."""
-    key = "superlu" if name == "auto" else name
-    if key not in BACKENDS:
+    """A fresh backend instance (``"auto"``: qdldl for small systems, SuperLU for large)."""
+    if name == "auto":
+        return AutoBackend()
+    if name not in BACKENDS:
         raise OptimizationError(f"unknown linear solver backend {name!r}; choose auto, {', '.join(BACKENDS)}")
-    return BACKENDS[key]()
+    return BACKENDS[name]()

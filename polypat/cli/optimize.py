@@ -60,7 +60,7 @@ def register(subparsers) -> None:
     p.add_argument("--boundary", default="free", choices=("free", "fixed", "guided"),
                    help="boundary vertices: move freely, stay fixed, or slide along REF's boundary")
     p.add_argument("--backend", default="auto", choices=("auto", "qdldl", "superlu", "cholespy"),
-                   help="sparse solver of the linear systems (default auto = superlu)")
+                   help="sparse solver of the linear systems (default auto: qdldl below 5,000 unknowns, else superlu)")
     p.add_argument("--name", help="which mesh of a multi-mesh PATTERN file")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     add_json_flag(p)
