@@ -214,6 +214,41 @@ MEASURED: dict[str, dict[str, tuple]] = {
     },
 }
 
+#: one full-size run of every config (``polypat sample NAME -o DIR`` without --coarse), same tuple
+#: layout; a loaded machine, optimizer of 2026-12-13. Shown in the README only.
+MEASURED_FULL: dict[str, dict[str, tuple]] = {
+    "fig17_cyclide_patterns": {
+        "3464_face": (1.2e-04, 0.43, 0.01, 0.00, 0, 0, 6),
+        "3636star_edge": (7.8e-03, 0.28, 0.65, 0.19, 0, 0, 16),
+        "488_face": (1.6e-02, 0.06, 1.42, 0.27, 25, 7, 7),
+    },
+    "fig01_knot_3464": {
+        "edge_midpoint": (1.1e-04, 0.47, 0.00, 0.00, 0, 0, 5),
+        "face": (2.3e-04, 0.41, 0.01, 0.00, 0, 0, 32),
+        "vertex": (3.6e-03, 0.05, 0.27, 0.05, 0, 0, 183),
+    },
+    "fig04_bilinear_quads": {
+        "edge_midpoint": (3.5e-03, 0.43, 0.42, 0.10, 0, 0, 3),
+        "no_regularizer": (7.8e-04, 0.40, 0.19, 0.06, 0, 0, 2),
+    },
+    "fig29_two_symmetries": {
+        "edge_midpoint": (3.4e-03, 0.38, 0.16, 0.04, 0, 0, 5),
+        "face": (2.7e-03, 0.47, 0.34, 0.06, 0, 0, 3),
+    },
+    "fig23_freeform_patterns": {
+        "3464_face": (3.1e-03, 0.56, 0.36, 0.09, 0, 0, 20),
+        "3636_vertex": (1.9e-03, 0.61, 0.06, 0.02, 0, 0, 9),
+        "4612_face": (5.6e-03, 0.42, 0.42, 0.05, 0, 0, 49),
+        "six_4612_face": (3.2e-03, 0.40, 1.31, 0.18, 3, 11, 43),
+        "six_floret_vertex": (2.6e-03, 0.44, 0.81, 0.09, 0, 0, 31),
+    },
+    "fig30_488_strips": {
+        "canonical": (2.8e-02, 0.07, 2.53, 0.72, 190, 6, 7),
+        "seed": (2.8e-02, 0.07, 2.53, 0.72, 190, 6, 7),
+        "straight": (2.8e-02, 0.07, 2.53, 0.72, 190, 6, 6),
+    },
+}
+
 # ----------------------------------------------------------------- TOML
 def _toml_value(v) -> str:
     if isinstance(v, bool):
@@ -328,24 +363,33 @@ def readme(name: str, *, coarse: bool = False) -> str:
     lines += ["", "Each run writes `out/<variant>.usda`, a PNG render and a JSON report. Planarity "
               "< 1e-2 (max vertex distance to the face's PCA plane / mean edge) is the paper's "
               "tolerance."]
-    measured = MEASURED.get(name)
-    if measured:
+    if name in MEASURED:
         lines += ["", "## Measured (coarse)", "",
                   "`polypat metrics` on the coarse outputs (lengths in mean edges; time of "
                   "`polypat run`, noisy: a 2-core machine shared with other jobs). CI asserts "
                   "planarity < 1e-2, no flipped or self-intersecting faces, min edge > 0.1 and "
-                  "closeness max < 1; "
-                  "'xfail' rows do not reach that yet and are kept as expected failures. "
-                  "Full-size runs are not measured here.", "",
-                  "| config | planarity max | min edge | closeness max / mean | flipped | "
-                  "self-int. | time | CI |", "|---|---|---|---|---|---|---|---|"]
-        for stem, (pl, me, cmax, cmean, fl, si, t) in measured.items():
-            ok = pl < 1e-2 and fl == 0 and si == 0 and me > 0.1
-            lines.append(f"| `{stem}` | {pl:.1e} | {me:.2f} | {cmax:.2f} / {cmean:.2f} | {fl} | {si} | "
-                         f"{t:.0f} s | {'pass' if ok else 'xfail'} |")
+                  "closeness max < 1; 'xfail' rows do not reach that yet and are kept as expected "
+                  "failures.", ""] + _measured_table(MEASURED[name])
+    if name in MEASURED_FULL:
+        lines += ["", "## Measured (full size, one run, not checked by CI)", "",
+                  "The same metrics after `polypat sample` without `--coarse` (more faces and "
+                  "iterations); 'ok' means the CI checks above would pass.", ""]
+        lines += _measured_table(MEASURED_FULL[name], ci=False)
     if sample.pending:
         lines += ["", "## Notes", "", sample.pending]
     return "\n".join(lines) + "\n"
+
+
+def _measured_table(rows: dict, ci: bool = True) -> list[str]:
+    """Markdown rows of measured metrics (config -> MEASURED tuple)."""
+    out = ["| config | planarity max | min edge | closeness max / mean | flipped | self-int. | time |"
+           + (" CI |" if ci else " ok |"), "|---|---|---|---|---|---|---|---|"]
+    for stem, (pl, me, cmax, cmean, fl, si, t) in rows.items():
+        ok = pl < 1e-2 and fl == 0 and si == 0 and me > 0.1 and cmax < 1.0
+        verdict = ("pass" if ok else "xfail") if ci else ("yes" if ok else "no")
+        out.append(f"| `{stem}` | {pl:.1e} | {me:.2f} | {cmax:.2f} / {cmean:.2f} | {fl} | {si} | "
+                   f"{t:.0f} s | {verdict} |")
+    return out
 
 
 def _get(name: str) -> Sample:
