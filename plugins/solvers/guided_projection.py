@@ -86,17 +86,15 @@ class GuidedProjection:
         How ``mu`` follows the gain ratio: Nielsen's rule (default; measured 28 instead of
         45 iterations on a 1,920-vertex hex pattern) or ``/3`` on success, ``x10`` on failure.
     reuse_factorization : int
-        Solve with conjugate gradients preconditioned by the last factorization while it is
-        at most this many accepted iterations old (0: factorize every solve); a solve that
-        does not reach ``pcg_rtol`` in ``pcg_maxiter`` iterations, or needs more than half
-        of them, factorizes anew. Measured on the 6,960-vertex hex benchmark (60 iterations,
-        loaded machine): the same iterates, linear-solve time 29.7 s instead of 35.0 s; a
-        factorization costs ~30 solves with it there (0.28 s vs 9 ms). The gain is small
-        because the reduced matrix changes a lot between iterations (inequality rows switch
-        on and off), so PCG often fails and the factorization is redone.
-        Only for reduced systems of at least ``reuse_min_unknowns`` unknowns: on the 390-vertex
-        hex benchmark (1,170 unknowns) the failed PCG attempts cost more (0.23 s in 31 calls)
-        than the factorizations they saved (26 in 0.20 s).
+        If > 0, solve with conjugate gradients preconditioned by the last factorization while
+        it is at most this many accepted iterations old; a solve that does not reach
+        ``pcg_rtol`` in ``pcg_maxiter`` iterations, or needs more than half of them,
+        factorizes anew. Off by default: measured in one profiled process on the 6,960-vertex
+        hex benchmark (12 iterations, same iterates): with 10, 14.5 s in PCG (9 successful
+        solves, 79 iterations, plus the failed attempts) to save 9 factorizations, total
+        26.8 s; off, 23 factorizations in 7.8 s, total 14.4 s. The reduced matrix changes too
+        much between iterations (inequality rows switch on and off, the LM damping moves the
+        small eigenvalues). Only for systems of at least ``reuse_min_unknowns`` unknowns.
     pcg_rtol, pcg_maxiter, reuse_min_unknowns : see ``reuse_factorization``.
     fast_assembly : True, False or 'auto'
         Assemble the Schur-reduced normal equations directly into a fixed pattern
@@ -112,7 +110,7 @@ class GuidedProjection:
                  fast_assembly="auto", damping_update: str = "nielsen", continuation: bool = True, patience: int = 3,
                  stall_ratio: float = 0.7, max_boost: float = 100.0, boost_factor: float = 3.0,
                  boost_terms=None, keep_terms=("closeness", "closeness-barycenter", "boundary"),
-                 relax_below: float = 0.25, energy_tolerance: float = 1e-3, reuse_factorization: int = 10,
+                 relax_below: float = 0.25, energy_tolerance: float = 1e-3, reuse_factorization: int = 0,
                  pcg_rtol: float = 1e-8, pcg_maxiter: int = 20, reuse_min_unknowns: int = 5000):
         self.backend_name = backend
         self.reuse_min_unknowns = int(reuse_min_unknowns)
@@ -197,7 +195,8 @@ class GuidedProjection:
     def _linear_solve(self, A, rhs, upper, pattern):
         """Solve ``A x = rhs``: PCG preconditioned by a recent factorization, else factorize anew."""
         f = self._factor
-        if f is not None and self._factor_age <= self.reuse_factorization and A.shape[0] >= self.reuse_min_unknowns:
+        if (f is not None and self.reuse_factorization > 0 and self._factor_age <= self.reuse_factorization
+                and A.shape[0] >= self.reuse_min_unknowns):
             x, k = pcg(A, rhs, f.solve, rtol=self.pcg_rtol, maxiter=self.pcg_maxiter)
             if k >= 0:
                 self._counts["pcg_solves"] += 1
