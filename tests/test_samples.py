@@ -37,9 +37,9 @@ _KNOT_488 = ("(4,8,8) on the knot tube: planarity 1.8e-2 to 6.0e-2 over today's 
 #: (sample, config) -> measured reason; strict: an unexpected pass fails the suite
 XFAIL = {
     ("fig17_cyclide_patterns", "488_face"):
-        "(4,8,8) face symmetry on the coarse cyclide: planarity 6.7e-3, min edge 0.22, but 1 face "
-        "flipped and 11 self-intersecting (earlier optimizer: 14 octagons flipped on the inner, "
-        "negatively curved ring; also without symmetry, and on a 570-face base)",
+        "(4,8,8) face symmetry on the coarse cyclide: planarity 6.7e-3 to 2.4e-2 over today's "
+        "optimizer revisions, 1-14 faces flipped (octagons on the inner, negatively curved ring), "
+        "3-11 self-intersecting, min edge 0.03-0.22; also without symmetry and on a 570-face base",
     ("fig30_488_strips", "canonical"):
         _KNOT_488,
     ("fig30_488_strips", "straight"):
