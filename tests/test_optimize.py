@@ -296,3 +296,22 @@ def test_no_convergence_while_a_corner_is_folded():
     folded = res.metrics.summary["n_self_intersecting"]
     assert res.converged == (folded == 0)
     assert any(h.get("defects") for h in res.history)  # folds were seen on the way
+
+
+def test_pipeline_run_reports_each_optimizer_iteration(tmp_path):
+    from polypat import PolyMesh
+    from polypat.io import save
+    from polypat.pipeline import load_config, run
+
+    m, (V, F) = lifted(lattice.planar("hex", 3, 3), "mixed", grid=30)
+    save(tmp_path / "pattern.usda", m)
+    save(tmp_path / "reference.obj", PolyMesh(V, F))
+    cfg = {"input": {"pattern": "pattern.usda", "reference": "reference.obj"},
+           "optimize": {"iterations": 4, "options": {"tolerance": 1e-12}},
+           "output": {"usd": False, "png": False, "report": False}}
+    said = []
+    res = run(load_config(cfg, base_dir=tmp_path), tmp_path / "out", progress=said.append)
+    lines = [s for s in said if s.startswith("optimize iteration")]
+    assert len(lines) == res.optimization.iterations == 4
+    assert "max planarity" in lines[0] and "step" in lines[0]
+    run(load_config(cfg, base_dir=tmp_path), tmp_path / "out2")  # no progress callable: quiet, no error
