@@ -167,3 +167,25 @@ def test_strip_edge_pairs_are_the_entry_and_exit_edges_of_strip_faces():
             d = V[mesh.edges[k, 1]] - V[mesh.edges[k, 0]]
             assert abs(d[0]) < 1e-12  # rungs of horizontal strips are vertical edges
     assert (mesh.corner_face[pairs[:, 0]] == mesh.corner_face[pairs[:, 1]]).all()
+
+
+def test_cli_optimize_symmetry_strips_and_regularizer_options(tmp_path, capsys):
+    import json
+
+    from polypat.cli import main
+
+    mesh = lattice.lift(_pattern("hex", "3.4.6.4", n=4), lambda x, y: 0.03 * x * x)
+    ref = lattice.lift(lattice.planar("tri", 30, 30, edge_length=0.5), lambda x, y: 0.03 * x * x)
+    src, rp = tmp_path / "p.usda", tmp_path / "ref.obj"
+    polypat.save(src, mesh)
+    polypat.save(rp, ref)
+    capsys.readouterr()
+    assert main(["optimize", str(src), "--reference", str(rp), "-o", str(tmp_path / "o.usda"), "--iterations", "3",
+                 "--symmetry", "face", "--strips", "canonical", "--euclidean", "--regularizer", "fairness",
+                 "--weight", "fairness=0.05", "-q", "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["weights"]["fairness"] == 0.05 and "symmetry-axial" in rep["weights"]
+    terms = {t["name"]: t for t in rep["problem"]["terms"]}
+    assert terms["symmetry-axial"]["euclidean"] is True
+    assert main(["optimize", str(src), "--reference", str(rp), "-o", str(tmp_path / "o2.usda"),
+                 "--regularizer", "nope", "-q"]) == 2

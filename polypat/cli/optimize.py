@@ -23,7 +23,9 @@ EPILOG = """\
 examples:
   polypat optimize hex.usda --reference surface.obj -o planar.usda --report report.json
   polypat optimize p.obj --reference s.obj -o out.obj --weight planarity=5,closeness=0.1
-  polypat optimize p.usda --reference s.obj -o out.usda --symmetry face"""
+  polypat optimize p.usda --reference s.obj -o out.usda --symmetry face
+  polypat optimize p.usda --reference s.obj -o out.usda --symmetry edge-midpoint --strips canonical
+  polypat optimize p.usda --reference s.obj -o out.usda --regularizer fairness --weight fairness=0.1"""
 
 
 def parse_weights(text: str) -> dict[str, float]:
@@ -57,6 +59,14 @@ def register(subparsers) -> None:
     p.add_argument("--symmetry", default="none", metavar="KIND",
                    help="symmetry regularizer: none (default), 'file' (the configuration stored in "
                         "PATTERN) or a symmetry kind (see 'polypat plugins')")
+    p.add_argument("--euclidean", action="store_true",
+                   help="Euclidean instead of affine symmetries (n* = a in Eq. 5, r = n_bar in Eq. 6)")
+    p.add_argument("--strips", default="none", metavar="M",
+                   help="strip decomposition the --symmetry assignment follows: none (default), canonical, "
+                        "seed:<face>:<direction> or a family number N (see 'polypat strips')")
+    p.add_argument("--regularizer", action="append", default=[], metavar="NAME",
+                   help="add a comparison regularizer: fairness, laplacian, edge-length, angles or area "
+                        "(repeatable; weight with --weight NAME=W)")
     p.add_argument("--boundary", default="free", choices=("free", "fixed", "guided"),
                    help="boundary vertices: move freely, stay fixed, or slide along REF's boundary")
     p.add_argument("--backend", default="auto", choices=("auto", "qdldl", "superlu", "cholespy"),
@@ -67,7 +77,7 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-def _symmetry_terms(mesh, kind: str):
+def _symmetry_terms(mesh, kind: str, *, euclidean: bool = False, strips: str = "none", reference=None):
     if kind == "none":
         return []
     from .. import symmetry
@@ -76,8 +86,14 @@ def _symmetry_terms(mesh, kind: str):
         cfg = symmetry.from_mesh(mesh)
         if cfg is None:
             raise ConfigError("--symmetry file: the pattern holds no symmetry configuration")
+        cfg.euclidean = cfg.euclidean or euclidean
     else:
-        cfg = symmetry.configure(mesh, kind)
+        dec = None
+        if strips not in (None, "", "none"):
+            from .. import strips as strips_mod
+
+            dec = strips_mod.decompose(mesh, strips, reference=reference)
+        cfg = symmetry.configure(mesh, kind, strips=dec, euclidean=euclidean)
     return cfg.energy_terms()
 
 
@@ -103,7 +119,8 @@ def run(args) -> int:
     terms = [(t, {}) for t in DEFAULT_TERMS]
     if args.boundary == "guided":
         terms.append(("boundary", {}))
-    terms += _symmetry_terms(mesh, args.symmetry)
+    terms += _symmetry_terms(mesh, args.symmetry, euclidean=args.euclidean, strips=args.strips, reference=reference)
+    terms += [(name, {}) for name in args.regularizer]
 
     def progress(e):
         if not args.quiet:
