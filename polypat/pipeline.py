@@ -36,6 +36,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from .jsonutil import to_jsonable
 from .errors import ConfigError, PolypatError
 from .mesh import PolyMesh
 
@@ -466,22 +467,7 @@ class RunResult:
 
 
 def _json_safe(obj):
-    if isinstance(obj, dict):
-        return {str(k): _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_json_safe(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _json_safe(obj.tolist())
-    if isinstance(obj, (np.bool_,)):
-        return bool(obj)
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        x = float(obj)
-        return x if np.isfinite(x) else None
-    if isinstance(obj, Path):
-        return str(obj)
-    return obj
+    return to_jsonable(obj, finite=True)
 
 
 # --------------------------------------------------------------------------- run

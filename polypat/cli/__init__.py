@@ -115,17 +115,12 @@ def print_json(obj) -> None:
 
 
 def _json_default(o):
-    import numpy as np
+    from ..jsonutil import to_jsonable
 
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.integer,)):
-        return int(o)
-    if isinstance(o, (np.floating,)):
-        return float(o)
-    if isinstance(o, (np.bool_,)):
-        return bool(o)
-    raise TypeError(f"not JSON serializable: {type(o).__name__}")
+    value = to_jsonable(o)
+    if value is o:
+        raise TypeError(f"not JSON serializable: {type(o).__name__}")
+    return value
 
 
 def add_json_flag(parser: argparse.ArgumentParser) -> None:
