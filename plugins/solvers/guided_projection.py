@@ -22,10 +22,11 @@ Each iteration:
    this control faces fold into bow-ties and flip (measured).
 5. Continuation: if the max planarity stalls above the tolerance, the weights of all
    terms but closeness are raised x3 (up to 100x); see ``GuidedProjection(continuation=...)``.
-6. Stop when max planarity < tolerance and either the largest vertex step < step
-   tolerance or the energy stalls (relative change < ``energy_tolerance``),
-   after ``iterations`` accepted steps, or when no step is accepted with ``mu`` at its
-   maximum. Non-finite values never reach the returned iterate.
+6. Stop at the first iterate with max planarity < tolerance and no folded corner (term
+   ``defects``); with ``settle=True`` only once the largest vertex step < step tolerance
+   or the energy stalls (relative change < ``energy_tolerance``); after ``iterations``
+   accepted steps; or when no step is accepted with ``mu`` at its maximum. Non-finite
+   values never reach the returned iterate.
 """
 
 from __future__ import annotations
@@ -78,6 +79,12 @@ class GuidedProjection:
         divided by ``boost_factor`` again (never below the user's weights).
     patience, stall_ratio, max_boost, boost_factor, boost_terms, keep_terms, relax_below :
         see ``continuation``.
+    settle : bool
+        Off (default): stop at the first iterate whose max planarity is below the tolerance
+        with no folded corner (the metric the run is asked for). On: also wait for the step
+        to fall below ``step_tolerance`` or the energy to stall (``energy_tolerance``); the
+        iterates then mostly slide in the tangent planes. Measured on the 7,056-vertex quad
+        benchmark: planarity < 1e-3 at iteration 27, "settled" only at 87 (53 s instead of 20 s).
     energy_tolerance : float
         Also converged when the planarity is below tolerance and the energy did not get
         lower than the best of the previous 5 iterations by this fraction (the iterates
@@ -111,8 +118,10 @@ class GuidedProjection:
                  stall_ratio: float = 0.7, max_boost: float = 100.0, boost_factor: float = 3.0,
                  boost_terms=None, keep_terms=("closeness", "closeness-barycenter", "boundary"),
                  relax_below: float = 0.25, energy_tolerance: float = 1e-3, reuse_factorization: int = 0,
-                 pcg_rtol: float = 1e-8, pcg_maxiter: int = 20, reuse_min_unknowns: int = 5000):
+                 pcg_rtol: float = 1e-8, pcg_maxiter: int = 20, reuse_min_unknowns: int = 5000,
+                 settle: bool = False):
         self.backend_name = backend
+        self.settle = bool(settle)
         self.reuse_min_unknowns = int(reuse_min_unknowns)
         self.reuse_factorization = int(reuse_factorization)
         self.pcg_rtol = float(pcg_rtol)
@@ -404,10 +413,10 @@ class GuidedProjection:
             if drift > 1e3:
                 message = "diverged (vertices moved more than 1000 mean edges); returning the last iterate"
                 break
-            if pmax < tolerance and step < step_tolerance and not defects:
+            if pmax < tolerance and not defects and (step < step_tolerance or not self.settle):
                 converged = True
                 message = (f"converged: max planarity {pmax:.2e} < {tolerance:.0e}, "
-                           f"step {step:.1e} < {step_tolerance:.0e}")
+                           f"step {step:.1e}" + (f" < {step_tolerance:.0e}" if self.settle else ""))
                 break
             window = [h["energy"] for h in history[-6:-1]]
             boosted = any(h.get("planarity_weight") for h in history[-6:])

@@ -71,6 +71,9 @@ def register(subparsers) -> None:
                    help="boundary vertices: move freely, stay fixed, or slide along REF's boundary")
     p.add_argument("--backend", default="auto", choices=("auto", "qdldl", "superlu", "cholespy"),
                    help="sparse solver of the linear systems (default auto: qdldl below 5,000 unknowns, else superlu)")
+    p.add_argument("--settle", action="store_true",
+                   help="after reaching the tolerance, keep iterating until the steps get small or the "
+                        "energy stalls (default: stop at the first planar iterate without folded corners)")
     p.add_argument("--name", help="which mesh of a multi-mesh PATTERN file")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     add_json_flag(p)
@@ -127,7 +130,7 @@ def run(args) -> int:
             print(progress_line(e), file=sys.stderr, flush=True)
 
     res = optimize(mesh, reference, weights=args.weight, iterations=args.iterations, tolerance=args.tolerance,
-                   terms=terms, boundary=args.boundary, solver_options={"backend": args.backend},
+                   terms=terms, boundary=args.boundary, solver_options={"backend": args.backend, "settle": args.settle},
                    callback=progress)
     out = res.mesh
     if "usd" in out_fmt.name.lower():

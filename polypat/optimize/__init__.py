@@ -27,8 +27,9 @@ How it works
   planarity stalls above the tolerance, the solver raises every weight but
   closeness x3 (up to 100x; ``solver_options={"continuation": False}`` turns it
   off); the final weights are in ``OptimizeResult.solver["final_weights"]``.
-* **Stopping.** Max planarity below ``tolerance``, no term reporting defects (folded
-  corners, :meth:`EnergyTerm.defects`), and either the largest vertex step below
+* **Stopping.** The first iterate with max planarity below ``tolerance`` and no term
+  reporting defects (folded corners, :meth:`EnergyTerm.defects`); with
+  ``solver_options={"settle": True}`` also the largest vertex step below
   ``step_tolerance`` or no energy progress over 5 iterations; or the iteration limit; or
   no acceptable step (the last good iterate is returned, with a message).
   Collapsed edges, flipped and folded faces are listed in ``OptimizeResult.warnings``.
