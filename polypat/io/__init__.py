@@ -9,6 +9,7 @@ trimesh (triangles, for reference surfaces). Third-party formats register throug
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Sequence
 
@@ -17,6 +18,21 @@ from ..mesh import PolyMesh
 from .atomic import atomic_path
 
 __all__ = ["load", "load_all", "save", "select", "format_for", "atomic_path"]
+
+
+@contextmanager
+def _naming_file(path, role: str):
+    """Give polypat errors raised inside the block the file's name; report bad options as user errors."""
+    try:
+        yield
+    except PolypatError as exc:
+        if exc.path is None:
+            raise type(exc)(exc.reason, path=path) from exc
+        raise
+    except TypeError as exc:
+        if "unexpected keyword argument" not in str(exc):
+            raise
+        raise FormatError(f"{role}: {exc}", path=path) from None
 
 
 def format_for(path, *, mode: str = "read", format: str | None = None):
@@ -69,15 +85,8 @@ def load_all(path, *, format: str | None = None, **options) -> list[PolyMesh]:
         raise FormatError("empty file", path=path)
     fmt = format_for(p, mode="read", format=format)
     try:
-        meshes = fmt.reader(p, **options)
-    except PolypatError as exc:
-        if exc.path is None:
-            raise type(exc)(exc.reason, path=path) from exc
-        raise
-    except TypeError as exc:
-        if "unexpected keyword argument" not in str(exc):
-            raise
-        raise FormatError(f"{fmt.name} reader: {exc}", path=path) from None
+        with _naming_file(path, f"{fmt.name} reader"):
+            meshes = fmt.reader(p, **options)
     except (OSError, ValueError, UnicodeDecodeError, IndexError, KeyError) as exc:
         raise FormatError(f"cannot read as {fmt.name}: {exc}", path=path) from exc
     if not meshes:
@@ -158,15 +167,8 @@ def save(path, meshes: PolyMesh | Sequence[PolyMesh], *, format: str | None = No
     if p.parent and not p.parent.exists():
         raise FormatError("the folder does not exist", path=path)
     try:
-        fmt.writer(p, items, **options)
-    except PolypatError as exc:
-        if exc.path is None:
-            raise type(exc)(exc.reason, path=path) from exc
-        raise
-    except TypeError as exc:
-        if "unexpected keyword argument" not in str(exc):
-            raise
-        raise FormatError(f"{fmt.name} writer: {exc}", path=path) from None
+        with _naming_file(path, f"{fmt.name} writer"):
+            fmt.writer(p, items, **options)
     except OSError as exc:
         raise FormatError(f"cannot write: {exc.strerror or exc}", path=path) from exc
     return p
