@@ -380,6 +380,7 @@ def enumerate_decompositions(mesh: PolyMesh, *, face: int | None = None) -> list
     Each family is grown from ``face`` through one pair of its (near-)opposite
     edges and completed by parallel strips (generator ``straight``). Families
     that bend at singularities or leave interior faces isolated are returned too;
+    the generator ``tiles`` adds its provenance constructions (``info['construction']``);
     see ``info['isolated']`` and :attr:`StripDecomposition.complete`.
     """
     from .registry import get_registry
@@ -388,7 +389,11 @@ def enumerate_decompositions(mesh: PolyMesh, *, face: int | None = None) -> list
     if pattern in UNDECOMPOSABLE:
         raise NoDecomposition(UNDECOMPOSABLE[pattern])
     gen = get_registry().get("strips", "straight").factory()
-    return gen.families(mesh, face=face)
+    fams = gen.families(mesh, face=face)
+    tiles = get_registry().find("strips", "tiles")  # provenance constructions (rings, rows), when registered
+    if tiles is not None and hasattr(tiles.factory(), "candidates"):
+        fams += tiles.factory().candidates(mesh)
+    return fams
 
 
 def feasible(mesh: PolyMesh) -> tuple[bool, str]:

@@ -189,3 +189,29 @@ def test_cli_optimize_symmetry_strips_and_regularizer_options(tmp_path, capsys):
     assert terms["symmetry-axial"]["euclidean"] is True
     assert main(["optimize", str(src), "--reference", str(rp), "-o", str(tmp_path / "o2.usda"),
                  "--regularizer", "nope", "-q"]) == 2
+
+
+# the patterns the greedy straight growth cannot decompose (section 3.3 says they admit many decompositions)
+PROVENANCE = ["3.4.6.4*", "4.6.12*", "4.6.12", "3.3.3.3.6"]
+
+
+@pytest.mark.parametrize("name", PROVENANCE)
+@pytest.mark.parametrize("where", ["planar", "torus"])
+def test_provenance_strips_decompose_duals_bevel_and_snub_completely(name, where):
+    from polypat.patterns import generate
+
+    base = lattice.planar("hex", 12, 12) if where == "planar" else lattice.torus("hex", 12, 12)
+    mesh = generate(base, name)
+    for method in ("tiles", "canonical"):
+        dec = strips.decompose(mesh, method, require_complete=True)
+        res = strips.check(mesh, dec)
+        assert res.valid and res.complete, res.problems
+        allf = np.concatenate(dec.strips)
+        assert len(allf) == len(np.unique(allf)) == mesh.n_faces
+        # no interior face is left as a one-face strip (those would not be strips in the paper's sense)
+        assert dec.info["isolated"] == 0
+        assert (dec.strip_lengths() >= 2).all()
+    if name.endswith("*"):  # duals: each strip is the closed ring of the 6 or 12 corner tiles of one base face
+        assert dec.closed.all() and dec.n_strips == base.n_faces
+    ok, reason = strips.feasible(mesh)
+    assert ok, reason

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .tiles import _score, candidates
 from .walk import StripGrower, central_face
 
 
@@ -43,6 +44,21 @@ class CanonicalStrips:
         field, ratio = ruling_field(mesh, reference)
         f = central_face(mesh) if seed_face is None else int(seed_face)
         g = StripGrower(mesh)
-        return g.family(f, field[f], field=field, method="canonical",
-                        info={"curvature_ratio_median": float(np.median(ratio)),
-                              "direction_source": "igl.principal_curvature (min |k| direction)"})
+        info = {"curvature_ratio_median": float(np.median(ratio)),
+                "direction_source": "igl.principal_curvature (min |k| direction)"}
+        dec = g.family(f, field[f], field=field, method="canonical", info=info)
+        if dec.info.get("isolated") or dec.info.get("interior_ends"):
+            # greedy straight growth left gaps: use the provenance construction whose rows follow the field best
+            alt = [d for d in candidates(mesh) if not d.info.get("isolated")]
+            if alt:
+                def along(d):
+                    s = max(d.strips, key=len)
+                    if len(s) < 2:
+                        return 0.0
+                    t = mesh.face_centroids[s[min(2, len(s) - 1)]] - mesh.face_centroids[s[0]]
+                    return -abs(float(np.dot(t, field[s[0]]))) / max(float(np.linalg.norm(t)), 1e-300)
+                best = min(alt, key=lambda d: (_score(d), along(d)))
+                best.method = "canonical"
+                best.info.update(info, fallback="tiles")
+                return best
+        return dec

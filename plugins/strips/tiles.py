@@ -1,0 +1,300 @@
+"""Generator ``tiles``: strip decompositions built from the provenance tags.
+
+Pattern operators tag every face with the base element it came from
+(:mod:`polypat.provenance`). Two constructions follow the base structure
+instead of growing straight strips greedily:
+
+*rings*
+    Patterns made only of corner or flag tiles (the duals ``(3,4,6,4)*``
+    = ortho and ``(4,6,12)*`` = meta): the tiles of one base face all share
+    the face-centre vertex and form a closed ring around it; each ring is one
+    (closed) strip.
+*rows*
+    Patterns with one face tile per base face of even degree (``(4,6,12)`` =
+    bevel, ``(3^4,6)`` = snub, ...): a straight strip of base faces becomes a
+    strip of the face tiles and the edge/corner tiles between consecutive ones
+    (the tiles of the crossed base edge). The base strips run in parallel (a
+    direction is transported combinatorially from face to face, so this works
+    on a torus too). What is left between two rows (vertex and edge tiles along
+    the zigzag of base edges) falls apart into dual paths, which are strips as
+    they are; a left-over component that is not a path is peeled into induced
+    paths greedily.
+
+The result is returned only when it is a valid decomposition; the caller
+compares it with the straight families (``info['isolated']`` counts interior
+one-face strips).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from polypat import provenance
+from polypat.errors import ConfigError
+from polypat.strips import StripDecomposition, check
+
+_FACE, _EDGE, _CORNER, _FLAG, _VERTEX = (provenance.KIND_CODE[k] for k in ("face", "edge", "corner", "flag", "vertex"))
+
+
+class _Topo:
+    def __init__(self, mesh):
+        self.mesh = mesh
+        tw = mesh.twin
+        self.nb = np.where(tw >= 0, mesh.corner_face[np.maximum(tw, 0)], -1)
+        self.off = mesh.face_offsets
+        self.deg = mesh.face_counts
+        self.adj = [set() for _ in range(mesh.n_faces)]
+        for a, b in mesh.face_adjacency:
+            if a != b:
+                self.adj[int(a)].add(int(b))
+                self.adj[int(b)].add(int(a))
+        bv = mesh.boundary_vertex_mask
+        self.touches_boundary = np.bincount(mesh.corner_face, weights=bv[mesh.face_indices].astype(float),
+                                            minlength=mesh.n_faces) > 0
+
+    def corner_nb(self, f, k):
+        f = int(f)
+        return int(self.nb[self.off[f] + int(k) % int(self.deg[f])])
+
+
+def order_path(adj, faces):
+    """Order ``faces`` along the path or cycle their induced dual graph forms; None if it is neither."""
+    S = set(int(f) for f in faces)
+    if len(S) == 1:
+        return [next(iter(S))], False
+    d = {f: len(adj[f] & S) for f in S}
+    if max(d.values()) > 2 or min(d.values()) == 0:
+        return None
+    ends = [f for f in S if d[f] == 1]
+    if len(ends) not in (0, 2):
+        return None
+    start = min(ends) if ends else min(S)
+    out, prev, cur = [start], -1, start
+    while True:
+        nxt = [g for g in adj[cur] & S if g != prev and g != start]
+        if not nxt:
+            break
+        prev, cur = cur, nxt[0]
+        out.append(cur)
+    if len(out) != len(S):
+        return None
+    return out, not ends
+
+
+def _peel(adj, faces, touches_boundary):
+    """Cover a connected face set with induced dual paths, greedily from low-degree faces."""
+    S = set(int(f) for f in faces)
+    strips = []
+    while S:
+        start = min(S, key=lambda f: (len(adj[f] & S), not touches_boundary[f], f))
+        path, mark = [start], {start}
+        S.discard(start)
+        while True:
+            cur = path[-1]
+            # a candidate may touch the strip only at the current end (induced path)
+            cand = [g for g in adj[cur] & S if not (adj[g] & (mark - {cur}))]
+            if not cand:
+                break
+            g = min(cand, key=lambda g: (len(adj[g] & S), g))
+            path.append(g)
+            mark.add(g)
+            S.discard(g)
+        strips.append(path)
+    return strips
+
+
+def _finish(mesh, topo, strips, closed, method, info):
+    S = set().union(*[set(map(int, s)) for s in strips]) if strips else set()
+    rest = [f for f in range(mesh.n_faces) if f not in S]
+    seen = set()
+    for f in rest:
+        if f in seen:
+            continue
+        comp, q = [], deque([f])
+        seen.add(f)
+        restset = set(rest)
+        while q:
+            g = q.popleft()
+            comp.append(g)
+            for h in topo.adj[g]:
+                if h in restset and h not in seen:
+                    seen.add(h)
+                    q.append(h)
+        o = order_path(topo.adj, comp)
+        if o is not None:
+            strips.append(o[0])
+            closed.append(o[1])
+        else:
+            for p in _peel(topo.adj, comp, topo.touches_boundary):
+                strips.append(p)
+                closed.append(False)
+    iso = [int(s[0]) for s in strips if len(s) == 1 and not topo.touches_boundary[s[0]]]
+    meta = dict(info)
+    meta.update({"isolated": len(iso), "isolated_example": iso[0] if iso else None, "interior_ends": 0})
+    if iso:
+        meta["reason"] = f"{len(iso)} interior faces can only form one-face strips (e.g. face {iso[0]})"
+    dec = StripDecomposition(strips, np.asarray(closed, bool), mesh.n_faces, method=method, info=meta)
+    return dec if check(mesh, dec).valid else None
+
+
+def rings(mesh, topo=None):
+    """Rings of corner/flag tiles around each base face centre, or None when the pattern has other tiles."""
+    src, vsrc = provenance.source(mesh.face_data), provenance.source(mesh.vertex_data)
+    if src is None or vsrc is None or not np.isin(src[0], (_CORNER, _FLAG)).all():
+        return None
+    topo = topo or _Topo(mesh)
+    centre = vsrc[0][mesh.face_indices] == _FACE
+    cnt = np.bincount(mesh.corner_face, weights=centre.astype(float), minlength=mesh.n_faces)
+    if not (cnt == 1).all():
+        return None
+    key = np.zeros(mesh.n_faces, np.int64)
+    key[mesh.corner_face[centre]] = mesh.face_indices[centre]
+    strips, closed = [], []
+    order = np.argsort(key, kind="stable")
+    bounds = np.flatnonzero(np.diff(key[order])) + 1
+    for group in np.split(order, bounds):
+        o = order_path(topo.adj, group)
+        if o is None:
+            return None
+        strips.append(o[0])
+        closed.append(o[1])
+    return _finish(mesh, topo, strips, closed, "tiles", {"construction": "rings"})
+
+
+def _step(topo, kind, F, k):
+    """From face tile F through its corner k: (connector faces, next face tile G, G's entry corner) or None."""
+    X = topo.corner_nb(F, k)
+    if X < 0 or kind[X] not in (_EDGE, _CORNER):
+        return None
+    path = [X]
+    G = [g for g in topo.adj[X] if g != F and kind[g] == _FACE]
+    if not G:
+        Y = [g for g in topo.adj[X] if g != F and kind[g] == kind[X]]
+        if len(Y) != 1:
+            return None
+        path.append(Y[0])
+        G = [g for g in topo.adj[Y[0]] if g != X and kind[g] == _FACE and g != F]
+    if len(G) != 1:
+        return None
+    G = G[0]
+    o, n = int(topo.off[G]), int(topo.deg[G])
+    entry = [j for j in range(n) if int(topo.nb[o + j]) == path[-1]]
+    if len(entry) != 1:
+        return None
+    return path, G, entry[0]
+
+
+def rows(mesh, seed_face=None, family=0, topo=None):
+    """Rows of face tiles along straight base strips (family ``family`` of the seed tile), or None."""
+    src = provenance.source(mesh.face_data)
+    if src is None:
+        return None
+    kind = src[0]
+    ft = np.flatnonzero(kind == _FACE)
+    if len(ft) == 0 or (mesh.face_counts[ft] % 2).any() or len(np.unique(src[1][ft])) != len(ft):
+        return None
+    topo = topo or _Topo(mesh)
+    if seed_face is None or kind[int(seed_face)] != _FACE:
+        C = mesh.face_centroids
+        d = np.linalg.norm(C[ft] - C[ft].mean(0), axis=1) + np.where(topo.touches_boundary[ft], 1e9, 0.0)
+        seed_face = int(ft[np.argmin(d)])
+    seed_face = int(seed_face)
+    n0 = int(topo.deg[seed_face])
+    if not (0 <= int(family) < n0 // 2):
+        raise ConfigError(f"strip family {family} does not exist; the seed tile has {n0 // 2} families")
+    # transport the row direction (a corner of each face tile) over the face tiles
+    direc = {seed_face: int(family)}
+    q = deque([seed_face])
+    while q:
+        F = q.popleft()
+        n = int(topo.deg[F])
+        for a in range(n):
+            st = _step(topo, kind, F, direc[F] + a)
+            if st is None or st[1] in direc:
+                continue
+            G, j = st[1], st[2]
+            m = int(topo.deg[G])
+            direc[G] = (j + m // 2 - a) % m
+            q.append(G)
+    owner = np.full(mesh.n_faces, -1, np.int64)
+    strips, closed = [], []
+
+    def walk(F, k, start):
+        out = []
+        while True:
+            st = _step(topo, kind, F, k)
+            if st is None:
+                return out, False
+            path, G, j = st
+            if G == start and len(out) >= 2 and all(owner[p] == -1 for p in path):
+                return out + path, True
+            if owner[G] != -1 or any(owner[p] != -1 for p in path):
+                return out, False
+            owner[path] = -2
+            owner[G] = -2
+            out += path + [G]
+            F, k = G, j + int(topo.deg[G]) // 2
+
+    for F in [seed_face] + [int(f) for f in ft if int(f) != seed_face]:
+        if owner[F] != -1 or F not in direc:
+            continue
+        owner[F] = -2
+        fwd, cl = walk(F, direc[F], F)
+        bwd = [] if cl else walk(F, direc[F] + int(topo.deg[F]) // 2, F)[0]
+        s = bwd[::-1] + [F] + fwd
+        owner[s] = len(strips)
+        strips.append(s)
+        closed.append(cl)
+    return _finish(mesh, topo, strips, closed, "tiles",
+                   {"construction": "rows", "seed_face": seed_face, "family": int(family)})
+
+
+def _score(dec):
+    return (int(dec.info.get("isolated", 0)), int((dec.strip_lengths() == 1).sum()), dec.n_strips)
+
+
+def candidates(mesh, seed_face=None):
+    """Every provenance construction that applies to ``mesh`` (rings, and the row families)."""
+    topo = _Topo(mesh)
+    out = []
+    r = rings(mesh, topo)
+    if r is not None:
+        out.append(r)
+    src = provenance.source(mesh.face_data)
+    if src is not None and (src[0] == _FACE).any():
+        first = rows(mesh, seed_face, 0, topo)
+        if first is not None:
+            out.append(first)
+            n = int(mesh.face_counts[first.info["seed_face"]])
+            for k in range(1, n // 2):
+                d = rows(mesh, first.info["seed_face"], k, topo)
+                if d is not None:
+                    out.append(d)
+    return out
+
+
+def best(mesh, seed_face=None):
+    """The provenance decomposition with the fewest interior one-face strips, or None."""
+    c = candidates(mesh, seed_face)
+    return min(c, key=_score) if c else None
+
+
+class TileStrips:
+    """Strips from the provenance tags: rings of corner tiles, or rows of face tiles."""
+
+    def candidates(self, mesh, seed_face=None):
+        return candidates(mesh, seed_face)
+
+    def decompose(self, mesh, *, seed_face=None, family=None, **_ignored):
+        if family is not None:
+            d = rows(mesh, seed_face, int(family))
+        else:
+            d = best(mesh, seed_face)
+        if d is None:
+            from polypat.strips import NoDecomposition
+
+            raise NoDecomposition("the tiles generator needs provenance tags of a ring (corner/flag tiles) "
+                                  "or row (one even face tile per base face) pattern")
+        return d
