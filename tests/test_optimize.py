@@ -60,10 +60,9 @@ def test_quality_on_curved_surfaces(pattern, surface):
 @pytest.mark.parametrize("pattern,surface", [("quad", "negative"), ("hex", "mixed"), ("3.4.6.4", "mixed")])
 def test_without_degeneracy_terms_the_run_degenerates(pattern, surface):
     m, ref = lifted(_pattern(pattern), surface)
-    # run to a settled state (the default stops at the first planar iterate, where the 3.4.6.4 run's
+    # run to a settled state (the default; stopped at the first planar iterate, the 3.4.6.4 run's
     # shortest edge is still 0.18 mean edges on its way down)
-    bare = optimize(m, ref, iterations=100, weights=W, terms=["planarity", "closeness"],
-                    solver_options={"settle": True})
+    bare = optimize(m, ref, iterations=100, weights=W, terms=["planarity", "closeness"])
     s = bare.metrics.summary
     # planar and on the surface -- by collapsing edges and folding faces (the paper's Fig. 4, middle)
     assert s["planarity_max"] < 1e-3

@@ -17,14 +17,15 @@ Each iteration:
 
 4. Step control: evaluate the energy at ``x + dx`` with the same constants; accept if
    it did not rise, then update ``mu`` from the gain ratio (actual / predicted decrease,
-   Nielsen's rule), else ``mu *= 2, 4, 8, ...`` and solve again. A step moving
+   Nielsen's rule); else try ``x + dx/2``, ``x + dx/4`` (``backtrack``; accepted with
+   ``mu *= 2``), else ``mu *= 2, 4, 8, ...`` and solve again. A step moving
    a vertex farther than ``max_step`` mean edges is rejected the same way. Without
    this control faces fold into bow-ties and flip (measured).
 5. Continuation: if the max planarity stalls above the tolerance, the weights of all
    terms but closeness are raised x3 (up to 100x); see ``GuidedProjection(continuation=...)``.
-6. Stop at the first iterate with max planarity < tolerance and no folded corner (term
-   ``defects``); with ``settle=True`` only once the largest vertex step < step tolerance
-   or the energy stalls (relative change < ``energy_tolerance``); after ``iterations``
+6. Stop when max planarity < tolerance, no folded corner (term ``defects``) and (with
+   ``settle=True``, the default) the largest vertex step < step tolerance or the energy
+   stalls (relative change < ``energy_tolerance``); after ``iterations``
    accepted steps; or when no step is accepted with ``mu`` at its maximum. Non-finite
    values never reach the returned iterate.
 """
@@ -79,12 +80,23 @@ class GuidedProjection:
         divided by ``boost_factor`` again (never below the user's weights).
     patience, stall_ratio, max_boost, boost_factor, boost_terms, keep_terms, relax_below :
         see ``continuation``.
+    backtrack : int
+        When the full step raises the energy (or moves a vertex more than ``max_step``), first
+        try this many shortened steps along it (x0.5 each; energy evaluations only) before
+        raising ``mu`` and solving again; after a shortened step ``mu`` is doubled. Measured
+        (factorizations / iterations, before -> with 2): hex 390 33/25 -> 14/14 (planarity
+        < 1e-3 after 0.10 s instead of 0.13 s), quad 400 28/15 -> 16/16, hex 6,960 61/41 ->
+        54/54 (same time within noise), quad 7,056 46/27 -> 26/26 (11.5 s instead of 13.5 s).
     settle : bool
-        Off (default): stop at the first iterate whose max planarity is below the tolerance
-        with no folded corner (the metric the run is asked for). On: also wait for the step
-        to fall below ``step_tolerance`` or the energy to stall (``energy_tolerance``); the
-        iterates then mostly slide in the tangent planes. Measured on the 7,056-vertex quad
-        benchmark: planarity < 1e-3 at iteration 27, "settled" only at 87 (53 s instead of 20 s).
+        On (default): after the max planarity is below the tolerance (and no corner is
+        folded), also wait for the step to fall below ``step_tolerance`` or the energy to
+        stall (``energy_tolerance``). Off: stop at the first such iterate. Measured on the
+        7,056-vertex quad benchmark: planarity < 1e-3 at iteration 27, settled only at 87
+        (off: 15 s total instead of 54 s; closeness max 0.158 instead of 0.073 mean edges,
+        no flipped faces instead of 2). Not the default because a settled run is what the
+        symmetry tests' claims are measured on (e.g. polyline fairness 0.1 on the Fig. 4
+        paraboloid: planar and 0.03 mean edges off the surface at iteration 19, 1.5 mean
+        edges off once settled).
     energy_tolerance : float
         Also converged when the planarity is below tolerance and the energy did not get
         lower than the best of the previous 5 iterations by this fraction (the iterates
@@ -119,8 +131,9 @@ class GuidedProjection:
                  boost_terms=None, keep_terms=("closeness", "closeness-barycenter", "boundary"),
                  relax_below: float = 0.25, energy_tolerance: float = 1e-3, reuse_factorization: int = 0,
                  pcg_rtol: float = 1e-8, pcg_maxiter: int = 20, reuse_min_unknowns: int = 5000,
-                 settle: bool = False):
+                 settle: bool = True, backtrack: int = 2):
         self.backend_name = backend
+        self.backtrack = int(backtrack)
         self.settle = bool(settle)
         self.reuse_min_unknowns = int(reuse_min_unknowns)
         self.reuse_factorization = int(reuse_factorization)
@@ -327,6 +340,7 @@ class GuidedProjection:
                 message = "non-finite energy at the current iterate; returning the last good iterate"
                 break
             ok = False
+            partial = False
             rejections = 0
             nu = 2.0
             while True:
@@ -352,6 +366,17 @@ class GuidedProjection:
                         ok = bool(np.isfinite(E1))
                     else:
                         ok = bool(np.isfinite(E1) and E1 <= E0 * (1 + 1e-12) + 1e-300 and step <= self.max_step)
+                        # backtracking along the same step: energy evaluations instead of new solves
+                        alpha = min(0.5, self.max_step / step) if step > 0 else 0.5
+                        for _ in range(self.backtrack if not ok else 0):
+                            xa = x + alpha * dx
+                            t0 = time.perf_counter()
+                            Ea, ena = problem.energy(xa)
+                            split["energy"] += time.perf_counter() - t0
+                            if np.isfinite(Ea) and Ea <= E0 * (1 + 1e-12) + 1e-300:
+                                ok, partial, x1, E1, energies1, step = True, True, xa, Ea, ena, alpha * step
+                                break
+                            alpha *= 0.5
                 else:
                     ok = False
                 if ok:
@@ -373,7 +398,9 @@ class GuidedProjection:
             x = x1
             accepted += 1
             self._factor_age += 1
-            if self.lm and self.damping_update == "nielsen":
+            if self.lm and partial:
+                mu = min(max(mu * 2.0, 1e-6), self.mu_max)  # only a shortened step reduced the energy
+            elif self.lm and self.damping_update == "nielsen":
                 # Nielsen's update from the gain ratio (actual / predicted decrease)
                 pred = E0 - model
                 rho = (E0 - E1) / pred if pred > 0 else 0.0

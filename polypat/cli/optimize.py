@@ -71,9 +71,9 @@ def register(subparsers) -> None:
                    help="boundary vertices: move freely, stay fixed, or slide along REF's boundary")
     p.add_argument("--backend", default="auto", choices=("auto", "qdldl", "superlu", "cholespy"),
                    help="sparse solver of the linear systems (default auto: qdldl below 5,000 unknowns, else superlu)")
-    p.add_argument("--settle", action="store_true",
-                   help="after reaching the tolerance, keep iterating until the steps get small or the "
-                        "energy stalls (default: stop at the first planar iterate without folded corners)")
+    p.add_argument("--no-settle", dest="settle", action="store_false",
+                   help="stop at the first iterate below the tolerance without folded corners (default: "
+                        "keep iterating until the steps get small or the energy stalls)")
     p.add_argument("--name", help="which mesh of a multi-mesh PATTERN file")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     add_json_flag(p)

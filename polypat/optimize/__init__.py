@@ -27,11 +27,11 @@ How it works
   planarity stalls above the tolerance, the solver raises every weight but
   closeness x3 (up to 100x; ``solver_options={"continuation": False}`` turns it
   off); the final weights are in ``OptimizeResult.solver["final_weights"]``.
-* **Stopping.** The first iterate with max planarity below ``tolerance`` and no term
-  reporting defects (folded corners, :meth:`EnergyTerm.defects`); with
-  ``solver_options={"settle": True}`` also the largest vertex step below
-  ``step_tolerance`` or no energy progress over 5 iterations; or the iteration limit; or
-  no acceptable step (the last good iterate is returned, with a message).
+* **Stopping.** Max planarity below ``tolerance``, no term reporting defects (folded
+  corners, :meth:`EnergyTerm.defects`) and either the largest vertex step below
+  ``step_tolerance`` or no energy progress over 5 iterations (``solver_options={"settle":
+  False}`` stops at the first planar iterate without folds instead); or the iteration
+  limit; or no acceptable step (the last good iterate is returned, with a message).
   Collapsed edges, flipped and folded faces are listed in ``OptimizeResult.warnings``.
 
 The energy-term contract (for plugin authors)

@@ -84,8 +84,8 @@ def optimize(
         Converged when the max face planarity (max vertex distance to the PCA plane /
         mean edge) is below this ...
     step_tolerance : float
-        With ``solver_options={"settle": True}``: ... and the largest vertex step of the last
-        iteration is below this (mean edges).
+        ... and the largest vertex step of the last iteration is below this (mean edges), or
+        the energy stalls (unless ``solver_options={"settle": False}``).
     terms : sequence or mapping, optional
         Registry names of the energy terms, or ``{name: options}``; default
         :data:`DEFAULT_TERMS` (+ ``"boundary"`` with ``boundary="guided"``).
