@@ -39,14 +39,17 @@ def _term_specs(terms, boundary: str) -> list[tuple[str, dict]]:
             specs.append(("boundary", {}))
         return specs
     if isinstance(terms, Mapping):
-        return [(str(k), dict(v or {})) for k, v in terms.items()]
-    out = []
-    for t in terms:
-        if isinstance(t, str):
-            out.append((t, {}))
-        else:
-            name, opts = t
-            out.append((str(name), dict(opts or {})))
+        out = [(str(k), dict(v or {})) for k, v in terms.items()]
+    else:
+        out = []
+        for t in terms:
+            if isinstance(t, str):
+                out.append((t, {}))
+            else:
+                name, opts = t
+                out.append((str(name), dict(opts or {})))
+    if boundary == "guided" and "boundary" not in {n for n, _ in out}:
+        out.append(("boundary", {}))  # boundary='guided' means the term, whatever the list
     return out
 
 
