@@ -31,7 +31,9 @@ A generator object (``descriptor.factory()``) provides
     with ``element`` or ``tile_type`` the assignment is *propagated* over the
     mesh (see :func:`propagate`);
 ``pairs(mesh, centers, *, ring=True) -> (pairs (P, 2), local_center (P,))``
-    the symmetric vertex pairs of each center over its neighbourhood;
+    the symmetric vertex pairs of each center over its neighbourhood (generators
+    with ``uses_strips = True`` get ``strips=`` too; ``strip_companion`` names a
+    kind whose pairs :func:`configure` adds when strips are given);
 ``energy`` (str)
     the registry name of the energy term that enforces it.
 
@@ -311,9 +313,9 @@ def pair_defects(mesh: PolyMesh, config: SymmetryConfig, reference=None, *, norm
 
     The distance of ``(v_i + v_j)/2`` from the line through ``c_k`` along the normal
     ``n_k`` (the reference surface's normal at the point closest to ``c_k``, or the
-    mesh normal there), i.e. the residual of Eqs. 7-8; for plane-reflective (edge)
-    centers the distance of the midpoint from the bisecting plane (Eq. 6, first
-    term). Divided by the mean edge length with ``normalize``.
+    mesh normal there), i.e. the residual of Eqs. 7-8; for plane-reflective centers
+    (``edge``, ``strip-mirror``) the distance of the midpoint from the mirror plane
+    (Eq. 6, first term). Divided by the mean edge length with ``normalize``.
     """
     V = mesh.vertices
     C = config.center_points(mesh)
@@ -332,13 +334,20 @@ def pair_defects(mesh: PolyMesh, config: SymmetryConfig, reference=None, *, norm
         ref = reference if hasattr(reference, "closest") else ReferenceSurface(reference)
         N = ref.closest(C).normals
     N = N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
-    reflective = np.asarray([k == "edge" for k in config.kinds], dtype=bool)
+    reflective = np.asarray([k in ("edge", "strip-mirror") for k in config.kinds], dtype=bool)
     is_plane = reflective[config.center_kind[pc]] if len(config.kinds) else np.zeros(len(pc), bool)
     d = np.linalg.norm(np.cross(mid, N[pc]), axis=1)
     if is_plane.any():
-        e = mesh.edges[ix[pc[is_plane]]]
-        t = V[e[:, 1]] - V[e[:, 0]]
-        nb = np.cross(t, N[pc[is_plane]])
+        # the mirror plane's normal: across the edge (edge centers), or the center's mean pair
+        # direction tangent to the surface (strip-mirror face centers)
+        D = np.zeros((config.n_centers, 3))
+        np.add.at(D, pc, V[i] - V[j])
+        D -= np.einsum("ij,ij->i", D, N)[:, None] * N
+        ek = el == 1
+        if ek.any():
+            e = mesh.edges[ix[ek]]
+            D[ek] = np.cross(V[e[:, 1]] - V[e[:, 0]], N[ek])
+        nb = D[pc[is_plane]]
         nb /= np.maximum(np.linalg.norm(nb, axis=1, keepdims=True), 1e-300)
         d[is_plane] = np.abs(np.einsum("ij,ij->i", mid[is_plane], nb))
     return d / mesh.mean_edge_length if normalize else d
@@ -454,7 +463,10 @@ def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = N
         A registered symmetry kind (``face``, ``vertex``, ``edge-midpoint``, ``edge``,
         ``tangential-face``, ...; see ``polypat plugins``).
     strips : StripDecomposition, optional
-        Propagation follows it; its strip ids are stored with the configuration.
+        Propagation follows it; its strip ids are stored with the configuration. For
+        kinds with a ``strip_companion`` (``face``) the companion's pairs are added
+        (``strip-mirror``: each strip face mirrored across its strip axis), so two
+        decompositions give two configurations.
     element, tile_type : optional
         Assign to one element / a tile type and propagate (see :func:`propagate`);
         default: every element the kind applies to.
@@ -469,17 +481,29 @@ def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = N
     gen = get_registry().get("symmetry", kind).factory()
     name = get_registry().get("symmetry", kind).name
     centers = np.asarray(gen.centers(mesh, strips=strips, element=element, tile_type=tile_type), dtype=np.int64)
-    pairs, local = gen.pairs(mesh, centers, ring=ring)
+    if getattr(gen, "uses_strips", False):
+        pairs, local = gen.pairs(mesh, centers, ring=ring, strips=strips)
+    else:
+        pairs, local = gen.pairs(mesh, centers, ring=ring)
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
     local = np.asarray(local, dtype=np.int64)
     used = np.unique(local)
     new_id = np.full(len(centers), -1, dtype=np.int64)
     new_id[used] = np.arange(len(used))
     el = ELEMENTS.index(gen.element)
-    return SymmetryConfig(kinds=[name], center_kind=np.zeros(len(used), np.int64),
-                          center_element=np.full(len(used), el, np.int64), center_index=centers[used],
-                          pairs=pairs, pair_center=new_id[local], euclidean=bool(euclidean),
-                          strip_ids=None if strips is None else strips.face_strip.copy())
+    cfg = SymmetryConfig(kinds=[name], center_kind=np.zeros(len(used), np.int64),
+                         center_element=np.full(len(used), el, np.int64), center_index=centers[used],
+                         pairs=pairs, pair_center=new_id[local], euclidean=bool(euclidean),
+                         strip_ids=None if strips is None else strips.face_strip.copy())
+    companion = getattr(gen, "strip_companion", None)
+    if strips is not None and companion:
+        # the decomposition decides the configuration (section 3.3): a strip through a face is a
+        # plane of symmetry along the strip axis, orthogonal to the tile
+        extra = configure(mesh, companion, strips=strips, element=element, tile_type=tile_type, ring=ring,
+                          euclidean=euclidean)
+        if extra.n_pairs:
+            cfg = combine([cfg, extra])
+    return cfg
 
 
 def suggest(mesh: PolyMesh, strips=None) -> list[dict]:

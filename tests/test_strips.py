@@ -151,7 +151,8 @@ def test_cli_strips_and_symmetry(tmp_path, capsys):
     from polypat import symmetry
 
     cfg = symmetry.from_mesh(polypat.load(conf))
-    assert cfg.kinds == ["face"] and cfg.n_pairs > 0 and cfg.strip_ids is not None
+    # with strips, the face symmetry brings the mirror pairs across each strip axis (section 3.3)
+    assert cfg.kinds == ["face", "strip-mirror"] and cfg.n_pairs > 0 and cfg.strip_ids is not None
 
 
 def test_strip_edge_pairs_are_the_entry_and_exit_edges_of_strip_faces():

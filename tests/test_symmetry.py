@@ -298,3 +298,40 @@ def test_rhombille_with_edge_reflections_stays_mirror_symmetric():
     assert symmetry.pair_defects(res.mesh, cfg, ref).max() < 0.05
     free = optimize(mesh, ref, terms=terms, weights={"planarity": 5.0}, iterations=200, solver_options=_SOLVER)
     assert symmetry.pair_defects(free.mesh, cfg, ref).max() > 0.2
+
+
+def _pair_set(cfg):
+    return {(int(c), int(a), int(b)) for c, (a, b) in zip(cfg.center_index[cfg.pair_center], np.sort(cfg.pairs, 1))}
+
+
+def test_strip_decomposition_decides_the_face_symmetry_pairs():
+    """Fig. 30: different decompositions of one (4,8,8) pattern give different pairs; the same one the same."""
+    from polypat import strips
+    from polypat.patterns import generate
+
+    mesh = generate(lattice.planar("quad", 6, 6), "4.8.8")
+    plain = symmetry.configure(mesh, "face", ring=False)
+    assert plain.kinds == ["face"]  # no strips: the strip-free half-turn pairs only
+    a, b = (strips.decompose(mesh, "straight", family=k) for k in (0, 1))
+    ca, cb = (symmetry.configure(mesh, "face", strips=d, ring=False) for d in (a, b))
+    assert ca.kinds == cb.kinds == ["face", "strip-mirror"]
+    assert _pair_set(ca) != _pair_set(cb)
+    assert _pair_set(ca) == _pair_set(symmetry.configure(mesh, "face", strips=a, ring=False))
+    # the half-turn pairs do not depend on the strips
+    assert _pair_set(ca.select("face")) == _pair_set(cb.select("face")) == _pair_set(plain)
+    # each mirror pair is mirrored across its face's strip axis: on the flat lattice the defect is 0
+    V, C = mesh.vertices, mesh.face_centroids
+    for cfg, dec in ((ca, a), (cb, b)):
+        m = cfg.select("strip-mirror")
+        assert m.n_pairs > 0
+        np.testing.assert_allclose(symmetry.pair_defects(mesh, m), 0.0, atol=1e-12)
+        f = m.center_index[m.pair_center]
+        pos, sid = dec.face_order, dec.face_strip
+        for k in np.unique(f)[:20]:
+            s = dec.strips[sid[k]]
+            nbr = [s[p] for p in (pos[k] - 1, pos[k] + 1) if 0 <= p < len(s)]
+            axis = C[nbr[0]] - C[k]
+            d = V[m.pairs[f == k, 0]] - V[m.pairs[f == k, 1]]
+            assert np.abs(d @ axis).max() < 1e-9  # pair differences orthogonal to the strip axis
+    # the optimizer takes the combined configuration (axial + reflective with face centers)
+    assert [t for t, _ in ca.energy_terms()] == ["symmetry-axial", "symmetry-reflective"]

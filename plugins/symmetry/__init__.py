@@ -1,7 +1,7 @@
 """Built-in symmetry plugin: symmetry generators (pairs about centers) and their energy terms.
 
 Generators (registry kind ``"symmetry"``): ``face``, ``vertex``, ``edge-midpoint``
-(axial, Eq. 5), ``edge`` (plane-reflective, Eq. 6) and ``tangential-face``,
+(axial, Eq. 5), ``edge`` and ``strip-mirror`` (plane-reflective, Eq. 6) and ``tangential-face``,
 ``tangential-vertex``, ``tangential-edge-midpoint`` (Eqs. 7-8).
 Energy terms (registry kind ``"energy"``): ``symmetry-axial``,
 ``symmetry-reflective``, ``symmetry-tangential``.
@@ -20,6 +20,7 @@ def polypat_register_symmetries():
     from .edge import EdgeReflection
     from .edge_midpoint import EdgeMidpointSymmetry, TangentialEdgeMidpointSymmetry
     from .face import FaceSymmetry, TangentialFaceSymmetry
+    from .strip_mirror import StripMirror
     from .vertex import TangentialVertexSymmetry, VertexSymmetry
 
     return [
@@ -31,6 +32,9 @@ def polypat_register_symmetries():
                            EdgeMidpointSymmetry, center="edge-midpoint"),
         SymmetryDescriptor("edge", "reflection in the bisecting plane through each edge (Eq. 6)",
                            EdgeReflection, center="edge", aliases=("edge-plane",)),
+        SymmetryDescriptor("strip-mirror", "reflection of each strip face in the plane along its strip axis "
+                           "(section 3.3; needs strips; added to 'face' when strips are given)",
+                           StripMirror, center="face"),
         SymmetryDescriptor("tangential-face", "face symmetry in the tangential projection (Eqs. 7-8)",
                            TangentialFaceSymmetry, center="face"),
         SymmetryDescriptor("tangential-vertex", "vertex symmetry in the tangential projection (Eqs. 7-8)",

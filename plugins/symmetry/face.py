@@ -3,7 +3,10 @@
 A face of even degree n is centrally symmetric: corner i pairs with corner
 i + n/2. With ``ring=True`` the faces across opposite edges pair too (their
 vertices in the same rotational order), which is the neighbourhood of Fig. 13c.
-Faces of odd degree have no such symmetry and get no pairs.
+Faces of odd degree have no such symmetry and get no pairs. With a strip
+decomposition, :func:`polypat.symmetry.configure` adds the ``strip-mirror``
+pairs (the plane along each face's strip axis), so the decomposition decides
+the configuration.
 """
 
 from __future__ import annotations
@@ -20,6 +23,8 @@ class FaceSymmetry:
 
     element = "face"
     energy = "symmetry-axial"
+    #: with a strip decomposition, :func:`polypat.symmetry.configure` adds this kind's pairs (section 3.3)
+    strip_companion = "strip-mirror"
 
     def centers(self, mesh, *, strips=None, element=None, tile_type=None):
         f = propagate(mesh, "face", element=element, tile_type=tile_type, strips=strips)
@@ -53,3 +58,4 @@ class TangentialFaceSymmetry(FaceSymmetry):
     """Face symmetry in a tangential projection (Eqs. 7-8): midpoints only, along the surface normal."""
 
     energy = "symmetry-tangential"
+    strip_companion = None

@@ -15,6 +15,11 @@ the bisecting plane of the faces that is orthogonal to the surface. Taking the
 normal from the reference keeps the other bisecting plane (the one a folded
 pair of faces is symmetric about) out of reach. ``euclidean=True`` fixes
 ``r_k = n_bar_k`` (a Euclidean reflection).
+
+Face centers (the ``strip-mirror`` kind: the plane orthogonal to a strip face
+through its barycenter, along the strip axis): ``b_k`` is the barycenter and
+``n_bar_k`` the mean pair difference ``v_i - v_j`` of the center with its
+component along the surface normal removed (re-estimated every iteration).
 """
 
 from __future__ import annotations
@@ -33,12 +38,13 @@ class ReflectiveSymmetry(SymmetryTermBase):
 
     def __init__(self, problem, **options):
         super().__init__(problem, **options)
-        if np.any(self.config.center_element != 1):
+        if np.any(self.config.center_element == 0):
             from polypat.errors import ConfigError
 
-            raise ConfigError("symmetry-reflective needs edge centers")
+            raise ConfigError("symmetry-reflective needs edge or face centers")
         V = problem.mesh.vertices
-        self.edges = problem.mesh.edges[self.config.center_index]
+        self.is_edge = self.config.center_element == 1
+        self.edges = problem.mesh.edges[np.where(self.is_edge, self.config.center_index, 0)]
         self._problem = problem
         self.nbar = self.bisector_normals(V)
         P = len(self.pairs)
@@ -51,15 +57,22 @@ class ReflectiveSymmetry(SymmetryTermBase):
         """Unit normal of the plane through each center edge and the surface normal at its midpoint."""
         nsum = self.reference_normals(self._problem, V) if len(self.edges) else np.zeros((0, 3))
         e = V[self.edges[:, 1]] - V[self.edges[:, 0]]
-        return _unit(np.cross(e, nsum))
+        out = _unit(np.cross(e, nsum))
+        if not self.is_edge.all():  # face centers: the mean pair direction, tangent to the surface
+            d = np.zeros_like(out)
+            np.add.at(d, self.pc, V[self.pairs[:, 0]] - V[self.pairs[:, 1]])
+            n = _unit(nsum)
+            d -= np.einsum("ij,ij->i", d, n)[:, None] * n
+            out[~self.is_edge] = _unit(d[~self.is_edge])
+        return out
 
     def groups(self, problem):
         i, j = self.pairs[:, 0], self.pairs[:, 1]
         P = len(i)
         vi, vj = problem.vertex_cols(i), problem.vertex_cols(j)
-        ea = problem.vertex_cols(self.edges[self.pc, 0])
-        eb = problem.vertex_cols(self.edges[self.pc, 1])
-        g_plane = ResidualGroup(np.concatenate([vi, vj, ea, eb], 1), name="plane")
+        m = self.cidx.shape[1]
+        cc = [problem.vertex_cols(self.cidx[self.pc, t]) for t in range(m)]  # the center's vertices
+        g_plane = ResidualGroup(np.concatenate([vi, vj, *cc], 1), name="plane")
         lc = problem.cols(self.block_l.name)[:, 0]
         parts = [vi[:, :, None], vj[:, :, None]]
         if not self.euclidean:
@@ -82,9 +95,10 @@ class ReflectiveSymmetry(SymmetryTermBase):
         i, j, pc = self.pairs[:, 0], self.pairs[:, 1], self.pc
         P = len(i)
         nb = self.nbar[pc]
-        b = 0.5 * (V[self.edges[pc, 0]] + V[self.edges[pc, 1]])
+        w = self.cw[pc]
+        b = np.einsum("pm,pmd->pd", w, V[self.cidx[pc]])
         r_plane = np.einsum("ij,ij->i", 0.5 * (V[i] + V[j]) - b, nb)
-        J_plane = np.concatenate([0.5 * nb, 0.5 * nb, -0.5 * nb, -0.5 * nb], 1)
+        J_plane = np.concatenate([0.5 * nb, 0.5 * nb, (-w[:, :, None] * nb[:, None, :]).reshape(P, -1)], 1)
         R = nb if self.euclidean else x[self.block_r.slice].reshape(-1, 3)[pc]
         r_dir = (V[i] - V[j]) - L[:, None] * R
         J = np.empty((P, 3, self._k))
