@@ -193,15 +193,17 @@ def test_cli_optimize_symmetry_strips_and_regularizer_options(tmp_path, capsys):
 
 
 # the patterns the greedy straight growth cannot decompose (section 3.3 says they admit many decompositions)
-PROVENANCE = ["3.4.6.4*", "4.6.12*", "4.6.12", "3.3.3.3.6"]
+# ((4,8,8) and (4,8,8)* the greedy finds too; here they check the axis and ring constructions)
+PROVENANCE = [("hex", "3.4.6.4*"), ("hex", "4.6.12*"), ("hex", "4.6.12"), ("hex", "3.3.3.3.6"),
+              ("quad", "4.8.8"), ("quad", "4.8.8*")]
 
 
-@pytest.mark.parametrize("name", PROVENANCE)
+@pytest.mark.parametrize("kind,name", PROVENANCE)
 @pytest.mark.parametrize("where", ["planar", "torus"])
-def test_provenance_strips_decompose_duals_bevel_and_snub_completely(name, where):
+def test_provenance_strips_decompose_duals_bevel_and_snub_completely(kind, name, where):
     from polypat.patterns import generate
 
-    base = lattice.planar("hex", 12, 12) if where == "planar" else lattice.torus("hex", 12, 12)
+    base = lattice.planar(kind, 12, 12) if where == "planar" else lattice.torus(kind, 12, 12)
     mesh = generate(base, name)
     for method in ("tiles", "canonical"):
         dec = strips.decompose(mesh, method, require_complete=True)
@@ -211,8 +213,29 @@ def test_provenance_strips_decompose_duals_bevel_and_snub_completely(name, where
         assert len(allf) == len(np.unique(allf)) == mesh.n_faces
         # no interior face is left as a one-face strip (those would not be strips in the paper's sense)
         assert dec.info["isolated"] == 0
-        assert (dec.strip_lengths() >= 2).all()
+        if where == "torus":  # (on a patch, a diagonal through a corner face is one face long)
+            assert (dec.strip_lengths() >= 2).all()
     if name.endswith("*"):  # duals: each strip is the closed ring of the 6 or 12 corner tiles of one base face
         assert dec.closed.all() and dec.n_strips == base.n_faces
     ok, reason = strips.feasible(mesh)
     assert ok, reason
+
+
+def test_forced_axes_give_the_diagonal_strips_of_488_on_a_torus():
+    """(4,8,8) on a quad torus: of the four axis families of an octagon, two are the diagonals
+    square-octagon-square covering every face with no one-face strip."""
+    from polypat.patterns import generate
+    from polypat_plugins.strips.tiles import axes
+
+    mesh = generate(lattice.torus("quad", 8, 6), "4.8.8")
+    octagon = int(np.flatnonzero(mesh.face_counts == 8)[0])
+    fams = [axes(mesh, octagon, k) for k in range(4)]
+    assert all(strips.check(mesh, d).valid and d.complete for d in fams)
+    diagonal = [d for d in fams if d.info["isolated"] == 0]
+    assert len(diagonal) == 2
+    for d in diagonal:
+        for s in d.strips:  # squares and octagons alternate along every diagonal strip
+            deg = mesh.face_counts[s]
+            assert (deg[:-1] != deg[1:]).all()
+    # the other two start along octagon rows, which the squares cannot continue: interior one-face strips
+    assert sorted(d.info["isolated"] > 0 for d in fams) == [False, False, True, True]

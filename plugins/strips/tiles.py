@@ -20,6 +20,12 @@ instead of growing straight strips greedily:
     they are; a left-over component that is not a path is peeled into induced
     paths greedily.
 
+*axes*
+    Patterns with only even faces (no provenance needed): every face gets a
+    pair of opposite edges, forced from the seed face's over the mesh; strips
+    run through them (the diagonal families of (4,8,8) on a bent or twisted
+    base).
+
 The result is returned only when it is a valid decomposition; the caller
 compares it with the straight families (``info['isolated']`` counts interior
 one-face strips).
@@ -186,6 +192,43 @@ def _step(topo, kind, F, k):
     return path, G, entry[0]
 
 
+def _trace(mesh, order, direction, step):
+    """Strips through the faces in ``order``: each unowned face with a ``direction(f)`` (an exit corner)
+    walks both ways; ``step(f, k)`` gives (connector faces, next face, its entry corner) or None."""
+    deg = mesh.face_counts
+    owner = np.full(mesh.n_faces, -1, np.int64)
+    strips, closed = [], []
+
+    def walk(F, k, start):
+        out = []
+        while True:
+            st = step(F, k)
+            if st is None:
+                return out, False
+            path, G, j = st
+            if G == start and len(out) >= 2 and all(owner[p] == -1 for p in path):
+                return out + path, True
+            if owner[G] != -1 or any(owner[p] != -1 for p in path):
+                return out, False
+            owner[path] = -2
+            owner[G] = -2
+            out += path + [G]
+            F, k = G, j + int(deg[G]) // 2
+
+    for F in order:
+        k = direction(F)
+        if owner[F] != -1 or k is None:
+            continue
+        owner[F] = -2
+        fwd, cl = walk(F, k, F)
+        bwd = [] if cl else walk(F, k + int(deg[F]) // 2, F)[0]
+        s = bwd[::-1] + [F] + fwd
+        owner[s] = len(strips)
+        strips.append(s)
+        closed.append(cl)
+    return strips, closed
+
+
 def rows(mesh, seed_face=None, family=0, topo=None):
     """Rows of face tiles along straight base strips (family ``family`` of the seed tile), or None."""
     src = provenance.source(mesh.face_data)
@@ -218,37 +261,67 @@ def rows(mesh, seed_face=None, family=0, topo=None):
             m = int(topo.deg[G])
             direc[G] = (j + m // 2 - a) % m
             q.append(G)
-    owner = np.full(mesh.n_faces, -1, np.int64)
-    strips, closed = [], []
-
-    def walk(F, k, start):
-        out = []
-        while True:
-            st = _step(topo, kind, F, k)
-            if st is None:
-                return out, False
-            path, G, j = st
-            if G == start and len(out) >= 2 and all(owner[p] == -1 for p in path):
-                return out + path, True
-            if owner[G] != -1 or any(owner[p] != -1 for p in path):
-                return out, False
-            owner[path] = -2
-            owner[G] = -2
-            out += path + [G]
-            F, k = G, j + int(topo.deg[G]) // 2
-
-    for F in [seed_face] + [int(f) for f in ft if int(f) != seed_face]:
-        if owner[F] != -1 or F not in direc:
-            continue
-        owner[F] = -2
-        fwd, cl = walk(F, direc[F], F)
-        bwd = [] if cl else walk(F, direc[F] + int(topo.deg[F]) // 2, F)[0]
-        s = bwd[::-1] + [F] + fwd
-        owner[s] = len(strips)
-        strips.append(s)
-        closed.append(cl)
+    order = [seed_face] + [int(f) for f in ft if int(f) != seed_face]
+    strips, closed = _trace(mesh, order, direc.get, lambda F, k: _step(topo, kind, F, k))
     return _finish(mesh, topo, strips, closed, "tiles",
                    {"construction": "rows", "seed_face": seed_face, "family": int(family)})
+
+
+def axes(mesh, seed_face=None, family=0, topo=None):
+    """Straight strips of a pattern with only even faces, found combinatorially (no geometry), or None.
+
+    Every face gets an *axis* (a pair of opposite edges, the strip passes through
+    them). Axes are forced from the seed's: an edge on a face's axis is on its
+    neighbour's axis too, and an edge off the axis of a face is off the axis of
+    a neighbouring quad (which then has its other pair). This reaches every face
+    of e.g. (4,8,8) from one square (the diagonal families) however the base is
+    bent or twisted, where the geometric greedy of :mod:`.walk` loses its way.
+    """
+    deg = mesh.face_counts
+    if (deg % 2).any():
+        return None
+    topo = topo or _Topo(mesh)
+    if seed_face is None:
+        from .walk import central_face
+
+        seed_face = central_face(mesh)
+    seed_face = int(seed_face)
+    if not (0 <= int(family) < int(deg[seed_face]) // 2):
+        raise ConfigError(f"strip family {family} does not exist; the seed face has {int(deg[seed_face]) // 2}")
+    tw, pos, cf = mesh.twin, mesh.corner_position, mesh.corner_face
+    axis = np.full(mesh.n_faces, -1, np.int64)
+    axis[seed_face] = int(family)
+    q = deque([seed_face])
+    while q:
+        f = q.popleft()
+        n, o = int(deg[f]), int(topo.off[f])
+        for k in range(n):
+            t = int(tw[o + k])
+            if t < 0:
+                continue
+            g, j, m = int(cf[t]), int(pos[t]), int(deg[int(cf[t])])
+            on = k % (n // 2) == axis[f]
+            if on:
+                want = j % (m // 2)
+            elif m == 4:
+                want = (j + 1) % 2
+            else:
+                continue
+            if axis[g] < 0:
+                axis[g] = want
+                q.append(g)
+    def step(f, k):
+        t = int(tw[int(topo.off[f]) + k % int(deg[f])])
+        if t < 0:
+            return None
+        g, j = int(cf[t]), int(pos[t])
+        return ([], g, j) if axis[g] == j % (int(deg[g]) // 2) else None
+
+    strips, closed = _trace(mesh, [seed_face, *range(mesh.n_faces)],
+                            lambda f: int(axis[f]) if axis[f] >= 0 else None, step)
+    return _finish(mesh, topo, strips, closed, "tiles",
+                   {"construction": "axes", "seed_face": seed_face, "family": int(family),
+                    "unforced": int((axis < 0).sum())})
 
 
 def _score(dec):
@@ -256,12 +329,17 @@ def _score(dec):
 
 
 def candidates(mesh, seed_face=None):
-    """Every provenance construction that applies to ``mesh`` (rings, and the row families)."""
+    """Every construction that applies to ``mesh`` (rings, the axis and the row families)."""
     topo = _Topo(mesh)
     out = []
     r = rings(mesh, topo)
     if r is not None:
         out.append(r)
+    if not (mesh.face_counts % 2).any():
+        first = axes(mesh, seed_face, 0, topo)
+        n = int(mesh.face_counts[first.info["seed_face"]]) if first is not None else 0
+        out += [d for d in [first] + [axes(mesh, first.info["seed_face"], k, topo) for k in range(1, n // 2)]
+                if d is not None]
     src = provenance.source(mesh.face_data)
     if src is not None and (src[0] == _FACE).any():
         first = rows(mesh, seed_face, 0, topo)
@@ -282,7 +360,7 @@ def best(mesh, seed_face=None):
 
 
 class TileStrips:
-    """Strips from the provenance tags: rings of corner tiles, or rows of face tiles."""
+    """Strips from the provenance tags (rings of corner tiles, rows of face tiles) or forced axes."""
 
     def candidates(self, mesh, seed_face=None):
         return candidates(mesh, seed_face)
