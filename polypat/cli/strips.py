@@ -20,6 +20,8 @@ methods:
   seed:<face>:<dir>      from face <face> along <dir> (x, y, z, -x, ..., dx,dy,dz, or e<k>:
                          through the face's k-th edge), parallel strips filled in
   <N>                    straight family N through the edges of a central face
+  tiles                  from the provenance tags: rings of corner tiles ((3,4,6,4)*, (4,6,12)*),
+                         rows of face tiles ((4,6,12), (3^4,6)), forced axes (all-even patterns)
   feasible               only report whether the pattern admits a decomposition"""
 
 EPILOG = """\
@@ -36,7 +38,7 @@ def register(subparsers) -> None:
     p.add_argument("pattern", metavar="PATTERN", help="pattern mesh (USD, OBJ, OFF, PLY, ...)")
     p.add_argument("--reference", metavar="REF", help="reference surface (triangle mesh); default: the pattern")
     p.add_argument("--method", default="canonical", metavar="M",
-                   help="canonical (default), seed:<face>:<dir>, a family number, or feasible")
+                   help="canonical (default), seed:<face>:<dir>, a family number, tiles, or feasible")
     p.add_argument("-o", "--output", metavar="OUT", help="mesh with the strip ids to write (any format)")
     p.add_argument("--png", metavar="P", help="also render the strips to this PNG")
     p.add_argument("--complete", action="store_true", help="fail unless every face is in a strip")
