@@ -17,8 +17,8 @@ Each iteration:
 
 4. Step control: evaluate the energy at ``x + dx`` with the same constants; accept if
    it did not rise, then update ``mu`` from the gain ratio (actual / predicted decrease,
-   Nielsen's rule); else try ``x + dx/2``, ``x + dx/4`` (``backtrack``; accepted with
-   ``mu *= 2``), else ``mu *= 2, 4, 8, ...`` and solve again. A step moving
+   Nielsen's rule); else (with ``backtrack``) try ``x + dx/2``, ``x + dx/4``, accepted
+   with ``mu *= 2``; else ``mu *= 2, 4, 8, ...`` and solve again. A step moving
    a vertex farther than ``max_step`` mean edges is rejected the same way. Without
    this control faces fold into bow-ties and flip (measured).
 5. Continuation: if the max planarity stalls above the tolerance, the weights of all
@@ -82,11 +82,13 @@ class GuidedProjection:
         see ``continuation``.
     backtrack : int
         When the full step raises the energy (or moves a vertex more than ``max_step``), first
-        try this many shortened steps along it (x0.5 each; energy evaluations only) before
-        raising ``mu`` and solving again; after a shortened step ``mu`` is doubled. Measured
-        (factorizations / iterations, before -> with 2): hex 390 33/25 -> 14/14 (planarity
-        < 1e-3 after 0.10 s instead of 0.13 s), quad 400 28/15 -> 16/16, hex 6,960 61/41 ->
-        54/54 (same time within noise), quad 7,056 46/27 -> 26/26 (11.5 s instead of 13.5 s).
+        try this many shortened steps along it (x0.5 each; energy evaluations only, and no more
+        folded corners than the current iterate) before raising ``mu`` and solving again; after
+        a shortened step ``mu`` is doubled. Off (0) by default. Measured with 2 (factorizations
+        / iterations, without -> with): hex 390 33/25 -> 14/14 (planarity < 1e-3 after 0.10 s
+        instead of 0.13 s), quad 400 28/15 -> 16/16, quad 7,056 46/27 -> 26/26; but without the
+        fold check the coarse (4,6,12) roof sample ended with a folded face, and with it the
+        6,960-vertex hex benchmark no longer reached 1e-3 in 100 iterations (1.4e-3).
     settle : bool
         On (default): after the max planarity is below the tolerance (and no corner is
         folded), also wait for the step to fall below ``step_tolerance`` or the energy to
@@ -131,7 +133,7 @@ class GuidedProjection:
                  boost_terms=None, keep_terms=("closeness", "closeness-barycenter", "boundary"),
                  relax_below: float = 0.25, energy_tolerance: float = 1e-3, reuse_factorization: int = 0,
                  pcg_rtol: float = 1e-8, pcg_maxiter: int = 20, reuse_min_unknowns: int = 5000,
-                 settle: bool = True, backtrack: int = 2):
+                 settle: bool = True, backtrack: int = 0):
         self.backend_name = backend
         self.backtrack = int(backtrack)
         self.settle = bool(settle)
@@ -339,6 +341,7 @@ class GuidedProjection:
             if not np.isfinite(E0):
                 message = "non-finite energy at the current iterate; returning the last good iterate"
                 break
+            defects0 = sum(t.defects(x) for t in problem.terms) if self.backtrack else 0
             ok = False
             partial = False
             rejections = 0
@@ -366,14 +369,16 @@ class GuidedProjection:
                         ok = bool(np.isfinite(E1))
                     else:
                         ok = bool(np.isfinite(E1) and E1 <= E0 * (1 + 1e-12) + 1e-300 and step <= self.max_step)
-                        # backtracking along the same step: energy evaluations instead of new solves
+                        # backtracking along the same step: energy evaluations instead of new solves;
+                        # a shortened step must not fold more corners than the current iterate has
                         alpha = min(0.5, self.max_step / step) if step > 0 else 0.5
                         for _ in range(self.backtrack if not ok else 0):
                             xa = x + alpha * dx
                             t0 = time.perf_counter()
                             Ea, ena = problem.energy(xa)
                             split["energy"] += time.perf_counter() - t0
-                            if np.isfinite(Ea) and Ea <= E0 * (1 + 1e-12) + 1e-300:
+                            if (np.isfinite(Ea) and Ea <= E0 * (1 + 1e-12) + 1e-300
+                                    and sum(t.defects(xa) for t in problem.terms) <= defects0):
                                 ok, partial, x1, E1, energies1, step = True, True, xa, Ea, ena, alpha * step
                                 break
                             alpha *= 0.5
