@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .jsonutil import to_jsonable
 from . import provenance
 from .errors import ConfigError, PatternError
 from .mesh import PolyMesh
@@ -198,7 +199,7 @@ class StripDecomposition:
         out.face_data["polypat:strip_order"] = self.face_order
         out.metadata["strips"] = {"method": self.method, "n_strips": self.n_strips,
                                   "closed": self.closed.astype(int).tolist(), "complete": self.complete,
-                                  "info": _jsonable(self.info)}
+                                  "info": to_jsonable(self.info)}
         return out
 
     def summary(self) -> dict:
@@ -214,20 +215,8 @@ class StripDecomposition:
             "length_min": int(lens.min()) if len(lens) else 0,
             "length_max": int(lens.max()) if len(lens) else 0,
             "length_mean": float(lens.mean()) if len(lens) else 0.0,
-            "info": _jsonable(self.info),
+            "info": to_jsonable(self.info),
         }
-
-
-def _jsonable(o):
-    if isinstance(o, dict):
-        return {str(k): _jsonable(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_jsonable(v) for v in o]
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, np.generic):
-        return o.item()
-    return o
 
 
 def check(mesh: PolyMesh, dec: StripDecomposition) -> StripCheck:

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..jsonutil import to_jsonable
 from ..mesh import PolyMesh
 
 __all__ = ["OptimizeResult", "SolverOutcome"]
@@ -100,9 +101,9 @@ class OptimizeResult:
             "weights": dict(self.weights),
             "metrics": self.metrics.to_dict(),
             "initial_metrics": self.initial_metrics.to_dict(),
-            "history": [_plain(h) for h in self.history],
-            "problem": _plain(self.problem),
-            "solver": _plain(self.solver),
+            "history": [to_jsonable(h) for h in self.history],
+            "problem": to_jsonable(self.problem),
+            "solver": to_jsonable(self.solver),
         }
 
     def __repr__(self) -> str:
@@ -112,13 +113,3 @@ class OptimizeResult:
                 f"warnings={len(self.warnings)} time={self.time:.2f}s: {self.message}>")
 
 
-def _plain(o):
-    if isinstance(o, dict):
-        return {str(k): _plain(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_plain(v) for v in o]
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, np.generic):
-        return o.item()
-    return o
