@@ -168,11 +168,12 @@ SAMPLES: dict[str, Sample] = {
             "straight": Variant("quad", "4.8.8", "face", "straight", symmetry_options=_NO_RING),
             "seed": Variant("quad", "4.8.8", "face", "seed:0:e1", symmetry_options=_NO_RING),
         },
-        pending="The three strip decompositions differ (165, 138 and 121 strips on the coarse "
-                "pattern), but the face symmetries do not use them yet: the three runs give "
-                "identical results. None of the (4,8,8) runs is planar without folded faces yet; "
-                "their numbers swing between optimizer revisions (planarity 1.8e-2 to 6.0e-2, "
-                "56 to 82 flipped faces).",
+        pending="The strip decomposition now decides the face-symmetry configuration (each strip "
+                "face is also mirrored across its strip axis), so the three runs differ; at full "
+                "size 'canonical' falls back to the same straight strips and matches 'straight'. "
+                "None of the (4,8,8) runs on the knot is planar without folded faces yet: the "
+                "octagons flip on the negatively curved inner side of the tube (about 100 flipped "
+                "faces coarse, 280 at full size).",
     ),
 }
 
@@ -208,9 +209,9 @@ MEASURED: dict[str, dict[str, tuple]] = {
         "edge_midpoint": (3.80e-03, 0.291, 0.146, 0.063, 0, 0, 2.5),
     },
     "fig30_488_strips": {
-        "canonical": (5.99e-02, 0.145, 1.700, 0.616, 82, 18, 2.9),
-        "straight": (5.99e-02, 0.145, 1.700, 0.616, 82, 18, 2.4),
-        "seed": (5.99e-02, 0.145, 1.700, 0.616, 82, 18, 2.4),
+        "canonical": (2.93e-02, 0.065, 1.745, 0.824, 101, 3, 3.0),
+        "straight": (6.60e-02, 0.070, 1.950, 0.867, 100, 10, 2.8),
+        "seed": (2.28e-02, 0.085, 1.949, 0.909, 112, 5, 2.8),
     },
 }
 
@@ -243,9 +244,9 @@ MEASURED_FULL: dict[str, dict[str, tuple]] = {
         "six_floret_vertex": (2.6e-03, 0.44, 0.81, 0.09, 0, 0, 31),
     },
     "fig30_488_strips": {
-        "canonical": (2.8e-02, 0.07, 2.53, 0.72, 190, 6, 7),
-        "seed": (2.8e-02, 0.07, 2.53, 0.72, 190, 6, 7),
-        "straight": (2.8e-02, 0.07, 2.53, 0.72, 190, 6, 6),
+        "canonical": (1.8e-02, 0.04, 2.76, 0.99, 280, 7, 6),
+        "seed": (3.9e-02, 0.04, 2.82, 0.87, 277, 1, 6),
+        "straight": (1.8e-02, 0.04, 2.76, 0.99, 280, 7, 6),
     },
 }
 
