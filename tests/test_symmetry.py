@@ -29,6 +29,17 @@ def _residual_vector(term, x):
     return np.concatenate([np.asarray(r).ravel() for r, _ in term.residuals(x)])
 
 
+def _assert_jacobian_matches_fd(problem, term, x, eps=1e-6):
+    """The term's Jacobian at ``x`` equals central differences of its residuals (relative 1e-6)."""
+    J = _dense_jacobian(problem, term, x)
+    Jfd = np.empty_like(J)
+    for c in range(problem.n_variables):
+        dx = np.zeros_like(x)
+        dx[c] = eps
+        Jfd[:, c] = (_residual_vector(term, x + dx) - _residual_vector(term, x - dx)) / (2 * eps)
+    assert np.abs(J - Jfd).max() < 1e-6 * max(1.0, np.abs(Jfd).max())
+
+
 @pytest.mark.parametrize("kind,euclidean", [
     ("face", False), ("face", True), ("vertex", False), ("vertex", True), ("edge-midpoint", True),
     ("edge", False), ("edge", True), ("tangential-face", False), ("tangential-vertex", False),
@@ -45,14 +56,7 @@ def test_symmetry_jacobian_matches_finite_differences(kind, euclidean):
     rng = np.random.default_rng(1)
     x = problem.initial_x() + 0.05 * rng.standard_normal(problem.n_variables)
     term.update(problem, x)
-    J = _dense_jacobian(problem, term, x)
-    eps = 1e-6
-    Jfd = np.empty_like(J)
-    for c in range(problem.n_variables):
-        dx = np.zeros_like(x)
-        dx[c] = eps
-        Jfd[:, c] = (_residual_vector(term, x + dx) - _residual_vector(term, x - dx)) / (2 * eps)
-    assert np.abs(J - Jfd).max() < 1e-6 * max(1.0, np.abs(Jfd).max())
+    _assert_jacobian_matches_fd(problem, term, x)
 
 
 def test_face_pairs_are_the_central_symmetry_of_a_regular_hexagon():
@@ -135,14 +139,7 @@ def test_comparison_regularizer_jacobians_match_finite_differences(name):
     r0 = _residual_vector(term, x0)
     assert np.abs(r0).max() < 1e-9 or name in ("fairness", "laplacian")  # preservation terms vanish at the start
     x = x0 + 0.05 * np.random.default_rng(2).standard_normal(problem.n_variables)
-    J = _dense_jacobian(problem, term, x)
-    eps = 1e-6
-    Jfd = np.empty_like(J)
-    for c in range(problem.n_variables):
-        dx = np.zeros_like(x)
-        dx[c] = eps
-        Jfd[:, c] = (_residual_vector(term, x + dx) - _residual_vector(term, x - dx)) / (2 * eps)
-    assert np.abs(J - Jfd).max() < 1e-6 * max(1.0, np.abs(Jfd).max())
+    _assert_jacobian_matches_fd(problem, term, x)
 
 
 # --------------------------------------------------------------------------- optimization runs
