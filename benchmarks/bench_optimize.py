@@ -110,7 +110,8 @@ def backends(m, ref):
     from polypat.optimize import Frame, Problem
     from polypat.optimize.api import DEFAULT_TERMS, _reference_surface
     from polypat_plugins.solvers.assembly import SchurAssembly
-    from polypat_plugins.solvers.backends import make_backend
+    from polypat.errors import OptimizationError
+    from polypat_plugins.solvers.backends import BACKENDS, make_backend
 
     fr = Frame.for_mesh(m)
     p = Problem(m, _reference_surface(ref, fr), fr)
@@ -126,13 +127,17 @@ def backends(m, ref):
     S, rhs, _ = asm.assemble(rs, Js, 1e-3)
     A, U = asm.matrix(S), asm.upper_csc(S)
     out = {"unknowns": int(asm.nk), "nonzeros": int(A.nnz)}
-    for b in ("qdldl", "superlu", "cholespy"):
+    for b in BACKENDS:
         be = make_backend(b)
         times = []
-        for _ in range(2):
-            t0 = time.perf_counter()
-            be.solve(A, rhs, upper=U, pattern=id(asm))
-            times.append(time.perf_counter() - t0)
+        try:
+            for _ in range(2):
+                t0 = time.perf_counter()
+                be.solve(A, rhs, upper=U, pattern=id(asm))
+                times.append(time.perf_counter() - t0)
+        except OptimizationError as exc:  # an optional backend that is not installed
+            out[b] = {"skipped": str(exc)}
+            continue
         out[b] = {"first": times[0], "again_same_pattern": times[1]}
     return out
 
@@ -198,8 +203,9 @@ def _print_row(row):
               f"self-intersecting {g['self_intersecting']}")
     if "backends" in row:
         b = row["backends"]
-        parts = ", ".join(f"{k} {b[k]['first']:.2f}/{b[k]['again_same_pattern']:.2f} s"
-                          for k in ("qdldl", "superlu", "cholespy"))
+        parts = ", ".join(f"{k} not installed" if "skipped" in v else
+                          f"{k} {v['first']:.2f}/{v['again_same_pattern']:.2f} s"
+                          for k, v in b.items() if isinstance(v, dict))
         print(f"  backends ({b['unknowns']} unknowns, {b['nonzeros']} non-zeros; first / same pattern again): {parts}")
 
 

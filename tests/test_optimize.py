@@ -141,11 +141,40 @@ def test_fixed_and_guided_boundary():
 
 
 def test_solver_backends_agree():
-    pytest.importorskip("cholespy")  # optional backend, not a dependency
+    import importlib.util
+
+    names = ["cholmod", "qdldl", "superlu"]
+    if importlib.util.find_spec("cholespy") is not None:  # optional backend, not a dependency
+        names.append("cholespy")
     m, ref = lifted(lattice.planar("hex", 3, 3), "mixed", grid=40)
-    out = [optimize(m, ref, iterations=5, solver_options={"backend": b}).mesh.vertices
-           for b in ("qdldl", "superlu", "cholespy")]
-    assert np.allclose(out[0], out[1], atol=1e-8) and np.allclose(out[0], out[2], atol=1e-8)
+    runs = [optimize(m, ref, iterations=5, solver_options={"backend": b}) for b in names]
+    assert [r.solver["backend"] for r in runs] == names
+    for r in runs[1:]:
+        assert np.allclose(runs[0].mesh.vertices, r.mesh.vertices, atol=1e-8)
+    auto = optimize(m, ref, iterations=5)
+    assert auto.solver["backend"] == "cholmod"  # cvxopt is a dependency
+    assert np.allclose(auto.mesh.vertices, runs[0].mesh.vertices, atol=1e-12)
+
+
+def test_cholmod_backend_reuses_symbolic_and_rejects_indefinite():
+    import scipy.sparse as sp
+
+    from polypat_plugins.solvers.backends import make_backend
+
+    rng = np.random.default_rng(3)
+    B = sp.random(60, 60, density=0.05, random_state=4) + sp.identity(60)
+    S = (B @ B.T).tocsc()
+    be = make_backend("cholmod")
+    for k in range(3):
+        Sk = (S + k * sp.identity(60)).tocsc()
+        b = rng.normal(size=60)
+        x = be.solve(Sk, b, pattern="p")
+        assert np.allclose(Sk @ x, b, atol=1e-10)
+    assert (be.factorizations, be.refactorizations) == (1, 2)
+    with pytest.raises(np.linalg.LinAlgError):
+        be.solve((S - 1e3 * sp.identity(60)).tocsc(), np.ones(60), pattern="p")
+    x = be.solve(S, np.ones(60), pattern="p")  # usable again after the failure
+    assert np.allclose(S @ x, 1.0, atol=1e-10)
 
 
 def test_user_errors():

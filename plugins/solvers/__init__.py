@@ -3,7 +3,7 @@
 guided-projection  regularized Gauss-Newton (the paper's guided projection) with
                    Levenberg-Marquardt step control, Schur elimination of face normals
                    and a fixed-pattern reduced system (guided_projection.py, assembly.py,
-                   backends.py: SuperLU symmetric mode by default, qdldl, cholespy).
+                   backends.py: CHOLMOD via cvxopt by default, qdldl, SuperLU, cholespy).
 """
 
 from __future__ import annotations

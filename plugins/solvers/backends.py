@@ -9,12 +9,17 @@ superlu   scipy ``splu`` in symmetric mode (``MMD_AT_PLUS_A`` ordering, no pivot
           refactorizes from scratch each call (SuperLU has no refactorization entry point).
 qdldl     LDL^T with AMD ordering; the symbolic analysis is reused and only the numeric
           factorization is redone (``Solver.update``) while the pattern is unchanged.
+cholmod   SuiteSparse CHOLMOD's supernodal Cholesky through ``cvxopt`` (a dependency: its
+          wheels carry SuiteSparse and OpenBLAS on Linux, macOS and Windows); the symbolic
+          analysis (AMD ordering, supernodes) is reused while the pattern is unchanged and only
+          the numeric factorization is redone.
 cholespy  sparse Cholesky (``pip install cholespy``; optional, not a dependency); rebuilt each call.
 
-Measured on the 6,960-vertex hex benchmark system (20,880 unknowns, 793k non-zeros; loaded
-2-core machine, two runs): superlu 0.30 / 0.30 s, qdldl 0.36 s first and 0.33-0.34 s
-refactorized, cholespy 0.33 s: ``auto`` picks ``superlu`` for large systems; on small ones
-(< 5,000 unknowns) it picks qdldl (see :class:`AutoBackend`).
+Measured on the 6,960-vertex hex benchmark system (20,880 unknowns, 793k non-zeros; idle
+2-core machine): cholmod 0.094 s refactorized (0.10 s first), superlu 0.42-0.45 s, qdldl
+1.1 s; on the 390-vertex system (1,170 unknowns) cholmod 2.6 ms and qdldl 2.9 ms per
+refactorization + solve. ``auto`` therefore takes cholmod, and falls back to qdldl /
+SuperLU (see :class:`AutoBackend`) only where cvxopt cannot be imported.
 """
 
 from __future__ import annotations
@@ -67,6 +72,57 @@ class QDLDLBackend:
 
     def solve(self, S, b, upper=None, pattern=None):
         return self.factorize(S, upper, pattern).solve(b)
+
+
+class CholmodBackend:
+    name = "cholmod"
+
+    def __init__(self):
+        self._symbolic = None
+        self._pattern = None
+        self.refactorizations = 0
+        self.factorizations = 0
+
+    def factorize(self, S, upper=None, pattern=None):
+        """CHOLMOD factor of ``S`` (supernodal); the symbolic analysis is kept for the same pattern."""
+        try:
+            from cvxopt import cholmod, spmatrix
+        except ImportError:
+            raise OptimizationError("backend 'cholmod' needs the cvxopt package (pip install cvxopt)") from None
+
+        U = (upper if upper is not None else sp.triu(S, format="csc")).tocoo()
+        # cvxopt's CHOLMOD reads the lower triangle: the transpose of the upper one
+        M = spmatrix(U.data.astype(np.float64), U.col.astype(np.int64), U.row.astype(np.int64), U.shape)
+        pat = pattern if pattern is not None else (U.shape, U.row.tobytes(), U.col.tobytes())
+        cholmod.options["supernodal"] = 2
+        cholmod.options["print"] = 0
+        try:
+            if self._symbolic is None or pat != self._pattern:
+                self._symbolic = cholmod.symbolic(M)
+                self._pattern = pat
+                self.factorizations += 1
+            else:
+                self.refactorizations += 1
+            cholmod.numeric(M, self._symbolic)
+        except (ArithmeticError, ValueError) as exc:
+            self._symbolic = None  # a failed numeric factorization leaves the factor unusable
+            raise np.linalg.LinAlgError(f"CHOLMOD: {exc}") from None
+        return _CholmodFactor(self._symbolic)
+
+    def solve(self, S, b, upper=None, pattern=None):
+        return self.factorize(S, upper, pattern).solve(b)
+
+
+class _CholmodFactor:
+    def __init__(self, factor):
+        self._factor = factor
+
+    def solve(self, b):
+        from cvxopt import cholmod, matrix
+
+        x = matrix(np.ascontiguousarray(b, dtype=np.float64))
+        cholmod.solve(self._factor, x)
+        return np.array(x, dtype=np.float64).ravel()
 
 
 class CholespyBackend:
@@ -135,9 +191,9 @@ def pcg(A, b, precondition, *, rtol: float, maxiter: int):
 
 
 class AutoBackend:
-    """qdldl below ``threshold`` unknowns, SuperLU from there on.
+    """CHOLMOD (cvxopt) at every size; without cvxopt, qdldl below ``threshold`` unknowns, SuperLU above.
 
-    Measured (loaded 2-core machine, alternating runs): on the 390-vertex hex benchmark
+    Measured for the fallback (loaded 2-core machine, alternating runs): on the 390-vertex hex benchmark
     (1,170 unknowns, 33 factorizations) qdldl took 0.18-0.22 s where SuperLU took
     0.31-0.35 s; on the 6,960-vertex system (20,880 unknowns) SuperLU 0.30 s, qdldl 0.39 s.
     """
@@ -146,9 +202,18 @@ class AutoBackend:
 
     def __init__(self, threshold: int = 5000):
         self.threshold = int(threshold)
+        try:
+            import cvxopt.cholmod  # noqa: F401
+        except ImportError:
+            self._cholmod = None
+        else:
+            self._cholmod = CholmodBackend()
         self._small, self._large = QDLDLBackend(), SuperLUBackend()
+        self.name = "cholmod" if self._cholmod is not None else "auto"
 
     def _pick(self, S):
+        if self._cholmod is not None:
+            return self._cholmod
         return self._small if S.shape[0] < self.threshold else self._large
 
     def factorize(self, S, upper=None, pattern=None):
@@ -158,11 +223,12 @@ class AutoBackend:
         return self._pick(S).solve(S, b, upper, pattern)
 
 
-BACKENDS = {"superlu": SuperLUBackend, "qdldl": QDLDLBackend, "cholespy": CholespyBackend}
+BACKENDS = {"cholmod": CholmodBackend, "superlu": SuperLUBackend, "qdldl": QDLDLBackend,
+            "cholespy": CholespyBackend}
 
 
 def make_backend(name: str):
-    """A fresh backend instance (``"auto"``: qdldl for small systems, SuperLU for large)."""
+    """A fresh backend instance (``"auto"``: CHOLMOD, or without cvxopt qdldl / SuperLU by size)."""
     if name == "auto":
         return AutoBackend()
     if name not in BACKENDS:

@@ -53,8 +53,8 @@ class GuidedProjection:
 
     Parameters
     ----------
-    backend : {'auto', 'qdldl', 'superlu', 'cholespy'}
-        Sparse SPD solver for the reduced system.
+    backend : {'auto', 'cholmod', 'qdldl', 'superlu', 'cholespy'}
+        Sparse SPD solver for the reduced system (see :mod:`.backends`; auto = cholmod).
     mu0 : float
         Initial LM damping (normalized frame).
     mu_min, mu_max : float

@@ -69,8 +69,8 @@ def register(subparsers) -> None:
                         "(repeatable; weight with --weight NAME=W)")
     p.add_argument("--boundary", default="free", choices=("free", "fixed", "guided"),
                    help="boundary vertices: move freely, stay fixed, or slide along REF's boundary")
-    p.add_argument("--backend", default="auto", choices=("auto", "qdldl", "superlu", "cholespy"),
-                   help="sparse solver of the linear systems (default auto: qdldl below 5,000 unknowns, else superlu)")
+    p.add_argument("--backend", default="auto", choices=("auto", "cholmod", "qdldl", "superlu", "cholespy"),
+                   help="sparse solver of the linear systems (default auto: cholmod, i.e. CHOLMOD through cvxopt)")
     p.add_argument("--no-settle", dest="settle", action="store_false",
                    help="stop at the first iterate below the tolerance without folded corners (default: "
                         "keep iterating until the steps get small or the energy stalls)")
