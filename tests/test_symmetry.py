@@ -59,6 +59,26 @@ def test_symmetry_jacobian_matches_finite_differences(kind, euclidean):
     _assert_jacobian_matches_fd(problem, term, x)
 
 
+@pytest.mark.parametrize("options", [{}, {"rest": "faces"}, {"rest": "barycenter"}, {"boundary_only": True}])
+def test_tangential_anchor_jacobian_matches_finite_differences(options):
+    mesh = _bumpy("hex", 3, 3)
+    problem = Problem(mesh, None, Frame.for_mesh(mesh))
+    term = get_registry().get("energy", "tangential-anchor").factory(problem, **options)
+    problem.add_term(term, 1.0)
+    problem.setup()
+    x0 = problem.initial_x()
+    assert np.abs(_residual_vector(term, x0)).max() < 1e-12  # no drift at the input
+    x = x0 + 0.05 * np.random.default_rng(3).standard_normal(problem.n_variables)
+    term.update(problem, x)
+    _assert_jacobian_matches_fd(problem, term, x)
+    # normal motion is free: moving every vertex along its frame's normal leaves the residuals
+    if options.get("rest", "vertices") == "vertices":
+        nrm = np.cross(term.T[:, 0], term.T[:, 1])
+        x2 = x.copy()
+        x2[problem.vertex_cols(term.verts).ravel()] += (0.3 * nrm).ravel()
+        np.testing.assert_allclose(_residual_vector(term, x2), _residual_vector(term, x), atol=1e-12)
+
+
 def test_face_pairs_are_the_central_symmetry_of_a_regular_hexagon():
     hexes = lattice.planar("hex", 4, 4)
     cfg = symmetry.configure(hexes, "face")
@@ -226,26 +246,48 @@ def _mixed(kind, name, n):
     m = generate(lattice.planar(kind, n, n), name) if name else lattice.planar(kind, n, n)
     m = m.with_vertices(np.c_[m.vertices[:, :2], h(m.vertices[:, 0], m.vertices[:, 1])])
     ext = np.abs(m.vertices[:, :2]).max() * 1.1
-    ref = lattice.lift(lattice.planar("tri", 70, 70, edge_length=2 * ext / 70), h)
+    # triangle rows are sqrt(3)/2 edges apart: 81 rows cover the same height as 70 columns' width
+    # (with 70 rows the (4,8,8) pattern's boundary stuck out of the reference: closeness 0.37)
+    ref = lattice.lift(lattice.planar("tri", 70, 81, edge_length=2 * ext / 70), h)
+    assert (np.ptp(ref.vertices[:, :2], axis=0) > np.ptp(m.vertices[:, :2], axis=0)).all()
     K = 6e-4 * m.vertices[:, 0] - 1e-4 * m.vertices[:, 1] ** 2
     assert (K > 0).any() and (K < 0).any()
     return m, ref
 
 
+# The symmetric runs below add the tangential anchor (plugins/energies/anchor.py, weight 0.01): without
+# it the symmetric patterns slide into the flat valley and squash (measured: extent 0.14-0.26 of the
+# input for hexagons, (3,4,6,4) and (4,8,8), faces down to 0.001-0.17 of their area, 1-25 flips).
+_ANCHOR = [("tangential-anchor", {})]
 _OPEN_SURFACE_DRIFT = (
-    "measured: on the open mixed surface the symmetric patterns slide into the flat valley and squash "
-    "(extent 0.24-0.43 of the input across the valley, faces down to 0.13 of their area) or stall at "
-    "planarity 2-8e-3; without symmetry they stop planar after 10-30 iterations, unsquashed but "
-    "asymmetric. The optimizer has no term against tangential sliding; see the symmetry report.")
+    "measured with the tangential anchor: the symmetric patterns no longer slide or squash (extent 0.99-1.00 "
+    "of the input, faces >= 0.64 of their area, no flips) but planarity stalls at a local minimum of the "
+    "weighted energy: {}. Without the anchor: extent 0.14-0.77, faces down to 0.001 of their area, or off "
+    "the surface. Held in place, the tiles cannot take the conjugate, non-convex shapes planarity needs "
+    "on the saddle and parabolic parts without leaving the surface (with continuation on: planar, but "
+    "closeness max 0.5-1.1 mean edges).")
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason=_OPEN_SURFACE_DRIFT, strict=False)
+def test_tangential_anchor_keeps_a_symmetric_pattern_from_sliding():
+    mesh, ref = _mixed("hex", "3.4.6.4", 5)
+    cfg = symmetry.configure(mesh, "face")
+    _, s, flips = _run(mesh, ref, cfg.energy_terms() + _ANCHOR, {"symmetry-axial": 0.1}, iterations=100)
+    assert flips == 0 and s["n_flipped"] == 0, s
+    assert s["extent_vs_input"] > 0.95 and s["mean_edge_vs_input"] > 0.95, s
+    assert s["min_face_area_vs_input"] > 0.5 and s["min_edge_ratio"] > 0.5, s
+    assert s["closeness_max"] < 0.15, s
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(reason=_OPEN_SURFACE_DRIFT.format(
+    "planarity 2.0e-2, closeness max 0.24 (symmetry defect 0.044 of the unregularized run's, extent 0.99, "
+    "min edge 0.92, no flips)"), strict=True)
 def test_hexagons_with_face_symmetry_on_a_mixed_surface():
     mesh, ref = _mixed("hex", None, 8)
     _, s0, _ = _run(mesh, ref, [], None)
     cfg = symmetry.configure(mesh, "face")
-    _, s, flips = _run(mesh, ref, cfg.energy_terms(), {"symmetry-axial": 0.1}, iterations=200)
+    _, s, flips = _run(mesh, ref, cfg.energy_terms() + _ANCHOR, {"symmetry-axial": 0.1}, iterations=200)
     assert s["planarity_max"] < 1e-3
     assert s["symmetry_max"] <= 0.2 * s0["symmetry_max"]
     assert _healthy(s, flips), s
@@ -261,23 +303,33 @@ SEMI_REGULAR = [
     ("hex", "4.6.12", "face", ["face-dodecagon", "vertex-hexagon"], 10.0, 5),
     ("quad", "4.8.8", "face", ["face-octagon"], 5.0, 6),
 ]
+_SEMI_REGULAR_MEASURED = {  # with the tangential anchor, 200 iterations
+    "3.4.6.4": "planarity 8.5e-3 (healthy: extent 0.99, min edge 0.96, no flips, closeness max 0.09)",
+    "3.6.3.6": "planarity 2.6e-3 (healthy: extent 1.00, min edge 0.99, no flips, closeness max 0.03)",
+    "4.6.12": "planarity 1.1e-2, closeness max 0.11 (extent 1.00, min edge 0.74, faces >= 0.64, no flips)",
+    "4.8.8": "planarity 7.2e-3, closeness max 0.16 (extent 0.99, min edge 0.95, no flips)",
+}
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason=_OPEN_SURFACE_DRIFT, strict=False)
-@pytest.mark.parametrize("kind,name,sym,tiles,w_plan,n", SEMI_REGULAR)
+@pytest.mark.parametrize("kind,name,sym,tiles,w_plan,n", [
+    pytest.param(*row, marks=pytest.mark.xfail(reason=_OPEN_SURFACE_DRIFT.format(_SEMI_REGULAR_MEASURED[row[1]]),
+                                               strict=True)) for row in SEMI_REGULAR])
 def test_semi_regular_patterns_with_symmetries_optimize_to_planarity(kind, name, sym, tiles, w_plan, n):
     mesh, ref = _mixed(kind, name, n)
     cfgs = [symmetry.configure(mesh, sym, tile_type=t) for t in tiles] if tiles else [symmetry.configure(mesh, sym)]
     cfg = symmetry.combine(cfgs)
     assert cfg.n_pairs > 0
-    _, s, flips = _run(mesh, ref, cfg.energy_terms(), {"symmetry-axial": 0.1, "planarity": w_plan}, iterations=200)
+    _, s, flips = _run(mesh, ref, cfg.energy_terms() + _ANCHOR, {"symmetry-axial": 0.1, "planarity": w_plan},
+                       iterations=200)
     assert s["planarity_max"] < 1e-3
     assert _healthy(s, flips), s
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason=_OPEN_SURFACE_DRIFT, strict=False)
+@pytest.mark.xfail(reason=_OPEN_SURFACE_DRIFT.format(
+    "planarity 1.0e-2, max mirror-pair defect 0.18 (free run 0.28; healthy: extent 1.00, min edge 0.89)"),
+    strict=True)
 def test_rhombille_with_edge_reflections_stays_mirror_symmetric():
     # Fig. 17 middle: (3,6,3,6)* with symmetries about edges (Eq. 6, affine). A flattened rhombus is
     # mirror symmetric too, so Eq. 9 needs its positive margin here (measured with margin 0: 29 faces
@@ -287,7 +339,8 @@ def test_rhombille_with_edge_reflections_stays_mirror_symmetric():
     terms = ["planarity", "closeness", "min-edge", "edge-ratio", ("self-intersection", {"margin": 0.1})]
     from polypat.optimize import optimize
 
-    res = optimize(mesh, ref, terms=terms + cfg.energy_terms(), weights={"symmetry-reflective": 0.1, "planarity": 5.0},
+    res = optimize(mesh, ref, terms=terms + cfg.energy_terms() + _ANCHOR,
+                   weights={"symmetry-reflective": 0.1, "planarity": 5.0},
                    iterations=200, solver_options=_SOLVER)
     s = _measure(res, mesh)
     flips = int(np.count_nonzero(np.einsum("ij,ij->i", res.mesh.face_normals, mesh.face_normals) < 0))
