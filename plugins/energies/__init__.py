@@ -12,7 +12,6 @@ self-intersection        1.0     length^2     self_intersection.py (Eq. 9, slack
 edge-ratio               0.01    length^2     edge_length.py (Eq. 10, r = 0.8, slacks)
 min-edge                 0.01    length^2     edge_length.py (Eq. 11, slacks)
 boundary                 1.0     length       boundary.py (boundary slides on the reference's boundary)
-tangential-anchor        0.01    length       anchor.py (vertices keep their tangential layout)
 =======================  ======  ===========  ==========================================
 """
 
@@ -28,7 +27,6 @@ def _descriptor(cls, description: str) -> EnergyTermDescriptor:
 
 @hookimpl
 def polypat_register_energy_terms():
-    from .anchor import TangentialAnchor
     from .boundary import GuidedBoundary
     from .closeness import BarycenterCloseness, Closeness
     from .edge_length import EdgeRatio, MinEdge
@@ -43,6 +41,4 @@ def polypat_register_energy_terms():
         _descriptor(EdgeRatio, "neighbouring edge lengths within ratio r = 0.8 (Eq. 10, slacks)"),
         _descriptor(MinEdge, "edges no shorter than l_min (Eq. 11, slacks)"),
         _descriptor(GuidedBoundary, "boundary vertices slide along the reference's boundary curve"),
-        _descriptor(TangentialAnchor, "vertices keep their input position along the reference's tangent planes "
-                    "(against sliding on the surface)"),
     ]

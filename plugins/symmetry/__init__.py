@@ -4,7 +4,9 @@ Generators (registry kind ``"symmetry"``): ``face``, ``vertex``, ``edge-midpoint
 (axial, Eq. 5), ``edge`` and ``strip-mirror`` (plane-reflective, Eq. 6) and ``tangential-face``,
 ``tangential-vertex``, ``tangential-edge-midpoint`` (Eqs. 7-8).
 Energy terms (registry kind ``"energy"``): ``symmetry-axial``,
-``symmetry-reflective``, ``symmetry-tangential``.
+``symmetry-reflective``, ``symmetry-tangential``, and ``tangential-anchor`` (opt-in: vertices keep
+their input position along the reference's tangent planes, against the symmetric patterns' sliding
+on open surfaces; see anchor.py).
 
 Default weight 0.01, the paper's. Measured with the optimizer's default terms on open surfaces
 (quads on z = 0.08 x y, hexagons on a mixed surface; 150 iterations): at 0.01 and at 0.1 the
@@ -46,6 +48,7 @@ def polypat_register_symmetries():
 
 @hookimpl
 def polypat_register_energy_terms():
+    from .anchor import TangentialAnchor
     from .axial import AxialSymmetry
     from .reflective import ReflectiveSymmetry
     from .tangential import TangentialSymmetry
@@ -57,4 +60,7 @@ def polypat_register_energy_terms():
                              ReflectiveSymmetry, default_weight=0.01),
         EnergyTermDescriptor("symmetry-tangential", "point symmetry of vertex pairs in the tangential projection "
                              "(Eqs. 7-8)", TangentialSymmetry, default_weight=0.01),
+        EnergyTermDescriptor(TangentialAnchor.name, "vertices keep their input position along the reference's "
+                             "tangent planes (against sliding on the surface)", TangentialAnchor,
+                             default_weight=TangentialAnchor.default_weight, role=TangentialAnchor.role),
     ]
