@@ -258,6 +258,46 @@ def _planar_layout(kind, Lx, Ly, L, periodic, angle=0.0):
     return sub.vertices[:, :2].copy(), sub.face_counts, sub.face_indices, (nx, ny)
 
 
+def _diagonal_layout(Lx, Ly, L, periodic):
+    """A quad lattice turned by 45 degrees in metric chart coordinates ``[0, Lx] x [0, Ly]``.
+
+    Vertices at the grid points ``(i, j)`` with ``i + j`` even, one square per grid point with
+    ``i + j`` odd (corners ``(i +- 1, j)``, ``(i, j +- 1)``): the squares' diagonals follow the
+    chart's parameter lines. Periodic axes need an even count and close up without
+    singularities; open axes end in a zigzag of complete squares. Returns
+    ``(xy, counts, indices, (nx, ny))`` with ``nx, ny`` the grid steps (half diagonals).
+    """
+    h = L / np.sqrt(2.0)  # half diagonal of a square with edge L
+    n = []
+    for ext, per in ((Lx, periodic[0]), (Ly, periodic[1])):
+        k = max(2, int(round(ext / h)))
+        if per:
+            k = max(4, 2 * int(round(ext / h / 2)))
+        n.append(k)
+    nx, ny = n
+    mx = nx if periodic[0] else nx + 1  # grid points per axis
+    my = ny if periodic[1] else ny + 1
+    I, J = np.meshgrid(np.arange(mx), np.arange(my), indexing="ij")
+    even = (I + J) % 2 == 0
+    vid = np.full((mx, my), -1, dtype=np.int64)
+    vid[even] = np.arange(int(even.sum()))
+    ci, cj = np.nonzero(~even)
+    if not periodic[0]:
+        keep = (ci > 0) & (ci < mx - 1)
+        ci, cj = ci[keep], cj[keep]
+    if not periodic[1]:
+        keep = (cj > 0) & (cj < my - 1)
+        ci, cj = ci[keep], cj[keep]
+    if not len(ci):
+        raise ConfigError(f"edge length {L:g} is too large for a diagonal lattice on this surface")
+    # counter-clockwise in (x, y): right, top, left, bottom
+    corners = [((ci + 1) % mx, cj), (ci, (cj + 1) % my), ((ci - 1) % mx, cj), (ci, (cj - 1) % my)]
+    faces = np.stack([vid[a, b] for a, b in corners], axis=1)
+    xy = np.stack([I[even] / nx * Lx, J[even] / ny * Ly], axis=1).astype(float)
+    used, flat = np.unique(faces.ravel(), return_inverse=True)  # open corners: drop unused points
+    return xy[used], np.full(len(faces), 4, dtype=np.int64), flat.ravel(), (nx, ny)
+
+
 def _largest_component(mesh: PolyMesh) -> PolyMesh:
     from scipy.sparse.csgraph import connected_components
 
@@ -336,10 +376,18 @@ def parametric_base(
         Target 3D edge length (metres).
     faces : int, optional
         Target face count instead (from the surface area). Default: about 200 faces.
-    align : {None, 'curvature'}
+    align : {None, 'curvature', 'diagonal'}
         ``'curvature'``: follow the principal curvature directions. Charts of
         curvature lines are aligned as they are; open surfaces get the one
         global lattice rotation that best matches the principal cross field.
+        ``'diagonal'`` (quad only): the lattice turned by 45 degrees, so the
+        squares' *diagonals* follow the parameter lines (curvature lines on a
+        curvature chart); periodic directions stay closed without
+        singularities. This is the layout for (4,8,8): its square tiles sit on
+        the base vertices and face the octagons across the base diagonals; with
+        those along the principal (conjugate) directions the tiling stays
+        consistent (paper, section 3.1) on negatively curved parts too, where a
+        truncated curvature-line lattice must fold its squares.
     reparametrize : {'auto', True, False}
         Reparametrize by mean arc length (:class:`ArcLengthChart`). ``'auto'``
         does so when the mean parameter speed varies by more than 5 %.
@@ -360,8 +408,10 @@ def parametric_base(
     _check_kind(kind)
     if edge_length is not None and faces is not None:
         raise ConfigError("give either edge_length or faces, not both")
-    if align not in (None, "none", "curvature"):
-        raise ConfigError(f"unknown alignment {align!r}; use 'curvature' or none")
+    if align not in (None, "none", "curvature", "diagonal"):
+        raise ConfigError(f"unknown alignment {align!r}; use 'curvature', 'diagonal' or none")
+    if align == "diagonal" and kind != "quad":
+        raise ConfigError(f"align='diagonal' turns a quad lattice; got kind {kind!r}")
     periodic = tuple(bool(p) for p in surface.periodic)
     if any(surface.poles):
         raise ConfigError(f"surface {surface.name!r} has poles: a lattice in its chart would "
@@ -389,7 +439,10 @@ def parametric_base(
         angle = 0.0
         if align == "curvature" and not surface.curvature_chart and not any(periodic):
             angle, coherence = _principal_angle(surface, chart)
-    xy, counts, flat, (nx, ny) = _planar_layout(kind, Lx, Ly, L, periodic, angle)
+    if align == "diagonal":
+        xy, counts, flat, (nx, ny) = _diagonal_layout(Lx, Ly, L, periodic)
+    else:
+        xy, counts, flat, (nx, ny) = _planar_layout(kind, Lx, Ly, L, periodic, angle)
     s, t = xy[:, 0] / Lx, xy[:, 1] / Ly
     if periodic[0]:
         s = np.mod(s, 1.0)
@@ -410,8 +463,11 @@ def parametric_base(
         "lattice": [int(nx), int(ny)],
         "target_edge_length": L,
         "chart": "arc-length" if arc else "natural",
-        "rotation_deg": float(np.degrees(angle)),
-        "alignment_error_deg": _alignment_error(surface, chart, np.stack([u, v], 1), angle),
+        "layout": "diagonal" if align == "diagonal" else "axes",
+        "rotation_deg": 45.0 if align == "diagonal" else float(np.degrees(angle)),
+        # diagonal layout: of the squares' diagonals, which run along the chart's axes
+        "alignment_error_deg": _alignment_error(surface, chart, np.stack([u, v], 1),
+                                                0.0 if align == "diagonal" else angle),
     })
     if coherence is not None:
         report["cross_field_coherence"] = coherence

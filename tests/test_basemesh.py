@@ -119,6 +119,34 @@ def test_curvature_alignment_on_the_bilinear_surface():
     assert cyc.metadata["base"]["rotation_deg"] == 0 and cyc.metadata["base"]["alignment_error_deg"] < 1e-3
 
 
+@pytest.mark.parametrize("name", ["cyclide", "torus-knot", "catenoid", "six"])
+def test_diagonal_quad_lattice(name):
+    """align='diagonal': squares whose diagonals run along the parameter (curvature) lines."""
+    surf = surfaces.get(name)
+    mesh = basemesh.parametric_base(surf, "quad", faces=300, align="diagonal")
+    r = _check_base(mesh, surf, "quad")
+    assert r["layout"] == "diagonal" and r["singularities"]["faces"] == 0
+    assert set(mesh.degree_histogram()) == {4}
+    assert 200 < mesh.n_faces < 420
+    if all(surf.periodic):
+        assert r["closed"] and r["singularities"]["total"] == 0
+        assert np.all(mesh.vertex_degree == 4)
+    # each square's diagonals: one along u, one along v (in the parameter domain, seams unwrapped)
+    uv = mesh.vertex_data["polypat:uv"][mesh.face_indices.reshape(-1, 4)]
+    for ax, per in enumerate(surf.periodic):
+        if per:
+            lo, hi = surf.domain[ax]
+            d = uv[..., ax] - uv[:, :1, ax]
+            uv[..., ax] -= np.round(d / (hi - lo)) * (hi - lo)
+    d02, d13 = uv[:, 2] - uv[:, 0], uv[:, 3] - uv[:, 1]
+    span = np.ptp(mesh.vertex_data["polypat:uv"], axis=0)
+    assert np.all(np.abs(d02[:, 1]) < 1e-9 * span[1]) and np.all(np.abs(d13[:, 0]) < 1e-9 * span[0])
+    if surf.curvature_chart:
+        assert r["alignment_error_deg"] < 3  # the knot's frame closes with a small uniform twist
+    with pytest.raises(ConfigError, match="diagonal"):
+        basemesh.parametric_base(surf, "hex", faces=300, align="diagonal")
+
+
 def test_centroid_dual_of_a_periodic_triangle_lattice_is_the_hex_lattice():
     tri = basemesh.parametric_base("torus", "tri", faces=300)
     dual = basemesh.centroid_dual(tri)

@@ -31,22 +31,8 @@ PLANARITY_TOL = 1e-2  # the paper's tolerance (section 7)
 MIN_EDGE_FLOOR = 0.1  # shortest edge / mean edge
 CLOSENESS_CEILING = 1.0  # max vertex distance to the reference / mean edge (measured <= 0.70)
 
-_KNOT_488 = ("(4,8,8) on the knot tube: planarity 1.8e-2 to 6.0e-2 over today's optimizer revisions, "
-             "56-82 flipped and 18 self-intersecting faces (a 728-face base did not help)")
-
 #: (sample, config) -> measured reason; strict: an unexpected pass fails the suite
-XFAIL = {
-    ("fig17_cyclide_patterns", "488_face"):
-        "(4,8,8) face symmetry on the coarse cyclide: planarity 6.7e-3 to 2.4e-2 over today's "
-        "optimizer revisions, 1-14 faces flipped (octagons on the inner, negatively curved ring), "
-        "3-11 self-intersecting, min edge 0.03-0.22; also without symmetry and on a 570-face base",
-    ("fig30_488_strips", "canonical"):
-        _KNOT_488,
-    ("fig30_488_strips", "straight"):
-        _KNOT_488,
-    ("fig30_488_strips", "seed"):
-        _KNOT_488,
-}
+XFAIL: dict = {}
 
 #: measured > 7 s each on a coarse run (still part of CI); the whole file took 91-103 s (149 s next to other runs)
 SLOW = {("fig01_knot_3464", "vertex")}

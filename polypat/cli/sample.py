@@ -69,6 +69,25 @@ _NO_RING = {"ring": False}
 # stronger degeneracy terms (defaults 0.01) where the 12-gon / hexagon patterns collapsed short
 # edges (coarse roof (4,6,12): min edge 0.047 -> 0.36 mean edges)
 _EDGES = {"min-edge": 0.1, "edge-ratio": 0.05}
+# section 7's upper planarity weight for the (4,8,8) knot runs with strip mirrors: with _W5 the
+# 'straight' strips (octagon chains along the base diagonals) ended with 27 folded faces
+# (coarse), with planarity 10 and no edge terms min edge 0.05; with both: all three pass
+_W10 = {"planarity": 10.0, "closeness": 0.1, "self-intersection": 10.0, **_EDGES}
+# (4,8,8) bases: the quad lattice turned 45 degrees (basemesh align='diagonal'), so the squares
+# face the octagons along the curvature lines. Truncating a curvature-line lattice puts the
+# square-octagon edges across the base diagonals; on the negatively curved inner side of a tube
+# the conjugate direction of a diagonal lies on the other side of the curvature line, so a
+# planar pattern there must fold its squares (coarse: 7-16 flipped faces on the cyclide, 60-123
+# on the knot, also without symmetries and on 4x denser bases). Along the curvature lines the
+# square-octagon edges stay conjugate at any curvature; the octagons turn non-convex
+# (hourglass) on the inner side, as the paper says tiles with more than 4 vertices must.
+_488_NOTE = ("The quad base is the curvature-line lattice turned by 45 degrees (`polypat base "
+             "--align diagonal`): each square tile then meets its four octagons along the "
+             "curvature lines, which are conjugate at any curvature, and the octagons become "
+             "non-convex hourglasses on the negatively curved inner side of the ring (paper, "
+             "section 3.2). Truncating the curvature-line lattice itself folds the squares there: "
+             "with it every (4,8,8) run of this catalogue ended with flipped faces, also without "
+             "symmetries and on 4x denser bases.")
 
 SAMPLES: dict[str, Sample] = {
     "fig01_knot_3464": Sample(
@@ -112,12 +131,13 @@ SAMPLES: dict[str, Sample] = {
                 "with face symmetries on a ring Dupin cyclide (curvature-line chart, "
                 "arc-length reparametrized).",
         surfaces={"cyclide": ("cyclide", {})},
-        bases={"hex": ("cyclide", "hex", 300, 300, None), "quad": ("cyclide", "quad", 300, 120, None)},
+        bases={"hex": ("cyclide", "hex", 300, 300, None), "quad": ("cyclide", "quad", 300, 120, "diagonal")},
         variants={
             "3464_face": Variant("hex", "3.4.6.4", "face", symmetry_options=_NO_RING),
             "3636star_edge": Variant("hex", "3.6.3.6*", "edge", weights={"planarity": 1.0, "closeness": 0.5}),
             "488_face": Variant("quad", "4.8.8", "face", weights=_W5, symmetry_options=_NO_RING),
         },
+        pending=_488_NOTE,
     ),
     "fig23_freeform_patterns": Sample(
         figure=("Figure 23 shows (3,4,6,4) face, (3,6,3,6) vertex and (4,6,12) face-symmetry patterns"
@@ -162,24 +182,30 @@ SAMPLES: dict[str, Sample] = {
         summary="A (4,8,8) pattern (truncated quads) on the knot tube with face symmetries "
                 "induced by three different strip decompositions.",
         surfaces={"knot": ("torus-knot", {})},
-        bases={"quad": ("knot", "quad", 360, 150, None)},
+        bases={"quad": ("knot", "quad", 650, 300, "diagonal")},
         variants={
-            "canonical": Variant("quad", "4.8.8", "face", "canonical", symmetry_options=_NO_RING),
-            "straight": Variant("quad", "4.8.8", "face", "straight", symmetry_options=_NO_RING),
-            "seed": Variant("quad", "4.8.8", "face", "seed:0:e1", symmetry_options=_NO_RING),
+            "canonical": Variant("quad", "4.8.8", "face", "canonical", weights=_W10,
+                                 symmetry_options=_NO_RING),
+            "straight": Variant("quad", "4.8.8", "face", "straight", weights=_W10,
+                                symmetry_options=_NO_RING),
+            "seed": Variant("quad", "4.8.8", "face", "seed:0:e1", weights=_W10,
+                            symmetry_options=_NO_RING),
         },
-        pending="The strip decomposition now decides the face-symmetry configuration (each strip "
-                "face is also mirrored across its strip axis), so the three runs differ; at full "
-                "size 'canonical' falls back to the same straight strips and matches 'straight'. "
-                "None of the (4,8,8) runs on the knot is planar without folded faces yet: the "
-                "octagons flip on the negatively curved inner side of the tube (about 100 flipped "
-                "faces coarse, 280 at full size).",
+        pending=_488_NOTE + " The strip decomposition decides the face-symmetry configuration "
+                "(each strip face is also mirrored across its strip axis), so the three runs "
+                "differ: 'canonical' runs all strips along the tube (octagon, square, octagon, ...), "
+                "'straight' mixes those with octagon chains along the base diagonals, 'seed' grows "
+                "them from one face. Base sizes: 300 / 650 faces asked (336 / 620 made, 8 / 10 "
+                "lattice steps around the tube): at 150 (4 steps around) the strip-mirror runs "
+                "folded 30-50 faces, and the 'straight' generator returns an invalid decomposition "
+                "on some diagonal lattices (asked 360, 400, 500, 550, 560 or 620 faces, and 600 with the full-size reference).",
     ),
 }
 
 
 #: measured on the coarse variants by tests/test_samples.py (``pytest -s`` prints these lines;
-#: optimizer of 2026-12-13, the numbers move as the optimizer changes):
+#: optimizer of 2026-12-13, the (4,8,8) rows on the diagonal bases of 2026-12-16; the numbers move
+#: as the optimizer changes):
 #: config -> (planarity max, min edge, closeness max, closeness mean, flipped, self-intersecting,
 #: seconds of ``polypat run``); lengths in mean edges. Shown in the README; not used by any check.
 MEASURED: dict[str, dict[str, tuple]] = {
@@ -195,7 +221,7 @@ MEASURED: dict[str, dict[str, tuple]] = {
     "fig17_cyclide_patterns": {
         "3464_face": (2.10e-04, 0.428, 0.007, 0.002, 0, 0, 5.2),
         "3636star_edge": (4.73e-03, 0.380, 0.690, 0.172, 0, 0, 8.6),
-        "488_face": (2.40e-02, 0.028, 1.409, 0.463, 10, 3, 3.2),
+        "488_face": (2.76e-04, 0.392, 0.015, 0.006, 0, 0, 3.5),
     },
     "fig23_freeform_patterns": {
         "3464_face": (2.98e-03, 0.677, 0.644, 0.178, 0, 0, 3.7),
@@ -209,19 +235,19 @@ MEASURED: dict[str, dict[str, tuple]] = {
         "edge_midpoint": (3.80e-03, 0.291, 0.146, 0.063, 0, 0, 2.5),
     },
     "fig30_488_strips": {
-        "canonical": (2.93e-02, 0.065, 1.745, 0.824, 101, 3, 3.0),
-        "straight": (6.60e-02, 0.070, 1.950, 0.867, 100, 10, 2.8),
-        "seed": (2.28e-02, 0.085, 1.949, 0.909, 112, 5, 2.8),
+        "canonical": (7.79e-04, 0.467, 0.049, 0.011, 0, 0, 3.7),
+        "straight": (9.90e-04, 0.348, 0.046, 0.011, 0, 0, 4.0),
+        "seed": (9.80e-04, 0.470, 0.058, 0.012, 0, 0, 3.2),
     },
 }
 
 #: one full-size run of every config (``polypat sample NAME -o DIR`` without --coarse), same tuple
-#: layout; a loaded machine, optimizer of 2026-12-13. Shown in the README only.
+#: layout; a loaded machine, optimizer of 2026-12-13 ((4,8,8) rows: 2026-12-16). Shown in the README only.
 MEASURED_FULL: dict[str, dict[str, tuple]] = {
     "fig17_cyclide_patterns": {
         "3464_face": (1.2e-04, 0.43, 0.01, 0.00, 0, 0, 6),
         "3636star_edge": (7.8e-03, 0.28, 0.65, 0.19, 0, 0, 16),
-        "488_face": (1.6e-02, 0.06, 1.42, 0.27, 25, 7, 7),
+        "488_face": (7.8e-05, 0.42, 0.00, 0.00, 0, 0, 7),
     },
     "fig01_knot_3464": {
         "edge_midpoint": (1.1e-04, 0.47, 0.00, 0.00, 0, 0, 5),
@@ -244,9 +270,9 @@ MEASURED_FULL: dict[str, dict[str, tuple]] = {
         "six_floret_vertex": (2.6e-03, 0.44, 0.81, 0.09, 0, 0, 31),
     },
     "fig30_488_strips": {
-        "canonical": (1.8e-02, 0.04, 2.76, 0.99, 280, 7, 6),
-        "seed": (3.9e-02, 0.04, 2.82, 0.87, 277, 1, 6),
-        "straight": (1.8e-02, 0.04, 2.76, 0.99, 280, 7, 6),
+        "canonical": (9.9e-04, 0.44, 0.04, 0.01, 0, 0, 9),
+        "seed": (1.1e-03, 0.42, 0.38, 0.09, 0, 0, 17),
+        "straight": (8.0e-04, 0.33, 0.07, 0.01, 0, 0, 11),
     },
 }
 
