@@ -16,10 +16,14 @@ flipped (per face)
     consistently reversed pattern is not "flipped"), or against the face's own
     normal in an ``initial`` mesh of the same topology.
 self-intersecting (per face)
-    some corner triangle (barycenter, v_i, v_{i+1}) has non-positive area along
-    the face normal (a fold / bow-tie, the configuration Eq. 9 of the paper
-    forbids), or, with ``face_intersections=True``, the face's triangulation
-    crosses a non-adjacent face (a global test with an AABB tree).
+    the face's boundary is not a simple polygon: projected onto its least-squares
+    plane, two non-adjacent edges cross (a bow-tie, a fold); or, with
+    ``face_intersections=True``, the face's triangulation crosses a non-adjacent
+    face (a global test). Faces star-shaped about their barycenter (every corner
+    triangle (barycenter, v_i, v_{i+1}) positive along the normal: the paper's
+    Eq. 9 condition) are simple by construction; ``n_not_star_shaped`` counts the
+    others, which can be simple but strongly non-convex (planar hexagons in
+    negatively curved regions).
 symmetry defect (per even face)
     max over i of |v_i + v_{i+n/2} - 2 c| / mean edge (central symmetry about
     the barycenter c); NaN for odd faces.
@@ -98,25 +102,66 @@ def planarity(mesh: PolyMesh, vertices: np.ndarray | None = None, *, normalize: 
     return out
 
 
-def corner_areas(mesh: PolyMesh, vertices: np.ndarray | None = None) -> np.ndarray:
-    """(H,) signed area of each corner triangle (barycenter, v_i, v_{i+1}) along the face normal.
+def corner_areas(mesh: PolyMesh, vertices: np.ndarray | None = None, *, centers: np.ndarray | None = None) -> np.ndarray:
+    """(H,) signed area of each corner triangle (center, v_i, v_{i+1}) along the face normal.
 
-    The face normal is the Newell normal of the face (its area-weighted average
-    orientation), so a fold shows up as a negative corner.
+    The center is the face's barycenter (vertex average) unless ``centers`` (F, 3) gives one
+    per face. The face normal is the Newell normal of the face (its area-weighted average
+    orientation, independent of the center), so a fold shows up as a negative corner.
     """
     V = mesh.vertices if vertices is None else np.asarray(vertices, dtype=float)
     cf = mesh.corner_face
     P = V[mesh.face_indices]
     Q = P[mesh.next_corner]
-    c = np.zeros((mesh.n_faces, 3))
-    np.add.at(c, cf, P)
-    c /= np.maximum(mesh.face_counts, 1)[:, None]
+    if centers is None:
+        c = np.zeros((mesh.n_faces, 3))
+        np.add.at(c, cf, P)
+        c /= np.maximum(mesh.face_counts, 1)[:, None]
+    else:
+        c = np.asarray(centers, dtype=float).reshape(mesh.n_faces, 3)
     cr = 0.5 * np.cross(P - c[cf], Q - c[cf])
     va = np.zeros((mesh.n_faces, 3))
     np.add.at(va, cf, cr)
     ln = np.linalg.norm(va, axis=1)
     n = np.divide(va, ln[:, None], out=np.zeros_like(va), where=ln[:, None] > 0)
     return np.einsum("hi,hi->h", cr, n[cf])
+
+
+def polygon_crossings(mesh: PolyMesh, vertices: np.ndarray | None = None) -> np.ndarray:
+    """(F,) True where a face's boundary is not a simple polygon: two non-adjacent edges cross.
+
+    Each face is projected onto its least-squares plane and every pair of non-adjacent
+    edges is tested for a proper crossing (batched per face degree). A simple but strongly
+    non-convex face (e.g. a planar hexagon in a negatively curved region, star-shaped about
+    some point other than its barycenter) is not flagged; a bow-tie is.
+    """
+    V = mesh.vertices if vertices is None else np.asarray(vertices, dtype=float)
+    out = np.zeros(mesh.n_faces, dtype=bool)
+    counts = mesh.face_counts
+    for k in np.unique(counts):
+        if k < 4:
+            continue
+        sel = np.flatnonzero(counts == k)
+        idx = mesh.face_offsets[sel][:, None] + np.arange(k)[None, :]
+        P = V[mesh.face_indices[idx]]
+        P = P - P.mean(axis=1, keepdims=True)
+        # the least-squares plane (a bow-tie's Newell normal can vanish); its two largest axes
+        _, vecs = np.linalg.eigh(np.einsum("mki,mkj->mij", P, P))
+        u, w = vecs[:, :, 2], vecs[:, :, 1]
+        X = np.stack([np.einsum("mkj,mj->mk", P, u), np.einsum("mkj,mj->mk", P, w)], axis=2)
+        i, j = np.triu_indices(k, 2)
+        keep = ~((i == 0) & (j == k - 1))
+        i, j = i[keep], j[keep]
+        a, b = X[:, i], X[:, (i + 1) % k]
+        c, d = X[:, j], X[:, (j + 1) % k]
+
+        def orient(p, q, r):
+            return (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0])
+
+        eps = 1e-12 * np.maximum((X * X).sum(axis=2).max(axis=1), 1e-300)[:, None]
+        cross = ((orient(a, b, c) * orient(a, b, d) < -eps) & (orient(c, d, a) * orient(c, d, b) < -eps))
+        out[sel] = cross.any(axis=1)
+    return out
 
 
 def symmetry_defect(mesh: PolyMesh, vertices: np.ndarray | None = None, *, normalize: bool = True) -> np.ndarray:
@@ -261,8 +306,11 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
     flipped |= degenerate
     ca = corner_areas(mesh, V)
     bad_corner = ca <= 1e-9 * scale * scale
-    selfx = np.zeros(mesh.n_faces, dtype=bool)
-    np.logical_or.at(selfx, mesh.corner_face, bad_corner)
+    not_star = np.zeros(mesh.n_faces, dtype=bool)
+    np.logical_or.at(not_star, mesh.corner_face, bad_corner)
+    # Eq. 9's certificate (every barycenter-corner triangle positive) proves a face simple; the
+    # faces it cannot certify are tested exactly for crossing edges
+    selfx = not_star & polygon_crossings(mesh, V)
     if face_intersections:
         selfx |= _face_face_intersections(mesh, V)
     sym = symmetry_defect(mesh, V, normalize=False) / scale
@@ -276,6 +324,7 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
         "max_edge_ratio": float(er.max(initial=0.0)),
         "n_flipped": int(flipped.sum()),
         "n_self_intersecting": int(selfx.sum()),
+        "n_not_star_shaped": int(not_star.sum()),
         "symmetry_max": float(np.nanmax(sym)) if np.any(np.isfinite(sym)) else None,
         "symmetry_mean": float(np.nanmean(sym)) if np.any(np.isfinite(sym)) else None,
     }

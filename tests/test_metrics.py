@@ -5,7 +5,7 @@ import json
 import numpy as np
 
 from polypat import PolyMesh, lattice
-from polypat.metrics import compute, corner_areas, planarity, symmetry_defect
+from polypat.metrics import compute, corner_areas, planarity, polygon_crossings, symmetry_defect
 
 
 def test_regular_lattices_are_perfect():
@@ -64,6 +64,28 @@ def test_folded_face_is_self_intersecting_and_corner_areas():
                  [[0, 1, 2, 3], [4, 5, 6, 7]])
     assert compute(q).summary["n_self_intersecting"] == 0
     assert compute(q, face_intersections=True).self_intersecting.tolist() == [True, True]
+
+
+def test_simple_but_not_star_shaped_faces_are_not_self_intersecting():
+    # an L-shaped hexagon is simple, but its barycenter lies outside the reflex corner's
+    # kernel, so Eq. 9's barycenter test cannot certify it; a bow-tie hexagon crosses itself
+    L = [[0, 0, 0], [4, 0, 0], [4, 1, 0], [1, 1, 0], [1, 4, 0], [0, 4, 0]]
+    t = np.linspace(0, 2 * np.pi, 7)[:-1]
+    hexagon = np.c_[np.cos(t), np.sin(t), np.zeros(6)] + [10, 0, 0]
+    bow6 = hexagon[[0, 2, 1, 3, 4, 5]].tolist()  # two corners swapped: edges 0-1 and 2-3 cross
+    m = PolyMesh(np.array(L + bow6, float), [list(range(6)), list(range(6, 12))])
+    ca = corner_areas(m)
+    assert (ca[:6] <= 0).any()  # not star-shaped about the barycenter
+    M = compute(m)
+    assert M.self_intersecting.tolist() == [False, True]
+    assert M.summary["n_not_star_shaped"] == 2 and M.summary["n_self_intersecting"] == 1
+    assert polygon_crossings(m).tolist() == [False, True]
+    # the same faces tilted out of the xy-plane: the test works in each face's own plane
+    R = np.array([[1, 0, 0], [0, np.cos(1.0), -np.sin(1.0)], [0, np.sin(1.0), np.cos(1.0)]])
+    assert polygon_crossings(m.with_vertices(m.vertices @ R.T)).tolist() == [False, True]
+    # variable centers: the L-hexagon is star-shaped about a point near its reflex corner
+    C = np.array([[0.5, 0.5, 0.0], [1.0, 1.0, 0.0]])
+    assert (corner_areas(m, centers=C)[:6] > 0).all()
 
 
 def test_symmetry_defect():

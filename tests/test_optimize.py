@@ -102,12 +102,12 @@ def test_result_report_history_and_json():
 
 def test_continuation_is_what_reaches_the_tolerance_with_paper_weights():
     m, ref = lifted(_pattern("3.4.6.4"), "mixed")
-    # with the Eq. 9 margin 0.05 the paper's weights alone now reach 1e-3 here (9.2e-4), so ask for
-    # 3e-4: without continuation the run stalls at 9.5e-4 (measured), with it it gets there
-    off = optimize(m, ref, iterations=40, tolerance=3e-4, solver_options={"continuation": False})
-    on = optimize(m, ref, iterations=40, tolerance=3e-4)
-    assert off.metrics.summary["planarity_max"] > 3e-4 and not off.converged
-    assert on.metrics.summary["planarity_max"] < 3e-4 and on.converged
+    # the paper's weights alone reach 3e-4 here (variable Eq. 9 centers), so ask for 1e-4: without
+    # continuation the run stalls at 1.9e-4 (measured), with it it gets there (4.6e-5)
+    off = optimize(m, ref, iterations=40, tolerance=1e-4, solver_options={"continuation": False})
+    on = optimize(m, ref, iterations=40, tolerance=1e-4)
+    assert off.metrics.summary["planarity_max"] > 1e-4 and not off.converged
+    assert on.metrics.summary["planarity_max"] < 1e-4 and on.converged
     w = on.solver["final_weights"]
     boost = w["planarity"]
     assert boost > 1.0 and w["closeness"] == 0.1  # closeness is relaxed relative to the rest
@@ -318,13 +318,14 @@ def test_guided_boundary_keeps_an_inner_pattern_from_shrinking_without_stretchin
 
 
 def test_no_convergence_while_a_corner_is_folded():
-    # hex on the mixed patch: with margin 0 (the paper's Eq. 9) the soft inequality lets corners fold;
-    # the solver must then not report convergence (it keeps going / boosts), and a reported
-    # convergence comes with no folded faces
+    # hex on the mixed patch: with the paper's Eq. 9 (margin 0, frozen barycenters) the soft
+    # inequality lets corners fold; the solver must then not report convergence (it keeps going /
+    # boosts), and a reported convergence comes with no folded corner
     m, ref = lifted(_pattern("hex"), "mixed")
-    terms = [(t, {"margin": 0.0} if t == "self-intersection" else {}) for t in DEFAULT_TERMS]
+    paper = {"margin": 0.0, "center": "barycenter"}
+    terms = [(t, paper if t == "self-intersection" else {}) for t in DEFAULT_TERMS]
     res = optimize(m, ref, iterations=100, terms=terms)
-    folded = res.metrics.summary["n_self_intersecting"]
+    folded = res.metrics.summary["n_not_star_shaped"]  # the barycenter corners the term checks
     assert res.converged == (folded == 0)
     assert any(h.get("defects") for h in res.history)  # folds were seen on the way
 

@@ -1,10 +1,12 @@
 """Self-intersection avoidance (paper Eq. 9).
 
 For every corner ``i`` of face ``k``: ``(v_i - c_k) x (v_{i+1} - c_k) . n_k >= margin``,
-with the barycenter ``c_k`` and unit normal ``n_k`` evaluated at the start of each
-iteration and constant during it (``n_k``: the face normal as in the paper, or with
-``normal="reference"`` the reference normal at ``c_k``'s closest point). As in the paper the inequality is a slack residual
-``a - nu^2``; the framework eliminates the slack exactly.
+with the unit normal ``n_k`` evaluated at the start of each iteration and constant during
+it (the face normal as in the paper, or with ``normal="reference"`` the reference normal
+at the barycenter's closest point). The center ``c_k`` is, by default, a variable per face
+(eliminated exactly, like the face normals); with ``center="barycenter"`` it is the paper's
+barycenter, frozen during the iteration. As in the paper the inequality is a slack
+residual ``a - nu^2``; the framework eliminates the slack exactly.
 """
 
 from __future__ import annotations
@@ -33,6 +35,19 @@ class SelfIntersection(EnergyTerm):
         converged after 100 iterations, 5 flipped faces.) Folds that the softer bound
         lets through are caught by :meth:`defects`: the solver does not report convergence
         while a corner is folded. Default ``min(margin, 0.05)``.
+    center : {'variable', 'barycenter'}
+        The point the corner triangles fan from. 'barycenter' is the paper's: the face's
+        vertex average, frozen during each iteration. 'variable' (default) makes it a
+        variable per face (3 unknowns, eliminated exactly like the face normals, so the
+        factorized system keeps its pattern): the inequalities then say the face is
+        star-shaped about *some* point, which is what a simple panel needs, and no frozen
+        barycenter goes stale within a step. Measured on the optimizer benchmark (mixed
+        height field): hex 6,960 vertices planar after 22 iterations instead of 41, final
+        closeness max 0.029 instead of 0.044 mean edges, Eq. 9 energy 1e-3 instead of ~2
+        (planar hexagons in negatively curved regions are simple but not star-shaped about
+        their barycenter); quad 7,056 planar after 25 iterations and settled, where the
+        frozen barycenters let the settling phase oscillate (corners met against the old
+        barycenter, violated against the new one) until 2 faces flipped.
     normal : {'face', 'reference'}
         The direction the corner areas are measured along: the face's own normal at the
         start of the iteration (default, the paper), or the reference surface's normal at
@@ -48,8 +63,14 @@ class SelfIntersection(EnergyTerm):
     units = "length^2"
     role = "degeneracy"
 
-    def __init__(self, problem, *, margin: float = 0.1, nonconvex_margin: float | None = None, normal: str = "face"):
+    def __init__(self, problem, *, margin: float = 0.1, nonconvex_margin: float | None = None, normal: str = "face",
+                 center: str = "variable"):
         self.problem = problem
+        if center not in ("barycenter", "variable"):
+            from polypat.errors import OptimizationError
+
+            raise OptimizationError(f"self-intersection: center must be 'barycenter' or 'variable', got {center!r}")
+        self.center = center
         self.margin = float(margin)
         self.nonconvex_margin = min(self.margin, 0.05) if nonconvex_margin is None else float(nonconvex_margin)
         if normal not in ("face", "reference"):
@@ -68,10 +89,17 @@ class SelfIntersection(EnergyTerm):
         self.n = None
         deg = m.face_counts[self.f]
         self._margin = np.where(deg >= 5, self.nonconvex_margin, self.margin)
+        if center == "variable":
+            c0 = np.zeros((m.n_faces, 3))
+            np.add.at(c0, m.corner_face, m.vertices[m.face_indices])
+            c0 /= np.maximum(m.face_counts, 1)[:, None]
+            problem.add_variables("corner-centers", c0.ravel(), block_size=3, eliminate=True)
 
     def groups(self, problem):
-        cols = np.concatenate([problem.vertex_cols(self.vi), problem.vertex_cols(self.vj)], axis=1)
-        return [ResidualGroup(cols, inequality=True, name="corners")]
+        cols = [problem.vertex_cols(self.vi), problem.vertex_cols(self.vj)]
+        if self.center == "variable":
+            cols.append(problem.cols("corner-centers")[self.f])
+        return [ResidualGroup(np.concatenate(cols, axis=1), inequality=True, name="corners")]
 
     def update(self, problem, x):
         m = problem.mesh
@@ -94,23 +122,48 @@ class SelfIntersection(EnergyTerm):
                 self._sign = np.where(np.einsum("ij,ij->i", nr, fallback) < 0, -1.0, 1.0)
             self.n = nr * self._sign[:, None]
         self.c = c
+        if self.center == "variable":
+            # per face, fan from the barycenter again where it violates the corners less than
+            # the current center (a block-coordinate step that cannot raise the energy)
+            C = problem.block_of(x, "corner-centers")
+
+            def violation(cc):
+                a, b = V[self.vi] - cc[self.f], V[self.vj] - cc[self.f]
+                r = np.einsum("ij,ij->i", np.cross(a, b), self.n[self.f]) - self._margin
+                return np.bincount(self.f, weights=np.minimum(r, 0.0) ** 2, minlength=m.n_faces)
+
+            reset = violation(c) < violation(C)
+            if reset.any():
+                b = problem.blocks["corner-centers"]
+                xs = x[b.slice].reshape(-1, 3)
+                xs[reset] = c[reset]
+                x[b.slice] = xs.ravel()
 
     def residuals(self, x):
         V = self.problem.vertices_of(x)
-        c = self.c[self.f]
+        c = (self.problem.block_of(x, "corner-centers") if self.center == "variable" else self.c)[self.f]
         n = self.n[self.f]
         a = V[self.vi] - c
         b = V[self.vj] - c
         r = np.einsum("ij,ij->i", np.cross(a, b), n) - self._margin
-        J = np.concatenate([np.cross(b, n), np.cross(n, a)], axis=1)
-        return [(r, J)]
+        Ja, Jb = np.cross(b, n), np.cross(n, a)
+        J = [Ja, Jb] + ([-(Ja + Jb)] if self.center == "variable" else [])
+        return [(r, np.concatenate(J, axis=1))]
 
     def defects(self, x):
-        """Folded corners at ``x``: barycenter-corner triangles with non-positive area along the
-        face's Newell normal (the definition of :func:`polypat.metrics.corner_areas`)."""
+        """Folded corners at ``x``: corner triangles with non-positive area along the face's Newell
+        normal, about the barycenter (the definition of :func:`polypat.metrics.corner_areas`) or,
+        with ``center="variable"``, about the face's center variable (all positive certifies the
+        planar polygon star-shaped about that point, hence simple)."""
         from polypat.metrics import corner_areas
 
-        return int(np.count_nonzero(corner_areas(self.problem.mesh, self.problem.vertices_of(x)) <= 1e-9))
+        V = self.problem.vertices_of(x)
+        if self.center == "variable":
+            m = self.problem.mesh
+            C = self.problem.block_of(x, "corner-centers")
+            return int(np.count_nonzero(corner_areas(m, V, centers=C) <= 1e-9))
+        return int(np.count_nonzero(corner_areas(self.problem.mesh, V) <= 1e-9))
 
     def info(self):
-        return {**super().info(), "margin": self.margin, "nonconvex_margin": self.nonconvex_margin, "normal": self.normal}
+        return {**super().info(), "margin": self.margin, "nonconvex_margin": self.nonconvex_margin, "normal": self.normal,
+                "center": self.center}

@@ -86,24 +86,30 @@ class CholmodBackend:
     def factorize(self, S, upper=None, pattern=None):
         """CHOLMOD factor of ``S`` (supernodal); the symbolic analysis is kept for the same pattern."""
         try:
-            from cvxopt import cholmod, spmatrix
+            from cvxopt import cholmod, matrix, spmatrix
         except ImportError:
             raise OptimizationError("backend 'cholmod' needs the cvxopt package (pip install cvxopt)") from None
 
-        U = (upper if upper is not None else sp.triu(S, format="csc")).tocoo()
-        # cvxopt's CHOLMOD reads the lower triangle: the transpose of the upper one
-        M = spmatrix(U.data.astype(np.float64), U.col.astype(np.int64), U.row.astype(np.int64), U.shape)
-        pat = pattern if pattern is not None else (U.shape, U.row.tobytes(), U.col.tobytes())
+        U = upper if upper is not None else sp.triu(S, format="csc")
+        pat = pattern if pattern is not None else (U.shape, U.indptr.tobytes(), U.indices.tobytes())
         cholmod.options["supernodal"] = 2
         cholmod.options["print"] = 0
         try:
             if self._symbolic is None or pat != self._pattern:
-                self._symbolic = cholmod.symbolic(M)
+                # cvxopt's CHOLMOD reads the lower triangle (the transpose of the upper one) and
+                # keeps its values in column-major order: the upper triangle's row-major order
+                cols = np.repeat(np.arange(U.shape[1]), np.diff(U.indptr))
+                rows = U.indices
+                self._order = np.lexsort((cols, rows))
+                self._M = spmatrix(U.data[self._order].astype(np.float64), cols[self._order].astype(np.int64),
+                                   rows[self._order].astype(np.int64), U.shape)
+                self._symbolic = cholmod.symbolic(self._M)
                 self._pattern = pat
                 self.factorizations += 1
             else:
+                self._M.V = matrix(U.data[self._order].astype(np.float64))
                 self.refactorizations += 1
-            cholmod.numeric(M, self._symbolic)
+            cholmod.numeric(self._M, self._symbolic)
         except (ArithmeticError, ValueError) as exc:
             self._symbolic = None  # a failed numeric factorization leaves the factor unusable
             raise np.linalg.LinAlgError(f"CHOLMOD: {exc}") from None

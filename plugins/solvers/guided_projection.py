@@ -25,9 +25,15 @@ Each iteration:
    terms but closeness are raised x3 (up to 100x); see ``GuidedProjection(continuation=...)``.
 6. Stop when max planarity < tolerance, no folded corner (term ``defects``) and (with
    ``settle=True``, the default) the largest vertex step < step tolerance or the energy
-   stalls (relative change < ``energy_tolerance``); after ``iterations``
-   accepted steps; or when no step is accepted with ``mu`` at its maximum. Non-finite
-   values never reach the returned iterate.
+   stalls (relative change < ``energy_tolerance``), or ``settle_iterations`` iterations
+   after the first such iterate; after ``iterations`` accepted steps; or when no step is
+   accepted with ``mu`` at its maximum. Non-finite values never reach the returned iterate.
+7. Return the *best planar iterate*: among the iterates with max planarity < tolerance and
+   no folded corner, the one with the lowest energy at the user's weights (the weights
+   before continuation); the last iterate if there was none. Settling can wander: frozen
+   per-iteration constants (barycenters and normals of Eq. 9, foot points) go stale within
+   large steps, and a later iterate can be worse than an earlier one (measured on the
+   7,056-vertex quad benchmark: planar at iteration 27, 3.9e-3 and 2 flipped faces at 100).
 """
 
 from __future__ import annotations
@@ -99,6 +105,10 @@ class GuidedProjection:
         symmetry tests' claims are measured on (e.g. polyline fairness 0.1 on the Fig. 4
         paraboloid: planar and 0.03 mean edges off the surface at iteration 19, 1.5 mean
         edges off once settled).
+    settle_iterations : int or None
+        With ``settle``: stop at most this many iterations after the first planar iterate
+        without folded corners (default 15; None: no limit). The best planar iterate is
+        returned either way (step 7 above).
     energy_tolerance : float
         Also converged when the planarity is below tolerance and the energy did not get
         lower than the best of the previous 5 iterations by this fraction (the iterates
@@ -133,8 +143,9 @@ class GuidedProjection:
                  boost_terms=None, keep_terms=("closeness", "closeness-barycenter", "boundary"),
                  relax_below: float = 0.25, energy_tolerance: float = 1e-3, reuse_factorization: int = 0,
                  pcg_rtol: float = 1e-8, pcg_maxiter: int = 20, reuse_min_unknowns: int = 5000,
-                 settle: bool = True, backtrack: int = 0):
+                 settle: bool = True, settle_iterations: int | None = 15, backtrack: int = 0):
         self.backend_name = backend
+        self.settle_iterations = None if settle_iterations is None else int(settle_iterations)
         self.backtrack = int(backtrack)
         self.settle = bool(settle)
         self.reuse_min_unknowns = int(reuse_min_unknowns)
@@ -326,6 +337,9 @@ class GuidedProjection:
         except Unsupported as exc:
             log.info("fast assembly not applicable (%s); using sparse products", exc)
             asm = None
+        best = None  # (score, x, iteration) of the best planar iterate without folded corners
+        first_planar = None
+        user_w = {t.name: float(w) for t, w in zip(problem.terms, problem.weights)}
         it = 0
         while accepted < iterations:
             it += 1
@@ -431,6 +445,14 @@ class GuidedProjection:
             defects = sum(t.defects(x) for t in problem.terms) if pmax < tolerance else 0
             if defects:
                 entry["defects"] = defects
+            if pmax < tolerance and not defects:
+                # energy at the user's weights (undo the continuation's boost)
+                cur_w = {t.name: float(w) for t, w in zip(problem.terms, problem.weights)}
+                score = sum(v * user_w.get(k, 0.0) / cur_w[k] for k, v in energies1.items() if cur_w.get(k, 0.0) > 0)
+                if best is None or score < best[0]:
+                    best = (score, x.copy(), accepted)
+                if first_planar is None:
+                    first_planar = accepted
             boost = self._continuation(problem, history, entry, tolerance, defects)
             if boost:
                 entry["planarity_weight"] = boost
@@ -450,6 +472,12 @@ class GuidedProjection:
                 message = (f"converged: max planarity {pmax:.2e} < {tolerance:.0e}, "
                            f"step {step:.1e}" + (f" < {step_tolerance:.0e}" if self.settle else ""))
                 break
+            if (self.settle and self.settle_iterations is not None and first_planar is not None
+                    and accepted - first_planar >= self.settle_iterations):
+                converged = True
+                message = (f"converged: max planarity < {tolerance:.0e} since iteration {first_planar}, "
+                           f"settled for {self.settle_iterations} iterations")
+                break
             window = [h["energy"] for h in history[-6:-1]]
             boosted = any(h.get("planarity_weight") for h in history[-6:])
             rel = (min(window) - E1) / min(window) if len(window) == 5 and min(window) > 0 else np.inf
@@ -461,12 +489,19 @@ class GuidedProjection:
         if iterations and accepted == 0 and not converged and pmax < tolerance:
             converged = True
             message = f"converged: max planarity {pmax:.2e} < {tolerance:.0e} with no step to take"
+        returned = accepted
+        if best is not None and best[2] != accepted:
+            x, returned = best[1], best[2]
+            message += f"; returning the best planar iterate (iteration {returned})"
+            if not converged:
+                converged = True
         info = {"backend": getattr(self.backend, "name", self.backend_name), "lm": self.lm,
                 "assembly": "fixed-pattern" if asm is not None else "sparse-products",
                 "continuation": self.continuation,
                 "final_weights": {t.name: float(w) for t, w in zip(problem.terms, problem.weights)},
                 "max_step": self.max_step, "final_damping": float(problem.beta + mu),
                 "reuse_factorization": self.reuse_factorization, **self._counts,
+                "returned_iteration": returned, "first_planar_iteration": first_planar,
                 "wall_time": time.perf_counter() - t_start}
         return SolverOutcome(x=x, converged=converged, message=message, iterations=accepted,
                              history=history, timing=timing, info=info)
