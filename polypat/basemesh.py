@@ -11,7 +11,13 @@ Parametric surfaces (:func:`parametric_base`)
     Dupin cyclide) each parameter is first reparametrized by mean arc length.
     ``align='curvature'`` turns the lattice so its axes follow the principal
     curvature directions as well as one global rotation can (open surfaces);
-    charts made of curvature lines are aligned already.
+    charts made of curvature lines are aligned already. ``align='diagonal'``
+    turns a quad lattice by 45 degrees in the chart (the layout for (4,8,8)).
+
+    A lattice without singularities keeps a fixed cell count around every
+    closed parameter line, so on the default Dupin cyclide (curvature circles
+    of radius 6-14 m and 2.5-5.5 m) the edge lengths vary with the circles:
+    CV 0.25 (hex); equal lengths there would need anisotropic cells.
 
 Triangle meshes (:func:`mesh_base`), e.g. a user's scan
     ``tri``: isotropic remeshing (gpytoolbox's Botsch-Kobbelt

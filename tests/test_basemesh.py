@@ -91,6 +91,22 @@ def test_cyclide_reparametrization_and_cv():
         assert m.metadata["base"]["edge_length_cv"] < 0.15, kind
 
 
+@pytest.mark.xfail(strict=True, reason=(
+    "acceptance 'CV below 0.15 on the cyclide' not met on the default cyclide (a=10, c=1.5, d=4), "
+    "300 faces, arc length: hex 0.25, quad 0.29, tri 0.25, diagonal quad 0.21. Its curvature "
+    "circles have radii 6-14 m (around the ring) and 2.5-5.5 m (around the tube); a lattice "
+    "without singularities has a fixed count around each. Measured alternatives: 1D "
+    "reparametrizations minimizing the CV itself (4 Fourier modes per axis) hex 0.21, tri 0.21, "
+    "quad 0.28, diagonal quad 0.04 but with rhombi (mean diagonal ratio 2.0, max 4.9); the "
+    "conformal chart (square cells) 0.44; a torus of revolution with the same a, d: 0.18-0.20"))
+def test_default_cyclide_cv_below_0_15():
+    cyc = surfaces.get("cyclide")
+    for kind, align in (("hex", None), ("quad", None), ("tri", None), ("quad", "diagonal")):
+        m = basemesh.parametric_base(cyc, kind, faces=300, align=align)
+        assert m.metadata["base"]["chart"] == "arc-length"
+        assert m.metadata["base"]["edge_length_cv"] < 0.15, (kind, align)
+
+
 def test_arc_length_chart_equalizes_mean_speed():
     six = surfaces.get("six")  # plan radius shrinks from 18 to 8 m: natural chart 2.2 x denser at the end
     chart = basemesh.ArcLengthChart(six)
