@@ -198,14 +198,15 @@ SAMPLES: dict[str, Sample] = {
                 "them from one face. Base sizes: 300 / 650 faces asked (336 / 620 made, 8 / 10 "
                 "lattice steps around the tube): at 150 (4 steps around) the strip-mirror runs "
                 "folded 30-50 faces, and the 'straight' generator returns an invalid decomposition "
-                "on some diagonal lattices (asked 360, 400, 500, 550, 560 or 620 faces, and 600 with the full-size reference).",
+                "on some diagonal lattices (asked 360, 400, 500, 550, 560 or 620 faces, and 600 "
+                "with the full-size reference).",
     ),
 }
 
 
 #: measured on the coarse variants by tests/test_samples.py (``pytest -s`` prints these lines;
-#: optimizer of 2026-12-13, the (4,8,8) rows on the diagonal bases of 2026-12-16; the numbers move
-#: as the optimizer changes):
+#: optimizer of 2026-12-13; the (4,8,8) rows, on the diagonal bases, with that of 2026-12-16;
+#: the numbers move as the optimizer changes):
 #: config -> (planarity max, min edge, closeness max, closeness mean, flipped, self-intersecting,
 #: seconds of ``polypat run``); lengths in mean edges. Shown in the README; not used by any check.
 MEASURED: dict[str, dict[str, tuple]] = {
@@ -221,7 +222,7 @@ MEASURED: dict[str, dict[str, tuple]] = {
     "fig17_cyclide_patterns": {
         "3464_face": (2.10e-04, 0.428, 0.007, 0.002, 0, 0, 5.2),
         "3636star_edge": (4.73e-03, 0.380, 0.690, 0.172, 0, 0, 8.6),
-        "488_face": (2.76e-04, 0.392, 0.015, 0.006, 0, 0, 3.5),
+        "488_face": (1.43e-04, 0.395, 0.011, 0.006, 0, 0, 3.5),
     },
     "fig23_freeform_patterns": {
         "3464_face": (2.98e-03, 0.677, 0.644, 0.178, 0, 0, 3.7),
@@ -235,9 +236,9 @@ MEASURED: dict[str, dict[str, tuple]] = {
         "edge_midpoint": (3.80e-03, 0.291, 0.146, 0.063, 0, 0, 2.5),
     },
     "fig30_488_strips": {
-        "canonical": (7.79e-04, 0.467, 0.049, 0.011, 0, 0, 3.7),
-        "straight": (9.90e-04, 0.348, 0.046, 0.011, 0, 0, 4.0),
-        "seed": (9.80e-04, 0.470, 0.058, 0.012, 0, 0, 3.2),
+        "canonical": (8.83e-04, 0.479, 0.050, 0.012, 0, 0, 4.9),
+        "straight": (7.93e-04, 0.347, 0.051, 0.011, 0, 0, 6.3),
+        "seed": (9.98e-04, 0.421, 0.052, 0.011, 0, 0, 5.9),
     },
 }
 
@@ -247,7 +248,7 @@ MEASURED_FULL: dict[str, dict[str, tuple]] = {
     "fig17_cyclide_patterns": {
         "3464_face": (1.2e-04, 0.43, 0.01, 0.00, 0, 0, 6),
         "3636star_edge": (7.8e-03, 0.28, 0.65, 0.19, 0, 0, 16),
-        "488_face": (7.8e-05, 0.42, 0.00, 0.00, 0, 0, 7),
+        "488_face": (6.2e-05, 0.42, 0.00, 0.00, 0, 0, 5),
     },
     "fig01_knot_3464": {
         "edge_midpoint": (1.1e-04, 0.47, 0.00, 0.00, 0, 0, 5),
@@ -270,9 +271,9 @@ MEASURED_FULL: dict[str, dict[str, tuple]] = {
         "six_floret_vertex": (2.6e-03, 0.44, 0.81, 0.09, 0, 0, 31),
     },
     "fig30_488_strips": {
-        "canonical": (9.9e-04, 0.44, 0.04, 0.01, 0, 0, 9),
-        "seed": (1.1e-03, 0.42, 0.38, 0.09, 0, 0, 17),
-        "straight": (8.0e-04, 0.33, 0.07, 0.01, 0, 0, 11),
+        "canonical": (9.9e-04, 0.44, 0.04, 0.01, 0, 0, 5),
+        "seed": (1.1e-03, 0.42, 0.38, 0.09, 0, 0, 23),
+        "straight": (8.0e-04, 0.33, 0.07, 0.01, 0, 0, 13),
     },
 }
 
