@@ -392,8 +392,8 @@ def parametric_base(
         singularities. This is the layout for (4,8,8): its square tiles sit on
         the base vertices and face the octagons across the base diagonals; with
         those along the principal (conjugate) directions the tiling stays
-        consistent (paper, section 3.1) on negatively curved parts too, where a
-        truncated curvature-line lattice must fold its squares.
+        consistent (paper, section 3.1) on negatively curved parts too, where the
+        squares of a truncated curvature-line lattice must fold or leave the surface.
     reparametrize : {'auto', True, False}
         Reparametrize by mean arc length (:class:`ArcLengthChart`). ``'auto'``
         does so when the mean parameter speed varies by more than 5 %.

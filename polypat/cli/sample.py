@@ -71,23 +71,28 @@ _NO_RING = {"ring": False}
 _EDGES = {"min-edge": 0.1, "edge-ratio": 0.05}
 # section 7's upper planarity weight for the (4,8,8) knot runs with strip mirrors: with _W5 the
 # 'straight' strips (octagon chains along the base diagonals) ended with 27 folded faces
-# (coarse), with planarity 10 and no edge terms min edge 0.05; with both: all three pass
+# (coarse; with the variable Eq. 9 fan centres: min edge 0.04), with planarity 10 and no edge
+# terms min edge 0.05; with both: all three pass
 _W10 = {"planarity": 10.0, "closeness": 0.1, "self-intersection": 10.0, **_EDGES}
 # (4,8,8) bases: the quad lattice turned 45 degrees (basemesh align='diagonal'), so the squares
-# face the octagons along the curvature lines. Truncating a curvature-line lattice puts the
-# square-octagon edges across the base diagonals; on the negatively curved inner side of a tube
-# the conjugate direction of a diagonal lies on the other side of the curvature line, so a
-# planar pattern there must fold its squares (coarse: 7-16 flipped faces on the cyclide, 60-123
-# on the knot, also without symmetries and on 4x denser bases). Along the curvature lines the
-# square-octagon edges stay conjugate at any curvature; the octagons turn non-convex
-# (hourglass) on the inner side, as the paper says tiles with more than 4 vertices must.
+# face the octagons along the curvature lines (conjugate at any curvature). Truncating the
+# curvature-line lattice puts the square-octagon edges across the base diagonals, whose conjugate
+# directions flip side where the curvature is negative: planar squares there fold or leave the
+# surface. Coarse, current optimizer: axis lattice closeness max 0.14-0.39 mean edges vs
+# 0.01-0.06 diagonal, knot at 150 faces 48 flipped vs none; before the optimizer's variable
+# Eq. 9 fan centres every (4,8,8) run on the axis lattice ended with flipped faces (cyclide
+# 7-16, knot 60-123, also without symmetries and on 4x denser bases).
 _488_NOTE = ("The quad base is the curvature-line lattice turned by 45 degrees (`polypat base "
              "--align diagonal`): each square tile then meets its four octagons along the "
-             "curvature lines, which are conjugate at any curvature, and the octagons become "
-             "non-convex hourglasses on the negatively curved inner side of the ring (paper, "
-             "section 3.2). Truncating the curvature-line lattice itself folds the squares there: "
-             "with it every (4,8,8) run of this catalogue ended with flipped faces, also without "
-             "symmetries and on 4x denser bases.")
+             "curvature lines, which are conjugate directions at any curvature, so the planar "
+             "pattern can stay on the surface; the octagons become non-convex hourglasses on the "
+             "negatively curved inner side of the ring (paper, section 3.2). On the curvature-line "
+             "lattice itself the square-octagon edges cross the base diagonals, whose conjugate "
+             "directions flip side where the curvature is negative, so planar squares there fold "
+             "or leave the surface: measured on the coarse runs, closeness max 0.14-0.39 mean "
+             "edges instead of 0.01-0.06, 48 flipped faces on a 150-face knot base instead of "
+             "none (before the optimizer's variable Eq. 9 fan centres every such run ended with "
+             "flipped faces).")
 
 SAMPLES: dict[str, Sample] = {
     "fig01_knot_3464": Sample(
@@ -196,8 +201,10 @@ SAMPLES: dict[str, Sample] = {
                 "differ: 'canonical' runs all strips along the tube (octagon, square, octagon, ...), "
                 "'straight' mixes those with octagon chains along the base diagonals, 'seed' grows "
                 "them from one face. Base sizes: 300 / 650 faces asked (336 / 620 made, 8 / 10 "
-                "lattice steps around the tube): at 150 (4 steps around) the strip-mirror runs "
-                "folded 30-50 faces, and the 'straight' generator returns an invalid decomposition "
+                "lattice steps around the tube): at 150 (180 made, 6 steps around) the strip-mirror "
+                "runs folded 30-50 faces before the optimizer's variable Eq. 9 fan centres (they pass "
+                "with them; 300 passed with both), and the 'straight' generator returns an "
+                "invalid decomposition "
                 "on some diagonal lattices (asked 360, 400, 500, 550, 560 or 620 faces, and 600 "
                 "with the full-size reference).",
     ),
