@@ -247,6 +247,11 @@ def test_cli_base_from_surface_and_from_file(tmp_path, capsys):
     assert mesh.metadata["base"]["faces"] == mesh.n_faces
     assert main(["base", "hexagons", "-o", str(out)]) == 2
     assert "neither a mesh file nor a surface" in capsys.readouterr().err
+    # the diagonal quad layout the (4,8,8) samples' READMEs use
+    assert main(["base", "torus", "--kind", "quad", "--faces", "200", "--align", "diagonal", "-o", str(out),
+                 "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["singularities"]["total"] == 0 and rep.get("layout") == "diagonal"
     pytest.importorskip("gpytoolbox")
     ref = tmp_path / "ref.obj"
     assert main(["surface", "torus", "-o", str(ref), "--resolution", "48"]) == 0

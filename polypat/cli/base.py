@@ -29,6 +29,7 @@ and the singularity count.
 examples:
   polypat base cyclide --kind hex --faces 400 -o base.usda
   polypat base roof --kind quad --edge-length 1.5 --align curvature -o base.usda
+  polypat base torus-knot --kind quad --faces 650 --align diagonal -o base.usda   # for (4,8,8)
   polypat base scan.ply --kind hex --edge-length 0.5 -o base.usda"""
 
 
@@ -40,8 +41,10 @@ def register(subparsers) -> None:
     size = p.add_mutually_exclusive_group()
     size.add_argument("--edge-length", type=float, metavar="L", help="target edge length (metres)")
     size.add_argument("--faces", type=int, metavar="N", help="target face count")
-    p.add_argument("--align", choices=("curvature", "none"), default="none",
-                   help="follow principal curvature directions (parametric surfaces)")
+    p.add_argument("--align", choices=("curvature", "diagonal", "none"), default="none",
+                   help="parametric surfaces: 'curvature' lays the lattice along the principal curvature "
+                        "directions; 'diagonal' (quad only) turns it 45 degrees so the squares' diagonals follow "
+                        "them (the base (4,8,8) needs: its square-octagon edges stay conjugate on negative curvature)")
     p.add_argument("--method", choices=("auto", "isotropic", "field-aligned"), default="auto",
                    help="triangle-mesh route (default: field-aligned for quad/hex, isotropic for tri)")
     p.add_argument("--no-reparametrize", action="store_true",
@@ -74,7 +77,7 @@ def build(args):
     if params:
         raise ConfigError("--param applies to surface names, not to mesh files", path=ref)
     if args.align != "none":
-        raise ConfigError("--align curvature needs a parametric surface, not a mesh file", path=ref)
+        raise ConfigError(f"--align {args.align} needs a parametric surface, not a mesh file", path=ref)
     mesh = load(ref, repair=True)
     return basemesh.mesh_base(mesh, args.kind, edge_length=args.edge_length, faces=args.faces,
                               method=args.method)
