@@ -656,6 +656,8 @@ def _optimize(mesh: PolyMesh, reference, cfg: PipelineConfig, extra_terms=(), pr
         from .optimize import DEFAULT_TERMS
 
         terms = kwargs.get("terms") or list(DEFAULT_TERMS)
+        if isinstance(terms, dict):  # {name: options}: keep the options
+            terms = list(terms.items())
         kwargs["terms"] = [t if isinstance(t, (tuple, list)) else (t, {}) for t in terms] + list(extra_terms)
     return _api("optimize", "the optimizer")(mesh, reference, **kwargs)
 

@@ -244,6 +244,29 @@ def test_full_pipeline_base_to_optimized_pattern(inputs):
     assert res.outputs["png"].exists() and res.outputs["report"].name == "expand-run.report.json"
 
 
+def test_term_options_survive_symmetry_terms(inputs):
+    """optimize.options.terms given as {name: options} keeps its options when symmetry adds terms."""
+    cfg = write(inputs, """
+        [input]
+        base = "base.usda"
+        reference = "reference.obj"
+        [pattern]
+        name = "3.4.6.4"
+        [symmetry]
+        kind = "face"
+        [optimize]
+        iterations = 2
+        options = { terms = { planarity = {}, closeness = {}, self-intersection = { center = "barycenter", margin = 0.2 } } }
+        [output]
+        usd = false
+        png = false
+    """)
+    res = run(cfg)
+    terms = {t["name"]: t for t in res.report["optimization"]["problem"]["terms"]}
+    assert terms["self-intersection"]["center"] == "barycenter" and terms["self-intersection"]["margin"] == 0.2
+    assert "symmetry-axial" in terms and "edge-ratio" not in terms
+
+
 def test_example_config_matches_schema():
     import tomllib
 

@@ -90,11 +90,11 @@ class GuidedProjection:
         When the full step raises the energy (or moves a vertex more than ``max_step``), first
         try this many shortened steps along it (x0.5 each; energy evaluations only, and no more
         folded corners than the current iterate) before raising ``mu`` and solving again; after
-        a shortened step ``mu`` is doubled. Off (0) by default. Measured with 2 (factorizations
-        / iterations, without -> with): hex 390 33/25 -> 14/14 (planarity < 1e-3 after 0.10 s
-        instead of 0.13 s), quad 400 28/15 -> 16/16, quad 7,056 46/27 -> 26/26; but without the
-        fold check the coarse (4,6,12) roof sample ended with a folded face, and with it the
-        6,960-vertex hex benchmark no longer reached 1e-3 in 100 iterations (1.4e-3).
+        a shortened step ``mu`` is doubled. Default 2. Measured with the variable Eq. 9 centers
+        (linear solves until planarity < 1e-3, 0 -> 2): hex 6,960 39 -> 20, quad 7,056 53 -> 26,
+        hex 390 18 -> 12, quad 400 29 -> 15, with no flips and closeness max 0.016 / 0.065 /
+        0.015 / 0.020. (With the paper's frozen barycenters it had left a folded face on the
+        coarse (4,6,12) roof sample, or, with the fold check, stalled the 6,960-vertex hex run.)
     settle : bool
         On (default): after the max planarity is below the tolerance (and no corner is
         folded), also wait for the step to fall below ``step_tolerance`` or the energy to
@@ -143,7 +143,7 @@ class GuidedProjection:
                  boost_terms=None, keep_terms=("closeness", "closeness-barycenter", "boundary"),
                  relax_below: float = 0.25, energy_tolerance: float = 1e-3, reuse_factorization: int = 0,
                  pcg_rtol: float = 1e-8, pcg_maxiter: int = 20, reuse_min_unknowns: int = 5000,
-                 settle: bool = True, settle_iterations: int | None = 15, backtrack: int = 0):
+                 settle: bool = True, settle_iterations: int | None = 15, backtrack: int = 2):
         self.backend_name = backend
         self.settle_iterations = None if settle_iterations is None else int(settle_iterations)
         self.backtrack = int(backtrack)
