@@ -10,6 +10,10 @@ Built once from the problem's residual groups; every iteration only refills valu
   ``np.linalg.inv`` per eliminated block; the Schur term ``B_i^T D_i^-1 B_i`` (q_i x q_i)
   is scattered into the same pattern.
 
+Only the upper triangle of the symmetric ``S`` is assembled (half the products and scatters),
+in CSC order, which is what the Cholesky backends read; :meth:`SchurAssembly.matrix` builds
+the full matrix for the backends that need it.
+
 Requirements checked at construction (else :class:`Unsupported` and the solver falls
 back to sparse matrix products): in every group the eliminated columns sit in the same
 positions in all rows and cover exactly one item of one eliminated block per row.
@@ -37,6 +41,11 @@ class _Eliminated:
         self.pairs = []  # (item, kept col) for the cliques
         self.q = 0
         self.clique = None
+
+
+def _upper_key(a, b, nk):
+    """Key ``col * nk + row`` of the upper-triangle entry (row <= col) of the pair ``(a, b)``."""
+    return np.maximum(a, b) * nk + np.minimum(a, b)
 
 
 class SchurAssembly:
@@ -68,9 +77,13 @@ class SchurAssembly:
             entry = {"K": Kpos, "E": Epos}
             if len(Kpos):
                 CK = C[:, Kpos]
-                a = np.repeat(CK, len(Kpos), axis=1)
-                b = np.tile(CK, (1, len(Kpos)))
-                entry["kk_keys"] = (a * nk + b).ravel()
+                P, Q = np.triu_indices(len(Kpos))
+                a, b = CK[:, P], CK[:, Q]
+                entry["kk_keys"] = _upper_key(a, b, nk).ravel()
+                entry["kk_pq"] = (P, Q)
+                # a column repeated within a row: its off-diagonal product lands on the diagonal twice
+                dup = (a == b) & (P != Q)[None, :]
+                entry["kk_mult"] = np.where(dup, 2.0, 1.0) if dup.any() else None
                 entry["CK"] = CK
             if len(Epos):
                 e = C[:, Epos] - nk
@@ -115,12 +128,13 @@ class SchurAssembly:
                     continue
                 kk = entry["item"][:, None] * nk + entry["CK"]
                 entry["local"] = np.searchsorted(key, kk.ravel()).reshape(kk.shape) - start[entry["item"]][:, None]
-            ii = np.repeat(clique[:, :, None], q, axis=2)
-            jj = np.repeat(clique[:, None, :], q, axis=1)
+            P, Q = np.triu_indices(q)
+            ii, jj = clique[:, P], clique[:, Q]
             vv = (ii >= 0) & (jj >= 0)
+            el.schur_pq = (P, Q)
             el.schur_valid = vv.ravel()
             el.n_schur = int(vv.sum())
-            keys.append((ii * nk + jj)[vv])
+            keys.append(_upper_key(ii, jj, nk)[vv])
             el.pairs = None
         for entry in self.plan:
             if entry is not None and "kk_keys" in entry:
@@ -128,11 +142,11 @@ class SchurAssembly:
         uniq, inv = np.unique(np.concatenate(keys), return_inverse=True)
         inv = inv.ravel()
         self.nnz = len(uniq)
-        rows, cols = uniq // nk, uniq % nk
+        cols, rows = uniq // nk, uniq % nk  # keys are col * nk + row with row <= col: CSC order
         indptr = np.zeros(nk + 1, dtype=np.int64)
-        np.add.at(indptr, rows + 1, 1)
+        np.add.at(indptr, cols + 1, 1)
         np.cumsum(indptr, out=indptr)
-        self.indptr, self.indices = indptr, cols
+        self.indptr, self.indices = indptr, rows
         off = nk
         self.diag_slots = inv[:nk]
         for el in self.elim:
@@ -145,12 +159,6 @@ class SchurAssembly:
                 entry["kk_slots"] = inv[off:off + n_e]
                 off += n_e
                 del entry["kk_keys"]
-        lower = cols <= rows
-        self.lower_sel = np.flatnonzero(lower)
-        lptr = np.zeros(nk + 1, dtype=np.int64)
-        np.add.at(lptr, rows[lower] + 1, 1)
-        np.cumsum(lptr, out=lptr)
-        self.lower_indptr, self.lower_indices = lptr, cols[lower]
 
     # ------------------------------------------------------------------ values
     def assemble(self, rs, Js, damping: float):
@@ -166,8 +174,11 @@ class SchurAssembly:
             K, E = entry["K"], entry["E"]
             if len(K):
                 JK = J[:, K]
-                S += np.bincount(entry["kk_slots"], weights=(JK[:, :, None] * JK[:, None, :]).ravel(),
-                                 minlength=self.nnz)
+                P, Q = entry["kk_pq"]
+                w = JK[:, P] * JK[:, Q]
+                if entry["kk_mult"] is not None:
+                    w *= entry["kk_mult"]
+                S += np.bincount(entry["kk_slots"], weights=w.ravel(), minlength=self.nnz)
                 gK += np.bincount(entry["CK"].ravel(), weights=(JK * r[:, None]).ravel(), minlength=nk)
             if len(E):
                 el = entry["elim"]
@@ -195,20 +206,22 @@ class SchurAssembly:
             if el.clique is not None and q:
                 Bm = B.reshape(el.n_items, bs, q)
                 T = np.einsum("nab,nbq->naq", Dinv, Bm)  # D^-1 B
-                schur = np.einsum("naq,nar->nqr", Bm, T)
+                P, Q = el.schur_pq
+                schur = np.einsum("nap,nap->np", Bm[:, :, P], T[:, :, Q])  # upper triangle of B^T D^-1 B
                 S -= np.bincount(el.schur_slots, weights=schur.ravel()[el.schur_valid], minlength=self.nnz)
                 u = np.einsum("naq,na->nq", T, gE)  # B^T D^-1 gE
                 rhs = rhs + np.bincount(el.clique[el.clique_valid], weights=u[el.clique_valid], minlength=nk)
             ctx.append((el, Dinv, gE, Bm))
         return S, rhs, ctx
 
-    def matrix(self, S) -> sp.csr_matrix:
-        """Full symmetric CSR of the reduced matrix from its data array."""
-        return sp.csr_matrix((S, self.indices, self.indptr), shape=(self.nk, self.nk))
-
     def upper_csc(self, S) -> sp.csc_matrix:
-        """Upper triangle in CSC (the lower triangle's CSR arrays read as CSC)."""
-        return sp.csc_matrix((S[self.lower_sel], self.lower_indices, self.lower_indptr), shape=(self.nk, self.nk))
+        """Upper triangle of the reduced matrix in CSC, from its data array (no copy)."""
+        return sp.csc_matrix((S, self.indices, self.indptr), shape=(self.nk, self.nk))
+
+    def matrix(self, S) -> sp.csr_matrix:
+        """Full symmetric CSR of the reduced matrix (``U + U^T - diag``; for backends that need it)."""
+        U = self.upper_csc(S)
+        return (U + U.T - sp.diags(U.diagonal())).tocsr()
 
     def back_substitute(self, dK, ctx):
         """Full step (kept then eliminated variables, in layout order) from the kept step."""

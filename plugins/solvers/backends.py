@@ -1,7 +1,8 @@
 """Sparse symmetric positive definite solvers for the reduced guided-projection system.
 
 Each backend has ``solve(S, b, upper=None, pattern=None) -> x`` for a symmetric positive
-definite ``S`` (full, CSR/CSC); ``upper`` may give its upper triangle in CSC and
+definite ``S`` (full, CSR/CSC, or a callable returning it: built only by the backends that
+read the full matrix); ``upper`` may give its upper triangle in CSC and
 ``pattern`` a key that is equal between calls with the same sparsity pattern. Each
 keeps what it can between calls with the same pattern:
 
@@ -33,12 +34,17 @@ from polypat.errors import OptimizationError
 __all__ = ["BACKENDS", "make_backend", "pcg"]
 
 
+def _full(S):
+    """The full matrix of a backend argument (a matrix, or a callable that builds it)."""
+    return S() if callable(S) else S
+
+
 class SuperLUBackend:
     name = "superlu"
 
     def factorize(self, S, upper=None, pattern=None):
         """A factorization of ``S`` with a ``solve(b)`` method (kept by the solver for reuse)."""
-        return spla.splu(sp.csc_matrix(S), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+        return spla.splu(sp.csc_matrix(_full(S)), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                          options={"SymmetricMode": True})
 
     def solve(self, S, b, upper=None, pattern=None):
@@ -58,7 +64,7 @@ class QDLDLBackend:
         """The (re)factorized solver; a numeric refactorization updates the previous one in place."""
         import qdldl
 
-        U = upper if upper is not None else sp.triu(S, format="csc")
+        U = upper if upper is not None else sp.triu(_full(S), format="csc")
         U.sort_indices()
         pat = pattern if pattern is not None else (U.shape, U.indptr.tobytes(), U.indices.tobytes())
         if self._solver is not None and pat == self._pattern:
@@ -90,7 +96,7 @@ class CholmodBackend:
         except ImportError:
             raise OptimizationError("backend 'cholmod' needs the cvxopt package (pip install cvxopt)") from None
 
-        U = upper if upper is not None else sp.triu(S, format="csc")
+        U = upper if upper is not None else sp.triu(_full(S), format="csc")
         pat = pattern if pattern is not None else (U.shape, U.indptr.tobytes(), U.indices.tobytes())
         cholmod.options["supernodal"] = 2
         cholmod.options["print"] = 0
@@ -140,7 +146,7 @@ class CholespyBackend:
         except ImportError:
             raise OptimizationError("backend 'cholespy' needs the cholespy package (pip install cholespy)") from None
 
-        C = sp.csc_matrix(S)
+        C = sp.csc_matrix(_full(S))
         C.sort_indices()
         solver = CholeskySolverD(C.shape[0], C.indptr.astype(np.int32), C.indices.astype(np.int32),
                                  C.data.astype(np.float64), MatrixType.CSC)
@@ -220,7 +226,7 @@ class AutoBackend:
     def _pick(self, S):
         if self._cholmod is not None:
             return self._cholmod
-        return self._small if S.shape[0] < self.threshold else self._large
+        return self._small if _full(S).shape[0] < self.threshold else self._large
 
     def factorize(self, S, upper=None, pattern=None):
         return self._pick(S).factorize(S, upper, pattern)

@@ -184,7 +184,7 @@ class GuidedProjection:
         rs, Js, _ = problem.linearize_groups(x, damping, raw)
         S, rhs, ctx = asm.assemble(rs, Js, damping)
         t1 = time.perf_counter()
-        dK = self._linear_solve(asm.matrix(S), rhs, lambda: asm.upper_csc(S), id(asm))
+        dK = self._linear_solve(lambda: asm.matrix(S), rhs, lambda: asm.upper_csc(S), id(asm))
         t2 = time.perf_counter()
         dx = asm.back_substitute(dK, ctx)
         # energy of the linear model at the step (for the LM gain ratio)
@@ -228,11 +228,13 @@ class GuidedProjection:
         return dx, float(np.sum((lin.r + lin.J @ dx) ** 2))
 
     def _linear_solve(self, A, rhs, upper, pattern):
-        """Solve ``A x = rhs``: PCG preconditioned by a recent factorization, else factorize anew."""
+        """Solve ``A x = rhs``: PCG preconditioned by a recent factorization, else factorize anew.
+
+        ``A`` is the full matrix or a callable building it (only PCG and some backends need it)."""
         f = self._factor
         if (f is not None and self.reuse_factorization > 0 and self._factor_age <= self.reuse_factorization
-                and A.shape[0] >= self.reuse_min_unknowns):
-            x, k = pcg(A, rhs, f.solve, rtol=self.pcg_rtol, maxiter=self.pcg_maxiter)
+                and len(rhs) >= self.reuse_min_unknowns):
+            x, k = pcg(A() if callable(A) else A, rhs, f.solve, rtol=self.pcg_rtol, maxiter=self.pcg_maxiter)
             if k >= 0:
                 self._counts["pcg_solves"] += 1
                 self._counts["pcg_iterations"] += k
