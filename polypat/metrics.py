@@ -43,8 +43,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .mesh import PolyMesh
+from .vectors import cross3
 
-__all__ = ["Metrics", "compute", "planarity", "symmetry_defect", "corner_areas"]
+__all__ = ["Metrics", "compute", "planarity", "symmetry_defect", "corner_areas", "polygon_crossings"]
 
 
 @dataclass
@@ -119,7 +120,7 @@ def corner_areas(mesh: PolyMesh, vertices: np.ndarray | None = None, *, centers:
         c /= np.maximum(mesh.face_counts, 1)[:, None]
     else:
         c = np.asarray(centers, dtype=float).reshape(mesh.n_faces, 3)
-    cr = 0.5 * np.cross(P - c[cf], Q - c[cf])
+    cr = 0.5 * cross3(P - c[cf], Q - c[cf])
     va = np.zeros((mesh.n_faces, 3))
     np.add.at(va, cf, cr)
     ln = np.linalg.norm(va, axis=1)
@@ -194,7 +195,7 @@ def _mean_edge(mesh: PolyMesh, V: np.ndarray) -> float:
 
 def _face_normals(mesh: PolyMesh, V: np.ndarray) -> np.ndarray:
     P = V[mesh.face_indices]
-    cr = np.cross(P, P[mesh.next_corner])
+    cr = cross3(P, P[mesh.next_corner])
     va = np.zeros((mesh.n_faces, 3))
     np.add.at(va, mesh.corner_face, cr)
     ln = np.linalg.norm(va, axis=1)

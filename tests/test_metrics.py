@@ -115,3 +115,12 @@ def test_metrics_cli(tmp_path, capsys):
     assert "planarity" in capsys.readouterr().out
     assert main(["metrics", str(tmp_path / "missing.obj")]) == 2
     assert "polypat: error:" in capsys.readouterr().err
+
+
+def test_cross3_matches_numpy():
+    from polypat.vectors import cross3
+
+    rng = np.random.default_rng(5)
+    a, b = rng.normal(size=(2, 7, 4, 3))
+    assert np.array_equal(cross3(a, b), np.cross(a, b))
+    assert cross3([1.0, 0, 0], [0, 1.0, 0]).tolist() == [0.0, 0.0, 1.0]

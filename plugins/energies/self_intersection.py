@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from polypat.optimize import EnergyTerm, ResidualGroup
+from polypat.vectors import cross3
 
 
 class SelfIntersection(EnergyTerm):
@@ -109,7 +110,7 @@ class SelfIntersection(EnergyTerm):
         np.add.at(c, m.corner_face, P)
         c /= np.maximum(m.face_counts, 1)[:, None]
         va = np.zeros((m.n_faces, 3))
-        np.add.at(va, m.corner_face, np.cross(P - c[m.corner_face], P[m.next_corner] - c[m.corner_face]))
+        np.add.at(va, m.corner_face, cross3(P - c[m.corner_face], P[m.next_corner] - c[m.corner_face]))
         ln = np.linalg.norm(va, axis=1)
         fallback = problem.mesh.face_normals
         self.n = np.where(ln[:, None] > 1e-12, va / np.maximum(ln, 1e-300)[:, None], fallback)
@@ -129,7 +130,7 @@ class SelfIntersection(EnergyTerm):
 
             def violation(cc):
                 a, b = V[self.vi] - cc[self.f], V[self.vj] - cc[self.f]
-                r = np.einsum("ij,ij->i", np.cross(a, b), self.n[self.f]) - self._margin
+                r = np.einsum("ij,ij->i", cross3(a, b), self.n[self.f]) - self._margin
                 return np.bincount(self.f, weights=np.minimum(r, 0.0) ** 2, minlength=m.n_faces)
 
             reset = violation(c) < violation(C)
@@ -145,8 +146,8 @@ class SelfIntersection(EnergyTerm):
         n = self.n[self.f]
         a = V[self.vi] - c
         b = V[self.vj] - c
-        r = np.einsum("ij,ij->i", np.cross(a, b), n) - self._margin
-        Ja, Jb = np.cross(b, n), np.cross(n, a)
+        r = np.einsum("ij,ij->i", cross3(a, b), n) - self._margin
+        Ja, Jb = cross3(b, n), cross3(n, a)
         J = [Ja, Jb] + ([-(Ja + Jb)] if self.center == "variable" else [])
         return [(r, np.concatenate(J, axis=1))]
 
