@@ -260,7 +260,7 @@ class Problem:
                 wr = w * damping / (damping + 4.0 * nu2 * w) if with_jacobian else w
             else:
                 wr = w
-            energies[t.name] += float(w * np.dot(r, r))
+            energies[t.name] += float(w * np.einsum("i,i->", r, r))  # not BLAS: its threads stall on a busy machine
             sw = np.sqrt(wr)
             rs.append(r * sw)
             if with_jacobian:
