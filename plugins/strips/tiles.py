@@ -192,36 +192,63 @@ def _step(topo, kind, F, k):
     return path, G, entry[0]
 
 
-def _trace(mesh, order, direction, step):
+def _trace(mesh, order, direction, step, adj):
     """Strips through the faces in ``order``: each unowned face with a ``direction(f)`` (an exit corner)
-    walks both ways; ``step(f, k)`` gives (connector faces, next face, its entry corner) or None."""
+    walks both ways; ``step(f, k)`` gives (connector faces, next face, its entry corner) or None.
+
+    A walk stops before a face that would touch its strip other than at the current end (the strip
+    stays an induced dual path); only the start face may be touched, by the last face of a loop.
+    """
     deg = mesh.face_counts
-    owner = np.full(mesh.n_faces, -1, np.int64)
+    owner = np.full(mesh.n_faces, -1, np.int64)  # -2: the strip being traced
     strips, closed = [], []
 
-    def walk(F, k, start):
-        out = []
+    def touches(faces, prev, start):
+        """Do ``faces`` (following ``prev``) touch the strip anywhere but at their predecessor / ``start``?"""
+        for f in faces:
+            if any(owner[h] == -2 and h != prev and h != start for h in adj[f]):
+                return True
+            prev = f
+        return False
+
+    def walk(F, k, start, may_close):
+        out, prev, cl = [], F, False
+        tol = start if may_close else -1  # with may_close=False the start face is an obstacle too
         while True:
             st = step(F, k)
             if st is None:
-                return out, False
+                break
             path, G, j = st
-            if G == start and len(out) >= 2 and all(owner[p] == -1 for p in path):
-                return out + path, True
-            if owner[G] != -1 or any(owner[p] != -1 for p in path):
-                return out, False
-            owner[path] = -2
-            owner[G] = -2
-            out += path + [G]
+            if (may_close and G == start and len(out) >= 2 and all(owner[p] == -1 for p in path)
+                    and not touches(path, prev, start)):
+                owner[path] = -2
+                out, cl = out + path, True
+                break
+            new = path + [G]
+            if owner[G] != -1 or any(owner[p] != -1 for p in path) or len(set(new)) < len(new) \
+                    or touches(new, prev, tol):
+                break
+            owner[new] = -2
+            out += new
+            prev = G
             F, k = G, j + int(deg[G]) // 2
+        # past its first face, only a loop's last face may touch the start face (induced dual path)
+        cut = next((i for i, f in enumerate(out) if i > 0 and start in adj[f] and not (cl and i == len(out) - 1)),
+                   None)
+        if cut is not None:
+            owner[out[cut:]] = -1
+            out, cl = out[:cut], False
+        return out, cl
 
     for F in order:
         k = direction(F)
         if owner[F] != -1 or k is None:
             continue
         owner[F] = -2
-        fwd, cl = walk(F, k, F)
-        bwd = [] if cl else walk(F, k + int(deg[F]) // 2, F)[0]
+        fwd, cl = walk(F, k, F, True)
+        bwd = []
+        if not cl:  # a loop through F from behind only if F has no forward neighbour yet
+            bwd, cl = walk(F, k + int(deg[F]) // 2, F, not fwd)
         s = bwd[::-1] + [F] + fwd
         owner[s] = len(strips)
         strips.append(s)
@@ -262,7 +289,7 @@ def rows(mesh, seed_face=None, family=0, topo=None):
             direc[G] = (j + m // 2 - a) % m
             q.append(G)
     order = [seed_face] + [int(f) for f in ft if int(f) != seed_face]
-    strips, closed = _trace(mesh, order, direc.get, lambda F, k: _step(topo, kind, F, k))
+    strips, closed = _trace(mesh, order, direc.get, lambda F, k: _step(topo, kind, F, k), topo.adj)
     return _finish(mesh, topo, strips, closed, "tiles",
                    {"construction": "rows", "seed_face": seed_face, "family": int(family)})
 
@@ -318,7 +345,7 @@ def axes(mesh, seed_face=None, family=0, topo=None):
         return ([], g, j) if axis[g] == j % (int(deg[g]) // 2) else None
 
     strips, closed = _trace(mesh, [seed_face, *range(mesh.n_faces)],
-                            lambda f: int(axis[f]) if axis[f] >= 0 else None, step)
+                            lambda f: int(axis[f]) if axis[f] >= 0 else None, step, topo.adj)
     return _finish(mesh, topo, strips, closed, "tiles",
                    {"construction": "axes", "seed_face": seed_face, "family": int(family),
                     "unforced": int((axis < 0).sum())})
@@ -336,10 +363,10 @@ def candidates(mesh, seed_face=None):
     if r is not None:
         out.append(r)
     if not (mesh.face_counts % 2).any():
-        first = axes(mesh, seed_face, 0, topo)
-        n = int(mesh.face_counts[first.info["seed_face"]]) if first is not None else 0
-        out += [d for d in [first] + [axes(mesh, first.info["seed_face"], k, topo) for k in range(1, n // 2)]
-                if d is not None]
+        from .walk import central_face
+
+        f = central_face(mesh) if seed_face is None else int(seed_face)  # each family on its own: one may fail
+        out += [d for d in (axes(mesh, f, k, topo) for k in range(int(mesh.face_counts[f]) // 2)) if d is not None]
     src = provenance.source(mesh.face_data)
     if src is not None and (src[0] == _FACE).any():
         first = rows(mesh, seed_face, 0, topo)

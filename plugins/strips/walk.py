@@ -78,7 +78,7 @@ class StripGrower:
             for k in tier:
                 c = o + (p + k) % n
                 h = self.nb[c]
-                if self._blocked(h, owner, mark, g, start) and h != start:
+                if h < 0 or (self._blocked(h, owner, mark, g, start) and h != start):
                     continue
                 dot = float(np.dot(self.D[c], axis))
                 if (t > 0 and dot < 0.5) or dot < 0.3:
@@ -94,15 +94,23 @@ class StripGrower:
                     return -1
         return -1
 
-    def _walk(self, f0, exit_corner, owner, mark, start_face, d_walk):
+    def _walk(self, f0, exit_corner, owner, mark, start_face, d_walk, may_close=True):
+        """Walk from ``f0`` out through ``exit_corner``; returns (faces after ``f0``, closed).
+
+        ``closed``: the walk came back into ``start_face`` (its last face is adjacent
+        to it). With ``may_close=False`` (the start face already has its other strip
+        neighbour) the start face is an obstacle like any other strip face: the walk
+        neither re-enters it nor enters a face touching it.
+        """
         faces, closed = [], False
+        start = start_face if may_close else -1
         hist, cur, c = [f0], f0, exit_corner
         while c >= 0:
             g = int(self.nb[c])
-            if g == start_face and len(faces) >= 2:
+            if may_close and g == start_face and len(faces) >= 2:
                 closed = True
                 break
-            if self._blocked(g, owner, mark, cur, start_face):
+            if self._blocked(g, owner, mark, cur, start):
                 break
             mark[g] = True
             faces.append(g)
@@ -113,7 +121,7 @@ class StripGrower:
             entry = int(self.twin[c])
             hist.append(g)
             cur = g
-            c = self._choose_exit(g, entry, axis, owner, mark, start_face)
+            c = self._choose_exit(g, entry, axis, owner, mark, start)
         # a face touching the start face must be the loop's last one (induced dual path)
         touch = [k for k, f in enumerate(faces) if k > 0 and start_face in self.nb[self._corners(f)]]
         cut = next((k for k in touch if not (closed and k == len(faces) - 1)), None)
@@ -145,7 +153,9 @@ class StripGrower:
         fwd, closed = self._walk(f0, fwd_c, owner, mark, f0, d)
         bwd = []
         if not closed and bwd_c >= 0:
-            bwd, _ = self._walk(f0, bwd_c, owner, mark, f0, -d)
+            # the backward walk may close a loop through f0 only if f0 has no forward neighbour yet
+            # (the loop is then bwd[-1] ... bwd[0], f0); otherwise it must stop short of touching f0
+            bwd, closed = self._walk(f0, bwd_c, owner, mark, f0, -d, may_close=not fwd)
         return np.asarray(bwd[::-1] + [f0] + fwd, dtype=np.int64), closed
 
     # ------------------------------------------------------------- a family
