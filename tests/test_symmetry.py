@@ -59,7 +59,8 @@ def test_symmetry_jacobian_matches_finite_differences(kind, euclidean):
     _assert_jacobian_matches_fd(problem, term, x)
 
 
-@pytest.mark.parametrize("options", [{}, {"rest": "faces"}, {"rest": "barycenter"}, {"boundary_only": True}])
+@pytest.mark.parametrize("options", [{}, {"rest": "faces"}, {"rest": "barycenter"}, {"boundary_only": True},
+                                     {"radius": 0.5}, {"rest": "faces", "radius": 0.5}])
 def test_tangential_anchor_jacobian_matches_finite_differences(options):
     mesh = _bumpy("hex", 3, 3)
     problem = Problem(mesh, None, Frame.for_mesh(mesh))
@@ -67,7 +68,10 @@ def test_tangential_anchor_jacobian_matches_finite_differences(options):
     problem.add_term(term, 1.0)
     problem.setup()
     x0 = problem.initial_x()
-    assert np.abs(_residual_vector(term, x0)).max() < 1e-12  # no drift at the input
+    if "radius" in options:  # inequality R^2 - |drift|^2 >= 0: satisfied with room R^2 at the input
+        np.testing.assert_allclose(_residual_vector(term, x0), options["radius"] ** 2, atol=1e-12)
+    else:
+        assert np.abs(_residual_vector(term, x0)).max() < 1e-12  # no drift at the input
     x = x0 + 0.05 * np.random.default_rng(3).standard_normal(problem.n_variables)
     term.update(problem, x)
     _assert_jacobian_matches_fd(problem, term, x)
@@ -77,6 +81,40 @@ def test_tangential_anchor_jacobian_matches_finite_differences(options):
         x2 = x.copy()
         x2[problem.vertex_cols(term.verts).ravel()] += (0.3 * nrm).ravel()
         np.testing.assert_allclose(_residual_vector(term, x2), _residual_vector(term, x), atol=1e-12)
+
+
+def test_face_ring_pairs_keep_an_axis_along_the_normal():
+    """A face's ring pairs lie on the curved surface: their midpoints sit on the normal through the center.
+
+    Hexagons lifted onto a paraboloid with its apex at one face center are point symmetric about the
+    vertical axis there; the midpoint rows of that face's own pairs vanish either way, those of its
+    ring pairs only with the axis (``face_ring="normal"``, the default), not with the axis-free 3D
+    midpoint (``"center"``), which would pull the ring off the surface.
+    """
+    from polypat.symmetry import SymmetryConfig
+
+    flat = lattice.planar("hex", 5, 5)
+    f0 = int(np.argmin(np.linalg.norm(flat.face_centroids[:, :2], axis=1)))
+    cx, cy = flat.face_centroids[f0, :2]
+    mesh = lattice.lift(flat, lambda x, y: 0.05 * ((x - cx) ** 2 + (y - cy) ** 2))
+    cfg = symmetry.configure(mesh, "face")
+    k = int(np.flatnonzero(cfg.center_index == f0)[0])
+    sel = cfg.pair_center == k
+    one = SymmetryConfig(kinds=cfg.kinds, center_kind=cfg.center_kind[[k]], center_element=cfg.center_element[[k]],
+                         center_index=cfg.center_index[[k]], pairs=cfg.pairs[sel], pair_center=np.zeros(sel.sum(), np.int64))
+    own = np.isin(one.pairs, mesh.face_indices[mesh.face_offsets[f0]:mesh.face_offsets[f0] + mesh.face_counts[f0]]).all(1)
+    assert own.sum() == 3 and (~own).sum() > 0
+    for mode in ("normal", "center"):
+        problem = Problem(mesh, None, Frame.for_mesh(mesh))
+        term = get_registry().get("energy", "symmetry-axial").factory(problem, config=one, face_ring=mode)
+        problem.add_term(term, 1.0)
+        problem.setup()
+        x = problem.initial_x()
+        term.update(problem, x)
+        r_mid = np.asarray(term.residuals(x)[0][0]).reshape(-1, 3)
+        assert np.abs(r_mid[own]).max() < 1e-9
+        ring = np.abs(r_mid[~own]).max()
+        assert (ring < 1e-9) if mode == "normal" else (ring > 1e-2), (mode, ring)
 
 
 def test_face_pairs_are_the_central_symmetry_of_a_regular_hexagon():
@@ -238,41 +276,83 @@ def test_fig4_polyline_fairness_is_over_constrained():
         assert not (sf["planarity_max"] < 1e-3 and _healthy(sf, flips_f)), (w, sf)
 
 
-def _mixed(kind, name, n):
-    """A pattern on z = 0.03 x^2 + 0.005 x y^2 (Gaussian curvature 6e-4 x - 1e-4 y^2 changes sign)."""
+def _mixed(kind, name, n, rotate=0.0):
+    """A pattern on z = 0.03 y^2 + 0.005 x^2 + 0.0015 x^3 (Gaussian curvature changes sign at x = -1.1).
+
+    The surface is a translational one, z = f(x) + g(y): its principal directions are the x and y axes
+    everywhere, the parabolic line x = -1.1 has its ruling along x, and the saddle part's asymptotic
+    directions never coincide with x or y. The lattice bases are therefore aligned with the principal
+    directions, as the paper initializes its patterns (section 3: strips along the ruling of parabolic
+    regions and not along asymptotic directions; Fig. 21: a badly aligned initialization fails). The
+    earlier surface z = 0.03 x^2 + 0.005 x y^2 contains the straight line x = 0 (an asymptotic y
+    direction), its principal directions turn by up to 22 degrees over the pattern and its parabolic
+    ruling runs along y, which none of the hex lattice's strip directions follows: there even the
+    unregularized run had to rearrange the pattern (face centers moved up to 2.2 mean edges) to get
+    planar, and no symmetric planar pattern near the input was found (planarity 1e-2 - 3e-2).
+    ``rotate`` turns the base lattice about the z axis (degrees) before the pattern is generated.
+    """
     from polypat.patterns import generate
 
-    h = lambda x, y: 0.03 * x * x + 0.005 * x * y * y  # noqa: E731
-    m = generate(lattice.planar(kind, n, n), name) if name else lattice.planar(kind, n, n)
+    h = lambda x, y: 0.03 * y * y + 0.005 * x * x + 0.0015 * x ** 3  # noqa: E731
+    base = lattice.planar(kind, n, n)
+    if rotate:
+        c, s = np.cos(np.radians(rotate)), np.sin(np.radians(rotate))
+        base = base.with_vertices(np.c_[base.vertices[:, :2] @ np.array([[c, s], [-s, c]]), base.vertices[:, 2]])
+    m = generate(base, name) if name else base
     m = m.with_vertices(np.c_[m.vertices[:, :2], h(m.vertices[:, 0], m.vertices[:, 1])])
     ext = np.abs(m.vertices[:, :2]).max() * 1.1
     # triangle rows are sqrt(3)/2 edges apart: 81 rows cover the same height as 70 columns' width
-    # (with 70 rows the (4,8,8) pattern's boundary stuck out of the reference: closeness 0.37)
     ref = lattice.lift(lattice.planar("tri", 70, 81, edge_length=2 * ext / 70), h)
     assert (np.ptp(ref.vertices[:, :2], axis=0) > np.ptp(m.vertices[:, :2], axis=0)).all()
-    K = 6e-4 * m.vertices[:, 0] - 1e-4 * m.vertices[:, 1] ** 2
+    x = m.vertices[:, 0]
+    K = (0.01 + 0.009 * x) * 0.06  # f''(x) g''(y), up to the positive metric factor
     assert (K > 0).any() and (K < 0).any()
     return m, ref
 
 
-# The symmetric runs below add the tangential anchor (plugins/energies/anchor.py, weight 0.01): without
-# it the symmetric patterns slide into the flat valley and squash (measured: extent 0.14-0.26 of the
-# input for hexagons, (3,4,6,4) and (4,8,8), faces down to 0.001-0.17 of their area, 1-25 flips).
-_ANCHOR = [("tangential-anchor", {})]
-_OPEN_SURFACE_DRIFT = (
-    "measured with the tangential anchor: the symmetric patterns no longer slide or squash (extent 0.99-1.00 "
-    "of the input, faces >= 0.64 of their area, no flips) but planarity stalls at a local minimum of the "
-    "weighted energy: {}. Without the anchor: extent 0.14-0.77, faces down to 0.001 of their area, or off "
-    "the surface. Held in place, the tiles cannot take the conjugate, non-convex shapes planarity needs "
-    "on the saddle and parabolic parts without leaving the surface (with continuation on: planar, but "
-    "closeness max 0.5-1.1 mean edges).")
+# Setup of the open-surface acceptance runs below (the paper's section 7 weights): planarity w (1, or
+# 5-10 for the harder patterns), self-intersection equal to planarity, the edge-length terms (Eqs.
+# 10-11, l_min = 0.8) equal to the symmetry weight 0.1, closeness 0.1, Eq. 9 with the optimizer's
+# default margins (0.1, 0.05 in faces of degree >= 5: with the paper's 0 a face may collapse to zero
+# area, which the acceptance forbids). Two more pieces, both measured:
+# * the tangential anchor on the face centers with a radius (plugins/symmetry/anchor.py): each face
+#   barycenter stays within half a mean edge of its input position along the surface, free inside.
+#   This is the paper's own construction (section 3.2: the dual centers stay fixed, the vertices
+#   deform). Without it the symmetric patterns slide off the reference or squash (extent 0.06-0.33
+#   of the input); anchoring every vertex instead blocks the tile deformations planarity needs
+#   (planarity 2e-3 - 2e-2, even without any symmetry term).
+# * weight continuation that leaves the symmetry terms out of the boost: when planarity stalls,
+#   planarity, closeness, the degeneracy terms and the anchor are raised together (x3, up to 100x),
+#   so the symmetry acts as guidance with a decaying relative weight (the paper's guided projection)
+#   and closeness is not traded away. With the solver's default continuation (symmetry boosted,
+#   closeness not) hexagons and (4,6,12) ended 0.17 mean edges off the surface; without continuation
+#   the ring pairs of the face symmetries (Fig. 16) hold planarity at 2e-3 - 7e-3, since on a surface
+#   that is not a paraboloid neighbouring tiles must differ in shape.
+_ANCHOR = [("tangential-anchor", {"rest": "faces", "radius": 0.5})]
+_SYMMETRY_TERMS = ("symmetry-axial", "symmetry-reflective", "symmetry-tangential")
+_GUIDED = {"keep_terms": ("closeness", "closeness-barycenter", "boundary") + _SYMMETRY_TERMS}
+
+
+def _run_open(mesh, ref, cfg, w_plan, w_sym=0.1, iterations=200):
+    """Optimize with the open-surface setup above; ``cfg=None``: the unregularized run (no anchor)."""
+    from polypat.optimize import optimize
+
+    terms = ["planarity", "closeness", ("min-edge", {"l_min": 0.8}), "edge-ratio", "self-intersection"]
+    weights = {"planarity": w_plan, "self-intersection": w_plan, "edge-ratio": w_sym, "min-edge": w_sym}
+    if cfg is not None:
+        terms += cfg.energy_terms() + _ANCHOR
+        weights.update({t: w_sym for t, _ in cfg.energy_terms()})
+    res = optimize(mesh, ref, terms=terms, weights=weights, iterations=iterations, solver_options=_GUIDED)
+    flips = int(np.count_nonzero(np.einsum("ij,ij->i", res.mesh.face_normals, mesh.face_normals) < 0))
+    return res, _measure(res, mesh), flips
 
 
 @pytest.mark.slow
 def test_tangential_anchor_keeps_a_symmetric_pattern_from_sliding():
     mesh, ref = _mixed("hex", "3.4.6.4", 5)
     cfg = symmetry.configure(mesh, "face")
-    _, s, flips = _run(mesh, ref, cfg.energy_terms() + _ANCHOR, {"symmetry-axial": 0.1}, iterations=100)
+    _, s, flips = _run(mesh, ref, cfg.energy_terms() + [("tangential-anchor", {})], {"symmetry-axial": 0.1},
+                       iterations=100)
     assert flips == 0 and s["n_flipped"] == 0, s
     assert s["extent_vs_input"] > 0.95 and s["mean_edge_vs_input"] > 0.95, s
     assert s["min_face_area_vs_input"] > 0.5 and s["min_edge_ratio"] > 0.5, s
@@ -280,73 +360,62 @@ def test_tangential_anchor_keeps_a_symmetric_pattern_from_sliding():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason=_OPEN_SURFACE_DRIFT.format(
-    "planarity 2.0e-2, closeness max 0.24 (symmetry defect 0.044 of the unregularized run's, extent 0.99, "
-    "min edge 0.92, no flips)"), strict=True)
 def test_hexagons_with_face_symmetry_on_a_mixed_surface():
     mesh, ref = _mixed("hex", None, 8)
-    _, s0, _ = _run(mesh, ref, [], None)
+    _, s0, _ = _run_open(mesh, ref, None, 1.0)
     cfg = symmetry.configure(mesh, "face")
-    _, s, flips = _run(mesh, ref, cfg.energy_terms() + _ANCHOR, {"symmetry-axial": 0.1}, iterations=200)
+    _, s, flips = _run_open(mesh, ref, cfg, 1.0)
     assert s["planarity_max"] < 1e-3
     assert s["symmetry_max"] <= 0.2 * s0["symmetry_max"]
     assert _healthy(s, flips), s
 
 
-# (base, pattern, symmetry kind, tile types carrying it (None: all), planarity weight, base size).
-# The paper raises the planarity weight to 5-10 for (4,6,12) (section 7); measured here: with all even
-# faces symmetric and planarity weight 1, (4,6,12) reached planarity 2-6e-3 with 11-24 flipped faces
-# and (4,8,8) 1.5-2.6e-3 with 4-7 flipped faces.
+# (base, pattern, symmetry kind, tile types carrying it (None: all), planarity weight, base size, base
+# rotation). The paper raises the planarity weight to 5-10 for (4,6,12) (section 7). The (4,8,8) quad
+# base is turned 45 degrees, its diagonals along the principal directions, as the (4,8,8) samples do:
+# truncating the curvature-line lattice squashes the square tiles on the saddle part (measured here:
+# squares down to 0.20-0.24 of their area, the Eq. 9 margin, against 0.83 on the diagonal lattice).
 SEMI_REGULAR = [
-    ("hex", "3.4.6.4", "face", None, 1.0, 5),
-    ("hex", "3.6.3.6", "vertex", None, 1.0, 5),
-    ("hex", "4.6.12", "face", ["face-dodecagon", "vertex-hexagon"], 10.0, 5),
-    ("quad", "4.8.8", "face", ["face-octagon"], 5.0, 6),
+    ("hex", "3.4.6.4", "face", None, 1.0, 5, 0.0),
+    ("hex", "3.6.3.6", "vertex", None, 1.0, 5, 0.0),
+    ("hex", "4.6.12", "face", ["face-dodecagon", "vertex-hexagon"], 10.0, 5, 0.0),
+    ("quad", "4.8.8", "face", ["face-octagon"], 5.0, 6, 45.0),
 ]
-_SEMI_REGULAR_MEASURED = {  # with the tangential anchor, 200 iterations
-    "3.4.6.4": "planarity 8.5e-3 (healthy: extent 0.99, min edge 0.96, no flips, closeness max 0.09)",
-    "3.6.3.6": "planarity 2.6e-3 (healthy: extent 1.00, min edge 0.99, no flips, closeness max 0.03)",
-    "4.6.12": "planarity 1.1e-2, closeness max 0.11 (extent 1.00, min edge 0.74, faces >= 0.64, no flips)",
-    "4.8.8": "planarity 7.2e-3, closeness max 0.16 (extent 0.99, min edge 0.95, no flips)",
+_SEMI_REGULAR_XFAIL = {
+    "4.6.12": "planar (9.3e-4, closeness max 0.061, extent 0.99, min edge 0.76, no flips) but the vertex "
+              "hexagons shrink to 0.12 of their area (needs >= 0.2); bases of 4-6 faces: 0.19 / 0.08. The "
+              "unregularized run shrinks them too (0.11). The paper's Fig. 9: (4,6,12) needs its hexagon centers "
+              "to move, and analysis.deform found no exact (4,6,12) on elliptic or hyperbolic paraboloids; with "
+              "only the dodecagons symmetric, or the base turned 30 / 90 degrees, the hexagons kept 0.24-0.45 "
+              "(not adopted: no principled reason for either)",
 }
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("kind,name,sym,tiles,w_plan,n", [
-    pytest.param(*row, marks=pytest.mark.xfail(reason=_OPEN_SURFACE_DRIFT.format(_SEMI_REGULAR_MEASURED[row[1]]),
-                                               strict=True)) for row in SEMI_REGULAR])
-def test_semi_regular_patterns_with_symmetries_optimize_to_planarity(kind, name, sym, tiles, w_plan, n):
-    mesh, ref = _mixed(kind, name, n)
+@pytest.mark.parametrize("kind,name,sym,tiles,w_plan,n,rotate", [
+    pytest.param(*row, marks=[pytest.mark.xfail(reason=_SEMI_REGULAR_XFAIL[row[1]], strict=True)]
+                 if row[1] in _SEMI_REGULAR_XFAIL else []) for row in SEMI_REGULAR])
+def test_semi_regular_patterns_with_symmetries_optimize_to_planarity(kind, name, sym, tiles, w_plan, n, rotate):
+    mesh, ref = _mixed(kind, name, n, rotate)
     cfgs = [symmetry.configure(mesh, sym, tile_type=t) for t in tiles] if tiles else [symmetry.configure(mesh, sym)]
     cfg = symmetry.combine(cfgs)
     assert cfg.n_pairs > 0
-    _, s, flips = _run(mesh, ref, cfg.energy_terms() + _ANCHOR, {"symmetry-axial": 0.1, "planarity": w_plan},
-                       iterations=200)
+    _, s, flips = _run_open(mesh, ref, cfg, w_plan)
     assert s["planarity_max"] < 1e-3
     assert _healthy(s, flips), s
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason=_OPEN_SURFACE_DRIFT.format(
-    "planarity 1.0e-2, max mirror-pair defect 0.18 (free run 0.28; healthy: extent 1.00, min edge 0.89)"),
-    strict=True)
 def test_rhombille_with_edge_reflections_stays_mirror_symmetric():
     # Fig. 17 middle: (3,6,3,6)* with symmetries about edges (Eq. 6, affine). A flattened rhombus is
-    # mirror symmetric too, so Eq. 9 needs its positive margin here (measured with margin 0: 29 faces
-    # collapsed/flipped); planarity weight 5 as the paper uses for harder patterns.
+    # mirror symmetric too, so Eq. 9 keeps its positive margin; planarity weight 5 as the paper uses
+    # for harder patterns.
     mesh, ref = _mixed("hex", "3.6.3.6*", 5)
     cfg = symmetry.configure(mesh, "edge")
-    terms = ["planarity", "closeness", "min-edge", "edge-ratio", ("self-intersection", {"margin": 0.1})]
-    from polypat.optimize import optimize
-
-    res = optimize(mesh, ref, terms=terms + cfg.energy_terms() + _ANCHOR,
-                   weights={"symmetry-reflective": 0.1, "planarity": 5.0},
-                   iterations=200, solver_options=_SOLVER)
-    s = _measure(res, mesh)
-    flips = int(np.count_nonzero(np.einsum("ij,ij->i", res.mesh.face_normals, mesh.face_normals) < 0))
+    res, s, flips = _run_open(mesh, ref, cfg, 5.0)
     assert s["planarity_max"] < 1e-3 and _healthy(s, flips), s
     assert symmetry.pair_defects(res.mesh, cfg, ref).max() < 0.05
-    free = optimize(mesh, ref, terms=terms, weights={"planarity": 5.0}, iterations=200, solver_options=_SOLVER)
+    free, _, _ = _run_open(mesh, ref, None, 5.0)
     assert symmetry.pair_defects(free.mesh, cfg, ref).max() > 0.2
 
 

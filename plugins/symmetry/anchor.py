@@ -21,13 +21,26 @@ sliding tiles are not); ``rest="barycenter"`` only the mean tangential displacem
 whole pattern (a rigid slide is resisted, a squash is not); ``boundary_only=True`` only
 the boundary vertices.
 
-Measured (tests/test_symmetry.py, open surface z = 0.03 x^2 + 0.005 x y^2, symmetry weight
-0.1, 200 iterations, weight 0.01 here): hexagons, (3,4,6,4), (3,6,3,6), (4,6,12), (4,8,8) and
-the rhombille keep extent 0.99-1.00 of the input, faces >= 0.64 of their area and no flips
-(without the term: extent 0.14-0.77, faces down to 0.001 of their area, up to 25 flips), but
-planarity stalls at 2.6e-3 - 2e-2: held in place, the tiles cannot take the shapes planarity
-needs there without leaving the surface. The same holds for the variants above and for weight
-0.001; the term is therefore opt-in (``terms=[..., "tangential-anchor"]``).
+``radius=R`` (mean edges) turns the equality into the soft inequality::
+
+    R^2 - |T_i^T (v_i - v_i^0)|^2 >= 0      (1 row per vertex, or per face with rest="faces")
+
+so a vertex (face barycenter) moves freely within R of its input position along the surface and
+is held only at that distance.
+
+Measured (tests/test_symmetry.py, symmetry weight 0.1, 200 iterations). Equality anchor, weight
+0.01, on z = 0.03 x^2 + 0.005 x y^2: hexagons, (3,4,6,4), (3,6,3,6), (4,6,12), (4,8,8) and the
+rhombille keep extent 0.99-1.00 of the input and no flips (without the term: extent 0.14-0.77,
+faces down to 0.001 of their area, up to 25 flips), but planarity stalls at 2.6e-3 - 2e-2, and
+it does so *without any symmetry term* too (hexagons: 1.5e-2 at weight 0.01, 9e-3 at 0.001; on an
+elliptic paraboloid 3.1e-3): planar tiles need tangential deformations of 0.2-0.9 mean edges
+(non-convex hexagons on saddles, Dupin-indicatrix shapes elsewhere) which a per-vertex anchor
+prices. ``rest="faces", radius=0.5`` is the paper's construction (section 3.2: the dual centers
+stay, the vertices deform), relaxed by half an edge: on a principal-aligned mixed surface
+(z = 0.03 y^2 + 0.005 x^2 + 0.0015 x^3) with the symmetry terms kept out of the weight
+continuation, hexagons, (3,4,6,4), (3,6,3,6), (4,8,8) and the rhombille get planar (< 1e-3) with
+closeness max 0.02-0.09, extent 0.81-0.95, no flips. The term stays opt-in
+(``terms=[..., ("tangential-anchor", {"rest": "faces", "radius": 0.5})]``).
 """
 
 from __future__ import annotations
@@ -53,11 +66,14 @@ class TangentialAnchor(EnergyTerm):
 
     Parameters
     ----------
-    rest : {'vertices', 'barycenter'}
-        Anchor every vertex to its input position (default), or only the pattern's
-        vertex barycenter.
+    rest : {'vertices', 'faces', 'barycenter'}
+        Anchor every vertex to its input position (default), every face barycenter, or
+        only the pattern's vertex barycenter.
     boundary_only : bool
         Anchor only the pattern's boundary vertices (open patterns); default False.
+    radius : float, optional
+        Free within this tangential distance (mean edges) of the input position, held
+        beyond it (a soft inequality; 'vertices' and 'faces' only). Default: none (equality).
     """
 
     name = "tangential-anchor"
@@ -65,9 +81,13 @@ class TangentialAnchor(EnergyTerm):
     units = "length"
     role = "regularizer"
 
-    def __init__(self, problem, *, rest: str = "vertices", boundary_only: bool = False):
+    def __init__(self, problem, *, rest: str = "vertices", boundary_only: bool = False, radius: float | None = None):
         if rest not in ("vertices", "faces", "barycenter"):
             raise ConfigError(f"tangential-anchor: rest must be 'vertices', 'faces' or 'barycenter', got {rest!r}")
+        if radius is not None and (rest == "barycenter" or not float(radius) > 0):
+            raise ConfigError(f"tangential-anchor: radius must be a positive number (rest 'vertices' or 'faces'), "
+                              f"got {radius!r}")
+        self.radius = None if radius is None else float(radius)
         self.problem = problem
         self.rest = rest
         self.boundary_only = bool(boundary_only)
@@ -83,22 +103,25 @@ class TangentialAnchor(EnergyTerm):
             self.c0 = self._centroids(mesh.vertices)
             self.face_ids = np.concatenate([np.flatnonzero(mesh.face_counts == k) for k in self.degrees])
             self.T = tangent_frames(mesh.face_normals[self.face_ids])
+        if problem.reference is not None:
+            problem.reference.aabb  # build the search structure now, not inside the first iteration
 
     def _centroids(self, V):
         return np.concatenate([V[self.faces_by_degree[k]].mean(axis=1) for k in self.degrees])
-        if problem.reference is not None:
-            problem.reference.aabb  # build the search structure now, not inside the first iteration
 
     def groups(self, problem):
         if self.rest == "faces":
             out = []
             for k in self.degrees:
                 c = problem.vertex_cols(self.faces_by_degree[k]).reshape(-1, 3 * k)
-                out.append(ResidualGroup(np.concatenate([c, c]), name=f"deg{k}"))
+                out.append(ResidualGroup(c if self.radius else np.concatenate([c, c]), inequality=bool(self.radius),
+                                         name=f"deg{k}"))
             return out
         vc = problem.vertex_cols(self.verts)                              # (n, 3)
         if self.rest == "barycenter":
             return [ResidualGroup(np.tile(vc.reshape(1, -1), (2, 1)), name="barycenter")]
+        if self.radius:
+            return [ResidualGroup(vc, inequality=True, name="vertices")]
         return [ResidualGroup(np.concatenate([vc, vc]), name="vertices")]
 
     def update(self, problem, x):
@@ -137,8 +160,12 @@ class TangentialAnchor(EnergyTerm):
                 start += len(F)
                 d = V[F].mean(axis=1) - self.c0[sl]
                 t1, t2 = T[sl, 0], T[sl, 1]
-                r = np.concatenate([np.einsum("ij,ij->i", d, t1), np.einsum("ij,ij->i", d, t2)])
-                out.append((r, np.concatenate([np.tile(t1 / k, (1, k)), np.tile(t2 / k, (1, k))])))
+                a1, a2 = np.einsum("ij,ij->i", d, t1), np.einsum("ij,ij->i", d, t2)
+                if self.radius:
+                    g = -2.0 * (a1[:, None] * t1 + a2[:, None] * t2) / k
+                    out.append((self.radius ** 2 - a1 * a1 - a2 * a2, np.tile(g, (1, k))))
+                    continue
+                out.append((np.concatenate([a1, a2]), np.concatenate([np.tile(t1 / k, (1, k)), np.tile(t2 / k, (1, k))])))
             return out
         d = self.problem.vertices_of(x)[self.verts] - self.v0              # (n, 3)
         if self.rest == "barycenter":
@@ -147,9 +174,11 @@ class TangentialAnchor(EnergyTerm):
             r = t @ d.mean(axis=0) if len(d) else np.zeros(2)
             J = np.repeat(t[:, None, :] / k, len(self.verts), axis=1).reshape(2, -1)
             return [(r, J)]
-        r = np.concatenate([np.einsum("ij,ij->i", d, T[:, 0]), np.einsum("ij,ij->i", d, T[:, 1])])
-        return [(r, np.concatenate([T[:, 0], T[:, 1]]))]
+        a1, a2 = np.einsum("ij,ij->i", d, T[:, 0]), np.einsum("ij,ij->i", d, T[:, 1])
+        if self.radius:  # free within the radius: R^2 - |T^T d|^2 >= 0
+            return [(self.radius ** 2 - a1 * a1 - a2 * a2, -2.0 * (a1[:, None] * T[:, 0] + a2[:, None] * T[:, 1]))]
+        return [(np.concatenate([a1, a2]), np.concatenate([T[:, 0], T[:, 1]]))]
 
     def info(self):
-        return {**super().info(), "rest": self.rest, "boundary_only": self.boundary_only,
+        return {**super().info(), "rest": self.rest, "boundary_only": self.boundary_only, "radius": self.radius,
                 "vertices": int(len(self.verts))}

@@ -18,8 +18,17 @@ T_k) is re-estimated every iteration as the reference surface's normal at the
 point closest to ``c_k``. With ``euclidean=True`` the reference plane is
 orthogonal to the axis, ``n_k* = a_k``, and ``r_dir`` becomes bilinear.
 
-For face centers the axis is dropped: ``r_mid = (v_i + v_j) / 2 - c_k`` (the
-paper: the symmetry of a planar face about its barycenter needs no axis).
+For a face center the axis is dropped for the face's *own* vertex pairs:
+``r_mid = (v_i + v_j) / 2 - c_k`` (the paper: the symmetry of a planar face about
+its barycenter needs no axis). Its *ring* pairs (vertices of the neighbouring
+faces, Fig. 16) lie on the curved surface, about kappa d^2 / 2 off the face plane
+at distance d, so with ``face_ring="normal"`` (default) they keep the axis, fixed
+to the reference normal: ``r_mid = (v_i + v_j) / 2 - (c_k + lambda_kl n_k*)``
+(Eq. 7 with ``a_k ~ n_k*``, i.e. Eq. 8). ``face_ring="center"`` is the axis-free
+3D midpoint for them too, which holds the ring in the face's plane: measured on
+hexagons on a mixed surface (tests/test_symmetry.py) it pulled vertices off the
+surface (closeness max 0.13-0.15 mean edges on paraboloids where the axis gives
+0.004-0.013) and, without the tangential anchor, drove the patterns to squash.
 
 Option ``direction`` chooses the pairs that get ``r_dir``: ``"local"`` (default)
 every pair of vertex and edge-midpoint centers and none of face centers (a planar
@@ -41,13 +50,18 @@ class AxialSymmetry(SymmetryTermBase):
 
     name = "symmetry-axial"
 
-    def __init__(self, problem, *, direction: str = "local", **options):
+    def __init__(self, problem, *, direction: str = "local", face_ring: str = "normal", **options):
         super().__init__(problem, **options)
         if direction not in ("local", "all", "none"):
             from polypat.errors import ConfigError
 
             raise ConfigError(f"symmetry-axial: direction must be 'local', 'all' or 'none', got {direction!r}")
+        if face_ring not in ("normal", "center"):
+            from polypat.errors import ConfigError
+
+            raise ConfigError(f"symmetry-axial: face_ring must be 'normal' or 'center', got {face_ring!r}")
         self.direction = direction
+        self.face_ring = face_ring
         V = problem.mesh.vertices
         K, P = self.config.n_centers, len(self.pairs)
         a0 = self.reference_normals(problem, V) if K else np.zeros((0, 3))
@@ -59,7 +73,13 @@ class AxialSymmetry(SymmetryTermBase):
         # axis" (paper, section 6.1): their pairs' midpoints must be the barycenter itself (lambda = 0).
         # Measured with a free axis on a hex torus (480 faces): the axis tilted towards the face plane
         # and the central-symmetry defect grew from 0.16 (no regularizer) to 0.23.
-        self.on_axis = (self.config.center_element[self.pc] != 2).astype(float) if len(self.pairs) else np.zeros(0)
+        face = self.config.center_element[self.pc] == 2 if len(self.pairs) else np.zeros(0, bool)
+        # ring pairs of face centers (vertices of the neighbouring faces) lie on the curved surface: their
+        # midpoint sits off the face plane by about kappa d^2 / 2 along the normal, so they keep an axis,
+        # fixed to n_k* (Eq. 7 with a_k ~ n_k*, i.e. Eq. 8), with face_ring="normal"
+        own = self._own_pairs() if len(self.pairs) else np.zeros(0, bool)
+        self.fixed_axis = face & ~own if face_ring == "normal" else np.zeros(len(self.pairs), bool)
+        self.on_axis = (~face | self.fixed_axis).astype(float)
         lam0 = lam0 * self.on_axis if len(self.pairs) else lam0
         # lambda_kl appears only in its own pair's three midpoint rows: the solver eliminates it
         # exactly (Schur). Measured on 2,400 vertices / 11,059 pairs, 30 iterations: 32 s instead of 52 s.
@@ -73,6 +93,11 @@ class AxialSymmetry(SymmetryTermBase):
             self.dmask = self.config.center_element[self.pc] != 2 if P else np.zeros(0, bool)
         self.block_a = problem.add_variables(f"{self.name}:axes", a0.ravel(), block_size=3)
         self.block_l = problem.add_variables(f"{self.name}:lambda", lam0, block_size=1, eliminate=True)
+
+    def _own_pairs(self) -> np.ndarray:
+        """Pairs whose two vertices both belong to their center (a face's own corners)."""
+        ids, w = self.cidx[self.pc], self.cw[self.pc] > 0
+        return (((ids == self.pairs[:, :1]) & w).any(1)) & (((ids == self.pairs[:, 1:]) & w).any(1))
 
     def groups(self, problem):
         i, j = self.pairs[:, 0], self.pairs[:, 1]
@@ -97,7 +122,7 @@ class AxialSymmetry(SymmetryTermBase):
 
     def update(self, problem, x):
         V = problem.vertices_of(x)
-        if self.config.n_centers and not self.euclidean:
+        if self.config.n_centers and (not self.euclidean or self.fixed_axis.any()):
             self.nstar = self.reference_normals(problem, V)
 
     def residuals(self, x):
@@ -108,14 +133,15 @@ class AxialSymmetry(SymmetryTermBase):
         i, j, pc = self.pairs[:, 0], self.pairs[:, 1], self.pc
         P, m = len(i), self._m
         C = self.centers_at(V)
-        a = A[pc]
-        L = L * self.on_axis                                                 # face centers: no axis
+        fa = self.fixed_axis
+        a = np.where(fa[:, None], self.nstar[pc], A[pc])                      # ring pairs of faces: n_k*
+        L = L * self.on_axis                                                 # face's own pairs: no axis
         r_mid = 0.5 * (V[i] + V[j]) - C[pc] - L[:, None] * a                  # (P, 3)
         J_mid = np.empty((P, 3, m + 4))
         J_mid[:, :, 0] = 0.5
         J_mid[:, :, 1] = 0.5
         J_mid[:, :, 2:2 + m] = -self.cw[pc][:, None, :]
-        J_mid[:, :, 2 + m] = -L[:, None]
+        J_mid[:, :, 2 + m] = np.where(fa, 0.0, -L)[:, None]
         J_mid[:, :, 3 + m] = -a * self.on_axis[:, None]
         dm = self.dmask
         d = (V[i] - V[j])[dm]
