@@ -66,6 +66,7 @@ __all__ = [
     "suggest",
     "vertex_rings",
     "pair_defects",
+    "OPEN_ANCHOR",
 ]
 
 #: center element types
@@ -136,6 +137,9 @@ class SymmetryConfig:
         Euclidean instead of affine symmetry (``n_k* = a_k`` in Eq. 5, ``r_k = n_bar_k`` in Eq. 6).
     strip_ids : (F,) int64 or None
         Per-face strip id of the decomposition the configuration was propagated along.
+    anchor : dict or None
+        Options of the ``tangential-anchor`` term that :meth:`energy_terms` adds (None: none),
+        e.g. :data:`OPEN_ANCHOR`.
     """
 
     kinds: list = field(default_factory=list)
@@ -146,6 +150,7 @@ class SymmetryConfig:
     pair_center: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     euclidean: bool = False
     strip_ids: np.ndarray | None = None
+    anchor: dict | None = None
 
     @property
     def n_centers(self) -> int:
@@ -179,10 +184,15 @@ class SymmetryConfig:
             pair_center=new_id[self.pair_center[keep_p]],
             euclidean=self.euclidean,
             strip_ids=self.strip_ids,
+            anchor=self.anchor,
         )
 
-    def energy_terms(self) -> list[tuple[str, dict]]:
-        """``[(energy term name, options), ...]`` enforcing this configuration (for ``optimize(terms=...)``)."""
+    def energy_terms(self, *, anchor: bool = True) -> list[tuple[str, dict]]:
+        """``[(energy term name, options), ...]`` enforcing this configuration (for ``optimize(terms=...)``).
+
+        With ``anchor`` (default) and a configuration whose :attr:`anchor` is set (see
+        :func:`configure`), the ``tangential-anchor`` term comes last.
+        """
         from .registry import get_registry
 
         reg = get_registry()
@@ -193,6 +203,8 @@ class SymmetryConfig:
         out = []
         for term, kinds in by_term.items():
             out.append((term, {"config": self.select(kinds)}))
+        if anchor and self.anchor is not None and self.n_pairs:
+            out.append(("tangential-anchor", dict(self.anchor)))
         return out
 
     def to_metadata(self, mesh: PolyMesh) -> dict:
@@ -208,6 +220,8 @@ class SymmetryConfig:
         }
         if self.strip_ids is not None:
             md["strip_ids"] = np.asarray(self.strip_ids, dtype=np.int64)
+        if self.anchor is not None:
+            md["anchor"] = dict(self.anchor)
         return md
 
     def attach(self, mesh: PolyMesh) -> PolyMesh:
@@ -251,7 +265,8 @@ def from_mesh(mesh: PolyMesh) -> SymmetryConfig | None:
     sid = md.get("strip_ids")
     return SymmetryConfig(kinds=[str(k) for k in md.get("kinds", [])], center_kind=ck, center_element=el,
                           center_index=ix, pairs=pairs, pair_center=pc, euclidean=bool(md.get("euclidean", False)),
-                          strip_ids=None if sid is None else np.asarray(sid, dtype=np.int64))
+                          strip_ids=None if sid is None else np.asarray(sid, dtype=np.int64),
+                          anchor=dict(md["anchor"]) if isinstance(md.get("anchor"), dict) else None)
 
 
 def combine(configs) -> SymmetryConfig:
@@ -273,7 +288,8 @@ def combine(configs) -> SymmetryConfig:
     return SymmetryConfig(kinds=kinds, center_kind=cat("ck", 0), center_element=cat("ce", 0),
                           center_index=cat("ci", 0), pairs=cat("p", (0, 2)), pair_center=cat("pc", 0),
                           euclidean=any(c.euclidean for c in configs),
-                          strip_ids=next((c.strip_ids for c in configs if c.strip_ids is not None), None))
+                          strip_ids=next((c.strip_ids for c in configs if c.strip_ids is not None), None),
+                          anchor=next((c.anchor for c in configs if c.anchor is not None), None))
 
 
 def vertex_rings(mesh: PolyMesh, vertices) -> dict:
@@ -453,8 +469,19 @@ def propagate(mesh: PolyMesh, center: str, *, element: int | None = None, tile_t
     return np.flatnonzero(cls == cls[int(element)])
 
 
+#: ``tangential-anchor`` options for open patterns (``configure(..., anchor=OPEN_ANCHOR)``, in a pipeline
+#: config ``[symmetry] options = { anchor = { rest = "faces", radius = 0.5 } }``): each face barycenter
+#: stays within half a mean edge of its input position along the surface (free inside; the paper's fixed
+#: dual centers, section 3.2, relaxed). Without it the face / vertex / edge symmetric patterns of
+#: tests/test_symmetry.py slid off their open reference or squashed (extent 0.06-0.33 of the input);
+#: anchoring every vertex blocked planarity instead. Not automatic: on the Fig. 4 bilinear quads with
+#: edge-midpoint symmetry it kept planarity at 2.2e-2 (without: 6e-6), as those quads must shift.
+OPEN_ANCHOR = {"rest": "faces", "radius": 0.5}
+
+
 def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = None,
-              tile_type: str | None = None, ring: bool = True, euclidean: bool = False) -> SymmetryConfig:
+              tile_type: str | None = None, ring: bool = True, euclidean: bool = False,
+              anchor: dict | None = None) -> SymmetryConfig:
     """Build the symmetry configuration of one kind.
 
     Parameters
@@ -475,9 +502,15 @@ def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = N
         the center face's own vertices.
     euclidean : bool
         Euclidean instead of affine symmetry.
+    anchor : dict, optional
+        Options of a ``tangential-anchor`` term that :meth:`SymmetryConfig.energy_terms` adds and the
+        stored configuration keeps (e.g. :data:`OPEN_ANCHOR` for open patterns); default none.
     """
     from .registry import get_registry
 
+    if anchor is not None and not isinstance(anchor, dict):
+        raise ConfigError(f"anchor must be None or a dict of tangential-anchor options, got {anchor!r}")
+    anchor = None if anchor is None else dict(anchor)
     gen = get_registry().get("symmetry", kind).factory()
     name = get_registry().get("symmetry", kind).name
     centers = np.asarray(gen.centers(mesh, strips=strips, element=element, tile_type=tile_type), dtype=np.int64)
@@ -494,13 +527,13 @@ def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = N
     cfg = SymmetryConfig(kinds=[name], center_kind=np.zeros(len(used), np.int64),
                          center_element=np.full(len(used), el, np.int64), center_index=centers[used],
                          pairs=pairs, pair_center=new_id[local], euclidean=bool(euclidean),
-                         strip_ids=None if strips is None else strips.face_strip.copy())
+                         strip_ids=None if strips is None else strips.face_strip.copy(), anchor=anchor)
     companion = getattr(gen, "strip_companion", None)
     if strips is not None and companion:
         # the decomposition decides the configuration (section 3.3): a strip through a face is a
         # plane of symmetry along the strip axis, orthogonal to the tile
         extra = configure(mesh, companion, strips=strips, element=element, tile_type=tile_type, ring=ring,
-                          euclidean=euclidean)
+                          euclidean=euclidean, anchor=anchor)
         if extra.n_pairs:
             cfg = combine([cfg, extra])
     return cfg

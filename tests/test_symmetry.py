@@ -154,7 +154,7 @@ def test_symmetry_config_round_trips_through_usd(tmp_path):
     import polypat
 
     mesh = lattice.planar("hex", 3, 3)
-    cfg = symmetry.configure(mesh, "face")
+    cfg = symmetry.configure(mesh, "face", anchor=symmetry.OPEN_ANCHOR)
     out = cfg.attach(mesh)
     path = tmp_path / "configured.usda"
     polypat.save(path, out)
@@ -164,6 +164,8 @@ def test_symmetry_config_round_trips_through_usd(tmp_path):
     np.testing.assert_array_equal(back.pairs, cfg.pairs)
     np.testing.assert_array_equal(back.pair_center, cfg.pair_center)
     np.testing.assert_array_equal(back.center_index, cfg.center_index)
+    assert back.anchor == symmetry.OPEN_ANCHOR  # the anchor goes along
+    assert symmetry.from_mesh(polypat.load(path)).energy_terms()[-1] == ("tangential-anchor", symmetry.OPEN_ANCHOR)
     text = path.read_text()
     assert "PolypatSymmetryAPI" in text and "polypat:symmetry:pairs" in text
 
@@ -328,7 +330,7 @@ def _mixed(kind, name, n, rotate=0.0):
 #   closeness not) hexagons and (4,6,12) ended 0.17 mean edges off the surface; without continuation
 #   the ring pairs of the face symmetries (Fig. 16) hold planarity at 2e-3 - 7e-3, since on a surface
 #   that is not a paraboloid neighbouring tiles must differ in shape.
-_ANCHOR = [("tangential-anchor", {"rest": "faces", "radius": 0.5})]
+_OPEN = {"anchor": symmetry.OPEN_ANCHOR}  # {"rest": "faces", "radius": 0.5}
 _SYMMETRY_TERMS = ("symmetry-axial", "symmetry-reflective", "symmetry-tangential")
 _GUIDED = {"keep_terms": ("closeness", "closeness-barycenter", "boundary") + _SYMMETRY_TERMS}
 
@@ -340,8 +342,10 @@ def _run_open(mesh, ref, cfg, w_plan, w_sym=0.1, iterations=200):
     terms = ["planarity", "closeness", ("min-edge", {"l_min": 0.8}), "edge-ratio", "self-intersection"]
     weights = {"planarity": w_plan, "self-intersection": w_plan, "edge-ratio": w_sym, "min-edge": w_sym}
     if cfg is not None:
-        terms += cfg.energy_terms() + _ANCHOR
-        weights.update({t: w_sym for t, _ in cfg.energy_terms()})
+        assert cfg.anchor == symmetry.OPEN_ANCHOR  # configured with anchor=OPEN_ANCHOR ...
+        terms += cfg.energy_terms()                # ... energy_terms() adds the term
+        assert terms[-1] == ("tangential-anchor", symmetry.OPEN_ANCHOR)
+        weights.update({t: w_sym for t, _ in cfg.energy_terms(anchor=False)})
     res = optimize(mesh, ref, terms=terms, weights=weights, iterations=iterations, solver_options=_GUIDED)
     flips = int(np.count_nonzero(np.einsum("ij,ij->i", res.mesh.face_normals, mesh.face_normals) < 0))
     return res, _measure(res, mesh), flips
@@ -351,7 +355,7 @@ def _run_open(mesh, ref, cfg, w_plan, w_sym=0.1, iterations=200):
 def test_tangential_anchor_keeps_a_symmetric_pattern_from_sliding():
     mesh, ref = _mixed("hex", "3.4.6.4", 5)
     cfg = symmetry.configure(mesh, "face")
-    _, s, flips = _run(mesh, ref, cfg.energy_terms() + [("tangential-anchor", {})], {"symmetry-axial": 0.1},
+    _, s, flips = _run(mesh, ref, cfg.energy_terms(anchor=False) + [("tangential-anchor", {})], {"symmetry-axial": 0.1},
                        iterations=100)
     assert flips == 0 and s["n_flipped"] == 0, s
     assert s["extent_vs_input"] > 0.95 and s["mean_edge_vs_input"] > 0.95, s
@@ -363,7 +367,7 @@ def test_tangential_anchor_keeps_a_symmetric_pattern_from_sliding():
 def test_hexagons_with_face_symmetry_on_a_mixed_surface():
     mesh, ref = _mixed("hex", None, 8)
     _, s0, _ = _run_open(mesh, ref, None, 1.0)
-    cfg = symmetry.configure(mesh, "face")
+    cfg = symmetry.configure(mesh, "face", **_OPEN)
     _, s, flips = _run_open(mesh, ref, cfg, 1.0)
     assert s["planarity_max"] < 1e-3
     assert s["symmetry_max"] <= 0.2 * s0["symmetry_max"]
@@ -397,7 +401,8 @@ _SEMI_REGULAR_XFAIL = {
                  if row[1] in _SEMI_REGULAR_XFAIL else []) for row in SEMI_REGULAR])
 def test_semi_regular_patterns_with_symmetries_optimize_to_planarity(kind, name, sym, tiles, w_plan, n, rotate):
     mesh, ref = _mixed(kind, name, n, rotate)
-    cfgs = [symmetry.configure(mesh, sym, tile_type=t) for t in tiles] if tiles else [symmetry.configure(mesh, sym)]
+    cfgs = ([symmetry.configure(mesh, sym, tile_type=t, **_OPEN) for t in tiles] if tiles
+            else [symmetry.configure(mesh, sym, **_OPEN)])
     cfg = symmetry.combine(cfgs)
     assert cfg.n_pairs > 0
     _, s, flips = _run_open(mesh, ref, cfg, w_plan)
@@ -411,7 +416,7 @@ def test_rhombille_with_edge_reflections_stays_mirror_symmetric():
     # mirror symmetric too, so Eq. 9 keeps its positive margin; planarity weight 5 as the paper uses
     # for harder patterns.
     mesh, ref = _mixed("hex", "3.6.3.6*", 5)
-    cfg = symmetry.configure(mesh, "edge")
+    cfg = symmetry.configure(mesh, "edge", **_OPEN)
     res, s, flips = _run_open(mesh, ref, cfg, 5.0)
     assert s["planarity_max"] < 1e-3 and _healthy(s, flips), s
     assert symmetry.pair_defects(res.mesh, cfg, ref).max() < 0.05

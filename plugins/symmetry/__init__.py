@@ -11,7 +11,9 @@ on open surfaces; see anchor.py).
 Default weight 0.01, the paper's. Measured with the optimizer's default terms on open surfaces
 (quads on z = 0.08 x y, hexagons on a mixed surface; 150 iterations): at 0.01 and at 0.1 the
 symmetric patterns slide and shrink on the surface (mean edge 0.5, extent 0.25-0.73 of the input)
-while their faces get planar; tests/test_symmetry.py uses weight 0.1 with l_min = 0.8.
+while their faces get planar; tests/test_symmetry.py uses weight 0.1 with l_min = 0.8, and on open
+surfaces the anchor ``polypat.symmetry.OPEN_ANCHOR`` (``configure(..., anchor=...)``) with a weight
+continuation that leaves the symmetry terms out of the boost.
 """
 
 from polypat import EnergyTermDescriptor, SymmetryDescriptor, hookimpl
