@@ -387,11 +387,12 @@ SEMI_REGULAR = [
 ]
 _SEMI_REGULAR_XFAIL = {
     "4.6.12": "planar (9.3e-4, closeness max 0.061, extent 0.99, min edge 0.76, no flips) but the vertex "
-              "hexagons shrink to 0.12 of their area (needs >= 0.2); bases of 4-6 faces: 0.19 / 0.08. The "
-              "unregularized run shrinks them too (0.11). The paper's Fig. 9: (4,6,12) needs its hexagon centers "
-              "to move, and analysis.deform found no exact (4,6,12) on elliptic or hyperbolic paraboloids; with "
-              "only the dodecagons symmetric, or the base turned 30 / 90 degrees, the hexagons kept 0.24-0.45 "
-              "(not adopted: no principled reason for either)",
+              "hexagons on the saddle side shrink to 0.12 of their area (needs >= 0.2; bases of 4 / 6 faces: 0.19 / "
+              "0.08); the unregularized run shrinks them too (0.11). With every even face symmetric: faces >= 0.25 "
+              "but closeness max 0.14; without ring pairs: hexagons 0.07-0.16. The paper's Fig. 9: (4,6,12) needs "
+              "its hexagon centers to move, and analysis.deform found no exact (4,6,12) on elliptic or hyperbolic "
+              "paraboloids. Only the dodecagons symmetric, or the base turned 30 / 90 degrees, kept 0.24-0.45 (not "
+              "adopted: no principled reason for either)",
 }
 
 
