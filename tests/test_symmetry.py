@@ -290,7 +290,9 @@ def _mixed(kind, name, n, rotate=0.0):
     direction), its principal directions turn by up to 22 degrees over the pattern and its parabolic
     ruling runs along y, which none of the hex lattice's strip directions follows: there even the
     unregularized run had to rearrange the pattern (face centers moved up to 2.2 mean edges) to get
-    planar, and no symmetric planar pattern near the input was found (planarity 1e-2 - 3e-2).
+    planar. Measured there with the setup of the runs below: (3,6,3,6) and (4,8,8) pass as here;
+    (3,4,6,4), (4,6,12) and the rhombille get planar (4.7e-4 - 7.5e-4) but 0.11-0.13 mean edges off
+    the surface (limit 0.1), hexagons stall at 2.0e-3 and 0.40 off.
     ``rotate`` turns the base lattice about the z axis (degrees) before the pattern is generated.
     """
     from polypat.patterns import generate
