@@ -325,16 +325,14 @@ def _mixed(kind, name, n, rotate=0.0):
 #   deform). Without it the symmetric patterns slide off the reference or squash (extent 0.06-0.33
 #   of the input); anchoring every vertex instead blocks the tile deformations planarity needs
 #   (planarity 2e-3 - 2e-2, even without any symmetry term).
-# * weight continuation that leaves the symmetry terms out of the boost: when planarity stalls,
-#   planarity, closeness, the degeneracy terms and the anchor are raised together (x3, up to 100x),
-#   so the symmetry acts as guidance with a decaying relative weight (the paper's guided projection)
-#   and closeness is not traded away. With the solver's default continuation (symmetry boosted,
-#   closeness not) hexagons and (4,6,12) ended 0.17 mean edges off the surface; without continuation
+# * the solver's default weight continuation, which leaves the regularizers (symmetry terms, the
+#   anchor) out of the boost: when planarity stalls, planarity and the degeneracy terms are raised
+#   (x3, up to 100x), so the symmetry acts as guidance with a decaying relative weight (the paper's
+#   guided projection). With the symmetry terms boosted too (the solver's earlier default)
+#   hexagons and (4,6,12) ended 0.17 mean edges off the surface; without continuation
 #   the ring pairs of the face symmetries (Fig. 16) hold planarity at 2e-3 - 7e-3, since on a surface
 #   that is not a paraboloid neighbouring tiles must differ in shape.
 _OPEN = {"anchor": symmetry.OPEN_ANCHOR}  # {"rest": "faces", "radius": 0.5}
-_SYMMETRY_TERMS = ("symmetry-axial", "symmetry-reflective", "symmetry-tangential")
-_GUIDED = {"keep_terms": ("closeness", "closeness-barycenter", "boundary") + _SYMMETRY_TERMS}
 
 
 def _run_open(mesh, ref, cfg, w_plan, w_sym=0.1, iterations=200):
@@ -348,7 +346,7 @@ def _run_open(mesh, ref, cfg, w_plan, w_sym=0.1, iterations=200):
         terms += cfg.energy_terms()                # ... energy_terms() adds the term
         assert terms[-1] == ("tangential-anchor", symmetry.OPEN_ANCHOR)
         weights.update({t: w_sym for t, _ in cfg.energy_terms(anchor=False)})
-    res = optimize(mesh, ref, terms=terms, weights=weights, iterations=iterations, solver_options=_GUIDED)
+    res = optimize(mesh, ref, terms=terms, weights=weights, iterations=iterations)  # the solver's defaults
     flips = int(np.count_nonzero(np.einsum("ij,ij->i", res.mesh.face_normals, mesh.face_normals) < 0))
     return res, _measure(res, mesh), flips
 

@@ -76,15 +76,21 @@ class GuidedProjection:
         Weight continuation (default on): when the max planarity stalls above the
         tolerance (not below ``stall_ratio`` times its value ``patience`` iterations
         earlier), multiply the weights of ``boost_terms`` (default: every term except
-        ``keep_terms``, i.e. all but closeness and boundary) by ``boost_factor``, up to
+        ``keep_terms`` and the terms whose role is in ``keep_roles``, i.e. planarity and the
+        degeneracy terms, not closeness, boundary, symmetries and other regularizers) by
+        ``boost_factor``, up to
         ``max_boost`` times the user's weights: closeness to the reference is relaxed
         relative to planarity *and* the degeneracy terms, never the degeneracy terms
         relative to planarity. (Measured on hex patterns of 2,000 vertices: boosting only
         planarity collapsed edges to 0.28 / 0.09 mean edge; boosting closeness too collapsed
         them further; this choice kept 0.40 at the cost of closeness, as the paper notes for
         coarse meshes.) Once the planarity is below ``relax_below`` x tolerance the boost is
-        divided by ``boost_factor`` again (never below the user's weights).
-    patience, stall_ratio, max_boost, boost_factor, boost_terms, keep_terms, relax_below :
+        divided by ``boost_factor`` again (never below the user's weights). Regularizers
+        (symmetry terms, anchors, smoothness) guide the pattern and are not boosted, so their
+        relative weight fades while planarity is forced (measured on the symmetry acceptance
+        runs: boosted with the rest, hexagons with face symmetries ended 0.17 and (4,6,12)
+        0.16 mean edges off the surface; kept, all within 0.08).
+    patience, stall_ratio, max_boost, boost_factor, boost_terms, keep_terms, keep_roles, relax_below :
         see ``continuation``.
     backtrack : int
         When the full step raises the energy (or moves a vertex more than ``max_step``), first
@@ -141,6 +147,7 @@ class GuidedProjection:
                  fast_assembly="auto", damping_update: str = "nielsen", continuation: bool = True, patience: int = 3,
                  stall_ratio: float = 0.7, max_boost: float = 100.0, boost_factor: float = 3.0,
                  boost_terms=None, keep_terms=("closeness", "closeness-barycenter", "boundary"),
+                 keep_roles=("regularizer",),
                  relax_below: float = 0.25, energy_tolerance: float = 1e-3, reuse_factorization: int = 0,
                  pcg_rtol: float = 1e-8, pcg_maxiter: int = 20, reuse_min_unknowns: int = 5000,
                  settle: bool = True, settle_iterations: int | None = 15, backtrack: int = 2):
@@ -172,6 +179,7 @@ class GuidedProjection:
         self.boost_factor = float(boost_factor)
         self.boost_terms = None if boost_terms is None else tuple(boost_terms)
         self.keep_terms = tuple(keep_terms)
+        self.keep_roles = tuple(keep_roles)
         self.relax_below = float(relax_below)
         self.energy_tolerance = float(energy_tolerance)
 
@@ -325,7 +333,8 @@ class GuidedProjection:
             message = "no iterations requested"
         self._core = {i: w for i, (t, w) in enumerate(zip(problem.terms, problem.weights))
                       if (t.name in self.boost_terms if self.boost_terms is not None
-                          else t.name not in self.keep_terms) and w > 0}
+                          else t.name not in self.keep_terms and getattr(t, "role", "") not in self.keep_roles)
+                      and w > 0}
         self._planarity = next((i for i, t in enumerate(problem.terms) if t.name == "planarity"), None)
         if self._planarity is None:
             self._core = {}

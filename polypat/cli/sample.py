@@ -43,7 +43,6 @@ class Variant:
     note: str = ""
     symmetry_options: dict = field(default_factory=dict)  # [symmetry.options]
     iterations: tuple[int, int] | None = None  # full, coarse; default: the sample's
-    terms: dict | None = None  # [optimize.options.terms]: energy terms with options (default: the optimizer's)
 
 
 @dataclass(frozen=True)
@@ -67,12 +66,6 @@ _W5 = {"planarity": 5.0, "closeness": 0.1, "self-intersection": 5.0}
 # center (Figs. 13c, 16) the closed knot / cyclide patterns shrank off the surface (coarse knot
 # (3,4,6,4) face: closeness 2.1 mean edges, 127 flipped faces; without: 0.011, none flipped)
 _NO_RING = {"ring": False}
-# the paper's Eq. 9 (corner triangles fanned from the frozen barycenter) instead of the
-# optimizer's default variable fan centres: with vertex symmetries on the knot the variable
-# centres let faces turn over (coarse (3,4,6,4) vertex: 59 flipped, planarity 1.8e-2; barycenter:
-# none flipped, 3.2e-3; without symmetry the variable centres are the better of the two)
-_PAPER_EQ9 = {"planarity": {}, "closeness": {}, "self-intersection": {"center": "barycenter"},
-              "edge-ratio": {}, "min-edge": {}}
 # stronger degeneracy terms (defaults 0.01) where the 12-gon / hexagon patterns collapsed short
 # edges (coarse roof (4,6,12): min edge 0.047 -> 0.36 mean edges)
 _EDGES = {"min-edge": 0.1, "edge-ratio": 0.05}
@@ -113,16 +106,12 @@ SAMPLES: dict[str, Sample] = {
         variants={
             "face": Variant("hex", "3.4.6.4", "face", "canonical", symmetry_options=_NO_RING),
             "vertex": Variant("hex", "3.4.6.4", "vertex", "canonical", symmetry_options=_NO_RING,
-                              weights={"planarity": 1.0, "closeness": 0.5}, terms=_PAPER_EQ9),
+                              weights={"planarity": 1.0, "closeness": 0.5}),
             "edge_midpoint": Variant("hex", "3.4.6.4", "edge-midpoint", "canonical"),
         },
         pending="The paper's three solutions differ in their strip decompositions; the strip "
                 "generators installed here are 'canonical', 'straight' and 'seed' (try them in "
-                "symmetry.strips). The vertex-symmetry run uses the paper's Eq. 9 (corner triangles "
-                "fanned from the frozen face barycenter, `self-intersection = { center = "
-                "\"barycenter\" }`): with the optimizer's default variable fan centres its faces turn "
-                "over on the knot (coarse: 59 flipped, planarity 1.8e-2; with the barycenter: none "
-                "flipped, 3.2e-3).",
+                "symmetry.strips).",
     ),
     "fig04_bilinear_quads": Sample(
         figure=("Figure 4 planarizes a quad mesh along the parameter lines of a bilinear surface: "
@@ -365,8 +354,6 @@ def sample_configs(name: str, *, coarse: bool = False) -> dict[str, dict]:
             weights.setdefault("boundary", 1.0)
         its = var.iterations or sample.iterations
         cfg["optimize"] = {"iterations": its[1 if coarse else 0], "weights": weights}
-        if var.terms:
-            cfg["optimize"]["options"] = {"terms": {k: dict(v) for k, v in var.terms.items()}}
         cfg["output"] = {"dir": "out", "name": stem, "usd": True, "png": True, "report": True,
                          "render": {"color": "planarity", "view": "iso", "size": [800, 600]}}
         out[stem] = cfg
