@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -239,3 +241,114 @@ def test_forced_axes_give_the_diagonal_strips_of_488_on_a_torus():
             assert (deg[:-1] != deg[1:]).all()
     # the other two start along octagon rows, which the squares cannot continue: interior one-face strips
     assert sorted(d.info["isolated"] > 0 for d in fams) == [False, False, True, True]
+
+
+# --- strips that come round a tube and meet themselves (the twisted torus-knot tube, diagonal quad bases)
+
+@functools.lru_cache(maxsize=None)
+def _knot(faces, pattern):
+    """A pattern on the torus-knot tube (diagonal quad base / hex base of about ``faces`` faces)."""
+    from polypat import basemesh, surfaces
+    from polypat.patterns import generate
+
+    surf = surfaces.get("torus-knot")
+    kind = "hex" if pattern in ("6.6.6", "3.4.6.4", "4.6.12", "3.4.6.4*", "4.6.12*") else "quad"
+    base = basemesh.parametric_base(surf, kind, faces=faces, align="diagonal" if kind == "quad" else None)
+    if pattern in ("4.4.4.4", "6.6.6"):
+        return base, None
+    ref = _knot_reference()
+    return generate(base, pattern, reference=ref), ref
+
+
+@functools.lru_cache(maxsize=None)
+def _knot_reference():
+    from polypat import surfaces
+
+    return surfaces.get("torus-knot").mesh(64)
+
+
+def _assert_strip_model(mesh, dec):
+    """The strip model of polypat.strips, checked from its definition (independently of strips.check):
+    disjoint strips; consecutive faces (and a loop's last and first) share an edge; in the dual graph
+    induced by one strip's faces, an open strip has two ends of degree 1 and inner faces of degree 2,
+    a loop has all degrees 2."""
+    assert strips.check(mesh, dec).valid, strips.check(mesh, dec).problems
+    allf = np.concatenate(dec.strips) if dec.strips else np.zeros(0, np.int64)
+    assert len(allf) == len(np.unique(allf)) == int(dec.covered.sum())
+    adj = mesh.face_adjacency
+    adj = np.unique(np.sort(adj[adj[:, 0] != adj[:, 1]], axis=1), axis=0)
+    pairs = set(map(tuple, adj.tolist()))
+    sid = dec.face_strip
+    inside = adj[(sid[adj[:, 0]] >= 0) & (sid[adj[:, 0]] == sid[adj[:, 1]])]  # dual edges within one strip
+    deg = np.bincount(inside.ravel(), minlength=mesh.n_faces)
+    for s, (faces, cl) in enumerate(zip(dec.strips, dec.closed)):
+        L = len(faces)
+        steps = list(zip(faces[:-1].tolist(), faces[1:].tolist())) + ([(int(faces[-1]), int(faces[0]))] if cl else [])
+        assert all((min(a, b), max(a, b)) in pairs for a, b in steps), f"strip {s} has a gap"
+        assert not cl or L >= 3, f"strip {s}: a loop of {L} faces"
+        want = [2] * L if cl else ([0] if L == 1 else [1] + [2] * (L - 2) + [1])
+        assert deg[faces].tolist() == want, f"strip {s} (closed={bool(cl)}, {L} faces) touches itself"
+
+
+@pytest.mark.parametrize("faces,pattern,family", [(180, "4.8.8", 2), (180, "4.8.8*", 1), (360, "4.8.8", 0)])
+def test_straight_strip_coming_round_the_knot_tube_closes_or_stops(faces, pattern, family):
+    """Regression: the backward half of a strip came round the tube into its seed face, which already
+    had its forward neighbour; the strip kept a last face next to the seed without being a loop
+    ('not a dual path'). 180 requested faces (a 198-quad diagonal base) is the smallest base that
+    showed it for (4,8,8) (none of 40, 44, ..., 176); 360 is the size first reported."""
+    mesh, _ = _knot(faces, pattern)
+    dec = strips.decompose(mesh, "straight", family=family)  # raised RuntimeError (invalid decomposition)
+    _assert_strip_model(mesh, dec)
+    assert dec.complete
+
+
+def test_a_backward_walk_into_a_seed_without_forward_neighbour_closes_a_loop(monkeypatch):
+    """Where a strip's forward step is taken, its backward walk round the tube may come back into the
+    seed: that is a loop (closed=True, the seed last), not an open strip whose ends touch."""
+    from polypat_plugins.strips.walk import StripGrower
+
+    grown, grow = [], StripGrower.grow
+
+    def record(self, f0, direction, owner):
+        faces, closed = grow(self, f0, direction, owner)
+        grown.append((int(f0), faces, closed))
+        return faces, closed
+
+    monkeypatch.setattr(StripGrower, "grow", record)
+    mesh, _ = _knot(180, "4.8.8*")
+    dec = strips.decompose(mesh, "straight", family=1)
+    back = [(f0, faces) for f0, faces, closed in grown if closed and faces[-1] == f0 and faces[0] != f0]
+    assert back, "the input no longer exercises a loop closed by the backward walk"
+    sid = dec.face_strip
+    for f0, faces in back:
+        s = int(sid[f0])
+        np.testing.assert_array_equal(dec.strips[s], faces)
+        assert dec.closed[s] and len(faces) > 2
+    _assert_strip_model(mesh, dec)
+
+
+KNOT_CASES = [(120, "4.8.8"), (180, "4.8.8"), (360, "4.8.8"), (180, "4.8.8*"), (180, "4.4.4.4"), (120, "3.4.6.4")]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("faces,pattern", KNOT_CASES)
+def test_every_generator_returns_strips_on_the_knot_tube(faces, pattern):
+    """Property: on the twisted knot tube every generator (each straight family, the tiles
+    constructions, seeds through every edge of the central face and through faces all over the
+    mesh, canonical, tiles) returns a decomposition of the strip model; for all-even patterns the
+    forced-axis construction gives every family (a strip touching itself made it drop families)."""
+    from polypat_plugins.strips.tiles import axes
+    from polypat_plugins.strips.walk import central_face
+
+    mesh, ref = _knot(faces, pattern)
+    decs = list(strips.enumerate_decompositions(mesh))
+    f0 = central_face(mesh)
+    decs += [strips.decompose(mesh, "seed", seed_face=f0, edge=e) for e in range(int(mesh.face_counts[f0]))]
+    decs += [strips.decompose(mesh, "seed", seed_face=f, edge=0) for f in range(0, mesh.n_faces, mesh.n_faces // 6)]
+    decs += [strips.decompose(mesh, m, reference=ref) for m in ("canonical", "tiles")]
+    for dec in decs:
+        _assert_strip_model(mesh, dec)
+    if not (mesh.face_counts % 2).any():
+        fams = [axes(mesh, f0, k) for k in range(int(mesh.face_counts[f0]) // 2)]
+        assert all(d is not None for d in fams)
+        assert any(d.complete and d.info["isolated"] == 0 for d in fams)

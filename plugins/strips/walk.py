@@ -9,6 +9,12 @@ touch itself), an even face may bend to a near-opposite edge that keeps the
 axis within 60 degrees; otherwise the strip ends there. Singularities therefore
 bend or end strips, they never make the generator fail.
 
+A strip grows forward from its seed face, then backward. It is a loop when a
+walk comes back into the seed: the forward walk from any side, the backward
+walk only while the seed has no forward neighbour (the seed then ends the
+loop). Otherwise the seed is an obstacle like every other face of the strip,
+so a strip coming round a tube stops before it touches itself.
+
 The family: after a strip is made, every uncovered face next to it is queued
 with the strip's local direction there, so the next strips run parallel; a
 ``field`` (per-face unit vectors, sign-free) overrides the queued direction
