@@ -211,76 +211,76 @@ SAMPLES: dict[str, Sample] = {
 }
 
 
-#: measured on the coarse variants by tests/test_samples.py (``pytest -s`` prints these lines;
-#: optimizer of 2026-12-13; the (4,8,8) rows, on the diagonal bases, with that of 2026-12-16;
-#: the numbers move as the optimizer changes):
+#: measured on the coarse variants (``polypat run`` + ``polypat metrics``; tests/test_samples.py
+#: prints the same lines with ``pytest -s``), optimizer of 2026-12-16 (variable Eq. 9 centres,
+#: backtracking, continuation without regularizers); the numbers move as the optimizer changes:
 #: config -> (planarity max, min edge, closeness max, closeness mean, flipped, self-intersecting,
 #: seconds of ``polypat run``); lengths in mean edges. Shown in the README; not used by any check.
 MEASURED: dict[str, dict[str, tuple]] = {
     "fig01_knot_3464": {
-        "face": (3.62e-04, 0.402, 0.011, 0.003, 0, 0, 2.9),
-        "vertex": (3.64e-03, 0.378, 0.339, 0.127, 0, 0, 15.3),
-        "edge_midpoint": (1.47e-04, 0.460, 0.007, 0.001, 0, 0, 2.6),
+        "face": (9.53e-04, 0.377, 0.028, 0.007, 0, 0, 4.8),
+        "vertex": (7.83e-04, 0.393, 0.044, 0.011, 0, 0, 4.9),
+        "edge_midpoint": (2.52e-04, 0.493, 0.010, 0.002, 0, 0, 6.0),
     },
     "fig04_bilinear_quads": {
-        "edge_midpoint": (6.04e-03, 0.426, 0.284, 0.086, 0, 0, 2.0),
-        "no_regularizer": (3.05e-03, 0.325, 0.199, 0.060, 0, 0, 2.0),
+        "edge_midpoint": (4.08e-04, 0.454, 0.182, 0.066, 0, 0, 3.5),
+        "no_regularizer": (3.64e-03, 0.427, 0.227, 0.053, 0, 0, 3.3),
     },
     "fig17_cyclide_patterns": {
-        "3464_face": (2.10e-04, 0.428, 0.007, 0.002, 0, 0, 5.2),
-        "3636star_edge": (4.73e-03, 0.380, 0.690, 0.172, 0, 0, 8.6),
-        "488_face": (1.43e-04, 0.395, 0.011, 0.006, 0, 0, 3.5),
+        "3464_face": (1.76e-04, 0.432, 0.008, 0.002, 0, 0, 5.4),
+        "3636star_edge": (1.27e-03, 0.455, 0.152, 0.044, 0, 0, 5.1),
+        "488_face": (1.42e-04, 0.395, 0.011, 0.006, 0, 0, 3.9),
     },
     "fig23_freeform_patterns": {
-        "3464_face": (2.98e-03, 0.677, 0.644, 0.178, 0, 0, 3.7),
-        "3636_vertex": (3.65e-03, 0.544, 0.157, 0.034, 0, 0, 1.9),
-        "4612_face": (5.37e-03, 0.455, 0.358, 0.063, 0, 0, 6.1),
-        "six_4612_face": (2.68e-03, 0.471, 0.257, 0.046, 0, 0, 2.8),
-        "six_floret_vertex": (5.82e-03, 0.498, 0.701, 0.135, 0, 0, 3.5),
+        "3464_face": (5.67e-04, 0.413, 0.076, 0.019, 0, 0, 6.6),
+        "3636_vertex": (4.48e-04, 0.483, 0.100, 0.019, 0, 0, 4.9),
+        "4612_face": (4.72e-04, 0.454, 0.069, 0.016, 0, 0, 6.2),
+        "six_4612_face": (5.14e-04, 0.438, 0.134, 0.022, 0, 0, 6.2),
+        "six_floret_vertex": (8.29e-04, 0.478, 0.906, 0.089, 0, 0, 7.0),
     },
     "fig29_two_symmetries": {
-        "face": (2.35e-03, 0.482, 0.280, 0.083, 0, 0, 1.9),
-        "edge_midpoint": (3.80e-03, 0.291, 0.146, 0.063, 0, 0, 2.5),
+        "face": (4.15e-04, 0.465, 0.119, 0.026, 0, 0, 5.5),
+        "edge_midpoint": (6.78e-04, 0.429, 0.116, 0.030, 0, 0, 4.8),
     },
     "fig30_488_strips": {
-        "canonical": (8.83e-04, 0.479, 0.050, 0.012, 0, 0, 4.9),
-        "straight": (7.93e-04, 0.347, 0.051, 0.011, 0, 0, 6.3),
-        "seed": (9.98e-04, 0.421, 0.052, 0.011, 0, 0, 5.9),
+        "canonical": (8.94e-04, 0.476, 0.050, 0.011, 0, 0, 4.2),
+        "straight": (9.99e-04, 0.346, 0.047, 0.011, 0, 0, 4.4),
+        "seed": (9.94e-04, 0.469, 0.056, 0.012, 0, 0, 3.9),
     },
 }
 
 #: one full-size run of every config (``polypat sample NAME -o DIR`` without --coarse), same tuple
-#: layout; a loaded machine, optimizer of 2026-12-13 ((4,8,8) rows: 2026-12-16). Shown in the README only.
+#: layout; a loaded 2-core machine, optimizer of 2026-12-16. Shown in the README only.
 MEASURED_FULL: dict[str, dict[str, tuple]] = {
-    "fig17_cyclide_patterns": {
-        "3464_face": (1.2e-04, 0.43, 0.01, 0.00, 0, 0, 6),
-        "3636star_edge": (7.8e-03, 0.28, 0.65, 0.19, 0, 0, 16),
-        "488_face": (6.2e-05, 0.42, 0.00, 0.00, 0, 0, 5),
-    },
     "fig01_knot_3464": {
-        "edge_midpoint": (1.1e-04, 0.47, 0.00, 0.00, 0, 0, 5),
-        "face": (2.3e-04, 0.41, 0.01, 0.00, 0, 0, 32),
-        "vertex": (3.6e-03, 0.05, 0.27, 0.05, 0, 0, 183),
+        "face": (7.9e-04, 0.39, 0.03, 0.01, 0, 0, 11),
+        "vertex": (9.1e-04, 0.38, 0.03, 0.01, 0, 0, 12),
+        "edge_midpoint": (6.5e-05, 0.47, 0.00, 0.00, 0, 0, 9),
     },
     "fig04_bilinear_quads": {
-        "edge_midpoint": (3.5e-03, 0.43, 0.42, 0.10, 0, 0, 3),
-        "no_regularizer": (7.8e-04, 0.40, 0.19, 0.06, 0, 0, 2),
+        "edge_midpoint": (4.3e-04, 0.46, 0.18, 0.06, 0, 0, 8),
+        "no_regularizer": (7.3e-04, 0.43, 0.15, 0.04, 0, 0, 7),
     },
-    "fig29_two_symmetries": {
-        "edge_midpoint": (3.4e-03, 0.38, 0.16, 0.04, 0, 0, 5),
-        "face": (2.7e-03, 0.47, 0.34, 0.06, 0, 0, 3),
+    "fig17_cyclide_patterns": {
+        "3464_face": (1.4e-04, 0.43, 0.00, 0.00, 0, 0, 10),
+        "3636star_edge": (4.8e-04, 0.46, 0.17, 0.04, 0, 0, 8),
+        "488_face": (6.8e-05, 0.41, 0.00, 0.00, 0, 0, 6),
     },
     "fig23_freeform_patterns": {
-        "3464_face": (3.1e-03, 0.56, 0.36, 0.09, 0, 0, 20),
-        "3636_vertex": (1.9e-03, 0.61, 0.06, 0.02, 0, 0, 9),
-        "4612_face": (5.1e-03, 0.43, 0.47, 0.06, 0, 0, 33),
-        "six_4612_face": (3.2e-03, 0.40, 1.31, 0.18, 3, 11, 43),
-        "six_floret_vertex": (2.6e-03, 0.44, 0.81, 0.09, 0, 0, 31),
+        "3464_face": (8.1e-04, 0.39, 0.07, 0.01, 0, 0, 12),
+        "3636_vertex": (7.8e-04, 0.50, 0.09, 0.01, 0, 0, 6),
+        "4612_face": (7.5e-04, 0.44, 0.07, 0.01, 0, 0, 15),
+        "six_4612_face": (3.3e-04, 0.44, 0.16, 0.01, 1, 0, 20),
+        "six_floret_vertex": (4.5e-04, 0.47, 0.63, 0.04, 0, 0, 12),
+    },
+    "fig29_two_symmetries": {
+        "face": (4.5e-04, 0.45, 0.07, 0.02, 0, 0, 6),
+        "edge_midpoint": (8.4e-04, 0.43, 0.09, 0.02, 0, 0, 5),
     },
     "fig30_488_strips": {
-        "canonical": (9.9e-04, 0.44, 0.04, 0.01, 0, 0, 5),
-        "seed": (1.1e-03, 0.42, 0.38, 0.09, 0, 0, 23),
-        "straight": (8.0e-04, 0.33, 0.07, 0.01, 0, 0, 13),
+        "canonical": (9.0e-04, 0.47, 0.04, 0.01, 0, 0, 7),
+        "straight": (7.7e-04, 0.33, 0.04, 0.01, 0, 0, 8),
+        "seed": (7.5e-04, 0.43, 0.09, 0.01, 0, 0, 15),
     },
 }
 
