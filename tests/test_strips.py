@@ -327,7 +327,9 @@ def test_a_backward_walk_into_a_seed_without_forward_neighbour_closes_a_loop(mon
     _assert_strip_model(mesh, dec)
 
 
-KNOT_CASES = [(120, "4.8.8"), (180, "4.8.8"), (360, "4.8.8"), (180, "4.8.8*"), (180, "4.4.4.4"), (120, "3.4.6.4")]
+# before the fix each of these but (180, 4.4.4.4) had an invalid or a dropped decomposition
+KNOT_CASES = [(120, "4.8.8"), (180, "4.8.8"), (360, "4.8.8"), (180, "4.8.8*"), (180, "4.4.4.4"), (180, "6.6.6"),
+              (180, "3.4.6.4")]
 
 
 @pytest.mark.slow
@@ -344,7 +346,7 @@ def test_every_generator_returns_strips_on_the_knot_tube(faces, pattern):
     decs = list(strips.enumerate_decompositions(mesh))
     f0 = central_face(mesh)
     decs += [strips.decompose(mesh, "seed", seed_face=f0, edge=e) for e in range(int(mesh.face_counts[f0]))]
-    decs += [strips.decompose(mesh, "seed", seed_face=f, edge=0) for f in range(0, mesh.n_faces, mesh.n_faces // 6)]
+    decs += [strips.decompose(mesh, "seed", seed_face=f, edge=0) for f in range(0, mesh.n_faces, mesh.n_faces // 10)]
     decs += [strips.decompose(mesh, m, reference=ref) for m in ("canonical", "tiles")]
     for dec in decs:
         _assert_strip_model(mesh, dec)
