@@ -24,6 +24,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from polypat.vectors import cross3
+
 
 class Unsupported(Exception):
     """The problem's structure does not fit the fast assembly."""
@@ -41,6 +43,18 @@ class _Eliminated:
         self.pairs = []  # (item, kept col) for the cliques
         self.q = 0
         self.clique = None
+
+
+def _inverse(M):
+    """Batched inverse of (n, b, b) matrices; closed form (adjugate) for the common b = 3."""
+    if M.shape[1:] != (3, 3):
+        return np.linalg.inv(M)
+    r0, r1, r2 = M[:, 0], M[:, 1], M[:, 2]
+    c0, c1, c2 = cross3(r1, r2), cross3(r2, r0), cross3(r0, r1)
+    det = np.einsum("ij,ij->i", r0, c0)
+    if not np.all(np.abs(det) > 1e-300):
+        return np.linalg.inv(M)  # raises LinAlgError for a singular block, as before
+    return np.stack([c0, c1, c2], axis=2) / det[:, None, None]
 
 
 def _upper_key(a, b, nk):
@@ -131,7 +145,7 @@ class SchurAssembly:
             P, Q = np.triu_indices(q)
             ii, jj = clique[:, P], clique[:, Q]
             vv = (ii >= 0) & (jj >= 0)
-            el.schur_pq = (P, Q)
+            el.schur_flat = P * q + Q
             el.schur_valid = vv.ravel()
             el.n_schur = int(vv.sum())
             keys.append(_upper_key(ii, jj, nk)[vv])
@@ -200,14 +214,15 @@ class SchurAssembly:
         for el in self.elim:
             D, B, gE = acc[id(el)]
             bs, q = el.bs, el.q
-            Dinv = np.linalg.inv(D.reshape(el.n_items, bs, bs) + damping * np.eye(bs))
+            Dinv = _inverse(D.reshape(el.n_items, bs, bs) + damping * np.eye(bs))
             gE = gE.reshape(el.n_items, bs)
             Bm = None
             if el.clique is not None and q:
                 Bm = B.reshape(el.n_items, bs, q)
                 T = np.einsum("nab,nbq->naq", Dinv, Bm)  # D^-1 B
-                P, Q = el.schur_pq
-                schur = np.einsum("nap,nap->np", Bm[:, :, P], T[:, :, Q])  # upper triangle of B^T D^-1 B
+                # upper triangle of B^T D^-1 B (a batched matmul, then the upper entries: 2x faster
+                # than forming only those products)
+                schur = np.matmul(Bm.transpose(0, 2, 1), T).reshape(el.n_items, q * q)[:, el.schur_flat]
                 S -= np.bincount(el.schur_slots, weights=schur.ravel()[el.schur_valid], minlength=self.nnz)
                 u = np.einsum("naq,na->nq", T, gE)  # B^T D^-1 gE
                 rhs = rhs + np.bincount(el.clique[el.clique_valid], weights=u[el.clique_valid], minlength=nk)
