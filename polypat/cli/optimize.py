@@ -73,7 +73,8 @@ def register(subparsers) -> None:
                    help="sparse solver of the linear systems (default auto: cholmod, i.e. CHOLMOD through cvxopt)")
     p.add_argument("--no-settle", dest="settle", action="store_false",
                    help="stop at the first iterate below the tolerance without folded corners (default: "
-                        "keep iterating until the steps get small or the energy stalls)")
+                        "settle, i.e. keep iterating until the steps get small, the energy stalls or 15 "
+                        "iterations have passed, and return the best planar iterate)")
     p.add_argument("--name", help="which mesh of a multi-mesh PATTERN file")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     add_json_flag(p)

@@ -23,15 +23,18 @@ How it works
 * **Guided projection.** Each iteration linearizes all residuals (at most
   quadratic in the variables) and solves one sparse linear least-squares system
   with the damping ``beta |x - x_prev|^2`` (beta = 1e-6) plus a Levenberg-Marquardt
-  term the solver adapts (a step that raises the energy is rejected). If the max
-  planarity stalls above the tolerance, the solver raises every weight but
-  closeness x3 (up to 100x; ``solver_options={"continuation": False}`` turns it
+  term the solver adapts (a step that raises the energy is shortened, then rejected).
+  If the max planarity stalls above the tolerance, the solver raises the weights of
+  planarity and the degeneracy terms x3 (up to 100x; closeness, boundary and the
+  regularizers keep theirs; ``solver_options={"continuation": False}`` turns it
   off); the final weights are in ``OptimizeResult.solver["final_weights"]``.
 * **Stopping.** Max planarity below ``tolerance``, no term reporting defects (folded
   corners, :meth:`EnergyTerm.defects`) and either the largest vertex step below
-  ``step_tolerance`` or no energy progress over 5 iterations (``solver_options={"settle":
-  False}`` stops at the first planar iterate without folds instead); or the iteration
-  limit; or no acceptable step (the last good iterate is returned, with a message).
+  ``step_tolerance`` or no energy progress over 5 iterations, or 15 iterations after
+  the first planar iterate (``solver_options={"settle": False}`` stops at the first
+  planar iterate without folds instead); or the iteration limit; or no acceptable
+  step. The best planar iterate without folds is returned (energy at the user's
+  weights), else the last good one, with a message.
   Collapsed edges, flipped and folded faces are listed in ``OptimizeResult.warnings``.
 
 The energy-term contract (for plugin authors)

@@ -88,7 +88,8 @@ def optimize(
         mean edge) is below this ...
     step_tolerance : float
         ... and the largest vertex step of the last iteration is below this (mean edges), or
-        the energy stalls (unless ``solver_options={"settle": False}``).
+        the energy stalls, or 15 iterations have passed since the first planar iterate
+        (unless ``solver_options={"settle": False}``; ``"settle_iterations"`` sets the 15).
     terms : sequence or mapping, optional
         Registry names of the energy terms, or ``{name: options}``; default
         :data:`DEFAULT_TERMS` (+ ``"boundary"`` with ``boundary="guided"``).
