@@ -222,6 +222,14 @@ def test_optimize_cli_usd_report_and_errors(tmp_path, capsys):
     assert main(["optimize", str(pat), "--reference", str(ref), "-o", str(out), "--weight", "nope=1"]) == 2
     assert "unknown energy term" in capsys.readouterr().err
     assert main(["optimize", str(tmp_path / "missing.obj"), "--reference", str(ref), "-o", str(out)]) == 2
+    # --anchor: the open-pattern anchor joins the symmetry terms; without a symmetry it is a user error
+    capsys.readouterr()
+    assert main(["optimize", str(pat), "--reference", str(ref), "-o", str(out), "--report", str(rep), "-q",
+                 "--iterations", "3", "--symmetry", "face", "--anchor"]) == 0
+    terms = {t["name"]: t for t in json.loads(rep.read_text())["problem"]["terms"]}
+    assert "symmetry-axial" in terms and terms["tangential-anchor"]["rest"] == "faces"
+    assert main(["optimize", str(pat), "--reference", str(ref), "-o", str(out), "--anchor"]) == 2
+    assert "give --symmetry" in capsys.readouterr().err
 
 
 def test_fast_assembly_matches_sparse_products():

@@ -155,6 +155,10 @@ def test_cli_strips_and_symmetry(tmp_path, capsys):
     cfg = symmetry.from_mesh(polypat.load(conf))
     # with strips, the face symmetry brings the mirror pairs across each strip axis (section 3.3)
     assert cfg.kinds == ["face", "strip-mirror"] and cfg.n_pairs > 0 and cfg.strip_ids is not None
+    assert cfg.anchor is None
+    assert main(["symmetry", "configure", str(src), "--kind", "face", "--anchor", "-o", str(conf)]) == 0
+    cfg = symmetry.from_mesh(polypat.load(conf))  # the anchor travels with the configuration in USD
+    assert cfg.anchor == symmetry.OPEN_ANCHOR and cfg.energy_terms()[-1][0] == "tangential-anchor"
 
 
 def test_strip_edge_pairs_are_the_entry_and_exit_edges_of_strip_faces():

@@ -64,6 +64,10 @@ def register(subparsers) -> None:
     p.add_argument("--strips", default="none", metavar="M",
                    help="strip decomposition the --symmetry assignment follows: none (default), canonical, "
                         "seed:<face>:<direction> or a family number N (see 'polypat strips')")
+    p.add_argument("--anchor", action="store_true",
+                   help="with --symmetry on an open pattern: hold face centers within half a mean edge of their "
+                        "input position along the surface (the tangential-anchor term; symmetric patterns on open "
+                        "surfaces otherwise slide into flat regions and squash)")
     p.add_argument("--regularizer", action="append", default=[], metavar="NAME",
                    help="add a comparison regularizer: fairness, laplacian, edge-length, angles or area "
                         "(repeatable; weight with --weight NAME=W)")
@@ -81,23 +85,30 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-def _symmetry_terms(mesh, kind: str, *, euclidean: bool = False, strips: str = "none", reference=None):
-    if kind == "none":
-        return []
+def _symmetry_terms(mesh, kind: str, *, euclidean: bool = False, strips: str = "none", reference=None,
+                    anchor: bool = False):
     from .. import symmetry
+
+    if kind == "none":
+        if anchor:
+            raise ConfigError("--anchor holds a symmetric pattern in place: give --symmetry too")
+        return []
 
     if kind == "file":
         cfg = symmetry.from_mesh(mesh)
         if cfg is None:
             raise ConfigError("--symmetry file: the pattern holds no symmetry configuration")
         cfg.euclidean = cfg.euclidean or euclidean
+        if anchor and cfg.anchor is None:
+            cfg.anchor = dict(symmetry.OPEN_ANCHOR)
     else:
         dec = None
         if strips not in (None, "", "none"):
             from .. import strips as strips_mod
 
             dec = strips_mod.decompose(mesh, strips, reference=reference)
-        cfg = symmetry.configure(mesh, kind, strips=dec, euclidean=euclidean)
+        cfg = symmetry.configure(mesh, kind, strips=dec, euclidean=euclidean,
+                                 anchor=dict(symmetry.OPEN_ANCHOR) if anchor else None)
     return cfg.energy_terms()
 
 
@@ -123,7 +134,8 @@ def run(args) -> int:
     terms = [(t, {}) for t in DEFAULT_TERMS]
     if args.boundary == "guided":
         terms.append(("boundary", {}))
-    terms += _symmetry_terms(mesh, args.symmetry, euclidean=args.euclidean, strips=args.strips, reference=reference)
+    terms += _symmetry_terms(mesh, args.symmetry, euclidean=args.euclidean, strips=args.strips, reference=reference,
+                             anchor=args.anchor)
     terms += [(name, {}) for name in args.regularizer]
 
     def progress(e):

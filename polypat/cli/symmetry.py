@@ -48,6 +48,9 @@ def register(subparsers) -> None:
     c.add_argument("--reference", metavar="REF", help="reference surface (for canonical strips)")
     c.add_argument("--euclidean", action="store_true", help="Euclidean instead of affine symmetries")
     c.add_argument("--no-ring", action="store_true", help="only each center's own face(s), not the ring around")
+    c.add_argument("--anchor", action="store_true",
+                   help="store the open-pattern anchor with the configuration (face centers held within half a mean "
+                        "edge along the surface when optimized)")
     c.add_argument("-o", "--output", required=True, metavar="OUT")
     c.add_argument("--name", help="which mesh of a multi-mesh PATTERN file")
     add_json_flag(c)
@@ -97,6 +100,8 @@ def run_configure(args) -> int:
     cfgs = [symmetry.configure(mesh, k, strips=dec, element=args.element, tile_type=args.tile_type,
                                ring=not args.no_ring, euclidean=args.euclidean) for k in args.kind]
     cfg = symmetry.combine(cfgs)
+    if args.anchor:
+        cfg.anchor = dict(symmetry.OPEN_ANCHOR)
     out = cfg.attach(dec.attach(mesh) if dec is not None else mesh)
     save(args.output, out)
     summary = cfg.summary()
