@@ -75,6 +75,7 @@ class SchurAssembly:
         starts = np.array([e.base for e in self.elim] + [self.n_elim], dtype=np.int64)
         self.plan = []
         keys = [np.arange(nk, dtype=np.int64) * (nk + 1)]  # diagonal
+        self._schur_key_index = {}
         for g in problem.groups:
             C = g.cols
             R, k = C.shape
@@ -148,8 +149,25 @@ class SchurAssembly:
             el.schur_flat = P * q + Q
             el.schur_valid = vv.ravel()
             el.n_schur = int(vv.sum())
+            self._schur_key_index[id(el)] = len(keys)
             keys.append(_upper_key(ii, jj, nk)[vv])
             el.pairs = None
+        # blocks with the same items over the same cliques (face normals and Eq. 9 centers: one
+        # per face, over the face's vertices) have their Schur terms summed and scattered once
+        owners = []
+        for el in self.elim:
+            el.clique_owner = el
+            if el.clique is None:
+                continue
+            for o in owners:
+                if o.clique.shape == el.clique.shape and np.array_equal(o.clique, el.clique):
+                    el.clique_owner = o
+                    break
+            else:
+                owners.append(el)
+        for el in self.elim:
+            if el.clique is not None and el.clique_owner is not el:
+                keys[self._schur_key_index[id(el)]] = np.zeros(0, dtype=np.int64)
         for entry in self.plan:
             if entry is not None and "kk_keys" in entry:
                 keys.append(entry["kk_keys"])
@@ -164,7 +182,7 @@ class SchurAssembly:
         off = nk
         self.diag_slots = inv[:nk]
         for el in self.elim:
-            if el.clique is not None:
+            if el.clique is not None and el.clique_owner is el:
                 el.schur_slots = inv[off:off + el.n_schur]
                 off += el.n_schur
         for entry in self.plan:
@@ -211,6 +229,7 @@ class SchurAssembly:
         S[self.diag_slots] += damping
         rhs = -gK
         ctx = []
+        sums = {}  # clique owner -> (B^T D^-1 B, B^T D^-1 gE) summed over the blocks sharing its cliques
         for el in self.elim:
             D, B, gE = acc[id(el)]
             bs, q = el.bs, el.q
@@ -220,13 +239,19 @@ class SchurAssembly:
             if el.clique is not None and q:
                 Bm = B.reshape(el.n_items, bs, q)
                 T = np.einsum("nab,nbq->naq", Dinv, Bm)  # D^-1 B
-                # upper triangle of B^T D^-1 B (a batched matmul, then the upper entries: 2x faster
-                # than forming only those products)
-                schur = np.matmul(Bm.transpose(0, 2, 1), T).reshape(el.n_items, q * q)[:, el.schur_flat]
-                S -= np.bincount(el.schur_slots, weights=schur.ravel()[el.schur_valid], minlength=self.nnz)
+                schur = np.matmul(Bm.transpose(0, 2, 1), T)  # batched: faster than only the upper products
                 u = np.einsum("naq,na->nq", T, gE)  # B^T D^-1 gE
-                rhs = rhs + np.bincount(el.clique[el.clique_valid], weights=u[el.clique_valid], minlength=nk)
+                o = el.clique_owner
+                if id(o) in sums:
+                    sums[id(o)][1][...] += schur
+                    sums[id(o)][2][...] += u
+                else:
+                    sums[id(o)] = (o, schur, u)
             ctx.append((el, Dinv, gE, Bm))
+        for o, schur, u in sums.values():
+            upper = schur.reshape(o.n_items, o.q * o.q)[:, o.schur_flat]
+            S -= np.bincount(o.schur_slots, weights=upper.ravel()[o.schur_valid], minlength=self.nnz)
+            rhs = rhs + np.bincount(o.clique[o.clique_valid], weights=u[o.clique_valid], minlength=nk)
         return S, rhs, ctx
 
     def upper_csc(self, S) -> sp.csc_matrix:
