@@ -2,8 +2,8 @@
 
 For every corner ``i`` of face ``k``: ``(v_i - c_k) x (v_{i+1} - c_k) . n_k >= margin``,
 with the unit normal ``n_k`` evaluated at the start of each iteration and constant during
-it (the face normal as in the paper, or with ``normal="reference"`` the reference normal
-at the barycenter's closest point). The center ``c_k`` is, by default, a variable per face
+it (by default the reference normal at the barycenter's closest point; ``normal="face"``:
+the face normal as in the paper). The center ``c_k`` is, by default, a variable per face
 (eliminated exactly, like the face normals); with ``center="barycenter"`` it is the paper's
 barycenter, frozen during the iteration. As in the paper the inequality is a slack
 residual ``a - nu^2``; the framework eliminates the slack exactly.
@@ -49,14 +49,17 @@ class SelfIntersection(EnergyTerm):
         their barycenter); quad 7,056 planar after 25 iterations and settled, where the
         frozen barycenters let the settling phase oscillate (corners met against the old
         barycenter, violated against the new one) until 2 faces flipped.
-    normal : {'face', 'reference'}
-        The direction the corner areas are measured along: the face's own normal at the
-        start of the iteration (default, the paper), or the reference surface's normal at
-        the barycenter's closest point ('face' without a reference), which also sees a face
-        that turns over as a whole without folding (the face normal cannot; 2 such flips
-        were seen in the 7,000-vertex quad benchmark). On the 9 quality cases of the tests
-        both gave the same results; with face symmetry on a mixed surface (the symmetry
-        tests) 'reference' stalled at planarity 1.4e-3 where 'face' reached 9.9e-4.
+    normal : {'reference', 'face'}
+        The direction the corner areas are measured along: the reference surface's normal at
+        the barycenter's closest point (default; 'face' without a reference), which also sees
+        a face that turns over as a whole without folding, or the face's own normal at the
+        start of the iteration (the paper), which cannot. Measured with the current solver:
+        the full-size fig23 six_4612_face sample ended with one boundary quad turned over
+        with 'face', none with 'reference' (closeness max 0.13 instead of 0.16); the
+        optimizer benchmark needed the same iterations (hex 6,960: 20, quad 7,056: 26) and the
+        quality, symmetry and sample tests pass with both (coarse samples' max planarity: 11
+        of 18 configs within 2%, 3 lower, 4 higher, the most cyclide 3636star_edge 3.1e-3
+        instead of 1.3e-3 and fig23 4612_face 8.9e-4 instead of 4.7e-4).
     """
 
     name = "self-intersection"
@@ -64,7 +67,7 @@ class SelfIntersection(EnergyTerm):
     units = "length^2"
     role = "degeneracy"
 
-    def __init__(self, problem, *, margin: float = 0.1, nonconvex_margin: float | None = None, normal: str = "face",
+    def __init__(self, problem, *, margin: float = 0.1, nonconvex_margin: float | None = None, normal: str = "reference",
                  center: str = "variable"):
         self.problem = problem
         if center not in ("barycenter", "variable"):
