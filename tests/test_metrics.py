@@ -117,10 +117,16 @@ def test_metrics_cli(tmp_path, capsys):
     assert "polypat: error:" in capsys.readouterr().err
 
 
-def test_cross3_matches_numpy():
-    from polypat.vectors import cross3
+def test_cross3_matches_numpy_and_perpendicular_frames_are_orthonormal():
+    from polypat.vectors import cross3, perpendicular_frame
 
     rng = np.random.default_rng(5)
     a, b = rng.normal(size=(2, 7, 4, 3))
     assert np.array_equal(cross3(a, b), np.cross(a, b))
     assert cross3([1.0, 0, 0], [0, 1.0, 0]).tolist() == [0.0, 0.0, 1.0]
+    d = rng.normal(size=(50, 3))
+    d = np.r_[d / np.linalg.norm(d, axis=1, keepdims=True), np.eye(3)]  # incl. the axes themselves
+    t1, t2 = perpendicular_frame(d)
+    for u, v in ((t1, d), (t2, d), (t1, t2)):
+        assert np.abs(np.einsum("ij,ij->i", u, v)).max() < 1e-12
+    assert np.allclose(np.linalg.norm(t1, axis=1), 1.0) and np.allclose(np.linalg.norm(t2, axis=1), 1.0)

@@ -25,6 +25,7 @@ import numpy as np
 
 from polypat.errors import OptimizationError
 from polypat.optimize import EnergyTerm, ResidualGroup
+from polypat.vectors import perpendicular_frame
 
 
 def boundary_segments(V: np.ndarray, F: np.ndarray) -> np.ndarray:
@@ -124,12 +125,7 @@ class GuidedBoundary(EnergyTerm):
             return
         self.foot, tan = self._closest_on_curve(problem.vertices_of(x)[self.verts])
         tan = tan / np.maximum(np.linalg.norm(tan, axis=1, keepdims=True), 1e-300)
-        # two unit vectors orthogonal to the tangent
-        helper = np.where(np.abs(tan[:, [0]]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
-        u1 = np.cross(tan, helper)
-        u1 /= np.linalg.norm(u1, axis=1, keepdims=True)
-        u2 = np.cross(tan, u1)
-        self.U = np.stack([u1, u2], axis=1)
+        self.U = np.stack(perpendicular_frame(tan), axis=1)  # two unit vectors orthogonal to the tangent
 
     def residuals(self, x):
         V = self.problem.vertices_of(x)

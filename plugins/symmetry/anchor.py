@@ -49,16 +49,12 @@ import numpy as np
 
 from polypat.errors import ConfigError
 from polypat.optimize import EnergyTerm, ResidualGroup
+from polypat.vectors import perpendicular_frame
 
 
 def tangent_frames(normals: np.ndarray) -> np.ndarray:
     """(n, 2, 3) orthonormal bases of the planes orthogonal to the unit ``normals``."""
-    n = np.asarray(normals, dtype=float)
-    helper = np.where(np.abs(n[:, [0]]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
-    t1 = np.cross(n, helper)
-    t1 /= np.maximum(np.linalg.norm(t1, axis=1, keepdims=True), 1e-300)
-    t2 = np.cross(n, t1)
-    return np.stack([t1, t2], axis=1)
+    return np.stack(perpendicular_frame(normals), axis=1)
 
 
 class TangentialAnchor(EnergyTerm):

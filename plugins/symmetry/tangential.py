@@ -16,16 +16,9 @@ from __future__ import annotations
 import numpy as np
 
 from polypat.optimize import ResidualGroup
+from polypat.vectors import perpendicular_frame
 
-from ._term import SymmetryTermBase, _unit
-
-
-def tangent_frames(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Two unit tangent vectors orthogonal to each unit normal (and to each other)."""
-    ax = np.where(np.abs(n[:, :1]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
-    t1 = _unit(np.cross(n, ax))
-    t2 = np.cross(n, t1)
-    return t1, t2
+from ._term import SymmetryTermBase
 
 
 class TangentialSymmetry(SymmetryTermBase):
@@ -36,7 +29,7 @@ class TangentialSymmetry(SymmetryTermBase):
     def __init__(self, problem, **options):
         super().__init__(problem, **options)
         n = self.reference_normals(problem, problem.mesh.vertices) if self.config.n_centers else np.zeros((0, 3))
-        self.t1, self.t2 = tangent_frames(n)
+        self.t1, self.t2 = perpendicular_frame(n)
 
     def groups(self, problem):
         i, j = self.pairs[:, 0], self.pairs[:, 1]
@@ -49,7 +42,7 @@ class TangentialSymmetry(SymmetryTermBase):
 
     def update(self, problem, x):
         if self.config.n_centers:
-            self.t1, self.t2 = tangent_frames(self.reference_normals(problem, problem.vertices_of(x)))
+            self.t1, self.t2 = perpendicular_frame(self.reference_normals(problem, problem.vertices_of(x)))
 
     def residuals(self, x):
         V = x[self._sv].reshape(-1, 3)
