@@ -114,12 +114,7 @@ def corner_areas(mesh: PolyMesh, vertices: np.ndarray | None = None, *, centers:
     cf = mesh.corner_face
     P = V[mesh.face_indices]
     Q = P[mesh.next_corner]
-    if centers is None:
-        c = np.zeros((mesh.n_faces, 3))
-        np.add.at(c, cf, P)
-        c /= np.maximum(mesh.face_counts, 1)[:, None]
-    else:
-        c = np.asarray(centers, dtype=float).reshape(mesh.n_faces, 3)
+    c = _centroids(mesh, V) if centers is None else np.asarray(centers, dtype=float).reshape(mesh.n_faces, 3)
     cr = 0.5 * cross3(P - c[cf], Q - c[cf])
     va = np.zeros((mesh.n_faces, 3))
     np.add.at(va, cf, cr)
@@ -128,21 +123,24 @@ def corner_areas(mesh: PolyMesh, vertices: np.ndarray | None = None, *, centers:
     return np.einsum("hi,hi->h", cr, n[cf])
 
 
-def polygon_crossings(mesh: PolyMesh, vertices: np.ndarray | None = None) -> np.ndarray:
+def polygon_crossings(mesh: PolyMesh, vertices: np.ndarray | None = None, *, faces=None) -> np.ndarray:
     """(F,) True where a face's boundary is not a simple polygon: two non-adjacent edges cross.
 
     Each face is projected onto its least-squares plane and every pair of non-adjacent
     edges is tested for a proper crossing (batched per face degree). A simple but strongly
     non-convex face (e.g. a planar hexagon in a negatively curved region, star-shaped about
-    some point other than its barycenter) is not flagged; a bow-tie is.
+    some point other than its barycenter) is not flagged; a bow-tie is. ``faces`` (indices or
+    a boolean mask) restricts the test to those faces; the others are reported False.
     """
     V = mesh.vertices if vertices is None else np.asarray(vertices, dtype=float)
     out = np.zeros(mesh.n_faces, dtype=bool)
+    todo = np.zeros(mesh.n_faces, dtype=bool)
+    todo[np.arange(mesh.n_faces) if faces is None else np.asarray(faces)] = True
     counts = mesh.face_counts
-    for k in np.unique(counts):
+    for k in np.unique(counts[todo]):
         if k < 4:
             continue
-        sel = np.flatnonzero(counts == k)
+        sel = np.flatnonzero(todo & (counts == k))
         idx = mesh.face_offsets[sel][:, None] + np.arange(k)[None, :]
         P = V[mesh.face_indices[idx]]
         P = P - P.mean(axis=1, keepdims=True)
@@ -311,7 +309,7 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
     np.logical_or.at(not_star, mesh.corner_face, bad_corner)
     # Eq. 9's certificate (every barycenter-corner triangle positive) proves a face simple; the
     # faces it cannot certify are tested exactly for crossing edges
-    selfx = not_star & polygon_crossings(mesh, V)
+    selfx = polygon_crossings(mesh, V, faces=not_star)
     if face_intersections:
         selfx |= _face_face_intersections(mesh, V)
     sym = symmetry_defect(mesh, V, normalize=False) / scale

@@ -80,6 +80,8 @@ def test_simple_but_not_star_shaped_faces_are_not_self_intersecting():
     assert M.self_intersecting.tolist() == [False, True]
     assert M.summary["n_not_star_shaped"] == 2 and M.summary["n_self_intersecting"] == 1
     assert polygon_crossings(m).tolist() == [False, True]
+    assert polygon_crossings(m, faces=[0]).tolist() == [False, False]  # only the faces asked for
+    assert polygon_crossings(m, faces=np.array([False, True])).tolist() == [False, True]
     # the same faces tilted out of the xy-plane: the test works in each face's own plane
     R = np.array([[1, 0, 0], [0, np.cos(1.0), -np.sin(1.0)], [0, np.sin(1.0), np.cos(1.0)]])
     assert polygon_crossings(m.with_vertices(m.vertices @ R.T)).tolist() == [False, True]

@@ -94,10 +94,7 @@ class SelfIntersection(EnergyTerm):
         deg = m.face_counts[self.f]
         self._margin = np.where(deg >= 5, self.nonconvex_margin, self.margin)
         if center == "variable":
-            c0 = np.zeros((m.n_faces, 3))
-            np.add.at(c0, m.corner_face, m.vertices[m.face_indices])
-            c0 /= np.maximum(m.face_counts, 1)[:, None]
-            problem.add_variables("corner-centers", c0.ravel(), block_size=3, eliminate=True)
+            problem.add_variables("corner-centers", m.face_centroids.ravel(), block_size=3, eliminate=True)
 
     def groups(self, problem):
         cols = [problem.vertex_cols(self.vi), problem.vertex_cols(self.vj)]
@@ -132,8 +129,7 @@ class SelfIntersection(EnergyTerm):
             C = problem.block_of(x, "corner-centers")
 
             def violation(cc):
-                a, b = V[self.vi] - cc[self.f], V[self.vj] - cc[self.f]
-                r = np.einsum("ij,ij->i", cross3(a, b), self.n[self.f]) - self._margin
+                r = self._corners(V, cc)[0]
                 return np.bincount(self.f, weights=np.minimum(r, 0.0) ** 2, minlength=m.n_faces)
 
             reset = violation(c) < violation(C)
@@ -143,13 +139,17 @@ class SelfIntersection(EnergyTerm):
                 xs[reset] = c[reset]
                 x[b.slice] = xs.ravel()
 
+    def _corners(self, V, C):
+        """Per corner: the residual (twice the corner area along n minus the margin) about the
+        per-face centers ``C``, and the corner's two spokes ``(v_i - c, v_{i+1} - c)``."""
+        c = C[self.f]
+        a, b = V[self.vi] - c, V[self.vj] - c
+        return np.einsum("ij,ij->i", cross3(a, b), self.n[self.f]) - self._margin, a, b
+
     def residuals(self, x):
         V = self.problem.vertices_of(x)
-        c = (self.problem.block_of(x, "corner-centers") if self.center == "variable" else self.c)[self.f]
+        r, a, b = self._corners(V, self.problem.block_of(x, "corner-centers") if self.center == "variable" else self.c)
         n = self.n[self.f]
-        a = V[self.vi] - c
-        b = V[self.vj] - c
-        r = np.einsum("ij,ij->i", cross3(a, b), n) - self._margin
         Ja, Jb = cross3(b, n), cross3(n, a)
         J = [Ja, Jb] + ([-(Ja + Jb)] if self.center == "variable" else [])
         return [(r, np.concatenate(J, axis=1))]
@@ -161,12 +161,8 @@ class SelfIntersection(EnergyTerm):
         planar polygon star-shaped about that point, hence simple)."""
         from polypat.metrics import corner_areas
 
-        V = self.problem.vertices_of(x)
-        if self.center == "variable":
-            m = self.problem.mesh
-            C = self.problem.block_of(x, "corner-centers")
-            return int(np.count_nonzero(corner_areas(m, V, centers=C) <= 1e-9))
-        return int(np.count_nonzero(corner_areas(self.problem.mesh, V) <= 1e-9))
+        C = self.problem.block_of(x, "corner-centers") if self.center == "variable" else None
+        return int(np.count_nonzero(corner_areas(self.problem.mesh, self.problem.vertices_of(x), centers=C) <= 1e-9))
 
     def info(self):
         return {**super().info(), "margin": self.margin, "nonconvex_margin": self.nonconvex_margin, "normal": self.normal,

@@ -75,7 +75,6 @@ class SchurAssembly:
         starts = np.array([e.base for e in self.elim] + [self.n_elim], dtype=np.int64)
         self.plan = []
         keys = [np.arange(nk, dtype=np.int64) * (nk + 1)]  # diagonal
-        self._schur_key_index = {}
         for g in problem.groups:
             C = g.cols
             R, k = C.shape
@@ -149,7 +148,7 @@ class SchurAssembly:
             el.schur_flat = P * q + Q
             el.schur_valid = vv.ravel()
             el.n_schur = int(vv.sum())
-            self._schur_key_index[id(el)] = len(keys)
+            el.key_index = len(keys)
             keys.append(_upper_key(ii, jj, nk)[vv])
             el.pairs = None
         # blocks with the same items over the same cliques (face normals and Eq. 9 centers: one
@@ -167,7 +166,7 @@ class SchurAssembly:
                 owners.append(el)
         for el in self.elim:
             if el.clique is not None and el.clique_owner is not el:
-                keys[self._schur_key_index[id(el)]] = np.zeros(0, dtype=np.int64)
+                keys[el.key_index] = np.zeros(0, dtype=np.int64)  # summed into its owner's slots
         for entry in self.plan:
             if entry is not None and "kk_keys" in entry:
                 keys.append(entry["kk_keys"])

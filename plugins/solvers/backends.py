@@ -39,6 +39,13 @@ def _full(S):
     return S() if callable(S) else S
 
 
+def _upper_and_pattern(S, upper, pattern):
+    """The upper triangle in CSC (``upper`` or built from ``S``) and a key of its sparsity pattern."""
+    U = upper if upper is not None else sp.triu(_full(S), format="csc")
+    U.sort_indices()
+    return U, (pattern if pattern is not None else (U.shape, U.indptr.tobytes(), U.indices.tobytes()))
+
+
 class SuperLUBackend:
     name = "superlu"
 
@@ -64,9 +71,7 @@ class QDLDLBackend:
         """The (re)factorized solver; a numeric refactorization updates the previous one in place."""
         import qdldl
 
-        U = upper if upper is not None else sp.triu(_full(S), format="csc")
-        U.sort_indices()
-        pat = pattern if pattern is not None else (U.shape, U.indptr.tobytes(), U.indices.tobytes())
+        U, pat = _upper_and_pattern(S, upper, pattern)
         if self._solver is not None and pat == self._pattern:
             self._solver.update(U, upper=True)
             self.refactorizations += 1
@@ -96,8 +101,7 @@ class CholmodBackend:
         except ImportError:
             raise OptimizationError("backend 'cholmod' needs the cvxopt package (pip install cvxopt)") from None
 
-        U = upper if upper is not None else sp.triu(_full(S), format="csc")
-        pat = pattern if pattern is not None else (U.shape, U.indptr.tobytes(), U.indices.tobytes())
+        U, pat = _upper_and_pattern(S, upper, pattern)
         cholmod.options["supernodal"] = 2
         cholmod.options["print"] = 0
         try:

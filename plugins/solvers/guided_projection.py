@@ -21,8 +21,9 @@ Each iteration:
    with ``mu *= 2``; else ``mu *= 2, 4, 8, ...`` and solve again. A step moving
    a vertex farther than ``max_step`` mean edges is rejected the same way. Without
    this control faces fold into bow-ties and flip (measured).
-5. Continuation: if the max planarity stalls above the tolerance, the weights of all
-   terms but closeness are raised x3 (up to 100x); see ``GuidedProjection(continuation=...)``.
+5. Continuation: if the max planarity stalls above the tolerance, the weights of planarity
+   and the degeneracy terms are raised x3 (up to 100x; closeness, boundary and regularizers
+   keep theirs); see ``GuidedProjection(continuation=...)``.
 6. Stop when max planarity < tolerance, no folded corner (term ``defects``) and (with
    ``settle=True``, the default) the largest vertex step < step tolerance or the energy
    stalls (relative change < ``energy_tolerance``), or ``settle_iterations`` iterations
@@ -49,7 +50,7 @@ from polypat.metrics import planarity as face_planarity
 from polypat.optimize import SolverOutcome
 
 from .assembly import SchurAssembly, Unsupported
-from .backends import make_backend, pcg
+from .backends import _full, make_backend, pcg
 
 log = logging.getLogger("polypat.optimize")
 
@@ -242,7 +243,7 @@ class GuidedProjection:
         f = self._factor
         if (f is not None and self.reuse_factorization > 0 and self._factor_age <= self.reuse_factorization
                 and len(rhs) >= self.reuse_min_unknowns):
-            x, k = pcg(A() if callable(A) else A, rhs, f.solve, rtol=self.pcg_rtol, maxiter=self.pcg_maxiter)
+            x, k = pcg(_full(A), rhs, f.solve, rtol=self.pcg_rtol, maxiter=self.pcg_maxiter)
             if k >= 0:
                 self._counts["pcg_solves"] += 1
                 self._counts["pcg_iterations"] += k
