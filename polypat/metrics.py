@@ -43,7 +43,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .mesh import PolyMesh
-from .vectors import cross3
+from .vectors import cross3, smallest_eigenvectors
 
 __all__ = ["Metrics", "compute", "planarity", "symmetry_defect", "corner_areas", "polygon_crossings"]
 
@@ -80,7 +80,7 @@ class Metrics:
 def planarity(mesh: PolyMesh, vertices: np.ndarray | None = None, *, normalize: bool = True) -> np.ndarray:
     """Per-face max vertex distance to the PCA plane (divided by the mean edge by default).
 
-    Vectorized per degree group: one batched 3x3 eigen-decomposition per face degree.
+    Vectorized per degree group: one batched 3x3 smallest eigenvector per face degree.
     ``vertices`` overrides the mesh's positions (same topology).
     """
     V = mesh.vertices if vertices is None else np.asarray(vertices, dtype=float)
@@ -93,9 +93,7 @@ def planarity(mesh: PolyMesh, vertices: np.ndarray | None = None, *, normalize: 
         idx = mesh.face_offsets[sel][:, None] + np.arange(k)[None, :]
         P = V[mesh.face_indices[idx]]  # (m, k, 3)
         D = P - P.mean(axis=1, keepdims=True)
-        C = np.einsum("mki,mkj->mij", D, D)
-        _, vecs = np.linalg.eigh(C)
-        n = vecs[:, :, 0]
+        n = smallest_eigenvectors(np.einsum("mki,mkj->mij", D, D))
         out[sel] = np.abs(np.einsum("mki,mi->mk", D, n)).max(axis=1)
     if normalize:
         mel = _mean_edge(mesh, V)

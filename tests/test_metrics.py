@@ -119,6 +119,31 @@ def test_metrics_cli(tmp_path, capsys):
     assert "polypat: error:" in capsys.readouterr().err
 
 
+def test_smallest_eigenvectors_match_eigh_including_degenerate_covariances():
+    from polypat.vectors import smallest_eigenvectors
+
+    rng = np.random.default_rng(8)
+    P = rng.normal(size=(300, 6, 3)) * [1.0, 0.7, 1e-4]                    # nearly planar faces
+    R = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    ang = np.arange(6) * np.pi / 3                                           # exactly planar regular
+    hexagon = np.c_[np.cos(ang), np.sin(ang), np.zeros(6)] @ R.T             # hexagon: lambda_1 = lambda_2
+    line = np.outer(np.arange(6.0), [1.0, 2.0, 3.0])                         # collinear: ill-defined
+    P = np.concatenate([P * 1e-3, P * 1e3, hexagon[None] + rng.normal(size=(20, 1, 3)), line[None], np.zeros((1, 6, 3))])
+    D = P - P.mean(axis=1, keepdims=True)
+    C = np.einsum("mki,mkj->mij", D, D)
+    v = smallest_eigenvectors(C)
+    w, U = np.linalg.eigh(C)
+    assert np.allclose(np.linalg.norm(v, axis=1), 1.0)
+    good = w[:, 1] - w[:, 0] > 1e-6 * w[:, 2]
+    assert good.sum() == len(P) - 2
+    assert (1.0 - np.abs(np.einsum("ij,ij->i", v, U[:, :, 0])))[good].max() < 1e-12
+    # the residual C v = lambda v holds for every matrix, the ill-defined ones included
+    lam = np.einsum("ni,nij,nj->n", v, C, v)
+    assert np.abs(np.einsum("nij,nj->ni", C, v) - lam[:, None] * v).max() < 1e-9 * max(1.0, np.abs(C).max())
+    assert np.abs(lam - w[:, 0]).max() <= 1e-9 * np.abs(w).max()
+    assert np.abs(np.einsum("mki,mi->mk", D[-22:-2], v[-22:-2])).max() < 1e-12  # planar hexagons: distance 0
+
+
 def test_cross3_matches_numpy_and_perpendicular_frames_are_orthonormal():
     from polypat.vectors import cross3, perpendicular_frame
 

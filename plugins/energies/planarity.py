@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from polypat.optimize import EnergyTerm, ResidualGroup
+from polypat.vectors import smallest_eigenvectors
 
 
 def pca_normals(V: np.ndarray, mesh, faces: np.ndarray) -> np.ndarray:
@@ -21,8 +22,7 @@ def pca_normals(V: np.ndarray, mesh, faces: np.ndarray) -> np.ndarray:
         idx = mesh.face_offsets[faces[sel]][:, None] + np.arange(k)[None, :]
         P = V[mesh.face_indices[idx]]
         D = P - P.mean(axis=1, keepdims=True)
-        _, vecs = np.linalg.eigh(np.einsum("mki,mkj->mij", D, D))
-        out[sel] = vecs[:, :, 0]
+        out[sel] = smallest_eigenvectors(np.einsum("mki,mkj->mij", D, D))
     return out
 
 
