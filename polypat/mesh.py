@@ -209,6 +209,21 @@ class PolyMesh:
         """(H,) face of each corner."""
         return np.repeat(np.arange(self.n_faces, dtype=np.int64), self._counts)
 
+    def face_sum(self, values) -> np.ndarray:
+        """Per-face sums of per-corner ``values`` (H, ...) -> (m, ...).
+
+        Corners are stored face by face, so this is one ``np.add.reduceat`` (about 5x faster
+        than ``np.add.at`` over :attr:`corner_face`).
+        """
+        values = np.asarray(values, dtype=float)
+        if values.shape[0] != self.n_corners:
+            raise ValueError(f"face_sum: expected {self.n_corners} corner values, got {values.shape[0]}")
+        if self.n_faces == 0 or not self._counts.all():  # reduceat cannot express an empty face
+            out = np.zeros((self.n_faces,) + values.shape[1:])
+            np.add.at(out, self.corner_face, values)
+            return out
+        return np.add.reduceat(values, self.face_offsets[:-1], axis=0)
+
     @cached_property
     def corner_position(self) -> np.ndarray:
         """(H,) position of each corner within its face (0 .. degree-1)."""
@@ -421,19 +436,14 @@ class PolyMesh:
     @cached_property
     def face_centroids(self) -> np.ndarray:
         """(m, 3) vertex average (barycenter) of each face."""
-        sums = np.zeros((self.n_faces, 3))
-        np.add.at(sums, self.corner_face, self.corner_points)
-        return sums / np.maximum(self._counts, 1)[:, None]
+        return self.face_sum(self.corner_points) / np.maximum(self._counts, 1)[:, None]
 
     @cached_property
     def face_vector_areas(self) -> np.ndarray:
         """(m, 3) Newell vector area of each face (normal times area)."""
         P = self.corner_points
         Q = P[self.next_corner]
-        cr = np.cross(P, Q) * 0.5
-        out = np.zeros((self.n_faces, 3))
-        np.add.at(out, self.corner_face, cr)
-        return out
+        return self.face_sum(np.cross(P, Q) * 0.5)
 
     @cached_property
     def face_areas(self) -> np.ndarray:

@@ -114,8 +114,7 @@ def corner_areas(mesh: PolyMesh, vertices: np.ndarray | None = None, *, centers:
     Q = P[mesh.next_corner]
     c = _centroids(mesh, V) if centers is None else np.asarray(centers, dtype=float).reshape(mesh.n_faces, 3)
     cr = 0.5 * cross3(P - c[cf], Q - c[cf])
-    va = np.zeros((mesh.n_faces, 3))
-    np.add.at(va, cf, cr)
+    va = mesh.face_sum(cr)
     ln = np.linalg.norm(va, axis=1)
     n = np.divide(va, ln[:, None], out=np.zeros_like(va), where=ln[:, None] > 0)
     return np.einsum("hi,hi->h", cr, n[cf])
@@ -192,8 +191,7 @@ def _mean_edge(mesh: PolyMesh, V: np.ndarray) -> float:
 def _face_normals(mesh: PolyMesh, V: np.ndarray) -> np.ndarray:
     P = V[mesh.face_indices]
     cr = cross3(P, P[mesh.next_corner])
-    va = np.zeros((mesh.n_faces, 3))
-    np.add.at(va, mesh.corner_face, cr)
+    va = mesh.face_sum(cr)
     ln = np.linalg.norm(va, axis=1)
     return np.divide(va, ln[:, None], out=np.zeros_like(va), where=ln[:, None] > 0)
 
@@ -333,6 +331,4 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
 
 
 def _centroids(mesh: PolyMesh, V: np.ndarray) -> np.ndarray:
-    c = np.zeros((mesh.n_faces, 3))
-    np.add.at(c, mesh.corner_face, V[mesh.face_indices])
-    return c / np.maximum(mesh.face_counts, 1)[:, None]
+    return mesh.face_sum(V[mesh.face_indices]) / np.maximum(mesh.face_counts, 1)[:, None]

@@ -138,6 +138,15 @@ def test_geometry():
     assert hexagon.face_areas[0] == pytest.approx(3 * np.sqrt(3) / 2)
 
 
+def test_face_sum_adds_corner_values_per_face():
+    m = PolyMesh(np.zeros((7, 3)), [[0, 1, 2], [0, 2, 3, 4], [4, 5, 6, 1, 3]])
+    vals = np.arange(12.0)
+    assert m.face_sum(vals).tolist() == [0 + 1 + 2, 3 + 4 + 5 + 6, 7 + 8 + 9 + 10 + 11]
+    assert m.face_sum(np.c_[vals, -vals]).tolist() == [[3, -3], [18, -18], [45, -45]]
+    with pytest.raises(ValueError, match="12 corner values"):
+        m.face_sum(np.zeros(5))
+
+
 def test_with_vertices_shares_topology_not_geometry():
     m = grid(2, 2)
     _ = m.twin, m.edges, m.boundary_loops, m.face_areas

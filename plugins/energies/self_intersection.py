@@ -106,11 +106,8 @@ class SelfIntersection(EnergyTerm):
         m = problem.mesh
         V = problem.vertices_of(x)
         P = V[m.face_indices]
-        c = np.zeros((m.n_faces, 3))
-        np.add.at(c, m.corner_face, P)
-        c /= np.maximum(m.face_counts, 1)[:, None]
-        va = np.zeros((m.n_faces, 3))
-        np.add.at(va, m.corner_face, cross3(P - c[m.corner_face], P[m.next_corner] - c[m.corner_face]))
+        c = m.face_sum(P) / np.maximum(m.face_counts, 1)[:, None]
+        va = m.face_sum(cross3(P - c[m.corner_face], P[m.next_corner] - c[m.corner_face]))
         ln = np.linalg.norm(va, axis=1)
         fallback = problem.mesh.face_normals
         self.n = np.where(ln[:, None] > 1e-12, va / np.maximum(ln, 1e-300)[:, None], fallback)
