@@ -367,7 +367,7 @@ class GuidedProjection:
             if not np.isfinite(E0):
                 message = "non-finite energy at the current iterate; returning the last good iterate"
                 break
-            defects0 = sum(t.defects(x) for t in problem.terms) if self.backtrack else 0
+            defects0 = None  # folded corners at x: counted only when a shortened step is tried
             ok = False
             partial = False
             rejections = 0
@@ -403,6 +403,8 @@ class GuidedProjection:
                             t0 = time.perf_counter()
                             Ea, ena = problem.energy(xa)
                             split["energy"] += time.perf_counter() - t0
+                            if np.isfinite(Ea) and Ea <= E0 * (1 + 1e-12) + 1e-300 and defects0 is None:
+                                defects0 = sum(t.defects(x) for t in problem.terms)
                             if (np.isfinite(Ea) and Ea <= E0 * (1 + 1e-12) + 1e-300
                                     and sum(t.defects(xa) for t in problem.terms) <= defects0):
                                 ok, partial, x1, E1, energies1, step = True, True, xa, Ea, ena, alpha * step
