@@ -4,7 +4,10 @@ For hex and quad patterns of about 400, 7,000 and 50,000 vertices on one mixed-c
 height field (the same surface shape at three resolutions), report:
 
 * time until the max face planarity (max vertex distance to the PCA plane / mean edge)
-  first drops below 1e-3, total time, iterations;
+  first drops below 1e-3, counted from the call of ``optimize`` (setup included: reference
+  structures, sparsity pattern) and over the iterations alone; total time, iterations;
+* libigl's ``planarize_quad_mesh`` time doubles as a yardstick of the machine's speed of the
+  day (same code, same input: 262 s on 2026-12-16, 143 s on 2026-12-17);
 * the average time per iteration split into closest point (term updates), assembly,
   factorization (+ back substitution) and energy evaluations;
 * final quality: planarity, min edge / mean edge, closeness max and mean (/ mean edge),
@@ -82,6 +85,7 @@ def run_ours(m, ref, iterations: int):
     return {
         "iterations": res.iterations, "converged": res.converged, "message": res.message,
         "time_total": total, "time_to_1e-3": reach, "setup": total - sum(e["time"] for e in h),
+        "time_to_1e-3_with_setup": None if reach is None else reach + total - sum(e["time"] for e in h),
         "per_iteration": split, "per_iteration_total": sum(e["time"] for e in h) / n,
         "planarity_max": s["planarity_max"], "min_edge": s["min_edge_ratio"],
         "closeness_max": s["closeness_max"], "closeness_mean": s["closeness_mean"],
@@ -187,7 +191,8 @@ def _print_row(row):
     it = o["per_iteration"]
     print(f"\n{row['kind']} ~{row['target']}: {row['vertices']} vertices, {row['faces']} faces, "
           f"initial planarity {row['initial_planarity']:.2e}, reference {row['reference_triangles']} triangles")
-    print(f"  polypat : to planarity<1e-3 {fmt(o['time_to_1e-3'], '.2f')} s, total {o['time_total']:.2f} s "
+    print(f"  polypat : to planarity<1e-3 {fmt(o['time_to_1e-3_with_setup'], '.2f')} s with setup "
+          f"({fmt(o['time_to_1e-3'], '.2f')} s of iterations), total {o['time_total']:.2f} s "
           f"(setup {o['setup']:.2f} s), {o['iterations']} iterations, {o['message']}")
     print(f"            per iteration {o['per_iteration_total']*1e3:.0f} ms = closest point "
           f"{it['closest_point']*1e3:.0f} + assembly {it['assembly']*1e3:.0f} + factorization "

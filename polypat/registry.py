@@ -17,6 +17,7 @@ Environment variables
 
 from __future__ import annotations
 
+import functools
 import importlib.metadata as md
 import logging
 import os
@@ -217,11 +218,23 @@ class Registry:
         return self._owner.get((kind, _normalize(name)))
 
 
+_DIST_NAMES: dict[str, str] = {}
+
+
 def _dist_name(ep) -> str:
+    """Distribution that provides ``ep`` (cached per distribution: reading the name parses its
+    METADATA file, ~2 ms per call, and every entry point of a distribution asks)."""
     dist = getattr(ep, "dist", None)
-    return dist.name if dist is not None else "<unknown>"
+    if dist is None:
+        return "<unknown>"
+    key = str(getattr(dist, "_path", id(dist)))
+    name = _DIST_NAMES.get(key)
+    if name is None:
+        name = _DIST_NAMES[key] = dist.name
+    return name
 
 
+@functools.lru_cache(maxsize=None)
 def _version(dist: str) -> str:
     try:
         return md.version(dist)
