@@ -164,6 +164,12 @@ def main(argv=None) -> int:
     kinds = [k for k in args.kinds.split(",") if k]
     print(f"polypat optimizer benchmark: {os.cpu_count()} logical CPUs, load average "
           f"{', '.join(f'{v:.1f}' for v in os.getloadavg())} (timings are noisy on a loaded machine)")
+    # one tiny run first: plugin loading and first-call imports are paid once per process (the
+    # CLI pays them too); printed separately so the first case's setup is comparable to the rest
+    t0 = time.perf_counter()
+    wm, wref = case("quad", 400, 60)
+    optimize(lattice.lift(lattice.planar("quad", 3, 3), lambda x, y: 0.01 * x * y), wref, iterations=1)
+    print(f"process warm-up (plugin registry, first imports and calls): {time.perf_counter() - t0:.2f} s")
     results = []
     for kind in kinds:
         for size in sizes:
