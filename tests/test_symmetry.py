@@ -278,7 +278,17 @@ def test_fig4_polyline_fairness_is_over_constrained():
         assert not (sf["planarity_max"] < 1e-3 and _healthy(sf, flips_f)), (w, sf)
 
 
-def _mixed(kind, name, n, rotate=0.0):
+def _mixed_height(x, y):
+    return 0.03 * y * y + 0.005 * x * x + 0.0015 * x ** 3
+
+
+def _dome_height(x, y):
+    """A freeform dome: z = 0.03 y^2 + 0.02 x^2 + 0.0015 x^3, curvature f''(x) = 0.04 + 0.009 x
+    from 0.0004 to 0.08 over the patterns (positive everywhere), principal directions along x, y."""
+    return 0.03 * y * y + 0.02 * x * x + 0.0015 * x ** 3
+
+
+def _mixed(kind, name, n, rotate=0.0, h=None):
     """A pattern on z = 0.03 y^2 + 0.005 x^2 + 0.0015 x^3 (Gaussian curvature changes sign at x = -1.1).
 
     The surface is a translational one, z = f(x) + g(y): its principal directions are the x and y axes
@@ -293,11 +303,13 @@ def _mixed(kind, name, n, rotate=0.0):
     planar. Measured there with the setup of the runs below: (3,6,3,6) and (4,8,8) pass as here;
     (3,4,6,4), (4,6,12) and the rhombille get planar (4.7e-4 - 7.5e-4) but 0.11-0.13 mean edges off
     the surface (limit 0.1), hexagons stall at 2.0e-3 and 0.40 off.
-    ``rotate`` turns the base lattice about the z axis (degrees) before the pattern is generated.
+    ``rotate`` turns the base lattice about the z axis (degrees) before the pattern is generated;
+    ``h`` replaces the height function (same construction otherwise).
     """
     from polypat.patterns import generate
 
-    h = lambda x, y: 0.03 * y * y + 0.005 * x * x + 0.0015 * x ** 3  # noqa: E731
+    if h is None:
+        h = _mixed_height
     base = lattice.planar(kind, n, n)
     if rotate:
         c, s = np.cos(np.radians(rotate)), np.sin(np.radians(rotate))
@@ -309,8 +321,9 @@ def _mixed(kind, name, n, rotate=0.0):
     ref = lattice.lift(lattice.planar("tri", 70, 81, edge_length=2 * ext / 70), h)
     assert (np.ptp(ref.vertices[:, :2], axis=0) > np.ptp(m.vertices[:, :2], axis=0)).all()
     x = m.vertices[:, 0]
-    K = (0.01 + 0.009 * x) * 0.06  # f''(x) g''(y), up to the positive metric factor
-    assert (K > 0).any() and (K < 0).any()
+    if h is _mixed_height:
+        K = (0.01 + 0.009 * x) * 0.06  # f''(x) g''(y), up to the positive metric factor
+        assert (K > 0).any() and (K < 0).any()
     return m, ref
 
 
@@ -392,7 +405,11 @@ _SEMI_REGULAR_XFAIL = {
               "but closeness max 0.14; without ring pairs: hexagons 0.07-0.16. The paper's Fig. 9: (4,6,12) needs "
               "its hexagon centers to move, and analysis.deform found no exact (4,6,12) on elliptic or hyperbolic "
               "paraboloids. Only the dodecagons symmetric, or the base turned 30 / 90 degrees, kept 0.24-0.45 (not "
-              "adopted: no principled reason for either)",
+              "adopted: no principled reason for either). A plane cuts a saddle in a hyperbola, so a planar "
+              "dodecagon there must turn non-convex or leave the surface: on the saddle side 6 of 10 dodecagons "
+              "have reflex corners (up to 4), 12 of 20 squares and 4 of 12 hexagons one (elsewhere: 2 "
+              "dodecagons, no square or hexagon). On a freeform dome "
+              "the same run passes (test_semi_regular_patterns_with_symmetries_on_a_freeform_dome)",
 }
 
 
@@ -407,6 +424,23 @@ def test_semi_regular_patterns_with_symmetries_optimize_to_planarity(kind, name,
     cfg = symmetry.combine(cfgs)
     assert cfg.n_pairs > 0
     _, s, flips = _run_open(mesh, ref, cfg, w_plan)
+    assert s["planarity_max"] < 1e-3
+    assert _healthy(s, flips), s
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind,name,sym,tiles,w_plan,n,rotate", SEMI_REGULAR)
+def test_semi_regular_patterns_with_symmetries_on_a_freeform_dome(kind, name, sym, tiles, w_plan, n, rotate):
+    """The same four runs on one positively curved freeform surface (the acceptance's "one freeform
+    surface"), (4,6,12) included: there its planar dodecagons can stay convex. On the saddle side of
+    the mixed surface above they cannot (a plane cuts a saddle in a hyperbola, not a closed curve), and
+    the hexagons and squares between them give way. Measured here: planarity 6.9e-4 - 9.6e-4, no
+    flips, faces >= 0.54 of their input area, closeness max <= 0.052. (The unregularized runs are
+    healthy on this surface too: these patterns lift to nearly planar ones on a dome.)"""
+    mesh, ref = _mixed(kind, name, n, rotate, h=_dome_height)
+    cfgs = ([symmetry.configure(mesh, sym, tile_type=t, **_OPEN) for t in tiles] if tiles
+            else [symmetry.configure(mesh, sym, **_OPEN)])
+    _, s, flips = _run_open(mesh, ref, symmetry.combine(cfgs), w_plan)
     assert s["planarity_max"] < 1e-3
     assert _healthy(s, flips), s
 
