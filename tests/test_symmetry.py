@@ -269,9 +269,15 @@ def test_fig4_edge_midpoint_symmetry_planarizes_bilinear_quads_regularly():
 
 @pytest.mark.slow
 def test_fig4_polyline_fairness_is_over_constrained():
-    # Straight rulings are perfectly fair, planar quads need bent polylines: with fairness the
-    # optimizer cannot keep the pattern planar *and* on the surface (measured at weight 0.1: planar,
-    # but 1.5 mean edges off the surface; at weight 1: planarity 4e-3, 5.9 mean edges off, folds).
+    # Straight rulings are perfectly fair, planar quads need bent polylines: with fairness at weight
+    # >= 0.1 the optimizer cannot keep the pattern planar *and* healthy on the surface (measured
+    # 2026-12-17 at 0.1: folded onto a strip, extent 0.09, 44 flips; at 1: planarity 6e-5 but up to
+    # 14 mean edges off the surface). This is *not* the paper's Fig. 4 left (planarity stays
+    # above 1e-2): at the regularizer weights 0.01 and 0.03 the run is planar (< 1e-4) and healthy --
+    # the free boundary lets the grid turn 45 degrees onto the principal directions, a conjugate net
+    # on z = 0.08 xy, with square quads (angles 88-92 degrees) at the minimum edge length 0.8. With
+    # the boundary fixed, fairness does stay at planarity 1.9e-2, but so do the unregularized and the
+    # edge-midpoint runs (5.5e-3, 3.2e-2): no boundary condition reproduces all three panels.
     mesh, ref = _hyperbolic_paraboloid()
     for w in (0.1, 1.0):
         _, sf, flips_f = _run(mesh, ref, ["fairness"], {"fairness": w})
