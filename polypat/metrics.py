@@ -45,7 +45,7 @@ import numpy as np
 from .mesh import PolyMesh
 from .vectors import cross3, smallest_eigenvectors
 
-__all__ = ["Metrics", "compute", "planarity", "symmetry_defect", "corner_areas", "polygon_crossings"]
+__all__ = ["Metrics", "compute", "planarity", "pca_planes", "symmetry_defect", "corner_areas", "polygon_crossings"]
 
 
 @dataclass
@@ -77,24 +77,41 @@ class Metrics:
         return out
 
 
+def pca_planes(mesh: PolyMesh, vertices: np.ndarray | None = None, faces=None) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares planes of faces: unit normals (smallest PCA axis) and max vertex distances.
+
+    ``faces`` (indices; default all) selects the faces; returns ``(normals (m, 3), distances (m,))``
+    in their order, in the units of ``vertices``. Batched per face degree: corners relative to
+    each face's mean, their 3x3 covariance by batched matmul, its smallest eigenvector in closed
+    form (:func:`polypat.vectors.smallest_eigenvectors`). Triangles get their exact plane (distance 0).
+    """
+    V = mesh.vertices if vertices is None else np.asarray(vertices, dtype=float)
+    faces = np.arange(mesh.n_faces) if faces is None else np.asarray(faces, dtype=np.int64)
+    normals = np.zeros((len(faces), 3))
+    dist = np.zeros(len(faces))
+    counts = mesh.face_counts[faces]
+    for k in np.unique(counts):
+        sel = np.flatnonzero(counts == k)
+        idx = mesh.face_offsets[faces[sel]][:, None] + np.arange(k)[None, :]
+        P = V[mesh.face_indices[idx]]  # (m, k, 3)
+        D = P - P.sum(axis=1, keepdims=True) * (1.0 / k)
+        n = smallest_eigenvectors(np.matmul(D.transpose(0, 2, 1), D))
+        normals[sel] = n
+        dist[sel] = np.abs(np.matmul(D, n[:, :, None])[:, :, 0]).max(axis=1)
+    return normals, dist
+
+
 def planarity(mesh: PolyMesh, vertices: np.ndarray | None = None, *, normalize: bool = True) -> np.ndarray:
     """Per-face max vertex distance to the PCA plane (divided by the mean edge by default).
 
-    Vectorized per degree group: one batched 3x3 smallest eigenvector per face degree.
-    ``vertices`` overrides the mesh's positions (same topology).
+    Faces of degree >= 4 (triangles are 0) through :func:`pca_planes`. ``vertices`` overrides
+    the mesh's positions (same topology).
     """
     V = mesh.vertices if vertices is None else np.asarray(vertices, dtype=float)
     out = np.zeros(mesh.n_faces)
-    counts = mesh.face_counts
-    for k in np.unique(counts):
-        if k <= 3:
-            continue
-        sel = np.flatnonzero(counts == k)
-        idx = mesh.face_offsets[sel][:, None] + np.arange(k)[None, :]
-        P = V[mesh.face_indices[idx]]  # (m, k, 3)
-        D = P - P.mean(axis=1, keepdims=True)
-        n = smallest_eigenvectors(np.einsum("mki,mkj->mij", D, D))
-        out[sel] = np.abs(np.einsum("mki,mi->mk", D, n)).max(axis=1)
+    sel = np.flatnonzero(mesh.face_counts > 3)
+    if len(sel):
+        out[sel] = pca_planes(mesh, V, sel)[1]
     if normalize:
         mel = _mean_edge(mesh, V)
         out = out / mel if mel > 0 else out

@@ -54,14 +54,21 @@ def smallest_eigenvectors(C: np.ndarray) -> np.ndarray:
     det = aq * (bq * cq - e * e) - d * (d * cq - e * f) + f * (d * e - bq * f)
     phi = np.arccos(np.clip(det / (2.0 * ps ** 3), -1.0, 1.0)) / 3.0
     lam = q + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0)
-    r0 = np.stack([a - lam, d, f], axis=1)
-    r1 = np.stack([d, b - lam, e], axis=1)
-    r2 = np.stack([f, e, c - lam], axis=1)
-    cands = [cross3(r0, r1), cross3(r0, r2), cross3(r1, r2)]
-    norms = np.stack([np.einsum("ij,ij->i", v, v) for v in cands], axis=1)
-    best = np.argmax(norms, axis=1)
-    v = np.choose(best[:, None], cands)
-    nb = np.sqrt(norms[np.arange(len(best)), best])
+    al, bl, cl = a - lam, b - lam, c - lam
+    # cross products of the rows (al, d, f), (d, bl, e), (f, e, cl) of C - lambda I, written out
+    x01, y01, z01 = d * e - f * bl, f * d - al * e, al * bl - d * d
+    x02, y02, z02 = d * cl - f * e, f * f - al * cl, al * e - d * f
+    x12, y12, z12 = bl * cl - e * e, e * f - d * cl, d * e - bl * f
+    n01 = x01 * x01 + y01 * y01 + z01 * z01
+    n02 = x02 * x02 + y02 * y02 + z02 * z02
+    n12 = x12 * x12 + y12 * y12 + z12 * z12
+    use01 = (n01 >= n02) & (n01 >= n12)
+    use02 = ~use01 & (n02 >= n12)
+    v = np.empty((len(a), 3))
+    v[:, 0] = np.where(use01, x01, np.where(use02, x02, x12))
+    v[:, 1] = np.where(use01, y01, np.where(use02, y02, y12))
+    v[:, 2] = np.where(use01, z01, np.where(use02, z02, z12))
+    nb = np.sqrt(np.maximum(np.maximum(n01, n02), n12))
     bad = ~(nb > 1e-8 * (3.0 * p) ** 2)  # (lambda_1 - lambda) (lambda_2 - lambda) ~ 0, or NaN
     v = v / np.where(bad, 1.0, nb)[:, None]
     if bad.any():

@@ -10,20 +10,12 @@ from __future__ import annotations
 import numpy as np
 
 from polypat.optimize import EnergyTerm, ResidualGroup
-from polypat.vectors import smallest_eigenvectors
+from polypat.metrics import pca_planes
 
 
 def pca_normals(V: np.ndarray, mesh, faces: np.ndarray) -> np.ndarray:
-    """Unit least-squares plane normals (smallest PCA axis) of the given faces, batched per degree."""
-    out = np.zeros((len(faces), 3))
-    counts = mesh.face_counts[faces]
-    for k in np.unique(counts):
-        sel = np.flatnonzero(counts == k)
-        idx = mesh.face_offsets[faces[sel]][:, None] + np.arange(k)[None, :]
-        P = V[mesh.face_indices[idx]]
-        D = P - P.mean(axis=1, keepdims=True)
-        out[sel] = smallest_eigenvectors(np.einsum("mki,mkj->mij", D, D))
-    return out
+    """Unit least-squares plane normals (smallest PCA axis) of the given faces."""
+    return pca_planes(mesh, V, faces)[0]
 
 
 class Planarity(EnergyTerm):

@@ -107,11 +107,12 @@ class SelfIntersection(EnergyTerm):
         V = problem.vertices_of(x)
         P = V[m.face_indices]
         c = m.face_sum(P) / np.maximum(m.face_counts, 1)[:, None]
-        va = m.face_sum(cross3(P - c[m.corner_face], P[m.next_corner] - c[m.corner_face]))
-        ln = np.linalg.norm(va, axis=1)
         fallback = problem.mesh.face_normals
-        self.n = np.where(ln[:, None] > 1e-12, va / np.maximum(ln, 1e-300)[:, None], fallback)
-        if self.normal == "reference":
+        if self.normal == "face":
+            va = m.face_sum(cross3(P - c[m.corner_face], P[m.next_corner] - c[m.corner_face]))
+            ln = np.linalg.norm(va, axis=1)
+            self.n = np.where(ln[:, None] > 1e-12, va / np.maximum(ln, 1e-300)[:, None], fallback)
+        else:
             # the reference normal at the barycenter's closest point, oriented like the face
             # started: a face can then neither fold nor turn over relative to the surface
             self._hit = problem.reference.closest(c, hint=self._hit)
