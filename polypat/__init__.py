@@ -8,6 +8,7 @@ Public API
 ----------
 PolyMesh            the polygon mesh model
 load, load_all, save    file I/O (USD native; OBJ, OFF, PLY; trimesh formats for reading)
+load_reference      read a reference surface, checked for what surface queries need
 get_registry        the plugin registry (patterns, energies, solvers, formats, ...)
 hookimpl            decorator for plugin hook implementations
 """
@@ -41,7 +42,7 @@ from .errors import (
     PolypatError,
 )
 from .hookspecs import hookimpl
-from .io import load, load_all, save
+from .io import load, load_all, load_reference, save
 from .mesh import PolyMesh
 from .registry import get_registry
 from .validation import ValidationReport, validate
@@ -52,6 +53,7 @@ __all__ = [
     "PolyMesh",
     "load",
     "load_all",
+    "load_reference",
     "save",
     "validate",
     "ValidationReport",

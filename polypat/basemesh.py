@@ -63,6 +63,8 @@ _SQ3 = np.sqrt(3.0)
 #: regular face degree and interior vertex valence per kind
 REGULAR = {"tri": (3, 6), "quad": (4, 4), "hex": (6, 3)}
 #: face area of a regular cell with unit edge
+#: largest base :func:`mesh_base` makes (remeshers need ~5 kB per face; 2M faces ~ 10 GB)
+MAX_MESH_BASE_FACES = 2_000_000
 _CELL_AREA = {"tri": _SQ3 / 4, "quad": 1.0, "hex": 1.5 * _SQ3}
 REMESH_EXTRA = "pip install 'polypat[remesh]'"
 
@@ -497,7 +499,15 @@ def _target_length(mesh: PolyMesh, kind: str, edge_length, faces) -> float:
         edge_length = np.sqrt(_area(mesh) / (n * _CELL_AREA[kind]))
     if not float(edge_length) > 0:
         raise ConfigError(f"edge length must be positive, got {edge_length}")
-    return float(edge_length)
+    L = float(edge_length)
+    n_est = _area(mesh) / (L * L * _CELL_AREA[kind])
+    if n_est > MAX_MESH_BASE_FACES:
+        raise ConfigError(f"edge length {L:g} asks for about {n_est:,.0f} {kind} faces on this surface "
+                          f"(area {_area(mesh):g}); at most {MAX_MESH_BASE_FACES:,} are made: use a larger edge length")
+    extent = float(np.linalg.norm(np.ptp(mesh.vertices, axis=0))) if mesh.n_vertices else 0.0
+    if L > extent:
+        raise ConfigError(f"edge length {L:g} exceeds the surface's extent ({extent:g}, its bounding box diagonal)")
+    return L
 
 
 def _need(module: str, what: str):
@@ -574,9 +584,12 @@ def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
                             pure_quad=bool(pure and kind == "quad"),
                             align_to_boundaries=bool(mesh.boundary_edge_mask.any()),
                             deterministic=bool(seed_deterministic))
-        if not dst.exists():
-            raise MeshError("Instant Meshes produced no output")
+        if not dst.exists() or dst.stat().st_size == 0:
+            raise MeshError(f"Instant Meshes produced no mesh at edge length {edge_length:g} "
+                            "(too large for this surface, or the surface has no area)")
         out = load(dst, validate=False)
+        if out.n_faces == 0:
+            raise MeshError(f"Instant Meshes produced no faces at edge length {edge_length:g}")
     out = out.copy(name=f"{kind}_base")
     out = _clean(out)
     out = _consistent(out, mesh)
@@ -686,6 +699,11 @@ def mesh_base(
         closed = not mesh.boundary_edge_mask.any()
         method = "isotropic" if kind == "tri" and closed else "field-aligned"
     L = _target_length(mesh, kind, edge_length, faces)
+    # remeshers work in single precision (Instant Meshes) or lose digits through text files: far
+    # from the origin (measured: 1e5 m away, edge-length CV 0.09 -> 0.44; 1e7 m, memory exhausted)
+    # they see a noisy surface, so they work on a copy moved to its bounding-box center
+    offset = 0.5 * (mesh.vertices.min(axis=0) + mesh.vertices.max(axis=0))
+    mesh = mesh.with_vertices(mesh.vertices - offset)
     if method == "isotropic":
         if kind == "quad":
             raise ConfigError("isotropic remeshing makes triangles; use method='field-aligned' for quads")
@@ -695,7 +713,7 @@ def mesh_base(
             out = centroid_dual(remesh_isotropic(mesh, L * _SQ3), reference=mesh)
     else:
         out = remesh_field_aligned(mesh, kind, L, pure=pure)
-    out = out.copy(name=f"{kind}_base")
+    out = out.with_vertices(out.vertices + offset).copy(name=f"{kind}_base")
     report = base_report(out, kind)
     report.update({"route": "mesh", "method": method, "target_edge_length": L})
     out.metadata.update({"base": report, "base_kind": kind})

@@ -252,9 +252,9 @@ def _reference_surface(reference):
     if isinstance(reference, ReferenceSurface):
         return reference
     if isinstance(reference, (str,)) or hasattr(reference, "__fspath__"):
-        from .io import load
+        from .io import load_reference
 
-        reference = load(reference, validate=False)
+        reference = load_reference(reference)
     return ReferenceSurface(reference)
 
 
@@ -346,6 +346,7 @@ def project_new_vertices(mesh: PolyMesh, reference) -> PolyMesh:
     from .provenance import KIND_CODE, source
 
     ref = _reference_surface(reference)
+    ref.check_near(mesh.vertices, mesh.mean_edge_length)
     tags = source(mesh.vertex_data)
     new = np.ones(mesh.n_vertices, dtype=bool) if tags is None else tags[0] != KIND_CODE["vertex"]
     V = mesh.vertices.copy()

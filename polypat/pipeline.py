@@ -532,11 +532,11 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
     def done(name):
         timings[name] = round(time.perf_counter() - timings[name], 4)
 
-    from .io import load, save
+    from .io import load, load_reference, save
 
     inp = cfg.section("input")
     stage("load inputs")
-    reference = load(cfg.input_path("reference")) if "reference" in inp else None
+    reference = load_reference(cfg.input_path("reference")) if "reference" in inp else None
     mesh_name = inp.get("mesh")
     if "base" in inp:
         start = load(cfg.input_path("base"), mesh_name)

@@ -213,6 +213,20 @@ class ReferenceSurface:
             stats["aabb"] = int(rest.size)
         return self._result(P, foot, faces, bary, exact_mask, stats)
 
+    def check_near(self, points, scale: float, what: str = "the pattern", limit: float = 5.0) -> float:
+        """Median distance of ``points`` to the surface in units of ``scale``; raises
+        :class:`~polypat.errors.MeshError` when it exceeds ``limit`` (the points and the
+        surface are in different places or units, and fitting one to the other would only
+        collapse the points onto the surface)."""
+        P = np.asarray(points, dtype=float).reshape(-1, 3)
+        if not len(P) or not scale > 0:
+            return 0.0
+        d = float(np.median(self.closest(P, exact=True).distances)) / float(scale)
+        if d > limit:
+            raise MeshError(f"{what} lies {d:.3g} mean edge lengths (median) from the reference surface; "
+                            "are both in the same place and the same units?")
+        return d
+
     def normals_at(self, faces, barycentric) -> np.ndarray:
         """Unit normals at points given by triangle ids and barycentric coordinates."""
         faces = np.asarray(faces, dtype=np.int64)

@@ -180,9 +180,9 @@ def _closeness(mesh: PolyMesh, reference) -> np.ndarray:
     from .metrics import compute
 
     if isinstance(reference, (str, Path)):
-        from .io import load
+        from .io import load_reference
 
-        reference = load(reference)
+        reference = load_reference(reference)
     d = np.asarray(compute(mesh, reference=reference).closeness, dtype=np.float64)
     out = np.zeros(mesh.n_faces)
     np.maximum.at(out, mesh.corner_face, d[mesh.face_indices])

@@ -113,10 +113,18 @@ def test_stage_layout_and_mesh_attributes(tmp_path):
     assert pv.GetPrimvar("st").GetInterpolation() == UsdGeom.Tokens.faceVarying
     assert pv.GetPrimvar("displayColor").GetTypeName() == Sdf.ValueTypeNames.Color3fArray
     assert pv.GetPrimvar("label").GetTypeName() == Sdf.ValueTypeNames.StringArray
-    # float32 points, exact float64 copy
+    # large site coordinates: the mesh's own translate (double) carries them, the float32 points
+    # and their exact float64 copy are relative to it, so every USD tool sees the mesh to ~1e-7
+    ops = UsdGeom.Xformable(um).GetOrderedXformOps()
+    assert [op.GetOpType() for op in ops] == [UsdGeom.XformOp.TypeTranslate]
+    assert ops[0].GetPrecision() == UsdGeom.XformOp.PrecisionDouble
+    t = np.asarray(ops[0].Get())
+    assert t.tolist() == [100001.0, 200001.0, 0.0]  # bounding-box center rounded to the mesh's size scale
     dp = np.asarray(stage.GetPrimAtPath("/World/pattern").GetAttribute("polypat:points").Get())
-    assert np.array_equal(dp, sample_mesh().vertices)
-    assert not np.array_equal(P.astype(np.float64), dp)  # 1e5 + 0.1 is not a float32
+    assert np.array_equal(dp + t, sample_mesh().vertices)
+    W = np.asarray(UsdGeom.XformCache().GetLocalToWorldTransform(um.GetPrim())).reshape(4, 4)
+    assert np.abs(P.astype(np.float64) @ W[:3, :3] + W[3, :3] - sample_mesh().vertices).max() < 1e-6
+    assert np.array_equal(polypat.load(path, validate=False).vertices, sample_mesh().vertices)
 
 
 def test_tile_types_as_subsets(tmp_path):

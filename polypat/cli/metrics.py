@@ -32,11 +32,11 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ..io import load
+    from ..io import load, load_reference
     from ..metrics import compute
 
     mesh = load(args.mesh)
-    ref = load(args.reference, validate=False) if args.reference else None
+    ref = load_reference(args.reference) if args.reference else None
     m = compute(mesh, ref, face_intersections=args.intersections)
     if args.json:
         print_json(m.to_dict(arrays=args.per_element))

@@ -124,13 +124,15 @@ def heat_map(values):
 def run(args) -> int:
     import json
 
-    from ..io import atomic, format_for, load, save
+    from ..io import atomic, format_for, load, load_reference, save
     from ..optimize import DEFAULT_TERMS, optimize, progress_line
     from .metrics import format_summary
 
     out_fmt = format_for(args.output, mode="write")  # fail before the work if OUT is not writable
+    if args.report:
+        atomic.check_writable(args.report)
     mesh = load(args.pattern, args.name)
-    reference = load(args.reference, validate=False)
+    reference = load_reference(args.reference)
     terms = [(t, {}) for t in DEFAULT_TERMS]
     if args.boundary == "guided":
         terms.append(("boundary", {}))

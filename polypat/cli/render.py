@@ -49,11 +49,11 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from pathlib import Path
 
-    from ..io import load
+    from ..io import load, load_reference
     from ..render import render
 
     mesh = load(args.mesh, args.name)
-    reference = load(args.reference) if args.reference else None
+    reference = load_reference(args.reference) if args.reference else None
     if args.color == "closeness" and reference is None:
         raise PolypatError("--color closeness needs --reference REF")
     title = args.title if args.title is not None else Path(args.mesh).name

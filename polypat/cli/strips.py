@@ -50,7 +50,7 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from .. import strips
     from ..errors import ConfigError
-    from ..io import format_for, load, save
+    from ..io import format_for, load, load_reference, save
     from . import print_json
 
     if args.method != "feasible" and not args.output and not args.png and not args.json:
@@ -65,7 +65,7 @@ def run(args) -> int:
         else:
             print(f"{'decomposable' if ok else 'not decomposable'}: {reason}")
         return 0 if ok else 1
-    reference = load(args.reference, validate=False) if args.reference else None
+    reference = load_reference(args.reference) if args.reference else None
     dec = strips.decompose(mesh, args.method, reference=reference, require_complete=args.complete)
     report = strips.check(mesh, dec)
     tagged = dec.attach(mesh)

@@ -62,9 +62,9 @@ def _strips(mesh, spec, reference_path):
     if spec in (None, "", "none"):
         return None
     from .. import strips
-    from ..io import load
+    from ..io import load_reference
 
-    reference = load(reference_path, validate=False) if reference_path else None
+    reference = load_reference(reference_path) if reference_path else None
     return strips.decompose(mesh, spec, reference=reference)
 
 

@@ -13,11 +13,11 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Sequence
 
-from ..errors import FormatError, PolypatError
+from ..errors import FormatError, MeshError, PolypatError
 from ..mesh import PolyMesh
 from .atomic import atomic_path
 
-__all__ = ["load", "load_all", "save", "select", "format_for", "atomic_path"]
+__all__ = ["load", "load_reference", "load_all", "save", "select", "format_for", "atomic_path"]
 
 
 @contextmanager
@@ -142,6 +142,35 @@ def load(path, name: str | None = None, *, validate: bool = True, repair: bool =
             raise type(exc)(exc.reason, path=path) from exc
     if validate:
         mesh.validate().raise_if_invalid(path=path)
+    return mesh
+
+
+#: findings a reference surface may have: a scan's pinched vertex, sliver or stray vertex does not
+#: disturb closest-point queries; its orientation is made consistent on load
+_REFERENCE_TOLERATED = {"non-manifold-vertex", "inconsistent-orientation", "zero-area-face", "unused-vertex"}
+
+
+def load_reference(path, name: str | None = None, **options) -> PolyMesh:
+    """Read a reference surface: a triangle (or polygon) mesh to fit patterns to.
+
+    Raises :class:`~polypat.errors.MeshError` naming the file for what breaks surface
+    queries (no faces, NaN coordinates, bad indices, faces with < 3 corners or a repeated
+    vertex, edges shared by more than two faces). Pinched vertices, slivers and unused
+    vertices are accepted; an inconsistent orientation is repaired (faces re-oriented to
+    agree with their neighbours), as the normals of the reference must agree.
+    """
+    mesh = load(path, name, validate=False, **options)
+    report = mesh.validate()
+    fatal = [f for f in report.errors if f.code not in _REFERENCE_TOLERATED]
+    if fatal:
+        from ..validation import ValidationReport
+
+        raise MeshError("invalid reference surface: " + ValidationReport(fatal).summary(), path=path)
+    if "inconsistent-orientation" in report:
+        try:
+            mesh = mesh.repaired(remove_unused=False, orient=True)
+        except PolypatError as exc:
+            raise MeshError(f"invalid reference surface: {exc.reason}", path=path) from exc
     return mesh
 
 

@@ -7,7 +7,7 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["atomic_path", "atomic_write_text", "atomic_write_bytes"]
+__all__ = ["atomic_path", "atomic_write_text", "atomic_write_bytes", "check_writable"]
 
 
 def _read_umask() -> int:
@@ -52,3 +52,19 @@ def atomic_write_bytes(path, data: bytes) -> None:
     """Write ``data`` to ``path`` atomically."""
     with atomic_path(path) as tmp:
         tmp.write_bytes(data)
+
+
+def check_writable(path) -> Path:
+    """Fail early (before any work) if ``path`` cannot become a file: a missing or read-only
+    folder, or an existing folder at that path. Raises :class:`~polypat.errors.FormatError`."""
+    from ..errors import FormatError
+
+    p = Path(path)
+    parent = p.parent if str(p.parent) else Path(".")
+    if p.is_dir():
+        raise FormatError("is a folder, not a file", path=path)
+    if not parent.is_dir():
+        raise FormatError("the folder does not exist", path=path)
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise FormatError("the folder is not writable", path=path)
+    return p

@@ -274,6 +274,19 @@ def _set_points(um, V: np.ndarray, double_points: bool, time=None) -> None:
         attr.Set(Vt.Vec3dArray.FromNumpy(np.ascontiguousarray(V, dtype=np.float64)), t)
 
 
+def _local_origin(V: np.ndarray) -> np.ndarray | None:
+    """Where to put a mesh's own origin: its bounding-box center, rounded, when that lies farther
+    from the stage origin than the mesh is large (so float32 points keep their precision); else None."""
+    if not len(V):
+        return None
+    lo, hi = V.min(axis=0), V.max(axis=0)
+    center, size = 0.5 * (lo + hi), float(np.max(hi - lo))
+    if float(np.max(np.abs(center))) <= max(size, 1e-300):
+        return None
+    step = 10.0 ** np.floor(np.log10(max(size, 1e-300)))  # round to the mesh's size scale
+    return np.round(center / step) * step
+
+
 def _to_y_up(V: np.ndarray) -> np.ndarray:
     """Z-up -> Y-up: (x, y, z) -> (x, z, -y)."""
     return np.stack([V[:, 0], V[:, 2], -V[:, 1]], axis=1)
@@ -285,7 +298,9 @@ def _write_history(um, mesh: PolyMesh, frames, y_up: bool, double_points: bool) 
         if V.shape != mesh.vertices.shape or not np.all(np.isfinite(V)):
             raise FormatError(f"history frame {k} of mesh {mesh.name!r} must be finite with shape "
                               f"{mesh.vertices.shape}, got {V.shape}")
-        _set_points(um, _to_y_up(V) if y_up else V, double_points, time=k)
+        V = _to_y_up(V) if y_up else V
+        origin = um.GetPrim().GetCustomDataByKey("polypat:local_origin")
+        _set_points(um, V - np.array(origin) if origin is not None else V, double_points, time=k)
     return len(frames)
 
 
@@ -299,6 +314,14 @@ def _write_mesh(stage, prim_path: str, mesh: PolyMesh, y_up: bool, double_points
     prim = um.GetPrim()
     if mesh.name and mesh.name != prim.GetName():  # the prim name had to be made a valid identifier
         prim.SetCustomDataByKey("polypat:name", str(mesh.name))
+    offset = _local_origin(V)
+    if offset is not None:
+        # points are float32: far from the origin they lose digits (1e5 m away, planarity read back
+        # 5e-3 instead of 4e-4; 1e7 m, a vertex off by 1 m). The mesh's own translate (double)
+        # carries the position, points are relative to it.
+        um.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Vec3d(*map(float, offset)))
+        prim.SetCustomDataByKey("polypat:local_origin", Gf.Vec3d(*map(float, offset)))
+        V = V - offset
     _set_points(um, V, double_points)
     um.CreateFaceVertexCountsAttr().Set(Vt.IntArray.FromNumpy(mesh.face_counts.astype(np.int32)))
     um.CreateFaceVertexIndicesAttr().Set(Vt.IntArray.FromNumpy(mesh.face_indices.astype(np.int32)))

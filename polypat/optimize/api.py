@@ -136,6 +136,8 @@ def optimize(
     reg = get_registry()
     frame = Frame.for_mesh(mesh)
     ref = _reference_surface(reference, frame) if reference is not None else None
+    if ref is not None:
+        ref.check_near(frame.to_normalized(mesh.vertices), 1.0)
     fixed = np.zeros(mesh.n_vertices, dtype=bool)
     if fixed_vertices is not None:
         fv = np.asarray(fixed_vertices)

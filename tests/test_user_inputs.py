@@ -1,0 +1,124 @@
+"""Inputs a new user brings: broken reference files, far-away or misplaced meshes, bad output paths.
+
+Each must end in a one-line error that names the file, exit code 2 and no output file, or (for
+meshes far from the origin) in the same result as at the origin.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import polypat
+from polypat.cli import main
+from polypat.errors import ConfigError, MeshError
+
+ROOT = Path(__file__).resolve().parents[1]
+PATTERN = ROOT / "samples" / "meshes" / "quad_patch.obj"
+REFERENCE = ROOT / "samples" / "meshes" / "reference.obj"
+
+BAD_REFERENCES = {
+    "onlyverts.obj": ("v 0 0 0\nv 1 0 0\nv 0 1 0\n", "mesh has no faces"),
+    "badidx.obj": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n", "vertex index that does not exist"),
+    "nan.obj": ("v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n", "NaN or infinite"),
+    # three triangles on one edge
+    "nonmanifold.obj": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nf 1 2 3\nf 2 1 4\nf 1 2 5\n",
+                        "edge shared by more than two faces"),
+}
+
+
+def run(argv, capsys):
+    code = main([str(a) for a in argv])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def _one_line_error(code, out, err, *needles):
+    assert code == 2, err
+    lines = [ln for ln in err.strip().splitlines() if not ln.endswith(" ...")]  # progress lines
+    assert len(lines) == 1 and lines[0].startswith("polypat: error: "), err
+    assert "Traceback" not in err and out == ""
+    for n in needles:
+        assert n in lines[0], lines[0]
+
+
+@pytest.mark.parametrize("name", sorted(BAD_REFERENCES))
+@pytest.mark.parametrize("command", ["optimize", "strips", "metrics", "pattern"])
+def test_broken_reference_files_are_one_line_errors(tmp_path, capsys, monkeypatch, command, name):
+    # before: a segfault in the curvature query (no faces), IndexError, ValueError, or silence
+    monkeypatch.chdir(tmp_path)
+    text, message = BAD_REFERENCES[name]
+    (tmp_path / name).write_text(text)
+    argv = {
+        "optimize": ["optimize", PATTERN, "--reference", name, "-o", "out.usda", "-q"],
+        "strips": ["strips", PATTERN, "--reference", name, "--method", "canonical", "-o", "out.usda"],
+        "metrics": ["metrics", PATTERN, "--reference", name],
+        "pattern": ["pattern", PATTERN, "--pattern", "4.8.8", "--reference", name, "-o", "out.usda"],
+    }[command]
+    code, out, err = run(argv, capsys)
+    _one_line_error(code, out, err, f"{name}: invalid reference surface", message)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [name]
+
+
+def test_reference_orientation_is_repaired_and_pinched_vertices_accepted(tmp_path):
+    ref = polypat.load(REFERENCE)
+    F = ref.face_indices.reshape(-1, 3).copy()
+    F[::2] = F[::2, ::-1]  # every other triangle flipped
+    polypat.save(tmp_path / "flipped.obj", polypat.PolyMesh(ref.vertices, F))
+    loaded = polypat.load_reference(tmp_path / "flipped.obj")
+    assert loaded.validate().ok
+    n = loaded.face_normals
+    assert np.all(n[:, 2] * np.sign(n[0, 2]) > 0)  # a height field: all normals to one side again
+    # two triangles touching at one vertex (a scan's pinch): fine for surface queries
+    bow = polypat.PolyMesh(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0.0]]),
+                           [[0, 1, 2], [0, 3, 4]])
+    polypat.save(tmp_path / "bow.obj", bow)
+    assert polypat.load_reference(tmp_path / "bow.obj").n_faces == 2
+
+
+@pytest.mark.parametrize("report, message", [("missing/r.json", "the folder does not exist"), (".", "is a folder")])
+def test_bad_report_path_fails_before_any_work(tmp_path, capsys, monkeypatch, report, message):
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run(["optimize", PATTERN, "--reference", REFERENCE, "-o", "out.usda", "--report", report, "-q"],
+                         capsys)
+    _one_line_error(code, out, err, message)
+    assert not (tmp_path / "out.usda").exists()
+
+
+def test_a_pattern_far_from_its_reference_is_refused(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    m = polypat.load(PATTERN)
+    polypat.save(tmp_path / "moved.obj", m.with_vertices(m.vertices + [0.0, 0.0, 100 * m.mean_edge_length]))
+    code, out, err = run(["optimize", "moved.obj", "--reference", REFERENCE, "-o", "out.usda", "-q"], capsys)
+    _one_line_error(code, out, err, "the pattern lies", "mean edge lengths (median) from the reference surface")
+    assert not (tmp_path / "out.usda").exists()
+    with pytest.raises(MeshError, match=r"the pattern lies \d+ mean edge lengths"):  # the base of a pattern too
+        polypat.generate(polypat.load("moved.obj"), "4.8.8", reference=REFERENCE)
+    # on the surface (the sample lies within a fraction of an edge): accepted
+    assert polypat.optimize(m, polypat.load(REFERENCE), iterations=1).iterations == 1
+
+
+def test_mesh_base_far_from_the_origin_matches_the_base_at_the_origin():
+    pytest.importorskip("pyinstantmeshes")
+    from polypat.basemesh import mesh_base
+
+    ref = polypat.load(REFERENCE)
+    at0 = mesh_base(ref, "quad", edge_length=0.6)
+    offset = np.array([1e6, 2e6, 0.0])  # Instant Meshes works in float32: 0.06 m steps out here
+    far = mesh_base(ref.with_vertices(ref.vertices + offset), "quad", edge_length=0.6)
+    assert abs(far.n_faces - at0.n_faces) <= 0.02 * at0.n_faces
+    cv0, cv = at0.metadata["base"]["edge_length_cv"], far.metadata["base"]["edge_length_cv"]
+    assert cv < cv0 + 0.02, (cv0, cv)
+    assert np.allclose(far.vertices.mean(axis=0) - offset, at0.vertices.mean(axis=0), atol=0.05)
+
+
+def test_mesh_base_sizes_out_of_reach_are_config_errors():
+    from polypat.basemesh import mesh_base
+
+    ref = polypat.load(REFERENCE)
+    with pytest.raises(ConfigError, match="exceeds the surface's extent"):
+        mesh_base(ref, "hex", edge_length=1e3)
+    with pytest.raises(ConfigError, match="at most 2,000,000 are made"):
+        mesh_base(ref, "quad", edge_length=1e-4)
