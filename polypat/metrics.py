@@ -297,7 +297,10 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
     closeness = None
     ref = None
     if reference is not None:
+        from .io import match_units
         from .reference import ReferenceSurface
+
+        reference = match_units(reference, mesh)
 
         ref = reference if isinstance(reference, ReferenceSurface) else ReferenceSurface(reference)
         hit = ref.closest(V, exact=True)

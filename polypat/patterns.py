@@ -246,16 +246,16 @@ def resolve(pattern: str, kind: str | None, registry=None):
     return matches[0], canon
 
 
-def _reference_surface(reference):
+def _reference_surface(reference, mesh: PolyMesh | None = None):
+    """A ReferenceSurface from a path, mesh or surface (a mesh in the units of ``mesh``)."""
+    from .io import load_reference, match_units
     from .reference import ReferenceSurface
 
     if isinstance(reference, ReferenceSurface):
         return reference
     if isinstance(reference, (str,)) or hasattr(reference, "__fspath__"):
-        from .io import load_reference
-
         reference = load_reference(reference)
-    return ReferenceSurface(reference)
+    return ReferenceSurface(match_units(reference, mesh) if mesh is not None else reference)
 
 
 def generate(base: PolyMesh, pattern: str, *, reference=None, boundary: str = "complete",
@@ -345,7 +345,7 @@ def project_new_vertices(mesh: PolyMesh, reference) -> PolyMesh:
     """
     from .provenance import KIND_CODE, source
 
-    ref = _reference_surface(reference)
+    ref = _reference_surface(reference, mesh)
     ref.check_near(mesh.vertices, mesh.mean_edge_length)
     tags = source(mesh.vertex_data)
     new = np.ones(mesh.n_vertices, dtype=bool) if tags is None else tags[0] != KIND_CODE["vertex"]

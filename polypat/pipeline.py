@@ -266,6 +266,11 @@ def _validate(cfg: PipelineConfig, *, allow_sweep: bool) -> None:
     for kind in OUTPUT_KINDS:
         if isinstance(out_sec.get(kind), str):
             _check_output_name(kind, out_sec[kind], where)
+    for key, stem in (("name", data.get("name")), ("output.name", out_sec.get("name"))):
+        # the run name becomes the output files' stem: it must not lead out of the output folder
+        if isinstance(stem, str) and (Path(stem).name != stem or stem in (".", "..") or not stem.strip()):
+            raise ConfigError(f"{key}: {stem!r} must be a plain name (it becomes the output files' name), "
+                              "not a path; use output.dir for the folder", path=where)
     if "base" in inp and "pattern" not in data:
         raise ConfigError("input.base needs a [pattern] section with pattern.name "
                           "(or give input.pattern for a finished pattern)", path=where)

@@ -150,6 +150,10 @@ def test_regular_tilings_on_rotational_paraboloid_need_no_deformation(kind):
     assert planarity(lift(mesh, par)).max() < 1e-12
     D = deform(mesh, par, 17.0)
     assert D.consistent and np.abs(D.displacement).max() < 1e-12
+    # a bowl opening downwards too (its path from the rotational paraboloid must not pass the plane)
+    D = deform(mesh, Paraboloid(-0.7, -0.7, 0.4), 17.0)
+    assert D.consistent and np.abs(D.displacement).max() < 1e-12
+    assert deform(lattice.planar("hex", 3, 3), Paraboloid(-1.0, -0.5), 0.0).consistent
 
 
 @pytest.mark.parametrize("pattern", ["6.6.6", "3.4.6.4", "4.8.8"])

@@ -285,6 +285,8 @@ def test_unreadable_input_type_and_bad_output_names(inputs):
     assert "output.obj: 'result.ply' must end with .obj" in msg
     msg = error_of(write(inputs, GOOD.replace("obj = true", 'usd = "../up.usda"')))
     assert "output.usd: '../up.usda' must be a file name, not a path" in msg
+    msg = error_of(write(inputs, 'name = "../../escape"\n' + GOOD))  # the run name is the files' stem
+    assert "name: '../../escape' must be a plain name" in msg
 
 
 def test_optimize_without_reference_and_bad_out_dir(inputs):

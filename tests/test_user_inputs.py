@@ -122,3 +122,34 @@ def test_mesh_base_sizes_out_of_reach_are_config_errors():
         mesh_base(ref, "hex", edge_length=1e3)
     with pytest.raises(ConfigError, match="at most 2,000,000 are made"):
         mesh_base(ref, "quad", edge_length=1e-4)
+
+
+def test_a_reference_in_other_units_is_scaled_to_the_patterns(tmp_path, capsys):
+    m = polypat.load(PATTERN)
+    m.metadata["meters_per_unit"] = 1.0
+    ref = polypat.load(REFERENCE)
+    polypat.save(tmp_path / "ref_cm.usda", ref.with_vertices(ref.vertices * 100), meters_per_unit=0.01)
+    polypat.save(tmp_path / "ref_m.usda", ref, meters_per_unit=1.0)
+    polypat.save(tmp_path / "p.usda", m)
+    cm, metres = polypat.load_reference(tmp_path / "ref_cm.usda"), polypat.load_reference(tmp_path / "ref_m.usda")
+    assert cm.metadata["meters_per_unit"] == 0.01
+    a = polypat.optimize(m, cm, iterations=3)
+    b = polypat.optimize(m, metres, iterations=3)
+    assert np.allclose(a.mesh.vertices, b.mesh.vertices, atol=1e-9)
+    from polypat.metrics import compute
+    assert np.allclose(compute(m, cm).closeness, compute(m, metres).closeness, atol=1e-12)
+    # and on the command line
+    import json
+
+    got = []
+    for ref_file in ("ref_cm.usda", "ref_m.usda"):
+        code, out, _ = run(["metrics", tmp_path / "p.usda", "--reference", tmp_path / ref_file, "--json"], capsys)
+        assert code == 0
+        got.append(json.loads(out)["closeness_mean"])
+    assert got[0] == pytest.approx(got[1], rel=1e-9) and got[0] > 0
+
+
+def test_render_refuses_other_image_types(tmp_path, capsys):
+    code, out, err = run(["render", PATTERN, "-o", tmp_path / "x.jpg"], capsys)
+    _one_line_error(code, out, err, "x.jpg: renders are written as PNG")
+    assert not (tmp_path / "x.jpg").exists()

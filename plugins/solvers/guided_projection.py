@@ -504,11 +504,14 @@ class GuidedProjection:
             converged = True
             message = f"converged: max planarity {pmax:.2e} < {tolerance:.0e} with no step to take"
         returned = accepted
-        if best is not None and best[2] != accepted:
-            x, returned = best[1], best[2]
-            message += f"; returning the best planar iterate (iteration {returned})"
-            if not converged:
+        if best is not None:
+            if not converged:  # planar and fold-free before the run ended (e.g. while settling)
                 converged = True
+                message += f"; max planarity < {tolerance:.0e} since iteration {first_planar}"
+            if best[2] != accepted:
+                x, returned = best[1], best[2]
+                message += (f"; returning the best planar iterate (iteration {returned}, "
+                            f"max planarity {history[returned - 1]['planarity_max']:.2e})")
         info = {"backend": getattr(self.backend, "name", self.backend_name), "lm": self.lm,
                 "assembly": "fixed-pattern" if asm is not None else "sparse-products",
                 "continuation": self.continuation,

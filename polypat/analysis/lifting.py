@@ -168,8 +168,10 @@ class Paraboloid:
         raise AnalysisError(f"unknown principal direction {which!r}; choose flat, curved, first or second")
 
     def blend(self, s: float) -> "Paraboloid":
-        """``(1 - s) * scale * (x^2 + y^2) + s * self``: the path from the rotational paraboloid."""
-        lam = self.scale
+        """``(1 - s) * lam * (x^2 + y^2) + s * self``: the path from the rotational paraboloid,
+        ``lam = +-scale`` with the sign of ``k1 + k2`` (a bowl opening downwards starts from one:
+        from the upward one the path would pass through the plane)."""
+        lam = self.scale if self.k1 + self.k2 >= 0 else -self.scale
         return Paraboloid((1 - s) * lam + s * self.k1, (1 - s) * lam + s * self.k2, self.axes_angle)
 
     def to_dict(self) -> dict:

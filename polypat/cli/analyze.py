@@ -117,21 +117,25 @@ def run(args) -> int:
     else:
         axes_list = [flat_axes(a) for a in candidate_strip_directions(mesh)] or [0.0]
     result = None
+    errors: list[str] = []
     for ax in axes_list:
         par = Paraboloid(k1, k2, np.radians(ax))
         print(f"polypat: deforming for {par.kind} k=({k1:g}, {k2:g}), axes {ax:g} deg", file=sys.stderr)
         try:
             D = deform(mesh, par, args.strips, free=free)
-        except AnalysisError:
+        except AnalysisError as exc:
             if len(axes_list) == 1:
                 raise
+            errors.append(str(exc.reason if hasattr(exc, "reason") else exc))
             continue
         if result is None or (D.consistent and not result.consistent):
             result = D
         if D.consistent:
             break
     if result is None:
-        raise AnalysisError("no strip direction could be tried (all asymptotic)")
+        reasons = sorted(set(errors))
+        raise AnalysisError("no strip direction could be tried: " + "; ".join(reasons) if len(reasons) == 1
+                            else "no strip direction could be tried (" + "; ".join(reasons) + ")")
     if not result.consistent and not args.allow_inconsistent:
         note = "" if decomposable else f" (not strip-decomposable: {why})"
         raise AnalysisError("; ".join(result.problems) + note)

@@ -46,7 +46,8 @@ def register(subparsers) -> None:
                         "directions; 'diagonal' (quad only) turns it 45 degrees so the squares' diagonals follow "
                         "them (the base (4,8,8) needs: its square-octagon edges stay conjugate on negative curvature)")
     p.add_argument("--method", choices=("auto", "isotropic", "field-aligned"), default="auto",
-                   help="triangle-mesh route (default: field-aligned for quad/hex, isotropic for tri)")
+                   help="triangle-mesh route (default auto: isotropic for tri on closed meshes, "
+                        "field-aligned otherwise)")
     p.add_argument("--no-reparametrize", action="store_true",
                    help="parametric surfaces: keep the natural chart (no arc-length reparametrization)")
     add_param_option(p)

@@ -72,7 +72,9 @@ def register(subparsers) -> None:
                    help="add a comparison regularizer: fairness, laplacian, edge-length, angles or area "
                         "(repeatable; weight with --weight NAME=W)")
     p.add_argument("--boundary", default="free", choices=("free", "fixed", "guided"),
-                   help="boundary vertices: move freely, stay fixed, or slide along REF's boundary")
+                   help="boundary vertices: move freely (default), stay fixed, or slide along REF's boundary "
+                        "(guided: recommended when the pattern reaches the edge of an open REF, whose "
+                        "boundary tiles may otherwise slide over the edge)")
     p.add_argument("--backend", default="auto", choices=("auto", "cholmod", "qdldl", "superlu", "cholespy"),
                    help="sparse solver of the linear systems (default auto: cholmod, i.e. CHOLMOD through cvxopt)")
     p.add_argument("--no-settle", dest="settle", action="store_false",

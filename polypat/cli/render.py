@@ -52,6 +52,8 @@ def run(args) -> int:
     from ..io import load, load_reference
     from ..render import render
 
+    if Path(args.output).suffix.lower() != ".png":
+        raise PolypatError("renders are written as PNG: give a .png file name", path=args.output)
     mesh = load(args.mesh, args.name)
     reference = load_reference(args.reference) if args.reference else None
     if args.color == "closeness" and reference is None:

@@ -17,7 +17,7 @@ from ..errors import FormatError, MeshError, PolypatError
 from ..mesh import PolyMesh
 from .atomic import atomic_path
 
-__all__ = ["load", "load_reference", "load_all", "save", "select", "format_for", "atomic_path"]
+__all__ = ["load", "load_reference", "match_units", "load_all", "save", "select", "format_for", "atomic_path"]
 
 
 @contextmanager
@@ -172,6 +172,23 @@ def load_reference(path, name: str | None = None, **options) -> PolyMesh:
         except PolypatError as exc:
             raise MeshError(f"invalid reference surface: {exc.reason}", path=path) from exc
     return mesh
+
+
+def match_units(reference, mesh: PolyMesh):
+    """``reference`` scaled into the units of ``mesh`` when both record theirs and they differ.
+
+    Only USD files record units (``metersPerUnit``, kept as ``metadata["meters_per_unit"]``); a
+    reference in centimetres and a pattern in metres would otherwise be fitted to a surface a
+    hundredth of the size. Anything that is not a :class:`PolyMesh` with units is returned as is.
+    """
+    if not isinstance(reference, PolyMesh) or not isinstance(mesh, PolyMesh):
+        return reference
+    a, b = reference.metadata.get("meters_per_unit"), mesh.metadata.get("meters_per_unit")
+    if a is None or b is None or float(a) == float(b):
+        return reference
+    out = reference.with_vertices(reference.vertices * (float(a) / float(b)))
+    out.metadata["meters_per_unit"] = float(b)
+    return out
 
 
 def save(path, meshes: PolyMesh | Sequence[PolyMesh], *, format: str | None = None, **options) -> Path:

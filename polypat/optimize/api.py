@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import time
 from typing import Callable, Mapping, Sequence
 
@@ -76,8 +77,11 @@ def optimize(
     ----------
     mesh : PolyMesh
         The pattern (any face degrees; triangles need no planarity).
-    reference : PolyMesh, trimesh.Trimesh, (V, F) or ReferenceSurface, optional
-        The reference surface (triangulated). Required by the closeness and boundary terms.
+    reference : path, PolyMesh, trimesh.Trimesh, (V, F) or ReferenceSurface, optional
+        The reference surface (triangulated; a path is read with :func:`polypat.load_reference`).
+        Required by the closeness and boundary terms. A mesh whose ``metadata`` records other
+        units than the pattern's (USD ``metersPerUnit``) is scaled into the pattern's units.
+        A pattern lying more than 5 mean edge lengths (median) from it is refused.
     weights : mapping, optional
         Term name -> weight, overriding the defaults (planarity 1, closeness 0.1,
         self-intersection 1, edge-ratio and min-edge 0.01).
@@ -135,7 +139,11 @@ def optimize(
         raise OptimizationError("the pattern has non-finite vertex coordinates")
     reg = get_registry()
     frame = Frame.for_mesh(mesh)
-    ref = _reference_surface(reference, frame) if reference is not None else None
+    from ..io import load_reference, match_units
+
+    if isinstance(reference, (str, os.PathLike)):
+        reference = load_reference(reference)
+    ref = _reference_surface(match_units(reference, mesh), frame) if reference is not None else None
     if ref is not None:
         ref.check_near(frame.to_normalized(mesh.vertices), 1.0)
     fixed = np.zeros(mesh.n_vertices, dtype=bool)
