@@ -243,7 +243,9 @@ def _execute(job_id: str, config: PipelineConfig, job_dir: str, params: dict, in
 
         render(r.mesh, out / THUMBNAIL, size=THUMBNAIL_SIZE, title=job_id[-40:])
         result.status = "ok"
-        result.metrics = r.metrics
+        result.metrics = dict(r.metrics)
+        if r.optimization is not None:  # planar to the tolerance (and fold-free), as the optimizer says
+            result.metrics["converged"] = bool(r.optimization.converged)
         result.outputs = {**{k: p.name for k, p in r.outputs.items()}, "thumbnail": THUMBNAIL}
     except PolypatError as exc:
         result.error = str(exc)
@@ -496,6 +498,7 @@ def _write_summary(res: BatchResult, jobs: list[Job]) -> dict[str, Path]:
         row = {"job": r.id, "status": r.status, "config": str(cfg.source or ""),
                "pattern": r.params.get("pattern", cfg.section("pattern").get("name", "")),
                **{f"param:{k}": _param_text(r.params[k]) for k in param_keys if k in r.params},
+               "converged": r.metrics.get("converged", ""),
                **{m: r.metrics.get(m, "") for m in SUMMARY_METRICS},
                "elapsed_s": r.elapsed, "error": r.error or "",
                "thumbnail": f"{r.id}/{r.outputs['thumbnail']}" if "thumbnail" in r.outputs else "",

@@ -138,6 +138,14 @@ def test_fixed_and_guided_boundary():
                  boundary="guided")
     Vb = g.mesh.vertices[m2.boundary_vertex_mask]
     assert np.abs(np.abs(Vb[:, :2]).max(axis=1) - 3.0).max() < 0.02
+    # the default ('edge') holds them on the curve too; 'free' lets them go
+    m3 = m2.with_vertices(m2.vertices + rng.normal(0, 0.05, m2.vertices.shape))
+    e = optimize(m3, ref2, iterations=30)
+    assert [t["inner"] for t in e.problem["terms"] if t["name"] == "boundary"] == ["free"]
+    Vb = e.mesh.vertices[m2.boundary_vertex_mask]
+    assert np.abs(np.abs(Vb[:, :2]).max(axis=1) - 3.0).max() < 0.02
+    Vf = optimize(m3, ref2, iterations=30, boundary="free").mesh.vertices[m2.boundary_vertex_mask]
+    assert np.abs(np.abs(Vf[:, :2]).max(axis=1) - 3.0).max() > 0.05
 
 
 def test_solver_backends_agree():

@@ -71,6 +71,10 @@ class GuidedBoundary(EnergyTerm):
         the reference surface's boundary curve is held on that curve. Default 0.25.
     candidates : int
         Reference boundary segments examined per vertex (nearest midpoints).
+    inner : {'slide', 'free'}
+        The other boundary vertices: held on their own boundary line (``slide``, the
+        ``boundary='guided'`` mode) or left free (``free``, the ``boundary='edge'`` mode: only
+        a pattern that reaches the reference's edge is held there).
     """
 
     name = "boundary"
@@ -78,15 +82,24 @@ class GuidedBoundary(EnergyTerm):
     units = "length"
     role = "constraint"
 
-    def __init__(self, problem, *, on_boundary: float = 0.25, candidates: int = 8):
+    def __init__(self, problem, *, on_boundary: float = 0.25, candidates: int = 8, inner: str = "slide"):
         if problem.reference is None:
             raise OptimizationError("energy term 'boundary' needs a reference surface")
+        if inner not in ("slide", "free"):
+            raise OptimizationError(f"boundary: inner must be 'slide' or 'free', got {inner!r}")
         self.problem = problem
         self.on_boundary = float(on_boundary)
+        self.inner_mode = inner
         ref = problem.reference
         mesh = problem.mesh
         allb = np.flatnonzero(mesh.boundary_vertex_mask)
         seg = boundary_segments(ref.V, ref.F)
+        if len(seg) and len(allb) and inner == "free":
+            # only vertices near the reference's boundary matter: skip the curve search (and the
+            # KD-tree's import) when none is within reach of a boundary vertex of the reference
+            reach = self.on_boundary + float(np.linalg.norm(ref.V[seg[:, 1]] - ref.V[seg[:, 0]], axis=1).max())
+            if _min_distances(mesh.vertices[allb], ref.V[np.unique(seg)]).min() > reach:
+                seg = seg[:0]
         self.A = ref.V[seg[:, 0]] if len(seg) else np.zeros((0, 3))
         self.B = ref.V[seg[:, 1]] if len(seg) else np.zeros((0, 3))
         self.k = int(min(candidates, len(seg)))
@@ -99,7 +112,7 @@ class GuidedBoundary(EnergyTerm):
         else:
             on = np.zeros(len(allb), dtype=bool)
         self.verts = allb[on]  # held on the reference boundary curve
-        self.inner = allb[~on]  # held on their own boundary line
+        self.inner = allb[~on] if inner == "slide" else allb[:0]  # held on their own boundary line
         self.v0 = mesh.vertices[self.inner].copy()
         self.out = outward_directions(mesh, self.inner) if len(self.inner) else np.zeros((0, 3))
         self.foot = np.zeros((len(self.verts), 3))
@@ -137,5 +150,14 @@ class GuidedBoundary(EnergyTerm):
         return [(r, J)]
 
     def info(self):
-        return {**super().info(), "on_boundary": self.on_boundary, "on_reference_boundary": int(len(self.verts)),
-                "on_own_boundary": int(len(self.inner))}
+        return {**super().info(), "on_boundary": self.on_boundary, "inner": self.inner_mode,
+                "on_reference_boundary": int(len(self.verts)), "on_own_boundary": int(len(self.inner))}
+
+
+def _min_distances(P: np.ndarray, Q: np.ndarray, chunk: int = 2048) -> np.ndarray:
+    """(len(P),) distance of each point of P to its nearest point of Q (brute force, in chunks)."""
+    out = np.empty(len(P))
+    for i in range(0, len(P), chunk):
+        d2 = ((P[i:i + chunk, None, :] - Q[None, :, :]) ** 2).sum(axis=2)
+        out[i:i + chunk] = np.sqrt(d2.min(axis=1))
+    return out

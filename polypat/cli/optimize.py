@@ -71,10 +71,10 @@ def register(subparsers) -> None:
     p.add_argument("--regularizer", action="append", default=[], metavar="NAME",
                    help="add a comparison regularizer: fairness, laplacian, edge-length, angles or area "
                         "(repeatable; weight with --weight NAME=W)")
-    p.add_argument("--boundary", default="free", choices=("free", "fixed", "guided"),
-                   help="boundary vertices: move freely (default), stay fixed, or slide along REF's boundary "
-                        "(guided: recommended when the pattern reaches the edge of an open REF, whose "
-                        "boundary tiles may otherwise slide over the edge)")
+    p.add_argument("--boundary", default="edge", choices=("edge", "free", "fixed", "guided"),
+                   help="boundary vertices: edge (default) holds those that start on REF's boundary on it "
+                        "and leaves the others free; free; fixed; guided (as edge, the others slide along "
+                        "the pattern's own boundary)")
     p.add_argument("--backend", default="auto", choices=("auto", "cholmod", "qdldl", "superlu", "cholespy"),
                    help="sparse solver of the linear systems (default auto: cholmod, i.e. CHOLMOD through cvxopt)")
     p.add_argument("--no-settle", dest="settle", action="store_false",
@@ -138,6 +138,8 @@ def run(args) -> int:
     terms = [(t, {}) for t in DEFAULT_TERMS]
     if args.boundary == "guided":
         terms.append(("boundary", {}))
+    elif args.boundary == "edge":
+        terms.append(("boundary", {"inner": "free"}))
     terms += _symmetry_terms(mesh, args.symmetry, euclidean=args.euclidean, strips=args.strips, reference=reference,
                              anchor=args.anchor)
     terms += [(name, {}) for name in args.regularizer]
