@@ -29,10 +29,12 @@ from polypat.vectors import perpendicular_frame
 
 
 def boundary_segments(V: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """(S, 2) vertex pairs of the boundary edges of a triangle mesh."""
-    e = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
-    u, cnt = np.unique(e, axis=0, return_counts=True)
-    return u[cnt == 1]
+    """(S, 2) vertex pairs of the boundary edges (used by one triangle) of a triangle mesh."""
+    e = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1).astype(np.int64)
+    n = max(int(len(V)), int(e.max(initial=-1)) + 1, 1)
+    u, cnt = np.unique(e[:, 0] * n + e[:, 1], return_counts=True)  # 1D keys: ~10x faster than rows
+    b = u[cnt == 1]
+    return np.stack([b // n, b % n], axis=1)
 
 
 def outward_directions(mesh, verts: np.ndarray) -> np.ndarray:
@@ -154,7 +156,7 @@ class GuidedBoundary(EnergyTerm):
                 "on_reference_boundary": int(len(self.verts)), "on_own_boundary": int(len(self.inner))}
 
 
-def _min_distances(P: np.ndarray, Q: np.ndarray, chunk: int = 2048) -> np.ndarray:
+def _min_distances(P: np.ndarray, Q: np.ndarray, chunk: int = 512) -> np.ndarray:
     """(len(P),) distance of each point of P to its nearest point of Q (brute force, in chunks)."""
     out = np.empty(len(P))
     for i in range(0, len(P), chunk):
