@@ -7,7 +7,7 @@ height field (the same surface shape at three resolutions), report:
   first drops below 1e-3, counted from the call of ``optimize`` (setup included: reference
   structures, sparsity pattern) and over the iterations alone; total time, iterations;
 * libigl's ``planarize_quad_mesh`` time doubles as a yardstick of the machine's speed of the
-  day (same code, same input: 262 s on 2026-12-16, 143 s on 2026-12-17);
+  day (same code, same input: 262 s on 2026-12-16, 142-147 s on 2026-12-17);
 * the average time per iteration split into closest point (term updates), assembly,
   factorization (+ back substitution) and energy evaluations;
 * final quality: planarity, min edge / mean edge, closeness max and mean (/ mean edge),

@@ -223,6 +223,12 @@ def test_bad_requests_are_pattern_errors():
         generate(base, "truncate", bogus=1)
     with pytest.raises(PatternError, match="ratio"):
         generate(base, "truncate", ratio=(0.1, 0.2))
+    for op, bad in (("truncate", (0, 0.5, -1, 5)), ("expand", (0, 1, 1.5))):  # edges would collapse
+        for r in bad:
+            with pytest.raises(PatternError, match="must lie strictly between"):
+                generate(base, op, ratio=r)
+        with pytest.raises(PatternError, match="must lie strictly between"):
+            generate(base, op, ratio={6: 0.0, 3: 0.2})
     mixed = PolyMesh(np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [2, 0.5, 0.0], [1.2, 2, 0],
                                [0.5, 2.5, 0], [-0.2, 2, 0]]),
                      [[0, 1, 2, 3], [1, 4, 2], [2, 5, 6, 7, 3]])

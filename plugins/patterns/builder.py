@@ -79,11 +79,12 @@ def fan_cycles(topo: Topology, per_halfedge: list[np.ndarray], vertex_mask: np.n
 
 # ------------------------------------------------------------------ options
 def per_face(topo: Topology, value: Any, default: Callable[[int], Any], name: str,
-             size: int) -> tuple[np.ndarray, dict]:
+             size: int, within: tuple[float, float] | None = None) -> tuple[np.ndarray, dict]:
     """Resolve a geometric option to one row of ``size`` numbers per base face.
 
     ``value`` is None (``default(degree)`` per face degree), a number / tuple for every face,
-    or a mapping ``{degree: number-or-tuple}`` (other degrees use the default).
+    or a mapping ``{degree: number-or-tuple}`` (other degrees use the default). ``within``:
+    the open interval every value must lie in (at its ends the pattern's edges collapse).
 
     Returns
     -------
@@ -101,6 +102,9 @@ def per_face(topo: Topology, value: Any, default: Callable[[int], Any], name: st
         if arr.size != size or not np.all(np.isfinite(arr)):
             want = "a number" if size == 1 else f"{size} numbers"
             raise PatternError(f"option {name} must be {want} (or a dict face degree -> value), got {v!r}")
+        if within is not None and not np.all((arr > within[0]) & (arr < within[1])):
+            raise PatternError(f"option {name} must lie strictly between {within[0]:g} and {within[1]:g} "
+                               f"(at the ends edges collapse), got {v!r}")
         table[d] = arr
     out = np.zeros((topo.nF, size))
     for d, arr in table.items():

@@ -33,7 +33,7 @@ class Expand(Operator):
     option_names = ("ratio",)
 
     def build(self, topo, b, *, boundary, ratio=None, **_):
-        l_face, used = per_face(topo, ratio, expand_ratio, "ratio", 1)
+        l_face, used = per_face(topo, ratio, expand_ratio, "ratio", 1, within=(0.0, 1.0))
         lc = l_face[topo.cf]
         P = (1 - lc) * topo.V[topo.orig] + lc * topo.centroids[topo.cf]
         S = b.vertices("corner", np.arange(topo.H), P)

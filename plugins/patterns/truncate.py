@@ -31,7 +31,7 @@ class Truncate(Operator):
     option_names = ("ratio",)
 
     def build(self, topo, b, *, boundary, ratio=None, **_):
-        x_face, used = per_face(topo, ratio, truncate_ratio, "ratio", 1)
+        x_face, used = per_face(topo, ratio, truncate_ratio, "ratio", 1, within=(0.0, 0.5))
         x = topo.edge_mean(x_face[:, 0])
         ends = topo.edges.ravel()  # end 2e + j is at vertex edges[e, j]
         other = topo.edges[:, ::-1].ravel()
