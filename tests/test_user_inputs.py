@@ -153,3 +153,13 @@ def test_render_refuses_other_image_types(tmp_path, capsys):
     code, out, err = run(["render", PATTERN, "-o", tmp_path / "x.jpg"], capsys)
     _one_line_error(code, out, err, "x.jpg: renders are written as PNG")
     assert not (tmp_path / "x.jpg").exists()
+
+
+def test_a_picture_renamed_to_stl_is_a_format_error(tmp_path, capsys):
+    from PIL import Image
+
+    Image.new("RGB", (8, 8)).save(tmp_path / "pic.png")
+    (tmp_path / "pic.stl").write_bytes((tmp_path / "pic.png").read_bytes())
+    code, out, err = run(["info", tmp_path / "pic.stl"], capsys)
+    _one_line_error(code, out, err, "pic.stl: ")
+    assert "ModuleNotFoundError" not in err and "charset" not in err  # not a missing dependency

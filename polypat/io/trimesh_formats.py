@@ -57,6 +57,11 @@ def read_trimesh(path) -> list[PolyMesh]:
     p = Path(path)
     try:
         loaded = trimesh.load(str(p), process=False, file_type=_TYPES.get(p.suffix.lower()))
+    except ImportError:
+        # trimesh reaches for optional modules (e.g. charset_normalizer) only when it cannot parse
+        # the bytes as the format: the file is not what its ending says
+        kind = _TYPES.get(p.suffix.lower(), p.suffix.lstrip(".")).upper()
+        raise FormatError(f"not a readable {kind} file", path=path) from None
     except Exception as exc:  # trimesh raises many kinds of errors for bad files
         raise FormatError(f"cannot read with trimesh: {type(exc).__name__}: {_short(exc)}", path=path) from None
     if isinstance(loaded, trimesh.Scene):
