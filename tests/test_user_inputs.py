@@ -163,3 +163,11 @@ def test_a_picture_renamed_to_stl_is_a_format_error(tmp_path, capsys):
     code, out, err = run(["info", tmp_path / "pic.stl"], capsys)
     _one_line_error(code, out, err, "pic.stl: ")
     assert "ModuleNotFoundError" not in err and "charset" not in err  # not a missing dependency
+
+
+@pytest.mark.parametrize("value", ["-1", "0", "nan"])
+def test_tolerance_must_be_positive(tmp_path, capsys, value):
+    code, out, err = run(["optimize", PATTERN, "--reference", REFERENCE, "-o", tmp_path / "o.usda",
+                          "--tolerance", value, "-q"], capsys)
+    _one_line_error(code, out, err, "tolerance must be a positive number")
+    assert not (tmp_path / "o.usda").exists()

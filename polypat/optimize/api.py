@@ -144,6 +144,9 @@ def optimize(
         raise OptimizationError(f"unknown boundary mode {boundary!r}; choose one of {', '.join(BOUNDARY_MODES)}")
     if int(iterations) < 0:
         raise OptimizationError("iterations must be >= 0")
+    for label, value in (("tolerance", tolerance), ("step_tolerance", step_tolerance)):
+        if not (np.isfinite(float(value)) and float(value) > 0):
+            raise OptimizationError(f"{label} must be a positive number, got {value!r}")
     if not np.all(np.isfinite(mesh.vertices)):
         raise OptimizationError("the pattern has non-finite vertex coordinates")
     reg = get_registry()
