@@ -171,3 +171,18 @@ def test_tolerance_must_be_positive(tmp_path, capsys, value):
                           "--tolerance", value, "-q"], capsys)
     _one_line_error(code, out, err, "tolerance must be a positive number")
     assert not (tmp_path / "o.usda").exists()
+
+
+def test_strict_exit_status_when_not_converged(tmp_path, capsys):
+    from polypat import lattice
+
+    f = lambda x, y: 0.05 * (x * x - y * y)  # noqa: E731
+    polypat.save(tmp_path / "p.usda", lattice.lift(lattice.planar("hex", 5, 5), f))
+    polypat.save(tmp_path / "ref.usda", lattice.lift(lattice.planar("tri", 40, 46, edge_length=0.4), f))
+    argv = ["optimize", tmp_path / "p.usda", "--reference", tmp_path / "ref.usda", "-o", tmp_path / "o.usda", "-q",
+            "--iterations", "1"]
+    assert run(argv, capsys)[0] == 0                      # one iteration: not converged, still status 0
+    assert run(argv + ["--strict"], capsys)[0] == 4       # ... unless asked
+    assert (tmp_path / "o.usda").exists()                 # the outputs are written either way
+    argv[-1] = "100"
+    assert run(argv + ["--strict"], capsys)[0] == 0

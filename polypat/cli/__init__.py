@@ -4,6 +4,7 @@ Each subcommand lives in its own module in this package and exposes
 ``register(subparsers)`` which adds its parser and sets ``func(args) -> int``.
 User errors (:class:`~polypat.errors.PolypatError`) print one line and exit 2;
 anything else is a bug: one line and exit 3. ``--verbose`` shows the traceback.
+``optimize --strict`` and ``run --strict`` exit 4 when the optimization did not converge.
 """
 
 from __future__ import annotations

@@ -83,6 +83,9 @@ def register(subparsers) -> None:
                         "iterations have passed, and return the best planar iterate)")
     p.add_argument("--name", help="which mesh of a multi-mesh PATTERN file")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    p.add_argument("--strict", action="store_true",
+                   help="exit with status 4 when the run did not converge (outputs are still written); "
+                        "for scripts that stop on a bad result")
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -170,4 +173,4 @@ def run(args) -> int:
         print_json(report)
     elif not args.quiet:
         print(format_summary(res.metrics.summary), file=sys.stderr)
-    return 0
+    return 4 if args.strict and not res.converged else 0

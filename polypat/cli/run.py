@@ -30,6 +30,8 @@ def register(subparsers) -> None:
     p.add_argument("-o", "--output", metavar="DIR",
                    help="output folder (default: [output].dir, else <config folder>/<name>-out)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    p.add_argument("--strict", action="store_true",
+                   help="exit with status 4 when the optimization did not converge (outputs are still written)")
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -55,4 +57,5 @@ def run(args) -> int:
         print(f"polypat: {result.name}: {', '.join(parts)} ({result.elapsed:.1f} s)", file=sys.stderr)
         for kind, path in result.outputs.items():
             print(f"polypat: wrote {kind}: {path}", file=sys.stderr)
-    return 0
+    opt = result.report.get("optimization") or {}
+    return 4 if args.strict and opt and not opt.get("converged", True) else 0
