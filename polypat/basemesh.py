@@ -716,6 +716,10 @@ def mesh_base(
     out = out.with_vertices(out.vertices + offset).copy(name=f"{kind}_base")
     report = base_report(out, kind)
     report.update({"route": "mesh", "method": method, "target_edge_length": L})
+    big = int(np.count_nonzero(out.face_counts > 8))
+    if method == "isotropic" and big and mesh.boundary_edge_mask.any():
+        report["warnings"] = [f"{big} faces of degree > 8 along the open boundary (isotropic remeshing keeps "
+                              "every boundary vertex of the input); method 'field-aligned' avoids them"]
     out.metadata.update({"base": report, "base_kind": kind})
     return out
 

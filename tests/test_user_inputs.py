@@ -186,3 +186,15 @@ def test_strict_exit_status_when_not_converged(tmp_path, capsys):
     assert (tmp_path / "o.usda").exists()                 # the outputs are written either way
     argv[-1] = "100"
     assert run(argv + ["--strict"], capsys)[0] == 0
+
+
+def test_isotropic_hex_base_on_an_open_mesh_warns_about_its_boundary_faces():
+    pytest.importorskip("gpytoolbox")
+    from polypat.basemesh import mesh_base
+
+    ref = polypat.load(REFERENCE)
+    assert ref.boundary_edge_mask.any()
+    iso = mesh_base(ref, "hex", method="isotropic", edge_length=0.5)
+    assert (iso.face_counts > 8).any()
+    assert "faces of degree > 8" in iso.metadata["base"]["warnings"][0]
+    assert "warnings" not in mesh_base(ref, "hex", edge_length=0.5).metadata["base"]  # auto: field-aligned

@@ -100,4 +100,6 @@ def run(args) -> int:
     if args.json:
         print_json({**report, "output": str(path)})
     print(f"polypat: wrote {path}: {summary_line(report)}", file=sys.stderr)
+    for w in report.get("warnings", []):
+        print(f"polypat: warning: {w}", file=sys.stderr)
     return 0
