@@ -399,8 +399,11 @@ def _run_pending(pending: list[tuple[Job, Path]], jobs: int, scheduler, on_done:
 
             ctx.set_forkserver_preload(["polypat._worker_warmup"])
             forkserver.ensure_running()
-        pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx)
-    with pool:
+        # workers ignore Ctrl-C: the main process cancels what is queued and stops them (with the
+        # pool's context manager, Ctrl-C waited for every queued job, and a worker interrupted
+        # while holding the queue's lock hung the batch for good)
+        pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_ignore_sigint)
+    try:
         futures = {pool.submit(_execute, *a): a for a in args}
         for fut in as_completed(futures):
             a = futures[fut]
@@ -409,6 +412,21 @@ def _run_pending(pending: list[tuple[Job, Path]], jobs: int, scheduler, on_done:
             except Exception as exc:  # BrokenProcessPool: a worker was killed
                 on_done(JobResult(a[0], "failed", a[3], error=f"worker failed: {exc}",
                                   input_hash=a[4]).to_dict())
+    except BaseException:
+        procs = list((getattr(pool, "_processes", None) or {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:  # running jobs are abandoned: they wrote no job.json, so they count as not run
+            proc.terminate()
+        for proc in procs:
+            proc.join(timeout=5)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _ignore_sigint() -> None:
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def batch(configs, out_dir=None, *, jobs: int = 1, scheduler=None, resume: bool = True,

@@ -206,6 +206,33 @@ def test_process_pool_equals_serial(inputs, serial, tmp_path):
     assert metrics_by_id(res) == metrics_by_id(serial)
 
 
+def test_interrupted_process_pool_stops_its_workers(inputs, serial, tmp_path, monkeypatch):
+    """Ctrl-C in the main process of a -j 2 batch: queued jobs are cancelled, workers stopped
+    (before: the pool waited for every queued job, and could hang on a worker's queue lock)."""
+    import multiprocessing as mp
+
+    import polypat.batch as pb
+
+    real = pb.JobResult.from_dict
+    calls = []
+
+    def interrupted(d):
+        calls.append(1)
+        raise KeyboardInterrupt  # arrives while the first result is being recorded
+
+    monkeypatch.setattr(pb.JobResult, "from_dict", staticmethod(interrupted))
+    out = tmp_path / "out"
+    with pytest.raises(KeyboardInterrupt):
+        batch(inputs / "sweep.toml", out, jobs=2, progress=False)
+    assert calls == [1]
+    assert not [c for c in mp.active_children() if "Process" in type(c).__name__ and c.is_alive()]
+    assert len(list(out.glob(f"*/{JOB_FILE}"))) < 6  # the queued jobs did not all run after the interrupt
+    monkeypatch.setattr(pb.JobResult, "from_dict", real)
+    res = batch(inputs / "sweep.toml", out, jobs=2, progress=False)
+    assert res.count("ok") + res.count("skipped") == 6
+    assert metrics_by_id(res) == metrics_by_id(serial)
+
+
 def test_dask_cluster_equals_serial(inputs, serial, tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, protocol="tcp",
