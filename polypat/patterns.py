@@ -258,6 +258,20 @@ def _reference_surface(reference, mesh: PolyMesh | None = None):
     return ReferenceSurface(match_units(reference, mesh) if mesh is not None else reference)
 
 
+def _blame_plugin(kind: str, name: str, what: str, exc: Exception) -> None:
+    """Raise a one-line :class:`~polypat.errors.PluginError` naming a third-party plugin whose
+    ``name`` raised ``exc`` (a bug in polypat's own plugins stays an internal error)."""
+    from .errors import PluginError, PolypatError
+    from .registry import get_registry
+
+    if isinstance(exc, PolypatError):
+        return
+    info = get_registry().third_party(kind, name)
+    if info is not None:
+        raise PluginError(f"{what} {name!r} of plugin {info.name!r} ({info.distribution} {info.version}) "
+                          f"failed: {type(exc).__name__}: {exc}") from exc
+
+
 def generate(base: PolyMesh, pattern: str, *, reference=None, boundary: str = "complete",
              hand: str = "right", base_kind: str | None = None, attributes: Iterable[str] = (),
              **options: Any) -> PolyMesh:
@@ -324,6 +338,9 @@ def generate(base: PolyMesh, pattern: str, *, reference=None, boundary: str = "c
         out = op.apply(base, boundary=boundary, hand=hand, base_kind=kind, **options)
     except MeshError as exc:
         raise PatternError(f"{desc.name}: {exc.reason}") from exc
+    except Exception as exc:
+        _blame_plugin("pattern", desc.name, "pattern operator", exc)
+        raise
     meta = out.metadata
     meta["pattern"] = name
     meta.setdefault("operator", desc.name)

@@ -217,6 +217,12 @@ class Registry:
         """The plugin that registered ``name``."""
         return self._owner.get((kind, _normalize(name)))
 
+    def third_party(self, kind: str, name: str) -> PluginInfo | None:
+        """The plugin that registered ``name`` if it comes from another distribution than polypat."""
+        owner = self.owner(kind, name)
+        info = next((p for p in self.plugins if p.name == owner), None)
+        return info if info is not None and info.distribution != CORE_DISTRIBUTION else None
+
 
 _DIST_NAMES: dict[str, str] = {}
 

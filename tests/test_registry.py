@@ -232,3 +232,35 @@ def test_example_plugin_operator_works(example_site, monkeypatch, plugin_autoloa
     finally:
         sys.modules.pop("polypat_example_plugin", None)
         sys.modules.pop("polypat_example_plugin.centroid", None)
+
+
+BAD_OP = """
+from polypat import hookimpl, PatternDescriptor
+
+class Op:
+    def apply(self, base, **options):
+        raise ValueError("boom in plugin operator")
+
+@hookimpl
+def polypat_register_patterns():
+    return [PatternDescriptor(name="my-badop", description="raises", factory=Op)]
+"""
+
+
+def test_a_failing_third_party_operator_is_named(tmp_path, monkeypatch, plugin_autoload):
+    from polypat.errors import PluginError
+    from polypat.registry import reset_registry
+
+    site = tmp_path / "site"
+    site.mkdir()
+    write_dist(site, "bad-op-dist", "0.3", {"badop": "pp_badop"}, {"pp_badop": BAD_OP})
+    monkeypatch.syspath_prepend(str(site))
+    reset_registry()
+    try:
+        base = polypat.load(ROOT / "samples" / "meshes" / "hex_patch.usda")
+        with pytest.raises(PluginError, match=r"pattern operator 'my-badop' of plugin 'badop' \(bad-op-dist 0\.3\) "
+                                              r"failed: ValueError: boom in plugin operator"):
+            polypat.generate(base, "my-badop")
+        assert polypat.generate(base, "3.4.6.4").n_faces > base.n_faces  # the built-ins still work
+    finally:
+        sys.modules.pop("pp_badop", None)
