@@ -62,9 +62,9 @@ KINDS = lattice.KINDS
 _SQ3 = np.sqrt(3.0)
 #: regular face degree and interior vertex valence per kind
 REGULAR = {"tri": (3, 6), "quad": (4, 4), "hex": (6, 3)}
-#: face area of a regular cell with unit edge
 #: largest base :func:`mesh_base` makes (remeshers need ~5 kB per face; 2M faces ~ 10 GB)
 MAX_MESH_BASE_FACES = 2_000_000
+#: face area of a regular cell with unit edge
 _CELL_AREA = {"tri": _SQ3 / 4, "quad": 1.0, "hex": 1.5 * _SQ3}
 REMESH_EXTRA = "pip install 'polypat[remesh]'"
 

@@ -13,11 +13,6 @@ from polypat.optimize import EnergyTerm, ResidualGroup
 from polypat.metrics import pca_planes
 
 
-def pca_normals(V: np.ndarray, mesh, faces: np.ndarray) -> np.ndarray:
-    """Unit least-squares plane normals (smallest PCA axis) of the given faces."""
-    return pca_planes(mesh, V, faces)[0]
-
-
 class Planarity(EnergyTerm):
     """Eq. 2: edges orthogonal to a unit face normal (faces of degree >= 4).
 
@@ -56,7 +51,7 @@ class Planarity(EnergyTerm):
             return
         V = problem.vertices_of(x)
         N = problem.block_of(x, "normals")
-        n_new = pca_normals(V, problem.mesh, self.faces)
+        n_new = pca_planes(problem.mesh, V, self.faces)[0]  # least-squares plane normals
         old = N[self.faces]
         ref = np.where(np.linalg.norm(old, axis=1, keepdims=True) > 0, old, problem.mesh.face_normals[self.faces])
         sign = np.where(np.einsum("ij,ij->i", n_new, ref) < 0, -1.0, 1.0)

@@ -403,10 +403,10 @@ class GuidedProjection:
                             t0 = time.perf_counter()
                             Ea, ena = problem.energy(xa)
                             split["energy"] += time.perf_counter() - t0
-                            if np.isfinite(Ea) and Ea <= E0 * (1 + 1e-12) + 1e-300 and defects0 is None:
+                            lower = bool(np.isfinite(Ea) and Ea <= E0 * (1 + 1e-12) + 1e-300)
+                            if lower and defects0 is None:
                                 defects0 = sum(t.defects(x) for t in problem.terms)
-                            if (np.isfinite(Ea) and Ea <= E0 * (1 + 1e-12) + 1e-300
-                                    and sum(t.defects(xa) for t in problem.terms) <= defects0):
+                            if lower and sum(t.defects(xa) for t in problem.terms) <= defects0:
                                 ok, partial, x1, E1, energies1, step = True, True, xa, Ea, ena, alpha * step
                                 break
                             alpha *= 0.5

@@ -138,11 +138,7 @@ def run(args) -> int:
         atomic.check_writable(args.report)
     mesh = load(args.pattern, args.name)
     reference = load_reference(args.reference)
-    terms = [(t, {}) for t in DEFAULT_TERMS]
-    if args.boundary == "guided":
-        terms.append(("boundary", {}))
-    elif args.boundary == "edge":
-        terms.append(("boundary", {"inner": "free"}))
+    terms = [(t, {}) for t in DEFAULT_TERMS]  # optimize() adds the boundary term of the mode
     terms += _symmetry_terms(mesh, args.symmetry, euclidean=args.euclidean, strips=args.strips, reference=reference,
                              anchor=args.anchor)
     terms += [(name, {}) for name in args.regularizer]

@@ -299,8 +299,8 @@ def _write_history(um, mesh: PolyMesh, frames, y_up: bool, double_points: bool) 
             raise FormatError(f"history frame {k} of mesh {mesh.name!r} must be finite with shape "
                               f"{mesh.vertices.shape}, got {V.shape}")
         V = _to_y_up(V) if y_up else V
-        origin = um.GetPrim().GetCustomDataByKey("polypat:local_origin")
-        _set_points(um, V - np.array(origin) if origin is not None else V, double_points, time=k)
+        ops = um.GetOrderedXformOps()  # the mesh's local origin, if _write_mesh gave it one
+        _set_points(um, V - np.array(ops[0].Get()) if ops else V, double_points, time=k)
     return len(frames)
 
 
@@ -320,7 +320,6 @@ def _write_mesh(stage, prim_path: str, mesh: PolyMesh, y_up: bool, double_points
         # 5e-3 instead of 4e-4; 1e7 m, a vertex off by 1 m). The mesh's own translate (double)
         # carries the position, points are relative to it.
         um.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Vec3d(*map(float, offset)))
-        prim.SetCustomDataByKey("polypat:local_origin", Gf.Vec3d(*map(float, offset)))
         V = V - offset
     _set_points(um, V, double_points)
     um.CreateFaceVertexCountsAttr().Set(Vt.IntArray.FromNumpy(mesh.face_counts.astype(np.int32)))
