@@ -36,7 +36,7 @@ measured 4e-6 for triangles of size 0.07 and moves of 0.003
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -83,6 +83,13 @@ class ClosestPoints:
 
     def __len__(self) -> int:
         return len(self.faces)
+
+    def copy(self) -> "ClosestPoints":
+        """A deep copy (arrays and stats)."""
+        return ClosestPoints(**{f.name: (getattr(self, f.name).copy()) for f in fields(self)})
+
+
+_RECENT = 4  # all-exact query results kept for repeated queries of the same points
 
 
 class ReferenceSurface:
@@ -131,6 +138,7 @@ class ReferenceSurface:
         self._inv_den = np.divide(1.0, den, out=np.zeros_like(den), where=den > 0)
         self._aabb = None
         self._embree = None
+        self._recent = []  # (points, result) of the last few all-exact queries, newest last
         ext = np.ptp(self.V, axis=0)
         self.scale = float(np.linalg.norm(ext)) or 1.0
 
@@ -184,6 +192,13 @@ class ReferenceSurface:
         """
         P = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
         n = len(P)
+        all_exact = exact or hint is None or len(hint) != n
+        if all_exact:
+            # the same points again (the pattern check, the closeness term's first update and the
+            # initial metrics all query the input vertices): the same answer, as a copy
+            for Q, res in self._recent:
+                if Q.shape == P.shape and np.array_equal(Q, P):
+                    return res.copy()
         faces = np.full(n, -1, dtype=np.int64)
         bary = np.zeros((n, 3))
         foot = np.zeros((n, 3))
@@ -211,7 +226,10 @@ class ReferenceSurface:
             bary[rest] = self._barycentric(C, fi)
             exact_mask[rest] = True
             stats["aabb"] = int(rest.size)
-        return self._result(P, foot, faces, bary, exact_mask, stats)
+        result = self._result(P, foot, faces, bary, exact_mask, stats)
+        if all_exact:
+            self._recent = self._recent[-(_RECENT - 1):] + [(P.copy(), result.copy())]
+        return result
 
     def check_near(self, points, scale: float, what: str = "the pattern", limit: float = 5.0) -> float:
         """Median distance of ``points`` to the surface in units of ``scale``; raises

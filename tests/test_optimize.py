@@ -314,6 +314,33 @@ def _compare_assembly_paths(extra_term):
     assert np.allclose(a.mesh.vertices, b.mesh.vertices, atol=1e-8)
 
 
+def test_triple_level_pattern_keys_give_the_column_level_slots():
+    """The fast assembly makes its pattern keys per vertex pair when rows are whole coordinate
+    triples; the slots must be those of the plain column-level keys, including rows that repeat
+    a vertex (consecutive edges) and rows padded with -1 (faces of a lower degree)."""
+    from polypat_plugins.solvers.assembly import _ProductKeys, _triple_ids
+
+    rng = np.random.default_rng(7)
+    nv = 9
+    verts = rng.integers(0, nv, size=(40, 4))
+    verts[:5, 3] = verts[:5, 0]  # a vertex twice in a row
+    C = (3 * verts[:, :, None] + np.arange(3)).reshape(40, 12)
+    C[5:9, 9:] = -1  # a vertex fewer
+    nk = 3 * nv + 2  # two kept columns that belong to no vertex
+    P, Q = np.triu_indices(12)
+    fast = _ProductKeys(C, P, Q, nk)
+    plain = _ProductKeys(np.c_[C, np.full((40, 1), -1)], P, Q, nk)  # 13 columns: not triples
+    assert fast.triples and not plain.triples and _triple_ids(C[:, 1:]) is None
+    a, b = C.T[P], C.T[Q]  # (products, rows)
+    for pk in (fast, plain):
+        uniq, inv = np.unique(pk.keys, return_inverse=True)
+        pk.result = np.where(pk.slots(inv.ravel()) >= 0, uniq[np.maximum(pk.slots(inv.ravel()), 0)], -1)
+    assert len(fast.keys) < len(plain.keys) / 4
+    # the same key (col * nk + row) behind every product, and -1 exactly where a column is absent
+    assert np.array_equal(fast.result, plain.result)
+    assert np.array_equal(fast.result < 0, (a < 0) | (b < 0))
+
+
 def test_guided_boundary_keeps_an_inner_pattern_from_shrinking_without_stretching():
     # complete tiles well inside a larger reference: no vertex starts on the reference boundary,
     # so 'guided' holds each boundary vertex on its own boundary line instead of dragging it outward

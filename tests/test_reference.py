@@ -31,6 +31,22 @@ def test_exact_matches_brute_force_and_foot_is_on_the_face():
     assert hit.exact.all() and hit.stats["aabb"] == 300
 
 
+def test_repeated_exact_queries_are_answered_again_as_independent_copies():
+    V, F = height_grid(lambda x, y: 0.3 * (x * x - y * y), 1.0, 15)
+    ref = ReferenceSurface((V, F))
+    P = np.random.default_rng(1).uniform(-1.2, 1.2, (50, 3))
+    first = ref.closest(P, exact=True)
+    keep = first.points.copy()
+    first.points[:] = 0.0  # a caller scribbling on its result must not change later answers
+    again = ref.closest(P.copy())  # no hint: every point exact, the same points
+    assert np.array_equal(again.points, keep) and again is not first
+    d, C = _brute_force(V, F, P)
+    assert np.allclose(again.distances, d, atol=1e-12)
+    moved = ref.closest(P + 1e-3, exact=True)  # other points: a new answer
+    assert not np.array_equal(moved.points, keep)
+    assert np.allclose(moved.distances, _brute_force(V, F, P + 1e-3)[0], atol=1e-12)
+
+
 def test_plane_closest_point_is_orthogonal_projection():
     ref = ReferenceSurface(lattice.planar("tri", 8, 8))
     P = np.array([[0.3, -0.2, 0.7], [1.1, 0.4, -2.0]])

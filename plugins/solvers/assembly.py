@@ -62,6 +62,71 @@ def _upper_key(a, b, nk):
     return np.maximum(a, b) * nk + np.minimum(a, b)
 
 
+def _triple_ids(C):
+    """Triple ids ``t`` (R, k/3) if every row of the column array ``C`` (-1: absent) is made of
+    whole aligned triples ``3t, 3t+1, 3t+2`` in order (a vertex's coordinates), else None."""
+    if C.ndim != 2 or C.shape[1] % 3 or not C.size:
+        return None
+    T = C[:, 0::3]
+    on = T >= 0
+    if not (np.all(C[:, 1::3] == np.where(on, T + 1, -1)) and np.all(C[:, 2::3] == np.where(on, T + 2, -1))
+            and np.all(T[on] % 3 == 0)):
+        return None
+    return np.where(on, T // 3, -1)
+
+
+class _ProductKeys:
+    """Pattern entries of per-row products ``C[:, P] x C[:, Q]`` (``C`` (R, k) kept columns, -1
+    where a row has fewer; ``P <= Q``): :attr:`keys` go into the pattern, :meth:`slots` maps the
+    pattern's slot of each key back to a (products, R) slot array (-1 where a column is absent):
+    the transposed layout the assembly scatters in.
+
+    Where the rows are whole aligned triples (vertex coordinates), the keys are made per triple
+    pair, deduplicated, and only then expanded to their 3x3 blocks (6 entries on the diagonal):
+    9x fewer keys to sort (measured on the 50,176-vertex quad benchmark: the pattern's
+    ``np.unique`` over 30 M column-level keys was 4.1 of the 5.1 s the assembly's setup took).
+    """
+
+    def __init__(self, C, P, Q, nk):
+        self.n_products = len(P)
+        t = _triple_ids(C)
+        self.triples = t is not None
+        if t is None:
+            a, b = C.T[P], C.T[Q]
+            self.valid = (a >= 0) & (b >= 0)
+            self.keys = _upper_key(a, b, nk)[self.valid]
+            return
+        nt = nk // 3 + 1
+        m = t.shape[1]
+        pair, self.pair_of = np.unique((P // 3) * m + Q // 3, return_inverse=True)
+        self.pair_of = self.pair_of.ravel()
+        ta, tb = t.T[pair // m], t.T[pair % m]  # (pairs, R)
+        self.tvalid = (ta >= 0) & (tb >= 0)
+        u3, self.tinv = np.unique(_upper_key(ta, tb, nt)[self.tvalid], return_inverse=True)
+        # how each (pair, row) maps a product (a, b) into its block: 0 as is, 1 transposed, 2 one vertex
+        self.orient = np.where(ta < tb, 0, np.where(ta > tb, 1, 2)).astype(np.int8)
+        a, b = P % 3, Q % 3
+        self.local = np.stack([a * 3 + b, b * 3 + a, np.minimum(a, b) * 3 + np.maximum(a, b)])  # (3, products)
+        tr, tc = u3 % nt, u3 // nt  # tr <= tc
+        la, lb = np.divmod(np.arange(9), 3)  # local (row, col) in the 3x3 block
+        self.evalid = (tr[:, None] < tc[:, None]) | (la <= lb)[None, :]
+        self.keys = ((3 * tc[:, None] + lb) * nk + 3 * tr[:, None] + la)[self.evalid]
+
+    def slots(self, inv):
+        """(products, R) pattern slots from ``inv``, the pattern slot of each of :attr:`keys`."""
+        if not self.triples:
+            out = np.full(self.valid.shape, -1, dtype=np.int64)
+            out[self.valid] = inv
+            return out
+        exp = np.full(self.evalid.size, -1, dtype=np.int64)
+        exp[self.evalid.ravel()] = inv
+        base = np.full(self.tvalid.shape, -1, dtype=np.int64)
+        base[self.tvalid] = self.tinv.ravel() * 9
+        base = base[self.pair_of]  # (products, R)
+        local = self.local[self.orient[self.pair_of], np.arange(self.n_products)[:, None]]
+        return np.where(base >= 0, exp[np.maximum(base, 0) + local], -1)
+
+
 class SchurAssembly:
     """See the module docstring. ``max_kept``: refuse (:class:`Unsupported`) groups whose rows
     touch more kept columns than this (per-row outer products grow with its square; the
@@ -92,11 +157,11 @@ class SchurAssembly:
             if len(Kpos):
                 CK = C[:, Kpos]
                 P, Q = np.triu_indices(len(Kpos))
-                a, b = CK[:, P], CK[:, Q]
-                entry["kk_keys"] = _upper_key(a, b, nk).ravel()
+                entry["kk_keys"] = _ProductKeys(CK, P, Q, nk)
                 entry["kk_pq"] = (P, Q)
-                # a column repeated within a row: its off-diagonal product lands on the diagonal twice
-                dup = (a == b) & (P != Q)[None, :]
+                # a column repeated within a row: its off-diagonal product lands on the diagonal
+                # twice (transposed layout: (products, rows))
+                dup = (CK.T[P] == CK.T[Q]) & (P != Q)[:, None]
                 entry["kk_mult"] = np.where(dup, 2.0, 1.0) if dup.any() else None
                 entry["CK"] = CK
             if len(Epos):
@@ -121,14 +186,19 @@ class SchurAssembly:
                 entry["item"] = item[:, 0]
                 entry["elim"] = el
                 if len(Kpos):
-                    el.pairs.append((item[:, 0].repeat(len(Kpos)), entry["CK"].ravel()))
+                    el.pairs.append((item[:, 0], entry["CK"]))
             self.plan.append(entry)
         for el in self.elim:
             if not el.pairs:
                 continue
-            it = np.concatenate([p[0] for p in el.pairs])
-            kc = np.concatenate([p[1] for p in el.pairs])
-            key = np.unique(it * nk + kc)
+            trip = [_triple_ids(CK) for _, CK in el.pairs]
+            if all(t is not None for t in trip):
+                # whole vertex triples: deduplicate (item, vertex), then expand to the coordinates
+                nt = nk // 3 + 1
+                u = np.unique(np.concatenate([it[:, None] * nt + t for (it, _), t in zip(el.pairs, trip)], axis=None))
+                key = ((u // nt * nk + 3 * (u % nt))[:, None] + np.arange(3)).ravel()
+            else:
+                key = np.unique(np.concatenate([it[:, None] * nk + CK for it, CK in el.pairs], axis=None))
             it_u, kc_u = key // nk, key % nk
             counts = np.bincount(it_u, minlength=el.n_items)
             el.q = q = int(counts.max(initial=0))
@@ -143,13 +213,8 @@ class SchurAssembly:
                 kk = entry["item"][:, None] * nk + entry["CK"]
                 entry["local"] = np.searchsorted(key, kk.ravel()).reshape(kk.shape) - start[entry["item"]][:, None]
             P, Q = np.triu_indices(q)
-            ii, jj = clique[:, P], clique[:, Q]
-            vv = (ii >= 0) & (jj >= 0)
             el.schur_flat = P * q + Q
-            el.schur_valid = vv.ravel()
-            el.n_schur = int(vv.sum())
-            el.key_index = len(keys)
-            keys.append(_upper_key(ii, jj, nk)[vv])
+            el.schur_keys = (clique, P, Q)  # made into pattern keys for the clique owners below
             el.pairs = None
         # blocks with the same items over the same cliques (face normals and Eq. 9 centers: one
         # per face, over the face's vertices) have their Schur terms summed and scattered once
@@ -164,12 +229,15 @@ class SchurAssembly:
                     break
             else:
                 owners.append(el)
+        producers = []  # (_ProductKeys, where its slots go)
         for el in self.elim:
-            if el.clique is not None and el.clique_owner is not el:
-                keys[el.key_index] = np.zeros(0, dtype=np.int64)  # summed into its owner's slots
+            if el.clique is not None and el.clique_owner is el:  # the others are summed into it
+                producers.append((_ProductKeys(*el.schur_keys, nk), el))
+            el.schur_keys = None
         for entry in self.plan:
             if entry is not None and "kk_keys" in entry:
-                keys.append(entry["kk_keys"])
+                producers.append((entry.pop("kk_keys"), entry))
+        keys += [pk.keys for pk, _ in producers]
         uniq, inv = np.unique(np.concatenate(keys), return_inverse=True)
         inv = inv.ravel()
         self.nnz = len(uniq)
@@ -180,25 +248,23 @@ class SchurAssembly:
         self.indptr, self.indices = indptr, rows
         off = nk
         self.diag_slots = inv[:nk]
-        for el in self.elim:
-            if el.clique is not None and el.clique_owner is el:
-                el.schur_slots = inv[off:off + el.n_schur]
-                off += el.n_schur
         # Every scatter map is stored in the transposed layout, (products, rows) flattened: the
         # values are built from the Jacobian's columns (contiguous rows of J^T), which is 2-4x
         # faster than gathering products row by row (measured on the 7,056-vertex quad
         # benchmark: the edge-ratio rows' 78 products per row 16.2 -> 7.1 ms).
+        for pk, owner in producers:
+            slots = pk.slots(inv[off:off + len(pk.keys)])
+            off += len(pk.keys)
+            if isinstance(owner, _Eliminated):  # the Schur terms are scattered item by item
+                slots = slots.T.ravel()
+                owner.schur_valid = slots >= 0
+                owner.schur_slots = slots[owner.schur_valid]
+            else:
+                owner["kk_slots"] = slots.ravel()
         for entry in self.plan:
             if entry is None:
                 continue
-            R = len(entry["CK"]) if "CK" in entry else len(entry.get("item", ()))
-            if "kk_keys" in entry:
-                n_e = len(entry["kk_keys"])
-                entry["kk_slots"] = inv[off:off + n_e].reshape(R, -1).T.ravel()
-                off += n_e
-                del entry["kk_keys"]
-                if entry["kk_mult"] is not None:
-                    entry["kk_mult"] = np.ascontiguousarray(entry["kk_mult"].T)
+            if "kk_slots" in entry:
                 entry["gK_slots"] = entry["CK"].T.ravel()
             if "elim" in entry:  # the eliminated items' D, B and gE
                 el = entry["elim"]

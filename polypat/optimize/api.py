@@ -201,6 +201,7 @@ def optimize(
     problem.setup()
     sd = reg.get("solver", solver)
     slv = sd.factory(**dict(solver_options or {}))
+    m0 = _metrics(metrics_mod, problem.mesh, ref, frame)  # before the solve: reuses the terms' first queries
     outcome = slv.solve(problem, iterations=int(iterations), tolerance=float(tolerance),
                         step_tolerance=float(step_tolerance), callback=callback, verbose=verbose)
     V = problem.user_vertices(outcome.x)
@@ -209,7 +210,6 @@ def optimize(
     # metrics are scale-free (lengths / mean edge): measure in the normalized frame with the
     # reference already built there, then restore the user-frame mean edge length
     m = _metrics(metrics_mod, problem.mesh.with_vertices(problem.vertices_of(outcome.x)), ref, frame)
-    m0 = _metrics(metrics_mod, problem.mesh, ref, frame)
     flips_vs_input = int(np.count_nonzero(np.einsum("ij,ij->i", out_mesh.face_normals, mesh.face_normals) < 0))
     m.summary["n_flipped_vs_input"] = flips_vs_input
     out_mesh.face_data = dict(out_mesh.face_data)

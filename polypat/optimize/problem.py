@@ -189,7 +189,8 @@ class Problem:
         self.weights.append(w)
 
     def setup(self) -> None:
-        """Freeze the layout and build the fixed sparsity pattern of the Jacobian."""
+        """Freeze the layout and collect the residual groups (the Jacobian's CSR pattern is built
+        on first use by :meth:`linearize`)."""
         self.freeze()
         self._groups: list[tuple[int, ResidualGroup]] = []
         for ti, t in enumerate(self.terms):
@@ -197,30 +198,13 @@ class Problem:
                 if g.cols.size and (g.cols.min() < 0 or g.cols.max() >= self.n_variables):
                     raise OptimizationError(f"term {t.name!r} group {g.name!r}: column index out of range")
                 self._groups.append((ti, g))
-        rows, cols = [], []
         row0 = 0
         self._group_rows = []
         for _, g in self._groups:
-            k = g.cols.shape[1]
-            rr = np.repeat(np.arange(row0, row0 + g.n_rows), k)
-            rows.append(rr)
-            cols.append(g.cols.ravel())
             self._group_rows.append(slice(row0, row0 + g.n_rows))
             row0 += g.n_rows
         self.n_residuals = row0
-        rows = np.concatenate(rows) if rows else np.zeros(0, np.int64)
-        cols = np.concatenate(cols) if cols else np.zeros(0, np.int64)
-        # CSR pattern with duplicates merged; map each ELL entry to its CSR slot
-        key = rows * self.n_variables + cols
-        uniq, pos = np.unique(key, return_inverse=True)
-        self._ell_to_csr = pos.ravel()
-        ur, uc = uniq // self.n_variables, uniq % self.n_variables
-        indptr = np.zeros(self.n_residuals + 1, dtype=np.int64)
-        np.add.at(indptr, ur + 1, 1)
-        np.cumsum(indptr, out=indptr)
-        self._J_indptr = indptr
-        self._J_indices = uc.astype(np.int64)
-        self._J_nnz = len(uniq)
+        self._csr = None  # the Jacobian's CSR pattern, built by the first linearize()
         # fixed vertices: their Jacobian columns are zeroed, so the step leaves them alone
         fixed_cols = np.zeros(self.n_variables, dtype=bool)
         if self.fixed_vertices.any():
@@ -302,9 +286,26 @@ class Problem:
         rs, Js, energies = self._evaluate(x, True, d)
         r = np.concatenate(rs) if rs else np.zeros(0)
         v = np.concatenate([J.ravel() for J in Js]) if Js else np.zeros(0)
-        data = np.bincount(self._ell_to_csr, weights=v, minlength=self._J_nnz)
-        J = sp.csr_matrix((data, self._J_indices, self._J_indptr), shape=(self.n_residuals, self.n_variables))
+        ell_to_csr, indices, indptr = self._csr_pattern()
+        data = np.bincount(ell_to_csr, weights=v, minlength=len(indices))
+        J = sp.csr_matrix((data, indices, indptr), shape=(self.n_residuals, self.n_variables))
         return Linearization(r=r, J=J, energy=float(sum(energies.values())), energies=energies)
+
+    def _csr_pattern(self):
+        """CSR pattern of the stacked Jacobian with duplicates merged, and each ELL entry's slot in
+        it (``(ell_to_csr, indices, indptr)``); built on first use: the solver's fixed-pattern
+        assembly never needs it (its ``np.unique`` took 0.4 s of setup at 50,000 vertices)."""
+        if self._csr is None:
+            k = [g.cols.shape[1] for _, g in self._groups]
+            rows = np.repeat(np.arange(self.n_residuals), np.repeat(k, [g.n_rows for _, g in self._groups]))
+            cols = np.concatenate([g.cols.ravel() for _, g in self._groups]) if self._groups else np.zeros(0, np.int64)
+            uniq, pos = np.unique(rows * self.n_variables + cols, return_inverse=True)
+            ur, uc = uniq // self.n_variables, uniq % self.n_variables
+            indptr = np.zeros(self.n_residuals + 1, dtype=np.int64)
+            np.add.at(indptr, ur + 1, 1)
+            np.cumsum(indptr, out=indptr)
+            self._csr = (pos.ravel(), uc.astype(np.int64), indptr)
+        return self._csr
 
     def user_vertices(self, x: np.ndarray) -> np.ndarray:
         return self.frame.to_user(self.vertices_of(x))
