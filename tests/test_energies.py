@@ -86,3 +86,33 @@ def test_inequality_terms_vanish_when_satisfied():
     a, b = mesh.edges[0]
     x[p.vertex_cols(a)] = V[b]
     assert p.energy(x)[0] > 0.0
+
+
+def test_closeness_holds_vertices_beyond_the_reference_edge():
+    """A vertex beyond the reference's boundary has its foot point on the boundary curve: the
+    residual is its distance there (the tangent plane alone would let it slide away)."""
+    from polypat.optimize import optimize
+
+    from _surfaces import height_grid
+
+    half = 3.5
+    ref = height_grid(lambda x, y: 0.0 * x, half, 15)  # the flat square [-3.5, 3.5]^2
+    mesh = lattice.planar("quad", 6, 6)  # 6 x 6 edges of length 1
+    # the grid reaches 1 edge beyond the reference's right edge, bent down there (1 edge off)
+    V = mesh.vertices.copy()
+    V[:, 0] += half - V[:, 0].max() + 1.0
+    V[:, 2] = -np.maximum(V[:, 0] - half, 0.0)
+    mesh = mesh.with_vertices(V)
+    p, term = _problem("closeness", mesh, ref)
+    x = p.initial_x()
+    p.update(x)
+    r = term.residuals(x)[0][0]
+    hit = p.reference.closest(p.vertices_of(x))
+    beyond = p.vertices_of(x)[:, 0] > p.reference.V[:, 0].max() + 1e-9
+    assert beyond.sum() == 7 and term.n_off_surface == 7
+    assert np.allclose(np.abs(r[beyond]), hit.distances[beyond])  # the distance, not its normal part
+    assert np.allclose(r[~beyond], 0.0)
+    assert _check_jacobian(p, term, seed=6) < 1e-6
+    res = optimize(mesh, ref, iterations=40, boundary="free")
+    assert res.initial_metrics.summary["closeness_max"] > 0.9
+    assert res.metrics.summary["closeness_max"] < 0.1 and res.metrics.summary["n_flipped"] == 0
