@@ -190,12 +190,30 @@ def _ranked(reg) -> list:
     return sorted(reg.all("pattern"), key=key)
 
 
+def _produced(d, kind: str) -> str | None:
+    """The pattern operator ``d`` makes from a ``kind`` base, as :func:`resolve` accepts it:
+    the canonical name of a known pattern (a plugin may spell it ``"(4,8,8)*"``), otherwise
+    the plugin's own pattern name, lower case with hyphens."""
+    p = d.produces.get(kind)
+    return None if p is None else canonical_pattern(p) or _plugin_key(p)
+
+
+def _plugin_key(name: str) -> str:
+    return re.sub(r"[\s_]+", "-", name.strip().lower())
+
+
+def _plugin_patterns(reg) -> list[str]:
+    """Pattern names the installed operators make beyond :data:`PATTERNS`, sorted."""
+    return sorted({p for d in reg.all("pattern") for k in d.produces
+                   if (p := _produced(d, k)) not in PATTERNS})
+
+
 def patterns_for(kind: str, registry=None) -> dict[str, str]:
     """Pattern name -> operator name for every pattern a ``kind`` base can give."""
     reg = registry or _registry()
     out: dict[str, str] = {}
     for d in _ranked(reg):
-        p = d.produces.get(kind)
+        p = _produced(d, kind)
         if p is not None and p not in out:
             out[p] = d.name
     order = list(PATTERNS)
@@ -224,10 +242,12 @@ def resolve(pattern: str, kind: str | None, registry=None):
         raise PatternError("no pattern given")
     direct = reg.find("pattern", pattern)
     if direct is not None:
-        return direct, (direct.produces.get(kind) if kind else None) or direct.name
+        return direct, (_produced(direct, kind) if kind else None) or direct.name
     canon = canonical_pattern(pattern)
+    if canon is None and _plugin_key(pattern) in _plugin_patterns(reg):
+        canon = _plugin_key(pattern)
     if canon is None:
-        known = ", ".join(PATTERNS)
+        known = ", ".join([*PATTERNS, *_plugin_patterns(reg)])
         ops = ", ".join(reg.names("pattern")) or "none installed"
         raise PatternError(f"unknown pattern {pattern!r}; known patterns: {known}; operators: {ops}")
     if kind is None:
@@ -235,11 +255,11 @@ def resolve(pattern: str, kind: str | None, registry=None):
             f"cannot tell whether the base mesh is a tri, quad or hex mesh (no face degree covers half "
             f"the faces), so pattern {canon} cannot be chosen; name an operator instead "
             f"(one of {', '.join(reg.names('pattern'))}) or pass base_kind=")
-    matches = [d for d in _ranked(reg) if d.produces.get(kind) == canon]
+    matches = [d for d in _ranked(reg) if _produced(d, kind) == canon]
     if not matches:
         can = patterns_for(kind, reg)
         gives = ", ".join(f"{_label(p)} [{op}]" for p, op in can.items()) or "none"
-        other = sorted({k for d in reg.all("pattern") for k, p in d.produces.items() if p == canon})
+        other = sorted({k for d in reg.all("pattern") for k in d.produces if _produced(d, k) == canon})
         hint = f"; {canon} needs a {' or '.join(other)} base" if other else ""
         raise PatternError(f"a {kind} base mesh cannot give pattern {_label(canon)}{hint}; "
                            f"a {kind} base gives: {gives}")
@@ -380,14 +400,18 @@ def list_patterns(registry=None) -> list[dict]:
     Returns
     -------
     list of dict
-        One row per (pattern, operator): ``pattern``, ``name`` (readable), ``bases``
-        (base kinds), ``operator``, ``chiral``, ``description``; named patterns first in
-        :data:`PATTERNS` order.
+        One row per (pattern, operator): ``pattern`` (the name :func:`generate` accepts),
+        ``name`` (readable), ``bases`` (base kinds), ``operator``, ``chiral``,
+        ``description`` and ``select``, the ``pattern`` argument that picks this operator
+        for every base of the row: the pattern itself, or the operator's name when another
+        operator makes that pattern by default (polypat's own operators come first).
+        Named patterns first in :data:`PATTERNS` order, the default operator first.
     """
     reg = registry or _registry()
     rows: dict[tuple[str, str], dict] = {}
     for d in reg.all("pattern"):
-        for kind, p in d.produces.items():
+        for kind in d.produces:
+            p = _produced(d, kind)
             row = rows.setdefault((p, d.name), {
                 "pattern": p,
                 "name": PATTERNS.get(p, ("", ""))[0],
@@ -399,11 +423,15 @@ def list_patterns(registry=None) -> list[dict]:
             row["bases"].append(kind)
     order = list(PATTERNS)
     kinds = ["hex", "quad", "tri"]
+    default = {k: patterns_for(k, reg) for k in {k for r in rows.values() for k in r["bases"]}}
     for row in rows.values():
         row["bases"].sort(key=lambda k: kinds.index(k) if k in kinds else 9)
+        chosen = all(default[k].get(row["pattern"]) == row["operator"] for k in row["bases"])
+        row["select"] = row["pattern"] if chosen else row["operator"]
     return sorted(rows.values(), key=lambda r: (order.index(r["pattern"]) if r["pattern"] in order
                                                 else len(order), r["pattern"],
-                                                kinds.index(r["bases"][0]) if r["bases"][0] in kinds else 9))
+                                                kinds.index(r["bases"][0]) if r["bases"][0] in kinds else 9,
+                                                r["select"] != r["pattern"]))
 
 
 # ---------------------------------------------------------------- vertex fans

@@ -198,3 +198,61 @@ def test_isotropic_hex_base_on_an_open_mesh_warns_about_its_boundary_faces():
     assert (iso.face_counts > 8).any()
     assert "faces of degree > 8" in iso.metadata["base"]["warnings"][0]
     assert "warnings" not in mesh_base(ref, "hex", edge_length=0.5).metadata["base"]  # auto: field-aligned
+
+
+class _KisOp:
+    """A third-party operator that makes what the built-in kis makes."""
+
+    def apply(self, base, **options):
+        from polypat.patterns import generate
+
+        return generate(base, "kis", **{k: v for k, v in options.items() if k in ("boundary", "hand")})
+
+
+@pytest.fixture
+def private_registry():
+    """A registry with the built-ins plus the plugins a test registers, installed process-wide
+    for the test (nothing leaks into other tests)."""
+    from polypat.registry import Registry, get_registry, reset_registry
+
+    old = get_registry()
+    reg = Registry(autoload=False)
+    reset_registry(reg)
+    yield reg
+    reset_registry(old)
+
+
+def test_every_pattern_listed_is_accepted_by_pattern(tmp_path, capsys, private_registry):
+    # before: a plugin's own pattern name ("my-pattern") was listed but --pattern called it unknown,
+    # and a known pattern spelt "(4,8,8)*" was listed verbatim and then picked another operator
+    import json
+    import types
+
+    from polypat import PatternDescriptor, hookimpl, lattice
+
+    @hookimpl
+    def polypat_register_patterns():
+        return [PatternDescriptor(name="third-kis", description="kis, elsewhere", factory=_KisOp,
+                                  produces={"tri": "My_Pattern", "quad": "(4,8,8)*"})]
+
+    private_registry.register(types.SimpleNamespace(polypat_register_patterns=polypat_register_patterns),
+                              "third", distribution="third-party-dist", version="1.0")
+    code, out, _ = run(["pattern", "--list", "--json"], capsys)
+    rows = json.loads(out)
+    assert code == 0 and {"my-pattern", "4.8.8*"} <= {r["pattern"] for r in rows}
+    assert "(4,8,8)*" not in {r["pattern"] for r in rows}
+    for kind in ("tri", "quad", "hex"):
+        polypat.save(tmp_path / f"{kind}.usda", lattice.torus(kind, 6, 4))
+    for r in rows:
+        for kind in r["bases"]:
+            for name in {r["pattern"], r["select"]}:
+                code, out, err = run(["pattern", tmp_path / f"{kind}.usda", "--pattern", name,
+                                      "-o", tmp_path / "o.usda", "--json"], capsys)
+                assert code == 0, (name, kind, err)
+                assert json.loads(out)["pattern"] == r["pattern"]
+            if r["select"] != r["pattern"]:  # the listing says how to pick this operator
+                assert json.loads(out)["operator"] in ("third-kis", "kis")
+    third = [r for r in rows if r["operator"] == "third-kis"]
+    assert {r["select"] for r in third} == {"my-pattern", "third-kis"}  # 4.8.8* picks the built-in kis
+    text = run(["pattern", "--list"], capsys)[1]
+    assert "(--pattern third-kis)" in text and "my-pattern" in text

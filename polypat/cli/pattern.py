@@ -75,11 +75,17 @@ def run(args) -> int:
         if args.json:
             print_json(rows)
             return 0
-        width = max(len(r["pattern"]) for r in rows) if rows else 7
-        print(f"{'pattern':<{width}}  {'bases':<13} {'operator':<9} description")
+        width = max([7, *(len(r["pattern"]) for r in rows)])
+        opw = max([8, *(len(r["operator"]) for r in rows)])
+        print(f"{'pattern':<{width}}  {'bases':<13} {'operator':<{opw}} description")
         for r in rows:
             name = f"{r['name']}: " if r["name"] else ""
-            print(f"{r['pattern']:<{width}}  {','.join(r['bases']):<13} {r['operator']:<9} {name}{r['description']}")
+            how = "" if r["select"] == r["pattern"] else f" (--pattern {r['select']})"
+            print(f"{r['pattern']:<{width}}  {','.join(r['bases']):<13} {r['operator']:<{opw}} "
+                  f"{name}{r['description']}{how}")
+        if any(r["select"] != r["pattern"] for r in rows):
+            print("--pattern PATTERN picks the first operator listed for it; the others are picked by "
+                  "the name shown in parentheses")
         return 0
     if not args.base or not args.pattern or not args.output:
         args._parser.print_usage(sys.stderr)
