@@ -432,6 +432,7 @@ def provenance() -> dict:
         "dependencies": versions,
         "plugins": [p.to_dict() for p in reg.plugins],
         "broken_plugins": [b.to_dict() for b in reg.broken],
+        "blocked_plugins": [b.to_dict() for b in reg.blocked],
     }
 
 

@@ -12,11 +12,16 @@ Environment variables
     Load only the entry points of the ``polypat`` distribution itself (the
     built-in plugins), no third-party ones. Tests use this.
 ``POLYPAT_BLOCK_PLUGINS=a,b``
-    Entry-point names never to load.
+    Entry-point names never to load (of any distribution). Blocking one of
+    polypat's own built-in plugins (``patterns``, ``energies``, ...) is allowed,
+    e.g. to replace them, but reported: :attr:`Registry.blocked` lists every
+    skipped entry point, a warning is logged and every CLI command prints one
+    line naming the blocked built-ins.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import importlib.metadata as md
 import logging
@@ -31,7 +36,7 @@ from . import hookspecs
 from .descriptors import KINDS, Descriptor
 from .errors import PluginError
 
-__all__ = ["Registry", "PluginInfo", "BrokenPlugin", "get_registry", "reset_registry"]
+__all__ = ["Registry", "PluginInfo", "BrokenPlugin", "BlockedPlugin", "get_registry", "reset_registry"]
 
 log = logging.getLogger(__name__)
 
@@ -39,8 +44,15 @@ ENTRY_POINT_GROUP = "polypat"
 CORE_DISTRIBUTION = "polypat"
 
 
+class _Record:
+    """``to_dict()`` for the registry's small records (JSON-friendly, field order kept)."""
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
 @dataclass(frozen=True)
-class PluginInfo:
+class PluginInfo(_Record):
     """A loaded plugin: its registration name, distribution, version and what it provides."""
 
     name: str
@@ -48,25 +60,23 @@ class PluginInfo:
     version: str
     provides: dict[str, list[str]]
 
-    def to_dict(self) -> dict:
-        return {
-            "name": self.name,
-            "distribution": self.distribution,
-            "version": self.version,
-            "provides": self.provides,
-        }
-
 
 @dataclass(frozen=True)
-class BrokenPlugin:
+class BrokenPlugin(_Record):
     """A plugin that could not be loaded, and why."""
 
     name: str
     distribution: str
     error: str
 
-    def to_dict(self) -> dict:
-        return {"name": self.name, "distribution": self.distribution, "error": self.error}
+
+@dataclass(frozen=True)
+class BlockedPlugin(_Record):
+    """An entry point ``POLYPAT_BLOCK_PLUGINS`` kept from loading."""
+
+    name: str
+    distribution: str
+    builtin: bool
 
 
 def _normalize(name: str) -> str:
@@ -98,6 +108,8 @@ class Registry:
         self._owner: dict[tuple[str, str], str] = {}
         self.plugins: list[PluginInfo] = []
         self.broken: list[BrokenPlugin] = []
+        #: entry points skipped because ``POLYPAT_BLOCK_PLUGINS`` names them
+        self.blocked: list[BlockedPlugin] = []
         if builtins:
             from . import _core_plugins
 
@@ -106,13 +118,31 @@ class Registry:
         for ep in sorted(eps, key=lambda e: (_dist_name(e) != CORE_DISTRIBUTION, e.name)):
             dist = _dist_name(ep)
             is_core = dist == CORE_DISTRIBUTION
-            if ep.name in blocked or (is_core and not builtins) or (not is_core and not autoload):
+            if (is_core and not builtins) or (not is_core and not autoload):
+                continue
+            if ep.name in blocked:
+                self.blocked.append(BlockedPlugin(ep.name, dist, is_core))
                 continue
             if self.pm.has_plugin(ep.name):
                 taken = next((p.distribution for p in self.plugins if p.name == ep.name), "another plugin")
                 self._broken(ep.name, dist, f"plugin name {ep.name!r} is already taken by {taken}")
                 continue
             self.load_entry_point(ep)
+        if self.blocked_builtins:
+            log.warning("%s", self.blocked_builtins_message())
+
+    @property
+    def blocked_builtins(self) -> list[str]:
+        """Names of polypat's own plugins that ``POLYPAT_BLOCK_PLUGINS`` kept from loading."""
+        return [b.name for b in self.blocked if b.builtin]
+
+    def blocked_builtins_message(self) -> str:
+        """One line naming the blocked built-in plugins (empty if none is blocked)."""
+        names = self.blocked_builtins
+        if not names:
+            return ""
+        return (f"POLYPAT_BLOCK_PLUGINS blocks {len(names)} of polypat's built-in plugins "
+                f"({', '.join(names)}): what they provide is missing")
 
     # ------------------------------------------------------------ loading
     def load_entry_point(self, ep) -> bool:

@@ -264,3 +264,26 @@ def test_a_failing_third_party_operator_is_named(tmp_path, monkeypatch, plugin_a
         assert polypat.generate(base, "3.4.6.4").n_faces > base.n_faces  # the built-ins still work
     finally:
         sys.modules.pop("pp_badop", None)
+
+
+def test_blocking_a_builtin_plugin_is_reported(monkeypatch, capsys, fresh_registry, caplog):
+    # before: POLYPAT_BLOCK_PLUGINS=patterns silently removed every built-in pattern operator
+    from polypat.cli import main
+
+    monkeypatch.setenv("POLYPAT_BLOCK_PLUGINS", "patterns, no-such-plugin")
+    with caplog.at_level("WARNING", logger="polypat.registry"):
+        reg = Registry()  # the installed entry points
+    assert reg.blocked_builtins == ["patterns"] and reg.names("pattern") == []
+    assert "strips" in {p.name for p in reg.plugins}  # the other built-ins load
+    assert "blocks 1 of polypat's built-in plugins (patterns)" in caplog.text
+    assert main(["info", str(ROOT / "samples" / "meshes" / "quad_patch.obj")]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["polypat: warning: POLYPAT_BLOCK_PLUGINS blocks 1 of polypat's built-in plugins (patterns): "
+                   "what they provide is missing"]
+    assert main(["plugins", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["blocked"] == [
+        {"name": "patterns", "distribution": "polypat", "builtin": True}]
+    monkeypatch.setenv("POLYPAT_BLOCK_PLUGINS", "no-such-plugin")  # a third-party name: no warning
+    polypat.registry.reset_registry()
+    assert main(["info", str(ROOT / "samples" / "meshes" / "quad_patch.obj")]) == 0
+    assert capsys.readouterr().err == "" and not polypat.registry.get_registry().blocked_builtins

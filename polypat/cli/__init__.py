@@ -99,14 +99,19 @@ def main(argv=None) -> int:
 
 
 def _warn_broken_plugins() -> None:
-    """One stderr line if the plugin registry was built and some plugins failed to load."""
+    """One stderr line if the plugin registry was built and some plugins failed to load, and one
+    if ``POLYPAT_BLOCK_PLUGINS`` blocked some of polypat's built-in plugins."""
     from .. import registry
 
     reg = registry._REGISTRY
-    if reg is not None and reg.broken:
+    if reg is None:
+        return
+    if reg.broken:
         names = ", ".join(b.name for b in reg.broken)
         print(f"polypat: warning: {len(reg.broken)} plugin(s) not loaded ({names}); "
               "see 'polypat plugins'", file=sys.stderr)
+    if reg.blocked_builtins:
+        print(f"polypat: warning: {reg.blocked_builtins_message()}", file=sys.stderr)
 
 
 def print_json(obj) -> None:

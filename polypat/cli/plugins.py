@@ -14,7 +14,8 @@ version and the components it provides (patterns, energy terms, solvers,
 formats, ...). Plugins that failed to load are listed with their error.
 
 Environment: POLYPAT_DISABLE_PLUGIN_AUTOLOAD=1 loads only polypat's own plugins;
-POLYPAT_BLOCK_PLUGINS=a,b skips the named entry points."""
+POLYPAT_BLOCK_PLUGINS=a,b skips the named entry points (blocking a built-in
+one is reported on every command)."""
 
 
 def register(subparsers) -> None:
@@ -38,6 +39,7 @@ def plugin_report() -> dict:
     return {
         "plugins": [p.to_dict() for p in reg.plugins],
         "broken": [b.to_dict() for b in reg.broken],
+        "blocked": [b.to_dict() for b in reg.blocked],
         "components": components,
         "usd_schema": usd_schema.status(),
     }
@@ -66,5 +68,9 @@ def run(args) -> int:
         print("\nnot loaded:")
         for b in report["broken"]:
             print(f"  {b['name']} ({b['distribution']}): {b['error']}")
+    if report["blocked"]:
+        print("\nblocked by POLYPAT_BLOCK_PLUGINS:")
+        for b in report["blocked"]:
+            print(f"  {b['name']} ({b['distribution']}{', built-in' if b['builtin'] else ''})")
     print(f"\nUSD schema (PolypatPatternAPI, PolypatSymmetryAPI): {report['usd_schema']}")
     return 0
