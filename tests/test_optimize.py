@@ -363,3 +363,73 @@ def test_pipeline_run_reports_each_optimizer_iteration(tmp_path):
     assert len(lines) == res.optimization.iterations == 4
     assert "max planarity" in lines[0] and "step" in lines[0]
     run(load_config(cfg, base_dir=tmp_path), tmp_path / "out2")  # no progress callable: quiet, no error
+
+
+class _NanTerm:
+    """A (third-party style) energy term that goes non-finite: its residuals from the start, its
+    Jacobian, or its residuals once the vertices moved."""
+
+    name = "test-nan"
+    mode = "residuals"
+
+    def __init__(self, problem):
+        self.p = problem
+        self.V0 = problem.mesh.vertices.copy()
+
+    def info(self):
+        return {"name": self.name}
+
+    def update(self, problem, x):
+        pass
+
+    def defects(self, x):
+        return 0
+
+    def groups(self, problem):
+        from polypat.optimize import ResidualGroup
+
+        return [ResidualGroup(problem.vertex_cols(np.arange(problem.mesh.n_vertices)))]
+
+    def residuals(self, x):
+        d = self.p.vertices_of(x) - self.V0
+        r, J = d.sum(axis=1), np.ones(d.shape)
+        if self.mode == "residuals" or (self.mode == "moved" and np.abs(d).max() > 1e-9):
+            r = r + np.nan
+        if self.mode == "jacobian":
+            J[0, 0] = np.inf
+        return [(r, J)]
+
+
+@pytest.mark.parametrize("mode, stop", [("residuals", "non-finite energy at the current iterate"),
+                                        ("jacobian", "non-finite step"),
+                                        ("moved", "the last full step gave a non-finite energy")])
+@pytest.mark.parametrize("fast", [True, False])
+@pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")  # inf * 0 in the assembly
+def test_non_finite_term_is_named_in_the_message(mode, stop, fast, monkeypatch):
+    # before: "non-finite energy at the current iterate; returning the last good iterate", no term named
+    import types
+
+    from polypat import EnergyTermDescriptor, get_registry, hookimpl
+    from polypat.registry import Registry, reset_registry
+
+    monkeypatch.setattr(_NanTerm, "mode", mode)
+
+    @hookimpl
+    def polypat_register_energy_terms():
+        return [EnergyTermDescriptor(name=_NanTerm.name, description="test", factory=_NanTerm,
+                                     default_weight=0.01)]
+
+    old = get_registry()
+    reg = Registry(autoload=False)
+    reg.register(types.SimpleNamespace(polypat_register_energy_terms=polypat_register_energy_terms), "test-nan")
+    reset_registry(reg)
+    try:
+        m, ref = lifted(lattice.planar("hex", 4, 4), "mixed", grid=40)
+        res = optimize(m, ref, iterations=5, terms=[*DEFAULT_TERMS, _NanTerm.name],
+                       solver_options={"fast_assembly": fast})
+    finally:
+        reset_registry(old)
+    what = {"jacobian": "(Jacobian)"}.get(mode, "(residuals)")
+    assert stop in res.message and not res.converged, res.message
+    assert f"from energy term 'test-nan' {what}; returning the last good iterate" in res.message
+    assert np.allclose(res.mesh.vertices, m.vertices)  # the last good iterate: the input

@@ -55,6 +55,14 @@ from .backends import _full, make_backend, pcg
 log = logging.getLogger("polypat.optimize")
 
 
+def _nonfinite(what: str, problem, raw) -> str:
+    """The result message for a run stopped by a non-finite value, naming the energy terms whose
+    residuals or Jacobian in ``raw`` are not finite (looked up only now, once: no per-iteration cost)."""
+    terms = problem.nonfinite_terms(raw)
+    blame = f"; NaN or infinite values from energy term {', '.join(terms)}" if terms else ""
+    return f"{what}{blame}; returning the last good iterate"
+
+
 class GuidedProjection:
     """The guided-projection solver.
 
@@ -365,7 +373,7 @@ class GuidedProjection:
             E0, _ = problem.energy_raw(raw)
             split["energy"] += time.perf_counter() - t0
             if not np.isfinite(E0):
-                message = "non-finite energy at the current iterate; returning the last good iterate"
+                message = _nonfinite("non-finite energy at the current iterate", problem, raw)
                 break
             defects0 = None  # folded corners at x: counted only when a shortened step is tried
             ok = False
@@ -426,7 +434,11 @@ class GuidedProjection:
                 message = ("no step reduced the energy (LM damping at its limit); "
                            "returning the last good iterate")
                 if dx is None or not np.all(np.isfinite(dx)):
-                    message = "non-finite step; returning the last good iterate"
+                    message = _nonfinite("non-finite step", problem, raw)
+                elif not np.isfinite(E1):  # name the terms that failed at the last trial point
+                    message = _nonfinite("no step reduced the energy (LM damping at its limit; the last "
+                                         "full step gave a non-finite energy)", problem,
+                                         problem.raw_residuals(x1))
                 break
             x = x1
             accepted += 1

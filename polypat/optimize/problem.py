@@ -242,6 +242,25 @@ class Problem:
             raise OptimizationError(f"terms returned {len(out)} residual groups, expected {len(self._groups)}")
         return out
 
+    def nonfinite_terms(self, raw) -> list[str]:
+        """Which terms returned NaN or infinite values in ``raw`` (:meth:`raw_residuals` output).
+
+        Meant for after a non-finite energy or step was detected (it scans every group), to
+        say which term is to blame.
+
+        Returns
+        -------
+        list of str
+            ``"'name' (residuals)"``, ``"'name' (Jacobian)"`` or ``"'name' (residuals,
+            Jacobian)"`` per offending term, in term order; empty if every value is finite.
+        """
+        bad: dict[int, list[str]] = {}
+        for (ti, _), (r, J) in zip(self._groups, raw):
+            for what, a in (("residuals", r), ("Jacobian", J)):
+                if not np.all(np.isfinite(np.asarray(a, dtype=float))) and what not in bad.get(ti, []):
+                    bad.setdefault(ti, []).append(what)
+        return [f"{self.terms[ti].name!r} ({', '.join(w)})" for ti, w in sorted(bad.items())]
+
     def _evaluate(self, x: np.ndarray, with_jacobian: bool, damping: float, raw=None):
         rs, Js = [], []
         energies: dict[str, float] = {t.name: 0.0 for t in self.terms}
