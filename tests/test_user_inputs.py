@@ -256,3 +256,25 @@ def test_every_pattern_listed_is_accepted_by_pattern(tmp_path, capsys, private_r
     assert {r["select"] for r in third} == {"my-pattern", "third-kis"}  # 4.8.8* picks the built-in kis
     text = run(["pattern", "--list"], capsys)[1]
     assert "(--pattern third-kis)" in text and "my-pattern" in text
+
+
+def test_optimize_help_lists_the_installed_regularizers(capsys, private_registry):
+    # before: the --regularizer help was a fixed list of the five built-ins
+    import types
+
+    from polypat import EnergyTermDescriptor, hookimpl
+
+    @hookimpl
+    def polypat_register_energy_terms():
+        return [EnergyTermDescriptor(name="third-smooth", description="a third-party regularizer",
+                                     factory=object, default_weight=0.01)]
+
+    private_registry.register(types.SimpleNamespace(polypat_register_energy_terms=polypat_register_energy_terms),
+                              "third", distribution="third-party-dist", version="1.0")
+    with pytest.raises(SystemExit) as exit_:
+        main(["optimize", "--help"])
+    assert exit_.value.code == 0
+    text = "".join(capsys.readouterr().out.split())  # unwrapped (argparse also breaks at hyphens)
+    assert ("--regularizerNAMEaddaregularizerenergyterm,oneofthoseinstalled:angles,area,edge-length,"
+            "fairness,laplacian,third-smooth(repeatable;") in text
+    assert "symmetry-axial" not in text  # symmetry terms come with --symmetry

@@ -42,11 +42,31 @@ def parse_weights(text: str) -> dict[str, float]:
     return out
 
 
+def regularizer_names() -> list[str]:
+    """The energy terms ``--regularizer`` takes: every installed term of role ``regularizer``
+    except those of the symmetry plugins (they need a configuration: ``--symmetry``)."""
+    from ..registry import get_registry
+
+    reg = get_registry()
+    symmetry_plugins = {reg.owner("symmetry", d.name) for d in reg.all("symmetry")}
+    return [d.name for d in reg.all("energy")
+            if d.role == "regularizer" and reg.owner("energy", d.name) not in symmetry_plugins]
+
+
+class _HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Fills ``{regularizers}`` in with the installed regularizers, only when the help is shown
+    (building the registry costs ~0.15 s, which the other uses of the parser do not pay)."""
+
+    def _get_help_string(self, action):
+        text = super()._get_help_string(action)
+        return text.replace("{regularizers}", ", ".join(regularizer_names())) if "{regularizers}" in text else text
+
+
 def register(subparsers) -> None:
     from . import add_json_flag
 
     p = subparsers.add_parser("optimize", help=HELP, description=DESCRIPTION, epilog=EPILOG,
-                              formatter_class=argparse.RawDescriptionHelpFormatter)
+                              formatter_class=_HelpFormatter)
     p.add_argument("pattern", metavar="PATTERN", help="pattern mesh (USD, OBJ, OFF, PLY, ...)")
     p.add_argument("--reference", required=True, metavar="REF", help="reference surface (triangle mesh)")
     p.add_argument("-o", "--output", required=True, metavar="OUT", help="optimized mesh to write (any format)")
@@ -69,8 +89,8 @@ def register(subparsers) -> None:
                         "input position along the surface (the tangential-anchor term; symmetric patterns on open "
                         "surfaces otherwise slide into flat regions and squash)")
     p.add_argument("--regularizer", action="append", default=[], metavar="NAME",
-                   help="add a comparison regularizer: fairness, laplacian, edge-length, angles or area "
-                        "(repeatable; weight with --weight NAME=W)")
+                   help="add a regularizer energy term, one of those installed: {regularizers} (repeatable; "
+                        "weight with --weight NAME=W; symmetry terms come with --symmetry)")
     p.add_argument("--boundary", default="edge", choices=("edge", "free", "fixed", "guided"),
                    help="boundary vertices: edge (default) holds those that start on REF's boundary on it "
                         "and leaves the others free; free; fixed; guided (as edge, the others slide along "
