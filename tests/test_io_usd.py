@@ -92,6 +92,37 @@ def test_round_trip_every_attribute(tmp_path, ext):
     assert "prim_path" not in m.metadata
 
 
+@pytest.mark.parametrize("ext", [".usda", ".usdc"])
+def test_integer_and_half_attribute_dtypes_survive(tmp_path, ext):
+    # before: every integer attribute came back int64 (int8 provenance tags, uint8 flags ...)
+    from polypat import lattice
+
+    m = lattice.planar("quad", 3, 3)
+    nv, nf = m.n_vertices, m.n_faces
+    data = {
+        "vertex": {"i8": np.arange(nv, dtype=np.int8) - 8, "i16": np.arange(nv, dtype=np.int16) * -300,
+                   "u32": np.arange(nv, dtype=np.uint32) + 2**31, "u64": np.arange(nv, dtype=np.uint64) + 2**63,
+                   "h": np.linspace(0, 1, nv).astype(np.float16), "i64": np.arange(nv) * 2**40},
+        "face": {"polypat:source_kind": np.arange(nf, dtype=np.int8), "u8": np.arange(nf, dtype=np.uint8) * 20,
+                 "u8x2": np.arange(2 * nf, dtype=np.uint8).reshape(nf, 2), "u16": np.arange(nf, dtype=np.uint16) * 7000,
+                 "i32x3": np.arange(3 * nf, dtype=np.int32).reshape(nf, 3) - 5, "i64": np.arange(nf)},
+    }
+    m = m.copy(vertex_data=data["vertex"], face_data=data["face"])
+    polypat.save(tmp_path / f"m{ext}", m)
+    back = polypat.load(tmp_path / f"m{ext}")
+    for kind, attrs in data.items():
+        got = getattr(back, f"{kind}_data")
+        for key, arr in attrs.items():
+            assert got[key].dtype == arr.dtype and got[key].shape == arr.shape, (kind, key, got[key].dtype)
+            assert np.array_equal(got[key], arr), (kind, key)
+    stage = Usd.Stage.Open(str(tmp_path / f"m{ext}"))
+    prim = next(p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh))
+    primvar = UsdGeom.PrimvarsAPI(prim).GetPrimvar
+    assert primvar("u8").GetTypeName() == Sdf.ValueTypeNames.UCharArray  # the narrowest native type
+    assert primvar("u32").GetTypeName() == Sdf.ValueTypeNames.UIntArray
+    assert not validation_errors(tmp_path / f"m{ext}")
+
+
 def test_stage_layout_and_mesh_attributes(tmp_path):
     path = tmp_path / "p.usda"
     polypat.save(path, sample_mesh())

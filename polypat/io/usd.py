@@ -153,6 +153,11 @@ def _value_type(Sdf, key: str, arr: np.ndarray):
     if arr.dtype.kind == "b":
         return T.BoolArray, arr.ravel().astype(bool), cols
     if arr.dtype.kind in "iu":
+        # USD's unsigned arrays have no tuple types: element size instead
+        unsigned = {np.dtype(np.uint8): T.UCharArray, np.dtype(np.uint32): T.UIntArray,
+                    np.dtype(np.uint64): T.UInt64Array}.get(arr.dtype)
+        if unsigned is not None:
+            return unsigned, arr.ravel(), cols
         big = arr.size and (arr.max() > np.iinfo(np.int32).max or arr.min() < np.iinfo(np.int32).min)
         if big:
             return T.Int64Array, arr.ravel().astype(np.int64), cols
@@ -172,6 +177,24 @@ def _value_type(Sdf, key: str, arr: np.ndarray):
             return table[cols], (flat2[:, 0] if cols == 1 else flat2).astype(dtype), 1
         return table[1], arr.ravel().astype(dtype), cols
     raise FormatError(f"attribute {key!r} of dtype {arr.dtype} cannot be stored in USD")
+
+
+def _dtype_to_record(arr: np.ndarray) -> str | None:
+    """The numpy dtype to keep in the primvar's customData (``polypat:dtype``) when the reader
+    would not restore it from the USD type alone (it reads every integer array as int64):
+    int8 / int16 / uint16 tags (no USD type), uint8 / int32 / uint32 / uint64, float16."""
+    if (arr.dtype.kind in "iu" and arr.dtype != np.int64) or arr.dtype == np.float16:
+        return arr.dtype.name
+    return None
+
+
+def _restore_dtype(arr: np.ndarray, recorded) -> np.ndarray:
+    """``arr`` cast back to the recorded numeric dtype (an unknown record is ignored)."""
+    try:
+        dtype = np.dtype(str(recorded))
+    except TypeError:
+        return arr
+    return arr.astype(dtype) if dtype.kind in "iuf" and arr.dtype.kind in "iuf" else arr
 
 
 def _to_vt(Vt, Sdf, type_name, values):
@@ -350,6 +373,9 @@ def _write_mesh(stage, prim_path: str, mesh: PolyMesh, y_up: bool, double_points
                 attr.SetCustomDataByKey("polypat:name", key)
             if arr.ndim > 2:
                 attr.SetCustomDataByKey("polypat:shape", Vt.IntArray([int(s) for s in arr.shape[1:]]))
+            dtype = _dtype_to_record(arr)
+            if dtype is not None:
+                attr.SetCustomDataByKey("polypat:dtype", dtype)
 
     md = {k: v for k, v in mesh.metadata.items() if k not in _READER_KEYS}
     sym = md.pop("symmetry", None)
@@ -605,6 +631,9 @@ def _read_mesh(prim, cache, time, path) -> PolyMesh | None:
         if value is None:
             continue
         arr = _vt_to_numpy(value)
+        dtype = attr.GetCustomDataByKey("polypat:dtype")
+        if dtype is not None:
+            arr = _restore_dtype(arr, dtype)
         elem = pv.GetElementSize()
         shape = attr.GetCustomDataByKey("polypat:shape")
         if shape is not None:
