@@ -45,6 +45,10 @@ import numpy as np
 from .mesh import PolyMesh
 from .vectors import cross3, smallest_eigenvectors
 
+#: median closeness (mean edges) beyond which the reference is reported as far away: the
+#: limit at which ``ReferenceSurface.check_near`` makes the optimizer refuse the reference
+FAR_REFERENCE = 5.0
+
 __all__ = ["Metrics", "compute", "planarity", "pca_planes", "symmetry_defect", "corner_areas", "polygon_crossings"]
 
 
@@ -60,10 +64,15 @@ class Metrics:
     mean_edge_length: float
     closeness: np.ndarray | None = None
     summary: dict = field(default_factory=dict)
+    #: one-line findings about the inputs, e.g. a reference surface far from the mesh
+    warnings: list[str] = field(default_factory=list)
 
     def to_dict(self, arrays: bool = False) -> dict:
-        """The summary; with ``arrays=True`` also the per-element lists."""
+        """The summary (and ``warnings`` if there are any); with ``arrays=True`` also the
+        per-element lists."""
         out = dict(self.summary)
+        if self.warnings:
+            out["warnings"] = list(self.warnings)
         if arrays:
             out["per_face"] = {
                 "planarity": self.planarity.tolist(),
@@ -285,6 +294,9 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
     Returns
     -------
     Metrics
+        With a warning when the mesh lies more than :data:`FAR_REFERENCE` mean edges (median)
+        from the reference (other place or units: the optimizer refuses such a reference; the
+        metrics are still computed).
     """
     V = mesh.vertices
     mel = _mean_edge(mesh, V)
@@ -343,11 +355,17 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
         "symmetry_max": float(np.nanmax(sym)) if np.any(np.isfinite(sym)) else None,
         "symmetry_mean": float(np.nanmean(sym)) if np.any(np.isfinite(sym)) else None,
     }
+    warnings = []
     if closeness is not None:
         summary["closeness_max"] = float(closeness.max(initial=0.0))
         summary["closeness_mean"] = float(closeness.mean()) if len(closeness) else 0.0
+        far = float(np.median(closeness)) if len(closeness) else 0.0
+        if far > FAR_REFERENCE:
+            warnings.append(f"the mesh lies {far:.3g} mean edge lengths (median) from the reference surface; "
+                            "are both in the same place and the same units? (optimize refuses this reference)")
     return Metrics(planarity=plan, edge_ratio=er, flipped=flipped, self_intersecting=selfx,
-                   symmetry=sym, mean_edge_length=mel, closeness=closeness, summary=summary)
+                   symmetry=sym, mean_edge_length=mel, closeness=closeness, summary=summary,
+                   warnings=warnings)
 
 
 def _centroids(mesh: PolyMesh, V: np.ndarray) -> np.ndarray:

@@ -100,6 +100,26 @@ def test_a_pattern_far_from_its_reference_is_refused(tmp_path, capsys, monkeypat
     assert polypat.optimize(m, polypat.load(REFERENCE), iterations=1).iterations == 1
 
 
+def test_metrics_warn_about_a_far_reference_but_still_measure(tmp_path, capsys, monkeypatch):
+    # before: metrics printed closeness ~100 without a word, while optimize refused the same reference
+    import json
+
+    monkeypatch.chdir(tmp_path)
+    m = polypat.load(PATTERN)
+    polypat.save(tmp_path / "moved.obj", m.with_vertices(m.vertices + [0.0, 0.0, 100 * m.mean_edge_length]))
+    code, out, err = run(["metrics", "moved.obj", "--reference", REFERENCE], capsys)
+    assert code == 0 and "closeness      max 9." in out
+    assert err.strip().splitlines() == [
+        f"polypat: warning: {REFERENCE}: the mesh lies 97.3 mean edge lengths (median) from the reference surface; "
+        "are both in the same place and the same units? (optimize refuses this reference)"]
+    code, out, err = run(["metrics", "moved.obj", "--reference", REFERENCE, "--json"], capsys)
+    report = json.loads(out)
+    assert code == 0 and report["closeness_mean"] > 90
+    assert len(report["warnings"]) == 1 and "97.3 mean edge lengths" in report["warnings"][0]
+    code, out, err = run(["metrics", PATTERN, "--reference", REFERENCE, "--json"], capsys)  # on the surface
+    assert code == 0 and err == "" and "warnings" not in json.loads(out)
+
+
 def test_mesh_base_far_from_the_origin_matches_the_base_at_the_origin():
     pytest.importorskip("pyinstantmeshes")
     from polypat.basemesh import mesh_base

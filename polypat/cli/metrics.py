@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from . import add_json_flag, print_json
 
@@ -38,6 +39,8 @@ def run(args) -> int:
     mesh = load(args.mesh)
     ref = load_reference(args.reference) if args.reference else None
     m = compute(mesh, ref, face_intersections=args.intersections)
+    for w in m.warnings:
+        print(f"polypat: warning: {args.reference}: {w}", file=sys.stderr)
     if args.json:
         print_json(m.to_dict(arrays=args.per_element))
         return 0
