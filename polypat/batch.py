@@ -14,7 +14,7 @@ batch at once). While running, one failing job does not stop the others: its
 error is recorded and the batch goes on. Each job writes into
 ``OUT/<job id>/`` and finishes by writing ``job.json``; a re-run skips every job
 whose ``job.json`` says it succeeded with the same *input hash* (config values +
-input file contents + polypat version), so an interrupted batch resumes where
+input file contents + polypat and plugin versions), so an interrupted batch resumes where
 it stopped. ``OUT/summary.csv``, ``summary.json`` and ``index.html`` (a table
 with thumbnails) summarize all jobs, reused ones included.
 

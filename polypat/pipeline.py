@@ -177,13 +177,16 @@ class PipelineConfig:
         return PipelineConfig(data, self.base_dir, self.source)
 
     def input_hash(self) -> str:
-        """sha256 over the config data, every input file's bytes and the polypat version:
-        what decides whether a finished batch job can be reused."""
+        """sha256 over the config data, every input file's bytes, the polypat version and the
+        distribution and version of every loaded plugin: what decides whether a finished batch
+        job can be reused (a job run with plugin 1.0 is run again after an upgrade to 2.0)."""
         from . import __version__
 
         h = hashlib.sha256()
         h.update(json.dumps(self.data, sort_keys=True, default=str).encode())
         h.update(__version__.encode())
+        plugins = sorted({(p.distribution, p.version) for p in _registry().plugins})
+        h.update(json.dumps(plugins).encode())
         for key in ("reference", "base", "pattern"):
             p = self.input_path(key)
             if p is not None:

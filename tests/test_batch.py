@@ -147,6 +147,40 @@ def test_interrupted_batch_resumes_with_only_the_rest(inputs, serial, tmp_path, 
     assert batch(inputs / "sweep.toml", out, progress=False).count("skipped") == 6
 
 
+def test_upgraded_plugin_reruns(inputs, tmp_path):
+    # before: a job run with a plugin at 1.0 was skipped after the upgrade to 2.0. Two real
+    # installations of a (tiny) third-party plugin distribution, each on its own path, and a
+    # fresh polypat process per run, as a user upgrading with pip would have.
+    import os
+    import subprocess
+    import sys
+
+    for name in ("base.usda", "reference.obj"):
+        shutil.copy(inputs / name, tmp_path / name)
+    (tmp_path / "job.toml").write_text(textwrap.dedent(SWEEP).split("[sweep]")[0])  # one job
+    for version in ("1.0", "2.0"):
+        site = tmp_path / f"site{version}"
+        info = site / f"pp_versioned-{version}.dist-info"
+        info.mkdir(parents=True)
+        (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: pp-versioned\nVersion: {version}\n")
+        (info / "entry_points.txt").write_text("[polypat]\nversioned = pp_versioned\n")
+        (site / "pp_versioned.py").write_text("from polypat import hookimpl\n\n@hookimpl\n"
+                                              "def polypat_register_patterns():\n    return []\n")
+
+    def run(version):
+        env = {**os.environ, "POLYPAT_DISABLE_PLUGIN_AUTOLOAD": "0",
+               "PYTHONPATH": os.pathsep.join([str(tmp_path / f"site{version}"), *sys.path])}
+        p = subprocess.run([sys.executable, "-m", "polypat", "batch", str(tmp_path / "job.toml"), "-o",
+                            str(tmp_path / "out"), "--json"], env=env, capture_output=True, text=True)
+        assert p.returncode == 0, p.stderr
+        return json.loads(p.stdout)["counts"]
+
+    assert run("1.0") == {"ok": 1, "skipped": 0, "failed": 0}
+    assert run("1.0") == {"ok": 0, "skipped": 1, "failed": 0}
+    assert run("2.0") == {"ok": 1, "skipped": 0, "failed": 0}  # the plugin changed: run again
+    assert run("2.0") == {"ok": 0, "skipped": 1, "failed": 0}
+
+
 def test_changed_inputs_rerun(inputs, serial, tmp_path):
     work = tmp_path / "in"
     shutil.copytree(inputs, work)

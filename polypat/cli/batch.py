@@ -19,7 +19,7 @@ section expands to the grid of its lists:
 
 All jobs are validated before any starts. A failing job does not stop the others. Each job
 writes OUT/<job>/ and OUT/<job>/job.json; re-running skips jobs that finished with the same
-config and input files, so an interrupted batch resumes. OUT/summary.csv, summary.json and
+config, input files and polypat and plugin versions, so an interrupted batch resumes. OUT/summary.csv, summary.json and
 index.html (with thumbnails) summarize all jobs. Exit code 1 if any job failed."""
 
 
