@@ -256,7 +256,7 @@ def test_cli_base_from_surface_and_from_file(tmp_path, capsys):
     ref = tmp_path / "ref.obj"
     assert main(["surface", "torus", "-o", str(ref), "--resolution", "48"]) == 0
     assert main(["base", str(ref), "--kind", "tri", "--faces", "200", "-o", str(out)]) == 0
-    assert "singularities" in capsys.readouterr().err
+    assert "singularities" in capsys.readouterr().out  # the result on stdout
     assert set(load(out).degree_histogram()) == {3}
 
 

@@ -146,7 +146,7 @@ def test_verbose_shows_traceback(tmp_path, capsys):
 def test_convert_samples(tmp_path, capsys, dst):
     src = SAMPLES / "quad_patch.obj"
     code, out, err = run(["convert", src, tmp_path / dst], capsys)
-    assert code == 0 and "wrote" in err
+    assert code == 0 and out.startswith("wrote") and err == ""  # the result on stdout
     a, b = polypat.load(src), polypat.load(tmp_path / dst)
     if dst.endswith(".glb"):
         assert b.n_faces == 2 * a.n_faces
@@ -197,3 +197,44 @@ def test_broken_plugins_warn_on_every_command(capsys, fresh_registry):
     assert "not loaded:" in out and "oops (<unknown>): import failed: ModuleNotFoundError" in out
     code, out, _ = run(["plugins", "--json"], capsys)
     assert json.loads(out)["broken"][0]["name"] == "oops"
+
+
+def _cli_cases(tmp_path):
+    """argv of every command that makes something, each with a result to report."""
+    pat, ref = SAMPLES / "quad_patch.obj", SAMPLES / "reference.obj"
+    (tmp_path / "job.toml").write_text(
+        f'[input]\nreference = "{ref.as_posix()}"\npattern = "{pat.as_posix()}"\n'
+        '[optimize]\niterations = 1\n[output]\nusd = true\npng = false\n')
+    o = tmp_path
+    return {
+        "pattern": ["pattern", pat, "--pattern", "4.8.8", "-o", o / "p.usda"],
+        "strips": ["strips", pat, "--reference", ref, "--method", "canonical", "-o", o / "s.usda"],
+        "symmetry": ["symmetry", "configure", pat, "--kind", "face", "-o", o / "c.usda"],
+        "base": ["base", "torus", "--kind", "quad", "--faces", "50", "-o", o / "b.usda"],
+        "convert": ["convert", pat, o / "c.ply"],
+        "surface": ["surface", "sphere", "--resolution", "8", "-o", o / "sphere.usda"],
+        "render": ["render", pat, "-o", o / "r.png", "--size", "64x48"],
+        "metrics": ["metrics", pat, "--reference", ref],
+        "optimize": ["optimize", pat, "--reference", ref, "-o", o / "o.usda", "--iterations", "2"],
+        "info": ["info", pat],
+        "run": ["run", o / "job.toml", "-o", o / "run"],
+        "batch": ["batch", o / "job.toml", "-o", o / "batch"],
+        "sample": ["sample", "fig17_cyclide_patterns", "-o", o / "sample", "--configs-only"],
+    }
+
+
+@pytest.mark.parametrize("command", ["pattern", "strips", "symmetry", "base", "convert", "surface", "render",
+                                     "metrics", "optimize", "info", "run", "batch", "sample"])
+def test_results_on_stdout_progress_on_stderr_json_alone(tmp_path, capsys, command):
+    # before: strips, symmetry configure, base, convert, surface, render, optimize, run, batch and sample
+    # printed their summary on stderr (pattern, metrics, info on stdout); base, surface, batch and sample
+    # also printed it to stderr after the --json output
+    argv = _cli_cases(tmp_path)[command]
+    code, out, err = run(argv, capsys)
+    assert code == 0, err
+    assert out.strip(), f"{command}: no result on stdout (stderr: {err!r})"
+    assert not any(line and line in err for line in out.splitlines()), err  # stderr: progress, warnings only
+    if command == "convert":  # no --json
+        return
+    code, out, err = run(argv + ["--json"], capsys)
+    assert code == 0 and isinstance(json.loads(out), (dict, list)), err  # stdout holds the JSON and nothing else

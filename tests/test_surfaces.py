@@ -177,6 +177,7 @@ def test_cli_surface(tmp_path, capsys):
 
     mesh = load(out)
     assert mesh.to_trimesh().is_watertight
+    assert capsys.readouterr().out.startswith(f"wrote {out} (cyclide, ")
     assert main(["surface", "--list", "--json"]) == 0
     items = json.loads(capsys.readouterr().out)
     assert {"cyclide", "torus-knot"} <= {i["name"] for i in items}

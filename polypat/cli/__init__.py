@@ -5,6 +5,8 @@ Each subcommand lives in its own module in this package and exposes
 User errors (:class:`~polypat.errors.PolypatError`) print one line and exit 2;
 anything else is a bug: one line and exit 3. ``--verbose`` shows the traceback.
 ``optimize --strict`` and ``run --strict`` exit 4 when the optimization did not converge.
+Every command prints its result (summary, "wrote ...") on stdout, progress, warnings and
+notes on stderr; with ``--json`` stdout holds the JSON document alone.
 """
 
 from __future__ import annotations

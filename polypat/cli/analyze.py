@@ -162,6 +162,6 @@ def run(args) -> int:
               f"{summary['max_lifted_planarity']:.1e} (before: {summary['max_lifted_planarity_before']:.1e}), "
               f"free centers: {', '.join(result.free_classes) or 'none'}")
         if not decomposable:
-            print(f"note: {why}")
+            print(f"note: {why}", file=sys.stderr)
         print(f"wrote {out}, {planar_path}" + (f", {png}" if png else ""))
     return 0

@@ -23,7 +23,7 @@ On a triangle mesh (a scan, a CAD export): tri by isotropic remeshing, hex as
 the centroid dual of that, or field-aligned (Instant Meshes) quad / hex with
 few singularities. These need the optional extra: pip install 'polypat[remesh]'.
 
-The report (stderr, or --json) gives the edge-length coefficient of variation
+The report (stdout, or --json) gives the edge-length coefficient of variation
 and the singularity count.
 
 examples:
@@ -99,7 +99,8 @@ def run(args) -> int:
     report = mesh.metadata["base"]
     if args.json:
         print_json({**report, "output": str(path)})
-    print(f"polypat: wrote {path}: {summary_line(report)}", file=sys.stderr)
+    else:
+        print(f"wrote {path}: {summary_line(report)}")
     for w in report.get("warnings", []):
         print(f"polypat: warning: {w}", file=sys.stderr)
     return 0

@@ -61,9 +61,9 @@ def run(args) -> int:
         from . import print_json
 
         print_json(res.to_dict())
-    counts = ", ".join(f"{res.count(s)} {s}" for s in ("ok", "skipped", "failed"))
-    print(f"polypat: batch: {len(res.results)} jobs ({counts}) in {res.elapsed:.1f} s; "
-          f"summary: {res.summary['html']}", file=sys.stderr)
+    else:
+        counts = ", ".join(f"{res.count(s)} {s}" for s in ("ok", "skipped", "failed"))
+        print(f"batch: {len(res.results)} jobs ({counts}) in {res.elapsed:.1f} s; summary: {res.summary['html']}")
     for r in res.results:
         if r.status == "failed":
             print(f"polypat: job {r.id} failed: {r.error}", file=sys.stderr)

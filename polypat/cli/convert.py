@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 
 HELP = "convert a mesh file to another format (USD, OBJ, OFF, PLY, STL, GLB, ...)"
 DESCRIPTION = """\
@@ -62,6 +61,5 @@ def run(args) -> int:
             raise FormatError("--meters-per-unit applies to USD output only", path=args.output)
         options["meters_per_unit"] = args.meters_per_unit
     path = save(args.output, checked, **options)
-    print(f"polypat: wrote {path} ({len(checked)} mesh{'es' if len(checked) != 1 else ''}, "
-          f"{out_fmt.name})", file=sys.stderr)
+    print(f"wrote {path} ({len(checked)} mesh{'es' if len(checked) != 1 else ''}, {out_fmt.name})")
     return 0

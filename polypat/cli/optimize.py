@@ -102,7 +102,8 @@ def register(subparsers) -> None:
                         "settle, i.e. keep iterating until the steps get small, the energy stalls or 15 "
                         "iterations have passed, and return the best planar iterate)")
     p.add_argument("--name", help="which mesh of a multi-mesh PATTERN file")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="no progress on stderr (the result still goes to stdout, warnings to stderr)")
     p.add_argument("--strict", action="store_true",
                    help="exit with status 4 when the run did not converge (outputs are still written); "
                         "for scripts that stop on a bad result")
@@ -179,14 +180,13 @@ def run(args) -> int:
     report["output"] = str(args.output)
     if args.report:
         atomic.atomic_write_text(args.report, json.dumps(report, indent=2))
-    if not args.quiet:
-        print(res.message, file=sys.stderr)
-        for w in res.warnings:
-            print(f"warning: {w}", file=sys.stderr)
+    for w in res.warnings:
+        print(f"polypat: warning: {w}", file=sys.stderr)
     if args.json:
         from . import print_json
 
         print_json(report)
-    elif not args.quiet:
-        print(format_summary(res.metrics.summary), file=sys.stderr)
+    else:
+        print(res.message)
+        print(format_summary(res.metrics.summary))
     return 4 if args.strict and not res.converged else 0

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 
 from ..errors import PolypatError
 
@@ -69,5 +68,5 @@ def run(args) -> int:
 
         print_json(info)
     else:
-        print(f"wrote {args.output} ({args.size[0]}x{args.size[1]}, {scale.merit})", file=sys.stderr)
+        print(f"wrote {args.output} ({args.size[0]}x{args.size[1]}, {scale.merit})")
     return 0

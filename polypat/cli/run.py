@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 
 HELP = "run a pipeline from a TOML config (inputs -> pattern -> optimize -> USD/OBJ/PNG/report)"
 
@@ -11,7 +10,7 @@ DESCRIPTION = """\
 Run the pipeline described by CONFIG.toml. The whole config is validated before any work:
 unknown keys, wrong types, missing input files and unknown pattern / symmetry / energy /
 solver names are errors naming the key and the allowed values. Paths in the config are
-relative to the config file. Progress goes to stderr; --json prints the report to stdout.
+relative to the config file. Progress goes to stderr, the result to stdout; --json prints the report to stdout.
 
 Example config:
 
@@ -54,8 +53,8 @@ def run(args) -> int:
         if opt:
             parts.append(f"{opt.get('iterations')} iterations"
                          + ("" if opt.get("converged", True) else " (not converged)"))
-        print(f"polypat: {result.name}: {', '.join(parts)} ({result.elapsed:.1f} s)", file=sys.stderr)
+        print(f"{result.name}: {', '.join(parts)} ({result.elapsed:.1f} s)")
         for kind, path in result.outputs.items():
-            print(f"polypat: wrote {kind}: {path}", file=sys.stderr)
+            print(f"wrote {kind}: {path}")
     opt = result.report.get("optimization") or {}
     return 4 if args.strict and opt and not opt.get("converged", True) else 0

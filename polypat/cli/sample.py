@@ -512,7 +512,7 @@ def run(args) -> int:
                         progress=lambda m: print(f"polypat: {m}", file=sys.stderr))
     if args.json:
         print_json(info)
+        return 0
     first = next(iter(SAMPLES[args.name].variants))
-    print(f"polypat: wrote {len(info['files'])} files to {args.output}; run: "
-          f"polypat run {Path(args.output) / (first + '.toml')}", file=sys.stderr)
+    print(f"wrote {len(info['files'])} files to {args.output}; run: polypat run {Path(args.output) / (first + '.toml')}")
     return 0

@@ -81,7 +81,7 @@ def run(args) -> int:
     else:
         print(f"{dec.n_strips} strips ({dec.method}) covering {report.covered} of {report.n_faces} faces, "
               f"lengths {summary['length_min']}-{summary['length_max']} (mean {summary['length_mean']:.1f}), "
-              f"{summary['closed']} closed", file=sys.stderr)
+              f"{summary['closed']} closed")
         if dec.info.get("reason"):
             print(f"note: {dec.info['reason']}", file=sys.stderr)
     return 0

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 
 from . import add_json_flag, print_json
 
@@ -78,6 +77,6 @@ def run(args) -> int:
             "triangles": mesh.n_faces, "area": float(mesh.face_areas.sum())}
     if args.json:
         print_json(info)
-    print(f"polypat: wrote {path} ({surf.name}, {mesh.n_faces} triangles, "
-          f"{'closed' if surf.closed else 'open'})", file=sys.stderr)
+    else:
+        print(f"wrote {path} ({surf.name}, {mesh.n_faces} triangles, {'closed' if surf.closed else 'open'})")
     return 0

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 
 _PLURAL = {"vertex": "vertices", "edge": "edges", "face": "faces"}
 
@@ -108,6 +107,5 @@ def run_configure(args) -> int:
     if args.json:
         print_json(summary)
     else:
-        print(f"{summary['centers']} centers, {summary['pairs']} pairs ({', '.join(cfg.kinds)}) -> {args.output}",
-              file=sys.stderr)
+        print(f"{summary['centers']} centers, {summary['pairs']} pairs ({', '.join(cfg.kinds)}) -> {args.output}")
     return 0
