@@ -100,6 +100,26 @@ def test_a_pattern_far_from_its_reference_is_refused(tmp_path, capsys, monkeypat
     assert polypat.optimize(m, polypat.load(REFERENCE), iterations=1).iterations == 1
 
 
+def test_metrics_warn_about_a_far_reference_but_still_measure(tmp_path, capsys, monkeypatch):
+    # before: metrics printed closeness ~100 without a word, while optimize refused the same reference
+    import json
+
+    monkeypatch.chdir(tmp_path)
+    m = polypat.load(PATTERN)
+    polypat.save(tmp_path / "moved.obj", m.with_vertices(m.vertices + [0.0, 0.0, 100 * m.mean_edge_length]))
+    code, out, err = run(["metrics", "moved.obj", "--reference", REFERENCE], capsys)
+    assert code == 0 and "closeness      max 9." in out
+    assert err.strip().splitlines() == [
+        f"polypat: warning: {REFERENCE}: the mesh lies 97.3 mean edge lengths (median) from the reference surface; "
+        "are both in the same place and the same units? (optimize refuses this reference)"]
+    code, out, err = run(["metrics", "moved.obj", "--reference", REFERENCE, "--json"], capsys)
+    report = json.loads(out)
+    assert code == 0 and report["closeness_mean"] > 90
+    assert len(report["warnings"]) == 1 and "97.3 mean edge lengths" in report["warnings"][0]
+    code, out, err = run(["metrics", PATTERN, "--reference", REFERENCE, "--json"], capsys)  # on the surface
+    assert code == 0 and err == "" and "warnings" not in json.loads(out)
+
+
 def test_mesh_base_far_from_the_origin_matches_the_base_at_the_origin():
     pytest.importorskip("pyinstantmeshes")
     from polypat.basemesh import mesh_base
@@ -198,3 +218,83 @@ def test_isotropic_hex_base_on_an_open_mesh_warns_about_its_boundary_faces():
     assert (iso.face_counts > 8).any()
     assert "faces of degree > 8" in iso.metadata["base"]["warnings"][0]
     assert "warnings" not in mesh_base(ref, "hex", edge_length=0.5).metadata["base"]  # auto: field-aligned
+
+
+class _KisOp:
+    """A third-party operator that makes what the built-in kis makes."""
+
+    def apply(self, base, **options):
+        from polypat.patterns import generate
+
+        return generate(base, "kis", **{k: v for k, v in options.items() if k in ("boundary", "hand")})
+
+
+@pytest.fixture
+def private_registry():
+    """A registry with the built-ins plus the plugins a test registers, installed process-wide
+    for the test (nothing leaks into other tests)."""
+    from polypat.registry import Registry, get_registry, reset_registry
+
+    old = get_registry()
+    reg = Registry(autoload=False)
+    reset_registry(reg)
+    yield reg
+    reset_registry(old)
+
+
+def test_every_pattern_listed_is_accepted_by_pattern(tmp_path, capsys, private_registry):
+    # before: a plugin's own pattern name ("my-pattern") was listed but --pattern called it unknown,
+    # and a known pattern spelt "(4,8,8)*" was listed verbatim and then picked another operator
+    import json
+    import types
+
+    from polypat import PatternDescriptor, hookimpl, lattice
+
+    @hookimpl
+    def polypat_register_patterns():
+        return [PatternDescriptor(name="third-kis", description="kis, elsewhere", factory=_KisOp,
+                                  produces={"tri": "My_Pattern", "quad": "(4,8,8)*"})]
+
+    private_registry.register(types.SimpleNamespace(polypat_register_patterns=polypat_register_patterns),
+                              "third", distribution="third-party-dist", version="1.0")
+    code, out, _ = run(["pattern", "--list", "--json"], capsys)
+    rows = json.loads(out)
+    assert code == 0 and {"my-pattern", "4.8.8*"} <= {r["pattern"] for r in rows}
+    assert "(4,8,8)*" not in {r["pattern"] for r in rows}
+    for kind in ("tri", "quad", "hex"):
+        polypat.save(tmp_path / f"{kind}.usda", lattice.torus(kind, 6, 4))
+    for r in rows:
+        for kind in r["bases"]:
+            for name in {r["pattern"], r["select"]}:
+                code, out, err = run(["pattern", tmp_path / f"{kind}.usda", "--pattern", name,
+                                      "-o", tmp_path / "o.usda", "--json"], capsys)
+                assert code == 0, (name, kind, err)
+                assert json.loads(out)["pattern"] == r["pattern"]
+            if r["select"] != r["pattern"]:  # the listing says how to pick this operator
+                assert json.loads(out)["operator"] in ("third-kis", "kis")
+    third = [r for r in rows if r["operator"] == "third-kis"]
+    assert {r["select"] for r in third} == {"my-pattern", "third-kis"}  # 4.8.8* picks the built-in kis
+    text = run(["pattern", "--list"], capsys)[1]
+    assert "(--pattern third-kis)" in text and "my-pattern" in text
+
+
+def test_optimize_help_lists_the_installed_regularizers(capsys, private_registry):
+    # before: the --regularizer help was a fixed list of the five built-ins
+    import types
+
+    from polypat import EnergyTermDescriptor, hookimpl
+
+    @hookimpl
+    def polypat_register_energy_terms():
+        return [EnergyTermDescriptor(name="third-smooth", description="a third-party regularizer",
+                                     factory=object, default_weight=0.01)]
+
+    private_registry.register(types.SimpleNamespace(polypat_register_energy_terms=polypat_register_energy_terms),
+                              "third", distribution="third-party-dist", version="1.0")
+    with pytest.raises(SystemExit) as exit_:
+        main(["optimize", "--help"])
+    assert exit_.value.code == 0
+    text = "".join(capsys.readouterr().out.split())  # unwrapped (argparse also breaks at hyphens)
+    assert ("--regularizerNAMEaddaregularizerenergyterm,oneofthoseinstalled:angles,area,edge-length,"
+            "fairness,laplacian,third-smooth(repeatable;") in text
+    assert "symmetry-axial" not in text  # symmetry terms come with --symmetry

@@ -19,7 +19,7 @@ section expands to the grid of its lists:
 
 All jobs are validated before any starts. A failing job does not stop the others. Each job
 writes OUT/<job>/ and OUT/<job>/job.json; re-running skips jobs that finished with the same
-config and input files, so an interrupted batch resumes. OUT/summary.csv, summary.json and
+config, input files and polypat and plugin versions, so an interrupted batch resumes. OUT/summary.csv, summary.json and
 index.html (with thumbnails) summarize all jobs. Exit code 1 if any job failed."""
 
 
@@ -61,9 +61,9 @@ def run(args) -> int:
         from . import print_json
 
         print_json(res.to_dict())
-    counts = ", ".join(f"{res.count(s)} {s}" for s in ("ok", "skipped", "failed"))
-    print(f"polypat: batch: {len(res.results)} jobs ({counts}) in {res.elapsed:.1f} s; "
-          f"summary: {res.summary['html']}", file=sys.stderr)
+    else:
+        counts = ", ".join(f"{res.count(s)} {s}" for s in ("ok", "skipped", "failed"))
+        print(f"batch: {len(res.results)} jobs ({counts}) in {res.elapsed:.1f} s; summary: {res.summary['html']}")
     for r in res.results:
         if r.status == "failed":
             print(f"polypat: job {r.id} failed: {r.error}", file=sys.stderr)
