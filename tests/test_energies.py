@@ -116,3 +116,29 @@ def test_closeness_holds_vertices_beyond_the_reference_edge():
     res = optimize(mesh, ref, iterations=40, boundary="free")
     assert res.initial_metrics.summary["closeness_max"] > 0.9
     assert res.metrics.summary["closeness_max"] < 0.1 and res.metrics.summary["n_flipped"] == 0
+
+
+def test_boundary_vertices_may_not_cross_the_reference_edge():
+    """Boundary vertices not held on the reference's boundary curve get an inequality: inside the
+    edge it is inactive, a vertex pushed past the edge pays its distance beyond it."""
+    from _surfaces import height_grid
+
+    ref = height_grid(lambda x, y: 0.0 * x, 3.5, 15)  # the flat square [-3.5, 3.5]^2
+    mesh = lattice.planar("quad", 6, 6)  # [-3, 3]^2: every boundary vertex 0.5 inside the edge
+    for inner in ("slide", "free"):
+        p, term = _problem("boundary", mesh, ref, inner=inner)
+        assert term.info()["kept_inside"] == 24 and term.info()["on_reference_boundary"] == 0
+        x = p.initial_x()
+        p.update(x)
+        assert p.energy(x)[0] == 0.0
+        assert np.isclose(p.frame.scale, 1.0)  # unit edges: the normalized frame is the user's, shifted
+        assert np.allclose(term.residuals(x)[1][0], 0.5)
+        side = np.flatnonzero(np.isclose(mesh.vertices[:, 0], 3.0) & np.isclose(mesh.vertices[:, 1], 0.0))
+        xb = x.copy()
+        xb[p.vertex_cols(side)[0, 0]] += 0.8  # the middle of the right side, 0.3 beyond the edge at x = 3.5
+        p.update(xb)
+        beyond = -term.residuals(xb)[1][0]
+        assert np.isclose(beyond.max(), 0.3) and np.count_nonzero(beyond > 0) == 1
+        own_line = 0.8 ** 2 if inner == "slide" else 0.0  # 'slide' also holds it on its own line
+        assert np.isclose(p.energy(xb)[0], 0.3 ** 2 + own_line)
+        assert _check_jacobian(p, term, seed=8) < 1e-6

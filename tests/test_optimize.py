@@ -460,3 +460,21 @@ def test_non_finite_term_is_named_in_the_message(mode, stop, fast, monkeypatch):
     assert stop in res.message and not res.converged, res.message
     assert f"from energy term 'test-nan' {what}; returning the last good iterate" in res.message
     assert np.allclose(res.mesh.vertices, m.vertices)  # the last good iterate: the input
+
+
+@pytest.mark.parametrize("boundary", ["edge", "guided"])
+def test_a_pattern_past_the_reference_edge_comes_back_onto_it(boundary):
+    """A Cairo pattern whose jagged boundary reaches up to 0.33 mean edges past the edge of a wavy
+    reference: its boundary vertices end on the surface (measured before the closeness and boundary
+    terms knew about the reference's edge: closeness max 0.70 (edge) and 0.59 (guided) mean edges)."""
+    from polypat.patterns import generate
+
+    h = lambda x, y: 0.6 * np.sin(0.35 * x) * np.cos(0.3 * y)  # noqa: E731
+    m = generate(lattice.planar("quad", 10, 10), "3.3.4.3.4*")
+    m = m.with_vertices(np.c_[m.vertices[:, :2], h(m.vertices[:, 0], m.vertices[:, 1])])
+    ref = lattice.lift(lattice.planar("tri", 60, 69, edge_length=10 / 60), h)  # about 10 x 10
+    res = optimize(m, ref, iterations=100, boundary=boundary)
+    s0, s = res.initial_metrics.summary, res.metrics.summary
+    assert s0["closeness_max"] > 0.3
+    assert s["closeness_max"] < 0.1, s["closeness_max"]
+    assert s["planarity_max"] < 1e-3 and s["n_flipped"] == 0 and s["min_edge_ratio"] >= 0.3

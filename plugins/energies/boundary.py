@@ -4,7 +4,8 @@ Each boundary vertex ``v`` of the pattern (initial position ``v0``) is one of tw
 decided once from the initial pattern:
 
 * **on the reference boundary** (``v0`` within ``on_boundary`` mean edges of the reference
-  surface's boundary polyline): ``b*`` is the closest point on that polyline and ``t`` its
+  surface's boundary polyline, or beyond the reference's edge: its closest point on the surface
+  is on that polyline): ``b*`` is the closest point on that polyline and ``t`` its
   unit tangent, both re-estimated each iteration; the residuals are the two components
   of ``v - b*`` orthogonal to ``t``, so the vertex slides along the curve only;
 * **inside the reference** (e.g. a pattern of complete tiles whose boundary lies within
@@ -12,6 +13,13 @@ decided once from the initial pattern:
   in-surface boundary direction at ``v0`` (orthogonal to the pattern's boundary tangent
   and its vertex normal), so the vertex may slide along the pattern's own boundary (and
   off the surface, which the closeness term governs) but not inward or outward.
+
+Every boundary vertex not held on the curve (the inner ones, and in the ``edge`` mode the free
+ones) also gets an inequality: it may not cross the reference's boundary curve outward,
+``(b* - v) . u >= 0`` with ``b*`` its closest point on the curve and ``u`` the curve's outward
+in-surface normal there (re-estimated each iteration). Measured on the coarse floret sample of
+the architectural six (guided): a spike vertex that started 0.37 mean edges inside the edge slid
+along its own boundary line to 0.73 mean edges beyond it.
 
 Measured on the (4,6,12) roof sample, whose complete-tile boundary lies well inside the
 reference boundary: pulling every boundary vertex onto the reference curve started with
@@ -35,6 +43,25 @@ def boundary_segments(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     u, cnt = np.unique(e[:, 0] * n + e[:, 1], return_counts=True)  # 1D keys: ~10x faster than rows
     b = u[cnt == 1]
     return np.stack([b // n, b % n], axis=1)
+
+
+def segment_outward(V: np.ndarray, F: np.ndarray, seg: np.ndarray) -> np.ndarray:
+    """(S, 3) unit outward directions of boundary segments ``seg`` of a triangle mesh: in the plane
+    of the segment's triangle, orthogonal to the segment, away from the triangle."""
+    n = max(int(len(V)), 1)
+    e = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    opposite = np.concatenate([F[:, 2], F[:, 0], F[:, 1]])
+    key = np.sort(e, axis=1)
+    key = key[:, 0] * n + key[:, 1]
+    order = np.argsort(key)
+    sk = np.sort(seg, axis=1)
+    at = order[np.searchsorted(key[order], sk[:, 0] * n + sk[:, 1])]
+    A, B, C = V[seg[:, 0]], V[seg[:, 1]], V[opposite[at]]
+    t = B - A
+    t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-300)
+    w = 0.5 * (A + B) - C
+    w -= np.einsum("ij,ij->i", w, t)[:, None] * t
+    return w / np.maximum(np.linalg.norm(w, axis=1, keepdims=True), 1e-300)
 
 
 def outward_directions(mesh, verts: np.ndarray) -> np.ndarray:
@@ -104,25 +131,37 @@ class GuidedBoundary(EnergyTerm):
                 seg = seg[:0]
         self.A = ref.V[seg[:, 0]] if len(seg) else np.zeros((0, 3))
         self.B = ref.V[seg[:, 1]] if len(seg) else np.zeros((0, 3))
+        self.seg_out = segment_outward(ref.V, ref.F, seg) if len(seg) else np.zeros((0, 3))
         self.k = int(min(candidates, len(seg)))
         if len(seg):
             from scipy.spatial import cKDTree  # imported here: scipy.spatial costs ~0.2 s to import
 
             self.tree = cKDTree(0.5 * (self.A + self.B))
-            foot, _ = self._closest_on_curve(mesh.vertices[allb])
-            on = np.linalg.norm(mesh.vertices[allb] - foot, axis=1) <= self.on_boundary
+            P = mesh.vertices[allb]
+            foot, _, _ = self._closest_on_curve(P)
+            to_curve = np.linalg.norm(P - foot, axis=1)
+            on = to_curve <= self.on_boundary
+            # a vertex beyond the reference's edge (its closest surface point is on the boundary
+            # curve) belongs there too, however far out: held on its own line it would stay out
+            hit = ref.closest(P[~on], exact=True)
+            beyond = hit.distances >= to_curve[~on] * (1 - 1e-9)
+            on[np.flatnonzero(~on)[beyond]] = True
         else:
             on = np.zeros(len(allb), dtype=bool)
         self.verts = allb[on]  # held on the reference boundary curve
         self.inner = allb[~on] if inner == "slide" else allb[:0]  # held on their own boundary line
+        self.inside = allb[~on] if len(seg) else allb[:0]  # may not cross the curve outward
         self.v0 = mesh.vertices[self.inner].copy()
         self.out = outward_directions(mesh, self.inner) if len(self.inner) else np.zeros((0, 3))
         self.foot = np.zeros((len(self.verts), 3))
         self.U = np.zeros((len(self.verts), 2, 3))
+        self.in_foot = np.zeros((len(self.inside), 3))
+        self.in_out = np.zeros((len(self.inside), 3))
 
     def groups(self, problem):
         vc = problem.vertex_cols(self.verts)
-        return [ResidualGroup(np.concatenate([vc, vc, problem.vertex_cols(self.inner)]), name="boundary")]
+        return [ResidualGroup(np.concatenate([vc, vc, problem.vertex_cols(self.inner)]), name="boundary"),
+                ResidualGroup(problem.vertex_cols(self.inside), inequality=True, name="inside")]
 
     def _closest_on_curve(self, P):
         _, cand = self.tree.query(P, k=self.k)
@@ -133,14 +172,17 @@ class GuidedBoundary(EnergyTerm):
         Q = A + np.clip(t, 0, 1)[..., None] * d
         best = np.argmin(np.linalg.norm(Q - P[:, None, :], axis=2), axis=1)
         rows = np.arange(len(P))
-        return Q[rows, best], d[rows, best]
+        return Q[rows, best], d[rows, best], cand[rows, best]
 
     def update(self, problem, x):
-        if not len(self.verts):
-            return
-        self.foot, tan = self._closest_on_curve(problem.vertices_of(x)[self.verts])
-        tan = tan / np.maximum(np.linalg.norm(tan, axis=1, keepdims=True), 1e-300)
-        self.U = np.stack(perpendicular_frame(tan), axis=1)  # two unit vectors orthogonal to the tangent
+        V = problem.vertices_of(x)
+        if len(self.verts):
+            self.foot, tan, _ = self._closest_on_curve(V[self.verts])
+            tan = tan / np.maximum(np.linalg.norm(tan, axis=1, keepdims=True), 1e-300)
+            self.U = np.stack(perpendicular_frame(tan), axis=1)  # two unit vectors orthogonal to the tangent
+        if len(self.inside):
+            self.in_foot, _, s = self._closest_on_curve(V[self.inside])
+            self.in_out = self.seg_out[s]
 
     def residuals(self, x):
         V = self.problem.vertices_of(x)
@@ -149,11 +191,13 @@ class GuidedBoundary(EnergyTerm):
         r = np.concatenate([np.einsum("ij,ij->i", d, self.U[:, 0]), np.einsum("ij,ij->i", d, self.U[:, 1]),
                             np.einsum("ij,ij->i", di, self.out)])
         J = np.concatenate([self.U[:, 0], self.U[:, 1], self.out])
-        return [(r, J)]
+        r_in = np.einsum("ij,ij->i", self.in_foot - V[self.inside], self.in_out)  # >= 0: inside the edge
+        return [(r, J), (r_in, -self.in_out)]
 
     def info(self):
         return {**super().info(), "on_boundary": self.on_boundary, "inner": self.inner_mode,
-                "on_reference_boundary": int(len(self.verts)), "on_own_boundary": int(len(self.inner))}
+                "on_reference_boundary": int(len(self.verts)), "on_own_boundary": int(len(self.inner)),
+                "kept_inside": int(len(self.inside))}
 
 
 def _min_distances(P: np.ndarray, Q: np.ndarray, chunk: int = 512) -> np.ndarray:
