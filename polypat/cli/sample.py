@@ -214,38 +214,39 @@ SAMPLES: dict[str, Sample] = {
 #: measured on the coarse variants (``polypat run`` + ``polypat metrics``; tests/test_samples.py
 #: prints the same lines with ``pytest -s``), optimizer of 2026-12-17 (variable Eq. 9 centres,
 #: backtracking, continuation without regularizers, closeness past the reference's edge by the
-#: distance); the numbers move as the optimizer changes:
+#: distance, boundary vertices kept inside the reference's edge); the numbers move as the optimizer
+#: changes:
 #: config -> (planarity max, min edge, closeness max, closeness mean, flipped, self-intersecting,
 #: seconds of ``polypat run``); lengths in mean edges. Shown in the README; not used by any check.
 MEASURED: dict[str, dict[str, tuple]] = {
     "fig01_knot_3464": {
-        "face": (9.54e-04, 0.377, 0.028, 0.007, 0, 0, 3.1),
-        "vertex": (7.83e-04, 0.394, 0.044, 0.011, 0, 0, 2.8),
-        "edge_midpoint": (2.10e-04, 0.461, 0.008, 0.002, 0, 0, 2.5),
+        "face": (9.54e-04, 0.377, 0.028, 0.007, 0, 0, 2.9),
+        "vertex": (7.83e-04, 0.394, 0.044, 0.011, 0, 0, 3.0),
+        "edge_midpoint": (2.10e-04, 0.461, 0.008, 0.002, 0, 0, 2.7),
     },
     "fig04_bilinear_quads": {
         "edge_midpoint": (4.18e-04, 0.455, 0.182, 0.068, 0, 0, 2.3),
         "no_regularizer": (3.79e-03, 0.425, 0.244, 0.054, 0, 0, 2.1),
     },
     "fig17_cyclide_patterns": {
-        "3464_face": (1.76e-04, 0.432, 0.008, 0.002, 0, 0, 3.5),
-        "3636star_edge": (2.92e-03, 0.448, 0.179, 0.047, 0, 0, 3.4),
-        "488_face": (1.43e-04, 0.395, 0.011, 0.006, 0, 0, 2.7),
+        "3464_face": (1.76e-04, 0.432, 0.008, 0.002, 0, 0, 3.3),
+        "3636star_edge": (2.92e-03, 0.448, 0.179, 0.047, 0, 0, 3.0),
+        "488_face": (1.43e-04, 0.395, 0.011, 0.006, 0, 0, 2.4),
     },
     "fig23_freeform_patterns": {
-        "3464_face": (5.67e-04, 0.413, 0.076, 0.019, 0, 0, 2.9),
-        "3636_vertex": (4.52e-04, 0.502, 0.071, 0.019, 0, 0, 2.3),
-        "4612_face": (8.87e-04, 0.458, 0.076, 0.018, 0, 0, 3.5),
-        "six_4612_face": (5.18e-04, 0.438, 0.134, 0.022, 0, 0, 3.1),
-        "six_floret_vertex": (4.22e-04, 0.486, 0.734, 0.087, 0, 0, 3.0),
+        "3464_face": (5.67e-04, 0.413, 0.076, 0.019, 0, 0, 3.0),
+        "3636_vertex": (4.99e-04, 0.499, 0.072, 0.019, 0, 0, 2.2),
+        "4612_face": (6.04e-04, 0.454, 0.075, 0.017, 0, 0, 3.5),
+        "six_4612_face": (5.18e-04, 0.438, 0.134, 0.022, 0, 0, 2.6),
+        "six_floret_vertex": (8.63e-04, 0.496, 0.405, 0.091, 0, 0, 2.7),
     },
     "fig29_two_symmetries": {
-        "face": (3.98e-04, 0.464, 0.119, 0.026, 0, 0, 2.3),
-        "edge_midpoint": (6.95e-04, 0.430, 0.116, 0.030, 0, 0, 2.3),
+        "face": (4.18e-04, 0.465, 0.119, 0.026, 0, 0, 2.2),
+        "edge_midpoint": (6.78e-04, 0.429, 0.116, 0.030, 0, 0, 2.0),
     },
     "fig30_488_strips": {
-        "canonical": (8.94e-04, 0.476, 0.050, 0.011, 0, 0, 2.7),
-        "straight": (9.99e-04, 0.346, 0.047, 0.011, 0, 0, 2.8),
+        "canonical": (8.94e-04, 0.476, 0.050, 0.011, 0, 0, 2.3),
+        "straight": (9.99e-04, 0.346, 0.047, 0.011, 0, 0, 2.5),
         "seed": (9.94e-04, 0.469, 0.056, 0.012, 0, 0, 2.5),
     },
 }
