@@ -90,6 +90,9 @@ class ClosestPoints:
 
 
 _RECENT = 4  # all-exact query results kept for repeated queries of the same points
+#: size ratios (reference bounding-box diagonal / the pattern's) refused (mm against m: 1000) and
+#: warned about (cm against m: 100)
+SIZE_REFUSE, SIZE_WARN = 300.0, 30.0
 
 
 class ReferenceSurface:
@@ -244,6 +247,25 @@ class ReferenceSurface:
             raise MeshError(f"{what} lies {d:.3g} mean edge lengths (median) from the reference surface; "
                             "are both in the same place and the same units?")
         return d
+
+    def size_ratio(self, points) -> float:
+        """The reference's bounding-box diagonal over that of ``points`` (inf for a single point)."""
+        P = np.asarray(points, dtype=float).reshape(-1, 3)
+        d = float(np.linalg.norm(np.ptp(P, axis=0))) if len(P) else 0.0
+        return self.scale / d if d > 0 else float("inf")
+
+    def check_size(self, points, what: str = "the pattern", refuse: float = SIZE_REFUSE,
+                   warn: float = SIZE_WARN) -> str | None:
+        """Refuse (:class:`~polypat.errors.MeshError`) a reference ``refuse`` times the size of
+        ``points`` or more -- a pattern near the nearly flat middle of a surface in other units
+        passes :meth:`check_near` and is flattened onto it; return a warning from ``warn`` times."""
+        r = self.size_ratio(points)
+        if r >= refuse:
+            raise MeshError(f"the reference surface is {r:.3g} times the size of {what}; "
+                            "are both in the same units?")
+        if r >= warn:
+            return f"the reference surface is {r:.3g} times the size of {what}: is that intended (units)?"
+        return None
 
     def normals_at(self, faces, barycentric) -> np.ndarray:
         """Unit normals at points given by triangle ids and barycentric coordinates."""

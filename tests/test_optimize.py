@@ -478,3 +478,19 @@ def test_a_pattern_past_the_reference_edge_comes_back_onto_it(boundary):
     assert s0["closeness_max"] > 0.3
     assert s["closeness_max"] < 0.1, s["closeness_max"]
     assert s["planarity_max"] < 1e-3 and s["n_flipped"] == 0 and s["min_edge_ratio"] >= 0.3
+
+
+def test_a_shrunk_or_irregular_result_is_warned_about():
+    """Planarity and closeness do not show it: an open pattern on a reference that extends beyond
+    it slides into the flattest region and squashes (Fig. 4's quads: 37 % of their area, mean
+    central-symmetry defect 0.04 -> 0.19 mean edges, measured)."""
+    f = lambda x, y: 0.08 * x * y  # noqa: E731
+    m = lattice.lift(lattice.planar("quad", 10, 10), f)
+    ref = lattice.lift(lattice.planar("quad", 70, 70, edge_length=0.2), f)
+    free = optimize(m, ref, iterations=100)
+    assert free.metrics.summary["planarity_max"] < 1e-3 and free.converged
+    assert any(w.startswith("the pattern shrank to") and "--boundary guided" in w for w in free.warnings)
+    assert any(w.startswith("the tiles lost their regularity") for w in free.warnings)
+    guided = optimize(m, ref, iterations=100, boundary="guided")
+    assert guided.mesh.face_areas.sum() > 0.9 * m.face_areas.sum()
+    assert not any("shrank" in w for w in guided.warnings)

@@ -298,3 +298,25 @@ def test_optimize_help_lists_the_installed_regularizers(capsys, private_registry
     assert ("--regularizerNAMEaddaregularizerenergyterm,oneofthoseinstalled:angles,area,edge-length,"
             "fairness,laplacian,third-smooth(repeatable;") in text
     assert "symmetry-axial" not in text  # symmetry terms come with --symmetry
+
+
+def test_a_reference_in_other_units_is_refused_or_warned_about(tmp_path, capsys, monkeypatch):
+    """A metre pattern against a millimetre reference lies near the reference's nearly flat middle,
+    so the distance check passes and the pattern would be flattened onto it (measured: vertices
+    moved up to 5 m); a centimetre reference is warned about."""
+    import trimesh
+
+    from polypat.optimize import optimize
+
+    monkeypatch.chdir(tmp_path)
+    ref = polypat.load(REFERENCE)
+    pat = polypat.load(PATTERN)
+    c = pat.vertices.mean(axis=0)
+    for unit, factor in (("mm", 1000.0), ("cm", 100.0)):  # scaled about the pattern: it stays on it
+        trimesh.Trimesh((ref.vertices - c) * factor + c, np.asarray(ref.faces), process=False).export(f"ref_{unit}.obj")
+    code, out, err = run(["optimize", PATTERN, "--reference", "ref_mm.obj", "-o", "out.usda", "-q"], capsys)
+    _one_line_error(code, out, err, "ref_mm.obj", "times the size of the pattern", "same units")
+    assert not Path("out.usda").exists()
+    res = optimize(pat, "ref_cm.obj", iterations=2)
+    assert any("times the size of the pattern" in w for w in res.warnings)
+    assert not any("times the size" in w for w in optimize(pat, REFERENCE, iterations=2).warnings)

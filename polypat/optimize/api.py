@@ -156,8 +156,10 @@ def optimize(
     if isinstance(reference, (str, os.PathLike)):
         reference = load_reference(reference)
     ref = _reference_surface(match_units(reference, mesh), frame) if reference is not None else None
+    size_warning = None
     if ref is not None:
         ref.check_near(frame.to_normalized(mesh.vertices), 1.0)
+        size_warning = ref.check_size(frame.to_normalized(mesh.vertices))
     fixed = np.zeros(mesh.n_vertices, dtype=bool)
     if fixed_vertices is not None:
         fv = np.asarray(fixed_vertices)
@@ -219,6 +221,9 @@ def optimize(
                                              "iterations": int(outcome.iterations),
                                              "planarity_max": m.summary["planarity_max"]}
     warnings = _warnings(m, outcome, tolerance, flips_vs_input)
+    warnings += _layout_warnings(m0, m, mesh, out_mesh, {t.name for t in problem.terms})
+    if ref is not None and size_warning:
+        warnings.append(size_warning)
     return OptimizeResult(
         mesh=out_mesh,
         converged=bool(outcome.converged),
@@ -240,6 +245,36 @@ def _metrics(metrics_mod, normalized_mesh, ref, frame):
     m.mean_edge_length *= frame.scale
     m.summary["mean_edge_length"] = m.mean_edge_length
     return m
+
+
+#: the result's total face area below / above these fractions of the input's: "shrank" / "grew"
+AREA_SHRINK, AREA_GROWTH = 0.8, 1.25
+#: mean central-symmetry defect (mean edges) this many times the input's, and at least
+#: ``REGULARITY_FLOOR``: "the tiles lost their regularity"
+REGULARITY_LOSS, REGULARITY_FLOOR = 3.0, 0.05
+
+
+def _layout_warnings(m0, m, mesh, out_mesh, term_names) -> list[str]:
+    """What planarity and closeness do not show: the pattern shrank (an open pattern slides into
+    the flattest region of its surface and squashes there) or its tiles lost their shape."""
+    out = []
+    a0 = float(mesh.face_areas.sum())
+    ratio = float(out_mesh.face_areas.sum()) / a0 if a0 > 0 else 1.0
+    symmetric = any(n.startswith("symmetry") for n in term_names)
+    if ratio < AREA_SHRINK:
+        hint = "--boundary guided holds an open pattern's boundary"
+        if symmetric and "tangential-anchor" not in term_names:
+            hint += ", --anchor its face centers"
+        out.append(f"the pattern shrank to {ratio:.0%} of its area (mean edge {m.mean_edge_length / max(m0.mean_edge_length, 1e-300):.2f}x"
+                   f" the input's): {hint}")
+    elif ratio > AREA_GROWTH:
+        out.append(f"the pattern grew to {ratio:.0%} of its area")
+    s0, s1 = m0.summary.get("symmetry_mean"), m.summary.get("symmetry_mean")
+    if s0 is not None and s1 is not None and s1 > max(REGULARITY_LOSS * s0, REGULARITY_FLOOR):
+        hint = "" if symmetric else "; a symmetry regularizer keeps tiles regular (polypat symmetry suggest)"
+        out.append(f"the tiles lost their regularity: mean central-symmetry defect {s0:.3f} -> {s1:.3f} "
+                   f"mean edges{hint}")
+    return out
 
 
 def _warnings(m, outcome, tolerance: float, flips_vs_input: int) -> list[str]:
