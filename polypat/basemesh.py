@@ -593,9 +593,41 @@ def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
     out = out.copy(name=f"{kind}_base")
     out = _clean(out)
     out = _consistent(out, mesh)
+    if kind == "quad":
+        out = dissolve_doublets(out)
     if kind == "hex":
-        out = centroid_dual(out, reference=mesh)
-    return out
+        return centroid_dual(out, reference=mesh)
+    # Instant Meshes places its vertices near, not on, the surface (measured: up to 0.125 mean
+    # edges off on a dome): onto the surface
+    from .reference import ReferenceSurface
+
+    return out.with_vertices(ReferenceSurface(mesh).closest(out.vertices).points)
+
+
+def dissolve_doublets(mesh: PolyMesh) -> PolyMesh:
+    """Remove interior vertices of valence 2 (a *doublet*: two faces sharing two consecutive edges),
+    merging their two faces into one (two quads make a quad).
+
+    Field-aligned quad remeshing leaves a few (measured: one in a 586-quad base of a 500k-triangle
+    height field); the pattern operators need every interior vertex to have >= 3 faces. Repeated
+    until none is left (a merge can make another doublet).
+    """
+    while True:
+        bad = np.flatnonzero((mesh.vertex_degree == 2) & ~mesh.boundary_vertex_mask)
+        if not len(bad):
+            return mesh
+        v = int(bad[0])
+        f1, f2 = (int(f) for f in mesh.vertex_faces(v))
+        faces = [list(map(int, f)) for f in mesh.faces]
+        A, B = faces[f1], faces[f2]
+        i, j = A.index(v), B.index(v)
+        path1 = A[i + 1:] + A[:i]  # around f1 from the vertex after v to the one before it
+        path2 = B[j + 1:] + B[:j]
+        merged = path1 + path2[1:-1]
+        keep = [f for k, f in enumerate(faces) if k not in (f1, f2)]
+        if len(set(merged)) != len(merged) or len(merged) < 3:
+            return mesh  # not a plain doublet (the two faces share more): left as it is
+        mesh = PolyMesh(mesh.vertices, keep + [merged], name=mesh.name).repaired()
 
 
 def _clean(mesh: PolyMesh) -> PolyMesh:

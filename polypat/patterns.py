@@ -384,6 +384,7 @@ def project_new_vertices(mesh: PolyMesh, reference) -> PolyMesh:
 
     ref = _reference_surface(reference, mesh)
     ref.check_near(mesh.vertices, mesh.mean_edge_length)
+    ref.check_size(mesh.vertices)
     tags = source(mesh.vertex_data)
     new = np.ones(mesh.n_vertices, dtype=bool) if tags is None else tags[0] != KIND_CODE["vertex"]
     V = mesh.vertices.copy()

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from polypat import basemesh, load, surfaces
+from polypat import PolyMesh, basemesh, lattice, load, surfaces
 from polypat.cli import main
 from polypat.errors import ConfigError
 
@@ -318,3 +318,25 @@ def test_auto_method_on_an_open_mesh_goes_field_aligned():
     # gpytoolbox keeps every boundary vertex, so 'auto' avoids it on open meshes
     assert r["method"] == "field-aligned" and not r["closed"]
     assert tri.validate().ok and r["edge_length_cv"] < 0.3
+
+
+def _doublet():
+    """Two quads sharing two consecutive edges around the interior vertex 0 (valence 2)."""
+    V = [[0, 0, 0], [1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]]
+    return PolyMesh(V, [[1, 0, 2, 3], [2, 0, 1, 4]])
+
+
+def test_doublets_are_dissolved_and_refused_by_pattern_generation():
+    from polypat.errors import PatternError
+    from polypat.patterns import generate
+
+    m = _doublet()
+    assert m.vertex_degree[0] == 2 and not m.boundary_vertex_mask[0]
+    with pytest.raises(PatternError, match="1 interior vertices with fewer than 3 faces"):
+        generate(m, "4.8.8")
+    out = basemesh.dissolve_doublets(m)
+    assert out.n_faces == 1 and out.n_vertices == 4 and list(out.face_counts) == [4]
+    assert np.allclose(sorted(map(tuple, out.vertices)), sorted(map(tuple, np.asarray(m.vertices)[1:])))
+    assert np.dot(out.face_normals[0], m.face_normals[0]) > 0  # the orientation is kept
+    grid = basemesh.dissolve_doublets(lattice.planar("quad", 3, 3))  # nothing to do
+    assert grid.n_faces == 9

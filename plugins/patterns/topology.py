@@ -66,6 +66,10 @@ class Topology:
         self.v_nfaces = np.diff(self.fan_off)
         self.v_used = self.v_nfaces > 0
         self.v_interior = self.v_used & ~self.v_boundary
+        low = np.flatnonzero(self.v_interior & (self.v_nfaces < 3))
+        if len(low):  # a doublet (two faces sharing two consecutive edges): a 2-corner tile
+            raise PatternError(f"the base mesh has {len(low)} interior vertices with fewer than 3 faces (first: "
+                               f"vertex {int(low[0])}); pattern tiles need >= 3 (polypat base dissolves them)")
         e0 = self.edges[self.ce, 0]
         self.end_o = 2 * self.ce + (self.orig != e0)
         self.end_t = 2 * self.ce + (self.tgt != e0)
