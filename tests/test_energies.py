@@ -126,7 +126,7 @@ def test_boundary_vertices_may_not_cross_the_reference_edge():
     ref = height_grid(lambda x, y: 0.0 * x, 3.5, 15)  # the flat square [-3.5, 3.5]^2
     mesh = lattice.planar("quad", 6, 6)  # [-3, 3]^2: every boundary vertex 0.5 inside the edge
     for inner in ("slide", "free"):
-        p, term = _problem("boundary", mesh, ref, inner=inner)
+        p, term = _problem("boundary", mesh, ref, inner=inner, follows=0.0)  # 'free' stays free
         assert term.info()["kept_inside"] == 24 and term.info()["on_reference_boundary"] == 0
         x = p.initial_x()
         p.update(x)
@@ -142,3 +142,16 @@ def test_boundary_vertices_may_not_cross_the_reference_edge():
         own_line = 0.8 ** 2 if inner == "slide" else 0.0  # 'slide' also holds it on its own line
         assert np.isclose(p.energy(xb)[0], 0.3 ** 2 + own_line)
         assert _check_jacobian(p, term, seed=8) < 1e-6
+
+
+def test_edge_mode_holds_a_pattern_that_follows_the_reference_edge():
+    """The 'edge' mode (inner='free') holds a pattern whose boundary runs along the reference's edge
+    (median gap <= ``follows`` mean edges: bases from meshes end about half an edge inside) on its
+    own boundary line, as 'guided' does; a pattern well inside the reference stays free."""
+    from _surfaces import height_grid
+
+    mesh = lattice.planar("quad", 6, 6)  # [-3, 3]^2
+    for half, follows in ((3.5, True), (6.5, False)):  # gaps 0.5 and 3.5 mean edges
+        p, term = _problem("boundary", mesh, height_grid(lambda x, y: 0.0 * x, half, 15), inner="free")
+        assert term.follows_edge is follows
+        assert term.info()["on_own_boundary"] == (24 if follows else 0)

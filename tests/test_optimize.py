@@ -90,7 +90,9 @@ def test_result_report_history_and_json():
     assert seen == list(range(1, res.iterations + 1)) and res.iterations == 5
     assert not res.converged and any("not converged" in w for w in res.warnings)
     d = json.loads(json.dumps(res.to_dict()))
-    assert set(d["history"][0]["energies"]) == {"planarity", "closeness", "self-intersection", "edge-ratio", "min-edge"}
+    # the pattern's boundary runs along the reference's edge: the default 'edge' mode holds it there
+    assert set(d["history"][0]["energies"]) == {"planarity", "closeness", "self-intersection", "edge-ratio", "min-edge",
+                                               "boundary"}
     assert d["history"][0]["timing"]["factorization"] >= 0
     assert d["weights"]["closeness"] == 0.1 and d["weights"]["planarity"] == 1.0
     assert d["problem"]["blocks"]["normals"]["eliminate"] is True

@@ -365,7 +365,9 @@ def _run_open(mesh, ref, cfg, w_plan, w_sym=0.1, iterations=200):
         terms += cfg.energy_terms()                # ... energy_terms() adds the term
         assert terms[-1] == ("tangential-anchor", symmetry.OPEN_ANCHOR)
         weights.update({t: w_sym for t, _ in cfg.energy_terms(anchor=False)})
-    res = optimize(mesh, ref, terms=terms, weights=weights, iterations=iterations)  # the solver's defaults
+    # the boundary floats, as these runs were measured: the reference reaches only 10 % beyond the
+    # pattern, which the default 'edge' mode would take for a pattern along the reference's edge
+    res = optimize(mesh, ref, terms=terms, weights=weights, iterations=iterations, boundary="free")
     flips = int(np.count_nonzero(np.einsum("ij,ij->i", res.mesh.face_normals, mesh.face_normals) < 0))
     return res, _measure(res, mesh), flips
 

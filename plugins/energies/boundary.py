@@ -104,6 +104,14 @@ class GuidedBoundary(EnergyTerm):
         The other boundary vertices: held on their own boundary line (``slide``, the
         ``boundary='guided'`` mode) or left free (``free``, the ``boundary='edge'`` mode: only
         a pattern that reaches the reference's edge is held there).
+    follows : float
+        With ``inner='free'``: a pattern whose boundary vertices lie within this distance
+        (mean edges, median) of the reference's boundary curve *follows* the edge, and its
+        other boundary vertices are held on their own line as with ``slide``. Bases made from a
+        mesh end about half an edge inside its edge (the hex base's boundary vertices are
+        triangle centroids); measured on five open references (saddle, vault, canopy,
+        paraboloid, annulus; hexagons, median gaps 0.76-0.91): free, the patterns shrank to
+        0.74-0.88 of their area, held 1.00, planarity alike. Default 1.5 (0 turns it off).
     """
 
     name = "boundary"
@@ -111,7 +119,8 @@ class GuidedBoundary(EnergyTerm):
     units = "length"
     role = "constraint"
 
-    def __init__(self, problem, *, on_boundary: float = 0.25, candidates: int = 8, inner: str = "slide"):
+    def __init__(self, problem, *, on_boundary: float = 0.25, candidates: int = 8, inner: str = "slide",
+                 follows: float = 1.5):
         if problem.reference is None:
             raise OptimizationError("energy term 'boundary' needs a reference surface")
         if inner not in ("slide", "free"):
@@ -126,7 +135,7 @@ class GuidedBoundary(EnergyTerm):
         if len(seg) and len(allb) and inner == "free":
             # only vertices near the reference's boundary matter: skip the curve search (and the
             # KD-tree's import) when none is within reach of a boundary vertex of the reference
-            reach = self.on_boundary + float(np.linalg.norm(ref.V[seg[:, 1]] - ref.V[seg[:, 0]], axis=1).max())
+            reach = max(self.on_boundary, follows) + float(np.linalg.norm(ref.V[seg[:, 1]] - ref.V[seg[:, 0]], axis=1).max())
             if _min_distances(mesh.vertices[allb], ref.V[np.unique(seg)]).min() > reach:
                 seg = seg[:0]
         self.A = ref.V[seg[:, 0]] if len(seg) else np.zeros((0, 3))
@@ -146,8 +155,12 @@ class GuidedBoundary(EnergyTerm):
             hit = ref.closest(P[~on], exact=True)
             beyond = hit.distances >= to_curve[~on] * (1 - 1e-9)
             on[np.flatnonzero(~on)[beyond]] = True
+            self.follows_edge = bool(np.median(to_curve) <= follows)
         else:
             on = np.zeros(len(allb), dtype=bool)
+            self.follows_edge = False
+        if inner == "free" and self.follows_edge:
+            inner = "slide"  # the pattern's boundary runs along the reference's edge: keep it there
         self.verts = allb[on]  # held on the reference boundary curve
         self.inner = allb[~on] if inner == "slide" else allb[:0]  # held on their own boundary line
         self.inside = allb[~on] if len(seg) else allb[:0]  # may not cross the curve outward

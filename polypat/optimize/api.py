@@ -107,8 +107,11 @@ def optimize(
         curve slide along it, the others move freely -- a pattern reaching the edge of an
         open surface cannot slide over it (measured, closeness max: (4,8,8) on a cylinder patch
         1.28 mean edges with ``free``, 0.028 with ``edge``; Cairo on a wavy height field 1.24,
-        0.53, and 0.069 with ``guided``); a pattern inside the reference behaves as with
-        ``free``. A weight for the ``boundary`` term switches on ``guided`` behaviour. ``free``: all move freely; ``fixed``: boundary vertices stay put;
+        0.53, and 0.069 with ``guided``); a pattern whose boundary runs along the reference's
+        edge (within 1.5 mean edges, median: e.g. one from a base made on that reference) is held
+        as with ``guided``, so it does not shrink away from it; a pattern well inside the
+        reference behaves as with ``free``. Wherever the boundary term applies, no boundary
+        vertex crosses the reference's edge outward. A weight for the ``boundary`` term switches on ``guided`` behaviour. ``free``: all move freely; ``fixed``: boundary vertices stay put;
         ``guided``: as ``edge``, and the other boundary vertices slide along the pattern's
         own boundary line (the ``boundary`` term).
     solver : str
@@ -189,7 +192,7 @@ def optimize(
         except TypeError as exc:
             raise OptimizationError(f"energy term {d.name!r}: {exc}") from exc
         if boundary == "edge" and d.name == "boundary" and opts.get("inner") == "free" \
-                and not term.info().get("on_reference_boundary"):
+                and not term.info().get("on_reference_boundary") and not term.info().get("on_own_boundary"):
             continue  # the default edge mode, and no vertex starts on the reference's boundary
         problem.add_term(term, w)
         used_w[d.name] = w
