@@ -134,7 +134,7 @@ def test_bugs_are_one_line_with_exit_3(monkeypatch, capsys, tmp_path):
     monkeypatch.setattr(info, "run", broken)
     code, _, err = run(["info", tmp_path / "x.obj"], capsys)
     assert code == 3 and err.strip() == ("polypat: internal error: ZeroDivisionError: division by zero "
-                                         "(run with --verbose for details)")
+                                         "(run 'polypat --verbose info ...' for details)")
 
 
 def test_verbose_shows_traceback(tmp_path, capsys):

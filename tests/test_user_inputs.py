@@ -320,3 +320,17 @@ def test_a_reference_in_other_units_is_refused_or_warned_about(tmp_path, capsys,
     res = optimize(pat, "ref_cm.obj", iterations=2)
     assert any("times the size of the pattern" in w for w in res.warnings)
     assert not any("times the size" in w for w in optimize(pat, REFERENCE, iterations=2).warnings)
+
+
+def test_json_errors_reach_stdout_and_symmetry_flags_need_a_symmetry(tmp_path, capsys, monkeypatch):
+    import json
+
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run(["metrics", "missing.obj", "--json"], capsys)
+    assert code == 2 and "missing.obj" in err
+    d = json.loads(out)  # a script reading stdout gets the error too
+    assert d["exit_code"] == 2 and "missing.obj" in d["error"]
+    for flags in (["--strips", "canonical"], ["--euclidean"], ["--anchor"]):
+        code, out, err = run(["optimize", PATTERN, "--reference", REFERENCE, "-o", "o.usda", "-q", *flags], capsys)
+        _one_line_error(code, out, err, flags[0], "give --symmetry too")
+        assert not Path("o.usda").exists()

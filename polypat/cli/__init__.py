@@ -84,6 +84,7 @@ def main(argv=None) -> int:
         if args.verbose:
             traceback.print_exc()
         print(f"polypat: error: {exc}", file=sys.stderr)
+        _json_error(args, exc, 2)
         return 2
     except KeyboardInterrupt:
         print("polypat: interrupted", file=sys.stderr)
@@ -93,11 +94,22 @@ def main(argv=None) -> int:
     except Exception as exc:  # a bug: one line, the traceback with --verbose
         if args.verbose:
             traceback.print_exc()
-        print(f"polypat: internal error: {type(exc).__name__}: {exc} (run with --verbose for details)",
+        print(f"polypat: internal error: {type(exc).__name__}: {exc} "
+              f"(run 'polypat --verbose {getattr(args, 'command', None) or '<command>'} ...' for details)",
               file=sys.stderr)
+        _json_error(args, exc, 3)
         return 3
     finally:
         _warn_broken_plugins()
+
+
+def _json_error(args, exc: BaseException, code: int) -> None:
+    """With ``--json``, scripts read stdout: the error goes there too, as ``{"error", "exit_code"}``."""
+    if getattr(args, "json", False):
+        import json
+
+        msg = str(exc) if isinstance(exc, PolypatError) else f"internal error: {type(exc).__name__}: {exc}"
+        print(json.dumps({"error": msg, "exit_code": code}))
 
 
 def _warn_broken_plugins() -> None:

@@ -116,8 +116,10 @@ def _symmetry_terms(mesh, kind: str, *, euclidean: bool = False, strips: str = "
     from .. import symmetry
 
     if kind == "none":
-        if anchor:
-            raise ConfigError("--anchor holds a symmetric pattern in place: give --symmetry too")
+        for flag, given in (("--anchor", anchor), ("--euclidean", euclidean),
+                            ("--strips", strips not in (None, "", "none"))):
+            if given:
+                raise ConfigError(f"{flag} configures a symmetry: give --symmetry too")
         return []
 
     if kind == "file":

@@ -68,5 +68,6 @@ def run(args) -> int:
 
         print_json(info)
     else:
-        print(f"wrote {args.output} ({args.size[0]}x{args.size[1]}, {scale.merit})")
+        merit = f", {scale.merit}" if scale.merit else ""
+        print(f"wrote {args.output} ({args.size[0]}x{args.size[1]}{merit})")
     return 0
