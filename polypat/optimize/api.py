@@ -224,7 +224,8 @@ def optimize(
                                              "iterations": int(outcome.iterations),
                                              "planarity_max": m.summary["planarity_max"]}
     warnings = _warnings(m, outcome, tolerance, flips_vs_input)
-    warnings += _layout_warnings(m0, m, mesh, out_mesh, {t.name for t in problem.terms})
+    warnings += _layout_warnings(m0, m, mesh, out_mesh, {t.name for t in problem.terms},
+                                 any(getattr(t, "role", "") == "regularizer" for t in problem.terms))
     if ref is not None and size_warning:
         warnings.append(size_warning)
     return OptimizeResult(
@@ -257,7 +258,7 @@ AREA_SHRINK, AREA_GROWTH = 0.8, 1.25
 REGULARITY_LOSS, REGULARITY_FLOOR = 3.0, 0.05
 
 
-def _layout_warnings(m0, m, mesh, out_mesh, term_names) -> list[str]:
+def _layout_warnings(m0, m, mesh, out_mesh, term_names, regularized: bool) -> list[str]:
     """What planarity and closeness do not show: the pattern shrank (an open pattern slides into
     the flattest region of its surface and squashes there) or its tiles lost their shape."""
     out = []
@@ -273,10 +274,11 @@ def _layout_warnings(m0, m, mesh, out_mesh, term_names) -> list[str]:
     elif ratio > AREA_GROWTH:
         out.append(f"the pattern grew to {ratio:.0%} of its area")
     s0, s1 = m0.summary.get("symmetry_mean"), m.summary.get("symmetry_mean")
-    if s0 is not None and s1 is not None and s1 > max(REGULARITY_LOSS * s0, REGULARITY_FLOOR):
-        hint = "" if symmetric else "; a symmetry regularizer keeps tiles regular (polypat symmetry suggest)"
+    # only without a regularizer: with one the user chose the tiles' regularity (an edge-midpoint or
+    # axial symmetry lets planar quads and octagons leave central symmetry: measured on the samples)
+    if not regularized and s0 is not None and s1 is not None and s1 > max(REGULARITY_LOSS * s0, REGULARITY_FLOOR):
         out.append(f"the tiles lost their regularity: mean central-symmetry defect {s0:.3f} -> {s1:.3f} "
-                   f"mean edges{hint}")
+                   "mean edges; a symmetry regularizer keeps tiles regular (polypat symmetry suggest)")
     return out
 
 
