@@ -340,3 +340,14 @@ def test_doublets_are_dissolved_and_refused_by_pattern_generation():
     assert np.dot(out.face_normals[0], m.face_normals[0]) > 0  # the orientation is kept
     grid = basemesh.dissolve_doublets(lattice.planar("quad", 3, 3))  # nothing to do
     assert grid.n_faces == 9
+
+
+def test_a_base_with_a_doublet_is_a_one_line_pattern_error_naming_the_file(tmp_path, capsys):
+    load_path = tmp_path / "doublet.obj"
+    from polypat.io import save
+
+    save(load_path, _doublet())
+    code = main(["pattern", str(load_path), "-p", "4.8.8", "-o", str(tmp_path / "out.usda")])
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert code == 2 and err.startswith(f"polypat: error: {load_path}: the base mesh has 1 interior vertices")
+    assert not (tmp_path / "out.usda").exists()

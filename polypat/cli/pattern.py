@@ -94,8 +94,13 @@ def run(args) -> int:
 
     base = load(args.base)
     print(f"polypat: generating {args.pattern} from {args.base} ...", file=sys.stderr)
-    mesh = generate(base, args.pattern, reference=args.reference, boundary=args.boundary,
-                    hand=args.hand, attributes=args.carry, **_options(args.option))
+    try:
+        mesh = generate(base, args.pattern, reference=args.reference, boundary=args.boundary,
+                        hand=args.hand, attributes=args.carry, **_options(args.option))
+    except PatternError as exc:
+        if exc.path is None and "the base mesh" in exc.reason:  # about the file the user gave
+            raise PatternError(exc.reason, path=args.base) from exc
+        raise
     path = save(args.output, mesh)
     summary = summarize(mesh)
     summary["output"] = str(path)
