@@ -122,6 +122,7 @@ def test_boundary_vertices_may_not_cross_the_reference_edge():
     """Boundary vertices not held on the reference's boundary curve get an inequality: inside the
     edge it is inactive, a vertex pushed past the edge pays its distance beyond it."""
     from _surfaces import height_grid
+    from polypat_plugins.energies.boundary import INSIDE_WEIGHT
 
     ref = height_grid(lambda x, y: 0.0 * x, 3.5, 15)  # the flat square [-3.5, 3.5]^2
     mesh = lattice.planar("quad", 6, 6)  # [-3, 3]^2: every boundary vertex 0.5 inside the edge
@@ -132,15 +133,16 @@ def test_boundary_vertices_may_not_cross_the_reference_edge():
         p.update(x)
         assert p.energy(x)[0] == 0.0
         assert np.isclose(p.frame.scale, 1.0)  # unit edges: the normalized frame is the user's, shifted
-        assert np.allclose(term.residuals(x)[1][0], 0.5)
+        k = np.sqrt(INSIDE_WEIGHT)  # the inequality's rows weigh INSIDE_WEIGHT of the term's weight
+        assert np.allclose(term.residuals(x)[1][0], 0.5 * k)
         side = np.flatnonzero(np.isclose(mesh.vertices[:, 0], 3.0) & np.isclose(mesh.vertices[:, 1], 0.0))
         xb = x.copy()
         xb[p.vertex_cols(side)[0, 0]] += 0.8  # the middle of the right side, 0.3 beyond the edge at x = 3.5
         p.update(xb)
-        beyond = -term.residuals(xb)[1][0]
+        beyond = -term.residuals(xb)[1][0] / k
         assert np.isclose(beyond.max(), 0.3) and np.count_nonzero(beyond > 0) == 1
         own_line = 0.8 ** 2 if inner == "slide" else 0.0  # 'slide' also holds it on its own line
-        assert np.isclose(p.energy(xb)[0], 0.3 ** 2 + own_line)
+        assert np.isclose(p.energy(xb)[0], INSIDE_WEIGHT * 0.3 ** 2 + own_line)
         assert _check_jacobian(p, term, seed=8) < 1e-6
 
 

@@ -17,9 +17,10 @@ decided once from the initial pattern:
 Every boundary vertex not held on the curve (the inner ones, and in the ``edge`` mode the free
 ones) also gets an inequality: it may not cross the reference's boundary curve outward,
 ``(b* - v) . u >= 0`` with ``b*`` its closest point on the curve and ``u`` the curve's outward
-in-surface normal there (re-estimated each iteration). Measured on the coarse floret sample of
-the architectural six (guided): a spike vertex that started 0.37 mean edges inside the edge slid
-along its own boundary line to 0.73 mean edges beyond it.
+in-surface normal there (at a segment's end the curve vertex's), re-estimated each iteration, at
+``INSIDE_WEIGHT`` times the term's weight. Measured on the coarse floret sample of the
+architectural six (guided): a spike vertex that started 0.37 mean edges inside the edge slid
+along its own boundary line to 0.73 mean edges beyond it; with the inequality 0.35.
 
 Measured on the (4,6,12) roof sample, whose complete-tile boundary lies well inside the
 reference boundary: pulling every boundary vertex onto the reference curve started with
@@ -34,6 +35,12 @@ import numpy as np
 from polypat.errors import OptimizationError
 from polypat.optimize import EnergyTerm, ResidualGroup
 from polypat.vectors import perpendicular_frame
+
+
+#: weight of the inside inequality relative to the term's (the closeness weight over the boundary
+#: weight by default): at the full weight it folded a boundary pentagon of the full-size six floret
+#: sample (one self-intersecting face, none at 0.1 or 0.25; coarse closeness max 0.41 at 1, 0.35 at 0.1)
+INSIDE_WEIGHT = 0.1
 
 
 def boundary_segments(V: np.ndarray, F: np.ndarray) -> np.ndarray:
@@ -141,6 +148,13 @@ class GuidedBoundary(EnergyTerm):
         self.A = ref.V[seg[:, 0]] if len(seg) else np.zeros((0, 3))
         self.B = ref.V[seg[:, 1]] if len(seg) else np.zeros((0, 3))
         self.seg_out = segment_outward(ref.V, ref.F, seg) if len(seg) else np.zeros((0, 3))
+        # at a segment's end the outward direction is the curve vertex's (the sum of its segments'):
+        # near a reflex corner one segment's alone would call a point inside the surface outside
+        vout = np.zeros_like(ref.V)
+        for k in range(2):
+            np.add.at(vout, seg[:, k], self.seg_out)
+        vout /= np.maximum(np.linalg.norm(vout, axis=1, keepdims=True), 1e-300)
+        self.end_out = np.stack([vout[seg[:, 0]], vout[seg[:, 1]]], axis=1) if len(seg) else np.zeros((0, 2, 3))
         self.k = int(min(candidates, len(seg)))
         if len(seg):
             from scipy.spatial import cKDTree  # imported here: scipy.spatial costs ~0.2 s to import
@@ -185,6 +199,7 @@ class GuidedBoundary(EnergyTerm):
         Q = A + np.clip(t, 0, 1)[..., None] * d
         best = np.argmin(np.linalg.norm(Q - P[:, None, :], axis=2), axis=1)
         rows = np.arange(len(P))
+        self._t = t[rows, best]  # where on its segment (<= 0, >= 1: at an end)
         return Q[rows, best], d[rows, best], cand[rows, best]
 
     def update(self, problem, x):
@@ -195,7 +210,9 @@ class GuidedBoundary(EnergyTerm):
             self.U = np.stack(perpendicular_frame(tan), axis=1)  # two unit vectors orthogonal to the tangent
         if len(self.inside):
             self.in_foot, _, s = self._closest_on_curve(V[self.inside])
-            self.in_out = self.seg_out[s]
+            t = self._t
+            self.in_out = np.where((t <= 0)[:, None], self.end_out[s, 0],
+                                   np.where((t >= 1)[:, None], self.end_out[s, 1], self.seg_out[s]))
 
     def residuals(self, x):
         V = self.problem.vertices_of(x)
@@ -204,8 +221,9 @@ class GuidedBoundary(EnergyTerm):
         r = np.concatenate([np.einsum("ij,ij->i", d, self.U[:, 0]), np.einsum("ij,ij->i", d, self.U[:, 1]),
                             np.einsum("ij,ij->i", di, self.out)])
         J = np.concatenate([self.U[:, 0], self.U[:, 1], self.out])
-        r_in = np.einsum("ij,ij->i", self.in_foot - V[self.inside], self.in_out)  # >= 0: inside the edge
-        return [(r, J), (r_in, -self.in_out)]
+        k = np.sqrt(INSIDE_WEIGHT)
+        r_in = k * np.einsum("ij,ij->i", self.in_foot - V[self.inside], self.in_out)  # >= 0: inside the edge
+        return [(r, J), (r_in, -k * self.in_out)]
 
     def info(self):
         return {**super().info(), "on_boundary": self.on_boundary, "inner": self.inner_mode,
