@@ -19,7 +19,7 @@ self-intersecting (per face)
     the face's boundary is not a simple polygon: projected onto its least-squares
     plane, two non-adjacent edges cross (a bow-tie, a fold); or, with
     ``face_intersections=True``, the face's triangulation crosses a non-adjacent
-    face (a global test). Faces star-shaped about their barycenter (every corner
+    face (a global test; those faces are also counted alone, ``n_crossing_other_faces``). Faces star-shaped about their barycenter (every corner
     triangle (barycenter, v_i, v_{i+1}) positive along the normal: the paper's
     Eq. 9 condition) are simple by construction; ``n_not_star_shaped`` counts the
     others, which can be simple but strongly non-convex (planar hexagons in
@@ -338,8 +338,9 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
     # Eq. 9's certificate (every barycenter-corner triangle positive) proves a face simple; the
     # faces it cannot certify are tested exactly for crossing edges
     selfx = polygon_crossings(mesh, V, faces=not_star)
-    if face_intersections:
-        selfx |= _face_face_intersections(mesh, V)
+    crossed = _face_face_intersections(mesh, V) if face_intersections else None
+    if crossed is not None:
+        selfx |= crossed
     sym = symmetry_defect(mesh, V, normalize=False) / scale
     summary = {
         "n_vertices": mesh.n_vertices,
@@ -352,6 +353,7 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
         "n_flipped": int(flipped.sum()),
         "n_self_intersecting": int(selfx.sum()),
         "n_not_star_shaped": int(not_star.sum()),
+        **({"n_crossing_other_faces": int(crossed.sum())} if crossed is not None else {}),
         "symmetry_max": float(np.nanmax(sym)) if np.any(np.isfinite(sym)) else None,
         "symmetry_mean": float(np.nanmean(sym)) if np.any(np.isfinite(sym)) else None,
     }

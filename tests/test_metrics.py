@@ -62,8 +62,9 @@ def test_folded_face_is_self_intersecting_and_corner_areas():
     q = PolyMesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0],
                   [0.5, 0.5, -0.5], [0.5, 0.5, 0.5], [0.5, 1.5, 0.5], [0.5, 1.5, -0.5]],
                  [[0, 1, 2, 3], [4, 5, 6, 7]])
-    assert compute(q).summary["n_self_intersecting"] == 0
-    assert compute(q, face_intersections=True).self_intersecting.tolist() == [True, True]
+    assert compute(q).summary["n_self_intersecting"] == 0 and "n_crossing_other_faces" not in compute(q).summary
+    both = compute(q, face_intersections=True)
+    assert both.self_intersecting.tolist() == [True, True] and both.summary["n_crossing_other_faces"] == 2
 
 
 def test_simple_but_not_star_shaped_faces_are_not_self_intersecting():

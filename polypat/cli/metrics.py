@@ -58,7 +58,8 @@ def format_summary(s: dict) -> str:
         lines.append(f"closeness      max {s['closeness_max']:.3e}  mean {s['closeness_mean']:.3e}")
     lines.append(f"edge / mean    min {s['min_edge_ratio']:.3f}  max {s['max_edge_ratio']:.3f}")
     lines.append(f"flipped faces  {s['n_flipped']}")
-    lines.append(f"self-intersecting faces {s['n_self_intersecting']}")
+    lines.append(f"self-intersecting faces {s['n_self_intersecting']}"
+                 + (f" ({s['n_crossing_other_faces']} crossing another face)" if "n_crossing_other_faces" in s else ""))
     if "n_not_star_shaped" in s:
         lines.append(f"not star-shaped faces {s['n_not_star_shaped']} (about their barycenter)")
     if s.get("symmetry_max") is not None:
