@@ -228,7 +228,7 @@ class GuidedBoundary(EnergyTerm):
     def info(self):
         return {**super().info(), "on_boundary": self.on_boundary, "inner": self.inner_mode,
                 "on_reference_boundary": int(len(self.verts)), "on_own_boundary": int(len(self.inner)),
-                "kept_inside": int(len(self.inside))}
+                "kept_inside": int(len(self.inside)), "follows_edge": bool(self.follows_edge)}
 
 
 def _min_distances(P: np.ndarray, Q: np.ndarray, chunk: int = 512) -> np.ndarray:
