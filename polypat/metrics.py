@@ -146,6 +146,20 @@ def corner_areas(mesh: PolyMesh, vertices: np.ndarray | None = None, *, centers:
     return np.einsum("hi,hi->h", cr, n[cf])
 
 
+def _windings(mesh: PolyMesh, V: np.ndarray) -> np.ndarray:
+    """(F,) how many times each face's boundary goes round its barycenter, about its Newell normal."""
+    cf = mesh.corner_face
+    P = V[mesh.face_indices]
+    c = _centroids(mesh, V)[cf]
+    a, b = P - c, P[mesh.next_corner] - c
+    cr = cross3(a, b)
+    va = mesh.face_sum(0.5 * cr)
+    ln = np.linalg.norm(va, axis=1)
+    n = np.divide(va, ln[:, None], out=np.zeros_like(va), where=ln[:, None] > 0)
+    ang = np.arctan2(np.einsum("hi,hi->h", cr, n[cf]), np.einsum("hi,hi->h", a, b))
+    return mesh.face_sum(ang[:, None])[:, 0] / (2 * np.pi)
+
+
 def polygon_crossings(mesh: PolyMesh, vertices: np.ndarray | None = None, *, faces=None) -> np.ndarray:
     """(F,) True where a face's boundary is not a simple polygon: two non-adjacent edges cross.
 
@@ -335,6 +349,9 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
     bad_corner = ca <= 1e-9 * scale * scale
     not_star = np.zeros(mesh.n_faces, dtype=bool)
     np.logical_or.at(not_star, mesh.corner_face, bad_corner)
+    # positive corners certify a simple face only if they go round the center once: a pentagram's
+    # corners are all positive and go round twice
+    not_star |= np.abs(_windings(mesh, V) - 1.0) > 0.5
     # Eq. 9's certificate (every barycenter-corner triangle positive) proves a face simple; the
     # faces it cannot certify are tested exactly for crossing edges
     selfx = polygon_crossings(mesh, V, faces=not_star)
@@ -365,6 +382,12 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
         if far > FAR_REFERENCE:
             warnings.append(f"the mesh lies {far:.3g} mean edge lengths (median) from the reference surface; "
                             "are both in the same place and the same units? (optimize refuses this reference)")
+        from .reference import SIZE_WARN
+
+        size = ref.size_ratio(V)
+        if size >= SIZE_WARN:
+            warnings.append(f"the reference surface is {size:.3g} times the size of the mesh; "
+                            "are both in the same units?")
     return Metrics(planarity=plan, edge_ratio=er, flipped=flipped, self_intersecting=selfx,
                    symmetry=sym, mean_edge_length=mel, closeness=closeness, summary=summary,
                    warnings=warnings)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from _surfaces import expand, height_grid, lifted
-from polypat import OptimizationError, PluginError, lattice
+from polypat import OptimizationError, PluginError, PolyMesh, lattice
 from polypat.optimize import DEFAULT_TERMS, optimize
 
 # The paper's default weights (the solver's continuation raises them where planarity stalls).
@@ -496,3 +496,28 @@ def test_a_shrunk_or_irregular_result_is_warned_about():
     guided = optimize(m, ref, iterations=100, boundary="guided")
     assert guided.mesh.face_areas.sum() > 0.9 * m.face_areas.sum()
     assert not any("shrank" in w for w in guided.warnings)
+
+
+def test_a_face_that_winds_twice_is_self_intersecting_and_not_converged():
+    """A pentagram's corner triangles about its center are all positive (it goes round twice), so
+    the star-shaped certificate alone would call it simple; the run is not reported converged."""
+    t = 2 * np.pi * np.arange(5) / 5
+    star = PolyMesh(np.c_[np.cos(t), np.sin(t), np.zeros(5)] * 2, [[0, 2, 4, 1, 3]])
+    ref = lattice.planar("tri", 12, 14, edge_length=0.5)
+    from polypat.metrics import compute
+
+    assert compute(star).summary["n_self_intersecting"] == 1
+    res = optimize(star, ref, iterations=20)
+    assert res.metrics.summary["planarity_max"] < 1e-9
+    assert not res.converged and "1 faces self-intersect" in res.message
+
+
+def test_a_symmetry_without_pairs_is_warned_about():
+    from polypat import symmetry
+
+    h = lambda x, y: 0.05 * (x * x - y * y)  # noqa: E731
+    m = lattice.lift(lattice.planar("hex", 4, 4), h)
+    ref = lattice.lift(lattice.planar("tri", 40, 46, edge_length=0.5), h)
+    cfg = symmetry.configure(m, "vertex")  # hexagons have no symmetric vertex neighbourhoods here
+    res = optimize(m, ref, iterations=5, terms=list(DEFAULT_TERMS) + cfg.energy_terms())
+    assert any(w.startswith("the symmetry-axial term has nothing to act on") for w in res.warnings)

@@ -319,6 +319,10 @@ def test_a_reference_in_other_units_is_refused_or_warned_about(tmp_path, capsys,
     assert not Path("out.usda").exists()
     res = optimize(pat, "ref_cm.obj", iterations=2)
     assert any("times the size of the pattern" in w for w in res.warnings)
+    code, out, err = run(["metrics", PATTERN, "--reference", "ref_mm.obj"], capsys)
+    assert code == 0 and "times the size of the mesh" in err  # measured, with a warning
+    code, out, err = run(["optimize", PATTERN, "--reference", REFERENCE, "-o", "missing/o.usda", "-q"], capsys)
+    _one_line_error(code, out, err, "missing/o.usda", "the folder does not exist")  # before any work
     assert not any("times the size" in w for w in optimize(pat, REFERENCE, iterations=2).warnings)
 
 

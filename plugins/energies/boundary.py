@@ -113,7 +113,8 @@ class GuidedBoundary(EnergyTerm):
         a pattern that reaches the reference's edge is held there).
     follows : float
         With ``inner='free'``: a pattern whose boundary vertices lie within this distance
-        (mean edges, median) of the reference's boundary curve *follows* the edge, and its
+        (in tiles: the square root of the boundary faces' 90th-percentile area; median over the
+        boundary vertices) of the reference's boundary curve *follows* the edge, and its
         other boundary vertices are held on their own line as with ``slide``. Bases made from a
         mesh end about half an edge inside its edge (the hex base's boundary vertices are
         triangle centroids); measured on five open references (saddle, vault, canopy,
@@ -142,9 +143,11 @@ class GuidedBoundary(EnergyTerm):
         if len(seg) and len(allb) and inner == "free":
             # only vertices near the reference's boundary matter: skip the curve search (and the
             # KD-tree's import) when none is within reach of a boundary vertex of the reference
-            reach = max(self.on_boundary, follows) + float(np.linalg.norm(ref.V[seg[:, 1]] - ref.V[seg[:, 0]], axis=1).max())
-            if _min_distances(mesh.vertices[allb], ref.V[np.unique(seg)]).min() > reach:
-                seg = seg[:0]
+            reach = max(self.on_boundary, follows * _boundary_tile_size(mesh)) + float(
+                np.linalg.norm(ref.V[seg[:, 1]] - ref.V[seg[:, 0]], axis=1).max())
+            if _min_distances(mesh.vertices[allb], ref.V[np.unique(seg)]).min() > reach and \
+                    ref.closest(mesh.vertices[allb], exact=True).distances.max() <= self.on_boundary:
+                seg = seg[:0]  # (a vertex off the surface may be beyond the edge: then keep looking)
         self.A = ref.V[seg[:, 0]] if len(seg) else np.zeros((0, 3))
         self.B = ref.V[seg[:, 1]] if len(seg) else np.zeros((0, 3))
         self.seg_out = segment_outward(ref.V, ref.F, seg) if len(seg) else np.zeros((0, 3))
@@ -169,7 +172,9 @@ class GuidedBoundary(EnergyTerm):
             hit = ref.closest(P[~on], exact=True)
             beyond = hit.distances >= to_curve[~on] * (1 - 1e-9)
             on[np.flatnonzero(~on)[beyond]] = True
-            self.follows_edge = bool(np.median(to_curve) <= follows)
+            # the gap in tiles, not edges: (3,4,6,4) and (4,6,12) have short edges, and their
+            # complete-tile boundary lies 1.7-3.0 of them (0.4-0.8 tiles) from the base's reference's edge
+            self.follows_edge = bool(np.median(to_curve) <= follows * _boundary_tile_size(mesh))
         else:
             on = np.zeros(len(allb), dtype=bool)
             self.follows_edge = False
@@ -229,6 +234,16 @@ class GuidedBoundary(EnergyTerm):
         return {**super().info(), "on_boundary": self.on_boundary, "inner": self.inner_mode,
                 "on_reference_boundary": int(len(self.verts)), "on_own_boundary": int(len(self.inner)),
                 "kept_inside": int(len(self.inside)), "follows_edge": bool(self.follows_edge)}
+
+
+def _boundary_tile_size(mesh) -> float:
+    """The size of the large tiles at the boundary: the square root of the 90th percentile of the
+    boundary faces' areas (the dodecagons of a (4,6,12), the hexagons of a (3,4,6,4): the base's
+    cells, which set how far inside its reference's edge a pattern's complete tiles end)."""
+    at = np.zeros(mesh.n_faces, dtype=bool)
+    np.logical_or.at(at, mesh.corner_face, mesh.boundary_vertex_mask[mesh.face_indices])
+    a = mesh.face_areas[at]
+    return float(np.sqrt(np.percentile(a, 90))) if len(a) else float(mesh.mean_edge_length)
 
 
 def _min_distances(P: np.ndarray, Q: np.ndarray, chunk: int = 512) -> np.ndarray:

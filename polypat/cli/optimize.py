@@ -157,6 +157,7 @@ def run(args) -> int:
     from .metrics import format_summary
 
     out_fmt = format_for(args.output, mode="write")  # fail before the work if OUT is not writable
+    atomic.check_writable(args.output)
     if args.report:
         atomic.check_writable(args.report)
     mesh = load(args.pattern, args.name)

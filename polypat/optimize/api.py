@@ -108,7 +108,7 @@ def optimize(
         open surface cannot slide over it (measured, closeness max: (4,8,8) on a cylinder patch
         1.28 mean edges with ``free``, 0.028 with ``edge``; Cairo on a wavy height field 1.24,
         0.53, and 0.069 with ``guided``); a pattern whose boundary runs along the reference's
-        edge (within 1.5 mean edges, median: e.g. one from a base made on that reference) is held
+        edge (within 1.5 boundary tiles, median: e.g. one from a base made on that reference) is held
         as with ``guided``, so it does not shrink away from it; a pattern well inside the
         reference behaves as with ``free``. Wherever the boundary term applies, no boundary
         vertex crosses the reference's edge outward. A weight for the ``boundary`` term switches on ``guided`` behaviour. ``free``: all move freely; ``fixed``: boundary vertices stay put;
@@ -209,6 +209,7 @@ def optimize(
     m0 = _metrics(metrics_mod, problem.mesh, ref, frame)  # before the solve: reuses the terms' first queries
     outcome = slv.solve(problem, iterations=int(iterations), tolerance=float(tolerance),
                         step_tolerance=float(step_tolerance), callback=callback, verbose=verbose)
+    converged, message = bool(outcome.converged), outcome.message
     V = problem.user_vertices(outcome.x)
     V[fixed] = mesh.vertices[fixed]  # bit-exact (the frame round trip is not)
     out_mesh = mesh.with_vertices(V)
@@ -220,18 +221,29 @@ def optimize(
     out_mesh.face_data = dict(out_mesh.face_data)
     out_mesh.face_data["polypat:planarity"] = m.planarity.copy()
     out_mesh.metadata = dict(out_mesh.metadata)
-    out_mesh.metadata["polypat:optimize"] = {"converged": bool(outcome.converged),
+    if converged and m.summary["n_self_intersecting"]:
+        # the solver's fold check is Eq. 9's (corners about a center, along the reference normal);
+        # a panel whose edges cross in its own plane is no converged result either
+        converged = False
+        message += f"; but {m.summary['n_self_intersecting']} faces self-intersect"
+    out_mesh.metadata["polypat:optimize"] = {"converged": converged,
                                              "iterations": int(outcome.iterations),
                                              "planarity_max": m.summary["planarity_max"]}
     warnings = _warnings(m, outcome, tolerance, flips_vs_input)
+    rows = problem.rows_per_term()
+    idle = [t.name for t in problem.terms if getattr(t, "role", "") == "regularizer" and not rows.get(t.name)]
+    warnings += [f"the {n} term has nothing to act on in this pattern (no residual rows): it changes nothing"
+                 + (" (polypat symmetry suggest lists the feasible symmetries)" if n.startswith("symmetry") else "")
+                 for n in idle]
     warnings += _layout_warnings(m0, m, mesh, out_mesh, {t.name for t in problem.terms},
-                                 any(getattr(t, "role", "") == "regularizer" for t in problem.terms))
+                                 any(rows.get(t.name) for t in problem.terms if getattr(t, "role", "") == "regularizer"),
+                                 "boundary" in {t.name for t in problem.terms})
     if ref is not None and size_warning:
         warnings.append(size_warning)
     return OptimizeResult(
         mesh=out_mesh,
-        converged=bool(outcome.converged),
-        message=outcome.message,
+        converged=converged,
+        message=message,
         iterations=int(outcome.iterations),
         time=time.perf_counter() - t0,
         history=outcome.history,
@@ -258,7 +270,7 @@ AREA_SHRINK, AREA_GROWTH = 0.8, 1.25
 REGULARITY_LOSS, REGULARITY_FLOOR = 3.0, 0.05
 
 
-def _layout_warnings(m0, m, mesh, out_mesh, term_names, regularized: bool) -> list[str]:
+def _layout_warnings(m0, m, mesh, out_mesh, term_names, regularized: bool, held: bool) -> list[str]:
     """What planarity and closeness do not show: the pattern shrank (an open pattern slides into
     the flattest region of its surface and squashes there) or its tiles lost their shape."""
     out = []
@@ -266,9 +278,10 @@ def _layout_warnings(m0, m, mesh, out_mesh, term_names, regularized: bool) -> li
     ratio = float(out_mesh.face_areas.sum()) / a0 if a0 > 0 else 1.0
     symmetric = any(n.startswith("symmetry") for n in term_names)
     if ratio < AREA_SHRINK:
-        hint = "--boundary guided holds an open pattern's boundary"
+        hint = ("the boundary was held: is the reference smaller than the pattern?" if held else
+                "--boundary guided holds an open pattern's boundary")
         if symmetric and "tangential-anchor" not in term_names:
-            hint += ", --anchor its face centers"
+            hint += "; --anchor holds its face centers"
         out.append(f"the pattern shrank to {ratio:.0%} of its area (mean edge {m.mean_edge_length / max(m0.mean_edge_length, 1e-300):.2f}x"
                    f" the input's): {hint}")
     elif ratio > AREA_GROWTH:

@@ -212,6 +212,14 @@ class Problem:
         self.fixed_cols = fixed_cols
         self._group_fixed = [fixed_cols[g.cols] if fixed_cols.any() else None for _, g in self._groups]
 
+    def rows_per_term(self) -> dict[str, int]:
+        """Residual rows per term name (after :meth:`setup`)."""
+        out: dict[str, int] = {}
+        for ti, g in self._groups:
+            name = self.terms[ti].name
+            out[name] = out.get(name, 0) + int(g.n_rows)
+        return out
+
     def update(self, x: np.ndarray) -> None:
         """Per-iteration re-estimation in every term (may reset auxiliary variables in ``x``)."""
         for t in self.terms:
