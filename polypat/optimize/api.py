@@ -225,7 +225,7 @@ def optimize(
         # the solver's fold check is Eq. 9's (corners about a center, along the reference normal);
         # a panel whose edges cross in its own plane is no converged result either
         converged = False
-        message += f"; but {m.summary['n_self_intersecting']} faces self-intersect"
+        message = f"not converged: {m.summary['n_self_intersecting']} faces self-intersect (the solver: {message})"
     out_mesh.metadata["polypat:optimize"] = {"converged": converged,
                                              "iterations": int(outcome.iterations),
                                              "planarity_max": m.summary["planarity_max"]}
