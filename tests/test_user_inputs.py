@@ -334,6 +334,10 @@ def test_json_errors_reach_stdout_and_symmetry_flags_need_a_symmetry(tmp_path, c
     assert code == 2 and "missing.obj" in err
     d = json.loads(out)  # a script reading stdout gets the error too
     assert d["exit_code"] == 2 and "missing.obj" in d["error"]
+    with pytest.raises(SystemExit) as exc:  # a usage error: argparse exits 2 after its usage text
+        main(["optimize", str(PATTERN), "-o", "o.usda", "--json"])
+    out = capsys.readouterr().out
+    assert exc.value.code == 2 and "--reference" in json.loads(out)["error"]
     for flags in (["--strips", "canonical"], ["--euclidean"], ["--anchor"]):
         code, out, err = run(["optimize", PATTERN, "--reference", REFERENCE, "-o", "o.usda", "-q", *flags], capsys)
         _one_line_error(code, out, err, flags[0], "give --symmetry too")

@@ -47,7 +47,7 @@ Run 'polypat COMMAND --help' for a command's options. Docs: README.md."""
 def build_parser() -> argparse.ArgumentParser:
     from .. import __version__
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="polypat",
         description="Polyhedral patterns: planar-faced semi-regular tilings on freeform surfaces.",
         epilog=EPILOG,
@@ -67,9 +67,24 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, and with ``--json`` a usage error is also a JSON object on stdout (scripts read it)."""
+
+    def error(self, message):
+        argv = sys.argv[1:] if _Parser.argv is None else _Parser.argv
+        if "--json" in argv:
+            import json
+
+            print(json.dumps({"error": f"{self.prog}: {message}", "exit_code": 2}))
+        super().error(message)
+
+    argv = None
+
+
 def main(argv=None) -> int:
     """Entry point of the ``polypat`` command. Returns the exit code."""
     parser = build_parser()
+    _Parser.argv = None if argv is None else [str(a) for a in argv]
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="polypat: %(levelname)s: %(message)s")
