@@ -342,3 +342,16 @@ def test_json_errors_reach_stdout_and_symmetry_flags_need_a_symmetry(tmp_path, c
         code, out, err = run(["optimize", PATTERN, "--reference", REFERENCE, "-o", "o.usda", "-q", *flags], capsys)
         _one_line_error(code, out, err, flags[0], "give --symmetry too")
         assert not Path("o.usda").exists()
+
+
+def test_an_anchor_for_a_symmetry_without_pairs_is_reported(tmp_path, capsys, monkeypatch):
+    from polypat import lattice
+
+    monkeypatch.chdir(tmp_path)
+    h = lambda x, y: 0.05 * (x * x - y * y)  # noqa: E731
+    polypat.save("hex.usda", lattice.lift(lattice.planar("hex", 4, 4), h))
+    polypat.save("ref.obj", lattice.lift(lattice.planar("tri", 40, 46, edge_length=0.5), h))
+    code, out, err = run(["optimize", "hex.usda", "--reference", "ref.obj", "-o", "o.usda", "-q",
+                          "--symmetry", "vertex", "--anchor", "--iterations", "3"], capsys)
+    assert code == 0 and "finds no symmetric pairs in this pattern, so --anchor has nothing to hold" in err
+    assert "the symmetry-axial term has nothing to act on" in err

@@ -137,6 +137,9 @@ def _symmetry_terms(mesh, kind: str, *, euclidean: bool = False, strips: str = "
             dec = strips_mod.decompose(mesh, strips, reference=reference)
         cfg = symmetry.configure(mesh, kind, strips=dec, euclidean=euclidean,
                                  anchor=dict(symmetry.OPEN_ANCHOR) if anchor else None)
+    if anchor and not cfg.n_pairs:
+        print(f"polypat: warning: --symmetry {kind} finds no symmetric pairs in this pattern, so --anchor "
+              "has nothing to hold and is left out", file=sys.stderr)
     return cfg.energy_terms()
 
 
