@@ -92,9 +92,11 @@ def register(subparsers) -> None:
                    help="add a regularizer energy term, one of those installed: {regularizers} (repeatable; "
                         "weight with --weight NAME=W; symmetry terms come with --symmetry)")
     p.add_argument("--boundary", default="edge", choices=("edge", "free", "fixed", "guided"),
-                   help="boundary vertices: edge (default) holds those that start on REF's boundary on it "
-                        "and leaves the others free; free; fixed; guided (as edge, the others slide along "
-                        "the pattern's own boundary)")
+                   help="boundary vertices: edge (default) holds those that start on REF's boundary on it, "
+                        "holds a pattern whose boundary runs along REF's edge (within 1.5 tiles) as guided "
+                        "does, and leaves a pattern well inside REF free; free; fixed; guided (as edge, the "
+                        "others slide along the pattern's own boundary line). With edge and guided, boundary "
+                        "vertices near REF's edge may not cross it outward")
     p.add_argument("--backend", default="auto", choices=("auto", "cholmod", "qdldl", "superlu", "cholespy"),
                    help="sparse solver of the linear systems (default auto: cholmod, i.e. CHOLMOD through cvxopt)")
     p.add_argument("--no-settle", dest="settle", action="store_false",
