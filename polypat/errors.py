@@ -7,6 +7,8 @@ traceback only with ``--verbose``.
 
 from __future__ import annotations
 
+from contextlib import contextmanager
+
 __all__ = [
     "PolypatError",
     "MeshError",
@@ -15,6 +17,7 @@ __all__ = [
     "ConfigError",
     "PatternError",
     "OptimizationError",
+    "naming",
 ]
 
 
@@ -57,3 +60,16 @@ class PatternError(PolypatError):
 
 class OptimizationError(PolypatError):
     """The optimizer was given inputs it cannot work with."""
+
+
+@contextmanager
+def naming(path, about: str):
+    """Within the block, a :class:`PolypatError` that names no file and whose message mentions
+    ``about`` (e.g. ``"reference surface"``) is re-raised as one about the file ``path``, so the
+    user's one-line error says which input it is about."""
+    try:
+        yield
+    except PolypatError as exc:
+        if exc.path is None and about in exc.reason:
+            raise type(exc)(exc.reason, path=path) from exc
+        raise

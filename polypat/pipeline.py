@@ -37,7 +37,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from .jsonutil import to_jsonable
-from .errors import ConfigError, PolypatError
+from .errors import ConfigError, PolypatError, naming
 from .mesh import PolyMesh
 
 __all__ = ["PipelineConfig", "RunResult", "load_config", "run", "config_schema", "provenance",
@@ -556,7 +556,8 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
     mesh = start
     if "base" in inp:
         stage("generate pattern")
-        mesh = _generate(start, cfg, reference)
+        with naming(cfg.input_path("base"), "the base mesh"), _naming_reference(cfg):
+            mesh = _generate(start, cfg, reference)
         done("generate pattern")
 
     sym = cfg.section("symmetry")
@@ -570,7 +571,8 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
     opt = cfg.section("optimize")
     if reference is not None and opt.get("enabled", True):
         stage("optimize")
-        optimization = _optimize(mesh, reference, cfg, extra_terms, progress)
+        with _naming_reference(cfg):
+            optimization = _optimize(mesh, reference, cfg, extra_terms, progress)
         mesh = optimization.mesh
         done("optimize")
 
@@ -623,6 +625,14 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
 def _prim_name(name: str) -> str:
     s = "".join(c if c.isalnum() or c == "_" else "_" for c in name)
     return s if s and not s[0].isdigit() else f"m_{s}"
+
+
+def _naming_reference(cfg: PipelineConfig):
+    """Errors about the reference surface (other units, far away) name the config's reference."""
+    from contextlib import nullcontext
+
+    inp = cfg.section("input")
+    return naming(cfg.input_path("reference"), "reference surface") if "reference" in inp else nullcontext()
 
 
 def _generate(base: PolyMesh, cfg: PipelineConfig, reference) -> PolyMesh:

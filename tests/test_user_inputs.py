@@ -321,6 +321,11 @@ def test_a_reference_in_other_units_is_refused_or_warned_about(tmp_path, capsys,
     assert any("times the size of the pattern" in w for w in res.warnings)
     code, out, err = run(["metrics", PATTERN, "--reference", "ref_mm.obj"], capsys)
     assert code == 0 and "times the size of the mesh" in err  # measured, with a warning
+    Path("mm.toml").write_text(f'name = "mm"\n[input]\nreference = "ref_mm.obj"\npattern = "{PATTERN.as_posix()}"\n'
+                               '[optimize]\niterations = 5\n[output]\ndir = "out"\n')
+    code, out, err = run(["run", "mm.toml"], capsys)  # a pipeline names the reference too
+    assert code == 2 and "ref_mm.obj: the reference surface is" in err
+    assert not Path("out").exists() or not any(Path("out").iterdir())  # nothing written
     code, out, err = run(["optimize", PATTERN, "--reference", REFERENCE, "-o", "missing/o.usda", "-q"], capsys)
     _one_line_error(code, out, err, "missing/o.usda", "the folder does not exist")  # before any work
     assert not any("times the size" in w for w in optimize(pat, REFERENCE, iterations=2).warnings)

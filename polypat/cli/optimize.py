@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..errors import ConfigError, MeshError
+from ..errors import ConfigError, naming
 
 HELP = "make the faces of a pattern planar, close to the reference surface and regular"
 
@@ -176,14 +176,10 @@ def run(args) -> int:
         if not args.quiet:
             print(progress_line(e), file=sys.stderr, flush=True)
 
-    try:
+    with naming(args.reference, "reference surface"):  # the pattern and the reference do not fit
         res = optimize(mesh, reference, weights=args.weight, iterations=args.iterations, tolerance=args.tolerance,
                        terms=terms, boundary=args.boundary,
                        solver_options={"backend": args.backend, "settle": args.settle}, callback=progress)
-    except MeshError as exc:
-        if exc.path is None and "reference surface" in exc.reason:  # the pattern and reference do not fit
-            raise MeshError(exc.reason, path=args.reference) from exc
-        raise
     out = res.mesh
     if "usd" in out_fmt.name.lower():
         out.face_data["displayColor"] = heat_map(res.metrics.planarity)

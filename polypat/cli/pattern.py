@@ -7,7 +7,7 @@ import json
 import sys
 
 from . import add_json_flag, print_json
-from ..errors import PatternError
+from ..errors import PatternError, naming
 
 HELP = "turn a tri / quad / hex base mesh into a pattern (3.4.6.4, 4.8.8*, ...)"
 
@@ -94,13 +94,9 @@ def run(args) -> int:
 
     base = load(args.base)
     print(f"polypat: generating {args.pattern} from {args.base} ...", file=sys.stderr)
-    try:
+    with naming(args.base, "the base mesh"), naming(args.reference, "reference surface"):
         mesh = generate(base, args.pattern, reference=args.reference, boundary=args.boundary,
                         hand=args.hand, attributes=args.carry, **_options(args.option))
-    except PatternError as exc:
-        if exc.path is None and "the base mesh" in exc.reason:  # about the file the user gave
-            raise PatternError(exc.reason, path=args.base) from exc
-        raise
     path = save(args.output, mesh)
     summary = summarize(mesh)
     summary["output"] = str(path)
