@@ -119,14 +119,24 @@ SAMPLES: dict[str, Sample] = {
                 "one (middle), regular with edge-midpoint symmetries (right)."),
         title="Fig. 4: planar quads on a bilinear surface",
         summary="A quad mesh along the parameter lines (rulings) of a hyperbolic paraboloid, "
-                "planarized with edge-midpoint symmetries (Fig. 4 right) and without any "
-                "regularizer (Fig. 4 middle: planar but chaotic).",
+                "planarized with edge-midpoint symmetries (Fig. 4 right), without any "
+                "regularizer (Fig. 4 middle: planar but chaotic) and with polyline fairness "
+                "(Fig. 4 left; see the notes).",
         surfaces={"hp": ("hyperbolic-paraboloid", {})},
         bases={"quad": ("hp", "quad", 196, 144, None)},
         variants={
             "edge_midpoint": Variant("quad", "4.4.4.4", "edge-midpoint", weights={**_W5, **_EDGES}),
             "no_regularizer": Variant("quad", "4.4.4.4", "none", note="under-constrained"),
+            "fairness": Variant("quad", "4.4.4.4", "none", weights={**_W5, **_EDGES, "fairness": 0.01},
+                                note="polyline fairness (Tang et al. 2014)"),
         },
+        pending=("Fig. 4 left is **not** reproduced: polyline fairness (`fairness.toml`, at the paper's "
+                 "regularizer weight 0.01 with the edge-midpoint variant's other weights) planarizes "
+                 "this patch too (full size: planarity 9.4e-4; 7.0e-4 at weight 0.1). Only weighted "
+                 "as heavily as planarity (both 1, the no_regularizer variant's other weights) does "
+                 "it stay above 1e-2 (full size: 1.9e-2 after 40 iterations, no flips). "
+                 "With the reference extending beyond the pattern, the grid turns onto the principal "
+                 "directions instead (tests/test_symmetry.py)."),
     ),
     "fig17_cyclide_patterns": Sample(
         figure=("Figure 17 shows a (3,4,6,4) pattern with face symmetries, a (3,6,3,6)* pattern with "
@@ -228,6 +238,7 @@ MEASURED: dict[str, dict[str, tuple]] = {
     "fig04_bilinear_quads": {
         "edge_midpoint": (4.18e-04, 0.455, 0.182, 0.068, 0, 0, 2.1),
         "no_regularizer": (3.79e-03, 0.425, 0.244, 0.054, 0, 0, 2.0),
+        "fairness": (4.91e-04, 0.465, 0.293, 0.077, 0, 0, 1.6),
     },
     "fig17_cyclide_patterns": {
         "3464_face": (1.76e-04, 0.432, 0.008, 0.002, 0, 0, 3.8),
@@ -263,6 +274,7 @@ MEASURED_FULL: dict[str, dict[str, tuple]] = {
     "fig04_bilinear_quads": {
         "edge_midpoint": (3.3e-04, 0.46, 0.17, 0.05, 0, 0, 3),
         "no_regularizer": (4.3e-04, 0.44, 0.15, 0.04, 0, 0, 3),
+        "fairness": (9.4e-04, 0.41, 0.26, 0.09, 0, 0, 2),
     },
     "fig17_cyclide_patterns": {
         "3464_face": (1.4e-04, 0.43, 0.00, 0.00, 0, 0, 5),
