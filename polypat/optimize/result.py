@@ -52,7 +52,7 @@ class OptimizeResult:
     mesh : PolyMesh
         The optimized pattern in the user's frame, with ``face_data['polypat:planarity']``.
     converged : bool
-        Planarity and step tolerances met.
+        Planarity and step tolerances met, no corner folded and no face self-intersecting.
     message : str
     iterations : int
     time : float
@@ -63,7 +63,9 @@ class OptimizeResult:
         Final quality metrics (user frame, lengths / mean edge).
     initial_metrics : polypat.metrics.Metrics
     warnings : list of str
-        Collapsed edges, flipped or self-intersecting faces, far-off vertices, non-convergence.
+        Collapsed edges, flipped or self-intersecting faces, far-off vertices, non-convergence;
+        a pattern that shrank (or grew), tiles that lost their regularity in a run without a
+        regularizer, a regularizer with nothing to act on, a reference in other units.
     weights : dict
         Weight of every term used.
     problem : dict
