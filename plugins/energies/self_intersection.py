@@ -130,7 +130,9 @@ class SelfIntersection(EnergyTerm):
                 r = self._corners(V, cc)[0]
                 return np.bincount(self.f, weights=np.minimum(r, 0.0) ** 2, minlength=m.n_faces)
 
-            reset = violation(c) < violation(C)
+            vC = violation(C)
+            # no corner violated at the current centers: the barycenters cannot do better
+            reset = violation(c) < vC if vC.any() else np.zeros(m.n_faces, dtype=bool)
             if reset.any():
                 b = problem.blocks["corner-centers"]
                 xs = x[b.slice].reshape(-1, 3)
