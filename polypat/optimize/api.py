@@ -282,6 +282,8 @@ def _layout_warnings(m0, m, mesh, out_mesh, term_names, regularized: bool, held:
                 "--boundary guided holds an open pattern's boundary")
         if symmetric and "tangential-anchor" not in term_names:
             hint += "; --anchor holds its face centers"
+        if not mesh.boundary_edge_mask.any():
+            hint = "a closed pattern: check its closeness"  # no boundary to hold
         out.append(f"the pattern shrank to {ratio:.0%} of its area (mean edge {m.mean_edge_length / max(m0.mean_edge_length, 1e-300):.2f}x"
                    f" the input's): {hint}")
     elif ratio > AREA_GROWTH:
