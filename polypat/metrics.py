@@ -135,28 +135,28 @@ def corner_areas(mesh: PolyMesh, vertices: np.ndarray | None = None, *, centers:
     orientation, independent of the center), so a fold shows up as a negative corner.
     """
     V = mesh.vertices if vertices is None else np.asarray(vertices, dtype=float)
+    return 0.5 * _corner_fan(mesh, V, centers)[2]
+
+
+def _corner_fan(mesh: PolyMesh, V: np.ndarray, centers: np.ndarray | None = None):
+    """Per corner, the fan triangle (center, v_i, v_{i+1}): ``a = v_i - c``, ``b = v_{i+1} - c``
+    and ``2 x`` its signed area along the face's Newell normal."""
     cf = mesh.corner_face
     P = V[mesh.face_indices]
-    Q = P[mesh.next_corner]
     c = _centroids(mesh, V) if centers is None else np.asarray(centers, dtype=float).reshape(mesh.n_faces, 3)
-    cr = 0.5 * cross3(P - c[cf], Q - c[cf])
+    a, b = P - c[cf], P[mesh.next_corner] - c[cf]
+    cr = cross3(a, b)
     va = mesh.face_sum(cr)
     ln = np.linalg.norm(va, axis=1)
     n = np.divide(va, ln[:, None], out=np.zeros_like(va), where=ln[:, None] > 0)
-    return np.einsum("hi,hi->h", cr, n[cf])
+    return a, b, np.einsum("hi,hi->h", cr, n[cf])
 
 
-def _windings(mesh: PolyMesh, V: np.ndarray) -> np.ndarray:
-    """(F,) how many times each face's boundary goes round its barycenter, about its Newell normal."""
-    cf = mesh.corner_face
-    P = V[mesh.face_indices]
-    c = _centroids(mesh, V)[cf]
-    a, b = P - c, P[mesh.next_corner] - c
-    cr = cross3(a, b)
-    va = mesh.face_sum(0.5 * cr)
-    ln = np.linalg.norm(va, axis=1)
-    n = np.divide(va, ln[:, None], out=np.zeros_like(va), where=ln[:, None] > 0)
-    ang = np.arctan2(np.einsum("hi,hi->h", cr, n[cf]), np.einsum("hi,hi->h", a, b))
+def _windings(mesh: PolyMesh, fan) -> np.ndarray:
+    """(F,) how many times each face's boundary goes round its fan center (``fan`` from
+    :func:`_corner_fan`), about its Newell normal."""
+    a, b, area2 = fan
+    ang = np.arctan2(area2, np.einsum("hi,hi->h", a, b))
     return mesh.face_sum(ang[:, None])[:, 0] / (2 * np.pi)
 
 
@@ -345,13 +345,13 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
         sign = 1.0 if dots[~degenerate].sum() >= 0 else -1.0
         flipped = sign * dots < 0
     flipped |= degenerate
-    ca = corner_areas(mesh, V)
-    bad_corner = ca <= 1e-9 * scale * scale
+    fan = _corner_fan(mesh, V)
+    bad_corner = 0.5 * fan[2] <= 1e-9 * scale * scale
     not_star = np.zeros(mesh.n_faces, dtype=bool)
     np.logical_or.at(not_star, mesh.corner_face, bad_corner)
     # positive corners certify a simple face only if they go round the center once: a pentagram's
     # corners are all positive and go round twice
-    not_star |= np.abs(_windings(mesh, V) - 1.0) > 0.5
+    not_star |= np.abs(_windings(mesh, fan) - 1.0) > 0.5
     # Eq. 9's certificate (every barycenter-corner triangle positive) proves a face simple; the
     # faces it cannot certify are tested exactly for crossing edges
     selfx = polygon_crossings(mesh, V, faces=not_star)

@@ -43,27 +43,22 @@ from polypat.vectors import perpendicular_frame
 INSIDE_WEIGHT = 0.1
 
 
-def boundary_segments(V: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """(S, 2) vertex pairs of the boundary edges (used by one triangle) of a triangle mesh."""
+def boundary_segments(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(S, 2) vertex pairs of the boundary edges (used by one triangle) of a triangle mesh, and
+    (S,) the vertex of that triangle opposite each edge."""
     e = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1).astype(np.int64)
-    n = max(int(len(V)), int(e.max(initial=-1)) + 1, 1)
-    u, cnt = np.unique(e[:, 0] * n + e[:, 1], return_counts=True)  # 1D keys: ~10x faster than rows
-    b = u[cnt == 1]
-    return np.stack([b // n, b % n], axis=1)
-
-
-def segment_outward(V: np.ndarray, F: np.ndarray, seg: np.ndarray) -> np.ndarray:
-    """(S, 3) unit outward directions of boundary segments ``seg`` of a triangle mesh: in the plane
-    of the segment's triangle, orthogonal to the segment, away from the triangle."""
-    n = max(int(len(V)), 1)
-    e = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
     opposite = np.concatenate([F[:, 2], F[:, 0], F[:, 1]])
-    key = np.sort(e, axis=1)
-    key = key[:, 0] * n + key[:, 1]
-    order = np.argsort(key)
-    sk = np.sort(seg, axis=1)
-    at = order[np.searchsorted(key[order], sk[:, 0] * n + sk[:, 1])]
-    A, B, C = V[seg[:, 0]], V[seg[:, 1]], V[opposite[at]]
+    n = max(int(len(V)), int(e.max(initial=-1)) + 1, 1)
+    u, first, cnt = np.unique(e[:, 0] * n + e[:, 1], return_index=True, return_counts=True)  # 1D keys: ~10x faster
+    b = cnt == 1
+    return np.stack([u[b] // n, u[b] % n], axis=1), opposite[first[b]]
+
+
+def segment_outward(V: np.ndarray, seg: np.ndarray, opposite: np.ndarray) -> np.ndarray:
+    """(S, 3) unit outward directions of boundary segments ``seg`` of a triangle mesh (their
+    triangles' ``opposite`` vertices from :func:`boundary_segments`): in the plane of the
+    segment's triangle, orthogonal to the segment, away from the triangle."""
+    A, B, C = V[seg[:, 0]], V[seg[:, 1]], V[opposite]
     t = B - A
     t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-300)
     w = 0.5 * (A + B) - C
@@ -139,18 +134,20 @@ class GuidedBoundary(EnergyTerm):
         ref = problem.reference
         mesh = problem.mesh
         allb = np.flatnonzero(mesh.boundary_vertex_mask)
-        seg = boundary_segments(ref.V, ref.F)
+        P = mesh.vertices[allb]
+        seg, opposite = boundary_segments(ref.V, ref.F)
+        to_surface = ref.closest(P, exact=True).distances if len(seg) else None
+        follow_gap = follows * _boundary_tile_size(mesh)
         if len(seg) and len(allb) and inner == "free":
             # only vertices near the reference's boundary matter: skip the curve search (and the
             # KD-tree's import) when none is within reach of a boundary vertex of the reference
-            reach = max(self.on_boundary, follows * _boundary_tile_size(mesh)) + float(
+            reach = max(self.on_boundary, follow_gap) + float(
                 np.linalg.norm(ref.V[seg[:, 1]] - ref.V[seg[:, 0]], axis=1).max())
-            if _min_distances(mesh.vertices[allb], ref.V[np.unique(seg)]).min() > reach and \
-                    ref.closest(mesh.vertices[allb], exact=True).distances.max() <= self.on_boundary:
-                seg = seg[:0]  # (a vertex off the surface may be beyond the edge: then keep looking)
+            if _min_distances(P, ref.V[np.unique(seg)]).min() > reach and to_surface.max() <= self.on_boundary:
+                seg, opposite = seg[:0], opposite[:0]  # (a vertex off the surface may be beyond the edge)
         self.A = ref.V[seg[:, 0]] if len(seg) else np.zeros((0, 3))
         self.B = ref.V[seg[:, 1]] if len(seg) else np.zeros((0, 3))
-        self.seg_out = segment_outward(ref.V, ref.F, seg) if len(seg) else np.zeros((0, 3))
+        self.seg_out = segment_outward(ref.V, seg, opposite) if len(seg) else np.zeros((0, 3))
         # at a segment's end the outward direction is the curve vertex's (the sum of its segments'):
         # near a reflex corner one segment's alone would call a point inside the surface outside
         vout = np.zeros_like(ref.V)
@@ -163,18 +160,14 @@ class GuidedBoundary(EnergyTerm):
             from scipy.spatial import cKDTree  # imported here: scipy.spatial costs ~0.2 s to import
 
             self.tree = cKDTree(0.5 * (self.A + self.B))
-            P = mesh.vertices[allb]
             foot, _, _ = self._closest_on_curve(P)
             to_curve = np.linalg.norm(P - foot, axis=1)
-            on = to_curve <= self.on_boundary
-            # a vertex beyond the reference's edge (its closest surface point is on the boundary
-            # curve) belongs there too, however far out: held on its own line it would stay out
-            hit = ref.closest(P[~on], exact=True)
-            beyond = hit.distances >= to_curve[~on] * (1 - 1e-9)
-            on[np.flatnonzero(~on)[beyond]] = True
+            # on the curve, or beyond the reference's edge (its closest surface point is on the
+            # boundary curve) however far out: held on its own line it would stay out
+            on = (to_curve <= self.on_boundary) | (to_surface >= to_curve * (1 - 1e-9))
             # the gap in tiles, not edges: (3,4,6,4) and (4,6,12) have short edges, and their
             # complete-tile boundary lies 1.7-3.0 of them (0.4-0.8 tiles) from the base's reference's edge
-            self.follows_edge = bool(np.median(to_curve) <= follows * _boundary_tile_size(mesh))
+            self.follows_edge = bool(np.median(to_curve) <= follow_gap)
         else:
             on = np.zeros(len(allb), dtype=bool)
             self.follows_edge = False

@@ -73,9 +73,7 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message):
         argv = sys.argv[1:] if _Parser.argv is None else _Parser.argv
         if "--json" in argv:
-            import json
-
-            print(json.dumps({"error": f"{self.prog}: {message}", "exit_code": 2}))
+            _print_json_error(f"{self.prog}: {message}", 2)
         super().error(message)
 
     argv = None
@@ -119,12 +117,17 @@ def main(argv=None) -> int:
 
 
 def _json_error(args, exc: BaseException, code: int) -> None:
-    """With ``--json``, scripts read stdout: the error goes there too, as ``{"error", "exit_code"}``."""
+    """With ``--json``, scripts read stdout: the error goes there too."""
     if getattr(args, "json", False):
-        import json
+        _print_json_error(str(exc) if isinstance(exc, PolypatError)
+                          else f"internal error: {type(exc).__name__}: {exc}", code)
 
-        msg = str(exc) if isinstance(exc, PolypatError) else f"internal error: {type(exc).__name__}: {exc}"
-        print(json.dumps({"error": msg, "exit_code": code}))
+
+def _print_json_error(message: str, code: int) -> None:
+    """``{"error": message, "exit_code": code}`` on stdout."""
+    import json
+
+    print(json.dumps({"error": message, "exit_code": code}))
 
 
 def _warn_broken_plugins() -> None:

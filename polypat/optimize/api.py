@@ -231,13 +231,13 @@ def optimize(
                                              "planarity_max": m.summary["planarity_max"]}
     warnings = _warnings(m, outcome, tolerance, flips_vs_input)
     rows = problem.rows_per_term()
-    idle = [t.name for t in problem.terms if getattr(t, "role", "") == "regularizer" and not rows.get(t.name)]
+    names = {t.name for t in problem.terms}
+    regularizers = [t.name for t in problem.terms if getattr(t, "role", "") == "regularizer"]
     warnings += [f"the {n} term has nothing to act on in this pattern (no residual rows): it changes nothing"
                  + (" (polypat symmetry suggest lists the feasible symmetries)" if n.startswith("symmetry") else "")
-                 for n in idle]
-    warnings += _layout_warnings(m0, m, mesh, out_mesh, {t.name for t in problem.terms},
-                                 any(rows.get(t.name) for t in problem.terms if getattr(t, "role", "") == "regularizer"),
-                                 "boundary" in {t.name for t in problem.terms})
+                 for n in regularizers if not rows.get(n)]
+    warnings += _layout_warnings(m0, m, mesh, out_mesh, names, any(rows.get(n) for n in regularizers),
+                                 "boundary" in names)
     if ref is not None and size_warning:
         warnings.append(size_warning)
     return OptimizeResult(
