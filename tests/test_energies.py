@@ -157,3 +157,51 @@ def test_edge_mode_holds_a_pattern_that_follows_the_reference_edge():
         p, term = _problem("boundary", mesh, height_grid(lambda x, y: 0.0 * x, half, 15), inner="free")
         assert term.follows_edge is follows
         assert term.info()["on_own_boundary"] == (24 if follows else 0)
+
+
+def test_vertex_closest_is_one_query_per_update_round():
+    """Closeness and the Eq. 9 reference normals share the round's vertex query: one warm-started
+    reference query per round (before, the barycenters were a second one)."""
+    mesh, ref = lifted(lattice.planar("quad", 4, 4), "positive", grid=30)
+    frame = Frame.for_mesh(mesh)
+    p = Problem(mesh, ReferenceSurface((frame.to_normalized(ref[0]), ref[1])), frame)
+    reg = get_registry()
+    for name in ("closeness", "self-intersection"):
+        p.add_term(reg.get("energy", name).factory(p), 1.0)
+    p.setup()
+    calls = []
+    query = p.reference.closest
+    p.reference.closest = lambda P, **kw: calls.append(len(P)) or query(P, **kw)
+    x = p.initial_x()
+    for _ in range(2):
+        p.update(x)
+    assert calls == [mesh.n_vertices, mesh.n_vertices]
+    assert p.vertex_closest(x) is p.terms[0]._hit  # the same answer within the round
+    si = p.terms[1]
+    nv = p.vertex_closest(x).normals
+    for f in range(mesh.n_faces):  # the mean of the face's vertex normals, as oriented at the start
+        n = nv[mesh.face(f)].sum(axis=0)
+        assert np.allclose(si.n[f] * si._sign[f], n / np.linalg.norm(n))
+
+
+def test_self_intersection_normal_of_a_face_across_a_crease_is_its_own():
+    """A quad folded over a right-angle crease of the reference: its vertices' normals differ by
+    90 degrees, so their mean is no surface normal; the face takes its barycenter's own."""
+    from polypat import PolyMesh
+
+    # the reference: the planes z = 0 (x < 0) and x = 0 (z < 0) ... an L-shaped profile in y
+    V = np.array([[-2, -2, 0], [0, -2, 0], [0, 2, 0], [-2, 2, 0], [0, -2, -2], [0, 2, -2]], float)
+    F = np.array([[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]])
+    quad = PolyMesh(np.array([[-1, -1, 0.05], [0.05, -1, -1], [0.05, 1, -1], [-1, 1, 0.05]]), [[0, 1, 2, 3]])
+    frame = Frame.for_mesh(quad)
+    p = Problem(quad, ReferenceSurface((frame.to_normalized(V), F), smooth_normals=False), frame)
+    si = get_registry().get("energy", "self-intersection").factory(p)
+    p.add_term(si, 1.0)
+    p.setup()
+    x = p.initial_x()
+    p.update(x)
+    c = p.vertices_of(x).mean(axis=0)
+    own = p.reference.closest(c[None]).normals[0]
+    assert np.allclose(si.n[0] * si._sign[0], own)
+    nv = p.vertex_closest(x).normals
+    assert nv[0] @ nv[1] < 0.1  # the two sides' normals really are at right angles

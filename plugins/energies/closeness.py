@@ -51,6 +51,12 @@ class Closeness(EnergyTerm):
         if not self.exact:
             problem.reference.embree
 
+    @property
+    def shared(self) -> bool:
+        """Whether :meth:`update` takes the problem's per-round vertex query
+        (:meth:`~polypat.optimize.Problem.vertex_closest`): vertices, warm-started."""
+        return not self.exact and type(self).points is Closeness.points
+
     def points(self, V):
         return V
 
@@ -59,7 +65,10 @@ class Closeness(EnergyTerm):
 
     def update(self, problem, x):
         P = self.points(problem.vertices_of(x))
-        h = self._hit = problem.reference.closest(P, hint=self._hit, exact=self.exact)
+        if self.shared:  # the round's vertex query, shared with the other terms
+            h = self._hit = problem.vertex_closest(x)
+        else:
+            h = self._hit = problem.reference.closest(P, hint=self._hit, exact=self.exact)
         for k, v in h.stats.items():
             self.stats[k] = self.stats.get(k, 0) + v
         d = P - h.points

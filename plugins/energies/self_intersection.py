@@ -2,7 +2,7 @@
 
 For every corner ``i`` of face ``k``: ``(v_i - c_k) x (v_{i+1} - c_k) . n_k >= margin``,
 with the unit normal ``n_k`` evaluated at the start of each iteration and constant during
-it (by default the reference normal at the barycenter's closest point; ``normal="face"``:
+it (by default the reference surface's normal at the face; ``normal="face"``:
 the face normal as in the paper). The center ``c_k`` is, by default, a variable per face
 (eliminated exactly, like the face normals); with ``center="barycenter"`` it is the paper's
 barycenter, frozen during the iteration. As in the paper the inequality is a slack
@@ -15,6 +15,11 @@ import numpy as np
 
 from polypat.optimize import EnergyTerm, ResidualGroup
 from polypat.vectors import cross3
+
+
+#: the vertices' reference normals of a face whose mean is shorter than this (the normals spread
+#: over more than ~25 degrees) are not averaged: that face queries its own barycenter
+SPREAD = 0.9
 
 
 class SelfIntersection(EnergyTerm):
@@ -51,7 +56,8 @@ class SelfIntersection(EnergyTerm):
         barycenter, violated against the new one) until 2 faces flipped.
     normal : {'reference', 'face'}
         The direction the corner areas are measured along: the reference surface's normal at
-        the barycenter's closest point (default; 'face' without a reference), which also sees
+        the face (default; 'face' without a reference; the mean of the normals at its vertices'
+        closest points, see :meth:`_reference_normals`), which also sees
         a face that turns over as a whole without folding, or the face's own normal at the
         start of the iteration (the paper), which cannot. Measured with the current solver:
         the full-size fig23 six_4612_face sample ended with one boundary quad turned over
@@ -84,7 +90,6 @@ class SelfIntersection(EnergyTerm):
         if normal == "reference" and problem.reference is None:
             normal = "face"
         self.normal = normal
-        self._hit = None
         m = problem.mesh
         self.vi = m.halfedge_origin.copy()
         self.vj = m.halfedge_target.copy()
@@ -113,10 +118,9 @@ class SelfIntersection(EnergyTerm):
             ln = np.linalg.norm(va, axis=1)
             self.n = np.where(ln[:, None] > 1e-12, va / np.maximum(ln, 1e-300)[:, None], fallback)
         else:
-            # the reference normal at the barycenter's closest point, oriented like the face
-            # started: a face can then neither fold nor turn over relative to the surface
-            self._hit = problem.reference.closest(c, hint=self._hit)
-            nr = self._hit.normals
+            # the reference normal at the face, oriented like the face started: a face can then
+            # neither fold nor turn over relative to the surface
+            nr = self._reference_normals(problem, x, c)
             if not hasattr(self, "_sign"):
                 self._sign = np.where(np.einsum("ij,ij->i", nr, fallback) < 0, -1.0, 1.0)
             self.n = nr * self._sign[:, None]
@@ -138,6 +142,23 @@ class SelfIntersection(EnergyTerm):
                 xs = x[b.slice].reshape(-1, 3)
                 xs[reset] = c[reset]
                 x[b.slice] = xs.ravel()
+
+    def _reference_normals(self, problem, x, c):
+        """Unit reference normals per face: the mean of the surface normals at its vertices' foot
+        points (the round's shared vertex query, :meth:`~polypat.optimize.Problem.vertex_closest`),
+        or, where those disagree by more than ``SPREAD`` (a face across a crease or a thin part of
+        the reference), the normal at its barycenter's own closest point. Measured on the
+        optimizer benchmark: the same iterations and quality as querying every barycenter, one
+        reference query per iteration less."""
+        m = problem.mesh
+        nv = problem.vertex_closest(x).normals
+        s = m.face_sum(nv[m.face_indices])
+        ln = np.linalg.norm(s, axis=1)
+        nr = s / np.maximum(ln, 1e-300)[:, None]
+        odd = np.flatnonzero(ln < SPREAD * m.face_counts)
+        if odd.size:
+            nr[odd] = problem.reference.closest(c[odd]).normals
+        return nr
 
     def _corners(self, V, C):
         """Per corner: the residual (twice the corner area along n minus the margin) about the

@@ -104,6 +104,8 @@ class Problem:
         self.terms: list[EnergyTerm] = []
         self.weights: list[float] = []
         self._frozen = False
+        self._round = 0  # update() rounds, and the vertices' closest points of the latest one
+        self._vertex_hits = None
         self.add_variables("vertices", self.mesh.vertices.ravel(), block_size=3)
         fixed = np.zeros(mesh.n_vertices, dtype=bool)
         if fixed_vertices is not None:
@@ -222,8 +224,30 @@ class Problem:
 
     def update(self, x: np.ndarray) -> None:
         """Per-iteration re-estimation in every term (may reset auxiliary variables in ``x``)."""
+        self._round += 1
         for t in self.terms:
             t.update(self, x)
+
+    def vertex_closest(self, x: np.ndarray):
+        """The reference's closest points to the vertices of ``x`` in this :meth:`update` round.
+
+        One warm-started query per round (hinted by the previous round's answer), shared by the
+        terms that need the vertices' foot points or the surface normal there (closeness, the
+        reference normals of Eq. 9, ...): a term calling this from its ``update`` gets the same
+        :class:`~polypat.reference.ClosestPoints` as the others. Vertex positions must not change
+        within a round (``update`` may reset auxiliary variables only).
+
+        Raises
+        ------
+        OptimizationError
+            Without a reference surface.
+        """
+        if self.reference is None:
+            raise OptimizationError("no reference surface to query")
+        if self._vertex_hits is None or self._vertex_hits[0] != self._round:
+            prev = self._vertex_hits[1] if self._vertex_hits is not None else None
+            self._vertex_hits = (self._round, self.reference.closest(self.vertices_of(x), hint=prev))
+        return self._vertex_hits[1]
 
     def raw_residuals(self, x: np.ndarray) -> list:
         """Unweighted ``[(r, J), ...]`` of every group (terms' :meth:`EnergyTerm.residuals`)."""
