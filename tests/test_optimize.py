@@ -521,3 +521,29 @@ def test_a_symmetry_without_pairs_is_warned_about():
     cfg = symmetry.configure(m, "vertex")  # hexagons have no symmetric vertex neighbourhoods here
     res = optimize(m, ref, iterations=5, terms=list(DEFAULT_TERMS) + cfg.energy_terms())
     assert any(w.startswith("the symmetry-axial term has nothing to act on") for w in res.warnings)
+
+
+def test_regularizers_that_hold_the_faces_from_planarity_are_weakened():
+    """Polyline fairness at weight 1 keeps a quad grid along the rulings of z = 0.08 xy from planarity
+    (planar quads need bent polylines, Fig. 4): with the core weights at their limit the solver weakens
+    the regularizer until the faces are planar, and says so. Not when the regularizer is not what holds
+    them: with the boundary fixed the grid cannot get planar anyway (fairness holds little energy)."""
+    h = lambda x, y: 0.08 * x * y  # noqa: E731
+    mesh = lattice.lift(lattice.planar("quad", 8, 8), h)
+    ref = lattice.lift(lattice.planar("quad", 50, 50, edge_length=0.2), h)
+    terms = ["planarity", "closeness", "self-intersection", "edge-ratio", "min-edge", "fairness"]
+
+    def run(boundary, fade):
+        return optimize(mesh, ref, terms=terms, weights={"fairness": 1.0}, boundary=boundary, iterations=60,
+                        solver_options={"fade_regularizers": fade})
+
+    kept = run("edge", False)
+    assert kept.metrics.summary["planarity_max"] > 1e-3 and kept.solver["regularizer_fade"] == 1.0
+    faded = run("edge", True)
+    assert faded.converged and faded.metrics.summary["planarity_max"] < 1e-3
+    assert faded.solver["regularizer_fade"] < 1.0 and faded.metrics.summary["n_flipped"] == 0
+    assert any("(fairness) held the faces from planarity" in w for w in faded.warnings)
+    assert any("regularizer_fade" in e for e in faded.history)
+    fixed = run("fixed", True)
+    assert fixed.solver["regularizer_fade"] == 1.0 and not fixed.converged
+    assert not any("held the faces" in w for w in fixed.warnings)

@@ -269,19 +269,21 @@ def test_fig4_edge_midpoint_symmetry_planarizes_bilinear_quads_regularly():
 
 @pytest.mark.slow
 def test_fig4_polyline_fairness_is_over_constrained():
-    # Straight rulings are perfectly fair, planar quads need bent polylines: with fairness at weight
-    # >= 0.1 the optimizer cannot keep the pattern planar *and* healthy on the surface (measured
-    # 2026-12-17 at 0.1: folded onto a strip, extent 0.09, 44 flips; at 1: planarity 6e-5 but up to
-    # 14 mean edges off the surface). This is *not* the paper's Fig. 4 left (planarity stays
-    # above 1e-2): at the regularizer weights 0.01 and 0.03 the run is planar (< 1e-4) and healthy --
-    # the free boundary lets the grid turn 45 degrees onto the principal directions, a conjugate net
-    # on z = 0.08 xy, with square quads (angles 88-92 degrees) at the minimum edge length 0.8. With
-    # the boundary fixed, fairness does stay at planarity 1.9e-2, but so do the unregularized and the
+    # Straight rulings are perfectly fair, planar quads need bent polylines. Weighted like planarity,
+    # fairness keeps the faces from planarity (the paper's Fig. 4 left: above 1e-2), and the pattern
+    # drifts from the surface meanwhile (measured 2026-12-17, continuation off as in all these runs:
+    # weight 1 / 3 / 10: planarity 1.30e-2 / 1.27e-2 / 1.25e-2, closeness max 0.25 / 0.29 / 0.44,
+    # extent 0.75). At the regularizer weights the run is planar and healthy instead (0.03 / 0.1 / 0.3:
+    # 5.8e-5 / 2.3e-4 / 9.7e-4, closeness max 0.014 / 0.033 / 0.073, no flips): the free boundary lets the
+    # grid turn onto the principal directions, a conjugate net on z = 0.08 xy. (With the Eq. 9 normal
+    # queried at each barycenter, before the shared vertex query, weight 0.1 folded onto a strip with
+    # 43 flips.) With the boundary fixed, fairness stays at 1.9e-2, but so do the unregularized and the
     # edge-midpoint runs (5.5e-3, 3.2e-2): no boundary condition reproduces all three panels.
     mesh, ref = _hyperbolic_paraboloid()
-    for w in (0.1, 1.0):
-        _, sf, flips_f = _run(mesh, ref, ["fairness"], {"fairness": w})
-        assert not (sf["planarity_max"] < 1e-3 and _healthy(sf, flips_f)), (w, sf)
+    _, sf, flips_f = _run(mesh, ref, ["fairness"], {"fairness": 1.0})
+    assert sf["planarity_max"] > 1e-2, sf
+    _, sf, flips_f = _run(mesh, ref, ["fairness"], {"fairness": 0.1})
+    assert sf["planarity_max"] < 1e-3 and _healthy(sf, flips_f), sf
 
 
 def _mixed_height(x, y):
@@ -407,7 +409,7 @@ SEMI_REGULAR = [
     ("quad", "4.8.8", "face", ["face-octagon"], 5.0, 6, 45.0),
 ]
 _SEMI_REGULAR_XFAIL = {
-    "4.6.12": "planar (9.3e-4, closeness max 0.061, extent 0.99, min edge 0.76, no flips) but the vertex "
+    "4.6.12": "planar (9.1e-4, closeness max 0.061, extent 0.99, min edge 0.76, no flips) but the vertex "
               "hexagons on the saddle side shrink to 0.12 of their area (needs >= 0.2; bases of 4 / 6 faces: 0.19 / "
               "0.08); the unregularized run shrinks them too (0.11). With every even face symmetric: faces >= 0.25 "
               "but closeness max 0.14; without ring pairs: hexagons 0.07-0.16. The paper's Fig. 9: (4,6,12) needs "

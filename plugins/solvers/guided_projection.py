@@ -23,7 +23,8 @@ Each iteration:
    this control faces fold into bow-ties and flip (measured).
 5. Continuation: if the max planarity stalls above the tolerance, the weights of planarity
    and the degeneracy terms are raised x3 (up to 100x; closeness, boundary and regularizers
-   keep theirs); see ``GuidedProjection(continuation=...)``.
+   keep theirs); see ``GuidedProjection(continuation=...)``. If it still stalls with those
+   weights at their limit, the regularizers are weakened /3 each time (``fade_regularizers``).
 6. Stop when max planarity < tolerance, no folded corner (term ``defects``) and (with
    ``settle=True``, the default) the largest vertex step < step tolerance or the energy
    stalls (relative change < ``energy_tolerance``), or ``settle_iterations`` iterations
@@ -101,6 +102,20 @@ class GuidedProjection:
         0.16 mean edges off the surface; kept, all within 0.08).
     patience, stall_ratio, max_boost, boost_factor, boost_terms, keep_terms, keep_roles, relax_below :
         see ``continuation``.
+    fade_regularizers : bool
+        On (default): when the max planarity stalls above the tolerance with the boosted weights
+        at ``max_boost``, divide the weights of the regularizers (terms with role "regularizer":
+        symmetries, anchors, fairness, smoothness, ...) by ``boost_factor``, every ``patience``
+        iterations while it stalls, down to ``min_fade`` times the user's weights (never
+        raised again); ``info["regularizer_fade"]`` says how far. Their constraints then conflict
+        with planar faces (a planar pattern that keeps them all does not exist on this base), and
+        planar panels are the product. Measured on a (4,8,8) pattern from a field-aligned quad
+        base (32 singularities) of the roof surface with face symmetries and canonical strips
+        (3,420 vertices): off, not converged after 100 iterations at planarity 5.1e-3; on, the
+        regularizers weakened to 1/81 and planar (1e-3) at iteration 32, central-symmetry defect
+        mean 0.23 mean edges (unregularized 0.27, unconverged 0.19). Off: planarity gives way.
+    min_fade : float
+        See ``fade_regularizers``. Default 1e-2.
     backtrack : int
         When the full step raises the energy (or moves a vertex more than ``max_step``), first
         try this many shortened steps along it (x0.5 each; energy evaluations only, and no more
@@ -159,7 +174,10 @@ class GuidedProjection:
                  keep_roles=("regularizer",),
                  relax_below: float = 0.25, energy_tolerance: float = 1e-3, reuse_factorization: int = 0,
                  pcg_rtol: float = 1e-8, pcg_maxiter: int = 20, reuse_min_unknowns: int = 5000,
-                 settle: bool = True, settle_iterations: int | None = 15, backtrack: int = 2):
+                 settle: bool = True, settle_iterations: int | None = 15, backtrack: int = 2,
+                 fade_regularizers: bool = True, min_fade: float = 1e-2):
+        self.fade_regularizers = bool(fade_regularizers)
+        self.min_fade = float(min_fade)
         self.backend_name = backend
         self.settle_iterations = None if settle_iterations is None else int(settle_iterations)
         self.backtrack = int(backtrack)
@@ -311,6 +329,21 @@ class GuidedProjection:
         elif pmax <= self.stall_ratio * history[-self.patience]["planarity_max"]:
             return None
         elif self._boost >= self.max_boost * (1 - 1e-12):
+            # stalled with the core weights at their limit: the regularizers hold the faces from
+            # planarity (their constraints conflict with planar faces here); weaken them
+            if not self._regs or self._fade <= self.min_fade * (1 + 1e-12):
+                return None
+            en = entry["energies"]
+            names = {problem.terms[i].name for i in self._regs}
+            if sum(v for k, v in en.items() if k in names) <= en.get("planarity", 0.0):
+                return None  # the regularizers are not what holds the faces (e.g. a fixed boundary)
+            self._fade = max(self._fade / self.boost_factor, self.min_fade)
+            for i, w0 in self._regs.items():
+                problem.weights[i] = w0 * self._fade
+            self._last_boost = entry["iteration"]
+            entry["regularizer_fade"] = self._fade
+            log.info("planarity stalled at %.2e with the core weights at their limit: regularizers x%g",
+                     pmax, self._fade)
             return None
         else:  # planarity stalled above the tolerance
             new = min(self._boost * self.boost_factor, self.max_boost)
@@ -349,6 +382,9 @@ class GuidedProjection:
             self._core = {}
         self._boost = 1.0
         self._last_boost = None
+        self._fade = 1.0
+        self._regs = ({i: w for i, (t, w) in enumerate(zip(problem.terms, problem.weights))
+                       if getattr(t, "role", "") == "regularizer" and w > 0} if self.fade_regularizers else {})
         self._factor, self._factor_age = None, 0
         self._counts = {"factorizations": 0, "pcg_solves": 0, "pcg_iterations": 0}
         try:
@@ -529,6 +565,7 @@ class GuidedProjection:
                 "continuation": self.continuation,
                 "final_weights": {t.name: float(w) for t, w in zip(problem.terms, problem.weights)},
                 "max_step": self.max_step, "final_damping": float(problem.beta + mu),
+                "regularizer_fade": self._fade,
                 "reuse_factorization": self.reuse_factorization, **self._counts,
                 "returned_iteration": returned, "first_planar_iteration": first_planar,
                 "wall_time": time.perf_counter() - t_start}

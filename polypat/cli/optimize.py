@@ -103,6 +103,10 @@ def register(subparsers) -> None:
                    help="stop at the first iterate below the tolerance without folded corners (default: "
                         "settle, i.e. keep iterating until the steps get small, the energy stalls or 15 "
                         "iterations have passed, and return the best planar iterate)")
+    p.add_argument("--no-fade", dest="fade", action="store_false",
+                   help="keep the regularizers' weights (symmetries, --regularizer) when planarity stalls "
+                        "with the core weights at their limit (default: weaken them up to 100x until the "
+                        "faces get planar, and say so in the warnings)")
     p.add_argument("--name", help="which mesh of a multi-mesh PATTERN file")
     p.add_argument("-q", "--quiet", action="store_true",
                    help="no progress on stderr (the result still goes to stdout, warnings to stderr)")
@@ -179,7 +183,7 @@ def run(args) -> int:
     with naming(args.reference, "reference surface"):  # the pattern and the reference do not fit
         res = optimize(mesh, reference, weights=args.weight, iterations=args.iterations, tolerance=args.tolerance,
                        terms=terms, boundary=args.boundary,
-                       solver_options={"backend": args.backend, "settle": args.settle}, callback=progress)
+                       solver_options={"backend": args.backend, "settle": args.settle, "fade_regularizers": args.fade}, callback=progress)
     out = res.mesh
     if "usd" in out_fmt.name.lower():
         out.face_data["displayColor"] = heat_map(res.metrics.planarity)

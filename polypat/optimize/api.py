@@ -22,8 +22,11 @@ BOUNDARY_MODES = ("edge", "free", "fixed", "guided")
 
 def progress_line(entry: Mapping) -> str:
     """One line of per-iteration progress from a history entry (what the CLIs print on stderr)."""
-    return (f"iteration {entry['iteration']:4d}  energy {entry['energy']:.4e}  "
+    line = (f"iteration {entry['iteration']:4d}  energy {entry['energy']:.4e}  "
             f"max planarity {entry['planarity_max']:.3e}  step {entry['step']:.2e}")
+    if "regularizer_fade" in entry:
+        line += f"  regularizers weakened to {entry['regularizer_fade']:.3g}x"
+    return line
 
 
 def _reference_surface(reference, frame: Frame):
@@ -238,6 +241,13 @@ def optimize(
                  for n in regularizers if not rows.get(n)]
     warnings += _layout_warnings(m0, m, mesh, out_mesh, names, any(rows.get(n) for n in regularizers),
                                  "boundary" in names)
+    fade = float(outcome.info.get("regularizer_fade", 1.0))
+    if fade < 1.0:
+        warnings.append(f"the regularizers ({', '.join(n for n in regularizers if rows.get(n))}) held the faces "
+                        f"from planarity: they were weakened to {fade:.3g}x their weights (their constraints "
+                        "cannot all hold with planar faces on this pattern, e.g. on a base whose edges do not "
+                        "follow the surface's principal or conjugate directions; solver option "
+                        "fade_regularizers=false, --no-fade, keeps them)")
     if ref is not None and size_warning:
         warnings.append(size_warning)
     return OptimizeResult(
