@@ -63,13 +63,13 @@ class OptimizationError(PolypatError):
 
 
 @contextmanager
-def naming(path, about: str):
+def naming(path, about: str | None = None):
     """Within the block, a :class:`PolypatError` that names no file and whose message mentions
-    ``about`` (e.g. ``"reference surface"``) is re-raised as one about the file ``path``, so the
-    user's one-line error says which input it is about."""
+    ``about`` (e.g. ``"reference surface"``; None: any message) is re-raised as one about the file
+    ``path``, so the user's one-line error says which input it is about."""
     try:
         yield
     except PolypatError as exc:
-        if exc.path is None and about in exc.reason:
+        if exc.path is None and (about is None or about in exc.reason):
             raise type(exc)(exc.reason, path=path) from exc
         raise

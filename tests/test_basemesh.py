@@ -216,6 +216,27 @@ def test_field_aligned(torus_ref, kind):
     assert m.to_trimesh().volume > 0
 
 
+def test_field_aligned_retries_where_instant_meshes_leaves_a_non_manifold_edge(tmp_path, monkeypatch):
+    """On this torus (read back from OBJ, as ``polypat base torus.obj`` does) at 250 hex faces Instant
+    Meshes' triangles have an edge of 4 faces (measured), which the dual cannot take: the base is
+    made at a nearby edge length instead."""
+    pytest.importorskip("pyinstantmeshes")
+    from polypat.errors import MeshError
+    from polypat.io import load, save
+
+    save(tmp_path / "torus.obj", surfaces.get("torus").mesh(80))
+    ref = load(tmp_path / "torus.obj", repair=True)
+    monkeypatch.setattr(basemesh, "_RETRY_LENGTHS", (1.0,))
+    try:
+        basemesh.mesh_base(ref, "hex", faces=250, method="field-aligned")
+        pytest.skip("this Instant Meshes build gives a manifold mesh here: nothing to retry")
+    except MeshError as exc:
+        assert "non-manifold" in str(exc) and "another edge length or face count" in str(exc)
+    monkeypatch.undo()
+    m = basemesh.mesh_base(ref, "hex", faces=250, method="field-aligned")
+    assert m.validate().ok and m.metadata["base"]["closed"] and m.euler_characteristic == 0
+
+
 def test_field_aligned_hex_has_fewer_singularities_than_the_isotropic_dual(torus_ref):
     pytest.importorskip("pyinstantmeshes")
     pytest.importorskip("gpytoolbox")

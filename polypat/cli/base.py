@@ -59,7 +59,7 @@ def register(subparsers) -> None:
 def build(args):
     """The base mesh for parsed arguments (shared with ``polypat sample``)."""
     from .. import basemesh, surfaces
-    from ..errors import ConfigError
+    from ..errors import ConfigError, naming
     from ..io import load
     from ..registry import get_registry
 
@@ -80,8 +80,9 @@ def build(args):
     if args.align != "none":
         raise ConfigError(f"--align {args.align} needs a parametric surface, not a mesh file", path=ref)
     mesh = load(ref, repair=True)
-    return basemesh.mesh_base(mesh, args.kind, edge_length=args.edge_length, faces=args.faces,
-                              method=args.method)
+    with naming(ref):  # a remeshing failure is about this input
+        return basemesh.mesh_base(mesh, args.kind, edge_length=args.edge_length, faces=args.faces,
+                                  method=args.method)
 
 
 def summary_line(report: dict) -> str:
