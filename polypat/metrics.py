@@ -49,7 +49,8 @@ from .vectors import cross3, smallest_eigenvectors
 #: limit at which ``ReferenceSurface.check_near`` makes the optimizer refuse the reference
 FAR_REFERENCE = 5.0
 
-__all__ = ["Metrics", "compute", "planarity", "pca_planes", "symmetry_defect", "corner_areas", "polygon_crossings"]
+__all__ = ["Metrics", "compute", "planarity", "pca_planes", "symmetry_defect", "corner_areas", "polygon_crossings",
+           "self_intersections"]
 
 
 @dataclass
@@ -200,6 +201,26 @@ def polygon_crossings(mesh: PolyMesh, vertices: np.ndarray | None = None, *, fac
     return out
 
 
+def self_intersections(mesh: PolyMesh, vertices: np.ndarray | None = None, *, centers: np.ndarray | None = None,
+                       tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
+    """(F,) masks ``(not_star_shaped, self_intersecting)`` of the faces.
+
+    A face is star-shaped about its center (the barycenter, or ``centers`` (F, 3)) when every
+    corner triangle (center, v_i, v_{i+1}) has an area above ``tol`` along the face's Newell normal
+    and the boundary goes round the center once (a pentagram's corners are all positive and go
+    round twice): Eq. 9's certificate that the face is simple. The faces it cannot certify are
+    tested exactly for crossing edges (:func:`polygon_crossings`); a simple face that is not
+    star-shaped about that center (a non-convex planar hexagon on negative curvature) is not
+    self-intersecting.
+    """
+    V = mesh.vertices if vertices is None else np.asarray(vertices, dtype=float)
+    fan = _corner_fan(mesh, V, centers)
+    not_star = np.zeros(mesh.n_faces, dtype=bool)
+    np.logical_or.at(not_star, mesh.corner_face, 0.5 * fan[2] <= tol)
+    not_star |= np.abs(_windings(mesh, fan) - 1.0) > 0.5
+    return not_star, polygon_crossings(mesh, V, faces=not_star)
+
+
 def symmetry_defect(mesh: PolyMesh, vertices: np.ndarray | None = None, *, normalize: bool = True) -> np.ndarray:
     """Per-face central-symmetry defect max_i |v_i + v_{i+n/2} - 2c| (NaN for odd faces)."""
     V = mesh.vertices if vertices is None else np.asarray(vertices, dtype=float)
@@ -345,16 +366,7 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
         sign = 1.0 if dots[~degenerate].sum() >= 0 else -1.0
         flipped = sign * dots < 0
     flipped |= degenerate
-    fan = _corner_fan(mesh, V)
-    bad_corner = 0.5 * fan[2] <= 1e-9 * scale * scale
-    not_star = np.zeros(mesh.n_faces, dtype=bool)
-    np.logical_or.at(not_star, mesh.corner_face, bad_corner)
-    # positive corners certify a simple face only if they go round the center once: a pentagram's
-    # corners are all positive and go round twice
-    not_star |= np.abs(_windings(mesh, fan) - 1.0) > 0.5
-    # Eq. 9's certificate (every barycenter-corner triangle positive) proves a face simple; the
-    # faces it cannot certify are tested exactly for crossing edges
-    selfx = polygon_crossings(mesh, V, faces=not_star)
+    not_star, selfx = self_intersections(mesh, V, tol=1e-9 * scale * scale)
     crossed = _face_face_intersections(mesh, V) if face_intersections else None
     if crossed is not None:
         selfx |= crossed

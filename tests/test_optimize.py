@@ -362,17 +362,18 @@ def test_guided_boundary_keeps_an_inner_pattern_from_shrinking_without_stretchin
     assert b["on_reference_boundary"] == 0 and b["on_own_boundary"] == int(m.boundary_vertex_mask.sum())
 
 
-def test_no_convergence_while_a_corner_is_folded():
-    # hex on the mixed patch: with the paper's Eq. 9 (margin 0, frozen barycenters) the soft
-    # inequality lets corners fold; the solver must then not report convergence (it keeps going /
-    # boosts), and a reported convergence comes with no folded corner
+def test_convergence_needs_simple_faces_not_star_shaped_ones():
+    # hex on the mixed patch with the paper's Eq. 9 (margin 0, frozen barycenters): planar hexagons
+    # on negative curvature go non-convex, some not star-shaped about their barycenter (measured: 6).
+    # They are simple panels, so the run converges; a face whose edges cross would keep it from
+    # converging (the pentagram below).
     m, ref = lifted(_pattern("hex"), "mixed")
     paper = {"margin": 0.0, "center": "barycenter"}
     terms = [(t, paper if t == "self-intersection" else {}) for t in DEFAULT_TERMS]
     res = optimize(m, ref, iterations=100, terms=terms)
-    folded = res.metrics.summary["n_not_star_shaped"]  # the barycenter corners the term checks
-    assert res.converged == (folded == 0)
-    assert any(h.get("defects") for h in res.history)  # folds were seen on the way
+    s = res.metrics.summary
+    assert s["n_not_star_shaped"] > 0 and s["n_self_intersecting"] == 0
+    assert res.converged and s["planarity_max"] < 1e-3
 
 
 def test_pipeline_run_reports_each_optimizer_iteration(tmp_path):

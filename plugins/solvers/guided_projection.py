@@ -25,13 +25,13 @@ Each iteration:
    and the degeneracy terms are raised x3 (up to 100x; closeness, boundary and regularizers
    keep theirs); see ``GuidedProjection(continuation=...)``. If it still stalls with those
    weights at their limit, the regularizers are weakened /3 each time (``fade_regularizers``).
-6. Stop when max planarity < tolerance, no folded corner (term ``defects``) and (with
+6. Stop when max planarity < tolerance, no self-intersecting face (term ``defects``) and (with
    ``settle=True``, the default) the largest vertex step < step tolerance or the energy
    stalls (relative change < ``energy_tolerance``), or ``settle_iterations`` iterations
    after the first such iterate; after ``iterations`` accepted steps; or when no step is
    accepted with ``mu`` at its maximum. Non-finite values never reach the returned iterate.
 7. Return the *best planar iterate*: among the iterates with max planarity < tolerance and
-   no folded corner, the one with the lowest energy at the user's weights (the weights
+   no self-intersecting face, the one with the lowest energy at the user's weights (the weights
    before continuation); the last iterate if there was none. Settling can wander: frozen
    per-iteration constants (barycenters and normals of Eq. 9, foot points) go stale within
    large steps, and a later iterate can be worse than an earlier one (measured on the
@@ -119,7 +119,7 @@ class GuidedProjection:
     backtrack : int
         When the full step raises the energy (or moves a vertex more than ``max_step``), first
         try this many shortened steps along it (x0.5 each; energy evaluations only, and no more
-        folded corners than the current iterate) before raising ``mu`` and solving again; after
+        self-intersecting faces than the current iterate) before raising ``mu`` and solving again; after
         a shortened step ``mu`` is doubled. Default 2. Measured with the variable Eq. 9 centers
         (linear solves until planarity < 1e-3, 0 -> 2): hex 6,960 39 -> 20, quad 7,056 53 -> 26,
         hex 390 18 -> 12, quad 400 29 -> 15, with no flips and closeness max 0.016 / 0.065 /
@@ -137,7 +137,7 @@ class GuidedProjection:
         edges off once settled).
     settle_iterations : int or None
         With ``settle``: stop at most this many iterations after the first planar iterate
-        without folded corners (default 15; None: no limit). The best planar iterate is
+        without self-intersecting faces (default 15; None: no limit). The best planar iterate is
         returned either way (step 7 above).
     energy_tolerance : float
         Also converged when the planarity is below tolerance and the energy did not get
@@ -312,7 +312,7 @@ class GuidedProjection:
         has not dropped below ``stall_ratio`` times its value ``patience`` iterations earlier
         while still above tolerance, the weights of the boosted terms (see the class
         docstring) are multiplied by ``boost_factor``, at most ``max_boost`` times their
-        initial values. While some term reports defects (folded corners) the weights are not
+        initial values. While some term reports defects (self-intersecting faces) the weights are not
         relaxed. Returns the new planarity weight or None.
         """
         if not self.continuation or not self._core:
@@ -393,7 +393,7 @@ class GuidedProjection:
         except Unsupported as exc:
             log.info("fast assembly not applicable (%s); using sparse products", exc)
             asm = None
-        best = None  # (score, x, iteration) of the best planar iterate without folded corners
+        best = None  # (score, x, iteration) of the best planar iterate without self-intersecting faces
         first_planar = None
         user_w = {t.name: float(w) for t, w in zip(problem.terms, problem.weights)}
         it = 0
@@ -411,7 +411,7 @@ class GuidedProjection:
             if not np.isfinite(E0):
                 message = _nonfinite("non-finite energy at the current iterate", problem, raw)
                 break
-            defects0 = None  # folded corners at x: counted only when a shortened step is tried
+            defects0 = None  # self-intersecting faces at x: counted only when a shortened step is tried
             ok = False
             partial = False
             rejections = 0

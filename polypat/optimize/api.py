@@ -224,11 +224,14 @@ def optimize(
     out_mesh.face_data = dict(out_mesh.face_data)
     out_mesh.face_data["polypat:planarity"] = m.planarity.copy()
     out_mesh.metadata = dict(out_mesh.metadata)
-    if converged and m.summary["n_self_intersecting"]:
-        # the solver's fold check is Eq. 9's (corners about a center, along the reference normal);
-        # a panel whose edges cross in its own plane is no converged result either
+    n_selfx = m.summary["n_self_intersecting"]
+    if converged and n_selfx:
+        # a solver plugin may check less than the metrics do: a panel whose edges cross in its
+        # own plane is no converged result
         converged = False
-        message = f"not converged: {m.summary['n_self_intersecting']} faces self-intersect (the solver: {message})"
+        message = f"not converged: {n_selfx} faces self-intersect (the solver: {message})"
+    elif n_selfx:
+        message = f"{message}; {n_selfx} faces self-intersect"
     out_mesh.metadata["polypat:optimize"] = {"converged": converged,
                                              "iterations": int(outcome.iterations),
                                              "planarity_max": m.summary["planarity_max"]}
