@@ -104,8 +104,9 @@ class GuidedProjection:
         see ``continuation``.
     fade_regularizers : bool
         On (default): when the max planarity stalls above the tolerance with the boosted weights
-        at ``max_boost``, divide the weights of the regularizers (terms with role "regularizer":
-        symmetries, anchors, fairness, smoothness, ...) by ``boost_factor``, every ``patience``
+        at ``max_boost`` and the regularizers (terms with role "regularizer": symmetries, anchors,
+        fairness, smoothness, ...) hold more energy than planarity (else something else holds the
+        faces, e.g. a fixed boundary), divide their weights by ``boost_factor``, every ``patience``
         iterations while it stalls, down to ``min_fade`` times the user's weights (never
         raised again); ``info["regularizer_fade"]`` says how far. Their constraints then conflict
         with planar faces (a planar pattern that keeps them all does not exist on this base), and
