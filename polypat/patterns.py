@@ -34,6 +34,7 @@ import numpy as np
 
 from .errors import MeshError, PatternError
 from .mesh import PolyMesh
+from .registry import blame_plugin
 
 __all__ = [
     "PATTERNS",
@@ -278,20 +279,6 @@ def _reference_surface(reference, mesh: PolyMesh | None = None):
     return ReferenceSurface(match_units(reference, mesh) if mesh is not None else reference)
 
 
-def _blame_plugin(kind: str, name: str, what: str, exc: Exception) -> None:
-    """Raise a one-line :class:`~polypat.errors.PluginError` naming a third-party plugin whose
-    ``name`` raised ``exc`` (a bug in polypat's own plugins stays an internal error)."""
-    from .errors import PluginError, PolypatError
-    from .registry import get_registry
-
-    if isinstance(exc, PolypatError):
-        return
-    info = get_registry().third_party(kind, name)
-    if info is not None:
-        raise PluginError(f"{what} {name!r} of plugin {info.name!r} ({info.distribution} {info.version}) "
-                          f"failed: {type(exc).__name__}: {exc}") from exc
-
-
 def generate(base: PolyMesh, pattern: str, *, reference=None, boundary: str = "complete",
              hand: str = "right", base_kind: str | None = None, attributes: Iterable[str] = (),
              **options: Any) -> PolyMesh:
@@ -359,8 +346,9 @@ def generate(base: PolyMesh, pattern: str, *, reference=None, boundary: str = "c
     except MeshError as exc:
         raise PatternError(f"{desc.name}: {exc.reason}") from exc
     except Exception as exc:
-        _blame_plugin("pattern", desc.name, "pattern operator", exc)
+        blame_plugin("pattern", desc.name, "pattern operator", exc)
         raise
+    _check_output(desc.name, out)
     meta = out.metadata
     meta["pattern"] = name
     meta.setdefault("operator", desc.name)
@@ -372,6 +360,22 @@ def generate(base: PolyMesh, pattern: str, *, reference=None, boundary: str = "c
     if reference is not None:
         out = project_new_vertices(out, reference)
     return out
+
+
+def _check_output(operator: str, out) -> None:
+    """Refuse what a pattern operator returned unless it is a valid :class:`PolyMesh` (before anything
+    is written): a one-line :class:`~polypat.errors.PluginError` naming the operator and its plugin."""
+    from .errors import PluginError
+
+    if isinstance(out, PolyMesh):
+        report = out.validate()
+        if report.ok:
+            return
+        problem = f"an invalid mesh: {report.summary()}"
+    else:
+        problem = f"{type(out).__name__}, not a PolyMesh"
+    raise PluginError(f"pattern operator {operator!r}{_registry().describe_owner('pattern', operator)} "
+                      f"returned {problem}")
 
 
 def project_new_vertices(mesh: PolyMesh, reference) -> PolyMesh:

@@ -27,6 +27,7 @@ import importlib.metadata as md
 import logging
 import os
 import threading
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, Iterable
 
@@ -34,9 +35,10 @@ import pluggy
 
 from . import hookspecs
 from .descriptors import KINDS, Descriptor
-from .errors import PluginError
+from .errors import PluginError, PolypatError
 
-__all__ = ["Registry", "PluginInfo", "BrokenPlugin", "BlockedPlugin", "get_registry", "reset_registry"]
+__all__ = ["Registry", "PluginInfo", "BrokenPlugin", "BlockedPlugin", "get_registry", "reset_registry",
+           "blame_plugin", "blaming"]
 
 log = logging.getLogger(__name__)
 
@@ -247,11 +249,22 @@ class Registry:
         """The plugin that registered ``name``."""
         return self._owner.get((kind, _normalize(name)))
 
+    def plugin_of(self, kind: str, name: str) -> PluginInfo | None:
+        """The loaded plugin that registered the component ``name`` of ``kind``, or None."""
+        owner = self.owner(kind, name)
+        return next((p for p in self.plugins if p.name == owner), None)
+
     def third_party(self, kind: str, name: str) -> PluginInfo | None:
         """The plugin that registered ``name`` if it comes from another distribution than polypat."""
-        owner = self.owner(kind, name)
-        info = next((p for p in self.plugins if p.name == owner), None)
+        info = self.plugin_of(kind, name)
         return info if info is not None and info.distribution != CORE_DISTRIBUTION else None
+
+    def describe_owner(self, kind: str, name: str) -> str:
+        """``" of plugin 'p' (dist 1.0)"``: who provides ``name``, for error messages ("" if unknown)."""
+        info = self.plugin_of(kind, name)
+        if info is None:
+            return ""
+        return f" of plugin {info.name!r} ({f'{info.distribution} {info.version}'.strip()})"
 
 
 _DIST_NAMES: dict[str, str] = {}
@@ -276,6 +289,44 @@ def _version(dist: str) -> str:
         return md.version(dist)
     except md.PackageNotFoundError:
         return ""
+
+
+def blame_plugin(kind: str, name: str, what: str, exc: Exception) -> None:
+    """Raise a one-line :class:`~polypat.errors.PluginError` naming the third-party plugin whose
+    component ``name`` of ``kind`` raised ``exc``.
+
+    Returns without raising if ``exc`` is a :class:`~polypat.errors.PolypatError` (a user error,
+    already one line) or ``name`` belongs to polypat's own plugins (a bug in polypat stays an
+    internal error, with its traceback under ``--verbose``).
+
+    Parameters
+    ----------
+    kind : str
+        Registry kind (``"pattern"``, ``"energy"``, ``"solver"``, ...).
+    name : str
+        The component's registry name.
+    what : str
+        How the message calls the component (``"pattern operator"``, ``"energy term"``).
+    exc : Exception
+        What the plugin raised (chained as the cause).
+    """
+    if isinstance(exc, PolypatError):
+        return
+    info = get_registry().third_party(kind, name)
+    if info is not None:
+        raise PluginError(f"{what} {name!r} of plugin {info.name!r} ({info.distribution} {info.version}) "
+                          f"failed: {type(exc).__name__}: {exc}") from exc
+
+
+@contextmanager
+def blaming(kind: str, name: str, what: str):
+    """Within the block, an exception raised by a third-party component becomes the one-line
+    :class:`~polypat.errors.PluginError` of :func:`blame_plugin`; anything else passes unchanged."""
+    try:
+        yield
+    except Exception as exc:
+        blame_plugin(kind, name, what, exc)
+        raise
 
 
 _REGISTRY: Registry | None = None

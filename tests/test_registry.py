@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib.metadata as md
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -287,3 +288,50 @@ def test_blocking_a_builtin_plugin_is_reported(monkeypatch, capsys, fresh_regist
     polypat.registry.reset_registry()
     assert main(["info", str(ROOT / "samples" / "meshes" / "quad_patch.obj")]) == 0
     assert capsys.readouterr().err == "" and not polypat.registry.get_registry().blocked_builtins
+
+
+@pytest.fixture
+def local_plugin(fresh_registry):
+    """``local_plugin(obj)``: the process-wide registry with polypat's plugins and ``obj`` registered
+    as the third-party plugin 'local' (distribution local-dist 1.0), as an entry point would."""
+    from polypat.registry import reset_registry
+
+    def install(obj):
+        reg = Registry(autoload=False)
+        reg.register(obj, name="local", distribution="local-dist", version="1.0")
+        reset_registry(reg)
+        return reg
+
+    return install
+
+
+@pytest.mark.parametrize("result,problem", [
+    (lambda base: None, "returned NoneType, not a PolyMesh"),
+    (lambda base: polypat.PolyMesh(base.vertices, [[0, 1, 10 ** 6]]),
+     "returned an invalid mesh: face refers to a vertex index that does not exist (face 0)"),
+    (lambda base: base.with_vertices(np.full_like(base.vertices, np.nan)),
+     "returned an invalid mesh: vertex coordinate is NaN or infinite"),
+])
+def test_garbage_from_a_pattern_operator_is_refused_naming_it(local_plugin, tmp_path, capsys, result, problem):
+    # before: None / a list gave an internal error (AttributeError), an out-of-range index was written
+    from polypat.cli import main
+
+    class Garbage:
+        def apply(self, base, **options):
+            return result(base)
+
+    class Plugin:
+        @hookimpl
+        def polypat_register_patterns(self):
+            return [PatternDescriptor(name="garbage", description="", factory=Garbage)]
+
+    local_plugin(Plugin())
+    base = polypat.load(ROOT / "samples" / "meshes" / "hex_patch.usda")
+    with pytest.raises(PluginError, match=r"^pattern operator 'garbage' of plugin 'local' \(local-dist 1\.0\) "
+                       + re.escape(problem)):
+        polypat.generate(base, "garbage")
+    out = tmp_path / "out.usda"
+    assert main(["pattern", str(ROOT / "samples" / "meshes" / "hex_patch.usda"), "--pattern", "garbage",
+                 "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("polypat: error: pattern operator 'garbage' of plugin 'local'") and not out.exists()
