@@ -10,6 +10,7 @@ import shutil
 import subprocess
 import sys
 import textwrap
+import types
 from pathlib import Path
 
 import numpy as np
@@ -290,6 +291,16 @@ def test_blocking_a_builtin_plugin_is_reported(monkeypatch, capsys, fresh_regist
     assert capsys.readouterr().err == "" and not polypat.registry.get_registry().blocked_builtins
 
 
+def providing(*descriptors):
+    """A plugin object whose registration hooks return ``descriptors`` (by their kinds)."""
+    from polypat.descriptors import KINDS
+
+    hooks = {}
+    for d in descriptors:
+        hooks.setdefault(KINDS[d.kind][1], []).append(d)
+    return types.SimpleNamespace(**{h: hookimpl(lambda ds=ds: list(ds)) for h, ds in hooks.items()})
+
+
 @pytest.fixture
 def local_plugin(fresh_registry):
     """``local_plugin(obj)``: the process-wide registry with polypat's plugins and ``obj`` registered
@@ -320,12 +331,7 @@ def test_garbage_from_a_pattern_operator_is_refused_naming_it(local_plugin, tmp_
         def apply(self, base, **options):
             return result(base)
 
-    class Plugin:
-        @hookimpl
-        def polypat_register_patterns(self):
-            return [PatternDescriptor(name="garbage", description="", factory=Garbage)]
-
-    local_plugin(Plugin())
+    local_plugin(providing(PatternDescriptor(name="garbage", description="", factory=Garbage)))
     base = polypat.load(ROOT / "samples" / "meshes" / "hex_patch.usda")
     with pytest.raises(PluginError, match=r"^pattern operator 'garbage' of plugin 'local' \(local-dist 1\.0\) "
                        + re.escape(problem)):
@@ -335,3 +341,71 @@ def test_garbage_from_a_pattern_operator_is_refused_naming_it(local_plugin, tmp_
                  "-o", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("polypat: error: pattern operator 'garbage' of plugin 'local'") and not out.exists()
+
+
+def _garbage_term_plugin(mode):
+    from polypat import EnergyTermDescriptor
+    from polypat.optimize import EnergyTerm, ResidualGroup
+
+    class Garbage(EnergyTerm):
+        name = "garbage"
+
+        def __init__(self, problem):
+            self.problem = problem
+
+        def groups(self, problem):
+            return [ResidualGroup(problem.vertex_cols(np.arange(problem.mesh.n_vertices)), name="z")]
+
+        def update(self, problem, x):
+            if mode == "update raises":
+                raise ZeroDivisionError("update exploded")
+
+        def residuals(self, x):
+            V = self.problem.vertices_of(x)
+            J = np.tile([0.0, 0.0, 1.0], (len(V), 1))
+            if mode == "residuals raises":
+                raise ZeroDivisionError("residuals exploded")
+            return {"J shape": [(V[:, 2], J[:, :2])], "J dtype": [(V[:, 2], J.astype(str))],
+                    "pairs": [(V[:, 2], J)] * 2}.get(mode, [(V[:, 2], J)])
+
+    factory = (lambda problem: None) if mode == "factory" else Garbage
+    return providing(EnergyTermDescriptor(name="garbage", description="", factory=factory))
+
+
+@pytest.mark.parametrize("mode,problem", [
+    ("J shape", ": group 'z': J has shape (16, 2) and dtype float64, expected (16, 3) real numbers"),
+    ("J dtype", ": group 'z': J has shape (16, 3) and dtype <U32, expected (16, 3) real numbers"),
+    ("pairs", ": residuals() returned 2 (r, J) pairs, expected 1 (one per group of groups())"),
+    ("residuals raises", " failed: ZeroDivisionError: residuals exploded"),
+    ("update raises", " failed: ZeroDivisionError: update exploded"),
+    ("factory", ": the factory returned NoneType, which has no groups(), update(), residuals(), defects(), info() "
+                "(subclass polypat.optimize.EnergyTerm)"),
+])
+def test_an_energy_term_breaking_the_contract_is_named(local_plugin, mode, problem):
+    # before: a wrong J shape ended the run as "non-finite step" (the reshape's ValueError was taken
+    # for a failed linear solve), a string J was parsed, an exception was an internal error
+    from polypat import lattice
+
+    local_plugin(_garbage_term_plugin(mode))
+    with pytest.raises(PluginError, match="^energy term 'garbage' of plugin 'local' \\(local-dist 1\\.0\\)"
+                       + re.escape(problem) + "$"):
+        polypat.optimize(lattice.planar("quad", 3, 3), terms=["planarity", "garbage"], boundary="free",
+                         iterations=3)
+
+
+@pytest.mark.parametrize("solve,problem", [
+    (lambda problem: None, "solver 'garbage' of plugin 'local' (local-dist 1.0) returned NoneType, not a SolverOutcome"),
+    (lambda problem: 1 / 0, "solver 'garbage' of plugin 'local' (local-dist 1.0) failed: ZeroDivisionError: "
+                            "division by zero"),
+])
+def test_a_solver_breaking_the_contract_is_named(local_plugin, solve, problem):
+    # before: an internal error (AttributeError on None, the ZeroDivisionError itself)
+    from polypat import SolverDescriptor, lattice
+
+    class Solver:
+        def solve(self, problem, **kwargs):
+            return solve(problem)
+
+    local_plugin(providing(SolverDescriptor(name="garbage", description="", factory=Solver)))
+    with pytest.raises(PluginError, match="^" + re.escape(problem) + "$"):
+        polypat.optimize(lattice.planar("quad", 3, 3), terms=["planarity"], boundary="free", solver="garbage")

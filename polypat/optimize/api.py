@@ -10,8 +10,10 @@ import numpy as np
 
 from ..errors import OptimizationError, PluginError
 from ..mesh import PolyMesh
+from ..registry import blaming
 from .problem import Frame, Problem
-from .result import OptimizeResult
+from .result import OptimizeResult, SolverOutcome
+from .terms import EnergyTerm
 
 __all__ = ["optimize", "DEFAULT_TERMS", "BOUNDARY_MODES", "progress_line"]
 
@@ -187,10 +189,7 @@ def optimize(
         w = user_w.get(name, user_w.get(d.name, d.default_weight))
         if w == 0:
             continue
-        try:
-            term = d.factory(problem, **opts)
-        except TypeError as exc:
-            raise OptimizationError(f"energy term {d.name!r}: {exc}") from exc
+        term = _make_term(reg, d, problem, opts)
         if boundary == "edge" and d.name == "boundary" and opts.get("inner") == "free" \
                 and not term.info().get("on_reference_boundary") and not term.info().get("on_own_boundary"):
             continue  # the default edge mode, and no vertex starts on the reference's boundary
@@ -199,16 +198,20 @@ def optimize(
     for k, w in user_w.items():  # a weight for a term not in the list switches it on
         d = reg.get("energy", k)
         if d.name not in used_w and k not in known and d.name not in known and w > 0:
-            problem.add_term(d.factory(problem), w)
+            problem.add_term(_make_term(reg, d, problem, {}), w)
             used_w[d.name] = w
     if not problem.terms:
         raise OptimizationError("no energy terms with a positive weight")
     problem.setup()
     sd = reg.get("solver", solver)
-    slv = sd.factory(**dict(solver_options or {}))
     m0 = _metrics(metrics_mod, problem.mesh, ref, frame)  # before the solve: reuses the terms' first queries
-    outcome = slv.solve(problem, iterations=int(iterations), tolerance=float(tolerance),
-                        step_tolerance=float(step_tolerance), callback=callback, verbose=verbose)
+    with blaming("solver", sd.name, "solver"):
+        slv = sd.factory(**dict(solver_options or {}))
+        outcome = slv.solve(problem, iterations=int(iterations), tolerance=float(tolerance),
+                            step_tolerance=float(step_tolerance), callback=callback, verbose=verbose)
+    if not isinstance(outcome, SolverOutcome):
+        raise PluginError(f"solver {sd.name!r}{reg.describe_owner('solver', sd.name)} returned "
+                          f"{type(outcome).__name__}, not a SolverOutcome")
     converged, message = bool(outcome.converged), outcome.message
     V = problem.user_vertices(outcome.x)
     V[fixed] = mesh.vertices[fixed]  # bit-exact (the frame round trip is not)
@@ -254,6 +257,35 @@ def optimize(
         problem=problem.describe(),
         solver={"name": sd.name, **outcome.info, "timing": outcome.timing},
     )
+
+
+#: what the framework calls on an energy term (:class:`EnergyTerm` provides every one)
+_TERM_METHODS = ("groups", "update", "residuals", "defects", "info")
+
+
+def _make_term(reg, d, problem: Problem, opts: dict) -> EnergyTerm:
+    """The energy term of descriptor ``d`` built with ``opts``, under its registry name.
+
+    Raises
+    ------
+    OptimizationError
+        Options the term does not take.
+    PluginError
+        A third-party factory raised, or it returned an object without the methods of
+        :class:`EnergyTerm`.
+    """
+    try:
+        with blaming("energy", d.name, "energy term"):
+            term = d.factory(problem, **opts)
+    except TypeError as exc:
+        raise OptimizationError(f"energy term {d.name!r}: {exc}") from exc
+    missing = [m for m in _TERM_METHODS if not callable(getattr(term, m, None))]
+    if missing:
+        raise PluginError(f"energy term {d.name!r}{reg.describe_owner('energy', d.name)}: the factory returned "
+                          f"{type(term).__name__}, which has no {', '.join(f'{m}()' for m in missing)} "
+                          "(subclass polypat.optimize.EnergyTerm)")
+    term.name = d.name  # energies, weights and reports are keyed by the registry name
+    return term
 
 
 def _metrics(metrics_mod, normalized_mesh, ref, frame):

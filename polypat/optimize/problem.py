@@ -7,8 +7,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from ..errors import OptimizationError
+from ..errors import OptimizationError, PluginError
 from ..mesh import PolyMesh
+from ..registry import blaming, get_registry
 from .terms import EnergyTerm, ResidualGroup
 
 __all__ = ["Frame", "Block", "Problem", "Linearization"]
@@ -193,11 +194,17 @@ class Problem:
         on first use by :meth:`linearize`)."""
         self.freeze()
         self._groups: list[tuple[int, ResidualGroup]] = []
+        self._term_groups: list[list[ResidualGroup]] = []
         for ti, t in enumerate(self.terms):
-            for g in t.groups(self):
+            with blaming("energy", t.name, "energy term"):
+                groups = t.groups(self)
+            if not isinstance(groups, (list, tuple)) or not all(isinstance(g, ResidualGroup) for g in groups):
+                raise _contract_error(t, f"groups() returned {type(groups).__name__}, not a list of ResidualGroup")
+            for g in groups:
                 if g.cols.size and (g.cols.min() < 0 or g.cols.max() >= self.n_variables):
-                    raise OptimizationError(f"term {t.name!r} group {g.name!r}: column index out of range")
+                    raise _contract_error(t, f"group {g.name!r}: column index out of range")
                 self._groups.append((ti, g))
+            self._term_groups.append(list(groups))
         row0 = 0
         self._group_rows = []
         for _, g in self._groups:
@@ -223,15 +230,24 @@ class Problem:
     def update(self, x: np.ndarray) -> None:
         """Per-iteration re-estimation in every term (may reset auxiliary variables in ``x``)."""
         for t in self.terms:
-            t.update(self, x)
+            with blaming("energy", t.name, "energy term"):
+                t.update(self, x)
 
     def raw_residuals(self, x: np.ndarray) -> list:
-        """Unweighted ``[(r, J), ...]`` of every group (terms' :meth:`EnergyTerm.residuals`)."""
+        """Unweighted ``[(r, J), ...]`` of every group (terms' :meth:`EnergyTerm.residuals`).
+
+        Raises
+        ------
+        PluginError
+            A term returned other than one ``(r, J)`` per group of its ``groups()``, with ``r``
+            of ``rows`` and ``J`` of ``rows * k`` real numbers (``k`` columns per row), or a
+            third-party term raised.
+        """
         out = []
-        for t in self.terms:
-            out.extend(t.residuals(x))
-        if len(out) != len(self._groups):
-            raise OptimizationError(f"terms returned {len(out)} residual groups, expected {len(self._groups)}")
+        for t, groups in zip(self.terms, self._term_groups):
+            with blaming("energy", t.name, "energy term"):
+                res = t.residuals(x)
+            out.extend(_checked_residuals(t, groups, res))
         return out
 
     def nonfinite_terms(self, raw) -> list[str]:
@@ -261,8 +277,6 @@ class Problem:
             t = self.terms[ti]
             w = self.weights[ti]
             r = np.asarray(r, dtype=float).ravel()
-            if r.shape[0] != g.n_rows:
-                raise OptimizationError(f"term {t.name!r} returned {r.shape[0]} residuals, expected {g.n_rows}")
             if g.inequality:
                 # slack nu^2 = max(a, 0) minimizes (a - nu^2)^2; eliminating the linearized slack
                 # step exactly (Schur on a 1x1 block) scales the row weight by d / (d + 4 nu^2 w)
@@ -350,3 +364,29 @@ class Problem:
             "frame": {"center": self.frame.center.tolist(), "scale": self.frame.scale},
             "terms": [{**t.info(), "weight": w} for t, w in zip(self.terms, self.weights)],
         }
+
+
+def _contract_error(term: EnergyTerm, problem: str) -> PluginError:
+    """The one-line error about an energy term that broke the contract, naming its plugin."""
+    owner = get_registry().describe_owner("energy", term.name)
+    return PluginError(f"energy term {term.name!r}{owner}: {problem}")
+
+
+def _checked_residuals(term: EnergyTerm, groups: list[ResidualGroup], res) -> list:
+    """``res``, a term's :meth:`EnergyTerm.residuals` output, if it has one ``(r, J)`` per group,
+    ``r`` with ``rows`` and ``J`` with ``rows * k`` real numbers; else the :func:`_contract_error`."""
+    if not isinstance(res, (list, tuple)) or len(res) != len(groups):
+        n = len(res) if isinstance(res, (list, tuple)) else type(res).__name__
+        raise _contract_error(term, f"residuals() returned {n} (r, J) pairs, expected {len(groups)} "
+                                    "(one per group of groups())")
+    for g, item in zip(groups, res):
+        if not isinstance(item, (list, tuple)) or len(item) != 2:
+            raise _contract_error(term, f"group {g.name!r}: residuals() must give an (r, J) pair, "
+                                        f"got {type(item).__name__}")
+        for what, a, size, shape in (("r", item[0], g.n_rows, f"({g.n_rows},)"),
+                                     ("J", item[1], g.cols.size, f"{g.cols.shape}")):
+            a = np.asarray(a)
+            if a.size != size or a.dtype.kind not in "biuf":
+                raise _contract_error(term, f"group {g.name!r}: {what} has shape {a.shape} and dtype {a.dtype}, "
+                                            f"expected {shape} real numbers")
+    return list(res)

@@ -63,8 +63,15 @@ class EnergyTerm:
        reset the term's *own* auxiliary variables in ``x`` in place (a block-coordinate
        step that must not raise the energy, e.g. refitting face normals).
     4. ``residuals(x) -> list[(r, J)]`` -- per group, ``r`` of shape (rows,) and ``J``
-       of shape (rows, k) matching ``group.cols``. Called at the linearization point
-       and at trial points (step control) with the same frozen constants.
+       of shape (rows, k) matching ``group.cols``, real numbers (``J[i, j]`` is the
+       derivative of ``r[i]`` by ``x[group.cols[i, j]]``). Called at the linearization point
+       and at trial points (step control) with the same frozen constants. Anything else
+       (another number of pairs, wrong sizes, non-numeric dtypes) is a one-line
+       :class:`~polypat.errors.PluginError` naming the term and its plugin, as is an
+       exception a third-party term raises in any of these methods.
+
+    The factory's result must have this class's methods (subclass it); :func:`~polypat.optimize.optimize`
+    sets its ``name`` to the registry name it was asked for.
 
     Class attributes
     ----------------
@@ -76,7 +83,12 @@ class EnergyTerm:
         Units of the residual in the user's frame (``"length"``, ``"length^2"``):
         documents how a weight scales if one works outside the normalized frame.
     role : str
-        ``"core"``, ``"degeneracy"`` or ``"regularizer"``.
+        What the term is for, which decides how the default solver treats it:
+        ``"regularizer"`` (smoothness, symmetry, design intent: keeps its weight, listed by
+        ``polypat optimize --regularizer``, counts for the regularity warning), ``"core"`` or
+        ``"degeneracy"`` (their weights are raised with planarity's when planarity stalls,
+        x3 up to 100x; closeness and boundary are kept by name). Give the descriptor the
+        same role (:class:`~polypat.descriptors.EnergyTermDescriptor`; the CLI reads that one).
     """
 
     name: str = "term"
