@@ -5,7 +5,7 @@ import pytest
 
 from _surfaces import lifted
 from polypat import get_registry, lattice
-from polypat.optimize import Frame, Problem
+from polypat.optimize import EnergyTerm, Frame, Problem, ResidualGroup, check_jacobian
 from polypat.reference import ReferenceSurface
 
 BUILTIN = ["planarity", "closeness", "closeness-barycenter", "self-intersection", "edge-ratio",
@@ -23,24 +23,7 @@ def _problem(name, mesh, ref, **opts):
 
 
 def _check_jacobian(p, term, seed=0):
-    x = p.initial_x() + np.random.default_rng(seed).normal(0, 0.05, p.n_variables)
-    p.update(x)
-    groups = term.groups(p)
-    res = term.residuals(x)
-    assert len(res) == len(groups)
-    h = 1e-6
-    worst = 0.0
-    for gi, (g, (r, J)) in enumerate(zip(groups, res)):
-        assert r.shape == (g.n_rows,) and J.shape == g.cols.shape
-        dense = np.zeros((g.n_rows, p.n_variables))
-        np.add.at(dense, (np.repeat(np.arange(g.n_rows), g.cols.shape[1]), g.cols.ravel()), J.ravel())
-        for c in np.unique(g.cols):
-            xp, xm = x.copy(), x.copy()
-            xp[c] += h
-            xm[c] -= h
-            fd = (term.residuals(xp)[gi][0] - term.residuals(xm)[gi][0]) / (2 * h)
-            worst = max(worst, float(np.abs(fd - dense[:, c]).max()))
-    return worst
+    return check_jacobian(term, p, seed=seed).max_error
 
 
 @pytest.mark.parametrize("name", BUILTIN)
@@ -49,6 +32,32 @@ def test_jacobian_matches_finite_differences(name, pattern):
     mesh, ref = lifted(lattice.planar(pattern, 3, 3), "negative", grid=30)
     p, term = _problem(name, mesh, ref)
     assert _check_jacobian(p, term) < 1e-6
+
+
+class _Square(EnergyTerm):
+    """r = z^2 per vertex; ``slope`` scales the Jacobian (1: right, else wrong)."""
+
+    name = "square"
+
+    def __init__(self, problem, slope=1.0):
+        self.problem, self.slope = problem, slope
+
+    def groups(self, problem):
+        return [ResidualGroup(problem.vertex_cols(np.arange(problem.mesh.n_vertices))[:, 2:], name="z")]
+
+    def residuals(self, x):
+        z = self.problem.vertices_of(x)[:, 2]
+        return [(z ** 2, self.slope * 2 * z[:, None])]
+
+
+def test_check_jacobian_tells_a_right_jacobian_from_a_wrong_one():
+    mesh = lattice.planar("quad", 3, 3)
+    right = check_jacobian(_Square, mesh)
+    assert right.ok() and right.n_columns == 16 and right.groups[0]["name"] == "z"
+    # x = input + 0.05 N(0, 1): J = 2 z, off by 10 % of that
+    wrong = check_jacobian(_Square, mesh, options={"slope": 1.1})
+    assert not wrong.ok() and 1e-3 < wrong.max_error < 0.1 and wrong.max_error == wrong.groups[0]["max_error"]
+    assert check_jacobian("planarity", mesh).ok()  # by registry name
 
 
 def test_every_registered_builtin_term_is_checked():

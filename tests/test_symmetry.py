@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from polypat import lattice, symmetry
-from polypat.optimize import Frame, Problem
+from polypat.optimize import Frame, Problem, check_jacobian
 from polypat.registry import get_registry
 
 
@@ -16,28 +16,13 @@ def _bumpy(kind, nx, ny, seed=0):
     return m.with_vertices(m.vertices + 0.05 * rng.standard_normal(m.vertices.shape))
 
 
-def _dense_jacobian(problem, term, x):
-    rows = []
-    for g, (r, J) in zip(term.groups(problem), term.residuals(x)):
-        D = np.zeros((g.n_rows, problem.n_variables))
-        np.add.at(D, (np.repeat(np.arange(g.n_rows), g.cols.shape[1]), g.cols.ravel()), np.asarray(J).ravel())
-        rows.append(D)
-    return np.vstack(rows)
-
-
 def _residual_vector(term, x):
     return np.concatenate([np.asarray(r).ravel() for r, _ in term.residuals(x)])
 
 
-def _assert_jacobian_matches_fd(problem, term, x, eps=1e-6):
+def _assert_jacobian_matches_fd(problem, term, x):
     """The term's Jacobian at ``x`` equals central differences of its residuals (relative 1e-6)."""
-    J = _dense_jacobian(problem, term, x)
-    Jfd = np.empty_like(J)
-    for c in range(problem.n_variables):
-        dx = np.zeros_like(x)
-        dx[c] = eps
-        Jfd[:, c] = (_residual_vector(term, x + dx) - _residual_vector(term, x - dx)) / (2 * eps)
-    assert np.abs(J - Jfd).max() < 1e-6 * max(1.0, np.abs(Jfd).max())
+    assert check_jacobian(term, problem, x=x).ok()
 
 
 @pytest.mark.parametrize("kind,euclidean", [

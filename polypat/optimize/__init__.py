@@ -66,6 +66,9 @@ returns the term. The term
 5. optionally counts in ``defects(x)`` the places where the hard requirement it guards
    is broken (default 0); the solver does not report convergence while any are left.
 
+:func:`check_jacobian` compares a term's ``J`` with central finite differences of its
+residuals on a small mesh (``check_jacobian("my-term", lattice.planar("hex", 3, 3)).ok()``).
+
 Weights multiply energies: ``E = sum_t w_t sum_i r_ti^2``. Defaults (paper,
 section 7): planarity 1.0, closeness 0.1, regularizers 0.01, edge length =
 regularizer weight, self-intersection = planarity weight.
@@ -74,6 +77,7 @@ regularizer weight, self-intersection = planarity weight.
 from __future__ import annotations
 
 from .api import DEFAULT_TERMS, optimize, progress_line
+from .check import JacobianCheck, check_jacobian
 from .problem import Block, Frame, Linearization, Problem
 from .result import OptimizeResult, SolverOutcome
 from .terms import EnergyTerm, ResidualGroup
@@ -86,6 +90,8 @@ __all__ = [
     "SolverOutcome",
     "EnergyTerm",
     "ResidualGroup",
+    "check_jacobian",
+    "JacobianCheck",
     "Problem",
     "Frame",
     "Block",

@@ -35,6 +35,17 @@ def _reference_surface(reference, frame: Frame):
     return ReferenceSurface((frame.to_normalized(V), F))
 
 
+def _normalized_reference(reference, mesh: PolyMesh, frame: Frame):
+    """The reference surface (path, mesh, ...) in the pattern's units and the normalized frame, or None."""
+    from ..io import load_reference, match_units
+
+    if reference is None:
+        return None
+    if isinstance(reference, (str, os.PathLike)):
+        reference = load_reference(reference)
+    return _reference_surface(match_units(reference, mesh), frame)
+
+
 def _term_specs(terms, boundary: str, has_reference: bool = True) -> list[tuple[str, dict]]:
     extra = {"guided": ("boundary", {}), "edge": ("boundary", {"inner": "free"})}.get(boundary)
     if boundary == "edge" and not has_reference:
@@ -156,11 +167,7 @@ def optimize(
         raise OptimizationError("the pattern has non-finite vertex coordinates")
     reg = get_registry()
     frame = Frame.for_mesh(mesh)
-    from ..io import load_reference, match_units
-
-    if isinstance(reference, (str, os.PathLike)):
-        reference = load_reference(reference)
-    ref = _reference_surface(match_units(reference, mesh), frame) if reference is not None else None
+    ref = _normalized_reference(reference, mesh, frame)
     size_warning = None
     if ref is not None:
         ref.check_near(frame.to_normalized(mesh.vertices), 1.0)

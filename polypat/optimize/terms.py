@@ -69,6 +69,7 @@ class EnergyTerm:
        (another number of pairs, wrong sizes, non-numeric dtypes) is a one-line
        :class:`~polypat.errors.PluginError` naming the term and its plugin, as is an
        exception a third-party term raises in any of these methods.
+       :func:`polypat.optimize.check_jacobian` compares ``J`` with finite differences.
 
     The factory's result must have this class's methods (subclass it); :func:`~polypat.optimize.optimize`
     sets its ``name`` to the registry name it was asked for.
