@@ -17,8 +17,11 @@ and in the plugin's ``pyproject.toml``::
     [project.entry-points.polypat]
     mine = "my_plugin"
 
-Hooks take no arguments and are called once, when the registry is built;
-the core indexes the results by name and rejects duplicates.
+Hooks take no arguments and are called once per process, when the registry is
+built (the first :func:`polypat.get_registry`); the core indexes the results by
+name and rejects duplicates. A hook that raises or returns something other than
+a list of its descriptor class leaves the whole plugin out (``polypat plugins``
+lists it with the error). What each factory is given and must return is below.
 """
 
 from __future__ import annotations
@@ -36,41 +39,82 @@ hookimpl = pluggy.HookimplMarker(PROJECT)
 def polypat_register_patterns():
     """Return a list of :class:`~polypat.descriptors.PatternDescriptor`.
 
-    ``factory(**options)`` must return an object with
-    ``apply(base: PolyMesh, **options) -> PolyMesh`` that tags every output
-    vertex and face with its provenance (see :mod:`polypat.provenance`).
+    :func:`polypat.generate` calls ``factory()`` (no arguments) and then
+    ``apply(base, *, boundary, hand, base_kind, **options) -> PolyMesh`` with the
+    base mesh (:class:`~polypat.PolyMesh`, user units), ``boundary`` (``"complete"`` or
+    ``"close"``), ``hand`` (``"right"`` or ``"left"``), ``base_kind`` (``"tri"``,
+    ``"quad"``, ``"hex"`` or None) and the user's operator options (``attributes=``: base
+    vertex attributes to carry); accept ``**options`` for those you ignore. The result must
+    be a valid PolyMesh (:meth:`~polypat.PolyMesh.validate`; else a ``PluginError``) and
+    should tag every vertex and face with its provenance (:mod:`polypat.provenance`: tile
+    types, strips and symmetries are derived from it). ``metadata`` ``pattern``,
+    ``operator``, ``base_kind`` are filled in where missing.
     """
 
 
 @hookspec
 def polypat_register_symmetries():
-    """Return a list of :class:`~polypat.descriptors.SymmetryDescriptor`."""
+    """Return a list of :class:`~polypat.descriptors.SymmetryDescriptor`.
+
+    ``factory()`` (no arguments) returns a generator object with the attributes
+    ``element`` (``"vertex"``, ``"edge"`` or ``"face"``: what the centers index) and
+    ``energy`` (registry name of the energy term enforcing it, e.g. ``"symmetry-axial"``),
+    and the methods ``centers(mesh, *, strips=None, element=None, tile_type=None) ->
+    (n,) int`` and ``pairs(mesh, centers, *, ring=True) -> (pairs (P, 2) int vertex
+    indices, local_center (P,) int positions in centers)``; optional ``uses_strips = True``
+    (``pairs`` then also gets ``strips=``) and ``strip_companion`` (another kind added with
+    strips). Called by :func:`polypat.symmetry.configure` and ``suggest``; details in
+    :mod:`polypat.symmetry`.
+    """
 
 
 @hookspec
 def polypat_register_strip_generators():
-    """Return a list of :class:`~polypat.descriptors.StripDescriptor`."""
+    """Return a list of :class:`~polypat.descriptors.StripDescriptor` (see :mod:`polypat.strips`
+    for the generator object ``factory()`` returns)."""
 
 
 @hookspec
 def polypat_register_energy_terms():
     """Return a list of :class:`~polypat.descriptors.EnergyTermDescriptor`.
 
-    ``factory(problem, **options)`` must return an energy term
-    (see :class:`polypat.optimize.EnergyTerm`).
+    :func:`polypat.optimize.optimize` calls ``factory(problem, **options)`` once per run with
+    the :class:`~polypat.optimize.Problem` (normalized frame: the mean edge is 1; convert
+    user-frame lengths and points with ``problem.frame``) and the term's options from
+    ``terms={name: options}``; it must return an energy term
+    (:class:`polypat.optimize.EnergyTerm`: ``groups``, ``update``, ``residuals`` with
+    ``r`` (rows,) and ``J`` (rows, k) float arrays per group). Check the Jacobian with
+    :func:`polypat.optimize.check_jacobian`.
     """
 
 
 @hookspec
 def polypat_register_solvers():
-    """Return a list of :class:`~polypat.descriptors.SolverDescriptor`."""
+    """Return a list of :class:`~polypat.descriptors.SolverDescriptor`.
+
+    :func:`polypat.optimize.optimize` (``solver=NAME``; pipeline ``[optimize] solver``) calls
+    ``factory(**solver_options)`` and then ``solve(problem, *, iterations, tolerance,
+    step_tolerance, callback, verbose)`` with the set-up :class:`~polypat.optimize.Problem`
+    (``update``, ``linearize``, ``energy``, ``initial_x``); it must return a
+    :class:`~polypat.optimize.SolverOutcome` whose ``history`` entries carry at least
+    ``iteration``, ``energy``, ``planarity_max`` and ``step`` (what progress lines print;
+    :func:`polypat.metrics.planarity` measures the faces) and call ``callback(entry)`` after
+    each iteration, stopping when it returns True.
+    """
 
 
 @hookspec
 def polypat_register_formats():
-    """Return a list of :class:`~polypat.descriptors.FormatDescriptor`."""
+    """Return a list of :class:`~polypat.descriptors.FormatDescriptor` (``reader`` and ``writer``
+    signatures are on the descriptor)."""
 
 
 @hookspec
 def polypat_register_surfaces():
-    """Return a list of :class:`~polypat.descriptors.SurfaceDescriptor`."""
+    """Return a list of :class:`~polypat.descriptors.SurfaceDescriptor`.
+
+    ``factory(**params)`` (``polypat.surface(name, **params)``, CLI ``--param k=v``) returns a
+    :class:`polypat.surfaces.ParametricSurface`: subclass it (or ``HeightField``), set
+    ``name``, ``description``, ``defaults`` (parameter -> default, metres) and implement
+    ``domain`` and ``_map(u, v)`` with numpy functions that accept complex input.
+    """

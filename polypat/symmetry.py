@@ -26,6 +26,8 @@ kind                        center      energy term
 
 A generator object (``descriptor.factory()``) provides
 
+``element`` (str)
+    ``"vertex"``, ``"edge"`` or ``"face"``: the element type its centers index;
 ``centers(mesh, *, strips=None, element=None, tile_type=None) -> ndarray``
     the center element indices (vertices, edges or faces) the kind applies to;
     with ``element`` or ``tile_type`` the assignment is *propagated* over the
