@@ -548,3 +548,17 @@ def test_regularizers_that_hold_the_faces_from_planarity_are_weakened():
     fixed = run("fixed", True)
     assert fixed.solver["regularizer_fade"] == 1.0 and not fixed.converged
     assert not any("held the faces" in w for w in fixed.warnings)
+
+
+def test_optimize_cli_solver_flag_passes_only_the_options_a_third_party_solver_was_given():
+    from polypat.cli import build_parser
+    from polypat.cli.optimize import solver_options
+
+    parse = build_parser().parse_args
+    base = ["optimize", "p.usda", "--reference", "r.obj", "-o", "o.usda"]
+    ours = parse(base)
+    assert ours.solver == "guided-projection"
+    assert solver_options(ours) == {"backend": "auto", "settle": True, "fade_regularizers": True}
+    other = parse(base + ["--solver", "my-solver"])
+    assert solver_options(other) == {}  # the built-in solver's defaults are not pushed on another
+    assert solver_options(parse(base + ["--solver", "my-solver", "--no-settle"])) == {"settle": False}

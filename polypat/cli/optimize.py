@@ -59,7 +59,28 @@ class _HelpFormatter(argparse.RawDescriptionHelpFormatter):
 
     def _get_help_string(self, action):
         text = super()._get_help_string(action)
-        return text.replace("{regularizers}", ", ".join(regularizer_names())) if "{regularizers}" in text else text
+        if "{regularizers}" in text:
+            text = text.replace("{regularizers}", ", ".join(regularizer_names()))
+        if "{solvers}" in text:
+            from ..registry import get_registry
+
+            text = text.replace("{solvers}", ", ".join(get_registry().names("solver")))
+        return text
+
+
+#: the built-in solver, whose options --backend, --no-settle and --no-fade set
+DEFAULT_SOLVER = "guided-projection"
+_SOLVER_FLAGS = {"backend": ("--backend", "auto"), "settle": ("--no-settle", True),
+                 "fade_regularizers": ("--no-fade", True)}
+
+
+def solver_options(args) -> dict:
+    """The solver options the flags give: all of them for the built-in solver; for another solver
+    only the flags given (it may not take them: the error then names the flag's option)."""
+    values = {"backend": args.backend, "settle": args.settle, "fade_regularizers": args.fade}
+    if args.solver == DEFAULT_SOLVER:
+        return values
+    return {k: v for k, v in values.items() if v != _SOLVER_FLAGS[k][1]}
 
 
 def register(subparsers) -> None:
@@ -97,6 +118,9 @@ def register(subparsers) -> None:
                         "does, and leaves a pattern well inside REF free; free; fixed; guided (as edge, the "
                         "others slide along the pattern's own boundary line). With edge and guided, boundary "
                         "vertices near REF's edge may not cross it outward")
+    p.add_argument("--solver", default=DEFAULT_SOLVER, metavar="NAME",
+                   help="optimization solver, one of those installed: {solvers} (default %(default)s; "
+                        "--backend, --no-settle and --no-fade are its options)")
     p.add_argument("--backend", default="auto", choices=("auto", "cholmod", "qdldl", "superlu", "cholespy"),
                    help="sparse solver of the linear systems (default auto: cholmod, i.e. CHOLMOD through cvxopt)")
     p.add_argument("--no-settle", dest="settle", action="store_false",
@@ -183,7 +207,7 @@ def run(args) -> int:
     with naming(args.reference, "reference surface"):  # the pattern and the reference do not fit
         res = optimize(mesh, reference, weights=args.weight, iterations=args.iterations, tolerance=args.tolerance,
                        terms=terms, boundary=args.boundary,
-                       solver_options={"backend": args.backend, "settle": args.settle, "fade_regularizers": args.fade}, callback=progress)
+                       solver=args.solver, solver_options=solver_options(args), callback=progress)
     out = res.mesh
     if "usd" in out_fmt.name.lower():
         out.face_data["displayColor"] = heat_map(res.metrics.planarity)
