@@ -10,8 +10,9 @@
     iterations = [10, 40]                        # -> optimize.iterations
 
 Every job is validated before any job starts (a malformed config fails the
-batch at once). While running, one failing job does not stop the others: its
-error is recorded and the batch goes on. Each job writes into
+batch at once). A base mesh that cannot be read (an empty or broken model file)
+is that job's failure, not the batch's. While running, one failing job does not
+stop the others: its error is recorded and the batch goes on. Each job writes into
 ``OUT/<job id>/`` and finishes by writing ``job.json``; a re-run skips every job
 whose ``job.json`` says it succeeded with the same *input hash* (config values +
 input file contents + polypat and plugin versions), so an interrupted batch resumes where
@@ -39,7 +40,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
-from .errors import ConfigError, PolypatError
+from .errors import ConfigError, InputError, PolypatError
 from .pipeline import PipelineConfig, load_config
 
 __all__ = ["Job", "JobResult", "BatchResult", "expand", "batch", "SWEEP_KEYS"]
@@ -193,11 +194,11 @@ def expand(configs: Sequence | str | os.PathLike) -> list[Job]:
         configs = [configs]
     jobs: list[Job] = []
     for item in _config_files(configs):
-        cfg = load_config(item, allow_sweep=True)
+        cfg, unreadable = _load_config(item, allow_sweep=True)
         sweep = cfg.data.get("sweep", {})
         keys = [k for k in SWEEP_KEYS if k in sweep]
         if not keys:
-            jobs.append(Job(_safe(cfg.name), load_config(cfg.with_overrides({})), {}))
+            jobs.append(Job(_safe(cfg.name), _load_config(cfg.with_overrides({}), unreadable)[0], {}))
             continue
         base_weights = cfg.section("optimize").get("weights", {})
         for combo in itertools.product(*(list(enumerate(sweep[k])) for k in keys)):
@@ -212,7 +213,7 @@ def expand(configs: Sequence | str | os.PathLike) -> list[Job]:
                     tags.append(f"{'it' if key == 'iterations' else ''}{value}")
             job_cfg = cfg.with_overrides(overrides)
             try:
-                job_cfg = load_config(job_cfg)
+                job_cfg = _load_config(job_cfg, unreadable)[0]
             except ConfigError as exc:
                 raise ConfigError(f"sweep combination {params}: {exc.reason}", path=cfg.source) from None
             jobs.append(Job(_safe("__".join([cfg.name, *tags])), job_cfg, params))
@@ -224,6 +225,18 @@ def expand(configs: Sequence | str | os.PathLike) -> list[Job]:
             job.id = f"{job.id}-{n + 1}"
         job.input_hash = job.config.input_hash()
     return jobs
+
+
+def _load_config(config, unreadable: bool = False, **options) -> tuple[PipelineConfig, bool]:
+    """``(load_config(config), False)``; when only its base mesh is unreadable, the config
+    validated without reading it and True: the job then fails when it runs, with the
+    reader's message, and the other jobs go on."""
+    if not unreadable:
+        try:
+            return load_config(config, **options), False
+        except InputError:
+            pass
+    return load_config(config, read_inputs=False, **options), True
 
 
 # --------------------------------------------------------------------------- one job

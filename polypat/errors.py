@@ -15,6 +15,7 @@ __all__ = [
     "FormatError",
     "PluginError",
     "ConfigError",
+    "InputError",
     "PatternError",
     "OptimizationError",
     "naming",
@@ -52,6 +53,15 @@ class PluginError(PolypatError):
 
 class ConfigError(PolypatError):
     """A configuration value is missing, unknown or of the wrong type."""
+
+
+class InputError(ConfigError):
+    """A config is well formed but one of its input files cannot be read as a mesh.
+
+    Raised while validating a config (the base mesh is read to check the pattern
+    against its kind). :func:`polypat.batch` records it as that job's failure and
+    runs the other jobs; elsewhere it is a :class:`ConfigError` like any other.
+    """
 
 
 class PatternError(PolypatError):

@@ -203,7 +203,7 @@ def _file_sha256(path: Path) -> str:
     return h.hexdigest()
 
 
-def load_config(config, *, base_dir=None, allow_sweep: bool = False) -> PipelineConfig:
+def load_config(config, *, base_dir=None, allow_sweep: bool = False, read_inputs: bool = True) -> PipelineConfig:
     """Parse and fully validate a config, without doing any work.
 
     Parameters
@@ -213,6 +213,9 @@ def load_config(config, *, base_dir=None, allow_sweep: bool = False) -> Pipeline
         against ``base_dir``, default the current folder).
     allow_sweep : bool
         Accept a ``[sweep]`` section (:func:`polypat.batch` expands it).
+    read_inputs : bool
+        Read the base mesh to check the pattern against its kind (default). Without,
+        the pattern is not checked (unless ``pattern.options.base_kind`` gives the kind).
 
     Raises
     ------
@@ -220,6 +223,8 @@ def load_config(config, *, base_dir=None, allow_sweep: bool = False) -> Pipeline
         Unreadable TOML, a schema violation (message names the key path and the
         allowed keys or values), a missing input file, or a name the registry
         does not know (message lists the known names).
+    InputError
+        The base mesh cannot be read (a :class:`ConfigError` too).
     """
     if isinstance(config, PipelineConfig):
         cfg = config
@@ -238,11 +243,11 @@ def load_config(config, *, base_dir=None, allow_sweep: bool = False) -> Pipeline
         except UnicodeDecodeError:
             raise ConfigError("not a text file (expected TOML)", path=path) from None
         cfg = PipelineConfig(data, path.resolve().parent if base_dir is None else Path(base_dir), path)
-    _validate(cfg, allow_sweep=allow_sweep)
+    _validate(cfg, allow_sweep=allow_sweep, read_inputs=read_inputs)
     return cfg
 
 
-def _validate(cfg: PipelineConfig, *, allow_sweep: bool) -> None:
+def _validate(cfg: PipelineConfig, *, allow_sweep: bool, read_inputs: bool = True) -> None:
     import jsonschema
 
     where = cfg.source
@@ -287,7 +292,7 @@ def _validate(cfg: PipelineConfig, *, allow_sweep: bool) -> None:
     reg = _registry()
     for name in sweep.get("pattern", [data.get("pattern", {}).get("name")]):
         if name is not None:
-            _check_pattern(name, "sweep.pattern" if "pattern" in sweep else "pattern.name", cfg)
+            _check_pattern(name, "sweep.pattern" if "pattern" in sweep else "pattern.name", cfg, read_inputs)
     sym = data.get("symmetry", {})
     for name in sweep.get("symmetry", [sym.get("kind")]):
         if name is not None:
@@ -371,20 +376,23 @@ def _base_kind(path: str, mtime_ns: int, size: int, mesh_name: str | None) -> st
     return kind_of(load(path, mesh_name, validate=False))
 
 
-def _check_pattern(name: str, key: str, cfg: PipelineConfig) -> None:
-    """The pattern must be one the base mesh can give (reads the base file, runs nothing)."""
-    from .errors import PatternError
+def _check_pattern(name: str, key: str, cfg: PipelineConfig, read_inputs: bool = True) -> None:
+    """The pattern must be one the base mesh can give (reads the base file unless not
+    ``read_inputs``, runs nothing). An unreadable base raises :class:`InputError`."""
+    from .errors import InputError, PatternError
     from .patterns import resolve
 
     path = cfg.input_path("base")
     st = path.stat()
     kind = cfg.section("pattern").get("options", {}).get("base_kind")
+    if not (kind or read_inputs):
+        return  # nothing to check the pattern against: the run reads the base and fails
     try:
         kind = kind or _base_kind(str(path), st.st_mtime_ns, st.st_size, cfg.section("input").get("mesh"))
         resolve(name, kind)
     except PolypatError as exc:
         if not isinstance(exc, PatternError):
-            raise ConfigError(f"input.base: {exc}", path=cfg.source) from None
+            raise InputError(f"input.base: {exc}", path=cfg.source) from None
         raise ConfigError(f"{key}: {exc.reason}", path=cfg.source) from None
 
 

@@ -223,6 +223,20 @@ def test_failing_job_does_not_stop_the_others(inputs, tmp_path, capsys):
     assert {r.id: r.status for r in res.results} == {"a_good": "skipped", "b_broken": "ok", "c_good": "skipped"}
 
 
+def test_unreadable_base_mesh_fails_its_job_only(inputs, tmp_path):
+    # a folder of models with an empty one: validation must not stop the batch
+    for name in ("base.usda", "reference.obj"):
+        shutil.copy(inputs / name, tmp_path / name)
+    (tmp_path / "empty.usda").write_bytes(b"")
+    good = textwrap.dedent(SWEEP).split("[sweep]")[0].replace("iterations = 3", "iterations = 1")
+    (tmp_path / "a_good.toml").write_text(good)
+    (tmp_path / "b_empty.toml").write_text(good.replace('base = "base.usda"', 'base = "empty.usda"'))
+    res = batch(tmp_path, tmp_path / "out", progress=False)
+    assert {r.id: r.status for r in res.results} == {"a_good": "ok", "b_empty": "failed"}
+    assert res["b_empty"].error.endswith("input.base: " + str(tmp_path / "empty.usda") + ": empty file")
+    assert json.loads((tmp_path / "out" / "b_empty" / JOB_FILE).read_text())["status"] == "failed"
+
+
 def test_invalid_sweep_fails_before_any_job(inputs, tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text(textwrap.dedent(SWEEP).replace('"face"]', '"sideways"]')

@@ -17,7 +17,8 @@ section expands to the grid of its lists:
   weights = [{closeness = 0.1}, {closeness = 1}] # merged into optimize.weights
   iterations = [10, 40]                          # replaces optimize.iterations
 
-All jobs are validated before any starts. A failing job does not stop the others. Each job
+All jobs are validated before any starts (an unreadable base mesh fails only its own jobs).
+A failing job does not stop the others. Each job
 writes OUT/<job>/ and OUT/<job>/job.json; re-running skips jobs that finished with the same
 config, input files and polypat and plugin versions, so an interrupted batch resumes. OUT/summary.csv, summary.json and
 index.html (with thumbnails) summarize all jobs. Exit code 1 if any job failed."""
