@@ -317,3 +317,34 @@ def test_bad_scheduler_fails_before_any_job(inputs, tmp_path, scheduler, message
     with pytest.raises(ConfigError, match=message):
         batch(inputs / "sweep.toml", tmp_path / "out", scheduler=scheduler, progress=False)
     assert not (tmp_path / "out").exists()
+
+
+def test_sigterm_unwinds_like_ctrl_c_and_writes_the_summary(inputs, tmp_path):
+    # a scheduler's or CI's kill: before, the process died at once, with no summary written (and
+    # with --jobs N its worker processes ran on, holding its stdout and stderr open); now it unwinds
+    # like Ctrl-C (the same path stops the workers)
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    cfg = tmp_path / "long.toml"
+    cfg.write_text(textwrap.dedent(SWEEP).split("[sweep]")[0]
+                   .replace("iterations = 3", "iterations = 10000\noptions = { tolerance = 1e-30 }")
+                   .replace('"base.usda"', f'"{inputs / "base.usda"}"')
+                   .replace('"reference.obj"', f'"{inputs / "reference.obj"}"')
+                   + "[sweep]\niterations = [10000, 10001]\n")
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "polypat", "batch", str(cfg), "-o", str(out), "-q"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 30
+        while not (out / "long__it10000").exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=20)
+    finally:
+        proc.kill()
+    assert proc.returncode == 143 and err.strip().endswith("polypat: terminated")
+    summary = json.loads((out / "summary.json").read_text())
+    assert [j["status"] for j in summary["jobs"]] == ["not run"] * 2

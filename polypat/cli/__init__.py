@@ -5,6 +5,8 @@ Each subcommand lives in its own module in this package and exposes
 User errors (:class:`~polypat.errors.PolypatError`) print one line and exit 2;
 anything else is a bug: one line and exit 3. ``--verbose`` shows the traceback.
 ``optimize --strict`` and ``run --strict`` exit 4 when the optimization did not converge.
+Ctrl-C exits 130 and SIGTERM 143, both after the same clean-up (temporary files of
+unfinished writes removed, a batch's summary written and its worker processes stopped).
 Every command prints its result (summary, "wrote ...") on stdout, progress, warnings and
 notes on stderr; with ``--json`` stdout holds the JSON document alone.
 """
@@ -15,7 +17,9 @@ import argparse
 import importlib
 import json
 import logging
+import signal
 import sys
+import threading
 import traceback
 
 from ..errors import PolypatError
@@ -79,8 +83,26 @@ class _Parser(argparse.ArgumentParser):
     argv = None
 
 
+class Terminated(KeyboardInterrupt):
+    """Raised by SIGTERM in the command's main thread, so that it unwinds like Ctrl-C."""
+
+
+def _raise_terminated(signum, frame):
+    raise Terminated()
+
+
 def main(argv=None) -> int:
     """Entry point of the ``polypat`` command. Returns the exit code."""
+    in_main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _raise_terminated) if in_main else None
+    try:
+        return _main(argv)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _main(argv) -> int:
     parser = build_parser()
     _Parser.argv = None if argv is None else [str(a) for a in argv]
     args = parser.parse_args(argv)
@@ -99,9 +121,10 @@ def main(argv=None) -> int:
         print(f"polypat: error: {exc}", file=sys.stderr)
         _json_error(args, exc, 2)
         return 2
-    except KeyboardInterrupt:
-        print("polypat: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        terminated = isinstance(exc, Terminated)
+        print(f"polypat: {'terminated' if terminated else 'interrupted'}", file=sys.stderr)
+        return 143 if terminated else 130
     except BrokenPipeError:
         return 0
     except Exception as exc:  # a bug: one line, the traceback with --verbose
