@@ -245,28 +245,92 @@ class SymmetryConfig:
         return {"kinds": per, "centers": self.n_centers, "pairs": self.n_pairs, "euclidean": self.euclidean}
 
 
+#: metadata['symmetry'] key -> the USD attribute it is stored in (PolypatSymmetryAPI), for messages
+_STORED_AS = {"kinds": "polypat:symmetry:kinds", "center_kinds": "polypat:symmetry:centerKinds",
+              "pairs": "polypat:symmetry:pairs", "pair_centers": "polypat:symmetry:pairCenters",
+              "strip_ids": "polypat:symmetry:stripIds", "center_elements": "center_elements (polypat:metadata)"}
+
+
+def _invalid(message: str) -> ConfigError:
+    return ConfigError(f"invalid symmetry configuration (PolypatSymmetryAPI): {message}")
+
+
+def _check_indices(values: np.ndarray, key: str, bound: int, what: str) -> None:
+    """Every value of ``values`` must be in ``[0, bound)``."""
+    bad = np.flatnonzero((values < 0) | (values >= bound))
+    if bad.size:
+        raise _invalid(f"{_STORED_AS[key]}[{int(bad[0])}] = {int(values[bad[0]])} is not {what} "
+                       f"(0 .. {bound - 1}; {bad.size} such value{'s' if bad.size > 1 else ''})")
+
+
+def _check_lengths(key: str, n: int, other: str, m: int) -> None:
+    if n != m:
+        raise _invalid(f"{_STORED_AS[key]} has {n} values but {other} has {m}; edit them together")
+
+
 def from_mesh(mesh: PolyMesh) -> SymmetryConfig | None:
-    """The configuration stored in ``mesh.metadata['symmetry']`` (e.g. read from USD), or None."""
+    """The configuration stored in ``mesh.metadata['symmetry']`` (e.g. read from USD), or None.
+
+    Raises
+    ------
+    ConfigError
+        When the stored arrays do not fit together or the mesh (as after an edit by another
+        tool): lengths that differ, indices out of range, a kind whose centers are of another
+        element type; the message names the USD attribute.
+    """
     md = mesh.metadata.get("symmetry")
     if not md or "pairs" not in md:
         return None
     pairs = np.asarray(md.get("pairs", []), dtype=np.int64).reshape(-1, 2)
     pc = np.asarray(md.get("pair_centers", []), dtype=np.int64).ravel()
     ck = np.asarray(md.get("center_kinds", []), dtype=np.int64).ravel()
+    kinds = [str(k) for k in md.get("kinds", [])]
     elems = md.get("center_elements")
     if elems is None:
-        raise ConfigError("metadata['symmetry'] has no 'center_elements': cannot tell which vertices form each center")
-    el = np.array([ELEMENTS.index(str(e)) for e, _ in elems], dtype=np.int64)
-    ix = np.array([int(i) for _, i in elems], dtype=np.int64)
-    if not (len(el) == len(ck)) or (len(pc) != len(pairs)):
-        raise ConfigError("metadata['symmetry'] arrays have inconsistent lengths")
-    if pairs.size and (pairs.min() < 0 or pairs.max() >= mesh.n_vertices):
-        raise ConfigError("metadata['symmetry'] pairs reference vertices out of range")
+        raise _invalid("no center_elements in polypat:metadata: cannot tell which vertices form each center "
+                       "(write the configuration with polypat, then edit it)")
+    try:
+        el = np.array([ELEMENTS.index(str(e)) for e, _ in elems], dtype=np.int64)
+        ix = np.array([int(i) for _, i in elems], dtype=np.int64)
+    except (ValueError, TypeError):
+        raise _invalid(f"center_elements must be [element, index] pairs with element one of "
+                       f"{', '.join(ELEMENTS)}") from None
+    _check_lengths("center_kinds", len(ck), "center_elements", len(el))
+    _check_lengths("pair_centers", len(pc), _STORED_AS["pairs"], len(pairs))
+    _check_indices(ck, "center_kinds", len(kinds), f"one of the {len(kinds)} kinds")
+    _check_indices(pc, "pair_centers", len(ck), f"one of the {len(ck)} centers")
+    _check_indices(pairs.ravel(), "pairs", mesh.n_vertices, "a vertex")
+    counts = (mesh.n_vertices, mesh.n_edges, mesh.n_faces)
+    for e, name in enumerate(ELEMENTS):
+        _check_indices(ix[el == e], "center_elements", counts[e], f"a {name}")
     sid = md.get("strip_ids")
-    return SymmetryConfig(kinds=[str(k) for k in md.get("kinds", [])], center_kind=ck, center_element=el,
+    if sid is not None:
+        sid = np.asarray(sid, dtype=np.int64).ravel()
+        if len(sid) != mesh.n_faces:
+            raise _invalid(f"{_STORED_AS['strip_ids']} has {len(sid)} values, the mesh {mesh.n_faces} faces")
+    _check_center_elements(kinds, ck, el)
+    return SymmetryConfig(kinds=kinds, center_kind=ck, center_element=el,
                           center_index=ix, pairs=pairs, pair_center=pc, euclidean=bool(md.get("euclidean", False)),
-                          strip_ids=None if sid is None else np.asarray(sid, dtype=np.int64),
+                          strip_ids=sid,
                           anchor=dict(md["anchor"]) if isinstance(md.get("anchor"), dict) else None)
+
+
+def _check_center_elements(kinds: list, center_kind: np.ndarray, center_element: np.ndarray) -> None:
+    """Each kind's centers must be of the element type its generator uses (a kind renamed to one
+    of another element type would otherwise be enforced about the wrong centers)."""
+    from .registry import get_registry
+
+    reg = get_registry()
+    for k, kind in enumerate(kinds):
+        desc = reg.find("symmetry", kind)
+        if desc is None:
+            known = ", ".join(reg.names("symmetry"))
+            raise _invalid(f"{_STORED_AS['kinds']}[{k}]: unknown symmetry {kind!r}; known: {known}")
+        want = getattr(desc.factory(), "element", None)
+        have = sorted({ELEMENTS[int(e)] for e in center_element[center_kind == k]})
+        if want is not None and have and have != [want]:
+            raise _invalid(f"{_STORED_AS['kinds']}[{k}] = {kind!r} has {want} centers, but its centers "
+                           f"are {' and '.join(have)}s; reconfigure with 'polypat symmetry configure'")
 
 
 def combine(configs) -> SymmetryConfig:

@@ -502,3 +502,42 @@ def test_strip_decomposition_decides_the_face_symmetry_pairs():
             assert np.abs(d @ axis).max() < 1e-9  # pair differences orthogonal to the strip axis
     # the optimizer takes the combined configuration (axial + reflective with face centers)
     assert [t for t, _ in ca.energy_terms()] == ["symmetry-axial", "symmetry-reflective"]
+
+
+def test_edited_usd_symmetry_is_checked_with_the_attribute_named(tmp_path):
+    # another tool edits the PolypatSymmetryAPI arrays; out-of-range or mismatched values used to
+    # end in IndexError / ValueError (exit 3) inside the energy terms
+    from pxr import Sdf, Usd, Vt
+
+    from polypat import optimize
+    from polypat.errors import ConfigError
+    from polypat.io import load, save
+    from polypat.optimize import DEFAULT_TERMS
+
+    mesh = lattice.planar("hex", 3, 3)
+    save(tmp_path / "c.usda", symmetry.configure(mesh, "edge").attach(mesh))
+
+    def edited(**values):
+        stage = Usd.Stage.Open(str(tmp_path / "c.usda"))
+        prim = next(p for p in stage.Traverse() if p.HasAPI("PolypatSymmetryAPI"))
+        for attr, (type_name, value) in values.items():
+            prim.CreateAttribute("polypat:symmetry:" + attr, getattr(Sdf.ValueTypeNames, type_name)).Set(value)
+        stage.GetRootLayer().Export(str(tmp_path / "e.usda"))
+        return load(tmp_path / "e.usda")
+
+    cfg = symmetry.from_mesh(load(tmp_path / "c.usda"))
+    pc = cfg.pair_center.astype(np.int32)
+    pc[3] = 999
+    with pytest.raises(ConfigError, match=r"polypat:symmetry:pairCenters\[3\] = 999 is not one of the "):
+        symmetry.from_mesh(edited(pairCenters=("IntArray", Vt.IntArray.FromNumpy(pc))))
+    with pytest.raises(ConfigError, match=r"polypat:symmetry:kinds\[0\] = 'face' has face centers, but its "
+                                          r"centers are edges"):
+        symmetry.from_mesh(edited(kinds=("TokenArray", Vt.TokenArray(["face"]))))
+    with pytest.raises(ConfigError, match=r"polypat:symmetry:stripIds has 2 values, the mesh 9 faces"):
+        symmetry.from_mesh(edited(stripIds=("IntArray", Vt.IntArray([0, 1]))))
+    # every pair deleted: a configuration that acts on nothing, not a crash of the reflective term
+    empty = edited(pairs=("Int2Array", Vt.Vec2iArray()), pairCenters=("IntArray", Vt.IntArray()))
+    none = symmetry.from_mesh(empty)
+    assert none.n_pairs == 0 and none.n_centers == cfg.n_centers
+    res = optimize(empty, mesh, iterations=1, terms=[*DEFAULT_TERMS, *none.energy_terms()])
+    assert res.iterations == 1 and np.isfinite(res.metrics.planarity).all()

@@ -98,7 +98,7 @@ class ReflectiveSymmetry(SymmetryTermBase):
         w = self.cw[pc]
         b = np.einsum("pm,pmd->pd", w, V[self.cidx[pc]])
         r_plane = np.einsum("ij,ij->i", 0.5 * (V[i] + V[j]) - b, nb)
-        J_plane = np.concatenate([0.5 * nb, 0.5 * nb, (-w[:, :, None] * nb[:, None, :]).reshape(P, -1)], 1)
+        J_plane = np.concatenate([0.5 * nb, 0.5 * nb, (-w[:, :, None] * nb[:, None, :]).reshape(P, 3 * w.shape[1])], 1)
         R = nb if self.euclidean else x[self.block_r.slice].reshape(-1, 3)[pc]
         r_dir = (V[i] - V[j]) - L[:, None] * R
         J = np.empty((P, 3, self._k))
