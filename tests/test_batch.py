@@ -223,6 +223,20 @@ def test_failing_job_does_not_stop_the_others(inputs, tmp_path, capsys):
     assert {r.id: r.status for r in res.results} == {"a_good": "skipped", "b_broken": "ok", "c_good": "skipped"}
 
 
+def test_unreadable_base_mesh_fails_its_job_only(inputs, tmp_path):
+    # a folder of models with an empty one: validation must not stop the batch
+    for name in ("base.usda", "reference.obj"):
+        shutil.copy(inputs / name, tmp_path / name)
+    (tmp_path / "empty.usda").write_bytes(b"")
+    good = textwrap.dedent(SWEEP).split("[sweep]")[0].replace("iterations = 3", "iterations = 1")
+    (tmp_path / "a_good.toml").write_text(good)
+    (tmp_path / "b_empty.toml").write_text(good.replace('base = "base.usda"', 'base = "empty.usda"'))
+    res = batch(tmp_path, tmp_path / "out", progress=False)
+    assert {r.id: r.status for r in res.results} == {"a_good": "ok", "b_empty": "failed"}
+    assert res["b_empty"].error.endswith("input.base: " + str(tmp_path / "empty.usda") + ": empty file")
+    assert json.loads((tmp_path / "out" / "b_empty" / JOB_FILE).read_text())["status"] == "failed"
+
+
 def test_invalid_sweep_fails_before_any_job(inputs, tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text(textwrap.dedent(SWEEP).replace('"face"]', '"sideways"]')
@@ -303,3 +317,34 @@ def test_bad_scheduler_fails_before_any_job(inputs, tmp_path, scheduler, message
     with pytest.raises(ConfigError, match=message):
         batch(inputs / "sweep.toml", tmp_path / "out", scheduler=scheduler, progress=False)
     assert not (tmp_path / "out").exists()
+
+
+def test_sigterm_unwinds_like_ctrl_c_and_writes_the_summary(inputs, tmp_path):
+    # a scheduler's or CI's kill: before, the process died at once, with no summary written (and
+    # with --jobs N its worker processes ran on, holding its stdout and stderr open); now it unwinds
+    # like Ctrl-C (the same path stops the workers)
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    cfg = tmp_path / "long.toml"
+    cfg.write_text(textwrap.dedent(SWEEP).split("[sweep]")[0]
+                   .replace("iterations = 3", "iterations = 10000\noptions = { tolerance = 1e-30 }")
+                   .replace('"base.usda"', f'"{inputs / "base.usda"}"')
+                   .replace('"reference.obj"', f'"{inputs / "reference.obj"}"')
+                   + "[sweep]\niterations = [10000, 10001]\n")
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "polypat", "batch", str(cfg), "-o", str(out), "-q"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 30
+        while not (out / "long__it10000").exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=20)
+    finally:
+        proc.kill()
+    assert proc.returncode == 143 and err.strip().endswith("polypat: terminated")
+    summary = json.loads((out / "summary.json").read_text())
+    assert [j["status"] for j in summary["jobs"]] == ["not run"] * 2
