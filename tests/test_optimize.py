@@ -364,9 +364,10 @@ def test_guided_boundary_keeps_an_inner_pattern_from_shrinking_without_stretchin
 
 def test_convergence_needs_simple_faces_not_star_shaped_ones():
     # hex on the mixed patch with the paper's Eq. 9 (margin 0, frozen barycenters): planar hexagons
-    # on negative curvature go non-convex, some not star-shaped about their barycenter (measured: 6).
-    # They are simple panels, so the run converges; a face whose edges cross would keep it from
-    # converging (the pentagram below).
+    # on negative curvature go non-convex, some not star-shaped about their barycenter (measured: 7).
+    # Eq. 9's corners stay folded there, but the panels are simple, so the run converges (30 iterations
+    # after the first such planar iterate); a face whose edges cross would keep it from converging
+    # (the pentagram below).
     m, ref = lifted(_pattern("hex"), "mixed")
     paper = {"margin": 0.0, "center": "barycenter"}
     terms = [(t, paper if t == "self-intersection" else {}) for t in DEFAULT_TERMS]
@@ -374,6 +375,8 @@ def test_convergence_needs_simple_faces_not_star_shaped_ones():
     s = res.metrics.summary
     assert s["n_not_star_shaped"] > 0 and s["n_self_intersecting"] == 0
     assert res.converged and s["planarity_max"] < 1e-3
+    assert "every face simple" in res.message  # never fold-free: the simple-face fallback
+    assert any(h.get("defects") for h in res.history)
 
 
 def test_pipeline_run_reports_each_optimizer_iteration(tmp_path):

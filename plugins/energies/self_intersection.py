@@ -40,7 +40,7 @@ class SelfIntersection(EnergyTerm):
         after 41. (0.05 for quads too made the 7,056-vertex quad run oscillate: not
         converged after 100 iterations, 5 flipped faces.) Folds that the softer bound
         lets through are caught by :meth:`defects`: the solver does not report convergence
-        while a face self-intersects. Default ``min(margin, 0.05)``.
+        while a corner is folded. Default ``min(margin, 0.05)``.
     center : {'variable', 'barycenter'}
         The point the corner triangles fan from. 'barycenter' is the paper's: the face's
         vertex average, frozen during each iteration. 'variable' (default) makes it a
@@ -176,19 +176,17 @@ class SelfIntersection(EnergyTerm):
         return [(r, np.concatenate(J, axis=1))]
 
     def defects(self, x):
-        """Self-intersecting faces at ``x`` (:func:`polypat.metrics.self_intersections`): of the
-        faces that are not star-shaped about their center (the barycenter or, with
-        ``center="variable"``, the face's center variable: some corner triangle has a non-positive
-        area along the face's Newell normal, or the boundary winds round it other than once),
-        those whose edges cross. A planar face that is simple but star-shaped about no point this
-        term finds (non-convex heptagons and 9-gons at the singularities of a field-aligned base
-        on a torus' negatively curved side) is no defect: it is a buildable panel. Measured there
-        ((3,4,6,4) from a 244-face hex base with face symmetries): planar from iteration 25, yet
-        4-8 such faces kept the run from converging for 100 iterations."""
-        from polypat.metrics import self_intersections
+        """Folded corners at ``x``: corner triangles with non-positive area along the face's Newell
+        normal, about the barycenter (the definition of :func:`polypat.metrics.corner_areas`) or,
+        with ``center="variable"``, about the face's center variable (all positive certifies the
+        planar polygon star-shaped about that point, hence simple). A face with a folded corner may
+        still be simple (star-shaped about no point this term finds: a non-convex heptagon at a
+        singularity on negative curvature); the solver tells those apart with the exact crossing
+        test (:func:`polypat.metrics.self_intersections`)."""
+        from polypat.metrics import corner_areas
 
         C = self.problem.block_of(x, "corner-centers") if self.center == "variable" else None
-        return int(np.count_nonzero(self_intersections(self.problem.mesh, self.problem.vertices_of(x), centers=C)[1]))
+        return int(np.count_nonzero(corner_areas(self.problem.mesh, self.problem.vertices_of(x), centers=C) <= 1e-9))
 
     def info(self):
         return {**super().info(), "margin": self.margin, "nonconvex_margin": self.nonconvex_margin, "normal": self.normal,

@@ -25,14 +25,17 @@ Each iteration:
    and the degeneracy terms are raised x3 (up to 100x; closeness, boundary and regularizers
    keep theirs); see ``GuidedProjection(continuation=...)``. If it still stalls with those
    weights at their limit, the regularizers are weakened /3 each time (``fade_regularizers``).
-6. Stop when max planarity < tolerance, no self-intersecting face (term ``defects``) and (with
+6. Stop when max planarity < tolerance, no folded corner (term ``defects``) and (with
    ``settle=True``, the default) the largest vertex step < step tolerance or the energy
    stalls (relative change < ``energy_tolerance``), or ``settle_iterations`` iterations
    after the first such iterate; after ``iterations`` accepted steps; or when no step is
    accepted with ``mu`` at its maximum. Non-finite values never reach the returned iterate.
 7. Return the *best planar iterate*: among the iterates with max planarity < tolerance and
-   no self-intersecting face, the one with the lowest energy at the user's weights (the weights
-   before continuation); the last iterate if there was none. Settling can wander: frozen
+   no folded corner, the one with the lowest energy at the user's weights (the weights
+   before continuation); if there was none, the best planar iterate whose folded corners are
+   all in simple faces (exact crossing test: a non-convex panel star-shaped about no point Eq. 9
+   finds, e.g. at a singularity on negative curvature), and the run stops ``2 x settle_iterations``
+   after the first of those; else the last iterate. Settling can wander: frozen
    per-iteration constants (barycenters and normals of Eq. 9, foot points) go stale within
    large steps, and a later iterate can be worse than an earlier one (measured on the
    7,056-vertex quad benchmark: planar at iteration 27, 3.9e-3 and 2 flipped faces at 100).
@@ -48,12 +51,18 @@ import scipy.sparse as sp
 
 from polypat.errors import OptimizationError
 from polypat.metrics import planarity as face_planarity
+from polypat.metrics import self_intersections
 from polypat.optimize import SolverOutcome
 
 from .assembly import SchurAssembly, Unsupported
 from .backends import _full, make_backend, pcg
 
 log = logging.getLogger("polypat.optimize")
+
+
+def _centers(problem, x):
+    """The Eq. 9 center variables per face in ``x`` (None: barycenters)."""
+    return problem.block_of(x, "corner-centers") if "corner-centers" in problem.blocks else None
 
 
 def _nonfinite(what: str, problem, raw) -> str:
@@ -120,7 +129,7 @@ class GuidedProjection:
     backtrack : int
         When the full step raises the energy (or moves a vertex more than ``max_step``), first
         try this many shortened steps along it (x0.5 each; energy evaluations only, and no more
-        self-intersecting faces than the current iterate) before raising ``mu`` and solving again; after
+        folded corners than the current iterate) before raising ``mu`` and solving again; after
         a shortened step ``mu`` is doubled. Default 2. Measured with the variable Eq. 9 centers
         (linear solves until planarity < 1e-3, 0 -> 2): hex 6,960 39 -> 20, quad 7,056 53 -> 26,
         hex 390 18 -> 12, quad 400 29 -> 15, with no flips and closeness max 0.016 / 0.065 /
@@ -138,7 +147,7 @@ class GuidedProjection:
         edges off once settled).
     settle_iterations : int or None
         With ``settle``: stop at most this many iterations after the first planar iterate
-        without self-intersecting faces (default 15; None: no limit). The best planar iterate is
+        without folded corners (default 15; None: no limit). The best planar iterate is
         returned either way (step 7 above).
     energy_tolerance : float
         Also converged when the planarity is below tolerance and the energy did not get
@@ -313,7 +322,7 @@ class GuidedProjection:
         has not dropped below ``stall_ratio`` times its value ``patience`` iterations earlier
         while still above tolerance, the weights of the boosted terms (see the class
         docstring) are multiplied by ``boost_factor``, at most ``max_boost`` times their
-        initial values. While some term reports defects (self-intersecting faces) the weights are not
+        initial values. While some term reports defects (folded corners) the weights are not
         relaxed. Returns the new planarity weight or None.
         """
         if not self.continuation or not self._core:
@@ -394,7 +403,10 @@ class GuidedProjection:
         except Unsupported as exc:
             log.info("fast assembly not applicable (%s); using sparse products", exc)
             asm = None
-        best = None  # (score, x, iteration) of the best planar iterate without self-intersecting faces
+        # (score, x, iteration) of the best planar iterate without folded corners ("clean") and of the
+        # best planar one whose folded corners are all in simple faces ("simple"); their first iterations
+        best = {"clean": None, "simple": None}
+        first = {"clean": None, "simple": None}
         first_planar = None
         user_w = {t.name: float(w) for t, w in zip(problem.terms, problem.weights)}
         it = 0
@@ -412,7 +424,7 @@ class GuidedProjection:
             if not np.isfinite(E0):
                 message = _nonfinite("non-finite energy at the current iterate", problem, raw)
                 break
-            defects0 = None  # self-intersecting faces at x: counted only when a shortened step is tried
+            defects0 = None  # folded corners at x: counted only when a shortened step is tried
             ok = False
             partial = False
             rejections = 0
@@ -508,14 +520,18 @@ class GuidedProjection:
             defects = sum(t.defects(x) for t in problem.terms) if pmax < tolerance else 0
             if defects:
                 entry["defects"] = defects
-            if pmax < tolerance and not defects:
+            # planar with folded corners, but every face simple (exact crossing test): a fallback
+            simple = bool(defects) and not self_intersections(mesh, V, centers=_centers(problem, x))[1].any()
+            if pmax < tolerance and (not defects or simple):
                 # energy at the user's weights (undo the continuation's boost)
                 cur_w = {t.name: float(w) for t, w in zip(problem.terms, problem.weights)}
                 score = sum(v * user_w.get(k, 0.0) / cur_w[k] for k, v in energies1.items() if cur_w.get(k, 0.0) > 0)
-                if best is None or score < best[0]:
-                    best = (score, x.copy(), accepted)
-                if first_planar is None:
-                    first_planar = accepted
+                key = "simple" if defects else "clean"
+                if best[key] is None or score < best[key][0]:
+                    best[key] = (score, x.copy(), accepted)
+                if first[key] is None:
+                    first[key] = accepted
+            first_planar = first["clean"]
             boost = self._continuation(problem, history, entry, tolerance, defects)
             if boost:
                 entry["planarity_weight"] = boost
@@ -541,6 +557,10 @@ class GuidedProjection:
                 message = (f"converged: max planarity < {tolerance:.0e} since iteration {first_planar}, "
                            f"settled for {self.settle_iterations} iterations")
                 break
+            if (first_planar is None and first["simple"] is not None and self.settle_iterations is not None
+                    and accepted - first["simple"] >= 2 * self.settle_iterations):
+                # planar with simple faces, but corners that Eq. 9 cannot certify stay folded
+                break
             window = [h["energy"] for h in history[-6:-1]]
             boosted = any(h.get("planarity_weight") for h in history[-6:])
             rel = (min(window) - E1) / min(window) if len(window) == 5 and min(window) > 0 else np.inf
@@ -553,6 +573,14 @@ class GuidedProjection:
             converged = True
             message = f"converged: max planarity {pmax:.2e} < {tolerance:.0e} with no step to take"
         returned = accepted
+        if best["clean"] is None and best["simple"] is not None and not converged:
+            # never fold-free, but planar with every face simple: panels that are star-shaped about no
+            # point Eq. 9 finds (non-convex heptagons at singularities on negative curvature)
+            best["clean"], first_planar = best["simple"], first["simple"]
+            message = (f"converged: max planarity < {tolerance:.0e} since iteration {first_planar} with every "
+                       "face simple (some not star-shaped about any center Eq. 9 found)")
+            converged = True
+        best = best["clean"]
         if best is not None:
             if not converged:  # planar and fold-free before the run ended (e.g. while settling)
                 converged = True
