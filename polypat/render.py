@@ -330,7 +330,9 @@ def _trace(mesh: PolyMesh, view: str, width: int, height: int):
 
     cam = _camera(mesh, view, width, height)
     back, right, up = cam.back, cam.right, cam.up
-    V = mesh.vertices
+    # Embree works in float32: trace in the camera's frame (origin at the mesh's center), so a
+    # mesh far from the world origin (georeferenced, x ~ 5e5, y ~ 5e6) keeps its digits
+    V = mesh.vertices - cam.center
     tris, tface = mesh.triangulate(method="ear")  # non-convex panels stay inside
     face_id = np.full((height, width), -1, dtype=np.int64)
     shade = np.zeros((height, width))
@@ -339,9 +341,9 @@ def _trace(mesh: PolyMesh, view: str, width: int, height: int):
     px = (np.arange(width) + 0.5 - width / 2) * cam.scale
     py = (height / 2 - np.arange(height) - 0.5) * cam.scale
     gx, gy = np.meshgrid(px, py)
-    sz = (V - cam.center) @ back
+    sz = V @ back
     depth = float(sz.max()) + 1.0 + float(np.ptp(sz))
-    origins = (cam.center + gx[..., None] * right + gy[..., None] * up + depth * back).reshape(-1, 3)
+    origins = (gx[..., None] * right + gy[..., None] * up + depth * back).reshape(-1, 3)
     dirs = np.broadcast_to(-back, origins.shape)
 
     scene = rtcs.EmbreeScene()

@@ -44,6 +44,17 @@ def test_same_input_same_bytes(tmp_path):
     assert png_bytes(render(moved, None, size=(160, 120), title="t")) != a.read_bytes()
 
 
+def test_georeferenced_mesh_renders_as_at_the_origin():
+    """Embree traces in float32: a mesh at x ~ 5e5, y ~ 5e6 (0.5 m float32 steps) must be
+    traced in its own frame, or its panels come out as slivers and holes."""
+    mesh = bumpy_quads()
+    far = mesh.with_vertices(mesh.vertices + [500000.0, 5000000.0, 120.0])
+    kw = dict(size=(160, 120), shading="flat", edges=False, supersample=1, legend=False)
+    a = np.asarray(render(mesh, None, **kw)).astype(int)
+    b = np.asarray(render(far, None, **kw)).astype(int)
+    assert (np.abs(a - b).max(axis=2) > 1).mean() < 0.002
+
+
 @pytest.mark.parametrize("view", ["top", "iso"])
 def test_heat_map_pixel_matches_face_metric(view):
     mesh = bumpy_quads()
