@@ -273,6 +273,33 @@ def test_reference_surfaces_via_trimesh(tmp_path):
         polypat.save(tmp_path / "two.stl", [a, b])
 
 
+def test_gltf_is_y_up_and_keeps_far_positions(tmp_path, caplog):
+    """glTF is Y-up by its specification: a file from any glTF exporter reads Z-up, and what
+    polypat writes opens upright elsewhere. Its float32 accessors are written relative to the
+    node's translation, so a georeferenced mesh keeps its digits; STL warns when it cannot."""
+    import trimesh
+
+    up = trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [0, 2, 0]], [[0, 1, 2]], process=False)  # 2 m tall in Y
+    up.export(tmp_path / "up.glb")
+    m = polypat.load(tmp_path / "up.glb")
+    assert np.allclose(m.vertices, [[0, 0, 0], [1, 0, 0], [0, 0, 2]])
+    assert m.metadata["source_up_axis"] == "Y"
+    # written back: Y-up again in the file, identical after reading
+    polypat.save(tmp_path / "back.glb", m)
+    raw = trimesh.load(tmp_path / "back.glb", process=False).to_geometry()
+    assert np.allclose(np.sort(raw.vertices, axis=0), np.sort(up.vertices, axis=0))
+    far = m.with_vertices(m.vertices * 0.3 + [500000.0, 5000000.0, 120.0])
+    polypat.save(tmp_path / "far.gltf", far)
+    assert np.abs(polypat.load(tmp_path / "far.gltf").vertices - far.vertices).max() < 1e-6
+    with caplog.at_level(logging.WARNING, logger="polypat.io"):
+        polypat.save(tmp_path / "far.stl", far)
+    assert "STL stores float32" in caplog.text
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger="polypat.io"):
+        polypat.save(tmp_path / "near.stl", m)
+    assert "float32" not in caplog.text
+
+
 def test_trimesh_garbage_is_a_format_error(tmp_path):
     path = tmp_path / "bad.glb"
     path.write_bytes(b"glTF-but-not-really")

@@ -1,4 +1,5 @@
-"""Helpers shared by the text and binary mesh formats (OBJ, OFF, PLY)."""
+"""Helpers shared by the mesh formats: text and numbers (OBJ, OFF, PLY), up axes and local origins
+(USD, glTF)."""
 
 from __future__ import annotations
 
@@ -79,3 +80,38 @@ def warn_dropped(path, fmt: str, mesh, kinds=("vertex", "face", "corner"), keep=
                 dropped.append(f"{kind} {key!r}")
     if dropped:
         log.warning("%s: %s cannot hold %s; not written", path, fmt, ", ".join(dropped))
+
+
+def to_y_up(V: np.ndarray) -> np.ndarray:
+    """Z-up -> Y-up (a rotation about x): ``(x, y, z) -> (x, z, -y)``."""
+    return np.stack([V[:, 0], V[:, 2], -V[:, 1]], axis=1)
+
+
+def from_y_up(V: np.ndarray) -> np.ndarray:
+    """Y-up -> Z-up, the inverse of :func:`to_y_up`: ``(x, y, z) -> (x, -z, y)``."""
+    return np.stack([V[:, 0], -V[:, 2], V[:, 1]], axis=1)
+
+
+def local_origin(V: np.ndarray) -> np.ndarray | None:
+    """Where to put a mesh's own origin for a format with float32 coordinates.
+
+    Parameters
+    ----------
+    V : (n, 3) ndarray
+        Vertex positions.
+
+    Returns
+    -------
+    ndarray or None
+        The bounding-box center, rounded to the mesh's size scale, when it lies
+        farther from the origin than the mesh is large (so the float32
+        coordinates relative to it keep their precision); else None.
+    """
+    if not len(V):
+        return None
+    lo, hi = V.min(axis=0), V.max(axis=0)
+    center, size = 0.5 * (lo + hi), float(np.max(hi - lo))
+    if float(np.max(np.abs(center))) <= max(size, 1e-300):
+        return None
+    step = 10.0 ** np.floor(np.log10(max(size, 1e-300)))  # round to the mesh's size scale
+    return np.round(center / step) * step

@@ -5,6 +5,12 @@ kept (STL, which stores every triangle's corners separately, gets its exactly
 coincident vertices merged); a scene (GLB/glTF) gives one mesh per geometry
 node with its transform applied. Writing triangulates (fan) every face, so it is meant for handing
 reference or result surfaces to tools that only take triangles.
+
+glTF is Y-up by its specification (as every glTF exporter writes it: Blender, Rhino, three.js):
+reading rotates it to polypat's Z-up, ``(x, y, z) -> (x, -z, y)``, and writing rotates back. glTF
+and binary STL store float32 coordinates; a glTF mesh far from the origin is written relative to
+its own node translation (JSON doubles), so a georeferenced mesh keeps its digits. STL has no
+such place: writing one warns when float32 moves a vertex by more than 1e-4 mean edge lengths.
 """
 
 from __future__ import annotations
@@ -16,13 +22,15 @@ import numpy as np
 from ..descriptors import FormatDescriptor
 from ..errors import FormatError
 from ..mesh import PolyMesh
-from ._common import log
+from ._common import from_y_up, local_origin, log, to_y_up
 from .atomic import atomic_path
 
 __all__ = ["formats", "read_trimesh", "write_trimesh"]
 
 #: ending -> trimesh file type
 _TYPES = {".stl": "stl", ".glb": "glb", ".gltf": "gltf"}
+#: float32 rounding (in mean edge lengths) above which writing STL warns
+_STL_ROUNDING = 1e-4
 
 
 def formats() -> list[FormatDescriptor]:
@@ -64,6 +72,7 @@ def read_trimesh(path) -> list[PolyMesh]:
         raise FormatError(f"not a readable {kind} file", path=path) from None
     except Exception as exc:  # trimesh raises many kinds of errors for bad files
         raise FormatError(f"cannot read with trimesh: {type(exc).__name__}: {_short(exc)}", path=path) from None
+    ftype = _TYPES.get(p.suffix.lower())
     if isinstance(loaded, trimesh.Scene):
         out = []
         for node in loaded.graph.nodes_geometry:
@@ -75,7 +84,7 @@ def read_trimesh(path) -> list[PolyMesh]:
             F = np.asarray(geom.faces, np.int64)
             if np.linalg.det(np.asarray(transform)[:3, :3]) < 0:
                 F = F[:, ::-1]
-            out.append(PolyMesh(V, F, name=str(node)))
+            out.append(_from_file(V, F, str(node), ftype))
         return out
     if not isinstance(loaded, trimesh.Trimesh):
         raise FormatError(f"holds no triangle mesh (trimesh gave {type(loaded).__name__})", path=path)
@@ -83,10 +92,19 @@ def read_trimesh(path) -> list[PolyMesh]:
         return []
     V = np.asarray(loaded.vertices, np.float64)
     F = np.asarray(loaded.faces, np.int64)
-    if _TYPES.get(p.suffix.lower()) == "stl":  # STL stores each triangle's corners separately
+    if ftype == "stl":  # STL stores each triangle's corners separately
         V, inverse = np.unique(V, axis=0, return_inverse=True)
         F = inverse.reshape(-1)[F]
-    return [PolyMesh(V, F, name=p.stem)]
+    return [_from_file(V, F, p.stem, ftype)]
+
+
+def _from_file(V: np.ndarray, F: np.ndarray, name: str, ftype) -> PolyMesh:
+    """A mesh read from a file: glTF's Y-up turned to Z-up (``metadata['source_up_axis'] = 'Y'``)."""
+    if ftype in ("glb", "gltf"):
+        mesh = PolyMesh(from_y_up(V), F, name=name)
+        mesh.metadata["source_up_axis"] = "Y"
+        return mesh
+    return PolyMesh(V, F, name=name)
 
 
 def write_trimesh(path, meshes, **options) -> None:
@@ -101,14 +119,21 @@ def write_trimesh(path, meshes, **options) -> None:
         raise FormatError("STL holds one mesh per file", path=path)
     if any(not m.is_uniform or (m.n_faces and m.face_counts[0] != 3) for m in meshes):
         log.warning("%s: %s holds triangles only; polygons were triangulated", path, ftype.upper())
-    tms = [m.to_trimesh() for m in meshes]
     if ftype == "stl":
-        data = tms[0].export(file_type="stl")
+        _warn_float32(path, meshes[0])
+        data = meshes[0].to_trimesh().export(file_type="stl")
     else:
         scene = trimesh.Scene()
-        for i, (m, t) in enumerate(zip(meshes, tms)):
+        for i, m in enumerate(meshes):
             name = m.name or f"mesh_{i}"
-            scene.add_geometry(t, node_name=name, geom_name=name)
+            V = to_y_up(m.vertices)
+            origin = local_origin(V)
+            transform = np.eye(4)
+            if origin is not None:  # float32 accessors: the node's (double) translation carries the position
+                V = V - origin
+                transform[:3, 3] = origin
+            t = m.with_vertices(V).to_trimesh()
+            scene.add_geometry(t, node_name=name, geom_name=name, transform=transform)
         if ftype == "gltf":
             files = trimesh.exchange.gltf.export_gltf(scene, embed_buffers=True)
             data = files["model.gltf"]
@@ -116,6 +141,18 @@ def write_trimesh(path, meshes, **options) -> None:
             data = scene.export(file_type="glb")
     with atomic_path(path) as tmp:
         tmp.write_bytes(data if isinstance(data, bytes) else data.encode("utf-8"))
+
+
+def _warn_float32(path, mesh: PolyMesh) -> None:
+    """Warn when storing ``mesh`` in float32 moves a vertex by more than ``_STL_ROUNDING`` mean edges."""
+    V, edge = mesh.vertices, mesh.mean_edge_length
+    if edge <= 0:
+        return
+    moved = float(np.abs(V.astype(np.float32).astype(np.float64) - V).max())
+    if moved > _STL_ROUNDING * edge:
+        log.warning("%s: STL stores float32: at these coordinates vertices move by up to %.3g (%.2g mean "
+                    "edges); write OBJ, PLY, glTF or USD, or move the mesh near the origin", path, moved,
+                    moved / edge)
 
 
 def _short(exc) -> str:

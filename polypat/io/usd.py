@@ -49,6 +49,7 @@ from ..descriptors import FormatDescriptor
 from ..errors import FormatError
 from ..mesh import PolyMesh
 from . import usd_schema
+from ._common import from_y_up, local_origin, to_y_up
 from .atomic import atomic_path
 
 __all__ = ["formats", "read_usd", "write_usd", "UNITS", "TILE_TYPE_KEY", "TILE_FAMILY"]
@@ -297,31 +298,13 @@ def _set_points(um, V: np.ndarray, double_points: bool, time=None) -> None:
         attr.Set(Vt.Vec3dArray.FromNumpy(np.ascontiguousarray(V, dtype=np.float64)), t)
 
 
-def _local_origin(V: np.ndarray) -> np.ndarray | None:
-    """Where to put a mesh's own origin: its bounding-box center, rounded, when that lies farther
-    from the stage origin than the mesh is large (so float32 points keep their precision); else None."""
-    if not len(V):
-        return None
-    lo, hi = V.min(axis=0), V.max(axis=0)
-    center, size = 0.5 * (lo + hi), float(np.max(hi - lo))
-    if float(np.max(np.abs(center))) <= max(size, 1e-300):
-        return None
-    step = 10.0 ** np.floor(np.log10(max(size, 1e-300)))  # round to the mesh's size scale
-    return np.round(center / step) * step
-
-
-def _to_y_up(V: np.ndarray) -> np.ndarray:
-    """Z-up -> Y-up: (x, y, z) -> (x, z, -y)."""
-    return np.stack([V[:, 0], V[:, 2], -V[:, 1]], axis=1)
-
-
 def _write_history(um, mesh: PolyMesh, frames, y_up: bool, double_points: bool) -> int:
     frames = [np.asarray(f, dtype=np.float64) for f in frames]
     for k, V in enumerate(frames):
         if V.shape != mesh.vertices.shape or not np.all(np.isfinite(V)):
             raise FormatError(f"history frame {k} of mesh {mesh.name!r} must be finite with shape "
                               f"{mesh.vertices.shape}, got {V.shape}")
-        V = _to_y_up(V) if y_up else V
+        V = to_y_up(V) if y_up else V
         ops = um.GetOrderedXformOps()  # the mesh's local origin, if _write_mesh gave it one
         _set_points(um, V - np.array(ops[0].Get()) if ops else V, double_points, time=k)
     return len(frames)
@@ -330,14 +313,14 @@ def _write_history(um, mesh: PolyMesh, frames, y_up: bool, double_points: bool) 
 def _write_mesh(stage, prim_path: str, mesh: PolyMesh, y_up: bool, double_points: bool,
                 schema_ok: bool):
     Gf, Sdf, Tf, Usd, UsdGeom, Vt = _pxr()
-    V = _to_y_up(mesh.vertices) if y_up else mesh.vertices
+    V = to_y_up(mesh.vertices) if y_up else mesh.vertices
     if not np.all(np.isfinite(V)):
         raise FormatError(f"mesh {mesh.name or prim_path!r} has non-finite coordinates")
     um = UsdGeom.Mesh.Define(stage, prim_path)
     prim = um.GetPrim()
     if mesh.name and mesh.name != prim.GetName():  # the prim name had to be made a valid identifier
         prim.SetCustomDataByKey("polypat:name", str(mesh.name))
-    offset = _local_origin(V)
+    offset = local_origin(V)
     if offset is not None:
         # points are float32: far from the origin they lose digits (1e5 m away, planarity read back
         # 5e-3 instead of 4e-4; 1e7 m, a vertex off by 1 m). The mesh's own translate (double)
@@ -542,8 +525,8 @@ def read_usd(path, *, units=None, time=None) -> list[PolyMesh]:
         if mesh is None:
             continue
         V = mesh.vertices
-        if up == UsdGeom.Tokens.y:  # Y-up -> Z-up: (x, y, z) -> (x, -z, y)
-            V = np.stack([V[:, 0], -V[:, 2], V[:, 1]], axis=1)
+        if up == UsdGeom.Tokens.y:
+            V = from_y_up(V)
         if scale != 1.0:
             V = V * scale
         if V is not mesh.vertices:
