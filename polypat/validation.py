@@ -16,7 +16,7 @@ from scipy.sparse.csgraph import breadth_first_order, connected_components
 
 from .errors import MeshError
 
-__all__ = ["Finding", "ValidationReport", "validate", "repair", "FINDING_CODES"]
+__all__ = ["Finding", "ValidationReport", "validate", "repair", "drop_degenerate", "FINDING_CODES"]
 
 #: code -> (severity, description)
 FINDING_CODES = {
@@ -24,6 +24,7 @@ FINDING_CODES = {
     "index-out-of-range": ("error", "face refers to a vertex index that does not exist"),
     "degenerate-face": ("error", "face has fewer than 3 corners"),
     "repeated-vertex": ("error", "face visits the same vertex twice"),
+    "duplicate-face": ("error", "face with the same vertices as an earlier face"),
     "non-finite": ("error", "vertex coordinate is NaN or infinite"),
     "non-manifold-edge": ("error", "edge shared by more than two faces"),
     "non-manifold-vertex": ("error", "vertex whose faces do not form a single fan"),
@@ -158,6 +159,9 @@ def validate(mesh, *, area_tol: float = 1e-12) -> ValidationReport:
     if small.size or dup.size:
         return ValidationReport(findings)  # edge topology is meaningless for such faces
 
+    dup_f = _duplicate_faces(mesh)
+    if dup_f.size:
+        findings.append(_finding("duplicate-face", dup_f))
     efc = mesh.edge_face_count
     nm_e = np.flatnonzero(efc > 2)
     if nm_e.size:
@@ -201,6 +205,68 @@ def validate(mesh, *, area_tol: float = 1e-12) -> ValidationReport:
     if unused.size:
         findings.append(_finding("unused-vertex", unused, "vertex"))
     return ValidationReport(findings)
+
+
+def _duplicate_faces(mesh) -> np.ndarray:
+    """Faces whose vertex set equals that of an earlier face (any rotation or orientation)."""
+    out = []
+    for k in np.unique(mesh.face_counts):
+        faces = np.flatnonzero(mesh.face_counts == k)
+        if len(faces) < 2:
+            continue
+        rows = np.sort(mesh.face_indices[mesh.face_offsets[faces][:, None] + np.arange(k)], axis=1)
+        _, first = np.unique(rows, axis=0, return_index=True)
+        keep = np.zeros(len(faces), dtype=bool)
+        keep[first] = True
+        out.append(faces[~keep])
+    return np.sort(np.concatenate(out)) if out else np.zeros(0, dtype=np.int64)
+
+
+def drop_degenerate(mesh):
+    """Remove what carries no surface: repeated corners and duplicate faces.
+
+    A corner equal to the next one in its face (``[a, b, b, c]``, a common
+    export artefact) is removed; faces then left with fewer than 3 corners
+    (``[a, b, a]``, ``[a, a, a]``, or with fewer from the start) and faces with the same vertex set as an
+    earlier face (duplicates, in either orientation) are dropped. A vertex
+    repeated with others between (a figure-eight polygon) is left as it is.
+
+    Parameters
+    ----------
+    mesh : PolyMesh
+        With valid vertex indices.
+
+    Returns
+    -------
+    mesh : PolyMesh
+        ``mesh`` itself when nothing was removed, else a copy (vertex indices
+        unchanged; face and corner attributes follow their faces and corners).
+    dropped : dict
+        ``{"repeated_corners": n, "collapsed_faces": n, "duplicate_faces": n}``: the corners
+        removed from faces that stay, the faces dropped for fewer than 3 corners, the
+        duplicates dropped.
+    """
+    flat, cf = mesh.face_indices, mesh.corner_face
+    keep_c = flat != flat[mesh.next_corner]
+    counts = np.bincount(cf[keep_c], minlength=mesh.n_faces)
+    keep_f = counts >= 3
+    keep_c &= keep_f[cf]
+    out = mesh if keep_c.all() else _keep(mesh, keep_f, keep_c, counts[keep_f])
+    dup = _duplicate_faces(out)
+    if dup.size:
+        keep = np.ones(out.n_faces, dtype=bool)
+        keep[dup] = False
+        out = _keep(out, keep, keep[out.corner_face], out.face_counts[keep])
+    collapsed = int(np.count_nonzero(~keep_f))
+    repeated = int(np.count_nonzero((flat == flat[mesh.next_corner]) & keep_f[cf]))  # in faces kept
+    return out, {"repeated_corners": repeated, "collapsed_faces": collapsed, "duplicate_faces": int(dup.size)}
+
+
+def _keep(mesh, faces: np.ndarray, corners: np.ndarray, counts: np.ndarray):
+    """``mesh`` with the selected faces and corners (boolean masks; ``counts``: the new degrees)."""
+    return mesh.copy(face_counts=counts, face_indices=mesh.face_indices[corners],
+                     face_data={k: v[faces] for k, v in mesh.face_data.items()},
+                     corner_data={k: v[corners] for k, v in mesh.corner_data.items()})
 
 
 def _orientation_flips(mesh) -> np.ndarray:
@@ -250,14 +316,18 @@ def _orientation_flips(mesh) -> np.ndarray:
     return parity ^ invert[label]
 
 
-def repair(mesh, *, remove_unused: bool = True, orient: bool = True):
+def repair(mesh, *, remove_unused: bool = True, orient: bool = True, degenerate: bool = True):
     """Return a repaired copy of ``mesh``.
 
-    Only safe repairs are made: removing unused vertices and re-orienting faces
-    so that each connected component is consistently oriented (the first face of
-    each component keeps its orientation). Non-manifold meshes cannot be
-    re-oriented and raise :class:`~polypat.errors.MeshError`.
+    Only safe repairs are made: removing repeated corners, collapsed and
+    duplicate faces (``degenerate``, see :func:`drop_degenerate`), removing unused
+    vertices and re-orienting faces so that each connected component is
+    consistently oriented (the first face of each component keeps its
+    orientation). Non-manifold meshes cannot be re-oriented and raise
+    :class:`~polypat.errors.MeshError`.
     """
+    if degenerate and not np.any((mesh.face_indices < 0) | (mesh.face_indices >= mesh.n_vertices)):
+        mesh, _ = drop_degenerate(mesh)
     report = validate(mesh)
     fatal = [f for f in report.errors if f.code != "inconsistent-orientation"]
     if fatal:

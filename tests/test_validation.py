@@ -17,6 +17,7 @@ BAD_FILES = {
     "index-out-of-range": ("oob.off", "OFF\n4 2 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 9\n", [1]),
     "degenerate-face": ("deg.off", "OFF\n4 2 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n2 2 3\n", [1]),
     "repeated-vertex": ("rep.obj", SQUARE + "f 1 2 3\nf 1 3 3 4\n", [1]),
+    "duplicate-face": ("dup.obj", SQUARE + "f 1 2 3\nf 1 3 4\nf 2 1 3\n", [2]),  # face 0 reversed
     "non-finite": ("nan.obj", "v 0 0 0\nv 1 0 nan\nv 1 1 0\nf 1 2 3\n", [1]),
     "non-manifold-edge": (
         "fin.obj",
@@ -97,6 +98,30 @@ def test_repair_orientation_and_unused(tmp_path):
     with pytest.raises(MeshError):
         polypat.load(path)
     assert polypat.load(path, repair=True).validate().findings == []
+
+
+def test_repair_drops_repeated_corners_and_duplicate_faces(tmp_path, caplog):
+    """Scan and CAD exports repeat corners ([a, b, b, c]) and faces; neither carries surface."""
+    x, y = np.meshgrid(np.arange(3.0), np.arange(3.0))
+    V = np.c_[x.ravel(), y.ravel(), np.zeros(9)]
+    quads = [[0, 1, 4, 3], [1, 2, 5, 4], [3, 4, 7, 6], [4, 5, 8, 7]]
+    # quad 1 with a repeated corner, quad 0 again (reversed), two collapsed faces
+    faces = [quads[0], [1, 2, 2, 5, 4], *quads[2:], [4, 1, 0, 3], [6, 7, 6], [8, 8, 8]]
+    m = PolyMesh(V, faces, face_data={"id": np.arange(7)})
+    r = repair(m)
+    assert validate(r).findings == []
+    assert [f.tolist() for f in r.faces] == quads
+    assert r.face_data["id"].tolist() == [0, 1, 2, 3]
+    # a vertex repeated with others between (a figure eight) is no safe repair
+    with pytest.raises(MeshError, match="same vertex twice"):
+        repair(PolyMesh(V, quads + [[0, 1, 4, 0, 3]]))
+    # a reference surface with them loads, saying what was dropped
+    path = tmp_path / "scan.obj"
+    polypat.save(path, m.copy(face_data={}))
+    with caplog.at_level("WARNING", logger="polypat.io"):
+        ref = polypat.load_reference(path)
+    assert ref.n_faces == 4
+    assert "dropped 1 duplicate face(s), 2 face(s) of fewer than 3 vertices, 1 repeated corner(s)" in caplog.text
 
 
 def test_repair_refuses_mobius_strip():

@@ -15,6 +15,7 @@ from typing import Sequence
 
 from ..errors import FormatError, MeshError, PolypatError
 from ..mesh import PolyMesh
+from ._common import log
 from .atomic import atomic_path
 
 __all__ = ["load", "load_reference", "match_units", "load_all", "save", "select", "format_for", "atomic_path"]
@@ -125,7 +126,8 @@ def load(path, name: str | None = None, *, validate: bool = True, repair: bool =
         Raise :class:`~polypat.errors.MeshError` naming the file and the first
         problems if the mesh is invalid.
     repair : bool
-        Fix what is safe to fix (unused vertices, orientation) before validating.
+        Fix what is safe to fix (repeated corners, collapsed and duplicate faces, unused
+        vertices, orientation) before validating; what was dropped is logged.
 
     Returns
     -------
@@ -136,6 +138,7 @@ def load(path, name: str | None = None, *, validate: bool = True, repair: bool =
     if name is not None:
         mesh = select(meshes, name, path)[0]
     if repair:
+        mesh = _drop_degenerate(mesh, path)
         try:
             mesh = mesh.repaired()
         except PolypatError as exc:
@@ -156,10 +159,11 @@ def load_reference(path, name: str | None = None, **options) -> PolyMesh:
     Raises :class:`~polypat.errors.MeshError` naming the file for what breaks surface
     queries (no faces, NaN coordinates, bad indices, faces with < 3 corners or a repeated
     vertex, edges shared by more than two faces). Pinched vertices, slivers and unused
-    vertices are accepted; an inconsistent orientation is repaired (faces re-oriented to
-    agree with their neighbours), as the normals of the reference must agree.
+    vertices are accepted; repeated corners, collapsed and duplicate faces are dropped (with a
+    warning) and an inconsistent orientation is repaired (faces re-oriented to agree with their
+    neighbours), as the normals of the reference must agree.
     """
-    mesh = load(path, name, validate=False, **options)
+    mesh = _drop_degenerate(load(path, name, validate=False, **options), path)
     report = mesh.validate()
     fatal = [f for f in report.errors if f.code not in _REFERENCE_TOLERATED]
     if fatal:
@@ -172,6 +176,21 @@ def load_reference(path, name: str | None = None, **options) -> PolyMesh:
         except PolypatError as exc:
             raise MeshError(f"invalid reference surface: {exc.reason}", path=path) from exc
     return mesh
+
+
+def _drop_degenerate(mesh: PolyMesh, path) -> PolyMesh:
+    """:func:`polypat.validation.drop_degenerate`, logging what it dropped (one line naming the file)."""
+    from ..validation import drop_degenerate
+
+    if mesh.n_corners and (mesh.face_indices.min() < 0 or mesh.face_indices.max() >= mesh.n_vertices):
+        return mesh  # validation names the bad indices
+    out, dropped = drop_degenerate(mesh)
+    what = [f"{n} {label}" for n, label in ((dropped["duplicate_faces"], "duplicate face(s)"),
+                                            (dropped["collapsed_faces"], "face(s) of fewer than 3 vertices"),
+                                            (dropped["repeated_corners"], "repeated corner(s)")) if n]
+    if what:
+        log.warning("%s: dropped %s", path, ", ".join(what))
+    return out
 
 
 def match_units(reference, mesh: PolyMesh):
