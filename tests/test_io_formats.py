@@ -300,6 +300,30 @@ def test_gltf_is_y_up_and_keeps_far_positions(tmp_path, caplog):
     assert "float32" not in caplog.text
 
 
+def test_float32_files_far_from_the_origin_warn(tmp_path, caplog):
+    """A georeferenced scan in binary STL or float PLY is rounded to 0.5 m steps at y ~ 5e6: say so."""
+    import trimesh
+
+    x, y = np.meshgrid(np.arange(6) * 0.25, np.arange(5) * 0.25)
+    V = np.c_[x.ravel(), y.ravel(), np.zeros(30)]
+    i = (np.arange(4)[:, None] * 6 + np.arange(5)[None, :]).ravel()
+    F = np.r_[np.c_[i, i + 1, i + 7], np.c_[i, i + 7, i + 6]]
+    for shift, warns in (([0.0, 0.0, 0.0], False), ([500000.0, 5000000.0, 120.0], True)):
+        caplog.clear()
+        for ext in ("stl", "ply"):
+            trimesh.Trimesh(V + shift, F, process=False).export(tmp_path / f"scan.{ext}")  # float32 both
+            with caplog.at_level(logging.WARNING, logger="polypat.io"):
+                polypat.load_all(tmp_path / f"scan.{ext}")
+        assert caplog.text.count("coordinates in float32: up to 5e+06 they are rounded to steps of 0.5") == (
+            2 if warns else 0), caplog.text
+    # a double-precision PLY of the same far mesh does not
+    caplog.clear()
+    polypat.save(tmp_path / "double.ply", PolyMesh(V + shift, F))
+    with caplog.at_level(logging.WARNING, logger="polypat.io"):
+        polypat.load_all(tmp_path / "double.ply")
+    assert "float32" not in caplog.text
+
+
 def test_trimesh_garbage_is_a_format_error(tmp_path):
     path = tmp_path / "bad.glb"
     path.write_bytes(b"glTF-but-not-really")

@@ -115,3 +115,38 @@ def local_origin(V: np.ndarray) -> np.ndarray | None:
         return None
     step = 10.0 ** np.floor(np.log10(max(size, 1e-300)))  # round to the mesh's size scale
     return np.round(center / step) * step
+
+
+#: float32 step at the coordinates, in mean edge lengths, above which reading a float32 file warns
+FLOAT32_READ_STEP = 1e-3
+
+
+def warn_float32_read(path, fmt: str, V: np.ndarray, edges: np.ndarray) -> None:
+    """Warn when ``V``, read from float32 coordinates, is coarse next to the mesh's edges.
+
+    A georeferenced scan (y ~ 5e6 m) in binary STL or float PLY comes in rounded to
+    0.5 m steps: its faces collapse or fold before polypat sees them.
+
+    Parameters
+    ----------
+    path : path-like
+        The file, named in the warning.
+    fmt : str
+        The format's name.
+    V : (n, 3) ndarray
+        Coordinates as read (float32 values).
+    edges : (k, 2) int ndarray
+        Some edges (vertex index pairs) to estimate the mean edge length from;
+        out-of-range pairs are ignored (validation reports them).
+    """
+    n = len(V)
+    if not n or not len(edges):
+        return
+    edges = edges[np.all((edges >= 0) & (edges < n), axis=1)]
+    edge = float(np.linalg.norm(V[edges[:, 0]] - V[edges[:, 1]], axis=1).mean()) if len(edges) else 0.0
+    top = float(np.abs(V[np.all(np.isfinite(V), axis=1)]).max(initial=0.0))
+    step = float(np.spacing(np.float32(top)))
+    if edge > 0 and step > FLOAT32_READ_STEP * edge:
+        log.warning("%s: %s coordinates in float32: up to %.3g they are rounded to steps of %.3g (%.2g mean "
+                    "edges), so the surface has lost that precision; export it in double precision (OBJ, "
+                    "PLY double) or nearer the origin", path, fmt, top, step, step / edge)

@@ -23,7 +23,7 @@ import numpy as np
 from ..descriptors import FormatDescriptor
 from ..errors import FormatError
 from ..mesh import PolyMesh
-from ._common import face_rows, log
+from ._common import face_rows, log, warn_float32_read
 from .atomic import atomic_path
 
 __all__ = ["formats", "read_ply", "write_ply"]
@@ -311,6 +311,9 @@ def _to_mesh(values: dict, path) -> PolyMesh:
             corner[k] = items if ratio[0] == 1 else items.reshape(-1, int(ratio[0]))
         else:
             log.warning("%s: face list property %r is not per-corner; skipped", path, k)
+    if all(vert[c].dtype == np.float32 for c in "xyz"):
+        first = (np.cumsum(counts) - counts)[counts >= 2]
+        warn_float32_read(path, "PLY", V, np.stack([flat[first], flat[first + 1]], axis=1).astype(np.int64))
     return PolyMesh(
         V, face_counts=counts, face_indices=flat.astype(np.int64), vertex_data=_group(vscalar, n),
         face_data=_group(fscalar, len(counts)), corner_data=corner, name=Path(path).stem,

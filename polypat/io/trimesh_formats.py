@@ -10,7 +10,8 @@ glTF is Y-up by its specification (as every glTF exporter writes it: Blender, Rh
 reading rotates it to polypat's Z-up, ``(x, y, z) -> (x, -z, y)``, and writing rotates back. glTF
 and binary STL store float32 coordinates; a glTF mesh far from the origin is written relative to
 its own node translation (JSON doubles), so a georeferenced mesh keeps its digits. STL has no
-such place: writing one warns when float32 moves a vertex by more than 1e-4 mean edge lengths.
+such place: writing one warns when float32 moves a vertex by more than 1e-4 mean edge lengths,
+and reading one (or a glTF mesh) warns when float32 steps at its coordinates exceed 1e-3 of them.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import numpy as np
 from ..descriptors import FormatDescriptor
 from ..errors import FormatError
 from ..mesh import PolyMesh
-from ._common import from_y_up, local_origin, log, to_y_up
+from ._common import from_y_up, local_origin, log, to_y_up, warn_float32_read
 from .atomic import atomic_path
 
 __all__ = ["formats", "read_trimesh", "write_trimesh"]
@@ -80,8 +81,9 @@ def read_trimesh(path) -> list[PolyMesh]:
             geom = loaded.geometry[geom_name]
             if not isinstance(geom, trimesh.Trimesh) or len(geom.faces) == 0:
                 continue
-            V = trimesh.transformations.transform_points(np.asarray(geom.vertices, np.float64), transform)
             F = np.asarray(geom.faces, np.int64)
+            warn_float32_read(path, "glTF", np.asarray(geom.vertices, np.float64), F[:, :2])
+            V = trimesh.transformations.transform_points(np.asarray(geom.vertices, np.float64), transform)
             if np.linalg.det(np.asarray(transform)[:3, :3]) < 0:
                 F = F[:, ::-1]
             out.append(_from_file(V, F, str(node), ftype))
@@ -92,7 +94,8 @@ def read_trimesh(path) -> list[PolyMesh]:
         return []
     V = np.asarray(loaded.vertices, np.float64)
     F = np.asarray(loaded.faces, np.int64)
-    if ftype == "stl":  # STL stores each triangle's corners separately
+    if ftype == "stl":  # STL stores each triangle's corners separately, in float32
+        warn_float32_read(path, "STL", V, F[:, :2])
         V, inverse = np.unique(V, axis=0, return_inverse=True)
         F = inverse.reshape(-1)[F]
     return [_from_file(V, F, p.stem, ftype)]
