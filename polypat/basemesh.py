@@ -720,7 +720,8 @@ def mesh_base(
     -------
     PolyMesh
         ``metadata['base']`` holds the :func:`base_report` (singularity count
-        included) and the method used.
+        included) and the method used; the reference's ``metadata['meters_per_unit']``
+        is kept.
     """
     _check_kind(kind)
     if method not in ("auto", "isotropic", "field-aligned"):
@@ -753,6 +754,8 @@ def mesh_base(
         report["warnings"] = [f"{big} faces of degree > 8 along the open boundary (isotropic remeshing keeps "
                               "every boundary vertex of the input); method 'field-aligned' avoids them"]
     out.metadata.update({"base": report, "base_kind": kind})
+    if "meters_per_unit" in mesh.metadata:  # a reference in mm gives a base in mm
+        out.metadata["meters_per_unit"] = mesh.metadata["meters_per_unit"]
     return out
 
 

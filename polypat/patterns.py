@@ -332,7 +332,8 @@ def generate(base: PolyMesh, pattern: str, *, reference=None, boundary: str = "c
     -------
     PolyMesh
         Tagged with provenance (:mod:`polypat.provenance`) and ``metadata['pattern']``,
-        ``['operator']``, ``['base_kind']``, ``['options']``.
+        ``['operator']``, ``['base_kind']``, ``['options']``; the base's
+        ``metadata['meters_per_unit']`` is kept.
 
     Raises
     ------
@@ -367,6 +368,8 @@ def generate(base: PolyMesh, pattern: str, *, reference=None, boundary: str = "c
     meta.setdefault("base_kind", kind)
     meta.setdefault("options", {})
     meta["boundary"] = boundary
+    if "meters_per_unit" in base.metadata:  # a base in mm stays in mm (USD metersPerUnit)
+        meta["meters_per_unit"] = base.metadata["meters_per_unit"]
     if desc.chiral:
         meta["hand"] = hand
     if reference is not None:

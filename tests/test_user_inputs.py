@@ -169,6 +169,25 @@ def test_a_reference_in_other_units_is_scaled_to_the_patterns(tmp_path, capsys):
     assert got[0] == pytest.approx(got[1], rel=1e-9) and got[0] > 0
 
 
+def test_a_reference_in_centimetres_gives_a_base_and_pattern_in_centimetres(tmp_path, capsys):
+    """Maya and Houdini write USD in cm: base and pattern must say so, or optimizing the pattern
+    against that same reference scales it to a hundredth and refuses it as far away."""
+    pytest.importorskip("pyinstantmeshes")
+    from pxr import Usd, UsdGeom
+
+    ref = polypat.load(REFERENCE)
+    polypat.save(tmp_path / "ref_cm.usda", ref.with_vertices(ref.vertices * 100), meters_per_unit=0.01)
+    assert run(["base", tmp_path / "ref_cm.usda", "--kind", "quad", "--edge-length", 60, "-o",
+                tmp_path / "base.usda"], capsys)[0] == 0
+    assert run(["pattern", tmp_path / "base.usda", "--pattern", "4.8.8", "-o", tmp_path / "p.usda"], capsys)[0] == 0
+    for name in ("base.usda", "p.usda"):
+        stage = Usd.Stage.Open(str(tmp_path / name))
+        assert UsdGeom.GetStageMetersPerUnit(stage) == 0.01, name
+    code, _, err = run(["optimize", tmp_path / "p.usda", "--reference", tmp_path / "ref_cm.usda", "-o",
+                        tmp_path / "o.usda", "--iterations", 1, "-q"], capsys)
+    assert code == 0, err
+
+
 def test_render_refuses_other_image_types(tmp_path, capsys):
     code, out, err = run(["render", PATTERN, "-o", tmp_path / "x.jpg"], capsys)
     _one_line_error(code, out, err, "x.jpg: renders are written as PNG")

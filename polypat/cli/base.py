@@ -39,7 +39,8 @@ def register(subparsers) -> None:
     p.add_argument("reference", metavar="REF", help="surface name or triangle mesh file")
     p.add_argument("--kind", choices=("hex", "quad", "tri"), default="hex", help="base mesh kind (default hex)")
     size = p.add_mutually_exclusive_group()
-    size.add_argument("--edge-length", type=float, metavar="L", help="target edge length (metres)")
+    size.add_argument("--edge-length", type=float, metavar="L",
+                      help="target edge length, in the units of REF (metres for the built-in surfaces)")
     size.add_argument("--faces", type=int, metavar="N", help="target face count")
     p.add_argument("--align", choices=("curvature", "diagonal", "none"), default="none",
                    help="parametric surfaces: 'curvature' lays the lattice along the principal curvature "
