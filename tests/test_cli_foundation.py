@@ -31,6 +31,16 @@ def test_help_runs_in_a_fresh_process():
     assert out.returncode == 0 and "info" in out.stdout and "convert" in out.stdout and "plugins" in out.stdout
 
 
+def test_logged_warnings_read_like_the_commands_own(tmp_path):
+    """'polypat: warning: ...' whether a command prints the warning or a module logs it."""
+    src = tmp_path / "far.obj"
+    src.write_text("v 500000 5000000 0\nv 500000.3 5000000 0\nv 500000 5000000.3 0\nf 1 2 3\n")
+    out = subprocess.run([sys.executable, "-m", "polypat", "convert", str(src), str(tmp_path / "far.stl")],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stderr.startswith(f"polypat: warning: {tmp_path / 'far.stl'}: STL stores float32"), out.stderr
+
+
 def test_missing_command_module_is_skipped(monkeypatch):
     import polypat.cli as cli
 

@@ -79,13 +79,23 @@ class _Parser(argparse.ArgumentParser):
     argv = None
 
 
+class _LowerLevelFormatter(logging.Formatter):
+    """``polypat: warning: ...`` for logged warnings too, as the commands print their own."""
+
+    def format(self, record: logging.LogRecord) -> str:
+        record = logging.makeLogRecord(record.__dict__)
+        record.levelname = record.levelname.lower()
+        return super().format(record)
+
+
 def main(argv=None) -> int:
     """Entry point of the ``polypat`` command. Returns the exit code."""
     parser = build_parser()
     _Parser.argv = None if argv is None else [str(a) for a in argv]
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
-                        format="polypat: %(levelname)s: %(message)s")
+    handler = logging.StreamHandler()
+    handler.setFormatter(_LowerLevelFormatter("polypat: %(levelname)s: %(message)s"))
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, handlers=[handler])
     if not args.verbose:  # broken plugins get one summary line at the end instead
         logging.getLogger("polypat.registry").setLevel(logging.ERROR)
     if not getattr(args, "func", None):
