@@ -1,4 +1,5 @@
-"""Helpers shared by the text and binary mesh formats (OBJ, OFF, PLY)."""
+"""Helpers shared by the mesh formats: text and numbers (OBJ, OFF, PLY), up axes and local origins
+(USD, glTF)."""
 
 from __future__ import annotations
 
@@ -79,3 +80,73 @@ def warn_dropped(path, fmt: str, mesh, kinds=("vertex", "face", "corner"), keep=
                 dropped.append(f"{kind} {key!r}")
     if dropped:
         log.warning("%s: %s cannot hold %s; not written", path, fmt, ", ".join(dropped))
+
+
+def to_y_up(V: np.ndarray) -> np.ndarray:
+    """Z-up -> Y-up (a rotation about x): ``(x, y, z) -> (x, z, -y)``."""
+    return np.stack([V[:, 0], V[:, 2], -V[:, 1]], axis=1)
+
+
+def from_y_up(V: np.ndarray) -> np.ndarray:
+    """Y-up -> Z-up, the inverse of :func:`to_y_up`: ``(x, y, z) -> (x, -z, y)``."""
+    return np.stack([V[:, 0], -V[:, 2], V[:, 1]], axis=1)
+
+
+def local_origin(V: np.ndarray) -> np.ndarray | None:
+    """Where to put a mesh's own origin for a format with float32 coordinates.
+
+    Parameters
+    ----------
+    V : (n, 3) ndarray
+        Vertex positions.
+
+    Returns
+    -------
+    ndarray or None
+        The bounding-box center, rounded to the mesh's size scale, when it lies
+        farther from the origin than the mesh is large (so the float32
+        coordinates relative to it keep their precision); else None.
+    """
+    if not len(V):
+        return None
+    lo, hi = V.min(axis=0), V.max(axis=0)
+    center, size = 0.5 * (lo + hi), float(np.max(hi - lo))
+    if float(np.max(np.abs(center))) <= max(size, 1e-300):
+        return None
+    step = 10.0 ** np.floor(np.log10(max(size, 1e-300)))  # round to the mesh's size scale
+    return np.round(center / step) * step
+
+
+#: float32 step at the coordinates, in mean edge lengths, above which reading a float32 file warns
+FLOAT32_READ_STEP = 1e-3
+
+
+def warn_float32_read(path, fmt: str, V: np.ndarray, edges: np.ndarray) -> None:
+    """Warn when ``V``, read from float32 coordinates, is coarse next to the mesh's edges.
+
+    A georeferenced scan (y ~ 5e6 m) in binary STL or float PLY comes in rounded to
+    0.5 m steps: its faces collapse or fold before polypat sees them.
+
+    Parameters
+    ----------
+    path : path-like
+        The file, named in the warning.
+    fmt : str
+        The format's name.
+    V : (n, 3) ndarray
+        Coordinates as read (float32 values).
+    edges : (k, 2) int ndarray
+        Some edges (vertex index pairs) to estimate the mean edge length from;
+        out-of-range pairs are ignored (validation reports them).
+    """
+    n = len(V)
+    if not n or not len(edges):
+        return
+    edges = edges[np.all((edges >= 0) & (edges < n), axis=1)]
+    edge = float(np.linalg.norm(V[edges[:, 0]] - V[edges[:, 1]], axis=1).mean()) if len(edges) else 0.0
+    top = float(np.abs(V[np.all(np.isfinite(V), axis=1)]).max(initial=0.0))
+    step = float(np.spacing(np.float32(top)))
+    if edge > 0 and step > FLOAT32_READ_STEP * edge:
+        log.warning("%s: %s coordinates in float32: up to %.3g they are rounded to steps of %.3g (%.2g mean "
+                    "edges), so the surface has lost that precision; export it in double precision (OBJ, "
+                    "PLY double) or nearer the origin", path, fmt, top, step, step / edge)
