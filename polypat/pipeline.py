@@ -373,7 +373,7 @@ def _base_kind(path: str, mtime_ns: int, size: int, mesh_name: str | None) -> st
     from .io import load
     from .lattice import kind_of
 
-    return kind_of(load(path, mesh_name, validate=False))
+    return kind_of(load(path, mesh_name, validate=False, option="input.mesh"))
 
 
 def _check_pattern(name: str, key: str, cfg: PipelineConfig, read_inputs: bool = True) -> None:
@@ -553,12 +553,9 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
 
     inp = cfg.section("input")
     stage("load inputs")
-    reference = load_reference(cfg.input_path("reference")) if "reference" in inp else None
-    mesh_name = inp.get("mesh")
-    if "base" in inp:
-        start = load(cfg.input_path("base"), mesh_name)
-    else:
-        start = load(cfg.input_path("pattern"), mesh_name)
+    reference = (load_reference(cfg.input_path("reference"), inp.get("reference_mesh"),
+                                option="input.reference_mesh") if "reference" in inp else None)
+    start = load(cfg.input_path("base" if "base" in inp else "pattern"), inp.get("mesh"), option="input.mesh")
     done("load inputs")
 
     mesh = start

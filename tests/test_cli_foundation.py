@@ -95,6 +95,26 @@ def test_info_reports_findings_and_repairs(tmp_path, capsys):
         (["convert", "good.obj", "out.docx"], "out.docx: cannot write this file type"),
         (["convert", "good.obj", "out.obj", "--ascii"], "--ascii applies to PLY output only"),
         (["convert", "two.usda", "out.off"], "holds 2 meshes (a, b) but off holds one"),
+        # a command reading one mesh picks none of several (it used to take the first)
+        *[(argv, f"two.usda: holds 2 meshes (/World/a, /World/b); choose one with {option} (prim path or name)")
+          for argv, option in [
+              (["optimize", "two.usda", "--reference", "good.obj", "-o", "o.usda"], "--name"),
+              (["optimize", "good.obj", "--reference", "two.usda", "-o", "o.usda"], "--reference-name"),
+              (["pattern", "two.usda", "-p", "3.4.6.4", "-o", "p.usda"], "--name"),
+              (["pattern", "good.obj", "-p", "3.6.3.6", "--reference", "two.usda", "-o", "p.usda"],
+               "--reference-name"),
+              (["metrics", "two.usda"], "--name"),
+              (["metrics", "good.obj", "--reference", "two.usda"], "--reference-name"),
+              (["strips", "two.usda", "-o", "s.usda"], "--name"),
+              (["strips", "good.obj", "--reference", "two.usda", "-o", "s.usda"], "--reference-name"),
+              (["symmetry", "suggest", "two.usda"], "--name"),
+              (["symmetry", "configure", "good.obj", "--kind", "face", "--strips", "canonical",
+                "--reference", "two.usda", "-o", "c.usda"], "--reference-name"),
+              (["render", "two.usda", "-o", "r.png"], "--name"),
+              (["render", "good.obj", "--reference", "two.usda", "-o", "r.png"], "--reference-name"),
+              (["base", "two.usda", "-o", "b.usda"], "--name"),
+              (["analyze", "two.usda", "--curvature", "1,1", "-o", "a.usda"], "--name"),
+          ]],
     ],
 )
 def test_user_errors_are_one_line(tmp_path, capsys, monkeypatch, argv, message):
@@ -238,3 +258,23 @@ def test_results_on_stdout_progress_on_stderr_json_alone(tmp_path, capsys, comma
         return
     code, out, err = run(argv + ["--json"], capsys)
     assert code == 0 and isinstance(json.loads(out), (dict, list)), err  # stdout holds the JSON and nothing else
+
+
+def test_name_and_reference_name_choose_the_meshes(tmp_path, capsys):
+    pat, ref = polypat.load(SAMPLES / "quad_patch.obj"), polypat.load(SAMPLES / "reference.obj")
+    ground = polypat.PolyMesh([[-9, -9, -1], [9, -9, -1], [9, 9, -1], [-9, 9, -1]], [[0, 1, 2, 3]], name="ground")
+    multi = tmp_path / "multi.usda"
+    polypat.save(multi, [ground, pat.copy(name="pattern"), ref.copy(name="refcopy")])
+    code, out, err = run(["optimize", multi, "--name", "/World/pattern", "--reference", multi,
+                          "--reference-name", "refcopy", "-o", tmp_path / "o.usda", "--iterations", "1"], capsys)
+    assert code == 0, err
+    assert polypat.load(tmp_path / "o.usda").n_vertices == pat.n_vertices
+    (tmp_path / "job.toml").write_text(
+        '[input]\nreference = "multi.usda"\nreference_mesh = "refcopy"\npattern = "multi.usda"\n'
+        'mesh = "/World/pattern"\n[optimize]\niterations = 1\n[output]\nusd = true\npng = false\n')
+    result = polypat.run(tmp_path / "job.toml")
+    assert result.mesh.n_vertices == pat.n_vertices
+    from polypat.metrics import compute
+
+    # measured against refcopy, not the ground quad
+    assert result.metrics["closeness_max"] == compute(result.mesh, ref).summary["closeness_max"]

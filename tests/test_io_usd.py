@@ -396,8 +396,8 @@ def test_history_as_time_samples(tmp_path):
     points = stage.GetPrimAtPath("/World/t").GetAttribute("points")
     assert points.GetTimeSamples() == [0, 1, 2]
     assert stage.GetPrimAtPath("/World/other").GetAttribute("points").GetTimeSamples() == []
-    assert np.array_equal(polypat.load(path).vertices, m.vertices)  # the default value: the result
-    assert np.array_equal(polypat.load(path, time=1).vertices, frames[1])  # exact via polypat:points
+    assert np.array_equal(polypat.load(path, "t").vertices, m.vertices)  # the default value: the result
+    assert np.array_equal(polypat.load(path, "t", time=1).vertices, frames[1])  # exact via polypat:points
     assert not validation_errors(path)
     with pytest.raises(FormatError, match="history frame 0"):
         polypat.save(path, m, history=[np.zeros((2, 3))])
@@ -418,7 +418,7 @@ def test_animated_points_read_last_sample(tmp_path):
     assert np.allclose(polypat.load(path, time=1).vertices[:, 2], 1)
 
 
-def test_default_prim_mesh_comes_first(tmp_path):
+def test_several_meshes_need_a_name(tmp_path):
     path = tmp_path / "two.usda"
     stage = Usd.Stage.CreateNew(str(path))
     for root in ("/A", "/B"):
@@ -429,8 +429,14 @@ def test_default_prim_mesh_comes_first(tmp_path):
         um.CreateFaceVertexIndicesAttr(Vt.IntArray([0, 1, 2]))
     stage.SetDefaultPrim(stage.GetPrimAtPath("/B"))
     stage.GetRootLayer().Save()
-    assert polypat.load(path).metadata["prim_path"] == "/B/m"
+    # the default prim's meshes come first, but no mesh is picked for the user
+    assert [m.metadata["prim_path"] for m in polypat.load_all(path)] == ["/B/m", "/A/m"]
+    with pytest.raises(FormatError) as info:
+        polypat.load(path)
+    assert str(info.value) == f"{path}: holds 2 meshes (/B/m, /A/m); choose one with name= (prim path or name)"
     assert polypat.load(path, "/A/m").metadata["prim_path"] == "/A/m"
+    with pytest.raises(FormatError, match=r"holds 2 meshes named 'm' \(/B/m, /A/m\)"):
+        polypat.load_reference(path, "m")  # a prim name two prims share
     with pytest.raises(FormatError, match="no mesh named 'nope'"):
         polypat.load(path, "nope")
 

@@ -184,6 +184,37 @@ def _json_default(o):
     return value
 
 
+def add_name_option(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--name PRIM``: which mesh of a multi-mesh ``what`` file (required when it holds several)."""
+    parser.add_argument("--name", metavar="PRIM",
+                        help=f"which mesh of a multi-mesh {what} file (USD prim path or name, OBJ object "
+                             "name); needed when it holds several")
+
+
+def add_reference_options(parser: argparse.ArgumentParser, help: str, *, required: bool = False) -> None:
+    """``--reference REF`` and ``--reference-name PRIM`` (which mesh of a multi-mesh REF file)."""
+    parser.add_argument("--reference", required=required, metavar="REF", help=help)
+    parser.add_argument("--reference-name", metavar="PRIM",
+                        help="which mesh of a multi-mesh REF file (USD prim path or name); needed when it "
+                             "holds several")
+
+
+def load_input(path, args, *, repair: bool = False):
+    """The mesh of the command's input file ``path``, chosen by ``--name``."""
+    from ..io import load
+
+    return load(path, getattr(args, "name", None), option="--name", repair=repair)
+
+
+def load_reference_input(args):
+    """The ``--reference`` surface (chosen by ``--reference-name``), or None without ``--reference``."""
+    from ..io import load_reference
+
+    if not args.reference:
+        return None
+    return load_reference(args.reference, args.reference_name, option="--reference-name")
+
+
 def add_json_flag(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print machine-readable JSON to stdout")
 

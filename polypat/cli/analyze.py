@@ -37,12 +37,13 @@ def _pair(text: str) -> tuple[float, float]:
 
 
 def register(subparsers) -> None:
-    from . import add_json_flag
+    from . import add_json_flag, add_name_option
 
     p = subparsers.add_parser("analyze", help=HELP, description=DESCRIPTION, epilog=EPILOG,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("pattern", metavar="PATTERN",
                    help="pattern name (6.6.6, 3.4.6.4, 4.8.8, ...; see 'polypat pattern --list') or a planar tiling file")
+    add_name_option(p, "PATTERN")
     p.add_argument("--curvature", required=True, type=_pair, metavar="K1,K2",
                    help="paraboloid coefficients along the first and second principal axis "
                         "(negative values: --curvature -1,1 or --curvature=-1,1)")
@@ -72,10 +73,10 @@ def _planar_input(args):
 
     from ..analysis.symmetry import _planar_patch
     from ..errors import PolypatError
-    from ..io import load
+    from . import load_input
 
     if Path(args.pattern).exists():
-        return load(args.pattern)
+        return load_input(args.pattern, args)
     if args.size < 1 or args.size > 40:
         raise PolypatError(f"--size must be between 1 and 40, got {args.size}")
     return _planar_patch(args.pattern, args.size)

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from . import add_json_flag, print_json
+from . import add_json_flag, add_name_option, load_input, print_json
 from .surface import add_param_option, parse_params
 
 HELP = "make a tri / quad / hex base mesh on a parametric surface or a triangle mesh"
@@ -37,6 +37,7 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("base", help=HELP, description=DESCRIPTION,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("reference", metavar="REF", help="surface name or triangle mesh file")
+    add_name_option(p, "REF")
     p.add_argument("--kind", choices=("hex", "quad", "tri"), default="hex", help="base mesh kind (default hex)")
     size = p.add_mutually_exclusive_group()
     size.add_argument("--edge-length", type=float, metavar="L", help="target edge length (metres)")
@@ -60,7 +61,6 @@ def build(args):
     """The base mesh for parsed arguments (shared with ``polypat sample``)."""
     from .. import basemesh, surfaces
     from ..errors import ConfigError, naming
-    from ..io import load
     from ..registry import get_registry
 
     ref = args.reference
@@ -79,7 +79,7 @@ def build(args):
         raise ConfigError("--param applies to surface names, not to mesh files", path=ref)
     if args.align != "none":
         raise ConfigError(f"--align {args.align} needs a parametric surface, not a mesh file", path=ref)
-    mesh = load(ref, repair=True)
+    mesh = load_input(ref, args, repair=True)
     with naming(ref):  # a remeshing failure is about this input
         return basemesh.mesh_base(mesh, args.kind, edge_length=args.edge_length, faces=args.faces,
                                   method=args.method)

@@ -19,7 +19,7 @@ def register(subparsers) -> None:
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("input", metavar="IN", help="mesh file to read")
     p.add_argument("output", metavar="OUT", help="mesh file to write")
-    p.add_argument("--mesh", dest="name", metavar="NAME", help="convert only the mesh with this name or prim path")
+    p.add_argument("--name", "--mesh", dest="name", metavar="NAME", help="convert only the mesh with this name or prim path")
     p.add_argument("--repair", action="store_true",
                    help="fix what is safe to fix (unused vertices, orientation) before writing")
     p.add_argument("--no-validate", dest="validate", action="store_false",

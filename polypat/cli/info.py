@@ -22,7 +22,7 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("info", help=HELP, description=DESCRIPTION,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("mesh", metavar="MESH", help="mesh file (.usda/.usdc/.usd, .obj, .off, .ply, .stl, .glb, ...)")
-    p.add_argument("--mesh", dest="name", metavar="NAME",
+    p.add_argument("--name", "--mesh", dest="name", metavar="NAME",
                    help="only the mesh with this name or USD prim path")
     p.add_argument("--repair", action="store_true",
                    help="first fix what is safe to fix (unused vertices, orientation) and describe the result")

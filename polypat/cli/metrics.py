@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import add_json_flag, print_json
+from . import add_json_flag, add_name_option, add_reference_options, print_json
 
 HELP = "planarity, closeness, edge lengths, flips, self-intersections, symmetry of a mesh"
 
@@ -23,7 +23,8 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("metrics", help=HELP, description=DESCRIPTION,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("mesh", metavar="MESH", help="polygon mesh (USD, OBJ, OFF, PLY, ...)")
-    p.add_argument("--reference", metavar="REF", help="reference surface (triangle mesh)")
+    add_reference_options(p, "reference surface (triangle mesh)")
+    add_name_option(p, "MESH")
     p.add_argument("--intersections", action="store_true",
                    help="also test for crossings between vertex-disjoint faces (slower)")
     p.add_argument("--per-element", action="store_true",
@@ -33,11 +34,11 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ..io import load, load_reference
+    from . import load_input, load_reference_input
     from ..metrics import compute
 
-    mesh = load(args.mesh)
-    ref = load_reference(args.reference) if args.reference else None
+    mesh = load_input(args.mesh, args)
+    ref = load_reference_input(args)
     m = compute(mesh, ref, face_intersections=args.intersections)
     for w in m.warnings:
         print(f"polypat: warning: {args.reference}: {w}", file=sys.stderr)

@@ -84,12 +84,12 @@ def solver_options(args) -> dict:
 
 
 def register(subparsers) -> None:
-    from . import add_json_flag
+    from . import add_json_flag, add_name_option, add_reference_options
 
     p = subparsers.add_parser("optimize", help=HELP, description=DESCRIPTION, epilog=EPILOG,
                               formatter_class=_HelpFormatter)
     p.add_argument("pattern", metavar="PATTERN", help="pattern mesh (USD, OBJ, OFF, PLY, ...)")
-    p.add_argument("--reference", required=True, metavar="REF", help="reference surface (triangle mesh)")
+    add_reference_options(p, "reference surface (triangle mesh)", required=True)
     p.add_argument("-o", "--output", required=True, metavar="OUT", help="optimized mesh to write (any format)")
     p.add_argument("--report", metavar="R.json", help="write the JSON report (history, metrics, warnings)")
     p.add_argument("--iterations", type=int, default=100, metavar="N", help="maximum iterations (default 100)")
@@ -131,7 +131,7 @@ def register(subparsers) -> None:
                    help="keep the regularizers' weights (symmetries, --regularizer) when planarity stalls "
                         "with the core weights at their limit (default: weaken them up to 100x until the "
                         "faces get planar, and say so in the warnings)")
-    p.add_argument("--name", help="which mesh of a multi-mesh PATTERN file")
+    add_name_option(p, "PATTERN")
     p.add_argument("-q", "--quiet", action="store_true",
                    help="no progress on stderr (the result still goes to stdout, warnings to stderr)")
     p.add_argument("--strict", action="store_true",
@@ -185,7 +185,8 @@ def heat_map(values):
 def run(args) -> int:
     import json
 
-    from ..io import atomic, format_for, load, load_reference, save
+    from ..io import atomic, format_for, save
+    from . import load_input, load_reference_input
     from ..optimize import DEFAULT_TERMS, optimize, progress_line
     from .metrics import format_summary
 
@@ -193,8 +194,8 @@ def run(args) -> int:
     atomic.check_writable(args.output)
     if args.report:
         atomic.check_writable(args.report)
-    mesh = load(args.pattern, args.name)
-    reference = load_reference(args.reference)
+    mesh = load_input(args.pattern, args)
+    reference = load_reference_input(args)
     terms = [(t, {}) for t in DEFAULT_TERMS]  # optimize() adds the boundary term of the mode
     terms += _symmetry_terms(mesh, args.symmetry, euclidean=args.euclidean, strips=args.strips, reference=reference,
                              anchor=args.anchor)

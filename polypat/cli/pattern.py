@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 
-from . import add_json_flag, print_json
+from . import add_json_flag, add_name_option, add_reference_options, print_json
 from ..errors import PatternError, naming
 
 HELP = "turn a tri / quad / hex base mesh into a pattern (3.4.6.4, 4.8.8*, ...)"
@@ -35,8 +35,8 @@ def register(subparsers) -> None:
     p.add_argument("base", metavar="BASE", nargs="?", help="base mesh (USD, OBJ, OFF, PLY, ...)")
     p.add_argument("--pattern", "-p", metavar="P", help="target pattern, e.g. 3.4.6.4, 4.8.8*, cairo")
     p.add_argument("-o", "--output", metavar="OUT", help="output mesh (.usda, .usdc, .obj, .ply, .off)")
-    p.add_argument("--reference", metavar="REF",
-                   help="reference surface: move the new vertices to their closest points on it")
+    add_reference_options(p, "reference surface: move the new vertices to their closest points on it")
+    add_name_option(p, "BASE")
     p.add_argument("--boundary", choices=("complete", "close"), default="complete",
                    help="open bases: keep complete tiles only (default) or close partial boundary tiles")
     p.add_argument("--hand", choices=("right", "left"), default="right",
@@ -90,12 +90,14 @@ def run(args) -> int:
     if not args.base or not args.pattern or not args.output:
         args._parser.print_usage(sys.stderr)
         raise PatternError("BASE, --pattern and -o OUT are required (or use --list)")
-    from ..io import load, save
+    from ..io import save
+    from . import load_input, load_reference_input
 
-    base = load(args.base)
+    base = load_input(args.base, args)
+    reference = load_reference_input(args)
     print(f"polypat: generating {args.pattern} from {args.base} ...", file=sys.stderr)
     with naming(args.base, "the base mesh"), naming(args.reference, "reference surface"):
-        mesh = generate(base, args.pattern, reference=args.reference, boundary=args.boundary,
+        mesh = generate(base, args.pattern, reference=reference, boundary=args.boundary,
                         hand=args.hand, attributes=args.carry, **_options(args.option))
     path = save(args.output, mesh)
     summary = summarize(mesh)

@@ -27,7 +27,7 @@ def parse_size(text: str) -> tuple[int, int]:
 
 def register(subparsers) -> None:
     from ..render import COLOR_MODES, VIEWS
-    from . import add_json_flag
+    from . import add_json_flag, add_name_option, add_reference_options
 
     p = subparsers.add_parser("render", help=HELP, description=DESCRIPTION,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -38,9 +38,9 @@ def register(subparsers) -> None:
     p.add_argument("--view", default="iso", choices=list(VIEWS), help="camera direction (default: iso)")
     p.add_argument("--size", default=(800, 600), type=parse_size, metavar="WxH",
                    help="image size in pixels (default: 800x600)")
-    p.add_argument("--reference", metavar="REF", help="reference surface mesh (needed for --color closeness)")
+    add_reference_options(p, "reference surface mesh (needed for --color closeness)")
     p.add_argument("--title", help="text written at the top left (default: the mesh file name)")
-    p.add_argument("--name", help="which mesh of a multi-mesh file (USD prim name or path)")
+    add_name_option(p, "MESH")
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -48,13 +48,13 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from pathlib import Path
 
-    from ..io import load, load_reference
+    from . import load_input, load_reference_input
     from ..render import render
 
     if Path(args.output).suffix.lower() != ".png":
         raise PolypatError("renders are written as PNG: give a .png file name", path=args.output)
-    mesh = load(args.mesh, args.name)
-    reference = load_reference(args.reference) if args.reference else None
+    mesh = load_input(args.mesh, args)
+    reference = load_reference_input(args)
     if args.color == "closeness" and reference is None:
         raise PolypatError("--color closeness needs --reference REF")
     title = args.title if args.title is not None else Path(args.mesh).name

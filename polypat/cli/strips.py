@@ -31,18 +31,18 @@ examples:
 
 
 def register(subparsers) -> None:
-    from . import add_json_flag
+    from . import add_json_flag, add_name_option, add_reference_options
 
     p = subparsers.add_parser("strips", help=HELP, description=DESCRIPTION, epilog=EPILOG,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("pattern", metavar="PATTERN", help="pattern mesh (USD, OBJ, OFF, PLY, ...)")
-    p.add_argument("--reference", metavar="REF", help="reference surface (triangle mesh); default: the pattern")
+    add_reference_options(p, "reference surface (triangle mesh); default: the pattern")
     p.add_argument("--method", default="canonical", metavar="M",
                    help="canonical (default), seed:<face>:<dir>, a family number, tiles, or feasible")
     p.add_argument("-o", "--output", metavar="OUT", help="mesh with the strip ids to write (any format)")
     p.add_argument("--png", metavar="P", help="also render the strips to this PNG")
     p.add_argument("--complete", action="store_true", help="fail unless every face is in a strip")
-    p.add_argument("--name", help="which mesh of a multi-mesh PATTERN file")
+    add_name_option(p, "PATTERN")
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -50,14 +50,14 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from .. import strips
     from ..errors import ConfigError
-    from ..io import format_for, load, load_reference, save
-    from . import print_json
+    from ..io import format_for, save
+    from . import load_input, load_reference_input, print_json
 
     if args.method != "feasible" and not args.output and not args.png and not args.json:
         raise ConfigError("nothing to do: give -o OUT, --png P or --json")
     if args.output:
         format_for(args.output, mode="write")  # fail before the work
-    mesh = load(args.pattern, args.name)
+    mesh = load_input(args.pattern, args)
     if args.method == "feasible":
         ok, reason = strips.feasible(mesh)
         if args.json:
@@ -65,7 +65,7 @@ def run(args) -> int:
         else:
             print(f"{'decomposable' if ok else 'not decomposable'}: {reason}")
         return 0 if ok else 1
-    reference = load_reference(args.reference) if args.reference else None
+    reference = load_reference_input(args)
     dec = strips.decompose(mesh, args.method, reference=reference, require_complete=args.complete)
     report = strips.check(mesh, dec)
     tagged = dec.attach(mesh)

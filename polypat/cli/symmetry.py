@@ -24,17 +24,17 @@ examples:
 
 
 def register(subparsers) -> None:
-    from . import add_json_flag
+    from . import add_json_flag, add_name_option, add_reference_options
 
     p = subparsers.add_parser("symmetry", help=HELP, description=DESCRIPTION, epilog=EPILOG,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="action", metavar="ACTION")
     s = sub.add_parser("suggest", help="feasible symmetry kinds of a pattern")
     s.add_argument("pattern", metavar="PATTERN")
-    s.add_argument("--reference", metavar="REF", help="reference surface (for canonical strips)")
+    add_reference_options(s, "reference surface (for canonical strips)")
     s.add_argument("--strips", default="none", metavar="M",
                    help="strip decomposition to take into account: none (default), canonical, seed:..., N")
-    s.add_argument("--name", help="which mesh of a multi-mesh PATTERN file")
+    add_name_option(s, "PATTERN")
     add_json_flag(s)
     s.set_defaults(func=run_suggest)
     c = sub.add_parser("configure", help="store a symmetry configuration with a pattern")
@@ -44,36 +44,35 @@ def register(subparsers) -> None:
     c.add_argument("--element", type=int, metavar="I", help="assign to element I only, propagated")
     c.add_argument("--tile-type", metavar="T", help="assign to the faces of tile type T")
     c.add_argument("--strips", default="none", metavar="M", help="none, canonical, seed:<face>:<dir>, N")
-    c.add_argument("--reference", metavar="REF", help="reference surface (for canonical strips)")
+    add_reference_options(c, "reference surface (for canonical strips)")
     c.add_argument("--euclidean", action="store_true", help="Euclidean instead of affine symmetries")
     c.add_argument("--no-ring", action="store_true", help="only each center's own face(s), not the ring around")
     c.add_argument("--anchor", action="store_true",
                    help="store the open-pattern anchor with the configuration (face centers held within half a mean "
                         "edge along the surface when optimized)")
     c.add_argument("-o", "--output", required=True, metavar="OUT")
-    c.add_argument("--name", help="which mesh of a multi-mesh PATTERN file")
+    add_name_option(c, "PATTERN")
     add_json_flag(c)
     c.set_defaults(func=run_configure)
     p.set_defaults(func=lambda args: (p.print_help(), 1)[1])
 
 
-def _strips(mesh, spec, reference_path):
+def _strips(mesh, spec, args):
     if spec in (None, "", "none"):
         return None
     from .. import strips
-    from ..io import load_reference
+    from . import load_reference_input
 
-    reference = load_reference(reference_path) if reference_path else None
+    reference = load_reference_input(args)
     return strips.decompose(mesh, spec, reference=reference)
 
 
 def run_suggest(args) -> int:
     from .. import symmetry
-    from ..io import load
-    from . import print_json
+    from . import load_input, print_json
 
-    mesh = load(args.pattern, args.name)
-    dec = _strips(mesh, args.strips, args.reference)
+    mesh = load_input(args.pattern, args)
+    dec = _strips(mesh, args.strips, args)
     out = symmetry.suggest(mesh, strips=dec)
     if args.json:
         print_json({"pattern": mesh.metadata.get("pattern"), "strips": None if dec is None else dec.summary(),
@@ -90,12 +89,12 @@ def run_suggest(args) -> int:
 
 def run_configure(args) -> int:
     from .. import symmetry
-    from ..io import format_for, load, save
-    from . import print_json
+    from ..io import format_for, save
+    from . import load_input, print_json
 
     format_for(args.output, mode="write")
-    mesh = load(args.pattern, args.name)
-    dec = _strips(mesh, args.strips, args.reference)
+    mesh = load_input(args.pattern, args)
+    dec = _strips(mesh, args.strips, args)
     cfgs = [symmetry.configure(mesh, k, strips=dec, element=args.element, tile_type=args.tile_type,
                                ring=not args.no_ring, euclidean=args.euclidean) for k in args.kind]
     cfg = symmetry.combine(cfgs)

@@ -17,7 +17,7 @@ from ..errors import FormatError, MeshError, PolypatError
 from ..mesh import PolyMesh
 from .atomic import atomic_path
 
-__all__ = ["load", "load_reference", "match_units", "load_all", "save", "select", "format_for", "atomic_path"]
+__all__ = ["load", "load_reference", "match_units", "load_all", "save", "select", "choose", "format_for", "atomic_path"]
 
 
 @contextmanager
@@ -106,35 +106,72 @@ def select(meshes: Sequence[PolyMesh], name: str | None, path=None) -> list[Poly
         return list(meshes)
     chosen = [m for m in meshes if name in (m.name, m.metadata.get("prim_path"))]
     if not chosen:
-        names = ", ".join(str(m.name) for m in meshes)
-        raise FormatError(f"no mesh named {name!r}; the file holds: {names}", path=path)
+        raise FormatError(f"no mesh named {name!r}; the file holds: {_mesh_names(meshes)}", path=path)
     return chosen
 
 
+def _mesh_names(meshes: Sequence[PolyMesh]) -> str:
+    """The meshes' USD prim paths (their names in other formats), comma-separated."""
+    return ", ".join(str(m.metadata.get("prim_path") or m.name) for m in meshes)
+
+
+def choose(meshes: Sequence[PolyMesh], name: str | None, path=None, *, option: str = "name=") -> PolyMesh:
+    """The one mesh of a file: the only one, or the one called ``name``.
+
+    Parameters
+    ----------
+    meshes : sequence of PolyMesh
+        What :func:`load_all` read.
+    name : str, optional
+        Mesh name or USD prim path; needed when there are several meshes.
+    path : str or os.PathLike, optional
+        The file, for the error message.
+    option : str
+        How the caller chooses a mesh (``"--name"``, ``"input.mesh"``), named in the error.
+
+    Raises
+    ------
+    FormatError
+        Several meshes and no ``name``, or a ``name`` that fits none or several of them
+        (one line naming the file, listing the prim paths and ``option``).
+    """
+    chosen = select(meshes, name, path)
+    if len(chosen) == 1:
+        return chosen[0]
+    what = f"{len(chosen)} meshes" if name is None else f"{len(chosen)} meshes named {name!r}"
+    raise FormatError(f"holds {what} ({_mesh_names(chosen)}); choose one with {option} "
+                      "(prim path or name)", path=path)
+
+
 def load(path, name: str | None = None, *, validate: bool = True, repair: bool = False,
-         **options) -> PolyMesh:
+         option: str = "name=", **options) -> PolyMesh:
     """Read one mesh.
 
     Parameters
     ----------
     path : str or os.PathLike
     name : str, optional
-        Which mesh of a multi-mesh file (USD prim name or path); default: the
-        default prim's mesh, else the first.
+        Which mesh of a multi-mesh file (USD prim path or name, OBJ object
+        name); needed when the file holds more than one mesh.
     validate : bool
         Raise :class:`~polypat.errors.MeshError` naming the file and the first
         problems if the mesh is invalid.
     repair : bool
         Fix what is safe to fix (unused vertices, orientation) before validating.
+    option : str
+        How the caller chooses a mesh (e.g. ``"--name"``), named in the error
+        for a file with several meshes.
 
     Returns
     -------
     PolyMesh
+
+    Raises
+    ------
+    FormatError
+        The file holds several meshes and ``name`` does not pick one (see :func:`choose`).
     """
-    meshes = load_all(path, **options)
-    mesh = meshes[0]
-    if name is not None:
-        mesh = select(meshes, name, path)[0]
+    mesh = choose(load_all(path, **options), name, path, option=option)
     if repair:
         try:
             mesh = mesh.repaired()
@@ -150,16 +187,17 @@ def load(path, name: str | None = None, *, validate: bool = True, repair: bool =
 _REFERENCE_TOLERATED = {"non-manifold-vertex", "inconsistent-orientation", "zero-area-face", "unused-vertex"}
 
 
-def load_reference(path, name: str | None = None, **options) -> PolyMesh:
+def load_reference(path, name: str | None = None, *, option: str = "name=", **options) -> PolyMesh:
     """Read a reference surface: a triangle (or polygon) mesh to fit patterns to.
 
     Raises :class:`~polypat.errors.MeshError` naming the file for what breaks surface
     queries (no faces, NaN coordinates, bad indices, faces with < 3 corners or a repeated
     vertex, edges shared by more than two faces). Pinched vertices, slivers and unused
     vertices are accepted; an inconsistent orientation is repaired (faces re-oriented to
-    agree with their neighbours), as the normals of the reference must agree.
+    agree with their neighbours), as the normals of the reference must agree. ``name`` and
+    ``option`` choose the mesh of a multi-mesh file as in :func:`load`.
     """
-    mesh = load(path, name, validate=False, **options)
+    mesh = load(path, name, validate=False, option=option, **options)
     report = mesh.validate()
     fatal = [f for f in report.errors if f.code not in _REFERENCE_TOLERATED]
     if fatal:
