@@ -767,7 +767,10 @@ def mesh_base(
     if method == "isotropic" and big and mesh.boundary_edge_mask.any():
         report["warnings"] = [f"{big} faces of degree > 8 along the open boundary (isotropic remeshing keeps "
                               "every boundary vertex of the input); method 'field-aligned' avoids them"]
-    out.metadata.update({"base": report, "base_kind": kind})
+    from .io.usd import frame_metadata
+
+    # written in the reference's units and up axis
+    out.metadata.update({**frame_metadata(mesh), "base": report, "base_kind": kind})
     return out
 
 

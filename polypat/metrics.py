@@ -393,7 +393,8 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
         far = float(np.median(closeness)) if len(closeness) else 0.0
         if far > FAR_REFERENCE:
             warnings.append(f"the mesh lies {far:.3g} mean edge lengths (median) from the reference surface; "
-                            "are both in the same place and the same units? (optimize refuses this reference)")
+                            "are both in the same place and the same units? (optimize refuses this reference)"
+                            + ref.up_axis_hint(V, scale, FAR_REFERENCE))
         from .reference import SIZE_WARN
 
         size = ref.size_ratio(V)

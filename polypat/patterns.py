@@ -350,6 +350,9 @@ def generate(base: PolyMesh, pattern: str, *, reference=None, boundary: str = "c
         raise
     _check_output(desc.name, out)
     meta = out.metadata
+    from .io.usd import frame_metadata
+
+    meta.update(frame_metadata(base))  # the pattern is written in the base's units and up axis
     meta["pattern"] = name
     meta.setdefault("operator", desc.name)
     meta.setdefault("base_kind", kind)

@@ -234,19 +234,37 @@ class ReferenceSurface:
             self._recent = self._recent[-(_RECENT - 1):] + [(P.copy(), result.copy())]
         return result
 
-    def check_near(self, points, scale: float, what: str = "the pattern", limit: float = 5.0) -> float:
+    def check_near(self, points, scale: float, what: str = "the pattern", limit: float = 5.0,
+                   origin=None) -> float:
         """Median distance of ``points`` to the surface in units of ``scale``; raises
         :class:`~polypat.errors.MeshError` when it exceeds ``limit`` (the points and the
         surface are in different places or units, and fitting one to the other would only
-        collapse the points onto the surface)."""
+        collapse the points onto the surface). The message says so when the points would fit
+        turned between Y-up and Z-up about ``origin`` (the files' origin; default 0)."""
         P = np.asarray(points, dtype=float).reshape(-1, 3)
         if not len(P) or not scale > 0:
             return 0.0
         d = float(np.median(self.closest(P, exact=True).distances)) / float(scale)
         if d > limit:
             raise MeshError(f"{what} lies {d:.3g} mean edge lengths (median) from the reference surface; "
-                            "are both in the same place and the same units?")
+                            "are both in the same place and the same units?"
+                            + self.up_axis_hint(P, scale, limit, origin))
         return d
+
+    def up_axis_hint(self, points, scale: float, limit: float = 5.0, origin=None) -> str:
+        """A sentence for a "not near" message when ``points`` turned 90 degrees about the x axis
+        through ``origin`` (default 0; Y-up <-> Z-up) lie within ``limit`` mean edges (``scale``)
+        of the surface, else ``""``."""
+        o = np.zeros(3) if origin is None else np.asarray(origin, dtype=float).reshape(3)
+        P = np.asarray(points, dtype=float).reshape(-1, 3) - o
+        turns = {("reference", "pattern"): np.stack([P[:, 0], P[:, 2], -P[:, 1]], axis=1),
+                 ("pattern", "reference"): np.stack([P[:, 0], -P[:, 2], P[:, 1]], axis=1)}
+        for (y_up, z_up), Q in turns.items():
+            if float(np.median(self.closest(Q + o, exact=True).distances)) / float(scale) <= limit:
+                return (f" They fit turned 90 degrees about x: the {y_up} looks Y-up and the {z_up} Z-up "
+                        "(a Y-up USD stage is read as Z-up; OBJ, PLY, OFF, STL and glTF carry no up axis): "
+                        f"give the {y_up} as a Y-up USD stage, or both Z-up")
+        return ""
 
     def size_ratio(self, points) -> float:
         """The reference's bounding-box diagonal over that of ``points`` (inf for a single point)."""

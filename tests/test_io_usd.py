@@ -346,6 +346,53 @@ def test_y_up_centimeters_are_converted(tmp_path):
     assert UsdGeom.GetStageMetersPerUnit(Usd.Stage.Open(str(out))) == 0.01
 
 
+def _y_up(V):
+    """Z-up -> Y-up: (x, y, z) -> (x, z, -y)."""
+    return np.stack([V[:, 0], V[:, 2], -V[:, 1]], axis=1)
+
+
+def test_y_up_input_is_written_back_y_up(tmp_path):
+    # before: written Z-up, so a result referenced back into the Y-up scene lay on its side
+    base = polypat.load(Path(__file__).parents[1] / "samples" / "meshes" / "hex_patch.usda", "hex_patch")
+    path = tmp_path / "scene.usda"
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+    UsdGeom.SetStageMetersPerUnit(stage, 0.01)
+    um = UsdGeom.Mesh.Define(stage, "/Scene/base")
+    um.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(_y_up(base.vertices).astype(np.float32)))
+    um.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(base.face_counts.astype(np.int32)))
+    um.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(base.face_indices.astype(np.int32)))
+    stage.GetRootLayer().Save()
+    pattern = polypat.generate(polypat.load(path), "3.6.3.6")  # read Z-up; the pattern keeps the frame
+    out = tmp_path / "pattern.usda"
+    polypat.save(out, pattern)
+    written = Usd.Stage.Open(str(out))
+    assert UsdGeom.GetStageUpAxis(written) == UsdGeom.Tokens.y
+    assert UsdGeom.GetStageMetersPerUnit(written) == 0.01
+    points = np.asarray(UsdGeom.Mesh(written.GetPrimAtPath("/World/" + pattern.name)).GetPointsAttr().Get())
+    assert np.allclose(points, _y_up(pattern.vertices), atol=1e-4)  # in the scene's own frame
+    assert not validation_errors(out)
+    assert np.array_equal(polypat.load(out).vertices, pattern.vertices)
+    polypat.save(tmp_path / "z.usda", pattern, up_axis="Z")  # still a choice
+    assert UsdGeom.GetStageUpAxis(Usd.Stage.Open(str(tmp_path / "z.usda"))) == UsdGeom.Tokens.z
+
+
+def test_y_up_obj_reference_for_a_y_up_stage_names_the_up_axis(tmp_path):
+    # before: "... are both in the same place and the same units?" and no more
+    x, y = np.meshgrid(np.linspace(0, 10, 11), np.linspace(0, 6, 7))
+    V = np.stack([x.ravel(), y.ravel(), 0.05 * (x.ravel() - 5) ** 2 + 8], axis=1)
+    quads = [[r * 11 + c, r * 11 + c + 1, (r + 1) * 11 + c + 1, (r + 1) * 11 + c] for r in range(6) for c in range(10)]
+    tris = [t for q in quads for t in ([q[0], q[1], q[2]], [q[0], q[2], q[3]])]
+    polypat.save(tmp_path / "ref.obj", PolyMesh(_y_up(V), tris))  # the Y-up scene's coordinates, no up axis
+    polypat.save(tmp_path / "pattern.usda", PolyMesh(V, quads, name="p"), up_axis="Y")
+    pattern, ref = polypat.load(tmp_path / "pattern.usda"), polypat.load_reference(tmp_path / "ref.obj")
+    with pytest.raises(polypat.PolypatError, match="fit turned 90 degrees about x: the reference looks Y-up"):
+        polypat.optimize(pattern, ref, iterations=1)
+    warnings = polypat.metrics.compute(pattern, ref).warnings
+    assert len(warnings) == 1 and "the reference looks Y-up and the pattern Z-up" in warnings[0]
+    polypat.optimize(polypat.load(tmp_path / "pattern.usda").with_vertices(_y_up(V)), ref, iterations=1)
+
+
 def test_left_handed_and_transforms_are_baked(tmp_path):
     path = tmp_path / "lh.usda"
     _foreign_stage(path, up="Z", mpu=1.0, orientation="leftHanded", xform=(10, 0, 0))

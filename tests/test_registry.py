@@ -221,7 +221,7 @@ def test_example_plugin_operator_works(example_site, monkeypatch, plugin_autoloa
     try:
         reg = polypat.get_registry()
         op = reg.get("pattern", "example-centroid-subdivision").factory()
-        base = polypat.load(ROOT / "samples" / "meshes" / "hex_patch.usda")
+        base = polypat.load(ROOT / "samples" / "meshes" / "hex_patch.usda", "hex_patch")
         out = op.apply(base)
         assert (out.n_vertices, out.n_faces) == (base.n_vertices + base.n_faces, base.n_corners)
         assert out.degree_histogram() == {3: 6 * base.n_faces}
@@ -259,7 +259,7 @@ def test_a_failing_third_party_operator_is_named(tmp_path, monkeypatch, plugin_a
     monkeypatch.syspath_prepend(str(site))
     reset_registry()
     try:
-        base = polypat.load(ROOT / "samples" / "meshes" / "hex_patch.usda")
+        base = polypat.load(ROOT / "samples" / "meshes" / "hex_patch.usda", "hex_patch")
         with pytest.raises(PluginError, match=r"pattern operator 'my-badop' of plugin 'badop' \(bad-op-dist 0\.3\) "
                                               r"failed: ValueError: boom in plugin operator"):
             polypat.generate(base, "my-badop")
@@ -332,13 +332,13 @@ def test_garbage_from_a_pattern_operator_is_refused_naming_it(local_plugin, tmp_
             return result(base)
 
     local_plugin(providing(PatternDescriptor(name="garbage", description="", factory=Garbage)))
-    base = polypat.load(ROOT / "samples" / "meshes" / "hex_patch.usda")
+    base = polypat.load(ROOT / "samples" / "meshes" / "hex_patch.usda", "hex_patch")
     with pytest.raises(PluginError, match=r"^pattern operator 'garbage' of plugin 'local' \(local-dist 1\.0\) "
                        + re.escape(problem)):
         polypat.generate(base, "garbage")
     out = tmp_path / "out.usda"
-    assert main(["pattern", str(ROOT / "samples" / "meshes" / "hex_patch.usda"), "--pattern", "garbage",
-                 "-o", str(out)]) == 2
+    assert main(["pattern", str(ROOT / "samples" / "meshes" / "hex_patch.usda"), "--name", "hex_patch",
+                 "--pattern", "garbage", "-o", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("polypat: error: pattern operator 'garbage' of plugin 'local'") and not out.exists()
 

@@ -2,7 +2,8 @@
 
 Writing
 -------
-One stage, ``upAxis = "Z"``, ``metersPerUnit`` and ``defaultPrim`` authored, a
+One stage, ``upAxis`` (Z, or Y for meshes read from a Y-up stage: their points
+are rotated back), ``metersPerUnit`` and ``defaultPrim`` authored, a
 root ``Xform`` (default ``/World``) and one ``UsdGeom.Mesh`` per
 :class:`~polypat.mesh.PolyMesh` named after ``mesh.name``:
 
@@ -51,15 +52,23 @@ from ..mesh import PolyMesh
 from . import usd_schema
 from .atomic import atomic_path
 
-__all__ = ["formats", "read_usd", "write_usd", "UNITS", "TILE_TYPE_KEY", "TILE_FAMILY"]
+__all__ = ["formats", "read_usd", "write_usd", "UNITS", "FRAME_KEYS", "frame_metadata", "TILE_TYPE_KEY", "TILE_FAMILY"]
 
 log = logging.getLogger(__name__)
 
 #: face attribute written as UsdGeom.Subset family (one subset per tile type)
 TILE_TYPE_KEY = "polypat:tile_type"
 TILE_FAMILY = "polypat:tileType"
-#: metadata keys set by the reader (never written back)
+#: metadata keys set by the reader (never written back as metadata)
 _READER_KEYS = ("prim_path", "meters_per_unit", "source_up_axis")
+#: the reader's keys that describe the stage's frame: meshes made from a mesh keep them, so
+#: that the result is written in the units and with the up axis of its input
+FRAME_KEYS = ("meters_per_unit", "source_up_axis")
+
+
+def frame_metadata(mesh: PolyMesh) -> dict:
+    """The :data:`FRAME_KEYS` of ``mesh.metadata`` (units and up axis of the stage it came from)."""
+    return {k: mesh.metadata[k] for k in FRAME_KEYS if k in mesh.metadata}
 #: named units for ``units=`` / ``meters_per_unit=``
 UNITS = {"m": 1.0, "meters": 1.0, "cm": 0.01, "mm": 0.001, "km": 1000.0, "in": 0.0254, "ft": 0.3048}
 
@@ -220,7 +229,7 @@ def _vt_to_numpy(value) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------- write
-def write_usd(path, meshes, *, meters_per_unit=None, up_axis: str = "Z", root: str = "World",
+def write_usd(path, meshes, *, meters_per_unit=None, up_axis: str | None = None, root: str = "World",
               double_points: bool = True, history=None) -> None:
     """Write ``meshes`` to a USD stage at ``path`` atomically.
 
@@ -232,8 +241,10 @@ def write_usd(path, meshes, *, meters_per_unit=None, up_axis: str = "Z", root: s
     meters_per_unit : float or str, optional
         The stage unit; default: the meshes' ``metadata["meters_per_unit"]``
         if they agree, else 1.0 (meters). Names such as ``"cm"`` work too.
-    up_axis : {"Z", "Y"}
-        Z (polypat's convention) or Y (points are rotated on write).
+    up_axis : {"Z", "Y"}, optional
+        The stage's ``upAxis``: Z (polypat's convention) or Y (points are rotated
+        on write); default: the up axis of the stage the meshes were read from
+        (``metadata["source_up_axis"]``, set for Y-up stages) if they agree, else Z.
     root : str
         Name of the root Xform, the stage's default prim.
     double_points : bool
@@ -249,6 +260,9 @@ def write_usd(path, meshes, *, meters_per_unit=None, up_axis: str = "Z", root: s
         units = {m.metadata.get("meters_per_unit") for m in meshes} - {None}
         meters_per_unit = units.pop() if len(units) == 1 else 1.0
     mpu = _unit_scale(meters_per_unit)
+    if up_axis is None:
+        axes = {str(m.metadata.get("source_up_axis", "Z")).upper() for m in meshes}
+        up_axis = axes.pop() if len(axes) == 1 else "Z"
     up = str(up_axis).upper()
     if up not in ("Z", "Y"):
         raise FormatError(f"up_axis must be 'Z' or 'Y', got {up_axis!r}")

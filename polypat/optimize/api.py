@@ -173,7 +173,7 @@ def optimize(
     ref = _normalized_reference(reference, mesh, frame)
     size_warning = None
     if ref is not None:
-        ref.check_near(frame.to_normalized(mesh.vertices), 1.0)
+        ref.check_near(frame.to_normalized(mesh.vertices), 1.0, origin=frame.to_normalized(np.zeros(3)))
         size_warning = ref.check_size(frame.to_normalized(mesh.vertices))
     fixed = np.zeros(mesh.n_vertices, dtype=bool)
     if fixed_vertices is not None:
