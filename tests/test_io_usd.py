@@ -393,6 +393,43 @@ def test_y_up_obj_reference_for_a_y_up_stage_names_the_up_axis(tmp_path):
     polypat.optimize(polypat.load(tmp_path / "pattern.usda").with_vertices(_y_up(V)), ref, iterations=1)
 
 
+def test_hole_faces_are_no_panels_and_are_written_back(tmp_path):
+    # before: hole faces were read (and optimized) as panels, and written back without holeIndices
+    x, y = np.meshgrid(np.arange(5.0), np.arange(5.0))
+    V = np.stack([x.ravel(), y.ravel(), 0.02 * x.ravel() ** 2], axis=1)
+    quads = [[r * 5 + c, r * 5 + c + 1, (r + 1) * 5 + c + 1, (r + 1) * 5 + c] for r in range(4) for c in range(4)]
+    path = tmp_path / "roof.usda"
+    stage = Usd.Stage.CreateNew(str(path))
+    um = UsdGeom.Mesh.Define(stage, "/roof")
+    um.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(V.astype(np.float32)))
+    um.CreateFaceVertexCountsAttr(Vt.IntArray([4] * 16))
+    um.CreateFaceVertexIndicesAttr(Vt.IntArray([int(i) for q in quads for i in q]))
+    um.CreateHoleIndicesAttr(Vt.IntArray([5, 15]))  # an opening inside, and a corner panel left out
+    api = UsdGeom.PrimvarsAPI(um)
+    api.CreatePrimvar("panel", Sdf.ValueTypeNames.IntArray, UsdGeom.Tokens.uniform).Set(Vt.IntArray(list(range(16))))
+    api.CreatePrimvar("corner", Sdf.ValueTypeNames.FloatArray, UsdGeom.Tokens.faceVarying).Set(
+        Vt.FloatArray([float(i) for i in range(64)]))
+    stage.GetRootLayer().Save()
+    m = polypat.load(path)
+    keep = [f for f in range(16) if f not in (5, 15)]
+    assert m.n_faces == 14 and m.face_indices.tolist() == [i for f in keep for i in quads[f]]
+    assert m.face_data["panel"].tolist() == keep
+    assert m.corner_data["corner"].tolist() == [4.0 * f + k for f in keep for k in range(4)]
+    out = tmp_path / "out.usda"
+    moved = m.with_vertices(m.vertices + [0, 0, 0.5])  # what optimize returns: same vertices, moved
+    moved.face_data["polypat:tile_type"] = np.array(["quad"] * 14)
+    polypat.save(out, moved)
+    written_stage = Usd.Stage.Open(str(out))
+    written = UsdGeom.Mesh(written_stage.GetPrimAtPath("/World/roof"))
+    assert list(written.GetHoleIndicesAttr().Get()) == [14, 15]
+    assert list(written.GetFaceVertexIndicesAttr().Get())[-8:] == quads[5] + quads[15]
+    assert not validation_errors(out)
+    back = polypat.load(out)
+    assert back.face_indices.tolist() == m.face_indices.tolist()
+    assert back.metadata["usd_holes"] == m.metadata["usd_holes"]
+    assert back.face_data["panel"].tolist() == keep
+
+
 def test_left_handed_and_transforms_are_baked(tmp_path):
     path = tmp_path / "lh.usda"
     _foreign_stage(path, up="Z", mpu=1.0, orientation="leftHanded", xform=(10, 0, 0))

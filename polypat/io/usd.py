@@ -33,6 +33,12 @@ Every ``UsdGeom.Mesh`` of the stage (meshes under the default prim first),
 world transforms baked in, Y-up stages rotated to Z-up, left-handed meshes
 re-oriented. ``mesh.name`` is the prim name, ``metadata["prim_path"]`` its path,
 ``metadata["meters_per_unit"]`` the stage's unit (``units=`` converts).
+Faces listed in ``holeIndices`` are no panels: they are dropped with their
+``uniform`` / ``faceVarying`` values and kept in ``metadata["usd_holes"]``
+(vertex count, their counts and indices); a mesh with the same vertex count
+(e.g. optimized) gets them back on write, after its own faces, as
+``holeIndices`` (their primvar values zero, the tile subsets then
+``nonOverlapping``).
 Files open in plain USD without polypat's schema; they also read back here
 without it (the authored ``polypat:*`` values are used directly).
 """
@@ -60,7 +66,7 @@ log = logging.getLogger(__name__)
 TILE_TYPE_KEY = "polypat:tile_type"
 TILE_FAMILY = "polypat:tileType"
 #: metadata keys set by the reader (never written back as metadata)
-_READER_KEYS = ("prim_path", "meters_per_unit", "source_up_axis")
+_READER_KEYS = ("prim_path", "meters_per_unit", "source_up_axis", "usd_holes")
 #: the reader's keys that describe the stage's frame: meshes made from a mesh keep them, so
 #: that the result is written in the units and with the up axis of its input
 FRAME_KEYS = ("meters_per_unit", "source_up_axis")
@@ -359,22 +365,31 @@ def _write_mesh(stage, prim_path: str, mesh: PolyMesh, y_up: bool, double_points
         um.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Vec3d(*map(float, offset)))
         V = V - offset
     _set_points(um, V, double_points)
-    um.CreateFaceVertexCountsAttr().Set(Vt.IntArray.FromNumpy(mesh.face_counts.astype(np.int32)))
-    um.CreateFaceVertexIndicesAttr().Set(Vt.IntArray.FromNumpy(mesh.face_indices.astype(np.int32)))
+    counts, indices = mesh.face_counts, mesh.face_indices
+    face_data, corner_data = mesh.face_data, mesh.corner_data
+    hole_counts, hole_indices = _holes_to_write(mesh)
+    if len(hole_counts):  # the hole faces read from USD go back, after the panels, as holeIndices
+        counts, indices = np.concatenate([counts, hole_counts]), np.concatenate([indices, hole_indices])
+        face_data, corner_data = _padded(face_data, len(hole_counts)), _padded(corner_data, len(hole_indices))
+        um.CreateHoleIndicesAttr().Set(Vt.IntArray.FromNumpy(
+            np.arange(mesh.n_faces, len(counts), dtype=np.int32)))
+    um.CreateFaceVertexCountsAttr().Set(Vt.IntArray.FromNumpy(counts.astype(np.int32)))
+    um.CreateFaceVertexIndicesAttr().Set(Vt.IntArray.FromNumpy(indices.astype(np.int32)))
     um.CreateSubdivisionSchemeAttr().Set(UsdGeom.Tokens.none)
     um.CreateOrientationAttr().Set(UsdGeom.Tokens.rightHanded)
 
     pv_api = UsdGeom.PrimvarsAPI(prim)
     used: set[str] = set()
-    face_data = mesh.face_data
-    tile = face_data.get(TILE_TYPE_KEY)
+    tile = mesh.face_data.get(TILE_TYPE_KEY)
     if tile is not None and tile.dtype.kind in "USO" and tile.ndim == 1:
-        # the uniform primvar (below) for viewers and scripts, subsets for material binding / selection
-        _write_tile_subsets(stage, um, np.asarray(tile, dtype=str))
+        # the uniform primvar (below) for viewers and scripts, subsets for material binding / selection;
+        # hole faces are in none of them
+        _write_tile_subsets(stage, um, np.asarray(tile, dtype=str), UsdGeom.Tokens.nonOverlapping
+                            if len(hole_counts) else UsdGeom.Tokens.partition)
     for data, interp in (
         (mesh.vertex_data, UsdGeom.Tokens.vertex),
         (face_data, UsdGeom.Tokens.uniform),
-        (mesh.corner_data, UsdGeom.Tokens.faceVarying),
+        (corner_data, UsdGeom.Tokens.faceVarying),
     ):
         for key, arr in data.items():
             arr = np.asarray(arr)
@@ -410,6 +425,28 @@ def _write_mesh(stage, prim_path: str, mesh: PolyMesh, y_up: bool, double_points
     return um
 
 
+def _holes_to_write(mesh: PolyMesh) -> tuple[np.ndarray, np.ndarray]:
+    """(face counts, face indices) of the hole faces recorded on read (``metadata["usd_holes"]``),
+    empty when there are none or the mesh no longer has the vertices they were recorded on."""
+    holes = mesh.metadata.get("usd_holes")
+    empty = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    if not isinstance(holes, dict):
+        return empty
+    counts = np.asarray(holes.get("face_counts", []), dtype=np.int64)
+    indices = np.asarray(holes.get("face_indices", []), dtype=np.int64)
+    if holes.get("n_vertices") != mesh.n_vertices or counts.sum() != len(indices):
+        log.warning("mesh %s: its %d USD hole faces were recorded on other vertices; not written",
+                    mesh.name, len(counts))
+        return empty
+    return counts, indices
+
+
+def _padded(data: dict, k: int) -> dict:
+    """Per-face or per-corner arrays with ``k`` more rows of zeros (empty strings, False)."""
+    return {key: np.concatenate([np.asarray(a), np.zeros((k, *np.shape(a)[1:]), dtype=np.asarray(a).dtype)])
+            for key, a in data.items()}
+
+
 def _primvar_name(Sdf, Tf, key: str, used: set[str], interp: str) -> str:
     name = key
     if not Sdf.Path.IsValidNamespacedIdentifier(name) or name.startswith("primvars:"):
@@ -426,7 +463,7 @@ def _primvar_name(Sdf, Tf, key: str, used: set[str], interp: str) -> str:
     return name
 
 
-def _write_tile_subsets(stage, um, tile: np.ndarray) -> None:
+def _write_tile_subsets(stage, um, tile: np.ndarray, family_type) -> None:
     Gf, Sdf, Tf, Usd, UsdGeom, Vt = _pxr()
     values, inverse = np.unique(tile, return_inverse=True)
     order = np.argsort(inverse, kind="stable")
@@ -436,8 +473,7 @@ def _write_tile_subsets(stage, um, tile: np.ndarray) -> None:
         faces = np.sort(order[bounds[i] : bounds[i + 1]]).astype(np.int32)
         name = _valid_name(Tf, f"tile_{value}", used, "tile")
         subset = UsdGeom.Subset.CreateGeomSubset(
-            um, name, UsdGeom.Tokens.face, Vt.IntArray.FromNumpy(faces), TILE_FAMILY,
-            UsdGeom.Tokens.partition,
+            um, name, UsdGeom.Tokens.face, Vt.IntArray.FromNumpy(faces), TILE_FAMILY, family_type,
         )
         subset.GetPrim().CreateAttribute("polypat:tileType", Sdf.ValueTypeNames.String, custom=True).Set(
             str(value)
@@ -676,6 +712,14 @@ def _read_mesh(prim, cache, time, path) -> PolyMesh | None:
     _read_pattern(prim, metadata)
     _read_symmetry(prim, metadata)
     metadata["prim_path"] = where
+    holes = _get(um.GetHoleIndicesAttr(), time)
+    if holes is not None and len(holes):
+        counts, idx, hole_counts, hole_idx = _drop_holes(counts, idx, np.asarray(holes, dtype=np.int64), data,
+                                                         path, where)
+        if flip:
+            hole_idx = PolyMesh(V, face_counts=hole_counts, face_indices=hole_idx).flipped().face_indices
+        metadata["usd_holes"] = {"n_vertices": n, "face_counts": hole_counts.tolist(),
+                                 "face_indices": hole_idx.tolist()}
     mesh = PolyMesh(
         V, face_counts=counts, face_indices=idx, vertex_data=data["vertex"], face_data=data["face"],
         corner_data=data["corner"], name=prim.GetCustomDataByKey("polypat:name") or prim.GetName(),
@@ -684,6 +728,22 @@ def _read_mesh(prim, cache, time, path) -> PolyMesh | None:
     if flip:
         mesh = mesh.flipped()
     return mesh
+
+
+def _drop_holes(counts, idx, holes, data, path, where):
+    """Remove the faces ``holes`` (``holeIndices``) and their per-face and per-corner values (``data``,
+    in place); return the other faces' counts and indices, then the hole faces'."""
+    m = len(counts)
+    if holes.min() < 0 or holes.max() >= m:
+        raise FormatError(f"mesh {where}: holeIndices out of range (the mesh has {m} faces)", path=path)
+    hole = np.zeros(m, dtype=bool)
+    hole[holes] = True
+    corner_hole = np.repeat(hole, counts)
+    for key, arr in data["face"].items():
+        data["face"][key] = arr[~hole]
+    for key, arr in data["corner"].items():
+        data["corner"][key] = arr[~corner_hole]
+    return counts[~hole], idx[~corner_hole], counts[hole], idx[corner_hole]
 
 
 def _read_tile_subsets(um, n_faces: int, path, where) -> np.ndarray | None:
