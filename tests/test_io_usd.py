@@ -430,6 +430,34 @@ def test_hole_faces_are_no_panels_and_are_written_back(tmp_path):
     assert back.face_data["panel"].tolist() == keep
 
 
+def test_primvar_role_types_and_indices_survive(tmp_path):
+    # before: texCoord2f[] st came back float2[], indexed primvars expanded
+    quads = [[0, 1, 4, 3], [1, 2, 5, 4]]
+    path = tmp_path / "uv.usda"
+    stage = Usd.Stage.CreateNew(str(path))
+    um = UsdGeom.Mesh.Define(stage, "/m")
+    um.CreatePointsAttr(Vt.Vec3fArray([(0, 0, 0), (1, 0, 0), (2, 0, 0), (0, 1, 0), (1, 1, 0), (2, 1, 0)]))
+    um.CreateFaceVertexCountsAttr(Vt.IntArray([4, 4]))
+    um.CreateFaceVertexIndicesAttr(Vt.IntArray([i for q in quads for i in q]))
+    api = UsdGeom.PrimvarsAPI(um)
+    st = api.CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.faceVarying)
+    st.Set(Vt.Vec2fArray([(0, 0), (1, 0), (1, 1), (0, 1)]))
+    st.SetIndices(Vt.IntArray([0, 1, 2, 3, 0, 1, 2, 3]))
+    api.CreatePrimvar("rest", Sdf.ValueTypeNames.Point3fArray, UsdGeom.Tokens.vertex).Set(um.GetPointsAttr().Get())
+    stage.GetRootLayer().Save()
+    m = polypat.load(path)
+    out = tmp_path / "out.usda"
+    polypat.save(out, m.with_vertices(m.vertices + [0, 0, 1]))  # optimize's case: the same vertex count
+    written_stage = Usd.Stage.Open(str(out))
+    written = UsdGeom.PrimvarsAPI(written_stage.GetPrimAtPath("/World/m"))
+    st2, rest2 = written.GetPrimvar("st"), written.GetPrimvar("rest")
+    assert str(st2.GetTypeName()) == "texCoord2f[]" and str(rest2.GetTypeName()) == "point3f[]"
+    assert list(st2.GetIndices()) == [0, 1, 2, 3, 0, 1, 2, 3]
+    assert np.array_equal(np.asarray(st2.Get()), np.asarray(st.Get()))
+    assert not validation_errors(out)
+    assert np.array_equal(polypat.load(out).corner_data["st"], m.corner_data["st"])
+
+
 def test_left_handed_and_transforms_are_baked(tmp_path):
     path = tmp_path / "lh.usda"
     _foreign_stage(path, up="Z", mpu=1.0, orientation="leftHanded", xform=(10, 0, 0))

@@ -39,6 +39,10 @@ Faces listed in ``holeIndices`` are no panels: they are dropped with their
 (e.g. optimized) gets them back on write, after its own faces, as
 ``holeIndices`` (their primvar values zero, the tile subsets then
 ``nonOverlapping``).
+Primvars with a role type name (``texCoord2f[] st``, ``point3f[]``,
+``color3f[]``) or indices are read as plain (expanded) arrays;
+``metadata["usd_primvars"]`` records the type name and indexing, and the writer
+uses them again (the indices recomputed from the values).
 Files open in plain USD without polypat's schema; they also read back here
 without it (the authored ``polypat:*`` values are used directly).
 """
@@ -66,7 +70,7 @@ log = logging.getLogger(__name__)
 TILE_TYPE_KEY = "polypat:tile_type"
 TILE_FAMILY = "polypat:tileType"
 #: metadata keys set by the reader (never written back as metadata)
-_READER_KEYS = ("prim_path", "meters_per_unit", "source_up_axis", "usd_holes")
+_READER_KEYS = ("prim_path", "meters_per_unit", "source_up_axis", "usd_holes", "usd_primvars")
 #: the reader's keys that describe the stage's frame: meshes made from a mesh keep them, so
 #: that the result is written in the units and with the up axis of its input
 FRAME_KEYS = ("meters_per_unit", "source_up_axis")
@@ -386,16 +390,25 @@ def _write_mesh(stage, prim_path: str, mesh: PolyMesh, y_up: bool, double_points
         # hole faces are in none of them
         _write_tile_subsets(stage, um, np.asarray(tile, dtype=str), UsdGeom.Tokens.nonOverlapping
                             if len(hole_counts) else UsdGeom.Tokens.partition)
-    for data, interp in (
-        (mesh.vertex_data, UsdGeom.Tokens.vertex),
-        (face_data, UsdGeom.Tokens.uniform),
-        (corner_data, UsdGeom.Tokens.faceVarying),
+    records = mesh.metadata.get("usd_primvars")
+    records = records if isinstance(records, dict) else {}
+    for data, interp, kind in (
+        (mesh.vertex_data, UsdGeom.Tokens.vertex, "vertex"),
+        (face_data, UsdGeom.Tokens.uniform, "face"),
+        (corner_data, UsdGeom.Tokens.faceVarying, "corner"),
     ):
         for key, arr in data.items():
             arr = np.asarray(arr)
             type_name, values, elem = _value_type(Sdf, key, arr)
+            record = records.get(f"{kind}:{key}") or {}
+            read_type = Sdf.ValueTypeNames.Find(str(record.get("type", "")))
+            if read_type and read_type.type == type_name.type:  # the same values: keep the role name
+                type_name = read_type
             pv_name = _primvar_name(Sdf, Tf, key, used, str(interp))
             pv = pv_api.CreatePrimvar(pv_name, type_name, interp, elem if elem > 1 else -1)
+            if record.get("indexed") and not isinstance(values, list) and len(values) and elem == 1:
+                values, indices = _indexed(values)
+                pv.SetIndices(Vt.IntArray.FromNumpy(indices.reshape(-1).astype(np.int32)))
             pv.Set(_to_vt(Vt, Sdf, type_name, values))
             attr = pv.GetAttr()
             if pv_name != key:
@@ -423,6 +436,15 @@ def _write_mesh(stage, prim_path: str, mesh: PolyMesh, y_up: bool, double_points
             raise FormatError(f"metadata of mesh {mesh.name or prim_path!r} is not JSON-serializable: {exc}")
         prim.CreateAttribute("polypat:metadata", Sdf.ValueTypeNames.String, custom=True).Set(text)
     return um
+
+
+def _indexed(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct rows of ``values`` in order of first appearance, and each row's index into them."""
+    unique, first, inverse = np.unique(values, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first)
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    return unique[order], rank[inverse.reshape(-1)]
 
 
 def _holes_to_write(mesh: PolyMesh) -> tuple[np.ndarray, np.ndarray]:
@@ -669,6 +691,7 @@ def _read_mesh(prim, cache, time, path) -> PolyMesh | None:
     n, m, H = len(V), len(counts), len(idx)
     data = {"vertex": {}, "face": {}, "corner": {}}
     lengths = {"vertex": n, "face": m, "corner": H}
+    primvars = {}  # role type names and indexing of the primvars read
     for pv in UsdGeom.PrimvarsAPI(prim).GetPrimvarsWithValues():
         interp = pv.GetInterpolation()
         target = {"vertex": "vertex", "varying": "vertex", "uniform": "face", "faceVarying": "corner"}.get(
@@ -695,6 +718,8 @@ def _read_mesh(prim, cache, time, path) -> PolyMesh | None:
                         path, where, key, arr.shape[0], interp, lengths[target])
             continue
         data[target][str(key)] = arr
+        if attr.GetTypeName().role or pv.IsIndexed():  # written back with these (e.g. texCoord2f[] st)
+            primvars[f"{target}:{key}"] = {"type": str(attr.GetTypeName()), "indexed": bool(pv.IsIndexed())}
     if TILE_TYPE_KEY not in data["face"]:  # written by another tool: subsets only
         tile = _read_tile_subsets(um, m, path, where)
         if tile is not None:
@@ -712,6 +737,8 @@ def _read_mesh(prim, cache, time, path) -> PolyMesh | None:
     _read_pattern(prim, metadata)
     _read_symmetry(prim, metadata)
     metadata["prim_path"] = where
+    if primvars:
+        metadata["usd_primvars"] = primvars
     holes = _get(um.GetHoleIndicesAttr(), time)
     if holes is not None and len(holes):
         counts, idx, hole_counts, hole_idx = _drop_holes(counts, idx, np.asarray(holes, dtype=np.int64), data,
