@@ -351,13 +351,14 @@ def generate(base: PolyMesh, pattern: str, *, reference=None, boundary: str = "c
         raise
     _check_output(desc.name, out)
     meta = out.metadata
+    from .io.usd import frame_metadata
+
+    meta.update(frame_metadata(base))  # the pattern is written in the base's units and up axis
     meta["pattern"] = name
     meta.setdefault("operator", desc.name)
     meta.setdefault("base_kind", kind)
     meta.setdefault("options", {})
     meta["boundary"] = boundary
-    if "meters_per_unit" in base.metadata:  # a base in mm stays in mm (USD metersPerUnit)
-        meta["meters_per_unit"] = base.metadata["meters_per_unit"]
     if desc.chiral:
         meta["hand"] = hand
     if reference is not None:

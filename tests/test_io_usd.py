@@ -346,6 +346,118 @@ def test_y_up_centimeters_are_converted(tmp_path):
     assert UsdGeom.GetStageMetersPerUnit(Usd.Stage.Open(str(out))) == 0.01
 
 
+def _y_up(V):
+    """Z-up -> Y-up: (x, y, z) -> (x, z, -y)."""
+    return np.stack([V[:, 0], V[:, 2], -V[:, 1]], axis=1)
+
+
+def test_y_up_input_is_written_back_y_up(tmp_path):
+    # before: written Z-up, so a result referenced back into the Y-up scene lay on its side
+    base = polypat.load(Path(__file__).parents[1] / "samples" / "meshes" / "hex_patch.usda", "hex_patch")
+    path = tmp_path / "scene.usda"
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+    UsdGeom.SetStageMetersPerUnit(stage, 0.01)
+    um = UsdGeom.Mesh.Define(stage, "/Scene/base")
+    um.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(_y_up(base.vertices).astype(np.float32)))
+    um.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(base.face_counts.astype(np.int32)))
+    um.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(base.face_indices.astype(np.int32)))
+    stage.GetRootLayer().Save()
+    pattern = polypat.generate(polypat.load(path), "3.6.3.6")  # read Z-up; the pattern keeps the frame
+    out = tmp_path / "pattern.usda"
+    polypat.save(out, pattern)
+    written = Usd.Stage.Open(str(out))
+    assert UsdGeom.GetStageUpAxis(written) == UsdGeom.Tokens.y
+    assert UsdGeom.GetStageMetersPerUnit(written) == 0.01
+    points = np.asarray(UsdGeom.Mesh(written.GetPrimAtPath("/World/" + pattern.name)).GetPointsAttr().Get())
+    assert np.allclose(points, _y_up(pattern.vertices), atol=1e-4)  # in the scene's own frame
+    assert not validation_errors(out)
+    assert np.array_equal(polypat.load(out).vertices, pattern.vertices)
+    polypat.save(tmp_path / "z.usda", pattern, up_axis="Z")  # still a choice
+    assert UsdGeom.GetStageUpAxis(Usd.Stage.Open(str(tmp_path / "z.usda"))) == UsdGeom.Tokens.z
+
+
+def test_y_up_obj_reference_for_a_y_up_stage_names_the_up_axis(tmp_path):
+    # before: "... are both in the same place and the same units?" and no more
+    x, y = np.meshgrid(np.linspace(0, 10, 11), np.linspace(0, 6, 7))
+    V = np.stack([x.ravel(), y.ravel(), 0.05 * (x.ravel() - 5) ** 2 + 8], axis=1)
+    quads = [[r * 11 + c, r * 11 + c + 1, (r + 1) * 11 + c + 1, (r + 1) * 11 + c] for r in range(6) for c in range(10)]
+    tris = [t for q in quads for t in ([q[0], q[1], q[2]], [q[0], q[2], q[3]])]
+    polypat.save(tmp_path / "ref.obj", PolyMesh(_y_up(V), tris))  # the Y-up scene's coordinates, no up axis
+    polypat.save(tmp_path / "pattern.usda", PolyMesh(V, quads, name="p"), up_axis="Y")
+    pattern, ref = polypat.load(tmp_path / "pattern.usda"), polypat.load_reference(tmp_path / "ref.obj")
+    with pytest.raises(polypat.PolypatError, match="fit turned 90 degrees about x: the reference looks Y-up"):
+        polypat.optimize(pattern, ref, iterations=1)
+    warnings = polypat.metrics.compute(pattern, ref).warnings
+    assert len(warnings) == 1 and "the reference looks Y-up and the pattern Z-up" in warnings[0]
+    polypat.optimize(polypat.load(tmp_path / "pattern.usda").with_vertices(_y_up(V)), ref, iterations=1)
+
+
+def test_hole_faces_are_no_panels_and_are_written_back(tmp_path):
+    # before: hole faces were read (and optimized) as panels, and written back without holeIndices
+    x, y = np.meshgrid(np.arange(5.0), np.arange(5.0))
+    V = np.stack([x.ravel(), y.ravel(), 0.02 * x.ravel() ** 2], axis=1)
+    quads = [[r * 5 + c, r * 5 + c + 1, (r + 1) * 5 + c + 1, (r + 1) * 5 + c] for r in range(4) for c in range(4)]
+    path = tmp_path / "roof.usda"
+    stage = Usd.Stage.CreateNew(str(path))
+    um = UsdGeom.Mesh.Define(stage, "/roof")
+    um.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(V.astype(np.float32)))
+    um.CreateFaceVertexCountsAttr(Vt.IntArray([4] * 16))
+    um.CreateFaceVertexIndicesAttr(Vt.IntArray([int(i) for q in quads for i in q]))
+    um.CreateHoleIndicesAttr(Vt.IntArray([5, 15]))  # an opening inside, and a corner panel left out
+    api = UsdGeom.PrimvarsAPI(um)
+    api.CreatePrimvar("panel", Sdf.ValueTypeNames.IntArray, UsdGeom.Tokens.uniform).Set(Vt.IntArray(list(range(16))))
+    api.CreatePrimvar("corner", Sdf.ValueTypeNames.FloatArray, UsdGeom.Tokens.faceVarying).Set(
+        Vt.FloatArray([float(i) for i in range(64)]))
+    stage.GetRootLayer().Save()
+    m = polypat.load(path)
+    keep = [f for f in range(16) if f not in (5, 15)]
+    assert m.n_faces == 14 and m.face_indices.tolist() == [i for f in keep for i in quads[f]]
+    assert m.face_data["panel"].tolist() == keep
+    assert m.corner_data["corner"].tolist() == [4.0 * f + k for f in keep for k in range(4)]
+    out = tmp_path / "out.usda"
+    moved = m.with_vertices(m.vertices + [0, 0, 0.5])  # what optimize returns: same vertices, moved
+    moved.face_data["polypat:tile_type"] = np.array(["quad"] * 14)
+    polypat.save(out, moved)
+    written_stage = Usd.Stage.Open(str(out))
+    written = UsdGeom.Mesh(written_stage.GetPrimAtPath("/World/roof"))
+    assert list(written.GetHoleIndicesAttr().Get()) == [14, 15]
+    assert list(written.GetFaceVertexIndicesAttr().Get())[-8:] == quads[5] + quads[15]
+    assert not validation_errors(out)
+    back = polypat.load(out)
+    assert back.face_indices.tolist() == m.face_indices.tolist()
+    assert back.metadata["usd_holes"] == m.metadata["usd_holes"]
+    assert back.face_data["panel"].tolist() == keep
+
+
+def test_primvar_role_types_and_indices_survive(tmp_path):
+    # before: texCoord2f[] st came back float2[], indexed primvars expanded
+    quads = [[0, 1, 4, 3], [1, 2, 5, 4]]
+    path = tmp_path / "uv.usda"
+    stage = Usd.Stage.CreateNew(str(path))
+    um = UsdGeom.Mesh.Define(stage, "/m")
+    um.CreatePointsAttr(Vt.Vec3fArray([(0, 0, 0), (1, 0, 0), (2, 0, 0), (0, 1, 0), (1, 1, 0), (2, 1, 0)]))
+    um.CreateFaceVertexCountsAttr(Vt.IntArray([4, 4]))
+    um.CreateFaceVertexIndicesAttr(Vt.IntArray([i for q in quads for i in q]))
+    api = UsdGeom.PrimvarsAPI(um)
+    st = api.CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.faceVarying)
+    st.Set(Vt.Vec2fArray([(0, 0), (1, 0), (1, 1), (0, 1)]))
+    st.SetIndices(Vt.IntArray([0, 1, 2, 3, 0, 1, 2, 3]))
+    api.CreatePrimvar("rest", Sdf.ValueTypeNames.Point3fArray, UsdGeom.Tokens.vertex).Set(um.GetPointsAttr().Get())
+    stage.GetRootLayer().Save()
+    m = polypat.load(path)
+    out = tmp_path / "out.usda"
+    polypat.save(out, m.with_vertices(m.vertices + [0, 0, 1]))  # optimize's case: the same vertex count
+    written_stage = Usd.Stage.Open(str(out))
+    written = UsdGeom.PrimvarsAPI(written_stage.GetPrimAtPath("/World/m"))
+    st2, rest2 = written.GetPrimvar("st"), written.GetPrimvar("rest")
+    assert str(st2.GetTypeName()) == "texCoord2f[]" and str(rest2.GetTypeName()) == "point3f[]"
+    assert list(st2.GetIndices()) == [0, 1, 2, 3, 0, 1, 2, 3]
+    assert np.array_equal(np.asarray(st2.Get()), np.asarray(st.Get()))
+    assert not validation_errors(out)
+    assert np.array_equal(polypat.load(out).corner_data["st"], m.corner_data["st"])
+
+
 def test_left_handed_and_transforms_are_baked(tmp_path):
     path = tmp_path / "lh.usda"
     _foreign_stage(path, up="Z", mpu=1.0, orientation="leftHanded", xform=(10, 0, 0))
@@ -396,8 +508,8 @@ def test_history_as_time_samples(tmp_path):
     points = stage.GetPrimAtPath("/World/t").GetAttribute("points")
     assert points.GetTimeSamples() == [0, 1, 2]
     assert stage.GetPrimAtPath("/World/other").GetAttribute("points").GetTimeSamples() == []
-    assert np.array_equal(polypat.load(path).vertices, m.vertices)  # the default value: the result
-    assert np.array_equal(polypat.load(path, time=1).vertices, frames[1])  # exact via polypat:points
+    assert np.array_equal(polypat.load(path, "t").vertices, m.vertices)  # the default value: the result
+    assert np.array_equal(polypat.load(path, "t", time=1).vertices, frames[1])  # exact via polypat:points
     assert not validation_errors(path)
     with pytest.raises(FormatError, match="history frame 0"):
         polypat.save(path, m, history=[np.zeros((2, 3))])
@@ -418,7 +530,7 @@ def test_animated_points_read_last_sample(tmp_path):
     assert np.allclose(polypat.load(path, time=1).vertices[:, 2], 1)
 
 
-def test_default_prim_mesh_comes_first(tmp_path):
+def test_several_meshes_need_a_name(tmp_path):
     path = tmp_path / "two.usda"
     stage = Usd.Stage.CreateNew(str(path))
     for root in ("/A", "/B"):
@@ -429,8 +541,14 @@ def test_default_prim_mesh_comes_first(tmp_path):
         um.CreateFaceVertexIndicesAttr(Vt.IntArray([0, 1, 2]))
     stage.SetDefaultPrim(stage.GetPrimAtPath("/B"))
     stage.GetRootLayer().Save()
-    assert polypat.load(path).metadata["prim_path"] == "/B/m"
+    # the default prim's meshes come first, but no mesh is picked for the user
+    assert [m.metadata["prim_path"] for m in polypat.load_all(path)] == ["/B/m", "/A/m"]
+    with pytest.raises(FormatError) as info:
+        polypat.load(path)
+    assert str(info.value) == f"{path}: holds 2 meshes (/B/m, /A/m); choose one with name= (prim path or name)"
     assert polypat.load(path, "/A/m").metadata["prim_path"] == "/A/m"
+    with pytest.raises(FormatError, match=r"holds 2 meshes named 'm' \(/B/m, /A/m\)"):
+        polypat.load_reference(path, "m")  # a prim name two prims share
     with pytest.raises(FormatError, match="no mesh named 'nope'"):
         polypat.load(path, "nope")
 

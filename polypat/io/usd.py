@@ -2,7 +2,8 @@
 
 Writing
 -------
-One stage, ``upAxis = "Z"``, ``metersPerUnit`` and ``defaultPrim`` authored, a
+One stage, ``upAxis`` (Z, or Y for meshes read from a Y-up stage: their points
+are rotated back), ``metersPerUnit`` and ``defaultPrim`` authored, a
 root ``Xform`` (default ``/World``) and one ``UsdGeom.Mesh`` per
 :class:`~polypat.mesh.PolyMesh` named after ``mesh.name``:
 
@@ -32,6 +33,16 @@ Every ``UsdGeom.Mesh`` of the stage (meshes under the default prim first),
 world transforms baked in, Y-up stages rotated to Z-up, left-handed meshes
 re-oriented. ``mesh.name`` is the prim name, ``metadata["prim_path"]`` its path,
 ``metadata["meters_per_unit"]`` the stage's unit (``units=`` converts).
+Faces listed in ``holeIndices`` are no panels: they are dropped with their
+``uniform`` / ``faceVarying`` values and kept in ``metadata["usd_holes"]``
+(vertex count, their counts and indices); a mesh with the same vertex count
+(e.g. optimized) gets them back on write, after its own faces, as
+``holeIndices`` (their primvar values zero, the tile subsets then
+``nonOverlapping``).
+Primvars with a role type name (``texCoord2f[] st``, ``point3f[]``,
+``color3f[]``) or indices are read as plain (expanded) arrays;
+``metadata["usd_primvars"]`` records the type name and indexing, and the writer
+uses them again (the indices recomputed from the values).
 Files open in plain USD without polypat's schema; they also read back here
 without it (the authored ``polypat:*`` values are used directly).
 """
@@ -52,15 +63,23 @@ from . import usd_schema
 from ._common import from_y_up, local_origin, to_y_up
 from .atomic import atomic_path
 
-__all__ = ["formats", "read_usd", "write_usd", "UNITS", "TILE_TYPE_KEY", "TILE_FAMILY"]
+__all__ = ["formats", "read_usd", "write_usd", "UNITS", "FRAME_KEYS", "frame_metadata", "TILE_TYPE_KEY", "TILE_FAMILY"]
 
 log = logging.getLogger(__name__)
 
 #: face attribute written as UsdGeom.Subset family (one subset per tile type)
 TILE_TYPE_KEY = "polypat:tile_type"
 TILE_FAMILY = "polypat:tileType"
-#: metadata keys set by the reader (never written back)
-_READER_KEYS = ("prim_path", "meters_per_unit", "source_up_axis")
+#: metadata keys set by the reader (never written back as metadata)
+_READER_KEYS = ("prim_path", "meters_per_unit", "source_up_axis", "usd_holes", "usd_primvars")
+#: the reader's keys that describe the stage's frame: meshes made from a mesh keep them, so
+#: that the result is written in the units and with the up axis of its input
+FRAME_KEYS = ("meters_per_unit", "source_up_axis")
+
+
+def frame_metadata(mesh: PolyMesh) -> dict:
+    """The :data:`FRAME_KEYS` of ``mesh.metadata`` (units and up axis of the stage it came from)."""
+    return {k: mesh.metadata[k] for k in FRAME_KEYS if k in mesh.metadata}
 #: named units for ``units=`` / ``meters_per_unit=``
 UNITS = {"m": 1.0, "meters": 1.0, "cm": 0.01, "mm": 0.001, "km": 1000.0, "in": 0.0254, "ft": 0.3048}
 
@@ -221,7 +240,7 @@ def _vt_to_numpy(value) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------- write
-def write_usd(path, meshes, *, meters_per_unit=None, up_axis: str = "Z", root: str = "World",
+def write_usd(path, meshes, *, meters_per_unit=None, up_axis: str | None = None, root: str = "World",
               double_points: bool = True, history=None) -> None:
     """Write ``meshes`` to a USD stage at ``path`` atomically.
 
@@ -233,8 +252,10 @@ def write_usd(path, meshes, *, meters_per_unit=None, up_axis: str = "Z", root: s
     meters_per_unit : float or str, optional
         The stage unit; default: the meshes' ``metadata["meters_per_unit"]``
         if they agree, else 1.0 (meters). Names such as ``"cm"`` work too.
-    up_axis : {"Z", "Y"}
-        Z (polypat's convention) or Y (points are rotated on write).
+    up_axis : {"Z", "Y"}, optional
+        The stage's ``upAxis``: Z (polypat's convention) or Y (points are rotated
+        on write); default: the up axis of the stage the meshes were read from
+        (``metadata["source_up_axis"]``, set for Y-up stages) if they agree, else Z.
     root : str
         Name of the root Xform, the stage's default prim.
     double_points : bool
@@ -250,6 +271,9 @@ def write_usd(path, meshes, *, meters_per_unit=None, up_axis: str = "Z", root: s
         units = {m.metadata.get("meters_per_unit") for m in meshes} - {None}
         meters_per_unit = units.pop() if len(units) == 1 else 1.0
     mpu = _unit_scale(meters_per_unit)
+    if up_axis is None:
+        axes = {str(m.metadata.get("source_up_axis", "Z")).upper() for m in meshes}
+        up_axis = axes.pop() if len(axes) == 1 else "Z"
     up = str(up_axis).upper()
     if up not in ("Z", "Y"):
         raise FormatError(f"up_axis must be 'Z' or 'Y', got {up_axis!r}")
@@ -328,28 +352,46 @@ def _write_mesh(stage, prim_path: str, mesh: PolyMesh, y_up: bool, double_points
         um.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Vec3d(*map(float, offset)))
         V = V - offset
     _set_points(um, V, double_points)
-    um.CreateFaceVertexCountsAttr().Set(Vt.IntArray.FromNumpy(mesh.face_counts.astype(np.int32)))
-    um.CreateFaceVertexIndicesAttr().Set(Vt.IntArray.FromNumpy(mesh.face_indices.astype(np.int32)))
+    counts, indices = mesh.face_counts, mesh.face_indices
+    face_data, corner_data = mesh.face_data, mesh.corner_data
+    hole_counts, hole_indices = _holes_to_write(mesh)
+    if len(hole_counts):  # the hole faces read from USD go back, after the panels, as holeIndices
+        counts, indices = np.concatenate([counts, hole_counts]), np.concatenate([indices, hole_indices])
+        face_data, corner_data = _padded(face_data, len(hole_counts)), _padded(corner_data, len(hole_indices))
+        um.CreateHoleIndicesAttr().Set(Vt.IntArray.FromNumpy(
+            np.arange(mesh.n_faces, len(counts), dtype=np.int32)))
+    um.CreateFaceVertexCountsAttr().Set(Vt.IntArray.FromNumpy(counts.astype(np.int32)))
+    um.CreateFaceVertexIndicesAttr().Set(Vt.IntArray.FromNumpy(indices.astype(np.int32)))
     um.CreateSubdivisionSchemeAttr().Set(UsdGeom.Tokens.none)
     um.CreateOrientationAttr().Set(UsdGeom.Tokens.rightHanded)
 
     pv_api = UsdGeom.PrimvarsAPI(prim)
     used: set[str] = set()
-    face_data = mesh.face_data
-    tile = face_data.get(TILE_TYPE_KEY)
+    tile = mesh.face_data.get(TILE_TYPE_KEY)
     if tile is not None and tile.dtype.kind in "USO" and tile.ndim == 1:
-        # the uniform primvar (below) for viewers and scripts, subsets for material binding / selection
-        _write_tile_subsets(stage, um, np.asarray(tile, dtype=str))
-    for data, interp in (
-        (mesh.vertex_data, UsdGeom.Tokens.vertex),
-        (face_data, UsdGeom.Tokens.uniform),
-        (mesh.corner_data, UsdGeom.Tokens.faceVarying),
+        # the uniform primvar (below) for viewers and scripts, subsets for material binding / selection;
+        # hole faces are in none of them
+        _write_tile_subsets(stage, um, np.asarray(tile, dtype=str), UsdGeom.Tokens.nonOverlapping
+                            if len(hole_counts) else UsdGeom.Tokens.partition)
+    records = mesh.metadata.get("usd_primvars")
+    records = records if isinstance(records, dict) else {}
+    for data, interp, kind in (
+        (mesh.vertex_data, UsdGeom.Tokens.vertex, "vertex"),
+        (face_data, UsdGeom.Tokens.uniform, "face"),
+        (corner_data, UsdGeom.Tokens.faceVarying, "corner"),
     ):
         for key, arr in data.items():
             arr = np.asarray(arr)
             type_name, values, elem = _value_type(Sdf, key, arr)
+            record = records.get(f"{kind}:{key}") or {}
+            read_type = Sdf.ValueTypeNames.Find(str(record.get("type", "")))
+            if read_type and read_type.type == type_name.type:  # the same values: keep the role name
+                type_name = read_type
             pv_name = _primvar_name(Sdf, Tf, key, used, str(interp))
             pv = pv_api.CreatePrimvar(pv_name, type_name, interp, elem if elem > 1 else -1)
+            if record.get("indexed") and not isinstance(values, list) and len(values) and elem == 1:
+                values, indices = _indexed(values)
+                pv.SetIndices(Vt.IntArray.FromNumpy(indices.reshape(-1).astype(np.int32)))
             pv.Set(_to_vt(Vt, Sdf, type_name, values))
             attr = pv.GetAttr()
             if pv_name != key:
@@ -379,6 +421,37 @@ def _write_mesh(stage, prim_path: str, mesh: PolyMesh, y_up: bool, double_points
     return um
 
 
+def _indexed(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct rows of ``values`` in order of first appearance, and each row's index into them."""
+    unique, first, inverse = np.unique(values, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first)
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    return unique[order], rank[inverse.reshape(-1)]
+
+
+def _holes_to_write(mesh: PolyMesh) -> tuple[np.ndarray, np.ndarray]:
+    """(face counts, face indices) of the hole faces recorded on read (``metadata["usd_holes"]``),
+    empty when there are none or the mesh no longer has the vertices they were recorded on."""
+    holes = mesh.metadata.get("usd_holes")
+    empty = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    if not isinstance(holes, dict):
+        return empty
+    counts = np.asarray(holes.get("face_counts", []), dtype=np.int64)
+    indices = np.asarray(holes.get("face_indices", []), dtype=np.int64)
+    if holes.get("n_vertices") != mesh.n_vertices or counts.sum() != len(indices):
+        log.warning("mesh %s: its %d USD hole faces were recorded on other vertices; not written",
+                    mesh.name, len(counts))
+        return empty
+    return counts, indices
+
+
+def _padded(data: dict, k: int) -> dict:
+    """Per-face or per-corner arrays with ``k`` more rows of zeros (empty strings, False)."""
+    return {key: np.concatenate([np.asarray(a), np.zeros((k, *np.shape(a)[1:]), dtype=np.asarray(a).dtype)])
+            for key, a in data.items()}
+
+
 def _primvar_name(Sdf, Tf, key: str, used: set[str], interp: str) -> str:
     name = key
     if not Sdf.Path.IsValidNamespacedIdentifier(name) or name.startswith("primvars:"):
@@ -395,7 +468,7 @@ def _primvar_name(Sdf, Tf, key: str, used: set[str], interp: str) -> str:
     return name
 
 
-def _write_tile_subsets(stage, um, tile: np.ndarray) -> None:
+def _write_tile_subsets(stage, um, tile: np.ndarray, family_type) -> None:
     Gf, Sdf, Tf, Usd, UsdGeom, Vt = _pxr()
     values, inverse = np.unique(tile, return_inverse=True)
     order = np.argsort(inverse, kind="stable")
@@ -405,8 +478,7 @@ def _write_tile_subsets(stage, um, tile: np.ndarray) -> None:
         faces = np.sort(order[bounds[i] : bounds[i + 1]]).astype(np.int32)
         name = _valid_name(Tf, f"tile_{value}", used, "tile")
         subset = UsdGeom.Subset.CreateGeomSubset(
-            um, name, UsdGeom.Tokens.face, Vt.IntArray.FromNumpy(faces), TILE_FAMILY,
-            UsdGeom.Tokens.partition,
+            um, name, UsdGeom.Tokens.face, Vt.IntArray.FromNumpy(faces), TILE_FAMILY, family_type,
         )
         subset.GetPrim().CreateAttribute("polypat:tileType", Sdf.ValueTypeNames.String, custom=True).Set(
             str(value)
@@ -602,6 +674,7 @@ def _read_mesh(prim, cache, time, path) -> PolyMesh | None:
     n, m, H = len(V), len(counts), len(idx)
     data = {"vertex": {}, "face": {}, "corner": {}}
     lengths = {"vertex": n, "face": m, "corner": H}
+    primvars = {}  # role type names and indexing of the primvars read
     for pv in UsdGeom.PrimvarsAPI(prim).GetPrimvarsWithValues():
         interp = pv.GetInterpolation()
         target = {"vertex": "vertex", "varying": "vertex", "uniform": "face", "faceVarying": "corner"}.get(
@@ -628,6 +701,8 @@ def _read_mesh(prim, cache, time, path) -> PolyMesh | None:
                         path, where, key, arr.shape[0], interp, lengths[target])
             continue
         data[target][str(key)] = arr
+        if attr.GetTypeName().role or pv.IsIndexed():  # written back with these (e.g. texCoord2f[] st)
+            primvars[f"{target}:{key}"] = {"type": str(attr.GetTypeName()), "indexed": bool(pv.IsIndexed())}
     if TILE_TYPE_KEY not in data["face"]:  # written by another tool: subsets only
         tile = _read_tile_subsets(um, m, path, where)
         if tile is not None:
@@ -645,6 +720,16 @@ def _read_mesh(prim, cache, time, path) -> PolyMesh | None:
     _read_pattern(prim, metadata)
     _read_symmetry(prim, metadata)
     metadata["prim_path"] = where
+    if primvars:
+        metadata["usd_primvars"] = primvars
+    holes = _get(um.GetHoleIndicesAttr(), time)
+    if holes is not None and len(holes):
+        counts, idx, hole_counts, hole_idx = _drop_holes(counts, idx, np.asarray(holes, dtype=np.int64), data,
+                                                         path, where)
+        if flip:
+            hole_idx = PolyMesh(V, face_counts=hole_counts, face_indices=hole_idx).flipped().face_indices
+        metadata["usd_holes"] = {"n_vertices": n, "face_counts": hole_counts.tolist(),
+                                 "face_indices": hole_idx.tolist()}
     mesh = PolyMesh(
         V, face_counts=counts, face_indices=idx, vertex_data=data["vertex"], face_data=data["face"],
         corner_data=data["corner"], name=prim.GetCustomDataByKey("polypat:name") or prim.GetName(),
@@ -653,6 +738,22 @@ def _read_mesh(prim, cache, time, path) -> PolyMesh | None:
     if flip:
         mesh = mesh.flipped()
     return mesh
+
+
+def _drop_holes(counts, idx, holes, data, path, where):
+    """Remove the faces ``holes`` (``holeIndices``) and their per-face and per-corner values (``data``,
+    in place); return the other faces' counts and indices, then the hole faces'."""
+    m = len(counts)
+    if holes.min() < 0 or holes.max() >= m:
+        raise FormatError(f"mesh {where}: holeIndices out of range (the mesh has {m} faces)", path=path)
+    hole = np.zeros(m, dtype=bool)
+    hole[holes] = True
+    corner_hole = np.repeat(hole, counts)
+    for key, arr in data["face"].items():
+        data["face"][key] = arr[~hole]
+    for key, arr in data["corner"].items():
+        data["corner"][key] = arr[~corner_hole]
+    return counts[~hole], idx[~corner_hole], counts[hole], idx[corner_hole]
 
 
 def _read_tile_subsets(um, n_faces: int, path, where) -> np.ndarray | None:
