@@ -63,7 +63,8 @@ def polypat_register_symmetries():
     (n,) int`` and ``pairs(mesh, centers, *, ring=True) -> (pairs (P, 2) int vertex
     indices, local_center (P,) int positions in centers)``; optional ``uses_strips = True``
     (``pairs`` then also gets ``strips=``) and ``strip_companion`` (another kind added with
-    strips). Called by :func:`polypat.symmetry.configure` and ``suggest``; details in
+    strips). Called by :func:`polypat.symmetry.configure` and ``suggest`` through
+    :func:`polypat.symmetry.generator`, which checks all this (else a ``PluginError``); details in
     :mod:`polypat.symmetry`.
     """
 
@@ -71,7 +72,9 @@ def polypat_register_symmetries():
 @hookspec
 def polypat_register_strip_generators():
     """Return a list of :class:`~polypat.descriptors.StripDescriptor` (see :mod:`polypat.strips`
-    for the generator object ``factory()`` returns)."""
+    for the generator object ``factory()`` returns; its ``decompose`` must return a
+    :class:`~polypat.strips.StripDecomposition` that :func:`polypat.strips.check` finds valid,
+    else a ``PluginError``)."""
 
 
 @hookspec
@@ -117,4 +120,6 @@ def polypat_register_surfaces():
     :class:`polypat.surfaces.ParametricSurface`: subclass it (or ``HeightField``), set
     ``name``, ``description``, ``defaults`` (parameter -> default, metres) and implement
     ``domain`` and ``_map(u, v)`` with numpy functions that accept complex input.
+    :func:`polypat.surfaces.get` checks the result (a finite domain; ``_map`` gives finite
+    ``(x, y, z)`` of the parameters' shape on a 3 x 3 grid over it), else a ``PluginError``.
     """

@@ -37,6 +37,7 @@ from .jsonutil import to_jsonable
 from . import provenance
 from .errors import ConfigError, PatternError
 from .mesh import PolyMesh
+from .registry import blaming
 
 __all__ = [
     "StripDecomposition",
@@ -343,6 +344,10 @@ def decompose(mesh: PolyMesh, method: str = "canonical", *, require_complete: bo
     ------
     NoDecomposition
         For patterns that admit none (``(3,6,3,6)``, ``(3,12,12)`` and duals), with the reason.
+    PluginError
+        The generator returned no valid :class:`StripDecomposition` of ``mesh`` (:func:`check`:
+        overlapping strips, faces out of range, not a dual path), or a third-party generator
+        raised; the message names the generator and its plugin.
     """
     from .registry import get_registry
 
@@ -352,15 +357,31 @@ def decompose(mesh: PolyMesh, method: str = "canonical", *, require_complete: bo
     pattern = str(mesh.metadata.get("pattern", ""))
     if pattern in UNDECOMPOSABLE:
         raise NoDecomposition(UNDECOMPOSABLE[pattern])
-    gen = get_registry().get("strips", method).factory()
-    dec = gen.decompose(mesh, **options)
-    res = check(mesh, dec)
-    if not res.valid:  # a generator bug, not a user error
-        raise RuntimeError(f"strip generator {method!r} returned an invalid decomposition: {res.problems[0]}")
+    name = get_registry().get("strips", method).name
+    with blaming("strips", name, "strip generator"):
+        dec = get_registry().get("strips", method).factory().decompose(mesh, **options)
+    _check_output(mesh, name, dec)
     if require_complete and not dec.complete:
         reason = dec.info.get("reason") or f"{int((~dec.covered).sum())} faces are in no strip"
         raise NoDecomposition(f"no complete strip decomposition: {reason}")
     return dec
+
+
+def _check_output(mesh: PolyMesh, generator: str, dec) -> None:
+    """Refuse what a strip generator returned unless it is a valid :class:`StripDecomposition` of
+    ``mesh`` (:func:`check`): a one-line :class:`~polypat.errors.PluginError` naming the generator
+    and its plugin."""
+    from .errors import PluginError
+    from .registry import get_registry
+
+    if not isinstance(dec, StripDecomposition):
+        problem = f"returned {type(dec).__name__}, not a StripDecomposition"
+    else:
+        res = check(mesh, dec)
+        if res.valid:
+            return
+        problem = f"returned an invalid decomposition: {res.problems[0]}"
+    raise PluginError(f"strip generator {generator!r}{get_registry().describe_owner('strips', generator)} {problem}")
 
 
 def enumerate_decompositions(mesh: PolyMesh, *, face: int | None = None) -> list[StripDecomposition]:
@@ -377,11 +398,19 @@ def enumerate_decompositions(mesh: PolyMesh, *, face: int | None = None) -> list
     pattern = str(mesh.metadata.get("pattern", ""))
     if pattern in UNDECOMPOSABLE:
         raise NoDecomposition(UNDECOMPOSABLE[pattern])
-    gen = get_registry().get("strips", "straight").factory()
-    fams = gen.families(mesh, face=face)
-    tiles = get_registry().find("strips", "tiles")  # provenance constructions (rings, rows), when registered
-    if tiles is not None and hasattr(tiles.factory(), "candidates"):
-        fams += tiles.factory().candidates(mesh)
+    reg = get_registry()
+    with blaming("strips", "straight", "strip generator"):
+        fams = list(reg.get("strips", "straight").factory().families(mesh, face=face))
+    for d in fams:
+        _check_output(mesh, "straight", d)
+    tiles = reg.find("strips", "tiles")  # provenance constructions (rings, rows), when registered
+    if tiles is not None:
+        with blaming("strips", tiles.name, "strip generator"):
+            gen = tiles.factory()
+            more = list(gen.candidates(mesh)) if hasattr(gen, "candidates") else []
+        for d in more:
+            _check_output(mesh, tiles.name, d)
+        fams += more
     return fams
 
 

@@ -440,14 +440,54 @@ def get(name: str, **params) -> ParametricSurface:
     Raises
     ------
     PluginError
-        Unknown surface name (the message lists the known ones).
+        Unknown surface name (the message lists the known ones); the factory returned no
+        :class:`ParametricSurface`, or one whose domain or map (checked on a 3 x 3 grid) is
+        not finite or of other shapes; a third-party surface raised. The message names the
+        surface and its plugin.
     ConfigError
         Unknown or ill-typed parameter.
     """
-    from .registry import get_registry
+    from .registry import blaming, get_registry
 
     desc = get_registry().get("surface", name)
-    return desc.factory(**params)
+    with blaming("surface", desc.name, "surface"):
+        surf = desc.factory(**params)
+    _check_surface(desc.name, surf)
+    return surf
+
+
+def _check_surface(name: str, surf) -> None:
+    """Refuse what a surface factory returned unless it is a :class:`ParametricSurface` with a finite
+    domain whose map gives finite ``(x, y, z)`` of the parameters' shape on a 3 x 3 grid over it: a
+    one-line :class:`~polypat.errors.PluginError` naming the surface and its plugin."""
+    from .errors import PluginError
+    from .registry import blaming, get_registry
+
+    def fail(problem: str):
+        return PluginError(f"surface {name!r}{get_registry().describe_owner('surface', name)}: {problem}")
+
+    if not isinstance(surf, ParametricSurface):
+        raise fail(f"the factory returned {type(surf).__name__}, not a ParametricSurface "
+                   "(subclass polypat.surfaces.ParametricSurface)")
+    with blaming("surface", name, "surface"):
+        dom = np.asarray(surf.domain, dtype=float)
+        if dom.shape != (2, 2) or not np.isfinite(dom).all() or not (dom[:, 0] < dom[:, 1]).all():
+            raise fail(f"domain is {surf.domain!r}, expected finite ((u0, u1), (v0, v1)) with u0 < u1, v0 < v1")
+        u, v = np.meshgrid(np.linspace(*dom[0], 3), np.linspace(*dom[1], 3))
+        xyz = surf._map(u, v)
+        if not isinstance(xyz, (tuple, list)) or len(xyz) != 3:
+            raise fail(f"_map(u, v) returned {type(xyz).__name__}"
+                       f"{f' of {len(xyz)}' if isinstance(xyz, (tuple, list)) else ''}, expected (x, y, z)")
+        shapes = {np.shape(c) for c in xyz}
+        try:
+            fits = np.broadcast_shapes(u.shape, *shapes) == u.shape
+        except ValueError:
+            fits = False
+        if not fits:
+            raise fail(f"_map(u, v) returned arrays of shapes {sorted(shapes)} for u, v of shape {u.shape}")
+        P = surf.evaluate(u, v)
+    if not np.isfinite(P).all():
+        raise fail("_map(u, v) gives NaN or infinite points on its domain")
 
 
 def list_surfaces() -> list[dict]:

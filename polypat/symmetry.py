@@ -65,6 +65,7 @@ __all__ = [
     "propagate",
     "edge_classes",
     "center_vertices",
+    "generator",
     "suggest",
     "vertex_rings",
     "pair_defects",
@@ -73,6 +74,100 @@ __all__ = [
 
 #: center element types
 ELEMENTS = ("vertex", "edge", "face")
+
+
+class _Generator:
+    """A registered symmetry generator whose results are checked against the contract of
+    :func:`polypat.hookspecs.polypat_register_symmetries` (see :func:`generator`)."""
+
+    def __init__(self, name: str, gen):
+        self.name, self.gen = name, gen
+        self.element, self.energy = gen.element, gen.energy
+        self.uses_strips = bool(getattr(gen, "uses_strips", False))
+        self.strip_companion = getattr(gen, "strip_companion", None)
+
+    def _fail(self, problem: str):
+        return _generator_error(self.name, problem)
+
+    def _indices(self, what: str, a, ndim: int, bound: int, of: str) -> np.ndarray:
+        """``a`` as int64 if it has ``ndim`` dimensions (pairs: (P, 2)) of integers in [0, bound)."""
+        a = np.asarray(a)
+        shape_ok = a.ndim == ndim and (ndim == 1 or a.shape[1] == 2 or a.size == 0)
+        if not shape_ok or (a.size and a.dtype.kind not in "biuf"):
+            raise self._fail(f"{what} has shape {a.shape} and dtype {a.dtype}, expected "
+                             f"{'(n,)' if ndim == 1 else '(P, 2)'} integers")
+        if a.dtype.kind == "f" and a.size and not (np.isfinite(a) & (a == np.round(a))).all():
+            raise self._fail(f"{what} contains NaN, infinite or fractional values, expected integers")
+        a = a.astype(np.int64).reshape(-1, 2) if ndim == 2 else a.astype(np.int64)
+        bad = (a < 0) | (a >= bound)
+        if bad.any():
+            raise self._fail(f"{what} contains {int(a[bad][0])}, not {of} (0 .. {bound - 1})")
+        return a
+
+    def centers(self, mesh: PolyMesh, **options) -> np.ndarray:
+        """The generator's centers: (n,) int64 indices of its element type (checked)."""
+        from .registry import blaming
+
+        with blaming("symmetry", self.name, "symmetry generator"):
+            c = self.gen.centers(mesh, **options)
+        n = {"vertex": mesh.n_vertices, "edge": mesh.n_edges, "face": mesh.n_faces}[self.element]
+        return self._indices("the centers of centers()", c, 1, n, f"a {self.element} index")
+
+    def pairs(self, mesh: PolyMesh, centers: np.ndarray, *, ring: bool = True, strips=None):
+        """``(pairs (P, 2), local_center (P,))`` int64 of the generator (checked; ``strips`` only
+        reaches generators with ``uses_strips``)."""
+        from .registry import blaming
+
+        extra = {"strips": strips} if self.uses_strips else {}
+        with blaming("symmetry", self.name, "symmetry generator"):
+            res = self.gen.pairs(mesh, centers, ring=ring, **extra)
+        if not isinstance(res, (tuple, list)) or len(res) != 2:
+            raise self._fail(f"pairs() returned {type(res).__name__}, expected (pairs, local_center)")
+        pairs = self._indices("the pairs of pairs()", res[0], 2, mesh.n_vertices, "a vertex index")
+        local = self._indices("the local_center of pairs()", res[1], 1, len(centers), "a position in centers")
+        if len(local) != len(pairs):
+            raise self._fail(f"pairs() returned {len(pairs)} pairs but {len(local)} local_center values")
+        return pairs, local
+
+
+def generator(kind: str) -> _Generator:
+    """The registered symmetry generator ``kind``, checked against the contract.
+
+    Its ``centers`` and ``pairs`` return int64 arrays of the documented shapes with indices in
+    range.
+
+    Raises
+    ------
+    PluginError
+        ``kind`` is unknown; the generator lacks ``element`` (one of :data:`ELEMENTS`), ``energy``
+        (a registered energy term), ``centers`` or ``pairs``; later, ``centers``/``pairs`` return other
+        shapes, non-integers (NaN) or out-of-range indices; or a third-party generator raised. The
+        message names the generator and its plugin.
+    """
+    from .registry import blaming, get_registry
+
+    reg = get_registry()
+    name = reg.get("symmetry", kind).name
+    with blaming("symmetry", name, "symmetry generator"):
+        gen = reg.get("symmetry", kind).factory()
+    missing = [a for a in ("centers", "pairs") if not callable(getattr(gen, a, None))]
+    element, energy = getattr(gen, "element", None), getattr(gen, "energy", None)
+    problems = [f"no {a}()" for a in missing]
+    if element not in ELEMENTS:
+        problems.append(f"element {element!r}, not one of {', '.join(ELEMENTS)}")
+    if not isinstance(energy, str) or reg.find("energy", energy) is None:
+        problems.append(f"energy {energy!r}, not a registered energy term")
+    if problems:
+        raise _generator_error(name, f"the factory returned {type(gen).__name__}, which has {'; '.join(problems)}")
+    return _Generator(name, gen)
+
+
+def _generator_error(name: str, problem: str):
+    """The one-line :class:`~polypat.errors.PluginError` about symmetry generator ``name``, naming its plugin."""
+    from .errors import PluginError
+    from .registry import get_registry
+
+    return PluginError(f"symmetry generator {name!r}{get_registry().describe_owner('symmetry', name)}: {problem}")
 
 
 def center_vertices(mesh: PolyMesh, element: np.ndarray, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -195,12 +290,9 @@ class SymmetryConfig:
         With ``anchor`` (default) and a configuration whose :attr:`anchor` is set (see
         :func:`configure`), the ``tangential-anchor`` term comes last.
         """
-        from .registry import get_registry
-
-        reg = get_registry()
         by_term: dict[str, list[str]] = {}
         for k in self.kinds:
-            gen = reg.get("symmetry", k).factory()
+            gen = generator(k)
             by_term.setdefault(gen.energy, []).append(k)
         out = []
         for term, kinds in by_term.items():
@@ -328,9 +420,9 @@ def _check_center_elements(kinds: list, center_kind: np.ndarray, center_element:
         if desc is None:
             known = ", ".join(reg.names("symmetry"))
             raise _invalid(f"{_STORED_AS['kinds']}[{k}]: unknown symmetry {kind!r}; known: {known}")
-        want = getattr(desc.factory(), "element", None)
+        want = generator(kind).element
         have = sorted({ELEMENTS[int(e)] for e in center_element[center_kind == k]})
-        if want is not None and have and have != [want]:
+        if have and have != [want]:
             raise _invalid(f"{_STORED_AS['kinds']}[{k}] = {kind!r} has {want} centers, but its centers "
                            f"are {' and '.join(have)}s; reconfigure with 'polypat symmetry configure'")
 
@@ -577,15 +669,10 @@ def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = N
     if anchor is not None and not isinstance(anchor, dict):
         raise ConfigError(f"anchor must be None or a dict of tangential-anchor options, got {anchor!r}")
     anchor = None if anchor is None else dict(anchor)
-    gen = get_registry().get("symmetry", kind).factory()
-    name = get_registry().get("symmetry", kind).name
-    centers = np.asarray(gen.centers(mesh, strips=strips, element=element, tile_type=tile_type), dtype=np.int64)
-    if getattr(gen, "uses_strips", False):
-        pairs, local = gen.pairs(mesh, centers, ring=ring, strips=strips)
-    else:
-        pairs, local = gen.pairs(mesh, centers, ring=ring)
-    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
-    local = np.asarray(local, dtype=np.int64)
+    gen = generator(kind)
+    name = gen.name
+    centers = gen.centers(mesh, strips=strips, element=element, tile_type=tile_type)
+    pairs, local = gen.pairs(mesh, centers, ring=ring, strips=strips)
     used = np.unique(local)
     new_id = np.full(len(centers), -1, dtype=np.int64)
     new_id[used] = np.arange(len(used))
@@ -594,7 +681,7 @@ def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = N
                          center_element=np.full(len(used), el, np.int64), center_index=centers[used],
                          pairs=pairs, pair_center=new_id[local], euclidean=bool(euclidean),
                          strip_ids=None if strips is None else strips.face_strip.copy(), anchor=anchor)
-    companion = getattr(gen, "strip_companion", None)
+    companion = gen.strip_companion
     if strips is not None and companion:
         # the decomposition decides the configuration (section 3.3): a strip through a face is a
         # plane of symmetry along the strip axis, orthogonal to the tile
@@ -609,11 +696,15 @@ def suggest(mesh: PolyMesh, strips=None) -> list[dict]:
     """Feasible symmetry kinds for a pattern (and strip decomposition), best first.
 
     Uses :mod:`polypat.analysis.symmetry` (the paper's section-3 survival table) when
-    it is installed; otherwise a combinatorial rule derived from the paper: a
-    center is feasible if the local half-turn (axial kinds) or mirror (edge kind)
+    it is installed and knows the pattern; otherwise a combinatorial rule derived from the
+    paper: a center is feasible if the local half-turn (axial kinds) or mirror (edge kind)
     maps the pattern's neighbourhood onto itself, i.e. the generator finds pairs.
-    Each entry: ``kind``, ``centers``, ``pairs``, ``source``, ``note``.
+    Each entry: ``kind``, ``element``, ``energy``, ``centers``, ``coverage``, ``pairs``,
+    ``source``, ``note``.
     """
+    from .registry import get_registry
+
+    reg = get_registry()
     try:  # the analysis agent's table, if present
         from .analysis import symmetry as _analysis  # type: ignore
 
@@ -623,24 +714,26 @@ def suggest(mesh: PolyMesh, strips=None) -> list[dict]:
     if table is not None:
         try:
             res = table(mesh, strips=strips)
-            if res:
-                return list(res)
         except TypeError:
-            pass
-    from .registry import get_registry
+            res = None
+        if res:
+            return list(res)
+    return _combinatorial(mesh, strips, reg.all("symmetry"), "combinatorial (paper sections 3.4, 6)")
 
-    reg = get_registry()
+
+def _combinatorial(mesh: PolyMesh, strips, descriptors, source: str) -> list[dict]:
+    """:func:`suggest`'s entries for the generators of ``descriptors`` that find pairs, best first."""
     out = []
-    for d in reg.all("symmetry"):
-        gen = d.factory()
-        centers = np.asarray(gen.centers(mesh, strips=strips), dtype=np.int64)
+    for d in descriptors:
+        gen = generator(d.name)
+        centers = gen.centers(mesh, strips=strips)
         pairs, local = gen.pairs(mesh, centers, ring=False)
         nc = int(len(np.unique(local))) if len(local) else 0
         n_el = {"vertex": mesh.n_vertices, "edge": mesh.n_edges, "face": mesh.n_faces}[gen.element]
         if nc == 0:
             continue
         out.append({"kind": d.name, "element": gen.element, "energy": gen.energy, "centers": nc,
-                    "coverage": nc / max(n_el, 1), "pairs": int(len(pairs)),
-                    "source": "combinatorial (paper sections 3.4, 6)", "note": d.description})
+                    "coverage": nc / max(n_el, 1), "pairs": int(len(pairs)), "source": source,
+                    "note": d.description})
     out.sort(key=lambda s: (s["kind"].startswith("tangential"), -s["coverage"]))
     return out

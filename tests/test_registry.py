@@ -409,3 +409,145 @@ def test_a_solver_breaking_the_contract_is_named(local_plugin, solve, problem):
     local_plugin(providing(SolverDescriptor(name="garbage", description="", factory=Solver)))
     with pytest.raises(PluginError, match="^" + re.escape(problem) + "$"):
         polypat.optimize(lattice.planar("quad", 3, 3), terms=["planarity"], boundary="free", solver="garbage")
+
+
+def refused(message, calls, argv, out, capsys):
+    """Each of ``calls`` and ``polypat *argv`` fail with the one-line PluginError ``message`` (exit 2),
+    and ``out`` is not written."""
+    from polypat.cli import main
+
+    for call in calls:
+        with pytest.raises(PluginError, match="^" + re.escape(message) + "$"):
+            call()
+    assert main([str(a) for a in argv]) == 2
+    assert capsys.readouterr().err.strip().splitlines()[-1] == "polypat: error: " + message and not out.exists()
+
+
+class _Generator:
+    """A symmetry generator: one axial pair per face, as :func:`_garbage_symmetry_plugin` breaks it."""
+
+    element, energy = "face", "symmetry-axial"
+
+    def centers(self, mesh, **options):
+        return np.arange(mesh.n_faces)
+
+    def pairs(self, mesh, centers, *, ring=True):
+        corners = mesh.face_offsets[centers]
+        return np.stack([mesh.face_indices[corners], mesh.face_indices[corners + 2]], 1), np.arange(len(centers))
+
+
+def _garbage_symmetry_plugin(mode):
+    from polypat import SymmetryDescriptor
+
+    class Garbage(_Generator):
+        element = "corner" if mode == "element" else "face"
+
+        def pairs(self, mesh, centers, *, ring=True):
+            pairs, local = super().pairs(mesh, centers, ring=ring)
+            return {"shape": (pairs.reshape(-1)[:15].reshape(-1, 3), local),
+                    "range": (pairs + mesh.n_vertices, local),
+                    "nan": (np.where(pairs == pairs[0, 0], np.nan, pairs), local),
+                    "local": (pairs, local + len(centers))}.get(mode, (pairs, local))
+
+    class NoPairs:
+        element, energy = "face", "symmetry-axial"
+
+    factory = {"missing": NoPairs, "factory": lambda: 1 / 0}.get(mode, Garbage)
+    return providing(SymmetryDescriptor(name="garbage", description="", factory=factory))
+
+
+@pytest.mark.parametrize("mode,problem", [
+    ("missing", ": the factory returned NoPairs, which has no centers(); no pairs()"),
+    ("element", ": the factory returned Garbage, which has element 'corner', not one of vertex, edge, face"),
+    ("factory", " failed: ZeroDivisionError: division by zero"),
+    ("shape", ": the pairs of pairs() has shape (5, 3) and dtype int64, expected (P, 2) integers"),
+    ("range", ": the pairs of pairs() contains 16, not a vertex index (0 .. 15)"),
+    ("nan", ": the pairs of pairs() contains NaN, infinite or fractional values, expected integers"),
+    ("local", ": the local_center of pairs() contains 9, not a position in centers (0 .. 8)"),
+])
+def test_a_symmetry_generator_breaking_the_contract_is_named(local_plugin, tmp_path, capsys, mode, problem):
+    # before: missing attributes were an AttributeError, wrong shapes / NaN were reshaped or cast and
+    # out-of-range pairs were stored (and written)
+    from polypat import lattice
+
+    local_plugin(_garbage_symmetry_plugin(mode))
+    mesh = lattice.planar("quad", 3, 3)
+    src, out = tmp_path / "quad.obj", tmp_path / "configured.usda"
+    polypat.save(src, mesh)
+    refused("symmetry generator 'garbage' of plugin 'local' (local-dist 1.0)" + problem,
+            [lambda: polypat.symmetry.configure(mesh, "garbage"), lambda: polypat.symmetry.suggest(mesh)],
+            ["symmetry", "configure", src, "--kind", "garbage", "-o", out], out, capsys)
+
+
+def _garbage_strips_plugin(mode):
+    from polypat import StripDescriptor
+    from polypat.strips import StripDecomposition
+
+    class Garbage:
+        def decompose(self, mesh, **options):
+            rows = np.arange(mesh.n_faces).reshape(3, 3)  # the 3 x 3 quad lattice's rows: valid strips
+            strips = {"overlap": [rows[0], np.r_[rows[1], 0]], "range": [np.r_[rows[0], mesh.n_faces]],
+                      "no edge": [rows[0], rows[1][[0, 2, 1]]], "not a dual path": [[0, 1, 4, 3]]}.get(mode, list(rows))
+            return None if mode == "none" else StripDecomposition(strips, [False] * len(strips), mesh.n_faces)
+
+    return providing(StripDescriptor(name="garbage", description="", factory=Garbage))
+
+
+@pytest.mark.parametrize("mode,problem", [
+    ("none", "returned NoneType, not a StripDecomposition"),
+    ("overlap", "returned an invalid decomposition: 1 faces are in more than one strip (e.g. face 0)"),
+    ("range", "returned an invalid decomposition: face index out of range"),
+    ("no edge", "returned an invalid decomposition: strip 1: faces 3 and 5 are consecutive but share no edge"),
+    ("not a dual path", "returned an invalid decomposition: strip 0 is not a dual path: faces 0 and 3 share an edge "
+                        "but are not consecutive"),
+])
+def test_a_strip_generator_breaking_the_contract_is_named(local_plugin, tmp_path, capsys, mode, problem):
+    # before: an internal RuntimeError (exit 3), or an AttributeError on None
+    from polypat import lattice
+
+    local_plugin(_garbage_strips_plugin(mode))
+    mesh = lattice.planar("quad", 3, 3)
+    src, out = tmp_path / "quad.obj", tmp_path / "strips.usda"
+    polypat.save(src, mesh)
+    refused("strip generator 'garbage' of plugin 'local' (local-dist 1.0) " + problem,
+            [lambda: polypat.strips.decompose(mesh, "garbage")],
+            ["strips", src, "--method", "garbage", "-o", out], out, capsys)
+
+
+def test_a_valid_third_party_strip_generator_passes(local_plugin):
+    from polypat import lattice
+
+    local_plugin(_garbage_strips_plugin("valid"))
+    assert polypat.strips.decompose(lattice.planar("quad", 3, 3), "garbage").complete
+
+
+def _garbage_surface_plugin(mode):
+    from polypat import SurfaceDescriptor
+    from polypat.surfaces import ParametricSurface
+
+    class Plane(ParametricSurface):
+        name = "garbage"
+        domain = ((0.0, 1.0), (0.0, 1.0))
+
+        def _map(self, u, v):
+            z = {"nan": np.where(u > 0.5, np.nan, 0 * u), "shape": np.zeros(2)}.get(mode, 0 * u)
+            return (u, v) if mode == "pair" else (u, v, z)
+
+    factory = {"none": lambda **params: None}.get(mode, Plane)
+    return providing(SurfaceDescriptor(name="garbage", description="", factory=factory))
+
+
+@pytest.mark.parametrize("mode,problem", [
+    ("none", ": the factory returned NoneType, not a ParametricSurface "
+             "(subclass polypat.surfaces.ParametricSurface)"),
+    ("pair", ": _map(u, v) returned tuple of 2, expected (x, y, z)"),
+    ("shape", ": _map(u, v) returned arrays of shapes [(2,), (3, 3)] for u, v of shape (3, 3)"),
+    ("nan", ": _map(u, v) gives NaN or infinite points on its domain"),
+])
+def test_a_surface_breaking_the_contract_is_named(local_plugin, tmp_path, capsys, mode, problem):
+    # before: AttributeError ('NoneType' object has no attribute 'mesh'), a broadcasting ValueError,
+    # or a reference mesh with NaN vertices
+    local_plugin(_garbage_surface_plugin(mode))
+    out = tmp_path / "surface.obj"
+    refused("surface 'garbage' of plugin 'local' (local-dist 1.0)" + problem, [lambda: polypat.surfaces.get("garbage")],
+            ["surface", "garbage", "-o", out], out, capsys)

@@ -42,9 +42,9 @@ CASES = {"rotational": (1.0, 1.0), "elliptic": (0.5, 1.0), "cylindrical": (0.0, 
 
 
 def _generator(kind: str):
-    from ..registry import get_registry
+    from ..symmetry import generator
 
-    return get_registry().get("symmetry", kind).factory()
+    return generator(kind)
 
 
 def center_classes(mesh: PolyMesh, element: str, centers: np.ndarray) -> np.ndarray:
