@@ -698,7 +698,9 @@ def suggest(mesh: PolyMesh, strips=None) -> list[dict]:
     Uses :mod:`polypat.analysis.symmetry` (the paper's section-3 survival table) when
     it is installed and knows the pattern; otherwise a combinatorial rule derived from the
     paper: a center is feasible if the local half-turn (axial kinds) or mirror (edge kind)
-    maps the pattern's neighbourhood onto itself, i.e. the generator finds pairs.
+    maps the pattern's neighbourhood onto itself, i.e. the generator finds pairs. The
+    generators of third-party plugins, which the table does not analyse, follow the
+    table's entries by the combinatorial rule (``source`` says "not analysed").
     Each entry: ``kind``, ``element``, ``energy``, ``centers``, ``coverage``, ``pairs``,
     ``source``, ``note``.
     """
@@ -708,16 +710,19 @@ def suggest(mesh: PolyMesh, strips=None) -> list[dict]:
     try:  # the analysis agent's table, if present
         from .analysis import symmetry as _analysis  # type: ignore
 
-        table = getattr(_analysis, "suggest", None)
+        table, analysed = getattr(_analysis, "suggest", None), set(getattr(_analysis, "KINDS", ()))
     except Exception:  # pragma: no cover - optional module
-        table = None
+        table, analysed = None, set()
     if table is not None:
         try:
             res = table(mesh, strips=strips)
         except TypeError:
             res = None
-        if res:
-            return list(res)
+        if res:  # the table knows polypat's kinds; third-party ones by the combinatorial rule
+            others = [d for d in reg.all("symmetry")
+                      if d.name not in analysed and reg.third_party("symmetry", d.name) is not None]
+            return list(res) + _combinatorial(mesh, strips, others, "combinatorial; not analysed by section 3 "
+                                                                     "(a third-party generator)")
     return _combinatorial(mesh, strips, reg.all("symmetry"), "combinatorial (paper sections 3.4, 6)")
 
 

@@ -528,3 +528,40 @@ def test_edited_usd_symmetry_is_checked_with_the_attribute_named(tmp_path):
     assert none.n_pairs == 0 and none.n_centers == cfg.n_centers
     res = optimize(empty, mesh, iterations=1, terms=[*DEFAULT_TERMS, *none.energy_terms()])
     assert res.iterations == 1 and np.isfinite(res.metrics.planarity).all()
+
+
+def test_suggest_lists_third_party_generators_next_to_the_analysis_table(fresh_registry):
+    # before: while the section-3 table had entries for the pattern, installed generators were never listed
+    import polypat
+    from polypat import SymmetryDescriptor, hookimpl
+    from polypat.registry import Registry, reset_registry
+
+    class Diagonal:
+        """Axial symmetry about each face, pairing two opposite corners."""
+
+        element, energy = "face", "symmetry-axial"
+
+        def centers(self, mesh, **options):
+            return np.flatnonzero(mesh.face_counts == 6)
+
+        def pairs(self, mesh, centers, *, ring=True):
+            c = mesh.face_offsets[centers]
+            return np.stack([mesh.face_indices[c], mesh.face_indices[c + 3]], 1), np.arange(len(centers))
+
+    class Plugin:
+        @hookimpl
+        def polypat_register_symmetries(self):
+            return [SymmetryDescriptor(name="diagonal", description="opposite corners", factory=Diagonal)]
+
+    mesh = polypat.generate(lattice.planar("hex", 3, 3), "6.6.6")
+    builtin = symmetry.suggest(mesh)
+    assert builtin and all(s["source"].startswith("section 3") for s in builtin)
+    reg = Registry(autoload=False)
+    reg.register(Plugin(), name="local", distribution="local-dist", version="1.0")
+    reset_registry(reg)
+    out = symmetry.suggest(mesh)
+    assert out[:len(builtin)] == builtin
+    assert out[len(builtin):] == [{"kind": "diagonal", "element": "face", "energy": "symmetry-axial",
+                                   "centers": mesh.n_faces, "coverage": 1.0, "pairs": mesh.n_faces,
+                                   "source": "combinatorial; not analysed by section 3 (a third-party generator)",
+                                   "note": "opposite corners"}]
