@@ -8,8 +8,9 @@ options, and which outputs to write (USD, OBJ, PNG, JSON report); see
 :func:`run` validates *everything* first -- the TOML syntax, the structure
 against ``schemas/config.schema.json`` (unknown keys and wrong types are
 errors naming the key path and the allowed keys or values), that the input
-files exist, and that every pattern, symmetry, strip generator, energy term and
-solver name is known to the plugin registry -- and only then starts working.
+files exist, and that every pattern, symmetry, strip generator, energy term
+(weights and ``optimize.options.terms``, with each term's options) and solver
+name is known to the plugin registry -- and only then starts working.
 Configs are data only: nothing in them is ever executed.
 
 The run's provenance (the config, polypat and dependency versions, loaded
@@ -322,6 +323,8 @@ def _validate(cfg: PipelineConfig, *, allow_sweep: bool, read_inputs: bool = Tru
     if "reference" in inp and opt.get("enabled", True):
         _check_options(_api("optimize", "the optimizer"), opt.get("options", {}), "optimize.options", where,
                        reserved=_OPTIMIZE_RESERVED)
+        if "terms" in opt.get("options", {}):
+            _check_terms(reg, opt["options"]["terms"], "optimize.options.terms", where)
     if "base" in inp:
         _api("generate", "pattern generation")
     render = data.get("output", {}).get("render", {})
@@ -418,6 +421,36 @@ def _check_options(fn, options: Mapping, key: str, where, *, reserved=()) -> Non
         if k not in allowed:
             raise ConfigError(f"{key}.{k}: unknown option; allowed keys: {', '.join(allowed) or '(none)'}",
                               path=where)
+
+
+def _check_terms(reg, terms, key: str, where) -> None:
+    """``optimize(terms=...)`` from a config: a table ``{name = {options}}`` or an array of names and
+    ``[name, {options}]``; every name must be a registered energy term and every option a keyword
+    its factory takes (unless the factory takes ``**options``)."""
+    specs = [(key, None, None)]  # (key, name, options)
+    if isinstance(terms, Mapping):
+        specs = [(f"{key}.{name}", name, opts) for name, opts in terms.items()]
+    elif isinstance(terms, list):
+        specs = []
+        for i, t in enumerate(terms):
+            name, opts = (t, {}) if isinstance(t, str) else t if isinstance(t, list) and len(t) == 2 else (None, None)
+            specs.append((f"{key}[{i}]", name, opts))
+    for k, name, opts in specs:
+        if not isinstance(name, str) or not isinstance(opts, Mapping):
+            raise ConfigError(f"{k}: expected a term name or [name, {{options}}] (or a table "
+                              "{name = {options}})", path=where)
+        _check_name(reg, "energy", name, k, where, what="energy term")
+        try:
+            params = list(inspect.signature(reg.get("energy", name).factory).parameters.values())[1:]
+        except (TypeError, ValueError):  # no signature to check against
+            continue
+        if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params):
+            continue
+        allowed = sorted(p.name for p in params if p.kind is not inspect.Parameter.VAR_POSITIONAL)
+        for o in opts:
+            if o not in allowed:
+                raise ConfigError(f"{k}.{o}: unknown option of energy term {name!r}; allowed keys: "
+                                  f"{', '.join(allowed) or '(none)'}", path=where)
 
 
 #: optimize() parameters a config may not set through [optimize.options] (set elsewhere, or code)

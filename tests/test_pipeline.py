@@ -295,3 +295,21 @@ def test_optimize_without_reference_and_bad_out_dir(inputs):
     (inputs / "afile").write_text("x")
     with pytest.raises(polypat.PolypatError, match="cannot create the output folder"):
         run(write(inputs, GOOD), inputs / "afile" / "out")
+
+
+@pytest.mark.parametrize("terms,problem", [
+    ('["planarity", "planarty"]', "optimize.options.terms[1]: unknown energy term 'planarty'; allowed values: angles, "),
+    ('{ planarity = { refit = false } }',
+     "optimize.options.terms.planarity.refit: unknown option of energy term 'planarity'; allowed keys: refit_normals"),
+    ('[["closeness", { exact = true, fast = 1 }]]',
+     "optimize.options.terms[0].fast: unknown option of energy term 'closeness'; allowed keys: exact"),
+    ('[["closeness"]]', "optimize.options.terms[0]: expected a term name or [name, {options}]"),
+])
+def test_term_names_and_options_are_checked_with_the_config(inputs, terms, problem):
+    # before: only when optimizing started, as a PluginError / OptimizationError naming neither file nor key
+    path = write(inputs, GOOD.replace("enabled = false", f"options = {{ terms = {terms} }}"))
+    with pytest.raises(ConfigError) as exc:
+        load_config(path)
+    assert str(exc.value).startswith(f"{path}: {problem}")
+    load_config(write(inputs, GOOD.replace("enabled = false", 'options = { terms = { planarity = '
+                                                               '{ refit_normals = false }, "symmetry-axial" = {} } }')))
