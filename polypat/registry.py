@@ -167,7 +167,8 @@ class Registry:
         """
         ok = self._add_plugin(plugin, name, distribution, version)
         if not ok:
-            raise PluginError(self.broken[-1].error)
+            raise PluginError(f"plugin {name!r} ({f'{distribution} {version}'.strip()}) not loaded: "
+                              f"{self.broken[-1].error}")
         return ok
 
     def _broken(self, name: str, dist: str, error: str) -> None:
@@ -187,10 +188,19 @@ class Registry:
                 impls = [i for i in getattr(self.pm.hook, hook).get_hookimpls() if i.plugin is obj]
                 items: list[Descriptor] = []
                 for impl in impls:
-                    result = impl.function()
-                    for d in result or []:
+                    try:
+                        result = impl.function()
+                    except Exception as exc:
+                        raise PluginError(f"hook {hook}() raised {type(exc).__name__}: {exc}") from exc
+                    if result is None:
+                        continue
+                    if not isinstance(result, (list, tuple)):
+                        raise PluginError(f"hook {hook}() returned {type(result).__name__}, expected a list of "
+                                          f"{cls.__name__}")
+                    for d in result:
                         if not isinstance(d, cls):
-                            raise TypeError(f"{hook} returned {type(d).__name__}, expected {cls.__name__}")
+                            raise PluginError(f"hook {hook}() returned a list holding {type(d).__name__}, "
+                                              f"expected {cls.__name__}")
                         items.append(d)
                 if items:
                     provided[kind] = items

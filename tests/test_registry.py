@@ -90,8 +90,33 @@ def test_invalid_plugins_are_reported():
             reg.register(plugin, name=name)
     errors = {b.name: b.error for b in reg.broken}
     assert "polypat_register_pattern" in errors["misspelt"]
-    assert "returned PatternDescriptor, expected EnergyTermDescriptor" in errors["wrong"]
+    assert "returned a list holding PatternDescriptor, expected EnergyTermDescriptor" in errors["wrong"]
     assert "solver backend missing" in errors["raises"]
+
+
+def test_a_failing_registration_hook_is_named():
+    # before: "RuntimeError: hook exploded" and "'PatternDescriptor' object is not iterable", naming no hook
+    class Raises:
+        @hookimpl
+        def polypat_register_surfaces(self):
+            raise RuntimeError("hook exploded")
+
+    class Bare:
+        @hookimpl
+        def polypat_register_patterns(self):
+            return PatternDescriptor(name="p", description="", factory=Op)
+
+    reg = Registry(autoload=False, builtins=False)
+    with pytest.raises(PluginError, match=r"^plugin 'raises' \(dist 1\.0\) not loaded: hook "
+                       r"polypat_register_surfaces\(\) raised RuntimeError: hook exploded$"):
+        reg.register(Raises(), name="raises", distribution="dist", version="1.0")
+    with pytest.raises(PluginError, match=r"^plugin 'bare' \(dist\) not loaded: hook polypat_register_patterns\(\) "
+                       r"returned PatternDescriptor, expected a list of PatternDescriptor$"):
+        reg.register(Bare(), name="bare", distribution="dist")
+    assert [(b.name, b.error) for b in reg.broken] == [
+        ("raises", "hook polypat_register_surfaces() raised RuntimeError: hook exploded"),
+        ("bare", "hook polypat_register_patterns() returned PatternDescriptor, expected a list of PatternDescriptor")]
+    assert not reg.plugins and not reg.pm.get_plugins()
 
 
 def write_dist(site: Path, dist: str, version: str, entry_points: dict[str, str], modules: dict[str, str]):
