@@ -66,8 +66,12 @@ class PolyMesh:
 
     Notes
     -----
-    The constructor checks only shapes and index ranges. Call
-    :meth:`validate` for manifoldness, orientation and degeneracy checks.
+    The constructor checks only shapes: ``vertices`` of shape (n, 3), one way of giving the faces,
+    ``face_counts`` that sum to the number of ``face_indices``, no negative count, attribute arrays
+    of one value per element. It does not check index ranges or values (a face may name a vertex
+    that does not exist, a coordinate may be NaN), so that readers and plugins can build what they
+    got and :meth:`validate` can say what is wrong with it, with the face; call :meth:`validate`
+    for index ranges, finite coordinates, manifoldness, orientation and degeneracy checks.
 
     Examples
     --------

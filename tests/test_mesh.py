@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -189,3 +191,18 @@ def test_copy_and_summary():
     assert s["attributes"]["face"] == {"w": {"dtype": "float64", "shape": [2]}}
     assert s["bounds"] == {"min": [0, 0, 0], "max": [2, 1, 0]}
     assert s["metadata"] == {"pattern": "4.4.4.4"}
+
+
+def test_constructor_checks_shapes_not_index_ranges_as_documented():
+    # the docstring had said the constructor checks index ranges; it checks shapes, validate() the rest
+    V = [[0, 0, 0], [1, 0, 0], [0, 1, 0]]
+    for kwargs, message in (({"vertices": [[0, 0]], "faces": [[0, 1, 2]]}, "vertices must have shape (n, 3)"),
+                            ({"vertices": V, "face_counts": [3], "face_indices": [0, 1]}, "face_counts sum to 3"),
+                            ({"vertices": V, "face_counts": [3, -3], "face_indices": []}, "negative face count"),
+                            ({"vertices": V, "faces": [[0, 1, 2]], "face_data": {"x": [1, 2]}},
+                             "face attribute 'x' has 2 entries, expected 1")):
+        with pytest.raises(MeshError, match=re.escape(message)):
+            PolyMesh(**kwargs)
+    out_of_range = PolyMesh(V, [[0, 1, 7]])
+    assert out_of_range.validate().summary() == "face refers to a vertex index that does not exist (face 0)"
+    assert "NaN" in PolyMesh([[np.nan, 0, 0], *V[1:]], [[0, 1, 2]]).validate().summary()
