@@ -141,6 +141,20 @@ class BatchResult:
     def n_failed(self) -> int:
         return self.count("failed")
 
+    @property
+    def n_not_converged(self) -> int:
+        """Jobs run or reused (status ``"ok"`` / ``"skipped"``) whose optimizer did not converge."""
+        return sum(_not_converged(r) for r in self.results)
+
+    def counts(self) -> dict[str, int]:
+        """Jobs per outcome for summaries: ``ok`` (run, and converged or not optimized), ``not converged``
+        (run, the optimizer did not converge; their status stays ``"ok"``), ``skipped`` (reused),
+        ``failed``, ``not run``; ``not converged`` and ``not run`` only when not zero."""
+        fresh = sum(r.status == "ok" and _not_converged(r) for r in self.results)
+        out = {"ok": self.count("ok") - fresh, "not converged": fresh, "skipped": self.count("skipped"),
+               "failed": self.n_failed, "not run": self.count("not run")}
+        return {s: n for s, n in out.items() if n or s not in ("not converged", "not run")}
+
     def __getitem__(self, job_id: str) -> JobResult:
         for r in self.results:
             if r.id == job_id:
@@ -149,10 +163,13 @@ class BatchResult:
 
     def to_dict(self) -> dict:
         return {"out_dir": str(self.out_dir), "elapsed": round(self.elapsed, 3),
-                "counts": {s: self.count(s) for s in ("ok", "skipped", "failed", "not run") if
-                           s != "not run" or self.count(s)},
+                "counts": self.counts(),
                 "summary": {k: str(v) for k, v in self.summary.items()},
                 "jobs": [r.to_dict() for r in self.results]}
+
+
+def _not_converged(r: JobResult) -> bool:
+    return r.ok and r.metrics.get("converged") is False
 
 
 # --------------------------------------------------------------------------- expansion
@@ -564,8 +581,7 @@ def _html(rows: list[dict], columns: list[str], res: BatchResult) -> str:
             text = f"{v:.3g}" if isinstance(v, float) else str(v)
             cells.append(f'<td class="{esc(c.replace(":", "-"))}">{esc(text)}</td>')
         body.append(f'<tr class="{esc(row["status"])}"><td>{thumb}</td>{"".join(cells)}</tr>')
-    counts = ", ".join(f"{res.count(s)} {s}" for s in ("ok", "skipped", "failed", "not run")
-                       if s != "not run" or res.count(s))
+    counts = ", ".join(f"{n} {s}" for s, n in res.counts().items())
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>polypat batch</title>
 <style>

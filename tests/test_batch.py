@@ -74,7 +74,9 @@ def test_sweep_gives_six_results_with_summary_and_thumbnails(serial):
     assert [r["job"] for r in rows] == [r.id for r in res.results]
     html = res.summary["html"].read_text()
     summary = json.loads(res.summary["json"].read_text())
-    assert summary["counts"] == {"ok": 6, "skipped": 0, "failed": 0}
+    # 3 iterations converge none of them: counted as such, not as ok (their status stays "ok")
+    assert summary["counts"] == {"ok": 0, "not converged": 6, "skipped": 0, "failed": 0}
+    assert [r.status for r in res.results] == ["ok"] * 6 and [r["converged"] for r in rows] == ["False"] * 6
     degrees = set()
     for r, row in zip(res.results, rows):
         job_dir = res.out_dir / r.id
@@ -135,7 +137,7 @@ def test_interrupted_batch_resumes_with_only_the_rest(inputs, serial, tmp_path, 
     assert len(done) == 3
     # the summary of the interrupted batch shows what finished and what did not run
     partial = json.loads((out / "summary.json").read_text())
-    assert partial["counts"] == {"ok": 3, "skipped": 0, "failed": 0, "not run": 3}
+    assert partial["counts"] == {"ok": 0, "not converged": 3, "skipped": 0, "failed": 0, "not run": 3}
     monkeypatch.setattr(polypat.pipeline, "run", real_run)
     stamps = {d: (out / d / JOB_FILE).stat().st_mtime_ns for d in done}
     res = batch(inputs / "sweep.toml", out, progress=False)
@@ -175,9 +177,9 @@ def test_upgraded_plugin_reruns(inputs, tmp_path):
         assert p.returncode == 0, p.stderr
         return json.loads(p.stdout)["counts"]
 
-    assert run("1.0") == {"ok": 1, "skipped": 0, "failed": 0}
+    assert run("1.0") == {"ok": 0, "not converged": 1, "skipped": 0, "failed": 0}
     assert run("1.0") == {"ok": 0, "skipped": 1, "failed": 0}
-    assert run("2.0") == {"ok": 1, "skipped": 0, "failed": 0}  # the plugin changed: run again
+    assert run("2.0") == {"ok": 0, "not converged": 1, "skipped": 0, "failed": 0}  # the plugin changed: run again
     assert run("2.0") == {"ok": 0, "skipped": 1, "failed": 0}
 
 
@@ -348,3 +350,25 @@ def test_sigterm_unwinds_like_ctrl_c_and_writes_the_summary(inputs, tmp_path):
     assert proc.returncode == 143 and err.strip().endswith("polypat: terminated")
     summary = json.loads((out / "summary.json").read_text())
     assert [j["status"] for j in summary["jobs"]] == ["not run"] * 2
+
+
+def test_not_converged_jobs_are_counted_apart_and_strict_exits_4(inputs, tmp_path, capsys):
+    # before: the summary line counted an unconverged job as "ok" and batch had no --strict
+    from polypat.cli import main
+
+    cfgs = tmp_path / "configs"
+    cfgs.mkdir()
+    for name in ("base.usda", "reference.obj"):
+        shutil.copy(inputs / name, cfgs / name)
+    good = textwrap.dedent(SWEEP).split("[sweep]")[0]
+    (cfgs / "a_unconverged.toml").write_text(good.replace("iterations = 3", "iterations = 0"))
+    (cfgs / "b_plain.toml").write_text(good.replace("iterations = 3", "enabled = false"))
+    out = tmp_path / "out"
+    assert main(["batch", str(cfgs), "-o", str(out), "-q"]) == 0
+    line = capsys.readouterr().out.strip().splitlines()[-1]
+    assert line.startswith("batch: 2 jobs (1 ok, 1 not converged, 0 skipped, 0 failed) in ")
+    assert main(["batch", str(cfgs), "-o", str(out), "-q", "--strict"]) == 4  # a reused result counts too
+    assert "(0 ok, 2 skipped, 0 failed)" in capsys.readouterr().out
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["counts"] == {"ok": 0, "skipped": 2, "failed": 0}
+    assert [j["status"] for j in summary["jobs"]] == ["skipped", "skipped"]

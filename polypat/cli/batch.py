@@ -21,7 +21,8 @@ All jobs are validated before any starts (an unreadable base mesh fails only its
 A failing job does not stop the others. Each job
 writes OUT/<job>/ and OUT/<job>/job.json; re-running skips jobs that finished with the same
 config, input files and polypat and plugin versions, so an interrupted batch resumes. OUT/summary.csv, summary.json and
-index.html (with thumbnails) summarize all jobs. Exit code 1 if any job failed."""
+index.html (with thumbnails) summarize all jobs. Exit code 1 if any job failed, else 4 with --strict if a job's
+optimizer did not converge."""
 
 
 def register(subparsers) -> None:
@@ -39,6 +40,9 @@ def register(subparsers) -> None:
                    help="run on Dask: an existing scheduler, or local:N for a local cluster of N workers")
     p.add_argument("--no-resume", action="store_true", help="re-run jobs even if an identical run finished")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--strict", action="store_true",
+                   help="exit with status 4 when a job's result (run or reused) did not converge and none failed, as "
+                        "'polypat optimize --strict'")
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -63,9 +67,9 @@ def run(args) -> int:
 
         print_json(res.to_dict())
     else:
-        counts = ", ".join(f"{res.count(s)} {s}" for s in ("ok", "skipped", "failed"))
+        counts = ", ".join(f"{n} {s}" for s, n in res.counts().items())
         print(f"batch: {len(res.results)} jobs ({counts}) in {res.elapsed:.1f} s; summary: {res.summary['html']}")
     for r in res.results:
         if r.status == "failed":
             print(f"polypat: job {r.id} failed: {r.error}", file=sys.stderr)
-    return 1 if res.n_failed else 0
+    return 1 if res.n_failed else 4 if args.strict and res.n_not_converged else 0
