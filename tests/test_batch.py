@@ -347,7 +347,7 @@ def test_sigterm_unwinds_like_ctrl_c_and_writes_the_summary(inputs, tmp_path):
         _, err = proc.communicate(timeout=20)
     finally:
         proc.kill()
-    assert proc.returncode == 143 and err.strip().endswith("polypat: terminated")
+    assert proc.returncode == 143 and err.strip().endswith("polypat: terminated"), (proc.returncode, err[-2000:])
     summary = json.loads((out / "summary.json").read_text())
     assert [j["status"] for j in summary["jobs"]] == ["not run"] * 2
 
