@@ -167,8 +167,9 @@ def main(argv=None) -> int:
     # one tiny run first: plugin loading and first-call imports are paid once per process (the
     # CLI pays them too); printed separately so the first case's setup is comparable to the rest
     t0 = time.perf_counter()
-    wm, wref = case("quad", 400, 60)
-    optimize(lattice.lift(lattice.planar("quad", 3, 3), lambda x, y: 0.01 * x * y), wref, iterations=1)
+    # (a pattern reaching the reference's edge: the boundary term's curve search imports scipy.spatial)
+    wm, wref = case("hex", 400, 60)
+    optimize(wm, wref, iterations=1)
     print(f"process warm-up (plugin registry, first imports and calls): {time.perf_counter() - t0:.2f} s")
     results = []
     for kind in kinds:
