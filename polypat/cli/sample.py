@@ -132,11 +132,12 @@ SAMPLES: dict[str, Sample] = {
         },
         pending=("Fig. 4 left is **not** reproduced: polyline fairness (`fairness.toml`, at the paper's "
                  "regularizer weight 0.01 with the edge-midpoint variant's other weights) planarizes "
-                 "this patch too (full size: planarity 9.4e-4; 7.0e-4 at weight 0.1). Only weighted "
+                 "this patch too (full size: planarity 9.4e-4; 7.8e-4 at weight 0.1). Only weighted "
                  "as heavily as planarity (both 1, the no_regularizer variant's other weights) does "
-                 "it stay above 1e-2 (full size: 1.9e-2 after 40 iterations, no flips). "
-                 "With the reference extending beyond the pattern, the grid turns onto the principal "
-                 "directions instead (tests/test_symmetry.py)."),
+                 "it stay above 1e-2, the figure's panel (full size: 1.9e-2 after 40 iterations, no "
+                 "flips, 0.38 mean edges off the surface). With the reference extending beyond the "
+                 "pattern (tests/test_symmetry.py) it is the same: weight 1 stays at 1.3e-2, and at "
+                 "0.03-0.3 the grid turns onto the principal directions and gets planar."),
     ),
     "fig17_cyclide_patterns": Sample(
         figure=("Figure 17 shows a (3,4,6,4) pattern with face symmetries, a (3,6,3,6)* pattern with "
@@ -225,77 +226,78 @@ SAMPLES: dict[str, Sample] = {
 #: prints the same lines with ``pytest -s``), optimizer of 2026-12-17 (variable Eq. 9 centres,
 #: backtracking, continuation without regularizers, closeness past the reference's edge by the
 #: distance, boundary vertices kept inside the reference's edge at 0.1 of the boundary weight,
-#: 'edge' holding patterns that follow the reference's edge); the numbers move as the optimizer
-#: changes:
+#: 'edge' holding patterns that follow the reference's edge; re-measured after one shared reference
+#: query per iteration, the regularizer fade and the simple-face fallback); the numbers move as the
+#: optimizer changes:
 #: config -> (planarity max, min edge, closeness max, closeness mean, flipped, self-intersecting,
 #: seconds of ``polypat run``); lengths in mean edges. Shown in the README; not used by any check.
 MEASURED: dict[str, dict[str, tuple]] = {
     "fig01_knot_3464": {
-        "face": (9.54e-04, 0.377, 0.028, 0.007, 0, 0, 3.1),
-        "vertex": (7.83e-04, 0.394, 0.044, 0.011, 0, 0, 2.8),
-        "edge_midpoint": (2.10e-04, 0.461, 0.008, 0.002, 0, 0, 2.9),
+        "face": (9.54e-04, 0.377, 0.028, 0.007, 0, 0, 3.7),
+        "vertex": (7.86e-04, 0.394, 0.044, 0.011, 0, 0, 3.2),
+        "edge_midpoint": (2.11e-04, 0.461, 0.008, 0.002, 0, 0, 3.3),
     },
     "fig04_bilinear_quads": {
-        "edge_midpoint": (4.18e-04, 0.455, 0.182, 0.068, 0, 0, 2.1),
-        "no_regularizer": (3.79e-03, 0.425, 0.244, 0.054, 0, 0, 2.0),
-        "fairness": (4.91e-04, 0.465, 0.293, 0.077, 0, 0, 1.6),
+        "edge_midpoint": (4.18e-04, 0.455, 0.181, 0.068, 0, 0, 2.7),
+        "no_regularizer": (3.78e-03, 0.425, 0.244, 0.054, 0, 0, 3.4),
+        "fairness": (4.91e-04, 0.465, 0.293, 0.077, 0, 0, 2.4),
     },
     "fig17_cyclide_patterns": {
-        "3464_face": (1.76e-04, 0.432, 0.008, 0.002, 0, 0, 3.8),
-        "3636star_edge": (2.92e-03, 0.448, 0.179, 0.047, 0, 0, 3.1),
-        "488_face": (1.43e-04, 0.395, 0.011, 0.006, 0, 0, 2.5),
+        "3464_face": (1.76e-04, 0.432, 0.008, 0.002, 0, 0, 4.4),
+        "3636star_edge": (3.12e-03, 0.448, 0.176, 0.047, 0, 0, 4.6),
+        "488_face": (1.42e-04, 0.395, 0.011, 0.006, 0, 0, 3.6),
     },
     "fig23_freeform_patterns": {
-        "3464_face": (5.67e-04, 0.413, 0.076, 0.019, 0, 0, 3.0),
-        "3636_vertex": (4.72e-04, 0.499, 0.071, 0.019, 0, 0, 2.3),
-        "4612_face": (6.13e-04, 0.458, 0.075, 0.017, 0, 0, 3.8),
-        "six_4612_face": (5.18e-04, 0.438, 0.134, 0.022, 0, 0, 3.1),
-        "six_floret_vertex": (6.56e-04, 0.480, 0.348, 0.085, 0, 0, 2.9),
+        "3464_face": (5.67e-04, 0.413, 0.076, 0.019, 0, 0, 3.6),
+        "3636_vertex": (4.72e-04, 0.499, 0.071, 0.019, 0, 0, 3.2),
+        "4612_face": (6.13e-04, 0.457, 0.075, 0.017, 0, 0, 4.6),
+        "six_4612_face": (5.18e-04, 0.438, 0.134, 0.022, 0, 0, 3.6),
+        "six_floret_vertex": (9.09e-04, 0.498, 0.357, 0.087, 0, 0, 4.8),
     },
     "fig29_two_symmetries": {
-        "face": (3.98e-04, 0.464, 0.119, 0.026, 0, 0, 2.1),
-        "edge_midpoint": (6.93e-04, 0.430, 0.116, 0.030, 0, 0, 2.1),
+        "face": (3.99e-04, 0.462, 0.119, 0.026, 0, 0, 2.8),
+        "edge_midpoint": (6.97e-04, 0.429, 0.116, 0.030, 0, 0, 2.8),
     },
     "fig30_488_strips": {
-        "canonical": (8.94e-04, 0.476, 0.050, 0.011, 0, 0, 2.5),
-        "straight": (9.99e-04, 0.346, 0.047, 0.011, 0, 0, 2.4),
-        "seed": (9.94e-04, 0.469, 0.056, 0.012, 0, 0, 2.2),
+        "canonical": (8.94e-04, 0.476, 0.050, 0.011, 0, 0, 3.3),
+        "straight": (9.99e-04, 0.346, 0.047, 0.011, 0, 0, 4.1),
+        "seed": (9.94e-04, 0.469, 0.056, 0.012, 0, 0, 3.2),
     },
 }
 
 #: one full-size run of every config (``polypat sample NAME -o DIR`` without --coarse), same tuple
-#: layout; a loaded 2-core machine, optimizer of 2026-12-17 (as MEASURED). Shown in the README only.
+#: layout; a 2-core machine, optimizer of 2026-12-17 (as MEASURED, re-measured with it). Shown in the README only.
 MEASURED_FULL: dict[str, dict[str, tuple]] = {
     "fig01_knot_3464": {
-        "face": (7.9e-04, 0.39, 0.03, 0.01, 0, 0, 5),
-        "vertex": (9.0e-04, 0.38, 0.03, 0.01, 0, 0, 6),
-        "edge_midpoint": (6.6e-05, 0.47, 0.00, 0.00, 0, 0, 4),
+        "face": (7.9e-04, 0.39, 0.03, 0.01, 0, 0, 8),
+        "vertex": (9.1e-04, 0.38, 0.03, 0.01, 0, 0, 8),
+        "edge_midpoint": (6.6e-05, 0.47, 0.00, 0.00, 0, 0, 6),
     },
     "fig04_bilinear_quads": {
-        "edge_midpoint": (3.3e-04, 0.46, 0.17, 0.05, 0, 0, 3),
-        "no_regularizer": (4.3e-04, 0.44, 0.15, 0.04, 0, 0, 3),
-        "fairness": (9.4e-04, 0.41, 0.26, 0.09, 0, 0, 2),
+        "edge_midpoint": (3.1e-04, 0.46, 0.18, 0.06, 0, 0, 4),
+        "no_regularizer": (7.6e-04, 0.43, 0.15, 0.04, 0, 0, 4),
+        "fairness": (9.4e-04, 0.41, 0.26, 0.09, 0, 0, 3),
     },
     "fig17_cyclide_patterns": {
-        "3464_face": (1.4e-04, 0.43, 0.00, 0.00, 0, 0, 5),
-        "3636star_edge": (7.2e-04, 0.46, 0.18, 0.05, 0, 0, 5),
-        "488_face": (6.8e-05, 0.41, 0.00, 0.00, 0, 0, 4),
+        "3464_face": (1.4e-04, 0.43, 0.00, 0.00, 0, 0, 7),
+        "3636star_edge": (9.4e-04, 0.45, 0.19, 0.05, 0, 0, 7),
+        "488_face": (6.8e-05, 0.41, 0.00, 0.00, 0, 0, 5),
     },
     "fig23_freeform_patterns": {
-        "3464_face": (8.1e-04, 0.39, 0.07, 0.01, 0, 0, 6),
-        "3636_vertex": (8.1e-04, 0.51, 0.06, 0.01, 0, 0, 3),
-        "4612_face": (7.6e-04, 0.43, 0.07, 0.01, 0, 0, 8),
-        "six_4612_face": (6.7e-04, 0.46, 0.14, 0.01, 0, 0, 9),
-        "six_floret_vertex": (5.5e-04, 0.47, 0.33, 0.04, 0, 0, 5),
+        "3464_face": (8.1e-04, 0.39, 0.07, 0.01, 0, 0, 8),
+        "3636_vertex": (8.1e-04, 0.51, 0.06, 0.01, 0, 0, 4),
+        "4612_face": (7.6e-04, 0.43, 0.07, 0.01, 0, 0, 10),
+        "six_4612_face": (3.8e-04, 0.45, 0.14, 0.01, 0, 0, 13),
+        "six_floret_vertex": (9.3e-04, 0.46, 0.34, 0.04, 0, 0, 10),
     },
     "fig29_two_symmetries": {
-        "face": (4.3e-04, 0.45, 0.07, 0.02, 0, 0, 3),
-        "edge_midpoint": (7.8e-04, 0.44, 0.09, 0.02, 0, 0, 3),
+        "face": (4.3e-04, 0.45, 0.07, 0.02, 0, 0, 4),
+        "edge_midpoint": (7.8e-04, 0.44, 0.09, 0.02, 0, 0, 4),
     },
     "fig30_488_strips": {
-        "canonical": (9.0e-04, 0.47, 0.04, 0.01, 0, 0, 4),
+        "canonical": (9.1e-04, 0.47, 0.04, 0.01, 0, 0, 7),
         "straight": (7.7e-04, 0.33, 0.04, 0.01, 0, 0, 4),
-        "seed": (8.0e-04, 0.43, 0.09, 0.01, 0, 0, 6),
+        "seed": (8.0e-04, 0.43, 0.09, 0.01, 0, 0, 7),
     },
 }
 
