@@ -673,7 +673,8 @@ class PolyMesh:
             :meth:`ValidationReport.to_dict`), ``bounds``, ``attributes``
             (per kind: name -> dtype and shape) and ``metadata``; when the indices
             are in range also ``edges``, ``boundary_loops`` (count and lengths),
-            ``euler_characteristic``, ``components`` and ``mean_edge_length``.
+            ``euler_characteristic``, ``components`` (connected pieces of faces),
+            ``unused_vertices`` and ``mean_edge_length``.
         """
         report = self.validate() if report is None else report
         out: dict = {
@@ -685,11 +686,14 @@ class PolyMesh:
         }
         if "index-out-of-range" not in report:
             loops = self.boundary_loops
+            unused = self.n_vertices - int(np.count_nonzero(np.bincount(self._flat, minlength=self.n_vertices)))
             out.update(
                 edges=self.n_edges,
                 boundary_loops={"count": len(loops), "lengths": [int(len(lp)) for lp in loops]},
                 euler_characteristic=self.euler_characteristic,
-                components=self.n_components,
+                # pieces of faces; unused vertices (each its own edge component) are counted apart
+                components=self.n_components - unused,
+                unused_vertices=unused,
                 mean_edge_length=self.mean_edge_length if np.isfinite(self.mean_edge_length) else None,
             )
         finite = np.all(np.isfinite(self._V), axis=1)

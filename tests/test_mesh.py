@@ -191,6 +191,10 @@ def test_copy_and_summary():
     assert s["attributes"]["face"] == {"w": {"dtype": "float64", "shape": [2]}}
     assert s["bounds"] == {"min": [0, 0, 0], "max": [2, 1, 0]}
     assert s["metadata"] == {"pattern": "4.4.4.4"}
+    # unused vertices are not pieces of the mesh: counted apart (were one component each)
+    g = grid(2, 1)
+    stray = PolyMesh(np.r_[g.vertices, [[5.0, 5.0, 0.0], [6.0, 5.0, 0.0]]], g.faces).summary()
+    assert stray["components"] == 1 and stray["unused_vertices"] == 2 and s["unused_vertices"] == 0
 
 
 def test_constructor_checks_shapes_not_index_ranges_as_documented():

@@ -64,7 +64,8 @@ def _text(s: dict) -> str:
         bl = s["boundary_loops"]
         lens = ", ".join(map(str, bl["lengths"][:8])) + (", ..." if len(bl["lengths"]) > 8 else "")
         lines.append(f"  boundary loops: {bl['count']}" + (f" (lengths {lens})" if bl["count"] else ""))
-        lines.append(f"  Euler characteristic: {s['euler_characteristic']}, components: {s['components']}")
+        unused = f" (and {s['unused_vertices']} unused vertices)" if s.get("unused_vertices") else ""
+        lines.append(f"  Euler characteristic: {s['euler_characteristic']}, components: {s['components']}{unused}")
         if s["mean_edge_length"] is not None:
             lines.append(f"  mean edge length: {s['mean_edge_length']:.6g}")
     if s["bounds"]:
