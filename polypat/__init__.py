@@ -10,6 +10,11 @@ PolyMesh            the polygon mesh model
 load, load_all, save    file I/O (USD native; OBJ, OFF, PLY; trimesh formats for reading)
 load_reference      read a reference surface, checked for what surface queries need
 get_registry        the plugin registry (patterns, energies, solvers, formats, ...)
+optimize, batch     modules that are also their function: ``polypat.optimize(pattern, reference)``
+                    calls :func:`polypat.optimize.optimize`, ``polypat.optimize.EnergyTerm`` is
+                    the module's class (``polypat.batch`` likewise)
+generate, run, make_base, surface, ...   see ``__all__``; the submodules ``polypat.metrics``,
+                    ``polypat.render``, ``polypat.strips``, ``polypat.symmetry``, ... load on first use
 hookimpl            decorator for plugin hook implementations
 """
 
@@ -83,26 +88,35 @@ __all__ = [
 ]
 
 # Public functions that live in heavier modules are imported on first use.
-# Each entry: attribute -> "module:object".
+# Each entry: attribute -> "module:object", or "module" for a module. ``optimize`` and
+# ``batch`` are their (callable) modules: Python makes ``polypat.optimize`` the module
+# whenever it is imported, so the function would otherwise depend on import order.
 _LAZY = {
-    "optimize": "polypat.optimize:optimize",
+    "optimize": "polypat.optimize",
     "run": "polypat.pipeline:run",
     "generate": "polypat.patterns:generate",
     "list_patterns": "polypat.patterns:list_patterns",
-    "batch": "polypat.batch:batch",
+    "batch": "polypat.batch",
     "surface": "polypat.surfaces:get",
     "list_surfaces": "polypat.surfaces:list_surfaces",
     "make_base": "polypat.basemesh:make_base",
 }
 
 
+# Submodules named in the docs, importable on attribute access (``polypat.metrics.measure``).
+_SUBMODULES = ("analysis", "basemesh", "lattice", "metrics", "patterns", "pipeline", "provenance",
+               "reference", "render", "strips", "surfaces", "symmetry")
+
+
 def __getattr__(name):
-    target = _LAZY.get(name)
+    target = _LAZY.get(name) or (f"polypat.{name}" if name in _SUBMODULES else None)
     if target is None:
         raise AttributeError(f"module 'polypat' has no attribute {name!r}")
     import importlib
 
-    module, obj = target.split(":")
-    value = getattr(importlib.import_module(module), obj)
+    module, _, obj = target.partition(":")
+    value = importlib.import_module(module)
+    if obj:
+        value = getattr(value, obj)
     globals()[name] = value
     return value

@@ -599,3 +599,8 @@ Also as <a href="summary.csv">CSV</a> and <a href="summary.json">JSON</a>.</p>
 {chr(10).join(body)}
 </tbody></table></body></html>
 """
+
+
+from ._callable_module import make_callable  # noqa: E402
+
+make_callable(__name__, "batch")  # polypat.batch(configs) calls batch()

@@ -99,16 +99,6 @@ __all__ = [
 ]
 
 
-class _CallableModule(__import__("types").ModuleType):
-    """``polypat.optimize`` is both this subpackage and the function :func:`optimize`.
+from .._callable_module import make_callable  # noqa: E402
 
-    Importing the subpackage makes ``polypat.optimize`` the module object (Python sets
-    submodules as package attributes), so the module itself forwards calls to
-    :func:`optimize`: ``polypat.optimize(mesh, reference)`` works either way.
-    """
-
-    def __call__(self, *args, **kwargs):
-        return optimize(*args, **kwargs)
-
-
-__import__("sys").modules[__name__].__class__ = _CallableModule
+make_callable(__name__, "optimize")  # polypat.optimize(mesh, reference) calls optimize()
