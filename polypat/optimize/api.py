@@ -8,6 +8,7 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
+from .. import _args
 from ..errors import OptimizationError, PluginError
 from ..mesh import PolyMesh
 from ..registry import blaming
@@ -101,15 +102,16 @@ def optimize(
         Required by the closeness and boundary terms. A mesh whose ``metadata`` records other
         units than the pattern's (USD ``metersPerUnit``) is scaled into the pattern's units.
         A pattern lying more than 5 mean edge lengths (median) from it is refused.
-    weights : mapping, optional
-        Term name -> weight, overriding the defaults (planarity 1, closeness 0.1,
-        self-intersection 1, edge-ratio and min-edge 0.01).
-    iterations : int
-        Maximum number of (accepted) iterations.
-    tolerance : float
+    weights : mapping of str to float, optional
+        Term name -> weight (finite, >= 0; 0 drops the term), overriding the defaults
+        (planarity 1, closeness 0.1, self-intersection 1, edge-ratio and min-edge 0.01). A
+        weight for a term not in ``terms`` adds it.
+    iterations : int, default 100
+        Maximum number of (accepted) iterations (>= 0).
+    tolerance : float, default 1e-3
         Converged when the max face planarity (max vertex distance to the PCA plane /
         mean edge) is below this ...
-    step_tolerance : float
+    step_tolerance : float, default 1e-3
         ... and the largest vertex step of the last iteration is below this (mean edges), or
         the energy stalls, or 15 iterations have passed since the first planar iterate
         (unless ``solver_options={"settle": False}``; ``"settle_iterations"`` sets the 15).
@@ -117,8 +119,9 @@ def optimize(
         Registry names of the energy terms, or ``{name: options}``; default
         :data:`DEFAULT_TERMS` (+ ``"boundary"`` with ``boundary="guided"``).
     fixed_vertices : array of int or bool mask, optional
-        Vertices that must not move.
-    boundary : {'edge', 'free', 'fixed', 'guided'}
+        Vertices that must not move: indices in ``range(mesh.n_vertices)``, or a bool mask with
+        one entry per vertex.
+    boundary : {'edge', 'free', 'fixed', 'guided'}, default 'edge'
         ``edge`` (default): boundary vertices that start on the reference surface's boundary
         curve slide along it, the others move freely -- a pattern reaching the edge of an
         open surface cannot slide over it (measured, closeness max: (4,8,8) on a cylinder patch
@@ -130,12 +133,12 @@ def optimize(
         vertex crosses the reference's edge outward. A weight for the ``boundary`` term switches on ``guided`` behaviour. ``free``: all move freely; ``fixed``: boundary vertices stay put;
         ``guided``: as ``edge``, and the other boundary vertices slide along the pattern's
         own boundary line (the ``boundary`` term).
-    solver : str
+    solver : str, default 'guided-projection'
         Registry name of the solver.
     solver_options : mapping, optional
         Passed to the solver factory (``backend=``, ``max_step=``, ...).
-    beta : float
-        Damping weight of Eq. 4.
+    beta : float, default 1e-6
+        Damping weight of Eq. 4 (>= 0).
     callback : callable, optional
         ``callback(info) -> bool | None`` after each iteration with the history entry;
         returning True stops the run.
@@ -145,11 +148,15 @@ def optimize(
     Returns
     -------
     OptimizeResult
+        ``mesh`` (the optimized pattern), ``converged`` and ``message`` (what happened),
+        ``iterations``, ``metrics``, ``warnings``, ``history``; ``to_dict()`` for JSON.
 
     Raises
     ------
     OptimizationError
-        Bad inputs (no edges, unknown boundary mode, a term needs a reference ...).
+        Bad inputs, naming the argument (``iterations`` not an integer >= 0, a tolerance or
+        weight that is no finite number, ``fixed_vertices`` out of range, an option the solver
+        does not take, no edges, unknown boundary mode, a term needs a reference ...).
     PluginError
         Unknown term or solver name.
     """
@@ -158,14 +165,19 @@ def optimize(
 
     t0 = time.perf_counter()
     if not isinstance(mesh, PolyMesh):
-        raise OptimizationError(f"expected a PolyMesh pattern, got {type(mesh).__name__}")
+        raise OptimizationError(f"mesh must be a PolyMesh pattern (polypat.load(path) reads one), "
+                                f"got {type(mesh).__name__}")
     if boundary not in BOUNDARY_MODES:
         raise OptimizationError(f"unknown boundary mode {boundary!r}; choose one of {', '.join(BOUNDARY_MODES)}")
-    if int(iterations) < 0:
-        raise OptimizationError("iterations must be >= 0")
-    for label, value in (("tolerance", tolerance), ("step_tolerance", step_tolerance)):
-        if not (np.isfinite(float(value)) and float(value) > 0):
-            raise OptimizationError(f"{label} must be a positive number, got {value!r}")
+    iterations = _args.integer(iterations, "iterations", OptimizationError, minimum=0)
+    tolerance = _args.number(tolerance, "tolerance", OptimizationError, positive=True)
+    step_tolerance = _args.number(step_tolerance, "step_tolerance", OptimizationError, positive=True)
+    beta = _args.number(beta, "beta", OptimizationError, minimum=0.0)
+    user_w = _args.weights(weights, "weights", OptimizationError)
+    if callback is not None and not callable(callback):
+        raise OptimizationError(f"callback must be callable or None, got {type(callback).__name__}")
+    if solver_options is not None and not isinstance(solver_options, Mapping):
+        raise OptimizationError(f"solver_options must be a mapping, got {type(solver_options).__name__}")
     if not np.all(np.isfinite(mesh.vertices)):
         raise OptimizationError("the pattern has non-finite vertex coordinates")
     reg = get_registry()
@@ -177,15 +189,10 @@ def optimize(
         size_warning = ref.check_size(frame.to_normalized(mesh.vertices))
     fixed = np.zeros(mesh.n_vertices, dtype=bool)
     if fixed_vertices is not None:
-        fv = np.asarray(fixed_vertices)
-        if fv.dtype == bool:
-            fixed |= fv
-        else:
-            fixed[fv.astype(np.int64)] = True
+        fixed |= _args.vertex_selection(fixed_vertices, mesh.n_vertices, "fixed_vertices", OptimizationError)
     if boundary == "fixed":
         fixed |= mesh.boundary_vertex_mask
     problem = Problem(mesh, ref, frame, fixed_vertices=fixed, beta=beta)
-    user_w = {str(k): float(v) for k, v in (weights or {}).items()}
     used_w: dict[str, float] = {}
     if boundary == "edge" and "boundary" in user_w:
         boundary = "free"  # a weight for the boundary term asks for the term itself (guided), as before
@@ -215,10 +222,14 @@ def optimize(
     problem.setup()
     sd = reg.get("solver", solver)
     m0 = _metrics(metrics_mod, problem.mesh, ref, frame)  # before the solve: reuses the terms' first queries
+    try:
+        with blaming("solver", sd.name, "solver"):
+            slv = sd.factory(**dict(solver_options or {}))
+    except TypeError as exc:  # an option the solver does not take (a third-party bug is a PluginError)
+        raise OptimizationError(f"solver {sd.name!r}: {exc}") from exc
     with blaming("solver", sd.name, "solver"):
-        slv = sd.factory(**dict(solver_options or {}))
-        outcome = slv.solve(problem, iterations=int(iterations), tolerance=float(tolerance),
-                            step_tolerance=float(step_tolerance), callback=callback, verbose=verbose)
+        outcome = slv.solve(problem, iterations=iterations, tolerance=tolerance,
+                            step_tolerance=step_tolerance, callback=callback, verbose=verbose)
     if not isinstance(outcome, SolverOutcome):
         raise PluginError(f"solver {sd.name!r}{reg.describe_owner('solver', sd.name)} returned "
                           f"{type(outcome).__name__}, not a SolverOutcome")
