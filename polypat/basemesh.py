@@ -41,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from . import lattice
+from . import _args, lattice
 from .errors import ConfigError, MeshError, PolypatError
 from .mesh import PolyMesh
 
@@ -414,8 +414,7 @@ def parametric_base(
 
         surface = get(surface)
     _check_kind(kind)
-    if edge_length is not None and faces is not None:
-        raise ConfigError("give either edge_length or faces, not both")
+    edge_length, faces = _size(edge_length, faces)
     if align not in (None, "none", "curvature", "diagonal"):
         raise ConfigError(f"unknown alignment {align!r}; use 'curvature', 'diagonal' or none")
     if align == "diagonal" and kind != "quad":
@@ -433,13 +432,8 @@ def parametric_base(
     Lx, Ly = chart.Ls, chart.Lt
     area = surface.area()
     if edge_length is None:
-        n = 200 if faces is None else int(faces)
-        if n < 1:
-            raise ConfigError(f"face count must be positive, got {faces}")
-        edge_length = float(np.sqrt(area / (n * _CELL_AREA[kind])))
-    L = float(edge_length)
-    if not L > 0:
-        raise ConfigError(f"edge length must be positive, got {edge_length}")
+        edge_length = float(np.sqrt(area / ((faces or 200) * _CELL_AREA[kind])))
+    L = edge_length
     if L > max(Lx, Ly):
         raise ConfigError(f"edge length {L:g} m exceeds the surface's extent ({max(Lx, Ly):.3g} m)")
     coherence = None
@@ -489,17 +483,28 @@ def _area(mesh: PolyMesh) -> float:
     return float(mesh.face_areas.sum())
 
 
-def _target_length(mesh: PolyMesh, kind: str, edge_length, faces) -> float:
+def _size(edge_length, faces) -> tuple[float | None, int | None]:
+    """The checked size arguments of a base: at most one of a positive edge length and a face count >= 1.
+
+    Raises
+    ------
+    ConfigError
+        Both given, or one that is no positive number (``faces``: no integer >= 1), naming it.
+    """
     if edge_length is not None and faces is not None:
         raise ConfigError("give either edge_length or faces, not both")
+    if edge_length is not None:
+        edge_length = _args.number(edge_length, "edge_length", ConfigError, positive=True)
+    if faces is not None:
+        faces = _args.integer(faces, "faces", ConfigError, minimum=1)
+    return edge_length, faces
+
+
+def _target_length(mesh: PolyMesh, kind: str, edge_length, faces) -> float:
+    edge_length, faces = _size(edge_length, faces)
     if edge_length is None:
-        n = 500 if faces is None else int(faces)
-        if n < 1:
-            raise ConfigError(f"face count must be positive, got {faces}")
-        edge_length = np.sqrt(_area(mesh) / (n * _CELL_AREA[kind]))
-    if not float(edge_length) > 0:
-        raise ConfigError(f"edge length must be positive, got {edge_length}")
-    L = float(edge_length)
+        edge_length = float(np.sqrt(_area(mesh) / ((faces or 500) * _CELL_AREA[kind])))
+    L = edge_length
     n_est = _area(mesh) / (L * L * _CELL_AREA[kind])
     if n_est > MAX_MESH_BASE_FACES:
         raise ConfigError(f"edge length {L:g} asks for about {n_est:,.0f} {kind} faces on this surface "
@@ -775,14 +780,50 @@ def mesh_base(
     return out
 
 
+_PARAMETRIC_OPTIONS = ("edge_length", "faces", "align", "reparametrize", "angle")
+_MESH_OPTIONS = ("edge_length", "faces", "method", "pure")
+
+
 def make_base(reference, kind: str = "hex", **options) -> PolyMesh:
-    """Dispatch: a surface (object or registered name) -> :func:`parametric_base`,
-    a :class:`PolyMesh` -> :func:`mesh_base`."""
+    """A base mesh on a parametric surface (:func:`parametric_base`) or a triangle mesh (:func:`mesh_base`).
+
+    Parameters
+    ----------
+    reference : ParametricSurface, str or PolyMesh
+        A surface (``polypat.surface(name, ...)``, or a registered surface name with default
+        parameters) gets a regular lattice; a mesh (``polypat.load_reference(path)``) is remeshed.
+    kind : {'hex', 'quad', 'tri'}, default 'hex'
+    **options
+        Surfaces: ``edge_length``, ``faces``, ``align``, ``reparametrize``, ``angle``
+        (:func:`parametric_base`); meshes: ``edge_length``, ``faces``, ``method``, ``pure``
+        (:func:`mesh_base`; ``align=None`` is accepted).
+
+    Returns
+    -------
+    PolyMesh
+        The base; ``metadata['base']`` holds its :func:`base_report`.
+
+    Raises
+    ------
+    ConfigError
+        A reference of another type, an option the route does not take (listing those it
+        takes), or a bad value (named).
+    """
+    from .surfaces import ParametricSurface
+
+    options = dict(options)
     if isinstance(reference, PolyMesh):
-        opts = {k: options[k] for k in ("edge_length", "faces", "method", "pure") if k in options}
         if options.get("align"):
             raise ConfigError("alignment with curvature directions needs a parametric surface")
-        return mesh_base(reference, kind, **opts)
-    opts = {k: options[k] for k in ("edge_length", "faces", "align", "reparametrize", "angle")
-            if k in options}
-    return parametric_base(reference, kind, **opts)
+        options.pop("align", None)
+        build, allowed, what = mesh_base, _MESH_OPTIONS, "a mesh"
+    elif isinstance(reference, (str, ParametricSurface)):
+        build, allowed, what = parametric_base, _PARAMETRIC_OPTIONS, "a parametric surface"
+    else:
+        raise ConfigError("reference must be a ParametricSurface, a surface name or a PolyMesh, "
+                          f"got {type(reference).__name__}")
+    unknown = sorted(set(options) - set(allowed))
+    if unknown:
+        raise ConfigError(f"make_base on {what} takes no option {', '.join(map(repr, unknown))}; "
+                          f"options: {', '.join(allowed)}")
+    return build(reference, kind, **options)

@@ -239,7 +239,10 @@ def resolve(pattern: str, kind: str | None, registry=None):
         (the message lists the patterns it can give).
     """
     reg = registry or _registry()
-    if not isinstance(pattern, str) or not pattern.strip():
+    if not isinstance(pattern, str):
+        raise PatternError(f"pattern must be a name such as '3.4.6.4' (a str), got {type(pattern).__name__} "
+                           f"{pattern!r}")
+    if not pattern.strip():
         raise PatternError("no pattern given")
     direct = reg.find("pattern", pattern)
     if direct is not None:

@@ -243,7 +243,9 @@ class Registry:
         return [self._components[kind][n] for n in self.names(kind)]
 
     def find(self, kind: str, name: str) -> Descriptor | None:
-        """The descriptor called ``name`` (or an alias of it), or None."""
+        """The descriptor called ``name`` (or an alias of it), or None (also for a ``name`` that is no str)."""
+        if not isinstance(name, str):
+            return None
         canon = self._aliases[kind].get(_normalize(name))
         return None if canon is None else self._components[kind][canon]
 

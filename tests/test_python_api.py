@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 import polypat
-from polypat.errors import OptimizationError
+from polypat.errors import ConfigError, OptimizationError, PatternError, PluginError
 
 _IMPORT_ORDER = """
 import inspect, polypat
@@ -52,3 +52,31 @@ def test_optimize_argument_errors_name_the_argument(kwargs, needle):
     with pytest.raises(OptimizationError) as err:
         polypat.optimize(pattern, _PATCH / "reference.obj", **kwargs)
     assert needle in str(err.value)
+
+
+@pytest.mark.parametrize("reference, kwargs, needle", [
+    ("torus", {"face": 300}, "make_base on a parametric surface takes no option 'face'; options: edge_length, faces,"),
+    ("torus", {"method": "isotropic"}, "takes no option 'method'"),
+    ("torus", {"faces": "a"}, "faces must be an integer, got 'a'"),
+    ("torus", {"faces": 0}, "faces must be >= 1, got 0"),
+    ("torus", {"edge_length": "1"}, "edge_length must be a positive number, got '1'"),
+    (42, {}, "reference must be a ParametricSurface, a surface name or a PolyMesh, got int"),
+])
+def test_make_base_refuses_what_it_would_ignore_or_trip_over(reference, kwargs, needle):
+    with pytest.raises(ConfigError) as err:
+        polypat.make_base(reference, "hex", **kwargs)
+    assert needle in str(err.value)
+
+
+def test_make_base_on_a_mesh_refuses_lattice_options():
+    mesh = polypat.load_reference(_PATCH / "reference.obj")
+    with pytest.raises(ConfigError, match="make_base on a mesh takes no option 'reparametrize'"):
+        polypat.make_base(mesh, "hex", reparametrize=False)
+
+
+def test_names_that_are_no_str_are_one_error():
+    base = polypat.lattice.planar("hex", 3, 3)
+    with pytest.raises(PatternError, match="pattern must be a name such as '3.4.6.4' .a str., got int 3464"):
+        polypat.generate(base, 3464)
+    with pytest.raises(PluginError, match="unknown surface 3; known: "):
+        polypat.surface(3)
