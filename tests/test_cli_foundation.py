@@ -288,3 +288,37 @@ def test_name_and_reference_name_choose_the_meshes(tmp_path, capsys):
 
     # measured against refcopy, not the ground quad
     assert result.metrics["closeness_max"] == compute(result.mesh, ref).summary["closeness_max"]
+
+
+def _subparsers(parser, prefix=()):
+    """(command words, parser) of every subcommand, nested ones (symmetry suggest) included."""
+    import argparse
+
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield (*prefix, name), sub
+                yield from _subparsers(sub, (*prefix, name))
+
+
+def test_every_command_help_has_examples_that_parse():
+    import shlex
+
+    from polypat.cli import build_parser
+
+    parser = build_parser()
+    missing, bad = [], []
+    for words, sub in _subparsers(parser):
+        text = sub.format_help()
+        examples = [cmd.strip() for line in text.splitlines() if line.startswith("  polypat ")
+                    for cmd in line.split("#")[0].split("&&")]
+        if not any(shlex.split(e)[1:1 + len(words)] == list(words) for e in examples) \
+                and not any(w[:len(words)] == words and len(w) > len(words) for w, _ in _subparsers(parser)):
+            missing.append(" ".join(words))
+        for e in examples:
+            try:
+                build_parser().parse_args(shlex.split(e)[1:])
+            except SystemExit:
+                bad.append(e)
+    assert not missing, f"no example in the --help of: {missing}"
+    assert not bad, f"examples that do not parse: {bad}"

@@ -25,7 +25,8 @@ EPILOG = """\
 examples:
   polypat analyze 6.6.6 --curvature 0,1 -o cyl.usda            # hexagons on a cylinder (Fig. 8)
   polypat analyze 4.8.8 --curvature -0.5,1 -o hyp.obj --json   # octagons turn non-convex
-  polypat analyze 6.6.6 --curvature 1,0 --strips 0 --axes 30 -o mismatch.usda"""
+  polypat analyze 6.6.6 --curvature 1,0 --strips 0 --axes 30 -o mismatch.usda --allow-inconsistent
+      # strips across the ruling: no exact solution (exit 2 without --allow-inconsistent)"""
 
 
 def _pair(text: str) -> tuple[float, float]:

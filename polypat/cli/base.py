@@ -42,7 +42,8 @@ def register(subparsers) -> None:
     size = p.add_mutually_exclusive_group()
     size.add_argument("--edge-length", type=float, metavar="L",
                       help="target edge length, in the units of REF (metres for the built-in surfaces)")
-    size.add_argument("--faces", type=int, metavar="N", help="target face count")
+    size.add_argument("--faces", type=int, metavar="N",
+                      help="target face count (default: about 200 on a parametric surface, 500 on a mesh)")
     p.add_argument("--align", choices=("curvature", "diagonal", "none"), default="none",
                    help="parametric surfaces: 'curvature' lays the lattice along the principal curvature "
                         "directions; 'diagonal' (quad only) turns it 45 degrees so the squares' diagonals follow "

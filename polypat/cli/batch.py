@@ -24,11 +24,16 @@ config, input files and polypat and plugin versions, so an interrupted batch res
 index.html (with thumbnails) summarize all jobs. Exit code 1 if any job failed, else 4 with --strict if a job's
 optimizer did not converge."""
 
+EPILOG = """\
+examples:
+  polypat batch fig17 -o fig17-batch --jobs 2        # every config of a sample folder
+  polypat batch sweep.toml --scheduler local:4 --strict"""
+
 
 def register(subparsers) -> None:
     from . import add_json_flag
 
-    p = subparsers.add_parser("batch", help=HELP, description=DESCRIPTION,
+    p = subparsers.add_parser("batch", help=HELP, description=DESCRIPTION, epilog=EPILOG,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("configs", nargs="+", metavar="CONFIG_OR_DIR", help="config files or folders of them")
     p.add_argument("-o", "--output", metavar="DIR",

@@ -11,17 +11,22 @@ The formats follow from the file endings. Attributes (per-vertex, per-face,
 per-corner data, metadata) are kept where both formats can hold them; a
 warning names those the output format cannot hold. A file with several meshes
 (USD, OBJ objects) converts to a format that holds one mesh per file only with
---mesh NAME."""
+--name PRIM (also spelled --mesh)."""
+
+EPILOG = """\
+examples:
+  polypat convert pattern.usda pattern.obj
+  polypat convert scene.usda panels.ply --name /World/pattern --ascii"""
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("convert", help=HELP, description=DESCRIPTION,
+    p = subparsers.add_parser("convert", help=HELP, description=DESCRIPTION, epilog=EPILOG,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("input", metavar="IN", help="mesh file to read")
     p.add_argument("output", metavar="OUT", help="mesh file to write")
-    p.add_argument("--name", "--mesh", dest="name", metavar="NAME", help="convert only the mesh with this name or prim path")
+    p.add_argument("--name", "--mesh", dest="name", metavar="PRIM", help="convert only the mesh with this name or prim path")
     p.add_argument("--repair", action="store_true",
-                   help="fix what is safe to fix (unused vertices, orientation) before writing")
+                   help="fix what is safe to fix (repeated corners, collapsed and duplicate faces, unused vertices, orientation) before writing")
     p.add_argument("--no-validate", dest="validate", action="store_false",
                    help="write even meshes that fail validation")
     p.add_argument("--ascii", action="store_true", help="PLY: write ascii instead of binary")
@@ -39,7 +44,7 @@ def run(args) -> int:
     if len(meshes) > 1 and not out_fmt.multiple:
         names = ", ".join(str(m.name) for m in meshes)
         raise FormatError(f"holds {len(meshes)} meshes ({names}) but {out_fmt.name} holds one; "
-                          "choose one with --mesh NAME", path=args.input)
+                          "choose one with --name PRIM", path=args.input)
     checked = []
     for m in meshes:
         try:

@@ -9,7 +9,7 @@ from . import add_json_flag, print_json
 
 HELP = "counts, face degrees, boundary, topology and validation findings of a mesh file"
 DESCRIPTION = """\
-Describe every mesh in a file (or the one chosen with --mesh): vertex, edge,
+Describe every mesh in a file (or the one chosen with --name): vertex, edge,
 face and corner counts, the face-degree histogram, boundary loops, Euler
 characteristic, connected components, bounds, mean edge length, attributes,
 metadata and every validation finding with element indices.
@@ -17,15 +17,20 @@ metadata and every validation finding with element indices.
 Exit status: 0 if every mesh is valid, 1 if a mesh has validation errors
 (warnings such as unused vertices do not count), 2 if the file cannot be read."""
 
+EPILOG = """\
+examples:
+  polypat info pattern.usda
+  polypat info scan.obj --repair --json"""
+
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("info", help=HELP, description=DESCRIPTION,
+    p = subparsers.add_parser("info", help=HELP, description=DESCRIPTION, epilog=EPILOG,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("mesh", metavar="MESH", help="mesh file (.usda/.usdc/.usd, .obj, .off, .ply, .stl, .glb, ...)")
-    p.add_argument("--name", "--mesh", dest="name", metavar="NAME",
+    p.add_argument("--name", "--mesh", dest="name", metavar="PRIM",
                    help="only the mesh with this name or USD prim path")
     p.add_argument("--repair", action="store_true",
-                   help="first fix what is safe to fix (unused vertices, orientation) and describe the result")
+                   help="first fix what is safe to fix (repeated corners, collapsed and duplicate faces, unused vertices, orientation) and describe the result")
     add_json_flag(p)
     p.set_defaults(func=run)
 

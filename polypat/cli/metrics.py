@@ -15,12 +15,19 @@ Measure a polygon mesh the way the paper does (all lengths / mean edge length):
   closeness      vertex distance to the reference surface (with --reference)
   min edge       shortest edge (collapse indicator)
   flipped        faces whose normal opposes the reference normal (with --reference)
-  self-intersecting  faces with a folded corner (barycenter-corner triangles)
+  self-intersecting  faces two of whose edges cross (exact test)
+  not star-shaped    simple faces with a folded barycenter-corner triangle (Eq. 9's test;
+                 non-convex panels, counted apart)
   symmetry       central-symmetry defect of even faces"""
+
+EPILOG = """\
+examples:
+  polypat metrics planar.usda --reference surface.obj
+  polypat metrics planar.usda --reference surface.obj --json --per-element"""
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("metrics", help=HELP, description=DESCRIPTION,
+    p = subparsers.add_parser("metrics", help=HELP, description=DESCRIPTION, epilog=EPILOG,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("mesh", metavar="MESH", help="polygon mesh (USD, OBJ, OFF, PLY, ...)")
     add_reference_options(p, "reference surface (triangle mesh)")

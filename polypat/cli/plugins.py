@@ -17,9 +17,14 @@ Environment: POLYPAT_DISABLE_PLUGIN_AUTOLOAD=1 loads only polypat's own plugins;
 POLYPAT_BLOCK_PLUGINS=a,b skips the named entry points (blocking a built-in
 one is reported on every command)."""
 
+EPILOG = """\
+examples:
+  polypat plugins
+  polypat plugins --long --json"""
+
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("plugins", help=HELP, description=DESCRIPTION,
+    p = subparsers.add_parser("plugins", help=HELP, description=DESCRIPTION, epilog=EPILOG,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("-l", "--long", action="store_true",
                    help="also list every component with its one-line description")

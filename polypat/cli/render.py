@@ -15,6 +15,11 @@ paper's measure: max vertex distance to the face's PCA plane / mean edge length;
 colour bar spans at least 0..1e-2 (the paper's tolerance). The same input always gives
 the same PNG bytes."""
 
+EPILOG = """\
+examples:
+  polypat render planar.usda -o planar.png
+  polypat render planar.usda -o closeness.png --color closeness --reference surface.obj --view top --size 1200x900"""
+
 
 def parse_size(text: str) -> tuple[int, int]:
     """Parse ``WxH`` (e.g. ``800x600``)."""
@@ -29,7 +34,7 @@ def register(subparsers) -> None:
     from ..render import COLOR_MODES, VIEWS
     from . import add_json_flag, add_name_option, add_reference_options
 
-    p = subparsers.add_parser("render", help=HELP, description=DESCRIPTION,
+    p = subparsers.add_parser("render", help=HELP, description=DESCRIPTION, epilog=EPILOG,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("mesh", metavar="MESH", help="mesh file (USD, OBJ, OFF, PLY, ...)")
     p.add_argument("-o", "--output", required=True, metavar="OUT.png", help="PNG file to write")

@@ -17,13 +17,18 @@ Example config:
 {example}
 The schema (every key, its type and meaning) is schemas/config.schema.json."""
 
+EPILOG = """\
+examples:
+  polypat sample fig17_cyclide_patterns -o fig17 --coarse && polypat run fig17/3464_face.toml
+  polypat run fig17/3464_face.toml -o out --strict --json"""
+
 
 def register(subparsers) -> None:
     from ..pipeline import EXAMPLE_CONFIG
     from . import add_json_flag
 
     example = "\n".join("  " + line for line in EXAMPLE_CONFIG.splitlines())
-    p = subparsers.add_parser("run", help=HELP, description=DESCRIPTION.format(example=example),
+    p = subparsers.add_parser("run", help=HELP, description=DESCRIPTION.format(example=example), epilog=EPILOG,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("config", metavar="CONFIG.toml", help="pipeline config")
     p.add_argument("-o", "--output", metavar="DIR",

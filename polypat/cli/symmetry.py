@@ -20,7 +20,36 @@ EPILOG = """\
 examples:
   polypat symmetry suggest pattern.usda --json
   polypat symmetry configure pattern.usda --kind face --strips canonical --reference s.obj -o configured.usda
-  polypat symmetry configure pattern.usda --kind vertex --element 17 -o configured.usda"""
+  polypat symmetry configure pattern.usda --kind vertex --element 17 -o configured.usda
+Run 'polypat symmetry ACTION --help' for an action's options."""
+
+
+_STRIPS_HELP = ("strip decomposition: none (default), canonical, seed:<face>:<dir>, a family number N or "
+                "tiles, as 'polypat strips --method' (see 'polypat strips --help'); canonical follows --reference, "
+                "else the pattern itself")
+
+SUGGEST_DESCRIPTION = """\
+List the symmetry kinds that apply to PATTERN (with a strip decomposition: also the strip
+kinds), each with how many centers it finds (and their share of the vertices, edges or faces)
+and how many symmetric vertex pairs, and the energy term that would enforce it."""
+
+SUGGEST_EPILOG = """\
+examples:
+  polypat symmetry suggest pattern.usda
+  polypat symmetry suggest pattern.usda --strips canonical --reference surface.obj --json"""
+
+CONFIGURE_DESCRIPTION = """\
+Assign symmetry KIND(s) to the elements of PATTERN -- all of them, one element (--element,
+an index of the kind's element: vertex, edge or face) or the faces of one tile type -- the
+assignment propagated along the strips, and write the pattern with its configuration (USD:
+PolypatSymmetryAPI attributes) to OUT, for 'polypat optimize OUT --symmetry file'. Kinds:
+'polypat symmetry suggest PATTERN' lists those that find pairs, 'polypat plugins --long' all."""
+
+CONFIGURE_EPILOG = """\
+examples:
+  polypat symmetry configure pattern.usda --kind face --strips canonical --reference surface.obj -o configured.usda
+  polypat symmetry configure pattern.usda --kind vertex --element 17 -o configured.usda
+  polypat optimize configured.usda --reference surface.obj -o planar.usda --symmetry file"""
 
 
 def register(subparsers) -> None:
@@ -29,28 +58,34 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("symmetry", help=HELP, description=DESCRIPTION, epilog=EPILOG,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="action", metavar="ACTION")
-    s = sub.add_parser("suggest", help="feasible symmetry kinds of a pattern")
-    s.add_argument("pattern", metavar="PATTERN")
+    s = sub.add_parser("suggest", help="feasible symmetry kinds of a pattern", description=SUGGEST_DESCRIPTION,
+                       epilog=SUGGEST_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    s.add_argument("pattern", metavar="PATTERN", help="pattern mesh (USD, OBJ, OFF, PLY, ...)")
     add_reference_options(s, "reference surface (for canonical strips)")
-    s.add_argument("--strips", default="none", metavar="M",
-                   help="strip decomposition to take into account: none (default), canonical, seed:..., N")
+    s.add_argument("--strips", default="none", metavar="M", help=_STRIPS_HELP)
     add_name_option(s, "PATTERN")
     add_json_flag(s)
     s.set_defaults(func=run_suggest)
-    c = sub.add_parser("configure", help="store a symmetry configuration with a pattern")
-    c.add_argument("pattern", metavar="PATTERN")
+    c = sub.add_parser("configure", help="store a symmetry configuration with a pattern",
+                       description=CONFIGURE_DESCRIPTION, epilog=CONFIGURE_EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    c.add_argument("pattern", metavar="PATTERN", help="pattern mesh (USD, OBJ, OFF, PLY, ...)")
     c.add_argument("--kind", required=True, action="append", metavar="KIND",
-                   help="symmetry kind (repeat for several), see 'polypat plugins'")
-    c.add_argument("--element", type=int, metavar="I", help="assign to element I only, propagated")
-    c.add_argument("--tile-type", metavar="T", help="assign to the faces of tile type T")
-    c.add_argument("--strips", default="none", metavar="M", help="none, canonical, seed:<face>:<dir>, N")
+                   help="symmetry kind: face, vertex, edge-midpoint, edge, tangential-..., a plugin's "
+                        "(repeat for several)")
+    c.add_argument("--element", type=int, metavar="I",
+                   help="assign to element I only (a vertex, edge or face index, by the kind), propagated")
+    c.add_argument("--tile-type", metavar="T",
+                   help="assign to the faces of tile type T (as 'polypat pattern' lists them, e.g. face-hexagon)")
+    c.add_argument("--strips", default="none", metavar="M", help=_STRIPS_HELP)
     add_reference_options(c, "reference surface (for canonical strips)")
     c.add_argument("--euclidean", action="store_true", help="Euclidean instead of affine symmetries")
     c.add_argument("--no-ring", action="store_true", help="only each center's own face(s), not the ring around")
     c.add_argument("--anchor", action="store_true",
                    help="store the open-pattern anchor with the configuration (face centers held within half a mean "
                         "edge along the surface when optimized)")
-    c.add_argument("-o", "--output", required=True, metavar="OUT")
+    c.add_argument("-o", "--output", required=True, metavar="OUT",
+                   help="the configured pattern to write (.usda keeps the configuration)")
     add_name_option(c, "PATTERN")
     add_json_flag(c)
     c.set_defaults(func=run_configure)
