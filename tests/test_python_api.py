@@ -1,0 +1,82 @@
+"""The public Python API as a designer scripting polypat uses it: names, types and argument errors."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import polypat
+from polypat.errors import ConfigError, OptimizationError, PatternError, PluginError
+
+_IMPORT_ORDER = """
+import inspect, polypat
+from polypat.optimize import DEFAULT_TERMS   # imports the subpackage before polypat.optimize is read
+import polypat.batch
+assert callable(polypat.optimize) and callable(polypat.batch), (polypat.optimize, polypat.batch)
+assert polypat.optimize.EnergyTerm.__name__ == "EnergyTerm"
+assert polypat.batch.BatchResult.__name__ == "BatchResult"
+assert "iterations" in inspect.signature(polypat.optimize).parameters
+assert "jobs" in inspect.signature(polypat.batch).parameters
+assert polypat.metrics.__name__ == "polypat.metrics" and polypat.render.__name__ == "polypat.render"
+print("ok")
+"""
+
+
+def test_optimize_and_batch_are_the_same_callables_whatever_the_import_order():
+    out = subprocess.run([sys.executable, "-c", _IMPORT_ORDER], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-2000:]
+
+
+_PATCH = Path(__file__).resolve().parents[1] / "samples" / "meshes"
+
+
+@pytest.mark.parametrize("kwargs, needle", [
+    ({"iterations": 2.5}, "iterations must be an integer, got 2.5"),
+    ({"iterations": "5"}, "iterations must be an integer, got '5'"),
+    ({"tolerance": "a"}, "tolerance must be a positive number, got 'a'"),
+    ({"beta": -1.0}, "beta must be >= 0, got -1.0"),
+    ({"weights": {"planarity": "a"}}, "weights['planarity'] must be a finite number, got 'a'"),
+    ({"weights": {"closeness": -1}}, "weights['closeness'] must be >= 0, got -1"),
+    ({"weights": [1.0]}, "weights must be a mapping of term names to numbers, got list"),
+    ({"fixed_vertices": [10**6]}, "fixed_vertices: vertex index 1000000 out of range"),
+    ({"fixed_vertices": [True, False]}, "fixed_vertices: a bool mask must have one entry per vertex"),
+    ({"fixed_vertices": [0.5]}, "fixed_vertices must be vertex indices (integers) or a bool mask"),
+    ({"solver_options": {"zz": 1}}, "solver 'guided-projection': "),
+    ({"callback": 3}, "callback must be callable or None, got int"),
+])
+def test_optimize_argument_errors_name_the_argument(kwargs, needle):
+    pattern = polypat.load(_PATCH / "quad_patch.obj")
+    with pytest.raises(OptimizationError) as err:
+        polypat.optimize(pattern, _PATCH / "reference.obj", **kwargs)
+    assert needle in str(err.value)
+
+
+@pytest.mark.parametrize("reference, kwargs, needle", [
+    ("torus", {"face": 300}, "make_base on a parametric surface takes no option 'face'; options: edge_length, faces,"),
+    ("torus", {"method": "isotropic"}, "takes no option 'method'"),
+    ("torus", {"faces": "a"}, "faces must be an integer, got 'a'"),
+    ("torus", {"faces": 0}, "faces must be >= 1, got 0"),
+    ("torus", {"edge_length": "1"}, "edge_length must be a positive number, got '1'"),
+    (42, {}, "reference must be a ParametricSurface, a surface name or a PolyMesh, got int"),
+])
+def test_make_base_refuses_what_it_would_ignore_or_trip_over(reference, kwargs, needle):
+    with pytest.raises(ConfigError) as err:
+        polypat.make_base(reference, "hex", **kwargs)
+    assert needle in str(err.value)
+
+
+def test_make_base_on_a_mesh_refuses_lattice_options():
+    mesh = polypat.load_reference(_PATCH / "reference.obj")
+    with pytest.raises(ConfigError, match="make_base on a mesh takes no option 'reparametrize'"):
+        polypat.make_base(mesh, "hex", reparametrize=False)
+
+
+def test_names_that_are_no_str_are_one_error():
+    base = polypat.lattice.planar("hex", 3, 3)
+    with pytest.raises(PatternError, match="pattern must be a name such as '3.4.6.4' .a str., got int 3464"):
+        polypat.generate(base, 3464)
+    with pytest.raises(PluginError, match="unknown surface 3; known: "):
+        polypat.surface(3)
