@@ -358,3 +358,22 @@ def test_every_generator_returns_strips_on_the_knot_tube(faces, pattern):
         fams = [axes(mesh, f0, k) for k in range(int(mesh.face_counts[f0]) // 2)]
         assert all(d is not None for d in fams)
         assert any(d.complete and d.info["isolated"] == 0 for d in fams)
+
+
+def test_canonical_on_a_base_with_singularities_takes_the_construction_with_fewest_gaps():
+    # (4,6,12) on the hex dual of an icosphere (12 pentagons): no construction is gap-free, and the
+    # greedy along the (umbilic, ill-defined) curvature field isolated 48 interior faces where the
+    # best tiles construction isolates 8; canonical kept the greedy because it only took gap-free ones
+    import trimesh
+
+    from polypat import basemesh
+    from polypat.patterns import generate
+    from polypat_plugins.strips.tiles import candidates
+
+    ico = trimesh.creation.icosphere(subdivisions=1, radius=3.0)
+    ref = polypat.PolyMesh(np.asarray(ico.vertices), np.asarray(ico.faces))
+    mesh = generate(basemesh.centroid_dual(ref), "4.6.12")
+    dec = strips.decompose(mesh, "canonical", reference=ref)
+    assert strips.check(mesh, dec).valid and dec.complete
+    fewest = min(int(d.info["isolated"]) for d in candidates(mesh))
+    assert dec.info["isolated"] == fewest and dec.info["fallback"] == "tiles"

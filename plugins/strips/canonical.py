@@ -47,9 +47,13 @@ class CanonicalStrips:
         info = {"curvature_ratio_median": float(np.median(ratio)),
                 "direction_source": "igl.principal_curvature (min |k| direction)"}
         dec = g.family(f, field[f], field=field, method="canonical", info=info)
-        if dec.info.get("isolated") or dec.info.get("interior_ends"):
-            # greedy straight growth left gaps: use the provenance construction whose rows follow the field best
-            alt = [d for d in candidates(mesh) if not d.info.get("isolated")]
+        iso = int(dec.info.get("isolated", 0))
+        if iso or dec.info.get("interior_ends"):
+            # greedy straight growth left gaps: use the provenance construction whose rows follow the
+            # field best among those that leave no interior one-face strip or fewer than the greedy
+            # (on bases with singularities, where no construction is gap-free, rows or axes that bend
+            # around the singular tiles still leave far fewer isolated faces than the greedy)
+            alt = [d for d in candidates(mesh) if int(d.info.get("isolated", 0)) < max(iso, 1)]
             if alt:
                 def along(d):
                     s = max(d.strips, key=len)
