@@ -565,3 +565,27 @@ def test_suggest_lists_third_party_generators_next_to_the_analysis_table(fresh_r
                                    "centers": mesh.n_faces, "coverage": 1.0, "pairs": mesh.n_faces,
                                    "source": "combinatorial; not analysed by section 3 (a third-party generator)",
                                    "note": "opposite corners"}]
+
+
+def test_cli_configure_names_a_kind_without_pairs_and_refuses_an_empty_configuration(tmp_path, capsys):
+    # (4,8,8) has only valence-3 vertices: 'vertex' found nothing, and configure wrote the empty
+    # configuration with '0 centers, 0 pairs' for 'polypat optimize --symmetry file' to ignore
+    import json
+
+    import polypat
+    from polypat.cli import main
+    from polypat.patterns import generate
+
+    src, out = tmp_path / "p.obj", tmp_path / "c.usda"
+    polypat.save(src, generate(lattice.planar("quad", 4, 4), "4.8.8"))
+    assert main(["symmetry", "configure", str(src), "--kind", "vertex", "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "'vertex' finds no symmetric pairs" in err and "even-valence" in err and "not written" in err
+    assert not out.exists()
+    assert main(["symmetry", "configure", str(src), "--kind", "face", "--kind", "vertex", "-o", str(out),
+                 "--json"]) == 0
+    res = capsys.readouterr()
+    summary = json.loads(res.out)
+    assert summary["kinds"]["face"]["pairs"] > 0 and summary["kinds"]["vertex"]["pairs"] == 0
+    assert len(summary["warnings"]) == 1 and "'vertex' finds no symmetric pairs" in summary["warnings"][0]
+    assert "warning: symmetry kind 'vertex'" in res.err and out.exists()

@@ -104,7 +104,7 @@ def register(subparsers) -> None:
                    help="Euclidean instead of affine symmetries (n* = a in Eq. 5, r = n_bar in Eq. 6)")
     p.add_argument("--strips", default="none", metavar="M",
                    help="strip decomposition the --symmetry assignment follows: none (default), canonical, "
-                        "seed:<face>:<direction> or a family number N (see 'polypat strips')")
+                        "tiles, seed:<face>:<direction> or a family number N (see 'polypat strips')")
     p.add_argument("--anchor", action="store_true",
                    help="with --symmetry on an open pattern: hold face centers within half a mean edge of their "
                         "input position along the surface (the tangential-anchor term; symmetric patterns on open "

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import sys
+
+from ..errors import ConfigError
 
 _PLURAL = {"vertex": "vertices", "edge": "edges", "face": "faces"}
 
@@ -33,7 +36,8 @@ def register(subparsers) -> None:
     s.add_argument("pattern", metavar="PATTERN")
     add_reference_options(s, "reference surface (for canonical strips)")
     s.add_argument("--strips", default="none", metavar="M",
-                   help="strip decomposition to take into account: none (default), canonical, seed:..., N")
+                   help="strip decomposition to take into account: none (default), canonical, tiles, "
+                        "seed:<face>:<dir> or a family number N (see 'polypat strips')")
     add_name_option(s, "PATTERN")
     add_json_flag(s)
     s.set_defaults(func=run_suggest)
@@ -43,7 +47,8 @@ def register(subparsers) -> None:
                    help="symmetry kind (repeat for several), see 'polypat plugins'")
     c.add_argument("--element", type=int, metavar="I", help="assign to element I only, propagated")
     c.add_argument("--tile-type", metavar="T", help="assign to the faces of tile type T")
-    c.add_argument("--strips", default="none", metavar="M", help="none, canonical, seed:<face>:<dir>, N")
+    c.add_argument("--strips", default="none", metavar="M", help="strip decomposition the assignment is propagated along: none (default), canonical, "
+                        "tiles, seed:<face>:<dir> or a family number N (see 'polypat strips')")
     add_reference_options(c, "reference surface (for canonical strips)")
     c.add_argument("--euclidean", action="store_true", help="Euclidean instead of affine symmetries")
     c.add_argument("--no-ring", action="store_true", help="only each center's own face(s), not the ring around")
@@ -87,6 +92,16 @@ def run_suggest(args) -> int:
     return 0
 
 
+def _no_pairs(kind, args) -> str:
+    """Why ``kind`` made no pairs: where it was assigned and the generator's rule (its description)."""
+    from ..registry import get_registry
+
+    d = get_registry().get("symmetry", kind)
+    where = (f" at element {args.element} and its propagation" if args.element is not None else
+             f" on the faces of tile type {args.tile_type!r}" if args.tile_type else " on this pattern")
+    return f"symmetry kind {d.name!r} finds no symmetric pairs{where} (its rule: {d.description})"
+
+
 def run_configure(args) -> int:
     from .. import symmetry
     from ..io import format_for, save
@@ -97,12 +112,20 @@ def run_configure(args) -> int:
     dec = _strips(mesh, args.strips, args)
     cfgs = [symmetry.configure(mesh, k, strips=dec, element=args.element, tile_type=args.tile_type,
                                ring=not args.no_ring, euclidean=args.euclidean) for k in args.kind]
+    empty = [_no_pairs(k, args) for k, c in zip(args.kind, cfgs) if not c.n_pairs]
+    if len(empty) == len(cfgs):
+        raise ConfigError(f"{'; '.join(empty)}: nothing to configure, {args.output} not written "
+                          "('polypat symmetry suggest PATTERN' lists the kinds that apply)")
+    for msg in empty:
+        print(f"polypat: warning: {msg}: the configuration has none for it", file=sys.stderr)
     cfg = symmetry.combine(cfgs)
     if args.anchor:
         cfg.anchor = dict(symmetry.OPEN_ANCHOR)
     out = cfg.attach(dec.attach(mesh) if dec is not None else mesh)
     save(args.output, out)
     summary = cfg.summary()
+    if empty:
+        summary["warnings"] = [f"{m}: the configuration has none for it" for m in empty]
     if args.json:
         print_json(summary)
     else:
