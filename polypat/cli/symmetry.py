@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import sys
+
+from ..errors import ConfigError
 
 _PLURAL = {"vertex": "vertices", "edge": "edges", "face": "faces"}
 
@@ -122,6 +125,16 @@ def run_suggest(args) -> int:
     return 0
 
 
+def _no_pairs(kind, args) -> str:
+    """Why ``kind`` made no pairs: where it was assigned and the generator's rule (its description)."""
+    from ..registry import get_registry
+
+    d = get_registry().get("symmetry", kind)
+    where = (f" at element {args.element} and its propagation" if args.element is not None else
+             f" on the faces of tile type {args.tile_type!r}" if args.tile_type else " on this pattern")
+    return f"symmetry kind {d.name!r} finds no symmetric pairs{where} (its rule: {d.description})"
+
+
 def run_configure(args) -> int:
     from .. import symmetry
     from ..io import format_for, save
@@ -132,12 +145,20 @@ def run_configure(args) -> int:
     dec = _strips(mesh, args.strips, args)
     cfgs = [symmetry.configure(mesh, k, strips=dec, element=args.element, tile_type=args.tile_type,
                                ring=not args.no_ring, euclidean=args.euclidean) for k in args.kind]
+    empty = [_no_pairs(k, args) for k, c in zip(args.kind, cfgs) if not c.n_pairs]
+    if len(empty) == len(cfgs):
+        raise ConfigError(f"{'; '.join(empty)}: nothing to configure, {args.output} not written "
+                          "('polypat symmetry suggest PATTERN' lists the kinds that apply)")
+    for msg in empty:
+        print(f"polypat: warning: {msg}: the configuration has none for it", file=sys.stderr)
     cfg = symmetry.combine(cfgs)
     if args.anchor:
         cfg.anchor = dict(symmetry.OPEN_ANCHOR)
     out = cfg.attach(dec.attach(mesh) if dec is not None else mesh)
     save(args.output, out)
     summary = cfg.summary()
+    if empty:
+        summary["warnings"] = [f"{m}: the configuration has none for it" for m in empty]
     if args.json:
         print_json(summary)
     else:
