@@ -80,3 +80,19 @@ def test_names_that_are_no_str_are_one_error():
         polypat.generate(base, 3464)
     with pytest.raises(PluginError, match="unknown surface 3; known: "):
         polypat.surface(3)
+
+
+def test_load_save_and_generate_argument_errors_name_what_is_wrong(tmp_path):
+    from polypat import lattice
+    from polypat.errors import FormatError
+
+    with pytest.raises(FormatError, match="a file path .* got int 42"):
+        polypat.load(42)
+    with pytest.raises(FormatError, match="meshes must be a PolyMesh or a sequence of them, got str"):
+        polypat.save(tmp_path / "x.usda", "notamesh")
+    with pytest.raises(FormatError, match="meshes must be PolyMesh objects, got int"):
+        polypat.save(tmp_path / "x.usda", [1])
+    assert not (tmp_path / "x.usda").exists()
+    base = lattice.planar("hex", 3, 3)
+    with pytest.raises(PatternError, match="option ratio must be a number .* got 'a'"):
+        polypat.generate(base, "3.4.6.4", ratio="a")

@@ -98,9 +98,12 @@ def per_face(topo: Topology, value: Any, default: Callable[[int], Any], name: st
         v = value.get(d, value.get(str(d))) if isinstance(value, Mapping) else value
         if v is None:
             v = default(int(d))
-        arr = np.atleast_1d(np.asarray(v, dtype=float)).ravel()
+        want = "a number" if size == 1 else f"{size} numbers"
+        try:
+            arr = np.atleast_1d(np.asarray(v, dtype=float)).ravel()
+        except (TypeError, ValueError):  # 'a', an object: not numbers
+            arr = np.full(0, np.nan)
         if arr.size != size or not np.all(np.isfinite(arr)):
-            want = "a number" if size == 1 else f"{size} numbers"
             raise PatternError(f"option {name} must be {want} (or a dict face degree -> value), got {v!r}")
         if within is not None and not np.all((arr > within[0]) & (arr < within[1])):
             raise PatternError(f"option {name} must lie strictly between {within[0]:g} and {within[1]:g} "

@@ -9,6 +9,8 @@ trimesh (triangles, for reference surfaces). Third-party formats register throug
 
 from __future__ import annotations
 
+import os
+
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Sequence
@@ -65,6 +67,13 @@ def format_for(path, *, mode: str = "read", format: str | None = None):
     raise FormatError(f"cannot {mode} this file type; supported: {', '.join(exts)}", path=path)
 
 
+def _as_path(path) -> Path:
+    """``path`` as a :class:`~pathlib.Path` (a str or os.PathLike), else one FormatError."""
+    if isinstance(path, bool) or not isinstance(path, (str, os.PathLike)):
+        raise FormatError(f"a file path (str or os.PathLike) is needed, got {type(path).__name__} {path!r}")
+    return Path(path)
+
+
 def load_all(path, *, format: str | None = None, **options) -> list[PolyMesh]:
     """Read every mesh in ``path``.
 
@@ -75,9 +84,9 @@ def load_all(path, *, format: str | None = None, **options) -> list[PolyMesh]:
     Raises
     ------
     FormatError
-        Missing file, unknown ending, or unreadable content.
+        Missing file, unknown ending, or unreadable content; a ``path`` that is no path.
     """
-    p = Path(path)
+    p = _as_path(path)
     if not p.exists():
         raise FormatError("no such file", path=path)
     if p.is_dir():
@@ -260,9 +269,15 @@ def save(path, meshes: PolyMesh | Sequence[PolyMesh], *, format: str | None = No
     pathlib.Path
         The written path.
     """
+    _as_path(path)
+    if isinstance(meshes, (str, bytes)) or not isinstance(meshes, (PolyMesh, Sequence)):
+        raise FormatError(f"meshes must be a PolyMesh or a sequence of them, got {type(meshes).__name__}", path=path)
     items = [meshes] if isinstance(meshes, PolyMesh) else list(meshes)
     if not items:
         raise FormatError("nothing to write", path=path)
+    bad = [type(m).__name__ for m in items if not isinstance(m, PolyMesh)]
+    if bad:
+        raise FormatError(f"meshes must be PolyMesh objects, got {bad[0]}", path=path)
     fmt = format_for(path, mode="write", format=format)
     if len(items) > 1 and not fmt.multiple:
         raise FormatError(f"{fmt.name} holds one mesh per file, got {len(items)}", path=path)
