@@ -209,6 +209,14 @@ def expand(configs: Sequence | str | os.PathLike) -> list[Job]:
     """
     if isinstance(configs, (str, os.PathLike, dict, PipelineConfig)):
         configs = [configs]
+    given = configs
+    try:  # any iterable of them (a list, Path.glob(...))
+        configs = list(configs)
+    except TypeError:
+        configs = [configs]
+    if not all(isinstance(c, (str, os.PathLike, dict, PipelineConfig)) for c in configs):
+        raise ConfigError("configs must be config files, folders of them, dicts or PipelineConfigs "
+                          f"(or a list of them), got {type(given).__name__} {given!r:.60}")
     jobs: list[Job] = []
     for item in _config_files(configs):
         cfg, unreadable = _load_config(item, allow_sweep=True)

@@ -94,7 +94,11 @@ class PolyMesh:
         metadata: Mapping | None = None,
     ):
         # copies: the mesh freezes its arrays, and must not see the caller's later edits
-        V = np.array(vertices, dtype=np.float64)
+        try:
+            V = np.array(vertices, dtype=np.float64)
+        except (TypeError, ValueError):  # 'a', ragged rows, objects: no coordinates
+            raise MeshError(f"vertices must be numbers of shape (n, 3), got {type(vertices).__name__} "
+                            f"{_short(vertices)}") from None
         if V.size == 0:
             V = V.reshape(0, 3)
         if V.ndim != 2 or V.shape[1] != 3:
@@ -102,12 +106,19 @@ class PolyMesh:
         if faces is not None:
             if face_counts is not None or face_indices is not None:
                 raise MeshError("give either faces or face_counts + face_indices, not both")
-            counts, flat = self._flatten_faces(faces)
+            try:
+                counts, flat = self._flatten_faces(faces)
+            except (TypeError, ValueError):
+                raise MeshError("faces must be sequences of vertex indices (integers), got "
+                                f"{type(faces).__name__} {_short(faces)}") from None
         else:
             if face_counts is None or face_indices is None:
                 raise MeshError("no faces given")
-            counts = np.array(face_counts, dtype=np.int64).ravel()
-            flat = np.array(face_indices, dtype=np.int64).ravel()
+            try:
+                counts = np.array(face_counts, dtype=np.int64).ravel()
+                flat = np.array(face_indices, dtype=np.int64).ravel()
+            except (TypeError, ValueError):
+                raise MeshError("face_counts and face_indices must be integers") from None
             if counts.sum() != flat.size:
                 raise MeshError(
                     f"face_counts sum to {int(counts.sum())} but there are {flat.size} face indices"
@@ -733,6 +744,12 @@ class PolyMesh:
         from .validation import repair
 
         return repair(self, remove_unused=remove_unused, orient=orient, degenerate=degenerate)
+
+
+def _short(value, n: int = 40) -> str:
+    """``repr(value)`` cut to ``n`` characters (for messages about bad arguments)."""
+    r = repr(value)
+    return r if len(r) <= n else r[: n - 3] + "..."
 
 
 _TOPOLOGY_CACHES = (

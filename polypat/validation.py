@@ -131,7 +131,16 @@ def validate(mesh, *, area_tol: float = 1e-12) -> ValidationReport:
     Returns
     -------
     ValidationReport
+
+    Raises
+    ------
+    MeshError
+        ``mesh`` is no :class:`~polypat.mesh.PolyMesh`.
     """
+    from .mesh import PolyMesh
+
+    if not isinstance(mesh, PolyMesh):
+        raise MeshError(f"validate needs a PolyMesh, got {type(mesh).__name__}")
     findings: list[Finding] = []
     n = mesh.n_vertices
     if mesh.n_faces == 0:

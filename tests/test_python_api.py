@@ -96,3 +96,17 @@ def test_load_save_and_generate_argument_errors_name_what_is_wrong(tmp_path):
     base = lattice.planar("hex", 3, 3)
     with pytest.raises(PatternError, match="option ratio must be a number .* got 'a'"):
         polypat.generate(base, "3.4.6.4", ratio="a")
+
+
+def test_meshes_validate_and_batch_refuse_what_they_cannot_read():
+    from polypat import MeshError, PolyMesh
+
+    with pytest.raises(MeshError, match="vertices must be numbers of shape"):
+        PolyMesh("a", [[0, 1, 2]])
+    with pytest.raises(MeshError, match="faces must be sequences of vertex indices"):
+        PolyMesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, "b", 2]])
+    with pytest.raises(MeshError, match="validate needs a PolyMesh, got str"):
+        polypat.validate("a")
+    for configs in (42, [42]):
+        with pytest.raises(ConfigError, match="configs must be config files"):
+            polypat.batch(configs)
