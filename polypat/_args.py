@@ -12,6 +12,12 @@ import numpy as np
 from .errors import PolypatError
 
 
+def brief(value, n: int = 40) -> str:
+    """``repr(value)`` cut to ``n`` characters, for messages about a bad argument."""
+    r = repr(value)
+    return r if len(r) <= n else r[: n - 3] + "..."
+
+
 def integer(value, name: str, error: type[PolypatError], *, minimum: int | None = None) -> int:
     """``value`` as an int (Python or numpy integer, not bool or float), at least ``minimum``.
 

@@ -580,7 +580,6 @@ def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
 
     rosy, posy, L = (4, 4, edge_length) if kind == "quad" else (6, 3, edge_length * (_SQ3 if kind == "hex" else 1.0))
     tris, _ = mesh.triangulate()
-    bad = None
     with tempfile.TemporaryDirectory(prefix="polypat-im-") as tmp:
         src = Path(tmp) / "in.obj"
         save(src, PolyMesh(mesh.vertices, tris))

@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
+from ._args import brief
 from .errors import ConfigError, InputError, PolypatError
 from .pipeline import PipelineConfig, load_config
 
@@ -216,7 +217,7 @@ def expand(configs: Sequence | str | os.PathLike) -> list[Job]:
         configs = [configs]
     if not all(isinstance(c, (str, os.PathLike, dict, PipelineConfig)) for c in configs):
         raise ConfigError("configs must be config files, folders of them, dicts or PipelineConfigs "
-                          f"(or a list of them), got {type(given).__name__} {given!r:.60}")
+                          f"(or a list of them), got {type(given).__name__} {brief(given)}")
     jobs: list[Job] = []
     for item in _config_files(configs):
         cfg, unreadable = _load_config(item, allow_sweep=True)

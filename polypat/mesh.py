@@ -25,6 +25,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from ._args import brief
 from .errors import MeshError
 
 __all__ = ["PolyMesh"]
@@ -98,7 +99,7 @@ class PolyMesh:
             V = np.array(vertices, dtype=np.float64)
         except (TypeError, ValueError):  # 'a', ragged rows, objects: no coordinates
             raise MeshError(f"vertices must be numbers of shape (n, 3), got {type(vertices).__name__} "
-                            f"{_short(vertices)}") from None
+                            f"{brief(vertices)}") from None
         if V.size == 0:
             V = V.reshape(0, 3)
         if V.ndim != 2 or V.shape[1] != 3:
@@ -110,7 +111,7 @@ class PolyMesh:
                 counts, flat = self._flatten_faces(faces)
             except (TypeError, ValueError):
                 raise MeshError("faces must be sequences of vertex indices (integers), got "
-                                f"{type(faces).__name__} {_short(faces)}") from None
+                                f"{type(faces).__name__} {brief(faces)}") from None
         else:
             if face_counts is None or face_indices is None:
                 raise MeshError("no faces given")
@@ -744,12 +745,6 @@ class PolyMesh:
         from .validation import repair
 
         return repair(self, remove_unused=remove_unused, orient=orient, degenerate=degenerate)
-
-
-def _short(value, n: int = 40) -> str:
-    """``repr(value)`` cut to ``n`` characters (for messages about bad arguments)."""
-    r = repr(value)
-    return r if len(r) <= n else r[: n - 3] + "..."
 
 
 _TOPOLOGY_CACHES = (

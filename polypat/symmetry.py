@@ -76,6 +76,11 @@ __all__ = [
 ELEMENTS = ("vertex", "edge", "face")
 
 
+def element_count(mesh: PolyMesh, element: str) -> int:
+    """How many elements of type ``element`` (one of :data:`ELEMENTS`) ``mesh`` has."""
+    return {"vertex": mesh.n_vertices, "edge": mesh.n_edges, "face": mesh.n_faces}[element]
+
+
 class _Generator:
     """A registered symmetry generator whose results are checked against the contract of
     :func:`polypat.hookspecs.polypat_register_symmetries` (see :func:`generator`)."""
@@ -110,7 +115,7 @@ class _Generator:
 
         with blaming("symmetry", self.name, "symmetry generator"):
             c = self.gen.centers(mesh, **options)
-        n = {"vertex": mesh.n_vertices, "edge": mesh.n_edges, "face": mesh.n_faces}[self.element]
+        n = element_count(mesh, self.element)
         return self._indices("the centers of centers()", c, 1, n, f"a {self.element} index")
 
     def pairs(self, mesh: PolyMesh, centers: np.ndarray, *, ring: bool = True, strips=None):
@@ -394,9 +399,8 @@ def from_mesh(mesh: PolyMesh) -> SymmetryConfig | None:
     _check_indices(ck, "center_kinds", len(kinds), f"one of the {len(kinds)} kinds")
     _check_indices(pc, "pair_centers", len(ck), f"one of the {len(ck)} centers")
     _check_indices(pairs.ravel(), "pairs", mesh.n_vertices, "a vertex")
-    counts = (mesh.n_vertices, mesh.n_edges, mesh.n_faces)
     for e, name in enumerate(ELEMENTS):
-        _check_indices(ix[el == e], "center_elements", counts[e], f"a {name}")
+        _check_indices(ix[el == e], "center_elements", element_count(mesh, name), f"a {name}")
     sid = md.get("strip_ids")
     if sid is not None:
         sid = np.asarray(sid, dtype=np.int64).ravel()
@@ -597,7 +601,7 @@ def propagate(mesh: PolyMesh, center: str, *, element: int | None = None, tile_t
     """
     if center not in ELEMENTS:
         raise ConfigError(f"unknown center element {center!r}; choose one of {', '.join(ELEMENTS)}")
-    n = {"vertex": mesh.n_vertices, "edge": mesh.n_edges, "face": mesh.n_faces}[center]
+    n = element_count(mesh, center)
     if element is not None and not (0 <= int(element) < n):
         raise ConfigError(f"{center} {element} is out of range (the mesh has {n} {center}s)")
     fcls = _face_class(mesh)
@@ -734,7 +738,7 @@ def _combinatorial(mesh: PolyMesh, strips, descriptors, source: str) -> list[dic
         centers = gen.centers(mesh, strips=strips)
         pairs, local = gen.pairs(mesh, centers, ring=False)
         nc = int(len(np.unique(local))) if len(local) else 0
-        n_el = {"vertex": mesh.n_vertices, "edge": mesh.n_edges, "face": mesh.n_faces}[gen.element]
+        n_el = element_count(mesh, gen.element)
         if nc == 0:
             continue
         out.append({"kind": d.name, "element": gen.element, "energy": gen.energy, "centers": nc,

@@ -60,11 +60,6 @@ from .backends import _full, make_backend, pcg
 log = logging.getLogger("polypat.optimize")
 
 
-def _centers(problem, x):
-    """The Eq. 9 center variables per face in ``x`` (None: barycenters)."""
-    return problem.block_of(x, "corner-centers") if "corner-centers" in problem.blocks else None
-
-
 def _nonfinite(what: str, problem, raw) -> str:
     """The result message for a run stopped by a non-finite value, naming the energy terms whose
     residuals or Jacobian in ``raw`` are not finite (looked up only now, once: no per-iteration cost)."""
@@ -520,8 +515,9 @@ class GuidedProjection:
             defects = sum(t.defects(x) for t in problem.terms) if pmax < tolerance else 0
             if defects:
                 entry["defects"] = defects
-            # planar with folded corners, but every face simple (exact crossing test): a fallback
-            simple = bool(defects) and not self_intersections(mesh, V, centers=_centers(problem, x))[1].any()
+            # planar with folded corners, but every face simple (exact crossing test; a face whose edges
+            # cross is star-shaped about no point, so the barycenter screening finds it): a fallback
+            simple = bool(defects) and not self_intersections(mesh, V)[1].any()
             if pmax < tolerance and (not defects or simple):
                 # energy at the user's weights (undo the continuation's boost)
                 cur_w = {t.name: float(w) for t, w in zip(problem.terms, problem.weights)}

@@ -292,6 +292,7 @@ def suggest(mesh: PolyMesh, strips=None) -> list[dict]:
     pattern is unknown or cannot be made consistent (not strip-decomposable), so
     callers fall back to combinatorial rules.
     """
+    from ..symmetry import element_count
     from .decomposability import strip_decomposability
 
     pattern = mesh.metadata.get("pattern")
@@ -325,7 +326,7 @@ def suggest(mesh: PolyMesh, strips=None) -> list[dict]:
         if len(keep) == 0:
             continue
         pairs, _ = gen.pairs(mesh, keep, ring=False)
-        n_el = {"vertex": mesh.n_vertices, "edge": mesh.n_edges, "face": mesh.n_faces}[gen.element]
+        n_el = element_count(mesh, gen.element)
         out.append({"kind": kind, "element": gen.element, "energy": gen.energy, "centers": int(len(keep)),
                     "coverage": len(keep) / max(n_el, 1), "pairs": int(len(pairs)), "classes": classes,
                     "source": "section 3 analysis (polypat.analysis.symmetry)",

@@ -70,17 +70,17 @@ class _HelpFormatter(argparse.RawDescriptionHelpFormatter):
 
 #: the built-in solver, whose options --backend, --no-settle and --no-fade set
 DEFAULT_SOLVER = "guided-projection"
-_SOLVER_FLAGS = {"backend": ("--backend", "auto"), "settle": ("--no-settle", True),
-                 "fade_regularizers": ("--no-fade", True)}
+#: those options' values when their flags are not given
+_SOLVER_FLAG_DEFAULTS = {"backend": "auto", "settle": True, "fade_regularizers": True}
 
 
 def solver_options(args) -> dict:
     """The solver options the flags give: all of them for the built-in solver; for another solver
-    only the flags given (it may not take them: the error then names the flag's option)."""
+    only the flags given (it may not take them: the error then names the option)."""
     values = {"backend": args.backend, "settle": args.settle, "fade_regularizers": args.fade}
     if args.solver == DEFAULT_SOLVER:
         return values
-    return {k: v for k, v in values.items() if v != _SOLVER_FLAGS[k][1]}
+    return {k: v for k, v in values.items() if v != _SOLVER_FLAG_DEFAULTS[k]}
 
 
 def register(subparsers) -> None:
@@ -121,7 +121,7 @@ def register(subparsers) -> None:
     p.add_argument("--solver", default=DEFAULT_SOLVER, metavar="NAME",
                    help="optimization solver, one of those installed: {solvers} (default %(default)s; "
                         "--backend, --no-settle and --no-fade are its options)")
-    p.add_argument("--backend", default="auto", choices=("auto", "cholmod", "qdldl", "superlu", "cholespy"),
+    p.add_argument("--backend", default=_SOLVER_FLAG_DEFAULTS["backend"], choices=("auto", "cholmod", "qdldl", "superlu", "cholespy"),
                    help="sparse solver of the linear systems (default auto: cholmod, i.e. CHOLMOD through cvxopt)")
     p.add_argument("--no-settle", dest="settle", action="store_false",
                    help="stop at the first iterate below the tolerance without folded corners (default: "
