@@ -372,3 +372,29 @@ def test_not_converged_jobs_are_counted_apart_and_strict_exits_4(inputs, tmp_pat
     summary = json.loads((out / "summary.json").read_text())
     assert summary["counts"] == {"ok": 0, "skipped": 2, "failed": 0}
     assert [j["status"] for j in summary["jobs"]] == ["skipped", "skipped"]
+
+
+_SIGNAL_IN_IMPORT = """
+import os, signal, sys, time
+sys.path.insert(0, sys.argv[1])
+from polypat.cli import Terminated, _raise_terminated
+signal.signal(signal.SIGTERM, _raise_terminated)
+try:
+    import slow_module  # sends itself SIGTERM half-way through its import
+    time.sleep(5)
+except Terminated:
+    print("terminated after the import" if sys.modules.get("slow_module") and slow_module.DONE else "inside")
+"""
+
+
+def test_a_signal_during_an_import_is_delivered_after_it(tmp_path):
+    # an import unwound half-way leaves native extensions registered twice on the next import:
+    # nanobind (libigl) then aborted the process instead of the clean-up (the SIGTERM test, once in CI)
+    import subprocess
+    import sys
+
+    (tmp_path / "slow_module.py").write_text(
+        "import os, signal, time\nos.kill(os.getpid(), signal.SIGTERM)\ntime.sleep(0.2)\nDONE = True\n")
+    out = subprocess.run([sys.executable, "-c", _SIGNAL_IN_IMPORT, str(tmp_path)], capture_output=True,
+                         text=True, timeout=60)
+    assert out.stdout.strip() == "terminated after the import", (out.returncode, out.stdout, out.stderr[-1000:])

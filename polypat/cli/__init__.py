@@ -17,6 +17,7 @@ import argparse
 import importlib
 import json
 import logging
+import os
 import signal
 import sys
 import threading
@@ -87,8 +88,28 @@ class Terminated(KeyboardInterrupt):
     """Raised by SIGTERM in the command's main thread, so that it unwinds like Ctrl-C."""
 
 
+#: how long an interrupted import is given before the signal is delivered again (seconds)
+_IMPORT_GRACE = 0.02
+
+
+def _in_import(frame) -> bool:
+    """Whether ``frame`` (or a caller of it) is the import machinery's."""
+    while frame is not None:
+        if frame.f_code.co_filename.startswith("<frozen importlib"):
+            return True
+        frame = frame.f_back
+    return False
+
+
 def _raise_terminated(signum, frame):
-    raise Terminated()
+    """SIGTERM / SIGINT handler: raise :class:`Terminated` (SIGTERM) or KeyboardInterrupt (Ctrl-C)
+    -- but not inside an import. An import unwound half-way leaves a native extension's types
+    registered, and importing it again aborts the process (nanobind, libigl: SIGABRT instead of
+    the clean-up; seen once in CI); the signal is delivered again just after."""
+    if _in_import(frame):
+        threading.Timer(_IMPORT_GRACE, os.kill, (os.getpid(), signum)).start()
+        return
+    raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
 
 
 class _LowerLevelFormatter(logging.Formatter):
@@ -103,12 +124,16 @@ class _LowerLevelFormatter(logging.Formatter):
 def main(argv=None) -> int:
     """Entry point of the ``polypat`` command. Returns the exit code."""
     in_main = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, _raise_terminated) if in_main else None
+    previous = {}
+    if in_main:
+        previous[signal.SIGTERM] = signal.signal(signal.SIGTERM, _raise_terminated)
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not where Ctrl-C is ignored
+            previous[signal.SIGINT] = signal.signal(signal.SIGINT, _raise_terminated)
     try:
         return _main(argv)
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 def _main(argv) -> int:
