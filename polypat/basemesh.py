@@ -565,7 +565,8 @@ def remesh_isotropic(mesh: PolyMesh, edge_length: float, *, iterations: int = 10
 
 
 def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
-                         pure: bool = False, seed_deterministic: bool = True) -> PolyMesh:
+                         pure: bool = False, seed_deterministic: bool = True,
+                         align_to_boundaries: bool | None = None) -> PolyMesh:
     """Field-aligned remeshing with Instant Meshes (``pyinstantmeshes.remesh_file``).
 
     ``quad``: 4-RoSy / 4-PoSy, quad-dominant (``pure=True``: quads only);
@@ -573,40 +574,72 @@ def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
     6-RoSy triangle mesh at ``sqrt(3)`` times the edge length (a hexagon's
     edge is the dual triangle edge over sqrt(3)). Polygons are kept (the
     in-memory API would fan-triangulate them).
+
+    ``align_to_boundaries``: Instant Meshes' option to align the field with the
+    boundary. ``None`` (default) on an open mesh runs both and keeps the mesh with
+    fewer singularities (fewer irregular faces and vertices; ties keep the aligned one). Aligned
+    to a boundary whose corners and curvature the field's 4- or 6-fold symmetry cannot follow,
+    singularities pile up along it (measured, 200 / 800 faces: roof hex 39 / 82 aligned, 0 / 2
+    not; monkey saddle quad 42 / 98 against 2 / 13; catenoid tri 29 / 75 against 10 / 9).
+    ``metadata['base']['boundary_aligned']`` says which was kept.
     """
     _check_kind(kind)
     pim = _need("pyinstantmeshes", "field-aligned remeshing")
-    from .io import load, save
+    from .io import save
 
     rosy, posy, L = (4, 4, edge_length) if kind == "quad" else (6, 3, edge_length * (_SQ3 if kind == "hex" else 1.0))
     tris, _ = mesh.triangulate()
+    open_mesh = bool(mesh.boundary_edge_mask.any())
+    if align_to_boundaries is None:
+        choices = (True, False) if open_mesh else (False,)
+    else:
+        choices = (bool(align_to_boundaries) and open_mesh,)
+    best = None
     with tempfile.TemporaryDirectory(prefix="polypat-im-") as tmp:
         src = Path(tmp) / "in.obj"
         save(src, PolyMesh(mesh.vertices, tris))
-        for f in _RETRY_LENGTHS:  # Instant Meshes now and then leaves a non-manifold spot: retry nearby
-            dst = Path(tmp) / f"out{f:g}.obj"
-            with _quiet_fds():
-                pim.remesh_file(str(src), str(dst), target_edge_length=float(L * f), rosy=rosy, posy=posy,
-                                pure_quad=bool(pure and kind == "quad"),
-                                align_to_boundaries=bool(mesh.boundary_edge_mask.any()),
-                                deterministic=bool(seed_deterministic))
-            if not dst.exists() or dst.stat().st_size == 0:
-                raise MeshError(f"Instant Meshes produced no mesh at edge length {edge_length:g} "
-                                "(too large for this surface, or the surface has no area)")
-            out = load(dst, validate=False)
-            if out.n_faces == 0:
-                raise MeshError(f"Instant Meshes produced no faces at edge length {edge_length:g}")
-            report = out.validate()
-            bad = [x for x in report.errors if x.code in ("non-manifold-edge", "non-manifold-vertex")]
-            if not bad:
-                break
-        else:
-            raise MeshError(f"Instant Meshes gave a non-manifold mesh ({bad[0].message}) at edge lengths "
-                            f"{', '.join(f'{edge_length * f:.4g}' for f in _RETRY_LENGTHS)}; ask for another "
-                            "edge length or face count")
-    out = out.copy(name=f"{kind}_base")
-    out = _clean(out)
-    out = _consistent(out, mesh)
+        for align in choices:
+            out = _instant_meshes(pim, src, Path(tmp), kind, edge_length, L, rosy, posy,
+                                  pure=bool(pure and kind == "quad"), align=align,
+                                  deterministic=bool(seed_deterministic))
+            out = _field_aligned_base(out, kind, mesh)
+            count = singularities(out, kind)["total"]
+            if best is None or count < best[0]:
+                best = (count, out, align)
+    _, out, align = best
+    out.metadata["boundary_aligned"] = align
+    return out
+
+
+def _instant_meshes(pim, src: Path, tmp: Path, kind: str, edge_length: float, L: float, rosy: int,
+                    posy: int, *, pure: bool, align: bool, deterministic: bool) -> PolyMesh:
+    """One Instant Meshes run on ``src`` (retried at nearby lengths while its mesh is not manifold)."""
+    from .io import load
+
+    for f in _RETRY_LENGTHS:  # Instant Meshes now and then leaves a non-manifold spot: retry nearby
+        dst = tmp / f"out{f:g}-{int(align)}.obj"
+        with _quiet_fds():
+            pim.remesh_file(str(src), str(dst), target_edge_length=float(L * f), rosy=rosy, posy=posy,
+                            pure_quad=pure, align_to_boundaries=align, deterministic=deterministic)
+        if not dst.exists() or dst.stat().st_size == 0:
+            raise MeshError(f"Instant Meshes produced no mesh at edge length {edge_length:g} "
+                            "(too large for this surface, or the surface has no area)")
+        out = load(dst, validate=False)
+        if out.n_faces == 0:
+            raise MeshError(f"Instant Meshes produced no faces at edge length {edge_length:g}")
+        report = out.validate()
+        bad = [x for x in report.errors if x.code in ("non-manifold-edge", "non-manifold-vertex")]
+        if not bad:
+            return out.copy(name=f"{kind}_base")
+    raise MeshError(f"Instant Meshes gave a non-manifold mesh ({bad[0].message}) at edge lengths "
+                    f"{', '.join(f'{edge_length * f:.4g}' for f in _RETRY_LENGTHS)}; ask for another "
+                    "edge length or face count")
+
+
+def _field_aligned_base(out: PolyMesh, kind: str, mesh: PolyMesh) -> PolyMesh:
+    """Instant Meshes' output made a ``kind`` base on ``mesh``: cleaned, oriented like it, doublets
+    dissolved (quad), dualized (hex) or projected onto it."""
+    out = _consistent(_clean(out), mesh)
     if kind == "quad":
         out = dissolve_doublets(out)
     if kind == "hex":
@@ -717,6 +750,7 @@ def mesh_base(
     faces: int | None = None,
     method: str = "auto",
     pure: bool = False,
+    boundary_aligned: bool | None = None,
 ) -> PolyMesh:
     """A tri / quad / hex base mesh on an arbitrary triangle mesh (a scan, a CAD export).
 
@@ -734,6 +768,10 @@ def mesh_base(
         on closed meshes; gpytoolbox's remeshing keeps every boundary vertex,
         so on open meshes its boundary edges stay as short as the input's and
         ``auto`` goes field-aligned there too.
+    boundary_aligned : bool, optional
+        Field-aligned on an open mesh: align the field with the boundary (``True``), not
+        (``False``), or run both and keep the one with fewer singularities (``None``, default;
+        see :func:`remesh_field_aligned`).
 
     Returns
     -------
@@ -745,11 +783,15 @@ def mesh_base(
     _check_kind(kind)
     if method not in ("auto", "isotropic", "field-aligned"):
         raise ConfigError(f"unknown remeshing method {method!r}; use auto, isotropic or field-aligned")
+    if boundary_aligned not in (None, True, False):
+        raise ConfigError(f"boundary_aligned must be True, False or None (both tried), got {boundary_aligned!r}")
     if method == "auto":
         # remesh_botsch keeps every boundary vertex: on open meshes the boundary would stay at
         # the input's resolution (roof, 300 faces asked: CV 0.62), so open meshes go field-aligned
         closed = not mesh.boundary_edge_mask.any()
         method = "isotropic" if kind == "tri" and closed else "field-aligned"
+    if method == "isotropic" and boundary_aligned is not None:
+        raise ConfigError("boundary_aligned applies to method 'field-aligned' (isotropic remeshing keeps the boundary)")
     L = _target_length(mesh, kind, edge_length, faces)
     # remeshers work in single precision (Instant Meshes) or lose digits through text files: far
     # from the origin (measured: 1e5 m away, edge-length CV 0.09 -> 0.44; 1e7 m, memory exhausted)
@@ -764,10 +806,13 @@ def mesh_base(
         else:
             out = centroid_dual(remesh_isotropic(mesh, L * _SQ3), reference=mesh)
     else:
-        out = remesh_field_aligned(mesh, kind, L, pure=pure)
+        out = remesh_field_aligned(mesh, kind, L, pure=pure, align_to_boundaries=boundary_aligned)
+    aligned = out.metadata.pop("boundary_aligned", None)
     out = out.with_vertices(out.vertices + offset).copy(name=f"{kind}_base")
     report = base_report(out, kind)
     report.update({"route": "mesh", "method": method, "target_edge_length": L})
+    if aligned is not None and mesh.boundary_edge_mask.any():
+        report["boundary_aligned"] = aligned
     big = int(np.count_nonzero(out.face_counts > 8))
     if method == "isotropic" and big and mesh.boundary_edge_mask.any():
         report["warnings"] = [f"{big} faces of degree > 8 along the open boundary (isotropic remeshing keeps "
@@ -780,7 +825,7 @@ def mesh_base(
 
 
 _PARAMETRIC_OPTIONS = ("edge_length", "faces", "align", "reparametrize", "angle")
-_MESH_OPTIONS = ("edge_length", "faces", "method", "pure")
+_MESH_OPTIONS = ("edge_length", "faces", "method", "pure", "boundary_aligned")
 
 
 def make_base(reference, kind: str = "hex", **options) -> PolyMesh:
@@ -794,8 +839,8 @@ def make_base(reference, kind: str = "hex", **options) -> PolyMesh:
     kind : {'hex', 'quad', 'tri'}, default 'hex'
     **options
         Surfaces: ``edge_length``, ``faces``, ``align``, ``reparametrize``, ``angle``
-        (:func:`parametric_base`); meshes: ``edge_length``, ``faces``, ``method``, ``pure``
-        (:func:`mesh_base`; ``align=None`` is accepted).
+        (:func:`parametric_base`); meshes: ``edge_length``, ``faces``, ``method``, ``pure``,
+        ``boundary_aligned`` (:func:`mesh_base`; ``align=None`` is accepted).
 
     Returns
     -------

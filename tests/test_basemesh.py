@@ -268,6 +268,8 @@ def test_cli_base_from_surface_and_from_file(tmp_path, capsys):
     assert mesh.metadata["base"]["faces"] == mesh.n_faces
     assert main(["base", "hexagons", "-o", str(out)]) == 2
     assert "neither a mesh file nor a surface" in capsys.readouterr().err
+    assert main(["base", "roof", "--boundary-align", "no", "-o", str(out)]) == 2
+    assert "applies to the field-aligned remeshing of a mesh file" in capsys.readouterr().err
     # the diagonal quad layout the (4,8,8) samples' READMEs use
     assert main(["base", "torus", "--kind", "quad", "--faces", "200", "--align", "diagonal", "-o", str(out),
                  "--json"]) == 0
@@ -372,3 +374,28 @@ def test_a_base_with_a_doublet_is_a_one_line_pattern_error_naming_the_file(tmp_p
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert code == 2 and err.startswith(f"polypat: error: {load_path}: the base mesh has 1 interior vertices")
     assert not (tmp_path / "out.usda").exists()
+
+
+@pytest.mark.parametrize("kind", ["hex", "quad"])
+def test_field_aligned_on_an_open_mesh_keeps_the_field_with_fewer_singularities(kind):
+    """A field aligned with the roof's rectangular boundary cannot keep 6-fold (or, along its curved
+    sides, 4-fold) symmetry and piles singularities along it (measured at 200 faces: hex 39 aligned
+    against 0, quad 11 against 0): by default both are made and the one with fewer is kept."""
+    pytest.importorskip("pyinstantmeshes")
+    roof = surfaces.get("roof").mesh(60)
+    made = {b: basemesh.mesh_base(roof, kind, faces=200, boundary_aligned=b) for b in (True, False, None)}
+    count = {b: m.metadata["base"]["singularities"]["total"] for b, m in made.items()}
+    assert made[True].metadata["base"]["boundary_aligned"] is True
+    assert made[False].metadata["base"]["boundary_aligned"] is False
+    assert count[None] == min(count[True], count[False])
+    assert made[None].metadata["base"]["boundary_aligned"] == (count[True] <= count[False])
+    assert count[False] < count[True]  # on this boundary the unaligned field is the better one
+    assert all(m.validate().ok for m in made.values())
+
+
+def test_boundary_alignment_is_refused_where_it_means_nothing():
+    roof = surfaces.get("roof").mesh(30)
+    with pytest.raises(ConfigError, match="boundary_aligned must be"):
+        basemesh.mesh_base(roof, "hex", boundary_aligned="yes")
+    with pytest.raises(ConfigError, match="field-aligned"):
+        basemesh.mesh_base(roof, "tri", method="isotropic", boundary_aligned=True)

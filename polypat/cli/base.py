@@ -51,6 +51,10 @@ def register(subparsers) -> None:
     p.add_argument("--method", choices=("auto", "isotropic", "field-aligned"), default="auto",
                    help="triangle-mesh route (default auto: isotropic for tri on closed meshes, "
                         "field-aligned otherwise)")
+    p.add_argument("--boundary-align", choices=("auto", "yes", "no"), default="auto",
+                   help="field-aligned route on an open mesh: align the field with the boundary, or not; "
+                        "auto (default) tries both and keeps the base with fewer singularities (a field "
+                        "aligned with a boundary it cannot follow piles singularities along it)")
     p.add_argument("--no-reparametrize", action="store_true",
                    help="parametric surfaces: keep the natural chart (no arc-length reparametrization)")
     add_param_option(p)
@@ -69,6 +73,9 @@ def build(args):
     params = parse_params(args.param)
     is_surface = get_registry().find("surface", ref) is not None and not Path(ref).is_file()
     if is_surface:
+        if getattr(args, "boundary_align", "auto") != "auto":
+            raise ConfigError("--boundary-align applies to the field-aligned remeshing of a mesh file, "
+                              f"not to the parametric surface {ref!r}")
         surf = surfaces.get(ref, **params)
         return basemesh.parametric_base(
             surf, args.kind, edge_length=args.edge_length, faces=args.faces,
@@ -81,10 +88,11 @@ def build(args):
         raise ConfigError("--param applies to surface names, not to mesh files", path=ref)
     if args.align != "none":
         raise ConfigError(f"--align {args.align} needs a parametric surface, not a mesh file", path=ref)
+    boundary = {"auto": None, "yes": True, "no": False}[getattr(args, "boundary_align", "auto")]
     mesh = load_input(ref, args, repair=True)
     with naming(ref):  # a remeshing failure is about this input
         return basemesh.mesh_base(mesh, args.kind, edge_length=args.edge_length, faces=args.faces,
-                                  method=args.method)
+                                  method=args.method, boundary_aligned=boundary)
 
 
 def summary_line(report: dict) -> str:
