@@ -9,7 +9,7 @@ from polypat.optimize import EnergyTerm, Frame, Problem, ResidualGroup, check_ja
 from polypat.reference import ReferenceSurface
 
 BUILTIN = ["planarity", "closeness", "closeness-barycenter", "self-intersection", "edge-ratio",
-           "min-edge", "boundary"]
+           "min-edge", "edge-proportion", "boundary"]
 
 
 def _problem(name, mesh, ref, **opts):
@@ -73,6 +73,8 @@ def test_edge_ratio_consecutive_pairs_and_mixed_degrees():
     for opts in ({"pairs": "consecutive"}, {"pairs": "opposite", "ratio": 0.7}):
         p, term = _problem("edge-ratio", mesh, ref, **opts)
         assert _check_jacobian(p, term, seed=3) < 1e-6
+    p, term = _problem("edge-proportion", mesh, ref, ratio=0.7)
+    assert _check_jacobian(p, term, seed=6) < 1e-6
     p, term = _problem("closeness-barycenter", mesh, ref)
     assert _check_jacobian(p, term, seed=4) < 1e-6
     for normal in ("face", "reference"):
@@ -82,7 +84,7 @@ def test_edge_ratio_consecutive_pairs_and_mixed_degrees():
 
 def test_inequality_terms_vanish_when_satisfied():
     mesh, ref = lifted(lattice.planar("hex", 3, 3), "positive", grid=30)
-    for name in ("self-intersection", "edge-ratio", "min-edge"):
+    for name in ("self-intersection", "edge-ratio", "min-edge", "edge-proportion"):
         p, term = _problem(name, mesh, ref)
         x = p.initial_x()
         p.update(x)
@@ -214,3 +216,30 @@ def test_self_intersection_normal_of_a_face_across_a_crease_is_its_own():
     assert np.allclose(si.n[0] * si._sign[0], own)
     nv = p.vertex_closest(x).normals
     assert nv[0] @ nv[1] < 0.1  # the two sides' normals really are at right angles
+
+
+def test_edge_proportion_bites_when_a_ratio_leaves_its_band():
+    """Consecutive edges keep their input ratio within [r, 1/r] of it: shrinking the hexagons of a
+    (3,4,6,4) pattern about their centers by a factor f shortens a square's hexagon side by f and
+    lengthens its triangle side: on the flat pattern their ratio drops to 0.77 of its input value at
+    f = 0.9 and to 0.27 at f = 0.5."""
+    from _surfaces import expand
+
+    mesh, ref = lifted(expand(lattice.planar("hex", 4, 4)), "positive", grid=30)
+    hexes = np.flatnonzero(mesh.face_counts == 6)
+
+    def energy(f, r):
+        p, term = _problem("edge-proportion", mesh, ref, ratio=r)
+        x = p.initial_x()
+        V = p.vertices_of(x).copy()
+        for h in hexes:
+            vs = mesh.face(h)
+            c = V[vs].mean(axis=0)
+            V[vs] = c + f * (V[vs] - c)
+        x[p.blocks["vertices"].slice] = V.ravel()
+        return sum(float(np.sum(np.minimum(r_, 0.0) ** 2)) for r_, _ in term.residuals(x))
+
+    assert energy(1.0, 0.6) == 0.0
+    assert energy(0.9, 0.6) == 0.0
+    assert energy(0.5, 0.6) > 0.0
+    assert energy(0.9, 0.9) > 0.0

@@ -92,7 +92,7 @@ def test_result_report_history_and_json():
     d = json.loads(json.dumps(res.to_dict()))
     # the pattern's boundary runs along the reference's edge: the default 'edge' mode holds it there
     assert set(d["history"][0]["energies"]) == {"planarity", "closeness", "self-intersection", "edge-ratio", "min-edge",
-                                               "boundary"}
+                                               "edge-proportion", "boundary"}
     assert d["history"][0]["timing"]["factorization"] >= 0
     assert d["weights"]["closeness"] == 0.1 and d["weights"]["planarity"] == 1.0
     assert d["problem"]["blocks"]["normals"]["eliminate"] is True

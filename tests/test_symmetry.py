@@ -589,3 +589,24 @@ def test_cli_configure_names_a_kind_without_pairs_and_refuses_an_empty_configura
     assert summary["kinds"]["face"]["pairs"] > 0 and summary["kinds"]["vertex"]["pairs"] == 0
     assert len(summary["warnings"]) == 1 and "'vertex' finds no symmetric pairs" in summary["warnings"][0]
     assert "warning: symmetry kind 'vertex'" in res.err and out.exists()
+
+
+def test_edge_proportion_keeps_3464_triangles_from_growing_at_the_hexagons_expense():
+    """A (3,4,6,4) pattern with face symmetries on a saddle: a triangle is planar whatever its size,
+    so without the edge-proportion term planarity shrinks the hexagons and grows the triangles
+    (measured: median area 0.23x and 1.72x the input's); with it 0.38x and 1.07x. Both planar."""
+    from _surfaces import expand, lifted
+    from polypat.optimize import DEFAULT_TERMS, optimize
+
+    assert "edge-proportion" in DEFAULT_TERMS
+    m, ref = lifted(expand(lattice.planar("hex", 7, 7)), "negative", grid=60)
+    terms = [(t, {}) for t in DEFAULT_TERMS] + symmetry.configure(m, "face").energy_terms()
+    ratio, warned = {}, {}
+    for w in (0.0, None):
+        res = optimize(m, ref, terms=terms, weights=None if w is None else {"edge-proportion": w})
+        assert res.metrics.summary["planarity_max"] < 1e-3 and res.metrics.summary["n_flipped"] == 0
+        a = res.mesh.face_areas / m.face_areas
+        ratio[w] = np.median(a[m.face_counts == 6]) / np.median(a[m.face_counts == 3])
+        warned[w] = any("proportions changed" in x for x in res.warnings)
+    assert ratio[0.0] < 0.2 and warned[0.0]
+    assert ratio[None] > 0.3

@@ -36,7 +36,58 @@ def edge_pairs(mesh, mode: str = "opposite") -> np.ndarray:
                            np.stack([h[odd], mesh.next_corner[odd]], axis=1)])
 
 
-class EdgeRatio(EnergyTerm):
+def triangle_side_pairs(mesh) -> np.ndarray:
+    """(P, 2) consecutive halfedges of a face, one bordering a triangle, the other a larger tile.
+
+    Their ratio is the proportion of a triangle to its neighbour tile: in a (3,4,6,4) square its
+    triangle side against its hexagon side, in a (3^4,6) triangle its hexagon side against a
+    triangle side. Pairs with a boundary edge give none, and so do patterns without triangles.
+    """
+    h = np.arange(mesh.n_corners)
+    nxt = mesh.next_corner
+    tw = mesh.twin
+    ok = (tw[h] >= 0) & (tw[nxt] >= 0)
+    deg = mesh.face_counts
+    across = np.where(tw >= 0, deg[mesh.corner_face[np.maximum(tw, 0)]], -1)
+    a, b = across[h], across[nxt]
+    ok &= (a != b) & (np.minimum(a, b) == 3)
+    return np.stack([h[ok], nxt[ok]], axis=1)
+
+
+class _LengthPairs(EnergyTerm):
+    """Shared by Eq. 10 and the proportion term: ``ca |e_a|^2 - cb |e_b|^2 >= 0`` over halfedge
+    pairs, both ways; ``ca``, ``cb`` are numbers or one per pair."""
+
+    def __init__(self, problem, ratio: float):
+        self.problem = problem
+        self.ratio = float(ratio)
+        if not 0 < self.ratio <= 1:
+            raise OptimizationError(f"{self.name}: ratio must be in (0, 1], got {ratio}")
+
+    def _set_pairs(self, mesh, P) -> None:
+        P = np.concatenate([P, P[:, ::-1]])  # both inequalities of each pair
+        o, t = mesh.halfedge_origin, mesh.halfedge_target
+        self.a0, self.a1 = o[P[:, 0]], t[P[:, 0]]
+        self.b0, self.b1 = o[P[:, 1]], t[P[:, 1]]
+
+    def groups(self, problem):
+        vc = problem.vertex_cols
+        cols = np.concatenate([vc(self.a0), vc(self.a1), vc(self.b0), vc(self.b1)], axis=1)
+        return [ResidualGroup(cols, inequality=True, name="pairs")]
+
+    def residuals(self, x):
+        V = self.problem.vertices_of(x)
+        ea = V[self.a1] - V[self.a0]
+        eb = V[self.b1] - V[self.b0]
+        ca, cb = self.ca, self.cb
+        r = ca * np.einsum("ij,ij->i", ea, ea) - cb * np.einsum("ij,ij->i", eb, eb)
+        if np.ndim(ca):
+            ca, cb = ca[:, None], cb[:, None]
+        J = np.concatenate([-2 * ca * ea, 2 * ca * ea, 2 * cb * eb, -2 * cb * eb], axis=1)
+        return [(r, J)]
+
+
+class EdgeRatio(_LengthPairs):
     """Eq. 10: ``|e_i|^2 - r^2 |e_j|^2 >= 0`` and ``|e_j|^2 - r^2 |e_i|^2 >= 0`` for chosen pairs.
 
     Parameters
@@ -52,35 +103,65 @@ class EdgeRatio(EnergyTerm):
     role = "degeneracy"
 
     def __init__(self, problem, *, ratio: float = 0.8, pairs="opposite"):
-        self.problem = problem
-        self.ratio = float(ratio)
-        if not 0 < self.ratio <= 1:
-            raise OptimizationError(f"edge-ratio: ratio must be in (0, 1], got {ratio}")
+        super().__init__(problem, ratio)
         m = problem.mesh
         self.pair_mode = pairs if isinstance(pairs, str) else "explicit"
         P = edge_pairs(m, pairs) if isinstance(pairs, str) else np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
-        P = np.concatenate([P, P[:, ::-1]])  # both inequalities of each pair
-        o, t = m.halfedge_origin, m.halfedge_target
-        self.a0, self.a1 = o[P[:, 0]], t[P[:, 0]]
-        self.b0, self.b1 = o[P[:, 1]], t[P[:, 1]]
-        self.n_pairs = len(P) // 2
-
-    def groups(self, problem):
-        vc = problem.vertex_cols
-        cols = np.concatenate([vc(self.a0), vc(self.a1), vc(self.b0), vc(self.b1)], axis=1)
-        return [ResidualGroup(cols, inequality=True, name="pairs")]
-
-    def residuals(self, x):
-        V = self.problem.vertices_of(x)
-        ea = V[self.a1] - V[self.a0]
-        eb = V[self.b1] - V[self.b0]
-        r2 = self.ratio ** 2
-        r = np.einsum("ij,ij->i", ea, ea) - r2 * np.einsum("ij,ij->i", eb, eb)
-        J = np.concatenate([-2 * ea, 2 * ea, 2 * r2 * eb, -2 * r2 * eb], axis=1)
-        return [(r, J)]
+        self._set_pairs(m, P)
+        self.n_pairs = len(P)
+        self.ca, self.cb = 1.0, self.ratio ** 2
 
     def info(self):
         return {**super().info(), "ratio": self.ratio, "pairs": self.pair_mode, "n_pairs": int(self.n_pairs)}
+
+
+class EdgeProportion(_LengthPairs):
+    """Triangles keep their proportion to their neighbours: consecutive edges of a face, one
+    bordering a triangle and one a larger tile (:func:`triangle_side_pairs`), keep
+    ``|e_i| / |e_j|`` within ``[r rho_ij, rho_ij / r]``, ``rho_ij`` the ratio in the input
+    pattern (not in the paper).
+
+    ``a_ij |e_i|^2 - b_ij |e_j|^2 >= 0`` both ways, with ``a_ij = |e_j^0|^2`` and
+    ``b_ij = r^2 |e_i^0|^2`` (input lengths in the normalized frame): an inequality that is
+    slack while the tiles keep roughly their proportions. A triangle is planar whatever its
+    shape, so planarity alone moves area into the triangles: a (3,4,6,4) pattern with face
+    symmetries gets planar with shrunken hexagons and squares and grown triangles, which Eq. 10
+    over opposite edges and the symmetries leave free. Measured, median area against the input,
+    hexagons / triangles: Fig. 17 cyclide sample (1,800 faces) 0.31x / 2.6x without this term,
+    0.78x / 1.47x with it (planar, closeness max 0.007); a wave-shaped height field 0.21x / 3.05x
+    against 0.92x / 0.82x. Applied to every pair of tiles of different degrees it made the
+    (4,8,8) cyclide sample's squares thinner (min edge 0.41 -> 0.27 at full size, 0.40 -> 0.05
+    coarse), so it is limited to triangle sides.
+
+    Parameters
+    ----------
+    ratio : float
+        ``r`` in (0, 1] (default 0.6): how far the ratio of two consecutive edges may move
+        from its input value.
+    """
+
+    name = "edge-proportion"
+    default_weight = 0.01
+    units = "length^2"
+    role = "degeneracy"
+
+    def __init__(self, problem, *, ratio: float = 0.6):
+        super().__init__(problem, ratio)
+        m = problem.mesh
+        V0 = m.vertices  # the input pattern, in the normalized frame
+        P = triangle_side_pairs(m)
+        E = V0[m.halfedge_target[P]] - V0[m.halfedge_origin[P]]  # (pairs, 2, 3) input edge vectors
+        la, lb = np.einsum("pkj,pkj->kp", E, E)
+        keep = (la > 1e-12) & (lb > 1e-12)  # a collapsed input edge has no proportion to keep
+        P, la, lb = P[keep], la[keep], lb[keep]
+        self._set_pairs(m, P)
+        self.n_pairs = len(P)
+        # (a, b) rows get |b0|^2 |a|^2 - r^2 |a0|^2 |b|^2, the swapped rows the same with a, b exchanged
+        self.ca = np.concatenate([lb, la])
+        self.cb = self.ratio ** 2 * np.concatenate([la, lb])
+
+    def info(self):
+        return {**super().info(), "ratio": self.ratio, "n_pairs": self.n_pairs}
 
 
 class MinEdge(EnergyTerm):

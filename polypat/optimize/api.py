@@ -19,7 +19,7 @@ from .terms import EnergyTerm
 __all__ = ["optimize", "DEFAULT_TERMS", "BOUNDARY_MODES", "progress_line"]
 
 #: energy terms used when ``terms`` is not given (registry names)
-DEFAULT_TERMS = ("planarity", "closeness", "self-intersection", "edge-ratio", "min-edge")
+DEFAULT_TERMS = ("planarity", "closeness", "self-intersection", "edge-ratio", "min-edge", "edge-proportion")
 BOUNDARY_MODES = ("edge", "free", "fixed", "guided")
 
 
@@ -104,7 +104,8 @@ def optimize(
         A pattern lying more than 5 mean edge lengths (median) from it is refused.
     weights : mapping of str to float, optional
         Term name -> weight (finite, >= 0; 0 drops the term), overriding the defaults
-        (planarity 1, closeness 0.1, self-intersection 1, edge-ratio and min-edge 0.01). A
+        (planarity 1, closeness 0.1, self-intersection 1, edge-ratio, min-edge and
+        edge-proportion 0.01). A
         weight for a term not in ``terms`` adds it.
     iterations : int, default 100
         Maximum number of (accepted) iterations (>= 0).
@@ -351,6 +352,9 @@ def _layout_warnings(m0, m, mesh, out_mesh, term_names, regularized: bool, held:
                    f" the input's): {hint}")
     elif ratio > AREA_GROWTH:
         out.append(f"the pattern grew to {ratio:.0%} of its area")
+    prop = _proportion_warning(mesh, out_mesh)
+    if prop:
+        out.append(prop)
     s0, s1 = m0.summary.get("symmetry_mean"), m.summary.get("symmetry_mean")
     # only without a regularizer: with one the user chose the tiles' regularity (an edge-midpoint or
     # axial symmetry lets planar quads and octagons leave central symmetry: measured on the samples)
@@ -358,6 +362,34 @@ def _layout_warnings(m0, m, mesh, out_mesh, term_names, regularized: bool, held:
         out.append(f"the tiles lost their regularity: mean central-symmetry defect {s0:.3f} -> {s1:.3f} "
                    "mean edges; a symmetry regularizer keeps tiles regular (polypat symmetry suggest)")
     return out
+
+
+#: a tile kind whose median area changed this many times more than another kind's: the warning
+PROPORTION_CHANGE = 3.0
+_POLYGONS = {3: "triangles", 4: "quads", 5: "pentagons", 6: "hexagons", 7: "heptagons", 8: "octagons",
+             10: "decagons", 12: "dodecagons"}
+
+
+def _proportion_warning(mesh, out_mesh) -> str | None:
+    """Tiles of one degree that grew at the expense of another's (planarity is cheap for small
+    hexagons and thin squares and free for triangles, so a (3,4,6,4) pattern can trade the one for
+    the other: measured, hexagons to 0.26x their area and triangles 3.7x without the edge-proportion
+    term; 0.79x and 1.5x with it)."""
+    a0, a1 = mesh.face_areas, out_mesh.face_areas
+    deg = mesh.face_counts
+    ok = a0 > 1e-12 * max(float(a0.max(initial=0.0)), 1e-300)
+    kinds = [k for k in np.unique(deg[ok]) if np.count_nonzero(ok & (deg == k)) >= 3]
+    if len(kinds) < 2:
+        return None
+    total = float(a1.sum()) / max(float(a0.sum()), 1e-300)
+    med = {int(k): float(np.median(a1[ok & (deg == k)] / a0[ok & (deg == k)])) / total for k in kinds}
+    lo, hi = min(med, key=med.get), max(med, key=med.get)
+    if med[hi] <= PROPORTION_CHANGE * max(med[lo], 1e-300):
+        return None
+    name = lambda k: _POLYGONS.get(k, f"{k}-gons")  # noqa: E731
+    return (f"the tiles' proportions changed: {name(lo)} to {med[lo]:.2f}x and {name(hi)} to {med[hi]:.2f}x "
+            "their input area (median, relative to the whole pattern's); a higher edge-proportion weight "
+            "keeps them (--weight edge-proportion=0.1)")
 
 
 def _warnings(m, outcome, tolerance: float, flips_vs_input: int) -> list[str]:
