@@ -394,17 +394,32 @@ SEMI_REGULAR = [
     ("quad", "4.8.8", "face", ["face-octagon"], 5.0, 6, 45.0),
 ]
 _SEMI_REGULAR_XFAIL = {
-    "4.6.12": "planar (9.1e-4, closeness max 0.061, extent 0.99, min edge 0.76, no flips) but the vertex "
-              "hexagons on the saddle side shrink to 0.12 of their area (needs >= 0.2; bases of 4 / 6 faces: 0.19 / "
-              "0.08); the unregularized run shrinks them too (0.11). With every even face symmetric: faces >= 0.25 "
-              "but closeness max 0.14; without ring pairs: hexagons 0.07-0.16. The paper's Fig. 9: (4,6,12) needs "
-              "its hexagon centers to move, and analysis.deform found no exact (4,6,12) on elliptic or hyperbolic "
-              "paraboloids. Only the dodecagons symmetric, or the base turned 30 / 90 degrees, kept 0.24-0.45 (not "
-              "adopted: no principled reason for either). A plane cuts a saddle in a hyperbola, so a planar "
-              "dodecagon there must turn non-convex or leave the surface: on the saddle side 6 of 10 dodecagons "
-              "have reflex corners (up to 4), 12 of 20 squares and 4 of 12 hexagons one (elsewhere: 2 "
-              "dodecagons, no square or hexagon). On a freeform dome "
-              "the same run passes (test_semi_regular_patterns_with_symmetries_on_a_freeform_dome)",
+    "4.6.12": "planar (9.1e-4, closeness max 0.061, extent 0.98, min edge 0.77, no flips) but the vertex "
+              "hexagons on the saddle side shrink to 0.12 of their area (needs >= 0.2; bases of 4 / 6 faces: 0.18 / "
+              "0.08; unregularized: 0.10). The pairs that do it are the hexagons' own half-turn (96 of the 384): "
+              "a (4,6,12) hexagon's opposite neighbours are a square and a dodecagon, so it is a symmetry of the "
+              "tile, not of the tiling (no ring pairs). Without them (dodecagons' half-turn and ring only) the run "
+              "passes on bases of 4 / 5 / 6 faces and turned 30 / 90 degrees (faces >= 0.20 - 0.30, squares at "
+              "the Eq. 9 floor 0.20 on 4, 6 and 30 degrees, hexagons >= 0.42, closeness max <= 0.072; "
+              "test_4612_without_the_hexagon_half_turn_on_the_mixed_surface), not adopted: the hexagons then "
+              "lose their central symmetry (defect mean / max 0.15 / 0.25 mean edges, with it 0.017 / 0.066) "
+              "also where it is an invariant: the affine image of the regular (4,6,12) is consistent on any "
+              "elliptic paraboloid, analysis.deform keeps it at every hexagon on the cylinder, on the dome it "
+              "holds to 0.005 (0.057 without); and the combinatorial rule (every face whose half-turn maps its "
+              "neighbours onto like tiles: dodecagons and squares) fails too (closeness max 0.112, faces 0.197; "
+              "of bases 4 / 6, turned 30 / 90 and the 6-face dome only 4 passes). With the hexagons' half-turn "
+              "nothing tried holds them: the Euclidean variant is identical (face centers have no direction "
+              "rows, the ring axis is n*), direction rows on all pairs 0.10 (Euclidean: unconverged, 1.7e-3), "
+              "canonical or tiles strips (+ strip-mirror on the 25 dodecagons) 0.11, the regularizer fade never "
+              "triggers (planar at iteration 23; --no-fade identical), min-edge / edge-ratio weight 1 / 10: "
+              "0.12 / 0.11 (without them 0.08), planarity weight 1 / 5: 0.09 / 0.11, symmetry weight 0.01: "
+              "0.07, hexagons symmetric only where K > 0: 0.19 / 0.23 / 0.20 (bases 4 / 5 / 6), every even "
+              "face symmetric: 0.23 but closeness max 0.13, Eq. 9 margin 0.2 in every face: 0.24 but "
+              "closeness max 0.12. A plane cuts a saddle in a hyperbola, so a planar hexagon or dodecagon "
+              "there must turn non-convex or leave the surface: on the saddle side 6 of 10 dodecagons have "
+              "reflex corners (up to 4), 12 of 20 squares and 4 of 12 hexagons one (elsewhere: 2 dodecagons, "
+              "no square or hexagon). On a freeform dome the same run passes "
+              "(test_semi_regular_patterns_with_symmetries_on_a_freeform_dome)",
 }
 
 
@@ -419,6 +434,24 @@ def test_semi_regular_patterns_with_symmetries_optimize_to_planarity(kind, name,
     cfg = symmetry.combine(cfgs)
     assert cfg.n_pairs > 0
     _, s, flips = _run_open(mesh, ref, cfg, w_plan)
+    assert s["planarity_max"] < 1e-3
+    assert _healthy(s, flips), s
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("n,rotate", [(4, 0.0), (5, 0.0), (6, 0.0), (5, 30.0)])
+def test_4612_without_the_hexagon_half_turn_on_the_mixed_surface(n, rotate):
+    """The diagnosis of the (4,6,12) xfail above: the over-constraining pairs are the hexagons' own
+    half-turn (a symmetry of the tile, not of the tiling, whose ring has no pairs). With the
+    dodecagons' face symmetry alone (half-turn and ring) the run is planar and healthy on the mixed
+    surface, at several base sizes and turned 30 degrees (measured 2026-12-17: planarity 4.4e-4 -
+    7.1e-4, faces >= 0.20 - 0.30 of their area, the squares at the Eq. 9 floor 0.20, hexagons >= 0.42,
+    closeness max <= 0.072). Not the test's configuration: see the xfail reason for what it costs."""
+    mesh, ref = _mixed("hex", "4.6.12", n, rotate)
+    hexagons = symmetry.configure(mesh, "face", tile_type="vertex-hexagon", **_OPEN)
+    assert hexagons.n_pairs == 3 * hexagons.n_centers  # own corners only: no ring pair matches
+    cfg = symmetry.configure(mesh, "face", tile_type="face-dodecagon", **_OPEN)
+    _, s, flips = _run_open(mesh, ref, cfg, 10.0)
     assert s["planarity_max"] < 1e-3
     assert _healthy(s, flips), s
 
