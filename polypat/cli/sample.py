@@ -227,15 +227,16 @@ SAMPLES: dict[str, Sample] = {
 #: backtracking, continuation without regularizers, closeness past the reference's edge by the
 #: distance, boundary vertices kept inside the reference's edge at 0.1 of the boundary weight,
 #: 'edge' holding patterns that follow the reference's edge; re-measured after one shared reference
-#: query per iteration, the regularizer fade and the simple-face fallback); the numbers move as the
-#: optimizer changes:
+#: query per iteration, the regularizer fade and the simple-face fallback; the (3,4,6,4) rows again
+#: with the edge-proportion term, seconds then on a machine loaded by a second job); the numbers move
+#: as the optimizer changes:
 #: config -> (planarity max, min edge, closeness max, closeness mean, flipped, self-intersecting,
 #: seconds of ``polypat run``); lengths in mean edges. Shown in the README; not used by any check.
 MEASURED: dict[str, dict[str, tuple]] = {
     "fig01_knot_3464": {
-        "face": (9.54e-04, 0.377, 0.028, 0.007, 0, 0, 3.7),
-        "vertex": (7.86e-04, 0.394, 0.044, 0.011, 0, 0, 3.2),
-        "edge_midpoint": (2.11e-04, 0.461, 0.008, 0.002, 0, 0, 3.3),
+        "face": (7.87e-04, 0.547, 0.046, 0.013, 0, 0, 5.5),
+        "vertex": (6.33e-04, 0.584, 0.032, 0.008, 0, 0, 5.0),
+        "edge_midpoint": (2.23e-04, 0.542, 0.008, 0.001, 0, 0, 6.6),
     },
     "fig04_bilinear_quads": {
         "edge_midpoint": (4.18e-04, 0.455, 0.181, 0.068, 0, 0, 2.7),
@@ -243,12 +244,12 @@ MEASURED: dict[str, dict[str, tuple]] = {
         "fairness": (4.91e-04, 0.465, 0.293, 0.077, 0, 0, 2.4),
     },
     "fig17_cyclide_patterns": {
-        "3464_face": (1.76e-04, 0.432, 0.008, 0.002, 0, 0, 4.4),
+        "3464_face": (2.64e-04, 0.466, 0.009, 0.002, 0, 0, 6.0),
         "3636star_edge": (3.12e-03, 0.448, 0.176, 0.047, 0, 0, 4.6),
         "488_face": (1.42e-04, 0.395, 0.011, 0.006, 0, 0, 3.6),
     },
     "fig23_freeform_patterns": {
-        "3464_face": (5.67e-04, 0.413, 0.076, 0.019, 0, 0, 3.6),
+        "3464_face": (7.95e-04, 0.471, 0.120, 0.034, 0, 0, 5.2),
         "3636_vertex": (4.72e-04, 0.499, 0.071, 0.019, 0, 0, 3.2),
         "4612_face": (6.13e-04, 0.457, 0.075, 0.017, 0, 0, 4.6),
         "six_4612_face": (5.18e-04, 0.438, 0.134, 0.022, 0, 0, 3.6),
@@ -269,9 +270,9 @@ MEASURED: dict[str, dict[str, tuple]] = {
 #: layout; a 2-core machine, optimizer of 2026-12-17 (as MEASURED, re-measured with it). Shown in the README only.
 MEASURED_FULL: dict[str, dict[str, tuple]] = {
     "fig01_knot_3464": {
-        "face": (7.9e-04, 0.39, 0.03, 0.01, 0, 0, 8),
-        "vertex": (9.1e-04, 0.38, 0.03, 0.01, 0, 0, 8),
-        "edge_midpoint": (6.6e-05, 0.47, 0.00, 0.00, 0, 0, 6),
+        "face": (7.7e-04, 0.48, 0.03, 0.01, 0, 0, 9),
+        "vertex": (8.8e-04, 0.58, 0.01, 0.00, 0, 0, 9),
+        "edge_midpoint": (1.4e-04, 0.48, 0.00, 0.00, 0, 0, 7),
     },
     "fig04_bilinear_quads": {
         "edge_midpoint": (3.1e-04, 0.46, 0.18, 0.06, 0, 0, 4),
@@ -279,12 +280,12 @@ MEASURED_FULL: dict[str, dict[str, tuple]] = {
         "fairness": (9.4e-04, 0.41, 0.26, 0.09, 0, 0, 3),
     },
     "fig17_cyclide_patterns": {
-        "3464_face": (1.4e-04, 0.43, 0.00, 0.00, 0, 0, 7),
+        "3464_face": (2.2e-04, 0.47, 0.01, 0.00, 0, 0, 7),
         "3636star_edge": (9.4e-04, 0.45, 0.19, 0.05, 0, 0, 7),
         "488_face": (6.8e-05, 0.41, 0.00, 0.00, 0, 0, 5),
     },
     "fig23_freeform_patterns": {
-        "3464_face": (8.1e-04, 0.39, 0.07, 0.01, 0, 0, 8),
+        "3464_face": (7.4e-04, 0.47, 0.09, 0.03, 0, 0, 13),
         "3636_vertex": (8.1e-04, 0.51, 0.06, 0.01, 0, 0, 4),
         "4612_face": (7.6e-04, 0.43, 0.07, 0.01, 0, 0, 10),
         "six_4612_face": (3.8e-04, 0.45, 0.14, 0.01, 0, 0, 13),
