@@ -186,7 +186,10 @@ SAMPLES: dict[str, Sample] = {
         surfaces={"roof": ("roof", {})},
         bases={"hex": ("roof", "hex", 220, 90, None)},
         variants={
-            "face": Variant("hex", "6.6.6", "face", symmetry_options=_NO_RING,
+            # with the ring pairs (Figs. 13c, 16): the open roof has no closed tube to shrink off, and
+            # without them the hexagons turned into a chaos of sizes and near-quads (rendered; the
+            # central-symmetry metric did not tell: mean 0.24 either way; closeness max 0.07 -> 0.14)
+            "face": Variant("hex", "6.6.6", "face",
                             weights={"planarity": 1.0, "closeness-barycenter": 0.1, **_EDGES}),
             "edge_midpoint": Variant("hex", "6.6.6", "edge-midpoint", weights=_W5),
         },
@@ -256,7 +259,7 @@ MEASURED: dict[str, dict[str, tuple]] = {
         "six_floret_vertex": (9.09e-04, 0.498, 0.357, 0.087, 0, 0, 4.8),
     },
     "fig29_two_symmetries": {
-        "face": (3.99e-04, 0.462, 0.119, 0.026, 0, 0, 2.8),
+        "face": (6.22e-04, 0.465, 0.144, 0.045, 0, 0, 4.3),
         "edge_midpoint": (6.97e-04, 0.429, 0.116, 0.030, 0, 0, 2.8),
     },
     "fig30_488_strips": {
@@ -292,7 +295,7 @@ MEASURED_FULL: dict[str, dict[str, tuple]] = {
         "six_floret_vertex": (9.3e-04, 0.46, 0.34, 0.04, 0, 0, 10),
     },
     "fig29_two_symmetries": {
-        "face": (4.3e-04, 0.45, 0.07, 0.02, 0, 0, 4),
+        "face": (7.7e-04, 0.47, 0.14, 0.04, 0, 0, 7),
         "edge_midpoint": (7.8e-04, 0.44, 0.09, 0.02, 0, 0, 4),
     },
     "fig30_488_strips": {
