@@ -30,6 +30,8 @@ def test_planar_pattern_on_its_plane_stays_put():
     assert res.converged
     assert np.abs(res.mesh.vertices - m.vertices).max() < 1e-9
     assert not res.warnings
+    s = res.metrics.summary
+    assert s["area_change_p10"] == pytest.approx(1.0) == s["area_change_p90"] and s["area_change_cv"] < 1e-9
 
 
 def test_lifted_onto_rotational_paraboloid_stays_planar():
@@ -565,3 +567,15 @@ def test_optimize_cli_solver_flag_passes_only_the_options_a_third_party_solver_w
     other = parse(base + ["--solver", "my-solver"])
     assert solver_options(other) == {}  # the built-in solver's defaults are not pushed on another
     assert solver_options(parse(base + ["--solver", "my-solver", "--no-settle"])) == {"settle": False}
+
+
+def test_area_change_known_answers():
+    from polypat.optimize.api import _area_change
+
+    m = lattice.planar("quad", 4, 4)
+    s = _area_change(m, m.with_vertices(2.0 * m.vertices))
+    assert s["area_change_p10"] == pytest.approx(4.0) == s["area_change_p90"] and s["area_change_cv"] < 1e-12
+    V = m.vertices.copy()
+    V[:, 0] *= np.where(V[:, 0] > V[:, 0].mean(), 3.0, 1.0)  # the right half's faces stretched
+    s = _area_change(m, m.with_vertices(V))
+    assert s["area_change_p90"] > 2.0 and s["area_change_p10"] == pytest.approx(1.0) and s["area_change_cv"] > 0.3

@@ -70,6 +70,9 @@ def format_summary(s: dict) -> str:
                  + (f" ({s['n_crossing_other_faces']} crossing another face)" if "n_crossing_other_faces" in s else ""))
     if "n_not_star_shaped" in s:
         lines.append(f"not star-shaped faces {s['n_not_star_shaped']} (about their barycenter)")
+    if "area_change_cv" in s:
+        lines.append(f"face areas     x{s['area_change_p10']:.2f} .. x{s['area_change_p90']:.2f} of the input "
+                     f"(10-90 %), CV {s['area_change_cv']:.2f}")
     if s.get("symmetry_max") is not None:
         lines.append(f"symmetry       max {s['symmetry_max']:.3e}  mean {s['symmetry_mean']:.3e}")
     return "\n".join(lines)

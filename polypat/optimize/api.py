@@ -243,6 +243,7 @@ def optimize(
     m = _metrics(metrics_mod, problem.mesh.with_vertices(problem.vertices_of(outcome.x)), ref, frame)
     flips_vs_input = int(np.count_nonzero(np.einsum("ij,ij->i", out_mesh.face_normals, mesh.face_normals) < 0))
     m.summary["n_flipped_vs_input"] = flips_vs_input
+    m.summary.update(_area_change(mesh, out_mesh))
     out_mesh.face_data = dict(out_mesh.face_data)
     out_mesh.face_data["polypat:planarity"] = m.planarity.copy()
     out_mesh.metadata = dict(out_mesh.metadata)
@@ -362,6 +363,21 @@ def _layout_warnings(m0, m, mesh, out_mesh, term_names, regularized: bool, held:
         out.append(f"the tiles lost their regularity: mean central-symmetry defect {s0:.3f} -> {s1:.3f} "
                    "mean edges; a symmetry regularizer keeps tiles regular (polypat symmetry suggest)")
     return out
+
+
+def _area_change(mesh, out_mesh) -> dict:
+    """How evenly the faces kept their size: 10th / 90th percentile of face area / input area and
+    the coefficient of variation of that ratio. Planarity and the symmetry defect do not show a
+    tiling whose tiles took on a chaos of sizes (measured on the Fig. 29 roof hexagons: CV 0.46
+    without the symmetry's ring pairs, 0.22 with them, 0.64 with no regularizer)."""
+    a0 = mesh.face_areas
+    ok = a0 > 1e-12 * max(float(a0.max(initial=0.0)), 1e-300)
+    if not ok.any():
+        return {}
+    r = out_mesh.face_areas[ok] / a0[ok]
+    mean = float(r.mean())
+    return {"area_change_p10": float(np.percentile(r, 10)), "area_change_p90": float(np.percentile(r, 90)),
+            "area_change_cv": float(r.std() / mean) if mean > 0 else 0.0}
 
 
 #: a tile kind whose median area changed this many times more than another kind's: the warning
