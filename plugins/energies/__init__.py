@@ -11,7 +11,7 @@ closeness-barycenter     0.1     length       closeness.py (Eq. 3, face barycent
 self-intersection        1.0     length^2     self_intersection.py (Eq. 9, slacks)
 edge-ratio               0.01    length^2     edge_length.py (Eq. 10, r = 0.8, slacks)
 min-edge                 0.01    length^2     edge_length.py (Eq. 11, slacks)
-edge-proportion          0.01    length^2     edge_length.py (consecutive edges keep their input ratio within 0.6, slacks)
+edge-proportion          0.01    length^2     edge_length.py (triangle sides against neighbour tiles' sides, input ratio within 0.6, slacks)
 boundary                 1.0     length       boundary.py (boundary slides on the reference's boundary)
 =======================  ======  ===========  ==========================================
 """
@@ -41,6 +41,7 @@ def polypat_register_energy_terms():
         _descriptor(SelfIntersection, "barycenter-corner triangles keep positive area (Eq. 9, slacks)"),
         _descriptor(EdgeRatio, "neighbouring edge lengths within ratio r = 0.8 (Eq. 10, slacks)"),
         _descriptor(MinEdge, "edges no shorter than l_min (Eq. 11, slacks)"),
-        _descriptor(EdgeProportion, "consecutive edges keep their input length ratio within r = 0.6 (slacks)"),
+        _descriptor(EdgeProportion, "triangle sides keep their length ratio to the neighbour tiles' sides "
+                                    "within r = 0.6 of the input's (slacks)"),
         _descriptor(GuidedBoundary, "boundary vertices slide along the reference's boundary curve"),
     ]

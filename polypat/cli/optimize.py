@@ -13,7 +13,8 @@ DESCRIPTION = """\
 Guided projection (regularized Gauss-Newton with step control) of PATTERN:
 planar faces (Eq. 2), vertices on the tangent planes of REF (Eq. 3), no folded
 corners (Eq. 9), neighbouring edge ratios within 0.8 (Eq. 10), no short edges
-(Eq. 11), plus symmetry regularizers with --symmetry. Weights are in a frame
+(Eq. 11), triangles in proportion to their neighbour tiles (edge-proportion),
+plus symmetry regularizers with --symmetry. Weights are in a frame
 where the mean edge is 1, so they mean the same at any model scale.
 Progress (iteration, energy, max planarity) goes to stderr. USD output stores
 the per-face planarity as primvar 'polypat:planarity' and a displayColor heat
