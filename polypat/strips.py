@@ -244,16 +244,22 @@ def check(mesh: PolyMesh, dec: StripDecomposition) -> StripCheck:
     adj = mesh.face_adjacency
     key = np.unique(np.minimum(adj[:, 0], adj[:, 1]) * mesh.n_faces + np.maximum(adj[:, 0], adj[:, 1]))
     sid, pos = dec.face_strip, dec.face_order
+    # every strip's consecutive pairs (a loop's last and first at its end), looked up at once
+    pa, pb, ps = [], [], []
     for s, faces in enumerate(dec.strips):
         if len(faces) < 2:
             continue
         a, b = faces[:-1], faces[1:]
         if dec.closed[s]:
             a, b = np.r_[a, faces[-1]], np.r_[b, faces[0]]
-        k = np.minimum(a, b) * mesh.n_faces + np.maximum(a, b)
-        bad = ~np.isin(k, key)
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
+        pa.append(a)
+        pb.append(b)
+        ps.append(np.full(len(a), s))
+    if pa:
+        a, b, ps = np.concatenate(pa), np.concatenate(pb), np.concatenate(ps)
+        bad = np.flatnonzero(~np.isin(np.minimum(a, b) * mesh.n_faces + np.maximum(a, b), key))
+        for s, i in zip(*np.unique(ps[bad], return_index=True)):  # the first bad pair of each strip
+            i = bad[i]
             problems.append(f"strip {s}: faces {int(a[i])} and {int(b[i])} are consecutive but share no edge")
     # induced: adjacent faces of the same strip must be consecutive
     if counts.max(initial=0) <= 1 and len(adj):

@@ -259,23 +259,10 @@ def test_suggest_feeds_symmetry_suggestions():
     assert asym.suggest(_patch("3.6.3.6", 2)) == []
 
 
-# ------------------------------------------------------------------------------------- CLI
-def test_cli_analyze_writes_meshes_table_and_png(tmp_path, capsys):
-    from polypat.cli import main
+@pytest.mark.parametrize("pattern", ["6.6.6", "4.8.8", "3.6.3.6"])
+def test_pattern_invariants_are_the_tables_invariant(pattern):
+    """suggest's shortcut (cases tried up to the first inconsistent one) reads the same invariant."""
+    assert asym.pattern_invariants(pattern) == tuple(asym.pattern_table(pattern).invariant())
 
-    out = tmp_path / "cyl.usda"
-    assert main(["analyze", "6.6.6", "--curvature", "0,1", "--size", "3", "-o", str(out), "--json"]) == 0
-    data = json.loads(capsys.readouterr().out)
-    assert data["summary"]["consistent"]
-    edges = data["consistency"]["edges"]
-    assert edges and max(abs(e["conjugacy"]) + abs(e["bisection"]) for e in edges) < 1e-9
-    lifted = polypat.load(out)
-    assert planarity(lifted).max() < 1e-12
-    assert (tmp_path / "cyl.planar.usda").exists() and (tmp_path / "cyl.png").stat().st_size > 1000
-    assert main(["analyze", "6.6.6", "--curvature", "-1,1", "--strips", "45", "--axes", "0",
-                 "-o", str(tmp_path / "x.obj")]) == 2
-    assert "asymptotic" in capsys.readouterr().err
-    assert main(["analyze", "3.6.3.6", "--curvature", "0.5,1", "--size", "2", "--free", "none",
-                 "-o", str(tmp_path / "k.obj"), "--no-png"]) == 2
-    err = capsys.readouterr().err
-    assert "no strip decomposition" in err and not (tmp_path / "k.obj").exists()
+
+

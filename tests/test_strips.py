@@ -377,3 +377,52 @@ def test_canonical_on_a_base_with_singularities_takes_the_construction_with_fewe
     assert strips.check(mesh, dec).valid and dec.complete
     fewest = min(int(d.info["isolated"]) for d in candidates(mesh))
     assert dec.info["isolated"] == fewest and dec.info["fallback"] == "tiles"
+
+
+def _peel_by_definition(adj, faces, touches_boundary):
+    """tiles._peel's rule spelt out: start at the face with the fewest neighbours left (interior after
+    boundary, then the lowest index), grow to the candidate with the fewest, keep the path induced."""
+    S, out = set(faces), []
+    while S:
+        start = min(S, key=lambda f: (len(adj[f] & S), not touches_boundary[f], f))
+        path = [start]
+        S.discard(start)
+        while True:
+            cand = [g for g in adj[path[-1]] & S if not (adj[g] & (set(path) - {path[-1]}))]
+            if not cand:
+                break
+            path.append(min(cand, key=lambda g: (len(adj[g] & S), g)))
+            S.discard(path[-1])
+        out.append(path)
+    return out
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_peel_follows_its_rule(seed):
+    """The heap-based peel (linear in the faces; the min over all faces per path was quadratic) gives
+    the paths of the rule, ties included."""
+    from polypat_plugins.strips.tiles import _peel
+
+    rng = np.random.default_rng(seed)
+    n = 60
+    adj = [set() for _ in range(n)]
+    for a, b in rng.integers(0, n, (int(rng.integers(40, 140)), 2)):
+        if a != b:
+            adj[a].add(int(b))
+            adj[b].add(int(a))
+    tb = rng.random(n) < 0.3
+    faces = [int(f) for f in rng.permutation(n)[: int(rng.integers(20, n))]]
+    assert _peel(adj, faces, tb) == _peel_by_definition(adj, faces, tb)
+
+
+def test_check_names_the_first_broken_pair_of_every_strip():
+    mesh = _pattern("hex", "4.6.12", 6)
+    dec = strips.decompose(mesh, "tiles")
+    bad = [s.copy() for s in dec.strips]
+    long = [i for i, s in enumerate(bad) if len(s) > 3][:3]
+    for i in long:
+        bad[i][[1, 2]] = bad[i][[2, 1]]
+    res = strips.check(mesh, strips.StripDecomposition(bad, dec.closed.copy(), mesh.n_faces))
+    assert not res.valid
+    named = [int(p.split(":")[0].split()[1]) for p in res.problems if "share no edge" in p]
+    assert named == sorted(long)

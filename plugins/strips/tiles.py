@@ -90,23 +90,43 @@ def order_path(adj, faces):
 
 
 def _peel(adj, faces, touches_boundary):
-    """Cover a connected face set with induced dual paths, greedily from low-degree faces."""
+    """Cover a connected face set with induced dual paths, greedily from low-degree faces.
+
+    Each path starts at the face left with the fewest neighbours left (interior faces after boundary
+    ones, then the lowest index) and grows to the candidate with the fewest; the counts are kept
+    up to date as faces are taken, and the starts come from a heap (stale entries skipped).
+    """
+    import heapq
+
     S = set(int(f) for f in faces)
+    left = {f: len(adj[f] & S) for f in S}  # neighbours still in S
+    heap = [(n, not touches_boundary[f], f) for f, n in left.items()]
+    heapq.heapify(heap)
+
+    def take(g):
+        S.discard(g)
+        for h in adj[g]:
+            if h in S:
+                left[h] -= 1
+                heapq.heappush(heap, (left[h], not touches_boundary[h], h))
+
     strips = []
     while S:
-        start = min(S, key=lambda f: (len(adj[f] & S), not touches_boundary[f], f))
+        n, _, start = heapq.heappop(heap)
+        if start not in S or n != left[start]:
+            continue
         path, mark = [start], {start}
-        S.discard(start)
+        take(start)
         while True:
             cur = path[-1]
             # a candidate may touch the strip only at the current end (induced path)
-            cand = [g for g in adj[cur] & S if not (adj[g] & (mark - {cur}))]
+            cand = [g for g in adj[cur] & S if not any(h in mark and h != cur for h in adj[g])]
             if not cand:
                 break
-            g = min(cand, key=lambda g: (len(adj[g] & S), g))
+            g = min(cand, key=lambda g: (left[g], g))
             path.append(g)
             mark.add(g)
-            S.discard(g)
+            take(g)
         strips.append(path)
     return strips
 
@@ -114,13 +134,13 @@ def _peel(adj, faces, touches_boundary):
 def _finish(mesh, topo, strips, closed, method, info):
     S = set().union(*[set(map(int, s)) for s in strips]) if strips else set()
     rest = [f for f in range(mesh.n_faces) if f not in S]
+    restset = set(rest)
     seen = set()
     for f in rest:
         if f in seen:
             continue
         comp, q = [], deque([f])
         seen.add(f)
-        restset = set(rest)
         while q:
             g = q.popleft()
             comp.append(g)

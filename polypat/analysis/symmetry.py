@@ -32,7 +32,7 @@ from .deformation import Deformation, candidate_strip_directions, deform, tile_c
 from .lifting import AnalysisError, Paraboloid
 
 __all__ = ["KINDS", "CASES", "SymmetryTable", "symmetry_defects", "survival", "analyze_pattern",
-           "pattern_table", "suggest", "center_classes"]
+           "pattern_table", "pattern_invariants", "suggest", "center_classes"]
 
 #: symmetry kinds tested (the tangential variants are relaxations of these)
 KINDS = ("vertex", "edge-midpoint", "face", "edge")
@@ -221,6 +221,29 @@ def _planar_patch(pattern: str, size: int) -> PolyMesh:
     raise AnalysisError(f"cannot build a planar {pattern!r} tiling ({'; '.join(errors)})")
 
 
+def _deform_cases(mesh: PolyMesh, angle: float, cases: dict, *, stop_at_inconsistent: bool = False):
+    """Deform ``mesh`` for each curvature case with the principal axes at ``angle`` (degrees):
+    (summaries, consistent-or-not Deformations by case); with ``stop_at_inconsistent`` the
+    cases after the first inconsistent one are not tried."""
+    out, defs = {}, {}
+    for name, (k1, k2) in cases.items():
+        try:
+            D = deform(mesh, Paraboloid(k1, k2, np.radians(angle)), "canonical")
+        except AnalysisError as exc:
+            out[name] = {"consistent": False, "problems": [str(exc)]}
+        else:
+            defs[name] = D
+            out[name] = D.summary()
+        if stop_at_inconsistent and not out[name]["consistent"]:
+            break
+    return out, defs
+
+
+def _strip_angles(mesh: PolyMesh, strips, max_directions: int) -> list:
+    return [float(strips)] if strips is not None else \
+        list(candidate_strip_directions(mesh))[:max(int(max_directions), 1)] or [0.0]
+
+
 def analyze_pattern(pattern: str | PolyMesh, *, size: int = 3, cases=None, strips=None,
                     tol: float = 1e-8, max_directions: int = 4) -> dict:
     """Deform a planar patch of ``pattern`` for each curvature case and tabulate symmetries.
@@ -238,25 +261,10 @@ def analyze_pattern(pattern: str | PolyMesh, *, size: int = 3, cases=None, strip
     """
     mesh = _planar_patch(pattern, size) if isinstance(pattern, str) else pattern
     cases = dict(CASES if cases is None else cases)
-    angles = [float(strips)] if strips is not None else \
-        list(candidate_strip_directions(mesh))[:max(int(max_directions), 1)] or [0.0]
     curved = [c for c in cases if c != "rotational"]
-
-    def run(angle):
-        out, defs = {}, {}
-        for name, (k1, k2) in cases.items():
-            try:
-                D = deform(mesh, Paraboloid(k1, k2, np.radians(angle)), "canonical")
-            except AnalysisError as exc:
-                out[name] = {"consistent": False, "problems": [str(exc)]}
-                continue
-            defs[name] = D
-            out[name] = D.summary()
-        return out, defs
-
     best = None
-    for a in angles:
-        out, defs = run(a)
+    for a in _strip_angles(mesh, strips, max_directions):
+        out, defs = _deform_cases(mesh, a, cases)
         score = sum(bool(out[c]["consistent"]) for c in curved)
         if best is None or score > best[0]:
             best = (score, a, out, defs)
@@ -271,16 +279,51 @@ def analyze_pattern(pattern: str | PolyMesh, *, size: int = 3, cases=None, strip
             "strip_direction_deg": chosen, "cases": out_cases, "deformations": defs, "table": table}
 
 
+def _cyclic_patch(pattern: str, size: int) -> PolyMesh | None:
+    """The planar patch of a named pattern, None if its tiles are not cyclic (section 3 starts
+    from orthogonal circle patterns)."""
+    from .consistency import conic_fit
+
+    mesh = _planar_patch(pattern, size)
+    return None if conic_fit(mesh, Paraboloid(1.0, 1.0)).residual.max() > 1e-9 else mesh
+
+
 @lru_cache(maxsize=64)
 def pattern_table(pattern: str, size: int = 3) -> SymmetryTable:
     """Cached :func:`analyze_pattern` table of a named pattern (empty if its tiles are not
     cyclic: section 3 starts from orthogonal circle patterns)."""
-    from .consistency import conic_fit
-
-    mesh = _planar_patch(pattern, size)
-    if conic_fit(mesh, Paraboloid(1.0, 1.0)).residual.max() > 1e-9:
+    mesh = _cyclic_patch(pattern, size)
+    if mesh is None:
         return SymmetryTable(info={"skipped": "tiles are not cyclic"})
     return analyze_pattern(mesh, size=size)["table"]
+
+
+#: the curvature cases a symmetry must survive in to be suggested (:meth:`SymmetryTable.invariant`)
+INVARIANT_CASES = ("elliptic", "cylindrical", "hyperbolic")
+
+
+@lru_cache(maxsize=64)
+def pattern_invariants(pattern: str, size: int = 3) -> tuple:
+    """``pattern_table(pattern, size).invariant()``, without the deformations that cannot change it.
+
+    The invariant is read at the table's strip direction, the first candidate at which every
+    curved case deforms consistently, and is empty when there is none. So per direction the
+    cases are tried only up to the first inconsistent one, the rotational case not at all, and
+    the symmetries are tabulated only at the direction where all are consistent. (On (4,6,12)
+    and (3^4,6) no direction is: the table deforms 16 / 12 times, this 4 / 3 times.)
+    """
+    mesh = _cyclic_patch(pattern, size)
+    if mesh is None:
+        return ()
+    cases = {c: CASES[c] for c in INVARIANT_CASES}
+    for a in _strip_angles(mesh, None, 4):
+        out, defs = _deform_cases(mesh, a, cases, stop_at_inconsistent=True)
+        if len(out) == len(cases) and all(o["consistent"] for o in out.values()):
+            table = SymmetryTable()
+            for name, D in defs.items():
+                table.rows += survival(D, case=name).rows
+            return tuple(table.invariant(INVARIANT_CASES))
+    return ()
 
 
 def suggest(mesh: PolyMesh, strips=None) -> list[dict]:
@@ -299,10 +342,9 @@ def suggest(mesh: PolyMesh, strips=None) -> list[dict]:
     if not pattern or not strip_decomposability(str(pattern))[0]:
         return []
     try:
-        table = pattern_table(str(pattern))
+        inv = pattern_invariants(str(pattern))
     except AnalysisError:
         return []
-    inv = table.invariant()
     out = []
     for kind in KINDS:
         classes = [c for k, c in inv if k == kind]
