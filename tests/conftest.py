@@ -1,5 +1,6 @@
 """Test-wide settings.
 
+polypat's on-disk cache goes to a temporary folder of the test run (``POLYPAT_CACHE_DIR``).
 Third-party plugins installed in the environment are not loaded in tests
 (``POLYPAT_DISABLE_PLUGIN_AUTOLOAD=1``, pytest's and datasette's habit), so a
 stray installed plugin cannot change results. polypat's own built-in plugins
@@ -12,6 +13,12 @@ import os
 
 # must be set before the first polypat.get_registry() call
 os.environ.setdefault("POLYPAT_DISABLE_PLUGIN_AUTOLOAD", "1")
+# the on-disk cache (polypat._disk_cache) in a folder of this run, shared with the CLI subprocesses:
+# tests neither read a user's cache nor write into it
+if "POLYPAT_CACHE_DIR" not in os.environ:
+    import tempfile
+
+    os.environ["POLYPAT_CACHE_DIR"] = tempfile.mkdtemp(prefix="polypat-test-cache-")
 
 import pytest  # noqa: E402
 

@@ -266,3 +266,47 @@ def test_pattern_invariants_are_the_tables_invariant(pattern):
 
 
 
+
+
+def test_disk_cache_computes_once_and_survives_bad_files(tmp_path, monkeypatch):
+    from polypat import _disk_cache as dc
+
+    src = tmp_path / "code.py"
+    src.write_text("x = 1\n")
+    calls = []
+
+    def compute():
+        calls.append(1)
+        return [("face", "hexagon")]
+
+    monkeypatch.setenv("POLYPAT_CACHE_DIR", str(tmp_path / "cache"))
+    assert dc.cached("ns", "k", [src], compute) == [["face", "hexagon"]]  # as JSON returns it
+    assert dc.cached("ns", "k", [src], compute) == [["face", "hexagon"]] and len(calls) == 1
+    files = list((tmp_path / "cache").glob("ns-*.json"))
+    assert len(files) == 1
+    files[0].write_text("{not json")  # a corrupt file is computed over and rewritten
+    assert dc.cached("ns", "k", [src], compute) == [["face", "hexagon"]] and len(calls) == 2
+    assert dc.cached("ns", "k", [src], compute) and len(calls) == 2
+    src.write_text("x = 2\n")  # changed code: another fingerprint, computed anew
+    assert dc.cached("ns", "k", [src], compute) and len(calls) == 3
+    assert len(list((tmp_path / "cache").glob("ns-*.json"))) == 2
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    monkeypatch.setenv("POLYPAT_CACHE_DIR", str(blocker / "sub"))  # cannot be created: no caching
+    assert dc.cached("ns", "k", [src], compute) and len(calls) == 4
+    monkeypatch.setenv("POLYPAT_CACHE_DIR", "")  # switched off
+    assert dc.cache_dir() is None and dc.cached("ns", "k", [src], compute) and len(calls) == 5
+
+
+def test_pattern_invariants_are_read_back_from_the_disk_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("POLYPAT_CACHE_DIR", str(tmp_path))
+    asym.pattern_invariants.cache_clear()
+    first = asym.pattern_invariants("6.6.6")
+    (path,) = tmp_path.glob("symmetry-invariants-*.json")
+    assert "6.6.6|3" in path.read_text()
+    asym.pattern_invariants.cache_clear()
+    assert asym.pattern_invariants("6.6.6") == first and first  # the hexagons' face symmetry
+    path.write_text('{"6.6.6|3": [["face", "read-from-disk"]]}')  # what a later process finds there
+    asym.pattern_invariants.cache_clear()
+    assert asym.pattern_invariants("6.6.6") == (("face", "read-from-disk"),)
+    asym.pattern_invariants.cache_clear()

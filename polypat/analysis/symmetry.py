@@ -311,7 +311,35 @@ def pattern_invariants(pattern: str, size: int = 3) -> tuple:
     cases are tried only up to the first inconsistent one, the rotational case not at all, and
     the symmetries are tabulated only at the direction where all are consistent. (On (4,6,12)
     and (3^4,6) no direction is: the table deforms 16 / 12 times, this 4 / 3 times.)
+
+    It depends on the code alone, so it is kept in polypat's on-disk cache
+    (:mod:`polypat._disk_cache`, fingerprinted by the sources of polypat and of the loaded plugins):
+    measured, (4,6,12) 13.0 s the first time, then read back.
     """
+    from .._disk_cache import cached
+
+    value = cached("symmetry-invariants", f"{pattern}|{size}", _code_sources(),
+                   lambda: _pattern_invariants(pattern, size))
+    return tuple(tuple(x) for x in value)
+
+
+def _code_sources() -> list[str]:
+    """The Python sources the invariants are computed by: polypat's and every loaded plugin's
+    package (pattern operators and symmetry generators come from plugins)."""
+    from pathlib import Path
+
+    from ..registry import get_registry
+
+    roots = {Path(__file__).resolve().parents[1]}
+    for obj in get_registry().pm.get_plugins():
+        f = getattr(obj, "__file__", None)
+        if f:
+            f = Path(f).resolve()
+            roots.add(f.parent if f.name == "__init__.py" else f)
+    return sorted({str(f) for r in roots for f in ([r] if r.is_file() else r.rglob("*.py"))})
+
+
+def _pattern_invariants(pattern: str, size: int) -> tuple:
     mesh = _cyclic_patch(pattern, size)
     if mesh is None:
         return ()
