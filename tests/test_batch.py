@@ -387,6 +387,33 @@ except Terminated:
 """
 
 
+_SIGNAL_IN_LONG_IMPORT = """
+import os, signal, sys, time
+sys.path.insert(0, sys.argv[1])
+import polypat.cli as cli
+cli._IMPORT_MAX_DEFER = 0.3
+signal.signal(signal.SIGTERM, cli._raise_terminated)
+t0 = time.monotonic()
+try:
+    import endless_module  # sends itself SIGTERM, then takes 20 s
+except cli.Terminated:
+    print(f"terminated inside the import after {time.monotonic() - t0:.1f} s")
+"""
+
+
+def test_a_signal_is_not_held_back_for_ever_by_a_long_import(tmp_path):
+    import subprocess
+    import sys
+
+    (tmp_path / "endless_module.py").write_text(
+        "import os, signal, time\nos.kill(os.getpid(), signal.SIGTERM)\ntime.sleep(20)\n")
+    out = subprocess.run([sys.executable, "-c", _SIGNAL_IN_LONG_IMPORT, str(tmp_path)], capture_output=True,
+                         text=True, timeout=60)
+    words = out.stdout.split()
+    assert out.stdout.startswith("terminated inside the import"), (out.returncode, out.stdout, out.stderr[-1000:])
+    assert 0.2 < float(words[-2]) < 3.0
+
+
 def test_a_signal_during_an_import_is_delivered_after_it(tmp_path):
     # an import unwound half-way leaves native extensions registered twice on the next import:
     # nanobind (libigl) then aborted the process instead of the clean-up (the SIGTERM test, once in CI)

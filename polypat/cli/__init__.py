@@ -21,6 +21,7 @@ import os
 import signal
 import sys
 import threading
+import time
 import traceback
 
 from ..errors import PolypatError
@@ -90,6 +91,10 @@ class Terminated(KeyboardInterrupt):
 
 #: how long an interrupted import is given before the signal is delivered again (seconds)
 _IMPORT_GRACE = 0.02
+#: how long a signal is held back for imports at most (seconds): past this it is delivered inside
+#: the import (a hang would be worse than the rare abort an unwound import can cause)
+_IMPORT_MAX_DEFER = 5.0
+_deferred_since: float | None = None
 
 
 def _in_import(frame) -> bool:
@@ -105,10 +110,16 @@ def _raise_terminated(signum, frame):
     """SIGTERM / SIGINT handler: raise :class:`Terminated` (SIGTERM) or KeyboardInterrupt (Ctrl-C)
     -- but not inside an import. An import unwound half-way leaves a native extension's types
     registered, and importing it again aborts the process (nanobind, libigl: SIGABRT instead of
-    the clean-up; seen once in CI); the signal is delivered again just after."""
-    if _in_import(frame):
+    the clean-up; seen once in CI); the signal is delivered again just after, and inside the import
+    once it has been held back for ``_IMPORT_MAX_DEFER`` seconds."""
+    global _deferred_since
+    now = time.monotonic()
+    if _in_import(frame) and (_deferred_since is None or now - _deferred_since < _IMPORT_MAX_DEFER):
+        if _deferred_since is None:
+            _deferred_since = now
         threading.Timer(_IMPORT_GRACE, os.kill, (os.getpid(), signum)).start()
         return
+    _deferred_since = None
     raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
 
 
