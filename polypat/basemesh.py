@@ -581,7 +581,7 @@ def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
     to a boundary whose corners and curvature the field's 4- or 6-fold symmetry cannot follow,
     singularities pile up along it (measured, 200 / 800 faces: roof hex 39 / 82 aligned, 0 / 2
     not; monkey saddle quad 42 / 98 against 2 / 13; catenoid tri 29 / 75 against 10 / 9).
-    ``metadata['base']['boundary_aligned']`` says which was kept.
+    ``metadata['boundary_aligned']`` says which was kept (:func:`mesh_base` moves it into its report).
     """
     _check_kind(kind)
     pim = _need("pyinstantmeshes", "field-aligned remeshing")

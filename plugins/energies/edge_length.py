@@ -43,14 +43,10 @@ def triangle_side_pairs(mesh) -> np.ndarray:
     triangle side against its hexagon side, in a (3^4,6) triangle its hexagon side against a
     triangle side. Pairs with a boundary edge give none, and so do patterns without triangles.
     """
-    h = np.arange(mesh.n_corners)
-    nxt = mesh.next_corner
-    tw = mesh.twin
-    ok = (tw[h] >= 0) & (tw[nxt] >= 0)
-    deg = mesh.face_counts
-    across = np.where(tw >= 0, deg[mesh.corner_face[np.maximum(tw, 0)]], -1)
-    a, b = across[h], across[nxt]
-    ok &= (a != b) & (np.minimum(a, b) == 3)
+    h, nxt, tw = np.arange(mesh.n_corners), mesh.next_corner, mesh.twin
+    across = np.where(tw >= 0, mesh.face_counts[mesh.corner_face[np.maximum(tw, 0)]], -1)  # -1: boundary
+    a, b = across, across[nxt]
+    ok = (a != b) & (np.minimum(a, b) == 3)
     return np.stack([h[ok], nxt[ok]], axis=1)
 
 

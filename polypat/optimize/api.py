@@ -365,16 +365,21 @@ def _layout_warnings(m0, m, mesh, out_mesh, term_names, regularized: bool, held:
     return out
 
 
+def _area_ratios(mesh, out_mesh) -> tuple[np.ndarray, np.ndarray]:
+    """Faces with an input area (mask) and their area / input area."""
+    a0 = mesh.face_areas
+    ok = a0 > 1e-12 * max(float(a0.max(initial=0.0)), 1e-300)
+    return ok, out_mesh.face_areas[ok] / a0[ok]
+
+
 def _area_change(mesh, out_mesh) -> dict:
     """How evenly the faces kept their size: 10th / 90th percentile of face area / input area and
     the coefficient of variation of that ratio. Planarity and the symmetry defect do not show a
     tiling whose tiles took on a chaos of sizes (measured on the Fig. 29 roof hexagons: CV 0.46
     without the symmetry's ring pairs, 0.22 with them, 0.64 with no regularizer)."""
-    a0 = mesh.face_areas
-    ok = a0 > 1e-12 * max(float(a0.max(initial=0.0)), 1e-300)
+    ok, r = _area_ratios(mesh, out_mesh)
     if not ok.any():
         return {}
-    r = out_mesh.face_areas[ok] / a0[ok]
     mean = float(r.mean())
     return {"area_change_p10": float(np.percentile(r, 10)), "area_change_p90": float(np.percentile(r, 90)),
             "area_change_cv": float(r.std() / mean) if mean > 0 else 0.0}
@@ -391,14 +396,13 @@ def _proportion_warning(mesh, out_mesh) -> str | None:
     hexagons and thin squares and free for triangles, so a (3,4,6,4) pattern can trade the one for
     the other: measured, hexagons to 0.26x their area and triangles 3.7x without the edge-proportion
     term; 0.79x and 1.5x with it)."""
-    a0, a1 = mesh.face_areas, out_mesh.face_areas
-    deg = mesh.face_counts
-    ok = a0 > 1e-12 * max(float(a0.max(initial=0.0)), 1e-300)
-    kinds = [k for k in np.unique(deg[ok]) if np.count_nonzero(ok & (deg == k)) >= 3]
+    ok, r = _area_ratios(mesh, out_mesh)
+    deg = mesh.face_counts[ok]
+    kinds = [k for k in np.unique(deg) if np.count_nonzero(deg == k) >= 3]
     if len(kinds) < 2:
         return None
-    total = float(a1.sum()) / max(float(a0.sum()), 1e-300)
-    med = {int(k): float(np.median(a1[ok & (deg == k)] / a0[ok & (deg == k)])) / total for k in kinds}
+    total = float(out_mesh.face_areas.sum()) / max(float(mesh.face_areas.sum()), 1e-300)
+    med = {int(k): float(np.median(r[deg == k])) / total for k in kinds}
     lo, hi = min(med, key=med.get), max(med, key=med.get)
     if med[hi] <= PROPORTION_CHANGE * max(med[lo], 1e-300):
         return None
