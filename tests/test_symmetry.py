@@ -239,6 +239,13 @@ def _hyperbolic_paraboloid():
 
 @pytest.mark.slow
 def test_fig4_edge_midpoint_symmetry_planarizes_bilinear_quads_regularly():
+    # With the boundary free and the reference reaching beyond the pattern, the whole grid turns by
+    # 45 degrees onto the principal directions (a conjugate net, where planar parallelograms exist):
+    # measured on the fig04 sample's base with a 14 x 14 m reference, 2026-12-22: planarity 9e-4, pair
+    # defect max 0.016, central-symmetry max 0.002, the patch's x / y extents 1.14x (a turned square).
+    # Polyline fairness at 0.01 - 0.1 does the same there (pair defect max 0.004 - 0.006), so this run
+    # shows the acceptance's numbers, not the paper's point; with the boundary held on the patch's
+    # edges, as in the figure, see the xfail below.
     mesh, ref = _hyperbolic_paraboloid()
     cfg = symmetry.configure(mesh, "edge-midpoint")
     res, s, flips = _run(mesh, ref, cfg.energy_terms(), {"symmetry-axial": 0.1})
@@ -269,6 +276,33 @@ def test_fig4_polyline_fairness_is_over_constrained():
     assert sf["planarity_max"] > 1e-2, sf
     _, sf, flips_f = _run(mesh, ref, ["fairness"], {"fairness": 0.1})
     assert sf["planarity_max"] < 1e-3 and _healthy(sf, flips_f), sf
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "Fig. 4 right with the grid's boundary on the patch's edges (the figure's setting, and the fig04 "
+    "sample's): planar (9.5e-4) but not symmetric -- the edge-midpoint pairs' defect max 1.12 / mean "
+    "0.17 mean edges (input 0.009; unregularized at 196 quads 1.53 / 0.26), because the fade weakens the "
+    "symmetry term to 0.012x; with fade_regularizers=False 1.09 / 0.17, planarity 9.3e-4 (measured "
+    "2026-12-22, 144 quads; 196 quads at symmetry weight 0.01 / 0.1 / 1: max 1.06 / 0.99 / 0.93, "
+    "weight 1 not planar, 3e-3; tangential noise of 0.05 - 0.15 mean edges on the input: 0.87 - 3.0). "
+    "Planar quads close to half-turn symmetric in the limit are parallelograms of a conjugate net, and "
+    "the rulings are not conjugate; a discrete way out (adjacent quads alternating, as a plane tiling "
+    "by one quadrilateral) has not been found by the optimizer"))
+def test_fig4_right_with_the_boundary_on_the_patch_edges():
+    from polypat import basemesh, surfaces
+    from polypat.optimize import optimize
+
+    hp = surfaces.get("hyperbolic-paraboloid")  # 10 x 10 m, corner heights 0 / 3 / 3 / 0
+    mesh = basemesh.parametric_base(hp, "quad", faces=144)  # along the rulings, boundary on the edges
+    ref = hp.mesh(64)
+    cfg = symmetry.configure(mesh, "edge-midpoint")
+    assert symmetry.pair_defects(mesh, cfg, ref).max() < 0.02  # the lattice starts symmetric
+    res = optimize(mesh, ref, terms=["planarity", "closeness", "min-edge", "edge-ratio", "self-intersection"]
+                   + cfg.energy_terms(), weights={"symmetry-axial": 0.1}, iterations=150)
+    s = res.metrics.summary
+    assert s["planarity_max"] < 1e-3 and s["n_flipped"] == 0 and s["min_edge_ratio"] >= 0.3
+    assert symmetry.pair_defects(res.mesh, cfg, ref).max() < 0.05
 
 
 def _mixed_height(x, y):

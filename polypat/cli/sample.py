@@ -119,9 +119,9 @@ SAMPLES: dict[str, Sample] = {
                 "one (middle), regular with edge-midpoint symmetries (right)."),
         title="Fig. 4: planar quads on a bilinear surface",
         summary="A quad mesh along the parameter lines (rulings) of a hyperbolic paraboloid, "
-                "planarized with edge-midpoint symmetries (Fig. 4 right), without any "
-                "regularizer (Fig. 4 middle: planar but chaotic) and with polyline fairness "
-                "(Fig. 4 left; see the notes).",
+                "planarized as in Fig. 4: with edge-midpoint symmetries (right), without any "
+                "regularizer (middle) and with polyline fairness (left). The notes say what is "
+                "and is not reproduced.",
         surfaces={"hp": ("hyperbolic-paraboloid", {})},
         bases={"quad": ("hp", "quad", 196, 144, None)},
         variants={
@@ -130,14 +130,22 @@ SAMPLES: dict[str, Sample] = {
             "fairness": Variant("quad", "4.4.4.4", "none", weights={**_W5, **_EDGES, "fairness": 0.01},
                                 note="polyline fairness (Tang et al. 2014)"),
         },
-        pending=("Fig. 4 left is **not** reproduced: polyline fairness (`fairness.toml`, at the paper's "
-                 "regularizer weight 0.01 with the edge-midpoint variant's other weights) planarizes "
-                 "this patch too (full size: planarity 9.4e-4; 7.8e-4 at weight 0.1). Only weighted "
-                 "as heavily as planarity (both 1, the no_regularizer variant's other weights) does "
-                 "it stay above 1e-2, the figure's panel (full size: 1.9e-2 after 40 iterations, no "
-                 "flips, 0.38 mean edges off the surface). With the reference extending beyond the "
-                 "pattern (tests/test_symmetry.py) it is the same: weight 1 stays at 1.3e-2, and at "
-                 "0.03-0.3 the grid turns onto the principal directions and gets planar."),
+        pending=("Fig. 4 is **not** reproduced here. Right: `edge_midpoint` gets planar, but its "
+                 "quads are no more half-turn symmetric than without a regularizer (edge-midpoint pair "
+                 "defect max 1.06 / mean 0.16 mean edges at full size; `no_regularizer` 1.53 / 0.26; the "
+                 "input 0.007): the symmetry term cannot hold with planar faces here and the optimizer "
+                 "weakens it (its warning; kept at weight 0.1 beside planarity 1, it stays at 0.99 / 0.14). Planar quads "
+                 "close to half-turn symmetric are, in the limit, parallelograms of a conjugate net, "
+                 "and the rulings are not conjugate directions. With the boundary free and a reference "
+                 "reaching beyond the pattern (tests/test_symmetry.py), the grid turns by 45 degrees "
+                 "onto the principal directions instead and gets planar and symmetric, but so does it "
+                 "with polyline fairness at 0.01 - 0.1. Left: polyline fairness (`fairness.toml`, the "
+                 "paper's regularizer weight 0.01 with the edge-midpoint variant's other weights) "
+                 "planarizes this patch too (full size: planarity 9.4e-4; 7.8e-4 at weight 0.1). Only "
+                 "weighted as heavily as planarity (both 1, the no_regularizer variant's other weights) "
+                 "does it stay above 1e-2, the figure's panel and the paper's remark on ad-hoc "
+                 "regularizers at a high weight (full size: 1.9e-2 after 40 iterations, no flips, 0.38 "
+                 "mean edges off the surface)."),
     ),
     "fig17_cyclide_patterns": Sample(
         figure=("Figure 17 shows a (3,4,6,4) pattern with face symmetries, a (3,6,3,6)* pattern with "
