@@ -167,6 +167,22 @@ def test_bugs_are_one_line_with_exit_3(monkeypatch, capsys, tmp_path):
                                          "(run 'polypat --verbose info ...' for details)")
 
 
+def test_an_unknown_option_is_named_by_its_command(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["run", "x.toml", "--no-fade"])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2
+    assert err.splitlines()[0].startswith("usage: polypat run ")  # the command's usage, not the list
+    assert err.splitlines()[-1] == "polypat run: error: unrecognized arguments: --no-fade"
+    with pytest.raises(SystemExit):
+        main(["--bogus"])
+    assert capsys.readouterr().err.splitlines()[-1] == "polypat: error: unrecognized arguments: --bogus"
+    with pytest.raises(SystemExit):
+        main(["metrics", "a.obj", "b.obj", "--json"])
+    assert json.loads(capsys.readouterr().out) == {"error": "polypat metrics: unrecognized arguments: b.obj",
+                                                   "exit_code": 2}
+
+
 def test_verbose_shows_traceback(tmp_path, capsys):
     code, _, err = run(["--verbose", "info", tmp_path / "missing.obj"], capsys)
     assert code == 2 and "Traceback" in err and "no such file" in err

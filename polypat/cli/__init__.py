@@ -70,6 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
                 continue  # a command whose module is not written yet
             raise
         module.register(sub)
+    parser.commands = sub.choices  # name -> the command's parser, for its own usage errors
     return parser
 
 
@@ -150,7 +151,10 @@ def main(argv=None) -> int:
 def _main(argv) -> int:
     parser = build_parser()
     _Parser.argv = None if argv is None else [str(a) for a in argv]
-    args = parser.parse_args(argv)
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:  # named by the command's parser: its usage line, not the list of commands
+        parser.commands.get(getattr(args, "command", None), parser).error(
+            f"unrecognized arguments: {' '.join(unknown)}")
     handler = logging.StreamHandler()
     handler.setFormatter(_LowerLevelFormatter("polypat: %(levelname)s: %(message)s"))
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, handlers=[handler])
