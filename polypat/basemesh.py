@@ -581,7 +581,9 @@ def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
     to a boundary whose corners and curvature the field's 4- or 6-fold symmetry cannot follow,
     singularities pile up along it (measured, 200 / 800 faces: roof hex 39 / 82 aligned, 0 / 2
     not; monkey saddle quad 42 / 98 against 2 / 13; catenoid tri 29 / 75 against 10 / 9).
-    ``metadata['boundary_aligned']`` says which was kept (:func:`mesh_base` moves it into its report).
+    ``metadata['boundary_aligned']`` says which was kept and, when both ran,
+    ``metadata['boundary_alignment_singularities']`` the singularity count of each (``aligned``,
+    ``not_aligned``); :func:`mesh_base` moves both into its report.
     """
     _check_kind(kind)
     pim = _need("pyinstantmeshes", "field-aligned remeshing")
@@ -594,7 +596,7 @@ def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
         choices = (True, False) if open_mesh else (False,)
     else:
         choices = (bool(align_to_boundaries) and open_mesh,)
-    best = None
+    best, tried = None, {}
     with tempfile.TemporaryDirectory(prefix="polypat-im-") as tmp:
         src = Path(tmp) / "in.obj"
         save(src, PolyMesh(mesh.vertices, tris))
@@ -604,10 +606,13 @@ def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
                                   deterministic=bool(seed_deterministic))
             out = _field_aligned_base(out, kind, mesh)
             count = singularities(out, kind)["total"]
+            tried["aligned" if align else "not_aligned"] = count
             if best is None or count < best[0]:
                 best = (count, out, align)
     _, out, align = best
     out.metadata["boundary_aligned"] = align
+    if len(tried) > 1:
+        out.metadata["boundary_alignment_singularities"] = tried
     return out
 
 
@@ -808,11 +813,14 @@ def mesh_base(
     else:
         out = remesh_field_aligned(mesh, kind, L, pure=pure, align_to_boundaries=boundary_aligned)
     aligned = out.metadata.pop("boundary_aligned", None)
+    tried = out.metadata.pop("boundary_alignment_singularities", None)
     out = out.with_vertices(out.vertices + offset).copy(name=f"{kind}_base")
     report = base_report(out, kind)
     report.update({"route": "mesh", "method": method, "target_edge_length": L})
     if aligned is not None and mesh.boundary_edge_mask.any():
         report["boundary_aligned"] = aligned
+        if tried:
+            report["boundary_alignment_singularities"] = tried
     big = int(np.count_nonzero(out.face_counts > 8))
     if method == "isotropic" and big and mesh.boundary_edge_mask.any():
         report["warnings"] = [f"{big} faces of degree > 8 along the open boundary (isotropic remeshing keeps "

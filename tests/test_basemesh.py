@@ -391,6 +391,15 @@ def test_field_aligned_on_an_open_mesh_keeps_the_field_with_fewer_singularities(
     assert made[None].metadata["base"]["boundary_aligned"] == (count[True] <= count[False])
     assert count[False] < count[True]  # on this boundary the unaligned field is the better one
     assert all(m.validate().ok for m in made.values())
+    # the report and the command's line say what the other version had
+    from polypat.cli.base import summary_line
+
+    assert made[None].metadata["base"]["boundary_alignment_singularities"] == {
+        "aligned": count[True], "not_aligned": count[False]}
+    assert "boundary_alignment_singularities" not in made[True].metadata["base"]
+    assert summary_line(made[None].metadata["base"]).endswith(
+        f"; field not aligned with the boundary (the other version: {count[True]} singularities)")
+    assert summary_line(made[True].metadata["base"]).endswith("; field aligned with the boundary")
 
 
 def test_boundary_alignment_is_refused_where_it_means_nothing():

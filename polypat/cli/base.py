@@ -99,7 +99,18 @@ def summary_line(report: dict) -> str:
     s = report["singularities"]
     return (f"{report['kind']} base: {report['faces']} faces, {report['vertices']} vertices, "
             f"edge length mean {report['edge_length_mean']:.4g} CV {report['edge_length_cv']:.3f}, "
-            f"singularities {s['total']} ({s['faces']} faces, {s['vertices']} vertices)")
+            f"singularities {s['total']} ({s['faces']} faces, {s['vertices']} vertices)"
+            + _boundary_note(report))
+
+
+def _boundary_note(report: dict) -> str:
+    """Which field-aligned version was kept on an open mesh, and what the other one had."""
+    if "boundary_aligned" not in report:
+        return ""
+    kept = "aligned with" if report["boundary_aligned"] else "not aligned with"
+    tried = report.get("boundary_alignment_singularities") or {}
+    other = tried.get("not_aligned" if report["boundary_aligned"] else "aligned")
+    return f"; field {kept} the boundary" + (f" (the other version: {other} singularities)" if other is not None else "")
 
 
 def run(args) -> int:
