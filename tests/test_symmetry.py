@@ -286,9 +286,12 @@ def test_fig4_polyline_fairness_is_over_constrained():
     "symmetry term to 0.012x; with fade_regularizers=False 1.09 / 0.17, planarity 9.3e-4 (measured "
     "2026-12-22, 144 quads; 196 quads at symmetry weight 0.01 / 0.1 / 1: max 1.06 / 0.99 / 0.93, "
     "weight 1 not planar, 3e-3; tangential noise of 0.05 - 0.15 mean edges on the input: 0.87 - 3.0). "
-    "Planar quads close to half-turn symmetric in the limit are parallelograms of a conjugate net, and "
-    "the rulings are not conjugate; a discrete way out (adjacent quads alternating, as a plane tiling "
-    "by one quadrilateral) has not been found by the optimizer"))
+    "Probably no method can: lifted onto z = c x y, four points are coplanar iff det[1, x, y, xy] = 0, "
+    "which translations and half-turns in plan keep, so a tiling by half-turns about edge midpoints "
+    "(plan quads Q and -Q, translated) is planar iff Q is; a square of side h along the rulings has "
+    "det = -h^4 and reaches 0 only after an O(h) change of shape, while the 45-degree square has det 0. "
+    "Planar, symmetric and on the surface therefore means turned off the rulings, which a boundary on "
+    "them forbids; the passing test above, with a free boundary, turns"))
 def test_fig4_right_with_the_boundary_on_the_patch_edges():
     from polypat import basemesh, surfaces
     from polypat.optimize import optimize
