@@ -337,14 +337,21 @@ def test_sigterm_unwinds_like_ctrl_c_and_writes_the_summary(inputs, tmp_path):
                    .replace('"reference.obj"', f'"{inputs / "reference.obj"}"')
                    + "[sweep]\niterations = [10000, 10001]\n")
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "polypat", "batch", str(cfg), "-o", str(out), "-q"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # -X faulthandler: a process still running 20 s after the signal is sent SIGABRT, and the
+    # tracebacks of its threads go into the failure message (a hang seen in CI, 1 in ~6 runs under load)
+    proc = subprocess.Popen([sys.executable, "-X", "faulthandler", "-m", "polypat", "batch", str(cfg), "-o",
+                             str(out), "-q"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 30
         while not (out / "long__it10000").exists() and time.monotonic() < deadline:
             time.sleep(0.05)
         proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=20)
+        try:
+            _, err = proc.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.send_signal(signal.SIGABRT)
+            _, err = proc.communicate(timeout=10)
+            pytest.fail(f"no exit 20 s after SIGTERM; the process's threads:\n{err[-8000:]}")
     finally:
         proc.kill()
     assert proc.returncode == 143 and err.strip().endswith("polypat: terminated"), (proc.returncode, err[-2000:])
