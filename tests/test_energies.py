@@ -99,6 +99,42 @@ def test_inequality_terms_vanish_when_satisfied():
     assert p.energy(x)[0] > 0.0
 
 
+def test_length_bounds_start_slack_on_a_pattern_with_unequal_edges():
+    """The kis pattern's isosceles triangles have legs 0.577 of their base: Eq. 10's r = 0.8 and
+    Eq. 11's l_min = 0.5 would be violated by the input itself. Such pairs and edges are bounded
+    relative to the input (``keep`` 0.95), so the input satisfies both, and shrinking below the
+    kept share is still penalized."""
+    from polypat.patterns import generate
+
+    mesh = generate(lattice.planar("tri", 5, 5), "3.12.12*")
+    ref = (mesh.vertices, mesh.triangulate()[0])  # all triangles: the pattern is its own reference
+    for name in ("edge-ratio", "min-edge"):
+        p, term = _problem(name, mesh, ref, **({"l_min": 0.9} if name == "min-edge" else {}))
+        assert term.n_relative > 0, name
+        x = p.initial_x()
+        p.update(x)
+        assert p.energy(x)[0] == 0.0, name
+        # pull a corner-to-center edge's ends together by 10 %: below keep * its input length
+        a, b = mesh.edges[np.argmin(np.linalg.norm(mesh.vertices[mesh.edges[:, 1]] - mesh.vertices[mesh.edges[:, 0]], axis=1))]
+        V = p.vertices_of(x)
+        y = x.copy()
+        y[p.vertex_cols(a)] = V[a] + 0.1 * (V[b] - V[a])
+        assert p.energy(y)[0] > 0.0, name
+        assert _check_jacobian(p, term, seed=7) < 1e-6
+
+
+def test_an_already_planar_pattern_with_unequal_edges_stays_put():
+    """All-triangle kis pattern on a flat reference: every default term is satisfied at the input.
+    With Eq. 10's absolute bound its vertices moved (legs pulled towards 0.8 of the base)."""
+    from polypat.optimize import optimize
+    from polypat.patterns import generate
+
+    mesh = generate(lattice.planar("tri", 6, 6), "3.12.12*")
+    ref = lattice.planar("tri", 24, 24, edge_length=0.6)  # well beyond the pattern: no boundary term
+    res = optimize(mesh, ref, iterations=20)
+    assert np.abs(res.mesh.vertices - mesh.vertices).max() < 1e-6 * mesh.mean_edge_length
+
+
 def test_closeness_holds_vertices_beyond_the_reference_edge():
     """A vertex beyond the reference's boundary has its foot point on the boundary curve: the
     residual is its distance there (the tangent plane alone would let it slide away)."""

@@ -50,15 +50,24 @@ def triangle_side_pairs(mesh) -> np.ndarray:
     return np.stack([h[ok], nxt[ok]], axis=1)
 
 
+def _fraction(value, what: str) -> float:
+    """A number in (0, 1], or an OptimizationError naming the option."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise OptimizationError(f"{what} must be a number in (0, 1], got {value!r}") from None
+    if not 0 < v <= 1:
+        raise OptimizationError(f"{what} must be in (0, 1], got {value}")
+    return v
+
+
 class _LengthPairs(EnergyTerm):
     """Shared by Eq. 10 and the proportion term: ``ca |e_a|^2 - cb |e_b|^2 >= 0`` over halfedge
     pairs, both ways; ``ca``, ``cb`` are numbers or one per pair."""
 
     def __init__(self, problem, ratio: float):
         self.problem = problem
-        self.ratio = float(ratio)
-        if not 0 < self.ratio <= 1:
-            raise OptimizationError(f"{self.name}: ratio must be in (0, 1], got {ratio}")
+        self.ratio = _fraction(ratio, f"{self.name}: ratio")
 
     def _set_pairs(self, mesh, P) -> None:
         P = np.concatenate([P, P[:, ::-1]])  # both inequalities of each pair
@@ -77,8 +86,7 @@ class _LengthPairs(EnergyTerm):
         eb = V[self.b1] - V[self.b0]
         ca, cb = self.ca, self.cb
         r = ca * np.einsum("ij,ij->i", ea, ea) - cb * np.einsum("ij,ij->i", eb, eb)
-        if np.ndim(ca):
-            ca, cb = ca[:, None], cb[:, None]
+        ca, cb = np.reshape(ca, (-1, 1)), np.reshape(cb, (-1, 1))  # numbers or one per pair
         J = np.concatenate([-2 * ca * ea, 2 * ca * ea, 2 * cb * eb, -2 * cb * eb], axis=1)
         return [(r, J)]
 
@@ -86,10 +94,28 @@ class _LengthPairs(EnergyTerm):
 class EdgeRatio(_LengthPairs):
     """Eq. 10: ``|e_i|^2 - r^2 |e_j|^2 >= 0`` and ``|e_j|^2 - r^2 |e_i|^2 >= 0`` for chosen pairs.
 
+    The paper's bound assumes the paired edges start about equal, as in a semi-regular tiling.
+    A pair whose input ratio ``rho`` (shorter / longer) is already below ``r`` -- consecutive
+    sides of a kis pattern's isosceles triangles (3.12.12*, 4.8.8*), of the kisrhombille's
+    30-60-90 triangles, of Cairo and floret pentagons, or of an irregular base -- is bounded by
+    ``keep * rho`` instead: the term still stops such a pair from degenerating, and no longer
+    pulls the pattern away from its own proportions. Measured with the default terms, on a
+    bumpy closed blob and a wavy open sheet in millimetres (field-aligned bases, 300 faces):
+    the already planar 3.12.12* / 4.6.12* / 4.8.8* patterns came back 0.19-0.59 / 0.24-0.59 /
+    0.01-0.18 mean edges off the surface, faces grown or shrunk up to 1.7x (10-90 %), and stay
+    put now; kites (3.4.6.4*) on the blob: closeness max 0.128 -> 0.016, faces 0.30-1.89x ->
+    0.75-1.30x. ``keep``: the Cairo pattern of tests/test_optimize.py ended 0.108 / 0.058 /
+    0.014 / 0.018 mean edges off its surface at keep 0.8 / 0.9 / 0.95 / 1 (0.055 with the
+    absolute bound), and at keep 1 the pair starts on its bound, which moved the trivially
+    planar patterns (closeness max up to 0.073).
+
     Parameters
     ----------
     ratio : float
         ``r`` (the paper: 0.8): the shorter edge of a pair stays >= r times the longer.
+    keep : float
+        For pairs whose input ratio ``rho`` is below ``r``: the bound is ``keep * rho``
+        (default 0.95).
     pairs : {'opposite', 'consecutive'} or (P, 2) array of halfedge indices
     """
 
@@ -98,17 +124,25 @@ class EdgeRatio(_LengthPairs):
     units = "length^2"
     role = "degeneracy"
 
-    def __init__(self, problem, *, ratio: float = 0.8, pairs="opposite"):
+    def __init__(self, problem, *, ratio: float = 0.8, keep: float = 0.95, pairs="opposite"):
         super().__init__(problem, ratio)
+        self.keep = _fraction(keep, "edge-ratio: keep")
         m = problem.mesh
         self.pair_mode = pairs if isinstance(pairs, str) else "explicit"
         P = edge_pairs(m, pairs) if isinstance(pairs, str) else np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
         self._set_pairs(m, P)
         self.n_pairs = len(P)
-        self.ca, self.cb = 1.0, self.ratio ** 2
+        V0 = m.vertices  # the input pattern, in the normalized frame
+        E = V0[m.halfedge_target[P]] - V0[m.halfedge_origin[P]]  # (pairs, 2, 3) input edge vectors
+        la, lb = np.einsum("pkj,pkj->kp", E, E)
+        rho = np.sqrt(np.minimum(la, lb) / np.maximum(np.maximum(la, lb), 1e-300))
+        bound = np.where(rho < self.ratio, self.keep * rho, self.ratio)
+        self.n_relative = int(np.count_nonzero(rho < self.ratio))
+        self.ca, self.cb = 1.0, np.concatenate([bound, bound]) ** 2
 
     def info(self):
-        return {**super().info(), "ratio": self.ratio, "pairs": self.pair_mode, "n_pairs": int(self.n_pairs)}
+        return {**super().info(), "ratio": self.ratio, "keep": self.keep, "pairs": self.pair_mode,
+                "n_pairs": int(self.n_pairs), "n_relative": self.n_relative}
 
 
 class EdgeProportion(_LengthPairs):
@@ -163,11 +197,20 @@ class EdgeProportion(_LengthPairs):
 class MinEdge(EnergyTerm):
     """Eq. 11: ``|e|^2 - l_min^2 >= 0`` for every edge.
 
+    An edge already shorter than ``l_min`` in the input (short sides of a kis pattern's boundary
+    triangles, a base's small cells) is bounded by ``keep`` times its input length instead: the
+    term keeps edges from collapsing and no longer stretches a pattern's own short edges.
+    Measured on a 3.12.12* pattern over a wavy open sheet (58 of 1,321 edges below 0.5 mean
+    edges): faces grew up to 1.40x (90th percentile) with the absolute bound, 1.25x with this.
+
     Parameters
     ----------
     l_min : float
         Minimum edge length in the normalized frame, i.e. as a fraction of the
         input pattern's mean edge length (default 0.5).
+    keep : float
+        For edges shorter than ``l_min`` in the input: the fraction of their input length they
+        keep (default 0.95, as Eq. 10's).
     """
 
     name = "min-edge"
@@ -175,12 +218,18 @@ class MinEdge(EnergyTerm):
     units = "length^2"
     role = "degeneracy"
 
-    def __init__(self, problem, *, l_min: float = 0.5):
+    def __init__(self, problem, *, l_min: float = 0.5, keep: float = 0.95):
         self.problem = problem
         self.l_min = float(l_min)
         if self.l_min < 0:
             raise OptimizationError("min-edge: l_min must be >= 0")
+        self.keep = _fraction(keep, "min-edge: keep")
         self.e = problem.mesh.edges.copy()
+        V0 = problem.mesh.vertices  # the input pattern, in the normalized frame
+        l0 = np.linalg.norm(V0[self.e[:, 1]] - V0[self.e[:, 0]], axis=1)
+        short = l0 < self.l_min
+        self.n_relative = int(np.count_nonzero(short))
+        self.bound2 = np.where(short, self.keep * l0, self.l_min) ** 2
 
     def groups(self, problem):
         vc = problem.vertex_cols
@@ -190,8 +239,8 @@ class MinEdge(EnergyTerm):
     def residuals(self, x):
         V = self.problem.vertices_of(x)
         d = V[self.e[:, 1]] - V[self.e[:, 0]]
-        r = np.einsum("ij,ij->i", d, d) - self.l_min ** 2
+        r = np.einsum("ij,ij->i", d, d) - self.bound2
         return [(r, np.concatenate([-2 * d, 2 * d], axis=1))]
 
     def info(self):
-        return {**super().info(), "l_min": self.l_min}
+        return {**super().info(), "l_min": self.l_min, "keep": self.keep, "n_relative": self.n_relative}

@@ -242,15 +242,17 @@ SAMPLES: dict[str, Sample] = {
 #: distance, boundary vertices kept inside the reference's edge at 0.1 of the boundary weight,
 #: 'edge' holding patterns that follow the reference's edge; re-measured after one shared reference
 #: query per iteration, the regularizer fade and the simple-face fallback; the (3,4,6,4) rows again
-#: with the edge-proportion term, seconds then on a machine loaded by a second job); the numbers move
-#: as the optimizer changes:
+#: with the edge-proportion term, seconds then on a machine loaded by a second job; on 2026-12-22
+#: every config again with Eq. 10 / 11 bounded relative to the input where it starts below them:
+#: the rows of fig01, fig17 3464 / 488, fig23 six_*, fig30 changed, the others are identical); the
+#: numbers move as the optimizer changes:
 #: config -> (planarity max, min edge, closeness max, closeness mean, flipped, self-intersecting,
 #: seconds of ``polypat run``); lengths in mean edges. Shown in the README; not used by any check.
 MEASURED: dict[str, dict[str, tuple]] = {
     "fig01_knot_3464": {
-        "face": (7.87e-04, 0.547, 0.046, 0.013, 0, 0, 5.5),
-        "vertex": (6.33e-04, 0.584, 0.032, 0.008, 0, 0, 5.0),
-        "edge_midpoint": (2.23e-04, 0.542, 0.008, 0.001, 0, 0, 6.6),
+        "face": (9.52e-04, 0.548, 0.048, 0.015, 0, 0, 3.6),
+        "vertex": (7.52e-04, 0.603, 0.039, 0.008, 0, 0, 3.1),
+        "edge_midpoint": (1.77e-04, 0.550, 0.006, 0.001, 0, 0, 3.3),
     },
     "fig04_bilinear_quads": {
         "edge_midpoint": (4.18e-04, 0.455, 0.181, 0.068, 0, 0, 2.7),
@@ -258,35 +260,36 @@ MEASURED: dict[str, dict[str, tuple]] = {
         "fairness": (4.91e-04, 0.465, 0.293, 0.077, 0, 0, 2.4),
     },
     "fig17_cyclide_patterns": {
-        "3464_face": (2.64e-04, 0.466, 0.009, 0.002, 0, 0, 6.0),
+        "3464_face": (2.57e-04, 0.462, 0.009, 0.002, 0, 0, 3.5),
         "3636star_edge": (3.12e-03, 0.448, 0.176, 0.047, 0, 0, 4.6),
-        "488_face": (1.42e-04, 0.395, 0.011, 0.006, 0, 0, 3.6),
+        "488_face": (1.28e-04, 0.418, 0.011, 0.005, 0, 0, 3.1),
     },
     "fig23_freeform_patterns": {
         "3464_face": (7.95e-04, 0.471, 0.120, 0.034, 0, 0, 5.2),
         "3636_vertex": (4.72e-04, 0.499, 0.071, 0.019, 0, 0, 3.2),
         "4612_face": (6.13e-04, 0.457, 0.075, 0.017, 0, 0, 4.6),
-        "six_4612_face": (5.18e-04, 0.438, 0.134, 0.022, 0, 0, 3.6),
-        "six_floret_vertex": (9.09e-04, 0.498, 0.357, 0.087, 0, 0, 4.8),
+        "six_4612_face": (4.96e-04, 0.440, 0.136, 0.022, 0, 0, 3.2),
+        "six_floret_vertex": (6.73e-04, 0.398, 0.429, 0.072, 0, 0, 3.3),
     },
     "fig29_two_symmetries": {
         "face": (6.22e-04, 0.465, 0.144, 0.045, 0, 0, 4.3),
         "edge_midpoint": (6.97e-04, 0.429, 0.116, 0.030, 0, 0, 2.8),
     },
     "fig30_488_strips": {
-        "canonical": (8.94e-04, 0.476, 0.050, 0.011, 0, 0, 3.3),
-        "straight": (9.99e-04, 0.346, 0.047, 0.011, 0, 0, 4.1),
-        "seed": (9.94e-04, 0.469, 0.056, 0.012, 0, 0, 3.2),
+        "canonical": (8.95e-04, 0.505, 0.052, 0.012, 0, 0, 3.6),
+        "straight": (9.03e-04, 0.350, 0.049, 0.011, 0, 0, 2.9),
+        "seed": (8.44e-04, 0.471, 0.052, 0.011, 0, 0, 3.1),
     },
 }
 
 #: one full-size run of every config (``polypat sample NAME -o DIR`` without --coarse), same tuple
-#: layout; a 2-core machine, optimizer of 2026-12-17 (as MEASURED, re-measured with it). Shown in the README only.
+#: layout; a 2-core machine, optimizer of 2026-12-17 (as MEASURED, re-measured with it; the rows that
+#: changed in the coarse runs of 2026-12-22 re-measured then). Shown in the README only.
 MEASURED_FULL: dict[str, dict[str, tuple]] = {
     "fig01_knot_3464": {
-        "face": (7.7e-04, 0.48, 0.03, 0.01, 0, 0, 9),
-        "vertex": (8.8e-04, 0.58, 0.01, 0.00, 0, 0, 9),
-        "edge_midpoint": (1.4e-04, 0.48, 0.00, 0.00, 0, 0, 7),
+        "face": (8.0e-04, 0.48, 0.03, 0.01, 0, 0, 6),
+        "vertex": (8.9e-04, 0.57, 0.01, 0.00, 0, 0, 6),
+        "edge_midpoint": (1.4e-04, 0.47, 0.00, 0.00, 0, 0, 5),
     },
     "fig04_bilinear_quads": {
         "edge_midpoint": (3.1e-04, 0.46, 0.18, 0.06, 0, 0, 4),
@@ -294,25 +297,25 @@ MEASURED_FULL: dict[str, dict[str, tuple]] = {
         "fairness": (9.4e-04, 0.41, 0.26, 0.09, 0, 0, 3),
     },
     "fig17_cyclide_patterns": {
-        "3464_face": (2.2e-04, 0.47, 0.01, 0.00, 0, 0, 7),
+        "3464_face": (2.4e-04, 0.45, 0.01, 0.00, 0, 0, 5),
         "3636star_edge": (9.4e-04, 0.45, 0.19, 0.05, 0, 0, 7),
-        "488_face": (6.8e-05, 0.41, 0.00, 0.00, 0, 0, 5),
+        "488_face": (6.5e-05, 0.42, 0.00, 0.00, 0, 0, 4),
     },
     "fig23_freeform_patterns": {
         "3464_face": (7.4e-04, 0.47, 0.09, 0.03, 0, 0, 13),
         "3636_vertex": (8.1e-04, 0.51, 0.06, 0.01, 0, 0, 4),
         "4612_face": (7.6e-04, 0.43, 0.07, 0.01, 0, 0, 10),
-        "six_4612_face": (3.8e-04, 0.45, 0.14, 0.01, 0, 0, 13),
-        "six_floret_vertex": (9.3e-04, 0.46, 0.34, 0.04, 0, 0, 10),
+        "six_4612_face": (3.8e-04, 0.45, 0.14, 0.01, 0, 0, 10),
+        "six_floret_vertex": (9.2e-04, 0.44, 0.13, 0.03, 0, 0, 6),
     },
     "fig29_two_symmetries": {
         "face": (7.7e-04, 0.47, 0.14, 0.04, 0, 0, 7),
         "edge_midpoint": (7.8e-04, 0.44, 0.09, 0.02, 0, 0, 4),
     },
     "fig30_488_strips": {
-        "canonical": (9.1e-04, 0.47, 0.04, 0.01, 0, 0, 7),
-        "straight": (7.7e-04, 0.33, 0.04, 0.01, 0, 0, 4),
-        "seed": (8.0e-04, 0.43, 0.09, 0.01, 0, 0, 7),
+        "canonical": (7.2e-04, 0.48, 0.04, 0.01, 0, 0, 5),
+        "straight": (6.0e-04, 0.34, 0.04, 0.01, 0, 0, 5),
+        "seed": (6.6e-04, 0.43, 0.09, 0.01, 0, 0, 5),
     },
 }
 
