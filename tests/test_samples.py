@@ -105,6 +105,23 @@ def test_coarse_sample_is_planar_and_regular(sample_dirs, name, stem):
     assert out.with_suffix(".png").is_file() and out.with_name(f"{out.stem}.report.json").is_file()
 
 
+def test_fig04_free_variants_show_the_figure(sample_dirs):
+    """Fig. 4 middle and right as the sample's free-boundary variants: both planar, the
+    unregularized quads far from half-turn symmetric about their edge midpoints, the regularized
+    ones close (measured coarse: pair defect max 0.89 against 0.055 mean edges)."""
+    import polypat
+    from polypat import symmetry
+
+    d = sample_dirs("fig04_bilinear_quads")
+    ref = polypat.load_reference(d / "reference_hp_wide.obj")
+    defect = {}
+    for stem in ("no_regularizer_free", "edge_midpoint_free"):
+        _polypat("run", str(d / f"{stem}.toml"), "-q", "-o", str(d / "figure"))
+        mesh = polypat.load(d / "figure" / f"{stem}.usda")
+        defect[stem] = symmetry.pair_defects(mesh, symmetry.configure(mesh, "edge-midpoint"), ref).max()
+    assert defect["edge_midpoint_free"] < 0.1 < 0.5 < defect["no_regularizer_free"], defect
+
+
 def test_quickstart_sample_is_quick(sample_dirs):
     """The main README's set-up command: fig17 coarse, 3464_face, well under 30 s."""
     d = sample_dirs("fig17_cyclide_patterns")

@@ -43,6 +43,8 @@ class Variant:
     note: str = ""
     symmetry_options: dict = field(default_factory=dict)  # [symmetry.options]
     iterations: tuple[int, int] | None = None  # full, coarse; default: the sample's
+    reference: str | None = None  # key into Sample.surfaces; default: the base's surface
+    options: dict = field(default_factory=dict)  # [optimize.options] (boundary, terms, ...)
 
 
 @dataclass(frozen=True)
@@ -73,6 +75,11 @@ _EDGES = {"min-edge": 0.1, "edge-ratio": 0.05}
 # 'straight' strips (octagon chains along the base diagonals) ended with 27 folded faces
 # (coarse; with the variable Eq. 9 fan centres: min edge 0.04), with planarity 10 and no edge
 # terms min edge 0.05; with both: all three pass
+# Fig. 4 with the pattern's boundary free on a reference reaching beyond it, as tests/test_symmetry.py
+# runs it: Eq. 11 at l_min = 0.8 keeps the open pattern from sliding into the flattest region and
+# shrinking (with the default 0.5, measured there: mean edge halved, extent 10 -> 7.3 m)
+_FREE_HP = {"boundary": "free", "terms": {"planarity": {}, "closeness": {}, "min-edge": {"l_min": 0.8},
+                                          "edge-ratio": {}, "self-intersection": {}}}
 _W10 = {"planarity": 10.0, "closeness": 0.1, "self-intersection": 10.0, **_EDGES}
 # (4,8,8) bases: the quad lattice turned 45 degrees (basemesh align='diagonal'), so the squares
 # face the octagons along the curvature lines (conjugate at any curvature). Truncating the
@@ -120,35 +127,51 @@ SAMPLES: dict[str, Sample] = {
         title="Fig. 4: planar quads on a bilinear surface",
         summary="A quad mesh along the parameter lines (rulings) of a hyperbolic paraboloid, "
                 "planarized as in Fig. 4: with edge-midpoint symmetries (right), without any "
-                "regularizer (middle) and with polyline fairness (left). The notes say what is "
+                "regularizer (middle) and with polyline fairness (left), with the boundary on the "
+                "patch's edges and, for the middle and right panels, free. The notes say what is "
                 "and is not reproduced.",
-        surfaces={"hp": ("hyperbolic-paraboloid", {})},
+        # hp_wide: the same surface z = 1.5 - 0.06 x y over 16 x 16 m, for a pattern with a free boundary
+        surfaces={"hp": ("hyperbolic-paraboloid", {}),
+                  "hp_wide": ("hyperbolic-paraboloid", {"length": 16.0, "width": 16.0, "z00": -2.34,
+                                                        "z10": 5.34, "z01": 5.34, "z11": -2.34})},
         bases={"quad": ("hp", "quad", 196, 144, None)},
         variants={
             "edge_midpoint": Variant("quad", "4.4.4.4", "edge-midpoint", weights={**_W5, **_EDGES}),
             "no_regularizer": Variant("quad", "4.4.4.4", "none", note="under-constrained"),
             "fairness": Variant("quad", "4.4.4.4", "none", weights={**_W5, **_EDGES, "fairness": 0.01},
                                 note="polyline fairness (Tang et al. 2014)"),
+            "edge_midpoint_free": Variant("quad", "4.4.4.4", "edge-midpoint", reference="hp_wide",
+                                          weights={**_W, "symmetry-axial": 0.1}, options=_FREE_HP,
+                                          iterations=(150, 100)),
+            "no_regularizer_free": Variant("quad", "4.4.4.4", "none", reference="hp_wide", weights=_W,
+                                           options=_FREE_HP, iterations=(150, 100)),
         },
-        pending=("Fig. 4 is **not** reproduced here. Right: `edge_midpoint` gets planar, but its "
-                 "quads are no more half-turn symmetric than without a regularizer (edge-midpoint pair "
-                 "defect max 1.06 / mean 0.16 mean edges at full size; `no_regularizer` 1.53 / 0.26; the "
-                 "input 0.007): the symmetry term cannot hold with planar faces here and the optimizer "
-                 "weakens it (its warning; kept at weight 0.1 beside planarity 1, it stays at 0.99 / "
-                 "0.14). Probably nothing can do better with the boundary on the patch's edges: lifted "
-                 "onto a hyperbolic paraboloid z = c x y, a tiling by half-turns about edge midpoints "
-                 "is planar exactly when its one plan quadrilateral Q is (det[1, x, y, xy] = 0 at Q's "
-                 "corners, kept by translations and half-turns in plan), and a square along the rulings "
-                 "is far from that (det = -h^4 for side h) while the square turned by 45 degrees meets "
-                 "it. With the boundary free and a reference reaching beyond the pattern "
-                 "(tests/test_symmetry.py) the grid does turn by 45 degrees onto the principal "
-                 "directions and gets planar and symmetric, but so does it with polyline fairness at "
-                 "0.01 - 0.1. Left: polyline fairness (`fairness.toml`, the paper's regularizer weight "
-                 "0.01 with the edge-midpoint variant's other weights) planarizes this patch too (full "
-                 "size: planarity 9.4e-4; 7.8e-4 at weight 0.1). Only weighted as heavily as planarity "
-                 "(both 1, the no_regularizer variant's other weights) does it stay above 1e-2, the "
-                 "figure's panel and the paper's remark on ad-hoc regularizers at a high weight (full "
-                 "size: 1.9e-2 after 40 iterations, no flips, 0.38 mean edges off the surface)."),
+        pending=("Fig. 4 middle and right are reproduced by the `_free` variants: the pattern's "
+                 "boundary is free on a reference reaching beyond it. Without a regularizer the quads "
+                 "get planar and chaotic (full size: edge-midpoint pair defect max 0.91 / mean 0.29 "
+                 "mean edges, central symmetry max 0.79); with edge-midpoint symmetries planar and "
+                 "regular (0.044 / 0.008, central symmetry 0.004, closeness max 0.003). The grid does "
+                 "that by turning 45 degrees onto the principal directions, a conjugate net, and the "
+                 "pattern shrinks to 66 % of its area (mean edge 0.81x; the optimizer warns, and also "
+                 "that it weakened the symmetry term to 0.33x on the way). Polyline fairness at 0.01 - 0.1 does the same "
+                 "there (tests/test_symmetry.py: pair defect max 0.004 - 0.006). With the boundary on "
+                 "the patch's edges, the figure's setting and the first three variants', "
+                 "`edge_midpoint` gets planar but its quads are no more half-turn symmetric than "
+                 "without a regularizer (pair defect max 1.06 / mean 0.16 at full size; "
+                 "`no_regularizer` 1.53 / 0.26; the input 0.007): the symmetry term cannot hold with "
+                 "planar faces there and the optimizer weakens it (its warning; kept at weight 0.1 "
+                 "beside planarity 1, it stays at 0.99 / 0.14). Probably nothing can do better with "
+                 "that boundary: lifted onto a hyperbolic paraboloid z = c x y, a tiling by half-turns "
+                 "about edge midpoints is planar exactly when its one plan quadrilateral Q is "
+                 "(det[1, x, y, xy] = 0 at Q's corners, kept by translations and half-turns in plan), "
+                 "and a square along the rulings is far from that (det = -h^4 for side h) while the "
+                 "square turned by 45 degrees meets it. Fig. 4 left: polyline fairness (`fairness.toml`, "
+                 "the paper's regularizer weight 0.01 with the edge-midpoint variant's other weights) "
+                 "planarizes this patch too (full size: planarity 9.4e-4; 7.8e-4 at weight 0.1). Only "
+                 "weighted as heavily as planarity (both 1, the no_regularizer variant's other weights) "
+                 "does it stay above 1e-2, the figure's panel and the paper's remark on ad-hoc "
+                 "regularizers at a high weight (full size: 1.9e-2 after 40 iterations, no flips, 0.38 "
+                 "mean edges off the surface)."),
     ),
     "fig17_cyclide_patterns": Sample(
         figure=("Figure 17 shows a (3,4,6,4) pattern with face symmetries, a (3,6,3,6)* pattern with "
@@ -258,6 +281,8 @@ MEASURED: dict[str, dict[str, tuple]] = {
         "edge_midpoint": (4.18e-04, 0.455, 0.181, 0.068, 0, 0, 2.7),
         "no_regularizer": (3.78e-03, 0.425, 0.244, 0.054, 0, 0, 3.4),
         "fairness": (4.91e-04, 0.465, 0.293, 0.077, 0, 0, 2.4),
+        "edge_midpoint_free": (2.26e-04, 0.969, 0.003, 0.001, 0, 0, 3.2),
+        "no_regularizer_free": (4.01e-04, 0.872, 0.147, 0.033, 0, 0, 2.2),
     },
     "fig17_cyclide_patterns": {
         "3464_face": (2.57e-04, 0.462, 0.009, 0.002, 0, 0, 3.5),
@@ -295,6 +320,8 @@ MEASURED_FULL: dict[str, dict[str, tuple]] = {
         "edge_midpoint": (3.1e-04, 0.46, 0.18, 0.06, 0, 0, 4),
         "no_regularizer": (7.6e-04, 0.43, 0.15, 0.04, 0, 0, 4),
         "fairness": (9.4e-04, 0.41, 0.26, 0.09, 0, 0, 3),
+        "edge_midpoint_free": (2.8e-04, 0.99, 0.00, 0.00, 0, 0, 4),
+        "no_regularizer_free": (4.1e-04, 0.89, 0.11, 0.03, 0, 0, 3),
     },
     "fig17_cyclide_patterns": {
         "3464_face": (2.4e-04, 0.45, 0.01, 0.00, 0, 0, 5),
@@ -330,6 +357,8 @@ def _toml_value(v) -> str:
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     if isinstance(v, dict):
+        if not v:
+            return "{}"
         return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()) + " }"
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
@@ -366,7 +395,7 @@ def sample_configs(name: str, *, coarse: bool = False) -> dict[str, dict]:
     refs, bases = file_names(sample)
     out = {}
     for stem, var in sample.variants.items():
-        surf_key = sample.bases[var.base][0]
+        surf_key = var.reference or sample.bases[var.base][0]
         cfg: dict = {
             "name": stem,
             "description": f"{sample.title} -- {stem.replace('_', ' ')}",
@@ -384,11 +413,13 @@ def sample_configs(name: str, *, coarse: bool = False) -> dict[str, dict]:
             cfg["symmetry"] = sym
         weights = dict(var.weights)
         sname, params = sample.surfaces[surf_key]
-        if not surfaces.get(sname, **params).closed:
+        if not surfaces.get(sname, **params).closed and var.options.get("boundary") not in ("free", "fixed"):
             # open surface: without it the pattern slides inwards and shrinks (HP: 10 m -> 5.8 m)
             weights.setdefault("boundary", 1.0)
         its = var.iterations or sample.iterations
         cfg["optimize"] = {"iterations": its[1 if coarse else 0], "weights": weights}
+        if var.options:
+            cfg["optimize"]["options"] = dict(var.options)
         cfg["output"] = {"dir": "out", "name": stem, "usd": True, "png": True, "report": True,
                          "render": {"color": "planarity", "view": "iso", "size": [800, 600]}}
         out[stem] = cfg
@@ -429,7 +460,9 @@ def readme(name: str, *, coarse: bool = False) -> str:
     for stem, v in sample.variants.items():
         sym = (v.symmetry or "-") + "".join(f", {k}={_toml_value(x)}" for k, x in v.symmetry_options.items())
         w = ", ".join(f"{k} {x:g}" for k, x in v.weights.items())
-        lines.append(f"| `{stem}.toml` | {bases[v.base]} | {v.pattern} | {sym} | {v.strips or '-'} | {w} |")
+        w += "".join(f"; {k} {_toml_value(x)}" for k, x in v.options.items())
+        base = bases[v.base] + (f" on {refs[v.reference]}" if v.reference else "")
+        lines.append(f"| `{stem}.toml` | {base} | {v.pattern} | {sym} | {v.strips or '-'} | {w} |")
     lines += ["", "Each run writes `out/<variant>.usda`, a PNG render and a JSON report. Planarity "
               "< 1e-2 (max vertex distance to the face's PCA plane / mean edge) is the paper's "
               "tolerance."]
