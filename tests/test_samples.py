@@ -3,7 +3,8 @@
 For each sample: ``polypat sample NAME -o DIR --coarse`` (once per sample), then for each config
 it writes ``polypat run DIR/<config>.toml`` and ``polypat metrics OUT --reference REF --json``,
 all through the installed command line (subprocesses). Checked: the paper's planarity tolerance
-(max vertex distance to the PCA plane < 1e-2 mean edges), no faces flipped against the reference
+(max vertex distance to the PCA plane < 1e-2 mean edges; above it for a run the figure shows
+over-constrained, ``Variant.planar``), no faces flipped against the reference
 normal, no self-intersecting faces, no collapsed edges (min edge > 0.1 mean edge), no vertex
 more than one mean edge off the reference, and the PNG and JSON report written.
 
@@ -97,7 +98,10 @@ def test_coarse_sample_is_planar_and_regular(sample_dirs, name, stem):
             f"flipped {m['n_flipped']}, self-intersecting {m['n_self_intersecting']}, {elapsed:.1f} s")
     print(line)
     assert m["n_faces"] > 0 and m["mean_edge_length"] > 0
-    assert m["planarity_max"] < PLANARITY_TOL, line
+    if SAMPLES[name].variants[stem].planar:
+        assert m["planarity_max"] < PLANARITY_TOL, line
+    else:  # the figure shows this run over-constrained (Fig. 4 left)
+        assert m["planarity_max"] > PLANARITY_TOL, line
     assert m["n_flipped"] == 0, line
     assert m["n_self_intersecting"] == 0, line
     assert m["min_edge_ratio"] > MIN_EDGE_FLOOR, line

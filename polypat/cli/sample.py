@@ -45,6 +45,7 @@ class Variant:
     iterations: tuple[int, int] | None = None  # full, coarse; default: the sample's
     reference: str | None = None  # key into Sample.surfaces; default: the base's surface
     options: dict = field(default_factory=dict)  # [optimize.options] (boundary, terms, ...)
+    planar: bool = True  # False: the figure's point is that this run does not get planar (< 1e-2)
 
 
 @dataclass(frozen=True)
@@ -140,6 +141,9 @@ SAMPLES: dict[str, Sample] = {
             "no_regularizer": Variant("quad", "4.4.4.4", "none", note="under-constrained"),
             "fairness": Variant("quad", "4.4.4.4", "none", weights={**_W5, **_EDGES, "fairness": 0.01},
                                 note="polyline fairness (Tang et al. 2014)"),
+            "fairness_heavy": Variant("quad", "4.4.4.4", "none", weights={**_W, "fairness": 1.0}, planar=False,
+                                      options={"solver_options": {"continuation": False}},
+                                      note="polyline fairness weighted like planarity: over-constrained"),
             "edge_midpoint_free": Variant("quad", "4.4.4.4", "edge-midpoint", reference="hp_wide",
                                           weights={**_W, "symmetry-axial": 0.1}, options=_FREE_HP,
                                           iterations=(150, 100)),
@@ -165,13 +169,16 @@ SAMPLES: dict[str, Sample] = {
                  "about edge midpoints is planar exactly when its one plan quadrilateral Q is "
                  "(det[1, x, y, xy] = 0 at Q's corners, kept by translations and half-turns in plan), "
                  "and a square along the rulings is far from that (det = -h^4 for side h) while the "
-                 "square turned by 45 degrees meets it. Fig. 4 left: polyline fairness (`fairness.toml`, "
-                 "the paper's regularizer weight 0.01 with the edge-midpoint variant's other weights) "
-                 "planarizes this patch too (full size: planarity 9.4e-4; 7.8e-4 at weight 0.1). Only "
-                 "weighted as heavily as planarity (both 1, the no_regularizer variant's other weights) "
-                 "does it stay above 1e-2, the figure's panel and the paper's remark on ad-hoc "
-                 "regularizers at a high weight (full size: 1.9e-2 after 40 iterations, no flips, 0.38 "
-                 "mean edges off the surface)."),
+                 "square turned by 45 degrees meets it. Fig. 4 left is `fairness_heavy`: polyline fairness "
+                 "weighted like planarity (both 1), at fixed weights as in the paper (solver option "
+                 "continuation off), keeps the quads as non-planar as they start (full size 1.06e-2, "
+                 "the input 1.05e-2; coarse 1.24e-2 and 1.23e-2), on the surface (closeness max "
+                 "0.023): straight rulings are perfectly fair, and planar quads would need bent "
+                 "polylines -- the paper's remark on ad-hoc regularizers at a high weight. With the "
+                 "optimizer's default continuation the regularizer is faded once planarity stalls "
+                 "(planar after 77 iterations, 0.39 mean edges off the surface). At the paper's "
+                 "regularizer weight (`fairness.toml`: 0.01, with the edge-midpoint variant's other "
+                 "weights) fairness planarizes this patch (full size 9.4e-4; 7.8e-4 at weight 0.1)."),
     ),
     "fig17_cyclide_patterns": Sample(
         figure=("Figure 17 shows a (3,4,6,4) pattern with face symmetries, a (3,6,3,6)* pattern with "
@@ -281,6 +288,7 @@ MEASURED: dict[str, dict[str, tuple]] = {
         "edge_midpoint": (4.18e-04, 0.455, 0.181, 0.068, 0, 0, 2.7),
         "no_regularizer": (3.78e-03, 0.425, 0.244, 0.054, 0, 0, 3.4),
         "fairness": (4.91e-04, 0.465, 0.293, 0.077, 0, 0, 2.4),
+        "fairness_heavy": (1.24e-02, 0.761, 0.026, 0.002, 0, 0, 2.0),
         "edge_midpoint_free": (2.26e-04, 0.969, 0.003, 0.001, 0, 0, 3.2),
         "no_regularizer_free": (4.01e-04, 0.872, 0.147, 0.033, 0, 0, 2.2),
     },
@@ -320,6 +328,7 @@ MEASURED_FULL: dict[str, dict[str, tuple]] = {
         "edge_midpoint": (3.1e-04, 0.46, 0.18, 0.06, 0, 0, 4),
         "no_regularizer": (7.6e-04, 0.43, 0.15, 0.04, 0, 0, 4),
         "fairness": (9.4e-04, 0.41, 0.26, 0.09, 0, 0, 3),
+        "fairness_heavy": (1.1e-02, 0.78, 0.02, 0.00, 0, 0, 3),
         "edge_midpoint_free": (2.8e-04, 0.99, 0.00, 0.00, 0, 0, 4),
         "no_regularizer_free": (4.1e-04, 0.89, 0.11, 0.03, 0, 0, 3),
     },
@@ -472,23 +481,30 @@ def readme(name: str, *, coarse: bool = False) -> str:
                   "`polypat run`, noisy: a 2-core machine shared with other jobs). CI asserts "
                   "planarity < 1e-2, no flipped or self-intersecting faces, min edge > 0.1 and "
                   "closeness max < 1; 'xfail' rows do not reach that yet and are kept as expected "
-                  "failures.", ""] + _measured_table(MEASURED[name])
+                  "failures; a run the figure shows over-constrained passes when it stays above 1e-2 with "
+                  "the other checks met.", ""] + _measured_table(MEASURED[name], planar=_planar(sample))
     if name in MEASURED_FULL:
         lines += ["", "## Measured (full size, one run, not checked by CI)", "",
                   "The same metrics after `polypat sample` without `--coarse` (more faces and "
                   "iterations); 'ok' means the CI checks above would pass.", ""]
-        lines += _measured_table(MEASURED_FULL[name], ci=False)
+        lines += _measured_table(MEASURED_FULL[name], ci=False, planar=_planar(sample))
     if sample.pending:
         lines += ["", "## Notes", "", sample.pending]
     return "\n".join(lines) + "\n"
 
 
-def _measured_table(rows: dict, ci: bool = True) -> list[str]:
+def _planar(sample: Sample) -> dict[str, bool]:
+    """Config stem -> whether the run is meant to get planar (see ``Variant.planar``)."""
+    return {stem: v.planar for stem, v in sample.variants.items()}
+
+
+def _measured_table(rows: dict, ci: bool = True, planar: dict | None = None) -> list[str]:
     """Markdown rows of measured metrics (config -> MEASURED tuple)."""
     out = ["| config | planarity max | min edge | closeness max / mean | flipped | self-int. | time |"
            + (" CI |" if ci else " ok |"), "|---|---|---|---|---|---|---|---|"]
     for stem, (pl, me, cmax, cmean, fl, si, t) in rows.items():
-        ok = pl < 1e-2 and fl == 0 and si == 0 and me > 0.1 and cmax < 1.0
+        planar_ok = pl < 1e-2 if (planar or {}).get(stem, True) else pl > 1e-2
+        ok = planar_ok and fl == 0 and si == 0 and me > 0.1 and cmax < 1.0
         verdict = ("pass" if ok else "xfail") if ci else ("yes" if ok else "no")
         out.append(f"| `{stem}` | {pl:.1e} | {me:.2f} | {cmax:.2f} / {cmean:.2f} | {fl} | {si} | "
                    f"{t:.0f} s | {verdict} |")
