@@ -111,17 +111,19 @@ def pca_planes(mesh: PolyMesh, vertices: np.ndarray | None = None, faces=None) -
     return normals, dist
 
 
-def planarity(mesh: PolyMesh, vertices: np.ndarray | None = None, *, normalize: bool = True) -> np.ndarray:
+def planarity(mesh: PolyMesh, vertices: np.ndarray | None = None, *, normalize: bool = True,
+              distances: np.ndarray | None = None) -> np.ndarray:
     """Per-face max vertex distance to the PCA plane (divided by the mean edge by default).
 
     Faces of degree >= 4 (triangles are 0) through :func:`pca_planes`. ``vertices`` overrides
-    the mesh's positions (same topology).
+    the mesh's positions (same topology); ``distances`` gives the faces of degree >= 4 their
+    :func:`pca_planes` distances at those positions, if already computed.
     """
     V = mesh.vertices if vertices is None else np.asarray(vertices, dtype=float)
     out = np.zeros(mesh.n_faces)
     sel = np.flatnonzero(mesh.face_counts > 3)
     if len(sel):
-        out[sel] = pca_planes(mesh, V, sel)[1]
+        out[sel] = pca_planes(mesh, V, sel)[1] if distances is None else distances
     if normalize:
         mel = _mean_edge(mesh, V)
         out = out / mel if mel > 0 else out

@@ -71,12 +71,19 @@ class _LengthPairs(EnergyTerm):
         cols = np.concatenate([vc(self.a0), vc(self.a1), vc(self.b0), vc(self.b1)], axis=1)
         return [ResidualGroup(cols, inequality=True, name="pairs")]
 
-    def residuals(self, x):
+    def _pairs_at(self, x):
+        """Both edges' vectors of every pair and the residuals."""
         V = self.problem.vertices_of(x)
         ea = V[self.a1] - V[self.a0]
         eb = V[self.b1] - V[self.b0]
+        return ea, eb, self.ca * np.einsum("ij,ij->i", ea, ea) - self.cb * np.einsum("ij,ij->i", eb, eb)
+
+    def values(self, x):
+        return [self._pairs_at(x)[2]]
+
+    def residuals(self, x):
+        ea, eb, r = self._pairs_at(x)
         ca, cb = self.ca, self.cb
-        r = ca * np.einsum("ij,ij->i", ea, ea) - cb * np.einsum("ij,ij->i", eb, eb)
         if np.ndim(ca):
             ca, cb = ca[:, None], cb[:, None]
         J = np.concatenate([-2 * ca * ea, 2 * ca * ea, 2 * cb * eb, -2 * cb * eb], axis=1)
@@ -187,10 +194,17 @@ class MinEdge(EnergyTerm):
         return [ResidualGroup(np.concatenate([vc(self.e[:, 0]), vc(self.e[:, 1])], axis=1),
                               inequality=True, name="edges")]
 
-    def residuals(self, x):
+    def _edges_at(self, x):
+        """Edge vectors and the residuals."""
         V = self.problem.vertices_of(x)
         d = V[self.e[:, 1]] - V[self.e[:, 0]]
-        r = np.einsum("ij,ij->i", d, d) - self.l_min ** 2
+        return d, np.einsum("ij,ij->i", d, d) - self.l_min ** 2
+
+    def values(self, x):
+        return [self._edges_at(x)[1]]
+
+    def residuals(self, x):
+        d, r = self._edges_at(x)
         return [(r, np.concatenate([-2 * d, 2 * d], axis=1))]
 
     def info(self):

@@ -10,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 
 from polypat.optimize import EnergyTerm, ResidualGroup
-from polypat.metrics import pca_planes
 
 
 class Planarity(EnergyTerm):
@@ -49,9 +48,10 @@ class Planarity(EnergyTerm):
     def update(self, problem, x):
         if not self.refit_normals or not len(self.faces):
             return
-        V = problem.vertices_of(x)
         N = problem.block_of(x, "normals")
-        n_new = pca_planes(problem.mesh, V, self.faces)[0]  # least-squares plane normals
+        # least-squares plane normals of self.faces (the faces of degree >= 4, as face_planes'),
+        # shared with the solver's planarity check of this iterate
+        n_new = problem.face_planes(x)[0]
         old = N[self.faces]
         ref = np.where(np.linalg.norm(old, axis=1, keepdims=True) > 0, old, problem.mesh.face_normals[self.faces])
         sign = np.where(np.einsum("ij,ij->i", n_new, ref) < 0, -1.0, 1.0)
@@ -60,17 +60,22 @@ class Planarity(EnergyTerm):
         xs[self.faces] = n_new * sign[:, None]
         x[b.slice] = xs.ravel()
 
-    def residuals(self, x):
+    def _parts(self, x):
+        """Edge vectors, their faces' normals, the unit-group normals and both groups' residuals."""
         p = self.problem
         V = p.vertices_of(x)
         N = p.block_of(x, "normals")
         e = V[self.vj] - V[self.vi]
         n = N[self.f]
-        r_e = np.einsum("ij,ij->i", e, n)
-        J_e = np.concatenate([-n, n, e], axis=1)
         nf = N[self.faces]
-        r_u = np.einsum("ij,ij->i", nf, nf) - 1.0
-        return [(r_e, J_e), (r_u, 2.0 * nf)]
+        return e, n, nf, np.einsum("ij,ij->i", e, n), np.einsum("ij,ij->i", nf, nf) - 1.0
+
+    def values(self, x):
+        return list(self._parts(x)[3:])
+
+    def residuals(self, x):
+        e, n, nf, r_e, r_u = self._parts(x)
+        return [(r_e, np.concatenate([-n, n, e], axis=1)), (r_u, 2.0 * nf)]
 
     def info(self):
         return {**super().info(), "refit_normals": self.refit_normals, "faces": int(len(self.faces))}

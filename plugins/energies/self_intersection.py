@@ -167,9 +167,16 @@ class SelfIntersection(EnergyTerm):
         a, b = V[self.vi] - c, V[self.vj] - c
         return np.einsum("ij,ij->i", cross3(a, b), self.n[self.f]) - self._margin, a, b
 
+    def _corners_at(self, x):
+        """:meth:`_corners` at ``x`` about this iteration's centers (variables or barycenters)."""
+        C = self.problem.block_of(x, "corner-centers") if self.center == "variable" else self.c
+        return self._corners(self.problem.vertices_of(x), C)
+
+    def values(self, x):
+        return [self._corners_at(x)[0]]
+
     def residuals(self, x):
-        V = self.problem.vertices_of(x)
-        r, a, b = self._corners(V, self.problem.block_of(x, "corner-centers") if self.center == "variable" else self.c)
+        r, a, b = self._corners_at(x)
         n = self.n[self.f]
         Ja, Jb = cross3(b, n), cross3(n, a)
         J = [Ja, Jb] + ([-(Ja + Jb)] if self.center == "variable" else [])

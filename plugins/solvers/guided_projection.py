@@ -50,7 +50,6 @@ import numpy as np
 import scipy.sparse as sp
 
 from polypat.errors import OptimizationError
-from polypat.metrics import planarity as face_planarity
 from polypat.metrics import self_intersections
 from polypat.optimize import SolverOutcome
 
@@ -370,7 +369,7 @@ class GuidedProjection:
         timing = {"closest_point": 0.0, "assembly": 0.0, "factorization": 0.0, "energy": 0.0}
         history = []
         mu = self.mu0 if self.lm else 0.0
-        plan0 = face_planarity(mesh, V0)
+        plan0 = problem.planarity(x)
         pmax = float(plan0.max(initial=0.0))
         converged = False
         message = f"reached the iteration limit ({iterations})"
@@ -497,7 +496,7 @@ class GuidedProjection:
             elif self.lm:
                 mu = max(mu / 3.0, self.mu_min)
             V = x[vsl].reshape(-1, 3)
-            pmax = float(face_planarity(mesh, V).max(initial=0.0))
+            pmax = float(problem.planarity(x).max(initial=0.0))
             last_step = step
             for k in split:
                 timing[k] += split[k]

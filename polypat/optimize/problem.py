@@ -9,6 +9,8 @@ import scipy.sparse as sp
 
 from ..errors import OptimizationError, PluginError
 from ..mesh import PolyMesh
+from ..metrics import pca_planes
+from ..metrics import planarity as face_planarity
 from ..registry import blaming, get_registry
 from .terms import EnergyTerm, ResidualGroup
 
@@ -107,6 +109,7 @@ class Problem:
         self._frozen = False
         self._round = 0  # update() rounds, and the vertices' closest points of the latest one
         self._vertex_hits = None
+        self._planes = None  # (vertices, normals, distances) of the latest face_planes() call
         self.add_variables("vertices", self.mesh.vertices.ravel(), block_size=3)
         fixed = np.zeros(mesh.n_vertices, dtype=bool)
         if fixed_vertices is not None:
@@ -257,6 +260,25 @@ class Problem:
             self._vertex_hits = (self._round, self.reference.closest(self.vertices_of(x), hint=prev))
         return self._vertex_hits[1]
 
+    def face_planes(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """PCA planes of the faces of degree >= 4 (in face order) at the vertices of ``x``:
+        :func:`polypat.metrics.pca_planes`' ``(normals, distances)``.
+
+        The latest answer is kept while the vertices are the same (compared by value): the solver's
+        planarity check of an accepted iterate and the planarity term's normal refit in the next
+        :meth:`update` ask for the same planes.
+        """
+        V = self.vertices_of(x)
+        if self._planes is None or not np.array_equal(self._planes[0], V):
+            faces = np.flatnonzero(self.mesh.face_counts > 3)
+            self._planes = (V.copy(), *pca_planes(self.mesh, V, faces))
+        return self._planes[1], self._planes[2]
+
+    def planarity(self, x: np.ndarray) -> np.ndarray:
+        """Per-face planarity at the vertices of ``x``: :func:`polypat.metrics.planarity` of the
+        normalized mesh, from :meth:`face_planes`."""
+        return face_planarity(self.mesh, self.vertices_of(x), distances=self.face_planes(x)[1])
+
     def raw_residuals(self, x: np.ndarray) -> list:
         """Unweighted ``[(r, J), ...]`` of every group (terms' :meth:`EnergyTerm.residuals`).
 
@@ -272,6 +294,25 @@ class Problem:
             with blaming("energy", t.name, "energy term"):
                 res = t.residuals(x)
             out.extend(_checked_residuals(t, groups, res))
+        return out
+
+    def raw_values(self, x: np.ndarray) -> list:
+        """Unweighted residuals ``r`` of every group, without Jacobians: a term's
+        :meth:`EnergyTerm.values` where it overrides it, else its checked :meth:`raw_residuals`
+        output's ``r``.
+
+        Raises
+        ------
+        PluginError
+            As :meth:`raw_residuals`; or an overriding ``values`` returned other than one ``r``
+            of ``rows`` real numbers per group.
+        """
+        out = []
+        for t, groups in zip(self.terms, self._term_groups):
+            own = isinstance(t, EnergyTerm) and type(t).values is not EnergyTerm.values
+            with blaming("energy", t.name, "energy term"):
+                res = t.values(x) if own else t.residuals(x)
+            out.extend(_checked_values(t, groups, res) if own else [r for r, _ in _checked_residuals(t, groups, res)])
         return out
 
     def nonfinite_terms(self, raw) -> list[str]:
@@ -293,38 +334,50 @@ class Problem:
                     bad.setdefault(ti, []).append(what)
         return [f"{self.terms[ti].name!r} ({', '.join(w)})" for ti, w in sorted(bad.items())]
 
-    def _evaluate(self, x: np.ndarray, with_jacobian: bool, damping: float, raw=None):
+    @staticmethod
+    def _slack_free(g: ResidualGroup, r):
+        """A group's residual as the energy counts it, and the slack ``nu^2`` (None for equalities):
+        the slack ``nu^2 = max(a, 0)`` minimizes an inequality row's ``(a - nu^2)^2``."""
+        r = np.asarray(r, dtype=float).ravel()
+        if not g.inequality:
+            return r, None
+        nu2 = np.maximum(r, 0.0)
+        return r - nu2, nu2
+
+    def _evaluate(self, x: np.ndarray, damping: float, raw=None):
         rs, Js = [], []
         energies: dict[str, float] = {t.name: 0.0 for t in self.terms}
         raw = self.raw_residuals(x) if raw is None else raw
         for gi, ((ti, g), (r, J)) in enumerate(zip(self._groups, raw)):
             t = self.terms[ti]
             w = self.weights[ti]
-            r = np.asarray(r, dtype=float).ravel()
-            if g.inequality:
-                # slack nu^2 = max(a, 0) minimizes (a - nu^2)^2; eliminating the linearized slack
-                # step exactly (Schur on a 1x1 block) scales the row weight by d / (d + 4 nu^2 w)
-                nu2 = np.maximum(r, 0.0)
-                r = r - nu2
-                wr = w * damping / (damping + 4.0 * nu2 * w) if with_jacobian else w
-            else:
-                wr = w
+            r, nu2 = self._slack_free(g, r)
+            # eliminating an inequality's linearized slack step exactly (Schur on a 1x1 block)
+            # scales the row weight by d / (d + 4 nu^2 w)
+            wr = w if nu2 is None else w * damping / (damping + 4.0 * nu2 * w)
             energies[t.name] += float(w * np.einsum("i,i->", r, r))  # not BLAS: its threads stall on a busy machine
             sw = np.sqrt(wr)
             rs.append(r * sw)
-            if with_jacobian:
-                J = np.asarray(J, dtype=float).reshape(g.cols.shape)
-                J = J * (sw[:, None] if np.ndim(sw) else sw)
-                fx = self._group_fixed[gi]
-                if fx is not None:
-                    J = np.where(fx, 0.0, J)
-                Js.append(J)
+            J = np.asarray(J, dtype=float).reshape(g.cols.shape)
+            J = J * (sw[:, None] if np.ndim(sw) else sw)
+            fx = self._group_fixed[gi]
+            if fx is not None:
+                J = np.where(fx, 0.0, J)
+            Js.append(J)
         return rs, Js, energies
+
+    def _energies(self, values) -> tuple[float, dict]:
+        """Total and per-term energy from every group's unweighted residuals ``values``."""
+        energies: dict[str, float] = {t.name: 0.0 for t in self.terms}
+        for (ti, g), r in zip(self._groups, values):
+            r = self._slack_free(g, r)[0]
+            energies[self.terms[ti].name] += float(self.weights[ti] * np.einsum("i,i->", r, r))
+        return float(sum(energies.values())), energies
 
     def linearize_groups(self, x: np.ndarray, damping: float, raw=None):
         """Per-group weighted residuals and Jacobian blocks ``(rs, Js, energies)`` (Js[g] matches
         ``group.cols``; fixed-vertex entries zeroed). ``raw`` reuses :meth:`raw_residuals` output."""
-        return self._evaluate(x, True, float(damping), raw)
+        return self._evaluate(x, float(damping), raw)
 
     @property
     def groups(self) -> list[ResidualGroup]:
@@ -333,13 +386,11 @@ class Problem:
 
     def energy(self, x: np.ndarray) -> tuple[float, dict]:
         """Total and per-term energy at ``x`` with the current frozen per-iteration data."""
-        _, _, energies = self._evaluate(x, False, 1.0)
-        return float(sum(energies.values())), energies
+        return self._energies(self.raw_values(x))
 
     def energy_raw(self, raw) -> tuple[float, dict]:
         """Like :meth:`energy` from :meth:`raw_residuals` output."""
-        _, _, energies = self._evaluate(None, False, 1.0, raw)
-        return float(sum(energies.values())), energies
+        return self._energies([r for r, _ in raw])
 
     def linearize(self, x: np.ndarray, damping: float | None = None) -> Linearization:
         """Weighted residuals and Jacobian at ``x`` (call :meth:`update` first).
@@ -348,7 +399,7 @@ class Problem:
         enters the exact elimination of the slack variables.
         """
         d = self.beta if damping is None else float(damping)
-        rs, Js, energies = self._evaluate(x, True, d)
+        rs, Js, energies = self._evaluate(x, d)
         r = np.concatenate(rs) if rs else np.zeros(0)
         v = np.concatenate([J.ravel() for J in Js]) if Js else np.zeros(0)
         ell_to_csr, indices, indptr = self._csr_pattern()
@@ -394,6 +445,21 @@ def _contract_error(term: EnergyTerm, problem: str) -> PluginError:
     """The one-line error about an energy term that broke the contract, naming its plugin."""
     owner = get_registry().describe_owner("energy", term.name)
     return PluginError(f"energy term {term.name!r}{owner}: {problem}")
+
+
+def _checked_values(term: EnergyTerm, groups: list[ResidualGroup], res) -> list:
+    """``res``, a term's :meth:`EnergyTerm.values` output, if it has one ``r`` of ``rows`` real
+    numbers per group; else the :func:`_contract_error`."""
+    if not isinstance(res, (list, tuple)) or len(res) != len(groups):
+        n = len(res) if isinstance(res, (list, tuple)) else type(res).__name__
+        raise _contract_error(term, f"values() returned {n} residual arrays, expected {len(groups)} "
+                                    "(one per group of groups())")
+    for g, r in zip(groups, res):
+        a = np.asarray(r)
+        if a.size != g.n_rows or a.dtype.kind not in "biuf":
+            raise _contract_error(term, f"group {g.name!r}: values() gave shape {a.shape} and dtype {a.dtype}, "
+                                        f"expected ({g.n_rows},) real numbers")
+    return list(res)
 
 
 def _checked_residuals(term: EnergyTerm, groups: list[ResidualGroup], res) -> list:

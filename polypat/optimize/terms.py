@@ -70,6 +70,8 @@ class EnergyTerm:
        :class:`~polypat.errors.PluginError` naming the term and its plugin, as is an
        exception a third-party term raises in any of these methods.
        :func:`polypat.optimize.check_jacobian` compares ``J`` with finite differences.
+       Optionally ``values(x) -> list[r]``, the same residuals without the Jacobian, for the
+       step control's energy evaluations at trial points (default: from ``residuals``).
 
     The factory's result must have this class's methods (subclass it); :func:`~polypat.optimize.optimize`
     sets its ``name`` to the registry name it was asked for.
@@ -109,6 +111,12 @@ class EnergyTerm:
 
     def residuals(self, x: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:  # pragma: no cover
         raise NotImplementedError
+
+    def values(self, x: np.ndarray) -> list[np.ndarray]:
+        """Per group the residuals ``r`` of :meth:`residuals` alone, the same numbers (the energy
+        at a trial point needs no Jacobian). Default: :meth:`residuals` without its ``J``;
+        override where leaving the Jacobian out saves work."""
+        return [r for r, _ in self.residuals(x)]
 
     def defects(self, x: np.ndarray) -> int:
         """Number of places where the hard requirement this term guards is broken at ``x``.
