@@ -96,6 +96,7 @@ class SelfIntersection(EnergyTerm):
         self.f = m.corner_face.copy()
         self.c = None
         self.n = None
+        self._kept = None  # (vertices, centers, corners) of the latest update, see _corners_at
         deg = m.face_counts[self.f]
         self._margin = np.where(deg >= 5, self.nonconvex_margin, self.margin)
         if center == "variable":
@@ -125,23 +126,29 @@ class SelfIntersection(EnergyTerm):
                 self._sign = np.where(np.einsum("ij,ij->i", nr, fallback) < 0, -1.0, 1.0)
             self.n = nr * self._sign[:, None]
         self.c = c
+        self._kept = None
         if self.center == "variable":
             # per face, fan from the barycenter again where it violates the corners less than
             # the current center (a block-coordinate step that cannot raise the energy)
             C = problem.block_of(x, "corner-centers")
 
-            def violation(cc):
-                r = self._corners(V, cc)[0]
-                return np.bincount(self.f, weights=np.minimum(r, 0.0) ** 2, minlength=m.n_faces)
+            def violation(corners):
+                return np.bincount(self.f, weights=np.minimum(corners[0], 0.0) ** 2, minlength=m.n_faces)
 
-            vC = violation(C)
-            # no corner violated at the current centers: the barycenters cannot do better
-            reset = violation(c) < vC if vC.any() else np.zeros(m.n_faces, dtype=bool)
-            if reset.any():
-                b = problem.blocks["corner-centers"]
-                xs = x[b.slice].reshape(-1, 3)
-                xs[reset] = c[reset]
-                x[b.slice] = xs.ravel()
+            at = self._corners(V, C)
+            vC = violation(at)
+            if vC.any():  # no corner violated at the current centers: the barycenters cannot do better
+                at_c = self._corners(V, c)
+                reset = violation(at_c) < vC
+                if reset.any():
+                    b = problem.blocks["corner-centers"]
+                    xs = x[b.slice].reshape(-1, 3)
+                    xs[reset] = c[reset]
+                    x[b.slice] = xs.ravel()
+                    on = reset[self.f]  # the corners now fanned from the barycenter: as computed
+                    at = (np.where(on, at_c[0], at[0]),) + tuple(np.where(on[:, None], u, v) for u, v in zip(at_c[1:], at[1:]))
+            # the corners at the updated centers, for the linearization at this very x
+            self._kept = (V.copy(), problem.block_of(x, "corner-centers").copy(), at)
 
     def _reference_normals(self, problem, x, c):
         """Unit reference normals per face: the mean of the surface normals at its vertices' foot
@@ -168,9 +175,14 @@ class SelfIntersection(EnergyTerm):
         return np.einsum("ij,ij->i", cross3(a, b), self.n[self.f]) - self._margin, a, b
 
     def _corners_at(self, x):
-        """:meth:`_corners` at ``x`` about this iteration's centers (variables or barycenters)."""
+        """:meth:`_corners` at ``x`` about this iteration's centers (variables or barycenters);
+        :meth:`update`'s own where ``x`` has its vertices and centers."""
+        V = self.problem.vertices_of(x)
         C = self.problem.block_of(x, "corner-centers") if self.center == "variable" else self.c
-        return self._corners(self.problem.vertices_of(x), C)
+        kept = self._kept
+        if kept is not None and np.array_equal(kept[0], V) and np.array_equal(kept[1], C):
+            return kept[2]
+        return self._corners(V, C)
 
     def values(self, x):
         return [self._corners_at(x)[0]]

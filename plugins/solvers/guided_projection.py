@@ -419,6 +419,7 @@ class GuidedProjection:
                 message = _nonfinite("non-finite energy at the current iterate", problem, raw)
                 break
             defects0 = None  # folded corners at x: counted only when a shortened step is tried
+            defects1 = None  # and at the shortened step
             ok = False
             partial = False
             rejections = 0
@@ -457,7 +458,8 @@ class GuidedProjection:
                             lower = bool(np.isfinite(Ea) and Ea <= E0 * (1 + 1e-12) + 1e-300)
                             if lower and defects0 is None:
                                 defects0 = sum(t.defects(x) for t in problem.terms)
-                            if lower and sum(t.defects(xa) for t in problem.terms) <= defects0:
+                            defects1 = sum(t.defects(xa) for t in problem.terms) if lower else None
+                            if lower and defects1 <= defects0:
                                 ok, partial, x1, E1, energies1, step = True, True, xa, Ea, ena, alpha * step
                                 break
                             alpha *= 0.5
@@ -511,7 +513,10 @@ class GuidedProjection:
                 "time": time.perf_counter() - t_it,
                 "timing": dict(split),
             }
-            defects = sum(t.defects(x) for t in problem.terms) if pmax < tolerance else 0
+            if pmax >= tolerance:
+                defects = 0
+            else:  # (a shortened step's were counted when it was tried)
+                defects = defects1 if partial else sum(t.defects(x) for t in problem.terms)
             if defects:
                 entry["defects"] = defects
             # planar with folded corners, but every face simple (exact crossing test; a face whose edges
