@@ -294,6 +294,9 @@ class ReferenceSurface:
         nrm = np.einsum("nk,nkj->nj", barycentric, vn)
         ln = np.linalg.norm(nrm, axis=1)
         bad = ln < 1e-12
+        if not bad.any():  # the usual case: no masked copies
+            nrm /= ln[:, None]
+            return nrm
         nrm[~bad] /= ln[~bad, None]
         nrm[bad] = self.face_normals[faces[bad]]
         return nrm
@@ -391,7 +394,7 @@ class ReferenceSurface:
             faces=faces,
             distances=np.linalg.norm(P - foot, axis=1),
             barycentric=bary,
-            face_normals=self.face_normals[faces].copy(),
+            face_normals=self.face_normals[faces],  # (indexing copies)
             exact=exact_mask,
             stats=stats,
         )
