@@ -96,6 +96,7 @@ class SelfIntersection(EnergyTerm):
         self.f = m.corner_face.copy()
         self.c = None
         self.n = None
+        self._corner_n = None
         self._kept = None  # (vertices, centers, corners) of the latest update, see _corners_at
         deg = m.face_counts[self.f]
         self._margin = np.where(deg >= 5, self.nonconvex_margin, self.margin)
@@ -126,6 +127,7 @@ class SelfIntersection(EnergyTerm):
                 self._sign = np.where(np.einsum("ij,ij->i", nr, fallback) < 0, -1.0, 1.0)
             self.n = nr * self._sign[:, None]
         self.c = c
+        self._corner_n = self.n[self.f]  # per corner, frozen with n for the iteration
         self._kept = None
         if self.center == "variable":
             # per face, fan from the barycenter again where it violates the corners less than
@@ -172,7 +174,7 @@ class SelfIntersection(EnergyTerm):
         per-face centers ``C``, and the corner's two spokes ``(v_i - c, v_{i+1} - c)``."""
         c = C[self.f]
         a, b = V[self.vi] - c, V[self.vj] - c
-        return np.einsum("ij,ij->i", cross3(a, b), self.n[self.f]) - self._margin, a, b
+        return np.einsum("ij,ij->i", cross3(a, b), self._corner_n) - self._margin, a, b
 
     def _corners_at(self, x):
         """:meth:`_corners` at ``x`` about this iteration's centers (variables or barycenters);
@@ -189,7 +191,7 @@ class SelfIntersection(EnergyTerm):
 
     def residuals(self, x):
         r, a, b = self._corners_at(x)
-        n = self.n[self.f]
+        n = self._corner_n
         Ja, Jb = cross3(b, n), cross3(n, a)
         J = [Ja, Jb] + ([-(Ja + Jb)] if self.center == "variable" else [])
         return [(r, np.concatenate(J, axis=1))]
