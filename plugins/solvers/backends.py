@@ -117,7 +117,7 @@ class CholmodBackend:
                 self._pattern = pat
                 self.factorizations += 1
             else:
-                self._M.V = matrix(U.data[self._order].astype(np.float64))
+                self._M.V = matrix(U.data[self._order].astype(np.float64, copy=False))  # (indexing copies)
                 self.refactorizations += 1
             cholmod.numeric(self._M, self._symbolic)
         except (ArithmeticError, ValueError) as exc:
