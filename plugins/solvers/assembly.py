@@ -120,18 +120,11 @@ class _ProductKeys:
             return out
         exp = np.full(self.evalid.size, -1, dtype=np.int64)
         exp[self.evalid.ravel()] = inv
-        base = np.zeros(self.tvalid.shape, dtype=np.int64)
+        base = np.full(self.tvalid.shape, -1, dtype=np.int64)
         base[self.tvalid] = self.tinv.ravel() * 9
-        out = np.empty((self.n_products, base.shape[1]), dtype=np.int64)
-        # pair by pair, product by product: a lookup in the product's 3 block positions per row,
-        # not (products, R) fancy indexing (measured on the 7,056-vertex quad benchmark: the
-        # assembly's setup 0.30 -> 0.20 s)
-        for j in range(len(base)):
-            for p in np.flatnonzero(self.pair_of == j):
-                out[p] = exp[base[j] + self.local[:, p][self.orient[j]]]
-        if not self.tvalid.all():
-            out[~self.tvalid[self.pair_of]] = -1
-        return out
+        base = base[self.pair_of]  # (products, R)
+        local = self.local[self.orient[self.pair_of], np.arange(self.n_products)[:, None]]
+        return np.where(base >= 0, exp[np.maximum(base, 0) + local], -1)
 
 
 class SchurAssembly:
@@ -168,11 +161,8 @@ class SchurAssembly:
                 entry["kk_pq"] = (P, Q)
                 # a column repeated within a row: its off-diagonal product lands on the diagonal
                 # twice (transposed layout: (products, rows))
-                entry["kk_mult"] = None
-                srt = np.sort(CK, axis=1)
-                if np.any(srt[:, 1:] == srt[:, :-1]):  # (the products' comparison is the dearer check)
-                    dup = (CK.T[P] == CK.T[Q]) & (P != Q)[:, None]
-                    entry["kk_mult"] = np.where(dup, 2.0, 1.0)
+                dup = (CK.T[P] == CK.T[Q]) & (P != Q)[:, None]
+                entry["kk_mult"] = np.where(dup, 2.0, 1.0) if dup.any() else None
                 entry["CK"] = CK
             if len(Epos):
                 e = C[:, Epos] - nk
