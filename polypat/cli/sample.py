@@ -481,8 +481,10 @@ def readme(name: str, *, coarse: bool = False) -> str:
                   "`polypat run`, noisy: a 2-core machine shared with other jobs). CI asserts "
                   "planarity < 1e-2, no flipped or self-intersecting faces, min edge > 0.1 and "
                   "closeness max < 1; 'xfail' rows do not reach that yet and are kept as expected "
-                  "failures; a run the figure shows over-constrained passes when it stays above 1e-2 with "
-                  "the other checks met.", ""] + _measured_table(MEASURED[name], planar=_planar(sample))
+                  "failures." + ("" if all(_planar(sample).values()) else
+                                 " A run the figure shows over-constrained passes when it stays above "
+                                 "1e-2 with the other checks met."), ""]
+        lines += _measured_table(MEASURED[name], planar=_planar(sample))
     if name in MEASURED_FULL:
         lines += ["", "## Measured (full size, one run, not checked by CI)", "",
                   "The same metrics after `polypat sample` without `--coarse` (more faces and "
