@@ -488,6 +488,31 @@ def test_a_pattern_past_the_reference_edge_comes_back_onto_it(boundary):
     assert s["planarity_max"] < 1e-3 and s["n_flipped"] == 0 and s["min_edge_ratio"] >= 0.3
 
 
+def test_the_proportion_warning_names_a_remedy_that_applies():
+    """Squares of a (4,8,8) shrunk about their centres: the warning fires, and does not suggest the
+    edge-proportion term, which has no rows without triangles; a (3,4,6,4) with grown triangles
+    gets that suggestion."""
+    from polypat.optimize.api import _proportion_warning
+    from polypat.patterns import generate
+
+    def shrink(mesh, degree, factor):
+        V = mesh.vertices.copy()
+        for f in np.flatnonzero(mesh.face_counts == degree):
+            idx = mesh.face(f)
+            c = V[idx].mean(axis=0)
+            V[idx] = c + factor * (V[idx] - c)
+        return mesh.with_vertices(V)
+
+    m488 = generate(lattice.planar("quad", 6, 6), "4.8.8")
+    w = _proportion_warning(m488, shrink(m488, 4, 0.5))
+    assert w.startswith("the tiles' proportions changed: quads to ") and "edge-proportion" not in w
+    assert "--align curvature" in w
+    assert _proportion_warning(m488, m488) is None
+    m3464 = generate(lattice.planar("hex", 4, 4), "3.4.6.4")
+    w = _proportion_warning(m3464, shrink(m3464, 3, 1.6))  # every vertex is in one triangle: grow them
+    assert "--weight edge-proportion=0.1" in w
+
+
 def test_a_shrunk_or_irregular_result_is_warned_about():
     """Planarity and closeness do not show it: an open pattern on a reference that extends beyond
     it slides into the flattest region and squashes (Fig. 4's quads: 37 % of their area, mean

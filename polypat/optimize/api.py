@@ -407,9 +407,14 @@ def _proportion_warning(mesh, out_mesh) -> str | None:
     if med[hi] <= PROPORTION_CHANGE * max(med[lo], 1e-300):
         return None
     name = lambda k: _POLYGONS.get(k, f"{k}-gons")  # noqa: E731
+    if 3 in med:  # the edge-proportion term has rows (triangle sides) only here
+        remedy = "a higher edge-proportion weight keeps them (--weight edge-proportion=0.1)"
+    else:  # e.g. (4,8,8) squares on the saddle side of a base along the curvature lines (sample notes)
+        remedy = ("where a base's edges cross the surface's conjugate directions, planar tiles cannot keep "
+                  "their shape; on a parametric surface a base along the principal curvature directions "
+                  "(polypat base NAME --align curvature, for (4,8,8) --align diagonal) keeps them")
     return (f"the tiles' proportions changed: {name(lo)} to {med[lo]:.2f}x and {name(hi)} to {med[hi]:.2f}x "
-            "their input area (median, relative to the whole pattern's); a higher edge-proportion weight "
-            "keeps them (--weight edge-proportion=0.1)")
+            f"their input area (median, relative to the whole pattern's); {remedy}")
 
 
 def _warnings(m, outcome, tolerance: float, flips_vs_input: int) -> list[str]:
