@@ -135,6 +135,23 @@ def test_an_already_planar_pattern_with_unequal_edges_stays_put():
     assert np.abs(res.mesh.vertices - mesh.vertices).max() < 1e-6 * mesh.mean_edge_length
 
 
+def test_eq9_margin_is_relative_where_the_input_corners_are_thinner():
+    """A kis pattern of a squashed triangle lattice (thin triangles, as an irregular base's boundary
+    cells make) on its own flat plane: Eq. 9's corner margin 0.1 is above many input corners, which
+    are bounded by 0.95 of their input value instead, so the already planar pattern stays put."""
+    from polypat.optimize import optimize
+    from polypat.patterns import generate
+
+    base = lattice.planar("tri", 6, 6)
+    base = base.with_vertices(base.vertices * [1.0, 0.2, 1.0])  # twice its corner areas 0.081 (mean edges^2)
+    mesh = generate(base, "3.12.12*")
+    ref = lattice.planar("tri", 30, 30, edge_length=0.5)  # well beyond the pattern
+    p, term = _problem("self-intersection", mesh, (ref.vertices, ref.faces))
+    assert term.n_relative > 0
+    res = optimize(mesh, ref, iterations=20)
+    assert np.abs(res.mesh.vertices - mesh.vertices).max() < 1e-6 * mesh.mean_edge_length
+
+
 def test_closeness_holds_vertices_beyond_the_reference_edge():
     """A vertex beyond the reference's boundary has its foot point on the boundary curve: the
     residual is its distance there (the tangent plane alone would let it slide away)."""

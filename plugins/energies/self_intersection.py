@@ -13,8 +13,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from polypat.metrics import corner_areas
 from polypat.optimize import EnergyTerm, ResidualGroup
 from polypat.vectors import cross3
+
+from .edge_length import _fraction
 
 
 #: the vertices' reference normals of a face whose mean is shorter than this (the normals spread
@@ -41,6 +44,12 @@ class SelfIntersection(EnergyTerm):
         converged after 100 iterations, 5 flipped faces.) Folds that the softer bound
         lets through are caught by :meth:`defects`: the solver does not report convergence
         while a corner is folded. Default ``min(margin, 0.05)``.
+    keep : float
+        A corner whose input value is already below its margin is bounded by ``keep`` times
+        that value instead (0 where the input corner is folded, the paper's bound), so the term
+        does not inflate a pattern's own thin triangles. Measured on a 3.12.12* pattern over a
+        wavy open sheet (field-aligned base with thin boundary cells): faces grew up to 1.25x
+        (90th percentile) with the absolute margin. Default 0.95, as Eqs. 10 and 11.
     center : {'variable', 'barycenter'}
         The point the corner triangles fan from. 'barycenter' is the paper's: the face's
         vertex average, frozen during each iteration. 'variable' (default) makes it a
@@ -74,7 +83,7 @@ class SelfIntersection(EnergyTerm):
     role = "degeneracy"
 
     def __init__(self, problem, *, margin: float = 0.1, nonconvex_margin: float | None = None, normal: str = "reference",
-                 center: str = "variable"):
+                 center: str = "variable", keep: float = 0.95):
         self.problem = problem
         if center not in ("barycenter", "variable"):
             from polypat.errors import OptimizationError
@@ -99,7 +108,14 @@ class SelfIntersection(EnergyTerm):
         self._corner_n = None
         self._kept = None  # (vertices, centers, corners) of the latest update, see _corners_at
         deg = m.face_counts[self.f]
-        self._margin = np.where(deg >= 5, self.nonconvex_margin, self.margin)
+        margin_ = np.where(deg >= 5, self.nonconvex_margin, self.margin)
+        # a corner the input itself has below the margin (the thin triangles of a kis pattern on
+        # an irregular base) is bounded by keep times its input value, as Eqs. 10 and 11 are
+        self.keep = _fraction(keep, "self-intersection: keep")
+        a0 = 2.0 * corner_areas(m)  # the residual's measure: twice the corner area, about the barycenter
+        low = a0 < margin_
+        self.n_relative = int(np.count_nonzero(low))
+        self._margin = np.where(low, self.keep * np.maximum(a0, 0.0), margin_)
         if center == "variable":
             problem.add_variables("corner-centers", m.face_centroids.ravel(), block_size=3, eliminate=True)
 
@@ -211,4 +227,4 @@ class SelfIntersection(EnergyTerm):
 
     def info(self):
         return {**super().info(), "margin": self.margin, "nonconvex_margin": self.nonconvex_margin, "normal": self.normal,
-                "center": self.center}
+                "center": self.center, "keep": self.keep, "n_relative": self.n_relative}
