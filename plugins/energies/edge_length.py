@@ -207,7 +207,8 @@ class MinEdge(EnergyTerm):
     triangles, a base's small cells) is bounded by ``keep`` times its input length instead: the
     term keeps edges from collapsing and no longer stretches a pattern's own short edges.
     Measured on a 3.12.12* pattern over a wavy open sheet (58 of 1,321 edges below 0.5 mean
-    edges): faces grew up to 1.40x (90th percentile) with the absolute bound, 1.25x with this.
+    edges): faces grew up to 1.40x (90th percentile) with the absolute bound, 1.25x with this,
+    1.00x once Eq. 9's corner margin is relative too.
 
     Parameters
     ----------
