@@ -61,6 +61,17 @@ def _fraction(value, what: str) -> float:
     return v
 
 
+def relative_floor(start: np.ndarray, bound, keep: float) -> tuple[np.ndarray, int]:
+    """Lower bounds that do not fight the input: ``bound`` where the input value ``start`` meets
+    it, ``keep * start`` where the input is already below it (0 where ``start`` is negative).
+
+    Shared by Eqs. 9-11 (corner areas, edge ratios, edge lengths). Returns the bounds and how
+    many took the relative value.
+    """
+    low = start < bound
+    return np.where(low, keep * np.maximum(start, 0.0), bound), int(np.count_nonzero(low))
+
+
 class _LengthPairs(EnergyTerm):
     """Shared by Eq. 10 and the proportion term: ``ca |e_a|^2 - cb |e_b|^2 >= 0`` over halfedge
     pairs, both ways; ``ca``, ``cb`` are numbers or one per pair."""
@@ -68,6 +79,14 @@ class _LengthPairs(EnergyTerm):
     def __init__(self, problem, ratio: float):
         self.problem = problem
         self.ratio = _fraction(ratio, f"{self.name}: ratio")
+
+    @staticmethod
+    def _input_lengths2(mesh, P) -> tuple[np.ndarray, np.ndarray]:
+        """Squared input lengths of both halfedges of each pair (normalized frame)."""
+        V0 = mesh.vertices  # the input pattern, in the normalized frame
+        E = V0[mesh.halfedge_target[P]] - V0[mesh.halfedge_origin[P]]  # (pairs, 2, 3) input edge vectors
+        la, lb = np.einsum("pkj,pkj->kp", E, E)
+        return la, lb
 
     def _set_pairs(self, mesh, P) -> None:
         P = np.concatenate([P, P[:, ::-1]])  # both inequalities of each pair
@@ -138,12 +157,9 @@ class EdgeRatio(_LengthPairs):
         P = edge_pairs(m, pairs) if isinstance(pairs, str) else np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
         self._set_pairs(m, P)
         self.n_pairs = len(P)
-        V0 = m.vertices  # the input pattern, in the normalized frame
-        E = V0[m.halfedge_target[P]] - V0[m.halfedge_origin[P]]  # (pairs, 2, 3) input edge vectors
-        la, lb = np.einsum("pkj,pkj->kp", E, E)
+        la, lb = self._input_lengths2(m, P)
         rho = np.sqrt(np.minimum(la, lb) / np.maximum(np.maximum(la, lb), 1e-300))
-        bound = np.where(rho < self.ratio, self.keep * rho, self.ratio)
-        self.n_relative = int(np.count_nonzero(rho < self.ratio))
+        bound, self.n_relative = relative_floor(rho, self.ratio, self.keep)
         self.ca, self.cb = 1.0, np.concatenate([bound, bound]) ** 2
 
     def info(self):
@@ -184,10 +200,8 @@ class EdgeProportion(_LengthPairs):
     def __init__(self, problem, *, ratio: float = 0.6):
         super().__init__(problem, ratio)
         m = problem.mesh
-        V0 = m.vertices  # the input pattern, in the normalized frame
         P = triangle_side_pairs(m)
-        E = V0[m.halfedge_target[P]] - V0[m.halfedge_origin[P]]  # (pairs, 2, 3) input edge vectors
-        la, lb = np.einsum("pkj,pkj->kp", E, E)
+        la, lb = self._input_lengths2(m, P)
         keep = (la > 1e-12) & (lb > 1e-12)  # a collapsed input edge has no proportion to keep
         P, la, lb = P[keep], la[keep], lb[keep]
         self._set_pairs(m, P)
@@ -234,9 +248,8 @@ class MinEdge(EnergyTerm):
         self.e = problem.mesh.edges.copy()
         V0 = problem.mesh.vertices  # the input pattern, in the normalized frame
         l0 = np.linalg.norm(V0[self.e[:, 1]] - V0[self.e[:, 0]], axis=1)
-        short = l0 < self.l_min
-        self.n_relative = int(np.count_nonzero(short))
-        self.bound2 = np.where(short, self.keep * l0, self.l_min) ** 2
+        bound, self.n_relative = relative_floor(l0, self.l_min, self.keep)
+        self.bound2 = bound ** 2
 
     def groups(self, problem):
         vc = problem.vertex_cols

@@ -17,7 +17,7 @@ from polypat.metrics import corner_areas
 from polypat.optimize import EnergyTerm, ResidualGroup
 from polypat.vectors import cross3
 
-from .edge_length import _fraction
+from .edge_length import _fraction, relative_floor
 
 
 #: the vertices' reference normals of a face whose mean is shorter than this (the normals spread
@@ -113,9 +113,7 @@ class SelfIntersection(EnergyTerm):
         # an irregular base) is bounded by keep times its input value, as Eqs. 10 and 11 are
         self.keep = _fraction(keep, "self-intersection: keep")
         a0 = 2.0 * corner_areas(m)  # the residual's measure: twice the corner area, about the barycenter
-        low = a0 < margin_
-        self.n_relative = int(np.count_nonzero(low))
-        self._margin = np.where(low, self.keep * np.maximum(a0, 0.0), margin_)
+        self._margin, self.n_relative = relative_floor(a0, margin_, self.keep)
         if center == "variable":
             problem.add_variables("corner-centers", m.face_centroids.ravel(), block_size=3, eliminate=True)
 

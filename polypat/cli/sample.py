@@ -481,31 +481,27 @@ def readme(name: str, *, coarse: bool = False) -> str:
                   "`polypat run`, noisy: a 2-core machine shared with other jobs). CI asserts "
                   "planarity < 1e-2, no flipped or self-intersecting faces, min edge > 0.1 and "
                   "closeness max < 1; 'xfail' rows do not reach that yet and are kept as expected "
-                  "failures." + ("" if all(_planar(sample).values()) else
+                  "failures." + ("" if all(v.planar for v in sample.variants.values()) else
                                  " A run the figure shows over-constrained passes when it stays above "
                                  "1e-2 with the other checks met."), ""]
-        lines += _measured_table(MEASURED[name], planar=_planar(sample))
+        lines += _measured_table(MEASURED[name], sample)
     if name in MEASURED_FULL:
         lines += ["", "## Measured (full size, one run, not checked by CI)", "",
                   "The same metrics after `polypat sample` without `--coarse` (more faces and "
                   "iterations); 'ok' means the CI checks above would pass.", ""]
-        lines += _measured_table(MEASURED_FULL[name], ci=False, planar=_planar(sample))
+        lines += _measured_table(MEASURED_FULL[name], sample, ci=False)
     if sample.pending:
         lines += ["", "## Notes", "", sample.pending]
     return "\n".join(lines) + "\n"
 
 
-def _planar(sample: Sample) -> dict[str, bool]:
-    """Config stem -> whether the run is meant to get planar (see ``Variant.planar``)."""
-    return {stem: v.planar for stem, v in sample.variants.items()}
-
-
-def _measured_table(rows: dict, ci: bool = True, planar: dict | None = None) -> list[str]:
-    """Markdown rows of measured metrics (config -> MEASURED tuple)."""
+def _measured_table(rows: dict, sample: Sample, ci: bool = True) -> list[str]:
+    """Markdown rows of measured metrics (config -> MEASURED tuple) of ``sample``'s configs; a
+    config the figure shows over-constrained (``Variant.planar`` False) passes above 1e-2."""
     out = ["| config | planarity max | min edge | closeness max / mean | flipped | self-int. | time |"
            + (" CI |" if ci else " ok |"), "|---|---|---|---|---|---|---|---|"]
     for stem, (pl, me, cmax, cmean, fl, si, t) in rows.items():
-        planar_ok = pl < 1e-2 if (planar or {}).get(stem, True) else pl > 1e-2
+        planar_ok = pl < 1e-2 if sample.variants[stem].planar else pl > 1e-2
         ok = planar_ok and fl == 0 and si == 0 and me > 0.1 and cmax < 1.0
         verdict = ("pass" if ok else "xfail") if ci else ("yes" if ok else "no")
         out.append(f"| `{stem}` | {pl:.1e} | {me:.2f} | {cmax:.2f} / {cmean:.2f} | {fl} | {si} | "
