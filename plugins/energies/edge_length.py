@@ -19,6 +19,8 @@ import numpy as np
 from polypat.errors import OptimizationError
 from polypat.optimize import EnergyTerm, ResidualGroup
 
+from ._bounds import fraction, relative_floor
+
 
 def edge_pairs(mesh, mode: str = "opposite") -> np.ndarray:
     """(P, 2) halfedge index pairs for Eq. 10 (see the module docstring)."""
@@ -50,35 +52,13 @@ def triangle_side_pairs(mesh) -> np.ndarray:
     return np.stack([h[ok], nxt[ok]], axis=1)
 
 
-def _fraction(value, what: str) -> float:
-    """A number in (0, 1], or an OptimizationError naming the option."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise OptimizationError(f"{what} must be a number in (0, 1], got {value!r}") from None
-    if not 0 < v <= 1:
-        raise OptimizationError(f"{what} must be in (0, 1], got {value}")
-    return v
-
-
-def relative_floor(start: np.ndarray, bound, keep: float) -> tuple[np.ndarray, int]:
-    """Lower bounds that do not fight the input: ``bound`` where the input value ``start`` meets
-    it, ``keep * start`` where the input is already below it (0 where ``start`` is negative).
-
-    Shared by Eqs. 9-11 (corner areas, edge ratios, edge lengths). Returns the bounds and how
-    many took the relative value.
-    """
-    low = start < bound
-    return np.where(low, keep * np.maximum(start, 0.0), bound), int(np.count_nonzero(low))
-
-
 class _LengthPairs(EnergyTerm):
     """Shared by Eq. 10 and the proportion term: ``ca |e_a|^2 - cb |e_b|^2 >= 0`` over halfedge
     pairs, both ways; ``ca``, ``cb`` are numbers or one per pair."""
 
     def __init__(self, problem, ratio: float):
         self.problem = problem
-        self.ratio = _fraction(ratio, f"{self.name}: ratio")
+        self.ratio = fraction(ratio, f"{self.name}: ratio")
 
     @staticmethod
     def _input_lengths2(mesh, P) -> tuple[np.ndarray, np.ndarray]:
@@ -151,7 +131,7 @@ class EdgeRatio(_LengthPairs):
 
     def __init__(self, problem, *, ratio: float = 0.8, keep: float = 0.95, pairs="opposite"):
         super().__init__(problem, ratio)
-        self.keep = _fraction(keep, "edge-ratio: keep")
+        self.keep = fraction(keep, "edge-ratio: keep")
         m = problem.mesh
         self.pair_mode = pairs if isinstance(pairs, str) else "explicit"
         P = edge_pairs(m, pairs) if isinstance(pairs, str) else np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
@@ -244,7 +224,7 @@ class MinEdge(EnergyTerm):
         self.l_min = float(l_min)
         if self.l_min < 0:
             raise OptimizationError("min-edge: l_min must be >= 0")
-        self.keep = _fraction(keep, "min-edge: keep")
+        self.keep = fraction(keep, "min-edge: keep")
         self.e = problem.mesh.edges.copy()
         V0 = problem.mesh.vertices  # the input pattern, in the normalized frame
         l0 = np.linalg.norm(V0[self.e[:, 1]] - V0[self.e[:, 0]], axis=1)

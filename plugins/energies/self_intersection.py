@@ -17,7 +17,7 @@ from polypat.metrics import corner_areas
 from polypat.optimize import EnergyTerm, ResidualGroup
 from polypat.vectors import cross3
 
-from .edge_length import _fraction, relative_floor
+from ._bounds import fraction, relative_floor
 
 
 #: the vertices' reference normals of a face whose mean is shorter than this (the normals spread
@@ -111,7 +111,7 @@ class SelfIntersection(EnergyTerm):
         margin_ = np.where(deg >= 5, self.nonconvex_margin, self.margin)
         # a corner the input itself has below the margin (the thin triangles of a kis pattern on
         # an irregular base) is bounded by keep times its input value, as Eqs. 10 and 11 are
-        self.keep = _fraction(keep, "self-intersection: keep")
+        self.keep = fraction(keep, "self-intersection: keep")
         a0 = 2.0 * corner_areas(m)  # the residual's measure: twice the corner area, about the barycenter
         self._margin, self.n_relative = relative_floor(a0, margin_, self.keep)
         if center == "variable":

@@ -1,0 +1,29 @@
+"""Bounds shared by the degeneracy terms (Eqs. 9-11): option checks and bounds relative to the input."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from polypat.errors import OptimizationError
+
+
+def fraction(value, what: str) -> float:
+    """A number in (0, 1], or an OptimizationError naming the option."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise OptimizationError(f"{what} must be a number in (0, 1], got {value!r}") from None
+    if not 0 < v <= 1:
+        raise OptimizationError(f"{what} must be in (0, 1], got {value}")
+    return v
+
+
+def relative_floor(start: np.ndarray, bound, keep: float) -> tuple[np.ndarray, int]:
+    """Lower bounds that do not fight the input: ``bound`` where the input value ``start`` meets
+    it, ``keep * start`` where the input is already below it (0 where ``start`` is negative).
+
+    Shared by Eqs. 9-11 (corner areas, edge ratios, edge lengths). Returns the bounds and how
+    many took the relative value.
+    """
+    low = start < bound
+    return np.where(low, keep * np.maximum(start, 0.0), bound), int(np.count_nonzero(low))
