@@ -73,13 +73,15 @@ class OptimizationError(PolypatError):
 
 
 @contextmanager
-def naming(path, about: str | None = None):
+def naming(path, about: str | None = None, section: str | None = None):
     """Within the block, a :class:`PolypatError` that names no file and whose message mentions
     ``about`` (e.g. ``"reference surface"``; None: any message) is re-raised as one about the file
-    ``path``, so the user's one-line error says which input it is about."""
+    ``path``, so the user's one-line error says which input it is about; ``section`` (e.g. a
+    config's ``"optimize"``) is put before the message."""
     try:
         yield
     except PolypatError as exc:
-        if exc.path is None and (about is None or about in exc.reason):
-            raise type(exc)(exc.reason, path=path) from exc
+        if path is not None and exc.path is None and (about is None or about in exc.reason):
+            reason = f"{section}: {exc.reason}" if section else exc.reason
+            raise type(exc)(reason, path=path) from exc
         raise

@@ -594,7 +594,8 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
     mesh = start
     if "base" in inp:
         stage("generate pattern")
-        with naming(cfg.input_path("base"), "the base mesh"), _naming_reference(cfg):
+        with naming(cfg.source, section="pattern"), naming(cfg.input_path("base"), "the base mesh"), \
+                _naming_reference(cfg):
             mesh = _generate(start, cfg, reference)
         done("generate pattern")
 
@@ -602,14 +603,17 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
     extra_terms, symmetry_summary = [], None
     if sym.get("kind", "none") != "none" or sym.get("strips", "none") != "none":
         stage("configure symmetry")
-        mesh, extra_terms, symmetry_summary = _configure_symmetry(mesh, cfg, reference)
+        with naming(cfg.source, section="symmetry"):
+            mesh, extra_terms, symmetry_summary = _configure_symmetry(mesh, cfg, reference)
         done("configure symmetry")
 
     optimization = None
     opt = cfg.section("optimize")
     if reference is not None and opt.get("enabled", True):
         stage("optimize")
-        with _naming_reference(cfg):
+        # errors about the reference name it; the others (a term option, a solver option, a
+        # tolerance...) name the config and its section
+        with naming(cfg.source, section="optimize"), _naming_reference(cfg):
             optimization = _optimize(mesh, reference, cfg, extra_terms, progress)
         mesh = optimization.mesh
         done("optimize")

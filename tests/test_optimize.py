@@ -604,3 +604,24 @@ def test_area_change_known_answers():
     V[:, 0] *= np.where(V[:, 0] > V[:, 0].mean(), 3.0, 1.0)  # the right half's faces stretched
     s = _area_change(m, m.with_vertices(V))
     assert s["area_change_p90"] > 2.0 and s["area_change_p10"] == pytest.approx(1.0) and s["area_change_cv"] > 0.3
+
+
+@pytest.mark.parametrize("options,problem", [
+    ({"mu0": "x"}, "solver option mu0 must be a number, got 'x'"),
+    ({"max_step": -1}, "solver option max_step must be > 0, got -1"),
+    ({"max_step": float("nan")}, "solver option max_step must be > 0, got nan"),
+    ({"patience": 2.5}, "solver option patience must be a whole number, got 2.5"),
+    ({"backtrack": True}, "solver option backtrack must be a whole number, got True"),
+    ({"settle": "no"}, "solver option settle must be true or false, got 'no'"),
+    ({"stall_ratio": 1.5}, "solver option stall_ratio must be > 0 and <= 1, got 1.5"),
+    ({"mu_min": 1.0, "mu_max": 0.1}, "solver options: mu_min (1.0) must not exceed mu_max (0.1)"),
+    ({"keep_terms": "closeness"}, "solver option keep_terms must be a list of names, got 'closeness'"),
+])
+def test_solver_options_are_checked_before_any_work(options, problem):
+    m, _ = lifted(lattice.planar("quad", 3, 3), "mixed", grid=20)
+    far = (np.array([[1e3, 0, 0], [1e3 + 1, 0, 0], [1e3, 1, 0]]), np.array([[0, 1, 2]]))
+    with pytest.raises(OptimizationError) as exc:  # reported before the reference's distance check
+        optimize(m, far, iterations=2, solver_options=options)
+    assert str(exc.value) == problem
+    optimize(m, lifted(lattice.planar("quad", 3, 3), "mixed", grid=20)[1], iterations=1,
+             solver_options={"settle_iterations": None, "patience": 2, "max_step": 1})

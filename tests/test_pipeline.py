@@ -313,3 +313,18 @@ def test_term_names_and_options_are_checked_with_the_config(inputs, terms, probl
     assert str(exc.value).startswith(f"{path}: {problem}")
     load_config(write(inputs, GOOD.replace("enabled = false", 'options = { terms = { planarity = '
                                                                '{ refit_normals = false }, "symmetry-axial" = {} } }')))
+
+
+@pytest.mark.parametrize("options,problem", [
+    ('{ terms = { edge-ratio = { keep = 2 } } }', "optimize: edge-ratio: keep must be in (0, 1], got 2"),
+    ('{ solver_options = { mu0 = "x" } }', "optimize: solver option mu0 must be a number, got 'x'"),
+    ('{ tolerance = -1 }', "optimize: tolerance must be a positive number, got -1"),
+])
+def test_optimizer_errors_of_a_run_name_the_config_and_its_section(inputs, options, problem):
+    # before: "edge-ratio: keep must be in (0, 1], got 2" naming no file; the string mu0 was an
+    # internal error (ValueError)
+    path = write(inputs, GOOD.replace("enabled = false", f"iterations = 2\noptions = {options}"))
+    with pytest.raises(polypat.PolypatError) as exc:
+        run(path)
+    assert str(exc.value) == f"{path}: {problem}"
+    assert not (inputs / "job-out" / "job.obj").exists()

@@ -67,6 +67,32 @@ def _nonfinite(what: str, problem, raw) -> str:
     return f"{what}{blame}; returning the last good iterate"
 
 
+def _option(name: str, value, *, low=None, high=None, open_low=False, integer=False, none=False):
+    """``value`` checked as the solver option ``name``: a (whole) number within the bounds (``low``
+    exclusive with ``open_low``), or None where ``none``; else a one-line :class:`OptimizationError`."""
+    if value is None and none:
+        return None
+    kind = "a whole number" if integer else "a number"
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise OptimizationError(f"solver option {name} must be {kind}, got {value!r}")
+    if integer and float(value) != int(value):
+        raise OptimizationError(f"solver option {name} must be {kind}, got {value!r}")
+    v = int(value) if integer else float(value)
+    bad_low = low is not None and (v <= low if open_low else v < low)
+    if not np.isfinite(v) or bad_low or (high is not None and v > high):
+        lo = "" if low is None else (f"> {low:g}" if open_low else f">= {low:g}")
+        hi = "" if high is None else f"<= {high:g}"
+        raise OptimizationError(f"solver option {name} must be {' and '.join(b for b in (lo, hi) if b) or 'finite'}, "
+                                f"got {value!r}")
+    return v
+
+
+def _flag(name: str, value) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise OptimizationError(f"solver option {name} must be true or false, got {value!r}")
+    return bool(value)
+
+
 class GuidedProjection:
     """The guided-projection solver.
 
@@ -180,39 +206,45 @@ class GuidedProjection:
                  pcg_rtol: float = 1e-8, pcg_maxiter: int = 20, reuse_min_unknowns: int = 5000,
                  settle: bool = True, settle_iterations: int | None = 15, backtrack: int = 2,
                  fade_regularizers: bool = True, min_fade: float = 1e-2):
-        self.fade_regularizers = bool(fade_regularizers)
-        self.min_fade = float(min_fade)
+        # every option checked here, before any work: a config's typo is a one-line error naming it
+        self.fade_regularizers = _flag("fade_regularizers", fade_regularizers)
+        self.min_fade = _option("min_fade", min_fade, low=0, high=1, open_low=True)
         self.backend_name = backend
-        self.settle_iterations = None if settle_iterations is None else int(settle_iterations)
-        self.backtrack = int(backtrack)
-        self.settle = bool(settle)
-        self.reuse_min_unknowns = int(reuse_min_unknowns)
-        self.reuse_factorization = int(reuse_factorization)
-        self.pcg_rtol = float(pcg_rtol)
-        self.pcg_maxiter = int(pcg_maxiter)
-        self.backend = make_backend(backend)
-        self.mu0 = float(mu0)
-        self.mu_min = float(mu_min)
-        self.mu_max = float(mu_max)
-        self.max_step = float(max_step)
-        self.max_rejections = int(max_rejections)
-        self.lm = bool(lm)
+        self.settle_iterations = _option("settle_iterations", settle_iterations, low=0, integer=True, none=True)
+        self.backtrack = _option("backtrack", backtrack, low=0, integer=True)
+        self.settle = _flag("settle", settle)
+        self.reuse_min_unknowns = _option("reuse_min_unknowns", reuse_min_unknowns, low=0, integer=True)
+        self.reuse_factorization = _option("reuse_factorization", reuse_factorization, low=0, integer=True)
+        self.pcg_rtol = _option("pcg_rtol", pcg_rtol, low=0, open_low=True)
+        self.pcg_maxiter = _option("pcg_maxiter", pcg_maxiter, low=1, integer=True)
+        self.mu0 = _option("mu0", mu0, low=0)
+        self.mu_min = _option("mu_min", mu_min, low=0)
+        self.mu_max = _option("mu_max", mu_max, low=0, open_low=True)
+        if self.mu_min > self.mu_max:
+            raise OptimizationError(f"solver options: mu_min ({mu_min!r}) must not exceed mu_max ({mu_max!r})")
+        self.max_step = _option("max_step", max_step, low=0, open_low=True)
+        self.max_rejections = _option("max_rejections", max_rejections, low=0, integer=True)
+        self.lm = _flag("lm", lm)
         if fast_assembly not in (True, False, "auto"):
-            raise OptimizationError(f"fast_assembly must be True, False or 'auto', got {fast_assembly!r}")
+            raise OptimizationError(f"solver option fast_assembly must be True, False or 'auto', got {fast_assembly!r}")
         self.fast_assembly = fast_assembly
         if damping_update not in ("classic", "nielsen"):
-            raise OptimizationError(f"damping_update must be 'classic' or 'nielsen', got {damping_update!r}")
+            raise OptimizationError(f"solver option damping_update must be 'classic' or 'nielsen', got {damping_update!r}")
         self.damping_update = damping_update
-        self.continuation = bool(continuation)
-        self.patience = int(patience)
-        self.stall_ratio = float(stall_ratio)
-        self.max_boost = float(max_boost)
-        self.boost_factor = float(boost_factor)
+        self.continuation = _flag("continuation", continuation)
+        self.patience = _option("patience", patience, low=1, integer=True)
+        self.stall_ratio = _option("stall_ratio", stall_ratio, low=0, high=1, open_low=True)
+        self.max_boost = _option("max_boost", max_boost, low=1)
+        self.boost_factor = _option("boost_factor", boost_factor, low=1, open_low=True)
+        for name, names in (("boost_terms", boost_terms), ("keep_terms", keep_terms), ("keep_roles", keep_roles)):
+            if names is not None and (isinstance(names, str) or not all(isinstance(n, str) for n in names)):
+                raise OptimizationError(f"solver option {name} must be a list of names, got {names!r}")
         self.boost_terms = None if boost_terms is None else tuple(boost_terms)
-        self.keep_terms = tuple(keep_terms)
-        self.keep_roles = tuple(keep_roles)
-        self.relax_below = float(relax_below)
-        self.energy_tolerance = float(energy_tolerance)
+        self.keep_terms = tuple(keep_terms or ())
+        self.keep_roles = tuple(keep_roles or ())
+        self.relax_below = _option("relax_below", relax_below, low=0, high=1)
+        self.energy_tolerance = _option("energy_tolerance", energy_tolerance, low=0)
+        self.backend = make_backend(backend)
 
     # ------------------------------------------------------------ one solve
     def _eliminated_ranges(self, problem):

@@ -182,6 +182,13 @@ def optimize(
     if not np.all(np.isfinite(mesh.vertices)):
         raise OptimizationError("the pattern has non-finite vertex coordinates")
     reg = get_registry()
+    # the solver first: a bad solver option is reported before the reference structures are built
+    sd = reg.get("solver", solver)
+    try:
+        with blaming("solver", sd.name, "solver"):
+            slv = sd.factory(**dict(solver_options or {}))
+    except TypeError as exc:  # an option the solver does not take (a third-party bug is a PluginError)
+        raise OptimizationError(f"solver {sd.name!r}: {exc}") from exc
     frame = Frame.for_mesh(mesh)
     ref = _normalized_reference(reference, mesh, frame)
     size_warning = None
@@ -221,13 +228,7 @@ def optimize(
     if not problem.terms:
         raise OptimizationError("no energy terms with a positive weight")
     problem.setup()
-    sd = reg.get("solver", solver)
     m0 = _metrics(metrics_mod, problem.mesh, ref, frame)  # before the solve: reuses the terms' first queries
-    try:
-        with blaming("solver", sd.name, "solver"):
-            slv = sd.factory(**dict(solver_options or {}))
-    except TypeError as exc:  # an option the solver does not take (a third-party bug is a PluginError)
-        raise OptimizationError(f"solver {sd.name!r}: {exc}") from exc
     with blaming("solver", sd.name, "solver"):
         outcome = slv.solve(problem, iterations=iterations, tolerance=tolerance,
                             step_tolerance=step_tolerance, callback=callback, verbose=verbose)
