@@ -672,6 +672,13 @@ def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = N
 
     if anchor is not None and not isinstance(anchor, dict):
         raise ConfigError(f"anchor must be None or a dict of tangential-anchor options, got {anchor!r}")
+    for key, flag in (("ring", ring), ("euclidean", euclidean)):
+        if not isinstance(flag, (bool, np.bool_)):
+            raise ConfigError(f"{key} must be true or false, got {flag!r}")
+    if element is not None and (isinstance(element, (bool, np.bool_)) or not isinstance(element, (int, np.integer))):
+        raise ConfigError(f"element must be an element index (a whole number), got {element!r}")
+    if tile_type is not None and not isinstance(tile_type, str):
+        raise ConfigError(f"tile_type must be a tile type name, got {tile_type!r}")
     anchor = None if anchor is None else dict(anchor)
     gen = generator(kind)
     name = gen.name

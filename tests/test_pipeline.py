@@ -328,3 +328,11 @@ def test_optimizer_errors_of_a_run_name_the_config_and_its_section(inputs, optio
         run(path)
     assert str(exc.value) == f"{path}: {problem}"
     assert not (inputs / "job-out" / "job.obj").exists()
+
+
+def test_a_symmetry_option_of_the_wrong_type_names_the_config(inputs):
+    # before: ring = 3 was taken as true
+    path = write(inputs, GOOD.replace("[optimize]", '[symmetry]\nkind = "face"\noptions = { ring = 3 }\n\n[optimize]'))
+    with pytest.raises(polypat.PolypatError) as exc:
+        run(path)
+    assert str(exc.value) == f"{path}: symmetry: ring must be true or false, got 3"
