@@ -540,8 +540,10 @@ def test_remeshed_hex_dominant_cap(remeshed_cap, op):
     for base in (hexes, tri):
         for boundary in ("complete", "close"):
             if op == "ambo" and boundary == "complete" and has_ears(base):
-                with pytest.raises(PatternError, match="pieces"):
+                with pytest.raises(PatternError, match="pieces") as exc:
                     generate(base, op, boundary=boundary)
+                # the remedy for every entry point (it named only the Python keyword)
+                assert "polypat pattern --boundary close" in str(exc.value)
                 continue
             out = generate(base, op, boundary=boundary)
             assert out.validate().ok and out.n_components == 1

@@ -116,6 +116,11 @@ def per_face(topo: Topology, value: Any, default: Callable[[int], Any], name: st
     return out, used
 
 
+#: how a user closes the boundary tiles, for every entry point (API keyword, CLI flag, config key)
+CLOSE_HINT = ("closing the partial boundary tiles avoids this (boundary='close'; polypat pattern --boundary close; "
+              "[pattern] boundary = \"close\" in a config)")
+
+
 # ------------------------------------------------------------------ builder
 class PatternBuilder:
     """Collects vertex and tile groups and assembles the tagged pattern mesh."""
@@ -192,7 +197,7 @@ class PatternBuilder:
         topo = self.topo
         if not self._f:
             raise PatternError(f"{self.operator} makes no complete tile from this base mesh "
-                               "(too few interior elements); use boundary='close'")
+                               f"(too few interior elements); {CLOSE_HINT}")
         P = np.concatenate([g[0] for g in self._v])
         vk = np.concatenate([g[1] for g in self._v])
         vi = np.concatenate([g[2] for g in self._v])
@@ -226,12 +231,12 @@ class PatternBuilder:
             mesh.metadata["pinched_vertices_split"] = n_split
             report = mesh.validate()
         if not report.ok:
-            hint = "; boundary='close' avoids this" if self.omitted else ""
+            hint = f"; {CLOSE_HINT}" if self.omitted else ""
             raise PatternError(f"{self.operator} would give an invalid mesh ({report.summary()}){hint}")
         if topo.n_components == 1 and mesh.n_components > 1:
             raise PatternError(f"{self.operator} with complete tiles only would split this base into "
                                f"{mesh.n_components} pieces (tiles that touch the rest only at a corner); "
-                               "use boundary='close'")
+                               f"{CLOSE_HINT}")
         return mesh
 
 
