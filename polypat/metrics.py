@@ -50,7 +50,7 @@ from .vectors import cross3, smallest_eigenvectors
 FAR_REFERENCE = 5.0
 
 __all__ = ["Metrics", "compute", "planarity", "pca_planes", "symmetry_defect", "corner_areas", "polygon_crossings",
-           "self_intersections"]
+           "self_intersections", "shape_change", "curvature_ratio"]
 
 
 @dataclass
@@ -247,6 +247,106 @@ def symmetry_defect(mesh: PolyMesh, vertices: np.ndarray | None = None, *, norma
         mel = _mean_edge(mesh, V)
         out = out / mel if mel > 0 else out
     return out
+
+
+def _polygons_by_degree(mesh: PolyMesh):
+    """``(face ids, (m, k) corner indices)`` of the faces of each degree ``k >= 3``."""
+    for k in np.unique(mesh.face_counts):
+        if k >= 3:
+            yield np.flatnonzero(mesh.face_counts == k), mesh.faces_of_degree(int(k))
+
+
+def _face_frames(P: np.ndarray):
+    """2D coordinates (m, k, 2) of the faces' corners ``P`` (m, k, 3) in their least-squares planes,
+    about their mean, and the planes' unit axes (m, 3) ``u`` (toward the first corner), ``v``."""
+    D = P - P.mean(axis=1, keepdims=True)
+    n = smallest_eigenvectors(np.matmul(D.transpose(0, 2, 1), D))
+    u = D[:, 0] - np.einsum("ij,ij->i", D[:, 0], n)[:, None] * n
+    u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-300)
+    v = cross3(n, u)
+    return np.stack([np.einsum("mkj,mj->mk", D, u), np.einsum("mkj,mj->mk", D, v)], axis=2), u, v
+
+
+def shape_change(before: PolyMesh, vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """How each face's shape changed from ``before`` to ``vertices`` (same topology).
+
+    The best 2D affine map from the face in ``before`` onto the face with ``vertices``, each in its
+    least-squares plane. The paper's regular tiles change by affine maps only (section 3: images by
+    the surface's Dupin indicatrix), so the map says what planarity and closeness do not show.
+
+    Returns
+    -------
+    stretch : (F,) array
+        Ratio of the map's singular values (1: the same shape up to scale; 3: three times longer
+        one way than the other, relative to the input face). inf for a collapsed face.
+    residual : (F,) array
+        The part of the change no affine map explains, relative to the face's size (0 for
+        triangles; a regular hexagon turned into a three-pointed star is about 0.3).
+    """
+    V0, V1 = before.vertices, np.asarray(vertices, dtype=float)
+    stretch = np.ones(before.n_faces)
+    residual = np.zeros(before.n_faces)
+    for sel, F in _polygons_by_degree(before):
+        P0 = _face_frames(V0[F])[0]
+        P1 = _face_frames(V1[F])[0]
+        G = np.matmul(P0.transpose(0, 2, 1), P0)  # (m, 2, 2)
+        det = G[:, 0, 0] * G[:, 1, 1] - G[:, 0, 1] ** 2
+        ok = det > 1e-24 * np.maximum(G[:, 0, 0] + G[:, 1, 1], 1e-300) ** 2
+        Ginv = np.stack([np.stack([G[:, 1, 1], -G[:, 0, 1]], 1), np.stack([-G[:, 1, 0], G[:, 0, 0]], 1)], 1)
+        Ginv /= np.where(ok, det, 1.0)[:, None, None]
+        A = np.matmul(Ginv, np.matmul(P0.transpose(0, 2, 1), P1))  # P0 A ~ P1
+        fro2 = np.einsum("mij,mij->m", A, A)
+        dA = np.abs(A[:, 0, 0] * A[:, 1, 1] - A[:, 0, 1] * A[:, 1, 0])
+        disc = np.sqrt(np.maximum(fro2 * fro2 - 4 * dA * dA, 0.0))
+        s1, s2 = np.sqrt((fro2 + disc) / 2), np.sqrt(np.maximum((fro2 - disc) / 2, 0.0))
+        st = np.where(s2 > 1e-12 * np.maximum(s1, 1e-300), s1 / np.maximum(s2, 1e-300), np.inf)
+        size = np.sqrt(np.einsum("mkj,mkj->m", P1, P1))
+        res = np.linalg.norm((np.matmul(P0, A) - P1).reshape(len(sel), -1), axis=1) / np.maximum(size, 1e-300)
+        stretch[sel] = np.where(ok, st, np.inf)
+        residual[sel] = np.where(ok, res, 0.0)
+    return stretch, residual
+
+
+def curvature_ratio(mesh: PolyMesh, normals: np.ndarray, vertices: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Principal curvatures of a surface at the faces' scale, from its unit ``normals`` at the
+    face corners (e.g. the reference's at the vertices' closest points).
+
+    Per face the symmetric 2x2 shape operator that best maps the corners' offsets (in the face's
+    least-squares plane) to their normals' offsets, by least squares.
+
+    Returns
+    -------
+    ratio : (F,) array
+        ``|k_small| / |k_large|`` (0 where the surface is developable: cylinders, cones; 1 where
+        umbilic); NaN for faces with fewer than 3 corners or on a flat surface.
+    k_large : (F,) array
+        ``|k_large|`` in 1 / the units of ``vertices``.
+    """
+    V = mesh.vertices if vertices is None else np.asarray(vertices, dtype=float)
+    N = np.asarray(normals, dtype=float)
+    ratio = np.full(mesh.n_faces, np.nan)
+    big = np.zeros(mesh.n_faces)
+    for sel, F in _polygons_by_degree(mesh):
+        P, u, w = _face_frames(V[F])
+        Nn = N[F] - N[F].mean(axis=1, keepdims=True)
+        du, dv = np.einsum("mkj,mj->mk", Nn, u), np.einsum("mkj,mj->mk", Nn, w)
+        x, y = P[:, :, 0], P[:, :, 1]
+        sxx, sxy, syy = (x * x).sum(1), (x * y).sum(1), (y * y).sum(1)
+        M = np.zeros((len(sel), 3, 3))
+        M[:, 0, 0], M[:, 0, 1], M[:, 1, 0] = sxx, sxy, sxy
+        M[:, 1, 1], M[:, 1, 2], M[:, 2, 1], M[:, 2, 2] = sxx + syy, sxy, sxy, syy
+        rhs = -np.stack([(du * x).sum(1), (du * y).sum(1) + (dv * x).sum(1), (dv * y).sum(1)], axis=1)
+        good = np.abs(np.linalg.det(M)) > 1e-30
+        abc = np.zeros((len(sel), 3))
+        if good.any():
+            abc[good] = np.linalg.solve(M[good], rhs[good][:, :, None])[:, :, 0]
+        a, b, c = abc.T
+        h, r = (a + c) / 2, np.sqrt(((a - c) / 2) ** 2 + b * b)
+        k1, k2 = np.abs(h + r), np.abs(h - r)
+        lo, hi = np.minimum(k1, k2), np.maximum(k1, k2)
+        big[sel] = hi
+        ratio[sel] = np.where(good & (hi > 0), lo / np.maximum(hi, 1e-300), np.nan)
+    return ratio, big
 
 
 def _mean_edge(mesh: PolyMesh, V: np.ndarray) -> float:

@@ -158,3 +158,44 @@ def test_cross3_matches_numpy_and_perpendicular_frames_are_orthonormal():
     for u, v in ((t1, d), (t2, d), (t1, t2)):
         assert np.abs(np.einsum("ij,ij->i", u, v)).max() < 1e-12
     assert np.allclose(np.linalg.norm(t1, axis=1), 1.0) and np.allclose(np.linalg.norm(t2, axis=1), 1.0)
+
+
+def test_shape_change_known_answers():
+    from polypat.metrics import shape_change
+
+    m = lattice.planar("hex", 4, 4)
+    X = m.vertices
+    st, res = shape_change(m, X @ np.diag([3.0, 1.0, 1.0]))  # an affine stretch: 3:1, nothing beyond it
+    np.testing.assert_allclose(st, 3.0, rtol=1e-9)
+    assert res.max() < 1e-12
+    Q = np.linalg.qr(np.random.default_rng(2).normal(size=(3, 3)))[0]  # a similarity in space, mirrored or not
+    st, res = shape_change(m, 2.5 * X @ Q.T + [1.0, -2.0, 0.5])
+    np.testing.assert_allclose(st, 1.0, rtol=1e-6)
+    assert res.max() < 1e-12
+    V = X.copy()
+    first = m.faces_of_degree(6)[:, 0]
+    V[first] += [0.3, 0.1, 0.0]  # one corner of each hexagon moved: no affine map explains it
+    st, res = shape_change(m, V)
+    moved = np.isin(np.arange(m.n_faces), np.flatnonzero(np.isin(m.faces_of_degree(6), first).any(axis=1)))
+    assert np.all(res[moved] > 0.05) and np.all(np.isfinite(st))
+    tri = lattice.planar("tri", 3, 3)  # any triangle is an affine image of any other
+    assert shape_change(tri, tri.vertices + np.random.default_rng(3).normal(0, 0.1, tri.vertices.shape))[1].max() < 1e-9
+
+
+def test_curvature_ratio_on_a_cylinder_and_a_sphere():
+    from polypat.metrics import curvature_ratio
+
+    m = lattice.planar("quad", 5, 5)
+    x, y = m.vertices[:, 0], m.vertices[:, 1]
+    R = 10.0
+    z = R - np.sqrt(R * R - x * x)  # a circular cylinder along y
+    N = np.c_[-x, np.zeros_like(x), R - z] / R
+    ratio, k = curvature_ratio(m, N, np.c_[x, y, z])
+    assert ratio.max() < 1e-9
+    np.testing.assert_allclose(k, 1 / R, rtol=0.02)
+    r2 = x * x + y * y
+    z = R - np.sqrt(R * R - r2)  # a sphere
+    N = np.c_[-x, -y, R - z] / R
+    ratio, k = curvature_ratio(m, N, np.c_[x, y, z])
+    assert ratio.min() > 0.95
+    np.testing.assert_allclose(k, 1 / R, rtol=0.05)

@@ -625,3 +625,21 @@ def test_solver_options_are_checked_before_any_work(options, problem):
     assert str(exc.value) == problem
     optimize(m, lifted(lattice.planar("quad", 3, 3), "mixed", grid=20)[1], iterations=1,
              solver_options={"settle_iterations": None, "patience": 2, "max_step": 1})
+
+
+def test_stretched_tiles_on_a_developable_surface_are_named():
+    # a hexagon pattern planar on a parabolic cylinder: the faces stretch along the rulings, which
+    # planarity and closeness do not show (before: converged, only the central-symmetry warning)
+    from _surfaces import height_grid
+
+    m = lattice.planar("hex", 5, 5)
+    R = float(np.abs(m.vertices[:, :2]).max())
+    for f, developable in ((lambda x, y: 0.25 * x * x / R, True), (lambda x, y: 0.25 * (x * x + y * y) / R, False)):
+        res = optimize(lattice.lift(m, f), height_grid(f, 1.3 * R, 60), iterations=60)
+        s = res.metrics.summary
+        shape = [w for w in res.warnings if w.startswith("the tiles changed shape")]
+        if developable:
+            assert res.converged and s["n_stretched"] >= 0.05 * m.n_faces
+            assert len(shape) == 1 and "stretched more than 3:1" in shape[0] and "nearly developable" in shape[0]
+        else:  # the rotational paraboloid: the lifted lattice is planar and stays put (section 3)
+            assert s["n_stretched"] == 0 and s["n_distorted"] == 0 and not shape and s["stretch_p90"] < 1.01

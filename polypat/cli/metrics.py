@@ -73,6 +73,10 @@ def format_summary(s: dict) -> str:
     if "area_change_cv" in s:
         lines.append(f"face areas     x{s['area_change_p10']:.2f} .. x{s['area_change_p90']:.2f} of the input "
                      f"(10-90 %), CV {s['area_change_cv']:.2f}")
+    if s.get("n_stretched") is not None:
+        top = "" if s.get("stretch_p90") is None else f" (90 % within {s['stretch_p90']:.2f}:1)"
+        lines.append(f"tile shapes    {s['n_stretched']} stretched > 3:1{top}; {s['n_distorted']} changed by > 25 % "
+                     f"of their size beyond an affine map (90 % within {s['shape_residual_p90']:.2f})")
     if s.get("symmetry_max") is not None:
         lines.append(f"symmetry       max {s['symmetry_max']:.3e}  mean {s['symmetry_mean']:.3e}")
     return "\n".join(lines)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import time
+from dataclasses import dataclass
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
@@ -245,6 +246,8 @@ def optimize(
     flips_vs_input = int(np.count_nonzero(np.einsum("ij,ij->i", out_mesh.face_normals, mesh.face_normals) < 0))
     m.summary["n_flipped_vs_input"] = flips_vs_input
     m.summary.update(_area_change(mesh, out_mesh))
+    shape = _shape_change(problem.mesh, problem.vertices_of(outcome.x), ref)
+    m.summary.update(shape.summary)
     out_mesh.face_data = dict(out_mesh.face_data)
     out_mesh.face_data["polypat:planarity"] = m.planarity.copy()
     out_mesh.metadata = dict(out_mesh.metadata)
@@ -268,6 +271,8 @@ def optimize(
                  for n in regularizers if not rows.get(n)]
     warnings += _layout_warnings(m0, m, mesh, out_mesh, names, any(rows.get(n) for n in regularizers),
                                  "boundary" in names)
+    if shape.warning:
+        warnings.append(shape.warning)
     fade = float(outcome.info.get("regularizer_fade", 1.0))
     if fade < 1.0:
         warnings.append(f"the regularizers ({', '.join(n for n in regularizers if rows.get(n))}) held the faces "
@@ -386,6 +391,69 @@ def _area_change(mesh, out_mesh) -> dict:
             "area_change_cv": float(r.std() / mean) if mean > 0 else 0.0}
 
 
+#: a face stretched more than this against its input shape (ratio of the singular values of the best
+#: affine map from the input face onto it) counts as stretched (:func:`polypat.metrics.shape_change`);
+#: the summary also counts the faces changed by more than ``DISTORTED`` of their size beyond any affine
+#: map (not a warning: under the paper's affine *symmetries* a tile may leave the affine images of its
+#: input, and the samples' good (4,8,8) and face-symmetric runs have 18-40 % of such faces)
+STRETCHED, DISTORTED = 3.0, 0.25
+#: the share of the faces stretched above which the result warns
+SHAPE_WARN = 0.05
+#: where the reference's smaller principal curvature (at the faces' scale) is below this fraction of
+#: the larger one it counts as nearly developable (a cylinder, a cone)
+DEVELOPABLE = 0.2
+#: ... unless it is this flat: the larger curvature times the mean edge
+FLAT = 0.02
+
+
+@dataclass
+class _ShapeChange:
+    summary: dict
+    warning: str | None
+
+
+def _shape_change(mesh: PolyMesh, V: np.ndarray, ref) -> _ShapeChange:
+    """Tiles stretched against their input shape, which planarity, closeness and the area ratios
+    do not show, and where. Measured on new references, converged and planar runs with the
+    defaults: a cylinder vault's (4,6,12) 68 % of the faces stretched > 3:1, up to 22:1 (hexagons at
+    0.17x their area, dodecagons turned rectangles), a cone's hexagons 25 %, all on the developable
+    surface; a dome's patterns at most 1 %; the coarse (4,6,12) sample on the 'six' surface 24 %
+    (dodecagons turned rectangles where the ring is nearly flat across). ``mesh`` and ``V`` in
+    the normalized frame (mean edge 1)."""
+    from ..metrics import curvature_ratio, shape_change
+
+    if not mesh.n_faces:
+        return _ShapeChange({}, None)
+    st, res = shape_change(mesh, V)
+    fin = st[np.isfinite(st)]
+    stretched = st > STRETCHED
+    summary = {"stretch_p90": float(np.percentile(fin, 90)) if len(fin) else None,
+               "stretch_max": float(st.max()) if len(fin) == len(st) else None,
+               "shape_residual_p90": float(np.percentile(res, 90)),
+               "shape_residual_max": float(res.max()),
+               "n_stretched": int(np.count_nonzero(stretched)),
+               "n_distorted": int(np.count_nonzero(res > DISTORTED))}
+    n = mesh.n_faces
+    if summary["n_stretched"] < 3 or summary["n_stretched"] <= SHAPE_WARN * n:
+        return _ShapeChange(summary, None)
+    top = "collapsed" if summary["stretch_max"] is None else f"{summary['stretch_max']:.3g}:1"
+    msg = (f"the tiles changed shape: {summary['n_stretched'] / n:.0%} of the faces are stretched more than "
+           f"{STRETCHED:g}:1 against their input shape (up to {top})")
+    if ref is not None:
+        ratio, k = curvature_ratio(mesh, ref.closest(V, exact=True).normals, V)
+        share = float(np.mean(((ratio < DEVELOPABLE) & (k > FLAT))[stretched]))
+        if share >= 0.5:
+            return _ShapeChange(summary, msg + (
+                f", {share:.0%} of them where the reference is nearly developable (one principal curvature below "
+                f"{DEVELOPABLE:g}x the other, as on a cylinder or cone): a plane meets such a surface in a long, "
+                "thin ellipse near it, so planar tiles there must stretch along the rulings; only quads with "
+                "edges along and across the rulings stay regular there"))
+    return _ShapeChange(summary, msg + (
+        "; where a base's edges cross the surface's conjugate directions planar tiles cannot keep their shape: "
+        "a base along the principal curvature directions keeps them (on a parametric surface polypat base "
+        "NAME --align curvature, for (4,8,8) --align diagonal)"))
+
+
 #: a tile kind whose median area changed this many times more than another kind's: the warning
 PROPORTION_CHANGE = 3.0
 _POLYGONS = {3: "triangles", 4: "quads", 5: "pentagons", 6: "hexagons", 7: "heptagons", 8: "octagons",
@@ -433,6 +501,9 @@ def _warnings(m, outcome, tolerance: float, flips_vs_input: int) -> list[str]:
         out.append(f"{flips_vs_input} faces flipped against the input pattern")
     if s["n_self_intersecting"]:
         out.append(f"{s['n_self_intersecting']} self-intersecting (folded) faces")
+    elif s.get("n_not_star_shaped"):  # simple, but no point sees every corner: reflex corners, pinched panels
+        out.append(f"{s['n_not_star_shaped']} faces are not star-shaped about their barycenter (simple but strongly "
+                   "non-convex panels, e.g. with reflex corners: check them before fabrication)")
     if s.get("closeness_max", 0.0) > 0.25:
         out.append(f"vertices far from the reference: closeness max {s['closeness_max']:.3f} mean edges")
     return out
