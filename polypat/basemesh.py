@@ -687,6 +687,66 @@ def dissolve_doublets(mesh: PolyMesh) -> PolyMesh:
         mesh = PolyMesh(mesh.vertices, keep + [merged], name=mesh.name).repaired()
 
 
+def _flipped(mesh: PolyMesh, ref) -> np.ndarray:
+    """Faces of ``mesh`` whose normal points against ``ref``'s normal at their centroid's closest point."""
+    if not mesh.n_faces:
+        return np.zeros(0, dtype=bool)
+    return np.einsum("ij,ij->i", mesh.face_normals, ref.closest(mesh.face_centroids, exact=True).normals) < 0
+
+
+def unfold(mesh: PolyMesh, surface: PolyMesh, *, rounds: int = 5) -> tuple[PolyMesh, dict]:
+    """Repair faces of a remeshed base that fold over (flipped against ``surface``).
+
+    Projecting a remesher's vertices onto the surface can fold a face (measured: a boundary sliver
+    of a field-aligned triangle base on a cylinder vault, 1 of 291 faces, inherited by every pattern
+    made from it). A flipped face with all its corners on the boundary is dropped when the mesh
+    stays valid without it; the free (interior) corners of the others move to the mean of their
+    neighbours, projected back onto the surface, for up to ``rounds`` rounds.
+
+    Returns
+    -------
+    (PolyMesh, dict)
+        The repaired mesh and ``{"flipped_faces": left over, "unfolded_faces": repaired,
+        "dropped_faces": removed}``.
+    """
+    from .reference import ReferenceSurface
+
+    ref = ReferenceSurface(surface)
+    bad = _flipped(mesh, ref)
+    info = {"flipped_faces": 0, "unfolded_faces": 0, "dropped_faces": 0}
+    n0 = int(bad.sum())
+    if not n0:
+        return mesh, info
+    boundary = mesh.boundary_vertex_mask
+    on_rim = np.array([boundary[f].all() for f in mesh.faces]) & bad
+    if on_rim.any():
+        trial = mesh.submesh(np.flatnonzero(~on_rim))
+        if trial.validate().ok and trial.n_components == mesh.n_components:
+            for key, data in (("polypat:source_vertex", trial.vertex_data), ("polypat:source_face", trial.face_data)):
+                data.pop(key, None)  # (submesh's bookkeeping; a base carries no such attribute)
+            trial.metadata = dict(mesh.metadata)
+            mesh, info["dropped_faces"] = trial, int(on_rim.sum())
+            bad = _flipped(mesh, ref)
+    A = mesh.adjacency_matrix
+    deg = np.asarray(A.sum(axis=1)).ravel()
+    for _ in range(rounds):
+        if not bad.any():
+            break
+        free = np.zeros(mesh.n_vertices, dtype=bool)
+        free[np.concatenate([mesh.faces[f] for f in np.flatnonzero(bad)])] = True
+        free &= ~mesh.boundary_vertex_mask & (deg > 0)
+        if not free.any():
+            break
+        V = mesh.vertices.copy()
+        V[free] = (A @ mesh.vertices)[free] / deg[free, None]
+        V[free] = ref.closest(V[free], exact=True).points
+        mesh = mesh.with_vertices(V)
+        bad = _flipped(mesh, ref)
+    info["flipped_faces"] = int(bad.sum())
+    info["unfolded_faces"] = n0 - info["dropped_faces"] - info["flipped_faces"]
+    return mesh, info
+
+
 def _clean(mesh: PolyMesh) -> PolyMesh:
     """Drop degenerate faces and unused vertices; make orientation consistent."""
     c = mesh.face_counts
@@ -814,6 +874,7 @@ def mesh_base(
         out = remesh_field_aligned(mesh, kind, L, pure=pure, align_to_boundaries=boundary_aligned)
     aligned = out.metadata.pop("boundary_aligned", None)
     tried = out.metadata.pop("boundary_alignment_singularities", None)
+    out, unfolded = unfold(out, mesh)
     out = out.with_vertices(out.vertices + offset).copy(name=f"{kind}_base")
     report = base_report(out, kind)
     report.update({"route": "mesh", "method": method, "target_edge_length": L})
@@ -821,10 +882,18 @@ def mesh_base(
         report["boundary_aligned"] = aligned
         if tried:
             report["boundary_alignment_singularities"] = tried
+    report.update(unfolded)
+    warnings = []
     big = int(np.count_nonzero(out.face_counts > 8))
     if method == "isotropic" and big and mesh.boundary_edge_mask.any():
-        report["warnings"] = [f"{big} faces of degree > 8 along the open boundary (isotropic remeshing keeps "
-                              "every boundary vertex of the input); method 'field-aligned' avoids them"]
+        warnings.append(f"{big} faces of degree > 8 along the open boundary (isotropic remeshing keeps "
+                        "every boundary vertex of the input); method 'field-aligned' avoids them")
+    if unfolded["flipped_faces"]:
+        warnings.append(f"{unfolded['flipped_faces']} faces are folded over (flipped against the surface) and "
+                        "could not be repaired; every pattern made from this base inherits them: ask for "
+                        "another edge length or face count")
+    if warnings:
+        report["warnings"] = warnings
     from .io.usd import frame_metadata
 
     # written in the reference's units and up axis

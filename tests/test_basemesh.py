@@ -408,3 +408,33 @@ def test_boundary_alignment_is_refused_where_it_means_nothing():
         basemesh.mesh_base(roof, "hex", boundary_aligned="yes")
     with pytest.raises(ConfigError, match="field-aligned"):
         basemesh.mesh_base(roof, "tri", method="isotropic", boundary_aligned=True)
+
+
+def test_unfold_drops_a_folded_boundary_sliver_and_smooths_an_interior_fold():
+    from polypat.basemesh import _flipped, unfold
+    from polypat.reference import ReferenceSurface
+
+    surface = lattice.lift(lattice.planar("tri", 12, 12), lambda x, y: 0.02 * (x * x + y * y))
+    base = lattice.lift(lattice.planar("tri", 5, 5), lambda x, y: 0.02 * (x * x + y * y))
+    ref = ReferenceSurface(surface)
+    assert not _flipped(base, ref).any()
+    # an interior vertex pushed across its neighbours: its fan folds
+    inner = int(np.flatnonzero(~base.boundary_vertex_mask)[0])
+    nb = base.vertex_neighbors(inner)
+    V = base.vertices.copy()
+    V[inner] += 1.6 * (base.vertices[nb[0]] - base.vertices[inner])
+    folded = base.with_vertices(V)
+    assert _flipped(folded, ref).any()
+    fixed, info = unfold(folded, surface)
+    assert not _flipped(fixed, ref).any() and info["flipped_faces"] == 0 and info["unfolded_faces"] > 0
+    assert fixed.n_faces == base.n_faces and np.array_equal(fixed.face_indices, base.face_indices)
+    # a boundary ear (all corners on the boundary) reversed: dropped, the rest kept as it was
+    ear = next(f for f in range(base.n_faces) if base.boundary_vertex_mask[base.faces[f]].all())
+    faces = [list(map(int, f)) for f in base.faces]
+    faces[ear] = faces[ear][::-1]
+    from polypat import PolyMesh
+
+    reversed_ear = PolyMesh(base.vertices, faces)
+    fixed, info = unfold(reversed_ear, surface)
+    assert info == {"flipped_faces": 0, "unfolded_faces": 0, "dropped_faces": 1}
+    assert fixed.n_faces == base.n_faces - 1 and fixed.validate().ok and not fixed.vertex_data

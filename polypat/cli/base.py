@@ -100,7 +100,14 @@ def summary_line(report: dict) -> str:
     return (f"{report['kind']} base: {report['faces']} faces, {report['vertices']} vertices, "
             f"edge length mean {report['edge_length_mean']:.4g} CV {report['edge_length_cv']:.3f}, "
             f"singularities {s['total']} ({s['faces']} faces, {s['vertices']} vertices)"
-            + _boundary_note(report))
+            + _boundary_note(report) + _fold_note(report))
+
+
+def _fold_note(report: dict) -> str:
+    """Folded faces of the remesher's output that were repaired (see :func:`polypat.basemesh.unfold`)."""
+    done = [f"{n} {what}" for n, what in ((report.get("dropped_faces", 0), "folded boundary faces dropped"),
+                                          (report.get("unfolded_faces", 0), "folded faces smoothed out")) if n]
+    return f"; {', '.join(done)}" if done else ""
 
 
 def _boundary_note(report: dict) -> str:
