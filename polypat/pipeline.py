@@ -740,7 +740,7 @@ def _render(mesh: PolyMesh, path: Path, cfg: PipelineConfig, reference) -> None:
     r = cfg.section("output").get("render", {})
     color = r.get("color", "planarity")
     render(mesh, path, color=color, view=r.get("view", "iso"), size=tuple(r.get("size", (800, 600))),
-           reference=reference if color == "closeness" else None, title=cfg.name)
+           reference=reference if color == "closeness" else None, title=cfg.name, up=r.get("up", "z"))
 
 
 def main_progress(prefix: str = "polypat") -> Progress:

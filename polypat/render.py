@@ -313,13 +313,28 @@ def _camera(mesh: PolyMesh, view: str, width: int, height: int) -> _Camera:
     return _Camera(center, back, right, up, scale, width, height)
 
 
-def project(mesh: PolyMesh, points, *, view: str = "iso", viewport: Sequence[int]) -> np.ndarray:
+#: the ``up=`` choices: the axis that points up in the mesh's coordinates
+UP_AXES = ("z", "y")
+
+
+def _z_up(points, up: str) -> np.ndarray:
+    """``points`` in Z-up coordinates: a Y-up mesh (x, y, z) is seen as (x, -z, y)."""
+    P = np.asarray(points, dtype=np.float64)
+    if up == "z":
+        return P
+    if up == "y":
+        return np.stack([P[..., 0], -P[..., 2], P[..., 1]], axis=-1)
+    raise PolypatError(f"unknown up axis {up!r}; choose one of {', '.join(UP_AXES)}")
+
+
+def project(mesh: PolyMesh, points, *, view: str = "iso", viewport: Sequence[int], up: str = "z") -> np.ndarray:
     """Pixel coordinates (x right, y down, pixel centres at .5) of world ``points`` in the
     mesh viewport of a :func:`render` (``image.info["polypat:viewport"]`` gives its
-    offset and size)."""
+    offset and size; ``up`` as given to it)."""
     w, h = (int(v) for v in viewport)
+    mesh = mesh if up == "z" else mesh.with_vertices(_z_up(mesh.vertices, up))
     cam = _camera(mesh, view, w, h)
-    X = np.asarray(points, dtype=np.float64) - cam.center
+    X = _z_up(points, up) - cam.center
     return np.stack([X @ cam.right / cam.scale + w / 2, h / 2 - X @ cam.up / cam.scale], axis=-1)
 
 
@@ -554,7 +569,7 @@ def render(mesh: PolyMesh, path=None, *, color: str = "planarity", view: str = "
            size: Sequence[int] = (800, 600), reference=None, values=None,
            title: str | None = None, vmin: float | None = None, vmax: float | None = None,
            shading: str = "lambert", edges: bool = True, supersample: int = 2,
-           legend: bool = True):
+           legend: bool = True, up: str = "z"):
     """Render a mesh to an image (and optionally a PNG file).
 
     Parameters
@@ -569,7 +584,11 @@ def render(mesh: PolyMesh, path=None, *, color: str = "planarity", view: str = "
         ``'strips'`` (``polypat:strip``), ``'symmetry'`` (``polypat:symmetry``)
         or ``'none'``.
     view : str
-        ``'iso'``, ``'top'``, ``'front'`` or ``'side'`` (Z is up).
+        ``'iso'``, ``'top'``, ``'front'`` or ``'side'``, about the ``up`` axis.
+    up : {'z', 'y'}
+        Which axis of the mesh's coordinates points up (default Z, polypat's convention: Y-up USD
+        stages and glTF files are turned to Z-up when read; OBJ, PLY, OFF and STL carry no up
+        axis, so a Y-up model from those renders on its side without ``up='y'``).
     size : (int, int)
         Width and height in pixels.
     reference : optional
@@ -611,12 +630,13 @@ def render(mesh: PolyMesh, path=None, *, color: str = "planarity", view: str = "
     if shading not in ("lambert", "flat"):
         raise PolypatError(f"unknown shading {shading!r}; choose lambert or flat")
     ss = max(1, int(supersample))
+    seen = mesh if up == "z" else mesh.with_vertices(_z_up(mesh.vertices, up))  # (checks ``up``)
     colors, scale = face_colors(mesh, color, reference=reference, values=values, vmin=vmin, vmax=vmax)
 
     lay = _layout(W, H, scale, title, legend)
     header_h = lay.header_h
     vw, vh = W - lay.panel_w, H - header_h
-    fid, shade = _trace(mesh, view, vw * ss, vh * ss)
+    fid, shade = _trace(seen, view, vw * ss, vh * ss)
 
     hit = fid >= 0
     rgb = np.broadcast_to(_BACKGROUND, fid.shape + (3,)).copy()

@@ -281,3 +281,18 @@ def test_non_convex_panel_is_drawn_inside_its_outline():
     fan_area = 0.5 * np.abs((A[:, 1, 0] - A[:, 0, 0]) * (A[:, 2, 1] - A[:, 0, 1])
                             - (A[:, 1, 1] - A[:, 0, 1]) * (A[:, 2, 0] - A[:, 0, 0])).sum()
     assert fan_area > 1.2 * area
+
+
+def test_a_y_up_mesh_renders_upright_with_up_y():
+    # OBJ, PLY, OFF and STL carry no up axis: a Y-up model rendered as Z-up lies on its side
+    mesh = bumpy_quads()
+    X = mesh.vertices
+    y_up = mesh.with_vertices(np.c_[X[:, 0], X[:, 2], -X[:, 1]])  # the same model, Y up
+    kw = dict(size=(160, 120), title="t")
+    upright = png_bytes(render(mesh, None, **kw))
+    assert png_bytes(render(y_up, None, up="y", **kw)) == upright
+    assert png_bytes(render(y_up, None, **kw)) != upright
+    P = project(y_up, y_up.vertices[:3], viewport=(160, 100), up="y")
+    np.testing.assert_allclose(P, project(mesh, X[:3], viewport=(160, 100)))
+    with pytest.raises(PolypatError, match="unknown up axis 'x'"):
+        render(mesh, None, up="x", **kw)

@@ -31,7 +31,7 @@ def parse_size(text: str) -> tuple[int, int]:
 
 
 def register(subparsers) -> None:
-    from ..render import COLOR_MODES, VIEWS
+    from ..render import COLOR_MODES, UP_AXES, VIEWS
     from . import add_json_flag, add_name_option, add_reference_options
 
     p = subparsers.add_parser("render", help=HELP, description=DESCRIPTION, epilog=EPILOG,
@@ -41,6 +41,9 @@ def register(subparsers) -> None:
     p.add_argument("--color", default="planarity", choices=COLOR_MODES,
                    help="what the face colours show (default: planarity)")
     p.add_argument("--view", default="iso", choices=list(VIEWS), help="camera direction (default: iso)")
+    p.add_argument("--up", default="z", choices=list(UP_AXES),
+                   help="the mesh's up axis (default z; Y-up USD and glTF are turned to Z-up when read, but "
+                        "OBJ, PLY, OFF and STL carry none: give y for a Y-up model from those)")
     p.add_argument("--size", default=(800, 600), type=parse_size, metavar="WxH",
                    help="image size in pixels (default: 800x600)")
     add_reference_options(p, "reference surface mesh (needed for --color closeness)")
@@ -64,10 +67,10 @@ def run(args) -> int:
         raise PolypatError("--color closeness needs --reference REF")
     title = args.title if args.title is not None else Path(args.mesh).name
     img = render(mesh, args.output, color=args.color, view=args.view, size=args.size,
-                 reference=reference, title=title)
+                 reference=reference, title=title, up=args.up)
     scale = img.info["polypat:scale"]
     info = {"output": str(args.output), "size": list(args.size), "color": args.color,
-            "view": args.view, "merit": scale.merit, "vmin": scale.vmin, "vmax": scale.vmax}
+            "view": args.view, "up": args.up, "merit": scale.merit, "vmin": scale.vmin, "vmax": scale.vmax}
     if args.json:
         from . import print_json
 
