@@ -566,7 +566,7 @@ def remesh_isotropic(mesh: PolyMesh, edge_length: float, *, iterations: int = 10
 
 def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
                          pure: bool = False, seed_deterministic: bool = True,
-                         align_to_boundaries: bool | None = None) -> PolyMesh:
+                         align_to_boundaries: bool | None = None, curvature: bool = False) -> PolyMesh:
     """Field-aligned remeshing with Instant Meshes (``pyinstantmeshes.remesh_file``).
 
     ``quad``: 4-RoSy / 4-PoSy, quad-dominant (``pure=True``: quads only);
@@ -584,6 +584,20 @@ def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
     ``metadata['boundary_aligned']`` says which was kept and, when both ran,
     ``metadata['boundary_alignment_singularities']`` the singularity count of each (``aligned``,
     ``not_aligned``); :func:`mesh_base` moves both into its report.
+
+    ``curvature`` (quad only): also run Instant Meshes' *extrinsic* field smoothing, which follows
+    the surface's principal curvature directions where they are distinct, and keep the version
+    whose edges lie closest to them (:func:`principal_alignment`; ties: fewer singularities).
+    Measured at 300 faces, median angle of the edges to the principal directions, intrinsic /
+    extrinsic: cylinder vault 33.7 / 0.0 degrees, torus 17.3 / 5.2, wavy facade 29.6 / 11.8,
+    hyperbolic paraboloid 15.8 / 12.4, cone 20.2 / 23.5 (there the intrinsic one is kept). On the
+    vault, a (4,4,4,4) pattern from the aligned base was planar from the start (closeness max 0.002
+    mean edges, no face stretched) against closeness 0.15 and 17 % of the faces stretched > 3:1.
+    ``metadata['principal_alignment']`` gives the kept and the tried versions' angles. The closest
+    version is kept even with more singularities (a 270-degree cone canopy: 2.9 degrees and 54
+    singularities against 20.2 and none; its (4,4,4,4) ended with 4 % of the faces stretched > 3:1
+    and closeness max 0.011 against 27 % and 0.023), unless another is within
+    :data:`ALIGNMENT_SLACK` degrees of it.
     """
     _check_kind(kind)
     pim = _need("pyinstantmeshes", "field-aligned remeshing")
@@ -596,36 +610,92 @@ def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
         choices = (True, False) if open_mesh else (False,)
     else:
         choices = (bool(align_to_boundaries) and open_mesh,)
-    best, tried = None, {}
+    if curvature and kind != "quad":
+        raise ConfigError("curvature alignment on a mesh makes quad bases (a 4-fold field can follow both "
+                          "principal directions); ask for kind 'quad'")
+    directions = principal_directions(mesh) if curvature else None
+    candidates, tried, angles = [], {}, {}
     with tempfile.TemporaryDirectory(prefix="polypat-im-") as tmp:
         src = Path(tmp) / "in.obj"
         save(src, PolyMesh(mesh.vertices, tris))
-        for align in choices:
-            out = _instant_meshes(pim, src, Path(tmp), kind, edge_length, L, rosy, posy,
-                                  pure=bool(pure and kind == "quad"), align=align,
-                                  deterministic=bool(seed_deterministic))
-            out = _field_aligned_base(out, kind, mesh)
-            count = singularities(out, kind)["total"]
-            tried["aligned" if align else "not_aligned"] = count
-            if best is None or count < best[0]:
-                best = (count, out, align)
-    _, out, align = best
+        for extrinsic in ((False, True) if curvature else (False,)):
+            for align in choices:
+                out = _instant_meshes(pim, src, Path(tmp), kind, edge_length, L, rosy, posy,
+                                      pure=bool(pure and kind == "quad"), align=align,
+                                      deterministic=bool(seed_deterministic), extrinsic=extrinsic)
+                out = _field_aligned_base(out, kind, mesh)
+                count = singularities(out, kind)["total"]
+                if not extrinsic:
+                    tried["aligned" if align else "not_aligned"] = count
+                angle = None
+                if directions is not None:
+                    angle = principal_alignment(out, directions)
+                    angles[f"{'extrinsic' if extrinsic else 'intrinsic'}, boundary {'aligned' if align else 'free'}"] = angle
+                candidates.append((np.inf if angle is None else angle, count, out, align, extrinsic))
+    # the best aligned version; within ALIGNMENT_SLACK degrees of it, the one with fewest singularities
+    # (without curvature alignment every angle is inf: fewest singularities, ties the first tried)
+    closest = min(c[0] for c in candidates)
+    _, _, out, align, extrinsic = min((c for c in candidates if c[0] <= closest + ALIGNMENT_SLACK),
+                                      key=lambda c: c[1])
     out.metadata["boundary_aligned"] = align
     if len(tried) > 1:
         out.metadata["boundary_alignment_singularities"] = tried
+    if directions is not None:
+        out.metadata["principal_alignment"] = {"kept": principal_alignment(out, directions),
+                                               "field": "extrinsic" if extrinsic else "intrinsic", "tried": angles}
     return out
 
 
+#: curvature-aligned mesh bases: versions this many degrees (median) farther from the principal
+#: directions than the closest one still win on fewer singularities
+ALIGNMENT_SLACK = 2.0
+
+
+def principal_directions(mesh: PolyMesh):
+    """Per-vertex principal directions of a triangle mesh (libigl's quadric fit) and where they are
+    distinct: ``(vertices, d1, d2, distinct)``, ``distinct`` where ``|k1 - k2|`` exceeds a fifth
+    of the larger ``|k|`` and the surface is not flat at its own scale."""
+    import igl
+
+    tris, _ = mesh.triangulate()
+    V = np.ascontiguousarray(mesh.vertices, dtype=np.float64)
+    d1, d2, k1, k2, _ = igl.principal_curvature(V, np.ascontiguousarray(tris, dtype=np.int64))
+    big = np.maximum(np.abs(k1), np.abs(k2))
+    scale = float(np.linalg.norm(np.ptp(V, axis=0))) or 1.0
+    distinct = (np.abs(k1 - k2) > 0.2 * big) & (big * scale > 1e-3)
+    return V, np.asarray(d1), np.asarray(d2), distinct
+
+
+def principal_alignment(base: PolyMesh, directions) -> float | None:
+    """Median angle (degrees, 0-45) of ``base``'s edges to the nearest principal direction of the
+    surface (``directions`` from :func:`principal_directions`), over the edges where those are
+    distinct; None if they are nowhere distinct (a sphere, a plane). 22.5 is no alignment at all."""
+    from scipy.spatial import cKDTree
+
+    V, d1, d2, distinct = directions
+    if not base.n_edges or not distinct.any():
+        return None
+    E, P = base.edges, base.vertices
+    _, idx = cKDTree(V).query(0.5 * (P[E[:, 0]] + P[E[:, 1]]))
+    keep = distinct[idx]
+    if not keep.any():
+        return None
+    e = (P[E[:, 1]] - P[E[:, 0]])[keep]
+    a = np.degrees(np.arctan2(np.einsum("ij,ij->i", e, d2[idx[keep]]), np.einsum("ij,ij->i", e, d1[idx[keep]]))) % 90.0
+    return float(np.median(np.minimum(a, 90.0 - a)))
+
+
 def _instant_meshes(pim, src: Path, tmp: Path, kind: str, edge_length: float, L: float, rosy: int,
-                    posy: int, *, pure: bool, align: bool, deterministic: bool) -> PolyMesh:
+                    posy: int, *, pure: bool, align: bool, deterministic: bool, extrinsic: bool = False) -> PolyMesh:
     """One Instant Meshes run on ``src`` (retried at nearby lengths while its mesh is not manifold)."""
     from .io import load
 
     for f in _RETRY_LENGTHS:  # Instant Meshes now and then leaves a non-manifold spot: retry nearby
-        dst = tmp / f"out{f:g}-{int(align)}.obj"
+        dst = tmp / f"out{f:g}-{int(align)}{int(extrinsic)}.obj"
         with _quiet_fds():
             pim.remesh_file(str(src), str(dst), target_edge_length=float(L * f), rosy=rosy, posy=posy,
-                            pure_quad=pure, align_to_boundaries=align, deterministic=deterministic)
+                            pure_quad=pure, align_to_boundaries=align, deterministic=deterministic,
+                            extrinsic=extrinsic)
         if not dst.exists() or dst.stat().st_size == 0:
             raise MeshError(f"Instant Meshes produced no mesh at edge length {edge_length:g} "
                             "(too large for this surface, or the surface has no area)")
@@ -816,6 +886,7 @@ def mesh_base(
     method: str = "auto",
     pure: bool = False,
     boundary_aligned: bool | None = None,
+    align: str | None = None,
 ) -> PolyMesh:
     """A tri / quad / hex base mesh on an arbitrary triangle mesh (a scan, a CAD export).
 
@@ -837,6 +908,10 @@ def mesh_base(
         Field-aligned on an open mesh: align the field with the boundary (``True``), not
         (``False``), or run both and keep the one with fewer singularities (``None``, default;
         see :func:`remesh_field_aligned`).
+    align : {None, 'none', 'curvature'}
+        ``'curvature'`` (quad, field-aligned): lay the quads along the principal curvature
+        directions as far as Instant Meshes' fields can (:func:`remesh_field_aligned`); the report's
+        ``principal_alignment`` gives the median angle of the edges to them.
 
     Returns
     -------
@@ -857,6 +932,16 @@ def mesh_base(
         method = "isotropic" if kind == "tri" and closed else "field-aligned"
     if method == "isotropic" and boundary_aligned is not None:
         raise ConfigError("boundary_aligned applies to method 'field-aligned' (isotropic remeshing keeps the boundary)")
+    if align not in (None, "none", "curvature"):
+        hint = ("; for (4,8,8) on a mesh: a curvature-aligned quad base, then its 'ambo' pattern is turned 45 degrees"
+                if align == "diagonal" else "")
+        raise ConfigError(f"align on a mesh must be 'curvature' or 'none', got {align!r}{hint}")
+    curvature = align == "curvature"
+    if curvature and kind != "quad":
+        raise ConfigError("curvature alignment on a mesh makes quad bases (a 4-fold field can follow both "
+                          "principal directions); ask for kind 'quad'")
+    if curvature and method == "isotropic":
+        raise ConfigError("align 'curvature' needs method 'field-aligned' (isotropic remeshing follows no field)")
     L = _target_length(mesh, kind, edge_length, faces)
     # remeshers work in single precision (Instant Meshes) or lose digits through text files: far
     # from the origin (measured: 1e5 m away, edge-length CV 0.09 -> 0.44; 1e7 m, memory exhausted)
@@ -871,8 +956,10 @@ def mesh_base(
         else:
             out = centroid_dual(remesh_isotropic(mesh, L * _SQ3), reference=mesh)
     else:
-        out = remesh_field_aligned(mesh, kind, L, pure=pure, align_to_boundaries=boundary_aligned)
+        out = remesh_field_aligned(mesh, kind, L, pure=pure, align_to_boundaries=boundary_aligned,
+                                   curvature=curvature)
     aligned = out.metadata.pop("boundary_aligned", None)
+    principal = out.metadata.pop("principal_alignment", None)
     tried = out.metadata.pop("boundary_alignment_singularities", None)
     out, unfolded = unfold(out, mesh)
     out = out.with_vertices(out.vertices + offset).copy(name=f"{kind}_base")
@@ -883,6 +970,8 @@ def mesh_base(
         if tried:
             report["boundary_alignment_singularities"] = tried
     report.update(unfolded)
+    if principal is not None:
+        report["principal_alignment"] = principal
     warnings = []
     big = int(np.count_nonzero(out.face_counts > 8))
     if method == "isotropic" and big and mesh.boundary_edge_mask.any():
@@ -902,7 +991,7 @@ def mesh_base(
 
 
 _PARAMETRIC_OPTIONS = ("edge_length", "faces", "align", "reparametrize", "angle")
-_MESH_OPTIONS = ("edge_length", "faces", "method", "pure", "boundary_aligned")
+_MESH_OPTIONS = ("edge_length", "faces", "method", "pure", "boundary_aligned", "align")
 
 
 def make_base(reference, kind: str = "hex", **options) -> PolyMesh:
@@ -917,7 +1006,7 @@ def make_base(reference, kind: str = "hex", **options) -> PolyMesh:
     **options
         Surfaces: ``edge_length``, ``faces``, ``align``, ``reparametrize``, ``angle``
         (:func:`parametric_base`); meshes: ``edge_length``, ``faces``, ``method``, ``pure``,
-        ``boundary_aligned`` (:func:`mesh_base`; ``align=None`` is accepted).
+        ``boundary_aligned``, ``align`` (``'curvature'`` for quads; :func:`mesh_base`).
 
     Returns
     -------
@@ -934,9 +1023,6 @@ def make_base(reference, kind: str = "hex", **options) -> PolyMesh:
 
     options = dict(options)
     if isinstance(reference, PolyMesh):
-        if options.get("align"):
-            raise ConfigError("alignment with curvature directions needs a parametric surface")
-        options.pop("align", None)
         build, allowed, what = mesh_base, _MESH_OPTIONS, "a mesh"
     elif isinstance(reference, (str, ParametricSurface)):
         build, allowed, what = parametric_base, _PARAMETRIC_OPTIONS, "a parametric surface"

@@ -10,6 +10,7 @@ import pytest
 from polypat import PolyMesh, basemesh, lattice, load, surfaces
 from polypat.cli import main
 from polypat.errors import ConfigError
+from polypat.optimize import optimize
 
 GENUS1 = ["torus", "cyclide", "torus-knot"]
 OPEN = ["hyperbolic-paraboloid", "monkey-saddle", "catenoid", "roof", "six"]
@@ -438,3 +439,46 @@ def test_unfold_drops_a_folded_boundary_sliver_and_smooths_an_interior_fold():
     fixed, info = unfold(reversed_ear, surface)
     assert info == {"flipped_faces": 0, "unfolded_faces": 0, "dropped_faces": 1}
     assert fixed.n_faces == base.n_faces - 1 and fixed.validate().ok and not fixed.vertex_data
+
+
+def _cylinder_vault(n_around=40, n_along=60, R=6.0, length=18.0):
+    """A 120-degree section of a cylinder along z (developable: principal directions along the
+    rulings and around), as a triangle mesh."""
+    th = np.radians(np.linspace(-60, 60, n_around))
+    z = np.linspace(0, length, n_along)
+    T, Z = np.meshgrid(th, z, indexing="ij")
+    V = np.c_[(R * np.sin(T)).ravel(), (R * np.cos(T)).ravel(), Z.ravel()]
+    i, j = np.meshgrid(np.arange(n_around - 1), np.arange(n_along - 1), indexing="ij")
+    a = (i * n_along + j).ravel()
+    F = np.r_[np.c_[a, a + n_along, a + n_along + 1], np.c_[a, a + n_along + 1, a + 1]]
+    return PolyMesh(V, F)
+
+
+def test_curvature_aligned_quad_base_on_a_mesh_follows_the_rulings():
+    pytest.importorskip("pyinstantmeshes")
+    vault = _cylinder_vault()
+    directions = basemesh.principal_directions(vault)
+    plain = basemesh.mesh_base(vault, "quad", faces=200)
+    aligned = basemesh.mesh_base(vault, "quad", faces=200, align="curvature")
+    p = aligned.metadata["base"]["principal_alignment"]
+    assert p["kept"] == pytest.approx(basemesh.principal_alignment(aligned, directions))
+    assert set(p["tried"]) >= {"intrinsic, boundary free", "extrinsic, boundary free"}
+    assert p["kept"] < 5.0 and p["kept"] <= min(v for v in p["tried"].values() if v is not None) + 2.0
+    assert "principal_alignment" not in plain.metadata["base"]
+    # the edges of the aligned base run along the rulings (z) and around: a quad pattern is planar
+    e = aligned.vertices[aligned.edges[:, 1]] - aligned.vertices[aligned.edges[:, 0]]
+    along = np.abs(e[:, 2]) / np.linalg.norm(e, axis=1)
+    assert np.mean((along > 0.95) | (along < 0.05)) > 0.8
+    res = optimize(aligned, vault, iterations=30)
+    assert res.converged and res.metrics.summary["closeness_max"] < 0.05
+    assert res.metrics.summary["n_stretched"] <= 0.05 * aligned.n_faces
+
+
+def test_curvature_alignment_on_a_mesh_is_for_quads_and_diagonal_is_refused():
+    vault = _cylinder_vault(10, 12)
+    with pytest.raises(ConfigError, match="makes quad bases"):
+        basemesh.mesh_base(vault, "hex", faces=50, method="field-aligned", align="curvature")
+    with pytest.raises(ConfigError, match="'ambo' pattern is turned 45 degrees"):
+        basemesh.mesh_base(vault, "quad", faces=50, align="diagonal")
+    with pytest.raises(ConfigError, match="needs method 'field-aligned'"):
+        basemesh.mesh_base(vault, "quad", faces=50, method="isotropic", align="curvature")

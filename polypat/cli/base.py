@@ -21,7 +21,10 @@ isometric, optionally turned to follow the principal curvature directions
 
 On a triangle mesh (a scan, a CAD export): tri by isotropic remeshing, hex as
 the centroid dual of that, or field-aligned (Instant Meshes) quad / hex with
-few singularities. These need the optional extra: pip install 'polypat[remesh]'.
+few singularities; --kind quad --align curvature also tries Instant Meshes'
+extrinsic field, which follows the principal curvature directions where they
+are distinct, and keeps the version closest to them (the report gives the
+median angle). These need the optional extra: pip install 'polypat[remesh]'.
 
 The report (stdout, or --json) gives the edge-length coefficient of variation
 and the singularity count.
@@ -30,7 +33,8 @@ examples:
   polypat base cyclide --kind hex --faces 400 -o base.usda
   polypat base roof --kind quad --edge-length 1.5 --align curvature -o base.usda
   polypat base torus-knot --kind quad --faces 650 --align diagonal -o base.usda   # for (4,8,8)
-  polypat base scan.ply --kind hex --edge-length 0.5 -o base.usda"""
+  polypat base scan.ply --kind hex --edge-length 0.5 -o base.usda
+  polypat base vault.obj --kind quad --faces 300 --align curvature -o base.usda"""
 
 
 def register(subparsers) -> None:
@@ -45,9 +49,10 @@ def register(subparsers) -> None:
     size.add_argument("--faces", type=int, metavar="N",
                       help="target face count (default: about 200 on a parametric surface, 500 on a mesh)")
     p.add_argument("--align", choices=("curvature", "diagonal", "none"), default="none",
-                   help="parametric surfaces: 'curvature' lays the lattice along the principal curvature "
-                        "directions; 'diagonal' (quad only) turns it 45 degrees so the squares' diagonals follow "
-                        "them (the base (4,8,8) needs: its square-octagon edges stay conjugate on negative curvature)")
+                   help="'curvature' lays the lattice along the principal curvature directions (mesh files: "
+                        "quad only, as far as Instant Meshes' fields follow them); 'diagonal' (parametric "
+                        "surfaces, quad only) turns it 45 degrees so the squares' diagonals follow them (the "
+                        "base (4,8,8) needs: its square-octagon edges stay conjugate on negative curvature)")
     p.add_argument("--method", choices=("auto", "isotropic", "field-aligned"), default="auto",
                    help="triangle-mesh route (default auto: isotropic for tri on closed meshes, "
                         "field-aligned otherwise)")
@@ -86,13 +91,14 @@ def build(args):
         raise ConfigError(f"{ref!r} is neither a mesh file nor a surface name (surfaces: {known})")
     if params:
         raise ConfigError("--param applies to surface names, not to mesh files", path=ref)
-    if args.align != "none":
-        raise ConfigError(f"--align {args.align} needs a parametric surface, not a mesh file", path=ref)
+    if args.align == "diagonal":
+        raise ConfigError("--align diagonal needs a parametric surface; on a mesh file: --kind quad --align "
+                          "curvature, then 'polypat pattern BASE --pattern ambo' turns it 45 degrees", path=ref)
     boundary = {"auto": None, "yes": True, "no": False}[getattr(args, "boundary_align", "auto")]
     mesh = load_input(ref, args, repair=True)
     with naming(ref):  # a remeshing failure is about this input
         return basemesh.mesh_base(mesh, args.kind, edge_length=args.edge_length, faces=args.faces,
-                                  method=args.method, boundary_aligned=boundary)
+                                  method=args.method, boundary_aligned=boundary, align=args.align)
 
 
 def summary_line(report: dict) -> str:
@@ -100,7 +106,17 @@ def summary_line(report: dict) -> str:
     return (f"{report['kind']} base: {report['faces']} faces, {report['vertices']} vertices, "
             f"edge length mean {report['edge_length_mean']:.4g} CV {report['edge_length_cv']:.3f}, "
             f"singularities {s['total']} ({s['faces']} faces, {s['vertices']} vertices)"
-            + _boundary_note(report) + _fold_note(report))
+            + _boundary_note(report) + _fold_note(report) + _principal_note(report))
+
+
+def _principal_note(report: dict) -> str:
+    """How far a curvature-aligned mesh base's edges are from the principal directions."""
+    p = report.get("principal_alignment")
+    if not p:
+        return ""
+    if p.get("kept") is None:
+        return "; no distinct principal directions to follow (umbilic or flat surface)"
+    return f"; edges {p['kept']:.1f} degrees (median) off the principal directions ({p['field']} field)"
 
 
 def _fold_note(report: dict) -> str:
