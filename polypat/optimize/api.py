@@ -447,12 +447,17 @@ def _shape_change(mesh: PolyMesh, V: np.ndarray, ref) -> _ShapeChange:
                 f", {share:.0%} of them where the reference is nearly developable (one principal curvature below "
                 f"{DEVELOPABLE:g}x the other, as on a cylinder or cone): a plane meets such a surface in a long, "
                 "thin ellipse near it, so planar tiles there must stretch along the rulings; only quads with "
-                "edges along and across the rulings stay regular there"))
+                "edges along and across the rulings stay regular there (polypat base REF --kind quad --align "
+                "curvature lays a base so)"))
     return _ShapeChange(summary, msg + (
         "; where a base's edges cross the surface's conjugate directions planar tiles cannot keep their shape: "
-        "a base along the principal curvature directions keeps them (on a parametric surface polypat base "
-        "NAME --align curvature, for (4,8,8) --align diagonal)"))
+        f"{ALIGNED_BASE}"))
 
+
+#: the remedy the shape warnings give
+ALIGNED_BASE = ("a base along the principal curvature directions keeps them (polypat base REF --align curvature: "
+                "on a mesh file a quad base, as far as its remeshing fields follow them; on a parametric surface "
+                "any kind, and for (4,8,8) --align diagonal)")
 
 #: a tile kind whose median area changed this many times more than another kind's: the warning
 PROPORTION_CHANGE = 3.0
@@ -480,8 +485,7 @@ def _proportion_warning(mesh, out_mesh) -> str | None:
         remedy = "a higher edge-proportion weight keeps them (--weight edge-proportion=0.1)"
     else:  # e.g. (4,8,8) squares on the saddle side of a base along the curvature lines (sample notes)
         remedy = ("where a base's edges cross the surface's conjugate directions, planar tiles cannot keep "
-                  "their shape; on a parametric surface a base along the principal curvature directions "
-                  "(polypat base NAME --align curvature, for (4,8,8) --align diagonal) keeps them")
+                  f"their shape: {ALIGNED_BASE}")
     return (f"the tiles' proportions changed: {name(lo)} to {med[lo]:.2f}x and {name(hi)} to {med[hi]:.2f}x "
             f"their input area (median, relative to the whole pattern's); {remedy}")
 
