@@ -62,13 +62,17 @@ def test_broken_reference_files_are_one_line_errors(tmp_path, capsys, monkeypatc
     assert sorted(p.name for p in tmp_path.iterdir()) == [name]
 
 
-def test_reference_orientation_is_repaired_and_pinched_vertices_accepted(tmp_path):
+def test_reference_orientation_is_repaired_and_pinched_vertices_accepted(tmp_path, caplog):
     ref = polypat.load(REFERENCE)
     F = ref.face_indices.reshape(-1, 3).copy()
     F[::2] = F[::2, ::-1]  # every other triangle flipped
     polypat.save(tmp_path / "flipped.obj", polypat.PolyMesh(ref.vertices, F))
-    loaded = polypat.load_reference(tmp_path / "flipped.obj")
+    with caplog.at_level("WARNING", logger="polypat"):
+        loaded = polypat.load_reference(tmp_path / "flipped.obj")
     assert loaded.validate().ok
+    # said, not silent (before: repaired without a word)
+    flipped = min(len(F[::2]), len(F[1::2]))
+    assert f"flipped.obj: re-oriented {flipped} face(s) to agree with their neighbours" in caplog.text
     n = loaded.face_normals
     assert np.all(n[:, 2] * np.sign(n[0, 2]) > 0)  # a height field: all normals to one side again
     # two triangles touching at one vertex (a scan's pinch): fine for surface queries

@@ -15,6 +15,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Sequence
 
+import numpy as np
+
 from ..errors import FormatError, MeshError, PolypatError
 from ..mesh import PolyMesh
 from ._common import log
@@ -219,9 +221,12 @@ def load_reference(path, name: str | None = None, *, option: str = "name=", **op
         raise MeshError("invalid reference surface: " + ValidationReport(fatal).summary(), path=path)
     if "inconsistent-orientation" in report:
         try:
-            mesh = mesh.repaired(remove_unused=False, orient=True)
+            fixed = mesh.repaired(remove_unused=False, orient=True)
         except PolypatError as exc:
             raise MeshError(f"invalid reference surface: {exc.reason}", path=path) from exc
+        n = int(np.count_nonzero(np.einsum("ij,ij->i", fixed.face_normals, mesh.face_normals) < 0))
+        log.warning("%s: re-oriented %d face(s) to agree with their neighbours", path, n)
+        mesh = fixed
     return mesh
 
 
