@@ -590,7 +590,7 @@ def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
     whose edges lie closest to them (:func:`principal_alignment`; ties: fewer singularities).
     Measured at 300 faces, median angle of the edges to the principal directions, intrinsic /
     extrinsic: cylinder vault 33.7 / 0.0 degrees, torus 17.3 / 5.2, wavy facade 29.6 / 11.8,
-    hyperbolic paraboloid 15.8 / 12.4, cone 20.2 / 23.5 (there the intrinsic one is kept). On the
+    hyperbolic paraboloid 15.8 / 12.4, cone 20.2 / 23.5 (its boundary-aligned field: 2.9, kept). On the
     vault, a (4,4,4,4) pattern from the aligned base was planar from the start (closeness max 0.002
     mean edges, no face stretched) against closeness 0.15 and 17 % of the faces stretched > 3:1.
     ``metadata['principal_alignment']`` gives the kept and the tried versions' angles. The closest
@@ -787,8 +787,8 @@ def unfold(mesh: PolyMesh, surface: PolyMesh, *, rounds: int = 5) -> tuple[PolyM
     n0 = int(bad.sum())
     if not n0:
         return mesh, info
-    boundary = mesh.boundary_vertex_mask
-    on_rim = np.array([boundary[f].all() for f in mesh.faces]) & bad
+    rim = mesh.boundary_vertex_mask[mesh.face_indices].astype(np.int8)
+    on_rim = (np.minimum.reduceat(rim, mesh.face_offsets[:-1]) > 0) & bad if mesh.n_faces else bad
     if on_rim.any():
         trial = mesh.submesh(np.flatnonzero(~on_rim))
         if trial.validate().ok and trial.n_components == mesh.n_components:
@@ -803,7 +803,7 @@ def unfold(mesh: PolyMesh, surface: PolyMesh, *, rounds: int = 5) -> tuple[PolyM
         if not bad.any():
             break
         free = np.zeros(mesh.n_vertices, dtype=bool)
-        free[np.concatenate([mesh.faces[f] for f in np.flatnonzero(bad)])] = True
+        free[mesh.face_indices[bad[mesh.corner_face]]] = True
         free &= ~mesh.boundary_vertex_mask & (deg > 0)
         if not free.any():
             break
@@ -813,7 +813,7 @@ def unfold(mesh: PolyMesh, surface: PolyMesh, *, rounds: int = 5) -> tuple[PolyM
         mesh = mesh.with_vertices(V)
         bad = _flipped(mesh, ref)
     info["flipped_faces"] = int(bad.sum())
-    info["unfolded_faces"] = n0 - info["dropped_faces"] - info["flipped_faces"]
+    info["unfolded_faces"] = max(n0 - info["dropped_faces"] - info["flipped_faces"], 0)
     return mesh, info
 
 

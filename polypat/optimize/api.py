@@ -404,6 +404,10 @@ SHAPE_WARN = 0.05
 DEVELOPABLE = 0.2
 #: ... unless it is this flat: the larger curvature times the mean edge
 FLAT = 0.02
+#: the remedy the shape warnings give
+ALIGNED_BASE = ("a base along the principal curvature directions keeps them (polypat base REF --align curvature: "
+                "on a mesh file a quad base, as far as its remeshing fields follow them; on a parametric surface "
+                "any kind, and for (4,8,8) --align diagonal)")
 
 
 @dataclass
@@ -454,11 +458,6 @@ def _shape_change(mesh: PolyMesh, V: np.ndarray, ref) -> _ShapeChange:
         f"{ALIGNED_BASE}"))
 
 
-#: the remedy the shape warnings give
-ALIGNED_BASE = ("a base along the principal curvature directions keeps them (polypat base REF --align curvature: "
-                "on a mesh file a quad base, as far as its remeshing fields follow them; on a parametric surface "
-                "any kind, and for (4,8,8) --align diagonal)")
-
 #: a tile kind whose median area changed this many times more than another kind's: the warning
 PROPORTION_CHANGE = 3.0
 _POLYGONS = {3: "triangles", 4: "quads", 5: "pentagons", 6: "hexagons", 7: "heptagons", 8: "octagons",
@@ -505,7 +504,7 @@ def _warnings(m, outcome, tolerance: float, flips_vs_input: int) -> list[str]:
         out.append(f"{flips_vs_input} faces flipped against the input pattern")
     if s["n_self_intersecting"]:
         out.append(f"{s['n_self_intersecting']} self-intersecting (folded) faces")
-    elif s.get("n_not_star_shaped"):  # simple, but no point sees every corner: reflex corners, pinched panels
+    elif s.get("n_not_star_shaped"):  # simple, but not star-shaped about the barycenter: reflex corners
         out.append(f"{s['n_not_star_shaped']} faces are not star-shaped about their barycenter (simple but strongly "
                    "non-convex panels, e.g. with reflex corners: check them before fabrication)")
     if s.get("closeness_max", 0.0) > 0.25:
