@@ -106,9 +106,13 @@ def singularities(mesh: PolyMesh, kind: str) -> dict[str, Any]:
 
 
 def base_report(mesh: PolyMesh, kind: str) -> dict[str, Any]:
-    """Counts, edge-length statistics (mean, CV = std / mean, min, max) and singularities."""
+    """Counts, edge-length statistics (mean, CV = std / mean, min, max), singularities and the faces
+    not star-shaped about their barycenter (strongly non-convex: darts at a remeshed boundary's corners)."""
+    from .metrics import self_intersections
+
     el = mesh.edge_lengths
     mean = float(el.mean()) if len(el) else 0.0
+    not_star = int(np.count_nonzero(self_intersections(mesh)[0])) if mesh.n_faces else 0
     return {
         "kind": kind,
         "vertices": mesh.n_vertices,
@@ -121,6 +125,7 @@ def base_report(mesh: PolyMesh, kind: str) -> dict[str, Any]:
         "edge_length_min": float(el.min()) if len(el) else 0.0,
         "edge_length_max": float(el.max()) if len(el) else 0.0,
         "singularities": singularities(mesh, kind),
+        "not_star_shaped_faces": not_star,
     }
 
 
@@ -630,7 +635,8 @@ def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
                 angle = None
                 if directions is not None:
                     angle = principal_alignment(out, directions)
-                    angles[f"{'extrinsic' if extrinsic else 'intrinsic'}, boundary {'aligned' if align else 'free'}"] = angle
+                    angles[f"{'extrinsic' if extrinsic else 'intrinsic'}, boundary {'aligned' if align else 'free'}"] = {
+                        "angle": angle, "singularities": count}
                 candidates.append((np.inf if angle is None else angle, count, out, align, extrinsic))
     # the best aligned version; within ALIGNMENT_SLACK degrees of it, the one with fewest singularities
     # (without curvature alignment every angle is inf: fewest singularities, ties the first tried)
@@ -933,8 +939,8 @@ def mesh_base(
     if method == "isotropic" and boundary_aligned is not None:
         raise ConfigError("boundary_aligned applies to method 'field-aligned' (isotropic remeshing keeps the boundary)")
     if align not in (None, "none", "curvature"):
-        hint = ("; for (4,8,8) on a mesh: a curvature-aligned quad base, then its 'ambo' pattern is turned 45 degrees"
-                if align == "diagonal" else "")
+        hint = ("; for (4,8,8) on a mesh: a curvature-aligned quad base, then its 'ambo' pattern (boundary "
+                "'close' on an open mesh) is turned 45 degrees" if align == "diagonal" else "")
         raise ConfigError(f"align on a mesh must be 'curvature' or 'none', got {align!r}{hint}")
     curvature = align == "curvature"
     if curvature and kind != "quad":

@@ -65,6 +65,8 @@ class Metrics:
     mean_edge_length: float
     closeness: np.ndarray | None = None
     summary: dict = field(default_factory=dict)
+    #: faces that are simple but not star-shaped about their barycenter (strongly non-convex)
+    not_star_shaped: np.ndarray | None = None
     #: one-line findings about the inputs, e.g. a reference surface far from the mesh
     warnings: list[str] = field(default_factory=list)
 
@@ -79,6 +81,7 @@ class Metrics:
                 "planarity": self.planarity.tolist(),
                 "flipped": self.flipped.tolist(),
                 "self_intersecting": self.self_intersecting.tolist(),
+                **({"not_star_shaped": self.not_star_shaped.tolist()} if self.not_star_shaped is not None else {}),
                 "symmetry": [None if not np.isfinite(s) else float(s) for s in self.symmetry],
             }
             out["per_edge"] = {"edge_ratio": self.edge_ratio.tolist()}
@@ -508,7 +511,7 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
         if size >= SIZE_WARN:
             warnings.append(f"the reference surface is {size:.3g} times the size of the mesh; "
                             "are both in the same units?")
-    return Metrics(planarity=plan, edge_ratio=er, flipped=flipped, self_intersecting=selfx,
+    return Metrics(planarity=plan, edge_ratio=er, flipped=flipped, self_intersecting=selfx, not_star_shaped=not_star,
                    symmetry=sym, mean_edge_length=mel, closeness=closeness, summary=summary,
                    warnings=warnings)
 

@@ -463,7 +463,9 @@ def test_curvature_aligned_quad_base_on_a_mesh_follows_the_rulings():
     p = aligned.metadata["base"]["principal_alignment"]
     assert p["kept"] == pytest.approx(basemesh.principal_alignment(aligned, directions))
     assert set(p["tried"]) >= {"intrinsic, boundary free", "extrinsic, boundary free"}
-    assert p["kept"] < 5.0 and p["kept"] <= min(v for v in p["tried"].values() if v is not None) + 2.0
+    angles = [t["angle"] for t in p["tried"].values() if t["angle"] is not None]
+    assert p["kept"] < 5.0 and p["kept"] <= min(angles) + basemesh.ALIGNMENT_SLACK
+    assert all(isinstance(t["singularities"], int) for t in p["tried"].values())
     assert "principal_alignment" not in plain.metadata["base"]
     # the edges of the aligned base run along the rulings (z) and around: a quad pattern is planar
     e = aligned.vertices[aligned.edges[:, 1]] - aligned.vertices[aligned.edges[:, 0]]
@@ -478,7 +480,24 @@ def test_curvature_alignment_on_a_mesh_is_for_quads_and_diagonal_is_refused():
     vault = _cylinder_vault(10, 12)
     with pytest.raises(ConfigError, match="makes quad bases"):
         basemesh.mesh_base(vault, "hex", faces=50, method="field-aligned", align="curvature")
-    with pytest.raises(ConfigError, match="'ambo' pattern is turned 45 degrees"):
+    with pytest.raises(ConfigError, match=r"'ambo' pattern \(boundary 'close' on an open mesh\) is turned 45 degrees"):
         basemesh.mesh_base(vault, "quad", faces=50, align="diagonal")
     with pytest.raises(ConfigError, match="needs method 'field-aligned'"):
         basemesh.mesh_base(vault, "quad", faces=50, method="isotropic", align="curvature")
+
+
+def test_base_summary_names_repairs_darts_and_the_alignment_trade_off():
+    from polypat.cli.base import summary_line
+
+    report = {"kind": "quad", "faces": 292, "vertices": 331, "edge_length_mean": 0.74, "edge_length_cv": 0.229,
+              "singularities": {"total": 54, "faces": 27, "vertices": 27}, "dropped_faces": 1, "unfolded_faces": 0,
+              "not_star_shaped_faces": 2,
+              "principal_alignment": {"kept": 2.93, "field": "intrinsic", "tried": {
+                  "intrinsic, boundary aligned": {"angle": 2.93, "singularities": 54},
+                  "intrinsic, boundary free": {"angle": 20.18, "singularities": 0}}}}
+    line = summary_line(report)
+    assert "; 1 folded boundary face dropped, 2 faces not star-shaped about their barycenter (non-convex)" in line
+    assert line.endswith("edges 2.9 degrees (median) off the principal directions (intrinsic field) -- the "
+                         "trade-off: the version with fewest singularities had 0, 20.2 degrees off")
+    report.update(dropped_faces=0, not_star_shaped_faces=0, principal_alignment={"kept": None})
+    assert summary_line(report).endswith("no distinct principal directions to follow (umbilic or flat surface)")

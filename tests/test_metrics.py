@@ -80,6 +80,8 @@ def test_simple_but_not_star_shaped_faces_are_not_self_intersecting():
     M = compute(m)
     assert M.self_intersecting.tolist() == [False, True]
     assert M.summary["n_not_star_shaped"] == 2 and M.summary["n_self_intersecting"] == 1
+    # which faces, per face (a fabricator looks them up; only the count was reported)
+    assert M.to_dict(arrays=True)["per_face"]["not_star_shaped"] == [True, True]
     assert polygon_crossings(m).tolist() == [False, True]
     assert polygon_crossings(m, faces=[0]).tolist() == [False, False]  # only the faces asked for
     assert polygon_crossings(m, faces=np.array([False, True])).tolist() == [False, True]

@@ -511,6 +511,9 @@ def test_the_proportion_warning_names_a_remedy_that_applies():
     m3464 = generate(lattice.planar("hex", 4, 4), "3.4.6.4")
     w = _proportion_warning(m3464, shrink(m3464, 3, 1.6))  # every vertex is in one triangle: grow them
     assert "--weight edge-proportion=0.1" in w
+    # a run already at 0.1 is told a higher one (it was told 0.1 again)
+    w = _proportion_warning(m3464, shrink(m3464, 3, 1.6), 0.1)
+    assert "it was 0.1; --weight edge-proportion=1)" in w
 
 
 def test_a_shrunk_or_irregular_result_is_warned_about():

@@ -23,8 +23,9 @@ On a triangle mesh (a scan, a CAD export): tri by isotropic remeshing, hex as
 the centroid dual of that, or field-aligned (Instant Meshes) quad / hex with
 few singularities; --kind quad --align curvature also tries Instant Meshes'
 extrinsic field, which follows the principal curvature directions where they
-are distinct, and keeps the version closest to them (the report gives the
-median angle). These need the optional extra: pip install 'polypat[remesh]'.
+are distinct, and keeps the version closest to them (within 2 degrees of it,
+the one with fewer singularities; the report gives each version's median
+angle and singularities). These need the optional extra: pip install 'polypat[remesh]'.
 
 The report (stdout, or --json) gives the edge-length coefficient of variation
 and the singularity count.
@@ -93,7 +94,8 @@ def build(args):
         raise ConfigError("--param applies to surface names, not to mesh files", path=ref)
     if args.align == "diagonal":
         raise ConfigError("--align diagonal needs a parametric surface; on a mesh file: --kind quad --align "
-                          "curvature, then 'polypat pattern BASE --pattern ambo' turns it 45 degrees", path=ref)
+                          "curvature, then 'polypat pattern BASE --pattern ambo' (with --boundary close on an open "
+                          "mesh) turns it 45 degrees", path=ref)
     boundary = {"auto": None, "yes": True, "no": False}[getattr(args, "boundary_align", "auto")]
     mesh = load_input(ref, args, repair=True)
     with naming(ref):  # a remeshing failure is about this input
@@ -116,13 +118,24 @@ def _principal_note(report: dict) -> str:
         return ""
     if p.get("kept") is None:
         return "; no distinct principal directions to follow (umbilic or flat surface)"
-    return f"; edges {p['kept']:.1f} degrees (median) off the principal directions ({p['field']} field)"
+    note = f"; edges {p['kept']:.1f} degrees (median) off the principal directions ({p['field']} field)"
+    tried = [t for t in (p.get("tried") or {}).values() if t.get("angle") is not None]
+    fewest = min(tried, key=lambda t: (t["singularities"], t["angle"]), default=None)
+    if fewest is not None and fewest["singularities"] < report["singularities"]["total"]:
+        note += (f" -- the trade-off: the version with fewest singularities had {fewest['singularities']}, "
+                 f"{fewest['angle']:.1f} degrees off")
+    return note
 
 
 def _fold_note(report: dict) -> str:
     """Folded faces of the remesher's output that were repaired (see :func:`polypat.basemesh.unfold`)."""
-    done = [f"{n} {what}" for n, what in ((report.get("dropped_faces", 0), "folded boundary faces dropped"),
-                                          (report.get("unfolded_faces", 0), "folded faces smoothed out")) if n]
+    done = [f"{n} folded {what}{'s' if n > 1 else ''} {how}"
+            for n, what, how in ((report.get("dropped_faces", 0), "boundary face", "dropped"),
+                                 (report.get("unfolded_faces", 0), "face", "smoothed out")) if n]
+    darts = report.get("not_star_shaped_faces", 0)
+    if darts:
+        done.append(f"{darts} face{'s' if darts > 1 else ''} not star-shaped about {'their' if darts > 1 else 'its'} "
+                    "barycenter (non-convex)")
     return f"; {', '.join(done)}" if done else ""
 
 

@@ -270,7 +270,7 @@ def optimize(
                  + (" (polypat symmetry suggest lists the feasible symmetries)" if n.startswith("symmetry") else "")
                  for n in regularizers if not rows.get(n)]
     warnings += _layout_warnings(m0, m, mesh, out_mesh, names, any(rows.get(n) for n in regularizers),
-                                 "boundary" in names)
+                                 "boundary" in names, used_w.get("edge-proportion"))
     if shape.warning:
         warnings.append(shape.warning)
     fade = float(outcome.info.get("regularizer_fade", 1.0))
@@ -341,7 +341,8 @@ AREA_SHRINK, AREA_GROWTH = 0.8, 1.25
 REGULARITY_LOSS, REGULARITY_FLOOR = 3.0, 0.05
 
 
-def _layout_warnings(m0, m, mesh, out_mesh, term_names, regularized: bool, held: bool) -> list[str]:
+def _layout_warnings(m0, m, mesh, out_mesh, term_names, regularized: bool, held: bool,
+                     proportion_weight: float | None = None) -> list[str]:
     """What planarity and closeness do not show: the pattern shrank (an open pattern slides into
     the flattest region of its surface and squashes there) or its tiles lost their shape."""
     out = []
@@ -359,7 +360,7 @@ def _layout_warnings(m0, m, mesh, out_mesh, term_names, regularized: bool, held:
                    f" the input's): {hint}")
     elif ratio > AREA_GROWTH:
         out.append(f"the pattern grew to {ratio:.0%} of its area")
-    prop = _proportion_warning(mesh, out_mesh)
+    prop = _proportion_warning(mesh, out_mesh, proportion_weight)
     if prop:
         out.append(prop)
     s0, s1 = m0.summary.get("symmetry_mean"), m.summary.get("symmetry_mean")
@@ -402,12 +403,13 @@ SHAPE_WARN = 0.05
 #: where the reference's smaller principal curvature (at the faces' scale) is below this fraction of
 #: the larger one it counts as nearly developable (a cylinder, a cone)
 DEVELOPABLE = 0.2
-#: ... unless it is this flat: the larger curvature times the mean edge
-FLAT = 0.02
+#: ... unless it is this flat: the larger curvature times the mean edge (0.02 took a cone's fine
+#: (4,6,12), 36 % of the faces stretched up to 13:1, for flat: 0.078 / m x 0.19 m)
+FLAT = 0.002
 #: the remedy the shape warnings give
-ALIGNED_BASE = ("a base along the principal curvature directions keeps them (polypat base REF --align curvature: "
-                "on a mesh file a quad base, as far as its remeshing fields follow them; on a parametric surface "
-                "any kind, and for (4,8,8) --align diagonal)")
+ALIGNED_BASE = ("a base along the principal curvature directions keeps them better, unless the base already "
+                "follows them (polypat base REF --align curvature: on a mesh file a quad base, as far as its "
+                "remeshing fields follow them; on a parametric surface any kind, and for (4,8,8) --align diagonal)")
 
 
 @dataclass
@@ -464,7 +466,7 @@ _POLYGONS = {3: "triangles", 4: "quads", 5: "pentagons", 6: "hexagons", 7: "hept
              10: "decagons", 12: "dodecagons"}
 
 
-def _proportion_warning(mesh, out_mesh) -> str | None:
+def _proportion_warning(mesh, out_mesh, weight: float | None = None) -> str | None:
     """Tiles of one degree that grew at the expense of another's (planarity is cheap for small
     hexagons and thin squares and free for triangles, so a (3,4,6,4) pattern can trade the one for
     the other: measured, hexagons to 0.26x their area and triangles 3.7x without the edge-proportion
@@ -481,7 +483,10 @@ def _proportion_warning(mesh, out_mesh) -> str | None:
         return None
     name = lambda k: _POLYGONS.get(k, f"{k}-gons")  # noqa: E731
     if 3 in med:  # the edge-proportion term has rows (triangle sides) only here
-        remedy = "a higher edge-proportion weight keeps them (--weight edge-proportion=0.1)"
+        # ten times the weight it ran with (it suggested 0.1 to a run already at 0.1)
+        higher = 10 * (weight if weight else 0.01)
+        remedy = (f"a higher edge-proportion weight keeps them (it was {weight:g}; --weight edge-proportion={higher:g})"
+                  if weight else f"the edge-proportion term keeps them (--weight edge-proportion={higher:g})")
     else:  # e.g. (4,8,8) squares on the saddle side of a base along the curvature lines (sample notes)
         remedy = ("where a base's edges cross the surface's conjugate directions, planar tiles cannot keep "
                   f"their shape: {ALIGNED_BASE}")
