@@ -610,7 +610,7 @@ class GuidedProjection:
             # point Eq. 9 finds (non-convex heptagons at singularities on negative curvature)
             best["clean"], first_planar = best["simple"], first["simple"]
             message = (f"converged: max planarity < {tolerance:.0e} since iteration {first_planar} with every "
-                       "face simple (some not star-shaped about any center Eq. 9 found)")
+                       "face simple, some strongly non-convex (no center Eq. 9 tried sees all their corners)")
             converged = True
         best = best["clean"]
         if best is not None:
