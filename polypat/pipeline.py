@@ -582,13 +582,14 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
     def done(name):
         timings[name] = round(time.perf_counter() - timings[name], 4)
 
-    from .io import load, load_reference, save
+    from .io import assume_units, load, load_reference, save
 
     inp = cfg.section("input")
     stage("load inputs")
     reference = (load_reference(cfg.input_path("reference"), inp.get("reference_mesh"),
                                 option="input.reference_mesh") if "reference" in inp else None)
-    start = load(cfg.input_path("base" if "base" in inp else "pattern"), inp.get("mesh"), option="input.mesh")
+    start_path = cfg.input_path("base" if "base" in inp else "pattern")
+    start = assume_units(load(start_path, inp.get("mesh"), option="input.mesh"), inp.get("units"), start_path)
     done("load inputs")
 
     mesh = start

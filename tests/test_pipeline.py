@@ -336,3 +336,14 @@ def test_a_symmetry_option_of_the_wrong_type_names_the_config(inputs):
     with pytest.raises(polypat.PolypatError) as exc:
         run(path)
     assert str(exc.value) == f"{path}: symmetry: ring must be true or false, got 3"
+
+
+def test_input_units_of_an_obj_pattern_reach_the_usd_output(inputs):
+    from pxr import Usd, UsdGeom
+
+    save(inputs / "pattern.obj", load(inputs / "pattern.usda"))
+    cfg = GOOD.replace('pattern = "pattern.usda"', 'pattern = "pattern.obj"\nunits = "mm"').replace("obj = true", "usd = true")
+    res = run(write(inputs, cfg))
+    assert UsdGeom.GetStageMetersPerUnit(Usd.Stage.Open(str(res.outputs["usd"]))) == 0.001
+    msg = error_of(write(inputs, cfg.replace('units = "mm"', 'units = "furlong"')))
+    assert "input.units: 'furlong' is not allowed; allowed values: m, meters, cm, mm, km, in, ft" in msg

@@ -192,6 +192,28 @@ def test_a_reference_in_centimetres_gives_a_base_and_pattern_in_centimetres(tmp_
     assert code == 0, err
 
 
+def test_units_of_an_obj_input_reach_the_usd_outputs(tmp_path, capsys):
+    """OBJ, PLY, OFF and STL carry no units: a millimetre model's USD results said metres (1000x too
+    large referenced into a metre scene). --units says what the file is in."""
+    from pxr import Usd, UsdGeom
+
+    polypat.save(tmp_path / "p.obj", polypat.load(PATTERN))
+    for cmd, units, mpu in ((["optimize", tmp_path / "p.obj", "--reference", REFERENCE], "mm", 0.001),
+                            (["optimize", tmp_path / "p.obj", "--reference", REFERENCE], None, 1.0)):
+        out = tmp_path / f"o_{units}.usda"
+        code, _, err = run(cmd + ["-o", out, "--iterations", 1, "-q"] + (["--units", units] if units else []), capsys)
+        assert code == 0, err
+        assert UsdGeom.GetStageMetersPerUnit(Usd.Stage.Open(str(out))) == mpu
+    # a file that says its units: --units does not silently override them
+    polypat.save(tmp_path / "p_cm.usda", polypat.load(PATTERN), meters_per_unit=0.01)
+    code, out, err = run(["optimize", tmp_path / "p_cm.usda", "--reference", REFERENCE, "-o", tmp_path / "x.usda",
+                          "--units", "mm", "-q"], capsys)
+    _one_line_error(code, out, err, "p_cm.usda: the file is in units of 0.01 m (metersPerUnit), not mm")
+    assert not (tmp_path / "x.usda").exists()
+    code, out, err = run(["base", "cyclide", "--units", "mm", "-o", tmp_path / "b.usda"], capsys)
+    _one_line_error(code, out, err, "--units applies to mesh files; the built-in surface 'cyclide' is in metres")
+
+
 def test_render_refuses_other_image_types(tmp_path, capsys):
     code, out, err = run(["render", PATTERN, "-o", tmp_path / "x.jpg"], capsys)
     _one_line_error(code, out, err, "x.jpg: renders are written as PNG")

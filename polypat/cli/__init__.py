@@ -250,10 +250,20 @@ def add_reference_options(parser: argparse.ArgumentParser, help: str, *, require
 
 
 def load_input(path, args, *, repair: bool = False):
-    """The mesh of the command's input file ``path``, chosen by ``--name``."""
-    from ..io import load
+    """The mesh of the command's input file ``path``, chosen by ``--name`` (in ``--units`` where given)."""
+    from ..io import assume_units, load
 
-    return load(path, getattr(args, "name", None), option="--name", repair=repair)
+    mesh = load(path, getattr(args, "name", None), option="--name", repair=repair)
+    return assume_units(mesh, getattr(args, "units", None), path)
+
+
+def add_units_option(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--units U``: the units of a ``what`` file that carries none, written into USD outputs."""
+    from ..io.usd import UNITS
+
+    parser.add_argument("--units", choices=list(UNITS), metavar="U",
+                        help=f"units of the {what} file where it carries none (OBJ, PLY, OFF, STL): {', '.join(UNITS)}; "
+                             "USD outputs then say so (metersPerUnit), else they say metres")
 
 
 def load_reference_input(args):

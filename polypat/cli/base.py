@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from . import add_json_flag, add_name_option, load_input, print_json
+from . import add_json_flag, add_name_option, add_units_option, load_input, print_json
 from .surface import add_param_option, parse_params
 
 HELP = "make a tri / quad / hex base mesh on a parametric surface or a triangle mesh"
@@ -43,6 +43,7 @@ def register(subparsers) -> None:
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("reference", metavar="REF", help="surface name or triangle mesh file")
     add_name_option(p, "REF")
+    add_units_option(p, "REF")
     p.add_argument("--kind", choices=("hex", "quad", "tri"), default="hex", help="base mesh kind (default hex)")
     size = p.add_mutually_exclusive_group()
     size.add_argument("--edge-length", type=float, metavar="L",
@@ -79,6 +80,8 @@ def build(args):
     params = parse_params(args.param)
     is_surface = get_registry().find("surface", ref) is not None and not Path(ref).is_file()
     if is_surface:
+        if getattr(args, "units", None):
+            raise ConfigError(f"--units applies to mesh files; the built-in surface {ref!r} is in metres")
         if getattr(args, "boundary_align", "auto") != "auto":
             raise ConfigError("--boundary-align applies to the field-aligned remeshing of a mesh file, "
                               f"not to the parametric surface {ref!r}")

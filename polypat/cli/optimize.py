@@ -85,7 +85,7 @@ def solver_options(args) -> dict:
 
 
 def register(subparsers) -> None:
-    from . import add_json_flag, add_name_option, add_reference_options
+    from . import add_json_flag, add_name_option, add_units_option, add_reference_options
 
     p = subparsers.add_parser("optimize", help=HELP, description=DESCRIPTION, epilog=EPILOG,
                               formatter_class=_HelpFormatter)
@@ -133,6 +133,7 @@ def register(subparsers) -> None:
                         "with the core weights at their limit (default: weaken them up to 100x until the "
                         "faces get planar, and say so in the warnings)")
     add_name_option(p, "PATTERN")
+    add_units_option(p, "PATTERN")
     p.add_argument("-q", "--quiet", action="store_true",
                    help="no progress on stderr (the result still goes to stdout, warnings to stderr)")
     p.add_argument("--strict", action="store_true",

@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 
-from . import add_json_flag, add_name_option, add_reference_options, print_json
+from . import add_json_flag, add_name_option, add_units_option, add_reference_options, print_json
 from ..errors import PatternError, naming
 
 HELP = "turn a tri / quad / hex base mesh into a pattern (3.4.6.4, 4.8.8*, ...)"
@@ -37,6 +37,7 @@ def register(subparsers) -> None:
     p.add_argument("-o", "--output", metavar="OUT", help="output mesh (.usda, .usdc, .obj, .ply, .off)")
     add_reference_options(p, "reference surface: move the new vertices to their closest points on it")
     add_name_option(p, "BASE")
+    add_units_option(p, "BASE")
     p.add_argument("--boundary", choices=("complete", "close"), default="complete",
                    help="open bases: keep complete tiles only (default) or close partial boundary tiles")
     p.add_argument("--hand", choices=("right", "left"), default="right",

@@ -230,6 +230,27 @@ def load_reference(path, name: str | None = None, *, option: str = "name=", **op
     return mesh
 
 
+def assume_units(mesh: PolyMesh, units, path=None) -> PolyMesh:
+    """``mesh`` marked as being in ``units`` (``'mm'``, ``'cm'``, ``'m'``, ``'in'``, ``'ft'``, ``'km'`` or
+    metres per unit), for a file that carries none (OBJ, PLY, OFF, STL): USD outputs made from it then
+    say so (``metersPerUnit``). A file that records other units (a USD stage) is a
+    :class:`~polypat.errors.MeshError` naming it: ``units=`` on :func:`load` converts those."""
+    from .usd import UNITS
+
+    if units is None:
+        return mesh
+    mpu = UNITS.get(units) if isinstance(units, str) else units
+    if isinstance(mpu, bool) or not isinstance(mpu, (int, float)) or not mpu > 0:
+        raise MeshError(f"unknown units {units!r}; use one of {', '.join(UNITS)} or metres per unit")
+    have = mesh.metadata.get("meters_per_unit")
+    if have is not None and abs(float(have) - float(mpu)) > 1e-12 * float(mpu):
+        raise MeshError(f"the file is in units of {float(have):g} m (metersPerUnit), not {units}; the units "
+                        "option is for files that carry none (OBJ, PLY, OFF, STL)", path=path)
+    out = mesh.copy()
+    out.metadata = {**mesh.metadata, "meters_per_unit": float(mpu)}
+    return out
+
+
 def _drop_degenerate(mesh: PolyMesh, path) -> PolyMesh:
     """:func:`polypat.validation.drop_degenerate`, logging what it dropped (one line naming the file)."""
     from ..validation import drop_degenerate
