@@ -510,8 +510,10 @@ def _warnings(m, outcome, tolerance: float, flips_vs_input: int) -> list[str]:
     if s["n_self_intersecting"]:
         out.append(f"{s['n_self_intersecting']} self-intersecting (folded) faces")
     elif s.get("n_not_star_shaped"):  # simple, but not star-shaped about the barycenter: reflex corners
-        out.append(f"{s['n_not_star_shaped']} faces are not star-shaped about their barycenter (simple but strongly "
-                   "non-convex panels, e.g. with reflex corners: check them before fabrication)")
+        n = s["n_not_star_shaped"]
+        out.append(f"{n} {'faces are' if n > 1 else 'face is'} not star-shaped about {'their' if n > 1 else 'its'} "
+                   "barycenter (simple but strongly non-convex panels, e.g. with reflex corners: check them before "
+                   "fabrication; metrics --json --per-element lists them)")
     if s.get("closeness_max", 0.0) > 0.25:
         out.append(f"vertices far from the reference: closeness max {s['closeness_max']:.3f} mean edges")
     return out
