@@ -69,6 +69,13 @@ _CELL_AREA = {"tri": _SQ3 / 4, "quad": 1.0, "hex": 1.5 * _SQ3}
 REMESH_EXTRA = "pip install 'polypat[remesh]'"
 
 
+def _check_curvature_kind(curvature: bool, kind: str) -> None:
+    """Curvature alignment on a mesh is for quad bases (a ConfigError otherwise)."""
+    if curvature and kind != "quad":
+        raise ConfigError("curvature alignment on a mesh makes quad bases (a 4-fold field can follow both "
+                          "principal directions); ask for kind 'quad'")
+
+
 def _check_kind(kind: str) -> None:
     if kind not in KINDS:
         raise ConfigError(f"unknown base kind {kind!r}; choose one of {', '.join(KINDS)}")
@@ -571,7 +578,8 @@ def remesh_isotropic(mesh: PolyMesh, edge_length: float, *, iterations: int = 10
 
 def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
                          pure: bool = False, seed_deterministic: bool = True,
-                         align_to_boundaries: bool | None = None, curvature: bool = False) -> PolyMesh:
+                         align_to_boundaries: bool | None = None, curvature: bool = False,
+                         reference=None) -> PolyMesh:
     """Field-aligned remeshing with Instant Meshes (``pyinstantmeshes.remesh_file``).
 
     ``quad``: 4-RoSy / 4-PoSy, quad-dominant (``pure=True``: quads only);
@@ -603,6 +611,9 @@ def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
     singularities against 20.2 and none; its (4,4,4,4) ended with 4 % of the faces stretched > 3:1
     and closeness max 0.011 against 27 % and 0.023), unless another is within
     :data:`ALIGNMENT_SLACK` degrees of it.
+
+    ``reference``: ``mesh``'s :class:`~polypat.reference.ReferenceSurface`, if one is at hand
+    (default: built once for all the versions tried).
     """
     _check_kind(kind)
     pim = _need("pyinstantmeshes", "field-aligned remeshing")
@@ -615,10 +626,9 @@ def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
         choices = (True, False) if open_mesh else (False,)
     else:
         choices = (bool(align_to_boundaries) and open_mesh,)
-    if curvature and kind != "quad":
-        raise ConfigError("curvature alignment on a mesh makes quad bases (a 4-fold field can follow both "
-                          "principal directions); ask for kind 'quad'")
+    _check_curvature_kind(curvature, kind)
     directions = principal_directions(mesh) if curvature else None
+    ref = _queries(mesh if reference is None else reference)
     candidates, tried, angles = [], {}, {}
     with tempfile.TemporaryDirectory(prefix="polypat-im-") as tmp:
         src = Path(tmp) / "in.obj"
@@ -628,7 +638,7 @@ def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
                 out = _instant_meshes(pim, src, Path(tmp), kind, edge_length, L, rosy, posy,
                                       pure=bool(pure and kind == "quad"), align=align,
                                       deterministic=bool(seed_deterministic), extrinsic=extrinsic)
-                out = _field_aligned_base(out, kind, mesh)
+                out = _field_aligned_base(out, kind, mesh, ref)
                 count = singularities(out, kind)["total"]
                 if not extrinsic:
                     tried["aligned" if align else "not_aligned"] = count
@@ -637,17 +647,17 @@ def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
                     angle = principal_alignment(out, directions)
                     angles[f"{'extrinsic' if extrinsic else 'intrinsic'}, boundary {'aligned' if align else 'free'}"] = {
                         "angle": angle, "singularities": count}
-                candidates.append((np.inf if angle is None else angle, count, out, align, extrinsic))
+                candidates.append((np.inf if angle is None else angle, count, out, align, extrinsic, angle))
     # the best aligned version; within ALIGNMENT_SLACK degrees of it, the one with fewest singularities
     # (without curvature alignment every angle is inf: fewest singularities, ties the first tried)
     closest = min(c[0] for c in candidates)
-    _, _, out, align, extrinsic = min((c for c in candidates if c[0] <= closest + ALIGNMENT_SLACK),
-                                      key=lambda c: c[1])
+    _, _, out, align, extrinsic, angle = min((c for c in candidates if c[0] <= closest + ALIGNMENT_SLACK),
+                                             key=lambda c: c[1])
     out.metadata["boundary_aligned"] = align
     if len(tried) > 1:
         out.metadata["boundary_alignment_singularities"] = tried
     if directions is not None:
-        out.metadata["principal_alignment"] = {"kept": principal_alignment(out, directions),
+        out.metadata["principal_alignment"] = {"kept": angle,
                                                "field": "extrinsic" if extrinsic else "intrinsic", "tried": angles}
     return out
 
@@ -659,9 +669,10 @@ ALIGNMENT_SLACK = 2.0
 
 def principal_directions(mesh: PolyMesh):
     """Per-vertex principal directions of a triangle mesh (libigl's quadric fit) and where they are
-    distinct: ``(vertices, d1, d2, distinct)``, ``distinct`` where ``|k1 - k2|`` exceeds a fifth
+    distinct: ``(KD-tree of the vertices, d1, d2, distinct)``, ``distinct`` where ``|k1 - k2|`` exceeds a fifth
     of the larger ``|k|`` and the surface is not flat at its own scale."""
     import igl
+    from scipy.spatial import cKDTree
 
     tris, _ = mesh.triangulate()
     V = np.ascontiguousarray(mesh.vertices, dtype=np.float64)
@@ -669,20 +680,18 @@ def principal_directions(mesh: PolyMesh):
     big = np.maximum(np.abs(k1), np.abs(k2))
     scale = float(np.linalg.norm(np.ptp(V, axis=0))) or 1.0
     distinct = (np.abs(k1 - k2) > 0.2 * big) & (big * scale > 1e-3)
-    return V, np.asarray(d1), np.asarray(d2), distinct
+    return cKDTree(V), np.asarray(d1), np.asarray(d2), distinct
 
 
 def principal_alignment(base: PolyMesh, directions) -> float | None:
     """Median angle (degrees, 0-45) of ``base``'s edges to the nearest principal direction of the
     surface (``directions`` from :func:`principal_directions`), over the edges where those are
     distinct; None if they are nowhere distinct (a sphere, a plane). 22.5 is no alignment at all."""
-    from scipy.spatial import cKDTree
-
-    V, d1, d2, distinct = directions
+    tree, d1, d2, distinct = directions
     if not base.n_edges or not distinct.any():
         return None
     E, P = base.edges, base.vertices
-    _, idx = cKDTree(V).query(0.5 * (P[E[:, 0]] + P[E[:, 1]]))
+    _, idx = tree.query(0.5 * (P[E[:, 0]] + P[E[:, 1]]))
     keep = distinct[idx]
     if not keep.any():
         return None
@@ -717,19 +726,17 @@ def _instant_meshes(pim, src: Path, tmp: Path, kind: str, edge_length: float, L:
                     "edge length or face count")
 
 
-def _field_aligned_base(out: PolyMesh, kind: str, mesh: PolyMesh) -> PolyMesh:
+def _field_aligned_base(out: PolyMesh, kind: str, mesh: PolyMesh, ref) -> PolyMesh:
     """Instant Meshes' output made a ``kind`` base on ``mesh``: cleaned, oriented like it, doublets
     dissolved (quad), dualized (hex) or projected onto it."""
     out = _consistent(_clean(out), mesh)
     if kind == "quad":
         out = dissolve_doublets(out)
     if kind == "hex":
-        return centroid_dual(out, reference=mesh)
+        return centroid_dual(out, reference=ref)
     # Instant Meshes places its vertices near, not on, the surface (measured: up to 0.125 mean
     # edges off on a dome): onto the surface
-    from .reference import ReferenceSurface
-
-    return out.with_vertices(ReferenceSurface(mesh).closest(out.vertices).points)
+    return out.with_vertices(ref.closest(out.vertices).points)
 
 
 #: target edge lengths (x the asked one) Instant Meshes is run with until its mesh is manifold
@@ -763,6 +770,14 @@ def dissolve_doublets(mesh: PolyMesh) -> PolyMesh:
         mesh = PolyMesh(mesh.vertices, keep + [merged], name=mesh.name).repaired()
 
 
+def _queries(surface):
+    """``surface`` as a :class:`~polypat.reference.ReferenceSurface` (a mesh's is built; one given is
+    used as it is, so the candidates of one base share its search structures)."""
+    from .reference import ReferenceSurface
+
+    return surface if isinstance(surface, ReferenceSurface) else ReferenceSurface(surface)
+
+
 def _flipped(mesh: PolyMesh, ref) -> np.ndarray:
     """Faces of ``mesh`` whose normal points against ``ref``'s normal at their centroid's closest point."""
     if not mesh.n_faces:
@@ -770,8 +785,9 @@ def _flipped(mesh: PolyMesh, ref) -> np.ndarray:
     return np.einsum("ij,ij->i", mesh.face_normals, ref.closest(mesh.face_centroids, exact=True).normals) < 0
 
 
-def unfold(mesh: PolyMesh, surface: PolyMesh, *, rounds: int = 5) -> tuple[PolyMesh, dict]:
-    """Repair faces of a remeshed base that fold over (flipped against ``surface``).
+def unfold(mesh: PolyMesh, surface, *, rounds: int = 5) -> tuple[PolyMesh, dict]:
+    """Repair faces of a remeshed base that fold over (flipped against ``surface``, a mesh or its
+    :class:`~polypat.reference.ReferenceSurface`).
 
     Projecting a remesher's vertices onto the surface can fold a face (measured: a boundary sliver
     of a field-aligned triangle base on a cylinder vault, 1 of 291 faces, inherited by every pattern
@@ -785,9 +801,7 @@ def unfold(mesh: PolyMesh, surface: PolyMesh, *, rounds: int = 5) -> tuple[PolyM
         The repaired mesh and ``{"flipped_faces": left over, "unfolded_faces": repaired,
         "dropped_faces": removed}``.
     """
-    from .reference import ReferenceSurface
-
-    ref = ReferenceSurface(surface)
+    ref = _queries(surface)
     bad = _flipped(mesh, ref)
     info = {"flipped_faces": 0, "unfolded_faces": 0, "dropped_faces": 0}
     n0 = int(bad.sum())
@@ -846,12 +860,12 @@ def _consistent(out: PolyMesh, ref: PolyMesh) -> PolyMesh:
     return out.flipped() if agree.sum() < 0 else out
 
 
-def centroid_dual(mesh: PolyMesh, *, reference: PolyMesh | None = None) -> PolyMesh:
+def centroid_dual(mesh: PolyMesh, *, reference=None) -> PolyMesh:
     """The dual: one vertex per face (its centroid), one face per interior vertex.
 
     Boundary vertices have no complete ring and give no dual face. With
-    ``reference`` the dual vertices are projected onto that surface (closest
-    points). A triangle mesh's dual is hex-dominant: valence-``k`` vertices
+    ``reference`` (a mesh or its ReferenceSurface) the dual vertices are
+    projected onto that surface (closest points). A triangle mesh's dual is hex-dominant: valence-``k`` vertices
     become ``k``-gons. Orientation follows the input's.
     """
     nxt, prv, twin = mesh.next_corner, mesh.prev_corner, mesh.twin
@@ -876,9 +890,7 @@ def centroid_dual(mesh: PolyMesh, *, reference: PolyMesh | None = None) -> PolyM
     flat = faces_of[sel]
     P = mesh.face_centroids
     if reference is not None:
-        from .reference import ReferenceSurface
-
-        P = ReferenceSurface(reference).closest(P).points
+        P = _queries(reference).closest(P).points
     dual = PolyMesh(P, face_counts=val, face_indices=flat, name="hex_base")
     return _clean(dual)
 
@@ -943,9 +955,7 @@ def mesh_base(
                 "'close' on an open mesh) is turned 45 degrees" if align == "diagonal" else "")
         raise ConfigError(f"align on a mesh must be 'curvature' or 'none', got {align!r}{hint}")
     curvature = align == "curvature"
-    if curvature and kind != "quad":
-        raise ConfigError("curvature alignment on a mesh makes quad bases (a 4-fold field can follow both "
-                          "principal directions); ask for kind 'quad'")
+    _check_curvature_kind(curvature, kind)
     if curvature and method == "isotropic":
         raise ConfigError("align 'curvature' needs method 'field-aligned' (isotropic remeshing follows no field)")
     L = _target_length(mesh, kind, edge_length, faces)
@@ -954,20 +964,21 @@ def mesh_base(
     # they see a noisy surface, so they work on a copy moved to its bounding-box center
     offset = 0.5 * (mesh.vertices.min(axis=0) + mesh.vertices.max(axis=0))
     mesh = mesh.with_vertices(mesh.vertices - offset)
+    if method == "isotropic" and kind == "quad":
+        raise ConfigError("isotropic remeshing makes triangles; use method='field-aligned' for quads")
+    ref = _queries(mesh)  # one set of search structures for every projection and the fold check
     if method == "isotropic":
-        if kind == "quad":
-            raise ConfigError("isotropic remeshing makes triangles; use method='field-aligned' for quads")
         if kind == "tri":
             out = remesh_isotropic(mesh, L)
         else:
-            out = centroid_dual(remesh_isotropic(mesh, L * _SQ3), reference=mesh)
+            out = centroid_dual(remesh_isotropic(mesh, L * _SQ3), reference=ref)
     else:
         out = remesh_field_aligned(mesh, kind, L, pure=pure, align_to_boundaries=boundary_aligned,
-                                   curvature=curvature)
+                                   curvature=curvature, reference=ref)
     aligned = out.metadata.pop("boundary_aligned", None)
     principal = out.metadata.pop("principal_alignment", None)
     tried = out.metadata.pop("boundary_alignment_singularities", None)
-    out, unfolded = unfold(out, mesh)
+    out, unfolded = unfold(out, ref)
     out = out.with_vertices(out.vertices + offset).copy(name=f"{kind}_base")
     report = base_report(out, kind)
     report.update({"route": "mesh", "method": method, "target_edge_length": L})

@@ -259,11 +259,11 @@ def _polygons_by_degree(mesh: PolyMesh):
             yield np.flatnonzero(mesh.face_counts == k), mesh.faces_of_degree(int(k))
 
 
-def _face_frames(P: np.ndarray):
-    """2D coordinates (m, k, 2) of the faces' corners ``P`` (m, k, 3) in their least-squares planes,
-    about their mean, and the planes' unit axes (m, 3) ``u`` (toward the first corner), ``v``."""
+def _face_frames(P: np.ndarray, n: np.ndarray):
+    """2D coordinates (m, k, 2) of the faces' corners ``P`` (m, k, 3) in their least-squares planes
+    (unit normals ``n``, from :func:`pca_planes`), about their mean, and the planes' unit axes (m, 3)
+    ``u`` (toward the first corner), ``v``."""
     D = P - P.mean(axis=1, keepdims=True)
-    n = smallest_eigenvectors(np.matmul(D.transpose(0, 2, 1), D))
     u = D[:, 0] - np.einsum("ij,ij->i", D[:, 0], n)[:, None] * n
     u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-300)
     v = cross3(n, u)
@@ -290,8 +290,8 @@ def shape_change(before: PolyMesh, vertices: np.ndarray) -> tuple[np.ndarray, np
     stretch = np.ones(before.n_faces)
     residual = np.zeros(before.n_faces)
     for sel, F in _polygons_by_degree(before):
-        P0 = _face_frames(V0[F])[0]
-        P1 = _face_frames(V1[F])[0]
+        P0 = _face_frames(V0[F], pca_planes(before, V0, sel)[0])[0]
+        P1 = _face_frames(V1[F], pca_planes(before, V1, sel)[0])[0]
         G = np.matmul(P0.transpose(0, 2, 1), P0)  # (m, 2, 2)
         det = G[:, 0, 0] * G[:, 1, 1] - G[:, 0, 1] ** 2
         ok = det > 1e-24 * np.maximum(G[:, 0, 0] + G[:, 1, 1], 1e-300) ** 2
@@ -330,7 +330,7 @@ def curvature_ratio(mesh: PolyMesh, normals: np.ndarray, vertices: np.ndarray | 
     ratio = np.full(mesh.n_faces, np.nan)
     big = np.zeros(mesh.n_faces)
     for sel, F in _polygons_by_degree(mesh):
-        P, u, w = _face_frames(V[F])
+        P, u, w = _face_frames(V[F], pca_planes(mesh, V, sel)[0])
         Nn = N[F] - N[F].mean(axis=1, keepdims=True)
         du, dv = np.einsum("mkj,mj->mk", Nn, u), np.einsum("mkj,mj->mk", Nn, w)
         x, y = P[:, :, 0], P[:, :, 1]
