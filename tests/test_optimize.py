@@ -619,6 +619,7 @@ def test_area_change_known_answers():
     ({"stall_ratio": 1.5}, "solver option stall_ratio must be > 0 and <= 1, got 1.5"),
     ({"mu_min": 1.0, "mu_max": 0.1}, "solver options: mu_min (1.0) must not exceed mu_max (0.1)"),
     ({"keep_terms": "closeness"}, "solver option keep_terms must be a list of names, got 'closeness'"),
+    ({"keep_terms": 3}, "solver option keep_terms must be a list of names, got 3"),
 ])
 def test_solver_options_are_checked_before_any_work(options, problem):
     m, _ = lifted(lattice.planar("quad", 3, 3), "mixed", grid=20)

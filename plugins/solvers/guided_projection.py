@@ -237,7 +237,7 @@ class GuidedProjection:
         self.max_boost = _option("max_boost", max_boost, low=1)
         self.boost_factor = _option("boost_factor", boost_factor, low=1, open_low=True)
         for name, names in (("boost_terms", boost_terms), ("keep_terms", keep_terms), ("keep_roles", keep_roles)):
-            if names is not None and (isinstance(names, str) or not all(isinstance(n, str) for n in names)):
+            if names is not None and (not isinstance(names, (list, tuple)) or not all(isinstance(n, str) for n in names)):
                 raise OptimizationError(f"solver option {name} must be a list of names, got {names!r}")
         self.boost_terms = None if boost_terms is None else tuple(boost_terms)
         self.keep_terms = tuple(keep_terms or ())
