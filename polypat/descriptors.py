@@ -140,6 +140,11 @@ class FormatDescriptor(Descriptor):
         True if the format keeps n-gons (False: triangles only).
     multiple : bool
         True if one file can hold several named meshes.
+    records_up_axis : bool
+        True if the format's files say which way is up (USD's ``upAxis``; glTF is Y-up by
+        definition): its reader turns Y-up points to polypat's Z-up and records
+        ``metadata["source_up_axis"]``, its writer turns them back. For the other formats
+        (False) :func:`polypat.io.save` writes meshes read as Y-up back Y-up itself.
     """
 
     extensions: tuple[str, ...] = ()
@@ -147,6 +152,7 @@ class FormatDescriptor(Descriptor):
     writer: Callable[..., Any] | None = None
     polygons: bool = True
     multiple: bool = False
+    records_up_axis: bool = False
     kind = "format"
 
     def info(self) -> dict:
@@ -157,6 +163,7 @@ class FormatDescriptor(Descriptor):
             "write": self.writer is not None,
             "polygons": self.polygons,
             "multiple": self.multiple,
+            "records_up_axis": self.records_up_axis,
         }
 
 

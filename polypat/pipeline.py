@@ -587,9 +587,11 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
     inp = cfg.section("input")
     stage("load inputs")
     reference = (load_reference(cfg.input_path("reference"), inp.get("reference_mesh"),
-                                option="input.reference_mesh") if "reference" in inp else None)
+                                option="input.reference_mesh", up_axis=inp.get("up_axis"))
+                 if "reference" in inp else None)
     start_path = cfg.input_path("base" if "base" in inp else "pattern")
-    start = assume_units(load(start_path, inp.get("mesh"), option="input.mesh"), inp.get("units"), start_path)
+    start = assume_units(load(start_path, inp.get("mesh"), option="input.mesh", up_axis=inp.get("up_axis")),
+                         inp.get("units"), start_path)
     done("load inputs")
 
     mesh = start

@@ -262,8 +262,9 @@ class ReferenceSurface:
         for (y_up, z_up), Q in turns.items():
             if float(np.median(self.closest(Q + o, exact=True).distances)) / float(scale) <= limit:
                 return (f" They fit turned 90 degrees about x: the {y_up} looks Y-up and the {z_up} Z-up "
-                        "(a Y-up USD stage is read as Z-up; OBJ, PLY, OFF, STL and glTF carry no up axis): "
-                        f"give the {y_up} as a Y-up USD stage, or both Z-up")
+                        "(USD stages and glTF say their up axis, OBJ, PLY, OFF, STL carry none and are read "
+                        f"as Z-up): give the {y_up} as a Y-up USD stage, or --up-axis y (input.up_axis) "
+                        "if the files without one are Y-up")
         return ""
 
     def size_ratio(self, points) -> float:

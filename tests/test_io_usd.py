@@ -393,6 +393,76 @@ def test_y_up_obj_reference_for_a_y_up_stage_names_the_up_axis(tmp_path):
     polypat.optimize(polypat.load(tmp_path / "pattern.usda").with_vertices(_y_up(V)), ref, iterations=1)
 
 
+def test_up_axis_y_reads_an_axisless_file_and_writes_every_format_back_y_up(tmp_path):
+    # before: an OBJ from a Y-up scene (Maya, Houdini) gave USD outputs that said upAxis Z, so the
+    # result referenced back into the scene lay on its side; only a Y-up USD stage was turned
+    x, y = np.meshgrid(np.linspace(0, 4, 5), np.linspace(0, 3, 4))
+    V = np.stack([x.ravel(), y.ravel(), 0.1 * x.ravel() ** 2 + 2], axis=1)  # Z-up: z is the height
+    quads = [[r * 5 + c, r * 5 + c + 1, (r + 1) * 5 + c + 1, (r + 1) * 5 + c] for r in range(3) for c in range(4)]
+    scene = _y_up(V)  # the Y-up scene's coordinates: y is the height
+    normals = np.tile([[0.0, 1.0, 0.0]], (len(quads) * 4, 1))
+    polypat.save(tmp_path / "in.obj", PolyMesh(scene, quads, corner_data={"normal": normals}))
+    m = polypat.load(tmp_path / "in.obj", up_axis="y")
+    assert np.allclose(m.vertices, V) and m.metadata["source_up_axis"] == "Y"
+    assert np.allclose(m.corner_data["normal"], [0, 0, 1])  # normals turned with the points
+    assert np.array_equal(polypat.load(tmp_path / "in.obj", up_axis="z").vertices, scene)
+    for suffix in (".obj", ".ply", ".off"):
+        polypat.save(tmp_path / f"out{suffix}", m)
+        assert np.allclose(polypat.load(tmp_path / f"out{suffix}").vertices, scene)  # the scene's frame
+    assert np.allclose(polypat.load(tmp_path / "out.obj").corner_data["normal"], [0, 1, 0])
+    polypat.save(tmp_path / "out.usda", m)
+    stage = Usd.Stage.Open(str(tmp_path / "out.usda"))
+    assert UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.y
+    points = np.asarray(UsdGeom.Mesh(stage.GetPrimAtPath("/World/" + m.name)).GetPointsAttr().Get())
+    assert np.allclose(points, scene, atol=1e-5) and not validation_errors(tmp_path / "out.usda")
+    back = polypat.load(tmp_path / "out.usda", up_axis="y")  # the stage says Y: kept, not turned twice
+    assert np.allclose(back.vertices, V)
+    assert polypat.load_reference(tmp_path / "in.obj", up_axis="y").metadata["source_up_axis"] == "Y"
+
+
+def test_up_axis_that_contradicts_the_file_is_a_one_line_error(tmp_path):
+    polypat.save(tmp_path / "z.usda", PolyMesh(np.eye(3), [[0, 1, 2]], name="t"))
+    with pytest.raises(polypat.MeshError, match=r"z\.usda: the file is Z-up \(it records its up axis\), not Y-up"):
+        polypat.load(tmp_path / "z.usda", up_axis="y")
+    assert polypat.load(tmp_path / "z.usda", up_axis="Z").metadata["source_up_axis"] == "Z"
+    polypat.save(tmp_path / "t.obj", PolyMesh(np.eye(3), [[0, 1, 2]]))
+    with pytest.raises(polypat.MeshError, match="unknown up axis 'x'"):
+        polypat.load(tmp_path / "t.obj", up_axis="x")
+
+
+def test_cli_up_axis_y_keeps_a_y_up_scene_y_up(tmp_path):
+    x, y = np.meshgrid(np.linspace(0, 6, 13), np.linspace(0, 6, 13))
+    V = np.stack([x.ravel(), y.ravel(), 0.04 * (x.ravel() - 3) ** 2 + 0.03 * (y.ravel() - 3) ** 2], axis=1)
+    quads = [[r * 13 + c, r * 13 + c + 1, (r + 1) * 13 + c + 1, (r + 1) * 13 + c] for r in range(12) for c in range(12)]
+    tris = [t for q in quads for t in ([q[0], q[1], q[2]], [q[0], q[2], q[3]])]
+    polypat.save(tmp_path / "ref.obj", PolyMesh(_y_up(V), tris))
+    sub = [q for q in quads if max(q) < 13 * 12 and q[0] % 2 == 0 and (q[0] // 13) % 2 == 0]
+    keep = np.unique(np.concatenate(sub))
+    remap = -np.ones(len(V), int)
+    remap[keep] = np.arange(len(keep))
+    polypat.save(tmp_path / "pattern.obj", PolyMesh(_y_up(V[keep] + [0, 0, 0.01]), remap[np.array(sub)]))
+    cmd = [sys.executable, "-m", "polypat", "optimize", str(tmp_path / "pattern.obj"), "--reference",
+           str(tmp_path / "ref.obj"), "--iterations", "3", "--quiet"]
+    r = subprocess.run(cmd + ["--up-axis", "y", "-o", str(tmp_path / "out.usda")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    stage = Usd.Stage.Open(str(tmp_path / "out.usda"))
+    assert UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.y
+    mesh = next(p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh))
+    points = np.asarray(UsdGeom.Mesh(mesh).GetPointsAttr().Get())
+    assert np.abs(points - _y_up(V[keep])).max() < 0.05  # on the scene's surface, in its frame
+    r = subprocess.run(cmd + ["--up-axis", "y", "-o", str(tmp_path / "out.obj")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert np.abs(polypat.load(tmp_path / "out.obj").vertices - _y_up(V[keep])).max() < 0.05
+    r = subprocess.run(cmd + ["--up-axis", "y", "-o", str(tmp_path / "again.usda"), "--reference",
+                              str(tmp_path / "out.usda")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr  # the Y-up stage says Y itself: --up-axis y agrees
+    polypat.save(tmp_path / "ref_z.usda", PolyMesh(V, tris, name="ref"))
+    r = subprocess.run(cmd + ["--up-axis", "y", "-o", str(tmp_path / "bad.usda"), "--reference",
+                              str(tmp_path / "ref_z.usda")], capture_output=True, text=True)
+    assert r.returncode != 0 and not (tmp_path / "bad.usda").exists()
+    assert r.stderr.count("\n") == 1 and "ref_z.usda: the file is Z-up" in r.stderr, r.stderr
+
+
 def test_hole_faces_are_no_panels_and_are_written_back(tmp_path):
     # before: hole faces were read (and optimized) as panels, and written back without holeIndices
     x, y = np.meshgrid(np.arange(5.0), np.arange(5.0))

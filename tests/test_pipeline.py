@@ -347,3 +347,24 @@ def test_input_units_of_an_obj_pattern_reach_the_usd_output(inputs):
     assert UsdGeom.GetStageMetersPerUnit(Usd.Stage.Open(str(res.outputs["usd"]))) == 0.001
     msg = error_of(write(inputs, cfg.replace('units = "mm"', 'units = "furlong"')))
     assert "input.units: 'furlong' is not allowed; allowed values: m, meters, cm, mm, km, in, ft" in msg
+
+
+def test_input_up_axis_turns_the_axisless_pattern_and_reference_and_writes_y_up(inputs):
+    from pxr import Usd, UsdGeom
+
+    from polypat.io._common import to_y_up
+
+    for name, out in (("pattern.usda", "pattern.obj"), ("reference.obj", "reference_y.obj")):
+        m = load(inputs / name)
+        save(inputs / out, m.with_vertices(to_y_up(m.vertices)))  # as a Y-up scene exports them
+    cfg = (GOOD.replace('pattern = "pattern.usda"', 'pattern = "pattern.obj"\nup_axis = "y"')
+           .replace('reference = "reference.obj"', 'reference = "reference_y.obj"').replace("obj = true", "usd = true"))
+    res = run(write(inputs, cfg))
+    stage = Usd.Stage.Open(str(res.outputs["usd"]))
+    assert UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.y
+    mesh = next(p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh))
+    V = load(inputs / "pattern.usda").vertices
+    assert np.allclose(np.asarray(UsdGeom.Mesh(mesh).GetPointsAttr().Get()), to_y_up(V), atol=1e-5)
+    assert res.metrics["closeness_max"] < 1.0  # pattern and reference turned alike
+    msg = error_of(write(inputs, cfg.replace('up_axis = "y"', 'up_axis = "x"')))
+    assert "input.up_axis: 'x' is not allowed" in msg

@@ -253,17 +253,27 @@ def load_input(path, args, *, repair: bool = False):
     """The mesh of the command's input file ``path``, chosen by ``--name`` (in ``--units`` where given)."""
     from ..io import assume_units, load
 
-    mesh = load(path, getattr(args, "name", None), option="--name", repair=repair)
+    mesh = load(path, getattr(args, "name", None), option="--name", repair=repair, up_axis=getattr(args, "up_axis", None))
     return assume_units(mesh, getattr(args, "units", None), path)
 
 
 def add_units_option(parser: argparse.ArgumentParser, what: str) -> None:
-    """``--units U``: the units of a ``what`` file that carries none, written into USD outputs."""
+    """``--units U`` and ``--up-axis AXIS``: the frame of input files that carry none (units of the
+    ``what`` file, written into USD outputs; up axis of every axis-less input, reference included)."""
     from ..io.usd import UNITS
 
     parser.add_argument("--units", choices=list(UNITS), metavar="U",
                         help=f"units of the {what} file where it carries none (OBJ, PLY, OFF, STL): {', '.join(UNITS)}; "
                              "USD outputs then say so (metersPerUnit), else they say metres")
+    add_up_axis_option(parser)
+
+
+def add_up_axis_option(parser: argparse.ArgumentParser) -> None:
+    """``--up-axis AXIS``: the up axis of every input file that carries none (reference included)."""
+    parser.add_argument("--up-axis", choices=["z", "y"], type=str.lower, metavar="AXIS",
+                        help="up axis of the input files that carry none (OBJ, PLY, OFF, STL): z (default) "
+                             "or y (Maya, Houdini, Blender exports); y: USD outputs are Y-up stages and "
+                             "OBJ/PLY/OFF/STL outputs stay in the Y-up coordinates")
 
 
 def load_reference_input(args):
@@ -272,7 +282,8 @@ def load_reference_input(args):
 
     if not args.reference:
         return None
-    return load_reference(args.reference, args.reference_name, option="--reference-name")
+    return load_reference(args.reference, args.reference_name, option="--reference-name",
+                          up_axis=getattr(args, "up_axis", None))
 
 
 def add_json_flag(parser: argparse.ArgumentParser) -> None:

@@ -82,6 +82,8 @@ def build(args):
     if is_surface:
         if getattr(args, "units", None):
             raise ConfigError(f"--units applies to mesh files; the built-in surface {ref!r} is in metres")
+        if getattr(args, "up_axis", None):
+            raise ConfigError(f"--up-axis applies to mesh files; the built-in surface {ref!r} is Z-up")
         if getattr(args, "boundary_align", "auto") != "auto":
             raise ConfigError("--boundary-align applies to the field-aligned remeshing of a mesh file, "
                               f"not to the parametric surface {ref!r}")

@@ -16,7 +16,8 @@ warning names those the output format cannot hold. A file with several meshes
 EPILOG = """\
 examples:
   polypat convert pattern.usda pattern.obj
-  polypat convert scene.usda panels.ply --name /World/pattern --ascii"""
+  polypat convert scene.usda panels.ply --name /World/pattern --ascii
+  polypat convert maya_export.obj panels.usda --up-axis y    # a Y-up stage, the same coordinates"""
 
 
 def register(subparsers) -> None:
@@ -32,15 +33,18 @@ def register(subparsers) -> None:
     p.add_argument("--ascii", action="store_true", help="PLY: write ascii instead of binary")
     p.add_argument("--meters-per-unit", type=float, metavar="M",
                    help="USD: the unit written to the stage (default: the input's, else 1.0)")
+    from . import add_up_axis_option
+
+    add_up_axis_option(p)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     from ..errors import FormatError, PolypatError
-    from ..io import format_for, load_all, save, select
+    from ..io import assume_up_axis, format_for, load_all, save, select
 
     out_fmt = format_for(args.output, mode="write")  # fail before reading if OUT is not writable
-    meshes = select(load_all(args.input), args.name, args.input)
+    meshes = [assume_up_axis(m, args.up_axis, args.input) for m in select(load_all(args.input), args.name, args.input)]
     if len(meshes) > 1 and not out_fmt.multiple:
         names = ", ".join(str(m.name) for m in meshes)
         raise FormatError(f"holds {len(meshes)} meshes ({names}) but {out_fmt.name} holds one; "

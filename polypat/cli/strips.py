@@ -31,7 +31,7 @@ examples:
 
 
 def register(subparsers) -> None:
-    from . import add_json_flag, add_name_option, add_reference_options
+    from . import add_json_flag, add_name_option, add_reference_options, add_up_axis_option
 
     p = subparsers.add_parser("strips", help=HELP, description=DESCRIPTION, epilog=EPILOG,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -43,6 +43,7 @@ def register(subparsers) -> None:
     p.add_argument("--png", metavar="P", help="also render the strips to this PNG")
     p.add_argument("--complete", action="store_true", help="fail unless every face is in a strip")
     add_name_option(p, "PATTERN")
+    add_up_axis_option(p)
     add_json_flag(p)
     p.set_defaults(func=run)
 

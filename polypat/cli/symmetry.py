@@ -56,7 +56,7 @@ examples:
 
 
 def register(subparsers) -> None:
-    from . import add_json_flag, add_name_option, add_reference_options
+    from . import add_json_flag, add_name_option, add_reference_options, add_up_axis_option
 
     p = subparsers.add_parser("symmetry", help=HELP, description=DESCRIPTION, epilog=EPILOG,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -90,6 +90,7 @@ def register(subparsers) -> None:
     c.add_argument("-o", "--output", required=True, metavar="OUT",
                    help="the configured pattern to write (.usda keeps the configuration)")
     add_name_option(c, "PATTERN")
+    add_up_axis_option(c)
     add_json_flag(c)
     c.set_defaults(func=run_configure)
     p.set_defaults(func=lambda args: (p.print_help(), 1)[1])

@@ -22,7 +22,7 @@ from ..mesh import PolyMesh
 from ._common import log
 from .atomic import atomic_path
 
-__all__ = ["load", "load_reference", "match_units", "load_all", "save", "select", "choose", "format_for", "atomic_path"]
+__all__ = ["load", "load_reference", "assume_units", "assume_up_axis", "match_units", "load_all", "save", "select", "choose", "format_for", "atomic_path"]
 
 
 @contextmanager
@@ -156,7 +156,7 @@ def choose(meshes: Sequence[PolyMesh], name: str | None, path=None, *, option: s
 
 
 def load(path, name: str | None = None, *, validate: bool = True, repair: bool = False,
-         option: str = "name=", **options) -> PolyMesh:
+         option: str = "name=", up_axis: str | None = None, **options) -> PolyMesh:
     """Read one mesh.
 
     Parameters
@@ -174,6 +174,9 @@ def load(path, name: str | None = None, *, validate: bool = True, repair: bool =
     option : str
         How the caller chooses a mesh (e.g. ``"--name"``), named in the error
         for a file with several meshes.
+    up_axis : {"z", "y"}, optional
+        The up axis of a file that carries none (OBJ, PLY, OFF, STL); ``"y"`` turns it to
+        polypat's Z-up and outputs are written back Y-up (:func:`assume_up_axis`).
 
     Returns
     -------
@@ -184,7 +187,7 @@ def load(path, name: str | None = None, *, validate: bool = True, repair: bool =
     FormatError
         The file holds several meshes and ``name`` does not pick one (see :func:`choose`).
     """
-    mesh = choose(load_all(path, **options), name, path, option=option)
+    mesh = assume_up_axis(choose(load_all(path, **options), name, path, option=option), up_axis, path)
     if repair:
         mesh = _drop_degenerate(mesh, path)
         try:
@@ -201,7 +204,8 @@ def load(path, name: str | None = None, *, validate: bool = True, repair: bool =
 _REFERENCE_TOLERATED = {"non-manifold-vertex", "inconsistent-orientation", "zero-area-face", "unused-vertex"}
 
 
-def load_reference(path, name: str | None = None, *, option: str = "name=", **options) -> PolyMesh:
+def load_reference(path, name: str | None = None, *, option: str = "name=", up_axis: str | None = None,
+                   **options) -> PolyMesh:
     """Read a reference surface: a triangle (or polygon) mesh to fit patterns to.
 
     Raises :class:`~polypat.errors.MeshError` naming the file for what breaks surface
@@ -210,9 +214,9 @@ def load_reference(path, name: str | None = None, *, option: str = "name=", **op
     vertices are accepted; repeated corners, collapsed and duplicate faces are dropped (with a
     warning) and an inconsistent orientation is repaired (faces re-oriented to agree with their
     neighbours), as the normals of the reference must agree. ``name`` and ``option`` choose the
-    mesh of a multi-mesh file as in :func:`load`.
+    mesh of a multi-mesh file, and ``up_axis`` turns a Y-up file, as in :func:`load`.
     """
-    mesh = _drop_degenerate(load(path, name, validate=False, option=option, **options), path)
+    mesh = _drop_degenerate(load(path, name, validate=False, option=option, up_axis=up_axis, **options), path)
     report = mesh.validate()
     fatal = [f for f in report.errors if f.code not in _REFERENCE_TOLERATED]
     if fatal:
@@ -248,6 +252,40 @@ def assume_units(mesh: PolyMesh, units, path=None) -> PolyMesh:
                         "option is for files that carry none (OBJ, PLY, OFF, STL)", path=path)
     out = mesh.copy()
     out.metadata = {**mesh.metadata, "meters_per_unit": float(mpu)}
+    return out
+
+
+#: ``up_axis=`` values: the up axis of a file that carries none
+UP_AXES = ("z", "y")
+
+
+def assume_up_axis(mesh: PolyMesh, up_axis, path=None) -> PolyMesh:
+    """``mesh`` read from a file that carries no up axis (OBJ, PLY, OFF, STL) taken as ``up_axis``.
+
+    ``"z"`` (polypat's frame, the default for such files) returns ``mesh`` as is. ``"y"`` (Maya,
+    Houdini, Blender's Y-up exports) turns it to Z-up, ``(x, y, z) -> (x, -z, y)``, normals too,
+    and records ``metadata["source_up_axis"] = "Y"``: USD outputs made from it are then Y-up
+    stages and OBJ, PLY, OFF, STL outputs are written back Y-up, in the scene's own coordinates.
+    A file that records an up axis (a USD stage, glTF) keeps its own: asking for the same one
+    returns it as is, another one is a :class:`~polypat.errors.MeshError` naming the file.
+    """
+    if up_axis is None:
+        return mesh
+    axis = str(up_axis).lower() if isinstance(up_axis, str) else None
+    if axis not in UP_AXES:
+        raise MeshError(f"unknown up axis {up_axis!r}; use 'z' or 'y'", path=path)
+    have = mesh.metadata.get("source_up_axis")
+    if have is not None:
+        if str(have).lower() != axis:
+            raise MeshError(f"the file is {str(have).upper()}-up (it records its up axis), not {axis.upper()}-up; "
+                            "the up-axis option is for files that carry none (OBJ, PLY, OFF, STL)", path=path)
+        return mesh
+    if axis == "z":
+        return mesh
+    from ._common import from_y_up, turned
+
+    out = turned(mesh, from_y_up)
+    out.metadata["source_up_axis"] = "Y"
     return out
 
 
@@ -310,6 +348,10 @@ def save(path, meshes: PolyMesh | Sequence[PolyMesh], *, format: str | None = No
     p = Path(path)
     if p.parent and not p.parent.exists():
         raise FormatError("the folder does not exist", path=path)
+    if not fmt.records_up_axis and all(str(m.metadata.get("source_up_axis", "Z")).upper() == "Y" for m in items):
+        from ._common import to_y_up, turned
+
+        items = [turned(m, to_y_up) for m in items]  # back in the Y-up scene's coordinates
     try:
         with _naming_file(path, f"{fmt.name} writer"):
             fmt.writer(p, items, **options)

@@ -92,6 +92,17 @@ def from_y_up(V: np.ndarray) -> np.ndarray:
     return np.stack([V[:, 0], -V[:, 2], V[:, 1]], axis=1)
 
 
+def turned(mesh, turn):
+    """``mesh`` with its points and its ``"normal"`` vertex / corner attributes turned by ``turn``
+    (:func:`to_y_up` or :func:`from_y_up`); everything else is kept."""
+    out = mesh.with_vertices(turn(mesh.vertices))
+    for data in (out.vertex_data, out.corner_data):
+        n = data.get("normal")
+        if n is not None and np.ndim(n) == 2 and np.shape(n)[1] == 3:
+            data["normal"] = turn(np.asarray(n, dtype=np.float64))
+    return out
+
+
 def local_origin(V: np.ndarray) -> np.ndarray | None:
     """Where to put a mesh's own origin for a format with float32 coordinates.
 

@@ -55,6 +55,7 @@ def formats() -> list[FormatDescriptor]:
             writer=write_trimesh,
             polygons=False,
             multiple=True,
+            records_up_axis=True,
         ),
     ]
 

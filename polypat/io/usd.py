@@ -32,7 +32,9 @@ Reading
 Every ``UsdGeom.Mesh`` of the stage (meshes under the default prim first),
 world transforms baked in, Y-up stages rotated to Z-up, left-handed meshes
 re-oriented. ``mesh.name`` is the prim name, ``metadata["prim_path"]`` its path,
-``metadata["meters_per_unit"]`` the stage's unit (``units=`` converts).
+``metadata["meters_per_unit"]`` the stage's unit (``units=`` converts),
+``metadata["source_up_axis"]`` its ``upAxis`` (``"Z"`` or ``"Y"``; a Y-up mesh
+is written back Y-up, in USD and in the formats that carry no up axis).
 Faces listed in ``holeIndices`` are no panels: they are dropped with their
 ``uniform`` / ``faceVarying`` values and kept in ``metadata["usd_holes"]``
 (vertex count, their counts and indices); a mesh with the same vertex count
@@ -112,6 +114,7 @@ def formats() -> list[FormatDescriptor]:
             writer=write_usd,
             polygons=True,
             multiple=True,
+            records_up_axis=True,
         )
     ]
 
@@ -604,8 +607,7 @@ def read_usd(path, *, units=None, time=None) -> list[PolyMesh]:
         if V is not mesh.vertices:
             mesh = mesh.with_vertices(V)
         mesh.metadata["meters_per_unit"] = out_mpu
-        if up != UsdGeom.Tokens.z:
-            mesh.metadata["source_up_axis"] = str(up)
+        mesh.metadata["source_up_axis"] = str(up)  # "Z" too: the stage says it
         meshes.append(mesh)
     return meshes
 
