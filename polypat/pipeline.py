@@ -569,6 +569,11 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
     say = progress or (lambda msg: None)
     out = _out_dir(cfg, out_dir)
     paths = _output_paths(cfg, out)
+    from .io.atomic import check_outputs
+
+    check_outputs([(f"output.{kind}", path) for kind, path in paths.items()],
+                  [(f"input.{key}", cfg.input_path(key)) for key in ("base", "pattern", "reference")]
+                  + [("the config", cfg.source)])
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

@@ -368,3 +368,13 @@ def test_input_up_axis_turns_the_axisless_pattern_and_reference_and_writes_y_up(
     assert res.metrics["closeness_max"] < 1.0  # pattern and reference turned alike
     msg = error_of(write(inputs, cfg.replace('up_axis = "y"', 'up_axis = "x"')))
     assert "input.up_axis: 'x' is not allowed" in msg
+
+
+def test_a_run_whose_output_would_overwrite_an_input_is_refused_before_any_work(inputs):
+    before = (inputs / "reference.obj").read_bytes()
+    cfg = GOOD.replace("[output]", '[output]\ndir = "."').replace("obj = true", 'obj = "reference.obj"')
+    with pytest.raises(ConfigError, match=r"reference\.obj: output\.obj would overwrite the input input\.reference"):
+        run(write(inputs, cfg))
+    assert (inputs / "reference.obj").read_bytes() == before
+    with pytest.raises(ConfigError, match=r"pattern\.usda: output\.usd would overwrite the input input\.pattern"):
+        run(write(inputs, GOOD.replace("[output]", '[output]\ndir = "."\nusd = "pattern.usda"')))

@@ -405,3 +405,38 @@ def test_an_anchor_for_a_symmetry_without_pairs_is_reported(tmp_path, capsys, mo
                           "--symmetry", "vertex", "--anchor", "--iterations", "3"], capsys)
     assert code == 0 and "finds no symmetric pairs in this pattern, so --anchor has nothing to hold" in err
     assert "the symmetry-axial term has nothing to act on" in err
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["optimize", "pat.obj", "--reference", "ref.obj", "-o", "out.usda", "--report", "ref.obj", "-q"],
+     "ref.obj: --report would overwrite the input --reference"),
+    (["optimize", "pat.obj", "--reference", "ref.obj", "-o", "ref.obj", "-q"], "ref.obj: -o would overwrite the input --reference"),
+    (["optimize", "pat.obj", "--reference", "link.obj", "-o", "ref.obj", "-q"], "-o would overwrite the input --reference"),
+    (["optimize", "pat.obj", "--reference", "ref.obj", "-o", "out.usda", "--report", "./out.usda", "-q"],
+     "-o and --report are the same file"),
+    (["optimize", "pat.obj", "--reference", "ref.obj", "-o", "out.usda", "--report", "pat.obj", "-q"],
+     "pat.obj: --report would overwrite the input PATTERN"),
+    (["pattern", "pat.obj", "--pattern", "4.8.8", "-o", "pat.obj"], "-o would overwrite the input BASE"),
+    (["base", "ref.obj", "--kind", "quad", "--faces", "20", "-o", "ref.obj"], "-o would overwrite the input REF"),
+    (["strips", "pat.obj", "-o", "s.usda", "--png", "s.usda"], "-o and --png are the same file"),
+    (["symmetry", "configure", "pat.obj", "--kind", "face", "--reference", "ref.obj", "-o", "ref.obj"],
+     "-o would overwrite the input --reference"),
+])
+def test_an_output_over_an_input_or_another_output_is_refused_before_any_work(tmp_path, capsys, monkeypatch, argv, needle):
+    # before: each ran with exit 0 and the reference, the pattern or the USD output held JSON or the
+    # wrong mesh afterwards (found by running the commands as a new user would)
+    monkeypatch.chdir(tmp_path)
+    for src, dst in ((PATTERN, "pat.obj"), (REFERENCE, "ref.obj")):
+        (tmp_path / dst).write_bytes(src.read_bytes())
+    (tmp_path / "link.obj").symlink_to(tmp_path / "ref.obj")
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()}
+    _one_line_error(*run(argv, capsys), needle)
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()} == before  # nothing written
+
+
+def test_optimizing_a_pattern_in_place_still_works(tmp_path, capsys):
+    pat = tmp_path / "pat.obj"
+    pat.write_bytes(PATTERN.read_bytes())
+    code, out, err = run(["optimize", pat, "--reference", REFERENCE, "-o", pat, "--iterations", "2", "-q"], capsys)
+    assert code == 0, err
+    assert pat.read_bytes() != PATTERN.read_bytes() and polypat.load(pat).n_faces == polypat.load(PATTERN).n_faces

@@ -98,6 +98,10 @@ def run(args) -> int:
     out = Path(args.output)
     if not out.parent.exists():
         raise PolypatError("the folder does not exist", path=out)
+    from ..io.atomic import check_outputs
+
+    check_outputs([("-o", out), ("the planar pattern", out.with_name(out.stem + ".planar" + out.suffix)),
+                   ("the PNG", None if args.no_png else out.with_suffix(".png"))], [("PATTERN", args.pattern)])
     mesh = _planar_input(args)
     k1, k2 = args.curvature
     free = None if args.free == "none" else ("auto" if args.free == "auto" else args.free.split(","))

@@ -102,6 +102,9 @@ def build(args):
                           "curvature, then 'polypat pattern BASE --pattern ambo' (with --boundary close on an open "
                           "mesh) turns it 45 degrees", path=ref)
     boundary = {"auto": None, "yes": True, "no": False}[getattr(args, "boundary_align", "auto")]
+    from ..io.atomic import check_outputs
+
+    check_outputs([("-o", args.output)], [("REF", ref)])
     mesh = load_input(ref, args, repair=True)
     with naming(ref):  # a remeshing failure is about this input
         return basemesh.mesh_base(mesh, args.kind, edge_length=args.edge_length, faces=args.faces,

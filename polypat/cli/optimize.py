@@ -188,6 +188,7 @@ def run(args) -> int:
     import json
 
     from ..io import atomic, format_for, save
+    from ..io.atomic import check_outputs
     from . import load_input, load_reference_input
     from ..optimize import DEFAULT_TERMS, optimize, progress_line
     from .metrics import format_summary
@@ -196,6 +197,8 @@ def run(args) -> int:
     atomic.check_writable(args.output)
     if args.report:
         atomic.check_writable(args.report)
+    check_outputs([("-o", args.output), ("--report", args.report)],
+                  [("PATTERN", args.pattern), ("--reference", args.reference)], in_place={("-o", "PATTERN")})
     mesh = load_input(args.pattern, args)
     reference = load_reference_input(args)
     terms = [(t, {}) for t in DEFAULT_TERMS]  # optimize() adds the boundary term of the mode

@@ -92,8 +92,12 @@ def run(args) -> int:
         args._parser.print_usage(sys.stderr)
         raise PatternError("BASE, --pattern and -o OUT are required (or use --list)")
     from ..io import save
+    from ..io import format_for
+    from ..io.atomic import check_outputs
     from . import load_input, load_reference_input
 
+    format_for(args.output, mode="write")  # fail before the work if OUT is not writable
+    check_outputs([("-o", args.output)], [("BASE", args.base), ("--reference", args.reference)])
     base = load_input(args.base, args)
     reference = load_reference_input(args)
     print(f"polypat: generating {args.pattern} from {args.base} ...", file=sys.stderr)

@@ -56,11 +56,13 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from pathlib import Path
 
+    from ..io.atomic import check_outputs
     from . import load_input, load_reference_input
     from ..render import render
 
     if Path(args.output).suffix.lower() != ".png":
         raise PolypatError("renders are written as PNG: give a .png file name", path=args.output)
+    check_outputs([("-o", args.output)], [("MESH", args.mesh), ("--reference", args.reference)])
     mesh = load_input(args.mesh, args)
     reference = load_reference_input(args)
     if args.color == "closeness" and reference is None:

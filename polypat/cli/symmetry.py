@@ -139,9 +139,12 @@ def _no_pairs(kind, args) -> str:
 def run_configure(args) -> int:
     from .. import symmetry
     from ..io import format_for, save
+    from ..io.atomic import check_outputs
     from . import load_input, print_json
 
     format_for(args.output, mode="write")
+    check_outputs([("-o", args.output)], [("PATTERN", args.pattern), ("--reference", args.reference)],
+                  in_place={("-o", "PATTERN")})
     mesh = load_input(args.pattern, args)
     dec = _strips(mesh, args.strips, args)
     cfgs = [symmetry.configure(mesh, k, strips=dec, element=args.element, tile_type=args.tile_type,

@@ -7,7 +7,7 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["atomic_path", "atomic_write_text", "atomic_write_bytes", "check_writable"]
+__all__ = ["atomic_path", "atomic_write_text", "atomic_write_bytes", "check_writable", "check_outputs"]
 
 
 def _read_umask() -> int:
@@ -68,3 +68,35 @@ def check_writable(path) -> Path:
     if not os.access(parent, os.W_OK | os.X_OK):
         raise FormatError("the folder is not writable", path=path)
     return p
+
+
+def check_outputs(outputs, inputs=(), *, in_place=()) -> None:
+    """Refuse, before any work, outputs that would destroy a file the command reads or writes.
+
+    ``outputs`` and ``inputs`` are ``(label, path)`` pairs (a None path is skipped; an input
+    that is no file, such as a surface name, too). Two outputs to one file, or an output over an
+    input, are a :class:`~polypat.errors.ConfigError` naming the file and both options, except
+    the ``(output label, input label)`` pairs of ``in_place`` (``-o`` over ``PATTERN``:
+    optimizing a pattern in place reads it whole before writing).
+    """
+    from ..errors import ConfigError
+
+    outs = [(label, Path(p)) for label, p in outputs if p]
+    ins = [(label, Path(p)) for label, p in inputs if p and Path(p).is_file()]
+    for i, (label, path) in enumerate(outs):
+        for other, q in outs[i + 1:]:
+            if _same_file(path, q):
+                raise ConfigError(f"{label} and {other} are the same file: give each output its own", path=path)
+        for other, q in ins:
+            if (label, other) not in in_place and _same_file(path, q):
+                raise ConfigError(f"{label} would overwrite the input {other}: write it to another file", path=path)
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    """One file, also through links or another spelling of the path."""
+    if a.resolve() == b.resolve():
+        return True
+    try:
+        return a.exists() and b.exists() and os.path.samefile(a, b)
+    except OSError:
+        return False
