@@ -767,7 +767,7 @@ def dissolve_doublets(mesh: PolyMesh) -> PolyMesh:
         keep = [f for k, f in enumerate(faces) if k not in (f1, f2)]
         if len(set(merged)) != len(merged) or len(merged) < 3:
             return mesh  # not a plain doublet (the two faces share more): left as it is
-        mesh = PolyMesh(mesh.vertices, keep + [merged], name=mesh.name).repaired()
+        mesh = PolyMesh(mesh.vertices, keep + [merged], name=mesh.name).repaired(weld=False)
 
 
 def _queries(surface):
@@ -844,7 +844,7 @@ def _clean(mesh: PolyMesh) -> PolyMesh:
     if not ok.all():
         mesh = mesh.submesh(np.flatnonzero(ok))
     try:
-        return mesh.repaired()
+        return mesh.repaired(weld=False)
     except PolypatError:
         return mesh
 

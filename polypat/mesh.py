@@ -736,15 +736,16 @@ class PolyMesh:
         return validate(self)
 
     def repaired(self, *, remove_unused: bool = True, orient: bool = True,
-                 degenerate: bool = True) -> "PolyMesh":
-        """Fix what is safe to fix: drop repeated corners, collapsed and duplicate faces and
-        unused vertices, make orientation consistent.
+                 degenerate: bool = True, weld: bool = True) -> "PolyMesh":
+        """Fix what is safe to fix: weld vertices at the same position, drop repeated corners,
+        collapsed and duplicate faces and unused vertices, make orientation consistent.
 
         See :func:`polypat.validation.repair`.
         """
         from .validation import repair
 
-        return repair(self, remove_unused=remove_unused, orient=orient, degenerate=degenerate)
+        return repair(self, remove_unused=remove_unused, orient=orient, degenerate=degenerate,
+                      weld_vertices=weld)
 
 
 _TOPOLOGY_CACHES = (

@@ -708,6 +708,9 @@ def _configure_symmetry(mesh: PolyMesh, cfg: PipelineConfig, reference):
     from . import symmetry
 
     config = symmetry.configure(mesh, kind, strips=strips, **sym.get("options", {}))
+    if not config.n_pairs:
+        raise ConfigError(f"symmetry.kind = {kind!r}: {symmetry.no_pairs_reason(kind)}; nothing for it to keep "
+                          "('polypat symmetry suggest PATTERN' lists the kinds that apply)", path=cfg.source)
     return config.attach(mesh), config.energy_terms(), _json_safe(config.summary())
 
 

@@ -641,6 +641,15 @@ def propagate(mesh: PolyMesh, center: str, *, element: int | None = None, tile_t
 OPEN_ANCHOR = {"rest": "faces", "radius": 0.5}
 
 
+def no_pairs_reason(kind: str, where: str = " on this pattern") -> str:
+    """Why a configuration of ``kind`` holds no pairs, for an error message: the kind, ``where`` it was
+    assigned and the generator's rule (its registered description)."""
+    from .registry import get_registry
+
+    d = get_registry().get("symmetry", kind)
+    return f"symmetry kind {d.name!r} finds no symmetric pairs{where} (its rule: {d.description})"
+
+
 def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = None,
               tile_type: str | None = None, ring: bool = True, euclidean: bool = False,
               anchor: dict | None = None) -> SymmetryConfig:

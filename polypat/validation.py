@@ -16,7 +16,7 @@ from scipy.sparse.csgraph import breadth_first_order, connected_components
 
 from .errors import MeshError
 
-__all__ = ["Finding", "ValidationReport", "validate", "repair", "drop_degenerate", "FINDING_CODES"]
+__all__ = ["Finding", "ValidationReport", "validate", "repair", "drop_degenerate", "weld", "FINDING_CODES"]
 
 #: code -> (severity, description)
 FINDING_CODES = {
@@ -31,6 +31,8 @@ FINDING_CODES = {
     "inconsistent-orientation": ("error", "two faces traverse a shared edge in the same direction"),
     "zero-area-face": ("warning", "face with (near) zero area"),
     "unused-vertex": ("warning", "vertex referenced by no face"),
+    "coincident-vertex": ("warning", "vertex at exactly the position of an earlier one (not welded: "
+                                     "the faces there do not share it; repair welds it)"),
 }
 
 
@@ -213,7 +215,45 @@ def validate(mesh, *, area_tol: float = 1e-12) -> ValidationReport:
     unused = np.flatnonzero(mesh.vertex_face_count == 0)
     if unused.size:
         findings.append(_finding("unused-vertex", unused, "vertex"))
+    if bad_v.size == 0:
+        again = np.flatnonzero(_first_at_position(V) != np.arange(n))
+        if again.size:
+            findings.append(_finding("coincident-vertex", again, "vertex"))
     return ValidationReport(findings)
+
+
+def _first_at_position(V: np.ndarray) -> np.ndarray:
+    """For every vertex, the first vertex at exactly its position (itself if none is earlier)."""
+    if not len(V):
+        return np.zeros(0, dtype=np.int64)
+    _, first, inverse = np.unique(V, axis=0, return_index=True, return_inverse=True)
+    return first[inverse.reshape(-1)]
+
+
+def weld(mesh):
+    """Merge the vertices at exactly the same position (a "triangle soup" export, where every
+    face lists its own copies of its corners).
+
+    Returns
+    -------
+    mesh : PolyMesh
+        ``mesh`` itself when no two vertices coincide, else a copy in which every face refers to
+        the first vertex at each position (vertex order and attributes of the kept vertices
+        unchanged). Faces that then repeat a vertex are left to :func:`drop_degenerate`.
+    merged : int
+        The vertices merged away.
+    """
+    V, flat = mesh.vertices, mesh.face_indices
+    if not len(V) or not np.all(np.isfinite(V)) or (flat.size and (flat.min() < 0 or flat.max() >= len(V))):
+        return mesh, 0
+    first = _first_at_position(V)
+    keep = first == np.arange(len(V))
+    if keep.all():
+        return mesh, 0
+    new_index = np.cumsum(keep) - 1
+    out = mesh.copy(vertices=V[keep], face_indices=new_index[first[flat]],
+                    vertex_data={k: v[keep] for k, v in mesh.vertex_data.items()})
+    return out, int(np.count_nonzero(~keep))
 
 
 def _duplicate_faces(mesh) -> np.ndarray:
@@ -325,16 +365,20 @@ def _orientation_flips(mesh) -> np.ndarray:
     return parity ^ invert[label]
 
 
-def repair(mesh, *, remove_unused: bool = True, orient: bool = True, degenerate: bool = True):
+def repair(mesh, *, remove_unused: bool = True, orient: bool = True, degenerate: bool = True,
+           weld_vertices: bool = True):
     """Return a repaired copy of ``mesh``.
 
-    Only safe repairs are made: removing repeated corners, collapsed and
+    Only safe repairs are made: welding vertices at exactly the same position
+    (``weld_vertices``, see :func:`weld`), removing repeated corners, collapsed and
     duplicate faces (``degenerate``, see :func:`drop_degenerate`), removing unused
     vertices and re-orienting faces so that each connected component is
     consistently oriented (the first face of each component keeps its
     orientation). Non-manifold meshes cannot be re-oriented and raise
     :class:`~polypat.errors.MeshError`.
     """
+    if weld_vertices:
+        mesh, _ = weld(mesh)
     if degenerate and not np.any((mesh.face_indices < 0) | (mesh.face_indices >= mesh.n_vertices)):
         mesh, _ = drop_degenerate(mesh)
     report = validate(mesh)

@@ -269,6 +269,9 @@ def test_cli_base_from_surface_and_from_file(tmp_path, capsys):
     assert mesh.metadata["base"]["faces"] == mesh.n_faces
     assert main(["base", "hexagons", "-o", str(out)]) == 2
     assert "neither a mesh file nor a surface" in capsys.readouterr().err
+    missing = tmp_path / "roof_scan.obj"  # a path: the message says the file is not there
+    assert main(["base", str(missing), "-o", str(out)]) == 2
+    assert f"{missing}: no such file" in capsys.readouterr().err
     assert main(["base", "roof", "--boundary-align", "no", "-o", str(out)]) == 2
     assert "applies to the field-aligned remeshing of a mesh file" in capsys.readouterr().err
     # the diagonal quad layout the (4,8,8) samples' READMEs use

@@ -346,6 +346,41 @@ def test_y_up_centimeters_are_converted(tmp_path):
     assert UsdGeom.GetStageMetersPerUnit(Usd.Stage.Open(str(out))) == 0.01
 
 
+def test_a_stage_without_meters_per_unit_says_what_was_assumed(tmp_path, caplog):
+    """USD reads a stage that authors no metersPerUnit as centimetres; a reference exported that way
+    next to a pattern in metres is scaled by 0.01, and the warning says so and how to relabel it."""
+    from polypat.io import match_units
+
+    path = tmp_path / "export.usda"
+    _foreign_stage(path, up="Z")
+    layer = Sdf.Layer.FindOrOpen(str(path))
+    layer.pseudoRoot.ClearInfo("metersPerUnit")
+    layer.Save()
+    assert not Usd.Stage.Open(str(path)).HasAuthoredMetadata("metersPerUnit")
+    ref = polypat.load(path)
+    assert ref.metadata["meters_per_unit"] == 0.01 and ref.metadata["usd_units_fallback"] is True
+    assert "usd_units_fallback" not in polypat.load(path, units="m").metadata  # converted on request
+    authored = tmp_path / "authored.usda"
+    _foreign_stage(authored, up="Z")
+    assert "usd_units_fallback" not in polypat.load(authored).metadata
+    pattern = ref.copy()
+    pattern.metadata = {"meters_per_unit": 1.0}
+    with caplog.at_level("WARNING", logger="polypat"):
+        scaled = match_units(ref, pattern)
+    assert np.allclose(scaled.vertices, ref.vertices * 0.01)
+    msg = " ".join(r.getMessage() for r in caplog.records)
+    assert "authors no metersPerUnit" in msg and "--meters-per-unit" in msg
+    # relabelled by convert: no scaling, no warning
+    fixed = tmp_path / "fixed.usda"
+    polypat.save(fixed, ref, meters_per_unit=1.0)
+    caplog.clear()
+    again = polypat.load(fixed)
+    assert "usd_units_fallback" not in again.metadata and UsdGeom.GetStageMetersPerUnit(Usd.Stage.Open(str(fixed))) == 1.0
+    with caplog.at_level("WARNING", logger="polypat"):
+        assert np.allclose(match_units(again, pattern).vertices, ref.vertices)
+    assert not caplog.records
+
+
 def _y_up(V):
     """Z-up -> Y-up: (x, y, z) -> (x, z, -y)."""
     return np.stack([V[:, 0], V[:, 2], -V[:, 1]], axis=1)

@@ -77,5 +77,28 @@ def test_cli_error_is_one_line_exit_2(tmp_path, capsys):
     code = main(["pattern", str(base), "--pattern", "3.4.6.4", "-o", str(tmp_path / "x.obj")])
     err = capsys.readouterr().err
     assert code == 2 and "polypat: error:" in err and "4.8.8" in err
+    assert f"error: {base}: a quad base mesh cannot give pattern 3.4.6.4" in err  # names the base file
     assert not (tmp_path / "x.obj").exists()
     assert main(["pattern", str(base), "-o", str(tmp_path / "x.obj")]) == 2
+
+
+def test_cli_hand_on_a_pattern_without_chirality_is_reported(tmp_path, capsys):
+    base = tmp_path / "quad.usda"
+    polypat.save(base, lattice.planar("quad", 3, 3))
+    assert main(["pattern", str(base), "--pattern", "ambo", "--hand", "left", "-o", str(tmp_path / "a.usda")]) == 0
+    err = capsys.readouterr().err
+    assert "--hand applies to chiral patterns" in err and "ambo is not chiral" in err
+    assert main(["pattern", str(base), "--pattern", "cairo", "--hand", "left", "-o", str(tmp_path / "c.usda")]) == 0
+    assert "--hand applies" not in capsys.readouterr().err
+    assert polypat.load(tmp_path / "c.usda").metadata["hand"] == "left"
+
+
+def test_cli_invalid_base_that_repair_fixes_says_so(tmp_path, capsys):
+    base = tmp_path / "flip.obj"  # the second quad runs the shared edge the same way as the first
+    base.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\nv 2 1 0\nf 1 2 3 4\nf 2 3 6 5\n")
+    assert main(["pattern", str(base), "--pattern", "4.8.8", "-o", str(tmp_path / "p.usda")]) == 2
+    err = capsys.readouterr().err
+    assert "two faces traverse a shared edge" in err and f"polypat convert {base} FIXED --repair" in err
+    fixed = tmp_path / "fixed.obj"
+    assert main(["convert", str(base), str(fixed), "--repair"]) == 0
+    assert polypat.load(fixed).validate().ok

@@ -338,6 +338,16 @@ def test_a_symmetry_option_of_the_wrong_type_names_the_config(inputs):
     assert str(exc.value) == f"{path}: symmetry: ring must be true or false, got 3"
 
 
+def test_a_symmetry_kind_without_pairs_is_refused_naming_the_config(inputs):
+    # before: a hex pattern (odd valences only) with kind = "vertex" ran as if without symmetry
+    path = write(inputs, GOOD.replace("[optimize]", '[symmetry]\nkind = "vertex"\n\n[optimize]'))
+    with pytest.raises(ConfigError) as exc:
+        run(path)
+    msg = str(exc.value)
+    assert msg.startswith(f"{path}: ") and "'vertex' finds no symmetric pairs" in msg and "\n" not in msg
+    assert not (inputs / "job-out" / "job.obj").exists()
+
+
 def test_input_units_of_an_obj_pattern_reach_the_usd_output(inputs):
     from pxr import Usd, UsdGeom
 

@@ -394,17 +394,25 @@ def test_json_errors_reach_stdout_and_symmetry_flags_need_a_symmetry(tmp_path, c
         assert not Path("o.usda").exists()
 
 
-def test_an_anchor_for_a_symmetry_without_pairs_is_reported(tmp_path, capsys, monkeypatch):
+def test_a_symmetry_without_pairs_is_refused(tmp_path, capsys, monkeypatch):
+    """Hexagons have only odd-valence vertices: --symmetry vertex keeps nothing, which is a mistake
+    to say before the run (as 'polypat symmetry configure' does), not a run without symmetry."""
     from polypat import lattice
 
     monkeypatch.chdir(tmp_path)
     h = lambda x, y: 0.05 * (x * x - y * y)  # noqa: E731
     polypat.save("hex.usda", lattice.lift(lattice.planar("hex", 4, 4), h))
     polypat.save("ref.obj", lattice.lift(lattice.planar("tri", 40, 46, edge_length=0.5), h))
-    code, out, err = run(["optimize", "hex.usda", "--reference", "ref.obj", "-o", "o.usda", "-q",
-                          "--symmetry", "vertex", "--anchor", "--iterations", "3"], capsys)
-    assert code == 0 and "finds no symmetric pairs in this pattern, so --anchor has nothing to hold" in err
-    assert "the symmetry-axial term has nothing to act on" in err
+    for extra in ([], ["--anchor"]):
+        code, out, err = run(["optimize", "hex.usda", "--reference", "ref.obj", "-o", "o.usda", "-q",
+                              "--symmetry", "vertex", "--iterations", "3", *extra], capsys)
+        _one_line_error(code, out, err, "hex.usda", "--symmetry vertex: symmetry kind 'vertex' finds no symmetric pairs")
+        assert "symmetry suggest" in err and not Path("o.usda").exists()
+    # the same kind on a pattern with even-valence vertices runs
+    polypat.save("quad.usda", lattice.lift(lattice.planar("quad", 5, 5), h))
+    code, out, err = run(["optimize", "quad.usda", "--reference", "ref.obj", "-o", "o.usda", "-q",
+                          "--symmetry", "vertex", "--iterations", "2"], capsys)
+    assert code == 0 and Path("o.usda").exists(), err
 
 
 @pytest.mark.parametrize("argv,needle", [

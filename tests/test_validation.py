@@ -33,6 +33,8 @@ BAD_FILES = {
     "inconsistent-orientation": ("flip.obj", SQUARE + "f 1 2 3\nf 1 4 3\n", [1]),
     "zero-area-face": ("flat.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 1 1 0\nf 1 2 4\nf 2 3 4\nf 1 3 2\n", [2]),
     "unused-vertex": ("unused.obj", SQUARE + "v 5 5 5\nf 1 2 3 4\n", [4]),
+    # a triangle soup: the second triangle lists its own copies of corners 0 and 2
+    "coincident-vertex": ("soup.obj", SQUARE[:24] + "v 0 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 4 5 6\n", [3, 4]),
 }
 
 
@@ -143,3 +145,58 @@ def test_repair_refuses_non_manifold(tmp_path):
     (tmp_path / name).write_text(text)
     with pytest.raises(MeshError, match=str(tmp_path / name)):
         polypat.load(tmp_path / name, repair=True)
+
+
+def _soup(mesh):
+    """``mesh`` as a triangle soup: every face with its own copies of its corners."""
+    flat = mesh.face_indices
+    return PolyMesh(mesh.vertices[flat], np.arange(len(flat)).reshape(-1, 3))
+
+
+def test_weld_undoes_a_triangle_soup(tmp_path, caplog):
+    """STL and many CAD exports give every triangle its own corners; welding restores the surface."""
+    from polypat.validation import weld
+
+    x, y = np.meshgrid(np.linspace(0, 1, 5), np.linspace(0, 1, 4))
+    V = np.c_[x.ravel(), y.ravel(), (x * y).ravel()]
+    i = (np.arange(3)[:, None] * 5 + np.arange(4)[None, :]).ravel()
+    grid = PolyMesh(V, np.r_[np.c_[i, i + 1, i + 6], np.c_[i, i + 6, i + 5]])
+    soup = _soup(grid)
+    assert soup.n_components == grid.n_faces and "coincident-vertex" in validate(soup)
+    welded, merged = weld(soup)
+    assert merged == soup.n_vertices - grid.n_vertices
+    assert welded.n_components == 1 and validate(welded).findings == []
+    assert np.array_equal(welded.vertices[welded.face_indices], soup.vertices[soup.face_indices])
+    assert weld(grid)[0] is grid and weld(grid)[1] == 0
+    # a reference surface and load(repair=True) weld it, saying so
+    path = tmp_path / "soup.obj"
+    polypat.save(path, soup)
+    with caplog.at_level("WARNING", logger="polypat"):
+        ref = polypat.load_reference(path)
+    assert ref.n_vertices == grid.n_vertices and ref.n_components == 1 and ref.boundary_loops and len(ref.boundary_loops) == 1
+    assert any("welded %d vertex(es)" % merged in r.getMessage() and str(path) in r.getMessage() for r in caplog.records)
+    assert polypat.load(path, repair=True).n_vertices == grid.n_vertices
+
+
+def test_reference_drops_stray_vertices(tmp_path, caplog):
+    """A stray point far away would count in the reference's size (mean edge, extent)."""
+    path = tmp_path / "stray.obj"
+    path.write_text(SQUARE + "v 500 500 500\nf 1 2 3 4\n")
+    with caplog.at_level("WARNING", logger="polypat"):
+        ref = polypat.load_reference(path)
+    assert ref.n_vertices == 4 and np.ptp(ref.vertices, axis=0).max() == 1.0
+    assert any("dropped 1 vertex(es) that no face uses" in r.getMessage() for r in caplog.records)
+
+
+def test_reference_keeps_coincident_vertices_when_welding_breaks_it(tmp_path, caplog):
+    """Two sheets touching along a line, each with its own vertices there: welding would make the
+    line a non-manifold edge, so the file's own vertices are kept (with a warning)."""
+    V = [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0],  # sheet 1
+         [0, 0, 0], [1, 0, 0], [1, -1, 1],  # sheet 2 and 3 hinge on the edge (0,0,0)-(1,0,0)
+         [0, 0, 0], [1, 0, 0], [1, -1, -1]]
+    path = tmp_path / "hinge.obj"
+    polypat.save(path, PolyMesh(np.array(V, float), [[0, 1, 2, 3], [4, 6, 5], [7, 8, 9]]))
+    with caplog.at_level("WARNING", logger="polypat"):
+        ref = polypat.load_reference(path)
+    assert ref.n_vertices == 10
+    assert any("left its coincident vertices unwelded" in r.getMessage() for r in caplog.records)

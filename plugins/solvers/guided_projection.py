@@ -619,8 +619,8 @@ class GuidedProjection:
                 message += f"; max planarity < {tolerance:.0e} since iteration {first_planar}"
             if best[2] != accepted:
                 x, returned = best[1], best[2]
-                message += (f"; returning the best planar iterate (iteration {returned}, "
-                            f"max planarity {history[returned - 1]['planarity_max']:.2e})")
+                message += (f"; returning iteration {returned}, the planar fold-free iterate of lowest energy "
+                            f"at the given weights (its max planarity {history[returned - 1]['planarity_max']:.2e})")
         info = {"backend": getattr(self.backend, "name", self.backend_name), "lm": self.lm,
                 "assembly": "fixed-pattern" if asm is not None else "sparse-products",
                 "continuation": self.continuation,

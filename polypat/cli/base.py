@@ -94,6 +94,8 @@ def build(args):
             reparametrize=False if args.no_reparametrize else "auto")
     if not Path(ref).exists():
         known = ", ".join(get_registry().names("surface"))
+        if Path(ref).suffix or "/" in ref or "\\" in ref:  # meant as a file
+            raise ConfigError(f"no such file (nor a surface name; surfaces: {known})", path=ref)
         raise ConfigError(f"{ref!r} is neither a mesh file nor a surface name (surfaces: {known})")
     if params:
         raise ConfigError("--param applies to surface names, not to mesh files", path=ref)

@@ -144,7 +144,7 @@ def register(subparsers) -> None:
 
 
 def _symmetry_terms(mesh, kind: str, *, euclidean: bool = False, strips: str = "none", reference=None,
-                    anchor: bool = False):
+                    anchor: bool = False, pattern=None):
     from .. import symmetry
 
     if kind == "none":
@@ -169,6 +169,9 @@ def _symmetry_terms(mesh, kind: str, *, euclidean: bool = False, strips: str = "
             dec = strips_mod.decompose(mesh, strips, reference=reference)
         cfg = symmetry.configure(mesh, kind, strips=dec, euclidean=euclidean,
                                  anchor=dict(symmetry.OPEN_ANCHOR) if anchor else None)
+        if not cfg.n_pairs:  # as 'polypat symmetry configure': a symmetry run that keeps none is a mistake
+            raise ConfigError(f"--symmetry {kind}: {symmetry.no_pairs_reason(kind)}; nothing for it to keep "
+                              "('polypat symmetry suggest PATTERN' lists the kinds that apply)", path=pattern)
     if anchor and not cfg.n_pairs:
         print(f"polypat: warning: --symmetry {kind} finds no symmetric pairs in this pattern, so --anchor "
               "has nothing to hold and is left out", file=sys.stderr)
@@ -203,7 +206,7 @@ def run(args) -> int:
     reference = load_reference_input(args)
     terms = [(t, {}) for t in DEFAULT_TERMS]  # optimize() adds the boundary term of the mode
     terms += _symmetry_terms(mesh, args.symmetry, euclidean=args.euclidean, strips=args.strips, reference=reference,
-                             anchor=args.anchor)
+                             anchor=args.anchor, pattern=args.pattern)
     terms += [(name, {}) for name in args.regularizer]
 
     def progress(e):

@@ -40,7 +40,7 @@ def register(subparsers) -> None:
     add_units_option(p, "BASE")
     p.add_argument("--boundary", choices=("complete", "close"), default="complete",
                    help="open bases: keep complete tiles only (default) or close partial boundary tiles")
-    p.add_argument("--hand", choices=("right", "left"), default="right",
+    p.add_argument("--hand", choices=("right", "left"), default=None,
                    help="chirality of snub / gyro patterns (default right)")
     p.add_argument("--option", metavar="NAME=VALUE", action="append", default=[],
                    help="operator option, VALUE as JSON (e.g. ratio=0.3, weights=[0.3,0.5,0.2]); repeatable")
@@ -101,9 +101,12 @@ def run(args) -> int:
     base = load_input(args.base, args)
     reference = load_reference_input(args)
     print(f"polypat: generating {args.pattern} from {args.base} ...", file=sys.stderr)
-    with naming(args.base, "the base mesh"), naming(args.reference, "reference surface"):
+    with naming(args.base, "base mesh"), naming(args.reference, "reference surface"):
         mesh = generate(base, args.pattern, reference=reference, boundary=args.boundary,
-                        hand=args.hand, attributes=args.carry, **_options(args.option))
+                        hand=args.hand or "right", attributes=args.carry, **_options(args.option))
+    if args.hand and "hand" not in mesh.metadata:
+        print(f"polypat: warning: --hand applies to chiral patterns (snub, gyro and their duals); "
+              f"{args.pattern} is not chiral, so --hand {args.hand} changed nothing", file=sys.stderr)
     path = save(args.output, mesh)
     summary = summarize(mesh)
     summary["output"] = str(path)

@@ -128,12 +128,11 @@ def run_suggest(args) -> int:
 
 def _no_pairs(kind, args) -> str:
     """Why ``kind`` made no pairs: where it was assigned and the generator's rule (its description)."""
-    from ..registry import get_registry
+    from ..symmetry import no_pairs_reason
 
-    d = get_registry().get("symmetry", kind)
     where = (f" at element {args.element} and its propagation" if args.element is not None else
              f" on the faces of tile type {args.tile_type!r}" if args.tile_type else " on this pattern")
-    return f"symmetry kind {d.name!r} finds no symmetric pairs{where} (its rule: {d.description})"
+    return no_pairs_reason(kind, where)
 
 
 def run_configure(args) -> int:

@@ -189,13 +189,21 @@ def load(path, name: str | None = None, *, validate: bool = True, repair: bool =
     """
     mesh = assume_up_axis(choose(load_all(path, **options), name, path, option=option), up_axis, path)
     if repair:
-        mesh = _drop_degenerate(mesh, path)
+        mesh = _drop_degenerate(_weld(mesh, path), path)
         try:
             mesh = mesh.repaired()
         except PolypatError as exc:
             raise type(exc)(exc.reason, path=path) from exc
     if validate:
-        mesh.validate().raise_if_invalid(path=path)
+        report = mesh.validate()
+        if not report.ok:
+            hint = ""
+            try:  # say so where the safe repair would fix it
+                if mesh.repaired().validate().ok:
+                    hint = f"; a safe repair fixes it: polypat convert {path} FIXED --repair"
+            except PolypatError:
+                pass
+            raise MeshError("invalid mesh: " + report.summary() + hint, path=path)
     return mesh
 
 
@@ -216,16 +224,29 @@ def load_reference(path, name: str | None = None, *, option: str = "name=", up_a
     neighbours), as the normals of the reference must agree. ``name`` and ``option`` choose the
     mesh of a multi-mesh file, and ``up_axis`` turns a Y-up file, as in :func:`load`.
     """
-    mesh = _drop_degenerate(load(path, name, validate=False, option=option, up_axis=up_axis, **options), path)
+    from ..validation import ValidationReport
+
+    raw = load(path, name, validate=False, option=option, up_axis=up_axis, **options)
+    mesh = _drop_degenerate(_weld(raw, path), path)
     report = mesh.validate()
     fatal = [f for f in report.errors if f.code not in _REFERENCE_TOLERATED]
+    if fatal and mesh.n_vertices < raw.n_vertices:  # welding made it so: keep the file's own vertices
+        unwelded = _drop_degenerate(raw, path)
+        report_raw = unwelded.validate()
+        if not [f for f in report_raw.errors if f.code not in _REFERENCE_TOLERATED]:
+            log.warning("%s: left its coincident vertices unwelded: welding them gives %s", path,
+                        ValidationReport(fatal).summary())
+            mesh, report, fatal = unwelded, report_raw, []
     if fatal:
-        from ..validation import ValidationReport
-
         raise MeshError("invalid reference surface: " + ValidationReport(fatal).summary(), path=path)
+    if "unused-vertex" in report:  # stray points would count in the reference's size and extent
+        n = report["unused-vertex"].count
+        mesh = mesh.repaired(remove_unused=True, orient=False, degenerate=False, weld=False)
+        log.warning("%s: dropped %d vertex(es) that no face uses", path, n)
+        report = mesh.validate()
     if "inconsistent-orientation" in report:
         try:
-            fixed = mesh.repaired(remove_unused=False, orient=True)
+            fixed = mesh.repaired(remove_unused=False, orient=True, weld=False)
         except PolypatError as exc:
             raise MeshError(f"invalid reference surface: {exc.reason}", path=path) from exc
         n = int(np.count_nonzero(np.einsum("ij,ij->i", fixed.face_normals, mesh.face_normals) < 0))
@@ -289,6 +310,17 @@ def assume_up_axis(mesh: PolyMesh, up_axis, path=None) -> PolyMesh:
     return out
 
 
+def _weld(mesh: PolyMesh, path) -> PolyMesh:
+    """:func:`polypat.validation.weld`, logging what it merged (one line naming the file)."""
+    from ..validation import weld
+
+    out, merged = weld(mesh)
+    if merged:
+        log.warning("%s: welded %d vertex(es) lying exactly on another one (the faces there did not share "
+                    "their corners)", path, merged)
+    return out
+
+
 def _drop_degenerate(mesh: PolyMesh, path) -> PolyMesh:
     """:func:`polypat.validation.drop_degenerate`, logging what it dropped (one line naming the file)."""
     from ..validation import drop_degenerate
@@ -318,6 +350,12 @@ def match_units(reference, mesh: PolyMesh):
         return reference
     out = reference.with_vertices(reference.vertices * (float(a) / float(b)))
     out.metadata["meters_per_unit"] = float(b)
+    for what, m in (("reference surface", reference), ("pattern", mesh)):
+        if m.metadata.get("usd_units_fallback"):  # a common export gap: say what was assumed, and the fix
+            log.warning("the %s%s comes from a USD stage that authors no metersPerUnit, so it is read in USD's "
+                        "default centimetres and the reference scaled by %g to match; if that file is in "
+                        "other units, relabel it: polypat convert IN.usd OUT.usd --meters-per-unit M",
+                        what, f" {m.name!r}" if m.name else "", float(a) / float(b))
     return out
 
 

@@ -73,7 +73,8 @@ log = logging.getLogger(__name__)
 TILE_TYPE_KEY = "polypat:tile_type"
 TILE_FAMILY = "polypat:tileType"
 #: metadata keys set by the reader (never written back as metadata)
-_READER_KEYS = ("prim_path", "meters_per_unit", "source_up_axis", "usd_holes", "usd_primvars")
+_READER_KEYS = ("prim_path", "meters_per_unit", "source_up_axis", "usd_holes", "usd_primvars",
+                "usd_units_fallback")
 #: the reader's keys that describe the stage's frame: meshes made from a mesh keep them, so
 #: that the result is written in the units and with the up axis of its input
 FRAME_KEYS = ("meters_per_unit", "source_up_axis")
@@ -582,6 +583,7 @@ def read_usd(path, *, units=None, time=None) -> list[PolyMesh]:
         raise FormatError("not a readable USD file", path=path)
     up = UsdGeom.GetStageUpAxis(stage)
     mpu = float(UsdGeom.GetStageMetersPerUnit(stage))
+    fallback = not stage.HasAuthoredMetadata(UsdGeom.Tokens.metersPerUnit)  # USD then says centimetres
     scale = 1.0
     out_mpu = mpu
     if units is not None:
@@ -608,6 +610,8 @@ def read_usd(path, *, units=None, time=None) -> list[PolyMesh]:
             mesh = mesh.with_vertices(V)
         mesh.metadata["meters_per_unit"] = out_mpu
         mesh.metadata["source_up_axis"] = str(up)  # "Z" too: the stage says it
+        if fallback and units is None:
+            mesh.metadata["usd_units_fallback"] = True
         meshes.append(mesh)
     return meshes
 
