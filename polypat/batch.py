@@ -99,6 +99,9 @@ class JobResult:
     elapsed : float
         Seconds the run took (for a skipped job: the original run's time).
     input_hash : str
+    warnings : list of str
+        The optimizer's warnings (far-off vertices, stretched tiles, ...; as ``polypat optimize``
+        prints them).
     """
 
     id: str
@@ -109,6 +112,7 @@ class JobResult:
     error: str | None = None
     elapsed: float = 0.0
     input_hash: str = ""
+    warnings: list = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -117,13 +121,14 @@ class JobResult:
     def to_dict(self) -> dict:
         return {"id": self.id, "status": self.status, "params": self.params, "metrics": self.metrics,
                 "outputs": self.outputs, "error": self.error, "elapsed": self.elapsed,
-                "input_hash": self.input_hash}
+                "input_hash": self.input_hash, "warnings": list(self.warnings)}
 
     @classmethod
     def from_dict(cls, d: dict) -> "JobResult":
         return cls(**{k: d.get(k, v) for k, v in
                       (("id", ""), ("status", "failed"), ("params", {}), ("metrics", {}),
-                       ("outputs", {}), ("error", None), ("elapsed", 0.0), ("input_hash", ""))})
+                       ("outputs", {}), ("error", None), ("elapsed", 0.0), ("input_hash", ""),
+                       ("warnings", []))})
 
 
 @dataclass
@@ -150,11 +155,22 @@ class BatchResult:
     def counts(self) -> dict[str, int]:
         """Jobs per outcome for summaries: ``ok`` (run, and converged or not optimized), ``not converged``
         (run, the optimizer did not converge; their status stays ``"ok"``), ``skipped`` (reused),
-        ``failed``, ``not run``; ``not converged`` and ``not run`` only when not zero."""
+        ``failed``, ``not run`` (every key always, so scripts can rely on them); :attr:`n_not_converged`
+        counts the reused ones too."""
         fresh = sum(r.status == "ok" and _not_converged(r) for r in self.results)
-        out = {"ok": self.count("ok") - fresh, "not converged": fresh, "skipped": self.count("skipped"),
-               "failed": self.n_failed, "not run": self.count("not run")}
-        return {s: n for s, n in out.items() if n or s not in ("not converged", "not run")}
+        return {"ok": self.count("ok") - fresh, "not converged": fresh, "skipped": self.count("skipped"),
+                "failed": self.n_failed, "not run": self.count("not run")}
+
+    def counts_line(self) -> str:
+        """The counts for people: ``3 ok, 1 not converged, 2 skipped (1 not converged), 0 failed``
+        (``not converged`` and ``not run`` only when not zero)."""
+        c = self.counts()
+        reused = self.n_not_converged - c["not converged"]
+        parts = []
+        for s, n in c.items():
+            if n or s not in ("not converged", "not run"):
+                parts.append(f"{n} {s}" + (f" ({reused} not converged)" if s == "skipped" and reused else ""))
+        return ", ".join(parts)
 
     def __getitem__(self, job_id: str) -> JobResult:
         for r in self.results:
@@ -164,7 +180,7 @@ class BatchResult:
 
     def to_dict(self) -> dict:
         return {"out_dir": str(self.out_dir), "elapsed": round(self.elapsed, 3),
-                "counts": self.counts(),
+                "counts": self.counts(), "not_converged": self.n_not_converged,
                 "summary": {k: str(v) for k, v in self.summary.items()},
                 "jobs": [r.to_dict() for r in self.results]}
 
@@ -200,6 +216,15 @@ def _config_files(items: Iterable) -> list:
     return files
 
 
+def _weights_tag(weights) -> str:
+    """A sweep job's name part for a weights table, from its values (``closeness0.5_planarity2``), so
+    that editing the sweep's list leaves the other jobs' names, folders and results alone."""
+    if not isinstance(weights, dict) or not weights:
+        return "w-default" if isinstance(weights, dict) else _safe(str(weights))
+    return "_".join(f"{k}{v:g}" if isinstance(v, (int, float)) and not isinstance(v, bool) else f"{k}{v}"
+                    for k, v in sorted(weights.items()))
+
+
 def expand(configs: Sequence | str | os.PathLike) -> list[Job]:
     """Configs (files, folders of ``*.toml``, dicts) -> validated jobs, sweeps expanded.
 
@@ -233,7 +258,7 @@ def expand(configs: Sequence | str | os.PathLike) -> list[Job]:
                 params[key] = value
                 if key == "weights":
                     overrides[SWEEP_KEYS[key]] = {**base_weights, **value}
-                    tags.append(f"w{i}")
+                    tags.append(_weights_tag(value))
                 else:
                     overrides[SWEEP_KEYS[key]] = value
                     tags.append(f"{'it' if key == 'iterations' else ''}{value}")
@@ -285,6 +310,7 @@ def _execute(job_id: str, config: PipelineConfig, job_dir: str, params: dict, in
         result.metrics = dict(r.metrics)
         if r.optimization is not None:  # planar to the tolerance (and fold-free), as the optimizer says
             result.metrics["converged"] = bool(r.optimization.converged)
+            result.warnings = [str(w) for w in r.optimization.warnings]
         result.outputs = {**{k: p.name for k, p in r.outputs.items()}, "thumbnail": THUMBNAIL}
     except PolypatError as exc:
         result.error = str(exc)
@@ -500,11 +526,12 @@ def batch(configs, out_dir=None, *, jobs: int = 1, scheduler=None, resume: bool 
     ConfigError
         Before any job runs, if any config is invalid.
     """
+    from . import _args
+
     t0 = time.perf_counter()
-    if int(jobs) < 1:
-        raise ConfigError(f"jobs must be at least 1, got {jobs}")
+    jobs = _args.integer(jobs, "jobs", ConfigError, minimum=1)
     if isinstance(scheduler, str):
-        _parse_scheduler(scheduler, int(jobs))
+        _parse_scheduler(scheduler, jobs)
     all_jobs = expand(configs)
     if out_dir is None:
         items = configs if isinstance(configs, (list, tuple)) else [configs]
@@ -590,7 +617,7 @@ def _html(rows: list[dict], columns: list[str], res: BatchResult) -> str:
             text = f"{v:.3g}" if isinstance(v, float) else str(v)
             cells.append(f'<td class="{esc(c.replace(":", "-"))}">{esc(text)}</td>')
         body.append(f'<tr class="{esc(row["status"])}"><td>{thumb}</td>{"".join(cells)}</tr>')
-    counts = ", ".join(f"{n} {s}" for s, n in res.counts().items())
+    counts = res.counts_line()
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>polypat batch</title>
 <style>

@@ -84,10 +84,18 @@ def polypat_register_energy_terms():
     :func:`polypat.optimize.optimize` calls ``factory(problem, **options)`` once per run with
     the :class:`~polypat.optimize.Problem` (normalized frame: the mean edge is 1; convert
     user-frame lengths and points with ``problem.frame``) and the term's options from
-    ``terms={name: options}``; it must return an energy term
+    ``terms={name: options}`` / ``term_options=``; it must return an energy term
     (:class:`polypat.optimize.EnergyTerm`: ``groups``, ``update``, ``residuals`` with
     ``r`` (rows,) and ``J`` (rows, k) float arrays per group). Check the Jacobian with
     :func:`polypat.optimize.check_jacobian`.
+
+    What a factory may use of the problem: ``problem.mesh`` (the pattern, normalized frame),
+    ``problem.frame``, ``problem.reference`` (a :class:`~polypat.reference.ReferenceSurface` or
+    None), ``problem.fixed_vertices`` (bool mask), ``problem.add_variables(name, init, ...)`` for
+    auxiliary variables, ``problem.face_normals()`` (the shared normal block) and
+    ``problem.vertex_cols(vertices)`` / ``problem.cols(name)`` in ``groups``. The layout is frozen
+    after every term is built: a factory must not call ``problem.initial_x()`` or ``freeze()``
+    (a ``PluginError`` naming the term says so).
     """
 
 

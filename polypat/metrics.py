@@ -428,8 +428,9 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
     Parameters
     ----------
     mesh : PolyMesh
-    reference : ReferenceSurface, PolyMesh, trimesh.Trimesh or (V, F), optional
-        The reference surface; enables closeness and reference-based flip detection.
+    reference : path, ReferenceSurface, PolyMesh, trimesh.Trimesh or (V, F), optional
+        The reference surface (a path is read with :func:`polypat.load_reference`); enables
+        closeness and reference-based flip detection.
     initial : PolyMesh, optional
         A mesh with the same topology (e.g. the optimizer's input); flips are then
         measured against its face normals (takes precedence over the reference).
@@ -443,6 +444,17 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
         from the reference (other place or units: the optimizer refuses such a reference; the
         metrics are still computed).
     """
+    import os
+
+    if not isinstance(mesh, PolyMesh):
+        from .errors import MeshError
+
+        raise MeshError(f"mesh must be a PolyMesh (polypat.load(path) reads one; polypat.PolyMesh(V, F) makes "
+                        f"one from arrays), got {type(mesh).__name__}")
+    if isinstance(reference, (str, os.PathLike)):
+        from .io import load_reference
+
+        reference = load_reference(reference)
     V = mesh.vertices
     mel = _mean_edge(mesh, V)
     scale = mel if mel > 0 else 1.0

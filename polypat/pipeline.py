@@ -27,6 +27,7 @@ import hashlib
 import importlib.metadata as md
 import inspect
 import json
+import os
 import platform
 import sys
 import time
@@ -231,7 +232,7 @@ def load_config(config, *, base_dir=None, allow_sweep: bool = False, read_inputs
         cfg = config
     elif isinstance(config, Mapping):
         cfg = PipelineConfig(copy.deepcopy(dict(config)), Path(base_dir or ".").resolve())
-    else:
+    elif isinstance(config, (str, os.PathLike)):
         path = Path(config)
         if not path.exists():
             raise ConfigError("no such config file", path=path)
@@ -244,6 +245,10 @@ def load_config(config, *, base_dir=None, allow_sweep: bool = False, read_inputs
         except UnicodeDecodeError:
             raise ConfigError("not a text file (expected TOML)", path=path) from None
         cfg = PipelineConfig(data, path.resolve().parent if base_dir is None else Path(base_dir), path)
+    else:
+        hint = " (polypat.batch runs several)" if isinstance(config, (list, tuple)) else ""
+        raise ConfigError(f"config must be a TOML file path, a dict or a PipelineConfig, got "
+                          f"{type(config).__name__}{hint}")
     _validate(cfg, allow_sweep=allow_sweep, read_inputs=read_inputs)
     return cfg
 
@@ -325,6 +330,10 @@ def _validate(cfg: PipelineConfig, *, allow_sweep: bool, read_inputs: bool = Tru
                        reserved=_OPTIMIZE_RESERVED)
         if "terms" in opt.get("options", {}):
             _check_terms(reg, opt["options"]["terms"], "optimize.options.terms", where)
+        if "term_options" in opt.get("options", {}):
+            if not isinstance(opt["options"]["term_options"], Mapping):
+                raise ConfigError("optimize.options.term_options: expected a table {name = {options}}", path=where)
+            _check_terms(reg, opt["options"]["term_options"], "optimize.options.term_options", where)
     if "base" in inp:
         _api("generate", "pattern generation")
     render = data.get("output", {}).get("render", {})

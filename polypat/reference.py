@@ -406,11 +406,16 @@ def _as_vf(surface):
     if isinstance(surface, ReferenceSurface):
         return surface.V, surface.F
     if isinstance(surface, tuple) and len(surface) == 2:
-        V, F = surface
-        F = np.asarray(F, dtype=np.int64)
+        try:
+            V, F = np.asarray(surface[0], dtype=np.float64), np.asarray(surface[1], dtype=np.int64)
+        except (TypeError, ValueError) as exc:
+            raise MeshError(f"a reference surface given as (V, F) needs a float array V (n, 3) and an int "
+                            f"array F (m, 3): {exc}") from None
         if F.ndim != 2 or F.shape[1] != 3:
             raise MeshError(f"reference faces must have shape (m, 3), got {F.shape}")
-        return np.asarray(V, dtype=np.float64), F
+        if V.ndim != 2 or V.shape[1] != 3:
+            raise MeshError(f"reference vertices must have shape (n, 3), got {V.shape}")
+        return V, F
     from .mesh import PolyMesh
 
     if isinstance(surface, PolyMesh):

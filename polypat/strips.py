@@ -35,7 +35,7 @@ import numpy as np
 
 from .jsonutil import to_jsonable
 from . import provenance
-from .errors import ConfigError, PatternError
+from .errors import ConfigError, MeshError, PatternError
 from .mesh import PolyMesh
 from .registry import blaming
 
@@ -344,7 +344,8 @@ def decompose(mesh: PolyMesh, method: str = "canonical", *, require_complete: bo
     require_complete : bool
         Raise :class:`NoDecomposition` unless every face is covered.
     **options
-        Generator options: ``seed_face``, ``direction``, ``edge``, ``reference``, ``family``.
+        Generator options: ``seed_face``, ``direction``, ``edge``, ``reference`` (a surface, or a
+        path read with :func:`polypat.load_reference`), ``family``.
 
     Raises
     ------
@@ -355,8 +356,18 @@ def decompose(mesh: PolyMesh, method: str = "canonical", *, require_complete: bo
         overlapping strips, faces out of range, not a dual path), or a third-party generator
         raised; the message names the generator and its plugin.
     """
+    import os
+
     from .registry import get_registry
 
+    if not isinstance(mesh, PolyMesh):
+        raise MeshError(f"mesh must be a PolyMesh pattern (polypat.load(path) reads one), got {type(mesh).__name__}")
+    if not isinstance(method, str):
+        raise ConfigError(f"method must be a strip generator name (canonical, seed, straight, ...), got {method!r}")
+    if isinstance(options.get("reference"), (str, os.PathLike)):  # a path, as optimize takes one
+        from .io import load_reference, match_units
+
+        options["reference"] = match_units(load_reference(options["reference"]), mesh)
     if ":" in method or method.isdigit():
         method, parsed = parse_method(method)
         options = {**parsed, **options}

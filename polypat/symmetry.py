@@ -324,7 +324,17 @@ class SymmetryConfig:
         return md
 
     def attach(self, mesh: PolyMesh) -> PolyMesh:
-        """A copy of ``mesh`` carrying this configuration (metadata and per-face kind)."""
+        """A copy of ``mesh`` carrying this configuration (metadata and per-face kind).
+
+        Raises
+        ------
+        ConfigError
+            ``mesh`` is not the pattern the configuration was made for (its pairs, centers or
+            strip ids point past its vertices, elements or faces).
+        """
+        if not isinstance(mesh, PolyMesh):
+            raise ConfigError(f"attach needs a PolyMesh pattern, got {type(mesh).__name__}")
+        self._check_fits(mesh)
         out = mesh.with_vertices(mesh.vertices)
         out.metadata["symmetry"] = self.to_metadata(mesh)
         face_kind = np.full(mesh.n_faces, "", dtype=object)
@@ -335,6 +345,20 @@ class SymmetryConfig:
         if self.strip_ids is not None:
             out.face_data[provenance.STRIP] = np.asarray(self.strip_ids, dtype=np.int64)
         return out
+
+    def _check_fits(self, mesh: PolyMesh) -> None:
+        sizes = (mesh.n_vertices, mesh.n_edges, mesh.n_faces)
+        if self.n_pairs and int(np.max(self.pairs)) >= mesh.n_vertices:
+            raise ConfigError(f"this symmetry configuration pairs vertex {int(np.max(self.pairs))}, but the pattern has "
+                              f"{mesh.n_vertices} vertices: it was made for another mesh (symmetry.configure(this one))")
+        for el, name in enumerate(ELEMENTS):
+            sel = self.center_element == el
+            if sel.any() and int(self.center_index[sel].max()) >= sizes[el]:
+                raise ConfigError(f"this symmetry configuration has a center at {name} {int(self.center_index[sel].max())}, "
+                                  f"but the pattern has {sizes[el]} {name}s: it was made for another mesh")
+        if self.strip_ids is not None and len(self.strip_ids) != mesh.n_faces:
+            raise ConfigError(f"this symmetry configuration's strip ids cover {len(self.strip_ids)} faces, but the "
+                              f"pattern has {mesh.n_faces}: it was made for another mesh")
 
     def summary(self) -> dict:
         per = {}
@@ -650,6 +674,25 @@ def no_pairs_reason(kind: str, where: str = " on this pattern") -> str:
     return f"symmetry kind {d.name!r} finds no symmetric pairs{where} (its rule: {d.description})"
 
 
+def _as_strips(mesh: PolyMesh, strips):
+    """``strips`` as a decomposition of ``mesh``: None, a :class:`~polypat.strips.StripDecomposition`
+    of it, or a generator name (``"canonical"``, ...; ``"none"``), decomposed here without a
+    reference surface (:func:`polypat.strips.decompose` takes one)."""
+    from .strips import StripDecomposition, decompose
+
+    if strips is None or (isinstance(strips, str) and strips == "none"):
+        return None
+    if isinstance(strips, str):
+        return decompose(mesh, strips)
+    if not isinstance(strips, StripDecomposition):
+        raise ConfigError("strips must be a StripDecomposition (polypat.strips.decompose), a strip generator "
+                          f"name or None, got {type(strips).__name__}")
+    if len(strips.face_strip) != mesh.n_faces:
+        raise ConfigError(f"strips is a decomposition of a mesh with {len(strips.face_strip)} faces, not of this "
+                          f"pattern ({mesh.n_faces} faces)")
+    return strips
+
+
 def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = None,
               tile_type: str | None = None, ring: bool = True, euclidean: bool = False,
               anchor: dict | None = None) -> SymmetryConfig:
@@ -660,8 +703,9 @@ def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = N
     kind : str
         A registered symmetry kind (``face``, ``vertex``, ``edge-midpoint``, ``edge``,
         ``tangential-face``, ...; see ``polypat plugins``).
-    strips : StripDecomposition, optional
-        Propagation follows it; its strip ids are stored with the configuration. For
+    strips : StripDecomposition or str, optional
+        A decomposition of ``mesh``, or a strip generator's name (decomposed here, without a
+        reference surface). Propagation follows it; its strip ids are stored with the configuration. For
         kinds with a ``strip_companion`` (``face``) the companion's pairs are added
         (``strip-mirror``: each strip face mirrored across its strip axis), so two
         decompositions give two configurations.
@@ -689,6 +733,9 @@ def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = N
     if tile_type is not None and not isinstance(tile_type, str):
         raise ConfigError(f"tile_type must be a tile type name, got {tile_type!r}")
     anchor = None if anchor is None else dict(anchor)
+    if not isinstance(mesh, PolyMesh):
+        raise ConfigError(f"mesh must be a PolyMesh pattern (polypat.load(path) reads one), got {type(mesh).__name__}")
+    strips = _as_strips(mesh, strips)
     gen = generator(kind)
     name = gen.name
     centers = gen.centers(mesh, strips=strips, element=element, tile_type=tile_type)

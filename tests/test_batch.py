@@ -75,7 +75,8 @@ def test_sweep_gives_six_results_with_summary_and_thumbnails(serial):
     html = res.summary["html"].read_text()
     summary = json.loads(res.summary["json"].read_text())
     # 3 iterations converge none of them: counted as such, not as ok (their status stays "ok")
-    assert summary["counts"] == {"ok": 0, "not converged": 6, "skipped": 0, "failed": 0}
+    assert summary["counts"] == {"ok": 0, "not converged": 6, "skipped": 0, "failed": 0, "not run": 0}
+    assert summary["not_converged"] == 6
     assert [r.status for r in res.results] == ["ok"] * 6 and [r["converged"] for r in rows] == ["False"] * 6
     degrees = set()
     for r, row in zip(res.results, rows):
@@ -107,7 +108,8 @@ def test_weight_and_iteration_sweeps_expand_to_a_grid(inputs, tmp_path):
                    .replace("reference.obj", str(inputs / "reference.obj"))
                    + '[sweep]\nweights = [{closeness = 0.1}, {planarity = 2.0}]\niterations = [1, 5]\n')
     jobs = expand(cfg)
-    assert [j.id for j in jobs] == ["grid__w0__it1", "grid__w0__it5", "grid__w1__it1", "grid__w1__it5"]
+    assert [j.id for j in jobs] == ["grid__closeness0.1__it1", "grid__closeness0.1__it5",
+                                    "grid__planarity2__it1", "grid__planarity2__it5"]
     # sweep weights are merged into the config's weights
     assert jobs[0].config.data["optimize"]["weights"] == {"closeness": 0.1}
     assert jobs[2].config.data["optimize"]["weights"] == {"closeness": 0.5, "planarity": 2.0}
@@ -177,10 +179,12 @@ def test_upgraded_plugin_reruns(inputs, tmp_path):
         assert p.returncode == 0, p.stderr
         return json.loads(p.stdout)["counts"]
 
-    assert run("1.0") == {"ok": 0, "not converged": 1, "skipped": 0, "failed": 0}
-    assert run("1.0") == {"ok": 0, "skipped": 1, "failed": 0}
-    assert run("2.0") == {"ok": 0, "not converged": 1, "skipped": 0, "failed": 0}  # the plugin changed: run again
-    assert run("2.0") == {"ok": 0, "skipped": 1, "failed": 0}
+    fresh, reused = ({"ok": 0, "not converged": 1, "skipped": 0, "failed": 0, "not run": 0},
+                     {"ok": 0, "not converged": 0, "skipped": 1, "failed": 0, "not run": 0})
+    assert run("1.0") == fresh
+    assert run("1.0") == reused
+    assert run("2.0") == fresh  # the plugin changed: run again
+    assert run("2.0") == reused
 
 
 def test_changed_inputs_rerun(inputs, serial, tmp_path):
@@ -375,9 +379,10 @@ def test_not_converged_jobs_are_counted_apart_and_strict_exits_4(inputs, tmp_pat
     line = capsys.readouterr().out.strip().splitlines()[-1]
     assert line.startswith("batch: 2 jobs (1 ok, 1 not converged, 0 skipped, 0 failed) in ")
     assert main(["batch", str(cfgs), "-o", str(out), "-q", "--strict"]) == 4  # a reused result counts too
-    assert "(0 ok, 2 skipped, 0 failed)" in capsys.readouterr().out
+    assert "(0 ok, 2 skipped (1 not converged), 0 failed)" in capsys.readouterr().out  # says why it is 4
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["counts"] == {"ok": 0, "skipped": 2, "failed": 0}
+    assert summary["counts"] == {"ok": 0, "not converged": 0, "skipped": 2, "failed": 0, "not run": 0}
+    assert summary["not_converged"] == 1
     assert [j["status"] for j in summary["jobs"]] == ["skipped", "skipped"]
 
 
@@ -432,3 +437,38 @@ def test_a_signal_during_an_import_is_delivered_after_it(tmp_path):
     out = subprocess.run([sys.executable, "-c", _SIGNAL_IN_IMPORT, str(tmp_path)], capture_output=True,
                          text=True, timeout=60)
     assert out.stdout.strip() == "terminated after the import", (out.returncode, out.stdout, out.stderr[-1000:])
+
+
+def test_editing_a_weights_sweep_keeps_the_other_jobs(inputs, tmp_path):
+    """Before, weight jobs were named by list position (w0, w1): inserting a value renamed the later
+    jobs, re-ran them and overwrote the old folders with other results."""
+    cfg = tmp_path / "grid.toml"
+    head = (textwrap.dedent(SWEEP).split("[sweep]")[0].replace("base.usda", str(inputs / "base.usda"))
+            .replace("reference.obj", str(inputs / "reference.obj")))
+    cfg.write_text(head + '[sweep]\nweights = [{closeness = 0.1}, {closeness = 0.5}]\n')
+    before = {j.id: j.input_hash for j in expand(cfg)}
+    cfg.write_text(head + '[sweep]\nweights = [{closeness = 0.1}, {closeness = 0.3}, {closeness = 0.5}]\n')
+    after = {j.id: j.input_hash for j in expand(cfg)}
+    assert set(before) == {"grid__closeness0.1", "grid__closeness0.5"}
+    assert set(after) - set(before) == {"grid__closeness0.3"}
+    assert all(after[k] == h for k, h in before.items())  # same names, same configs: reused on a re-run
+    cfg.write_text(head + '[sweep]\nweights = [{}, {planarity = 5, self-intersection = 5}]\n')
+    assert [j.id for j in expand(cfg)] == ["grid__w-default", "grid__planarity5_self-intersection5"]
+
+
+def test_batch_prints_the_optimizers_warnings_and_keeps_them(inputs, tmp_path, capsys):
+    from polypat.cli import main
+
+    cfg = tmp_path / "warned.toml"
+    cfg.write_text(textwrap.dedent(SWEEP).split("[sweep]")[0].replace("base.usda", str(inputs / "base.usda"))
+                   .replace("reference.obj", str(inputs / "reference.obj"))
+                   .replace("iterations = 3", 'iterations = 1\noptions = { terms = ["closeness"] }'))
+    out = tmp_path / "out"
+    assert main(["batch", str(cfg), "-o", str(out), "-q"]) == 0
+    err = capsys.readouterr().err
+    assert "polypat: warning: job warned: the planarity term is not among the terms" in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert any("planarity term" in w for w in summary["jobs"][0]["warnings"])
+    assert main(["batch", str(cfg), "-o", str(out), "-q"]) == 0  # reused: kept in the summary, not repeated
+    assert "warning" not in capsys.readouterr().err
+    assert any("planarity term" in w for w in json.loads((out / "summary.json").read_text())["jobs"][0]["warnings"])

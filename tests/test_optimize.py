@@ -1,5 +1,6 @@
 """Guided-projection optimizer: known answers, quality on curved surfaces, degeneration without Eqs. 9-11."""
 
+import contextlib
 import json
 
 import numpy as np
@@ -435,6 +436,28 @@ class _NanTerm:
         return [(r, J)]
 
 
+@contextlib.contextmanager
+def _with_term(cls, plugin: str):
+    """A registry that also holds the energy term ``cls`` (under ``cls.name``, from ``plugin``)."""
+    import types
+
+    from polypat import EnergyTermDescriptor, get_registry, hookimpl
+    from polypat.registry import Registry, reset_registry
+
+    @hookimpl
+    def polypat_register_energy_terms():
+        return [EnergyTermDescriptor(name=cls.name, description="test", factory=cls, default_weight=0.01)]
+
+    old = get_registry()
+    reg = Registry(autoload=False)
+    reg.register(types.SimpleNamespace(polypat_register_energy_terms=polypat_register_energy_terms), plugin)
+    reset_registry(reg)
+    try:
+        yield reg
+    finally:
+        reset_registry(old)
+
+
 @pytest.mark.parametrize("mode, stop", [("residuals", "non-finite energy at the current iterate"),
                                         ("jacobian", "non-finite step"),
                                         ("moved", "the last full step gave a non-finite energy")])
@@ -442,28 +465,11 @@ class _NanTerm:
 @pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")  # inf * 0 in the assembly
 def test_non_finite_term_is_named_in_the_message(mode, stop, fast, monkeypatch):
     # before: "non-finite energy at the current iterate; returning the last good iterate", no term named
-    import types
-
-    from polypat import EnergyTermDescriptor, get_registry, hookimpl
-    from polypat.registry import Registry, reset_registry
-
     monkeypatch.setattr(_NanTerm, "mode", mode)
-
-    @hookimpl
-    def polypat_register_energy_terms():
-        return [EnergyTermDescriptor(name=_NanTerm.name, description="test", factory=_NanTerm,
-                                     default_weight=0.01)]
-
-    old = get_registry()
-    reg = Registry(autoload=False)
-    reg.register(types.SimpleNamespace(polypat_register_energy_terms=polypat_register_energy_terms), "test-nan")
-    reset_registry(reg)
-    try:
+    with _with_term(_NanTerm, "test-nan"):
         m, ref = lifted(lattice.planar("hex", 4, 4), "mixed", grid=40)
         res = optimize(m, ref, iterations=5, terms=[*DEFAULT_TERMS, _NanTerm.name],
                        solver_options={"fast_assembly": fast})
-    finally:
-        reset_registry(old)
     what = {"jacobian": "(Jacobian)"}.get(mode, "(residuals)")
     assert stop in res.message and not res.converged, res.message
     assert f"from energy term 'test-nan' {what}; returning the last good iterate" in res.message
@@ -647,3 +653,41 @@ def test_stretched_tiles_on_a_developable_surface_are_named():
             assert len(shape) == 1 and "stretched more than 3:1" in shape[0] and "nearly developable" in shape[0]
         else:  # the rotational paraboloid: the lifted lattice is planar and stays put (section 3)
             assert s["n_stretched"] == 0 and s["n_distorted"] == 0 and not shape and s["stretch_p90"] < 1.01
+
+
+def test_term_options_set_options_of_the_default_terms():
+    """Before, terms={"self-intersection": {...}} (as the README said) replaced the whole default list:
+    the run optimized nothing but Eq. 9 and said nothing of the missing planarity."""
+    m, ref = lifted(lattice.planar("hex", 4, 4), "mixed")
+    res = optimize(m, ref, iterations=2, term_options={"self-intersection": {"center": "barycenter"},
+                                                       "min-edge": {"l_min": 0.7}, "laplacian": {}})
+    info = {t["name"]: t for t in res.problem["terms"]}
+    assert set(DEFAULT_TERMS) <= set(info) and "laplacian" in info  # a term not in the list is added
+    assert info["self-intersection"]["center"] == "barycenter" and info["min-edge"]["l_min"] == 0.7
+    assert info["edge-ratio"]["ratio"] == 0.8  # the others keep their defaults
+    assert not [w for w in res.warnings if "planarity term" in w]
+    only = optimize(m, ref, iterations=2, terms={"self-intersection": {"center": "barycenter"}})
+    assert [t["name"] for t in only.problem["terms"]] == ["self-intersection", "boundary"]
+    assert any("the planarity term is not among the terms" in w for w in only.warnings)
+    with pytest.raises(OptimizationError, match="not the string 'planarity'"):
+        optimize(m, ref, terms="planarity")
+    with pytest.raises(OptimizationError, match="term_options must be a mapping"):
+        optimize(m, ref, term_options={"min-edge": 0.7})
+    with pytest.raises(PluginError, match="unknown energy"):
+        optimize(m, ref, term_options={"planarty": {}})
+
+
+def test_a_term_factory_that_freezes_the_layout_is_named():
+    """Before: 'cannot add terms after the layout is frozen', naming neither the term nor the cause."""
+    from polypat.optimize import EnergyTerm
+
+    class Freezing(EnergyTerm):
+        name = "test-freezing"
+
+        def __init__(self, problem):
+            self.x0 = problem.initial_x()
+
+    with _with_term(Freezing, "test-freeze"):
+        m, ref = lifted(lattice.planar("hex", 3, 3), "mixed", grid=30)
+        with pytest.raises(PluginError, match="energy term 'test-freezing'.*froze the variable layout"):
+            optimize(m, ref, iterations=1, terms=["test-freezing", *DEFAULT_TERMS])

@@ -211,6 +211,11 @@ def test_cli_run_reports_errors(inputs, capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["metrics"]["planarity_max"] > 0
     assert (inputs / "cli-out" / "good.usda").exists()
+    # the optimizer's warnings reach stderr, as with 'polypat optimize' (before: only the report had them)
+    warned = write(inputs, GOOD.replace("enabled = false", 'iterations = 1\noptions = { terms = ["closeness"] }'),
+                   "warned.toml")
+    assert main(["run", str(warned), "-o", str(inputs / "cli-out"), "-q"]) == 0
+    assert "polypat: warning: the planarity term is not among the terms" in capsys.readouterr().err
 
 
 def test_full_pipeline_base_to_optimized_pattern(inputs):
@@ -313,6 +318,18 @@ def test_term_names_and_options_are_checked_with_the_config(inputs, terms, probl
     assert str(exc.value).startswith(f"{path}: {problem}")
     load_config(write(inputs, GOOD.replace("enabled = false", 'options = { terms = { planarity = '
                                                                '{ refit_normals = false }, "symmetry-axial" = {} } }')))
+
+
+def test_term_options_in_a_config_are_checked_and_reach_the_default_terms(inputs):
+    path = write(inputs, GOOD.replace("enabled = false", 'options = { term_options = { min-edge = { bogus = 1 } } }'))
+    with pytest.raises(ConfigError, match="optimize.options.term_options.min-edge.bogus: unknown option"):
+        load_config(path)
+    path = write(inputs, GOOD.replace("enabled = false", 'options = { term_options = ["min-edge"] }'))
+    with pytest.raises(ConfigError, match="term_options: expected a table"):
+        load_config(path)
+    path = write(inputs, GOOD.replace("enabled = false", 'iterations = 2\noptions = { term_options = { min-edge = { l_min = 0.7 } } }'))
+    terms = {t["name"]: t for t in run(path).optimization.problem["terms"]}
+    assert terms["min-edge"]["l_min"] == 0.7 and "planarity" in terms and "edge-proportion" in terms
 
 
 @pytest.mark.parametrize("options,problem", [

@@ -110,3 +110,56 @@ def test_meshes_validate_and_batch_refuse_what_they_cannot_read():
     for configs in (42, [42]):
         with pytest.raises(ConfigError, match="configs must be config files"):
             polypat.batch(configs)
+
+
+def _calls():
+    """(call, error class, message part): public functions given what a script gets wrong. Before, each
+    raised a raw IndexError / AttributeError / TypeError / ValueError from inside polypat."""
+    import numpy as np
+
+    from polypat import PolyMesh, lattice, strips, symmetry
+    from polypat.errors import MeshError
+
+    quad = lattice.lift(lattice.planar("quad", 4, 4), lambda x, y: 0.05 * x * y)
+    ref = lattice.lift(lattice.planar("tri", 20, 20, edge_length=0.4), lambda x, y: 0.05 * x * y)
+    bad = PolyMesh(quad.vertices, np.r_[quad.face_indices[:-1], 100000].reshape(-1, 4))
+    rep = PolyMesh(quad.vertices, [[0, 1, 1, 6]])
+    cfg = symmetry.configure(quad, "face")
+    return [
+        (lambda: polypat.optimize(bad, ref), OptimizationError, "refers to vertex 100000, which does not exist"),
+        (lambda: polypat.optimize(rep, ref), OptimizationError, "face 0 repeats vertex 1"),
+        (lambda: polypat.optimize(quad, (ref.vertices, None)), MeshError, "needs a float array V (n, 3)"),
+        (lambda: polypat.optimize(quad, ref, terms="planarity"), OptimizationError, "not the string 'planarity'"),
+        (lambda: cfg.attach(lattice.planar("quad", 2, 2)), ConfigError, "it was made for another mesh"),
+        (lambda: symmetry.configure(quad, "face", strips=3), ConfigError, "strips must be a StripDecomposition"),
+        (lambda: polypat.run(42), ConfigError, "config must be a TOML file path, a dict or a PipelineConfig, got int"),
+        (lambda: polypat.run(["a.toml"]), ConfigError, "(polypat.batch runs several)"),
+        (lambda: polypat.batch("x.toml", jobs="two"), ConfigError, "jobs must be an integer, got 'two'"),
+        (lambda: polypat.batch("x.toml", jobs=2.7), ConfigError, "jobs must be an integer, got 2.7"),
+        (lambda: polypat.metrics.compute(object()), MeshError, "mesh must be a PolyMesh"),
+        (lambda: strips.decompose(quad, 3), ConfigError, "method must be a strip generator name"),
+    ]
+
+
+@pytest.mark.parametrize("i", range(12))
+def test_public_functions_refuse_wrong_arguments_with_polypat_errors(i):
+    call, cls, needle = _calls()[i]
+    with pytest.raises(cls) as err:
+        call()
+    assert needle in str(err.value) and "\n" not in str(err.value)
+
+
+def test_paths_and_strip_names_are_taken_where_the_cli_takes_them(tmp_path):
+    from polypat import lattice, strips, symmetry
+
+    quad = lattice.lift(lattice.planar("quad", 4, 4), lambda x, y: 0.05 * x * y)
+    quad.metadata["pattern"] = "4.4.4.4"
+    ref = lattice.lift(lattice.planar("tri", 20, 20, edge_length=0.4), lambda x, y: 0.05 * x * y)
+    polypat.save(tmp_path / "ref.obj", ref)
+    by_path = polypat.metrics.compute(quad, tmp_path / "ref.obj").summary["closeness_max"]
+    assert by_path == pytest.approx(polypat.metrics.compute(quad, ref).summary["closeness_max"])
+    assert strips.decompose(quad, "straight", reference=str(tmp_path / "ref.obj")).n_strips == \
+        strips.decompose(quad, "straight", reference=ref).n_strips
+    named = symmetry.configure(quad, "face", strips="canonical")
+    given = symmetry.configure(quad, "face", strips=strips.decompose(quad, "canonical"))
+    assert named.n_pairs == given.n_pairs > 0 and list(named.strip_ids) == list(given.strip_ids)

@@ -72,9 +72,12 @@ def run(args) -> int:
 
         print_json(res.to_dict())
     else:
-        counts = ", ".join(f"{n} {s}" for s, n in res.counts().items())
-        print(f"batch: {len(res.results)} jobs ({counts}) in {res.elapsed:.1f} s; summary: {res.summary['html']}")
+        print(f"batch: {len(res.results)} jobs ({res.counts_line()}) in {res.elapsed:.1f} s; "
+              f"summary: {res.summary['html']}")
     for r in res.results:
         if r.status == "failed":
             print(f"polypat: job {r.id} failed: {r.error}", file=sys.stderr)
+        elif r.status == "ok":  # what 'polypat optimize' would have said (reused jobs: in their job.json)
+            for w in r.warnings:
+                print(f"polypat: warning: job {r.id}: {w}", file=sys.stderr)
     return 1 if res.n_failed else 4 if args.strict and res.n_not_converged else 0

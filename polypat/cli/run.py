@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 HELP = "run a pipeline from a TOML config (inputs -> pattern -> optimize -> USD/OBJ/PNG/report)"
 
@@ -45,6 +46,8 @@ def run(args) -> int:
 
     progress = None if args.quiet else main_progress()
     result = run_pipeline(args.config, args.output, progress=progress)
+    for w in (result.report.get("optimization") or {}).get("warnings", []):  # as 'polypat optimize' prints them
+        print(f"polypat: warning: {w}", file=sys.stderr)
     if args.json:
         from . import print_json
 

@@ -115,11 +115,17 @@ SAMPLES: dict[str, Sample] = {
             "face": Variant("hex", "3.4.6.4", "face", "canonical", symmetry_options=_NO_RING),
             "vertex": Variant("hex", "3.4.6.4", "vertex", "canonical", symmetry_options=_NO_RING,
                               weights={"planarity": 1.0, "closeness": 0.5}),
-            "edge_midpoint": Variant("hex", "3.4.6.4", "edge-midpoint", "canonical"),
+            "hexagons": Variant("hex", "3.4.6.4", "face", "canonical",
+                                symmetry_options={**_NO_RING, "tile_type": "face-hexagon"}),
         },
         pending="The paper's three solutions differ in their strip decompositions; the strip "
                 "generators installed here are 'canonical', 'straight' and 'seed' (try them in "
-                "symmetry.strips).",
+                "symmetry.strips). On this pattern they give the same face pairs: its symmetries are "
+                "the half-turns about the even faces' barycenters (`face`: squares and hexagons; "
+                "`hexagons`: the hexagons only, the squares free) and about its vertices (valence 4). "
+                "Edge-midpoint symmetry does not apply: every edge joins a square to a triangle or a "
+                "hexagon (an earlier `edge_midpoint` config here found no pairs and ran without "
+                "symmetry; such a config is now refused).",
     ),
     "fig04_bilinear_quads": Sample(
         figure=("Figure 4 planarizes a quad mesh along the parameter lines of a bilinear surface: "
@@ -273,7 +279,8 @@ SAMPLES: dict[str, Sample] = {
 #: 'edge' holding patterns that follow the reference's edge; re-measured after one shared reference
 #: query per iteration, the regularizer fade and the simple-face fallback; the (3,4,6,4) rows again
 #: with the edge-proportion term, seconds then on a machine loaded by a second job; on 2026-12-22
-#: every config again with Eq. 10 / 11 bounded relative to the input where it starts below them:
+#: every config again with Eq. 10 / 11 bounded relative to the input where it starts below them
+#: (and the fig01 'hexagons' config, which replaced an 'edge_midpoint' one that found no pairs):
 #: the rows of fig01, fig17 3464 / 488, fig23 six_*, fig30 changed, the others are identical); the
 #: numbers move as the optimizer changes:
 #: config -> (planarity max, min edge, closeness max, closeness mean, flipped, self-intersecting,
@@ -282,7 +289,7 @@ MEASURED: dict[str, dict[str, tuple]] = {
     "fig01_knot_3464": {
         "face": (9.52e-04, 0.548, 0.048, 0.015, 0, 0, 3.6),
         "vertex": (7.52e-04, 0.603, 0.039, 0.008, 0, 0, 3.1),
-        "edge_midpoint": (1.77e-04, 0.550, 0.006, 0.001, 0, 0, 3.3),
+        "hexagons": (8.29e-04, 0.548, 0.041, 0.010, 0, 0, 2.6),
     },
     "fig04_bilinear_quads": {
         "edge_midpoint": (4.18e-04, 0.455, 0.181, 0.068, 0, 0, 2.7),
@@ -322,7 +329,7 @@ MEASURED_FULL: dict[str, dict[str, tuple]] = {
     "fig01_knot_3464": {
         "face": (8.0e-04, 0.48, 0.03, 0.01, 0, 0, 6),
         "vertex": (8.9e-04, 0.57, 0.01, 0.00, 0, 0, 6),
-        "edge_midpoint": (1.4e-04, 0.47, 0.00, 0.00, 0, 0, 5),
+        "hexagons": (8.2e-04, 0.57, 0.02, 0.01, 0, 0, 4),
     },
     "fig04_bilinear_quads": {
         "edge_midpoint": (3.1e-04, 0.46, 0.18, 0.06, 0, 0, 4),

@@ -75,6 +75,46 @@ def _term_specs(terms, boundary: str, has_reference: bool = True) -> list[tuple[
     return out
 
 
+def _check_faces(mesh: PolyMesh) -> None:
+    """Refuse faces the optimizer cannot take (cheap checks, no topology: the benchmark's setup): a
+    vertex index that does not exist, fewer than three corners, a corner repeated in a row."""
+    flat, counts = mesh.face_indices, mesh.face_counts
+    if not counts.size:
+        raise OptimizationError("the pattern has no faces")
+    bad = np.flatnonzero((flat < 0) | (flat >= mesh.n_vertices))
+    if bad.size:
+        f = int(np.searchsorted(mesh.face_offsets, bad[0], side="right") - 1)
+        raise OptimizationError(f"the pattern is invalid: face {f} refers to vertex {int(flat[bad[0]])}, which does "
+                                f"not exist ({mesh.n_vertices} vertices; mesh.validate() lists every problem)")
+    if counts.min() < 3:
+        raise OptimizationError(f"the pattern is invalid: face {int(np.argmin(counts))} has {int(counts.min())} "
+                                "corners (mesh.repaired() drops such faces)")
+    nxt = np.arange(flat.size) + 1
+    nxt[mesh.face_offsets[1:] - 1] = mesh.face_offsets[:-1]  # a face's last corner is followed by its first
+    rep = np.flatnonzero(flat == flat[nxt])
+    if rep.size:
+        f = int(np.searchsorted(mesh.face_offsets, rep[0], side="right") - 1)
+        raise OptimizationError(f"the pattern is invalid: face {f} repeats vertex {int(flat[rep[0]])} "
+                                "(a collapsed edge; mesh.repaired() removes repeated corners)")
+
+
+def _merge_term_options(specs, term_options, reg) -> list[tuple[str, dict]]:
+    """``specs`` with ``term_options`` merged into the options of the same terms (aliases count as
+    their term); a term not among them is appended with its options."""
+    if not term_options:
+        return specs
+    out = [(n, dict(o)) for n, o in specs]
+    canon = [reg.get("energy", n).name for n, _ in out]
+    for name, extra in term_options.items():
+        d = reg.get("energy", str(name))
+        if d.name in canon:
+            out[canon.index(d.name)][1].update(extra or {})
+        else:
+            out.append((str(name), dict(extra or {})))
+            canon.append(d.name)
+    return out
+
+
 def optimize(
     mesh: PolyMesh,
     reference=None,
@@ -84,6 +124,7 @@ def optimize(
     tolerance: float = 1e-3,
     step_tolerance: float = 1e-3,
     terms: Sequence | Mapping | None = None,
+    term_options: Mapping[str, Mapping] | None = None,
     fixed_vertices=None,
     boundary: str = "edge",
     solver: str = "guided-projection",
@@ -118,8 +159,13 @@ def optimize(
         the energy stalls, or 15 iterations have passed since the first planar iterate
         (unless ``solver_options={"settle": False}``; ``"settle_iterations"`` sets the 15).
     terms : sequence or mapping, optional
-        Registry names of the energy terms, or ``{name: options}``; default
-        :data:`DEFAULT_TERMS` (+ ``"boundary"`` with ``boundary="guided"``).
+        Registry names of the energy terms, or ``{name: options}``: the whole list, replacing
+        :data:`DEFAULT_TERMS` (the default, + ``"boundary"`` with ``boundary="guided"``); a list
+        without ``planarity`` is reported in the result's warnings.
+    term_options : mapping, optional
+        ``{name: options}`` merged into the options of those terms (of ``terms``, by default of
+        :data:`DEFAULT_TERMS`), e.g. ``{"self-intersection": {"center": "barycenter"}}``; a name
+        not among the terms adds it, as a weight does.
     fixed_vertices : array of int or bool mask, optional
         Vertices that must not move: indices in ``range(mesh.n_vertices)``, or a bool mask with
         one entry per vertex.
@@ -178,10 +224,19 @@ def optimize(
     user_w = _args.weights(weights, "weights", OptimizationError)
     if callback is not None and not callable(callback):
         raise OptimizationError(f"callback must be callable or None, got {type(callback).__name__}")
+    if isinstance(terms, (str, bytes)):
+        raise OptimizationError(f"terms must be a list of energy term names or {{name: options}}, not the "
+                                f"string {terms!r} (terms=[{terms!r}]); to set options of the default "
+                                "terms use term_options=")
+    if term_options is not None and (not isinstance(term_options, Mapping) or not all(
+            isinstance(v, Mapping) or v is None for v in term_options.values())):
+        raise OptimizationError("term_options must be a mapping of term name -> mapping of options, e.g. "
+                                "{'self-intersection': {'center': 'barycenter'}}")
     if solver_options is not None and not isinstance(solver_options, Mapping):
         raise OptimizationError(f"solver_options must be a mapping, got {type(solver_options).__name__}")
     if not np.all(np.isfinite(mesh.vertices)):
         raise OptimizationError("the pattern has non-finite vertex coordinates")
+    _check_faces(mesh)
     reg = get_registry()
     # the solver first: a bad solver option is reported before the reference structures are built
     sd = reg.get("solver", solver)
@@ -205,7 +260,7 @@ def optimize(
     used_w: dict[str, float] = {}
     if boundary == "edge" and "boundary" in user_w:
         boundary = "free"  # a weight for the boundary term asks for the term itself (guided), as before
-    specs = _term_specs(terms, boundary, ref is not None)
+    specs = _merge_term_options(_term_specs(terms, boundary, ref is not None), term_options, reg)
     known = {n for n, _ in specs}
     for k in user_w:
         if reg.find("energy", k) is None:
@@ -282,6 +337,9 @@ def optimize(
                         "fade_regularizers=false, --no-fade, keeps them)")
     if ref is not None and size_warning:
         warnings.append(size_warning)
+    if "planarity" not in names and np.any(mesh.face_counts > 3):
+        warnings.append("the planarity term is not among the terms, so nothing made the faces planar ("
+                        "terms= replaces the default list; term_options= sets options of its terms)")
     return OptimizeResult(
         mesh=out_mesh,
         converged=converged,
@@ -313,11 +371,16 @@ def _make_term(reg, d, problem: Problem, opts: dict) -> EnergyTerm:
         A third-party factory raised, or it returned an object without the methods of
         :class:`EnergyTerm`.
     """
+    was_frozen = problem._frozen
     try:
         with blaming("energy", d.name, "energy term"):
             term = d.factory(problem, **opts)
     except TypeError as exc:
         raise OptimizationError(f"energy term {d.name!r}: {exc}") from exc
+    if problem._frozen and not was_frozen:  # the next term's add_variables / add_term would fail, naming no one
+        raise PluginError(f"energy term {d.name!r}{reg.describe_owner('energy', d.name)}: its factory froze the "
+                          "variable layout (Problem.initial_x() / freeze() are the solver's, after every term is "
+                          "added); a term reads start values from problem.mesh or its block's .init")
     missing = [m for m in _TERM_METHODS if not callable(getattr(term, m, None))]
     if missing:
         raise PluginError(f"energy term {d.name!r}{reg.describe_owner('energy', d.name)}: the factory returned "

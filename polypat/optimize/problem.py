@@ -170,6 +170,8 @@ class Problem:
         return self.blocks["vertices"].offset + 3 * v[..., None] + np.arange(3)
 
     def initial_x(self) -> np.ndarray:
+        """The start vector (every block's ``init``). Freezes the layout: for solvers, after every
+        term is added (an energy term's factory reads ``problem.mesh`` or its block's ``init``)."""
         self.freeze()
         x = np.empty(self.n_variables)
         for b in self.blocks.values():
