@@ -103,7 +103,7 @@ _LAZY = {
 }
 
 
-# Submodules named in the docs, importable on attribute access (``polypat.metrics.measure``).
+# Submodules named in the docs, importable on attribute access (``polypat.metrics.compute``).
 _SUBMODULES = ("analysis", "basemesh", "lattice", "metrics", "patterns", "pipeline", "provenance",
                "reference", "render", "strips", "surfaces", "symmetry")
 

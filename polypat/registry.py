@@ -130,6 +130,8 @@ class Registry:
                 self._broken(ep.name, dist, f"plugin name {ep.name!r} is already taken by {taken}")
                 continue
             self.load_entry_point(ep)
+        #: names in ``POLYPAT_BLOCK_PLUGINS`` that no installed entry point has (a typo blocks nothing)
+        self.blocked_unknown: list[str] = sorted(blocked - {ep.name for ep in eps})
         if self.blocked_builtins:
             log.warning("%s", self.blocked_builtins_message())
 

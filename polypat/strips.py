@@ -119,6 +119,11 @@ class StripDecomposition:
         if len(self.closed) != len(self.strips):
             raise ConfigError("StripDecomposition: one 'closed' flag per strip is required")
 
+    def __repr__(self) -> str:  # the arrays are thousands of numbers: say what it is
+        covered = sum(len(x) for x in self.strips)
+        return (f"<StripDecomposition {self.method or '?'}: {self.n_strips} strips ({int(self.closed.sum())} "
+                f"closed), {covered} of {self.n_faces} faces>")
+
     @property
     def n_strips(self) -> int:
         return len(self.strips)

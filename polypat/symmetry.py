@@ -262,6 +262,10 @@ class SymmetryConfig:
     def n_pairs(self) -> int:
         return int(len(self.pairs))
 
+    def __repr__(self) -> str:  # the arrays are thousands of numbers: say what it is
+        return (f"<SymmetryConfig {'+'.join(self.kinds) or 'empty'}: {self.n_centers} centers, {self.n_pairs} "
+                f"pairs{', euclidean' if self.euclidean else ''}{', anchored' if self.anchor else ''}>")
+
     def center_points(self, mesh: PolyMesh) -> np.ndarray:
         """(K, 3) center positions on ``mesh``."""
         idx, w = center_vertices(mesh, self.center_element, self.center_index)

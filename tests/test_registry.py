@@ -314,6 +314,10 @@ def test_blocking_a_builtin_plugin_is_reported(monkeypatch, capsys, fresh_regist
     polypat.registry.reset_registry()
     assert main(["info", str(ROOT / "samples" / "meshes" / "quad_patch.obj")]) == 0
     assert capsys.readouterr().err == "" and not polypat.registry.get_registry().blocked_builtins
+    # but 'polypat plugins' says that the name blocks nothing (a typo would leave the plugin loaded)
+    assert polypat.registry.get_registry().blocked_unknown == ["no-such-plugin"]
+    assert main(["plugins"]) == 0
+    assert "POLYPAT_BLOCK_PLUGINS names no installed plugin (so blocks nothing): no-such-plugin" in capsys.readouterr().out
 
 
 def providing(*descriptors):

@@ -426,3 +426,11 @@ def test_check_names_the_first_broken_pair_of_every_strip():
     assert not res.valid
     named = [int(p.split(":")[0].split()[1]) for p in res.problems if "share no edge" in p]
     assert named == sorted(long)
+
+
+def test_reprs_say_what_they_are_without_the_arrays():
+    from polypat import symmetry
+
+    q = lattice.planar("quad", 4, 4)
+    assert repr(strips.decompose(q, "canonical")) == "<StripDecomposition canonical: 4 strips (0 closed), 16 of 16 faces>"
+    assert repr(symmetry.configure(q, "face")) == "<SymmetryConfig face: 16 centers, 64 pairs>"

@@ -116,7 +116,8 @@ def run(args) -> int:
         tiles = ", ".join(f"{n} {t}" for t, n in summary["tiles"].items())
         print(f"{summary['pattern']} ({summary['operator']} on a {summary['base_kind']} base): "
               f"{summary['n_vertices']} vertices, {summary['n_faces']} faces -> {path}")
-        print(f"tiles: {tiles}")
+        if tiles:  # (a third-party operator may tag no tile types)
+            print(f"tiles: {tiles}")
         omitted = summary.get("omitted_partial_tiles")
         if omitted:
             parts = ", ".join(f"{n} {k}" for k, n in omitted.items())

@@ -45,6 +45,7 @@ def plugin_report() -> dict:
         "plugins": [p.to_dict() for p in reg.plugins],
         "broken": [b.to_dict() for b in reg.broken],
         "blocked": [b.to_dict() for b in reg.blocked],
+        "blocked_unknown": list(reg.blocked_unknown),
         "components": components,
         "usd_schema": usd_schema.status(),
     }
@@ -77,5 +78,8 @@ def run(args) -> int:
         print("\nblocked by POLYPAT_BLOCK_PLUGINS:")
         for b in report["blocked"]:
             print(f"  {b['name']} ({b['distribution']}{', built-in' if b['builtin'] else ''})")
+    if report["blocked_unknown"]:
+        print(f"\nPOLYPAT_BLOCK_PLUGINS names no installed plugin (so blocks nothing): "
+              f"{', '.join(report['blocked_unknown'])}")
     print(f"\nUSD schema (PolypatPatternAPI, PolypatSymmetryAPI): {report['usd_schema']}")
     return 0
