@@ -439,6 +439,40 @@ def test_a_signal_during_an_import_is_delivered_after_it(tmp_path):
     assert out.stdout.strip() == "terminated after the import", (out.returncode, out.stdout, out.stderr[-1000:])
 
 
+_LOST_SIGNAL = """
+import os, signal, sys, time
+import polypat.cli as cli
+cli._Watchdog.first, cli._Watchdog.again = 0.3, 0.9
+calls = []
+def swallowing(signum, frame):  # a handler whose exception got lost (or one that never raised)
+    calls.append(time.monotonic())
+    if sys.argv[1] == "raised":
+        cli._watchdog.raised_at = time.monotonic()
+signal.signal(signal.SIGTERM, swallowing)
+cli._watchdog.start()
+t0 = time.monotonic()
+os.kill(os.getpid(), signal.SIGTERM)
+while len(calls) < 2 and time.monotonic() - t0 < 10:
+    time.sleep(0.01)
+cli._watchdog.stop()
+n = len(calls)
+time.sleep(1.5)  # stopped: nothing more is delivered
+print(n, len(calls), round(calls[1] - calls[0], 1) if n > 1 else None)
+"""
+
+
+@pytest.mark.parametrize("mode, gap", [("never", 0.3), ("raised", 0.9)])
+def test_a_signal_that_did_not_end_the_command_is_delivered_again(mode, gap):
+    # a batch that received SIGTERM during its optimizer loop ran on (CI, ~1 in 6 runs under load)
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", _LOST_SIGNAL, mode], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr[-2000:]
+    n, total, seconds = out.stdout.split()
+    assert n == total == "2" and abs(float(seconds) - gap) < 0.25, out.stdout
+
+
 def test_editing_a_weights_sweep_keeps_the_other_jobs(inputs, tmp_path):
     """Before, weight jobs were named by list position (w0, w1): inserting a value renamed the later
     jobs, re-ran them and overwrote the old folders with other results."""

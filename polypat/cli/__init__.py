@@ -121,7 +121,75 @@ def _raise_terminated(signum, frame):
         threading.Timer(_IMPORT_GRACE, os.kill, (os.getpid(), signum)).start()
         return
     _deferred_since = None
+    _watchdog.raised_at = time.monotonic()
     raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+
+class _Watchdog:
+    """Makes sure a SIGTERM / Ctrl-C the process received ends the command.
+
+    Python's C-level handler writes each signal to the wakeup fd (:func:`signal.set_wakeup_fd`)
+    before the Python handler runs in the main thread. A thread reads it: if the command is still
+    running ``first`` seconds later and the Python handler has not raised for it, or ``again``
+    seconds later although it has (the exception was swallowed), the signal is delivered again.
+    Seen in CI, about 1 in 6 runs under load: a batch received SIGTERM during its optimizer loop and
+    ran on (the test's faulthandler dump 20 s later: the main thread in the solver, no other thread)."""
+
+    first, again = 4.0, 12.0
+
+    def __init__(self):
+        self.raised_at = float("-inf")  # when the Python handler last raised
+        self.done = threading.Event()
+        self._fds = None
+        self._previous = -1
+
+    def start(self) -> None:
+        r, w = os.pipe()
+        os.set_blocking(w, False)
+        try:
+            self._previous = signal.set_wakeup_fd(w, warn_on_full_buffer=False)
+        except ValueError:  # not the main thread
+            os.close(r)
+            os.close(w)
+            return
+        self._fds = (r, w)
+        self.raised_at = float("-inf")
+        self.done.clear()
+        threading.Thread(target=self._watch, args=(r,), name="polypat-signal-watchdog", daemon=True).start()
+
+    def stop(self) -> None:
+        if self._fds is None:
+            return
+        self.done.set()
+        signal.set_wakeup_fd(self._previous)
+        os.close(self._fds[1])  # the reader gets EOF and ends (it closes its end)
+        self._fds = None
+
+    def _watch(self, r: int) -> None:
+        try:
+            while True:
+                data = os.read(r, 64)
+                if not data:
+                    return
+                for signum in data:
+                    if signum not in (signal.SIGTERM, signal.SIGINT):
+                        continue
+                    received = time.monotonic()  # (the Python handler may have run just before)
+                    if self.done.wait(self.first):
+                        return
+                    if self.raised_at > received - 1.0 and self.done.wait(self.again - self.first):
+                        return
+                    os.kill(os.getpid(), signum)  # (its wakeup byte brings us back here)
+        except OSError:
+            return
+        finally:
+            try:
+                os.close(r)
+            except OSError:
+                pass
+
+
+_watchdog = _Watchdog()
 
 
 class _LowerLevelFormatter(logging.Formatter):
@@ -141,9 +209,12 @@ def main(argv=None) -> int:
         previous[signal.SIGTERM] = signal.signal(signal.SIGTERM, _raise_terminated)
         if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not where Ctrl-C is ignored
             previous[signal.SIGINT] = signal.signal(signal.SIGINT, _raise_terminated)
+        _watchdog.start()
     try:
         return _main(argv)
     finally:
+        if in_main:
+            _watchdog.stop()
         for signum, handler in previous.items():
             signal.signal(signum, handler)
 
