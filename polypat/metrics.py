@@ -517,6 +517,11 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
             warnings.append(f"the mesh lies {far:.3g} mean edge lengths (median) from the reference surface; "
                             "are both in the same place and the same units? (optimize refuses this reference)"
                             + ref.up_axis_hint(V, scale, FAR_REFERENCE))
+        elif far > 0.5:  # near enough to pass, far enough to be a frame mix-up (a Y-up result, a Z-up OBJ)
+            hint = ref.up_axis_hint(V, scale, 0.5)
+            if hint:
+                warnings.append(f"the mesh lies {far:.3g} mean edge lengths (median) from the reference surface."
+                                + hint)
         from .reference import SIZE_WARN
 
         size = ref.size_ratio(V)

@@ -201,3 +201,31 @@ def test_curvature_ratio_on_a_cylinder_and_a_sphere():
     ratio, k = curvature_ratio(m, N, np.c_[x, y, z])
     assert ratio.min() > 0.95
     np.testing.assert_allclose(k, 1 / R, rtol=0.05)
+
+
+def test_metrics_and_render_read_a_y_up_reference_with_up_axis(tmp_path, capsys):
+    """Before: 'polypat metrics Y-UP-RESULT.usda --reference YUP.obj' had no --up-axis and reported the
+    correct result 3 mean edges off the surface, without a word (and render the same)."""
+    import json
+
+    import polypat
+    from polypat import lattice
+    from polypat.cli import main
+
+    h = lambda x, y: 0.05 * (x * x - y * y)  # noqa: E731
+    Y = lambda V: np.stack([V[:, 0], V[:, 2], -V[:, 1]], axis=1)  # noqa: E731  Z-up -> Y-up
+    pat = lattice.lift(lattice.planar("hex", 4, 4), h)
+    ref = lattice.lift(lattice.planar("tri", 40, 46, edge_length=0.5), h)
+    polypat.save(tmp_path / "ref.obj", ref.with_vertices(Y(ref.vertices)))
+    polypat.save(tmp_path / "result.usda", pat, up_axis="Y")  # a Y-up stage (as optimize --up-axis y writes)
+    args = [str(tmp_path / "result.usda"), "--reference", str(tmp_path / "ref.obj")]
+    assert main(["metrics", *args, "--json"]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["closeness_max"] > 1
+    assert "They fit turned 90 degrees about x: the reference looks Y-up" in captured.err
+    assert main(["metrics", *args, "--up-axis", "y", "--json"]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["closeness_max"] < 0.01 and "warning" not in captured.err
+    out = str(tmp_path / "c.png")
+    assert main(["render", *args, "--color", "closeness", "-o", out, "--up", "y", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["vmax"] < 0.01

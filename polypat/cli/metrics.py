@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import add_json_flag, add_name_option, add_reference_options, print_json
+from . import add_json_flag, add_name_option, add_reference_options, add_up_axis_option, print_json
 
 HELP = "planarity, closeness, edge lengths, flips, self-intersections, symmetry of a mesh"
 
@@ -32,6 +32,7 @@ def register(subparsers) -> None:
     p.add_argument("mesh", metavar="MESH", help="polygon mesh (USD, OBJ, OFF, PLY, ...)")
     add_reference_options(p, "reference surface (triangle mesh)")
     add_name_option(p, "MESH")
+    add_up_axis_option(p)
     p.add_argument("--intersections", action="store_true",
                    help="also test for crossings between vertex-disjoint faces (slower)")
     p.add_argument("--per-element", action="store_true",

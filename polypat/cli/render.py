@@ -42,8 +42,9 @@ def register(subparsers) -> None:
                    help="what the face colours show (default: planarity)")
     p.add_argument("--view", default="iso", choices=list(VIEWS), help="camera direction (default: iso)")
     p.add_argument("--up", default="z", choices=list(UP_AXES),
-                   help="the mesh's up axis (default z; Y-up USD and glTF are turned to Z-up when read, but "
-                        "OBJ, PLY, OFF and STL carry none: give y for a Y-up model from those)")
+                   help="up axis of the input files that carry none (default z; Y-up USD and glTF are turned to "
+                        "Z-up when read, but OBJ, PLY, OFF and STL carry none: give y for a Y-up model or "
+                        "reference from those; as --up-axis y of the other commands)")
     p.add_argument("--size", default=(800, 600), type=parse_size, metavar="WxH",
                    help="image size in pixels (default: 800x600)")
     add_reference_options(p, "reference surface mesh (needed for --color closeness)")
@@ -63,13 +64,14 @@ def run(args) -> int:
     if Path(args.output).suffix.lower() != ".png":
         raise PolypatError("renders are written as PNG: give a .png file name", path=args.output)
     check_outputs([("-o", args.output)], [("MESH", args.mesh), ("--reference", args.reference)])
+    args.up_axis = args.up if args.up == "y" else None  # every axis-less input read as Y-up, then Z-up
     mesh = load_input(args.mesh, args)
     reference = load_reference_input(args)
     if args.color == "closeness" and reference is None:
         raise PolypatError("--color closeness needs --reference REF")
     title = args.title if args.title is not None else Path(args.mesh).name
     img = render(mesh, args.output, color=args.color, view=args.view, size=args.size,
-                 reference=reference, title=title, up=args.up)
+                 reference=reference, title=title, up="z")
     scale = img.info["polypat:scale"]
     info = {"output": str(args.output), "size": list(args.size), "color": args.color,
             "view": args.view, "up": args.up, "merit": scale.merit, "vmin": scale.vmin, "vmax": scale.vmax}
