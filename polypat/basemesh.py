@@ -136,6 +136,31 @@ def base_report(mesh: PolyMesh, kind: str) -> dict[str, Any]:
     }
 
 
+#: a base leaving more than this share of its surface's area uncovered is warned about
+UNCOVERED_WARN = 0.10
+
+
+def uncovered_fraction(base: PolyMesh, surface: PolyMesh, tolerance: float = 0.5) -> float:
+    """The share of ``surface``'s area farther than ``tolerance`` mean edges of ``base`` from it.
+
+    A field-aligned remesh of an open surface ends where its lattice does: measured on open roofs,
+    canopies and vaults, hex bases of 100 faces left 20-33 % of the surface uncovered with the
+    field free at the boundary, 3 % with it aligned. Measured at the surface's triangle centroids,
+    weighted by their area.
+    """
+    from .reference import ReferenceSurface
+
+    if not base.n_faces or not surface.n_faces:
+        return 1.0 if surface.n_faces else 0.0
+    tris, _ = surface.triangulate()
+    T = surface.vertices[tris]
+    area = 0.5 * np.linalg.norm(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]), axis=1)
+    if not area.sum() > 0:
+        return 0.0
+    d = ReferenceSurface(base).closest(T.mean(axis=1), exact=True).distances
+    return float(area[d > tolerance * base.mean_edge_length].sum() / area.sum())
+
+
 # ------------------------------------------------------------------ charts
 class ArcLengthChart:
     """A chart ``(s, t) in [0, 1]^2 -> (u, v)`` of a parametric surface.
@@ -629,7 +654,7 @@ def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
     _check_curvature_kind(curvature, kind)
     directions = principal_directions(mesh) if curvature else None
     ref = _queries(mesh if reference is None else reference)
-    candidates, tried, angles = [], {}, {}
+    candidates, tried, angles, uncovered = [], {}, {}, {}
     with tempfile.TemporaryDirectory(prefix="polypat-im-") as tmp:
         src = Path(tmp) / "in.obj"
         save(src, PolyMesh(mesh.vertices, tris))
@@ -642,6 +667,8 @@ def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
                 count = singularities(out, kind)["total"]
                 if not extrinsic:
                     tried["aligned" if align else "not_aligned"] = count
+                    if open_mesh:
+                        uncovered[align] = uncovered_fraction(out, mesh)
                 angle = None
                 if directions is not None:
                     angle = principal_alignment(out, directions)
@@ -656,6 +683,9 @@ def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
     out.metadata["boundary_aligned"] = align
     if len(tried) > 1:
         out.metadata["boundary_alignment_singularities"] = tried
+    if uncovered:
+        out.metadata["boundary_alignment_uncovered"] = {("aligned" if a else "not_aligned"): u
+                                                        for a, u in uncovered.items()}
     if directions is not None:
         out.metadata["principal_alignment"] = {"kept": angle,
                                                "field": "extrinsic" if extrinsic else "intrinsic", "tried": angles}
@@ -978,10 +1008,14 @@ def mesh_base(
     aligned = out.metadata.pop("boundary_aligned", None)
     principal = out.metadata.pop("principal_alignment", None)
     tried = out.metadata.pop("boundary_alignment_singularities", None)
+    tried_uncovered = out.metadata.pop("boundary_alignment_uncovered", None) or {}
     out, unfolded = unfold(out, ref)
+    uncovered = uncovered_fraction(out, mesh) if mesh.boundary_edge_mask.any() else 0.0
     out = out.with_vertices(out.vertices + offset).copy(name=f"{kind}_base")
     report = base_report(out, kind)
-    report.update({"route": "mesh", "method": method, "target_edge_length": L})
+    report.update({"route": "mesh", "method": method, "target_edge_length": L, "uncovered_fraction": uncovered})
+    if faces is not None:
+        report["requested_faces"] = int(faces)
     if aligned is not None and mesh.boundary_edge_mask.any():
         report["boundary_aligned"] = aligned
         if tried:
@@ -994,6 +1028,18 @@ def mesh_base(
     if method == "isotropic" and big and mesh.boundary_edge_mask.any():
         warnings.append(f"{big} faces of degree > 8 along the open boundary (isotropic remeshing keeps "
                         "every boundary vertex of the input); method 'field-aligned' avoids them")
+    if uncovered > UNCOVERED_WARN:
+        other = tried_uncovered.get("not_aligned" if aligned else "aligned")
+        better = ""
+        if other is not None and other < uncovered - 0.02:
+            n_other = (tried or {}).get("not_aligned" if aligned else "aligned")
+            better = (f"; the {'not ' if aligned else ''}boundary-aligned field leaves {100 * other:.0f} %"
+                      + (f" (with {n_other} singularities)" if n_other is not None else "")
+                      + f": --boundary-align {'no' if aligned else 'yes'}")
+        if method != "isotropic":
+            better += "; method 'isotropic' follows the boundary itself"
+        warnings.append(f"the base leaves {100 * uncovered:.0f} % of the surface's area uncovered (farther than half "
+                        f"an edge from it: its lattice ends inside the boundary; patterns keep less){better}")
     if unfolded["flipped_faces"]:
         warnings.append(f"{unfolded['flipped_faces']} faces are folded over (flipped against the surface) and "
                         "could not be repaired; every pattern made from this base inherits them: ask for "

@@ -504,3 +504,34 @@ def test_base_summary_names_repairs_darts_and_the_alignment_trade_off():
                          "trade-off: the version with fewest singularities had 0, 20.2 degrees off")
     report.update(dropped_faces=0, not_star_shaped_faces=0, principal_alignment={"kept": None})
     assert summary_line(report).endswith("no distinct principal directions to follow (umbilic or flat surface)")
+
+
+def test_uncovered_fraction_of_a_square_on_a_larger_square():
+    # the unit square meshed with edge 0.25 on [0, 2]^2: covered are the points within 0.125 of it,
+    # 1 + 4 * 0.125 / 2 * 2 + pi 0.125^2 / 4 = 1.2623 of the 4 square units
+    base = lattice.planar("quad", 4, 4)
+    base = base.with_vertices((base.vertices - base.vertices.min(axis=0)) / np.ptp(base.vertices, axis=0).max())
+    assert base.mean_edge_length == pytest.approx(0.25)
+    x, y = np.meshgrid(np.linspace(0, 2, 161), np.linspace(0, 2, 161))
+    i = (np.arange(160)[:, None] * 161 + np.arange(160)[None, :]).ravel()
+    surface = PolyMesh(np.c_[x.ravel(), y.ravel(), np.zeros(x.size)], np.r_[np.c_[i, i + 1, i + 162], np.c_[i, i + 162, i + 161]])
+    expected = 1 - (1 + 0.25 + np.pi * 0.125 ** 2 / 4) / 4
+    assert basemesh.uncovered_fraction(base, surface) == pytest.approx(expected, abs=0.01)
+    assert basemesh.uncovered_fraction(surface, surface) == 0.0
+
+
+def test_a_mesh_base_that_leaves_the_surface_uncovered_says_so():
+    """Measured on open roofs and canopies: hex bases of 100 faces left 20-33 % of the surface uncovered,
+    reported only as 'field not aligned with the boundary'."""
+    pytest.importorskip("pyinstantmeshes")
+    hp = surfaces.get("hyperbolic-paraboloid").mesh(40)
+    base = basemesh.mesh_base(hp, "hex", faces=100)
+    r = base.metadata["base"]
+    assert r["uncovered_fraction"] == pytest.approx(basemesh.uncovered_fraction(base, hp))
+    assert r["requested_faces"] == 100
+    assert r["uncovered_fraction"] > basemesh.UNCOVERED_WARN  # measured 0.25 (the aligned field: 0.07)
+    (w,) = [w for w in r["warnings"] if "uncovered" in w]
+    assert f"leaves {100 * r['uncovered_fraction']:.0f} % of the surface's area uncovered" in w
+    assert "--boundary-align yes" in w  # the other version covers more, and the warning says how to get it
+    closed = basemesh.mesh_base(surfaces.get("torus").mesh(40), "hex", faces=100).metadata["base"]
+    assert closed["uncovered_fraction"] == 0.0

@@ -115,7 +115,11 @@ def build(args):
 
 def summary_line(report: dict) -> str:
     s = report["singularities"]
-    return (f"{report['kind']} base: {report['faces']} faces, {report['vertices']} vertices, "
+    asked = report.get("requested_faces")
+    off = f" (asked for {asked}: the lattice's complete cells)" if asked and abs(report["faces"] - asked) > 0.15 * asked else ""
+    cover = report.get("uncovered_fraction")
+    cover = f", {100 * cover:.0f} % of the surface uncovered" if cover and cover >= 0.01 else ""
+    return (f"{report['kind']} base: {report['faces']} faces{off}{cover}, {report['vertices']} vertices, "
             f"edge length mean {report['edge_length_mean']:.4g} CV {report['edge_length_cv']:.3f}, "
             f"singularities {s['total']} ({s['faces']} faces, {s['vertices']} vertices)"
             + _boundary_note(report) + _fold_note(report) + _principal_note(report))
