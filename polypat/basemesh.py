@@ -614,11 +614,18 @@ def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
     in-memory API would fan-triangulate them).
 
     ``align_to_boundaries``: Instant Meshes' option to align the field with the
-    boundary. ``None`` (default) on an open mesh runs both and keeps the mesh with
-    fewer singularities (fewer irregular faces and vertices; ties keep the aligned one). Aligned
-    to a boundary whose corners and curvature the field's 4- or 6-fold symmetry cannot follow,
-    singularities pile up along it (measured, 200 / 800 faces: roof hex 39 / 82 aligned, 0 / 2
-    not; monkey saddle quad 42 / 98 against 2 / 13; catenoid tri 29 / 75 against 10 / 9).
+    boundary. ``None`` (default) on an open mesh runs both and keeps the mesh of least cost:
+    its singularities (irregular faces and vertices) plus the cells missing where its lattice
+    stops short of the boundary (:func:`uncovered_fraction` of the surface, in faces; ties keep the
+    aligned one). Aligned to a boundary whose corners and curvature the field's 4- or 6-fold
+    symmetry cannot follow, singularities pile up along it (measured, 200 / 800 faces: roof hex
+    39 / 82 aligned, 0 / 2 not; monkey saddle quad 42 / 98 against 2 / 13; catenoid tri 29 / 75
+    against 10 / 9); not aligned, the lattice ends in a ragged boundary of complete cells that
+    leaves a band uncovered (100 / 300 faces: roof hex 25 / 13 % against 5 / 3 % aligned, quad
+    15 / 8 % against 0 %; catenoid hex 37 / 18 % against 5 / 2 %). Counting singularities alone
+    kept the ragged version nearly everywhere; the (3,4,6,4) patterns of 200-face hex bases then
+    covered 64-80 % of a roof, a monkey saddle and the sample reference, against 84-88 % from the
+    aligned ones (planarity and closeness alike, closeness max <= 0.044 mean edges).
     ``metadata['boundary_aligned']`` says which was kept and, when both ran,
     ``metadata['boundary_alignment_singularities']`` the singularity count of each (``aligned``,
     ``not_aligned``); :func:`mesh_base` moves both into its report.
@@ -665,18 +672,21 @@ def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
                                       deterministic=bool(seed_deterministic), extrinsic=extrinsic)
                 out = _field_aligned_base(out, kind, mesh, ref)
                 count = singularities(out, kind)["total"]
+                gap = uncovered_fraction(out, mesh) if open_mesh else 0.0
                 if not extrinsic:
                     tried["aligned" if align else "not_aligned"] = count
                     if open_mesh:
-                        uncovered[align] = uncovered_fraction(out, mesh)
+                        uncovered[align] = gap
                 angle = None
                 if directions is not None:
                     angle = principal_alignment(out, directions)
                     angles[f"{'extrinsic' if extrinsic else 'intrinsic'}, boundary {'aligned' if align else 'free'}"] = {
                         "angle": angle, "singularities": count}
-                candidates.append((np.inf if angle is None else angle, count, out, align, extrinsic, angle))
-    # the best aligned version; within ALIGNMENT_SLACK degrees of it, the one with fewest singularities
-    # (without curvature alignment every angle is inf: fewest singularities, ties the first tried)
+                # cost: singularities + the cells missing where the lattice stops short of the boundary
+                missing = gap / max(1.0 - gap, 1e-3) * out.n_faces
+                candidates.append((np.inf if angle is None else angle, count + missing, out, align, extrinsic, angle))
+    # the best aligned version; within ALIGNMENT_SLACK degrees of it, the one of least cost (without
+    # curvature alignment every angle is inf: least cost, ties the first tried)
     closest = min(c[0] for c in candidates)
     _, _, out, align, extrinsic, angle = min((c for c in candidates if c[0] <= closest + ALIGNMENT_SLACK),
                                              key=lambda c: c[1])

@@ -381,29 +381,37 @@ def test_a_base_with_a_doublet_is_a_one_line_pattern_error_naming_the_file(tmp_p
 
 
 @pytest.mark.parametrize("kind", ["hex", "quad"])
-def test_field_aligned_on_an_open_mesh_keeps_the_field_with_fewer_singularities(kind):
+def test_field_aligned_on_an_open_mesh_keeps_the_field_of_least_cost(kind):
     """A field aligned with the roof's rectangular boundary cannot keep 6-fold (or, along its curved
     sides, 4-fold) symmetry and piles singularities along it (measured at 200 faces: hex 39 aligned
-    against 0, quad 11 against 0): by default both are made and the one with fewer is kept."""
+    against 0, quad 11 against 0); the unaligned one ends in a ragged band of complete cells that
+    leaves the surface uncovered. By default both are made and the one with fewer singularities +
+    missing cells is kept: before, singularities alone kept the ragged base, 20-25 % uncovered."""
     pytest.importorskip("pyinstantmeshes")
     roof = surfaces.get("roof").mesh(60)
     made = {b: basemesh.mesh_base(roof, kind, faces=200, boundary_aligned=b) for b in (True, False, None)}
-    count = {b: m.metadata["base"]["singularities"]["total"] for b, m in made.items()}
-    assert made[True].metadata["base"]["boundary_aligned"] is True
-    assert made[False].metadata["base"]["boundary_aligned"] is False
-    assert count[None] == min(count[True], count[False])
-    assert made[None].metadata["base"]["boundary_aligned"] == (count[True] <= count[False])
-    assert count[False] < count[True]  # on this boundary the unaligned field is the better one
+    rep = {b: m.metadata["base"] for b, m in made.items()}
+    count = {b: r["singularities"]["total"] for b, r in rep.items()}
+
+    def cost(r):
+        u = r["uncovered_fraction"]
+        return r["singularities"]["total"] + u / (1 - u) * r["faces"]
+
+    assert rep[True]["boundary_aligned"] is True and rep[False]["boundary_aligned"] is False
+    assert count[False] < count[True]  # fewer singularities unaligned ...
+    assert rep[False]["uncovered_fraction"] > rep[True]["uncovered_fraction"] + 0.05  # ... but a band left bare
+    kept = rep[None]["boundary_aligned"]
+    assert cost(rep[kept]) <= cost(rep[not kept]) + 1e-9 and count[None] == count[kept]
     assert all(m.validate().ok for m in made.values())
     # the report and the command's line say what the other version had
     from polypat.cli.base import summary_line
 
-    assert made[None].metadata["base"]["boundary_alignment_singularities"] == {
-        "aligned": count[True], "not_aligned": count[False]}
-    assert "boundary_alignment_singularities" not in made[True].metadata["base"]
-    assert summary_line(made[None].metadata["base"]).endswith(
-        f"; field not aligned with the boundary (the other version: {count[True]} singularities)")
-    assert summary_line(made[True].metadata["base"]).endswith("; field aligned with the boundary")
+    assert rep[None]["boundary_alignment_singularities"] == {"aligned": count[True], "not_aligned": count[False]}
+    assert "boundary_alignment_singularities" not in rep[True]
+    other = count[not kept]
+    assert summary_line(rep[None]).endswith(
+        f"; field {'' if kept else 'not '}aligned with the boundary (the other version: {other} singularities)")
+    assert summary_line(rep[True]).endswith("; field aligned with the boundary")
 
 
 def test_boundary_alignment_is_refused_where_it_means_nothing():
@@ -525,13 +533,13 @@ def test_a_mesh_base_that_leaves_the_surface_uncovered_says_so():
     reported only as 'field not aligned with the boundary'."""
     pytest.importorskip("pyinstantmeshes")
     hp = surfaces.get("hyperbolic-paraboloid").mesh(40)
-    base = basemesh.mesh_base(hp, "hex", faces=100)
+    base = basemesh.mesh_base(hp, "hex", faces=100, boundary_aligned=False)  # (by default nearly a tie)
     r = base.metadata["base"]
     assert r["uncovered_fraction"] == pytest.approx(basemesh.uncovered_fraction(base, hp))
     assert r["requested_faces"] == 100
     assert r["uncovered_fraction"] > basemesh.UNCOVERED_WARN  # measured 0.25 (the aligned field: 0.07)
     (w,) = [w for w in r["warnings"] if "uncovered" in w]
     assert f"leaves {100 * r['uncovered_fraction']:.0f} % of the surface's area uncovered" in w
-    assert "--boundary-align yes" in w  # the other version covers more, and the warning says how to get it
+    assert "method 'isotropic' follows the boundary itself" in w
     closed = basemesh.mesh_base(surfaces.get("torus").mesh(40), "hex", faces=100).metadata["base"]
     assert closed["uncovered_fraction"] == 0.0

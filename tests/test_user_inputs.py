@@ -448,3 +448,21 @@ def test_optimizing_a_pattern_in_place_still_works(tmp_path, capsys):
     code, out, err = run(["optimize", pat, "--reference", REFERENCE, "-o", pat, "--iterations", "2", "-q"], capsys)
     assert code == 0, err
     assert pat.read_bytes() != PATTERN.read_bytes() and polypat.load(pat).n_faces == polypat.load(PATTERN).n_faces
+
+
+def test_a_unitless_model_kilometres_across_is_questioned(tmp_path, capsys, caplog, monkeypatch):
+    """A millimetre OBJ read as metres gave USD results saying metres: a 12 km roof, without a word."""
+    from polypat import lattice
+
+    monkeypatch.chdir(tmp_path)
+    base = lattice.planar("quad", 3, 3)
+    polypat.save("mm.obj", base.with_vertices(base.vertices * 4000.0))
+    polypat.save("m.obj", base)
+    for argv, warned in ((["mm.obj"], True), (["mm.obj", "--units", "mm"], False), (["m.obj"], False)):
+        caplog.clear()
+        with caplog.at_level("WARNING", logger="polypat"):
+            code, out, err = run(["pattern", argv[0], "--pattern", "ambo", "-o", "p.usda", *argv[1:]], capsys)
+        assert code == 0
+        said = [r.getMessage() for r in caplog.records if "units across" in r.getMessage()]
+        assert said == (["mm.obj: 12000 units across and no units recorded: read as metres (12 km); give --units "
+                         "mm (or cm, in, ft) if they are not"] if warned else []), said

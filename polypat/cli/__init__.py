@@ -320,12 +320,26 @@ def add_reference_options(parser: argparse.ArgumentParser, help: str, *, require
                              "holds several")
 
 
+log = logging.getLogger("polypat.cli")
+
+#: a unitless input (OBJ, PLY, OFF, STL) larger than this, read as metres, is probably in millimetres
+IMPLAUSIBLE_METRES = 2000.0
+
+
 def load_input(path, args, *, repair: bool = False):
     """The mesh of the command's input file ``path``, chosen by ``--name`` (in ``--units`` where given)."""
     from ..io import assume_units, load
 
     mesh = load(path, getattr(args, "name", None), option="--name", repair=repair, up_axis=getattr(args, "up_axis", None))
-    return assume_units(mesh, getattr(args, "units", None), path)
+    units = getattr(args, "units", None)
+    if units is None and "meters_per_unit" not in mesh.metadata and hasattr(args, "units") and mesh.n_vertices:
+        import numpy as np
+
+        size = float(np.ptp(mesh.vertices, axis=0).max())
+        if size > IMPLAUSIBLE_METRES:  # a millimetre export read as metres: its USD results would say so
+            log.warning("%s: %.0f units across and no units recorded: read as metres (%.3g km); give --units mm "
+                        "(or cm, in, ft) if they are not", path, size, size / 1000)
+    return assume_units(mesh, units, path)
 
 
 def add_units_option(parser: argparse.ArgumentParser, what: str) -> None:

@@ -557,6 +557,12 @@ def _proportion_warning(mesh, out_mesh, weight: float | None = None) -> str | No
             f"their input area (median, relative to the whole pattern's); {remedy}")
 
 
+#: a result's shortest edge (/ mean edge) and farthest vertex (mean edges) beyond which it is warned
+#: about: the quality bar of the optimizer's acceptance (min edge >= 0.3, closeness max <= 0.05); below
+#: 0.1 / above 0.25 the warnings say "collapsed" / "far"
+SHORT_EDGE, OFF_SURFACE = 0.3, 0.05
+
+
 def _warnings(m, outcome, tolerance: float, flips_vs_input: int) -> list[str]:
     s = m.summary
     out = []
@@ -566,6 +572,9 @@ def _warnings(m, outcome, tolerance: float, flips_vs_input: int) -> list[str]:
         out.append(f"planarity max {s['planarity_max']:.2e} above tolerance {tolerance:.0e}")
     if s["min_edge_ratio"] < 0.1:
         out.append(f"collapsed edges: min edge / mean edge = {s['min_edge_ratio']:.3f}")
+    elif s["min_edge_ratio"] < SHORT_EDGE:
+        out.append(f"short edges: min edge / mean edge = {s['min_edge_ratio']:.3f} (below {SHORT_EDGE}; a larger "
+                   "min-edge weight, e.g. --weight min-edge=0.1, holds them)")
     if s["n_flipped"]:
         out.append(f"{s['n_flipped']} faces flipped against the reference normal")
     if flips_vs_input:
@@ -579,4 +588,7 @@ def _warnings(m, outcome, tolerance: float, flips_vs_input: int) -> list[str]:
                    "fabrication; metrics --json --per-element lists them)")
     if s.get("closeness_max", 0.0) > 0.25:
         out.append(f"vertices far from the reference: closeness max {s['closeness_max']:.3f} mean edges")
+    elif s.get("closeness_max", 0.0) > OFF_SURFACE:
+        out.append(f"vertices off the reference: closeness max {s['closeness_max']:.3f} mean edges (more than "
+                   f"{OFF_SURFACE})")
     return out
