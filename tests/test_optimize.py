@@ -691,3 +691,21 @@ def test_a_term_factory_that_freezes_the_layout_is_named():
         m, ref = lifted(lattice.planar("hex", 3, 3), "mixed", grid=30)
         with pytest.raises(PluginError, match="energy term 'test-freezing'.*froze the variable layout"):
             optimize(m, ref, iterations=1, terms=["test-freezing", *DEFAULT_TERMS])
+
+
+def test_a_flipped_face_is_named_in_the_message():
+    """A planar, simple panel facing the wrong way (a pattern step folded it over at a boundary) was
+    reported 'converged' with the flip only among the warnings."""
+    m = lattice.planar("quad", 3, 1)
+    V = m.vertices.copy()
+    last = m.face(2)
+    shared = set(m.face(1).tolist())
+    outer = [v for v in last if v not in shared]
+    x_edge = V[[v for v in last if v in shared], 0].mean()
+    V[outer, 0] = 2 * x_edge - V[outer, 0] - 0.5 * (V[outer, 0] - x_edge)  # folded back over the middle quad
+    folded = m.with_vertices(V)
+    ref = lattice.planar("tri", 12, 6, edge_length=0.8)
+    res = optimize(folded, ref, iterations=0)
+    assert res.metrics.summary["n_flipped"] == 1
+    assert res.message.endswith("; 1 face flipped against the reference normal"), res.message
+    assert not optimize(m, ref, iterations=0).message.endswith("reference normal")

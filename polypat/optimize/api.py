@@ -314,6 +314,9 @@ def optimize(
         message = f"not converged: {n_selfx} faces self-intersect (the solver: {message})"
     elif n_selfx:
         message = f"{message}; {n_selfx} faces self-intersect"
+    n_flip = int(m.summary["n_flipped"])
+    if n_flip:  # planar and simple, yet a panel faces the wrong way: the one-line message says so too
+        message = f"{message}; {n_flip} face{'s' if n_flip > 1 else ''} flipped against the reference normal"
     out_mesh.metadata["polypat:optimize"] = {"converged": converged,
                                              "iterations": int(outcome.iterations),
                                              "planarity_max": m.summary["planarity_max"]}
