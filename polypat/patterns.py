@@ -403,7 +403,30 @@ def project_new_vertices(mesh: PolyMesh, reference) -> PolyMesh:
         V[new] = ref.closest(V[new]).points
     out = mesh.with_vertices(V)
     out.metadata["projected"] = int(new.sum())
+    _warn_flipped(out, ref)
     return out
+
+
+def _warn_flipped(mesh: PolyMesh, ref) -> None:
+    """Log the faces of a generated pattern that face against the reference surface (measured: a
+    Cairo pentagon at a sharp boundary corner of a field-aligned canopy base, which the optimizer
+    then kept): one line, so that they are seen before any optimization."""
+    import logging
+
+    if not mesh.n_faces:
+        return
+    n = mesh.face_normals
+    ok = np.linalg.norm(n, axis=1) > 0
+    hit = ref.closest(mesh.face_centroids[ok], exact=True)
+    bad = np.flatnonzero(ok)[np.einsum("ij,ij->i", n[ok], hit.normals) < 0]
+    if bad.size:
+        rim = mesh.boundary_vertex_mask[mesh.face_indices]
+        on_rim = int(sum(rim[mesh.face_offsets[f]:mesh.face_offsets[f + 1]].any() for f in bad))
+        logging.getLogger("polypat.patterns").warning(
+            "%d face(s) of the pattern face against the reference surface (%d at the boundary; faces %s): "
+            "the optimizer keeps such a panel; a base with other boundary cells (polypat base --boundary-align, "
+            "another --faces) avoids it",
+            bad.size, on_rim, ", ".join(map(str, bad[:8].tolist())) + (", ..." if bad.size > 8 else ""))
 
 
 def list_patterns(registry=None) -> list[dict]:

@@ -102,3 +102,21 @@ def test_cli_invalid_base_that_repair_fixes_says_so(tmp_path, capsys):
     fixed = tmp_path / "fixed.obj"
     assert main(["convert", str(base), str(fixed), "--repair"]) == 0
     assert polypat.load(fixed).validate().ok
+
+
+def test_pattern_faces_against_the_reference_are_reported(caplog):
+    """Seen: a Cairo pentagon at a sharp boundary corner of a canopy base faced the wrong way, and
+    the optimizer later reported the run converged with it."""
+    from polypat import PolyMesh
+    from polypat.patterns import generate
+
+    base = lattice.planar("quad", 3, 3)  # normals +z
+    up = lattice.planar("tri", 10, 10)
+    down = PolyMesh(up.vertices, up.face_indices.reshape(-1, 3)[:, ::-1])
+    with caplog.at_level("WARNING", logger="polypat"):
+        generate(base, "4.8.8", reference=up)
+    assert not [r for r in caplog.records if "against the reference" in r.getMessage()]
+    with caplog.at_level("WARNING", logger="polypat"):
+        p = generate(base, "4.8.8", reference=down)
+    (msg,) = [r.getMessage() for r in caplog.records if "against the reference" in r.getMessage()]
+    assert msg.startswith(f"{p.n_faces} face(s) of the pattern face against the reference surface (")
