@@ -334,6 +334,8 @@ def test_term_options_in_a_config_are_checked_and_reach_the_default_terms(inputs
 
 @pytest.mark.parametrize("options,problem", [
     ('{ terms = { edge-ratio = { keep = 2 } } }', "optimize: edge-ratio: keep must be in (0, 1], got 2"),
+    ('{ term_options = { min-edge = { keep = "0.9" } } }', "optimize: min-edge: keep must be a number in (0, 1], got '0.9'"),
+    ('{ term_options = { edge-ratio = { ratio = true } } }', "optimize: edge-ratio: ratio must be a number in (0, 1], got True"),
     ('{ solver_options = { mu0 = "x" } }', "optimize: solver option mu0 must be a number, got 'x'"),
     ('{ tolerance = -1 }', "optimize: tolerance must be a positive number, got -1"),
 ])

@@ -8,7 +8,10 @@ from polypat.errors import OptimizationError
 
 
 def fraction(value, what: str) -> float:
-    """A number in (0, 1], or an OptimizationError naming the option."""
+    """A number in (0, 1], or an OptimizationError naming the option (a string or a bool is no number,
+    as for the solver's options: ``keep = "0.9"`` in a config is a mistake worth a message)."""
+    if isinstance(value, (bool, np.bool_, str, bytes)):
+        raise OptimizationError(f"{what} must be a number in (0, 1], got {value!r}")
     try:
         v = float(value)
     except (TypeError, ValueError):
