@@ -366,7 +366,30 @@ def generate(base: PolyMesh, pattern: str, *, reference=None, boundary: str = "c
         meta["hand"] = hand
     if reference is not None:
         out = project_new_vertices(out, reference)
+        _report_coverage(out, base, reference, boundary)
     return out
+
+
+def _report_coverage(pattern: PolyMesh, base: PolyMesh, reference, boundary: str) -> None:
+    """``pattern.metadata['uncovered_fraction']``: the share of the reference's area farther than half
+    a base edge from the pattern (see :func:`polypat.basemesh.uncovered_fraction`), logged above
+    :data:`~polypat.basemesh.UNCOVERED_WARN`; patterns with complete tiles only leave the partial
+    boundary band out (measured: a (3,4,6,4) of a roof 48 % uncovered with no word of it)."""
+    import logging
+
+    from .basemesh import UNCOVERED_WARN, uncovered_fraction
+
+    ref = _reference_surface(reference, pattern)
+    if not pattern.n_faces or not pattern.mean_edge_length > 0:
+        return
+    tol = 0.5 * base.mean_edge_length / pattern.mean_edge_length
+    u = uncovered_fraction(pattern, PolyMesh(ref.V, ref.F), tolerance=tol)
+    pattern.metadata["uncovered_fraction"] = u
+    if u > UNCOVERED_WARN:
+        hint = ("; --boundary close keeps the partial boundary tiles" if boundary == "complete" else "")
+        logging.getLogger("polypat.patterns").warning(
+            "the pattern leaves %.0f %% of the reference's area uncovered (farther than half a base edge "
+            "from it)%s; polypat base reports its own share", 100 * u, hint)
 
 
 def _check_output(operator: str, out) -> None:

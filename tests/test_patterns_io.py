@@ -120,3 +120,27 @@ def test_pattern_faces_against_the_reference_are_reported(caplog):
         p = generate(base, "4.8.8", reference=down)
     (msg,) = [r.getMessage() for r in caplog.records if "against the reference" in r.getMessage()]
     assert msg.startswith(f"{p.n_faces} face(s) of the pattern face against the reference surface (")
+
+
+def test_pattern_coverage_of_the_reference_is_measured_and_warned(caplog):
+    import numpy as np
+
+    from polypat import PolyMesh
+    from polypat.patterns import generate
+
+    base = lattice.planar("quad", 4, 4)
+    base = base.with_vertices((base.vertices - base.vertices.min(axis=0)) / np.ptp(base.vertices, axis=0).max())
+    x, y = np.meshgrid(np.linspace(0, 2, 81), np.linspace(0, 2, 81))
+    i = (np.arange(80)[:, None] * 81 + np.arange(80)[None, :]).ravel()
+    big = PolyMesh(np.c_[x.ravel(), y.ravel(), np.zeros(x.size)], np.r_[np.c_[i, i + 1, i + 82], np.c_[i, i + 82, i + 81]])
+    with caplog.at_level("WARNING", logger="polypat"):
+        p = generate(base, "4.4.4.4", reference=big)
+    # the unit square within half a base edge (0.125) of [0, 2]^2: 1.2623 of its 4 square units
+    assert p.metadata["uncovered_fraction"] == pytest.approx(1 - (1.25 + np.pi * 0.125 ** 2 / 4) / 4, abs=0.02)
+    assert any(f"the pattern leaves {100 * p.metadata['uncovered_fraction']:.0f} % of the reference's area uncovered"
+               in r.getMessage() for r in caplog.records)
+    caplog.clear()
+    small = PolyMesh(big.vertices * 0.5, big.face_indices.reshape(-1, 3))  # the base's own extent
+    with caplog.at_level("WARNING", logger="polypat"):
+        assert generate(base, "4.4.4.4", reference=small).metadata["uncovered_fraction"] < 0.01
+    assert not [r for r in caplog.records if "uncovered" in r.getMessage()]

@@ -137,7 +137,7 @@ def summarize(mesh) -> dict:
         tiles = {str(n): int(c) for n, c in zip(names, counts)}
     meta = mesh.metadata
     keys = ("pattern", "operator", "base_kind", "boundary", "hand", "options", "omitted_partial_tiles",
-            "projected")
+            "projected", "uncovered_fraction")
     return {
         **{k: meta[k] for k in keys if k in meta},
         "n_vertices": mesh.n_vertices,
