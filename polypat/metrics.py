@@ -422,7 +422,7 @@ def _face_face_intersections(mesh: PolyMesh, V: np.ndarray) -> np.ndarray:
 
 
 def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
-            face_intersections: bool = False) -> Metrics:
+            face_intersections: bool = False, face_closeness: bool = False) -> Metrics:
     """All metrics of ``mesh``.
 
     Parameters
@@ -436,6 +436,11 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
         measured against its face normals (takes precedence over the reference).
     face_intersections : bool
         Also test for intersections between vertex-disjoint faces (global, slower).
+    face_closeness : bool
+        Also measure the faces' barycenters' distance to the reference (``closeness_face_max`` /
+        ``_mean``, mean edges): a panel spanning a crease has its corners on the surface and its
+        middle off it, which vertex closeness cannot see (measured on a gable: 0.008 at the
+        vertices, 0.32 at a panel's center). One more exact query per face.
 
     Returns
     -------
@@ -512,6 +517,10 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
     if closeness is not None:
         summary["closeness_max"] = float(closeness.max(initial=0.0))
         summary["closeness_mean"] = float(closeness.mean()) if len(closeness) else 0.0
+        if face_closeness and mesh.n_faces:
+            fc = ref.closest(mesh.face_centroids, exact=True).distances / scale
+            summary["closeness_face_max"] = float(fc.max())
+            summary["closeness_face_mean"] = float(fc.mean())
         far = float(np.median(closeness)) if len(closeness) else 0.0
         if far > FAR_REFERENCE:
             warnings.append(f"the mesh lies {far:.3g} mean edge lengths (median) from the reference surface; "

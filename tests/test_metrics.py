@@ -3,6 +3,7 @@
 import json
 
 import numpy as np
+import pytest
 
 from polypat import PolyMesh, lattice
 from polypat.metrics import compute, corner_areas, planarity, polygon_crossings, symmetry_defect
@@ -229,3 +230,26 @@ def test_metrics_and_render_read_a_y_up_reference_with_up_axis(tmp_path, capsys)
     out = str(tmp_path / "c.png")
     assert main(["render", *args, "--color", "closeness", "-o", out, "--up", "y", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["vmax"] < 0.01
+
+
+def test_panel_centers_off_a_crease_are_measured_and_warned():
+    """Flat panels across a ridge have their corners on the surface and their middle under it:
+    vertex closeness read 0.008 mean edges where a panel's center was 0.32 off."""
+    from polypat.optimize import optimize
+
+    # a gable: z = 1 - |x|, a quad grid of the same plan whose middle column spans the ridge
+    x, y = np.meshgrid(np.linspace(-1.5, 1.5, 4), np.linspace(0, 3, 4))
+    V = np.c_[x.ravel(), y.ravel(), 1 - np.abs(x.ravel())]
+    i = (np.arange(3)[:, None] * 4 + np.arange(3)[None, :]).ravel()
+    gable = PolyMesh(V, np.c_[i, i + 1, i + 5, i + 4])
+    rx, ry = np.meshgrid(np.linspace(-2, 2, 81), np.linspace(-1, 4, 101))
+    j = (np.arange(100)[:, None] * 81 + np.arange(80)[None, :]).ravel()
+    ref = PolyMesh(np.c_[rx.ravel(), ry.ravel(), 1 - np.abs(rx.ravel())], np.r_[np.c_[j, j + 1, j + 82], np.c_[j, j + 82, j + 81]])
+    s = compute(gable, ref, face_closeness=True).summary
+    assert s["closeness_max"] < 1e-9  # every corner on the surface
+    # the ridge quads' centers (0, y, 0.5) lie 0.5 / sqrt(2) from the roof planes x + z = 1, -x + z = 1;
+    # mean edge (8 sqrt(2) + 16) / 24 (the slopes' x edges are sqrt(2) long, the others 1)
+    assert s["closeness_face_max"] == pytest.approx(0.5 / np.sqrt(2) / ((8 * np.sqrt(2) + 16) / 24), rel=1e-6)
+    assert "closeness_face_max" not in compute(gable, ref).summary
+    res = optimize(gable, ref, iterations=0)
+    assert any(w.startswith("panel centers off the reference: max 0.311") for w in res.warnings), res.warnings

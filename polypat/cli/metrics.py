@@ -47,7 +47,7 @@ def run(args) -> int:
 
     mesh = load_input(args.mesh, args)
     ref = load_reference_input(args)
-    m = compute(mesh, ref, face_intersections=args.intersections)
+    m = compute(mesh, ref, face_intersections=args.intersections, face_closeness=True)
     for w in m.warnings:
         print(f"polypat: warning: {args.reference}: {w}", file=sys.stderr)
     if args.json:
@@ -65,6 +65,8 @@ def format_summary(s: dict) -> str:
     ]
     if "closeness_max" in s:
         lines.append(f"closeness      max {s['closeness_max']:.3e}  mean {s['closeness_mean']:.3e}")
+    if "closeness_face_max" in s:
+        lines.append(f"  of centers   max {s['closeness_face_max']:.3e}  mean {s['closeness_face_mean']:.3e}")
     lines.append(f"edge / mean    min {s['min_edge_ratio']:.3f}  max {s['max_edge_ratio']:.3f}")
     lines.append(f"flipped faces  {s['n_flipped']}")
     lines.append(f"self-intersecting faces {s['n_self_intersecting']}"

@@ -297,7 +297,8 @@ def optimize(
     out_mesh = mesh.with_vertices(V)
     # metrics are scale-free (lengths / mean edge): measure in the normalized frame with the
     # reference already built there, then restore the user-frame mean edge length
-    m = _metrics(metrics_mod, problem.mesh.with_vertices(problem.vertices_of(outcome.x)), ref, frame)
+    m = _metrics(metrics_mod, problem.mesh.with_vertices(problem.vertices_of(outcome.x)), ref, frame,
+                 face_closeness=True)
     flips_vs_input = int(np.count_nonzero(np.einsum("ij,ij->i", out_mesh.face_normals, mesh.face_normals) < 0))
     m.summary["n_flipped_vs_input"] = flips_vs_input
     m.summary.update(_area_change(mesh, out_mesh))
@@ -393,8 +394,8 @@ def _make_term(reg, d, problem: Problem, opts: dict) -> EnergyTerm:
     return term
 
 
-def _metrics(metrics_mod, normalized_mesh, ref, frame):
-    m = metrics_mod.compute(normalized_mesh, ref)
+def _metrics(metrics_mod, normalized_mesh, ref, frame, **options):
+    m = metrics_mod.compute(normalized_mesh, ref, **options)
     m.mean_edge_length *= frame.scale
     m.summary["mean_edge_length"] = m.mean_edge_length
     return m
@@ -564,6 +565,8 @@ def _proportion_warning(mesh, out_mesh, weight: float | None = None) -> str | No
 #: about: the quality bar of the optimizer's acceptance (min edge >= 0.3, closeness max <= 0.05); below
 #: 0.1 / above 0.25 the warnings say "collapsed" / "far"
 SHORT_EDGE, OFF_SURFACE = 0.3, 0.05
+#: a panel center this many mean edges from the reference (and 4x its farthest vertex) is warned about
+FAR_CENTER = 0.25
 
 
 def _warnings(m, outcome, tolerance: float, flips_vs_input: int) -> list[str]:
@@ -594,4 +597,10 @@ def _warnings(m, outcome, tolerance: float, flips_vs_input: int) -> list[str]:
     elif s.get("closeness_max", 0.0) > OFF_SURFACE:
         out.append(f"vertices off the reference: closeness max {s['closeness_max']:.3f} mean edges (more than "
                    f"{OFF_SURFACE})")
+    face_off = s.get("closeness_face_max", 0.0)
+    # corners on it, middles far off: a crease (a flat panel on a smooth surface of radius R is off by its
+    # sagitta, about d^2 / 8R for a panel d across: 0.25 mean edges takes a radius of about two edges)
+    if face_off > max(FAR_CENTER, 4 * s.get("closeness_max", 0.0)):
+        out.append(f"panel centers off the reference: max {face_off:.3f} mean edges from it (vertices: "
+                   f"{s.get('closeness_max', 0.0):.3f}); panels spanning a crease or a sharp fold of the surface")
     return out
