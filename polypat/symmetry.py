@@ -691,8 +691,8 @@ def _as_strips(mesh: PolyMesh, strips):
     if not isinstance(strips, StripDecomposition):
         raise ConfigError("strips must be a StripDecomposition (polypat.strips.decompose), a strip generator "
                           f"name or None, got {type(strips).__name__}")
-    if len(strips.face_strip) != mesh.n_faces:
-        raise ConfigError(f"strips is a decomposition of a mesh with {len(strips.face_strip)} faces, not of this "
+    if strips.n_faces != mesh.n_faces:
+        raise ConfigError(f"strips is a decomposition of a mesh with {strips.n_faces} faces, not of this "
                           f"pattern ({mesh.n_faces} faces)")
     return strips
 
