@@ -966,10 +966,12 @@ def mesh_base(
         Field-aligned on an open mesh: align the field with the boundary (``True``), not
         (``False``), or run both and keep the one with fewer singularities (``None``, default;
         see :func:`remesh_field_aligned`).
-    align : {None, 'none', 'curvature'}
+    align : {None, 'none', 'curvature', 'diagonal'}
         ``'curvature'`` (quad, field-aligned): lay the quads along the principal curvature
         directions as far as Instant Meshes' fields can (:func:`remesh_field_aligned`); the report's
-        ``principal_alignment`` gives the median angle of the edges to them.
+        ``principal_alignment`` gives the median angle of the edges to them. ``'diagonal'`` (quad):
+        that base turned by 45 degrees (its ``ambo``), for (4,8,8); the report's ``diagonal_of``
+        describes the curvature-aligned base it came from.
 
     Returns
     -------
@@ -990,10 +992,14 @@ def mesh_base(
         method = "isotropic" if kind == "tri" and closed else "field-aligned"
     if method == "isotropic" and boundary_aligned is not None:
         raise ConfigError("boundary_aligned applies to method 'field-aligned' (isotropic remeshing keeps the boundary)")
-    if align not in (None, "none", "curvature"):
-        hint = ("; for (4,8,8) on a mesh: a curvature-aligned quad base, then its 'ambo' pattern (boundary "
-                "'close' on an open mesh) is turned 45 degrees" if align == "diagonal" else "")
-        raise ConfigError(f"align on a mesh must be 'curvature' or 'none', got {align!r}{hint}")
+    if align not in (None, "none", "curvature", "diagonal"):
+        raise ConfigError(f"align on a mesh must be 'curvature', 'diagonal' or 'none', got {align!r}")
+    if align == "diagonal":
+        if kind != "quad":
+            raise ConfigError(f"align 'diagonal' turns a quad base by 45 degrees; got kind {kind!r}")
+        if method == "isotropic":
+            raise ConfigError("align 'diagonal' needs method 'field-aligned' (isotropic remeshing follows no field)")
+        return _diagonal_mesh_base(mesh, edge_length, faces, pure=pure, boundary_aligned=boundary_aligned)
     curvature = align == "curvature"
     _check_curvature_kind(curvature, kind)
     if curvature and method == "isotropic":
@@ -1060,6 +1066,44 @@ def mesh_base(
 
     # written in the reference's units and up axis
     out.metadata.update({**frame_metadata(mesh), "base": report, "base_kind": kind})
+    return out
+
+
+def _diagonal_mesh_base(mesh: PolyMesh, edge_length, faces, *, pure: bool, boundary_aligned) -> PolyMesh:
+    """``mesh_base(..., 'quad', align='diagonal')``: the curvature-aligned quad base turned by 45 degrees,
+    its ``ambo`` (a vertex at each edge midpoint, projected onto the surface; partial boundary tiles
+    closed), so the squares' diagonals follow the principal directions as far as the field does: the
+    base a (4,8,8) pattern needs (its square-octagon edges then run along conjugate directions).
+    Measured on a cylinder vault, 250 faces asked: the (4,8,8) of the default quad base did not
+    converge in 100 iterations (planarity 1.04e-3, 42 % of the faces stretched > 3:1); of this one it
+    converged, closeness max 0.027 mean edges."""
+    from .patterns import generate
+
+    L = _target_length(mesh, "quad", edge_length, faces)  # of the turned base; the one below is sqrt(2) x
+    base = mesh_base(mesh, "quad", edge_length=L * np.sqrt(2.0), method="field-aligned", pure=pure,
+                     boundary_aligned=boundary_aligned, align="curvature")
+    inner = base.metadata["base"]
+    turned = generate(base, "ambo", boundary="close" if base.boundary_edge_mask.any() else "complete")
+    V = _queries(mesh).closest(turned.vertices, exact=True).points
+    out = PolyMesh(V, list(turned.faces), name="quad_base")  # (no pattern bookkeeping: a base)
+    out, unfolded = unfold(out, mesh)
+    uncovered = uncovered_fraction(out, mesh) if mesh.boundary_edge_mask.any() else 0.0
+    report = base_report(out, "quad")
+    report.update({"route": "mesh", "method": "field-aligned", "align": "diagonal", "target_edge_length": L,
+                   "uncovered_fraction": uncovered, **unfolded,
+                   "diagonal_of": {k: inner[k] for k in ("faces", "singularities", "principal_alignment",
+                                                         "boundary_aligned", "uncovered_fraction") if k in inner}})
+    if faces is not None:
+        report["requested_faces"] = int(faces)
+    warnings = [w for w in inner.get("warnings", []) if "uncovered" not in w]
+    if uncovered > UNCOVERED_WARN:
+        warnings.append(f"the base leaves {100 * uncovered:.0f} % of the surface's area uncovered (farther than half "
+                        "an edge from it: its lattice ends inside the boundary; patterns keep less)")
+    if warnings:
+        report["warnings"] = warnings
+    from .io.usd import frame_metadata
+
+    out.metadata.update({**frame_metadata(mesh), "base": report, "base_kind": "quad"})
     return out
 
 

@@ -487,14 +487,31 @@ def test_curvature_aligned_quad_base_on_a_mesh_follows_the_rulings():
     assert res.metrics.summary["n_stretched"] <= 0.05 * aligned.n_faces
 
 
-def test_curvature_alignment_on_a_mesh_is_for_quads_and_diagonal_is_refused():
+def test_curvature_alignment_on_a_mesh_is_for_quads():
     vault = _cylinder_vault(10, 12)
     with pytest.raises(ConfigError, match="makes quad bases"):
         basemesh.mesh_base(vault, "hex", faces=50, method="field-aligned", align="curvature")
-    with pytest.raises(ConfigError, match=r"'ambo' pattern \(boundary 'close' on an open mesh\) is turned 45 degrees"):
-        basemesh.mesh_base(vault, "quad", faces=50, align="diagonal")
-    with pytest.raises(ConfigError, match="needs method 'field-aligned'"):
-        basemesh.mesh_base(vault, "quad", faces=50, method="isotropic", align="curvature")
+    with pytest.raises(ConfigError, match="turns a quad base by 45 degrees; got kind 'hex'"):
+        basemesh.mesh_base(vault, "hex", faces=50, align="diagonal")
+    for align in ("curvature", "diagonal"):
+        with pytest.raises(ConfigError, match="needs method 'field-aligned'"):
+            basemesh.mesh_base(vault, "quad", faces=50, method="isotropic", align=align)
+
+
+def test_diagonal_mesh_base_turns_the_curvature_aligned_base_by_45_degrees():
+    """(4,8,8) wants the squares' diagonals along the curvature lines; on mesh files --align diagonal
+    was refused with a three-step recipe (curvature base, its ambo, then the pattern)."""
+    pytest.importorskip("pyinstantmeshes")
+    vault = _cylinder_vault()
+    directions = basemesh.principal_directions(vault)
+    turned = basemesh.mesh_base(vault, "quad", faces=200, align="diagonal")
+    r = turned.metadata["base"]
+    assert turned.validate().ok and r["align"] == "diagonal" and r["kind"] == "quad"
+    assert r["diagonal_of"]["principal_alignment"]["kept"] < 5  # its source follows the rulings ...
+    assert basemesh.principal_alignment(turned, directions) > 40  # ... and it is turned 45 degrees off them
+    assert 0.75 * 200 < r["faces"] < 1.5 * 200
+    assert np.abs(basemesh._queries(vault).closest(turned.vertices, exact=True).distances).max() < 1e-9
+    assert not set(turned.face_data) and not set(turned.vertex_data)  # a base, no pattern bookkeeping
 
 
 def test_base_summary_names_repairs_darts_and_the_alignment_trade_off():

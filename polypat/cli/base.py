@@ -52,9 +52,10 @@ def register(subparsers) -> None:
                       help="target face count (default: about 200 on a parametric surface, 500 on a mesh)")
     p.add_argument("--align", choices=("curvature", "diagonal", "none"), default="none",
                    help="'curvature' lays the lattice along the principal curvature directions (mesh files: "
-                        "quad only, as far as Instant Meshes' fields follow them); 'diagonal' (parametric "
-                        "surfaces, quad only) turns it 45 degrees so the squares' diagonals follow them (the "
-                        "base (4,8,8) needs: its square-octagon edges stay conjugate on negative curvature)")
+                        "quad only, as far as Instant Meshes' fields follow them); 'diagonal' (quad only) "
+                        "turns it 45 degrees so the squares' diagonals follow them (the base (4,8,8) needs: "
+                        "its square-octagon edges stay conjugate on negative curvature; on a mesh file the "
+                        "curvature-aligned base's ambo)")
     p.add_argument("--method", choices=("auto", "isotropic", "field-aligned"), default="auto",
                    help="triangle-mesh route (default auto: isotropic for tri on closed meshes, "
                         "field-aligned otherwise)")
@@ -99,10 +100,6 @@ def build(args):
         raise ConfigError(f"{ref!r} is neither a mesh file nor a surface name (surfaces: {known})")
     if params:
         raise ConfigError("--param applies to surface names, not to mesh files", path=ref)
-    if args.align == "diagonal":
-        raise ConfigError("--align diagonal needs a parametric surface; on a mesh file: --kind quad --align "
-                          "curvature, then 'polypat pattern BASE --pattern ambo' (with --boundary close on an open "
-                          "mesh) turns it 45 degrees", path=ref)
     boundary = {"auto": None, "yes": True, "no": False}[getattr(args, "boundary_align", "auto")]
     from ..io.atomic import check_outputs
 
@@ -127,6 +124,12 @@ def summary_line(report: dict) -> str:
 
 def _principal_note(report: dict) -> str:
     """How far a curvature-aligned mesh base's edges are from the principal directions."""
+    inner = report.get("diagonal_of")
+    if inner is not None:  # the turned base: about its source
+        kept = (inner.get("principal_alignment") or {}).get("kept")
+        return ("; turned 45 degrees from a curvature-aligned base of "
+                f"{inner.get('faces')} faces" + (f" whose edges are {kept:.1f} degrees (median) off the principal "
+                                                  "directions" if kept is not None else ""))
     p = report.get("principal_alignment")
     if not p:
         return ""
