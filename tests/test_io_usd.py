@@ -691,3 +691,46 @@ def test_failed_write_leaves_nothing(tmp_path):
     with pytest.raises(FormatError):
         polypat.save(path, m)
     assert path.read_text() == "keep" and len(list(tmp_path.iterdir())) == 1
+
+
+def test_meshes_from_stages_in_different_units_are_saved_in_metres(tmp_path):
+    """A mesh from a centimetre stage saved with one from a metre stage was written as is into a
+    metre stage: 100x too large, silently."""
+    cm = tmp_path / "cm.usda"
+    _foreign_stage(cm, up="Z", mpu=0.01)  # a 100 x 100 cm quad
+    a = polypat.load(cm)
+    b = PolyMesh(np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0]]), [[0, 1, 2]], name="tri")
+    b.metadata["meters_per_unit"] = 1.0
+    out = tmp_path / "both.usda"
+    polypat.save(out, [a, b])
+    assert UsdGeom.GetStageMetersPerUnit(Usd.Stage.Open(str(out))) == 1.0
+    back = {m.name: m for m in polypat.load_all(out)}
+    assert np.ptp(back["quad"].vertices, axis=0).max() == pytest.approx(1.0)  # 1 m, not 100 m
+    assert np.allclose(back["tri"].vertices, b.vertices)
+    same = tmp_path / "same.usda"
+    polypat.save(same, [a])  # one unit: kept as it is
+    assert UsdGeom.GetStageMetersPerUnit(Usd.Stage.Open(str(same))) == 0.01
+    assert np.allclose(polypat.load(same).vertices, a.vertices)
+
+
+def test_animated_points_and_transforms_are_read_at_one_time(tmp_path, caplog):
+    """Points with samples only were read at their last sample while a sampled translate above them
+    was left out: geometry that exists at no time."""
+    path = tmp_path / "anim.usda"
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
+    op = UsdGeom.Xform.Define(stage, "/World/moving").AddTranslateOp()
+    op.Set(Gf.Vec3d(10, 0, 0), 1)
+    op.Set(Gf.Vec3d(30, 0, 0), 3)
+    um = UsdGeom.Mesh.Define(stage, "/World/moving/m")
+    pts = um.CreatePointsAttr()
+    pts.Set(Vt.Vec3fArray([(0, 0, 0), (1, 0, 0), (1, 1, 0)]), 1)
+    pts.Set(Vt.Vec3fArray([(0, 0, 1), (1, 0, 1), (1, 1, 1)]), 3)
+    um.CreateFaceVertexCountsAttr([3])
+    um.CreateFaceVertexIndicesAttr([0, 1, 2])
+    stage.Save()
+    with caplog.at_level("WARNING", logger="polypat"):
+        last = polypat.load(path)
+    assert np.allclose(last.vertices, [[30, 0, 1], [31, 0, 1], [31, 1, 1]])  # what USD composes at t = 3
+    assert any("read at its last time sample, 3" in r.getMessage() for r in caplog.records)
+    assert np.allclose(polypat.load(path, time=1).vertices, [[10, 0, 0], [11, 0, 0], [11, 1, 0]])

@@ -709,3 +709,19 @@ def test_a_flipped_face_is_named_in_the_message():
     assert res.metrics.summary["n_flipped"] == 1
     assert res.message.endswith("; 1 face flipped against the reference normal"), res.message
     assert not optimize(m, ref, iterations=0).message.endswith("reference normal")
+
+
+def test_the_inputs_normals_are_not_passed_on_after_the_vertices_moved(tmp_path):
+    """A USD pattern with normals came back with the same normals, up to 8.6 degrees off the moved surface."""
+    import polypat
+
+    m, ref = lifted(lattice.planar("hex", 4, 4), "mixed", grid=40)
+    m = m.copy(vertex_data={"normals": np.tile([0.0, 0.0, 1.0], (m.n_vertices, 1)), "weight": np.arange(m.n_vertices) * 1.0})
+    path = tmp_path / "with_normals.usda"
+    polypat.save(path, m)
+    read = polypat.load(path)
+    assert "normals" in read.vertex_data
+    out = optimize(read, ref, iterations=3).mesh
+    assert "normals" not in out.vertex_data and "weight" in out.vertex_data  # other data kept
+    polypat.save(tmp_path / "out.usda", out)
+    assert "normals" not in polypat.load(tmp_path / "out.usda").vertex_data

@@ -450,6 +450,36 @@ def test_optimizing_a_pattern_in_place_still_works(tmp_path, capsys):
     assert pat.read_bytes() != PATTERN.read_bytes() and polypat.load(pat).n_faces == polypat.load(PATTERN).n_faces
 
 
+def test_in_place_over_a_scene_that_holds_more_is_refused(tmp_path, capsys):
+    """'convert scene.usda scene.usda --name base' and 'optimize layout.usda --name P -o layout.usda' kept
+    only that mesh: the stage's other meshes, cameras and layer data were gone, exit 0."""
+    pxr = pytest.importorskip("pxr")
+    from pxr import Usd, UsdGeom
+
+    from polypat import lattice
+
+    scene = tmp_path / "scene.usda"
+    polypat.save(scene, [lattice.planar("hex", 3, 3).copy(name="a"), lattice.planar("quad", 3, 3).copy(name="b")])
+    stage = Usd.Stage.Open(str(scene))
+    UsdGeom.Camera.Define(stage, "/World/cam")
+    stage.GetRootLayer().customLayerData = {"project": "roof"}
+    stage.Save()
+    before = scene.read_bytes()
+    for argv in (["convert", scene, scene, "--name", "a"],
+                 ["strips", scene, "--name", "a", "-o", scene],
+                 ["optimize", scene, "--name", "a", "--reference", REFERENCE, "-o", scene, "-q"]):
+        code, out, err = run(argv, capsys)
+        _one_line_error(code, out, err, "rewrites the whole file", "1 other mesh (/World/b)",
+                        "1 other prim (/World/cam (Camera))", "the layer's customLayerData", "write to another file")
+        assert scene.read_bytes() == before
+    # a file as polypat writes it (one mesh and its subsets) is still rewritten in place
+    one = tmp_path / "one.usda"
+    polypat.save(one, lattice.planar("hex", 3, 3))
+    code, out, err = run(["strips", one, "-o", one], capsys)
+    assert code == 0, err
+    assert polypat.load(one).face_data  # the strips are stored
+
+
 def test_a_unitless_model_kilometres_across_is_questioned(tmp_path, capsys, caplog, monkeypatch):
     """A millimetre OBJ read as metres gave USD results saying metres: a 12 km roof, without a word."""
     from polypat import lattice

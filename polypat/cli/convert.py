@@ -45,7 +45,8 @@ def run(args) -> int:
     from ..io.atomic import check_outputs
 
     out_fmt = format_for(args.output, mode="write")  # fail before reading if OUT is not writable
-    check_outputs([("OUT", args.output)], [("IN", args.input)], in_place={("OUT", "IN")})
+    check_outputs([("OUT", args.output)], [("IN", args.input)], in_place={("OUT", "IN")}, name=args.name,
+                  every=True)
     meshes = [assume_up_axis(m, args.up_axis, args.input) for m in select(load_all(args.input), args.name, args.input)]
     if len(meshes) > 1 and not out_fmt.multiple:
         names = ", ".join(str(m.name) for m in meshes)

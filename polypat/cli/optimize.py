@@ -201,7 +201,8 @@ def run(args) -> int:
     if args.report:
         atomic.check_writable(args.report)
     check_outputs([("-o", args.output), ("--report", args.report)],
-                  [("PATTERN", args.pattern), ("--reference", args.reference)], in_place={("-o", "PATTERN")})
+                  [("PATTERN", args.pattern), ("--reference", args.reference)], in_place={("-o", "PATTERN")},
+                  name=args.name)
     mesh = load_input(args.pattern, args)
     reference = load_reference_input(args)
     terms = [(t, {}) for t in DEFAULT_TERMS]  # optimize() adds the boundary term of the mode

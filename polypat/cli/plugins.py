@@ -48,6 +48,7 @@ def plugin_report() -> dict:
         "blocked_unknown": list(reg.blocked_unknown),
         "components": components,
         "usd_schema": usd_schema.status(),
+        "usd_schema_dir": usd_schema.schema_dir(),
     }
 
 
@@ -81,5 +82,6 @@ def run(args) -> int:
     if report["blocked_unknown"]:
         print(f"\nPOLYPAT_BLOCK_PLUGINS names no installed plugin (so blocks nothing): "
               f"{', '.join(report['blocked_unknown'])}")
-    print(f"\nUSD schema (PolypatPatternAPI, PolypatSymmetryAPI): {report['usd_schema']}")
+    print(f"\nUSD schema (PolypatPatternAPI, PolypatSymmetryAPI): {report['usd_schema']}; for USD tools that do "
+          f"not import polypat: PXR_PLUGINPATH_NAME={report['usd_schema_dir']}")
     return 0

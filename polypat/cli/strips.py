@@ -60,7 +60,8 @@ def run(args) -> int:
     if args.output:
         format_for(args.output, mode="write")  # fail before the work
     check_outputs([("-o", args.output), ("--png", args.png)],
-                  [("PATTERN", args.pattern), ("--reference", args.reference)], in_place={("-o", "PATTERN")})
+                  [("PATTERN", args.pattern), ("--reference", args.reference)], in_place={("-o", "PATTERN")},
+                  name=args.name)
     mesh = load_input(args.pattern, args)
     if args.method == "feasible":
         ok, reason = strips.feasible(mesh)

@@ -143,7 +143,7 @@ def run_configure(args) -> int:
 
     format_for(args.output, mode="write")
     check_outputs([("-o", args.output)], [("PATTERN", args.pattern), ("--reference", args.reference)],
-                  in_place={("-o", "PATTERN")})
+                  in_place={("-o", "PATTERN")}, name=args.name)
     mesh = load_input(args.pattern, args)
     dec = _strips(mesh, args.strips, args)
     cfgs = [symmetry.configure(mesh, k, strips=dec, element=args.element, tile_type=args.tile_type,

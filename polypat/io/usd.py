@@ -274,6 +274,9 @@ def write_usd(path, meshes, *, meters_per_unit=None, up_axis: str | None = None,
     if meters_per_unit is None:
         units = {m.metadata.get("meters_per_unit") for m in meshes} - {None}
         meters_per_unit = units.pop() if len(units) == 1 else 1.0
+        if len(units) > 0:  # meshes from stages in other units: each converted to metres (were written as is)
+            meshes = [m.with_vertices(m.vertices * float(m.metadata["meters_per_unit"]))
+                      if m.metadata.get("meters_per_unit") not in (None, 1.0) else m for m in meshes]
     mpu = _unit_scale(meters_per_unit)
     if up_axis is None:
         axes = {str(m.metadata.get("source_up_axis", "Z")).upper() for m in meshes}
@@ -616,6 +619,39 @@ def read_usd(path, *, units=None, time=None) -> list[PolyMesh]:
     return meshes
 
 
+def rewrite_losses(path, kept_prims) -> list[str]:
+    """What writing a new stage over the USD file ``path`` loses when it keeps only the mesh prims
+    ``kept_prims`` (paths): the other meshes, prims that are no meshes, xforms, scopes or subsets
+    (materials, cameras, lights, ...), composition arcs (references, payloads, sublayers) and the
+    layer's custom data. Empty when the file is as polypat writes it."""
+    _, _, _, Usd, UsdGeom, _ = _pxr()
+    stage = Usd.Stage.Open(str(path), Usd.Stage.LoadAll)
+    if stage is None:
+        return []
+    kept = {str(k) for k in kept_prims}
+    meshes, other, arcs = [], [], []
+    for prim in stage.Traverse(Usd.TraverseInstanceProxies()):
+        ptype = prim.GetTypeName()
+        if prim.IsA(UsdGeom.Mesh):
+            if str(prim.GetPath()) not in kept:
+                meshes.append(str(prim.GetPath()))
+        elif ptype not in ("", "Xform", "Scope", "GeomSubset"):
+            other.append(f"{prim.GetPath()} ({ptype})")
+        if prim.HasAuthoredReferences() or prim.HasAuthoredPayloads() or prim.IsInstance():
+            arcs.append(str(prim.GetPath()))
+    layer = stage.GetRootLayer()
+    out = []
+    for what, items in (("other mesh", meshes), ("other prim", other), ("composition arc", arcs)):
+        if items:
+            out.append(f"{len(items)} {what}{'s' if len(items) > 1 else ''} ({', '.join(items[:3])}"
+                       f"{', ...' if len(items) > 3 else ''})")
+    if layer.subLayerPaths:
+        out.append(f"{len(layer.subLayerPaths)} sublayer(s)")
+    if layer.customLayerData:
+        out.append("the layer's customLayerData")
+    return out
+
+
 def _first_line(exc, path=None) -> str:
     """The first USD error message of a Tf.ErrorException, without USD's source locations."""
     import re
@@ -642,10 +678,38 @@ def _get(attr, time):
     return value
 
 
+def _animated_time(prim, UsdGeom):
+    """For a read without ``time``: the last time sample of the mesh's points or of a transform op on
+    it or its ancestors that has samples but no default value (else None: the default time). Points
+    were read at their last sample while such transforms were left out (identity): geometry that
+    exists at no time."""
+    attrs = [UsdGeom.Mesh(prim).GetPointsAttr()]
+    p = prim
+    while p and not p.IsPseudoRoot():
+        xf = UsdGeom.Xformable(p)
+        if xf:
+            attrs += [op.GetAttr() for op in xf.GetOrderedXformOps()]
+        p = p.GetParent()
+    last = [a.GetTimeSamples()[-1] for a in attrs if a and a.GetNumTimeSamples() and not _has_default(a)]
+    return max(last) if last else None
+
+
+def _has_default(attr) -> bool:
+    from pxr import Usd
+
+    return attr.Get(Usd.TimeCode.Default()) is not None
+
+
 def _read_mesh(prim, cache, time, path) -> PolyMesh | None:
     Gf, Sdf, Tf, Usd, UsdGeom, Vt = _pxr()
     um = UsdGeom.Mesh(prim)
     where = str(prim.GetPath())
+    if time is None:
+        t = _animated_time(prim, UsdGeom)
+        if t is not None:  # one time for the points and every transform above them
+            log.warning("%s: %s is animated and has no default value: read at its last time sample, %g "
+                        "(polypat.load(path, time=T) reads another)", path, where, t)
+            time, cache = t, UsdGeom.XformCache(Usd.TimeCode(t))
     pts = _get(um.GetPointsAttr(), time)
     counts = _get(um.GetFaceVertexCountsAttr(), time)
     idx = _get(um.GetFaceVertexIndicesAttr(), time)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import os
 import time
 from dataclasses import dataclass
@@ -16,6 +17,8 @@ from ..registry import blaming
 from .problem import Frame, Problem
 from .result import OptimizeResult, SolverOutcome
 from .terms import EnergyTerm
+
+log = logging.getLogger(__name__)
 
 __all__ = ["optimize", "DEFAULT_TERMS", "BOUNDARY_MODES", "progress_line"]
 
@@ -72,6 +75,26 @@ def _term_specs(terms, boundary: str, has_reference: bool = True) -> list[tuple[
                 out.append((str(name), dict(opts or {})))
     if extra and "boundary" not in {n for n, _ in out}:
         out.append(extra)  # boundary='guided' / 'edge' means the term, whatever the list
+    return out
+
+
+def _drop_normals(mesh: PolyMesh) -> PolyMesh:
+    """``mesh`` without the vertex / corner normals it was read with (a USD ``normals`` primvar, an OBJ's
+    ``vn``): the vertices moved, so they no longer fit (seen: up to 8.6 degrees off after optimizing).
+    A viewer computes fresh ones from the faces."""
+    records = dict(mesh.metadata.get("usd_primvars") or {})
+    stale = [(where, key) for where, data in (("vertex", mesh.vertex_data), ("corner", mesh.corner_data))
+             for key in data if key in ("normals", "normal", "N")
+             or str(records.get(f"{where}:{key}", {}).get("type", "")).startswith("normal3")]
+    if not stale:
+        return mesh
+    out = mesh.copy(vertex_data={k: v for k, v in mesh.vertex_data.items() if ("vertex", k) not in stale},
+                    corner_data={k: v for k, v in mesh.corner_data.items() if ("corner", k) not in stale})
+    for where, key in stale:
+        records.pop(f"{where}:{key}", None)
+    out.metadata = {**mesh.metadata, "usd_primvars": records} if records else \
+        {k: v for k, v in mesh.metadata.items() if k != "usd_primvars"}
+    log.info("dropped the input's %s: they do not fit the moved vertices", ", ".join(f"{w} {k}" for w, k in stale))
     return out
 
 
@@ -294,7 +317,7 @@ def optimize(
     converged, message = bool(outcome.converged), outcome.message
     V = problem.user_vertices(outcome.x)
     V[fixed] = mesh.vertices[fixed]  # bit-exact (the frame round trip is not)
-    out_mesh = mesh.with_vertices(V)
+    out_mesh = _drop_normals(mesh.with_vertices(V))
     # metrics are scale-free (lengths / mean edge): measure in the normalized frame with the
     # reference already built there, then restore the user-frame mean edge length
     m = _metrics(metrics_mod, problem.mesh.with_vertices(problem.vertices_of(outcome.x)), ref, frame,
