@@ -734,3 +734,21 @@ def test_animated_points_and_transforms_are_read_at_one_time(tmp_path, caplog):
     assert np.allclose(last.vertices, [[30, 0, 1], [31, 0, 1], [31, 1, 1]])  # what USD composes at t = 3
     assert any("read at its last time sample, 3" in r.getMessage() for r in caplog.records)
     assert np.allclose(polypat.load(path, time=1).vertices, [[10, 0, 0], [11, 0, 0], [11, 1, 0]])
+
+
+def test_a_reference_authored_as_a_subdivision_surface_is_named_as_its_cage(tmp_path, caplog):
+    path = tmp_path / "subd.usda"
+    _foreign_stage(path, up="Z", mpu=1.0)
+    stage = Usd.Stage.Open(str(path))
+    UsdGeom.Mesh(stage.GetPrimAtPath("/Root/quad")).CreateSubdivisionSchemeAttr().Set(UsdGeom.Tokens.catmullClark)
+    stage.Save()
+    with caplog.at_level("WARNING", logger="polypat"):
+        polypat.load_reference(path)
+    assert any("authored as a catmullClark subdivision surface: its control cage is used" in r.getMessage()
+               for r in caplog.records)
+    caplog.clear()
+    plain = tmp_path / "plain.usda"
+    _foreign_stage(plain, up="Z", mpu=1.0)  # no scheme authored (USD's fallback): no statement, no warning
+    with caplog.at_level("WARNING", logger="polypat"):
+        polypat.load_reference(plain)
+    assert not [r for r in caplog.records if "subdivision" in r.getMessage()]

@@ -227,6 +227,10 @@ def load_reference(path, name: str | None = None, *, option: str = "name=", up_a
     from ..validation import ValidationReport
 
     raw = load(path, name, validate=False, option=option, up_axis=up_axis, **options)
+    if raw.metadata.get("usd_subdivision"):
+        log.warning("%s: the mesh is authored as a %s subdivision surface: its control cage is used as the "
+                    "reference (no limit surface is evaluated); export it subdivided for a closer surface",
+                    path, raw.metadata["usd_subdivision"])
     mesh = _drop_degenerate(_weld(raw, path), path)
     report = mesh.validate()
     fatal = [f for f in report.errors if f.code not in _REFERENCE_TOLERATED]

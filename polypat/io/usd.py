@@ -74,7 +74,7 @@ TILE_TYPE_KEY = "polypat:tile_type"
 TILE_FAMILY = "polypat:tileType"
 #: metadata keys set by the reader (never written back as metadata)
 _READER_KEYS = ("prim_path", "meters_per_unit", "source_up_axis", "usd_holes", "usd_primvars",
-                "usd_units_fallback")
+                "usd_units_fallback", "usd_subdivision")
 #: the reader's keys that describe the stage's frame: meshes made from a mesh keep them, so
 #: that the result is written in the units and with the up axis of its input
 FRAME_KEYS = ("meters_per_unit", "source_up_axis")
@@ -792,6 +792,9 @@ def _read_mesh(prim, cache, time, path) -> PolyMesh | None:
     metadata["prim_path"] = where
     if primvars:
         metadata["usd_primvars"] = primvars
+    scheme = um.GetSubdivisionSchemeAttr()
+    if scheme and scheme.HasAuthoredValue() and scheme.Get() not in (None, UsdGeom.Tokens.none):
+        metadata["usd_subdivision"] = str(scheme.Get())  # (the fallback, catmullClark, is no statement)
     holes = _get(um.GetHoleIndicesAttr(), time)
     if holes is not None and len(holes):
         counts, idx, hole_counts, hole_idx = _drop_holes(counts, idx, np.asarray(holes, dtype=np.int64), data,
