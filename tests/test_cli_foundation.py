@@ -222,7 +222,7 @@ def test_convert_multi_mesh_and_options(tmp_path, capsys):
 def test_plugins_listing(capsys, fresh_registry):
     code, out, err = run(["plugins"], capsys)
     assert code == 0 and err == ""
-    assert "polypat.core" in out and "format: usd, obj, off, ply, stl, gltf" in out
+    assert "polypat.core" in out and "format: usd, usdz, obj, off, ply, stl, gltf" in out
     assert "USD schema (PolypatPatternAPI, PolypatSymmetryAPI): registered" in out
     code, out, _ = run(["plugins", "--json"], capsys)
     report = json.loads(out)

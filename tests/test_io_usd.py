@@ -752,3 +752,18 @@ def test_a_reference_authored_as_a_subdivision_surface_is_named_as_its_cage(tmp_
     with caplog.at_level("WARNING", logger="polypat"):
         polypat.load_reference(plain)
     assert not [r for r in caplog.records if "subdivision" in r.getMessage()]
+
+
+def test_a_usdz_package_is_read_and_refused_as_an_output(tmp_path):
+    from pxr import UsdUtils
+
+    from polypat import lattice
+
+    src = tmp_path / "panel.usdc"
+    polypat.save(src, lattice.planar("hex", 3, 3))
+    pkg = tmp_path / "delivery.usdz"
+    assert UsdUtils.CreateNewUsdzPackage(Sdf.AssetPath(str(src)), str(pkg))
+    m = polypat.load(pkg)
+    assert np.allclose(m.vertices, polypat.load(src).vertices) and m.n_faces == 9
+    with pytest.raises(FormatError, match="cannot write this file type"):
+        polypat.save(tmp_path / "out.usdz", m)

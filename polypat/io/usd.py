@@ -116,7 +116,18 @@ def formats() -> list[FormatDescriptor]:
             polygons=True,
             multiple=True,
             records_up_axis=True,
-        )
+        ),
+        FormatDescriptor(  # a delivery package: read as any stage (USD opens the zip itself)
+            name="usdz",
+            description="USD package (read only): the stage inside, as .usd",
+            factory=read_usd,
+            extensions=(".usdz",),
+            reader=read_usd,
+            writer=None,
+            polygons=True,
+            multiple=True,
+            records_up_axis=True,
+        ),
     ]
 
 
