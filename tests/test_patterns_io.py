@@ -144,3 +144,19 @@ def test_pattern_coverage_of_the_reference_is_measured_and_warned(caplog):
     with caplog.at_level("WARNING", logger="polypat"):
         assert generate(base, "4.4.4.4", reference=small).metadata["uncovered_fraction"] < 0.01
     assert not [r for r in caplog.records if "uncovered" in r.getMessage()]
+
+
+def test_base_attributes_left_behind_are_noted(tmp_path, capsys):
+    import numpy as np
+
+    b = lattice.planar("hex", 3, 3)
+    b = b.copy(vertex_data={"weight": np.arange(b.n_vertices) * 1.0},
+               face_data={"displayColor": np.ones((b.n_faces, 3), np.float32)})
+    polypat.save(tmp_path / "b.usda", b)
+    assert main(["pattern", str(tmp_path / "b.usda"), "--pattern", "3.4.6.4", "-o", str(tmp_path / "p.usda")]) == 0
+    assert "the base's attributes displayColor, weight are not carried" in capsys.readouterr().err
+    assert main(["pattern", str(tmp_path / "b.usda"), "--pattern", "3.4.6.4", "--carry", "weight",
+                 "-o", str(tmp_path / "p.usda")]) == 0
+    err = capsys.readouterr().err
+    assert "attributes displayColor are not carried" in err and "weight" not in err
+    assert "weight" in polypat.load(tmp_path / "p.usda").vertex_data

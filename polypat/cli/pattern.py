@@ -104,6 +104,11 @@ def run(args) -> int:
     with naming(args.base, "base mesh"), naming(args.reference, "reference surface"):
         mesh = generate(base, args.pattern, reference=reference, boundary=args.boundary,
                         hand=args.hand or "right", attributes=args.carry, **_options(args.option))
+    left = sorted(set(base.vertex_data) | set(base.face_data) | set(base.corner_data)) if base.n_faces else []
+    left = [k for k in left if k not in args.carry and not k.startswith("polypat:")]  # (its own: uv, tags)
+    if left:  # a pattern has other vertices and faces: nothing is carried unless asked
+        print(f"polypat: note: the base's attributes {', '.join(left)} are not carried into the pattern "
+              "(--carry NAME places a float vertex attribute by the pattern's rules)", file=sys.stderr)
     if args.hand and "hand" not in mesh.metadata:
         print(f"polypat: warning: --hand applies to chiral patterns (snub, gyro and their duals); "
               f"{args.pattern} is not chiral, so --hand {args.hand} changed nothing", file=sys.stderr)
