@@ -1054,8 +1054,7 @@ def mesh_base(
                       + f": --boundary-align {'no' if aligned else 'yes'}")
         if method != "isotropic":
             better += "; method 'isotropic' follows the boundary itself"
-        warnings.append(f"the base leaves {100 * uncovered:.0f} % of the surface's area uncovered (farther than half "
-                        f"an edge from it: its lattice ends inside the boundary; patterns keep less){better}")
+        warnings.append(_uncovered_warning(uncovered, better))
     if unfolded["flipped_faces"]:
         warnings.append(f"{unfolded['flipped_faces']} faces are folded over (flipped against the surface) and "
                         "could not be repaired; every pattern made from this base inherits them: ask for "
@@ -1067,6 +1066,12 @@ def mesh_base(
     # written in the reference's units and up axis
     out.metadata.update({**frame_metadata(mesh), "base": report, "base_kind": kind})
     return out
+
+
+def _uncovered_warning(uncovered: float, remedy: str = "") -> str:
+    """The warning of a mesh base that leaves ``uncovered`` of its surface bare (``remedy``: what to try)."""
+    return (f"the base leaves {100 * uncovered:.0f} % of the surface's area uncovered (farther than half an edge "
+            f"from it: its lattice ends inside the boundary; patterns keep less){remedy}")
 
 
 def _diagonal_mesh_base(mesh: PolyMesh, edge_length, faces, *, pure: bool, boundary_aligned) -> PolyMesh:
@@ -1084,9 +1089,10 @@ def _diagonal_mesh_base(mesh: PolyMesh, edge_length, faces, *, pure: bool, bound
                      boundary_aligned=boundary_aligned, align="curvature")
     inner = base.metadata["base"]
     turned = generate(base, "ambo", boundary="close" if base.boundary_edge_mask.any() else "complete")
-    V = _queries(mesh).closest(turned.vertices, exact=True).points
+    ref = _queries(mesh)
+    V = ref.closest(turned.vertices, exact=True).points
     out = PolyMesh(V, list(turned.faces), name="quad_base")  # (no pattern bookkeeping: a base)
-    out, unfolded = unfold(out, mesh)
+    out, unfolded = unfold(out, ref)
     uncovered = uncovered_fraction(out, mesh) if mesh.boundary_edge_mask.any() else 0.0
     report = base_report(out, "quad")
     report.update({"route": "mesh", "method": "field-aligned", "align": "diagonal", "target_edge_length": L,
@@ -1097,8 +1103,7 @@ def _diagonal_mesh_base(mesh: PolyMesh, edge_length, faces, *, pure: bool, bound
         report["requested_faces"] = int(faces)
     warnings = [w for w in inner.get("warnings", []) if "uncovered" not in w]
     if uncovered > UNCOVERED_WARN:
-        warnings.append(f"the base leaves {100 * uncovered:.0f} % of the surface's area uncovered (farther than half "
-                        "an edge from it: its lattice ends inside the boundary; patterns keep less)")
+        warnings.append(_uncovered_warning(uncovered))
     if warnings:
         report["warnings"] = warnings
     from .io.usd import frame_metadata

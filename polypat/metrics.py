@@ -449,17 +449,11 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
         from the reference (other place or units: the optimizer refuses such a reference; the
         metrics are still computed).
     """
-    import os
-
     if not isinstance(mesh, PolyMesh):
         from .errors import MeshError
 
         raise MeshError(f"mesh must be a PolyMesh (polypat.load(path) reads one; polypat.PolyMesh(V, F) makes "
                         f"one from arrays), got {type(mesh).__name__}")
-    if isinstance(reference, (str, os.PathLike)):
-        from .io import load_reference
-
-        reference = load_reference(reference)
     V = mesh.vertices
     mel = _mean_edge(mesh, V)
     scale = mel if mel > 0 else 1.0
@@ -471,10 +465,10 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
     closeness = None
     ref = None
     if reference is not None:
-        from .io import match_units
+        from .io import as_reference
         from .reference import ReferenceSurface
 
-        reference = match_units(reference, mesh)
+        reference = as_reference(reference, mesh)
 
         ref = reference if isinstance(reference, ReferenceSurface) else ReferenceSurface(reference)
         hit = ref.closest(V, exact=True)

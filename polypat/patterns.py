@@ -272,14 +272,12 @@ def resolve(pattern: str, kind: str | None, registry=None):
 
 def _reference_surface(reference, mesh: PolyMesh | None = None):
     """A ReferenceSurface from a path, mesh or surface (a mesh in the units of ``mesh``)."""
-    from .io import load_reference, match_units
+    from .io import as_reference
     from .reference import ReferenceSurface
 
     if isinstance(reference, ReferenceSurface):
         return reference
-    if isinstance(reference, (str,)) or hasattr(reference, "__fspath__"):
-        reference = load_reference(reference)
-    return ReferenceSurface(match_units(reference, mesh) if mesh is not None else reference)
+    return ReferenceSurface(as_reference(reference, mesh))
 
 
 def generate(base: PolyMesh, pattern: str, *, reference=None, boundary: str = "complete",
@@ -365,8 +363,9 @@ def generate(base: PolyMesh, pattern: str, *, reference=None, boundary: str = "c
     if desc.chiral:
         meta["hand"] = hand
     if reference is not None:
-        out = project_new_vertices(out, reference)
-        _report_coverage(out, base, reference, boundary)
+        ref = _reference_surface(reference, out)  # one set of search structures for all three
+        out = project_new_vertices(out, ref)
+        _report_coverage(out, base, ref, boundary)
     return out
 
 
@@ -443,8 +442,8 @@ def _warn_flipped(mesh: PolyMesh, ref) -> None:
     hit = ref.closest(mesh.face_centroids[ok], exact=True)
     bad = np.flatnonzero(ok)[np.einsum("ij,ij->i", n[ok], hit.normals) < 0]
     if bad.size:
-        rim = mesh.boundary_vertex_mask[mesh.face_indices]
-        on_rim = int(sum(rim[mesh.face_offsets[f]:mesh.face_offsets[f + 1]].any() for f in bad))
+        rim = np.logical_or.reduceat(mesh.boundary_vertex_mask[mesh.face_indices], mesh.face_offsets[:-1])
+        on_rim = int(np.count_nonzero(rim[bad]))
         logging.getLogger("polypat.patterns").warning(
             "%d face(s) of the pattern face against the reference surface (%d at the boundary; faces %s): "
             "the optimizer keeps such a panel; a base with other boundary cells (polypat base --boundary-align, "

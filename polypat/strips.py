@@ -370,9 +370,9 @@ def decompose(mesh: PolyMesh, method: str = "canonical", *, require_complete: bo
     if not isinstance(method, str):
         raise ConfigError(f"method must be a strip generator name (canonical, seed, straight, ...), got {method!r}")
     if isinstance(options.get("reference"), (str, os.PathLike)):  # a path, as optimize takes one
-        from .io import load_reference, match_units
+        from .io import as_reference
 
-        options["reference"] = match_units(load_reference(options["reference"]), mesh)
+        options["reference"] = as_reference(options["reference"], mesh)
     if ":" in method or method.isdigit():
         method, parsed = parse_method(method)
         options = {**parsed, **options}

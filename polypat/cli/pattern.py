@@ -91,8 +91,7 @@ def run(args) -> int:
     if not args.base or not args.pattern or not args.output:
         args._parser.print_usage(sys.stderr)
         raise PatternError("BASE, --pattern and -o OUT are required (or use --list)")
-    from ..io import save
-    from ..io import format_for
+    from ..io import format_for, save
     from ..io.atomic import check_outputs
     from . import load_input, load_reference_input
 

@@ -22,7 +22,7 @@ from ..mesh import PolyMesh
 from ._common import log
 from .atomic import atomic_path
 
-__all__ = ["load", "load_reference", "assume_units", "assume_up_axis", "match_units", "load_all", "save", "select", "choose", "format_for", "atomic_path"]
+__all__ = ["load", "load_reference", "as_reference", "assume_units", "assume_up_axis", "match_units", "load_all", "save", "select", "choose", "format_for", "atomic_path"]
 
 
 @contextmanager
@@ -338,6 +338,14 @@ def _drop_degenerate(mesh: PolyMesh, path) -> PolyMesh:
     if what:
         log.warning("%s: dropped %s", path, ", ".join(what))
     return out
+
+
+def as_reference(reference, mesh: PolyMesh | None = None):
+    """A reference surface as the functions taking one accept it: a path is read with
+    :func:`load_reference`, and a mesh is scaled into ``mesh``'s units (:func:`match_units`)."""
+    if isinstance(reference, (str, os.PathLike)):
+        reference = load_reference(reference)
+    return reference if mesh is None else match_units(reference, mesh)
 
 
 def match_units(reference, mesh: PolyMesh):

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import logging
-import os
 import time
 from dataclasses import dataclass
 from typing import Callable, Mapping, Sequence
@@ -45,13 +44,11 @@ def _reference_surface(reference, frame: Frame):
 
 def _normalized_reference(reference, mesh: PolyMesh, frame: Frame):
     """The reference surface (path, mesh, ...) in the pattern's units and the normalized frame, or None."""
-    from ..io import load_reference, match_units
+    from ..io import as_reference
 
     if reference is None:
         return None
-    if isinstance(reference, (str, os.PathLike)):
-        reference = load_reference(reference)
-    return _reference_surface(match_units(reference, mesh), frame)
+    return _reference_surface(as_reference(reference, mesh), frame)
 
 
 def _term_specs(terms, boundary: str, has_reference: bool = True) -> list[tuple[str, dict]]:
