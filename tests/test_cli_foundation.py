@@ -194,8 +194,9 @@ def test_convert_samples(tmp_path, capsys, dst):
     code, out, err = run(["convert", src, tmp_path / dst], capsys)
     assert code == 0 and out.startswith("wrote") and err == ""  # the result on stdout
     a, b = polypat.load(src), polypat.load(tmp_path / dst)
-    if dst.endswith(".glb"):
-        assert b.n_faces == 2 * a.n_faces
+    if dst.endswith(".glb"):  # float32, metres; the panels' corners in first-use order
+        assert b.n_faces == a.n_faces and np.allclose(np.sort(a.vertices, axis=0), np.sort(b.vertices, axis=0),
+                                                      atol=1e-5)
     else:
         assert np.array_equal(a.vertices, b.vertices) and np.array_equal(a.face_indices, b.face_indices)
 

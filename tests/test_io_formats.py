@@ -261,13 +261,14 @@ def test_reference_surfaces_via_trimesh(tmp_path):
     assert np.allclose(m.bounds, [[-0.5] * 3, [0.5] * 3])
     # STL's separate triangle corners are merged back into a closed surface
     assert m.n_vertices == 8 and m.euler_characteristic == 2 and m.validate().findings == []
-    # GLB with two named meshes; polygons are fan-triangulated on write (with a warning)
+    # GLB with two named meshes: triangulated panels in the file, polygons again when polypat reads it
     a = ngon_mesh()
     b = a.copy(name="other", vertices=a.vertices + 10)
     polypat.save(tmp_path / "s.glb", [a, b])
+    assert len(trimesh.load(tmp_path / "s.glb", process=False).geometry["ngons"].faces) == 1 + 2 + 4 + 6
     meshes = {x.name: x for x in polypat.load_all(tmp_path / "s.glb")}
     assert set(meshes) == {"ngons", "other"}
-    assert meshes["ngons"].n_faces == 1 + 2 + 4 + 6
+    assert meshes["ngons"].face_indices.tolist() == a.face_indices.tolist()
     assert np.allclose(meshes["other"].vertices, b.vertices, atol=1e-3)  # glTF stores float32
     with pytest.raises(FormatError, match="stl holds one mesh per file, got 2"):
         polypat.save(tmp_path / "two.stl", [a, b])
@@ -345,7 +346,7 @@ def test_empty_and_missing_files(tmp_path, ext):
 
 def test_unknown_endings_and_options(tmp_path):
     (tmp_path / "m.xyz3").write_text("1 2 3")
-    with pytest.raises(FormatError, match="cannot read this file type; supported: .glb, .gltf, .obj"):
+    with pytest.raises(FormatError, match="cannot read this file type; supported: .3dm, .glb, .gltf, .obj"):
         polypat.load(tmp_path / "m.xyz3")
     with pytest.raises(FormatError, match="cannot write this file type"):
         polypat.save(tmp_path / "m.docx", ngon_mesh())

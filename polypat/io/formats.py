@@ -6,10 +6,11 @@ from ..descriptors import FormatDescriptor
 
 
 def builtin_formats() -> list[FormatDescriptor]:
-    """USD (native), polygon OBJ / OFF / PLY, and trimesh's triangle formats (read only)."""
+    """USD (native), polygon OBJ / OFF / PLY, trimesh's triangle formats (STL; glTF / GLB, written as
+    panels), and Rhino .3dm."""
     out: list[FormatDescriptor] = []
-    from . import obj, off, ply, trimesh_formats, usd
+    from . import obj, off, ply, rhino, trimesh_formats, usd
 
-    for module in (usd, obj, off, ply, trimesh_formats):
+    for module in (usd, obj, off, ply, trimesh_formats, rhino):
         out.extend(module.formats())
     return out

@@ -25,6 +25,8 @@ from ..errors import FormatError
 from ..mesh import PolyMesh
 from ._common import from_y_up, local_origin, log, to_y_up, warn_float32_read
 from .atomic import atomic_path
+from ._panels import panels_mesh
+from .gltf import EXTRAS_KEY, write_gltf
 
 __all__ = ["formats", "read_trimesh", "write_trimesh"]
 
@@ -48,11 +50,12 @@ def formats() -> list[FormatDescriptor]:
         ),
         FormatDescriptor(
             name="gltf",
-            description="glTF / GLB triangle meshes via trimesh, several named meshes; writing triangulates",
+            description="glTF / GLB: reads triangle meshes via trimesh; writes panels (pygltflib) with per-panel "
+                        "colours, IDs and fields in extras, and edges as lines",
             factory=read_trimesh,
             extensions=(".glb", ".gltf"),
             reader=read_trimesh,
-            writer=write_trimesh,
+            writer=write_gltf,
             polygons=False,
             multiple=True,
             records_up_axis=True,
@@ -87,7 +90,9 @@ def read_trimesh(path) -> list[PolyMesh]:
             V = trimesh.transformations.transform_points(np.asarray(geom.vertices, np.float64), transform)
             if np.linalg.det(np.asarray(transform)[:3, :3]) < 0:
                 F = F[:, ::-1]
-            out.append(_from_file(V, F, str(node), ftype))
+            mesh = _from_file(V, F, str(node), ftype)
+            panels = geom.metadata.get(EXTRAS_KEY)
+            out.append(_polypat_panels(mesh, panels) if isinstance(panels, dict) else mesh)
         return out
     if not isinstance(loaded, trimesh.Trimesh):
         raise FormatError(f"holds no triangle mesh (trimesh gave {type(loaded).__name__})", path=path)
@@ -109,6 +114,17 @@ def _from_file(V: np.ndarray, F: np.ndarray, name: str, ftype) -> PolyMesh:
         mesh.metadata["source_up_axis"] = "Y"
         return mesh
     return PolyMesh(V, F, name=name)
+
+
+def _polypat_panels(soup: PolyMesh, table: dict) -> PolyMesh:
+    """The panels of a glTF mesh written by polypat (:mod:`polypat.io.gltf`) back as polygons: each
+    panel's corners are consecutive vertices (``corner_start``); the file is in metres."""
+    start = np.asarray(table.get("corner_start", ()), dtype=np.int64)
+    if start.ndim != 1 or len(start) < 2 or start[0] != 0 or start[-1] != soup.n_vertices or np.any(np.diff(start) < 3):
+        return soup  # not a table that fits these vertices: keep the triangles
+    fields = table.get("fields") if isinstance(table.get("fields"), dict) else {}
+    return panels_mesh(soup.vertices, np.diff(start), fields, name=soup.name,
+                       metadata={**soup.metadata, "meters_per_unit": 1.0})
 
 
 def write_trimesh(path, meshes, **options) -> None:
