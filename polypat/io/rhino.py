@@ -142,27 +142,28 @@ def _write_panels(model, layers: _Layers, mesh: PolyMesh, parent, colors: np.nda
 
     fields = panel_fields(mesh)
     texts = {k: _user_strings(v) for k, v in fields.items()}
+    rgb = np.asarray(colors, dtype=np.int64).tolist()
     types = fields["tile_type"]
     names = list(dict.fromkeys(types.tolist()))  # in order of first appearance
     type_layer = {t: layers.get(t, parent, category_colors([i])[0]) for i, t in enumerate(names)}
     surface_layer = {t: layers.get(_SURFACE_LAYER, type_layer[t], category_colors([i])[0])
                      for i, t in enumerate(names)} if surfaces else {}
-    normals = pca_planes(mesh)[0]
-    P, offsets, counts = mesh.corner_points, mesh.face_offsets, mesh.face_counts
-    centers = mesh.face_centroids
+    P, offsets, counts = mesh.corner_points.tolist(), mesh.face_offsets.tolist(), mesh.face_counts
+    frames = _plane_frames(mesh, pca_planes(mesh)[0]) if surfaces else None
+    color_source = rhino3dm.ObjectColorSource.ColorFromObject
     failed = 0
     for f in range(mesh.n_faces):
-        corners = P[offsets[f]:offsets[f] + counts[f]]
+        a, b = offsets[f], offsets[f + 1]
         attrs = rhino3dm.ObjectAttributes()
         attrs.Name = texts["panel_id"][f]
         attrs.LayerIndex = type_layer[types[f]].Index
-        attrs.ObjectColor = (*(int(c) for c in colors[f]), 255)
-        attrs.ColorSource = rhino3dm.ObjectColorSource.ColorFromObject
+        attrs.ObjectColor = (*rgb[f], 255)
+        attrs.ColorSource = color_source
         for key, values in texts.items():
             attrs.SetUserString(key, values[f])
-        model.Objects.AddCurve(_closed_polyline(corners), attrs)
+        model.Objects.AddCurve(_closed_polyline(P[a:b]), attrs)
         if surfaces:
-            brep = _planar_surface(corners, centers[f], normals[f])
+            brep = _planar_surface(frames, f, a, b)
             if brep is None:
                 failed += 1
                 continue
@@ -187,27 +188,37 @@ def _user_strings(values: np.ndarray) -> list[str]:
     return [str(x) for x in a.tolist()]
 
 
-def _closed_polyline(corners: np.ndarray):
+def _closed_polyline(corners):
     import rhino3dm
 
-    pts = [rhino3dm.Point3d(*map(float, p)) for p in corners]
+    pts = [rhino3dm.Point3d(*p) for p in corners]
     return rhino3dm.PolylineCurve(pts + [pts[0]])
 
 
-def _planar_surface(corners: np.ndarray, center: np.ndarray, normal: np.ndarray):
-    """A trimmed plane bounded by ``corners`` projected onto their least-squares plane, or None."""
+def _plane_frames(mesh: PolyMesh, normals: np.ndarray):
+    """Per face: the centroid and in-plane axes of its least-squares plane (x along its first
+    edge; zero where that edge is degenerate), and every corner projected onto its face's plane."""
+    n = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
+    c = mesh.face_centroids
+    P = mesh.corner_points
+    nc = n[mesh.corner_face]
+    Q = P - np.einsum("ij,ij->i", P - c[mesh.corner_face], nc)[:, None] * nc
+    e = Q[mesh.face_offsets[:-1] + 1] - Q[mesh.face_offsets[:-1]]
+    x = e - np.einsum("ij,ij->i", e, n)[:, None] * n
+    length = np.linalg.norm(x, axis=1, keepdims=True)
+    x = np.where(length > 0, x / np.where(length > 0, length, 1.0), 0.0)
+    return c.tolist(), x.tolist(), np.cross(n, x).tolist(), Q.tolist()
+
+
+def _planar_surface(frames, f: int, a: int, b: int):
+    """The trimmed plane of face ``f`` (corners ``a:b``) from :func:`_plane_frames`, or None."""
     import rhino3dm
 
-    n = normal / max(float(np.linalg.norm(normal)), 1e-300)
-    Q = corners - (corners - center) @ n[:, None] * n  # the corners in the plane
-    x = Q[1] - Q[0] - np.dot(Q[1] - Q[0], n) * n
-    if not np.linalg.norm(x) > 0:
+    centers, xs, ys, Q = frames
+    if not any(xs[f]):
         return None
-    x /= np.linalg.norm(x)
-    y = np.cross(n, x)
-    plane = rhino3dm.Plane(rhino3dm.Point3d(*map(float, center)), rhino3dm.Vector3d(*map(float, x)),
-                           rhino3dm.Vector3d(*map(float, y)))
-    brep = rhino3dm.Brep.CreateTrimmedPlane(plane, _closed_polyline(Q))
+    plane = rhino3dm.Plane(rhino3dm.Point3d(*centers[f]), rhino3dm.Vector3d(*xs[f]), rhino3dm.Vector3d(*ys[f]))
+    brep = rhino3dm.Brep.CreateTrimmedPlane(plane, _closed_polyline(Q[a:b]))
     return brep if brep is not None and brep.IsValid else None
 
 
@@ -242,7 +253,8 @@ def read_3dm(path) -> list[PolyMesh]:
     if mpu is None and unit not in ("None", "Unset"):
         log.warning("%s: Rhino unit system %s has no known scale; the mesh is read without units", path, unit)
     meshes: list[PolyMesh] = []
-    panels: list[tuple[np.ndarray, dict]] = []
+    panels: dict[str, list[tuple[np.ndarray, dict]]] = {}  # by the mesh (parent layer) they were written from
+    group = _panel_groups(model, Path(path).stem)
     nurbs = 0
     for i, obj in enumerate(model.Objects):
         geom, attrs = obj.Geometry, obj.Attributes
@@ -261,13 +273,12 @@ def read_3dm(path) -> list[PolyMesh]:
             nurbs += 1
         elif isinstance(geom, rhino3dm.PolylineCurve) and attrs.GetUserString(_ID_KEY) and geom.IsClosed:
             pts = np.array([[p.X, p.Y, p.Z] for p in (geom.Point(k) for k in range(geom.PointCount))])
-            panels.append((pts[:-1], dict(attrs.GetUserStrings())))
+            panels.setdefault(group(attrs.LayerIndex), []).append((pts[:-1], dict(attrs.GetUserStrings())))
         if parts:
             mesh = _from_rhino(parts, name)
             if mesh.n_faces:
                 meshes.append(mesh)
-    if panels:
-        meshes.append(_from_panels(panels, Path(path).stem))
+    meshes.extend(_from_panels(members, name) for name, members in panels.items())
     if not meshes:
         if nurbs:
             raise FormatError(
@@ -280,6 +291,21 @@ def read_3dm(path) -> list[PolyMesh]:
         if mpu is not None:
             m.metadata["meters_per_unit"] = mpu
     return meshes
+
+
+def _panel_groups(model, default: str):
+    """layer index -> the name of the mesh its panels came from: the parent of their tile-type layer
+    (several meshes in one file), else ``default``."""
+    layers = list(model.Layers)
+    by_id = {str(layer.Id): layer for layer in layers}
+
+    def group(index: int) -> str:
+        if not 0 <= index < len(layers):
+            return default
+        parent = by_id.get(str(layers[index].ParentLayerId))
+        return parent.Name if parent is not None else default
+
+    return group
 
 
 def _from_rhino(parts, name: str) -> PolyMesh:
