@@ -1,0 +1,169 @@
+"""glTF / GLB panels: valid under the Khronos validator, one colour per panel, IDs in extras."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pygltflib
+import pytest
+
+import polypat
+from polypat import lattice
+from polypat.cli import main
+from polypat.errors import FormatError
+from polypat.io._common import to_y_up
+from polypat.io._panels import linear_to_srgb, panel_colors
+from polypat.patterns import generate
+
+ROOT = Path(__file__).resolve().parents[1]
+#: where .ci/run installs the validator (npm package gltf-validator, a gitignored folder)
+VALIDATOR_PREFIX = ROOT / ".ci" / "npm"
+VALIDATOR_VERSION = "2.0.0-dev.3.10"
+
+
+@pytest.fixture(scope="module")
+def validator():
+    """A function running the Khronos glTF validator on a file and returning its report."""
+    node = shutil.which("node")
+    if node is None:
+        pytest.skip("node is not installed: the Khronos glTF validator (npm package gltf-validator) runs on node")
+    module = VALIDATOR_PREFIX / "node_modules" / "gltf-validator"
+    if not module.is_dir():  # .ci/run installs it; a developer's first run does it here
+        npm = shutil.which("npm")
+        assert npm, "node is installed but npm is not: install gltf-validator into .ci/npm by hand"
+        subprocess.run([npm, "install", "--silent", "--no-audit", "--no-fund", "--prefix", str(VALIDATOR_PREFIX),
+                        f"gltf-validator@{VALIDATOR_VERSION}"], check=True, capture_output=True, timeout=300)
+
+    def run(path) -> dict:
+        out = subprocess.run([node, str(ROOT / "tests" / "gltf_validate.js"), str(module), str(path)],
+                             check=True, capture_output=True, text=True, timeout=120)
+        return json.loads(out.stdout)
+
+    return run
+
+
+def pattern(mpu: float | None = 0.001) -> polypat.PolyMesh:
+    """A (3,4,6,4) pattern in mm far from the origin, vertices up to 10 mm off the plane, with IDs."""
+    p = generate(lattice.planar("hex", 3, 3, edge_length=1000.0), "3.4.6.4")
+    V = p.vertices + [2.5e6, 5.6e6, 300.0]  # georeferenced millimetres
+    V[:, 2] += np.random.default_rng(3).uniform(-10.0, 10.0, len(V))
+    p = p.with_vertices(V)
+    tiles = p.face_data["polypat:tile_type"]
+    p.face_data["polypat:panel_id"] = np.array([f"{t[0].upper()}-{i:02d}" for i, t in enumerate(tiles)], dtype=object)
+    p.face_data["polypat:panel_type"] = np.unique(tiles, return_inverse=True)[1].astype(np.int64)
+    if mpu is not None:
+        p.metadata["meters_per_unit"] = mpu
+    return p
+
+
+def accessor(gltf: pygltflib.GLTF2, blob: bytes, index: int) -> np.ndarray:
+    acc = gltf.accessors[index]
+    view = gltf.bufferViews[acc.bufferView]
+    dtype = {5126: np.float32, 5125: np.uint32, 5123: np.uint16}[acc.componentType]
+    width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}[acc.type]
+    start = view.byteOffset + acc.byteOffset
+    a = np.frombuffer(blob, dtype=dtype, count=acc.count * width, offset=start)
+    return a.reshape(acc.count, width) if width > 1 else a
+
+
+def test_glb_valid_one_colour_per_panel_ids_in_extras(tmp_path, validator):
+    p = pattern()
+    path = polypat.save(tmp_path / "panels.glb", p)
+    report = validator(path)
+    assert report["issues"]["numErrors"] == 0 and report["issues"]["numWarnings"] == 0, report["issues"]
+    assert report["info"]["totalTriangleCount"] == int((p.face_counts - 2).sum())
+    gltf = pygltflib.GLTF2.load_binary(str(path))
+    blob = gltf.binary_blob()
+    panels, edges = gltf.meshes
+    table = panels.extras["polypat"]
+    ids = list(p.face_data["polypat:panel_id"])
+    assert table["fields"]["panel_id"] == ids and table["panel_count"] == p.n_faces
+    assert table["fields"]["tile_type"] == list(p.face_data["polypat:tile_type"])
+    assert table["fields"]["panel_type"] == p.face_data["polypat:panel_type"].tolist()
+    assert np.allclose(table["fields"]["area"], p.face_areas * 1e-6, rtol=1e-12)  # m^2
+    prim = panels.primitives[0]
+    color = accessor(gltf, blob, prim.attributes.COLOR_0)
+    tri = accessor(gltf, blob, prim.indices).reshape(-1, 3)
+    corner, start = np.asarray(table["corner_start"]), np.asarray(table["triangle_start"])
+    expect = panel_colors(p, "planarity")
+    assert len(np.unique(expect, axis=0)) > 3  # the heat map varies over the pattern
+    for f in range(p.n_faces):
+        c = color[corner[f]:corner[f + 1]]
+        assert np.all(c == c[0])  # one colour per panel ...
+        assert np.array_equal(linear_to_srgb(c[0]), expect[f])  # ... the renderer's, in linear space
+        t = tri[start[f]:start[f + 1]]
+        assert len(t) == p.face_counts[f] - 2 and t.min() >= corner[f] and t.max() < corner[f + 1]
+    # metres, Y-up, relative to the node's translation (float32 keeps 0.1 mm at 5,600 km)
+    node = gltf.nodes[0]
+    pos = accessor(gltf, blob, prim.attributes.POSITION).astype(np.float64) + node.translation
+    assert np.abs(pos - to_y_up(p.corner_points * 1e-3)).max() < 1e-4
+    # the edges, once each, as lines
+    lines = edges.primitives[0]
+    assert lines.mode == 1 and gltf.nodes[1].name == f"{p.name}_edges"
+    assert np.array_equal(accessor(gltf, blob, lines.indices).reshape(-1, 2), p.edges)
+
+
+@pytest.mark.parametrize("color_by", ["tile-type", "panel-type", "closeness"])
+def test_gltf_colourings_and_json_form(tmp_path, validator, color_by):
+    p = pattern(mpu=None)
+    lift = np.random.default_rng(5).uniform(0.0, 50.0, (p.n_vertices, 1)) * [0.0, 0.0, 1.0]
+    ref = p.with_vertices(p.vertices + lift) if color_by == "closeness" else None
+    path = polypat.save(tmp_path / "panels.gltf", p, color_by=color_by, reference=ref)
+    report = validator(path)
+    assert report["issues"]["numErrors"] == 0 and report["issues"]["numWarnings"] == 0, report["issues"]
+    gltf = pygltflib.GLTF2().load(str(path))
+    blob = gltf.get_data_from_buffer_uri(gltf.buffers[0].uri)
+    table = gltf.meshes[0].extras["polypat"]
+    color = linear_to_srgb(accessor(gltf, blob, gltf.meshes[0].primitives[0].attributes.COLOR_0))
+    first = color[np.asarray(table["corner_start"][:-1])]
+    assert table["color_by"] == color_by
+    assert np.array_equal(first, panel_colors(p, color_by, reference=ref))
+    # a palette: as many colours as types; closeness to a surface 0 to 50 mm away: a heat map that varies
+    assert len(np.unique(first, axis=0)) == 3 if color_by != "closeness" else len(np.unique(first, axis=0)) > 5
+
+
+def test_gltf_reads_back_as_panels(tmp_path):
+    p = pattern()
+    back = polypat.load(polypat.save(tmp_path / "p.glb", p))
+    assert back.n_faces == p.n_faces and back.n_vertices == p.n_vertices
+    assert back.metadata["meters_per_unit"] == 1.0 and back.metadata["source_up_axis"] == "Y"
+    assert np.abs(back.vertices[back.face_indices] - p.vertices[p.face_indices] * 1e-3).max() < 1e-4
+    assert list(back.face_data["polypat:panel_id"]) == list(p.face_data["polypat:panel_id"])
+    assert np.array_equal(back.face_data["polypat:panel_type"], p.face_data["polypat:panel_type"])
+    # a plain mesh: IDs F0000.., tile types by degree
+    plain = polypat.load(polypat.save(tmp_path / "q.glb", lattice.planar("quad", 2, 2), edges=False))
+    assert list(plain.face_data["polypat:panel_id"]) == ["F0000", "F0001", "F0002", "F0003"]
+    assert set(plain.face_data["polypat:tile_type"]) == {"quad"}
+
+
+def test_convert_result_to_glb_and_3dm(tmp_path, capsys, validator):
+    src = polypat.save(tmp_path / "result.usda", pattern())
+    assert main(["convert", str(src), str(tmp_path / "out.glb"), "--color-by", "planarity"]) == 0
+    assert "wrote" in capsys.readouterr().out
+    assert validator(tmp_path / "out.glb")["issues"]["numErrors"] == 0
+    assert main(["convert", str(src), str(tmp_path / "out.3dm"), "--color-by", "tile-type"]) == 0
+    assert polypat.load(tmp_path / "out.3dm").n_faces == pattern().n_faces
+
+
+def test_bad_inputs_one_line_errors_and_no_partial_files(tmp_path, capsys):
+    p = pattern()
+    out = tmp_path / "out.glb"
+    out.write_bytes(b"previous")
+    with pytest.raises(FormatError, match="unknown color_by 'heat'; choose one of planarity, closeness"):
+        polypat.save(out, p, color_by="heat")
+    with pytest.raises(FormatError, match="needs a reference surface"):
+        polypat.save(out, p, color_by="closeness")
+    with pytest.raises(FormatError, match="has no faces"):
+        polypat.save(out, polypat.PolyMesh(np.zeros((3, 3)), face_counts=[], face_indices=[]))
+    with pytest.raises(FormatError, match="unexpected keyword"):
+        polypat.save(out, p, display_mesh=True)
+    assert out.read_bytes() == b"previous" and [x.name for x in tmp_path.iterdir()] == ["out.glb"]
+    src = polypat.save(tmp_path / "p.usda", p)
+    assert main(["convert", str(src), str(tmp_path / "c.glb"), "--display-mesh"]) == 2
+    err = capsys.readouterr().err
+    assert "--display-mesh applies to 3DM output only" in err and err.count("\n") == 1
+    assert not (tmp_path / "c.glb").exists()
