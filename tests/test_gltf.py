@@ -1,4 +1,7 @@
-"""glTF / GLB panels: valid under the Khronos validator, one colour per panel, IDs in extras."""
+"""glTF / GLB panels: valid under the Khronos validator, one colour per panel, IDs in extras.
+
+The pattern lies at georeferenced millimetres (2.5 km, 5.6 km from the origin).
+"""
 
 from __future__ import annotations
 
@@ -10,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pygltflib
 import pytest
+from _panels import panel_pattern
 
 import polypat
 from polypat import lattice
@@ -17,12 +21,13 @@ from polypat.cli import main
 from polypat.errors import FormatError
 from polypat.io._common import to_y_up
 from polypat.io._panels import linear_to_srgb, panel_colors
-from polypat.patterns import generate
 
 ROOT = Path(__file__).resolve().parents[1]
 #: where .ci/run installs the validator (npm package gltf-validator, a gitignored folder)
 VALIDATOR_PREFIX = ROOT / ".ci" / "npm"
 VALIDATOR_VERSION = "2.0.0-dev.3.10"
+#: georeferenced millimetres: float32 metres there step by 0.5 mm
+FAR = (2.5e6, 5.6e6, 300.0)
 
 
 @pytest.fixture(scope="module")
@@ -46,20 +51,6 @@ def validator():
     return run
 
 
-def pattern(mpu: float | None = 0.001) -> polypat.PolyMesh:
-    """A (3,4,6,4) pattern in mm far from the origin, vertices up to 10 mm off the plane, with IDs."""
-    p = generate(lattice.planar("hex", 3, 3, edge_length=1000.0), "3.4.6.4")
-    V = p.vertices + [2.5e6, 5.6e6, 300.0]  # georeferenced millimetres
-    V[:, 2] += np.random.default_rng(3).uniform(-10.0, 10.0, len(V))
-    p = p.with_vertices(V)
-    tiles = p.face_data["polypat:tile_type"]
-    p.face_data["polypat:panel_id"] = np.array([f"{t[0].upper()}-{i:02d}" for i, t in enumerate(tiles)], dtype=object)
-    p.face_data["polypat:panel_type"] = np.unique(tiles, return_inverse=True)[1].astype(np.int64)
-    if mpu is not None:
-        p.metadata["meters_per_unit"] = mpu
-    return p
-
-
 def accessor(gltf: pygltflib.GLTF2, blob: bytes, index: int) -> np.ndarray:
     acc = gltf.accessors[index]
     view = gltf.bufferViews[acc.bufferView]
@@ -71,7 +62,7 @@ def accessor(gltf: pygltflib.GLTF2, blob: bytes, index: int) -> np.ndarray:
 
 
 def test_glb_valid_one_colour_per_panel_ids_in_extras(tmp_path, validator):
-    p = pattern()
+    p = panel_pattern(offset=FAR)
     path = polypat.save(tmp_path / "panels.glb", p)
     report = validator(path)
     assert report["issues"]["numErrors"] == 0 and report["issues"]["numWarnings"] == 0, report["issues"]
@@ -97,7 +88,7 @@ def test_glb_valid_one_colour_per_panel_ids_in_extras(tmp_path, validator):
         assert np.array_equal(linear_to_srgb(c[0]), expect[f])  # ... the renderer's, in linear space
         t = tri[start[f]:start[f + 1]]
         assert len(t) == p.face_counts[f] - 2 and t.min() >= corner[f] and t.max() < corner[f + 1]
-    # metres, Y-up, relative to the node's translation (float32 keeps 0.1 mm at 5,600 km)
+    # metres, Y-up, relative to the node's translation (without it float32 would round by up to 0.25 mm)
     node = gltf.nodes[0]
     pos = accessor(gltf, blob, prim.attributes.POSITION).astype(np.float64) + node.translation
     assert np.abs(pos - to_y_up(p.corner_points * 1e-3)).max() < 1e-4
@@ -109,7 +100,7 @@ def test_glb_valid_one_colour_per_panel_ids_in_extras(tmp_path, validator):
 
 @pytest.mark.parametrize("color_by", ["tile-type", "panel-type", "closeness"])
 def test_gltf_colourings_and_json_form(tmp_path, validator, color_by):
-    p = pattern(mpu=None)
+    p = panel_pattern(mpu=None, offset=FAR)
     lift = np.random.default_rng(5).uniform(0.0, 50.0, (p.n_vertices, 1)) * [0.0, 0.0, 1.0]
     ref = p.with_vertices(p.vertices + lift) if color_by == "closeness" else None
     path = polypat.save(tmp_path / "panels.gltf", p, color_by=color_by, reference=ref)
@@ -127,7 +118,7 @@ def test_gltf_colourings_and_json_form(tmp_path, validator, color_by):
 
 
 def test_gltf_reads_back_as_panels(tmp_path):
-    p = pattern()
+    p = panel_pattern(offset=FAR)
     back = polypat.load(polypat.save(tmp_path / "p.glb", p))
     assert back.n_faces == p.n_faces and back.n_vertices == p.n_vertices
     assert back.metadata["meters_per_unit"] == 1.0 and back.metadata["source_up_axis"] == "Y"
@@ -141,16 +132,16 @@ def test_gltf_reads_back_as_panels(tmp_path):
 
 
 def test_convert_result_to_glb_and_3dm(tmp_path, capsys, validator):
-    src = polypat.save(tmp_path / "result.usda", pattern())
+    src = polypat.save(tmp_path / "result.usda", panel_pattern(offset=FAR))
     assert main(["convert", str(src), str(tmp_path / "out.glb"), "--color-by", "planarity"]) == 0
     assert "wrote" in capsys.readouterr().out
     assert validator(tmp_path / "out.glb")["issues"]["numErrors"] == 0
     assert main(["convert", str(src), str(tmp_path / "out.3dm"), "--color-by", "tile-type"]) == 0
-    assert polypat.load(tmp_path / "out.3dm").n_faces == pattern().n_faces
+    assert polypat.load(tmp_path / "out.3dm").n_faces == panel_pattern(offset=FAR).n_faces
 
 
 def test_bad_inputs_one_line_errors_and_no_partial_files(tmp_path, capsys):
-    p = pattern()
+    p = panel_pattern(offset=FAR)
     out = tmp_path / "out.glb"
     out.write_bytes(b"previous")
     with pytest.raises(FormatError, match="unknown color_by 'heat'; choose one of planarity, closeness"):

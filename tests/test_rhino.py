@@ -7,6 +7,7 @@ import sys
 
 import numpy as np
 import pytest
+from _panels import panel_pattern
 import rhino3dm
 
 import polypat
@@ -14,23 +15,7 @@ from polypat import lattice
 from polypat.cli import main
 from polypat.errors import FormatError, MeshError
 from polypat.io._panels import panel_colors
-from polypat.patterns import generate
 from polypat.render import category_colors
-
-
-def pattern(mpu: float | None = 0.001) -> polypat.PolyMesh:
-    """A (3,4,6,4) pattern in mm, its vertices moved off the plane by up to 10 mm (planarity varies
-    around the renderer's 1e-2 mean-edge scale), with panel IDs and types as ``polypat panels`` sets them."""
-    p = generate(lattice.planar("hex", 3, 3, edge_length=1000.0), "3.4.6.4")
-    V = p.vertices.copy()
-    V[:, 2] += np.random.default_rng(3).uniform(-10.0, 10.0, len(V))
-    p = p.with_vertices(V)
-    tiles = p.face_data["polypat:tile_type"]
-    p.face_data["polypat:panel_id"] = np.array([f"{t[0].upper()}-{i:02d}" for i, t in enumerate(tiles)], dtype=object)
-    p.face_data["polypat:panel_type"] = np.unique(tiles, return_inverse=True)[1].astype(np.int64)
-    if mpu is not None:
-        p.metadata["meters_per_unit"] = mpu
-    return p
 
 
 def objects(path):
@@ -40,7 +25,7 @@ def objects(path):
 
 
 def test_panels_read_back_with_rhino3dm(tmp_path):
-    p = pattern()
+    p = panel_pattern()
     path = polypat.save(tmp_path / "panels.3dm", p)
     model, objs = objects(path)
     assert model.Settings.ModelUnitSystem == rhino3dm.UnitSystem.Millimeters
@@ -101,7 +86,7 @@ def test_fallbacks_colour_options_and_display_mesh(tmp_path):
 
 
 def test_panels_round_trip_through_polypat(tmp_path):
-    p = pattern()
+    p = panel_pattern()
     back = polypat.load(polypat.save(tmp_path / "p.3dm", p))
     assert back.n_faces == p.n_faces and back.metadata["meters_per_unit"] == 0.001
     # same polygons (vertices renumbered in the order the panels use them), IDs and types kept
@@ -206,7 +191,7 @@ def test_bad_inputs_one_line_errors_and_no_partial_files(tmp_path, capsys):
     bad.write_bytes(b"this is no Rhino file" * 10)
     with pytest.raises(FormatError, match="not a readable Rhino .3dm file"):
         polypat.load(bad)
-    p = pattern()
+    p = panel_pattern()
     out = tmp_path / "out.3dm"
     out.write_bytes(b"previous")
     with pytest.raises(FormatError, match="unknown color_by 'heat'"):
@@ -226,7 +211,7 @@ def test_bad_inputs_one_line_errors_and_no_partial_files(tmp_path, capsys):
 
 
 def test_convert_result_to_3dm_with_options(tmp_path, capsys):
-    p = pattern()
+    p = panel_pattern()
     src = polypat.save(tmp_path / "result.usda", p)
     ref = polypat.save(tmp_path / "ref.obj", p.with_vertices(p.vertices + [0, 0, 2.0]))
     code = main(["convert", str(src), str(tmp_path / "out.3dm"), "--color-by", "closeness", "--reference", str(ref),
