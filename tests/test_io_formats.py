@@ -383,7 +383,7 @@ def test_explicit_format_and_third_party_endings(tmp_path, fresh_registry):
     assert format_for("x.obj", format="aaa-obj").name == "aaa-obj"
 
 
-@pytest.mark.parametrize("ext", [".obj", ".off", ".ply", ".usda", ".glb"])
+@pytest.mark.parametrize("ext", [".obj", ".off", ".ply", ".usda", ".glb", ".3dm"])
 def test_writes_are_atomic(tmp_path, ext, monkeypatch):
     """A writer failing half-way leaves neither a partial file nor a temporary file."""
     import polypat.io.atomic as atomic

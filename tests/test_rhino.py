@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 
@@ -83,6 +84,12 @@ def test_fallbacks_colour_options_and_display_mesh(tmp_path):
     g = objs[0][0]
     assert np.allclose([g.Point(0).X, g.Point(0).Y], m.vertices[m.face(0)[0], :2] * 0.3)
     assert tuple(objs[0][1].ObjectColor[:3]) == tuple(category_colors([-1])[0])
+    # a mesh read from a Y-up file is Z-up in polypat and in Rhino: written as it is
+    up = m.copy()
+    up.metadata["source_up_axis"] = "Y"
+    _, objs = objects(polypat.save(tmp_path / "up.3dm", up))
+    g = objs[0][0]
+    assert [g.Point(0).X, g.Point(0).Y, g.Point(0).Z] == m.vertices[m.face(0)[0]].tolist()
 
 
 def test_panels_round_trip_through_polypat(tmp_path):
@@ -126,16 +133,19 @@ def test_mesh_3dm_is_read_as_reference(tmp_path, capsys):
     assert [list(f) for f in got.faces] == [list(f) for f in faces]
     # as --reference and as input of the CLI
     assert main(["info", str(path), "--json"]) == 0
-    assert '"vertices": 49' in capsys.readouterr().out
+    assert json.loads(capsys.readouterr().out)["meshes"][0]["vertices"] == 49
     patt = ref.with_vertices(V + [0.0, 0.0, 1.0])  # 1 cm above the dome
     patt.metadata["meters_per_unit"] = 0.01
     polypat.save(tmp_path / "patt.usda", patt)
     assert main(["metrics", str(tmp_path / "patt.usda"), "--reference", str(path), "--json"]) == 0
-    import json
-
     report = json.loads(capsys.readouterr().out)
-    text = json.dumps(report)
-    assert "closeness" in text
+    # the pattern lies 1 cm above the reference's vertices: at most 1 cm from the surface, in mean edges
+    assert report["closeness_max"] == pytest.approx(1.0 / report["mean_edge_length"], rel=1e-3)
+    # as the surface of a base mesh
+    assert main(["base", str(path), "-o", str(tmp_path / "base.usda"), "--kind", "quad", "--faces", "16"]) == 0
+    base = polypat.load(tmp_path / "base.usda")
+    assert base.n_faces >= 9 and base.metadata["meters_per_unit"] == 0.01
+    assert polypat.metrics.compute(base, reference=got).closeness.max() < 1e-6  # its vertices on the surface
     with pytest.raises(MeshError, match="Z-up"):
         polypat.load(path, up_axis="y")
 
@@ -208,6 +218,22 @@ def test_bad_inputs_one_line_errors_and_no_partial_files(tmp_path, capsys):
     assert "needs --reference" in err and err.count("\n") == 1 and not (tmp_path / "c.3dm").exists()
     assert main(["convert", str(src), str(tmp_path / "c.3dm"), "--no-edges"]) == 2
     assert "glTF output only" in capsys.readouterr().err
+    # converting a Rhino file onto itself would drop its NURBS objects: refused
+    model = rhino3dm.File3dm()
+    model.Objects.AddBrep(rhino3dm.Brep.CreateFromSphere(rhino3dm.Sphere(rhino3dm.Point3d(9, 0, 0), 1.0)))
+    for x, y in ((0, 0), (1, 0), (1, 1)):
+        model.Objects.AddPoint(rhino3dm.Point3d(x, y, 0))
+    mesh = rhino3dm.Mesh()
+    for x, y in ((0, 0), (1, 0), (1, 1), (0, 1)):
+        mesh.Vertices.AddPoint3d(x, y, 0)
+    mesh.Faces.AddFace(0, 1, 2, 3)
+    model.Objects.AddMesh(mesh)
+    model.Write(str(tmp_path / "scene.3dm"), 8)
+    before = (tmp_path / "scene.3dm").read_bytes()
+    assert main(["convert", str(tmp_path / "scene.3dm"), str(tmp_path / "scene.3dm")]) == 2
+    err = capsys.readouterr().err
+    assert "4 Rhino object(s) that are not meshes" in err and err.count("\n") == 1
+    assert (tmp_path / "scene.3dm").read_bytes() == before
 
 
 def test_convert_result_to_3dm_with_options(tmp_path, capsys):

@@ -118,7 +118,12 @@ def _rewrite_losses(path: Path, name, every: bool) -> list[str]:
 
         return rewrite_losses(path, [m.metadata.get("prim_path", "") for m in kept])
     others = [m.name or "?" for m in meshes if not any(m is k for k in kept)]
-    return [f"{len(others)} other mesh(es) ({', '.join(others[:3])})"] if others else []
+    lost = [f"{len(others)} other mesh(es) ({', '.join(others[:3])})"] if others else []
+    if fmt.name == "3dm":
+        from .rhino import rewrite_losses
+
+        lost += rewrite_losses(path)
+    return lost
 
 
 def _same_file(a: Path, b: Path) -> bool:

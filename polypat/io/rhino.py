@@ -34,7 +34,7 @@ from ._common import log
 from ._panels import COLOR_BY, panel_colors, panel_fields, panels_mesh, units_of
 from .atomic import atomic_path
 
-__all__ = ["formats", "read_3dm", "write_3dm", "UNIT_SYSTEMS"]
+__all__ = ["formats", "read_3dm", "write_3dm", "rewrite_losses", "UNIT_SYSTEMS"]
 
 #: Rhino unit system name -> metres per unit
 UNIT_SYSTEMS = {
@@ -291,6 +291,19 @@ def read_3dm(path) -> list[PolyMesh]:
         if mpu is not None:
             m.metadata["meters_per_unit"] = mpu
     return meshes
+
+
+def rewrite_losses(path) -> list[str]:
+    """What writing a .3dm file anew from the meshes read from it loses: every object that is neither a
+    Mesh nor a polypat panel (surfaces, Breps with render meshes, curves, annotations, ...)."""
+    import rhino3dm
+
+    model = rhino3dm.File3dm.Read(str(path))
+    if model is None:
+        return []
+    other = sum(not isinstance(o.Geometry, rhino3dm.Mesh) and not o.Attributes.GetUserString(_ID_KEY)
+                for o in model.Objects)
+    return [f"{other} Rhino object(s) that are not meshes (surfaces, curves, ...)"] if other else []
 
 
 def _panel_groups(model, default: str):
