@@ -102,6 +102,14 @@ def test_panels_round_trip_through_polypat(tmp_path):
     assert list(back.face_data["polypat:tile_type"]) == list(p.face_data["polypat:tile_type"])
     assert np.array_equal(back.face_data["polypat:panel_type"], p.face_data["polypat:panel_type"])
     assert back.n_vertices == p.n_vertices and back.validate().ok
+    # several meshes: a parent layer each, read back apart
+    other = p.copy(name="other", vertices=p.vertices + [0.0, 0.0, 5000.0])
+    model, objs = objects(polypat.save(tmp_path / "two.3dm", [p, other]))
+    assert {layer for _, _, layer in objs} == {f"{m.name}::{t}{s}" for m in (p, other) for t in set(
+        p.face_data["polypat:tile_type"]) for s in ("", "::surfaces")}
+    both = {m.name: m for m in polypat.load_all(tmp_path / "two.3dm")}
+    assert set(both) == {p.name, "other"} and np.array_equal(both["other"].vertices[both["other"].face_indices],
+                                                             other.vertices[other.face_indices])
 
 
 def rhino_mesh_file(path, V, faces, unit=rhino3dm.UnitSystem.Centimeters):

@@ -98,7 +98,7 @@ def write_3dm(path, meshes, *, color_by: str = "planarity", reference=None, mete
         scaled = mesh.with_vertices(mesh.vertices * (factor * extra)) if factor * extra != 1.0 else mesh
         parent = layers.get(mesh.name or "mesh", None) if len(meshes) > 1 else None
         _write_panels(model, layers, scaled, parent, panel_colors(mesh, color_by, reference=reference, path=path),
-                      surfaces, display_mesh)
+                      surfaces, display_mesh, path)
     with atomic_path(path) as tmp:
         if not model.Write(str(tmp), 8):
             raise FormatError("rhino3dm could not write the file", path=path)
@@ -135,7 +135,7 @@ class _Layers:
 
 
 def _write_panels(model, layers: _Layers, mesh: PolyMesh, parent, colors: np.ndarray, surfaces: bool,
-                  display_mesh: bool) -> None:
+                  display_mesh: bool, path) -> None:
     import rhino3dm
 
     from ..metrics import pca_planes
@@ -170,7 +170,8 @@ def _write_panels(model, layers: _Layers, mesh: PolyMesh, parent, colors: np.nda
             attrs.LayerIndex = surface_layer[types[f]].Index
             model.Objects.AddBrep(brep, attrs)
     if failed:
-        log.warning("%s panel(s) got no planar surface (degenerate outline); their polylines are written", failed)
+        log.warning("%s: %d panel(s) got no planar surface (degenerate outline); their polylines are written",
+                    path, failed)
     if display_mesh:
         attrs = rhino3dm.ObjectAttributes()
         attrs.Name = f"{mesh.name or 'panels'} (display)"
