@@ -148,7 +148,7 @@ def _write_panels(model, layers: _Layers, mesh: PolyMesh, parent, colors: np.nda
     type_layer = {t: layers.get(t, parent, category_colors([i])[0]) for i, t in enumerate(names)}
     surface_layer = {t: layers.get(_SURFACE_LAYER, type_layer[t], category_colors([i])[0])
                      for i, t in enumerate(names)} if surfaces else {}
-    P, offsets, counts = mesh.corner_points.tolist(), mesh.face_offsets.tolist(), mesh.face_counts
+    P, offsets = mesh.corner_points.tolist(), mesh.face_offsets.tolist()
     frames = _plane_frames(mesh, pca_planes(mesh)[0]) if surfaces else None
     color_source = rhino3dm.ObjectColorSource.ColorFromObject
     failed = 0
