@@ -20,6 +20,7 @@ __all__ = [
     "SolverDescriptor",
     "FormatDescriptor",
     "SurfaceDescriptor",
+    "PanelWriterDescriptor",
     "KINDS",
 ]
 
@@ -174,6 +175,28 @@ class SurfaceDescriptor(Descriptor):
     kind = "surface"
 
 
+@dataclass(frozen=True)
+class PanelWriterDescriptor(Descriptor):
+    """A panel file writer (``polypat panels``: cutting sheets, schedules).
+
+    ``factory()`` returns ``write(result, folder) -> list of paths`` that writes the
+    :class:`polypat.panels.PanelResult` ``result`` into the (temporary) ``folder`` and returns the
+    files it wrote; :func:`polypat.panels.write_panels` moves the folder into place once every
+    writer has finished.
+
+    Attributes
+    ----------
+    extensions : tuple of str
+        File endings it writes (``(".dxf",)``).
+    """
+
+    extensions: tuple[str, ...] = ()
+    kind = "panel_writer"
+
+    def info(self) -> dict:
+        return {**super().info(), "extensions": list(self.extensions)}
+
+
 #: kind name -> (descriptor class, hook name)
 KINDS: dict[str, tuple[type, str]] = {
     "pattern": (PatternDescriptor, "polypat_register_patterns"),
@@ -183,4 +206,5 @@ KINDS: dict[str, tuple[type, str]] = {
     "solver": (SolverDescriptor, "polypat_register_solvers"),
     "format": (FormatDescriptor, "polypat_register_formats"),
     "surface": (SurfaceDescriptor, "polypat_register_surfaces"),
+    "panel_writer": (PanelWriterDescriptor, "polypat_register_panel_writers"),
 }

@@ -131,3 +131,15 @@ def polypat_register_surfaces():
     :func:`polypat.surfaces.get` checks the result (a finite domain; ``_map`` gives finite
     ``(x, y, z)`` of the parameters' shape on a 3 x 3 grid over it), else a ``PluginError``.
     """
+
+
+@hookspec
+def polypat_register_panel_writers():
+    """Return a list of :class:`~polypat.descriptors.PanelWriterDescriptor`.
+
+    ``factory()`` returns ``write(result, folder) -> list of paths``: the
+    :class:`polypat.panels.PanelResult` (``result.panels`` outlines and figures in model units,
+    ``result.schedule()`` rows and ``result.sheets`` in the display ``result.units``) written into
+    ``folder``, a temporary folder that :func:`polypat.panels.write_panels` moves into place when
+    every writer has finished. ``polypat panels`` runs every installed writer.
+    """

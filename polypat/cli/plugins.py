@@ -39,7 +39,7 @@ def plugin_report() -> dict:
 
     reg = get_registry()
     components = {}
-    for kind in ("format", "pattern", "symmetry", "strips", "energy", "solver", "surface"):
+    for kind in ("format", "pattern", "symmetry", "strips", "energy", "solver", "surface", "panel_writer"):
         components[kind] = [{**d.info(), "plugin": reg.owner(kind, d.name)} for d in reg.all(kind)]
     return {
         "plugins": [p.to_dict() for p in reg.plugins],

@@ -1,0 +1,47 @@
+"""Built-in panel writers of ``polypat panels``: cutting sheets (DXF, SVG) and the schedule (CSV, JSON).
+
+Registered through the ``polypat`` entry-point group like a third-party panel writer.
+"""
+
+from __future__ import annotations
+
+from polypat import hookimpl
+from polypat.descriptors import PanelWriterDescriptor
+
+
+def _dxf():
+    from .sheets import write_dxf
+
+    return write_dxf
+
+
+def _svg():
+    from .sheets import write_svg
+
+    return write_svg
+
+
+def _csv():
+    from .schedule import write_csv
+
+    return write_csv
+
+
+def _json():
+    from .schedule import write_json
+
+    return write_json
+
+
+@hookimpl
+def polypat_register_panel_writers():
+    return [
+        PanelWriterDescriptor(name="dxf", description="cutting sheets: one DXF per sheet, layers CUT (closed "
+                              "polylines) and ID (engraved text)", factory=_dxf, extensions=(".dxf",)),
+        PanelWriterDescriptor(name="svg", description="cutting sheets as SVG (the DXF's CUT and ID layers)",
+                              factory=_svg, extensions=(".svg",)),
+        PanelWriterDescriptor(name="csv", description="panel schedule and distinct shapes as CSV",
+                              factory=_csv, extensions=(".csv",)),
+        PanelWriterDescriptor(name="json", description="panels.json: summary, schedule, types, sheet placements, "
+                              "outlines and frames", factory=_json, extensions=(".json",)),
+    ]

@@ -1,0 +1,77 @@
+"""Cutting sheets: DXF (ezdxf) and SVG, one file per sheet.
+
+Layers: ``CUT`` (each panel's cut path, a closed LWPOLYLINE: its outline, offset outwards by half
+the kerf where there is one), ``ID`` (the panel ID as TEXT, to engrave) and ``SHEET`` (the sheet's
+border, not to cut). Coordinates in the result's display units (``$INSUNITS`` says which).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from xml.sax.saxutils import escape
+
+import numpy as np
+
+#: DXF $INSUNITS codes
+_INSUNITS = {"mm": 4, "cm": 5, "m": 6}
+
+
+def _text_height(pl, label: str) -> float:
+    span = np.ptp(pl.outline, axis=0)
+    w, h = float(span.max()), float(span.min())
+    return max(min(0.2 * h, 0.9 * w / max(len(label), 1) * 1.4), 1e-6)
+
+
+def write_dxf(result, folder) -> list[Path]:
+    import ezdxf
+    from ezdxf.enums import TextEntityAlignment
+
+    ids = result.panels.ids
+    out = []
+    for sheet in result.sheets:
+        doc = ezdxf.new("R2010", setup=False)
+        doc.header["$INSUNITS"] = _INSUNITS.get(result.units, 0)
+        doc.layers.add("CUT", color=1)
+        doc.layers.add("ID", color=5)
+        doc.layers.add("SHEET", color=8)
+        msp = doc.modelspace()
+        msp.add_lwpolyline([(0, 0), (sheet.width, 0), (sheet.width, sheet.height), (0, sheet.height)],
+                           close=True, dxfattribs={"layer": "SHEET"})
+        for pl in sheet.items:
+            label = str(ids[pl.panel])
+            msp.add_lwpolyline(pl.cut.tolist(), close=True, dxfattribs={"layer": "CUT"})
+            msp.add_text(label, height=_text_height(pl, label), dxfattribs={"layer": "ID"}).set_placement(
+                tuple(pl.label), align=TextEntityAlignment.MIDDLE_CENTER)
+        path = Path(folder) / f"sheet_{sheet.index + 1:03d}.dxf"
+        doc.saveas(path)
+        out.append(path)
+    return out
+
+
+def write_svg(result, folder) -> list[Path]:
+    ids = result.panels.ids
+    u = result.units
+    out = []
+    for sheet in result.sheets:
+        W, H = sheet.width, sheet.height
+        lines = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{W:g}{u}" height="{H:g}{u}" '
+                 f'viewBox="0 0 {W:g} {H:g}">',
+                 f'<g id="SHEET"><rect x="0" y="0" width="{W:g}" height="{H:g}" fill="none" stroke="#888" '
+                 f'stroke-width="{max(W, H) / 2000:g}"/></g>',
+                 f'<g id="CUT" fill="#dde8f3" stroke="#c00" stroke-width="{max(W, H) / 2000:g}">']
+        for pl in sheet.items:
+            pts = " ".join(f"{x:.3f},{H - y:.3f}" for x, y in pl.cut)
+            lines.append(f'<polygon data-id="{escape(str(ids[pl.panel]))}" points="{pts}"/>')
+        lines.append('</g>')
+        lines.append('<g id="ID" fill="#024" font-family="sans-serif" text-anchor="middle" '
+                     'dominant-baseline="middle">')
+        for pl in sheet.items:
+            label = str(ids[pl.panel])
+            x, y = pl.label
+            lines.append(f'<text x="{x:.3f}" y="{H - y:.3f}" font-size="{_text_height(pl, label):.3f}">'
+                         f'{escape(label)}</text>')
+        lines.append('</g></svg>')
+        path = Path(folder) / f"sheet_{sheet.index + 1:03d}.svg"
+        path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+        out.append(path)
+    return out

@@ -1,0 +1,706 @@
+"""Panels you can build: flat outlines, IDs, a schedule, distinct shapes and cutting sheets.
+
+:func:`panels` turns a planar-faced pattern into what a fabricator needs:
+
+flat outlines
+    every face's corners in its least-squares plane (2D coordinates, counter-clockwise seen along
+    the face normal) and the rigid 4x4 frame that puts the outline back in place
+    (``frame @ (x, y, 0, 1)``); the flattening error is the largest distance of a 3D corner to
+    that plane (model units).
+panel IDs
+    ``<letter><row>-<index>``: the letter of the tile type (``A``, ``B``, ... in the order of the
+    tile type names), the row of a sweep across the pattern's second principal axis (rows one
+    panel size apart, numbered from 1) and the panel's number among those of its letter in that
+    row along the first principal axis. The same mesh gives the same IDs.
+schedule
+    per panel: ID, tile type, sides, area, perimeter, largest dimension, minimum-area bounding
+    rectangle, shortest edge, smallest / largest corner angle, flattening error, distance to the
+    reference (largest of the corners and of the centre) and per edge the neighbouring panel and
+    the fold angle between the two panels (degrees; 0 where they are coplanar, positive where the
+    edge is convex seen from the side the normals point to).
+distinct shapes
+    panels congruent up to rotation (and reflection unless ``mirror=False``) within ``tolerance``
+    (largest corner distance after the best rigid fit, model units) form one type: a canonical
+    cyclic (edge, angle) signature groups candidates, a rigid fit (2D Kabsch) over every cyclic
+    correspondence confirms each member against its type's representative.
+sheets
+    outlines nested onto sheets (:mod:`polypat.nesting`), written by the panel writer plugins
+    (``polypat_register_panel_writers``: DXF, SVG, CSV and JSON built in).
+
+Lengths in the arrays of :class:`PanelSet` are in model units (the mesh's own; metres when the
+file records none); the schedule and the sheets are in the display ``units``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from .errors import ConfigError, FormatError, MeshError
+from .mesh import PolyMesh
+from .metrics import pca_planes
+from .provenance import TILE_TYPE, POLYGON_NAMES
+
+__all__ = ["PANEL_ID", "PANEL_TYPE", "DISPLAY_UNITS", "PanelSet", "PanelType", "PanelResult", "flatten",
+           "panel_ids", "distinct_types", "panels", "write_panels"]
+
+#: face attribute keys the panel IDs and distinct-shape type indices are stored under
+PANEL_ID = "polypat:panel_id"
+PANEL_TYPE = "polypat:panel_type"
+#: display units: metres per unit
+DISPLAY_UNITS = {"mm": 0.001, "cm": 0.01, "m": 1.0}
+
+#: the flatness limit when none is given: the paper's planarity tolerance, in mean edges
+DEFAULT_FLATNESS = 1e-2
+
+
+@dataclass
+class PanelSet:
+    """Flat outlines and per-panel figures of a mesh's faces (model units, angles in degrees).
+
+    Per-corner arrays (``outline``, ``edge_length``, ``corner_angle``, ``neighbor``, ``fold``) are
+    in the mesh's corner order: corner ``c`` of face ``f`` at ``offsets[f] + i``; edge ``c`` goes
+    from corner ``c`` to the next one of its face.
+    """
+
+    counts: np.ndarray
+    offsets: np.ndarray
+    outline: np.ndarray          # (H, 2)
+    frames: np.ndarray           # (m, 4, 4)
+    flatness: np.ndarray         # (m,)
+    area: np.ndarray
+    perimeter: np.ndarray
+    diameter: np.ndarray
+    rect: np.ndarray             # (m, 2) width >= height of the minimum-area bounding rectangle
+    rect_angle: np.ndarray       # (m,) direction of the rectangle's width in the outline (radians)
+    edge_length: np.ndarray      # (H,)
+    corner_angle: np.ndarray     # (H,) interior angle at the corner
+    neighbor: np.ndarray         # (H,) face across the edge, -1 on the boundary
+    fold: np.ndarray             # (H,) NaN on the boundary
+    centroids: np.ndarray        # (m, 3)
+    ids: np.ndarray | None = None
+    tile_type: np.ndarray | None = None
+    ref_vertex: np.ndarray | None = None
+    ref_center: np.ndarray | None = None
+
+    @property
+    def n(self) -> int:
+        return int(len(self.counts))
+
+    def polygon(self, f: int) -> np.ndarray:
+        """(k, 2) outline of panel ``f``."""
+        return self.outline[self.offsets[f]:self.offsets[f + 1]]
+
+    def per_face_min(self, values: np.ndarray) -> np.ndarray:
+        return np.minimum.reduceat(values, self.offsets[:-1]) if len(values) else np.zeros(0)
+
+    def per_face_max(self, values: np.ndarray) -> np.ndarray:
+        return np.maximum.reduceat(values, self.offsets[:-1]) if len(values) else np.zeros(0)
+
+    @property
+    def shortest_edge(self) -> np.ndarray:
+        return self.per_face_min(self.edge_length)
+
+    @property
+    def min_angle(self) -> np.ndarray:
+        return self.per_face_min(self.corner_angle)
+
+    @property
+    def max_angle(self) -> np.ndarray:
+        return self.per_face_max(self.corner_angle)
+
+    def placed(self, f: int) -> np.ndarray:
+        """(k, 3) outline of panel ``f`` put back by its frame."""
+        P = self.polygon(f)
+        M = self.frames[f]
+        return P @ M[:3, :2].T + M[:3, 3]
+
+
+def flatten(mesh: PolyMesh) -> PanelSet:
+    """Flat outlines, frames, flattening errors and shape figures of every face (vectorized per degree).
+
+    Raises
+    ------
+    MeshError
+        If a face has fewer than 3 corners.
+    """
+    if mesh.n_faces == 0:
+        raise MeshError("the mesh has no faces: no panels")
+    if mesh.face_counts.min() < 3:
+        raise MeshError(f"{int((mesh.face_counts < 3).sum())} face(s) have fewer than 3 corners: no panels")
+    V = mesh.vertices
+    m, H = mesh.n_faces, mesh.n_corners
+    off = mesh.face_offsets
+    outline = np.zeros((H, 2))
+    frames = np.zeros((m, 4, 4))
+    frames[:, 3, 3] = 1.0
+    flat_err = np.zeros(m)
+    normals = np.zeros((m, 3))
+    centroids = np.zeros((m, 3))
+    diameter = np.zeros(m)
+    rect = np.zeros((m, 2))
+    rect_angle = np.zeros(m)
+    for k in np.unique(mesh.face_counts):
+        k = int(k)
+        sel = np.flatnonzero(mesh.face_counts == k)
+        idx = off[sel][:, None] + np.arange(k)[None, :]
+        P = V[mesh.face_indices[idx]]                       # (s, k, 3)
+        n, _ = pca_planes(mesh, V, sel)
+        newell = np.cross(P, np.roll(P, -1, axis=1)).sum(axis=1)
+        n = n * np.where(np.einsum("ij,ij->i", n, newell) < 0, -1.0, 1.0)[:, None]
+        c = P.mean(axis=1)
+        D = P - c[:, None, :]
+        u = D[:, 0] - np.einsum("ij,ij->i", D[:, 0], n)[:, None] * n
+        u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-300)
+        v = np.cross(n, u)
+        Q = np.stack([np.einsum("skj,sj->sk", D, u), np.einsum("skj,sj->sk", D, v)], axis=2)
+        outline[idx] = Q
+        frames[sel, :3, 0], frames[sel, :3, 1], frames[sel, :3, 2], frames[sel, :3, 3] = u, v, n, c
+        flat_err[sel] = np.abs(np.einsum("skj,sj->sk", D, n)).max(axis=1)
+        normals[sel], centroids[sel] = n, c
+        diff = Q[:, :, None, :] - Q[:, None, :, :]
+        diameter[sel] = np.sqrt((diff ** 2).sum(-1)).reshape(len(sel), -1).max(axis=1)
+        rect[sel], rect_angle[sel] = _min_area_rect(Q)
+    nxt = mesh.next_corner
+    prv = mesh.prev_corner
+    e = outline[nxt] - outline
+    edge_length = np.linalg.norm(e, axis=1)
+    d_in = outline - outline[prv]
+    turn = np.arctan2(d_in[:, 0] * e[:, 1] - d_in[:, 1] * e[:, 0], np.einsum("ij,ij->i", d_in, e))
+    corner_angle = np.degrees(np.pi - turn)
+    x, y = outline[:, 0], outline[:, 1]
+    area = 0.5 * mesh.face_sum(x * y[nxt] - x[nxt] * y)
+    perimeter = mesh.face_sum(edge_length)
+    f_of = mesh.corner_face
+    tw = mesh.twin
+    neighbor = np.where(tw >= 0, f_of[np.maximum(tw, 0)], -1)
+    fold = np.full(H, np.nan)
+    inner = np.flatnonzero(tw >= 0)
+    if len(inner):
+        na, nb = normals[f_of[inner]], normals[neighbor[inner]]
+        ed = V[mesh.face_indices[nxt[inner]]] - V[mesh.face_indices[inner]]
+        ed /= np.maximum(np.linalg.norm(ed, axis=1, keepdims=True), 1e-300)
+        fold[inner] = np.degrees(np.arctan2(np.einsum("ij,ij->i", np.cross(na, nb), ed),
+                                            np.einsum("ij,ij->i", na, nb)))
+    return PanelSet(counts=mesh.face_counts.copy(), offsets=off.copy(), outline=outline, frames=frames,
+                    flatness=flat_err, area=area, perimeter=perimeter, diameter=diameter, rect=rect,
+                    rect_angle=rect_angle, edge_length=edge_length, corner_angle=corner_angle,
+                    neighbor=neighbor, fold=fold, centroids=centroids)
+
+
+def _min_area_rect(Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Minimum-area bounding rectangles of polygons ``Q`` (s, k, 2): ``(s, 2)`` sides (width >= height)
+    and ``(s,)`` the width's direction. One side of the minimum rectangle lies on an edge of the convex
+    hull (the rotating-calipers theorem); every direction between two corners is tried, which
+    includes every hull edge."""
+    s, k, _ = Q.shape
+    i, j = np.triu_indices(k, 1)
+    d = Q[:, j] - Q[:, i]                                   # (s, p, 2)
+    theta = np.arctan2(d[..., 1], d[..., 0])
+    ct, st = np.cos(theta), np.sin(theta)
+    a = Q[:, None, :, 0] * ct[..., None] + Q[:, None, :, 1] * st[..., None]   # (s, p, k)
+    b = -Q[:, None, :, 0] * st[..., None] + Q[:, None, :, 1] * ct[..., None]
+    wa, wb = np.ptp(a, axis=2), np.ptp(b, axis=2)
+    best = np.argmin(wa * wb, axis=1)
+    r = np.arange(s)
+    w, h, t = wa[r, best], wb[r, best], theta[r, best]
+    swap = h > w
+    t = np.where(swap, t + np.pi / 2, t)
+    return np.stack([np.maximum(w, h), np.minimum(w, h)], axis=1), t
+
+
+def _letters(i: int) -> str:
+    out = ""
+    i += 1
+    while i:
+        i, r = divmod(i - 1, 26)
+        out = chr(65 + r) + out
+    return out
+
+
+def _tile_types(mesh: PolyMesh) -> np.ndarray:
+    tile = mesh.face_data.get(TILE_TYPE)
+    if tile is not None:
+        return np.asarray(tile).astype(str)
+    return np.array([POLYGON_NAMES.get(int(k), f"{int(k)}-gon") for k in mesh.face_counts])
+
+
+def panel_ids(centroids: np.ndarray, tile_type: np.ndarray, area: np.ndarray) -> np.ndarray:
+    """Readable, stable panel IDs ``<letter><row>-<index>`` (see the module docstring)."""
+    C = np.asarray(centroids, dtype=float)
+    m = len(C)
+    names, letter_of = np.unique(tile_type, return_inverse=True)
+    D = C - C.mean(axis=0)
+    _, _, Vt = np.linalg.svd(D, full_matrices=False) if m > 1 else (None, None, np.eye(3))
+    axes = Vt[:2] if len(Vt) >= 2 else np.eye(3)[:2]
+    axes = axes * np.where(axes[np.arange(2), np.abs(axes).argmax(axis=1)] < 0, -1.0, 1.0)[:, None]
+    s1, s2 = D @ axes[0], D @ axes[1]
+    h = math.sqrt(max(float(np.median(np.abs(area))), 1e-300))
+    row = np.floor((s2 - s2.min()) / h + 1e-9).astype(np.int64)
+    _, row = np.unique(row, return_inverse=True)
+    order = np.lexsort((s1, letter_of, row))
+    index = np.zeros(m, dtype=np.int64)
+    key = row[order] * (len(names) + 1) + letter_of[order]
+    starts = np.r_[0, np.flatnonzero(np.diff(key)) + 1]
+    group_start = np.repeat(starts, np.diff(np.r_[starts, m]))
+    index[order] = np.arange(m) - group_start + 1
+    rw, iw = len(str(int(row.max()) + 1)), max(2, len(str(int(index.max()))))
+    letters = np.array([_letters(i) for i in range(len(names))])
+    return np.array([f"{letters[t]}{r + 1:0{rw}d}-{i:0{iw}d}" for t, r, i in zip(letter_of, row, index)])
+
+
+# ------------------------------------------------------------------ distinct shapes
+
+@dataclass
+class PanelType:
+    """One distinct panel shape: its index, name, representative panel and members (face indices)."""
+
+    index: int
+    name: str
+    representative: int
+    members: np.ndarray
+    sides: int
+
+    @property
+    def quantity(self) -> int:
+        return int(len(self.members))
+
+
+def _variants(k: int, mirror: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Corner orders of the correspondences tried: (V, k) corner indices, (V,) mirrored flags and (V, k)
+    the edge taken after each corner."""
+    s = np.arange(k)[:, None]
+    i = np.arange(k)[None, :]
+    fwd = (s + i) % k
+    corners, edges, mir = [fwd], [fwd], [np.zeros(k, bool)]
+    if mirror:
+        back = (s - i) % k
+        corners.append(back)
+        edges.append((s - i - 1) % k)
+        mir.append(np.ones(k, bool))
+    return np.concatenate(corners), np.concatenate(mir), np.concatenate(edges)
+
+
+def _oriented(Q: np.ndarray, corners: np.ndarray, mirrored: np.ndarray) -> np.ndarray:
+    """Outlines ``Q`` (s, k, 2) in the corner order ``corners`` (s, k), mirrored (y -> -y) where flagged."""
+    R = np.take_along_axis(Q, corners[:, :, None], axis=1).copy()
+    R[..., 1] *= np.where(mirrored, -1.0, 1.0)[:, None]
+    return R
+
+
+def _fit_error(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """Largest corner distance after the best proper rigid 2D fit (Kabsch) of each ``A`` (s, k, 2) onto
+    ``B`` (s, k, 2) or (k, 2), corners in correspondence."""
+    A = A - A.mean(axis=1, keepdims=True)
+    B = B - B.mean(axis=-2, keepdims=True)
+    B = np.broadcast_to(B, A.shape)
+    dot = (A * B).sum(axis=(1, 2))
+    crs = (A[..., 0] * B[..., 1] - A[..., 1] * B[..., 0]).sum(axis=1)
+    t = np.arctan2(crs, dot)
+    c, s = np.cos(t)[:, None], np.sin(t)[:, None]
+    Rx = c * A[..., 0] - s * A[..., 1]
+    Ry = s * A[..., 0] + c * A[..., 1]
+    return np.sqrt((Rx - B[..., 0]) ** 2 + (Ry - B[..., 1]) ** 2).max(axis=1)
+
+
+def _best_fit(Q: np.ndarray, rep: np.ndarray, mirror: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Best fit error of each outline ``Q`` (s, k, 2) onto ``rep`` (k, 2) over every correspondence:
+    ``(s,)`` errors and ``(s,)`` the variant that gives them."""
+    s, k, _ = Q.shape
+    corners, mir, _ = _variants(k, mirror)
+    V = len(corners)
+    Qv = _oriented(np.repeat(Q, V, axis=0), np.tile(corners, (s, 1)), np.tile(mir, s))
+    err = _fit_error(Qv, rep).reshape(s, V)
+    best = err.argmin(axis=1)
+    return err[np.arange(s), best], best
+
+
+def distinct_types(ps: PanelSet, tolerance: float, *, mirror: bool = True, order: np.ndarray | None = None,
+                   progress: Callable[[str], None] | None = None) -> tuple[np.ndarray, list[PanelType]]:
+    """Group panels into distinct shapes.
+
+    Parameters
+    ----------
+    ps : PanelSet
+    tolerance : float
+        Largest corner distance (model units) after the best rigid fit onto the type's representative.
+    mirror : bool
+        Mirror images are the same shape (False: one-sided cladding, they are different panels).
+    order : (m,) int, optional
+        The panels in the order representatives are chosen (default: face order); the types are numbered
+        by their representative's place in it.
+
+    Returns
+    -------
+    type_of : (m,) int
+        Type index of every panel.
+    types : list of PanelType
+        Numbered 0..T-1, named ``T1``, ``T2``, ...; every member lies within ``tolerance`` of its
+        type's representative.
+    """
+    from scipy.spatial import cKDTree
+
+    tol = float(tolerance)
+    if not tol > 0:
+        raise ConfigError(f"the congruence tolerance must be positive, got {tolerance}")
+    m = ps.n
+    order = np.arange(m) if order is None else np.asarray(order)
+    rank = np.empty(m, dtype=np.int64)
+    rank[order] = np.arange(m)
+    type_of = np.full(m, -1, dtype=np.int64)
+    reps: list[int] = []
+    scale = float(np.median(ps.edge_length)) or 1.0
+    qe, qa = 2 * tol, math.degrees(2 * tol / scale)
+    for k in np.unique(ps.counts):
+        k = int(k)
+        sel = np.flatnonzero(ps.counts == k)
+        sel = sel[np.argsort(rank[sel], kind="stable")]
+        idx = ps.offsets[sel][:, None] + np.arange(k)[None, :]
+        Q = ps.outline[idx]
+        E, A = ps.edge_length[idx], ps.corner_angle[idx]
+        corners, mir, edges = _variants(k, mirror)
+        V = len(corners)
+        # canonical signature: the smallest quantized (angle, edge) sequence over the correspondences
+        sig = np.empty((len(sel), V, 2 * k), dtype=np.int64)
+        sig[:, :, 0::2] = np.rint(A[:, corners] / qa)
+        sig[:, :, 1::2] = np.rint(E[:, edges] / qe)
+        _, rk = np.unique(sig.reshape(-1, 2 * k), axis=0, return_inverse=True)
+        rk = rk.reshape(len(sel), V)
+        best = rk.argmin(axis=1)
+        key = rk[np.arange(len(sel)), best]
+        canon = _oriented(Q, corners[best], mir[best])
+        pending = np.arange(len(sel))
+        while len(pending):
+            # one pass: in every signature group the first pending panel is the representative
+            kk = key[pending]
+            g_order = np.argsort(kk, kind="stable")
+            kk_sorted = kk[g_order]
+            first = np.r_[True, kk_sorted[1:] != kk_sorted[:-1]]
+            rep_rows = pending[g_order[first]]
+            rep_of = np.empty(len(pending), dtype=np.int64)
+            rep_of[g_order] = rep_rows[np.cumsum(first) - 1]
+            ok = _fit_error(canon[pending], canon[rep_of]) <= tol
+            ok[rep_of == pending] = True
+            tmap = np.full(len(sel), -1, dtype=np.int64)
+            tmap[rep_rows] = len(reps) + np.arange(len(rep_rows))
+            reps.extend(int(f) for f in sel[rep_rows])
+            type_of[sel[pending[ok]]] = tmap[rep_of[ok]]
+            pending = pending[~ok]
+        # merge types whose signatures fell into neighbouring bins
+        ts = sorted({int(type_of[f]) for f in sel})
+        if len(ts) > 1:
+            rep_faces = np.array([reps[t] for t in ts])
+            feat = np.sort(ps.edge_length[ps.offsets[rep_faces][:, None] + np.arange(k)[None, :]], axis=1)
+            pairs = cKDTree(feat).query_pairs(2 * tol * (1 + 1e-9), p=np.inf, output_type="ndarray")
+            pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))] if len(pairs) else pairs
+            alive = {t: True for t in ts}
+            for a, b in pairs:
+                ta, tb = ts[a], ts[b]
+                if not (alive[ta] and alive[tb]):
+                    continue
+                ra = ps.polygon(reps[ta])
+                if _best_fit(ps.polygon(reps[tb])[None], ra, mirror)[0][0] > tol:
+                    continue
+                members = np.flatnonzero(type_of == tb)
+                mi = ps.offsets[members][:, None] + np.arange(k)[None, :]
+                err, _ = _best_fit(ps.outline[mi], ra, mirror)
+                moved = members[err <= tol]
+                if len(moved) < len(members):  # the representative stays with those that do not fit
+                    moved = moved[moved != reps[tb]]
+                type_of[moved] = ta
+                if len(moved) == len(members):
+                    alive[tb] = False
+        if progress is not None:
+            progress(f"{k}-gons: {len(sel)} panels grouped")
+    # renumber: types in the order of their first member in ``order``, empties dropped
+    first_rank = np.full(len(reps), np.iinfo(np.int64).max)
+    np.minimum.at(first_rank, type_of, rank)
+    used = np.flatnonzero(first_rank < np.iinfo(np.int64).max)
+    used = used[np.argsort(first_rank[used])]
+    new_index = np.full(len(reps), -1, dtype=np.int64)
+    new_index[used] = np.arange(len(used))
+    remap = new_index[type_of]
+    by_type = np.lexsort((rank, remap))
+    bounds = np.searchsorted(remap[by_type], np.arange(len(used) + 1))
+    types = [PanelType(index=i, name=f"T{i + 1}", representative=int(reps[t]),
+                       members=by_type[bounds[i]:bounds[i + 1]], sides=int(ps.counts[reps[t]]))
+             for i, t in enumerate(used)]
+    return remap, types
+
+
+# ------------------------------------------------------------------ the result
+
+@dataclass
+class PanelResult:
+    """What :func:`panels` returns: the panels, their types, schedule rows and sheets.
+
+    Attributes
+    ----------
+    mesh : PolyMesh
+        The input with ``face_data[PANEL_ID]`` and ``face_data[PANEL_TYPE]`` added.
+    panels : PanelSet
+    type_of : (m,) int
+    types : list of PanelType
+    sheets : list of polypat.nesting.Sheet
+    units : str
+        Display units of :meth:`schedule` and the sheets.
+    scale : float
+        Display units per model unit.
+    summary : dict
+    """
+
+    mesh: PolyMesh
+    panels: PanelSet
+    type_of: np.ndarray
+    types: list[PanelType]
+    sheets: list
+    units: str
+    scale: float
+    options: dict = field(default_factory=dict)
+    summary: dict = field(default_factory=dict)
+    nesting: dict = field(default_factory=dict)
+
+    @property
+    def ids(self) -> np.ndarray:
+        return self.panels.ids
+
+    def schedule(self) -> list[dict]:
+        """One row per panel, lengths in :attr:`units`, areas in its square, angles in degrees."""
+        ps, s = self.panels, self.scale
+        ids = ps.ids
+        short, amin, amax = ps.shortest_edge, ps.min_angle, ps.max_angle
+        rows = []
+        for f in range(ps.n):
+            a, b = ps.offsets[f], ps.offsets[f + 1]
+            nb = ps.neighbor[a:b]
+            row = {
+                "id": str(ids[f]), "tile_type": str(ps.tile_type[f]), "type": self.types[self.type_of[f]].name,
+                "sides": int(ps.counts[f]), "area": float(ps.area[f] * s * s), "perimeter": float(ps.perimeter[f] * s),
+                "largest_dimension": float(ps.diameter[f] * s),
+                "rect_width": float(ps.rect[f, 0] * s), "rect_height": float(ps.rect[f, 1] * s),
+                "shortest_edge": float(short[f] * s), "min_angle": float(amin[f]), "max_angle": float(amax[f]),
+                "flatness": float(ps.flatness[f] * s),
+            }
+            if ps.ref_vertex is not None:
+                row["reference_vertex_max"] = float(ps.ref_vertex[f] * s)
+                row["reference_center"] = float(ps.ref_center[f] * s)
+            row["edges"] = [{"length": float(ps.edge_length[c] * s),
+                             "neighbor": None if n < 0 else str(ids[n]),
+                             "fold": None if n < 0 else float(ps.fold[c])}
+                            for c, n in zip(range(a, b), nb)]
+            rows.append(row)
+        return rows
+
+    def type_table(self) -> list[dict]:
+        """Distinct shapes: name, sides, quantity, representative and members (IDs)."""
+        ids = self.panels.ids
+        return [{"type": t.name, "sides": t.sides, "quantity": t.quantity, "representative": str(ids[t.representative]),
+                 "members": [str(ids[i]) for i in t.members]} for t in self.types]
+
+    def write(self, out_dir, formats: Sequence[str] | None = None) -> list[Path]:
+        """Write the panel files into ``out_dir`` (see :func:`write_panels`)."""
+        return write_panels(self, out_dir, formats)
+
+
+def _to_model(value, what: str, display_m: float, mpu: float) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{what} must be a number, got {value!r}") from None
+    if not math.isfinite(v) or v < 0:
+        raise ConfigError(f"{what} must be a finite number >= 0, got {value!r}")
+    return v * display_m / mpu
+
+
+def panels(mesh, reference=None, *, units: str = "mm", sheet: tuple[float, float] = (2500.0, 1250.0),
+           gap: float = 10.0, kerf: float = 0.0, tolerance: float = 1.0, mirror: bool = True,
+           max_flatness: float | None = None, nesting: str = "auto",
+           progress: Callable[[str], None] | None = None) -> PanelResult:
+    """Panels of a planar pattern: outlines, IDs, schedule, distinct types and nested sheets.
+
+    Parameters
+    ----------
+    mesh : PolyMesh or path
+        The pattern (model units from its ``metadata["meters_per_unit"]``; metres when it has none).
+    reference : path, PolyMesh or ReferenceSurface, optional
+        Reference surface: the schedule then gives each panel's distance to it.
+    units : {"mm", "cm", "m"}
+        Display units of the schedule and the sheets, and of ``sheet``, ``gap``, ``kerf``,
+        ``tolerance`` and ``max_flatness``.
+    sheet : (width, height)
+        Sheet size.
+    gap : float
+        Smallest distance between two panels' cut paths and from a cut path to the sheet's edge.
+    kerf : float
+        Cut width: the cut paths are the outlines offset outwards by half of it.
+    tolerance : float
+        Congruence tolerance of the distinct shapes (largest corner distance after a rigid fit).
+    mirror : bool
+        Mirror images count as the same shape.
+    max_flatness : float, optional
+        Refuse panels whose flattening error exceeds this (default: 1 % of the mean edge, the
+        paper's planarity tolerance).
+    nesting : {"auto", "rect", "shape"}
+        Sheet nesting (:func:`polypat.nesting.nest`): bounding rectangles (rectpack), the
+        true-shape shelf method, or both and the one with fewer sheets (less material).
+    progress : callable, optional
+        Called with one-line progress messages.
+
+    Raises
+    ------
+    ConfigError
+        Bad options, or a panel that does not fit on a sheet.
+    MeshError
+        A panel flatter than ``max_flatness`` allows is not there: the mesh is not planar enough.
+    """
+    from . import nesting as nest_mod
+
+    if not isinstance(mesh, PolyMesh):
+        from .io import load
+
+        mesh = load(mesh)
+    if units not in DISPLAY_UNITS:
+        raise ConfigError(f"unknown units {units!r}; choose one of {', '.join(DISPLAY_UNITS)}")
+    say = progress or (lambda msg: None)
+    mpu = float(mesh.metadata.get("meters_per_unit", 1.0))
+    display_m = DISPLAY_UNITS[units]
+    scale = mpu / display_m                                  # display units per model unit
+    try:
+        sw, sh = (float(x) for x in sheet)
+    except (TypeError, ValueError):
+        raise ConfigError(f"the sheet size must be two numbers, width x height, got {sheet!r}") from None
+    if not (sw > 0 and sh > 0 and math.isfinite(sw) and math.isfinite(sh)):
+        raise ConfigError(f"the sheet size must be positive, got {sw:g} x {sh:g}")
+    gap_m = _to_model(gap, "the gap", display_m, mpu)
+    kerf_m = _to_model(kerf, "the kerf", display_m, mpu)
+    tol_m = _to_model(tolerance, "the tolerance", display_m, mpu)
+    if not tol_m > 0:
+        raise ConfigError(f"the congruence tolerance must be positive, got {tolerance!r}")
+
+    say(f"flattening {mesh.n_faces} panels")
+    ps = flatten(mesh)
+    mean_edge = float(np.mean(ps.edge_length))
+    limit = DEFAULT_FLATNESS * mean_edge if max_flatness is None else _to_model(max_flatness, "the flatness limit",
+                                                                                  display_m, mpu)
+    ps.tile_type = _tile_types(mesh)
+    ps.ids = panel_ids(ps.centroids, ps.tile_type, ps.area)
+    bad = np.flatnonzero(ps.flatness > limit)
+    if len(bad):
+        worst = bad[np.argmax(ps.flatness[bad])]
+        how = "1 % of the mean edge" if max_flatness is None else "--max-flatness"
+        raise MeshError(f"{len(bad)} of {ps.n} faces are not flat panels: flattening error up to "
+                        f"{ps.flatness[worst] * scale:.4g} {units} ({ps.ids[worst]}) > {limit * scale:.4g} {units} "
+                        f"({how}); planarize it first (polypat optimize) or allow more with --max-flatness",
+                        path=mesh.metadata.get("source_path"))
+    if reference is not None:
+        from .io import as_reference
+        from .reference import ReferenceSurface
+
+        say("measuring the distance to the reference")
+        ref = as_reference(reference, mesh)
+        ref = ref if isinstance(ref, ReferenceSurface) else ReferenceSurface(ref)
+        dv = ref.closest(mesh.vertices, exact=True).distances
+        ps.ref_vertex = ps.per_face_max(dv[mesh.face_indices])
+        ps.ref_center = ref.closest(ps.centroids, exact=True).distances
+    say("grouping distinct shapes")
+    order = np.argsort(ps.ids, kind="stable")
+    type_of, types = distinct_types(ps, tol_m, mirror=mirror, order=order)
+    say(f"{len(types)} distinct shapes; nesting onto {sw:g} x {sh:g} {units} sheets")
+    sheets, nest_info = nest_mod.nest(ps, order, scale=scale, sheet=(sw, sh), gap=gap * 1.0, kerf=kerf * 1.0,
+                                      method=nesting, units=units, progress=say)
+    fd = dict(mesh.face_data)
+    fd[PANEL_ID] = ps.ids.astype(str)
+    fd[PANEL_TYPE] = type_of.astype(np.int32)
+    out_mesh = PolyMesh(mesh.vertices, face_counts=mesh.face_counts, face_indices=mesh.face_indices,
+                        vertex_data=mesh.vertex_data, face_data=fd, corner_data=mesh.corner_data,
+                        name=mesh.name, metadata=mesh.metadata)
+    panel_area = float(np.abs(ps.area).sum()) * scale * scale
+    sheet_area = len(sheets) * sw * sh
+    summary = {
+        "n_panels": ps.n, "units": units, "model_meters_per_unit": mpu,
+        "n_types": len(types), "tolerance": float(tolerance), "mirror": bool(mirror),
+        "n_tile_types": int(len(np.unique(ps.tile_type))),
+        "flatness_max": float(ps.flatness.max() * scale), "flatness_max_model": float(ps.flatness.max()),
+        "flatness_max_ratio": float(ps.flatness.max() / mean_edge),
+        "mean_edge": float(mean_edge * scale), "shortest_edge": float(ps.edge_length.min() * scale),
+        "panel_area": panel_area,
+        "n_sheets": len(sheets), "sheet": [sw, sh], "sheet_area": sheet_area,
+        "material_use": panel_area / sheet_area if sheet_area else 0.0,
+        "nesting": nest_info,
+    }
+    if ps.ref_vertex is not None:
+        summary["reference_vertex_max"] = float(ps.ref_vertex.max() * scale)
+        summary["reference_center_max"] = float(ps.ref_center.max() * scale)
+        summary["reference_vertex_max_ratio"] = float(ps.ref_vertex.max() / mean_edge)
+    return PanelResult(mesh=out_mesh, panels=ps, type_of=type_of, types=types, sheets=sheets, units=units,
+                       scale=scale, summary=summary, nesting=nest_info,
+                       options={"sheet": [sw, sh], "gap": gap, "kerf": kerf, "tolerance": tolerance,
+                                "mirror": mirror})
+
+
+# ------------------------------------------------------------------ writing
+
+#: the file a ``polypat panels`` output folder is recognized by (it may be replaced by a new run)
+MARKER = "panels.json"
+
+
+def write_panels(result: PanelResult, out_dir, formats: Sequence[str] | None = None) -> list[Path]:
+    """Write ``result`` into the folder ``out_dir`` with the panel writer plugins (all by default).
+
+    The files are written into a temporary folder beside ``out_dir``, which replaces it only when
+    every writer has finished: a failure leaves no partial output. An existing ``out_dir`` must be
+    empty or an earlier ``polypat panels`` output (it holds ``panels.json``).
+
+    Returns
+    -------
+    list of Path
+        The files written (in ``out_dir``).
+    """
+    from .registry import blaming, get_registry
+
+    reg = get_registry()
+    writers = reg.all("panel_writer") if formats is None else [reg.get("panel_writer", f) for f in formats]
+    if not writers:
+        raise ConfigError("no panel writer is installed (see 'polypat plugins')")
+    target = Path(out_dir)
+    if target.exists():
+        if not target.is_dir():
+            raise FormatError("exists and is not a folder", path=target)
+        if any(target.iterdir()) and not (target / MARKER).is_file():
+            raise FormatError("is a folder that is neither empty nor a 'polypat panels' output: give a new "
+                              "folder", path=target)
+    parent = target.parent if str(target.parent) else Path(".")
+    if not parent.is_dir():
+        raise FormatError("the parent folder does not exist", path=target)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=parent))
+    try:
+        names = []
+        for w in writers:
+            with blaming("panel_writer", w.name, "panel writer"):
+                written = w.factory()(result, tmp) or []
+            names.extend(Path(p).name for p in written)
+        os.chmod(tmp, 0o777 & ~_umask())
+        if target.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".old", dir=parent))
+            os.replace(target, old / "d")
+            os.replace(tmp, target)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, target)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return [target / n for n in names]
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
