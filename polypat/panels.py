@@ -48,7 +48,7 @@ from .mesh import PolyMesh
 from .metrics import pca_planes
 from .provenance import TILE_TYPE, POLYGON_NAMES
 
-__all__ = ["PANEL_ID", "PANEL_TYPE", "DISPLAY_UNITS", "PanelSet", "PanelType", "PanelResult", "flatten",
+__all__ = ["PANEL_ID", "PANEL_TYPE", "DISPLAY_UNITS", "parse_length", "parse_sheet", "PanelSet", "PanelType", "PanelResult", "flatten",
            "panel_ids", "distinct_types", "panels", "write_panels"]
 
 #: face attribute keys the panel IDs and distinct-shape type indices are stored under
@@ -56,6 +56,43 @@ PANEL_ID = "polypat:panel_id"
 PANEL_TYPE = "polypat:panel_type"
 #: display units: metres per unit
 DISPLAY_UNITS = {"mm": 0.001, "cm": 0.01, "m": 1.0}
+
+
+
+def parse_length(text, units: str, what: str = "length") -> float:
+    """A length such as ``"20mm"``, ``"2 cm"``, ``"0.5m"`` or a bare number (in ``units``), in ``units``.
+
+    Raises
+    ------
+    ConfigError
+        If it is no number >= 0 or names unknown units.
+    """
+    import re
+
+    s = str(text).strip().lower()
+    m = re.fullmatch(r"([-+0-9.eE]+)\s*([a-z]*)", s)
+    try:
+        value = float(m.group(1)) if m else float("nan")
+    except ValueError:
+        value = float("nan")
+    unit = (m.group(2) if m else "") or units
+    if unit not in DISPLAY_UNITS or not math.isfinite(value) or value < 0:
+        raise ConfigError(f"{what}: {text!r} is not a length (a number >= 0, optionally with mm, cm or m)")
+    return value * DISPLAY_UNITS[unit] / DISPLAY_UNITS[units]
+
+
+def parse_sheet(text, units: str) -> tuple[float, float]:
+    """``"2500x1250"`` (or ``"2.5x1.25m"``) -> (width, height) in ``units``."""
+    s = str(text).strip().lower()
+    import re
+
+    m = re.fullmatch(r"([-+0-9.e]+)\s*[x*]\s*([-+0-9.e]+)\s*([a-z]*)", s)
+    if not m:
+        raise ConfigError(f"--sheet: {text!r} is not WIDTHxHEIGHT (e.g. 2500x1250 or 2.5x1.25m)")
+    w = parse_length(m.group(1) + m.group(3), units, "--sheet")
+    h = parse_length(m.group(2) + m.group(3), units, "--sheet")
+    return w, h
+
 
 #: the flatness limit when none is given: the paper's planarity tolerance, in mean edges
 DEFAULT_FLATNESS = 1e-2
@@ -597,8 +634,7 @@ def panels(mesh, reference=None, *, units: str = "mm", sheet: tuple[float, float
         how = "1 % of the mean edge" if max_flatness is None else "--max-flatness"
         raise MeshError(f"{len(bad)} of {ps.n} faces are not flat panels: flattening error up to "
                         f"{ps.flatness[worst] * scale:.4g} {units} ({ps.ids[worst]}) > {limit * scale:.4g} {units} "
-                        f"({how}); planarize it first (polypat optimize) or allow more with --max-flatness",
-                        path=mesh.metadata.get("source_path"))
+                        f"({how}); planarize it first (polypat optimize) or allow more with --max-flatness")
     if reference is not None:
         from .io import as_reference
         from .reference import ReferenceSurface

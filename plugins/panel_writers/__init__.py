@@ -33,6 +33,12 @@ def _json():
     return write_json
 
 
+def _usd():
+    from .schedule import write_usd
+
+    return write_usd
+
+
 @hookimpl
 def polypat_register_panel_writers():
     return [
@@ -44,4 +50,6 @@ def polypat_register_panel_writers():
                               factory=_csv, extensions=(".csv",)),
         PanelWriterDescriptor(name="json", description="panels.json: summary, schedule, types, sheet placements, "
                               "outlines and frames", factory=_json, extensions=(".json",)),
+        PanelWriterDescriptor(name="usd", description="panels.usda: the mesh with the panel IDs and shape types "
+                              "as uniform primvars", factory=_usd, extensions=(".usda",)),
     ]

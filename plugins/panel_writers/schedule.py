@@ -64,3 +64,11 @@ def write_json(result, folder) -> list[Path]:
     path = Path(folder) / "panels.json"
     path.write_text(json.dumps(doc, default=to_jsonable, separators=(",", ":")), encoding="utf-8")
     return [path]
+
+
+def write_usd(result, folder) -> list[Path]:
+    from polypat.io import save
+
+    path = Path(folder) / "panels.usda"
+    save(path, result.mesh)
+    return [path]

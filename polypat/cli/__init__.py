@@ -38,6 +38,8 @@ COMMANDS = [
     "analyze",
     "metrics",
     "optimize",
+    "panels",
+    "check",
     "plugins",
     "render",
     "run",

@@ -470,8 +470,13 @@ def _padded(data: dict, k: int) -> dict:
             for key, a in data.items()}
 
 
+#: face attributes written under a primvar name of their own (camelCase, as polypat's schema spells them)
+PRIMVAR_NAMES = {"polypat:panel_id": "polypat:panelId", "polypat:panel_type": "polypat:panelType"}
+_PRIMVAR_KEYS = {v: k for k, v in PRIMVAR_NAMES.items()}
+
+
 def _primvar_name(Sdf, Tf, key: str, used: set[str], interp: str) -> str:
-    name = key
+    name = PRIMVAR_NAMES.get(key, key)
     if not Sdf.Path.IsValidNamespacedIdentifier(name) or name.startswith("primvars:"):
         parts = [Tf.MakeValidIdentifier(p) for p in key.split(":") if p] or ["attr"]
         name = ":".join(parts)
@@ -763,7 +768,8 @@ def _read_mesh(prim, cache, time, path) -> PolyMesh | None:
         if target is None:
             continue  # constant primvars: not per-element data
         attr = pv.GetAttr()
-        key = attr.GetCustomDataByKey("polypat:name") or str(pv.GetPrimvarName())
+        key = attr.GetCustomDataByKey("polypat:name") or _PRIMVAR_KEYS.get(str(pv.GetPrimvarName()),
+                                                                            str(pv.GetPrimvarName()))
         value = pv.ComputeFlattened(Usd.TimeCode(time) if time is not None else Usd.TimeCode.Default())
         if value is None:
             continue
