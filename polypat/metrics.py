@@ -531,9 +531,25 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
         if size >= SIZE_WARN:
             warnings.append(f"the reference surface is {size:.3g} times the size of the mesh; "
                             "are both in the same units?")
+    _add_model_units(summary, mesh)
     return Metrics(planarity=plan, edge_ratio=er, flipped=flipped, self_intersecting=selfx, not_star_shaped=not_star,
                    symmetry=sym, mean_edge_length=mel, closeness=closeness, summary=summary,
                    warnings=warnings)
+
+
+#: summary figures in mean edges that are also given in model units (``<key>_model``)
+MODEL_UNIT_KEYS = ("planarity_max", "planarity_mean", "closeness_max", "closeness_mean", "closeness_face_max",
+                   "closeness_face_mean")
+
+
+def _add_model_units(summary: dict, mesh: PolyMesh) -> None:
+    """``planarity_max_model`` etc. (model units: the mean-edge figures times the mean edge) and
+    ``meters_per_unit`` (the mesh's, 1.0 where it records none: read as metres)."""
+    mel = summary.get("mean_edge_length") or 0.0
+    for key in MODEL_UNIT_KEYS:
+        if summary.get(key) is not None:
+            summary[f"{key}_model"] = float(summary[key]) * mel
+    summary["meters_per_unit"] = float(mesh.metadata.get("meters_per_unit", 1.0))
 
 
 def _centroids(mesh: PolyMesh, V: np.ndarray) -> np.ndarray:

@@ -60,13 +60,17 @@ def run(args) -> int:
 def format_summary(s: dict) -> str:
     """Human-readable lines of a metrics summary."""
     lines = [
-        f"vertices {s['n_vertices']}, faces {s['n_faces']}, mean edge {s['mean_edge_length']:.6g}",
-        f"planarity      max {s['planarity_max']:.3e}  mean {s['planarity_mean']:.3e}",
+        f"vertices {s['n_vertices']}, faces {s['n_faces']}, mean edge {s['mean_edge_length']:.6g}"
+        + _mm(s, "mean_edge_length", model=True),
+        f"planarity      max {s['planarity_max']:.3e}  mean {s['planarity_mean']:.3e}  (mean edges; max"
+        f"{_mm(s, 'planarity_max')})",
     ]
     if "closeness_max" in s:
-        lines.append(f"closeness      max {s['closeness_max']:.3e}  mean {s['closeness_mean']:.3e}")
+        lines.append(f"closeness      max {s['closeness_max']:.3e}  mean {s['closeness_mean']:.3e}  (mean edges; max"
+                     f"{_mm(s, 'closeness_max')})")
     if "closeness_face_max" in s:
-        lines.append(f"  of centers   max {s['closeness_face_max']:.3e}  mean {s['closeness_face_mean']:.3e}")
+        lines.append(f"  of centers   max {s['closeness_face_max']:.3e}  mean {s['closeness_face_mean']:.3e}  "
+                     f"(max{_mm(s, 'closeness_face_max')})")
     lines.append(f"edge / mean    min {s['min_edge_ratio']:.3f}  max {s['max_edge_ratio']:.3f}")
     lines.append(f"flipped faces  {s['n_flipped']}")
     lines.append(f"self-intersecting faces {s['n_self_intersecting']}"
@@ -83,3 +87,12 @@ def format_summary(s: dict) -> str:
     if s.get("symmetry_max") is not None:
         lines.append(f"symmetry       max {s['symmetry_max']:.3e}  mean {s['symmetry_mean']:.3e}")
     return "\n".join(lines)
+
+
+def _mm(s: dict, key: str, model: bool = False) -> str:
+    """`` = 1.23 mm`` for a summary figure (``<key>_model`` in model units, ``key`` itself with ``model``)."""
+    value = s.get(key if model else f"{key}_model")
+    if value is None:
+        return ""
+    mm = float(value) * float(s.get("meters_per_unit", 1.0)) * 1000
+    return f" = {mm:.4g} mm" if not model else f" ({mm:.4g} mm)"

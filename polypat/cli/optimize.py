@@ -137,8 +137,12 @@ def register(subparsers) -> None:
     p.add_argument("-q", "--quiet", action="store_true",
                    help="no progress on stderr (the result still goes to stdout, warnings to stderr)")
     p.add_argument("--strict", action="store_true",
-                   help="exit with status 4 when the run did not converge (outputs are still written); "
-                        "for scripts that stop on a bad result")
+                   help="exit with status 4 when the run did not converge or its result fails the quality "
+                        "gate (polypat check; limits below, default 1mm flatness, 20mm deviation, 100mm "
+                        "edges, stretch 3); outputs are still written; for scripts that stop on a bad result")
+    from .check import add_gate_options
+
+    add_gate_options(p, defaults=False)
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -225,10 +229,26 @@ def run(args) -> int:
     report = res.to_dict()
     report["input"] = {"pattern": str(args.pattern), "reference": str(args.reference)}
     report["output"] = str(args.output)
+    from ..gate import DEFAULT_GATE, check
+    from .check import gate_from_args
+
+    gate = gate_from_args(args)
+    gate_rep = check(out, reference, gate)
+    report["gate"] = gate_rep.to_dict()
+    if gate != DEFAULT_GATE:
+        default_rep = check(out, reference, DEFAULT_GATE)
+        report["default_gate_passed"] = default_rep.passed
+    else:
+        default_rep = gate_rep
     if args.report:
-        atomic.atomic_write_text(args.report, json.dumps(report, indent=2))
+        atomic.atomic_write_text(args.report, json.dumps(report, indent=2, default=str))
     for w in res.warnings:
         print(f"polypat: warning: {w}", file=sys.stderr)
+    if res.converged and not default_rep.passed:
+        print(f"polypat: warning: converged in mean edges, but the default quality gate rejects the result: "
+              f"{default_rep.message(3)}", file=sys.stderr)
+    elif args.strict and not gate_rep.passed:
+        print(f"polypat: warning: {gate_rep.message(3)}", file=sys.stderr)
     if args.json:
         from . import print_json
 
@@ -236,4 +256,5 @@ def run(args) -> int:
     else:
         print(res.message)
         print(format_summary(res.metrics.summary))
-    return 4 if args.strict and not res.converged else 0
+        print(gate_rep.message(3))
+    return 4 if args.strict and not (res.converged and gate_rep.passed) else 0

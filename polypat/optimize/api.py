@@ -418,6 +418,7 @@ def _metrics(metrics_mod, normalized_mesh, ref, frame, **options):
     m = metrics_mod.compute(normalized_mesh, ref, **options)
     m.mean_edge_length *= frame.scale
     m.summary["mean_edge_length"] = m.mean_edge_length
+    metrics_mod._add_model_units(m.summary, normalized_mesh)  # the user frame's mean edge
     return m
 
 
