@@ -10,9 +10,11 @@ PolyMesh            the polygon mesh model
 load, load_all, save    file I/O (USD native; OBJ, OFF, PLY; trimesh formats for reading)
 load_reference      read a reference surface, checked for what surface queries need
 get_registry        the plugin registry (patterns, energies, solvers, formats, ...)
-optimize, batch     modules that are also their function: ``polypat.optimize(pattern, reference)``
+optimize, batch, panels, gate
+                    modules that are also their function: ``polypat.optimize(pattern, reference)``
                     calls :func:`polypat.optimize.optimize`, ``polypat.optimize.EnergyTerm`` is
-                    the module's class (``polypat.batch`` likewise)
+                    the module's class (``polypat.batch``, ``polypat.panels`` and ``polypat.gate`` (its
+                    ``check``) likewise)
 generate, run, make_base, surface, ...   see ``__all__``; the submodules ``polypat.metrics``,
                     ``polypat.render``, ``polypat.strips``, ``polypat.symmetry``, ... load on first use
 hookimpl            decorator for plugin hook implementations
@@ -85,6 +87,8 @@ __all__ = [
     "surface",
     "list_surfaces",
     "make_base",
+    "panels",
+    "gate",
 ]
 
 # Public functions that live in heavier modules are imported on first use.
@@ -100,6 +104,8 @@ _LAZY = {
     "surface": "polypat.surfaces:get",
     "list_surfaces": "polypat.surfaces:list_surfaces",
     "make_base": "polypat.basemesh:make_base",
+    "panels": "polypat.panels",
+    "gate": "polypat.gate",
 }
 
 

@@ -164,12 +164,11 @@ def check(mesh: PolyMesh, reference=None, gate: Gate = DEFAULT_GATE) -> GateRepo
     GateReport
         Failures sorted per criterion, worst first; ``figures`` the largest / smallest values in mm.
     """
-    from .panels import PANEL_ID, _tile_types, flatten, panel_ids
+    from .panels import flatten, mesh_panel_ids
 
     ps = flatten(mesh)
     mpu = float(mesh.metadata.get("meters_per_unit", 1.0))
-    ids = mesh.face_data.get(PANEL_ID)
-    ids = np.asarray(ids).astype(str) if ids is not None else panel_ids(ps.centroids, _tile_types(mesh), ps.area)
+    ids = mesh_panel_ids(mesh, ps)[0]
     mean_edge = float(ps.edge_length.mean())
     rep = GateReport(gate=gate)
     mm = 1000.0 * mpu  # mm per model unit
@@ -237,3 +236,8 @@ def gate_from_config(section: dict) -> Gate:
                 raise ConfigError(f"gate.{key}: {value!r} must be a number >= 0")
             kw[name] = v / 1000 if key.endswith("_mm") else v
     return Gate(**kw)
+
+
+from ._callable_module import make_callable  # noqa: E402
+
+make_callable(__name__, "check")  # polypat.gate(...) calls check()

@@ -49,7 +49,7 @@ from .metrics import pca_planes
 from .provenance import TILE_TYPE, POLYGON_NAMES
 
 __all__ = ["PANEL_ID", "PANEL_TYPE", "DISPLAY_UNITS", "parse_length", "parse_sheet", "PanelSet", "PanelType", "PanelResult", "flatten",
-           "panel_ids", "distinct_types", "panels", "write_panels"]
+           "panel_ids", "mesh_panel_ids", "distinct_types", "panels", "write_panels"]
 
 #: face attribute keys the panel IDs and distinct-shape type indices are stored under
 PANEL_ID = "polypat:panel_id"
@@ -263,10 +263,16 @@ def _letters(i: int) -> str:
 
 
 def _tile_types(mesh: PolyMesh) -> np.ndarray:
-    tile = mesh.face_data.get(TILE_TYPE)
-    if tile is not None:
-        return np.asarray(tile).astype(str)
-    return np.array([POLYGON_NAMES.get(int(k), f"{int(k)}-gon") for k in mesh.face_counts])
+    """Each face's tile type (str array): ``face_data["polypat:tile_type"]``, else (and where it is
+    empty) the polygon name of the face's degree (``"hexagon"``)."""
+    kmax = int(mesh.face_counts.max(initial=3))
+    names = np.array([POLYGON_NAMES.get(k, f"{k}-gon") for k in range(kmax + 1)], dtype=object)
+    fallback = names[mesh.face_counts].astype(str)
+    raw = mesh.face_data.get(TILE_TYPE)
+    if raw is None:
+        return fallback
+    text = np.asarray(raw).astype(str)
+    return np.where(text != "", text, fallback)
 
 
 def panel_ids(centroids: np.ndarray, tile_type: np.ndarray, area: np.ndarray) -> np.ndarray:
@@ -291,6 +297,27 @@ def panel_ids(centroids: np.ndarray, tile_type: np.ndarray, area: np.ndarray) ->
     rw, iw = len(str(int(row.max()) + 1)), max(2, len(str(int(index.max()))))
     letters = np.array([_letters(i) for i in range(len(names))])
     return np.array([f"{letters[t]}{r + 1:0{rw}d}-{i:0{iw}d}" for t, r, i in zip(letter_of, row, index)])
+
+
+def mesh_panel_ids(mesh: PolyMesh, ps: PanelSet | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+    """The panel IDs and distinct-shape type indices of ``mesh``'s faces, as ``polypat panels`` gives them.
+
+    ``face_data[PANEL_ID]`` and ``face_data[PANEL_TYPE]`` where :func:`panels` stored them (they
+    survive USD) and the IDs are unique; else the IDs are computed by :func:`panel_ids` from the faces' centroids, tile
+    types and areas (``ps``: the mesh's :func:`flatten`, computed when not given), exactly as
+    :func:`panels` computes them, and the types are None (they depend on a tolerance). Every panel
+    file (schedule, sheets, USD, Rhino .3dm, glTF) takes its IDs from here or from :func:`panels`.
+    """
+    raw = mesh.face_data.get(PANEL_ID)
+    types = mesh.face_data.get(PANEL_TYPE)
+    types = None if types is None else np.asarray(types).astype(np.int64)
+    if raw is not None:
+        ids = np.asarray(raw).astype(str)
+        if len(ids) == mesh.n_faces and np.all(ids != "") and len(np.unique(ids)) == len(ids):
+            return ids, types
+        types = None  # IDs that are not one per panel (an operator copied them): computed anew
+    ps = flatten(mesh) if ps is None else ps
+    return panel_ids(ps.centroids, _tile_types(mesh), ps.area), types
 
 
 # ------------------------------------------------------------------ distinct shapes
@@ -491,6 +518,8 @@ class PanelResult:
     scale : float
         Display units per model unit.
     summary : dict
+    reference : ReferenceSurface or None
+        The reference surface the distances were measured to.
     """
 
     mesh: PolyMesh
@@ -503,6 +532,7 @@ class PanelResult:
     options: dict = field(default_factory=dict)
     summary: dict = field(default_factory=dict)
     nesting: dict = field(default_factory=dict)
+    reference: object = None
 
     @property
     def ids(self) -> np.ndarray:
@@ -558,7 +588,7 @@ def _to_model(value, what: str, display_m: float, mpu: float) -> float:
 
 def panels(mesh, reference=None, *, units: str = "mm", sheet: tuple[float, float] = (2500.0, 1250.0),
            gap: float = 10.0, kerf: float = 0.0, tolerance: float = 1.0, mirror: bool = True,
-           max_flatness: float | None = None, nesting: str = "auto",
+           max_flatness: float | None = None, nesting: str = "auto", color_by: str = "panel-type",
            progress: Callable[[str], None] | None = None) -> PanelResult:
     """Panels of a planar pattern: outlines, IDs, schedule, distinct types and nested sheets.
 
@@ -584,6 +614,9 @@ def panels(mesh, reference=None, *, units: str = "mm", sheet: tuple[float, float
     max_flatness : float, optional
         Refuse panels whose flattening error exceeds this (default: 1 % of the mean edge, the
         paper's planarity tolerance).
+    color_by : str
+        Colours of the panels in the 3D files (``panels.3dm``, ``panels.glb``): one of
+        :data:`polypat.io._panels.COLOR_BY`, default the shape type.
     nesting : {"auto", "rect", "shape"}
         Sheet nesting (:func:`polypat.nesting.nest`): bounding rectangles (rectpack), the
         true-shape shelf method, or both and the one with fewer sheets (less material).
@@ -603,6 +636,12 @@ def panels(mesh, reference=None, *, units: str = "mm", sheet: tuple[float, float
         from .io import load
 
         mesh = load(mesh)
+    from .io._panels import COLOR_BY
+
+    if color_by not in COLOR_BY:
+        raise ConfigError(f"unknown color_by {color_by!r}; choose one of {', '.join(COLOR_BY)}")
+    if color_by == "closeness" and reference is None:
+        raise ConfigError("colouring by closeness needs a reference surface")
     if units not in DISPLAY_UNITS:
         raise ConfigError(f"unknown units {units!r}; choose one of {', '.join(DISPLAY_UNITS)}")
     say = progress or (lambda msg: None)
@@ -627,7 +666,7 @@ def panels(mesh, reference=None, *, units: str = "mm", sheet: tuple[float, float
     limit = DEFAULT_FLATNESS * mean_edge if max_flatness is None else _to_model(max_flatness, "the flatness limit",
                                                                                   display_m, mpu)
     ps.tile_type = _tile_types(mesh)
-    ps.ids = panel_ids(ps.centroids, ps.tile_type, ps.area)
+    ps.ids = mesh_panel_ids(mesh, ps)[0]
     bad = np.flatnonzero(ps.flatness > limit)
     if len(bad):
         worst = bad[np.argmax(ps.flatness[bad])]
@@ -635,6 +674,7 @@ def panels(mesh, reference=None, *, units: str = "mm", sheet: tuple[float, float
         raise MeshError(f"{len(bad)} of {ps.n} faces are not flat panels: flattening error up to "
                         f"{ps.flatness[worst] * scale:.4g} {units} ({ps.ids[worst]}) > {limit * scale:.4g} {units} "
                         f"({how}); planarize it first (polypat optimize) or allow more with --max-flatness")
+    ref = None
     if reference is not None:
         from .io import as_reference
         from .reference import ReferenceSurface
@@ -676,9 +716,9 @@ def panels(mesh, reference=None, *, units: str = "mm", sheet: tuple[float, float
         summary["reference_center_max"] = float(ps.ref_center.max() * scale)
         summary["reference_vertex_max_ratio"] = float(ps.ref_vertex.max() / mean_edge)
     return PanelResult(mesh=out_mesh, panels=ps, type_of=type_of, types=types, sheets=sheets, units=units,
-                       scale=scale, summary=summary, nesting=nest_info,
+                       scale=scale, summary=summary, nesting=nest_info, reference=ref,
                        options={"sheet": [sw, sh], "gap": gap, "kerf": kerf, "tolerance": tolerance,
-                                "mirror": mirror})
+                                "mirror": mirror, "color_by": color_by})
 
 
 # ------------------------------------------------------------------ writing
@@ -740,3 +780,8 @@ def _umask() -> int:
     mask = os.umask(0o022)
     os.umask(mask)
     return mask
+
+
+from ._callable_module import make_callable  # noqa: E402
+
+make_callable(__name__, "panels")  # polypat.panels(...) calls panels()

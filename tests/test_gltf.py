@@ -17,6 +17,7 @@ from _panels import panel_pattern
 
 import polypat
 from polypat import lattice
+from polypat.patterns import generate
 from polypat.cli import main
 from polypat.errors import FormatError
 from polypat.io._common import to_y_up
@@ -125,9 +126,10 @@ def test_gltf_reads_back_as_panels(tmp_path):
     assert np.abs(back.vertices[back.face_indices] - p.vertices[p.face_indices] * 1e-3).max() < 1e-4
     assert list(back.face_data["polypat:panel_id"]) == list(p.face_data["polypat:panel_id"])
     assert np.array_equal(back.face_data["polypat:panel_type"], p.face_data["polypat:panel_type"])
-    # a plain mesh: IDs F0000.., tile types by degree
-    plain = polypat.load(polypat.save(tmp_path / "q.glb", lattice.planar("quad", 2, 2), edges=False))
-    assert list(plain.face_data["polypat:panel_id"]) == ["F0000", "F0001", "F0002", "F0003"]
+    # a plain mesh: the IDs polypat panels gives it, tile types by degree
+    q = lattice.planar("quad", 2, 2)
+    plain = polypat.load(polypat.save(tmp_path / "q.glb", q, edges=False))
+    assert list(plain.face_data["polypat:panel_id"]) == list(polypat.panels(q, sheet=(9000, 9000)).ids)
     assert set(plain.face_data["polypat:tile_type"]) == {"quad"}
 
 
@@ -158,3 +160,48 @@ def test_bad_inputs_one_line_errors_and_no_partial_files(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "--display-mesh applies to 3DM output only" in err and err.count("\n") == 1
     assert not (tmp_path / "c.glb").exists()
+
+
+def test_panels_command_writes_3dm_and_glb_with_the_schedule_ids(tmp_path, capsys, validator):
+    """polypat panels writes panels.3dm and panels.glb: the very IDs and types of its schedule and
+    sheets (one ID source), the schedule's columns as user strings and extras."""
+    import csv
+
+    import ezdxf
+    import rhino3dm
+
+    p = generate(lattice.planar("hex", 4, 3), "3.4.6.4")
+    p.metadata["meters_per_unit"] = 1.0
+    src = polypat.save(tmp_path / "flat.usda", p)
+    out = tmp_path / "panels"
+    assert main(["panels", str(src), "-o", str(out), "--sheet", "4x3m", "--color-by", "tile-type"]) == 0
+    capsys.readouterr()
+    with open(out / "schedule.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    ids = [r["id"] for r in rows]
+    assert len(set(ids)) == p.n_faces
+    texts = set()
+    for f in out.glob("sheet_*.dxf"):
+        texts |= {t.dxf.text for t in ezdxf.readfile(f).modelspace().query("TEXT[layer=='ID']")}
+    assert texts == set(ids)
+    # Rhino: one closed polyline per panel, named by its ID, on its tile-type layer, schedule fields
+    model = rhino3dm.File3dm.Read(str(out / "panels.3dm"))
+    layers = {layer.Index: layer.FullPath for layer in model.Layers}
+    curves = [o for o in model.Objects if isinstance(o.Geometry, rhino3dm.PolylineCurve)]
+    assert sorted(o.Attributes.Name for o in curves) == sorted(ids)
+    by_id = {r["id"]: r for r in rows}
+    for o in curves:
+        s, r = o.Attributes, by_id[o.Attributes.Name]
+        assert s.GetUserString("panel_id") == s.Name and layers[s.LayerIndex] == r["tile_type"]
+        assert s.GetUserString("type") == r["type"] and s.GetUserString("neighbors") == r["neighbors"]
+        assert float(s.GetUserString("perimeter_mm")) == pytest.approx(float(r["perimeter_mm"]), rel=1e-5)
+        assert s.GetUserString("folds_deg") == r["folds_deg"]
+    # glTF: valid, the same IDs in extras, with the schedule's columns
+    report = validator(out / "panels.glb")
+    assert report["issues"]["numErrors"] == 0, report["issues"]
+    table = pygltflib.GLTF2.load_binary(str(out / "panels.glb")).meshes[0].extras["polypat"]
+    assert table["fields"]["panel_id"] == [str(i) for i in polypat.load(out / "panels.usda")
+                                           .face_data["polypat:panel_id"]]
+    assert sorted(table["fields"]["panel_id"]) == sorted(ids)
+    assert table["fields"]["type"] == [by_id[i]["type"] for i in table["fields"]["panel_id"]]
+    assert table["color_by"] == "tile-type"

@@ -63,13 +63,15 @@ def test_panels_read_back_with_rhino3dm(tmp_path):
 
 
 def test_fallbacks_colour_options_and_display_mesh(tmp_path):
-    """A plain mesh: IDs F0000.., layers by face degree; tile-type colours are the renderer's palette."""
+    """A plain mesh: the IDs polypat panels gives it, layers by face degree; tile-type colours are the
+    renderer's palette."""
     m = lattice.planar("quad", 3, 2)
     path = polypat.save(tmp_path / "plain.3dm", m, color_by="tile-type", surfaces=False, display_mesh=True)
     model, objs = objects(path)
     assert model.Settings.ModelUnitSystem.name == "None"  # no units recorded: Rhino's "no unit system"
     curves = [o for o in objs if isinstance(o[0], rhino3dm.PolylineCurve)]
-    assert [a.Name for _, a, _ in curves] == [f"F{i:04d}" for i in range(6)]
+    assert [a.Name for _, a, _ in curves] == list(polypat.panels(m, sheet=(9000, 9000)).ids)
+    assert [a.Name for _, a, _ in curves] == ["A1-01", "A1-02", "A1-03", "A2-01", "A2-02", "A2-03"]
     assert {layer for _, _, layer in curves} == {"quad"}
     assert all(tuple(a.ObjectColor[:3]) == tuple(category_colors([0])[0]) for _, a, _ in curves)
     meshes = [o for o in objs if isinstance(o[0], rhino3dm.Mesh)]

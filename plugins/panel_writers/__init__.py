@@ -1,4 +1,5 @@
-"""Built-in panel writers of ``polypat panels``: cutting sheets (DXF, SVG) and the schedule (CSV, JSON).
+"""Built-in panel writers of ``polypat panels``: cutting sheets (DXF, SVG), the schedule (CSV, JSON)
+and the panels as models (USD, Rhino .3dm, glTF .glb).
 
 Registered through the ``polypat`` entry-point group like a third-party panel writer.
 """
@@ -39,6 +40,18 @@ def _usd():
     return write_usd
 
 
+def _3dm():
+    from .models import write_3dm
+
+    return write_3dm
+
+
+def _glb():
+    from .models import write_glb
+
+    return write_glb
+
+
 @hookimpl
 def polypat_register_panel_writers():
     return [
@@ -52,4 +65,9 @@ def polypat_register_panel_writers():
                               "outlines and frames", factory=_json, extensions=(".json",)),
         PanelWriterDescriptor(name="usd", description="panels.usda: the mesh with the panel IDs and shape types "
                               "as uniform primvars", factory=_usd, extensions=(".usda",)),
+        PanelWriterDescriptor(name="3dm", description="panels.3dm (Rhino): closed polylines and planar surfaces on "
+                              "tile-type layers, the schedule's fields as user strings", factory=_3dm,
+                              extensions=(".3dm",)),
+        PanelWriterDescriptor(name="glb", description="panels.glb (glTF): coloured panels, edges, the IDs and the "
+                              "schedule's fields in extras", factory=_glb, extensions=(".glb",)),
     ]

@@ -19,23 +19,31 @@ def _fmt(v):
     return f"{v:.6g}" if isinstance(v, float) else v
 
 
-def write_csv(result, folder) -> list[Path]:
+def columns(result) -> dict[str, list]:
+    """The schedule as columns: header (lengths suffixed by the units, ``area_mm2``) -> one value per
+    panel; per-edge figures as ``;``-joined text in the panel's edge order. The CSV's columns and
+    the user strings / extras of the Rhino and glTF panels."""
     rows = result.schedule()
     fields = [f for f in _FIELDS if not rows or f in rows[0]]
-    path = Path(folder) / "schedule.csv"
     u = result.units
-    head = {"area": f"area_{u}2"}
+    plain = ("id", "tile_type", "type", "sides", "min_angle", "max_angle")
+    out: dict[str, list] = {}
+    for f in fields:
+        out[f"area_{u}2" if f == "area" else (f if f in plain else f"{f}_{u}")] = [r[f] for r in rows]
+    out[f"edge_lengths_{u}"] = [";".join(f"{x['length']:.6g}" for x in r["edges"]) for r in rows]
+    out["neighbors"] = [";".join(x["neighbor"] or "" for x in r["edges"]) for r in rows]
+    out["folds_deg"] = [";".join("" if x["fold"] is None else f"{x['fold']:.4f}" for x in r["edges"]) for r in rows]
+    return out
+
+
+def write_csv(result, folder) -> list[Path]:
+    cols = columns(result)
+    path = Path(folder) / "schedule.csv"
     with open(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
-        w.writerow([head.get(f, f if f in ("id", "tile_type", "type", "sides", "min_angle", "max_angle")
-                             else f"{f}_{u}") for f in fields]
-                   + [f"edge_lengths_{u}", "neighbors", "folds_deg"])
-        for r in rows:
-            e = r["edges"]
-            w.writerow([_fmt(r[f]) for f in fields]
-                       + [";".join(f"{x['length']:.6g}" for x in e),
-                          ";".join(x["neighbor"] or "" for x in e),
-                          ";".join("" if x["fold"] is None else f"{x['fold']:.4f}" for x in e)])
+        w.writerow(list(cols))
+        for row in zip(*cols.values()):
+            w.writerow([_fmt(v) for v in row])
     tpath = Path(folder) / "types.csv"
     with open(tpath, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)

@@ -17,6 +17,9 @@ the folder DIR:
   panels.json               the same, the summary, the sheet placements, outlines and frames
   sheet_NNN.dxf / .svg      cutting sheets: layer CUT (closed polylines), ID (text), SHEET (border)
   panels.usda               the mesh with the IDs (primvars:polypat:panelId) and shape types
+  panels.3dm                Rhino: closed polylines and planar surfaces, a layer per tile type,
+                            the schedule's fields as user strings, colours by --color-by
+  panels.glb                glTF: coloured panels and edges, IDs and fields in extras
 Lengths are given and reported in --units (model units come from the file's metersPerUnit;
 files without units are metres). Panels congruent within --tolerance (largest corner distance
 after the best rigid fit) are one distinct shape. DIR is written whole or not at all.
@@ -50,7 +53,13 @@ def register(subparsers) -> None:
                    help="refuse panels whose flattening error exceeds F (default 1 %% of the mean edge)")
     p.add_argument("--nesting", default="auto", choices=["auto", "rect", "shape"],
                    help="bounding rectangles (rect), true-shape shelves (shape) or the better of both (auto)")
-    p.add_argument("--format", metavar="F,..", help="only these panel writers (default all: dxf,svg,csv,json,usd)")
+    from ..io._panels import COLOR_BY
+
+    p.add_argument("--color-by", default="panel-type", choices=COLOR_BY, metavar="MODE",
+                   help="colours of panels.3dm and panels.glb: " + ", ".join(COLOR_BY)
+                        + " (default panel-type; closeness needs --reference)")
+    p.add_argument("--format", metavar="F,..",
+                   help="only these panel writers (default all installed: dxf,svg,csv,json,usd,3dm,glb)")
     add_name_option(p, "RESULT")
     add_up_axis_option(p)
     add_json_flag(p)
@@ -82,7 +91,8 @@ def run(args) -> int:
 
     with naming(args.result, about="not flat panels"):
         res = panels(mesh, reference, units=u, sheet=sheet, gap=gap, kerf=kerf, tolerance=tol,
-                     mirror=not args.no_mirror, max_flatness=flat, nesting=args.nesting, progress=progress)
+                     mirror=not args.no_mirror, max_flatness=flat, nesting=args.nesting,
+                     color_by=args.color_by, progress=progress)
     files = res.write(args.output, formats)
     if args.json:
         print_json({**res.summary, "types": [{k: v for k, v in t.items() if k != "members"} for t in res.type_table()],

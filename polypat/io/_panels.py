@@ -4,7 +4,8 @@ A panel is one face of the mesh. Its identity and fields come from the face attr
 ``polypat panels`` and the pattern operators fill, with fallbacks for a plain mesh:
 
 ``face_data["polypat:panel_id"]`` (str)
-    The panel's ID on site; fallback ``F0001`` .. (the face index, zero-padded).
+    The panel's ID on site; without it the ID ``polypat panels`` would give
+    (:func:`polypat.panels.mesh_panel_ids`, the same function).
 ``face_data["polypat:tile_type"]`` (str)
     The tile type; fallback the polygon name of the face degree (``"hexagon"``).
 ``face_data["polypat:panel_type"]`` (int)
@@ -17,39 +18,30 @@ import numpy as np
 
 from ..errors import FormatError
 from ..mesh import PolyMesh
-from ..provenance import POLYGON_NAMES, TILE_TYPE
+from ..panels import PANEL_ID, PANEL_TYPE  # one source of the keys and IDs: polypat.panels
+from ..provenance import TILE_TYPE
 from ._common import log
 
-__all__ = ["PANEL_ID", "PANEL_TYPE", "COLOR_BY", "panel_ids", "tile_types", "panel_fields", "panel_colors",
+__all__ = ["PANEL_ID", "PANEL_TYPE", "COLOR_BY", "panel_ids", "tile_types", "panel_fields", "with_extra_fields",
+           "panel_colors",
            "units_of", "panels_mesh"]
-
-PANEL_ID = "polypat:panel_id"
-PANEL_TYPE = "polypat:panel_type"
 
 #: the ``color_by=`` choices of the panel writers (the renderer's colourings plus the panel type)
 COLOR_BY = ("planarity", "closeness", "tile-type", "panel-type", "strips", "symmetry", "none")
 
 
 def panel_ids(mesh: PolyMesh) -> list[str]:
-    """Each face's panel ID: ``face_data["polypat:panel_id"]``, else ``F`` + the zero-padded face index."""
-    raw = mesh.face_data.get(PANEL_ID)
-    if raw is not None:
-        return [str(s) for s in np.asarray(raw).astype(str)]
-    width = max(4, len(str(max(mesh.n_faces - 1, 0))))
-    return [f"F{i:0{width}d}" for i in range(mesh.n_faces)]
+    """Each face's panel ID, the one ``polypat panels`` gives (:func:`polypat.panels.mesh_panel_ids`)."""
+    from ..panels import mesh_panel_ids
+
+    return [str(s) for s in mesh_panel_ids(mesh)[0]]
 
 
 def tile_types(mesh: PolyMesh) -> np.ndarray:
     """Each face's tile type (str array): ``face_data["polypat:tile_type"]``, else its polygon name."""
-    raw = mesh.face_data.get(TILE_TYPE)
-    if raw is not None:
-        text = np.asarray(raw).astype(str)
-        if np.all(text != ""):
-            return text
-    names = np.array([POLYGON_NAMES.get(int(k), f"{int(k)}-gon") for k in range(mesh.face_counts.max(initial=3) + 1)],
-                     dtype=object)
-    fallback = names[mesh.face_counts].astype(str)
-    return fallback if raw is None else np.where(text != "", text, fallback)
+    from ..panels import _tile_types
+
+    return _tile_types(mesh)
 
 
 def panel_fields(mesh: PolyMesh) -> dict[str, np.ndarray]:
@@ -79,6 +71,21 @@ def panel_fields(mesh: PolyMesh) -> dict[str, np.ndarray]:
         if key in (PANEL_ID, PANEL_TYPE, TILE_TYPE) or a.ndim != 1 or a.dtype.kind not in "biuf":
             continue
         out[key] = a
+    return out
+
+
+def with_extra_fields(fields: dict, extra: dict | None, n_faces: int, path) -> dict:
+    """``fields`` (:func:`panel_fields`) followed by ``extra`` (field name -> one value per panel, e.g.
+    the schedule's columns that ``polypat panels`` passes); an extra field of a name already there
+    replaces it."""
+    if not extra:
+        return fields
+    out = dict(fields)
+    for key, values in extra.items():
+        a = np.asarray(values)
+        if a.ndim != 1 or len(a) != n_faces:
+            raise FormatError(f"panel field {key!r} has {len(a)} values for {n_faces} panels", path=path)
+        out[str(key)] = a if a.dtype.kind in "biuf" else np.asarray([str(v) for v in values], dtype=object)
     return out
 
 

@@ -36,7 +36,7 @@ import numpy as np
 from ..errors import FormatError
 from ..mesh import PolyMesh
 from ._common import local_origin, to_y_up
-from ._panels import COLOR_BY, panel_colors, panel_fields, srgb_to_linear, units_of
+from ._panels import COLOR_BY, panel_colors, panel_fields, srgb_to_linear, units_of, with_extra_fields
 from .atomic import atomic_path
 
 __all__ = ["write_gltf", "EXTRAS_KEY"]
@@ -74,7 +74,7 @@ class _Buffer:
 
 
 def write_gltf(path, meshes, *, color_by: str = "planarity", reference=None, meters_per_unit: float | None = None,
-               edges: bool = True) -> None:
+               edges: bool = True, fields: dict | None = None) -> None:
     """Write ``meshes`` as glTF panels (``.glb`` binary, ``.gltf`` JSON with an embedded buffer), atomically.
 
     Parameters
@@ -89,6 +89,9 @@ def write_gltf(path, meshes, *, color_by: str = "planarity", reference=None, met
         The meshes' unit (default: their own ``metersPerUnit``, else metres).
     edges : bool
         Also write the edges as lines.
+    fields : dict, optional
+        More fields of one mesh's panels in its ``extras``: name -> one value per panel
+        (``polypat panels`` passes its schedule's columns).
     """
     import pygltflib  # lazy: 0.2 s of imports that only this writer needs
 
@@ -103,6 +106,8 @@ def write_gltf(path, meshes, *, color_by: str = "planarity", reference=None, met
         pygltflib.Material(name="panel edges", pbrMetallicRoughness=pygltflib.PbrMetallicRoughness(
             baseColorFactor=[*srgb_to_linear(_EDGE_RGB).tolist(), 1.0], metallicFactor=0.0, roughnessFactor=1.0)),
     ]
+    if fields and len(meshes) != 1:
+        raise FormatError("fields= are the panels of one mesh; got several", path=path)
     buf = _Buffer(gltf)
     roots = []
     for i, (mesh, factor) in enumerate(zip(meshes, factors)):
@@ -126,7 +131,8 @@ def write_gltf(path, meshes, *, color_by: str = "planarity", reference=None, met
             "units": "m",
             "triangle_start": np.concatenate([[0], np.cumsum(ntri)]).tolist(),
             "corner_start": mesh.face_offsets.tolist(),
-            "fields": {k: _json_column(v) for k, v in panel_fields(metres).items()},
+            "fields": {k: _json_column(v) for k, v in
+                       with_extra_fields(panel_fields(metres), fields, mesh.n_faces, path).items()},
         }
         prim = pygltflib.Primitive(
             attributes=pygltflib.Attributes(

@@ -31,7 +31,7 @@ from ..errors import FormatError
 from ..mesh import PolyMesh
 from ..render import category_colors
 from ._common import log
-from ._panels import COLOR_BY, panel_colors, panel_fields, panels_mesh, units_of
+from ._panels import COLOR_BY, panel_colors, panel_fields, panels_mesh, units_of, with_extra_fields
 from .atomic import atomic_path
 
 __all__ = ["formats", "read_3dm", "write_3dm", "rewrite_losses", "UNIT_SYSTEMS"]
@@ -66,7 +66,7 @@ def formats() -> list[FormatDescriptor]:
 
 # ------------------------------------------------------------------- write
 def write_3dm(path, meshes, *, color_by: str = "planarity", reference=None, meters_per_unit: float | None = None,
-              surfaces: bool = True, display_mesh: bool = False) -> None:
+              surfaces: bool = True, display_mesh: bool = False, fields: dict | None = None) -> None:
     """Write ``meshes`` as Rhino panels (see the module docstring), atomically.
 
     Parameters
@@ -83,6 +83,9 @@ def write_3dm(path, meshes, *, color_by: str = "planarity", reference=None, mete
         Also write each panel as a trimmed planar surface.
     display_mesh : bool
         Also write the triangulated, coloured panels as one mesh.
+    fields : dict, optional
+        More user strings of one mesh's panels: name -> one value per panel (``polypat panels``
+        passes its schedule's columns).
     """
     import rhino3dm  # lazy: a 10 MB extension module that only this format needs
 
@@ -94,11 +97,13 @@ def write_3dm(path, meshes, *, color_by: str = "planarity", reference=None, mete
     model.Settings.ModelUnitSystem = getattr(rhino3dm.UnitSystem, unit)
     model.ApplicationName = "polypat"
     layers = _Layers(model)
+    if fields and len(meshes) != 1:
+        raise FormatError("fields= are the panels of one mesh; got several", path=path)
     for mesh, factor in zip(meshes, factors):
         scaled = mesh.with_vertices(mesh.vertices * (factor * extra)) if factor * extra != 1.0 else mesh
         parent = layers.get(mesh.name or "mesh", None) if len(meshes) > 1 else None
         _write_panels(model, layers, scaled, parent, panel_colors(mesh, color_by, reference=reference, path=path),
-                      surfaces, display_mesh, path)
+                      surfaces, display_mesh, path, fields)
     with atomic_path(path) as tmp:
         if not model.Write(str(tmp), 8):
             raise FormatError("rhino3dm could not write the file", path=path)
@@ -135,12 +140,12 @@ class _Layers:
 
 
 def _write_panels(model, layers: _Layers, mesh: PolyMesh, parent, colors: np.ndarray, surfaces: bool,
-                  display_mesh: bool, path) -> None:
+                  display_mesh: bool, path, extra: dict | None = None) -> None:
     import rhino3dm
 
     from ..metrics import pca_planes
 
-    fields = panel_fields(mesh)
+    fields = with_extra_fields(panel_fields(mesh), extra, mesh.n_faces, path)
     texts = {k: _user_strings(v) for k, v in fields.items()}
     rgb = np.asarray(colors, dtype=np.int64).tolist()
     types = fields["tile_type"]
