@@ -152,6 +152,11 @@ class BatchResult:
         """Jobs run or reused (status ``"ok"`` / ``"skipped"``) whose optimizer did not converge."""
         return sum(_not_converged(r) for r in self.results)
 
+    @property
+    def n_failed_gate(self) -> int:
+        """Jobs run or reused whose result fails the config's ``[gate]`` (their status stays ``"ok"``)."""
+        return sum(_failed_gate(r) for r in self.results)
+
     def counts(self) -> dict[str, int]:
         """Jobs per outcome for summaries: ``ok`` (run, and converged or not optimized), ``not converged``
         (run, the optimizer did not converge; their status stays ``"ok"``), ``skipped`` (reused),
@@ -170,6 +175,8 @@ class BatchResult:
         for s, n in c.items():
             if n or s not in ("not converged", "not run"):
                 parts.append(f"{n} {s}" + (f" ({reused} not converged)" if s == "skipped" and reused else ""))
+        if self.n_failed_gate:
+            parts.append(f"{self.n_failed_gate} failed gate")
         return ", ".join(parts)
 
     def __getitem__(self, job_id: str) -> JobResult:
@@ -180,13 +187,24 @@ class BatchResult:
 
     def to_dict(self) -> dict:
         return {"out_dir": str(self.out_dir), "elapsed": round(self.elapsed, 3),
-                "counts": self.counts(), "not_converged": self.n_not_converged,
+                "counts": self.counts(), "not_converged": self.n_not_converged, "failed_gate": self.n_failed_gate,
                 "summary": {k: str(v) for k, v in self.summary.items()},
                 "jobs": [r.to_dict() for r in self.results]}
 
 
 def _not_converged(r: JobResult) -> bool:
     return r.ok and r.metrics.get("converged") is False
+
+
+def _failed_gate(r: JobResult) -> bool:
+    return r.ok and r.metrics.get("gate_passed") is False
+
+
+def _gate_text(r: JobResult) -> str:
+    """The summary's gate column: empty without a [gate], ``pass``, or ``failed gate (n panels)``."""
+    if "gate_passed" not in r.metrics:
+        return ""
+    return "pass" if r.metrics["gate_passed"] else f"failed gate ({r.metrics.get('gate_failing_panels', '?')} panels)"
 
 
 # --------------------------------------------------------------------------- expansion
@@ -311,6 +329,9 @@ def _execute(job_id: str, config: PipelineConfig, job_dir: str, params: dict, in
         if r.optimization is not None:  # planar to the tolerance (and fold-free), as the optimizer says
             result.metrics["converged"] = bool(r.optimization.converged)
             result.warnings = [str(w) for w in r.optimization.warnings]
+        if r.gate is not None:  # [gate]: the job ran; the summary marks it when the result fails the gate
+            result.metrics["gate_passed"] = bool(r.gate["passed"])
+            result.metrics["gate_failing_panels"] = int(r.gate["n_failing_panels"])
         result.outputs = {**{k: p.name for k, p in r.outputs.items()}, "thumbnail": THUMBNAIL}
     except PolypatError as exc:
         result.error = str(exc)
@@ -583,6 +604,7 @@ def _write_summary(res: BatchResult, jobs: list[Job]) -> dict[str, Path]:
                "pattern": r.params.get("pattern", cfg.section("pattern").get("name", "")),
                **{f"param:{k}": _param_text(r.params[k]) for k in param_keys if k in r.params},
                "converged": r.metrics.get("converged", ""),
+               **({"gate": _gate_text(r)} if any("gate_passed" in x.metrics for x in res.results) else {}),
                **{m: r.metrics.get(m, "") for m in SUMMARY_METRICS},
                "elapsed_s": r.elapsed, "error": r.error or "",
                "thumbnail": f"{r.id}/{r.outputs['thumbnail']}" if "thumbnail" in r.outputs else "",
@@ -616,7 +638,8 @@ def _html(rows: list[dict], columns: list[str], res: BatchResult) -> str:
             v = row.get(c, "")
             text = f"{v:.3g}" if isinstance(v, float) else str(v)
             cells.append(f'<td class="{esc(c.replace(":", "-"))}">{esc(text)}</td>')
-        body.append(f'<tr class="{esc(row["status"])}"><td>{thumb}</td>{"".join(cells)}</tr>')
+        cls = row["status"] + (" failed-gate" if str(row.get("gate", "")).startswith("failed") else "")
+        body.append(f'<tr class="{esc(cls)}"><td>{thumb}</td>{"".join(cells)}</tr>')
     counts = res.counts_line()
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>polypat batch</title>
@@ -624,7 +647,7 @@ def _html(rows: list[dict], columns: list[str], res: BatchResult) -> str:
 body {{ font-family: sans-serif; margin: 1.5em; }}
 table {{ border-collapse: collapse; }}
 td, th {{ border: 1px solid #ccc; padding: 4px 8px; text-align: left; vertical-align: middle; }}
-tr.failed td {{ background: #fde8e8; }}
+tr.failed td, tr.failed-gate td.gate {{ background: #fde8e8; }}
 tr.skipped td {{ color: #555; }}
 </style></head>
 <body><h1>polypat batch</h1>

@@ -336,6 +336,13 @@ def _validate(cfg: PipelineConfig, *, allow_sweep: bool, read_inputs: bool = Tru
             _check_terms(reg, opt["options"]["term_options"], "optimize.options.term_options", where)
     if "base" in inp:
         _api("generate", "pattern generation")
+    if "gate" in data:
+        from .gate import gate_from_config
+
+        try:
+            gate_from_config(data["gate"])
+        except ConfigError as exc:
+            raise ConfigError(str(exc), path=where) from None
     render = data.get("output", {}).get("render", {})
     if render.get("color") == "closeness" and "reference" not in inp:
         raise ConfigError("output.render.color = 'closeness' needs input.reference", path=where)
@@ -509,6 +516,9 @@ class RunResult:
         The optimizer's result (``OptimizeResult``), if it ran.
     elapsed : float
         Wall-clock seconds.
+    gate : dict or None
+        The ``[gate]`` check of the result (:meth:`polypat.gate.GateReport.to_dict`: ``passed``,
+        the failing panels by ID), when the config has that section.
     """
 
     name: str
@@ -518,11 +528,12 @@ class RunResult:
     report: dict = field(default_factory=dict)
     optimization: Any = None
     elapsed: float = 0.0
+    gate: dict | None = None
 
     def to_dict(self) -> dict:
         return {"name": self.name, "metrics": self.metrics,
                 "outputs": {k: str(v) for k, v in self.outputs.items()},
-                "elapsed": self.elapsed, "report": self.report}
+                "elapsed": self.elapsed, "report": self.report, "gate": self.gate}
 
 
 def _json_safe(obj):
@@ -640,6 +651,13 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
 
     metrics = _json_safe(compute(mesh, reference=reference).summary)
     done("metrics")
+    gate_report = None
+    if "gate" in cfg.data and cfg.section("gate").get("enabled", True):
+        stage("quality gate")
+        from .gate import check, gate_from_config
+
+        gate_report = _json_safe(check(mesh, reference, gate_from_config(cfg.section("gate"))).to_dict())
+        done("quality gate")
 
     report = {
         "name": cfg.name,
@@ -653,6 +671,7 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
         "metrics": metrics,
         "symmetry": symmetry_summary,
         "optimization": _optimization_summary(optimization),
+        "gate": gate_report,
         "provenance": provenance(),
         "outputs": {k: p.name for k, p in paths.items()},
     }
@@ -678,7 +697,7 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
         from .io.atomic import atomic_write_text
 
         atomic_write_text(paths["report"], json.dumps(_json_safe(report), indent=2) + "\n")
-    return RunResult(cfg.name, mesh, metrics, paths, report, optimization, elapsed)
+    return RunResult(cfg.name, mesh, metrics, paths, report, optimization, elapsed, gate_report)
 
 
 def _prim_name(name: str) -> str:

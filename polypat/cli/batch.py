@@ -22,7 +22,7 @@ A failing job does not stop the others. Each job
 writes OUT/<job>/ and OUT/<job>/job.json; re-running skips jobs that finished with the same
 config, input files and polypat and plugin versions, so an interrupted batch resumes. OUT/summary.csv, summary.json and
 index.html (with thumbnails) summarize all jobs. Exit code 1 if any job failed, else 4 with --strict if a job's
-optimizer did not converge."""
+optimizer did not converge or its result failed the config's [gate] (marked 'failed gate' in the summary)."""
 
 EPILOG = """\
 examples:
@@ -46,8 +46,8 @@ def register(subparsers) -> None:
     p.add_argument("--no-resume", action="store_true", help="re-run jobs even if an identical run finished")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.add_argument("--strict", action="store_true",
-                   help="exit with status 4 when a job's result (run or reused) did not converge and none failed, as "
-                        "'polypat optimize --strict'")
+                   help="exit with status 4 when a job's result (run or reused) did not converge or failed its "
+                        "config's [gate], and none failed, as 'polypat optimize --strict'")
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -80,4 +80,8 @@ def run(args) -> int:
         elif r.status == "ok":  # what 'polypat optimize' would have said (reused jobs: in their job.json)
             for w in r.warnings:
                 print(f"polypat: warning: job {r.id}: {w}", file=sys.stderr)
-    return 1 if res.n_failed else 4 if args.strict and res.n_not_converged else 0
+    for r in res.results:
+        if r.ok and r.metrics.get("gate_passed") is False:
+            print(f"polypat: job {r.id} failed the quality gate ([gate]): {r.metrics.get('gate_failing_panels')} "
+                  f"panel(s); see {r.id}/ its report's gate section", file=sys.stderr)
+    return 1 if res.n_failed else 4 if args.strict and (res.n_not_converged or res.n_failed_gate) else 0

@@ -36,7 +36,8 @@ def register(subparsers) -> None:
                    help="output folder (default: [output].dir, else <config folder>/<name>-out)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     p.add_argument("--strict", action="store_true",
-                   help="exit with status 4 when the optimization did not converge (outputs are still written)")
+                   help="exit with status 4 when the optimization did not converge or the result fails the "
+                        "config's [gate] (outputs are still written)")
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -54,9 +55,14 @@ def run(args) -> int:
         print_json(result.to_dict())
     else:
         m = result.metrics
-        parts = [f"planarity max {m.get('planarity_max', float('nan')):.2e}"]
+        mm = 1000.0 * float(m.get("meters_per_unit", 1.0))
+
+        def real(key):  # the figure in mm beside the mean-edge ratio
+            return f" ({m[key + '_model'] * mm:.3g} mm)" if m.get(key + "_model") is not None else ""
+
+        parts = [f"planarity max {m.get('planarity_max', float('nan')):.2e}{real('planarity_max')}"]
         if "closeness_max" in m:
-            parts.append(f"closeness max {m['closeness_max']:.2e}")
+            parts.append(f"closeness max {m['closeness_max']:.2e}{real('closeness_max')}")
         opt = result.report.get("optimization")
         if opt:
             parts.append(f"{opt.get('iterations')} iterations"
@@ -64,5 +70,22 @@ def run(args) -> int:
         print(f"{result.name}: {', '.join(parts)} ({result.elapsed:.1f} s)")
         for kind, path in result.outputs.items():
             print(f"wrote {kind}: {path}")
+    gate = result.gate
+    if gate is not None and not args.json:
+        print(_gate_line(gate))
     opt = result.report.get("optimization") or {}
-    return 4 if args.strict and opt and not opt.get("converged", True) else 0
+    if gate is not None and not gate["passed"] and opt.get("converged"):
+        print("polypat: warning: converged in mean edges, but the [gate] rejects the result", file=sys.stderr)
+    failed = (opt and not opt.get("converged", True)) or (gate is not None and not gate["passed"])
+    return 4 if args.strict and failed else 0
+
+
+def _gate_line(gate: dict) -> str:
+    """One line of a [gate] report dict: passed, or the failing panels by ID and by how much."""
+    if gate["passed"]:
+        return "gate passed"
+    worst = ", ".join(f"{f['panel']} {f['criterion']} {f['value']:.4g} (limit {f['limit']:.4g})"
+                      for f in gate["failures"][:5])
+    more = len(gate["failures"]) - 5
+    return (f"gate FAILED: {gate['n_failing_panels']} panel(s): {worst}"
+            + (f" ... and {more} more (report: gate.failures)" if more > 0 else ""))
