@@ -115,7 +115,7 @@ def test_optimize_strict_applies_the_gate(tmp_path, capsys):
     base = ["optimize", str(pat), "--reference", str(ref), "-o", str(out), "--iterations", "3", "-q",
             "--report", str(rep)]
     assert main(base + ["--strict"]) == 0
-    assert "gate passed" in capsys.readouterr().out
+    assert "): passed" in capsys.readouterr().out
     assert json.loads(rep.read_text())["gate"]["passed"] is True
     assert main(base + ["--strict", "--min-edge", "2m"]) == 4
     cap = capsys.readouterr()

@@ -23,18 +23,45 @@ def _text_height(pl, label: str) -> float:
 
 
 def write_dxf(result, folder) -> list[Path]:
+    """One DXF (R2010) per sheet, layers CUT, ID and SHEET, ``$INSUNITS`` the display units.
+
+    Every sheet file is the same document but for its entities: the document (header, layer
+    table, blocks, objects) is exported once as a template, and each sheet's entities, made by
+    ezdxf in that document (their handles below the template's ``$HANDSEED``), are exported
+    into its ENTITIES section. Saving a whole document costs about 20 ms whatever it holds, which for the 1,800
+    sheets of 10,000 panels was 45 s; the shared template makes a sheet cost its entities only.
+    """
+    import io
+
     import ezdxf
     from ezdxf.enums import TextEntityAlignment
+    from ezdxf.lldxf.tagwriter import TagWriter
+    from ezdxf.tools.handle import HandleGenerator
 
     ids = result.panels.ids
+    doc = ezdxf.new("R2010", setup=False)
+    doc.header["$INSUNITS"] = _INSUNITS.get(result.units, 0)
+    doc.layers.add("CUT", color=1)
+    doc.layers.add("ID", color=5)
+    doc.layers.add("SHEET", color=8)
+    msp = doc.modelspace()
+    # the template's $HANDSEED: past every handle the sheets' entities take (each sheet's start anew
+    # or, where ezdxf keeps counting, one after the other)
+    first = int(str(doc.entitydb.handles), 16)
+    n_entities = sum(2 * len(sheet.items) + 1 for sheet in result.sheets)
+    generator = doc.entitydb.handles
+    doc.entitydb.handles = HandleGenerator("%X" % (first + n_entities + 16))
+    buf = io.StringIO()
+    doc.write(buf)
+    template = buf.getvalue()
+    doc.entitydb.handles = generator
+    generator.reset("%X" % first)
+    marker = "ENTITIES\n"
+    head_end = template.index(marker, template.index("SECTION")) + len(marker)
+    tail_start = template.index("  0\nENDSEC\n", head_end)
+    head, tail = template[:head_end], template[tail_start:]
     out = []
     for sheet in result.sheets:
-        doc = ezdxf.new("R2010", setup=False)
-        doc.header["$INSUNITS"] = _INSUNITS.get(result.units, 0)
-        doc.layers.add("CUT", color=1)
-        doc.layers.add("ID", color=5)
-        doc.layers.add("SHEET", color=8)
-        msp = doc.modelspace()
         msp.add_lwpolyline([(0, 0), (sheet.width, 0), (sheet.width, sheet.height), (0, sheet.height)],
                            close=True, dxfattribs={"layer": "SHEET"})
         for pl in sheet.items:
@@ -42,8 +69,13 @@ def write_dxf(result, folder) -> list[Path]:
             msp.add_lwpolyline(pl.cut.tolist(), close=True, dxfattribs={"layer": "CUT"})
             msp.add_text(label, height=_text_height(pl, label), dxfattribs={"layer": "ID"}).set_placement(
                 tuple(pl.label), align=TextEntityAlignment.MIDDLE_CENTER)
+        body = io.StringIO()
+        writer = TagWriter(body, dxfversion=doc.dxfversion)
+        for entity in msp:
+            entity.export_dxf(writer)
+        msp.delete_all_entities()
         path = Path(folder) / f"sheet_{sheet.index + 1:03d}.dxf"
-        doc.saveas(path)
+        path.write_text(head + body.getvalue() + tail, encoding="utf-8")
         out.append(path)
     return out
 

@@ -22,8 +22,8 @@ limit off.
 EPILOG = """\
 examples:
   polypat check planar.usda --reference surface.obj
-  polypat check planar.usda --reference surface.obj --max-flatness 1mm --max-deviation 20mm \\
-      --min-edge 100mm --max-stretch 3 --convex --json"""
+  polypat check planar.usda --reference surface.obj --max-flatness 1mm --max-deviation 20mm --min-edge 100mm
+  polypat check planar.usda --reference surface.obj --max-stretch 4 --convex --json"""
 
 
 def add_gate_options(p: argparse.ArgumentParser, *, defaults: bool = True) -> None:

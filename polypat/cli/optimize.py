@@ -256,5 +256,7 @@ def run(args) -> int:
     else:
         print(res.message)
         print(format_summary(res.metrics.summary))
-        print(gate_rep.message(3))
+        # the verdict only: the failing panels are in the warning above (stderr) and the report
+        print(f"quality gate ({gate_rep.gate.describe()}): "
+              + ("passed" if gate_rep.passed else f"{len(gate_rep.failing_panels)} panel(s) fail"))
     return 4 if args.strict and not (res.converged and gate_rep.passed) else 0

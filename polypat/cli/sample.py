@@ -49,6 +49,21 @@ class Variant:
 
 
 @dataclass(frozen=True)
+class Fabrication:
+    """The end of a sample: one variant's result checked and turned into panels.
+
+    ``check`` and ``panels`` are the options of ``polypat check`` and ``polypat panels`` after the
+    result (the reference is added); ``measured`` what ``polypat panels`` printed on the coarse run
+    (shown in the README)."""
+
+    variant: str
+    check: tuple[str, ...] = ()
+    panels: tuple[str, ...] = ()
+    measured: str = ""
+    note: str = ""
+
+
+@dataclass(frozen=True)
 class Sample:
     title: str
     summary: str
@@ -58,6 +73,7 @@ class Sample:
     pending: str = ""
     iterations: tuple[int, int] = (40, 20)  # full, coarse
     figure: str = ""  # what the paper's figure shows
+    fabrication: Fabrication | None = None  # polypat check + polypat panels on one variant's result
     resolution: tuple[int, int] = (160, 64)
 
 
@@ -101,6 +117,17 @@ _488_NOTE = ("The quad base is the curvature-line lattice turned by 45 degrees (
              "edges instead of 0.01-0.06, 48 flipped faces on a 150-face knot base instead of "
              "none (before the optimizer's variable Eq. 9 fan centres every such run ended with "
              "flipped faces).")
+
+#: what ``polypat panels`` printed on the coarse fig17 3464_face result (2026-12-25)
+_FIG17_PANELS = """\
+1800 panels (3 tile types), 494 distinct shapes within 2 mm (mirror images the same)
+  T1      4 sides  x 2     e.g. A01-01
+  T2      4 sides  x 4     e.g. A01-10
+  T3      4 sides  x 4     e.g. A01-04
+  ... 491 more (types.csv)
+flattening error max 0.248 mm (2.57e-04 mean edges); mean edge 966.7 mm, shortest edge 446.4 mm
+distance to the reference: corners up to 8.9 mm (9.21e-03 mean edges), centres up to 141 mm
+146 sheets 6000 x 3210 mm, material use 56.1 % (true-shape shelves; bounding rectangles: 156 sheets)"""
 
 SAMPLES: dict[str, Sample] = {
     "fig01_knot_3464": Sample(
@@ -201,6 +228,18 @@ SAMPLES: dict[str, Sample] = {
             "488_face": Variant("quad", "4.8.8", "face", weights=_W5, symmetry_options=_NO_RING),
         },
         pending=_488_NOTE,
+        fabrication=Fabrication(
+            "3464_face",
+            panels=("--sheet", "6000x3210", "--tolerance", "2", "--kerf", "3"),
+            measured=_FIG17_PANELS,
+            note="Sheets of 6000 x 3210 mm (jumbo glass; the largest hexagons are 2.4 m across), "
+                 "congruence within 2 mm, a 3 mm kerf. A Dupin cyclide has few symmetries that map "
+                 "the pattern onto itself, so most panels come in ones, twos and fours. The check "
+                 "fails the 20 mm deviation limit: the corners are within 8.9 mm of the surface, but "
+                 "a planar panel 2 m across sags up to 141 mm at its centre away from this curved "
+                 "surface (the gate measures corners and centres), and 17 squares near the inner "
+                 "ring are stretched 3.0 - 3.6 : 1 (limit 3); `--max-deviation 150mm --max-stretch 4` "
+                 "passes it, smaller panels (a finer base) get closer."),
     ),
     "fig23_freeform_patterns": Sample(
         figure=("Figure 23 shows (3,4,6,4) face, (3,6,3,6) vertex and (4,6,12) face-symmetry patterns"
@@ -497,9 +536,37 @@ def readme(name: str, *, coarse: bool = False) -> str:
                   "The same metrics after `polypat sample` without `--coarse` (more faces and "
                   "iterations); 'ok' means the CI checks above would pass.", ""]
         lines += _measured_table(MEASURED_FULL[name], sample, ci=False)
+    if sample.fabrication is not None:
+        fab = sample.fabrication
+        lines += ["", "## Fabrication", "",
+                  f"The coarse `{fab.variant}` result checked in real units and turned into panels a "
+                  "fabricator can cut: flat outlines with IDs, the schedule (`schedule.csv`, "
+                  "`types.csv`, `panels.json`), nested cutting sheets (`sheet_NNN.dxf` / `.svg`) and "
+                  "the panels for Rhino and glTF viewers (`panels.3dm`, `panels.glb`; see "
+                  "docs/guide/panels.md):", "", "```sh", *fabrication_commands(name), "```", "",
+                  "`polypat panels` printed (coarse; the list of types shortened):", "", "```text",
+                  fab.measured, "```", "", "The first cutting sheet (layer CUT red, IDs to engrave):", "",
+                  f"![cutting sheet 1]({fab.variant}-panels/sheet_001.svg)"]
+        if fab.note:
+            lines += ["", fab.note]
     if sample.pending:
         lines += ["", "## Notes", "", sample.pending]
     return "\n".join(lines) + "\n"
+
+
+def fabrication_commands(name: str) -> list[str]:
+    """The README's ``polypat check`` and ``polypat panels`` command lines of sample ``name``."""
+    sample = _get(name)
+    fab = sample.fabrication
+    if fab is None:
+        return []
+    v = sample.variants[fab.variant]
+    refs, _ = file_names(sample)
+    ref = f"{name}/{refs[v.reference or sample.bases[v.base][0]]}"
+    result = f"{name}/out/{fab.variant}.usda"
+    return [" ".join(["polypat", "check", result, "--reference", ref, *fab.check]),
+            " ".join(["polypat", "panels", result, "-o", f"{name}/{fab.variant}-panels", "--reference", ref,
+                      *fab.panels])]
 
 
 def _measured_table(rows: dict, sample: Sample, ci: bool = True) -> list[str]:
