@@ -133,3 +133,36 @@ def test_quickstart_sample_is_quick(sample_dirs):
     _polypat("run", str(d / "3464_face.toml"), "-q", "-o", str(d / "quick"))
     assert time.perf_counter() - t0 < 30
     assert (d / "quick" / "3464_face.usda").is_file()
+
+
+def test_fig17_ends_with_check_and_panels(sample_dirs):
+    """The fig17 README's last commands, as written there (run from the folder above the sample):
+    polypat check fails the default gate as the README says, polypat panels writes the sheets and
+    the schedule whose figures the README shows."""
+    import csv
+    import shlex
+
+    from polypat.cli.sample import SAMPLES, fabrication_commands
+
+    name = "fig17_cyclide_patterns"
+    d = sample_dirs(name)
+    fab = SAMPLES[name].fabrication
+    if not (d / "out" / f"{fab.variant}.usda").is_file():
+        _polypat("run", str(d / f"{fab.variant}.toml"), "-q")
+    check, panels = (shlex.split(c)[1:] for c in fabrication_commands(name))
+    exe = shutil.which("polypat", path=os.path.dirname(sys.executable)) or shutil.which("polypat")
+    cmd = [exe] if exe else [sys.executable, "-m", "polypat"]
+    proc = subprocess.run(cmd + check + ["--json"], capture_output=True, text=True, timeout=300, cwd=d.parent)
+    assert proc.returncode == 1, proc.stderr[-2000:]
+    gate = json.loads(proc.stdout)
+    assert gate["counts"]["deviation"] > 0 and gate["figures"]["flatness_max_mm"] < 1.0
+    proc = subprocess.run(cmd + panels + ["--json"], capture_output=True, text=True, timeout=600, cwd=d.parent)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    s = json.loads(proc.stdout)
+    out = d / f"{fab.variant}-panels"
+    assert (out / "sheet_001.svg").is_file() and len(list(out.glob("sheet_*.dxf"))) == s["n_sheets"]
+    with open(out / "schedule.csv", newline="") as fh:
+        assert sum(1 for _ in csv.DictReader(fh)) == s["n_panels"]
+    # the README's figures (measured on this coarse run; the optimizer's result may move a little)
+    assert f"{s['n_panels']} panels (3 tile types)" in fab.measured
+    assert s["flatness_max"] < 1.0 and 0.4 < s["material_use"] < 0.8

@@ -93,6 +93,7 @@ def run(args) -> int:
         res = panels(mesh, reference, units=u, sheet=sheet, gap=gap, kerf=kerf, tolerance=tol,
                      mirror=not args.no_mirror, max_flatness=flat, nesting=args.nesting,
                      color_by=args.color_by, progress=progress)
+    progress(f"writing {args.output} ({', '.join(formats) if formats else 'every panel writer'})")
     files = res.write(args.output, formats)
     if args.json:
         print_json({**res.summary, "types": [{k: v for k, v in t.items() if k != "members"} for t in res.type_table()],
