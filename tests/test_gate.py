@@ -170,3 +170,26 @@ def test_config_gate_and_batch_marks_the_failing_job(tmp_path, capsys):
 def test_default_gate_is_the_documented_one():
     assert DEFAULT_GATE == Gate(max_flatness=1e-3, max_deviation=20e-3, min_edge=0.1, max_stretch=3.0)
     assert "flatness <= 1 mm" in DEFAULT_GATE.describe() and "edges >= 100 mm" in DEFAULT_GATE.describe()
+
+
+def test_reports_give_model_units_beside_mean_edges(tmp_path, capsys):
+    """metrics (and so optimize's summary and run's line) give planarity and closeness in mm too."""
+    from polypat.metrics import compute
+
+    m = _row([0.0, 1000.0, 2000.0], mpu=0.001)
+    m = m.with_vertices(m.vertices * [1, 1000, 1])
+    V = m.vertices.copy()
+    V[0, 2] += 8.0
+    bent = m.with_vertices(V)
+    ref = m.with_vertices(m.vertices + [0, 0, 5.0])
+    s = compute(bent, reference=ref).summary
+    assert s["meters_per_unit"] == 0.001
+    assert s["planarity_max_model"] == pytest.approx(s["planarity_max"] * s["mean_edge_length"], rel=1e-12)
+    assert s["planarity_max_model"] == pytest.approx(2.0, rel=1e-3)  # mm: the lifted corner's panel
+    assert s["closeness_max_model"] == pytest.approx(s["closeness_max"] * s["mean_edge_length"], rel=1e-12)
+    src, rsrc = save(tmp_path / "b.usda", bent), save(tmp_path / "r.usda", ref)
+    assert main(["metrics", str(src), "--reference", str(rsrc)]) == 0
+    out = capsys.readouterr().out
+    plan = next(line for line in out.splitlines() if line.startswith("planarity"))
+    assert "mean edges" in plan and f"= {s['planarity_max_model']:.4g} mm" in plan
+    assert "mm" in next(line for line in out.splitlines() if line.startswith("closeness"))
