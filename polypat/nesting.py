@@ -7,10 +7,12 @@ rectangle is axis-aligned:
     bounding-rectangle packing with rectpack (MaxRects, best short side fit, 90-degree turns),
     panels by decreasing area, one sheet after the other.
 ``shape``
-    true-shape shelves: panels by decreasing height fill shelves left to right, each slid left
-    until its outline touches its neighbours' (the exact horizontal contact distance between the
-    polygons), turned by 180 degrees where that slides it further (triangles and trapezoids
-    interlock).
+    true-shape shelves: panels by decreasing height go into the first shelf of any sheet with room
+    at its right end (first fit, so later, smaller panels fill the shelves and sheets the larger
+    ones left), each slid left until its outline touches its neighbours' (the exact horizontal
+    contact distance between the polygons), turned by 180 degrees where that slides it further
+    (triangles and trapezoids interlock); a new shelf goes on the first sheet with room below its
+    last one.
 
 ``auto`` runs both and keeps the one with fewer sheets (on a tie, the shorter last sheet's used
 height... the less material: the smaller used area of the last sheet). The cut paths keep ``gap``
@@ -74,7 +76,7 @@ def _slide(A: np.ndarray, B: np.ndarray) -> float:
     """How far polygon ``B`` can move in -x before touching polygon ``A`` (inf: it never does)."""
     best = np.inf
     for P, S, sign in ((B, A, 1.0), (A, B, -1.0)):
-        T = np.roll(S, -1, axis=0)
+        T = np.concatenate([S[1:], S[:1]])
         y0, y1 = S[:, 1], T[:, 1]
         dy = y1 - y0
         ok = np.abs(dy) > 1e-12
@@ -108,7 +110,7 @@ def _prepare(ps, order, scale, kerf, gap):
 
 def _label(P: np.ndarray) -> np.ndarray:
     x, y = P[:, 0], P[:, 1]
-    xn, yn = np.roll(x, -1), np.roll(y, -1)
+    xn, yn = np.concatenate([x[1:], x[:1]]), np.concatenate([y[1:], y[:1]])
     cr = x * yn - xn * y
     A = cr.sum() / 2
     if abs(A) < 1e-12:
@@ -174,51 +176,88 @@ def _nest_rect(items, sw, sh):
     return [sheets[k] for k in sorted(sheets)]
 
 
+def _turn_to_fit(it, sw: float, sh: float):
+    """``it`` turned by 90 degrees when it is taller or wider than a sheet (it fits turned: checked)."""
+    w, h = it["size"]
+    if h <= sh + 1e-9 and w <= sw + 1e-9:
+        return it
+    it = dict(it)
+    for key in ("outline", "cut", "pack"):
+        P = it[key]
+        it[key] = np.stack([h - P[:, 1], P[:, 0]], axis=1)
+    it["size"] = np.array([h, w])
+    it["angle"] = it["angle"] + math.pi / 2
+    return it
+
+
+def _slid(shelf, it, sw: float):
+    """Where ``it`` goes at the right end of ``shelf``: ``(x, turn, pack)`` slid left until it touches
+    the shelf's panels (turned by 180 degrees where that slides it further), None if it does not fit."""
+    w = it["size"][0]
+    placed = shelf["placed"]
+    start = placed[-1][1] if placed else 0.0
+    best = None
+    for turn in (0.0, math.pi):
+        pack = it["pack"] if not turn else it["size"] - it["pack"]
+        B = pack + np.array([start, shelf["y"]])
+        d = start  # to the sheet's left edge
+        for P, prefix in reversed(placed):
+            if prefix <= start - d:
+                break
+            d = min(d, _slide(P, B))
+        x = start - d
+        if best is None or x < best[0] - 1e-9:
+            best = (x, turn, pack)
+    return best if best[0] + w <= sw + 1e-9 else None
+
+
 def _nest_shape(items, sw, sh, progress=None):
+    """True-shape shelves, first fit over every sheet: panels by decreasing height go into the first
+    shelf (of any sheet) they fit at the right end of, slid left against its panels; else a new shelf
+    on the first sheet with room below its last one, else a new sheet."""
     order = sorted(range(len(items)), key=lambda i: (-items[i]["size"][1], -items[i]["size"][0]))
-    sheets: list[list] = [[]]
-    shelf_y, shelf_h = 0.0, 0.0
-    shelf: list[tuple[np.ndarray, float]] = []  # packing shapes placed in the shelf, with prefix max of max-x
+    sheets: list[list] = []
+    sheet_top = np.zeros(0)      # per sheet: the height its shelves take
+    shelves: list[dict] = []     # sheet, y, h, placed: packing shapes with the prefix max of their right ends
+    free = np.zeros(0)           # per shelf: width left at its right end (prefix max to the sheet's edge)
+    height = np.zeros(0)
     for n, i in enumerate(order):
-        it = items[i]
+        it = _turn_to_fit(items[i], sw, sh)
         w, h = it["size"]
-        if h > sh + 1e-9 or w > sw + 1e-9:  # taller or wider than a sheet: turned by 90 degrees
-            it = dict(it)
-            for key in ("outline", "cut", "pack"):
-                P = it[key]
-                it[key] = np.stack([h - P[:, 1], P[:, 0]], axis=1)
-            it["size"] = np.array([h, w])
-            it["angle"] = it["angle"] + math.pi / 2
-            w, h = it["size"]
-        best = None
-        for turn in (0.0, math.pi):
-            pack = it["pack"] if not turn else it["size"] - it["pack"]
-            start = (shelf[-1][1] if shelf else 0.0)
-            B = pack + np.array([start, shelf_y])
-            d = start  # to the sheet's left edge
-            for P, prefix in reversed(shelf):
-                if prefix <= start - d:
-                    break
-                d = min(d, _slide(P, B))
-            x = start - d
-            if best is None or x + w < best[0] + w - 1e-9:
-                best = (x, turn, pack)
-        x, turn, pack = best
-        if x + w > sw + 1e-9 or shelf_y + h > sh + 1e-9:
-            if x + w > sw + 1e-9:  # next shelf
-                shelf_y += shelf_h
-                shelf_h, shelf = 0.0, []
-                x, turn, pack = 0.0, 0.0, it["pack"]
-            if shelf_y + h > sh + 1e-9:  # next sheet
+        spot = None
+        # the first shelf with the panel's width left (it fits there, slid as far as it goes); else the
+        # newest shelf, where sliding into the last panel's concavity may make room (every old shelf
+        # tried so would make the scan quadratic: 10,000 panels took minutes)
+        fits = np.flatnonzero((free >= w - 1e-9) & (height >= h - 1e-9))
+        tries = [int(fits[0])] if len(fits) else []
+        if shelves and (not tries or tries[0] != len(shelves) - 1) and height[-1] >= h - 1e-9 \
+                and free[-1] >= 0.5 * w:
+            tries.append(len(shelves) - 1)
+        for k in tries:
+            got = _slid(shelves[k], it, sw)
+            if got is not None:
+                spot = (k, got)
+                break
+        if spot is None:
+            room = np.flatnonzero(sheet_top + h <= sh + 1e-9)
+            if len(room):
+                j = int(room[0])
+            else:
                 sheets.append([])
-                shelf_y, shelf_h, shelf = 0.0, 0.0, []
-                x, turn, pack = 0.0, 0.0, it["pack"]
-        shift = np.array([x, shelf_y])
+                sheet_top = np.append(sheet_top, 0.0)
+                j = len(sheets) - 1
+            shelves.append({"sheet": j, "y": sheet_top[j], "h": h, "placed": []})
+            sheet_top[j] += h
+            free, height = np.append(free, sw), np.append(height, h)
+            spot = (len(shelves) - 1, (0.0, 0.0, it["pack"]))
+        k, (x, turn, pack) = spot
+        shelf = shelves[k]
+        shift = np.array([x, shelf["y"]])
         placed = pack + shift
-        prefix = max(shelf[-1][1] if shelf else 0.0, float(placed[:, 0].max()))
-        shelf.append((placed, prefix))
-        shelf_h = max(shelf_h, h)
-        sheets[-1].append(_placement(it, turn, shift, it["size"]))
+        prefix = max(shelf["placed"][-1][1] if shelf["placed"] else 0.0, float(placed[:, 0].max()))
+        shelf["placed"].append((placed, prefix))
+        free[k] = sw - prefix
+        sheets[shelf["sheet"]].append(_placement(it, turn, shift, it["size"]))
         if progress is not None and n and n % 2000 == 0:
             progress(f"true-shape nesting: {n} of {len(items)} panels placed")
     return sheets

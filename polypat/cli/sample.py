@@ -127,7 +127,7 @@ _FIG17_PANELS = """\
   ... 491 more (types.csv)
 flattening error max 0.248 mm (2.57e-04 mean edges); mean edge 966.7 mm, shortest edge 446.4 mm
 distance to the reference: corners up to 8.9 mm (9.21e-03 mean edges), centres up to 141 mm
-146 sheets 6000 x 3210 mm, material use 56.1 % (true-shape shelves; bounding rectangles: 156 sheets)"""
+114 sheets 6000 x 3210 mm, material use 71.8 % (true-shape shelves; bounding rectangles: 156 sheets)"""
 
 SAMPLES: dict[str, Sample] = {
     "fig01_knot_3464": Sample(
