@@ -235,8 +235,51 @@ def test_writer_plugins_come_through_entry_points():
     from polypat import get_registry
 
     reg = get_registry()
-    assert {"dxf", "svg", "csv", "json", "usd"} <= set(reg.names("panel_writer"))
+    assert {"dxf", "svg", "csv", "json", "usd", "3dm", "glb"} <= set(reg.names("panel_writer"))
     assert reg.plugin_of("panel_writer", "dxf").name == "panel_writers"
+
+
+def test_a_third_party_panel_writer_runs_like_the_built_in_ones(flat3464, tmp_path, capsys):
+    """A plugin's writer (the hook polypat_register_panel_writers) gets the result and a folder; a
+    writer that fails leaves no output folder."""
+    from pathlib import Path
+
+    from polypat import get_registry, hookimpl
+    from polypat.descriptors import PanelWriterDescriptor
+    from polypat.registry import reset_registry
+
+    def write_ids(result, folder):
+        path = Path(folder) / "ids.txt"
+        path.write_text("\n".join(f"{i} {t}" for i, t in zip(result.ids, result.type_of)) + "\n")
+        return [path]
+
+    def broken(result, folder):
+        (Path(folder) / "half.txt").write_text("x")
+        raise RuntimeError("disk on fire")
+
+    class Plugin:
+        @hookimpl
+        def polypat_register_panel_writers(self):
+            return [PanelWriterDescriptor(name="ids", description="IDs and types", factory=lambda: write_ids,
+                                          extensions=(".txt",)),
+                    PanelWriterDescriptor(name="broken", description="fails", factory=lambda: broken)]
+
+    src = tmp_path / "p.usda"
+    save(src, flat3464)
+    reset_registry()
+    try:
+        get_registry().register(Plugin(), name="third")
+        out = tmp_path / "out"
+        assert main(["panels", str(src), "-o", str(out), "--format", "ids,csv"]) == 0
+        lines = (out / "ids.txt").read_text().split()
+        ids = [r.split(",")[0] for r in (out / "schedule.csv").read_text().splitlines()[1:]]
+        assert lines[0::2] == ids
+        assert main(["panels", str(src), "-o", str(tmp_path / "b"), "--format", "csv,broken"]) != 0
+        err = capsys.readouterr().err
+        assert "broken" in err and not (tmp_path / "b").exists()
+        assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+    finally:
+        reset_registry()
 
 
 # ------------------------------------------------------------------ CLI and bad input
