@@ -329,6 +329,8 @@ def _execute(job_id: str, config: PipelineConfig, job_dir: str, params: dict, in
         if r.optimization is not None:  # planar to the tolerance (and fold-free), as the optimizer says
             result.metrics["converged"] = bool(r.optimization.converged)
             result.warnings = [str(w) for w in r.optimization.warnings]
+        if r.report.get("gate_warning"):
+            result.warnings.append(str(r.report["gate_warning"]))
         if r.gate is not None:  # [gate]: the job ran; the summary marks it when the result fails the gate
             result.metrics["gate_passed"] = bool(r.gate["passed"])
             result.metrics["gate_failing_panels"] = int(r.gate["n_failing_panels"])

@@ -658,6 +658,14 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
 
         gate_report = _json_safe(check(mesh, reference, gate_from_config(cfg.section("gate"))).to_dict())
         done("quality gate")
+    converged_but = None  # a converged run that the default gate rejects says so (optimize does the same)
+    if optimization is not None and optimization.converged and gate_report is None:
+        from .gate import DEFAULT_GATE, check
+
+        default = check(mesh, reference, DEFAULT_GATE)
+        if not default.passed:
+            converged_but = ("converged in mean edges, but the default quality gate rejects the result: "
+                             + default.message(3))
 
     report = {
         "name": cfg.name,
@@ -672,6 +680,7 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
         "symmetry": symmetry_summary,
         "optimization": _optimization_summary(optimization),
         "gate": gate_report,
+        "gate_warning": converged_but,
         "provenance": provenance(),
         "outputs": {k: p.name for k, p in paths.items()},
     }

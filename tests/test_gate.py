@@ -193,3 +193,24 @@ def test_reports_give_model_units_beside_mean_edges(tmp_path, capsys):
     plan = next(line for line in out.splitlines() if line.startswith("planarity"))
     assert "mean edges" in plan and f"= {s['planarity_max_model']:.4g} mm" in plan
     assert "mm" in next(line for line in out.splitlines() if line.startswith("closeness"))
+
+
+def test_run_that_converged_but_fails_the_default_gate_says_so(tmp_path, capsys):
+    m = polypat.generate(lattice.planar("hex", 3, 3), "3.4.6.4")
+    small = m.with_vertices(m.vertices * 0.05)  # 50 mm edges: under the default 100 mm
+    save(tmp_path / "pattern.usda", small)
+    save(tmp_path / "ref.usda", small)
+    (tmp_path / "c.toml").write_text(textwrap.dedent("""\
+        [input]
+        pattern = "pattern.usda"
+        reference = "ref.usda"
+        [optimize]
+        iterations = 3
+        [output]
+        png = false
+        """))
+    assert main(["run", str(tmp_path / "c.toml"), "-o", str(tmp_path / "o"), "-q"]) == 0
+    err = capsys.readouterr().err
+    assert "converged in mean edges, but the default quality gate rejects the result" in err
+    report = json.loads((tmp_path / "o" / "c.report.json").read_text())
+    assert "shortest edge" in report["gate_warning"] and report["optimization"]["converged"] is True

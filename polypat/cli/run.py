@@ -49,6 +49,8 @@ def run(args) -> int:
     result = run_pipeline(args.config, args.output, progress=progress)
     for w in (result.report.get("optimization") or {}).get("warnings", []):  # as 'polypat optimize' prints them
         print(f"polypat: warning: {w}", file=sys.stderr)
+    if result.report.get("gate_warning"):
+        print(f"polypat: warning: {result.report['gate_warning']}", file=sys.stderr)
     if args.json:
         from . import print_json
 
