@@ -24,7 +24,7 @@ from polypat.io._common import to_y_up
 from polypat.io._panels import linear_to_srgb, panel_colors
 
 ROOT = Path(__file__).resolve().parents[1]
-#: where .ci/run installs the validator (npm package gltf-validator, a gitignored folder)
+#: where CI installs the validator (npm package gltf-validator, a gitignored folder)
 VALIDATOR_PREFIX = ROOT / ".ci" / "npm"
 VALIDATOR_VERSION = "2.0.0-dev.3.10"
 #: georeferenced millimetres: float32 metres there step by 0.5 mm
@@ -38,7 +38,7 @@ def validator():
     if node is None:
         pytest.skip("node is not installed: the Khronos glTF validator (npm package gltf-validator) runs on node")
     module = VALIDATOR_PREFIX / "node_modules" / "gltf-validator"
-    if not module.is_dir():  # .ci/run installs it; a developer's first run does it here
+    if not module.is_dir():  # CI installs it beforehand; a first run without it installs it here
         npm = shutil.which("npm")
         assert npm, "node is installed but npm is not: install gltf-validator into .ci/npm by hand"
         subprocess.run([npm, "install", "--silent", "--no-audit", "--no-fund", "--prefix", str(VALIDATOR_PREFIX),
