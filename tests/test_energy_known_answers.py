@@ -1,0 +1,311 @@
+"""Known residual values of every energy and regularizer term on hand-made configurations.
+
+The Jacobian checks in test_energies.py compare each term with its own finite differences, which a
+wrong residual passes; here each residual is compared with a value worked out by hand (closed
+form), for each face degree the term handles and for mixed-degree meshes.
+
+Lattices from :func:`polypat.lattice.planar` have unit edges and their vertex centroid at the
+origin, so the optimizer's normalized frame is the identity for them (checked below).
+"""
+
+import numpy as np
+import pytest
+
+from _surfaces import expand
+from polypat import PolyMesh, get_registry, lattice
+from polypat.optimize import Frame, Problem
+from polypat.reference import ReferenceSurface
+
+SQ3 = np.sqrt(3.0)
+
+
+def _problem(name, mesh, reference=None, *, smooth_normals=True, **opts):
+    frame = Frame.for_mesh(mesh)
+    ref = None
+    if reference is not None:
+        V, F = reference
+        ref = ReferenceSurface((frame.to_normalized(V), F), smooth_normals=smooth_normals)
+    p = Problem(mesh, ref, frame)
+    term = get_registry().get("energy", name).factory(p, **opts)
+    p.add_term(term, 1.0)
+    p.setup()
+    x = p.initial_x()
+    return p, term, x, frame
+
+
+def _set_vertices(p, x, V):
+    x[p.blocks["vertices"].slice] = np.asarray(V, float).ravel()
+
+
+def _plane(extent=10.0, z=0.0):
+    """A square z = const, two counter-clockwise triangles (normal +z)."""
+    e = extent
+    V = np.array([[-e, -e, z], [e, -e, z], [e, e, z], [-e, e, z]], float)
+    return V, np.array([[0, 1, 2], [0, 2, 3]])
+
+
+def _values(term, x):
+    return [np.asarray(v) for v in term.values(x)]
+
+
+def test_lattices_are_in_the_normalized_frame():
+    for kind in ("tri", "quad", "hex"):
+        m = lattice.planar(kind, 3, 3)
+        f = Frame.for_mesh(m)
+        assert f.scale == pytest.approx(1.0) and np.allclose(f.center, 0.0, atol=1e-12)
+
+
+# ---------------------------------------------------------------- planarity (Eq. 2)
+
+@pytest.mark.parametrize("kind", ["quad", "hex"])
+def test_planarity_planar_faces_give_zero_and_a_lifted_vertex_gives_h(kind):
+    mesh = lattice.planar(kind, 3, 3)
+    p, term, x, _ = _problem("planarity", mesh)
+    edges, unit = _values(term, x)
+    assert len(edges) == mesh.n_corners  # one row per halfedge of every face of degree >= 4
+    assert len(unit) == mesh.n_faces
+    assert np.abs(edges).max() == 0 and np.abs(unit).max() < 1e-15
+    # lift one interior vertex by h; the normals stay (0, 0, 1): (v_j - v_i) . n = z_j - z_i
+    h = 0.125
+    k = int(np.flatnonzero(~mesh.boundary_vertex_mask)[0])
+    V = mesh.vertices.copy()
+    V[k, 2] += h
+    _set_vertices(p, x, V)
+    edges, unit = _values(term, x)
+    o, t = mesh.halfedge_origin, mesh.halfedge_target
+    expect = np.where(t == k, h, 0.0) - np.where(o == k, h, 0.0)
+    assert np.allclose(edges, expect, atol=1e-15)
+    assert np.count_nonzero(edges) == np.count_nonzero((o == k) | (t == k)) >= 4
+    assert np.abs(unit).max() < 1e-15
+    # a normal of length 2: n . n - 1 = 3 in its face's row, 0 elsewhere
+    N = p.block_of(x, "normals")
+    N[0] *= 2.0
+    x[p.blocks["normals"].slice] = N.ravel()
+    unit = _values(term, x)[1]
+    assert unit[0] == pytest.approx(3.0) and np.abs(unit[1:]).max() < 1e-15
+
+
+def test_planarity_rows_on_a_mixed_degree_pattern_skip_only_triangles():
+    mesh = expand(lattice.planar("hex", 3, 3))  # hexagons, squares, triangles
+    deg = mesh.face_counts
+    assert {3, 4, 6} <= set(deg.tolist())
+    p, term, x, _ = _problem("planarity", mesh)
+    edges, unit = _values(term, x)
+    assert len(edges) == int(deg[deg >= 4].sum())
+    assert len(unit) == int(np.count_nonzero(deg >= 4))
+    assert np.abs(edges).max() < 1e-12
+    # move a vertex of a square (not of a hexagon) up by h: only its faces' rows change
+    sq = int(np.flatnonzero(deg == 4)[0])
+    k = int(mesh.faces[sq][0])
+    V = mesh.vertices.copy()
+    V[k, 2] += 0.2
+    _set_vertices(p, x, V)
+    edges = _values(term, x)[0]
+    sel = deg[mesh.corner_face] >= 4
+    o, t = mesh.halfedge_origin[sel], mesh.halfedge_target[sel]
+    expect = np.where(t == k, 0.2, 0.0) - np.where(o == k, 0.2, 0.0)
+    assert np.allclose(edges, expect, atol=1e-12) and np.count_nonzero(expect) >= 4
+
+
+# ---------------------------------------------------------------- closeness (Eq. 3)
+
+def test_closeness_is_the_height_above_a_plane():
+    mesh = lattice.planar("quad", 3, 3)
+    rng = np.random.default_rng(1)
+    d = rng.uniform(-0.2, 0.2, mesh.n_vertices)
+    lifted = mesh.with_vertices(mesh.vertices + np.c_[0 * d, 0 * d, d])
+    p, term, x, frame = _problem("closeness", lifted, _plane())
+    term.update(p, x)
+    (r,) = _values(term, x)
+    assert np.allclose(r, d / frame.scale, atol=1e-12)
+
+
+def test_closeness_beyond_the_reference_edge_is_the_distance_itself():
+    mesh = lattice.planar("quad", 2, 2)
+    # the plane covers x <= -0.5 only: vertices at x = 0.5 are 1 off its edge, 0.25 above it
+    V = np.array([[-5, -5, 0], [-0.5, -5, 0], [-0.5, 5, 0], [-5, 5, 0]], float)
+    ref = (V + [0, 0, 0], np.array([[0, 1, 2], [0, 2, 3]]))
+    lifted = mesh.with_vertices(mesh.vertices + [0, 0, 0.25])
+    p, term, x, frame = _problem("closeness", lifted, ref)
+    term.update(p, x)
+    (r,) = _values(term, x)
+    X = lifted.vertices
+    dx = np.maximum(X[:, 0] - (-0.5), 0.0)
+    # beyond the edge by more than tan(25 deg) * height: the distance; above the plane: the height
+    far = dx > np.tan(np.radians(25.0)) * 0.25
+    expect = np.where(far, np.hypot(dx, 0.25), 0.25) / frame.scale
+    assert far.any() and (~far).any()
+    assert np.allclose(r, expect, atol=1e-12)
+
+
+def _roof(a=0.4, extent=20.0):
+    """A convex gable z = -a |x| (ridge along y), two big rectangles of two triangles each."""
+    e = extent
+    V = np.array([[-e, -e, -a * e], [0, -e, 0], [0, e, 0], [-e, e, -a * e],
+                  [e, -e, -a * e], [e, e, -a * e]], float)
+    F = np.array([[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]])
+    return V, F
+
+
+def test_barycenter_closeness_on_a_mixed_degree_pattern_over_a_roof():
+    """Every vertex put at offset d along its roof side's normal: the barycenter of a face on one
+    side lies d above its own foot point (the roof is convex), whatever the face's degree."""
+    a, d = 0.4, 0.15
+    base = expand(lattice.planar("hex", 4, 3))
+    X = base.vertices.copy()
+    X[:, 0] += 0.37  # the ridge not on a symmetry line of the pattern
+    side = np.sign(X[:, 0])
+    n = np.c_[side * a, 0 * side, np.ones_like(side)] / np.sqrt(1 + a * a)  # outward normals
+    X[:, 2] = -a * np.abs(X[:, 0])
+    X = X + d * n
+    mesh = base.with_vertices(X)
+    p, term, x, frame = _problem("closeness-barycenter", mesh, _roof(a), smooth_normals=False)
+    term.update(p, x)
+    got = np.concatenate(_values(term, x))
+    # the term's rows: faces by degree, ascending, each degree's faces in mesh order
+    order = np.concatenate([np.flatnonzero(mesh.face_counts == k) for k in np.unique(mesh.face_counts)])
+    one_side = np.array([np.all(side[f] == side[f[0]]) for f in mesh.faces])[order]
+    assert one_side.sum() > 20 and len(np.unique(mesh.face_counts)) == 3
+    assert np.allclose(got[one_side], d / frame.scale, atol=1e-12)
+
+
+# ---------------------------------------------------------------- Eqs. 9-11
+
+def test_min_edge_residuals_are_squared_lengths_minus_the_bound():
+    mesh = lattice.planar("quad", 3, 3)
+    V = mesh.vertices.copy()
+    p, term, x, _ = _problem("min-edge", mesh, l_min=0.5)
+    (r,) = _values(term, x)
+    assert np.allclose(r, 1.0 - 0.25)
+    e = term.e
+    k = int(e[0, 1])
+    V2 = V.copy()
+    V2[k] = V[int(e[0, 0])] + 0.3 * (V[k] - V[int(e[0, 0])])  # that edge 0.3 long
+    _set_vertices(p, x, V2)
+    (r,) = _values(term, x)
+    L = np.linalg.norm(V2[e[:, 1]] - V2[e[:, 0]], axis=1)
+    assert L[0] == pytest.approx(0.3)
+    assert np.allclose(r, L ** 2 - 0.25)
+    # an input edge already below l_min keeps keep * its length: bound (0.95 * 0.3)^2
+    short = mesh.with_vertices(V2)
+    p, term, x, frame = _problem("min-edge", short, l_min=0.5, keep=0.95)
+    (r,) = _values(term, x)
+    L = np.linalg.norm(V2[term.e[:, 1]] - V2[term.e[:, 0]], axis=1) / frame.scale
+    bound = np.where(L < 0.5, 0.95 * L, 0.5)
+    assert term.n_relative == int(np.count_nonzero(L < 0.5)) >= 1
+    assert np.allclose(r, L ** 2 - bound ** 2)
+
+
+def test_edge_ratio_opposite_pairs_of_a_quad():
+    mesh = PolyMesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], [[0, 1, 2, 3]])
+    p, term, x, frame = _problem("edge-ratio", mesh, ratio=0.8)
+    assert frame.scale == pytest.approx(1.0)
+    (r,) = _values(term, x)
+    assert len(r) == 4  # two opposite pairs, both inequalities
+    assert np.allclose(r, 1 - 0.64)
+    # stretch the edge 1-2 (x = 1) to length 1.5: its pair with edge 3-0 gives 1.5^2 - 0.64 and
+    # 1 - 0.64 * 1.5^2 (the other pair unchanged)
+    V = frame.to_normalized(mesh.vertices)
+    V[2] = V[1] + 1.5 * (V[2] - V[1])
+    _set_vertices(p, x, V)
+    (r,) = _values(term, x)
+    assert sorted(np.round(r, 12)) == sorted(np.round([1.5 ** 2 - 0.64, 1 - 0.64 * 1.5 ** 2,
+                                                        _len2(V, 2, 3) - 0.64 * 1.0, 1.0 - 0.64 * _len2(V, 2, 3)], 12))
+
+
+def _len2(V, i, j):
+    return float(np.sum((V[j] - V[i]) ** 2))
+
+
+def test_edge_proportion_at_the_input_and_after_a_triangle_shrinks():
+    mesh = expand(lattice.planar("hex", 3, 3))
+    p, term, x, frame = _problem("edge-proportion", mesh, ratio=0.6)
+    (r,) = _values(term, x)
+    assert term.n_pairs > 0 and len(r) == 2 * term.n_pairs
+    # every edge of this (3,4,6,4) has one length l (normalized: 1/scale... all equal): each row is
+    # |b0|^2 |a|^2 - r^2 |a0|^2 |b|^2 = l^4 (1 - 0.36)
+    L = np.linalg.norm(np.diff(p.mesh.vertices[mesh.edges], axis=1)[:, 0], axis=1)
+    assert np.ptp(L) < 1e-12
+    assert np.allclose(r, L[0] ** 4 * (1 - 0.36))
+    # scale every vertex of the pattern by s about the origin: both sides scale by s^2
+    s = 1.3
+    _set_vertices(p, x, s * p.mesh.vertices)
+    (r,) = _values(term, x)
+    assert np.allclose(r, s * s * L[0] ** 4 * (1 - 0.36))
+
+
+@pytest.mark.parametrize("kind,value,margin", [("quad", 0.5, 0.1), ("hex", SQ3 / 2, 0.05), ("tri", SQ3 / 6, 0.1)])
+def test_self_intersection_corner_areas_of_regular_faces(kind, value, margin):
+    """Twice the corner-triangle area about the face center: unit square 1/2, unit hexagon
+    sqrt(3)/2, unit triangle sqrt(3)/6; minus the default margin (0.1; 0.05 from degree 5)."""
+    mesh = lattice.planar(kind, 2, 2)
+    p, term, x, _ = _problem("self-intersection", mesh)
+    term.update(p, x)
+    (r,) = _values(term, x)
+    assert len(r) == mesh.n_corners
+    assert np.allclose(r, value - margin)
+    # push one face's first corner across its center: that corner's value goes negative
+    V = mesh.vertices.copy()
+    f = mesh.faces[0]
+    c = V[f].mean(axis=0)
+    V[f[0]] = c + 0.5 * (c - V[f[0]])  # through the center, half as far on the other side
+    _set_vertices(p, x, V)
+    term.update(p, x)
+    (r,) = _values(term, x)
+    assert r.min() < -margin
+
+
+# ---------------------------------------------------------------- comparison regularizers
+
+def test_fairness_second_differences():
+    mesh = lattice.planar("quad", 3, 3)  # 4 interior vertices of valence 4, 2 polylines each
+    p, term, x, _ = _problem("fairness", mesh)
+    (r,) = _values(term, x)
+    assert len(r) == 3 * 2 * 4 and np.abs(r).max() < 1e-15
+    k = int(np.flatnonzero(~mesh.boundary_vertex_mask)[0])
+    V = mesh.vertices.copy()
+    V[k, 2] += 0.3
+    _set_vertices(p, x, V)
+    r = _values(term, x)[0].reshape(-1, 3)
+    T = term.T
+    expect = 0.3 * ((T[:, 0] == k) + (T[:, 2] == k) - 2.0 * (T[:, 1] == k))
+    assert np.allclose(r[:, 2], expect) and np.abs(r[:, :2]).max() < 1e-15
+    assert np.count_nonzero(T[:, 1] == k) == 2
+
+
+def test_laplacian_of_a_displaced_interior_vertex():
+    mesh = lattice.planar("quad", 3, 3)
+    p, term, x, _ = _problem("laplacian", mesh)
+    assert np.abs(np.concatenate(_values(term, x))).max() < 1e-15
+    inner = np.flatnonzero(~mesh.boundary_vertex_mask)
+    k = int(inner[0])
+    V = mesh.vertices.copy()
+    V[k, 2] += 0.4
+    _set_vertices(p, x, V)
+    (vs, nb), = term.by_degree
+    r = _values(term, x)[0].reshape(-1, 3)
+    expect = np.where(vs == k, 0.4, 0.0) - 0.4 / 4 * (nb == k).any(axis=1)
+    assert np.allclose(r[:, 2], expect) and np.abs(r[:, :2]).max() < 1e-15
+    assert np.count_nonzero(expect) == 3  # itself and its two interior neighbours
+
+
+def test_edge_length_angles_and_area_residuals():
+    mesh = PolyMesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], [[0, 1, 2, 3]])
+    s = 1.25
+    for name in ("edge-length", "angles", "area"):
+        p, term, x, frame = _problem(name, mesh)
+        assert np.abs(np.concatenate(_values(term, x))).max() < 1e-15, name
+        _set_vertices(p, x, s * p.mesh.vertices)  # a uniform scale about the centroid
+        r = np.concatenate(_values(term, x))
+        if name == "edge-length":  # (|e|^2 - 1) / 2 with |e| = s
+            assert np.allclose(r, (s * s - 1) / 2)
+        elif name == "angles":  # a scale keeps every angle
+            assert np.abs(r).max() < 1e-15
+        else:  # (|A| - A0) / sqrt(A0), A0 = 1
+            assert np.allclose(r, s * s - 1)
+    # shear the square into a rhombus of 60 degrees: cos(60) - cos(90) at two corners, -0.5 at two
+    p, term, x, _ = _problem("angles", mesh)
+    V = np.array([[0, 0, 0], [1, 0, 0], [1.5, SQ3 / 2, 0], [0.5, SQ3 / 2, 0]]) - [0.75, SQ3 / 4, 0]
+    _set_vertices(p, x, V)
+    (r,) = _values(term, x)
+    assert sorted(np.round(r, 12)) == [-0.5, -0.5, 0.5, 0.5]
