@@ -85,6 +85,7 @@ __all__ = [
     "surface",
     "list_surfaces",
     "make_base",
+    "view",
 ]
 
 # Public functions that live in heavier modules are imported on first use.
@@ -100,6 +101,7 @@ _LAZY = {
     "surface": "polypat.surfaces:get",
     "list_surfaces": "polypat.surfaces:list_surfaces",
     "make_base": "polypat.basemesh:make_base",
+    "view": "polypat.viewer:view",
 }
 
 

@@ -550,7 +550,7 @@ def _output_paths(cfg: PipelineConfig, out: Path) -> dict[str, Path]:
     return paths
 
 
-def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
+def run(config, out_dir=None, *, progress: Progress | None = None, observer=None) -> RunResult:
     """Run one pipeline from a TOML config (or a dict / :class:`PipelineConfig`).
 
     Parameters
@@ -561,6 +561,10 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
         ``<config folder>/<name>-out``.
     progress : callable, optional
         Called with a short message at the start of every stage.
+    observer : object, optional
+        Follows the optimization: ``start(mesh, reference)`` before it, ``callback(info)`` after
+        every iteration, ``finish(result)`` and ``close()`` after it (e.g.
+        :class:`polypat.viewer.live.Watch`, the live viewer of ``polypat run --watch``).
 
     Returns
     -------
@@ -631,7 +635,7 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
         # errors about the reference name it; the others (a term option, a solver option, a
         # tolerance...) name the config and its section
         with naming(cfg.source, section="optimize"), _naming_reference(cfg):
-            optimization = _optimize(mesh, reference, cfg, extra_terms, progress)
+            optimization = _optimize(mesh, reference, cfg, extra_terms, progress, observer)
         mesh = optimization.mesh
         done("optimize")
 
@@ -723,13 +727,19 @@ def _configure_symmetry(mesh: PolyMesh, cfg: PipelineConfig, reference):
     return config.attach(mesh), config.energy_terms(), _json_safe(config.summary())
 
 
-def _optimize(mesh: PolyMesh, reference, cfg: PipelineConfig, extra_terms=(), progress=None):
+def _optimize(mesh: PolyMesh, reference, cfg: PipelineConfig, extra_terms=(), progress=None, observer=None):
     opt = cfg.section("optimize")
     kwargs = dict(opt.get("options", {}))
-    if progress is not None:  # per-iteration life signs on long runs (quiet: progress is None)
+    if progress is not None or observer is not None:  # per-iteration life signs (quiet: progress is None)
         from .optimize import progress_line
 
-        kwargs["callback"] = lambda entry: progress(f"optimize {progress_line(entry)}")
+        def callback(entry):
+            if progress is not None:
+                progress(f"optimize {progress_line(entry)}")
+            if observer is not None:
+                observer.callback(entry)
+
+        kwargs["callback"] = callback
     for key in ("iterations", "weights", "solver"):
         if key in opt:
             kwargs[key] = opt[key]
@@ -740,7 +750,15 @@ def _optimize(mesh: PolyMesh, reference, cfg: PipelineConfig, extra_terms=(), pr
         if isinstance(terms, dict):  # {name: options}: keep the options
             terms = list(terms.items())
         kwargs["terms"] = [t if isinstance(t, (tuple, list)) else (t, {}) for t in terms] + list(extra_terms)
-    return _api("optimize", "the optimizer")(mesh, reference, **kwargs)
+    if observer is None:
+        return _api("optimize", "the optimizer")(mesh, reference, **kwargs)
+    observer.start(mesh, reference)
+    try:
+        result = _api("optimize", "the optimizer")(mesh, reference, **kwargs)
+        observer.finish(result)
+        return result
+    finally:
+        observer.close()
 
 
 def _optimization_summary(result) -> dict | None:

@@ -571,7 +571,8 @@ class GuidedProjection:
             if verbose:
                 log.info("iteration %d: energy %.4e, max planarity %.3e, step %.2e, mu %.1e",
                          accepted, E1, pmax, step, mu)
-            if callback is not None and callback(entry):
+            # the callback also gets this iterate's vertices (user frame), which the history does not keep
+            if callback is not None and callback({**entry, "vertices": problem.user_vertices(x)}):
                 message = "stopped by the callback"
                 break
             drift = float(np.abs(V - V0).max(initial=0.0))

@@ -40,6 +40,7 @@ COMMANDS = [
     "optimize",
     "plugins",
     "render",
+    "view",
     "run",
     "batch",
     "sample",

@@ -139,8 +139,30 @@ def register(subparsers) -> None:
     p.add_argument("--strict", action="store_true",
                    help="exit with status 4 when the run did not converge (outputs are still written); "
                         "for scripts that stop on a bad result")
+    add_watch_options(p)
     add_json_flag(p)
     p.set_defaults(func=run)
+
+
+def add_watch_options(p) -> None:
+    """``--watch``, ``--watch-port``, ``--watch-wait``: the live viewer of a run (optimize, run)."""
+    p.add_argument("--watch", action="store_true",
+                   help="serve the viewer on a loopback port while optimizing (the URL goes to stderr): the "
+                        "page shows every iterate as it arrives and keeps the result after the run")
+    p.add_argument("--watch-port", type=int, default=0, metavar="PORT",
+                   help="port of --watch (default 0: a free one)")
+    p.add_argument("--watch-wait", type=float, default=0.0, metavar="S",
+                   help="with --watch: wait up to S seconds for a page to connect before optimizing (default 0)")
+
+
+def watching(args):
+    """The :class:`~polypat.viewer.live.Watch` of ``--watch`` (it prints its URL), or None."""
+    if not getattr(args, "watch", False):
+        return None
+    from ..viewer.live import Watch
+
+    return Watch(port=args.watch_port, wait=args.watch_wait,
+                 announce=lambda url: print(f"polypat: watch the optimization at {url}", file=sys.stderr, flush=True))
 
 
 def _symmetry_terms(mesh, kind: str, *, euclidean: bool = False, strips: str = "none", reference=None,
@@ -210,14 +232,26 @@ def run(args) -> int:
                              anchor=args.anchor, pattern=args.pattern)
     terms += [(name, {}) for name in args.regularizer]
 
+    live = watching(args)
+    if live is not None:
+        live.start(mesh, reference)
+
     def progress(e):
         if not args.quiet:
             print(progress_line(e), file=sys.stderr, flush=True)
+        if live is not None:
+            live.callback(e)
 
-    with naming(args.reference, "reference surface"):  # the pattern and the reference do not fit
-        res = optimize(mesh, reference, weights=args.weight, iterations=args.iterations, tolerance=args.tolerance,
-                       terms=terms, boundary=args.boundary,
-                       solver=args.solver, solver_options=solver_options(args), callback=progress)
+    try:
+        with naming(args.reference, "reference surface"):  # the pattern and the reference do not fit
+            res = optimize(mesh, reference, weights=args.weight, iterations=args.iterations, tolerance=args.tolerance,
+                           terms=terms, boundary=args.boundary,
+                           solver=args.solver, solver_options=solver_options(args), callback=progress)
+        if live is not None:
+            live.finish(res)
+    finally:
+        if live is not None:
+            live.close()
     out = res.mesh
     if "usd" in out_fmt.name.lower():
         out.face_data["displayColor"] = heat_map(res.metrics.planarity)

@@ -37,6 +37,9 @@ def register(subparsers) -> None:
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     p.add_argument("--strict", action="store_true",
                    help="exit with status 4 when the optimization did not converge (outputs are still written)")
+    from .optimize import add_watch_options
+
+    add_watch_options(p)
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -44,8 +47,10 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from ..pipeline import main_progress, run as run_pipeline
 
+    from .optimize import watching
+
     progress = None if args.quiet else main_progress()
-    result = run_pipeline(args.config, args.output, progress=progress)
+    result = run_pipeline(args.config, args.output, progress=progress, observer=watching(args))
     for w in (result.report.get("optimization") or {}).get("warnings", []):  # as 'polypat optimize' prints them
         print(f"polypat: warning: {w}", file=sys.stderr)
     if args.json:

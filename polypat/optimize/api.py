@@ -208,8 +208,8 @@ def optimize(
     beta : float, default 1e-6
         Damping weight of Eq. 4 (>= 0).
     callback : callable, optional
-        ``callback(info) -> bool | None`` after each iteration with the history entry;
-        returning True stops the run.
+        ``callback(info) -> bool | None`` after each iteration with the history entry and
+        ``info["vertices"]``, the iterate's (n, 3) vertex positions; returning True stops the run.
     verbose : bool
         Log per-iteration progress (logging, INFO).
 
