@@ -586,7 +586,8 @@ def _write_summary(res: BatchResult, jobs: list[Job]) -> dict[str, Path]:
                **{m: r.metrics.get(m, "") for m in SUMMARY_METRICS},
                "elapsed_s": r.elapsed, "error": r.error or "",
                "thumbnail": f"{r.id}/{r.outputs['thumbnail']}" if "thumbnail" in r.outputs else "",
-               "picture": f"{r.id}/{r.outputs.get('png', r.outputs.get('thumbnail', ''))}"}
+               "picture": f"{r.id}/{r.outputs.get('png', r.outputs.get('thumbnail', ''))}",
+               "viewer": f"{r.id}/{r.outputs['view']}" if "view" in r.outputs else ""}
         rows.append(row)
     columns = list(dict.fromkeys(k for row in rows for k in row))
     buf = io.StringIO()
@@ -604,13 +605,18 @@ def _write_summary(res: BatchResult, jobs: list[Job]) -> dict[str, Path]:
 
 def _html(rows: list[dict], columns: list[str], res: BatchResult) -> str:
     esc = html.escape
-    shown = [c for c in columns if c not in ("thumbnail", "picture", "config")]
+    shown = [c for c in columns if c not in ("thumbnail", "picture", "config", "viewer")]
     head = "".join(f"<th>{esc(c.removeprefix('param:'))}</th>" for c in ["picture", *shown])
     body = []
     for row in rows:
-        thumb = (f'<a href="{esc(row["picture"])}"><img src="{esc(row["thumbnail"])}" '
+        # the thumbnail opens the job's 3D viewer where it has one, else the full-size picture
+        target = row.get("viewer") or row["picture"]
+        thumb = (f'<a href="{esc(target)}"><img src="{esc(row["thumbnail"])}" '
                  f'alt="{esc(row["job"])}" width="{THUMBNAIL_SIZE[0]}" height="{THUMBNAIL_SIZE[1]}"></a>'
                  if row["thumbnail"] else "")
+        if row.get("viewer"):
+            thumb += f'<br><a class="viewer" href="{esc(row["viewer"])}">open in 3D</a>'
+
         cells = []
         for c in shown:
             v = row.get(c, "")

@@ -69,8 +69,8 @@ DEPENDENCIES = ("numpy", "scipy", "usd-core", "trimesh", "pluggy", "embreex", "l
                 "jsonschema")
 
 #: [output] file kinds -> default file name suffix
-OUTPUT_KINDS = {"usd": ".usda", "obj": ".obj", "png": ".png", "report": ".report.json"}
-_DEFAULT_OUTPUTS = {"usd": True, "obj": False, "png": True, "report": True}
+OUTPUT_KINDS = {"usd": ".usda", "obj": ".obj", "png": ".png", "view": ".view.html", "report": ".report.json"}
+_DEFAULT_OUTPUTS = {"usd": True, "obj": False, "png": True, "view": True, "report": True}
 
 Progress = Callable[[str], None]
 
@@ -353,7 +353,7 @@ def _check_format(path: Path, mode: str, key: str, where) -> None:
 
 #: [output] kind -> the endings its file name may have (usd/obj: any format of that family)
 _OUTPUT_ENDINGS = {"usd": (".usda", ".usdc", ".usd"), "obj": (".obj",), "png": (".png",),
-                   "report": (".json",)}
+                   "view": (".html",), "report": (".json",)}
 
 
 def _check_output_name(kind: str, name: str, where) -> None:
@@ -675,6 +675,11 @@ def run(config, out_dir=None, *, progress: Progress | None = None, observer=None
         stage("render")
         _render(mesh, paths["png"], cfg, reference)
         done("render")
+    if "view" in paths:
+        stage("write viewer")
+        if not _view(mesh, paths["view"], cfg, reference, report):
+            del paths["view"]
+        done("write viewer")
     elapsed = time.perf_counter() - t0
     report["timings"] = timings
     report["elapsed"] = round(elapsed, 4)
@@ -779,6 +784,19 @@ def _render(mesh: PolyMesh, path: Path, cfg: PipelineConfig, reference) -> None:
     color = r.get("color", "planarity")
     render(mesh, path, color=color, view=r.get("view", "iso"), size=tuple(r.get("size", (800, 600))),
            reference=reference if color == "closeness" else None, title=cfg.name, up=r.get("up", "z"))
+
+
+def _view(mesh: PolyMesh, path: Path, cfg: PipelineConfig, reference, report: dict) -> bool:
+    """Write the job's viewer page; False (and a note in the report) for a mesh over its face limit."""
+    from .viewer import MAX_FACES, view
+
+    if mesh.n_faces > MAX_FACES:
+        report.setdefault("warnings", []).append(
+            f"no viewer page: {mesh.n_faces:,} faces is more than its limit of {MAX_FACES:,}")
+        report["outputs"].pop("view", None)
+        return False
+    view(mesh, path, reference=reference, title=cfg.name)
+    return True
 
 
 def main_progress(prefix: str = "polypat") -> Progress:

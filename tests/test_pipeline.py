@@ -149,7 +149,7 @@ def test_run_writes_outputs_with_provenance(inputs, tmp_path, monkeypatch):
     messages = []
     res = run(cfg, progress=messages.append)
     out = inputs / "job-out"
-    assert set(res.outputs) == {"usd", "obj", "png", "report"}
+    assert set(res.outputs) == {"usd", "obj", "png", "view", "report"}
     for p in res.outputs.values():
         assert p.parent == out and p.exists()
     assert messages[0] == "load inputs" and "render" in messages
@@ -181,7 +181,7 @@ def test_run_from_dict_and_out_dir(inputs, tmp_path):
     import tomllib
 
     data = tomllib.loads(GOOD)
-    data["output"] = {"usd": False, "report": "r.json", "png": False, "name": "x"}
+    data["output"] = {"usd": False, "report": "r.json", "png": False, "view": False, "name": "x"}
     res = run(load_config(data, base_dir=inputs), tmp_path / "elsewhere")
     assert set(res.outputs) == {"report"}
     assert res.outputs["report"] == tmp_path / "elsewhere" / "r.json"

@@ -277,3 +277,31 @@ def test_watch_on_a_busy_port_is_a_one_line_error(slow_run, tmp_path):
     assert proc.returncode == 2
     err = proc.stderr.strip().splitlines()
     assert err[-1].startswith("polypat: error: ") and "port is in use" in err[-1] and "Traceback" not in proc.stderr
+
+
+def test_batch_page_rows_open_each_jobs_viewer(browser, tmp_path):
+    """Each job of a batch writes its viewer page; the summary's rows link it; the page shows that
+    job's mesh."""
+    from polypat.batch import batch
+
+    height = lambda x, y: 0.04 * (x**2 - y**2)  # noqa: E731
+    save(tmp_path / "base.usda", lattice.lift(lattice.planar("hex", 3, 2), height))
+    save(tmp_path / "reference.obj", lattice.lift(lattice.planar("tri", 12, 10, edge_length=0.7), height))
+    (tmp_path / "sweep.toml").write_text(
+        '[input]\nbase = "base.usda"\nreference = "reference.obj"\n[pattern]\nname = "3.6.3.6"\n'
+        '[optimize]\niterations = 2\n[output]\nusd = true\npng = true\nreport = true\n'
+        '[sweep]\npattern = ["3.6.3.6", "4.6.12"]\n')
+    res = batch(tmp_path / "sweep.toml", tmp_path / "out", progress=False)
+    assert res.count("ok") == 2
+    index = (tmp_path / "out" / "index.html").read_text()
+    links = re.findall(r'<a class="viewer" href="([^"]+)">open in 3D</a>', index)
+    assert len(links) == 2
+    for r, link in zip(res.results, links):
+        page_file = tmp_path / "out" / link
+        assert page_file.is_file() and link.startswith(f"{r.id}/")
+        mesh = polypat.load(tmp_path / "out" / r.id / r.outputs["usd"])
+        pg = Page(browser, page_file.as_uri()).ready()
+        assert pg.js("window.polypat.stats.panels") == mesh.n_faces
+        assert "deviation" in pg.js("window.polypat.modes")  # the job's reference came along
+        assert pg.errors == []
+    assert all(r.outputs["view"].endswith(".view.html") for r in res.results)

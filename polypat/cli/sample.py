@@ -479,7 +479,9 @@ def readme(name: str, *, coarse: bool = False) -> str:
         w += "".join(f"; {k} {_toml_value(x)}" for k, x in v.options.items())
         base = bases[v.base] + (f" on {refs[v.reference]}" if v.reference else "")
         lines.append(f"| `{stem}.toml` | {base} | {v.pattern} | {sym} | {v.strips or '-'} | {w} |")
-    lines += ["", "Each run writes `out/<variant>.usda`, a PNG render and a JSON report. Planarity "
+    lines += ["", "Each run writes `out/<variant>.usda`, a PNG render, a 3D viewer page "
+              f"(`out/{first}.view.html`: open it in a browser, no network needed, to turn the result "
+              "around and colour it by planarity, deviation, symmetry or tile type) and a JSON report. Planarity "
               "< 1e-2 (max vertex distance to the face's PCA plane / mean edge) is the paper's "
               "tolerance."]
     if name in MEASURED:

@@ -182,7 +182,9 @@ def _fmt(x: float) -> str:
         return "-"
     if x == 0:
         return "0"
-    return f"{x:.3g}" if 1e-2 <= abs(x) < 1e4 else f"{x:.2e}"
+    if 1e3 <= abs(x) < 1e7:
+        return f"{x:,.0f}"  # 12,400 mm
+    return f"{x:.3g}" if 1e-2 <= abs(x) < 1e3 else f"{x:.2e}"
 
 
 def _fields(mesh: PolyMesh, buf: _Buffers, unit: str, factor: float, closeness) -> list[dict]:

@@ -109,14 +109,24 @@ class LiveViewer:
         from ..metrics import planarity
         from ..render import face_colors
 
+        from ..render import PLANARITY_TOLERANCE
+
         V = np.asarray(vertices, dtype=np.float64)
         buf = _Buffers()
         buf.add("positions", V - self._offset, "f32")
-        colors, _ = face_colors(self.mesh.with_vertices(V), values=planarity(self.mesh.with_vertices(V)),
-                                vmin=self._vrange["vmin"], vmax=self._vrange["vmax"])
+        mesh = self.mesh.with_vertices(V)
+        values = planarity(mesh)
+        # iterates share the first page's scale (the pattern darkens as it settles); the result gets
+        # its own, so that the page left after the run shows where its remaining hot panels are
+        lo, hi = self._vrange["vmin"], self._vrange["vmax"]
+        if final:
+            finite = values[np.isfinite(values)]
+            hi = max(float(finite.max()) if finite.size else 0.0, PLANARITY_TOLERANCE)
+        colors, _ = face_colors(mesh, values=values, vmin=lo, vmax=hi)
         buf.add("color_planarity", colors, "u8")
         msg = {"iteration": int(iteration), "planarity_max": float(planarity_max), "final": bool(final),
-               "message": message, "buffers": buf.spec, "data": base64.b64encode(b"".join(buf.parts)).decode()}
+               "message": message, "planarity_range": [lo, hi], "buffers": buf.spec,
+               "data": base64.b64encode(b"".join(buf.parts)).decode()}
         return b"data: " + json.dumps(msg, allow_nan=False).encode() + b"\n\n"
 
     def publish(self, vertices, *, iteration: int, planarity_max: float) -> None:

@@ -9,13 +9,18 @@
   const $ = (id) => document.getElementById(id);
   const head = JSON.parse($("polypat-data").textContent);
 
+  const phases = {};  // milliseconds spent in each loading step (window.polypat.stats.phases)
+  let tPhase = t0;
+  function phase(name) { const t = performance.now(); phases[name] = t - tPhase; tPhase = t; }
   function decode(text) {
+    if (Uint8Array.fromBase64) return Uint8Array.fromBase64(text.trim()).buffer;  // native, fast
     const bin = atob(text.trim());
     const out = new Uint8Array(bin.length);
     for (let i = 0; i < bin.length; i++) out[i] = bin.charCodeAt(i);
     return out.buffer;
   }
   const blob = decode($("polypat-bin").textContent);
+  phase("decode");
   const TYPES = { f32: Float32Array, u32: Uint32Array, u8: Uint8Array, i32: Int32Array };
   function buffer(name, src, spec) {
     const b = (spec || head.buffers)[name];
@@ -81,6 +86,7 @@
   });
   const panels = new THREE.Mesh(geom, material);
   scene.add(panels);
+  phase("panels");
 
   const epos = new Float32Array(edges.length * 3);
   function fillEdges(P) {
@@ -134,6 +140,7 @@
     if (x === null || x === undefined || Number.isNaN(x)) return "–";
     if (x === 0) return "0";
     const a = Math.abs(x);
+    if (a >= 1e3 && a < 1e7) return Math.round(x).toLocaleString("en-US");  // 12,400 mm
     return a >= 1e-2 && a < 1e4 ? x.toPrecision(3).replace(/\.?0+$/, (s) => (s.includes(".") ? "" : s)) : x.toExponential(2);
   }
   function legend(m) {
@@ -344,8 +351,12 @@
     egeom.attributes.position.needsUpdate = true;
     geom.computeVertexNormals();
     const planarity = modes.find((m) => m.key === "planarity");
-    if (planarity && spec.color_planarity) planarity.colors = buffer("color_planarity", data, spec);
-    if (mode) applyColors(mode);
+    if (planarity && spec.color_planarity) {
+      planarity.colors = buffer("color_planarity", data, spec);
+      if (msg.planarity_range) [planarity.vmin, planarity.vmax] = msg.planarity_range;
+      if (msg.final) planarity.merit = "max " + fmt(msg.planarity_max) + " mean edges";
+    }
+    if (mode) { applyColors(mode); legend(mode); }
     window.polypat.iterates.push({ iteration: msg.iteration, planarity_max: msg.planarity_max, final: !!msg.final });
     $("status").textContent = msg.final
       ? `finished: ${msg.message || ""}`
@@ -377,12 +388,16 @@
     faceColor: (f) => faceRGB(mode, f),
     ids, selected: -1, iterates: [], finished: false, ready: false,
   };
+  phase("edges and reference");
   resize();
   setMode(head.default_mode);
   fit();
   showInfo(-1, false);
+  phase("colours");
+  window.polypat.stats.phases = phases;
   requestAnimationFrame(() => {
     renderer.render(scene, camera);
+    phase("first frame");
     window.polypat.stats.loadMs = performance.now() - t0;
     window.polypat.ready = true;
     $("status").textContent = head.live ? "waiting for the optimizer..." : "";
