@@ -305,3 +305,18 @@ def test_batch_page_rows_open_each_jobs_viewer(browser, tmp_path):
         assert "deviation" in pg.js("window.polypat.modes")  # the job's reference came along
         assert pg.errors == []
     assert all(r.outputs["view"].endswith(".view.html") for r in res.results)
+
+
+def test_panel_corner_angles_and_shortest_edge_known_answers():
+    """Regular hexagons: 120 degrees, unit edges; an L-shaped hexagon: 90 and one reflex 270, in
+    either orientation."""
+    from polypat.viewer import _edges_and_corners
+
+    short, lo, hi = _edges_and_corners(lattice.planar("hex", 3, 2))
+    np.testing.assert_allclose(short, 1.0)
+    np.testing.assert_allclose(lo, 120.0)
+    np.testing.assert_allclose(hi, 120.0)
+    V = np.array([[0, 0, 0], [2, 0, 0], [2, 1, 0], [1, 1, 0], [1, 2, 0], [0, 2, 0]], float)
+    for face in ([0, 1, 2, 3, 4, 5], [5, 4, 3, 2, 1, 0]):
+        short, lo, hi = _edges_and_corners(polypat.PolyMesh(V, [face]))
+        np.testing.assert_allclose([short[0], lo[0], hi[0]], [1.0, 90.0, 270.0])

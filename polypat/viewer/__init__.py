@@ -201,6 +201,10 @@ def _fields(mesh: PolyMesh, buf: _Buffers, unit: str, factor: float, closeness) 
         np.maximum.at(dev, mesh.corner_face, closeness[mesh.face_indices])
         out.append({"label": "deviation", "unit": unit, "buffer": buf.add("val_deviation", dev * L * factor, "f32")})
     out.append({"label": "sides", "unit": "", "buffer": buf.add("val_sides", mesh.face_counts, "f32")})
+    shortest, lo, hi = _edges_and_corners(mesh)
+    out.append({"label": "shortest edge", "unit": unit, "buffer": buf.add("val_shortest", shortest * factor, "f32")})
+    out.append({"label": "smallest corner", "unit": "°", "buffer": buf.add("val_corner_min", lo, "f32")})
+    out.append({"label": "largest corner", "unit": "°", "buffer": buf.add("val_corner_max", hi, "f32")})
     if unit == "mm":  # areas in square metres
         out.append({"label": "area", "unit": "m²", "buffer": buf.add("val_area", mesh.face_areas * (factor / 1e3) ** 2, "f32")})
     else:
@@ -219,6 +223,31 @@ def _fields(mesh: PolyMesh, buf: _Buffers, unit: str, factor: float, closeness) 
         label = key.split(":", 1)[-1].replace("_", " ")
         out.append({"label": label, "unit": "", "buffer": buf.add(f"val_{key}", a, "f32")})
     return out
+
+
+def _edges_and_corners(mesh: PolyMesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per panel: the shortest edge (model units) and the smallest / largest interior corner angle
+    in degrees (a corner turning against the panel's normal is reflex: over 180)."""
+    V = mesh.vertices
+    here = V[mesh.face_indices]
+    nxt = V[mesh.halfedge_target]
+    prv = V[mesh.face_indices[mesh.prev_corner]]
+    a, b = nxt - here, prv - here
+    length = np.linalg.norm(a, axis=1)
+    cross = np.cross(a, b)
+    angle = np.degrees(np.arctan2(np.linalg.norm(cross, axis=1), np.einsum("ij,ij->i", a, b)))
+    # reflex where the corner turns against the panel's normal (vector area)
+    normal = mesh.face_vector_areas[mesh.corner_face]
+    reflex = np.einsum("ij,ij->i", cross, normal) < 0
+    angle = np.where(reflex, 360.0 - angle, angle)
+    F = mesh.n_faces
+    shortest = np.full(F, np.inf)
+    lo = np.full(F, np.inf)
+    hi = np.full(F, -np.inf)
+    np.minimum.at(shortest, mesh.corner_face, length)
+    np.minimum.at(lo, mesh.corner_face, angle)
+    np.maximum.at(hi, mesh.corner_face, angle)
+    return shortest, lo, hi
 
 
 def _panel_ids(mesh: PolyMesh) -> list[str]:
