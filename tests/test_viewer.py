@@ -57,7 +57,9 @@ class Page:
 
     def __init__(self, browser, url, size=(1100, 700)):
         self.errors: list[str] = []
+        self.requests: list[str] = []
         self.page = browser.new_page(viewport={"width": size[0], "height": size[1]})
+        self.page.on("request", lambda r: self.requests.append(r.url))
         self.page.on("console", lambda m: m.type == "error" and self.errors.append(m.text))
         self.page.on("pageerror", lambda e: self.errors.append(str(e)))
         self.page.goto(url)
@@ -135,6 +137,9 @@ def test_view_page_shows_every_panel_picks_ids_and_switches_colours(browser, res
     pg.page.click("#fit")
     pg.shot("viewer-result")
     assert pg.errors == []
+    # the page asked for nothing but itself (and data: URLs it made)
+    assert [u for u in pg.requests if not u.startswith(("file:", "data:", "blob:"))] == []
+    assert any(u == out.as_uri() for u in pg.requests)
 
 
 def test_view_of_a_large_result_loads_and_turns(browser, tmp_path):
