@@ -1,0 +1,160 @@
+"""Mutation testing of polypat with mutmut: the share of planted bugs the tests catch, per module.
+
+Not part of CI (it runs the selected tests once per mutant: minutes to hours). Each target is a
+group of modules with the test files that are meant to pin them. For every group the script
+makes a fresh copy of the tracked files of this checkout in a temporary folder, writes a
+``[tool.mutmut]`` section there and runs ``mutmut run``; then it prints, per module, how many
+mutants were killed, survived, had no test running the mutated function, or timed out, and the
+score: (killed + timed out) / all mutants, a mutant no selected test runs counted as surviving; it lists
+the survivors (``--survivors``) with mutmut's name, so ``mutmut show NAME`` in the kept copy
+(``--keep``) prints the diff.
+
+polypat's plugins install as ``polypat_plugins`` from the ``plugins/`` folder (a package-dir
+mapping); mutmut imports the mutated copy by package name from its ``mutants/`` folder, so the copy
+gets a ``polypat_plugins -> plugins`` link and mutmut mutates through that name.
+
+    python benchmarks/mutation.py                      # every target
+    python benchmarks/mutation.py energies patterns    # some
+    python benchmarks/mutation.py energies --survivors --keep
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: target -> (files to mutate, as mutmut sees them; test files that pin them)
+TARGETS: dict[str, tuple[list[str], list[str]]] = {
+    "energies": (["polypat_plugins/energies/"],
+                 ["tests/test_energies.py", "tests/test_energy_known_answers.py"]),
+    "patterns": (["polypat_plugins/patterns/"],
+                 ["tests/test_patterns.py", "tests/test_pattern_placement.py", "tests/test_properties.py"]),
+    "usd": (["polypat/io/usd.py"], ["tests/test_io_usd.py", "tests/test_history_far.py"]),
+    "batch": (["polypat/batch.py"], ["tests/test_batch.py"]),
+    "step-control": (["polypat_plugins/solvers/guided_projection.py"],
+                     ["tests/test_optimize.py", "tests/test_process_gaps.py"]),
+}
+
+STATUS = {"killed", "survived", "no tests", "timeout", "suspicious", "skipped", "segfault",
+          "not checked", "check was interrupted by user", "caught by type check"}
+
+
+def _copy_tree(dest: Path) -> None:
+    files = subprocess.run(["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, check=True).stdout
+    for rel in filter(None, files.decode().split("\0")):
+        src = ROOT / rel
+        if src.is_file():
+            (dest / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(src, dest / rel)
+    (dest / "polypat_plugins").symlink_to("plugins", target_is_directory=True)
+
+
+def _config(paths: list[str], tests: list[str]) -> str:
+    top = sorted({p.split("/")[0] + "/" for p in paths})
+    q = lambda xs: "[" + ", ".join(json.dumps(x) for x in xs) + "]"  # noqa: E731
+    return ("\n[tool.mutmut]\n"
+            f"source_paths = {q(top)}\n"
+            f"only_mutate = {q([p + '*' if p.endswith('/') else p for p in paths])}\n"
+            f"also_copy = {q(['polypat', 'polypat_plugins', 'schemas', 'tests', 'samples'])}\n"
+            f"pytest_add_cli_args_test_selection = {q(tests)}\n"
+            "pytest_add_cli_args = [\"-p\", \"no:cacheprovider\", \"-q\", \"-x\"]\n")
+
+
+def _results(work: Path) -> list[tuple[str, str]]:
+    out = subprocess.run([sys.executable, "-m", "mutmut", "results", "--all", "true"], cwd=work,
+                         capture_output=True, text=True).stdout
+    rows = []
+    for line in out.splitlines():
+        name, _, status = line.strip().rpartition(": ")
+        if name and status in STATUS:
+            rows.append((name, status))
+    return rows
+
+
+def _module(name: str) -> str:
+    """``polypat_plugins.energies.planarity.xǁPlanarityǁ__init____mutmut_1`` -> the module."""
+    head = re.split(r"\.x[ǁ_]|\.x_|__mutmut_", name)[0]
+    return head
+
+
+def run_target(target: str, *, keep: bool, survivors: bool, max_children: int | None) -> dict:
+    paths, tests = TARGETS[target]
+    work = Path(tempfile.mkdtemp(prefix=f"polypat-mutation-{target}-"))
+    t0 = time.perf_counter()
+    try:
+        _copy_tree(work)
+        with open(work / "pyproject.toml", "a") as f:
+            f.write(_config(paths, tests))
+        env = {**os.environ, "POLYPAT_CACHE_DIR": str(work / ".cache")}
+        cmd = [sys.executable, "-m", "mutmut", "run"]
+        if max_children:
+            cmd += ["--max-children", str(max_children)]
+        run = subprocess.run(cmd, cwd=work, env=env, capture_output=True, text=True)
+        rows = _results(work)
+        if not rows:
+            tail = (run.stdout + run.stderr).strip().splitlines()[-5:]
+            raise SystemExit(f"mutation.py: mutmut found no mutants for {target}: " + " | ".join(tail))
+        per: dict[str, dict[str, int]] = {}
+        for name, status in rows:
+            per.setdefault(_module(name), {}).setdefault(status, 0)
+            per[_module(name)][status] += 1
+        report = {"target": target, "seconds": round(time.perf_counter() - t0, 1), "modules": {}}
+        for mod, counts in sorted(per.items()):
+            total = sum(counts.values())
+            killed = counts.get("killed", 0) + counts.get("timeout", 0) + counts.get("caught by type check", 0)
+            report["modules"][mod] = {**counts, "total": total, "score": round(killed / total, 3) if total else None}
+        if survivors:
+            report["survivors"] = [n for n, s in rows if s in ("survived", "no tests")]
+        if keep:
+            report["kept"] = str(work)
+        return report
+    finally:
+        if not keep:
+            shutil.rmtree(work, ignore_errors=True)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("targets", nargs="*", metavar="TARGET", help=f"default: all of {', '.join(TARGETS)}")
+    ap.add_argument("--survivors", action="store_true", help="list the surviving mutants")
+    ap.add_argument("--keep", action="store_true", help="keep the mutated copy (for mutmut show NAME)")
+    ap.add_argument("--max-children", type=int, help="parallel mutants (mutmut's default: the cores)")
+    ap.add_argument("--json", action="store_true", help="one JSON object per target instead of the table")
+    args = ap.parse_args(argv)
+    unknown = [t for t in args.targets if t not in TARGETS]
+    if unknown:
+        ap.error(f"unknown target(s) {', '.join(unknown)}; choose from {', '.join(TARGETS)}")
+    try:
+        import mutmut  # noqa: F401
+    except ImportError:
+        print("mutation.py: needs mutmut (pip install mutmut)", file=sys.stderr)
+        return 2
+    for target in args.targets or list(TARGETS):
+        rep = run_target(target, keep=args.keep, survivors=args.survivors, max_children=args.max_children)
+        if args.json:
+            print(json.dumps(rep), flush=True)
+            continue
+        print(f"\n{target} ({rep['seconds']} s)")
+        print(f"  {'module':58s} {'killed':>7s} {'survived':>8s} {'no tests':>8s} {'timeout':>7s} {'score':>6s}")
+        for mod, c in rep["modules"].items():
+            print(f"  {mod:58s} {c.get('killed', 0):7d} {c.get('survived', 0):8d} {c.get('no tests', 0):8d} "
+                  f"{c.get('timeout', 0):7d} {c['score']:6.1%}")
+        for name in rep.get("survivors", []):
+            print(f"    survived: {name}")
+        if "kept" in rep:
+            print(f"  mutated copy kept in {rep['kept']}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
