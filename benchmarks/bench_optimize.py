@@ -34,7 +34,7 @@ import numpy as np
 
 from polypat import PolyMesh, lattice
 from polypat.metrics import compute
-from polypat.optimize import optimize
+from polypat.optimization import optimize
 from polypat.reference import ReferenceSurface
 
 # pattern size parameter per kind and target vertex count
@@ -111,8 +111,8 @@ def run_igl(m, ref):
 def backends(m, ref):
     """One factorization + solve of the reduced system with each backend (7,000-vertex case)."""
     from polypat import get_registry
-    from polypat.optimize import Frame, Problem
-    from polypat.optimize.api import DEFAULT_TERMS, _reference_surface
+    from polypat.optimization import Frame, Problem
+    from polypat.optimization.api import DEFAULT_TERMS, _reference_surface
     from polypat_plugins.solvers.assembly import SchurAssembly
     from polypat.errors import OptimizationError
     from polypat_plugins.solvers.backends import BACKENDS, make_backend

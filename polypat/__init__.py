@@ -10,15 +10,17 @@ PolyMesh            the polygon mesh model
 load, load_all, save    file I/O (USD native; OBJ, OFF, PLY; trimesh formats for reading)
 load_reference      read a reference surface, checked for what surface queries need
 get_registry        the plugin registry (patterns, energies, solvers, formats, ...)
-optimize, batch     modules that are also their function: ``polypat.optimize(pattern, reference)``
-                    calls :func:`polypat.optimize.optimize`, ``polypat.optimize.EnergyTerm`` is
-                    the module's class (``polypat.batch`` likewise)
+optimize            :func:`polypat.optimization.optimize` (the package
+                    :mod:`polypat.optimization` holds ``EnergyTerm``, ``DEFAULT_TERMS``, ...)
+batch               :func:`polypat.batch.batch`
 generate, run, make_base, surface, ...   see ``__all__``; the submodules ``polypat.metrics``,
                     ``polypat.render``, ``polypat.strips``, ``polypat.symmetry``, ... load on first use
 hookimpl            decorator for plugin hook implementations
 """
 
 from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
@@ -87,20 +89,29 @@ __all__ = [
     "make_base",
 ]
 
-# Public functions that live in heavier modules are imported on first use.
-# Each entry: attribute -> "module:object", or "module" for a module. ``optimize`` and
-# ``batch`` are their (callable) modules: Python makes ``polypat.optimize`` the module
-# whenever it is imported, so the function would otherwise depend on import order.
+# Public functions that live in heavier modules are imported on first use (start-up cost:
+# scipy.sparse, libigl, embree). Each entry: attribute -> "module:object". Type checkers see
+# the same names through the imports below.
 _LAZY = {
-    "optimize": "polypat.optimize",
+    "optimize": "polypat.optimization:optimize",
     "run": "polypat.pipeline:run",
     "generate": "polypat.patterns:generate",
     "list_patterns": "polypat.patterns:list_patterns",
-    "batch": "polypat.batch",
+    "batch": "polypat.batch",  # a callable module (polypat/_callable_module.py)
     "surface": "polypat.surfaces:get",
     "list_surfaces": "polypat.surfaces:list_surfaces",
     "make_base": "polypat.basemesh:make_base",
 }
+
+if TYPE_CHECKING:
+    from .basemesh import make_base as make_base
+    from .batch import batch as batch
+    from .optimization import optimize as optimize
+    from .patterns import generate as generate
+    from .patterns import list_patterns as list_patterns
+    from .pipeline import run as run
+    from .surfaces import get as surface
+    from .surfaces import list_surfaces as list_surfaces
 
 
 # Submodules named in the docs, importable on attribute access (``polypat.metrics.compute``).
@@ -108,7 +119,7 @@ _SUBMODULES = ("analysis", "basemesh", "lattice", "metrics", "patterns", "pipeli
                "reference", "render", "strips", "surfaces", "symmetry")
 
 
-def __getattr__(name):
+def __getattr__(name: str) -> Any:
     target = _LAZY.get(name) or (f"polypat.{name}" if name in _SUBMODULES else None)
     if target is None:
         raise AttributeError(f"module 'polypat' has no attribute {name!r}")

@@ -1,11 +1,11 @@
-"""Modules that are also the function they are named after (``polypat.optimize``, ``polypat.batch``).
+"""A module that is also the function it is named after (``polypat.batch``).
 
-``polypat.optimize`` is both a package (``polypat.optimize.EnergyTerm``,
-``polypat.optimize.check_jacobian``) and the function ``polypat.optimize(pattern, reference)``.
-Python sets a package attribute to the submodule whenever the submodule is first imported
-(``from polypat.optimize import DEFAULT_TERMS``), so an attribute holding the function would
-turn into the module depending on import order. Instead the module itself is made callable:
-``polypat.optimize`` is always the module and calling it calls its function.
+``polypat.batch`` is both a module (``polypat.batch.BatchResult``) and the function
+``polypat.batch(configs)``. Python sets a package attribute to the submodule whenever the
+submodule is first imported (``import polypat.batch``), so an attribute holding the function
+would turn into the module depending on import order. Instead the module itself is made
+callable: ``polypat.batch`` is always the module and calling it calls its function.
+(``polypat.optimize`` is a plain function: its package is :mod:`polypat.optimization`.)
 """
 
 from __future__ import annotations

@@ -81,13 +81,13 @@ def polypat_register_strip_generators():
 def polypat_register_energy_terms():
     """Return a list of :class:`~polypat.descriptors.EnergyTermDescriptor`.
 
-    :func:`polypat.optimize.optimize` calls ``factory(problem, **options)`` once per run with
-    the :class:`~polypat.optimize.Problem` (normalized frame: the mean edge is 1; convert
+    :func:`polypat.optimization.optimize` calls ``factory(problem, **options)`` once per run with
+    the :class:`~polypat.optimization.Problem` (normalized frame: the mean edge is 1; convert
     user-frame lengths and points with ``problem.frame``) and the term's options from
     ``terms={name: options}`` / ``term_options=``; it must return an energy term
-    (:class:`polypat.optimize.EnergyTerm`: ``groups``, ``update``, ``residuals`` with
+    (:class:`polypat.optimization.EnergyTerm`: ``groups``, ``update``, ``residuals`` with
     ``r`` (rows,) and ``J`` (rows, k) float arrays per group). Check the Jacobian with
-    :func:`polypat.optimize.check_jacobian`.
+    :func:`polypat.optimization.check_jacobian`.
 
     What a factory may use of the problem: ``problem.mesh`` (the pattern, normalized frame),
     ``problem.frame``, ``problem.reference`` (a :class:`~polypat.reference.ReferenceSurface` or
@@ -103,11 +103,11 @@ def polypat_register_energy_terms():
 def polypat_register_solvers():
     """Return a list of :class:`~polypat.descriptors.SolverDescriptor`.
 
-    :func:`polypat.optimize.optimize` (``solver=NAME``; pipeline ``[optimize] solver``) calls
+    :func:`polypat.optimization.optimize` (``solver=NAME``; pipeline ``[optimize] solver``) calls
     ``factory(**solver_options)`` and then ``solve(problem, *, iterations, tolerance,
-    step_tolerance, callback, verbose)`` with the set-up :class:`~polypat.optimize.Problem`
+    step_tolerance, callback, verbose)`` with the set-up :class:`~polypat.optimization.Problem`
     (``update``, ``linearize``, ``energy``, ``initial_x``); it must return a
-    :class:`~polypat.optimize.SolverOutcome` whose ``history`` entries carry at least
+    :class:`~polypat.optimization.SolverOutcome` whose ``history`` entries carry at least
     ``iteration``, ``energy``, ``planarity_max`` and ``step`` (what progress lines print;
     :func:`polypat.metrics.planarity` measures the faces) and call ``callback(entry)`` after
     each iteration, stopping when it returns True.

@@ -727,14 +727,14 @@ def _optimize(mesh: PolyMesh, reference, cfg: PipelineConfig, extra_terms=(), pr
     opt = cfg.section("optimize")
     kwargs = dict(opt.get("options", {}))
     if progress is not None:  # per-iteration life signs on long runs (quiet: progress is None)
-        from .optimize import progress_line
+        from .optimization import progress_line
 
         kwargs["callback"] = lambda entry: progress(f"optimize {progress_line(entry)}")
     for key in ("iterations", "weights", "solver"):
         if key in opt:
             kwargs[key] = opt[key]
     if extra_terms:
-        from .optimize import DEFAULT_TERMS
+        from .optimization import DEFAULT_TERMS
 
         terms = kwargs.get("terms") or list(DEFAULT_TERMS)
         if isinstance(terms, dict):  # {name: options}: keep the options

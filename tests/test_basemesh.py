@@ -10,7 +10,7 @@ import pytest
 from polypat import PolyMesh, basemesh, lattice, load, surfaces
 from polypat.cli import main
 from polypat.errors import ConfigError
-from polypat.optimize import optimize
+from polypat.optimization import optimize
 
 GENUS1 = ["torus", "cyclide", "torus-knot"]
 OPEN = ["hyperbolic-paraboloid", "monkey-saddle", "catenoid", "roof", "six"]

@@ -5,7 +5,7 @@ import pytest
 
 from _surfaces import lifted
 from polypat import get_registry, lattice
-from polypat.optimize import EnergyTerm, Frame, Problem, ResidualGroup, check_jacobian
+from polypat.optimization import EnergyTerm, Frame, Problem, ResidualGroup, check_jacobian
 from polypat.reference import ReferenceSurface
 
 BUILTIN = ["planarity", "closeness", "closeness-barycenter", "self-intersection", "edge-ratio",
@@ -126,7 +126,7 @@ def test_length_bounds_start_slack_on_a_pattern_with_unequal_edges():
 def test_an_already_planar_pattern_with_unequal_edges_stays_put():
     """All-triangle kis pattern on a flat reference: every default term is satisfied at the input.
     With Eq. 10's absolute bound its vertices moved (legs pulled towards 0.8 of the base)."""
-    from polypat.optimize import optimize
+    from polypat.optimization import optimize
     from polypat.patterns import generate
 
     mesh = generate(lattice.planar("tri", 6, 6), "3.12.12*")
@@ -139,7 +139,7 @@ def test_eq9_margin_is_relative_where_the_input_corners_are_thinner():
     """A kis pattern of a squashed triangle lattice (thin triangles, as an irregular base's boundary
     cells make) on its own flat plane: Eq. 9's corner margin 0.1 is above many input corners, which
     are bounded by 0.95 of their input value instead, so the already planar pattern stays put."""
-    from polypat.optimize import optimize
+    from polypat.optimization import optimize
     from polypat.patterns import generate
 
     base = lattice.planar("tri", 6, 6)
@@ -155,7 +155,7 @@ def test_eq9_margin_is_relative_where_the_input_corners_are_thinner():
 def test_closeness_holds_vertices_beyond_the_reference_edge():
     """A vertex beyond the reference's boundary has its foot point on the boundary curve: the
     residual is its distance there (the tangent plane alone would let it slide away)."""
-    from polypat.optimize import optimize
+    from polypat.optimization import optimize
 
     from _surfaces import height_grid
 

@@ -235,7 +235,7 @@ def test_metrics_and_render_read_a_y_up_reference_with_up_axis(tmp_path, capsys)
 def test_panel_centers_off_a_crease_are_measured_and_warned():
     """Flat panels across a ridge have their corners on the surface and their middle under it:
     vertex closeness read 0.008 mean edges where a panel's center was 0.32 off."""
-    from polypat.optimize import optimize
+    from polypat.optimization import optimize
 
     # a gable: z = 1 - |x|, a quad grid of the same plan whose middle column spans the ridge
     x, y = np.meshgrid(np.linspace(-1.5, 1.5, 4), np.linspace(0, 3, 4))

@@ -8,7 +8,7 @@ import pytest
 
 from _surfaces import expand, height_grid, lifted
 from polypat import OptimizationError, PluginError, PolyMesh, lattice
-from polypat.optimize import DEFAULT_TERMS, optimize
+from polypat.optimization import DEFAULT_TERMS, optimize
 
 # The paper's default weights (the solver's continuation raises them where planarity stalls).
 W: dict = {}
@@ -208,7 +208,7 @@ def test_user_errors():
 
 def test_polypat_optimize_is_callable_after_subpackage_import():
     import polypat
-    import polypat.optimize  # noqa: F401  (makes polypat.optimize the module)
+    import polypat.optimization  # noqa: F401  (the package does not shadow the function)
 
     m, ref = lifted(lattice.planar("quad", 3, 3), "positive", grid=20)
     assert polypat.optimize(m, ref, iterations=2).iterations <= 2
@@ -262,7 +262,7 @@ def test_fast_assembly_matches_sparse_products():
 def test_fast_assembly_with_eliminated_blocks_of_two_sizes():
     """A plugin term with its own eliminated 1-vector block (like the symmetry scales lambda)."""
     from polypat import EnergyTermDescriptor, get_registry
-    from polypat.optimize import EnergyTerm, ResidualGroup
+    from polypat.optimization import EnergyTerm, ResidualGroup
 
     class Scaled(EnergyTerm):
         # residual: v_j - v_i - s_e * (initial edge vector), one scale s_e per edge (eliminated)
@@ -422,7 +422,7 @@ class _NanTerm:
         return 0
 
     def groups(self, problem):
-        from polypat.optimize import ResidualGroup
+        from polypat.optimization import ResidualGroup
 
         return [ResidualGroup(problem.vertex_cols(np.arange(problem.mesh.n_vertices)))]
 
@@ -498,7 +498,7 @@ def test_the_proportion_warning_names_a_remedy_that_applies():
     """Squares of a (4,8,8) shrunk about their centres: the warning fires, and does not suggest the
     edge-proportion term, which has no rows without triangles; a (3,4,6,4) with grown triangles
     gets that suggestion."""
-    from polypat.optimize.api import _proportion_warning
+    from polypat.optimization.api import _proportion_warning
     from polypat.patterns import generate
 
     def shrink(mesh, degree, factor):
@@ -604,7 +604,7 @@ def test_optimize_cli_solver_flag_passes_only_the_options_a_third_party_solver_w
 
 
 def test_area_change_known_answers():
-    from polypat.optimize.api import _area_change
+    from polypat.optimization.api import _area_change
 
     m = lattice.planar("quad", 4, 4)
     s = _area_change(m, m.with_vertices(2.0 * m.vertices))
@@ -679,7 +679,7 @@ def test_term_options_set_options_of_the_default_terms():
 
 def test_a_term_factory_that_freezes_the_layout_is_named():
     """Before: 'cannot add terms after the layout is frozen', naming neither the term nor the cause."""
-    from polypat.optimize import EnergyTerm
+    from polypat.optimization import EnergyTerm
 
     class Freezing(EnergyTerm):
         name = "test-freezing"

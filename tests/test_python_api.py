@@ -13,10 +13,11 @@ from polypat.errors import ConfigError, OptimizationError, PatternError, PluginE
 
 _IMPORT_ORDER = """
 import inspect, polypat
-from polypat.optimize import DEFAULT_TERMS   # imports the subpackage before polypat.optimize is read
+from polypat.optimization import DEFAULT_TERMS   # the package, imported before polypat.optimize is read
 import polypat.batch
 assert callable(polypat.optimize) and callable(polypat.batch), (polypat.optimize, polypat.batch)
-assert polypat.optimize.EnergyTerm.__name__ == "EnergyTerm"
+assert polypat.optimization.EnergyTerm.__name__ == "EnergyTerm"
+assert polypat.optimize is polypat.optimization.optimize  # a plain function
 assert polypat.batch.BatchResult.__name__ == "BatchResult"
 assert "iterations" in inspect.signature(polypat.optimize).parameters
 assert "jobs" in inspect.signature(polypat.batch).parameters

@@ -374,7 +374,7 @@ def test_garbage_from_a_pattern_operator_is_refused_naming_it(local_plugin, tmp_
 
 def _garbage_term_plugin(mode):
     from polypat import EnergyTermDescriptor
-    from polypat.optimize import EnergyTerm, ResidualGroup
+    from polypat.optimization import EnergyTerm, ResidualGroup
 
     class Garbage(EnergyTerm):
         name = "garbage"
@@ -408,7 +408,7 @@ def _garbage_term_plugin(mode):
     ("residuals raises", " failed: ZeroDivisionError: residuals exploded"),
     ("update raises", " failed: ZeroDivisionError: update exploded"),
     ("factory", ": the factory returned NoneType, which has no groups(), update(), residuals(), defects(), info() "
-                "(subclass polypat.optimize.EnergyTerm)"),
+                "(subclass polypat.optimization.EnergyTerm)"),
 ])
 def test_an_energy_term_breaking_the_contract_is_named(local_plugin, mode, problem):
     # before: a wrong J shape ended the run as "non-finite step" (the reshape's ValueError was taken

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from polypat import lattice, symmetry
-from polypat.optimize import Frame, Problem, check_jacobian
+from polypat.optimization import Frame, Problem, check_jacobian
 from polypat.registry import get_registry
 
 
@@ -203,7 +203,7 @@ def _degeneracy_terms(margin=0.0):
 
 
 def _run(mesh, ref, extra, weights, iterations=150, margin=0.0):
-    from polypat.optimize import optimize
+    from polypat.optimization import optimize
 
     res = optimize(mesh, ref, terms=_degeneracy_terms(margin) + list(extra), weights=weights,
                    iterations=iterations, solver_options=_SOLVER)
@@ -294,7 +294,7 @@ def test_fig4_polyline_fairness_is_over_constrained():
     "them forbids; the passing test above, with a free boundary, turns"))
 def test_fig4_right_with_the_boundary_on_the_patch_edges():
     from polypat import basemesh, surfaces
-    from polypat.optimize import optimize
+    from polypat.optimization import optimize
 
     hp = surfaces.get("hyperbolic-paraboloid")  # 10 x 10 m, corner heights 0 / 3 / 3 / 0
     mesh = basemesh.parametric_base(hp, "quad", faces=144)  # along the rulings, boundary on the edges
@@ -380,7 +380,7 @@ _OPEN = {"anchor": symmetry.OPEN_ANCHOR}  # {"rest": "faces", "radius": 0.5}
 
 def _run_open(mesh, ref, cfg, w_plan, w_sym=0.1, iterations=200):
     """Optimize with the open-surface setup above; ``cfg=None``: the unregularized run (no anchor)."""
-    from polypat.optimize import optimize
+    from polypat.optimization import optimize
 
     terms = ["planarity", "closeness", ("min-edge", {"l_min": 0.8}), "edge-ratio", "self-intersection"]
     weights = {"planarity": w_plan, "self-intersection": w_plan, "edge-ratio": w_sym, "min-edge": w_sym}
@@ -569,7 +569,7 @@ def test_edited_usd_symmetry_is_checked_with_the_attribute_named(tmp_path):
     from polypat import optimize
     from polypat.errors import ConfigError
     from polypat.io import load, save
-    from polypat.optimize import DEFAULT_TERMS
+    from polypat.optimization import DEFAULT_TERMS
 
     mesh = lattice.planar("hex", 3, 3)
     save(tmp_path / "c.usda", symmetry.configure(mesh, "edge").attach(mesh))
@@ -666,7 +666,7 @@ def test_edge_proportion_keeps_3464_triangles_from_growing_at_the_hexagons_expen
     so without the edge-proportion term planarity shrinks the hexagons and grows the triangles
     (measured: median area 0.23x and 1.72x the input's); with it 0.38x and 1.07x. Both planar."""
     from _surfaces import expand, lifted
-    from polypat.optimize import DEFAULT_TERMS, optimize
+    from polypat.optimization import DEFAULT_TERMS, optimize
 
     assert "edge-proportion" in DEFAULT_TERMS
     m, ref = lifted(expand(lattice.planar("hex", 7, 7)), "negative", grid=60)

@@ -351,7 +351,7 @@ def test_a_reference_in_other_units_is_refused_or_warned_about(tmp_path, capsys,
     moved up to 5 m); a centimetre reference is warned about."""
     import trimesh
 
-    from polypat.optimize import optimize
+    from polypat.optimization import optimize
 
     monkeypatch.chdir(tmp_path)
     ref = polypat.load(REFERENCE)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from polypat.errors import OptimizationError
-from polypat.optimize import EnergyTerm, ResidualGroup
+from polypat.optimization import EnergyTerm, ResidualGroup
 
 OFF_SURFACE_ANGLE = 25.0  # degrees between the offset and the foot triangle's normal
 
@@ -54,7 +54,7 @@ class Closeness(EnergyTerm):
     @property
     def shared(self) -> bool:
         """Whether :meth:`update` takes the problem's per-round vertex query
-        (:meth:`~polypat.optimize.Problem.vertex_closest`): vertices, warm-started."""
+        (:meth:`~polypat.optimization.Problem.vertex_closest`): vertices, warm-started."""
         return not self.exact and type(self).points is Closeness.points
 
     def points(self, V):

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from polypat.errors import OptimizationError
-from polypat.optimize import EnergyTerm, ResidualGroup
+from polypat.optimization import EnergyTerm, ResidualGroup
 
 from ._bounds import fraction, relative_floor
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from polypat.optimize import EnergyTerm, ResidualGroup
+from polypat.optimization import EnergyTerm, ResidualGroup
 
 
 class Planarity(EnergyTerm):

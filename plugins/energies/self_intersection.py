@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from polypat.metrics import corner_areas
-from polypat.optimize import EnergyTerm, ResidualGroup
+from polypat.optimization import EnergyTerm, ResidualGroup
 from polypat.vectors import cross3
 
 from ._bounds import fraction, relative_floor
@@ -168,7 +168,7 @@ class SelfIntersection(EnergyTerm):
 
     def _reference_normals(self, problem, x, c):
         """Unit reference normals per face: the mean of the surface normals at its vertices' foot
-        points (the round's shared vertex query, :meth:`~polypat.optimize.Problem.vertex_closest`),
+        points (the round's shared vertex query, :meth:`~polypat.optimization.Problem.vertex_closest`),
         or, where those disagree by more than ``SPREAD`` (a face across a crease or a thin part of
         the reference), the normal at its barycenter's own closest point. Measured on the
         optimizer benchmark: the same iterations and quality as querying every barycenter, one

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from polypat.optimize import EnergyTerm
+from polypat.optimization import EnergyTerm
 
 
 class Regularizer(EnergyTerm):

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from polypat.optimize import ResidualGroup
+from polypat.optimization import ResidualGroup
 
 from ._base import Regularizer
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from polypat.optimize import ResidualGroup
+from polypat.optimization import ResidualGroup
 from polypat.symmetry import vertex_rings
 
 from ._base import Regularizer

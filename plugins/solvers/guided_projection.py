@@ -51,7 +51,7 @@ import scipy.sparse as sp
 
 from polypat.errors import OptimizationError
 from polypat.metrics import self_intersections
-from polypat.optimize import SolverOutcome
+from polypat.optimization import SolverOutcome
 
 from .assembly import SchurAssembly, Unsupported
 from .backends import _full, make_backend, pcg

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from polypat.errors import ConfigError
-from polypat.optimize import EnergyTerm
+from polypat.optimization import EnergyTerm
 from polypat.symmetry import SymmetryConfig, center_vertices, from_mesh
 
 

@@ -48,7 +48,7 @@ from __future__ import annotations
 import numpy as np
 
 from polypat.errors import ConfigError
-from polypat.optimize import EnergyTerm, ResidualGroup
+from polypat.optimization import EnergyTerm, ResidualGroup
 from polypat.vectors import perpendicular_frame
 
 

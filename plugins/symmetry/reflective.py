@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from polypat.optimize import ResidualGroup
+from polypat.optimization import ResidualGroup
 
 from ._term import SymmetryTermBase, _unit
 

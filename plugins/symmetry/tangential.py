@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from polypat.optimize import ResidualGroup
+from polypat.optimization import ResidualGroup
 from polypat.vectors import perpendicular_frame
 
 from ._term import SymmetryTermBase

@@ -193,7 +193,7 @@ def run(args) -> int:
     from ..io import atomic, format_for, save
     from ..io.atomic import check_outputs
     from . import load_input, load_reference_input
-    from ..optimize import DEFAULT_TERMS, optimize, progress_line
+    from ..optimization import DEFAULT_TERMS, optimize, progress_line
     from .metrics import format_summary
 
     out_fmt = format_for(args.output, mode="write")  # fail before the work if OUT is not writable

@@ -3,7 +3,7 @@
 For plugin authors (and polypat's own tests)::
 
     from polypat import lattice
-    from polypat.optimize import check_jacobian
+    from polypat.optimization import check_jacobian
 
     res = check_jacobian("my-term", lattice.planar("hex", 3, 3), options={"l_max": 1.5})
     assert res.max_relative < 1e-6, res
@@ -53,8 +53,8 @@ def check_jacobian(term, mesh, reference=None, *, options=None, x=None, perturba
                    step: float = 1e-6, seed: int = 0) -> JacobianCheck:
     """Compare an energy term's Jacobian with central differences of its residuals.
 
-    The term is checked as the optimizer uses it: :meth:`~polypat.optimize.EnergyTerm.update` once
-    at the point, then :meth:`~polypat.optimize.EnergyTerm.residuals` at the point and at
+    The term is checked as the optimizer uses it: :meth:`~polypat.optimization.EnergyTerm.update` once
+    at the point, then :meth:`~polypat.optimization.EnergyTerm.residuals` at the point and at
     ``x +- step`` along each variable (frozen per-iteration constants), and its output must meet
     the contract (one ``(r, J)`` per group, matching sizes, real numbers). Costs two residual
     evaluations per variable: meant for small meshes (a 3 x 3 lattice has some 100-300).

@@ -1,10 +1,10 @@
 """Guided-projection optimization of polyhedral patterns (paper sections 5 and 6).
 
-:func:`optimize` makes the faces of a pattern planar while keeping it close to
+:func:`optimize` (also ``polypat.optimize``) makes the faces of a pattern planar while keeping it close to
 the reference surface and regular::
 
-    from polypat.optimize import optimize
-    res = optimize(pattern, reference)          # reference: PolyMesh / trimesh / (V, F)
+    import polypat
+    res = polypat.optimize(pattern, reference)   # reference: PolyMesh / trimesh / (V, F) / path
     res.mesh, res.converged, res.metrics.summary, res.to_dict()
 
 How it works
@@ -97,8 +97,3 @@ __all__ = [
     "Block",
     "Linearization",
 ]
-
-
-from .._callable_module import make_callable  # noqa: E402
-
-make_callable(__name__, "optimize")  # polypat.optimize(mesh, reference) calls optimize()

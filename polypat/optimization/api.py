@@ -409,7 +409,7 @@ def _make_term(reg, d, problem: Problem, opts: dict) -> EnergyTerm:
     if missing:
         raise PluginError(f"energy term {d.name!r}{reg.describe_owner('energy', d.name)}: the factory returned "
                           f"{type(term).__name__}, which has no {', '.join(f'{m}()' for m in missing)} "
-                          "(subclass polypat.optimize.EnergyTerm)")
+                          "(subclass polypat.optimization.EnergyTerm)")
     term.name = d.name  # energies, weights and reports are keyed by the registry name
     return term
 

@@ -1,6 +1,6 @@
 """The energy-term contract (what an energy plugin implements).
 
-See the :mod:`polypat.optimize` docstring for the full description.
+See the :mod:`polypat.optimization` docstring for the full description.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ class ResidualGroup:
     inequality : bool
         The term's value ``a(x)`` is a soft *inequality* ``a(x) >= 0`` (Eqs. 9-11 of the
         paper): the framework adds one slack variable per row, residual ``a - nu^2``, and
-        eliminates the slacks exactly (see :mod:`polypat.optimize`).
+        eliminates the slacks exactly (see :mod:`polypat.optimization`).
     name : str
         Label for reports (``"edges"``, ``"unit"``...).
     """
@@ -49,7 +49,7 @@ class EnergyTerm:
     A term contributes ``weight * sum(r_i(x)^2)`` to the energy, with residuals
     ``r_i`` at most quadratic in the variables (the paper's guided projection).
 
-    Lifecycle (called by :class:`~polypat.optimize.Problem` and the solver):
+    Lifecycle (called by :class:`~polypat.optimization.Problem` and the solver):
 
     1. ``__init__(problem, **options)`` -- read options; allocate own variables with
        :meth:`Problem.add_variables` (or share the face normals with
@@ -69,11 +69,11 @@ class EnergyTerm:
        (another number of pairs, wrong sizes, non-numeric dtypes) is a one-line
        :class:`~polypat.errors.PluginError` naming the term and its plugin, as is an
        exception a third-party term raises in any of these methods.
-       :func:`polypat.optimize.check_jacobian` compares ``J`` with finite differences.
+       :func:`polypat.optimization.check_jacobian` compares ``J`` with finite differences.
        Optionally ``values(x) -> list[r]``, the same residuals without the Jacobian, for the
        step control's energy evaluations at trial points (default: from ``residuals``).
 
-    The factory's result must have this class's methods (subclass it); :func:`~polypat.optimize.optimize`
+    The factory's result must have this class's methods (subclass it); :func:`~polypat.optimization.optimize`
     sets its ``name`` to the registry name it was asked for.
 
     Class attributes

@@ -45,7 +45,7 @@ class SolverOutcome:
 
 @dataclass
 class OptimizeResult:
-    """Result of :func:`polypat.optimize.optimize` (modelled on ``scipy.optimize.OptimizeResult``).
+    """Result of :func:`polypat.optimization.optimize` (modelled on ``scipy.optimize.OptimizeResult``).
 
     Attributes
     ----------
