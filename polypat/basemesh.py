@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from . import _args, lattice
+from .coverage import UNCOVERED_WARN, uncovered_fraction
 from .errors import ConfigError, MeshError, PolypatError
 from .mesh import PolyMesh
 
@@ -134,31 +135,6 @@ def base_report(mesh: PolyMesh, kind: str) -> dict[str, Any]:
         "singularities": singularities(mesh, kind),
         "not_star_shaped_faces": not_star,
     }
-
-
-#: a base leaving more than this share of its surface's area uncovered is warned about
-UNCOVERED_WARN = 0.10
-
-
-def uncovered_fraction(base: PolyMesh, surface: PolyMesh, tolerance: float = 0.5) -> float:
-    """The share of ``surface``'s area farther than ``tolerance`` mean edges of ``base`` from it.
-
-    A field-aligned remesh of an open surface ends where its lattice does: measured on open roofs,
-    canopies and vaults, hex bases of 100 faces left 20-33 % of the surface uncovered with the
-    field free at the boundary, 3 % with it aligned. Measured at the surface's triangle centroids,
-    weighted by their area.
-    """
-    from .reference import ReferenceSurface
-
-    if not base.n_faces or not surface.n_faces:
-        return 1.0 if surface.n_faces else 0.0
-    tris, _ = surface.triangulate()
-    T = surface.vertices[tris]
-    area = 0.5 * np.linalg.norm(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]), axis=1)
-    if not area.sum() > 0:
-        return 0.0
-    d = ReferenceSurface(base).closest(T.mean(axis=1), exact=True).distances
-    return float(area[d > tolerance * base.mean_edge_length].sum() / area.sum())
 
 
 # ------------------------------------------------------------------ charts

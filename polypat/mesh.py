@@ -25,6 +25,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from . import validation
 from ._args import brief
 from .errors import MeshError
 
@@ -731,9 +732,7 @@ class PolyMesh:
         -------
         polypat.validation.ValidationReport
         """
-        from .validation import validate
-
-        return validate(self)
+        return validation.validate(self)
 
     def repaired(self, *, remove_unused: bool = True, orient: bool = True,
                  degenerate: bool = True, weld: bool = True) -> "PolyMesh":
@@ -742,9 +741,7 @@ class PolyMesh:
 
         See :func:`polypat.validation.repair`.
         """
-        from .validation import repair
-
-        return repair(self, remove_unused=remove_unused, orient=orient, degenerate=degenerate,
+        return validation.repair(self, remove_unused=remove_unused, orient=orient, degenerate=degenerate,
                       weld_vertices=weld)
 
 

@@ -27,11 +27,13 @@ are interchangeable and powers are expanded: ``"(3,4,6,4)"``, ``"4.6.4.3"``,
 
 from __future__ import annotations
 
+import logging
 import re
 from typing import Any, Iterable
 
 import numpy as np
 
+from .coverage import UNCOVERED_WARN, uncovered_fraction
 from .errors import MeshError, PatternError
 from .mesh import PolyMesh
 from .registry import blame_plugin
@@ -371,13 +373,9 @@ def generate(base: PolyMesh, pattern: str, *, reference=None, boundary: str = "c
 
 def _report_coverage(pattern: PolyMesh, base: PolyMesh, reference, boundary: str) -> None:
     """``pattern.metadata['uncovered_fraction']``: the share of the reference's area farther than half
-    a base edge from the pattern (see :func:`polypat.basemesh.uncovered_fraction`), logged above
-    :data:`~polypat.basemesh.UNCOVERED_WARN`; patterns with complete tiles only leave the partial
-    boundary band out (measured: a (3,4,6,4) of a roof 48 % uncovered with no word of it)."""
-    import logging
-
-    from .basemesh import UNCOVERED_WARN, uncovered_fraction
-
+    a base edge from the pattern (see :func:`polypat.coverage.uncovered_fraction`), logged above
+    :data:`~polypat.coverage.UNCOVERED_WARN`; patterns with complete tiles only leave the partial
+    boundary band out."""
     ref = _reference_surface(reference, pattern)
     if not pattern.n_faces or not pattern.mean_edge_length > 0:
         return

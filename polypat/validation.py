@@ -9,12 +9,16 @@ for polypat (bad indices, non-manifold, non-finite); warnings are worth knowing
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order, connected_components
 
 from .errors import MeshError
+
+if TYPE_CHECKING:
+    from .mesh import PolyMesh
 
 __all__ = ["Finding", "ValidationReport", "validate", "repair", "drop_degenerate", "weld", "FINDING_CODES"]
 
@@ -121,7 +125,13 @@ def _finding(code: str, indices, element: str = "face") -> Finding:
     return Finding(code, sev, msg, np.asarray(indices, dtype=np.int64).ravel(), element)
 
 
-def validate(mesh, *, area_tol: float = 1e-12) -> ValidationReport:
+def _is_polymesh(mesh: object) -> bool:
+    """Whether ``mesh`` is a :class:`~polypat.mesh.PolyMesh` (or a subclass), without importing
+    :mod:`polypat.mesh`, which imports this module."""
+    return any(c.__module__ == "polypat.mesh" and c.__name__ == "PolyMesh" for c in type(mesh).__mro__)
+
+
+def validate(mesh: PolyMesh, *, area_tol: float = 1e-12) -> ValidationReport:
     """Check ``mesh`` for every problem in :data:`FINDING_CODES`.
 
     Parameters
@@ -139,9 +149,7 @@ def validate(mesh, *, area_tol: float = 1e-12) -> ValidationReport:
     MeshError
         ``mesh`` is no :class:`~polypat.mesh.PolyMesh`.
     """
-    from .mesh import PolyMesh
-
-    if not isinstance(mesh, PolyMesh):
+    if not _is_polymesh(mesh):
         raise MeshError(f"validate needs a PolyMesh, got {type(mesh).__name__}")
     findings: list[Finding] = []
     n = mesh.n_vertices
@@ -365,7 +373,7 @@ def _orientation_flips(mesh) -> np.ndarray:
     return parity ^ invert[label]
 
 
-def repair(mesh, *, remove_unused: bool = True, orient: bool = True, degenerate: bool = True,
+def repair(mesh: PolyMesh, *, remove_unused: bool = True, orient: bool = True, degenerate: bool = True,
            weld_vertices: bool = True):
     """Return a repaired copy of ``mesh``.
 

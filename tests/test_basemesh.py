@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from polypat import PolyMesh, basemesh, lattice, load, surfaces
+from polypat import PolyMesh, basemesh, coverage, lattice, load, surfaces
 from polypat.cli import main
 from polypat.errors import ConfigError
 from polypat.optimization import optimize
@@ -541,8 +541,8 @@ def test_uncovered_fraction_of_a_square_on_a_larger_square():
     i = (np.arange(160)[:, None] * 161 + np.arange(160)[None, :]).ravel()
     surface = PolyMesh(np.c_[x.ravel(), y.ravel(), np.zeros(x.size)], np.r_[np.c_[i, i + 1, i + 162], np.c_[i, i + 162, i + 161]])
     expected = 1 - (1 + 0.25 + np.pi * 0.125 ** 2 / 4) / 4
-    assert basemesh.uncovered_fraction(base, surface) == pytest.approx(expected, abs=0.01)
-    assert basemesh.uncovered_fraction(surface, surface) == 0.0
+    assert coverage.uncovered_fraction(base, surface) == pytest.approx(expected, abs=0.01)
+    assert coverage.uncovered_fraction(surface, surface) == 0.0
 
 
 def test_a_mesh_base_that_leaves_the_surface_uncovered_says_so():
@@ -552,9 +552,9 @@ def test_a_mesh_base_that_leaves_the_surface_uncovered_says_so():
     hp = surfaces.get("hyperbolic-paraboloid").mesh(40)
     base = basemesh.mesh_base(hp, "hex", faces=100, boundary_aligned=False)  # (by default nearly a tie)
     r = base.metadata["base"]
-    assert r["uncovered_fraction"] == pytest.approx(basemesh.uncovered_fraction(base, hp))
+    assert r["uncovered_fraction"] == pytest.approx(coverage.uncovered_fraction(base, hp))
     assert r["requested_faces"] == 100
-    assert r["uncovered_fraction"] > basemesh.UNCOVERED_WARN  # measured 0.25 (the aligned field: 0.07)
+    assert r["uncovered_fraction"] > coverage.UNCOVERED_WARN  # measured 0.25 (the aligned field: 0.07)
     (w,) = [w for w in r["warnings"] if "uncovered" in w]
     assert f"leaves {100 * r['uncovered_fraction']:.0f} % of the surface's area uncovered" in w
     assert "method 'isotropic' follows the boundary itself" in w

@@ -1,0 +1,156 @@
+"""No import circles among polypat's own modules (polypat/ and plugins/).
+
+The graph is built from the source (AST): every ``import`` / ``from ... import`` of one of the
+project's modules, at module level or inside a function, is an edge; imports under
+``if TYPE_CHECKING:`` are not (they never run). ``from package import name`` is an edge to the
+submodule ``package.name`` when there is one, else to the package. The separate distribution
+``plugins/example_plugin`` is left out.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = {"polypat": "polypat", "plugins": "polypat_plugins"}  # folder -> import name
+
+# Cycles still there, each a strongly connected component (sorted module names). They run
+# through modules being reworked elsewhere: io/ (the writers import polypat.__version__ from the
+# package, atomic.py knows USD's rewrite policy) and symmetry (polypat.symmetry.suggest imports
+# the analysis, which calls back into the generator registry). When one is cut, remove it here.
+REMAINING = [
+    ["polypat", "polypat._core_plugins", "polypat.io", "polypat.io.atomic", "polypat.io.formats",
+     "polypat.io.obj", "polypat.io.off", "polypat.io.ply", "polypat.io.trimesh_formats",
+     "polypat.io.usd", "polypat.registry"],
+    ["polypat.analysis.symmetry", "polypat.symmetry"],
+]
+
+
+def _modules() -> dict[str, Path]:
+    mods = {}
+    for folder, name in PACKAGES.items():
+        for path in (ROOT / folder).rglob("*.py"):
+            if "example_plugin" in path.parts:
+                continue
+            parts = [name, *path.relative_to(ROOT / folder).with_suffix("").parts]
+            if parts[-1] == "__init__":
+                parts.pop()
+            mods[".".join(parts)] = path
+    return mods
+
+
+def _is_type_checking(node: ast.AST) -> bool:
+    test = node.test if isinstance(node, ast.If) else None
+    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING")
+
+
+def _imports(tree: ast.AST):
+    """Every Import / ImportFrom node, skipping the bodies of ``if TYPE_CHECKING:``."""
+    stack = [tree]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, (ast.Import, ast.ImportFrom)):
+            yield node
+        children = list(ast.iter_child_nodes(node))
+        if _is_type_checking(node):
+            children = [c for c in children if c not in node.body]
+        stack.extend(children)
+
+
+def import_graph() -> dict[str, set[str]]:
+    """module -> the project's modules it imports."""
+    mods = _modules()
+    graph: dict[str, set[str]] = {m: set() for m in mods}
+    for mod, path in mods.items():
+        package = mod.split(".") if path.name == "__init__.py" else mod.split(".")[:-1]
+        for node in _imports(ast.parse(path.read_text(encoding="utf-8"), str(path))):
+            if isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            else:
+                base = node.module or ""
+                if node.level:
+                    up = package[: len(package) - (node.level - 1)]
+                    base = ".".join([*up, *([node.module] if node.module else [])])
+                targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in mods else base
+                           for a in node.names]
+            for target in targets:
+                while target and target not in mods:  # polypat.io.usd.frame_metadata -> polypat.io.usd
+                    target = target.rpartition(".")[0]
+                if target and target != mod:
+                    graph[mod].add(target)
+    return graph
+
+
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan, iterative), sorted."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found = []
+    for root in sorted(graph):
+        if root in index:
+            continue
+        work = [(root, iter(sorted(graph[root])))]
+        index[root] = low[root] = len(index)
+        stack.append(root)
+        on_stack.add(root)
+        while work:
+            v, it = work[-1]
+            w = next(it, None)
+            if w is not None:
+                if w not in index:
+                    index[w] = low[w] = len(index)
+                    stack.append(w)
+                    on_stack.add(w)
+                    work.append((w, iter(sorted(graph[w]))))
+                elif w in on_stack:
+                    low[v] = min(low[v], index[w])
+                continue
+            work.pop()
+            if work:
+                low[work[-1][0]] = min(low[work[-1][0]], low[v])
+            if low[v] == index[v]:
+                comp = []
+                while True:
+                    w = stack.pop()
+                    on_stack.discard(w)
+                    comp.append(w)
+                    if w == v:
+                        break
+                if len(comp) > 1:
+                    found.append(sorted(comp))
+    return sorted(found)
+
+
+def test_cycle_finder_on_a_small_graph():
+    g = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a", "e"}, "e": {"d"}, "f": set()}
+    assert cycles(g) == [["a", "b", "c"], ["d", "e"]]
+    assert cycles({"a": {"b"}, "b": set()}) == []
+
+
+def test_graph_sees_module_and_function_level_imports():
+    g = import_graph()
+    assert "polypat.errors" in g["polypat.mesh"]  # module level, relative
+    assert "polypat.patterns" in g["polypat.basemesh"]  # inside a function
+    assert "polypat.optimization" in g["polypat_plugins.energies.planarity"]  # absolute
+
+
+class RemainingCycles(AssertionError):
+    """The import graph holds exactly the known cycles of REMAINING."""
+
+
+@pytest.mark.xfail(raises=RemainingCycles, strict=True,
+                   reason="cycles through io/ and symmetry remain: " + "; ".join(
+                       " <-> ".join(c) for c in REMAINING))
+def test_no_import_cycles():
+    found = cycles(import_graph())
+    if found and found == sorted(REMAINING):
+        raise RemainingCycles(found)
+    # any other outcome is a plain failure: a new cycle, or one of REMAINING cut (update the list);
+    # no cycle at all passes, which this strict xfail turns into a failure: remove the marker
+    assert found == [], f"import cycles (known: {REMAINING}): {found}"
