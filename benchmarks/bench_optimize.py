@@ -32,7 +32,7 @@ import time
 
 import numpy as np
 
-from polypat import PolyMesh, lattice
+from polypat import lattice
 from polypat.metrics import compute
 from polypat.optimization import optimize
 from polypat.reference import ReferenceSurface

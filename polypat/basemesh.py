@@ -884,7 +884,7 @@ def centroid_dual(mesh: PolyMesh, *, reference=None) -> PolyMesh:
     projected onto that surface (closest points). A triangle mesh's dual is hex-dominant: valence-``k`` vertices
     become ``k``-gons. Orientation follows the input's.
     """
-    nxt, prv, twin = mesh.next_corner, mesh.prev_corner, mesh.twin
+    prv, twin = mesh.prev_corner, mesh.twin
     # rotate around the corner's vertex: the halfedge entering v in this face, seen from the other side
     rot = twin[prv]
     interior = ~mesh.boundary_vertex_mask & (mesh.vertex_face_count > 0)

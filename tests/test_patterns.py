@@ -557,7 +557,7 @@ def test_right_hand_turns_face_tiles_counter_clockwise():
     base = lattice.planar("hex", 3, 3)
     for hand, sign in (("right", 1), ("left", -1)):
         out = generate(base, "snub", hand=hand)
-        kind, idx = out.face_data[SOURCE_KIND], out.face_data[SOURCE_INDEX]
+        kind = out.face_data[SOURCE_KIND]
         vk, vi = out.vertex_data[SOURCE_KIND], out.vertex_data[SOURCE_INDEX]
         assert np.all(vk == KIND_CODE["corner"])
         c = base.face_centroids[base.corner_face[vi]]
@@ -646,7 +646,9 @@ def test_carried_uv_is_the_pattern_of_the_parameter_domain(op):
         out = generate(lifted, op, boundary=boundary, attributes=["polypat:uv"])
         # match vertices by provenance (closed boundary tiles may take different corners: the
         # convexity of the boundary is judged on the real geometry)
-        key = lambda m: m.vertex_data[SOURCE_KIND].astype(np.int64) * 10 ** 6 + m.vertex_data[SOURCE_INDEX]
+        def key(m):
+            return m.vertex_data[SOURCE_KIND].astype(np.int64) * 10 ** 6 + m.vertex_data[SOURCE_INDEX]
+
         common, i, j = np.intersect1d(key(out), key(ref), return_indices=True)
         assert len(common) >= 0.9 * ref.n_vertices
         assert np.allclose(out.vertex_data["polypat:uv"][i], ref.vertices[j, :2], atol=1e-12)

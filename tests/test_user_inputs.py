@@ -453,7 +453,7 @@ def test_optimizing_a_pattern_in_place_still_works(tmp_path, capsys):
 def test_in_place_over_a_scene_that_holds_more_is_refused(tmp_path, capsys):
     """'convert scene.usda scene.usda --name base' and 'optimize layout.usda --name P -o layout.usda' kept
     only that mesh: the stage's other meshes, cameras and layer data were gone, exit 0."""
-    pxr = pytest.importorskip("pxr")
+    pytest.importorskip("pxr")
     from pxr import Usd, UsdGeom
 
     from polypat import lattice

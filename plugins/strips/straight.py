@@ -8,8 +8,6 @@ or n (n odd).
 
 from __future__ import annotations
 
-import numpy as np
-
 from polypat.errors import ConfigError
 
 from .walk import StripGrower, central_face

@@ -179,6 +179,7 @@ class StripGrower:
         primary = int(self.deg[int(seed_face)])
         # phase 1 builds the strips of the seed's tile degree (searching through the other faces),
         # phase 2 the strips of the remaining faces, which then run between the phase-1 strips
+        deferred: deque = deque()
         for phase in (1, 2):
             queue = deque([(int(seed_face), d0)] if phase == 1 else deferred)
             deferred, expanded = deque(), np.zeros(F, dtype=bool)

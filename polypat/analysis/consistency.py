@@ -83,7 +83,7 @@ def _fit(mesh: PolyMesh, P: np.ndarray, Q: np.ndarray, hint: np.ndarray | None):
         # tiny ridge keeps degenerate (e.g. collinear) tiles from producing NaN
         AtA += 1e-14 * np.eye(3)[None] * np.maximum(np.trace(AtA, axis1=1, axis2=2), 1e-300)[:, None, None]
         sol = np.linalg.solve(AtA, Atb[..., None])[..., 0]
-        w, delta = sol[:, :2], sol[:, 2]
+        w = sol[:, :2]  # sol[:, 2]: the conic's constant term
         fit = np.einsum("mki,mi->mk", A, sol)
         res[sel] = np.abs(fit - h).max(axis=1) / (scale * L * L) if L > 0 else 0.0
         c = c0 + w @ Qpinv.T
