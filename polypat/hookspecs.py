@@ -33,6 +33,7 @@ __all__ = ["hookspec", "hookimpl", "PROJECT"]
 PROJECT = "polypat"
 hookspec = pluggy.HookspecMarker(PROJECT)
 hookimpl = pluggy.HookimplMarker(PROJECT)
+"""Decorator for a plugin's hook implementations (``@hookimpl def polypat_register_patterns(): ...``)."""
 
 
 @hookspec

@@ -12,6 +12,7 @@ import argparse
 import json
 import sys
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 
 from . import add_json_flag, print_json
@@ -272,95 +273,11 @@ SAMPLES: dict[str, Sample] = {
 }
 
 
-#: measured on the coarse variants (``polypat run`` + ``polypat metrics``; tests/test_samples.py
-#: prints the same lines with ``pytest -s``), optimizer of 2026-12-17 (variable Eq. 9 centres,
-#: backtracking, continuation without regularizers, closeness past the reference's edge by the
-#: distance, boundary vertices kept inside the reference's edge at 0.1 of the boundary weight,
-#: 'edge' holding patterns that follow the reference's edge; re-measured after one shared reference
-#: query per iteration, the regularizer fade and the simple-face fallback; the (3,4,6,4) rows again
-#: with the edge-proportion term, seconds then on a machine loaded by a second job; on 2026-12-22
-#: every config again with Eq. 10 / 11 bounded relative to the input where it starts below them
-#: (and the fig01 'hexagons' config, which replaced an 'edge_midpoint' one that found no pairs):
-#: the rows of fig01, fig17 3464 / 488, fig23 six_*, fig30 changed, the others are identical); the
-#: numbers move as the optimizer changes:
-#: config -> (planarity max, min edge, closeness max, closeness mean, flipped, self-intersecting,
-#: seconds of ``polypat run``); lengths in mean edges. Shown in the README; not used by any check.
-MEASURED: dict[str, dict[str, tuple]] = {
-    "fig01_knot_3464": {
-        "face": (9.52e-04, 0.548, 0.048, 0.015, 0, 0, 3.6),
-        "vertex": (7.52e-04, 0.603, 0.039, 0.008, 0, 0, 3.1),
-        "hexagons": (8.29e-04, 0.548, 0.041, 0.010, 0, 0, 2.6),
-    },
-    "fig04_bilinear_quads": {
-        "edge_midpoint": (4.18e-04, 0.455, 0.181, 0.068, 0, 0, 2.7),
-        "no_regularizer": (3.78e-03, 0.425, 0.244, 0.054, 0, 0, 3.4),
-        "fairness": (4.91e-04, 0.465, 0.293, 0.077, 0, 0, 2.4),
-        "fairness_heavy": (1.24e-02, 0.761, 0.026, 0.002, 0, 0, 2.0),
-        "edge_midpoint_free": (2.26e-04, 0.969, 0.003, 0.001, 0, 0, 3.2),
-        "no_regularizer_free": (4.01e-04, 0.872, 0.147, 0.033, 0, 0, 2.2),
-    },
-    "fig17_cyclide_patterns": {
-        "3464_face": (2.57e-04, 0.462, 0.009, 0.002, 0, 0, 3.5),
-        "3636star_edge": (3.12e-03, 0.448, 0.176, 0.047, 0, 0, 4.6),
-        "488_face": (1.28e-04, 0.418, 0.011, 0.005, 0, 0, 3.1),
-    },
-    "fig23_freeform_patterns": {
-        "3464_face": (7.95e-04, 0.471, 0.120, 0.034, 0, 0, 5.2),
-        "3636_vertex": (4.72e-04, 0.499, 0.071, 0.019, 0, 0, 3.2),
-        "4612_face": (6.13e-04, 0.457, 0.075, 0.017, 0, 0, 4.6),
-        "six_4612_face": (4.96e-04, 0.440, 0.136, 0.022, 0, 0, 3.2),
-        "six_floret_vertex": (6.73e-04, 0.398, 0.429, 0.072, 0, 0, 3.3),
-    },
-    "fig29_two_symmetries": {
-        "face": (6.22e-04, 0.465, 0.144, 0.045, 0, 0, 4.3),
-        "edge_midpoint": (6.97e-04, 0.429, 0.116, 0.030, 0, 0, 2.8),
-    },
-    "fig30_488_strips": {
-        "canonical": (8.95e-04, 0.505, 0.052, 0.012, 0, 0, 3.6),
-        "straight": (9.03e-04, 0.350, 0.049, 0.011, 0, 0, 2.9),
-        "seed": (8.44e-04, 0.471, 0.052, 0.011, 0, 0, 3.1),
-    },
-}
+def _measurements() -> dict:
+    """The measured metrics of the sample configs (``sample_measurements.json``: its ``about``
+    says how they were taken): ``{"coarse": {sample: {config: row}}, "full": ...}``."""
+    return json.loads(resources.files(__package__).joinpath("sample_measurements.json").read_text("utf-8"))
 
-#: one full-size run of every config (``polypat sample NAME -o DIR`` without --coarse), same tuple
-#: layout; a 2-core machine, optimizer of 2026-12-17 (as MEASURED, re-measured with it; the rows that
-#: changed in the coarse runs of 2026-12-22 re-measured then). Shown in the README only.
-MEASURED_FULL: dict[str, dict[str, tuple]] = {
-    "fig01_knot_3464": {
-        "face": (8.0e-04, 0.48, 0.03, 0.01, 0, 0, 6),
-        "vertex": (8.9e-04, 0.57, 0.01, 0.00, 0, 0, 6),
-        "hexagons": (8.2e-04, 0.57, 0.02, 0.01, 0, 0, 4),
-    },
-    "fig04_bilinear_quads": {
-        "edge_midpoint": (3.1e-04, 0.46, 0.18, 0.06, 0, 0, 4),
-        "no_regularizer": (7.6e-04, 0.43, 0.15, 0.04, 0, 0, 4),
-        "fairness": (9.4e-04, 0.41, 0.26, 0.09, 0, 0, 3),
-        "fairness_heavy": (1.1e-02, 0.78, 0.02, 0.00, 0, 0, 3),
-        "edge_midpoint_free": (2.8e-04, 0.99, 0.00, 0.00, 0, 0, 4),
-        "no_regularizer_free": (4.1e-04, 0.89, 0.11, 0.03, 0, 0, 3),
-    },
-    "fig17_cyclide_patterns": {
-        "3464_face": (2.4e-04, 0.45, 0.01, 0.00, 0, 0, 5),
-        "3636star_edge": (9.4e-04, 0.45, 0.19, 0.05, 0, 0, 7),
-        "488_face": (6.5e-05, 0.42, 0.00, 0.00, 0, 0, 4),
-    },
-    "fig23_freeform_patterns": {
-        "3464_face": (7.4e-04, 0.47, 0.09, 0.03, 0, 0, 13),
-        "3636_vertex": (8.1e-04, 0.51, 0.06, 0.01, 0, 0, 4),
-        "4612_face": (7.6e-04, 0.43, 0.07, 0.01, 0, 0, 10),
-        "six_4612_face": (3.8e-04, 0.45, 0.14, 0.01, 0, 0, 10),
-        "six_floret_vertex": (9.2e-04, 0.44, 0.13, 0.03, 0, 0, 6),
-    },
-    "fig29_two_symmetries": {
-        "face": (7.7e-04, 0.47, 0.14, 0.04, 0, 0, 7),
-        "edge_midpoint": (7.8e-04, 0.44, 0.09, 0.02, 0, 0, 4),
-    },
-    "fig30_488_strips": {
-        "canonical": (7.2e-04, 0.48, 0.04, 0.01, 0, 0, 5),
-        "straight": (6.0e-04, 0.34, 0.04, 0.01, 0, 0, 5),
-        "seed": (6.6e-04, 0.43, 0.09, 0.01, 0, 0, 5),
-    },
-}
 
 # ----------------------------------------------------------------- TOML
 def _toml_value(v) -> str:
@@ -482,7 +399,8 @@ def readme(name: str, *, coarse: bool = False) -> str:
     lines += ["", "Each run writes `out/<variant>.usda`, a PNG render and a JSON report. Planarity "
               "< 1e-2 (max vertex distance to the face's PCA plane / mean edge) is the paper's "
               "tolerance."]
-    if name in MEASURED:
+    measured = _measurements()
+    if name in measured["coarse"]:
         lines += ["", "## Measured (coarse)", "",
                   "`polypat metrics` on the coarse outputs (lengths in mean edges; time of "
                   "`polypat run`, noisy: a 2-core machine shared with other jobs). CI asserts "
@@ -491,19 +409,19 @@ def readme(name: str, *, coarse: bool = False) -> str:
                   "failures." + ("" if all(v.planar for v in sample.variants.values()) else
                                  " A run the figure shows over-constrained passes when it stays above "
                                  "1e-2 with the other checks met."), ""]
-        lines += _measured_table(MEASURED[name], sample)
-    if name in MEASURED_FULL:
+        lines += _measured_table(measured["coarse"][name], sample)
+    if name in measured["full"]:
         lines += ["", "## Measured (full size, one run, not checked by CI)", "",
                   "The same metrics after `polypat sample` without `--coarse` (more faces and "
                   "iterations); 'ok' means the CI checks above would pass.", ""]
-        lines += _measured_table(MEASURED_FULL[name], sample, ci=False)
+        lines += _measured_table(measured["full"][name], sample, ci=False)
     if sample.pending:
         lines += ["", "## Notes", "", sample.pending]
     return "\n".join(lines) + "\n"
 
 
 def _measured_table(rows: dict, sample: Sample, ci: bool = True) -> list[str]:
-    """Markdown rows of measured metrics (config -> MEASURED tuple) of ``sample``'s configs; a
+    """Markdown rows of measured metrics (config -> row of ``_measurements()``) of ``sample``'s configs; a
     config the figure shows over-constrained (``Variant.planar`` False) passes above 1e-2."""
     out = ["| config | planarity max | min edge | closeness max / mean | flipped | self-int. | time |"
            + (" CI |" if ci else " ok |"), "|---|---|---|---|---|---|---|---|"]
