@@ -4,6 +4,11 @@ repo_url: https://github.com/polypat/polypat
 edit_uri: ""
 docs_dir: docs
 strict: true
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
 theme:
   name: material
   features:
@@ -35,6 +40,32 @@ plugins:
             heading_level: 2
 nav:
   - Home: index.md
+  - Tutorial: tutorial.md
+  - Guides:
+      - Reference surfaces: guide/surfaces.md
+      - Your own mesh: guide/your-own-mesh.md
+      - Base meshes: guide/bases.md
+      - Patterns: guide/patterns.md
+      - Strips and symmetries: guide/strips-and-symmetries.md
+      - Symmetry: guide/symmetry.md
+      - Optimization: guide/optimization.md
+      - Deviation band: guide/deviation-band.md
+      - Checking a result: guide/metrics.md
+      - Quality gate: guide/quality-gate.md
+      - Panels: guide/panels.md
+      - Pictures: guide/rendering.md
+      - Pipelines: guide/pipelines.md
+      - Samples: guide/samples.md
+      - Theory tools: guide/analysis.md
+      - Inputs and safety: guide/inputs-and-safety.md
+      - Batches and safety: guide/batches-and-safety.md
+      - Rhino and glTF: guide/rhino-and-gltf.md
+  - The method: method.md
+  - Formats and USD schema: formats.md
+  - Batches and Dask: batches.md
+  - Writing a plugin: plugins.md
+  - Troubleshooting: troubleshooting.md
+  - Dependencies: dependencies.md
   - Reference:
       - Public API: reference/api.md
       - Modules: reference/modules.md
