@@ -1,7 +1,5 @@
 site_name: polypat
 site_description: Polyhedral patterns on freeform surfaces
-repo_url: https://github.com/polypat/polypat
-edit_uri: ""
 docs_dir: docs
 strict: true
 validation:

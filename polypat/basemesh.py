@@ -594,14 +594,9 @@ def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
     its singularities (irregular faces and vertices) plus the cells missing where its lattice
     stops short of the boundary (:func:`uncovered_fraction` of the surface, in faces; ties keep the
     aligned one). Aligned to a boundary whose corners and curvature the field's 4- or 6-fold
-    symmetry cannot follow, singularities pile up along it (measured, 200 / 800 faces: roof hex
-    39 / 82 aligned, 0 / 2 not; monkey saddle quad 42 / 98 against 2 / 13; catenoid tri 29 / 75
-    against 10 / 9); not aligned, the lattice ends in a ragged boundary of complete cells that
-    leaves a band uncovered (100 / 300 faces: roof hex 25 / 13 % against 5 / 3 % aligned, quad
-    15 / 8 % against 0 %; catenoid hex 37 / 18 % against 5 / 2 %). Counting singularities alone
-    kept the ragged version nearly everywhere; the (3,4,6,4) patterns of 200-face hex bases then
-    covered 64-80 % of a roof, a monkey saddle and the sample reference, against 84-88 % from the
-    aligned ones (planarity and closeness alike, closeness max <= 0.044 mean edges).
+    symmetry cannot follow, singularities pile up along it; not aligned, the lattice ends in a
+    ragged boundary of complete cells that leaves a band uncovered, so both count (the measured
+    trade-off is in the base-mesh guide of the documentation).
     ``metadata['boundary_aligned']`` says which was kept and, when both ran,
     ``metadata['boundary_alignment_singularities']`` the singularity count of each (``aligned``,
     ``not_aligned``); :func:`mesh_base` moves both into its report.
@@ -609,15 +604,8 @@ def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
     ``curvature`` (quad only): also run Instant Meshes' *extrinsic* field smoothing, which follows
     the surface's principal curvature directions where they are distinct, and keep the version
     whose edges lie closest to them (:func:`principal_alignment`; ties: fewer singularities).
-    Measured at 300 faces, median angle of the edges to the principal directions, intrinsic /
-    extrinsic: cylinder vault 33.7 / 0.0 degrees, torus 17.3 / 5.2, wavy facade 29.6 / 11.8,
-    hyperbolic paraboloid 15.8 / 12.4, cone 20.2 / 23.5 (its boundary-aligned field: 2.9, kept). On the
-    vault, a (4,4,4,4) pattern from the aligned base was planar from the start (closeness max 0.002
-    mean edges, no face stretched) against closeness 0.15 and 17 % of the faces stretched > 3:1.
-    ``metadata['principal_alignment']`` gives the kept and the tried versions' angles. The closest
-    version is kept even with more singularities (a 270-degree cone canopy: 2.9 degrees and 54
-    singularities against 20.2 and none; its (4,4,4,4) ended with 4 % of the faces stretched > 3:1
-    and closeness max 0.011 against 27 % and 0.023), unless another is within
+    ``metadata['principal_alignment']`` gives the kept and the tried versions' median angles. The
+    closest version is kept even with more singularities, unless another is within
     :data:`ALIGNMENT_SLACK` degrees of it.
 
     ``reference``: ``mesh``'s :class:`~polypat.reference.ReferenceSurface`, if one is at hand
@@ -764,8 +752,7 @@ def dissolve_doublets(mesh: PolyMesh) -> PolyMesh:
     """Remove interior vertices of valence 2 (a *doublet*: two faces sharing two consecutive edges),
     merging their two faces into one (two quads make a quad).
 
-    Field-aligned quad remeshing leaves a few (measured: one in a 586-quad base of a 500k-triangle
-    height field); the pattern operators need every interior vertex to have >= 3 faces. Repeated
+    Field-aligned quad remeshing can leave a few; the pattern operators need every interior vertex to have >= 3 faces. Repeated
     until none is left (a merge can make another doublet).
     """
     while True:
@@ -805,9 +792,8 @@ def unfold(mesh: PolyMesh, surface, *, rounds: int = 5) -> tuple[PolyMesh, dict]
     """Repair faces of a remeshed base that fold over (flipped against ``surface``, a mesh or its
     :class:`~polypat.reference.ReferenceSurface`).
 
-    Projecting a remesher's vertices onto the surface can fold a face (measured: a boundary sliver
-    of a field-aligned triangle base on a cylinder vault, 1 of 291 faces, inherited by every pattern
-    made from it). A flipped face with all its corners on the boundary is dropped when the mesh
+    Projecting a remesher's vertices onto the surface can fold a face (typically a boundary
+    sliver), and every pattern made from the base would inherit it. A flipped face with all its corners on the boundary is dropped when the mesh
     stays valid without it; the free (interior) corners of the others move to the mean of their
     neighbours, projected back onto the surface, for up to ``rounds`` rounds.
 
@@ -1054,10 +1040,7 @@ def _diagonal_mesh_base(mesh: PolyMesh, edge_length, faces, *, pure: bool, bound
     """``mesh_base(..., 'quad', align='diagonal')``: the curvature-aligned quad base turned by 45 degrees,
     its ``ambo`` (a vertex at each edge midpoint, projected onto the surface; partial boundary tiles
     closed), so the squares' diagonals follow the principal directions as far as the field does: the
-    base a (4,8,8) pattern needs (its square-octagon edges then run along conjugate directions).
-    Measured on a cylinder vault, 250 faces asked: the (4,8,8) of the default quad base did not
-    converge in 100 iterations (planarity 1.04e-3, 42 % of the faces stretched > 3:1); of this one it
-    converged, closeness max 0.027 mean edges."""
+    base a (4,8,8) pattern needs (its square-octagon edges then run along conjugate directions)."""
     from .patterns import generate
 
     L = _target_length(mesh, "quad", edge_length, faces)  # of the turned base; the one below is sqrt(2) x

@@ -428,9 +428,9 @@ def project_new_vertices(mesh: PolyMesh, reference) -> PolyMesh:
 
 
 def _warn_flipped(mesh: PolyMesh, ref) -> None:
-    """Log the faces of a generated pattern that face against the reference surface (measured: a
-    Cairo pentagon at a sharp boundary corner of a field-aligned canopy base, which the optimizer
-    then kept): one line, so that they are seen before any optimization."""
+    """Log the faces of a generated pattern that face against the reference surface (e.g. at a
+    sharp boundary corner of a field-aligned base; the optimizer keeps such a panel): one line, so
+    that they are seen before any optimization."""
     import logging
 
     if not mesh.n_faces:

@@ -29,9 +29,8 @@ Embree only *selects* a triangle; the foot point itself is always computed in
 float64, so the fast path is exact whenever it is accepted and the accepted
 triangle holds the globally closest point. Where a point projects into two
 neighbouring triangles (the concave side of a crease) the fast path keeps the
-previous one, a local minimum that can be a hair farther than the global one:
-measured 4e-6 for triangles of size 0.07 and moves of 0.003
-(:meth:`ReferenceSurface.validate_fast_path` measures it; the test suite checks it).
+previous one, a local minimum that can be a hair farther than the global one
+(:meth:`ReferenceSurface.validate_fast_path` measures how much; the test suite bounds it).
 """
 
 from __future__ import annotations

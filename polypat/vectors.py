@@ -1,8 +1,7 @@
 """Row-wise 3-vector helpers for the per-iteration hot paths.
 
-``np.cross`` normalizes axes and broadcasts generally, which costs ~0.2 ms per call on small
-arrays (measured: 40 ms of a 0.4 s, 400-vertex optimization); these work on ``(..., 3)``
-arrays directly.
+``np.cross`` normalizes axes and broadcasts generally, a fixed cost per call that dominates on
+the small arrays of each iteration; these work on ``(..., 3)`` arrays directly.
 """
 
 from __future__ import annotations
@@ -41,8 +40,7 @@ def smallest_eigenvectors(C: np.ndarray) -> np.ndarray:
     cubic, the eigenvector as the longest cross product of two rows of ``C - lambda I``.
     Matrices whose two smallest eigenvalues (nearly) coincide, where that vector is ill-defined
     (collinear or coincident points), go to ``np.linalg.eigh``. Same vectors as ``eigh`` up to
-    sign, at a quarter of its time on the per-face covariances of a pattern (measured on 7,000
-    random 3x3 covariances: 1.8 ms instead of 8.2 ms; angles agree to 3e-16).
+    sign, in a fraction of its time on the per-face covariances of a pattern.
     """
     C = np.asarray(C, dtype=float)
     a, b, c = C[:, 0, 0], C[:, 1, 1], C[:, 2, 2]
