@@ -71,3 +71,16 @@ def test_readme_is_short_and_its_links_exist():
     assert local, "the README links into the docs"
     missing = [link for link in local if not (ROOT / link).exists()]
     assert not missing, missing
+
+
+def test_readme_python_examples_run(tmp_path):
+    """The README's Python tour runs as written (in a scratch folder: it writes its outputs) and its
+    optimization converges."""
+    from test_lint import readme_python_blocks
+
+    code = "\n".join(readme_python_blocks((ROOT / "README.md").read_text(encoding="utf-8")))
+    code += "\nassert result.converged, result\n"
+    proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True,
+                          timeout=600)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-4000:]
+    assert (tmp_path / "planar.usda").is_file() and (tmp_path / "planar.png").is_file()
