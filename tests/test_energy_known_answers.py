@@ -13,7 +13,7 @@ import pytest
 
 from _surfaces import expand
 from polypat import PolyMesh, get_registry, lattice
-from polypat.optimize import Frame, Problem
+from polypat.optimization import Frame, Problem
 from polypat.reference import ReferenceSurface
 
 SQ3 = np.sqrt(3.0)
