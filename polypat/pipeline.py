@@ -736,7 +736,7 @@ def _optimize(mesh: PolyMesh, reference, cfg: PipelineConfig, extra_terms=(), pr
     opt = cfg.section("optimize")
     kwargs = dict(opt.get("options", {}))
     if progress is not None or observer is not None:  # per-iteration life signs (quiet: progress is None)
-        from .optimize import progress_line
+        from .optimization import progress_line
 
         def callback(entry):
             if progress is not None:
@@ -749,7 +749,7 @@ def _optimize(mesh: PolyMesh, reference, cfg: PipelineConfig, extra_terms=(), pr
         if key in opt:
             kwargs[key] = opt[key]
     if extra_terms:
-        from .optimize import DEFAULT_TERMS
+        from .optimization import DEFAULT_TERMS
 
         terms = kwargs.get("terms") or list(DEFAULT_TERMS)
         if isinstance(terms, dict):  # {name: options}: keep the options
