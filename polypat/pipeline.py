@@ -69,8 +69,8 @@ DEPENDENCIES = ("numpy", "scipy", "usd-core", "trimesh", "pluggy", "embreex", "l
                 "jsonschema")
 
 #: [output] file kinds -> default file name suffix
-OUTPUT_KINDS = {"usd": ".usda", "obj": ".obj", "png": ".png", "report": ".report.json"}
-_DEFAULT_OUTPUTS = {"usd": True, "obj": False, "png": True, "report": True}
+OUTPUT_KINDS = {"usd": ".usda", "obj": ".obj", "png": ".png", "view": ".view.html", "report": ".report.json"}
+_DEFAULT_OUTPUTS = {"usd": True, "obj": False, "png": True, "view": True, "report": True}
 
 Progress = Callable[[str], None]
 
@@ -360,7 +360,7 @@ def _check_format(path: Path, mode: str, key: str, where) -> None:
 
 #: [output] kind -> the endings its file name may have (usd/obj: any format of that family)
 _OUTPUT_ENDINGS = {"usd": (".usda", ".usdc", ".usd"), "obj": (".obj",), "png": (".png",),
-                   "report": (".json",)}
+                   "view": (".html",), "report": (".json",)}
 
 
 def _check_output_name(kind: str, name: str, where) -> None:
@@ -561,7 +561,7 @@ def _output_paths(cfg: PipelineConfig, out: Path) -> dict[str, Path]:
     return paths
 
 
-def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
+def run(config, out_dir=None, *, progress: Progress | None = None, observer=None) -> RunResult:
     """Run one pipeline from a TOML config (or a dict / :class:`PipelineConfig`).
 
     Parameters
@@ -572,6 +572,10 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
         ``<config folder>/<name>-out``.
     progress : callable, optional
         Called with a short message at the start of every stage.
+    observer : object, optional
+        Follows the optimization: ``start(mesh, reference)`` before it, ``callback(info)`` after
+        every iteration, ``finish(result)`` and ``close()`` after it (e.g.
+        :class:`polypat.viewer.live.Watch`, the live viewer of ``polypat run --watch``).
 
     Returns
     -------
@@ -642,7 +646,7 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
         # errors about the reference name it; the others (a term option, a solver option, a
         # tolerance...) name the config and its section
         with naming(cfg.source, section="optimize"), _naming_reference(cfg):
-            optimization = _optimize(mesh, reference, cfg, extra_terms, progress)
+            optimization = _optimize(mesh, reference, cfg, extra_terms, progress, observer)
         mesh = optimization.mesh
         done("optimize")
 
@@ -699,6 +703,11 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
         stage("render")
         _render(mesh, paths["png"], cfg, reference)
         done("render")
+    if "view" in paths:
+        stage("write viewer")
+        if not _view(mesh, paths["view"], cfg, reference, report):
+            del paths["view"]
+        done("write viewer")
     elapsed = time.perf_counter() - t0
     report["timings"] = timings
     report["elapsed"] = round(elapsed, 4)
@@ -751,24 +760,38 @@ def _configure_symmetry(mesh: PolyMesh, cfg: PipelineConfig, reference):
     return config.attach(mesh), config.energy_terms(), _json_safe(config.summary())
 
 
-def _optimize(mesh: PolyMesh, reference, cfg: PipelineConfig, extra_terms=(), progress=None):
+def _optimize(mesh: PolyMesh, reference, cfg: PipelineConfig, extra_terms=(), progress=None, observer=None):
     opt = cfg.section("optimize")
     kwargs = dict(opt.get("options", {}))
-    if progress is not None:  # per-iteration life signs on long runs (quiet: progress is None)
-        from .optimize import progress_line
+    if progress is not None or observer is not None:  # per-iteration life signs (quiet: progress is None)
+        from .optimization import progress_line
 
-        kwargs["callback"] = lambda entry: progress(f"optimize {progress_line(entry)}")
+        def callback(entry):
+            if progress is not None:
+                progress(f"optimize {progress_line(entry)}")
+            if observer is not None:
+                observer.callback(entry)
+
+        kwargs["callback"] = callback
     for key in ("iterations", "weights", "solver"):
         if key in opt:
             kwargs[key] = opt[key]
     if extra_terms:
-        from .optimize import DEFAULT_TERMS
+        from .optimization import DEFAULT_TERMS
 
         terms = kwargs.get("terms") or list(DEFAULT_TERMS)
         if isinstance(terms, dict):  # {name: options}: keep the options
             terms = list(terms.items())
         kwargs["terms"] = [t if isinstance(t, (tuple, list)) else (t, {}) for t in terms] + list(extra_terms)
-    return _api("optimize", "the optimizer")(mesh, reference, **kwargs)
+    if observer is None:
+        return _api("optimize", "the optimizer")(mesh, reference, **kwargs)
+    observer.start(mesh, reference)
+    try:
+        result = _api("optimize", "the optimizer")(mesh, reference, **kwargs)
+        observer.finish(result)
+        return result
+    finally:
+        observer.close()
 
 
 def _optimization_summary(result) -> dict | None:
@@ -789,6 +812,19 @@ def _render(mesh: PolyMesh, path: Path, cfg: PipelineConfig, reference) -> None:
     color = r.get("color", "planarity")
     render(mesh, path, color=color, view=r.get("view", "iso"), size=tuple(r.get("size", (800, 600))),
            reference=reference if color == "closeness" else None, title=cfg.name, up=r.get("up", "z"))
+
+
+def _view(mesh: PolyMesh, path: Path, cfg: PipelineConfig, reference, report: dict) -> bool:
+    """Write the job's viewer page; False (and a note in the report) for a mesh over its face limit."""
+    from .viewer import MAX_FACES, view
+
+    if mesh.n_faces > MAX_FACES:
+        report.setdefault("warnings", []).append(
+            f"no viewer page: {mesh.n_faces:,} faces is more than its limit of {MAX_FACES:,}")
+        report["outputs"].pop("view", None)
+        return False
+    view(mesh, path, reference=reference, title=cfg.name)
+    return True
 
 
 def main_progress(prefix: str = "polypat") -> Progress:

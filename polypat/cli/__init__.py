@@ -42,6 +42,7 @@ COMMANDS = [
     "check",
     "plugins",
     "render",
+    "view",
     "run",
     "batch",
     "sample",
