@@ -586,8 +586,12 @@ def _to_model(value, what: str, display_m: float, mpu: float) -> float:
     return v * display_m / mpu
 
 
-def panels(mesh, reference=None, *, units: str = "mm", sheet: tuple[float, float] = (2500.0, 1250.0),
-           gap: float = 10.0, kerf: float = 0.0, tolerance: float = 1.0, mirror: bool = True,
+#: defaults of :func:`panels` in millimetres (converted into its ``units``)
+DEFAULT_SHEET_MM, DEFAULT_GAP_MM, DEFAULT_TOLERANCE_MM = (2500.0, 1250.0), 10.0, 1.0
+
+
+def panels(mesh, reference=None, *, units: str = "mm", sheet: tuple[float, float] | None = None,
+           gap: float | None = None, kerf: float = 0.0, tolerance: float | None = None, mirror: bool = True,
            max_flatness: float | None = None, nesting: str = "auto", color_by: str = "panel-type",
            progress: Callable[[str], None] | None = None) -> PanelResult:
     """Panels of a planar pattern: outlines, IDs, schedule, distinct types and nested sheets.
@@ -601,14 +605,16 @@ def panels(mesh, reference=None, *, units: str = "mm", sheet: tuple[float, float
     units : {"mm", "cm", "m"}
         Display units of the schedule and the sheets, and of ``sheet``, ``gap``, ``kerf``,
         ``tolerance`` and ``max_flatness``.
-    sheet : (width, height)
-        Sheet size.
-    gap : float
-        Smallest distance between two panels' cut paths and from a cut path to the sheet's edge.
+    sheet : (width, height), optional
+        Sheet size (default 2500 x 1250 mm).
+    gap : float, optional
+        Smallest distance between two panels' cut paths and from a cut path to the sheet's edge
+        (default 10 mm).
     kerf : float
         Cut width: the cut paths are the outlines offset outwards by half of it.
-    tolerance : float
-        Congruence tolerance of the distinct shapes (largest corner distance after a rigid fit).
+    tolerance : float, optional
+        Congruence tolerance of the distinct shapes (largest corner distance after a rigid fit;
+        default 1 mm).
     mirror : bool
         Mirror images count as the same shape.
     max_flatness : float, optional
@@ -647,6 +653,10 @@ def panels(mesh, reference=None, *, units: str = "mm", sheet: tuple[float, float
     say = progress or (lambda msg: None)
     mpu = float(mesh.metadata.get("meters_per_unit", 1.0))
     display_m = DISPLAY_UNITS[units]
+    per_mm = 0.001 / display_m  # display units per millimetre
+    sheet = tuple(x * per_mm for x in DEFAULT_SHEET_MM) if sheet is None else sheet
+    gap = DEFAULT_GAP_MM * per_mm if gap is None else gap
+    tolerance = DEFAULT_TOLERANCE_MM * per_mm if tolerance is None else tolerance
     scale = mpu / display_m                                  # display units per model unit
     try:
         sw, sh = (float(x) for x in sheet)

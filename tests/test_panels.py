@@ -330,3 +330,22 @@ def test_bad_input_one_line_and_no_output(flat3464, tmp_path, capsys):
     (other / "keep.txt").write_text("x")
     assert main(["panels", str(good), "-o", str(other)]) == 2
     assert (other / "keep.txt").exists()
+
+
+def test_defaults_are_millimetres_whatever_the_units(flat3464, tmp_path, capsys):
+    """--units m keeps the 1 mm tolerance, the 10 mm gap and the 2500 x 1250 mm sheet (they were
+    read as 1 m, 10 m and 2.5 km)."""
+    moved = flat3464.vertices.copy()
+    lone = int(np.flatnonzero(flat3464.vertex_face_count == 1)[0])
+    moved[lone, 0] += 3e-3  # 3 mm: one more type at a 1 mm tolerance, none at 1 m
+    mesh = flat3464.with_vertices(moved)
+    r_mm, r_m = panels(mesh, sheet=(5000, 5000)), panels(mesh, units="m", sheet=(5, 5))
+    assert r_mm.summary["n_types"] == r_m.summary["n_types"] == 4
+    assert r_m.summary["tolerance"] == pytest.approx(0.001)
+    assert panels(flat3464, units="cm").summary["sheet"] == pytest.approx([250.0, 125.0])
+    src = tmp_path / "p.usda"
+    save(src, mesh)
+    assert main(["panels", str(src), "-o", str(tmp_path / "o"), "--units", "m", "--sheet", "5x5", "--json",
+                 "--format", "csv"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["n_types"] == 4 and doc["sheet"] == [5.0, 5.0] and doc["tolerance"] == pytest.approx(0.001)

@@ -42,10 +42,12 @@ def register(subparsers) -> None:
     add_reference_options(p, "reference surface: the schedule gives each panel's distance to it")
     p.add_argument("--units", dest="display_units", default="mm", choices=["mm", "cm", "m"],
                    help="units of the schedule, the sheets and the length options (default mm)")
-    p.add_argument("--sheet", default="2500x1250", metavar="WxH", help="sheet size (default 2500x1250 mm)")
-    p.add_argument("--gap", default="10", metavar="G", help="space between panels and to the sheet's edge (default 10 mm)")
-    p.add_argument("--kerf", default="0", metavar="K", help="cut width: cut paths offset outwards by half of it (default 0)")
-    p.add_argument("--tolerance", default="1", metavar="T",
+    p.add_argument("--sheet", default="2500x1250mm", metavar="WxH",
+                   help="sheet size, in --units unless it names its own (default 2500x1250mm)")
+    p.add_argument("--gap", default="10mm", metavar="G",
+                   help="space between panels and to the sheet's edge (default 10mm)")
+    p.add_argument("--kerf", default="0mm", metavar="K", help="cut width: cut paths offset outwards by half of it (default 0)")
+    p.add_argument("--tolerance", default="1mm", metavar="T",
                    help="congruence tolerance of the distinct shapes (default 1 mm)")
     p.add_argument("--no-mirror", action="store_true",
                    help="mirror images are different panels (one-sided cladding)")
