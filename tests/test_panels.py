@@ -210,11 +210,12 @@ def test_dxf_sheets_read_back_and_do_not_overlap(flat3464, tmp_path, method):
             for j in tree.query(p.buffer(gap - 1e-6)):
                 if j != i:
                     assert p.distance(polys[j]) >= gap - 1e-6
-        # each text inside its own panel
+        # each text inside its own panel: its box (0.6 of the height per character) as well as its centre
         for t in texts:
-            pt = t.dxf.align_point
-            assert sum(p.contains(Polygon.from_bounds(pt[0] - 1e-3, pt[1] - 1e-3, pt[0] + 1e-3, pt[1] + 1e-3))
-                       for p in polys) == 1
+            pt, h, n = t.dxf.align_point, t.dxf.height, len(t.dxf.text)
+            tbox = Polygon.from_bounds(pt[0] - 0.3 * h * n, pt[1] - h / 2, pt[0] + 0.3 * h * n, pt[1] + h / 2)
+            assert sum(p.contains(tbox) for p in polys) == 1, t.dxf.text
+            assert h > 0.02 * math.sqrt(min(p.area for p in polys))  # readable, not shrunk to nothing
         # the cut paths are the outlines offset by half the kerf
         n_cut += len(cuts)
         n_text += len(texts)
@@ -349,3 +350,24 @@ def test_defaults_are_millimetres_whatever_the_units(flat3464, tmp_path, capsys)
                  "--format", "csv"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["n_types"] == 4 and doc["sheet"] == [5.0, 5.0] and doc["tolerance"] == pytest.approx(0.001)
+
+
+def test_ids_stay_inside_pointed_panels(tmp_path):
+    """Obtuse triangles: the ID's text box lies inside its panel (at the centroid with a height from
+    the bounding box it crossed the long edge)."""
+    import ezdxf
+    from shapely.geometry import Polygon
+
+    tri = np.array([[0, 0, 0], [1.0, 0, 0], [0.9, 0.22, 0]])
+    V = np.concatenate([tri + [2.0 * i, 0, 0] for i in range(4)])
+    mesh = PolyMesh(V, [[3 * i, 3 * i + 1, 3 * i + 2] for i in range(4)])
+    r = panels(mesh, sheet=(3000, 3000))
+    r.write(tmp_path / "o", ["dxf"])
+    for f in (tmp_path / "o").glob("sheet_*.dxf"):
+        msp = ezdxf.readfile(f).modelspace()
+        polys = [Polygon([p[:2] for p in c.get_points()]) for c in msp.query("LWPOLYLINE[layer=='CUT']")]
+        for t in msp.query("TEXT[layer=='ID']"):
+            pt, h, n = t.dxf.align_point, t.dxf.height, len(t.dxf.text)
+            tbox = Polygon.from_bounds(pt[0] - 0.3 * h * n, pt[1] - h / 2, pt[0] + 0.3 * h * n, pt[1] + h / 2)
+            assert sum(p.contains(tbox) for p in polys) == 1, t.dxf.text
+            assert h > 10.0  # mm: readable on a 1 m panel

@@ -16,10 +16,30 @@ import numpy as np
 _INSUNITS = {"mm": 4, "cm": 5, "m": 6}
 
 
-def _text_height(pl, label: str) -> float:
+def _label(pl, label: str) -> tuple[tuple[float, float], float]:
+    """Where the ID goes and its text height: the outline's centroid, or its pole of
+    inaccessibility (shapely's polylabel, the point farthest inside) where that has more than
+    1.25 times the room, and a height whose text box (0.6 of the height per
+    character) fits in the circle of that distance, at most a fifth of the panel's smaller extent.
+    The centroid put IDs across the edge of triangles and other pointed panels."""
+    from shapely.geometry import Polygon
+    from shapely.ops import polylabel
+
+    poly = Polygon(pl.outline)
     span = np.ptp(pl.outline, axis=0)
-    w, h = float(span.max()), float(span.min())
-    return max(min(0.2 * h, 0.9 * w / max(len(label), 1) * 1.4), 1e-6)
+    try:
+        spot = polylabel(poly, tolerance=max(float(span.min()) / 50, 1e-9))
+        r = float(poly.exterior.distance(spot))
+        xy = (float(spot.x), float(spot.y))
+        centre = poly.centroid
+        rc = float(poly.exterior.distance(centre)) if poly.contains(centre) else 0.0
+        if rc >= 0.8 * r:  # nearly as much room at the centroid: centred IDs read better
+            xy, r = (float(centre.x), float(centre.y)), rc
+    except Exception:  # a degenerate outline: its centroid
+        xy, r = tuple(float(v) for v in pl.label), float(span.min()) / 4
+    n = max(len(label), 1)
+    fit = 0.9 * r / float(np.hypot(0.3 * n, 0.5))
+    return xy, max(min(fit, 0.2 * float(span.min())), 1e-6)
 
 
 def write_dxf(result, folder) -> list[Path]:
@@ -67,8 +87,9 @@ def write_dxf(result, folder) -> list[Path]:
         for pl in sheet.items:
             label = str(ids[pl.panel])
             msp.add_lwpolyline(pl.cut.tolist(), close=True, dxfattribs={"layer": "CUT"})
-            msp.add_text(label, height=_text_height(pl, label), dxfattribs={"layer": "ID"}).set_placement(
-                tuple(pl.label), align=TextEntityAlignment.MIDDLE_CENTER)
+            xy, height = _label(pl, label)
+            msp.add_text(label, height=height, dxfattribs={"layer": "ID"}).set_placement(
+                xy, align=TextEntityAlignment.MIDDLE_CENTER)
         body = io.StringIO()
         writer = TagWriter(body, dxfversion=doc.dxfversion)
         for entity in msp:
@@ -99,8 +120,8 @@ def write_svg(result, folder) -> list[Path]:
                      'dominant-baseline="middle">')
         for pl in sheet.items:
             label = str(ids[pl.panel])
-            x, y = pl.label
-            lines.append(f'<text x="{x:.3f}" y="{H - y:.3f}" font-size="{_text_height(pl, label):.3f}">'
+            (x, y), height = _label(pl, label)
+            lines.append(f'<text x="{x:.3f}" y="{H - y:.3f}" font-size="{height:.3f}">'
                          f'{escape(label)}</text>')
         lines.append('</g></svg>')
         path = Path(folder) / f"sheet_{sheet.index + 1:03d}.svg"
