@@ -664,8 +664,8 @@ def panels(mesh, reference=None, *, units: str = "mm", sheet: tuple[float, float
         raise ConfigError(f"the sheet size must be two numbers, width x height, got {sheet!r}") from None
     if not (sw > 0 and sh > 0 and math.isfinite(sw) and math.isfinite(sh)):
         raise ConfigError(f"the sheet size must be positive, got {sw:g} x {sh:g}")
-    gap_m = _to_model(gap, "the gap", display_m, mpu)
-    kerf_m = _to_model(kerf, "the kerf", display_m, mpu)
+    _to_model(gap, "the gap", display_m, mpu)  # checked here; the nesting takes them in display units
+    _to_model(kerf, "the kerf", display_m, mpu)
     tol_m = _to_model(tolerance, "the tolerance", display_m, mpu)
     if not tol_m > 0:
         raise ConfigError(f"the congruence tolerance must be positive, got {tolerance!r}")

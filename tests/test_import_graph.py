@@ -22,9 +22,12 @@ PACKAGES = {"polypat": "polypat", "plugins": "polypat_plugins"}  # folder -> imp
 # package, atomic.py knows USD's rewrite policy) and symmetry (polypat.symmetry.suggest imports
 # the analysis, which calls back into the generator registry). When one is cut, remove it here.
 REMAINING = [
-    ["polypat", "polypat._core_plugins", "polypat.io", "polypat.io.atomic", "polypat.io.formats",
-     "polypat.io.obj", "polypat.io.off", "polypat.io.ply", "polypat.io.trimesh_formats",
-     "polypat.io.usd", "polypat.registry"],
+    # the panel formats (io._panels, io.gltf, io.rhino) colour and measure panels with render, metrics and
+    # the panel IDs, which read reference surfaces through io: they joined the io cycle
+    ["polypat", "polypat._core_plugins", "polypat.io", "polypat.io._panels", "polypat.io.atomic",
+     "polypat.io.formats", "polypat.io.gltf", "polypat.io.obj", "polypat.io.off", "polypat.io.ply",
+     "polypat.io.rhino", "polypat.io.trimesh_formats", "polypat.io.usd", "polypat.metrics", "polypat.panels",
+     "polypat.registry", "polypat.render"],
     ["polypat.analysis.symmetry", "polypat.symmetry"],
 ]
 
