@@ -52,6 +52,7 @@ nav:
       - Quality gate: guide/quality-gate.md
       - Panels: guide/panels.md
       - Pictures: guide/rendering.md
+      - Viewer: guide/viewer.md
       - Pipelines: guide/pipelines.md
       - Samples: guide/samples.md
       - Theory tools: guide/analysis.md
