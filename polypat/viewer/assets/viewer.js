@@ -35,19 +35,31 @@
   const nT = triFace.length, nF = head.n_faces;
 
   // ---------------------------------------------------------------- scene
-  const canvas = $("view");
-  // a software renderer (no GPU: SwiftShader, llvmpipe) draws far faster without antialiasing
-  const software = (() => {
+  let canvas = $("view");
+  // One WebGL context without antialiasing first: on a software renderer (no GPU: SwiftShader,
+  // llvmpipe) it is the one kept, drawn at pixel ratio 1 (half while the view moves), since
+  // antialiasing and context creation are slow there; with a GPU, a fresh canvas gets an
+  // antialiased context (quick to make on a GPU).
+  function rendererName(gl) {
     try {
-      const gl = document.createElement("canvas").getContext("webgl2") || document.createElement("canvas").getContext("webgl");
-      const ext = gl && gl.getExtension("WEBGL_debug_renderer_info");
-      const name = ext ? String(gl.getParameter(ext.UNMASKED_RENDERER_WEBGL)) : "";
-      if (gl && gl.getExtension("WEBGL_lose_context")) gl.getExtension("WEBGL_lose_context").loseContext();
-      return /swiftshader|llvmpipe|software/i.test(name);
-    } catch (e) { return false; }
-  })();
-  const renderer = new THREE.WebGLRenderer({ canvas, antialias: !software, preserveDrawingBuffer: true });
-  renderer.setPixelRatio(software ? 1 : Math.min(window.devicePixelRatio || 1, 2));
+      const ext = gl.getExtension("WEBGL_debug_renderer_info");
+      return String(gl.getParameter(ext ? ext.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
+    } catch (e) { return ""; }
+  }
+  let renderer = new THREE.WebGLRenderer({ canvas, antialias: false, preserveDrawingBuffer: true });
+  const software = /swiftshader|llvmpipe|software/i.test(rendererName(renderer.getContext()));
+  if (!software) {
+    renderer.dispose();
+    renderer.forceContextLoss();
+    const fresh = canvas.cloneNode(false);
+    canvas.replaceWith(fresh);
+    canvas = fresh;
+    renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
+  }
+  phase("context");
+  const fullRatio = software ? 1 : Math.min(window.devicePixelRatio || 1, 2);
+  const movingRatio = software ? 0.5 : fullRatio;
+  renderer.setPixelRatio(fullRatio);
   renderer.setClearColor(0xfafafa, 1);
   const scene = new THREE.Scene();
   const camera = new THREE.PerspectiveCamera(35, 1, 1e-3, 1e7);
@@ -125,14 +137,15 @@
     return [c[3 * f], c[3 * f + 1], c[3 * f + 2]];
   }
   for (const m of modes) m.colors = buffer(m.buffer);
+  // sRGB byte -> the linear value three.js expects in vertex colours (one table, not a call per corner)
+  const LINEAR = new Float32Array(256);
+  for (let i = 0; i < 256; i++) { srgb.setRGB(i / 255, 0, 0, THREE.SRGBColorSpace); LINEAR[i] = srgb.r; }
   function applyColors(m) {
     const out = colAttr.array, c = m.colors;
     for (let t = 0; t < nT; t++) {
-      const f = triFace[t];
-      srgb.setRGB(c[3 * f] / 255, c[3 * f + 1] / 255, c[3 * f + 2] / 255, THREE.SRGBColorSpace);
-      for (let k = 0; k < 3; k++) {
-        out[9 * t + 3 * k] = srgb.r; out[9 * t + 3 * k + 1] = srgb.g; out[9 * t + 3 * k + 2] = srgb.b;
-      }
+      const f = 3 * triFace[t];
+      const r = LINEAR[c[f]], g = LINEAR[c[f + 1]], b = LINEAR[c[f + 2]];
+      for (let k = 9 * t, end = k + 9; k < end; k += 3) { out[k] = r; out[k + 1] = g; out[k + 2] = b; }
     }
     colAttr.needsUpdate = true;
   }
@@ -302,6 +315,12 @@
   function requestRender() { if (!pending) { pending = true; requestAnimationFrame(frame); } }
   let frames = 0;
   controls.addEventListener("change", requestRender);
+  // a software renderer draws at half resolution while the view moves
+  function moving(on) { renderer.setPixelRatio(on ? movingRatio : fullRatio); requestRender(); }
+  if (movingRatio !== fullRatio) {
+    controls.addEventListener("start", () => moving(true));
+    controls.addEventListener("end", () => moving(false));
+  }
 
   function screenOf(f) {  // a point inside panel f (its first triangle's centroid) in client pixels
     let t = 0;
@@ -327,6 +346,7 @@
     return new Promise((resolve) => {
       const start = performance.now(), f0 = frames;
       const dir = new THREE.Vector3();
+      if (movingRatio !== fullRatio) moving(true);  // as while the user turns the view
       function spin() {
         const t = performance.now() - start;
         dir.copy(camera.position).sub(controls.target).applyAxisAngle(new THREE.Vector3(0, 0, 1), 0.02);
@@ -335,7 +355,7 @@
         renderer.render(scene, camera);
         frames++;
         if (t < ms) requestAnimationFrame(spin);
-        else resolve(((frames - f0) * 1000) / t);
+        else { if (movingRatio !== fullRatio) moving(false); resolve(((frames - f0) * 1000) / t); }
       }
       requestAnimationFrame(spin);
     });
