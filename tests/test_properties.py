@@ -80,6 +80,12 @@ def test_round_trip_through_every_writable_format(mesh):
                 path = Path(tmp) / f"m{ext}"
                 polypat.save(path, mesh)
                 back = polypat.load(path)
+                if d.name in ("3dm", "gltf"):  # panel files: each face a panel, corners welded on reading
+                    tol = 1e-12 if d.name == "3dm" else 1e-5 * (1 + np.abs(mesh.vertices).max())  # glTF: float32
+                    dist, idx = cKDTree(mesh.vertices).query(back.vertices)
+                    assert back.n_vertices == mesh.n_vertices and dist.max() <= tol, path.name
+                    assert [list(idx[f]) for f in back.faces] == [list(f) for f in mesh.faces], path.name
+                    continue
                 if d.polygons:  # the same vertices in the same order, bit for bit, and the same faces
                     assert np.array_equal(back.vertices, mesh.vertices), path.name
                     assert [list(f) for f in back.faces] == [list(f) for f in mesh.faces], path.name
