@@ -32,6 +32,7 @@ import html
 import io
 import itertools
 import json
+import logging
 import os
 import sys
 import time
@@ -49,6 +50,8 @@ __all__ = ["Job", "JobResult", "BatchResult", "expand", "batch", "SWEEP_KEYS"]
 #: [sweep] key -> the config key each value replaces
 SWEEP_KEYS = {"pattern": "pattern.name", "symmetry": "symmetry.kind", "weights": "optimize.weights",
               "iterations": "optimize.iterations"}
+
+log = logging.getLogger(__name__)
 
 JOB_FILE = "job.json"
 THUMBNAIL = "thumbnail.png"
@@ -102,6 +105,10 @@ class JobResult:
     warnings : list of str
         The optimizer's warnings (far-off vertices, stretched tiles, ...; as ``polypat optimize``
         prints them).
+    files : dict of str to str
+        The sha256 of every output file by name (what a rerun checks before reusing the job).
+    attempts : int
+        Processes the job was started in (2: its first worker process died and it was run again).
     """
 
     id: str
@@ -113,6 +120,8 @@ class JobResult:
     elapsed: float = 0.0
     input_hash: str = ""
     warnings: list = field(default_factory=list)
+    files: dict = field(default_factory=dict)
+    attempts: int = 1
 
     @property
     def ok(self) -> bool:
@@ -121,14 +130,15 @@ class JobResult:
     def to_dict(self) -> dict:
         return {"id": self.id, "status": self.status, "params": self.params, "metrics": self.metrics,
                 "outputs": self.outputs, "error": self.error, "elapsed": self.elapsed,
-                "input_hash": self.input_hash, "warnings": list(self.warnings)}
+                "input_hash": self.input_hash, "warnings": list(self.warnings), "files": dict(self.files),
+                "attempts": self.attempts}
 
     @classmethod
     def from_dict(cls, d: dict) -> "JobResult":
         return cls(**{k: d.get(k, v) for k, v in
                       (("id", ""), ("status", "failed"), ("params", {}), ("metrics", {}),
                        ("outputs", {}), ("error", None), ("elapsed", 0.0), ("input_hash", ""),
-                       ("warnings", []))})
+                       ("warnings", []), ("files", {}), ("attempts", 1))})
 
 
 @dataclass
@@ -196,24 +206,91 @@ def _safe(text: str) -> str:
 
 
 def _config_files(items: Iterable) -> list:
+    """Config files (folders expanded) and config objects, each once (a file given twice, or as a
+    file and through its folder, and equal dicts are one config)."""
     files: list = []
+    seen: set = set()
+
+    def add(item, key) -> None:
+        if key not in seen:
+            seen.add(key)
+            files.append(item)
+
     for item in items:
         if isinstance(item, (dict, PipelineConfig)):
-            files.append(item)
+            data = item.data if isinstance(item, PipelineConfig) else item
+            src = item.source if isinstance(item, PipelineConfig) else None
+            add(item, ("file", str(src.resolve())) if src else ("data", json.dumps(data, sort_keys=True, default=str),
+                                                            str(getattr(item, "base_dir", ""))))
             continue
         p = Path(item)
         if p.is_dir():
             found = sorted(p.glob("*.toml"))
             if not found:
                 raise ConfigError("folder holds no *.toml config", path=p)
-            files.extend(found)
+            for f in found:
+                add(f, ("file", str(f.resolve())))
         elif p.exists():
-            files.append(p)
+            add(p, ("file", str(p.resolve())))
         else:
             raise ConfigError("no such config file or folder", path=p)
     if not files:
         raise ConfigError("no configs given")
     return files
+
+
+def _source_of(item) -> Path | None:
+    if isinstance(item, PipelineConfig):
+        return item.source
+    return None if isinstance(item, dict) else Path(item)
+
+
+def _id_bases(items: list) -> list[str]:
+    """Each config's job name: its file's path relative to the folder all config files share, without
+    ``.toml``, folders joined by ``__`` (``a/foo.toml`` -> ``a__foo``; a folder's configs: their
+    stems); a config without a file: its ``name`` (else ``run``)."""
+    sources = [_source_of(i) for i in items]
+    resolved = [s.resolve() for s in sources if s is not None]
+    root = Path(os.path.commonpath([str(p.parent) for p in resolved])) if resolved else None
+    out = []
+    for item, src in zip(items, sources):
+        if src is None:
+            out.append(_safe(item.get("name") or "run") if isinstance(item, dict) else _safe(item.name))
+            continue
+        rel = src.resolve().relative_to(root)
+        out.append("__".join(_safe(part) for part in rel.with_suffix("").parts))
+    return out
+
+
+def _identity(job: "Job", item) -> str:
+    """What tells a job apart from every other (its config file, or its config data, and its sweep
+    values): hashed into its id when two job names are equal."""
+    src = _source_of(item)
+    who = str(src.resolve()) if src is not None else json.dumps(job.config.data, sort_keys=True, default=str)
+    return who + "\0" + json.dumps(job.params, sort_keys=True, default=str)
+
+
+def _unique_ids(jobs: list["Job"], identities: list[str]) -> None:
+    """Make job ids unique (also on case-insensitive file systems) and stable: ids that clash get
+    ``-`` and 8 hex digits of a hash of their config file and sweep values (whatever the order of the
+    configs, and never onto another job's id)."""
+    import hashlib
+
+    groups: dict[str, list[int]] = {}
+    for i, job in enumerate(jobs):
+        groups.setdefault(job.id.casefold(), []).append(i)
+    taken = {k for k, v in groups.items() if len(v) == 1}
+    for members in groups.values():
+        if len(members) == 1:
+            continue
+        for i in members:
+            digest = hashlib.sha256(identities[i].encode()).hexdigest()
+            new, n = f"{jobs[i].id}-{digest[:8]}", 1
+            while new.casefold() in taken:  # (equal identities cannot occur: configs are deduplicated)
+                n += 1
+                new = f"{jobs[i].id}-{digest[:8]}-{n}"
+            taken.add(new.casefold())
+            jobs[i].id = new
 
 
 def _weights_tag(weights) -> str:
@@ -244,12 +321,15 @@ def expand(configs: Sequence | str | os.PathLike) -> list[Job]:
         raise ConfigError("configs must be config files, folders of them, dicts or PipelineConfigs "
                           f"(or a list of them), got {type(given).__name__} {brief(given)}")
     jobs: list[Job] = []
-    for item in _config_files(configs):
+    identities: list[str] = []
+    items = _config_files(configs)
+    for item, name in zip(items, _id_bases(items)):
         cfg, unreadable = _load_config(item, allow_sweep=True)
         sweep = cfg.data.get("sweep", {})
         keys = [k for k in SWEEP_KEYS if k in sweep]
         if not keys:
-            jobs.append(Job(_safe(cfg.name), _load_config(cfg.with_overrides({}), unreadable)[0], {}))
+            jobs.append(Job(name, _load_config(cfg.with_overrides({}), unreadable)[0], {}))
+            identities.append(_identity(jobs[-1], item))
             continue
         base_weights = cfg.section("optimize").get("weights", {})
         for combo in itertools.product(*(list(enumerate(sweep[k])) for k in keys)):
@@ -267,13 +347,10 @@ def expand(configs: Sequence | str | os.PathLike) -> list[Job]:
                 job_cfg = _load_config(job_cfg, unreadable)[0]
             except ConfigError as exc:
                 raise ConfigError(f"sweep combination {params}: {exc.reason}", path=cfg.source) from None
-            jobs.append(Job(_safe("__".join([cfg.name, *tags])), job_cfg, params))
-    seen: dict[str, int] = {}
-    for job in jobs:  # unique ids (two configs with the same name in different folders)
-        n = seen.get(job.id, 0)
-        seen[job.id] = n + 1
-        if n:
-            job.id = f"{job.id}-{n + 1}"
+            jobs.append(Job(_safe("__".join([name, *tags])), job_cfg, params))
+            identities.append(_identity(jobs[-1], item))
+    _unique_ids(jobs, identities)
+    for job in jobs:
         job.input_hash = job.config.input_hash()
     return jobs
 
@@ -291,15 +368,27 @@ def _load_config(config, unreadable: bool = False, **options) -> tuple[PipelineC
 
 
 # --------------------------------------------------------------------------- one job
+def _link_error(job_dir: Path) -> str | None:
+    """Why a batch does not write into ``job_dir``: a symbolic link there (planted or not) would
+    have it write wherever the link points."""
+    if job_dir.is_symlink():
+        return (f"{job_dir} is a symbolic link (to {os.readlink(job_dir)}): a batch does not write through "
+                "links; remove it")
+    return None
+
+
 def _execute(job_id: str, config: PipelineConfig, job_dir: str, params: dict, input_hash: str) -> dict:
     """Run one job (in any process / on any worker); never raises, returns a JobResult dict."""
-    from .io.atomic import atomic_write_text
+    from .io.atomic import atomic_write_text, file_sha256
     from .pipeline import run
 
     t0 = time.perf_counter()
     out = Path(job_dir)
     result = JobResult(job_id, "failed", params=params, input_hash=input_hash)
     try:
+        result.error = _link_error(out)
+        if result.error is not None:
+            return result.to_dict()
         out.mkdir(parents=True, exist_ok=True)
         (out / JOB_FILE).unlink(missing_ok=True)
         r = run(config, out)
@@ -312,6 +401,10 @@ def _execute(job_id: str, config: PipelineConfig, job_dir: str, params: dict, in
             result.metrics["converged"] = bool(r.optimization.converged)
             result.warnings = [str(w) for w in r.optimization.warnings]
         result.outputs = {**{k: p.name for k, p in r.outputs.items()}, "thumbnail": THUMBNAIL}
+        if r.manifest is not None:
+            result.outputs["manifest"] = r.manifest.name
+        # job.json, written last, records every output's sha256: a reuse checks the files are these
+        result.files = {name: file_sha256(out / name) for name in result.outputs.values()}
     except PolypatError as exc:
         result.error = str(exc)
     except Exception as exc:  # a crashing job must not take the batch down
@@ -326,14 +419,28 @@ def _execute(job_id: str, config: PipelineConfig, job_dir: str, params: dict, in
 
 
 def _previous(job: Job, job_dir: Path) -> JobResult | None:
-    """The recorded result of an identical finished run, if its outputs are still there."""
+    """The recorded result of an identical finished run, if its outputs are still those it wrote:
+    ``job.json`` says ok with the same input hash, every output has the sha256 it recorded, and the
+    run's manifest says its output set is complete."""
+    from .io.atomic import check_manifest, file_sha256
+
+    if _link_error(job_dir) is not None:
+        return None
     try:
         d = json.loads((job_dir / JOB_FILE).read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
-    if d.get("status") != "ok" or d.get("input_hash") != job.input_hash:
+    if not isinstance(d, dict) or d.get("status") != "ok" or d.get("input_hash") != job.input_hash:
         return None
-    if not all((job_dir / name).exists() for name in d.get("outputs", {}).values()):
+    outputs, files = d.get("outputs", {}), d.get("files")
+    if not isinstance(files, dict) or set(files) != set(outputs.values()):
+        return None  # a job.json of a version that recorded no checksums: run again
+    try:
+        if any(file_sha256(job_dir / name) != sha for name, sha in files.items()):
+            return None
+    except OSError:
+        return None
+    if "manifest" in outputs and not check_manifest(job_dir / outputs["manifest"]).complete:
         return None
     r = JobResult.from_dict(d)
     r.status = "skipped"
@@ -451,8 +558,23 @@ def _run_pending(pending: list[tuple[Job, Path]], jobs: int, scheduler, on_done:
         for a in args:
             on_done(_execute(*a))
         return
+    _run_processes(args, jobs, on_done)
+
+
+#: how often a job whose worker process died is started again (a kill, the OOM killer)
+RETRIES = 1
+
+
+def _run_processes(args: list[tuple], jobs: int, on_done: Callable) -> None:
+    """Run each job in its own worker process, ``jobs`` at a time.
+
+    A worker that dies (killed, out of memory) costs only its own job: the job is started once more
+    in a new process (:data:`RETRIES`), then marked failed with how the process ended; the other
+    jobs run on. Workers end with the batch: on Ctrl-C / SIGTERM they are stopped, and when the
+    batch's process dies (kill -9) they notice within a second and exit (see :func:`_worker`)."""
     import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from collections import deque
+    from multiprocessing.connection import wait
 
     method = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
     ctx = mp.get_context(method)
@@ -464,28 +586,98 @@ def _run_pending(pending: list[tuple[Job, Path]], jobs: int, scheduler, on_done:
 
             ctx.set_forkserver_preload(["polypat._worker_warmup"])
             forkserver.ensure_running()
-        # workers ignore Ctrl-C: the main process cancels what is queued and stops them (with the
-        # pool's context manager, Ctrl-C waited for every queued job, and a worker interrupted
-        # while holding the queue's lock hung the batch for good)
-        pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_ignore_sigint)
-    try:
-        futures = {pool.submit(_execute, *a): a for a in args}
-        for fut in as_completed(futures):
-            a = futures[fut]
-            try:
-                on_done(fut.result())
-            except Exception as exc:  # BrokenProcessPool: a worker was killed
-                on_done(JobResult(a[0], "failed", a[3], error=f"worker failed: {exc}",
-                                  input_hash=a[4]).to_dict())
-    except BaseException:
-        procs = list((getattr(pool, "_processes", None) or {}).values())
-        pool.shutdown(wait=False, cancel_futures=True)
-        for proc in procs:  # running jobs are abandoned: they wrote no job.json, so they count as not run
-            proc.terminate()
-        for proc in procs:
-            proc.join(timeout=5)
-        raise
-    pool.shutdown(wait=True)
+        queue = deque((a, 1) for a in args)
+        running: dict = {}  # result connection -> (process, job args, attempt)
+        try:
+            while queue or running:
+                while queue and len(running) < jobs:
+                    a, attempt = queue.popleft()
+                    recv, send = ctx.Pipe(duplex=False)
+                    proc = ctx.Process(target=_worker, args=(send, a, os.getpid()), daemon=True,
+                                       name=f"polypat-job-{a[0]}")
+                    proc.start()
+                    send.close()
+                    running[recv] = (proc, a, attempt)
+                for conn in wait(list(running)):  # a result, or EOF: the worker ended without one
+                    proc, a, attempt = running.pop(conn)
+                    try:
+                        d = conn.recv()
+                    except (EOFError, OSError):
+                        d = None
+                    conn.close()
+                    proc.join()
+                    if d is not None:
+                        d["attempts"] = attempt
+                        on_done(d)
+                    elif attempt <= RETRIES:
+                        log.warning("job %s: its worker process %s; running it again", a[0], _death(proc))
+                        queue.appendleft((a, attempt + 1))
+                    else:
+                        on_done(JobResult(a[0], "failed", a[3], input_hash=a[4], attempts=attempt,
+                                          error=f"its worker process {_death(proc)} ({attempt} times)").to_dict())
+        except BaseException:
+            for proc, _, _ in running.values():  # abandoned jobs wrote no job.json: they count as not run
+                proc.terminate()
+            for proc, _, _ in running.values():
+                proc.join(timeout=5)
+            raise
+
+
+def _death(proc) -> str:
+    """How a worker process ended, in words: ``was killed (SIGKILL)`` / ``exited with status 1``."""
+    import signal
+
+    code = proc.exitcode
+    if code is not None and code < 0:
+        try:
+            return f"was killed ({signal.Signals(-code).name})"
+        except ValueError:
+            return f"was killed (signal {-code})"
+    return f"exited with status {code} without a result"
+
+
+def _end_with(parent: int) -> None:
+    """End this worker process when the batch's process ``parent`` dies: on Linux the kernel's
+    parent-death signal (for the fork server, the worker's parent, which itself ends with the
+    batch), everywhere a thread checking once a second that ``parent`` and this process's parent
+    still run."""
+    import signal
+    import threading
+
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+    ppid = os.getppid()
+
+    def watch() -> None:
+        from .io.atomic import process_alive
+
+        while True:
+            time.sleep(1.0)
+            if os.getppid() != ppid or not process_alive(parent):
+                os._exit(137)
+
+    threading.Thread(target=watch, name="polypat-parent-watch", daemon=True).start()
+    from .io.atomic import process_alive
+
+    if not process_alive(parent):
+        os._exit(137)  # (the batch died before the signal was set)
+
+
+def _worker(conn, a: tuple, parent: int) -> None:
+    """A worker process: run one job, send its result."""
+    _end_with(parent)
+    _ignore_sigint()
+    # the main process cancels what is queued and stops its workers (an interrupted worker holding a
+    # lock could hang the batch)
+    d = _execute(*a)
+    conn.send(d)
+    conn.close()
 
 
 def _ignore_sigint() -> None:
@@ -538,13 +730,35 @@ def batch(configs, out_dir=None, *, jobs: int = 1, scheduler=None, resume: bool 
         first = all_jobs[0].config
         out_dir = (first.base_dir / f"{first.name}-batch") if len(items) == 1 else Path("polypat-batch")
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise PolypatError(f"cannot create the output folder: {exc.strerror or exc}", path=out) from None
+    from .io.atomic import FolderLock, sweep_temporaries
+
+    with FolderLock(out, "another polypat batch") as lock:
+        if lock.stale_owner is not None:
+            log.warning("%s: the batch of process %d ended without finishing (killed?); its jobs that did not "
+                        "finish run again", out, lock.stale_owner)
+        sweep_temporaries(out)  # left by killed batches (summaries) and their jobs
+        for job in all_jobs:
+            if (out / job.id).is_dir() and not (out / job.id).is_symlink():
+                sweep_temporaries(out / job.id)
+        return _batch(all_jobs, out, jobs, scheduler, resume, progress, t0)
+
+
+def _batch(all_jobs: list[Job], out: Path, jobs: int, scheduler, resume: bool, progress: bool,
+           t0: float) -> BatchResult:
     results: dict[str, JobResult] = {}
     bar = _ProgressBar(len(all_jobs), enabled=progress)
     pending = []
     for job in all_jobs:
-        prev = _previous(job, out / job.id) if resume else None
-        if prev is not None:
+        link = _link_error(out / job.id)
+        prev = _previous(job, out / job.id) if resume and link is None else None
+        if link is not None:  # never written through; the other jobs run
+            results[job.id] = JobResult(job.id, "failed", job.params, error=link, input_hash=job.input_hash)
+            bar.update(results[job.id])
+        elif prev is not None:
             results[job.id] = prev
             bar.update(prev)
         else:

@@ -27,11 +27,13 @@ import hashlib
 import importlib.metadata as md
 import inspect
 import json
+import logging
 import os
 import platform
 import sys
 import time
 import tomllib
+import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping
@@ -71,6 +73,10 @@ DEPENDENCIES = ("numpy", "scipy", "usd-core", "trimesh", "pluggy", "embreex", "l
 #: [output] file kinds -> default file name suffix
 OUTPUT_KINDS = {"usd": ".usda", "obj": ".obj", "png": ".png", "report": ".report.json"}
 _DEFAULT_OUTPUTS = {"usd": True, "obj": False, "png": True, "report": True}
+#: the output set's manifest: ``<output name>.manifest.json`` in the output folder
+MANIFEST_SUFFIX = ".manifest.json"
+
+log = logging.getLogger(__name__)
 
 Progress = Callable[[str], None]
 
@@ -509,6 +515,9 @@ class RunResult:
         The optimizer's result (``OptimizeResult``), if it ran.
     elapsed : float
         Wall-clock seconds.
+    manifest : pathlib.Path or None
+        The output set's manifest (``NAME.manifest.json``: the files, their sha256, the run id;
+        see :class:`polypat.io.atomic.OutputSet`).
     """
 
     name: str
@@ -518,11 +527,13 @@ class RunResult:
     report: dict = field(default_factory=dict)
     optimization: Any = None
     elapsed: float = 0.0
+    manifest: Path | None = None
 
     def to_dict(self) -> dict:
         return {"name": self.name, "metrics": self.metrics,
                 "outputs": {k: str(v) for k, v in self.outputs.items()},
-                "elapsed": self.elapsed, "report": self.report}
+                "elapsed": self.elapsed, "report": self.report,
+                "manifest": str(self.manifest) if self.manifest else None}
 
 
 def _json_safe(obj):
@@ -531,11 +542,28 @@ def _json_safe(obj):
 
 # --------------------------------------------------------------------------- run
 def _out_dir(cfg: PipelineConfig, out_dir) -> Path:
+    """The output folder: ``out_dir`` when given (the CLI's ``-o``: anywhere), else ``output.dir``
+    or ``<name>-out``, which must stay inside the config's folder (see :func:`check_output_dir`)."""
     if out_dir is not None:
         return Path(out_dir)
     if "dir" in cfg.section("output"):
-        return cfg.base_dir / cfg.section("output")["dir"]
+        return check_output_dir(cfg)
     return cfg.base_dir / f"{cfg.name}-out"
+
+
+def check_output_dir(cfg: PipelineConfig) -> Path:
+    """``output.dir`` of ``cfg`` as a path; a :class:`ConfigError` when it leads out of the config's
+    folder (an absolute path, ``..`` above it, or a link to elsewhere). Every output path a config
+    names stays inside its folder (``output.name``, ``usd``, ``report``... are plain file names);
+    writing elsewhere takes an explicit output folder (``polypat run -o DIR``, ``run(cfg, out_dir)``)."""
+    value = str(cfg.section("output")["dir"])
+    path = cfg.base_dir / value
+    base = cfg.base_dir.resolve()
+    if Path(value).is_absolute() or not path.resolve().is_relative_to(base):
+        raise ConfigError(f"output.dir: {value!r} leads out of the config's folder ({base}); output paths in a "
+                          "config stay inside it: give a folder below it, or pass the output folder explicitly "
+                          "(polypat run -o DIR)", path=cfg.source)
+    return path
 
 
 def _output_paths(cfg: PipelineConfig, out: Path) -> dict[str, Path]:
@@ -578,15 +606,18 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
     say = progress or (lambda msg: None)
     out = _out_dir(cfg, out_dir)
     paths = _output_paths(cfg, out)
-    from .io.atomic import check_outputs
+    from .io.atomic import OutputSet, check_outputs, prepare_folder
 
-    check_outputs([(f"output.{kind}", path) for kind, path in paths.items()],
+    manifest = out / f"{cfg.section('output').get('name') or cfg.name}{MANIFEST_SUFFIX}"
+    check_outputs([(f"output.{kind}", path) for kind, path in paths.items()] + [("the manifest", manifest)],
                   [(f"input.{key}", cfg.input_path(key)) for key in ("base", "pattern", "reference")]
                   + [("the config", cfg.source)])
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise PolypatError(f"cannot create the output folder: {exc.strerror or exc}", path=out) from None
+    for note in prepare_folder(out):  # an earlier run's interrupted output set, stale temporaries
+        log.info("%s", note)
     timings: dict[str, float] = {}
 
     def stage(name):
@@ -643,6 +674,7 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
 
     report = {
         "name": cfg.name,
+        "run_id": uuid.uuid4().hex,
         "config": _json_safe(cfg.data),
         "config_file": str(cfg.source) if cfg.source else None,
         "input_hash": cfg.input_hash(),
@@ -659,26 +691,28 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
     mesh = mesh.copy(name=mesh.name or _prim_name(cfg.name),
                      metadata={**mesh.metadata, "run": _json_safe({k: v for k, v in report.items()
                                                                    if k != "outputs"})})
-    if "usd" in paths:
-        stage("write USD")
-        save(paths["usd"], mesh)
-        done("write USD")
-    if "obj" in paths:
-        stage("write OBJ")
-        save(paths["obj"], mesh)
-        done("write OBJ")
-    if "png" in paths:
-        stage("render")
-        _render(mesh, paths["png"], cfg, reference)
-        done("render")
-    elapsed = time.perf_counter() - t0
-    report["timings"] = timings
-    report["elapsed"] = round(elapsed, 4)
-    if "report" in paths:
-        from .io.atomic import atomic_write_text
-
-        atomic_write_text(paths["report"], json.dumps(_json_safe(report), indent=2) + "\n")
-    return RunResult(cfg.name, mesh, metrics, paths, report, optimization, elapsed)
+    # the outputs are one set: all written to temporaries, then renamed under the manifest
+    with OutputSet(manifest, run_id=report["run_id"]) as outputs:
+        if "usd" in paths:
+            stage("write USD")
+            save(outputs.path(paths["usd"], "usd"), mesh)
+            done("write USD")
+        if "obj" in paths:
+            stage("write OBJ")
+            save(outputs.path(paths["obj"], "obj"), mesh)
+            done("write OBJ")
+        if "png" in paths:
+            stage("render")
+            _render(mesh, outputs.path(paths["png"], "png"), cfg, reference)
+            done("render")
+        elapsed = time.perf_counter() - t0
+        report["timings"] = timings
+        report["elapsed"] = round(elapsed, 4)
+        if "report" in paths:
+            outputs.path(paths["report"], "report").write_text(json.dumps(_json_safe(report), indent=2) + "\n",
+                                                               encoding="utf-8")
+        outputs.commit(name=cfg.name, input_hash=report["input_hash"])
+    return RunResult(cfg.name, mesh, metrics, paths, report, optimization, elapsed, manifest)
 
 
 def _prim_name(name: str) -> str:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from ..errors import ConfigError, naming
 
@@ -16,7 +17,8 @@ corners (Eq. 9), neighbouring edge ratios within 0.8 (Eq. 10), no short edges
 (Eq. 11), triangles in proportion to their neighbour tiles (edge-proportion),
 plus symmetry regularizers with --symmetry. Weights are in a frame
 where the mean edge is 1, so they mean the same at any model scale.
-Progress (iteration, energy, max planarity) goes to stderr. USD output stores
+Progress (iteration, energy, max planarity) goes to stderr. With --report, OUT and the
+report are written as one set beside OUT.manifest.json (files, sha256, run id). USD output stores
 the per-face planarity as primvar 'polypat:planarity' and a displayColor heat
 map (0 .. 1e-2, the paper's tolerance)."""
 
@@ -187,6 +189,12 @@ def heat_map(values):
     return (heat_colors(values, 0.0, 1e-2).astype(np.float32) / 255.0)
 
 
+def manifest_path(output) -> Path:
+    """The manifest of ``optimize -o OUT --report R``: ``OUT.manifest.json`` beside OUT."""
+    p = Path(output)
+    return p.with_name(p.name + ".manifest.json")
+
+
 def run(args) -> int:
     import json
 
@@ -200,9 +208,12 @@ def run(args) -> int:
     atomic.check_writable(args.output)
     if args.report:
         atomic.check_writable(args.report)
-    check_outputs([("-o", args.output), ("--report", args.report)],
+    manifest = manifest_path(args.output) if args.report else None
+    check_outputs([("-o", args.output), ("--report", args.report), ("the manifest", manifest)],
                   [("PATTERN", args.pattern), ("--reference", args.reference)], in_place={("-o", "PATTERN")},
                   name=args.name)
+    for folder in {Path(p).parent for p in (args.output, args.report) if p}:
+        atomic.prepare_folder(folder)  # an interrupted earlier output set, stale temporaries
     mesh = load_input(args.pattern, args)
     reference = load_reference_input(args)
     terms = [(t, {}) for t in DEFAULT_TERMS]  # optimize() adds the boundary term of the mode
@@ -221,12 +232,18 @@ def run(args) -> int:
     out = res.mesh
     if "usd" in out_fmt.name.lower():
         out.face_data["displayColor"] = heat_map(res.metrics.planarity)
-    save(args.output, out)
     report = res.to_dict()
     report["input"] = {"pattern": str(args.pattern), "reference": str(args.reference)}
     report["output"] = str(args.output)
-    if args.report:
-        atomic.atomic_write_text(args.report, json.dumps(report, indent=2))
+    if args.report:  # OUT and the report are one set, written under OUT's manifest
+        with atomic.OutputSet(manifest) as outputs:
+            report["run_id"] = outputs.run_id
+            report["manifest"] = str(manifest)
+            save(outputs.path(args.output, "mesh"), out)
+            outputs.path(args.report, "report").write_text(json.dumps(report, indent=2), encoding="utf-8")
+            outputs.commit()
+    else:
+        save(args.output, out)
     for w in res.warnings:
         print(f"polypat: warning: {w}", file=sys.stderr)
     if args.json:

@@ -11,7 +11,9 @@ DESCRIPTION = """\
 Run the pipeline described by CONFIG.toml. The whole config is validated before any work:
 unknown keys, wrong types, missing input files and unknown pattern / symmetry / energy /
 solver names are errors naming the key and the allowed values. Paths in the config are
-relative to the config file. Progress goes to stderr, the result to stdout; --json prints the report to stdout.
+relative to the config file, and the output folder ([output].dir) must lie inside the config's
+folder unless given with -o. The outputs are written as one set under NAME.manifest.json (the files,
+their sha256, the run id, complete = true once all are in place). Progress goes to stderr, the result to stdout; --json prints the report to stdout.
 
 Example config:
 
@@ -33,7 +35,8 @@ def register(subparsers) -> None:
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("config", metavar="CONFIG.toml", help="pipeline config")
     p.add_argument("-o", "--output", metavar="DIR",
-                   help="output folder (default: [output].dir, else <config folder>/<name>-out)")
+                   help="output folder, anywhere (default: [output].dir, which must lie inside the config's folder, "
+                        "else <config folder>/<name>-out)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     p.add_argument("--strict", action="store_true",
                    help="exit with status 4 when the optimization did not converge (outputs are still written)")
@@ -64,5 +67,7 @@ def run(args) -> int:
         print(f"{result.name}: {', '.join(parts)} ({result.elapsed:.1f} s)")
         for kind, path in result.outputs.items():
             print(f"wrote {kind}: {path}")
+        if result.manifest:
+            print(f"wrote manifest: {result.manifest}")
     opt = result.report.get("optimization") or {}
     return 4 if args.strict and opt and not opt.get("converged", True) else 0
