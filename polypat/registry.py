@@ -3,14 +3,18 @@
 :func:`get_registry` returns the process-wide :class:`Registry`, built on first
 use. It registers the core's own built-in plugins (file formats), then every
 entry point of the ``polypat`` group, each in isolation: a plugin that fails to
-import or to register is recorded in :attr:`Registry.broken` and reported, the
-others load. Duplicate names within a kind are rejected with a clear message.
+import or to register (an exception, ``SystemExit`` or another ``BaseException``, an
+import that does not finish within a time limit) is recorded in :attr:`Registry.broken`
+and reported, the others load; what a plugin prints while it loads goes to stderr. Duplicate names within a kind are rejected with a clear message.
 
 Environment variables
 ---------------------
 ``POLYPAT_DISABLE_PLUGIN_AUTOLOAD=1``
     Load only the entry points of the ``polypat`` distribution itself (the
     built-in plugins), no third-party ones. Tests use this.
+``POLYPAT_PLUGIN_TIMEOUT=SECONDS``
+    How long a third-party plugin's import may take (default 10): one that takes longer (hangs) is
+    listed as broken and the command goes on without it.
 ``POLYPAT_BLOCK_PLUGINS=a,b``
     Entry-point names never to load (of any distribution). Blocking one of
     polypat's own built-in plugins (``patterns``, ``energies``, ...) is allowed,
@@ -149,15 +153,30 @@ class Registry:
                 f"({', '.join(names)}): what they provide is missing")
 
     # ------------------------------------------------------------ loading
-    def load_entry_point(self, ep) -> bool:
-        """Load and register one entry point; on failure record it in :attr:`broken`."""
+    def load_entry_point(self, ep, *, timeout: float | None = None) -> bool:
+        """Load and register one entry point; on failure record it in :attr:`broken`.
+
+        The import runs in a thread given ``timeout`` seconds (default: ``POLYPAT_PLUGIN_TIMEOUT``,
+        else :data:`IMPORT_TIMEOUT`; polypat's own plugins are imported directly): one that does not
+        finish by then is recorded as broken and left behind (its thread runs on, the command does
+        not wait for it). Whatever the import raises -- ``SystemExit`` and other ``BaseException``
+        subclasses included, Ctrl-C excepted -- only breaks that plugin, and what it prints goes to
+        stderr (stdout is kept for ``--json``).
+        """
         dist = _dist_name(ep)
-        try:
-            obj = ep.load()
-        except Exception as exc:  # a broken plugin must not take the others down
-            self._broken(ep.name, dist, f"import failed: {type(exc).__name__}: {exc}")
-            return False
-        return self._add_plugin(obj, ep.name, dist, _version(dist))
+        core = dist == CORE_DISTRIBUTION
+        with _stdout_to_stderr():
+            if core:
+                try:
+                    obj, error = ep.load(), None
+                except Exception as exc:
+                    obj, error = None, f"import failed: {type(exc).__name__}: {exc}"
+            else:
+                obj, error = _import_with_deadline(ep, import_timeout() if timeout is None else timeout)
+            if error is not None:  # a broken plugin must not take the others down
+                self._broken(ep.name, dist, error)
+                return False
+            return self._add_plugin(obj, ep.name, dist, _version(dist))
 
     def register(self, plugin: Any, name: str, distribution: str = "<local>", version: str = "") -> bool:
         """Register a plugin object (module, instance) directly, e.g. from a script or a test.
@@ -180,8 +199,10 @@ class Registry:
     def _add_plugin(self, obj: Any, name: str, dist: str, version: str) -> bool:
         try:
             self.pm.register(obj, name=name)
-        except Exception as exc:
-            self._broken(name, dist, f"registration failed: {type(exc).__name__}: {exc}")
+        except BaseException as exc:
+            if isinstance(exc, KeyboardInterrupt):
+                raise
+            self._broken(name, dist, f"registration failed: {_describe(exc)}")
             return False
         provided: dict[str, list[Descriptor]] = {}
         try:
@@ -192,8 +213,10 @@ class Registry:
                 for impl in impls:
                     try:
                         result = impl.function()
-                    except Exception as exc:
-                        raise PluginError(f"hook {hook}() raised {type(exc).__name__}: {exc}") from exc
+                    except BaseException as exc:
+                        if isinstance(exc, KeyboardInterrupt):
+                            raise
+                        raise PluginError(f"hook {hook}() raised {_describe(exc)}") from exc
                     if result is None:
                         continue
                     if not isinstance(result, (list, tuple)):
@@ -279,6 +302,80 @@ class Registry:
         if info is None:
             return ""
         return f" of plugin {info.name!r} ({f'{info.distribution} {info.version}'.strip()})"
+
+
+#: seconds a third-party plugin's import may take before it is given up (``POLYPAT_PLUGIN_TIMEOUT``)
+IMPORT_TIMEOUT = 10.0
+
+
+def import_timeout() -> float:
+    """``POLYPAT_PLUGIN_TIMEOUT`` (seconds) if set to a positive number, else :data:`IMPORT_TIMEOUT`."""
+    try:
+        value = float(os.environ.get("POLYPAT_PLUGIN_TIMEOUT", ""))
+    except ValueError:
+        return IMPORT_TIMEOUT
+    return value if value > 0 else IMPORT_TIMEOUT
+
+
+def _describe(exc: BaseException) -> str:
+    """``SystemExit(3)`` / ``RuntimeError: text``: what a plugin raised, in one line."""
+    name = type(exc).__name__
+    if isinstance(exc, SystemExit):
+        return f"{name}({exc.code!r})"
+    text = str(exc).strip().splitlines()
+    return f"{name}: {text[0]}" if text else name
+
+
+def _import_with_deadline(ep, timeout: float) -> tuple[Any, str | None]:
+    """``(ep.load(), None)``, or ``(None, why it failed)``: the import runs in a daemon thread
+    joined for ``timeout`` seconds (a hanging plugin is left behind; a thread costs ~0.1 ms)."""
+    box: dict[str, Any] = {}
+
+    def target() -> None:
+        try:
+            box["obj"] = ep.load()
+        except BaseException as exc:  # SystemExit, a BaseException subclass: only this plugin fails
+            box["exc"] = exc
+
+    thread = threading.Thread(target=target, name=f"polypat-plugin-import-{ep.name}", daemon=True)
+    thread.start()
+    thread.join(timeout)
+    if thread.is_alive():
+        return None, (f"import did not finish within {timeout:g} s (hangs?); skipped "
+                      "(POLYPAT_PLUGIN_TIMEOUT sets the limit)")
+    if "exc" in box:
+        return None, f"import failed: {_describe(box['exc'])}"
+    return box["obj"], None
+
+
+@contextmanager
+def _stdout_to_stderr():
+    """Within the block, what is written to stdout (``print``, and C code writing to fd 1) goes to
+    stderr: a plugin printing while it loads must not break a command's ``--json`` output."""
+    import sys
+    from contextlib import redirect_stdout
+
+    saved = None
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        saved = os.dup(1)
+        os.dup2(2, 1)
+    except (OSError, ValueError, AttributeError):  # no fd 1 / 2 (closed, embedded): Python level only
+        if saved is not None:
+            os.close(saved)
+        saved = None
+    try:
+        with redirect_stdout(sys.stderr):
+            yield
+    finally:
+        if saved is not None:
+            try:
+                sys.stderr.flush()
+            except (OSError, ValueError):
+                pass
+            os.dup2(saved, 1)
+            os.close(saved)
 
 
 _DIST_NAMES: dict[str, str] = {}

@@ -580,3 +580,86 @@ def test_a_surface_breaking_the_contract_is_named(local_plugin, tmp_path, capsys
     out = tmp_path / "surface.obj"
     refused("surface 'garbage' of plugin 'local' (local-dist 1.0)" + problem, [lambda: polypat.surfaces.get("garbage")],
             ["surface", "garbage", "-o", out], out, capsys)
+
+
+# ------------------------------------------------------------- plugins that misbehave at import
+HOSTILE = {
+    # name: (distribution, module code)
+    "hangplug": ("hang-dist", "import time\nwhile True:\n    time.sleep(0.05)\n"),
+    "exitplug": ("exit-dist", "raise SystemExit(3)\n"),
+    "baseplug": ("base-dist", "class Boom(BaseException):\n    pass\n\nraise Boom('not an Exception')\n"),
+    "printplug": ("print-dist", "import os\nprint('hello from a plugin')\nos.write(1, b'and from fd 1\\n')\n"
+                  + GOOD.format(name="printed", dist="print")),
+}
+
+
+@pytest.fixture
+def hostile_site(tmp_path):
+    site = tmp_path / "hostile"
+    site.mkdir()
+    for ep, (dist, code) in HOSTILE.items():
+        write_dist(site, dist, "0.1", {ep: f"pp_{ep}"}, {f"pp_{ep}": code})
+    return site
+
+
+def test_plugins_that_hang_exit_raise_or_print_at_import_are_isolated(hostile_site):
+    # before: a plugin hanging at import hung every command, SystemExit / a BaseException subclass
+    # ended every command, and a print at import broke --json
+    import time
+
+    env = _child_env(hostile_site, POLYPAT_PLUGIN_TIMEOUT="1.5")
+    t0 = time.monotonic()
+    out = subprocess.run([sys.executable, "-m", "polypat", "plugins", "--json"], env=env,
+                         capture_output=True, text=True, timeout=120)
+    elapsed = time.monotonic() - t0
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)  # stdout holds the JSON alone
+    broken = {b["name"]: b for b in report["broken"]}
+    assert broken["hangplug"]["distribution"] == "hang-dist"
+    assert broken["hangplug"]["error"].startswith("import did not finish within 1.5 s")
+    assert broken["exitplug"]["error"] == "import failed: SystemExit(3)"
+    assert broken["baseplug"]["error"] == "import failed: Boom: not an Exception"
+    assert "printplug" not in broken
+    printed = next(p for p in report["plugins"] if p["name"] == "printplug")
+    assert printed["provides"] == {"pattern": ["printed"]}
+    assert "hello from a plugin" in out.stderr and "and from fd 1" in out.stderr
+    assert elapsed < 1.5 + 30  # the hanging import was given up (the rest is start-up on a loaded machine)
+    # the text listing names each with its error; another command still works and ends
+    out = subprocess.run([sys.executable, "-m", "polypat", "plugins"], env=env, capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    for name in ("hangplug", "exitplug", "baseplug"):
+        assert f"  {name} ({HOSTILE[name][0]}): {broken[name]['error']}" in out.stdout
+    assert "3 plugin(s) not loaded (baseplug, exitplug, hangplug)" in out.stderr
+
+
+def test_a_registration_hook_raising_systemexit_breaks_only_its_plugin():
+    class Exits:
+        @hookimpl
+        def polypat_register_patterns(self):
+            raise SystemExit("bye")
+
+    reg = Registry(autoload=False, builtins=False)
+    with pytest.raises(PluginError, match=r"hook polypat_register_patterns\(\) raised SystemExit\('bye'\)"):
+        reg.register(Exits(), name="exits")
+    reg.register(pattern_plugin("fine"), name="fine")
+    assert reg.names("pattern") == ["fine"]
+
+
+def test_the_import_deadline_costs_little(fake_site):
+    # every third-party import runs in a thread joined with a deadline: measured beside the direct import
+    import time
+
+    ep = next(e for e in md.entry_points(group="polypat") if e.name == "goodplug")
+    from polypat.registry import _import_with_deadline
+
+    sys.modules.pop("pp_good", None)
+    t0 = time.perf_counter()
+    obj, error = _import_with_deadline(ep, 10.0)
+    threaded = time.perf_counter() - t0
+    assert error is None and obj.__name__ == "pp_good"
+    sys.modules.pop("pp_good", None)
+    t0 = time.perf_counter()
+    ep.load()
+    direct = time.perf_counter() - t0
+    assert threaded < direct + 0.05, (threaded, direct)
