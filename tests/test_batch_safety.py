@@ -1,0 +1,395 @@
+"""Batches and runs lose nothing: unique job ids, killed workers, orphans, the folder lock, stale
+temporaries, output-set manifests, the output path rule and planted links."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from polypat import lattice
+from polypat.batch import JOB_FILE, batch, expand
+from polypat.errors import ConfigError, PolypatError
+from polypat.io import atomic, save
+from polypat.pipeline import load_config, run
+
+QUICK = """
+[input]
+base = "{base}"
+reference = "{reference}"
+
+[pattern]
+name = "{pattern}"
+
+[optimize]
+enabled = false
+
+[output]
+usd = true
+png = false
+report = true
+"""
+
+LONG = """
+[input]
+base = "{base}"
+reference = "{reference}"
+
+[pattern]
+name = "{pattern}"
+
+[optimize]
+iterations = 10000
+options = {{ tolerance = 1e-30 }}
+
+[output]
+usd = true
+png = false
+report = true
+"""
+
+
+def height(x, y):
+    return 0.04 * (x**2 - y**2)
+
+
+@pytest.fixture(scope="module")
+def inputs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("inputs")
+    save(d / "base.usda", lattice.lift(lattice.planar("hex", 3, 2), height))
+    save(d / "reference.obj", lattice.lift(lattice.planar("tri", 12, 10, edge_length=0.7), height))
+    return d
+
+
+def config(inputs, path: Path, text: str = QUICK, pattern: str = "3.6.3.6", **extra) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    body = text.format(base=inputs / "base.usda", reference=inputs / "reference.obj", pattern=pattern)
+    if extra:
+        body = "\n".join(f"{k} = {json.dumps(v)}" for k, v in extra.items()) + "\n" + body
+    path.write_text(textwrap.dedent(body))
+    return path
+
+
+def child_env(**extra) -> dict:
+    env = dict(os.environ)
+    env.update(extra)
+    return env
+
+
+# --------------------------------------------------------------------------- job ids
+def test_job_ids_are_unique_and_stable_whatever_the_config_names(inputs, tmp_path):
+    # before: foo, foo and foo-2 gave two folders (the second foo renamed onto the real foo-2), one
+    # result lost, a config listed twice in the summary, and every rerun ran both again
+    root = tmp_path / "configs"
+    a = config(inputs, root / "a" / "foo.toml")
+    b = config(inputs, root / "b" / "foo.toml", pattern="3.4.6.4")
+    c = config(inputs, root / "foo-2.toml", pattern="4.6.12")
+    d = config(inputs, root / "c" / "other.toml", name="foo")  # a name key clashing with the others
+    e = config(inputs, root / "Foo-2.toml", pattern="3.4.6.4")  # clashes with foo-2 on case-insensitive disks
+    given = [a, b, c, d, e, a, root / "a"]  # a given three times (twice as a file, once through its folder)
+    jobs = expand(given)
+    ids = [j.id for j in jobs]
+    assert len(jobs) == 5 and len({i.casefold() for i in ids}) == 5, ids
+    assert ids[0] == "a__foo" and ids[1] == "b__foo" and ids[3] == "c__other"
+    assert ids[2].startswith("foo-2-") and ids[4].startswith("Foo-2-") and len(ids[2]) == len("foo-2-") + 8
+    # the same ids in another order of the configs
+    assert sorted(j.id for j in expand([e, d, c, b, a])) == sorted(ids)
+    out = tmp_path / "out"
+    res = batch(given, out, progress=False)
+    assert [r.status for r in res.results] == ["ok"] * 5, [r.error for r in res.results]
+    summary = json.loads((out / "summary.json").read_text())
+    assert [j["id"] for j in summary["jobs"]] == ids
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == sorted(ids)
+    for r in res.results:  # each folder holds its own job's result
+        report = json.loads((out / r.id / r.outputs["report"]).read_text())
+        assert report["config_file"] == str(next(j for j in jobs if j.id == r.id).config.source)
+    again = batch(given, out, progress=False)
+    assert [r.status for r in again.results] == ["skipped"] * 5
+
+
+# --------------------------------------------------------------------------- workers
+KILLER = """
+import os, signal
+from pathlib import Path
+from polypat import hookimpl, PatternDescriptor
+
+class Once:
+    def apply(self, base, **options):
+        marker = Path(os.environ["POLYPAT_TEST_MARKER"])
+        if not marker.exists():
+            marker.write_text(str(os.getpid()))
+            os.kill(os.getpid(), signal.SIGKILL)
+        return base
+
+class Always:
+    def apply(self, base, **options):
+        os.kill(os.getpid(), signal.SIGKILL)
+
+@hookimpl
+def polypat_register_patterns():
+    return [PatternDescriptor(name="killed-once", description="its worker is killed the first time", factory=Once),
+            PatternDescriptor(name="killed-always", description="its worker is always killed", factory=Always)]
+"""
+
+
+def test_a_killed_worker_costs_only_its_own_job(inputs, tmp_path):
+    # before: killing one process-pool worker failed 8 of 9 jobs, good ones included (the pool broke)
+    site = tmp_path / "site"
+    info = site / "killer_dist-0.1.dist-info"
+    info.mkdir(parents=True)
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: killer-dist\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text("[polypat]\nkiller = pp_killer\n")
+    (site / "pp_killer.py").write_text(KILLER)
+    cfgs = tmp_path / "cfgs"
+    config(inputs, cfgs / "once.toml", pattern="killed-once")
+    config(inputs, cfgs / "always.toml", pattern="killed-always")
+    for i, p in enumerate(["3.6.3.6", "3.4.6.4", "4.6.12", "3.6.3.6"]):
+        config(inputs, cfgs / f"good{i}.toml", pattern=p)
+    env = child_env(PYTHONPATH=str(site), POLYPAT_DISABLE_PLUGIN_AUTOLOAD="0",
+                    POLYPAT_TEST_MARKER=str(tmp_path / "marker"))
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "polypat", "batch", str(cfgs), "-o", str(out), "-j", "2", "-q",
+                           "--json"], env=env, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 1, proc.stderr  # one job failed
+    jobs = {j["id"]: j for j in json.loads(proc.stdout)["jobs"]}
+    assert (tmp_path / "marker").exists()
+    assert jobs["once"]["status"] == "ok" and jobs["once"]["attempts"] == 2
+    assert jobs["always"]["status"] == "failed" and jobs["always"]["attempts"] == 2
+    assert jobs["always"]["error"] == "its worker process was killed (SIGKILL) (2 times)"
+    assert all(jobs[f"good{i}"]["status"] == "ok" and jobs[f"good{i}"]["attempts"] == 1 for i in range(4))
+    assert "job once: its worker process was killed (SIGKILL); running it again" in proc.stderr
+
+
+def _group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def test_kill_9_of_the_batch_leaves_no_process_behind(inputs, tmp_path):
+    # before: 4 orphans (workers, fork server, resource tracker) ran queued jobs on for minutes
+    cfgs = tmp_path / "cfgs"
+    for i, p in enumerate(["3.6.3.6", "3.4.6.4", "4.6.12"]):
+        config(inputs, cfgs / f"long{i}.toml", LONG, pattern=p)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "polypat", "batch", str(cfgs), "-o", str(out), "-j", "2", "-q"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    pgid = proc.pid
+    try:
+        deadline = time.monotonic() + 60
+        while len([p for p in out.glob("long*") if p.is_dir()]) < 2 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(0.5)  # both workers inside their optimizer
+        others = [p for p in _group_pids(pgid) if p != proc.pid]
+        assert len(others) >= 3, others  # two workers, the fork server (and the resource tracker)
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=10)
+        deadline = time.monotonic() + 10
+        while _group_alive(pgid) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        left = _group_pids(pgid)
+        assert not left, f"still running after the batch's kill -9: {left}"
+    finally:
+        if _group_alive(pgid):
+            os.killpg(pgid, signal.SIGKILL)
+    assert not list(out.glob(f"*/{JOB_FILE}"))  # nothing finished after the batch died
+
+
+def _group_pids(pgid: int) -> list[int]:
+    pids = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                fields = (d / "stat").read_text().rpartition(")")[2].split()
+            except OSError:
+                continue
+            if int(fields[2]) == pgid and fields[0] != "Z":
+                pids.append(int(d.name))
+    return pids
+
+
+# --------------------------------------------------------------------------- the lock
+def test_two_batches_cannot_run_one_output_folder(inputs, tmp_path, caplog):
+    cfg = config(inputs, tmp_path / "one.toml")
+    out = tmp_path / "out"
+    out.mkdir()
+    with atomic.FolderLock(out, "another polypat batch"):
+        with pytest.raises(PolypatError, match=rf"^{out}: another polypat batch is already running in this folder "
+                                               rf"\(pid {os.getpid()}\); wait for it to end or use another output "
+                                               r"folder$"):
+            batch(cfg, out, progress=False)
+        # the CLI: one line, exit 2
+        proc = subprocess.run([sys.executable, "-m", "polypat", "batch", str(cfg), "-o", str(out), "-q"],
+                              capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 2
+        assert proc.stderr.strip() == (f"polypat: error: {out}: another polypat batch is already running in this "
+                                       f"folder (pid {os.getpid()}); wait for it to end or use another output folder")
+    assert not (out / "one").exists()
+    # a lock file left by a dead batch is taken over, with a note
+    dead = subprocess.Popen(["true"])
+    dead.wait()
+    (out / ".polypat.lock").write_text(f"{dead.pid}\n")
+    with caplog.at_level("WARNING", logger="polypat.batch"):
+        res = batch(cfg, out, progress=False)
+    assert res.count("ok") == 1
+    assert f"the batch of process {dead.pid} ended without finishing" in caplog.text
+    assert (out / ".polypat.lock").read_text() == ""  # released
+
+
+# --------------------------------------------------------------------------- temporaries
+def test_stale_temporaries_are_swept_by_the_next_run(inputs, tmp_path):
+    cfg = config(inputs, tmp_path / "one.toml")
+    out = tmp_path / "out"
+    res = batch(cfg, out, progress=False)
+    job = out / "one"
+    dead = subprocess.Popen(["true"])
+    dead.wait()
+    stale = [out / f".summary.csv.{dead.pid}-abcd1234.tmp.csv",
+             job / f".one.usda.{dead.pid}-k2j3h4g5.tmp.usda",
+             job / f".one.usda.{dead.pid}-k2j3h4g5.tmp.Ab3dEf",  # USD's own, beside polypat's
+             job / f".thumbnail.png.{dead.pid}-zz_y8x7w.tmp.png",
+             job / ".thumbnail.png.q1w2e3r4.tmp.png"]  # an older polypat's, without a pid: by age
+    kept = [job / f".one.usda.{os.getpid()}-live1234.tmp.usda",  # a running process's
+            job / ".one.usda.q1w2e3r5.tmp.usda",  # without a pid and recent
+            job / ".notes.tmp", job / "mine.tmp.usda"]  # not polypat's names
+    for p in stale + kept:
+        p.write_text("x")
+    old = time.time() - 2 * atomic.STALE_AGE
+    os.utime(stale[-1], (old, old))
+    res = batch(cfg, out, progress=False)
+    assert res.count("skipped") == 1
+    assert [p for p in stale if p.exists()] == [] and all(p.exists() for p in kept)
+    # a run sweeps its output folder too
+    stale[1].write_text("x")
+    run(cfg, job)
+    assert not stale[1].exists() and kept[0].exists()
+
+
+# --------------------------------------------------------------------------- output sets
+def test_an_interrupted_output_set_is_labelled_and_finished_by_the_next_run(tmp_path, monkeypatch):
+    d = tmp_path
+    with atomic.OutputSet(d / "x.manifest.json", run_id="old") as s:
+        for name in ("x.usda", "x.png", "x.report.json"):
+            s.path(d / name, name.split(".", 1)[1]).write_text(f"old {name}")
+        s.commit()
+    assert atomic.check_manifest(d / "x.manifest.json").complete
+    real = os.replace
+    calls = []
+
+    def dies_after_the_first_file(src, dst):
+        calls.append(dst)
+        if len(calls) == 3:  # the manifest (intent), x.usda, then a kill
+            raise KeyboardInterrupt
+        return real(src, dst)
+
+    monkeypatch.setattr(atomic.os, "replace", dies_after_the_first_file)
+    s = atomic.OutputSet(d / "x.manifest.json", run_id="new")
+    for name in ("x.usda", "x.png", "x.report.json"):
+        s.path(d / name, name.split(".", 1)[1]).write_text(f"new {name}")
+    with pytest.raises(KeyboardInterrupt):
+        s.commit()  # (no discard: a kill removes nothing)
+    monkeypatch.setattr(atomic.os, "replace", real)
+    # a new USD beside the old picture and report, and the manifest says so
+    assert (d / "x.usda").read_text() == "new x.usda" and (d / "x.png").read_text() == "old x.png"
+    st = atomic.check_manifest(d / "x.manifest.json")
+    assert not st.complete and st.run_id == "new"
+    assert st.problems == ["x.manifest.json: the set of run new is incomplete (interrupted while renaming)",
+                           "x.png: not the file of run new (its sha256 differs)",
+                           "x.report.json: not the file of run new (its sha256 differs)"]
+    notes = atomic.prepare_folder(d)  # what the next run into the folder does first
+    assert notes == [f"{d / 'x.manifest.json'}: finished the interrupted output set of run new"]
+    assert atomic.check_manifest(d / "x.manifest.json").complete
+    assert [p.read_text() for p in (d / "x.usda", d / "x.png", d / "x.report.json")] == [
+        "new x.usda", "new x.png", "new x.report.json"]
+    assert not [p for p in d.iterdir() if ".tmp" in p.name]
+
+
+def test_run_and_optimize_write_a_manifest(inputs, tmp_path):
+    cfg = config(inputs, tmp_path / "one.toml")
+    res = run(cfg, tmp_path / "out")
+    doc = json.loads(res.manifest.read_text())
+    assert res.manifest == tmp_path / "out" / "one.manifest.json" and doc["complete"] is True
+    assert doc["run_id"] == res.report["run_id"] == json.loads(res.outputs["report"].read_text())["run_id"]
+    assert sorted(doc["files"]) == ["one.report.json", "one.usda"]
+    assert doc["files"]["one.usda"]["sha256"] == atomic.file_sha256(res.outputs["usd"])
+    from polypat.cli import main
+
+    pattern = tmp_path / "p.usda"
+    save(pattern, res.mesh)
+    (tmp_path / "r").mkdir()
+    code = main(["optimize", str(pattern), "--reference", str(inputs / "reference.obj"), "-o",
+                 str(tmp_path / "o.usda"), "--report", str(tmp_path / "r" / "o.json"), "--iterations", "1", "-q"])
+    assert code == 0
+    st = atomic.check_manifest(tmp_path / "o.usda.manifest.json")
+    assert st.complete and set(st.files) == {"mesh", "report"}
+    assert json.loads((tmp_path / "r" / "o.json").read_text())["run_id"] == st.run_id
+
+
+def test_batch_reuse_checks_the_outputs_against_the_manifest(inputs, tmp_path):
+    cfgs = tmp_path / "cfgs"
+    for i in range(4):
+        config(inputs, cfgs / f"j{i}.toml")
+    out = tmp_path / "out"
+    batch(cfgs, out, progress=False)
+    (out / "j0" / "j0.usda").unlink()  # deleted
+    (out / "j1" / "thumbnail.png").write_bytes(b"not the picture")  # replaced
+    manifest = json.loads((out / "j2" / "j2.manifest.json").read_text())
+    manifest["complete"] = False  # a set the manifest says is incomplete
+    (out / "j2" / "j2.manifest.json").write_text(json.dumps(manifest))
+    res = batch(cfgs, out, progress=False)
+    assert {r.id: r.status for r in res.results} == {"j0": "ok", "j1": "ok", "j2": "ok", "j3": "skipped"}
+    assert atomic.check_manifest(out / "j0" / "j0.manifest.json").complete
+
+
+# --------------------------------------------------------------------------- paths
+@pytest.mark.parametrize("value", ["../elsewhere", "/tmp/polypat-abs-out", "sub/../../up", "link"])
+def test_output_dir_may_not_leave_the_config_folder(inputs, tmp_path, value):
+    # before: output.dir accepted '..' and absolute paths while output.name / usd / report refused them
+    folder = tmp_path / "project"
+    cfg = config(inputs, folder / "c.toml")
+    (folder / "link").symlink_to(tmp_path, target_is_directory=True)
+    cfg.write_text(cfg.read_text().replace("[output]", f"[output]\ndir = {json.dumps(value)}"))
+    with pytest.raises(ConfigError, match=r"output\.dir: .* leads out of the config's folder .*"
+                                          r"\(polypat run -o DIR\)$"):
+        run(cfg)
+    assert not (tmp_path / "elsewhere").exists() and not Path("/tmp/polypat-abs-out").exists()
+    proc = subprocess.run([sys.executable, "-m", "polypat", "run", str(cfg), "-q"], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "leads out of the config's folder" in proc.stderr
+    res = run(cfg, tmp_path / "explicit")  # an explicit output folder may be anywhere
+    assert res.outputs["usd"].parent == tmp_path / "explicit"
+
+
+def test_output_dir_inside_the_config_folder_is_used(inputs, tmp_path):
+    cfg = config(inputs, tmp_path / "c.toml")
+    cfg.write_text(cfg.read_text().replace("[output]", '[output]\ndir = "results/a/../b"'))
+    assert run(cfg).outputs["usd"].resolve() == (tmp_path / "results" / "b" / "c.usda").resolve()
+
+
+def test_a_link_planted_at_a_job_folder_is_not_written_through(inputs, tmp_path):
+    # before: a symlink at OUT/<job> was followed and the target's job.json overwritten
+    cfgs = tmp_path / "cfgs"
+    config(inputs, cfgs / "victim.toml")
+    config(inputs, cfgs / "fine.toml")
+    target = tmp_path / "target"
+    target.mkdir()
+    (target / JOB_FILE).write_text('{"precious": true}')
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "victim").symlink_to(target, target_is_directory=True)
+    res = batch(cfgs, out, progress=False)
+    assert res["fine"].status == "ok"
+    assert res["victim"].status == "failed"
+    assert res["victim"].error == (f"{out / 'victim'} is a symbolic link (to {target}): a batch does not write "
+                                   "through links; remove it")
+    assert sorted(p.name for p in target.iterdir()) == [JOB_FILE]
+    assert (target / JOB_FILE).read_text() == '{"precious": true}'
