@@ -14,11 +14,11 @@ from pathlib import Path
 
 import pytest
 
-from polypat import lattice
 from polypat.batch import JOB_FILE, batch, expand
 from polypat.errors import ConfigError, PolypatError
 from polypat.io import atomic, save
-from polypat.pipeline import load_config, run
+from polypat.pipeline import run
+from test_batch import inputs  # noqa: F401  (the fixture: a hex base and a saddle reference)
 
 QUICK = """
 [input]
@@ -37,35 +37,7 @@ png = false
 report = true
 """
 
-LONG = """
-[input]
-base = "{base}"
-reference = "{reference}"
-
-[pattern]
-name = "{pattern}"
-
-[optimize]
-iterations = 10000
-options = {{ tolerance = 1e-30 }}
-
-[output]
-usd = true
-png = false
-report = true
-"""
-
-
-def height(x, y):
-    return 0.04 * (x**2 - y**2)
-
-
-@pytest.fixture(scope="module")
-def inputs(tmp_path_factory):
-    d = tmp_path_factory.mktemp("inputs")
-    save(d / "base.usda", lattice.lift(lattice.planar("hex", 3, 2), height))
-    save(d / "reference.obj", lattice.lift(lattice.planar("tri", 12, 10, edge_length=0.7), height))
-    return d
+LONG = QUICK.replace("enabled = false", "iterations = 10000\noptions = {{ tolerance = 1e-30 }}")
 
 
 def config(inputs, path: Path, text: str = QUICK, pattern: str = "3.6.3.6", **extra) -> Path:
@@ -393,3 +365,93 @@ def test_a_link_planted_at_a_job_folder_is_not_written_through(inputs, tmp_path)
                                    "through links; remove it")
     assert sorted(p.name for p in target.iterdir()) == [JOB_FILE]
     assert (target / JOB_FILE).read_text() == '{"precious": true}'
+
+
+# --------------------------------------------------------------------------- kill -9 at random points
+def _temporaries(folder: Path) -> list[Path]:
+    return [p for p in folder.rglob(".*") if ".tmp" in p.name]
+
+
+def _check_set(manifest: Path, report: Path, counts: dict) -> None:
+    """The folder holds a complete, labelled set: the manifest's files match, the report names the
+    manifest's run id (a set interrupted while renaming is finished as the next run does first)."""
+    st = atomic.check_manifest(manifest)
+    if not st.complete:
+        doc = json.loads(manifest.read_text())
+        assert doc["complete"] is False, st.problems  # only an interrupted rename may leave it incomplete
+        st = atomic.recover_manifest(manifest)
+        counts["finished"] += 1
+        assert st.complete, st.problems
+    assert json.loads(report.read_text())["run_id"] == st.run_id
+
+
+@pytest.mark.slow
+def test_twenty_kill_9_at_random_points_lose_nothing(inputs, tmp_path):
+    """8 kills of ``run``, 8 of ``optimize``, 4 of a ``batch -j 2`` (its main process only), each at a
+    random point of the command's measured run time; afterwards each output set is complete and
+    labelled (an interrupted rename finished as the next run does it), no process is left, and the
+    next runs leave no temporary and run each batch job exactly once."""
+    import random
+
+    rng = random.Random(22)
+    work = tmp_path / "work"
+    cfg = config(inputs, work / "run.toml", QUICK.replace("png = false", "png = true"))
+    cfgs = work / "batch"
+    for i, p in enumerate(["3.6.3.6", "3.4.6.4"]):
+        config(inputs, cfgs / f"b{i}.toml", QUICK.replace("png = false", "png = true"), pattern=p)
+    run_out, opt_out, batch_out = work / "run-out", work / "opt-out", work / "batch-out"
+    pattern = work / "pattern.usda"
+    save(pattern, run(cfg, work / "seed").mesh)
+    opt_out.mkdir()
+    commands = {
+        "run": [sys.executable, "-m", "polypat", "run", str(cfg), "-o", str(run_out), "-q"],
+        "optimize": [sys.executable, "-m", "polypat", "optimize", str(pattern), "--reference",
+                     str(inputs / "reference.obj"), "-o", str(opt_out / "o.usda"), "--report", str(opt_out / "o.json"),
+                     "--iterations", "3", "-q"],
+        "batch": [sys.executable, "-m", "polypat", "batch", str(cfgs), "-o", str(batch_out), "-j", "2", "-q",
+                  "--no-resume"],
+    }
+    took = {}
+    for name, cmd in commands.items():  # the old sets, and how long each command takes
+        t0 = time.monotonic()
+        assert subprocess.run(cmd, capture_output=True, timeout=300).returncode == 0, name
+        took[name] = time.monotonic() - t0
+    counts = {"finished": 0, "killed": 0}
+    plan = ["run", "optimize"] * 8 + ["batch"] * 4
+    rng.shuffle(plan)
+    for name in plan:
+        proc = subprocess.Popen(commands[name], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                start_new_session=True)
+        time.sleep(rng.uniform(0.35, 1.0) * took[name])
+        os.kill(proc.pid, signal.SIGKILL)  # the main process only: its workers must end by themselves
+        counts["killed"] += proc.wait(timeout=30) == -signal.SIGKILL
+        deadline = time.monotonic() + 10
+        while _group_alive(proc.pid) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not _group_pids(proc.pid), f"{name}: processes left after kill -9"
+        if name == "run":
+            _check_set(run_out / "run.manifest.json", run_out / "run.report.json", counts)
+        elif name == "optimize":
+            _check_set(opt_out / "o.usda.manifest.json", opt_out / "o.json", counts)
+        else:
+            for job in cfgs.glob("*.toml"):
+                d = batch_out / job.stem
+                if (d / JOB_FILE).exists():  # a finished job: its outputs are the ones it recorded
+                    rec = json.loads((d / JOB_FILE).read_text())
+                    assert all(atomic.file_sha256(d / n) == h for n, h in rec["files"].items())
+                    _check_set(d / f"{job.stem}.manifest.json", d / f"{job.stem}.report.json", counts)
+    # the next runs: no temporary survives them, and the resumed batch has every job exactly once
+    for name in ("run", "optimize"):
+        assert subprocess.run(commands[name], capture_output=True, timeout=300).returncode == 0
+    resumed = subprocess.run(commands["batch"][:-1] + ["--json"], capture_output=True, text=True, timeout=300)
+    assert resumed.returncode == 0, resumed.stderr
+    jobs = json.loads(resumed.stdout)["jobs"]
+    assert sorted(j["id"] for j in jobs) == ["b0", "b1"]
+    assert all(j["status"] in ("ok", "skipped") for j in jobs)
+    summary = json.loads((batch_out / "summary.json").read_text())
+    assert sorted(j["id"] for j in summary["jobs"]) == ["b0", "b1"]
+    for folder in (run_out, opt_out, batch_out):
+        assert _temporaries(folder) == [], folder
+    _check_set(run_out / "run.manifest.json", run_out / "run.report.json", counts)
+    print(f"kill -9: {counts['killed']} of 20 killed before they ended, {counts['finished']} interrupted renames "
+          f"finished; command times {took}")
