@@ -12,15 +12,28 @@
 Every job is validated before any job starts (a malformed config fails the
 batch at once). A base mesh that cannot be read (an empty or broken model file)
 is that job's failure, not the batch's. While running, one failing job does not
-stop the others: its error is recorded and the batch goes on. Each job writes into
-``OUT/<job id>/`` and finishes by writing ``job.json``; a re-run skips every job
-whose ``job.json`` says it succeeded with the same *input hash* (config values +
-input file contents + polypat and plugin versions), so an interrupted batch resumes where
-it stopped. ``OUT/summary.csv``, ``summary.json`` and ``index.html`` (a table
-with thumbnails) summarize all jobs, reused ones included.
+stop the others: its error is recorded and the batch goes on.
 
-Execution: in this process (``jobs=1``), in ``jobs`` worker processes
-(:mod:`concurrent.futures`), or on a Dask cluster (``scheduler="tcp://host:port"``
+Job ids: a config file's path relative to the folder all given config files share, without
+``.toml`` and with ``__`` between folders (``a/foo.toml`` -> ``a__foo``; the configs of one
+folder: their file stems), plus ``__`` and the sweep values for a sweep's jobs; a config
+given twice runs once; ids that would still clash (also by case) get ``-`` and 8 hex digits
+of a hash of their config file and sweep values. Each job writes into ``OUT/<job id>/``
+(never through a symbolic link planted there: that job fails) and finishes by writing
+``job.json`` with the sha256 of every output; a re-run skips every job whose ``job.json``
+says it succeeded with the same *input hash* (config values + input file contents +
+polypat and plugin versions), whose outputs still have those sha256 and whose run
+manifest says complete, so an interrupted batch resumes where it stopped.
+``OUT/summary.csv``, ``summary.json`` and ``index.html`` (a table with thumbnails)
+summarize all jobs, reused ones included.
+
+One batch at a time per output folder: ``OUT/.polypat.lock`` (an ``fcntl`` lock holding the
+owner's PID) makes a second one fail with one line; the lock of a killed batch is taken over
+with a warning. Temporary files killed writers left in OUT and its job folders are removed.
+
+Execution: in this process (``jobs=1``), in ``jobs`` worker processes at a time, one per
+job (a worker that dies costs only its job, which is run once more; workers end when the
+batch's process dies), or on a Dask cluster (``scheduler="tcp://host:port"``
 or ``"local:N"`` for a local ``dask.distributed`` cluster with N workers; needs
 the ``distributed`` extra).
 """
@@ -69,7 +82,7 @@ class Job:
     Attributes
     ----------
     id : str
-        Unique, file-name-safe job name (also its output folder name).
+        Unique, file-name-safe job name (also its output folder name; see the module docs).
     config : PipelineConfig
         The validated config of this run (sweep values applied).
     params : dict

@@ -14,7 +14,8 @@ Environment variables
     built-in plugins), no third-party ones. Tests use this.
 ``POLYPAT_PLUGIN_TIMEOUT=SECONDS``
     How long a third-party plugin's import may take (default 10): one that takes longer (hangs) is
-    listed as broken and the command goes on without it.
+    listed as broken and the command goes on without it; later commands skip it at once (recorded in
+    polypat's disk cache, see :mod:`polypat._disk_cache`) until its files or the limit change.
 ``POLYPAT_BLOCK_PLUGINS=a,b``
     Entry-point names never to load (of any distribution). Blocking one of
     polypat's own built-in plugins (``patterns``, ``energies``, ...) is allowed,
@@ -337,15 +338,92 @@ def _import_with_deadline(ep, timeout: float) -> tuple[Any, str | None]:
         except BaseException as exc:  # SystemExit, a BaseException subclass: only this plugin fails
             box["exc"] = exc
 
+    key = _fingerprint(ep, timeout)
+    earlier = _hung_imports().get(key) if key else None
+    if isinstance(earlier, dict):
+        return None, (f"import did not finish within {timeout:g} s on an earlier run ({earlier.get('when', '?')}); "
+                      "not tried again until its files change (POLYPAT_PLUGIN_TIMEOUT sets the limit)")
     thread = threading.Thread(target=target, name=f"polypat-plugin-import-{ep.name}", daemon=True)
     thread.start()
     thread.join(timeout)
     if thread.is_alive():
+        if key:
+            _remember_hung(key, ep)
         return None, (f"import did not finish within {timeout:g} s (hangs?); skipped "
                       "(POLYPAT_PLUGIN_TIMEOUT sets the limit)")
     if "exc" in box:
         return None, f"import failed: {_describe(box['exc'])}"
     return box["obj"], None
+
+
+_HUNG_FILE = "plugin-import-timeouts.json"
+
+
+def _fingerprint(ep, timeout: float) -> str | None:
+    """A hash of what decides whether a plugin's import hangs again: its distribution, version and
+    entry point, the time limit, and the size and time of its RECORD, entry_points.txt and
+    top-level module file (found without importing anything). None if nothing can be found."""
+    import hashlib
+    from importlib.machinery import PathFinder
+
+    dist = getattr(ep, "dist", None)
+    parts = [_dist_name(ep), str(getattr(dist, "version", "")), ep.name, ep.value, f"{timeout:g}"]
+    paths = []
+    root = getattr(dist, "_path", None)
+    if root is not None:
+        paths += [os.path.join(str(root), "RECORD"), os.path.join(str(root), "entry_points.txt")]
+    try:
+        spec = PathFinder.find_spec(ep.value.split(":")[0].split(".")[0].strip())
+        if spec is not None and spec.origin:
+            paths.append(spec.origin)
+    except (ImportError, ValueError, AttributeError):
+        pass
+    found = False
+    for p in paths:
+        try:
+            st = os.stat(p)
+        except OSError:
+            continue
+        found = True
+        parts.append(f"{p}:{st.st_mtime_ns}:{st.st_size}")
+    return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:20] if found else None
+
+
+def _hung_imports() -> dict:
+    """Fingerprint -> record of the plugin imports that timed out (in polypat's disk cache)."""
+    import json
+
+    from ._disk_cache import cache_dir
+
+    folder = cache_dir()
+    if folder is None:
+        return {}
+    try:
+        data = json.loads((folder / _HUNG_FILE).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def _remember_hung(key: str, ep) -> None:
+    """Record a timed-out import, so that later commands do not wait for it again."""
+    import json
+    import time
+
+    from ._disk_cache import cache_dir
+    from .io.atomic import atomic_write_text
+
+    folder = cache_dir()
+    if folder is None:
+        return
+    entries = _hung_imports()
+    entries[key] = {"name": ep.name, "distribution": _dist_name(ep),
+                    "when": time.strftime("%Y-%m-%d %H:%M:%S", time.localtime())}
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(folder / _HUNG_FILE, json.dumps(entries, indent=1, sort_keys=True))
+    except OSError:
+        pass  # no cache: the next command waits again
 
 
 @contextmanager

@@ -624,13 +624,21 @@ def test_plugins_that_hang_exit_raise_or_print_at_import_are_isolated(hostile_si
     assert printed["provides"] == {"pattern": ["printed"]}
     assert "hello from a plugin" in out.stderr and "and from fd 1" in out.stderr
     assert elapsed < 1.5 + 30  # the hanging import was given up (the rest is start-up on a loaded machine)
-    # the text listing names each with its error; another command still works and ends
+    # the text listing names each with its error; the hanging import is not waited for again
     out = subprocess.run([sys.executable, "-m", "polypat", "plugins"], env=env, capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 0, out.stderr
-    for name in ("hangplug", "exitplug", "baseplug"):
+    for name in ("exitplug", "baseplug"):
         assert f"  {name} ({HOSTILE[name][0]}): {broken[name]['error']}" in out.stdout
+    assert re.search(r"  hangplug \(hang-dist\): import did not finish within 1\.5 s on an earlier run \(.+\); "
+                     r"not tried again until its files change", out.stdout), out.stdout
     assert "3 plugin(s) not loaded (baseplug, exitplug, hangplug)" in out.stderr
+    # ... until its files change
+    (hostile_site / "pp_hangplug.py").write_text(HOSTILE["hangplug"][1] + "# edited\n")
+    out = subprocess.run([sys.executable, "-m", "polypat", "plugins", "--json"], env=env, capture_output=True,
+                         text=True, timeout=120)
+    error = next(b["error"] for b in json.loads(out.stdout)["broken"] if b["name"] == "hangplug")
+    assert error.startswith("import did not finish within 1.5 s (hangs?)")
 
 
 def test_a_registration_hook_raising_systemexit_breaks_only_its_plugin():

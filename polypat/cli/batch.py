@@ -18,11 +18,14 @@ section expands to the grid of its lists:
   iterations = [10, 40]                          # replaces optimize.iterations
 
 All jobs are validated before any starts (an unreadable base mesh fails only its own jobs).
-A failing job does not stop the others. Each job
-writes OUT/<job>/ and OUT/<job>/job.json; re-running skips jobs that finished with the same
-config, input files and polypat and plugin versions, so an interrupted batch resumes. OUT/summary.csv, summary.json and
-index.html (with thumbnails) summarize all jobs. Exit code 1 if any job failed, else 4 with --strict if a job's
-optimizer did not converge."""
+A failing job does not stop the others; with --jobs N each job runs in its own worker process,
+and a worker that dies (killed, out of memory) costs only its job, which is run once more.
+Job names come from the config files' paths (a/foo.toml -> a__foo; clashes get a short hash). Each
+job writes OUT/<job>/ and OUT/<job>/job.json (with the sha256 of its outputs); re-running skips jobs
+that finished with the same config, input files and polypat and plugin versions and whose outputs
+are unchanged, so an interrupted batch resumes. OUT/summary.csv, summary.json and index.html (with
+thumbnails) summarize all jobs. One batch at a time per OUT (OUT/.polypat.lock). Exit code 1 if any
+job failed, else 4 with --strict if a job's optimizer did not converge."""
 
 EPILOG = """\
 examples:
