@@ -215,6 +215,14 @@ def test_two_batches_cannot_run_one_output_folder(inputs, tmp_path, caplog):
     assert res.count("ok") == 1
     assert f"the batch of process {dead.pid} ended without finishing" in caplog.text
     assert (out / ".polypat.lock").read_text() == ""  # released
+    # a link planted as the lock file is not written through
+    victim = tmp_path / "victim.txt"
+    victim.write_text("keep me")
+    (out / ".polypat.lock").unlink()
+    (out / ".polypat.lock").symlink_to(victim)
+    with pytest.raises(PolypatError, match=r"cannot lock the folder through \.polypat\.lock: it is a symbolic link"):
+        batch(cfg, out, progress=False)
+    assert victim.read_text() == "keep me"
 
 
 # --------------------------------------------------------------------------- temporaries
@@ -283,6 +291,14 @@ def test_an_interrupted_output_set_is_labelled_and_finished_by_the_next_run(tmp_
     assert [p.read_text() for p in (d / "x.usda", d / "x.png", d / "x.report.json")] == [
         "new x.usda", "new x.png", "new x.report.json"]
     assert not [p for p in d.iterdir() if ".tmp" in p.name]
+    # a set another process is committing right now is left to it
+    doc = json.loads((d / "x.manifest.json").read_text())
+    tmp = d / ".x.png.1-abcdefgh.tmp.png"  # pid 1 runs
+    tmp.write_text("other")
+    doc.update(complete=False, pending={"x.png": tmp.name})
+    doc["files"]["x.png"]["sha256"] = atomic.file_sha256(tmp)
+    (d / "x.manifest.json").write_text(json.dumps(doc))
+    assert not atomic.recover_manifest(d / "x.manifest.json").complete and tmp.exists()
 
 
 def test_run_and_optimize_write_a_manifest(inputs, tmp_path):

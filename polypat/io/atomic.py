@@ -417,17 +417,23 @@ def check_manifest(path) -> ManifestStatus:
 
 def recover_manifest(path) -> ManifestStatus:
     """Finish the renames of an interrupted :meth:`OutputSet.commit`: when the manifest at ``path``
-    says incomplete and every listed file is either in place with its sha256 or still waiting in
-    its temporary, rename the waiting ones and mark the set complete. Returns the set's status."""
+    says incomplete, its writer has ended, and every listed file is either in place with its sha256
+    or still waiting in its temporary, rename the waiting ones and mark the set complete. Returns
+    the set's status."""
     path = Path(path)
     doc = _read_manifest(path)
     if doc is None or doc.get("complete"):
         return check_manifest(path)
     base = path.parent
+    pending = doc.get("pending", {})
+    for name in pending.values():  # a writer still at work (another process's commit): leave it alone
+        m = _TEMP_PID.match(str(name))
+        if m and int(m["pid"]) != os.getpid() and process_alive(int(m["pid"])):
+            return check_manifest(path)
     moves = []
     for key, info in doc["files"].items():
         target = _resolve(key, base)
-        tmp = target.parent / str(doc.get("pending", {}).get(key, ""))
+        tmp = target.parent / str(pending.get(key, ""))
         try:
             if target.exists() and file_sha256(target) == info.get("sha256"):
                 continue
@@ -508,7 +514,11 @@ class FolderLock:
             self.stale_owner = owner
             self.path.write_text(f"{os.getpid()}\n")
             return self
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:  # (never through a link planted there)
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
+        except OSError as exc:
+            why = "it is a symbolic link" if self.path.is_symlink() else exc.strerror or str(exc)
+            raise PolypatError(f"cannot lock the folder through {self.NAME}: {why}", path=self.folder) from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
