@@ -471,3 +471,16 @@ def test_twenty_kill_9_at_random_points_lose_nothing(inputs, tmp_path):
     _check_set(run_out / "run.manifest.json", run_out / "run.report.json", counts)
     print(f"kill -9: {counts['killed']} of 20 killed before they ended, {counts['finished']} interrupted renames "
           f"finished; command times {took}")
+
+
+def test_any_mesh_write_sweeps_its_folder(tmp_path):
+    from polypat import lattice
+
+    dead = subprocess.Popen(["true"])
+    dead.wait()
+    stale = tmp_path / f".a.obj.{dead.pid}-abcdefgh.tmp.obj"
+    live = tmp_path / f".a.obj.{os.getpid()}-abcdefgh.tmp.obj"
+    stale.write_text("x")
+    live.write_text("x")
+    save(tmp_path / "b.obj", lattice.planar("quad", 2, 2))
+    assert not stale.exists() and live.exists()

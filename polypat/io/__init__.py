@@ -374,6 +374,9 @@ def match_units(reference, mesh: PolyMesh):
 def save(path, meshes: PolyMesh | Sequence[PolyMesh], *, format: str | None = None, **options) -> Path:
     """Write one mesh, or several (formats that hold several, like USD), atomically.
 
+    Stale temporary files of ended processes in the target's folder are removed first
+    (:func:`polypat.io.atomic.sweep_temporaries`).
+
     ``format`` forces a format by name (default: from the file ending); other
     keyword options go to the writer (``binary=`` for PLY, ``meters_per_unit=``,
     ``history=`` for USD, ...).
@@ -402,6 +405,9 @@ def save(path, meshes: PolyMesh | Sequence[PolyMesh], *, format: str | None = No
         from ._common import to_y_up, turned
 
         items = [turned(m, to_y_up) for m in items]  # back in the Y-up scene's coordinates
+    from .atomic import sweep_temporaries
+
+    sweep_temporaries(p.parent or ".")  # left by killed writers (ended processes only)
     try:
         with _naming_file(path, f"{fmt.name} writer"):
             fmt.writer(p, items, **options)
