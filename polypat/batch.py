@@ -606,8 +606,8 @@ def _run_processes(args: list[tuple], jobs: int, on_done: Callable) -> None:
                 while queue and len(running) < jobs:
                     a, attempt = queue.popleft()
                     recv, send = ctx.Pipe(duplex=False)
-                    proc = ctx.Process(target=_worker, args=(send, a, os.getpid()), daemon=True,
-                                       name=f"polypat-job-{a[0]}")
+                    # (not daemonic: a job may start processes of its own, as in a process pool)
+                    proc = ctx.Process(target=_worker, args=(send, a, os.getpid()), name=f"polypat-job-{a[0]}")
                     proc.start()
                     send.close()
                     running[recv] = (proc, a, attempt)
