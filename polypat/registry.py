@@ -5,7 +5,8 @@ use. It registers the core's own built-in plugins (file formats), then every
 entry point of the ``polypat`` group, each in isolation: a plugin that fails to
 import or to register (an exception, ``SystemExit`` or another ``BaseException``, an
 import that does not finish within a time limit) is recorded in :attr:`Registry.broken`
-and reported, the others load; what a plugin prints while it loads goes to stderr. Duplicate names within a kind are rejected with a clear message.
+and reported, the others load; what a plugin prints while it loads goes to stderr.
+Duplicate names within a kind are rejected with a clear message.
 
 Environment variables
 ---------------------
@@ -329,7 +330,8 @@ def _describe(exc: BaseException) -> str:
 
 def _import_with_deadline(ep, timeout: float) -> tuple[Any, str | None]:
     """``(ep.load(), None)``, or ``(None, why it failed)``: the import runs in a daemon thread
-    joined for ``timeout`` seconds (a hanging plugin is left behind; a thread costs ~0.1 ms)."""
+    joined for ``timeout`` seconds (a hanging plugin is left behind). An import that timed out
+    before, with the same fingerprint, is not tried again."""
     box: dict[str, Any] = {}
 
     def target() -> None:
@@ -389,6 +391,9 @@ def _fingerprint(ep, timeout: float) -> str | None:
     return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:20] if found else None
 
 
+_HUNG: dict[str, dict] = {}  # cache folder -> its records, read once per process
+
+
 def _hung_imports() -> dict:
     """Fingerprint -> record of the plugin imports that timed out (in polypat's disk cache)."""
     import json
@@ -398,11 +403,13 @@ def _hung_imports() -> dict:
     folder = cache_dir()
     if folder is None:
         return {}
-    try:
-        data = json.loads((folder / _HUNG_FILE).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return {}
-    return data if isinstance(data, dict) else {}
+    if str(folder) not in _HUNG:
+        try:
+            data = json.loads((folder / _HUNG_FILE).read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            data = {}
+        _HUNG[str(folder)] = data if isinstance(data, dict) else {}
+    return _HUNG[str(folder)]
 
 
 def _remember_hung(key: str, ep) -> None:
@@ -416,7 +423,9 @@ def _remember_hung(key: str, ep) -> None:
     folder = cache_dir()
     if folder is None:
         return
-    entries = _hung_imports()
+    _HUNG.pop(str(folder), None)  # (another process may have added records meanwhile)
+    entries = dict(_hung_imports())
+    _HUNG[str(folder)] = entries
     entries[key] = {"name": ep.name, "distribution": _dist_name(ep),
                     "when": time.strftime("%Y-%m-%d %H:%M:%S", time.localtime())}
     try:

@@ -671,3 +671,22 @@ def test_the_import_deadline_costs_little(fake_site):
     ep.load()
     direct = time.perf_counter() - t0
     assert threaded < direct + 0.05, (threaded, direct)
+
+
+def test_the_hung_imports_record_is_read_once_per_process(tmp_path, monkeypatch):
+    # every third-party entry point asks whether its import timed out before: the record is read once
+    # per process, and a new record is merged with what other processes wrote meanwhile
+    from polypat import registry
+
+    monkeypatch.setenv("POLYPAT_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(registry, "_HUNG", {})
+    record = tmp_path / registry._HUNG_FILE
+    record.write_text(json.dumps({"k1": {"name": "a"}}))
+    assert set(registry._hung_imports()) == {"k1"}
+    record.write_text("{}")
+    assert set(registry._hung_imports()) == {"k1"}  # not read again
+    record.write_text(json.dumps({"k1": {"name": "a"}, "k2": {"name": "b"}}))  # another process
+    registry._remember_hung("k3", types.SimpleNamespace(name="c", dist=None))
+    assert set(json.loads(record.read_text())) == {"k1", "k2", "k3"}
+    assert set(registry._hung_imports()) == {"k1", "k2", "k3"}
+    assert json.loads(record.read_text())["k3"]["distribution"] == "<unknown>"
