@@ -725,3 +725,41 @@ def test_the_inputs_normals_are_not_passed_on_after_the_vertices_moved(tmp_path)
     assert "normals" not in out.vertex_data and "weight" in out.vertex_data  # other data kept
     polypat.save(tmp_path / "out.usda", out)
     assert "normals" not in polypat.load(tmp_path / "out.usda").vertex_data
+
+
+def test_a_run_that_does_not_converge_returns_its_least_nonplanar_iterate(tmp_path):
+    # before: the last iterate, which was 3-18x less planar than the best in the fault sweep (here a
+    # strong axial symmetry pulls the (3,4,6,4) faces out of their planes: 7.3e-3 at iteration 1,
+    # 1.4e-2 at iteration 4)
+    from pathlib import Path
+
+    from polypat.cli import main
+
+    samples = Path(__file__).resolve().parents[1] / "samples" / "meshes"
+    ref, pattern, out, report = samples / "reference.obj", tmp_path / "p.usda", tmp_path / "o.usda", tmp_path / "r.json"
+    assert main(["pattern", str(samples / "hex_patch.usda"), "--name", "hex_patch", "-p", "3.4.6.4", "--reference",
+                 str(ref), "-o", str(pattern)]) == 0
+    assert main(["optimize", str(pattern), "--reference", str(ref), "--symmetry", "vertex", "--no-fade", "--weight",
+                 "symmetry-axial=100", "--iterations", "4", "-o", str(out), "--report", str(report), "-q"]) == 0
+    d = json.loads(report.read_text())
+    planarity = [h["planarity_max"] for h in d["history"]]
+    best = int(np.argmin(planarity)) + 1
+    assert not d["converged"] and len(planarity) == 4 and planarity[-1] > 1.5 * min(planarity)
+    assert d["metrics"]["planarity_max"] == pytest.approx(min(planarity), rel=1e-9)
+    assert d["solver"]["returned_iteration"] == best
+    assert (f"reached the iteration limit (4); returning iteration {best}, the least non-planar iterate (max "
+            f"planarity {min(planarity):.2e}; the last, iteration 4: {planarity[-1]:.2e})") == d["message"]
+
+
+def test_the_least_nonplanar_rule_prefers_fewer_folded_corners_near_the_lowest_planarity():
+    from plugins.solvers.guided_projection import _keep_least, _least_nonplanar
+
+    least = []
+    for it, (pmax, folds) in enumerate([(5e-3, 0), (2e-3, 4), (2.1e-3, 1), (3e-3, 0), (2.05e-3, 1)], 1):
+        least = _keep_least(least, pmax, folds, it, np.full(3, float(it)))
+    # within 1.1x of 2e-3: iterations 2, 3, 5; fewest folds (1), then lowest planarity: iteration 5
+    pick = _least_nonplanar(least)
+    assert pick[:3] == (2.05e-3, 1, 5) and pick[3].tolist() == [5.0, 5.0, 5.0]
+    assert {c[2] for c in least} == {2, 5}  # 1 and 4 lie outside the window, 3 has as many folds as 5
+    assert _least_nonplanar(_keep_least([], 1e-2, 3, 1, np.zeros(1)))[2] == 1
+    assert _keep_least(least, float("nan"), 0, 6, np.zeros(3)) == least

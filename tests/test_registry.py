@@ -690,3 +690,30 @@ def test_the_hung_imports_record_is_read_once_per_process(tmp_path, monkeypatch)
     assert set(json.loads(record.read_text())) == {"k1", "k2", "k3"}
     assert set(registry._hung_imports()) == {"k1", "k2", "k3"}
     assert json.loads(record.read_text())["k3"]["distribution"] == "<unknown>"
+
+
+@pytest.mark.parametrize("scale,collapsed", [(0.01, True), (0.5, False)])
+def test_a_collapsed_result_is_never_converged(local_plugin, scale, collapsed):
+    # before: a symmetry term pulling the tiles into one point reported "converged" at planarity 0
+    # (closeness 406 mean edges), and --strict passed it; whatever the solver says, the framework checks
+    from polypat import SolverDescriptor, lattice
+    from polypat.optimize import SolverOutcome
+
+    class Shrinks:
+        def solve(self, problem, **kwargs):
+            x = problem.initial_x()
+            sl = problem.blocks["vertices"].slice
+            V = x[sl].reshape(-1, 3)
+            x[sl] = (V.mean(0) + scale * (V - V.mean(0))).ravel()
+            return SolverOutcome(x=x, converged=True, message="converged: it says so", iterations=1)
+
+    local_plugin(providing(SolverDescriptor(name="shrinks", description="", factory=Shrinks)))
+    res = polypat.optimize(lattice.planar("quad", 4, 4), terms=["planarity"], boundary="free", solver="shrinks")
+    assert res.metrics.summary["planarity_max"] < 1e-9
+    assert res.converged is not collapsed
+    if collapsed:
+        assert res.message == ("not converged: the pattern collapsed to 0.0% of its area (below 10%, a planar "
+                               "result of no use) (the solver: converged: it says so)")
+        assert any(w.startswith("the pattern shrank to 0%") for w in res.warnings)
+    else:
+        assert res.message == "converged: it says so"

@@ -35,7 +35,10 @@ Each iteration:
    before continuation); if there was none, the best planar iterate whose folded corners are
    all in simple faces (exact crossing test: a non-convex panel star-shaped about no point Eq. 9
    finds, e.g. at a singularity on negative curvature), and the run stops ``2 x settle_iterations``
-   after the first of those; else the last iterate. Settling can wander: frozen
+   after the first of those; else the *least non-planar* iterate: the one of lowest max
+   planarity or, among those within 1.1x of it (``NEAR_LEAST``), the one with the fewest folded
+   corners, and the message names it beside the last iterate (a run that did not converge
+   could end 3-18x less planar than its best iterate). Settling can wander: frozen
    per-iteration constants (barycenters and normals of Eq. 9, foot points) go stale within
    large steps, and a later iterate can be worse than an earlier one (measured on the
    7,056-vertex quad benchmark: planar at iteration 27, 3.9e-3 and 2 flipped faces at 100).
@@ -91,6 +94,31 @@ def _flag(name: str, value) -> bool:
     if not isinstance(value, (bool, np.bool_)):
         raise OptimizationError(f"solver option {name} must be true or false, got {value!r}")
     return bool(value)
+
+
+#: a run that finds no planar iterate returns the one of lowest max planarity, or, among the iterates
+#: within this factor of it, the one with the fewest folded corners (then the lower planarity)
+NEAR_LEAST = 1.1
+
+
+def _keep_least(least: list, pmax: float, folds: int, iteration: int, x: np.ndarray) -> list:
+    """``least`` with the iterate ``(pmax, folds, iteration, x)`` added, without the entries that can no
+    longer be chosen by :func:`_least_nonplanar`: those above ``NEAR_LEAST`` times the lowest max
+    planarity, and those with at least as many folded corners as another and a higher planarity."""
+    if not np.isfinite(pmax):
+        return least
+    cand = least + [(pmax, folds, iteration, None)]
+    low = min(c[0] for c in cand)
+    keep = [c for c in cand if c[0] <= NEAR_LEAST * low
+            and not any(o is not c and o[1] <= c[1] and o[0] < c[0] for o in cand)]
+    return [(c[0], c[1], c[2], x.copy() if c[3] is None else c[3]) for c in keep]
+
+
+def _least_nonplanar(least: list) -> tuple:
+    """The iterate a run without a planar iterate returns: within ``NEAR_LEAST`` times the lowest max
+    planarity, the fewest folded corners, then the lowest max planarity."""
+    low = min(c[0] for c in least)
+    return min((c for c in least if c[0] <= NEAR_LEAST * low), key=lambda c: (c[1], c[0]))
 
 
 class GuidedProjection:
@@ -434,6 +462,9 @@ class GuidedProjection:
         best = {"clean": None, "simple": None}
         first = {"clean": None, "simple": None}
         first_planar = None
+        # no planar iterate: (max planarity, folded corners, iteration, x) of the iterates that can still
+        # be the least non-planar one (:data:`NEAR_LEAST`, see :meth:`_least_nonplanar`)
+        least: list = []
         user_w = {t.name: float(w) for t, w in zip(problem.terms, problem.weights)}
         it = 0
         while accepted < iterations:
@@ -564,6 +595,9 @@ class GuidedProjection:
                 if first[key] is None:
                     first[key] = accepted
             first_planar = first["clean"]
+            if best["clean"] is None:
+                folds = defects if pmax < tolerance else sum(t.defects(x) for t in problem.terms)
+                least = _keep_least(least, pmax, int(folds), accepted, x)
             boost = self._continuation(problem, history, entry, tolerance, defects)
             if boost:
                 entry["planarity_weight"] = boost
@@ -621,6 +655,16 @@ class GuidedProjection:
                 x, returned = best[1], best[2]
                 message += (f"; returning iteration {returned}, the planar fold-free iterate of lowest energy "
                             f"at the given weights (its max planarity {history[returned - 1]['planarity_max']:.2e})")
+        elif not converged and least:
+            pick = _least_nonplanar(least)
+            if pick[2] != accepted:
+                x, returned = pick[3], pick[2]
+                for said in ("; returning the last good iterate", "; returning the last iterate"):
+                    message = message.replace(said, "")
+                folds = f", {pick[1]} folded corner(s)" if pick[1] else ""
+                message += (f"; returning iteration {returned}, the least non-planar iterate (max planarity "
+                            f"{pick[0]:.2e}{folds}; the last, iteration {accepted}: "
+                            f"{history[accepted - 1]['planarity_max']:.2e})")
         info = {"backend": getattr(self.backend, "name", self.backend_name), "lm": self.lm,
                 "assembly": "fixed-pattern" if asm is not None else "sparse-products",
                 "continuation": self.continuation,

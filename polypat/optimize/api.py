@@ -335,6 +335,12 @@ def optimize(
         message = f"not converged: {n_selfx} faces self-intersect (the solver: {message})"
     elif n_selfx:
         message = f"{message}; {n_selfx} faces self-intersect"
+    shrunk = _collapse(mesh, out_mesh)
+    if converged and shrunk:
+        # planar and close, but to a fraction of the pattern (a symmetry term pulling the tiles into
+        # one point reached planarity 0): not the pattern that was asked for
+        converged = False
+        message = f"not converged: {shrunk} (the solver: {message})"
     n_flip = int(m.summary["n_flipped"])
     if n_flip:  # planar and simple, yet a panel faces the wrong way: the one-line message says so too
         message = f"{message}; {n_flip} face{'s' if n_flip > 1 else ''} flipped against the reference normal"
@@ -423,6 +429,25 @@ def _metrics(metrics_mod, normalized_mesh, ref, frame, **options):
 
 #: the result's total face area below / above these fractions of the input's: "shrank" / "grew"
 AREA_SHRINK, AREA_GROWTH = 0.8, 1.25
+#: a result whose total face area is below this fraction of the input's has collapsed: never "converged"
+#: (between it and ``AREA_SHRINK`` the result is warned about as shrunk)
+AREA_COLLAPSE = 0.1
+
+
+def _collapse(mesh, out_mesh) -> str | None:
+    """Why the result counts as collapsed (its total face area below ``AREA_COLLAPSE`` of the
+    input's, or not finite), else None."""
+    a0 = float(mesh.face_areas.sum())
+    a1 = float(out_mesh.face_areas.sum())
+    if not a0 > 0:
+        return None
+    ratio = a1 / a0
+    if not np.isfinite(ratio) or ratio < AREA_COLLAPSE:
+        return (f"the pattern collapsed to {ratio:.1%} of its area (below {AREA_COLLAPSE:.0%}, a "
+                "planar result of no use)")
+    return None
+
+
 #: mean central-symmetry defect (mean edges) this many times the input's, and at least
 #: ``REGULARITY_FLOOR``: "the tiles lost their regularity"
 REGULARITY_LOSS, REGULARITY_FLOOR = 3.0, 0.05

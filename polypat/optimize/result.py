@@ -52,8 +52,12 @@ class OptimizeResult:
     mesh : PolyMesh
         The optimized pattern in the user's frame, with ``face_data['polypat:planarity']``.
     converged : bool
-        Planarity and step tolerances met, no corner folded and no face self-intersecting.
+        Planarity and step tolerances met, no corner folded, no face self-intersecting, and the
+        pattern kept at least a tenth of its area (a collapsed result is never converged).
     message : str
+        What happened; for a run that did not converge, the iterate returned: the built-in solver
+        returns the least non-planar one (lowest max planarity; within 1.1x of it, fewest folded
+        corners), not the last.
     iterations : int
     time : float
         Wall time in seconds (setup included).
