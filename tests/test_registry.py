@@ -693,7 +693,7 @@ def test_the_hung_imports_record_is_read_once_per_process(tmp_path, monkeypatch)
 
 
 @pytest.mark.parametrize("scale,collapsed", [(0.01, True), (0.5, False)])
-def test_a_collapsed_result_is_never_converged(local_plugin, scale, collapsed):
+def test_a_collapsed_result_is_never_converged(local_plugin, tmp_path, capsys, scale, collapsed):
     # before: a symmetry term pulling the tiles into one point reported "converged" at planarity 0
     # (closeness 406 mean edges), and --strict passed it; whatever the solver says, the framework checks
     from polypat import SolverDescriptor, lattice
@@ -717,3 +717,12 @@ def test_a_collapsed_result_is_never_converged(local_plugin, scale, collapsed):
         assert any(w.startswith("the pattern shrank to 0%") for w in res.warnings)
     else:
         assert res.message == "converged: it says so"
+    # --strict stops a script on it (exit 4), the output still written
+    from polypat.cli import main
+
+    polypat.save(tmp_path / "p.obj", lattice.planar("quad", 4, 4))
+    polypat.save(tmp_path / "ref.obj", lattice.planar("tri", 12, 12, edge_length=1.5))
+    argv = ["optimize", tmp_path / "p.obj", "--reference", tmp_path / "ref.obj", "--solver", "shrinks", "--strict",
+            "-o", tmp_path / "o.obj", "-q"]
+    assert main([str(a) for a in argv]) == (4 if collapsed else 0), capsys.readouterr().err
+    assert (tmp_path / "o.obj").exists()

@@ -17,7 +17,10 @@ corners (Eq. 9), neighbouring edge ratios within 0.8 (Eq. 10), no short edges
 (Eq. 11), triangles in proportion to their neighbour tiles (edge-proportion),
 plus symmetry regularizers with --symmetry. Weights are in a frame
 where the mean edge is 1, so they mean the same at any model scale.
-Progress (iteration, energy, max planarity) goes to stderr. With --report, OUT and the
+Progress (iteration, energy, max planarity) goes to stderr. A run that does not
+converge writes its least non-planar iterate, not its last (the message names it);
+a pattern that collapsed to under 10 % of its area never counts as converged.
+With --report, OUT and the
 report are written as one set beside OUT.manifest.json (files, sha256, run id). USD output stores
 the per-face planarity as primvar 'polypat:planarity' and a displayColor heat
 map (0 .. 1e-2, the paper's tolerance)."""
