@@ -339,9 +339,11 @@ def test_batch_reuse_checks_the_outputs_against_the_manifest(inputs, tmp_path):
 
 
 # --------------------------------------------------------------------------- paths
-@pytest.mark.parametrize("value", ["../elsewhere", "/tmp/polypat-abs-out", "sub/../../up", "link"])
+@pytest.mark.parametrize("value", ["../elsewhere", "ABSOLUTE", "sub/../../up", "link"])
 def test_output_dir_may_not_leave_the_config_folder(inputs, tmp_path, value):
     # before: output.dir accepted '..' and absolute paths while output.name / usd / report refused them
+    if value == "ABSOLUTE":
+        value = str(tmp_path / "abs-out")  # outside the config's folder below
     folder = tmp_path / "project"
     cfg = config(inputs, folder / "c.toml")
     (folder / "link").symlink_to(tmp_path, target_is_directory=True)
@@ -349,7 +351,7 @@ def test_output_dir_may_not_leave_the_config_folder(inputs, tmp_path, value):
     with pytest.raises(ConfigError, match=r"output\.dir: .* leads out of the config's folder .*"
                                           r"\(polypat run -o DIR\)$"):
         run(cfg)
-    assert not (tmp_path / "elsewhere").exists() and not Path("/tmp/polypat-abs-out").exists()
+    assert not (tmp_path / "elsewhere").exists() and not (tmp_path / "abs-out").exists()
     proc = subprocess.run([sys.executable, "-m", "polypat", "run", str(cfg), "-q"], capture_output=True, text=True,
                           timeout=120)
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "leads out of the config's folder" in proc.stderr
