@@ -169,6 +169,19 @@ def _registry():
     return get_registry()
 
 
+def _check_not_degenerate(base: PolyMesh) -> None:
+    """A :class:`PatternError` for a base whose vertices all coincide (a zero-scale transform, a
+    collapsed export): every tile would be a point."""
+    V = base.vertices
+    if not len(V):
+        return
+    finite = V[np.all(np.isfinite(V), axis=1)]
+    size = float(np.ptp(finite, axis=0).max()) if len(finite) else 0.0
+    if size <= 1e-12 * max(float(np.abs(finite).max(initial=0.0)), 1e-300) or base.mean_edge_length <= 0:
+        raise PatternError(f"degenerate base mesh: its {len(V)} vertices all lie at one point (extent "
+                           f"{size:g}); a zero scale in its transform, or a collapsed export?")
+
+
 def _base_kind(base: PolyMesh) -> str | None:
     from .lattice import kind_of
 
@@ -337,7 +350,12 @@ def generate(base: PolyMesh, pattern: str, *, reference=None, boundary: str = "c
         raise PatternError(f"hand must be 'right' or 'left', got {hand!r}")
     if base_kind is not None and base_kind not in ("tri", "quad", "hex"):
         raise PatternError(f"base_kind must be 'tri', 'quad' or 'hex', got {base_kind!r}")
-    kind = base_kind or _base_kind(base)
+    detected = _base_kind(base)
+    if base_kind is not None and detected is not None and base_kind != detected:
+        raise PatternError(f"base_kind {base_kind!r} contradicts the base mesh, which is a {detected} mesh (most of "
+                           f"its faces); base_kind is for bases whose kind is not detected")
+    _check_not_degenerate(base)
+    kind = base_kind or detected
     desc, name = resolve(pattern, kind)
     try:
         op = desc.factory()

@@ -400,8 +400,16 @@ def _check_pattern(name: str, key: str, cfg: PipelineConfig, read_inputs: bool =
     if not (kind or read_inputs):
         return  # nothing to check the pattern against: the run reads the base and fails
     try:
-        kind = kind or _base_kind(str(path), st.st_mtime_ns, st.st_size, cfg.section("input").get("mesh"))
+        detected = _base_kind(str(path), st.st_mtime_ns, st.st_size, cfg.section("input").get("mesh")) \
+            if read_inputs else None
+        if kind and detected and kind != detected:
+            raise ConfigError(f"pattern.options.base_kind = {kind!r} contradicts the base mesh {path}, which is a "
+                              f"{detected} mesh; remove base_kind (it is for bases whose kind is not detected)",
+                              path=cfg.source)
+        kind = kind or detected
         resolve(name, kind)
+    except ConfigError:
+        raise
     except PolypatError as exc:
         if not isinstance(exc, PatternError):
             raise InputError(f"input.base: {exc}", path=cfg.source) from None

@@ -418,6 +418,10 @@ def test_nan_vertices_named(tmp_path):
     m = ngon_mesh()
     V = m.vertices.copy()
     V[3, 1] = np.nan
-    polypat.save(path, m.with_vertices(V))
+    with pytest.raises(FormatError, match="vertex 3 .*coordinate nan: not a number; nothing was written"):
+        polypat.save(path, m.with_vertices(V))  # save refuses it: the PLY writer itself makes the file
+    from polypat.io.ply import write_ply
+
+    write_ply(path, [m.with_vertices(V)])
     with pytest.raises(MeshError, match="nan.ply: invalid mesh: vertex coordinate is NaN or infinite \\(vertex 3\\)"):
         polypat.load(path)

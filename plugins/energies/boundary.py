@@ -136,6 +136,8 @@ class GuidedBoundary(EnergyTerm):
         allb = np.flatnonzero(mesh.boundary_vertex_mask)
         P = mesh.vertices[allb]
         seg, opposite = boundary_segments(ref.V, ref.F)
+        if not len(allb):  # a closed pattern: no boundary, so no curve to search
+            seg, opposite = seg[:0], opposite[:0]
         to_surface = ref.closest(P, exact=True).distances if len(seg) else None
         follow_gap = follows * _boundary_tile_size(mesh)
         if len(seg) and len(allb) and inner == "free":
@@ -156,7 +158,7 @@ class GuidedBoundary(EnergyTerm):
         vout /= np.maximum(np.linalg.norm(vout, axis=1, keepdims=True), 1e-300)
         self.end_out = np.stack([vout[seg[:, 0]], vout[seg[:, 1]]], axis=1) if len(seg) else np.zeros((0, 2, 3))
         self.k = int(min(candidates, len(seg)))
-        if len(seg):
+        if len(seg) and len(allb):  # (a closed pattern has no boundary vertices: no rows)
             from scipy.spatial import cKDTree  # imported here: scipy.spatial costs ~0.2 s to import
 
             self.tree = cKDTree(0.5 * (self.A + self.B))

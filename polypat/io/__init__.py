@@ -9,6 +9,7 @@ trimesh (triangles, for reference surfaces). Third-party formats register throug
 
 from __future__ import annotations
 
+import math
 import os
 
 from contextlib import contextmanager
@@ -103,7 +104,34 @@ def load_all(path, *, format: str | None = None, **options) -> list[PolyMesh]:
         raise FormatError(f"cannot read as {fmt.name}: {exc}", path=path) from exc
     if not meshes:
         raise FormatError("file holds no mesh", path=path)
+    for mesh in meshes:
+        _check_coordinates(mesh, path)
     return meshes
+
+
+#: the largest coordinate magnitude polypat reads or writes: no model is this large (1e30 m is a
+#: hundred thousand times the observable universe), products of coordinates stay far from
+#: float64's overflow, and USD's float32 ``points`` (max 3.4e38) hold them
+MAX_COORDINATE = 1e30
+
+
+def _check_coordinates(mesh: PolyMesh, path, *, finite: bool = False) -> None:
+    """A :class:`FormatError` for coordinates beyond :data:`MAX_COORDINATE` (and, with ``finite``,
+    NaN or infinite ones; on read those are the validation's ``non-finite`` finding)."""
+    V = mesh.vertices
+    if not V.size:
+        return
+    bad = np.isfinite(V) & (np.abs(V) > MAX_COORDINATE)
+    if finite:
+        bad |= ~np.isfinite(V)
+    if bad.any():
+        i = int(np.argmax(bad.any(axis=1)))
+        value = float(V[i][bad[i]][0])
+        where = f" of mesh {mesh.name!r}" if mesh.name else ""
+        raise FormatError(f"vertex {i}{where} has the coordinate {value:g}: "
+                          + (f"beyond +-{MAX_COORDINATE:g}, more than any model needs (its squares and products "
+                             "overflow); the numbers are corrupt, or in the wrong units" if math.isfinite(value)
+                             else "not a number; nothing was written"), path=path)
 
 
 def select(meshes: Sequence[PolyMesh], name: str | None, path=None) -> list[PolyMesh]:
@@ -402,6 +430,8 @@ def save(path, meshes: PolyMesh | Sequence[PolyMesh], *, format: str | None = No
         from ._common import to_y_up, turned
 
         items = [turned(m, to_y_up) for m in items]  # back in the Y-up scene's coordinates
+    for m in items:
+        _check_coordinates(m, path, finite=True)
     try:
         with _naming_file(path, f"{fmt.name} writer"):
             fmt.writer(p, items, **options)

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import logging
+import re
 
 import numpy as np
 
@@ -12,11 +13,34 @@ from ..errors import FormatError
 log = logging.getLogger("polypat.io")
 
 
+#: bytes read at a time from text files (each chunk is checked before the next is read)
+CHUNK = 1 << 20
+
+
+def read_text_bytes(path, fmt: str, offset: int = 0) -> bytes:
+    """The bytes of the text file ``path`` from ``offset``, read in chunks: a NUL byte (binary
+    content, or the zeros of a sparse or preallocated file) is a :class:`FormatError` as soon as
+    its chunk is read, so a huge hole is not read into memory first."""
+    parts = []
+    with open(path, "rb") as fh:
+        fh.seek(offset)
+        at = offset
+        while True:
+            chunk = fh.read(CHUNK)
+            if not chunk:
+                break
+            nul = chunk.find(b"\x00")
+            if nul >= 0:
+                raise FormatError(f"not a text {fmt} file (binary content: a NUL byte at offset {at + nul})",
+                                  path=path)
+            parts.append(chunk)
+            at += len(chunk)
+    return b"".join(parts)
+
+
 def read_text(path, fmt: str) -> str:
-    """The file's text; :class:`FormatError` if it is not text."""
-    data = path.read_bytes() if hasattr(path, "read_bytes") else open(path, "rb").read()
-    if b"\x00" in data[:4096]:
-        raise FormatError(f"not a text {fmt} file (binary content)", path=path)
+    """The file's text (UTF-8, else latin-1); :class:`FormatError` if it is not text."""
+    data = read_text_bytes(path, fmt)
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError:
@@ -30,13 +54,49 @@ def number_tokens(tokens, what: str, path, dtype=float) -> np.ndarray:
     """Convert string tokens to numbers, naming the first bad token on failure."""
     try:
         return np.asarray(tokens, dtype=str).astype(dtype) if len(tokens) else np.zeros(0, dtype)
-    except ValueError:
+    except (ValueError, OverflowError):
         for t in tokens:
             try:
                 dtype(t)
-            except ValueError:
+            except (ValueError, OverflowError):
                 raise FormatError(f"bad {what} value {t!r}", path=path) from None
         raise  # pragma: no cover
+
+
+#: the largest vertex / face index a file may give (the int64 arrays' range is far larger; a
+#: mesh with more than 2^31 elements is not one polypat can hold in memory either)
+MAX_INDEX = 2**31 - 1
+
+
+def _is_int(t: str) -> bool:
+    try:
+        return abs(int(t)) <= MAX_INDEX and t.strip() == t
+    except ValueError:
+        return False
+
+
+def index_tokens(tokens, what: str, path, where=None) -> np.ndarray:
+    """Integer tokens (vertex indices, counts) as int64, refusing what is no integer ("1.5",
+    "1e20") or beyond :data:`MAX_INDEX` in magnitude, naming the first bad token (and
+    ``where(k)``, e.g. its line, for the k-th token) in a :class:`FormatError`."""
+    arr = np.asarray(tokens, dtype=str)
+    if not arr.size:
+        return np.zeros(0, np.int64)
+    ok = np.char.isdigit(np.char.lstrip(arr, "+-")) & (np.char.str_len(arr) <= 11)
+    if ok.all():
+        try:
+            out = arr.astype(np.int64)
+        except ValueError:  # "--1", "+-2": signs isdigit let through
+            ok = np.asarray([_is_int(t) for t in arr.tolist()])
+        else:
+            ok = np.abs(out) <= MAX_INDEX
+            if ok.all():
+                return out
+    k = int(np.argmin(ok))
+    at = f"{where(k)}: " if where is not None else ""
+    t = str(arr[k])
+    reason = "beyond the largest index a mesh can have" if re.fullmatch(r"[+-]?\d+", t) else "not an integer"
+    raise FormatError(f"{at}bad {what} {t!r} ({reason})", path=path)
 
 
 def format_rows(values: np.ndarray, prefix: str = "") -> list[str]:

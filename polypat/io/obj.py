@@ -26,7 +26,7 @@ import numpy as np
 from ..descriptors import FormatDescriptor
 from ..errors import FormatError
 from ..mesh import PolyMesh
-from ._common import face_rows, format_rows, number_tokens, read_text, warn_dropped
+from ._common import face_rows, format_rows, index_tokens, number_tokens, read_text, warn_dropped
 from .atomic import atomic_path
 
 __all__ = ["formats", "read_obj", "write_obj", "GROUP_KEY"]
@@ -199,16 +199,7 @@ def _vertices(v_tok: list[list[str]], path):
 
 
 def _indices(tokens, count_before: np.ndarray, what: str, path, f_lines, corner_face) -> np.ndarray:
-    try:
-        raw = np.asarray(tokens, dtype=str).astype(np.int64) if len(tokens) else np.zeros(0, np.int64)
-    except ValueError:
-        for k, t in enumerate(tokens):
-            try:
-                int(t)
-            except ValueError:
-                line = f_lines[int(corner_face[k])]
-                raise FormatError(f"line {line}: bad {what} index {t!r} in a face", path=path) from None
-        raise  # pragma: no cover
+    raw = index_tokens(tokens, f"{what} index", path, lambda k: f"line {f_lines[int(corner_face[k])]}")
     if np.any(raw == 0):
         k = int(np.argmax(raw == 0))
         raise FormatError(f"line {f_lines[int(corner_face[k])]}: {what} index 0 (OBJ counts from 1)",

@@ -18,7 +18,7 @@ import numpy as np
 from ..descriptors import FormatDescriptor
 from ..errors import FormatError
 from ..mesh import PolyMesh
-from ._common import face_rows, format_rows, number_tokens, read_text, warn_dropped
+from ._common import face_rows, format_rows, index_tokens, log, number_tokens, read_text, warn_dropped
 from .atomic import atomic_path
 
 __all__ = ["formats", "read_off", "write_off"]
@@ -61,8 +61,10 @@ def read_off(path) -> list[PolyMesh]:
             raise FormatError("OFF header lacks the vertex/face counts", path=path)
         rest, pos = lines[1].split(), 2
     try:
-        nv, nf = int(rest[0]), int(rest[1])
-    except (ValueError, IndexError):
+        nv, nf = (int(t) for t in index_tokens(rest[:2], "OFF count", path))
+        if len(rest) < 2:
+            raise IndexError
+    except (FormatError, IndexError):
         raise FormatError(f"bad OFF counts line {' '.join(rest)!r}", path=path) from None
     if nv < 0 or nf < 0:
         raise FormatError("negative OFF counts", path=path)
@@ -79,21 +81,28 @@ def read_off(path) -> list[PolyMesh]:
     vertex_data = {}
     col = 3
     if "N" in magic[:-3]:
-        vertex_data["normal"] = A[:, col : col + 3].copy()
-        col += 3
+        if A.shape[1] < col + 3:  # a NOFF header over plain vertex lines: no normals to read
+            log.warning("%s: the NOFF header announces vertex normals but the vertex lines have %d numbers; "
+                        "read without normals", path, A.shape[1])
+        else:
+            vertex_data["normal"] = A[:, col : col + 3].copy()
+            col += 3
     if "C" in magic[:-3] and A.shape[1] > col:
         vertex_data["color"] = A[:, col:].copy()
     ftok = [ln.split() for ln in lines[pos + nv : pos + nv + nf]]
     try:
-        counts = np.fromiter((int(t[0]) for t in ftok), dtype=np.int64, count=nf)
-    except ValueError:
+        counts = index_tokens([t[0] for t in ftok], "face vertex count", path)
+    except FormatError as exc:
+        if "not an integer" not in exc.reason:
+            raise
         raise FormatError("a face line does not start with its vertex count", path=path) from None
+    if nf and counts.min() < 0:
+        raise FormatError(f"face {int(np.argmin(counts))} has a negative vertex count", path=path)
     lens = np.fromiter((len(t) for t in ftok), dtype=np.int64, count=nf)
     short = np.flatnonzero(lens < counts + 1)
     if short.size:
         raise FormatError(f"face {int(short[0])} has fewer indices than its count", path=path)
-    flat = number_tokens([x for t, k in zip(ftok, counts.tolist()) for x in t[1 : k + 1]], "face index",
-                         path, dtype=np.int64)
+    flat = index_tokens([x for t, k in zip(ftok, counts.tolist()) for x in t[1 : k + 1]], "face index", path)
     face_data = {}
     extra = lens - counts - 1
     if nf and np.all(extra == extra[0]) and extra[0] in (3, 4):

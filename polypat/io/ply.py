@@ -92,6 +92,8 @@ def _parse_header(data: bytes, path):
                     raise FormatError(f"unknown PLY format {fmt!r}", path=path)
             elif parts[0] == "element":
                 elements.append((parts[1], int(parts[2]), []))
+                if elements[-1][1] < 0:
+                    raise FormatError(f"header line {no}: element {parts[1]!r} has a negative count", path=path)
             elif parts[0] == "property":
                 if not elements:
                     raise FormatError(f"header line {no}: property before any element", path=path)
@@ -109,19 +111,70 @@ def _parse_header(data: bytes, path):
 
 
 # -------------------------------------------------------------------- read
+#: the longest PLY header read (comments included)
+_MAX_HEADER = 1 << 20
+
+
+def _read_header_bytes(path) -> bytes:
+    """The file's first bytes up to and including the line of ``end_header`` (or what there is)."""
+    with open(path, "rb") as fh:
+        head = fh.read(4096)
+        while len(head) < _MAX_HEADER and (b"end_header" not in head
+                                           or b"\n" not in head[head.find(b"end_header"):]):
+            more = fh.read(64 * 1024)
+            if not more:
+                break
+            head += more
+    return head
+
+
 def read_ply(path) -> list[PolyMesh]:
-    """Read the polygon mesh of a PLY file (ascii or binary)."""
-    data = Path(path).read_bytes()
-    fmt, elements, start = _parse_header(data, path)
+    """Read the polygon mesh of a PLY file (ascii or binary).
+
+    The header is read and checked first: the body must be at least as long as the element
+    counts it announces need (a record's smallest size: lists empty in binary, one character per
+    value in ascii) before anything is allocated. A binary body is mapped, not read, so only the
+    records are loaded; an ascii body is read in chunks that must hold no NUL byte.
+    """
+    import mmap
+
+    fmt, elements, start = _parse_header(_read_header_bytes(path), path)
+    size = Path(path).stat().st_size
+    body = size - start
     if fmt == "ascii":
-        values = _read_ascii(data[start:], elements, path)
+        need = sum(count * len(props) for _, count, props in elements)  # a value and its separator: 2 bytes
+        if 2 * need - 1 > body:
+            raise FormatError(f"truncated: the header announces {_announced(elements)}, which need at least "
+                              f"{2 * need - 1} bytes of values; the body has {body}", path=path)
+        values = _read_ascii(_ascii_text(path, start), elements, path)
     else:
+        need = sum(count * _min_record(props) for _, count, props in elements)
+        if need > body:
+            raise FormatError(f"truncated: the header announces {_announced(elements)}, which need at least "
+                              f"{need} bytes; the body has {body}", path=path)
+        with open(path, "rb") as fh:
+            data = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
         values = _read_binary(data, start, elements, "<" if fmt == "binary_little_endian" else ">", path)
     return [_to_mesh(values, path)]
 
 
-def _read_ascii(body: bytes, elements, path) -> dict:
-    tokens = body.decode("ascii", errors="replace").split()
+def _announced(elements) -> str:
+    return ", ".join(f"{count} {name!r} records" for name, count, _ in elements)
+
+
+def _min_record(props) -> int:
+    """The smallest size in bytes of a binary record with ``props`` (lists empty)."""
+    return sum(np.dtype(p.count_dtype if p.is_list else p.dtype).itemsize for p in props)
+
+
+def _ascii_text(path, start: int) -> str:
+    from ._common import read_text_bytes
+
+    return read_text_bytes(path, "ascii PLY", offset=start).decode("ascii", errors="replace")
+
+
+def _read_ascii(text: str, elements, path) -> dict:
+    tokens = text.split()
     pos = 0
     out = {}
     for name, count, props in elements:
@@ -142,6 +195,8 @@ def _read_ascii(body: bytes, elements, path) -> dict:
                 for p in props:
                     if p.is_list:
                         k = int(tokens[pos])
+                        if k < 0:
+                            raise FormatError(f"element {name!r}: a list of {k} values", path=path)
                         counts[p.name].append(k)
                         idx[p.name].extend(tokens[pos + 1 : pos + 1 + k])
                         pos += 1 + k
@@ -161,13 +216,33 @@ def _read_ascii(body: bytes, elements, path) -> dict:
 
 
 def _convert(tokens: np.ndarray, dtype: str, element: str, path) -> np.ndarray:
-    try:
-        if dtype[0] == "f":
+    """Ascii values as ``dtype``; an integer property's values must be integers within its type's
+    range (``0.9`` as an index, ``4294967297`` as an ``int``, ``300`` as a ``uchar`` are refused,
+    not truncated or wrapped)."""
+    if dtype[0] == "f":
+        try:
             return tokens.astype(np.float64).astype(dtype)
-        return tokens.astype(np.float64).astype(np.int64).astype(dtype) if tokens.size else \
-            np.zeros(0, dtype)
-    except ValueError:
-        raise FormatError(f"element {element!r} has a non-numeric value", path=path) from None
+        except ValueError:
+            raise FormatError(f"element {element!r} has a non-numeric value", path=path) from None
+    if not tokens.size:
+        return np.zeros(0, dtype)
+    info = np.iinfo(dtype)
+    ok = np.char.isdigit(np.char.lstrip(tokens, "+-"))
+    values = None
+    if ok.all():
+        try:
+            values = tokens.astype(np.float64)  # exact for the 32-bit types' range
+        except ValueError:
+            ok = np.zeros(len(tokens), dtype=bool)
+        else:
+            ok = (values >= info.min) & (values <= info.max)
+            if ok.all():
+                return tokens.astype(np.int64).astype(dtype)
+    k = int(np.argmin(ok))
+    t = str(tokens[k])
+    why = (f"beyond the range of its type {_NAMES[np.dtype(dtype).str[1:]]} ({info.min} .. {info.max})"
+           if values is not None else "not an integer")
+    raise FormatError(f"element {element!r}: integer property value {t!r} is {why}", path=path)
 
 
 def _read_binary(data: bytes, start: int, elements, order: str, path) -> dict:
@@ -216,6 +291,8 @@ def _read_binary_lists(data, buf, pos, count, props, order, name, path):
                     if pos + csizes[j] > n:
                         raise IndexError
                     k = int(np.frombuffer(data, count_fmt[j], 1, pos)[0]) if csizes[j] > 1 else data[pos]
+                    if k < 0:
+                        raise FormatError(f"element {name!r}: record {i} has a list of {k} values", path=path)
                     lens[i, j] = k
                     pos += csizes[j] + k * sizes[j]
                 else:
