@@ -154,12 +154,16 @@ def canonical_pattern(name: str) -> str | None:
         dual, s = True, s[1:]
     s = re.sub(r"[()\[\]]", "", s)
     s = re.sub(r"[,;x.]+", ".", s).strip(".")
-    if not re.fullmatch(r"\d+(\^\d+)?(\.\d+(\^\d+)?)*", s):
+    # (a vertex of a tiling has at most 6 faces, of at most a few hundred sides: longer numbers
+    # are no configuration, and "3^99999999" is not expanded)
+    if not re.fullmatch(r"\d{1,4}(\^\d{1,2})?(\.\d{1,4}(\^\d{1,2})?){0,11}", s):
         return None
     degrees: list[int] = []
     for part in s.split("."):
         base, _, power = part.partition("^")
         degrees += [int(base)] * (int(power) if power else 1)
+        if len(degrees) > 12:
+            return None
     return _BY_KEY.get((_config_key(degrees), dual))
 
 

@@ -242,6 +242,10 @@ def load_config(config, *, base_dir=None, allow_sweep: bool = False, read_inputs
             data = tomllib.loads(path.read_text(encoding="utf-8"))
         except tomllib.TOMLDecodeError as exc:
             raise ConfigError(f"not valid TOML: {exc}", path=path) from None
+        except RecursionError:
+            raise ConfigError("not a usable config: arrays or inline tables nested too deeply", path=path) from None
+        except ValueError as exc:  # e.g. an integer of more than 4300 digits
+            raise ConfigError(f"not valid TOML: {' '.join(str(exc).split())[:120]}", path=path) from None
         except UnicodeDecodeError:
             raise ConfigError("not a text file (expected TOML)", path=path) from None
         cfg = PipelineConfig(data, path.resolve().parent if base_dir is None else Path(base_dir), path)
@@ -253,10 +257,35 @@ def load_config(config, *, base_dir=None, allow_sweep: bool = False, read_inputs
     return cfg
 
 
+#: how deeply a config's tables and arrays may nest (the schema's deepest is 4)
+MAX_CONFIG_DEPTH = 16
+
+
+def _check_values(data, where) -> None:
+    """A :class:`ConfigError` for nesting deeper than :data:`MAX_CONFIG_DEPTH` (it would overflow
+    the validator's recursion) or a NUL character in a key or string (no file name or pattern
+    has one; it breaks the operating system's path calls)."""
+    todo = [(data, (), 0)]
+    while todo:
+        value, path, depth = todo.pop()
+        if depth > MAX_CONFIG_DEPTH:
+            raise ConfigError(f"{_key_path(path[:3])}...: nested more than {MAX_CONFIG_DEPTH} levels deep", path=where)
+        if isinstance(value, dict):
+            for k, v in value.items():
+                if "\x00" in str(k):
+                    raise ConfigError(f"{_key_path(path + (k,))!r}: a key holds a NUL character", path=where)
+                todo.append((v, path + (k,), depth + 1))
+        elif isinstance(value, list):
+            todo.extend((v, path + (i,), depth + 1) for i, v in enumerate(value))
+        elif isinstance(value, str) and "\x00" in value:
+            raise ConfigError(f"{_key_path(path)}: {value!r} holds a NUL character", path=where)
+
+
 def _validate(cfg: PipelineConfig, *, allow_sweep: bool, read_inputs: bool = True) -> None:
     import jsonschema
 
     where = cfg.source
+    _check_values(cfg.data, where)
     validator = jsonschema.Draft202012Validator(config_schema())
     errors = sorted(validator.iter_errors(cfg.data), key=lambda e: (list(map(str, e.absolute_path)), e.validator))
     if errors:

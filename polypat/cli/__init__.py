@@ -23,6 +23,7 @@ import sys
 import threading
 import time
 import traceback
+import warnings
 
 from ..errors import PolypatError
 
@@ -61,6 +62,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"polypat {__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="show details and tracebacks")
+    parser.add_argument("--usd-confine", action="store_true",
+                        help="open only files in a USD input's own folder: a reference, payload or sublayer "
+                             "elsewhere is an error (also POLYPAT_USD_CONFINE=1)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
         try:
@@ -234,8 +238,13 @@ def _main(argv) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 1
+    confine_before = os.environ.get(_USD_CONFINE_ENV)
+    if getattr(args, "usd_confine", False):
+        os.environ[_USD_CONFINE_ENV] = "1"  # (the environment: batch workers in other processes see it too)
     try:
-        return int(args.func(args) or 0)
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_warning
+            return int(args.func(args) or 0)
     except PolypatError as exc:
         if args.verbose:
             traceback.print_exc()
@@ -257,7 +266,26 @@ def _main(argv) -> int:
         _json_error(args, exc, 3)
         return 3
     finally:
+        if getattr(args, "usd_confine", False):
+            if confine_before is None:
+                os.environ.pop(_USD_CONFINE_ENV, None)
+            else:
+                os.environ[_USD_CONFINE_ENV] = confine_before
         _warn_broken_plugins()
+
+
+_USD_CONFINE_ENV = "POLYPAT_USD_CONFINE"  # (polypat.io.usd.CONFINE_ENV: not imported, pxr is slow to load)
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """Python warnings (numpy's RuntimeWarnings from extreme or invalid numbers, libraries'
+    deprecations) as one ``polypat: warning:`` line, without the source file and line."""
+    text = " ".join(str(message).split())[:300]
+    if issubclass(category, RuntimeWarning):
+        text = f"numerical trouble: {text} (extreme or invalid numbers in an input?)"
+    else:
+        text = f"{category.__name__}: {text}"
+    print(f"polypat: warning: {text}", file=sys.stderr)
 
 
 def _json_error(args, exc: BaseException, code: int) -> None:

@@ -54,6 +54,8 @@ from __future__ import annotations
 import json
 import logging
 import math
+import os
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -65,7 +67,7 @@ from . import usd_schema
 from ._common import from_y_up, local_origin, to_y_up
 from .atomic import atomic_path
 
-__all__ = ["formats", "read_usd", "write_usd", "UNITS", "FRAME_KEYS", "frame_metadata", "TILE_TYPE_KEY", "TILE_FAMILY"]
+__all__ = ["formats", "read_usd", "write_usd", "open_stage", "confined", "usd_diagnostics", "UNITS", "FRAME_KEYS", "frame_metadata", "TILE_TYPE_KEY", "TILE_FAMILY"]
 
 log = logging.getLogger(__name__)
 
@@ -566,7 +568,7 @@ def _write_symmetry(prim, sym: dict, schema_ok: bool, mesh: PolyMesh) -> dict:
 
 
 # ------------------------------------------------------------------------ read
-def read_usd(path, *, units=None, time=None) -> list[PolyMesh]:
+def read_usd(path, *, units=None, time=None, confine: bool | None = None) -> list[PolyMesh]:
     """Read every ``UsdGeom.Mesh`` of the stage at ``path``.
 
     Parameters
@@ -579,24 +581,33 @@ def read_usd(path, *, units=None, time=None) -> list[PolyMesh]:
         Time code to read animated points at; default: the default value, or
         the last time sample if points are only animated (an optimization
         history ends with its result).
+    confine : bool, optional
+        Open only files inside the folder of ``path`` (references, payloads, sublayers; default:
+        :func:`confined`, the ``POLYPAT_USD_CONFINE`` environment variable). See :func:`open_stage`.
 
     Returns
     -------
     list of PolyMesh
     """
+    with usd_diagnostics(path):
+        return _read_usd(path, units=units, time=time, confine=confine)
+
+
+def _read_usd(path, *, units, time, confine) -> list[PolyMesh]:
     Gf, Sdf, Tf, Usd, UsdGeom, Vt = _pxr()
     p = Path(path)
     if p.stat().st_size == 0:
         raise FormatError("empty file", path=path)
     usd_schema.verify()
-    try:
-        stage = Usd.Stage.Open(str(p), Usd.Stage.LoadAll)
-    except Tf.ErrorException as exc:
-        raise FormatError(f"not a readable USD file: {_first_line(exc, p)}", path=path) from None
-    if stage is None:
-        raise FormatError("not a readable USD file", path=path)
+    confine = confined() if confine is None else bool(confine)
+    stage = open_stage(p, confine=confine)
     up = UsdGeom.GetStageUpAxis(stage)
+    if up not in (UsdGeom.Tokens.y, UsdGeom.Tokens.z):
+        raise FormatError(f"the stage's upAxis is {str(up)!r}: USD allows 'Y' or 'Z'", path=path)
     mpu = float(UsdGeom.GetStageMetersPerUnit(stage))
+    if not (math.isfinite(mpu) and mpu > 0):
+        raise FormatError(f"the stage's metersPerUnit is {mpu:g}: it must be a positive number of metres per unit "
+                          "(0.01 for centimetres, 1 for metres); correct it in the file's layer metadata", path=path)
     fallback = not stage.HasAuthoredMetadata(UsdGeom.Tokens.metersPerUnit)  # USD then says centimetres
     scale = 1.0
     out_mpu = mpu
@@ -630,13 +641,135 @@ def read_usd(path, *, units=None, time=None) -> list[PolyMesh]:
     return meshes
 
 
+#: environment variable: ``1`` confines USD composition to the input file's folder
+CONFINE_ENV = "POLYPAT_USD_CONFINE"
+_USD_ENDINGS = (".usd", ".usda", ".usdc", ".usdz")
+
+
+def confined() -> bool:
+    """Whether USD inputs are read confined to their folder (``POLYPAT_USD_CONFINE=1``, set by
+    ``polypat --usd-confine``)."""
+    return os.environ.get(CONFINE_ENV, "").strip().lower() in ("1", "true", "yes", "on")
+
+
+def open_stage(path, *, confine: bool = False):
+    """Open the USD stage at ``path`` for reading, after checking the files it composes.
+
+    Every layer the stage composes (sublayers, references, payloads, recursively, as far as they
+    resolve to files) is looked at before USD opens it: one that is no regular file (a FIFO, a
+    device, a folder: USD would block reading it, or fail obscurely) is refused, and with
+    ``confine`` so is one outside the folder of ``path`` (symbolic links resolved), as is any
+    layer the opened stage uses from elsewhere. A composition error of the opened stage (a
+    missing reference, sublayer or payload, a cycle) is a :class:`FormatError` too: part of the
+    scene would be silently missing.
+
+    Raises
+    ------
+    FormatError
+        Unreadable file, one of the refusals above (naming the asset path and the file).
+    """
+    Gf, Sdf, Tf, Usd, UsdGeom, Vt = _pxr()
+    p = Path(path)
+    folder = p.resolve().parent
+    try:
+        layers = _check_composed_files(p, folder, confine)  # (kept open: the stage reuses them)
+        stage = Usd.Stage.Open(layers[0], Usd.Stage.LoadAll) if layers else None
+    except Tf.ErrorException as exc:
+        raise FormatError(f"not a readable USD file: {_first_line(exc, p)}", path=path) from None
+    if stage is None:
+        raise FormatError("not a readable USD file", path=path)
+    if confine:
+        for layer in stage.GetUsedLayers():
+            real = layer.realPath
+            if real and not _inside(Path(real.split("[", 1)[0]), folder):
+                raise FormatError(f"the stage uses the layer {real}, outside the input's folder {folder} (confined "
+                                  "USD composition opens files in that folder only)", path=path)
+    errors = stage.GetCompositionErrors()
+    if errors:
+        first = _strip_usd_noise(str(errors[0]), p)
+        more = f" (and {len(errors) - 1} more composition error(s))" if len(errors) > 1 else ""
+        raise FormatError(f"part of the scene is missing or broken: {first}{more}; fix or remove that "
+                          "reference / sublayer / payload", path=path)
+    return stage
+
+
+def _inside(path: Path, folder: Path) -> bool:
+    try:
+        path.resolve().relative_to(folder)
+        return True
+    except ValueError:
+        return False
+
+
+def _check_composed_files(path: Path, folder: Path, confine: bool) -> list:
+    """The layers of ``path`` and of the USD files it composes (recursively), opened as Sdf layers
+    after each file was checked (see :func:`open_stage`): the root layer first."""
+    _, Sdf, _, _, _, _ = _pxr()
+    layers, seen, todo = [], {path.resolve()}, [path]
+    while todo:
+        layer = Sdf.Layer.FindOrOpen(str(todo.pop()))
+        if layer is None:
+            continue  # USD reports it (a composition error) when the stage is opened
+        layers.append(layer)
+        for asset in layer.GetCompositionAssetDependencies():
+            resolved = Sdf.ComputeAssetPathRelativeToLayer(layer, asset) if asset else ""
+            outer = resolved.split("[", 1)[0]  # a file inside a .usdz package: the package is the file
+            if not outer or not os.path.isabs(outer):
+                continue  # not a file path (a search path the resolver looks up): checked after opening
+            q = Path(outer)
+            if confine and not _inside(q, folder):
+                raise FormatError(f"composes @{asset}@ ({q}), outside the input's folder {folder}: confined USD "
+                                  "composition opens files in that folder only", path=path)
+            if q.exists() and not q.is_file():
+                raise FormatError(f"composes @{asset}@ ({q}), which is not a regular file (a FIFO, device or "
+                                  "folder): not opened", path=path)
+            if q.is_file() and q.suffix.lower() in _USD_ENDINGS and q.resolve() not in seen:
+                seen.add(q.resolve())
+                todo.append(q)
+    return layers
+
+
+def _strip_usd_noise(text: str, path=None) -> str:
+    """A USD diagnostic in one line: without the stage addresses and source locations, the input's
+    full path shortened to its name."""
+    import re
+
+    text = re.sub(r"\s*\(instantiating stage on stage @[^@]*@ <0x[0-9a-f]+>\)", "", text)
+    text = re.sub(r"@anon:0x[0-9a-f]+:[^@]*@", "@(session layer)@", text)
+    if path is not None:
+        full = str(Path(path).resolve())
+        text = text.replace(full, Path(path).name)
+    return " ".join(text.split())[:300]
+
+
+@contextmanager
+def usd_diagnostics(path=None):
+    """Within the block, USD's warnings and status messages (TfDiagnostic, printed on stderr with
+    C++ source locations) are collected and logged as polypat warnings, one line each, naming
+    ``path``. (USD's errors become Python exceptions and are handled where they are raised.)"""
+    from pxr import UsdUtils
+
+    delegate = UsdUtils.CoalescingDiagnosticDelegate()
+    try:
+        yield
+    finally:
+        seen = set()
+        for d in delegate.TakeUncoalescedDiagnostics():
+            line = _strip_usd_noise(d.commentary, path)
+            if line not in seen:
+                seen.add(line)
+                log.warning("%sUSD: %s", f"{path}: " if path is not None else "", line)
+        del delegate
+
+
 def rewrite_losses(path, kept_prims) -> list[str]:
     """What writing a new stage over the USD file ``path`` loses when it keeps only the mesh prims
     ``kept_prims`` (paths): the other meshes, prims that are no meshes, xforms, scopes or subsets
     (materials, cameras, lights, ...), composition arcs (references, payloads, sublayers) and the
     layer's custom data. Empty when the file is as polypat writes it."""
     _, _, _, Usd, UsdGeom, _ = _pxr()
-    stage = Usd.Stage.Open(str(path), Usd.Stage.LoadAll)
+    with usd_diagnostics(path):
+        stage = Usd.Stage.Open(str(path), Usd.Stage.LoadAll)
     if stage is None:
         return []
     kept = {str(k) for k in kept_prims}
@@ -794,7 +927,7 @@ def _read_mesh(prim, cache, time, path) -> PolyMesh | None:
     if md_attr and md_attr.HasAuthoredValue():
         try:
             metadata = json.loads(md_attr.Get())
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, RecursionError):
             log.warning("%s: %s: polypat:metadata is not valid JSON; ignored", path, where)
         if not isinstance(metadata, dict):
             metadata = {}
