@@ -327,7 +327,7 @@ def test_float32_files_far_from_the_origin_warn(tmp_path, caplog):
 def test_trimesh_garbage_is_a_format_error(tmp_path):
     path = tmp_path / "bad.glb"
     path.write_bytes(b"glTF-but-not-really")
-    with pytest.raises(FormatError, match="cannot read with trimesh") as info:
+    with pytest.raises(FormatError, match="GLB header says 1953459757 bytes, the file has 19") as info:
         polypat.load(path)
     assert "\n" not in str(info.value)
 

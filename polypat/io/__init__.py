@@ -94,6 +94,8 @@ def load_all(path, *, format: str | None = None, **options) -> list[PolyMesh]:
         raise FormatError("no such file", path=path)
     if p.is_dir():
         raise FormatError("is a directory, expected a mesh file", path=path)
+    if not p.is_file():  # reading a FIFO blocks until someone writes to it
+        raise FormatError("not a regular file (a FIFO, device or socket): not read", path=path)
     if p.stat().st_size == 0:
         raise FormatError("empty file", path=path)
     fmt = format_for(p, mode="read", format=format)

@@ -17,7 +17,14 @@ log = logging.getLogger("polypat.io")
 CHUNK = 1 << 20
 
 
-def read_text_bytes(path, fmt: str, offset: int = 0) -> bytes:
+def check_text_file(path, fmt: str) -> None:
+    """Read the file ``path`` through in chunks (keeping none) and raise :class:`FormatError` at
+    its first NUL byte: a text format handed to a library that reads it whole (USD's usda parser,
+    trimesh) is checked first, so a sparse or zero-filled file is not read into memory."""
+    read_text_bytes(path, fmt, keep=False)
+
+
+def read_text_bytes(path, fmt: str, offset: int = 0, *, keep: bool = True) -> bytes:
     """The bytes of the text file ``path`` from ``offset``, read in chunks: a NUL byte (binary
     content, or the zeros of a sparse or preallocated file) is a :class:`FormatError` as soon as
     its chunk is read, so a huge hole is not read into memory first."""
@@ -33,7 +40,8 @@ def read_text_bytes(path, fmt: str, offset: int = 0) -> bytes:
             if nul >= 0:
                 raise FormatError(f"not a text {fmt} file (binary content: a NUL byte at offset {at + nul})",
                                   path=path)
-            parts.append(chunk)
+            if keep:
+                parts.append(chunk)
             at += len(chunk)
     return b"".join(parts)
 

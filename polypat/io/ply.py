@@ -259,6 +259,9 @@ def _read_binary(data: bytes, start: int, elements, order: str, path) -> dict:
             out[name] = {p.name: recs[f"f{j}"].astype(p.dtype) for j, p in enumerate(props)}
             continue
         pos, out[name] = _read_binary_lists(data, buf, pos, count, props, order, name, path)
+    if len(data) - pos > 16:  # (some exporters pad a little)
+        log.warning("%s: %d bytes after the last element (of %d) ignored: the header's counts may be wrong",
+                    path, len(data) - pos, len(data))
     return out
 
 

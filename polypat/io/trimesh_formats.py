@@ -23,7 +23,7 @@ import numpy as np
 from ..descriptors import FormatDescriptor
 from ..errors import FormatError
 from ..mesh import PolyMesh
-from ._common import from_y_up, local_origin, log, to_y_up, warn_float32_read
+from ._common import check_text_file, from_y_up, local_origin, log, to_y_up, warn_float32_read
 from .atomic import atomic_path
 
 __all__ = ["formats", "read_trimesh", "write_trimesh"]
@@ -65,6 +65,7 @@ def read_trimesh(path) -> list[PolyMesh]:
     import trimesh
 
     p = Path(path)
+    _check_size(p)
     try:
         loaded = trimesh.load(str(p), process=False, file_type=_TYPES.get(p.suffix.lower()))
     except ImportError:
@@ -100,6 +101,28 @@ def read_trimesh(path) -> list[PolyMesh]:
         V, inverse = np.unique(V, axis=0, return_inverse=True)
         F = inverse.reshape(-1)[F]
     return [_from_file(V, F, p.stem, ftype)]
+
+
+def _check_size(p: Path) -> None:
+    """Before trimesh reads the file whole: a binary STL or GLB must be as long as its header says,
+    and an ascii STL or a glTF (text) must hold no NUL byte."""
+    import struct
+
+    size = p.stat().st_size
+    with open(p, "rb") as fh:
+        head = fh.read(84)
+    kind = _TYPES.get(p.suffix.lower())
+    if kind == "glb" and head[:4] == b"glTF" and len(head) >= 12:
+        length = struct.unpack("<I", head[8:12])[0]
+        if length != size:
+            raise FormatError(f"GLB header says {length} bytes, the file has {size}", path=p)
+    elif kind == "stl" and len(head) == 84 and size == 84 + 50 * struct.unpack("<I", head[80:84])[0]:
+        return  # binary STL of the announced triangle count
+    elif kind == "stl" and not head.lstrip().startswith(b"solid"):
+        n = struct.unpack("<I", head[80:84])[0] if len(head) == 84 else 0
+        raise FormatError(f"binary STL announces {n} triangles ({84 + 50 * n} bytes), the file has {size}", path=p)
+    elif kind in ("stl", "gltf"):
+        check_text_file(p, "ascii STL" if kind == "stl" else "glTF")
 
 
 def _from_file(V: np.ndarray, F: np.ndarray, name: str, ftype) -> PolyMesh:

@@ -64,7 +64,7 @@ from ..descriptors import FormatDescriptor
 from ..errors import FormatError
 from ..mesh import PolyMesh
 from . import usd_schema
-from ._common import from_y_up, local_origin, to_y_up
+from ._common import check_text_file, from_y_up, local_origin, to_y_up
 from .atomic import atomic_path
 
 __all__ = ["formats", "read_usd", "write_usd", "open_stage", "confined", "usd_diagnostics", "UNITS", "FRAME_KEYS", "frame_metadata", "TILE_TYPE_KEY", "TILE_FAMILY"]
@@ -599,6 +599,9 @@ def _read_usd(path, *, units, time, confine) -> list[PolyMesh]:
     if p.stat().st_size == 0:
         raise FormatError("empty file", path=path)
     usd_schema.verify()
+    with open(p, "rb") as fh:
+        if fh.read(5) == b"#usda":  # text: USD's parser reads it whole, so a zero-filled file first
+            check_text_file(p, "usda")
     confine = confined() if confine is None else bool(confine)
     stage = open_stage(p, confine=confine)
     up = UsdGeom.GetStageUpAxis(stage)
