@@ -371,3 +371,30 @@ def test_confined_usd_composition_refuses_files_outside(tmp_path, capfd, monkeyp
             with pytest.raises(FormatError, match="outside the input's folder"):
                 polypat.load_all(scene)
     assert len(polypat.load_all(scene, confine=False)) == 2  # the reader option overrides the environment
+
+
+def test_corrupt_crate_cannot_allocate_gigabytes(tmp_path):
+    """A 1 KB crate (a seeded splice of a valid one) whose size fields made USD allocate 6.4 GB and
+    take 20 s: parsed under an address-space budget, it fails at once, in a small process."""
+    import shutil
+    import tempfile
+
+    from _fuzz_cases import mutated, usdc_bytes
+
+    folder = Path(tempfile.mkdtemp())
+    try:
+        seed = usdc_bytes(lambda: folder)
+    finally:
+        shutil.rmtree(folder)
+    (_, _, data), = [c for c in mutated({"usdc": ("m.usdc", seed)}, 12) if c[0] == "usdc-splice-9"]
+    path = tmp_path / "m.usdc"
+    path.write_bytes(data)
+    code = ("import resource, sys\nfrom polypat.cli import main\nc = main(['info', sys.argv[1]])\n"
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\nsys.exit(c)")
+    out = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2, out.stderr
+    assert f"{path}: a corrupt USD crate: reading it asks for more memory than a file of {len(data)} bytes" \
+        in out.stderr
+    assert int(out.stdout.split()[-1]) / 1024 < 1024  # MB
+    polypat.save(tmp_path / "ok.usdc", polypat.PolyMesh(np.eye(3), [[0, 1, 2]]))
+    assert polypat.load(tmp_path / "ok.usdc").n_faces == 1  # a valid crate reads under the budget

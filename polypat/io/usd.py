@@ -675,8 +675,9 @@ def open_stage(path, *, confine: bool = False):
     p = Path(path)
     folder = p.resolve().parent
     try:
-        layers = _check_composed_files(p, folder, confine)  # (kept open: the stage reuses them)
-        stage = Usd.Stage.Open(layers[0], Usd.Stage.LoadAll) if layers else None
+        with _native_stderr(path):
+            layers = _check_composed_files(p, folder, confine)  # (kept open: the stage reuses them)
+            stage = Usd.Stage.Open(layers[0], Usd.Stage.LoadAll) if layers else None
     except Tf.ErrorException as exc:
         raise FormatError(f"not a readable USD file: {_first_line(exc, p)}", path=path) from None
     if stage is None:
@@ -707,10 +708,19 @@ def _inside(path: Path, folder: Path) -> bool:
 def _check_composed_files(path: Path, folder: Path, confine: bool) -> list:
     """The layers of ``path`` and of the USD files it composes (recursively), opened as Sdf layers
     after each file was checked (see :func:`open_stage`): the root layer first."""
-    _, Sdf, _, _, _, _ = _pxr()
+    _, Sdf, Tf, _, _, _ = _pxr()
     layers, seen, todo = [], {path.resolve()}, [path]
     while todo:
-        layer = Sdf.Layer.FindOrOpen(str(todo.pop()))
+        q = todo.pop()
+        try:
+            with _crate_memory_budget(q):
+                layer = Sdf.Layer.FindOrOpen(str(q))
+        except Tf.ErrorException as exc:
+            if "bad_alloc" not in str(exc):
+                raise
+            raise FormatError(f"{'' if q == path else f'composes {q}, which is '}a corrupt USD crate: reading it "
+                              f"asks for more memory than a file of {q.stat().st_size} bytes can need", path=path) \
+                from None
         if layer is None:
             continue  # USD reports it (a composition error) when the stage is opened
         layers.append(layer)
@@ -732,6 +742,43 @@ def _check_composed_files(path: Path, folder: Path, confine: bool) -> list:
     return layers
 
 
+#: a binary USD crate is parsed with at most this much more address space, plus CRATE_FACTOR times
+#: its size: a corrupt 1 KB crate's size fields made USD allocate 6.4 GB (and take 20 s) before
+#: its own bounds check; under the limit the allocation fails at once and USD reports it
+CRATE_BUDGET = 1 << 30
+CRATE_FACTOR = 32
+
+
+@contextmanager
+def _crate_memory_budget(path: Path):
+    """Within the block, if ``path`` is a USD crate (or a .usdz package), the process's address
+    space may grow by :data:`CRATE_BUDGET` + :data:`CRATE_FACTOR` x its size at most (Linux
+    ``RLIMIT_AS``, restored after; elsewhere, or where a stricter limit is set, no change)."""
+    try:
+        import resource
+
+        with open(path, "rb") as fh:
+            magic = fh.read(8)
+        with open("/proc/self/statm") as fh:
+            in_use = int(fh.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+        soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+    except (ImportError, OSError, ValueError):
+        yield
+        return
+    limit = in_use + CRATE_BUDGET + CRATE_FACTOR * path.stat().st_size
+    if hard != resource.RLIM_INFINITY:
+        limit = min(limit, hard)
+    if magic not in (b"PXR-USDC",) and not magic.startswith(b"PK") or \
+            (soft != resource.RLIM_INFINITY and soft <= limit):
+        yield
+        return
+    resource.setrlimit(resource.RLIMIT_AS, (limit, hard))
+    try:
+        yield
+    finally:
+        resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
+
+
 def _strip_usd_noise(text: str, path=None) -> str:
     """A USD diagnostic in one line: without the stage addresses and source locations, the input's
     full path shortened to its name."""
@@ -743,6 +790,33 @@ def _strip_usd_noise(text: str, path=None) -> str:
         full = str(Path(path).resolve())
         text = text.replace(full, Path(path).name)
     return " ".join(text.split())[:300]
+
+
+@contextmanager
+def _native_stderr(path):
+    """Within the block, what native code writes straight to file descriptor 2 (USD's crate reader
+    prints some failures there, e.g. ``failed call to posix_madvise``) is caught and logged as
+    polypat warnings, one line each."""
+    import sys
+    import tempfile
+
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):  # no usable fd 2
+        yield
+        return
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            text = tmp.read(64 * 1024).decode("utf-8", "replace")
+            for line in dict.fromkeys(ln for ln in text.splitlines() if ln.strip()):
+                log.warning("%s: USD: %s", path, _strip_usd_noise(line, path))
 
 
 @contextmanager
