@@ -298,6 +298,20 @@ def test_fifo_is_never_opened(tmp_path):
 
 
 GB = 1 << 30
+#: the child's peak memory in kB: VmHWM of its own address space (on Linux ru_maxrss of an exec'd child
+#: also counts the parent's memory at the fork: after the fuzz suite a 70 MB child showed 461 MB)
+PEAK_KB = ("def peak_kb():\n"
+           "    try:\n"
+           "        for line in open('/proc/self/status'):\n"
+           "            if line.startswith('VmHWM:'):\n"
+           "                return int(line.split()[1])\n"
+           "    except OSError:\n"
+           "        pass\n"
+           "    import resource\n"
+           "    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n")
+#: a child running ``polypat info ARGV[1]`` that prints its peak memory (kB) and exits with info's status
+INFO_AND_PEAK = PEAK_KB + ("import sys\nfrom polypat.cli import main\nc = main(['info', sys.argv[1]])\n"
+                           "print(peak_kb())\nsys.exit(c)")
 
 
 @pytest.mark.parametrize("name, head, message", [
@@ -314,8 +328,7 @@ def test_sparse_files_are_refused_before_they_are_read(tmp_path, name, head, mes
     path = tmp_path / name
     path.write_bytes(head)
     os.truncate(path, 3 * GB // 2)
-    code = ("import resource, sys\nfrom polypat.cli import main\nc = main(['info', sys.argv[1]])\n"
-            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\nsys.exit(c)")
+    code = INFO_AND_PEAK
     out = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, timeout=120)
     assert out.returncode == 2, out.stderr
     assert message in out.stderr
@@ -389,8 +402,7 @@ def test_corrupt_crate_cannot_allocate_gigabytes(tmp_path):
     (_, _, data), = [c for c in mutated({"usdc": ("m.usdc", seed)}, 12) if c[0] == "usdc-splice-9"]
     path = tmp_path / "m.usdc"
     path.write_bytes(data)
-    code = ("import resource, sys\nfrom polypat.cli import main\nc = main(['info', sys.argv[1]])\n"
-            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\nsys.exit(c)")
+    code = INFO_AND_PEAK
     out = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, timeout=120)
     assert out.returncode == 2, out.stderr
     assert f"{path}: a corrupt USD crate: reading it asks for more memory than a file of {len(data)} bytes" \
