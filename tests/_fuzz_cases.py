@@ -451,7 +451,7 @@ def configs() -> list[tuple[str, str]]:
         ("symmetry-options-unknown", g + '[symmetry]\nkind = "vertex"\noptions = { bogus = 1 }\n'),
         ("output-usd-path", g.replace("usd = true", 'usd = "../x.usda"')),
         ("output-usd-ending", g.replace("usd = true", 'usd = "x.obj"')),
-        ("output-report-absolute", g.replace("report = true", 'report = "/tmp/x.json"')),
+        ("output-report-absolute", g.replace("report = true", 'report = "/outside/x.json"')),
         ("output-name-path", g.replace("[output]", '[output]\nname = "../x"')),
         ("name-dotdot", g.replace('name = "fz"', 'name = ".."')),
         ("name-empty", g.replace('name = "fz"', 'name = ""')),
