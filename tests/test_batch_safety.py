@@ -486,3 +486,20 @@ def test_any_mesh_write_sweeps_its_folder(tmp_path):
     live.write_text("x")
     save(tmp_path / "b.obj", lattice.planar("quad", 2, 2))
     assert not stale.exists() and live.exists()
+
+
+def test_a_long_file_name_is_written_or_refused_in_one_line(tmp_path):
+    # a temporary repeats its target's name: at 240 characters it was too long itself, so the target
+    # could not be written; a name beyond the folder's limit was an internal error (OSError) in run
+    from polypat import lattice
+    from polypat.errors import FormatError
+
+    mesh = lattice.planar("quad", 2, 2)
+    long = tmp_path / ("n" * 240 + ".obj")
+    save(long, mesh)
+    assert [p.name for p in tmp_path.iterdir()] == [long.name]
+    with pytest.raises(FormatError, match=r"cannot write: the file name is longer than the \d+ bytes this folder"):
+        save(tmp_path / ("n" * 300 + ".obj"), mesh)
+    with pytest.raises(FormatError, match="cannot write: the file name is longer"):
+        atomic.atomic_write_text(tmp_path / ("r" * 300 + ".json"), "{}")
+    assert [p.name for p in tmp_path.iterdir()] == [long.name]

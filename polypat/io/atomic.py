@@ -60,12 +60,30 @@ def temporary_path(target, suffix: str | None = None) -> Path:
     """Create an empty temporary file beside ``target`` and return its path:
     ``.NAME.PID-XXXXXXXX.tmp.SUFFIX`` (``suffix`` defaults to the target's ending), a name
     :func:`sweep_temporaries` recognizes once the process ``PID`` has ended."""
+    from ..errors import FormatError
+
     target = Path(target)
     suffix = target.suffix if suffix is None else suffix
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.{os.getpid()}-", suffix=f".tmp{suffix}",
-                               dir=target.parent or ".")
+    folder = target.parent or Path(".")
+    try:
+        limit = os.pathconf(folder, "PC_NAME_MAX")
+    except (OSError, ValueError, AttributeError):
+        limit = 255
+    if len(os.fsencode(target.name)) > limit:
+        raise FormatError(f"cannot write: the file name is longer than the {limit} bytes this folder allows",
+                          path=target)
+    # a long name is shortened in the temporary's (which must fit the same limit), not in the target's
+    name = target.name if len(target.name) <= TEMP_NAME_CHARS else target.name[:TEMP_NAME_CHARS]
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{name}.{os.getpid()}-", suffix=f".tmp{suffix[:16]}", dir=folder)
+    except OSError as exc:
+        raise FormatError(f"cannot write: {exc.strerror or exc}", path=target) from exc
     os.close(fd)
     return Path(tmp)
+
+
+#: the most characters of the target's name a temporary's name repeats
+TEMP_NAME_CHARS = 120
 
 
 def _publish(tmp_path: Path, target: Path) -> None:
