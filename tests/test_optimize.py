@@ -752,14 +752,19 @@ def test_a_run_that_does_not_converge_returns_its_least_nonplanar_iterate(tmp_pa
 
 
 def test_the_least_nonplanar_rule_prefers_fewer_folded_corners_near_the_lowest_planarity():
-    from plugins.solvers.guided_projection import _keep_least, _least_nonplanar
+    from plugins.solvers import guided_projection as gp
 
+    folds = {1: 0, 2: 4, 3: 1, 4: 0, 5: 1}  # iteration -> folded corners (x holds the iteration)
     least = []
-    for it, (pmax, folds) in enumerate([(5e-3, 0), (2e-3, 4), (2.1e-3, 1), (3e-3, 0), (2.05e-3, 1)], 1):
-        least = _keep_least(least, pmax, folds, it, np.full(3, float(it)))
-    # within 1.1x of 2e-3: iterations 2, 3, 5; fewest folds (1), then lowest planarity: iteration 5
-    pick = _least_nonplanar(least)
+    for it, pmax in enumerate([5e-3, 2e-3, 2.1e-3, 3e-3, 2.05e-3], 1):
+        least = gp._keep_least(least, pmax, it, np.full(3, float(it)))
+    assert [c[1] for c in least] == [2, 5, 3]  # within 1.1x of 2e-3, by planarity: 1 and 4 can no longer win
+    # the fewest folds (1), then the lowest planarity: iteration 5
+    pick = gp._least_nonplanar(least, lambda x: folds[int(x[0])])
     assert pick[:3] == (2.05e-3, 1, 5) and pick[3].tolist() == [5.0, 5.0, 5.0]
-    assert {c[2] for c in least} == {2, 5}  # 1 and 4 lie outside the window, 3 has as many folds as 5
-    assert _least_nonplanar(_keep_least([], 1e-2, 3, 1, np.zeros(1)))[2] == 1
-    assert _keep_least(least, float("nan"), 0, 6, np.zeros(3)) == least
+    assert gp._least_nonplanar(least, lambda x: 0)[2] == 2  # no folds anywhere: the lowest planarity
+    assert gp._keep_least(least, float("nan"), 6, np.zeros(3)) == least
+    many = []
+    for it in range(1, 21):
+        many = gp._keep_least(many, 1e-2 * (1 + 1e-3 * (it % 7)), it, np.zeros(1))
+    assert len(many) == gp.NEAR_KEPT and min(c[0] for c in many) == 1e-2

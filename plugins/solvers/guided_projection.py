@@ -36,8 +36,8 @@ Each iteration:
    all in simple faces (exact crossing test: a non-convex panel star-shaped about no point Eq. 9
    finds, e.g. at a singularity on negative curvature), and the run stops ``2 x settle_iterations``
    after the first of those; else the *least non-planar* iterate: the one of lowest max
-   planarity or, among those within 1.1x of it (``NEAR_LEAST``), the one with the fewest folded
-   corners, and the message names it beside the last iterate (a run that did not converge
+   planarity or, among those within 1.1x of it (``NEAR_LEAST``; the 8 lowest), the one with the
+   fewest folded corners, and the message names it beside the last iterate (a run that did not converge
    could end 3-18x less planar than its best iterate). Settling can wander: frozen
    per-iteration constants (barycenters and normals of Eq. 9, foot points) go stale within
    large steps, and a later iterate can be worse than an earlier one (measured on the
@@ -97,28 +97,29 @@ def _flag(name: str, value) -> bool:
 
 
 #: a run that finds no planar iterate returns the one of lowest max planarity, or, among the iterates
-#: within this factor of it, the one with the fewest folded corners (then the lower planarity)
-NEAR_LEAST = 1.1
+#: within this factor of it (the ``NEAR_KEPT`` least non-planar), the one with the fewest folded corners
+NEAR_LEAST, NEAR_KEPT = 1.1, 8
 
 
-def _keep_least(least: list, pmax: float, folds: int, iteration: int, x: np.ndarray) -> list:
-    """``least`` with the iterate ``(pmax, folds, iteration, x)`` added, without the entries that can no
-    longer be chosen by :func:`_least_nonplanar`: those above ``NEAR_LEAST`` times the lowest max
-    planarity, and those with at least as many folded corners as another and a higher planarity."""
+def _keep_least(least: list, pmax: float, iteration: int, x: np.ndarray) -> list:
+    """``least`` with the iterate ``(pmax, iteration, x)`` added, keeping the ``NEAR_KEPT`` of lowest
+    max planarity within ``NEAR_LEAST`` times the lowest (the others can no longer be chosen)."""
     if not np.isfinite(pmax):
         return least
-    cand = least + [(pmax, folds, iteration, None)]
-    low = min(c[0] for c in cand)
-    keep = [c for c in cand if c[0] <= NEAR_LEAST * low
-            and not any(o is not c and o[1] <= c[1] and o[0] < c[0] for o in cand)]
-    return [(c[0], c[1], c[2], x.copy() if c[3] is None else c[3]) for c in keep]
+    low = min([pmax] + [c[0] for c in least])
+    if pmax > NEAR_LEAST * low:
+        return least
+    kept = sorted([c for c in least if c[0] <= NEAR_LEAST * low] + [(pmax, iteration, x.copy())],
+                  key=lambda c: c[0])
+    return kept[:NEAR_KEPT]
 
 
-def _least_nonplanar(least: list) -> tuple:
-    """The iterate a run without a planar iterate returns: within ``NEAR_LEAST`` times the lowest max
-    planarity, the fewest folded corners, then the lowest max planarity."""
-    low = min(c[0] for c in least)
-    return min((c for c in least if c[0] <= NEAR_LEAST * low), key=lambda c: (c[1], c[0]))
+def _least_nonplanar(least: list, folds) -> tuple:
+    """``(pmax, folded corners, iteration, x)`` of the iterate a run without a planar iterate returns:
+    of ``least`` (:func:`_keep_least`), the fewest folded corners (``folds(x)``), then the lowest max
+    planarity. The corners are counted here, for these few iterates only (a count per iteration
+    cost ~9 ms on 7,056 quads)."""
+    return min(((p, int(folds(x)), it, x) for p, it, x in least), key=lambda c: (c[1], c[0]))
 
 
 class GuidedProjection:
@@ -596,8 +597,7 @@ class GuidedProjection:
                     first[key] = accepted
             first_planar = first["clean"]
             if best["clean"] is None:
-                folds = defects if pmax < tolerance else sum(t.defects(x) for t in problem.terms)
-                least = _keep_least(least, pmax, int(folds), accepted, x)
+                least = _keep_least(least, pmax, accepted, x)
             boost = self._continuation(problem, history, entry, tolerance, defects)
             if boost:
                 entry["planarity_weight"] = boost
@@ -656,7 +656,7 @@ class GuidedProjection:
                 message += (f"; returning iteration {returned}, the planar fold-free iterate of lowest energy "
                             f"at the given weights (its max planarity {history[returned - 1]['planarity_max']:.2e})")
         elif not converged and least:
-            pick = _least_nonplanar(least)
+            pick = _least_nonplanar(least, lambda y: sum(t.defects(y) for t in problem.terms))
             if pick[2] != accepted:
                 x, returned = pick[3], pick[2]
                 for said in ("; returning the last good iterate", "; returning the last iterate"):
