@@ -80,7 +80,7 @@ def Xform "World"
 
 def usdc_bytes(tmp_factory) -> bytes:
     """A valid binary crate of the grid (written by USD itself)."""
-    from pxr import Sdf, Usd
+    from pxr import Usd
 
     path = tmp_factory() / "seed.usdc"
     stage = Usd.Stage.CreateInMemory("seed.usda")

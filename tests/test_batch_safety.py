@@ -18,7 +18,9 @@ from polypat.batch import JOB_FILE, batch, expand
 from polypat.errors import ConfigError, PolypatError
 from polypat.io import atomic, save
 from polypat.pipeline import run
-from test_batch import inputs  # noqa: F401  (the fixture: a hex base and a saddle reference)
+import test_batch
+
+inputs = test_batch.inputs  # the fixture: a hex base and a saddle reference
 
 QUICK = """
 [input]

@@ -374,7 +374,7 @@ def test_garbage_from_a_pattern_operator_is_refused_naming_it(local_plugin, tmp_
 
 def _garbage_term_plugin(mode):
     from polypat import EnergyTermDescriptor
-    from polypat.optimize import EnergyTerm, ResidualGroup
+    from polypat.optimization import EnergyTerm, ResidualGroup
 
     class Garbage(EnergyTerm):
         name = "garbage"
@@ -408,7 +408,7 @@ def _garbage_term_plugin(mode):
     ("residuals raises", " failed: ZeroDivisionError: residuals exploded"),
     ("update raises", " failed: ZeroDivisionError: update exploded"),
     ("factory", ": the factory returned NoneType, which has no groups(), update(), residuals(), defects(), info() "
-                "(subclass polypat.optimize.EnergyTerm)"),
+                "(subclass polypat.optimization.EnergyTerm)"),
 ])
 def test_an_energy_term_breaking_the_contract_is_named(local_plugin, mode, problem):
     # before: a wrong J shape ended the run as "non-finite step" (the reshape's ValueError was taken
@@ -697,7 +697,7 @@ def test_a_collapsed_result_is_never_converged(local_plugin, tmp_path, capsys, s
     # before: a symmetry term pulling the tiles into one point reported "converged" at planarity 0
     # (closeness 406 mean edges), and --strict passed it; whatever the solver says, the framework checks
     from polypat import SolverDescriptor, lattice
-    from polypat.optimize import SolverOutcome
+    from polypat.optimization import SolverOutcome
 
     class Shrinks:
         def solve(self, problem, **kwargs):

@@ -41,6 +41,7 @@ COMMANDS = [
     "optimize",
     "plugins",
     "render",
+    "view",
     "run",
     "batch",
     "sample",
