@@ -309,7 +309,9 @@ def test_run_and_optimize_write_a_manifest(inputs, tmp_path):
     doc = json.loads(res.manifest.read_text())
     assert res.manifest == tmp_path / "out" / "one.manifest.json" and doc["complete"] is True
     assert doc["run_id"] == res.report["run_id"] == json.loads(res.outputs["report"].read_text())["run_id"]
-    assert sorted(doc["files"]) == ["one.report.json", "one.usda"]
+    assert sorted(doc["files"]) == ["one.report.json", "one.usda", "one.view.html"]  # the viewer page too
+    assert doc["files"]["one.view.html"]["kind"] == "view"
+    assert doc["files"]["one.view.html"]["sha256"] == atomic.file_sha256(res.outputs["view"])
     assert doc["files"]["one.usda"]["sha256"] == atomic.file_sha256(res.outputs["usd"])
     from polypat.cli import main
 
