@@ -442,11 +442,16 @@ def test_twenty_kill_9_at_random_points_lose_nothing(inputs, tmp_path):
     plan = ["run", "optimize"] * 8 + ["batch"] * 4
     rng.shuffle(plan)
     for name in plan:
-        proc = subprocess.Popen(commands[name], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                start_new_session=True)
-        time.sleep(rng.uniform(0.35, 1.0) * took[name])
-        os.kill(proc.pid, signal.SIGKILL)  # the main process only: its workers must end by themselves
-        counts["killed"] += proc.wait(timeout=30) == -signal.SIGKILL
+        share = rng.uniform(0.35, 1.0)
+        for _ in range(4):  # a command that ended before its kill is run again and killed sooner
+            proc = subprocess.Popen(commands[name], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                    start_new_session=True)
+            time.sleep(share * took[name])
+            os.kill(proc.pid, signal.SIGKILL)  # the main process only: its workers must end by themselves
+            if proc.wait(timeout=30) == -signal.SIGKILL:
+                counts["killed"] += 1
+                break
+            share /= 2
         deadline = time.monotonic() + 10
         while _group_alive(proc.pid) and time.monotonic() < deadline:
             time.sleep(0.05)
@@ -475,6 +480,7 @@ def test_twenty_kill_9_at_random_points_lose_nothing(inputs, tmp_path):
     for folder in (run_out, opt_out, batch_out):
         assert _temporaries(folder) == [], folder
     _check_set(run_out / "run.manifest.json", run_out / "run.report.json", counts)
+    assert counts["killed"] >= 18, counts  # (a kill after a process had ended is no kill)
     print(f"kill -9: {counts['killed']} of 20 killed before they ended, {counts['finished']} interrupted renames "
           f"finished; command times {took}")
 
