@@ -27,11 +27,13 @@ import hashlib
 import importlib.metadata as md
 import inspect
 import json
+import logging
 import os
 import platform
 import sys
 import time
 import tomllib
+import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping
@@ -71,6 +73,10 @@ DEPENDENCIES = ("numpy", "scipy", "usd-core", "trimesh", "pluggy", "embreex", "l
 #: [output] file kinds -> default file name suffix
 OUTPUT_KINDS = {"usd": ".usda", "obj": ".obj", "png": ".png", "view": ".view.html", "report": ".report.json"}
 _DEFAULT_OUTPUTS = {"usd": True, "obj": False, "png": True, "view": True, "report": True}
+#: the output set's manifest: ``<output name>.manifest.json`` in the output folder
+MANIFEST_SUFFIX = ".manifest.json"
+
+log = logging.getLogger(__name__)
 
 Progress = Callable[[str], None]
 
@@ -242,6 +248,10 @@ def load_config(config, *, base_dir=None, allow_sweep: bool = False, read_inputs
             data = tomllib.loads(path.read_text(encoding="utf-8"))
         except tomllib.TOMLDecodeError as exc:
             raise ConfigError(f"not valid TOML: {exc}", path=path) from None
+        except RecursionError:
+            raise ConfigError("not a usable config: arrays or inline tables nested too deeply", path=path) from None
+        except ValueError as exc:  # e.g. an integer of more than 4300 digits
+            raise ConfigError(f"not valid TOML: {' '.join(str(exc).split())[:120]}", path=path) from None
         except UnicodeDecodeError:
             raise ConfigError("not a text file (expected TOML)", path=path) from None
         cfg = PipelineConfig(data, path.resolve().parent if base_dir is None else Path(base_dir), path)
@@ -253,10 +263,35 @@ def load_config(config, *, base_dir=None, allow_sweep: bool = False, read_inputs
     return cfg
 
 
+#: how deeply a config's tables and arrays may nest (the schema's deepest is 4)
+MAX_CONFIG_DEPTH = 16
+
+
+def _check_values(data, where) -> None:
+    """A :class:`ConfigError` for nesting deeper than :data:`MAX_CONFIG_DEPTH` (it would overflow
+    the validator's recursion) or a NUL character in a key or string (no file name or pattern
+    has one; it breaks the operating system's path calls)."""
+    todo = [(data, (), 0)]
+    while todo:
+        value, path, depth = todo.pop()
+        if depth > MAX_CONFIG_DEPTH:
+            raise ConfigError(f"{_key_path(path[:3])}...: nested more than {MAX_CONFIG_DEPTH} levels deep", path=where)
+        if isinstance(value, dict):
+            for k, v in value.items():
+                if "\x00" in str(k):
+                    raise ConfigError(f"{_key_path(path + (k,))!r}: a key holds a NUL character", path=where)
+                todo.append((v, path + (k,), depth + 1))
+        elif isinstance(value, list):
+            todo.extend((v, path + (i,), depth + 1) for i, v in enumerate(value))
+        elif isinstance(value, str) and "\x00" in value:
+            raise ConfigError(f"{_key_path(path)}: {value!r} holds a NUL character", path=where)
+
+
 def _validate(cfg: PipelineConfig, *, allow_sweep: bool, read_inputs: bool = True) -> None:
     import jsonschema
 
     where = cfg.source
+    _check_values(cfg.data, where)
     validator = jsonschema.Draft202012Validator(config_schema())
     errors = sorted(validator.iter_errors(cfg.data), key=lambda e: (list(map(str, e.absolute_path)), e.validator))
     if errors:
@@ -407,8 +442,16 @@ def _check_pattern(name: str, key: str, cfg: PipelineConfig, read_inputs: bool =
     if not (kind or read_inputs):
         return  # nothing to check the pattern against: the run reads the base and fails
     try:
-        kind = kind or _base_kind(str(path), st.st_mtime_ns, st.st_size, cfg.section("input").get("mesh"))
+        detected = _base_kind(str(path), st.st_mtime_ns, st.st_size, cfg.section("input").get("mesh")) \
+            if read_inputs else None
+        if kind and detected and kind != detected:
+            raise ConfigError(f"pattern.options.base_kind = {kind!r} contradicts the base mesh {path}, which is a "
+                              f"{detected} mesh; remove base_kind (it is for bases whose kind is not detected)",
+                              path=cfg.source)
+        kind = kind or detected
         resolve(name, kind)
+    except ConfigError:
+        raise
     except PolypatError as exc:
         if not isinstance(exc, PatternError):
             raise InputError(f"input.base: {exc}", path=cfg.source) from None
@@ -516,6 +559,9 @@ class RunResult:
         The optimizer's result (``OptimizeResult``), if it ran.
     elapsed : float
         Wall-clock seconds.
+    manifest : pathlib.Path or None
+        The output set's manifest (``NAME.manifest.json``: the files, their sha256, the run id;
+        see :class:`polypat.io.atomic.OutputSet`).
     gate : dict or None
         The ``[gate]`` check of the result (:meth:`polypat.gate.GateReport.to_dict`: ``passed``,
         the failing panels by ID), when the config has that section.
@@ -528,12 +574,14 @@ class RunResult:
     report: dict = field(default_factory=dict)
     optimization: Any = None
     elapsed: float = 0.0
+    manifest: Path | None = None
     gate: dict | None = None
 
     def to_dict(self) -> dict:
         return {"name": self.name, "metrics": self.metrics,
                 "outputs": {k: str(v) for k, v in self.outputs.items()},
-                "elapsed": self.elapsed, "report": self.report, "gate": self.gate}
+                "elapsed": self.elapsed, "report": self.report,
+                "manifest": str(self.manifest) if self.manifest else None, "gate": self.gate}
 
 
 def _json_safe(obj):
@@ -542,11 +590,28 @@ def _json_safe(obj):
 
 # --------------------------------------------------------------------------- run
 def _out_dir(cfg: PipelineConfig, out_dir) -> Path:
+    """The output folder: ``out_dir`` when given (the CLI's ``-o``: anywhere), else ``output.dir``
+    or ``<name>-out``, which must stay inside the config's folder (see :func:`check_output_dir`)."""
     if out_dir is not None:
         return Path(out_dir)
     if "dir" in cfg.section("output"):
-        return cfg.base_dir / cfg.section("output")["dir"]
+        return check_output_dir(cfg)
     return cfg.base_dir / f"{cfg.name}-out"
+
+
+def check_output_dir(cfg: PipelineConfig) -> Path:
+    """``output.dir`` of ``cfg`` as a path; a :class:`ConfigError` when it leads out of the config's
+    folder (an absolute path, ``..`` above it, or a link to elsewhere). Every output path a config
+    names stays inside its folder (``output.name``, ``usd``, ``report``... are plain file names);
+    writing elsewhere takes an explicit output folder (``polypat run -o DIR``, ``run(cfg, out_dir)``)."""
+    value = str(cfg.section("output")["dir"])
+    path = cfg.base_dir / value
+    base = cfg.base_dir.resolve()
+    if Path(value).is_absolute() or not path.resolve().is_relative_to(base):
+        raise ConfigError(f"output.dir: {value!r} leads out of the config's folder ({base}); output paths in a "
+                          "config stay inside it: give a folder below it, or pass the output folder explicitly "
+                          "(polypat run -o DIR)", path=cfg.source)
+    return path
 
 
 def _output_paths(cfg: PipelineConfig, out: Path) -> dict[str, Path]:
@@ -593,15 +658,18 @@ def run(config, out_dir=None, *, progress: Progress | None = None, observer=None
     say = progress or (lambda msg: None)
     out = _out_dir(cfg, out_dir)
     paths = _output_paths(cfg, out)
-    from .io.atomic import check_outputs
+    from .io.atomic import OutputSet, check_outputs, prepare_folder
 
-    check_outputs([(f"output.{kind}", path) for kind, path in paths.items()],
+    manifest = out / f"{cfg.section('output').get('name') or cfg.name}{MANIFEST_SUFFIX}"
+    check_outputs([(f"output.{kind}", path) for kind, path in paths.items()] + [("the manifest", manifest)],
                   [(f"input.{key}", cfg.input_path(key)) for key in ("base", "pattern", "reference")]
                   + [("the config", cfg.source)])
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise PolypatError(f"cannot create the output folder: {exc.strerror or exc}", path=out) from None
+    for note in prepare_folder(out):  # an earlier run's interrupted output set, stale temporaries
+        log.info("%s", note)
     timings: dict[str, float] = {}
 
     def stage(name):
@@ -673,6 +741,7 @@ def run(config, out_dir=None, *, progress: Progress | None = None, observer=None
 
     report = {
         "name": cfg.name,
+        "run_id": uuid.uuid4().hex,
         "config": _json_safe(cfg.data),
         "config_file": str(cfg.source) if cfg.source else None,
         "input_hash": cfg.input_hash(),
@@ -691,31 +760,36 @@ def run(config, out_dir=None, *, progress: Progress | None = None, observer=None
     mesh = mesh.copy(name=mesh.name or _prim_name(cfg.name),
                      metadata={**mesh.metadata, "run": _json_safe({k: v for k, v in report.items()
                                                                    if k != "outputs"})})
-    if "usd" in paths:
-        stage("write USD")
-        save(paths["usd"], mesh)
-        done("write USD")
-    if "obj" in paths:
-        stage("write OBJ")
-        save(paths["obj"], mesh)
-        done("write OBJ")
-    if "png" in paths:
-        stage("render")
-        _render(mesh, paths["png"], cfg, reference)
-        done("render")
-    if "view" in paths:
-        stage("write viewer")
-        if not _view(mesh, paths["view"], cfg, reference, report):
-            del paths["view"]
-        done("write viewer")
-    elapsed = time.perf_counter() - t0
-    report["timings"] = timings
-    report["elapsed"] = round(elapsed, 4)
-    if "report" in paths:
-        from .io.atomic import atomic_write_text
-
-        atomic_write_text(paths["report"], json.dumps(_json_safe(report), indent=2) + "\n")
-    return RunResult(cfg.name, mesh, metrics, paths, report, optimization, elapsed, gate_report)
+    # the outputs are one set: all written to temporaries, then renamed under the manifest
+    with OutputSet(manifest, run_id=report["run_id"]) as outputs:
+        if "usd" in paths:
+            stage("write USD")
+            save(outputs.path(paths["usd"], "usd"), mesh)
+            done("write USD")
+        if "obj" in paths:
+            stage("write OBJ")
+            save(outputs.path(paths["obj"], "obj"), mesh)
+            done("write OBJ")
+        if "png" in paths:
+            stage("render")
+            _render(mesh, outputs.path(paths["png"], "png"), cfg, reference)
+            done("render")
+        if "view" in paths:
+            stage("write viewer")
+            if _view_fits(mesh, report):
+                _view(mesh, outputs.path(paths["view"], "view"), cfg, reference)
+            else:
+                del paths["view"]
+            done("write viewer")
+        elapsed = time.perf_counter() - t0
+        report["timings"] = timings
+        report["elapsed"] = round(elapsed, 4)
+        if "report" in paths:
+            outputs.path(paths["report"], "report").write_text(json.dumps(_json_safe(report), indent=2) + "\n",
+                                                               encoding="utf-8")
+        outputs.commit(name=cfg.name, input_hash=report["input_hash"])
+    return RunResult(cfg.name, mesh, metrics, paths, report, optimization, elapsed, manifest,
+                     gate_report)
 
 
 def _prim_name(name: str) -> str:
@@ -814,17 +888,24 @@ def _render(mesh: PolyMesh, path: Path, cfg: PipelineConfig, reference) -> None:
            reference=reference if color == "closeness" else None, title=cfg.name, up=r.get("up", "z"))
 
 
-def _view(mesh: PolyMesh, path: Path, cfg: PipelineConfig, reference, report: dict) -> bool:
-    """Write the job's viewer page; False (and a note in the report) for a mesh over its face limit."""
-    from .viewer import MAX_FACES, view
+def _view_fits(mesh: PolyMesh, report: dict) -> bool:
+    """Whether the job gets a viewer page; False (and a note in the report) for a mesh over its
+    face limit."""
+    from .viewer import MAX_FACES
 
     if mesh.n_faces > MAX_FACES:
         report.setdefault("warnings", []).append(
             f"no viewer page: {mesh.n_faces:,} faces is more than its limit of {MAX_FACES:,}")
         report["outputs"].pop("view", None)
         return False
-    view(mesh, path, reference=reference, title=cfg.name)
     return True
+
+
+def _view(mesh: PolyMesh, path: Path, cfg: PipelineConfig, reference) -> None:
+    """Write the job's viewer page to ``path``."""
+    from .viewer import view
+
+    view(mesh, path, reference=reference, title=cfg.name)
 
 
 def main_progress(prefix: str = "polypat") -> Progress:

@@ -328,7 +328,7 @@ def test_float32_files_far_from_the_origin_warn(tmp_path, caplog):
 def test_trimesh_garbage_is_a_format_error(tmp_path):
     path = tmp_path / "bad.glb"
     path.write_bytes(b"glTF-but-not-really")
-    with pytest.raises(FormatError, match="cannot read with trimesh") as info:
+    with pytest.raises(FormatError, match="GLB header says 1953459757 bytes, the file has 19") as info:
         polypat.load(path)
     assert "\n" not in str(info.value)
 
@@ -419,6 +419,10 @@ def test_nan_vertices_named(tmp_path):
     m = ngon_mesh()
     V = m.vertices.copy()
     V[3, 1] = np.nan
-    polypat.save(path, m.with_vertices(V))
+    with pytest.raises(FormatError, match="vertex 3 .*coordinate nan: not a number; nothing was written"):
+        polypat.save(path, m.with_vertices(V))  # save refuses it: the PLY writer itself makes the file
+    from polypat.io.ply import write_ply
+
+    write_ply(path, [m.with_vertices(V)])
     with pytest.raises(MeshError, match="nan.ply: invalid mesh: vertex coordinate is NaN or infinite \\(vertex 3\\)"):
         polypat.load(path)

@@ -35,7 +35,10 @@ Each iteration:
    before continuation); if there was none, the best planar iterate whose folded corners are
    all in simple faces (exact crossing test: a non-convex panel star-shaped about no point Eq. 9
    finds, e.g. at a singularity on negative curvature), and the run stops ``2 x settle_iterations``
-   after the first of those; else the last iterate. Settling can wander: frozen
+   after the first of those; else the *least non-planar* iterate: the one of lowest max
+   planarity or, among those within 1.1x of it (``NEAR_LEAST``; the 8 lowest), the one with the
+   fewest folded corners, and the message names it beside the last iterate (a run that did not converge
+   could end 3-18x less planar than its best iterate). Settling can wander: frozen
    per-iteration constants (barycenters and normals of Eq. 9, foot points) go stale within
    large steps, and a later iterate can be worse than an earlier one (measured on the
    7,056-vertex quad benchmark: planar at iteration 27, 3.9e-3 and 2 flipped faces at 100).
@@ -91,6 +94,32 @@ def _flag(name: str, value) -> bool:
     if not isinstance(value, (bool, np.bool_)):
         raise OptimizationError(f"solver option {name} must be true or false, got {value!r}")
     return bool(value)
+
+
+#: a run that finds no planar iterate returns the one of lowest max planarity, or, among the iterates
+#: within this factor of it (the ``NEAR_KEPT`` least non-planar), the one with the fewest folded corners
+NEAR_LEAST, NEAR_KEPT = 1.1, 8
+
+
+def _keep_least(least: list, pmax: float, iteration: int, x: np.ndarray) -> list:
+    """``least`` with the iterate ``(pmax, iteration, x)`` added, keeping the ``NEAR_KEPT`` of lowest
+    max planarity within ``NEAR_LEAST`` times the lowest (the others can no longer be chosen)."""
+    if not np.isfinite(pmax):
+        return least
+    low = min([pmax] + [c[0] for c in least])
+    if pmax > NEAR_LEAST * low:
+        return least
+    kept = sorted([c for c in least if c[0] <= NEAR_LEAST * low] + [(pmax, iteration, x.copy())],
+                  key=lambda c: c[0])
+    return kept[:NEAR_KEPT]
+
+
+def _least_nonplanar(least: list, folds) -> tuple:
+    """``(pmax, folded corners, iteration, x)`` of the iterate a run without a planar iterate returns:
+    of ``least`` (:func:`_keep_least`), the fewest folded corners (``folds(x)``), then the lowest max
+    planarity. The corners are counted here, for these few iterates only (a count per iteration
+    cost ~9 ms on 7,056 quads)."""
+    return min(((p, int(folds(x)), it, x) for p, it, x in least), key=lambda c: (c[1], c[0]))
 
 
 class GuidedProjection:
@@ -434,6 +463,9 @@ class GuidedProjection:
         best = {"clean": None, "simple": None}
         first = {"clean": None, "simple": None}
         first_planar = None
+        # no planar iterate: (max planarity, folded corners, iteration, x) of the iterates that can still
+        # be the least non-planar one (:data:`NEAR_LEAST`, see :meth:`_least_nonplanar`)
+        least: list = []
         user_w = {t.name: float(w) for t, w in zip(problem.terms, problem.weights)}
         it = 0
         while accepted < iterations:
@@ -564,6 +596,8 @@ class GuidedProjection:
                 if first[key] is None:
                     first[key] = accepted
             first_planar = first["clean"]
+            if best["clean"] is None:
+                least = _keep_least(least, pmax, accepted, x)
             boost = self._continuation(problem, history, entry, tolerance, defects)
             if boost:
                 entry["planarity_weight"] = boost
@@ -622,6 +656,16 @@ class GuidedProjection:
                 x, returned = best[1], best[2]
                 message += (f"; returning iteration {returned}, the planar fold-free iterate of lowest energy "
                             f"at the given weights (its max planarity {history[returned - 1]['planarity_max']:.2e})")
+        elif not converged and least:
+            pick = _least_nonplanar(least, lambda y: sum(t.defects(y) for t in problem.terms))
+            if pick[2] != accepted:
+                x, returned = pick[3], pick[2]
+                for said in ("; returning the last good iterate", "; returning the last iterate"):
+                    message = message.replace(said, "")
+                folds = f", {pick[1]} folded corner(s)" if pick[1] else ""
+                message += (f"; returning iteration {returned}, the least non-planar iterate (max planarity "
+                            f"{pick[0]:.2e}{folds}; the last, iteration {accepted}: "
+                            f"{history[accepted - 1]['planarity_max']:.2e})")
         info = {"backend": getattr(self.backend, "name", self.backend_name), "lm": self.lm,
                 "assembly": "fixed-pattern" if asm is not None else "sparse-products",
                 "continuation": self.continuation,
