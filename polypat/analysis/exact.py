@@ -433,9 +433,8 @@ def _result(per, paraboloid, sysm, x, options) -> ExactLift:
         problems.append(f"no exact solution reached: planarity residual {residual:.2e} > {EXACT_TOL:.0e}")
     if hard > 1e-10:
         problems.append(f"constraints violated ({'central symmetry, ' if sysm.symmetric else ''}area, gauge): {hard:.2e}")
-    if pen > 0:
-        problems.append("degenerate: an edge, corner angle or tile area hit its bound"
-                        + (" (convexity bound)" if options.get("convex") else ""))
+    if pen > 0 and options.get("convex"):
+        problems.append("a corner reached the convexity bound")
     emb = embedding_problems(per, X, A)
     problems += emb
     th = np.degrees(corner_angles(per, X, A))
@@ -458,9 +457,39 @@ def _result(per, paraboloid, sysm, x, options) -> ExactLift:
              "identity_sum": ident["sum"], "identity_expected": ident["expected"],
              "identity_relative_error": ident["relative_error"], "identity_areas": ident["areas"].tolist(),
              "period_vertices": per.n_vertices, "period_faces": per.n_faces}
-    exact = residual <= EXACT_TOL and hard <= 1e-10 and pen == 0
+    stats["at_bounds"] = bool(pen > 0)  # an edge, corner or tile area rests on its penalty bound
+    exact = residual <= EXACT_TOL and hard <= 1e-10
     return ExactLift(per, paraboloid, X, A, G, h, residual, exact, bool(th.max() < 180 - 1e-9), not emb,
                      bool(sym_def < 1e-9 and len(sysm.pairs) > 0), options, [], problems, stats)
+
+
+#: rotations (degrees) of the regular tiling tried as direct starts at the target
+START_ANGLES = (90, 0, 30, 60, 120, 150, 45, 135, 15, 75, 105, 165)
+
+
+def _quality(res: ExactLift, objective: str) -> tuple:
+    """Sort key: valid first, then off the penalty bounds, then the objective's measure."""
+    measure = res.stats["affine_distance"] if objective == "affine" else res.stats["edge_ratio"]
+    return (not res.ok, res.stats.get("at_bounds", False), measure)
+
+
+def _search(per, paraboloid, *, symmetric, convex, objective, steps, max_starts=None) -> ExactLift:
+    """Continuation from the rotational paraboloid, then direct solves at the target from the
+    regular tiling rotated by :data:`START_ANGLES`; the first valid lift off the penalty bounds
+    wins, else the best valid one, else the best attempt."""
+    cands = [solve_lift(per, paraboloid, symmetric=symmetric, convex=convex, objective=objective, steps=steps)]
+    if cands[0].ok and not cands[0].stats["at_bounds"]:
+        return cands[0]
+    for ang in START_ANGLES[:max_starts]:
+        a = np.radians(ang)
+        R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+        r = solve_lift(per, paraboloid, symmetric=symmetric, convex=convex, objective=objective,
+                       start=(per.X @ R.T, R @ per.A))
+        r.options["start_rotation_deg"] = ang
+        cands.append(r)
+        if r.ok and not r.stats["at_bounds"]:
+            return r
+    return min(cands, key=lambda c: _quality(c, objective))
 
 
 def _classes_even(per):
@@ -502,24 +531,22 @@ def exact_lift(pattern, paraboloid: Paraboloid, *, convex: str = "prefer", symme
         verdicts.append("no convex exact solution: " + forbidden)
     best = None
     for label, cvx in tries:
-        res = solve_lift(per, paraboloid, symmetric=symmetric, convex=cvx, objective=objective, steps=steps)
+        res = _search(per, paraboloid, symmetric=symmetric, convex=cvx, objective=objective, steps=steps)
         if symmetric and not res.ok:
-            free = solve_lift(per, paraboloid, symmetric=False, convex=cvx, objective=objective, steps=steps)
+            free = _search(per, paraboloid, symmetric=False, convex=cvx, objective=objective, steps=steps)
             if free.ok:
                 verdicts.append("central symmetry of the " + ", ".join(_classes_even(per))
                                 + " tiles had to go: no exact lift with centrally symmetric tiles was found"
                                 + (" with convex tiles" if cvx else ""))
                 res = free
-        if label == "convex" and res.ok and not res.convex:
-            res.problems.append("a corner reached 180 degrees")
         if res.ok and (not cvx or res.convex):
             best = res
             break
         if label == "convex":
-            why = "; ".join(res.problems) or "not convex"
-            verdicts.append("no convex exact solution found by continuation from the regular tiling ("
-                            + why + "); the signed-area identity does not decide it"
-                            + (" (vertices of valence > 3)" if not np.all(per.vertex_valence() == 3) else ""))
+            why = "; ".join(res.problems) or "a corner reached 180 degrees"
+            verdicts.append("no convex exact solution found (" + why + "); the signed-area identity does "
+                            "not decide it" + (" (vertices of valence > 3)"
+                                               if not np.all(per.vertex_valence() == 3) else ""))
         best = res if best is None else best
     if convex == "require" and forbidden:
         best.problems.append("convex tiles required: " + forbidden)

@@ -81,10 +81,13 @@ def figure(result: Deformation, path=None, *, size=(1200, 560), display_height: 
     W, H = (int(v) for v in size)
     colors, _ = face_colors(result.mesh, "tile-type")
     par = result.paraboloid
-    ang = np.degrees(np.arctan2(result.strip_direction[1], result.strip_direction[0])) % 180
     state = "consistent" if result.consistent else "NOT consistent"
-    left = _panel(result.mesh, colors, "top", (W // 2, H),
-                  f"deformed tiling (top view), strips at {ang:.0f} deg, {state}", light=False)
+    if getattr(result, "strip_direction", None) is None:  # an exact periodic lift (no strips)
+        title = f"exact periodic lift (top view), {state}"
+    else:
+        ang = np.degrees(np.arctan2(result.strip_direction[1], result.strip_direction[0])) % 180
+        title = f"deformed tiling (top view), strips at {ang:.0f} deg, {state}"
+    left = _panel(result.mesh, colors, "top", (W // 2, H), title, light=False)
     L = result.lifted
     V = L.vertices.copy()
     span = float(np.ptp(V[:, :2], axis=0).max()) or 1.0

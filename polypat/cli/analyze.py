@@ -15,8 +15,16 @@ tile lifts to a planar polygon (fixed dual centers, vertices moving conjugate to
 strip direction; paper sections 3.2-3.3), and write the lifted pattern to OUT, the
 deformed planar tiling next to it (<OUT stem>.planar<suffix>) and a top + lifted view
 PNG (<OUT stem>.png). --json prints the per-edge conjugacy/bisection table and the
-symmetries that survive. Exit code 2 (and nothing written) when the construction has
-no exact solution, unless --allow-inconsistent.
+symmetries that survive.
+
+When the paper's construction has no exact solution (or with --exact always), a pattern
+name is solved directly on one period of the tiling (--exact): plan positions, lattice
+vectors and one plane per face, every lifted vertex on its face's plane, followed from
+the rotational paraboloid to the target; the result is checked for crossing edges. The
+verdicts say what is impossible and why, e.g. "no convex exact solution: the
+signed-area identity forbids it for k1 k2 < 0" for 3-valent patterns on saddles, or
+which symmetry had to go. Exit code 2 (and nothing written) when neither gives an
+exact lift, unless --allow-inconsistent.
 
 Note: z = k1 x^2 + k2 y^2 is the Appendix's form; the principal curvatures at the apex
 are 2 k1 and 2 k2. Only the ratio k1 : k2 changes the tiling."""
@@ -26,7 +34,9 @@ examples:
   polypat analyze 6.6.6 --curvature 0,1 -o cyl.usda            # hexagons on a cylinder (Fig. 8)
   polypat analyze 4.8.8 --curvature -0.5,1 -o hyp.obj --json   # octagons turn non-convex
   polypat analyze 6.6.6 --curvature 1,0 --strips 0 --axes 30 -o mismatch.usda --allow-inconsistent
-      # strips across the ruling: no exact solution (exit 2 without --allow-inconsistent)"""
+      # strips across the ruling: no exact solution (exit 2 without --allow-inconsistent)
+  polypat analyze 4.6.12 --curvature 1,0.4 --objective affine -o ell.obj   # the affine exact lift
+  polypat analyze 4.6.12 --curvature 1,-0.6 -o hyp.obj   # exact, embedded; says why not convex"""
 
 
 def _pair(text: str) -> tuple[float, float]:
@@ -35,6 +45,16 @@ def _pair(text: str) -> tuple[float, float]:
         return a, b
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected K1,K2 like 0.5,1 or -1,1, got {text!r}") from None
+
+
+def _ipair(text: str) -> tuple[int, int]:
+    try:
+        a, b = (int(t) for t in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected M1,M2 like 1,1 or 2,1, got {text!r}") from None
+    if a < 1 or b < 1 or a * b > 16:
+        raise argparse.ArgumentTypeError(f"M1, M2 must be positive with M1 M2 <= 16, got {text!r}")
+    return a, b
 
 
 def register(subparsers) -> None:
@@ -63,6 +83,20 @@ def register(subparsers) -> None:
                    help="lattice cells per side for a pattern name (default 4)")
     p.add_argument("-o", "--output", required=True, metavar="OUT", help="lifted pattern (.usda/.usd/.obj/...)")
     p.add_argument("--no-png", action="store_true", help="do not write the PNG")
+    p.add_argument("--exact", choices=("auto", "always", "never"), default="auto",
+                   help="periodic exact solver (pattern names only): auto (default) when the paper's "
+                        "construction falls short, always, or never")
+    p.add_argument("--convex", choices=("prefer", "require", "ignore"), default="prefer",
+                   help="exact solver: prefer (default) convex tiles if they exist, require them, or ignore")
+    p.add_argument("--symmetric", action="store_true",
+                   help="exact solver: keep even tiles centrally symmetric if an exact lift allows it "
+                        "(the verdict says when the symmetry had to go)")
+    p.add_argument("--objective", choices=("nearest", "affine"), default="nearest",
+                   help="exact solver, where the solutions form a family: nearest (default) follows the "
+                        "regular tiling continuously; affine takes the closest to an affine image of the "
+                        "regular tiling (closest to regular)")
+    p.add_argument("--period", type=_ipair, default=(1, 1), metavar="M1,M2",
+                   help="exact solver: solve on an M1 x M2 supercell of the pattern's period (default 1,1)")
     p.add_argument("--allow-inconsistent", action="store_true",
                    help="write the best attempt even if it is not exactly consistent")
     add_json_flag(p)
@@ -81,6 +115,66 @@ def _planar_input(args):
     if args.size < 1 or args.size > 40:
         raise PolypatError(f"--size must be between 1 and 40, got {args.size}")
     return _planar_patch(args.pattern, args.size)
+
+
+def _run_exact(args, out, construction) -> int:
+    """The periodic exact solver (polypat.analysis.exact) for a pattern name; writes like run()."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from ..analysis import AnalysisError, Paraboloid
+    from ..analysis.exact import exact_lift
+    from ..io import save
+    from ..metrics import planarity
+    from . import print_json
+
+    k1, k2 = args.curvature
+    angle = 0.0 if args.axes == "auto" else float(args.axes)
+    par = Paraboloid(k1, k2, np.radians(angle))
+    if construction is None:
+        print("polypat: solving one period exactly", file=sys.stderr)
+    else:
+        print(f"polypat: the paper's construction falls short ({'; '.join(construction.problems)}); "
+              "solving one period exactly", file=sys.stderr)
+    res = exact_lift(args.pattern, par, convex=args.convex, symmetric=args.symmetric,
+                     objective=args.objective, period=args.period)
+    summary = res.summary()
+    summary["construction"] = None if construction is None else {"consistent": construction.consistent,
+                                                                  "problems": list(construction.problems)}
+    if not res.ok and not args.allow_inconsistent:
+        raise AnalysisError("; ".join(res.verdicts + res.problems))
+    m = max(2, min(int(args.size), 12))
+    planar_mesh = res.planar_patch(m).copy(name="planar")
+    lifted = res.lifted_patch(m).copy(name="lifted")
+    lifted.metadata["exact_lift"] = {k: v for k, v in summary.items() if k != "construction"}
+    planar_path = out.with_name(out.stem + ".planar" + out.suffix)
+    pl = float(planarity(lifted).max(initial=0.0))
+    summary["max_lifted_planarity"] = pl
+    save(out, lifted)
+    save(planar_path, planar_mesh)
+    png = None
+    if not args.no_png:
+        from ..analysis.figure import figure
+
+        png = out.with_suffix(".png")
+        figure(SimpleNamespace(mesh=planar_mesh, lifted=lifted, paraboloid=par, strip_direction=None,
+                               consistent=res.ok, info={"max_lifted_planarity": pl}), png)
+    summary["outputs"] = {"lifted": str(out), "planar": str(planar_path), "png": None if png is None else str(png)}
+    if args.json:
+        print_json({"summary": summary})
+    else:
+        st = summary
+        state = "exact" if res.ok else "NOT exact"
+        print(f"{state} periodic lift: planarity {st['residual']:.1e} (patch of {m} x {m} periods: {pl:.1e}), "
+              f"{'convex' if res.convex else 'not convex'} (corners {st['min_corner_deg']:.1f}-"
+              f"{st['max_corner_deg']:.1f} deg, {st['reflex_corners']} reflex of {st['corners']} per period), "
+              f"{'embedded' if res.embedded else 'NOT embedded'}, edge ratio {st['edge_ratio']:.2f}, "
+              f"affine distance {st['affine_distance']:.2e} edge lengths")
+        for v in res.verdicts:
+            print(v)
+        print(f"wrote {out}, {planar_path}" + (f", {png}" if png else ""))
+    return 0
 
 
 def run(args) -> int:
@@ -122,15 +216,19 @@ def run(args) -> int:
             raise PolypatError(f"--strips must be an angle in degrees or canonical, got {args.strips!r}") from None
     else:
         axes_list = [flat_axes(a) for a in candidate_strip_directions(mesh)] or [0.0]
+    is_file = Path(args.pattern).exists()
+    if args.exact == "always" and is_file:
+        raise PolypatError("--exact always needs a pattern name: a tiling file has no period to solve on",
+                           path=args.pattern)
     result = None
     errors: list[str] = []
-    for ax in axes_list:
+    for ax in ([] if args.exact == "always" else axes_list):
         par = Paraboloid(k1, k2, np.radians(ax))
         print(f"polypat: deforming for {par.kind} k=({k1:g}, {k2:g}), axes {ax:g} deg", file=sys.stderr)
         try:
             D = deform(mesh, par, args.strips, free=free)
         except AnalysisError as exc:
-            if len(axes_list) == 1:
+            if len(axes_list) == 1 and args.exact == "never":
                 raise
             errors.append(str(exc.reason if hasattr(exc, "reason") else exc))
             continue
@@ -138,6 +236,8 @@ def run(args) -> int:
             result = D
         if D.consistent:
             break
+    if (result is None or not result.consistent) and args.exact != "never" and not is_file:
+        return _run_exact(args, out, result)
     if result is None:
         reasons = sorted(set(errors))
         raise AnalysisError("no strip direction could be tried: " + "; ".join(reasons) if len(reasons) == 1
