@@ -8,7 +8,10 @@ polygon (a triangle at a 3-valent vertex). Over one period the signed areas of t
 polygons sum to ``det(H) det(A)`` (``A`` the lattice vectors): they tile the image of one
 period under the gradient map ``p -> H p + const`` of the smooth paraboloid, which has
 area ``det(H) det(A)``; translating the tiling by a lattice vector ``t`` moves every
-gradient by ``H t``, so the period's polygons close up.
+gradient by ``H t``, so the period's polygons close up. The sum is topological: it holds
+for any planes that move like this under the lattice. What an *exact* lift adds is the
+shape of each polygon: neighbouring faces' planes agree along their common edge, so
+``g_{f+1} - g_f`` is perpendicular to that edge.
 
 At a 3-valent vertex the triangle's sides ``g_{f+1} - g_f`` are perpendicular to the
 three edges, ``g_{f+1} - g_f = lambda_e J e`` with ``sum lambda_e e = 0``. If all three
