@@ -156,3 +156,16 @@ def test_every_pattern_gets_a_lift_or_a_reason(name):
             assert r.residual < EXACT_TOL and planarity(r.lifted_patch(2)).max() < 1e-11
         if not r.convex and r.ok:
             assert r.verdicts  # a non-convex answer says why
+
+
+def test_hyperbolic_lift_connects_through_the_cylinder_to_an_elliptic_one(hyperbolic):
+    from polypat.analysis.exact import corner_angles, follow
+
+    path = follow(hyperbolic, [Paraboloid(1.0, k2) for k2 in np.linspace(-0.5, 0.4, 10)])
+    assert len(path) == 10 and all(r.ok for r in path)
+    by_k2 = {round(r.paraboloid.k2, 6): r for r in path}
+    # on the cylinder the identity's sum is 0: the reflex corners straighten to exactly 180 degrees
+    cyl = by_k2[0.0]
+    th = np.degrees(corner_angles(cyl.period, cyl.X, cyl.A))
+    assert abs(th.max() - 180.0) < 1e-6
+    assert by_k2[-0.5].stats["reflex_corners"] > 0 and by_k2[0.4].convex

@@ -38,7 +38,7 @@ from .identity import convexity_verdict, signed_area_identity
 from .lifting import AnalysisError, Paraboloid
 from .periodic import PeriodicTiling, periodic_pattern, unroll
 
-__all__ = ["ExactLift", "solve_lift", "exact_lift", "embedding_problems", "EXACT_TOL"]
+__all__ = ["ExactLift", "solve_lift", "exact_lift", "follow", "embedding_problems", "EXACT_TOL"]
 
 #: planarity (max |lifted z - plane z| / (max|k| L^2)) below which a lift counts as exact
 EXACT_TOL = 1e-12
@@ -465,6 +465,8 @@ def _result(per, paraboloid, sysm, x, options) -> ExactLift:
 
 #: rotations (degrees) of the regular tiling tried as direct starts at the target
 START_ANGLES = (90, 0, 30, 60, 120, 150, 45, 135, 15, 75, 105, 165)
+#: how many of them are tried before the best attempt is returned
+MAX_STARTS = 8
 
 
 def _quality(res: ExactLift, objective: str) -> tuple:
@@ -480,7 +482,7 @@ def _search(per, paraboloid, *, symmetric, convex, objective, steps, max_starts=
     cands = [solve_lift(per, paraboloid, symmetric=symmetric, convex=convex, objective=objective, steps=steps)]
     if cands[0].ok and not cands[0].stats["at_bounds"]:
         return cands[0]
-    for ang in START_ANGLES[:max_starts]:
+    for ang in START_ANGLES[:max_starts or MAX_STARTS]:
         a = np.radians(ang)
         R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
         r = solve_lift(per, paraboloid, symmetric=symmetric, convex=convex, objective=objective,
@@ -554,3 +556,33 @@ def exact_lift(pattern, paraboloid: Paraboloid, *, convex: str = "prefer", symme
     if symmetric and best.ok and not best.symmetric and not any("symmetry" in v for v in best.verdicts):
         best.verdicts.append("central symmetry had to go")
     return best
+
+
+def follow(start: ExactLift, paraboloids, *, symmetric: bool = False, convex: bool = False) -> list:
+    """Follow an exact lift continuously through a sequence of paraboloids.
+
+    Each target is solved from the previous solution (``objective='nearest'``), so small
+    steps trace one branch of the solution family, e.g. from a hyperbolic lift through the
+    cylinder to an elliptic one.
+
+    Parameters
+    ----------
+    start : ExactLift
+    paraboloids : iterable of Paraboloid
+        The path, in order (steps small enough that consecutive solutions are close).
+
+    Returns
+    -------
+    list of ExactLift
+        One per target; the path stops at the first target without an exact embedded lift
+        (that one is included, with its problems).
+    """
+    out = []
+    cur = start
+    for par in paraboloids:
+        cur = solve_lift(start.period, par, symmetric=symmetric, convex=convex, objective="nearest",
+                         start=(cur.X, cur.A))
+        out.append(cur)
+        if not cur.ok:
+            break
+    return out
