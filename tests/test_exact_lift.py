@@ -169,3 +169,16 @@ def test_hyperbolic_lift_connects_through_the_cylinder_to_an_elliptic_one(hyperb
     th = np.degrees(corner_angles(cyl.period, cyl.X, cyl.A))
     assert abs(th.max() - 180.0) < 1e-6
     assert by_k2[-0.5].stats["reflex_corners"] > 0 and by_k2[0.4].convex
+
+
+def test_inscribed_angle_verdict_rules_out_elliptic_lifts_of_the_rhombille():
+    from polypat.analysis.identity import inscribed_angle_verdict
+
+    # inscribed quads have opposite corners summing to 180 degrees: 3 quads per period give
+    # 540 degrees at the 6-valent vertex's corners, which need 360
+    why = inscribed_angle_verdict(periodic_pattern("3.6.3.6*"))
+    assert why is not None and "inscribed in a circle" in why
+    for name in ("6.6.6", "4.6.12", "3.4.6.4*", "4.8.8*"):
+        assert inscribed_angle_verdict(periodic_pattern(name)) is None, name
+    r = exact_lift("3.6.3.6*", Paraboloid(1.0, 0.5), steps=2)
+    assert not r.ok and r.verdicts == [why]

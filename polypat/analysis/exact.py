@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from .identity import convexity_verdict, signed_area_identity
+from .identity import convexity_verdict, inscribed_angle_verdict, signed_area_identity
 from .lifting import AnalysisError, Paraboloid
 from .periodic import PeriodicTiling, periodic_pattern, unroll
 
@@ -475,10 +475,11 @@ def _quality(res: ExactLift, objective: str) -> tuple:
     return (not res.ok, res.stats.get("at_bounds", False), measure)
 
 
-def _search(per, paraboloid, *, symmetric, convex, objective, steps, max_starts=None) -> ExactLift:
+def _search(per, paraboloid, *, symmetric, convex, objective, steps, max_starts=None, ramp=True) -> ExactLift:
     """Continuation from the rotational paraboloid, then direct solves at the target from the
     regular tiling rotated by :data:`START_ANGLES`; the first valid lift off the penalty bounds
-    wins, else the best valid one, else the best attempt."""
+    wins, else the best valid one; if none is valid (and ``ramp``), a milder paraboloid of the
+    same kind is solved and its solution followed to the target; else the best attempt."""
     cands = [solve_lift(per, paraboloid, symmetric=symmetric, convex=convex, objective=objective, steps=steps)]
     if cands[0].ok and not cands[0].stats["at_bounds"]:
         return cands[0]
@@ -491,7 +492,32 @@ def _search(per, paraboloid, *, symmetric, convex, objective, steps, max_starts=
         cands.append(r)
         if r.ok and not r.stats["at_bounds"]:
             return r
-    return min(cands, key=lambda c: _quality(c, objective))
+    best = min(cands, key=lambda c: _quality(c, objective))
+    if best.ok or not ramp:
+        return best
+    # none valid: solve a milder paraboloid of the same kind (the smaller |k| halved), then
+    # follow that solution to the target in small steps
+    k = np.array([paraboloid.k1, paraboloid.k2], float)
+    small = int(np.argmin(np.abs(k)))
+    for factor in (0.5, 0.25):
+        km = k.copy()
+        km[small] *= factor
+        mild = Paraboloid(km[0], km[1], paraboloid.axes_angle)
+        m = _search(per, mild, symmetric=symmetric, convex=convex, objective=objective, steps=steps,
+                    max_starts=4, ramp=False)
+        if not m.ok:
+            continue
+        ks = np.linspace(km[small], k[small], 9)[1:]
+        path = []
+        for v in ks:
+            kk = k.copy()
+            kk[small] = v
+            path.append(Paraboloid(kk[0], kk[1], paraboloid.axes_angle))
+        trail = follow(m, path, symmetric=symmetric, convex=convex)
+        if len(trail) == len(path) and trail[-1].ok:
+            trail[-1].options.update({"objective": objective, "followed_from": mild.to_dict()})
+            return trail[-1]
+    return best
 
 
 def _classes_even(per):
@@ -523,6 +549,14 @@ def exact_lift(pattern, paraboloid: Paraboloid, *, convex: str = "prefer", symme
     per = per.supercell(*period)
     H = 2 * paraboloid.Q
     verdicts = []
+    if paraboloid.kind == "elliptic":
+        impossible = inscribed_angle_verdict(per)
+        if impossible:  # proven: report the best attempt of one continuation, with the reason
+            res = solve_lift(per, paraboloid, symmetric=symmetric, convex=False, objective=objective, steps=steps)
+            res.verdicts = [impossible]
+            if res.ok:  # cannot happen if the argument holds; say so rather than hide it
+                res.verdicts.append("(yet the solver found one: the angle argument needs review)")
+            return res
     forbidden = convexity_verdict(per, H) if convex != "ignore" else None
     tries = []
     if convex != "ignore" and forbidden is None:

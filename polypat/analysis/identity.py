@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["signed_area_identity", "convexity_verdict"]
+__all__ = ["signed_area_identity", "convexity_verdict", "inscribed_angle_verdict"]
 
 
 def _cross(a, b):
@@ -122,3 +122,46 @@ def convexity_verdict(per, H: np.ndarray, tol: float = 1e-12) -> str | None:
                 "3-valent pattern sum to k1 k2 det(lattice) = 0 over a period, so every vertex is flat "
                 "or has a corner of 180 degrees or more")
     return None
+
+
+def inscribed_angle_verdict(per) -> str | None:
+    """Why no embedded exact lift exists on any elliptic paraboloid, or None.
+
+    An affine map of the plane turns an elliptic paraboloid into the rotational one, where a
+    face lifts to a plane exactly when its vertices lie on a circle (the Appendix's Lemmas 1
+    and 3); in an embedded tiling they lie on it in order, so the corner at vertex i is
+    ``pi - (a_{i-1} + a_i) / 2`` with positive arcs ``a`` summing to ``2 pi`` per face. The
+    linear program "positive arcs, 2 pi per face, corner angles summing to 2 pi at every
+    vertex" must then be feasible; this function solves it (on one period) and returns the
+    reason when it is not (e.g. the rhombille 3.6.3.6*: opposite corners of an inscribed quad
+    sum to 180 degrees, which the 3- and 6-valent vertices cannot share out).
+    """
+    from scipy.optimize import linprog
+    import scipy.sparse as sp
+
+    Hc = len(per.corner_vertex)
+    f = per.corner_face
+    nxt, prv = per.next_corner, per.prev_corner
+    # variable a_c: arc of the edge from corner c to its next corner; last variable t (margin)
+    rows_f = sp.csr_matrix((np.ones(Hc), (f, np.arange(Hc))), shape=(per.n_faces, Hc + 1))
+    # corner c's angle = pi - (a_prev(c) + a_c) / 2; per vertex: sum of angles = 2 pi
+    v = per.corner_vertex
+    r = np.concatenate([v, v])
+    c = np.concatenate([prv, np.arange(Hc)])
+    rows_v = sp.csr_matrix((np.full(2 * Hc, -0.5), (r, c)), shape=(per.n_vertices, Hc + 1))
+    val = per.vertex_valence()
+    A_eq = sp.vstack([rows_f, rows_v]).tocsr()
+    b_eq = np.concatenate([np.full(per.n_faces, 2 * np.pi), 2 * np.pi - np.pi * val])
+    # a_c >= t  <=>  t - a_c <= 0 ; maximize t (bounded by 2 pi)
+    A_ub = sp.hstack([-sp.eye(Hc), np.ones((Hc, 1))]).tocsr()
+    cost = np.zeros(Hc + 1)
+    cost[-1] = -1.0
+    res = linprog(cost, A_ub=A_ub, b_ub=np.zeros(Hc), A_eq=A_eq, b_eq=b_eq,
+                  bounds=[(0, 2 * np.pi)] * (Hc + 1), method="highs")
+    if res.status == 0 and -res.fun > 1e-9:
+        return None
+    del nxt
+    return ("no embedded exact lift exists on an elliptic paraboloid: after the affine map that makes it "
+            "rotational every tile must be inscribed in a circle, and the corner angles of inscribed tiles "
+            "with this combinatorics cannot sum to 360 degrees at every vertex (the angle linear program "
+            "is infeasible)")
