@@ -182,3 +182,12 @@ def test_inscribed_angle_verdict_rules_out_elliptic_lifts_of_the_rhombille():
         assert inscribed_angle_verdict(periodic_pattern(name)) is None, name
     r = exact_lift("3.6.3.6*", Paraboloid(1.0, 0.5), steps=2)
     assert not r.ok and r.verdicts == [why]
+
+
+@pytest.mark.slow
+def test_symmetric_request_on_a_saddle_says_which_symmetry_had_to_go():
+    r = exact_lift("4.6.12", Paraboloid(1.0, -0.6), symmetric=True, max_starts=1, ramp=False, steps=2)
+    assert r.ok and not r.symmetric
+    msg = [v for v in r.verdicts if v.startswith("central symmetry had to go")]
+    assert msg and "face-dodecagon" in msg[0]
+    assert r.stats["symmetry_defect_by_class"]["face-dodecagon"] > 1e-3

@@ -446,14 +446,18 @@ def _result(per, paraboloid, sysm, x, options) -> ExactLift:
     M = np.linalg.lstsq(Z, X, rcond=None)[0]
     aff = float(np.sqrt(((X - Z @ M) ** 2).sum(1).mean()) / sysm.L)
     sym_def = 0.0
+    by_class = {}
     if len(sysm.pairs):
         p = per.corner_points(X, A)
-        sym_def = float(np.abs(p[sysm.pairs[:, 0]] + p[sysm.pairs[:, 1]] - p[sysm.pairs[:, 2]]
-                               - p[sysm.pairs[:, 3]]).max() / sysm.L)
+        d = np.abs(p[sysm.pairs[:, 0]] + p[sysm.pairs[:, 1]] - p[sysm.pairs[:, 2]]
+                   - p[sysm.pairs[:, 3]]).max(axis=1) / sysm.L
+        sym_def = float(d.max())
+        cls = per.face_class[per.corner_face[sysm.pairs[:, 2]]]
+        by_class = {str(c): float(d[cls == c].max()) for c in sorted(set(cls.tolist()))}
     stats = {"min_corner_deg": float(th.min()), "max_corner_deg": float(th.max()),
              "reflex_corners": int((th > 180 + 1e-9).sum()), "corners": int(len(th)),
              "edge_ratio": float(ln.max() / ln.min()), "affine_distance": aff,
-             "central_symmetry_defect": sym_def,
+             "central_symmetry_defect": sym_def, "symmetry_defect_by_class": by_class,
              "identity_sum": ident["sum"], "identity_expected": ident["expected"],
              "identity_relative_error": ident["relative_error"], "identity_areas": ident["areas"].tolist(),
              "period_vertices": per.n_vertices, "period_faces": per.n_faces}
@@ -525,7 +529,8 @@ def _classes_even(per):
 
 
 def exact_lift(pattern, paraboloid: Paraboloid, *, convex: str = "prefer", symmetric: bool = False,
-               objective: str = "nearest", period=(1, 1), steps: int = 8) -> ExactLift:
+               objective: str = "nearest", period=(1, 1), steps: int = 8, max_starts: int | None = None,
+               ramp: bool = True) -> ExactLift:
     """An exact embedded periodic lift of ``pattern`` with honest verdicts.
 
     Parameters
@@ -542,6 +547,10 @@ def exact_lift(pattern, paraboloid: Paraboloid, *, convex: str = "prefer", symme
     objective, steps : see :func:`solve_lift`
     period : (m1, m2)
         Solve on an m1 x m2 supercell (more freedom: translates may differ).
+    max_starts : int, optional
+        How many rotated direct starts to try (default :data:`MAX_STARTS`).
+    ramp : bool
+        If no start gives a valid lift, solve a milder paraboloid and follow it to the target.
     """
     if convex not in ("prefer", "require", "ignore"):
         raise AnalysisError(f"convex must be prefer, require or ignore, got {convex!r}")
@@ -567,13 +576,18 @@ def exact_lift(pattern, paraboloid: Paraboloid, *, convex: str = "prefer", symme
         verdicts.append("no convex exact solution: " + forbidden)
     best = None
     for label, cvx in tries:
-        res = _search(per, paraboloid, symmetric=symmetric, convex=cvx, objective=objective, steps=steps)
+        res = _search(per, paraboloid, symmetric=symmetric, convex=cvx, objective=objective, steps=steps,
+                      max_starts=max_starts, ramp=ramp)
         if symmetric and not res.ok:
-            free = _search(per, paraboloid, symmetric=False, convex=cvx, objective=objective, steps=steps)
+            free = _search(per, paraboloid, symmetric=False, convex=cvx, objective=objective, steps=steps,
+                           max_starts=max_starts, ramp=ramp)
             if free.ok:
-                verdicts.append("central symmetry of the " + ", ".join(_classes_even(per))
-                                + " tiles had to go: no exact lift with centrally symmetric tiles was found"
-                                + (" with convex tiles" if cvx else ""))
+                lost = [c for c, d in free.stats["symmetry_defect_by_class"].items() if d > 1e-9]
+                kept = [c for c, d in free.stats["symmetry_defect_by_class"].items() if d <= 1e-9]
+                verdicts.append("central symmetry had to go: no exact lift with every even tile centrally "
+                                "symmetric was found" + (" with convex tiles" if cvx else "")
+                                + f"; in the lift returned the {', '.join(lost)} tiles are not"
+                                + (f" (the {', '.join(kept)} tiles still are)" if kept else ""))
                 res = free
         if res.ok and (not cvx or res.convex):
             best = res
