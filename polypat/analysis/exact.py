@@ -576,8 +576,10 @@ def exact_lift(pattern, paraboloid: Paraboloid, *, convex: str = "prefer", symme
         verdicts.append("no convex exact solution: " + forbidden)
     best = None
     for label, cvx in tries:
+        # the convex attempt is a preference: fewer starts, no ramp
         res = _search(per, paraboloid, symmetric=symmetric, convex=cvx, objective=objective, steps=steps,
-                      max_starts=max_starts, ramp=ramp)
+                      max_starts=min(max_starts or MAX_STARTS, 4) if cvx else max_starts,
+                      ramp=ramp and not cvx)
         if symmetric and not res.ok:
             free = _search(per, paraboloid, symmetric=False, convex=cvx, objective=objective, steps=steps,
                            max_starts=max_starts, ramp=ramp)
@@ -593,10 +595,11 @@ def exact_lift(pattern, paraboloid: Paraboloid, *, convex: str = "prefer", symme
             best = res
             break
         if label == "convex":
-            why = "; ".join(res.problems) or "a corner reached 180 degrees"
-            verdicts.append("no convex exact solution found (" + why + "); the signed-area identity does "
-                            "not decide it" + (" (vertices of valence > 3)"
-                                               if not np.all(per.vertex_valence() == 3) else ""))
+            best_res = (f"the best convex attempt has planarity residual {res.residual:.1e}"
+                        if res.residual > EXACT_TOL else "the exact attempts are not embedded or not convex")
+            verdicts.append("no convex exact solution found by continuation and rotated starts ("
+                            + best_res + "); not proven impossible: the signed-area identity decides "
+                            "only 3-valent patterns")
         best = res if best is None else best
     if convex == "require" and forbidden:
         best.problems.append("convex tiles required: " + forbidden)
