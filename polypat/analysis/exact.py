@@ -470,7 +470,7 @@ def _result(per, paraboloid, sysm, x, options) -> ExactLift:
 #: rotations (degrees) of the regular tiling tried as direct starts at the target
 START_ANGLES = (90, 0, 30, 60, 120, 150, 45, 135, 15, 75, 105, 165)
 #: how many of them are tried before the best attempt is returned
-MAX_STARTS = 8
+MAX_STARTS = len(START_ANGLES)
 
 
 def _quality(res: ExactLift, objective: str) -> tuple:
