@@ -37,8 +37,8 @@ def main(seed: int = 25) -> None:
             outcome = "exact lift" if r.ok else "no lift found"
             why = "; ".join(s["verdicts"] + ([] if r.ok else s["problems"])) or "-"
             why = why.replace("|", "/")
-            if len(why) > 160:
-                why = why[:157] + "..."
+            if len(why) > 220:
+                why = why[:217] + "..."
             print(f"| {name} | {k1:g}, {k2:g} | {outcome} | {s['residual']:.1e} | {'yes' if r.convex else 'no'} | "
                   f"{s['min_corner_deg']:.0f}-{s['max_corner_deg']:.0f} | {s['edge_ratio']:.2f} | {why} | {dt:.1f} |",
                   flush=True)

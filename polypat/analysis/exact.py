@@ -603,6 +603,10 @@ def exact_lift(pattern, paraboloid: Paraboloid, *, convex: str = "prefer", symme
         best = res if best is None else best
     if convex == "require" and forbidden:
         best.problems.append("convex tiles required: " + forbidden)
+    if not best.ok:
+        verdicts.append(f"no exact embedded lift found (continuation, {len(START_ANGLES[:max_starts or MAX_STARTS])} "
+                        "rotated starts" + (", a milder-curvature ramp" if ramp else "")
+                        + f"; best planarity residual {best.residual:.1e}); not proven impossible")
     best.verdicts = verdicts + best.verdicts
     if symmetric and best.ok and not best.symmetric and not any("symmetry" in v for v in best.verdicts):
         best.verdicts.append("central symmetry had to go")
