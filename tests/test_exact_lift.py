@@ -191,3 +191,15 @@ def test_symmetric_request_on_a_saddle_says_which_symmetry_had_to_go():
     msg = [v for v in r.verdicts if v.startswith("central symmetry had to go")]
     assert msg and "face-dodecagon" in msg[0]
     assert r.stats["symmetry_defect_by_class"]["face-dodecagon"] > 1e-3
+
+
+def test_cli_exact_always_needs_a_pattern_name(tmp_path, monkeypatch, capsys):
+    import polypat
+    from polypat.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    polypat.save(tmp_path / "flat.obj", unroll(periodic_pattern("6.6.6"), 2, 2))
+    code = main(["analyze", "flat.obj", "--curvature", "1,-0.5", "--exact", "always", "-o", "a.obj"])
+    err = capsys.readouterr().err
+    assert code != 0 and "flat.obj" in err and "pattern name" in err and "Traceback" not in err
+    assert not (tmp_path / "a.obj").exists()
