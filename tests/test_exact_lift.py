@@ -203,3 +203,9 @@ def test_cli_exact_always_needs_a_pattern_name(tmp_path, monkeypatch, capsys):
     err = capsys.readouterr().err
     assert code != 0 and "flat.obj" in err and "pattern name" in err and "Traceback" not in err
     assert not (tmp_path / "a.obj").exists()
+
+
+def test_fair_objective_evens_the_edges_of_the_hyperbolic_lift(hyperbolic, p4612):
+    r = solve_lift(p4612, hyperbolic.paraboloid, objective="fair", start=(hyperbolic.X, hyperbolic.A))
+    assert r.ok and r.residual < EXACT_TOL
+    assert r.stats["edge_ratio"] < 0.7 * hyperbolic.stats["edge_ratio"]

@@ -333,10 +333,15 @@ class _System:
                 vals += [np.full(self.n, w / L), -self.z[:, 0] * w / L, -self.z[:, 1] * w / L]
             add(ro.ravel(), np.concatenate(rows), np.concatenate(cols), np.concatenate(vals))
         else:
+            wn = w if self.objective == "nearest" else 0.1 * w
             Xr, Ar = self.ref
-            ro = np.concatenate([(X - Xr).ravel(), (A - Ar).ravel()]) * w / L
+            ro = np.concatenate([(X - Xr).ravel(), (A - Ar).ravel()]) * wn / L
             k = 2 * self.n + 4
-            add(ro, np.arange(k), np.arange(k), np.full(k, w / L))
+            add(ro, np.arange(k), np.arange(k), np.full(k, wn / L))
+        if self.objective == "fair":  # every edge towards the regular tiling's mean edge
+            rl = (ln - L) * w / L
+            u = d / np.maximum(ln, 1e-300)[:, None] * (w / L)
+            add(rl, np.repeat(idx, 12), np.column_stack([cj, all_cols]), np.column_stack([vj(u), all_vals(-u)]))
         r = np.concatenate(res)
         if not want_jac:
             return r
@@ -389,16 +394,17 @@ def solve_lift(per: PeriodicTiling, paraboloid: Paraboloid, *, symmetric: bool =
         Require every even face to stay centrally symmetric (hard constraint).
     convex : bool
         Keep every corner below ``180 - 0.5`` degrees (penalty).
-    objective : {'nearest', 'affine'}
+    objective : {'nearest', 'affine', 'fair'}
         Where the solution family leaves freedom: stay closest to the previous continuation
-        step, or to an affine image of the regular tiling.
+        step, to an affine image of the regular tiling, or make the edges as even as possible
+        (towards the regular tiling's edge length).
     steps : int
         Continuation steps along :meth:`Paraboloid.blend`.
     start : (X, A), optional
         Start from this period geometry at the target directly (no continuation).
     """
-    if objective not in ("nearest", "affine"):
-        raise AnalysisError(f"unknown objective {objective!r}; choose nearest or affine")
+    if objective not in ("nearest", "affine", "fair"):
+        raise AnalysisError(f"unknown objective {objective!r}; choose nearest, affine or fair")
     X0, A0 = (per.X, per.A) if start is None else (np.asarray(start[0], float), np.asarray(start[1], float))
     sysm = _System(per, X0, A0, symmetric=symmetric, convex=convex, objective=objective)
     sysm.Q = paraboloid.blend(0.0).Q if start is None else paraboloid.Q
@@ -475,7 +481,7 @@ MAX_STARTS = len(START_ANGLES)
 
 def _quality(res: ExactLift, objective: str) -> tuple:
     """Sort key: valid first, then off the penalty bounds, then the objective's measure."""
-    measure = res.stats["affine_distance"] if objective == "affine" else res.stats["edge_ratio"]
+    measure = res.stats["affine_distance"] if objective == "affine" else res.stats["edge_ratio"]  # nearest, fair
     return (not res.ok, res.stats.get("at_bounds", False), measure)
 
 
@@ -575,13 +581,14 @@ def exact_lift(pattern, paraboloid: Paraboloid, *, convex: str = "prefer", symme
     if forbidden:
         verdicts.append("no convex exact solution: " + forbidden)
     best = None
+    search_objective = "nearest" if objective == "fair" else objective  # fair: refine a found lift
     for label, cvx in tries:
         # the convex attempt is a preference: fewer starts, no ramp
-        res = _search(per, paraboloid, symmetric=symmetric, convex=cvx, objective=objective, steps=steps,
+        res = _search(per, paraboloid, symmetric=symmetric, convex=cvx, objective=search_objective, steps=steps,
                       max_starts=min(max_starts or MAX_STARTS, 4) if cvx else max_starts,
                       ramp=ramp and not cvx)
         if symmetric and not res.ok:
-            free = _search(per, paraboloid, symmetric=False, convex=cvx, objective=objective, steps=steps,
+            free = _search(per, paraboloid, symmetric=False, convex=cvx, objective=search_objective, steps=steps,
                            max_starts=max_starts, ramp=ramp)
             if free.ok:
                 lost = [c for c, d in free.stats["symmetry_defect_by_class"].items() if d > 1e-9]
@@ -601,6 +608,13 @@ def exact_lift(pattern, paraboloid: Paraboloid, *, convex: str = "prefer", symme
                             + best_res + "); not proven impossible: the signed-area identity decides "
                             "only 3-valent patterns")
         best = res if best is None else best
+    if objective == "fair" and best.ok:  # move along the solution family towards even edges
+        sym = best.options.get("symmetric", False)
+        cvx = best.options.get("convex", False)
+        ref = solve_lift(per, paraboloid, symmetric=sym, convex=cvx, objective="fair", start=(best.X, best.A))
+        if ref.ok and ref.stats["edge_ratio"] < best.stats["edge_ratio"] and (ref.convex or not best.convex):
+            ref.verdicts = best.verdicts
+            best = ref
     if convex == "require" and forbidden:
         best.problems.append("convex tiles required: " + forbidden)
     if not best.ok:

@@ -91,10 +91,10 @@ def register(subparsers) -> None:
     p.add_argument("--symmetric", action="store_true",
                    help="exact solver: keep even tiles centrally symmetric if an exact lift allows it "
                         "(the verdict says when the symmetry had to go)")
-    p.add_argument("--objective", choices=("nearest", "affine"), default="nearest",
+    p.add_argument("--objective", choices=("nearest", "affine", "fair"), default="nearest",
                    help="exact solver, where the solutions form a family: nearest (default) follows the "
                         "regular tiling continuously; affine takes the closest to an affine image of the "
-                        "regular tiling (closest to regular)")
+                        "regular tiling (closest to regular); fair moves the lift found towards even edges")
     p.add_argument("--period", type=_ipair, default=(1, 1), metavar="M1,M2",
                    help="exact solver: solve on an M1 x M2 supercell of the pattern's period (default 1,1)")
     p.add_argument("--allow-inconsistent", action="store_true",
