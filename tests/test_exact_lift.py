@@ -209,3 +209,9 @@ def test_fair_objective_evens_the_edges_of_the_hyperbolic_lift(hyperbolic, p4612
     r = solve_lift(p4612, hyperbolic.paraboloid, objective="fair", start=(hyperbolic.X, hyperbolic.A))
     assert r.ok and r.residual < EXACT_TOL
     assert r.stats["edge_ratio"] < 0.7 * hyperbolic.stats["edge_ratio"]
+
+
+def test_supercell_lift_of_hexagons_on_a_saddle():
+    r = exact_lift("6.6.6", Paraboloid(1.0, -0.5), period=(2, 1), max_starts=2, ramp=False)
+    assert r.ok and r.stats["period_vertices"] == 4 and not r.convex
+    assert r.stats["identity_relative_error"] < 1e-12 and r.stats["identity_sum"] < 0
