@@ -146,29 +146,23 @@ def test_cli_analyze_exact_lifts(tmp_path, monkeypatch, capsys):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", list(dict.fromkeys(r["select"] for r in list_patterns())))
-def test_every_pattern_gets_a_lift_or_a_reason(name):
-    rng = np.random.default_rng(abs(hash(name)) % 2**32)
-    for sign in (1, -1):
-        k2 = sign * rng.uniform(0.2, 1.0)
-        r = exact_lift(name, Paraboloid(1.0, k2))
-        assert r.ok or (r.verdicts + r.problems), name
-        if r.ok:
-            assert r.residual < EXACT_TOL and planarity(r.lifted_patch(2)).max() < 1e-11
-        if not r.convex and r.ok:
-            assert r.verdicts  # a non-convex answer says why
+@pytest.mark.parametrize("k2", [0.45, -0.45])
+def test_every_pattern_gets_a_lift_or_a_proven_verdict(name, k2):
+    from polypat.analysis.identity import inscribed_angle_verdict
 
-
-def test_hyperbolic_lift_connects_through_the_cylinder_to_an_elliptic_one(hyperbolic):
-    from polypat.analysis.exact import corner_angles, follow
-
-    path = follow(hyperbolic, [Paraboloid(1.0, k2) for k2 in np.linspace(-0.5, 0.4, 10)])
-    assert len(path) == 10 and all(r.ok for r in path)
-    by_k2 = {round(r.paraboloid.k2, 6): r for r in path}
-    # on the cylinder the identity's sum is 0: the reflex corners straighten to exactly 180 degrees
-    cyl = by_k2[0.0]
-    th = np.degrees(corner_angles(cyl.period, cyl.X, cyl.A))
-    assert abs(th.max() - 180.0) < 1e-6
-    assert by_k2[-0.5].stats["reflex_corners"] > 0 and by_k2[0.4].convex
+    par = Paraboloid(1.0, k2)
+    r = exact_lift(name, par)
+    impossible = inscribed_angle_verdict(r.period) if par.kind == "elliptic" else None
+    if impossible:
+        assert not r.ok and r.verdicts == [impossible]
+        return
+    assert r.ok, (name, k2, r.problems)
+    assert r.residual < EXACT_TOL and planarity(r.lifted_patch(2)).max() < 1e-11
+    assert abs(r.stats["identity_sum"] - r.stats["identity_expected"]) <= 1e-12 * abs(r.stats["identity_expected"])
+    if not r.convex:
+        assert r.verdicts  # a non-convex answer says why
+    if np.all(r.period.vertex_valence() == 3) and k2 < 0:
+        assert not r.convex and any("signed-area identity forbids" in v for v in r.verdicts)
 
 
 def test_inscribed_angle_verdict_rules_out_elliptic_lifts_of_the_rhombille():

@@ -80,7 +80,8 @@ def register(subparsers) -> None:
     p.add_argument("--free", default="auto", metavar="auto|none|CLASS[,CLASS]",
                    help="tile classes whose centers may move too (paper Fig. 9); default auto")
     p.add_argument("--size", type=int, default=4, metavar="N",
-                   help="lattice cells per side for a pattern name (default 4)")
+                   help="lattice cells per side for a pattern name (default 4); for an exact periodic "
+                        "lift: periods per side of the patch written (2-12)")
     p.add_argument("-o", "--output", required=True, metavar="OUT", help="lifted pattern (.usda/.usd/.obj/...)")
     p.add_argument("--no-png", action="store_true", help="do not write the PNG")
     p.add_argument("--exact", choices=("auto", "always", "never"), default="auto",
