@@ -505,16 +505,16 @@ def _search(per, paraboloid, *, symmetric, convex, objective, steps, max_starts=
     best = min(cands, key=lambda c: _quality(c, objective))
     if best.ok or not ramp:
         return best
-    # none valid: solve a milder paraboloid of the same kind (the smaller |k| halved), then
+    # none valid: solve a milder paraboloid of the same kind (the smaller |k| times 0.85, 0.5, 0.25), then
     # follow that solution to the target in small steps
     k = np.array([paraboloid.k1, paraboloid.k2], float)
     small = int(np.argmin(np.abs(k)))
-    for factor in (0.5, 0.25):
+    for factor in (0.85, 0.5, 0.25):
         km = k.copy()
         km[small] *= factor
         mild = Paraboloid(km[0], km[1], paraboloid.axes_angle)
         m = _search(per, mild, symmetric=symmetric, convex=convex, objective=objective, steps=steps,
-                    max_starts=4, ramp=False)
+                    max_starts=max_starts, ramp=False)
         if not m.ok:
             continue
         ks = np.linspace(km[small], k[small], 9)[1:]
