@@ -145,8 +145,8 @@ def _segments_cross(P, E):
     s4 = _cross(d2, b[i] - a[j])
     scale = np.linalg.norm(d1, axis=1) * np.linalg.norm(d2, axis=1)
     eps = 1e-12 * scale
-    hit = (s1 * s2 <= eps ** 2) & (s3 * s4 <= eps ** 2) & \
-        ((np.abs(s1) > eps) | (np.abs(s2) > eps))  # not collinear-overlapping bookkeeping
+    # proper crossings, touching and (boxes overlapping) collinear overlaps all count
+    hit = (s1 * s2 <= eps ** 2) & (s3 * s4 <= eps ** 2)
     return int(hit.sum())
 
 
