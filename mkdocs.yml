@@ -56,6 +56,7 @@ nav:
       - Pipelines: guide/pipelines.md
       - Samples: guide/samples.md
       - Theory tools: guide/analysis.md
+      - Exact lifts: guide/lifts.md
       - Inputs and safety: guide/inputs-and-safety.md
       - Batches and safety: guide/batches-and-safety.md
       - Rhino and glTF: guide/rhino-and-gltf.md
