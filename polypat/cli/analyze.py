@@ -151,7 +151,9 @@ def _run_exact(args, out, construction) -> int:
     lifted.metadata["exact_lift"] = {k: v for k, v in summary.items() if k != "construction"}
     planar_path = out.with_name(out.stem + ".planar" + out.suffix)
     pl = float(planarity(lifted).max(initial=0.0))
+    mel = float(lifted.mean_edge_length)
     summary["max_lifted_planarity"] = pl
+    summary["mean_edge_model_units"] = mel
     save(out, lifted)
     save(planar_path, planar_mesh)
     png = None
@@ -167,7 +169,8 @@ def _run_exact(args, out, construction) -> int:
     else:
         st = summary
         state = "exact" if res.ok else "NOT exact"
-        print(f"{state} periodic lift: planarity {st['residual']:.1e} (patch of {m} x {m} periods: {pl:.1e}), "
+        print(f"{state} periodic lift: planarity {st['residual']:.1e} (patch of {m} x {m} periods: {pl:.1e} "
+              f"mean edges = {pl * mel:.1e} model units, mean edge {mel:.3g}), "
               f"{'convex' if res.convex else 'not convex'} (corners {st['min_corner_deg']:.1f}-"
               f"{st['max_corner_deg']:.1f} deg, {st['reflex_corners']} reflex of {st['corners']} per period), "
               f"{'embedded' if res.embedded else 'NOT embedded'}, edge ratio {st['edge_ratio']:.2f}, "
