@@ -209,3 +209,15 @@ def test_supercell_lift_of_hexagons_on_a_saddle():
     r = exact_lift("6.6.6", Paraboloid(1.0, -0.5), period=(2, 1), max_starts=2, ramp=False)
     assert r.ok and r.stats["period_vertices"] == 4 and not r.convex
     assert r.stats["identity_relative_error"] < 1e-12 and r.stats["identity_sum"] < 0
+
+
+@pytest.mark.slow
+def test_cli_follow_from_a_saddle_to_a_bowl(tmp_path, monkeypatch, capsys):
+    from polypat.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["analyze", "4.6.12", "--curvature", "1,0.4", "--follow-from", "1,-0.6", "--follow-steps", "10",
+                 "--no-png", "-o", "f.usda", "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)["summary"]
+    assert s["exact"] and s["embedded"] and s["convex"] and s["options"]["followed_from"] == [1.0, -0.6]
+    assert s["verdicts"] == []  # the saddle's verdict does not carry over to the bowl

@@ -96,6 +96,12 @@ def register(subparsers) -> None:
                    help="exact solver, where the solutions form a family: nearest (default) follows the "
                         "regular tiling continuously; affine takes the closest to an affine image of the "
                         "regular tiling (closest to regular); fair moves the lift found towards even edges")
+    p.add_argument("--follow-from", type=_pair, default=None, metavar="K1,K2",
+                   help="exact solver: find a lift at K1,K2 first and follow it continuously to "
+                        "--curvature in --follow-steps steps (e.g. from a saddle through the cylinder "
+                        "to a bowl); implies --exact always")
+    p.add_argument("--follow-steps", type=int, default=20, metavar="N",
+                   help="steps of --follow-from (default 20)")
     p.add_argument("--period", type=_ipair, default=(1, 1), metavar="M1,M2",
                    help="exact solver: solve on an M1 x M2 supercell of the pattern's period (default 1,1)")
     p.add_argument("--allow-inconsistent", action="store_true",
@@ -126,6 +132,7 @@ def _run_exact(args, out, construction) -> int:
 
     from ..analysis import AnalysisError, Paraboloid
     from ..analysis.exact import exact_lift
+    from ..errors import PolypatError
     from ..io import save
     from ..metrics import planarity
     from . import print_json
@@ -138,8 +145,35 @@ def _run_exact(args, out, construction) -> int:
     else:
         print(f"polypat: the paper's construction falls short ({'; '.join(construction.problems)}); "
               "solving one period exactly", file=sys.stderr)
-    res = exact_lift(args.pattern, par, convex=args.convex, symmetric=args.symmetric,
-                     objective=args.objective, period=args.period)
+    if args.follow_from is None:
+        res = exact_lift(args.pattern, par, convex=args.convex, symmetric=args.symmetric,
+                         objective=args.objective, period=args.period)
+    else:
+        from ..analysis.exact import follow
+
+        if not 1 <= args.follow_steps <= 1000:
+            raise PolypatError(f"--follow-steps must be between 1 and 1000, got {args.follow_steps}")
+        a1, a2 = args.follow_from
+        start = exact_lift(args.pattern, Paraboloid(a1, a2, np.radians(angle)), convex=args.convex,
+                           symmetric=args.symmetric, objective=args.objective, period=args.period)
+        if not start.ok:
+            raise AnalysisError(f"no exact lift at --follow-from {a1:g},{a2:g} to follow: "
+                                + "; ".join(start.verdicts + start.problems))
+        t = np.linspace(0.0, 1.0, args.follow_steps + 1)[1:]
+        path = [Paraboloid((1 - s) * a1 + s * k1, (1 - s) * a2 + s * k2, np.radians(angle)) for s in t]
+        trail = follow(start, path, symmetric=args.symmetric, convex=args.convex == "require")
+        res = trail[-1]
+        if len(trail) < len(path) or not res.ok:
+            res.problems.append(f"the path from {a1:g},{a2:g} broke off at k = ({res.paraboloid.k1:.4g}, "
+                                f"{res.paraboloid.k2:.4g})")
+        else:
+            res.verdicts = []  # the start's verdicts were about its curvature, not the target's
+            from ..analysis.identity import convexity_verdict
+
+            why = convexity_verdict(res.period, 2 * par.Q)
+            if why:
+                res.verdicts.append("no convex exact solution: " + why)
+        res.options["followed_from"] = [a1, a2]
     summary = res.summary()
     summary["construction"] = None if construction is None else {"consistent": construction.consistent,
                                                                   "problems": list(construction.problems)}
@@ -221,6 +255,8 @@ def run(args) -> int:
     else:
         axes_list = [flat_axes(a) for a in candidate_strip_directions(mesh)] or [0.0]
     is_file = Path(args.pattern).exists()
+    if args.follow_from is not None:
+        args.exact = "always"
     if args.exact == "always" and is_file:
         raise PolypatError("--exact always needs a pattern name: a tiling file has no period to solve on",
                            path=args.pattern)
