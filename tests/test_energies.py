@@ -9,7 +9,7 @@ from polypat.optimize import EnergyTerm, Frame, Problem, ResidualGroup, check_ja
 from polypat.reference import ReferenceSurface
 
 BUILTIN = ["planarity", "closeness", "closeness-barycenter", "self-intersection", "edge-ratio",
-           "min-edge", "edge-proportion", "boundary"]
+           "min-edge", "edge-proportion", "boundary", "deviation-band"]
 
 
 def _problem(name, mesh, ref, **opts):
@@ -238,9 +238,12 @@ def test_vertex_closest_is_one_query_per_update_round():
     p.reference.closest = lambda P, **kw: calls.append(len(P)) or query(P, **kw)
     x = p.initial_x()
     for _ in range(2):
+        x[p.blocks["vertices"].slice] += 1e-3  # the vertices move between rounds
         p.update(x)
     assert calls == [mesh.n_vertices, mesh.n_vertices]
     assert p.vertex_closest(x) is p.terms[0]._hit  # the same answer within the round
+    p.update(x)  # a round at the same vertices (the solver's health check queried them) reuses it
+    assert len(calls) == 2 and p.vertex_closest(x) is p.terms[0]._hit
     si = p.terms[1]
     nv = p.vertex_closest(x).normals
     for f in range(mesh.n_faces):  # the mean of the face's vertex normals, as oriented at the start

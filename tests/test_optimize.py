@@ -65,12 +65,16 @@ def test_without_degeneracy_terms_the_run_degenerates(pattern, surface):
     m, ref = lifted(_pattern(pattern), surface)
     # run to a settled state (the default; stopped at the first planar iterate, the 3.4.6.4 run's
     # shortest edge is still 0.18 mean edges on its way down)
-    bare = optimize(m, ref, iterations=100, weights=W, terms=["planarity", "closeness"])
+    bare = optimize(m, ref, iterations=100, weights=W, terms=["planarity", "closeness"], max_deviation=None)
+    # planar and on the surface -- by collapsing edges and folding faces (the paper's Fig. 4, middle): the
+    # iterates show it ...
+    collapsed = [h for h in bare.history if h["planarity_max"] < 1e-3 and "min-edge" in h.get("unhealthy", [])]
+    assert collapsed
+    # ... and none of them is returned: a collapsed edge is never the price of a planarity figure
     s = bare.metrics.summary
-    # planar and on the surface -- by collapsing edges and folding faces (the paper's Fig. 4, middle)
-    assert s["planarity_max"] < 1e-3
-    assert s["min_edge_ratio"] < 0.1 and s["n_self_intersecting"] > 0
-    assert any("collapsed" in w for w in bare.warnings)
+    assert not bare.converged and s["min_edge_ratio"] >= bare.health["bounds"]["min_edge"]["limit"]
+    assert s["planarity_max"] > 1e-3 and "planarity" in bare.health["failed"]
+    assert "returning iteration" in bare.message and bare.health["returned_iteration"] < collapsed[0]["iteration"]
     full = optimize(m, ref, iterations=100, weights=W)
     assert full.metrics.summary["min_edge_ratio"] >= 0.3 and full.metrics.summary["n_self_intersecting"] == 0
 
@@ -95,7 +99,7 @@ def test_result_report_history_and_json():
     d = json.loads(json.dumps(res.to_dict()))
     # the pattern's boundary runs along the reference's edge: the default 'edge' mode holds it there
     assert set(d["history"][0]["energies"]) == {"planarity", "closeness", "self-intersection", "edge-ratio", "min-edge",
-                                               "edge-proportion", "boundary"}
+                                               "edge-proportion", "boundary", "deviation-band"}
     assert d["history"][0]["timing"]["factorization"] >= 0
     assert d["weights"]["closeness"] == 0.1 and d["weights"]["planarity"] == 1.0
     assert d["problem"]["blocks"]["normals"]["eliminate"] is True
@@ -112,7 +116,10 @@ def test_continuation_is_what_reaches_the_tolerance_with_paper_weights():
     off = optimize(m, ref, iterations=40, tolerance=1e-4, solver_options={"continuation": False})
     on = optimize(m, ref, iterations=40, tolerance=1e-4)
     assert off.metrics.summary["planarity_max"] > 1e-4 and not off.converged
-    assert on.metrics.summary["planarity_max"] < 1e-4 and on.converged
+    # the solver converges; the pattern slid off into the flat middle (free boundary), and a shrunk
+    # result is never reported converged
+    assert on.metrics.summary["planarity_max"] < 1e-4 and "(the solver: converged" in on.message
+    assert not on.converged and "shrank" in on.message
     w = on.solver["final_weights"]
     boost = w["planarity"]
     assert boost > 1.0 and w["closeness"] == 0.1  # closeness is relaxed relative to the rest
@@ -377,7 +384,8 @@ def test_convergence_needs_simple_faces_not_star_shaped_ones():
     res = optimize(m, ref, iterations=100, terms=terms)
     s = res.metrics.summary
     assert s["n_not_star_shaped"] > 0 and s["n_self_intersecting"] == 0
-    assert res.converged and s["planarity_max"] < 1e-3
+    assert s["planarity_max"] < 1e-3 and "(the solver: converged" in res.message
+    assert not res.converged and "shrank" in res.message  # it slid into the flat middle (free boundary)
     assert "every face simple" in res.message  # never fold-free: the simple-face fallback
     assert any(h.get("defects") for h in res.history)
 
@@ -530,7 +538,9 @@ def test_a_shrunk_or_irregular_result_is_warned_about():
     m = lattice.lift(lattice.planar("quad", 10, 10), f)
     ref = lattice.lift(lattice.planar("quad", 70, 70, edge_length=0.2), f)
     free = optimize(m, ref, iterations=100)
-    assert free.metrics.summary["planarity_max"] < 1e-3 and free.converged
+    # planar, and a shrunk result is never reported converged
+    assert free.metrics.summary["planarity_max"] < 1e-3 and not free.converged
+    assert free.message.startswith("not converged: the pattern shrank to")
     assert any(w.startswith("the pattern shrank to") and "--boundary guided" in w for w in free.warnings)
     assert any(w.startswith("the tiles lost their regularity") for w in free.warnings)
     guided = optimize(m, ref, iterations=100, boundary="guided")
@@ -573,9 +583,10 @@ def test_regularizers_that_hold_the_faces_from_planarity_are_weakened():
     ref = lattice.lift(lattice.planar("quad", 50, 50, edge_length=0.2), h)
     terms = ["planarity", "closeness", "self-intersection", "edge-ratio", "min-edge", "fairness"]
 
-    def run(boundary, fade):
+    def run(boundary, fade, band=None):
+        # planar quads with bent polylines lie 0.65 mean edges off this surface: no band (below)
         return optimize(mesh, ref, terms=terms, weights={"fairness": 1.0}, boundary=boundary, iterations=60,
-                        solver_options={"fade_regularizers": fade})
+                        solver_options={"fade_regularizers": fade}, max_deviation=band)
 
     kept = run("edge", False)
     assert kept.metrics.summary["planarity_max"] > 1e-3 and kept.solver["regularizer_fade"] == 1.0
@@ -587,6 +598,11 @@ def test_regularizers_that_hold_the_faces_from_planarity_are_weakened():
     fixed = run("fixed", True)
     assert fixed.solver["regularizer_fade"] == 1.0 and not fixed.converged
     assert not any("held the faces" in w for w in fixed.warnings)
+    # with the default band of 0.05 mean edges planarity cannot be reached, and the run says where
+    banded = run("edge", True, "0.05e")
+    assert not banded.converged and banded.metrics.summary["closeness_max"] <= 0.05 * 1.01
+    assert banded.health["infeasible"]["band_binds"] and banded.health["infeasible"]["regions"]
+    assert any(w.startswith("planarity cannot be reached inside the deviation band") for w in banded.warnings)
 
 
 def test_optimize_cli_solver_flag_passes_only_the_options_a_third_party_solver_was_given():
@@ -645,7 +661,8 @@ def test_stretched_tiles_on_a_developable_surface_are_named():
     m = lattice.planar("hex", 5, 5)
     R = float(np.abs(m.vertices[:, :2]).max())
     for f, developable in ((lambda x, y: 0.25 * x * x / R, True), (lambda x, y: 0.25 * (x * x + y * y) / R, False)):
-        res = optimize(lattice.lift(m, f), height_grid(f, 1.3 * R, 60), iterations=60)
+        # no band: planar hexagons on the cylinder lie up to 0.09 mean edges off it (measured)
+        res = optimize(lattice.lift(m, f), height_grid(f, 1.3 * R, 60), iterations=60, max_deviation=None)
         s = res.metrics.summary
         shape = [w for w in res.warnings if w.startswith("the tiles changed shape")]
         if developable:
@@ -667,7 +684,7 @@ def test_term_options_set_options_of_the_default_terms():
     assert info["edge-ratio"]["ratio"] == 0.8  # the others keep their defaults
     assert not [w for w in res.warnings if "planarity term" in w]
     only = optimize(m, ref, iterations=2, terms={"self-intersection": {"center": "barycenter"}})
-    assert [t["name"] for t in only.problem["terms"]] == ["self-intersection", "boundary"]
+    assert [t["name"] for t in only.problem["terms"]] == ["self-intersection", "boundary", "deviation-band"]
     assert any("the planarity term is not among the terms" in w for w in only.warnings)
     with pytest.raises(OptimizationError, match="not the string 'planarity'"):
         optimize(m, ref, terms="planarity")

@@ -13,6 +13,7 @@ edge-ratio               0.01    length^2     edge_length.py (Eq. 10, r = 0.8, s
 min-edge                 0.01    length^2     edge_length.py (Eq. 11, slacks)
 edge-proportion          0.01    length^2     edge_length.py (triangle sides against neighbour tiles' sides, input ratio within 0.6, slacks)
 boundary                 1.0     length       boundary.py (boundary slides on the reference's boundary)
+deviation-band           10.0    length       deviation.py (|signed distance| <= D, two slacks; max_deviation=)
 =======================  ======  ===========  ==========================================
 """
 
@@ -30,6 +31,7 @@ def _descriptor(cls, description: str) -> EnergyTermDescriptor:
 def polypat_register_energy_terms():
     from .boundary import GuidedBoundary
     from .closeness import BarycenterCloseness, Closeness
+    from .deviation import DeviationBand
     from .edge_length import EdgeProportion, EdgeRatio, MinEdge
     from .planarity import Planarity
     from .self_intersection import SelfIntersection
@@ -44,4 +46,6 @@ def polypat_register_energy_terms():
         _descriptor(EdgeProportion, "triangle sides keep their length ratio to the neighbour tiles' sides "
                                     "within r = 0.6 of the input's (slacks)"),
         _descriptor(GuidedBoundary, "boundary vertices slide along the reference's boundary curve"),
+        _descriptor(DeviationBand, "vertices (and panel centres) within D of the reference: |signed distance| <= D "
+                                   "(two slacks; optimize(max_deviation=...), --max-deviation)"),
     ]

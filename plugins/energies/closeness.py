@@ -26,6 +26,23 @@ from polypat.optimize import EnergyTerm, ResidualGroup
 OFF_SURFACE_ANGLE = 25.0  # degrees between the offset and the foot triangle's normal
 
 
+def plane_normals(P: np.ndarray, h) -> tuple[np.ndarray, int]:
+    """Normals of the planes that hold the points ``P`` near their foot points ``h``
+    (:class:`~polypat.reference.ClosestPoints`): the surface normal there, or, where the offset
+    ``P - foot`` leaves the foot triangle's normal by more than :data:`OFF_SURFACE_ANGLE` (beyond
+    the surface's edge, off a crease), the offset's direction. Returns the normals and how many
+    took the offset's direction."""
+    d = P - h.points
+    dist = np.maximum(h.distances, 1e-300)
+    cos = np.abs(np.einsum("ij,ij->i", d, h.face_normals)) / dist
+    off = (h.distances > 1e-9) & (cos < np.cos(np.radians(OFF_SURFACE_ANGLE)))
+    normals = h.normals
+    if off.any():  # beyond the surface's edge: the plane across the offset (see the module docstring)
+        normals = h.normals.copy()
+        normals[off] = d[off] / dist[off, None]
+    return normals, int(off.sum())
+
+
 class Closeness(EnergyTerm):
     """Eq. 3: vertices stay on the tangent plane at their closest reference point.
 
@@ -71,15 +88,7 @@ class Closeness(EnergyTerm):
             h = self._hit = problem.reference.closest(P, hint=self._hit, exact=self.exact)
         for k, v in h.stats.items():
             self.stats[k] = self.stats.get(k, 0) + v
-        d = P - h.points
-        dist = np.maximum(h.distances, 1e-300)
-        cos = np.abs(np.einsum("ij,ij->i", d, h.face_normals)) / dist
-        off = (h.distances > 1e-9) & (cos < np.cos(np.radians(OFF_SURFACE_ANGLE)))
-        self.normals = h.normals
-        if off.any():  # beyond the surface's edge: the plane across the offset (see the module docstring)
-            self.normals = h.normals.copy()
-            self.normals[off] = d[off] / dist[off, None]
-        self.n_off_surface = int(off.sum())
+        self.normals, self.n_off_surface = plane_normals(P, h)
 
     def residuals(self, x):
         V = self.problem.vertices_of(x)

@@ -67,6 +67,76 @@ def _nonfinite(what: str, problem, raw) -> str:
     return f"{what}{blame}; returning the last good iterate"
 
 
+#: an iterate's shortest edge must stay above this fraction of the mean edge (the acceptance bar) ...
+MIN_EDGE = 0.3
+#: ... or above this fraction of the input's shortest edge where that is shorter
+MIN_EDGE_KEEP = 0.5
+
+
+class _Health:
+    """The health of every iterate and the best one by the fallback rule.
+
+    An iterate is *healthy* when its shortest edge is at least ``min(MIN_EDGE, MIN_EDGE_KEEP x the
+    input's)`` mean edges (the min-edge bound, Eq. 11), every bounded point is within the deviation
+    band (terms with an ``excess(x)`` method, e.g. ``deviation-band``: ``excess <= 1``) and no corner
+    is folded (term defects). The fallback rule, for a run with no planar healthy iterate: the
+    iterate (the input counts) in the best tier -- 0 healthy; 1 edges kept and no folds, outside
+    the band; 2 edges kept, folds; 3 a collapsed edge -- and within it the lowest max planarity.
+    A collapsed edge is never the price of a planarity figure.
+    """
+
+    def __init__(self, problem, x, tolerance):
+        self.problem = problem
+        self.tolerance = tolerance
+        self.e = problem.mesh.edges
+        self.band_terms = [t for t in problem.terms if callable(getattr(t, "excess", None))]
+        self.fold_terms = [t for t in problem.terms if t not in self.band_terms]
+        l0 = self._lengths(x)
+        mel = float(l0.mean()) if len(l0) else 1.0
+        self.floor = min(MIN_EDGE, MIN_EDGE_KEEP * float(l0.min(initial=mel)) / max(mel, 1e-300))
+        self.best = None
+        self.first_healthy = None
+        self.last = None
+
+    def _lengths(self, x):
+        V = self.problem.vertices_of(x)
+        return np.linalg.norm(V[self.e[:, 1]] - V[self.e[:, 0]], axis=1)
+
+    def measure(self, x, pmax: float, iteration: int, folds=None) -> dict:
+        L = self._lengths(x)
+        mel = float(L.mean()) if len(L) else 1.0
+        min_edge = float(L.min(initial=mel)) / max(mel, 1e-300)
+        band = max((float(t.excess(x)) for t in self.band_terms), default=0.0)
+        if folds is None:
+            folds = sum(t.defects(x) for t in self.fold_terms)
+        edges_ok = min_edge >= self.floor * (1 - 1e-9)
+        band_ok = band <= 1.0 + 1e-9
+        failed = [n for n, ok in (("min-edge", edges_ok), ("band", band_ok), ("folds", not folds)) if not ok]
+        h = {"iteration": iteration, "pmax": float(pmax), "min_edge": min_edge, "band": band, "folds": int(folds),
+             "bounds_ok": edges_ok and band_ok, "healthy": not failed, "failed": failed}
+        h["tier"] = (0 if not failed else 1 if edges_ok and not folds else 2 if edges_ok else 3)
+        if h["healthy"] and iteration == 0:
+            self.first_healthy = True
+        if self.best is None or (h["tier"], h["pmax"]) < (self.best["tier"], self.best["pmax"]):
+            self.best = {**h, "x": x.copy()}
+        self.last = h
+        return h
+
+    def why(self, h) -> str:
+        if h["healthy"]:
+            return "the least non-planar iterate that keeps the tiles healthy (min edge, band, no folds)"
+        what = {1: "outside the deviation band", 2: "with folded corners", 3: "with a collapsed edge"}[h["tier"]]
+        return f"the least non-planar iterate of the healthiest kind seen ({what}: no iterate was healthier)"
+
+    def summary(self, returned: int) -> dict:
+        out = {"min_edge_floor": self.floor}
+        for key, h in (("returned", self.best if self.best and self.best["iteration"] == returned else None),
+                       ("last", self.last)):
+            if h is not None:
+                out[key] = {k: v for k, v in h.items() if k != "x"}
+        return out
+
+
 def _option(name: str, value, *, low=None, high=None, open_low=False, integer=False, none=False):
     """``value`` checked as the solver option ``name``: a (whole) number within the bounds (``low``
     exclusive with ``open_low``), or None where ``none``; else a one-line :class:`OptimizationError`."""
@@ -386,9 +456,30 @@ class GuidedProjection:
         for i, w0 in self._core.items():
             problem.weights[i] = w0 * new
         self._boost = new
+        self._set_band_weights(problem)
         self._last_boost = entry["iteration"]
         log.info("planarity stalled at %.2e: core weights x%g", pmax, new)
         return problem.weights[self._planarity] if self._planarity is not None else new
+
+    def _set_band_weights(self, problem):
+        """Band terms (those with ``excess``): their weight times the core boost and their own."""
+        for i, w0 in self._band.items():
+            problem.weights[i] = w0 * (self._boost if i in self._core else 1.0) * self._band_boost
+
+    def _hold_band(self, problem, excess: float, entry) -> None:
+        """A point has been outside the band for ``patience`` accepted iterates in a row: raise the
+        band terms' weights x ``boost_factor`` (up to ``max_boost`` x), so that the penalty acts as the
+        hard limit it stands for (a regularizer or the boosted planarity can outweigh it: measured,
+        polyline fairness at weight 1 pushed vertices 1.3x past a band of weight 10). Not at the
+        first exit: early iterates swing off the surface and back (measured on the 400-vertex quad
+        benchmark: raised at every exit, the run ended with closeness max 0.047 instead of 0.022)."""
+        self._band_out = self._band_out + 1 if excess > 1.0 else 0
+        if (not self._band or self._band_out < self.patience
+                or self._band_boost >= self.max_boost * (1 - 1e-12)):
+            return
+        self._band_boost = min(self._band_boost * self.boost_factor, self.max_boost)
+        self._set_band_weights(problem)
+        entry["band_weight"] = self._band_boost
 
     # ----------------------------------------------------------------- loop
     def solve(self, problem, *, iterations=100, tolerance=1e-3, step_tolerance=1e-3, callback=None,
@@ -416,6 +507,10 @@ class GuidedProjection:
         self._planarity = next((i for i, t in enumerate(problem.terms) if t.name == "planarity"), None)
         if self._planarity is None:
             self._core = {}
+        self._band = {i: w for i, (t, w) in enumerate(zip(problem.terms, problem.weights))
+                      if callable(getattr(t, "excess", None)) and w > 0}
+        self._band_boost = 1.0
+        self._band_out = 0
         self._boost = 1.0
         self._last_boost = None
         self._fade = 1.0
@@ -429,12 +524,14 @@ class GuidedProjection:
         except Unsupported as exc:
             log.info("fast assembly not applicable (%s); using sparse products", exc)
             asm = None
-        # (score, x, iteration) of the best planar iterate without folded corners ("clean") and of the
-        # best planar one whose folded corners are all in simple faces ("simple"); their first iterations
+        # (score, x, iteration) of the best planar healthy iterate without folded corners ("clean") and
+        # of the best planar healthy one whose folded corners are all in simple faces ("simple"); their
+        # first iterations; the health of every iterate and the best by the fallback rule
         best = {"clean": None, "simple": None}
         first = {"clean": None, "simple": None}
         first_planar = None
         user_w = {t.name: float(w) for t, w in zip(problem.terms, problem.weights)}
+        health = _Health(problem, x, tolerance)
         it = 0
         while accepted < iterations:
             it += 1
@@ -445,11 +542,16 @@ class GuidedProjection:
             split["closest_point"] += time.perf_counter() - t0
             t0 = time.perf_counter()
             raw = problem.raw_residuals(x)
-            E0, _ = problem.energy_raw(raw)
+            E0, en0 = problem.energy_raw(raw)
             split["energy"] += time.perf_counter() - t0
             if not np.isfinite(E0):
                 message = _nonfinite("non-finite energy at the current iterate", problem, raw)
                 break
+            if it == 1:  # the input is a candidate too (with its own foot points: measured after update)
+                h0 = health.measure(x, pmax, 0)
+                if pmax < tolerance and h0["healthy"]:
+                    best["clean"] = (float(E0), x.copy(), 0)
+                    first["clean"] = 0
             defects0 = None  # folded corners at x: counted only when a shortened step is tried
             defects1 = None  # and at the shortened step
             ok = False
@@ -545,16 +647,20 @@ class GuidedProjection:
                 "time": time.perf_counter() - t_it,
                 "timing": dict(split),
             }
-            if pmax >= tolerance:
-                defects = 0
-            else:  # (a shortened step's were counted when it was tried)
-                defects = defects1 if partial else sum(t.defects(x) for t in problem.terms)
+            # folded corners (a shortened step's were counted when it was tried); reported and acted on
+            # only at planar iterates, as before, but every iterate's go into its health
+            folds = defects1 if partial and defects1 is not None else sum(t.defects(x) for t in problem.terms)
+            defects = folds if pmax < tolerance else 0
             if defects:
                 entry["defects"] = defects
+            hx = health.measure(x, pmax, accepted, folds=folds)
+            if not hx["healthy"]:
+                entry["unhealthy"] = hx["failed"]
+            self._hold_band(problem, hx["band"], entry)
             # planar with folded corners, but every face simple (exact crossing test; a face whose edges
             # cross is star-shaped about no point, so the barycenter screening finds it): a fallback
             simple = bool(defects) and not self_intersections(mesh, V)[1].any()
-            if pmax < tolerance and (not defects or simple):
+            if pmax < tolerance and hx["bounds_ok"] and (not defects or simple):
                 # energy at the user's weights (undo the continuation's boost)
                 cur_w = {t.name: float(w) for t, w in zip(problem.terms, problem.weights)}
                 score = sum(v * user_w.get(k, 0.0) / cur_w[k] for k, v in energies1.items() if cur_w.get(k, 0.0) > 0)
@@ -578,7 +684,7 @@ class GuidedProjection:
             if drift > 1e3:
                 message = "diverged (vertices moved more than 1000 mean edges); returning the last iterate"
                 break
-            if pmax < tolerance and not defects and (step < step_tolerance or not self.settle):
+            if pmax < tolerance and not defects and hx["bounds_ok"] and (step < step_tolerance or not self.settle):
                 converged = True
                 message = (f"converged: max planarity {pmax:.2e} < {tolerance:.0e}, "
                            f"step {step:.1e}" + (f" < {step_tolerance:.0e}" if self.settle else ""))
@@ -596,15 +702,16 @@ class GuidedProjection:
             window = [h["energy"] for h in history[-6:-1]]
             boosted = any(h.get("planarity_weight") for h in history[-6:])
             rel = (min(window) - E1) / min(window) if len(window) == 5 and min(window) > 0 else np.inf
-            if pmax < tolerance and rel < self.energy_tolerance and not boosted and not defects:
+            if pmax < tolerance and rel < self.energy_tolerance and not boosted and not defects and hx["bounds_ok"]:
                 converged = True
                 message = (f"converged: max planarity {pmax:.2e} < {tolerance:.0e}, energy improved "
                            f"by {max(rel, 0):.1e} < {self.energy_tolerance:.0e} over 5 iterations")
                 break
-        if iterations and accepted == 0 and not converged and pmax < tolerance:
+        if iterations and accepted == 0 and not converged and pmax < tolerance and health.first_healthy:
             converged = True
             message = f"converged: max planarity {pmax:.2e} < {tolerance:.0e} with no step to take"
         returned = accepted
+        returned_why = "the last iterate"
         if best["clean"] is None and best["simple"] is not None and not converged:
             # never fold-free, but planar with every face simple: panels that are star-shaped about no
             # point Eq. 9 finds (non-convex heptagons at singularities on negative curvature)
@@ -617,18 +724,30 @@ class GuidedProjection:
             if not converged:  # planar and fold-free before the run ended (e.g. while settling)
                 converged = True
                 message += f"; max planarity < {tolerance:.0e} since iteration {first_planar}"
+            returned_why = ("the planar, healthy, fold-free iterate of lowest energy at the given weights"
+                            if best[2] != accepted else "the last iterate: planar, healthy and fold-free")
             if best[2] != accepted:
                 x, returned = best[1], best[2]
-                message += (f"; returning iteration {returned}, the planar fold-free iterate of lowest energy "
-                            f"at the given weights (its max planarity {history[returned - 1]['planarity_max']:.2e})")
+                pm = history[returned - 1]["planarity_max"] if returned else float(plan0.max(initial=0.0))
+                message += (f"; returning iteration {returned}, the planar healthy fold-free iterate of lowest "
+                            f"energy at the given weights (its max planarity {pm:.2e})")
+        elif health.best is not None:
+            # never planar and healthy: the best iterate by the fallback rule (healthy first, then planarity)
+            fb = health.best
+            returned_why = health.why(fb)
+            if fb["iteration"] != accepted or not fb["healthy"]:
+                x, returned = fb["x"], fb["iteration"]
+                message += f"; returning iteration {returned}, {returned_why} (its max planarity {fb['pmax']:.2e})"
+            converged = False
         info = {"backend": getattr(self.backend, "name", self.backend_name), "lm": self.lm,
                 "assembly": "fixed-pattern" if asm is not None else "sparse-products",
                 "continuation": self.continuation,
                 "final_weights": {t.name: float(w) for t, w in zip(problem.terms, problem.weights)},
                 "max_step": self.max_step, "final_damping": float(problem.beta + mu),
-                "regularizer_fade": self._fade,
+                "regularizer_fade": self._fade, "band_boost": self._band_boost,
                 "reuse_factorization": self.reuse_factorization, **self._counts,
-                "returned_iteration": returned, "first_planar_iteration": first_planar,
+                "returned_iteration": returned, "returned_because": returned_why,
+                "first_planar_iteration": first_planar, "health": health.summary(returned),
                 "wall_time": time.perf_counter() - t_start}
         return SolverOutcome(x=x, converged=converged, message=message, iterations=accepted,
                              history=history, timing=timing, info=info)

@@ -13,6 +13,7 @@ from .. import _args
 from ..errors import OptimizationError, PluginError
 from ..mesh import PolyMesh
 from ..registry import blaming
+from .band import DEFAULT_MAX_DEVIATION, band_mode, describe_regions, format_length, parse_max_deviation
 from .problem import Frame, Problem
 from .result import OptimizeResult, SolverOutcome
 from .terms import EnergyTerm
@@ -118,6 +119,23 @@ def _check_faces(mesh: PolyMesh) -> None:
                                 "(a collapsed edge; mesh.repaired() removes repeated corners)")
 
 
+BAND_TERM = "deviation-band"
+
+
+def _with_band(specs, reg, deviation: float, band: str) -> list[tuple[str, dict]]:
+    """``specs`` with the deviation-band term bounding at ``deviation`` mean edges (its own
+    ``bound`` / ``centres`` options, given in ``terms`` / ``term_options``, win)."""
+    if reg.find("energy", BAND_TERM) is None:
+        return specs
+    out = [(n, dict(o)) for n, o in specs]
+    for name, opts in out:
+        if reg.get("energy", name).name == BAND_TERM:
+            opts.setdefault("bound", deviation)
+            opts.setdefault("centres", band == "centres")
+            return out
+    return out + [(BAND_TERM, {"bound": deviation, "centres": band == "centres"})]
+
+
 def _merge_term_options(specs, term_options, reg) -> list[tuple[str, dict]]:
     """``specs`` with ``term_options`` merged into the options of the same terms (aliases count as
     their term); a term not among them is appended with its options."""
@@ -152,6 +170,8 @@ def optimize(
     beta: float = 1e-6,
     callback: Callable[[dict], bool | None] | None = None,
     verbose: bool = False,
+    max_deviation: float | str | None = DEFAULT_MAX_DEVIATION,
+    band: str = "vertices",
 ) -> OptimizeResult:
     """Make the faces of ``mesh`` planar, close to ``reference`` and regular.
 
@@ -212,6 +232,17 @@ def optimize(
         returning True stops the run.
     verbose : bool
         Log per-iteration progress (logging, INFO).
+    max_deviation : float, str or None, default '0.05e'
+        The deviation band: every vertex (with ``band='centres'`` every panel centre too) stays
+        within this distance of the reference (the ``deviation-band`` term, an inequality with
+        slacks; weight 10, raised with planarity's when planarity stalls). A number in model units,
+        a length with a unit (``'20mm'``; the pattern must record its units) or mean edges of the
+        input pattern (``'0.05e'``, the default); None or ``'none'``: no band. Without a reference
+        there is no band. An iterate outside the band is not returned while one inside it exists;
+        where planarity cannot be reached inside it the result says so and where
+        (``result.health["infeasible"]``: regions of non-planar faces with their centroids).
+    band : {'vertices', 'centres'}, default 'vertices'
+        What the band bounds: the vertices, or the vertices and the face barycenters.
 
     Returns
     -------
@@ -257,6 +288,8 @@ def optimize(
     if not np.all(np.isfinite(mesh.vertices)):
         raise OptimizationError("the pattern has non-finite vertex coordinates")
     _check_faces(mesh)
+    band = band_mode(band)
+    band_given = max_deviation is not DEFAULT_MAX_DEVIATION
     reg = get_registry()
     # the solver first: a bad solver option is reported before the reference structures are built
     sd = reg.get("solver", solver)
@@ -266,7 +299,10 @@ def optimize(
     except TypeError as exc:  # an option the solver does not take (a third-party bug is a PluginError)
         raise OptimizationError(f"solver {sd.name!r}: {exc}") from exc
     frame = Frame.for_mesh(mesh)
+    deviation, deviation_label = parse_max_deviation(max_deviation, mesh, frame.scale)
     ref = _normalized_reference(reference, mesh, frame)
+    if ref is None and deviation is not None and band_given:
+        raise OptimizationError(f"max_deviation {max_deviation!r} needs a reference surface to stay close to")
     size_warning = None
     if ref is not None:
         ref.check_near(frame.to_normalized(mesh.vertices), 1.0, origin=frame.to_normalized(np.zeros(3)))
@@ -281,6 +317,8 @@ def optimize(
     if boundary == "edge" and "boundary" in user_w:
         boundary = "free"  # a weight for the boundary term asks for the term itself (guided), as before
     specs = _merge_term_options(_term_specs(terms, boundary, ref is not None), term_options, reg)
+    if ref is not None and deviation is not None:
+        specs = _with_band(specs, reg, deviation, band)
     known = {n for n, _ in specs}
     for k in user_w:
         if reg.find("energy", k) is None:
@@ -338,10 +376,15 @@ def optimize(
     n_flip = int(m.summary["n_flipped"])
     if n_flip:  # planar and simple, yet a panel faces the wrong way: the one-line message says so too
         message = f"{message}; {n_flip} face{'s' if n_flip > 1 else ''} flipped against the reference normal"
+    health = _health_report(mesh, out_mesh, m, m0, problem, frame, outcome, tolerance, deviation,
+                            deviation_label if deviation is not None and ref is not None else None, band)
+    if converged and health["failed_hard"]:
+        converged = False  # a shrunk or collapsed result, or one outside the band, is no converged result
+        message = f"not converged: {health['failed_hard'][0]} (the solver: {message})"
     out_mesh.metadata["polypat:optimize"] = {"converged": converged,
                                              "iterations": int(outcome.iterations),
                                              "planarity_max": m.summary["planarity_max"]}
-    warnings = _warnings(m, outcome, tolerance, flips_vs_input)
+    warnings = _warnings(m, outcome, tolerance, flips_vs_input) + health["warnings"]
     rows = problem.rows_per_term()
     names = {t.name for t in problem.terms}
     regularizers = [t.name for t in problem.terms if getattr(t, "role", "") == "regularizer"]
@@ -377,7 +420,100 @@ def optimize(
         weights=used_w,
         problem=problem.describe(),
         solver={"name": sd.name, **outcome.info, "timing": outcome.timing},
+        health={k: v for k, v in health.items() if k not in ("warnings", "failed_hard")},
     )
+
+
+def _health_report(mesh, out_mesh, m, m0, problem, frame, outcome, tolerance, deviation, label, band) -> dict:
+    """The bounds the returned iterate is held to, whether it meets them, and where it does not.
+
+    ``bounds``: planarity (max <= tolerance), min edge (>= min(0.3, 0.5 x the input's shortest)
+    mean edges), band (every vertex, with ``band='centres'`` every face centre, within the band),
+    stretch (at most 5 % of the faces stretched beyond 3:1 against the input, as the warning),
+    area (the pattern keeps 80 % of its area). ``failed_hard``: the failures that make a result
+    not converged (collapsed edge, shrunk, outside the band). ``infeasible``: where the faces did
+    not get planar (regions of faces with their centroids, user frame), and whether the band binds
+    there. ``warnings``: one line per failed bound that the other warnings do not already give."""
+    s, s0 = m.summary, m0.summary
+    mpu = mesh.metadata.get("meters_per_unit")
+    mel_n = m.mean_edge_length / frame.scale  # the result's mean edge in input mean edges
+    floor = min(SHORT_EDGE, 0.5 * float(s0.get("min_edge_ratio", 1.0)))
+    bounds: dict[str, dict] = {}
+    failed_hard, warnings = [], []
+    plan = m.planarity
+    bad_faces = np.flatnonzero(plan > tolerance)
+    bounds["planarity"] = {"ok": not len(bad_faces), "value": float(s["planarity_max"]), "limit": tolerance,
+                           "n_faces": int(len(bad_faces))}
+    er = out_mesh.edge_lengths / max(m.mean_edge_length, 1e-300)
+    short = np.flatnonzero(er < floor)
+    bounds["min_edge"] = {"ok": not len(short), "value": float(s["min_edge_ratio"]), "limit": floor,
+                          "edges": [int(e) for e in short[np.argsort(er[short])][:20]]}
+    if len(short):
+        e = out_mesh.edges[short[np.argmin(er[short])]]
+        at = out_mesh.vertices[e].mean(axis=0)
+        bounds["min_edge"]["where"] = [float(v) for v in at]
+        failed_hard.append(f"{len(short)} edge{'s' if len(short) > 1 else ''} shorter than {floor:.2g} mean edges "
+                           f"(shortest {s['min_edge_ratio']:.3f}, at ({', '.join(f'{v:.4g}' for v in at)}))")
+    a0 = float(mesh.face_areas.sum())
+    area = float(out_mesh.face_areas.sum()) / a0 if a0 > 0 else 1.0
+    bounds["area"] = {"ok": area >= AREA_SHRINK, "value": area, "limit": AREA_SHRINK}
+    if area < AREA_SHRINK:
+        failed_hard.append(f"the pattern shrank to {area:.0%} of its area")
+    n = mesh.n_faces
+    nst = int(s.get("n_stretched", 0))
+    st_ok = nst < 3 or nst <= SHAPE_WARN * n
+    bounds["stretch"] = {"ok": st_ok, "value": nst / max(n, 1), "limit": SHAPE_WARN, "n_faces": nst,
+                         "stretch_max": s.get("stretch_max")}
+    out = {"bounds": bounds, "max_deviation": label, "band": band if label else None,
+           "returned_iteration": outcome.info.get("returned_iteration"),
+           "returned_because": outcome.info.get("returned_because")}
+    if label is not None and m.closeness is not None:
+        dev = m.closeness * mel_n  # vertex distances in input mean edges
+        limit = deviation * (1 + 1e-6) + 1e-9
+        outside = np.flatnonzero(dev > limit)
+        worst = float(dev.max(initial=0.0))
+        if band == "centres" and "closeness_face_max" in s:
+            worst_c = float(s["closeness_face_max"]) * mel_n
+        else:
+            worst_c = 0.0
+        b = {"ok": not len(outside) and worst_c <= limit, "value": worst, "limit": deviation, "label": label,
+             "value_length": format_length(worst * frame.scale, mpu), "n_vertices_outside": int(len(outside))}
+        if band == "centres":
+            b["centres_value"] = worst_c
+        if len(outside):
+            at = out_mesh.vertices[outside[np.argmax(dev[outside])]]
+            b["where"] = [float(v) for v in at]
+            b["vertices"] = [int(v) for v in outside[np.argsort(-dev[outside])][:20]]
+        bounds["band"] = b
+        if not b["ok"]:
+            where = f", farthest at ({', '.join(f'{v:.4g}' for v in b['where'])})" if "where" in b else ""
+            failed_hard.append(f"outside the deviation band of {label}: {len(outside)} vertices up to "
+                               f"{worst:.3g} mean edges{where}" + (f", face centres up to {worst_c:.3g}"
+                                                                   if worst_c > limit else ""))
+        if len(bad_faces):
+            F = out_mesh.face_indices
+            binds = dev >= 0.8 * deviation
+            at_band = np.zeros(mesh.n_faces, dtype=bool)
+            np.logical_or.at(at_band, out_mesh.corner_face, binds[F])
+            regs, line = describe_regions(out_mesh, bad_faces)
+            inside = bool(at_band[bad_faces].any())
+            out["infeasible"] = {"n_faces": int(len(bad_faces)), "regions": regs, "band_binds": inside,
+                                 "faces_at_band": int(np.count_nonzero(at_band[bad_faces]))}
+            if inside:
+                warnings.append(f"planarity cannot be reached inside the deviation band of {label}: max planarity "
+                                f"{s['planarity_max']:.2e} on {len(bad_faces)} faces in {len(regs)} region"
+                                f"{'s' if len(regs) > 1 else ''} where the band binds: {line}; a wider band "
+                                "(--max-deviation, max_deviation=) lets them get planar")
+            else:
+                warnings.append(f"planarity not reached on {len(bad_faces)} faces in {len(regs)} region"
+                                f"{'s' if len(regs) > 1 else ''} (the band does not bind there): {line}")
+    out["failed"] = [k for k, v in bounds.items() if not v["ok"]]
+    out["failed_hard"] = failed_hard
+    why = out["returned_because"]
+    if why and outcome.info.get("returned_iteration") != outcome.iterations:
+        out["returned"] = f"iteration {out['returned_iteration']} of {outcome.iterations}: {why}"
+    out["warnings"] = warnings
+    return out
 
 
 #: what the framework calls on an energy term (:class:`EnergyTerm` provides every one)

@@ -248,7 +248,9 @@ class Problem:
         terms that need the vertices' foot points or the surface normal there (closeness, the
         reference normals of Eq. 9, ...): a term calling this from its ``update`` gets the same
         :class:`~polypat.reference.ClosestPoints` as the others. Vertex positions must not change
-        within a round (``update`` may reset auxiliary variables only).
+        within a round (``update`` may reset auxiliary variables only). A query made for the same
+        vertex positions before the round (the solver's health check of an accepted iterate) is
+        reused.
 
         Raises
         ------
@@ -257,9 +259,11 @@ class Problem:
         """
         if self.reference is None:
             raise OptimizationError("no reference surface to query")
-        if self._vertex_hits is None or self._vertex_hits[0] != self._round:
+        V = self.vertices_of(x)
+        if self._vertex_hits is None or (self._vertex_hits[0] != self._round
+                                         and not np.array_equal(self._vertex_hits[2], V)):
             prev = self._vertex_hits[1] if self._vertex_hits is not None else None
-            self._vertex_hits = (self._round, self.reference.closest(self.vertices_of(x), hint=prev))
+            self._vertex_hits = (self._round, self.reference.closest(V, hint=prev), V.copy())
         return self._vertex_hits[1]
 
     def face_planes(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

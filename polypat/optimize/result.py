@@ -72,6 +72,12 @@ class OptimizeResult:
         Layout summary (variables, slacks, frame, terms).
     solver : dict
         Solver name, backend and timings.
+    health : dict
+        The bounds the result is held to (``bounds``: planarity, min_edge, area, stretch and, with a
+        reference, band; each ``ok``, ``value``, ``limit`` and where it fails), ``failed`` (their
+        names), ``max_deviation``, which iterate was returned and why (``returned_iteration``,
+        ``returned_because``) and, where faces did not get planar, ``infeasible`` (regions of
+        faces with their centroids, and whether the band binds there).
     """
 
     mesh: PolyMesh
@@ -86,6 +92,7 @@ class OptimizeResult:
     weights: dict
     problem: dict
     solver: dict
+    health: dict = field(default_factory=dict)
 
     @property
     def success(self) -> bool:
@@ -106,6 +113,7 @@ class OptimizeResult:
             "history": [to_jsonable(h) for h in self.history],
             "problem": to_jsonable(self.problem),
             "solver": to_jsonable(self.solver),
+            "health": to_jsonable(self.health),
         }
 
     def __repr__(self) -> str:
