@@ -463,7 +463,8 @@ def _check_terms(reg, terms, key: str, where) -> None:
 
 
 #: optimize() parameters a config may not set through [optimize.options] (set elsewhere, or code)
-_OPTIMIZE_RESERVED = {"mesh", "reference", "weights", "iterations", "solver", "callback", "verbose"}
+_OPTIMIZE_RESERVED = {"mesh", "reference", "weights", "iterations", "solver", "callback", "verbose", "max_deviation",
+                      "band"}
 
 
 # --------------------------------------------------------------------------- provenance
@@ -730,7 +731,7 @@ def _optimize(mesh: PolyMesh, reference, cfg: PipelineConfig, extra_terms=(), pr
         from .optimize import progress_line
 
         kwargs["callback"] = lambda entry: progress(f"optimize {progress_line(entry)}")
-    for key in ("iterations", "weights", "solver"):
+    for key in ("iterations", "weights", "solver", "max_deviation", "band"):
         if key in opt:
             kwargs[key] = opt[key]
     if extra_terms:

@@ -62,7 +62,7 @@ def test_wrong_type_names_key_and_expected_type(inputs):
 def test_unknown_key_names_key_and_allowed_keys(inputs):
     msg = error_of(write(inputs, GOOD.replace("enabled = false", "enabled = false\niteratons = 3")))
     assert "unknown key optimize.iteratons" in msg
-    assert "allowed keys in [optimize]: enabled, iterations, options, solver, weights" in msg
+    assert "allowed keys in [optimize]: band, enabled, iterations, max_deviation, options, solver, weights" in msg
     msg = error_of(write(inputs, GOOD + "\n[outptu]\npng = true\n"))
     assert "unknown key outptu" in msg and "input, name, optimize, output, pattern, sweep" in msg
 

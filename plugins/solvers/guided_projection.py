@@ -532,6 +532,7 @@ class GuidedProjection:
         first_planar = None
         user_w = {t.name: float(w) for t, w in zip(problem.terms, problem.weights)}
         health = _Health(problem, x, tolerance)
+        rows = problem.rows_per_term()
         it = 0
         while accepted < iterations:
             it += 1
@@ -549,9 +550,19 @@ class GuidedProjection:
                 break
             if it == 1:  # the input is a candidate too (with its own foot points: measured after update)
                 h0 = health.measure(x, pmax, 0)
-                if pmax < tolerance and h0["healthy"]:
-                    best["clean"] = (float(E0), x.copy(), 0)
-                    first["clean"] = 0
+                # planar with folded corners but simple faces (the simple-face fallback below) counts too
+                key = ("clean" if h0["healthy"] else "simple" if h0["bounds_ok"] and h0["folds"]
+                       and not self_intersections(mesh, x[vsl].reshape(-1, 3))[1].any() else None)
+                if pmax < tolerance and key:
+                    best[key] = (float(E0), x.copy(), 0)
+                    first[key] = 0
+                    if not any(rows.get(t.name) for t in problem.terms if getattr(t, "role", "") == "regularizer"):
+                        converged = True  # nothing to do: no regularizer asks for more than planar and healthy
+                        message = (f"converged: the input is planar (max planarity {pmax:.2e} < {tolerance:.0e}) "
+                                   "and healthy (edges, band, " + ("no folds" if key == "clean" else "simple faces")
+                                   + "): returned unchanged")
+                        best["clean"], first["clean"] = best[key], 0
+                        break
             defects0 = None  # folded corners at x: counted only when a shortened step is tried
             defects1 = None  # and at the shortened step
             ok = False

@@ -132,6 +132,13 @@ def register(subparsers) -> None:
                    help="keep the regularizers' weights (symmetries, --regularizer) when planarity stalls "
                         "with the core weights at their limit (default: weaken them up to 100x until the "
                         "faces get planar, and say so in the warnings)")
+    p.add_argument("--max-deviation", default=None, metavar="D",
+                   help="deviation band: every vertex stays within D of REF, a hard limit (an inequality with "
+                        "slacks): model units (0.02), a length with a unit (20mm; the pattern's units must be "
+                        "known: --units) or mean edges (0.05e, the default); none: no band. Where planarity "
+                        "cannot be reached inside it, the run says so and names the faces and regions")
+    p.add_argument("--band", default="vertices", choices=("vertices", "centres", "centers"),
+                   help="what the band bounds: vertices (default), or centres: the panel centres too")
     add_name_option(p, "PATTERN")
     add_units_option(p, "PATTERN")
     p.add_argument("-q", "--quiet", action="store_true",
@@ -215,8 +222,9 @@ def run(args) -> int:
             print(progress_line(e), file=sys.stderr, flush=True)
 
     with naming(args.reference, "reference surface"):  # the pattern and the reference do not fit
+        band = {} if args.max_deviation is None else {"max_deviation": args.max_deviation}
         res = optimize(mesh, reference, weights=args.weight, iterations=args.iterations, tolerance=args.tolerance,
-                       terms=terms, boundary=args.boundary,
+                       terms=terms, boundary=args.boundary, band=args.band, **band,
                        solver=args.solver, solver_options=solver_options(args), callback=progress)
     out = res.mesh
     if "usd" in out_fmt.name.lower():

@@ -120,6 +120,8 @@ def _check_faces(mesh: PolyMesh) -> None:
 
 
 BAND_TERM = "deviation-band"
+#: the smallest band the result is measured against (mean edges): a band of 0 holds to within this
+BAND_FLOOR = 1e-6
 
 
 def _with_band(specs, reg, deviation: float, band: str) -> list[tuple[str, dict]]:
@@ -469,7 +471,7 @@ def _health_report(mesh, out_mesh, m, m0, problem, frame, outcome, tolerance, de
            "returned_because": outcome.info.get("returned_because")}
     if label is not None and m.closeness is not None:
         dev = m.closeness * mel_n  # vertex distances in input mean edges
-        limit = deviation * (1 + 1e-6) + 1e-9
+        limit = max(deviation, BAND_FLOOR) * (1 + 1e-6)  # a band of 0 holds to 1e-6 mean edges
         outside = np.flatnonzero(dev > limit)
         worst = float(dev.max(initial=0.0))
         if band == "centres" and "closeness_face_max" in s:
