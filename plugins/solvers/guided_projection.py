@@ -30,15 +30,26 @@ Each iteration:
    stalls (relative change < ``energy_tolerance``), or ``settle_iterations`` iterations
    after the first such iterate; after ``iterations`` accepted steps; or when no step is
    accepted with ``mu`` at its maximum. Non-finite values never reach the returned iterate.
-7. Return the *best planar iterate*: among the iterates with max planarity < tolerance and
-   no folded corner, the one with the lowest energy at the user's weights (the weights
-   before continuation); if there was none, the best planar iterate whose folded corners are
-   all in simple faces (exact crossing test: a non-convex panel star-shaped about no point Eq. 9
-   finds, e.g. at a singularity on negative curvature), and the run stops ``2 x settle_iterations``
-   after the first of those; else the last iterate. Settling can wander: frozen
-   per-iteration constants (barycenters and normals of Eq. 9, foot points) go stale within
-   large steps, and a later iterate can be worse than an earlier one (measured on the
-   7,056-vertex quad benchmark: planar at iteration 27, 3.9e-3 and 2 flipped faces at 100).
+7. Return the *best planar healthy iterate*: an iterate is healthy when its shortest edge is at
+   least ``min(0.3, 0.75 x the input's shortest)`` mean edges, every point bounded by a band term
+   (``excess(x) <= 1``: the deviation band, with a fresh closest-point query) is inside the band and
+   no corner is folded. Among the planar healthy iterates (the input counts: a planar healthy input
+   without regularizers is returned unchanged at once), the one with the lowest energy at the
+   user's weights (the weights before continuation); if there was none, the best planar iterate
+   whose folded corners are all in simple faces (exact crossing test: a non-convex panel
+   star-shaped about no point Eq. 9 finds, e.g. at a singularity on negative curvature), and the
+   run stops ``2 x settle_iterations`` after the first of those; else (not converged) the best
+   iterate by the fallback rule of :class:`_Health`: healthy first (then edges kept and no folds,
+   outside the band; then folds; a collapsed edge last), within that the lowest max planarity --
+   never simply the last iterate, which can be several times less planar than an earlier one (a
+   non-converged run's last iterate measured 3-18x less planar than its best). ``info`` says which
+   iterate was returned and why (``returned_iteration``, ``returned_because``, ``health``).
+   Settling can wander: frozen per-iteration constants (barycenters and normals of Eq. 9, foot
+   points) go stale within large steps, and a later iterate can be worse than an earlier one
+   (measured on the 7,056-vertex quad benchmark: planar at iteration 27, 3.9e-3 and 2 flipped
+   faces at 100).
+8. Band terms (``excess``) outside their band for ``patience`` accepted iterates in a row get their
+   weight raised x ``boost_factor`` (up to ``max_boost``), on top of the continuation's boost.
 """
 
 from __future__ import annotations
@@ -52,6 +63,7 @@ import scipy.sparse as sp
 from polypat.errors import OptimizationError
 from polypat.metrics import self_intersections
 from polypat.optimize import SolverOutcome
+from polypat.optimize.band import MIN_EDGE, MIN_EDGE_KEEP
 
 from .assembly import SchurAssembly, Unsupported
 from .backends import _full, make_backend, pcg
@@ -67,10 +79,10 @@ def _nonfinite(what: str, problem, raw) -> str:
     return f"{what}{blame}; returning the last good iterate"
 
 
-#: an iterate's shortest edge must stay above this fraction of the mean edge (the acceptance bar) ...
-MIN_EDGE = 0.3
-#: ... or above this fraction of the input's shortest edge where that is shorter
-MIN_EDGE_KEEP = 0.5
+
+
+#: an edge shorter than this (mean edges) counts as collapsed (the "collapsed edges" warning's bar)
+COLLAPSED = 0.1
 
 
 class _Health:
@@ -80,9 +92,10 @@ class _Health:
     input's)`` mean edges (the min-edge bound, Eq. 11), every bounded point is within the deviation
     band (terms with an ``excess(x)`` method, e.g. ``deviation-band``: ``excess <= 1``) and no corner
     is folded (term defects). The fallback rule, for a run with no planar healthy iterate: the
-    iterate (the input counts) in the best tier -- 0 healthy; 1 edges kept and no folds, outside
-    the band; 2 edges kept, folds; 3 a collapsed edge -- and within it the lowest max planarity.
-    A collapsed edge is never the price of a planarity figure.
+    iterate (the input counts) with the fewest and least grave failures -- a collapsed edge (below
+    ``COLLAPSED`` mean edges) 8, folded corners 4, outside the band 2, an edge below the min-edge
+    bound 1, summed -- and among those the lowest max planarity. A collapsed edge is never the price
+    of a planarity figure, nor is leaving the band the price of a slightly short edge.
     """
 
     def __init__(self, problem, x, tolerance):
@@ -114,7 +127,7 @@ class _Health:
         failed = [n for n, ok in (("min-edge", edges_ok), ("band", band_ok), ("folds", not folds)) if not ok]
         h = {"iteration": iteration, "pmax": float(pmax), "min_edge": min_edge, "band": band, "folds": int(folds),
              "bounds_ok": edges_ok and band_ok, "healthy": not failed, "failed": failed}
-        h["tier"] = (0 if not failed else 1 if edges_ok and not folds else 2 if edges_ok else 3)
+        h["tier"] = (8 * (min_edge < COLLAPSED) + 4 * bool(folds) + 2 * (not band_ok) + (not edges_ok))
         if h["healthy"] and iteration == 0:
             self.first_healthy = True
         if self.best is None or (h["tier"], h["pmax"]) < (self.best["tier"], self.best["pmax"]):
@@ -125,8 +138,10 @@ class _Health:
     def why(self, h) -> str:
         if h["healthy"]:
             return "the least non-planar iterate that keeps the tiles healthy (min edge, band, no folds)"
-        what = {1: "outside the deviation band", 2: "with folded corners", 3: "with a collapsed edge"}[h["tier"]]
-        return f"the least non-planar iterate of the healthiest kind seen ({what}: no iterate was healthier)"
+        t = h["tier"]
+        what = ", ".join(w for bit, w in ((8, "a collapsed edge"), (4, "folded corners"), (2, "outside the deviation "
+                                          "band"), (1, f"an edge below {self.floor:.2g} mean edges")) if t & bit)
+        return f"the least non-planar iterate of the healthiest kind seen (with {what}: no iterate was healthier)"
 
     def summary(self, returned: int) -> dict:
         out = {"min_edge_floor": self.floor}

@@ -33,8 +33,14 @@ How it works
   ``step_tolerance`` or no energy progress over 5 iterations, or 15 iterations after
   the first planar iterate (``solver_options={"settle": False}`` stops at the first
   planar iterate without folds instead); or the iteration limit; or no acceptable
-  step. The best planar iterate without folds is returned (energy at the user's
-  weights), else the last good one, with a message.
+  step. The best planar *healthy* iterate without folds is returned (energy at the user's
+  weights; healthy: no edge below ``min(0.3, 0.75 x the input's shortest)`` mean edges, every
+  vertex inside the deviation band), else the least non-planar healthy one, never simply the
+  last; the message and ``OptimizeResult.health`` say which and why. A shrunk (< 80 % of its
+  area), collapsed or out-of-band result is never "converged".
+* **Deviation band.** ``max_deviation`` (default ``"0.05e"``: 0.05 mean edges) keeps every vertex
+  (``band="centres"``: every face centre too) within that distance of the reference, a hard limit
+  (the ``deviation-band`` term: two slack rows per point, see docs/guide/deviation-band.md).
   Collapsed edges, flipped and folded faces are listed in ``OptimizeResult.warnings``.
 
 The energy-term contract (for plugin authors)

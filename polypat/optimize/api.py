@@ -13,7 +13,8 @@ from .. import _args
 from ..errors import OptimizationError, PluginError
 from ..mesh import PolyMesh
 from ..registry import blaming
-from .band import DEFAULT_MAX_DEVIATION, band_mode, describe_regions, format_length, parse_max_deviation
+from .band import (DEFAULT_MAX_DEVIATION, MIN_EDGE, MIN_EDGE_KEEP, band_mode, describe_regions, format_length,
+                   parse_max_deviation)
 from .problem import Frame, Problem
 from .result import OptimizeResult, SolverOutcome
 from .terms import EnergyTerm
@@ -429,7 +430,7 @@ def optimize(
 def _health_report(mesh, out_mesh, m, m0, problem, frame, outcome, tolerance, deviation, label, band) -> dict:
     """The bounds the returned iterate is held to, whether it meets them, and where it does not.
 
-    ``bounds``: planarity (max <= tolerance), min edge (>= min(0.3, 0.5 x the input's shortest)
+    ``bounds``: planarity (max <= tolerance), min edge (>= min(0.3, 0.75 x the input's shortest)
     mean edges), band (every vertex, with ``band='centres'`` every face centre, within the band),
     stretch (at most 5 % of the faces stretched beyond 3:1 against the input, as the warning),
     area (the pattern keeps 80 % of its area). ``failed_hard``: the failures that make a result
@@ -439,7 +440,7 @@ def _health_report(mesh, out_mesh, m, m0, problem, frame, outcome, tolerance, de
     s, s0 = m.summary, m0.summary
     mpu = mesh.metadata.get("meters_per_unit")
     mel_n = m.mean_edge_length / frame.scale  # the result's mean edge in input mean edges
-    floor = min(SHORT_EDGE, 0.5 * float(s0.get("min_edge_ratio", 1.0)))
+    floor = min(MIN_EDGE, MIN_EDGE_KEEP * float(s0.get("min_edge_ratio", 1.0)))
     bounds: dict[str, dict] = {}
     failed_hard, warnings = [], []
     plan = m.planarity

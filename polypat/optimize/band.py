@@ -15,10 +15,13 @@ import numpy as np
 from ..errors import OptimizationError
 from ..mesh import PolyMesh
 
-__all__ = ["DEFAULT_MAX_DEVIATION", "BAND_MODES", "parse_max_deviation", "regions", "describe_regions"]
+__all__ = ["DEFAULT_MAX_DEVIATION", "BAND_MODES", "MIN_EDGE", "MIN_EDGE_KEEP", "parse_max_deviation", "regions", "describe_regions"]
 
 #: the band when none is given: 0.05 mean edges of the input pattern (the optimizer's closeness bar)
 DEFAULT_MAX_DEVIATION = "0.05e"
+#: the health bound on edges: a returned iterate's shortest edge is at least ``MIN_EDGE`` mean edges, or
+#: ``MIN_EDGE_KEEP`` times the input's shortest where that is shorter (a base's own short edges)
+MIN_EDGE, MIN_EDGE_KEEP = 0.3, 0.75
 #: what the band bounds: the vertices, or the vertices and the panel (face) centres
 BAND_MODES = ("vertices", "centres")
 _BAND_ALIASES = {"vertices": "vertices", "centres": "centres", "centers": "centres"}
