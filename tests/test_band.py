@@ -173,6 +173,10 @@ def test_quads_far_from_planar_get_planar_within_the_band(surface, angle):
     assert res.converged and s1["planarity_max"] < 1e-3
     assert s1["min_edge_ratio"] >= 0.4 and s1["closeness_max"] <= 0.05 * 1.001
     assert s1["n_flipped"] == 0 and s1["n_self_intersecting"] == 0
+    # the solver's health check saw the returned iterate itself (its band figure was once the step
+    # before's: 0.99 of the band where the result was 1.04 outside it), never less than the exact one
+    got = res.history[res.health["returned_iteration"] - 1]["band_excess"] * res.health["bounds"]["band"]["limit"]
+    assert got >= res.health["bounds"]["band"]["value"] * (1 - 1e-9)
 
 
 # ------------------------------------------------------------------ CLI and configs
@@ -218,3 +222,47 @@ def test_config_max_deviation(tmp_path):
     (tmp_path / "bad.toml").write_text(cfg_text.replace('band = "centres"', 'band = "faces"'))
     with pytest.raises(ConfigError):
         load_config(tmp_path / "bad.toml")
+
+
+# ------------------------------------------------------------------ unseen-style surfaces, CLI defaults
+#: a CI subset of benchmarks/bench_unseen.py (all six surfaces x four patterns there): four units, a
+#: crease, a fold, and a coarse wavy shell where planarity is not reached inside the band
+UNSEEN_CI = [("hypar-m", "3.4.6.4"), ("bubble-canopy-mm", "4.8.8"), ("creased-station-roof-cm", "6.6.6"),
+             ("twisted-strip-mm", "4.6.12"), ("wavy-hall-ft", "6.6.6")]
+
+
+@pytest.fixture(scope="module")
+def unseen_rows(tmp_path_factory):
+    pytest.importorskip("gpytoolbox")
+    pytest.importorskip("pyinstantmeshes")
+    from _unseen import pipeline, row, table
+    from polypat.cli import main
+
+    folder = tmp_path_factory.mktemp("unseen")
+    out = []
+    for surface, pattern in UNSEEN_CI:
+        rep = pipeline(main, folder, surface, pattern, faces=120)
+        out.append((row(surface, pattern, rep), rep))
+    print("\n" + table([r for r, _ in out]))  # the figures (pytest -s)
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("i", range(len(UNSEEN_CI)))
+def test_unseen_surfaces_through_the_cli_with_defaults(unseen_rows, i):
+    r, rep = unseen_rows[i]
+    assert not any(rep["exit"].values()), rep["exit"]
+    h = rep["health"]
+    b = h["bounds"]
+    assert b["band"]["ok"] and r["closeness_max"] * rep["metrics"]["mean_edge_length"] <= (
+        b["band"]["limit"] * rep["problem"]["frame"]["scale"] * 1.001)  # within the band (0.05 input mean edges)
+    assert b["min_edge"]["ok"] and r["min_edge"] >= min(0.3, b["min_edge"]["limit"])
+    assert r["flipped"] == 0 and r["self_intersecting"] == 0
+    if r["planarity"] < 1e-3:
+        assert rep["converged"] or "area" in h["failed"], rep["message"]
+    else:  # not planar inside the band: the report names the regions
+        inf = h["infeasible"]
+        assert not rep["converged"] and inf["regions"] and all(len(g["centroid"]) == 3 and g["faces"]
+                                                              for g in inf["regions"])
+        assert any(w.startswith("planarity cannot be reached inside the deviation band") and "[faces " in w
+                   for w in rep["warnings"])

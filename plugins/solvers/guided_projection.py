@@ -48,8 +48,9 @@ Each iteration:
    points) go stale within large steps, and a later iterate can be worse than an earlier one
    (measured on the 7,056-vertex quad benchmark: planar at iteration 27, 3.9e-3 and 2 flipped
    faces at 100).
-8. Band terms (``excess``) outside their band for ``patience`` accepted iterates in a row get their
-   weight raised x ``boost_factor`` (up to ``max_boost``), on top of the continuation's boost.
+8. Band terms (``excess``) outside their band for ``band_patience`` nearly planar accepted iterates
+   in a row get their weight raised x ``boost_factor`` (up to ``max_boost``), on top of the
+   continuation's boost.
 """
 
 from __future__ import annotations
@@ -81,6 +82,8 @@ def _nonfinite(what: str, problem, raw) -> str:
 
 
 
+#: the band's weight is raised only at iterates whose max planarity is below this times the tolerance
+NEAR_PLANAR = 2.0
 #: an edge shorter than this (mean edges) counts as collapsed (the "collapsed edges" warning's bar)
 COLLAPSED = 0.1
 
@@ -231,6 +234,11 @@ class GuidedProjection:
         mean 0.23 mean edges (unregularized 0.27, unconverged 0.19). Off: planarity gives way.
     min_fade : float
         See ``fade_regularizers``. Default 1e-2.
+    band_patience : int or None
+        A band term (one with ``excess(x)``, e.g. ``deviation-band``) outside its band for this many
+        accepted iterates in a row gets its weight raised x ``boost_factor`` (up to ``max_boost``);
+        None: never. Counted only at nearly planar iterates (max planarity below ``NEAR_PLANAR`` x
+        the tolerance). Default 3.
     backtrack : int
         When the full step raises the energy (or moves a vertex more than ``max_step``), first
         try this many shortened steps along it (x0.5 each; energy evaluations only, and no more
@@ -290,9 +298,10 @@ class GuidedProjection:
                  relax_below: float = 0.25, energy_tolerance: float = 1e-3, reuse_factorization: int = 0,
                  pcg_rtol: float = 1e-8, pcg_maxiter: int = 20, reuse_min_unknowns: int = 5000,
                  settle: bool = True, settle_iterations: int | None = 15, backtrack: int = 2,
-                 fade_regularizers: bool = True, min_fade: float = 1e-2):
+                 fade_regularizers: bool = True, min_fade: float = 1e-2, band_patience: int | None = 3):
         # every option checked here, before any work: a config's typo is a one-line error naming it
         self.fade_regularizers = _flag("fade_regularizers", fade_regularizers)
+        self.band_patience = _option("band_patience", band_patience, low=1, integer=True, none=True)
         self.min_fade = _option("min_fade", min_fade, low=0, high=1, open_low=True)
         self.backend_name = backend
         self.settle_iterations = _option("settle_iterations", settle_iterations, low=0, integer=True, none=True)
@@ -481,15 +490,18 @@ class GuidedProjection:
         for i, w0 in self._band.items():
             problem.weights[i] = w0 * (self._boost if i in self._core else 1.0) * self._band_boost
 
-    def _hold_band(self, problem, excess: float, entry) -> None:
-        """A point has been outside the band for ``patience`` accepted iterates in a row: raise the
-        band terms' weights x ``boost_factor`` (up to ``max_boost`` x), so that the penalty acts as the
-        hard limit it stands for (a regularizer or the boosted planarity can outweigh it: measured,
-        polyline fairness at weight 1 pushed vertices 1.3x past a band of weight 10). Not at the
-        first exit: early iterates swing off the surface and back (measured on the 400-vertex quad
-        benchmark: raised at every exit, the run ended with closeness max 0.047 instead of 0.022)."""
-        self._band_out = self._band_out + 1 if excess > 1.0 else 0
-        if (not self._band or self._band_out < self.patience
+    def _hold_band(self, problem, excess: float, pmax: float, tolerance: float, entry) -> None:
+        """A point has been outside the band for ``band_patience`` nearly planar accepted iterates in
+        a row (max planarity below ``NEAR_PLANAR`` x tolerance): raise the band terms' weights x
+        ``boost_factor`` (up to ``max_boost`` x), so that the penalty acts as the hard limit it stands
+        for where it keeps a planar iterate from being returned (a regularizer or the boosted
+        planarity can outweigh it: measured, polyline fairness at weight 1 pushed vertices 1.3x past
+        a band of weight 10). Not while the faces are far from planar: early iterates swing off the
+        surface and back, and a stiff band slows planarization down (measured on the 7,056-vertex
+        quad benchmark: raised after any 3 iterates outside, 79 iterations; only near planarity, 49;
+        on the 400-vertex quad, raised at every exit, closeness max 0.047 instead of 0.022)."""
+        self._band_out = self._band_out + 1 if excess > 1.0 and pmax < NEAR_PLANAR * tolerance else 0
+        if (not self._band or self.band_patience is None or self._band_out < self.band_patience
                 or self._band_boost >= self.max_boost * (1 - 1e-12)):
             return
         self._band_boost = min(self._band_boost * self.boost_factor, self.max_boost)
@@ -682,7 +694,9 @@ class GuidedProjection:
             hx = health.measure(x, pmax, accepted, folds=folds)
             if not hx["healthy"]:
                 entry["unhealthy"] = hx["failed"]
-            self._hold_band(problem, hx["band"], entry)
+            if health.band_terms:
+                entry["band_excess"] = hx["band"]  # largest distance / band at this iterate
+            self._hold_band(problem, hx["band"], pmax, tolerance, entry)
             # planar with folded corners, but every face simple (exact crossing test; a face whose edges
             # cross is star-shaped about no point, so the barycenter screening finds it): a fallback
             simple = bool(defects) and not self_intersections(mesh, V)[1].any()

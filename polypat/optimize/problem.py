@@ -260,8 +260,9 @@ class Problem:
         if self.reference is None:
             raise OptimizationError("no reference surface to query")
         V = self.vertices_of(x)
-        if self._vertex_hits is None or (self._vertex_hits[0] != self._round
-                                         and not np.array_equal(self._vertex_hits[2], V)):
+        # keyed on the positions, not only the round: the solver's health check of an accepted
+        # iterate comes before the next round and must see that iterate, not the round's start
+        if self._vertex_hits is None or not np.array_equal(self._vertex_hits[2], V):
             prev = self._vertex_hits[1] if self._vertex_hits is not None else None
             self._vertex_hits = (self._round, self.reference.closest(V, hint=prev), V.copy())
         return self._vertex_hits[1]
