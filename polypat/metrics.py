@@ -27,6 +27,12 @@ self-intersecting (per face)
 symmetry defect (per even face)
     max over i of |v_i + v_{i+n/2} - 2 c| / mean edge (central symmetry about
     the barycenter c); NaN for odd faces.
+symmetry defects of the regularizers' kinds (:func:`central_defect`, :func:`vertex_defect`,
+:func:`edge_midpoint_defect`)
+    half the distance between the image of ``v_i`` under the symmetry and its partner
+    ``v_j``, max over the pairs of a center, / mean edge: about the face barycenter (the
+    half-turn of a planar face, ``|(v_i + v_j)/2 - c|``), the half-turn about the surface
+    normal through a vertex (its one-ring) or through an edge midpoint (the edge's two faces).
 
 Examples
 --------
@@ -50,7 +56,8 @@ from .vectors import cross3, smallest_eigenvectors
 FAR_REFERENCE = 5.0
 
 __all__ = ["Metrics", "compute", "planarity", "pca_planes", "symmetry_defect", "corner_areas", "polygon_crossings",
-           "self_intersections", "shape_change", "curvature_ratio"]
+           "self_intersections", "shape_change", "curvature_ratio", "central_defect", "vertex_defect",
+           "edge_midpoint_defect", "half_turn_residual"]
 
 
 @dataclass
@@ -492,6 +499,7 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
     if crossed is not None:
         selfx |= crossed
     sym = symmetry_defect(mesh, V, normalize=False) / scale
+    kinds = _kind_defects(mesh, V, scale, None if ref is None else ref.closest)
     summary = {
         "n_vertices": mesh.n_vertices,
         "n_faces": mesh.n_faces,
@@ -506,6 +514,7 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
         **({"n_crossing_other_faces": int(crossed.sum())} if crossed is not None else {}),
         "symmetry_max": float(np.nanmax(sym)) if np.any(np.isfinite(sym)) else None,
         "symmetry_mean": float(np.nanmean(sym)) if np.any(np.isfinite(sym)) else None,
+        **kinds,
     }
     warnings = []
     if closeness is not None:
@@ -538,3 +547,186 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
 
 def _centroids(mesh: PolyMesh, V: np.ndarray) -> np.ndarray:
     return mesh.face_sum(V[mesh.face_indices]) / np.maximum(mesh.face_counts, 1)[:, None]
+
+
+# ------------------------------------------------------------------ symmetry defects by kind
+def half_turn_residual(V: np.ndarray, pairs: np.ndarray, centers: np.ndarray,
+                       normals: np.ndarray | None = None) -> np.ndarray:
+    """Per pair ``(i, j)`` about center point ``c``: half the distance from the image of ``v_i``
+    under the half-turn about the axis through ``c`` along the unit ``normal`` to ``v_j``.
+
+    ``|H(v_i) - v_j| / 2`` with ``H(v) = c + 2 n n.(v - c) - (v - c)``, which is
+    ``sqrt(|P (m - c)|^2 + (n.(v_i - v_j) / 2)^2)`` for the midpoint ``m = (v_i + v_j) / 2`` and
+    ``P`` the projection onto the plane orthogonal to ``n``: 0 for a symmetric pair, the
+    displacement for a partner moved off its symmetric place (half of it: the defect is the
+    midpoint's, as the central defect of a face). Without ``normals`` the point reflection in
+    ``c``: ``|m - c|``.
+
+    Parameters
+    ----------
+    V : (n, 3) vertex positions
+    pairs : (P, 2) int vertex pairs
+    centers : (P, 3) center point of each pair
+    normals : (P, 3) unit axis direction of each pair, optional
+    """
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    vi, vj = V[pairs[:, 0]], V[pairs[:, 1]]
+    d = 0.5 * (vi + vj) - centers
+    if normals is None:
+        return np.linalg.norm(d, axis=1)
+    h = 0.5 * np.einsum("ij,ij->i", vi - vj, normals)
+    t = d - np.einsum("ij,ij->i", d, normals)[:, None] * normals
+    return np.sqrt(np.einsum("ij,ij->i", t, t) + h * h)
+
+
+def _center_max(values: np.ndarray, center: np.ndarray, n: int) -> np.ndarray:
+    out = np.full(n, -np.inf)
+    np.maximum.at(out, center, values)
+    out[~np.isfinite(out)] = np.nan
+    return out
+
+
+def central_defect(mesh: PolyMesh, vertices: np.ndarray | None = None, *, degree: int | None = None,
+                   normalize: bool = True) -> np.ndarray:
+    """Per-face central-symmetry defect ``max_i |(v_i + v_{i+n/2}) / 2 - c|`` (``c`` the mean of the
+    face's corners) / mean edge: how far the face is from its half-turn about its barycenter, the
+    symmetry the ``face`` kind asks for. NaN for odd faces and, with ``degree``, for faces of
+    other degrees (``degree=6``: the hexagons). Half of :func:`symmetry_defect`.
+
+    A regular hexagon gives 0; one corner moved by ``h`` in its plane gives ``h / 3`` (before the
+    division by the mean edge): its pair's midpoint moves by ``h / 2``, the barycenter by ``h / 6``.
+    """
+    out = 0.5 * symmetry_defect(mesh, vertices, normalize=normalize)
+    if degree is not None:
+        out[mesh.face_counts != int(degree)] = np.nan
+    return out
+
+
+def _axis_normals(normals, points: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+    """Unit axis directions at ``points``: ``normals`` (an (n, 3) array or a ``closest`` query
+    returning ``.normals``), else ``fallback``, oriented like ``fallback``."""
+    if normals is None:
+        n = fallback
+    elif callable(normals):
+        n = np.asarray(normals(points).normals, dtype=float)
+    else:
+        n = np.asarray(normals, dtype=float)
+    n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    s = np.sign(np.einsum("ij,ij->i", n, fallback))
+    return n * np.where(s == 0, 1.0, s)[:, None]
+
+
+def vertex_defect(mesh: PolyMesh, vertices: np.ndarray | None = None, normals=None, *,
+                  normalize: bool = True) -> np.ndarray:
+    """Per-vertex symmetry defect of the ``vertex`` kind: max over the opposite one-ring
+    neighbours ``(v_i, v_j)`` of an interior vertex of even valence of :func:`half_turn_residual`
+    about the axis through the vertex along the surface normal, / mean edge. Only vertices whose
+    faces the half-turn maps onto faces of the same degree (every vertex of (3,6,3,6), none of
+    (3,4,6,4)); NaN elsewhere.
+
+    ``normals``: (n_vertices, 3) axis directions, or a reference's ``closest`` method (the
+    reference normal at the point closest to each vertex); default the mesh's vertex normals.
+    A star of neighbours symmetric about the vertex gives 0; one neighbour moved by ``h`` gives
+    ``h / 2`` (its pair's midpoint moves by ``h / 2``, along the normal ``n.(v_i - v_j) / 2``).
+    """
+    from .symmetry import vertex_rings
+
+    V = mesh.vertices if vertices is None else np.asarray(vertices, dtype=float)
+    m = mesh.with_vertices(V)
+    out = np.full(mesh.n_vertices, np.nan)
+    even = np.flatnonzero((m.vertex_face_count % 2 == 0) & (m.vertex_face_count > 0))
+    rings = vertex_rings(m, even)
+    if not rings:
+        return out
+    centers = np.concatenate([vs for vs, _ in rings.values()])
+    given = normals if normals is None or callable(normals) else np.asarray(normals)[centers]
+    N = _axis_normals(given, V[centers], m.vertex_normals[centers])
+    pos = np.full(mesh.n_vertices, -1)
+    pos[centers] = np.arange(len(centers))
+    P, C = [], []
+    for d, (vs, corners) in rings.items():
+        h = d // 2
+        deg = m.face_counts[m.corner_face[corners]]
+        same = (deg[:, :h] == deg[:, h:]).all(1)              # the half-turn maps the star onto itself
+        vs, corners = vs[same], corners[same]
+        nb = m.face_indices[m.next_corner[corners]]          # (k, d) neighbours along the outgoing edges
+        P.append(np.stack([nb[:, :h].ravel(), nb[:, h:].ravel()], 1))
+        C.append(np.repeat(vs, h))
+    P, C = np.concatenate(P), np.concatenate(C)
+    r = half_turn_residual(V, P, V[C], N[pos[C]])
+    out = _center_max(r, C, mesh.n_vertices)
+    if normalize:
+        mel = _mean_edge(mesh, V)
+        out = out / mel if mel > 0 else out
+    return out
+
+
+def edge_midpoint_defect(mesh: PolyMesh, vertices: np.ndarray | None = None, normals=None, *,
+                         normalize: bool = True) -> np.ndarray:
+    """Per-edge symmetry defect of the ``edge-midpoint`` kind: max over the corner pairs that the
+    half-turn about the axis through an interior edge's midpoint swaps (the end points, and the
+    corners of its two faces, which must have the same degree) of :func:`half_turn_residual`, /
+    mean edge. NaN for boundary edges and edges between faces of different degrees.
+
+    ``normals``: (n_edges, 3) axis directions or a reference's ``closest`` method; default the
+    mean of the two face normals.
+    """
+    V = mesh.vertices if vertices is None else np.asarray(vertices, dtype=float)
+    m = mesh.with_vertices(V)
+    out = np.full(mesh.n_edges, np.nan)
+    eh = m.edge_halfedges
+    ok = eh[:, 1] >= 0
+    fa, fb = m.corner_face[np.maximum(eh[:, 0], 0)], m.corner_face[np.maximum(eh[:, 1], 0)]
+    n = m.face_counts[fa]
+    ok &= n == m.face_counts[fb]
+    edges = np.flatnonzero(ok)
+    if not len(edges):
+        return out
+    fn = m.face_normals
+    mid = 0.5 * (V[m.edges[edges, 0]] + V[m.edges[edges, 1]])
+    fallback = fn[fa[edges]] + fn[fb[edges]]
+    if normals is not None and not callable(normals):
+        normals = np.asarray(normals)[edges]
+    N = _axis_normals(normals, mid, fallback)
+    P, C = [], []
+    ne = n[edges]
+    for deg in np.unique(ne):
+        s = np.flatnonzero(ne == deg)
+        ca, cb = eh[edges[s], 0], eh[edges[s], 1]
+        fa_, fb_ = m.corner_face[ca], m.corner_face[cb]
+        for k in [0, *range(2, int(deg))]:
+            a = m.face_offsets[fa_] + (m.corner_position[ca] + k) % deg
+            b = m.face_offsets[fb_] + (m.corner_position[cb] + k) % deg
+            P.append(np.stack([m.face_indices[a], m.face_indices[b]], 1))
+            C.append(s)
+    P, C = np.concatenate(P), np.concatenate(C)
+    r = half_turn_residual(V, P, mid[C], N[C])
+    out[edges] = _center_max(r, C, len(edges))
+    if normalize:
+        mel = _mean_edge(mesh, V)
+        out = out / mel if mel > 0 else out
+    return out
+
+
+def _kind_defects(mesh: PolyMesh, V: np.ndarray, scale: float, closest=None) -> dict:
+    """Summary entries of the per-kind symmetry defects (means, mean edges; only where the pattern
+    has such centers): ``symmetry_hexagon_mean`` (:func:`central_defect` of the hexagons),
+    ``symmetry_vertex_mean`` (:func:`vertex_defect` of the interior valence-4 vertices) and
+    ``symmetry_edge_midpoint_mean`` (:func:`edge_midpoint_defect` of the quad-quad edges)."""
+    out = {}
+    hexes = mesh.face_counts == 6
+    if hexes.any():
+        out["symmetry_hexagon_mean"] = float(np.nanmean(central_defect(mesh, V, degree=6, normalize=False))) / scale
+    val4 = (mesh.vertex_face_count == 4) & ~mesh.boundary_vertex_mask
+    if val4.any():
+        d = vertex_defect(mesh, V, closest, normalize=False)[val4]
+        if np.isfinite(d).any():
+            out["symmetry_vertex_mean"] = float(np.nanmean(d)) / scale
+    if (mesh.face_counts == 4).sum() >= 2:
+        d = edge_midpoint_defect(mesh, V, closest, normalize=False)
+        ef = mesh.edge_faces
+        quad = (ef[:, 1] >= 0) & (mesh.face_counts[np.maximum(ef[:, 0], 0)] == 4) & \
+            (mesh.face_counts[np.maximum(ef[:, 1], 0)] == 4)
+        if np.isfinite(d[quad]).any():
+            out["symmetry_edge_midpoint_mean"] = float(np.nanmean(d[quad])) / scale
+    return out

@@ -33,7 +33,8 @@ A generator object (``descriptor.factory()``) provides
     with ``element`` or ``tile_type`` the assignment is *propagated* over the
     mesh (see :func:`propagate`);
 ``pairs(mesh, centers, *, ring=True) -> (pairs (P, 2), local_center (P,))``
-    the symmetric vertex pairs of each center over its neighbourhood (generators
+    the symmetric vertex pairs of each center over its neighbourhood (optional
+    ``default_ring``: what :func:`configure` passes when not told, default True; generators
     with ``uses_strips = True`` get ``strips=`` too; ``strip_companion`` names a
     kind whose pairs :func:`configure` adds when strips are given);
 ``energy`` (str)
@@ -90,6 +91,7 @@ class _Generator:
         self.element, self.energy = gen.element, gen.energy
         self.uses_strips = bool(getattr(gen, "uses_strips", False))
         self.strip_companion = getattr(gen, "strip_companion", None)
+        self.default_ring = bool(getattr(gen, "default_ring", True))
 
     def _fail(self, problem: str):
         return _generator_error(self.name, problem)
@@ -698,7 +700,7 @@ def _as_strips(mesh: PolyMesh, strips):
 
 
 def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = None,
-              tile_type: str | None = None, ring: bool = True, euclidean: bool = False,
+              tile_type: str | None = None, ring: bool | None = None, euclidean: bool = False,
               anchor: dict | None = None) -> SymmetryConfig:
     """Build the symmetry configuration of one kind.
 
@@ -716,9 +718,10 @@ def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = N
     element, tile_type : optional
         Assign to one element / a tile type and propagate (see :func:`propagate`);
         default: every element the kind applies to.
-    ring : bool
+    ring : bool, optional
         Include the ring of vertices around each center (Figs. 13c, 16), not only
-        the center face's own vertices.
+        the center's own vertices. Default: the kind's ``default_ring`` (``face``: off, the
+        others on; see docs/guide/symmetry.md for the measurements behind it).
     euclidean : bool
         Euclidean instead of affine symmetry.
     anchor : dict, optional
@@ -729,7 +732,7 @@ def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = N
 
     if anchor is not None and not isinstance(anchor, dict):
         raise ConfigError(f"anchor must be None or a dict of tangential-anchor options, got {anchor!r}")
-    for key, flag in (("ring", ring), ("euclidean", euclidean)):
+    for key, flag in (("ring", False if ring is None else ring), ("euclidean", euclidean)):
         if not isinstance(flag, (bool, np.bool_)):
             raise ConfigError(f"{key} must be true or false, got {flag!r}")
     if element is not None and (isinstance(element, (bool, np.bool_)) or not isinstance(element, (int, np.integer))):
@@ -743,7 +746,7 @@ def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = N
     gen = generator(kind)
     name = gen.name
     centers = gen.centers(mesh, strips=strips, element=element, tile_type=tile_type)
-    pairs, local = gen.pairs(mesh, centers, ring=ring, strips=strips)
+    pairs, local = gen.pairs(mesh, centers, ring=gen.default_ring if ring is None else bool(ring), strips=strips)
     used = np.unique(local)
     new_id = np.full(len(centers), -1, dtype=np.int64)
     new_id[used] = np.arange(len(used))

@@ -433,4 +433,4 @@ def test_reprs_say_what_they_are_without_the_arrays():
 
     q = lattice.planar("quad", 4, 4)
     assert repr(strips.decompose(q, "canonical")) == "<StripDecomposition canonical: 4 strips (0 closed), 16 of 16 faces>"
-    assert repr(symmetry.configure(q, "face")) == "<SymmetryConfig face: 16 centers, 64 pairs>"
+    assert repr(symmetry.configure(q, "face")) == "<SymmetryConfig face: 16 centers, 32 pairs>"

@@ -82,7 +82,7 @@ def test_face_ring_pairs_keep_an_axis_along_the_normal():
     f0 = int(np.argmin(np.linalg.norm(flat.face_centroids[:, :2], axis=1)))
     cx, cy = flat.face_centroids[f0, :2]
     mesh = lattice.lift(flat, lambda x, y: 0.05 * ((x - cx) ** 2 + (y - cy) ** 2))
-    cfg = symmetry.configure(mesh, "face")
+    cfg = symmetry.configure(mesh, "face", ring=True)
     k = int(np.flatnonzero(cfg.center_index == f0)[0])
     sel = cfg.pair_center == k
     one = SymmetryConfig(kinds=cfg.kinds, center_kind=cfg.center_kind[[k]], center_element=cfg.center_element[[k]],
@@ -104,7 +104,7 @@ def test_face_ring_pairs_keep_an_axis_along_the_normal():
 
 def test_face_pairs_are_the_central_symmetry_of_a_regular_hexagon():
     hexes = lattice.planar("hex", 4, 4)
-    cfg = symmetry.configure(hexes, "face")
+    cfg = symmetry.configure(hexes, "face", ring=True)
     V = hexes.vertices
     C = cfg.center_points(hexes)
     mid = 0.5 * (V[cfg.pairs[:, 0]] + V[cfg.pairs[:, 1]])
@@ -487,7 +487,7 @@ def test_4612_without_the_hexagon_half_turn_on_the_mixed_surface(n, rotate):
     mesh, ref = _mixed("hex", "4.6.12", n, rotate)
     hexagons = symmetry.configure(mesh, "face", tile_type="vertex-hexagon", **_OPEN)
     assert hexagons.n_pairs == 3 * hexagons.n_centers  # own corners only: no ring pair matches
-    cfg = symmetry.configure(mesh, "face", tile_type="face-dodecagon", **_OPEN)
+    cfg = symmetry.configure(mesh, "face", tile_type="face-dodecagon", ring=True, **_OPEN)
     _, s, flips = _run_open(mesh, ref, cfg, 10.0)
     assert s["planarity_max"] < 1e-3
     assert _healthy(s, flips), s
@@ -670,7 +670,9 @@ def test_edge_proportion_keeps_3464_triangles_from_growing_at_the_hexagons_expen
 
     assert "edge-proportion" in DEFAULT_TERMS
     m, ref = lifted(expand(lattice.planar("hex", 7, 7)), "negative", grid=60)
-    terms = [(t, {}) for t in DEFAULT_TERMS] + symmetry.configure(m, "face").energy_terms()
+    # every even face with its ring (the face kind's default before it took the main tiles' own corners)
+    every = symmetry.combine([symmetry.configure(m, "face", tile_type=t, ring=True) for t in ("deg-6", "deg-4")])
+    terms = [(t, {}) for t in DEFAULT_TERMS] + every.energy_terms()
     ratio, warned = {}, {}
     for w in (0.0, None):
         res = optimize(m, ref, terms=terms, weights=None if w is None else {"edge-proportion": w})

@@ -18,17 +18,48 @@ from polypat.symmetry import propagate
 from ._walk import unique_pairs, walk_pairs
 
 
+#: an even degree counts as one of the pattern's tile kinds when it has at least this share of the
+#: faces of the most common even degree (so a singular octagon in a hexagon mesh does not)
+MAIN_SHARE = 0.1
+
+
+def main_degree(mesh) -> int | None:
+    """The largest even face degree that is one of the pattern's tile kinds (see :data:`MAIN_SHARE`):
+    6 for (3,4,6,4), 6.6.6 and (3,6,3,6), 8 for (4,8,8), 12 for (4,6,12), 4 for quad meshes."""
+    deg, cnt = np.unique(mesh.face_counts[mesh.face_counts % 2 == 0], return_counts=True)
+    if not len(deg):
+        return None
+    return int(deg[cnt >= MAIN_SHARE * cnt.max()].max())
+
+
 class FaceSymmetry:
-    """Pairs of the half-turn about each face's barycenter axis (Eq. 5 centers c_k = barycenter)."""
+    """Pairs of the half-turn about each face's barycenter axis (Eq. 5 centers c_k = barycenter).
+
+    Without ``element`` or ``tile_type`` the centers are the faces of the pattern's largest even
+    degree (:func:`main_degree`: the hexagons of (3,4,6,4), the octagons of (4,8,8)), and the
+    pairs are each face's own corners (``default_ring = False``). Measured on open triangle-mesh
+    surfaces with the optimizer's defaults (docs/guide/symmetry.md): every even face and the ring
+    took (3,4,6,4)'s hexagon defect on a roof from 0.154 (no symmetry) to 0.016 only by shrinking the
+    pattern to 55 % of its area; hexagons alone with the ring 0.047 (83 %); hexagons alone without it
+    0.011 (95 %, closeness 0.023). A planar centrally symmetric face costs more conditions than its
+    vertices have along the surface once its neighbours are symmetric too (a planar
+    parallelogram of four corners: three; a planar symmetric hexagon: seven), so symmetric squares
+    next to symmetric hexagons over-constrain the pattern, and so does the ring.
+    """
 
     element = "face"
     energy = "symmetry-axial"
     #: with a strip decomposition, :func:`polypat.symmetry.configure` adds this kind's pairs (section 3.3)
     strip_companion = "strip-mirror"
+    #: :func:`polypat.symmetry.configure` without ``ring=``: each face's own corners only
+    default_ring = False
 
     def centers(self, mesh, *, strips=None, element=None, tile_type=None):
         f = propagate(mesh, "face", element=element, tile_type=tile_type, strips=strips)
-        return f[mesh.face_counts[f] % 2 == 0]
+        f = f[mesh.face_counts[f] % 2 == 0]
+        if element is None and tile_type is None:
+            f = f[mesh.face_counts[f] == main_degree(mesh)]
+        return f
 
     def pairs(self, mesh, centers, *, ring: bool = True):
         centers = np.asarray(centers, dtype=np.int64)
