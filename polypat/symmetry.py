@@ -34,7 +34,9 @@ A generator object (``descriptor.factory()``) provides
     mesh (see :func:`propagate`);
 ``pairs(mesh, centers, *, ring=True) -> (pairs (P, 2), local_center (P,))``
     the symmetric vertex pairs of each center over its neighbourhood (optional
-    ``default_ring``: what :func:`configure` passes when not told, default True; generators
+    ``default_ring``: what :func:`configure` passes when not told, default True;
+    ``default_euclidean`` (default False) and ``default_anchor`` (tangential-anchor options
+    for open patterns, default None) likewise; generators
     with ``uses_strips = True`` get ``strips=`` too; ``strip_companion`` names a
     kind whose pairs :func:`configure` adds when strips are given);
 ``energy`` (str)
@@ -92,6 +94,9 @@ class _Generator:
         self.uses_strips = bool(getattr(gen, "uses_strips", False))
         self.strip_companion = getattr(gen, "strip_companion", None)
         self.default_ring = bool(getattr(gen, "default_ring", True))
+        self.default_euclidean = bool(getattr(gen, "default_euclidean", False))
+        anchor = getattr(gen, "default_anchor", None)
+        self.default_anchor = dict(anchor) if isinstance(anchor, dict) else None
 
     def _fail(self, problem: str):
         return _generator_error(self.name, problem)
@@ -700,8 +705,8 @@ def _as_strips(mesh: PolyMesh, strips):
 
 
 def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = None,
-              tile_type: str | None = None, ring: bool | None = None, euclidean: bool = False,
-              anchor: dict | None = None) -> SymmetryConfig:
+              tile_type: str | None = None, ring: bool | None = None, euclidean: bool | None = None,
+              anchor: dict | bool | None = None) -> SymmetryConfig:
     """Build the symmetry configuration of one kind.
 
     Parameters
@@ -722,29 +727,35 @@ def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = N
         Include the ring of vertices around each center (Figs. 13c, 16), not only
         the center's own vertices. Default: the kind's ``default_ring`` (``face``: off, the
         others on; see docs/guide/symmetry.md for the measurements behind it).
-    euclidean : bool
-        Euclidean instead of affine symmetry.
-    anchor : dict, optional
+    euclidean : bool, optional
+        Euclidean instead of affine symmetry. Default: the kind's ``default_euclidean``
+        (``vertex``: on, the others off).
+    anchor : dict or bool, optional
         Options of a ``tangential-anchor`` term that :meth:`SymmetryConfig.energy_terms` adds and the
-        stored configuration keeps (e.g. :data:`OPEN_ANCHOR` for open patterns); default none.
+        stored configuration keeps (e.g. :data:`OPEN_ANCHOR` for open patterns); ``True`` is
+        :data:`OPEN_ANCHOR`, ``False`` none. Default: the kind's ``default_anchor`` on a pattern with
+        a boundary (``vertex``: :data:`OPEN_ANCHOR`), else none.
     """
     from .registry import get_registry
 
-    if anchor is not None and not isinstance(anchor, dict):
-        raise ConfigError(f"anchor must be None or a dict of tangential-anchor options, got {anchor!r}")
-    for key, flag in (("ring", False if ring is None else ring), ("euclidean", euclidean)):
+    if anchor is not None and not isinstance(anchor, (dict, bool, np.bool_)):
+        raise ConfigError(f"anchor must be None, true, false or a dict of tangential-anchor options, got {anchor!r}")
+    for key, flag in (("ring", False if ring is None else ring), ("euclidean", False if euclidean is None else euclidean)):
         if not isinstance(flag, (bool, np.bool_)):
             raise ConfigError(f"{key} must be true or false, got {flag!r}")
     if element is not None and (isinstance(element, (bool, np.bool_)) or not isinstance(element, (int, np.integer))):
         raise ConfigError(f"element must be an element index (a whole number), got {element!r}")
     if tile_type is not None and not isinstance(tile_type, str):
         raise ConfigError(f"tile_type must be a tile type name, got {tile_type!r}")
-    anchor = None if anchor is None else dict(anchor)
     if not isinstance(mesh, PolyMesh):
         raise ConfigError(f"mesh must be a PolyMesh pattern (polypat.load(path) reads one), got {type(mesh).__name__}")
     strips = _as_strips(mesh, strips)
     gen = generator(kind)
     name = gen.name
+    euclidean = gen.default_euclidean if euclidean is None else bool(euclidean)
+    if anchor is None:
+        anchor = gen.default_anchor if gen.default_anchor and mesh.boundary_edge_mask.any() else None
+    anchor = dict(OPEN_ANCHOR) if anchor is True else (dict(anchor) if anchor else None)
     centers = gen.centers(mesh, strips=strips, element=element, tile_type=tile_type)
     pairs, local = gen.pairs(mesh, centers, ring=gen.default_ring if ring is None else bool(ring), strips=strips)
     used = np.unique(local)

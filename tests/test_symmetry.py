@@ -33,7 +33,7 @@ def test_symmetry_jacobian_matches_finite_differences(kind, euclidean):
     mesh = _bumpy("quad", 3, 3)
     cfg = symmetry.configure(mesh, kind, euclidean=euclidean)
     assert cfg.n_pairs > 0
-    (term_name, opts), = cfg.energy_terms()
+    (term_name, opts), = cfg.energy_terms(anchor=False)
     problem = Problem(mesh, None, Frame.for_mesh(mesh))
     term = get_registry().get("energy", term_name).factory(problem, **opts)
     problem.add_term(term, 1.0)

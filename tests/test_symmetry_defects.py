@@ -83,7 +83,7 @@ def test_half_turn_residual_known_answers():
 def _term(mesh, cfg, plane=False):
     """The configuration's energy term on ``mesh`` (with ``plane``: the reference z = 0, whose
     normal is the axis), its problem and the start vector."""
-    (name, opts), = cfg.energy_terms()
+    (name, opts), = cfg.energy_terms(anchor=False)
     frame = Frame.for_mesh(mesh)
     ref = None
     if plane:
@@ -100,12 +100,13 @@ def _term(mesh, cfg, plane=False):
     return term, problem, x
 
 
-def test_axial_residuals_vanish_for_symmetric_pairs_and_give_the_displacement():
-    """Vertex symmetry (Eq. 5) about the middle vertex of four squares: 0 for the symmetric star; a
-    neighbour moved by h along the surface shows as the midpoint's h/2, along the normal as the
-    direction residual h (normalized frame: / the mean edge)."""
+@pytest.mark.parametrize("euclidean", [True, False])
+def test_axial_residuals_vanish_for_symmetric_pairs_and_give_the_displacement(euclidean):
+    """Vertex symmetry (Eq. 5, Euclidean or affine) about the middle vertex of four squares: 0 for
+    the symmetric star; a neighbour moved by h along the surface shows as the midpoint's h/2, along
+    the normal as the direction residual h (normalized frame: / the mean edge)."""
     star = _quad_star()
-    cfg = symmetry.configure(star, "vertex", ring=False)
+    cfg = symmetry.configure(star, "vertex", ring=False, euclidean=euclidean)
     assert cfg.n_pairs == 2
     term, problem, x = _term(star, cfg, plane=True)
     (r_mid, _), (r_dir, _), (r_gauge, _) = term.residuals(x)

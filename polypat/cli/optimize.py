@@ -167,8 +167,8 @@ def _symmetry_terms(mesh, kind: str, *, euclidean: bool = False, strips: str = "
             from .. import strips as strips_mod
 
             dec = strips_mod.decompose(mesh, strips, reference=reference)
-        cfg = symmetry.configure(mesh, kind, strips=dec, euclidean=euclidean,
-                                 anchor=dict(symmetry.OPEN_ANCHOR) if anchor else None)
+        cfg = symmetry.configure(mesh, kind, strips=dec, euclidean=True if euclidean else None,
+                                 anchor=True if anchor else None)  # None: the kind's defaults
         if not cfg.n_pairs:  # as 'polypat symmetry configure': a symmetry run that keeps none is a mistake
             raise ConfigError(f"--symmetry {kind}: {symmetry.no_pairs_reason(kind)}; nothing for it to keep "
                               "('polypat symmetry suggest PATTERN' lists the kinds that apply)", path=pattern)

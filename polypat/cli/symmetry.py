@@ -147,7 +147,8 @@ def run_configure(args) -> int:
     mesh = load_input(args.pattern, args)
     dec = _strips(mesh, args.strips, args)
     cfgs = [symmetry.configure(mesh, k, strips=dec, element=args.element, tile_type=args.tile_type,
-                               ring=False if args.no_ring else None, euclidean=args.euclidean) for k in args.kind]
+                               ring=False if args.no_ring else None,
+                               euclidean=True if args.euclidean else None) for k in args.kind]
     empty = [_no_pairs(k, args) for k, c in zip(args.kind, cfgs) if not c.n_pairs]
     if len(empty) == len(cfgs):
         raise ConfigError(f"{'; '.join(empty)}: nothing to configure, {args.output} not written "
