@@ -8,7 +8,7 @@ mean edge, flipped and self-intersecting faces, iterations, seconds, and the bou
 (with the number of regions where planarity was not reached inside the band).
 
 Acceptance (issue #19): planarity < 1e-3, closeness within the band (0.05 mean edges by default),
-min edge >= 0.3 (or 0.75 x the input's where that is shorter), no flipped or self-intersecting
+min edge >= 0.3 (or 0.75 x the input's where that is shorter; counted apart), no flipped or self-intersecting
 faces; or a clear infeasibility report naming the region.
 
 Run::
@@ -59,11 +59,17 @@ def main(argv=None) -> int:
                       + f"  ({time.perf_counter() - t0:.1f} s with base and pattern)", flush=True)
     print()
     print(table(rows))
-    ok = [r for r in rows if r["planarity"] < 1e-3 and not set(r["failed"]) & {"band", "min_edge"}
-          and not r["flipped"] and not r["self_intersecting"]]
-    reported = [r for r in rows if r not in ok and r["regions"]]
-    print(f"\n{len(ok)} of {len(rows)} runs meet planarity, band, min edge and no flips; {len(reported)} more report "
-          f"the regions where planarity was not reached; {len(rows) - len(ok) - len(reported)} neither")
+    ok = [r for r in rows if r["converged"] and r["planarity"] < 1e-3 and not set(r["failed"]) & {"band", "min_edge"}
+          and r["min_edge"] >= 0.3 and not r["flipped"] and not r["self_intersecting"]]
+    short = [r for r in rows if r not in ok and r["converged"] and r["min_edge"] < 0.3
+             and "min_edge" not in r["failed"]]  # kept 0.75 x the input's own shortest edge
+    reported = [r for r in rows if r not in ok and r not in short and r["regions"]]
+    rest = [r for r in rows if r not in ok and r not in short and r not in reported]
+    print(f"\n{len(ok)} of {len(rows)} runs converge and meet planarity, band, min edge >= 0.3 and no flips; "
+          f"{len(short)} converge with min edge below 0.3 where the input's own shortest edge is (kept >= 0.75 x "
+          f"it); {len(reported)} report the regions where planarity was not reached inside the band; "
+          f"{len(rest)} neither" + (": " + ", ".join(f"{r['surface']} {r['pattern']} ({','.join(r['failed'])})"
+                                    for r in rest) if rest else ""))
     return 0
 
 

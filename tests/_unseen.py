@@ -132,6 +132,7 @@ def row(surface: str, pattern: str, report: dict) -> dict:
     return {"surface": surface, "pattern": pattern, "vertices": s["n_vertices"], "converged": report["converged"],
             "planarity": s["planarity_max"], "closeness_max": s["closeness_max"],
             "deviation": band.get("value_length"), "min_edge": s["min_edge_ratio"],
+            "min_edge_input": report.get("initial_metrics", {}).get("min_edge_ratio", float("nan")),
             "flipped": s["n_flipped"] + s.get("n_flipped_vs_input", 0), "self_intersecting": s["n_self_intersecting"],
             "iterations": report["iterations"], "failed": h.get("failed", []),
             "regions": len(inf["regions"]) if inf else 0, "time": report["time"]}
@@ -139,12 +140,12 @@ def row(surface: str, pattern: str, report: dict) -> dict:
 
 def table(rows) -> str:
     head = (f"{'surface':24s} {'pattern':8s} {'verts':>5s} {'conv':>4s} {'planarity':>9s} {'close/e':>7s} "
-            f"{'deviation':>12s} {'minedge':>7s} {'flip':>4s} {'selfx':>5s} {'iter':>4s} {'time':>5s}  failed")
+            f"{'deviation':>12s} {'minedge':>7s} {'(input)':>7s} {'flip':>4s} {'selfx':>5s} {'iter':>4s} {'time':>5s}  failed")
     lines = [head]
     for r in rows:
         lines.append(f"{r['surface']:24s} {r['pattern']:8s} {r['vertices']:5d} {'yes' if r['converged'] else 'no':>4s} "
                      f"{r['planarity']:9.2e} {r['closeness_max']:7.4f} {str(r['deviation']):>12s} "
-                     f"{r['min_edge']:7.3f} {r['flipped']:4d} {r['self_intersecting']:5d} {r['iterations']:4d} "
+                     f"{r['min_edge']:7.3f} {r['min_edge_input']:7.3f} {r['flipped']:4d} {r['self_intersecting']:5d} {r['iterations']:4d} "
                      f"{r['time']:5.1f}  {','.join(r['failed']) or '-'}"
                      + (f" ({r['regions']} infeasible regions)" if r["regions"] else ""))
     return "\n".join(lines)

@@ -1,5 +1,5 @@
 """Known answers of the symmetry defects (polypat.metrics) and of the symmetry energy residuals, and
-one end-to-end run: face symmetry with the defaults halves the hexagons' central defect."""
+the defaults of face and vertex symmetry, end to end on triangle-mesh surfaces."""
 
 from __future__ import annotations
 
@@ -176,3 +176,42 @@ def test_face_symmetry_with_the_defaults_halves_the_hexagons_defect():
     # symmetric hexagons are cheaper when small: this coarse pattern (270 vertices) keeps 0.78 of its
     # area (0.91 without symmetry; 0.93-0.96 with and without at 1-1.5k vertices, bench_symmetry.py)
     assert sym.mesh.face_areas.sum() >= 0.7 * pattern.face_areas.sum()
+
+
+def test_vertex_symmetry_defaults_are_euclidean_and_anchored_on_open_patterns():
+    """``configure(mesh, "vertex")``: Euclidean; anchored (OPEN_ANCHOR) on a pattern with a boundary,
+    not on a closed one; the tangential kind keeps the affine form; explicit arguments win."""
+    open_ = polypat.generate(lattice.planar("hex", 4, 4), "3.6.3.6")
+    cfg = symmetry.configure(open_, "vertex")
+    assert cfg.euclidean and cfg.anchor == symmetry.OPEN_ANCHOR
+    assert cfg.energy_terms()[-1] == ("tangential-anchor", symmetry.OPEN_ANCHOR)
+    plain = symmetry.configure(open_, "vertex", euclidean=False, anchor=False)
+    assert not plain.euclidean and plain.anchor is None
+    assert [n for n, _ in plain.energy_terms()] == ["symmetry-axial"]
+    tangential = symmetry.configure(open_, "tangential-vertex")
+    assert not tangential.euclidean and tangential.anchor is None
+    torus = polypat.surface("torus").mesh(resolution=24)  # closed: valence-6 vertices everywhere
+    assert not torus.boundary_edge_mask.any()
+    closed = symmetry.configure(PolyMesh(torus.vertices, torus.faces), "vertex")
+    assert closed.n_pairs and closed.euclidean and closed.anchor is None
+
+
+def test_vertex_symmetry_with_the_defaults_on_a_triangle_mesh_surface():
+    """End to end: base -> (3,6,3,6) -> optimize with and without vertex symmetry (defaults). The
+    vertex defect with symmetry is at most half that without, the run planar, healthy, close and
+    keeping its area (the affine form without the anchor let the pattern shrink)."""
+    pytest.importorskip("pyinstantmeshes")
+    roof = polypat.surface("roof").mesh(resolution=50)
+    ref = PolyMesh(roof.vertices, roof.faces)
+    base = polypat.make_base(ref, "hex", faces=60)
+    pattern = polypat.generate(base, "3.6.3.6", reference=ref)
+    key = "symmetry_vertex_mean"
+    plain = polypat.optimize(pattern, ref)
+    terms = list(DEFAULT_TERMS) + symmetry.configure(pattern, "vertex").energy_terms()
+    sym = polypat.optimize(pattern, ref, terms=terms)
+    s = sym.metrics.summary
+    d_none, d_sym = plain.metrics.summary[key], s[key]
+    assert d_sym <= 0.5 * d_none, (d_none, d_sym)
+    assert s["planarity_max"] < 1e-3 and s["min_edge_ratio"] >= 0.3 and s["n_flipped"] == 0
+    assert s["closeness_max"] <= 0.05
+    assert sym.mesh.face_areas.sum() >= 0.9 * pattern.face_areas.sum()
