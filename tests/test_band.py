@@ -266,3 +266,31 @@ def test_unseen_surfaces_through_the_cli_with_defaults(unseen_rows, i):
                                                               for g in inf["regions"])
         assert any(w.startswith("planarity cannot be reached inside the deviation band") and "[faces " in w
                    for w in rep["warnings"])
+
+
+def test_hexagons_that_turn_non_convex_did_not_shrink():
+    """Planar hexagons on a monkey-saddle bowl turn non-convex where the curvature is negative and
+    lose face area (the optimizer benchmark's 390-vertex case: 67 % of it) while the pattern keeps
+    most of its extent (81 %): converged, with a warning that says so, not "shrank"."""
+    from polypat import PolyMesh
+
+    m = lattice.planar("hex", 13, 13)
+    R = float(np.abs(m.vertices[:, :2]).max())
+
+    def h(x, y):
+        return 0.15 * (x ** 3 / R - 3 * x * y * y / R + x * x + y * y) / R
+
+    m = lattice.lift(m, h)
+    t = np.linspace(-1.3 * R, 1.3 * R, 60)
+    X, Y = np.meshgrid(t, t)
+    i = np.arange(59)
+    I, J = np.meshgrid(i, i)
+    a = (J * 60 + I).ravel()
+    ref = PolyMesh(np.c_[X.ravel(), Y.ravel(), h(X.ravel(), Y.ravel())],
+                   np.r_[np.c_[a, a + 1, a + 61], np.c_[a, a + 61, a + 60]])
+    res = optimize(m, ref)
+    area = res.health["bounds"]["area"]
+    assert area["value"] < 0.8 and area["spread"] >= 0.8 and area["ok"]
+    assert res.converged, res.message
+    assert any(w.startswith("the tiles lost area") for w in res.warnings)
+    assert not any("shrank" in w for w in res.warnings)

@@ -238,8 +238,8 @@ def test_full_pipeline_base_to_optimized_pattern(inputs):
     res = run(cfg)
     assert res.mesh.degree_histogram() == {3: 4, 4: 9, 6: 6}
     assert res.mesh.metadata["pattern"] == "3.4.6.4"
-    # every even face is a center: 6 hexagons + 9 squares
-    assert res.report["symmetry"]["kinds"]["face"]["centers"] == 15
+    # the main tiles are the centers (the face kind's default): the 6 hexagons, not the 9 squares
+    assert res.report["symmetry"]["kinds"]["face"]["centers"] == 6
     opt = res.report["optimization"]
     assert opt["weights"]["closeness"] == 0.5 and opt["weights"]["symmetry-axial"] > 0
     assert 1 <= opt["iterations"] <= 4

@@ -459,9 +459,13 @@ def _health_report(mesh, out_mesh, m, m0, problem, frame, outcome, tolerance, de
                            f"(shortest {s['min_edge_ratio']:.3f}, at ({', '.join(f'{v:.4g}' for v in at)}))")
     a0 = float(mesh.face_areas.sum())
     area = float(out_mesh.face_areas.sum()) / a0 if a0 > 0 else 1.0
-    bounds["area"] = {"ok": area >= AREA_SHRINK, "value": area, "limit": AREA_SHRINK}
-    if area < AREA_SHRINK:
-        failed_hard.append(f"the pattern shrank to {area:.0%} of its area")
+    spread = _spread_ratio(mesh.vertices, out_mesh.vertices)
+    # shrunk: the tiles' area and the pattern's extent both lost (planar hexagons on negative
+    # curvature turn non-convex and lose face area where the pattern keeps its extent)
+    shrunk = area < AREA_SHRINK and spread < AREA_SHRINK
+    bounds["area"] = {"ok": not shrunk, "value": area, "limit": AREA_SHRINK, "spread": spread}
+    if shrunk:
+        failed_hard.append(f"the pattern shrank to {area:.0%} of its area ({spread:.0%} of its extent)")
     n = mesh.n_faces
     nst = int(s.get("n_stretched", 0))
     st_ok = nst < 3 or nst <= SHAPE_WARN * n
@@ -561,7 +565,24 @@ def _metrics(metrics_mod, normalized_mesh, ref, frame, **options):
 
 
 #: the result's total face area below / above these fractions of the input's: "shrank" / "grew"
+#: (not converged when its extent, :func:`_spread_ratio`, is below ``AREA_SHRINK`` too)
 AREA_SHRINK, AREA_GROWTH = 0.8, 1.25
+
+
+def _spread_ratio(V0, V1) -> float:
+    """The extent of vertex set ``V1`` against ``V0``'s, as an area ratio: the area of their
+    covariance ellipses in the plane of ``V0``'s two principal axes (1 for a rigid motion in that
+    plane, 0 for a pattern collapsed to a point or a line)."""
+    V0, V1 = np.asarray(V0, dtype=float), np.asarray(V1, dtype=float)
+    if len(V0) < 3 or len(V1) < 3:
+        return 1.0
+    A0, A1 = V0 - V0.mean(axis=0), V1 - V1.mean(axis=0)
+    axes = np.linalg.svd(A0, full_matrices=False)[2][:2].T  # (3, 2): the input's principal plane
+    d0 = float(np.linalg.det(np.cov((A0 @ axes).T)))
+    d1 = float(np.linalg.det(np.cov((A1 @ axes).T)))
+    return float(np.sqrt(max(d1, 0.0) / d0)) if d0 > 0 else 1.0
+
+
 #: mean central-symmetry defect (mean edges) this many times the input's, and at least
 #: ``REGULARITY_FLOOR``: "the tiles lost their regularity"
 REGULARITY_LOSS, REGULARITY_FLOOR = 3.0, 0.05
@@ -575,7 +596,12 @@ def _layout_warnings(m0, m, mesh, out_mesh, term_names, regularized: bool, held:
     a0 = float(mesh.face_areas.sum())
     ratio = float(out_mesh.face_areas.sum()) / a0 if a0 > 0 else 1.0
     symmetric = any(n.startswith("symmetry") for n in term_names)
-    if ratio < AREA_SHRINK:
+    spread = _spread_ratio(mesh.vertices, out_mesh.vertices)
+    if ratio < AREA_SHRINK and spread >= AREA_SHRINK:
+        out.append(f"the tiles lost area: {ratio:.0%} of the input's, the pattern's extent {spread:.0%} "
+                   "(planar tiles turned non-convex, as hexagons must on negative curvature; metrics "
+                   "--per-element shows which)")
+    elif ratio < AREA_SHRINK:
         hint = ("the boundary was held: is the reference smaller than the pattern?" if held else
                 "--boundary guided holds an open pattern's boundary")
         if symmetric and "tangential-anchor" not in term_names:
