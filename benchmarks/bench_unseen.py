@@ -62,12 +62,12 @@ def main(argv=None) -> int:
     ok = [r for r in rows if r["converged"] and r["planarity"] < 1e-3 and not set(r["failed"]) & {"band", "min_edge"}
           and r["min_edge"] >= 0.3 and not r["flipped"] and not r["self_intersecting"]]
     short = [r for r in rows if r not in ok and r["converged"] and r["min_edge"] < 0.3
-             and "min_edge" not in r["failed"]]  # kept 0.75 x the input's own shortest edge
+             and "min_edge" not in r["failed"]]  # above the floor min(0.3, 0.75 x the input's shortest)
     reported = [r for r in rows if r not in ok and r not in short and r["regions"]]
     rest = [r for r in rows if r not in ok and r not in short and r not in reported]
     print(f"\n{len(ok)} of {len(rows)} runs converge and meet planarity, band, min edge >= 0.3 and no flips; "
-          f"{len(short)} converge with min edge below 0.3 where the input's own shortest edge is (kept >= 0.75 x "
-          f"it); {len(reported)} report the regions where planarity was not reached inside the band; "
+          f"{len(short)} converge with min edge below 0.3 but above the floor min(0.3, 0.75 x the input's "
+          f"shortest edge); {len(reported)} report the regions where planarity was not reached inside the band; "
           f"{len(rest)} neither" + (": " + ", ".join(f"{r['surface']} {r['pattern']} ({','.join(r['failed'])})"
                                     for r in rest) if rest else ""))
     return 0
