@@ -125,7 +125,8 @@ def _quiet(main, argv) -> int:
 
 
 def row(surface: str, pattern: str, report: dict) -> dict:
-    """The figures of one run (lengths / mean edge; deviation also in mm)."""
+    """The figures of one run (lengths / mean edge; deviation also in mm; hexsym: the hexagons'
+    mean central-symmetry defect, :func:`polypat.metrics.central_defect`)."""
     s, h = report["metrics"], report.get("health", {})
     band = h.get("bounds", {}).get("band", {})
     inf = h.get("infeasible")
@@ -133,6 +134,8 @@ def row(surface: str, pattern: str, report: dict) -> dict:
             "planarity": s["planarity_max"], "closeness_max": s["closeness_max"],
             "deviation": band.get("value_length"), "min_edge": s["min_edge_ratio"],
             "min_edge_input": report.get("initial_metrics", {}).get("min_edge_ratio", float("nan")),
+            "hex_defect": s.get("symmetry_hexagon_mean", float("nan")),
+            "hex_defect_input": report.get("initial_metrics", {}).get("symmetry_hexagon_mean", float("nan")),
             "flipped": s["n_flipped"] + s.get("n_flipped_vs_input", 0), "self_intersecting": s["n_self_intersecting"],
             "iterations": report["iterations"], "failed": h.get("failed", []),
             "regions": len(inf["regions"]) if inf else 0, "time": report["time"]}
@@ -140,12 +143,15 @@ def row(surface: str, pattern: str, report: dict) -> dict:
 
 def table(rows) -> str:
     head = (f"{'surface':24s} {'pattern':8s} {'verts':>5s} {'conv':>4s} {'planarity':>9s} {'close/e':>7s} "
-            f"{'deviation':>12s} {'minedge':>7s} {'(input)':>7s} {'flip':>4s} {'selfx':>5s} {'iter':>4s} {'time':>5s}  failed")
+            f"{'deviation':>12s} {'minedge':>7s} {'(input)':>7s} {'flip':>4s} {'selfx':>5s} {'hexsym':>6s} "
+            f"{'(input)':>7s} {'iter':>4s} {'time':>5s}  failed")
     lines = [head]
     for r in rows:
         lines.append(f"{r['surface']:24s} {r['pattern']:8s} {r['vertices']:5d} {'yes' if r['converged'] else 'no':>4s} "
                      f"{r['planarity']:9.2e} {r['closeness_max']:7.4f} {str(r['deviation']):>12s} "
-                     f"{r['min_edge']:7.3f} {r['min_edge_input']:7.3f} {r['flipped']:4d} {r['self_intersecting']:5d} {r['iterations']:4d} "
+                     f"{r['min_edge']:7.3f} {r['min_edge_input']:7.3f} {r['flipped']:4d} {r['self_intersecting']:5d} "
+                     f"{r['hex_defect']:6.3f} {r['hex_defect_input']:7.3f} "
+                     f"{r['iterations']:4d} "
                      f"{r['time']:5.1f}  {','.join(r['failed']) or '-'}"
                      + (f" ({r['regions']} infeasible regions)" if r["regions"] else ""))
     return "\n".join(lines)
