@@ -34,11 +34,10 @@ import sys
 import tempfile
 import time
 
-import numpy as np
 
 import polypat
 from polypat import PolyMesh, metrics, symmetry
-from polypat.optimize import DEFAULT_TERMS
+from polypat.optimization import DEFAULT_TERMS
 
 #: pattern -> (base kind, base faces, symmetry kind, defect summary key)
 PATTERNS = {

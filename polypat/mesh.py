@@ -25,10 +25,11 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from . import validation
 from ._args import brief
 from .errors import MeshError
 
-__all__ = ["PolyMesh"]
+__all__ = ["PolyMesh", "vertex_rings"]
 
 
 def _as_attr_dict(data: Mapping | None, length: int, what: str) -> dict[str, np.ndarray]:
@@ -731,9 +732,7 @@ class PolyMesh:
         -------
         polypat.validation.ValidationReport
         """
-        from .validation import validate
-
-        return validate(self)
+        return validation.validate(self)
 
     def repaired(self, *, remove_unused: bool = True, orient: bool = True,
                  degenerate: bool = True, weld: bool = True) -> "PolyMesh":
@@ -742,9 +741,7 @@ class PolyMesh:
 
         See :func:`polypat.validation.repair`.
         """
-        from .validation import repair
-
-        return repair(self, remove_unused=remove_unused, orient=orient, degenerate=degenerate,
+        return validation.repair(self, remove_unused=remove_unused, orient=orient, degenerate=degenerate,
                       weld_vertices=weld)
 
 
@@ -812,3 +809,35 @@ def _ear_clip(xy: np.ndarray) -> list[tuple[int, int, int]]:
         del idx[cut]
     tris.append((idx[0], idx[1], idx[2]))
     return tris
+
+
+def vertex_rings(mesh: PolyMesh, vertices) -> dict:
+    """Counter-clockwise corner rings of interior vertices.
+
+    Returns a dict degree -> (vertex ids (m,), corners (m, degree)) where
+    ``corners[:, j]`` is the j-th corner at the vertex in rotational order.
+    Boundary vertices and non-manifold rings are left out.
+    """
+    vertices = np.asarray(vertices, dtype=np.int64)
+    interior = ~mesh.boundary_vertex_mask[vertices]
+    vertices = vertices[interior]
+    # one corner per vertex
+    first = np.full(mesh.n_vertices, -1, dtype=np.int64)
+    first[mesh.face_indices[::-1]] = np.arange(mesh.n_corners - 1, -1, -1)
+    rot = mesh.twin[mesh.prev_corner]          # next corner around the same vertex
+    out = {}
+    val = mesh.vertex_face_count[vertices]
+    for d in np.unique(val):
+        vs = vertices[val == d]
+        ring = np.empty((len(vs), int(d)), dtype=np.int64)
+        ring[:, 0] = first[vs]
+        good = ring[:, 0] >= 0
+        for j in range(1, int(d)):
+            prev = np.where(good, ring[:, j - 1], 0)
+            nxt = rot[prev]
+            good &= nxt >= 0
+            ring[:, j] = np.where(good, nxt, 0)
+        closes = good & (rot[np.where(good, ring[:, -1], 0)] == ring[:, 0])
+        if closes.any():
+            out[int(d)] = (vs[closes], ring[closes])
+    return out

@@ -48,7 +48,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .mesh import PolyMesh
+from .mesh import PolyMesh, vertex_rings
 from .vectors import cross3, smallest_eigenvectors
 
 #: median closeness (mean edges) beyond which the reference is reported as far away: the
@@ -629,7 +629,6 @@ def vertex_defect(mesh: PolyMesh, vertices: np.ndarray | None = None, normals=No
     A star of neighbours symmetric about the vertex gives 0; one neighbour moved by ``h`` gives
     ``h / 2`` (its pair's midpoint moves by ``h / 2``, along the normal ``n.(v_i - v_j) / 2``).
     """
-    from .symmetry import vertex_rings
 
     V = mesh.vertices if vertices is None else np.asarray(vertices, dtype=float)
     m = mesh.with_vertices(V)

@@ -9,8 +9,8 @@ import pytest
 from _surfaces import lifted
 from polypat import OptimizationError, lattice
 from polypat.metrics import compute
-from polypat.optimize import optimize
-from polypat.optimize.band import parse_max_deviation, regions
+from polypat.optimization import optimize
+from polypat.optimization.band import parse_max_deviation, regions
 
 
 # ------------------------------------------------------------------ known answers

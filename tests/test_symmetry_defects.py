@@ -8,7 +8,7 @@ import pytest
 
 import polypat
 from polypat import PolyMesh, lattice, metrics, symmetry
-from polypat.optimize import DEFAULT_TERMS, Frame, Problem
+from polypat.optimization import DEFAULT_TERMS, Frame, Problem
 from polypat.registry import get_registry
 
 H = 0.1
