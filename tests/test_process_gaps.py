@@ -75,7 +75,8 @@ def test_reuse_factorization_solves_with_pcg_and_reaches_the_same_result():
     assert sp["pcg_solves"] == 0
     assert sr["pcg_solves"] >= 1 and sr["pcg_iterations"] >= sr["pcg_solves"]
     assert sr["factorizations"] < sp["factorizations"]
-    assert plain.converged and reused.converged
+    # the same outcome (this small free patch shrinks: with the deviation band neither is converged)
+    assert plain.converged == reused.converged and plain.metrics.planarity.max() < 1e-3
     assert reused.metrics.planarity.max() < 1e-3
     assert np.abs(reused.mesh.vertices - plain.mesh.vertices).max() < 1e-3 * mesh.mean_edge_length
 

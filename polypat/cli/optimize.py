@@ -270,6 +270,8 @@ def run(args) -> int:
     if args.report:
         atomic.atomic_write_text(args.report, json.dumps(report, indent=2))
     for w in res.warnings:
+        if not args.json and res.message in w:
+            continue  # "not converged: MESSAGE": the message itself is the result line on stdout
         print(f"polypat: warning: {w}", file=sys.stderr)
     if args.json:
         from . import print_json
