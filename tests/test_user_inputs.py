@@ -445,7 +445,9 @@ def test_an_output_over_an_input_or_another_output_is_refused_before_any_work(tm
 def test_optimizing_a_pattern_in_place_still_works(tmp_path, capsys):
     pat = tmp_path / "pat.obj"
     pat.write_bytes(PATTERN.read_bytes())
-    code, out, err = run(["optimize", pat, "--reference", REFERENCE, "-o", pat, "--iterations", "2", "-q"], capsys)
+    # to convergence: after 2 iterations the planar input (1.2 mean edges off) is the least non-planar
+    # healthy iterate and is what a non-converged run returns
+    code, out, err = run(["optimize", pat, "--reference", REFERENCE, "-o", pat, "-q"], capsys)
     assert code == 0, err
     assert pat.read_bytes() != PATTERN.read_bytes() and polypat.load(pat).n_faces == polypat.load(PATTERN).n_faces
 

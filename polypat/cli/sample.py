@@ -350,7 +350,9 @@ def sample_configs(name: str, *, coarse: bool = False) -> dict[str, dict]:
             # open surface: without it the pattern slides inwards and shrinks (HP: 10 m -> 5.8 m)
             weights.setdefault("boundary", 1.0)
         its = var.iterations or sample.iterations
-        cfg["optimize"] = {"iterations": its[1 if coarse else 0], "weights": weights}
+        # no deviation band: the figures reproduce the paper's weighted closeness (coarse patterns
+        # get planar only some way off the surface, Fig. 20; measured up to 0.70 mean edges)
+        cfg["optimize"] = {"iterations": its[1 if coarse else 0], "weights": weights, "max_deviation": "none"}
         if var.options:
             cfg["optimize"]["options"] = dict(var.options)
         cfg["output"] = {"dir": "out", "name": stem, "usd": True, "png": True, "report": True,
