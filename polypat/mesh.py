@@ -29,7 +29,7 @@ from . import validation
 from ._args import brief
 from .errors import MeshError
 
-__all__ = ["PolyMesh"]
+__all__ = ["PolyMesh", "vertex_rings"]
 
 
 def _as_attr_dict(data: Mapping | None, length: int, what: str) -> dict[str, np.ndarray]:
@@ -809,3 +809,35 @@ def _ear_clip(xy: np.ndarray) -> list[tuple[int, int, int]]:
         del idx[cut]
     tris.append((idx[0], idx[1], idx[2]))
     return tris
+
+
+def vertex_rings(mesh: PolyMesh, vertices) -> dict:
+    """Counter-clockwise corner rings of interior vertices.
+
+    Returns a dict degree -> (vertex ids (m,), corners (m, degree)) where
+    ``corners[:, j]`` is the j-th corner at the vertex in rotational order.
+    Boundary vertices and non-manifold rings are left out.
+    """
+    vertices = np.asarray(vertices, dtype=np.int64)
+    interior = ~mesh.boundary_vertex_mask[vertices]
+    vertices = vertices[interior]
+    # one corner per vertex
+    first = np.full(mesh.n_vertices, -1, dtype=np.int64)
+    first[mesh.face_indices[::-1]] = np.arange(mesh.n_corners - 1, -1, -1)
+    rot = mesh.twin[mesh.prev_corner]          # next corner around the same vertex
+    out = {}
+    val = mesh.vertex_face_count[vertices]
+    for d in np.unique(val):
+        vs = vertices[val == d]
+        ring = np.empty((len(vs), int(d)), dtype=np.int64)
+        ring[:, 0] = first[vs]
+        good = ring[:, 0] >= 0
+        for j in range(1, int(d)):
+            prev = np.where(good, ring[:, j - 1], 0)
+            nxt = rot[prev]
+            good &= nxt >= 0
+            ring[:, j] = np.where(good, nxt, 0)
+        closes = good & (rot[np.where(good, ring[:, -1], 0)] == ring[:, 0])
+        if closes.any():
+            out[int(d)] = (vs[closes], ring[closes])
+    return out

@@ -30,18 +30,27 @@ Each iteration:
    stalls (relative change < ``energy_tolerance``), or ``settle_iterations`` iterations
    after the first such iterate; after ``iterations`` accepted steps; or when no step is
    accepted with ``mu`` at its maximum. Non-finite values never reach the returned iterate.
-7. Return the *best planar iterate*: among the iterates with max planarity < tolerance and
-   no folded corner, the one with the lowest energy at the user's weights (the weights
-   before continuation); if there was none, the best planar iterate whose folded corners are
-   all in simple faces (exact crossing test: a non-convex panel star-shaped about no point Eq. 9
-   finds, e.g. at a singularity on negative curvature), and the run stops ``2 x settle_iterations``
-   after the first of those; else the *least non-planar* iterate: the one of lowest max
-   planarity or, among those within 1.1x of it (``NEAR_LEAST``; the 8 lowest), the one with the
-   fewest folded corners, and the message names it beside the last iterate (a run that did not converge
-   could end 3-18x less planar than its best iterate). Settling can wander: frozen
-   per-iteration constants (barycenters and normals of Eq. 9, foot points) go stale within
-   large steps, and a later iterate can be worse than an earlier one (measured on the
-   7,056-vertex quad benchmark: planar at iteration 27, 3.9e-3 and 2 flipped faces at 100).
+7. Return the *best planar healthy iterate*: an iterate is healthy when its shortest edge is at
+   least ``min(0.3, 0.75 x the input's shortest)`` mean edges, every point bounded by a band term
+   (``excess(x) <= 1``: the deviation band, with a fresh closest-point query) is inside the band and
+   no corner is folded. Among the planar healthy iterates (the input counts: a planar healthy input
+   without regularizers is returned unchanged at once), the one with the lowest energy at the
+   user's weights (the weights before continuation); if there was none, the best planar iterate
+   whose folded corners are all in simple faces (exact crossing test: a non-convex panel
+   star-shaped about no point Eq. 9 finds, e.g. at a singularity on negative curvature), and the
+   run stops ``2 x settle_iterations`` after the first of those; else (not converged) the best
+   iterate by the fallback rule of :class:`_Health`: healthy first (then edges kept and no folds,
+   outside the band; then folds; a collapsed edge last), within that the lowest max planarity --
+   never simply the last iterate, which can be several times less planar than an earlier one (a
+   non-converged run's last iterate measured 3-18x less planar than its best). ``info`` says which
+   iterate was returned and why (``returned_iteration``, ``returned_because``, ``health``).
+   Settling can wander: frozen per-iteration constants (barycenters and normals of Eq. 9, foot
+   points) go stale within large steps, and a later iterate can be worse than an earlier one
+   (measured on the 7,056-vertex quad benchmark: planar at iteration 27, 3.9e-3 and 2 flipped
+   faces at 100).
+8. Band terms (``excess``) outside their band for ``band_patience`` nearly planar accepted iterates
+   in a row get their weight raised x ``boost_factor`` (up to ``max_boost``), on top of the
+   continuation's boost.
 """
 
 from __future__ import annotations
@@ -55,6 +64,7 @@ import scipy.sparse as sp
 from polypat.errors import OptimizationError
 from polypat.metrics import self_intersections
 from polypat.optimization import SolverOutcome
+from polypat.optimization.band import MIN_EDGE, MIN_EDGE_KEEP
 
 from .assembly import SchurAssembly, Unsupported
 from .backends import _full, make_backend, pcg
@@ -68,6 +78,81 @@ def _nonfinite(what: str, problem, raw) -> str:
     terms = problem.nonfinite_terms(raw)
     blame = f"; NaN or infinite values from energy term {', '.join(terms)}" if terms else ""
     return f"{what}{blame}; returning the last good iterate"
+
+
+
+
+#: the band's weight is raised only at iterates whose max planarity is below this times the tolerance
+NEAR_PLANAR = 2.0
+#: an edge shorter than this (mean edges) counts as collapsed (the "collapsed edges" warning's bar)
+COLLAPSED = 0.1
+
+
+class _Health:
+    """The health of every iterate and the best one by the fallback rule.
+
+    An iterate is *healthy* when its shortest edge is at least ``min(MIN_EDGE, MIN_EDGE_KEEP x the
+    input's)`` mean edges (the min-edge bound, Eq. 11), every bounded point is within the deviation
+    band (terms with an ``excess(x)`` method, e.g. ``deviation-band``: ``excess <= 1``) and no corner
+    is folded (term defects). The fallback rule, for a run with no planar healthy iterate: the
+    iterate (the input counts) with the fewest and least grave failures -- a collapsed edge (below
+    ``COLLAPSED`` mean edges) 8, folded corners 4, outside the band 2, an edge below the min-edge
+    bound 1, summed -- and among those the lowest max planarity. A collapsed edge is never the price
+    of a planarity figure, nor is leaving the band the price of a slightly short edge.
+    """
+
+    def __init__(self, problem, x, tolerance):
+        self.problem = problem
+        self.tolerance = tolerance
+        self.e = problem.mesh.edges
+        self.band_terms = [t for t in problem.terms if callable(getattr(t, "excess", None))]
+        self.fold_terms = [t for t in problem.terms if t not in self.band_terms]
+        l0 = self._lengths(x)
+        mel = float(l0.mean()) if len(l0) else 1.0
+        self.floor = min(MIN_EDGE, MIN_EDGE_KEEP * float(l0.min(initial=mel)) / max(mel, 1e-300))
+        self.best = None
+        self.first_healthy = None
+        self.last = None
+
+    def _lengths(self, x):
+        V = self.problem.vertices_of(x)
+        return np.linalg.norm(V[self.e[:, 1]] - V[self.e[:, 0]], axis=1)
+
+    def measure(self, x, pmax: float, iteration: int, folds=None) -> dict:
+        L = self._lengths(x)
+        mel = float(L.mean()) if len(L) else 1.0
+        min_edge = float(L.min(initial=mel)) / max(mel, 1e-300)
+        band = max((float(t.excess(x)) for t in self.band_terms), default=0.0)
+        if folds is None:
+            folds = sum(t.defects(x) for t in self.fold_terms)
+        edges_ok = min_edge >= self.floor * (1 - 1e-9)
+        band_ok = band <= 1.0 + 1e-9
+        failed = [n for n, ok in (("min-edge", edges_ok), ("band", band_ok), ("folds", not folds)) if not ok]
+        h = {"iteration": iteration, "pmax": float(pmax), "min_edge": min_edge, "band": band, "folds": int(folds),
+             "bounds_ok": edges_ok and band_ok, "healthy": not failed, "failed": failed}
+        h["tier"] = (8 * (min_edge < COLLAPSED) + 4 * bool(folds) + 2 * (not band_ok) + (not edges_ok))
+        if h["healthy"] and iteration == 0:
+            self.first_healthy = True
+        if self.best is None or (h["tier"], h["pmax"]) < (self.best["tier"], self.best["pmax"]):
+            self.best = {**h, "x": x.copy()}
+        self.last = h
+        return h
+
+    def why(self, h) -> str:
+        if h["healthy"]:
+            return "the least non-planar iterate that keeps the tiles healthy (min edge, band, no folds)"
+        t = h["tier"]
+        what = ", ".join(w for bit, w in ((8, "a collapsed edge"), (4, "folded corners"), (2, "outside the deviation "
+                                          "band"), (1, f"an edge below {self.floor:.2g} mean edges")) if t & bit)
+        return f"the least non-planar iterate of the healthiest kind seen (with {what}: no iterate was healthier)"
+
+    def summary(self, returned: int) -> dict:
+        out = {"min_edge_floor": self.floor}
+        for key, h in (("returned", self.best if self.best and self.best["iteration"] == returned else None),
+                       ("last", self.last)):
+            if h is not None:
+                out[key] = {k: v for k, v in h.items() if k != "x"}
+        return out
 
 
 def _option(name: str, value, *, low=None, high=None, open_low=False, integer=False, none=False):
@@ -94,32 +179,6 @@ def _flag(name: str, value) -> bool:
     if not isinstance(value, (bool, np.bool_)):
         raise OptimizationError(f"solver option {name} must be true or false, got {value!r}")
     return bool(value)
-
-
-#: a run that finds no planar iterate returns the one of lowest max planarity, or, among the iterates
-#: within this factor of it (the ``NEAR_KEPT`` least non-planar), the one with the fewest folded corners
-NEAR_LEAST, NEAR_KEPT = 1.1, 8
-
-
-def _keep_least(least: list, pmax: float, iteration: int, x: np.ndarray) -> list:
-    """``least`` with the iterate ``(pmax, iteration, x)`` added, keeping the ``NEAR_KEPT`` of lowest
-    max planarity within ``NEAR_LEAST`` times the lowest (the others can no longer be chosen)."""
-    if not np.isfinite(pmax):
-        return least
-    low = min([pmax] + [c[0] for c in least])
-    if pmax > NEAR_LEAST * low:
-        return least
-    kept = sorted([c for c in least if c[0] <= NEAR_LEAST * low] + [(pmax, iteration, x.copy())],
-                  key=lambda c: c[0])
-    return kept[:NEAR_KEPT]
-
-
-def _least_nonplanar(least: list, folds) -> tuple:
-    """``(pmax, folded corners, iteration, x)`` of the iterate a run without a planar iterate returns:
-    of ``least`` (:func:`_keep_least`), the fewest folded corners (``folds(x)``), then the lowest max
-    planarity. The corners are counted here, for these few iterates only (a count per iteration
-    cost ~9 ms on 7,056 quads)."""
-    return min(((p, int(folds(x)), it, x) for p, it, x in least), key=lambda c: (c[1], c[0]))
 
 
 class GuidedProjection:
@@ -175,6 +234,11 @@ class GuidedProjection:
         mean 0.23 mean edges (unregularized 0.27, unconverged 0.19). Off: planarity gives way.
     min_fade : float
         See ``fade_regularizers``. Default 1e-2.
+    band_patience : int or None
+        A band term (one with ``excess(x)``, e.g. ``deviation-band``) outside its band for this many
+        accepted iterates in a row gets its weight raised x ``boost_factor`` (up to ``max_boost``);
+        None: never. Counted only at nearly planar iterates (max planarity below ``NEAR_PLANAR`` x
+        the tolerance). Default 3.
     backtrack : int
         When the full step raises the energy (or moves a vertex more than ``max_step``), first
         try this many shortened steps along it (x0.5 each; energy evaluations only, and no more
@@ -234,9 +298,10 @@ class GuidedProjection:
                  relax_below: float = 0.25, energy_tolerance: float = 1e-3, reuse_factorization: int = 0,
                  pcg_rtol: float = 1e-8, pcg_maxiter: int = 20, reuse_min_unknowns: int = 5000,
                  settle: bool = True, settle_iterations: int | None = 15, backtrack: int = 2,
-                 fade_regularizers: bool = True, min_fade: float = 1e-2):
+                 fade_regularizers: bool = True, min_fade: float = 1e-2, band_patience: int | None = 3):
         # every option checked here, before any work: a config's typo is a one-line error naming it
         self.fade_regularizers = _flag("fade_regularizers", fade_regularizers)
+        self.band_patience = _option("band_patience", band_patience, low=1, integer=True, none=True)
         self.min_fade = _option("min_fade", min_fade, low=0, high=1, open_low=True)
         self.backend_name = backend
         self.settle_iterations = _option("settle_iterations", settle_iterations, low=0, integer=True, none=True)
@@ -415,9 +480,33 @@ class GuidedProjection:
         for i, w0 in self._core.items():
             problem.weights[i] = w0 * new
         self._boost = new
+        self._set_band_weights(problem)
         self._last_boost = entry["iteration"]
         log.info("planarity stalled at %.2e: core weights x%g", pmax, new)
         return problem.weights[self._planarity] if self._planarity is not None else new
+
+    def _set_band_weights(self, problem):
+        """Band terms (those with ``excess``): their weight times the core boost and their own."""
+        for i, w0 in self._band.items():
+            problem.weights[i] = w0 * (self._boost if i in self._core else 1.0) * self._band_boost
+
+    def _hold_band(self, problem, excess: float, pmax: float, tolerance: float, entry) -> None:
+        """A point has been outside the band for ``band_patience`` nearly planar accepted iterates in
+        a row (max planarity below ``NEAR_PLANAR`` x tolerance): raise the band terms' weights x
+        ``boost_factor`` (up to ``max_boost`` x), so that the penalty acts as the hard limit it stands
+        for where it keeps a planar iterate from being returned (a regularizer or the boosted
+        planarity can outweigh it: measured, polyline fairness at weight 1 pushed vertices 1.3x past
+        a band of weight 10). Not while the faces are far from planar: early iterates swing off the
+        surface and back, and a stiff band slows planarization down (measured on the 7,056-vertex
+        quad benchmark: raised after any 3 iterates outside, 79 iterations; only near planarity, 49;
+        on the 400-vertex quad, raised at every exit, closeness max 0.047 instead of 0.022)."""
+        self._band_out = self._band_out + 1 if excess > 1.0 and pmax < NEAR_PLANAR * tolerance else 0
+        if (not self._band or self.band_patience is None or self._band_out < self.band_patience
+                or self._band_boost >= self.max_boost * (1 - 1e-12)):
+            return
+        self._band_boost = min(self._band_boost * self.boost_factor, self.max_boost)
+        self._set_band_weights(problem)
+        entry["band_weight"] = self._band_boost
 
     # ----------------------------------------------------------------- loop
     def solve(self, problem, *, iterations=100, tolerance=1e-3, step_tolerance=1e-3, callback=None,
@@ -445,6 +534,10 @@ class GuidedProjection:
         self._planarity = next((i for i, t in enumerate(problem.terms) if t.name == "planarity"), None)
         if self._planarity is None:
             self._core = {}
+        self._band = {i: w for i, (t, w) in enumerate(zip(problem.terms, problem.weights))
+                      if callable(getattr(t, "excess", None)) and w > 0}
+        self._band_boost = 1.0
+        self._band_out = 0
         self._boost = 1.0
         self._last_boost = None
         self._fade = 1.0
@@ -458,15 +551,15 @@ class GuidedProjection:
         except Unsupported as exc:
             log.info("fast assembly not applicable (%s); using sparse products", exc)
             asm = None
-        # (score, x, iteration) of the best planar iterate without folded corners ("clean") and of the
-        # best planar one whose folded corners are all in simple faces ("simple"); their first iterations
+        # (score, x, iteration) of the best planar healthy iterate without folded corners ("clean") and
+        # of the best planar healthy one whose folded corners are all in simple faces ("simple"); their
+        # first iterations; the health of every iterate and the best by the fallback rule
         best = {"clean": None, "simple": None}
         first = {"clean": None, "simple": None}
         first_planar = None
-        # no planar iterate: (max planarity, folded corners, iteration, x) of the iterates that can still
-        # be the least non-planar one (:data:`NEAR_LEAST`, see :meth:`_least_nonplanar`)
-        least: list = []
         user_w = {t.name: float(w) for t, w in zip(problem.terms, problem.weights)}
+        health = _Health(problem, x, tolerance)
+        rows = problem.rows_per_term()
         it = 0
         while accepted < iterations:
             it += 1
@@ -477,11 +570,26 @@ class GuidedProjection:
             split["closest_point"] += time.perf_counter() - t0
             t0 = time.perf_counter()
             raw = problem.raw_residuals(x)
-            E0, _ = problem.energy_raw(raw)
+            E0, en0 = problem.energy_raw(raw)
             split["energy"] += time.perf_counter() - t0
             if not np.isfinite(E0):
                 message = _nonfinite("non-finite energy at the current iterate", problem, raw)
                 break
+            if it == 1:  # the input is a candidate too (with its own foot points: measured after update)
+                h0 = health.measure(x, pmax, 0)
+                # planar with folded corners but simple faces (the simple-face fallback below) counts too
+                key = ("clean" if h0["healthy"] else "simple" if h0["bounds_ok"] and h0["folds"]
+                       and not self_intersections(mesh, x[vsl].reshape(-1, 3))[1].any() else None)
+                if pmax < tolerance and key:
+                    best[key] = (float(E0), x.copy(), 0)
+                    first[key] = 0
+                    if not any(rows.get(t.name) for t in problem.terms if getattr(t, "role", "") == "regularizer"):
+                        converged = True  # nothing to do: no regularizer asks for more than planar and healthy
+                        message = (f"converged: the input is planar (max planarity {pmax:.2e} < {tolerance:.0e}) "
+                                   "and healthy (edges, band, " + ("no folds" if key == "clean" else "simple faces")
+                                   + "): returned unchanged")
+                        best["clean"], first["clean"] = best[key], 0
+                        break
             defects0 = None  # folded corners at x: counted only when a shortened step is tried
             defects1 = None  # and at the shortened step
             ok = False
@@ -577,16 +685,22 @@ class GuidedProjection:
                 "time": time.perf_counter() - t_it,
                 "timing": dict(split),
             }
-            if pmax >= tolerance:
-                defects = 0
-            else:  # (a shortened step's were counted when it was tried)
-                defects = defects1 if partial else sum(t.defects(x) for t in problem.terms)
+            # folded corners (a shortened step's were counted when it was tried); reported and acted on
+            # only at planar iterates, as before, but every iterate's go into its health
+            folds = defects1 if partial and defects1 is not None else sum(t.defects(x) for t in problem.terms)
+            defects = folds if pmax < tolerance else 0
             if defects:
                 entry["defects"] = defects
+            hx = health.measure(x, pmax, accepted, folds=folds)
+            if not hx["healthy"]:
+                entry["unhealthy"] = hx["failed"]
+            if health.band_terms:
+                entry["band_excess"] = hx["band"]  # largest distance / band at this iterate
+            self._hold_band(problem, hx["band"], pmax, tolerance, entry)
             # planar with folded corners, but every face simple (exact crossing test; a face whose edges
             # cross is star-shaped about no point, so the barycenter screening finds it): a fallback
             simple = bool(defects) and not self_intersections(mesh, V)[1].any()
-            if pmax < tolerance and (not defects or simple):
+            if pmax < tolerance and hx["bounds_ok"] and (not defects or simple):
                 # energy at the user's weights (undo the continuation's boost)
                 cur_w = {t.name: float(w) for t, w in zip(problem.terms, problem.weights)}
                 score = sum(v * user_w.get(k, 0.0) / cur_w[k] for k, v in energies1.items() if cur_w.get(k, 0.0) > 0)
@@ -596,8 +710,6 @@ class GuidedProjection:
                 if first[key] is None:
                     first[key] = accepted
             first_planar = first["clean"]
-            if best["clean"] is None:
-                least = _keep_least(least, pmax, accepted, x)
             boost = self._continuation(problem, history, entry, tolerance, defects)
             if boost:
                 entry["planarity_weight"] = boost
@@ -613,7 +725,7 @@ class GuidedProjection:
             if drift > 1e3:
                 message = "diverged (vertices moved more than 1000 mean edges); returning the last iterate"
                 break
-            if pmax < tolerance and not defects and (step < step_tolerance or not self.settle):
+            if pmax < tolerance and not defects and hx["bounds_ok"] and (step < step_tolerance or not self.settle):
                 converged = True
                 message = (f"converged: max planarity {pmax:.2e} < {tolerance:.0e}, "
                            f"step {step:.1e}" + (f" < {step_tolerance:.0e}" if self.settle else ""))
@@ -631,15 +743,16 @@ class GuidedProjection:
             window = [h["energy"] for h in history[-6:-1]]
             boosted = any(h.get("planarity_weight") for h in history[-6:])
             rel = (min(window) - E1) / min(window) if len(window) == 5 and min(window) > 0 else np.inf
-            if pmax < tolerance and rel < self.energy_tolerance and not boosted and not defects:
+            if pmax < tolerance and rel < self.energy_tolerance and not boosted and not defects and hx["bounds_ok"]:
                 converged = True
                 message = (f"converged: max planarity {pmax:.2e} < {tolerance:.0e}, energy improved "
                            f"by {max(rel, 0):.1e} < {self.energy_tolerance:.0e} over 5 iterations")
                 break
-        if iterations and accepted == 0 and not converged and pmax < tolerance:
+        if iterations and accepted == 0 and not converged and pmax < tolerance and health.first_healthy:
             converged = True
             message = f"converged: max planarity {pmax:.2e} < {tolerance:.0e} with no step to take"
         returned = accepted
+        returned_why = "the last iterate"
         if best["clean"] is None and best["simple"] is not None and not converged:
             # never fold-free, but planar with every face simple: panels that are star-shaped about no
             # point Eq. 9 finds (non-convex heptagons at singularities on negative curvature)
@@ -652,28 +765,30 @@ class GuidedProjection:
             if not converged:  # planar and fold-free before the run ended (e.g. while settling)
                 converged = True
                 message += f"; max planarity < {tolerance:.0e} since iteration {first_planar}"
+            returned_why = ("the planar, healthy, fold-free iterate of lowest energy at the given weights"
+                            if best[2] != accepted else "the last iterate: planar, healthy and fold-free")
             if best[2] != accepted:
                 x, returned = best[1], best[2]
-                message += (f"; returning iteration {returned}, the planar fold-free iterate of lowest energy "
-                            f"at the given weights (its max planarity {history[returned - 1]['planarity_max']:.2e})")
-        elif not converged and least:
-            pick = _least_nonplanar(least, lambda y: sum(t.defects(y) for t in problem.terms))
-            if pick[2] != accepted:
-                x, returned = pick[3], pick[2]
-                for said in ("; returning the last good iterate", "; returning the last iterate"):
-                    message = message.replace(said, "")
-                folds = f", {pick[1]} folded corner(s)" if pick[1] else ""
-                message += (f"; returning iteration {returned}, the least non-planar iterate (max planarity "
-                            f"{pick[0]:.2e}{folds}; the last, iteration {accepted}: "
-                            f"{history[accepted - 1]['planarity_max']:.2e})")
+                pm = history[returned - 1]["planarity_max"] if returned else float(plan0.max(initial=0.0))
+                message += (f"; returning iteration {returned}, the planar healthy fold-free iterate of lowest "
+                            f"energy at the given weights (its max planarity {pm:.2e})")
+        elif health.best is not None:
+            # never planar and healthy: the best iterate by the fallback rule (healthy first, then planarity)
+            fb = health.best
+            returned_why = health.why(fb)
+            if fb["iteration"] != accepted or not fb["healthy"]:
+                x, returned = fb["x"], fb["iteration"]
+                message += f"; returning iteration {returned}, {returned_why} (its max planarity {fb['pmax']:.2e})"
+            converged = False
         info = {"backend": getattr(self.backend, "name", self.backend_name), "lm": self.lm,
                 "assembly": "fixed-pattern" if asm is not None else "sparse-products",
                 "continuation": self.continuation,
                 "final_weights": {t.name: float(w) for t, w in zip(problem.terms, problem.weights)},
                 "max_step": self.max_step, "final_damping": float(problem.beta + mu),
-                "regularizer_fade": self._fade,
+                "regularizer_fade": self._fade, "band_boost": self._band_boost,
                 "reuse_factorization": self.reuse_factorization, **self._counts,
-                "returned_iteration": returned, "first_planar_iteration": first_planar,
+                "returned_iteration": returned, "returned_because": returned_why,
+                "first_planar_iteration": first_planar, "health": health.summary(returned),
                 "wall_time": time.perf_counter() - t_start}
         return SolverOutcome(x=x, converged=converged, message=message, iterations=accepted,
                              history=history, timing=timing, info=info)
