@@ -760,9 +760,12 @@ def test_a_run_that_does_not_converge_returns_its_least_nonplanar_iterate(tmp_pa
                  "symmetry-axial=100", "--iterations", "4", "-o", str(out), "--report", str(report), "-q"]) == 0
     d = json.loads(report.read_text())
     planarity = [h["planarity_max"] for h in d["history"]]
-    best = int(np.argmin(planarity)) + 1
     assert not d["converged"] and len(planarity) == 4 and planarity[-1] > 1.5 * min(planarity)
-    assert d["metrics"]["planarity_max"] == pytest.approx(min(planarity), rel=1e-9)
-    assert d["solver"]["returned_iteration"] == best
-    assert f"returning iteration {best}, the least non-planar iterate" in d["message"]
-    assert f"(its max planarity {min(planarity):.2e})" in d["message"]
+    # the least non-planar healthy iterate, the input (iteration 0) included: never the last one here
+    returned = d["solver"]["returned_iteration"]
+    got = d["metrics"]["planarity_max"]
+    assert returned != 4 and got <= min(planarity) * (1 + 1e-9)
+    if returned:
+        assert got == pytest.approx(planarity[returned - 1], rel=1e-9)
+    assert f"returning iteration {returned}, the least non-planar iterate" in d["message"]
+    assert f"(its max planarity {got:.2e})" in d["message"]
