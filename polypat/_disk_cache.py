@@ -4,8 +4,11 @@ Used where a result depends only on polypat's own code and a short key, is costl
 needed by every process (the section-3 symmetry table behind ``polypat symmetry suggest``: 9-13 s
 on (4,6,12) and (3^4,6) per process, a few milliseconds when read back).
 
-* Where: ``$POLYPAT_CACHE_DIR``, else ``$XDG_CACHE_HOME/polypat``, else ``~/.cache/polypat``.
-  ``POLYPAT_CACHE_DIR=""`` (empty) switches the cache off.
+* Where: ``$POLYPAT_CACHE_DIR``, else the platform's user cache folder (platformdirs:
+  ``~/.cache/polypat`` or ``$XDG_CACHE_HOME/polypat`` on Linux, ``~/Library/Caches/polypat`` on
+  macOS, ``%LOCALAPPDATA%\\polypat\\Cache`` on Windows). ``POLYPAT_CACHE_DIR=""`` (empty) switches
+  the cache off. ``polypat cache`` shows the folder and its size, ``polypat cache --clear`` empties it
+  (:func:`usage`, :func:`clear`).
 * Validity: one file per namespace and *fingerprint*, a hash of polypat's version and of the
   source files the value is computed by; changed code reads another file, so nothing stale is used.
 * Safety: a file that cannot be read or parsed is ignored (the value is computed), writes go to a
@@ -18,18 +21,81 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import tempfile
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
+import platformdirs
+
+#: environment variable naming the cache folder (empty: no cache)
+CACHE_ENV = "POLYPAT_CACHE_DIR"
+#: the names of the files this module writes: ``NAMESPACE-FINGERPRINT.json`` and their temporary files
+_OWN_FILE = re.compile(r"(?:[\w.-]+-[0-9a-f]{16}\.json|\.[\w.-]+-\w+\.tmp)")
+
 
 def cache_dir() -> Path | None:
     """The cache folder, or None when caching is switched off."""
-    env = os.environ.get("POLYPAT_CACHE_DIR")
+    env = os.environ.get(CACHE_ENV)
     if env is not None:
         return Path(env).expanduser() if env.strip() else None
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "polypat"
+    return platformdirs.user_cache_path("polypat", appauthor=False)
+
+
+def _own_files(folder: Path) -> list[Path]:
+    """The files of ``folder`` this cache wrote (nothing else, even in a folder shared with others)."""
+    try:
+        return sorted(p for p in folder.iterdir() if p.is_file() and _OWN_FILE.fullmatch(p.name))
+    except OSError:
+        return []
+
+
+def usage() -> dict:
+    """Where the cache is and what it holds.
+
+    Returns
+    -------
+    dict
+        ``folder`` (str, or None when switched off), ``source`` (``"POLYPAT_CACHE_DIR"`` or
+        ``"platform"``), ``enabled``, ``exists``, ``files`` (count) and ``bytes`` (their size).
+    """
+    folder = cache_dir()
+    files = _own_files(folder) if folder is not None else []
+    size = 0
+    for p in files:
+        try:
+            size += p.stat().st_size
+        except OSError:
+            pass
+    return {"folder": None if folder is None else str(folder),
+            "source": CACHE_ENV if CACHE_ENV in os.environ else "platform",
+            "enabled": folder is not None, "exists": folder is not None and folder.is_dir(),
+            "files": len(files), "bytes": size}
+
+
+def clear() -> dict:
+    """Delete the cache's files (only those it wrote) and the folder if that leaves it empty.
+
+    Returns
+    -------
+    dict
+        :func:`usage` before clearing, plus ``removed`` (files deleted).
+    """
+    before = usage()
+    folder = cache_dir()
+    removed = 0
+    if folder is not None:
+        for p in _own_files(folder):
+            try:
+                p.unlink()
+                removed += 1
+            except OSError:
+                pass
+        try:
+            folder.rmdir()  # only when empty
+        except OSError:
+            pass
+    return {**before, "removed": removed}
 
 
 def fingerprint(sources: Iterable[str | os.PathLike]) -> str:

@@ -24,8 +24,8 @@ Triangle meshes (:func:`mesh_base`), e.g. a user's scan
     ``remesh_botsch``); ``hex``: the centroid dual of such a triangle mesh
     (hex-dominant: 5- and 7-gons at valence-5/7 vertices); or the
     field-aligned route (Instant Meshes via ``pyinstantmeshes``) for
-    ``quad`` and ``hex`` with far fewer singularities. Both are optional
-    dependencies: ``pip install 'polypat[remesh]'``.
+    ``quad`` and ``hex`` with far fewer singularities. Both packages are
+    dependencies of polypat (installed with it).
 
 Every result carries ``metadata['base']``: a :func:`base_report` with the
 edge-length coefficient of variation and the singularity count.
@@ -66,7 +66,8 @@ REGULAR = {"tri": (3, 6), "quad": (4, 4), "hex": (6, 3)}
 MAX_MESH_BASE_FACES = 2_000_000
 #: face area of a regular cell with unit edge
 _CELL_AREA = {"tri": _SQ3 / 4, "quad": 1.0, "hex": 1.5 * _SQ3}
-REMESH_EXTRA = "pip install 'polypat[remesh]'"
+#: what to do when a remeshing package is missing (both are core dependencies)
+REMESH_HINT = "it is a polypat dependency: reinstall polypat (pip install -e . or pip install polypat)"
 
 
 def _check_curvature_kind(curvature: bool, kind: str) -> None:
@@ -558,7 +559,7 @@ def _need(module: str, what: str):
     try:
         return importlib.import_module(module)
     except ImportError:
-        raise PolypatError(f"{what} needs the optional package {module!r}: {REMESH_EXTRA}") from None
+        raise PolypatError(f"{what} needs the package {module!r}, which is not installed; {REMESH_HINT}") from None
 
 
 @contextlib.contextmanager

@@ -574,7 +574,8 @@ def _write_summary(res: BatchResult, jobs: list[Job]) -> dict[str, Path]:
     from .io.atomic import atomic_write_text
 
     out = res.out_dir
-    param_keys = [k for k in SWEEP_KEYS if any(k in r.params for r in res.results)]
+    # the "pattern" column already holds a swept pattern: no second "param:pattern" column
+    param_keys = [k for k in SWEEP_KEYS if k != "pattern" and any(k in r.params for r in res.results)]
     by_id = {j.id: j for j in jobs}
     rows = []
     for r in res.results:

@@ -102,6 +102,18 @@ def test_sweep_gives_six_results_with_summary_and_thumbnails(serial):
         assert sym["none"] != sym["face"]
 
 
+def test_summary_headers_appear_once(serial):
+    """A swept pattern is the "pattern" column: the page and the CSV show no second one."""
+    import re
+
+    html = serial.summary["html"].read_text()
+    heads = re.findall(r"<th>(.*?)</th>", html)
+    assert heads.count("pattern") == 1 and "symmetry" in heads
+    assert len(heads) == len(set(heads)), heads
+    header = next(csv.reader(open(serial.summary["csv"])))
+    assert len(header) == len(set(header)) and "param:pattern" not in header and "param:symmetry" in header
+
+
 def test_weight_and_iteration_sweeps_expand_to_a_grid(inputs, tmp_path):
     cfg = tmp_path / "grid.toml"
     cfg.write_text(textwrap.dedent(SWEEP).split("[sweep]")[0].replace("base.usda", str(inputs / "base.usda"))

@@ -43,6 +43,7 @@ COMMANDS = [
     "run",
     "batch",
     "sample",
+    "cache",
 ]
 
 EPILOG = """\

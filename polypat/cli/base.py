@@ -25,7 +25,7 @@ few singularities; --kind quad --align curvature also tries Instant Meshes'
 extrinsic field, which follows the principal curvature directions where they
 are distinct, and keeps the version closest to them (within 2 degrees of it,
 the one with fewer singularities; the report gives each version's median
-angle and singularities). These need the optional extra: pip install 'polypat[remesh]'.
+angle and singularities).
 
 The report (stdout, or --json) gives the edge-length coefficient of variation
 and the singularity count.
