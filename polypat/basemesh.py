@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from . import _args, lattice
+from ._spelling import Option, message
 from .errors import ConfigError, MeshError, PolypatError
 from .mesh import PolyMesh
 
@@ -1052,9 +1053,10 @@ def mesh_base(
             n_other = (tried or {}).get("not_aligned" if aligned else "aligned")
             better = (f"; the {'not ' if aligned else ''}boundary-aligned field leaves {100 * other:.0f} %"
                       + (f" (with {n_other} singularities)" if n_other is not None else "")
-                      + f": --boundary-align {'no' if aligned else 'yes'}")
+                      + message(": {}", Option(f"boundary_aligned={not aligned}",
+                                               f"--boundary-align {'no' if aligned else 'yes'}")))
         if method != "isotropic":
-            better += "; method 'isotropic' follows the boundary itself"
+            better += message("; {} follows the boundary itself", Option("method='isotropic'", "--method isotropic"))
         warnings.append(_uncovered_warning(uncovered, better))
     if unfolded["flipped_faces"]:
         warnings.append(f"{unfolded['flipped_faces']} faces are folded over (flipped against the surface) and "
@@ -1070,9 +1072,10 @@ def mesh_base(
 
 
 def _uncovered_warning(uncovered: float, remedy: str = "") -> str:
-    """The warning of a mesh base that leaves ``uncovered`` of its surface bare (``remedy``: what to try)."""
+    """The warning of a mesh base that leaves ``uncovered`` of its surface bare (``remedy``: what to try,
+    a :class:`~polypat._spelling.Message` naming options)."""
     return (f"the base leaves {100 * uncovered:.0f} % of the surface's area uncovered (farther than half an edge "
-            f"from it: its lattice ends inside the boundary; patterns keep less){remedy}")
+            f"from it: its lattice ends inside the boundary; patterns keep less)") + remedy
 
 
 def _diagonal_mesh_base(mesh: PolyMesh, edge_length, faces, *, pure: bool, boundary_aligned) -> PolyMesh:

@@ -145,6 +145,13 @@ class FormatDescriptor(Descriptor):
         definition): its reader turns Y-up points to polypat's Z-up and records
         ``metadata["source_up_axis"]``, its writer turns them back. For the other formats
         (False) :func:`polypat.io.save` writes meshes read as Y-up back Y-up itself.
+    attributes : bool
+        True if the writer keeps numeric per-vertex and per-face attributes (PLY, USD), e.g. the
+        strip ids ``face_data["polypat:strip"]``.
+    metadata : bool
+        True if the writer keeps the mesh's metadata (USD): a symmetry configuration (its vertex
+        pairs and centres), strip and provenance records. :func:`polypat.io.check_keeps` refuses
+        the others where a command's output exists to carry these.
     """
 
     extensions: tuple[str, ...] = ()
@@ -153,6 +160,8 @@ class FormatDescriptor(Descriptor):
     polygons: bool = True
     multiple: bool = False
     records_up_axis: bool = False
+    attributes: bool = False
+    metadata: bool = False
     kind = "format"
 
     def info(self) -> dict:
@@ -164,6 +173,8 @@ class FormatDescriptor(Descriptor):
             "polygons": self.polygons,
             "multiple": self.multiple,
             "records_up_axis": self.records_up_axis,
+            "attributes": self.attributes,
+            "metadata": self.metadata,
         }
 
 

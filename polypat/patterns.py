@@ -366,7 +366,31 @@ def generate(base: PolyMesh, pattern: str, *, reference=None, boundary: str = "c
         ref = _reference_surface(reference, out)  # one set of search structures for all three
         out = project_new_vertices(out, ref)
         _report_coverage(out, base, ref, boundary)
+    out.metadata["provenance"] = _provenance_record(out, base, kind)
     return out
+
+
+def _provenance_record(pattern: PolyMesh, base: PolyMesh, kind: str) -> dict:
+    """How ``pattern`` was made (USD: ``polypat:pattern:provenance``): polypat's version, the operator,
+    its options and boundary mode, the base (kind, size, name) and how many vertices and faces came
+    from each kind of base element (:data:`polypat.provenance.SOURCE_KINDS`)."""
+    from . import __version__
+    from .provenance import SOURCE_KINDS, source
+
+    meta = pattern.metadata
+    origin = {}
+    for what, data in (("vertices", pattern.vertex_data), ("faces", pattern.face_data)):
+        tags = source(data)
+        if tags is not None:
+            counts = np.bincount(tags[0].astype(np.int64), minlength=len(SOURCE_KINDS))
+            origin[what] = {k: int(n) for k, n in zip(SOURCE_KINDS, counts) if n}
+    record = {"polypat_version": __version__, "pattern": meta.get("pattern"), "operator": meta.get("operator"),
+              "options": meta.get("options", {}), "boundary": meta.get("boundary"),
+              "base": {"kind": kind, "vertices": base.n_vertices, "faces": base.n_faces, "name": base.name or ""},
+              "origin": origin, "projected": meta.get("projected")}
+    if "hand" in meta:
+        record["hand"] = meta["hand"]
+    return record
 
 
 def _report_coverage(pattern: PolyMesh, base: PolyMesh, reference, boundary: str) -> None:
@@ -385,7 +409,10 @@ def _report_coverage(pattern: PolyMesh, base: PolyMesh, reference, boundary: str
     u = uncovered_fraction(pattern, PolyMesh(ref.V, ref.F), tolerance=tol)
     pattern.metadata["uncovered_fraction"] = u
     if u > UNCOVERED_WARN:
-        hint = ("; --boundary close keeps the partial boundary tiles" if boundary == "complete" else "")
+        from ._spelling import Option, message
+
+        hint = (message("; {} keeps the partial boundary tiles", Option("boundary='close'", "--boundary close"))
+                if boundary == "complete" else "")
         logging.getLogger("polypat.patterns").warning(
             "the pattern leaves %.0f %% of the reference's area uncovered (farther than half a base edge "
             "from it)%s; polypat base reports its own share", 100 * u, hint)
@@ -444,11 +471,15 @@ def _warn_flipped(mesh: PolyMesh, ref) -> None:
     if bad.size:
         rim = np.logical_or.reduceat(mesh.boundary_vertex_mask[mesh.face_indices], mesh.face_offsets[:-1])
         on_rim = int(np.count_nonzero(rim[bad]))
+        from ._spelling import Option, message
+
         logging.getLogger("polypat.patterns").warning(
             "%d face(s) of the pattern face against the reference surface (%d at the boundary; faces %s): "
-            "the optimizer keeps such a panel; a base with other boundary cells (polypat base --boundary-align, "
-            "another --faces) avoids it",
-            bad.size, on_rim, ", ".join(map(str, bad[:8].tolist())) + (", ..." if bad.size > 8 else ""))
+            "the optimizer keeps such a panel; %s avoids it",
+            bad.size, on_rim, ", ".join(map(str, bad[:8].tolist())) + (", ..." if bad.size > 8 else ""),
+            message("a base with other boundary cells ({}, another {})",
+                    Option("make_base(..., boundary_aligned=...)", "polypat base --boundary-align"),
+                    Option("faces=", "--faces")))
 
 
 def list_patterns(registry=None) -> list[dict]:

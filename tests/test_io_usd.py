@@ -85,7 +85,8 @@ def test_round_trip_every_attribute(tmp_path, ext):
     assert md["provenance"] == {"base": "hex_patch", "options": {"t": 0.5}}
     sym = md["symmetry"]
     assert sym["kinds"] == ["vertex", "face"] and sym["pairs"].tolist() == [[0, 2], [1, 3]]
-    assert np.array_equal(sym["centers"], m.metadata["symmetry"]["centers"])
+    # in the prim's space (its translate carries the position far from the origin), read in world space
+    assert np.allclose(sym["centers"], m.metadata["symmetry"]["centers"], rtol=0, atol=1e-9)
     assert sym["strip_ids"].tolist() == [0, 0, 1] and sym["weights"] == {"vertex": 1.0}
     assert not validation_errors(path)
     # in-memory metadata of the source mesh is untouched by writing

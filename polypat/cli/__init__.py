@@ -197,7 +197,9 @@ class _LowerLevelFormatter(logging.Formatter):
     """``polypat: warning: ...`` for logged warnings too, as the commands print their own."""
 
     def format(self, record: logging.LogRecord) -> str:
-        record = logging.makeLogRecord(record.__dict__)
+        from .._spelling import cli_record
+
+        record = cli_record(record)  # options named as flags (the API's record names keywords)
         record.levelname = record.levelname.lower()
         return super().format(record)
 

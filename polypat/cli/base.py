@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import sys
+
+from .._spelling import cli_text
 from pathlib import Path
 
 from . import add_json_flag, add_name_option, add_units_option, load_input, print_json
@@ -177,5 +179,5 @@ def run(args) -> int:
     else:
         print(f"wrote {path}: {summary_line(report)}")
     for w in report.get("warnings", []):
-        print(f"polypat: warning: {w}", file=sys.stderr)
+        print(f"polypat: warning: {cli_text(w)}", file=sys.stderr)
     return 0

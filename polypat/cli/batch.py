@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .._spelling import cli_text
+
 HELP = "run many pipeline configs or a [sweep] grid (resumable; processes or Dask)"
 
 DESCRIPTION = """\
@@ -79,5 +81,5 @@ def run(args) -> int:
             print(f"polypat: job {r.id} failed: {r.error}", file=sys.stderr)
         elif r.status == "ok":  # what 'polypat optimize' would have said (reused jobs: in their job.json)
             for w in r.warnings:
-                print(f"polypat: warning: job {r.id}: {w}", file=sys.stderr)
+                print(f"polypat: warning: job {r.id}: {cli_text(w)}", file=sys.stderr)
     return 1 if res.n_failed else 4 if args.strict and res.n_not_converged else 0

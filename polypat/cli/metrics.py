@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .._spelling import cli_text
 from . import add_json_flag, add_name_option, add_reference_options, add_up_axis_option, print_json
 
 HELP = "planarity, closeness, edge lengths, flips, self-intersections, symmetry of a mesh"
@@ -49,7 +50,7 @@ def run(args) -> int:
     ref = load_reference_input(args)
     m = compute(mesh, ref, face_intersections=args.intersections, face_closeness=True)
     for w in m.warnings:
-        print(f"polypat: warning: {args.reference}: {w}", file=sys.stderr)
+        print(f"polypat: warning: {args.reference}: {cli_text(w)}", file=sys.stderr)
     if args.json:
         print_json(m.to_dict(arrays=args.per_element))
         return 0

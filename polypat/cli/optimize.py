@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .._spelling import cli_text
 from ..errors import ConfigError, naming
 
 HELP = "make the faces of a pattern planar, close to the reference surface and regular"
@@ -223,12 +224,13 @@ def run(args) -> int:
         out.face_data["displayColor"] = heat_map(res.metrics.planarity)
     save(args.output, out)
     report = res.to_dict()
+    report["warnings"] = [cli_text(w) for w in res.warnings]  # the flags, as printed
     report["input"] = {"pattern": str(args.pattern), "reference": str(args.reference)}
     report["output"] = str(args.output)
     if args.report:
         atomic.atomic_write_text(args.report, json.dumps(report, indent=2))
     for w in res.warnings:
-        print(f"polypat: warning: {w}", file=sys.stderr)
+        print(f"polypat: warning: {cli_text(w)}", file=sys.stderr)
     if args.json:
         from . import print_json
 

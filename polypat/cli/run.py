@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .._spelling import cli_text
+
 HELP = "run a pipeline from a TOML config (inputs -> pattern -> optimize -> USD/OBJ/PNG/report)"
 
 DESCRIPTION = """\
@@ -47,7 +49,7 @@ def run(args) -> int:
     progress = None if args.quiet else main_progress()
     result = run_pipeline(args.config, args.output, progress=progress)
     for w in (result.report.get("optimization") or {}).get("warnings", []):  # as 'polypat optimize' prints them
-        print(f"polypat: warning: {w}", file=sys.stderr)
+        print(f"polypat: warning: {cli_text(w)}", file=sys.stderr)
     if args.json:
         from . import print_json
 

@@ -51,14 +51,14 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from .. import strips
     from ..errors import ConfigError
-    from ..io import format_for, save
+    from ..io import check_keeps, save
     from ..io.atomic import check_outputs
     from . import load_input, load_reference_input, print_json
 
     if args.method != "feasible" and not args.output and not args.png and not args.json:
         raise ConfigError("nothing to do: give -o OUT, --png P or --json")
     if args.output:
-        format_for(args.output, mode="write")  # fail before the work
+        check_keeps(args.output, "the strip ids (per-face attribute polypat:strip)", attributes=True)  # before the work
     check_outputs([("-o", args.output), ("--png", args.png)],
                   [("PATTERN", args.pattern), ("--reference", args.reference)], in_place={("-o", "PATTERN")},
                   name=args.name)

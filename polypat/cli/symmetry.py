@@ -137,11 +137,12 @@ def _no_pairs(kind, args) -> str:
 
 def run_configure(args) -> int:
     from .. import symmetry
-    from ..io import format_for, save
+    from ..io import check_keeps, save
     from ..io.atomic import check_outputs
     from . import load_input, print_json
 
-    format_for(args.output, mode="write")
+    check_keeps(args.output, "a symmetry configuration (its vertex pairs, centres and strips)", metadata=True,
+                for_=" for 'polypat optimize OUT --symmetry file'")
     check_outputs([("-o", args.output)], [("PATTERN", args.pattern), ("--reference", args.reference)],
                   in_place={("-o", "PATTERN")}, name=args.name)
     mesh = load_input(args.pattern, args)

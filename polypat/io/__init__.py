@@ -22,7 +22,7 @@ from ..mesh import PolyMesh
 from ._common import log
 from .atomic import atomic_path
 
-__all__ = ["load", "load_reference", "as_reference", "assume_units", "assume_up_axis", "match_units", "load_all", "save", "select", "choose", "format_for", "atomic_path"]
+__all__ = ["load", "load_reference", "as_reference", "assume_units", "assume_up_axis", "match_units", "load_all", "save", "select", "choose", "format_for", "check_keeps", "atomic_path"]
 
 
 @contextmanager
@@ -67,6 +67,44 @@ def format_for(path, *, mode: str = "read", format: str | None = None):
         return min(candidates, key=lambda t: (-t[0], t[1], t[2]))[3]
     exts = sorted({e for d in reg.all("format") if usable(d) for e in d.extensions})
     raise FormatError(f"cannot {mode} this file type; supported: {', '.join(exts)}", path=path)
+
+
+def check_keeps(path, what: str, *, metadata: bool = False, attributes: bool = False, for_: str = ""):
+    """Refuse to write ``what`` to ``path`` in a format that would drop it.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The output file; its ending picks the format.
+    what : str
+        What the output is for, for the message (e.g. ``"a symmetry configuration (vertex pairs
+        and centres)"``).
+    metadata, attributes : bool
+        What the format must keep (:class:`~polypat.descriptors.FormatDescriptor`'s ``metadata``:
+        USD; ``attributes``: per-face / per-vertex numbers, PLY and USD).
+    for_ : str
+        What the kept data is used by, appended to the message (``" for 'polypat optimize OUT
+        --symmetry file'"``).
+
+    Returns
+    -------
+    FormatDescriptor
+        The output's format, when it keeps ``what``.
+
+    Raises
+    ------
+    FormatError
+        One line naming the file, its format and the formats that keep ``what``.
+    """
+    from ..registry import get_registry
+
+    fmt = format_for(path, mode="write")
+    if (not metadata or fmt.metadata) and (not attributes or fmt.attributes):
+        return fmt
+    keep = [d for d in get_registry().all("format") if d.writer is not None
+            and (not metadata or d.metadata) and (not attributes or d.attributes)]
+    names = " or ".join(f"{d.name.upper()} ({', '.join(d.extensions)})" for d in keep) or "none installed"
+    raise FormatError(f"{fmt.name.upper()} cannot hold {what}; write {names} to keep it{for_}", path=path)
 
 
 def _as_path(path) -> Path:
@@ -398,6 +436,13 @@ def save(path, meshes: PolyMesh | Sequence[PolyMesh], *, format: str | None = No
     p = Path(path)
     if p.parent and not p.parent.exists():
         raise FormatError("the folder does not exist", path=path)
+    if not fmt.metadata and any(isinstance(m.metadata.get("symmetry"), dict) and "pairs" in m.metadata["symmetry"]
+                                for m in items):
+        from .._spelling import Option, message
+
+        log.warning("%s: %s cannot hold the symmetry configuration (vertex pairs, centres); not written: %s",
+                    path, fmt.name.upper(), message("a USD output keeps it for {}", Option(
+                        "polypat.symmetry.from_mesh(polypat.load(path))", "optimize --symmetry file")))
     if not fmt.records_up_axis and all(str(m.metadata.get("source_up_axis", "Z")).upper() == "Y" for m in items):
         from ._common import to_y_up, turned
 

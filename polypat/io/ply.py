@@ -51,6 +51,7 @@ def formats() -> list[FormatDescriptor]:
             writer=write_ply,
             polygons=True,
             multiple=False,
+            attributes=True,
         )
     ]
 

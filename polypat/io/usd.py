@@ -116,6 +116,8 @@ def formats() -> list[FormatDescriptor]:
             polygons=True,
             multiple=True,
             records_up_axis=True,
+            attributes=True,
+            metadata=True,
         ),
         FormatDescriptor(  # a delivery package: read as any stage (USD opens the zip itself)
             name="usdz",
@@ -127,6 +129,8 @@ def formats() -> list[FormatDescriptor]:
             polygons=True,
             multiple=True,
             records_up_axis=True,
+            attributes=True,
+            metadata=True,
         ),
     ]
 
@@ -423,13 +427,15 @@ def _write_mesh(stage, prim_path: str, mesh: PolyMesh, y_up: bool, double_points
     md = {k: v for k, v in mesh.metadata.items() if k not in _READER_KEYS}
     sym = md.pop("symmetry", None)
     if isinstance(sym, dict):
-        rest = _write_symmetry(prim, sym, schema_ok, mesh)
+        local = (lambda P: (to_y_up(P) if y_up else P) - (0.0 if offset is None else offset))  # noqa: E731
+        rest = _write_symmetry(prim, sym, schema_ok, mesh, local)
         if rest:
             md["symmetry"] = rest
     elif sym is not None:
         md["symmetry"] = sym
     if "pattern" in md:
         _write_pattern(prim, md, schema_ok)
+        md.pop("provenance", None)  # in polypat:pattern:provenance
     if md:
         try:
             text = json.dumps(md, default=_json_default, sort_keys=True)  # NaN kept as NaN
@@ -520,23 +526,25 @@ def _write_pattern(prim, md: dict, schema_ok: bool) -> None:
             fields[key] = md[key]
     _apply(prim, "PolypatPatternAPI", schema_ok)
     T = Sdf.ValueTypeNames
-    if fields.get("name") is not None:
-        prim.CreateAttribute("polypat:pattern:name", T.String, custom=False).Set(str(fields["name"]))
-    if fields.get("base_kind") is not None:
-        kind = str(fields["base_kind"])
-        prim.CreateAttribute("polypat:pattern:baseKind", T.Token, custom=False).Set(
-            kind if kind in _BASE_KINDS else "unknown"
-        )
-    if fields.get("operator") is not None:
-        prim.CreateAttribute("polypat:pattern:operator", T.String, custom=False).Set(str(fields["operator"]))
+    kind = str(fields.get("base_kind") or "unknown")
     prov = fields.get("provenance")
-    if prov is not None:
-        text = prov if isinstance(prov, str) else json.dumps(prov, default=_json_default, sort_keys=True)
-        prim.CreateAttribute("polypat:pattern:provenance", T.String, custom=False).Set(text)
+    if prov is None:  # a pattern made elsewhere: what is known of how it was made
+        prov = {k: fields[k] for k in ("name", "operator", "base_kind") if fields.get(k) is not None}
+    values = {  # every attribute the schema declares, authored (uniform: one value per prim)
+        "polypat:pattern:name": (T.String, str(fields.get("name") or "")),
+        "polypat:pattern:baseKind": (T.Token, kind if kind in _BASE_KINDS else "unknown"),
+        "polypat:pattern:operator": (T.String, str(fields.get("operator") or "")),
+        "polypat:pattern:provenance": (T.String, prov if isinstance(prov, str) else
+                                       json.dumps(prov, default=_json_default, sort_keys=True)),
+    }
+    for name, (type_name, value) in values.items():
+        prim.CreateAttribute(name, type_name, custom=False, variability=Sdf.VariabilityUniform).Set(value)
 
 
-def _write_symmetry(prim, sym: dict, schema_ok: bool, mesh: PolyMesh) -> dict:
-    """Write the known symmetry arrays as PolypatSymmetryAPI attributes; return the other keys."""
+def _write_symmetry(prim, sym: dict, schema_ok: bool, mesh: PolyMesh, local) -> dict:
+    """Write the known symmetry arrays as PolypatSymmetryAPI attributes (all the schema declares;
+    the centers from the center elements and ``mesh``'s vertices, in the prim's space: ``local``
+    maps the mesh's coordinates there); return the other keys."""
     from pxr import Sdf, Vt
 
     rest = {k: v for k, v in sym.items() if k not in _SYMMETRY_ATTRS}
@@ -544,6 +552,13 @@ def _write_symmetry(prim, sym: dict, schema_ok: bool, mesh: PolyMesh) -> dict:
     if not known:
         return rest
     _apply(prim, "PolypatSymmetryAPI", schema_ok)
+    centers = _current_centers(mesh, sym)
+    if centers is not None:
+        known["centers"] = centers
+    if known.get("centers") is not None:
+        known["centers"] = local(np.asarray(known["centers"], dtype=np.float64).reshape(-1, 3))
+    for key in _SYMMETRY_ATTRS:
+        known.setdefault(key, [])  # e.g. stripIds empty: propagated along no decomposition
     for key, value in known.items():
         attr_name, type_name, cols, dtype = _SYMMETRY_ATTRS[key]
         T = getattr(Sdf.ValueTypeNames, type_name)
@@ -561,8 +576,30 @@ def _write_symmetry(prim, sym: dict, schema_ok: bool, mesh: PolyMesh) -> dict:
             if dtype is np.int64:
                 arr = arr.astype(np.int32)
             vt = T.type.pythonClass.FromNumpy(np.ascontiguousarray(arr))
-        prim.CreateAttribute(attr_name, T, custom=False).Set(vt)
+        # per-prim constants are uniform; the centers move with the points
+        variability = Sdf.VariabilityVarying if key == "centers" else Sdf.VariabilityUniform
+        prim.CreateAttribute(attr_name, T, custom=False, variability=variability).Set(vt)
     return rest
+
+
+def _current_centers(mesh: PolyMesh, sym: dict) -> np.ndarray | None:
+    """The symmetry centers at ``mesh``'s vertices, from ``sym["center_elements"]`` (``[element, index]``
+    pairs), or None where there are none or they do not fit the mesh (then the stored centers are kept)."""
+    elems = sym.get("center_elements")
+    if not isinstance(elems, (list, tuple)):
+        return None
+    from ..symmetry import ELEMENTS, center_vertices, element_count
+
+    try:
+        el = np.array([ELEMENTS.index(str(e)) for e, _ in elems], dtype=np.int64)
+        ix = np.array([int(i) for _, i in elems], dtype=np.int64)
+    except (ValueError, TypeError):
+        return None
+    sizes = np.array([element_count(mesh, name) for name in ELEMENTS])
+    if len(ix) and ((ix < 0).any() or (ix >= sizes[el]).any()):
+        return None
+    idx, w = center_vertices(mesh, el, ix)
+    return np.einsum("km,kmd->kd", w, mesh.vertices[idx]) if len(ix) else np.zeros((0, 3))
 
 
 # ------------------------------------------------------------------------ read
@@ -622,6 +659,7 @@ def read_usd(path, *, units=None, time=None) -> list[PolyMesh]:
             V = V * scale
         if V is not mesh.vertices:
             mesh = mesh.with_vertices(V)
+            _move_centers(mesh.metadata, lambda C: (from_y_up(C) if up == UsdGeom.Tokens.y else C) * scale)
         mesh.metadata["meters_per_unit"] = out_mpu
         mesh.metadata["source_up_axis"] = str(up)  # "Z" too: the stage says it
         if fallback and units is None:
@@ -745,6 +783,7 @@ def _read_mesh(prim, cache, time, path) -> PolyMesh | None:
             f"{idx.size} faceVertexIndices", path=path)
     xf = cache.GetLocalToWorldTransform(prim)
     flip = False
+    M = None
     if xf != Gf.Matrix4d(1.0):
         M = np.array(xf, dtype=np.float64).reshape(4, 4)
         V = V @ M[:3, :3] + M[3, :3]
@@ -799,7 +838,7 @@ def _read_mesh(prim, cache, time, path) -> PolyMesh | None:
         if not isinstance(metadata, dict):
             metadata = {}
     _read_pattern(prim, metadata)
-    _read_symmetry(prim, metadata)
+    _read_symmetry(prim, metadata, M)
     metadata["prim_path"] = where
     if primvars:
         metadata["usd_primvars"] = primvars
@@ -862,9 +901,8 @@ def _read_tile_subsets(um, n_faces: int, path, where) -> np.ndarray | None:
 
 
 def _read_pattern(prim, metadata: dict) -> None:
-    """Fill pattern keys from authored PolypatPatternAPI attributes (files from other tools)."""
-    if "pattern" in metadata:  # written by polypat: the JSON metadata is complete
-        return
+    """Fill the pattern keys the JSON metadata lacks (files from other tools; the provenance, which
+    polypat keeps in ``polypat:pattern:provenance`` only) from authored PolypatPatternAPI attributes."""
     for key, attr_name in _PATTERN_ATTRS.items():
         attr = prim.GetAttribute(attr_name)
         if key in metadata or not attr or not attr.HasAuthoredValue():
@@ -878,7 +916,16 @@ def _read_pattern(prim, metadata: dict) -> None:
         metadata[key] = value
 
 
-def _read_symmetry(prim, metadata: dict) -> None:
+def _move_centers(metadata: dict, move) -> None:
+    """Apply ``move`` to ``metadata["symmetry"]["centers"]`` (the same map as the points), if any."""
+    sym = metadata.get("symmetry")
+    if isinstance(sym, dict) and sym.get("centers") is not None:
+        sym["centers"] = move(np.asarray(sym["centers"], dtype=np.float64).reshape(-1, 3))
+
+
+def _read_symmetry(prim, metadata: dict, M=None) -> None:
+    """PolypatSymmetryAPI attributes into ``metadata["symmetry"]``: the centers in world space (``M``:
+    the prim's local-to-world matrix, row-vector convention), an empty stripIds left out."""
     sym = {}
     for key, (attr_name, _type, cols, dtype) in _SYMMETRY_ATTRS.items():
         attr = prim.GetAttribute(attr_name)
@@ -887,6 +934,10 @@ def _read_symmetry(prim, metadata: dict) -> None:
         value = attr.Get()
         sym[key] = [str(s) for s in value] if dtype is str else _vt_to_numpy(value).reshape(
             (-1, cols) if cols > 1 else (-1,)).astype(dtype)
+    if "strip_ids" in sym and not len(sym["strip_ids"]):
+        del sym["strip_ids"]  # propagated along no decomposition
+    if M is not None and "centers" in sym:
+        sym["centers"] = sym["centers"] @ M[:3, :3] + M[3, :3]
     if sym:
         extra = metadata.get("symmetry")
         metadata["symmetry"] = {**(extra if isinstance(extra, dict) else {}), **sym}

@@ -10,6 +10,7 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from .. import _args
+from .._spelling import Option, message
 from ..errors import OptimizationError, PluginError
 from ..mesh import PolyMesh
 from ..registry import blaming
@@ -340,7 +341,14 @@ def optimize(
         message = f"{message}; {n_flip} face{'s' if n_flip > 1 else ''} flipped against the reference normal"
     out_mesh.metadata["polypat:optimize"] = {"converged": converged,
                                              "iterations": int(outcome.iterations),
-                                             "planarity_max": m.summary["planarity_max"]}
+                                             "planarity_max": m.summary["planarity_max"],
+                                             "weights": dict(used_w), "boundary": boundary,
+                                             "tolerance": tolerance, "solver": sd.name}
+    configs = _symmetry_configs(specs)
+    if configs:  # the output carries the configuration it was optimized with: re-runnable from itself
+        from .. import symmetry
+
+        out_mesh = symmetry.combine(configs).attach(out_mesh)
     warnings = _warnings(m, outcome, tolerance, flips_vs_input)
     rows = problem.rows_per_term()
     names = {t.name for t in problem.terms}
@@ -357,8 +365,8 @@ def optimize(
         warnings.append(f"the regularizers ({', '.join(n for n in regularizers if rows.get(n))}) held the faces "
                         f"from planarity: they were weakened to {fade:.3g}x their weights (their constraints "
                         "cannot all hold with planar faces on this pattern, e.g. on a base whose edges do not "
-                        "follow the surface's principal or conjugate directions; solver option "
-                        "fade_regularizers=false, --no-fade, keeps them)")
+                        "follow the surface's principal or conjugate directions; "
+                        + message("{} keeps them)", Option("solver_options={'fade_regularizers': False}", "--no-fade")))
     if ref is not None and size_warning:
         warnings.append(size_warning)
     if "planarity" not in names and np.any(mesh.face_counts > 3):
@@ -378,6 +386,18 @@ def optimize(
         problem=problem.describe(),
         solver={"name": sd.name, **outcome.info, "timing": outcome.timing},
     )
+
+
+def _symmetry_configs(specs) -> list:
+    """The symmetry configurations among the terms' options (``{"config": SymmetryConfig}``), once each."""
+    from ..symmetry import SymmetryConfig
+
+    seen: dict[int, SymmetryConfig] = {}
+    for _name, opts in specs:
+        cfg = (opts or {}).get("config")
+        if isinstance(cfg, SymmetryConfig):
+            seen.setdefault(id(cfg), cfg)
+    return list(seen.values())
 
 
 #: what the framework calls on an energy term (:class:`EnergyTerm` provides every one)
@@ -438,13 +458,14 @@ def _layout_warnings(m0, m, mesh, out_mesh, term_names, regularized: bool, held:
     symmetric = any(n.startswith("symmetry") for n in term_names)
     if ratio < AREA_SHRINK:
         hint = ("the boundary was held: is the reference smaller than the pattern?" if held else
-                "--boundary guided holds an open pattern's boundary")
+                message("{} holds an open pattern's boundary", Option("boundary='guided'", "--boundary guided")))
         if symmetric and "tangential-anchor" not in term_names:
-            hint += "; --anchor holds its face centers"
+            hint += message("; {} holds its face centers",
+                            Option("symmetry.configure(..., anchor=symmetry.OPEN_ANCHOR)", "--anchor"))
         if not mesh.boundary_edge_mask.any():
             hint = "a closed pattern: check its closeness"  # no boundary to hold
         out.append(f"the pattern shrank to {ratio:.0%} of its area (mean edge {m.mean_edge_length / max(m0.mean_edge_length, 1e-300):.2f}x"
-                   f" the input's): {hint}")
+                   f" the input's): " + hint)
     elif ratio > AREA_GROWTH:
         out.append(f"the pattern grew to {ratio:.0%} of its area")
     prop = _proportion_warning(mesh, out_mesh, proportion_weight)
@@ -494,9 +515,11 @@ DEVELOPABLE = 0.2
 #: (4,6,12), 36 % of the faces stretched up to 13:1, for flat: 0.078 / m x 0.19 m)
 FLAT = 0.002
 #: the remedy the shape warnings give
-ALIGNED_BASE = ("a base along the principal curvature directions keeps them better, unless the base already "
-                "follows them (polypat base REF --align curvature: on a mesh file a quad base, as far as its "
-                "remeshing fields follow them; on a parametric surface any kind, and for (4,8,8) --align diagonal)")
+ALIGNED_BASE = message("a base along the principal curvature directions keeps them better, unless the base "
+                       "already follows them ({}: on a mesh file a quad base, as far as its remeshing fields follow "
+                       "them; on a parametric surface any kind, and for (4,8,8) {})",
+                       Option("polypat.make_base(reference, align='curvature')", "polypat base REF --align curvature"),
+                       Option("align='diagonal'", "--align diagonal"))
 
 
 @dataclass
@@ -540,11 +563,12 @@ def _shape_change(mesh: PolyMesh, V: np.ndarray, ref) -> _ShapeChange:
                 f", {share:.0%} of them where the reference is nearly developable (one principal curvature below "
                 f"{DEVELOPABLE:g}x the other, as on a cylinder or cone): a plane meets such a surface in a long, "
                 "thin ellipse near it, so planar tiles there must stretch along the rulings; only quads with "
-                "edges along and across the rulings stay regular there (polypat base REF --kind quad --align "
-                "curvature lays a base so)"))
+                "edges along and across the rulings stay regular there ("
+                + message("{} lays a base so)", Option("polypat.make_base(reference, 'quad', align='curvature')",
+                                                       "polypat base REF --kind quad --align curvature"))))
     return _ShapeChange(summary, msg + (
         "; where a base's edges cross the surface's conjugate directions planar tiles cannot keep their shape: "
-        f"{ALIGNED_BASE}"))
+        + ALIGNED_BASE))
 
 
 #: a tile kind whose median area changed this many times more than another kind's: the warning
@@ -572,13 +596,14 @@ def _proportion_warning(mesh, out_mesh, weight: float | None = None) -> str | No
     if 3 in med:  # the edge-proportion term has rows (triangle sides) only here
         # ten times the weight it ran with (it suggested 0.1 to a run already at 0.1)
         higher = 10 * (weight if weight else 0.01)
-        remedy = (f"a higher edge-proportion weight keeps them (it was {weight:g}; --weight edge-proportion={higher:g})"
-                  if weight else f"the edge-proportion term keeps them (--weight edge-proportion={higher:g})")
+        opt = Option(f"weights={{'edge-proportion': {higher:g}}}", f"--weight edge-proportion={higher:g}")
+        remedy = (message(f"a higher edge-proportion weight keeps them (it was {weight:g}; {{}})", opt)
+                  if weight else message("the edge-proportion term keeps them ({})", opt))
     else:  # e.g. (4,8,8) squares on the saddle side of a base along the curvature lines (sample notes)
         remedy = ("where a base's edges cross the surface's conjugate directions, planar tiles cannot keep "
-                  f"their shape: {ALIGNED_BASE}")
+                  "their shape: " + ALIGNED_BASE)
     return (f"the tiles' proportions changed: {name(lo)} to {med[lo]:.2f}x and {name(hi)} to {med[hi]:.2f}x "
-            f"their input area (median, relative to the whole pattern's); {remedy}")
+            f"their input area (median, relative to the whole pattern's); " + remedy)
 
 
 #: a result's shortest edge (/ mean edge) and farthest vertex (mean edges) beyond which it is warned
@@ -600,7 +625,8 @@ def _warnings(m, outcome, tolerance: float, flips_vs_input: int) -> list[str]:
         out.append(f"collapsed edges: min edge / mean edge = {s['min_edge_ratio']:.3f}")
     elif s["min_edge_ratio"] < SHORT_EDGE:
         out.append(f"short edges: min edge / mean edge = {s['min_edge_ratio']:.3f} (below {SHORT_EDGE}; a larger "
-                   "min-edge weight, e.g. --weight min-edge=0.1, holds them)")
+                   + message("min-edge weight, e.g. {}, holds them)",
+                             Option("weights={'min-edge': 0.1}", "--weight min-edge=0.1")))
     if s["n_flipped"]:
         out.append(f"{s['n_flipped']} faces flipped against the reference normal")
     if flips_vs_input:
@@ -611,7 +637,8 @@ def _warnings(m, outcome, tolerance: float, flips_vs_input: int) -> list[str]:
         n = s["n_not_star_shaped"]
         out.append(f"{n} {'faces are' if n > 1 else 'face is'} not star-shaped about {'their' if n > 1 else 'its'} "
                    "barycenter (simple but strongly non-convex panels, e.g. with reflex corners: check them before "
-                   "fabrication; metrics --json --per-element lists them)")
+                   + message("fabrication; {} lists them)", Option("polypat.metrics.compute(mesh).not_star_shaped",
+                                                                  "polypat metrics --json --per-element")))
     if s.get("closeness_max", 0.0) > 0.25:
         out.append(f"vertices far from the reference: closeness max {s['closeness_max']:.3f} mean edges")
     elif s.get("closeness_max", 0.0) > OFF_SURFACE:
