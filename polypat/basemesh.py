@@ -1125,9 +1125,10 @@ def make_base(reference, kind: str = "hex", **options) -> PolyMesh:
 
     Parameters
     ----------
-    reference : ParametricSurface, str or PolyMesh
+    reference : ParametricSurface, str, os.PathLike, PolyMesh or trimesh.Trimesh
         A surface (``polypat.surface(name, ...)``, or a registered surface name with default
-        parameters) gets a regular lattice; a mesh (``polypat.load_reference(path)``) is remeshed.
+        parameters) gets a regular lattice; a mesh (a PolyMesh, a :class:`trimesh.Trimesh`, or a
+        mesh file's path, read with :func:`polypat.load_reference`) is remeshed.
     kind : {'hex', 'quad', 'tri'}, default 'hex'
     **options
         Surfaces: ``edge_length``, ``faces``, ``align``, ``reparametrize``, ``angle``
@@ -1147,14 +1148,23 @@ def make_base(reference, kind: str = "hex", **options) -> PolyMesh:
     """
     from .surfaces import ParametricSurface
 
+    from .io import load_reference, surface_named
+
     options = dict(options)
+    if isinstance(reference, str) and surface_named(reference) is not None:
+        pass  # a surface name (a file of that name would be read instead)
+    elif isinstance(reference, (str, os.PathLike)):
+        reference = load_reference(reference)  # a mesh file, as generate and optimize read one
+    elif not isinstance(reference, (PolyMesh, ParametricSurface)) and hasattr(reference, "vertices") \
+            and hasattr(reference, "faces"):
+        reference = PolyMesh.from_trimesh(reference)  # a trimesh.Trimesh
     if isinstance(reference, PolyMesh):
         build, allowed, what = mesh_base, _MESH_OPTIONS, "a mesh"
     elif isinstance(reference, (str, ParametricSurface)):
         build, allowed, what = parametric_base, _PARAMETRIC_OPTIONS, "a parametric surface"
     else:
-        raise ConfigError("reference must be a ParametricSurface, a surface name or a PolyMesh, "
-                          f"got {type(reference).__name__}")
+        raise ConfigError("reference must be a ParametricSurface, a surface name, a mesh file's path, a "
+                          f"PolyMesh or a trimesh.Trimesh, got {type(reference).__name__}")
     unknown = sorted(set(options) - set(allowed))
     if unknown:
         raise ConfigError(f"make_base on {what} takes no option {', '.join(map(repr, unknown))}; "

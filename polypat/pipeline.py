@@ -160,8 +160,26 @@ class PipelineConfig:
         return self.data.get(key) or {}
 
     def input_path(self, key: str) -> Path | None:
+        """The input file ``input.KEY`` (relative to the config's folder); None when not given or
+        when ``input.reference`` names a built-in surface (:meth:`reference_input`)."""
         value = self.section("input").get(key)
-        return None if value is None else (self.base_dir / value)
+        if value is None or (key == "reference" and self.reference_surface() is not None):
+            return None
+        return self.base_dir / value
+
+    def reference_surface(self) -> str | None:
+        """``input.reference`` when it names a built-in surface (``"roof"``) and no such file is next
+        to the config, else None."""
+        from .io import surface_named
+
+        value = self.section("input").get("reference")
+        if not isinstance(value, str) or (self.base_dir / value).exists():
+            return None
+        return value if surface_named(value) is not None else None
+
+    def reference_input(self):
+        """What :func:`polypat.load_reference` reads for ``input.reference``: a surface name or the path."""
+        return self.reference_surface() or self.input_path("reference")
 
     def where(self) -> str:
         return str(self.source) if self.source else "config"
@@ -600,8 +618,9 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
 
     inp = cfg.section("input")
     stage("load inputs")
-    reference = (load_reference(cfg.input_path("reference"), inp.get("reference_mesh"),
-                                option="input.reference_mesh", up_axis=inp.get("up_axis"))
+    reference = (load_reference(cfg.reference_input(), inp.get("reference_mesh"),
+                                option="input.reference_mesh",
+                                up_axis=None if cfg.reference_surface() else inp.get("up_axis"))
                  if "reference" in inp else None)
     start_path = cfg.input_path("base" if "base" in inp else "pattern")
     start = assume_units(load(start_path, inp.get("mesh"), option="input.mesh", up_axis=inp.get("up_axis")),
@@ -647,7 +666,7 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
         "config_file": str(cfg.source) if cfg.source else None,
         "input_hash": cfg.input_hash(),
         "inputs": {k: {"path": str(inp[k]), "sha256": _file_sha256(cfg.input_path(k))}
-                   for k in ("reference", "base", "pattern") if k in inp},
+                   for k in ("reference", "base", "pattern") if k in inp and cfg.input_path(k) is not None},
         "mesh": {"n_vertices": mesh.n_vertices, "n_faces": mesh.n_faces,
                  "degrees": mesh.degree_histogram(), "pattern": mesh.metadata.get("pattern")},
         "metrics": metrics,
@@ -691,7 +710,7 @@ def _naming_reference(cfg: PipelineConfig):
     from contextlib import nullcontext
 
     inp = cfg.section("input")
-    return naming(cfg.input_path("reference"), "reference surface") if "reference" in inp else nullcontext()
+    return naming(cfg.reference_input(), "reference surface") if "reference" in inp else nullcontext()
 
 
 def _generate(base: PolyMesh, cfg: PipelineConfig, reference) -> PolyMesh:

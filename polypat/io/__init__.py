@@ -261,9 +261,25 @@ def load_reference(path, name: str | None = None, *, option: str = "name=", up_a
     warning) and an inconsistent orientation is repaired (faces re-oriented to agree with their
     neighbours), as the normals of the reference must agree. ``name`` and ``option`` choose the
     mesh of a multi-mesh file, and ``up_axis`` turns a Y-up file, as in :func:`load`.
+
+    ``path`` may also name a built-in surface (``"roof"``, see ``polypat surface --list``) where no
+    such file exists: its default parameters meshed at the default resolution (as
+    ``polypat surface NAME`` writes it), in metres.
     """
     from ..validation import ValidationReport
 
+    surface = surface_named(path)
+    if surface is not None:  # "roof": the built-in surface, meshed as 'polypat surface roof' does
+        if name is not None or up_axis is not None or options:
+            raise FormatError(f"{path!r} is a built-in surface (Z-up, metres, one mesh): "
+                              f"{option if name is not None else 'up_axis' if up_axis is not None else 'options'} "
+                              "applies to mesh files")
+        return surface.mesh()
+    if isinstance(path, str) and not Path(path).exists() and not Path(path).suffix and "/" not in path:
+        from ..registry import get_registry
+
+        raise FormatError(f"no such file, nor a built-in surface name (surfaces: "
+                          f"{', '.join(get_registry().names('surface'))})", path=path)
     raw = load(path, name, validate=False, option=option, up_axis=up_axis, **options)
     if raw.metadata.get("usd_subdivision"):
         log.warning("%s: the mesh is authored as a %s subdivision surface: its control cage is used as the "
@@ -295,6 +311,21 @@ def load_reference(path, name: str | None = None, *, option: str = "name=", up_a
         log.warning("%s: re-oriented %d face(s) to agree with their neighbours", path, n)
         mesh = fixed
     return mesh
+
+
+def surface_named(name):
+    """The registered parametric surface ``name`` (default parameters) when ``name`` is a plain
+    surface name and no file of that name exists, else None (``name`` is a path)."""
+    if not isinstance(name, str) or not name or Path(name).suffix or "/" in name or "\\" in name \
+            or Path(name).exists():
+        return None
+    from ..registry import get_registry
+
+    if get_registry().find("surface", name) is None:
+        return None
+    from .. import surfaces
+
+    return surfaces.get(name)
 
 
 def assume_units(mesh: PolyMesh, units, path=None) -> PolyMesh:
