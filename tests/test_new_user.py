@@ -5,7 +5,8 @@ the files, inputs accepted alike, the batch page, the cache folder."""
 from __future__ import annotations
 
 import json
-import os
+import subprocess
+import sys
 from importlib import metadata
 
 import numpy as np
@@ -60,3 +61,302 @@ def test_cache_folder_is_the_platforms(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
     assert _disk_cache.cache_dir() == platformdirs.user_cache_path("polypat", appauthor=False)
     assert _disk_cache.usage()["source"] == "platform"
+
+
+# ------------------------------------------------------------------ shared inputs
+def wave(x, y):
+    return 0.6 * np.sin(0.35 * x) * np.cos(0.3 * y)
+
+
+@pytest.fixture(scope="module")
+def own_mesh(tmp_path_factory):
+    """A user's own triangle mesh (an OBJ with no units: a wavy 12 m x 10 m panel)."""
+    from polypat import lattice, save
+
+    d = tmp_path_factory.mktemp("own")
+    save(d / "wave.obj", lattice.lift(lattice.planar("tri", 40, 34, edge_length=0.3), wave))
+    return d / "wave.obj"
+
+
+@pytest.fixture(scope="module")
+def chain(own_mesh):
+    """base -> pattern -> symmetry configure -> optimize --symmetry face, through the CLI."""
+    d = own_mesh.parent
+    steps = {
+        "base": ["base", own_mesh, "--kind", "hex", "--faces", "40", "-o", d / "base.usda"],
+        "pattern": ["pattern", d / "base.usda", "-p", "3.4.6.4", "--reference", own_mesh, "-o", d / "pattern.usda"],
+        "configured": ["symmetry", "configure", d / "pattern.usda", "--kind", "face", "-o", d / "configured.usda"],
+        "optimized": ["optimize", d / "pattern.usda", "--reference", own_mesh, "--symmetry", "face",
+                      "--iterations", "3", "-q", "-o", d / "optimized.usda"],
+    }
+    for name, argv in steps.items():
+        assert main([str(a) for a in argv]) == 0, name
+    return {"base": d / "base.usda", "pattern": d / "pattern.usda", "configured": d / "configured.usda",
+            "optimized": d / "optimized.usda", "reference": own_mesh}
+
+
+# ------------------------------------------------------------------ 1 + 3. end to end, re-runnable
+def test_own_mesh_base_pattern_optimize_symmetry_and_rerun_from_the_output(chain, capsys, tmp_path):
+    import polypat
+    from polypat import symmetry
+
+    out = polypat.load(chain["optimized"])
+    cfg = symmetry.from_mesh(out)
+    assert cfg is not None and cfg.kinds == ["face"] and cfg.n_pairs > 0
+    # the configuration is the one 'symmetry configure' stores for the same pattern
+    stored = symmetry.from_mesh(polypat.load(chain["configured"]))
+    assert np.array_equal(cfg.pairs, stored.pairs) and np.array_equal(cfg.center_index, stored.center_index)
+    code, stdout, err = run(["optimize", chain["optimized"], "--reference", chain["reference"], "--symmetry",
+                             "file", "--iterations", "1", "-q", "-o", tmp_path / "again.usda"], capsys)
+    assert code == 0, err
+    code, stdout, err = run(["render", chain["optimized"], "--color", "symmetry", "-o", tmp_path / "s.png"], capsys)
+    assert code == 0 and "no symmetry class" not in stdout + err and "1 symmetry class" in stdout, stdout + err
+    how = out.metadata["polypat:optimize"]
+    assert how["iterations"] == 3 and how["boundary"] == "edge" and how["weights"]["planarity"] == 1.0
+
+
+@pytest.mark.parametrize("kind", ["quad", "tri"])
+def test_own_mesh_base_of_every_kind(own_mesh, tmp_path, capsys, kind):
+    code, out, err = run(["base", own_mesh, "--kind", kind, "--faces", "60", "-o", tmp_path / "b.usda", "--json"],
+                         capsys)
+    assert code == 0, err
+    assert json.loads(out)["kind"] == kind and json.loads(out)["faces"] > 20
+
+
+def test_optimize_api_result_carries_the_configuration_with_current_centres(chain):
+    import polypat
+    from polypat import symmetry
+    from polypat.optimize import DEFAULT_TERMS
+
+    pattern = polypat.load(chain["pattern"])
+    cfg = symmetry.configure(pattern, "face")
+    res = polypat.optimize(pattern, chain["reference"], iterations=2,
+                           terms=[(t, {}) for t in DEFAULT_TERMS] + cfg.energy_terms())
+    got = symmetry.from_mesh(res.mesh)
+    assert np.array_equal(got.pairs, cfg.pairs) and got.kinds == cfg.kinds
+    moved = np.abs(res.mesh.vertices - pattern.vertices).max()
+    assert moved > 1e-3  # the vertices moved: centres taken before would be stale
+    centres = res.mesh.metadata["symmetry"]["centers"]
+    assert np.abs(centres - res.mesh.face_centroids[cfg.center_index]).max() < 1e-9 * res.mesh.mean_edge_length
+
+
+# ------------------------------------------------------------------ 2. formats that cannot hold it
+@pytest.mark.parametrize("ext", [".obj", ".ply", ".off"])
+def test_symmetry_configure_refuses_formats_without_room_for_it(chain, tmp_path, capsys, ext):
+    out = tmp_path / f"c{ext}"
+    code, stdout, err = run(["symmetry", "configure", chain["pattern"], "--kind", "face", "-o", out], capsys)
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and not out.exists(), err
+    assert f"c{ext}: {ext[1:].upper()} cannot hold a symmetry configuration" in lines[0]
+    assert "USD (.usda, .usdc, .usd)" in lines[0] and "--symmetry file" in lines[0]
+
+
+def test_strips_refuse_formats_without_per_face_attributes(chain, tmp_path, capsys):
+    code, _, err = run(["strips", chain["pattern"], "--method", "canonical", "-o", tmp_path / "s.obj"], capsys)
+    assert code == 2 and "OBJ cannot hold the strip ids" in err and "PLY (.ply)" in err
+    assert not (tmp_path / "s.obj").exists()
+    code, _, err = run(["strips", chain["pattern"], "--method", "canonical", "-o", tmp_path / "s.ply"], capsys)
+    assert code == 0, err
+    import polypat
+
+    assert (polypat.load(tmp_path / "s.ply").face_data["polypat:strip"] >= 0).all()
+
+
+def test_saving_a_configuration_where_it_cannot_be_kept_says_so_in_the_apis_words(chain, tmp_path, caplog):
+    import polypat
+
+    with caplog.at_level("WARNING"):
+        polypat.save(tmp_path / "o.obj", polypat.load(chain["optimized"]))
+    text = " ".join(r.getMessage() for r in caplog.records)
+    assert "OBJ cannot hold the symmetry configuration" in text and "polypat.symmetry.from_mesh" in text
+    assert "--symmetry" not in text
+
+
+# ------------------------------------------------------------------ 4. the schema against the files
+def _declared():
+    """{API name: {attribute: (type name, variability)}} from the generated schema."""
+    from pathlib import Path
+
+    from pxr import Sdf
+
+    import polypat.io.usd_schema as us
+
+    layer = Sdf.Layer.FindOrOpen(str(Path(us.schema_dir()) / "generatedSchema.usda"))
+    out = {}
+    for name in us.API_SCHEMAS:
+        spec = layer.GetPrimAtPath(f"/{name}")
+        out[name] = {a.name: (str(a.typeName), a.variability) for a in spec.attributes}
+    return out
+
+
+def _check_against_schema(path):
+    """Every declared attribute of each applied polypat API authored with its declared type and
+    variability; no schema attribute without its API; USD's validators clean. Returns the mesh prims."""
+    from pxr import Usd, UsdGeom, UsdValidation
+
+    declared = _declared()
+    stage = Usd.Stage.Open(str(path))
+    meshes = [p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh)]
+    for prim in meshes:
+        applied = [a for a in prim.GetAppliedSchemas() if a in declared]
+        for api in applied:
+            assert prim.HasAPI(api)
+            for name, (type_name, variability) in declared[api].items():
+                attr = prim.GetAttribute(name)
+                assert attr and attr.HasAuthoredValue(), (path.name, api, name)
+                assert str(attr.GetTypeName()) == type_name, (path.name, name, attr.GetTypeName())
+                assert attr.GetVariability() == variability, (path.name, name)
+        mine = {n for api in applied for n in declared[api]}
+        stray = [a.GetName() for a in prim.GetAuthoredAttributes()
+                 if a.GetName().startswith(("polypat:pattern:", "polypat:symmetry:")) and a.GetName() not in mine]
+        assert not stray, (path.name, stray)
+    ctx = UsdValidation.ValidationContext(UsdValidation.ValidationRegistry().GetOrLoadAllValidators())
+    errors = [e.GetMessage() for e in ctx.Validate(stage) if e.GetType() == UsdValidation.ValidationErrorType.Error]
+    assert not errors, (path.name, errors)
+    return stage, meshes
+
+
+def _world_centres_match_faces(stage, prim):
+    """Stored centres (prim space) taken to world space match the barycentres of their faces (world
+    points), within 1e-9 mean edges; centers of face elements only (as the 'face' kind stores)."""
+    import json as _json
+
+    from pxr import Usd, UsdGeom
+
+    M = np.array(UsdGeom.XformCache(Usd.TimeCode.Default()).GetLocalToWorldTransform(prim)).reshape(4, 4)
+    world = lambda P: np.asarray(P, dtype=float) @ M[:3, :3] + M[3, :3]  # noqa: E731
+    V = world(prim.GetAttribute("polypat:points").Get())
+    counts = np.asarray(UsdGeom.Mesh(prim).GetFaceVertexCountsAttr().Get())
+    idx = np.asarray(UsdGeom.Mesh(prim).GetFaceVertexIndicesAttr().Get())
+    offsets = np.concatenate([[0], np.cumsum(counts)])
+    C = world(prim.GetAttribute("polypat:symmetry:centers").Get())
+    elems = _json.loads(prim.GetAttribute("polypat:metadata").Get())["symmetry"]["center_elements"]
+    faces = [i for e, i in elems if e == "face"]
+    assert len(faces) == len(elems) == len(C) > 0
+    bary = np.array([V[idx[offsets[f]:offsets[f + 1]]].mean(axis=0) for f in faces])
+    edges = np.concatenate([[V[idx[offsets[f] + k]] - V[idx[offsets[f] + (k + 1) % counts[f]]]
+                             for k in range(counts[f])] for f in range(len(counts))])
+    mean_edge = np.linalg.norm(edges, axis=1).mean()
+    assert np.abs(C - bary).max() < 1e-9 * mean_edge, np.abs(C - bary).max() / mean_edge
+
+
+def test_usd_outputs_hold_what_the_schema_declares(chain):
+    from pxr import Usd
+
+    applied = {}
+    for step in ("base", "pattern", "configured", "optimized"):
+        stage, meshes = _check_against_schema(chain[step])
+        applied[step] = sorted(a for a in meshes[0].GetAppliedSchemas() if a.startswith("Polypat"))
+        if "PolypatSymmetryAPI" in applied[step]:
+            _world_centres_match_faces(stage, meshes[0])
+    assert applied == {"base": [], "pattern": ["PolypatPatternAPI"],
+                       "configured": ["PolypatPatternAPI", "PolypatSymmetryAPI"],
+                       "optimized": ["PolypatPatternAPI", "PolypatSymmetryAPI"]}
+    stage, meshes = _check_against_schema(chain["optimized"])
+    prov = json.loads(meshes[0].GetAttribute("polypat:pattern:provenance").Get())
+    assert prov["operator"] == "expand" and prov["base"]["kind"] == "hex" and prov["origin"]["faces"]["face"] > 0
+    assert not stage.GetPrimAtPath("/World").CanApplyAPI("PolypatPatternAPI")  # meshes only
+    assert meshes[0].CanApplyAPI("PolypatPatternAPI")
+
+
+def test_centres_in_world_space_under_a_transformed_prim(chain, tmp_path, capsys):
+    """A user's stage moves the configured mesh (rotation, scale, 100 m translation): read back, the
+    centres are where the faces are; configured again from it, the file's centres are too."""
+    import polypat
+    from pxr import Gf, Usd, UsdGeom
+
+    moved = tmp_path / "moved.usda"
+    stage = Usd.Stage.Open(str(chain["configured"]))
+    xf = UsdGeom.Xformable(stage.GetPrimAtPath("/World"))
+    xf.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble, "site").Set(Gf.Vec3d(100.0, -40.0, 3.0))
+    xf.AddRotateZOp(opSuffix="site").Set(30.0)
+    xf.AddScaleOp(opSuffix="site").Set(Gf.Vec3f(2.0, 2.0, 2.0))
+    stage.GetRootLayer().Export(str(moved))
+    moved_stage = Usd.Stage.Open(str(moved))
+    _world_centres_match_faces(moved_stage, next(p for p in moved_stage.Traverse() if p.IsA(UsdGeom.Mesh)))
+    mesh = polypat.load(moved)
+    C = mesh.metadata["symmetry"]["centers"]
+    cfg = polypat.symmetry.from_mesh(mesh)
+    assert np.abs(C - mesh.face_centroids[cfg.center_index]).max() < 1e-9 * mesh.mean_edge_length
+    out = tmp_path / "again.usda"
+    code, _, err = run(["symmetry", "configure", moved, "--kind", "face", "-o", out], capsys)
+    assert code == 0, err
+    stage, meshes = _check_against_schema(out)
+    _world_centres_match_faces(stage, meshes[0])
+
+
+# ------------------------------------------------------------------ 5. inputs accepted alike
+def test_a_surface_name_is_a_reference_everywhere(tmp_path, capsys):
+    import polypat
+
+    base = tmp_path / "base.usda"
+    assert main(["base", "roof", "--kind", "hex", "--faces", "30", "-o", str(base)]) == 0
+    code, _, err = run(["pattern", base, "-p", "3.6.3.6", "--reference", "roof", "-o", tmp_path / "p.usda"], capsys)
+    assert code == 0, err
+    pattern = polypat.load(tmp_path / "p.usda")
+    assert pattern.metadata["projected"] > 0
+    code, _, err = run(["optimize", tmp_path / "p.usda", "--reference", "roof", "--iterations", "1", "-q",
+                        "-o", tmp_path / "o.usda"], capsys)
+    assert code == 0, err
+    (tmp_path / "run.toml").write_text('[input]\nbase = "base.usda"\nreference = "roof"\n[pattern]\n'
+                                       'name = "3.6.3.6"\n[optimize]\niterations = 1\n[output]\nusd = true\n'
+                                       'png = false\n')
+    code, _, err = run(["run", tmp_path / "run.toml", "-o", tmp_path / "out", "-q"], capsys)
+    assert code == 0, err
+    code, _, err = run(["pattern", base, "-p", "3.6.3.6", "--reference", "rooof", "-o", tmp_path / "q.usda"], capsys)
+    assert code == 2 and "rooof: no such file, nor a built-in surface name" in err and "roof" in err
+    # the surface as 'polypat surface roof' meshes it
+    ref = polypat.load_reference("roof")
+    assert ref.metadata["surface"]["name"] == "roof"
+    assert ref.n_faces == polypat.surfaces.get("roof").mesh().n_faces
+
+
+def test_make_base_takes_what_generate_and_optimize_take(own_mesh):
+    import trimesh
+
+    import polypat
+
+    from_path = polypat.make_base(str(own_mesh), "tri", faces=80)
+    from_mesh = polypat.make_base(polypat.load_reference(own_mesh), "tri", faces=80)
+    tm = trimesh.load(own_mesh, process=False)
+    assert isinstance(tm, trimesh.Trimesh)
+    from_trimesh = polypat.make_base(tm, "tri", faces=80)
+    assert from_path.n_faces == from_mesh.n_faces == from_trimesh.n_faces > 20
+    assert np.allclose(from_path.vertices, from_mesh.vertices)
+    assert polypat.make_base("roof", "quad", faces=30).metadata["base"]["kind"] == "quad"
+    with pytest.raises(polypat.errors.FormatError, match="no such file"):
+        polypat.make_base(str(own_mesh.parent / "missing.obj"))
+
+
+def test_warnings_name_the_apis_options_and_the_cli_prints_its_flags(chain, capsys, caplog):
+    """The same warning: boundary='close' for a Python caller, --boundary close on the command line."""
+    import polypat
+
+    base = polypat.load(chain["base"])
+    with caplog.at_level("WARNING", logger="polypat"):
+        polypat.generate(base, "3.4.6.4", reference=chain["reference"])
+    text = " ".join(r.getMessage() for r in caplog.records if "uncovered" in r.getMessage())
+    assert "boundary='close' keeps the partial boundary tiles" in text and "--boundary" not in text
+    report = polypat.make_base(chain["reference"], "hex", faces=40).metadata["base"]
+    api = " ".join(report.get("warnings", []))
+    assert "uncovered" in api and "method='isotropic'" in api and "--" not in api
+    # the command line (its own process: its log handler prints the logged warnings)
+    cli = lambda *argv: subprocess.run([sys.executable, "-m", "polypat", *map(str, argv)],  # noqa: E731
+                                       capture_output=True, text=True, timeout=300)
+    res = cli("pattern", chain["base"], "-p", "3.4.6.4", "--reference", chain["reference"], "-o",
+              chain["base"].parent / "p2.usda")
+    err = res.stderr
+    assert res.returncode == 0 and "--boundary close keeps the partial boundary tiles" in err, err
+    assert "boundary='close'" not in err
+    res = cli("base", chain["reference"], "--kind", "hex", "--faces", "40", "-o", chain["base"].parent / "b2.usda")
+    assert res.returncode == 0 and "--method isotropic" in res.stderr and "method='isotropic'" not in res.stderr
+
+
+def test_spelling_messages_keep_both_forms():
+    import pickle
+
+    from polypat._spelling import Message, Option, cli_text, message
+
+    m = "a " + message("{} keeps them", Option("boundary='close'", "--boundary close")) + "."
+    assert isinstance(m, Message) and str(m) == "a boundary='close' keeps them." and m.cli == "a --boundary close keeps them."
+    assert cli_text(pickle.loads(pickle.dumps(m))) == m.cli and cli_text("plain") == "plain"
