@@ -619,8 +619,7 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
     inp = cfg.section("input")
     stage("load inputs")
     reference = (load_reference(cfg.reference_input(), inp.get("reference_mesh"),
-                                option="input.reference_mesh",
-                                up_axis=None if cfg.reference_surface() else inp.get("up_axis"))
+                                option="input.reference_mesh", up_axis=inp.get("up_axis"))
                  if "reference" in inp else None)
     start_path = cfg.input_path("base" if "base" in inp else "pattern")
     start = assume_units(load(start_path, inp.get("mesh"), option="input.mesh", up_axis=inp.get("up_axis")),

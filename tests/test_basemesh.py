@@ -246,16 +246,17 @@ def test_field_aligned_hex_has_fewer_singularities_than_the_isotropic_dual(torus
     assert fa.metadata["base"]["singularities"]["total"] < iso.metadata["base"]["singularities"]["total"]
 
 
-def test_missing_extra_names_it(monkeypatch, torus_ref):
+def test_missing_remesher_names_it(monkeypatch, torus_ref):
     import sys
 
     from polypat.errors import PolypatError
 
     monkeypatch.setitem(sys.modules, "gpytoolbox", None)  # import now raises ImportError
     monkeypatch.setitem(sys.modules, "pyinstantmeshes", None)
-    with pytest.raises(PolypatError, match=r"polypat\[remesh\]"):
+    # both are core dependencies: a broken install is told to reinstall polypat
+    with pytest.raises(PolypatError, match=r"'gpytoolbox', which is not installed.*reinstall polypat"):
         basemesh.mesh_base(torus_ref, "tri", method="isotropic")
-    with pytest.raises(PolypatError, match=r"polypat\[remesh\]"):
+    with pytest.raises(PolypatError, match=r"'pyinstantmeshes', which is not installed.*reinstall polypat"):
         basemesh.mesh_base(torus_ref, "quad")
 
 
@@ -557,6 +558,7 @@ def test_a_mesh_base_that_leaves_the_surface_uncovered_says_so():
     assert r["uncovered_fraction"] > basemesh.UNCOVERED_WARN  # measured 0.25 (the aligned field: 0.07)
     (w,) = [w for w in r["warnings"] if "uncovered" in w]
     assert f"leaves {100 * r['uncovered_fraction']:.0f} % of the surface's area uncovered" in w
-    assert "method 'isotropic' follows the boundary itself" in w
+    assert "method='isotropic' follows the boundary itself" in w  # the API's spelling (the CLI: --method)
+    assert w.cli.endswith("--method isotropic follows the boundary itself")
     closed = basemesh.mesh_base(surfaces.get("torus").mesh(40), "hex", faces=100).metadata["base"]
     assert closed["uncovered_fraction"] == 0.0

@@ -512,14 +512,14 @@ def test_the_proportion_warning_names_a_remedy_that_applies():
     m488 = generate(lattice.planar("quad", 6, 6), "4.8.8")
     w = _proportion_warning(m488, shrink(m488, 4, 0.5))
     assert w.startswith("the tiles' proportions changed: quads to ") and "edge-proportion" not in w
-    assert "--align curvature" in w
+    assert "align='curvature'" in w and "--align curvature" in w.cli  # the API's words, and the CLI's
     assert _proportion_warning(m488, m488) is None
     m3464 = generate(lattice.planar("hex", 4, 4), "3.4.6.4")
     w = _proportion_warning(m3464, shrink(m3464, 3, 1.6))  # every vertex is in one triangle: grow them
-    assert "--weight edge-proportion=0.1" in w
+    assert "weights={'edge-proportion': 0.1}" in w and "--weight edge-proportion=0.1" in w.cli
     # a run already at 0.1 is told a higher one (it was told 0.1 again)
     w = _proportion_warning(m3464, shrink(m3464, 3, 1.6), 0.1)
-    assert "it was 0.1; --weight edge-proportion=1)" in w
+    assert "it was 0.1; --weight edge-proportion=1)" in w.cli
 
 
 def test_a_shrunk_or_irregular_result_is_warned_about():

@@ -317,7 +317,8 @@ def add_name_option(parser: argparse.ArgumentParser, what: str) -> None:
 
 def add_reference_options(parser: argparse.ArgumentParser, help: str, *, required: bool = False) -> None:
     """``--reference REF`` and ``--reference-name PRIM`` (which mesh of a multi-mesh REF file)."""
-    parser.add_argument("--reference", required=required, metavar="REF", help=help)
+    parser.add_argument("--reference", required=required, metavar="REF",
+                        help=f"{help}; a mesh file or a built-in surface name (e.g. roof)")
     parser.add_argument("--reference-name", metavar="PRIM",
                         help="which mesh of a multi-mesh REF file (USD prim path or name); needed when it "
                              "holds several")

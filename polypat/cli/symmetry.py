@@ -45,7 +45,8 @@ CONFIGURE_DESCRIPTION = """\
 Assign symmetry KIND(s) to the elements of PATTERN -- all of them, one element (--element,
 an index of the kind's element: vertex, edge or face) or the faces of one tile type -- the
 assignment propagated along the strips, and write the pattern with its configuration (USD:
-PolypatSymmetryAPI attributes) to OUT, for 'polypat optimize OUT --symmetry file'. Kinds:
+PolypatSymmetryAPI attributes) to OUT, for 'polypat optimize OUT --symmetry file'. OUT must
+be USD: OBJ, PLY, OFF and the like cannot hold the pairs and are refused. Kinds:
 'polypat symmetry suggest PATTERN' lists those that find pairs, 'polypat plugins --long' all."""
 
 CONFIGURE_EPILOG = """\

@@ -270,10 +270,9 @@ def load_reference(path, name: str | None = None, *, option: str = "name=", up_a
 
     surface = surface_named(path)
     if surface is not None:  # "roof": the built-in surface, meshed as 'polypat surface roof' does
-        if name is not None or up_axis is not None or options:
-            raise FormatError(f"{path!r} is a built-in surface (Z-up, metres, one mesh): "
-                              f"{option if name is not None else 'up_axis' if up_axis is not None else 'options'} "
-                              "applies to mesh files")
+        if name is not None or options:  # (Z-up already: up_axis, which turns files that carry none, is moot)
+            raise FormatError(f"{path!r} is a built-in surface (one mesh, in metres): "
+                              f"{option if name is not None else ', '.join(options)} applies to mesh files")
         return surface.mesh()
     if isinstance(path, str) and not Path(path).exists() and not Path(path).suffix and "/" not in path:
         from ..registry import get_registry
