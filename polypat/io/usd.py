@@ -22,10 +22,16 @@ root ``Xform`` (default ``/World``) and one ``UsdGeom.Mesh`` per
   (JSON). If it has ``"pattern"``, ``PolypatPatternAPI`` is applied
   (``pattern`` a name or a dict with ``name``/``base_kind``/``operator``/
   ``provenance``; top-level ``base_kind``, ``operator``, ``provenance`` keys
-  are used too). If it has ``"symmetry"`` (a dict with any of ``kinds``,
-  ``centers``, ``center_kinds``, ``pairs``, ``pair_centers``, ``strip_ids``),
+  are used too; the provenance goes to ``polypat:pattern:provenance`` only). If
+  it has ``"symmetry"`` (a dict with any of ``kinds``, ``centers``,
+  ``center_kinds``, ``pairs``, ``pair_centers``, ``strip_ids``),
   ``PolypatSymmetryAPI`` is applied and those arrays are written as its typed
-  attributes.
+  attributes. Every attribute an applied API declares is authored (``uniform``
+  but the centers; an empty ``stripIds``: no strip decomposition). The centers
+  are computed from ``metadata["symmetry"]["center_elements"]`` and the points
+  being written where those elements fit the mesh (else the given ``centers``
+  are written), in the prim's space like ``points``; they are read back in
+  world space.
 
 Reading
 -------
