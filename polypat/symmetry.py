@@ -42,7 +42,8 @@ A generator object (``descriptor.factory()``) provides
 Storage: ``mesh.metadata["symmetry"]`` holds the arrays the USD writer puts
 under ``PolypatSymmetryAPI`` (``kinds``, ``centers``, ``center_kinds``,
 ``pairs``, ``pair_centers``, ``strip_ids``) plus JSON extras
-(``center_elements``, ``euclidean``); ``face_data["polypat:symmetry"]`` names
+(``center_elements``, ``euclidean``, ``strips``: the strip generator's name,
+``anchor``); ``face_data["polypat:symmetry"]`` names
 the kind of each face center ("" for none).
 """
 
@@ -239,6 +240,9 @@ class SymmetryConfig:
         Euclidean instead of affine symmetry (``n_k* = a_k`` in Eq. 5, ``r_k = n_bar_k`` in Eq. 6).
     strip_ids : (F,) int64 or None
         Per-face strip id of the decomposition the configuration was propagated along.
+    strips : str or None
+        The strip generator that made that decomposition (``StripDecomposition.method``, e.g.
+        ``"canonical"``); None without one.
     anchor : dict or None
         Options of the ``tangential-anchor`` term that :meth:`energy_terms` adds (None: none),
         e.g. :data:`OPEN_ANCHOR`.
@@ -253,6 +257,7 @@ class SymmetryConfig:
     euclidean: bool = False
     strip_ids: np.ndarray | None = None
     anchor: dict | None = None
+    strips: str | None = None
 
     @property
     def n_centers(self) -> int:
@@ -264,7 +269,8 @@ class SymmetryConfig:
 
     def __repr__(self) -> str:  # the arrays are thousands of numbers: say what it is
         return (f"<SymmetryConfig {'+'.join(self.kinds) or 'empty'}: {self.n_centers} centers, {self.n_pairs} "
-                f"pairs{', euclidean' if self.euclidean else ''}{', anchored' if self.anchor else ''}>")
+                f"pairs{', euclidean' if self.euclidean else ''}{', anchored' if self.anchor else ''}"
+                f"{', along ' + self.strips + ' strips' if self.strips else ''}>")
 
     def center_points(self, mesh: PolyMesh) -> np.ndarray:
         """(K, 3) center positions on ``mesh``."""
@@ -291,6 +297,7 @@ class SymmetryConfig:
             euclidean=self.euclidean,
             strip_ids=self.strip_ids,
             anchor=self.anchor,
+            strips=self.strips,
         )
 
     def energy_terms(self, *, anchor: bool = True) -> list[tuple[str, dict]]:
@@ -323,6 +330,8 @@ class SymmetryConfig:
         }
         if self.strip_ids is not None:
             md["strip_ids"] = np.asarray(self.strip_ids, dtype=np.int64)
+            if self.strips:
+                md["strips"] = str(self.strips)
         if self.anchor is not None:
             md["anchor"] = dict(self.anchor)
         return md
@@ -438,7 +447,8 @@ def from_mesh(mesh: PolyMesh) -> SymmetryConfig | None:
     return SymmetryConfig(kinds=kinds, center_kind=ck, center_element=el,
                           center_index=ix, pairs=pairs, pair_center=pc, euclidean=bool(md.get("euclidean", False)),
                           strip_ids=sid,
-                          anchor=dict(md["anchor"]) if isinstance(md.get("anchor"), dict) else None)
+                          anchor=dict(md["anchor"]) if isinstance(md.get("anchor"), dict) else None,
+                          strips=str(md["strips"]) if sid is not None and md.get("strips") else None)
 
 
 def _check_center_elements(kinds: list, center_kind: np.ndarray, center_element: np.ndarray) -> None:
@@ -479,7 +489,8 @@ def combine(configs) -> SymmetryConfig:
                           center_index=cat("ci", 0), pairs=cat("p", (0, 2)), pair_center=cat("pc", 0),
                           euclidean=any(c.euclidean for c in configs),
                           strip_ids=next((c.strip_ids for c in configs if c.strip_ids is not None), None),
-                          anchor=next((c.anchor for c in configs if c.anchor is not None), None))
+                          anchor=next((c.anchor for c in configs if c.anchor is not None), None),
+                          strips=next((c.strips for c in configs if c.strip_ids is not None), None))
 
 
 def vertex_rings(mesh: PolyMesh, vertices) -> dict:
@@ -751,7 +762,8 @@ def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = N
     cfg = SymmetryConfig(kinds=[name], center_kind=np.zeros(len(used), np.int64),
                          center_element=np.full(len(used), el, np.int64), center_index=centers[used],
                          pairs=pairs, pair_center=new_id[local], euclidean=bool(euclidean),
-                         strip_ids=None if strips is None else strips.face_strip.copy(), anchor=anchor)
+                         strip_ids=None if strips is None else strips.face_strip.copy(), anchor=anchor,
+                         strips=None if strips is None else (strips.method or None))
     companion = gen.strip_companion
     if strips is not None and companion:
         # the decomposition decides the configuration (section 3.3): a strip through a face is a

@@ -115,6 +115,29 @@ def test_own_mesh_base_pattern_optimize_symmetry_and_rerun_from_the_output(chain
     assert how["iterations"] == 3 and how["boundary"] == "edge" and how["weights"]["planarity"] == 1.0
 
 
+def test_output_says_which_strips_the_symmetry_followed(chain, capsys, tmp_path):
+    """optimize --symmetry vertex --strips canonical: the output holds the kind, the pairs, the per-face
+    strip ids and the generator that made them, and re-runs from itself with --symmetry file."""
+    import polypat
+    from polypat import symmetry
+
+    out = tmp_path / "strips.usda"
+    code, _, err = run(["optimize", chain["pattern"], "--reference", chain["reference"], "--symmetry", "vertex",
+                        "--strips", "canonical", "--iterations", "1", "-q", "-o", out], capsys)
+    assert code == 0, err
+    mesh = polypat.load(out)
+    cfg = symmetry.from_mesh(mesh)
+    assert cfg.kinds == ["vertex"] and cfg.n_pairs > 0 and cfg.strips == "canonical"
+    assert cfg.strip_ids is not None and len(cfg.strip_ids) == mesh.n_faces and (cfg.strip_ids >= 0).any()
+    assert "along canonical strips" in repr(cfg)
+    code, _, err = run(["optimize", out, "--reference", chain["reference"], "--symmetry", "file",
+                        "--iterations", "1", "-q", "-o", tmp_path / "again.usda"], capsys)
+    assert code == 0, err
+    again = symmetry.from_mesh(polypat.load(tmp_path / "again.usda"))
+    assert again.strips == "canonical" and np.array_equal(again.strip_ids, cfg.strip_ids)
+    assert np.array_equal(again.pairs, cfg.pairs)
+
+
 @pytest.mark.parametrize("kind", ["quad", "tri"])
 def test_own_mesh_base_of_every_kind(own_mesh, tmp_path, capsys, kind):
     code, out, err = run(["base", own_mesh, "--kind", kind, "--faces", "60", "-o", tmp_path / "b.usda", "--json"],
