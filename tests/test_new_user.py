@@ -308,6 +308,43 @@ def test_centres_in_world_space_under_a_transformed_prim(chain, tmp_path, capsys
     _world_centres_match_faces(stage, meshes[0])
 
 
+def test_a_y_up_centimetre_stage_end_to_end(own_mesh, tmp_path, capsys):
+    """The user's mesh as a Y-up centimetre USD stage under a moved root: base, pattern, symmetry
+    configure and optimize --symmetry face keep the stage's unit and up axis, hold what the schema
+    declares, and their centres are where the faces are in world space."""
+    import trimesh
+    from pxr import Gf, Usd, UsdGeom, Vt
+
+    tm = trimesh.load(own_mesh, process=False)
+    V = tm.vertices * 100.0
+    V = np.c_[V[:, 0], V[:, 2], -V[:, 1]]  # Z-up metres -> Y-up centimetres
+    ref = tmp_path / "panel_cm.usda"
+    stage = Usd.Stage.CreateNew(str(ref))
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+    UsdGeom.SetStageMetersPerUnit(stage, 0.01)
+    root = UsdGeom.Xform.Define(stage, "/World")
+    stage.SetDefaultPrim(root.GetPrim())
+    root.AddTranslateOp().Set(Gf.Vec3d(500.0, 0.0, 300.0))
+    mesh = UsdGeom.Mesh.Define(stage, "/World/panel")
+    mesh.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(V.astype(np.float32)))
+    mesh.GetFaceVertexCountsAttr().Set([3] * len(tm.faces))
+    mesh.GetFaceVertexIndicesAttr().Set(tm.faces.ravel().tolist())
+    stage.Save()
+    paths = {k: tmp_path / f"{k}.usda" for k in ("base", "pattern", "configured", "optimized")}
+    for argv in (["base", ref, "--kind", "hex", "--faces", "40", "-o", paths["base"]],
+                 ["pattern", paths["base"], "-p", "3.4.6.4", "--reference", ref, "-o", paths["pattern"]],
+                 ["symmetry", "configure", paths["pattern"], "--kind", "face", "-o", paths["configured"]],
+                 ["optimize", paths["pattern"], "--reference", ref, "--symmetry", "face", "--iterations", "2",
+                  "-q", "-o", paths["optimized"]]):
+        code, _, err = run(argv, capsys)
+        assert code == 0, (argv[0], err)
+    for step, path in paths.items():
+        stage, meshes = _check_against_schema(path)
+        assert UsdGeom.GetStageUpAxis(stage) == "Y" and UsdGeom.GetStageMetersPerUnit(stage) == 0.01, step
+        if step in ("configured", "optimized"):
+            _world_centres_match_faces(stage, meshes[0])
+
+
 # ------------------------------------------------------------------ 5. inputs accepted alike
 def test_a_surface_name_is_a_reference_everywhere(tmp_path, capsys):
     import polypat
