@@ -1045,7 +1045,8 @@ def mesh_base(
     big = int(np.count_nonzero(out.face_counts > 8))
     if method == "isotropic" and big and mesh.boundary_edge_mask.any():
         warnings.append(f"{big} faces of degree > 8 along the open boundary (isotropic remeshing keeps "
-                        "every boundary vertex of the input); method 'field-aligned' avoids them")
+                        "every boundary vertex of the input); "
+                        + message("{} avoids them", Option("method='field-aligned'", "--method field-aligned")))
     if uncovered > UNCOVERED_WARN:
         other = tried_uncovered.get("not_aligned" if aligned else "aligned")
         better = ""

@@ -41,6 +41,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
 from ._args import brief
+from ._spelling import Option, message
 from .errors import ConfigError, InputError, PolypatError
 from .pipeline import PipelineConfig, load_config
 
@@ -398,7 +399,8 @@ def _scheduler_client(scheduler: str, jobs: int):
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError:
-        raise ConfigError("--scheduler needs Dask: pip install 'polypat[distributed]'") from None
+        raise ConfigError(message("{} needs Dask: pip install 'polypat[distributed]'",
+                                  Option("scheduler=", "--scheduler"))) from None
     if kind == "local":
         cluster = LocalCluster(n_workers=value, threads_per_worker=1, processes=True,
                                dashboard_address=None, host="127.0.0.1")

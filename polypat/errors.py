@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from contextlib import contextmanager
 
+from ._spelling import cli_text
+
 __all__ = [
     "PolypatError",
     "MeshError",
@@ -31,12 +33,21 @@ class PolypatError(Exception):
         What went wrong, in one line.
     path : str or os.PathLike, optional
         The file the problem is about; prefixed to the message.
+
+    ``str(exc)`` names options in the Python API's spelling; :attr:`cli` is the same message
+    with the command line's flags (``message`` a :class:`polypat._spelling.Message`).
     """
 
     def __init__(self, message: str, path=None):
         self.path = None if path is None else str(path)
         self.reason = message
         super().__init__(f"{self.path}: {message}" if self.path else message)
+
+    @property
+    def cli(self) -> str:
+        """The message as the command line prints it (options as its flags)."""
+        text = cli_text(self.reason)
+        return f"{self.path}: {text}" if self.path else text
 
 
 class MeshError(PolypatError):

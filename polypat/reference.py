@@ -40,6 +40,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from ._spelling import Option, message
 from .errors import MeshError
 
 __all__ = ["ReferenceSurface", "ClosestPoints"]
@@ -263,8 +264,9 @@ class ReferenceSurface:
             if float(np.median(self.closest(Q + o, exact=True).distances)) / float(scale) <= limit:
                 return (f" They fit turned 90 degrees about x: the {y_up} looks Y-up and the {z_up} Z-up "
                         "(USD stages and glTF say their up axis, OBJ, PLY, OFF, STL carry none and are read "
-                        f"as Z-up): give the {y_up} as a Y-up USD stage, or --up-axis y (input.up_axis) "
-                        "if the files without one are Y-up")
+                        f"as Z-up): give the {y_up} as a Y-up USD stage, or "
+                        + message("{} if the files without one are Y-up",
+                                  Option("up_axis='y' (polypat.load)", "--up-axis y (input.up_axis)")))
         return ""
 
     def size_ratio(self, points) -> float:

@@ -412,6 +412,43 @@ def test_warnings_name_the_apis_options_and_the_cli_prints_its_flags(chain, caps
     assert res.returncode == 0 and "--method isotropic" in res.stderr and "method='isotropic'" not in res.stderr
 
 
+def test_errors_name_the_apis_options_and_the_cli_prints_its_flags(tmp_path, capsys):
+    """An invalid mesh a safe repair fixes: polypat.load says repair=True, the command line its
+    'polypat convert ... --repair', in the one error line and in the --json error."""
+    import polypat
+
+    bad = tmp_path / "dup.obj"
+    bad.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 1 3 4\nf 1 3 4\n")
+    with pytest.raises(polypat.errors.MeshError) as info:
+        polypat.load(bad)
+    assert f"a safe repair fixes it: polypat.load({str(bad)!r}, repair=True)" in str(info.value)
+    assert "--repair" not in str(info.value)
+    assert polypat.load(bad, repair=True).n_faces == 2  # the hint works
+    code, _, err = run(["pattern", bad, "-p", "3.6.3.6", "-o", tmp_path / "p.usda"], capsys)
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert f"polypat convert {bad} FIXED --repair" in err and "repair=True" not in err
+    code, out, _ = run(["pattern", bad, "-p", "3.6.3.6", "-o", tmp_path / "p.usda", "--json"], capsys)
+    assert code == 2 and "--repair" in json.loads(out)["error"]
+
+
+def test_the_up_axis_hint_in_both_spellings(tmp_path, capsys):
+    """A Y-up result against a Y-up OBJ read as Z-up: metrics.compute's warning says up_axis='y', the
+    command line's --up-axis y."""
+    import polypat
+    from polypat import lattice
+
+    h = lambda x, y: 0.05 * (x * x - y * y)  # noqa: E731
+    pat = lattice.lift(lattice.planar("hex", 4, 4), h)
+    ref = lattice.lift(lattice.planar("tri", 40, 46, edge_length=0.5), h)
+    polypat.save(tmp_path / "ref.obj", ref.with_vertices(ref.vertices[:, [0, 2, 1]] * [1, 1, -1]))
+    polypat.save(tmp_path / "r.usda", pat, up_axis="Y")
+    m = polypat.metrics.compute(polypat.load(tmp_path / "r.usda"), reference=tmp_path / "ref.obj")
+    hint = next(w for w in m.warnings if "turned 90 degrees" in w)
+    assert "up_axis='y' (polypat.load)" in hint and "--up-axis" not in hint
+    code, _, err = run(["metrics", tmp_path / "r.usda", "--reference", tmp_path / "ref.obj"], capsys)
+    assert code == 0 and "--up-axis y (input.up_axis)" in err and "up_axis='y'" not in err, err
+
+
 def test_spelling_messages_keep_both_forms():
     import pickle
 

@@ -242,7 +242,7 @@ def _main(argv) -> int:
     except PolypatError as exc:
         if args.verbose:
             traceback.print_exc()
-        print(f"polypat: error: {exc}", file=sys.stderr)
+        print(f"polypat: error: {exc.cli}", file=sys.stderr)
         _json_error(args, exc, 2)
         return 2
     except KeyboardInterrupt as exc:
@@ -266,7 +266,7 @@ def _main(argv) -> int:
 def _json_error(args, exc: BaseException, code: int) -> None:
     """With ``--json``, scripts read stdout: the error goes there too."""
     if getattr(args, "json", False):
-        _print_json_error(str(exc) if isinstance(exc, PolypatError)
+        _print_json_error(exc.cli if isinstance(exc, PolypatError)
                           else f"internal error: {type(exc).__name__}: {exc}", code)
 
 

@@ -17,6 +17,7 @@ from typing import Sequence
 
 import numpy as np
 
+from .._spelling import Option, message
 from ..errors import FormatError, MeshError, PolypatError
 from ..mesh import PolyMesh
 from ._common import log
@@ -238,7 +239,9 @@ def load(path, name: str | None = None, *, validate: bool = True, repair: bool =
             hint = ""
             try:  # say so where the safe repair would fix it
                 if mesh.repaired().validate().ok:
-                    hint = f"; a safe repair fixes it: polypat convert {path} FIXED --repair"
+                    hint = message("; a safe repair fixes it: {}",
+                                   Option(f"polypat.load({str(path)!r}, repair=True)",
+                                          f"polypat convert {path} FIXED --repair"))
             except PolypatError:
                 pass
             raise MeshError("invalid mesh: " + report.summary() + hint, path=path)
@@ -468,8 +471,6 @@ def save(path, meshes: PolyMesh | Sequence[PolyMesh], *, format: str | None = No
         raise FormatError("the folder does not exist", path=path)
     if not fmt.metadata and any(isinstance(m.metadata.get("symmetry"), dict) and "pairs" in m.metadata["symmetry"]
                                 for m in items):
-        from .._spelling import Option, message
-
         log.warning("%s: %s cannot hold the symmetry configuration (vertex pairs, centres); not written: %s",
                     path, fmt.name.upper(), message("a USD output keeps it for {}", Option(
                         "polypat.symmetry.from_mesh(polypat.load(path))", "optimize --symmetry file")))
