@@ -138,6 +138,28 @@ def test_output_says_which_strips_the_symmetry_followed(chain, capsys, tmp_path)
     assert np.array_equal(again.pairs, cfg.pairs)
 
 
+def test_a_run_config_output_carries_its_symmetry(chain, tmp_path, capsys):
+    """polypat run with [symmetry]: the USD it writes holds the configuration (schema attributes,
+    centres at the faces) and optimizes again from itself with --symmetry file."""
+    import polypat
+    from polypat import symmetry
+
+    cfg = tmp_path / "run.toml"
+    cfg.write_text(f'[input]\nbase = "{chain["base"].as_posix()}"\nreference = "{chain["reference"].as_posix()}"\n'
+                   '[pattern]\nname = "3.4.6.4"\n[symmetry]\nkind = "face"\n[optimize]\niterations = 1\n'
+                   '[output]\nname = "r"\nusd = true\npng = false\n')
+    code, _, err = run(["run", cfg, "-o", tmp_path / "out", "-q"], capsys)
+    assert code == 0, err
+    out = tmp_path / "out" / "r.usda"
+    stage, meshes = _check_against_schema(out)
+    assert "PolypatSymmetryAPI" in meshes[0].GetAppliedSchemas()
+    _world_centres_match_faces(stage, meshes[0])
+    assert symmetry.from_mesh(polypat.load(out)).kinds == ["face"]
+    code, _, err = run(["optimize", out, "--reference", chain["reference"], "--symmetry", "file",
+                        "--iterations", "1", "-q", "-o", tmp_path / "again.usda"], capsys)
+    assert code == 0, err
+
+
 @pytest.mark.parametrize("kind", ["quad", "tri"])
 def test_own_mesh_base_of_every_kind(own_mesh, tmp_path, capsys, kind):
     code, out, err = run(["base", own_mesh, "--kind", kind, "--faces", "60", "-o", tmp_path / "b.usda", "--json"],
