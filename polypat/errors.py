@@ -34,6 +34,8 @@ class PolypatError(Exception):
     path : str or os.PathLike, optional
         The file the problem is about; prefixed to the message.
 
+    Notes
+    -----
     ``str(exc)`` names options in the Python API's spelling; :attr:`cli` is the same message
     with the command line's flags (``message`` a :class:`polypat._spelling.Message`).
     """

@@ -171,7 +171,7 @@ def test_own_mesh_base_of_every_kind(own_mesh, tmp_path, capsys, kind):
 def test_optimize_api_result_carries_the_configuration_with_current_centres(chain):
     import polypat
     from polypat import symmetry
-    from polypat.optimize import DEFAULT_TERMS
+    from polypat.optimization import DEFAULT_TERMS
 
     pattern = polypat.load(chain["pattern"])
     cfg = symmetry.configure(pattern, "face")
@@ -286,8 +286,6 @@ def _world_centres_match_faces(stage, prim):
 
 
 def test_usd_outputs_hold_what_the_schema_declares(chain):
-    from pxr import Usd
-
     applied = {}
     for step in ("base", "pattern", "configured", "optimized"):
         stage, meshes = _check_against_schema(chain[step])
