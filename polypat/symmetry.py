@@ -54,6 +54,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import provenance
+from ._centers import ELEMENTS, center_vertices, element_count
 from .errors import ConfigError
 from .mesh import PolyMesh
 
@@ -72,15 +73,6 @@ __all__ = [
     "pair_defects",
     "OPEN_ANCHOR",
 ]
-
-#: center element types
-ELEMENTS = ("vertex", "edge", "face")
-
-
-def element_count(mesh: PolyMesh, element: str) -> int:
-    """How many elements of type ``element`` (one of :data:`ELEMENTS`) ``mesh`` has."""
-    return {"vertex": mesh.n_vertices, "edge": mesh.n_edges, "face": mesh.n_faces}[element]
-
 
 class _Generator:
     """A registered symmetry generator whose results are checked against the contract of
@@ -174,49 +166,6 @@ def _generator_error(name: str, problem: str):
     from .registry import get_registry
 
     return PluginError(f"symmetry generator {name!r}{get_registry().describe_owner('symmetry', name)}: {problem}")
-
-
-def center_vertices(mesh: PolyMesh, element: np.ndarray, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices and weights whose combination is each center point.
-
-    Parameters
-    ----------
-    element : (K,) int
-        Element type per center (index into :data:`ELEMENTS`).
-    index : (K,) int
-        Element index per center.
-
-    Returns
-    -------
-    idx, w : (K, m) int64 and float64
-        ``c_k = sum_m w[k, m] * V[idx[k, m]]``; rows padded with weight 0.
-    """
-    element = np.asarray(element, dtype=np.int64)
-    index = np.asarray(index, dtype=np.int64)
-    K = len(index)
-    deg = np.ones(K, dtype=np.int64)
-    deg[element == 1] = 2
-    fsel = element == 2
-    deg[fsel] = mesh.face_counts[index[fsel]]
-    m = int(deg.max()) if K else 1
-    idx = np.zeros((K, m), dtype=np.int64)
-    w = np.zeros((K, m))
-    vs = element == 0
-    idx[vs, 0] = index[vs]
-    w[vs, 0] = 1.0
-    es = element == 1
-    if es.any():
-        idx[es, :2] = mesh.edges[index[es]]
-        w[es, :2] = 0.5
-    if fsel.any():
-        fi = index[fsel]
-        n = mesh.face_counts[fi]
-        cols = np.arange(m)[None, :]
-        valid = cols < n[:, None]
-        corner = mesh.face_offsets[fi][:, None] + np.minimum(cols, n[:, None] - 1)
-        idx[fsel] = mesh.face_indices[corner]
-        w[fsel] = np.where(valid, 1.0 / n[:, None], 0.0)
-    return idx, w
 
 
 @dataclass

@@ -20,11 +20,13 @@ PACKAGES = {"polypat": "polypat", "plugins": "polypat_plugins"}  # folder -> imp
 # Cycles still there, each a strongly connected component (sorted module names). They run
 # through modules being reworked elsewhere: io/ (the writers import polypat.__version__ from the
 # package, atomic.py knows USD's rewrite policy) and symmetry (polypat.symmetry.suggest imports
-# the analysis, which calls back into the generator registry). When one is cut, remove it here.
+# the analysis, which calls back into the generator registry). polypat.surfaces joined the first:
+# io.load_reference meshes a built-in surface name ("roof") with surfaces.get, which asks the
+# registry (that loads io's formats). When one is cut, remove it here.
 REMAINING = [
     ["polypat", "polypat._core_plugins", "polypat.io", "polypat.io.atomic", "polypat.io.formats",
      "polypat.io.obj", "polypat.io.off", "polypat.io.ply", "polypat.io.trimesh_formats",
-     "polypat.io.usd", "polypat.registry"],
+     "polypat.io.usd", "polypat.registry", "polypat.surfaces"],
     ["polypat.analysis.symmetry", "polypat.symmetry"],
 ]
 

@@ -57,11 +57,11 @@ def run(args) -> int:
 
     if args.method != "feasible" and not args.output and not args.png and not args.json:
         raise ConfigError("nothing to do: give -o OUT, --png P or --json")
-    if args.output:
-        check_keeps(args.output, "the strip ids (per-face attribute polypat:strip)", attributes=True)  # before the work
     check_outputs([("-o", args.output), ("--png", args.png)],
                   [("PATTERN", args.pattern), ("--reference", args.reference)], in_place={("-o", "PATTERN")},
                   name=args.name)
+    if args.output:
+        check_keeps(args.output, "the strip ids (per-face attribute polypat:strip)", attributes=True)  # before the work
     mesh = load_input(args.pattern, args)
     if args.method == "feasible":
         ok, reason = strips.feasible(mesh)

@@ -142,10 +142,10 @@ def run_configure(args) -> int:
     from ..io.atomic import check_outputs
     from . import load_input, print_json
 
-    check_keeps(args.output, "a symmetry configuration (its vertex pairs, centres and strips)", metadata=True,
-                for_=" for 'polypat optimize OUT --symmetry file'")
     check_outputs([("-o", args.output)], [("PATTERN", args.pattern), ("--reference", args.reference)],
                   in_place={("-o", "PATTERN")}, name=args.name)
+    check_keeps(args.output, "a symmetry configuration (its vertex pairs, centres and strips)", metadata=True,
+                for_=" for 'polypat optimize OUT --symmetry file'")
     mesh = load_input(args.pattern, args)
     dec = _strips(mesh, args.strips, args)
     cfgs = [symmetry.configure(mesh, k, strips=dec, element=args.element, tile_type=args.tile_type,

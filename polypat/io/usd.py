@@ -558,7 +558,9 @@ def _write_symmetry(prim, sym: dict, schema_ok: bool, mesh: PolyMesh, local) -> 
     if not known:
         return rest
     _apply(prim, "PolypatSymmetryAPI", schema_ok)
-    centers = _current_centers(mesh, sym)
+    from .._centers import center_points
+
+    centers = center_points(mesh, sym.get("center_elements"))  # None: they do not fit, the given ones are kept
     if centers is not None:
         known["centers"] = centers
     if known.get("centers") is not None:
@@ -586,26 +588,6 @@ def _write_symmetry(prim, sym: dict, schema_ok: bool, mesh: PolyMesh, local) -> 
         variability = Sdf.VariabilityVarying if key == "centers" else Sdf.VariabilityUniform
         prim.CreateAttribute(attr_name, T, custom=False, variability=variability).Set(vt)
     return rest
-
-
-def _current_centers(mesh: PolyMesh, sym: dict) -> np.ndarray | None:
-    """The symmetry centers at ``mesh``'s vertices, from ``sym["center_elements"]`` (``[element, index]``
-    pairs), or None where there are none or they do not fit the mesh (then the stored centers are kept)."""
-    elems = sym.get("center_elements")
-    if not isinstance(elems, (list, tuple)):
-        return None
-    from ..symmetry import ELEMENTS, center_vertices, element_count
-
-    try:
-        el = np.array([ELEMENTS.index(str(e)) for e, _ in elems], dtype=np.int64)
-        ix = np.array([int(i) for _, i in elems], dtype=np.int64)
-    except (ValueError, TypeError):
-        return None
-    sizes = np.array([element_count(mesh, name) for name in ELEMENTS])
-    if len(ix) and ((ix < 0).any() or (ix >= sizes[el]).any()):
-        return None
-    idx, w = center_vertices(mesh, el, ix)
-    return np.einsum("km,kmd->kd", w, mesh.vertices[idx]) if len(ix) else np.zeros((0, 3))
 
 
 # ------------------------------------------------------------------------ read
