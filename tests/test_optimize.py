@@ -531,7 +531,8 @@ def test_a_shrunk_or_irregular_result_is_warned_about():
     ref = lattice.lift(lattice.planar("quad", 70, 70, edge_length=0.2), f)
     free = optimize(m, ref, iterations=100)
     assert free.metrics.summary["planarity_max"] < 1e-3 and free.converged
-    assert any(w.startswith("the pattern shrank to") and "--boundary guided" in w for w in free.warnings)
+    assert any(w.startswith("the pattern shrank to") and "boundary='guided'" in w and "--boundary guided" in w.cli
+               for w in free.warnings)  # the API's words, and the CLI's
     assert any(w.startswith("the tiles lost their regularity") for w in free.warnings)
     guided = optimize(m, ref, iterations=100, boundary="guided")
     assert guided.mesh.face_areas.sum() > 0.9 * m.face_areas.sum()

@@ -61,7 +61,8 @@ def test_optimize_argument_errors_name_the_argument(kwargs, needle):
     ("torus", {"faces": "a"}, "faces must be an integer, got 'a'"),
     ("torus", {"faces": 0}, "faces must be >= 1, got 0"),
     ("torus", {"edge_length": "1"}, "edge_length must be a positive number, got '1'"),
-    (42, {}, "reference must be a ParametricSurface, a surface name or a PolyMesh, got int"),
+    (42, {}, "reference must be a ParametricSurface, a surface name, a mesh file's path, a PolyMesh or a "
+             "trimesh.Trimesh, got int"),
 ])
 def test_make_base_refuses_what_it_would_ignore_or_trip_over(reference, kwargs, needle):
     with pytest.raises(ConfigError) as err:

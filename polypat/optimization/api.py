@@ -11,6 +11,7 @@ import numpy as np
 
 from .. import _args
 from .._spelling import Option, message
+from .._spelling import message as spelled  # optimize() has a local 'message'
 from ..errors import OptimizationError, PluginError
 from ..mesh import PolyMesh
 from ..registry import blaming
@@ -366,7 +367,7 @@ def optimize(
                         f"from planarity: they were weakened to {fade:.3g}x their weights (their constraints "
                         "cannot all hold with planar faces on this pattern, e.g. on a base whose edges do not "
                         "follow the surface's principal or conjugate directions; "
-                        + message("{} keeps them)", Option("solver_options={'fade_regularizers': False}", "--no-fade")))
+                        + spelled("{} keeps them)", Option("solver_options={'fade_regularizers': False}", "--no-fade")))
     if ref is not None and size_warning:
         warnings.append(size_warning)
     if "planarity" not in names and np.any(mesh.face_counts > 3):
