@@ -87,6 +87,7 @@ __all__ = [
     "surface",
     "list_surfaces",
     "make_base",
+    "view",
 ]
 
 # Public functions that live in heavier modules are imported on first use (start-up cost:
@@ -101,6 +102,7 @@ _LAZY = {
     "surface": "polypat.surfaces:get",
     "list_surfaces": "polypat.surfaces:list_surfaces",
     "make_base": "polypat.basemesh:make_base",
+    "view": "polypat.viewer:view",
 }
 
 if TYPE_CHECKING:
@@ -112,6 +114,7 @@ if TYPE_CHECKING:
     from .pipeline import run as run
     from .surfaces import get as surface
     from .surfaces import list_surfaces as list_surfaces
+    from .viewer import view as view
 
 
 # Submodules named in the docs, importable on attribute access (``polypat.metrics.compute``).
