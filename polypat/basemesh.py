@@ -24,8 +24,8 @@ Triangle meshes (:func:`mesh_base`), e.g. a user's scan
     ``remesh_botsch``); ``hex``: the centroid dual of such a triangle mesh
     (hex-dominant: 5- and 7-gons at valence-5/7 vertices); or the
     field-aligned route (Instant Meshes via ``pyinstantmeshes``) for
-    ``quad`` and ``hex`` with far fewer singularities. Both are optional
-    dependencies: ``pip install 'polypat[remesh]'``.
+    ``quad`` and ``hex`` with far fewer singularities. Both packages are
+    dependencies of polypat (installed with it).
 
 Every result carries ``metadata['base']``: a :func:`base_report` with the
 edge-length coefficient of variation and the singularity count.
@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from . import _args, lattice
+from ._spelling import Option, message
 from .coverage import UNCOVERED_WARN, uncovered_fraction
 from .errors import ConfigError, MeshError, PolypatError
 from .mesh import PolyMesh
@@ -67,7 +68,8 @@ REGULAR = {"tri": (3, 6), "quad": (4, 4), "hex": (6, 3)}
 MAX_MESH_BASE_FACES = 2_000_000
 #: face area of a regular cell with unit edge
 _CELL_AREA = {"tri": _SQ3 / 4, "quad": 1.0, "hex": 1.5 * _SQ3}
-REMESH_EXTRA = "pip install 'polypat[remesh]'"
+#: what to do when a remeshing package is missing (both are core dependencies)
+REMESH_HINT = "it is a polypat dependency: reinstall polypat (pip install -e . or pip install polypat)"
 
 
 def _check_curvature_kind(curvature: bool, kind: str) -> None:
@@ -534,7 +536,7 @@ def _need(module: str, what: str):
     try:
         return importlib.import_module(module)
     except ImportError:
-        raise PolypatError(f"{what} needs the optional package {module!r}: {REMESH_EXTRA}") from None
+        raise PolypatError(f"{what} needs the package {module!r}, which is not installed; {REMESH_HINT}") from None
 
 
 @contextlib.contextmanager
@@ -1005,7 +1007,8 @@ def mesh_base(
     big = int(np.count_nonzero(out.face_counts > 8))
     if method == "isotropic" and big and mesh.boundary_edge_mask.any():
         warnings.append(f"{big} faces of degree > 8 along the open boundary (isotropic remeshing keeps "
-                        "every boundary vertex of the input); method 'field-aligned' avoids them")
+                        "every boundary vertex of the input); "
+                        + message("{} avoids them", Option("method='field-aligned'", "--method field-aligned")))
     if uncovered > UNCOVERED_WARN:
         other = tried_uncovered.get("not_aligned" if aligned else "aligned")
         better = ""
@@ -1013,9 +1016,10 @@ def mesh_base(
             n_other = (tried or {}).get("not_aligned" if aligned else "aligned")
             better = (f"; the {'not ' if aligned else ''}boundary-aligned field leaves {100 * other:.0f} %"
                       + (f" (with {n_other} singularities)" if n_other is not None else "")
-                      + f": --boundary-align {'no' if aligned else 'yes'}")
+                      + message(": {}", Option(f"boundary_aligned={not aligned}",
+                                               f"--boundary-align {'no' if aligned else 'yes'}")))
         if method != "isotropic":
-            better += "; method 'isotropic' follows the boundary itself"
+            better += message("; {} follows the boundary itself", Option("method='isotropic'", "--method isotropic"))
         warnings.append(_uncovered_warning(uncovered, better))
     if unfolded["flipped_faces"]:
         warnings.append(f"{unfolded['flipped_faces']} faces are folded over (flipped against the surface) and "
@@ -1031,9 +1035,10 @@ def mesh_base(
 
 
 def _uncovered_warning(uncovered: float, remedy: str = "") -> str:
-    """The warning of a mesh base that leaves ``uncovered`` of its surface bare (``remedy``: what to try)."""
+    """The warning of a mesh base that leaves ``uncovered`` of its surface bare (``remedy``: what to try,
+    a :class:`~polypat._spelling.Message` naming options)."""
     return (f"the base leaves {100 * uncovered:.0f} % of the surface's area uncovered (farther than half an edge "
-            f"from it: its lattice ends inside the boundary; patterns keep less){remedy}")
+            f"from it: its lattice ends inside the boundary; patterns keep less)") + remedy
 
 
 def _diagonal_mesh_base(mesh: PolyMesh, edge_length, faces, *, pure: bool, boundary_aligned) -> PolyMesh:
@@ -1080,9 +1085,10 @@ def make_base(reference, kind: str = "hex", **options) -> PolyMesh:
 
     Parameters
     ----------
-    reference : ParametricSurface, str or PolyMesh
+    reference : ParametricSurface, str, os.PathLike, PolyMesh or trimesh.Trimesh
         A surface (``polypat.surface(name, ...)``, or a registered surface name with default
-        parameters) gets a regular lattice; a mesh (``polypat.load_reference(path)``) is remeshed.
+        parameters) gets a regular lattice; a mesh (a PolyMesh, a :class:`trimesh.Trimesh`, or a
+        mesh file's path, read with :func:`polypat.load_reference`) is remeshed.
     kind : {'hex', 'quad', 'tri'}, default 'hex'
     **options
         Surfaces: ``edge_length``, ``faces``, ``align``, ``reparametrize``, ``angle``
@@ -1102,14 +1108,23 @@ def make_base(reference, kind: str = "hex", **options) -> PolyMesh:
     """
     from .surfaces import ParametricSurface
 
+    from .io import load_reference, surface_named
+
     options = dict(options)
+    if isinstance(reference, str) and surface_named(reference) is not None:
+        pass  # a surface name (a file of that name would be read instead)
+    elif isinstance(reference, (str, os.PathLike)):
+        reference = load_reference(reference)  # a mesh file, as generate and optimize read one
+    elif not isinstance(reference, (PolyMesh, ParametricSurface)) and hasattr(reference, "vertices") \
+            and hasattr(reference, "faces"):
+        reference = PolyMesh.from_trimesh(reference)  # a trimesh.Trimesh
     if isinstance(reference, PolyMesh):
         build, allowed, what = mesh_base, _MESH_OPTIONS, "a mesh"
     elif isinstance(reference, (str, ParametricSurface)):
         build, allowed, what = parametric_base, _PARAMETRIC_OPTIONS, "a parametric surface"
     else:
-        raise ConfigError("reference must be a ParametricSurface, a surface name or a PolyMesh, "
-                          f"got {type(reference).__name__}")
+        raise ConfigError("reference must be a ParametricSurface, a surface name, a mesh file's path, a "
+                          f"PolyMesh or a trimesh.Trimesh, got {type(reference).__name__}")
     unknown = sorted(set(options) - set(allowed))
     if unknown:
         raise ConfigError(f"make_base on {what} takes no option {', '.join(map(repr, unknown))}; "

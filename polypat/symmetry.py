@@ -45,7 +45,8 @@ A generator object (``descriptor.factory()``) provides
 Storage: ``mesh.metadata["symmetry"]`` holds the arrays the USD writer puts
 under ``PolypatSymmetryAPI`` (``kinds``, ``centers``, ``center_kinds``,
 ``pairs``, ``pair_centers``, ``strip_ids``) plus JSON extras
-(``center_elements``, ``euclidean``); ``face_data["polypat:symmetry"]`` names
+(``center_elements``, ``euclidean``, ``strips``: the strip generator's name,
+``anchor``); ``face_data["polypat:symmetry"]`` names
 the kind of each face center ("" for none).
 """
 
@@ -56,6 +57,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import provenance
+from ._centers import ELEMENTS, center_vertices, element_count
 from .errors import ConfigError
 from .mesh import PolyMesh, vertex_rings
 
@@ -74,15 +76,6 @@ __all__ = [
     "pair_defects",
     "OPEN_ANCHOR",
 ]
-
-#: center element types
-ELEMENTS = ("vertex", "edge", "face")
-
-
-def element_count(mesh: PolyMesh, element: str) -> int:
-    """How many elements of type ``element`` (one of :data:`ELEMENTS`) ``mesh`` has."""
-    return {"vertex": mesh.n_vertices, "edge": mesh.n_edges, "face": mesh.n_faces}[element]
-
 
 class _Generator:
     """A registered symmetry generator whose results are checked against the contract of
@@ -182,49 +175,6 @@ def _generator_error(name: str, problem: str):
     return PluginError(f"symmetry generator {name!r}{get_registry().describe_owner('symmetry', name)}: {problem}")
 
 
-def center_vertices(mesh: PolyMesh, element: np.ndarray, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices and weights whose combination is each center point.
-
-    Parameters
-    ----------
-    element : (K,) int
-        Element type per center (index into :data:`ELEMENTS`).
-    index : (K,) int
-        Element index per center.
-
-    Returns
-    -------
-    idx, w : (K, m) int64 and float64
-        ``c_k = sum_m w[k, m] * V[idx[k, m]]``; rows padded with weight 0.
-    """
-    element = np.asarray(element, dtype=np.int64)
-    index = np.asarray(index, dtype=np.int64)
-    K = len(index)
-    deg = np.ones(K, dtype=np.int64)
-    deg[element == 1] = 2
-    fsel = element == 2
-    deg[fsel] = mesh.face_counts[index[fsel]]
-    m = int(deg.max()) if K else 1
-    idx = np.zeros((K, m), dtype=np.int64)
-    w = np.zeros((K, m))
-    vs = element == 0
-    idx[vs, 0] = index[vs]
-    w[vs, 0] = 1.0
-    es = element == 1
-    if es.any():
-        idx[es, :2] = mesh.edges[index[es]]
-        w[es, :2] = 0.5
-    if fsel.any():
-        fi = index[fsel]
-        n = mesh.face_counts[fi]
-        cols = np.arange(m)[None, :]
-        valid = cols < n[:, None]
-        corner = mesh.face_offsets[fi][:, None] + np.minimum(cols, n[:, None] - 1)
-        idx[fsel] = mesh.face_indices[corner]
-        w[fsel] = np.where(valid, 1.0 / n[:, None], 0.0)
-    return idx, w
-
-
 @dataclass
 class SymmetryConfig:
     """Symmetry centers and their vertex pairs.
@@ -246,6 +196,9 @@ class SymmetryConfig:
         Euclidean instead of affine symmetry (``n_k* = a_k`` in Eq. 5, ``r_k = n_bar_k`` in Eq. 6).
     strip_ids : (F,) int64 or None
         Per-face strip id of the decomposition the configuration was propagated along.
+    strips : str or None
+        The strip generator that made that decomposition (``StripDecomposition.method``, e.g.
+        ``"canonical"``); None without one.
     anchor : dict or None
         Options of the ``tangential-anchor`` term that :meth:`energy_terms` adds (None: none),
         e.g. :data:`OPEN_ANCHOR`.
@@ -260,6 +213,7 @@ class SymmetryConfig:
     euclidean: bool = False
     strip_ids: np.ndarray | None = None
     anchor: dict | None = None
+    strips: str | None = None
 
     @property
     def n_centers(self) -> int:
@@ -271,7 +225,8 @@ class SymmetryConfig:
 
     def __repr__(self) -> str:  # the arrays are thousands of numbers: say what it is
         return (f"<SymmetryConfig {'+'.join(self.kinds) or 'empty'}: {self.n_centers} centers, {self.n_pairs} "
-                f"pairs{', euclidean' if self.euclidean else ''}{', anchored' if self.anchor else ''}>")
+                f"pairs{', euclidean' if self.euclidean else ''}{', anchored' if self.anchor else ''}"
+                f"{', along ' + self.strips + ' strips' if self.strips else ''}>")
 
     def center_points(self, mesh: PolyMesh) -> np.ndarray:
         """(K, 3) center positions on ``mesh``."""
@@ -298,6 +253,7 @@ class SymmetryConfig:
             euclidean=self.euclidean,
             strip_ids=self.strip_ids,
             anchor=self.anchor,
+            strips=self.strips,
         )
 
     def energy_terms(self, *, anchor: bool = True) -> list[tuple[str, dict]]:
@@ -330,6 +286,8 @@ class SymmetryConfig:
         }
         if self.strip_ids is not None:
             md["strip_ids"] = np.asarray(self.strip_ids, dtype=np.int64)
+            if self.strips:
+                md["strips"] = str(self.strips)
         if self.anchor is not None:
             md["anchor"] = dict(self.anchor)
         return md
@@ -445,7 +403,8 @@ def from_mesh(mesh: PolyMesh) -> SymmetryConfig | None:
     return SymmetryConfig(kinds=kinds, center_kind=ck, center_element=el,
                           center_index=ix, pairs=pairs, pair_center=pc, euclidean=bool(md.get("euclidean", False)),
                           strip_ids=sid,
-                          anchor=dict(md["anchor"]) if isinstance(md.get("anchor"), dict) else None)
+                          anchor=dict(md["anchor"]) if isinstance(md.get("anchor"), dict) else None,
+                          strips=str(md["strips"]) if sid is not None and md.get("strips") else None)
 
 
 def _check_center_elements(kinds: list, center_kind: np.ndarray, center_element: np.ndarray) -> None:
@@ -486,7 +445,8 @@ def combine(configs) -> SymmetryConfig:
                           center_index=cat("ci", 0), pairs=cat("p", (0, 2)), pair_center=cat("pc", 0),
                           euclidean=any(c.euclidean for c in configs),
                           strip_ids=next((c.strip_ids for c in configs if c.strip_ids is not None), None),
-                          anchor=next((c.anchor for c in configs if c.anchor is not None), None))
+                          anchor=next((c.anchor for c in configs if c.anchor is not None), None),
+                          strips=next((c.strips for c in configs if c.strip_ids is not None), None))
 
 
 def pair_defects(mesh: PolyMesh, config: SymmetryConfig, reference=None, *, normalize: bool = True) -> np.ndarray:
@@ -733,7 +693,8 @@ def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = N
     cfg = SymmetryConfig(kinds=[name], center_kind=np.zeros(len(used), np.int64),
                          center_element=np.full(len(used), el, np.int64), center_index=centers[used],
                          pairs=pairs, pair_center=new_id[local], euclidean=bool(euclidean),
-                         strip_ids=None if strips is None else strips.face_strip.copy(), anchor=anchor)
+                         strip_ids=None if strips is None else strips.face_strip.copy(), anchor=anchor,
+                         strips=None if strips is None else (strips.method or None))
     companion = gen.strip_companion
     if strips is not None and companion:
         # the decomposition decides the configuration (section 3.3): a strip through a face is a

@@ -45,6 +45,7 @@ COMMANDS = [
     "run",
     "batch",
     "sample",
+    "cache",
 ]
 
 EPILOG = """\
@@ -201,7 +202,9 @@ class _LowerLevelFormatter(logging.Formatter):
     """``polypat: warning: ...`` for logged warnings too, as the commands print their own."""
 
     def format(self, record: logging.LogRecord) -> str:
-        record = logging.makeLogRecord(record.__dict__)
+        from .._spelling import cli_record
+
+        record = cli_record(record)  # options named as flags (the API's record names keywords)
         record.levelname = record.levelname.lower()
         return super().format(record)
 
@@ -249,7 +252,7 @@ def _main(argv) -> int:
     except PolypatError as exc:
         if args.verbose:
             traceback.print_exc()
-        print(f"polypat: error: {exc}", file=sys.stderr)
+        print(f"polypat: error: {exc.cli}", file=sys.stderr)
         _json_error(args, exc, 2)
         return 2
     except KeyboardInterrupt as exc:
@@ -292,7 +295,7 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 def _json_error(args, exc: BaseException, code: int) -> None:
     """With ``--json``, scripts read stdout: the error goes there too."""
     if getattr(args, "json", False):
-        _print_json_error(str(exc) if isinstance(exc, PolypatError)
+        _print_json_error(exc.cli if isinstance(exc, PolypatError)
                           else f"internal error: {type(exc).__name__}: {exc}", code)
 
 
@@ -343,7 +346,8 @@ def add_name_option(parser: argparse.ArgumentParser, what: str) -> None:
 
 def add_reference_options(parser: argparse.ArgumentParser, help: str, *, required: bool = False) -> None:
     """``--reference REF`` and ``--reference-name PRIM`` (which mesh of a multi-mesh REF file)."""
-    parser.add_argument("--reference", required=required, metavar="REF", help=help)
+    parser.add_argument("--reference", required=required, metavar="REF",
+                        help=f"{help}; a mesh file or a built-in surface name (e.g. roof)")
     parser.add_argument("--reference-name", metavar="PRIM",
                         help="which mesh of a multi-mesh REF file (USD prim path or name); needed when it "
                              "holds several")

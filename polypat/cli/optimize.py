@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from .._spelling import cli_text
 from ..errors import ConfigError, naming
 
 HELP = "make the faces of a pattern planar, close to the reference surface and regular"
@@ -278,6 +279,7 @@ def run(args) -> int:
     if "usd" in out_fmt.name.lower():
         out.face_data["displayColor"] = heat_map(res.metrics.planarity)
     report = res.to_dict()
+    report["warnings"] = [cli_text(w) for w in res.warnings]  # the flags, as printed
     report["input"] = {"pattern": str(args.pattern), "reference": str(args.reference)}
     report["output"] = str(args.output)
     if args.report:  # OUT and the report are one set, written under OUT's manifest
@@ -292,7 +294,7 @@ def run(args) -> int:
     for w in res.warnings:
         if not args.json and res.message in w:
             continue  # "not converged: MESSAGE": the message itself is the result line on stdout
-        print(f"polypat: warning: {w}", file=sys.stderr)
+        print(f"polypat: warning: {cli_text(w)}", file=sys.stderr)
     if args.json:
         from . import print_json
 
