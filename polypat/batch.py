@@ -55,6 +55,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
 from ._args import brief
+from ._spelling import Option, message
 from .errors import ConfigError, InputError, PolypatError
 from .pipeline import PipelineConfig, load_config
 
@@ -541,7 +542,8 @@ def _scheduler_client(scheduler: str, jobs: int):
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError:
-        raise ConfigError("--scheduler needs Dask: pip install 'polypat[distributed]'") from None
+        raise ConfigError(message("{} needs Dask: pip install 'polypat[distributed]'",
+                                  Option("scheduler=", "--scheduler"))) from None
     if kind == "local":
         cluster = LocalCluster(n_workers=value, threads_per_worker=1, processes=True,
                                dashboard_address=None, host="127.0.0.1")
@@ -824,7 +826,8 @@ def _write_summary(res: BatchResult, jobs: list[Job]) -> dict[str, Path]:
     from .io.atomic import atomic_write_text
 
     out = res.out_dir
-    param_keys = [k for k in SWEEP_KEYS if any(k in r.params for r in res.results)]
+    # the "pattern" column already holds a swept pattern: no second "param:pattern" column
+    param_keys = [k for k in SWEEP_KEYS if k != "pattern" and any(k in r.params for r in res.results)]
     by_id = {j.id: j for j in jobs}
     rows = []
     for r in res.results:

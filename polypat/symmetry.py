@@ -33,7 +33,10 @@ A generator object (``descriptor.factory()``) provides
     with ``element`` or ``tile_type`` the assignment is *propagated* over the
     mesh (see :func:`propagate`);
 ``pairs(mesh, centers, *, ring=True) -> (pairs (P, 2), local_center (P,))``
-    the symmetric vertex pairs of each center over its neighbourhood (generators
+    the symmetric vertex pairs of each center over its neighbourhood (optional
+    ``default_ring``: what :func:`configure` passes when not told, default True;
+    ``default_euclidean`` (default False) and ``default_anchor`` (tangential-anchor options
+    for open patterns, default None) likewise; generators
     with ``uses_strips = True`` get ``strips=`` too; ``strip_companion`` names a
     kind whose pairs :func:`configure` adds when strips are given);
 ``energy`` (str)
@@ -42,7 +45,8 @@ A generator object (``descriptor.factory()``) provides
 Storage: ``mesh.metadata["symmetry"]`` holds the arrays the USD writer puts
 under ``PolypatSymmetryAPI`` (``kinds``, ``centers``, ``center_kinds``,
 ``pairs``, ``pair_centers``, ``strip_ids``) plus JSON extras
-(``center_elements``, ``euclidean``); ``face_data["polypat:symmetry"]`` names
+(``center_elements``, ``euclidean``, ``strips``: the strip generator's name,
+``anchor``); ``face_data["polypat:symmetry"]`` names
 the kind of each face center ("" for none).
 """
 
@@ -53,8 +57,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import provenance
+from ._centers import ELEMENTS, center_vertices, element_count
 from .errors import ConfigError
-from .mesh import PolyMesh
+from .mesh import PolyMesh, vertex_rings
 
 __all__ = [
     "ELEMENTS",
@@ -72,15 +77,6 @@ __all__ = [
     "OPEN_ANCHOR",
 ]
 
-#: center element types
-ELEMENTS = ("vertex", "edge", "face")
-
-
-def element_count(mesh: PolyMesh, element: str) -> int:
-    """How many elements of type ``element`` (one of :data:`ELEMENTS`) ``mesh`` has."""
-    return {"vertex": mesh.n_vertices, "edge": mesh.n_edges, "face": mesh.n_faces}[element]
-
-
 class _Generator:
     """A registered symmetry generator whose results are checked against the contract of
     :func:`polypat.hookspecs.polypat_register_symmetries` (see :func:`generator`)."""
@@ -90,6 +86,10 @@ class _Generator:
         self.element, self.energy = gen.element, gen.energy
         self.uses_strips = bool(getattr(gen, "uses_strips", False))
         self.strip_companion = getattr(gen, "strip_companion", None)
+        self.default_ring = bool(getattr(gen, "default_ring", True))
+        self.default_euclidean = bool(getattr(gen, "default_euclidean", False))
+        anchor = getattr(gen, "default_anchor", None)
+        self.default_anchor = dict(anchor) if isinstance(anchor, dict) else None
 
     def _fail(self, problem: str):
         return _generator_error(self.name, problem)
@@ -175,49 +175,6 @@ def _generator_error(name: str, problem: str):
     return PluginError(f"symmetry generator {name!r}{get_registry().describe_owner('symmetry', name)}: {problem}")
 
 
-def center_vertices(mesh: PolyMesh, element: np.ndarray, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices and weights whose combination is each center point.
-
-    Parameters
-    ----------
-    element : (K,) int
-        Element type per center (index into :data:`ELEMENTS`).
-    index : (K,) int
-        Element index per center.
-
-    Returns
-    -------
-    idx, w : (K, m) int64 and float64
-        ``c_k = sum_m w[k, m] * V[idx[k, m]]``; rows padded with weight 0.
-    """
-    element = np.asarray(element, dtype=np.int64)
-    index = np.asarray(index, dtype=np.int64)
-    K = len(index)
-    deg = np.ones(K, dtype=np.int64)
-    deg[element == 1] = 2
-    fsel = element == 2
-    deg[fsel] = mesh.face_counts[index[fsel]]
-    m = int(deg.max()) if K else 1
-    idx = np.zeros((K, m), dtype=np.int64)
-    w = np.zeros((K, m))
-    vs = element == 0
-    idx[vs, 0] = index[vs]
-    w[vs, 0] = 1.0
-    es = element == 1
-    if es.any():
-        idx[es, :2] = mesh.edges[index[es]]
-        w[es, :2] = 0.5
-    if fsel.any():
-        fi = index[fsel]
-        n = mesh.face_counts[fi]
-        cols = np.arange(m)[None, :]
-        valid = cols < n[:, None]
-        corner = mesh.face_offsets[fi][:, None] + np.minimum(cols, n[:, None] - 1)
-        idx[fsel] = mesh.face_indices[corner]
-        w[fsel] = np.where(valid, 1.0 / n[:, None], 0.0)
-    return idx, w
-
-
 @dataclass
 class SymmetryConfig:
     """Symmetry centers and their vertex pairs.
@@ -239,6 +196,9 @@ class SymmetryConfig:
         Euclidean instead of affine symmetry (``n_k* = a_k`` in Eq. 5, ``r_k = n_bar_k`` in Eq. 6).
     strip_ids : (F,) int64 or None
         Per-face strip id of the decomposition the configuration was propagated along.
+    strips : str or None
+        The strip generator that made that decomposition (``StripDecomposition.method``, e.g.
+        ``"canonical"``); None without one.
     anchor : dict or None
         Options of the ``tangential-anchor`` term that :meth:`energy_terms` adds (None: none),
         e.g. :data:`OPEN_ANCHOR`.
@@ -253,6 +213,7 @@ class SymmetryConfig:
     euclidean: bool = False
     strip_ids: np.ndarray | None = None
     anchor: dict | None = None
+    strips: str | None = None
 
     @property
     def n_centers(self) -> int:
@@ -264,7 +225,8 @@ class SymmetryConfig:
 
     def __repr__(self) -> str:  # the arrays are thousands of numbers: say what it is
         return (f"<SymmetryConfig {'+'.join(self.kinds) or 'empty'}: {self.n_centers} centers, {self.n_pairs} "
-                f"pairs{', euclidean' if self.euclidean else ''}{', anchored' if self.anchor else ''}>")
+                f"pairs{', euclidean' if self.euclidean else ''}{', anchored' if self.anchor else ''}"
+                f"{', along ' + self.strips + ' strips' if self.strips else ''}>")
 
     def center_points(self, mesh: PolyMesh) -> np.ndarray:
         """(K, 3) center positions on ``mesh``."""
@@ -291,6 +253,7 @@ class SymmetryConfig:
             euclidean=self.euclidean,
             strip_ids=self.strip_ids,
             anchor=self.anchor,
+            strips=self.strips,
         )
 
     def energy_terms(self, *, anchor: bool = True) -> list[tuple[str, dict]]:
@@ -323,6 +286,8 @@ class SymmetryConfig:
         }
         if self.strip_ids is not None:
             md["strip_ids"] = np.asarray(self.strip_ids, dtype=np.int64)
+            if self.strips:
+                md["strips"] = str(self.strips)
         if self.anchor is not None:
             md["anchor"] = dict(self.anchor)
         return md
@@ -438,7 +403,8 @@ def from_mesh(mesh: PolyMesh) -> SymmetryConfig | None:
     return SymmetryConfig(kinds=kinds, center_kind=ck, center_element=el,
                           center_index=ix, pairs=pairs, pair_center=pc, euclidean=bool(md.get("euclidean", False)),
                           strip_ids=sid,
-                          anchor=dict(md["anchor"]) if isinstance(md.get("anchor"), dict) else None)
+                          anchor=dict(md["anchor"]) if isinstance(md.get("anchor"), dict) else None,
+                          strips=str(md["strips"]) if sid is not None and md.get("strips") else None)
 
 
 def _check_center_elements(kinds: list, center_kind: np.ndarray, center_element: np.ndarray) -> None:
@@ -479,39 +445,8 @@ def combine(configs) -> SymmetryConfig:
                           center_index=cat("ci", 0), pairs=cat("p", (0, 2)), pair_center=cat("pc", 0),
                           euclidean=any(c.euclidean for c in configs),
                           strip_ids=next((c.strip_ids for c in configs if c.strip_ids is not None), None),
-                          anchor=next((c.anchor for c in configs if c.anchor is not None), None))
-
-
-def vertex_rings(mesh: PolyMesh, vertices) -> dict:
-    """Counter-clockwise corner rings of interior vertices.
-
-    Returns a dict degree -> (vertex ids (m,), corners (m, degree)) where
-    ``corners[:, j]`` is the j-th corner at the vertex in rotational order.
-    Boundary vertices and non-manifold rings are left out.
-    """
-    vertices = np.asarray(vertices, dtype=np.int64)
-    interior = ~mesh.boundary_vertex_mask[vertices]
-    vertices = vertices[interior]
-    # one corner per vertex
-    first = np.full(mesh.n_vertices, -1, dtype=np.int64)
-    first[mesh.face_indices[::-1]] = np.arange(mesh.n_corners - 1, -1, -1)
-    rot = mesh.twin[mesh.prev_corner]          # next corner around the same vertex
-    out = {}
-    val = mesh.vertex_face_count[vertices]
-    for d in np.unique(val):
-        vs = vertices[val == d]
-        ring = np.empty((len(vs), int(d)), dtype=np.int64)
-        ring[:, 0] = first[vs]
-        good = ring[:, 0] >= 0
-        for j in range(1, int(d)):
-            prev = np.where(good, ring[:, j - 1], 0)
-            nxt = rot[prev]
-            good &= nxt >= 0
-            ring[:, j] = np.where(good, nxt, 0)
-        closes = good & (rot[np.where(good, ring[:, -1], 0)] == ring[:, 0])
-        if closes.any():
-            out[int(d)] = (vs[closes], ring[closes])
-    return out
+                          anchor=next((c.anchor for c in configs if c.anchor is not None), None),
+                          strips=next((c.strips for c in configs if c.strip_ids is not None), None))
 
 
 def pair_defects(mesh: PolyMesh, config: SymmetryConfig, reference=None, *, normalize: bool = True) -> np.ndarray:
@@ -698,8 +633,8 @@ def _as_strips(mesh: PolyMesh, strips):
 
 
 def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = None,
-              tile_type: str | None = None, ring: bool = True, euclidean: bool = False,
-              anchor: dict | None = None) -> SymmetryConfig:
+              tile_type: str | None = None, ring: bool | None = None, euclidean: bool | None = None,
+              anchor: dict | bool | None = None) -> SymmetryConfig:
     """Build the symmetry configuration of one kind.
 
     Parameters
@@ -716,34 +651,41 @@ def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = N
     element, tile_type : optional
         Assign to one element / a tile type and propagate (see :func:`propagate`);
         default: every element the kind applies to.
-    ring : bool
+    ring : bool, optional
         Include the ring of vertices around each center (Figs. 13c, 16), not only
-        the center face's own vertices.
-    euclidean : bool
-        Euclidean instead of affine symmetry.
-    anchor : dict, optional
+        the center's own vertices. Default: the kind's ``default_ring`` (``face``: off, the
+        others on; see docs/guide/symmetry.md for the measurements behind it).
+    euclidean : bool, optional
+        Euclidean instead of affine symmetry. Default: the kind's ``default_euclidean``
+        (``vertex``: on, the others off).
+    anchor : dict or bool, optional
         Options of a ``tangential-anchor`` term that :meth:`SymmetryConfig.energy_terms` adds and the
-        stored configuration keeps (e.g. :data:`OPEN_ANCHOR` for open patterns); default none.
+        stored configuration keeps (e.g. :data:`OPEN_ANCHOR` for open patterns); ``True`` is
+        :data:`OPEN_ANCHOR`, ``False`` none. Default: the kind's ``default_anchor`` on a pattern with
+        a boundary (``vertex``: :data:`OPEN_ANCHOR`), else none.
     """
     from .registry import get_registry
 
-    if anchor is not None and not isinstance(anchor, dict):
-        raise ConfigError(f"anchor must be None or a dict of tangential-anchor options, got {anchor!r}")
-    for key, flag in (("ring", ring), ("euclidean", euclidean)):
+    if anchor is not None and not isinstance(anchor, (dict, bool, np.bool_)):
+        raise ConfigError(f"anchor must be None, true, false or a dict of tangential-anchor options, got {anchor!r}")
+    for key, flag in (("ring", False if ring is None else ring), ("euclidean", False if euclidean is None else euclidean)):
         if not isinstance(flag, (bool, np.bool_)):
             raise ConfigError(f"{key} must be true or false, got {flag!r}")
     if element is not None and (isinstance(element, (bool, np.bool_)) or not isinstance(element, (int, np.integer))):
         raise ConfigError(f"element must be an element index (a whole number), got {element!r}")
     if tile_type is not None and not isinstance(tile_type, str):
         raise ConfigError(f"tile_type must be a tile type name, got {tile_type!r}")
-    anchor = None if anchor is None else dict(anchor)
     if not isinstance(mesh, PolyMesh):
         raise ConfigError(f"mesh must be a PolyMesh pattern (polypat.load(path) reads one), got {type(mesh).__name__}")
     strips = _as_strips(mesh, strips)
     gen = generator(kind)
     name = gen.name
+    euclidean = gen.default_euclidean if euclidean is None else bool(euclidean)
+    if anchor is None:
+        anchor = gen.default_anchor if gen.default_anchor and mesh.boundary_edge_mask.any() else None
+    anchor = dict(OPEN_ANCHOR) if anchor is True else (dict(anchor) if anchor else None)
     centers = gen.centers(mesh, strips=strips, element=element, tile_type=tile_type)
-    pairs, local = gen.pairs(mesh, centers, ring=ring, strips=strips)
+    pairs, local = gen.pairs(mesh, centers, ring=gen.default_ring if ring is None else bool(ring), strips=strips)
     used = np.unique(local)
     new_id = np.full(len(centers), -1, dtype=np.int64)
     new_id[used] = np.arange(len(used))
@@ -751,7 +693,8 @@ def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = N
     cfg = SymmetryConfig(kinds=[name], center_kind=np.zeros(len(used), np.int64),
                          center_element=np.full(len(used), el, np.int64), center_index=centers[used],
                          pairs=pairs, pair_center=new_id[local], euclidean=bool(euclidean),
-                         strip_ids=None if strips is None else strips.face_strip.copy(), anchor=anchor)
+                         strip_ids=None if strips is None else strips.face_strip.copy(), anchor=anchor,
+                         strips=None if strips is None else (strips.method or None))
     companion = gen.strip_companion
     if strips is not None and companion:
         # the decomposition decides the configuration (section 3.3): a strip through a face is a

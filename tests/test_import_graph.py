@@ -20,14 +20,16 @@ PACKAGES = {"polypat": "polypat", "plugins": "polypat_plugins"}  # folder -> imp
 # Cycles still there, each a strongly connected component (sorted module names). They run
 # through modules being reworked elsewhere: io/ (the writers import polypat.__version__ from the
 # package, atomic.py knows USD's rewrite policy) and symmetry (polypat.symmetry.suggest imports
-# the analysis, which calls back into the generator registry). When one is cut, remove it here.
+# the analysis, which calls back into the generator registry). polypat.surfaces joined the first:
+# io.load_reference meshes a built-in surface name ("roof") with surfaces.get, which asks the
+# registry (that loads io's formats). When one is cut, remove it here.
 REMAINING = [
     # the panel formats (io._panels, io.gltf, io.rhino) colour and measure panels with render, metrics and
     # the panel IDs, which read reference surfaces through io: they joined the io cycle
     ["polypat", "polypat._core_plugins", "polypat.io", "polypat.io._panels", "polypat.io.atomic",
      "polypat.io.formats", "polypat.io.gltf", "polypat.io.obj", "polypat.io.off", "polypat.io.ply",
      "polypat.io.rhino", "polypat.io.trimesh_formats", "polypat.io.usd", "polypat.metrics", "polypat.panels",
-     "polypat.registry", "polypat.render"],
+     "polypat.registry", "polypat.render", "polypat.surfaces"],
     ["polypat.analysis.symmetry", "polypat.symmetry"],
 ]
 

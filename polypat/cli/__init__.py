@@ -47,6 +47,7 @@ COMMANDS = [
     "run",
     "batch",
     "sample",
+    "cache",
 ]
 
 EPILOG = """\
@@ -203,7 +204,9 @@ class _LowerLevelFormatter(logging.Formatter):
     """``polypat: warning: ...`` for logged warnings too, as the commands print their own."""
 
     def format(self, record: logging.LogRecord) -> str:
-        record = logging.makeLogRecord(record.__dict__)
+        from .._spelling import cli_record
+
+        record = cli_record(record)  # options named as flags (the API's record names keywords)
         record.levelname = record.levelname.lower()
         return super().format(record)
 
@@ -251,7 +254,7 @@ def _main(argv) -> int:
     except PolypatError as exc:
         if args.verbose:
             traceback.print_exc()
-        print(f"polypat: error: {exc}", file=sys.stderr)
+        print(f"polypat: error: {exc.cli}", file=sys.stderr)
         _json_error(args, exc, 2)
         return 2
     except KeyboardInterrupt as exc:
@@ -294,7 +297,7 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 def _json_error(args, exc: BaseException, code: int) -> None:
     """With ``--json``, scripts read stdout: the error goes there too."""
     if getattr(args, "json", False):
-        _print_json_error(str(exc) if isinstance(exc, PolypatError)
+        _print_json_error(exc.cli if isinstance(exc, PolypatError)
                           else f"internal error: {type(exc).__name__}: {exc}", code)
 
 
@@ -345,7 +348,8 @@ def add_name_option(parser: argparse.ArgumentParser, what: str) -> None:
 
 def add_reference_options(parser: argparse.ArgumentParser, help: str, *, required: bool = False) -> None:
     """``--reference REF`` and ``--reference-name PRIM`` (which mesh of a multi-mesh REF file)."""
-    parser.add_argument("--reference", required=required, metavar="REF", help=help)
+    parser.add_argument("--reference", required=required, metavar="REF",
+                        help=f"{help}; a mesh file or a built-in surface name (e.g. roof)")
     parser.add_argument("--reference-name", metavar="PRIM",
                         help="which mesh of a multi-mesh REF file (USD prim path or name); needed when it "
                              "holds several")

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import sys
+
+from .._spelling import cli_text
 from pathlib import Path
 
 from . import add_json_flag, add_name_option, add_units_option, load_input, print_json
@@ -25,7 +27,7 @@ few singularities; --kind quad --align curvature also tries Instant Meshes'
 extrinsic field, which follows the principal curvature directions where they
 are distinct, and keeps the version closest to them (within 2 degrees of it,
 the one with fewer singularities; the report gives each version's median
-angle and singularities). These need the optional extra: pip install 'polypat[remesh]'.
+angle and singularities).
 
 The report (stdout, or --json) gives the edge-length coefficient of variation
 and the singularity count.
@@ -177,5 +179,5 @@ def run(args) -> int:
     else:
         print(f"wrote {path}: {summary_line(report)}")
     for w in report.get("warnings", []):
-        print(f"polypat: warning: {w}", file=sys.stderr)
+        print(f"polypat: warning: {cli_text(w)}", file=sys.stderr)
     return 0

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .._spelling import cli_text
+
 HELP = "run many pipeline configs or a [sweep] grid (resumable; processes or Dask)"
 
 DESCRIPTION = """\

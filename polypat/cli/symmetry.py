@@ -45,7 +45,8 @@ CONFIGURE_DESCRIPTION = """\
 Assign symmetry KIND(s) to the elements of PATTERN -- all of them, one element (--element,
 an index of the kind's element: vertex, edge or face) or the faces of one tile type -- the
 assignment propagated along the strips, and write the pattern with its configuration (USD:
-PolypatSymmetryAPI attributes) to OUT, for 'polypat optimize OUT --symmetry file'. Kinds:
+PolypatSymmetryAPI attributes) to OUT, for 'polypat optimize OUT --symmetry file'. OUT must
+be USD: OBJ, PLY, OFF and the like cannot hold the pairs and are refused. Kinds:
 'polypat symmetry suggest PATTERN' lists those that find pairs, 'polypat plugins --long' all."""
 
 CONFIGURE_EPILOG = """\
@@ -137,17 +138,19 @@ def _no_pairs(kind, args) -> str:
 
 def run_configure(args) -> int:
     from .. import symmetry
-    from ..io import format_for, save
+    from ..io import check_keeps, save
     from ..io.atomic import check_outputs
     from . import load_input, print_json
 
-    format_for(args.output, mode="write")
     check_outputs([("-o", args.output)], [("PATTERN", args.pattern), ("--reference", args.reference)],
                   in_place={("-o", "PATTERN")}, name=args.name)
+    check_keeps(args.output, "a symmetry configuration (its vertex pairs, centres and strips)", metadata=True,
+                for_=" for 'polypat optimize OUT --symmetry file'")
     mesh = load_input(args.pattern, args)
     dec = _strips(mesh, args.strips, args)
     cfgs = [symmetry.configure(mesh, k, strips=dec, element=args.element, tile_type=args.tile_type,
-                               ring=not args.no_ring, euclidean=args.euclidean) for k in args.kind]
+                               ring=False if args.no_ring else None,
+                               euclidean=True if args.euclidean else None) for k in args.kind]
     empty = [_no_pairs(k, args) for k, c in zip(args.kind, cfgs) if not c.n_pairs]
     if len(empty) == len(cfgs):
         raise ConfigError(f"{'; '.join(empty)}: nothing to configure, {args.output} not written "

@@ -18,12 +18,13 @@ from typing import Sequence
 
 import numpy as np
 
+from .._spelling import Option, message
 from ..errors import FormatError, MeshError, PolypatError
 from ..mesh import PolyMesh
 from ._common import log
 from .atomic import atomic_path
 
-__all__ = ["load", "load_reference", "as_reference", "assume_units", "assume_up_axis", "match_units", "load_all", "save", "select", "choose", "format_for", "atomic_path"]
+__all__ = ["load", "load_reference", "as_reference", "assume_units", "assume_up_axis", "match_units", "load_all", "save", "select", "choose", "format_for", "check_keeps", "atomic_path"]
 
 
 @contextmanager
@@ -68,6 +69,44 @@ def format_for(path, *, mode: str = "read", format: str | None = None):
         return min(candidates, key=lambda t: (-t[0], t[1], t[2]))[3]
     exts = sorted({e for d in reg.all("format") if usable(d) for e in d.extensions})
     raise FormatError(f"cannot {mode} this file type; supported: {', '.join(exts)}", path=path)
+
+
+def check_keeps(path, what: str, *, metadata: bool = False, attributes: bool = False, for_: str = ""):
+    """Refuse to write ``what`` to ``path`` in a format that would drop it.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The output file; its ending picks the format.
+    what : str
+        What the output is for, for the message (e.g. ``"a symmetry configuration (vertex pairs
+        and centres)"``).
+    metadata, attributes : bool
+        What the format must keep (:class:`~polypat.descriptors.FormatDescriptor`'s ``metadata``:
+        USD; ``attributes``: per-face / per-vertex numbers, PLY and USD).
+    for_ : str
+        What the kept data is used by, appended to the message (``" for 'polypat optimize OUT
+        --symmetry file'"``).
+
+    Returns
+    -------
+    FormatDescriptor
+        The output's format, when it keeps ``what``.
+
+    Raises
+    ------
+    FormatError
+        One line naming the file, its format and the formats that keep ``what``.
+    """
+    from ..registry import get_registry
+
+    fmt = format_for(path, mode="write")
+    if (not metadata or fmt.metadata) and (not attributes or fmt.attributes):
+        return fmt
+    keep = [d for d in get_registry().all("format") if d.writer is not None
+            and (not metadata or d.metadata) and (not attributes or d.attributes)]
+    names = " or ".join(f"{d.name.upper()} ({', '.join(d.extensions)})" for d in keep) or "none installed"
+    raise FormatError(f"{fmt.name.upper()} cannot hold {what}; write {names} to keep it{for_}", path=path)
 
 
 def _as_path(path) -> Path:
@@ -230,7 +269,9 @@ def load(path, name: str | None = None, *, validate: bool = True, repair: bool =
             hint = ""
             try:  # say so where the safe repair would fix it
                 if mesh.repaired().validate().ok:
-                    hint = f"; a safe repair fixes it: polypat convert {path} FIXED --repair"
+                    hint = message("; a safe repair fixes it: {}",
+                                   Option(f"polypat.load({str(path)!r}, repair=True)",
+                                          f"polypat convert {path} FIXED --repair"))
             except PolypatError:
                 pass
             raise MeshError("invalid mesh: " + report.summary() + hint, path=path)
@@ -253,9 +294,24 @@ def load_reference(path, name: str | None = None, *, option: str = "name=", up_a
     warning) and an inconsistent orientation is repaired (faces re-oriented to agree with their
     neighbours), as the normals of the reference must agree. ``name`` and ``option`` choose the
     mesh of a multi-mesh file, and ``up_axis`` turns a Y-up file, as in :func:`load`.
+
+    ``path`` may also name a built-in surface (``"roof"``, see ``polypat surface --list``) where no
+    such file exists: its default parameters meshed at the default resolution (as
+    ``polypat surface NAME`` writes it), in metres.
     """
     from ..validation import ValidationReport
 
+    surface = surface_named(path)
+    if surface is not None:  # "roof": the built-in surface, meshed as 'polypat surface roof' does
+        if name is not None or options:  # (Z-up already: up_axis, which turns files that carry none, is moot)
+            raise FormatError(f"{path!r} is a built-in surface (one mesh, in metres): "
+                              f"{option if name is not None else ', '.join(options)} applies to mesh files")
+        return surface.mesh()
+    if isinstance(path, str) and not Path(path).exists() and not Path(path).suffix and "/" not in path:
+        from ..registry import get_registry
+
+        raise FormatError(f"no such file, nor a built-in surface name (surfaces: "
+                          f"{', '.join(get_registry().names('surface'))})", path=path)
     raw = load(path, name, validate=False, option=option, up_axis=up_axis, **options)
     if raw.metadata.get("usd_subdivision"):
         log.warning("%s: the mesh is authored as a %s subdivision surface: its control cage is used as the "
@@ -287,6 +343,21 @@ def load_reference(path, name: str | None = None, *, option: str = "name=", up_a
         log.warning("%s: re-oriented %d face(s) to agree with their neighbours", path, n)
         mesh = fixed
     return mesh
+
+
+def surface_named(name):
+    """The registered parametric surface ``name`` (default parameters) when ``name`` is a plain
+    surface name and no file of that name exists, else None (``name`` is a path)."""
+    if not isinstance(name, str) or not name or Path(name).suffix or "/" in name or "\\" in name \
+            or Path(name).exists():
+        return None
+    from ..registry import get_registry
+
+    if get_registry().find("surface", name) is None:
+        return None
+    from .. import surfaces
+
+    return surfaces.get(name)
 
 
 def assume_units(mesh: PolyMesh, units, path=None) -> PolyMesh:
@@ -431,6 +502,11 @@ def save(path, meshes: PolyMesh | Sequence[PolyMesh], *, format: str | None = No
     p = Path(path)
     if p.parent and not p.parent.exists():
         raise FormatError("the folder does not exist", path=path)
+    if not fmt.metadata and any(isinstance(m.metadata.get("symmetry"), dict) and "pairs" in m.metadata["symmetry"]
+                                for m in items):
+        log.warning("%s: %s cannot hold the symmetry configuration (vertex pairs, centres); not written: %s",
+                    path, fmt.name.upper(), message("a USD output keeps it for {}", Option(
+                        "polypat.symmetry.from_mesh(polypat.load(path))", "optimize --symmetry file")))
     if not fmt.records_up_axis and all(str(m.metadata.get("source_up_axis", "Z")).upper() == "Y" for m in items):
         from ._common import to_y_up, turned
 

@@ -10,9 +10,13 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from .. import _args
+from .._spelling import Option, message
+from .._spelling import message as spelled  # optimize() has a local 'message'
 from ..errors import OptimizationError, PluginError
 from ..mesh import PolyMesh
 from ..registry import blaming
+from .band import (DEFAULT_MAX_DEVIATION, MIN_EDGE, MIN_EDGE_KEEP, band_mode, describe_regions, format_length,
+                   parse_max_deviation)
 from .problem import Frame, Problem
 from .result import OptimizeResult, SolverOutcome
 from .terms import EnergyTerm
@@ -118,6 +122,25 @@ def _check_faces(mesh: PolyMesh) -> None:
                                 "(a collapsed edge; mesh.repaired() removes repeated corners)")
 
 
+BAND_TERM = "deviation-band"
+#: the smallest band the result is measured against (mean edges): a band of 0 holds to within this
+BAND_FLOOR = 1e-6
+
+
+def _with_band(specs, reg, deviation: float, band: str) -> list[tuple[str, dict]]:
+    """``specs`` with the deviation-band term bounding at ``deviation`` mean edges (its own
+    ``bound`` / ``centres`` options, given in ``terms`` / ``term_options``, win)."""
+    if reg.find("energy", BAND_TERM) is None:
+        return specs
+    out = [(n, dict(o)) for n, o in specs]
+    for name, opts in out:
+        if reg.get("energy", name).name == BAND_TERM:
+            opts.setdefault("bound", deviation)
+            opts.setdefault("centres", band == "centres")
+            return out
+    return out + [(BAND_TERM, {"bound": deviation, "centres": band == "centres"})]
+
+
 def _merge_term_options(specs, term_options, reg) -> list[tuple[str, dict]]:
     """``specs`` with ``term_options`` merged into the options of the same terms (aliases count as
     their term); a term not among them is appended with its options."""
@@ -152,6 +175,8 @@ def optimize(
     beta: float = 1e-6,
     callback: Callable[[dict], bool | None] | None = None,
     verbose: bool = False,
+    max_deviation: float | str | None = DEFAULT_MAX_DEVIATION,
+    band: str = "vertices",
 ) -> OptimizeResult:
     """Make the faces of ``mesh`` planar, close to ``reference`` and regular.
 
@@ -212,6 +237,17 @@ def optimize(
         ``info["vertices"]``, the iterate's (n, 3) vertex positions; returning True stops the run.
     verbose : bool
         Log per-iteration progress (logging, INFO).
+    max_deviation : float, str or None, default '0.05e'
+        The deviation band: every vertex (with ``band='centres'`` every panel centre too) stays
+        within this distance of the reference (the ``deviation-band`` term, an inequality with
+        slacks; weight 10, raised with planarity's when planarity stalls). A number in model units,
+        a length with a unit (``'20mm'``; the pattern must record its units) or mean edges of the
+        input pattern (``'0.05e'``, the default); None or ``'none'``: no band. Without a reference
+        there is no band. An iterate outside the band is not returned while one inside it exists;
+        where planarity cannot be reached inside it the result says so and where
+        (``result.health["infeasible"]``: regions of non-planar faces with their centroids).
+    band : {'vertices', 'centres'}, default 'vertices'
+        What the band bounds: the vertices, or the vertices and the face barycenters.
 
     Returns
     -------
@@ -257,6 +293,8 @@ def optimize(
     if not np.all(np.isfinite(mesh.vertices)):
         raise OptimizationError("the pattern has non-finite vertex coordinates")
     _check_faces(mesh)
+    band = band_mode(band)
+    band_given = max_deviation is not DEFAULT_MAX_DEVIATION
     reg = get_registry()
     # the solver first: a bad solver option is reported before the reference structures are built
     sd = reg.get("solver", solver)
@@ -266,7 +304,10 @@ def optimize(
     except TypeError as exc:  # an option the solver does not take (a third-party bug is a PluginError)
         raise OptimizationError(f"solver {sd.name!r}: {exc}") from exc
     frame = Frame.for_mesh(mesh)
+    deviation, deviation_label = parse_max_deviation(max_deviation, mesh, frame.scale)
     ref = _normalized_reference(reference, mesh, frame)
+    if ref is None and deviation is not None and band_given:
+        raise OptimizationError(f"max_deviation {max_deviation!r} needs a reference surface to stay close to")
     size_warning = None
     if ref is not None:
         ref.check_near(frame.to_normalized(mesh.vertices), 1.0, origin=frame.to_normalized(np.zeros(3)))
@@ -281,6 +322,8 @@ def optimize(
     if boundary == "edge" and "boundary" in user_w:
         boundary = "free"  # a weight for the boundary term asks for the term itself (guided), as before
     specs = _merge_term_options(_term_specs(terms, boundary, ref is not None), term_options, reg)
+    if ref is not None and deviation is not None:
+        specs = _with_band(specs, reg, deviation, band)
     known = {n for n, _ in specs}
     for k in user_w:
         if reg.find("energy", k) is None:
@@ -344,10 +387,22 @@ def optimize(
     n_flip = int(m.summary["n_flipped"])
     if n_flip:  # planar and simple, yet a panel faces the wrong way: the one-line message says so too
         message = f"{message}; {n_flip} face{'s' if n_flip > 1 else ''} flipped against the reference normal"
+    health = _health_report(mesh, out_mesh, m, m0, problem, frame, outcome, tolerance, deviation,
+                            deviation_label if deviation is not None and ref is not None else None, band)
+    if converged and health["failed_hard"]:
+        converged = False  # a shrunk or collapsed result, or one outside the band, is no converged result
+        message = f"not converged: {health['failed_hard'][0]} (the solver: {message})"
     out_mesh.metadata["polypat:optimize"] = {"converged": converged,
                                              "iterations": int(outcome.iterations),
-                                             "planarity_max": m.summary["planarity_max"]}
-    warnings = _warnings(m, outcome, tolerance, flips_vs_input)
+                                             "planarity_max": m.summary["planarity_max"],
+                                             "weights": dict(used_w), "boundary": boundary,
+                                             "tolerance": tolerance, "solver": sd.name}
+    configs = _symmetry_configs(specs)
+    if configs:  # the output carries the configuration it was optimized with: re-runnable from itself
+        from .. import symmetry
+
+        out_mesh = symmetry.combine(configs).attach(out_mesh)
+    warnings = _warnings(m, outcome, tolerance, flips_vs_input) + health["warnings"]
     rows = problem.rows_per_term()
     names = {t.name for t in problem.terms}
     regularizers = [t.name for t in problem.terms if getattr(t, "role", "") == "regularizer"]
@@ -363,8 +418,8 @@ def optimize(
         warnings.append(f"the regularizers ({', '.join(n for n in regularizers if rows.get(n))}) held the faces "
                         f"from planarity: they were weakened to {fade:.3g}x their weights (their constraints "
                         "cannot all hold with planar faces on this pattern, e.g. on a base whose edges do not "
-                        "follow the surface's principal or conjugate directions; solver option "
-                        "fade_regularizers=false, --no-fade, keeps them)")
+                        "follow the surface's principal or conjugate directions; "
+                        + spelled("{} keeps them)", Option("solver_options={'fade_regularizers': False}", "--no-fade")))
     if ref is not None and size_warning:
         warnings.append(size_warning)
     if "planarity" not in names and np.any(mesh.face_counts > 3):
@@ -383,7 +438,116 @@ def optimize(
         weights=used_w,
         problem=problem.describe(),
         solver={"name": sd.name, **outcome.info, "timing": outcome.timing},
+        health={k: v for k, v in health.items() if k not in ("warnings", "failed_hard")},
     )
+
+
+def _health_report(mesh, out_mesh, m, m0, problem, frame, outcome, tolerance, deviation, label, band) -> dict:
+    """The bounds the returned iterate is held to, whether it meets them, and where it does not.
+
+    ``bounds``: planarity (max <= tolerance), min edge (>= min(0.3, 0.75 x the input's shortest)
+    mean edges), band (every vertex, with ``band='centres'`` every face centre, within the band),
+    stretch (at most 5 % of the faces stretched beyond 3:1 against the input, as the warning),
+    area (the pattern keeps 80 % of its area). ``failed_hard``: the failures that make a result
+    not converged (collapsed edge, shrunk, outside the band). ``infeasible``: where the faces did
+    not get planar (regions of faces with their centroids, user frame), and whether the band binds
+    there. ``warnings``: one line per failed bound that the other warnings do not already give."""
+    s, s0 = m.summary, m0.summary
+    mpu = mesh.metadata.get("meters_per_unit")
+    mel_n = m.mean_edge_length / frame.scale  # the result's mean edge in input mean edges
+    floor = min(MIN_EDGE, MIN_EDGE_KEEP * float(s0.get("min_edge_ratio", 1.0)))
+    bounds: dict[str, dict] = {}
+    failed_hard, warnings = [], []
+    plan = m.planarity
+    bad_faces = np.flatnonzero(plan > tolerance)
+    bounds["planarity"] = {"ok": not len(bad_faces), "value": float(s["planarity_max"]), "limit": tolerance,
+                           "n_faces": int(len(bad_faces))}
+    er = out_mesh.edge_lengths / max(m.mean_edge_length, 1e-300)
+    short = np.flatnonzero(er < floor)
+    bounds["min_edge"] = {"ok": not len(short), "value": float(s["min_edge_ratio"]), "limit": floor,
+                          "edges": [int(e) for e in short[np.argsort(er[short])][:20]]}
+    if len(short):
+        e = out_mesh.edges[short[np.argmin(er[short])]]
+        at = out_mesh.vertices[e].mean(axis=0)
+        bounds["min_edge"]["where"] = [float(v) for v in at]
+        failed_hard.append(f"{len(short)} edge{'s' if len(short) > 1 else ''} shorter than {floor:.2g} mean edges "
+                           f"(shortest {s['min_edge_ratio']:.3f}, at ({', '.join(f'{v:.4g}' for v in at)}))")
+    a0 = float(mesh.face_areas.sum())
+    area = float(out_mesh.face_areas.sum()) / a0 if a0 > 0 else 1.0
+    spread = _spread_ratio(mesh.vertices, out_mesh.vertices)
+    # shrunk: the tiles' area and the pattern's extent both lost (planar hexagons on negative
+    # curvature turn non-convex and lose face area where the pattern keeps its extent)
+    shrunk = area < AREA_SHRINK and spread < AREA_SHRINK
+    bounds["area"] = {"ok": not shrunk, "value": area, "limit": AREA_SHRINK, "spread": spread}
+    if shrunk:
+        failed_hard.append(f"the pattern shrank to {area:.0%} of its area ({spread:.0%} of its extent)")
+    n = mesh.n_faces
+    nst = int(s.get("n_stretched", 0))
+    st_ok = nst < 3 or nst <= SHAPE_WARN * n
+    bounds["stretch"] = {"ok": st_ok, "value": nst / max(n, 1), "limit": SHAPE_WARN, "n_faces": nst,
+                         "stretch_max": s.get("stretch_max")}
+    out = {"bounds": bounds, "max_deviation": label, "band": band if label else None,
+           "returned_iteration": outcome.info.get("returned_iteration"),
+           "returned_because": outcome.info.get("returned_because")}
+    if label is not None and m.closeness is not None:
+        dev = m.closeness * mel_n  # vertex distances in input mean edges
+        limit = max(deviation, BAND_FLOOR) * (1 + 1e-6)  # a band of 0 holds to 1e-6 mean edges
+        outside = np.flatnonzero(dev > limit)
+        worst = float(dev.max(initial=0.0))
+        if band == "centres" and "closeness_face_max" in s:
+            worst_c = float(s["closeness_face_max"]) * mel_n
+        else:
+            worst_c = 0.0
+        b = {"ok": not len(outside) and worst_c <= limit, "value": worst, "limit": deviation, "label": label,
+             "value_length": format_length(worst * frame.scale, mpu), "n_vertices_outside": int(len(outside))}
+        if band == "centres":
+            b["centres_value"] = worst_c
+        if len(outside):
+            at = out_mesh.vertices[outside[np.argmax(dev[outside])]]
+            b["where"] = [float(v) for v in at]
+            b["vertices"] = [int(v) for v in outside[np.argsort(-dev[outside])][:20]]
+        bounds["band"] = b
+        if not b["ok"]:
+            where = f", farthest at ({', '.join(f'{v:.4g}' for v in b['where'])})" if "where" in b else ""
+            failed_hard.append(f"outside the deviation band of {label}: {len(outside)} vertices up to "
+                               f"{worst:.3g} mean edges{where}" + (f", face centres up to {worst_c:.3g}"
+                                                                   if worst_c > limit else ""))
+        if len(bad_faces):
+            F = out_mesh.face_indices
+            binds = dev >= 0.8 * deviation
+            at_band = np.zeros(mesh.n_faces, dtype=bool)
+            np.logical_or.at(at_band, out_mesh.corner_face, binds[F])
+            regs, line = describe_regions(out_mesh, bad_faces)
+            inside = bool(at_band[bad_faces].any())
+            out["infeasible"] = {"n_faces": int(len(bad_faces)), "regions": regs, "band_binds": inside,
+                                 "faces_at_band": int(np.count_nonzero(at_band[bad_faces]))}
+            if inside:
+                warnings.append(f"planarity cannot be reached inside the deviation band of {label}: max planarity "
+                                f"{s['planarity_max']:.2e} on {len(bad_faces)} faces in {len(regs)} region"
+                                f"{'s' if len(regs) > 1 else ''} where the band binds: {line}; a wider band "
+                                "(--max-deviation, max_deviation=) lets them get planar")
+            else:
+                warnings.append(f"planarity not reached on {len(bad_faces)} faces in {len(regs)} region"
+                                f"{'s' if len(regs) > 1 else ''} (the band does not bind there): {line}")
+    out["failed"] = [k for k, v in bounds.items() if not v["ok"]]
+    out["failed_hard"] = failed_hard
+    why = out["returned_because"]
+    if why and outcome.info.get("returned_iteration") != outcome.iterations:
+        out["returned"] = f"iteration {out['returned_iteration']} of {outcome.iterations}: {why}"
+    out["warnings"] = warnings
+    return out
+
+
+def _symmetry_configs(specs) -> list:
+    """The symmetry configurations among the terms' options (``{"config": SymmetryConfig}``), once each."""
+    from ..symmetry import SymmetryConfig
+
+    seen: dict[int, SymmetryConfig] = {}
+    for _name, opts in specs:
+        cfg = (opts or {}).get("config")
+        if isinstance(cfg, SymmetryConfig):
+            seen.setdefault(id(cfg), cfg)
+    return list(seen.values())
 
 
 #: what the framework calls on an energy term (:class:`EnergyTerm` provides every one)
@@ -429,6 +593,7 @@ def _metrics(metrics_mod, normalized_mesh, ref, frame, **options):
 
 
 #: the result's total face area below / above these fractions of the input's: "shrank" / "grew"
+#: (not converged when its extent, :func:`_spread_ratio`, is below ``AREA_SHRINK`` too)
 AREA_SHRINK, AREA_GROWTH = 0.8, 1.25
 #: a result whose total face area is below this fraction of the input's has collapsed: never "converged"
 #: (between it and ``AREA_SHRINK`` the result is warned about as shrunk)
@@ -449,6 +614,20 @@ def _collapse(mesh, out_mesh) -> str | None:
     return None
 
 
+def _spread_ratio(V0, V1) -> float:
+    """The extent of vertex set ``V1`` against ``V0``'s, as an area ratio: the area of their
+    covariance ellipses in the plane of ``V0``'s two principal axes (1 for a rigid motion in that
+    plane, 0 for a pattern collapsed to a point or a line)."""
+    V0, V1 = np.asarray(V0, dtype=float), np.asarray(V1, dtype=float)
+    if len(V0) < 3 or len(V1) < 3:
+        return 1.0
+    A0, A1 = V0 - V0.mean(axis=0), V1 - V1.mean(axis=0)
+    axes = np.linalg.svd(A0, full_matrices=False)[2][:2].T  # (3, 2): the input's principal plane
+    d0 = float(np.linalg.det(np.cov((A0 @ axes).T)))
+    d1 = float(np.linalg.det(np.cov((A1 @ axes).T)))
+    return float(np.sqrt(max(d1, 0.0) / d0)) if d0 > 0 else 1.0
+
+
 #: mean central-symmetry defect (mean edges) this many times the input's, and at least
 #: ``REGULARITY_FLOOR``: "the tiles lost their regularity"
 REGULARITY_LOSS, REGULARITY_FLOOR = 3.0, 0.05
@@ -462,15 +641,21 @@ def _layout_warnings(m0, m, mesh, out_mesh, term_names, regularized: bool, held:
     a0 = float(mesh.face_areas.sum())
     ratio = float(out_mesh.face_areas.sum()) / a0 if a0 > 0 else 1.0
     symmetric = any(n.startswith("symmetry") for n in term_names)
-    if ratio < AREA_SHRINK:
+    spread = _spread_ratio(mesh.vertices, out_mesh.vertices)
+    if ratio < AREA_SHRINK and spread >= AREA_SHRINK:
+        out.append(f"the tiles lost area: {ratio:.0%} of the input's, the pattern's extent {spread:.0%} "
+                   "(planar tiles turned non-convex, as hexagons must on negative curvature; metrics "
+                   "--per-element shows which)")
+    elif ratio < AREA_SHRINK:
         hint = ("the boundary was held: is the reference smaller than the pattern?" if held else
-                "--boundary guided holds an open pattern's boundary")
+                message("{} holds an open pattern's boundary", Option("boundary='guided'", "--boundary guided")))
         if symmetric and "tangential-anchor" not in term_names:
-            hint += "; --anchor holds its face centers"
+            hint += message("; {} holds its face centers",
+                            Option("symmetry.configure(..., anchor=symmetry.OPEN_ANCHOR)", "--anchor"))
         if not mesh.boundary_edge_mask.any():
             hint = "a closed pattern: check its closeness"  # no boundary to hold
         out.append(f"the pattern shrank to {ratio:.0%} of its area (mean edge {m.mean_edge_length / max(m0.mean_edge_length, 1e-300):.2f}x"
-                   f" the input's): {hint}")
+                   f" the input's): " + hint)
     elif ratio > AREA_GROWTH:
         out.append(f"the pattern grew to {ratio:.0%} of its area")
     prop = _proportion_warning(mesh, out_mesh, proportion_weight)
@@ -520,9 +705,11 @@ DEVELOPABLE = 0.2
 #: (4,6,12), 36 % of the faces stretched up to 13:1, for flat: 0.078 / m x 0.19 m)
 FLAT = 0.002
 #: the remedy the shape warnings give
-ALIGNED_BASE = ("a base along the principal curvature directions keeps them better, unless the base already "
-                "follows them (polypat base REF --align curvature: on a mesh file a quad base, as far as its "
-                "remeshing fields follow them; on a parametric surface any kind, and for (4,8,8) --align diagonal)")
+ALIGNED_BASE = message("a base along the principal curvature directions keeps them better, unless the base "
+                       "already follows them ({}: on a mesh file a quad base, as far as its remeshing fields follow "
+                       "them; on a parametric surface any kind, and for (4,8,8) {})",
+                       Option("polypat.make_base(reference, align='curvature')", "polypat base REF --align curvature"),
+                       Option("align='diagonal'", "--align diagonal"))
 
 
 @dataclass
@@ -566,11 +753,12 @@ def _shape_change(mesh: PolyMesh, V: np.ndarray, ref) -> _ShapeChange:
                 f", {share:.0%} of them where the reference is nearly developable (one principal curvature below "
                 f"{DEVELOPABLE:g}x the other, as on a cylinder or cone): a plane meets such a surface in a long, "
                 "thin ellipse near it, so planar tiles there must stretch along the rulings; only quads with "
-                "edges along and across the rulings stay regular there (polypat base REF --kind quad --align "
-                "curvature lays a base so)"))
+                "edges along and across the rulings stay regular there ("
+                + message("{} lays a base so)", Option("polypat.make_base(reference, 'quad', align='curvature')",
+                                                       "polypat base REF --kind quad --align curvature"))))
     return _ShapeChange(summary, msg + (
         "; where a base's edges cross the surface's conjugate directions planar tiles cannot keep their shape: "
-        f"{ALIGNED_BASE}"))
+        + ALIGNED_BASE))
 
 
 #: a tile kind whose median area changed this many times more than another kind's: the warning
@@ -598,13 +786,14 @@ def _proportion_warning(mesh, out_mesh, weight: float | None = None) -> str | No
     if 3 in med:  # the edge-proportion term has rows (triangle sides) only here
         # ten times the weight it ran with (it suggested 0.1 to a run already at 0.1)
         higher = 10 * (weight if weight else 0.01)
-        remedy = (f"a higher edge-proportion weight keeps them (it was {weight:g}; --weight edge-proportion={higher:g})"
-                  if weight else f"the edge-proportion term keeps them (--weight edge-proportion={higher:g})")
+        opt = Option(f"weights={{'edge-proportion': {higher:g}}}", f"--weight edge-proportion={higher:g}")
+        remedy = (message(f"a higher edge-proportion weight keeps them (it was {weight:g}; {{}})", opt)
+                  if weight else message("the edge-proportion term keeps them ({})", opt))
     else:  # e.g. (4,8,8) squares on the saddle side of a base along the curvature lines (sample notes)
         remedy = ("where a base's edges cross the surface's conjugate directions, planar tiles cannot keep "
-                  f"their shape: {ALIGNED_BASE}")
+                  "their shape: " + ALIGNED_BASE)
     return (f"the tiles' proportions changed: {name(lo)} to {med[lo]:.2f}x and {name(hi)} to {med[hi]:.2f}x "
-            f"their input area (median, relative to the whole pattern's); {remedy}")
+            f"their input area (median, relative to the whole pattern's); " + remedy)
 
 
 #: a result's shortest edge (/ mean edge) and farthest vertex (mean edges) beyond which it is warned
@@ -626,7 +815,8 @@ def _warnings(m, outcome, tolerance: float, flips_vs_input: int) -> list[str]:
         out.append(f"collapsed edges: min edge / mean edge = {s['min_edge_ratio']:.3f}")
     elif s["min_edge_ratio"] < SHORT_EDGE:
         out.append(f"short edges: min edge / mean edge = {s['min_edge_ratio']:.3f} (below {SHORT_EDGE}; a larger "
-                   "min-edge weight, e.g. --weight min-edge=0.1, holds them)")
+                   + message("min-edge weight, e.g. {}, holds them)",
+                             Option("weights={'min-edge': 0.1}", "--weight min-edge=0.1")))
     if s["n_flipped"]:
         out.append(f"{s['n_flipped']} faces flipped against the reference normal")
     if flips_vs_input:
@@ -637,7 +827,8 @@ def _warnings(m, outcome, tolerance: float, flips_vs_input: int) -> list[str]:
         n = s["n_not_star_shaped"]
         out.append(f"{n} {'faces are' if n > 1 else 'face is'} not star-shaped about {'their' if n > 1 else 'its'} "
                    "barycenter (simple but strongly non-convex panels, e.g. with reflex corners: check them before "
-                   "fabrication; metrics --json --per-element lists them)")
+                   + message("fabrication; {} lists them)", Option("polypat.metrics.compute(mesh).not_star_shaped",
+                                                                  "polypat metrics --json --per-element")))
     if s.get("closeness_max", 0.0) > 0.25:
         out.append(f"vertices far from the reference: closeness max {s['closeness_max']:.3f} mean edges")
     elif s.get("closeness_max", 0.0) > OFF_SURFACE:
