@@ -26,19 +26,22 @@ examples:
   polypat check planar.usda --reference surface.obj --max-stretch 4 --convex --json"""
 
 
-def add_gate_options(p: argparse.ArgumentParser, *, defaults: bool = True) -> None:
-    """The gate's limit options (shared by ``check`` and ``optimize``)."""
+def add_gate_options(p: argparse.ArgumentParser, *, defaults: bool = True, deviation: bool = True) -> None:
+    """The gate's limit options (shared by ``check`` and ``optimize``; ``deviation=False``: no
+    ``--max-deviation``, which ``optimize`` has for its deviation band: its gate keeps 20 mm)."""
     d = (lambda v: v) if defaults else (lambda v: None)
     p.add_argument("--max-flatness", default=d("1mm"), metavar="L", help="flatness limit (default 1mm)")
-    p.add_argument("--max-deviation", default=d("20mm"), metavar="L",
-                   help="limit of the distance to the reference (default 20mm)")
+    if deviation:
+        p.add_argument("--max-deviation", default=d("20mm"), metavar="L",
+                       help="limit of the distance to the reference (default 20mm)")
     p.add_argument("--min-edge", default=d("100mm"), metavar="L", help="shortest edge allowed (default 100mm)")
     p.add_argument("--max-stretch", default=d("3"), metavar="S", help="stretch limit (default 3)")
     p.add_argument("--convex", action="store_true", help="fail panels with a corner angle of 180 degrees or more")
 
 
-def gate_from_args(args):
-    """A :class:`polypat.gate.Gate` from the options of :func:`add_gate_options` (None: the default)."""
+def gate_from_args(args, *, deviation: bool = True):
+    """A :class:`polypat.gate.Gate` from the options of :func:`add_gate_options` (None: the default;
+    ``deviation=False``: the default deviation limit, ``args.max_deviation`` being another option's)."""
     from ..errors import ConfigError
     from ..gate import DEFAULT_GATE, Gate
     from ..panels import parse_length
@@ -60,7 +63,8 @@ def gate_from_args(args):
             except ValueError:
                 raise ConfigError(f"--max-stretch: {args.max_stretch!r} is not a number") from None
     return Gate(max_flatness=length(args.max_flatness, "--max-flatness", DEFAULT_GATE.max_flatness),
-                max_deviation=length(args.max_deviation, "--max-deviation", DEFAULT_GATE.max_deviation),
+                max_deviation=length(args.max_deviation if deviation else None, "--max-deviation",
+                                     DEFAULT_GATE.max_deviation),
                 min_edge=length(args.min_edge, "--min-edge", DEFAULT_GATE.min_edge),
                 max_stretch=stretch, convex=bool(args.convex))
 

@@ -155,7 +155,7 @@ def register(subparsers) -> None:
                         "edges, stretch 3); outputs are still written; for scripts that stop on a bad result")
     from .check import add_gate_options
 
-    add_gate_options(p, defaults=False)
+    add_gate_options(p, defaults=False, deviation=False)  # --max-deviation: the deviation band
     add_watch_options(p)
     add_json_flag(p)
     p.set_defaults(func=run)
@@ -289,7 +289,7 @@ def run(args) -> int:
     from ..gate import DEFAULT_GATE, check
     from .check import gate_from_args
 
-    gate = gate_from_args(args)
+    gate = gate_from_args(args, deviation=False)
     gate_rep = check(out, reference, gate)
     report["gate"] = gate_rep.to_dict()
     if gate != DEFAULT_GATE:
