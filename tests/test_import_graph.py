@@ -26,7 +26,7 @@ PACKAGES = {"polypat": "polypat", "plugins": "polypat_plugins"}  # folder -> imp
 REMAINING = [
     # the panel formats (io._panels, io.gltf, io.rhino) colour and measure panels with render, metrics and
     # the panel IDs, which read reference surfaces through io: they joined the io cycle
-    ["polypat", "polypat._core_plugins", "polypat.io", "polypat.io._panels", "polypat.io.atomic",
+    ["polypat", "polypat._core_plugins", "polypat._disk_cache", "polypat.io", "polypat.io._panels", "polypat.io.atomic",
      "polypat.io.formats", "polypat.io.gltf", "polypat.io.obj", "polypat.io.off", "polypat.io.ply",
      "polypat.io.rhino", "polypat.io.trimesh_formats", "polypat.io.usd", "polypat.metrics", "polypat.panels",
      "polypat.registry", "polypat.render", "polypat.surfaces"],

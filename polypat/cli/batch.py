@@ -85,7 +85,7 @@ def run(args) -> int:
             print(f"polypat: job {r.id} failed: {r.error}", file=sys.stderr)
         elif r.status == "ok":  # what 'polypat optimize' would have said (reused jobs: in their job.json)
             for w in r.warnings:
-                print(f"polypat: warning: job {r.id}: {w}", file=sys.stderr)
+                print(f"polypat: warning: job {r.id}: {cli_text(w)}", file=sys.stderr)
     for r in res.results:
         if r.ok and r.metrics.get("gate_passed") is False:
             print(f"polypat: job {r.id} failed the quality gate ([gate]): {r.metrics.get('gate_failing_panels')} "
