@@ -90,7 +90,7 @@ def run(args) -> int:
     from . import load_input, load_reference_input, print_json
 
     gate = gate_from_args(args)
-    if args.max_deviation is not None and "--max-deviation" in _argv() and not args.reference:
+    if gate.max_deviation is not None and "--max-deviation" in _argv() and not args.reference:
         raise ConfigError("--max-deviation needs --reference (the surface to measure the distance to)")
     mesh = load_input(args.result, args)
     reference = load_reference_input(args)
