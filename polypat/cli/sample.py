@@ -284,7 +284,8 @@ SAMPLES: dict[str, Sample] = {
 #: the rows of fig01, fig17 3464 / 488, fig23 six_*, fig30 changed, the others are identical); the
 #: numbers move as the optimizer changes:
 #: config -> (planarity max, min edge, closeness max, closeness mean, flipped, self-intersecting,
-#: seconds of ``polypat run``); lengths in mean edges. Shown in the README; not used by any check.
+#: seconds of ``polypat run``); lengths in mean edges. Shown in the README; tests/test_samples.py
+#: checks each run's min edge and closeness max against its row within a factor 2.
 MEASURED: dict[str, dict[str, tuple]] = {
     "fig01_knot_3464": {
         "face": (9.52e-04, 0.548, 0.048, 0.015, 0, 0, 3.6),
