@@ -100,3 +100,88 @@ def test_dask_local_worker_processes_equal_serial(tmp_path):
         a = polypat.load(tmp_path / "dask" / r.id / r.outputs["usd"]).vertices
         b = polypat.load(tmp_path / "serial" / r.id / r.outputs["usd"]).vertices
         np.testing.assert_array_equal(a, b)
+
+
+def _kill_sweep() -> str:
+    """The batch tests' sweep with 4 jobs that each run 12 iterations (a second or more, not milliseconds)."""
+    from test_batch import SWEEP
+
+    out = (SWEEP.replace("iterations = 3\n", "iterations = 12\noptions = { tolerance = 1e-30, step_tolerance = 1e-30 }\n")
+           .replace('pattern = ["3.6.3.6", "3.4.6.4", "4.6.12"]', 'pattern = ["3.6.3.6", "3.4.6.4"]'))
+    assert out.count("iterations = 12") == 1 and '"4.6.12"]' not in out
+    return out
+
+
+def _dask_workers() -> list:
+    """The worker processes of a ``local:N`` cluster this test process started (spawned children,
+    titled ``dask worker [ADDRESS]``)."""
+    import psutil
+
+    out = []
+    for p in psutil.Process().children(recursive=True):
+        try:
+            cmd = " ".join(p.cmdline())
+            if cmd.startswith("dask worker") or "spawn_main" in cmd:  # retitled once it runs
+                out.append(p)
+        except psutil.Error:
+            pass
+    return out
+
+
+@pytest.mark.slow
+def test_dask_local_worker_killed_mid_run_the_batch_still_finishes(tmp_path):
+    """A worker process of ``--scheduler local:2`` killed (SIGKILL) while it runs a job: the batch
+    returns a result for every job, the others finish ok, and the killed job is either retried on
+    another worker (ok) or reported failed with the worker's death in its error."""
+    pytest.importorskip("dask.distributed")
+    psutil = pytest.importorskip("psutil")
+    import threading
+
+    from test_batch import height
+
+    from polypat.batch import JOB_FILE, batch
+
+    d = tmp_path / "in"
+    d.mkdir()
+    save(d / "base.usda", lattice.lift(lattice.planar("hex", 4, 3), height))
+    save(d / "reference.obj", lattice.lift(lattice.planar("tri", 12, 10, edge_length=0.7), height))
+    (d / "sweep.toml").write_text(_kill_sweep())
+    out = tmp_path / "out"
+    box: dict = {}
+
+    def run():
+        try:
+            box["res"] = batch(d / "sweep.toml", out, scheduler="local:2", progress=False)
+        except BaseException as exc:  # noqa: BLE001 - reported below
+            box["exc"] = exc
+
+    worker = threading.Thread(target=run, daemon=True)
+    worker.start()
+    killed = None
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and killed is None and worker.is_alive():
+        # a job is running once its folder exists without its job.json
+        running = [p for p in out.glob("*/") if p.is_dir() and not (p / JOB_FILE).exists()] if out.is_dir() else []
+        workers = _dask_workers()
+        if running and len(workers) >= 2:  # 4 jobs on 2 workers: both are busy now
+            time.sleep(0.3)
+            try:
+                workers[0].kill()
+                killed = workers[0].pid
+            except psutil.Error:
+                pass
+        time.sleep(0.1)
+    worker.join(timeout=300)
+    assert not worker.is_alive(), "the batch hung after a worker was killed"
+    assert killed is not None, "no worker process was seen running a job"
+    assert not psutil.pid_exists(killed) or psutil.Process(killed).status() == psutil.STATUS_ZOMBIE
+    assert "exc" not in box, repr(box.get("exc"))
+    res = box["res"]
+    assert len(res.results) == 4 and len({r.id for r in res.results}) == 4
+    failed = [r for r in res.results if r.status != "ok"]
+    assert len(failed) <= 1, [(r.id, r.status, r.error) for r in res.results]
+    for r in failed:
+        assert r.status == "failed" and "worker" in (r.error or "").lower(), r.error
+    for r in res.results:
+        if r.status == "ok":
+            assert (out / r.id / r.outputs["usd"]).is_file()
