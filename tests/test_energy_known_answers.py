@@ -309,3 +309,136 @@ def test_edge_length_angles_and_area_residuals():
     _set_vertices(p, x, V)
     (r,) = _values(term, x)
     assert sorted(np.round(r, 12)) == [-0.5, -0.5, 0.5, 0.5]
+
+
+# ---------------------------------------------------------------- guided boundary
+
+def _flat(half, n=15):
+    from _surfaces import height_grid
+
+    return height_grid(lambda x, y: 0.0 * x, half, n)  # the flat square [-half, half]^2, z = 0
+
+
+def test_boundary_segments_and_outward_directions_of_a_square():
+    from polypat_plugins.energies.boundary import boundary_segments, outward_directions, segment_outward
+
+    V, F = _plane(extent=1.0)  # corners 0..3 counter-clockwise, diagonal 0-2 inside
+    seg, opposite = boundary_segments(V, F)
+    got = {tuple(s): int(o) for s, o in zip(seg.tolist(), opposite)}
+    assert got == {(0, 1): 2, (1, 2): 0, (2, 3): 0, (0, 3): 2}
+    out = segment_outward(V, seg, opposite)
+    mid = 0.5 * (V[seg[:, 0]] + V[seg[:, 1]])
+    assert np.allclose(out, mid, atol=1e-12)  # the unit square's side midpoints are the outward normals
+    # a 2 x 2 quad grid: at a side's middle the side's normal, at a corner the diagonal
+    m = lattice.planar("quad", 2, 2)
+    b = np.flatnonzero(m.boundary_vertex_mask)
+    o = outward_directions(m, b)
+    P = m.vertices[b, :2]
+    expect = np.c_[np.sign(np.round(P, 9)), np.zeros(len(b))]
+    expect /= np.linalg.norm(expect, axis=1, keepdims=True)
+    assert len(b) == 8 and np.allclose(o, expect, atol=1e-12)
+
+
+def test_boundary_tile_size_and_min_distances():
+    from polypat_plugins.energies.boundary import _boundary_tile_size, _min_distances
+
+    assert _boundary_tile_size(lattice.planar("quad", 4, 3)) == pytest.approx(1.0)
+    assert _boundary_tile_size(lattice.planar("hex", 4, 3)) == pytest.approx(np.sqrt(1.5 * SQ3))
+    P = np.array([[0.0, 0, 0], [3, 0, 0], [0, 4, 0], [10, 0, 0], [0, 0, -2]])
+    Q = np.array([[0.0, 0, 0], [3, 4, 0]])
+    assert np.allclose(_min_distances(P, Q, chunk=2), [0, 3, 3, np.hypot(7, 4), 2])
+
+
+def test_boundary_on_the_reference_edge_leaves_only_the_tangential_slide():
+    """A pattern whose boundary lies on the reference's boundary curve: every boundary vertex is
+    held on the curve; moving one along the curve costs nothing, off it its distance to it."""
+    mesh = lattice.planar("quad", 6, 6)  # [-3, 3]^2, unit edges
+    p, term, x, frame = _problem("boundary", mesh, _flat(3.0, 13))
+    assert term.info() == {"name": "boundary", "units": "length", "role": "constraint", "on_boundary": 0.25,
+                           "inner": "slide", "on_reference_boundary": 24, "on_own_boundary": 0,
+                           "kept_inside": 0, "follows_edge": True}
+    p.update(x)
+    assert p.energy(x)[0] == pytest.approx(0.0, abs=1e-20)
+    side = np.flatnonzero(np.isclose(mesh.vertices[:, 0], 3.0) & np.isclose(mesh.vertices[:, 1], 0.0))
+    for move, cost in (([0.0, 0.3, 0.0], 0.0), ([0.2, 0.3, 0.1], 0.2 ** 2 + 0.1 ** 2),
+                       ([-0.4, 0.0, 0.0], 0.4 ** 2)):
+        xm = x.copy()
+        xm[p.vertex_cols(side)[0]] += move
+        p.update(xm)
+        r, _ = term.residuals(xm)[0]
+        assert np.sum(r ** 2) == pytest.approx(cost, abs=1e-12), move
+        assert np.count_nonzero(np.abs(r) > 1e-12) <= 2
+
+
+def test_boundary_vertices_beyond_the_edge_are_held_on_it_and_the_others_on_their_line():
+    """The grid shifted 1 to the right on the square [-3.5, 3.5]^2: its right column is 0.5 beyond
+    the reference's edge (more than ``on_boundary``; held on the curve: its closest surface point
+    is on the curve), the other 17 boundary vertices are inside, held on their own line; moving
+    one of those outward costs the move, along its line nothing."""
+    mesh = lattice.planar("quad", 6, 6)
+    mesh = mesh.with_vertices(mesh.vertices + [1.0, 0.0, 0.0])
+    ref = _flat(3.5)
+    for inner, follows, own in (("slide", 1.5, 17), ("free", 1.5, 17), ("free", 0.0, 0)):
+        p, term, x, frame = _problem("boundary", mesh, ref, inner=inner, follows=follows)
+        info = term.info()
+        assert (info["on_reference_boundary"], info["on_own_boundary"], info["kept_inside"]) == (7, own, 17)
+        assert info["inner"] == inner and info["follows_edge"] is (follows > 0)
+    p, term, x, frame = _problem("boundary", mesh, ref)
+    p.update(x)
+    r, _ = term.residuals(x)[0]  # two rows per vertex on the curve, then one per inner vertex
+    assert np.allclose(np.hypot(r[:7], r[7:14]), 0.5) and np.allclose(r[14:], 0.0, atol=1e-12)
+    V = frame.to_normalized(mesh.vertices)
+    left = np.flatnonzero(np.isclose(V[:, 0], V[:, 0].min()) & np.isclose(V[:, 1], 0.0))
+    for move, cost in (([-0.3, 0.0, 0.0], 0.3 ** 2), ([0.0, 0.4, 0.0], 0.0)):
+        xm = x.copy()
+        xm[p.vertex_cols(left)[0]] += move
+        p.update(xm)
+        r, _ = term.residuals(xm)[0]
+        assert np.sum(r[14:] ** 2) == pytest.approx(cost, abs=1e-12), move
+
+
+def test_boundary_inside_inequality_at_a_reference_corner_uses_the_corner_normal():
+    """A pattern corner pushed diagonally past the reference's corner: its foot is the curve's
+    corner vertex, the outward direction there the corner's diagonal, so the inequality's
+    residual is -sqrt(INSIDE_WEIGHT) times the distance beyond the corner."""
+    from polypat_plugins.energies.boundary import INSIDE_WEIGHT
+
+    mesh = lattice.planar("quad", 6, 6)  # [-3, 3]^2 inside [-3.5, 3.5]^2
+    p, term, x, frame = _problem("boundary", mesh, _flat(3.5), inner="free", follows=0.0)
+    corner = np.flatnonzero(np.isclose(mesh.vertices[:, 0], 3.0) & np.isclose(mesh.vertices[:, 1], 3.0))
+    xm = x.copy()
+    xm[p.vertex_cols(corner)[0, :2]] += 1.0  # to (4, 4): 0.5 sqrt(2) beyond the corner (3.5, 3.5)
+    p.update(xm)
+    r_in, J = term.residuals(xm)[1]
+    row = int(np.flatnonzero(term.inside == corner[0])[0])
+    k = np.sqrt(INSIDE_WEIGHT)
+    assert r_in[row] == pytest.approx(-k * 0.5 * np.sqrt(2.0), abs=1e-12)
+    assert np.allclose(J[row], -k * np.array([1.0, 1.0, 0.0]) / np.sqrt(2.0), atol=1e-12)
+    others = np.delete(r_in, row)
+    assert np.allclose(others, 0.5 * k)  # the rest 0.5 inside their side
+
+
+# ---------------------------------------------------------------- what every term reports
+
+@pytest.mark.parametrize("name,expect", [
+    ("planarity", {"units": "length", "role": "core", "refit_normals": True, "faces": 36}),
+    ("closeness", {"units": "length", "role": "core", "exact": False}),
+    ("closeness-barycenter", {"units": "length", "role": "core", "exact": False}),
+    ("self-intersection", {"units": "length^2", "role": "degeneracy", "margin": 0.1, "nonconvex_margin": 0.05,
+                           "normal": "reference", "center": "variable", "keep": 0.95, "n_relative": 0}),
+    ("edge-ratio", {"units": "length^2", "role": "degeneracy", "ratio": 0.8, "keep": 0.95, "pairs": "opposite",
+                    "n_pairs": 72, "n_relative": 0}),
+    ("min-edge", {"units": "length^2", "role": "degeneracy", "l_min": 0.5, "keep": 0.95, "n_relative": 0}),
+    ("edge-proportion", {"units": "length^2", "role": "degeneracy", "ratio": 0.6, "n_pairs": 0}),
+])
+def test_every_term_reports_its_options_and_sizes(name, expect):
+    """On a 6 x 6 unit quad grid (36 faces, 72 pairs of opposite edges, no triangle) over a flat
+    reference: the defaults and the counts each term's info() gives the run report."""
+    mesh = lattice.planar("quad", 6, 6)
+    p, term, x, frame = _problem(name, mesh, _flat(3.5))
+    p.update(x)
+    info = term.info()
+    queries = info.pop("queries", None)
+    assert info == {"name": name, **expect}
+    if queries is not None:  # one reference query per point of the first round, none warm yet
+        assert sum(queries.values()) == (49 if name == "closeness" else 36)
