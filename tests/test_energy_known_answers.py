@@ -442,3 +442,83 @@ def test_every_term_reports_its_options_and_sizes(name, expect):
     assert info == {"name": name, **expect}
     if queries is not None:  # one reference query per point of the first round, none warm yet
         assert sum(queries.values()) == (49 if name == "closeness" else 36)
+
+
+def test_closeness_query_counts_add_up_over_rounds():
+    mesh = lattice.planar("quad", 6, 6)
+    for name, n in (("closeness", 49), ("closeness-barycenter", 36)):
+        for exact in (False, True):
+            p, term, x, frame = _problem(name, mesh, _flat(3.5), exact=exact)
+            for _ in range(3):
+                p.update(x)
+            q = term.info()["queries"]
+            assert term.info()["exact"] is exact and sum(q.values()) == 3 * n, (name, exact, q)
+            if exact:
+                assert q.get("aabb", 0) == 3 * n  # no warm start
+
+
+@pytest.mark.parametrize("name,groups", [
+    ("planarity", [("edges", 144, False), ("unit", 36, False)]),  # 4 edges and a normal per quad
+    ("closeness", [("vertices", 49, False)]),
+    ("closeness-barycenter", [("deg4", 36, False)]),
+    ("self-intersection", [("corners", 144, True)]),
+    ("edge-ratio", [("pairs", 144, True)]),  # 72 opposite pairs, a row for each way of the ratio
+    ("min-edge", [("edges", 84, True)]),
+    ("edge-proportion", [("pairs", 0, True)]),
+    ("boundary", [("boundary", 24, False), ("inside", 24, True)]),
+])
+def test_every_term_has_its_residual_groups(name, groups):
+    """Group names, row counts and kinds on the 6 x 6 quad grid (49 vertices, 84 edges, 36 faces,
+    24 boundary vertices 0.5 inside the reference's edge): the names appear in Jacobian reports."""
+    mesh = lattice.planar("quad", 6, 6)
+    p, term, x, frame = _problem(name, mesh, _flat(3.5))
+    got = [(g.name, len(g.cols), bool(g.inequality)) for g in term.groups(p)]
+    assert got == groups
+
+
+@pytest.mark.parametrize("name,opts,message", [
+    ("boundary", {"inner": "inside"}, "boundary: inner must be 'slide' or 'free', got 'inside'"),
+    ("self-intersection", {"center": "middle"},
+     "self-intersection: center must be 'barycenter' or 'variable', got 'middle'"),
+    ("self-intersection", {"normal": "up"}, "self-intersection: normal must be 'face' or 'reference', got 'up'"),
+    ("self-intersection", {"keep": 1.5}, "self-intersection: keep must be in (0, 1], got 1.5"),
+    ("self-intersection", {"keep": "0.9"}, "self-intersection: keep must be a number in (0, 1], got '0.9'"),
+    ("edge-ratio", {"pairs": "diagonal"}, "unknown edge-pair mode 'diagonal'; use 'opposite' or 'consecutive'"),
+    ("min-edge", {"l_min": -1.0}, "min-edge: l_min must be >= 0"),
+])
+def test_term_option_errors_name_the_option(name, opts, message):
+    from polypat.errors import OptimizationError
+
+    with pytest.raises(OptimizationError) as exc:
+        _problem(name, lattice.planar("quad", 2, 2), _flat(3.0), **opts)
+    assert str(exc.value) == message
+
+
+@pytest.mark.parametrize("name", ["closeness", "closeness-barycenter", "boundary"])
+def test_terms_that_need_a_reference_say_so(name):
+    from polypat.errors import OptimizationError
+
+    with pytest.raises(OptimizationError, match=f"'{name}' needs a reference surface"):
+        _problem(name, lattice.planar("quad", 2, 2))
+
+
+def test_self_intersection_defects_count_the_folded_corners_of_a_dart():
+    """The 2 x 2 grid's centre vertex moved to (0.8, 0.8): the upper-right quad becomes the dart
+    (0.8, 0.8), (1, 0), (1, 1), (0, 1) with barycenter (0.7, 0.7); its corner triangles at the
+    dart's tip, (c, (0.8, 0.8), (1, 0)) and (c, (0, 1), (0.8, 0.8)), have area -0.05 each, the
+    other faces stay convex: 2 defects. Fanned from (0.9, 0.9) (a corner-centre variable) the dart
+    is star-shaped: 0."""
+    mesh = lattice.planar("quad", 2, 2)
+    V = mesh.vertices.copy()
+    centre = int(np.argmin(np.linalg.norm(V, axis=1)))
+    V[centre] = [0.8, 0.8, 0.0]
+    dart = mesh.with_vertices(V)
+    for center in ("barycenter", "variable"):
+        p, term, x, frame = _problem("self-intersection", dart, _plane(), center=center, normal="face")
+        assert term.defects(x) == 2, center
+    face = int(np.argmin(np.linalg.norm(dart.face_centroids[:, :2] - 0.7, axis=1)))
+    b = p.blocks["corner-centers"]
+    xs = x[b.slice].reshape(-1, 3)
+    xs[face] = frame.to_normalized(np.array([[0.9, 0.9, 0.0]]))[0]
+    x[b.slice] = xs.ravel()
+    assert term.defects(x) == 0
