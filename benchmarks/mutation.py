@@ -37,8 +37,11 @@ ROOT = Path(__file__).resolve().parents[1]
 TARGETS: dict[str, tuple[list[str], list[str]]] = {
     "energies": (["polypat_plugins/energies/"],
                  ["tests/test_energies.py", "tests/test_energy_known_answers.py"]),
+    # the property file's equivariance tests only: its format round trip does not run pattern code
     "patterns": (["polypat_plugins/patterns/"],
-                 ["tests/test_patterns.py", "tests/test_pattern_placement.py", "tests/test_properties.py"]),
+                 ["tests/test_patterns.py", "tests/test_pattern_placement.py",
+                  "tests/test_properties.py::test_patterns_commute_with_similarities",
+                  "tests/test_properties.py::test_barycentric_patterns_commute_with_affine_maps"]),
     "usd": (["polypat/io/usd.py"], ["tests/test_io_usd.py", "tests/test_history_far.py"]),
     "batch": (["polypat/batch.py"], ["tests/test_batch.py"]),
     "step-control": (["polypat_plugins/solvers/guided_projection.py"],
@@ -101,6 +104,11 @@ def run_target(target: str, *, keep: bool, survivors: bool, max_children: int | 
             cmd += ["--max-children", str(max_children)]
         run = subprocess.run(cmd, cwd=work, env=env, capture_output=True, text=True)
         rows = _results(work)
+        if run.returncode != 0 or not any(s != "not checked" for _, s in rows):
+            # e.g. "Failed to run clean test": a selected test fails without any mutant
+            tail = (run.stdout + run.stderr).strip().splitlines()[-8:]
+            raise SystemExit(f"mutation.py: mutmut run failed for {target} (exit {run.returncode}): "
+                             + " | ".join(line.strip() for line in tail))
         if not rows:
             tail = (run.stdout + run.stderr).strip().splitlines()[-5:]
             raise SystemExit(f"mutation.py: mutmut found no mutants for {target}: " + " | ".join(tail))

@@ -81,7 +81,13 @@ def test_round_trip_through_every_writable_format(mesh):
                 polypat.save(path, mesh)
                 back = polypat.load(path)
                 if d.polygons:  # the same vertices in the same order, bit for bit, and the same faces
-                    assert np.array_equal(back.vertices, mesh.vertices), path.name
+                    if d.name == "usd":
+                        # far from the origin USD stores points relative to the mesh's own translate
+                        # (float32 points would lose digits): reading adds it back, one rounding
+                        ulp = np.spacing(np.abs(mesh.vertices).max())
+                        assert np.abs(back.vertices - mesh.vertices).max() <= 2 * ulp, path.name
+                    else:
+                        assert np.array_equal(back.vertices, mesh.vertices), path.name
                     assert [list(f) for f in back.faces] == [list(f) for f in mesh.faces], path.name
                     continue
                 # triangle soups (STL) are welded on reading and float32: match the vertices back
