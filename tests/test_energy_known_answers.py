@@ -522,3 +522,41 @@ def test_self_intersection_defects_count_the_folded_corners_of_a_dart():
     xs[face] = frame.to_normalized(np.array([[0.9, 0.9, 0.0]]))[0]
     x[b.slice] = xs.ravel()
     assert term.defects(x) == 0
+
+
+def test_registry_describes_every_term_with_the_documented_weight_and_role():
+    """The table of plugins/energies/__init__.py: name -> (default weight, role); the factory is
+    the term's class and the description names it."""
+    table = {"planarity": (1.0, "core"), "closeness": (0.1, "core"), "closeness-barycenter": (0.1, "core"),
+             "self-intersection": (1.0, "degeneracy"), "edge-ratio": (0.01, "degeneracy"),
+             "min-edge": (0.01, "degeneracy"), "edge-proportion": (0.01, "degeneracy"),
+             "boundary": (1.0, "constraint")}
+    reg = get_registry()
+    for name, (weight, role) in table.items():
+        d = reg.get("energy", name)
+        assert (d.name, d.default_weight, d.role) == (name, weight, role)
+        assert d.factory.name == name and isinstance(d.description, str) and len(d.description) > 20
+
+
+@pytest.mark.parametrize("start,refit,expect", [
+    ([0.3, 0.0, 0.8], True, [0, 0, 1]),  # refit to the face's plane, the side kept
+    ([0.2, 0.1, -0.5], True, [0, 0, -1]),
+    ([0.0, 0.0, 0.0], True, [0, 0, 1]),  # no side yet: the input face's normal decides
+    ([0.3, 0.0, 0.8], False, [0.3, 0.0, 0.8]),  # not refit: the variable stays
+])
+def test_planarity_update_refits_the_normals_to_the_faces_plane(start, refit, expect):
+    """On a planar grid in z = 0 the least-squares plane of every quad is z = 0: the update sets
+    each face normal to +-z (the side of the current normal), a unit vector, or leaves it alone."""
+    mesh = lattice.planar("quad", 3, 2)
+    p, term, x, frame = _problem("planarity", mesh, refit_normals=refit)
+    b = p.blocks["normals"]
+    x[b.slice] = np.tile(np.asarray(start, float), mesh.n_faces)
+    term.update(p, x)
+    N = p.block_of(x, "normals")
+    assert np.allclose(N, np.asarray(expect, float), atol=1e-12)
+    r_e, r_u = _values(term, x)
+    if refit:
+        assert np.allclose(r_e, 0.0, atol=1e-12) and np.allclose(r_u, 0.0, atol=1e-12)
+    else:  # unit edges along x give +-0.3, along y 0; |n|^2 - 1 = 0.73 - 1
+        assert np.allclose(np.sort(np.unique(np.round(np.abs(r_e), 12))), [0.0, 0.3])
+        assert np.allclose(r_u, 0.73 - 1.0, atol=1e-12)
