@@ -560,3 +560,24 @@ def test_planarity_update_refits_the_normals_to_the_faces_plane(start, refit, ex
     else:  # unit edges along x give +-0.3, along y 0; |n|^2 - 1 = 0.73 - 1
         assert np.allclose(np.sort(np.unique(np.round(np.abs(r_e), 12))), [0.0, 0.3])
         assert np.allclose(r_u, 0.73 - 1.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("normal", ["face", "reference"])
+@pytest.mark.parametrize("center", ["barycenter", "variable"])
+@pytest.mark.parametrize("kind,value,margin", [("quad", 0.5, 0.1), ("hex", SQ3 / 2, 0.05)])
+def test_self_intersection_corner_areas_on_a_tilted_far_plane(kind, value, margin, normal, center):
+    """The regular faces' corner values (as above) on a plane tilted 40 degrees and moved 7 edges
+    off the origin, with the face's own normal or the (equally tilted) reference's, fanned from the
+    barycenter or from the centre variables (which start there): the same values, no defect."""
+    a = np.radians(40.0)
+    R = np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])
+    shift = np.array([7.0, -3.0, 2.0])
+    mesh = lattice.planar(kind, 2, 2)
+    tilted = mesh.with_vertices(mesh.vertices @ R.T + shift)
+    V, F = _plane(extent=20.0)
+    ref = (V @ R.T + shift, F)
+    p, term, x, _ = _problem("self-intersection", tilted, ref, normal=normal, center=center)
+    term.update(p, x)
+    (r,) = _values(term, x)
+    assert np.allclose(r, value - margin, atol=1e-9)
+    assert term.defects(x) == 0
