@@ -6,8 +6,8 @@ all through the installed command line (subprocesses). Checked: the paper's plan
 (max vertex distance to the PCA plane < 1e-2 mean edges; above it for a run the figure shows
 over-constrained, ``Variant.planar``), no faces flipped against the reference
 normal, no self-intersecting faces, the shortest edge at least half and the largest distance to
-the reference at most twice the figures recorded for the config (``polypat.cli.sample.MEASURED``,
-in mean edges), and the PNG and JSON report written.
+the reference at most twice the figures recorded for the config (the ``coarse`` rows of
+``polypat/cli/sample_measurements.json``, in mean edges), and the PNG and JSON report written.
 
 Cases that do not reach this are kept with the same assertion and marked ``xfail(strict=True)``
 with the numbers measured on a coarse run (the optimizer and symmetry code are not this file's to
@@ -27,11 +27,12 @@ from pathlib import Path
 
 import pytest
 
-from polypat.cli.sample import MEASURED, SAMPLES
+from polypat.cli.sample import SAMPLES, _measurements
 
 PLANARITY_TOL = 1e-2  # the paper's tolerance (section 7)
 #: slack on each config's recorded figures: min edge >= recorded / SLACK, closeness max <= recorded * SLACK
 SLACK = 2.0
+MEASURED = _measurements()["coarse"]  # sample -> config -> row
 
 #: (sample, config) -> measured reason; strict: an unexpected pass fails the suite
 XFAIL: dict = {}
