@@ -10,7 +10,7 @@ on the quad ones (~1,500 and ~10,000 pattern faces), then times
 
 ``--repeat`` times each and prints the fastest and the median, with the pattern's face count.
 Each run pays the process start (imports, ~1-2 s) and reading the USD file; the rest is the
-section-3 survival table of the pattern (polypat.analysis.symmetry.pattern_invariants, which
+section-3 survival table of the pattern (polypat.analysis.survival.pattern_invariants, which
 does not depend on the mesh's size) and the generators' centers and pairs on the mesh.
 
 The numbers depend on the machine's load (other processes on its 2 cores); to compare two

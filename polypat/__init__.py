@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-__version__ = "0.1.0"
+from ._version import __version__
 
 # Make polypat's USD schema known to USD before anything builds USD's schema
 # registry (cheap: no pxr import if pxr is not loaded yet; see polypat.io.usd_schema).

@@ -22,6 +22,8 @@ import tempfile
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
+from ._version import __version__
+
 
 def cache_dir() -> Path | None:
     """The cache folder, or None when caching is switched off."""
@@ -34,8 +36,6 @@ def cache_dir() -> Path | None:
 
 def fingerprint(sources: Iterable[str | os.PathLike]) -> str:
     """Hash of polypat's version and the contents of ``sources`` (16 hex digits)."""
-    from . import __version__
-
     h = hashlib.sha256(__version__.encode())
     for src in sorted(str(s) for s in sources):
         h.update(src.encode())

@@ -145,6 +145,11 @@ class FormatDescriptor(Descriptor):
         definition): its reader turns Y-up points to polypat's Z-up and records
         ``metadata["source_up_axis"]``, its writer turns them back. For the other formats
         (False) :func:`polypat.io.save` writes meshes read as Y-up back Y-up itself.
+    rewrite_losses : callable or None
+        ``rewrite_losses(path, kept: list[PolyMesh]) -> list[str]``: what writing ``kept`` over
+        the file ``path`` would lose (one phrase each, empty if nothing), for formats whose files
+        hold more than meshes. The output guard (:func:`polypat.io.guard.check_outputs`) calls it
+        before a command rewrites an input in place; None: only the other meshes count.
     """
 
     extensions: tuple[str, ...] = ()
@@ -153,6 +158,7 @@ class FormatDescriptor(Descriptor):
     polygons: bool = True
     multiple: bool = False
     records_up_axis: bool = False
+    rewrite_losses: Callable[..., list[str]] | None = None
     kind = "format"
 
     def info(self) -> dict:

@@ -41,6 +41,7 @@ import numpy as np
 from .jsonutil import to_jsonable
 from .errors import ConfigError, PolypatError, naming
 from .mesh import PolyMesh
+from ._version import __version__
 
 __all__ = ["PipelineConfig", "RunResult", "load_config", "run", "config_schema", "provenance",
            "DEPENDENCIES", "EXAMPLE_CONFIG"]
@@ -182,8 +183,6 @@ class PipelineConfig:
         """sha256 over the config data, every input file's bytes, the polypat version and the
         distribution and version of every loaded plugin: what decides whether a finished batch
         job can be reused (a job run with plugin 1.0 is run again after an upgrade to 2.0)."""
-        from . import __version__
-
         h = hashlib.sha256()
         h.update(json.dumps(self.data, sort_keys=True, default=str).encode())
         h.update(__version__.encode())
@@ -469,8 +468,6 @@ _OPTIMIZE_RESERVED = {"mesh", "reference", "weights", "iterations", "solver", "c
 # --------------------------------------------------------------------------- provenance
 def provenance() -> dict:
     """polypat, Python and dependency versions and the loaded plugins (JSON-friendly)."""
-    from . import __version__
-
     versions = {}
     for dist in DEPENDENCIES:
         try:
@@ -578,7 +575,7 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
     say = progress or (lambda msg: None)
     out = _out_dir(cfg, out_dir)
     paths = _output_paths(cfg, out)
-    from .io.atomic import check_outputs
+    from .io.guard import check_outputs
 
     check_outputs([(f"output.{kind}", path) for kind, path in paths.items()],
                   [(f"input.{key}", cfg.input_path(key)) for key in ("base", "pattern", "reference")]

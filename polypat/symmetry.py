@@ -53,8 +53,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import provenance
+from .analysis import survival
 from .errors import ConfigError
 from .mesh import PolyMesh
+from .symmetry_generators import ELEMENTS, element_count, generator
 
 __all__ = [
     "ELEMENTS",
@@ -71,109 +73,6 @@ __all__ = [
     "pair_defects",
     "OPEN_ANCHOR",
 ]
-
-#: center element types
-ELEMENTS = ("vertex", "edge", "face")
-
-
-def element_count(mesh: PolyMesh, element: str) -> int:
-    """How many elements of type ``element`` (one of :data:`ELEMENTS`) ``mesh`` has."""
-    return {"vertex": mesh.n_vertices, "edge": mesh.n_edges, "face": mesh.n_faces}[element]
-
-
-class _Generator:
-    """A registered symmetry generator whose results are checked against the contract of
-    :func:`polypat.hookspecs.polypat_register_symmetries` (see :func:`generator`)."""
-
-    def __init__(self, name: str, gen):
-        self.name, self.gen = name, gen
-        self.element, self.energy = gen.element, gen.energy
-        self.uses_strips = bool(getattr(gen, "uses_strips", False))
-        self.strip_companion = getattr(gen, "strip_companion", None)
-
-    def _fail(self, problem: str):
-        return _generator_error(self.name, problem)
-
-    def _indices(self, what: str, a, ndim: int, bound: int, of: str) -> np.ndarray:
-        """``a`` as int64 if it has ``ndim`` dimensions (pairs: (P, 2)) of integers in [0, bound)."""
-        a = np.asarray(a)
-        shape_ok = a.ndim == ndim and (ndim == 1 or a.shape[1] == 2 or a.size == 0)
-        if not shape_ok or (a.size and a.dtype.kind not in "biuf"):
-            raise self._fail(f"{what} has shape {a.shape} and dtype {a.dtype}, expected "
-                             f"{'(n,)' if ndim == 1 else '(P, 2)'} integers")
-        if a.dtype.kind == "f" and a.size and not (np.isfinite(a) & (a == np.round(a))).all():
-            raise self._fail(f"{what} contains NaN, infinite or fractional values, expected integers")
-        a = a.astype(np.int64).reshape(-1, 2) if ndim == 2 else a.astype(np.int64)
-        bad = (a < 0) | (a >= bound)
-        if bad.any():
-            raise self._fail(f"{what} contains {int(a[bad][0])}, not {of} (0 .. {bound - 1})")
-        return a
-
-    def centers(self, mesh: PolyMesh, **options) -> np.ndarray:
-        """The generator's centers: (n,) int64 indices of its element type (checked)."""
-        from .registry import blaming
-
-        with blaming("symmetry", self.name, "symmetry generator"):
-            c = self.gen.centers(mesh, **options)
-        n = element_count(mesh, self.element)
-        return self._indices("the centers of centers()", c, 1, n, f"a {self.element} index")
-
-    def pairs(self, mesh: PolyMesh, centers: np.ndarray, *, ring: bool = True, strips=None):
-        """``(pairs (P, 2), local_center (P,))`` int64 of the generator (checked; ``strips`` only
-        reaches generators with ``uses_strips``)."""
-        from .registry import blaming
-
-        extra = {"strips": strips} if self.uses_strips else {}
-        with blaming("symmetry", self.name, "symmetry generator"):
-            res = self.gen.pairs(mesh, centers, ring=ring, **extra)
-        if not isinstance(res, (tuple, list)) or len(res) != 2:
-            raise self._fail(f"pairs() returned {type(res).__name__}, expected (pairs, local_center)")
-        pairs = self._indices("the pairs of pairs()", res[0], 2, mesh.n_vertices, "a vertex index")
-        local = self._indices("the local_center of pairs()", res[1], 1, len(centers), "a position in centers")
-        if len(local) != len(pairs):
-            raise self._fail(f"pairs() returned {len(pairs)} pairs but {len(local)} local_center values")
-        return pairs, local
-
-
-def generator(kind: str) -> _Generator:
-    """The registered symmetry generator ``kind``, checked against the contract.
-
-    Its ``centers`` and ``pairs`` return int64 arrays of the documented shapes with indices in
-    range.
-
-    Raises
-    ------
-    PluginError
-        ``kind`` is unknown; the generator lacks ``element`` (one of :data:`ELEMENTS`), ``energy``
-        (a registered energy term), ``centers`` or ``pairs``; later, ``centers``/``pairs`` return other
-        shapes, non-integers (NaN) or out-of-range indices; or a third-party generator raised. The
-        message names the generator and its plugin.
-    """
-    from .registry import blaming, get_registry
-
-    reg = get_registry()
-    name = reg.get("symmetry", kind).name
-    with blaming("symmetry", name, "symmetry generator"):
-        gen = reg.get("symmetry", kind).factory()
-    missing = [a for a in ("centers", "pairs") if not callable(getattr(gen, a, None))]
-    element, energy = getattr(gen, "element", None), getattr(gen, "energy", None)
-    problems = [f"no {a}()" for a in missing]
-    if element not in ELEMENTS:
-        problems.append(f"element {element!r}, not one of {', '.join(ELEMENTS)}")
-    if not isinstance(energy, str) or reg.find("energy", energy) is None:
-        problems.append(f"energy {energy!r}, not a registered energy term")
-    if problems:
-        raise _generator_error(name, f"the factory returned {type(gen).__name__}, which has {'; '.join(problems)}")
-    return _Generator(name, gen)
-
-
-def _generator_error(name: str, problem: str):
-    """The one-line :class:`~polypat.errors.PluginError` about symmetry generator ``name``, naming its plugin."""
-    from .errors import PluginError
-    from .registry import get_registry
-
-    return PluginError(f"symmetry generator {name!r}{get_registry().describe_owner('symmetry', name)}: {problem}")
-
 
 def center_vertices(mesh: PolyMesh, element: np.ndarray, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Vertices and weights whose combination is each center point.
@@ -766,8 +665,8 @@ def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = N
 def suggest(mesh: PolyMesh, strips=None) -> list[dict]:
     """Feasible symmetry kinds for a pattern (and strip decomposition), best first.
 
-    Uses :mod:`polypat.analysis.symmetry` (the paper's section-3 survival table) when
-    it is installed and knows the pattern; otherwise a combinatorial rule derived from the
+    Uses :mod:`polypat.analysis.survival` (the paper's section-3 survival table) when
+    it knows the pattern; otherwise a combinatorial rule derived from the
     paper: a center is feasible if the local half-turn (axial kinds) or mirror (edge kind)
     maps the pattern's neighbourhood onto itself, i.e. the generator finds pairs. The
     generators of third-party plugins, which the table does not analyse, follow the
@@ -778,22 +677,12 @@ def suggest(mesh: PolyMesh, strips=None) -> list[dict]:
     from .registry import get_registry
 
     reg = get_registry()
-    try:  # the analysis agent's table, if present
-        from .analysis import symmetry as _analysis  # type: ignore
-
-        table, analysed = getattr(_analysis, "suggest", None), set(getattr(_analysis, "KINDS", ()))
-    except Exception:  # pragma: no cover - optional module
-        table, analysed = None, set()
-    if table is not None:
-        try:
-            res = table(mesh, strips=strips)
-        except TypeError:
-            res = None
-        if res:  # the table knows polypat's kinds; third-party ones by the combinatorial rule
-            others = [d for d in reg.all("symmetry")
-                      if d.name not in analysed and reg.third_party("symmetry", d.name) is not None]
-            return list(res) + _combinatorial(mesh, strips, others, "combinatorial; not analysed by section 3 "
-                                                                     "(a third-party generator)")
+    res = survival.suggest(mesh, strips=strips)
+    if res:  # the table knows polypat's kinds; third-party ones by the combinatorial rule
+        others = [d for d in reg.all("symmetry")
+                  if d.name not in set(survival.KINDS) and reg.third_party("symmetry", d.name) is not None]
+        return list(res) + _combinatorial(mesh, strips, others, "combinatorial; not analysed by section 3 "
+                                                                 "(a third-party generator)")
     return _combinatorial(mesh, strips, reg.all("symmetry"), "combinatorial (paper sections 3.4, 6)")
 
 

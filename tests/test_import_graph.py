@@ -12,22 +12,9 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = {"polypat": "polypat", "plugins": "polypat_plugins"}  # folder -> import name
-
-# Cycles still there, each a strongly connected component (sorted module names). They run
-# through modules being reworked elsewhere: io/ (the writers import polypat.__version__ from the
-# package, atomic.py knows USD's rewrite policy) and symmetry (polypat.symmetry.suggest imports
-# the analysis, which calls back into the generator registry). When one is cut, remove it here.
-REMAINING = [
-    ["polypat", "polypat._core_plugins", "polypat.io", "polypat.io.atomic", "polypat.io.formats",
-     "polypat.io.obj", "polypat.io.off", "polypat.io.ply", "polypat.io.trimesh_formats",
-     "polypat.io.usd", "polypat.registry"],
-    ["polypat.analysis.symmetry", "polypat.symmetry"],
-]
-
 
 def _modules() -> dict[str, Path]:
     mods = {}
@@ -140,17 +127,18 @@ def test_graph_sees_module_and_function_level_imports():
     assert "polypat.optimization" in g["polypat_plugins.energies.planarity"]  # absolute
 
 
-class RemainingCycles(AssertionError):
-    """The import graph holds exactly the known cycles of REMAINING."""
-
-
-@pytest.mark.xfail(raises=RemainingCycles, strict=True,
-                   reason="cycles through io/ and symmetry remain: " + "; ".join(
-                       " <-> ".join(c) for c in REMAINING))
 def test_no_import_cycles():
     found = cycles(import_graph())
-    if found and found == sorted(REMAINING):
-        raise RemainingCycles(found)
-    # any other outcome is a plain failure: a new cycle, or one of REMAINING cut (update the list);
-    # no cycle at all passes, which this strict xfail turns into a failure: remove the marker
-    assert found == [], f"import cycles (known: {REMAINING}): {found}"
+    assert found == [], f"import cycles: {found}"
+
+
+def test_io_writers_and_symmetry_layers_do_not_import_upwards():
+    """The cuts that removed the last cycles stay: the format writers read the version from a
+    leaf module, the atomic writer knows no format, the section-3 table uses the generator
+    registry's own module."""
+    g = import_graph()
+    for writer in ("polypat.io.obj", "polypat.io.off", "polypat.io.ply", "polypat.io.usd"):
+        assert "polypat" not in g[writer] and "polypat._version" in g[writer]
+    assert not {m for m in g["polypat.io.atomic"] if m.startswith("polypat.io")}
+    assert "polypat.symmetry" not in g["polypat.analysis.survival"]
+    assert "polypat.symmetry_generators" in g["polypat.analysis.survival"]

@@ -25,6 +25,7 @@ import time
 import traceback
 
 from ..errors import PolypatError
+from .._version import __version__
 
 #: subcommand modules, in the order ``--help`` lists them
 COMMANDS = [
@@ -51,8 +52,6 @@ Run 'polypat COMMAND --help' for a command's options. Docs: README.md."""
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .. import __version__
-
     parser = _Parser(
         prog="polypat",
         description="Polyhedral patterns: planar-faced semi-regular tilings on freeform surfaces.",

@@ -72,7 +72,7 @@ def register(subparsers) -> None:
 def _planar_input(args):
     from pathlib import Path
 
-    from ..analysis.symmetry import _planar_patch
+    from ..analysis.survival import _planar_patch
     from ..errors import PolypatError
     from . import load_input
 
@@ -90,7 +90,7 @@ def run(args) -> int:
 
     from ..analysis import (AnalysisError, Paraboloid, candidate_strip_directions, deform,
                             strip_decomposability)
-    from ..analysis.symmetry import survival
+    from ..analysis.survival import survival
     from ..errors import PolypatError
     from ..io import save
     from . import print_json
@@ -98,7 +98,7 @@ def run(args) -> int:
     out = Path(args.output)
     if not out.parent.exists():
         raise PolypatError("the folder does not exist", path=out)
-    from ..io.atomic import check_outputs
+    from ..io.guard import check_outputs
 
     check_outputs([("-o", out), ("the planar pattern", out.with_name(out.stem + ".planar" + out.suffix)),
                    ("the PNG", None if args.no_png else out.with_suffix(".png"))], [("PATTERN", args.pattern)])

@@ -101,7 +101,7 @@ def build(args):
     if params:
         raise ConfigError("--param applies to surface names, not to mesh files", path=ref)
     boundary = {"auto": None, "yes": True, "no": False}[getattr(args, "boundary_align", "auto")]
-    from ..io.atomic import check_outputs
+    from ..io.guard import check_outputs
 
     check_outputs([("-o", args.output)], [("REF", ref)])
     mesh = load_input(ref, args, repair=True)

@@ -42,7 +42,7 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from ..errors import FormatError, PolypatError
     from ..io import assume_up_axis, format_for, load_all, save, select
-    from ..io.atomic import check_outputs
+    from ..io.guard import check_outputs
 
     out_fmt = format_for(args.output, mode="write")  # fail before reading if OUT is not writable
     check_outputs([("OUT", args.output)], [("IN", args.input)], in_place={("OUT", "IN")}, name=args.name,

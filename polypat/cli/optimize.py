@@ -191,7 +191,7 @@ def run(args) -> int:
     import json
 
     from ..io import atomic, format_for, save
-    from ..io.atomic import check_outputs
+    from ..io.guard import check_outputs
     from . import load_input, load_reference_input
     from ..optimization import DEFAULT_TERMS, optimize, progress_line
     from .metrics import format_summary

@@ -92,7 +92,7 @@ def run(args) -> int:
         args._parser.print_usage(sys.stderr)
         raise PatternError("BASE, --pattern and -o OUT are required (or use --list)")
     from ..io import format_for, save
-    from ..io.atomic import check_outputs
+    from ..io.guard import check_outputs
     from . import load_input, load_reference_input
 
     format_for(args.output, mode="write")  # fail before the work if OUT is not writable

@@ -57,7 +57,7 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from pathlib import Path
 
-    from ..io.atomic import check_outputs
+    from ..io.guard import check_outputs
     from . import load_input, load_reference_input
     from ..render import render
 

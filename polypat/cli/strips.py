@@ -52,7 +52,7 @@ def run(args) -> int:
     from .. import strips
     from ..errors import ConfigError
     from ..io import format_for, save
-    from ..io.atomic import check_outputs
+    from ..io.guard import check_outputs
     from . import load_input, load_reference_input, print_json
 
     if args.method != "feasible" and not args.output and not args.png and not args.json:

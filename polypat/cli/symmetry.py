@@ -138,7 +138,7 @@ def _no_pairs(kind, args) -> str:
 def run_configure(args) -> int:
     from .. import symmetry
     from ..io import format_for, save
-    from ..io.atomic import check_outputs
+    from ..io.guard import check_outputs
     from . import load_input, print_json
 
     format_for(args.output, mode="write")

@@ -28,6 +28,7 @@ from ..errors import FormatError
 from ..mesh import PolyMesh
 from ._common import face_rows, format_rows, number_tokens, read_text, warn_dropped
 from .atomic import atomic_path
+from .._version import __version__
 
 __all__ = ["formats", "read_obj", "write_obj", "GROUP_KEY"]
 
@@ -228,8 +229,6 @@ def write_obj(path, meshes, **options) -> None:
     """Write ``meshes`` (one ``o`` block each) to an OBJ file atomically."""
     if options:
         raise FormatError(f"unknown OBJ option(s): {', '.join(options)}", path=path)
-    from .. import __version__
-
     lines = [f"# written by polypat {__version__}"]
     base_v = base_vt = base_vn = 0
     for k, mesh in enumerate(meshes):

@@ -20,6 +20,7 @@ from ..errors import FormatError
 from ..mesh import PolyMesh
 from ._common import face_rows, format_rows, number_tokens, read_text, warn_dropped
 from .atomic import atomic_path
+from .._version import __version__
 
 __all__ = ["formats", "read_off", "write_off"]
 
@@ -117,8 +118,6 @@ def write_off(path, meshes, **options) -> None:
     if fcol:
         keep.add(("face", "color"))
     warn_dropped(path, "OFF", mesh, keep=keep)
-    from .. import __version__
-
     lines = ["COFF" if vcol else "OFF", f"# written by polypat {__version__}",
              f"{mesh.n_vertices} {mesh.n_faces} {mesh.n_edges}"]
     lines += format_rows(np.hstack([V, np.asarray(color, np.float64)]) if vcol else V)

@@ -25,6 +25,7 @@ from ..errors import FormatError
 from ..mesh import PolyMesh
 from ._common import face_rows, log, warn_float32_read
 from .atomic import atomic_path
+from .._version import __version__
 
 __all__ = ["formats", "read_ply", "write_ply"]
 
@@ -385,8 +386,6 @@ def write_ply(path, meshes, *, binary: bool = True) -> None:
         lists.append(("_".join(str(key).split()), dt, counts * k, arr.reshape(H, k).astype(dt).ravel()))
     if dropped:
         log.warning("%s: PLY cannot hold corner attribute(s) %s; not written", path, ", ".join(dropped))
-    from .. import __version__
-
     header = ["ply", f"format {'binary_little_endian' if binary else 'ascii'} 1.0",
               f"comment written by polypat {__version__}", f"element vertex {n}"]
     header += [f"property {_NAMES[a.dtype.str[1:]]} {nm}" for nm, a in vcols]

@@ -64,6 +64,7 @@ from ..mesh import PolyMesh
 from . import usd_schema
 from ._common import from_y_up, local_origin, to_y_up
 from .atomic import atomic_path
+from .._version import __version__
 
 __all__ = ["formats", "read_usd", "write_usd", "UNITS", "FRAME_KEYS", "frame_metadata", "TILE_TYPE_KEY", "TILE_FAMILY"]
 
@@ -116,6 +117,7 @@ def formats() -> list[FormatDescriptor]:
             polygons=True,
             multiple=True,
             records_up_axis=True,
+            rewrite_losses=_rewrite_losses,
         ),
         FormatDescriptor(  # a delivery package: read as any stage (USD opens the zip itself)
             name="usdz",
@@ -303,8 +305,6 @@ def write_usd(path, meshes, *, meters_per_unit=None, up_axis: str | None = None,
     root_name = Tf.MakeValidIdentifier(root or "World")
     root_prim = UsdGeom.Xform.Define(stage, f"/{root_name}").GetPrim()
     stage.SetDefaultPrim(root_prim)
-    from .. import __version__
-
     stage.GetRootLayer().documentation = f"written by polypat {__version__}"
 
     if history is not None and not isinstance(history, dict):
@@ -661,6 +661,11 @@ def rewrite_losses(path, kept_prims) -> list[str]:
     if layer.customLayerData:
         out.append("the layer's customLayerData")
     return out
+
+
+def _rewrite_losses(path, kept) -> list[str]:
+    """The format descriptor's hook: :func:`rewrite_losses` for the meshes ``kept``."""
+    return rewrite_losses(path, [m.metadata.get("prim_path", "") for m in kept])
 
 
 def _first_line(exc, path=None) -> str:

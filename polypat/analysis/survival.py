@@ -28,6 +28,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..mesh import PolyMesh
+from ..symmetry_generators import element_count, generator
 from .deformation import Deformation, candidate_strip_directions, deform, tile_classes
 from .lifting import AnalysisError, Paraboloid
 
@@ -42,8 +43,6 @@ CASES = {"rotational": (1.0, 1.0), "elliptic": (0.5, 1.0), "cylindrical": (0.0, 
 
 
 def _generator(kind: str):
-    from ..symmetry import generator
-
     return generator(kind)
 
 
@@ -363,7 +362,6 @@ def suggest(mesh: PolyMesh, strips=None) -> list[dict]:
     pattern is unknown or cannot be made consistent (not strip-decomposable), so
     callers fall back to combinatorial rules.
     """
-    from ..symmetry import element_count
     from .decomposability import strip_decomposability
 
     pattern = mesh.metadata.get("pattern")
@@ -399,7 +397,7 @@ def suggest(mesh: PolyMesh, strips=None) -> list[dict]:
         n_el = element_count(mesh, gen.element)
         out.append({"kind": kind, "element": gen.element, "energy": gen.energy, "centers": int(len(keep)),
                     "coverage": len(keep) / max(n_el, 1), "pairs": int(len(pairs)), "classes": classes,
-                    "source": "section 3 analysis (polypat.analysis.symmetry)",
+                    "source": "section 3 analysis (polypat.analysis.survival)",
                     "note": f"kept by the strip deformation on elliptic, cylindrical and hyperbolic "
                             f"paraboloids for {', '.join(classes)}"})
     out.sort(key=lambda s: -s["coverage"])
