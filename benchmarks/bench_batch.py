@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 from polypat import lattice
-from polypat.batch import batch
+from polypat.batching import batch
 from polypat.io import save
 
 SWEEP = """

@@ -12,7 +12,8 @@ load_reference      read a reference surface, checked for what surface queries n
 get_registry        the plugin registry (patterns, energies, solvers, formats, ...)
 optimize            :func:`polypat.optimization.optimize` (the package
                     :mod:`polypat.optimization` holds ``EnergyTerm``, ``DEFAULT_TERMS``, ...)
-batch               :func:`polypat.batch.batch`
+batch               :func:`polypat.batching.batch` (the package module :mod:`polypat.batching`
+                    holds ``BatchResult``, ``expand``, ...)
 generate, run, make_base, surface, ...   see ``__all__``; the submodules ``polypat.metrics``,
                     ``polypat.render``, ``polypat.strips``, ``polypat.symmetry``, ... load on first use
 hookimpl            decorator for plugin hook implementations
@@ -20,6 +21,7 @@ hookimpl            decorator for plugin hook implementations
 
 from __future__ import annotations
 
+import importlib
 from typing import TYPE_CHECKING, Any
 
 from ._version import __version__
@@ -97,7 +99,7 @@ _LAZY = {
     "run": "polypat.pipeline:run",
     "generate": "polypat.patterns:generate",
     "list_patterns": "polypat.patterns:list_patterns",
-    "batch": "polypat.batch",  # a callable module (polypat/_callable_module.py)
+    "batch": "polypat.batching:batch",
     "surface": "polypat.surfaces:get",
     "list_surfaces": "polypat.surfaces:list_surfaces",
     "make_base": "polypat.basemesh:make_base",
@@ -105,7 +107,7 @@ _LAZY = {
 
 if TYPE_CHECKING:
     from .basemesh import make_base as make_base
-    from .batch import batch as batch
+    from .batching import batch as batch
     from .optimization import optimize as optimize
     from .patterns import generate as generate
     from .patterns import list_patterns as list_patterns
@@ -115,16 +117,14 @@ if TYPE_CHECKING:
 
 
 # Submodules named in the docs, importable on attribute access (``polypat.metrics.compute``).
-_SUBMODULES = ("analysis", "basemesh", "lattice", "metrics", "patterns", "pipeline", "provenance",
-               "reference", "render", "strips", "surfaces", "symmetry")
+_SUBMODULES = ("analysis", "basemesh", "batching", "lattice", "metrics", "optimization", "patterns",
+               "pipeline", "provenance", "reference", "render", "strips", "surfaces", "symmetry")
 
 
 def __getattr__(name: str) -> Any:
     target = _LAZY.get(name) or (f"polypat.{name}" if name in _SUBMODULES else None)
     if target is None:
         raise AttributeError(f"module 'polypat' has no attribute {name!r}")
-    import importlib
-
     module, _, obj = target.partition(":")
     value = importlib.import_module(module)
     if obj:

@@ -7,10 +7,9 @@ use the same hooks a third party does).
 from __future__ import annotations
 
 from .hookspecs import hookimpl
+from .io.formats import builtin_formats
 
 
 @hookimpl
 def polypat_register_formats():
-    from .io.formats import builtin_formats
-
     return builtin_formats()

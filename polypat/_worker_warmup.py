@@ -1,11 +1,11 @@
-"""Imported once by the process-pool fork server of :func:`polypat.batch.batch`.
+"""Imported once by the process-pool fork server of :func:`polypat.batching.batch`.
 
 Pays the one-time costs (plugin registry, USD, Embree, the pipeline modules) in
 the server, so every worker forked from it starts warm instead of repeating them.
 Importing this module has exactly these side effects and nothing else.
 """
 
-from . import batch, metrics, pipeline, render  # noqa: F401
+from . import batching, metrics, pipeline, render  # noqa: F401
 from .registry import get_registry
 
 get_registry()

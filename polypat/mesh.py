@@ -659,7 +659,7 @@ class PolyMesh:
 
     def to_trimesh(self):
         """A :class:`trimesh.Trimesh` of the fan triangulation (``process=False``)."""
-        import trimesh
+        import trimesh  # lazy: trimesh: start-up cost
 
         tris, _ = self.triangulate()
         return trimesh.Trimesh(self._V.copy(), tris, process=False)

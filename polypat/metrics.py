@@ -42,7 +42,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .errors import MeshError
+from .io import as_reference
 from .mesh import PolyMesh
+from .reference import SIZE_WARN, ReferenceSurface
 from .vectors import cross3, smallest_eigenvectors
 
 #: median closeness (mean edges) beyond which the reference is reported as far away: the
@@ -376,8 +379,8 @@ def _face_face_intersections(mesh: PolyMesh, V: np.ndarray) -> np.ndarray:
     a hit on a face sharing a vertex with the segment is ignored (it can hide a
     crossing right behind it, so the test is a cheap lower bound).
     """
-    from embreex import rtcore_scene
-    from embreex.mesh_construction import TriangleMesh
+    from embreex import rtcore_scene  # lazy: embreex: start-up cost
+    from embreex.mesh_construction import TriangleMesh  # lazy: embreex: start-up cost
 
     flagged = np.zeros(mesh.n_faces, dtype=bool)
     tris, tface = mesh.triangulate()
@@ -450,8 +453,6 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
         metrics are still computed).
     """
     if not isinstance(mesh, PolyMesh):
-        from .errors import MeshError
-
         raise MeshError(f"mesh must be a PolyMesh (polypat.load(path) reads one; polypat.PolyMesh(V, F) makes "
                         f"one from arrays), got {type(mesh).__name__}")
     V = mesh.vertices
@@ -465,9 +466,6 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
     closeness = None
     ref = None
     if reference is not None:
-        from .io import as_reference
-        from .reference import ReferenceSurface
-
         reference = as_reference(reference, mesh)
 
         ref = reference if isinstance(reference, ReferenceSurface) else ReferenceSurface(reference)
@@ -475,8 +473,6 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
         closeness = hit.distances / scale
     if initial is not None:
         if initial.n_faces != mesh.n_faces:
-            from .errors import MeshError
-
             raise MeshError("initial mesh has a different number of faces")
         n0 = _face_normals(initial, initial.vertices)
         flipped = np.einsum("ij,ij->i", normals, n0) < 0
@@ -525,7 +521,6 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
             if hint:
                 warnings.append(f"the mesh lies {far:.3g} mean edge lengths (median) from the reference surface."
                                 + hint)
-        from .reference import SIZE_WARN
 
         size = ref.size_ratio(V)
         if size >= SIZE_WARN:

@@ -34,9 +34,14 @@ from typing import Any, Iterable
 import numpy as np
 
 from .coverage import UNCOVERED_WARN, uncovered_fraction
-from .errors import MeshError, PatternError
+from .errors import MeshError, PatternError, PluginError
+from .io import as_reference
+from .io.usd import frame_metadata
+from .lattice import kind_of
 from .mesh import PolyMesh
-from .registry import blame_plugin
+from .provenance import KIND_CODE, source
+from .reference import ReferenceSurface
+from .registry import blame_plugin, get_registry
 
 __all__ = [
     "PATTERNS",
@@ -166,14 +171,10 @@ def canonical_pattern(name: str) -> str | None:
 
 
 def _registry():
-    from .registry import get_registry
-
     return get_registry()
 
 
 def _base_kind(base: PolyMesh) -> str | None:
-    from .lattice import kind_of
-
     return kind_of(base)
 
 
@@ -274,9 +275,6 @@ def resolve(pattern: str, kind: str | None, registry=None):
 
 def _reference_surface(reference, mesh: PolyMesh | None = None):
     """A ReferenceSurface from a path, mesh or surface (a mesh in the units of ``mesh``)."""
-    from .io import as_reference
-    from .reference import ReferenceSurface
-
     if isinstance(reference, ReferenceSurface):
         return reference
     return ReferenceSurface(as_reference(reference, mesh))
@@ -354,7 +352,6 @@ def generate(base: PolyMesh, pattern: str, *, reference=None, boundary: str = "c
         raise
     _check_output(desc.name, out)
     meta = out.metadata
-    from .io.usd import frame_metadata
 
     meta.update(frame_metadata(base))  # the pattern is written in the base's units and up axis
     meta["pattern"] = name
@@ -392,8 +389,6 @@ def _report_coverage(pattern: PolyMesh, base: PolyMesh, reference, boundary: str
 def _check_output(operator: str, out) -> None:
     """Refuse what a pattern operator returned unless it is a valid :class:`PolyMesh` (before anything
     is written): a one-line :class:`~polypat.errors.PluginError` naming the operator and its plugin."""
-    from .errors import PluginError
-
     if isinstance(out, PolyMesh):
         report = out.validate()
         if report.ok:
@@ -411,8 +406,6 @@ def project_new_vertices(mesh: PolyMesh, reference) -> PolyMesh:
     Vertices tagged with source kind ``vertex`` (see :mod:`polypat.provenance`) stay;
     untagged meshes have every vertex projected.
     """
-    from .provenance import KIND_CODE, source
-
     ref = _reference_surface(reference, mesh)
     ref.check_near(mesh.vertices, mesh.mean_edge_length)
     ref.check_size(mesh.vertices)
@@ -431,8 +424,6 @@ def _warn_flipped(mesh: PolyMesh, ref) -> None:
     """Log the faces of a generated pattern that face against the reference surface (e.g. at a
     sharp boundary corner of a field-aligned base; the optimizer keeps such a panel): one line, so
     that they are seen before any optimization."""
-    import logging
-
     if not mesh.n_faces:
         return
     n = mesh.face_normals

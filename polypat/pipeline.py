@@ -24,6 +24,7 @@ from __future__ import annotations
 import copy
 import functools
 import hashlib
+import importlib
 import importlib.metadata as md
 import inspect
 import json
@@ -32,16 +33,30 @@ import platform
 import sys
 import time
 import tomllib
+from contextlib import nullcontext
 from dataclasses import dataclass, field
+from importlib.resources import files
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from .jsonutil import to_jsonable
-from .errors import ConfigError, PolypatError, naming
-from .mesh import PolyMesh
+import polypat
+
+from . import symmetry
 from ._version import __version__
+from .errors import ConfigError, InputError, PatternError, PolypatError, naming
+from .io import assume_units, format_for, load, load_reference, save
+from .io.atomic import atomic_write_text
+from .io.guard import check_outputs
+from .jsonutil import to_jsonable
+from .lattice import kind_of
+from .mesh import PolyMesh
+from .metrics import compute
+from .optimization import DEFAULT_TERMS, progress_line
+from .patterns import resolve
+from .registry import get_registry
+from .render import render
 
 __all__ = ["PipelineConfig", "RunResult", "load_config", "run", "config_schema", "provenance",
            "DEPENDENCIES", "EXAMPLE_CONFIG"]
@@ -79,8 +94,6 @@ Progress = Callable[[str], None]
 # --------------------------------------------------------------------------- schema
 def config_schema() -> dict:
     """The JSON Schema of pipeline configs (``schemas/config.schema.json``)."""
-    from importlib.resources import files
-
     return json.loads(files("polypat.schemas").joinpath("config.schema.json").read_text("utf-8"))
 
 
@@ -253,7 +266,7 @@ def load_config(config, *, base_dir=None, allow_sweep: bool = False, read_inputs
 
 
 def _validate(cfg: PipelineConfig, *, allow_sweep: bool, read_inputs: bool = True) -> None:
-    import jsonschema
+    import jsonschema  # lazy: jsonschema: start-up cost
 
     where = cfg.source
     validator = jsonschema.Draft202012Validator(config_schema())
@@ -308,8 +321,6 @@ def _validate(cfg: PipelineConfig, *, allow_sweep: bool, read_inputs: bool = Tru
         if not method.isdigit():
             _check_name(reg, "strips", method, "symmetry.strips", where, extra=("none",))
     if sym.get("options"):
-        from . import symmetry
-
         _check_options(symmetry.configure, sym["options"], "symmetry.options", where,
                        reserved={"mesh", "kind", "strips"})
     opt = data.get("optimize", {})
@@ -342,8 +353,6 @@ def _validate(cfg: PipelineConfig, *, allow_sweep: bool, read_inputs: bool = Tru
 
 def _check_format(path: Path, mode: str, key: str, where) -> None:
     """The file ending must be one a registered format can ``mode`` (read / write)."""
-    from .io import format_for
-
     try:
         format_for(path, mode=mode)
     except PolypatError as exc:
@@ -365,8 +374,6 @@ def _check_output_name(kind: str, name: str, where) -> None:
 
 
 def _registry():
-    from .registry import get_registry
-
     return get_registry()
 
 
@@ -381,18 +388,12 @@ def _check_name(reg, kind: str, name: str, key: str, where, *, extra=(), what: s
 @functools.lru_cache(maxsize=64)
 def _base_kind(path: str, mtime_ns: int, size: int, mesh_name: str | None) -> str | None:
     """tri / quad / hex of a base mesh file (cached per file version)."""
-    from .io import load
-    from .lattice import kind_of
-
     return kind_of(load(path, mesh_name, validate=False, option="input.mesh"))
 
 
 def _check_pattern(name: str, key: str, cfg: PipelineConfig, read_inputs: bool = True) -> None:
     """The pattern must be one the base mesh can give (reads the base file unless not
     ``read_inputs``, runs nothing). An unreadable base raises :class:`InputError`."""
-    from .errors import InputError, PatternError
-    from .patterns import resolve
-
     path = cfg.input_path("base")
     st = path.stat()
     kind = cfg.section("pattern").get("options", {}).get("base_kind")
@@ -409,8 +410,6 @@ def _check_pattern(name: str, key: str, cfg: PipelineConfig, read_inputs: bool =
 
 def _api(name: str, what: str):
     """``polypat.<name>``, or a ConfigError if this installation lacks it."""
-    import polypat
-
     try:
         obj = getattr(polypat, name)
         if inspect.ismodule(obj):  # the subpackage polypat.<name> shadows the lazy function
@@ -575,7 +574,6 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
     say = progress or (lambda msg: None)
     out = _out_dir(cfg, out_dir)
     paths = _output_paths(cfg, out)
-    from .io.guard import check_outputs
 
     check_outputs([(f"output.{kind}", path) for kind, path in paths.items()],
                   [(f"input.{key}", cfg.input_path(key)) for key in ("base", "pattern", "reference")]
@@ -592,8 +590,6 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
 
     def done(name):
         timings[name] = round(time.perf_counter() - timings[name], 4)
-
-    from .io import assume_units, load, load_reference, save
 
     inp = cfg.section("input")
     stage("load inputs")
@@ -633,7 +629,6 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
         done("optimize")
 
     stage("metrics")
-    from .metrics import compute
 
     metrics = _json_safe(compute(mesh, reference=reference).summary)
     done("metrics")
@@ -672,8 +667,6 @@ def run(config, out_dir=None, *, progress: Progress | None = None) -> RunResult:
     report["timings"] = timings
     report["elapsed"] = round(elapsed, 4)
     if "report" in paths:
-        from .io.atomic import atomic_write_text
-
         atomic_write_text(paths["report"], json.dumps(_json_safe(report), indent=2) + "\n")
     return RunResult(cfg.name, mesh, metrics, paths, report, optimization, elapsed)
 
@@ -685,8 +678,6 @@ def _prim_name(name: str) -> str:
 
 def _naming_reference(cfg: PipelineConfig):
     """Errors about the reference surface (other units, far away) name the config's reference."""
-    from contextlib import nullcontext
-
     inp = cfg.section("input")
     return naming(cfg.input_path("reference"), "reference surface") if "reference" in inp else nullcontext()
 
@@ -702,8 +693,6 @@ def _generate(base: PolyMesh, cfg: PipelineConfig, reference) -> PolyMesh:
 
 def _configure_symmetry(mesh: PolyMesh, cfg: PipelineConfig, reference):
     """Strip decomposition + symmetry configuration -> (mesh carrying it, extra energy terms, summary)."""
-    import importlib
-
     sym = cfg.section("symmetry")
     strips = None
     if sym.get("strips", "none") != "none":
@@ -711,7 +700,6 @@ def _configure_symmetry(mesh: PolyMesh, cfg: PipelineConfig, reference):
     kind = sym.get("kind", "none")
     if kind == "none":
         return mesh, [], {"strips": sym.get("strips")}
-    from . import symmetry
 
     config = symmetry.configure(mesh, kind, strips=strips, **sym.get("options", {}))
     if not config.n_pairs:
@@ -724,15 +712,12 @@ def _optimize(mesh: PolyMesh, reference, cfg: PipelineConfig, extra_terms=(), pr
     opt = cfg.section("optimize")
     kwargs = dict(opt.get("options", {}))
     if progress is not None:  # per-iteration life signs on long runs (quiet: progress is None)
-        from .optimization import progress_line
 
         kwargs["callback"] = lambda entry: progress(f"optimize {progress_line(entry)}")
     for key in ("iterations", "weights", "solver"):
         if key in opt:
             kwargs[key] = opt[key]
     if extra_terms:
-        from .optimization import DEFAULT_TERMS
-
         terms = kwargs.get("terms") or list(DEFAULT_TERMS)
         if isinstance(terms, dict):  # {name: options}: keep the options
             terms = list(terms.items())
@@ -752,8 +737,6 @@ def _optimization_summary(result) -> dict | None:
 
 
 def _render(mesh: PolyMesh, path: Path, cfg: PipelineConfig, reference) -> None:
-    from .render import render
-
     r = cfg.section("output").get("render", {})
     color = r.get("color", "planarity")
     render(mesh, path, color=color, view=r.get("view", "iso"), size=tuple(r.get("size", (800, 600))),

@@ -40,6 +40,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from .errors import MeshError
+from .mesh import PolyMesh
 
 __all__ = ["ReferenceSurface", "ClosestPoints"]
 
@@ -153,7 +154,7 @@ class ReferenceSurface:
     def aabb(self):
         """The libigl AABB tree (built on first use, then reused)."""
         if self._aabb is None:
-            import igl
+            import igl  # lazy: libigl: start-up cost
 
             tree = igl.AABB()
             tree.init(self.V, self.F)
@@ -164,8 +165,8 @@ class ReferenceSurface:
     def embree(self):
         """The embreex scene (float32, vertices shifted to the bounding-box origin)."""
         if self._embree is None:
-            from embreex import rtcore_scene
-            from embreex.mesh_construction import TriangleMesh
+            from embreex import rtcore_scene  # lazy: embreex: start-up cost
+            from embreex.mesh_construction import TriangleMesh  # lazy: embreex: start-up cost
 
             self._origin = self.V.min(axis=0)
             scene = rtcore_scene.EmbreeScene()
@@ -415,7 +416,6 @@ def _as_vf(surface):
         if V.ndim != 2 or V.shape[1] != 3:
             raise MeshError(f"reference vertices must have shape (n, 3), got {V.shape}")
         return V, F
-    from .mesh import PolyMesh
 
     if isinstance(surface, PolyMesh):
         if surface.is_uniform and surface.n_faces and surface.face_counts[0] == 3:

@@ -33,7 +33,7 @@ from typing import Any, Iterable
 
 import pluggy
 
-from . import hookspecs
+from . import _core_plugins, hookspecs
 from .descriptors import KINDS, Descriptor
 from .errors import PluginError, PolypatError
 
@@ -113,8 +113,6 @@ class Registry:
         #: entry points skipped because ``POLYPAT_BLOCK_PLUGINS`` names them
         self.blocked: list[BlockedPlugin] = []
         if builtins:
-            from . import _core_plugins
-
             self._add_plugin(_core_plugins, "polypat.core", CORE_DISTRIBUTION, _version(CORE_DISTRIBUTION))
         eps = list(md.entry_points(group=ENTRY_POINT_GROUP)) if entry_points is None else list(entry_points)
         for ep in sorted(eps, key=lambda e: (_dist_name(e) != CORE_DISTRIBUTION, e.name)):

@@ -36,7 +36,10 @@ import numpy as np
 
 from . import provenance
 from .errors import PolypatError
+from .io import load_reference
+from .io.atomic import atomic_path
 from .mesh import PolyMesh
+from .metrics import compute, planarity
 
 __all__ = [
     "render",
@@ -169,19 +172,13 @@ def _fmt(x: float) -> str:
 
 
 def _planarity(mesh: PolyMesh) -> np.ndarray:
-    from .metrics import planarity
-
     return planarity(mesh)
 
 
 def _closeness(mesh: PolyMesh, reference) -> np.ndarray:
     """Per-face closeness: the largest of its vertices' closeness (distance to the reference
     surface / mean edge length, :func:`polypat.metrics.compute`)."""
-    from .metrics import compute
-
     if isinstance(reference, (str, Path)):
-        from .io import load_reference
-
         reference = load_reference(reference)
     d = np.asarray(compute(mesh, reference=reference).closeness, dtype=np.float64)
     out = np.zeros(mesh.n_faces)
@@ -340,8 +337,8 @@ def project(mesh: PolyMesh, points, *, view: str = "iso", viewport: Sequence[int
 
 def _trace(mesh: PolyMesh, view: str, width: int, height: int):
     """Cast primary + shadow rays; return per-sample polygon id (-1: background) and shade."""
-    from embreex import rtcore_scene as rtcs
-    from embreex.mesh_construction import TriangleMesh
+    from embreex import rtcore_scene as rtcs  # lazy: embreex: start-up cost
+    from embreex.mesh_construction import TriangleMesh  # lazy: embreex: start-up cost
 
     cam = _camera(mesh, view, width, height)
     back, right, up = cam.back, cam.right, cam.up
@@ -432,7 +429,7 @@ def _dilate(mask: np.ndarray) -> np.ndarray:
 
 # --------------------------------------------------------------------------- text
 def _font(px: int):
-    from PIL import ImageFont
+    from PIL import ImageFont  # lazy: pillow: start-up cost
 
     try:
         return ImageFont.load_default(size=px)
@@ -513,7 +510,7 @@ def _layout(W: int, H: int, scale: ColorScale, title: str | None, legend: bool) 
 
 
 def _draw_overlay(img, scale: ColorScale, lay: _Layout) -> None:
-    from PIL import Image, ImageDraw
+    from PIL import Image, ImageDraw  # lazy: pillow: start-up cost
 
     draw = ImageDraw.Draw(img)
     W, H = img.size
@@ -617,7 +614,7 @@ def render(mesh: PolyMesh, path=None, *, color: str = "planarity", view: str = "
         ``image.info["polypat:viewport"]`` the mesh area ``(x, y, width, height)``
         (see :func:`project`).
     """
-    from PIL import Image
+    from PIL import Image  # lazy: pillow: start-up cost
 
     if not isinstance(mesh, PolyMesh):
         raise PolypatError(f"render() needs a PolyMesh, got {type(mesh).__name__}")
@@ -658,8 +655,6 @@ def render(mesh: PolyMesh, path=None, *, color: str = "planarity", view: str = "
     img.info["polypat:scale"] = scale
     img.info["polypat:viewport"] = (0, header_h, vw, vh)
     if path is not None:
-        from .io.atomic import atomic_path
-
         p = Path(path)
         if not p.parent.exists():
             raise PolypatError("the folder does not exist", path=p)

@@ -29,15 +29,17 @@ Examples
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .jsonutil import to_jsonable
 from . import provenance
-from .errors import ConfigError, MeshError, PatternError
+from .errors import ConfigError, MeshError, PatternError, PluginError
+from .io import as_reference
+from .jsonutil import to_jsonable
 from .mesh import PolyMesh
-from .registry import blaming
+from .registry import blaming, get_registry
 
 __all__ = [
     "StripDecomposition",
@@ -361,16 +363,11 @@ def decompose(mesh: PolyMesh, method: str = "canonical", *, require_complete: bo
         overlapping strips, faces out of range, not a dual path), or a third-party generator
         raised; the message names the generator and its plugin.
     """
-    import os
-
-    from .registry import get_registry
-
     if not isinstance(mesh, PolyMesh):
         raise MeshError(f"mesh must be a PolyMesh pattern (polypat.load(path) reads one), got {type(mesh).__name__}")
     if not isinstance(method, str):
         raise ConfigError(f"method must be a strip generator name (canonical, seed, straight, ...), got {method!r}")
     if isinstance(options.get("reference"), (str, os.PathLike)):  # a path, as optimize takes one
-        from .io import as_reference
 
         options["reference"] = as_reference(options["reference"], mesh)
     if ":" in method or method.isdigit():
@@ -393,9 +390,6 @@ def _check_output(mesh: PolyMesh, generator: str, dec) -> None:
     """Refuse what a strip generator returned unless it is a valid :class:`StripDecomposition` of
     ``mesh`` (:func:`check`): a one-line :class:`~polypat.errors.PluginError` naming the generator
     and its plugin."""
-    from .errors import PluginError
-    from .registry import get_registry
-
     if not isinstance(dec, StripDecomposition):
         problem = f"returned {type(dec).__name__}, not a StripDecomposition"
     else:
@@ -415,8 +409,6 @@ def enumerate_decompositions(mesh: PolyMesh, *, face: int | None = None) -> list
     the generator ``tiles`` adds its provenance constructions (``info['construction']``);
     see ``info['isolated']`` and :attr:`StripDecomposition.complete`.
     """
-    from .registry import get_registry
-
     pattern = str(mesh.metadata.get("pattern", ""))
     if pattern in UNDECOMPOSABLE:
         raise NoDecomposition(UNDECOMPOSABLE[pattern])

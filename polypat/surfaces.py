@@ -34,8 +34,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from .errors import ConfigError
+from .errors import ConfigError, PluginError
 from .mesh import PolyMesh
+from .registry import blaming, get_registry
 
 __all__ = [
     "ParametricSurface",
@@ -447,8 +448,6 @@ def get(name: str, **params) -> ParametricSurface:
     ConfigError
         Unknown or ill-typed parameter.
     """
-    from .registry import blaming, get_registry
-
     desc = get_registry().get("surface", name)
     with blaming("surface", desc.name, "surface"):
         surf = desc.factory(**params)
@@ -460,9 +459,6 @@ def _check_surface(name: str, surf) -> None:
     """Refuse what a surface factory returned unless it is a :class:`ParametricSurface` with a finite
     domain whose map gives finite ``(x, y, z)`` of the parameters' shape on a 3 x 3 grid over it: a
     one-line :class:`~polypat.errors.PluginError` naming the surface and its plugin."""
-    from .errors import PluginError
-    from .registry import blaming, get_registry
-
     def fail(problem: str):
         return PluginError(f"surface {name!r}{get_registry().describe_owner('surface', name)}: {problem}")
 
@@ -492,8 +488,6 @@ def _check_surface(name: str, surf) -> None:
 
 def list_surfaces() -> list[dict]:
     """Name, description and default parameters of every registered surface."""
-    from .registry import get_registry
-
     out = []
     for d in get_registry().all("surface"):
         defaults = dict(getattr(d.factory, "defaults", {}) or {})

@@ -56,6 +56,9 @@ from . import provenance
 from .analysis import survival
 from .errors import ConfigError
 from .mesh import PolyMesh
+from .reference import ReferenceSurface
+from .registry import get_registry
+from .strips import StripDecomposition, decompose
 from .symmetry_generators import ELEMENTS, element_count, generator
 
 __all__ = [
@@ -343,8 +346,6 @@ def from_mesh(mesh: PolyMesh) -> SymmetryConfig | None:
 def _check_center_elements(kinds: list, center_kind: np.ndarray, center_element: np.ndarray) -> None:
     """Each kind's centers must be of the element type its generator uses (a kind renamed to one
     of another element type would otherwise be enforced about the wrong centers)."""
-    from .registry import get_registry
-
     reg = get_registry()
     for k, kind in enumerate(kinds):
         desc = reg.find("symmetry", kind)
@@ -434,8 +435,6 @@ def pair_defects(mesh: PolyMesh, config: SymmetryConfig, reference=None, *, norm
     ef = mesh.edge_faces[ix[el == 1]]
     N[el == 1] = fn[np.maximum(ef[:, 0], 0)] + np.where(ef[:, 1:] >= 0, fn[np.maximum(ef[:, 1], 0)], 0)
     if reference is not None and config.n_centers:
-        from .reference import ReferenceSurface
-
         ref = reference if hasattr(reference, "closest") else ReferenceSurface(reference)
         N = ref.closest(C).normals
     N = N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
@@ -571,8 +570,6 @@ OPEN_ANCHOR = {"rest": "faces", "radius": 0.5}
 def no_pairs_reason(kind: str, where: str = " on this pattern") -> str:
     """Why a configuration of ``kind`` holds no pairs, for an error message: the kind, ``where`` it was
     assigned and the generator's rule (its registered description)."""
-    from .registry import get_registry
-
     d = get_registry().get("symmetry", kind)
     return f"symmetry kind {d.name!r} finds no symmetric pairs{where} (its rule: {d.description})"
 
@@ -581,8 +578,6 @@ def _as_strips(mesh: PolyMesh, strips):
     """``strips`` as a decomposition of ``mesh``: None, a :class:`~polypat.strips.StripDecomposition`
     of it, or a generator name (``"canonical"``, ...; ``"none"``), decomposed here without a
     reference surface (:func:`polypat.strips.decompose` takes one)."""
-    from .strips import StripDecomposition, decompose
-
     if strips is None or (isinstance(strips, str) and strips == "none"):
         return None
     if isinstance(strips, str):
@@ -624,8 +619,6 @@ def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = N
         Options of a ``tangential-anchor`` term that :meth:`SymmetryConfig.energy_terms` adds and the
         stored configuration keeps (e.g. :data:`OPEN_ANCHOR` for open patterns); default none.
     """
-    from .registry import get_registry
-
     if anchor is not None and not isinstance(anchor, dict):
         raise ConfigError(f"anchor must be None or a dict of tangential-anchor options, got {anchor!r}")
     for key, flag in (("ring", ring), ("euclidean", euclidean)):
@@ -674,8 +667,6 @@ def suggest(mesh: PolyMesh, strips=None) -> list[dict]:
     Each entry: ``kind``, ``element``, ``energy``, ``centers``, ``coverage``, ``pairs``,
     ``source``, ``note``.
     """
-    from .registry import get_registry
-
     reg = get_registry()
     res = survival.suggest(mesh, strips=strips)
     if res:  # the table knows polypat's kinds; third-party ones by the combinatorial rule

@@ -7,8 +7,16 @@ import pytest
 
 import polypat
 from polypat import lattice
-from polypat.analysis import (AnalysisError, InvalidStripError, Paraboloid, conic_fit, consistency, deform,
-                              lift, strip_decomposability)
+from polypat.analysis import (
+    AnalysisError,
+    InvalidStripError,
+    Paraboloid,
+    conic_fit,
+    consistency,
+    deform,
+    lift,
+    strip_decomposability,
+)
 from polypat.analysis import survival as asym
 from polypat.metrics import planarity
 from polypat.patterns import PATTERNS

@@ -13,7 +13,7 @@ import pytest
 from PIL import Image
 
 from polypat import lattice
-from polypat.batch import JOB_FILE, THUMBNAIL_SIZE, batch, expand
+from polypat.batching import JOB_FILE, THUMBNAIL_SIZE, batch, expand
 from polypat.errors import ConfigError
 from polypat.io import save
 
@@ -265,7 +265,7 @@ def test_interrupted_process_pool_stops_its_workers(inputs, serial, tmp_path, mo
     (before: the pool waited for every queued job, and could hang on a worker's queue lock)."""
     import multiprocessing as mp
 
-    import polypat.batch as pb
+    import polypat.batching as pb
 
     real = pb.JobResult.from_dict
     calls = []

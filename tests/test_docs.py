@@ -46,9 +46,8 @@ def test_api_reference_has_every_public_name_with_its_docstring(site):
         if name == "__version__":
             continue
         obj = getattr(polypat, name)
-        anchors = {f"polypat.{name}", f"polypat.{name}.{name}"}  # polypat.batch: the module's function
-        assert anchors & ids, f"polypat.{name} has no entry in the API reference"
-        doc = (getattr(obj, name, obj) if name == "batch" else obj).__doc__
+        assert f"polypat.{name}" in ids, f"polypat.{name} has no entry in the API reference"
+        doc = obj.__doc__
         if name == "hookimpl":  # a pluggy marker instance: its docstring is the attribute's in hookspecs
             doc = "Decorator for a plugin's hook implementations"
         first = _words(doc.strip().splitlines()[0])[:6]

@@ -12,7 +12,6 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = {"polypat": "polypat", "plugins": "polypat_plugins"}  # folder -> import name
 

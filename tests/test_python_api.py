@@ -14,11 +14,11 @@ from polypat.errors import ConfigError, OptimizationError, PatternError, PluginE
 _IMPORT_ORDER = """
 import inspect, polypat
 from polypat.optimization import DEFAULT_TERMS   # the package, imported before polypat.optimize is read
-import polypat.batch
+import polypat.batching
 assert callable(polypat.optimize) and callable(polypat.batch), (polypat.optimize, polypat.batch)
 assert polypat.optimization.EnergyTerm.__name__ == "EnergyTerm"
 assert polypat.optimize is polypat.optimization.optimize  # a plain function
-assert polypat.batch.BatchResult.__name__ == "BatchResult"
+assert polypat.batching.BatchResult.__name__ == "BatchResult"
 assert "iterations" in inspect.signature(polypat.optimize).parameters
 assert "jobs" in inspect.signature(polypat.batch).parameters
 assert polypat.metrics.__name__ == "polypat.metrics" and polypat.render.__name__ == "polypat.render"

@@ -20,6 +20,12 @@ from __future__ import annotations
 
 from polypat import EnergyTermDescriptor, hookimpl
 
+from .boundary import GuidedBoundary
+from .closeness import BarycenterCloseness, Closeness
+from .edge_length import EdgeProportion, EdgeRatio, MinEdge
+from .planarity import Planarity
+from .self_intersection import SelfIntersection
+
 
 def _descriptor(cls, description: str) -> EnergyTermDescriptor:
     return EnergyTermDescriptor(name=cls.name, description=description, factory=cls,
@@ -28,12 +34,6 @@ def _descriptor(cls, description: str) -> EnergyTermDescriptor:
 
 @hookimpl
 def polypat_register_energy_terms():
-    from .boundary import GuidedBoundary
-    from .closeness import BarycenterCloseness, Closeness
-    from .edge_length import EdgeProportion, EdgeRatio, MinEdge
-    from .planarity import Planarity
-    from .self_intersection import SelfIntersection
-
     return [
         _descriptor(Planarity, "face planarity: edges orthogonal to unit face normals (Eq. 2)"),
         _descriptor(Closeness, "vertices on the tangent plane of their closest reference point (Eq. 3)"),

@@ -36,7 +36,6 @@ from polypat.errors import OptimizationError
 from polypat.optimization import EnergyTerm, ResidualGroup
 from polypat.vectors import perpendicular_frame
 
-
 #: weight of the inside inequality relative to the term's (the closeness weight over the boundary
 #: weight by default): at the full weight it folded a boundary pentagon of the full-size six floret
 #: sample (one self-intersecting face, none at 0.1 or 0.25; coarse closeness max 0.41 at 1, 0.35 at 0.1)

@@ -13,12 +13,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from polypat.errors import OptimizationError
 from polypat.metrics import corner_areas
 from polypat.optimization import EnergyTerm, ResidualGroup
 from polypat.vectors import cross3
 
 from ._bounds import fraction, relative_floor
-
 
 #: the vertices' reference normals of a face whose mean is shorter than this (the normals spread
 #: over more than ~25 degrees) are not averaged: that face queries its own barycenter
@@ -86,15 +86,11 @@ class SelfIntersection(EnergyTerm):
                  center: str = "variable", keep: float = 0.95):
         self.problem = problem
         if center not in ("barycenter", "variable"):
-            from polypat.errors import OptimizationError
-
             raise OptimizationError(f"self-intersection: center must be 'barycenter' or 'variable', got {center!r}")
         self.center = center
         self.margin = float(margin)
         self.nonconvex_margin = min(self.margin, 0.05) if nonconvex_margin is None else float(nonconvex_margin)
         if normal not in ("face", "reference"):
-            from polypat.errors import OptimizationError
-
             raise OptimizationError(f"self-intersection: normal must be 'face' or 'reference', got {normal!r}")
         if normal == "reference" and problem.reference is None:
             normal = "face"
@@ -218,8 +214,6 @@ class SelfIntersection(EnergyTerm):
         still be simple (star-shaped about no point this term finds: a non-convex heptagon at a
         singularity on negative curvature); the solver tells those apart with the exact crossing
         test (:func:`polypat.metrics.self_intersections`)."""
-        from polypat.metrics import corner_areas
-
         C = self.problem.block_of(x, "corner-centers") if self.center == "variable" else None
         return int(np.count_nonzero(corner_areas(self.problem.mesh, self.problem.vertices_of(x), centers=C) <= 1e-9))
 

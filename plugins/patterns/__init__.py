@@ -11,22 +11,22 @@ from __future__ import annotations
 
 from polypat import hookimpl
 
+from .ambo import Ambo
+from .bevel import Bevel
+from .dual import Dual
+from .expand import Expand
+from .gyro import Gyro
+from .identity import Identity
+from .join import Join
+from .kis import Kis
+from .meta import Meta
+from .ortho import Ortho
+from .snub import Snub
+from .truncate import Truncate
+
 
 def operators():
     """The operator classes, in table order."""
-    from .ambo import Ambo
-    from .bevel import Bevel
-    from .dual import Dual
-    from .expand import Expand
-    from .gyro import Gyro
-    from .identity import Identity
-    from .join import Join
-    from .kis import Kis
-    from .meta import Meta
-    from .ortho import Ortho
-    from .snub import Snub
-    from .truncate import Truncate
-
     return [Identity, Dual, Ambo, Truncate, Expand, Bevel, Snub, Join, Kis, Ortho, Meta, Gyro]
 
 

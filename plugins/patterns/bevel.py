@@ -18,8 +18,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from .builder import (Operator, boundary_edge_tiles, face_cycles, interior_edge_quads, per_face,
-                      vertex_tiles)
+from .builder import (
+    Operator,
+    boundary_edge_tiles,
+    face_cycles,
+    interior_edge_quads,
+    per_face,
+    vertex_tiles,
+)
 from .ratios import bevel_weights
 
 

@@ -21,8 +21,14 @@ from polypat.descriptors import PatternDescriptor
 from polypat.errors import PatternError
 from polypat.lattice import kind_of
 from polypat.mesh import PolyMesh
-from polypat.provenance import (KIND_CODE, SOURCE_INDEX, SOURCE_KIND, TILE_TYPE, BOUNDARY_TILE_PREFIX,
-                                tile_type_name)
+from polypat.provenance import (
+    BOUNDARY_TILE_PREFIX,
+    KIND_CODE,
+    SOURCE_INDEX,
+    SOURCE_KIND,
+    TILE_TYPE,
+    tile_type_name,
+)
 
 from .topology import Topology
 

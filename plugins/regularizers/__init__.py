@@ -7,15 +7,15 @@ symmetry regularizers.
 
 from polypat import EnergyTermDescriptor, hookimpl
 
+from .angles import AnglePreservation
+from .area import AreaPreservation
+from .edge_length import EdgeLengthPreservation
+from .fairness import PolylineFairness
+from .laplacian import LaplacianSmoothness
+
 
 @hookimpl
 def polypat_register_energy_terms():
-    from .angles import AnglePreservation
-    from .area import AreaPreservation
-    from .edge_length import EdgeLengthPreservation
-    from .fairness import PolylineFairness
-    from .laplacian import LaplacianSmoothness
-
     return [
         EnergyTermDescriptor("fairness", "polyline fairness: second differences along mesh polylines (Tang et al. 2014)",
                              PolylineFairness, default_weight=0.01, aliases=("polyline-fairness",)),

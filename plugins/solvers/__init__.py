@@ -10,11 +10,11 @@ from __future__ import annotations
 
 from polypat import SolverDescriptor, hookimpl
 
+from .guided_projection import GuidedProjection
+
 
 @hookimpl
 def polypat_register_solvers():
-    from .guided_projection import GuidedProjection
-
     return [
         SolverDescriptor(
             name="guided-projection",

@@ -69,7 +69,7 @@ class QDLDLBackend:
 
     def factorize(self, S, upper=None, pattern=None):
         """The (re)factorized solver; a numeric refactorization updates the previous one in place."""
-        import qdldl
+        import qdldl  # lazy: qdldl: start-up cost
 
         U, pat = _upper_and_pattern(S, upper, pattern)
         if self._solver is not None and pat == self._pattern:
@@ -97,7 +97,7 @@ class CholmodBackend:
     def factorize(self, S, upper=None, pattern=None):
         """CHOLMOD factor of ``S`` (supernodal); the symbolic analysis is kept for the same pattern."""
         try:
-            from cvxopt import cholmod, matrix, spmatrix
+            from cvxopt import cholmod, matrix, spmatrix  # lazy: start-up cost
         except ImportError:
             raise OptimizationError("backend 'cholmod' needs the cvxopt package (pip install cvxopt)") from None
 
@@ -134,7 +134,7 @@ class _CholmodFactor:
         self._factor = factor
 
     def solve(self, b):
-        from cvxopt import cholmod, matrix
+        from cvxopt import cholmod, matrix  # lazy: cvxopt: start-up cost
 
         x = matrix(np.ascontiguousarray(b, dtype=np.float64))
         cholmod.solve(self._factor, x)
@@ -146,7 +146,7 @@ class CholespyBackend:
 
     def factorize(self, S, upper=None, pattern=None):
         try:
-            from cholespy import CholeskySolverD, MatrixType
+            from cholespy import CholeskySolverD, MatrixType  # lazy: optional backend
         except ImportError:
             raise OptimizationError("backend 'cholespy' needs the cholespy package (pip install cholespy)") from None
 

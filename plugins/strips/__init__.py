@@ -7,14 +7,14 @@ provenance tags: rings of corner tiles, rows of face tiles).
 
 from polypat import StripDescriptor, hookimpl
 
+from .canonical import CanonicalStrips
+from .seed import SeedStrips
+from .straight import StraightStrips
+from .tiles import TileStrips
+
 
 @hookimpl
 def polypat_register_strip_generators():
-    from .canonical import CanonicalStrips
-    from .seed import SeedStrips
-    from .straight import StraightStrips
-    from .tiles import TileStrips
-
     return [
         StripDescriptor("canonical", "straight strips along the reference surface's ruling "
                         "(minimum-curvature) directions", CanonicalStrips),

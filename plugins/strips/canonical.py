@@ -13,16 +13,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from polypat.reference import _as_vf
+
 from .tiles import _score, candidates
 from .walk import StripGrower, central_face
 
 
 def ruling_field(mesh, reference=None, *, radius: int = 5):
     """Per-face unit ruling direction (min |curvature| principal direction) and the curvature ratio."""
-    import igl
-    from scipy.spatial import cKDTree
-
-    from polypat.reference import _as_vf
+    import igl  # lazy: libigl: start-up cost
+    from scipy.spatial import cKDTree  # lazy: scipy: start-up cost
 
     V, F = _as_vf(mesh if reference is None else reference)
     V = np.ascontiguousarray(V, dtype=np.float64)

@@ -33,13 +33,16 @@ one-face strips).
 
 from __future__ import annotations
 
+import heapq
 from collections import deque
 
 import numpy as np
 
 from polypat import provenance
 from polypat.errors import ConfigError
-from polypat.strips import StripDecomposition, check
+from polypat.strips import NoDecomposition, StripDecomposition, check
+
+from .walk import central_face
 
 _FACE, _EDGE, _CORNER, _FLAG, _VERTEX = (provenance.KIND_CODE[k] for k in ("face", "edge", "corner", "flag", "vertex"))
 
@@ -96,8 +99,6 @@ def _peel(adj, faces, touches_boundary):
     ones, then the lowest index) and grows to the candidate with the fewest; the counts are kept
     up to date as faces are taken, and the starts come from a heap (stale entries skipped).
     """
-    import heapq
-
     S = set(int(f) for f in faces)
     left = {f: len(adj[f] & S) for f in S}  # neighbours still in S
     heap = [(n, not touches_boundary[f], f) for f, n in left.items()]
@@ -329,8 +330,6 @@ def axes(mesh, seed_face=None, family=0, topo=None):
         return None
     topo = topo or _Topo(mesh)
     if seed_face is None:
-        from .walk import central_face
-
         seed_face = central_face(mesh)
     seed_face = int(seed_face)
     if not (0 <= int(family) < int(deg[seed_face]) // 2):
@@ -383,8 +382,6 @@ def candidates(mesh, seed_face=None):
     if r is not None:
         out.append(r)
     if not (mesh.face_counts % 2).any():
-        from .walk import central_face
-
         f = central_face(mesh) if seed_face is None else int(seed_face)  # each family on its own: one may fail
         out += [d for d in (axes(mesh, f, k, topo) for k in range(int(mesh.face_counts[f]) // 2)) if d is not None]
     src = provenance.source(mesh.face_data)
@@ -418,8 +415,6 @@ class TileStrips:
         else:
             d = best(mesh, seed_face)
         if d is None:
-            from polypat.strips import NoDecomposition
-
             raise NoDecomposition("the tiles generator needs provenance tags of a ring (corner/flag tiles) "
                                   "or row (one even face tile per base face) pattern")
         return d

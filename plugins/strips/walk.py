@@ -27,6 +27,8 @@ from collections import deque
 
 import numpy as np
 
+from polypat import provenance
+from polypat.errors import ConfigError
 from polypat.strips import StripDecomposition
 
 
@@ -170,8 +172,6 @@ class StripGrower:
         mesh = self.mesh
         F = mesh.n_faces
         if not (0 <= int(seed_face) < F):
-            from polypat.errors import ConfigError
-
             raise ConfigError(f"seed face {seed_face} is out of range (the mesh has {F} faces)")
         owner = np.full(F, -1, dtype=np.int64)
         strips, closed = [], []
@@ -246,7 +246,6 @@ def central_face(mesh) -> int:
     d = d + np.where(touch, 1e9, 0.0)
     # prefer the pattern's main tile: the face tiles (provenance), else the largest common even degree
     deg = mesh.face_counts
-    from polypat import provenance
 
     src = provenance.source(mesh.face_data)
     pool = deg

@@ -18,15 +18,19 @@ continuation that leaves the symmetry terms out of the boost.
 
 from polypat import EnergyTermDescriptor, SymmetryDescriptor, hookimpl
 
+from .anchor import TangentialAnchor
+from .axial import AxialSymmetry
+from .edge import EdgeReflection
+from .edge_midpoint import EdgeMidpointSymmetry, TangentialEdgeMidpointSymmetry
+from .face import FaceSymmetry, TangentialFaceSymmetry
+from .reflective import ReflectiveSymmetry
+from .strip_mirror import StripMirror
+from .tangential import TangentialSymmetry
+from .vertex import TangentialVertexSymmetry, VertexSymmetry
+
 
 @hookimpl
 def polypat_register_symmetries():
-    from .edge import EdgeReflection
-    from .edge_midpoint import EdgeMidpointSymmetry, TangentialEdgeMidpointSymmetry
-    from .face import FaceSymmetry, TangentialFaceSymmetry
-    from .strip_mirror import StripMirror
-    from .vertex import TangentialVertexSymmetry, VertexSymmetry
-
     return [
         SymmetryDescriptor("face", "half-turn about the axis through each even face's barycenter (Eq. 5)",
                            FaceSymmetry, center="face", aliases=("face-barycenter",)),
@@ -50,11 +54,6 @@ def polypat_register_symmetries():
 
 @hookimpl
 def polypat_register_energy_terms():
-    from .anchor import TangentialAnchor
-    from .axial import AxialSymmetry
-    from .reflective import ReflectiveSymmetry
-    from .tangential import TangentialSymmetry
-
     return [
         EnergyTermDescriptor("symmetry-axial", "affine reflection of vertex pairs in axes through vertices, "
                              "edge midpoints or face barycenters (Eq. 5)", AxialSymmetry, default_weight=0.01),

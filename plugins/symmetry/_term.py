@@ -6,6 +6,7 @@ import numpy as np
 
 from polypat.errors import ConfigError
 from polypat.optimization import EnergyTerm
+from polypat.registry import get_registry
 from polypat.symmetry import SymmetryConfig, center_vertices, from_mesh
 
 
@@ -39,7 +40,6 @@ class SymmetryTermBase(EnergyTerm):
             if stored is None:
                 raise ConfigError(f"energy term {self.name!r} needs symmetry pairs: pass config= or configure the "
                                   "pattern's symmetries first (polypat.symmetry.configure / --symmetry)")
-            from polypat.registry import get_registry
 
             reg = get_registry()
             mine = [k for k in stored.kinds if reg.get("symmetry", k).factory().energy == self.name]

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from polypat.errors import ConfigError
 from polypat.optimization import ResidualGroup
 
 from ._term import SymmetryTermBase, _unit
@@ -53,12 +54,8 @@ class AxialSymmetry(SymmetryTermBase):
     def __init__(self, problem, *, direction: str = "local", face_ring: str = "normal", **options):
         super().__init__(problem, **options)
         if direction not in ("local", "all", "none"):
-            from polypat.errors import ConfigError
-
             raise ConfigError(f"symmetry-axial: direction must be 'local', 'all' or 'none', got {direction!r}")
         if face_ring not in ("normal", "center"):
-            from polypat.errors import ConfigError
-
             raise ConfigError(f"symmetry-axial: face_ring must be 'normal' or 'center', got {face_ring!r}")
         self.direction = direction
         self.face_ring = face_ring

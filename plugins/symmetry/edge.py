@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .edge_midpoint import EdgeMidpointSymmetry
 from ._walk import unique_pairs, walk_pairs
+from .edge_midpoint import EdgeMidpointSymmetry
 
 
 class EdgeReflection(EdgeMidpointSymmetry):

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from polypat.errors import ConfigError
 from polypat.optimization import ResidualGroup
 
 from ._term import SymmetryTermBase, _unit
@@ -39,8 +40,6 @@ class ReflectiveSymmetry(SymmetryTermBase):
     def __init__(self, problem, **options):
         super().__init__(problem, **options)
         if np.any(self.config.center_element == 0):
-            from polypat.errors import ConfigError
-
             raise ConfigError("symmetry-reflective needs edge or face centers")
         V = problem.mesh.vertices
         self.is_edge = self.config.center_element == 1

@@ -10,7 +10,9 @@ The combinatorial test and the reasons are :mod:`polypat.strips`'s.
 
 from __future__ import annotations
 
+from .. import strips
 from ..mesh import PolyMesh
+from ..patterns import canonical_pattern
 
 __all__ = ["strip_decomposability", "NOT_DECOMPOSABLE_NOTE"]
 
@@ -32,9 +34,6 @@ def strip_decomposability(pattern: str | PolyMesh) -> tuple[bool, str]:
     -------
     (bool, str)
     """
-    from .. import strips
-    from ..patterns import canonical_pattern
-
     if isinstance(pattern, str):
         name = canonical_pattern(pattern) or pattern
         if name in strips.UNDECOMPOSABLE:

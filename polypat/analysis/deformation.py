@@ -43,8 +43,15 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..mesh import PolyMesh
+from ..metrics import planarity
 from ..provenance import TILE_TYPE
-from .consistency import DEFAULT_TOL, ConsistencyReport, circumcenters, consistency, halfedge_defects
+from .consistency import (
+    DEFAULT_TOL,
+    ConsistencyReport,
+    circumcenters,
+    consistency,
+    halfedge_defects,
+)
 from .lifting import AnalysisError, InvalidStripError, Paraboloid, lift, planar_coordinates
 
 __all__ = ["Deformation", "deform", "strip_vector", "tile_classes", "candidate_strip_directions"]
@@ -153,8 +160,8 @@ class Deformation:
 
 def _solve(mesh, P0, C0, free, paraboloid, d, steps, x0=None):
     """Continuation + Gauss-Newton; returns (P, C, t, n, residual)."""
-    from scipy.optimize import least_squares
-    from scipy.sparse.linalg import lsmr
+    from scipy.optimize import least_squares  # lazy: scipy: start-up cost
+    from scipy.sparse.linalg import lsmr  # lazy: scipy: start-up cost
 
     V = mesh.n_vertices
     fidx = np.flatnonzero(free)
@@ -330,7 +337,6 @@ def deform(mesh: PolyMesh, paraboloid: Paraboloid, strips="canonical", *, free="
                                 "strip_direction": d.tolist(), "free_classes": cls}
     lifted = lift(out, paraboloid)
     report = consistency(out, paraboloid, centers=C, tol=tol)
-    from ..metrics import planarity
 
     info = {"attempts": tried, "max_lifted_planarity": float(planarity(lifted).max(initial=0.0)),
             "max_lifted_planarity_before": float(planarity(lift(mesh, paraboloid)).max(initial=0.0))}

@@ -12,6 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import PolypatError
+from ..io.atomic import atomic_path
+from ..render import face_colors
 from .deformation import Deformation
 
 __all__ = ["figure"]
@@ -33,7 +36,7 @@ def _project(X: np.ndarray, view: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _panel(mesh, colors, view: str, size, title: str, light=True):
-    from PIL import Image, ImageDraw
+    from PIL import Image, ImageDraw  # lazy: pillow: start-up cost
 
     W, H = size
     img = Image.new("RGB", (W, H), _BG)
@@ -73,10 +76,7 @@ def figure(result: Deformation, path=None, *, size=(1200, 560), display_height: 
     -------
     PIL.Image.Image
     """
-    from PIL import Image
-
-    from ..errors import PolypatError
-    from ..render import face_colors
+    from PIL import Image  # lazy: pillow: start-up cost
 
     W, H = (int(v) for v in size)
     colors, _ = face_colors(result.mesh, "tile-type")
@@ -97,8 +97,6 @@ def figure(result: Deformation, path=None, *, size=(1200, 560), display_height: 
     img.paste(left, (0, 0))
     img.paste(right, (W // 2, 0))
     if path is not None:
-        from ..io.atomic import atomic_path
-
         p = Path(path)
         if not p.parent.exists():
             raise PolypatError("the folder does not exist", path=p)

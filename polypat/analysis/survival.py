@@ -24,11 +24,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 
+from .. import generate, lattice
+from .._disk_cache import cached
+from ..errors import PolypatError
 from ..mesh import PolyMesh
+from ..registry import get_registry
 from ..symmetry_generators import element_count, generator
+from .consistency import circumcenters, conic_fit
+from .decomposability import strip_decomposability
 from .deformation import Deformation, candidate_strip_directions, deform, tile_classes
 from .lifting import AnalysisError, Paraboloid
 
@@ -196,8 +203,6 @@ def survival(result: Deformation | PolyMesh, *, case: str | None = None, tol: fl
 
 def _edge_roles(result: Deformation) -> np.ndarray:
     """(E,) 'rung' (dual edge along the strip direction: inside a strip) or 'rail'."""
-    from .consistency import circumcenters
-
     C = circumcenters(result.original)
     ef = result.original.edge_faces
     c = C[np.maximum(ef[:, 1], 0)] - C[np.maximum(ef[:, 0], 0)]
@@ -208,9 +213,6 @@ def _edge_roles(result: Deformation) -> np.ndarray:
 
 
 def _planar_patch(pattern: str, size: int) -> PolyMesh:
-    from .. import generate, lattice
-    from ..errors import PolypatError
-
     errors = []
     for base in ("hex", "quad", "tri"):
         try:
@@ -281,8 +283,6 @@ def analyze_pattern(pattern: str | PolyMesh, *, size: int = 3, cases=None, strip
 def _cyclic_patch(pattern: str, size: int) -> PolyMesh | None:
     """The planar patch of a named pattern, None if its tiles are not cyclic (section 3 starts
     from orthogonal circle patterns)."""
-    from .consistency import conic_fit
-
     mesh = _planar_patch(pattern, size)
     return None if conic_fit(mesh, Paraboloid(1.0, 1.0)).residual.max() > 1e-9 else mesh
 
@@ -315,8 +315,6 @@ def pattern_invariants(pattern: str, size: int = 3) -> tuple:
     (:mod:`polypat._disk_cache`, fingerprinted by the sources of polypat and of the loaded plugins):
     measured, (4,6,12) 13.0 s the first time, then read back.
     """
-    from .._disk_cache import cached
-
     value = cached("symmetry-invariants", f"{pattern}|{size}", _code_sources(),
                    lambda: _pattern_invariants(pattern, size))
     return tuple(tuple(x) for x in value)
@@ -325,10 +323,6 @@ def pattern_invariants(pattern: str, size: int = 3) -> tuple:
 def _code_sources() -> list[str]:
     """The Python sources the invariants are computed by: polypat's and every loaded plugin's
     package (pattern operators and symmetry generators come from plugins)."""
-    from pathlib import Path
-
-    from ..registry import get_registry
-
     roots = {Path(__file__).resolve().parents[1]}
     for obj in get_registry().pm.get_plugins():
         f = getattr(obj, "__file__", None)
@@ -362,8 +356,6 @@ def suggest(mesh: PolyMesh, strips=None) -> list[dict]:
     pattern is unknown or cannot be made consistent (not strip-decomposable), so
     callers fall back to combinatorial rules.
     """
-    from .decomposability import strip_decomposability
-
     pattern = mesh.metadata.get("pattern")
     if not pattern or not strip_decomposability(str(pattern))[0]:
         return []

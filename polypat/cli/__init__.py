@@ -24,8 +24,14 @@ import threading
 import time
 import traceback
 
-from ..errors import PolypatError
+import numpy as np
+
+from .. import registry
 from .._version import __version__
+from ..errors import PolypatError
+from ..io import assume_units, load, load_reference
+from ..io.usd import UNITS
+from ..jsonutil import to_jsonable
 
 #: subcommand modules, in the order ``--help`` lists them
 COMMANDS = [
@@ -268,16 +274,12 @@ def _json_error(args, exc: BaseException, code: int) -> None:
 
 def _print_json_error(message: str, code: int) -> None:
     """``{"error": message, "exit_code": code}`` on stdout."""
-    import json
-
     print(json.dumps({"error": message, "exit_code": code}))
 
 
 def _warn_broken_plugins() -> None:
     """One stderr line if the plugin registry was built and some plugins failed to load, and one
     if ``POLYPAT_BLOCK_PLUGINS`` blocked some of polypat's built-in plugins."""
-    from .. import registry
-
     reg = registry._REGISTRY
     if reg is None:
         return
@@ -296,8 +298,6 @@ def print_json(obj) -> None:
 
 
 def _json_default(o):
-    from ..jsonutil import to_jsonable
-
     value = to_jsonable(o)
     if value is o:
         raise TypeError(f"not JSON serializable: {type(o).__name__}")
@@ -327,13 +327,9 @@ IMPLAUSIBLE_METRES = 2000.0
 
 def load_input(path, args, *, repair: bool = False):
     """The mesh of the command's input file ``path``, chosen by ``--name`` (in ``--units`` where given)."""
-    from ..io import assume_units, load
-
     mesh = load(path, getattr(args, "name", None), option="--name", repair=repair, up_axis=getattr(args, "up_axis", None))
     units = getattr(args, "units", None)
     if units is None and "meters_per_unit" not in mesh.metadata and hasattr(args, "units") and mesh.n_vertices:
-        import numpy as np
-
         size = float(np.ptp(mesh.vertices, axis=0).max())
         if size > IMPLAUSIBLE_METRES:  # a millimetre export read as metres: its USD results would say so
             log.warning("%s: %.0f units across and no units recorded: read as metres (%.3g km); give --units mm "
@@ -344,8 +340,6 @@ def load_input(path, args, *, repair: bool = False):
 def add_units_option(parser: argparse.ArgumentParser, what: str) -> None:
     """``--units U`` and ``--up-axis AXIS``: the frame of input files that carry none (units of the
     ``what`` file, written into USD outputs; up axis of every axis-less input, reference included)."""
-    from ..io.usd import UNITS
-
     parser.add_argument("--units", choices=list(UNITS), metavar="U",
                         help=f"units of the {what} file where it carries none (OBJ, PLY, OFF, STL): {', '.join(UNITS)}; "
                              "USD outputs then say so (metersPerUnit), else they say metres")
@@ -362,8 +356,6 @@ def add_up_axis_option(parser: argparse.ArgumentParser) -> None:
 
 def load_reference_input(args):
     """The ``--reference`` surface (chosen by ``--reference-name``), or None without ``--reference``."""
-    from ..io import load_reference
-
     if not args.reference:
         return None
     return load_reference(args.reference, args.reference_name, option="--reference-name",

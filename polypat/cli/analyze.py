@@ -5,6 +5,23 @@ from __future__ import annotations
 import argparse
 import re
 import sys
+from pathlib import Path
+
+import numpy as np
+
+from ..analysis import (
+    AnalysisError,
+    Paraboloid,
+    candidate_strip_directions,
+    deform,
+    strip_decomposability,
+)
+from ..analysis.figure import figure
+from ..analysis.survival import _planar_patch, survival
+from ..errors import PolypatError
+from ..io import save
+from ..io.guard import check_outputs
+from . import add_json_flag, add_name_option, load_input, print_json
 
 HELP = "lift a planar pattern to a paraboloid: consistency, strip deformation, symmetries (paper section 3)"
 
@@ -38,8 +55,6 @@ def _pair(text: str) -> tuple[float, float]:
 
 
 def register(subparsers) -> None:
-    from . import add_json_flag, add_name_option
-
     p = subparsers.add_parser("analyze", help=HELP, description=DESCRIPTION, epilog=EPILOG,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("pattern", metavar="PATTERN",
@@ -70,12 +85,6 @@ def register(subparsers) -> None:
 
 
 def _planar_input(args):
-    from pathlib import Path
-
-    from ..analysis.survival import _planar_patch
-    from ..errors import PolypatError
-    from . import load_input
-
     if Path(args.pattern).exists():
         return load_input(args.pattern, args)
     if args.size < 1 or args.size > 40:
@@ -84,21 +93,9 @@ def _planar_input(args):
 
 
 def run(args) -> int:
-    from pathlib import Path
-
-    import numpy as np
-
-    from ..analysis import (AnalysisError, Paraboloid, candidate_strip_directions, deform,
-                            strip_decomposability)
-    from ..analysis.survival import survival
-    from ..errors import PolypatError
-    from ..io import save
-    from . import print_json
-
     out = Path(args.output)
     if not out.parent.exists():
         raise PolypatError("the folder does not exist", path=out)
-    from ..io.guard import check_outputs
 
     check_outputs([("-o", out), ("the planar pattern", out.with_name(out.stem + ".planar" + out.suffix)),
                    ("the PNG", None if args.no_png else out.with_suffix(".png"))], [("PATTERN", args.pattern)])
@@ -151,8 +148,6 @@ def run(args) -> int:
     save(planar_path, result.mesh.copy(name="planar"))
     png = None
     if not args.no_png:
-        from ..analysis.figure import figure
-
         png = out.with_suffix(".png")
         figure(result, png)
     summary = result.summary()

@@ -6,6 +6,11 @@ import argparse
 import sys
 from pathlib import Path
 
+from .. import basemesh, surfaces
+from ..errors import ConfigError, naming
+from ..io import save
+from ..io.guard import check_outputs
+from ..registry import get_registry
 from . import add_json_flag, add_name_option, add_units_option, load_input, print_json
 from .surface import add_param_option, parse_params
 
@@ -73,10 +78,6 @@ def register(subparsers) -> None:
 
 def build(args):
     """The base mesh for parsed arguments (shared with ``polypat sample``)."""
-    from .. import basemesh, surfaces
-    from ..errors import ConfigError, naming
-    from ..registry import get_registry
-
     ref = args.reference
     params = parse_params(args.param)
     is_surface = get_registry().find("surface", ref) is not None and not Path(ref).is_file()
@@ -101,7 +102,6 @@ def build(args):
     if params:
         raise ConfigError("--param applies to surface names, not to mesh files", path=ref)
     boundary = {"auto": None, "yes": True, "no": False}[getattr(args, "boundary_align", "auto")]
-    from ..io.guard import check_outputs
 
     check_outputs([("-o", args.output)], [("REF", ref)])
     mesh = load_input(ref, args, repair=True)
@@ -167,8 +167,6 @@ def _boundary_note(report: dict) -> str:
 
 
 def run(args) -> int:
-    from ..io import save
-
     mesh = build(args)
     path = save(args.output, mesh)
     report = mesh.metadata["base"]

@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
+
+from ..batching import batch
+from . import add_json_flag, print_json
 
 HELP = "run many pipeline configs or a [sweep] grid (resumable; processes or Dask)"
 
@@ -31,8 +35,6 @@ examples:
 
 
 def register(subparsers) -> None:
-    from . import add_json_flag
-
     p = subparsers.add_parser("batch", help=HELP, description=DESCRIPTION, epilog=EPILOG,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("configs", nargs="+", metavar="CONFIG_OR_DIR", help="config files or folders of them")
@@ -53,10 +55,6 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    import logging
-
-    from ..batch import batch
-
     if args.scheduler and not args.verbose:  # Dask logs every worker start/stop at INFO
         try:
             import distributed  # noqa: F401  (its import sets its loggers' levels)
@@ -68,8 +66,6 @@ def run(args) -> int:
     res = batch(args.configs, args.output, jobs=args.jobs, scheduler=args.scheduler,
                 resume=not args.no_resume, progress=not args.quiet)
     if args.json:
-        from . import print_json
-
         print_json(res.to_dict())
     else:
         print(f"batch: {len(res.results)} jobs ({res.counts_line()}) in {res.elapsed:.1f} s; "

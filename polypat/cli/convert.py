@@ -4,6 +4,11 @@ from __future__ import annotations
 
 import argparse
 
+from ..errors import FormatError, PolypatError
+from ..io import assume_up_axis, format_for, load_all, save, select
+from ..io.guard import check_outputs
+from . import add_up_axis_option
+
 HELP = "convert a mesh file to another format (USD, OBJ, OFF, PLY, STL, GLB, ...)"
 DESCRIPTION = """\
 Read IN, check it, write OUT (atomically: a failed conversion leaves no file).
@@ -33,17 +38,12 @@ def register(subparsers) -> None:
     p.add_argument("--ascii", action="store_true", help="PLY: write ascii instead of binary")
     p.add_argument("--meters-per-unit", type=float, metavar="M",
                    help="USD: the unit written to the stage (default: the input's, else 1.0)")
-    from . import add_up_axis_option
 
     add_up_axis_option(p)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from ..errors import FormatError, PolypatError
-    from ..io import assume_up_axis, format_for, load_all, save, select
-    from ..io.guard import check_outputs
-
     out_fmt = format_for(args.output, mode="write")  # fail before reading if OUT is not writable
     check_outputs([("OUT", args.output)], [("IN", args.input)], in_place={("OUT", "IN")}, name=args.name,
                   every=True)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 
+from ..errors import PolypatError
+from ..io import load_all, select
 from . import add_json_flag, print_json
 
 HELP = "counts, face degrees, boundary, topology and validation findings of a mesh file"
@@ -36,12 +38,8 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ..io import load_all, select
-
     meshes = select(load_all(args.mesh), args.name, args.mesh)
     if args.repair:
-        from ..errors import PolypatError
-
         try:
             meshes = [m.repaired() for m in meshes]
         except PolypatError as exc:

@@ -5,7 +5,16 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import add_json_flag, add_name_option, add_reference_options, add_up_axis_option, print_json
+from ..metrics import compute
+from . import (
+    add_json_flag,
+    add_name_option,
+    add_reference_options,
+    add_up_axis_option,
+    load_input,
+    load_reference_input,
+    print_json,
+)
 
 HELP = "planarity, closeness, edge lengths, flips, self-intersections, symmetry of a mesh"
 
@@ -42,9 +51,6 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from . import load_input, load_reference_input
-    from ..metrics import compute
-
     mesh = load_input(args.mesh, args)
     ref = load_reference_input(args)
     m = compute(mesh, ref, face_intersections=args.intersections, face_closeness=True)

@@ -3,9 +3,29 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 
+import numpy as np
+
+from .. import strips as strips_mod
+from .. import symmetry
 from ..errors import ConfigError, naming
+from ..io import atomic, format_for, save
+from ..io.guard import check_outputs
+from ..optimization import DEFAULT_TERMS, optimize, progress_line
+from ..registry import get_registry
+from ..render import heat_colors
+from . import (
+    add_json_flag,
+    add_name_option,
+    add_reference_options,
+    add_units_option,
+    load_input,
+    load_reference_input,
+    print_json,
+)
+from .metrics import format_summary
 
 HELP = "make the faces of a pattern planar, close to the reference surface and regular"
 
@@ -46,8 +66,6 @@ def parse_weights(text: str) -> dict[str, float]:
 def regularizer_names() -> list[str]:
     """The energy terms ``--regularizer`` takes: every installed term of role ``regularizer``
     except those of the symmetry plugins (they need a configuration: ``--symmetry``)."""
-    from ..registry import get_registry
-
     reg = get_registry()
     symmetry_plugins = {reg.owner("symmetry", d.name) for d in reg.all("symmetry")}
     return [d.name for d in reg.all("energy")
@@ -63,8 +81,6 @@ class _HelpFormatter(argparse.RawDescriptionHelpFormatter):
         if "{regularizers}" in text:
             text = text.replace("{regularizers}", ", ".join(regularizer_names()))
         if "{solvers}" in text:
-            from ..registry import get_registry
-
             text = text.replace("{solvers}", ", ".join(get_registry().names("solver")))
         return text
 
@@ -85,8 +101,6 @@ def solver_options(args) -> dict:
 
 
 def register(subparsers) -> None:
-    from . import add_json_flag, add_name_option, add_units_option, add_reference_options
-
     p = subparsers.add_parser("optimize", help=HELP, description=DESCRIPTION, epilog=EPILOG,
                               formatter_class=_HelpFormatter)
     p.add_argument("pattern", metavar="PATTERN", help="pattern mesh (USD, OBJ, OFF, PLY, ...)")
@@ -145,8 +159,6 @@ def register(subparsers) -> None:
 
 def _symmetry_terms(mesh, kind: str, *, euclidean: bool = False, strips: str = "none", reference=None,
                     anchor: bool = False, pattern=None):
-    from .. import symmetry
-
     if kind == "none":
         for flag, given in (("--anchor", anchor), ("--euclidean", euclidean),
                             ("--strips", strips not in (None, "", "none"))):
@@ -164,8 +176,6 @@ def _symmetry_terms(mesh, kind: str, *, euclidean: bool = False, strips: str = "
     else:
         dec = None
         if strips not in (None, "", "none"):
-            from .. import strips as strips_mod
-
             dec = strips_mod.decompose(mesh, strips, reference=reference)
         cfg = symmetry.configure(mesh, kind, strips=dec, euclidean=euclidean,
                                  anchor=dict(symmetry.OPEN_ANCHOR) if anchor else None)
@@ -180,22 +190,10 @@ def _symmetry_terms(mesh, kind: str, *, euclidean: bool = False, strips: str = "
 
 def heat_map(values):
     """(m, 3) float32 displayColor in 0..1 for per-face planarity (range 0 .. 1e-2)."""
-    import numpy as np
-
-    from ..render import heat_colors
-
     return (heat_colors(values, 0.0, 1e-2).astype(np.float32) / 255.0)
 
 
 def run(args) -> int:
-    import json
-
-    from ..io import atomic, format_for, save
-    from ..io.guard import check_outputs
-    from . import load_input, load_reference_input
-    from ..optimization import DEFAULT_TERMS, optimize, progress_line
-    from .metrics import format_summary
-
     out_fmt = format_for(args.output, mode="write")  # fail before the work if OUT is not writable
     atomic.check_writable(args.output)
     if args.report:
@@ -230,8 +228,6 @@ def run(args) -> int:
     for w in res.warnings:
         print(f"polypat: warning: {w}", file=sys.stderr)
     if args.json:
-        from . import print_json
-
         print_json(report)
     else:
         print(res.message)

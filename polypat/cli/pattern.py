@@ -6,8 +6,22 @@ import argparse
 import json
 import sys
 
-from . import add_json_flag, add_name_option, add_units_option, add_reference_options, print_json
+import numpy as np
+
 from ..errors import PatternError, naming
+from ..io import format_for, save
+from ..io.guard import check_outputs
+from ..patterns import generate, list_patterns
+from ..provenance import TILE_TYPE
+from . import (
+    add_json_flag,
+    add_name_option,
+    add_reference_options,
+    add_units_option,
+    load_input,
+    load_reference_input,
+    print_json,
+)
 
 HELP = "turn a tri / quad / hex base mesh into a pattern (3.4.6.4, 4.8.8*, ...)"
 
@@ -69,8 +83,6 @@ def _options(items: list[str]) -> dict:
 
 
 def run(args) -> int:
-    from ..patterns import generate, list_patterns
-
     if args.list:
         rows = list_patterns()
         if args.json:
@@ -91,9 +103,6 @@ def run(args) -> int:
     if not args.base or not args.pattern or not args.output:
         args._parser.print_usage(sys.stderr)
         raise PatternError("BASE, --pattern and -o OUT are required (or use --list)")
-    from ..io import format_for, save
-    from ..io.guard import check_outputs
-    from . import load_input, load_reference_input
 
     format_for(args.output, mode="write")  # fail before the work if OUT is not writable
     check_outputs([("-o", args.output)], [("BASE", args.base), ("--reference", args.reference)])
@@ -131,10 +140,6 @@ def run(args) -> int:
 
 def summarize(mesh) -> dict:
     """JSON-friendly summary of a generated pattern."""
-    import numpy as np
-
-    from ..provenance import TILE_TYPE
-
     tiles = {}
     if TILE_TYPE in mesh.face_data:
         names, counts = np.unique(mesh.face_data[TILE_TYPE], return_counts=True)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from ..io import usd_schema
+from ..registry import get_registry
 from . import add_json_flag, print_json
 
 HELP = "list the plugins (built-in and third-party), their versions, what they provide, and failures"
@@ -34,9 +36,6 @@ def register(subparsers) -> None:
 
 def plugin_report() -> dict:
     """The registry's plugins, components and failures as a JSON-friendly dict."""
-    from ..io import usd_schema
-    from ..registry import get_registry
-
     reg = get_registry()
     components = {}
     for kind in ("format", "pattern", "symmetry", "strips", "energy", "solver", "surface"):

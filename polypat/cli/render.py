@@ -3,8 +3,19 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from ..errors import PolypatError
+from ..io.guard import check_outputs
+from ..render import COLOR_MODES, UP_AXES, VIEWS, render
+from . import (
+    add_json_flag,
+    add_name_option,
+    add_reference_options,
+    load_input,
+    load_reference_input,
+    print_json,
+)
 
 HELP = "render a mesh to a PNG (planarity/closeness heat map, tile types, strips, ...)"
 
@@ -31,9 +42,6 @@ def parse_size(text: str) -> tuple[int, int]:
 
 
 def register(subparsers) -> None:
-    from ..render import COLOR_MODES, UP_AXES, VIEWS
-    from . import add_json_flag, add_name_option, add_reference_options
-
     p = subparsers.add_parser("render", help=HELP, description=DESCRIPTION, epilog=EPILOG,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("mesh", metavar="MESH", help="mesh file (USD, OBJ, OFF, PLY, ...)")
@@ -55,12 +63,6 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from pathlib import Path
-
-    from ..io.guard import check_outputs
-    from . import load_input, load_reference_input
-    from ..render import render
-
     if Path(args.output).suffix.lower() != ".png":
         raise PolypatError("renders are written as PNG: give a .png file name", path=args.output)
     check_outputs([("-o", args.output)], [("MESH", args.mesh), ("--reference", args.reference)])
@@ -76,8 +78,6 @@ def run(args) -> int:
     info = {"output": str(args.output), "size": list(args.size), "color": args.color,
             "view": args.view, "up": args.up, "merit": scale.merit, "vmin": scale.vmin, "vmax": scale.vmax}
     if args.json:
-        from . import print_json
-
         print_json(info)
     else:
         merit = f", {scale.merit}" if scale.merit else ""

@@ -5,6 +5,10 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..pipeline import EXAMPLE_CONFIG, main_progress
+from ..pipeline import run as run_pipeline
+from . import add_json_flag, print_json
+
 HELP = "run a pipeline from a TOML config (inputs -> pattern -> optimize -> USD/OBJ/PNG/report)"
 
 DESCRIPTION = """\
@@ -25,9 +29,6 @@ examples:
 
 
 def register(subparsers) -> None:
-    from ..pipeline import EXAMPLE_CONFIG
-    from . import add_json_flag
-
     example = "\n".join("  " + line for line in EXAMPLE_CONFIG.splitlines())
     p = subparsers.add_parser("run", help=HELP, description=DESCRIPTION.format(example=example), epilog=EPILOG,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -42,15 +43,11 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ..pipeline import main_progress, run as run_pipeline
-
     progress = None if args.quiet else main_progress()
     result = run_pipeline(args.config, args.output, progress=progress)
     for w in (result.report.get("optimization") or {}).get("warnings", []):  # as 'polypat optimize' prints them
         print(f"polypat: warning: {w}", file=sys.stderr)
     if args.json:
-        from . import print_json
-
         print_json(result.to_dict())
     else:
         m = result.metrics

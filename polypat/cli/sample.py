@@ -15,6 +15,10 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
+from .. import basemesh, surfaces
+from ..errors import ConfigError, FormatError
+from ..io import save
+from ..io.atomic import atomic_write_text
 from . import add_json_flag, print_json
 
 HELP = "write a runnable example (reference, base mesh, pipeline configs, README) for a paper figure"
@@ -322,8 +326,6 @@ def file_names(sample: Sample) -> tuple[dict, dict]:
 
 def sample_configs(name: str, *, coarse: bool = False) -> dict[str, dict]:
     """The pipeline configs of sample ``name`` as dicts (config stem -> config)."""
-    from .. import surfaces
-
     sample = _get(name)
     refs, bases = file_names(sample)
     out = {}
@@ -435,8 +437,6 @@ def _measured_table(rows: dict, sample: Sample, ci: bool = True) -> list[str]:
 
 
 def _get(name: str) -> Sample:
-    from ..errors import ConfigError
-
     if name not in SAMPLES:
         raise ConfigError(f"unknown sample {name!r}; samples: {', '.join(SAMPLES)}")
     return SAMPLES[name]
@@ -448,11 +448,6 @@ def write_sample(name: str, out_dir, *, coarse: bool = False, meshes: bool = Tru
 
     Returns a dict of what was written (files, base reports).
     """
-    from .. import basemesh, surfaces
-    from ..errors import FormatError
-    from ..io import save
-    from ..io.atomic import atomic_write_text
-
     sample = _get(name)
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
@@ -502,8 +497,6 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ..errors import ConfigError
-
     if args.list:
         if args.json:
             print_json([{"name": n, "title": s.title, "variants": list(s.variants)} for n, s in SAMPLES.items()])

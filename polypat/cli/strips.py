@@ -5,6 +5,21 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .. import strips
+from ..errors import ConfigError
+from ..io import format_for, save
+from ..io.guard import check_outputs
+from ..render import render
+from . import (
+    add_json_flag,
+    add_name_option,
+    add_reference_options,
+    add_up_axis_option,
+    load_input,
+    load_reference_input,
+    print_json,
+)
+
 HELP = "decompose a pattern into strips of faces (dual paths) and store them with the mesh"
 
 DESCRIPTION = """\
@@ -31,8 +46,6 @@ examples:
 
 
 def register(subparsers) -> None:
-    from . import add_json_flag, add_name_option, add_reference_options, add_up_axis_option
-
     p = subparsers.add_parser("strips", help=HELP, description=DESCRIPTION, epilog=EPILOG,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("pattern", metavar="PATTERN", help="pattern mesh (USD, OBJ, OFF, PLY, ...)")
@@ -49,12 +62,6 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from .. import strips
-    from ..errors import ConfigError
-    from ..io import format_for, save
-    from ..io.guard import check_outputs
-    from . import load_input, load_reference_input, print_json
-
     if args.method != "feasible" and not args.output and not args.png and not args.json:
         raise ConfigError("nothing to do: give -o OUT, --png P or --json")
     if args.output:
@@ -77,8 +84,6 @@ def run(args) -> int:
     if args.output:
         save(args.output, tagged)
     if args.png:
-        from ..render import render
-
         render(tagged, args.png, color="strips", title=f"strips ({dec.method})")
     summary = {**dec.summary(), "check": report.to_dict(), "output": args.output, "png": args.png}
     if args.json:

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 
+from .. import surfaces
+from ..errors import ConfigError
+from ..io import save
 from . import add_json_flag, print_json
 
 HELP = "write a parametric reference surface (cyclide, knot, roof, ...) as a fine triangle mesh"
@@ -26,8 +29,6 @@ def add_param_option(p: argparse.ArgumentParser) -> None:
 
 def parse_params(items) -> dict:
     """``['a=1', 'frame=rmf']`` -> ``{'a': '1', 'frame': 'rmf'}`` (the surface converts types)."""
-    from ..errors import ConfigError
-
     out = {}
     for item in items or []:
         key, sep, value = item.partition("=")
@@ -51,10 +52,6 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from .. import surfaces
-    from ..errors import ConfigError
-    from ..io import save
-
     if args.list:
         items = surfaces.list_surfaces()
         if args.json:

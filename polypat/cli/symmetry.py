@@ -5,7 +5,20 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .. import strips, symmetry
 from ..errors import ConfigError
+from ..io import format_for, save
+from ..io.guard import check_outputs
+from ..symmetry import no_pairs_reason
+from . import (
+    add_json_flag,
+    add_name_option,
+    add_reference_options,
+    add_up_axis_option,
+    load_input,
+    load_reference_input,
+    print_json,
+)
 
 _PLURAL = {"vertex": "vertices", "edge": "edges", "face": "faces"}
 
@@ -56,8 +69,6 @@ examples:
 
 
 def register(subparsers) -> None:
-    from . import add_json_flag, add_name_option, add_reference_options, add_up_axis_option
-
     p = subparsers.add_parser("symmetry", help=HELP, description=DESCRIPTION, epilog=EPILOG,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="action", metavar="ACTION")
@@ -99,17 +110,12 @@ def register(subparsers) -> None:
 def _strips(mesh, spec, args):
     if spec in (None, "", "none"):
         return None
-    from .. import strips
-    from . import load_reference_input
 
     reference = load_reference_input(args)
     return strips.decompose(mesh, spec, reference=reference)
 
 
 def run_suggest(args) -> int:
-    from .. import symmetry
-    from . import load_input, print_json
-
     mesh = load_input(args.pattern, args)
     dec = _strips(mesh, args.strips, args)
     out = symmetry.suggest(mesh, strips=dec)
@@ -128,19 +134,12 @@ def run_suggest(args) -> int:
 
 def _no_pairs(kind, args) -> str:
     """Why ``kind`` made no pairs: where it was assigned and the generator's rule (its description)."""
-    from ..symmetry import no_pairs_reason
-
     where = (f" at element {args.element} and its propagation" if args.element is not None else
              f" on the faces of tile type {args.tile_type!r}" if args.tile_type else " on this pattern")
     return no_pairs_reason(kind, where)
 
 
 def run_configure(args) -> int:
-    from .. import symmetry
-    from ..io import format_for, save
-    from ..io.guard import check_outputs
-    from . import load_input, print_json
-
     format_for(args.output, mode="write")
     check_outputs([("-o", args.output)], [("PATTERN", args.pattern), ("--reference", args.reference)],
                   in_place={("-o", "PATTERN")}, name=args.name)

@@ -10,7 +10,6 @@ trimesh (triangles, for reference surfaces). Third-party formats register throug
 from __future__ import annotations
 
 import os
-
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Sequence
@@ -19,8 +18,11 @@ import numpy as np
 
 from ..errors import FormatError, MeshError, PolypatError
 from ..mesh import PolyMesh
-from ._common import log
+from ..registry import get_registry
+from ..validation import ValidationReport, drop_degenerate, weld
+from ._common import from_y_up, log, to_y_up, turned
 from .atomic import atomic_path
+from .usd import UNITS
 
 __all__ = ["load", "load_reference", "as_reference", "assume_units", "assume_up_axis", "match_units", "load_all", "save", "select", "choose", "format_for", "atomic_path"]
 
@@ -47,8 +49,6 @@ def format_for(path, *, mode: str = "read", format: str | None = None):
     the longest matching file ending decides, and on a tie polypat's own
     formats win over third-party ones (which add endings, not replace them).
     """
-    from ..registry import get_registry
-
     reg = get_registry()
     usable = (lambda d: d.reader is not None) if mode == "read" else (lambda d: d.writer is not None)
     if format is not None:
@@ -224,8 +224,6 @@ def load_reference(path, name: str | None = None, *, option: str = "name=", up_a
     neighbours), as the normals of the reference must agree. ``name`` and ``option`` choose the
     mesh of a multi-mesh file, and ``up_axis`` turns a Y-up file, as in :func:`load`.
     """
-    from ..validation import ValidationReport
-
     raw = load(path, name, validate=False, option=option, up_axis=up_axis, **options)
     if raw.metadata.get("usd_subdivision"):
         log.warning("%s: the mesh is authored as a %s subdivision surface: its control cage is used as the "
@@ -264,8 +262,6 @@ def assume_units(mesh: PolyMesh, units, path=None) -> PolyMesh:
     metres per unit), for a file that carries none (OBJ, PLY, OFF, STL): USD outputs made from it then
     say so (``metersPerUnit``). A file that records other units (a USD stage) is a
     :class:`~polypat.errors.MeshError` naming it: ``units=`` on :func:`load` converts those."""
-    from .usd import UNITS
-
     if units is None:
         return mesh
     mpu = UNITS.get(units) if isinstance(units, str) else units
@@ -307,7 +303,6 @@ def assume_up_axis(mesh: PolyMesh, up_axis, path=None) -> PolyMesh:
         return mesh
     if axis == "z":
         return mesh
-    from ._common import from_y_up, turned
 
     out = turned(mesh, from_y_up)
     out.metadata["source_up_axis"] = "Y"
@@ -316,8 +311,6 @@ def assume_up_axis(mesh: PolyMesh, up_axis, path=None) -> PolyMesh:
 
 def _weld(mesh: PolyMesh, path) -> PolyMesh:
     """:func:`polypat.validation.weld`, logging what it merged (one line naming the file)."""
-    from ..validation import weld
-
     out, merged = weld(mesh)
     if merged:
         log.warning("%s: welded %d vertex(es) lying exactly on another one (the faces there did not share "
@@ -327,8 +320,6 @@ def _weld(mesh: PolyMesh, path) -> PolyMesh:
 
 def _drop_degenerate(mesh: PolyMesh, path) -> PolyMesh:
     """:func:`polypat.validation.drop_degenerate`, logging what it dropped (one line naming the file)."""
-    from ..validation import drop_degenerate
-
     if mesh.n_corners and (mesh.face_indices.min() < 0 or mesh.face_indices.max() >= mesh.n_vertices):
         return mesh  # validation names the bad indices
     out, dropped = drop_degenerate(mesh)
@@ -399,8 +390,6 @@ def save(path, meshes: PolyMesh | Sequence[PolyMesh], *, format: str | None = No
     if p.parent and not p.parent.exists():
         raise FormatError("the folder does not exist", path=path)
     if not fmt.records_up_axis and all(str(m.metadata.get("source_up_axis", "Z")).upper() == "Y" for m in items):
-        from ._common import to_y_up, turned
-
         items = [turned(m, to_y_up) for m in items]  # back in the Y-up scene's coordinates
     try:
         with _naming_file(path, f"{fmt.name} writer"):

@@ -15,12 +15,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .._version import __version__
 from ..descriptors import FormatDescriptor
 from ..errors import FormatError
 from ..mesh import PolyMesh
 from ._common import face_rows, format_rows, number_tokens, read_text, warn_dropped
 from .atomic import atomic_path
-from .._version import __version__
 
 __all__ = ["formats", "read_off", "write_off"]
 

@@ -20,12 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .._version import __version__
 from ..descriptors import FormatDescriptor
 from ..errors import FormatError
 from ..mesh import PolyMesh
 from ._common import face_rows, log, warn_float32_read
 from .atomic import atomic_path
-from .._version import __version__
 
 __all__ = ["formats", "read_ply", "write_ply"]
 

@@ -62,7 +62,7 @@ def formats() -> list[FormatDescriptor]:
 
 def read_trimesh(path) -> list[PolyMesh]:
     """Read every triangle mesh in ``path`` with trimesh (no processing, no merging)."""
-    import trimesh
+    import trimesh  # lazy: trimesh: start-up cost
 
     p = Path(path)
     try:
@@ -113,7 +113,7 @@ def _from_file(V: np.ndarray, F: np.ndarray, name: str, ftype) -> PolyMesh:
 
 def write_trimesh(path, meshes, **options) -> None:
     """Write ``meshes`` (fan-triangulated) with trimesh; several meshes become a scene (GLB/glTF)."""
-    import trimesh
+    import trimesh  # lazy: trimesh: start-up cost
 
     p = Path(path)
     ftype = _TYPES[p.suffix.lower()]

@@ -54,17 +54,18 @@ from __future__ import annotations
 import json
 import logging
 import math
+import re
 from pathlib import Path
 
 import numpy as np
 
+from .._version import __version__
 from ..descriptors import FormatDescriptor
 from ..errors import FormatError
 from ..mesh import PolyMesh
 from . import usd_schema
 from ._common import from_y_up, local_origin, to_y_up
 from .atomic import atomic_path
-from .._version import __version__
 
 __all__ = ["formats", "read_usd", "write_usd", "UNITS", "FRAME_KEYS", "frame_metadata", "TILE_TYPE_KEY", "TILE_FAMILY"]
 
@@ -135,7 +136,7 @@ def formats() -> list[FormatDescriptor]:
 
 # --------------------------------------------------------------------- helpers
 def _pxr():
-    from pxr import Gf, Sdf, Tf, Usd, UsdGeom, Vt
+    from pxr import Gf, Sdf, Tf, Usd, UsdGeom, Vt  # lazy: pxr is slow to import
 
     return Gf, Sdf, Tf, Usd, UsdGeom, Vt
 
@@ -511,7 +512,7 @@ def _apply(prim, schema: str, schema_ok: bool) -> None:
 
 
 def _write_pattern(prim, md: dict, schema_ok: bool) -> None:
-    from pxr import Sdf
+    from pxr import Sdf  # lazy: pxr is slow to import
 
     pattern = md.get("pattern")
     fields = dict(pattern) if isinstance(pattern, dict) else {"name": pattern}
@@ -537,7 +538,7 @@ def _write_pattern(prim, md: dict, schema_ok: bool) -> None:
 
 def _write_symmetry(prim, sym: dict, schema_ok: bool, mesh: PolyMesh) -> dict:
     """Write the known symmetry arrays as PolypatSymmetryAPI attributes; return the other keys."""
-    from pxr import Sdf, Vt
+    from pxr import Sdf, Vt  # lazy: pxr is slow to import
 
     rest = {k: v for k, v in sym.items() if k not in _SYMMETRY_ATTRS}
     known = {k: v for k, v in sym.items() if k in _SYMMETRY_ATTRS}
@@ -670,8 +671,6 @@ def _rewrite_losses(path, kept) -> list[str]:
 
 def _first_line(exc, path=None) -> str:
     """The first USD error message of a Tf.ErrorException, without USD's source locations."""
-    import re
-
     text = str(exc)
     found = re.findall(r" : '(.*?)'\s*(?:\n|$)", text, flags=re.S)
     line = (found[0] if found else text.strip().splitlines()[0] if text.strip() else type(exc).__name__)
@@ -682,7 +681,7 @@ def _first_line(exc, path=None) -> str:
 
 
 def _get(attr, time):
-    from pxr import Usd
+    from pxr import Usd  # lazy: pxr is slow to import
 
     if not attr or not attr.HasValue():
         return None
@@ -711,7 +710,7 @@ def _animated_time(prim, UsdGeom):
 
 
 def _has_default(attr) -> bool:
-    from pxr import Usd
+    from pxr import Usd  # lazy: pxr is slow to import
 
     return attr.Get(Usd.TimeCode.Default()) is not None
 
@@ -846,7 +845,7 @@ def _drop_holes(counts, idx, holes, data, path, where):
 
 
 def _read_tile_subsets(um, n_faces: int, path, where) -> np.ndarray | None:
-    from pxr import UsdGeom
+    from pxr import UsdGeom  # lazy: pxr is slow to import
 
     subsets = UsdGeom.Subset.GetGeomSubsets(um, UsdGeom.Tokens.face, TILE_FAMILY)
     if not subsets:

@@ -69,7 +69,7 @@ def register() -> str | None:
             os.environ[_PLUGINPATH_ENV] = os.pathsep.join([path, *parts])
         _state["method"] = "environment"
     else:
-        from pxr import Plug
+        from pxr import Plug  # lazy: pxr is slow to import
 
         Plug.Registry().RegisterPlugins(path)
         _state["method"] = "plug"
@@ -85,7 +85,7 @@ def verify() -> bool:
     """
     if disabled():
         return False
-    from pxr import Plug, Usd
+    from pxr import Plug, Usd  # lazy: pxr is slow to import
 
     Plug.Registry().RegisterPlugins(schema_dir())  # no-op if already registered; too late is harmless
     reg = Usd.SchemaRegistry()

@@ -17,6 +17,8 @@ import numpy as np
 
 from ..errors import OptimizationError
 from ..mesh import PolyMesh
+from ..registry import get_registry
+from .api import _make_term, _normalized_reference
 from .problem import Frame, Problem
 
 __all__ = ["JacobianCheck", "check_jacobian"]
@@ -132,9 +134,6 @@ def check_jacobian(term, mesh, reference=None, *, options=None, x=None, perturba
 
 def _problem_with(term, mesh: PolyMesh, reference, options: dict):
     """A set-up :class:`Problem` of ``mesh`` holding the term (by registry name or factory)."""
-    from ..registry import get_registry
-    from .api import _make_term, _normalized_reference
-
     frame = Frame.for_mesh(mesh)
     problem = Problem(mesh, _normalized_reference(reference, mesh, frame), frame)
     reg = get_registry()

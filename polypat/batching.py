@@ -32,17 +32,24 @@ import html
 import io
 import itertools
 import json
+import multiprocessing as mp
 import os
+import signal
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from multiprocessing import forkserver
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
+from . import _args, pipeline
 from ._args import brief
 from .errors import ConfigError, InputError, PolypatError
+from .io.atomic import atomic_write_text
 from .pipeline import PipelineConfig, load_config
+from .render import render
 
 __all__ = ["Job", "JobResult", "BatchResult", "expand", "batch", "SWEEP_KEYS"]
 
@@ -293,18 +300,13 @@ def _load_config(config, unreadable: bool = False, **options) -> tuple[PipelineC
 # --------------------------------------------------------------------------- one job
 def _execute(job_id: str, config: PipelineConfig, job_dir: str, params: dict, input_hash: str) -> dict:
     """Run one job (in any process / on any worker); never raises, returns a JobResult dict."""
-    from .io.atomic import atomic_write_text
-    from .pipeline import run
-
     t0 = time.perf_counter()
     out = Path(job_dir)
     result = JobResult(job_id, "failed", params=params, input_hash=input_hash)
     try:
         out.mkdir(parents=True, exist_ok=True)
         (out / JOB_FILE).unlink(missing_ok=True)
-        r = run(config, out)
-        from .render import render
-
+        r = pipeline.run(config, out)  # looked up per call: tests replace it
         render(r.mesh, out / THUMBNAIL, size=THUMBNAIL_SIZE, title=job_id[-40:])
         result.status = "ok"
         result.metrics = dict(r.metrics)
@@ -396,7 +398,7 @@ def _parse_scheduler(scheduler: str, jobs: int) -> tuple[str, int | str]:
 def _scheduler_client(scheduler: str, jobs: int):
     kind, value = _parse_scheduler(scheduler, jobs)
     try:
-        from dask.distributed import Client, LocalCluster
+        from dask.distributed import Client, LocalCluster  # lazy: dask is an optional extra
     except ImportError:
         raise ConfigError("--scheduler needs Dask: pip install 'polypat[distributed]'") from None
     if kind == "local":
@@ -430,11 +432,11 @@ def _run_pending(pending: list[tuple[Job, Path]], jobs: int, scheduler, on_done:
         client, cluster = ((scheduler, None) if not isinstance(scheduler, str)
                            else _scheduler_client(scheduler, jobs))
         try:
-            from dask.distributed import as_completed
+            from dask.distributed import as_completed as dask_completed  # lazy: optional extra
 
             futures = {client.submit(_execute, *a, key=f"polypat-{a[0]}-{a[4][:12]}", pure=False): a
                        for a in args}
-            for fut in as_completed(futures):
+            for fut in dask_completed(futures):
                 a = futures[fut]
                 try:
                     on_done(fut.result())
@@ -451,8 +453,6 @@ def _run_pending(pending: list[tuple[Job, Path]], jobs: int, scheduler, on_done:
         for a in args:
             on_done(_execute(*a))
         return
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
 
     method = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
     ctx = mp.get_context(method)
@@ -460,8 +460,6 @@ def _run_pending(pending: list[tuple[Job, Path]], jobs: int, scheduler, on_done:
     # the fork server reads the environment when it starts, and imports polypat warm once
     with _environment(_SINGLE_THREADED):
         if method == "forkserver":
-            from multiprocessing import forkserver
-
             ctx.set_forkserver_preload(["polypat._worker_warmup"])
             forkserver.ensure_running()
         # workers ignore Ctrl-C: the main process cancels what is queued and stops them (with the
@@ -489,8 +487,6 @@ def _run_pending(pending: list[tuple[Job, Path]], jobs: int, scheduler, on_done:
 
 
 def _ignore_sigint() -> None:
-    import signal
-
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
@@ -526,8 +522,6 @@ def batch(configs, out_dir=None, *, jobs: int = 1, scheduler=None, resume: bool 
     ConfigError
         Before any job runs, if any config is invalid.
     """
-    from . import _args
-
     t0 = time.perf_counter()
     jobs = _args.integer(jobs, "jobs", ConfigError, minimum=1)
     if isinstance(scheduler, str):
@@ -571,8 +565,6 @@ def _param_text(value) -> str:
 
 
 def _write_summary(res: BatchResult, jobs: list[Job]) -> dict[str, Path]:
-    from .io.atomic import atomic_write_text
-
     out = res.out_dir
     param_keys = [k for k in SWEEP_KEYS if any(k in r.params for r in res.results)]
     by_id = {j.id: j for j in jobs}
@@ -635,8 +627,3 @@ Also as <a href="summary.csv">CSV</a> and <a href="summary.json">JSON</a>.</p>
 {chr(10).join(body)}
 </tbody></table></body></html>
 """
-
-
-from ._callable_module import make_callable  # noqa: E402
-
-make_callable(__name__, "batch")  # polypat.batch(configs) calls batch()
