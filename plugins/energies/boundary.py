@@ -111,9 +111,8 @@ class GuidedBoundary(EnergyTerm):
         boundary vertices) of the reference's boundary curve *follows* the edge, and its
         other boundary vertices are held on their own line as with ``slide``. Bases made from a
         mesh end about half an edge inside its edge (the hex base's boundary vertices are
-        triangle centroids); measured on five open references (saddle, vault, canopy,
-        paraboloid, annulus; hexagons, median gaps 0.76-0.91): free, the patterns shrank to
-        0.74-0.88 of their area, held 1.00, planarity alike. Default 1.5 (0 turns it off).
+        triangle centroids): left free, such a boundary drifts inward and the pattern shrinks;
+        held, it keeps its area at the same planarity. Default 1.5 (0 turns it off).
     """
 
     name = "boundary"

@@ -4,7 +4,7 @@ Both are inequalities with slack variables (eliminated exactly by the framework)
 
 Which edge pairs Eq. 10 uses: the paper takes them from the strip decomposition.
 Without one, applying it to every pair of consecutive edges over-constrains the
-problem (planarity stalls; measured). The default here is the pairs a face's own
+problem (planarity stalls). The default here is the pairs a face's own
 central symmetry suggests: in even faces each edge with its *opposite* edge
 (``e_i``, ``e_{i+n/2}``; these stay equal under the affine deformations of
 section 3, so the term only bites when a face degenerates), in odd faces each pair

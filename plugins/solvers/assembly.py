@@ -83,8 +83,7 @@ class _ProductKeys:
 
     Where the rows are whole aligned triples (vertex coordinates), the keys are made per triple
     pair, deduplicated, and only then expanded to their 3x3 blocks (6 entries on the diagonal):
-    9x fewer keys to sort (measured on the 50,176-vertex quad benchmark: the pattern's
-    ``np.unique`` over 30 M column-level keys was 4.1 of the 5.1 s the assembly's setup took).
+    9x fewer keys to sort (sorting the keys is most of the assembly's setup).
     """
 
     def __init__(self, C, P, Q, nk):

@@ -177,7 +177,7 @@ def pcg(A, b, precondition, *, rtol: float, maxiter: int):
     in ``maxiter`` iterations. ``precondition`` is an older factorization's ``solve``:
     between guided-projection iterations the reduced matrix changes little (new values,
     same pattern; a different LM damping on a rejected trial), so a few iterations
-    with it replace a new factorization (measured ~30x dearer than one solve).
+    with it replace a new factorization (which costs many solves).
     """
     x = precondition(b)
     r = b - A @ x

@@ -25,10 +25,9 @@ faces, Fig. 16) lie on the curved surface, about kappa d^2 / 2 off the face plan
 at distance d, so with ``face_ring="normal"`` (default) they keep the axis, fixed
 to the reference normal: ``r_mid = (v_i + v_j) / 2 - (c_k + lambda_kl n_k*)``
 (Eq. 7 with ``a_k ~ n_k*``, i.e. Eq. 8). ``face_ring="center"`` is the axis-free
-3D midpoint for them too, which holds the ring in the face's plane: measured on
-hexagons on a mixed surface (tests/test_symmetry.py) it pulled vertices off the
-surface (closeness max 0.13-0.15 mean edges on paraboloids where the axis gives
-0.004-0.013) and, without the tangential anchor, drove the patterns to squash.
+3D midpoint for them too, which holds the ring in the face's plane and so pulls
+vertices off a curved surface (and, without the tangential anchor, lets the
+pattern squash).
 
 Option ``direction`` chooses the pairs that get ``r_dir``: ``"local"`` (default)
 every pair of vertex and edge-midpoint centers and none of face centers (a planar

@@ -313,7 +313,7 @@ def pattern_invariants(pattern: str, size: int = 3) -> tuple:
 
     It depends on the code alone, so it is kept in polypat's on-disk cache
     (:mod:`polypat._disk_cache`, fingerprinted by the sources of polypat and of the loaded plugins):
-    measured, (4,6,12) 13.0 s the first time, then read back.
+    computed once (seconds for the larger tilings), then read back.
     """
     value = cached("symmetry-invariants", f"{pattern}|{size}", _code_sources(),
                    lambda: _pattern_invariants(pattern, size))
