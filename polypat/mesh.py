@@ -45,6 +45,11 @@ def _as_attr_dict(data: Mapping | None, length: int, what: str) -> dict[str, np.
     return out
 
 
+class _topology(cached_property):
+    """A cached property that depends on the faces only, not on the vertex positions:
+    :meth:`PolyMesh.with_vertices` hands it on to the new mesh."""
+
+
 class PolyMesh:
     """A polygon mesh with faces of arbitrary degree.
 
@@ -185,7 +190,7 @@ class PolyMesh:
     def n_edges(self) -> int:
         return int(self.edges.shape[0])
 
-    @cached_property
+    @_topology
     def face_offsets(self) -> np.ndarray:
         """(m + 1,) start of each face in :attr:`face_indices`."""
         off = np.zeros(self.n_faces + 1, dtype=np.int64)
@@ -208,7 +213,7 @@ class PolyMesh:
         idx = self.face_offsets[sel][:, None] + np.arange(k)[None, :]
         return self._flat[idx]
 
-    @cached_property
+    @_topology
     def is_uniform(self) -> bool:
         """True if all faces have the same degree."""
         return bool(self.n_faces == 0 or np.all(self._counts == self._counts[0]))
@@ -221,7 +226,7 @@ class PolyMesh:
         )
 
     # --------------------------------------------------------------- corners
-    @cached_property
+    @_topology
     def corner_face(self) -> np.ndarray:
         """(H,) face of each corner."""
         return np.repeat(np.arange(self.n_faces, dtype=np.int64), self._counts)
@@ -241,12 +246,12 @@ class PolyMesh:
             return out
         return np.add.reduceat(values, self.face_offsets[:-1], axis=0)
 
-    @cached_property
+    @_topology
     def corner_position(self) -> np.ndarray:
         """(H,) position of each corner within its face (0 .. degree-1)."""
         return np.arange(self.n_corners, dtype=np.int64) - self.face_offsets[self.corner_face]
 
-    @cached_property
+    @_topology
     def next_corner(self) -> np.ndarray:
         """(H,) next corner in the same face (cyclic)."""
         nxt = np.arange(1, self.n_corners + 1, dtype=np.int64)
@@ -255,7 +260,7 @@ class PolyMesh:
         nxt[off[1:][nonempty] - 1] = off[:-1][nonempty]
         return nxt
 
-    @cached_property
+    @_topology
     def prev_corner(self) -> np.ndarray:
         """(H,) previous corner in the same face (cyclic)."""
         prv = np.empty(self.n_corners, dtype=np.int64)
@@ -267,13 +272,13 @@ class PolyMesh:
         """(H,) tail vertex of each halfedge (= corner vertex)."""
         return self._flat
 
-    @cached_property
+    @_topology
     def halfedge_target(self) -> np.ndarray:
         """(H,) head vertex of each halfedge."""
         return self._flat[self.next_corner]
 
     # ----------------------------------------------------------------- edges
-    @cached_property
+    @_topology
     def _edge_build(self) -> tuple[np.ndarray, np.ndarray]:
         a, b = self.halfedge_origin, self.halfedge_target
         lo, hi = np.minimum(a, b), np.maximum(a, b)
@@ -293,12 +298,12 @@ class PolyMesh:
         """(H,) edge index of each halfedge."""
         return self._edge_build[1]
 
-    @cached_property
+    @_topology
     def edge_face_count(self) -> np.ndarray:
         """(E,) number of faces incident to each edge (1 boundary, 2 interior, >2 non-manifold)."""
         return np.bincount(self.halfedge_edge, minlength=self.n_edges)
 
-    @cached_property
+    @_topology
     def edge_halfedges(self) -> np.ndarray:
         """(E, 2) the (up to) two halfedges of each edge, -1 where missing.
 
@@ -320,7 +325,7 @@ class PolyMesh:
         out = np.where(eh >= 0, self.corner_face[np.maximum(eh, 0)], -1)
         return out
 
-    @cached_property
+    @_topology
     def twin(self) -> np.ndarray:
         """(H,) opposite halfedge, -1 on the boundary or at non-manifold edges."""
         eh = self.edge_halfedges
@@ -331,19 +336,19 @@ class PolyMesh:
         tw[h1] = h0
         return tw
 
-    @cached_property
+    @_topology
     def boundary_edge_mask(self) -> np.ndarray:
         """(E,) True for edges with exactly one incident face."""
         return self.edge_face_count == 1
 
-    @cached_property
+    @_topology
     def boundary_vertex_mask(self) -> np.ndarray:
         """(n,) True for vertices on a boundary edge."""
         mask = np.zeros(self.n_vertices, dtype=bool)
         mask[self.edges[self.boundary_edge_mask].ravel()] = True
         return mask
 
-    @cached_property
+    @_topology
     def boundary_loops(self) -> list[np.ndarray]:
         """Boundary loops as vertex-index arrays, each following the boundary halfedges.
 
@@ -374,19 +379,19 @@ class PolyMesh:
             loops.append(np.asarray(loop, dtype=np.int64))
         return loops
 
-    @cached_property
+    @_topology
     def face_adjacency(self) -> np.ndarray:
         """(K, 2) pairs of faces sharing a manifold interior edge."""
         ok = self.edge_face_count == 2
         return self.edge_faces[ok]
 
-    @cached_property
+    @_topology
     def face_adjacency_edges(self) -> np.ndarray:
         """(K,) the shared edge of each :attr:`face_adjacency` pair."""
         return np.flatnonzero(self.edge_face_count == 2)
 
     # ------------------------------------------------------ vertex incidence
-    @cached_property
+    @_topology
     def vertex_face_matrix(self) -> sp.csr_matrix:
         """(n, m) sparse incidence: entry (v, f) = 1 if v is a corner of f."""
         return sp.csr_matrix(
@@ -394,7 +399,7 @@ class PolyMesh:
             shape=(self.n_vertices, self.n_faces),
         )
 
-    @cached_property
+    @_topology
     def adjacency_matrix(self) -> sp.csr_matrix:
         """(n, n) symmetric vertex adjacency along edges."""
         e = self.edges
@@ -416,12 +421,12 @@ class PolyMesh:
         M = self.vertex_face_matrix
         return M.indices[M.indptr[v] : M.indptr[v + 1]]
 
-    @cached_property
+    @_topology
     def vertex_degree(self) -> np.ndarray:
         """(n,) number of edges at each vertex."""
         return np.diff(self.adjacency_matrix.indptr)
 
-    @cached_property
+    @_topology
     def vertex_face_count(self) -> np.ndarray:
         """(n,) number of faces at each vertex."""
         return np.bincount(self._flat, minlength=self.n_vertices)
@@ -432,7 +437,7 @@ class PolyMesh:
         """V - E + F."""
         return self.n_vertices - self.n_edges + self.n_faces
 
-    @cached_property
+    @_topology
     def n_components(self) -> int:
         """Number of edge-connected components (isolated vertices count as one each)."""
         if self.n_vertices == 0:
@@ -745,29 +750,8 @@ class PolyMesh:
                       weld_vertices=weld)
 
 
-_TOPOLOGY_CACHES = (
-    "face_offsets",
-    "is_uniform",
-    "corner_face",
-    "corner_position",
-    "next_corner",
-    "prev_corner",
-    "halfedge_target",
-    "_edge_build",
-    "edge_face_count",
-    "edge_halfedges",
-    "twin",
-    "boundary_edge_mask",
-    "boundary_vertex_mask",
-    "boundary_loops",
-    "face_adjacency",
-    "face_adjacency_edges",
-    "vertex_face_matrix",
-    "adjacency_matrix",
-    "vertex_degree",
-    "vertex_face_count",
-    "n_components",
-)
+#: the cached properties that depend on the faces only (marked ``@_topology``)
+_TOPOLOGY_CACHES = tuple(name for name, value in vars(PolyMesh).items() if isinstance(value, _topology))
 
 
 def _ear_clip(xy: np.ndarray) -> list[tuple[int, int, int]]:

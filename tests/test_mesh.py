@@ -160,6 +160,36 @@ def test_with_vertices_shares_topology_not_geometry():
         m.with_vertices(np.zeros((3, 3)))
 
 
+def test_topology_caches_are_the_marked_properties_and_do_not_depend_on_vertices():
+    """with_vertices hands on exactly the ``@_topology`` properties, and each equals what the
+    moved mesh computes afresh (a geometric property marked by mistake would differ)."""
+    from polypat import mesh as mesh_module
+
+    cached = [n for n, v in vars(PolyMesh).items() if isinstance(v, mesh_module.cached_property)]
+    assert set(mesh_module._TOPOLOGY_CACHES) < set(cached) and len(mesh_module._TOPOLOGY_CACHES) >= 20
+    m = grid(3, 2)
+    rng = np.random.default_rng(0)
+    moved_vertices = m.vertices + rng.normal(scale=0.3, size=m.vertices.shape)
+    for name in mesh_module._TOPOLOGY_CACHES:
+        getattr(m, name)
+    shared = m.with_vertices(moved_vertices)
+    fresh = PolyMesh(moved_vertices, m.faces)
+    for name in mesh_module._TOPOLOGY_CACHES:
+        assert name in shared.__dict__, name
+        _assert_same(shared.__dict__[name], getattr(fresh, name), name)
+
+
+def _assert_same(a, b, name):
+    """Equal values: arrays, sparse matrices, numbers, or tuples / lists of them."""
+    if isinstance(a, (tuple, list)):
+        assert len(a) == len(b), name
+        for x, y in zip(a, b):
+            _assert_same(x, y, name)
+    else:
+        np.testing.assert_array_equal(a.toarray() if hasattr(a, "toarray") else a,
+                                      b.toarray() if hasattr(b, "toarray") else b, err_msg=name)
+
+
 def test_flipped_reverses_faces_and_corner_data():
     m = PolyMesh(np.eye(3), [[0, 1, 2]], corner_data={"c": np.array([10, 11, 12])})
     f = m.flipped()
