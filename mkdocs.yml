@@ -3,7 +3,9 @@ site_description: Polyhedral patterns on freeform surfaces
 docs_dir: docs
 strict: true
 validation:
-  omitted_files: warn
+  # a page not (yet) in the nav is still built and linkable (tests/test_docs.py checks every page
+  # is built); broken links, anchors and references fail the strict build
+  omitted_files: info
   absolute_links: warn
   unrecognized_links: warn
   anchors: warn
