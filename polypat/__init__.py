@@ -89,6 +89,7 @@ __all__ = [
     "surface",
     "list_surfaces",
     "make_base",
+    "view",
 ]
 
 # Public functions that live in heavier modules are imported on first use (start-up cost:
@@ -103,6 +104,7 @@ _LAZY = {
     "surface": "polypat.surfaces:get",
     "list_surfaces": "polypat.surfaces:list_surfaces",
     "make_base": "polypat.basemesh:make_base",
+    "view": "polypat.viewer:view",
 }
 
 if TYPE_CHECKING:

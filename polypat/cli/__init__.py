@@ -47,6 +47,7 @@ COMMANDS = [
     "optimize",
     "plugins",
     "render",
+    "view",
     "run",
     "batch",
     "sample",

@@ -8,6 +8,7 @@ import sys
 from ..pipeline import EXAMPLE_CONFIG, main_progress
 from ..pipeline import run as run_pipeline
 from . import add_json_flag, print_json
+from .optimize import add_watch_options, watching
 
 HELP = "run a pipeline from a TOML config (inputs -> pattern -> optimize -> USD/OBJ/PNG/report)"
 
@@ -38,13 +39,15 @@ def register(subparsers) -> None:
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     p.add_argument("--strict", action="store_true",
                    help="exit with status 4 when the optimization did not converge (outputs are still written)")
+
+    add_watch_options(p)
     add_json_flag(p)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     progress = None if args.quiet else main_progress()
-    result = run_pipeline(args.config, args.output, progress=progress)
+    result = run_pipeline(args.config, args.output, progress=progress, observer=watching(args))
     for w in (result.report.get("optimization") or {}).get("warnings", []):  # as 'polypat optimize' prints them
         print(f"polypat: warning: {w}", file=sys.stderr)
     if args.json:
