@@ -116,6 +116,7 @@ if TYPE_CHECKING:
     from .pipeline import run as run
     from .surfaces import get as surface
     from .surfaces import list_surfaces as list_surfaces
+    from .viewer import view as view
 
 
 # Submodules named in the docs, importable on attribute access (``polypat.metrics.compute``).

@@ -287,7 +287,7 @@ def test_watch_on_a_busy_port_is_a_one_line_error(slow_run, tmp_path):
 def test_batch_page_rows_open_each_jobs_viewer(browser, tmp_path):
     """Each job of a batch writes its viewer page; the summary's rows link it; the page shows that
     job's mesh."""
-    from polypat.batch import batch
+    from polypat.batching import batch
 
     height = lambda x, y: 0.04 * (x**2 - y**2)  # noqa: E731
     save(tmp_path / "base.usda", lattice.lift(lattice.planar("hex", 3, 2), height))
