@@ -83,3 +83,16 @@ def test_readme_python_examples_run(tmp_path):
                           timeout=600)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-4000:]
     assert (tmp_path / "planar.usda").is_file() and (tmp_path / "planar.png").is_file()
+
+
+def test_readme_names_only_commands_that_exist():
+    """Every ``polypat COMMAND`` in the README's shell blocks and prose is a command of the CLI."""
+    from polypat.cli import COMMANDS
+
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    shell = "\n".join(re.findall(r"^```bash\n(.*?)^```", readme, flags=re.M | re.S))
+    named = set(re.findall(r"(?:^|&& |\.venv/bin/)polypat ([a-z][a-z-]*)", shell, flags=re.M))
+    named |= set(re.findall(r"`polypat ([a-z][a-z-]*)", readme))
+    assert named, "the README's tour names commands"
+    unknown = sorted(named - set(COMMANDS))
+    assert not unknown, f"the README names commands polypat does not have: {unknown}"
