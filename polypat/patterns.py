@@ -36,7 +36,7 @@ import numpy as np
 from .coverage import UNCOVERED_WARN, uncovered_fraction
 from .errors import MeshError, PatternError, PluginError
 from .io import as_reference
-from .io.usd import frame_metadata
+from .io.frame import frame_metadata
 from .lattice import kind_of
 from .mesh import PolyMesh
 from .provenance import KIND_CODE, source

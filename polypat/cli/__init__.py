@@ -30,7 +30,7 @@ from .. import registry
 from .._version import __version__
 from ..errors import PolypatError
 from ..io import assume_units, load, load_reference
-from ..io.usd import UNITS
+from ..io.frame import UNITS
 from ..jsonutil import to_jsonable
 
 #: subcommand modules, in the order ``--help`` lists them

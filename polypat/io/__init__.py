@@ -22,7 +22,7 @@ from ..registry import get_registry
 from ..validation import ValidationReport, drop_degenerate, weld
 from ._common import from_y_up, log, to_y_up, turned
 from .atomic import atomic_path
-from .usd import UNITS
+from .frame import UNITS
 
 __all__ = ["load", "load_reference", "as_reference", "assume_units", "assume_up_axis", "match_units", "load_all", "save", "select", "choose", "format_for", "atomic_path"]
 

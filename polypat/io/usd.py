@@ -66,6 +66,7 @@ from ..mesh import PolyMesh
 from . import usd_schema
 from ._common import from_y_up, local_origin, to_y_up
 from .atomic import atomic_path
+from .frame import FRAME_KEYS, UNITS, frame_metadata
 
 __all__ = ["formats", "read_usd", "write_usd", "UNITS", "FRAME_KEYS", "frame_metadata", "TILE_TYPE_KEY", "TILE_FAMILY"]
 
@@ -77,16 +78,6 @@ TILE_FAMILY = "polypat:tileType"
 #: metadata keys set by the reader (never written back as metadata)
 _READER_KEYS = ("prim_path", "meters_per_unit", "source_up_axis", "usd_holes", "usd_primvars",
                 "usd_units_fallback", "usd_subdivision")
-#: the reader's keys that describe the stage's frame: meshes made from a mesh keep them, so
-#: that the result is written in the units and with the up axis of its input
-FRAME_KEYS = ("meters_per_unit", "source_up_axis")
-
-
-def frame_metadata(mesh: PolyMesh) -> dict:
-    """The :data:`FRAME_KEYS` of ``mesh.metadata`` (units and up axis of the stage it came from)."""
-    return {k: mesh.metadata[k] for k in FRAME_KEYS if k in mesh.metadata}
-#: named units for ``units=`` / ``meters_per_unit=``
-UNITS = {"m": 1.0, "meters": 1.0, "cm": 0.01, "mm": 0.001, "km": 1000.0, "in": 0.0254, "ft": 0.3048}
 
 _SYMMETRY_ATTRS = {  # metadata['symmetry'] key -> (attribute, value type name, columns, dtype)
     "kinds": ("polypat:symmetry:kinds", "TokenArray", 1, str),
