@@ -580,3 +580,149 @@ def test_a_surface_breaking_the_contract_is_named(local_plugin, tmp_path, capsys
     out = tmp_path / "surface.obj"
     refused("surface 'garbage' of plugin 'local' (local-dist 1.0)" + problem, [lambda: polypat.surfaces.get("garbage")],
             ["surface", "garbage", "-o", out], out, capsys)
+
+
+# ------------------------------------------------------------- plugins that misbehave at import
+HOSTILE = {
+    # name: (distribution, module code)
+    "hangplug": ("hang-dist", "import time\nwhile True:\n    time.sleep(0.05)\n"),
+    "exitplug": ("exit-dist", "raise SystemExit(3)\n"),
+    "baseplug": ("base-dist", "class Boom(BaseException):\n    pass\n\nraise Boom('not an Exception')\n"),
+    "printplug": ("print-dist", "import os\nprint('hello from a plugin')\nos.write(1, b'and from fd 1\\n')\n"
+                  + GOOD.format(name="printed", dist="print")),
+}
+
+
+@pytest.fixture
+def hostile_site(tmp_path):
+    site = tmp_path / "hostile"
+    site.mkdir()
+    for ep, (dist, code) in HOSTILE.items():
+        write_dist(site, dist, "0.1", {ep: f"pp_{ep}"}, {f"pp_{ep}": code})
+    return site
+
+
+def test_plugins_that_hang_exit_raise_or_print_at_import_are_isolated(hostile_site):
+    # before: a plugin hanging at import hung every command, SystemExit / a BaseException subclass
+    # ended every command, and a print at import broke --json
+    import time
+
+    env = _child_env(hostile_site, POLYPAT_PLUGIN_TIMEOUT="1.5")
+    t0 = time.monotonic()
+    out = subprocess.run([sys.executable, "-m", "polypat", "plugins", "--json"], env=env,
+                         capture_output=True, text=True, timeout=120)
+    elapsed = time.monotonic() - t0
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)  # stdout holds the JSON alone
+    broken = {b["name"]: b for b in report["broken"]}
+    assert broken["hangplug"]["distribution"] == "hang-dist"
+    assert broken["hangplug"]["error"].startswith("import did not finish within 1.5 s")
+    assert broken["exitplug"]["error"] == "import failed: SystemExit(3)"
+    assert broken["baseplug"]["error"] == "import failed: Boom: not an Exception"
+    assert "printplug" not in broken
+    printed = next(p for p in report["plugins"] if p["name"] == "printplug")
+    assert printed["provides"] == {"pattern": ["printed"]}
+    assert "hello from a plugin" in out.stderr and "and from fd 1" in out.stderr
+    assert elapsed < 1.5 + 30  # the hanging import was given up (the rest is start-up on a loaded machine)
+    # the text listing names each with its error; the hanging import is not waited for again
+    out = subprocess.run([sys.executable, "-m", "polypat", "plugins"], env=env, capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    for name in ("exitplug", "baseplug"):
+        assert f"  {name} ({HOSTILE[name][0]}): {broken[name]['error']}" in out.stdout
+    assert re.search(r"  hangplug \(hang-dist\): import did not finish within 1\.5 s on an earlier run \(.+\); "
+                     r"not tried again until its files change", out.stdout), out.stdout
+    assert "3 plugin(s) not loaded (baseplug, exitplug, hangplug)" in out.stderr
+    # ... until its files change
+    (hostile_site / "pp_hangplug.py").write_text(HOSTILE["hangplug"][1] + "# edited\n")
+    out = subprocess.run([sys.executable, "-m", "polypat", "plugins", "--json"], env=env, capture_output=True,
+                         text=True, timeout=120)
+    error = next(b["error"] for b in json.loads(out.stdout)["broken"] if b["name"] == "hangplug")
+    assert error.startswith("import did not finish within 1.5 s (hangs?)")
+
+
+def test_a_registration_hook_raising_systemexit_breaks_only_its_plugin():
+    class Exits:
+        @hookimpl
+        def polypat_register_patterns(self):
+            raise SystemExit("bye")
+
+    reg = Registry(autoload=False, builtins=False)
+    with pytest.raises(PluginError, match=r"hook polypat_register_patterns\(\) raised SystemExit\('bye'\)"):
+        reg.register(Exits(), name="exits")
+    reg.register(pattern_plugin("fine"), name="fine")
+    assert reg.names("pattern") == ["fine"]
+
+
+def test_the_import_deadline_costs_little(fake_site):
+    # every third-party import runs in a thread joined with a deadline: measured beside the direct import
+    import time
+
+    ep = next(e for e in md.entry_points(group="polypat") if e.name == "goodplug")
+    from polypat.registry import _import_with_deadline
+
+    sys.modules.pop("pp_good", None)
+    t0 = time.perf_counter()
+    obj, error = _import_with_deadline(ep, 10.0)
+    threaded = time.perf_counter() - t0
+    assert error is None and obj.__name__ == "pp_good"
+    sys.modules.pop("pp_good", None)
+    t0 = time.perf_counter()
+    ep.load()
+    direct = time.perf_counter() - t0
+    assert threaded < direct + 0.05, (threaded, direct)
+
+
+def test_the_hung_imports_record_is_read_once_per_process(tmp_path, monkeypatch):
+    # every third-party entry point asks whether its import timed out before: the record is read once
+    # per process, and a new record is merged with what other processes wrote meanwhile
+    from polypat import registry
+
+    monkeypatch.setenv("POLYPAT_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(registry, "_HUNG", {})
+    record = tmp_path / registry._HUNG_FILE
+    record.write_text(json.dumps({"k1": {"name": "a"}}))
+    assert set(registry._hung_imports()) == {"k1"}
+    record.write_text("{}")
+    assert set(registry._hung_imports()) == {"k1"}  # not read again
+    record.write_text(json.dumps({"k1": {"name": "a"}, "k2": {"name": "b"}}))  # another process
+    registry._remember_hung("k3", types.SimpleNamespace(name="c", dist=None))
+    assert set(json.loads(record.read_text())) == {"k1", "k2", "k3"}
+    assert set(registry._hung_imports()) == {"k1", "k2", "k3"}
+    assert json.loads(record.read_text())["k3"]["distribution"] == "<unknown>"
+
+
+@pytest.mark.parametrize("scale,collapsed", [(0.01, True), (0.5, False)])
+def test_a_collapsed_result_is_never_converged(local_plugin, tmp_path, capsys, scale, collapsed):
+    # before: a symmetry term pulling the tiles into one point reported "converged" at planarity 0
+    # (closeness 406 mean edges), and --strict passed it; whatever the solver says, the framework checks
+    from polypat import SolverDescriptor, lattice
+    from polypat.optimization import SolverOutcome
+
+    class Shrinks:
+        def solve(self, problem, **kwargs):
+            x = problem.initial_x()
+            sl = problem.blocks["vertices"].slice
+            V = x[sl].reshape(-1, 3)
+            x[sl] = (V.mean(0) + scale * (V - V.mean(0))).ravel()
+            return SolverOutcome(x=x, converged=True, message="converged: it says so", iterations=1)
+
+    local_plugin(providing(SolverDescriptor(name="shrinks", description="", factory=Shrinks)))
+    res = polypat.optimize(lattice.planar("quad", 4, 4), terms=["planarity"], boundary="free", solver="shrinks")
+    assert res.metrics.summary["planarity_max"] < 1e-9
+    assert res.converged is not collapsed
+    if collapsed:
+        assert res.message == ("not converged: the pattern collapsed to 0.0% of its area (below 10%, a planar "
+                               "result of no use) (the solver: converged: it says so)")
+        assert any(w.startswith("the pattern shrank to 0%") for w in res.warnings)
+    else:
+        assert res.message == "converged: it says so"
+    # --strict stops a script on it (exit 4), the output still written
+    from polypat.cli import main
+
+    polypat.save(tmp_path / "p.obj", lattice.planar("quad", 4, 4))
+    polypat.save(tmp_path / "ref.obj", lattice.planar("tri", 12, 12, edge_length=1.5))
+    argv = ["optimize", tmp_path / "p.obj", "--reference", tmp_path / "ref.obj", "--solver", "shrinks", "--strict",
+            "-o", tmp_path / "o.obj", "-q"]
+    assert main([str(a) for a in argv]) == (4 if collapsed else 0), capsys.readouterr().err
+    assert (tmp_path / "o.obj").exists()

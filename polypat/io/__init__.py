@@ -9,6 +9,7 @@ trimesh (triangles, for reference surfaces). Third-party formats register throug
 
 from __future__ import annotations
 
+import math
 import os
 from contextlib import contextmanager
 from pathlib import Path
@@ -21,7 +22,7 @@ from ..mesh import PolyMesh
 from ..registry import get_registry
 from ..validation import ValidationReport, drop_degenerate, weld
 from ._common import from_y_up, log, to_y_up, turned
-from .atomic import atomic_path
+from .atomic import atomic_path, sweep_temporaries
 from .frame import UNITS
 
 __all__ = ["load", "load_reference", "as_reference", "assume_units", "assume_up_axis", "match_units", "load_all", "save", "select", "choose", "format_for", "atomic_path"]
@@ -93,6 +94,8 @@ def load_all(path, *, format: str | None = None, **options) -> list[PolyMesh]:
         raise FormatError("no such file", path=path)
     if p.is_dir():
         raise FormatError("is a directory, expected a mesh file", path=path)
+    if not p.is_file():  # reading a FIFO blocks until someone writes to it
+        raise FormatError("not a regular file (a FIFO, device or socket): not read", path=path)
     if p.stat().st_size == 0:
         raise FormatError("empty file", path=path)
     fmt = format_for(p, mode="read", format=format)
@@ -103,7 +106,34 @@ def load_all(path, *, format: str | None = None, **options) -> list[PolyMesh]:
         raise FormatError(f"cannot read as {fmt.name}: {exc}", path=path) from exc
     if not meshes:
         raise FormatError("file holds no mesh", path=path)
+    for mesh in meshes:
+        _check_coordinates(mesh, path)
     return meshes
+
+
+#: the largest coordinate magnitude polypat reads or writes: no model is this large (1e30 m is a
+#: hundred thousand times the observable universe), products of coordinates stay far from
+#: float64's overflow, and USD's float32 ``points`` (max 3.4e38) hold them
+MAX_COORDINATE = 1e30
+
+
+def _check_coordinates(mesh: PolyMesh, path, *, finite: bool = False) -> None:
+    """A :class:`FormatError` for coordinates beyond :data:`MAX_COORDINATE` (and, with ``finite``,
+    NaN or infinite ones; on read those are the validation's ``non-finite`` finding)."""
+    V = mesh.vertices
+    if not V.size:
+        return
+    bad = np.isfinite(V) & (np.abs(V) > MAX_COORDINATE)
+    if finite:
+        bad |= ~np.isfinite(V)
+    if bad.any():
+        i = int(np.argmax(bad.any(axis=1)))
+        value = float(V[i][bad[i]][0])
+        where = f" of mesh {mesh.name!r}" if mesh.name else ""
+        raise FormatError(f"vertex {i}{where} has the coordinate {value:g}: "
+                          + (f"beyond +-{MAX_COORDINATE:g}, more than any model needs (its squares and products "
+                             "overflow); the numbers are corrupt, or in the wrong units" if math.isfinite(value)
+                             else "not a number; nothing was written"), path=path)
 
 
 def select(meshes: Sequence[PolyMesh], name: str | None, path=None) -> list[PolyMesh]:
@@ -365,6 +395,9 @@ def match_units(reference, mesh: PolyMesh):
 def save(path, meshes: PolyMesh | Sequence[PolyMesh], *, format: str | None = None, **options) -> Path:
     """Write one mesh, or several (formats that hold several, like USD), atomically.
 
+    Stale temporary files of ended processes in the target's folder are removed first
+    (:func:`polypat.io.atomic.sweep_temporaries`).
+
     ``format`` forces a format by name (default: from the file ending); other
     keyword options go to the writer (``binary=`` for PLY, ``meters_per_unit=``,
     ``history=`` for USD, ...).
@@ -391,6 +424,10 @@ def save(path, meshes: PolyMesh | Sequence[PolyMesh], *, format: str | None = No
         raise FormatError("the folder does not exist", path=path)
     if not fmt.records_up_axis and all(str(m.metadata.get("source_up_axis", "Z")).upper() == "Y" for m in items):
         items = [turned(m, to_y_up) for m in items]  # back in the Y-up scene's coordinates
+    for m in items:
+        _check_coordinates(m, path, finite=True)
+
+    sweep_temporaries(p.parent or ".")  # left by killed writers (ended processes only)
     try:
         with _naming_file(path, f"{fmt.name} writer"):
             fmt.writer(p, items, **options)
