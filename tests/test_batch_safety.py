@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from polypat.batch import JOB_FILE, batch, expand
+from polypat.batching import JOB_FILE, batch, expand
 from polypat.errors import ConfigError, PolypatError
 from polypat.io import atomic, save
 from polypat.pipeline import run
@@ -212,7 +212,7 @@ def test_two_batches_cannot_run_one_output_folder(inputs, tmp_path, caplog):
     dead = subprocess.Popen(["true"])
     dead.wait()
     (out / ".polypat.lock").write_text(f"{dead.pid}\n")
-    with caplog.at_level("WARNING", logger="polypat.batch"):
+    with caplog.at_level("WARNING", logger="polypat.batching"):
         res = batch(cfg, out, progress=False)
     assert res.count("ok") == 1
     assert f"the batch of process {dead.pid} ended without finishing" in caplog.text
