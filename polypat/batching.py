@@ -63,6 +63,7 @@ from typing import Any, Callable, Iterable, Sequence
 
 from . import _args, pipeline
 from ._args import brief
+from ._spelling import Option, message
 from .errors import ConfigError, InputError, PolypatError
 from .io.atomic import (
     FolderLock,
@@ -526,7 +527,8 @@ def _scheduler_client(scheduler: str, jobs: int):
     try:
         from dask.distributed import Client, LocalCluster  # lazy: dask is an optional extra
     except ImportError:
-        raise ConfigError("--scheduler needs Dask: pip install 'polypat[distributed]'") from None
+        raise ConfigError(message("{} needs Dask: pip install 'polypat[distributed]'",
+                                  Option("scheduler=", "--scheduler"))) from None
     if kind == "local":
         cluster = LocalCluster(n_workers=value, threads_per_worker=1, processes=True,
                                dashboard_address=None, host="127.0.0.1")
@@ -788,7 +790,8 @@ def _param_text(value) -> str:
 
 def _write_summary(res: BatchResult, jobs: list[Job]) -> dict[str, Path]:
     out = res.out_dir
-    param_keys = [k for k in SWEEP_KEYS if any(k in r.params for r in res.results)]
+    # the "pattern" column already holds a swept pattern: no second "param:pattern" column
+    param_keys = [k for k in SWEEP_KEYS if k != "pattern" and any(k in r.params for r in res.results)]
     by_id = {j.id: j for j in jobs}
     rows = []
     for r in res.results:

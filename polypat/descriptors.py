@@ -145,6 +145,13 @@ class FormatDescriptor(Descriptor):
         definition): its reader turns Y-up points to polypat's Z-up and records
         ``metadata["source_up_axis"]``, its writer turns them back. For the other formats
         (False) :func:`polypat.io.save` writes meshes read as Y-up back Y-up itself.
+    attributes : bool
+        True if the writer keeps numeric per-vertex and per-face attributes (PLY, USD), e.g. the
+        strip ids ``face_data["polypat:strip"]``.
+    metadata : bool
+        True if the writer keeps the mesh's metadata (USD): a symmetry configuration (its vertex
+        pairs and centres), strip and provenance records. :func:`polypat.io.check_keeps` refuses
+        the others where a command's output exists to carry these.
     rewrite_losses : callable or None
         ``rewrite_losses(path, kept: list[PolyMesh]) -> list[str]``: what writing ``kept`` over
         the file ``path`` would lose (one phrase each, empty if nothing), for formats whose files
@@ -158,6 +165,8 @@ class FormatDescriptor(Descriptor):
     polygons: bool = True
     multiple: bool = False
     records_up_axis: bool = False
+    attributes: bool = False
+    metadata: bool = False
     rewrite_losses: Callable[..., list[str]] | None = None
     kind = "format"
 
@@ -170,6 +179,8 @@ class FormatDescriptor(Descriptor):
             "polygons": self.polygons,
             "multiple": self.multiple,
             "records_up_axis": self.records_up_axis,
+            "attributes": self.attributes,
+            "metadata": self.metadata,
         }
 
 

@@ -10,20 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._centers import ELEMENTS, element_count
 from .errors import PluginError
 from .mesh import PolyMesh
 from .registry import blaming, get_registry
 
 __all__ = ["ELEMENTS", "element_count", "generator"]
-
-#: center element types
-ELEMENTS = ("vertex", "edge", "face")
-
-
-def element_count(mesh: PolyMesh, element: str) -> int:
-    """How many elements of type ``element`` (one of :data:`ELEMENTS`) ``mesh`` has."""
-    return {"vertex": mesh.n_vertices, "edge": mesh.n_edges, "face": mesh.n_faces}[element]
-
 
 class _Generator:
     """A registered symmetry generator whose results are checked against the contract of
@@ -34,6 +26,10 @@ class _Generator:
         self.element, self.energy = gen.element, gen.energy
         self.uses_strips = bool(getattr(gen, "uses_strips", False))
         self.strip_companion = getattr(gen, "strip_companion", None)
+        self.default_ring = bool(getattr(gen, "default_ring", True))
+        self.default_euclidean = bool(getattr(gen, "default_euclidean", False))
+        anchor = getattr(gen, "default_anchor", None)
+        self.default_anchor = dict(anchor) if isinstance(anchor, dict) else None
 
     def _fail(self, problem: str):
         return _generator_error(self.name, problem)

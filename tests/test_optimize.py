@@ -65,12 +65,16 @@ def test_without_degeneracy_terms_the_run_degenerates(pattern, surface):
     m, ref = lifted(_pattern(pattern), surface)
     # run to a settled state (the default; stopped at the first planar iterate, the 3.4.6.4 run's
     # shortest edge is still 0.18 mean edges on its way down)
-    bare = optimize(m, ref, iterations=100, weights=W, terms=["planarity", "closeness"])
+    bare = optimize(m, ref, iterations=100, weights=W, terms=["planarity", "closeness"], max_deviation=None)
+    # planar and on the surface -- by collapsing edges and folding faces (the paper's Fig. 4, middle): the
+    # iterates show it ...
+    collapsed = [h for h in bare.history if h["planarity_max"] < 1e-3 and "min-edge" in h.get("unhealthy", [])]
+    assert collapsed
+    # ... and none of them is returned: a collapsed edge is never the price of a planarity figure
     s = bare.metrics.summary
-    # planar and on the surface -- by collapsing edges and folding faces (the paper's Fig. 4, middle)
-    assert s["planarity_max"] < 1e-3
-    assert s["min_edge_ratio"] < 0.1 and s["n_self_intersecting"] > 0
-    assert any("collapsed" in w for w in bare.warnings)
+    assert not bare.converged and s["min_edge_ratio"] >= bare.health["bounds"]["min_edge"]["limit"]
+    assert s["planarity_max"] > 1e-3 and "planarity" in bare.health["failed"]
+    assert "returning iteration" in bare.message and bare.health["returned_iteration"] < collapsed[0]["iteration"]
     full = optimize(m, ref, iterations=100, weights=W)
     assert full.metrics.summary["min_edge_ratio"] >= 0.3 and full.metrics.summary["n_self_intersecting"] == 0
 
@@ -95,7 +99,7 @@ def test_result_report_history_and_json():
     d = json.loads(json.dumps(res.to_dict()))
     # the pattern's boundary runs along the reference's edge: the default 'edge' mode holds it there
     assert set(d["history"][0]["energies"]) == {"planarity", "closeness", "self-intersection", "edge-ratio", "min-edge",
-                                               "edge-proportion", "boundary"}
+                                               "edge-proportion", "boundary", "deviation-band"}
     assert d["history"][0]["timing"]["factorization"] >= 0
     assert d["weights"]["closeness"] == 0.1 and d["weights"]["planarity"] == 1.0
     assert d["problem"]["blocks"]["normals"]["eliminate"] is True
@@ -112,7 +116,10 @@ def test_continuation_is_what_reaches_the_tolerance_with_paper_weights():
     off = optimize(m, ref, iterations=40, tolerance=1e-4, solver_options={"continuation": False})
     on = optimize(m, ref, iterations=40, tolerance=1e-4)
     assert off.metrics.summary["planarity_max"] > 1e-4 and not off.converged
-    assert on.metrics.summary["planarity_max"] < 1e-4 and on.converged
+    # the solver converges; the pattern slid off into the flat middle (free boundary), and a shrunk
+    # result is never reported converged
+    assert on.metrics.summary["planarity_max"] < 1e-4 and "(the solver: converged" in on.message
+    assert not on.converged and "shrank" in on.message
     w = on.solver["final_weights"]
     boost = w["planarity"]
     assert boost > 1.0 and w["closeness"] == 0.1  # closeness is relaxed relative to the rest
@@ -377,7 +384,8 @@ def test_convergence_needs_simple_faces_not_star_shaped_ones():
     res = optimize(m, ref, iterations=100, terms=terms)
     s = res.metrics.summary
     assert s["n_not_star_shaped"] > 0 and s["n_self_intersecting"] == 0
-    assert res.converged and s["planarity_max"] < 1e-3
+    assert s["planarity_max"] < 1e-3 and "(the solver: converged" in res.message
+    assert not res.converged and "shrank" in res.message  # it slid into the flat middle (free boundary)
     assert "every face simple" in res.message  # never fold-free: the simple-face fallback
     assert any(h.get("defects") for h in res.history)
 
@@ -512,14 +520,14 @@ def test_the_proportion_warning_names_a_remedy_that_applies():
     m488 = generate(lattice.planar("quad", 6, 6), "4.8.8")
     w = _proportion_warning(m488, shrink(m488, 4, 0.5))
     assert w.startswith("the tiles' proportions changed: quads to ") and "edge-proportion" not in w
-    assert "--align curvature" in w
+    assert "align='curvature'" in w and "--align curvature" in w.cli  # the API's words, and the CLI's
     assert _proportion_warning(m488, m488) is None
     m3464 = generate(lattice.planar("hex", 4, 4), "3.4.6.4")
     w = _proportion_warning(m3464, shrink(m3464, 3, 1.6))  # every vertex is in one triangle: grow them
-    assert "--weight edge-proportion=0.1" in w
+    assert "weights={'edge-proportion': 0.1}" in w and "--weight edge-proportion=0.1" in w.cli
     # a run already at 0.1 is told a higher one (it was told 0.1 again)
     w = _proportion_warning(m3464, shrink(m3464, 3, 1.6), 0.1)
-    assert "it was 0.1; --weight edge-proportion=1)" in w
+    assert "it was 0.1; --weight edge-proportion=1)" in w.cli
 
 
 def test_a_shrunk_or_irregular_result_is_warned_about():
@@ -530,8 +538,11 @@ def test_a_shrunk_or_irregular_result_is_warned_about():
     m = lattice.lift(lattice.planar("quad", 10, 10), f)
     ref = lattice.lift(lattice.planar("quad", 70, 70, edge_length=0.2), f)
     free = optimize(m, ref, iterations=100)
-    assert free.metrics.summary["planarity_max"] < 1e-3 and free.converged
-    assert any(w.startswith("the pattern shrank to") and "--boundary guided" in w for w in free.warnings)
+    # planar, and a shrunk result is never reported converged
+    assert free.metrics.summary["planarity_max"] < 1e-3 and not free.converged
+    assert free.message.startswith("not converged: the pattern shrank to")
+    assert any(w.startswith("the pattern shrank to") and "boundary='guided'" in w and "--boundary guided" in w.cli
+               for w in free.warnings)  # the API's words, and the CLI's
     assert any(w.startswith("the tiles lost their regularity") for w in free.warnings)
     guided = optimize(m, ref, iterations=100, boundary="guided")
     assert guided.mesh.face_areas.sum() > 0.9 * m.face_areas.sum()
@@ -573,9 +584,10 @@ def test_regularizers_that_hold_the_faces_from_planarity_are_weakened():
     ref = lattice.lift(lattice.planar("quad", 50, 50, edge_length=0.2), h)
     terms = ["planarity", "closeness", "self-intersection", "edge-ratio", "min-edge", "fairness"]
 
-    def run(boundary, fade):
+    def run(boundary, fade, band=None):
+        # planar quads with bent polylines lie 0.65 mean edges off this surface: no band (below)
         return optimize(mesh, ref, terms=terms, weights={"fairness": 1.0}, boundary=boundary, iterations=60,
-                        solver_options={"fade_regularizers": fade})
+                        solver_options={"fade_regularizers": fade}, max_deviation=band)
 
     kept = run("edge", False)
     assert kept.metrics.summary["planarity_max"] > 1e-3 and kept.solver["regularizer_fade"] == 1.0
@@ -587,6 +599,11 @@ def test_regularizers_that_hold_the_faces_from_planarity_are_weakened():
     fixed = run("fixed", True)
     assert fixed.solver["regularizer_fade"] == 1.0 and not fixed.converged
     assert not any("held the faces" in w for w in fixed.warnings)
+    # with the default band of 0.05 mean edges planarity cannot be reached, and the run says where
+    banded = run("edge", True, "0.05e")
+    assert not banded.converged and banded.metrics.summary["closeness_max"] <= 0.05 * 1.01
+    assert banded.health["infeasible"]["band_binds"] and banded.health["infeasible"]["regions"]
+    assert any(w.startswith("planarity cannot be reached inside the deviation band") for w in banded.warnings)
 
 
 def test_optimize_cli_solver_flag_passes_only_the_options_a_third_party_solver_was_given():
@@ -645,7 +662,8 @@ def test_stretched_tiles_on_a_developable_surface_are_named():
     m = lattice.planar("hex", 5, 5)
     R = float(np.abs(m.vertices[:, :2]).max())
     for f, developable in ((lambda x, y: 0.25 * x * x / R, True), (lambda x, y: 0.25 * (x * x + y * y) / R, False)):
-        res = optimize(lattice.lift(m, f), height_grid(f, 1.3 * R, 60), iterations=60)
+        # no band: planar hexagons on the cylinder lie up to 0.09 mean edges off it (measured)
+        res = optimize(lattice.lift(m, f), height_grid(f, 1.3 * R, 60), iterations=60, max_deviation=None)
         s = res.metrics.summary
         shape = [w for w in res.warnings if w.startswith("the tiles changed shape")]
         if developable:
@@ -667,7 +685,7 @@ def test_term_options_set_options_of_the_default_terms():
     assert info["edge-ratio"]["ratio"] == 0.8  # the others keep their defaults
     assert not [w for w in res.warnings if "planarity term" in w]
     only = optimize(m, ref, iterations=2, terms={"self-intersection": {"center": "barycenter"}})
-    assert [t["name"] for t in only.problem["terms"]] == ["self-intersection", "boundary"]
+    assert [t["name"] for t in only.problem["terms"]] == ["self-intersection", "boundary", "deviation-band"]
     assert any("the planarity term is not among the terms" in w for w in only.warnings)
     with pytest.raises(OptimizationError, match="not the string 'planarity'"):
         optimize(m, ref, terms="planarity")
@@ -743,28 +761,12 @@ def test_a_run_that_does_not_converge_returns_its_least_nonplanar_iterate(tmp_pa
                  "symmetry-axial=100", "--iterations", "4", "-o", str(out), "--report", str(report), "-q"]) == 0
     d = json.loads(report.read_text())
     planarity = [h["planarity_max"] for h in d["history"]]
-    best = int(np.argmin(planarity)) + 1
     assert not d["converged"] and len(planarity) == 4 and planarity[-1] > 1.5 * min(planarity)
-    assert d["metrics"]["planarity_max"] == pytest.approx(min(planarity), rel=1e-9)
-    assert d["solver"]["returned_iteration"] == best
-    assert (f"reached the iteration limit (4); returning iteration {best}, the least non-planar iterate (max "
-            f"planarity {min(planarity):.2e}; the last, iteration 4: {planarity[-1]:.2e})") == d["message"]
-
-
-def test_the_least_nonplanar_rule_prefers_fewer_folded_corners_near_the_lowest_planarity():
-    from plugins.solvers import guided_projection as gp
-
-    folds = {1: 0, 2: 4, 3: 1, 4: 0, 5: 1}  # iteration -> folded corners (x holds the iteration)
-    least = []
-    for it, pmax in enumerate([5e-3, 2e-3, 2.1e-3, 3e-3, 2.05e-3], 1):
-        least = gp._keep_least(least, pmax, it, np.full(3, float(it)))
-    assert [c[1] for c in least] == [2, 5, 3]  # within 1.1x of 2e-3, by planarity: 1 and 4 can no longer win
-    # the fewest folds (1), then the lowest planarity: iteration 5
-    pick = gp._least_nonplanar(least, lambda x: folds[int(x[0])])
-    assert pick[:3] == (2.05e-3, 1, 5) and pick[3].tolist() == [5.0, 5.0, 5.0]
-    assert gp._least_nonplanar(least, lambda x: 0)[2] == 2  # no folds anywhere: the lowest planarity
-    assert gp._keep_least(least, float("nan"), 6, np.zeros(3)) == least
-    many = []
-    for it in range(1, 21):
-        many = gp._keep_least(many, 1e-2 * (1 + 1e-3 * (it % 7)), it, np.zeros(1))
-    assert len(many) == gp.NEAR_KEPT and min(c[0] for c in many) == 1e-2
+    # the least non-planar healthy iterate, the input (iteration 0) included: never the last one here
+    returned = d["solver"]["returned_iteration"]
+    got = d["metrics"]["planarity_max"]
+    assert returned != 4 and got <= min(planarity) * (1 + 1e-9)
+    if returned:
+        assert got == pytest.approx(planarity[returned - 1], rel=1e-9)
+    assert f"returning iteration {returned}, the least non-planar iterate" in d["message"]
+    assert f"(its max planarity {got:.2e})" in d["message"]

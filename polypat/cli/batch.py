@@ -6,6 +6,7 @@ import argparse
 import logging
 import sys
 
+from .._spelling import cli_text
 from ..batching import batch
 from . import add_json_flag, print_json
 
@@ -78,5 +79,5 @@ def run(args) -> int:
             print(f"polypat: job {r.id} failed: {r.error}", file=sys.stderr)
         elif r.status == "ok":  # what 'polypat optimize' would have said (reused jobs: in their job.json)
             for w in r.warnings:
-                print(f"polypat: warning: job {r.id}: {w}", file=sys.stderr)
+                print(f"polypat: warning: job {r.id}: {cli_text(w)}", file=sys.stderr)
     return 1 if res.n_failed else 4 if args.strict and res.n_not_converged else 0

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .._spelling import cli_text
 from ..metrics import compute
 from . import (
     add_json_flag,
@@ -55,7 +56,7 @@ def run(args) -> int:
     ref = load_reference_input(args)
     m = compute(mesh, ref, face_intersections=args.intersections, face_closeness=True)
     for w in m.warnings:
-        print(f"polypat: warning: {args.reference}: {w}", file=sys.stderr)
+        print(f"polypat: warning: {args.reference}: {cli_text(w)}", file=sys.stderr)
     if args.json:
         print_json(m.to_dict(arrays=args.per_element))
         return 0

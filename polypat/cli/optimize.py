@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._spelling import cli_text
 from .. import strips as strips_mod
 from .. import symmetry
 from ..errors import ConfigError, naming
@@ -152,6 +153,13 @@ def register(subparsers) -> None:
                    help="keep the regularizers' weights (symmetries, --regularizer) when planarity stalls "
                         "with the core weights at their limit (default: weaken them up to 100x until the "
                         "faces get planar, and say so in the warnings)")
+    p.add_argument("--max-deviation", default=None, metavar="D",
+                   help="deviation band: every vertex stays within D of REF, a hard limit (an inequality with "
+                        "slacks): model units (0.02), a length with a unit (20mm; the pattern's units must be "
+                        "known: --units) or mean edges (0.05e, the default); none: no band. Where planarity "
+                        "cannot be reached inside it, the run says so and names the faces and regions")
+    p.add_argument("--band", default="vertices", choices=("vertices", "centres", "centers"),
+                   help="what the band bounds: vertices (default), or centres: the panel centres too")
     add_name_option(p, "PATTERN")
     add_units_option(p, "PATTERN")
     p.add_argument("-q", "--quiet", action="store_true",
@@ -204,8 +212,8 @@ def _symmetry_terms(mesh, kind: str, *, euclidean: bool = False, strips: str = "
         dec = None
         if strips not in (None, "", "none"):
             dec = strips_mod.decompose(mesh, strips, reference=reference)
-        cfg = symmetry.configure(mesh, kind, strips=dec, euclidean=euclidean,
-                                 anchor=dict(symmetry.OPEN_ANCHOR) if anchor else None)
+        cfg = symmetry.configure(mesh, kind, strips=dec, euclidean=True if euclidean else None,
+                                 anchor=True if anchor else None)  # None: the kind's defaults
         if not cfg.n_pairs:  # as 'polypat symmetry configure': a symmetry run that keeps none is a mistake
             raise ConfigError(f"--symmetry {kind}: {symmetry.no_pairs_reason(kind)}; nothing for it to keep "
                               "('polypat symmetry suggest PATTERN' lists the kinds that apply)", path=pattern)
@@ -254,10 +262,11 @@ def run(args) -> int:
         if live is not None:
             live.callback(e)
 
+    band = {} if args.max_deviation is None else {"max_deviation": args.max_deviation}
     try:
         with naming(args.reference, "reference surface"):  # the pattern and the reference do not fit
             res = optimize(mesh, reference, weights=args.weight, iterations=args.iterations, tolerance=args.tolerance,
-                           terms=terms, boundary=args.boundary,
+                           terms=terms, boundary=args.boundary, band=args.band, **band,
                            solver=args.solver, solver_options=solver_options(args), callback=progress)
         if live is not None:
             live.finish(res)
@@ -268,6 +277,7 @@ def run(args) -> int:
     if "usd" in out_fmt.name.lower():
         out.face_data["displayColor"] = heat_map(res.metrics.planarity)
     report = res.to_dict()
+    report["warnings"] = [cli_text(w) for w in res.warnings]  # the flags, as printed
     report["input"] = {"pattern": str(args.pattern), "reference": str(args.reference)}
     report["output"] = str(args.output)
     if args.report:  # OUT and the report are one set, written under OUT's manifest
@@ -280,7 +290,9 @@ def run(args) -> int:
     else:
         save(args.output, out)
     for w in res.warnings:
-        print(f"polypat: warning: {w}", file=sys.stderr)
+        if not args.json and res.message in w:
+            continue  # "not converged: MESSAGE": the message itself is the result line on stdout
+        print(f"polypat: warning: {cli_text(w)}", file=sys.stderr)
     if args.json:
         print_json(report)
     else:

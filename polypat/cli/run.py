@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .._spelling import cli_text
 from ..pipeline import EXAMPLE_CONFIG, main_progress
 from ..pipeline import run as run_pipeline
 from . import add_json_flag, print_json
@@ -52,7 +53,7 @@ def run(args) -> int:
     progress = None if args.quiet else main_progress()
     result = run_pipeline(args.config, args.output, progress=progress, observer=watching(args))
     for w in (result.report.get("optimization") or {}).get("warnings", []):  # as 'polypat optimize' prints them
-        print(f"polypat: warning: {w}", file=sys.stderr)
+        print(f"polypat: warning: {cli_text(w)}", file=sys.stderr)
     if args.json:
         print_json(result.to_dict())
     else:

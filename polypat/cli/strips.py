@@ -7,7 +7,7 @@ import sys
 
 from .. import strips
 from ..errors import ConfigError
-from ..io import format_for, save
+from ..io import check_keeps, save
 from ..io.guard import check_outputs
 from ..render import render
 from . import (
@@ -64,11 +64,11 @@ def register(subparsers) -> None:
 def run(args) -> int:
     if args.method != "feasible" and not args.output and not args.png and not args.json:
         raise ConfigError("nothing to do: give -o OUT, --png P or --json")
-    if args.output:
-        format_for(args.output, mode="write")  # fail before the work
     check_outputs([("-o", args.output), ("--png", args.png)],
                   [("PATTERN", args.pattern), ("--reference", args.reference)], in_place={("-o", "PATTERN")},
                   name=args.name)
+    if args.output:
+        check_keeps(args.output, "the strip ids (per-face attribute polypat:strip)", attributes=True)  # before the work
     mesh = load_input(args.pattern, args)
     if args.method == "feasible":
         ok, reason = strips.feasible(mesh)
