@@ -12,10 +12,10 @@ load_reference      read a reference surface, checked for what surface queries n
 get_registry        the plugin registry (patterns, energies, solvers, formats, ...)
 optimize            :func:`polypat.optimization.optimize` (the package
                     :mod:`polypat.optimization` holds ``EnergyTerm``, ``DEFAULT_TERMS``, ...)
-batch               :func:`polypat.batch.batch`
-panels, gate        :func:`polypat.panels.panels` (flat panels, IDs, schedule, types, sheets)
-                    and :func:`polypat.gate.check` (the quality gate in real units); both
-                    callable modules, as ``polypat.batch``
+batch               :func:`polypat.batching.batch` (the package module :mod:`polypat.batching`
+                    holds ``BatchResult``, ``expand``, ...)
+panels              :func:`polypat.fabrication.panels` (flat panels, IDs, schedule, types, sheets)
+gate                :func:`polypat.quality_gate.check` (the quality gate in real units)
 generate, run, make_base, surface, ...   see ``__all__``; the submodules ``polypat.metrics``,
                     ``polypat.render``, ``polypat.strips``, ``polypat.symmetry``, ... load on first use
 hookimpl            decorator for plugin hook implementations
@@ -23,9 +23,10 @@ hookimpl            decorator for plugin hook implementations
 
 from __future__ import annotations
 
+import importlib
 from typing import TYPE_CHECKING, Any
 
-__version__ = "0.1.0"
+from ._version import __version__
 
 # Make polypat's USD schema known to USD before anything builds USD's schema
 # registry (cheap: no pxr import if pxr is not loaded yet; see polypat.io.usd_schema).
@@ -103,22 +104,22 @@ _LAZY = {
     "run": "polypat.pipeline:run",
     "generate": "polypat.patterns:generate",
     "list_patterns": "polypat.patterns:list_patterns",
-    "batch": "polypat.batch",  # a callable module (polypat/_callable_module.py)
+    "batch": "polypat.batching:batch",
     "surface": "polypat.surfaces:get",
     "list_surfaces": "polypat.surfaces:list_surfaces",
     "make_base": "polypat.basemesh:make_base",
-    "panels": "polypat.panels",  # callable modules, as batch
-    "gate": "polypat.gate",
+    "panels": "polypat.fabrication:panels",
+    "gate": "polypat.quality_gate:check",
     "view": "polypat.viewer:view",
 }
 
 if TYPE_CHECKING:
     from .basemesh import make_base as make_base
-    from .batch import batch as batch
-    from .gate import check as gate
+    from .batching import batch as batch
+    from .quality_gate import check as gate
     from .optimization import optimize as optimize
     from .patterns import generate as generate
-    from .panels import panels as panels
+    from .fabrication import panels as panels
     from .patterns import list_patterns as list_patterns
     from .pipeline import run as run
     from .surfaces import get as surface
@@ -127,16 +128,14 @@ if TYPE_CHECKING:
 
 
 # Submodules named in the docs, importable on attribute access (``polypat.metrics.compute``).
-_SUBMODULES = ("analysis", "basemesh", "lattice", "metrics", "patterns", "pipeline", "provenance",
-               "reference", "render", "strips", "surfaces", "symmetry")
+_SUBMODULES = ("analysis", "basemesh", "batching", "lattice", "metrics", "optimization", "patterns",
+               "pipeline", "provenance", "reference", "render", "strips", "surfaces", "symmetry")
 
 
 def __getattr__(name: str) -> Any:
     target = _LAZY.get(name) or (f"polypat.{name}" if name in _SUBMODULES else None)
     if target is None:
         raise AttributeError(f"module 'polypat' has no attribute {name!r}")
-    import importlib
-
     module, _, obj = target.partition(":")
     value = importlib.import_module(module)
     if obj:

@@ -28,6 +28,7 @@ from typing import Any, Callable, Iterable
 
 import platformdirs
 
+from ._version import __version__
 #: environment variable naming the cache folder (empty: no cache)
 CACHE_ENV = "POLYPAT_CACHE_DIR"
 #: the names of the files this module writes: ``NAMESPACE-FINGERPRINT.json`` and their temporary files
@@ -100,8 +101,6 @@ def clear() -> dict:
 
 def fingerprint(sources: Iterable[str | os.PathLike]) -> str:
     """Hash of polypat's version and the contents of ``sources`` (16 hex digits)."""
-    from . import __version__
-
     h = hashlib.sha256(__version__.encode())
     for src in sorted(str(s) for s in sources):
         h.update(src.encode())

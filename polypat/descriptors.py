@@ -153,6 +153,11 @@ class FormatDescriptor(Descriptor):
         True if the writer keeps the mesh's metadata (USD): a symmetry configuration (its vertex
         pairs and centres), strip and provenance records. :func:`polypat.io.check_keeps` refuses
         the others where a command's output exists to carry these.
+    rewrite_losses : callable or None
+        ``rewrite_losses(path, kept: list[PolyMesh]) -> list[str]``: what writing ``kept`` over
+        the file ``path`` would lose (one phrase each, empty if nothing), for formats whose files
+        hold more than meshes. The output guard (:func:`polypat.io.guard.check_outputs`) calls it
+        before a command rewrites an input in place; None: only the other meshes count.
     """
 
     extensions: tuple[str, ...] = ()
@@ -163,6 +168,7 @@ class FormatDescriptor(Descriptor):
     records_up_axis: bool = False
     attributes: bool = False
     metadata: bool = False
+    rewrite_losses: Callable[..., list[str]] | None = None
     kind = "format"
 
     def info(self) -> dict:
@@ -191,8 +197,8 @@ class PanelWriterDescriptor(Descriptor):
     """A panel file writer (``polypat panels``: cutting sheets, schedules).
 
     ``factory()`` returns ``write(result, folder) -> list of paths`` that writes the
-    :class:`polypat.panels.PanelResult` ``result`` into the (temporary) ``folder`` and returns the
-    files it wrote; :func:`polypat.panels.write_panels` moves the folder into place once every
+    :class:`polypat.fabrication.PanelResult` ``result`` into the (temporary) ``folder`` and returns the
+    files it wrote; :func:`polypat.fabrication.write_panels` moves the folder into place once every
     writer has finished.
 
     Attributes

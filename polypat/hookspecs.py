@@ -139,8 +139,8 @@ def polypat_register_panel_writers():
     """Return a list of :class:`~polypat.descriptors.PanelWriterDescriptor`.
 
     ``factory()`` returns ``write(result, folder) -> list of paths``: the
-    :class:`polypat.panels.PanelResult` (``result.panels`` outlines and figures in model units,
+    :class:`polypat.fabrication.PanelResult` (``result.panels`` outlines and figures in model units,
     ``result.schedule()`` rows and ``result.sheets`` in the display ``result.units``) written into
-    ``folder``, a temporary folder that :func:`polypat.panels.write_panels` moves into place when
+    ``folder``, a temporary folder that :func:`polypat.fabrication.write_panels` moves into place when
     every writer has finished. ``polypat panels`` runs every installed writer.
     """

@@ -272,7 +272,7 @@ def _used_area(sheet_items) -> float:
 
 def nest(ps, order, *, scale: float, sheet: tuple[float, float], gap: float, kerf: float, method: str = "auto",
          units: str = "mm", progress: Callable[[str], None] | None = None):
-    """Nest the panels ``order`` of ``ps`` (a :class:`polypat.panels.PanelSet`) onto sheets.
+    """Nest the panels ``order`` of ``ps`` (a :class:`polypat.fabrication.PanelSet`) onto sheets.
 
     Returns
     -------

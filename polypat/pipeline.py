@@ -24,6 +24,7 @@ from __future__ import annotations
 import copy
 import functools
 import hashlib
+import importlib
 import importlib.metadata as md
 import inspect
 import json
@@ -34,15 +35,31 @@ import sys
 import time
 import tomllib
 import uuid
+from contextlib import nullcontext
 from dataclasses import dataclass, field
+from importlib.resources import files
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
 import numpy as np
 
+import polypat
+
+from . import symmetry
+from ._version import __version__
+from .errors import ConfigError, InputError, PatternError, PolypatError, naming
+from .io import assume_units, format_for, load, load_reference, save
+from .io.atomic import OutputSet, atomic_write_text, prepare_folder
+from .io.guard import check_outputs
 from .jsonutil import to_jsonable
-from .errors import ConfigError, PolypatError, naming
+from .lattice import kind_of
 from .mesh import PolyMesh
+from .metrics import compute
+from .optimization import DEFAULT_TERMS, progress_line
+from .patterns import resolve
+from .registry import get_registry
+from .render import render
+from .viewer import MAX_FACES, view
 
 __all__ = ["PipelineConfig", "RunResult", "load_config", "run", "config_schema", "provenance",
            "DEPENDENCIES", "EXAMPLE_CONFIG"]
@@ -84,8 +101,6 @@ Progress = Callable[[str], None]
 # --------------------------------------------------------------------------- schema
 def config_schema() -> dict:
     """The JSON Schema of pipeline configs (``schemas/config.schema.json``)."""
-    from importlib.resources import files
-
     return json.loads(files("polypat.schemas").joinpath("config.schema.json").read_text("utf-8"))
 
 
@@ -206,8 +221,6 @@ class PipelineConfig:
         """sha256 over the config data, every input file's bytes, the polypat version and the
         distribution and version of every loaded plugin: what decides whether a finished batch
         job can be reused (a job run with plugin 1.0 is run again after an upgrade to 2.0)."""
-        from . import __version__
-
         h = hashlib.sha256()
         h.update(json.dumps(self.data, sort_keys=True, default=str).encode())
         h.update(__version__.encode())
@@ -306,7 +319,7 @@ def _check_values(data, where) -> None:
 
 
 def _validate(cfg: PipelineConfig, *, allow_sweep: bool, read_inputs: bool = True) -> None:
-    import jsonschema
+    import jsonschema  # lazy: jsonschema: start-up cost
 
     where = cfg.source
     _check_values(cfg.data, where)
@@ -362,8 +375,6 @@ def _validate(cfg: PipelineConfig, *, allow_sweep: bool, read_inputs: bool = Tru
         if not method.isdigit():
             _check_name(reg, "strips", method, "symmetry.strips", where, extra=("none",))
     if sym.get("options"):
-        from . import symmetry
-
         _check_options(symmetry.configure, sym["options"], "symmetry.options", where,
                        reserved={"mesh", "kind", "strips"})
     opt = data.get("optimize", {})
@@ -390,7 +401,7 @@ def _validate(cfg: PipelineConfig, *, allow_sweep: bool, read_inputs: bool = Tru
     if "base" in inp:
         _api("generate", "pattern generation")
     if "gate" in data:
-        from .gate import gate_from_config
+        from .quality_gate import gate_from_config
 
         try:
             gate_from_config(data["gate"])
@@ -403,8 +414,6 @@ def _validate(cfg: PipelineConfig, *, allow_sweep: bool, read_inputs: bool = Tru
 
 def _check_format(path: Path, mode: str, key: str, where) -> None:
     """The file ending must be one a registered format can ``mode`` (read / write)."""
-    from .io import format_for
-
     try:
         format_for(path, mode=mode)
     except PolypatError as exc:
@@ -426,8 +435,6 @@ def _check_output_name(kind: str, name: str, where) -> None:
 
 
 def _registry():
-    from .registry import get_registry
-
     return get_registry()
 
 
@@ -442,18 +449,12 @@ def _check_name(reg, kind: str, name: str, key: str, where, *, extra=(), what: s
 @functools.lru_cache(maxsize=64)
 def _base_kind(path: str, mtime_ns: int, size: int, mesh_name: str | None) -> str | None:
     """tri / quad / hex of a base mesh file (cached per file version)."""
-    from .io import load
-    from .lattice import kind_of
-
     return kind_of(load(path, mesh_name, validate=False, option="input.mesh"))
 
 
 def _check_pattern(name: str, key: str, cfg: PipelineConfig, read_inputs: bool = True) -> None:
     """The pattern must be one the base mesh can give (reads the base file unless not
     ``read_inputs``, runs nothing). An unreadable base raises :class:`InputError`."""
-    from .errors import InputError, PatternError
-    from .patterns import resolve
-
     path = cfg.input_path("base")
     st = path.stat()
     kind = cfg.section("pattern").get("options", {}).get("base_kind")
@@ -478,8 +479,6 @@ def _check_pattern(name: str, key: str, cfg: PipelineConfig, read_inputs: bool =
 
 def _api(name: str, what: str):
     """``polypat.<name>``, or a ConfigError if this installation lacks it."""
-    import polypat
-
     try:
         obj = getattr(polypat, name)
         if inspect.ismodule(obj):  # the subpackage polypat.<name> shadows the lazy function
@@ -538,8 +537,6 @@ _OPTIMIZE_RESERVED = {"mesh", "reference", "weights", "iterations", "solver", "c
 # --------------------------------------------------------------------------- provenance
 def provenance() -> dict:
     """polypat, Python and dependency versions and the loaded plugins (JSON-friendly)."""
-    from . import __version__
-
     versions = {}
     for dist in DEPENDENCIES:
         try:
@@ -582,7 +579,7 @@ class RunResult:
         The output set's manifest (``NAME.manifest.json``: the files, their sha256, the run id;
         see :class:`polypat.io.atomic.OutputSet`).
     gate : dict or None
-        The ``[gate]`` check of the result (:meth:`polypat.gate.GateReport.to_dict`: ``passed``,
+        The ``[gate]`` check of the result (:meth:`polypat.quality_gate.GateReport.to_dict`: ``passed``,
         the failing panels by ID), when the config has that section.
     """
 
@@ -677,7 +674,6 @@ def run(config, out_dir=None, *, progress: Progress | None = None, observer=None
     say = progress or (lambda msg: None)
     out = _out_dir(cfg, out_dir)
     paths = _output_paths(cfg, out)
-    from .io.atomic import OutputSet, check_outputs, prepare_folder
 
     manifest = out / f"{cfg.section('output').get('name') or cfg.name}{MANIFEST_SUFFIX}"
     check_outputs([(f"output.{kind}", path) for kind, path in paths.items()] + [("the manifest", manifest)],
@@ -697,8 +693,6 @@ def run(config, out_dir=None, *, progress: Progress | None = None, observer=None
 
     def done(name):
         timings[name] = round(time.perf_counter() - timings[name], 4)
-
-    from .io import assume_units, load, load_reference, save
 
     inp = cfg.section("input")
     stage("load inputs")
@@ -738,20 +732,19 @@ def run(config, out_dir=None, *, progress: Progress | None = None, observer=None
         done("optimize")
 
     stage("metrics")
-    from .metrics import compute
 
     metrics = _json_safe(compute(mesh, reference=reference).summary)
     done("metrics")
     gate_report = None
     if "gate" in cfg.data and cfg.section("gate").get("enabled", True):
         stage("quality gate")
-        from .gate import check, gate_from_config
+        from .quality_gate import check, gate_from_config
 
         gate_report = _json_safe(check(mesh, reference, gate_from_config(cfg.section("gate"))).to_dict())
         done("quality gate")
     converged_but = None  # a converged run that the default gate rejects says so (optimize does the same)
     if optimization is not None and optimization.converged and gate_report is None:
-        from .gate import DEFAULT_GATE, check
+        from .quality_gate import DEFAULT_GATE, check
 
         default = check(mesh, reference, DEFAULT_GATE)
         if not default.passed:
@@ -818,8 +811,6 @@ def _prim_name(name: str) -> str:
 
 def _naming_reference(cfg: PipelineConfig):
     """Errors about the reference surface (other units, far away) name the config's reference."""
-    from contextlib import nullcontext
-
     inp = cfg.section("input")
     return naming(cfg.reference_input(), "reference surface") if "reference" in inp else nullcontext()
 
@@ -835,8 +826,6 @@ def _generate(base: PolyMesh, cfg: PipelineConfig, reference) -> PolyMesh:
 
 def _configure_symmetry(mesh: PolyMesh, cfg: PipelineConfig, reference):
     """Strip decomposition + symmetry configuration -> (mesh carrying it, extra energy terms, summary)."""
-    import importlib
-
     sym = cfg.section("symmetry")
     strips = None
     if sym.get("strips", "none") != "none":
@@ -844,7 +833,6 @@ def _configure_symmetry(mesh: PolyMesh, cfg: PipelineConfig, reference):
     kind = sym.get("kind", "none")
     if kind == "none":
         return mesh, [], {"strips": sym.get("strips")}
-    from . import symmetry
 
     config = symmetry.configure(mesh, kind, strips=strips, **sym.get("options", {}))
     if not config.n_pairs:
@@ -857,7 +845,6 @@ def _optimize(mesh: PolyMesh, reference, cfg: PipelineConfig, extra_terms=(), pr
     opt = cfg.section("optimize")
     kwargs = dict(opt.get("options", {}))
     if progress is not None or observer is not None:  # per-iteration life signs (quiet: progress is None)
-        from .optimization import progress_line
 
         def callback(entry):
             if progress is not None:
@@ -870,8 +857,6 @@ def _optimize(mesh: PolyMesh, reference, cfg: PipelineConfig, extra_terms=(), pr
         if key in opt:
             kwargs[key] = opt[key]
     if extra_terms:
-        from .optimization import DEFAULT_TERMS
-
         terms = kwargs.get("terms") or list(DEFAULT_TERMS)
         if isinstance(terms, dict):  # {name: options}: keep the options
             terms = list(terms.items())
@@ -899,8 +884,6 @@ def _optimization_summary(result) -> dict | None:
 
 
 def _render(mesh: PolyMesh, path: Path, cfg: PipelineConfig, reference) -> None:
-    from .render import render
-
     r = cfg.section("output").get("render", {})
     color = r.get("color", "planarity")
     render(mesh, path, color=color, view=r.get("view", "iso"), size=tuple(r.get("size", (800, 600))),
@@ -910,8 +893,6 @@ def _render(mesh: PolyMesh, path: Path, cfg: PipelineConfig, reference) -> None:
 def _view_fits(mesh: PolyMesh, report: dict) -> bool:
     """Whether the job gets a viewer page; False (and a note in the report) for a mesh over its
     face limit."""
-    from .viewer import MAX_FACES
-
     if mesh.n_faces > MAX_FACES:
         report.setdefault("warnings", []).append(
             f"no viewer page: {mesh.n_faces:,} faces is more than its limit of {MAX_FACES:,}")
@@ -922,8 +903,6 @@ def _view_fits(mesh: PolyMesh, report: dict) -> bool:
 
 def _view(mesh: PolyMesh, path: Path, cfg: PipelineConfig, reference) -> None:
     """Write the job's viewer page to ``path``."""
-    from .viewer import view
-
     view(mesh, path, reference=reference, title=cfg.name)
 
 

@@ -67,6 +67,10 @@ SOURCE_INDEX = "polypat:source_index"
 TILE_TYPE = "polypat:tile_type"
 #: per-face strip id (-1: in no strip), written by strip decompositions
 STRIP = "polypat:strip"
+#: face attribute: each panel's ID (``polypat panels``), as on site, e.g. ``B03-12``
+PANEL_ID = "polypat:panel_id"
+#: face attribute: each panel's shape type (int32; congruent panels share one)
+PANEL_TYPE = "polypat:panel_type"
 #: per-face symmetry kind assigned to the face's center (str, "" for none)
 SYMMETRY = "polypat:symmetry"
 

@@ -29,19 +29,26 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import hashlib
 import importlib.metadata as md
+import json
 import logging
 import os
+import sys
 import threading
-from contextlib import contextmanager
+import time
+from contextlib import contextmanager, redirect_stdout
 from dataclasses import dataclass
+from importlib.machinery import PathFinder
 from typing import Any, Iterable
 
 import pluggy
 
-from . import hookspecs
+from . import _core_plugins, hookspecs
+from ._disk_cache import cache_dir
 from .descriptors import KINDS, Descriptor
 from .errors import PluginError, PolypatError
+from .io.atomic import atomic_write_text
 
 __all__ = ["Registry", "PluginInfo", "BrokenPlugin", "BlockedPlugin", "get_registry", "reset_registry",
            "blame_plugin", "blaming"]
@@ -119,8 +126,6 @@ class Registry:
         #: entry points skipped because ``POLYPAT_BLOCK_PLUGINS`` names them
         self.blocked: list[BlockedPlugin] = []
         if builtins:
-            from . import _core_plugins
-
             self._add_plugin(_core_plugins, "polypat.core", CORE_DISTRIBUTION, _version(CORE_DISTRIBUTION))
         eps = list(md.entry_points(group=ENTRY_POINT_GROUP)) if entry_points is None else list(entry_points)
         for ep in sorted(eps, key=lambda e: (_dist_name(e) != CORE_DISTRIBUTION, e.name)):
@@ -365,9 +370,6 @@ def _fingerprint(ep, timeout: float) -> str | None:
     """A hash of what decides whether a plugin's import hangs again: its distribution, version and
     entry point, the time limit, and the size and time of its RECORD, entry_points.txt and
     top-level module file (found without importing anything). None if nothing can be found."""
-    import hashlib
-    from importlib.machinery import PathFinder
-
     dist = getattr(ep, "dist", None)
     parts = [_dist_name(ep), str(getattr(dist, "version", "")), ep.name, ep.value, f"{timeout:g}"]
     paths = []
@@ -396,10 +398,6 @@ _HUNG: dict[str, dict] = {}  # cache folder -> its records, read once per proces
 
 def _hung_imports() -> dict:
     """Fingerprint -> record of the plugin imports that timed out (in polypat's disk cache)."""
-    import json
-
-    from ._disk_cache import cache_dir
-
     folder = cache_dir()
     if folder is None:
         return {}
@@ -414,12 +412,6 @@ def _hung_imports() -> dict:
 
 def _remember_hung(key: str, ep) -> None:
     """Record a timed-out import, so that later commands do not wait for it again."""
-    import json
-    import time
-
-    from ._disk_cache import cache_dir
-    from .io.atomic import atomic_write_text
-
     folder = cache_dir()
     if folder is None:
         return
@@ -439,9 +431,6 @@ def _remember_hung(key: str, ep) -> None:
 def _stdout_to_stderr():
     """Within the block, what is written to stdout (``print``, and C code writing to fd 1) goes to
     stderr: a plugin printing while it loads must not break a command's ``--json`` output."""
-    import sys
-    from contextlib import redirect_stdout
-
     saved = None
     try:
         sys.stdout.flush()

@@ -46,9 +46,8 @@ def test_api_reference_has_every_public_name_with_its_docstring(site):
         if name == "__version__":
             continue
         obj = getattr(polypat, name)
-        anchors = {f"polypat.{name}", f"polypat.{name}.{name}"}  # polypat.batch: the module's function
-        assert anchors & ids, f"polypat.{name} has no entry in the API reference"
-        doc = (getattr(obj, name, obj) if name == "batch" else obj).__doc__
+        assert f"polypat.{name}" in ids, f"polypat.{name} has no entry in the API reference"
+        doc = obj.__doc__
         if name == "hookimpl":  # a pluggy marker instance: its docstring is the attribute's in hookspecs
             doc = "Decorator for a plugin's hook implementations"
         first = _words(doc.strip().splitlines()[0])[:6]
@@ -84,3 +83,16 @@ def test_readme_python_examples_run(tmp_path):
                           timeout=600)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-4000:]
     assert (tmp_path / "planar.usda").is_file() and (tmp_path / "planar.png").is_file()
+
+
+def test_readme_names_only_commands_that_exist():
+    """Every ``polypat COMMAND`` in the README's shell blocks and prose is a command of the CLI."""
+    from polypat.cli import COMMANDS
+
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    shell = "\n".join(re.findall(r"^```bash\n(.*?)^```", readme, flags=re.M | re.S))
+    named = set(re.findall(r"(?:^|&& |\.venv/bin/)polypat ([a-z][a-z-]*)", shell, flags=re.M))
+    named |= set(re.findall(r"`polypat ([a-z][a-z-]*)", readme))
+    assert named, "the README's tour names commands"
+    unknown = sorted(named - set(COMMANDS))
+    assert not unknown, f"the README names commands polypat does not have: {unknown}"

@@ -11,7 +11,7 @@ import pytest
 import polypat
 from polypat import PolyMesh, lattice, save
 from polypat.cli import main
-from polypat.gate import DEFAULT_GATE, Gate, check
+from polypat.quality_gate import DEFAULT_GATE, Gate, check
 
 
 def _row(xs, mpu=None) -> PolyMesh:
@@ -143,7 +143,7 @@ max_stretch = false
 
 
 def test_config_gate_and_batch_marks_the_failing_job(tmp_path, capsys):
-    from polypat.batch import batch
+    from polypat.batching import batch
     from polypat.pipeline import run
 
     m = polypat.generate(lattice.planar("hex", 3, 3), "3.4.6.4")

@@ -12,27 +12,8 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-import pytest
-
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = {"polypat": "polypat", "plugins": "polypat_plugins"}  # folder -> import name
-
-# Cycles still there, each a strongly connected component (sorted module names). They run
-# through modules being reworked elsewhere: io/ (the writers import polypat.__version__ from the
-# package, atomic.py knows USD's rewrite policy) and symmetry (polypat.symmetry.suggest imports
-# the analysis, which calls back into the generator registry). polypat.surfaces joined the first:
-# io.load_reference meshes a built-in surface name ("roof") with surfaces.get, which asks the
-# registry (that loads io's formats). When one is cut, remove it here.
-REMAINING = [
-    # the panel formats (io._panels, io.gltf, io.rhino) colour and measure panels with render, metrics and
-    # the panel IDs, which read reference surfaces through io: they joined the io cycle
-    ["polypat", "polypat._core_plugins", "polypat._disk_cache", "polypat.io", "polypat.io._panels", "polypat.io.atomic",
-     "polypat.io.formats", "polypat.io.gltf", "polypat.io.obj", "polypat.io.off", "polypat.io.ply",
-     "polypat.io.rhino", "polypat.io.trimesh_formats", "polypat.io.usd", "polypat.metrics", "polypat.panels",
-     "polypat.registry", "polypat.render", "polypat.surfaces"],
-    ["polypat.analysis.symmetry", "polypat.symmetry"],
-]
-
 
 def _modules() -> dict[str, Path]:
     mods = {}
@@ -145,17 +126,28 @@ def test_graph_sees_module_and_function_level_imports():
     assert "polypat.optimization" in g["polypat_plugins.energies.planarity"]  # absolute
 
 
-class RemainingCycles(AssertionError):
-    """The import graph holds exactly the known cycles of REMAINING."""
+#: The one cycle left, through function-level imports only (each marked "lazy"): the panel formats
+#: (io.gltf, io.rhino through io._panels) colour and label panels with render, metrics and
+#: fabrication, which read references through io. Cutting it means moving the panel writers above
+#: io (or the colour maps and panel IDs below it). Any other cycle fails the test; when this one
+#: is cut, the test fails too, until it is removed here.
+KNOWN = [["polypat._core_plugins", "polypat.fabrication", "polypat.io", "polypat.io._panels", "polypat.io.formats",
+          "polypat.io.gltf", "polypat.io.rhino", "polypat.io.trimesh_formats", "polypat.metrics", "polypat.registry",
+          "polypat.render", "polypat.surfaces"]]
 
 
-@pytest.mark.xfail(raises=RemainingCycles, strict=True,
-                   reason="cycles through io/ and symmetry remain: " + "; ".join(
-                       " <-> ".join(c) for c in REMAINING))
 def test_no_import_cycles():
     found = cycles(import_graph())
-    if found and found == sorted(REMAINING):
-        raise RemainingCycles(found)
-    # any other outcome is a plain failure: a new cycle, or one of REMAINING cut (update the list);
-    # no cycle at all passes, which this strict xfail turns into a failure: remove the marker
-    assert found == [], f"import cycles (known: {REMAINING}): {found}"
+    assert found == KNOWN, f"import cycles: {found}"
+
+
+def test_io_writers_and_symmetry_layers_do_not_import_upwards():
+    """The cuts that removed the last cycles stay: the format writers read the version from a
+    leaf module, the atomic writer knows no format, the section-3 table uses the generator
+    registry's own module."""
+    g = import_graph()
+    for writer in ("polypat.io.obj", "polypat.io.off", "polypat.io.ply", "polypat.io.usd"):
+        assert "polypat" not in g[writer] and "polypat._version" in g[writer]
+    assert not {m for m in g["polypat.io.atomic"] if m.startswith("polypat.io")}
+    assert "polypat.symmetry" not in g["polypat.analysis.survival"]
+    assert "polypat.symmetry_generators" in g["polypat.analysis.survival"]

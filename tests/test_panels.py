@@ -10,7 +10,7 @@ import pytest
 
 from polypat import PolyMesh, generate, lattice, load, save
 from polypat.cli import main
-from polypat.panels import PANEL_ID, PANEL_TYPE, distinct_types, flatten, panels
+from polypat.fabrication import PANEL_ID, PANEL_TYPE, distinct_types, flatten, panels
 
 SQ3 = math.sqrt(3.0)
 

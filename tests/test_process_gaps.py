@@ -85,7 +85,7 @@ def test_dask_local_worker_processes_equal_serial(tmp_path):
     pytest.importorskip("dask.distributed")
     from test_batch import SWEEP, height  # the batch tests' sweep: 6 jobs
 
-    from polypat.batch import batch
+    from polypat.batching import batch
 
     d = tmp_path / "in"
     d.mkdir()
@@ -140,7 +140,7 @@ def test_dask_local_worker_killed_mid_run_the_batch_still_finishes(tmp_path):
 
     from test_batch import height
 
-    from polypat.batch import JOB_FILE, batch
+    from polypat.batching import JOB_FILE, batch
 
     d = tmp_path / "in"
     d.mkdir()

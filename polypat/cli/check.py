@@ -40,11 +40,11 @@ def add_gate_options(p: argparse.ArgumentParser, *, defaults: bool = True, devia
 
 
 def gate_from_args(args, *, deviation: bool = True):
-    """A :class:`polypat.gate.Gate` from the options of :func:`add_gate_options` (None: the default;
+    """A :class:`polypat.quality_gate.Gate` from the options of :func:`add_gate_options` (None: the default;
     ``deviation=False``: the default deviation limit, ``args.max_deviation`` being another option's)."""
     from ..errors import ConfigError
-    from ..gate import DEFAULT_GATE, Gate
-    from ..panels import parse_length
+    from ..quality_gate import DEFAULT_GATE, Gate
+    from ..fabrication import parse_length
 
     def length(text, name, default):
         if text is None:
@@ -86,7 +86,7 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     from ..errors import ConfigError
-    from ..gate import check
+    from ..quality_gate import check
     from . import load_input, load_reference_input, print_json
 
     gate = gate_from_args(args)

@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import argparse
 
+from ..errors import FormatError, PolypatError
+from ..io import assume_up_axis, format_for, load_all, save, select
+from ..io.guard import check_outputs
+from . import add_reference_options, add_up_axis_option
+
 HELP = "convert a mesh file to another format (USD, OBJ, OFF, PLY, STL, GLB, Rhino 3DM, ...)"
+
 DESCRIPTION = """\
 Read IN, check it, write OUT (atomically: a failed conversion leaves no file).
 The formats follow from the file endings. Attributes (per-vertex, per-face,
@@ -43,8 +49,7 @@ def register(subparsers) -> None:
                    help="USD: the unit written to the stage (default: the input's, else 1.0); 3DM: the model unit "
                         "(the input converted into it, or taken to be in it if it records none); glTF: the "
                         "input's unit if it records none (glTF is always written in metres)")
-    from ..io._panels import COLOR_BY
-    from . import add_reference_options, add_up_axis_option
+    from ..io._panels import COLOR_BY  # lazy: the panel formats load metrics and rendering
 
     p.add_argument("--color-by", choices=COLOR_BY, metavar="MODE",
                    help="3DM, glTF: panel colours, the renderer's maps: " + ", ".join(COLOR_BY)
@@ -61,10 +66,6 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ..errors import FormatError, PolypatError
-    from ..io import assume_up_axis, format_for, load_all, save, select
-    from ..io.atomic import check_outputs
-
     out_fmt = format_for(args.output, mode="write")  # fail before reading if OUT is not writable
     _panel_options(args, out_fmt, check=True)
     check_outputs([("OUT", args.output)], [("IN", args.input)], in_place={("OUT", "IN")}, name=args.name,

@@ -70,7 +70,7 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     from ..errors import naming
-    from ..panels import panels, parse_length, parse_sheet
+    from ..fabrication import panels, parse_length, parse_sheet
     from . import load_input, load_reference_input, print_json
 
     u = args.display_units

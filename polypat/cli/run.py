@@ -6,6 +6,10 @@ import argparse
 import sys
 
 from .._spelling import cli_text
+from ..pipeline import EXAMPLE_CONFIG, main_progress
+from ..pipeline import run as run_pipeline
+from . import add_json_flag, print_json
+from .optimize import add_watch_options, watching
 
 HELP = "run a pipeline from a TOML config (inputs -> pattern -> optimize -> USD/OBJ/PNG/report)"
 
@@ -29,9 +33,6 @@ examples:
 
 
 def register(subparsers) -> None:
-    from ..pipeline import EXAMPLE_CONFIG
-    from . import add_json_flag
-
     example = "\n".join("  " + line for line in EXAMPLE_CONFIG.splitlines())
     p = subparsers.add_parser("run", help=HELP, description=DESCRIPTION.format(example=example), epilog=EPILOG,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -43,7 +44,6 @@ def register(subparsers) -> None:
     p.add_argument("--strict", action="store_true",
                    help="exit with status 4 when the optimization did not converge or the result fails the "
                         "config's [gate] (outputs are still written)")
-    from .optimize import add_watch_options
 
     add_watch_options(p)
     add_json_flag(p)
@@ -51,10 +51,6 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ..pipeline import main_progress, run as run_pipeline
-
-    from .optimize import watching
-
     progress = None if args.quiet else main_progress()
     result = run_pipeline(args.config, args.output, progress=progress, observer=watching(args))
     for w in (result.report.get("optimization") or {}).get("warnings", []):  # as 'polypat optimize' prints them
@@ -62,8 +58,6 @@ def run(args) -> int:
     if result.report.get("gate_warning"):
         print(f"polypat: warning: {result.report['gate_warning']}", file=sys.stderr)
     if args.json:
-        from . import print_json
-
         print_json(result.to_dict())
     else:
         m = result.metrics

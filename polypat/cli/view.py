@@ -3,8 +3,21 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from ..errors import PolypatError
+from ..io.atomic import atomic_path
+from ..io.guard import check_outputs
+from ..viewer import COLOR_MODES, MAX_FACES, page
+from . import (
+    add_json_flag,
+    add_name_option,
+    add_reference_options,
+    add_up_axis_option,
+    load_input,
+    load_reference_input,
+    print_json,
+)
 
 HELP = "write a self-contained HTML viewer of a result (turn it around, colour modes, panel info)"
 
@@ -24,9 +37,6 @@ examples:
 
 
 def register(subparsers) -> None:
-    from ..viewer import COLOR_MODES, MAX_FACES
-    from . import add_json_flag, add_name_option, add_reference_options, add_up_axis_option
-
     p = subparsers.add_parser("view", help=HELP, description=DESCRIPTION, epilog=EPILOG,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("mesh", metavar="RESULT", help="mesh file (USD, OBJ, OFF, PLY, ...)")
@@ -44,12 +54,6 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from pathlib import Path
-
-    from ..io.atomic import check_outputs
-    from ..viewer import page
-    from . import load_input, load_reference_input
-
     if Path(args.output).suffix.lower() not in (".html", ".htm"):
         raise PolypatError("the viewer is written as HTML: give a .html file name", path=args.output)
     check_outputs([("-o", args.output)], [("RESULT", args.mesh), ("--reference", args.reference)])
@@ -62,7 +66,6 @@ def run(args) -> int:
                   max_faces=args.max_faces)
     except PolypatError as exc:
         raise PolypatError(exc.reason, path=args.mesh) from None
-    from ..io.atomic import atomic_path
 
     out = Path(args.output)
     if not out.parent.exists():
@@ -72,8 +75,6 @@ def run(args) -> int:
     info = {"output": str(out), "panels": pg.header["n_faces"], "modes": pg.modes,
             "bytes": out.stat().st_size, "reference": bool(reference is not None)}
     if args.json:
-        from . import print_json
-
         print_json(info)
     else:
         print(f"wrote {out} ({pg.header['n_faces']:,} panels, {out.stat().st_size / 1e6:.1f} MB; "

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 import os
-
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Sequence
@@ -21,8 +20,11 @@ import numpy as np
 from .._spelling import Option, message
 from ..errors import FormatError, MeshError, PolypatError
 from ..mesh import PolyMesh
-from ._common import log
-from .atomic import atomic_path
+from ..registry import get_registry
+from ..validation import ValidationReport, drop_degenerate, weld
+from ._common import from_y_up, log, to_y_up, turned
+from .atomic import atomic_path, sweep_temporaries
+from .frame import UNITS
 
 __all__ = ["load", "load_reference", "as_reference", "assume_units", "assume_up_axis", "match_units", "load_all", "save", "select", "choose", "format_for", "check_keeps", "atomic_path"]
 
@@ -49,8 +51,6 @@ def format_for(path, *, mode: str = "read", format: str | None = None):
     the longest matching file ending decides, and on a tie polypat's own
     formats win over third-party ones (which add endings, not replace them).
     """
-    from ..registry import get_registry
-
     reg = get_registry()
     usable = (lambda d: d.reader is not None) if mode == "read" else (lambda d: d.writer is not None)
     if format is not None:
@@ -299,8 +299,6 @@ def load_reference(path, name: str | None = None, *, option: str = "name=", up_a
     such file exists: its default parameters meshed at the default resolution (as
     ``polypat surface NAME`` writes it), in metres.
     """
-    from ..validation import ValidationReport
-
     surface = surface_named(path)
     if surface is not None:  # "roof": the built-in surface, meshed as 'polypat surface roof' does
         if name is not None or options:  # (Z-up already: up_axis, which turns files that carry none, is moot)
@@ -308,8 +306,6 @@ def load_reference(path, name: str | None = None, *, option: str = "name=", up_a
                               f"{option if name is not None else ', '.join(options)} applies to mesh files")
         return surface.mesh()
     if isinstance(path, str) and not Path(path).exists() and not Path(path).suffix and "/" not in path:
-        from ..registry import get_registry
-
         raise FormatError(f"no such file, nor a built-in surface name (surfaces: "
                           f"{', '.join(get_registry().names('surface'))})", path=path)
     raw = load(path, name, validate=False, option=option, up_axis=up_axis, **options)
@@ -365,8 +361,6 @@ def assume_units(mesh: PolyMesh, units, path=None) -> PolyMesh:
     metres per unit), for a file that carries none (OBJ, PLY, OFF, STL): USD outputs made from it then
     say so (``metersPerUnit``). A file that records other units (a USD stage) is a
     :class:`~polypat.errors.MeshError` naming it: ``units=`` on :func:`load` converts those."""
-    from .usd import UNITS
-
     if units is None:
         return mesh
     mpu = UNITS.get(units) if isinstance(units, str) else units
@@ -408,7 +402,6 @@ def assume_up_axis(mesh: PolyMesh, up_axis, path=None) -> PolyMesh:
         return mesh
     if axis == "z":
         return mesh
-    from ._common import from_y_up, turned
 
     out = turned(mesh, from_y_up)
     out.metadata["source_up_axis"] = "Y"
@@ -417,8 +410,6 @@ def assume_up_axis(mesh: PolyMesh, up_axis, path=None) -> PolyMesh:
 
 def _weld(mesh: PolyMesh, path) -> PolyMesh:
     """:func:`polypat.validation.weld`, logging what it merged (one line naming the file)."""
-    from ..validation import weld
-
     out, merged = weld(mesh)
     if merged:
         log.warning("%s: welded %d vertex(es) lying exactly on another one (the faces there did not share "
@@ -428,8 +419,6 @@ def _weld(mesh: PolyMesh, path) -> PolyMesh:
 
 def _drop_degenerate(mesh: PolyMesh, path) -> PolyMesh:
     """:func:`polypat.validation.drop_degenerate`, logging what it dropped (one line naming the file)."""
-    from ..validation import drop_degenerate
-
     if mesh.n_corners and (mesh.face_indices.min() < 0 or mesh.face_indices.max() >= mesh.n_vertices):
         return mesh  # validation names the bad indices
     out, dropped = drop_degenerate(mesh)
@@ -508,12 +497,9 @@ def save(path, meshes: PolyMesh | Sequence[PolyMesh], *, format: str | None = No
                     path, fmt.name.upper(), message("a USD output keeps it for {}", Option(
                         "polypat.symmetry.from_mesh(polypat.load(path))", "optimize --symmetry file")))
     if not fmt.records_up_axis and all(str(m.metadata.get("source_up_axis", "Z")).upper() == "Y" for m in items):
-        from ._common import to_y_up, turned
-
         items = [turned(m, to_y_up) for m in items]  # back in the Y-up scene's coordinates
     for m in items:
         _check_coordinates(m, path, finite=True)
-    from .atomic import sweep_temporaries
 
     sweep_temporaries(p.parent or ".")  # left by killed writers (ended processes only)
     try:

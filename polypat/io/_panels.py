@@ -5,7 +5,7 @@ A panel is one face of the mesh. Its identity and fields come from the face attr
 
 ``face_data["polypat:panel_id"]`` (str)
     The panel's ID on site; without it the ID ``polypat panels`` would give
-    (:func:`polypat.panels.mesh_panel_ids`, the same function).
+    (:func:`polypat.fabrication.mesh_panel_ids`, the same function).
 ``face_data["polypat:tile_type"]`` (str)
     The tile type; fallback the polygon name of the face degree (``"hexagon"``).
 ``face_data["polypat:panel_type"]`` (int)
@@ -18,8 +18,7 @@ import numpy as np
 
 from ..errors import FormatError
 from ..mesh import PolyMesh
-from ..panels import PANEL_ID, PANEL_TYPE  # one source of the keys and IDs: polypat.panels
-from ..provenance import TILE_TYPE
+from ..provenance import PANEL_ID, PANEL_TYPE, TILE_TYPE
 from ._common import log
 
 __all__ = ["PANEL_ID", "PANEL_TYPE", "COLOR_BY", "panel_ids", "tile_types", "panel_fields", "with_extra_fields",
@@ -31,15 +30,15 @@ COLOR_BY = ("planarity", "closeness", "tile-type", "panel-type", "strips", "symm
 
 
 def panel_ids(mesh: PolyMesh) -> list[str]:
-    """Each face's panel ID, the one ``polypat panels`` gives (:func:`polypat.panels.mesh_panel_ids`)."""
-    from ..panels import mesh_panel_ids
+    """Each face's panel ID, the one ``polypat panels`` gives (:func:`polypat.fabrication.mesh_panel_ids`)."""
+    from ..fabrication import mesh_panel_ids  # lazy: polypat.fabrication reads through io
 
     return [str(s) for s in mesh_panel_ids(mesh)[0]]
 
 
 def tile_types(mesh: PolyMesh) -> np.ndarray:
     """Each face's tile type (str array): ``face_data["polypat:tile_type"]``, else its polygon name."""
-    from ..panels import _tile_types
+    from ..fabrication import _tile_types  # lazy: polypat.fabrication reads through io
 
     return _tile_types(mesh)
 
@@ -52,7 +51,7 @@ def panel_fields(mesh: PolyMesh) -> dict[str, np.ndarray]:
     ``planarity_ratio`` (the same over the mean edge length, the paper's measure), then every
     other one-value-per-face numeric or bool ``face_data`` entry under its own name.
     """
-    from ..metrics import pca_planes
+    from ..metrics import pca_planes  # lazy: metrics reads references through io
 
     dist = pca_planes(mesh)[1]
     mel = mesh.mean_edge_length
@@ -95,7 +94,7 @@ def panel_colors(mesh: PolyMesh, color_by: str = "planarity", *, reference=None,
     ``color_by`` is one of :data:`COLOR_BY`; ``"closeness"`` needs ``reference`` (a mesh or a path),
     ``"panel-type"`` colours by ``face_data["polypat:panel_type"]`` (grey, with a warning, without it).
     """
-    from .. import render
+    from .. import render  # lazy: rendering reads references through io
 
     if color_by not in COLOR_BY:
         raise FormatError(f"unknown color_by {color_by!r}; choose one of {', '.join(COLOR_BY)}", path=path)

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._version import __version__
 from ..descriptors import FormatDescriptor
 from ..errors import FormatError
 from ..mesh import PolyMesh
@@ -219,8 +220,6 @@ def write_obj(path, meshes, **options) -> None:
     """Write ``meshes`` (one ``o`` block each) to an OBJ file atomically."""
     if options:
         raise FormatError(f"unknown OBJ option(s): {', '.join(options)}", path=path)
-    from .. import __version__
-
     lines = [f"# written by polypat {__version__}"]
     base_v = base_vt = base_vn = 0
     for k, mesh in enumerate(meshes):

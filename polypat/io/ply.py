@@ -16,14 +16,16 @@ as ``int`` when it fits). String attributes cannot be stored in PLY.
 
 from __future__ import annotations
 
+import mmap
 from pathlib import Path
 
 import numpy as np
 
+from .._version import __version__
 from ..descriptors import FormatDescriptor
 from ..errors import FormatError
 from ..mesh import PolyMesh
-from ._common import face_rows, log, warn_float32_read
+from ._common import face_rows, log, read_text_bytes, warn_float32_read
 from .atomic import atomic_path
 
 __all__ = ["formats", "read_ply", "write_ply"]
@@ -137,8 +139,6 @@ def read_ply(path) -> list[PolyMesh]:
     value in ascii) before anything is allocated. A binary body is mapped, not read, so only the
     records are loaded; an ascii body is read in chunks that must hold no NUL byte.
     """
-    import mmap
-
     fmt, elements, start = _parse_header(_read_header_bytes(path), path)
     size = Path(path).stat().st_size
     body = size - start
@@ -169,8 +169,6 @@ def _min_record(props) -> int:
 
 
 def _ascii_text(path, start: int) -> str:
-    from ._common import read_text_bytes
-
     return read_text_bytes(path, "ascii PLY", offset=start).decode("ascii", errors="replace")
 
 
@@ -466,8 +464,6 @@ def write_ply(path, meshes, *, binary: bool = True) -> None:
         lists.append(("_".join(str(key).split()), dt, counts * k, arr.reshape(H, k).astype(dt).ravel()))
     if dropped:
         log.warning("%s: PLY cannot hold corner attribute(s) %s; not written", path, ", ".join(dropped))
-    from .. import __version__
-
     header = ["ply", f"format {'binary_little_endian' if binary else 'ascii'} 1.0",
               f"comment written by polypat {__version__}", f"element vertex {n}"]
     header += [f"property {_NAMES[a.dtype.str[1:]]} {nm}" for nm, a in vcols]

@@ -29,7 +29,6 @@ import numpy as np
 from ..descriptors import FormatDescriptor
 from ..errors import FormatError
 from ..mesh import PolyMesh
-from ..render import category_colors
 from ._common import log
 from ._panels import COLOR_BY, panel_colors, panel_fields, panels_mesh, units_of, with_extra_fields
 from .atomic import atomic_path
@@ -60,8 +59,19 @@ def formats() -> list[FormatDescriptor]:
             polygons=True,
             multiple=True,
             records_up_axis=True,  # Rhino is Z-up by definition, as polypat is: nothing to turn
+            rewrite_losses=_rewrite_losses,
         )
     ]
+
+
+def _rewrite_losses(path, kept) -> list[str]:
+    """The format descriptor's hook: the other meshes ``kept`` leaves out, and :func:`rewrite_losses`."""
+    from . import load_all  # lazy: io's package imports this module
+
+    meshes = load_all(path)
+    others = [m.name or "?" for m in meshes if not any(m.name == k.name for k in kept)]
+    lost = [f"{len(others)} other mesh(es) ({', '.join(others[:3])})"] if others else []
+    return lost + rewrite_losses(path)
 
 
 # ------------------------------------------------------------------- write
@@ -150,6 +160,8 @@ def _write_panels(model, layers: _Layers, mesh: PolyMesh, parent, colors: np.nda
     rgb = np.asarray(colors, dtype=np.int64).tolist()
     types = fields["tile_type"]
     names = list(dict.fromkeys(types.tolist()))  # in order of first appearance
+    from ..render import category_colors  # lazy: rendering reads references through io
+
     type_layer = {t: layers.get(t, parent, category_colors([i])[0]) for i, t in enumerate(names)}
     surface_layer = {t: layers.get(_SURFACE_LAYER, type_layer[t], category_colors([i])[0])
                      for i, t in enumerate(names)} if surfaces else {}

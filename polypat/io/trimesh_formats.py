@@ -16,6 +16,7 @@ and reading one (or a glTF mesh) warns when float32 steps at its coordinates exc
 
 from __future__ import annotations
 
+import struct
 from pathlib import Path
 
 import numpy as np
@@ -65,7 +66,7 @@ def formats() -> list[FormatDescriptor]:
 
 def read_trimesh(path) -> list[PolyMesh]:
     """Read every triangle mesh in ``path`` with trimesh (no processing, no merging)."""
-    import trimesh
+    import trimesh  # lazy: trimesh: start-up cost
 
     p = Path(path)
     _check_size(p)
@@ -111,8 +112,6 @@ def read_trimesh(path) -> list[PolyMesh]:
 def _check_size(p: Path) -> None:
     """Before trimesh reads the file whole: a binary STL or GLB must be as long as its header says,
     and an ascii STL or a glTF (text) must hold no NUL byte."""
-    import struct
-
     size = p.stat().st_size
     with open(p, "rb") as fh:
         head = fh.read(84)
@@ -152,7 +151,7 @@ def _polypat_panels(soup: PolyMesh, table: dict) -> PolyMesh:
 
 def write_trimesh(path, meshes, **options) -> None:
     """Write ``meshes`` (fan-triangulated) with trimesh; several meshes become a scene (GLB/glTF)."""
-    import trimesh
+    import trimesh  # lazy: trimesh: start-up cost
 
     p = Path(path)
     ftype = _TYPES[p.suffix.lower()]

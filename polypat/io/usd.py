@@ -61,17 +61,22 @@ import json
 import logging
 import math
 import os
+import re
+import sys
+import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
+from .._version import __version__
 from ..descriptors import FormatDescriptor
 from ..errors import FormatError
 from ..mesh import PolyMesh
 from . import usd_schema
 from ._common import check_text_file, from_y_up, local_origin, to_y_up
 from .atomic import atomic_path
+from .frame import FRAME_KEYS, UNITS, frame_metadata
 
 __all__ = ["formats", "read_usd", "write_usd", "open_stage", "confined", "usd_diagnostics", "UNITS", "FRAME_KEYS", "frame_metadata", "TILE_TYPE_KEY", "TILE_FAMILY"]
 
@@ -83,16 +88,6 @@ TILE_FAMILY = "polypat:tileType"
 #: metadata keys set by the reader (never written back as metadata)
 _READER_KEYS = ("prim_path", "meters_per_unit", "source_up_axis", "usd_holes", "usd_primvars",
                 "usd_units_fallback", "usd_subdivision")
-#: the reader's keys that describe the stage's frame: meshes made from a mesh keep them, so
-#: that the result is written in the units and with the up axis of its input
-FRAME_KEYS = ("meters_per_unit", "source_up_axis")
-
-
-def frame_metadata(mesh: PolyMesh) -> dict:
-    """The :data:`FRAME_KEYS` of ``mesh.metadata`` (units and up axis of the stage it came from)."""
-    return {k: mesh.metadata[k] for k in FRAME_KEYS if k in mesh.metadata}
-#: named units for ``units=`` / ``meters_per_unit=``
-UNITS = {"m": 1.0, "meters": 1.0, "cm": 0.01, "mm": 0.001, "km": 1000.0, "in": 0.0254, "ft": 0.3048}
 
 _SYMMETRY_ATTRS = {  # metadata['symmetry'] key -> (attribute, value type name, columns, dtype)
     "kinds": ("polypat:symmetry:kinds", "TokenArray", 1, str),
@@ -126,6 +121,7 @@ def formats() -> list[FormatDescriptor]:
             records_up_axis=True,
             attributes=True,
             metadata=True,
+            rewrite_losses=_rewrite_losses,
         ),
         FormatDescriptor(  # a delivery package: read as any stage (USD opens the zip itself)
             name="usdz",
@@ -145,7 +141,7 @@ def formats() -> list[FormatDescriptor]:
 
 # --------------------------------------------------------------------- helpers
 def _pxr():
-    from pxr import Gf, Sdf, Tf, Usd, UsdGeom, Vt
+    from pxr import Gf, Sdf, Tf, Usd, UsdGeom, Vt  # lazy: pxr is slow to import
 
     return Gf, Sdf, Tf, Usd, UsdGeom, Vt
 
@@ -315,8 +311,6 @@ def write_usd(path, meshes, *, meters_per_unit=None, up_axis: str | None = None,
     root_name = Tf.MakeValidIdentifier(root or "World")
     root_prim = UsdGeom.Xform.Define(stage, f"/{root_name}").GetPrim()
     stage.SetDefaultPrim(root_prim)
-    from .. import __version__
-
     stage.GetRootLayer().documentation = f"written by polypat {__version__}"
 
     if history is not None and not isinstance(history, dict):
@@ -530,7 +524,7 @@ def _apply(prim, schema: str, schema_ok: bool) -> None:
 
 
 def _write_pattern(prim, md: dict, schema_ok: bool) -> None:
-    from pxr import Sdf
+    from pxr import Sdf  # lazy: pxr is slow to import
 
     pattern = md.get("pattern")
     fields = dict(pattern) if isinstance(pattern, dict) else {"name": pattern}
@@ -558,7 +552,7 @@ def _write_symmetry(prim, sym: dict, schema_ok: bool, mesh: PolyMesh, local) -> 
     """Write the known symmetry arrays as PolypatSymmetryAPI attributes (all the schema declares;
     the centers from the center elements and ``mesh``'s vertices, in the prim's space: ``local``
     maps the mesh's coordinates there); return the other keys."""
-    from pxr import Sdf, Vt
+    from pxr import Sdf, Vt  # lazy: pxr is slow to import
 
     rest = {k: v for k, v in sym.items() if k not in _SYMMETRY_ATTRS}
     known = {k: v for k, v in sym.items() if k in _SYMMETRY_ATTRS}
@@ -813,8 +807,6 @@ def _crate_memory_budget(path: Path):
 def _strip_usd_noise(text: str, path=None) -> str:
     """A USD diagnostic in one line: without the stage addresses and source locations, the input's
     full path shortened to its name."""
-    import re
-
     text = re.sub(r"\s*\(instantiating stage on stage @[^@]*@ <0x[0-9a-f]+>\)", "", text)
     text = re.sub(r"@anon:0x[0-9a-f]+:[^@]*@", "@(session layer)@", text)
     if path is not None:
@@ -828,9 +820,6 @@ def _native_stderr(path):
     """Within the block, what native code writes straight to file descriptor 2 (USD's crate reader
     prints some failures there, e.g. ``failed call to posix_madvise``) is caught and logged as
     polypat warnings, one line each."""
-    import sys
-    import tempfile
-
     try:
         sys.stderr.flush()
         saved = os.dup(2)
@@ -855,7 +844,7 @@ def usd_diagnostics(path=None):
     """Within the block, USD's warnings and status messages (TfDiagnostic, printed on stderr with
     C++ source locations) are collected and logged as polypat warnings, one line each, naming
     ``path``. (USD's errors become Python exceptions and are handled where they are raised.)"""
-    from pxr import UsdUtils
+    from pxr import UsdUtils  # lazy: pxr is slow to import
 
     delegate = UsdUtils.CoalescingDiagnosticDelegate()
     try:
@@ -904,10 +893,13 @@ def rewrite_losses(path, kept_prims) -> list[str]:
     return out
 
 
+def _rewrite_losses(path, kept) -> list[str]:
+    """The format descriptor's hook: :func:`rewrite_losses` for the meshes ``kept``."""
+    return rewrite_losses(path, [m.metadata.get("prim_path", "") for m in kept])
+
+
 def _first_line(exc, path=None) -> str:
     """The first USD error message of a Tf.ErrorException, without USD's source locations."""
-    import re
-
     text = str(exc)
     found = re.findall(r" : '(.*?)'\s*(?:\n|$)", text, flags=re.S)
     line = (found[0] if found else text.strip().splitlines()[0] if text.strip() else type(exc).__name__)
@@ -918,7 +910,7 @@ def _first_line(exc, path=None) -> str:
 
 
 def _get(attr, time):
-    from pxr import Usd
+    from pxr import Usd  # lazy: pxr is slow to import
 
     if not attr or not attr.HasValue():
         return None
@@ -947,7 +939,7 @@ def _animated_time(prim, UsdGeom):
 
 
 def _has_default(attr) -> bool:
-    from pxr import Usd
+    from pxr import Usd  # lazy: pxr is slow to import
 
     return attr.Get(Usd.TimeCode.Default()) is not None
 
@@ -1084,7 +1076,7 @@ def _drop_holes(counts, idx, holes, data, path, where):
 
 
 def _read_tile_subsets(um, n_faces: int, path, where) -> np.ndarray | None:
-    from pxr import UsdGeom
+    from pxr import UsdGeom  # lazy: pxr is slow to import
 
     subsets = UsdGeom.Subset.GetGeomSubsets(um, UsdGeom.Tokens.face, TILE_FAMILY)
     if not subsets:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import base64
 import json
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -22,7 +23,13 @@ import numpy as np
 
 from .. import provenance
 from ..errors import PolypatError
+from ..io import as_reference, load
+from ..io.atomic import atomic_path
 from ..mesh import PolyMesh
+from ..metrics import compute, symmetry_defect
+from ..metrics import planarity as _planarity
+from ..reference import ReferenceSurface
+from ..render import _HEAT, PLANARITY_TOLERANCE, category_colors, face_colors
 
 __all__ = ["view", "page", "Page", "MAX_FACES", "COLOR_MODES", "display_units"]
 
@@ -102,8 +109,6 @@ def _as_mesh(mesh) -> PolyMesh:
     if isinstance(mesh, PolyMesh):
         return mesh
     if isinstance(mesh, (str, Path)):
-        from ..io import load
-
         return load(mesh)
     raise PolypatError(f"view() needs a PolyMesh or a path, got {type(mesh).__name__}")
 
@@ -111,16 +116,12 @@ def _as_mesh(mesh) -> PolyMesh:
 def _reference(reference, mesh: PolyMesh):
     if reference is None:
         return None
-    from ..io import as_reference
-    from ..reference import ReferenceSurface
 
     ref = as_reference(reference, mesh)
     return ref if isinstance(ref, ReferenceSurface) else ReferenceSurface(ref)
 
 
 def _mode_entries(mesh: PolyMesh, ref, buf: _Buffers, unit: str, factor: float, closeness):
-    from ..render import face_colors
-
     modes = []
 
     def heat(key, label, values, description, unit_label="", vmin=None, vmax=None, floor=None):
@@ -138,10 +139,6 @@ def _mode_entries(mesh: PolyMesh, ref, buf: _Buffers, unit: str, factor: float, 
         modes.append({"key": key, "label": label, "kind": "heat", "vmin": lo, "vmax": hi, "unit": unit_label,
                       "description": description, "merit": f"max {_fmt(top)}{' ' + unit_label if unit_label else ''}",
                       "buffer": buf.add(f"color_{key}", colors, "u8")})
-
-    from ..metrics import planarity as _planarity
-    from ..metrics import symmetry_defect
-    from ..render import PLANARITY_TOLERANCE
 
     p = _planarity(mesh)
     heat("planarity", "planarity", p, "max vertex distance to the panel's best-fit plane / mean edge",
@@ -163,8 +160,6 @@ def _mode_entries(mesh: PolyMesh, ref, buf: _Buffers, unit: str, factor: float, 
                       "categories": [[lab, list(c)] for lab, c in scale.categories], "merit": scale.merit,
                       "description": scale.label, "buffer": buf.add(f"color_{key}", colors, "u8")})
     if PANEL_TYPE in mesh.face_data:
-        from ..render import category_colors
-
         t = np.asarray(mesh.face_data[PANEL_TYPE]).astype(np.int64)
         names = np.unique(t[t >= 0])
         codes = np.searchsorted(names, np.maximum(t, 0))
@@ -189,8 +184,6 @@ def _fmt(x: float) -> str:
 
 def _fields(mesh: PolyMesh, buf: _Buffers, unit: str, factor: float, closeness) -> list[dict]:
     """Per-panel rows of the info box: the metrics, the tags and every numeric face attribute."""
-    from ..metrics import planarity as _planarity
-
     L = mesh.mean_edge_length
     out = []
     p = _planarity(mesh)
@@ -273,8 +266,6 @@ def page(mesh, *, reference=None, title: str | None = None, color: str | None = 
     unit, factor = display_units(mesh)
     closeness = None
     if ref is not None:
-        from ..metrics import compute
-
         closeness = np.asarray(compute(mesh, reference=ref).closeness, dtype=np.float64)
     V = mesh.vertices
     offset = 0.5 * (V.min(axis=0) + V.max(axis=0))
@@ -294,7 +285,6 @@ def page(mesh, *, reference=None, title: str | None = None, color: str | None = 
     keys = [m["key"] for m in modes]
     if color is not None and color not in keys:
         raise PolypatError(f"colour mode {color!r} is not available for this mesh; choose one of {', '.join(keys)}")
-    from ..render import _HEAT
 
     L = mesh.mean_edge_length
     summary = (f"{mesh.n_faces:,} panels, {mesh.n_vertices:,} vertices, mean edge {_fmt(L * factor)} {unit}; "
@@ -343,8 +333,6 @@ def _template() -> str:
 
 
 def _three_revision(bundle: str) -> str:
-    import re
-
     m = re.search(r'"(\d{3})"', bundle)
     return f"r{m.group(1)}" if m else ""
 
@@ -378,7 +366,6 @@ def view(mesh, path=None, *, reference=None, title: str | None = None, color: st
     pg = page(mesh, reference=reference, title=title, color=color, max_faces=max_faces)
     if path is None:
         return pg.html
-    from ..io.atomic import atomic_path
 
     p = Path(path)
     if not p.parent.exists():

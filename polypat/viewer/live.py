@@ -16,12 +16,15 @@ import json
 import os
 import socket
 import threading
+import time
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import numpy as np
 
 from ..errors import PolypatError
 from ..mesh import PolyMesh
+from ..metrics import planarity
+from ..render import PLANARITY_TOLERANCE, face_colors
 from . import _Buffers, page
 
 __all__ = ["LiveViewer", "Watch", "MAX_CLIENTS"]
@@ -93,8 +96,6 @@ class LiveViewer:
 
     def wait_for_viewer(self, timeout: float) -> bool:
         """Block until a page has opened the event stream, or ``timeout`` seconds; True if one has."""
-        import time
-
         deadline = time.monotonic() + max(0.0, float(timeout))
         with self._cond:
             while self._clients == 0:
@@ -106,11 +107,6 @@ class LiveViewer:
 
     # ------------------------------------------------------------------ publishing
     def _message(self, vertices, iteration: int, planarity_max: float, final: bool, message: str = "") -> bytes:
-        from ..metrics import planarity
-        from ..render import face_colors
-
-        from ..render import PLANARITY_TOLERANCE
-
         V = np.asarray(vertices, dtype=np.float64)
         buf = _Buffers()
         buf.add("positions", V - self._offset, "f32")

@@ -46,14 +46,11 @@ import numpy as np
 from .errors import ConfigError, FormatError, MeshError
 from .mesh import PolyMesh
 from .metrics import pca_planes
-from .provenance import TILE_TYPE, POLYGON_NAMES
+from .provenance import PANEL_ID, PANEL_TYPE, POLYGON_NAMES, TILE_TYPE
 
 __all__ = ["PANEL_ID", "PANEL_TYPE", "DISPLAY_UNITS", "parse_length", "parse_sheet", "PanelSet", "PanelType", "PanelResult", "flatten",
            "panel_ids", "mesh_panel_ids", "distinct_types", "panels", "write_panels"]
 
-#: face attribute keys the panel IDs and distinct-shape type indices are stored under
-PANEL_ID = "polypat:panel_id"
-PANEL_TYPE = "polypat:panel_type"
 #: display units: metres per unit
 DISPLAY_UNITS = {"mm": 0.001, "cm": 0.01, "m": 1.0}
 
@@ -790,8 +787,3 @@ def _umask() -> int:
     mask = os.umask(0o022)
     os.umask(mask)
     return mask
-
-
-from ._callable_module import make_callable  # noqa: E402
-
-make_callable(__name__, "panels")  # polypat.panels(...) calls panels()

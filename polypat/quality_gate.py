@@ -164,7 +164,7 @@ def check(mesh: PolyMesh, reference=None, gate: Gate = DEFAULT_GATE) -> GateRepo
     GateReport
         Failures sorted per criterion, worst first; ``figures`` the largest / smallest values in mm.
     """
-    from .panels import flatten, mesh_panel_ids
+    from .fabrication import flatten, mesh_panel_ids
 
     ps = flatten(mesh)
     mpu = float(mesh.metadata.get("meters_per_unit", 1.0))
@@ -236,8 +236,3 @@ def gate_from_config(section: dict) -> Gate:
                 raise ConfigError(f"gate.{key}: {value!r} must be a number >= 0")
             kw[name] = v / 1000 if key.endswith("_mm") else v
     return Gate(**kw)
-
-
-from ._callable_module import make_callable  # noqa: E402
-
-make_callable(__name__, "check")  # polypat.gate(...) calls check()

@@ -41,23 +41,40 @@ the ``distributed`` extra).
 from __future__ import annotations
 
 import csv
+import hashlib
 import html
 import io
 import itertools
 import json
 import logging
+import multiprocessing as mp
 import os
+import signal
 import sys
+import threading
 import time
+from collections import deque
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from multiprocessing import forkserver
+from multiprocessing.connection import wait
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
+from . import _args, pipeline
 from ._args import brief
 from ._spelling import Option, message
 from .errors import ConfigError, InputError, PolypatError
+from .io.atomic import (
+    FolderLock,
+    atomic_write_text,
+    check_manifest,
+    file_sha256,
+    process_alive,
+    sweep_temporaries,
+)
 from .pipeline import PipelineConfig, load_config
+from .render import render
 
 __all__ = ["Job", "JobResult", "BatchResult", "expand", "batch", "SWEEP_KEYS"]
 
@@ -306,8 +323,6 @@ def _unique_ids(jobs: list["Job"], identities: list[str]) -> None:
     """Make job ids unique (also on case-insensitive file systems) and stable: ids that clash get
     ``-`` and 8 hex digits of a hash of their config file and sweep values (whatever the order of the
     configs, and never onto another job's id)."""
-    import hashlib
-
     groups: dict[str, list[int]] = {}
     for i, job in enumerate(jobs):
         groups.setdefault(job.id.casefold(), []).append(i)
@@ -411,9 +426,6 @@ def _link_error(job_dir: Path) -> str | None:
 
 def _execute(job_id: str, config: PipelineConfig, job_dir: str, params: dict, input_hash: str) -> dict:
     """Run one job (in any process / on any worker); never raises, returns a JobResult dict."""
-    from .io.atomic import atomic_write_text, file_sha256
-    from .pipeline import run
-
     t0 = time.perf_counter()
     out = Path(job_dir)
     result = JobResult(job_id, "failed", params=params, input_hash=input_hash)
@@ -423,9 +435,7 @@ def _execute(job_id: str, config: PipelineConfig, job_dir: str, params: dict, in
             return result.to_dict()
         out.mkdir(parents=True, exist_ok=True)
         (out / JOB_FILE).unlink(missing_ok=True)
-        r = run(config, out)
-        from .render import render
-
+        r = pipeline.run(config, out)  # looked up per call: tests replace it
         render(r.mesh, out / THUMBNAIL, size=THUMBNAIL_SIZE, title=job_id[-40:])
         result.status = "ok"
         result.metrics = dict(r.metrics)
@@ -459,8 +469,6 @@ def _previous(job: Job, job_dir: Path) -> JobResult | None:
     """The recorded result of an identical finished run, if its outputs are still those it wrote:
     ``job.json`` says ok with the same input hash, every output has the sha256 it recorded, and the
     run's manifest says its output set is complete."""
-    from .io.atomic import check_manifest, file_sha256
-
     if _link_error(job_dir) is not None:
         return None
     try:
@@ -540,7 +548,7 @@ def _parse_scheduler(scheduler: str, jobs: int) -> tuple[str, int | str]:
 def _scheduler_client(scheduler: str, jobs: int):
     kind, value = _parse_scheduler(scheduler, jobs)
     try:
-        from dask.distributed import Client, LocalCluster
+        from dask.distributed import Client, LocalCluster  # lazy: dask is an optional extra
     except ImportError:
         raise ConfigError(message("{} needs Dask: pip install 'polypat[distributed]'",
                                   Option("scheduler=", "--scheduler"))) from None
@@ -575,7 +583,7 @@ def _run_pending(pending: list[tuple[Job, Path]], jobs: int, scheduler, on_done:
         client, cluster = ((scheduler, None) if not isinstance(scheduler, str)
                            else _scheduler_client(scheduler, jobs))
         try:
-            from dask.distributed import as_completed
+            from dask.distributed import as_completed  # lazy: dask is an optional extra
 
             futures = {client.submit(_execute, *a, key=f"polypat-{a[0]}-{a[4][:12]}", pure=False): a
                        for a in args}
@@ -610,18 +618,12 @@ def _run_processes(args: list[tuple], jobs: int, on_done: Callable) -> None:
     in a new process (:data:`RETRIES`), then marked failed with how the process ended; the other
     jobs run on. Workers end with the batch: on Ctrl-C / SIGTERM they are stopped, and when the
     batch's process dies (kill -9) they notice within a second and exit (see :func:`_worker`)."""
-    import multiprocessing as mp
-    from collections import deque
-    from multiprocessing.connection import wait
-
     method = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
     ctx = mp.get_context(method)
     # one BLAS thread per worker process (N workers x N BLAS threads oversubscribes the cores);
     # the fork server reads the environment when it starts, and imports polypat warm once
     with _environment(_SINGLE_THREADED):
         if method == "forkserver":
-            from multiprocessing import forkserver
-
             ctx.set_forkserver_preload(["polypat._worker_warmup"])
             forkserver.ensure_running()
         queue = deque((a, 1) for a in args)
@@ -663,8 +665,6 @@ def _run_processes(args: list[tuple], jobs: int, on_done: Callable) -> None:
 
 def _death(proc) -> str:
     """How a worker process ended, in words: ``was killed (SIGKILL)`` / ``exited with status 1``."""
-    import signal
-
     code = proc.exitcode
     if code is not None and code < 0:
         try:
@@ -679,9 +679,6 @@ def _end_with(parent: int) -> None:
     parent-death signal (for the fork server, the worker's parent, which itself ends with the
     batch), everywhere a thread checking once a second that ``parent`` and this process's parent
     still run."""
-    import signal
-    import threading
-
     if sys.platform.startswith("linux"):
         try:
             import ctypes
@@ -693,15 +690,12 @@ def _end_with(parent: int) -> None:
     ppid = os.getppid()
 
     def watch() -> None:
-        from .io.atomic import process_alive
-
         while True:
             time.sleep(1.0)
             if os.getppid() != ppid or not process_alive(parent):
                 os._exit(137)
 
     threading.Thread(target=watch, name="polypat-parent-watch", daemon=True).start()
-    from .io.atomic import process_alive
 
     if not process_alive(parent):
         os._exit(137)  # (the batch died before the signal was set)
@@ -719,8 +713,6 @@ def _worker(conn, a: tuple, parent: int) -> None:
 
 
 def _ignore_sigint() -> None:
-    import signal
-
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
@@ -756,8 +748,6 @@ def batch(configs, out_dir=None, *, jobs: int = 1, scheduler=None, resume: bool 
     ConfigError
         Before any job runs, if any config is invalid.
     """
-    from . import _args
-
     t0 = time.perf_counter()
     jobs = _args.integer(jobs, "jobs", ConfigError, minimum=1)
     if isinstance(scheduler, str):
@@ -772,7 +762,6 @@ def batch(configs, out_dir=None, *, jobs: int = 1, scheduler=None, resume: bool 
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise PolypatError(f"cannot create the output folder: {exc.strerror or exc}", path=out) from None
-    from .io.atomic import FolderLock, sweep_temporaries
 
     with FolderLock(out, "another polypat batch") as lock:
         if lock.stale_owner is not None:
@@ -823,8 +812,6 @@ def _param_text(value) -> str:
 
 
 def _write_summary(res: BatchResult, jobs: list[Job]) -> dict[str, Path]:
-    from .io.atomic import atomic_write_text
-
     out = res.out_dir
     # the "pattern" column already holds a swept pattern: no second "param:pattern" column
     param_keys = [k for k in SWEEP_KEYS if k != "pattern" and any(k in r.params for r in res.results)]
@@ -896,8 +883,3 @@ Also as <a href="summary.csv">CSV</a> and <a href="summary.json">JSON</a>.</p>
 {chr(10).join(body)}
 </tbody></table></body></html>
 """
-
-
-from ._callable_module import make_callable  # noqa: E402
-
-make_callable(__name__, "batch")  # polypat.batch(configs) calls batch()
