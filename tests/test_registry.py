@@ -692,8 +692,8 @@ def test_the_hung_imports_record_is_read_once_per_process(tmp_path, monkeypatch)
     assert json.loads(record.read_text())["k3"]["distribution"] == "<unknown>"
 
 
-@pytest.mark.parametrize("scale,collapsed", [(0.01, True), (0.5, False)])
-def test_a_collapsed_result_is_never_converged(local_plugin, tmp_path, capsys, scale, collapsed):
+@pytest.mark.parametrize("scale,outcome", [(0.01, "collapsed"), (0.5, "shrunk"), (0.95, "kept")])
+def test_a_collapsed_result_is_never_converged(local_plugin, tmp_path, capsys, scale, outcome):
     # before: a symmetry term pulling the tiles into one point reported "converged" at planarity 0
     # (closeness 406 mean edges), and --strict passed it; whatever the solver says, the framework checks
     from polypat import SolverDescriptor, lattice
@@ -710,11 +710,13 @@ def test_a_collapsed_result_is_never_converged(local_plugin, tmp_path, capsys, s
     local_plugin(providing(SolverDescriptor(name="shrinks", description="", factory=Shrinks)))
     res = polypat.optimize(lattice.planar("quad", 4, 4), terms=["planarity"], boundary="free", solver="shrinks")
     assert res.metrics.summary["planarity_max"] < 1e-9
-    assert res.converged is not collapsed
-    if collapsed:
+    assert res.converged is (outcome == "kept")
+    if outcome == "collapsed":
         assert res.message == ("not converged: the pattern collapsed to 0.0% of its area (below 10%, a planar "
                                "result of no use) (the solver: converged: it says so)")
         assert any(w.startswith("the pattern shrank to 0%") for w in res.warnings)
+    elif outcome == "shrunk":  # a quarter of its area and of its extent: the health check's "shrunk"
+        assert res.message.startswith("not converged: the pattern shrank to 25% of its area (25% of its extent)")
     else:
         assert res.message == "converged: it says so"
     # --strict stops a script on it (exit 4), the output still written
@@ -724,5 +726,5 @@ def test_a_collapsed_result_is_never_converged(local_plugin, tmp_path, capsys, s
     polypat.save(tmp_path / "ref.obj", lattice.planar("tri", 12, 12, edge_length=1.5))
     argv = ["optimize", tmp_path / "p.obj", "--reference", tmp_path / "ref.obj", "--solver", "shrinks", "--strict",
             "-o", tmp_path / "o.obj", "-q"]
-    assert main([str(a) for a in argv]) == (4 if collapsed else 0), capsys.readouterr().err
+    assert main([str(a) for a in argv]) == (0 if outcome == "kept" else 4), capsys.readouterr().err
     assert (tmp_path / "o.obj").exists()
