@@ -316,7 +316,11 @@
   let frames = 0;
   controls.addEventListener("change", requestRender);
   // a software renderer draws at half resolution while the view moves
-  function moving(on) { renderer.setPixelRatio(on ? movingRatio : fullRatio); requestRender(); }
+  function moving(on) {
+    renderer.setPixelRatio(on ? movingRatio : fullRatio);
+    lines.visible = on ? false : $("edges").checked;  // edges return when the view rests
+    requestRender();
+  }
   if (movingRatio !== fullRatio) {
     controls.addEventListener("start", () => moving(true));
     controls.addEventListener("end", () => moving(false));
