@@ -42,6 +42,7 @@ import numpy as np
 from ._spelling import Option, message
 from .errors import MeshError
 from .mesh import PolyMesh
+from .planes import mean_edge
 
 __all__ = ["ReferenceSurface", "ClosestPoints"]
 
@@ -268,6 +269,13 @@ class ReferenceSurface:
                         + message("{} if the files without one are Y-up",
                                   Option("up_axis='y' (polypat.load)", "--up-axis y (input.up_axis)")))
         return ""
+
+    def closeness(self, mesh: PolyMesh, vertices: np.ndarray | None = None) -> np.ndarray:
+        """Each vertex's distance to the surface (exact closest points) over ``mesh``'s mean edge
+        length at ``vertices`` (default its own positions; the bare distance without edges)."""
+        V = mesh.vertices if vertices is None else np.asarray(vertices, dtype=float)
+        mel = mean_edge(mesh, V)
+        return self.closest(V, exact=True).distances / (mel if mel > 0 else 1.0)
 
     def size_ratio(self, points) -> float:
         """The reference's bounding-box diagonal over that of ``points`` (inf for a single point)."""

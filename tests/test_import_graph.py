@@ -126,14 +126,8 @@ def test_graph_sees_module_and_function_level_imports():
     assert "polypat.optimization" in g["polypat_plugins.energies.planarity"]  # absolute
 
 
-#: The one cycle left, through function-level imports only (each marked "lazy"): the panel formats
-#: (io.gltf, io.rhino through io._panels) colour and label panels with render, metrics and
-#: fabrication, which read references through io. Cutting it means moving the panel writers above
-#: io (or the colour maps and panel IDs below it). Any other cycle fails the test; when this one
-#: is cut, the test fails too, until it is removed here.
-KNOWN = [["polypat._core_plugins", "polypat.fabrication", "polypat.io", "polypat.io._panels", "polypat.io.formats",
-          "polypat.io.gltf", "polypat.io.rhino", "polypat.io.trimesh_formats", "polypat.metrics", "polypat.registry",
-          "polypat.render", "polypat.surfaces"]]
+#: Cycles accepted for now (none): any cycle fails the test.
+KNOWN: list[list[str]] = []
 
 
 def test_no_import_cycles():
@@ -151,3 +145,38 @@ def test_io_writers_and_symmetry_layers_do_not_import_upwards():
     assert not {m for m in g["polypat.io.atomic"] if m.startswith("polypat.io")}
     assert "polypat.symmetry" not in g["polypat.analysis.survival"]
     assert "polypat.symmetry_generators" in g["polypat.analysis.survival"]
+
+
+#: the modules above polypat.io: they read their inputs (meshes, reference surfaces) through it
+_ABOVE_IO = ("polypat.render", "polypat.metrics", "polypat.fabrication", "polypat.viewer", "polypat.pipeline")
+
+
+def _reaches(g: dict[str, set[str]], start: str) -> set[str]:
+    """Every module ``start`` imports, directly or through others."""
+    seen, todo = set(), [start]
+    while todo:
+        for m in g[todo.pop()] - seen:
+            seen.add(m)
+            todo.append(m)
+    return seen
+
+
+def test_panel_formats_stay_below_the_modules_that_read_through_io():
+    """The cut of the last cycle stays: the panel formats colour, measure and name panels with the
+    leaf modules (colormaps, planes, flat_panels, reference), which import no polypat.io; the
+    renderer, metrics and fabrication re-export those pieces and stay above io."""
+    g = import_graph()
+    leaves = ("polypat.colormaps", "polypat.planes", "polypat.flat_panels", "polypat.reference")
+    for leaf in leaves:
+        assert not {m for m in _reaches(g, leaf) if m == "polypat.io" or m.startswith("polypat.io.")}, leaf
+        assert not set(_ABOVE_IO) & _reaches(g, leaf), leaf
+    for fmt in ("polypat.io._panels", "polypat.io.rhino", "polypat.io.gltf", "polypat.io.trimesh_formats",
+                "polypat.io.formats"):
+        assert not set(_ABOVE_IO) & _reaches(g, fmt), fmt
+        assert "polypat.io" not in g[fmt], fmt  # no reading back through the package that registers it
+    assert {"polypat.colormaps", "polypat.flat_panels", "polypat.planes", "polypat.reference"} <= g["polypat.io._panels"]
+    # the pieces moved down are re-exported where they were
+    assert "polypat.colormaps" in g["polypat.render"] and "polypat.planes" in g["polypat.metrics"]
+    assert "polypat.flat_panels" in g["polypat.fabrication"]
+    for above in _ABOVE_IO:
+        assert above not in _reaches(g, "polypat.io"), above

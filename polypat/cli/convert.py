@@ -6,6 +6,7 @@ import argparse
 
 from ..errors import FormatError, PolypatError
 from ..io import assume_up_axis, format_for, load_all, save, select
+from ..io._panels import COLOR_BY
 from ..io.guard import check_outputs
 from . import add_reference_options, add_up_axis_option
 
@@ -49,8 +50,6 @@ def register(subparsers) -> None:
                    help="USD: the unit written to the stage (default: the input's, else 1.0); 3DM: the model unit "
                         "(the input converted into it, or taken to be in it if it records none); glTF: the "
                         "input's unit if it records none (glTF is always written in metres)")
-    from ..io._panels import COLOR_BY  # lazy: the panel formats load metrics and rendering
-
     p.add_argument("--color-by", choices=COLOR_BY, metavar="MODE",
                    help="3DM, glTF: panel colours, the renderer's maps: " + ", ".join(COLOR_BY)
                         + " (default planarity; closeness needs --reference)")

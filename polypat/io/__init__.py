@@ -24,7 +24,7 @@ from ..registry import get_registry
 from ..validation import ValidationReport, drop_degenerate, weld
 from ._common import from_y_up, log, to_y_up, turned
 from .atomic import atomic_path, sweep_temporaries
-from .frame import UNITS
+from .frame import UNITS, match_units
 
 __all__ = ["load", "load_reference", "as_reference", "assume_units", "assume_up_axis", "match_units", "load_all", "save", "select", "choose", "format_for", "check_keeps", "atomic_path"]
 
@@ -438,29 +438,6 @@ def as_reference(reference, mesh: PolyMesh | None = None):
     return reference if mesh is None else match_units(reference, mesh)
 
 
-def match_units(reference, mesh: PolyMesh):
-    """``reference`` scaled into the units of ``mesh`` when both record theirs and they differ.
-
-    Only USD files record units (``metersPerUnit``, kept as ``metadata["meters_per_unit"]``); a
-    reference in centimetres and a pattern in metres would otherwise be fitted to a surface a
-    hundredth of the size. Anything that is not a :class:`PolyMesh` with units is returned as is.
-    """
-    if not isinstance(reference, PolyMesh) or not isinstance(mesh, PolyMesh):
-        return reference
-    a, b = reference.metadata.get("meters_per_unit"), mesh.metadata.get("meters_per_unit")
-    if a is None or b is None or float(a) == float(b):
-        return reference
-    out = reference.with_vertices(reference.vertices * (float(a) / float(b)))
-    out.metadata["meters_per_unit"] = float(b)
-    for what, m in (("reference surface", reference), ("pattern", mesh)):
-        if m.metadata.get("usd_units_fallback"):  # a common export gap: say what was assumed, and the fix
-            log.warning("the %s%s comes from a USD stage that authors no metersPerUnit, so it is read in USD's "
-                        "default centimetres and the reference scaled by %g to match; if that file is in "
-                        "other units, relabel it: polypat convert IN.usd OUT.usd --meters-per-unit M",
-                        what, f" {m.name!r}" if m.name else "", float(a) / float(b))
-    return out
-
-
 def save(path, meshes: PolyMesh | Sequence[PolyMesh], *, format: str | None = None, **options) -> Path:
     """Write one mesh, or several (formats that hold several, like USD), atomically.
 
@@ -469,7 +446,9 @@ def save(path, meshes: PolyMesh | Sequence[PolyMesh], *, format: str | None = No
 
     ``format`` forces a format by name (default: from the file ending); other
     keyword options go to the writer (``binary=`` for PLY, ``meters_per_unit=``,
-    ``history=`` for USD, ...).
+    ``history=`` for USD, ``color_by=`` and ``reference=`` for the panel formats, ...). A
+    ``reference=`` path (or built-in surface name) is read here with :func:`load_reference`:
+    the writers take surfaces, not files.
 
     Returns
     -------
@@ -501,6 +480,8 @@ def save(path, meshes: PolyMesh | Sequence[PolyMesh], *, format: str | None = No
     for m in items:
         _check_coordinates(m, path, finite=True)
 
+    if isinstance(options.get("reference"), (str, os.PathLike)):
+        options["reference"] = load_reference(options["reference"])
     sweep_temporaries(p.parent or ".")  # left by killed writers (ended processes only)
     try:
         with _naming_file(path, f"{fmt.name} writer"):

@@ -5,21 +5,34 @@ A panel is one face of the mesh. Its identity and fields come from the face attr
 
 ``face_data["polypat:panel_id"]`` (str)
     The panel's ID on site; without it the ID ``polypat panels`` would give
-    (:func:`polypat.fabrication.mesh_panel_ids`, the same function).
+    (:func:`polypat.flat_panels.mesh_panel_ids`, the same function).
 ``face_data["polypat:tile_type"]`` (str)
     The tile type; fallback the polygon name of the face degree (``"hexagon"``).
 ``face_data["polypat:panel_type"]`` (int)
     The distinct-shape type index; left out when absent.
+
+The colours, panel IDs and planes come from the leaf modules below :mod:`polypat.io`
+(:mod:`polypat.colormaps`, :mod:`polypat.flat_panels`, :mod:`polypat.planes`,
+:mod:`polypat.reference`), so the panel formats never import the renderer, the metrics or the
+fabrication module, which read their inputs through :mod:`polypat.io`.
 """
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
+from .. import colormaps
 from ..errors import FormatError
+from ..flat_panels import mesh_panel_ids
+from ..flat_panels import tile_types as _tile_types
 from ..mesh import PolyMesh
+from ..planes import pca_planes
 from ..provenance import PANEL_ID, PANEL_TYPE, TILE_TYPE
+from ..reference import ReferenceSurface
 from ._common import log
+from .frame import match_units
 
 __all__ = ["PANEL_ID", "PANEL_TYPE", "COLOR_BY", "panel_ids", "tile_types", "panel_fields", "with_extra_fields",
            "panel_colors",
@@ -30,16 +43,12 @@ COLOR_BY = ("planarity", "closeness", "tile-type", "panel-type", "strips", "symm
 
 
 def panel_ids(mesh: PolyMesh) -> list[str]:
-    """Each face's panel ID, the one ``polypat panels`` gives (:func:`polypat.fabrication.mesh_panel_ids`)."""
-    from ..fabrication import mesh_panel_ids  # lazy: polypat.fabrication reads through io
-
+    """Each face's panel ID, the one ``polypat panels`` gives (:func:`polypat.flat_panels.mesh_panel_ids`)."""
     return [str(s) for s in mesh_panel_ids(mesh)[0]]
 
 
 def tile_types(mesh: PolyMesh) -> np.ndarray:
     """Each face's tile type (str array): ``face_data["polypat:tile_type"]``, else its polygon name."""
-    from ..fabrication import _tile_types  # lazy: polypat.fabrication reads through io
-
     return _tile_types(mesh)
 
 
@@ -51,8 +60,6 @@ def panel_fields(mesh: PolyMesh) -> dict[str, np.ndarray]:
     ``planarity_ratio`` (the same over the mean edge length, the paper's measure), then every
     other one-value-per-face numeric or bool ``face_data`` entry under its own name.
     """
-    from ..metrics import pca_planes  # lazy: metrics reads references through io
-
     dist = pca_planes(mesh)[1]
     mel = mesh.mean_edge_length
     out: dict[str, np.ndarray] = {
@@ -89,13 +96,13 @@ def with_extra_fields(fields: dict, extra: dict | None, n_faces: int, path) -> d
 
 
 def panel_colors(mesh: PolyMesh, color_by: str = "planarity", *, reference=None, path=None) -> np.ndarray:
-    """(n_faces, 3) uint8 sRGB colours: the renderer's heat maps and palettes (:mod:`polypat.render`).
+    """(n_faces, 3) uint8 sRGB colours: the renderer's heat maps and palettes (:mod:`polypat.colormaps`).
 
-    ``color_by`` is one of :data:`COLOR_BY`; ``"closeness"`` needs ``reference`` (a mesh or a path),
-    ``"panel-type"`` colours by ``face_data["polypat:panel_type"]`` (grey, with a warning, without it).
+    ``color_by`` is one of :data:`COLOR_BY`; ``"closeness"`` needs ``reference`` (a mesh, scaled
+    into ``mesh``'s units, or a :class:`~polypat.reference.ReferenceSurface`; :func:`polypat.save`
+    also reads a path), ``"panel-type"`` colours by ``face_data["polypat:panel_type"]`` (grey, with
+    a warning, without it).
     """
-    from .. import render  # lazy: rendering reads references through io
-
     if color_by not in COLOR_BY:
         raise FormatError(f"unknown color_by {color_by!r}; choose one of {', '.join(COLOR_BY)}", path=path)
     if color_by == "closeness" and reference is None:
@@ -104,13 +111,16 @@ def panel_colors(mesh: PolyMesh, color_by: str = "planarity", *, reference=None,
         raw = mesh.face_data.get(PANEL_TYPE)
         if raw is None:
             log.warning("%s: the mesh has no panel types (run polypat panels first); panels are grey", path)
-            return render.category_colors(np.full(mesh.n_faces, -1))
-        return render.category_colors(np.asarray(raw).astype(np.int64))
+            return colormaps.category_colors(np.full(mesh.n_faces, -1))
+        return colormaps.category_colors(np.asarray(raw).astype(np.int64))
+    closeness = None
     if color_by == "closeness":
-        from . import as_reference
-
-        reference = as_reference(reference, mesh)
-    return render.face_colors(mesh, color_by, reference=reference)[0]
+        if isinstance(reference, (str, os.PathLike)):
+            raise FormatError("the panel writers take the reference surface as a mesh (polypat.save and "
+                              "polypat.load_reference read a file)", path=path)
+        ref = reference if isinstance(reference, ReferenceSurface) else ReferenceSurface(match_units(reference, mesh))
+        closeness = ref.closeness(mesh)
+    return colormaps.face_colors(mesh, color_by, closeness=closeness)[0]
 
 
 def srgb_to_linear(rgb: np.ndarray) -> np.ndarray:

@@ -26,9 +26,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..colormaps import category_colors
 from ..descriptors import FormatDescriptor
 from ..errors import FormatError
 from ..mesh import PolyMesh
+from ..planes import pca_planes
 from ._common import log
 from ._panels import COLOR_BY, panel_colors, panel_fields, panels_mesh, units_of, with_extra_fields
 from .atomic import atomic_path
@@ -66,9 +68,7 @@ def formats() -> list[FormatDescriptor]:
 
 def _rewrite_losses(path, kept) -> list[str]:
     """The format descriptor's hook: the other meshes ``kept`` leaves out, and :func:`rewrite_losses`."""
-    from . import load_all  # lazy: io's package imports this module
-
-    meshes = load_all(path)
+    meshes = read_3dm(path)  # its own reader: the guard has read the file through load_all already
     others = [m.name or "?" for m in meshes if not any(m.name == k.name for k in kept)]
     lost = [f"{len(others)} other mesh(es) ({', '.join(others[:3])})"] if others else []
     return lost + rewrite_losses(path)
@@ -153,15 +153,11 @@ def _write_panels(model, layers: _Layers, mesh: PolyMesh, parent, colors: np.nda
                   display_mesh: bool, path, extra: dict | None = None) -> None:
     import rhino3dm
 
-    from ..metrics import pca_planes
-
     fields = with_extra_fields(panel_fields(mesh), extra, mesh.n_faces, path)
     texts = {k: _user_strings(v) for k, v in fields.items()}
     rgb = np.asarray(colors, dtype=np.int64).tolist()
     types = fields["tile_type"]
     names = list(dict.fromkeys(types.tolist()))  # in order of first appearance
-    from ..render import category_colors  # lazy: rendering reads references through io
-
     type_layer = {t: layers.get(t, parent, category_colors([i])[0]) for i, t in enumerate(names)}
     surface_layer = {t: layers.get(_SURFACE_LAYER, type_layer[t], category_colors([i])[0])
                      for i, t in enumerate(names)} if surfaces else {}

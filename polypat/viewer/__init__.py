@@ -29,7 +29,8 @@ from ..mesh import PolyMesh
 from ..metrics import compute, symmetry_defect
 from ..metrics import planarity as _planarity
 from ..reference import ReferenceSurface
-from ..render import _HEAT, PLANARITY_TOLERANCE, category_colors, face_colors
+from ..colormaps import _HEAT, PLANARITY_TOLERANCE, category_colors
+from ..render import face_colors
 
 __all__ = ["view", "page", "Page", "MAX_FACES", "COLOR_MODES", "display_units"]
 
