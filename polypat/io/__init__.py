@@ -17,6 +17,7 @@ from typing import Sequence
 
 import numpy as np
 
+from .. import surfaces
 from .._spelling import Option, message
 from ..errors import FormatError, MeshError, PolypatError
 from ..mesh import PolyMesh
@@ -98,8 +99,6 @@ def check_keeps(path, what: str, *, metadata: bool = False, attributes: bool = F
     FormatError
         One line naming the file, its format and the formats that keep ``what``.
     """
-    from ..registry import get_registry
-
     fmt = format_for(path, mode="write")
     if (not metadata or fmt.metadata) and (not attributes or fmt.attributes):
         return fmt
@@ -347,12 +346,8 @@ def surface_named(name):
     if not isinstance(name, str) or not name or Path(name).suffix or "/" in name or "\\" in name \
             or Path(name).exists():
         return None
-    from ..registry import get_registry
-
     if get_registry().find("surface", name) is None:
         return None
-    from .. import surfaces
-
     return surfaces.get(name)
 
 
