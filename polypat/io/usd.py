@@ -69,6 +69,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._centers import center_points
 from .._version import __version__
 from ..descriptors import FormatDescriptor
 from ..errors import FormatError
@@ -559,8 +560,6 @@ def _write_symmetry(prim, sym: dict, schema_ok: bool, mesh: PolyMesh, local) -> 
     if not known:
         return rest
     _apply(prim, "PolypatSymmetryAPI", schema_ok)
-    from .._centers import center_points
-
     centers = center_points(mesh, sym.get("center_elements"))  # None: they do not fit, the given ones are kept
     if centers is not None:
         known["centers"] = centers
