@@ -205,3 +205,25 @@ def test_panels_command_writes_3dm_and_glb_with_the_schedule_ids(tmp_path, capsy
     assert sorted(table["fields"]["panel_id"]) == sorted(ids)
     assert table["fields"]["type"] == [by_id[i]["type"] for i in table["fields"]["panel_id"]]
     assert table["color_by"] == "tile-type"
+
+
+def test_closeness_colours_match_the_renderer_and_a_reference_path(tmp_path):
+    """The panel formats colour closeness below polypat.io (polypat.colormaps with
+    ReferenceSurface.closeness); the renderer measures it with polypat.metrics.compute: the same
+    colours. polypat.save reads a reference path; the writers themselves take surfaces only."""
+    from polypat.io.gltf import write_gltf
+    from polypat.render import face_colors
+
+    p = panel_pattern(mpu=None)
+    lift = np.random.default_rng(7).uniform(0.0, 50.0, (p.n_vertices, 1)) * [0.0, 0.0, 1.0]
+    ref = p.with_vertices(p.vertices + lift)
+    colors = panel_colors(p, "closeness", reference=ref)
+    assert np.array_equal(colors, face_colors(p, "closeness", reference=ref)[0])
+    assert len(np.unique(colors, axis=0)) > 5
+    ref_path = polypat.save(tmp_path / "ref.obj", ref)
+    by_mesh = polypat.save(tmp_path / "mesh.gltf", p, color_by="closeness", reference=ref)
+    by_path = polypat.save(tmp_path / "path.gltf", p, color_by="closeness", reference=ref_path)
+    assert by_mesh.read_bytes() == by_path.read_bytes()
+    with pytest.raises(FormatError, match="take the reference surface as a mesh"):
+        write_gltf(tmp_path / "direct.gltf", [p], color_by="closeness", reference=str(ref_path))
+    assert not (tmp_path / "direct.gltf").exists()
