@@ -227,7 +227,7 @@ def test_field_aligned_retries_where_instant_meshes_leaves_a_non_manifold_edge(t
 
     save(tmp_path / "torus.obj", surfaces.get("torus").mesh(80))
     ref = load(tmp_path / "torus.obj", repair=True)
-    monkeypatch.setattr(basemesh, "_RETRY_LENGTHS", (1.0,))
+    monkeypatch.setattr(basemesh.remesh, "_RETRY_LENGTHS", (1.0,))
     try:
         basemesh.mesh_base(ref, "hex", faces=250, method="field-aligned")
         pytest.skip("this Instant Meshes build gives a manifold mesh here: nothing to retry")

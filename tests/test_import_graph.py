@@ -122,7 +122,7 @@ def test_cycle_finder_on_a_small_graph():
 def test_graph_sees_module_and_function_level_imports():
     g = import_graph()
     assert "polypat.errors" in g["polypat.mesh"]  # module level, relative
-    assert "polypat.patterns" in g["polypat.basemesh"]  # inside a function
+    assert "polypat.patterns" in g["polypat.basemesh.build"]  # inside a function
     assert "polypat.optimization" in g["polypat_plugins.energies.planarity"]  # absolute
 
 
