@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import dataclass
-from typing import Callable, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -265,9 +265,56 @@ def optimize(
         Unknown term or solver name.
     """
     from ..registry import get_registry
-    from .. import metrics as metrics_mod
 
     t0 = time.perf_counter()
+    checked = _check_arguments(mesh, boundary=boundary, iterations=iterations, tolerance=tolerance,
+                               step_tolerance=step_tolerance, beta=beta, weights=weights,
+                               callback=callback, terms=terms, term_options=term_options,
+                               solver_options=solver_options, band=band, max_deviation=max_deviation)
+    reg = get_registry()
+    # the solver first: a bad solver option is reported before the reference structures are built
+    sd, slv = _make_solver(reg, solver, solver_options)
+    built = _build_problem(mesh, reference, reg, checked, terms=terms, term_options=term_options,
+                           fixed_vertices=fixed_vertices, boundary=boundary, max_deviation=max_deviation)
+    outcome = _solve(reg, sd, slv, built.problem, iterations=checked.iterations,
+                     tolerance=checked.tolerance, step_tolerance=checked.step_tolerance,
+                     callback=callback, verbose=verbose)
+    return _report(mesh, built, checked, sd, outcome, t0)
+
+
+@dataclass
+class _Checked:
+    """The checked arguments of :func:`optimize` (numbers validated, the band mode spelled out)."""
+
+    iterations: int
+    tolerance: float
+    step_tolerance: float
+    beta: float
+    user_w: dict
+    band: str
+    band_given: bool
+
+
+@dataclass
+class _Built:
+    """What :func:`_build_problem` sets up: the problem with its terms and what the report needs."""
+
+    problem: Problem
+    ref: Any
+    frame: Frame
+    fixed: np.ndarray
+    specs: list
+    used_w: dict
+    boundary: str
+    deviation: float | None
+    deviation_label: str | None
+    size_warning: str | None
+    m0: Any
+
+
+def _check_arguments(mesh, *, boundary, iterations, tolerance, step_tolerance, beta, weights, callback,
+                     terms, term_options, solver_options, band, max_deviation) -> _Checked:
+    """:func:`optimize`'s argument checks, in the order it reports them (raises OptimizationError)."""
     if not isinstance(mesh, PolyMesh):
         raise OptimizationError(f"mesh must be a PolyMesh pattern (polypat.load(path) reads one), "
                                 f"got {type(mesh).__name__}")
@@ -295,18 +342,31 @@ def optimize(
     _check_faces(mesh)
     band = band_mode(band)
     band_given = max_deviation is not DEFAULT_MAX_DEVIATION
-    reg = get_registry()
-    # the solver first: a bad solver option is reported before the reference structures are built
+    return _Checked(iterations, tolerance, step_tolerance, beta, user_w, band, band_given)
+
+
+def _make_solver(reg, solver: str, solver_options):
+    """The solver's descriptor and instance (an option it does not take is an OptimizationError)."""
     sd = reg.get("solver", solver)
     try:
         with blaming("solver", sd.name, "solver"):
             slv = sd.factory(**dict(solver_options or {}))
     except TypeError as exc:  # an option the solver does not take (a third-party bug is a PluginError)
         raise OptimizationError(f"solver {sd.name!r}: {exc}") from exc
+    return sd, slv
+
+
+def _build_problem(mesh, reference, reg, checked: _Checked, *, terms, term_options, fixed_vertices,
+                   boundary: str, max_deviation) -> _Built:
+    """The normalized frame and reference, the fixed vertices, the weighted energy terms and the
+    problem set up on them, with the metrics of the start."""
+    from .. import metrics as metrics_mod
+
+    user_w = checked.user_w
     frame = Frame.for_mesh(mesh)
     deviation, deviation_label = parse_max_deviation(max_deviation, mesh, frame.scale)
     ref = _normalized_reference(reference, mesh, frame)
-    if ref is None and deviation is not None and band_given:
+    if ref is None and deviation is not None and checked.band_given:
         raise OptimizationError(f"max_deviation {max_deviation!r} needs a reference surface to stay close to")
     size_warning = None
     if ref is not None:
@@ -317,13 +377,13 @@ def optimize(
         fixed |= _args.vertex_selection(fixed_vertices, mesh.n_vertices, "fixed_vertices", OptimizationError)
     if boundary == "fixed":
         fixed |= mesh.boundary_vertex_mask
-    problem = Problem(mesh, ref, frame, fixed_vertices=fixed, beta=beta)
+    problem = Problem(mesh, ref, frame, fixed_vertices=fixed, beta=checked.beta)
     used_w: dict[str, float] = {}
     if boundary == "edge" and "boundary" in user_w:
         boundary = "free"  # a weight for the boundary term asks for the term itself (guided), as before
     specs = _merge_term_options(_term_specs(terms, boundary, ref is not None), term_options, reg)
     if ref is not None and deviation is not None:
-        specs = _with_band(specs, reg, deviation, band)
+        specs = _with_band(specs, reg, deviation, checked.band)
     known = {n for n, _ in specs}
     for k in user_w:
         if reg.find("energy", k) is None:
@@ -348,12 +408,31 @@ def optimize(
         raise OptimizationError("no energy terms with a positive weight")
     problem.setup()
     m0 = _metrics(metrics_mod, problem.mesh, ref, frame)  # before the solve: reuses the terms' first queries
+    return _Built(problem, ref, frame, fixed, specs, used_w, boundary, deviation, deviation_label,
+                  size_warning, m0)
+
+
+def _solve(reg, sd, slv, problem: Problem, *, iterations, tolerance, step_tolerance, callback,
+           verbose) -> SolverOutcome:
+    """Run the solver on the problem (a plugin returning anything but a SolverOutcome is a PluginError)."""
     with blaming("solver", sd.name, "solver"):
         outcome = slv.solve(problem, iterations=iterations, tolerance=tolerance,
                             step_tolerance=step_tolerance, callback=callback, verbose=verbose)
     if not isinstance(outcome, SolverOutcome):
         raise PluginError(f"solver {sd.name!r}{reg.describe_owner('solver', sd.name)} returned "
                           f"{type(outcome).__name__}, not a SolverOutcome")
+    return outcome
+
+
+def _report(mesh, built: _Built, checked: _Checked, sd, outcome: SolverOutcome, t0: float) -> OptimizeResult:
+    """The result: the pattern in the user's frame, its metrics, the health bounds, the verdict
+    (a self-intersecting, shrunk or out-of-band iterate is not converged) and the warnings."""
+    from .. import metrics as metrics_mod
+
+    problem, ref, frame, fixed = built.problem, built.ref, built.frame, built.fixed
+    specs, used_w, boundary, deviation = built.specs, built.used_w, built.boundary, built.deviation
+    deviation_label, size_warning, m0 = built.deviation_label, built.size_warning, built.m0
+    tolerance, band = checked.tolerance, checked.band
     converged, message = bool(outcome.converged), outcome.message
     V = problem.user_vertices(outcome.x)
     V[fixed] = mesh.vertices[fixed]  # bit-exact (the frame round trip is not)
