@@ -511,244 +511,322 @@ class GuidedProjection:
     # ----------------------------------------------------------------- loop
     def solve(self, problem, *, iterations=100, tolerance=1e-3, step_tolerance=1e-3, callback=None,
               verbose=False) -> SolverOutcome:
-        t_start = time.perf_counter()
-        x = problem.initial_x()
-        mesh = problem.mesh
-        vsl = problem.blocks["vertices"].slice
-        V0 = x[vsl].reshape(-1, 3).copy()
-        timing = {"closest_point": 0.0, "assembly": 0.0, "factorization": 0.0, "energy": 0.0}
-        history = []
-        mu = self.mu0 if self.lm else 0.0
-        plan0 = problem.planarity(x)
-        pmax = float(plan0.max(initial=0.0))
-        converged = False
-        message = f"reached the iteration limit ({iterations})"
-        accepted = 0
-        last_step = np.inf
+        """Run up to ``iterations`` accepted steps on ``problem`` (see :class:`_Run` for the phases)."""
+        return _Run(self, problem, iterations=iterations, tolerance=tolerance, step_tolerance=step_tolerance,
+                    callback=callback, verbose=verbose).run()
+
+
+class _Run:
+    """The state of one :meth:`GuidedProjection.solve` call and its phases.
+
+    Each iteration takes an LM step (:meth:`lm_step`: solve, backtrack, damping update), records
+    the accepted iterate and applies the continuation (:meth:`continuation`: health, the best
+    planar iterates, band and core weights), then tests whether to stop (:meth:`settle`). At the
+    end :meth:`finish` picks the iterate to return. The solver keeps its weight state (boosts,
+    fades) on itself, as :meth:`GuidedProjection._continuation` reads it.
+    """
+
+    def __init__(self, solver, problem, *, iterations, tolerance, step_tolerance, callback, verbose):
+        s = self.solver = solver
+        self.problem, self.iterations, self.tolerance = problem, iterations, tolerance
+        self.step_tolerance, self.callback, self.verbose = step_tolerance, callback, verbose
+        self.t_start = time.perf_counter()
+        x = self.x = problem.initial_x()
+        self.mesh = problem.mesh
+        vsl = self.vsl = problem.blocks["vertices"].slice
+        self.V0 = x[vsl].reshape(-1, 3).copy()
+        self.timing = {"closest_point": 0.0, "assembly": 0.0, "factorization": 0.0, "energy": 0.0}
+        self.history: list[dict] = []
+        self.mu = s.mu0 if s.lm else 0.0
+        self.plan0 = problem.planarity(x)
+        self.pmax = float(self.plan0.max(initial=0.0))
+        self.converged = False
+        self.message = f"reached the iteration limit ({iterations})"
+        self.accepted = 0
         if iterations == 0:
-            message = "no iterations requested"
-        self._core = {i: w for i, (t, w) in enumerate(zip(problem.terms, problem.weights))
-                      if (t.name in self.boost_terms if self.boost_terms is not None
-                          else t.name not in self.keep_terms and getattr(t, "role", "") not in self.keep_roles)
-                      and w > 0}
-        self._planarity = next((i for i, t in enumerate(problem.terms) if t.name == "planarity"), None)
-        if self._planarity is None:
-            self._core = {}
-        self._band = {i: w for i, (t, w) in enumerate(zip(problem.terms, problem.weights))
-                      if callable(getattr(t, "excess", None)) and w > 0}
-        self._band_boost = 1.0
-        self._band_out = 0
-        self._boost = 1.0
-        self._last_boost = None
-        self._fade = 1.0
-        self._regs = ({i: w for i, (t, w) in enumerate(zip(problem.terms, problem.weights))
-                       if getattr(t, "role", "") == "regularizer" and w > 0} if self.fade_regularizers else {})
-        self._factor, self._factor_age = None, 0
-        self._counts = {"factorizations": 0, "pcg_solves": 0, "pcg_iterations": 0}
+            self.message = "no iterations requested"
+        s._core = {i: w for i, (t, w) in enumerate(zip(problem.terms, problem.weights))
+                   if (t.name in s.boost_terms if s.boost_terms is not None
+                       else t.name not in s.keep_terms and getattr(t, "role", "") not in s.keep_roles)
+                   and w > 0}
+        s._planarity = next((i for i, t in enumerate(problem.terms) if t.name == "planarity"), None)
+        if s._planarity is None:
+            s._core = {}
+        s._band = {i: w for i, (t, w) in enumerate(zip(problem.terms, problem.weights))
+                   if callable(getattr(t, "excess", None)) and w > 0}
+        s._band_boost = 1.0
+        s._band_out = 0
+        s._boost = 1.0
+        s._last_boost = None
+        s._fade = 1.0
+        s._regs = ({i: w for i, (t, w) in enumerate(zip(problem.terms, problem.weights))
+                    if getattr(t, "role", "") == "regularizer" and w > 0} if s.fade_regularizers else {})
+        s._factor, s._factor_age = None, 0
+        s._counts = {"factorizations": 0, "pcg_solves": 0, "pcg_iterations": 0}
         try:
-            asm = (SchurAssembly(problem, max_kept=None if self.fast_assembly is True else 16)
-                   if self.fast_assembly else None)
+            self.asm = (SchurAssembly(problem, max_kept=None if s.fast_assembly is True else 16)
+                        if s.fast_assembly else None)
         except Unsupported as exc:
             log.info("fast assembly not applicable (%s); using sparse products", exc)
-            asm = None
+            self.asm = None
         # (score, x, iteration) of the best planar healthy iterate without folded corners ("clean") and
         # of the best planar healthy one whose folded corners are all in simple faces ("simple"); their
         # first iterations; the health of every iterate and the best by the fallback rule
-        best = {"clean": None, "simple": None}
-        first = {"clean": None, "simple": None}
-        first_planar = None
-        user_w = {t.name: float(w) for t, w in zip(problem.terms, problem.weights)}
-        health = _Health(problem, x, tolerance)
-        rows = problem.rows_per_term()
+        self.best: dict = {"clean": None, "simple": None}
+        self.first: dict = {"clean": None, "simple": None}
+        self.first_planar = None
+        self.user_w = {t.name: float(w) for t, w in zip(problem.terms, problem.weights)}
+        self.health = _Health(problem, x, tolerance)
+        self.rows = problem.rows_per_term()
+
+    def run(self) -> SolverOutcome:
+        """The iterations, then :meth:`finish`."""
+        problem = self.problem
         it = 0
-        while accepted < iterations:
+        while self.accepted < self.iterations:
             it += 1
             t_it = time.perf_counter()
             split = {"closest_point": 0.0, "assembly": 0.0, "factorization": 0.0, "energy": 0.0}
             t0 = time.perf_counter()
-            problem.update(x)
+            problem.update(self.x)
             split["closest_point"] += time.perf_counter() - t0
             t0 = time.perf_counter()
-            raw = problem.raw_residuals(x)
-            E0, en0 = problem.energy_raw(raw)
+            raw = problem.raw_residuals(self.x)
+            E0, _ = problem.energy_raw(raw)
             split["energy"] += time.perf_counter() - t0
             if not np.isfinite(E0):
-                message = _nonfinite("non-finite energy at the current iterate", problem, raw)
+                self.message = _nonfinite("non-finite energy at the current iterate", problem, raw)
                 break
-            if it == 1:  # the input is a candidate too (with its own foot points: measured after update)
-                h0 = health.measure(x, pmax, 0)
-                # planar with folded corners but simple faces (the simple-face fallback below) counts too
-                key = ("clean" if h0["healthy"] else "simple" if h0["bounds_ok"] and h0["folds"]
-                       and not self_intersections(mesh, x[vsl].reshape(-1, 3))[1].any() else None)
-                if pmax < tolerance and key:
-                    best[key] = (float(E0), x.copy(), 0)
-                    first[key] = 0
-                    if not any(rows.get(t.name) for t in problem.terms if getattr(t, "role", "") == "regularizer"):
-                        converged = True  # nothing to do: no regularizer asks for more than planar and healthy
-                        message = (f"converged: the input is planar (max planarity {pmax:.2e} < {tolerance:.0e}) "
-                                   "and healthy (edges, band, " + ("no folds" if key == "clean" else "simple faces")
-                                   + "): returned unchanged")
-                        best["clean"], first["clean"] = best[key], 0
-                        break
-            defects0 = None  # folded corners at x: counted only when a shortened step is tried
-            defects1 = None  # and at the shortened step
-            ok = False
-            partial = False
-            rejections = 0
-            nu = 2.0
-            while True:
-                damping = problem.beta + mu
-                try:
-                    if asm is not None:
-                        dx, model = self._solve_fast(problem, asm, raw, x, damping, split)
-                    else:
-                        t0 = time.perf_counter()
-                        lin = problem.linearize(x, damping=damping)
-                        split["assembly"] += time.perf_counter() - t0
-                        dx, model = self._solve_step(problem, lin, damping, split)
-                except (RuntimeError, ValueError, np.linalg.LinAlgError) as exc:
-                    dx = None
-                    log.info("linear solve failed: %s", exc)
-                if dx is not None and np.all(np.isfinite(dx)):
-                    x1 = x + dx
-                    step = float(np.linalg.norm(dx[vsl].reshape(-1, 3), axis=1).max(initial=0.0))
-                    t0 = time.perf_counter()
-                    E1, energies1 = problem.energy(x1)
-                    split["energy"] += time.perf_counter() - t0
-                    if not self.lm:
-                        ok = bool(np.isfinite(E1))
-                    else:
-                        ok = bool(np.isfinite(E1) and E1 <= E0 * (1 + 1e-12) + 1e-300 and step <= self.max_step)
-                        # backtracking along the same step: energy evaluations instead of new solves;
-                        # a shortened step must not fold more corners than the current iterate has
-                        alpha = min(0.5, self.max_step / step) if step > 0 else 0.5
-                        for _ in range(self.backtrack if not ok else 0):
-                            xa = x + alpha * dx
-                            t0 = time.perf_counter()
-                            Ea, ena = problem.energy(xa)
-                            split["energy"] += time.perf_counter() - t0
-                            lower = bool(np.isfinite(Ea) and Ea <= E0 * (1 + 1e-12) + 1e-300)
-                            if lower and defects0 is None:
-                                defects0 = sum(t.defects(x) for t in problem.terms)
-                            defects1 = sum(t.defects(xa) for t in problem.terms) if lower else None
-                            if lower and defects1 <= defects0:
-                                ok, partial, x1, E1, energies1, step = True, True, xa, Ea, ena, alpha * step
-                                break
-                            alpha *= 0.5
-                else:
-                    ok = False
-                if ok:
-                    break
-                rejections += 1
-                if not self.lm or rejections > self.max_rejections or mu >= self.mu_max:
-                    break
-                if self.damping_update == "nielsen":
-                    mu = min(max(mu * nu, 1e-6), self.mu_max)
-                    nu *= 2.0
-                else:
-                    mu = min(max(mu * 10.0, 1e-6), self.mu_max)
-            if not ok:
-                message = ("no step reduced the energy (LM damping at its limit); "
-                           "returning the last good iterate")
-                if dx is None or not np.all(np.isfinite(dx)):
-                    message = _nonfinite("non-finite step", problem, raw)
-                elif not np.isfinite(E1):  # name the terms that failed at the last trial point
-                    message = _nonfinite("no step reduced the energy (LM damping at its limit; the last "
-                                         "full step gave a non-finite energy)", problem,
-                                         problem.raw_residuals(x1))
+            if it == 1 and self.input_is_planar(E0):
                 break
-            x = x1
-            accepted += 1
-            self._factor_age += 1
-            if self.lm and partial:
-                mu = min(max(mu * 2.0, 1e-6), self.mu_max)  # only a shortened step reduced the energy
-            elif self.lm and self.damping_update == "nielsen":
-                # Nielsen's update from the gain ratio (actual / predicted decrease)
-                pred = E0 - model
-                rho = (E0 - E1) / pred if pred > 0 else 0.0
-                mu = max(mu * max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), self.mu_min)
-            elif self.lm:
-                mu = max(mu / 3.0, self.mu_min)
-            V = x[vsl].reshape(-1, 3)
-            pmax = float(problem.planarity(x).max(initial=0.0))
-            last_step = step
+            trial = self.lm_step(raw, E0, split)
+            if trial is None:
+                break
+            self.x = trial["x"]
+            self.accepted += 1
+            self.solver._factor_age += 1
+            self.pmax = float(problem.planarity(self.x).max(initial=0.0))
             for k in split:
-                timing[k] += split[k]
-            entry = {
-                "iteration": accepted,
-                "energy": float(E1),
-                "energies": {k: float(v) for k, v in energies1.items()},
-                "planarity_max": pmax,
-                "step": step,
-                "damping": float(damping),
-                "rejected_trials": rejections,
-                "time": time.perf_counter() - t_it,
-                "timing": dict(split),
-            }
-            # folded corners (a shortened step's were counted when it was tried); reported and acted on
-            # only at planar iterates, as before, but every iterate's go into its health
-            folds = defects1 if partial and defects1 is not None else sum(t.defects(x) for t in problem.terms)
-            defects = folds if pmax < tolerance else 0
-            if defects:
-                entry["defects"] = defects
-            hx = health.measure(x, pmax, accepted, folds=folds)
-            if not hx["healthy"]:
-                entry["unhealthy"] = hx["failed"]
-            if health.band_terms:
-                entry["band_excess"] = hx["band"]  # largest distance / band at this iterate
-            self._hold_band(problem, hx["band"], pmax, tolerance, entry)
-            # planar with folded corners, but every face simple (exact crossing test; a face whose edges
-            # cross is star-shaped about no point, so the barycenter screening finds it): a fallback
-            simple = bool(defects) and not self_intersections(mesh, V)[1].any()
-            if pmax < tolerance and hx["bounds_ok"] and (not defects or simple):
-                # energy at the user's weights (undo the continuation's boost)
-                cur_w = {t.name: float(w) for t, w in zip(problem.terms, problem.weights)}
-                score = sum(v * user_w.get(k, 0.0) / cur_w[k] for k, v in energies1.items() if cur_w.get(k, 0.0) > 0)
-                key = "simple" if defects else "clean"
-                if best[key] is None or score < best[key][0]:
-                    best[key] = (score, x.copy(), accepted)
-                if first[key] is None:
-                    first[key] = accepted
-            first_planar = first["clean"]
-            boost = self._continuation(problem, history, entry, tolerance, defects)
-            if boost:
-                entry["planarity_weight"] = boost
-            history.append(entry)
-            if verbose:
-                log.info("iteration %d: energy %.4e, max planarity %.3e, step %.2e, mu %.1e",
-                         accepted, E1, pmax, step, mu)
-            # the callback also gets this iterate's vertices (user frame), which the history does not keep
-            if callback is not None and callback({**entry, "vertices": problem.user_vertices(x)}):
-                message = "stopped by the callback"
+                self.timing[k] += split[k]
+            entry, defects, hx = self.continuation(trial, split, t_it)
+            if self.settle(entry, trial, defects, hx):
                 break
-            drift = float(np.abs(V - V0).max(initial=0.0))
-            if drift > 1e3:
-                message = "diverged (vertices moved more than 1000 mean edges); returning the last iterate"
+        return self.finish()
+
+    def input_is_planar(self, E0) -> bool:
+        """The input as a candidate (with its own foot points: measured after the first update); True
+        when it is the answer (planar, healthy and no regularizer asks for more)."""
+        problem, x, pmax, tolerance = self.problem, self.x, self.pmax, self.tolerance
+        best, first = self.best, self.first
+        h0 = self.health.measure(x, pmax, 0)
+        # planar with folded corners but simple faces (the simple-face fallback below) counts too
+        key = ("clean" if h0["healthy"] else "simple" if h0["bounds_ok"] and h0["folds"]
+               and not self_intersections(self.mesh, x[self.vsl].reshape(-1, 3))[1].any() else None)
+        if pmax < tolerance and key:
+            best[key] = (float(E0), x.copy(), 0)
+            first[key] = 0
+            if not any(self.rows.get(t.name) for t in problem.terms if getattr(t, "role", "") == "regularizer"):
+                self.converged = True  # nothing to do: no regularizer asks for more than planar and healthy
+                self.message = (f"converged: the input is planar (max planarity {pmax:.2e} < {tolerance:.0e}) "
+                                "and healthy (edges, band, " + ("no folds" if key == "clean" else "simple faces")
+                                + "): returned unchanged")
+                best["clean"], first["clean"] = best[key], 0
+                return True
+        return False
+
+    def lm_step(self, raw, E0, split) -> dict | None:
+        """One accepted step: solve, shorten along the step (backtracking) or raise the damping until
+        the energy does not grow, then update the damping. None (the message set) when no step does."""
+        s, problem, x, vsl = self.solver, self.problem, self.x, self.vsl
+        mu = self.mu
+        asm = self.asm
+        defects0 = None  # folded corners at x: counted only when a shortened step is tried
+        defects1 = None  # and at the shortened step
+        ok = False
+        partial = False
+        rejections = 0
+        nu = 2.0
+        while True:
+            damping = problem.beta + mu
+            try:
+                if asm is not None:
+                    dx, model = s._solve_fast(problem, asm, raw, x, damping, split)
+                else:
+                    t0 = time.perf_counter()
+                    lin = problem.linearize(x, damping=damping)
+                    split["assembly"] += time.perf_counter() - t0
+                    dx, model = s._solve_step(problem, lin, damping, split)
+            except (RuntimeError, ValueError, np.linalg.LinAlgError) as exc:
+                dx = None
+                log.info("linear solve failed: %s", exc)
+            if dx is not None and np.all(np.isfinite(dx)):
+                x1 = x + dx
+                step = float(np.linalg.norm(dx[vsl].reshape(-1, 3), axis=1).max(initial=0.0))
+                t0 = time.perf_counter()
+                E1, energies1 = problem.energy(x1)
+                split["energy"] += time.perf_counter() - t0
+                if not s.lm:
+                    ok = bool(np.isfinite(E1))
+                else:
+                    ok = bool(np.isfinite(E1) and E1 <= E0 * (1 + 1e-12) + 1e-300 and step <= s.max_step)
+                    # backtracking along the same step: energy evaluations instead of new solves;
+                    # a shortened step must not fold more corners than the current iterate has
+                    alpha = min(0.5, s.max_step / step) if step > 0 else 0.5
+                    for _ in range(s.backtrack if not ok else 0):
+                        xa = x + alpha * dx
+                        t0 = time.perf_counter()
+                        Ea, ena = problem.energy(xa)
+                        split["energy"] += time.perf_counter() - t0
+                        lower = bool(np.isfinite(Ea) and Ea <= E0 * (1 + 1e-12) + 1e-300)
+                        if lower and defects0 is None:
+                            defects0 = sum(t.defects(x) for t in problem.terms)
+                        defects1 = sum(t.defects(xa) for t in problem.terms) if lower else None
+                        if lower and defects1 <= defects0:
+                            ok, partial, x1, E1, energies1, step = True, True, xa, Ea, ena, alpha * step
+                            break
+                        alpha *= 0.5
+            else:
+                ok = False
+            if ok:
                 break
-            if pmax < tolerance and not defects and hx["bounds_ok"] and (step < step_tolerance or not self.settle):
-                converged = True
-                message = (f"converged: max planarity {pmax:.2e} < {tolerance:.0e}, "
-                           f"step {step:.1e}" + (f" < {step_tolerance:.0e}" if self.settle else ""))
+            rejections += 1
+            if not s.lm or rejections > s.max_rejections or mu >= s.mu_max:
                 break
-            if (self.settle and self.settle_iterations is not None and first_planar is not None
-                    and accepted - first_planar >= self.settle_iterations):
-                converged = True
-                message = (f"converged: max planarity < {tolerance:.0e} since iteration {first_planar}, "
-                           f"settled for {self.settle_iterations} iterations")
-                break
-            if (first_planar is None and first["simple"] is not None and self.settle_iterations is not None
-                    and accepted - first["simple"] >= 2 * self.settle_iterations):
-                # planar with simple faces, but corners that Eq. 9 cannot certify stay folded
-                break
-            window = [h["energy"] for h in history[-6:-1]]
-            boosted = any(h.get("planarity_weight") for h in history[-6:])
-            rel = (min(window) - E1) / min(window) if len(window) == 5 and min(window) > 0 else np.inf
-            if pmax < tolerance and rel < self.energy_tolerance and not boosted and not defects and hx["bounds_ok"]:
-                converged = True
-                message = (f"converged: max planarity {pmax:.2e} < {tolerance:.0e}, energy improved "
-                           f"by {max(rel, 0):.1e} < {self.energy_tolerance:.0e} over 5 iterations")
-                break
-        if iterations and accepted == 0 and not converged and pmax < tolerance and health.first_healthy:
+            if s.damping_update == "nielsen":
+                mu = min(max(mu * nu, 1e-6), s.mu_max)
+                nu *= 2.0
+            else:
+                mu = min(max(mu * 10.0, 1e-6), s.mu_max)
+        if not ok:
+            self.mu = mu
+            self.message = ("no step reduced the energy (LM damping at its limit); "
+                            "returning the last good iterate")
+            if dx is None or not np.all(np.isfinite(dx)):
+                self.message = _nonfinite("non-finite step", problem, raw)
+            elif not np.isfinite(E1):  # name the terms that failed at the last trial point
+                self.message = _nonfinite("no step reduced the energy (LM damping at its limit; the last "
+                                          "full step gave a non-finite energy)", problem,
+                                          problem.raw_residuals(x1))
+            return None
+        if s.lm and partial:
+            mu = min(max(mu * 2.0, 1e-6), s.mu_max)  # only a shortened step reduced the energy
+        elif s.lm and s.damping_update == "nielsen":
+            # Nielsen's update from the gain ratio (actual / predicted decrease)
+            pred = E0 - model
+            rho = (E0 - E1) / pred if pred > 0 else 0.0
+            mu = max(mu * max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), s.mu_min)
+        elif s.lm:
+            mu = max(mu / 3.0, s.mu_min)
+        self.mu = mu
+        return {"x": x1, "E1": E1, "energies1": energies1, "step": step, "damping": damping,
+                "partial": partial, "defects1": defects1, "rejections": rejections}
+
+    def continuation(self, trial: dict, split: dict, t_it: float) -> tuple[dict, int, dict]:
+        """Record the accepted iterate (its history entry and health), keep the best planar ones, and
+        raise the band and core weights where the run stalls (:meth:`GuidedProjection._hold_band`,
+        :meth:`GuidedProjection._continuation`). Returns the entry, the folded corners counted at a
+        planar iterate (else 0) and the iterate's health."""
+        s, problem, x, pmax, tolerance = self.solver, self.problem, self.x, self.pmax, self.tolerance
+        accepted, best, first = self.accepted, self.best, self.first
+        E1, energies1, step, partial, defects1 = (trial[k] for k in ("E1", "energies1", "step", "partial",
+                                                                     "defects1"))
+        V = x[self.vsl].reshape(-1, 3)
+        entry = {
+            "iteration": accepted,
+            "energy": float(E1),
+            "energies": {k: float(v) for k, v in energies1.items()},
+            "planarity_max": pmax,
+            "step": step,
+            "damping": float(trial["damping"]),
+            "rejected_trials": trial["rejections"],
+            "time": time.perf_counter() - t_it,
+            "timing": dict(split),
+        }
+        # folded corners (a shortened step's were counted when it was tried); reported and acted on
+        # only at planar iterates, as before, but every iterate's go into its health
+        folds = defects1 if partial and defects1 is not None else sum(t.defects(x) for t in problem.terms)
+        defects = folds if pmax < tolerance else 0
+        if defects:
+            entry["defects"] = defects
+        hx = self.health.measure(x, pmax, accepted, folds=folds)
+        if not hx["healthy"]:
+            entry["unhealthy"] = hx["failed"]
+        if self.health.band_terms:
+            entry["band_excess"] = hx["band"]  # largest distance / band at this iterate
+        s._hold_band(problem, hx["band"], pmax, tolerance, entry)
+        # planar with folded corners, but every face simple (exact crossing test; a face whose edges
+        # cross is star-shaped about no point, so the barycenter screening finds it): a fallback
+        simple = bool(defects) and not self_intersections(self.mesh, V)[1].any()
+        if pmax < tolerance and hx["bounds_ok"] and (not defects or simple):
+            # energy at the user's weights (undo the continuation's boost)
+            cur_w = {t.name: float(w) for t, w in zip(problem.terms, problem.weights)}
+            score = sum(v * self.user_w.get(k, 0.0) / cur_w[k] for k, v in energies1.items()
+                        if cur_w.get(k, 0.0) > 0)
+            key = "simple" if defects else "clean"
+            if best[key] is None or score < best[key][0]:
+                best[key] = (score, x.copy(), accepted)
+            if first[key] is None:
+                first[key] = accepted
+        self.first_planar = first["clean"]
+        boost = s._continuation(problem, self.history, entry, tolerance, defects)
+        if boost:
+            entry["planarity_weight"] = boost
+        self.history.append(entry)
+        if self.verbose:
+            log.info("iteration %d: energy %.4e, max planarity %.3e, step %.2e, mu %.1e",
+                     accepted, E1, pmax, step, self.mu)
+        return entry, defects, hx
+
+    def settle(self, entry: dict, trial: dict, defects: int, hx: dict) -> bool:
+        """Whether to stop after this iterate (the message set): the callback, divergence, planar with
+        a small step (or energy change), planar and settled for ``settle_iterations``, or planar with
+        simple faces only for twice as long."""
+        s, problem, x, pmax, tolerance = self.solver, self.problem, self.x, self.pmax, self.tolerance
+        accepted, first, first_planar, history = self.accepted, self.first, self.first_planar, self.history
+        E1, step = trial["E1"], trial["step"]
+        step_tolerance = self.step_tolerance
+        V = x[self.vsl].reshape(-1, 3)
+        # the callback also gets this iterate's vertices (user frame), which the history does not keep
+        if self.callback is not None and self.callback({**entry, "vertices": problem.user_vertices(x)}):
+            self.message = "stopped by the callback"
+            return True
+        drift = float(np.abs(V - self.V0).max(initial=0.0))
+        if drift > 1e3:
+            self.message = "diverged (vertices moved more than 1000 mean edges); returning the last iterate"
+            return True
+        if pmax < tolerance and not defects and hx["bounds_ok"] and (step < step_tolerance or not s.settle):
+            self.converged = True
+            self.message = (f"converged: max planarity {pmax:.2e} < {tolerance:.0e}, "
+                            f"step {step:.1e}" + (f" < {step_tolerance:.0e}" if s.settle else ""))
+            return True
+        if (s.settle and s.settle_iterations is not None and first_planar is not None
+                and accepted - first_planar >= s.settle_iterations):
+            self.converged = True
+            self.message = (f"converged: max planarity < {tolerance:.0e} since iteration {first_planar}, "
+                            f"settled for {s.settle_iterations} iterations")
+            return True
+        if (first_planar is None and first["simple"] is not None and s.settle_iterations is not None
+                and accepted - first["simple"] >= 2 * s.settle_iterations):
+            # planar with simple faces, but corners that Eq. 9 cannot certify stay folded
+            return True
+        window = [h["energy"] for h in history[-6:-1]]
+        boosted = any(h.get("planarity_weight") for h in history[-6:])
+        rel = (min(window) - E1) / min(window) if len(window) == 5 and min(window) > 0 else np.inf
+        if pmax < tolerance and rel < s.energy_tolerance and not boosted and not defects and hx["bounds_ok"]:
+            self.converged = True
+            self.message = (f"converged: max planarity {pmax:.2e} < {tolerance:.0e}, energy improved "
+                            f"by {max(rel, 0):.1e} < {s.energy_tolerance:.0e} over 5 iterations")
+            return True
+        return False
+
+    def finish(self) -> SolverOutcome:
+        """The iterate to return (the best planar healthy fold-free one, else planar with simple faces,
+        else the best by the health fallback rule), its message and the run's info."""
+        s, problem, x, tolerance = self.solver, self.problem, self.x, self.tolerance
+        accepted, converged, message, pmax = self.accepted, self.converged, self.message, self.pmax
+        health, history, first, first_planar = self.health, self.history, self.first, self.first_planar
+        best = self.best
+        if self.iterations and accepted == 0 and not converged and pmax < tolerance and health.first_healthy:
             converged = True
             message = f"converged: max planarity {pmax:.2e} < {tolerance:.0e} with no step to take"
         returned = accepted
@@ -760,16 +838,16 @@ class GuidedProjection:
             message = (f"converged: max planarity < {tolerance:.0e} since iteration {first_planar} with every "
                        "face simple, some strongly non-convex (no center Eq. 9 tried sees all their corners)")
             converged = True
-        best = best["clean"]
-        if best is not None:
+        chosen = best["clean"]
+        if chosen is not None:
             if not converged:  # planar and fold-free before the run ended (e.g. while settling)
                 converged = True
                 message += f"; max planarity < {tolerance:.0e} since iteration {first_planar}"
             returned_why = ("the planar, healthy, fold-free iterate of lowest energy at the given weights"
-                            if best[2] != accepted else "the last iterate: planar, healthy and fold-free")
-            if best[2] != accepted:
-                x, returned = best[1], best[2]
-                pm = history[returned - 1]["planarity_max"] if returned else float(plan0.max(initial=0.0))
+                            if chosen[2] != accepted else "the last iterate: planar, healthy and fold-free")
+            if chosen[2] != accepted:
+                x, returned = chosen[1], chosen[2]
+                pm = history[returned - 1]["planarity_max"] if returned else float(self.plan0.max(initial=0.0))
                 message += (f"; returning iteration {returned}, the planar healthy fold-free iterate of lowest "
                             f"energy at the given weights (its max planarity {pm:.2e})")
         elif health.best is not None:
@@ -780,15 +858,15 @@ class GuidedProjection:
                 x, returned = fb["x"], fb["iteration"]
                 message += f"; returning iteration {returned}, {returned_why} (its max planarity {fb['pmax']:.2e})"
             converged = False
-        info = {"backend": getattr(self.backend, "name", self.backend_name), "lm": self.lm,
-                "assembly": "fixed-pattern" if asm is not None else "sparse-products",
-                "continuation": self.continuation,
+        info = {"backend": getattr(s.backend, "name", s.backend_name), "lm": s.lm,
+                "assembly": "fixed-pattern" if self.asm is not None else "sparse-products",
+                "continuation": s.continuation,
                 "final_weights": {t.name: float(w) for t, w in zip(problem.terms, problem.weights)},
-                "max_step": self.max_step, "final_damping": float(problem.beta + mu),
-                "regularizer_fade": self._fade, "band_boost": self._band_boost,
-                "reuse_factorization": self.reuse_factorization, **self._counts,
+                "max_step": s.max_step, "final_damping": float(problem.beta + self.mu),
+                "regularizer_fade": s._fade, "band_boost": s._band_boost,
+                "reuse_factorization": s.reuse_factorization, **s._counts,
                 "returned_iteration": returned, "returned_because": returned_why,
                 "first_planar_iteration": first_planar, "health": health.summary(returned),
-                "wall_time": time.perf_counter() - t_start}
+                "wall_time": time.perf_counter() - self.t_start}
         return SolverOutcome(x=x, converged=converged, message=message, iterations=accepted,
-                             history=history, timing=timing, info=info)
+                             history=history, timing=self.timing, info=info)
