@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from typing import Any
 
 import numpy as np
 
@@ -62,6 +63,43 @@ def mesh_base(
         included) and the method used; the reference's ``metadata['meters_per_unit']``
         is kept.
     """
+    method, curvature = _mesh_method(mesh, kind, method, boundary_aligned, align)
+    if align == "diagonal":
+        return _diagonal_mesh_base(mesh, edge_length, faces, pure=pure, boundary_aligned=boundary_aligned)
+    L = _target_length(mesh, kind, edge_length, faces)
+    # remeshers work in single precision (Instant Meshes) or lose digits through text files: far
+    # from the origin (measured: 1e5 m away, edge-length CV 0.09 -> 0.44; 1e7 m, memory exhausted)
+    # they see a noisy surface, so they work on a copy moved to its bounding-box center
+    offset = 0.5 * (mesh.vertices.min(axis=0) + mesh.vertices.max(axis=0))
+    mesh = mesh.with_vertices(mesh.vertices - offset)
+    if method == "isotropic" and kind == "quad":
+        raise ConfigError("isotropic remeshing makes triangles; use method='field-aligned' for quads")
+    ref = _queries(mesh)  # one set of search structures for every projection and the fold check
+    if method == "isotropic":
+        if kind == "tri":
+            out = remesh_isotropic(mesh, L)
+        else:
+            out = centroid_dual(remesh_isotropic(mesh, L * _SQ3), reference=ref)
+    else:
+        out = remesh_field_aligned(mesh, kind, L, pure=pure, align_to_boundaries=boundary_aligned,
+                                   curvature=curvature, reference=ref)
+    found = {k: out.metadata.pop(k, None) for k in ("boundary_aligned", "principal_alignment",
+                                                     "boundary_alignment_singularities",
+                                                     "boundary_alignment_uncovered")}
+    out, unfolded = unfold(out, ref)
+    uncovered = uncovered_fraction(out, mesh) if mesh.boundary_edge_mask.any() else 0.0
+    out = out.with_vertices(out.vertices + offset).copy(name=f"{kind}_base")
+    report = _mesh_report(out, mesh, kind, method, L, faces, uncovered, unfolded, found)
+    from ..io.usd import frame_metadata
+
+    # written in the reference's units and up axis
+    out.metadata.update({**frame_metadata(mesh), "base": report, "base_kind": kind})
+    return out
+
+
+def _mesh_method(mesh: PolyMesh, kind: str, method: str, boundary_aligned, align) -> tuple[str, bool]:
+    """:func:`mesh_base`'s checks of kind, method and alignment: the remeshing method (``'auto'``
+    resolved) and whether to align to the principal curvature directions."""
     _check_kind(kind)
     if method not in ("auto", "isotropic", "field-aligned"):
         raise ConfigError(f"unknown remeshing method {method!r}; use auto, isotropic or field-aligned")
@@ -81,35 +119,22 @@ def mesh_base(
             raise ConfigError(f"align 'diagonal' turns a quad base by 45 degrees; got kind {kind!r}")
         if method == "isotropic":
             raise ConfigError("align 'diagonal' needs method 'field-aligned' (isotropic remeshing follows no field)")
-        return _diagonal_mesh_base(mesh, edge_length, faces, pure=pure, boundary_aligned=boundary_aligned)
+        return method, False
     curvature = align == "curvature"
     _check_curvature_kind(curvature, kind)
     if curvature and method == "isotropic":
         raise ConfigError("align 'curvature' needs method 'field-aligned' (isotropic remeshing follows no field)")
-    L = _target_length(mesh, kind, edge_length, faces)
-    # remeshers work in single precision (Instant Meshes) or lose digits through text files: far
-    # from the origin (measured: 1e5 m away, edge-length CV 0.09 -> 0.44; 1e7 m, memory exhausted)
-    # they see a noisy surface, so they work on a copy moved to its bounding-box center
-    offset = 0.5 * (mesh.vertices.min(axis=0) + mesh.vertices.max(axis=0))
-    mesh = mesh.with_vertices(mesh.vertices - offset)
-    if method == "isotropic" and kind == "quad":
-        raise ConfigError("isotropic remeshing makes triangles; use method='field-aligned' for quads")
-    ref = _queries(mesh)  # one set of search structures for every projection and the fold check
-    if method == "isotropic":
-        if kind == "tri":
-            out = remesh_isotropic(mesh, L)
-        else:
-            out = centroid_dual(remesh_isotropic(mesh, L * _SQ3), reference=ref)
-    else:
-        out = remesh_field_aligned(mesh, kind, L, pure=pure, align_to_boundaries=boundary_aligned,
-                                   curvature=curvature, reference=ref)
-    aligned = out.metadata.pop("boundary_aligned", None)
-    principal = out.metadata.pop("principal_alignment", None)
-    tried = out.metadata.pop("boundary_alignment_singularities", None)
-    tried_uncovered = out.metadata.pop("boundary_alignment_uncovered", None) or {}
-    out, unfolded = unfold(out, ref)
-    uncovered = uncovered_fraction(out, mesh) if mesh.boundary_edge_mask.any() else 0.0
-    out = out.with_vertices(out.vertices + offset).copy(name=f"{kind}_base")
+    return method, curvature
+
+
+def _mesh_report(out: PolyMesh, mesh: PolyMesh, kind: str, method: str, L: float, faces, uncovered: float,
+                 unfolded: dict, found: dict) -> dict[str, Any]:
+    """The :func:`base_report` of a remeshed base with the route's details and its warnings
+    (``found``: what the remesher left in the metadata about boundary and principal alignment)."""
+    aligned = found["boundary_aligned"]
+    principal = found["principal_alignment"]
+    tried = found["boundary_alignment_singularities"]
+    tried_uncovered = found["boundary_alignment_uncovered"] or {}
     report = base_report(out, kind)
     report.update({"route": "mesh", "method": method, "target_edge_length": L, "uncovered_fraction": uncovered})
     if faces is not None:
@@ -145,11 +170,7 @@ def mesh_base(
                         "another edge length or face count")
     if warnings:
         report["warnings"] = warnings
-    from ..io.usd import frame_metadata
-
-    # written in the reference's units and up axis
-    out.metadata.update({**frame_metadata(mesh), "base": report, "base_kind": kind})
-    return out
+    return report
 
 
 def _diagonal_mesh_base(mesh: PolyMesh, edge_length, faces, *, pure: bool, boundary_aligned) -> PolyMesh:
