@@ -49,7 +49,10 @@ def make_inputs(folder: Path, grid: int, iterations: int) -> Path:
         return 0.02 * (x**2 - y**2)
 
     save(folder / "base.usda", lattice.lift(lattice.planar("hex", grid, grid), height))
-    save(folder / "reference.obj", lattice.lift(lattice.planar("tri", 4 * grid, 4 * grid, edge_length=0.6), height))
+    save(
+        folder / "reference.obj",
+        lattice.lift(lattice.planar("tri", 4 * grid, 4 * grid, edge_length=0.6), height),
+    )
     cfg = folder / "sweep.toml"
     cfg.write_text(textwrap.dedent(SWEEP.format(iterations=iterations)))
     return cfg
@@ -89,20 +92,28 @@ def control_ratio(n: int = 4) -> float:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--grid", type=int, default=6, help="hex base size (grid x grid faces)")
     ap.add_argument("--iterations", type=int, default=20)
-    ap.add_argument("--dask", action="store_true", help="also run on a local Dask cluster (local:2)")
+    ap.add_argument(
+        "--dask", action="store_true", help="also run on a local Dask cluster (local:2)"
+    )
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
         cfg = make_inputs(d, args.grid, args.iterations)
-        print(f"sweep: 6 jobs, hex {args.grid}x{args.grid} base, {args.iterations} iterations, "
-              f"{os.cpu_count()} cores")
+        print(
+            f"sweep: 6 jobs, hex {args.grid}x{args.grid} base, {args.iterations} iterations, "
+            f"{os.cpu_count()} cores"
+        )
         serial = timed("serial (--jobs 1)", cfg, d / "serial")
         two = timed("processes (--jobs 2)", cfg, d / "jobs2", jobs=2)
-        print(f"speed-up --jobs 2 vs serial: {serial / two:.2f}x "
-              f"(CPU-bound control on this machine now: {control_ratio():.2f}x)")
+        print(
+            f"speed-up --jobs 2 vs serial: {serial / two:.2f}x "
+            f"(CPU-bound control on this machine now: {control_ratio():.2f}x)"
+        )
         if args.dask:
             dsk = timed("dask (local:2)", cfg, d / "dask", scheduler="local:2")
             print(f"speed-up dask local:2 vs serial: {serial / dsk:.2f}x")

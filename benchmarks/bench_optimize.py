@@ -46,7 +46,7 @@ SIZES = {
 
 def height(x, y, R):
     """Mixed curvature: a monkey-saddle term on a bowl (positive, negative and flat regions)."""
-    return 0.15 * (x ** 3 / R - 3 * x * y * y / R + x * x + y * y) / R
+    return 0.15 * (x**3 / R - 3 * x * y * y / R + x * x + y * y) / R
 
 
 def height_grid(R: float, n: int):
@@ -80,16 +80,29 @@ def run_ours(m, ref, iterations: int):
             reach = acc
             break
     n = max(len(h), 1)
-    split = {k: sum(e["timing"][k] for e in h) / n for k in ("closest_point", "assembly", "factorization", "energy")}
+    split = {
+        k: sum(e["timing"][k] for e in h) / n
+        for k in ("closest_point", "assembly", "factorization", "energy")
+    }
     s = res.metrics.summary
     return {
-        "iterations": res.iterations, "converged": res.converged, "message": res.message,
-        "time_total": total, "time_to_1e-3": reach, "setup": total - sum(e["time"] for e in h),
-        "time_to_1e-3_with_setup": None if reach is None else reach + total - sum(e["time"] for e in h),
-        "per_iteration": split, "per_iteration_total": sum(e["time"] for e in h) / n,
-        "planarity_max": s["planarity_max"], "min_edge": s["min_edge_ratio"],
-        "closeness_max": s["closeness_max"], "closeness_mean": s["closeness_mean"],
-        "flipped": s["n_flipped"], "self_intersecting": s["n_self_intersecting"],
+        "iterations": res.iterations,
+        "converged": res.converged,
+        "message": res.message,
+        "time_total": total,
+        "time_to_1e-3": reach,
+        "setup": total - sum(e["time"] for e in h),
+        "time_to_1e-3_with_setup": None
+        if reach is None
+        else reach + total - sum(e["time"] for e in h),
+        "per_iteration": split,
+        "per_iteration_total": sum(e["time"] for e in h) / n,
+        "planarity_max": s["planarity_max"],
+        "min_edge": s["min_edge_ratio"],
+        "closeness_max": s["closeness_max"],
+        "closeness_mean": s["closeness_mean"],
+        "flipped": s["n_flipped"],
+        "self_intersecting": s["n_self_intersecting"],
         "final_planarity_weight": res.solver["final_weights"].get("planarity"),
         "warnings": res.warnings,
     }
@@ -100,12 +113,20 @@ def run_igl(m, ref):
 
     F = m.faces_of_degree(4)
     t0 = time.perf_counter()
-    V = igl.planarize_quad_mesh(np.ascontiguousarray(m.vertices), np.ascontiguousarray(F), 100, 0.005)
+    V = igl.planarize_quad_mesh(
+        np.ascontiguousarray(m.vertices), np.ascontiguousarray(F), 100, 0.005
+    )
     t = time.perf_counter() - t0
     s = compute(m.with_vertices(V), ReferenceSurface(ref)).summary
-    return {"time_total": t, "planarity_max": s["planarity_max"], "min_edge": s["min_edge_ratio"],
-            "closeness_max": s["closeness_max"], "closeness_mean": s["closeness_mean"],
-            "flipped": s["n_flipped"], "self_intersecting": s["n_self_intersecting"]}
+    return {
+        "time_total": t,
+        "planarity_max": s["planarity_max"],
+        "min_edge": s["min_edge_ratio"],
+        "closeness_max": s["closeness_max"],
+        "closeness_mean": s["closeness_mean"],
+        "flipped": s["n_flipped"],
+        "self_intersecting": s["n_self_intersecting"],
+    }
 
 
 def backends(m, ref):
@@ -152,33 +173,50 @@ def fmt(x, spec):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--sizes", default="400,7000,50000", help="target vertex counts (400, 7000, 50000)")
+    ap.add_argument(
+        "--sizes", default="400,7000,50000", help="target vertex counts (400, 7000, 50000)"
+    )
     ap.add_argument("--kinds", default="hex,quad")
     ap.add_argument("--iterations", type=int, default=100)
-    ap.add_argument("--grid", type=int, default=0,
-                    help="reference height-field grid (n x n vertices); default 3 sqrt(pattern vertices), 60..500")
-    ap.add_argument("--igl-max", type=int, default=7000, help="run libigl only up to this size (it is slow)")
+    ap.add_argument(
+        "--grid",
+        type=int,
+        default=0,
+        help="reference height-field grid (n x n vertices); default 3 sqrt(pattern vertices), 60..500",
+    )
+    ap.add_argument(
+        "--igl-max", type=int, default=7000, help="run libigl only up to this size (it is slow)"
+    )
     ap.add_argument("--json", help="also write the figures to this JSON file")
     args = ap.parse_args(argv)
     sizes = [int(s) for s in args.sizes.split(",") if s]
     kinds = [k for k in args.kinds.split(",") if k]
-    print(f"polypat optimizer benchmark: {os.cpu_count()} logical CPUs, load average "
-          f"{', '.join(f'{v:.1f}' for v in os.getloadavg())} (timings are noisy on a loaded machine)")
+    print(
+        f"polypat optimizer benchmark: {os.cpu_count()} logical CPUs, load average "
+        f"{', '.join(f'{v:.1f}' for v in os.getloadavg())} (timings are noisy on a loaded machine)"
+    )
     # one tiny run first: plugin loading and first-call imports are paid once per process (the
     # CLI pays them too); printed separately so the first case's setup is comparable to the rest
     t0 = time.perf_counter()
     # (a pattern reaching the reference's edge: the boundary term's curve search imports scipy.spatial)
     wm, wref = case("hex", 400, 60)
     optimize(wm, wref, iterations=1)
-    print(f"process warm-up (plugin registry, first imports and calls): {time.perf_counter() - t0:.2f} s")
+    print(
+        f"process warm-up (plugin registry, first imports and calls): {time.perf_counter() - t0:.2f} s"
+    )
     results = []
     for kind in kinds:
         for size in sizes:
             grid = args.grid or int(np.clip(3 * np.sqrt(size), 60, 500))
             m, ref = case(kind, size, grid)
-            row = {"kind": kind, "target": size, "vertices": m.n_vertices, "faces": m.n_faces,
-                   "reference_triangles": int(len(ref[1])),
-                   "initial_planarity": compute(m).summary["planarity_max"]}
+            row = {
+                "kind": kind,
+                "target": size,
+                "vertices": m.n_vertices,
+                "faces": m.n_faces,
+                "reference_triangles": int(len(ref[1])),
+                "initial_planarity": compute(m).summary["planarity_max"],
+            }
             row["polypat"] = run_ours(m, ref, args.iterations)
             if kind == "quad" and size <= args.igl_max:
                 row["libigl"] = run_igl(m, ref)
@@ -196,29 +234,45 @@ def main(argv=None) -> int:
 def _print_row(row):
     o = row["polypat"]
     it = o["per_iteration"]
-    print(f"\n{row['kind']} ~{row['target']}: {row['vertices']} vertices, {row['faces']} faces, "
-          f"initial planarity {row['initial_planarity']:.2e}, reference {row['reference_triangles']} triangles")
-    print(f"  polypat : to planarity<1e-3 {fmt(o['time_to_1e-3_with_setup'], '.2f')} s with setup "
-          f"({fmt(o['time_to_1e-3'], '.2f')} s of iterations), total {o['time_total']:.2f} s "
-          f"(setup {o['setup']:.2f} s), {o['iterations']} iterations, {o['message']}")
-    print(f"            per iteration {o['per_iteration_total']*1e3:.0f} ms = closest point "
-          f"{it['closest_point']*1e3:.0f} + assembly {it['assembly']*1e3:.0f} + factorization "
-          f"{it['factorization']*1e3:.0f} + energy {it['energy']*1e3:.0f} ms")
-    print(f"            planarity {o['planarity_max']:.2e}, min edge {o['min_edge']:.3f}, closeness max "
-          f"{o['closeness_max']:.4f} mean {o['closeness_mean']:.4f}, flipped {o['flipped']}, "
-          f"self-intersecting {o['self_intersecting']}, planarity weight at the end {o['final_planarity_weight']}")
+    print(
+        f"\n{row['kind']} ~{row['target']}: {row['vertices']} vertices, {row['faces']} faces, "
+        f"initial planarity {row['initial_planarity']:.2e}, reference {row['reference_triangles']} triangles"
+    )
+    print(
+        f"  polypat : to planarity<1e-3 {fmt(o['time_to_1e-3_with_setup'], '.2f')} s with setup "
+        f"({fmt(o['time_to_1e-3'], '.2f')} s of iterations), total {o['time_total']:.2f} s "
+        f"(setup {o['setup']:.2f} s), {o['iterations']} iterations, {o['message']}"
+    )
+    print(
+        f"            per iteration {o['per_iteration_total'] * 1e3:.0f} ms = closest point "
+        f"{it['closest_point'] * 1e3:.0f} + assembly {it['assembly'] * 1e3:.0f} + factorization "
+        f"{it['factorization'] * 1e3:.0f} + energy {it['energy'] * 1e3:.0f} ms"
+    )
+    print(
+        f"            planarity {o['planarity_max']:.2e}, min edge {o['min_edge']:.3f}, closeness max "
+        f"{o['closeness_max']:.4f} mean {o['closeness_mean']:.4f}, flipped {o['flipped']}, "
+        f"self-intersecting {o['self_intersecting']}, planarity weight at the end {o['final_planarity_weight']}"
+    )
     if "libigl" in row:
         g = row["libigl"]
-        print(f"  libigl  : planarize_quad_mesh(100 iterations, threshold 0.005) {g['time_total']:.2f} s, "
-              f"planarity {g['planarity_max']:.2e}, min edge {g['min_edge']:.3f}, closeness max "
-              f"{g['closeness_max']:.4f} mean {g['closeness_mean']:.4f}, flipped {g['flipped']}, "
-              f"self-intersecting {g['self_intersecting']}")
+        print(
+            f"  libigl  : planarize_quad_mesh(100 iterations, threshold 0.005) {g['time_total']:.2f} s, "
+            f"planarity {g['planarity_max']:.2e}, min edge {g['min_edge']:.3f}, closeness max "
+            f"{g['closeness_max']:.4f} mean {g['closeness_mean']:.4f}, flipped {g['flipped']}, "
+            f"self-intersecting {g['self_intersecting']}"
+        )
     if "backends" in row:
         b = row["backends"]
-        parts = ", ".join(f"{k} not installed" if "skipped" in v else
-                          f"{k} {v['first']:.2f}/{v['again_same_pattern']:.2f} s"
-                          for k, v in b.items() if isinstance(v, dict))
-        print(f"  backends ({b['unknowns']} unknowns, {b['nonzeros']} non-zeros; first / same pattern again): {parts}")
+        parts = ", ".join(
+            f"{k} not installed"
+            if "skipped" in v
+            else f"{k} {v['first']:.2f}/{v['again_same_pattern']:.2f} s"
+            for k, v in b.items()
+            if isinstance(v, dict)
+        )
+        print(
+            f"  backends ({b['unknowns']} unknowns, {b['nonzeros']} non-zeros; first / same pattern again): {parts}"
+        )
 
 
 if __name__ == "__main__":

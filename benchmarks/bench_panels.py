@@ -59,34 +59,55 @@ def run_once(mesh, nesting: str, formats: list[str] | None) -> dict:
         t2 = time.perf_counter()
         res.write(Path(tmp) / "out", formats)
         t_write = time.perf_counter() - t2
-    return {"panels": res.summary["n_panels"], "types": res.summary["n_types"], "sheets": res.summary["n_sheets"],
-            "material_use": res.summary["material_use"], "method": res.summary["nesting"]["method"],
-            "t_panels": t_panels, "t_schedule": t_schedule, "t_write": t_write,
-            "total": t_panels + t_schedule + t_write, "cpu": time.process_time() - c0, "rows": len(rows),
-            "stages": stages}
+    return {
+        "panels": res.summary["n_panels"],
+        "types": res.summary["n_types"],
+        "sheets": res.summary["n_sheets"],
+        "material_use": res.summary["material_use"],
+        "method": res.summary["nesting"]["method"],
+        "t_panels": t_panels,
+        "t_schedule": t_schedule,
+        "t_write": t_write,
+        "total": t_panels + t_schedule + t_write,
+        "cpu": time.process_time() - c0,
+        "rows": len(rows),
+        "stages": stages,
+    }
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--hex", type=int, default=42, help="hex lattice size (42: about 10,000 panels)")
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument(
+        "--hex", type=int, default=42, help="hex lattice size (42: about 10,000 panels)"
+    )
     ap.add_argument("--nesting", default="auto", choices=["auto", "rect", "shape"])
     ap.add_argument("--repeat", type=int, default=1)
-    ap.add_argument("--all-formats", action="store_true", help="every panel writer, not only dxf and csv")
+    ap.add_argument(
+        "--all-formats", action="store_true", help="every panel writer, not only dxf and csv"
+    )
     args = ap.parse_args()
     mesh = pattern(args.hex)
     formats = None if args.all_formats else ["dxf", "csv"]
     runs = [run_once(mesh, args.nesting, formats) for _ in range(args.repeat)]
     r = runs[-1]
-    print(f"{r['panels']} panels, {r['types']} distinct types, {r['sheets']} sheets 3000 x 1500 mm "
-          f"({r['method']}, material use {100 * r['material_use']:.1f} %)")
+    print(
+        f"{r['panels']} panels, {r['types']} distinct types, {r['sheets']} sheets 3000 x 1500 mm "
+        f"({r['method']}, material use {100 * r['material_use']:.1f} %)"
+    )
     for name, t in r["stages"].items():
         print(f"  until '{name}': {t:.2f} s")
     totals = [x["total"] for x in runs]
-    print(f"panels() {r['t_panels']:.2f} s, schedule rows {r['t_schedule']:.2f} s, writing "
-          f"{'all formats' if formats is None else ' + '.join(formats)} {r['t_write']:.2f} s")
-    print(f"total: fastest {min(totals):.2f} s, median {statistics.median(totals):.2f} s over {len(runs)} run(s) "
-          f"(goal < 10 s); CPU time of this process {min(x['cpu'] for x in runs):.2f} s (wall time above it: "
-          "waiting for a core on a loaded machine)")
+    print(
+        f"panels() {r['t_panels']:.2f} s, schedule rows {r['t_schedule']:.2f} s, writing "
+        f"{'all formats' if formats is None else ' + '.join(formats)} {r['t_write']:.2f} s"
+    )
+    print(
+        f"total: fastest {min(totals):.2f} s, median {statistics.median(totals):.2f} s over {len(runs)} run(s) "
+        f"(goal < 10 s); CPU time of this process {min(x['cpu'] for x in runs):.2f} s (wall time above it: "
+        "waiting for a core on a loaded machine)"
+    )
 
 
 if __name__ == "__main__":

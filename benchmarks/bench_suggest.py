@@ -33,8 +33,13 @@ HEX_PATTERNS = ("4.6.12", "3^4.6", "3.4.6.4")
 
 
 def polypat(*args, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "polypat", *args], cwd=cwd, check=True,
-                          capture_output=True, text=True)
+    return subprocess.run(
+        [sys.executable, "-m", "polypat", *args],
+        cwd=cwd,
+        check=True,
+        capture_output=True,
+        text=True,
+    )
 
 
 def make_inputs(folder: Path, hex_faces: int) -> list[tuple[str, Path]]:
@@ -43,10 +48,15 @@ def make_inputs(folder: Path, hex_faces: int) -> list[tuple[str, Path]]:
         polypat("surface", "roof", "-o", "roof.obj", cwd=folder)
     quad_faces = int(round(2.6 * hex_faces))
     out = []
-    for kind, faces, patterns in (("hex", hex_faces, HEX_PATTERNS), ("quad", quad_faces, ("4.8.8",))):
+    for kind, faces, patterns in (
+        ("hex", hex_faces, HEX_PATTERNS),
+        ("quad", quad_faces, ("4.8.8",)),
+    ):
         base = folder / f"base_{kind}_{faces}.usda"
         if not base.exists():
-            polypat("base", "roof", "--kind", kind, "--faces", str(faces), "-o", base.name, cwd=folder)
+            polypat(
+                "base", "roof", "--kind", kind, "--faces", str(faces), "-o", base.name, cwd=folder
+            )
         for p in patterns:
             path = folder / f"p_{p}_{faces}.usda"
             if not path.exists():
@@ -65,7 +75,11 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", default="300,1900", help="hex base face counts (default 300,1900)")
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--keep", metavar="DIR", help="make (or reuse) the inputs in DIR instead of a temporary folder")
+    ap.add_argument(
+        "--keep",
+        metavar="DIR",
+        help="make (or reuse) the inputs in DIR instead of a temporary folder",
+    )
     args = ap.parse_args(argv)
     sizes = [int(s) for s in args.sizes.split(",") if s]
     with tempfile.TemporaryDirectory() as tmp:
@@ -78,10 +92,20 @@ def main(argv=None) -> int:
                 times = []
                 for _ in range(max(args.repeat, 1)):
                     t0 = time.perf_counter()
-                    polypat("symmetry", "suggest", path.name, "--reference", "roof.obj", "--json", cwd=folder)
+                    polypat(
+                        "symmetry",
+                        "suggest",
+                        path.name,
+                        "--reference",
+                        "roof.obj",
+                        "--json",
+                        cwd=folder,
+                    )
                     times.append(time.perf_counter() - t0)
-                print(f"{label:8s} {face_count(path):7d} {min(times):7.2f}s {statistics.median(times):7.2f}s",
-                      flush=True)
+                print(
+                    f"{label:8s} {face_count(path):7d} {min(times):7.2f}s {statistics.median(times):7.2f}s",
+                    flush=True,
+                )
     return 0
 
 

@@ -56,12 +56,26 @@ def surfaces(folder: str) -> dict:
         if not os.path.exists(path):
             surf = polypat.surface("hyperbolic-paraboloid" if name == "hypar" else name, **params)
             m = surf.mesh(resolution=120)
-            polypat.save(path, m.copy(vertex_data={}))  # the chart's (u, v): OBJ holds no such attribute
+            polypat.save(
+                path, m.copy(vertex_data={})
+            )  # the chart's (u, v): OBJ holds no such attribute
         out[name] = path
     path = os.path.join(folder, "canopy_mm.obj")
-    if not os.path.exists(path):  # a bubble canopy in millimetres: two tall narrow domes and a saddle
-        m = polypat.surface("roof", length=30.0, width=20.0, h1=7.0, h2=5.5, s1=4.0, s2=3.5, x1=-7.0, x2=6.0,
-                            y2=-2.0).mesh(resolution=120)
+    if not os.path.exists(
+        path
+    ):  # a bubble canopy in millimetres: two tall narrow domes and a saddle
+        m = polypat.surface(
+            "roof",
+            length=30.0,
+            width=20.0,
+            h1=7.0,
+            h2=5.5,
+            s1=4.0,
+            s2=3.5,
+            x1=-7.0,
+            x2=6.0,
+            y2=-2.0,
+        ).mesh(resolution=120)
         polypat.save(path, PolyMesh(1000.0 * m.vertices, m.faces, name="canopy"))
     out["canopy-mm"] = path
     return out
@@ -100,34 +114,56 @@ def run(pattern: PolyMesh, ref, kind: str | None, key: str, **options) -> dict:
     res = polypat.optimize(pattern, ref, terms=symmetry_terms(pattern, kind), **options)
     s = res.metrics.summary
     area = float(res.mesh.face_areas.sum() / pattern.face_areas.sum())
-    return {"defect": s.get(key), "planarity_max": s["planarity_max"], "closeness_max": s.get("closeness_max"),
-            "min_edge": s["min_edge_ratio"], "flips": int(s["n_flipped"]), "area": area,
-            "iterations": res.iterations, "seconds": time.perf_counter() - t0,
-            "fade": float(res.solver.get("regularizer_fade", 1.0)), "converged": res.converged}
+    return {
+        "defect": s.get(key),
+        "planarity_max": s["planarity_max"],
+        "closeness_max": s.get("closeness_max"),
+        "min_edge": s["min_edge_ratio"],
+        "flips": int(s["n_flipped"]),
+        "area": area,
+        "iterations": res.iterations,
+        "seconds": time.perf_counter() - t0,
+        "fade": float(res.solver.get("regularizer_fade", 1.0)),
+        "converged": res.converged,
+    }
 
 
 def healthy(r: dict) -> bool:
-    return r["planarity_max"] < 1e-3 and r["min_edge"] >= 0.3 and r["flips"] == 0 and \
-        (r["closeness_max"] or 0) <= 0.05
+    return (
+        r["planarity_max"] < 1e-3
+        and r["min_edge"] >= 0.3
+        and r["flips"] == 0
+        and (r["closeness_max"] or 0) <= 0.05
+    )
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--cases", default="roof,hypar,monkey-saddle,canopy-mm")
     ap.add_argument("--patterns", default=",".join(PATTERNS))
-    ap.add_argument("--cache", default=os.path.join(tempfile.gettempdir(), "polypat_bench_symmetry"),
-                    help="folder for the reference meshes and patterns (built once)")
+    ap.add_argument(
+        "--cache",
+        default=os.path.join(tempfile.gettempdir(), "polypat_bench_symmetry"),
+        help="folder for the reference meshes and patterns (built once)",
+    )
     ap.add_argument("--json", metavar="OUT", help="also write the figures as JSON")
-    ap.add_argument("--weight", action="append", default=[], metavar="NAME=W",
-                    help="a weight for the symmetry runs (e.g. symmetry-axial=0.03); repeatable")
+    ap.add_argument(
+        "--weight",
+        action="append",
+        default=[],
+        metavar="NAME=W",
+        help="a weight for the symmetry runs (e.g. symmetry-axial=0.03); repeatable",
+    )
     args = ap.parse_args(argv)
     os.makedirs(args.cache, exist_ok=True)
     refs = surfaces(args.cache)
     weights = {k: float(v) for k, v in (w.split("=", 1) for w in args.weight)}
     rows = []
-    head = (f"{'case':14s} {'pattern':8s} {'kind':13s} {'verts':>5s} | {'defect in':>9s} {'none':>6s} {'sym':>6s} "
-            f"{'ratio':>5s} | {'plan none/sym':>15s} | {'close none/sym':>13s} | {'minE':>9s} | {'flips':>5s} | "
-            f"{'area':>9s} | {'it':>7s} | {'s':>9s} | ok")
+    head = (
+        f"{'case':14s} {'pattern':8s} {'kind':13s} {'verts':>5s} | {'defect in':>9s} {'none':>6s} {'sym':>6s} "
+        f"{'ratio':>5s} | {'plan none/sym':>15s} | {'close none/sym':>13s} | {'minE':>9s} | {'flips':>5s} | "
+        f"{'area':>9s} | {'it':>7s} | {'s':>9s} | ok"
+    )
     print(head)
     print("-" * len(head))
     for case in args.cases.split(","):
@@ -141,15 +177,28 @@ def main(argv=None) -> int:
             ratio = b["defect"] / a["defect"] if a["defect"] else float("nan")
             ok = healthy(b) and ratio <= 0.5 and b["defect"] <= d0
             faded = "" if b["fade"] == 1 else f" (symmetry faded to {b['fade']:.2g}x)"
-            rows.append({"case": case, "pattern": pname, "kind": kind, "vertices": pat.n_vertices,
-                         "defect_input": d0, "none": a, "symmetry": b, "ratio": ratio, "target_met": ok})
-            print(f"{case:14s} {pname:8s} {kind:13s} {pat.n_vertices:5d} | {d0:9.3f} {a['defect']:6.3f} "
-                  f"{b['defect']:6.3f} {ratio:5.2f} | {a['planarity_max']:.1e}/{b['planarity_max']:.1e} | "
-                  f"{a['closeness_max']:.3f}/{b['closeness_max']:.3f} | {a['min_edge']:.2f}/{b['min_edge']:.2f} | "
-                  f"{a['flips']:2d}/{b['flips']:<2d} | {a['area']:.2f}/{b['area']:.2f} | "
-                  f"{a['iterations']:3d}/{b['iterations']:<3d} | {a['seconds']:4.0f}/{b['seconds']:<4.0f} | "
-                  f"{'yes' if ok else 'no'}{faded}",
-                  flush=True)
+            rows.append(
+                {
+                    "case": case,
+                    "pattern": pname,
+                    "kind": kind,
+                    "vertices": pat.n_vertices,
+                    "defect_input": d0,
+                    "none": a,
+                    "symmetry": b,
+                    "ratio": ratio,
+                    "target_met": ok,
+                }
+            )
+            print(
+                f"{case:14s} {pname:8s} {kind:13s} {pat.n_vertices:5d} | {d0:9.3f} {a['defect']:6.3f} "
+                f"{b['defect']:6.3f} {ratio:5.2f} | {a['planarity_max']:.1e}/{b['planarity_max']:.1e} | "
+                f"{a['closeness_max']:.3f}/{b['closeness_max']:.3f} | {a['min_edge']:.2f}/{b['min_edge']:.2f} | "
+                f"{a['flips']:2d}/{b['flips']:<2d} | {a['area']:.2f}/{b['area']:.2f} | "
+                f"{a['iterations']:3d}/{b['iterations']:<3d} | {a['seconds']:4.0f}/{b['seconds']:<4.0f} | "
+                f"{'yes' if ok else 'no'}{faded}",
+                flush=True,
+            )
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(rows, fh, indent=2)

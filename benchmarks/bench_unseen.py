@@ -36,15 +36,29 @@ from polypat.cli import main as cli  # noqa: E402
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--surfaces", default=",".join(SURFACES), help="comma-separated; default all six")
-    ap.add_argument("--patterns", default=",".join(PATTERNS), help="comma-separated; default all four")
-    ap.add_argument("--faces", type=int, default=120, help="base faces (polypat base --faces; default 120)")
-    ap.add_argument("--extra", action="append", default=[], help="further polypat optimize arguments, e.g. "
-                                                                   "--extra=--max-deviation=0.1e")
-    ap.add_argument("--keep", metavar="DIR", help="keep the meshes in DIR (default: a temporary folder)")
+    ap.add_argument(
+        "--surfaces", default=",".join(SURFACES), help="comma-separated; default all six"
+    )
+    ap.add_argument(
+        "--patterns", default=",".join(PATTERNS), help="comma-separated; default all four"
+    )
+    ap.add_argument(
+        "--faces", type=int, default=120, help="base faces (polypat base --faces; default 120)"
+    )
+    ap.add_argument(
+        "--extra",
+        action="append",
+        default=[],
+        help="further polypat optimize arguments, e.g. --extra=--max-deviation=0.1e",
+    )
+    ap.add_argument(
+        "--keep", metavar="DIR", help="keep the meshes in DIR (default: a temporary folder)"
+    )
     args = ap.parse_args(argv)
-    print(f"polypat unseen-set benchmark: {os.cpu_count()} logical CPUs, load average "
-          f"{', '.join(f'{v:.1f}' for v in os.getloadavg())}; base faces {args.faces}; optimize {args.extra or 'defaults'}")
+    print(
+        f"polypat unseen-set benchmark: {os.cpu_count()} logical CPUs, load average "
+        f"{', '.join(f'{v:.1f}' for v in os.getloadavg())}; base faces {args.faces}; optimize {args.extra or 'defaults'}"
+    )
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(args.keep or tmp)
@@ -55,21 +69,43 @@ def main(argv=None) -> int:
                 rep = pipeline(cli, folder, s, p, faces=args.faces, extra=args.extra)
                 rows.append(row(s, p, rep))
                 bad = {k: v for k, v in rep["exit"].items() if v}
-                print(table(rows[-1:]).splitlines()[1] + (f"  exit codes {bad}" if bad else "")
-                      + f"  ({time.perf_counter() - t0:.1f} s with base and pattern)", flush=True)
+                print(
+                    table(rows[-1:]).splitlines()[1]
+                    + (f"  exit codes {bad}" if bad else "")
+                    + f"  ({time.perf_counter() - t0:.1f} s with base and pattern)",
+                    flush=True,
+                )
     print()
     print(table(rows))
-    ok = [r for r in rows if r["converged"] and r["planarity"] < 1e-3 and not set(r["failed"]) & {"band", "min_edge"}
-          and r["min_edge"] >= 0.3 and not r["flipped"] and not r["self_intersecting"]]
-    short = [r for r in rows if r not in ok and r["converged"] and r["min_edge"] < 0.3
-             and "min_edge" not in r["failed"]]  # above the floor min(0.3, 0.75 x the input's shortest)
+    ok = [
+        r
+        for r in rows
+        if r["converged"]
+        and r["planarity"] < 1e-3
+        and not set(r["failed"]) & {"band", "min_edge"}
+        and r["min_edge"] >= 0.3
+        and not r["flipped"]
+        and not r["self_intersecting"]
+    ]
+    short = [
+        r
+        for r in rows
+        if r not in ok and r["converged"] and r["min_edge"] < 0.3 and "min_edge" not in r["failed"]
+    ]  # above the floor min(0.3, 0.75 x the input's shortest)
     reported = [r for r in rows if r not in ok and r not in short and r["regions"]]
     rest = [r for r in rows if r not in ok and r not in short and r not in reported]
-    print(f"\n{len(ok)} of {len(rows)} runs converge and meet planarity, band, min edge >= 0.3 and no flips; "
-          f"{len(short)} converge with min edge below 0.3 but above the floor min(0.3, 0.75 x the input's "
-          f"shortest edge); {len(reported)} report the regions where planarity was not reached inside the band; "
-          f"{len(rest)} neither" + (": " + ", ".join(f"{r['surface']} {r['pattern']} ({','.join(r['failed'])})"
-                                    for r in rest) if rest else ""))
+    print(
+        f"\n{len(ok)} of {len(rows)} runs converge and meet planarity, band, min edge >= 0.3 and no flips; "
+        f"{len(short)} converge with min edge below 0.3 but above the floor min(0.3, 0.75 x the input's "
+        f"shortest edge); {len(reported)} report the regions where planarity was not reached inside the band; "
+        f"{len(rest)} neither"
+        + (
+            ": "
+            + ", ".join(f"{r['surface']} {r['pattern']} ({','.join(r['failed'])})" for r in rest)
+            if rest
+            else ""
+        )
+    )
     return 0
 
 

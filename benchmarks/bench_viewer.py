@@ -29,9 +29,17 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 
-ARGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--disable-gpu-sandbox",
-        "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run",
-        "--disable-quic"]
+ARGS = [
+    "--no-sandbox",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--disable-gpu-sandbox",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--disable-quic",
+]
 
 
 def hex_result(panels: int):
@@ -65,10 +73,18 @@ def measure(browser, mesh, folder: Path, turn_ms: int = 3000) -> dict:
     stats = page.evaluate("window.polypat.stats")
     fps = page.evaluate(f"window.polypat.measureFps({turn_ms})")
     page.close()
-    return {"panels": mesh.n_faces, "triangles": stats["triangles"], "html_mb": out.stat().st_size / 1e6,
-            "write_s": write_s, "ready_s": ready_s, "script_s": stats["loadMs"] / 1000,
-            "phases_ms": stats.get("phases", {}), "fps": fps, "software_renderer": stats["software"],
-            "errors": errors}
+    return {
+        "panels": mesh.n_faces,
+        "triangles": stats["triangles"],
+        "html_mb": out.stat().st_size / 1e6,
+        "write_s": write_s,
+        "ready_s": ready_s,
+        "script_s": stats["loadMs"] / 1000,
+        "phases_ms": stats.get("phases", {}),
+        "fps": fps,
+        "software_renderer": stats["software"],
+        "errors": errors,
+    }
 
 
 def main(argv=None) -> int:
@@ -78,7 +94,10 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     chromium = shutil.which("chromium") or shutil.which("chromium-browser")
     if chromium is None:
-        print("bench_viewer: needs Debian's chromium package (apt-get install chromium)", file=sys.stderr)
+        print(
+            "bench_viewer: needs Debian's chromium package (apt-get install chromium)",
+            file=sys.stderr,
+        )
         return 2
     from playwright.sync_api import sync_playwright
 
@@ -92,11 +111,15 @@ def main(argv=None) -> int:
         print(json.dumps(rows, indent=2))
         return 0
     print("viewer in headless Chromium (SwiftShader: CPU rendering, no GPU)")
-    print(f"{'panels':>8} {'HTML MB':>8} {'write s':>8} {'ready s':>8} {'script s':>9} {'fps':>6}  script steps (ms)")
+    print(
+        f"{'panels':>8} {'HTML MB':>8} {'write s':>8} {'ready s':>8} {'script s':>9} {'fps':>6}  script steps (ms)"
+    )
     for r in rows:
         steps = ", ".join(f"{k} {v:.0f}" for k, v in r["phases_ms"].items())
-        print(f"{r['panels']:>8,} {r['html_mb']:>8.1f} {r['write_s']:>8.2f} {r['ready_s']:>8.2f} "
-              f"{r['script_s']:>9.2f} {r['fps']:>6.1f}  {steps}")
+        print(
+            f"{r['panels']:>8,} {r['html_mb']:>8.1f} {r['write_s']:>8.2f} {r['ready_s']:>8.2f} "
+            f"{r['script_s']:>9.2f} {r['fps']:>6.1f}  {steps}"
+        )
         if r["errors"]:
             print(f"         page errors: {r['errors']}")
     return 0

@@ -20,7 +20,9 @@ from polypat.patterns import list_patterns
 def main(seed: int = 25) -> None:
     rng = np.random.default_rng(seed)
     names = list(dict.fromkeys(r["select"] for r in list_patterns()))
-    print("| pattern | k1, k2 | outcome | planarity | convex | corners (deg) | edge ratio | reason / verdict | s |")
+    print(
+        "| pattern | k1, k2 | outcome | planarity | convex | corners (deg) | edge ratio | reason / verdict | s |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
     for name in names:
         for sign in (1, -1):
@@ -39,9 +41,11 @@ def main(seed: int = 25) -> None:
             why = why.replace("|", "/")
             if len(why) > 220:
                 why = why[:217] + "..."
-            print(f"| {name} | {k1:g}, {k2:g} | {outcome} | {s['residual']:.1e} | {'yes' if r.convex else 'no'} | "
-                  f"{s['min_corner_deg']:.0f}-{s['max_corner_deg']:.0f} | {s['edge_ratio']:.2f} | {why} | {dt:.1f} |",
-                  flush=True)
+            print(
+                f"| {name} | {k1:g}, {k2:g} | {outcome} | {s['residual']:.1e} | {'yes' if r.convex else 'no'} | "
+                f"{s['min_corner_deg']:.0f}-{s['max_corner_deg']:.0f} | {s['edge_ratio']:.2f} | {why} | {dt:.1f} |",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

@@ -35,25 +35,46 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: target -> (files to mutate, as mutmut sees them; test files that pin them)
 TARGETS: dict[str, tuple[list[str], list[str]]] = {
-    "energies": (["polypat_plugins/energies/"],
-                 ["tests/test_energies.py", "tests/test_energy_known_answers.py"]),
+    "energies": (
+        ["polypat_plugins/energies/"],
+        ["tests/test_energies.py", "tests/test_energy_known_answers.py"],
+    ),
     # the property file's equivariance tests only: its format round trip does not run pattern code
-    "patterns": (["polypat_plugins/patterns/"],
-                 ["tests/test_patterns.py", "tests/test_pattern_placement.py",
-                  "tests/test_properties.py::test_patterns_commute_with_similarities",
-                  "tests/test_properties.py::test_barycentric_patterns_commute_with_affine_maps"]),
+    "patterns": (
+        ["polypat_plugins/patterns/"],
+        [
+            "tests/test_patterns.py",
+            "tests/test_pattern_placement.py",
+            "tests/test_properties.py::test_patterns_commute_with_similarities",
+            "tests/test_properties.py::test_barycentric_patterns_commute_with_affine_maps",
+        ],
+    ),
     "usd": (["polypat/io/usd.py"], ["tests/test_io_usd.py", "tests/test_history_far.py"]),
     "batch": (["polypat/batching.py"], ["tests/test_batch.py"]),
-    "step-control": (["polypat_plugins/solvers/guided_projection.py"],
-                     ["tests/test_optimize.py", "tests/test_process_gaps.py"]),
+    "step-control": (
+        ["polypat_plugins/solvers/guided_projection.py"],
+        ["tests/test_optimize.py", "tests/test_process_gaps.py"],
+    ),
 }
 
-STATUS = {"killed", "survived", "no tests", "timeout", "suspicious", "skipped", "segfault",
-          "not checked", "check was interrupted by user", "caught by type check"}
+STATUS = {
+    "killed",
+    "survived",
+    "no tests",
+    "timeout",
+    "suspicious",
+    "skipped",
+    "segfault",
+    "not checked",
+    "check was interrupted by user",
+    "caught by type check",
+}
 
 
 def _copy_tree(dest: Path) -> None:
-    files = subprocess.run(["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, check=True).stdout
+    files = subprocess.run(
+        ["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, check=True
+    ).stdout
     for rel in filter(None, files.decode().split("\0")):
         src = ROOT / rel
         if src.is_file():
@@ -65,17 +86,23 @@ def _copy_tree(dest: Path) -> None:
 def _config(paths: list[str], tests: list[str]) -> str:
     top = sorted({p.split("/")[0] + "/" for p in paths})
     q = lambda xs: "[" + ", ".join(json.dumps(x) for x in xs) + "]"  # noqa: E731
-    return ("\n[tool.mutmut]\n"
-            f"source_paths = {q(top)}\n"
-            f"only_mutate = {q([p + '*' if p.endswith('/') else p for p in paths])}\n"
-            f"also_copy = {q(['polypat', 'polypat_plugins', 'schemas', 'tests', 'samples'])}\n"
-            f"pytest_add_cli_args_test_selection = {q(tests)}\n"
-            "pytest_add_cli_args = [\"-p\", \"no:cacheprovider\", \"-q\", \"-x\"]\n")
+    return (
+        "\n[tool.mutmut]\n"
+        f"source_paths = {q(top)}\n"
+        f"only_mutate = {q([p + '*' if p.endswith('/') else p for p in paths])}\n"
+        f"also_copy = {q(['polypat', 'polypat_plugins', 'schemas', 'tests', 'samples'])}\n"
+        f"pytest_add_cli_args_test_selection = {q(tests)}\n"
+        'pytest_add_cli_args = ["-p", "no:cacheprovider", "-q", "-x"]\n'
+    )
 
 
 def _results(work: Path) -> list[tuple[str, str]]:
-    out = subprocess.run([sys.executable, "-m", "mutmut", "results", "--all", "true"], cwd=work,
-                         capture_output=True, text=True).stdout
+    out = subprocess.run(
+        [sys.executable, "-m", "mutmut", "results", "--all", "true"],
+        cwd=work,
+        capture_output=True,
+        text=True,
+    ).stdout
     rows = []
     for line in out.splitlines():
         name, _, status = line.strip().rpartition(": ")
@@ -107,11 +134,15 @@ def run_target(target: str, *, keep: bool, survivors: bool, max_children: int | 
         if run.returncode != 0 or not any(s != "not checked" for _, s in rows):
             # e.g. "Failed to run clean test": a selected test fails without any mutant
             tail = (run.stdout + run.stderr).strip().splitlines()[-8:]
-            raise SystemExit(f"mutation.py: mutmut run failed for {target} (exit {run.returncode}): "
-                             + " | ".join(line.strip() for line in tail))
+            raise SystemExit(
+                f"mutation.py: mutmut run failed for {target} (exit {run.returncode}): "
+                + " | ".join(line.strip() for line in tail)
+            )
         if not rows:
             tail = (run.stdout + run.stderr).strip().splitlines()[-5:]
-            raise SystemExit(f"mutation.py: mutmut found no mutants for {target}: " + " | ".join(tail))
+            raise SystemExit(
+                f"mutation.py: mutmut found no mutants for {target}: " + " | ".join(tail)
+            )
         per: dict[str, dict[str, int]] = {}
         for name, status in rows:
             per.setdefault(_module(name), {}).setdefault(status, 0)
@@ -119,8 +150,16 @@ def run_target(target: str, *, keep: bool, survivors: bool, max_children: int | 
         report = {"target": target, "seconds": round(time.perf_counter() - t0, 1), "modules": {}}
         for mod, counts in sorted(per.items()):
             total = sum(counts.values())
-            killed = counts.get("killed", 0) + counts.get("timeout", 0) + counts.get("caught by type check", 0)
-            report["modules"][mod] = {**counts, "total": total, "score": round(killed / total, 3) if total else None}
+            killed = (
+                counts.get("killed", 0)
+                + counts.get("timeout", 0)
+                + counts.get("caught by type check", 0)
+            )
+            report["modules"][mod] = {
+                **counts,
+                "total": total,
+                "score": round(killed / total, 3) if total else None,
+            }
         if survivors:
             report["survivors"] = [n for n, s in rows if s in ("survived", "no tests")]
         if keep:
@@ -133,11 +172,19 @@ def run_target(target: str, *, keep: bool, survivors: bool, max_children: int | 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("targets", nargs="*", metavar="TARGET", help=f"default: all of {', '.join(TARGETS)}")
+    ap.add_argument(
+        "targets", nargs="*", metavar="TARGET", help=f"default: all of {', '.join(TARGETS)}"
+    )
     ap.add_argument("--survivors", action="store_true", help="list the surviving mutants")
-    ap.add_argument("--keep", action="store_true", help="keep the mutated copy (for mutmut show NAME)")
-    ap.add_argument("--max-children", type=int, help="parallel mutants (mutmut's default: the cores)")
-    ap.add_argument("--json", action="store_true", help="one JSON object per target instead of the table")
+    ap.add_argument(
+        "--keep", action="store_true", help="keep the mutated copy (for mutmut show NAME)"
+    )
+    ap.add_argument(
+        "--max-children", type=int, help="parallel mutants (mutmut's default: the cores)"
+    )
+    ap.add_argument(
+        "--json", action="store_true", help="one JSON object per target instead of the table"
+    )
     args = ap.parse_args(argv)
     unknown = [t for t in args.targets if t not in TARGETS]
     if unknown:
@@ -148,15 +195,21 @@ def main(argv=None) -> int:
         print("mutation.py: needs mutmut (pip install mutmut)", file=sys.stderr)
         return 2
     for target in args.targets or list(TARGETS):
-        rep = run_target(target, keep=args.keep, survivors=args.survivors, max_children=args.max_children)
+        rep = run_target(
+            target, keep=args.keep, survivors=args.survivors, max_children=args.max_children
+        )
         if args.json:
             print(json.dumps(rep), flush=True)
             continue
         print(f"\n{target} ({rep['seconds']} s)")
-        print(f"  {'module':58s} {'killed':>7s} {'survived':>8s} {'no tests':>8s} {'timeout':>7s} {'score':>6s}")
+        print(
+            f"  {'module':58s} {'killed':>7s} {'survived':>8s} {'no tests':>8s} {'timeout':>7s} {'score':>6s}"
+        )
         for mod, c in rep["modules"].items():
-            print(f"  {mod:58s} {c.get('killed', 0):7d} {c.get('survived', 0):8d} {c.get('no tests', 0):8d} "
-                  f"{c.get('timeout', 0):7d} {c['score']:6.1%}")
+            print(
+                f"  {mod:58s} {c.get('killed', 0):7d} {c.get('survived', 0):8d} {c.get('no tests', 0):8d} "
+                f"{c.get('timeout', 0):7d} {c['score']:6.1%}"
+            )
         for name in rep.get("survivors", []):
             print(f"    survived: {name}")
         if "kept" in rep:

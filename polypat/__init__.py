@@ -128,8 +128,22 @@ if TYPE_CHECKING:
 
 
 # Submodules named in the docs, importable on attribute access (``polypat.metrics.compute``).
-_SUBMODULES = ("analysis", "basemesh", "batching", "lattice", "metrics", "optimization", "patterns",
-               "pipeline", "provenance", "reference", "render", "strips", "surfaces", "symmetry")
+_SUBMODULES = (
+    "analysis",
+    "basemesh",
+    "batching",
+    "lattice",
+    "metrics",
+    "optimization",
+    "patterns",
+    "pipeline",
+    "provenance",
+    "reference",
+    "render",
+    "strips",
+    "surfaces",
+    "symmetry",
+)
 
 
 def __getattr__(name: str) -> Any:

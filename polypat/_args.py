@@ -33,8 +33,14 @@ def integer(value, name: str, error: type[PolypatError], *, minimum: int | None 
     return int(value)
 
 
-def number(value, name: str, error: type[PolypatError], *, minimum: float | None = None,
-           positive: bool = False) -> float:
+def number(
+    value,
+    name: str,
+    error: type[PolypatError],
+    *,
+    minimum: float | None = None,
+    positive: bool = False,
+) -> float:
     """``value`` as a finite float (not bool or str), at least ``minimum`` or > 0 if ``positive``.
 
     Raises
@@ -42,9 +48,15 @@ def number(value, name: str, error: type[PolypatError], *, minimum: float | None
     PolypatError
         Of class ``error``, naming ``name``.
     """
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) \
-            or (positive and not value > 0):
-        raise error(f"{name} must be a {'positive' if positive else 'finite'} number, got {value!r}")
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, numbers.Real)
+        or not math.isfinite(value)
+        or (positive and not value > 0)
+    ):
+        raise error(
+            f"{name} must be a {'positive' if positive else 'finite'} number, got {value!r}"
+        )
     if minimum is not None and value < minimum:
         raise error(f"{name} must be >= {minimum:g}, got {value!r}")
     return float(value)
@@ -61,7 +73,9 @@ def weights(value, name: str, error: type[PolypatError]) -> dict[str, float]:
     if value is None:
         return {}
     if not isinstance(value, Mapping):
-        raise error(f"{name} must be a mapping of term names to numbers, got {type(value).__name__}")
+        raise error(
+            f"{name} must be a mapping of term names to numbers, got {type(value).__name__}"
+        )
     return {str(k): number(v, f"{name}[{str(k)!r}]", error, minimum=0.0) for k, v in value.items()}
 
 
@@ -78,13 +92,17 @@ def vertex_selection(value, n: int, name: str, error: type[PolypatError]) -> np.
     mask = np.zeros(n, dtype=bool)
     if arr.dtype == bool:
         if arr.shape != (n,):
-            raise error(f"{name}: a bool mask must have one entry per vertex ({n}), got shape {arr.shape}")
+            raise error(
+                f"{name}: a bool mask must have one entry per vertex ({n}), got shape {arr.shape}"
+            )
         return arr.copy()
     if arr.size == 0:
         return mask
     if arr.ndim > 1 or not np.issubdtype(arr.dtype, np.integer):
-        raise error(f"{name} must be vertex indices (integers) or a bool mask, got {arr.dtype} "
-                    f"of shape {arr.shape}")
+        raise error(
+            f"{name} must be vertex indices (integers) or a bool mask, got {arr.dtype} "
+            f"of shape {arr.shape}"
+        )
     bad = arr[(arr < 0) | (arr >= n)]
     if bad.size:
         raise error(f"{name}: vertex index {int(bad[0])} out of range (the mesh has {n} vertices)")

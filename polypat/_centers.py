@@ -19,7 +19,9 @@ def element_count(mesh: PolyMesh, element: str) -> int:
     return {"vertex": mesh.n_vertices, "edge": mesh.n_edges, "face": mesh.n_faces}[element]
 
 
-def center_vertices(mesh: PolyMesh, element: np.ndarray, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def center_vertices(
+    mesh: PolyMesh, element: np.ndarray, index: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Vertices and weights whose combination is each center point.
 
     Parameters

@@ -29,6 +29,7 @@ from typing import Any, Callable, Iterable
 import platformdirs
 
 from ._version import __version__
+
 #: environment variable naming the cache folder (empty: no cache)
 CACHE_ENV = "POLYPAT_CACHE_DIR"
 #: the names of the files this module writes: ``NAMESPACE-FINGERPRINT.json`` and their temporary files
@@ -68,10 +69,14 @@ def usage() -> dict:
             size += p.stat().st_size
         except OSError:
             pass
-    return {"folder": None if folder is None else str(folder),
-            "source": CACHE_ENV if CACHE_ENV in os.environ else "platform",
-            "enabled": folder is not None, "exists": folder is not None and folder.is_dir(),
-            "files": len(files), "bytes": size}
+    return {
+        "folder": None if folder is None else str(folder),
+        "source": CACHE_ENV if CACHE_ENV in os.environ else "platform",
+        "enabled": folder is not None,
+        "exists": folder is not None and folder.is_dir(),
+        "files": len(files),
+        "bytes": size,
+    }
 
 
 def clear() -> dict:
@@ -111,7 +116,9 @@ def fingerprint(sources: Iterable[str | os.PathLike]) -> str:
     return h.hexdigest()[:16]
 
 
-def cached(namespace: str, key: str, sources: Iterable[str | os.PathLike], compute: Callable[[], Any]) -> Any:
+def cached(
+    namespace: str, key: str, sources: Iterable[str | os.PathLike], compute: Callable[[], Any]
+) -> Any:
     """``compute()`` (a JSON-serializable value), read from the cache when it holds ``key``.
 
     Parameters

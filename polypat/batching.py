@@ -79,8 +79,12 @@ from .render import render
 __all__ = ["Job", "JobResult", "BatchResult", "expand", "batch", "SWEEP_KEYS"]
 
 #: [sweep] key -> the config key each value replaces
-SWEEP_KEYS = {"pattern": "pattern.name", "symmetry": "symmetry.kind", "weights": "optimize.weights",
-              "iterations": "optimize.iterations"}
+SWEEP_KEYS = {
+    "pattern": "pattern.name",
+    "symmetry": "symmetry.kind",
+    "weights": "optimize.weights",
+    "iterations": "optimize.iterations",
+}
 
 log = logging.getLogger(__name__)
 
@@ -89,8 +93,15 @@ THUMBNAIL = "thumbnail.png"
 THUMBNAIL_SIZE = (240, 180)
 
 #: summary columns: metric keys of :func:`polypat.metrics.compute` shown in CSV/HTML
-SUMMARY_METRICS = ("planarity_max", "planarity_mean", "closeness_max", "closeness_mean",
-                   "min_edge_ratio", "n_flipped", "n_self_intersecting")
+SUMMARY_METRICS = (
+    "planarity_max",
+    "planarity_mean",
+    "closeness_max",
+    "closeness_mean",
+    "min_edge_ratio",
+    "n_flipped",
+    "n_self_intersecting",
+)
 
 
 @dataclass
@@ -159,17 +170,40 @@ class JobResult:
         return self.status in ("ok", "skipped")
 
     def to_dict(self) -> dict:
-        return {"id": self.id, "status": self.status, "params": self.params, "metrics": self.metrics,
-                "outputs": self.outputs, "error": self.error, "elapsed": self.elapsed,
-                "input_hash": self.input_hash, "warnings": list(self.warnings), "files": dict(self.files),
-                "attempts": self.attempts}
+        return {
+            "id": self.id,
+            "status": self.status,
+            "params": self.params,
+            "metrics": self.metrics,
+            "outputs": self.outputs,
+            "error": self.error,
+            "elapsed": self.elapsed,
+            "input_hash": self.input_hash,
+            "warnings": list(self.warnings),
+            "files": dict(self.files),
+            "attempts": self.attempts,
+        }
 
     @classmethod
     def from_dict(cls, d: dict) -> "JobResult":
-        return cls(**{k: d.get(k, v) for k, v in
-                      (("id", ""), ("status", "failed"), ("params", {}), ("metrics", {}),
-                       ("outputs", {}), ("error", None), ("elapsed", 0.0), ("input_hash", ""),
-                       ("warnings", []), ("files", {}), ("attempts", 1))})
+        return cls(
+            **{
+                k: d.get(k, v)
+                for k, v in (
+                    ("id", ""),
+                    ("status", "failed"),
+                    ("params", {}),
+                    ("metrics", {}),
+                    ("outputs", {}),
+                    ("error", None),
+                    ("elapsed", 0.0),
+                    ("input_hash", ""),
+                    ("warnings", []),
+                    ("files", {}),
+                    ("attempts", 1),
+                )
+            }
+        )
 
 
 @dataclass
@@ -204,8 +238,13 @@ class BatchResult:
         ``failed``, ``not run`` (every key always, so scripts can rely on them); :attr:`n_not_converged`
         counts the reused ones too."""
         fresh = sum(r.status == "ok" and _not_converged(r) for r in self.results)
-        return {"ok": self.count("ok") - fresh, "not converged": fresh, "skipped": self.count("skipped"),
-                "failed": self.n_failed, "not run": self.count("not run")}
+        return {
+            "ok": self.count("ok") - fresh,
+            "not converged": fresh,
+            "skipped": self.count("skipped"),
+            "failed": self.n_failed,
+            "not run": self.count("not run"),
+        }
 
     def counts_line(self) -> str:
         """The counts for people: ``3 ok, 1 not converged, 2 skipped (1 not converged), 0 failed``
@@ -215,7 +254,9 @@ class BatchResult:
         parts = []
         for s, n in c.items():
             if n or s not in ("not converged", "not run"):
-                parts.append(f"{n} {s}" + (f" ({reused} not converged)" if s == "skipped" and reused else ""))
+                parts.append(
+                    f"{n} {s}" + (f" ({reused} not converged)" if s == "skipped" and reused else "")
+                )
         if self.n_failed_gate:
             parts.append(f"{self.n_failed_gate} failed gate")
         return ", ".join(parts)
@@ -227,10 +268,15 @@ class BatchResult:
         raise KeyError(job_id)
 
     def to_dict(self) -> dict:
-        return {"out_dir": str(self.out_dir), "elapsed": round(self.elapsed, 3),
-                "counts": self.counts(), "not_converged": self.n_not_converged, "failed_gate": self.n_failed_gate,
-                "summary": {k: str(v) for k, v in self.summary.items()},
-                "jobs": [r.to_dict() for r in self.results]}
+        return {
+            "out_dir": str(self.out_dir),
+            "elapsed": round(self.elapsed, 3),
+            "counts": self.counts(),
+            "not_converged": self.n_not_converged,
+            "failed_gate": self.n_failed_gate,
+            "summary": {k: str(v) for k, v in self.summary.items()},
+            "jobs": [r.to_dict() for r in self.results],
+        }
 
 
 def _not_converged(r: JobResult) -> bool:
@@ -245,7 +291,11 @@ def _gate_text(r: JobResult) -> str:
     """The summary's gate column: empty without a [gate], ``pass``, or ``failed gate (n panels)``."""
     if "gate_passed" not in r.metrics:
         return ""
-    return "pass" if r.metrics["gate_passed"] else f"failed gate ({r.metrics.get('gate_failing_panels', '?')} panels)"
+    return (
+        "pass"
+        if r.metrics["gate_passed"]
+        else f"failed gate ({r.metrics.get('gate_failing_panels', '?')} panels)"
+    )
 
 
 # --------------------------------------------------------------------------- expansion
@@ -269,8 +319,16 @@ def _config_files(items: Iterable) -> list:
         if isinstance(item, (dict, PipelineConfig)):
             data = item.data if isinstance(item, PipelineConfig) else item
             src = item.source if isinstance(item, PipelineConfig) else None
-            add(item, ("file", str(src.resolve())) if src else ("data", json.dumps(data, sort_keys=True, default=str),
-                                                            str(getattr(item, "base_dir", ""))))
+            add(
+                item,
+                ("file", str(src.resolve()))
+                if src
+                else (
+                    "data",
+                    json.dumps(data, sort_keys=True, default=str),
+                    str(getattr(item, "base_dir", "")),
+                ),
+            )
             continue
         p = Path(item)
         if p.is_dir():
@@ -304,7 +362,9 @@ def _id_bases(items: list) -> list[str]:
     out = []
     for item, src in zip(items, sources):
         if src is None:
-            out.append(_safe(item.get("name") or "run") if isinstance(item, dict) else _safe(item.name))
+            out.append(
+                _safe(item.get("name") or "run") if isinstance(item, dict) else _safe(item.name)
+            )
             continue
         rel = src.resolve().relative_to(root)
         out.append("__".join(_safe(part) for part in rel.with_suffix("").parts))
@@ -315,7 +375,11 @@ def _identity(job: "Job", item) -> str:
     """What tells a job apart from every other (its config file, or its config data, and its sweep
     values): hashed into its id when two job names are equal."""
     src = _source_of(item)
-    who = str(src.resolve()) if src is not None else json.dumps(job.config.data, sort_keys=True, default=str)
+    who = (
+        str(src.resolve())
+        if src is not None
+        else json.dumps(job.config.data, sort_keys=True, default=str)
+    )
     return who + "\0" + json.dumps(job.params, sort_keys=True, default=str)
 
 
@@ -333,7 +397,9 @@ def _unique_ids(jobs: list["Job"], identities: list[str]) -> None:
         for i in members:
             digest = hashlib.sha256(identities[i].encode()).hexdigest()
             new, n = f"{jobs[i].id}-{digest[:8]}", 1
-            while new.casefold() in taken:  # (equal identities cannot occur: configs are deduplicated)
+            while (
+                new.casefold() in taken
+            ):  # (equal identities cannot occur: configs are deduplicated)
                 n += 1
                 new = f"{jobs[i].id}-{digest[:8]}-{n}"
             taken.add(new.casefold())
@@ -345,8 +411,10 @@ def _weights_tag(weights) -> str:
     that editing the sweep's list leaves the other jobs' names, folders and results alone."""
     if not isinstance(weights, dict) or not weights:
         return "w-default" if isinstance(weights, dict) else _safe(str(weights))
-    return "_".join(f"{k}{v:g}" if isinstance(v, (int, float)) and not isinstance(v, bool) else f"{k}{v}"
-                    for k, v in sorted(weights.items()))
+    return "_".join(
+        f"{k}{v:g}" if isinstance(v, (int, float)) and not isinstance(v, bool) else f"{k}{v}"
+        for k, v in sorted(weights.items())
+    )
 
 
 def expand(configs: Sequence | str | os.PathLike) -> list[Job]:
@@ -365,8 +433,10 @@ def expand(configs: Sequence | str | os.PathLike) -> list[Job]:
     except TypeError:
         configs = [configs]
     if not all(isinstance(c, (str, os.PathLike, dict, PipelineConfig)) for c in configs):
-        raise ConfigError("configs must be config files, folders of them, dicts or PipelineConfigs "
-                          f"(or a list of them), got {type(given).__name__} {brief(given)}")
+        raise ConfigError(
+            "configs must be config files, folders of them, dicts or PipelineConfigs "
+            f"(or a list of them), got {type(given).__name__} {brief(given)}"
+        )
     jobs: list[Job] = []
     identities: list[str] = []
     items = _config_files(configs)
@@ -393,7 +463,9 @@ def expand(configs: Sequence | str | os.PathLike) -> list[Job]:
             try:
                 job_cfg = _load_config(job_cfg, unreadable)[0]
             except ConfigError as exc:
-                raise ConfigError(f"sweep combination {params}: {exc.reason}", path=cfg.source) from None
+                raise ConfigError(
+                    f"sweep combination {params}: {exc.reason}", path=cfg.source
+                ) from None
             jobs.append(Job(_safe("__".join([name, *tags])), job_cfg, params))
             identities.append(_identity(jobs[-1], item))
     _unique_ids(jobs, identities)
@@ -419,12 +491,16 @@ def _link_error(job_dir: Path) -> str | None:
     """Why a batch does not write into ``job_dir``: a symbolic link there (planted or not) would
     have it write wherever the link points."""
     if job_dir.is_symlink():
-        return (f"{job_dir} is a symbolic link (to {os.readlink(job_dir)}): a batch does not write through "
-                "links; remove it")
+        return (
+            f"{job_dir} is a symbolic link (to {os.readlink(job_dir)}): a batch does not write through "
+            "links; remove it"
+        )
     return None
 
 
-def _execute(job_id: str, config: PipelineConfig, job_dir: str, params: dict, input_hash: str) -> dict:
+def _execute(
+    job_id: str, config: PipelineConfig, job_dir: str, params: dict, input_hash: str
+) -> dict:
     """Run one job (in any process / on any worker); never raises, returns a JobResult dict."""
     t0 = time.perf_counter()
     out = Path(job_dir)
@@ -439,12 +515,16 @@ def _execute(job_id: str, config: PipelineConfig, job_dir: str, params: dict, in
         render(r.mesh, out / THUMBNAIL, size=THUMBNAIL_SIZE, title=job_id[-40:])
         result.status = "ok"
         result.metrics = dict(r.metrics)
-        if r.optimization is not None:  # planar to the tolerance (and fold-free), as the optimizer says
+        if (
+            r.optimization is not None
+        ):  # planar to the tolerance (and fold-free), as the optimizer says
             result.metrics["converged"] = bool(r.optimization.converged)
             result.warnings = [str(w) for w in r.optimization.warnings]
         if r.report.get("gate_warning"):
             result.warnings.append(str(r.report["gate_warning"]))
-        if r.gate is not None:  # [gate]: the job ran; the summary marks it when the result fails the gate
+        if (
+            r.gate is not None
+        ):  # [gate]: the job ran; the summary marks it when the result fails the gate
             result.metrics["gate_passed"] = bool(r.gate["passed"])
             result.metrics["gate_failing_panels"] = int(r.gate["n_failing_panels"])
         result.outputs = {**{k: p.name for k, p in r.outputs.items()}, "thumbnail": THUMBNAIL}
@@ -508,7 +588,11 @@ class _ProgressBar:
     @staticmethod
     def _clock(s: float) -> str:
         s = int(round(s))
-        return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60}:{s % 60:02d}"
+        return (
+            f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}"
+            if s >= 3600
+            else f"{s // 60}:{s % 60:02d}"
+        )
 
     def update(self, result: JobResult) -> None:
         self.done += 1
@@ -521,9 +605,11 @@ class _ProgressBar:
         eta = self._clock(el / self.ran * left) if self.ran else "?"
         n = 24
         fill = int(n * self.done / self.total)
-        line = (f"[{'#' * fill}{'.' * (n - fill)}] {self.done}/{self.total} "
-                f"{100 * self.done // self.total:3d}% {self._clock(el)} elapsed, ETA {eta}  "
-                f"{result.id} ({result.status})")
+        line = (
+            f"[{'#' * fill}{'.' * (n - fill)}] {self.done}/{self.total} "
+            f"{100 * self.done // self.total:3d}% {self._clock(el)} elapsed, ETA {eta}  "
+            f"{result.id} ({result.status})"
+        )
         if self.tty:
             self.stream.write("\r" + line[:160].ljust(100) + ("\n" if left == 0 else ""))
         else:
@@ -540,8 +626,10 @@ def _parse_scheduler(scheduler: str, jobs: int) -> tuple[str, int | str]:
             raise ConfigError(f"scheduler {scheduler!r}: expected local:N with N a positive number")
         return "local", int(n) if n else max(jobs, 1) if jobs > 1 else (os.cpu_count() or 1)
     if "://" not in scheduler:
-        raise ConfigError(f"scheduler {scheduler!r}: expected tcp://HOST:PORT (a running Dask scheduler) "
-                          f"or local:N (start a local cluster of N workers)")
+        raise ConfigError(
+            f"scheduler {scheduler!r}: expected tcp://HOST:PORT (a running Dask scheduler) "
+            f"or local:N (start a local cluster of N workers)"
+        )
     return "address", scheduler
 
 
@@ -550,11 +638,20 @@ def _scheduler_client(scheduler: str, jobs: int):
     try:
         from dask.distributed import Client, LocalCluster  # lazy: dask is an optional extra
     except ImportError:
-        raise ConfigError(message("{} needs Dask: pip install 'polypat[distributed]'",
-                                  Option("scheduler=", "--scheduler"))) from None
+        raise ConfigError(
+            message(
+                "{} needs Dask: pip install 'polypat[distributed]'",
+                Option("scheduler=", "--scheduler"),
+            )
+        ) from None
     if kind == "local":
-        cluster = LocalCluster(n_workers=value, threads_per_worker=1, processes=True,
-                               dashboard_address=None, host="127.0.0.1")
+        cluster = LocalCluster(
+            n_workers=value,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            host="127.0.0.1",
+        )
         return Client(cluster), cluster
     try:
         return Client(value, timeout="10s"), None
@@ -580,20 +677,28 @@ def _environment(values: dict):
 def _run_pending(pending: list[tuple[Job, Path]], jobs: int, scheduler, on_done: Callable) -> None:
     args = [(j.id, j.config, str(d), j.params, j.input_hash) for j, d in pending]
     if scheduler is not None:
-        client, cluster = ((scheduler, None) if not isinstance(scheduler, str)
-                           else _scheduler_client(scheduler, jobs))
+        client, cluster = (
+            (scheduler, None)
+            if not isinstance(scheduler, str)
+            else _scheduler_client(scheduler, jobs)
+        )
         try:
             from dask.distributed import as_completed  # lazy: dask is an optional extra
 
-            futures = {client.submit(_execute, *a, key=f"polypat-{a[0]}-{a[4][:12]}", pure=False): a
-                       for a in args}
+            futures = {
+                client.submit(_execute, *a, key=f"polypat-{a[0]}-{a[4][:12]}", pure=False): a
+                for a in args
+            }
             for fut in as_completed(futures):
                 a = futures[fut]
                 try:
                     on_done(fut.result())
                 except Exception as exc:  # worker died, lost connection, ...
-                    on_done(JobResult(a[0], "failed", a[3], error=f"worker failed: {exc}",
-                                      input_hash=a[4]).to_dict())
+                    on_done(
+                        JobResult(
+                            a[0], "failed", a[3], error=f"worker failed: {exc}", input_hash=a[4]
+                        ).to_dict()
+                    )
         finally:
             if isinstance(scheduler, str):
                 client.close()
@@ -634,7 +739,9 @@ def _run_processes(args: list[tuple], jobs: int, on_done: Callable) -> None:
                     a, attempt = queue.popleft()
                     recv, send = ctx.Pipe(duplex=False)
                     # (not daemonic: a job may start processes of its own, as in a process pool)
-                    proc = ctx.Process(target=_worker, args=(send, a, os.getpid()), name=f"polypat-job-{a[0]}")
+                    proc = ctx.Process(
+                        target=_worker, args=(send, a, os.getpid()), name=f"polypat-job-{a[0]}"
+                    )
                     proc.start()
                     send.close()
                     running[recv] = (proc, a, attempt)
@@ -650,13 +757,27 @@ def _run_processes(args: list[tuple], jobs: int, on_done: Callable) -> None:
                         d["attempts"] = attempt
                         on_done(d)
                     elif attempt <= RETRIES:
-                        log.warning("job %s: its worker process %s; running it again", a[0], _death(proc))
+                        log.warning(
+                            "job %s: its worker process %s; running it again", a[0], _death(proc)
+                        )
                         queue.appendleft((a, attempt + 1))
                     else:
-                        on_done(JobResult(a[0], "failed", a[3], input_hash=a[4], attempts=attempt,
-                                          error=f"its worker process {_death(proc)} ({attempt} times)").to_dict())
+                        on_done(
+                            JobResult(
+                                a[0],
+                                "failed",
+                                a[3],
+                                input_hash=a[4],
+                                attempts=attempt,
+                                error=f"its worker process {_death(proc)} ({attempt} times)",
+                            ).to_dict()
+                        )
         except BaseException:
-            for proc, _, _ in running.values():  # abandoned jobs wrote no job.json: they count as not run
+            for (
+                proc,
+                _,
+                _,
+            ) in running.values():  # abandoned jobs wrote no job.json: they count as not run
                 proc.terminate()
             for proc, _, _ in running.values():
                 proc.join(timeout=5)
@@ -716,8 +837,15 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def batch(configs, out_dir=None, *, jobs: int = 1, scheduler=None, resume: bool = True,
-          progress: bool = True) -> BatchResult:
+def batch(
+    configs,
+    out_dir=None,
+    *,
+    jobs: int = 1,
+    scheduler=None,
+    resume: bool = True,
+    progress: bool = True,
+) -> BatchResult:
     """Run many pipelines (and sweeps), resumably, and write a summary.
 
     Parameters
@@ -756,17 +884,25 @@ def batch(configs, out_dir=None, *, jobs: int = 1, scheduler=None, resume: bool 
     if out_dir is None:
         items = configs if isinstance(configs, (list, tuple)) else [configs]
         first = all_jobs[0].config
-        out_dir = (first.base_dir / f"{first.name}-batch") if len(items) == 1 else Path("polypat-batch")
+        out_dir = (
+            (first.base_dir / f"{first.name}-batch") if len(items) == 1 else Path("polypat-batch")
+        )
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise PolypatError(f"cannot create the output folder: {exc.strerror or exc}", path=out) from None
+        raise PolypatError(
+            f"cannot create the output folder: {exc.strerror or exc}", path=out
+        ) from None
 
     with FolderLock(out, "another polypat batch") as lock:
         if lock.stale_owner is not None:
-            log.warning("%s: the batch of process %d ended without finishing (killed?); its jobs that did not "
-                        "finish run again", out, lock.stale_owner)
+            log.warning(
+                "%s: the batch of process %d ended without finishing (killed?); its jobs that did not "
+                "finish run again",
+                out,
+                lock.stale_owner,
+            )
         sweep_temporaries(out)  # left by killed batches (summaries) and their jobs
         for job in all_jobs:
             if (out / job.id).is_dir() and not (out / job.id).is_symlink():
@@ -774,8 +910,9 @@ def batch(configs, out_dir=None, *, jobs: int = 1, scheduler=None, resume: bool 
         return _batch(all_jobs, out, jobs, scheduler, resume, progress, t0)
 
 
-def _batch(all_jobs: list[Job], out: Path, jobs: int, scheduler, resume: bool, progress: bool,
-           t0: float) -> BatchResult:
+def _batch(
+    all_jobs: list[Job], out: Path, jobs: int, scheduler, resume: bool, progress: bool, t0: float
+) -> BatchResult:
     results: dict[str, JobResult] = {}
     bar = _ProgressBar(len(all_jobs), enabled=progress)
     pending = []
@@ -783,7 +920,9 @@ def _batch(all_jobs: list[Job], out: Path, jobs: int, scheduler, resume: bool, p
         link = _link_error(out / job.id)
         prev = _previous(job, out / job.id) if resume and link is None else None
         if link is not None:  # never written through; the other jobs run
-            results[job.id] = JobResult(job.id, "failed", job.params, error=link, input_hash=job.input_hash)
+            results[job.id] = JobResult(
+                job.id, "failed", job.params, error=link, input_hash=job.input_hash
+            )
             bar.update(results[job.id])
         elif prev is not None:
             results[job.id] = prev
@@ -799,8 +938,10 @@ def _batch(all_jobs: list[Job], out: Path, jobs: int, scheduler, resume: bool, p
     try:
         _run_pending(pending, int(jobs), scheduler, on_done)
     finally:  # interrupted too: summarize what finished (the rest shows as "not run")
-        ordered = [results.get(j.id) or JobResult(j.id, "not run", j.params, input_hash=j.input_hash)
-                   for j in all_jobs]
+        ordered = [
+            results.get(j.id) or JobResult(j.id, "not run", j.params, input_hash=j.input_hash)
+            for j in all_jobs
+        ]
         res = BatchResult(ordered, out, elapsed=time.perf_counter() - t0)
         res.summary = _write_summary(res, all_jobs)
     return res
@@ -814,21 +955,32 @@ def _param_text(value) -> str:
 def _write_summary(res: BatchResult, jobs: list[Job]) -> dict[str, Path]:
     out = res.out_dir
     # the "pattern" column already holds a swept pattern: no second "param:pattern" column
-    param_keys = [k for k in SWEEP_KEYS if k != "pattern" and any(k in r.params for r in res.results)]
+    param_keys = [
+        k for k in SWEEP_KEYS if k != "pattern" and any(k in r.params for r in res.results)
+    ]
     by_id = {j.id: j for j in jobs}
     rows = []
     for r in res.results:
         cfg = by_id[r.id].config
-        row = {"job": r.id, "status": r.status, "config": str(cfg.source or ""),
-               "pattern": r.params.get("pattern", cfg.section("pattern").get("name", "")),
-               **{f"param:{k}": _param_text(r.params[k]) for k in param_keys if k in r.params},
-               "converged": r.metrics.get("converged", ""),
-               **({"gate": _gate_text(r)} if any("gate_passed" in x.metrics for x in res.results) else {}),
-               **{m: r.metrics.get(m, "") for m in SUMMARY_METRICS},
-               "elapsed_s": r.elapsed, "error": r.error or "",
-               "thumbnail": f"{r.id}/{r.outputs['thumbnail']}" if "thumbnail" in r.outputs else "",
-               "picture": f"{r.id}/{r.outputs.get('png', r.outputs.get('thumbnail', ''))}",
-               "viewer": f"{r.id}/{r.outputs['view']}" if "view" in r.outputs else ""}
+        row = {
+            "job": r.id,
+            "status": r.status,
+            "config": str(cfg.source or ""),
+            "pattern": r.params.get("pattern", cfg.section("pattern").get("name", "")),
+            **{f"param:{k}": _param_text(r.params[k]) for k in param_keys if k in r.params},
+            "converged": r.metrics.get("converged", ""),
+            **(
+                {"gate": _gate_text(r)}
+                if any("gate_passed" in x.metrics for x in res.results)
+                else {}
+            ),
+            **{m: r.metrics.get(m, "") for m in SUMMARY_METRICS},
+            "elapsed_s": r.elapsed,
+            "error": r.error or "",
+            "thumbnail": f"{r.id}/{r.outputs['thumbnail']}" if "thumbnail" in r.outputs else "",
+            "picture": f"{r.id}/{r.outputs.get('png', r.outputs.get('thumbnail', ''))}",
+            "viewer": f"{r.id}/{r.outputs['view']}" if "view" in r.outputs else "",
+        }
         rows.append(row)
     columns = list(dict.fromkeys(k for row in rows for k in row))
     buf = io.StringIO()
@@ -838,8 +990,15 @@ def _write_summary(res: BatchResult, jobs: list[Job]) -> dict[str, Path]:
         w.writerow({k: row.get(k, "") for k in columns})
     paths = {"csv": out / "summary.csv", "json": out / "summary.json", "html": out / "index.html"}
     atomic_write_text(paths["csv"], buf.getvalue())
-    atomic_write_text(paths["json"], json.dumps(res.to_dict() | {"summary": {k: p.name for k, p in paths.items()}},
-                                                indent=2, default=str) + "\n")
+    atomic_write_text(
+        paths["json"],
+        json.dumps(
+            res.to_dict() | {"summary": {k: p.name for k, p in paths.items()}},
+            indent=2,
+            default=str,
+        )
+        + "\n",
+    )
     atomic_write_text(paths["html"], _html(rows, columns, res))
     return paths
 
@@ -852,9 +1011,12 @@ def _html(rows: list[dict], columns: list[str], res: BatchResult) -> str:
     for row in rows:
         # the thumbnail opens the job's 3D viewer where it has one, else the full-size picture
         target = row.get("viewer") or row["picture"]
-        thumb = (f'<a href="{esc(target)}"><img src="{esc(row["thumbnail"])}" '
-                 f'alt="{esc(row["job"])}" width="{THUMBNAIL_SIZE[0]}" height="{THUMBNAIL_SIZE[1]}"></a>'
-                 if row["thumbnail"] else "")
+        thumb = (
+            f'<a href="{esc(target)}"><img src="{esc(row["thumbnail"])}" '
+            f'alt="{esc(row["job"])}" width="{THUMBNAIL_SIZE[0]}" height="{THUMBNAIL_SIZE[1]}"></a>'
+            if row["thumbnail"]
+            else ""
+        )
         if row.get("viewer"):
             thumb += f'<br><a class="viewer" href="{esc(row["viewer"])}">open in 3D</a>'
 
@@ -863,7 +1025,9 @@ def _html(rows: list[dict], columns: list[str], res: BatchResult) -> str:
             v = row.get(c, "")
             text = f"{v:.3g}" if isinstance(v, float) else str(v)
             cells.append(f'<td class="{esc(c.replace(":", "-"))}">{esc(text)}</td>')
-        cls = row["status"] + (" failed-gate" if str(row.get("gate", "")).startswith("failed") else "")
+        cls = row["status"] + (
+            " failed-gate" if str(row.get("gate", "")).startswith("failed") else ""
+        )
         body.append(f'<tr class="{esc(cls)}"><td>{thumb}</td>{"".join(cells)}</tr>')
     counts = res.counts_line()
     return f"""<!DOCTYPE html>

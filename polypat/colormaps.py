@@ -17,8 +17,15 @@ from .errors import PolypatError
 from .mesh import PolyMesh
 from .planes import planarity
 
-__all__ = ["COLOR_MODES", "PLANARITY_TOLERANCE", "ColorScale", "heat_colors", "category_colors", "face_colors",
-           "short_number"]
+__all__ = [
+    "COLOR_MODES",
+    "PLANARITY_TOLERANCE",
+    "ColorScale",
+    "heat_colors",
+    "category_colors",
+    "face_colors",
+    "short_number",
+]
 
 #: the ``color=`` choices
 COLOR_MODES = ("planarity", "closeness", "tile-type", "strips", "symmetry", "none")
@@ -29,8 +36,16 @@ PLANARITY_TOLERANCE = 1e-2
 # Perceptually ordered sequential map (samples of matplotlib's "viridis", CC0), low -> high.
 _HEAT = np.array(
     [
-        [68, 1, 84], [72, 36, 117], [65, 68, 135], [53, 95, 141], [42, 120, 142],
-        [33, 145, 140], [34, 168, 132], [68, 191, 112], [122, 209, 81], [189, 223, 38],
+        [68, 1, 84],
+        [72, 36, 117],
+        [65, 68, 135],
+        [53, 95, 141],
+        [42, 120, 142],
+        [33, 145, 140],
+        [34, 168, 132],
+        [68, 191, 112],
+        [122, 209, 81],
+        [189, 223, 38],
         [253, 231, 37],
     ],
     dtype=np.float64,
@@ -39,9 +54,21 @@ _HEAT = np.array(
 # Categorical palette (Okabe-Ito first, then Tableau-like tints), for tile types, strips, ...
 _CATEGORIES = np.array(
     [
-        [230, 159, 0], [86, 180, 233], [0, 158, 115], [240, 228, 66], [0, 114, 178],
-        [213, 94, 0], [204, 121, 167], [148, 103, 189], [140, 86, 75], [188, 189, 34],
-        [23, 190, 207], [255, 152, 150], [174, 199, 232], [152, 223, 138], [197, 176, 213],
+        [230, 159, 0],
+        [86, 180, 233],
+        [0, 158, 115],
+        [240, 228, 66],
+        [0, 114, 178],
+        [213, 94, 0],
+        [204, 121, 167],
+        [148, 103, 189],
+        [140, 86, 75],
+        [188, 189, 34],
+        [23, 190, 207],
+        [255, 152, 150],
+        [174, 199, 232],
+        [152, 223, 138],
+        [197, 176, 213],
         [196, 156, 148],
     ],
     dtype=np.uint8,
@@ -149,9 +176,15 @@ def _categorical(mesh: PolyMesh, key: str, label: str):
     return codes, [str(n) for n in names], label
 
 
-def face_colors(mesh: PolyMesh, color: str = "planarity", *, closeness=None, values=None,
-                vmin: float | None = None, vmax: float | None = None
-                ) -> tuple[np.ndarray, ColorScale]:
+def face_colors(
+    mesh: PolyMesh,
+    color: str = "planarity",
+    *,
+    closeness=None,
+    values=None,
+    vmin: float | None = None,
+    vmax: float | None = None,
+) -> tuple[np.ndarray, ColorScale]:
     """Per-face colours and what their colour bar shows.
 
     Parameters
@@ -186,15 +219,22 @@ def face_colors(mesh: PolyMesh, color: str = "planarity", *, closeness=None, val
         vals = planarity(mesh) if color == "planarity" else _face_max(mesh, closeness)
         label, floor = color, (PLANARITY_TOLERANCE if color == "planarity" else None)
     elif color in ("tile-type", "strips", "symmetry"):
-        key = {"tile-type": provenance.TILE_TYPE, "strips": provenance.STRIP,
-               "symmetry": provenance.SYMMETRY}[color]
+        key = {
+            "tile-type": provenance.TILE_TYPE,
+            "strips": provenance.STRIP,
+            "symmetry": provenance.SYMMETRY,
+        }[color]
         codes, labels, label = _categorical(mesh, key, color.replace("-", " "))
-        cats = tuple((lab, tuple(int(c) for c in category_colors([i])[0]))
-                     for i, lab in enumerate(labels))
+        cats = tuple(
+            (lab, tuple(int(c) for c in category_colors([i])[0])) for i, lab in enumerate(labels)
+        )
         noun = {"tile-type": "tile type", "strips": "strip", "symmetry": "symmetry class"}[color]
         n = len(labels)
-        merit = f"{n} {noun}{'' if n == 1 else ('es' if noun.endswith('s') else 's')}" if labels \
+        merit = (
+            f"{n} {noun}{'' if n == 1 else ('es' if noun.endswith('s') else 's')}"
+            if labels
             else f"no {noun} tags"
+        )
         return category_colors(codes), ColorScale(label=label, categories=cats, merit=merit)
     elif color == "none":
         return np.tile(_NEUTRAL, (m, 1)), ColorScale(label="")

@@ -49,12 +49,25 @@ from .provenance import PANEL_ID, PANEL_TYPE
 from .reference import ReferenceSurface
 from .registry import blaming, get_registry
 
-__all__ = ["PANEL_ID", "PANEL_TYPE", "DISPLAY_UNITS", "parse_length", "parse_sheet", "PanelSet", "PanelType", "PanelResult", "flatten",
-           "panel_ids", "mesh_panel_ids", "distinct_types", "panels", "write_panels"]
+__all__ = [
+    "PANEL_ID",
+    "PANEL_TYPE",
+    "DISPLAY_UNITS",
+    "parse_length",
+    "parse_sheet",
+    "PanelSet",
+    "PanelType",
+    "PanelResult",
+    "flatten",
+    "panel_ids",
+    "mesh_panel_ids",
+    "distinct_types",
+    "panels",
+    "write_panels",
+]
 
 #: display units: metres per unit
 DISPLAY_UNITS = {"mm": 0.001, "cm": 0.01, "m": 1.0}
-
 
 
 def parse_length(text, units: str, what: str = "length") -> float:
@@ -73,7 +86,9 @@ def parse_length(text, units: str, what: str = "length") -> float:
         value = float("nan")
     unit = (m.group(2) if m else "") or units
     if unit not in DISPLAY_UNITS or not math.isfinite(value) or value < 0:
-        raise ConfigError(f"{what}: {text!r} is not a length (a number >= 0, optionally with mm, cm or m)")
+        raise ConfigError(
+            f"{what}: {text!r} is not a length (a number >= 0, optionally with mm, cm or m)"
+        )
     return value * DISPLAY_UNITS[unit] / DISPLAY_UNITS[units]
 
 
@@ -93,6 +108,7 @@ DEFAULT_FLATNESS = 1e-2
 
 
 # ------------------------------------------------------------------ distinct shapes
+
 
 @dataclass
 class PanelType:
@@ -158,8 +174,14 @@ def _best_fit(Q: np.ndarray, rep: np.ndarray, mirror: bool) -> tuple[np.ndarray,
     return err[np.arange(s), best], best
 
 
-def distinct_types(ps: PanelSet, tolerance: float, *, mirror: bool = True, order: np.ndarray | None = None,
-                   progress: Callable[[str], None] | None = None) -> tuple[np.ndarray, list[PanelType]]:
+def distinct_types(
+    ps: PanelSet,
+    tolerance: float,
+    *,
+    mirror: bool = True,
+    order: np.ndarray | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> tuple[np.ndarray, list[PanelType]]:
     """Group panels into distinct shapes.
 
     Parameters
@@ -233,7 +255,9 @@ def distinct_types(ps: PanelSet, tolerance: float, *, mirror: bool = True, order
         ts = sorted({int(type_of[f]) for f in sel})
         if len(ts) > 1:
             rep_faces = np.array([reps[t] for t in ts])
-            feat = np.sort(ps.edge_length[ps.offsets[rep_faces][:, None] + np.arange(k)[None, :]], axis=1)
+            feat = np.sort(
+                ps.edge_length[ps.offsets[rep_faces][:, None] + np.arange(k)[None, :]], axis=1
+            )
             pairs = cKDTree(feat).query_pairs(2 * tol * (1 + 1e-9), p=np.inf, output_type="ndarray")
             pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))] if len(pairs) else pairs
             alive = {t: True for t in ts}
@@ -265,13 +289,21 @@ def distinct_types(ps: PanelSet, tolerance: float, *, mirror: bool = True, order
     remap = new_index[type_of]
     by_type = np.lexsort((rank, remap))
     bounds = np.searchsorted(remap[by_type], np.arange(len(used) + 1))
-    types = [PanelType(index=i, name=f"T{i + 1}", representative=int(reps[t]),
-                       members=by_type[bounds[i]:bounds[i + 1]], sides=int(ps.counts[reps[t]]))
-             for i, t in enumerate(used)]
+    types = [
+        PanelType(
+            index=i,
+            name=f"T{i + 1}",
+            representative=int(reps[t]),
+            members=by_type[bounds[i] : bounds[i + 1]],
+            sides=int(ps.counts[reps[t]]),
+        )
+        for i, t in enumerate(used)
+    ]
     return remap, types
 
 
 # ------------------------------------------------------------------ the result
+
 
 @dataclass
 class PanelResult:
@@ -320,28 +352,47 @@ class PanelResult:
             a, b = ps.offsets[f], ps.offsets[f + 1]
             nb = ps.neighbor[a:b]
             row = {
-                "id": str(ids[f]), "tile_type": str(ps.tile_type[f]), "type": self.types[self.type_of[f]].name,
-                "sides": int(ps.counts[f]), "area": float(ps.area[f] * s * s), "perimeter": float(ps.perimeter[f] * s),
+                "id": str(ids[f]),
+                "tile_type": str(ps.tile_type[f]),
+                "type": self.types[self.type_of[f]].name,
+                "sides": int(ps.counts[f]),
+                "area": float(ps.area[f] * s * s),
+                "perimeter": float(ps.perimeter[f] * s),
                 "largest_dimension": float(ps.diameter[f] * s),
-                "rect_width": float(ps.rect[f, 0] * s), "rect_height": float(ps.rect[f, 1] * s),
-                "shortest_edge": float(short[f] * s), "min_angle": float(amin[f]), "max_angle": float(amax[f]),
+                "rect_width": float(ps.rect[f, 0] * s),
+                "rect_height": float(ps.rect[f, 1] * s),
+                "shortest_edge": float(short[f] * s),
+                "min_angle": float(amin[f]),
+                "max_angle": float(amax[f]),
                 "flatness": float(ps.flatness[f] * s),
             }
             if ps.ref_vertex is not None:
                 row["reference_vertex_max"] = float(ps.ref_vertex[f] * s)
                 row["reference_center"] = float(ps.ref_center[f] * s)
-            row["edges"] = [{"length": float(ps.edge_length[c] * s),
-                             "neighbor": None if n < 0 else str(ids[n]),
-                             "fold": None if n < 0 else float(ps.fold[c])}
-                            for c, n in zip(range(a, b), nb)]
+            row["edges"] = [
+                {
+                    "length": float(ps.edge_length[c] * s),
+                    "neighbor": None if n < 0 else str(ids[n]),
+                    "fold": None if n < 0 else float(ps.fold[c]),
+                }
+                for c, n in zip(range(a, b), nb)
+            ]
             rows.append(row)
         return rows
 
     def type_table(self) -> list[dict]:
         """Distinct shapes: name, sides, quantity, representative and members (IDs)."""
         ids = self.panels.ids
-        return [{"type": t.name, "sides": t.sides, "quantity": t.quantity, "representative": str(ids[t.representative]),
-                 "members": [str(ids[i]) for i in t.members]} for t in self.types]
+        return [
+            {
+                "type": t.name,
+                "sides": t.sides,
+                "quantity": t.quantity,
+                "representative": str(ids[t.representative]),
+                "members": [str(ids[i]) for i in t.members],
+            }
+            for t in self.types
+        ]
 
     def write(self, out_dir, formats: Sequence[str] | None = None) -> list[Path]:
         """Write the panel files into ``out_dir`` (see :func:`write_panels`)."""
@@ -362,10 +413,21 @@ def _to_model(value, what: str, display_m: float, mpu: float) -> float:
 DEFAULT_SHEET_MM, DEFAULT_GAP_MM, DEFAULT_TOLERANCE_MM = (2500.0, 1250.0), 10.0, 1.0
 
 
-def panels(mesh, reference=None, *, units: str = "mm", sheet: tuple[float, float] | None = None,
-           gap: float | None = None, kerf: float = 0.0, tolerance: float | None = None, mirror: bool = True,
-           max_flatness: float | None = None, nesting: str = "auto", color_by: str = "panel-type",
-           progress: Callable[[str], None] | None = None) -> PanelResult:
+def panels(
+    mesh,
+    reference=None,
+    *,
+    units: str = "mm",
+    sheet: tuple[float, float] | None = None,
+    gap: float | None = None,
+    kerf: float = 0.0,
+    tolerance: float | None = None,
+    mirror: bool = True,
+    max_flatness: float | None = None,
+    nesting: str = "auto",
+    color_by: str = "panel-type",
+    progress: Callable[[str], None] | None = None,
+) -> PanelResult:
     """Panels of a planar pattern: outlines, IDs, schedule, distinct types and nested sheets.
 
     Parameters
@@ -423,14 +485,18 @@ def panels(mesh, reference=None, *, units: str = "mm", sheet: tuple[float, float
     sheet = tuple(x * per_mm for x in DEFAULT_SHEET_MM) if sheet is None else sheet
     gap = DEFAULT_GAP_MM * per_mm if gap is None else gap
     tolerance = DEFAULT_TOLERANCE_MM * per_mm if tolerance is None else tolerance
-    scale = mpu / display_m                                  # display units per model unit
+    scale = mpu / display_m  # display units per model unit
     try:
         sw, sh = (float(x) for x in sheet)
     except (TypeError, ValueError):
-        raise ConfigError(f"the sheet size must be two numbers, width x height, got {sheet!r}") from None
+        raise ConfigError(
+            f"the sheet size must be two numbers, width x height, got {sheet!r}"
+        ) from None
     if not (sw > 0 and sh > 0 and math.isfinite(sw) and math.isfinite(sh)):
         raise ConfigError(f"the sheet size must be positive, got {sw:g} x {sh:g}")
-    _to_model(gap, "the gap", display_m, mpu)  # checked here; the nesting takes them in display units
+    _to_model(
+        gap, "the gap", display_m, mpu
+    )  # checked here; the nesting takes them in display units
     _to_model(kerf, "the kerf", display_m, mpu)
     tol_m = _to_model(tolerance, "the tolerance", display_m, mpu)
     if not tol_m > 0:
@@ -439,17 +505,22 @@ def panels(mesh, reference=None, *, units: str = "mm", sheet: tuple[float, float
     say(f"flattening {mesh.n_faces} panels")
     ps = flatten(mesh)
     mean_edge = float(np.mean(ps.edge_length))
-    limit = DEFAULT_FLATNESS * mean_edge if max_flatness is None else _to_model(max_flatness, "the flatness limit",
-                                                                                  display_m, mpu)
+    limit = (
+        DEFAULT_FLATNESS * mean_edge
+        if max_flatness is None
+        else _to_model(max_flatness, "the flatness limit", display_m, mpu)
+    )
     ps.tile_type = _tile_types(mesh)
     ps.ids = mesh_panel_ids(mesh, ps)[0]
     bad = np.flatnonzero(ps.flatness > limit)
     if len(bad):
         worst = bad[np.argmax(ps.flatness[bad])]
         how = "1 % of the mean edge" if max_flatness is None else "--max-flatness"
-        raise MeshError(f"{len(bad)} of {ps.n} faces are not flat panels: flattening error up to "
-                        f"{ps.flatness[worst] * scale:.4g} {units} ({ps.ids[worst]}) > {limit * scale:.4g} {units} "
-                        f"({how}); planarize it first (polypat optimize) or allow more with --max-flatness")
+        raise MeshError(
+            f"{len(bad)} of {ps.n} faces are not flat panels: flattening error up to "
+            f"{ps.flatness[worst] * scale:.4g} {units} ({ps.ids[worst]}) > {limit * scale:.4g} {units} "
+            f"({how}); planarize it first (polypat optimize) or allow more with --max-flatness"
+        )
     ref = None
     if reference is not None:
         say("measuring the distance to the reference")
@@ -462,25 +533,49 @@ def panels(mesh, reference=None, *, units: str = "mm", sheet: tuple[float, float
     order = np.argsort(ps.ids, kind="stable")
     type_of, types = distinct_types(ps, tol_m, mirror=mirror, order=order)
     say(f"{len(types)} distinct shapes; nesting onto {sw:g} x {sh:g} {units} sheets")
-    sheets, nest_info = nest_mod.nest(ps, order, scale=scale, sheet=(sw, sh), gap=gap * 1.0, kerf=kerf * 1.0,
-                                      method=nesting, units=units, progress=say)
+    sheets, nest_info = nest_mod.nest(
+        ps,
+        order,
+        scale=scale,
+        sheet=(sw, sh),
+        gap=gap * 1.0,
+        kerf=kerf * 1.0,
+        method=nesting,
+        units=units,
+        progress=say,
+    )
     fd = dict(mesh.face_data)
     fd[PANEL_ID] = ps.ids.astype(str)
     fd[PANEL_TYPE] = type_of.astype(np.int32)
-    out_mesh = PolyMesh(mesh.vertices, face_counts=mesh.face_counts, face_indices=mesh.face_indices,
-                        vertex_data=mesh.vertex_data, face_data=fd, corner_data=mesh.corner_data,
-                        name=mesh.name, metadata=mesh.metadata)
+    out_mesh = PolyMesh(
+        mesh.vertices,
+        face_counts=mesh.face_counts,
+        face_indices=mesh.face_indices,
+        vertex_data=mesh.vertex_data,
+        face_data=fd,
+        corner_data=mesh.corner_data,
+        name=mesh.name,
+        metadata=mesh.metadata,
+    )
     panel_area = float(np.abs(ps.area).sum()) * scale * scale
     sheet_area = len(sheets) * sw * sh
     summary = {
-        "n_panels": ps.n, "units": units, "model_meters_per_unit": mpu,
-        "n_types": len(types), "tolerance": float(tolerance), "mirror": bool(mirror),
+        "n_panels": ps.n,
+        "units": units,
+        "model_meters_per_unit": mpu,
+        "n_types": len(types),
+        "tolerance": float(tolerance),
+        "mirror": bool(mirror),
         "n_tile_types": int(len(np.unique(ps.tile_type))),
-        "flatness_max": float(ps.flatness.max() * scale), "flatness_max_model": float(ps.flatness.max()),
+        "flatness_max": float(ps.flatness.max() * scale),
+        "flatness_max_model": float(ps.flatness.max()),
         "flatness_max_ratio": float(ps.flatness.max() / mean_edge),
-        "mean_edge": float(mean_edge * scale), "shortest_edge": float(ps.edge_length.min() * scale),
+        "mean_edge": float(mean_edge * scale),
+        "shortest_edge": float(ps.edge_length.min() * scale),
         "panel_area": panel_area,
-        "n_sheets": len(sheets), "sheet": [sw, sh], "sheet_area": sheet_area,
+        "n_sheets": len(sheets),
+        "sheet": [sw, sh],
+        "sheet_area": sheet_area,
         "material_use": panel_area / sheet_area if sheet_area else 0.0,
         "nesting": nest_info,
     }
@@ -488,10 +583,26 @@ def panels(mesh, reference=None, *, units: str = "mm", sheet: tuple[float, float
         summary["reference_vertex_max"] = float(ps.ref_vertex.max() * scale)
         summary["reference_center_max"] = float(ps.ref_center.max() * scale)
         summary["reference_vertex_max_ratio"] = float(ps.ref_vertex.max() / mean_edge)
-    return PanelResult(mesh=out_mesh, panels=ps, type_of=type_of, types=types, sheets=sheets, units=units,
-                       scale=scale, summary=summary, nesting=nest_info, reference=ref,
-                       options={"sheet": [sw, sh], "gap": gap, "kerf": kerf, "tolerance": tolerance,
-                                "mirror": mirror, "color_by": color_by})
+    return PanelResult(
+        mesh=out_mesh,
+        panels=ps,
+        type_of=type_of,
+        types=types,
+        sheets=sheets,
+        units=units,
+        scale=scale,
+        summary=summary,
+        nesting=nest_info,
+        reference=ref,
+        options={
+            "sheet": [sw, sh],
+            "gap": gap,
+            "kerf": kerf,
+            "tolerance": tolerance,
+            "mirror": mirror,
+            "color_by": color_by,
+        },
+    )
 
 
 # ------------------------------------------------------------------ writing
@@ -513,7 +624,11 @@ def write_panels(result: PanelResult, out_dir, formats: Sequence[str] | None = N
         The files written (in ``out_dir``).
     """
     reg = get_registry()
-    writers = reg.all("panel_writer") if formats is None else [reg.get("panel_writer", f) for f in formats]
+    writers = (
+        reg.all("panel_writer")
+        if formats is None
+        else [reg.get("panel_writer", f) for f in formats]
+    )
     if not writers:
         raise ConfigError("no panel writer is installed (see 'polypat plugins')")
     target = Path(out_dir)
@@ -521,8 +636,11 @@ def write_panels(result: PanelResult, out_dir, formats: Sequence[str] | None = N
         if not target.is_dir():
             raise FormatError("exists and is not a folder", path=target)
         if any(target.iterdir()) and not (target / MARKER).is_file():
-            raise FormatError("is a folder that is neither empty nor a 'polypat panels' output: give a new "
-                              "folder", path=target)
+            raise FormatError(
+                "is a folder that is neither empty nor a 'polypat panels' output: give a new "
+                "folder",
+                path=target,
+            )
     parent = target.parent if str(target.parent) else Path(".")
     if not parent.is_dir():
         raise FormatError("the parent folder does not exist", path=target)

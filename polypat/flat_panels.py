@@ -43,19 +43,19 @@ class PanelSet:
 
     counts: np.ndarray
     offsets: np.ndarray
-    outline: np.ndarray          # (H, 2)
-    frames: np.ndarray           # (m, 4, 4)
-    flatness: np.ndarray         # (m,)
+    outline: np.ndarray  # (H, 2)
+    frames: np.ndarray  # (m, 4, 4)
+    flatness: np.ndarray  # (m,)
     area: np.ndarray
     perimeter: np.ndarray
     diameter: np.ndarray
-    rect: np.ndarray             # (m, 2) width >= height of the minimum-area bounding rectangle
-    rect_angle: np.ndarray       # (m,) direction of the rectangle's width in the outline (radians)
-    edge_length: np.ndarray      # (H,)
-    corner_angle: np.ndarray     # (H,) interior angle at the corner
-    neighbor: np.ndarray         # (H,) face across the edge, -1 on the boundary
-    fold: np.ndarray             # (H,) NaN on the boundary
-    centroids: np.ndarray        # (m, 3)
+    rect: np.ndarray  # (m, 2) width >= height of the minimum-area bounding rectangle
+    rect_angle: np.ndarray  # (m,) direction of the rectangle's width in the outline (radians)
+    edge_length: np.ndarray  # (H,)
+    corner_angle: np.ndarray  # (H,) interior angle at the corner
+    neighbor: np.ndarray  # (H,) face across the edge, -1 on the boundary
+    fold: np.ndarray  # (H,) NaN on the boundary
+    centroids: np.ndarray  # (m, 3)
     ids: np.ndarray | None = None
     tile_type: np.ndarray | None = None
     ref_vertex: np.ndarray | None = None
@@ -67,7 +67,7 @@ class PanelSet:
 
     def polygon(self, f: int) -> np.ndarray:
         """(k, 2) outline of panel ``f``."""
-        return self.outline[self.offsets[f]:self.offsets[f + 1]]
+        return self.outline[self.offsets[f] : self.offsets[f + 1]]
 
     def per_face_min(self, values: np.ndarray) -> np.ndarray:
         return np.minimum.reduceat(values, self.offsets[:-1]) if len(values) else np.zeros(0)
@@ -105,7 +105,9 @@ def flatten(mesh: PolyMesh) -> PanelSet:
     if mesh.n_faces == 0:
         raise MeshError("the mesh has no faces: no panels")
     if mesh.face_counts.min() < 3:
-        raise MeshError(f"{int((mesh.face_counts < 3).sum())} face(s) have fewer than 3 corners: no panels")
+        raise MeshError(
+            f"{int((mesh.face_counts < 3).sum())} face(s) have fewer than 3 corners: no panels"
+        )
     V = mesh.vertices
     m, H = mesh.n_faces, mesh.n_corners
     off = mesh.face_offsets
@@ -122,7 +124,7 @@ def flatten(mesh: PolyMesh) -> PanelSet:
         k = int(k)
         sel = np.flatnonzero(mesh.face_counts == k)
         idx = off[sel][:, None] + np.arange(k)[None, :]
-        P = V[mesh.face_indices[idx]]                       # (s, k, 3)
+        P = V[mesh.face_indices[idx]]  # (s, k, 3)
         n, _ = pca_planes(mesh, V, sel)
         newell = np.cross(P, np.roll(P, -1, axis=1)).sum(axis=1)
         n = n * np.where(np.einsum("ij,ij->i", n, newell) < 0, -1.0, 1.0)[:, None]
@@ -137,7 +139,7 @@ def flatten(mesh: PolyMesh) -> PanelSet:
         flat_err[sel] = np.abs(np.einsum("skj,sj->sk", D, n)).max(axis=1)
         normals[sel], centroids[sel] = n, c
         diff = Q[:, :, None, :] - Q[:, None, :, :]
-        diameter[sel] = np.sqrt((diff ** 2).sum(-1)).reshape(len(sel), -1).max(axis=1)
+        diameter[sel] = np.sqrt((diff**2).sum(-1)).reshape(len(sel), -1).max(axis=1)
         rect[sel], rect_angle[sel] = _min_area_rect(Q)
     nxt = mesh.next_corner
     prv = mesh.prev_corner
@@ -158,12 +160,26 @@ def flatten(mesh: PolyMesh) -> PanelSet:
         na, nb = normals[f_of[inner]], normals[neighbor[inner]]
         ed = V[mesh.face_indices[nxt[inner]]] - V[mesh.face_indices[inner]]
         ed /= np.maximum(np.linalg.norm(ed, axis=1, keepdims=True), 1e-300)
-        fold[inner] = np.degrees(np.arctan2(np.einsum("ij,ij->i", np.cross(na, nb), ed),
-                                            np.einsum("ij,ij->i", na, nb)))
-    return PanelSet(counts=mesh.face_counts.copy(), offsets=off.copy(), outline=outline, frames=frames,
-                    flatness=flat_err, area=area, perimeter=perimeter, diameter=diameter, rect=rect,
-                    rect_angle=rect_angle, edge_length=edge_length, corner_angle=corner_angle,
-                    neighbor=neighbor, fold=fold, centroids=centroids)
+        fold[inner] = np.degrees(
+            np.arctan2(np.einsum("ij,ij->i", np.cross(na, nb), ed), np.einsum("ij,ij->i", na, nb))
+        )
+    return PanelSet(
+        counts=mesh.face_counts.copy(),
+        offsets=off.copy(),
+        outline=outline,
+        frames=frames,
+        flatness=flat_err,
+        area=area,
+        perimeter=perimeter,
+        diameter=diameter,
+        rect=rect,
+        rect_angle=rect_angle,
+        edge_length=edge_length,
+        corner_angle=corner_angle,
+        neighbor=neighbor,
+        fold=fold,
+        centroids=centroids,
+    )
 
 
 def _min_area_rect(Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -173,10 +189,10 @@ def _min_area_rect(Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     includes every hull edge."""
     s, k, _ = Q.shape
     i, j = np.triu_indices(k, 1)
-    d = Q[:, j] - Q[:, i]                                   # (s, p, 2)
+    d = Q[:, j] - Q[:, i]  # (s, p, 2)
     theta = np.arctan2(d[..., 1], d[..., 0])
     ct, st = np.cos(theta), np.sin(theta)
-    a = Q[:, None, :, 0] * ct[..., None] + Q[:, None, :, 1] * st[..., None]   # (s, p, k)
+    a = Q[:, None, :, 0] * ct[..., None] + Q[:, None, :, 1] * st[..., None]  # (s, p, k)
     b = -Q[:, None, :, 0] * st[..., None] + Q[:, None, :, 1] * ct[..., None]
     wa, wb = np.ptp(a, axis=2), np.ptp(b, axis=2)
     best = np.argmin(wa * wb, axis=1)
@@ -234,10 +250,14 @@ def panel_ids(centroids: np.ndarray, tile_type: np.ndarray, area: np.ndarray) ->
     index[order] = np.arange(m) - group_start + 1
     rw, iw = len(str(int(row.max()) + 1)), max(2, len(str(int(index.max()))))
     letters = np.array([_letters(i) for i in range(len(names))])
-    return np.array([f"{letters[t]}{r + 1:0{rw}d}-{i:0{iw}d}" for t, r, i in zip(letter_of, row, index)])
+    return np.array(
+        [f"{letters[t]}{r + 1:0{rw}d}-{i:0{iw}d}" for t, r, i in zip(letter_of, row, index)]
+    )
 
 
-def mesh_panel_ids(mesh: PolyMesh, ps: PanelSet | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+def mesh_panel_ids(
+    mesh: PolyMesh, ps: PanelSet | None = None
+) -> tuple[np.ndarray, np.ndarray | None]:
     """The panel IDs and distinct-shape type indices of ``mesh``'s faces, as ``polypat panels`` gives them.
 
     ``face_data[PANEL_ID]`` and ``face_data[PANEL_TYPE]`` where :func:`polypat.fabrication.panels`

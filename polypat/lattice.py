@@ -101,7 +101,9 @@ def _hex(nx: int, ny: int, periodic: bool):
 _BUILDERS = {"tri": _tri, "quad": _quad, "hex": _hex}
 
 
-def planar(kind: str, nx: int, ny: int, *, edge_length: float = 1.0, center: bool = True) -> PolyMesh:
+def planar(
+    kind: str, nx: int, ny: int, *, edge_length: float = 1.0, center: bool = True
+) -> PolyMesh:
     """A regular planar patch in the plane z = 0, counter-clockwise faces (normal +z).
 
     Parameters
@@ -124,11 +126,17 @@ def planar(kind: str, nx: int, ny: int, *, edge_length: float = 1.0, center: boo
     P = P * edge_length
     if center:
         P[:, :2] -= P[:, :2].mean(axis=0)
-    return PolyMesh(P, F, name=f"{kind}_lattice",
-                    metadata={"lattice": {"kind": kind, "nx": int(nx), "ny": int(ny)}})
+    return PolyMesh(
+        P,
+        F,
+        name=f"{kind}_lattice",
+        metadata={"lattice": {"kind": kind, "nx": int(nx), "ny": int(ny)}},
+    )
 
 
-def torus(kind: str, nu: int, nv: int, *, R: float | None = None, r: float | None = None) -> PolyMesh:
+def torus(
+    kind: str, nu: int, nv: int, *, R: float | None = None, r: float | None = None
+) -> PolyMesh:
     """A periodic lattice wrapped onto a torus of revolution (closed, genus 1).
 
     The flat periodic lattice (unit edges) is mapped by
@@ -156,10 +164,16 @@ def torus(kind: str, nu: int, nv: int, *, R: float | None = None, r: float | Non
         R = 2.5 * r
     u = 2 * np.pi * P[:, 0] / Lx
     v = 2 * np.pi * P[:, 1] / Ly
-    X = np.stack([(R + r * np.cos(v)) * np.cos(u), (R + r * np.cos(v)) * np.sin(u), r * np.sin(v)], 1)
-    return PolyMesh(X, F, name=f"{kind}_torus",
-                    vertex_data={"polypat:uv": np.stack([u, v], 1)},
-                    metadata={"lattice": {"kind": kind, "nu": int(nu), "nv": int(nv), "R": R, "r": r}})
+    X = np.stack(
+        [(R + r * np.cos(v)) * np.cos(u), (R + r * np.cos(v)) * np.sin(u), r * np.sin(v)], 1
+    )
+    return PolyMesh(
+        X,
+        F,
+        name=f"{kind}_torus",
+        vertex_data={"polypat:uv": np.stack([u, v], 1)},
+        metadata={"lattice": {"kind": kind, "nu": int(nu), "nv": int(nv), "R": R, "r": r}},
+    )
 
 
 def lift(mesh: PolyMesh, height: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> PolyMesh:

@@ -104,8 +104,10 @@ class PolyMesh:
         try:
             V = np.array(vertices, dtype=np.float64)
         except (TypeError, ValueError):  # 'a', ragged rows, objects: no coordinates
-            raise MeshError(f"vertices must be numbers of shape (n, 3), got {type(vertices).__name__} "
-                            f"{brief(vertices)}") from None
+            raise MeshError(
+                f"vertices must be numbers of shape (n, 3), got {type(vertices).__name__} "
+                f"{brief(vertices)}"
+            ) from None
         if V.size == 0:
             V = V.reshape(0, 3)
         if V.ndim != 2 or V.shape[1] != 3:
@@ -116,8 +118,10 @@ class PolyMesh:
             try:
                 counts, flat = self._flatten_faces(faces)
             except (TypeError, ValueError):
-                raise MeshError("faces must be sequences of vertex indices (integers), got "
-                                f"{type(faces).__name__} {brief(faces)}") from None
+                raise MeshError(
+                    "faces must be sequences of vertex indices (integers), got "
+                    f"{type(faces).__name__} {brief(faces)}"
+                ) from None
         else:
             if face_counts is None or face_indices is None:
                 raise MeshError("no faces given")
@@ -239,7 +243,9 @@ class PolyMesh:
         """
         values = np.asarray(values, dtype=float)
         if values.shape[0] != self.n_corners:
-            raise ValueError(f"face_sum: expected {self.n_corners} corner values, got {values.shape[0]}")
+            raise ValueError(
+                f"face_sum: expected {self.n_corners} corner values, got {values.shape[0]}"
+            )
         if self.n_faces == 0 or not self._counts.all():  # reduceat cannot express an empty face
             out = np.zeros((self.n_faces,) + values.shape[1:])
             np.add.at(out, self.corner_face, values)
@@ -330,7 +336,7 @@ class PolyMesh:
         """(H,) opposite halfedge, -1 on the boundary or at non-manifold edges."""
         eh = self.edge_halfedges
         tw = np.full(self.n_corners, -1, dtype=np.int64)
-        ok = (self.edge_face_count == 2)
+        ok = self.edge_face_count == 2
         h0, h1 = eh[ok, 0], eh[ok, 1]
         tw[h0] = h1
         tw[h1] = h0
@@ -580,7 +586,9 @@ class PolyMesh:
 
     def flipped(self, face_mask=None) -> "PolyMesh":
         """Reverse the orientation of the selected faces (all by default)."""
-        sel = np.ones(self.n_faces, dtype=bool) if face_mask is None else np.zeros(self.n_faces, bool)
+        sel = (
+            np.ones(self.n_faces, dtype=bool) if face_mask is None else np.zeros(self.n_faces, bool)
+        )
         if face_mask is not None:
             sel[np.asarray(face_mask)] = True
         # reversed order within a face: corner k -> corner (deg - k) % deg, keeping corner 0 first
@@ -622,7 +630,9 @@ class PolyMesh:
         if len(tface):
             k = np.arange(len(tface)) - first_tri[tface]
             off = self.face_offsets[tface]
-            tris = np.stack([self._flat[off], self._flat[off + k + 1], self._flat[off + k + 2]], axis=1)
+            tris = np.stack(
+                [self._flat[off], self._flat[off + k + 1], self._flat[off + k + 2]], axis=1
+            )
         else:
             tris = np.zeros((0, 3), dtype=np.int64)
         if method == "ear":
@@ -631,7 +641,7 @@ class PolyMesh:
                 off = self.face_offsets
                 for f, xy in zip(bad, self._plane_coordinates(bad)):
                     local = np.asarray(_ear_clip(xy), dtype=np.int64)
-                    tris[first_tri[f]:first_tri[f + 1]] = self._flat[off[f] + local]
+                    tris[first_tri[f] : first_tri[f + 1]] = self._flat[off[f] + local]
         return tris, tface
 
     def _nonconvex_faces(self) -> np.ndarray:
@@ -659,7 +669,9 @@ class PolyMesh:
         start = self.face_offsets[faces]
         corner = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt) + np.repeat(start, cnt)
         Q = self._V[self._flat[corner]] - self.face_centroids[faces][owner]
-        xy = np.stack([np.einsum("ij,ij->i", Q, x[owner]), np.einsum("ij,ij->i", Q, y[owner])], axis=1)
+        xy = np.stack(
+            [np.einsum("ij,ij->i", Q, x[owner]), np.einsum("ij,ij->i", Q, y[owner])], axis=1
+        )
         return np.split(xy, np.cumsum(cnt)[:-1])
 
     def to_trimesh(self):
@@ -704,7 +716,9 @@ class PolyMesh:
         }
         if "index-out-of-range" not in report:
             loops = self.boundary_loops
-            unused = self.n_vertices - int(np.count_nonzero(np.bincount(self._flat, minlength=self.n_vertices)))
+            unused = self.n_vertices - int(
+                np.count_nonzero(np.bincount(self._flat, minlength=self.n_vertices))
+            )
             out.update(
                 edges=self.n_edges,
                 boundary_loops={"count": len(loops), "lengths": [int(len(lp)) for lp in loops]},
@@ -712,7 +726,9 @@ class PolyMesh:
                 # pieces of faces; unused vertices (each its own edge component) are counted apart
                 components=self.n_components - unused,
                 unused_vertices=unused,
-                mean_edge_length=self.mean_edge_length if np.isfinite(self.mean_edge_length) else None,
+                mean_edge_length=self.mean_edge_length
+                if np.isfinite(self.mean_edge_length)
+                else None,
             )
         finite = np.all(np.isfinite(self._V), axis=1)
         V = self._V[finite]
@@ -723,8 +739,11 @@ class PolyMesh:
         out["findings"] = report.to_dict()["findings"]
         out["attributes"] = {
             kind: {k: {"dtype": str(v.dtype), "shape": list(v.shape)} for k, v in data.items()}
-            for kind, data in (("vertex", self.vertex_data), ("face", self.face_data),
-                               ("corner", self.corner_data))
+            for kind, data in (
+                ("vertex", self.vertex_data),
+                ("face", self.face_data),
+                ("corner", self.corner_data),
+            )
         }
         out["metadata"] = self.metadata
         return out
@@ -739,19 +758,32 @@ class PolyMesh:
         """
         return validation.validate(self)
 
-    def repaired(self, *, remove_unused: bool = True, orient: bool = True,
-                 degenerate: bool = True, weld: bool = True) -> "PolyMesh":
+    def repaired(
+        self,
+        *,
+        remove_unused: bool = True,
+        orient: bool = True,
+        degenerate: bool = True,
+        weld: bool = True,
+    ) -> "PolyMesh":
         """Fix what is safe to fix: weld vertices at the same position, drop repeated corners,
         collapsed and duplicate faces and unused vertices, make orientation consistent.
 
         See :func:`polypat.validation.repair`.
         """
-        return validation.repair(self, remove_unused=remove_unused, orient=orient, degenerate=degenerate,
-                      weld_vertices=weld)
+        return validation.repair(
+            self,
+            remove_unused=remove_unused,
+            orient=orient,
+            degenerate=degenerate,
+            weld_vertices=weld,
+        )
 
 
 #: the cached properties that depend on the faces only (marked ``@_topology``)
-_TOPOLOGY_CACHES = tuple(name for name, value in vars(PolyMesh).items() if isinstance(value, _topology))
+_TOPOLOGY_CACHES = tuple(
+    name for name, value in vars(PolyMesh).items() if isinstance(value, _topology)
+)
 
 
 def _ear_clip(xy: np.ndarray) -> list[tuple[int, int, int]]:
@@ -764,8 +796,11 @@ def _ear_clip(xy: np.ndarray) -> list[tuple[int, int, int]]:
     Plain Python on small lists: faster than numpy for polygons of a few corners.
     """
     pts = [(float(p[0]), float(p[1])) for p in xy]
-    span = max(max(p[0] for p in pts) - min(p[0] for p in pts),
-               max(p[1] for p in pts) - min(p[1] for p in pts), 1e-300)
+    span = max(
+        max(p[0] for p in pts) - min(p[0] for p in pts),
+        max(p[1] for p in pts) - min(p[1] for p in pts),
+        1e-300,
+    )
     eps = 1e-12 * span * span
 
     def orient(i: int, j: int, k: int) -> float:
@@ -782,8 +817,13 @@ def _ear_clip(xy: np.ndarray) -> list[tuple[int, int, int]]:
             if orient(i, j, l) <= eps:
                 continue
             tri = {pts[i], pts[j], pts[l]}
-            if not any(pts[q] not in tri and orient(i, j, q) >= -eps and orient(j, l, q) >= -eps
-                       and orient(l, i, q) >= -eps for q in idx):
+            if not any(
+                pts[q] not in tri
+                and orient(i, j, q) >= -eps
+                and orient(j, l, q) >= -eps
+                and orient(l, i, q) >= -eps
+                for q in idx
+            ):
                 cut = k
                 break
         if cut < 0:  # no ear: not a simple polygon; cut the most convex corner
@@ -808,7 +848,7 @@ def vertex_rings(mesh: PolyMesh, vertices) -> dict:
     # one corner per vertex
     first = np.full(mesh.n_vertices, -1, dtype=np.int64)
     first[mesh.face_indices[::-1]] = np.arange(mesh.n_corners - 1, -1, -1)
-    rot = mesh.twin[mesh.prev_corner]          # next corner around the same vertex
+    rot = mesh.twin[mesh.prev_corner]  # next corner around the same vertex
     out = {}
     val = mesh.vertex_face_count[vertices]
     for d in np.unique(val):

@@ -60,9 +60,22 @@ from .vectors import cross3
 #: limit at which ``ReferenceSurface.check_near`` makes the optimizer refuse the reference
 FAR_REFERENCE = 5.0
 
-__all__ = ["Metrics", "compute", "planarity", "pca_planes", "symmetry_defect", "corner_areas", "polygon_crossings",
-           "self_intersections", "shape_change", "curvature_ratio", "central_defect", "vertex_defect",
-           "edge_midpoint_defect", "half_turn_residual"]
+__all__ = [
+    "Metrics",
+    "compute",
+    "planarity",
+    "pca_planes",
+    "symmetry_defect",
+    "corner_areas",
+    "polygon_crossings",
+    "self_intersections",
+    "shape_change",
+    "curvature_ratio",
+    "central_defect",
+    "vertex_defect",
+    "edge_midpoint_defect",
+    "half_turn_residual",
+]
 
 
 @dataclass
@@ -93,7 +106,11 @@ class Metrics:
                 "planarity": self.planarity.tolist(),
                 "flipped": self.flipped.tolist(),
                 "self_intersecting": self.self_intersecting.tolist(),
-                **({"not_star_shaped": self.not_star_shaped.tolist()} if self.not_star_shaped is not None else {}),
+                **(
+                    {"not_star_shaped": self.not_star_shaped.tolist()}
+                    if self.not_star_shaped is not None
+                    else {}
+                ),
                 "symmetry": [None if not np.isfinite(s) else float(s) for s in self.symmetry],
             }
             out["per_edge"] = {"edge_ratio": self.edge_ratio.tolist()}
@@ -102,7 +119,9 @@ class Metrics:
         return out
 
 
-def corner_areas(mesh: PolyMesh, vertices: np.ndarray | None = None, *, centers: np.ndarray | None = None) -> np.ndarray:
+def corner_areas(
+    mesh: PolyMesh, vertices: np.ndarray | None = None, *, centers: np.ndarray | None = None
+) -> np.ndarray:
     """(H,) signed area of each corner triangle (center, v_i, v_{i+1}) along the face normal.
 
     The center is the face's barycenter (vertex average) unless ``centers`` (F, 3) gives one
@@ -118,7 +137,11 @@ def _corner_fan(mesh: PolyMesh, V: np.ndarray, centers: np.ndarray | None = None
     and ``2 x`` its signed area along the face's Newell normal."""
     cf = mesh.corner_face
     P = V[mesh.face_indices]
-    c = _centroids(mesh, V) if centers is None else np.asarray(centers, dtype=float).reshape(mesh.n_faces, 3)
+    c = (
+        _centroids(mesh, V)
+        if centers is None
+        else np.asarray(centers, dtype=float).reshape(mesh.n_faces, 3)
+    )
     a, b = P - c[cf], P[mesh.next_corner] - c[cf]
     cr = cross3(a, b)
     va = mesh.face_sum(cr)
@@ -135,7 +158,9 @@ def _windings(mesh: PolyMesh, fan) -> np.ndarray:
     return mesh.face_sum(ang[:, None])[:, 0] / (2 * np.pi)
 
 
-def polygon_crossings(mesh: PolyMesh, vertices: np.ndarray | None = None, *, faces=None) -> np.ndarray:
+def polygon_crossings(
+    mesh: PolyMesh, vertices: np.ndarray | None = None, *, faces=None
+) -> np.ndarray:
     """(F,) True where a face's boundary is not a simple polygon: two non-adjacent edges cross.
 
     Each face is projected onto its least-squares plane and every pair of non-adjacent
@@ -167,16 +192,25 @@ def polygon_crossings(mesh: PolyMesh, vertices: np.ndarray | None = None, *, fac
         c, d = X[:, j], X[:, (j + 1) % k]
 
         def orient(p, q, r):
-            return (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0])
+            return (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (
+                r[..., 0] - p[..., 0]
+            )
 
         eps = 1e-12 * np.maximum((X * X).sum(axis=2).max(axis=1), 1e-300)[:, None]
-        cross = ((orient(a, b, c) * orient(a, b, d) < -eps) & (orient(c, d, a) * orient(c, d, b) < -eps))
+        cross = (orient(a, b, c) * orient(a, b, d) < -eps) & (
+            orient(c, d, a) * orient(c, d, b) < -eps
+        )
         out[sel] = cross.any(axis=1)
     return out
 
 
-def self_intersections(mesh: PolyMesh, vertices: np.ndarray | None = None, *, centers: np.ndarray | None = None,
-                       tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
+def self_intersections(
+    mesh: PolyMesh,
+    vertices: np.ndarray | None = None,
+    *,
+    centers: np.ndarray | None = None,
+    tol: float = 1e-9,
+) -> tuple[np.ndarray, np.ndarray]:
     """(F,) masks ``(not_star_shaped, self_intersecting)`` of the faces.
 
     A face is star-shaped about its center (the barycenter, or ``centers`` (F, 3)) when every
@@ -195,7 +229,9 @@ def self_intersections(mesh: PolyMesh, vertices: np.ndarray | None = None, *, ce
     return not_star, polygon_crossings(mesh, V, faces=not_star)
 
 
-def symmetry_defect(mesh: PolyMesh, vertices: np.ndarray | None = None, *, normalize: bool = True) -> np.ndarray:
+def symmetry_defect(
+    mesh: PolyMesh, vertices: np.ndarray | None = None, *, normalize: bool = True
+) -> np.ndarray:
     """Per-face central-symmetry defect max_i |v_i + v_{i+n/2} - 2c| (NaN for odd faces)."""
     V = mesh.vertices if vertices is None else np.asarray(vertices, dtype=float)
     out = np.full(mesh.n_faces, np.nan)
@@ -259,7 +295,9 @@ def shape_change(before: PolyMesh, vertices: np.ndarray) -> tuple[np.ndarray, np
         G = np.matmul(P0.transpose(0, 2, 1), P0)  # (m, 2, 2)
         det = G[:, 0, 0] * G[:, 1, 1] - G[:, 0, 1] ** 2
         ok = det > 1e-24 * np.maximum(G[:, 0, 0] + G[:, 1, 1], 1e-300) ** 2
-        Ginv = np.stack([np.stack([G[:, 1, 1], -G[:, 0, 1]], 1), np.stack([-G[:, 1, 0], G[:, 0, 0]], 1)], 1)
+        Ginv = np.stack(
+            [np.stack([G[:, 1, 1], -G[:, 0, 1]], 1), np.stack([-G[:, 1, 0], G[:, 0, 0]], 1)], 1
+        )
         Ginv /= np.where(ok, det, 1.0)[:, None, None]
         A = np.matmul(Ginv, np.matmul(P0.transpose(0, 2, 1), P1))  # P0 A ~ P1
         fro2 = np.einsum("mij,mij->m", A, A)
@@ -268,13 +306,17 @@ def shape_change(before: PolyMesh, vertices: np.ndarray) -> tuple[np.ndarray, np
         s1, s2 = np.sqrt((fro2 + disc) / 2), np.sqrt(np.maximum((fro2 - disc) / 2, 0.0))
         st = np.where(s2 > 1e-12 * np.maximum(s1, 1e-300), s1 / np.maximum(s2, 1e-300), np.inf)
         size = np.sqrt(np.einsum("mkj,mkj->m", P1, P1))
-        res = np.linalg.norm((np.matmul(P0, A) - P1).reshape(len(sel), -1), axis=1) / np.maximum(size, 1e-300)
+        res = np.linalg.norm((np.matmul(P0, A) - P1).reshape(len(sel), -1), axis=1) / np.maximum(
+            size, 1e-300
+        )
         stretch[sel] = np.where(ok, st, np.inf)
         residual[sel] = np.where(ok, res, 0.0)
     return stretch, residual
 
 
-def curvature_ratio(mesh: PolyMesh, normals: np.ndarray, vertices: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def curvature_ratio(
+    mesh: PolyMesh, normals: np.ndarray, vertices: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Principal curvatures of a surface at the faces' scale, from its unit ``normals`` at the
     face corners (e.g. the reference's at the vertices' closest points).
 
@@ -302,7 +344,9 @@ def curvature_ratio(mesh: PolyMesh, normals: np.ndarray, vertices: np.ndarray | 
         M = np.zeros((len(sel), 3, 3))
         M[:, 0, 0], M[:, 0, 1], M[:, 1, 0] = sxx, sxy, sxy
         M[:, 1, 1], M[:, 1, 2], M[:, 2, 1], M[:, 2, 2] = sxx + syy, sxy, sxy, syy
-        rhs = -np.stack([(du * x).sum(1), (du * y).sum(1) + (dv * x).sum(1), (dv * y).sum(1)], axis=1)
+        rhs = -np.stack(
+            [(du * x).sum(1), (du * y).sum(1) + (dv * x).sum(1), (dv * y).sum(1)], axis=1
+        )
         good = np.abs(np.linalg.det(M)) > 1e-30
         abc = np.zeros((len(sel), 3))
         if good.any():
@@ -342,8 +386,12 @@ def _face_face_intersections(mesh: PolyMesh, V: np.ndarray) -> np.ndarray:
         return flagged
     origin = V.min(axis=0)
     scene = rtcore_scene.EmbreeScene()
-    TriangleMesh(scene=scene, vertices=(V - origin).astype(np.float32), indices=tris.astype(np.int32))
-    seg = np.unique(np.sort(np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]]), axis=1), axis=0)
+    TriangleMesh(
+        scene=scene, vertices=(V - origin).astype(np.float32), indices=tris.astype(np.int32)
+    )
+    seg = np.unique(
+        np.sort(np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]]), axis=1), axis=0
+    )
     M = mesh.vertex_face_matrix.tocsr()
     for a, b in ((0, 1), (1, 0)):
         A, B = V[seg[:, a]], V[seg[:, b]]
@@ -353,8 +401,9 @@ def _face_face_intersections(mesh: PolyMesh, V: np.ndarray) -> np.ndarray:
         u = np.divide(d, L[:, None], out=np.zeros_like(d), where=L[:, None] > 0)
         eps = 1e-4 * L
         org = (A + eps[:, None] * u - origin).astype(np.float32)
-        res = scene.run(org, u.astype(np.float32), dists=np.maximum(L - 2 * eps, 0).astype(np.float32),
-                        output=1)
+        res = scene.run(
+            org, u.astype(np.float32), dists=np.maximum(L - 2 * eps, 0).astype(np.float32), output=1
+        )
         hit = np.asarray(res["geomID"]) != -1
         prim = np.asarray(res["primID"], dtype=np.int64)
         idx = np.flatnonzero(hit & ok)
@@ -368,7 +417,7 @@ def _face_face_intersections(mesh: PolyMesh, V: np.ndarray) -> np.ndarray:
         touch = sa | sb
         owner_rows = M[seg[idx, 0]].multiply(M[seg[idx, 1]]).tocsr()  # faces owning the segment
         for j in np.flatnonzero(~touch):
-            own = owner_rows.indices[owner_rows.indptr[j]:owner_rows.indptr[j + 1]]
+            own = owner_rows.indices[owner_rows.indptr[j] : owner_rows.indptr[j + 1]]
             fh = hf[j]
             verts_h = set(mesh.face(int(fh)).tolist())
             for f in own:
@@ -378,8 +427,14 @@ def _face_face_intersections(mesh: PolyMesh, V: np.ndarray) -> np.ndarray:
     return flagged
 
 
-def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
-            face_intersections: bool = False, face_closeness: bool = False) -> Metrics:
+def compute(
+    mesh: PolyMesh,
+    reference=None,
+    *,
+    initial: PolyMesh | None = None,
+    face_intersections: bool = False,
+    face_closeness: bool = False,
+) -> Metrics:
     """All metrics of ``mesh``.
 
     Parameters
@@ -407,8 +462,10 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
         metrics are still computed).
     """
     if not isinstance(mesh, PolyMesh):
-        raise MeshError(f"mesh must be a PolyMesh (polypat.load(path) reads one; polypat.PolyMesh(V, F) makes "
-                        f"one from arrays), got {type(mesh).__name__}")
+        raise MeshError(
+            f"mesh must be a PolyMesh (polypat.load(path) reads one; polypat.PolyMesh(V, F) makes "
+            f"one from arrays), got {type(mesh).__name__}"
+        )
     V = mesh.vertices
     mel = _mean_edge(mesh, V)
     scale = mel if mel > 0 else 1.0
@@ -430,8 +487,7 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
         n0 = _face_normals(initial, initial.vertices)
         flipped = np.einsum("ij,ij->i", normals, n0) < 0
     elif ref is not None and mesh.n_faces:
-        fh = ref.closest(_centroids(mesh, V),
-                         exact=True)
+        fh = ref.closest(_centroids(mesh, V), exact=True)
         dots = np.einsum("ij,ij->i", normals, fh.normals)
         sign = 1.0 if dots[~degenerate].sum() >= 0 else -1.0
         flipped = sign * dots < 0
@@ -468,28 +524,51 @@ def compute(mesh: PolyMesh, reference=None, *, initial: PolyMesh | None = None,
             summary["closeness_face_mean"] = float(fc.mean())
         far = float(np.median(closeness)) if len(closeness) else 0.0
         if far > FAR_REFERENCE:
-            warnings.append(f"the mesh lies {far:.3g} mean edge lengths (median) from the reference surface; "
-                            "are both in the same place and the same units? (optimize refuses this reference)"
-                            + ref.up_axis_hint(V, scale, FAR_REFERENCE))
-        elif far > 0.5:  # near enough to pass, far enough to be a frame mix-up (a Y-up result, a Z-up OBJ)
+            warnings.append(
+                f"the mesh lies {far:.3g} mean edge lengths (median) from the reference surface; "
+                "are both in the same place and the same units? (optimize refuses this reference)"
+                + ref.up_axis_hint(V, scale, FAR_REFERENCE)
+            )
+        elif (
+            far > 0.5
+        ):  # near enough to pass, far enough to be a frame mix-up (a Y-up result, a Z-up OBJ)
             hint = ref.up_axis_hint(V, scale, 0.5)
             if hint:
-                warnings.append(f"the mesh lies {far:.3g} mean edge lengths (median) from the reference surface."
-                                + hint)
+                warnings.append(
+                    f"the mesh lies {far:.3g} mean edge lengths (median) from the reference surface."
+                    + hint
+                )
 
         size = ref.size_ratio(V)
         if size >= SIZE_WARN:
-            warnings.append(f"the reference surface is {size:.3g} times the size of the mesh; "
-                            "are both in the same units?")
+            warnings.append(
+                f"the reference surface is {size:.3g} times the size of the mesh; "
+                "are both in the same units?"
+            )
     _add_model_units(summary, mesh)
-    return Metrics(planarity=plan, edge_ratio=er, flipped=flipped, self_intersecting=selfx, not_star_shaped=not_star,
-                   symmetry=sym, mean_edge_length=mel, closeness=closeness, summary=summary,
-                   warnings=warnings)
+    return Metrics(
+        planarity=plan,
+        edge_ratio=er,
+        flipped=flipped,
+        self_intersecting=selfx,
+        not_star_shaped=not_star,
+        symmetry=sym,
+        mean_edge_length=mel,
+        closeness=closeness,
+        summary=summary,
+        warnings=warnings,
+    )
 
 
 #: summary figures in mean edges that are also given in model units (``<key>_model``)
-MODEL_UNIT_KEYS = ("planarity_max", "planarity_mean", "closeness_max", "closeness_mean", "closeness_face_max",
-                   "closeness_face_mean")
+MODEL_UNIT_KEYS = (
+    "planarity_max",
+    "planarity_mean",
+    "closeness_max",
+    "closeness_mean",
+    "closeness_face_max",
+    "closeness_face_mean",
+)
 
 
 def _add_model_units(summary: dict, mesh: PolyMesh) -> None:
@@ -507,8 +586,9 @@ def _centroids(mesh: PolyMesh, V: np.ndarray) -> np.ndarray:
 
 
 # ------------------------------------------------------------------ symmetry defects by kind
-def half_turn_residual(V: np.ndarray, pairs: np.ndarray, centers: np.ndarray,
-                       normals: np.ndarray | None = None) -> np.ndarray:
+def half_turn_residual(
+    V: np.ndarray, pairs: np.ndarray, centers: np.ndarray, normals: np.ndarray | None = None
+) -> np.ndarray:
     """Per pair ``(i, j)`` about center point ``c``: half the distance from the image of ``v_i``
     under the half-turn about the axis through ``c`` along the unit ``normal`` to ``v_j``.
 
@@ -543,8 +623,13 @@ def _center_max(values: np.ndarray, center: np.ndarray, n: int) -> np.ndarray:
     return out
 
 
-def central_defect(mesh: PolyMesh, vertices: np.ndarray | None = None, *, degree: int | None = None,
-                   normalize: bool = True) -> np.ndarray:
+def central_defect(
+    mesh: PolyMesh,
+    vertices: np.ndarray | None = None,
+    *,
+    degree: int | None = None,
+    normalize: bool = True,
+) -> np.ndarray:
     """Per-face central-symmetry defect ``max_i |(v_i + v_{i+n/2}) / 2 - c|`` (``c`` the mean of the
     face's corners) / mean edge: how far the face is from its half-turn about its barycenter, the
     symmetry the ``face`` kind asks for. NaN for odd faces and, with ``degree``, for faces of
@@ -573,8 +658,9 @@ def _axis_normals(normals, points: np.ndarray, fallback: np.ndarray) -> np.ndarr
     return n * np.where(s == 0, 1.0, s)[:, None]
 
 
-def vertex_defect(mesh: PolyMesh, vertices: np.ndarray | None = None, normals=None, *,
-                  normalize: bool = True) -> np.ndarray:
+def vertex_defect(
+    mesh: PolyMesh, vertices: np.ndarray | None = None, normals=None, *, normalize: bool = True
+) -> np.ndarray:
     """Per-vertex symmetry defect of the ``vertex`` kind: max over the opposite one-ring
     neighbours ``(v_i, v_j)`` of an interior vertex of even valence of :func:`half_turn_residual`
     about the axis through the vertex along the surface normal, / mean edge. Only vertices whose
@@ -603,9 +689,9 @@ def vertex_defect(mesh: PolyMesh, vertices: np.ndarray | None = None, normals=No
     for d, (vs, corners) in rings.items():
         h = d // 2
         deg = m.face_counts[m.corner_face[corners]]
-        same = (deg[:, :h] == deg[:, h:]).all(1)              # the half-turn maps the star onto itself
+        same = (deg[:, :h] == deg[:, h:]).all(1)  # the half-turn maps the star onto itself
         vs, corners = vs[same], corners[same]
-        nb = m.face_indices[m.next_corner[corners]]          # (k, d) neighbours along the outgoing edges
+        nb = m.face_indices[m.next_corner[corners]]  # (k, d) neighbours along the outgoing edges
         P.append(np.stack([nb[:, :h].ravel(), nb[:, h:].ravel()], 1))
         C.append(np.repeat(vs, h))
     P, C = np.concatenate(P), np.concatenate(C)
@@ -617,8 +703,9 @@ def vertex_defect(mesh: PolyMesh, vertices: np.ndarray | None = None, normals=No
     return out
 
 
-def edge_midpoint_defect(mesh: PolyMesh, vertices: np.ndarray | None = None, normals=None, *,
-                         normalize: bool = True) -> np.ndarray:
+def edge_midpoint_defect(
+    mesh: PolyMesh, vertices: np.ndarray | None = None, normals=None, *, normalize: bool = True
+) -> np.ndarray:
     """Per-edge symmetry defect of the ``edge-midpoint`` kind: max over the corner pairs that the
     half-turn about the axis through an interior edge's midpoint swaps (the end points, and the
     corners of its two faces, which must have the same degree) of :func:`half_turn_residual`, /
@@ -672,7 +759,9 @@ def _kind_defects(mesh: PolyMesh, V: np.ndarray, scale: float, closest=None) -> 
     out = {}
     hexes = mesh.face_counts == 6
     if hexes.any():
-        out["symmetry_hexagon_mean"] = float(np.nanmean(central_defect(mesh, V, degree=6, normalize=False))) / scale
+        out["symmetry_hexagon_mean"] = (
+            float(np.nanmean(central_defect(mesh, V, degree=6, normalize=False))) / scale
+        )
     val4 = (mesh.vertex_face_count == 4) & ~mesh.boundary_vertex_mask
     if val4.any():
         d = vertex_defect(mesh, V, closest, normalize=False)[val4]
@@ -681,8 +770,11 @@ def _kind_defects(mesh: PolyMesh, V: np.ndarray, scale: float, closest=None) -> 
     if (mesh.face_counts == 4).sum() >= 2:
         d = edge_midpoint_defect(mesh, V, closest, normalize=False)
         ef = mesh.edge_faces
-        quad = (ef[:, 1] >= 0) & (mesh.face_counts[np.maximum(ef[:, 0], 0)] == 4) & \
-            (mesh.face_counts[np.maximum(ef[:, 1], 0)] == 4)
+        quad = (
+            (ef[:, 1] >= 0)
+            & (mesh.face_counts[np.maximum(ef[:, 0], 0)] == 4)
+            & (mesh.face_counts[np.maximum(ef[:, 1], 0)] == 4)
+        )
         if np.isfinite(d[quad]).any():
             out["symmetry_edge_midpoint_mean"] = float(np.nanmean(d[quad])) / scale
     return out

@@ -42,9 +42,9 @@ class Placement:
     panel: int
     angle: float
     offset: np.ndarray
-    outline: np.ndarray      # (k, 2) the panel on the sheet
-    cut: np.ndarray          # (j, 2) the cut path (the outline offset by half the kerf)
-    label: np.ndarray        # (2,) where the ID goes
+    outline: np.ndarray  # (k, 2) the panel on the sheet
+    cut: np.ndarray  # (j, 2) the cut path (the outline offset by half the kerf)
+    label: np.ndarray  # (2,) where the ID goes
 
 
 @dataclass
@@ -103,8 +103,16 @@ def _prepare(ps, order, scale, kerf, gap):
         cut = _offset(Q, kerf / 2)
         pack = _offset(cut, gap / 2)
         lo = pack.min(axis=0)
-        items.append({"panel": int(f), "angle": a, "outline": Q - lo, "cut": cut - lo, "pack": pack - lo,
-                      "size": pack.max(axis=0) - lo})
+        items.append(
+            {
+                "panel": int(f),
+                "angle": a,
+                "outline": Q - lo,
+                "cut": cut - lo,
+                "pack": pack - lo,
+                "size": pack.max(axis=0) - lo,
+            }
+        )
     return items
 
 
@@ -132,7 +140,9 @@ def _placement(it, turn: float, shift: np.ndarray, size: np.ndarray) -> Placemen
     out, cut = out + shift, cut + shift
     # the rigid map from the panel's own outline: angle and offset
     angle = it["angle"] + turn
-    return Placement(panel=it["panel"], angle=angle, offset=np.zeros(2), outline=out, cut=cut, label=_label(out))
+    return Placement(
+        panel=it["panel"], angle=angle, offset=np.zeros(2), outline=out, cut=cut, label=_label(out)
+    )
 
 
 def _finish(pl: Placement, ps, scale: float) -> Placement:
@@ -146,17 +156,23 @@ def _check_fit(items, ps, sw, sh, units, gap):
     for it in items:
         w, h = it["size"]
         if not ((w <= sw + 1e-9 and h <= sh + 1e-9) or (h <= sw + 1e-9 and w <= sh + 1e-9)):
-            raise ConfigError(f"panel {ps.ids[it['panel']]} ({w - gap:.4g} x {h - gap:.4g} {units} and the gap "
-                              f"{gap:g}) does not fit on a {sw - gap:g} x {sh - gap:g} {units} sheet "
-                              "(its usable area inside the gap): give a larger --sheet")
+            raise ConfigError(
+                f"panel {ps.ids[it['panel']]} ({w - gap:.4g} x {h - gap:.4g} {units} and the gap "
+                f"{gap:g}) does not fit on a {sw - gap:g} x {sh - gap:g} {units} sheet "
+                "(its usable area inside the gap): give a larger --sheet"
+            )
 
 
 def _nest_rect(items, sw, sh):
     import rectpack
 
     q = 1000.0  # rectpack works in integers: 1/1000 of a display unit
-    packer = rectpack.newPacker(mode=rectpack.PackingMode.Online, pack_algo=rectpack.MaxRectsBssf,
-                                bin_algo=rectpack.PackingBin.BNF, rotation=True)
+    packer = rectpack.newPacker(
+        mode=rectpack.PackingMode.Online,
+        pack_algo=rectpack.MaxRectsBssf,
+        bin_algo=rectpack.PackingBin.BNF,
+        rotation=True,
+    )
     packer.add_bin(int(math.floor(sw * q)), int(math.floor(sh * q)), count=len(items))
     order = sorted(range(len(items)), key=lambda i: -float(np.prod(items[i]["size"])))
     for i in order:
@@ -170,9 +186,12 @@ def _nest_rect(items, sw, sh):
             w = int(math.ceil(it["size"][0] * q))
             turned = r.width != w
             sheets.setdefault(b_index, []).append(
-                _placement(it, math.pi / 2 if turned else 0.0, np.array([r.x, r.y]) / q, it["size"]))
+                _placement(it, math.pi / 2 if turned else 0.0, np.array([r.x, r.y]) / q, it["size"])
+            )
     if sum(len(v) for v in sheets.values()) != len(items):
-        raise ConfigError("rectpack left panels unplaced")  # pragma: no cover (it places all or raises)
+        raise ConfigError(
+            "rectpack left panels unplaced"
+        )  # pragma: no cover (it places all or raises)
     return [sheets[k] for k in sorted(sheets)]
 
 
@@ -217,9 +236,11 @@ def _nest_shape(items, sw, sh, progress=None):
     on the first sheet with room below its last one, else a new sheet."""
     order = sorted(range(len(items)), key=lambda i: (-items[i]["size"][1], -items[i]["size"][0]))
     sheets: list[list] = []
-    sheet_top = np.zeros(0)      # per sheet: the height its shelves take
-    shelves: list[dict] = []     # sheet, y, h, placed: packing shapes with the prefix max of their right ends
-    free = np.zeros(0)           # per shelf: width left at its right end (prefix max to the sheet's edge)
+    sheet_top = np.zeros(0)  # per sheet: the height its shelves take
+    shelves: list[
+        dict
+    ] = []  # sheet, y, h, placed: packing shapes with the prefix max of their right ends
+    free = np.zeros(0)  # per shelf: width left at its right end (prefix max to the sheet's edge)
     height = np.zeros(0)
     for n, i in enumerate(order):
         it = _turn_to_fit(items[i], sw, sh)
@@ -230,8 +251,12 @@ def _nest_shape(items, sw, sh, progress=None):
         # tried so would make the scan quadratic: 10,000 panels took minutes)
         fits = np.flatnonzero((free >= w - 1e-9) & (height >= h - 1e-9))
         tries = [int(fits[0])] if len(fits) else []
-        if shelves and (not tries or tries[0] != len(shelves) - 1) and height[-1] >= h - 1e-9 \
-                and free[-1] >= 0.5 * w:
+        if (
+            shelves
+            and (not tries or tries[0] != len(shelves) - 1)
+            and height[-1] >= h - 1e-9
+            and free[-1] >= 0.5 * w
+        ):
             tries.append(len(shelves) - 1)
         for k in tries:
             got = _slid(shelves[k], it, sw)
@@ -270,8 +295,18 @@ def _used_area(sheet_items) -> float:
     return float(np.prod(pts.max(axis=0)))
 
 
-def nest(ps, order, *, scale: float, sheet: tuple[float, float], gap: float, kerf: float, method: str = "auto",
-         units: str = "mm", progress: Callable[[str], None] | None = None):
+def nest(
+    ps,
+    order,
+    *,
+    scale: float,
+    sheet: tuple[float, float],
+    gap: float,
+    kerf: float,
+    method: str = "auto",
+    units: str = "mm",
+    progress: Callable[[str], None] | None = None,
+):
     """Nest the panels ``order`` of ``ps`` (a :class:`polypat.fabrication.PanelSet`) onto sheets.
 
     Returns
@@ -286,18 +321,30 @@ def nest(ps, order, *, scale: float, sheet: tuple[float, float], gap: float, ker
     if not (gap >= 0 and kerf >= 0):
         raise ConfigError("the gap and the kerf must be >= 0")
     items = _prepare(ps, order, scale, kerf, gap)
-    inner = (sw - gap, sh - gap)  # the packing shapes carry half the gap, the sheet's edge the other half
+    inner = (
+        sw - gap,
+        sh - gap,
+    )  # the packing shapes carry half the gap, the sheet's edge the other half
     if inner[0] <= 0 or inner[1] <= 0:
-        raise ConfigError(f"the sheet {sw:g} x {sh:g} {units} leaves no room inside the gap {gap:g} {units}")
+        raise ConfigError(
+            f"the sheet {sw:g} x {sh:g} {units} leaves no room inside the gap {gap:g} {units}"
+        )
     _check_fit(items, ps, *inner, units, gap)
     runs = {}
     panel_area = float(np.abs(ps.area[np.asarray(order)]).sum()) * scale * scale
-    for name in (("rect", "shape") if method == "auto" else (method,)):
+    for name in ("rect", "shape") if method == "auto" else (method,):
         if progress is not None:
-            progress(f"nesting {len(items)} panels ({'bounding rectangles' if name == 'rect' else 'true shapes'})")
-        lists = _nest_rect(items, *inner) if name == "rect" else _nest_shape(items, *inner, progress)
+            progress(
+                f"nesting {len(items)} panels ({'bounding rectangles' if name == 'rect' else 'true shapes'})"
+            )
+        lists = (
+            _nest_rect(items, *inner) if name == "rect" else _nest_shape(items, *inner, progress)
+        )
         runs[name] = lists
-    info = {name: {"sheets": len(v), "material_use": panel_area / (len(v) * sw * sh)} for name, v in runs.items()}
+    info = {
+        name: {"sheets": len(v), "material_use": panel_area / (len(v) * sw * sh)}
+        for name, v in runs.items()
+    }
     chosen = min(runs, key=lambda n: (len(runs[n]), _used_area(runs[n][-1])))
     info["method"] = chosen
     sheets = []

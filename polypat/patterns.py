@@ -186,9 +186,14 @@ def _check_not_degenerate(base: PolyMesh) -> None:
         return
     finite = V[np.all(np.isfinite(V), axis=1)]
     size = float(np.ptp(finite, axis=0).max()) if len(finite) else 0.0
-    if size <= 1e-12 * max(float(np.abs(finite).max(initial=0.0)), 1e-300) or base.mean_edge_length <= 0:
-        raise PatternError(f"degenerate base mesh: its {len(V)} vertices all lie at one point (extent "
-                           f"{size:g}); a zero scale in its transform, or a collapsed export?")
+    if (
+        size <= 1e-12 * max(float(np.abs(finite).max(initial=0.0)), 1e-300)
+        or base.mean_edge_length <= 0
+    ):
+        raise PatternError(
+            f"degenerate base mesh: its {len(V)} vertices all lie at one point (extent "
+            f"{size:g}); a zero scale in its transform, or a collapsed export?"
+        )
 
 
 def _base_kind(base: PolyMesh) -> str | None:
@@ -225,8 +230,14 @@ def _plugin_key(name: str) -> str:
 
 def _plugin_patterns(reg) -> list[str]:
     """Pattern names the installed operators make beyond :data:`PATTERNS`, sorted."""
-    return sorted({p for d in reg.all("pattern") for k in d.produces
-                   if (p := _produced(d, k)) not in PATTERNS})
+    return sorted(
+        {
+            p
+            for d in reg.all("pattern")
+            for k in d.produces
+            if (p := _produced(d, k)) not in PATTERNS
+        }
+    )
 
 
 def patterns_for(kind: str, registry=None) -> dict[str, str]:
@@ -238,7 +249,11 @@ def patterns_for(kind: str, registry=None) -> dict[str, str]:
         if p is not None and p not in out:
             out[p] = d.name
     order = list(PATTERNS)
-    return dict(sorted(out.items(), key=lambda t: (order.index(t[0]) if t[0] in order else len(order), t[0])))
+    return dict(
+        sorted(
+            out.items(), key=lambda t: (order.index(t[0]) if t[0] in order else len(order), t[0])
+        )
+    )
 
 
 def resolve(pattern: str, kind: str | None, registry=None):
@@ -260,8 +275,10 @@ def resolve(pattern: str, kind: str | None, registry=None):
     """
     reg = registry or _registry()
     if not isinstance(pattern, str):
-        raise PatternError(f"pattern must be a name such as '3.4.6.4' (a str), got {type(pattern).__name__} "
-                           f"{pattern!r}")
+        raise PatternError(
+            f"pattern must be a name such as '3.4.6.4' (a str), got {type(pattern).__name__} "
+            f"{pattern!r}"
+        )
     if not pattern.strip():
         raise PatternError("no pattern given")
     direct = reg.find("pattern", pattern)
@@ -273,20 +290,27 @@ def resolve(pattern: str, kind: str | None, registry=None):
     if canon is None:
         known = ", ".join([*PATTERNS, *_plugin_patterns(reg)])
         ops = ", ".join(reg.names("pattern")) or "none installed"
-        raise PatternError(f"unknown pattern {pattern!r}; known patterns: {known}; operators: {ops}")
+        raise PatternError(
+            f"unknown pattern {pattern!r}; known patterns: {known}; operators: {ops}"
+        )
     if kind is None:
         raise PatternError(
             f"cannot tell whether the base mesh is a tri, quad or hex mesh (no face degree covers half "
             f"the faces), so pattern {canon} cannot be chosen; name an operator instead "
-            f"(one of {', '.join(reg.names('pattern'))}) or pass base_kind=")
+            f"(one of {', '.join(reg.names('pattern'))}) or pass base_kind="
+        )
     matches = [d for d in _ranked(reg) if _produced(d, kind) == canon]
     if not matches:
         can = patterns_for(kind, reg)
         gives = ", ".join(f"{_label(p)} [{op}]" for p, op in can.items()) or "none"
-        other = sorted({k for d in reg.all("pattern") for k in d.produces if _produced(d, k) == canon})
+        other = sorted(
+            {k for d in reg.all("pattern") for k in d.produces if _produced(d, k) == canon}
+        )
         hint = f"; {canon} needs a {' or '.join(other)} base" if other else ""
-        raise PatternError(f"a {kind} base mesh cannot give pattern {_label(canon)}{hint}; "
-                           f"a {kind} base gives: {gives}")
+        raise PatternError(
+            f"a {kind} base mesh cannot give pattern {_label(canon)}{hint}; "
+            f"a {kind} base gives: {gives}"
+        )
     return matches[0], canon
 
 
@@ -297,9 +321,17 @@ def _reference_surface(reference, mesh: PolyMesh | None = None):
     return ReferenceSurface(as_reference(reference, mesh))
 
 
-def generate(base: PolyMesh, pattern: str, *, reference=None, boundary: str = "complete",
-             hand: str = "right", base_kind: str | None = None, attributes: Iterable[str] = (),
-             **options: Any) -> PolyMesh:
+def generate(
+    base: PolyMesh,
+    pattern: str,
+    *,
+    reference=None,
+    boundary: str = "complete",
+    hand: str = "right",
+    base_kind: str | None = None,
+    attributes: Iterable[str] = (),
+    **options: Any,
+) -> PolyMesh:
     """Turn a base mesh into the pattern mesh ``pattern``.
 
     Parameters
@@ -356,8 +388,10 @@ def generate(base: PolyMesh, pattern: str, *, reference=None, boundary: str = "c
         raise PatternError(f"base_kind must be 'tri', 'quad' or 'hex', got {base_kind!r}")
     detected = _base_kind(base)
     if base_kind is not None and detected is not None and base_kind != detected:
-        raise PatternError(f"base_kind {base_kind!r} contradicts the base mesh, which is a {detected} mesh (most of "
-                           f"its faces); base_kind is for bases whose kind is not detected")
+        raise PatternError(
+            f"base_kind {base_kind!r} contradicts the base mesh, which is a {detected} mesh (most of "
+            f"its faces); base_kind is for bases whose kind is not detected"
+        )
     _check_not_degenerate(base)
     kind = base_kind or detected
     desc, name = resolve(pattern, kind)
@@ -405,10 +439,21 @@ def _provenance_record(pattern: PolyMesh, base: PolyMesh, kind: str) -> dict:
         if tags is not None:
             counts = np.bincount(tags[0].astype(np.int64), minlength=len(SOURCE_KINDS))
             origin[what] = {k: int(n) for k, n in zip(SOURCE_KINDS, counts) if n}
-    record = {"polypat_version": __version__, "pattern": meta.get("pattern"), "operator": meta.get("operator"),
-              "options": meta.get("options", {}), "boundary": meta.get("boundary"),
-              "base": {"kind": kind, "vertices": base.n_vertices, "faces": base.n_faces, "name": base.name or ""},
-              "origin": origin, "projected": meta.get("projected")}
+    record = {
+        "polypat_version": __version__,
+        "pattern": meta.get("pattern"),
+        "operator": meta.get("operator"),
+        "options": meta.get("options", {}),
+        "boundary": meta.get("boundary"),
+        "base": {
+            "kind": kind,
+            "vertices": base.n_vertices,
+            "faces": base.n_faces,
+            "name": base.name or "",
+        },
+        "origin": origin,
+        "projected": meta.get("projected"),
+    }
     if "hand" in meta:
         record["hand"] = meta["hand"]
     return record
@@ -428,11 +473,20 @@ def _report_coverage(pattern: PolyMesh, base: PolyMesh, reference, boundary: str
     if u > UNCOVERED_WARN:
         from ._spelling import Option, message
 
-        hint = (message("; {} keeps the partial boundary tiles", Option("boundary='close'", "--boundary close"))
-                if boundary == "complete" else "")
+        hint = (
+            message(
+                "; {} keeps the partial boundary tiles",
+                Option("boundary='close'", "--boundary close"),
+            )
+            if boundary == "complete"
+            else ""
+        )
         logging.getLogger("polypat.patterns").warning(
             "the pattern leaves %.0f %% of the reference's area uncovered (farther than half a base edge "
-            "from it)%s; polypat base reports its own share", 100 * u, hint)
+            "from it)%s; polypat base reports its own share",
+            100 * u,
+            hint,
+        )
 
 
 def _check_output(operator: str, out) -> None:
@@ -445,8 +499,10 @@ def _check_output(operator: str, out) -> None:
         problem = f"an invalid mesh: {report.summary()}"
     else:
         problem = f"{type(out).__name__}, not a PolyMesh"
-    raise PluginError(f"pattern operator {operator!r}{_registry().describe_owner('pattern', operator)} "
-                      f"returned {problem}")
+    raise PluginError(
+        f"pattern operator {operator!r}{_registry().describe_owner('pattern', operator)} "
+        f"returned {problem}"
+    )
 
 
 def project_new_vertices(mesh: PolyMesh, reference) -> PolyMesh:
@@ -480,17 +536,24 @@ def _warn_flipped(mesh: PolyMesh, ref) -> None:
     hit = ref.closest(mesh.face_centroids[ok], exact=True)
     bad = np.flatnonzero(ok)[np.einsum("ij,ij->i", n[ok], hit.normals) < 0]
     if bad.size:
-        rim = np.logical_or.reduceat(mesh.boundary_vertex_mask[mesh.face_indices], mesh.face_offsets[:-1])
+        rim = np.logical_or.reduceat(
+            mesh.boundary_vertex_mask[mesh.face_indices], mesh.face_offsets[:-1]
+        )
         on_rim = int(np.count_nonzero(rim[bad]))
         from ._spelling import Option, message
 
         logging.getLogger("polypat.patterns").warning(
             "%d face(s) of the pattern face against the reference surface (%d at the boundary; faces %s): "
             "the optimizer keeps such a panel; %s avoids it",
-            bad.size, on_rim, ", ".join(map(str, bad[:8].tolist())) + (", ..." if bad.size > 8 else ""),
-            message("a base with other boundary cells ({}, another {})",
-                    Option("make_base(..., boundary_aligned=...)", "polypat base --boundary-align"),
-                    Option("faces=", "--faces")))
+            bad.size,
+            on_rim,
+            ", ".join(map(str, bad[:8].tolist())) + (", ..." if bad.size > 8 else ""),
+            message(
+                "a base with other boundary cells ({}, another {})",
+                Option("make_base(..., boundary_aligned=...)", "polypat base --boundary-align"),
+                Option("faces=", "--faces"),
+            ),
+        )
 
 
 def list_patterns(registry=None) -> list[dict]:
@@ -511,14 +574,17 @@ def list_patterns(registry=None) -> list[dict]:
     for d in reg.all("pattern"):
         for kind in d.produces:
             p = _produced(d, kind)
-            row = rows.setdefault((p, d.name), {
-                "pattern": p,
-                "name": PATTERNS.get(p, ("", ""))[0],
-                "bases": [],
-                "operator": d.name,
-                "chiral": bool(d.chiral),
-                "description": PATTERNS.get(p, ("", d.description))[1] or d.description,
-            })
+            row = rows.setdefault(
+                (p, d.name),
+                {
+                    "pattern": p,
+                    "name": PATTERNS.get(p, ("", ""))[0],
+                    "bases": [],
+                    "operator": d.name,
+                    "chiral": bool(d.chiral),
+                    "description": PATTERNS.get(p, ("", d.description))[1] or d.description,
+                },
+            )
             row["bases"].append(kind)
     order = list(PATTERNS)
     kinds = ["hex", "quad", "tri"]
@@ -527,10 +593,15 @@ def list_patterns(registry=None) -> list[dict]:
         row["bases"].sort(key=lambda k: kinds.index(k) if k in kinds else 9)
         chosen = all(default[k].get(row["pattern"]) == row["operator"] for k in row["bases"])
         row["select"] = row["pattern"] if chosen else row["operator"]
-    return sorted(rows.values(), key=lambda r: (order.index(r["pattern"]) if r["pattern"] in order
-                                                else len(order), r["pattern"],
-                                                kinds.index(r["bases"][0]) if r["bases"][0] in kinds else 9,
-                                                r["select"] != r["pattern"]))
+    return sorted(
+        rows.values(),
+        key=lambda r: (
+            order.index(r["pattern"]) if r["pattern"] in order else len(order),
+            r["pattern"],
+            kinds.index(r["bases"][0]) if r["bases"][0] in kinds else 9,
+            r["select"] != r["pattern"],
+        ),
+    )
 
 
 # ---------------------------------------------------------------- vertex fans
@@ -567,8 +638,10 @@ def vertex_fans(mesh: PolyMesh) -> dict[str, np.ndarray]:
     bnd_out = np.flatnonzero(twin < 0)
     counts_b = np.bincount(orig[bnd_out], minlength=n)
     if np.any(counts_b > 1):
-        raise MeshError(f"vertex {int(np.flatnonzero(counts_b > 1)[0])} has several boundary fans "
-                        "(non-manifold vertex)")
+        raise MeshError(
+            f"vertex {int(np.flatnonzero(counts_b > 1)[0])} has several boundary fans "
+            "(non-manifold vertex)"
+        )
     start[orig[bnd_out]] = bnd_out
     used = start < H
     step = np.full(H, -1, dtype=np.int64)
@@ -577,7 +650,9 @@ def vertex_fans(mesh: PolyMesh) -> dict[str, np.ndarray]:
     k = 0
     while cur.size:
         if k > H or np.any(step[cur] >= 0):
-            raise MeshError("vertex fans do not close (non-manifold or inconsistently oriented mesh)")
+            raise MeshError(
+                "vertex fans do not close (non-manifold or inconsistently oriented mesh)"
+            )
         step[cur] = k
         nx = rot[cur]
         keep = (nx >= 0) & (nx != start[verts])
@@ -594,7 +669,13 @@ def vertex_fans(mesh: PolyMesh) -> dict[str, np.ndarray]:
     incoming = np.full(n, -1, dtype=np.int64)
     bv = np.flatnonzero(boundary)
     incoming[bv] = prv[fan[offsets[bv + 1] - 1]]
-    return {"fan": fan, "offsets": offsets, "step": step, "boundary": boundary, "incoming": incoming}
+    return {
+        "fan": fan,
+        "offsets": offsets,
+        "step": step,
+        "boundary": boundary,
+        "incoming": incoming,
+    }
 
 
 def vertex_configurations(mesh: PolyMesh, *, interior_only: bool = True) -> np.ndarray:

@@ -61,8 +61,16 @@ from .registry import get_registry
 from .render import render
 from .viewer import MAX_FACES, view
 
-__all__ = ["PipelineConfig", "RunResult", "load_config", "run", "config_schema", "provenance",
-           "DEPENDENCIES", "EXAMPLE_CONFIG"]
+__all__ = [
+    "PipelineConfig",
+    "RunResult",
+    "load_config",
+    "run",
+    "config_schema",
+    "provenance",
+    "DEPENDENCIES",
+    "EXAMPLE_CONFIG",
+]
 
 #: a complete small config (paths relative to the config file)
 EXAMPLE_CONFIG = """\
@@ -84,11 +92,26 @@ render = { color = "planarity", view = "iso", size = [800, 600] }
 """
 
 #: distributions whose versions go into every report
-DEPENDENCIES = ("numpy", "scipy", "usd-core", "trimesh", "pluggy", "embreex", "libigl", "pillow",
-                "jsonschema")
+DEPENDENCIES = (
+    "numpy",
+    "scipy",
+    "usd-core",
+    "trimesh",
+    "pluggy",
+    "embreex",
+    "libigl",
+    "pillow",
+    "jsonschema",
+)
 
 #: [output] file kinds -> default file name suffix
-OUTPUT_KINDS = {"usd": ".usda", "obj": ".obj", "png": ".png", "view": ".view.html", "report": ".report.json"}
+OUTPUT_KINDS = {
+    "usd": ".usda",
+    "obj": ".obj",
+    "png": ".png",
+    "view": ".view.html",
+    "report": ".report.json",
+}
 _DEFAULT_OUTPUTS = {"usd": True, "obj": False, "png": True, "view": True, "report": True}
 #: the output set's manifest: ``<output name>.manifest.json`` in the output folder
 MANIFEST_SUFFIX = ".manifest.json"
@@ -108,12 +131,24 @@ def _key_path(parts) -> str:
     return ".".join(str(p) for p in parts) or "(top level)"
 
 
-_TYPE_NAMES = {"string": "a string", "integer": "an integer", "number": "a number",
-               "boolean": "true or false", "object": "a table", "array": "a list"}
+_TYPE_NAMES = {
+    "string": "a string",
+    "integer": "an integer",
+    "number": "a number",
+    "boolean": "true or false",
+    "object": "a table",
+    "array": "a list",
+}
 
 
-_TOML_TYPES = ((bool, "boolean"), (int, "integer"), (float, "number"), (str, "string"),
-               (dict, "table"), (list, "list"))
+_TOML_TYPES = (
+    (bool, "boolean"),
+    (int, "integer"),
+    (float, "number"),
+    (str, "string"),
+    (dict, "table"),
+    (list, "list"),
+)
 
 
 def _toml_type(value) -> str:
@@ -130,14 +165,19 @@ def _schema_message(err) -> str:
         unknown = sorted(k for k in inst if k not in sch.get("properties", {}))
         keys = ", ".join(_key_path(path + [k]) for k in unknown)
         section = f"[{where}]" if path else "the top level"
-        return (f"unknown key {keys}; allowed keys in {section}: {', '.join(allowed)}"
-                if allowed else f"unknown key {keys}")
+        return (
+            f"unknown key {keys}; allowed keys in {section}: {', '.join(allowed)}"
+            if allowed
+            else f"unknown key {keys}"
+        )
     if v == "type":
         types = sch["type"] if isinstance(sch["type"], list) else [sch["type"]]
         want = " or ".join(_TYPE_NAMES.get(t, t) for t in types)
         return f"{where}: expected {want}, got {_toml_type(inst)} {json.dumps(inst, default=str)}"
     if v == "enum":
-        return f"{where}: {inst!r} is not allowed; allowed values: {', '.join(map(str, sch['enum']))}"
+        return (
+            f"{where}: {inst!r} is not allowed; allowed values: {', '.join(map(str, sch['enum']))}"
+        )
     if v == "required":
         missing = [k for k in sch["required"] if k not in inst]
         return f"missing key {', '.join(_key_path(path + [k]) for k in missing)}"
@@ -242,7 +282,9 @@ def _file_sha256(path: Path) -> str:
     return h.hexdigest()
 
 
-def load_config(config, *, base_dir=None, allow_sweep: bool = False, read_inputs: bool = True) -> PipelineConfig:
+def load_config(
+    config, *, base_dir=None, allow_sweep: bool = False, read_inputs: bool = True
+) -> PipelineConfig:
     """Parse and fully validate a config, without doing any work.
 
     Parameters
@@ -280,16 +322,24 @@ def load_config(config, *, base_dir=None, allow_sweep: bool = False, read_inputs
         except tomllib.TOMLDecodeError as exc:
             raise ConfigError(f"not valid TOML: {exc}", path=path) from None
         except RecursionError:
-            raise ConfigError("not a usable config: arrays or inline tables nested too deeply", path=path) from None
+            raise ConfigError(
+                "not a usable config: arrays or inline tables nested too deeply", path=path
+            ) from None
         except ValueError as exc:  # e.g. an integer of more than 4300 digits
-            raise ConfigError(f"not valid TOML: {' '.join(str(exc).split())[:120]}", path=path) from None
+            raise ConfigError(
+                f"not valid TOML: {' '.join(str(exc).split())[:120]}", path=path
+            ) from None
         except UnicodeDecodeError:
             raise ConfigError("not a text file (expected TOML)", path=path) from None
-        cfg = PipelineConfig(data, path.resolve().parent if base_dir is None else Path(base_dir), path)
+        cfg = PipelineConfig(
+            data, path.resolve().parent if base_dir is None else Path(base_dir), path
+        )
     else:
         hint = " (polypat.batch runs several)" if isinstance(config, (list, tuple)) else ""
-        raise ConfigError(f"config must be a TOML file path, a dict or a PipelineConfig, got "
-                          f"{type(config).__name__}{hint}")
+        raise ConfigError(
+            f"config must be a TOML file path, a dict or a PipelineConfig, got "
+            f"{type(config).__name__}{hint}"
+        )
     _validate(cfg, allow_sweep=allow_sweep, read_inputs=read_inputs)
     return cfg
 
@@ -306,11 +356,16 @@ def _check_values(data, where) -> None:
     while todo:
         value, path, depth = todo.pop()
         if depth > MAX_CONFIG_DEPTH:
-            raise ConfigError(f"{_key_path(path[:3])}...: nested more than {MAX_CONFIG_DEPTH} levels deep", path=where)
+            raise ConfigError(
+                f"{_key_path(path[:3])}...: nested more than {MAX_CONFIG_DEPTH} levels deep",
+                path=where,
+            )
         if isinstance(value, dict):
             for k, v in value.items():
                 if "\x00" in str(k):
-                    raise ConfigError(f"{_key_path(path + (k,))!r}: a key holds a NUL character", path=where)
+                    raise ConfigError(
+                        f"{_key_path(path + (k,))!r}: a key holds a NUL character", path=where
+                    )
                 todo.append((v, path + (k,), depth + 1))
         elif isinstance(value, list):
             todo.extend((v, path + (i,), depth + 1) for i, v in enumerate(value))
@@ -324,22 +379,33 @@ def _validate(cfg: PipelineConfig, *, allow_sweep: bool, read_inputs: bool = Tru
     where = cfg.source
     _check_values(cfg.data, where)
     validator = jsonschema.Draft202012Validator(config_schema())
-    errors = sorted(validator.iter_errors(cfg.data), key=lambda e: (list(map(str, e.absolute_path)), e.validator))
+    errors = sorted(
+        validator.iter_errors(cfg.data),
+        key=lambda e: (list(map(str, e.absolute_path)), e.validator),
+    )
     if errors:
         raise ConfigError("; ".join(_schema_message(e) for e in errors), path=where)
     data = cfg.data
     if "sweep" in data and not allow_sweep:
-        raise ConfigError("[sweep] expands to several runs: use 'polypat batch' (polypat.batch) for it",
-                          path=where)
+        raise ConfigError(
+            "[sweep] expands to several runs: use 'polypat batch' (polypat.batch) for it",
+            path=where,
+        )
     inp = data["input"]
     if ("base" in inp) == ("pattern" in inp):
-        raise ConfigError("[input] needs exactly one of input.base (a base mesh to make a pattern from) "
-                          "or input.pattern (a finished pattern)", path=where)
+        raise ConfigError(
+            "[input] needs exactly one of input.base (a base mesh to make a pattern from) "
+            "or input.pattern (a finished pattern)",
+            path=where,
+        )
     for key in ("reference", "base", "pattern"):
         p = cfg.input_path(key)
         if p is not None and not p.is_file():
-            raise ConfigError(f"input.{key}: file not found: {inp[key]} (relative to "
-                              f"{'the config file' if cfg.source else cfg.base_dir})", path=where)
+            raise ConfigError(
+                f"input.{key}: file not found: {inp[key]} (relative to "
+                f"{'the config file' if cfg.source else cfg.base_dir})",
+                path=where,
+            )
         if p is not None:
             _check_format(p, "read", f"input.{key}", where)
     out_sec = data.get("output", {})
@@ -348,35 +414,60 @@ def _validate(cfg: PipelineConfig, *, allow_sweep: bool, read_inputs: bool = Tru
             _check_output_name(kind, out_sec[kind], where)
     for key, stem in (("name", data.get("name")), ("output.name", out_sec.get("name"))):
         # the run name becomes the output files' stem: it must not lead out of the output folder
-        if isinstance(stem, str) and (Path(stem).name != stem or stem in (".", "..") or not stem.strip()):
-            raise ConfigError(f"{key}: {stem!r} must be a plain name (it becomes the output files' name), "
-                              "not a path; use output.dir for the folder", path=where)
+        if isinstance(stem, str) and (
+            Path(stem).name != stem or stem in (".", "..") or not stem.strip()
+        ):
+            raise ConfigError(
+                f"{key}: {stem!r} must be a plain name (it becomes the output files' name), "
+                "not a path; use output.dir for the folder",
+                path=where,
+            )
     if "base" in inp and "pattern" not in data:
-        raise ConfigError("input.base needs a [pattern] section with pattern.name "
-                          "(or give input.pattern for a finished pattern)", path=where)
+        raise ConfigError(
+            "input.base needs a [pattern] section with pattern.name "
+            "(or give input.pattern for a finished pattern)",
+            path=where,
+        )
     if "pattern" in inp and "pattern" in data:
-        raise ConfigError("input.pattern is already a pattern; remove the [pattern] section "
-                          "or give input.base instead", path=where)
+        raise ConfigError(
+            "input.pattern is already a pattern; remove the [pattern] section "
+            "or give input.base instead",
+            path=where,
+        )
     sweep = data.get("sweep", {})
     if "pattern" in sweep and "base" not in inp:
-        raise ConfigError("sweep.pattern needs input.base (patterns are generated from a base mesh)",
-                          path=where)
+        raise ConfigError(
+            "sweep.pattern needs input.base (patterns are generated from a base mesh)", path=where
+        )
     reg = _registry()
     for name in sweep.get("pattern", [data.get("pattern", {}).get("name")]):
         if name is not None:
-            _check_pattern(name, "sweep.pattern" if "pattern" in sweep else "pattern.name", cfg, read_inputs)
+            _check_pattern(
+                name, "sweep.pattern" if "pattern" in sweep else "pattern.name", cfg, read_inputs
+            )
     sym = data.get("symmetry", {})
     for name in sweep.get("symmetry", [sym.get("kind")]):
         if name is not None:
-            _check_name(reg, "symmetry", name, "sweep.symmetry" if "symmetry" in sweep else "symmetry.kind",
-                        where, extra=("none",))
+            _check_name(
+                reg,
+                "symmetry",
+                name,
+                "sweep.symmetry" if "symmetry" in sweep else "symmetry.kind",
+                where,
+                extra=("none",),
+            )
     if "strips" in sym:
         method = sym["strips"].split(":")[0]  # a generator name, or a spec like "seed:12:x"
         if not method.isdigit():
             _check_name(reg, "strips", method, "symmetry.strips", where, extra=("none",))
     if sym.get("options"):
-        _check_options(symmetry.configure, sym["options"], "symmetry.options", where,
-                       reserved={"mesh", "kind", "strips"})
+        _check_options(
+            symmetry.configure,
+            sym["options"],
+            "symmetry.options",
+            where,
+            reserved={"mesh", "kind", "strips"},
+        )
     opt = data.get("optimize", {})
     weight_sets = [(f"sweep.weights[{i}]", w) for i, w in enumerate(sweep.get("weights", []))]
     if "weights" in opt:
@@ -387,17 +478,29 @@ def _validate(cfg: PipelineConfig, *, allow_sweep: bool, read_inputs: bool = Tru
     if "solver" in opt:
         _check_name(reg, "solver", opt["solver"], "optimize.solver", where)
     if opt and opt.get("enabled", True) and "reference" not in inp:
-        raise ConfigError("[optimize] needs input.reference (the surface to stay close to); "
-                          "set optimize.enabled = false to skip the optimizer", path=where)
+        raise ConfigError(
+            "[optimize] needs input.reference (the surface to stay close to); "
+            "set optimize.enabled = false to skip the optimizer",
+            path=where,
+        )
     if "reference" in inp and opt.get("enabled", True):
-        _check_options(_api("optimize", "the optimizer"), opt.get("options", {}), "optimize.options", where,
-                       reserved=_OPTIMIZE_RESERVED)
+        _check_options(
+            _api("optimize", "the optimizer"),
+            opt.get("options", {}),
+            "optimize.options",
+            where,
+            reserved=_OPTIMIZE_RESERVED,
+        )
         if "terms" in opt.get("options", {}):
             _check_terms(reg, opt["options"]["terms"], "optimize.options.terms", where)
         if "term_options" in opt.get("options", {}):
             if not isinstance(opt["options"]["term_options"], Mapping):
-                raise ConfigError("optimize.options.term_options: expected a table {name = {options}}", path=where)
-            _check_terms(reg, opt["options"]["term_options"], "optimize.options.term_options", where)
+                raise ConfigError(
+                    "optimize.options.term_options: expected a table {name = {options}}", path=where
+                )
+            _check_terms(
+                reg, opt["options"]["term_options"], "optimize.options.term_options", where
+            )
     if "base" in inp:
         _api("generate", "pattern generation")
     if "gate" in data:
@@ -421,29 +524,44 @@ def _check_format(path: Path, mode: str, key: str, where) -> None:
 
 
 #: [output] kind -> the endings its file name may have (usd/obj: any format of that family)
-_OUTPUT_ENDINGS = {"usd": (".usda", ".usdc", ".usd"), "obj": (".obj",), "png": (".png",),
-                   "view": (".html",), "report": (".json",)}
+_OUTPUT_ENDINGS = {
+    "usd": (".usda", ".usdc", ".usd"),
+    "obj": (".obj",),
+    "png": (".png",),
+    "view": (".html",),
+    "report": (".json",),
+}
 
 
 def _check_output_name(kind: str, name: str, where) -> None:
     if Path(name).name != name:
-        raise ConfigError(f"output.{kind}: {name!r} must be a file name, not a path "
-                          "(use output.dir for the folder)", path=where)
+        raise ConfigError(
+            f"output.{kind}: {name!r} must be a file name, not a path "
+            "(use output.dir for the folder)",
+            path=where,
+        )
     if not name.lower().endswith(_OUTPUT_ENDINGS[kind]):
-        raise ConfigError(f"output.{kind}: {name!r} must end with {' or '.join(_OUTPUT_ENDINGS[kind])}",
-                          path=where)
+        raise ConfigError(
+            f"output.{kind}: {name!r} must end with {' or '.join(_OUTPUT_ENDINGS[kind])}",
+            path=where,
+        )
 
 
 def _registry():
     return get_registry()
 
 
-def _check_name(reg, kind: str, name: str, key: str, where, *, extra=(), what: str | None = None) -> None:
+def _check_name(
+    reg, kind: str, name: str, key: str, where, *, extra=(), what: str | None = None
+) -> None:
     if name in extra or reg.find(kind, name) is not None:
         return
     known = list(extra) + reg.names(kind)
-    raise ConfigError(f"{key}: unknown {what or kind} {name!r}; allowed values: "
-                      f"{', '.join(known) if known else '(none installed)'}", path=where)
+    raise ConfigError(
+        f"{key}: unknown {what or kind} {name!r}; allowed values: "
+        f"{', '.join(known) if known else '(none installed)'}",
+        path=where,
+    )
 
 
 @functools.lru_cache(maxsize=64)
@@ -461,12 +579,17 @@ def _check_pattern(name: str, key: str, cfg: PipelineConfig, read_inputs: bool =
     if not (kind or read_inputs):
         return  # nothing to check the pattern against: the run reads the base and fails
     try:
-        detected = _base_kind(str(path), st.st_mtime_ns, st.st_size, cfg.section("input").get("mesh")) \
-            if read_inputs else None
+        detected = (
+            _base_kind(str(path), st.st_mtime_ns, st.st_size, cfg.section("input").get("mesh"))
+            if read_inputs
+            else None
+        )
         if kind and detected and kind != detected:
-            raise ConfigError(f"pattern.options.base_kind = {kind!r} contradicts the base mesh {path}, which is a "
-                              f"{detected} mesh; remove base_kind (it is for bases whose kind is not detected)",
-                              path=cfg.source)
+            raise ConfigError(
+                f"pattern.options.base_kind = {kind!r} contradicts the base mesh {path}, which is a "
+                f"{detected} mesh; remove base_kind (it is for bases whose kind is not detected)",
+                path=cfg.source,
+            )
         kind = kind or detected
         resolve(name, kind)
     except ConfigError:
@@ -485,18 +608,25 @@ def _api(name: str, what: str):
             obj = getattr(obj, name)
         return obj
     except (AttributeError, ImportError):
-        raise ConfigError(f"{what} is not available in this installation (polypat.{name} missing)") from None
+        raise ConfigError(
+            f"{what} is not available in this installation (polypat.{name} missing)"
+        ) from None
 
 
 def _check_options(fn, options: Mapping, key: str, where, *, reserved=()) -> None:
     """Every key of ``options`` must be a keyword-only parameter of ``fn`` (minus ``reserved``)."""
     params = inspect.signature(fn).parameters
-    allowed = sorted(n for n, p in params.items()
-                     if p.kind is inspect.Parameter.KEYWORD_ONLY and n not in reserved)
+    allowed = sorted(
+        n
+        for n, p in params.items()
+        if p.kind is inspect.Parameter.KEYWORD_ONLY and n not in reserved
+    )
     for k in options:
         if k not in allowed:
-            raise ConfigError(f"{key}.{k}: unknown option; allowed keys: {', '.join(allowed) or '(none)'}",
-                              path=where)
+            raise ConfigError(
+                f"{key}.{k}: unknown option; allowed keys: {', '.join(allowed) or '(none)'}",
+                path=where,
+            )
 
 
 def _check_terms(reg, terms, key: str, where) -> None:
@@ -509,15 +639,26 @@ def _check_terms(reg, terms, key: str, where) -> None:
     elif isinstance(terms, list):
         specs = []
         for i, t in enumerate(terms):
-            name, opts = (t, {}) if isinstance(t, str) else t if isinstance(t, list) and len(t) == 2 else (None, None)
+            name, opts = (
+                (t, {})
+                if isinstance(t, str)
+                else t
+                if isinstance(t, list) and len(t) == 2
+                else (None, None)
+            )
             specs.append((f"{key}[{i}]", name, opts))
     for k, name, opts in specs:
         if not isinstance(name, str) or not isinstance(opts, Mapping):
-            raise ConfigError(f"{k}: expected a term name or [name, {{options}}] (or a table "
-                              "{name = {options}})", path=where)
+            raise ConfigError(
+                f"{k}: expected a term name or [name, {{options}}] (or a table "
+                "{name = {options}})",
+                path=where,
+            )
         _check_name(reg, "energy", name, k, where, what="energy term")
         try:
-            params = list(inspect.signature(reg.get("energy", name).factory).parameters.values())[1:]
+            params = list(inspect.signature(reg.get("energy", name).factory).parameters.values())[
+                1:
+            ]
         except (TypeError, ValueError):  # no signature to check against
             continue
         if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params):
@@ -525,13 +666,25 @@ def _check_terms(reg, terms, key: str, where) -> None:
         allowed = sorted(p.name for p in params if p.kind is not inspect.Parameter.VAR_POSITIONAL)
         for o in opts:
             if o not in allowed:
-                raise ConfigError(f"{k}.{o}: unknown option of energy term {name!r}; allowed keys: "
-                                  f"{', '.join(allowed) or '(none)'}", path=where)
+                raise ConfigError(
+                    f"{k}.{o}: unknown option of energy term {name!r}; allowed keys: "
+                    f"{', '.join(allowed) or '(none)'}",
+                    path=where,
+                )
 
 
 #: optimize() parameters a config may not set through [optimize.options] (set elsewhere, or code)
-_OPTIMIZE_RESERVED = {"mesh", "reference", "weights", "iterations", "solver", "callback", "verbose", "max_deviation",
-                      "band"}
+_OPTIMIZE_RESERVED = {
+    "mesh",
+    "reference",
+    "weights",
+    "iterations",
+    "solver",
+    "callback",
+    "verbose",
+    "max_deviation",
+    "band",
+}
 
 
 # --------------------------------------------------------------------------- provenance
@@ -594,10 +747,15 @@ class RunResult:
     gate: dict | None = None
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "metrics": self.metrics,
-                "outputs": {k: str(v) for k, v in self.outputs.items()},
-                "elapsed": self.elapsed, "report": self.report,
-                "manifest": str(self.manifest) if self.manifest else None, "gate": self.gate}
+        return {
+            "name": self.name,
+            "metrics": self.metrics,
+            "outputs": {k: str(v) for k, v in self.outputs.items()},
+            "elapsed": self.elapsed,
+            "report": self.report,
+            "manifest": str(self.manifest) if self.manifest else None,
+            "gate": self.gate,
+        }
 
 
 def _json_safe(obj):
@@ -624,9 +782,12 @@ def check_output_dir(cfg: PipelineConfig) -> Path:
     path = cfg.base_dir / value
     base = cfg.base_dir.resolve()
     if Path(value).is_absolute() or not path.resolve().is_relative_to(base):
-        raise ConfigError(f"output.dir: {value!r} leads out of the config's folder ({base}); output paths in a "
-                          "config stay inside it: give a folder below it, or pass the output folder explicitly "
-                          "(polypat run -o DIR)", path=cfg.source)
+        raise ConfigError(
+            f"output.dir: {value!r} leads out of the config's folder ({base}); output paths in a "
+            "config stay inside it: give a folder below it, or pass the output folder explicitly "
+            "(polypat run -o DIR)",
+            path=cfg.source,
+        )
     return path
 
 
@@ -676,13 +837,17 @@ def run(config, out_dir=None, *, progress: Progress | None = None, observer=None
     paths = _output_paths(cfg, out)
 
     manifest = out / f"{cfg.section('output').get('name') or cfg.name}{MANIFEST_SUFFIX}"
-    check_outputs([(f"output.{kind}", path) for kind, path in paths.items()] + [("the manifest", manifest)],
-                  [(f"input.{key}", cfg.input_path(key)) for key in ("base", "pattern", "reference")]
-                  + [("the config", cfg.source)])
+    check_outputs(
+        [(f"output.{kind}", path) for kind, path in paths.items()] + [("the manifest", manifest)],
+        [(f"input.{key}", cfg.input_path(key)) for key in ("base", "pattern", "reference")]
+        + [("the config", cfg.source)],
+    )
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise PolypatError(f"cannot create the output folder: {exc.strerror or exc}", path=out) from None
+        raise PolypatError(
+            f"cannot create the output folder: {exc.strerror or exc}", path=out
+        ) from None
     for note in prepare_folder(out):  # an earlier run's interrupted output set, stale temporaries
         log.info("%s", note)
     timings: dict[str, float] = {}
@@ -696,19 +861,32 @@ def run(config, out_dir=None, *, progress: Progress | None = None, observer=None
 
     inp = cfg.section("input")
     stage("load inputs")
-    reference = (load_reference(cfg.reference_input(), inp.get("reference_mesh"),
-                                option="input.reference_mesh", up_axis=inp.get("up_axis"))
-                 if "reference" in inp else None)
+    reference = (
+        load_reference(
+            cfg.reference_input(),
+            inp.get("reference_mesh"),
+            option="input.reference_mesh",
+            up_axis=inp.get("up_axis"),
+        )
+        if "reference" in inp
+        else None
+    )
     start_path = cfg.input_path("base" if "base" in inp else "pattern")
-    start = assume_units(load(start_path, inp.get("mesh"), option="input.mesh", up_axis=inp.get("up_axis")),
-                         inp.get("units"), start_path)
+    start = assume_units(
+        load(start_path, inp.get("mesh"), option="input.mesh", up_axis=inp.get("up_axis")),
+        inp.get("units"),
+        start_path,
+    )
     done("load inputs")
 
     mesh = start
     if "base" in inp:
         stage("generate pattern")
-        with naming(cfg.source, section="pattern"), naming(cfg.input_path("base"), "the base mesh"), \
-                _naming_reference(cfg):
+        with (
+            naming(cfg.source, section="pattern"),
+            naming(cfg.input_path("base"), "the base mesh"),
+            _naming_reference(cfg),
+        ):
             mesh = _generate(start, cfg, reference)
         done("generate pattern")
 
@@ -740,16 +918,22 @@ def run(config, out_dir=None, *, progress: Progress | None = None, observer=None
         stage("quality gate")
         from .quality_gate import check, gate_from_config
 
-        gate_report = _json_safe(check(mesh, reference, gate_from_config(cfg.section("gate"))).to_dict())
+        gate_report = _json_safe(
+            check(mesh, reference, gate_from_config(cfg.section("gate"))).to_dict()
+        )
         done("quality gate")
-    converged_but = None  # a converged run that the default gate rejects says so (optimize does the same)
+    converged_but = (
+        None  # a converged run that the default gate rejects says so (optimize does the same)
+    )
     if optimization is not None and optimization.converged and gate_report is None:
         from .quality_gate import DEFAULT_GATE, check
 
         default = check(mesh, reference, DEFAULT_GATE)
         if not default.passed:
-            converged_but = ("converged in mean edges, but the default quality gate rejects the result: "
-                             + default.message(3))
+            converged_but = (
+                "converged in mean edges, but the default quality gate rejects the result: "
+                + default.message(3)
+            )
 
     report = {
         "name": cfg.name,
@@ -757,10 +941,17 @@ def run(config, out_dir=None, *, progress: Progress | None = None, observer=None
         "config": _json_safe(cfg.data),
         "config_file": str(cfg.source) if cfg.source else None,
         "input_hash": cfg.input_hash(),
-        "inputs": {k: {"path": str(inp[k]), "sha256": _file_sha256(cfg.input_path(k))}
-                   for k in ("reference", "base", "pattern") if k in inp and cfg.input_path(k) is not None},
-        "mesh": {"n_vertices": mesh.n_vertices, "n_faces": mesh.n_faces,
-                 "degrees": mesh.degree_histogram(), "pattern": mesh.metadata.get("pattern")},
+        "inputs": {
+            k: {"path": str(inp[k]), "sha256": _file_sha256(cfg.input_path(k))}
+            for k in ("reference", "base", "pattern")
+            if k in inp and cfg.input_path(k) is not None
+        },
+        "mesh": {
+            "n_vertices": mesh.n_vertices,
+            "n_faces": mesh.n_faces,
+            "degrees": mesh.degree_histogram(),
+            "pattern": mesh.metadata.get("pattern"),
+        },
         "metrics": metrics,
         "symmetry": symmetry_summary,
         "optimization": _optimization_summary(optimization),
@@ -769,9 +960,13 @@ def run(config, out_dir=None, *, progress: Progress | None = None, observer=None
         "provenance": provenance(),
         "outputs": {k: p.name for k, p in paths.items()},
     }
-    mesh = mesh.copy(name=mesh.name or _prim_name(cfg.name),
-                     metadata={**mesh.metadata, "run": _json_safe({k: v for k, v in report.items()
-                                                                   if k != "outputs"})})
+    mesh = mesh.copy(
+        name=mesh.name or _prim_name(cfg.name),
+        metadata={
+            **mesh.metadata,
+            "run": _json_safe({k: v for k, v in report.items() if k != "outputs"}),
+        },
+    )
     # the outputs are one set: all written to temporaries, then renamed under the manifest
     with OutputSet(manifest, run_id=report["run_id"]) as outputs:
         if "usd" in paths:
@@ -797,11 +992,13 @@ def run(config, out_dir=None, *, progress: Progress | None = None, observer=None
         report["timings"] = timings
         report["elapsed"] = round(elapsed, 4)
         if "report" in paths:
-            outputs.path(paths["report"], "report").write_text(json.dumps(_json_safe(report), indent=2) + "\n",
-                                                               encoding="utf-8")
+            outputs.path(paths["report"], "report").write_text(
+                json.dumps(_json_safe(report), indent=2) + "\n", encoding="utf-8"
+            )
         outputs.commit(name=cfg.name, input_hash=report["input_hash"])
-    return RunResult(cfg.name, mesh, metrics, paths, report, optimization, elapsed, manifest,
-                     gate_report)
+    return RunResult(
+        cfg.name, mesh, metrics, paths, report, optimization, elapsed, manifest, gate_report
+    )
 
 
 def _prim_name(name: str) -> str:
@@ -812,7 +1009,9 @@ def _prim_name(name: str) -> str:
 def _naming_reference(cfg: PipelineConfig):
     """Errors about the reference surface (other units, far away) name the config's reference."""
     inp = cfg.section("input")
-    return naming(cfg.reference_input(), "reference surface") if "reference" in inp else nullcontext()
+    return (
+        naming(cfg.reference_input(), "reference surface") if "reference" in inp else nullcontext()
+    )
 
 
 def _generate(base: PolyMesh, cfg: PipelineConfig, reference) -> PolyMesh:
@@ -829,22 +1028,31 @@ def _configure_symmetry(mesh: PolyMesh, cfg: PipelineConfig, reference):
     sym = cfg.section("symmetry")
     strips = None
     if sym.get("strips", "none") != "none":
-        strips = importlib.import_module("polypat.strips").decompose(mesh, sym["strips"], reference=reference)
+        strips = importlib.import_module("polypat.strips").decompose(
+            mesh, sym["strips"], reference=reference
+        )
     kind = sym.get("kind", "none")
     if kind == "none":
         return mesh, [], {"strips": sym.get("strips")}
 
     config = symmetry.configure(mesh, kind, strips=strips, **sym.get("options", {}))
     if not config.n_pairs:
-        raise ConfigError(f"symmetry.kind = {kind!r}: {symmetry.no_pairs_reason(kind)}; nothing for it to keep "
-                          "('polypat symmetry suggest PATTERN' lists the kinds that apply)", path=cfg.source)
+        raise ConfigError(
+            f"symmetry.kind = {kind!r}: {symmetry.no_pairs_reason(kind)}; nothing for it to keep "
+            "('polypat symmetry suggest PATTERN' lists the kinds that apply)",
+            path=cfg.source,
+        )
     return config.attach(mesh), config.energy_terms(), _json_safe(config.summary())
 
 
-def _optimize(mesh: PolyMesh, reference, cfg: PipelineConfig, extra_terms=(), progress=None, observer=None):
+def _optimize(
+    mesh: PolyMesh, reference, cfg: PipelineConfig, extra_terms=(), progress=None, observer=None
+):
     opt = cfg.section("optimize")
     kwargs = dict(opt.get("options", {}))
-    if progress is not None or observer is not None:  # per-iteration life signs (quiet: progress is None)
+    if (
+        progress is not None or observer is not None
+    ):  # per-iteration life signs (quiet: progress is None)
 
         def callback(entry):
             if progress is not None:
@@ -860,7 +1068,9 @@ def _optimize(mesh: PolyMesh, reference, cfg: PipelineConfig, extra_terms=(), pr
         terms = kwargs.get("terms") or list(DEFAULT_TERMS)
         if isinstance(terms, dict):  # {name: options}: keep the options
             terms = list(terms.items())
-        kwargs["terms"] = [t if isinstance(t, (tuple, list)) else (t, {}) for t in terms] + list(extra_terms)
+        kwargs["terms"] = [t if isinstance(t, (tuple, list)) else (t, {}) for t in terms] + list(
+            extra_terms
+        )
     if observer is None:
         return _api("optimize", "the optimizer")(mesh, reference, **kwargs)
     observer.start(mesh, reference)
@@ -886,8 +1096,16 @@ def _optimization_summary(result) -> dict | None:
 def _render(mesh: PolyMesh, path: Path, cfg: PipelineConfig, reference) -> None:
     r = cfg.section("output").get("render", {})
     color = r.get("color", "planarity")
-    render(mesh, path, color=color, view=r.get("view", "iso"), size=tuple(r.get("size", (800, 600))),
-           reference=reference if color == "closeness" else None, title=cfg.name, up=r.get("up", "z"))
+    render(
+        mesh,
+        path,
+        color=color,
+        view=r.get("view", "iso"),
+        size=tuple(r.get("size", (800, 600))),
+        reference=reference if color == "closeness" else None,
+        title=cfg.name,
+        up=r.get("up", "z"),
+    )
 
 
 def _view_fits(mesh: PolyMesh, report: dict) -> bool:
@@ -895,7 +1113,8 @@ def _view_fits(mesh: PolyMesh, report: dict) -> bool:
     face limit."""
     if mesh.n_faces > MAX_FACES:
         report.setdefault("warnings", []).append(
-            f"no viewer page: {mesh.n_faces:,} faces is more than its limit of {MAX_FACES:,}")
+            f"no viewer page: {mesh.n_faces:,} faces is more than its limit of {MAX_FACES:,}"
+        )
         report["outputs"].pop("view", None)
         return False
     return True

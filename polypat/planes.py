@@ -13,7 +13,9 @@ from .vectors import smallest_eigenvectors
 __all__ = ["pca_planes", "planarity", "mean_edge"]
 
 
-def pca_planes(mesh: PolyMesh, vertices: np.ndarray | None = None, faces=None) -> tuple[np.ndarray, np.ndarray]:
+def pca_planes(
+    mesh: PolyMesh, vertices: np.ndarray | None = None, faces=None
+) -> tuple[np.ndarray, np.ndarray]:
     """Least-squares planes of faces: unit normals (smallest PCA axis) and max vertex distances.
 
     ``faces`` (indices; default all) selects the faces; returns ``(normals (m, 3), distances (m,))``
@@ -42,8 +44,13 @@ def pca_planes(mesh: PolyMesh, vertices: np.ndarray | None = None, faces=None) -
     return normals, dist
 
 
-def planarity(mesh: PolyMesh, vertices: np.ndarray | None = None, *, normalize: bool = True,
-              distances: np.ndarray | None = None) -> np.ndarray:
+def planarity(
+    mesh: PolyMesh,
+    vertices: np.ndarray | None = None,
+    *,
+    normalize: bool = True,
+    distances: np.ndarray | None = None,
+) -> np.ndarray:
     """Per-face max vertex distance to the PCA plane (divided by the mean edge by default).
 
     Faces of degree >= 4 (triangles are 0) through :func:`pca_planes`. ``vertices`` overrides

@@ -110,4 +110,6 @@ def source(data: dict) -> tuple[np.ndarray, np.ndarray] | None:
     """The (kind codes, indices) stored by :func:`tag`, or None if untagged."""
     if SOURCE_KIND not in data or SOURCE_INDEX not in data:
         return None
-    return np.asarray(data[SOURCE_KIND], dtype=np.int8), np.asarray(data[SOURCE_INDEX], dtype=np.int64)
+    return np.asarray(data[SOURCE_KIND], dtype=np.int8), np.asarray(
+        data[SOURCE_INDEX], dtype=np.int64
+    )

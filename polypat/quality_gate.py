@@ -85,14 +85,27 @@ class GateFailure:
     def describe(self) -> str:
         unit = {"stretch": ":1", "convex": " deg"}.get(self.criterion, " mm")
         op = ">=" if self.criterion == "min_edge" else "<="
-        word = {"flatness": "flatness", "deviation": "distance to the reference", "min_edge": "shortest edge",
-                "stretch": "stretch", "convex": "largest corner angle"}[self.criterion]
-        return (f"{self.panel}: {word} {self.value:.4g}{unit}, limit {op} {self.limit:.4g}{unit} "
-                f"(off by {self.excess:.3g}{unit})")
+        word = {
+            "flatness": "flatness",
+            "deviation": "distance to the reference",
+            "min_edge": "shortest edge",
+            "stretch": "stretch",
+            "convex": "largest corner angle",
+        }[self.criterion]
+        return (
+            f"{self.panel}: {word} {self.value:.4g}{unit}, limit {op} {self.limit:.4g}{unit} "
+            f"(off by {self.excess:.3g}{unit})"
+        )
 
     def to_dict(self) -> dict:
-        return {"panel": self.panel, "face": self.face, "criterion": self.criterion, "value": self.value,
-                "limit": self.limit, "excess": self.excess}
+        return {
+            "panel": self.panel,
+            "face": self.face,
+            "criterion": self.criterion,
+            "value": self.value,
+            "limit": self.limit,
+            "excess": self.excess,
+        }
 
 
 @dataclass
@@ -124,14 +137,23 @@ class GateReport:
             return f"gate passed ({self.gate.describe()})"
         c = self.counts()
         worst = ", ".join(f.describe() for f in self.failures[:limit])
-        return (f"gate failed: {len(self.failing_panels)} panel(s) ("
-                + ", ".join(f"{n} {k}" for k, n in c.items()) + f"): {worst}"
-                + (f" ... and {len(self.failures) - limit} more" if len(self.failures) > limit else ""))
+        return (
+            f"gate failed: {len(self.failing_panels)} panel(s) ("
+            + ", ".join(f"{n} {k}" for k, n in c.items())
+            + f"): {worst}"
+            + (f" ... and {len(self.failures) - limit} more" if len(self.failures) > limit else "")
+        )
 
     def to_dict(self) -> dict:
-        return {"passed": self.passed, "gate": {f.name: getattr(self.gate, f.name) for f in fields(self.gate)},
-                "n_failing_panels": len(self.failing_panels), "counts": self.counts(), "figures": self.figures,
-                "skipped": self.skipped, "failures": [f.to_dict() for f in self.failures]}
+        return {
+            "passed": self.passed,
+            "gate": {f.name: getattr(self.gate, f.name) for f in fields(self.gate)},
+            "n_failing_panels": len(self.failing_panels),
+            "counts": self.counts(),
+            "figures": self.figures,
+            "skipped": self.skipped,
+            "failures": [f.to_dict() for f in self.failures],
+        }
 
 
 def stretch(ps) -> np.ndarray:
@@ -140,7 +162,7 @@ def stretch(ps) -> np.ndarray:
     xx = np.add.reduceat(P[:, 0] ** 2, ps.offsets[:-1])
     yy = np.add.reduceat(P[:, 1] ** 2, ps.offsets[:-1])
     xy = np.add.reduceat(P[:, 0] * P[:, 1], ps.offsets[:-1])
-    h, r = (xx + yy) / 2, np.sqrt(((xx - yy) / 2) ** 2 + xy ** 2)
+    h, r = (xx + yy) / 2, np.sqrt(((xx - yy) / 2) ** 2 + xy**2)
     lo = h - r
     return np.where(lo > 1e-300, np.sqrt((h + r) / np.maximum(lo, 1e-300)), np.inf)
 
@@ -175,9 +197,14 @@ def check(mesh: PolyMesh, reference=None, gate: Gate = DEFAULT_GATE) -> GateRepo
     short = ps.shortest_edge
     st = stretch(ps)
     flat = ps.flatness
-    rep.figures = {"flatness_max_mm": float(flat.max() * mm), "flatness_max_ratio": float(flat.max() / mean_edge),
-                   "shortest_edge_mm": float(short.min() * mm), "stretch_max": float(st.max()),
-                   "largest_angle_deg": float(ps.max_angle.max()), "mean_edge_mm": mean_edge * mm}
+    rep.figures = {
+        "flatness_max_mm": float(flat.max() * mm),
+        "flatness_max_ratio": float(flat.max() / mean_edge),
+        "shortest_edge_mm": float(short.min() * mm),
+        "stretch_max": float(st.max()),
+        "largest_angle_deg": float(ps.max_angle.max()),
+        "mean_edge_mm": mean_edge * mm,
+    }
     criteria = []
     if gate.max_flatness is not None:
         criteria.append(("flatness", flat * mm, gate.max_flatness * 1000, True))
@@ -191,7 +218,10 @@ def check(mesh: PolyMesh, reference=None, gate: Gate = DEFAULT_GATE) -> GateRepo
             ref = as_reference(reference, mesh)
             ref = ref if isinstance(ref, ReferenceSurface) else ReferenceSurface(ref)
             dv = ref.closest(mesh.vertices, exact=True).distances
-            dev = np.maximum(ps.per_face_max(dv[mesh.face_indices]), ref.closest(ps.centroids, exact=True).distances)
+            dev = np.maximum(
+                ps.per_face_max(dv[mesh.face_indices]),
+                ref.closest(ps.centroids, exact=True).distances,
+            )
             rep.figures["deviation_max_mm"] = float(dev.max() * mm)
             rep.figures["deviation_max_ratio"] = float(dev.max() / mean_edge)
             criteria.append(("deviation", dev * mm, gate.max_deviation * 1000, True))
@@ -206,13 +236,20 @@ def check(mesh: PolyMesh, reference=None, gate: Gate = DEFAULT_GATE) -> GateRepo
         if name == "convex":
             bad = np.flatnonzero(values >= limit - 1e-9)
         bad = bad[np.argsort(-values[bad] if upper else values[bad], kind="stable")]
-        rep.failures.extend(GateFailure(str(ids[f]), int(f), name, float(values[f]), float(limit)) for f in bad)
+        rep.failures.extend(
+            GateFailure(str(ids[f]), int(f), name, float(values[f]), float(limit)) for f in bad
+        )
     return rep
 
 
 #: [gate] config keys -> Gate fields (lengths in millimetres)
-_CONFIG_KEYS = {"max_flatness_mm": "max_flatness", "max_deviation_mm": "max_deviation", "min_edge_mm": "min_edge",
-                "max_stretch": "max_stretch", "convex": "convex"}
+_CONFIG_KEYS = {
+    "max_flatness_mm": "max_flatness",
+    "max_deviation_mm": "max_deviation",
+    "min_edge_mm": "min_edge",
+    "max_stretch": "max_stretch",
+    "convex": "convex",
+}
 
 
 def gate_from_config(section: dict) -> Gate:

@@ -127,19 +127,23 @@ class ReferenceSurface:
         area2 = np.linalg.norm(cr, axis=1)
         if not np.any(area2 > 0):
             raise MeshError("reference surface has only degenerate triangles")
-        self.face_normals = np.divide(cr, area2[:, None], out=np.zeros_like(cr), where=area2[:, None] > 0)
+        self.face_normals = np.divide(
+            cr, area2[:, None], out=np.zeros_like(cr), where=area2[:, None] > 0
+        )
         vn = np.zeros_like(self.V)
         for k in range(3):
             np.add.at(vn, self.F[:, k], cr)  # area-weighted
         nrm = np.linalg.norm(vn, axis=1)
-        self.vertex_normals = np.divide(vn, nrm[:, None], out=np.zeros_like(vn), where=nrm[:, None] > 0)
+        self.vertex_normals = np.divide(
+            vn, nrm[:, None], out=np.zeros_like(vn), where=nrm[:, None] > 0
+        )
         self._tri_edges = (B - A, C - A)
         # precomputed barycentric solve: for p - A = s (B-A) + t (C-A) in the plane
         e0, e1 = self._tri_edges
         self._d00 = np.einsum("ij,ij->i", e0, e0)
         self._d01 = np.einsum("ij,ij->i", e0, e1)
         self._d11 = np.einsum("ij,ij->i", e1, e1)
-        den = self._d00 * self._d11 - self._d01 ** 2
+        den = self._d00 * self._d11 - self._d01**2
         self._inv_den = np.divide(1.0, den, out=np.zeros_like(den), where=den > 0)
         self._aabb = None
         self._embree = None
@@ -172,13 +176,18 @@ class ReferenceSurface:
 
             self._origin = self.V.min(axis=0)
             scene = rtcore_scene.EmbreeScene()
-            TriangleMesh(scene=scene, vertices=(self.V - self._origin).astype(np.float32),
-                         indices=self.F.astype(np.int32))
+            TriangleMesh(
+                scene=scene,
+                vertices=(self.V - self._origin).astype(np.float32),
+                indices=self.F.astype(np.int32),
+            )
             self._embree = scene
         return self._embree
 
     # ---------------------------------------------------------------- queries
-    def closest(self, points, *, hint: ClosestPoints | None = None, exact: bool = False) -> ClosestPoints:
+    def closest(
+        self, points, *, hint: ClosestPoints | None = None, exact: bool = False
+    ) -> ClosestPoints:
         """Closest points on the reference surface.
 
         Parameters
@@ -233,11 +242,12 @@ class ReferenceSurface:
             stats["aabb"] = int(rest.size)
         result = self._result(P, foot, faces, bary, exact_mask, stats)
         if all_exact:
-            self._recent = self._recent[-(_RECENT - 1):] + [(P.copy(), result.copy())]
+            self._recent = self._recent[-(_RECENT - 1) :] + [(P.copy(), result.copy())]
         return result
 
-    def check_near(self, points, scale: float, what: str = "the pattern", limit: float = 5.0,
-                   origin=None) -> float:
+    def check_near(
+        self, points, scale: float, what: str = "the pattern", limit: float = 5.0, origin=None
+    ) -> float:
         """Median distance of ``points`` to the surface in units of ``scale``; raises
         :class:`~polypat.errors.MeshError` when it exceeds ``limit`` (the points and the
         surface are in different places or units, and fitting one to the other would only
@@ -248,9 +258,11 @@ class ReferenceSurface:
             return 0.0
         d = float(np.median(self.closest(P, exact=True).distances)) / float(scale)
         if d > limit:
-            raise MeshError(f"{what} lies {d:.3g} mean edge lengths (median) from the reference surface; "
-                            "are both in the same place and the same units?"
-                            + self.up_axis_hint(P, scale, limit, origin))
+            raise MeshError(
+                f"{what} lies {d:.3g} mean edge lengths (median) from the reference surface; "
+                "are both in the same place and the same units?"
+                + self.up_axis_hint(P, scale, limit, origin)
+            )
         return d
 
     def up_axis_hint(self, points, scale: float, limit: float = 5.0, origin=None) -> str:
@@ -259,15 +271,21 @@ class ReferenceSurface:
         of the surface, else ``""``."""
         o = np.zeros(3) if origin is None else np.asarray(origin, dtype=float).reshape(3)
         P = np.asarray(points, dtype=float).reshape(-1, 3) - o
-        turns = {("reference", "pattern"): np.stack([P[:, 0], P[:, 2], -P[:, 1]], axis=1),
-                 ("pattern", "reference"): np.stack([P[:, 0], -P[:, 2], P[:, 1]], axis=1)}
+        turns = {
+            ("reference", "pattern"): np.stack([P[:, 0], P[:, 2], -P[:, 1]], axis=1),
+            ("pattern", "reference"): np.stack([P[:, 0], -P[:, 2], P[:, 1]], axis=1),
+        }
         for (y_up, z_up), Q in turns.items():
             if float(np.median(self.closest(Q + o, exact=True).distances)) / float(scale) <= limit:
-                return (f" They fit turned 90 degrees about x: the {y_up} looks Y-up and the {z_up} Z-up "
-                        "(USD stages and glTF say their up axis, OBJ, PLY, OFF, STL carry none and are read "
-                        f"as Z-up): give the {y_up} as a Y-up USD stage, or "
-                        + message("{} if the files without one are Y-up",
-                                  Option("up_axis='y' (polypat.load)", "--up-axis y (input.up_axis)")))
+                return (
+                    f" They fit turned 90 degrees about x: the {y_up} looks Y-up and the {z_up} Z-up "
+                    "(USD stages and glTF say their up axis, OBJ, PLY, OFF, STL carry none and are read "
+                    f"as Z-up): give the {y_up} as a Y-up USD stage, or "
+                    + message(
+                        "{} if the files without one are Y-up",
+                        Option("up_axis='y' (polypat.load)", "--up-axis y (input.up_axis)"),
+                    )
+                )
         return ""
 
     def closeness(self, mesh: PolyMesh, vertices: np.ndarray | None = None) -> np.ndarray:
@@ -283,15 +301,22 @@ class ReferenceSurface:
         d = float(np.linalg.norm(np.ptp(P, axis=0))) if len(P) else 0.0
         return self.scale / d if d > 0 else float("inf")
 
-    def check_size(self, points, what: str = "the pattern", refuse: float = SIZE_REFUSE,
-                   warn: float = SIZE_WARN) -> str | None:
+    def check_size(
+        self,
+        points,
+        what: str = "the pattern",
+        refuse: float = SIZE_REFUSE,
+        warn: float = SIZE_WARN,
+    ) -> str | None:
         """Refuse (:class:`~polypat.errors.MeshError`) a reference ``refuse`` times the size of
         ``points`` or more -- a pattern near the nearly flat middle of a surface in other units
         passes :meth:`check_near` and is flattened onto it; return a warning from ``warn`` times."""
         r = self.size_ratio(points)
         if r >= refuse:
-            raise MeshError(f"the reference surface is {r:.3g} times the size of {what}; "
-                            "are both in the same units?")
+            raise MeshError(
+                f"the reference surface is {r:.3g} times the size of {what}; "
+                "are both in the same units?"
+            )
         if r >= warn:
             return f"the reference surface is {r:.3g} times the size of {what}: is that intended (units)?"
         return None
@@ -419,8 +444,10 @@ def _as_vf(surface):
         try:
             V, F = np.asarray(surface[0], dtype=np.float64), np.asarray(surface[1], dtype=np.int64)
         except (TypeError, ValueError) as exc:
-            raise MeshError(f"a reference surface given as (V, F) needs a float array V (n, 3) and an int "
-                            f"array F (m, 3): {exc}") from None
+            raise MeshError(
+                f"a reference surface given as (V, F) needs a float array V (n, 3) and an int "
+                f"array F (m, 3): {exc}"
+            ) from None
         if F.ndim != 2 or F.shape[1] != 3:
             raise MeshError(f"reference faces must have shape (m, 3), got {F.shape}")
         if V.ndim != 2 or V.shape[1] != 3:
@@ -434,5 +461,7 @@ def _as_vf(surface):
             F, _ = surface.triangulate()
         return surface.vertices, F
     if hasattr(surface, "vertices") and hasattr(surface, "faces"):  # trimesh.Trimesh
-        return np.asarray(surface.vertices, dtype=np.float64), np.asarray(surface.faces, dtype=np.int64)
+        return np.asarray(surface.vertices, dtype=np.float64), np.asarray(
+            surface.faces, dtype=np.int64
+        )
     raise MeshError(f"cannot use a {type(surface).__name__} as a reference surface")

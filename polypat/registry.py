@@ -50,8 +50,16 @@ from .descriptors import KINDS, Descriptor
 from .errors import PluginError, PolypatError
 from .io.atomic import atomic_write_text
 
-__all__ = ["Registry", "PluginInfo", "BrokenPlugin", "BlockedPlugin", "get_registry", "reset_registry",
-           "blame_plugin", "blaming"]
+__all__ = [
+    "Registry",
+    "PluginInfo",
+    "BrokenPlugin",
+    "BlockedPlugin",
+    "get_registry",
+    "reset_registry",
+    "blame_plugin",
+    "blaming",
+]
 
 log = logging.getLogger(__name__)
 
@@ -111,11 +119,18 @@ class Registry:
         Use these instead of the installed ones (tests).
     """
 
-    def __init__(self, *, autoload: bool | None = None, builtins: bool = True,
-                 entry_points: Iterable[Any] | None = None):
+    def __init__(
+        self,
+        *,
+        autoload: bool | None = None,
+        builtins: bool = True,
+        entry_points: Iterable[Any] | None = None,
+    ):
         if autoload is None:
             autoload = os.environ.get("POLYPAT_DISABLE_PLUGIN_AUTOLOAD", "") in ("", "0")
-        blocked = {b.strip() for b in os.environ.get("POLYPAT_BLOCK_PLUGINS", "").split(",") if b.strip()}
+        blocked = {
+            b.strip() for b in os.environ.get("POLYPAT_BLOCK_PLUGINS", "").split(",") if b.strip()
+        }
         self.pm = pluggy.PluginManager(hookspecs.PROJECT)
         self.pm.add_hookspecs(hookspecs)
         self._components: dict[str, dict[str, Descriptor]] = {k: {} for k in KINDS}
@@ -126,8 +141,14 @@ class Registry:
         #: entry points skipped because ``POLYPAT_BLOCK_PLUGINS`` names them
         self.blocked: list[BlockedPlugin] = []
         if builtins:
-            self._add_plugin(_core_plugins, "polypat.core", CORE_DISTRIBUTION, _version(CORE_DISTRIBUTION))
-        eps = list(md.entry_points(group=ENTRY_POINT_GROUP)) if entry_points is None else list(entry_points)
+            self._add_plugin(
+                _core_plugins, "polypat.core", CORE_DISTRIBUTION, _version(CORE_DISTRIBUTION)
+            )
+        eps = (
+            list(md.entry_points(group=ENTRY_POINT_GROUP))
+            if entry_points is None
+            else list(entry_points)
+        )
         for ep in sorted(eps, key=lambda e: (_dist_name(e) != CORE_DISTRIBUTION, e.name)):
             dist = _dist_name(ep)
             is_core = dist == CORE_DISTRIBUTION
@@ -137,7 +158,9 @@ class Registry:
                 self.blocked.append(BlockedPlugin(ep.name, dist, is_core))
                 continue
             if self.pm.has_plugin(ep.name):
-                taken = next((p.distribution for p in self.plugins if p.name == ep.name), "another plugin")
+                taken = next(
+                    (p.distribution for p in self.plugins if p.name == ep.name), "another plugin"
+                )
                 self._broken(ep.name, dist, f"plugin name {ep.name!r} is already taken by {taken}")
                 continue
             self.load_entry_point(ep)
@@ -156,8 +179,10 @@ class Registry:
         names = self.blocked_builtins
         if not names:
             return ""
-        return (f"POLYPAT_BLOCK_PLUGINS blocks {len(names)} of polypat's built-in plugins "
-                f"({', '.join(names)}): what they provide is missing")
+        return (
+            f"POLYPAT_BLOCK_PLUGINS blocks {len(names)} of polypat's built-in plugins "
+            f"({', '.join(names)}): what they provide is missing"
+        )
 
     # ------------------------------------------------------------ loading
     def load_entry_point(self, ep, *, timeout: float | None = None) -> bool:
@@ -179,13 +204,17 @@ class Registry:
                 except Exception as exc:
                     obj, error = None, f"import failed: {type(exc).__name__}: {exc}"
             else:
-                obj, error = _import_with_deadline(ep, import_timeout() if timeout is None else timeout)
+                obj, error = _import_with_deadline(
+                    ep, import_timeout() if timeout is None else timeout
+                )
             if error is not None:  # a broken plugin must not take the others down
                 self._broken(ep.name, dist, error)
                 return False
             return self._add_plugin(obj, ep.name, dist, _version(dist))
 
-    def register(self, plugin: Any, name: str, distribution: str = "<local>", version: str = "") -> bool:
+    def register(
+        self, plugin: Any, name: str, distribution: str = "<local>", version: str = ""
+    ) -> bool:
         """Register a plugin object (module, instance) directly, e.g. from a script or a test.
 
         Raises
@@ -195,8 +224,10 @@ class Registry:
         """
         ok = self._add_plugin(plugin, name, distribution, version)
         if not ok:
-            raise PluginError(f"plugin {name!r} ({f'{distribution} {version}'.strip()}) not loaded: "
-                              f"{self.broken[-1].error}")
+            raise PluginError(
+                f"plugin {name!r} ({f'{distribution} {version}'.strip()}) not loaded: "
+                f"{self.broken[-1].error}"
+            )
         return ok
 
     def _broken(self, name: str, dist: str, error: str) -> None:
@@ -227,12 +258,16 @@ class Registry:
                     if result is None:
                         continue
                     if not isinstance(result, (list, tuple)):
-                        raise PluginError(f"hook {hook}() returned {type(result).__name__}, expected a list of "
-                                          f"{cls.__name__}")
+                        raise PluginError(
+                            f"hook {hook}() returned {type(result).__name__}, expected a list of "
+                            f"{cls.__name__}"
+                        )
                     for d in result:
                         if not isinstance(d, cls):
-                            raise PluginError(f"hook {hook}() returned a list holding {type(d).__name__}, "
-                                              f"expected {cls.__name__}")
+                            raise PluginError(
+                                f"hook {hook}() returned a list holding {type(d).__name__}, "
+                                f"expected {cls.__name__}"
+                            )
                         items.append(d)
                 if items:
                     provided[kind] = items
@@ -348,16 +383,20 @@ def _import_with_deadline(ep, timeout: float) -> tuple[Any, str | None]:
     key = _fingerprint(ep, timeout)
     earlier = _hung_imports().get(key) if key else None
     if isinstance(earlier, dict):
-        return None, (f"import did not finish within {timeout:g} s on an earlier run ({earlier.get('when', '?')}); "
-                      "not tried again until its files change (POLYPAT_PLUGIN_TIMEOUT sets the limit)")
+        return None, (
+            f"import did not finish within {timeout:g} s on an earlier run ({earlier.get('when', '?')}); "
+            "not tried again until its files change (POLYPAT_PLUGIN_TIMEOUT sets the limit)"
+        )
     thread = threading.Thread(target=target, name=f"polypat-plugin-import-{ep.name}", daemon=True)
     thread.start()
     thread.join(timeout)
     if thread.is_alive():
         if key:
             _remember_hung(key, ep)
-        return None, (f"import did not finish within {timeout:g} s (hangs?); skipped "
-                      "(POLYPAT_PLUGIN_TIMEOUT sets the limit)")
+        return None, (
+            f"import did not finish within {timeout:g} s (hangs?); skipped "
+            "(POLYPAT_PLUGIN_TIMEOUT sets the limit)"
+        )
     if "exc" in box:
         return None, f"import failed: {_describe(box['exc'])}"
     return box["obj"], None
@@ -418,8 +457,11 @@ def _remember_hung(key: str, ep) -> None:
     _HUNG.pop(str(folder), None)  # (another process may have added records meanwhile)
     entries = dict(_hung_imports())
     _HUNG[str(folder)] = entries
-    entries[key] = {"name": ep.name, "distribution": _dist_name(ep),
-                    "when": time.strftime("%Y-%m-%d %H:%M:%S", time.localtime())}
+    entries[key] = {
+        "name": ep.name,
+        "distribution": _dist_name(ep),
+        "when": time.strftime("%Y-%m-%d %H:%M:%S", time.localtime()),
+    }
     try:
         folder.mkdir(parents=True, exist_ok=True)
         atomic_write_text(folder / _HUNG_FILE, json.dumps(entries, indent=1, sort_keys=True))
@@ -437,7 +479,11 @@ def _stdout_to_stderr():
         sys.stderr.flush()
         saved = os.dup(1)
         os.dup2(2, 1)
-    except (OSError, ValueError, AttributeError):  # no fd 1 / 2 (closed, embedded): Python level only
+    except (
+        OSError,
+        ValueError,
+        AttributeError,
+    ):  # no fd 1 / 2 (closed, embedded): Python level only
         if saved is not None:
             os.close(saved)
         saved = None
@@ -501,8 +547,10 @@ def blame_plugin(kind: str, name: str, what: str, exc: Exception) -> None:
         return
     info = get_registry().third_party(kind, name)
     if info is not None:
-        raise PluginError(f"{what} {name!r} of plugin {info.name!r} ({info.distribution} {info.version}) "
-                          f"failed: {type(exc).__name__}: {exc}") from exc
+        raise PluginError(
+            f"{what} {name!r} of plugin {info.name!r} ({info.distribution} {info.version}) "
+            f"failed: {type(exc).__name__}: {exc}"
+        ) from exc
 
 
 @contextmanager

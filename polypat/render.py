@@ -91,9 +91,15 @@ def _closeness(mesh: PolyMesh, reference) -> np.ndarray:
     return np.asarray(compute(mesh, reference=reference).closeness, dtype=np.float64)
 
 
-def face_colors(mesh: PolyMesh, color: str = "planarity", *, reference=None, values=None,
-                vmin: float | None = None, vmax: float | None = None
-                ) -> tuple[np.ndarray, ColorScale]:
+def face_colors(
+    mesh: PolyMesh,
+    color: str = "planarity",
+    *,
+    reference=None,
+    values=None,
+    vmin: float | None = None,
+    vmax: float | None = None,
+) -> tuple[np.ndarray, ColorScale]:
     """Per-face colours of a picture and what its colour bar shows.
 
     As :func:`polypat.colormaps.face_colors` (``color``, ``values``, ``vmin``, ``vmax``), except
@@ -110,14 +116,16 @@ def face_colors(mesh: PolyMesh, color: str = "planarity", *, reference=None, val
         if reference is None:
             raise PolypatError("color='closeness' needs a reference surface (reference=...)")
         closeness = _closeness(mesh, reference)
-    return colormaps.face_colors(mesh, color, closeness=closeness, values=values, vmin=vmin, vmax=vmax)
+    return colormaps.face_colors(
+        mesh, color, closeness=closeness, values=values, vmin=vmin, vmax=vmax
+    )
 
 
 def _shade(base: np.ndarray, light: np.ndarray) -> np.ndarray:
     """Shaded float colours of base colours ``(k, 3)`` under per-sample ``light`` ``(k,)``."""
     L = light[:, None]
     dark = 1.0 - (base @ _LUMA)[:, None] / 255.0
-    return base * (_DARK + (1.0 - _DARK) * L) + (255.0 - base) * (_TINT * dark * L ** 1.5)
+    return base * (_DARK + (1.0 - _DARK) * L) + (255.0 - base) * (_TINT * dark * L**1.5)
 
 
 # --------------------------------------------------------------------------- geometry
@@ -165,7 +173,9 @@ def _z_up(points, up: str) -> np.ndarray:
     raise PolypatError(f"unknown up axis {up!r}; choose one of {', '.join(UP_AXES)}")
 
 
-def project(mesh: PolyMesh, points, *, view: str = "iso", viewport: Sequence[int], up: str = "z") -> np.ndarray:
+def project(
+    mesh: PolyMesh, points, *, view: str = "iso", viewport: Sequence[int], up: str = "z"
+) -> np.ndarray:
     """Pixel coordinates (x right, y down, pixel centres at .5) of world ``points`` in the
     mesh viewport of a :func:`render` (``image.info["polypat:viewport"]`` gives its
     offset and size; ``up`` as given to it)."""
@@ -201,7 +211,9 @@ def _trace(mesh: PolyMesh, view: str, width: int, height: int):
 
     scene = rtcs.EmbreeScene()
     TriangleMesh(scene, V.astype(np.float32), tris.astype(np.int32))
-    hit = scene.run(origins.astype(np.float32), np.ascontiguousarray(dirs, dtype=np.float32), output=1)
+    hit = scene.run(
+        origins.astype(np.float32), np.ascontiguousarray(dirs, dtype=np.float32), output=1
+    )
     prim = hit["primID"].astype(np.int64)
     ok = prim >= 0
     fid = np.full(len(prim), -1, dtype=np.int64)
@@ -279,7 +291,9 @@ def _font(px: int):
 
 
 def _width(font, text: str) -> float:
-    return float(font.getlength(text)) if hasattr(font, "getlength") else float(font.getbbox(text)[2])
+    return (
+        float(font.getlength(text)) if hasattr(font, "getlength") else float(font.getbbox(text)[2])
+    )
 
 
 def _ellipsize(font, text: str, width: float) -> str:
@@ -343,7 +357,9 @@ def _layout(W: int, H: int, scale: ColorScale, title: str | None, legend: bool) 
     room = 0.4 * W - 3 * pad
 
     def need(font, size):  # entries after the bar / swatch, and the label above them
-        return max(lead * size + pad + max(_width(font, t) for t in texts), _width(font, scale.label))
+        return max(
+            lead * size + pad + max(_width(font, t) for t in texts), _width(font, scale.label)
+        )
 
     legend_px, font, need_w = _fit_font(need, px, room)
     panel_w = int(np.ceil(min(need_w, room))) + 3 * pad
@@ -403,11 +419,24 @@ def _draw_overlay(img, scale: ColorScale, lay: _Layout) -> None:
 
 
 # --------------------------------------------------------------------------- entry point
-def render(mesh: PolyMesh, path=None, *, color: str = "planarity", view: str = "iso",
-           size: Sequence[int] = (800, 600), reference=None, values=None,
-           title: str | None = None, vmin: float | None = None, vmax: float | None = None,
-           shading: str = "lambert", edges: bool = True, supersample: int = 2,
-           legend: bool = True, up: str = "z"):
+def render(
+    mesh: PolyMesh,
+    path=None,
+    *,
+    color: str = "planarity",
+    view: str = "iso",
+    size: Sequence[int] = (800, 600),
+    reference=None,
+    values=None,
+    title: str | None = None,
+    vmin: float | None = None,
+    vmax: float | None = None,
+    shading: str = "lambert",
+    edges: bool = True,
+    supersample: int = 2,
+    legend: bool = True,
+    up: str = "z",
+):
     """Render a mesh to an image (and optionally a PNG file).
 
     Parameters
@@ -469,7 +498,9 @@ def render(mesh: PolyMesh, path=None, *, color: str = "planarity", view: str = "
         raise PolypatError(f"unknown shading {shading!r}; choose lambert or flat")
     ss = max(1, int(supersample))
     seen = mesh if up == "z" else mesh.with_vertices(_z_up(mesh.vertices, up))  # (checks ``up``)
-    colors, scale = face_colors(mesh, color, reference=reference, values=values, vmin=vmin, vmax=vmax)
+    colors, scale = face_colors(
+        mesh, color, reference=reference, values=values, vmin=vmin, vmax=vmax
+    )
 
     lay = _layout(W, H, scale, title, legend)
     header_h = lay.header_h

@@ -57,11 +57,11 @@ __all__ = [
 #: patterns the paper proves to have no strip decomposition (section 3.3)
 UNDECOMPOSABLE = {
     "3.6.3.6": "the tri-hex pattern (3,6,3,6) has no strip decomposition: its hexagons share no edge, "
-               "and a straight strip through a hexagon leaves every second triangle without a strip",
+    "and a straight strip through a hexagon leaves every second triangle without a strip",
     "3.12.12": "the (3,12,12) pattern has no strip decomposition: each triangle touches three mutually "
-               "adjacent 12-gons, so no dual path can pass through it",
+    "adjacent 12-gons, so no dual path can pass through it",
     "3.6.3.6*": "the rhombille pattern (3,6,3,6)* has no strip decomposition: straight strips of rhombi "
-                "cross each other, a family leaves a third of the rhombi as isolated faces",
+    "cross each other, a family leaves a third of the rhombi as isolated faces",
     "3.12.12*": "the (3,12,12)* pattern has no strip decomposition (dual of (3,12,12))",
 }
 
@@ -86,9 +86,15 @@ class StripCheck:
         return self.valid and self.covered == self.n_faces
 
     def to_dict(self) -> dict:
-        return {"valid": self.valid, "complete": self.complete, "problems": list(self.problems),
-                "n_strips": self.n_strips, "covered": self.covered, "n_faces": self.n_faces,
-                "singletons": self.singletons}
+        return {
+            "valid": self.valid,
+            "complete": self.complete,
+            "problems": list(self.problems),
+            "n_strips": self.n_strips,
+            "covered": self.covered,
+            "n_faces": self.n_faces,
+            "singletons": self.singletons,
+        }
 
 
 @dataclass
@@ -123,8 +129,10 @@ class StripDecomposition:
 
     def __repr__(self) -> str:  # the arrays are thousands of numbers: say what it is
         covered = sum(len(x) for x in self.strips)
-        return (f"<StripDecomposition {self.method or '?'}: {self.n_strips} strips ({int(self.closed.sum())} "
-                f"closed), {covered} of {self.n_faces} faces>")
+        return (
+            f"<StripDecomposition {self.method or '?'}: {self.n_strips} strips ({int(self.closed.sum())} "
+            f"closed), {covered} of {self.n_faces} faces>"
+        )
 
     @property
     def n_strips(self) -> int:
@@ -201,13 +209,19 @@ class StripDecomposition:
     def attach(self, mesh: PolyMesh) -> PolyMesh:
         """A copy of ``mesh`` with ``face_data['polypat:strip']`` and ``metadata['strips']``."""
         if mesh.n_faces != self.n_faces:
-            raise ConfigError(f"decomposition is for {self.n_faces} faces, the mesh has {mesh.n_faces}")
+            raise ConfigError(
+                f"decomposition is for {self.n_faces} faces, the mesh has {mesh.n_faces}"
+            )
         out = mesh.with_vertices(mesh.vertices)
         out.face_data[provenance.STRIP] = self.face_strip
         out.face_data["polypat:strip_order"] = self.face_order
-        out.metadata["strips"] = {"method": self.method, "n_strips": self.n_strips,
-                                  "closed": self.closed.astype(int).tolist(), "complete": self.complete,
-                                  "info": to_jsonable(self.info)}
+        out.metadata["strips"] = {
+            "method": self.method,
+            "n_strips": self.n_strips,
+            "closed": self.closed.astype(int).tolist(),
+            "complete": self.complete,
+            "info": to_jsonable(self.info),
+        }
         return out
 
     def summary(self) -> dict:
@@ -245,11 +259,15 @@ def check(mesh: PolyMesh, dec: StripDecomposition) -> StripCheck:
         return StripCheck(False, problems, dec.n_strips, 0, mesh.n_faces, 0)
     counts = np.bincount(allf, minlength=mesh.n_faces)
     if (counts > 1).any():
-        problems.append(f"{int((counts > 1).sum())} faces are in more than one strip (e.g. face "
-                        f"{int(np.flatnonzero(counts > 1)[0])})")
+        problems.append(
+            f"{int((counts > 1).sum())} faces are in more than one strip (e.g. face "
+            f"{int(np.flatnonzero(counts > 1)[0])})"
+        )
     # dual adjacency as a set of (min, max) face pairs
     adj = mesh.face_adjacency
-    key = np.unique(np.minimum(adj[:, 0], adj[:, 1]) * mesh.n_faces + np.maximum(adj[:, 0], adj[:, 1]))
+    key = np.unique(
+        np.minimum(adj[:, 0], adj[:, 1]) * mesh.n_faces + np.maximum(adj[:, 0], adj[:, 1])
+    )
     sid, pos = dec.face_strip, dec.face_order
     # every strip's consecutive pairs (a loop's last and first at its end), looked up at once
     pa, pb, ps = [], [], []
@@ -267,7 +285,9 @@ def check(mesh: PolyMesh, dec: StripDecomposition) -> StripCheck:
         bad = np.flatnonzero(~np.isin(np.minimum(a, b) * mesh.n_faces + np.maximum(a, b), key))
         for s, i in zip(*np.unique(ps[bad], return_index=True)):  # the first bad pair of each strip
             i = bad[i]
-            problems.append(f"strip {s}: faces {int(a[i])} and {int(b[i])} are consecutive but share no edge")
+            problems.append(
+                f"strip {s}: faces {int(a[i])} and {int(b[i])} are consecutive but share no edge"
+            )
     # induced: adjacent faces of the same strip must be consecutive
     if counts.max(initial=0) <= 1 and len(adj):
         fa, fb = adj[:, 0], adj[:, 1]
@@ -279,11 +299,19 @@ def check(mesh: PolyMesh, dec: StripDecomposition) -> StripCheck:
             ok = (d == 1) | (dec.closed[s] & (d == lens[s] - 1))
             if (~ok).any():
                 i = int(np.flatnonzero(~ok)[0])
-                problems.append(f"strip {int(s[i])} is not a dual path: faces {int(fa[same][i])} and "
-                                f"{int(fb[same][i])} share an edge but are not consecutive")
+                problems.append(
+                    f"strip {int(s[i])} is not a dual path: faces {int(fa[same][i])} and "
+                    f"{int(fb[same][i])} share an edge but are not consecutive"
+                )
     lens = dec.strip_lengths()
-    return StripCheck(not problems, problems, dec.n_strips, int((counts > 0).sum()), mesh.n_faces,
-                      int((lens == 1).sum()))
+    return StripCheck(
+        not problems,
+        problems,
+        dec.n_strips,
+        int((counts > 0).sum()),
+        mesh.n_faces,
+        int((lens == 1).sum()),
+    )
 
 
 def from_mesh(mesh: PolyMesh) -> StripDecomposition | None:
@@ -321,7 +349,9 @@ def parse_method(spec: str) -> tuple[str, dict]:
     if spec.startswith("seed:"):
         parts = spec.split(":")
         if len(parts) != 3 or not parts[1].isdigit():
-            raise ConfigError(f"bad strip spec {spec!r}; expected seed:<face>:<direction>, e.g. seed:12:x or seed:12:e0")
+            raise ConfigError(
+                f"bad strip spec {spec!r}; expected seed:<face>:<direction>, e.g. seed:12:x or seed:12:e0"
+            )
         d = parts[2].strip().lower()
         axes = {"x": [1, 0, 0], "y": [0, 1, 0], "z": [0, 0, 1]}
         if d.lstrip("+-") in axes:
@@ -334,13 +364,18 @@ def parse_method(spec: str) -> tuple[str, dict]:
         except ValueError:
             v = []
         if len(v) != 3:
-            raise ConfigError(f"bad strip direction {parts[2]!r}; use x, y, z, -x, ..., dx,dy,dz or e<k>")
+            raise ConfigError(
+                f"bad strip direction {parts[2]!r}; use x, y, z, -x, ..., dx,dy,dz or e<k>"
+            )
         return "seed", {"seed_face": int(parts[1]), "direction": v}
-    raise ConfigError(f"bad strip spec {spec!r}; use canonical, seed:<face>:<direction> or a family number")
+    raise ConfigError(
+        f"bad strip spec {spec!r}; use canonical, seed:<face>:<direction> or a family number"
+    )
 
 
-def decompose(mesh: PolyMesh, method: str = "canonical", *, require_complete: bool = False,
-              **options) -> StripDecomposition:
+def decompose(
+    mesh: PolyMesh, method: str = "canonical", *, require_complete: bool = False, **options
+) -> StripDecomposition:
     """Strip-decompose ``mesh`` with a registered generator.
 
     Parameters
@@ -364,11 +399,14 @@ def decompose(mesh: PolyMesh, method: str = "canonical", *, require_complete: bo
         raised; the message names the generator and its plugin.
     """
     if not isinstance(mesh, PolyMesh):
-        raise MeshError(f"mesh must be a PolyMesh pattern (polypat.load(path) reads one), got {type(mesh).__name__}")
+        raise MeshError(
+            f"mesh must be a PolyMesh pattern (polypat.load(path) reads one), got {type(mesh).__name__}"
+        )
     if not isinstance(method, str):
-        raise ConfigError(f"method must be a strip generator name (canonical, seed, straight, ...), got {method!r}")
+        raise ConfigError(
+            f"method must be a strip generator name (canonical, seed, straight, ...), got {method!r}"
+        )
     if isinstance(options.get("reference"), (str, os.PathLike)):  # a path, as optimize takes one
-
         options["reference"] = as_reference(options["reference"], mesh)
     if ":" in method or method.isdigit():
         method, parsed = parse_method(method)
@@ -397,10 +435,14 @@ def _check_output(mesh: PolyMesh, generator: str, dec) -> None:
         if res.valid:
             return
         problem = f"returned an invalid decomposition: {res.problems[0]}"
-    raise PluginError(f"strip generator {generator!r}{get_registry().describe_owner('strips', generator)} {problem}")
+    raise PluginError(
+        f"strip generator {generator!r}{get_registry().describe_owner('strips', generator)} {problem}"
+    )
 
 
-def enumerate_decompositions(mesh: PolyMesh, *, face: int | None = None) -> list[StripDecomposition]:
+def enumerate_decompositions(
+    mesh: PolyMesh, *, face: int | None = None
+) -> list[StripDecomposition]:
     """The straight strip families through the edges of one face (default: a central face).
 
     Each family is grown from ``face`` through one pair of its (near-)opposite
@@ -449,10 +491,16 @@ def feasible(mesh: PolyMesh) -> tuple[bool, str]:
         iso = int(d.info.get("isolated", 0)) + ends
         # greedy growth near the patch boundary can end a few strips early; tolerate a quarter of the ends
         if d.complete and int(d.info.get("isolated", 0)) == 0 and ends <= 0.25 * n_ends:
-            return True, f"straight family {d.info.get('family')} covers all {d.n_faces} faces with {d.n_strips} strips"
+            return (
+                True,
+                f"straight family {d.info.get('family')} covers all {d.n_faces} faces with {d.n_strips} strips",
+            )
         if best is None or iso < best[0]:
             best = (iso, d)
     if best is None:
         return False, "no face to grow strips from"
     iso, d = best
-    return False, f"no straight strip family covers the pattern (best: family {d.info.get('family')}: {d.info.get('reason')})"
+    return (
+        False,
+        f"no straight strip family covers the pattern (best: family {d.info.get('family')}: {d.info.get('reason')})",
+    )

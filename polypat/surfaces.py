@@ -223,7 +223,10 @@ class ParametricSurface:
         # at umbilics (or for numerically equal k) use X_u; d2 is always n x d1
         scale = np.maximum(np.abs(k1), np.abs(k2)) + 1e-300
         # (second derivatives by differences are good to about 1e-9: treat k1 ~ k2 as umbilic)
-        tiny = np.linalg.norm(d1, axis=-1) <= 1e-9 * np.linalg.norm(Xu, axis=-1) * (np.abs(E) + np.abs(G)) * scale
+        tiny = (
+            np.linalg.norm(d1, axis=-1)
+            <= 1e-9 * np.linalg.norm(Xu, axis=-1) * (np.abs(E) + np.abs(G)) * scale
+        )
         umb = ((disc / scale < 1e-6) | tiny)[..., None]
         d1 = _normalize(np.where(umb, Xu, d1))
         n = self.normal(u, v)
@@ -252,8 +255,16 @@ class ParametricSurface:
         others ``n + 1``.
         """
         (u0, u1), (v0, v1) = self.domain
-        u = np.linspace(u0, u1, nu, endpoint=False) if self.periodic[0] else np.linspace(u0, u1, nu + 1)
-        v = np.linspace(v0, v1, nv, endpoint=False) if self.periodic[1] else np.linspace(v0, v1, nv + 1)
+        u = (
+            np.linspace(u0, u1, nu, endpoint=False)
+            if self.periodic[0]
+            else np.linspace(u0, u1, nu + 1)
+        )
+        v = (
+            np.linspace(v0, v1, nv, endpoint=False)
+            if self.periodic[1]
+            else np.linspace(v0, v1, nv + 1)
+        )
         return u, v
 
     def line_lengths(self, samples: int = 129) -> tuple[float, float]:
@@ -351,8 +362,13 @@ class ParametricSurface:
             T,
             name=self.name.replace("-", "_"),
             vertex_data={"polypat:uv": uv},
-            metadata={"surface": {"name": self.name, "params": dict(self.params),
-                                  "grid": [int(nu), int(nv)]}},
+            metadata={
+                "surface": {
+                    "name": self.name,
+                    "params": dict(self.params),
+                    "grid": [int(nu), int(nv)],
+                }
+            },
         )
 
     def info(self) -> dict:
@@ -430,8 +446,11 @@ class HeightField(ParametricSurface):
         u, v = np.broadcast_arrays(np.asarray(u, float), np.asarray(v, float))
         _, _, hxx, hxy, hyy = (np.broadcast_to(a, u.shape) for a in self.height_derivatives(u, v))
         zero = np.zeros_like(u)
-        return (np.stack([zero, zero, hxx], -1), np.stack([zero, zero, hxy], -1),
-                np.stack([zero, zero, hyy], -1))
+        return (
+            np.stack([zero, zero, hxx], -1),
+            np.stack([zero, zero, hxy], -1),
+            np.stack([zero, zero, hyy], -1),
+        )
 
 
 # ------------------------------------------------------------------ registry
@@ -459,28 +478,39 @@ def _check_surface(name: str, surf) -> None:
     """Refuse what a surface factory returned unless it is a :class:`ParametricSurface` with a finite
     domain whose map gives finite ``(x, y, z)`` of the parameters' shape on a 3 x 3 grid over it: a
     one-line :class:`~polypat.errors.PluginError` naming the surface and its plugin."""
+
     def fail(problem: str):
-        return PluginError(f"surface {name!r}{get_registry().describe_owner('surface', name)}: {problem}")
+        return PluginError(
+            f"surface {name!r}{get_registry().describe_owner('surface', name)}: {problem}"
+        )
 
     if not isinstance(surf, ParametricSurface):
-        raise fail(f"the factory returned {type(surf).__name__}, not a ParametricSurface "
-                   "(subclass polypat.surfaces.ParametricSurface)")
+        raise fail(
+            f"the factory returned {type(surf).__name__}, not a ParametricSurface "
+            "(subclass polypat.surfaces.ParametricSurface)"
+        )
     with blaming("surface", name, "surface"):
         dom = np.asarray(surf.domain, dtype=float)
         if dom.shape != (2, 2) or not np.isfinite(dom).all() or not (dom[:, 0] < dom[:, 1]).all():
-            raise fail(f"domain is {surf.domain!r}, expected finite ((u0, u1), (v0, v1)) with u0 < u1, v0 < v1")
+            raise fail(
+                f"domain is {surf.domain!r}, expected finite ((u0, u1), (v0, v1)) with u0 < u1, v0 < v1"
+            )
         u, v = np.meshgrid(np.linspace(*dom[0], 3), np.linspace(*dom[1], 3))
         xyz = surf._map(u, v)
         if not isinstance(xyz, (tuple, list)) or len(xyz) != 3:
-            raise fail(f"_map(u, v) returned {type(xyz).__name__}"
-                       f"{f' of {len(xyz)}' if isinstance(xyz, (tuple, list)) else ''}, expected (x, y, z)")
+            raise fail(
+                f"_map(u, v) returned {type(xyz).__name__}"
+                f"{f' of {len(xyz)}' if isinstance(xyz, (tuple, list)) else ''}, expected (x, y, z)"
+            )
         shapes = {np.shape(c) for c in xyz}
         try:
             fits = np.broadcast_shapes(u.shape, *shapes) == u.shape
         except ValueError:
             fits = False
         if not fits:
-            raise fail(f"_map(u, v) returned arrays of shapes {sorted(shapes)} for u, v of shape {u.shape}")
+            raise fail(
+                f"_map(u, v) returned arrays of shapes {sorted(shapes)} for u, v of shape {u.shape}"
+            )
         P = surf.evaluate(u, v)
     if not np.isfinite(P).all():
         raise fail("_map(u, v) gives NaN or infinite points on its domain")
@@ -491,8 +521,14 @@ def list_surfaces() -> list[dict]:
     out = []
     for d in get_registry().all("surface"):
         defaults = dict(getattr(d.factory, "defaults", {}) or {})
-        out.append({"name": d.name, "description": d.description, "params": defaults,
-                    "aliases": list(d.aliases)})
+        out.append(
+            {
+                "name": d.name,
+                "description": d.description,
+                "params": defaults,
+                "aliases": list(d.aliases),
+            }
+        )
     return out
 
 

@@ -83,7 +83,6 @@ __all__ = [
 ]
 
 
-
 @dataclass
 class SymmetryConfig:
     """Symmetry centers and their vertex pairs.
@@ -133,9 +132,11 @@ class SymmetryConfig:
         return int(len(self.pairs))
 
     def __repr__(self) -> str:  # the arrays are thousands of numbers: say what it is
-        return (f"<SymmetryConfig {'+'.join(self.kinds) or 'empty'}: {self.n_centers} centers, {self.n_pairs} "
-                f"pairs{', euclidean' if self.euclidean else ''}{', anchored' if self.anchor else ''}"
-                f"{', along ' + self.strips + ' strips' if self.strips else ''}>")
+        return (
+            f"<SymmetryConfig {'+'.join(self.kinds) or 'empty'}: {self.n_centers} centers, {self.n_pairs} "
+            f"pairs{', euclidean' if self.euclidean else ''}{', anchored' if self.anchor else ''}"
+            f"{', along ' + self.strips + ' strips' if self.strips else ''}>"
+        )
 
     def center_points(self, mesh: PolyMesh) -> np.ndarray:
         """(K, 3) center positions on ``mesh``."""
@@ -145,13 +146,19 @@ class SymmetryConfig:
     def select(self, kinds) -> "SymmetryConfig":
         """The sub-configuration of the given kind names (centers renumbered)."""
         kinds = [kinds] if isinstance(kinds, str) else list(kinds)
-        keep_k = np.isin(np.asarray(self.kinds, dtype=object)[self.center_kind] if self.n_centers else
-                         np.zeros(0, object), kinds)
+        keep_k = np.isin(
+            np.asarray(self.kinds, dtype=object)[self.center_kind]
+            if self.n_centers
+            else np.zeros(0, object),
+            kinds,
+        )
         new_id = np.full(self.n_centers, -1, dtype=np.int64)
         new_id[keep_k] = np.arange(int(keep_k.sum()))
         keep_p = keep_k[self.pair_center] if self.n_pairs else np.zeros(0, bool)
         kind_list = [k for k in self.kinds if k in kinds]
-        remap = np.array([kind_list.index(k) if k in kind_list else -1 for k in self.kinds], dtype=np.int64)
+        remap = np.array(
+            [kind_list.index(k) if k in kind_list else -1 for k in self.kinds], dtype=np.int64
+        )
         return SymmetryConfig(
             kinds=kind_list,
             center_kind=remap[self.center_kind[keep_k]] if keep_k.any() else np.zeros(0, np.int64),
@@ -190,7 +197,9 @@ class SymmetryConfig:
             "center_kinds": self.center_kind.astype(np.int64),
             "pairs": self.pairs.astype(np.int64).reshape(-1, 2),
             "pair_centers": self.pair_center.astype(np.int64),
-            "center_elements": [[ELEMENTS[int(e)], int(i)] for e, i in zip(self.center_element, self.center_index)],
+            "center_elements": [
+                [ELEMENTS[int(e)], int(i)] for e, i in zip(self.center_element, self.center_index)
+            ],
             "euclidean": bool(self.euclidean),
         }
         if self.strip_ids is not None:
@@ -218,7 +227,9 @@ class SymmetryConfig:
         face_kind = np.full(mesh.n_faces, "", dtype=object)
         fs = self.center_element == 2
         if fs.any():
-            face_kind[self.center_index[fs]] = np.asarray(self.kinds, dtype=object)[self.center_kind[fs]]
+            face_kind[self.center_index[fs]] = np.asarray(self.kinds, dtype=object)[
+                self.center_kind[fs]
+            ]
         out.face_data[provenance.SYMMETRY] = face_kind.astype(str)
         if self.strip_ids is not None:
             out.face_data[provenance.STRIP] = np.asarray(self.strip_ids, dtype=np.int64)
@@ -227,29 +238,48 @@ class SymmetryConfig:
     def _check_fits(self, mesh: PolyMesh) -> None:
         sizes = (mesh.n_vertices, mesh.n_edges, mesh.n_faces)
         if self.n_pairs and int(np.max(self.pairs)) >= mesh.n_vertices:
-            raise ConfigError(f"this symmetry configuration pairs vertex {int(np.max(self.pairs))}, but the pattern has "
-                              f"{mesh.n_vertices} vertices: it was made for another mesh (symmetry.configure(this one))")
+            raise ConfigError(
+                f"this symmetry configuration pairs vertex {int(np.max(self.pairs))}, but the pattern has "
+                f"{mesh.n_vertices} vertices: it was made for another mesh (symmetry.configure(this one))"
+            )
         for el, name in enumerate(ELEMENTS):
             sel = self.center_element == el
             if sel.any() and int(self.center_index[sel].max()) >= sizes[el]:
-                raise ConfigError(f"this symmetry configuration has a center at {name} {int(self.center_index[sel].max())}, "
-                                  f"but the pattern has {sizes[el]} {name}s: it was made for another mesh")
+                raise ConfigError(
+                    f"this symmetry configuration has a center at {name} {int(self.center_index[sel].max())}, "
+                    f"but the pattern has {sizes[el]} {name}s: it was made for another mesh"
+                )
         if self.strip_ids is not None and len(self.strip_ids) != mesh.n_faces:
-            raise ConfigError(f"this symmetry configuration's strip ids cover {len(self.strip_ids)} faces, but the "
-                              f"pattern has {mesh.n_faces}: it was made for another mesh")
+            raise ConfigError(
+                f"this symmetry configuration's strip ids cover {len(self.strip_ids)} faces, but the "
+                f"pattern has {mesh.n_faces}: it was made for another mesh"
+            )
 
     def summary(self) -> dict:
         per = {}
         for i, k in enumerate(self.kinds):
             ck = self.center_kind == i
-            per[k] = {"centers": int(ck.sum()), "pairs": int(np.isin(self.pair_center, np.flatnonzero(ck)).sum())}
-        return {"kinds": per, "centers": self.n_centers, "pairs": self.n_pairs, "euclidean": self.euclidean}
+            per[k] = {
+                "centers": int(ck.sum()),
+                "pairs": int(np.isin(self.pair_center, np.flatnonzero(ck)).sum()),
+            }
+        return {
+            "kinds": per,
+            "centers": self.n_centers,
+            "pairs": self.n_pairs,
+            "euclidean": self.euclidean,
+        }
 
 
 #: metadata['symmetry'] key -> the USD attribute it is stored in (PolypatSymmetryAPI), for messages
-_STORED_AS = {"kinds": "polypat:symmetry:kinds", "center_kinds": "polypat:symmetry:centerKinds",
-              "pairs": "polypat:symmetry:pairs", "pair_centers": "polypat:symmetry:pairCenters",
-              "strip_ids": "polypat:symmetry:stripIds", "center_elements": "center_elements (polypat:metadata)"}
+_STORED_AS = {
+    "kinds": "polypat:symmetry:kinds",
+    "center_kinds": "polypat:symmetry:centerKinds",
+    "pairs": "polypat:symmetry:pairs",
+    "pair_centers": "polypat:symmetry:pairCenters",
+    "strip_ids": "polypat:symmetry:stripIds",
+    "center_elements": "center_elements (polypat:metadata)",
+}
 
 
 def _invalid(message: str) -> ConfigError:
@@ -260,8 +290,10 @@ def _check_indices(values: np.ndarray, key: str, bound: int, what: str) -> None:
     """Every value of ``values`` must be in ``[0, bound)``."""
     bad = np.flatnonzero((values < 0) | (values >= bound))
     if bad.size:
-        raise _invalid(f"{_STORED_AS[key]}[{int(bad[0])}] = {int(values[bad[0]])} is not {what} "
-                       f"(0 .. {bound - 1}; {bad.size} such value{'s' if bad.size > 1 else ''})")
+        raise _invalid(
+            f"{_STORED_AS[key]}[{int(bad[0])}] = {int(values[bad[0]])} is not {what} "
+            f"(0 .. {bound - 1}; {bad.size} such value{'s' if bad.size > 1 else ''})"
+        )
 
 
 def _check_lengths(key: str, n: int, other: str, m: int) -> None:
@@ -288,14 +320,18 @@ def from_mesh(mesh: PolyMesh) -> SymmetryConfig | None:
     kinds = [str(k) for k in md.get("kinds", [])]
     elems = md.get("center_elements")
     if elems is None:
-        raise _invalid("no center_elements in polypat:metadata: cannot tell which vertices form each center "
-                       "(write the configuration with polypat, then edit it)")
+        raise _invalid(
+            "no center_elements in polypat:metadata: cannot tell which vertices form each center "
+            "(write the configuration with polypat, then edit it)"
+        )
     try:
         el = np.array([ELEMENTS.index(str(e)) for e, _ in elems], dtype=np.int64)
         ix = np.array([int(i) for _, i in elems], dtype=np.int64)
     except (ValueError, TypeError):
-        raise _invalid(f"center_elements must be [element, index] pairs with element one of "
-                       f"{', '.join(ELEMENTS)}") from None
+        raise _invalid(
+            f"center_elements must be [element, index] pairs with element one of "
+            f"{', '.join(ELEMENTS)}"
+        ) from None
     _check_lengths("center_kinds", len(ck), "center_elements", len(el))
     _check_lengths("pair_centers", len(pc), _STORED_AS["pairs"], len(pairs))
     _check_indices(ck, "center_kinds", len(kinds), f"one of the {len(kinds)} kinds")
@@ -307,16 +343,27 @@ def from_mesh(mesh: PolyMesh) -> SymmetryConfig | None:
     if sid is not None:
         sid = np.asarray(sid, dtype=np.int64).ravel()
         if len(sid) != mesh.n_faces:
-            raise _invalid(f"{_STORED_AS['strip_ids']} has {len(sid)} values, the mesh {mesh.n_faces} faces")
+            raise _invalid(
+                f"{_STORED_AS['strip_ids']} has {len(sid)} values, the mesh {mesh.n_faces} faces"
+            )
     _check_center_elements(kinds, ck, el)
-    return SymmetryConfig(kinds=kinds, center_kind=ck, center_element=el,
-                          center_index=ix, pairs=pairs, pair_center=pc, euclidean=bool(md.get("euclidean", False)),
-                          strip_ids=sid,
-                          anchor=dict(md["anchor"]) if isinstance(md.get("anchor"), dict) else None,
-                          strips=str(md["strips"]) if sid is not None and md.get("strips") else None)
+    return SymmetryConfig(
+        kinds=kinds,
+        center_kind=ck,
+        center_element=el,
+        center_index=ix,
+        pairs=pairs,
+        pair_center=pc,
+        euclidean=bool(md.get("euclidean", False)),
+        strip_ids=sid,
+        anchor=dict(md["anchor"]) if isinstance(md.get("anchor"), dict) else None,
+        strips=str(md["strips"]) if sid is not None and md.get("strips") else None,
+    )
 
 
-def _check_center_elements(kinds: list, center_kind: np.ndarray, center_element: np.ndarray) -> None:
+def _check_center_elements(
+    kinds: list, center_kind: np.ndarray, center_element: np.ndarray
+) -> None:
     """Each kind's centers must be of the element type its generator uses (a kind renamed to one
     of another element type would otherwise be enforced about the wrong centers)."""
     reg = get_registry()
@@ -328,8 +375,10 @@ def _check_center_elements(kinds: list, center_kind: np.ndarray, center_element:
         want = generator(kind).element
         have = sorted({ELEMENTS[int(e)] for e in center_element[center_kind == k]})
         if have and have != [want]:
-            raise _invalid(f"{_STORED_AS['kinds']}[{k}] = {kind!r} has {want} centers, but its centers "
-                           f"are {' and '.join(have)}s; reconfigure with 'polypat symmetry configure'")
+            raise _invalid(
+                f"{_STORED_AS['kinds']}[{k}] = {kind!r} has {want} centers, but its centers "
+                f"are {' and '.join(have)}s; reconfigure with 'polypat symmetry configure'"
+            )
 
 
 def combine(configs) -> SymmetryConfig:
@@ -339,8 +388,13 @@ def combine(configs) -> SymmetryConfig:
     parts = {k: [] for k in ("ck", "ce", "ci", "p", "pc")}
     off = 0
     for c in configs:
-        remap = np.array([kinds.index(k) if k in kinds else (kinds.append(k) or len(kinds) - 1) for k in c.kinds],
-                         dtype=np.int64)
+        remap = np.array(
+            [
+                kinds.index(k) if k in kinds else (kinds.append(k) or len(kinds) - 1)
+                for k in c.kinds
+            ],
+            dtype=np.int64,
+        )
         parts["ck"].append(remap[c.center_kind] if c.n_centers else np.zeros(0, np.int64))
         parts["ce"].append(c.center_element)
         parts["ci"].append(c.center_index)
@@ -348,15 +402,23 @@ def combine(configs) -> SymmetryConfig:
         parts["pc"].append(c.pair_center + off)
         off += c.n_centers
     cat = lambda k, shape: np.concatenate(parts[k]) if parts[k] else np.zeros(shape, np.int64)  # noqa: E731
-    return SymmetryConfig(kinds=kinds, center_kind=cat("ck", 0), center_element=cat("ce", 0),
-                          center_index=cat("ci", 0), pairs=cat("p", (0, 2)), pair_center=cat("pc", 0),
-                          euclidean=any(c.euclidean for c in configs),
-                          strip_ids=next((c.strip_ids for c in configs if c.strip_ids is not None), None),
-                          anchor=next((c.anchor for c in configs if c.anchor is not None), None),
-                          strips=next((c.strips for c in configs if c.strip_ids is not None), None))
+    return SymmetryConfig(
+        kinds=kinds,
+        center_kind=cat("ck", 0),
+        center_element=cat("ce", 0),
+        center_index=cat("ci", 0),
+        pairs=cat("p", (0, 2)),
+        pair_center=cat("pc", 0),
+        euclidean=any(c.euclidean for c in configs),
+        strip_ids=next((c.strip_ids for c in configs if c.strip_ids is not None), None),
+        anchor=next((c.anchor for c in configs if c.anchor is not None), None),
+        strips=next((c.strips for c in configs if c.strip_ids is not None), None),
+    )
 
 
-def pair_defects(mesh: PolyMesh, config: SymmetryConfig, reference=None, *, normalize: bool = True) -> np.ndarray:
+def pair_defects(
+    mesh: PolyMesh, config: SymmetryConfig, reference=None, *, normalize: bool = True
+) -> np.ndarray:
     """Per-pair affine-symmetry defect: how far each pair's midpoint is from its center's axis.
 
     The distance of ``(v_i + v_j)/2`` from the line through ``c_k`` along the normal
@@ -375,7 +437,9 @@ def pair_defects(mesh: PolyMesh, config: SymmetryConfig, reference=None, *, norm
     N[el == 2] = fn[ix[el == 2]]
     N[el == 0] = mesh.vertex_normals[ix[el == 0]]
     ef = mesh.edge_faces[ix[el == 1]]
-    N[el == 1] = fn[np.maximum(ef[:, 0], 0)] + np.where(ef[:, 1:] >= 0, fn[np.maximum(ef[:, 1], 0)], 0)
+    N[el == 1] = fn[np.maximum(ef[:, 0], 0)] + np.where(
+        ef[:, 1:] >= 0, fn[np.maximum(ef[:, 1], 0)], 0
+    )
     if reference is not None and config.n_centers:
         ref = reference if hasattr(reference, "closest") else ReferenceSurface(reference)
         N = ref.closest(C).normals
@@ -442,8 +506,14 @@ def _vertex_class(mesh: PolyMesh) -> np.ndarray:
     return np.char.add(np.char.add(kind, "|val-"), val)
 
 
-def propagate(mesh: PolyMesh, center: str, *, element: int | None = None, tile_type: str | None = None,
-              strips=None) -> np.ndarray:
+def propagate(
+    mesh: PolyMesh,
+    center: str,
+    *,
+    element: int | None = None,
+    tile_type: str | None = None,
+    strips=None,
+) -> np.ndarray:
     """Propagate a symmetry assignment from one element (or a tile type) over the mesh.
 
     The assignment spreads to every element of the same class: faces of the same
@@ -475,7 +545,9 @@ def propagate(mesh: PolyMesh, center: str, *, element: int | None = None, tile_t
     fcls = _face_class(mesh)
     if tile_type is not None:
         if tile_type not in set(fcls.tolist()):
-            raise ConfigError(f"no face of tile type {tile_type!r}; the mesh has {', '.join(sorted(set(fcls.tolist())))}")
+            raise ConfigError(
+                f"no face of tile type {tile_type!r}; the mesh has {', '.join(sorted(set(fcls.tolist())))}"
+            )
         fmask = fcls == tile_type
         if center == "face":
             return np.flatnonzero(fmask)
@@ -491,7 +563,9 @@ def propagate(mesh: PolyMesh, center: str, *, element: int | None = None, tile_t
     if center == "face":
         cls = fcls.astype(object)
         if strips is not None:
-            cls = np.char.add(fcls, np.where(strips.face_strip >= 0, "|strip", "|free")).astype(object)
+            cls = np.char.add(fcls, np.where(strips.face_strip >= 0, "|strip", "|free")).astype(
+                object
+            )
     elif center == "vertex":
         cls = _vertex_class(mesh).astype(object)
     else:
@@ -525,17 +599,29 @@ def _as_strips(mesh: PolyMesh, strips):
     if isinstance(strips, str):
         return decompose(mesh, strips)
     if not isinstance(strips, StripDecomposition):
-        raise ConfigError("strips must be a StripDecomposition (polypat.strips.decompose), a strip generator "
-                          f"name or None, got {type(strips).__name__}")
+        raise ConfigError(
+            "strips must be a StripDecomposition (polypat.strips.decompose), a strip generator "
+            f"name or None, got {type(strips).__name__}"
+        )
     if strips.n_faces != mesh.n_faces:
-        raise ConfigError(f"strips is a decomposition of a mesh with {strips.n_faces} faces, not of this "
-                          f"pattern ({mesh.n_faces} faces)")
+        raise ConfigError(
+            f"strips is a decomposition of a mesh with {strips.n_faces} faces, not of this "
+            f"pattern ({mesh.n_faces} faces)"
+        )
     return strips
 
 
-def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = None,
-              tile_type: str | None = None, ring: bool | None = None, euclidean: bool | None = None,
-              anchor: dict | bool | None = None) -> SymmetryConfig:
+def configure(
+    mesh: PolyMesh,
+    kind: str,
+    *,
+    strips=None,
+    element: int | None = None,
+    tile_type: str | None = None,
+    ring: bool | None = None,
+    euclidean: bool | None = None,
+    anchor: dict | bool | None = None,
+) -> SymmetryConfig:
     """Build the symmetry configuration of one kind.
 
     Parameters
@@ -566,40 +652,68 @@ def configure(mesh: PolyMesh, kind: str, *, strips=None, element: int | None = N
         a boundary (``vertex``: :data:`OPEN_ANCHOR`), else none.
     """
     if anchor is not None and not isinstance(anchor, (dict, bool, np.bool_)):
-        raise ConfigError(f"anchor must be None, true, false or a dict of tangential-anchor options, got {anchor!r}")
-    for key, flag in (("ring", False if ring is None else ring), ("euclidean", False if euclidean is None else euclidean)):
+        raise ConfigError(
+            f"anchor must be None, true, false or a dict of tangential-anchor options, got {anchor!r}"
+        )
+    for key, flag in (
+        ("ring", False if ring is None else ring),
+        ("euclidean", False if euclidean is None else euclidean),
+    ):
         if not isinstance(flag, (bool, np.bool_)):
             raise ConfigError(f"{key} must be true or false, got {flag!r}")
-    if element is not None and (isinstance(element, (bool, np.bool_)) or not isinstance(element, (int, np.integer))):
+    if element is not None and (
+        isinstance(element, (bool, np.bool_)) or not isinstance(element, (int, np.integer))
+    ):
         raise ConfigError(f"element must be an element index (a whole number), got {element!r}")
     if tile_type is not None and not isinstance(tile_type, str):
         raise ConfigError(f"tile_type must be a tile type name, got {tile_type!r}")
     if not isinstance(mesh, PolyMesh):
-        raise ConfigError(f"mesh must be a PolyMesh pattern (polypat.load(path) reads one), got {type(mesh).__name__}")
+        raise ConfigError(
+            f"mesh must be a PolyMesh pattern (polypat.load(path) reads one), got {type(mesh).__name__}"
+        )
     strips = _as_strips(mesh, strips)
     gen = generator(kind)
     name = gen.name
     euclidean = gen.default_euclidean if euclidean is None else bool(euclidean)
     if anchor is None:
-        anchor = gen.default_anchor if gen.default_anchor and mesh.boundary_edge_mask.any() else None
+        anchor = (
+            gen.default_anchor if gen.default_anchor and mesh.boundary_edge_mask.any() else None
+        )
     anchor = dict(OPEN_ANCHOR) if anchor is True else (dict(anchor) if anchor else None)
     centers = gen.centers(mesh, strips=strips, element=element, tile_type=tile_type)
-    pairs, local = gen.pairs(mesh, centers, ring=gen.default_ring if ring is None else bool(ring), strips=strips)
+    pairs, local = gen.pairs(
+        mesh, centers, ring=gen.default_ring if ring is None else bool(ring), strips=strips
+    )
     used = np.unique(local)
     new_id = np.full(len(centers), -1, dtype=np.int64)
     new_id[used] = np.arange(len(used))
     el = ELEMENTS.index(gen.element)
-    cfg = SymmetryConfig(kinds=[name], center_kind=np.zeros(len(used), np.int64),
-                         center_element=np.full(len(used), el, np.int64), center_index=centers[used],
-                         pairs=pairs, pair_center=new_id[local], euclidean=bool(euclidean),
-                         strip_ids=None if strips is None else strips.face_strip.copy(), anchor=anchor,
-                         strips=None if strips is None else (strips.method or None))
+    cfg = SymmetryConfig(
+        kinds=[name],
+        center_kind=np.zeros(len(used), np.int64),
+        center_element=np.full(len(used), el, np.int64),
+        center_index=centers[used],
+        pairs=pairs,
+        pair_center=new_id[local],
+        euclidean=bool(euclidean),
+        strip_ids=None if strips is None else strips.face_strip.copy(),
+        anchor=anchor,
+        strips=None if strips is None else (strips.method or None),
+    )
     companion = gen.strip_companion
     if strips is not None and companion:
         # the decomposition decides the configuration (section 3.3): a strip through a face is a
         # plane of symmetry along the strip axis, orthogonal to the tile
-        extra = configure(mesh, companion, strips=strips, element=element, tile_type=tile_type, ring=ring,
-                          euclidean=euclidean, anchor=anchor)
+        extra = configure(
+            mesh,
+            companion,
+            strips=strips,
+            element=element,
+            tile_type=tile_type,
+            ring=ring,
+            euclidean=euclidean,
+            anchor=anchor,
+        )
         if extra.n_pairs:
             cfg = combine([cfg, extra])
     return cfg
@@ -620,11 +734,20 @@ def suggest(mesh: PolyMesh, strips=None) -> list[dict]:
     reg = get_registry()
     res = survival.suggest(mesh, strips=strips)
     if res:  # the table knows polypat's kinds; third-party ones by the combinatorial rule
-        others = [d for d in reg.all("symmetry")
-                  if d.name not in set(survival.KINDS) and reg.third_party("symmetry", d.name) is not None]
-        return list(res) + _combinatorial(mesh, strips, others, "combinatorial; not analysed by section 3 "
-                                                                 "(a third-party generator)")
-    return _combinatorial(mesh, strips, reg.all("symmetry"), "combinatorial (paper sections 3.4, 6)")
+        others = [
+            d
+            for d in reg.all("symmetry")
+            if d.name not in set(survival.KINDS) and reg.third_party("symmetry", d.name) is not None
+        ]
+        return list(res) + _combinatorial(
+            mesh,
+            strips,
+            others,
+            "combinatorial; not analysed by section 3 (a third-party generator)",
+        )
+    return _combinatorial(
+        mesh, strips, reg.all("symmetry"), "combinatorial (paper sections 3.4, 6)"
+    )
 
 
 def _combinatorial(mesh: PolyMesh, strips, descriptors, source: str) -> list[dict]:
@@ -638,8 +761,17 @@ def _combinatorial(mesh: PolyMesh, strips, descriptors, source: str) -> list[dic
         n_el = element_count(mesh, gen.element)
         if nc == 0:
             continue
-        out.append({"kind": d.name, "element": gen.element, "energy": gen.energy, "centers": nc,
-                    "coverage": nc / max(n_el, 1), "pairs": int(len(pairs)), "source": source,
-                    "note": d.description})
+        out.append(
+            {
+                "kind": d.name,
+                "element": gen.element,
+                "energy": gen.energy,
+                "centers": nc,
+                "coverage": nc / max(n_el, 1),
+                "pairs": int(len(pairs)),
+                "source": source,
+                "note": d.description,
+            }
+        )
     out.sort(key=lambda s: (s["kind"].startswith("tangential"), -s["coverage"]))
     return out

@@ -17,6 +17,7 @@ from .registry import blaming, get_registry
 
 __all__ = ["ELEMENTS", "element_count", "generator"]
 
+
 class _Generator:
     """A registered symmetry generator whose results are checked against the contract of
     :func:`polypat.hookspecs.polypat_register_symmetries` (see :func:`generator`)."""
@@ -39,10 +40,14 @@ class _Generator:
         a = np.asarray(a)
         shape_ok = a.ndim == ndim and (ndim == 1 or a.shape[1] == 2 or a.size == 0)
         if not shape_ok or (a.size and a.dtype.kind not in "biuf"):
-            raise self._fail(f"{what} has shape {a.shape} and dtype {a.dtype}, expected "
-                             f"{'(n,)' if ndim == 1 else '(P, 2)'} integers")
+            raise self._fail(
+                f"{what} has shape {a.shape} and dtype {a.dtype}, expected "
+                f"{'(n,)' if ndim == 1 else '(P, 2)'} integers"
+            )
         if a.dtype.kind == "f" and a.size and not (np.isfinite(a) & (a == np.round(a))).all():
-            raise self._fail(f"{what} contains NaN, infinite or fractional values, expected integers")
+            raise self._fail(
+                f"{what} contains NaN, infinite or fractional values, expected integers"
+            )
         a = a.astype(np.int64).reshape(-1, 2) if ndim == 2 else a.astype(np.int64)
         bad = (a < 0) | (a >= bound)
         if bad.any():
@@ -63,11 +68,17 @@ class _Generator:
         with blaming("symmetry", self.name, "symmetry generator"):
             res = self.gen.pairs(mesh, centers, ring=ring, **extra)
         if not isinstance(res, (tuple, list)) or len(res) != 2:
-            raise self._fail(f"pairs() returned {type(res).__name__}, expected (pairs, local_center)")
+            raise self._fail(
+                f"pairs() returned {type(res).__name__}, expected (pairs, local_center)"
+            )
         pairs = self._indices("the pairs of pairs()", res[0], 2, mesh.n_vertices, "a vertex index")
-        local = self._indices("the local_center of pairs()", res[1], 1, len(centers), "a position in centers")
+        local = self._indices(
+            "the local_center of pairs()", res[1], 1, len(centers), "a position in centers"
+        )
         if len(local) != len(pairs):
-            raise self._fail(f"pairs() returned {len(pairs)} pairs but {len(local)} local_center values")
+            raise self._fail(
+                f"pairs() returned {len(pairs)} pairs but {len(local)} local_center values"
+            )
         return pairs, local
 
 
@@ -97,10 +108,14 @@ def generator(kind: str) -> _Generator:
     if not isinstance(energy, str) or reg.find("energy", energy) is None:
         problems.append(f"energy {energy!r}, not a registered energy term")
     if problems:
-        raise _generator_error(name, f"the factory returned {type(gen).__name__}, which has {'; '.join(problems)}")
+        raise _generator_error(
+            name, f"the factory returned {type(gen).__name__}, which has {'; '.join(problems)}"
+        )
     return _Generator(name, gen)
 
 
 def _generator_error(name: str, problem: str):
     """The one-line :class:`~polypat.errors.PluginError` about symmetry generator ``name``, naming its plugin."""
-    return PluginError(f"symmetry generator {name!r}{get_registry().describe_owner('symmetry', name)}: {problem}")
+    return PluginError(
+        f"symmetry generator {name!r}{get_registry().describe_owner('symmetry', name)}: {problem}"
+    )

@@ -20,7 +20,15 @@ from .errors import MeshError
 if TYPE_CHECKING:
     from .mesh import PolyMesh
 
-__all__ = ["Finding", "ValidationReport", "validate", "repair", "drop_degenerate", "weld", "FINDING_CODES"]
+__all__ = [
+    "Finding",
+    "ValidationReport",
+    "validate",
+    "repair",
+    "drop_degenerate",
+    "weld",
+    "FINDING_CODES",
+]
 
 #: code -> (severity, description)
 FINDING_CODES = {
@@ -35,8 +43,11 @@ FINDING_CODES = {
     "inconsistent-orientation": ("error", "two faces traverse a shared edge in the same direction"),
     "zero-area-face": ("warning", "face with (near) zero area"),
     "unused-vertex": ("warning", "vertex referenced by no face"),
-    "coincident-vertex": ("warning", "vertex at exactly the position of an earlier one (not welded: "
-                                     "the faces there do not share it; repair welds it)"),
+    "coincident-vertex": (
+        "warning",
+        "vertex at exactly the position of an earlier one (not welded: "
+        "the faces there do not share it; repair welds it)",
+    ),
 }
 
 
@@ -128,7 +139,9 @@ def _finding(code: str, indices, element: str = "face") -> Finding:
 def _is_polymesh(mesh: object) -> bool:
     """Whether ``mesh`` is a :class:`~polypat.mesh.PolyMesh` (or a subclass), without importing
     :mod:`polypat.mesh`, which imports this module."""
-    return any(c.__module__ == "polypat.mesh" and c.__name__ == "PolyMesh" for c in type(mesh).__mro__)
+    return any(
+        c.__module__ == "polypat.mesh" and c.__name__ == "PolyMesh" for c in type(mesh).__mro__
+    )
 
 
 def validate(mesh: PolyMesh, *, area_tol: float = 1e-12) -> ValidationReport:
@@ -252,15 +265,22 @@ def weld(mesh):
         The vertices merged away.
     """
     V, flat = mesh.vertices, mesh.face_indices
-    if not len(V) or not np.all(np.isfinite(V)) or (flat.size and (flat.min() < 0 or flat.max() >= len(V))):
+    if (
+        not len(V)
+        or not np.all(np.isfinite(V))
+        or (flat.size and (flat.min() < 0 or flat.max() >= len(V)))
+    ):
         return mesh, 0
     first = _first_at_position(V)
     keep = first == np.arange(len(V))
     if keep.all():
         return mesh, 0
     new_index = np.cumsum(keep) - 1
-    out = mesh.copy(vertices=V[keep], face_indices=new_index[first[flat]],
-                    vertex_data={k: v[keep] for k, v in mesh.vertex_data.items()})
+    out = mesh.copy(
+        vertices=V[keep],
+        face_indices=new_index[first[flat]],
+        vertex_data={k: v[keep] for k, v in mesh.vertex_data.items()},
+    )
     return out, int(np.count_nonzero(~keep))
 
 
@@ -316,14 +336,21 @@ def drop_degenerate(mesh):
         out = _keep(out, keep, keep[out.corner_face], out.face_counts[keep])
     collapsed = int(np.count_nonzero(~keep_f))
     repeated = int(np.count_nonzero((flat == flat[mesh.next_corner]) & keep_f[cf]))  # in faces kept
-    return out, {"repeated_corners": repeated, "collapsed_faces": collapsed, "duplicate_faces": int(dup.size)}
+    return out, {
+        "repeated_corners": repeated,
+        "collapsed_faces": collapsed,
+        "duplicate_faces": int(dup.size),
+    }
 
 
 def _keep(mesh, faces: np.ndarray, corners: np.ndarray, counts: np.ndarray):
     """``mesh`` with the selected faces and corners (boolean masks; ``counts``: the new degrees)."""
-    return mesh.copy(face_counts=counts, face_indices=mesh.face_indices[corners],
-                     face_data={k: v[faces] for k, v in mesh.face_data.items()},
-                     corner_data={k: v[corners] for k, v in mesh.corner_data.items()})
+    return mesh.copy(
+        face_counts=counts,
+        face_indices=mesh.face_indices[corners],
+        face_data={k: v[faces] for k, v in mesh.face_data.items()},
+        corner_data={k: v[corners] for k, v in mesh.corner_data.items()},
+    )
 
 
 def _orientation_flips(mesh) -> np.ndarray:
@@ -352,8 +379,13 @@ def _orientation_flips(mesh) -> np.ndarray:
     roots[label[::-1]] = np.arange(m)[::-1]  # first face of each component
     # one breadth-first search for all components: a virtual node m linked to every root
     aug = sp.coo_matrix(
-        (np.r_[rel.tocoo().data, np.ones(2 * n_comp)],
-         (np.r_[rel.tocoo().row, np.full(n_comp, m), roots], np.r_[rel.tocoo().col, roots, np.full(n_comp, m)])),
+        (
+            np.r_[rel.tocoo().data, np.ones(2 * n_comp)],
+            (
+                np.r_[rel.tocoo().row, np.full(n_comp, m), roots],
+                np.r_[rel.tocoo().col, roots, np.full(n_comp, m)],
+            ),
+        ),
         shape=(m + 1, m + 1),
     ).tocsr()
     _, pred = breadth_first_order(aug, m, directed=False, return_predecessors=True)
@@ -373,8 +405,14 @@ def _orientation_flips(mesh) -> np.ndarray:
     return parity ^ invert[label]
 
 
-def repair(mesh: PolyMesh, *, remove_unused: bool = True, orient: bool = True, degenerate: bool = True,
-           weld_vertices: bool = True):
+def repair(
+    mesh: PolyMesh,
+    *,
+    remove_unused: bool = True,
+    orient: bool = True,
+    degenerate: bool = True,
+    weld_vertices: bool = True,
+):
     """Return a repaired copy of ``mesh``.
 
     Only safe repairs are made: welding vertices at exactly the same position

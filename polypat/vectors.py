@@ -50,7 +50,7 @@ def smallest_eigenvectors(C: np.ndarray) -> np.ndarray:
     p = np.sqrt((aq * aq + bq * bq + cq * cq + 2.0 * (d * d + e * e + f * f)) / 6.0)
     ps = np.where(p > 0, p, 1.0)
     det = aq * (bq * cq - e * e) - d * (d * cq - e * f) + f * (d * e - bq * f)
-    phi = np.arccos(np.clip(det / (2.0 * ps ** 3), -1.0, 1.0)) / 3.0
+    phi = np.arccos(np.clip(det / (2.0 * ps**3), -1.0, 1.0)) / 3.0
     lam = q + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0)
     al, bl, cl = a - lam, b - lam, c - lam
     # cross products of the rows (al, d, f), (d, bl, e), (f, e, cl) of C - lambda I, written out

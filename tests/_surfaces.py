@@ -12,7 +12,7 @@ HEIGHTS = {
     # positively curved (anisotropic elliptic), negatively curved (hyperbolic), mixed
     "positive": lambda x, y, R: 0.2 * (x * x + 0.4 * y * y) / R,
     "negative": lambda x, y, R: 0.2 * (x * x - y * y) / R,
-    "mixed": lambda x, y, R: 0.15 * (x ** 3 / R - 3 * x * y * y / R + x * x + y * y) / R,
+    "mixed": lambda x, y, R: 0.15 * (x**3 / R - 3 * x * y * y / R + x * x + y * y) / R,
 }
 
 

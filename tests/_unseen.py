@@ -30,7 +30,11 @@ def bubble_canopy_mm(n=80):
     between the bubbles)."""
     x, y, F = _grid(n, -10000, 10000, -7000, 7000)
     z = np.zeros_like(x)
-    for cx, cy, r, h in ((-5000, -1500, 6000, 3000), (4000, 2000, 5500, 2600), (1000, -4000, 4000, 1800)):
+    for cx, cy, r, h in (
+        (-5000, -1500, 6000, 3000),
+        (4000, 2000, 5500, 2600),
+        (1000, -4000, 4000, 1800),
+    ):
         z += h * np.exp(-((x - cx) ** 2 + (y - cy) ** 2) / (r * r))
     return np.c_[x, y, z], F
 
@@ -53,7 +57,7 @@ def wavy_hall_ft(n=80):
 def saddle_bowl_m(n=80):
     """A monkey-saddle term on a bowl: positive, negative and flat regions, 10 m across, metres."""
     x, y, F = _grid(n, -5, 5, -5, 5)
-    z = 0.06 * (x ** 3 / 5 - 3 * x * y * y / 5) + 0.05 * (x * x + y * y)
+    z = 0.06 * (x**3 / 5 - 3 * x * y * y / 5) + 0.05 * (x * x + y * y)
     return np.c_[x, y, z], F
 
 
@@ -101,16 +105,32 @@ def pipeline(main, folder, surface: str, pattern: str, faces: int = 120, extra=(
     base = folder / f"{surface}-{kind}-{faces}.usda"
     codes = {}
     if not base.exists():
-        codes["base"] = _quiet(main, ["base", str(ref), "--units", units, "--kind", kind, "--faces", str(faces),
-                                      "-o", str(base)])
+        codes["base"] = _quiet(
+            main,
+            [
+                "base",
+                str(ref),
+                "--units",
+                units,
+                "--kind",
+                kind,
+                "--faces",
+                str(faces),
+                "-o",
+                str(base),
+            ],
+        )
     pat = base if pattern == "6.6.6" else folder / f"{surface}-{pattern}-{faces}.usda"
     if pattern != "6.6.6" and not pat.exists():
-        codes["pattern"] = _quiet(main, ["pattern", str(base), "--pattern", pattern, "-o", str(pat)])
+        codes["pattern"] = _quiet(
+            main, ["pattern", str(base), "--pattern", pattern, "-o", str(pat)]
+        )
     out = folder / f"{surface}-{pattern}-{faces}-opt.usda"
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(io.StringIO()):
-        codes["optimize"] = main(["optimize", str(pat), "--reference", str(ref), "-o", str(out), "--json", "-q",
-                                  *extra])
+        codes["optimize"] = main(
+            ["optimize", str(pat), "--reference", str(ref), "-o", str(out), "--json", "-q", *extra]
+        )
     report = json.loads(buf.getvalue())
     report["exit"] = codes
     return report
@@ -130,28 +150,44 @@ def row(surface: str, pattern: str, report: dict) -> dict:
     s, h = report["metrics"], report.get("health", {})
     band = h.get("bounds", {}).get("band", {})
     inf = h.get("infeasible")
-    return {"surface": surface, "pattern": pattern, "vertices": s["n_vertices"], "converged": report["converged"],
-            "planarity": s["planarity_max"], "closeness_max": s["closeness_max"],
-            "deviation": band.get("value_length"), "min_edge": s["min_edge_ratio"],
-            "min_edge_input": report.get("initial_metrics", {}).get("min_edge_ratio", float("nan")),
-            "hex_defect": s.get("symmetry_hexagon_mean", float("nan")),
-            "hex_defect_input": report.get("initial_metrics", {}).get("symmetry_hexagon_mean", float("nan")),
-            "flipped": s["n_flipped"] + s.get("n_flipped_vs_input", 0), "self_intersecting": s["n_self_intersecting"],
-            "iterations": report["iterations"], "failed": h.get("failed", []),
-            "regions": len(inf["regions"]) if inf else 0, "time": report["time"]}
+    return {
+        "surface": surface,
+        "pattern": pattern,
+        "vertices": s["n_vertices"],
+        "converged": report["converged"],
+        "planarity": s["planarity_max"],
+        "closeness_max": s["closeness_max"],
+        "deviation": band.get("value_length"),
+        "min_edge": s["min_edge_ratio"],
+        "min_edge_input": report.get("initial_metrics", {}).get("min_edge_ratio", float("nan")),
+        "hex_defect": s.get("symmetry_hexagon_mean", float("nan")),
+        "hex_defect_input": report.get("initial_metrics", {}).get(
+            "symmetry_hexagon_mean", float("nan")
+        ),
+        "flipped": s["n_flipped"] + s.get("n_flipped_vs_input", 0),
+        "self_intersecting": s["n_self_intersecting"],
+        "iterations": report["iterations"],
+        "failed": h.get("failed", []),
+        "regions": len(inf["regions"]) if inf else 0,
+        "time": report["time"],
+    }
 
 
 def table(rows) -> str:
-    head = (f"{'surface':24s} {'pattern':8s} {'verts':>5s} {'conv':>4s} {'planarity':>9s} {'close/e':>7s} "
-            f"{'deviation':>12s} {'minedge':>7s} {'(input)':>7s} {'flip':>4s} {'selfx':>5s} {'hexsym':>6s} "
-            f"{'(input)':>7s} {'iter':>4s} {'time':>5s}  failed")
+    head = (
+        f"{'surface':24s} {'pattern':8s} {'verts':>5s} {'conv':>4s} {'planarity':>9s} {'close/e':>7s} "
+        f"{'deviation':>12s} {'minedge':>7s} {'(input)':>7s} {'flip':>4s} {'selfx':>5s} {'hexsym':>6s} "
+        f"{'(input)':>7s} {'iter':>4s} {'time':>5s}  failed"
+    )
     lines = [head]
     for r in rows:
-        lines.append(f"{r['surface']:24s} {r['pattern']:8s} {r['vertices']:5d} {'yes' if r['converged'] else 'no':>4s} "
-                     f"{r['planarity']:9.2e} {r['closeness_max']:7.4f} {str(r['deviation']):>12s} "
-                     f"{r['min_edge']:7.3f} {r['min_edge_input']:7.3f} {r['flipped']:4d} {r['self_intersecting']:5d} "
-                     f"{r['hex_defect']:6.3f} {r['hex_defect_input']:7.3f} "
-                     f"{r['iterations']:4d} "
-                     f"{r['time']:5.1f}  {','.join(r['failed']) or '-'}"
-                     + (f" ({r['regions']} infeasible regions)" if r["regions"] else ""))
+        lines.append(
+            f"{r['surface']:24s} {r['pattern']:8s} {r['vertices']:5d} {'yes' if r['converged'] else 'no':>4s} "
+            f"{r['planarity']:9.2e} {r['closeness_max']:7.4f} {str(r['deviation']):>12s} "
+            f"{r['min_edge']:7.3f} {r['min_edge_input']:7.3f} {r['flipped']:4d} {r['self_intersecting']:5d} "
+            f"{r['hex_defect']:6.3f} {r['hex_defect_input']:7.3f} "
+            f"{r['iterations']:4d} "
+            f"{r['time']:5.1f}  {','.join(r['failed']) or '-'}"
+            + (f" ({r['regions']} infeasible regions)" if r["regions"] else "")
+        )
     return "\n".join(lines)

@@ -54,7 +54,9 @@ def _corner_turns(mesh, P):
     b = P[mesh.face_indices]
     c = P[mesh.face_indices[mesh.next_corner]]
     u, v = b - a, c - b
-    return (u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]) / (np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1))
+    return (u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]) / (
+        np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1)
+    )
 
 
 def _random_curvature(rng, sign):
@@ -269,9 +271,6 @@ def test_suggest_feeds_symmetry_suggestions():
 def test_pattern_invariants_are_the_tables_invariant(pattern):
     """suggest's shortcut (cases tried up to the first inconsistent one) reads the same invariant."""
     assert asym.pattern_invariants(pattern) == tuple(asym.pattern_table(pattern).invariant())
-
-
-
 
 
 def test_disk_cache_computes_once_and_survives_bad_files(tmp_path, monkeypatch):

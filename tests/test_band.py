@@ -66,10 +66,18 @@ def test_the_band_holds_where_planar_tiles_would_leave_the_surface():
     assert s["closeness_max"] <= 0.05 * 1.001 and s["min_edge_ratio"] >= 0.3
     assert not banded.converged and s["planarity_max"] > 1e-3
     inf = banded.health["infeasible"]
-    assert inf["band_binds"] and inf["regions"] and inf["n_faces"] == int(np.count_nonzero(banded.metrics.planarity > 1e-3))
+    assert (
+        inf["band_binds"]
+        and inf["regions"]
+        and inf["n_faces"] == int(np.count_nonzero(banded.metrics.planarity > 1e-3))
+    )
     faces = set().union(*(r["faces"] for r in inf["regions"]))
     assert faces == set(np.flatnonzero(banded.metrics.planarity > 1e-3).tolist())
-    line = next(w for w in banded.warnings if w.startswith("planarity cannot be reached inside the deviation band"))
+    line = next(
+        w
+        for w in banded.warnings
+        if w.startswith("planarity cannot be reached inside the deviation band")
+    )
     assert "around (" in line and "[faces " in line
     # a wider band lets them get planar
     wide = optimize(m, ref, iterations=60, max_deviation="0.1e")
@@ -85,7 +93,10 @@ def test_the_band_in_model_units_and_in_millimetres():
     assert d == pytest.approx(0.02 / mel) and label.startswith("20 mm")
     assert parse_max_deviation(0.02, m, mel)[0] == pytest.approx(0.02 / mel)
     assert parse_max_deviation("0.05e", m, mel)[0] == 0.05
-    assert parse_max_deviation("none", m, mel)[0] is None and parse_max_deviation(None, m, mel)[0] is None
+    assert (
+        parse_max_deviation("none", m, mel)[0] is None
+        and parse_max_deviation(None, m, mel)[0] is None
+    )
     for bad in ("-1", "2 furlongs", "abc", True, [1]):
         with pytest.raises(OptimizationError):
             parse_max_deviation(bad, mm, mel)
@@ -138,31 +149,57 @@ def test_a_shrunk_result_is_never_converged():
     m = lattice.lift(generate(lattice.planar("hex", 4, 4), "3.6.3.6"), h)
     ref = lattice.lift(lattice.planar("tri", 40, 46, edge_length=0.5), h)
     cfg = symmetry.configure(m, "vertex")
-    terms = [("planarity", {}), ("closeness", {}), ("self-intersection", {}), ("edge-ratio", {}), ("min-edge", {}),
-             ("edge-proportion", {})] + cfg.energy_terms()
-    res = optimize(m, ref, terms=terms, weights={"symmetry-axial": 100}, max_deviation=None,
-                   solver_options={"fade_regularizers": False})
+    terms = [
+        ("planarity", {}),
+        ("closeness", {}),
+        ("self-intersection", {}),
+        ("edge-ratio", {}),
+        ("min-edge", {}),
+        ("edge-proportion", {}),
+    ] + cfg.energy_terms()
+    res = optimize(
+        m,
+        ref,
+        terms=terms,
+        weights={"symmetry-axial": 100},
+        max_deviation=None,
+        solver_options={"fade_regularizers": False},
+    )
     area = res.mesh.face_areas.sum() / m.face_areas.sum()
     assert area < 0.8 and not res.converged
-    assert res.message.startswith("not converged") and ("shrank" in res.message or "edge" in res.message)
+    assert res.message.startswith("not converged") and (
+        "shrank" in res.message or "edge" in res.message
+    )
     assert "area" in res.health["failed"] or "min_edge" in res.health["failed"]
 
 
 # ------------------------------------------------------------------ quads far from planar
 def _far_quads(f, target=0.1, seed=0):
     m = lattice.lift(lattice.planar("quad", 12, 12), f)
-    noise = np.random.default_rng(seed).standard_normal(m.n_vertices)[:, None] * m.vertex_normals * m.mean_edge_length
+    noise = (
+        np.random.default_rng(seed).standard_normal(m.n_vertices)[:, None]
+        * m.vertex_normals
+        * m.mean_edge_length
+    )
     lo, hi = 0.0, 0.5
     for _ in range(30):  # bisect the noise amplitude to planarity ~ target
         a = 0.5 * (lo + hi)
-        lo, hi = (a, hi) if compute(m.with_vertices(m.vertices + a * noise)).summary["planarity_max"] < target else (lo, a)
+        lo, hi = (
+            (a, hi)
+            if compute(m.with_vertices(m.vertices + a * noise)).summary["planarity_max"] < target
+            else (lo, a)
+        )
     return m.with_vertices(m.vertices + lo * noise)
 
 
-@pytest.mark.parametrize("surface,angle", [("monkey-bowl", 0), ("monkey-bowl", 35), ("gauss", 0), ("gauss", 35)])
+@pytest.mark.parametrize(
+    "surface,angle", [("monkey-bowl", 0), ("monkey-bowl", 35), ("gauss", 0), ("gauss", 35)]
+)
 def test_quads_far_from_planar_get_planar_within_the_band(surface, angle):
-    f0 = {"monkey-bowl": lambda x, y: 0.004 * (x ** 3 - 3 * x * y * y) + 0.03 * (x * x + y * y),
-          "gauss": lambda x, y: 3.0 * np.exp(-(x * x + 0.6 * y * y) / 30)}[surface]
+    f0 = {
+        "monkey-bowl": lambda x, y: 0.004 * (x**3 - 3 * x * y * y) + 0.03 * (x * x + y * y),
+        "gauss": lambda x, y: 3.0 * np.exp(-(x * x + 0.6 * y * y) / 30),
+    }[surface]
     c, s = np.cos(np.radians(angle)), np.sin(np.radians(angle))
     f = lambda x, y: f0(c * x + s * y, -s * x + c * y)  # noqa: E731  (principal directions turned by angle)
     m = _far_quads(f)
@@ -175,7 +212,10 @@ def test_quads_far_from_planar_get_planar_within_the_band(surface, angle):
     assert s1["n_flipped"] == 0 and s1["n_self_intersecting"] == 0
     # the solver's health check saw the returned iterate itself (its band figure was once the step
     # before's: 0.99 of the band where the result was 1.04 outside it), never less than the exact one
-    got = res.history[res.health["returned_iteration"] - 1]["band_excess"] * res.health["bounds"]["band"]["limit"]
+    got = (
+        res.history[res.health["returned_iteration"] - 1]["band_excess"]
+        * res.health["bounds"]["band"]["limit"]
+    )
     assert got >= res.health["bounds"]["band"]["value"] * (1 - 1e-9)
 
 
@@ -191,12 +231,40 @@ def test_cli_max_deviation_and_the_report(tmp_path, capsys):
     write_obj(tmp_path / "ref.obj", V, F)
     out = tmp_path / "out.obj"
     # a unit needs the pattern's units
-    assert main(["optimize", str(tmp_path / "p.obj"), "--reference", str(tmp_path / "ref.obj"), "-o", str(out),
-                 "--max-deviation", "20mm", "-q"]) == 2
+    assert (
+        main(
+            [
+                "optimize",
+                str(tmp_path / "p.obj"),
+                "--reference",
+                str(tmp_path / "ref.obj"),
+                "-o",
+                str(out),
+                "--max-deviation",
+                "20mm",
+                "-q",
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert "records no units" in err and "Traceback" not in err and not out.exists()
-    code = main(["optimize", str(tmp_path / "p.obj"), "--reference", str(tmp_path / "ref.obj"), "-o", str(out),
-                 "--units", "m", "--max-deviation", "50mm", "--json", "-q"])
+    code = main(
+        [
+            "optimize",
+            str(tmp_path / "p.obj"),
+            "--reference",
+            str(tmp_path / "ref.obj"),
+            "-o",
+            str(out),
+            "--units",
+            "m",
+            "--max-deviation",
+            "50mm",
+            "--json",
+            "-q",
+        ]
+    )
     rep = json.loads(capsys.readouterr().out)
     assert code == 0 and rep["health"]["max_deviation"].startswith("50 mm")
     assert rep["health"]["bounds"]["band"]["limit"] == pytest.approx(0.05 / m.mean_edge_length)
@@ -213,8 +281,10 @@ def test_config_max_deviation(tmp_path):
     from _unseen import write_obj
 
     write_obj(tmp_path / "ref.obj", V, F)
-    cfg_text = ('[input]\nreference = "ref.obj"\npattern = "pattern.usda"\n[optimize]\nmax_deviation = "0.03e"\n'
-                'band = "centres"\n[output]\nusd = false\npng = false\n')
+    cfg_text = (
+        '[input]\nreference = "ref.obj"\npattern = "pattern.usda"\n[optimize]\nmax_deviation = "0.03e"\n'
+        'band = "centres"\n[output]\nusd = false\npng = false\n'
+    )
     (tmp_path / "c.toml").write_text(cfg_text)
     res = run(load_config(tmp_path / "c.toml"))
     h = res.optimization.health
@@ -227,8 +297,13 @@ def test_config_max_deviation(tmp_path):
 # ------------------------------------------------------------------ unseen-style surfaces, CLI defaults
 #: a CI subset of benchmarks/bench_unseen.py (all six surfaces x four patterns there): four units, a
 #: crease, a fold, and a coarse wavy shell where planarity is not reached inside the band
-UNSEEN_CI = [("hypar-m", "3.4.6.4"), ("bubble-canopy-mm", "4.8.8"), ("creased-station-roof-cm", "6.6.6"),
-             ("twisted-strip-mm", "4.6.12"), ("wavy-hall-ft", "6.6.6")]
+UNSEEN_CI = [
+    ("hypar-m", "3.4.6.4"),
+    ("bubble-canopy-mm", "4.8.8"),
+    ("creased-station-roof-cm", "6.6.6"),
+    ("twisted-strip-mm", "4.6.12"),
+    ("wavy-hall-ft", "6.6.6"),
+]
 
 
 @pytest.fixture(scope="module")
@@ -255,17 +330,23 @@ def test_unseen_surfaces_through_the_cli_with_defaults(unseen_rows, i):
     h = rep["health"]
     b = h["bounds"]
     assert b["band"]["ok"] and r["closeness_max"] * rep["metrics"]["mean_edge_length"] <= (
-        b["band"]["limit"] * rep["problem"]["frame"]["scale"] * 1.001)  # within the band (0.05 input mean edges)
+        b["band"]["limit"] * rep["problem"]["frame"]["scale"] * 1.001
+    )  # within the band (0.05 input mean edges)
     assert b["min_edge"]["ok"] and r["min_edge"] >= min(0.3, b["min_edge"]["limit"])
     assert r["flipped"] == 0 and r["self_intersecting"] == 0
     if r["planarity"] < 1e-3:
         assert rep["converged"] or "area" in h["failed"], rep["message"]
     else:  # not planar inside the band: the report names the regions
         inf = h["infeasible"]
-        assert not rep["converged"] and inf["regions"] and all(len(g["centroid"]) == 3 and g["faces"]
-                                                              for g in inf["regions"])
-        assert any(w.startswith("planarity cannot be reached inside the deviation band") and "[faces " in w
-                   for w in rep["warnings"])
+        assert (
+            not rep["converged"]
+            and inf["regions"]
+            and all(len(g["centroid"]) == 3 and g["faces"] for g in inf["regions"])
+        )
+        assert any(
+            w.startswith("planarity cannot be reached inside the deviation band") and "[faces " in w
+            for w in rep["warnings"]
+        )
 
 
 def test_hexagons_that_turn_non_convex_did_not_shrink():
@@ -278,7 +359,7 @@ def test_hexagons_that_turn_non_convex_did_not_shrink():
     R = float(np.abs(m.vertices[:, :2]).max())
 
     def h(x, y):
-        return 0.15 * (x ** 3 / R - 3 * x * y * y / R + x * x + y * y) / R
+        return 0.15 * (x**3 / R - 3 * x * y * y / R + x * x + y * y) / R
 
     m = lattice.lift(m, h)
     t = np.linspace(-1.3 * R, 1.3 * R, 60)
@@ -286,8 +367,10 @@ def test_hexagons_that_turn_non_convex_did_not_shrink():
     i = np.arange(59)
     I, J = np.meshgrid(i, i)
     a = (J * 60 + I).ravel()
-    ref = PolyMesh(np.c_[X.ravel(), Y.ravel(), h(X.ravel(), Y.ravel())],
-                   np.r_[np.c_[a, a + 1, a + 61], np.c_[a, a + 61, a + 60]])
+    ref = PolyMesh(
+        np.c_[X.ravel(), Y.ravel(), h(X.ravel(), Y.ravel())],
+        np.r_[np.c_[a, a + 1, a + 61], np.c_[a, a + 61, a + 60]],
+    )
     res = optimize(m, ref)
     area = res.health["bounds"]["area"]
     assert area["value"] < 0.8 and area["spread"] >= 0.8 and area["ok"]

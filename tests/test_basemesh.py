@@ -83,7 +83,9 @@ def test_cyclide_reparametrization_and_cv():
     cyc = surfaces.get("cyclide", a=10.0, c=2.5, d=4.5)
     nat = basemesh.parametric_base(cyc, "hex", faces=400, reparametrize=False)
     arc = basemesh.parametric_base(cyc, "hex", faces=400, reparametrize=True)
-    assert nat.metadata["base"]["chart"] == "natural" and arc.metadata["base"]["chart"] == "arc-length"
+    assert (
+        nat.metadata["base"]["chart"] == "natural" and arc.metadata["base"]["chart"] == "arc-length"
+    )
     assert arc.metadata["base"]["edge_length_cv"] < nat.metadata["base"]["edge_length_cv"] - 0.01
     # a slender cyclide: after reparametrization below 0.15 for every kind
     slender = surfaces.get("cyclide", a=10.0, c=0.4, d=2.0)
@@ -92,14 +94,18 @@ def test_cyclide_reparametrization_and_cv():
         assert m.metadata["base"]["edge_length_cv"] < 0.15, kind
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "acceptance 'CV below 0.15 on the cyclide' not met on the default cyclide (a=10, c=1.5, d=4), "
-    "300 faces, arc length: hex 0.25, quad 0.29, tri 0.25, diagonal quad 0.21. Its curvature "
-    "circles have radii 6-14 m (around the ring) and 2.5-5.5 m (around the tube); a lattice "
-    "without singularities has a fixed count around each. Measured alternatives: 1D "
-    "reparametrizations minimizing the CV itself (4 Fourier modes per axis) hex 0.21, tri 0.21, "
-    "quad 0.28, diagonal quad 0.04 but with rhombi (mean diagonal ratio 2.0, max 4.9); the "
-    "conformal chart (square cells) 0.44; a torus of revolution with the same a, d: 0.18-0.20"))
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "acceptance 'CV below 0.15 on the cyclide' not met on the default cyclide (a=10, c=1.5, d=4), "
+        "300 faces, arc length: hex 0.25, quad 0.29, tri 0.25, diagonal quad 0.21. Its curvature "
+        "circles have radii 6-14 m (around the ring) and 2.5-5.5 m (around the tube); a lattice "
+        "without singularities has a fixed count around each. Measured alternatives: 1D "
+        "reparametrizations minimizing the CV itself (4 Fourier modes per axis) hex 0.21, tri 0.21, "
+        "quad 0.28, diagonal quad 0.04 but with rhombi (mean diagonal ratio 2.0, max 4.9); the "
+        "conformal chart (square cells) 0.44; a torus of revolution with the same a, d: 0.18-0.20"
+    ),
+)
 def test_default_cyclide_cv_below_0_15():
     cyc = surfaces.get("cyclide")
     for kind, align in (("hex", None), ("quad", None), ("tri", None), ("quad", "diagonal")):
@@ -109,7 +115,9 @@ def test_default_cyclide_cv_below_0_15():
 
 
 def test_arc_length_chart_equalizes_mean_speed():
-    six = surfaces.get("six")  # plan radius shrinks from 18 to 8 m: natural chart 2.2 x denser at the end
+    six = surfaces.get(
+        "six"
+    )  # plan radius shrinks from 18 to 8 m: natural chart 2.2 x denser at the end
     chart = basemesh.ArcLengthChart(six)
     s = np.linspace(0.02, 0.98, 25)
     u, _ = chart.to_uv(s, np.full_like(s, 0.5))
@@ -124,7 +132,9 @@ def test_arc_length_chart_equalizes_mean_speed():
 
 
 def test_curvature_alignment_on_the_bilinear_surface():
-    hp = surfaces.get("hyperbolic-paraboloid")  # rulings = parameter lines, principal directions at 45 deg
+    hp = surfaces.get(
+        "hyperbolic-paraboloid"
+    )  # rulings = parameter lines, principal directions at 45 deg
     plain = basemesh.parametric_base(hp, "quad", faces=200)
     aligned = basemesh.parametric_base(hp, "quad", faces=200, align="curvature")
     assert plain.metadata["base"]["alignment_error_deg"] > 40
@@ -133,7 +143,10 @@ def test_curvature_alignment_on_the_bilinear_surface():
     _check_base(aligned, hp, "quad")
     # curvature-line charts are aligned as they are
     cyc = basemesh.parametric_base("cyclide", "quad", faces=200, align="curvature")
-    assert cyc.metadata["base"]["rotation_deg"] == 0 and cyc.metadata["base"]["alignment_error_deg"] < 1e-3
+    assert (
+        cyc.metadata["base"]["rotation_deg"] == 0
+        and cyc.metadata["base"]["alignment_error_deg"] < 1e-3
+    )
 
 
 @pytest.mark.parametrize("name", ["cyclide", "torus-knot", "catenoid", "six"])
@@ -217,7 +230,9 @@ def test_field_aligned(torus_ref, kind):
     assert m.to_trimesh().volume > 0
 
 
-def test_field_aligned_retries_where_instant_meshes_leaves_a_non_manifold_edge(tmp_path, monkeypatch):
+def test_field_aligned_retries_where_instant_meshes_leaves_a_non_manifold_edge(
+    tmp_path, monkeypatch
+):
     """On this torus (read back from OBJ, as ``polypat base torus.obj`` does) at 250 hex faces Instant
     Meshes' triangles have an edge of 4 faces (measured), which the dual cannot take: the base is
     made at a nearby edge length instead."""
@@ -243,7 +258,10 @@ def test_field_aligned_hex_has_fewer_singularities_than_the_isotropic_dual(torus
     pytest.importorskip("gpytoolbox")
     iso = basemesh.mesh_base(torus_ref, "hex", faces=300, method="isotropic")
     fa = basemesh.mesh_base(torus_ref, "hex", faces=300, method="field-aligned")
-    assert fa.metadata["base"]["singularities"]["total"] < iso.metadata["base"]["singularities"]["total"]
+    assert (
+        fa.metadata["base"]["singularities"]["total"]
+        < iso.metadata["base"]["singularities"]["total"]
+    )
 
 
 def test_missing_remesher_names_it(monkeypatch, torus_ref):
@@ -254,16 +272,22 @@ def test_missing_remesher_names_it(monkeypatch, torus_ref):
     monkeypatch.setitem(sys.modules, "gpytoolbox", None)  # import now raises ImportError
     monkeypatch.setitem(sys.modules, "pyinstantmeshes", None)
     # both are core dependencies: a broken install is told to reinstall polypat
-    with pytest.raises(PolypatError, match=r"'gpytoolbox', which is not installed.*reinstall polypat"):
+    with pytest.raises(
+        PolypatError, match=r"'gpytoolbox', which is not installed.*reinstall polypat"
+    ):
         basemesh.mesh_base(torus_ref, "tri", method="isotropic")
-    with pytest.raises(PolypatError, match=r"'pyinstantmeshes', which is not installed.*reinstall polypat"):
+    with pytest.raises(
+        PolypatError, match=r"'pyinstantmeshes', which is not installed.*reinstall polypat"
+    ):
         basemesh.mesh_base(torus_ref, "quad")
 
 
 # ------------------------------------------------------------------- CLI
 def test_cli_base_from_surface_and_from_file(tmp_path, capsys):
     out = tmp_path / "base.usda"
-    assert main(["base", "cyclide", "--kind", "hex", "--faces", "200", "-o", str(out), "--json"]) == 0
+    assert (
+        main(["base", "cyclide", "--kind", "hex", "--faces", "200", "-o", str(out), "--json"]) == 0
+    )
     rep = json.loads(capsys.readouterr().out)
     assert rep["singularities"]["total"] == 0 and "edge_length_cv" in rep
     mesh = load(out)
@@ -276,8 +300,24 @@ def test_cli_base_from_surface_and_from_file(tmp_path, capsys):
     assert main(["base", "roof", "--boundary-align", "no", "-o", str(out)]) == 2
     assert "applies to the field-aligned remeshing of a mesh file" in capsys.readouterr().err
     # the diagonal quad layout the (4,8,8) samples' READMEs use
-    assert main(["base", "torus", "--kind", "quad", "--faces", "200", "--align", "diagonal", "-o", str(out),
-                 "--json"]) == 0
+    assert (
+        main(
+            [
+                "base",
+                "torus",
+                "--kind",
+                "quad",
+                "--faces",
+                "200",
+                "--align",
+                "diagonal",
+                "-o",
+                str(out),
+                "--json",
+            ]
+        )
+        == 0
+    )
     rep = json.loads(capsys.readouterr().out)
     assert rep["singularities"]["total"] == 0 and rep.get("layout") == "diagonal"
     pytest.importorskip("gpytoolbox")
@@ -293,7 +333,9 @@ def test_samples_write_valid_configs(tmp_path):
     from polypat.pipeline import load_config
 
     for name in SAMPLES:
-        info = write_sample(name, tmp_path / name, coarse=True, meshes=(name == "fig04_bilinear_quads"))
+        info = write_sample(
+            name, tmp_path / name, coarse=True, meshes=(name == "fig04_bilinear_quads")
+        )
         assert "README.md" in info["files"]
         for stem in SAMPLES[name].variants:
             cfg = tmp_path / name / f"{stem}.toml"
@@ -318,7 +360,10 @@ def test_committed_samples_match_the_catalogue():
         for stem, cfg in sample_configs(name).items():
             import tomllib
 
-            assert tomllib.loads((d / f"{stem}.toml").read_text()) == tomllib.loads(to_toml(cfg)), (name, stem)
+            assert tomllib.loads((d / f"{stem}.toml").read_text()) == tomllib.loads(to_toml(cfg)), (
+                name,
+                stem,
+            )
 
 
 @pytest.mark.slow
@@ -364,7 +409,9 @@ def test_doublets_are_dissolved_and_refused_by_pattern_generation():
         generate(m, "4.8.8")
     out = basemesh.dissolve_doublets(m)
     assert out.n_faces == 1 and out.n_vertices == 4 and list(out.face_counts) == [4]
-    assert np.allclose(sorted(map(tuple, out.vertices)), sorted(map(tuple, np.asarray(m.vertices)[1:])))
+    assert np.allclose(
+        sorted(map(tuple, out.vertices)), sorted(map(tuple, np.asarray(m.vertices)[1:]))
+    )
     assert np.dot(out.face_normals[0], m.face_normals[0]) > 0  # the orientation is kept
     grid = basemesh.dissolve_doublets(lattice.planar("quad", 3, 3))  # nothing to do
     assert grid.n_faces == 9
@@ -377,7 +424,9 @@ def test_a_base_with_a_doublet_is_a_one_line_pattern_error_naming_the_file(tmp_p
     save(load_path, _doublet())
     code = main(["pattern", str(load_path), "-p", "4.8.8", "-o", str(tmp_path / "out.usda")])
     err = capsys.readouterr().err.strip().splitlines()[-1]
-    assert code == 2 and err.startswith(f"polypat: error: {load_path}: the base mesh has 1 interior vertices")
+    assert code == 2 and err.startswith(
+        f"polypat: error: {load_path}: the base mesh has 1 interior vertices"
+    )
     assert not (tmp_path / "out.usda").exists()
 
 
@@ -390,7 +439,10 @@ def test_field_aligned_on_an_open_mesh_keeps_the_field_of_least_cost(kind):
     missing cells is kept: before, singularities alone kept the ragged base, 20-25 % uncovered."""
     pytest.importorskip("pyinstantmeshes")
     roof = surfaces.get("roof").mesh(60)
-    made = {b: basemesh.mesh_base(roof, kind, faces=200, boundary_aligned=b) for b in (True, False, None)}
+    made = {
+        b: basemesh.mesh_base(roof, kind, faces=200, boundary_aligned=b)
+        for b in (True, False, None)
+    }
     rep = {b: m.metadata["base"] for b, m in made.items()}
     count = {b: r["singularities"]["total"] for b, r in rep.items()}
 
@@ -400,18 +452,24 @@ def test_field_aligned_on_an_open_mesh_keeps_the_field_of_least_cost(kind):
 
     assert rep[True]["boundary_aligned"] is True and rep[False]["boundary_aligned"] is False
     assert count[False] < count[True]  # fewer singularities unaligned ...
-    assert rep[False]["uncovered_fraction"] > rep[True]["uncovered_fraction"] + 0.05  # ... but a band left bare
+    assert (
+        rep[False]["uncovered_fraction"] > rep[True]["uncovered_fraction"] + 0.05
+    )  # ... but a band left bare
     kept = rep[None]["boundary_aligned"]
     assert cost(rep[kept]) <= cost(rep[not kept]) + 1e-9 and count[None] == count[kept]
     assert all(m.validate().ok for m in made.values())
     # the report and the command's line say what the other version had
     from polypat.cli.base import summary_line
 
-    assert rep[None]["boundary_alignment_singularities"] == {"aligned": count[True], "not_aligned": count[False]}
+    assert rep[None]["boundary_alignment_singularities"] == {
+        "aligned": count[True],
+        "not_aligned": count[False],
+    }
     assert "boundary_alignment_singularities" not in rep[True]
     other = count[not kept]
     assert summary_line(rep[None]).endswith(
-        f"; field {'' if kept else 'not '}aligned with the boundary (the other version: {other} singularities)")
+        f"; field {'' if kept else 'not '}aligned with the boundary (the other version: {other} singularities)"
+    )
     assert summary_line(rep[True]).endswith("; field aligned with the boundary")
 
 
@@ -439,7 +497,9 @@ def test_unfold_drops_a_folded_boundary_sliver_and_smooths_an_interior_fold():
     folded = base.with_vertices(V)
     assert _flipped(folded, ref).any()
     fixed, info = unfold(folded, surface)
-    assert not _flipped(fixed, ref).any() and info["flipped_faces"] == 0 and info["unfolded_faces"] > 0
+    assert (
+        not _flipped(fixed, ref).any() and info["flipped_faces"] == 0 and info["unfolded_faces"] > 0
+    )
     assert fixed.n_faces == base.n_faces and np.array_equal(fixed.face_indices, base.face_indices)
     # a boundary ear (all corners on the boundary) reversed: dropped, the rest kept as it was
     ear = next(f for f in range(base.n_faces) if base.boundary_vertex_mask[base.faces[f]].all())
@@ -509,39 +569,70 @@ def test_diagonal_mesh_base_turns_the_curvature_aligned_base_by_45_degrees():
     r = turned.metadata["base"]
     assert turned.validate().ok and r["align"] == "diagonal" and r["kind"] == "quad"
     assert r["diagonal_of"]["principal_alignment"]["kept"] < 5  # its source follows the rulings ...
-    assert basemesh.principal_alignment(turned, directions) > 40  # ... and it is turned 45 degrees off them
+    assert (
+        basemesh.principal_alignment(turned, directions) > 40
+    )  # ... and it is turned 45 degrees off them
     assert 0.75 * 200 < r["faces"] < 1.5 * 200
-    assert np.abs(basemesh._queries(vault).closest(turned.vertices, exact=True).distances).max() < 1e-9
-    assert not set(turned.face_data) and not set(turned.vertex_data)  # a base, no pattern bookkeeping
+    assert (
+        np.abs(basemesh._queries(vault).closest(turned.vertices, exact=True).distances).max() < 1e-9
+    )
+    assert not set(turned.face_data) and not set(
+        turned.vertex_data
+    )  # a base, no pattern bookkeeping
 
 
 def test_base_summary_names_repairs_darts_and_the_alignment_trade_off():
     from polypat.cli.base import summary_line
 
-    report = {"kind": "quad", "faces": 292, "vertices": 331, "edge_length_mean": 0.74, "edge_length_cv": 0.229,
-              "singularities": {"total": 54, "faces": 27, "vertices": 27}, "dropped_faces": 1, "unfolded_faces": 0,
-              "not_star_shaped_faces": 2,
-              "principal_alignment": {"kept": 2.93, "field": "intrinsic", "tried": {
-                  "intrinsic, boundary aligned": {"angle": 2.93, "singularities": 54},
-                  "intrinsic, boundary free": {"angle": 20.18, "singularities": 0}}}}
+    report = {
+        "kind": "quad",
+        "faces": 292,
+        "vertices": 331,
+        "edge_length_mean": 0.74,
+        "edge_length_cv": 0.229,
+        "singularities": {"total": 54, "faces": 27, "vertices": 27},
+        "dropped_faces": 1,
+        "unfolded_faces": 0,
+        "not_star_shaped_faces": 2,
+        "principal_alignment": {
+            "kept": 2.93,
+            "field": "intrinsic",
+            "tried": {
+                "intrinsic, boundary aligned": {"angle": 2.93, "singularities": 54},
+                "intrinsic, boundary free": {"angle": 20.18, "singularities": 0},
+            },
+        },
+    }
     line = summary_line(report)
-    assert "; 1 folded boundary face dropped, 2 faces not star-shaped about their barycenter (non-convex)" in line
-    assert line.endswith("edges 2.9 degrees (median) off the principal directions (intrinsic field) -- the "
-                         "trade-off: the version with fewest singularities had 0, 20.2 degrees off")
+    assert (
+        "; 1 folded boundary face dropped, 2 faces not star-shaped about their barycenter (non-convex)"
+        in line
+    )
+    assert line.endswith(
+        "edges 2.9 degrees (median) off the principal directions (intrinsic field) -- the "
+        "trade-off: the version with fewest singularities had 0, 20.2 degrees off"
+    )
     report.update(dropped_faces=0, not_star_shaped_faces=0, principal_alignment={"kept": None})
-    assert summary_line(report).endswith("no distinct principal directions to follow (umbilic or flat surface)")
+    assert summary_line(report).endswith(
+        "no distinct principal directions to follow (umbilic or flat surface)"
+    )
 
 
 def test_uncovered_fraction_of_a_square_on_a_larger_square():
     # the unit square meshed with edge 0.25 on [0, 2]^2: covered are the points within 0.125 of it,
     # 1 + 4 * 0.125 / 2 * 2 + pi 0.125^2 / 4 = 1.2623 of the 4 square units
     base = lattice.planar("quad", 4, 4)
-    base = base.with_vertices((base.vertices - base.vertices.min(axis=0)) / np.ptp(base.vertices, axis=0).max())
+    base = base.with_vertices(
+        (base.vertices - base.vertices.min(axis=0)) / np.ptp(base.vertices, axis=0).max()
+    )
     assert base.mean_edge_length == pytest.approx(0.25)
     x, y = np.meshgrid(np.linspace(0, 2, 161), np.linspace(0, 2, 161))
     i = (np.arange(160)[:, None] * 161 + np.arange(160)[None, :]).ravel()
-    surface = PolyMesh(np.c_[x.ravel(), y.ravel(), np.zeros(x.size)], np.r_[np.c_[i, i + 1, i + 162], np.c_[i, i + 162, i + 161]])
-    expected = 1 - (1 + 0.25 + np.pi * 0.125 ** 2 / 4) / 4
+    surface = PolyMesh(
+        np.c_[x.ravel(), y.ravel(), np.zeros(x.size)],
+        np.r_[np.c_[i, i + 1, i + 162], np.c_[i, i + 162, i + 161]],
+    )
+    expected = 1 - (1 + 0.25 + np.pi * 0.125**2 / 4) / 4
     assert coverage.uncovered_fraction(base, surface) == pytest.approx(expected, abs=0.01)
     assert coverage.uncovered_fraction(surface, surface) == 0.0
 
@@ -551,14 +642,20 @@ def test_a_mesh_base_that_leaves_the_surface_uncovered_says_so():
     reported only as 'field not aligned with the boundary'."""
     pytest.importorskip("pyinstantmeshes")
     hp = surfaces.get("hyperbolic-paraboloid").mesh(40)
-    base = basemesh.mesh_base(hp, "hex", faces=100, boundary_aligned=False)  # (by default nearly a tie)
+    base = basemesh.mesh_base(
+        hp, "hex", faces=100, boundary_aligned=False
+    )  # (by default nearly a tie)
     r = base.metadata["base"]
     assert r["uncovered_fraction"] == pytest.approx(coverage.uncovered_fraction(base, hp))
     assert r["requested_faces"] == 100
-    assert r["uncovered_fraction"] > coverage.UNCOVERED_WARN  # measured 0.25 (the aligned field: 0.07)
+    assert (
+        r["uncovered_fraction"] > coverage.UNCOVERED_WARN
+    )  # measured 0.25 (the aligned field: 0.07)
     (w,) = [w for w in r["warnings"] if "uncovered" in w]
     assert f"leaves {100 * r['uncovered_fraction']:.0f} % of the surface's area uncovered" in w
-    assert "method='isotropic' follows the boundary itself" in w  # the API's spelling (the CLI: --method)
+    assert (
+        "method='isotropic' follows the boundary itself" in w
+    )  # the API's spelling (the CLI: --method)
     assert w.cli.endswith("--method isotropic follows the boundary itself")
     closed = basemesh.mesh_base(surfaces.get("torus").mesh(40), "hex", faces=100).metadata["base"]
     assert closed["uncovered_fraction"] == 0.0

@@ -69,22 +69,35 @@ def test_sweep_gives_six_results_with_summary_and_thumbnails(serial):
     assert len(res.results) == 6 and res.count("ok") == 6, [r.error for r in res.results]
     assert len({r.id for r in res.results}) == 6
     assert {(r.params["pattern"], r.params["symmetry"]) for r in res.results} == {
-        (p, s) for p in ("3.6.3.6", "3.4.6.4", "4.6.12") for s in ("none", "face")}
+        (p, s) for p in ("3.6.3.6", "3.4.6.4", "4.6.12") for s in ("none", "face")
+    }
     rows = list(csv.DictReader(open(res.summary["csv"])))
     assert [r["job"] for r in rows] == [r.id for r in res.results]
     html = res.summary["html"].read_text()
     summary = json.loads(res.summary["json"].read_text())
     # 3 iterations converge none of them: counted as such, not as ok (their status stays "ok")
-    assert summary["counts"] == {"ok": 0, "not converged": 6, "skipped": 0, "failed": 0, "not run": 0}
+    assert summary["counts"] == {
+        "ok": 0,
+        "not converged": 6,
+        "skipped": 0,
+        "failed": 0,
+        "not run": 0,
+    }
     assert summary["not_converged"] == 6
-    assert [r.status for r in res.results] == ["ok"] * 6 and [r["converged"] for r in rows] == ["False"] * 6
+    assert [r.status for r in res.results] == ["ok"] * 6 and [r["converged"] for r in rows] == [
+        "False"
+    ] * 6
     degrees = set()
     for r, row in zip(res.results, rows):
         job_dir = res.out_dir / r.id
         report = json.loads((job_dir / r.outputs["report"]).read_text())
         # the summary's numbers are the job's own metrics
-        assert float(row["planarity_max"]) == pytest.approx(report["metrics"]["planarity_max"], rel=1e-12)
-        assert float(row["closeness_max"]) == pytest.approx(report["metrics"]["closeness_max"], rel=1e-12)
+        assert float(row["planarity_max"]) == pytest.approx(
+            report["metrics"]["planarity_max"], rel=1e-12
+        )
+        assert float(row["closeness_max"]) == pytest.approx(
+            report["metrics"]["closeness_max"], rel=1e-12
+        )
         assert report["config"]["symmetry"]["kind"] == r.params["symmetry"]
         assert report["config"]["pattern"]["name"] == r.params["pattern"] == row["pattern"]
         assert report["mesh"]["pattern"] == r.params["pattern"]
@@ -98,7 +111,11 @@ def test_sweep_gives_six_results_with_summary_and_thumbnails(serial):
     assert max(r.metrics["planarity_max"] for r in res.results) < 0.05
     assert len(degrees) == 3  # three different patterns were made
     for p in ("3.4.6.4", "4.6.12"):
-        sym = {r.params["symmetry"]: r.metrics["symmetry_max"] for r in res.results if r.params["pattern"] == p}
+        sym = {
+            r.params["symmetry"]: r.metrics["symmetry_max"]
+            for r in res.results
+            if r.params["pattern"] == p
+        }
         assert sym["none"] != sym["face"]
 
 
@@ -111,17 +128,29 @@ def test_summary_headers_appear_once(serial):
     assert heads.count("pattern") == 1 and "symmetry" in heads
     assert len(heads) == len(set(heads)), heads
     header = next(csv.reader(open(serial.summary["csv"])))
-    assert len(header) == len(set(header)) and "param:pattern" not in header and "param:symmetry" in header
+    assert (
+        len(header) == len(set(header))
+        and "param:pattern" not in header
+        and "param:symmetry" in header
+    )
 
 
 def test_weight_and_iteration_sweeps_expand_to_a_grid(inputs, tmp_path):
     cfg = tmp_path / "grid.toml"
-    cfg.write_text(textwrap.dedent(SWEEP).split("[sweep]")[0].replace("base.usda", str(inputs / "base.usda"))
-                   .replace("reference.obj", str(inputs / "reference.obj"))
-                   + '[sweep]\nweights = [{closeness = 0.1}, {planarity = 2.0}]\niterations = [1, 5]\n')
+    cfg.write_text(
+        textwrap.dedent(SWEEP)
+        .split("[sweep]")[0]
+        .replace("base.usda", str(inputs / "base.usda"))
+        .replace("reference.obj", str(inputs / "reference.obj"))
+        + "[sweep]\nweights = [{closeness = 0.1}, {planarity = 2.0}]\niterations = [1, 5]\n"
+    )
     jobs = expand(cfg)
-    assert [j.id for j in jobs] == ["grid__closeness0.1__it1", "grid__closeness0.1__it5",
-                                    "grid__planarity2__it1", "grid__planarity2__it5"]
+    assert [j.id for j in jobs] == [
+        "grid__closeness0.1__it1",
+        "grid__closeness0.1__it5",
+        "grid__planarity2__it1",
+        "grid__planarity2__it5",
+    ]
     # sweep weights are merged into the config's weights
     assert jobs[0].config.data["optimize"]["weights"] == {"closeness": 0.1}
     assert jobs[2].config.data["optimize"]["weights"] == {"closeness": 0.5, "planarity": 2.0}
@@ -151,7 +180,13 @@ def test_interrupted_batch_resumes_with_only_the_rest(inputs, serial, tmp_path, 
     assert len(done) == 3
     # the summary of the interrupted batch shows what finished and what did not run
     partial = json.loads((out / "summary.json").read_text())
-    assert partial["counts"] == {"ok": 0, "not converged": 3, "skipped": 0, "failed": 0, "not run": 3}
+    assert partial["counts"] == {
+        "ok": 0,
+        "not converged": 3,
+        "skipped": 0,
+        "failed": 0,
+        "not run": 3,
+    }
     monkeypatch.setattr(polypat.pipeline, "run", real_run)
     stamps = {d: (out / d / JOB_FILE).stat().st_mtime_ns for d in done}
     res = batch(inputs / "sweep.toml", out, progress=False)
@@ -178,21 +213,43 @@ def test_upgraded_plugin_reruns(inputs, tmp_path):
         site = tmp_path / f"site{version}"
         info = site / f"pp_versioned-{version}.dist-info"
         info.mkdir(parents=True)
-        (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: pp-versioned\nVersion: {version}\n")
+        (info / "METADATA").write_text(
+            f"Metadata-Version: 2.1\nName: pp-versioned\nVersion: {version}\n"
+        )
         (info / "entry_points.txt").write_text("[polypat]\nversioned = pp_versioned\n")
-        (site / "pp_versioned.py").write_text("from polypat import hookimpl\n\n@hookimpl\n"
-                                              "def polypat_register_patterns():\n    return []\n")
+        (site / "pp_versioned.py").write_text(
+            "from polypat import hookimpl\n\n@hookimpl\n"
+            "def polypat_register_patterns():\n    return []\n"
+        )
 
     def run(version):
-        env = {**os.environ, "POLYPAT_DISABLE_PLUGIN_AUTOLOAD": "0",
-               "PYTHONPATH": os.pathsep.join([str(tmp_path / f"site{version}"), *sys.path])}
-        p = subprocess.run([sys.executable, "-m", "polypat", "batch", str(tmp_path / "job.toml"), "-o",
-                            str(tmp_path / "out"), "--json"], env=env, capture_output=True, text=True)
+        env = {
+            **os.environ,
+            "POLYPAT_DISABLE_PLUGIN_AUTOLOAD": "0",
+            "PYTHONPATH": os.pathsep.join([str(tmp_path / f"site{version}"), *sys.path]),
+        }
+        p = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "polypat",
+                "batch",
+                str(tmp_path / "job.toml"),
+                "-o",
+                str(tmp_path / "out"),
+                "--json",
+            ],
+            env=env,
+            capture_output=True,
+            text=True,
+        )
         assert p.returncode == 0, p.stderr
         return json.loads(p.stdout)["counts"]
 
-    fresh, reused = ({"ok": 0, "not converged": 1, "skipped": 0, "failed": 0, "not run": 0},
-                     {"ok": 0, "not converged": 0, "skipped": 1, "failed": 0, "not run": 0})
+    fresh, reused = (
+        {"ok": 0, "not converged": 1, "skipped": 0, "failed": 0, "not run": 0},
+        {"ok": 0, "not converged": 0, "skipped": 1, "failed": 0, "not run": 0},
+    )
     assert run("1.0") == fresh
     assert run("1.0") == reused
     assert run("2.0") == fresh  # the plugin changed: run again
@@ -204,11 +261,17 @@ def test_changed_inputs_rerun(inputs, serial, tmp_path):
     shutil.copytree(inputs, work)
     out = tmp_path / "out"
     assert batch(work / "sweep.toml", out, progress=False).count("ok") == 6
-    (work / "sweep.toml").write_text(textwrap.dedent(SWEEP).replace("iterations = 3", "iterations = 2"))
+    (work / "sweep.toml").write_text(
+        textwrap.dedent(SWEEP).replace("iterations = 3", "iterations = 2")
+    )
     assert batch(work / "sweep.toml", out, progress=False).count("ok") == 6  # config changed
     assert batch(work / "sweep.toml", out, progress=False).count("skipped") == 6
-    save(work / "reference.obj", lattice.lift(lattice.planar("tri", 12, 10, edge_length=0.7),
-                                              lambda x, y: 1.1 * height(x, y)))
+    save(
+        work / "reference.obj",
+        lattice.lift(
+            lattice.planar("tri", 12, 10, edge_length=0.7), lambda x, y: 1.1 * height(x, y)
+        ),
+    )
     assert batch(work / "sweep.toml", out, progress=False).count("ok") == 6  # an input file changed
 
 
@@ -223,8 +286,10 @@ def test_failing_job_does_not_stop_the_others(inputs, tmp_path, capsys):
     good = textwrap.dedent(SWEEP).split("[sweep]")[0]
     (cfgs / "a_good.toml").write_text(good)
     # a finished-pattern input is read only when the job runs: it fails then, not at validation
-    (cfgs / "b_broken.toml").write_text('[input]\npattern = "broken.usda"\nreference = "reference.obj"\n'
-                                        "[optimize]\niterations = 1\n")
+    (cfgs / "b_broken.toml").write_text(
+        '[input]\npattern = "broken.usda"\nreference = "reference.obj"\n'
+        "[optimize]\niterations = 1\n"
+    )
     (cfgs / "c_good.toml").write_text(good.replace("iterations = 3", "iterations = 1"))
     out = tmp_path / "out"
     code = main(["batch", str(cfgs), "-o", str(out), "-q", "--json"])
@@ -238,7 +303,11 @@ def test_failing_job_does_not_stop_the_others(inputs, tmp_path, capsys):
     # fix the file: only the failed job runs again
     shutil.copy(inputs / "base.usda", cfgs / "broken.usda")
     res = batch(cfgs, out, progress=False)
-    assert {r.id: r.status for r in res.results} == {"a_good": "skipped", "b_broken": "ok", "c_good": "skipped"}
+    assert {r.id: r.status for r in res.results} == {
+        "a_good": "skipped",
+        "b_broken": "ok",
+        "c_good": "skipped",
+    }
 
 
 def test_unreadable_base_mesh_fails_its_job_only(inputs, tmp_path):
@@ -248,18 +317,28 @@ def test_unreadable_base_mesh_fails_its_job_only(inputs, tmp_path):
     (tmp_path / "empty.usda").write_bytes(b"")
     good = textwrap.dedent(SWEEP).split("[sweep]")[0].replace("iterations = 3", "iterations = 1")
     (tmp_path / "a_good.toml").write_text(good)
-    (tmp_path / "b_empty.toml").write_text(good.replace('base = "base.usda"', 'base = "empty.usda"'))
+    (tmp_path / "b_empty.toml").write_text(
+        good.replace('base = "base.usda"', 'base = "empty.usda"')
+    )
     res = batch(tmp_path, tmp_path / "out", progress=False)
     assert {r.id: r.status for r in res.results} == {"a_good": "ok", "b_empty": "failed"}
-    assert res["b_empty"].error.endswith("input.base: " + str(tmp_path / "empty.usda") + ": empty file")
+    assert res["b_empty"].error.endswith(
+        "input.base: " + str(tmp_path / "empty.usda") + ": empty file"
+    )
     assert json.loads((tmp_path / "out" / "b_empty" / JOB_FILE).read_text())["status"] == "failed"
 
 
 def test_invalid_sweep_fails_before_any_job(inputs, tmp_path):
     bad = tmp_path / "bad.toml"
-    bad.write_text(textwrap.dedent(SWEEP).replace('"face"]', '"sideways"]')
-                   .replace('base = "', f'base = "{inputs}/').replace('reference = "', f'reference = "{inputs}/'))
-    with pytest.raises(ConfigError, match=r"sweep.symmetry: unknown symmetry 'sideways'; allowed values: none, "):
+    bad.write_text(
+        textwrap.dedent(SWEEP)
+        .replace('"face"]', '"sideways"]')
+        .replace('base = "', f'base = "{inputs}/')
+        .replace('reference = "', f'reference = "{inputs}/')
+    )
+    with pytest.raises(
+        ConfigError, match=r"sweep.symmetry: unknown symmetry 'sideways'; allowed values: none, "
+    ):
         batch(bad, tmp_path / "out", progress=False)
     assert not (tmp_path / "out").exists()
     with pytest.raises(ConfigError, match="no such config"):
@@ -292,7 +371,9 @@ def test_interrupted_process_pool_stops_its_workers(inputs, serial, tmp_path, mo
         batch(inputs / "sweep.toml", out, jobs=2, progress=False)
     assert calls == [1]
     assert not [c for c in mp.active_children() if "Process" in type(c).__name__ and c.is_alive()]
-    assert len(list(out.glob(f"*/{JOB_FILE}"))) < 6  # the queued jobs did not all run after the interrupt
+    assert (
+        len(list(out.glob(f"*/{JOB_FILE}"))) < 6
+    )  # the queued jobs did not all run after the interrupt
     monkeypatch.setattr(pb.JobResult, "from_dict", real)
     res = batch(inputs / "sweep.toml", out, jobs=2, progress=False)
     assert res.count("ok") + res.count("skipped") == 6
@@ -301,8 +382,14 @@ def test_interrupted_process_pool_stops_its_workers(inputs, serial, tmp_path, mo
 
 def test_dask_cluster_equals_serial(inputs, serial, tmp_path):
     distributed = pytest.importorskip("dask.distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, protocol="tcp",
-                                  host="127.0.0.1", dashboard_address=None) as cluster:
+    with distributed.LocalCluster(
+        n_workers=2,
+        threads_per_worker=1,
+        processes=False,
+        protocol="tcp",
+        host="127.0.0.1",
+        dashboard_address=None,
+    ) as cluster:
         address = cluster.scheduler_address
         assert address.startswith("tcp://127.0.0.1:")
         res = batch(inputs / "sweep.toml", tmp_path / "out", scheduler=address, progress=False)
@@ -316,8 +403,9 @@ def test_dask_cluster_equals_serial(inputs, serial, tmp_path):
         b = load(serial.out_dir / r.id / r.outputs["usd"])
         np.testing.assert_array_equal(a.vertices, b.vertices)
         # and the pictures are the same bytes
-        assert (tmp_path / "out" / r.id / "thumbnail.png").read_bytes() == \
-            (serial.out_dir / r.id / "thumbnail.png").read_bytes()
+        assert (tmp_path / "out" / r.id / "thumbnail.png").read_bytes() == (
+            serial.out_dir / r.id / "thumbnail.png"
+        ).read_bytes()
 
 
 def test_progress_bar_with_eta(inputs, serial, capsys):
@@ -327,10 +415,13 @@ def test_progress_bar_with_eta(inputs, serial, capsys):
     assert err[-1].startswith("[########################] 6/6 100%") and "ETA" in err[-1]
 
 
-@pytest.mark.parametrize("scheduler, message", [
-    ("local:zero", "expected local:N with N a positive number"),
-    ("somehost:8786", "expected tcp://HOST:PORT"),
-])
+@pytest.mark.parametrize(
+    "scheduler, message",
+    [
+        ("local:zero", "expected local:N with N a positive number"),
+        ("somehost:8786", "expected tcp://HOST:PORT"),
+    ],
+)
 def test_bad_scheduler_fails_before_any_job(inputs, tmp_path, scheduler, message):
     with pytest.raises(ConfigError, match=message):
         batch(inputs / "sweep.toml", tmp_path / "out", scheduler=scheduler, progress=False)
@@ -347,16 +438,34 @@ def test_sigterm_unwinds_like_ctrl_c_and_writes_the_summary(inputs, tmp_path):
     import time
 
     cfg = tmp_path / "long.toml"
-    cfg.write_text(textwrap.dedent(SWEEP).split("[sweep]")[0]
-                   .replace("iterations = 3", "iterations = 10000\noptions = { tolerance = 1e-30 }")
-                   .replace('"base.usda"', f'"{inputs / "base.usda"}"')
-                   .replace('"reference.obj"', f'"{inputs / "reference.obj"}"')
-                   + "[sweep]\niterations = [10000, 10001]\n")
+    cfg.write_text(
+        textwrap.dedent(SWEEP)
+        .split("[sweep]")[0]
+        .replace("iterations = 3", "iterations = 10000\noptions = { tolerance = 1e-30 }")
+        .replace('"base.usda"', f'"{inputs / "base.usda"}"')
+        .replace('"reference.obj"', f'"{inputs / "reference.obj"}"')
+        + "[sweep]\niterations = [10000, 10001]\n"
+    )
     out = tmp_path / "out"
     # -X faulthandler: a process still running 20 s after the signal is sent SIGABRT, and the
     # tracebacks of its threads go into the failure message (a hang seen in CI, 1 in ~6 runs under load)
-    proc = subprocess.Popen([sys.executable, "-X", "faulthandler", "-m", "polypat", "batch", str(cfg), "-o",
-                             str(out), "-q"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-X",
+            "faulthandler",
+            "-m",
+            "polypat",
+            "batch",
+            str(cfg),
+            "-o",
+            str(out),
+            "-q",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         deadline = time.monotonic() + 30
         while not (out / "long__it10000").exists() and time.monotonic() < deadline:
@@ -370,7 +479,10 @@ def test_sigterm_unwinds_like_ctrl_c_and_writes_the_summary(inputs, tmp_path):
             pytest.fail(f"no exit 20 s after SIGTERM; the process's threads:\n{err[-8000:]}")
     finally:
         proc.kill()
-    assert proc.returncode == 143 and err.strip().endswith("polypat: terminated"), (proc.returncode, err[-2000:])
+    assert proc.returncode == 143 and err.strip().endswith("polypat: terminated"), (
+        proc.returncode,
+        err[-2000:],
+    )
     summary = json.loads((out / "summary.json").read_text())
     assert [j["status"] for j in summary["jobs"]] == ["not run"] * 2
 
@@ -390,10 +502,20 @@ def test_not_converged_jobs_are_counted_apart_and_strict_exits_4(inputs, tmp_pat
     assert main(["batch", str(cfgs), "-o", str(out), "-q"]) == 0
     line = capsys.readouterr().out.strip().splitlines()[-1]
     assert line.startswith("batch: 2 jobs (1 ok, 1 not converged, 0 skipped, 0 failed) in ")
-    assert main(["batch", str(cfgs), "-o", str(out), "-q", "--strict"]) == 4  # a reused result counts too
-    assert "(0 ok, 2 skipped (1 not converged), 0 failed)" in capsys.readouterr().out  # says why it is 4
+    assert (
+        main(["batch", str(cfgs), "-o", str(out), "-q", "--strict"]) == 4
+    )  # a reused result counts too
+    assert (
+        "(0 ok, 2 skipped (1 not converged), 0 failed)" in capsys.readouterr().out
+    )  # says why it is 4
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["counts"] == {"ok": 0, "not converged": 0, "skipped": 2, "failed": 0, "not run": 0}
+    assert summary["counts"] == {
+        "ok": 0,
+        "not converged": 0,
+        "skipped": 2,
+        "failed": 0,
+        "not run": 0,
+    }
     assert summary["not_converged"] == 1
     assert [j["status"] for j in summary["jobs"]] == ["skipped", "skipped"]
 
@@ -430,11 +552,20 @@ def test_a_signal_is_not_held_back_for_ever_by_a_long_import(tmp_path):
     import sys
 
     (tmp_path / "endless_module.py").write_text(
-        "import os, signal, time\nos.kill(os.getpid(), signal.SIGTERM)\ntime.sleep(20)\n")
-    out = subprocess.run([sys.executable, "-c", _SIGNAL_IN_LONG_IMPORT, str(tmp_path)], capture_output=True,
-                         text=True, timeout=60)
+        "import os, signal, time\nos.kill(os.getpid(), signal.SIGTERM)\ntime.sleep(20)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", _SIGNAL_IN_LONG_IMPORT, str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     words = out.stdout.split()
-    assert out.stdout.startswith("terminated inside the import"), (out.returncode, out.stdout, out.stderr[-1000:])
+    assert out.stdout.startswith("terminated inside the import"), (
+        out.returncode,
+        out.stdout,
+        out.stderr[-1000:],
+    )
     assert 0.2 < float(words[-2]) < 3.0
 
 
@@ -445,10 +576,19 @@ def test_a_signal_during_an_import_is_delivered_after_it(tmp_path):
     import sys
 
     (tmp_path / "slow_module.py").write_text(
-        "import os, signal, time\nos.kill(os.getpid(), signal.SIGTERM)\ntime.sleep(0.2)\nDONE = True\n")
-    out = subprocess.run([sys.executable, "-c", _SIGNAL_IN_IMPORT, str(tmp_path)], capture_output=True,
-                         text=True, timeout=60)
-    assert out.stdout.strip() == "terminated after the import", (out.returncode, out.stdout, out.stderr[-1000:])
+        "import os, signal, time\nos.kill(os.getpid(), signal.SIGTERM)\ntime.sleep(0.2)\nDONE = True\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", _SIGNAL_IN_IMPORT, str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.stdout.strip() == "terminated after the import", (
+        out.returncode,
+        out.stdout,
+        out.stderr[-1000:],
+    )
 
 
 _LOST_SIGNAL = """
@@ -479,7 +619,9 @@ def test_a_signal_that_did_not_end_the_command_is_delivered_again(mode, gap):
     import subprocess
     import sys
 
-    out = subprocess.run([sys.executable, "-c", _LOST_SIGNAL, mode], capture_output=True, text=True, timeout=60)
+    out = subprocess.run(
+        [sys.executable, "-c", _LOST_SIGNAL, mode], capture_output=True, text=True, timeout=60
+    )
     assert out.returncode == 0, out.stderr[-2000:]
     n, total, seconds = out.stdout.split()
     assert n == total == "2" and abs(float(seconds) - gap) < 0.25, out.stdout
@@ -489,16 +631,24 @@ def test_editing_a_weights_sweep_keeps_the_other_jobs(inputs, tmp_path):
     """Before, weight jobs were named by list position (w0, w1): inserting a value renamed the later
     jobs, re-ran them and overwrote the old folders with other results."""
     cfg = tmp_path / "grid.toml"
-    head = (textwrap.dedent(SWEEP).split("[sweep]")[0].replace("base.usda", str(inputs / "base.usda"))
-            .replace("reference.obj", str(inputs / "reference.obj")))
-    cfg.write_text(head + '[sweep]\nweights = [{closeness = 0.1}, {closeness = 0.5}]\n')
+    head = (
+        textwrap.dedent(SWEEP)
+        .split("[sweep]")[0]
+        .replace("base.usda", str(inputs / "base.usda"))
+        .replace("reference.obj", str(inputs / "reference.obj"))
+    )
+    cfg.write_text(head + "[sweep]\nweights = [{closeness = 0.1}, {closeness = 0.5}]\n")
     before = {j.id: j.input_hash for j in expand(cfg)}
-    cfg.write_text(head + '[sweep]\nweights = [{closeness = 0.1}, {closeness = 0.3}, {closeness = 0.5}]\n')
+    cfg.write_text(
+        head + "[sweep]\nweights = [{closeness = 0.1}, {closeness = 0.3}, {closeness = 0.5}]\n"
+    )
     after = {j.id: j.input_hash for j in expand(cfg)}
     assert set(before) == {"grid__closeness0.1", "grid__closeness0.5"}
     assert set(after) - set(before) == {"grid__closeness0.3"}
-    assert all(after[k] == h for k, h in before.items())  # same names, same configs: reused on a re-run
-    cfg.write_text(head + '[sweep]\nweights = [{}, {planarity = 5, self-intersection = 5}]\n')
+    assert all(
+        after[k] == h for k, h in before.items()
+    )  # same names, same configs: reused on a re-run
+    cfg.write_text(head + "[sweep]\nweights = [{}, {planarity = 5, self-intersection = 5}]\n")
     assert [j.id for j in expand(cfg)] == ["grid__w-default", "grid__planarity5_self-intersection5"]
 
 
@@ -506,15 +656,24 @@ def test_batch_prints_the_optimizers_warnings_and_keeps_them(inputs, tmp_path, c
     from polypat.cli import main
 
     cfg = tmp_path / "warned.toml"
-    cfg.write_text(textwrap.dedent(SWEEP).split("[sweep]")[0].replace("base.usda", str(inputs / "base.usda"))
-                   .replace("reference.obj", str(inputs / "reference.obj"))
-                   .replace("iterations = 3", 'iterations = 1\noptions = { terms = ["closeness"] }'))
+    cfg.write_text(
+        textwrap.dedent(SWEEP)
+        .split("[sweep]")[0]
+        .replace("base.usda", str(inputs / "base.usda"))
+        .replace("reference.obj", str(inputs / "reference.obj"))
+        .replace("iterations = 3", 'iterations = 1\noptions = { terms = ["closeness"] }')
+    )
     out = tmp_path / "out"
     assert main(["batch", str(cfg), "-o", str(out), "-q"]) == 0
     err = capsys.readouterr().err
     assert "polypat: warning: job warned: the planarity term is not among the terms" in err
     summary = json.loads((out / "summary.json").read_text())
     assert any("planarity term" in w for w in summary["jobs"][0]["warnings"])
-    assert main(["batch", str(cfg), "-o", str(out), "-q"]) == 0  # reused: kept in the summary, not repeated
+    assert (
+        main(["batch", str(cfg), "-o", str(out), "-q"]) == 0
+    )  # reused: kept in the summary, not repeated
     assert "warning" not in capsys.readouterr().err
-    assert any("planarity term" in w for w in json.loads((out / "summary.json").read_text())["jobs"][0]["warnings"])
+    assert any(
+        "planarity term" in w
+        for w in json.loads((out / "summary.json").read_text())["jobs"][0]["warnings"]
+    )

@@ -44,7 +44,9 @@ LONG = QUICK.replace("enabled = false", "iterations = 10000\noptions = {{ tolera
 
 def config(inputs, path: Path, text: str = QUICK, pattern: str = "3.6.3.6", **extra) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
-    body = text.format(base=inputs / "base.usda", reference=inputs / "reference.obj", pattern=pattern)
+    body = text.format(
+        base=inputs / "base.usda", reference=inputs / "reference.obj", pattern=pattern
+    )
     if extra:
         body = "\n".join(f"{k} = {json.dumps(v)}" for k, v in extra.items()) + "\n" + body
     path.write_text(textwrap.dedent(body))
@@ -66,13 +68,27 @@ def test_job_ids_are_unique_and_stable_whatever_the_config_names(inputs, tmp_pat
     b = config(inputs, root / "b" / "foo.toml", pattern="3.4.6.4")
     c = config(inputs, root / "foo-2.toml", pattern="4.6.12")
     d = config(inputs, root / "c" / "other.toml", name="foo")  # a name key clashing with the others
-    e = config(inputs, root / "Foo-2.toml", pattern="3.4.6.4")  # clashes with foo-2 on case-insensitive disks
-    given = [a, b, c, d, e, a, root / "a"]  # a given three times (twice as a file, once through its folder)
+    e = config(
+        inputs, root / "Foo-2.toml", pattern="3.4.6.4"
+    )  # clashes with foo-2 on case-insensitive disks
+    given = [
+        a,
+        b,
+        c,
+        d,
+        e,
+        a,
+        root / "a",
+    ]  # a given three times (twice as a file, once through its folder)
     jobs = expand(given)
     ids = [j.id for j in jobs]
     assert len(jobs) == 5 and len({i.casefold() for i in ids}) == 5, ids
     assert ids[0] == "a__foo" and ids[1] == "b__foo" and ids[3] == "c__other"
-    assert ids[2].startswith("foo-2-") and ids[4].startswith("Foo-2-") and len(ids[2]) == len("foo-2-") + 8
+    assert (
+        ids[2].startswith("foo-2-")
+        and ids[4].startswith("Foo-2-")
+        and len(ids[2]) == len("foo-2-") + 8
+    )
     # the same ids in another order of the configs
     assert sorted(j.id for j in expand([e, d, c, b, a])) == sorted(ids)
     out = tmp_path / "out"
@@ -126,18 +142,40 @@ def test_a_killed_worker_costs_only_its_own_job(inputs, tmp_path):
     config(inputs, cfgs / "always.toml", pattern="killed-always")
     for i, p in enumerate(["3.6.3.6", "3.4.6.4", "4.6.12", "3.6.3.6"]):
         config(inputs, cfgs / f"good{i}.toml", pattern=p)
-    env = child_env(PYTHONPATH=str(site), POLYPAT_DISABLE_PLUGIN_AUTOLOAD="0",
-                    POLYPAT_TEST_MARKER=str(tmp_path / "marker"))
+    env = child_env(
+        PYTHONPATH=str(site),
+        POLYPAT_DISABLE_PLUGIN_AUTOLOAD="0",
+        POLYPAT_TEST_MARKER=str(tmp_path / "marker"),
+    )
     out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-m", "polypat", "batch", str(cfgs), "-o", str(out), "-j", "2", "-q",
-                           "--json"], env=env, capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "polypat",
+            "batch",
+            str(cfgs),
+            "-o",
+            str(out),
+            "-j",
+            "2",
+            "-q",
+            "--json",
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 1, proc.stderr  # one job failed
     jobs = {j["id"]: j for j in json.loads(proc.stdout)["jobs"]}
     assert (tmp_path / "marker").exists()
     assert jobs["once"]["status"] == "ok" and jobs["once"]["attempts"] == 2
     assert jobs["always"]["status"] == "failed" and jobs["always"]["attempts"] == 2
     assert jobs["always"]["error"] == "its worker process was killed (SIGKILL) (2 times)"
-    assert all(jobs[f"good{i}"]["status"] == "ok" and jobs[f"good{i}"]["attempts"] == 1 for i in range(4))
+    assert all(
+        jobs[f"good{i}"]["status"] == "ok" and jobs[f"good{i}"]["attempts"] == 1 for i in range(4)
+    )
     assert "job once: its worker process was killed (SIGKILL); running it again" in proc.stderr
 
 
@@ -155,8 +193,12 @@ def test_kill_9_of_the_batch_leaves_no_process_behind(inputs, tmp_path):
     for i, p in enumerate(["3.6.3.6", "3.4.6.4", "4.6.12"]):
         config(inputs, cfgs / f"long{i}.toml", LONG, pattern=p)
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "polypat", "batch", str(cfgs), "-o", str(out), "-j", "2", "-q"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "polypat", "batch", str(cfgs), "-o", str(out), "-j", "2", "-q"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     pgid = proc.pid
     try:
         deadline = time.monotonic() + 60
@@ -197,16 +239,25 @@ def test_two_batches_cannot_run_one_output_folder(inputs, tmp_path, caplog):
     out = tmp_path / "out"
     out.mkdir()
     with atomic.FolderLock(out, "another polypat batch"):
-        with pytest.raises(PolypatError, match=rf"^{out}: another polypat batch is already running in this folder "
-                                               rf"\(pid {os.getpid()}\); wait for it to end or use another output "
-                                               r"folder$"):
+        with pytest.raises(
+            PolypatError,
+            match=rf"^{out}: another polypat batch is already running in this folder "
+            rf"\(pid {os.getpid()}\); wait for it to end or use another output "
+            r"folder$",
+        ):
             batch(cfg, out, progress=False)
         # the CLI: one line, exit 2
-        proc = subprocess.run([sys.executable, "-m", "polypat", "batch", str(cfg), "-o", str(out), "-q"],
-                              capture_output=True, text=True, timeout=120)
+        proc = subprocess.run(
+            [sys.executable, "-m", "polypat", "batch", str(cfg), "-o", str(out), "-q"],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
         assert proc.returncode == 2
-        assert proc.stderr.strip() == (f"polypat: error: {out}: another polypat batch is already running in this "
-                                       f"folder (pid {os.getpid()}); wait for it to end or use another output folder")
+        assert proc.stderr.strip() == (
+            f"polypat: error: {out}: another polypat batch is already running in this "
+            f"folder (pid {os.getpid()}); wait for it to end or use another output folder"
+        )
     assert not (out / "one").exists()
     # a lock file left by a dead batch is taken over, with a note
     dead = subprocess.Popen(["true"])
@@ -222,7 +273,9 @@ def test_two_batches_cannot_run_one_output_folder(inputs, tmp_path, caplog):
     victim.write_text("keep me")
     (out / ".polypat.lock").unlink()
     (out / ".polypat.lock").symlink_to(victim)
-    with pytest.raises(PolypatError, match=r"cannot lock the folder through \.polypat\.lock: it is a symbolic link"):
+    with pytest.raises(
+        PolypatError, match=r"cannot lock the folder through \.polypat\.lock: it is a symbolic link"
+    ):
         batch(cfg, out, progress=False)
     assert victim.read_text() == "keep me"
 
@@ -235,14 +288,19 @@ def test_stale_temporaries_are_swept_by_the_next_run(inputs, tmp_path):
     job = out / "one"
     dead = subprocess.Popen(["true"])
     dead.wait()
-    stale = [out / f".summary.csv.{dead.pid}-abcd1234.tmp.csv",
-             job / f".one.usda.{dead.pid}-k2j3h4g5.tmp.usda",
-             job / f".one.usda.{dead.pid}-k2j3h4g5.tmp.Ab3dEf",  # USD's own, beside polypat's
-             job / f".thumbnail.png.{dead.pid}-zz_y8x7w.tmp.png",
-             job / ".thumbnail.png.q1w2e3r4.tmp.png"]  # an older polypat's, without a pid: by age
-    kept = [job / f".one.usda.{os.getpid()}-live1234.tmp.usda",  # a running process's
-            job / ".one.usda.q1w2e3r5.tmp.usda",  # without a pid and recent
-            job / ".notes.tmp", job / "mine.tmp.usda"]  # not polypat's names
+    stale = [
+        out / f".summary.csv.{dead.pid}-abcd1234.tmp.csv",
+        job / f".one.usda.{dead.pid}-k2j3h4g5.tmp.usda",
+        job / f".one.usda.{dead.pid}-k2j3h4g5.tmp.Ab3dEf",  # USD's own, beside polypat's
+        job / f".thumbnail.png.{dead.pid}-zz_y8x7w.tmp.png",
+        job / ".thumbnail.png.q1w2e3r4.tmp.png",
+    ]  # an older polypat's, without a pid: by age
+    kept = [
+        job / f".one.usda.{os.getpid()}-live1234.tmp.usda",  # a running process's
+        job / ".one.usda.q1w2e3r5.tmp.usda",  # without a pid and recent
+        job / ".notes.tmp",
+        job / "mine.tmp.usda",
+    ]  # not polypat's names
     for p in stale + kept:
         p.write_text("x")
     old = time.time() - 2 * atomic.STALE_AGE
@@ -284,14 +342,19 @@ def test_an_interrupted_output_set_is_labelled_and_finished_by_the_next_run(tmp_
     assert (d / "x.usda").read_text() == "new x.usda" and (d / "x.png").read_text() == "old x.png"
     st = atomic.check_manifest(d / "x.manifest.json")
     assert not st.complete and st.run_id == "new"
-    assert st.problems == ["x.manifest.json: the set of run new is incomplete (interrupted while renaming)",
-                           "x.png: not the file of run new (its sha256 differs)",
-                           "x.report.json: not the file of run new (its sha256 differs)"]
+    assert st.problems == [
+        "x.manifest.json: the set of run new is incomplete (interrupted while renaming)",
+        "x.png: not the file of run new (its sha256 differs)",
+        "x.report.json: not the file of run new (its sha256 differs)",
+    ]
     notes = atomic.prepare_folder(d)  # what the next run into the folder does first
     assert notes == [f"{d / 'x.manifest.json'}: finished the interrupted output set of run new"]
     assert atomic.check_manifest(d / "x.manifest.json").complete
     assert [p.read_text() for p in (d / "x.usda", d / "x.png", d / "x.report.json")] == [
-        "new x.usda", "new x.png", "new x.report.json"]
+        "new x.usda",
+        "new x.png",
+        "new x.report.json",
+    ]
     assert not [p for p in d.iterdir() if ".tmp" in p.name]
     # a set another process is committing right now is left to it
     doc = json.loads((d / "x.manifest.json").read_text())
@@ -308,8 +371,16 @@ def test_run_and_optimize_write_a_manifest(inputs, tmp_path):
     res = run(cfg, tmp_path / "out")
     doc = json.loads(res.manifest.read_text())
     assert res.manifest == tmp_path / "out" / "one.manifest.json" and doc["complete"] is True
-    assert doc["run_id"] == res.report["run_id"] == json.loads(res.outputs["report"].read_text())["run_id"]
-    assert sorted(doc["files"]) == ["one.report.json", "one.usda", "one.view.html"]  # the viewer page too
+    assert (
+        doc["run_id"]
+        == res.report["run_id"]
+        == json.loads(res.outputs["report"].read_text())["run_id"]
+    )
+    assert sorted(doc["files"]) == [
+        "one.report.json",
+        "one.usda",
+        "one.view.html",
+    ]  # the viewer page too
     assert doc["files"]["one.view.html"]["kind"] == "view"
     assert doc["files"]["one.view.html"]["sha256"] == atomic.file_sha256(res.outputs["view"])
     assert doc["files"]["one.usda"]["sha256"] == atomic.file_sha256(res.outputs["usd"])
@@ -318,8 +389,21 @@ def test_run_and_optimize_write_a_manifest(inputs, tmp_path):
     pattern = tmp_path / "p.usda"
     save(pattern, res.mesh)
     (tmp_path / "r").mkdir()
-    code = main(["optimize", str(pattern), "--reference", str(inputs / "reference.obj"), "-o",
-                 str(tmp_path / "o.usda"), "--report", str(tmp_path / "r" / "o.json"), "--iterations", "1", "-q"])
+    code = main(
+        [
+            "optimize",
+            str(pattern),
+            "--reference",
+            str(inputs / "reference.obj"),
+            "-o",
+            str(tmp_path / "o.usda"),
+            "--report",
+            str(tmp_path / "r" / "o.json"),
+            "--iterations",
+            "1",
+            "-q",
+        ]
+    )
     assert code == 0
     st = atomic.check_manifest(tmp_path / "o.usda.manifest.json")
     assert st.complete and set(st.files) == {"mesh", "report"}
@@ -338,7 +422,12 @@ def test_batch_reuse_checks_the_outputs_against_the_manifest(inputs, tmp_path):
     manifest["complete"] = False  # a set the manifest says is incomplete
     (out / "j2" / "j2.manifest.json").write_text(json.dumps(manifest))
     res = batch(cfgs, out, progress=False)
-    assert {r.id: r.status for r in res.results} == {"j0": "ok", "j1": "ok", "j2": "ok", "j3": "skipped"}
+    assert {r.id: r.status for r in res.results} == {
+        "j0": "ok",
+        "j1": "ok",
+        "j2": "ok",
+        "j3": "skipped",
+    }
     assert atomic.check_manifest(out / "j0" / "j0.manifest.json").complete
 
 
@@ -352,13 +441,24 @@ def test_output_dir_may_not_leave_the_config_folder(inputs, tmp_path, value):
     cfg = config(inputs, folder / "c.toml")
     (folder / "link").symlink_to(tmp_path, target_is_directory=True)
     cfg.write_text(cfg.read_text().replace("[output]", f"[output]\ndir = {json.dumps(value)}"))
-    with pytest.raises(ConfigError, match=r"output\.dir: .* leads out of the config's folder .*"
-                                          r"\(polypat run -o DIR\)$"):
+    with pytest.raises(
+        ConfigError,
+        match=r"output\.dir: .* leads out of the config's folder .*"
+        r"\(polypat run -o DIR\)$",
+    ):
         run(cfg)
     assert not (tmp_path / "elsewhere").exists() and not (tmp_path / "abs-out").exists()
-    proc = subprocess.run([sys.executable, "-m", "polypat", "run", str(cfg), "-q"], capture_output=True, text=True,
-                          timeout=120)
-    assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "leads out of the config's folder" in proc.stderr
+    proc = subprocess.run(
+        [sys.executable, "-m", "polypat", "run", str(cfg), "-q"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert (
+        proc.returncode == 2
+        and proc.stderr.count("\n") == 1
+        and "leads out of the config's folder" in proc.stderr
+    )
     res = run(cfg, tmp_path / "explicit")  # an explicit output folder may be anywhere
     assert res.outputs["usd"].parent == tmp_path / "explicit"
 
@@ -383,8 +483,10 @@ def test_a_link_planted_at_a_job_folder_is_not_written_through(inputs, tmp_path)
     res = batch(cfgs, out, progress=False)
     assert res["fine"].status == "ok"
     assert res["victim"].status == "failed"
-    assert res["victim"].error == (f"{out / 'victim'} is a symbolic link (to {target}): a batch does not write "
-                                   "through links; remove it")
+    assert res["victim"].error == (
+        f"{out / 'victim'} is a symbolic link (to {target}): a batch does not write "
+        "through links; remove it"
+    )
     assert sorted(p.name for p in target.iterdir()) == [JOB_FILE]
     assert (target / JOB_FILE).read_text() == '{"precious": true}'
 
@@ -400,7 +502,9 @@ def _check_set(manifest: Path, report: Path, counts: dict) -> None:
     st = atomic.check_manifest(manifest)
     if not st.complete:
         doc = json.loads(manifest.read_text())
-        assert doc["complete"] is False, st.problems  # only an interrupted rename may leave it incomplete
+        assert doc["complete"] is False, (
+            st.problems
+        )  # only an interrupted rename may leave it incomplete
         st = atomic.recover_manifest(manifest)
         counts["finished"] += 1
         assert st.complete, st.problems
@@ -427,11 +531,35 @@ def test_twenty_kill_9_at_random_points_lose_nothing(inputs, tmp_path):
     opt_out.mkdir()
     commands = {
         "run": [sys.executable, "-m", "polypat", "run", str(cfg), "-o", str(run_out), "-q"],
-        "optimize": [sys.executable, "-m", "polypat", "optimize", str(pattern), "--reference",
-                     str(inputs / "reference.obj"), "-o", str(opt_out / "o.usda"), "--report", str(opt_out / "o.json"),
-                     "--iterations", "3", "-q"],
-        "batch": [sys.executable, "-m", "polypat", "batch", str(cfgs), "-o", str(batch_out), "-j", "2", "-q",
-                  "--no-resume"],
+        "optimize": [
+            sys.executable,
+            "-m",
+            "polypat",
+            "optimize",
+            str(pattern),
+            "--reference",
+            str(inputs / "reference.obj"),
+            "-o",
+            str(opt_out / "o.usda"),
+            "--report",
+            str(opt_out / "o.json"),
+            "--iterations",
+            "3",
+            "-q",
+        ],
+        "batch": [
+            sys.executable,
+            "-m",
+            "polypat",
+            "batch",
+            str(cfgs),
+            "-o",
+            str(batch_out),
+            "-j",
+            "2",
+            "-q",
+            "--no-resume",
+        ],
     }
     took = {}
     for name, cmd in commands.items():  # the old sets, and how long each command takes
@@ -444,10 +572,16 @@ def test_twenty_kill_9_at_random_points_lose_nothing(inputs, tmp_path):
     for name in plan:
         share = rng.uniform(0.35, 1.0)
         for _ in range(4):  # a command that ended before its kill is run again and killed sooner
-            proc = subprocess.Popen(commands[name], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                    start_new_session=True)
+            proc = subprocess.Popen(
+                commands[name],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+                start_new_session=True,
+            )
             time.sleep(share * took[name])
-            os.kill(proc.pid, signal.SIGKILL)  # the main process only: its workers must end by themselves
+            os.kill(
+                proc.pid, signal.SIGKILL
+            )  # the main process only: its workers must end by themselves
             if proc.wait(timeout=30) == -signal.SIGKILL:
                 counts["killed"] += 1
                 break
@@ -466,11 +600,15 @@ def test_twenty_kill_9_at_random_points_lose_nothing(inputs, tmp_path):
                 if (d / JOB_FILE).exists():  # a finished job: its outputs are the ones it recorded
                     rec = json.loads((d / JOB_FILE).read_text())
                     assert all(atomic.file_sha256(d / n) == h for n, h in rec["files"].items())
-                    _check_set(d / f"{job.stem}.manifest.json", d / f"{job.stem}.report.json", counts)
+                    _check_set(
+                        d / f"{job.stem}.manifest.json", d / f"{job.stem}.report.json", counts
+                    )
     # the next runs: no temporary survives them, and the resumed batch has every job exactly once
     for name in ("run", "optimize"):
         assert subprocess.run(commands[name], capture_output=True, timeout=300).returncode == 0
-    resumed = subprocess.run(commands["batch"][:-1] + ["--json"], capture_output=True, text=True, timeout=300)
+    resumed = subprocess.run(
+        commands["batch"][:-1] + ["--json"], capture_output=True, text=True, timeout=300
+    )
     assert resumed.returncode == 0, resumed.stderr
     jobs = json.loads(resumed.stdout)["jobs"]
     assert sorted(j["id"] for j in jobs) == ["b0", "b1"]
@@ -481,8 +619,10 @@ def test_twenty_kill_9_at_random_points_lose_nothing(inputs, tmp_path):
         assert _temporaries(folder) == [], folder
     _check_set(run_out / "run.manifest.json", run_out / "run.report.json", counts)
     assert counts["killed"] >= 18, counts  # (a kill after a process had ended is no kill)
-    print(f"kill -9: {counts['killed']} of 20 killed before they ended, {counts['finished']} interrupted renames "
-          f"finished; command times {took}")
+    print(
+        f"kill -9: {counts['killed']} of 20 killed before they ended, {counts['finished']} interrupted renames "
+        f"finished; command times {took}"
+    )
 
 
 def test_any_mesh_write_sweeps_its_folder(tmp_path):
@@ -508,7 +648,9 @@ def test_a_long_file_name_is_written_or_refused_in_one_line(tmp_path):
     long = tmp_path / ("n" * 240 + ".obj")
     save(long, mesh)
     assert [p.name for p in tmp_path.iterdir()] == [long.name]
-    with pytest.raises(FormatError, match=r"cannot write: the file name is longer than the \d+ bytes this folder"):
+    with pytest.raises(
+        FormatError, match=r"cannot write: the file name is longer than the \d+ bytes this folder"
+    ):
         save(tmp_path / ("n" * 300 + ".obj"), mesh)
     with pytest.raises(FormatError, match="cannot write: the file name is longer"):
         atomic.atomic_write_text(tmp_path / ("r" * 300 + ".json"), "{}")

@@ -22,8 +22,14 @@ ROOT = Path(__file__).resolve().parents[1]
 def site(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("site")
     env = {**os.environ, "NO_MKDOCS_2_WARNING": "1"}
-    proc = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(out)],
-                          cwd=ROOT, capture_output=True, text=True, timeout=600, env=env)
+    proc = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(out)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=env,
+    )
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-5000:]
     return out
 
@@ -48,16 +54,26 @@ def test_api_reference_has_every_public_name_with_its_docstring(site):
         obj = getattr(polypat, name)
         assert f"polypat.{name}" in ids, f"polypat.{name} has no entry in the API reference"
         doc = obj.__doc__
-        if name == "hookimpl":  # a pluggy marker instance: its docstring is the attribute's in hookspecs
+        if (
+            name == "hookimpl"
+        ):  # a pluggy marker instance: its docstring is the attribute's in hookspecs
             doc = "Decorator for a plugin's hook implementations"
         first = _words(doc.strip().splitlines()[0])[:6]
-        assert " ".join(first) in joined, f"the docstring of polypat.{name} is not in the API reference"
+        assert " ".join(first) in joined, (
+            f"the docstring of polypat.{name} is not in the API reference"
+        )
 
 
 def test_every_page_in_docs_is_built(site):
-    pages = sorted(p.relative_to(ROOT / "docs").with_suffix("") for p in (ROOT / "docs").rglob("*.md"))
+    pages = sorted(
+        p.relative_to(ROOT / "docs").with_suffix("") for p in (ROOT / "docs").rglob("*.md")
+    )
     for page in pages:
-        built = site / page / "index.html" if page.name != "index" else site / page.parent / "index.html"
+        built = (
+            site / page / "index.html"
+            if page.name != "index"
+            else site / page.parent / "index.html"
+        )
         assert built.is_file(), f"docs/{page}.md was not built"
 
 
@@ -79,8 +95,9 @@ def test_readme_python_examples_run(tmp_path):
 
     code = "\n".join(readme_python_blocks((ROOT / "README.md").read_text(encoding="utf-8")))
     code += "\nassert result.converged, result\n"
-    proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True,
-                          timeout=600)
+    proc = subprocess.run(
+        [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=600
+    )
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-4000:]
     assert (tmp_path / "planar.usda").is_file() and (tmp_path / "planar.png").is_file()
 

@@ -8,8 +8,17 @@ from polypat import get_registry, lattice
 from polypat.optimization import EnergyTerm, Frame, Problem, ResidualGroup, check_jacobian
 from polypat.reference import ReferenceSurface
 
-BUILTIN = ["planarity", "closeness", "closeness-barycenter", "self-intersection", "edge-ratio",
-           "min-edge", "edge-proportion", "boundary", "deviation-band"]
+BUILTIN = [
+    "planarity",
+    "closeness",
+    "closeness-barycenter",
+    "self-intersection",
+    "edge-ratio",
+    "min-edge",
+    "edge-proportion",
+    "boundary",
+    "deviation-band",
+]
 
 
 def _problem(name, mesh, ref, **opts):
@@ -43,11 +52,13 @@ class _Square(EnergyTerm):
         self.problem, self.slope = problem, slope
 
     def groups(self, problem):
-        return [ResidualGroup(problem.vertex_cols(np.arange(problem.mesh.n_vertices))[:, 2:], name="z")]
+        return [
+            ResidualGroup(problem.vertex_cols(np.arange(problem.mesh.n_vertices))[:, 2:], name="z")
+        ]
 
     def residuals(self, x):
         z = self.problem.vertices_of(x)[:, 2]
-        return [(z ** 2, self.slope * 2 * z[:, None])]
+        return [(z**2, self.slope * 2 * z[:, None])]
 
 
 def test_check_jacobian_tells_a_right_jacobian_from_a_wrong_one():
@@ -56,7 +67,11 @@ def test_check_jacobian_tells_a_right_jacobian_from_a_wrong_one():
     assert right.ok() and right.n_columns == 16 and right.groups[0]["name"] == "z"
     # x = input + 0.05 N(0, 1): J = 2 z, off by 10 % of that
     wrong = check_jacobian(_Square, mesh, options={"slope": 1.1})
-    assert not wrong.ok() and 1e-3 < wrong.max_error < 0.1 and wrong.max_error == wrong.groups[0]["max_error"]
+    assert (
+        not wrong.ok()
+        and 1e-3 < wrong.max_error < 0.1
+        and wrong.max_error == wrong.groups[0]["max_error"]
+    )
     assert check_jacobian("planarity", mesh).ok()  # by registry name
 
 
@@ -115,7 +130,13 @@ def test_length_bounds_start_slack_on_a_pattern_with_unequal_edges():
         p.update(x)
         assert p.energy(x)[0] == 0.0, name
         # pull a corner-to-center edge's ends together by 10 %: below keep * its input length
-        a, b = mesh.edges[np.argmin(np.linalg.norm(mesh.vertices[mesh.edges[:, 1]] - mesh.vertices[mesh.edges[:, 0]], axis=1))]
+        a, b = mesh.edges[
+            np.argmin(
+                np.linalg.norm(
+                    mesh.vertices[mesh.edges[:, 1]] - mesh.vertices[mesh.edges[:, 0]], axis=1
+                )
+            )
+        ]
         V = p.vertices_of(x)
         y = x.copy()
         y[p.vertex_cols(a)] = V[a] + 0.1 * (V[b] - V[a])
@@ -130,7 +151,9 @@ def test_an_already_planar_pattern_with_unequal_edges_stays_put():
     from polypat.patterns import generate
 
     mesh = generate(lattice.planar("tri", 6, 6), "3.12.12*")
-    ref = lattice.planar("tri", 24, 24, edge_length=0.6)  # well beyond the pattern: no boundary term
+    ref = lattice.planar(
+        "tri", 24, 24, edge_length=0.6
+    )  # well beyond the pattern: no boundary term
     res = optimize(mesh, ref, iterations=20)
     assert np.abs(res.mesh.vertices - mesh.vertices).max() < 1e-6 * mesh.mean_edge_length
 
@@ -143,7 +166,9 @@ def test_eq9_margin_is_relative_where_the_input_corners_are_thinner():
     from polypat.patterns import generate
 
     base = lattice.planar("tri", 6, 6)
-    base = base.with_vertices(base.vertices * [1.0, 0.2, 1.0])  # twice its corner areas 0.081 (mean edges^2)
+    base = base.with_vertices(
+        base.vertices * [1.0, 0.2, 1.0]
+    )  # twice its corner areas 0.081 (mean edges^2)
     mesh = generate(base, "3.12.12*")
     ref = lattice.planar("tri", 30, 30, edge_length=0.5)  # well beyond the pattern
     p, term = _problem("self-intersection", mesh, (ref.vertices, ref.faces))
@@ -174,7 +199,9 @@ def test_closeness_holds_vertices_beyond_the_reference_edge():
     hit = p.reference.closest(p.vertices_of(x))
     beyond = p.vertices_of(x)[:, 0] > p.reference.V[:, 0].max() + 1e-9
     assert beyond.sum() == 7 and term.n_off_surface == 7
-    assert np.allclose(np.abs(r[beyond]), hit.distances[beyond])  # the distance, not its normal part
+    assert np.allclose(
+        np.abs(r[beyond]), hit.distances[beyond]
+    )  # the distance, not its normal part
     assert np.allclose(r[~beyond], 0.0)
     assert _check_jacobian(p, term, seed=6) < 1e-6
     res = optimize(mesh, ref, iterations=40, boundary="free")
@@ -196,17 +223,23 @@ def test_boundary_vertices_may_not_cross_the_reference_edge():
         x = p.initial_x()
         p.update(x)
         assert p.energy(x)[0] == 0.0
-        assert np.isclose(p.frame.scale, 1.0)  # unit edges: the normalized frame is the user's, shifted
+        assert np.isclose(
+            p.frame.scale, 1.0
+        )  # unit edges: the normalized frame is the user's, shifted
         k = np.sqrt(INSIDE_WEIGHT)  # the inequality's rows weigh INSIDE_WEIGHT of the term's weight
         assert np.allclose(term.residuals(x)[1][0], 0.5 * k)
-        side = np.flatnonzero(np.isclose(mesh.vertices[:, 0], 3.0) & np.isclose(mesh.vertices[:, 1], 0.0))
+        side = np.flatnonzero(
+            np.isclose(mesh.vertices[:, 0], 3.0) & np.isclose(mesh.vertices[:, 1], 0.0)
+        )
         xb = x.copy()
-        xb[p.vertex_cols(side)[0, 0]] += 0.8  # the middle of the right side, 0.3 beyond the edge at x = 3.5
+        xb[p.vertex_cols(side)[0, 0]] += (
+            0.8  # the middle of the right side, 0.3 beyond the edge at x = 3.5
+        )
         p.update(xb)
         beyond = -term.residuals(xb)[1][0] / k
         assert np.isclose(beyond.max(), 0.3) and np.count_nonzero(beyond > 0) == 1
-        own_line = 0.8 ** 2 if inner == "slide" else 0.0  # 'slide' also holds it on its own line
-        assert np.isclose(p.energy(xb)[0], INSIDE_WEIGHT * 0.3 ** 2 + own_line)
+        own_line = 0.8**2 if inner == "slide" else 0.0  # 'slide' also holds it on its own line
+        assert np.isclose(p.energy(xb)[0], INSIDE_WEIGHT * 0.3**2 + own_line)
         assert _check_jacobian(p, term, seed=8) < 1e-6
 
 
@@ -218,7 +251,9 @@ def test_edge_mode_holds_a_pattern_that_follows_the_reference_edge():
 
     mesh = lattice.planar("quad", 6, 6)  # [-3, 3]^2
     for half, follows in ((3.5, True), (6.5, False)):  # gaps 0.5 and 3.5 mean edges
-        p, term = _problem("boundary", mesh, height_grid(lambda x, y: 0.0 * x, half, 15), inner="free")
+        p, term = _problem(
+            "boundary", mesh, height_grid(lambda x, y: 0.0 * x, half, 15), inner="free"
+        )
         assert term.follows_edge is follows
         assert term.info()["on_own_boundary"] == (24 if follows else 0)
 
@@ -259,7 +294,9 @@ def test_self_intersection_normal_of_a_face_across_a_crease_is_its_own():
     # the reference: the planes z = 0 (x < 0) and x = 0 (z < 0) ... an L-shaped profile in y
     V = np.array([[-2, -2, 0], [0, -2, 0], [0, 2, 0], [-2, 2, 0], [0, -2, -2], [0, 2, -2]], float)
     F = np.array([[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]])
-    quad = PolyMesh(np.array([[-1, -1, 0.05], [0.05, -1, -1], [0.05, 1, -1], [-1, 1, 0.05]]), [[0, 1, 2, 3]])
+    quad = PolyMesh(
+        np.array([[-1, -1, 0.05], [0.05, -1, -1], [0.05, 1, -1], [-1, 1, 0.05]]), [[0, 1, 2, 3]]
+    )
     frame = Frame.for_mesh(quad)
     p = Problem(quad, ReferenceSurface((frame.to_normalized(V), F), smooth_normals=False), frame)
     si = get_registry().get("energy", "self-intersection").factory(p)

@@ -57,6 +57,7 @@ def test_lattices_are_in_the_normalized_frame():
 
 # ---------------------------------------------------------------- planarity (Eq. 2)
 
+
 @pytest.mark.parametrize("kind", ["quad", "hex"])
 def test_planarity_planar_faces_give_zero_and_a_lifted_vertex_gives_h(kind):
     mesh = lattice.planar(kind, 3, 3)
@@ -109,6 +110,7 @@ def test_planarity_rows_on_a_mixed_degree_pattern_skip_only_triangles():
 
 # ---------------------------------------------------------------- closeness (Eq. 3)
 
+
 def test_closeness_is_the_height_above_a_plane():
     mesh = lattice.planar("quad", 3, 3)
     rng = np.random.default_rng(1)
@@ -141,8 +143,10 @@ def test_closeness_beyond_the_reference_edge_is_the_distance_itself():
 def _roof(a=0.4, extent=20.0):
     """A convex gable z = -a |x| (ridge along y), two big rectangles of two triangles each."""
     e = extent
-    V = np.array([[-e, -e, -a * e], [0, -e, 0], [0, e, 0], [-e, e, -a * e],
-                  [e, -e, -a * e], [e, e, -a * e]], float)
+    V = np.array(
+        [[-e, -e, -a * e], [0, -e, 0], [0, e, 0], [-e, e, -a * e], [e, -e, -a * e], [e, e, -a * e]],
+        float,
+    )
     F = np.array([[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]])
     return V, F
 
@@ -163,13 +167,16 @@ def test_barycenter_closeness_on_a_mixed_degree_pattern_over_a_roof():
     term.update(p, x)
     got = np.concatenate(_values(term, x))
     # the term's rows: faces by degree, ascending, each degree's faces in mesh order
-    order = np.concatenate([np.flatnonzero(mesh.face_counts == k) for k in np.unique(mesh.face_counts)])
+    order = np.concatenate(
+        [np.flatnonzero(mesh.face_counts == k) for k in np.unique(mesh.face_counts)]
+    )
     one_side = np.array([np.all(side[f] == side[f[0]]) for f in mesh.faces])[order]
     assert one_side.sum() > 20 and len(np.unique(mesh.face_counts)) == 3
     assert np.allclose(got[one_side], d / frame.scale, atol=1e-12)
 
 
 # ---------------------------------------------------------------- Eqs. 9-11
+
 
 def test_min_edge_residuals_are_squared_lengths_minus_the_bound():
     mesh = lattice.planar("quad", 3, 3)
@@ -185,7 +192,7 @@ def test_min_edge_residuals_are_squared_lengths_minus_the_bound():
     (r,) = _values(term, x)
     L = np.linalg.norm(V2[e[:, 1]] - V2[e[:, 0]], axis=1)
     assert L[0] == pytest.approx(0.3)
-    assert np.allclose(r, L ** 2 - 0.25)
+    assert np.allclose(r, L**2 - 0.25)
     # an input edge already below l_min keeps keep * its length: bound (0.95 * 0.3)^2
     short = mesh.with_vertices(V2)
     p, term, x, frame = _problem("min-edge", short, l_min=0.5, keep=0.95)
@@ -193,7 +200,7 @@ def test_min_edge_residuals_are_squared_lengths_minus_the_bound():
     L = np.linalg.norm(V2[term.e[:, 1]] - V2[term.e[:, 0]], axis=1) / frame.scale
     bound = np.where(L < 0.5, 0.95 * L, 0.5)
     assert term.n_relative == int(np.count_nonzero(L < 0.5)) >= 1
-    assert np.allclose(r, L ** 2 - bound ** 2)
+    assert np.allclose(r, L**2 - bound**2)
 
 
 def test_edge_ratio_opposite_pairs_of_a_quad():
@@ -209,8 +216,17 @@ def test_edge_ratio_opposite_pairs_of_a_quad():
     V[2] = V[1] + 1.5 * (V[2] - V[1])
     _set_vertices(p, x, V)
     (r,) = _values(term, x)
-    assert sorted(np.round(r, 12)) == sorted(np.round([1.5 ** 2 - 0.64, 1 - 0.64 * 1.5 ** 2,
-                                                        _len2(V, 2, 3) - 0.64 * 1.0, 1.0 - 0.64 * _len2(V, 2, 3)], 12))
+    assert sorted(np.round(r, 12)) == sorted(
+        np.round(
+            [
+                1.5**2 - 0.64,
+                1 - 0.64 * 1.5**2,
+                _len2(V, 2, 3) - 0.64 * 1.0,
+                1.0 - 0.64 * _len2(V, 2, 3),
+            ],
+            12,
+        )
+    )
 
 
 def _len2(V, i, j):
@@ -234,7 +250,9 @@ def test_edge_proportion_at_the_input_and_after_a_triangle_shrinks():
     assert np.allclose(r, s * s * L[0] ** 4 * (1 - 0.36))
 
 
-@pytest.mark.parametrize("kind,value,margin", [("quad", 0.5, 0.1), ("hex", SQ3 / 2, 0.05), ("tri", SQ3 / 6, 0.1)])
+@pytest.mark.parametrize(
+    "kind,value,margin", [("quad", 0.5, 0.1), ("hex", SQ3 / 2, 0.05), ("tri", SQ3 / 6, 0.1)]
+)
 def test_self_intersection_corner_areas_of_regular_faces(kind, value, margin):
     """Twice the corner-triangle area about the face center: unit square 1/2, unit hexagon
     sqrt(3)/2, unit triangle sqrt(3)/6; minus the default margin (0.1; 0.05 from degree 5)."""
@@ -256,6 +274,7 @@ def test_self_intersection_corner_areas_of_regular_faces(kind, value, margin):
 
 
 # ---------------------------------------------------------------- comparison regularizers
+
 
 def test_fairness_second_differences():
     mesh = lattice.planar("quad", 3, 3)  # 4 interior vertices of valence 4, 2 polylines each
@@ -282,7 +301,7 @@ def test_laplacian_of_a_displaced_interior_vertex():
     V = mesh.vertices.copy()
     V[k, 2] += 0.4
     _set_vertices(p, x, V)
-    (vs, nb), = term.by_degree
+    ((vs, nb),) = term.by_degree
     r = _values(term, x)[0].reshape(-1, 3)
     expect = np.where(vs == k, 0.4, 0.0) - 0.4 / 4 * (nb == k).any(axis=1)
     assert np.allclose(r[:, 2], expect) and np.abs(r[:, :2]).max() < 1e-15
@@ -313,6 +332,7 @@ def test_edge_length_angles_and_area_residuals():
 
 # ---------------------------------------------------------------- guided boundary
 
+
 def _flat(half, n=15):
     from _surfaces import height_grid
 
@@ -320,7 +340,11 @@ def _flat(half, n=15):
 
 
 def test_boundary_segments_and_outward_directions_of_a_square():
-    from polypat_plugins.energies.boundary import boundary_segments, outward_directions, segment_outward
+    from polypat_plugins.energies.boundary import (
+        boundary_segments,
+        outward_directions,
+        segment_outward,
+    )
 
     V, F = _plane(extent=1.0)  # corners 0..3 counter-clockwise, diagonal 0-2 inside
     seg, opposite = boundary_segments(V, F)
@@ -328,7 +352,9 @@ def test_boundary_segments_and_outward_directions_of_a_square():
     assert got == {(0, 1): 2, (1, 2): 0, (2, 3): 0, (0, 3): 2}
     out = segment_outward(V, seg, opposite)
     mid = 0.5 * (V[seg[:, 0]] + V[seg[:, 1]])
-    assert np.allclose(out, mid, atol=1e-12)  # the unit square's side midpoints are the outward normals
+    assert np.allclose(
+        out, mid, atol=1e-12
+    )  # the unit square's side midpoints are the outward normals
     # a 2 x 2 quad grid: at a side's middle the side's normal, at a corner the diagonal
     m = lattice.planar("quad", 2, 2)
     b = np.flatnonzero(m.boundary_vertex_mask)
@@ -354,19 +380,32 @@ def test_boundary_on_the_reference_edge_leaves_only_the_tangential_slide():
     held on the curve; moving one along the curve costs nothing, off it its distance to it."""
     mesh = lattice.planar("quad", 6, 6)  # [-3, 3]^2, unit edges
     p, term, x, frame = _problem("boundary", mesh, _flat(3.0, 13))
-    assert term.info() == {"name": "boundary", "units": "length", "role": "constraint", "on_boundary": 0.25,
-                           "inner": "slide", "on_reference_boundary": 24, "on_own_boundary": 0,
-                           "kept_inside": 0, "follows_edge": True}
+    assert term.info() == {
+        "name": "boundary",
+        "units": "length",
+        "role": "constraint",
+        "on_boundary": 0.25,
+        "inner": "slide",
+        "on_reference_boundary": 24,
+        "on_own_boundary": 0,
+        "kept_inside": 0,
+        "follows_edge": True,
+    }
     p.update(x)
     assert p.energy(x)[0] == pytest.approx(0.0, abs=1e-20)
-    side = np.flatnonzero(np.isclose(mesh.vertices[:, 0], 3.0) & np.isclose(mesh.vertices[:, 1], 0.0))
-    for move, cost in (([0.0, 0.3, 0.0], 0.0), ([0.2, 0.3, 0.1], 0.2 ** 2 + 0.1 ** 2),
-                       ([-0.4, 0.0, 0.0], 0.4 ** 2)):
+    side = np.flatnonzero(
+        np.isclose(mesh.vertices[:, 0], 3.0) & np.isclose(mesh.vertices[:, 1], 0.0)
+    )
+    for move, cost in (
+        ([0.0, 0.3, 0.0], 0.0),
+        ([0.2, 0.3, 0.1], 0.2**2 + 0.1**2),
+        ([-0.4, 0.0, 0.0], 0.4**2),
+    ):
         xm = x.copy()
         xm[p.vertex_cols(side)[0]] += move
         p.update(xm)
         r, _ = term.residuals(xm)[0]
-        assert np.sum(r ** 2) == pytest.approx(cost, abs=1e-12), move
+        assert np.sum(r**2) == pytest.approx(cost, abs=1e-12), move
         assert np.count_nonzero(np.abs(r) > 1e-12) <= 2
 
 
@@ -381,7 +420,11 @@ def test_boundary_vertices_beyond_the_edge_are_held_on_it_and_the_others_on_thei
     for inner, follows, own in (("slide", 1.5, 17), ("free", 1.5, 17), ("free", 0.0, 0)):
         p, term, x, frame = _problem("boundary", mesh, ref, inner=inner, follows=follows)
         info = term.info()
-        assert (info["on_reference_boundary"], info["on_own_boundary"], info["kept_inside"]) == (7, own, 17)
+        assert (info["on_reference_boundary"], info["on_own_boundary"], info["kept_inside"]) == (
+            7,
+            own,
+            17,
+        )
         assert info["inner"] == inner and info["follows_edge"] is (follows > 0)
     p, term, x, frame = _problem("boundary", mesh, ref)
     p.update(x)
@@ -389,7 +432,7 @@ def test_boundary_vertices_beyond_the_edge_are_held_on_it_and_the_others_on_thei
     assert np.allclose(np.hypot(r[:7], r[7:14]), 0.5) and np.allclose(r[14:], 0.0, atol=1e-12)
     V = frame.to_normalized(mesh.vertices)
     left = np.flatnonzero(np.isclose(V[:, 0], V[:, 0].min()) & np.isclose(V[:, 1], 0.0))
-    for move, cost in (([-0.3, 0.0, 0.0], 0.3 ** 2), ([0.0, 0.4, 0.0], 0.0)):
+    for move, cost in (([-0.3, 0.0, 0.0], 0.3**2), ([0.0, 0.4, 0.0], 0.0)):
         xm = x.copy()
         xm[p.vertex_cols(left)[0]] += move
         p.update(xm)
@@ -405,7 +448,9 @@ def test_boundary_inside_inequality_at_a_reference_corner_uses_the_corner_normal
 
     mesh = lattice.planar("quad", 6, 6)  # [-3, 3]^2 inside [-3.5, 3.5]^2
     p, term, x, frame = _problem("boundary", mesh, _flat(3.5), inner="free", follows=0.0)
-    corner = np.flatnonzero(np.isclose(mesh.vertices[:, 0], 3.0) & np.isclose(mesh.vertices[:, 1], 3.0))
+    corner = np.flatnonzero(
+        np.isclose(mesh.vertices[:, 0], 3.0) & np.isclose(mesh.vertices[:, 1], 3.0)
+    )
     xm = x.copy()
     xm[p.vertex_cols(corner)[0, :2]] += 1.0  # to (4, 4): 0.5 sqrt(2) beyond the corner (3.5, 3.5)
     p.update(xm)
@@ -420,17 +465,54 @@ def test_boundary_inside_inequality_at_a_reference_corner_uses_the_corner_normal
 
 # ---------------------------------------------------------------- what every term reports
 
-@pytest.mark.parametrize("name,expect", [
-    ("planarity", {"units": "length", "role": "core", "refit_normals": True, "faces": 36}),
-    ("closeness", {"units": "length", "role": "core", "exact": False}),
-    ("closeness-barycenter", {"units": "length", "role": "core", "exact": False}),
-    ("self-intersection", {"units": "length^2", "role": "degeneracy", "margin": 0.1, "nonconvex_margin": 0.05,
-                           "normal": "reference", "center": "variable", "keep": 0.95, "n_relative": 0}),
-    ("edge-ratio", {"units": "length^2", "role": "degeneracy", "ratio": 0.8, "keep": 0.95, "pairs": "opposite",
-                    "n_pairs": 72, "n_relative": 0}),
-    ("min-edge", {"units": "length^2", "role": "degeneracy", "l_min": 0.5, "keep": 0.95, "n_relative": 0}),
-    ("edge-proportion", {"units": "length^2", "role": "degeneracy", "ratio": 0.6, "n_pairs": 0}),
-])
+
+@pytest.mark.parametrize(
+    "name,expect",
+    [
+        ("planarity", {"units": "length", "role": "core", "refit_normals": True, "faces": 36}),
+        ("closeness", {"units": "length", "role": "core", "exact": False}),
+        ("closeness-barycenter", {"units": "length", "role": "core", "exact": False}),
+        (
+            "self-intersection",
+            {
+                "units": "length^2",
+                "role": "degeneracy",
+                "margin": 0.1,
+                "nonconvex_margin": 0.05,
+                "normal": "reference",
+                "center": "variable",
+                "keep": 0.95,
+                "n_relative": 0,
+            },
+        ),
+        (
+            "edge-ratio",
+            {
+                "units": "length^2",
+                "role": "degeneracy",
+                "ratio": 0.8,
+                "keep": 0.95,
+                "pairs": "opposite",
+                "n_pairs": 72,
+                "n_relative": 0,
+            },
+        ),
+        (
+            "min-edge",
+            {
+                "units": "length^2",
+                "role": "degeneracy",
+                "l_min": 0.5,
+                "keep": 0.95,
+                "n_relative": 0,
+            },
+        ),
+        (
+            "edge-proportion",
+            {"units": "length^2", "role": "degeneracy", "ratio": 0.6, "n_pairs": 0},
+        ),
+    ],
+)
 def test_every_term_reports_its_options_and_sizes(name, expect):
     """On a 6 x 6 unit quad grid (36 faces, 72 pairs of opposite edges, no triangle) over a flat
     reference: the defaults and the counts each term's info() gives the run report."""
@@ -457,16 +539,25 @@ def test_closeness_query_counts_add_up_over_rounds():
                 assert q.get("aabb", 0) == 3 * n  # no warm start
 
 
-@pytest.mark.parametrize("name,groups", [
-    ("planarity", [("edges", 144, False), ("unit", 36, False)]),  # 4 edges and a normal per quad
-    ("closeness", [("vertices", 49, False)]),
-    ("closeness-barycenter", [("deg4", 36, False)]),
-    ("self-intersection", [("corners", 144, True)]),
-    ("edge-ratio", [("pairs", 144, True)]),  # 72 opposite pairs, a row for each way of the ratio
-    ("min-edge", [("edges", 84, True)]),
-    ("edge-proportion", [("pairs", 0, True)]),
-    ("boundary", [("boundary", 24, False), ("inside", 24, True)]),
-])
+@pytest.mark.parametrize(
+    "name,groups",
+    [
+        (
+            "planarity",
+            [("edges", 144, False), ("unit", 36, False)],
+        ),  # 4 edges and a normal per quad
+        ("closeness", [("vertices", 49, False)]),
+        ("closeness-barycenter", [("deg4", 36, False)]),
+        ("self-intersection", [("corners", 144, True)]),
+        (
+            "edge-ratio",
+            [("pairs", 144, True)],
+        ),  # 72 opposite pairs, a row for each way of the ratio
+        ("min-edge", [("edges", 84, True)]),
+        ("edge-proportion", [("pairs", 0, True)]),
+        ("boundary", [("boundary", 24, False), ("inside", 24, True)]),
+    ],
+)
 def test_every_term_has_its_residual_groups(name, groups):
     """Group names, row counts and kinds on the 6 x 6 quad grid (49 vertices, 84 edges, 36 faces,
     24 boundary vertices 0.5 inside the reference's edge): the names appear in Jacobian reports."""
@@ -476,16 +567,38 @@ def test_every_term_has_its_residual_groups(name, groups):
     assert got == groups
 
 
-@pytest.mark.parametrize("name,opts,message", [
-    ("boundary", {"inner": "inside"}, "boundary: inner must be 'slide' or 'free', got 'inside'"),
-    ("self-intersection", {"center": "middle"},
-     "self-intersection: center must be 'barycenter' or 'variable', got 'middle'"),
-    ("self-intersection", {"normal": "up"}, "self-intersection: normal must be 'face' or 'reference', got 'up'"),
-    ("self-intersection", {"keep": 1.5}, "self-intersection: keep must be in (0, 1], got 1.5"),
-    ("self-intersection", {"keep": "0.9"}, "self-intersection: keep must be a number in (0, 1], got '0.9'"),
-    ("edge-ratio", {"pairs": "diagonal"}, "unknown edge-pair mode 'diagonal'; use 'opposite' or 'consecutive'"),
-    ("min-edge", {"l_min": -1.0}, "min-edge: l_min must be >= 0"),
-])
+@pytest.mark.parametrize(
+    "name,opts,message",
+    [
+        (
+            "boundary",
+            {"inner": "inside"},
+            "boundary: inner must be 'slide' or 'free', got 'inside'",
+        ),
+        (
+            "self-intersection",
+            {"center": "middle"},
+            "self-intersection: center must be 'barycenter' or 'variable', got 'middle'",
+        ),
+        (
+            "self-intersection",
+            {"normal": "up"},
+            "self-intersection: normal must be 'face' or 'reference', got 'up'",
+        ),
+        ("self-intersection", {"keep": 1.5}, "self-intersection: keep must be in (0, 1], got 1.5"),
+        (
+            "self-intersection",
+            {"keep": "0.9"},
+            "self-intersection: keep must be a number in (0, 1], got '0.9'",
+        ),
+        (
+            "edge-ratio",
+            {"pairs": "diagonal"},
+            "unknown edge-pair mode 'diagonal'; use 'opposite' or 'consecutive'",
+        ),
+        ("min-edge", {"l_min": -1.0}, "min-edge: l_min must be >= 0"),
+    ],
+)
 def test_term_option_errors_name_the_option(name, opts, message):
     from polypat.errors import OptimizationError
 
@@ -514,7 +627,9 @@ def test_self_intersection_defects_count_the_folded_corners_of_a_dart():
     V[centre] = [0.8, 0.8, 0.0]
     dart = mesh.with_vertices(V)
     for center in ("barycenter", "variable"):
-        p, term, x, frame = _problem("self-intersection", dart, _plane(), center=center, normal="face")
+        p, term, x, frame = _problem(
+            "self-intersection", dart, _plane(), center=center, normal="face"
+        )
         assert term.defects(x) == 2, center
     face = int(np.argmin(np.linalg.norm(dart.face_centroids[:, :2] - 0.7, axis=1)))
     b = p.blocks["corner-centers"]
@@ -527,10 +642,16 @@ def test_self_intersection_defects_count_the_folded_corners_of_a_dart():
 def test_registry_describes_every_term_with_the_documented_weight_and_role():
     """The table of plugins/energies/__init__.py: name -> (default weight, role); the factory is
     the term's class and the description names it."""
-    table = {"planarity": (1.0, "core"), "closeness": (0.1, "core"), "closeness-barycenter": (0.1, "core"),
-             "self-intersection": (1.0, "degeneracy"), "edge-ratio": (0.01, "degeneracy"),
-             "min-edge": (0.01, "degeneracy"), "edge-proportion": (0.01, "degeneracy"),
-             "boundary": (1.0, "constraint")}
+    table = {
+        "planarity": (1.0, "core"),
+        "closeness": (0.1, "core"),
+        "closeness-barycenter": (0.1, "core"),
+        "self-intersection": (1.0, "degeneracy"),
+        "edge-ratio": (0.01, "degeneracy"),
+        "min-edge": (0.01, "degeneracy"),
+        "edge-proportion": (0.01, "degeneracy"),
+        "boundary": (1.0, "constraint"),
+    }
     reg = get_registry()
     for name, (weight, role) in table.items():
         d = reg.get("energy", name)
@@ -538,12 +659,15 @@ def test_registry_describes_every_term_with_the_documented_weight_and_role():
         assert d.factory.name == name and isinstance(d.description, str) and len(d.description) > 20
 
 
-@pytest.mark.parametrize("start,refit,expect", [
-    ([0.3, 0.0, 0.8], True, [0, 0, 1]),  # refit to the face's plane, the side kept
-    ([0.2, 0.1, -0.5], True, [0, 0, -1]),
-    ([0.0, 0.0, 0.0], True, [0, 0, 1]),  # no side yet: the input face's normal decides
-    ([0.3, 0.0, 0.8], False, [0.3, 0.0, 0.8]),  # not refit: the variable stays
-])
+@pytest.mark.parametrize(
+    "start,refit,expect",
+    [
+        ([0.3, 0.0, 0.8], True, [0, 0, 1]),  # refit to the face's plane, the side kept
+        ([0.2, 0.1, -0.5], True, [0, 0, -1]),
+        ([0.0, 0.0, 0.0], True, [0, 0, 1]),  # no side yet: the input face's normal decides
+        ([0.3, 0.0, 0.8], False, [0.3, 0.0, 0.8]),  # not refit: the variable stays
+    ],
+)
 def test_planarity_update_refits_the_normals_to_the_faces_plane(start, refit, expect):
     """On a planar grid in z = 0 the least-squares plane of every quad is z = 0: the update sets
     each face normal to +-z (the side of the current normal), a unit vector, or leaves it alone."""

@@ -33,8 +33,14 @@ def hyperbolic(p4612):
 
 
 def test_one_period_of_every_pattern_is_a_closed_torus():
-    counts = {"6.6.6": (2, 3, 1), "4.6.12": (12, 18, 6), "4.8.8": (4, 6, 2), "3.3.3.3.6": (6, 15, 9),
-              "3.3.4.3.4": (4, 10, 6), "3.3.3.3.6*": (9, 15, 6)}
+    counts = {
+        "6.6.6": (2, 3, 1),
+        "4.6.12": (12, 18, 6),
+        "4.8.8": (4, 6, 2),
+        "3.3.3.3.6": (6, 15, 9),
+        "3.3.4.3.4": (4, 10, 6),
+        "3.3.3.3.6*": (9, 15, 6),
+    }
     for name in dict.fromkeys(r["select"] for r in list_patterns()):
         per = periodic_pattern(name)  # check() ran: every halfedge has its twin, V - E + F = 0
         assert per.n_vertices - len(per.edges()[0]) + per.n_faces == 0
@@ -132,16 +138,53 @@ def test_cli_analyze_exact_lifts(tmp_path, monkeypatch, capsys):
     from polypat.cli import main
 
     monkeypatch.chdir(tmp_path)
-    assert main(["analyze", "4.6.12", "--curvature", "1,-0.6", "--exact", "always", "--no-png",
-                 "-o", "hyp.usda", "--json"]) == 0
+    assert (
+        main(
+            [
+                "analyze",
+                "4.6.12",
+                "--curvature",
+                "1,-0.6",
+                "--exact",
+                "always",
+                "--no-png",
+                "-o",
+                "hyp.usda",
+                "--json",
+            ]
+        )
+        == 0
+    )
     s = json.loads(capsys.readouterr().out)["summary"]
     assert s["exact"] and s["embedded"] and not s["convex"] and s["max_lifted_planarity"] < 1e-12
-    assert any(v.startswith("no convex exact solution: the signed-area identity forbids it for k1 k2 < 0")
-               for v in s["verdicts"])
-    assert main(["analyze", "4.6.12", "--curvature", "1,0.4", "--objective", "affine", "--no-png",
-                 "-o", "ell.usda", "--json"]) == 0
+    assert any(
+        v.startswith("no convex exact solution: the signed-area identity forbids it for k1 k2 < 0")
+        for v in s["verdicts"]
+    )
+    assert (
+        main(
+            [
+                "analyze",
+                "4.6.12",
+                "--curvature",
+                "1,0.4",
+                "--objective",
+                "affine",
+                "--no-png",
+                "-o",
+                "ell.usda",
+                "--json",
+            ]
+        )
+        == 0
+    )
     s = json.loads(capsys.readouterr().out)["summary"]
-    assert s["exact"] and s["convex"] and s["affine_distance"] < 1e-9 and s["construction"]["consistent"] is False
+    assert (
+        s["exact"]
+        and s["convex"]
+        and s["affine_distance"] < 1e-9
+        and s["construction"]["consistent"] is False
+    )
 
 
 @pytest.mark.slow
@@ -158,7 +201,9 @@ def test_every_pattern_gets_a_lift_or_a_proven_verdict(name, k2):
         return
     assert r.ok, (name, k2, r.problems)
     assert r.residual < EXACT_TOL and planarity(r.lifted_patch(2)).max() < 1e-11
-    assert abs(r.stats["identity_sum"] - r.stats["identity_expected"]) <= 1e-12 * abs(r.stats["identity_expected"])
+    assert abs(r.stats["identity_sum"] - r.stats["identity_expected"]) <= 1e-12 * abs(
+        r.stats["identity_expected"]
+    )
     if not r.convex:
         assert r.verdicts  # a non-convex answer says why
     if np.all(r.period.vertex_valence() == 3) and k2 < 0:
@@ -180,7 +225,9 @@ def test_inscribed_angle_verdict_rules_out_elliptic_lifts_of_the_rhombille():
 
 @pytest.mark.slow
 def test_symmetric_request_on_a_saddle_says_which_symmetry_had_to_go():
-    r = exact_lift("4.6.12", Paraboloid(1.0, -0.6), symmetric=True, max_starts=1, ramp=False, steps=2)
+    r = exact_lift(
+        "4.6.12", Paraboloid(1.0, -0.6), symmetric=True, max_starts=1, ramp=False, steps=2
+    )
     assert r.ok and not r.symmetric
     msg = [v for v in r.verdicts if v.startswith("central symmetry had to go")]
     assert msg and "face-dodecagon" in msg[0]
@@ -193,14 +240,18 @@ def test_cli_exact_always_needs_a_pattern_name(tmp_path, monkeypatch, capsys):
 
     monkeypatch.chdir(tmp_path)
     polypat.save(tmp_path / "flat.obj", unroll(periodic_pattern("6.6.6"), 2, 2))
-    code = main(["analyze", "flat.obj", "--curvature", "1,-0.5", "--exact", "always", "-o", "a.obj"])
+    code = main(
+        ["analyze", "flat.obj", "--curvature", "1,-0.5", "--exact", "always", "-o", "a.obj"]
+    )
     err = capsys.readouterr().err
     assert code != 0 and "flat.obj" in err and "pattern name" in err and "Traceback" not in err
     assert not (tmp_path / "a.obj").exists()
 
 
 def test_fair_objective_evens_the_edges_of_the_hyperbolic_lift(hyperbolic, p4612):
-    r = solve_lift(p4612, hyperbolic.paraboloid, objective="fair", start=(hyperbolic.X, hyperbolic.A))
+    r = solve_lift(
+        p4612, hyperbolic.paraboloid, objective="fair", start=(hyperbolic.X, hyperbolic.A)
+    )
     assert r.ok and r.residual < EXACT_TOL
     assert r.stats["edge_ratio"] < 0.7 * hyperbolic.stats["edge_ratio"]
 
@@ -216,8 +267,30 @@ def test_cli_follow_from_a_saddle_to_a_bowl(tmp_path, monkeypatch, capsys):
     from polypat.cli import main
 
     monkeypatch.chdir(tmp_path)
-    assert main(["analyze", "4.6.12", "--curvature", "1,0.4", "--follow-from", "1,-0.6", "--follow-steps", "10",
-                 "--no-png", "-o", "f.usda", "--json"]) == 0
+    assert (
+        main(
+            [
+                "analyze",
+                "4.6.12",
+                "--curvature",
+                "1,0.4",
+                "--follow-from",
+                "1,-0.6",
+                "--follow-steps",
+                "10",
+                "--no-png",
+                "-o",
+                "f.usda",
+                "--json",
+            ]
+        )
+        == 0
+    )
     s = json.loads(capsys.readouterr().out)["summary"]
-    assert s["exact"] and s["embedded"] and s["convex"] and s["options"]["followed_from"] == [1.0, -0.6]
+    assert (
+        s["exact"]
+        and s["embedded"]
+        and s["convex"]
+        and s["options"]["followed_from"] == [1.0, -0.6]
+    )
     assert s["verdicts"] == []  # the saddle's verdict does not carry over to the bowl

@@ -50,8 +50,12 @@ def _seeds() -> dict[str, tuple[str, bytes]]:
 
 
 MESH_CASES = fc.handmade() + fc.mutated(_seeds(), 400 if LONG else 12, seed=SEED)
-CONFIG_CASES = fc.configs() + [(cid, data.decode("utf-8", "replace")) for cid, _, data in fc.mutated(
-    {"config": ("c.toml", fc.GOOD_CONFIG.encode())}, 400 if LONG else 30, seed=SEED)]
+CONFIG_CASES = fc.configs() + [
+    (cid, data.decode("utf-8", "replace"))
+    for cid, _, data in fc.mutated(
+        {"config": ("c.toml", fc.GOOD_CONFIG.encode())}, 400 if LONG else 30, seed=SEED
+    )
+]
 
 
 class _TimeLimit(BaseException):
@@ -95,7 +99,9 @@ def _make_input(folder: Path, name: str, content) -> Path:
     return path
 
 
-@pytest.mark.parametrize("name, content", [c[1:] for c in MESH_CASES], ids=[c[0] for c in MESH_CASES])
+@pytest.mark.parametrize(
+    "name, content", [c[1:] for c in MESH_CASES], ids=[c[0] for c in MESH_CASES]
+)
 def test_mesh_input(tmp_path, capfd, name, content):
     src = tmp_path / "src"
     src.mkdir()
@@ -124,12 +130,15 @@ def config_folder(tmp_path_factory):
     d = tmp_path_factory.mktemp("fuzz-configs")
     (d / "ref.obj").write_text(fc.REFERENCE_OBJ)
     (d / "base.obj").write_text(fc.obj_text())
-    (d / "hex.obj").write_text("v 0 0 0\nv 1 0 0\nv 1.5 0.8 0\nv 1 1.6 0\nv 0 1.6 0\nv -0.5 0.8 0\nf 1 2 3 4 5 6\n")
+    (d / "hex.obj").write_text(
+        "v 0 0 0\nv 1 0 0\nv 1.5 0.8 0\nv 1 1.6 0\nv 0 1.6 0\nv -0.5 0.8 0\nf 1 2 3 4 5 6\n"
+    )
     (d / "corrupt.obj").write_text("v 0 0 0\nf 1 2 " + "9" * 30 + "\n")
     (d / "coincident.obj").write_text(fc.obj_text(V=[(1, 1, 1)] * 9))
     (d / "cube.obj").write_text(
         "v 0.5 0.5 -0.5\nv 1.5 0.5 -0.5\nv 1.5 1.5 -0.5\nv 0.5 1.5 -0.5\nv 0.5 0.5 0.5\nv 1.5 0.5 0.5\n"
-        "v 1.5 1.5 0.5\nv 0.5 1.5 0.5\nf 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n")
+        "v 1.5 1.5 0.5\nv 0.5 1.5 0.5\nf 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n"
+    )
     pattern = polypat.generate(polypat.load(d / "base.obj"), "4.8.8")
     polypat.save(d / "pattern.obj", pattern)
     return d
@@ -157,27 +166,42 @@ def test_run_config(tmp_path, capfd, config_folder, text):
 
 
 # ------------------------------------------------------------------ a few through a real process
-SUBPROCESS_CASES = ["obj-huge-index", "ply-bin-faces-1e12", "usda-missing-reference", "usda-primvar-bad-indices"]
+SUBPROCESS_CASES = [
+    "obj-huge-index",
+    "ply-bin-faces-1e12",
+    "usda-missing-reference",
+    "usda-primvar-bad-indices",
+]
 
 
 @pytest.mark.parametrize("cid", SUBPROCESS_CASES)
 def test_mesh_input_in_a_real_process(tmp_path, cid):
     """stderr as the user's terminal sees it (fd 2: USD's C++ diagnostics would land here)."""
-    (name, content), = [c[1:] for c in fc.handmade() if c[0] == cid]
+    ((name, content),) = [c[1:] for c in fc.handmade() if c[0] == cid]
     path = _make_input(tmp_path, name, content)
-    out = subprocess.run([sys.executable, "-m", "polypat", "convert", str(path), str(tmp_path / "o.usda")],
-                         capture_output=True, text=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-m", "polypat", "convert", str(path), str(tmp_path / "o.usda")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode in (0, 2), out.stderr
     lines = out.stderr.splitlines()
     assert all(ln.startswith("polypat: ") for ln in lines), out.stderr
     assert (tmp_path / "o.usda").exists() == (out.returncode == 0)
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted({name, "o.usda"} if out.returncode == 0 else {name})
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        {name, "o.usda"} if out.returncode == 0 else {name}
+    )
 
 
 def test_fifo_input_in_a_real_process(tmp_path):
     os.mkfifo(tmp_path / "p.obj")
-    out = subprocess.run([sys.executable, "-m", "polypat", "info", str(tmp_path / "p.obj")], capture_output=True,
-                         text=True, timeout=60)
+    out = subprocess.run(
+        [sys.executable, "-m", "polypat", "info", str(tmp_path / "p.obj")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert out.returncode == 2 and "not a regular file" in out.stderr
 
 

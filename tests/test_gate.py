@@ -17,8 +17,12 @@ from polypat.quality_gate import DEFAULT_GATE, Gate, check
 def _row(xs, mpu=None) -> PolyMesh:
     """Quads in a row, 1 unit high, between the vertical lines at ``xs``."""
     xs = np.asarray(xs, dtype=float)
-    V = np.concatenate([np.stack([xs, np.zeros_like(xs), np.zeros_like(xs)], 1),
-                        np.stack([xs, np.ones_like(xs), np.zeros_like(xs)], 1)])
+    V = np.concatenate(
+        [
+            np.stack([xs, np.zeros_like(xs), np.zeros_like(xs)], 1),
+            np.stack([xs, np.ones_like(xs), np.zeros_like(xs)], 1),
+        ]
+    )
     n = len(xs)
     F = [[i, i + 1, n + i + 1, n + i] for i in range(n - 1)]
     m = PolyMesh(V, F)
@@ -76,7 +80,9 @@ def test_flatness_and_deviation_in_real_units():
 
 
 def test_convex_limit():
-    V = np.array([[0, 0, 0], [2, 0, 0], [2, 2, 0], [1, 0.5, 0], [0, 2, 0]], float)  # a dart: reflex corner
+    V = np.array(
+        [[0, 0, 0], [2, 0, 0], [2, 2, 0], [1, 0.5, 0], [0, 2, 0]], float
+    )  # a dart: reflex corner
     m = PolyMesh(V, [[0, 1, 2, 3, 4]])
     assert check(m, gate=Gate(max_stretch=None)).passed
     rep = check(m, gate=Gate(max_stretch=None, convex=True))
@@ -98,8 +104,11 @@ def test_check_cli_exit_codes_listing_and_json(tmp_path, capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["n_failing_panels"] == 1 and {f["panel"] for f in doc["failures"]} == {pid}
     # user errors: one line, status 2
-    for argv in (["check", str(bad), "--max-deviation", "20mm"], ["check", str(bad), "--min-edge", "ten"],
-                 ["check", str(tmp_path / "missing.usda")]):
+    for argv in (
+        ["check", str(bad), "--max-deviation", "20mm"],
+        ["check", str(bad), "--min-edge", "ten"],
+        ["check", str(tmp_path / "missing.usda")],
+    ):
         assert main(argv) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("polypat: error: "), argv
@@ -109,11 +118,27 @@ def test_optimize_strict_applies_the_gate(tmp_path, capsys):
     """A flat pattern on its own plane converges at once; the gate, not convergence, decides --strict.
     With 50 mm edges the default gate (edges >= 100 mm) rejects the converged run, and says so."""
     m = polypat.generate(lattice.planar("hex", 3, 3), "3.4.6.4")
-    pat, ref, out, rep = tmp_path / "p.usda", tmp_path / "ref.usda", tmp_path / "o.usda", tmp_path / "r.json"
+    pat, ref, out, rep = (
+        tmp_path / "p.usda",
+        tmp_path / "ref.usda",
+        tmp_path / "o.usda",
+        tmp_path / "r.json",
+    )
     save(pat, m)
     save(ref, m)
-    base = ["optimize", str(pat), "--reference", str(ref), "-o", str(out), "--iterations", "3", "-q",
-            "--report", str(rep)]
+    base = [
+        "optimize",
+        str(pat),
+        "--reference",
+        str(ref),
+        "-o",
+        str(out),
+        "--iterations",
+        "3",
+        "-q",
+        "--report",
+        str(rep),
+    ]
     assert main(base + ["--strict"]) == 0
     assert "): passed" in capsys.readouterr().out
     assert json.loads(rep.read_text())["gate"]["passed"] is True
@@ -152,8 +177,13 @@ def test_config_gate_and_batch_marks_the_failing_job(tmp_path, capsys):
     (tmp_path / "fail.toml").write_text(CONFIG.format(min_edge=5000))
     r = run(tmp_path / "fail.toml", tmp_path / "out")
     assert r.gate["passed"] is False and r.gate["n_failing_panels"] == m.n_faces
-    assert json.loads((tmp_path / "out" / "gated.report.json").read_text())["gate"]["passed"] is False
-    assert main(["run", str(tmp_path / "fail.toml"), "-o", str(tmp_path / "o2"), "-q", "--strict"]) == 4
+    assert (
+        json.loads((tmp_path / "out" / "gated.report.json").read_text())["gate"]["passed"] is False
+    )
+    assert (
+        main(["run", str(tmp_path / "fail.toml"), "-o", str(tmp_path / "o2"), "-q", "--strict"])
+        == 4
+    )
     assert "gate FAILED" in capsys.readouterr().out
     assert run(tmp_path / "pass.toml", tmp_path / "out").gate["passed"] is True
     res = batch([tmp_path / "pass.toml", tmp_path / "fail.toml"], tmp_path / "b", progress=False)
@@ -168,8 +198,13 @@ def test_config_gate_and_batch_marks_the_failing_job(tmp_path, capsys):
 
 
 def test_default_gate_is_the_documented_one():
-    assert DEFAULT_GATE == Gate(max_flatness=1e-3, max_deviation=20e-3, min_edge=0.1, max_stretch=3.0)
-    assert "flatness <= 1 mm" in DEFAULT_GATE.describe() and "edges >= 100 mm" in DEFAULT_GATE.describe()
+    assert DEFAULT_GATE == Gate(
+        max_flatness=1e-3, max_deviation=20e-3, min_edge=0.1, max_stretch=3.0
+    )
+    assert (
+        "flatness <= 1 mm" in DEFAULT_GATE.describe()
+        and "edges >= 100 mm" in DEFAULT_GATE.describe()
+    )
 
 
 def test_reports_give_model_units_beside_mean_edges(tmp_path, capsys):
@@ -184,9 +219,13 @@ def test_reports_give_model_units_beside_mean_edges(tmp_path, capsys):
     ref = m.with_vertices(m.vertices + [0, 0, 5.0])
     s = compute(bent, reference=ref).summary
     assert s["meters_per_unit"] == 0.001
-    assert s["planarity_max_model"] == pytest.approx(s["planarity_max"] * s["mean_edge_length"], rel=1e-12)
+    assert s["planarity_max_model"] == pytest.approx(
+        s["planarity_max"] * s["mean_edge_length"], rel=1e-12
+    )
     assert s["planarity_max_model"] == pytest.approx(2.0, rel=1e-3)  # mm: the lifted corner's panel
-    assert s["closeness_max_model"] == pytest.approx(s["closeness_max"] * s["mean_edge_length"], rel=1e-12)
+    assert s["closeness_max_model"] == pytest.approx(
+        s["closeness_max"] * s["mean_edge_length"], rel=1e-12
+    )
     src, rsrc = save(tmp_path / "b.usda", bent), save(tmp_path / "r.usda", ref)
     assert main(["metrics", str(src), "--reference", str(rsrc)]) == 0
     out = capsys.readouterr().out
@@ -200,7 +239,8 @@ def test_run_that_converged_but_fails_the_default_gate_says_so(tmp_path, capsys)
     small = m.with_vertices(m.vertices * 0.05)  # 50 mm edges: under the default 100 mm
     save(tmp_path / "pattern.usda", small)
     save(tmp_path / "ref.usda", small)
-    (tmp_path / "c.toml").write_text(textwrap.dedent("""\
+    (tmp_path / "c.toml").write_text(
+        textwrap.dedent("""\
         [input]
         pattern = "pattern.usda"
         reference = "ref.usda"
@@ -208,7 +248,8 @@ def test_run_that_converged_but_fails_the_default_gate_says_so(tmp_path, capsys)
         iterations = 3
         [output]
         png = false
-        """))
+        """)
+    )
     assert main(["run", str(tmp_path / "c.toml"), "-o", str(tmp_path / "o"), "-q"]) == 0
     err = capsys.readouterr().err
     assert "converged in mean edges, but the default quality gate rejects the result" in err

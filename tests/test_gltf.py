@@ -36,17 +36,37 @@ def validator():
     """A function running the Khronos glTF validator on a file and returning its report."""
     node = shutil.which("node")
     if node is None:
-        pytest.skip("node is not installed: the Khronos glTF validator (npm package gltf-validator) runs on node")
+        pytest.skip(
+            "node is not installed: the Khronos glTF validator (npm package gltf-validator) runs on node"
+        )
     module = VALIDATOR_PREFIX / "node_modules" / "gltf-validator"
     if not module.is_dir():  # CI installs it beforehand; a first run without it installs it here
         npm = shutil.which("npm")
         assert npm, "node is installed but npm is not: install gltf-validator into .ci/npm by hand"
-        subprocess.run([npm, "install", "--silent", "--no-audit", "--no-fund", "--prefix", str(VALIDATOR_PREFIX),
-                        f"gltf-validator@{VALIDATOR_VERSION}"], check=True, capture_output=True, timeout=300)
+        subprocess.run(
+            [
+                npm,
+                "install",
+                "--silent",
+                "--no-audit",
+                "--no-fund",
+                "--prefix",
+                str(VALIDATOR_PREFIX),
+                f"gltf-validator@{VALIDATOR_VERSION}",
+            ],
+            check=True,
+            capture_output=True,
+            timeout=300,
+        )
 
     def run(path) -> dict:
-        out = subprocess.run([node, str(ROOT / "tests" / "gltf_validate.js"), str(module), str(path)],
-                             check=True, capture_output=True, text=True, timeout=120)
+        out = subprocess.run(
+            [node, str(ROOT / "tests" / "gltf_validate.js"), str(module), str(path)],
+            check=True,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
         return json.loads(out.stdout)
 
     return run
@@ -66,7 +86,9 @@ def test_glb_valid_one_colour_per_panel_ids_in_extras(tmp_path, validator):
     p = panel_pattern(offset=FAR)
     path = polypat.save(tmp_path / "panels.glb", p)
     report = validator(path)
-    assert report["issues"]["numErrors"] == 0 and report["issues"]["numWarnings"] == 0, report["issues"]
+    assert report["issues"]["numErrors"] == 0 and report["issues"]["numWarnings"] == 0, report[
+        "issues"
+    ]
     assert report["info"]["totalTriangleCount"] == int((p.face_counts - 2).sum())
     gltf = pygltflib.GLTF2.load_binary(str(path))
     blob = gltf.binary_blob()
@@ -84,10 +106,12 @@ def test_glb_valid_one_colour_per_panel_ids_in_extras(tmp_path, validator):
     expect = panel_colors(p, "planarity")
     assert len(np.unique(expect, axis=0)) > 3  # the heat map varies over the pattern
     for f in range(p.n_faces):
-        c = color[corner[f]:corner[f + 1]]
+        c = color[corner[f] : corner[f + 1]]
         assert np.all(c == c[0])  # one colour per panel ...
-        assert np.array_equal(linear_to_srgb(c[0]), expect[f])  # ... the renderer's, in linear space
-        t = tri[start[f]:start[f + 1]]
+        assert np.array_equal(
+            linear_to_srgb(c[0]), expect[f]
+        )  # ... the renderer's, in linear space
+        t = tri[start[f] : start[f + 1]]
         assert len(t) == p.face_counts[f] - 2 and t.min() >= corner[f] and t.max() < corner[f + 1]
     # metres, Y-up, relative to the node's translation (without it float32 would round by up to 0.25 mm)
     node = gltf.nodes[0]
@@ -106,7 +130,9 @@ def test_gltf_colourings_and_json_form(tmp_path, validator, color_by):
     ref = p.with_vertices(p.vertices + lift) if color_by == "closeness" else None
     path = polypat.save(tmp_path / "panels.gltf", p, color_by=color_by, reference=ref)
     report = validator(path)
-    assert report["issues"]["numErrors"] == 0 and report["issues"]["numWarnings"] == 0, report["issues"]
+    assert report["issues"]["numErrors"] == 0 and report["issues"]["numWarnings"] == 0, report[
+        "issues"
+    ]
     gltf = pygltflib.GLTF2().load(str(path))
     blob = gltf.get_data_from_buffer_uri(gltf.buffers[0].uri)
     table = gltf.meshes[0].extras["polypat"]
@@ -115,7 +141,11 @@ def test_gltf_colourings_and_json_form(tmp_path, validator, color_by):
     assert table["color_by"] == color_by
     assert np.array_equal(first, panel_colors(p, color_by, reference=ref))
     # a palette: as many colours as types; closeness to a surface 0 to 50 mm away: a heat map that varies
-    assert len(np.unique(first, axis=0)) == 3 if color_by != "closeness" else len(np.unique(first, axis=0)) > 5
+    assert (
+        len(np.unique(first, axis=0)) == 3
+        if color_by != "closeness"
+        else len(np.unique(first, axis=0)) > 5
+    )
 
 
 def test_gltf_reads_back_as_panels(tmp_path):
@@ -129,7 +159,9 @@ def test_gltf_reads_back_as_panels(tmp_path):
     # a plain mesh: the IDs polypat panels gives it, tile types by degree
     q = lattice.planar("quad", 2, 2)
     plain = polypat.load(polypat.save(tmp_path / "q.glb", q, edges=False))
-    assert list(plain.face_data["polypat:panel_id"]) == list(polypat.panels(q, sheet=(9000, 9000)).ids)
+    assert list(plain.face_data["polypat:panel_id"]) == list(
+        polypat.panels(q, sheet=(9000, 9000)).ids
+    )
     assert set(plain.face_data["polypat:tile_type"]) == {"quad"}
 
 
@@ -146,7 +178,9 @@ def test_bad_inputs_one_line_errors_and_no_partial_files(tmp_path, capsys):
     p = panel_pattern(offset=FAR)
     out = tmp_path / "out.glb"
     out.write_bytes(b"previous")
-    with pytest.raises(FormatError, match="unknown color_by 'heat'; choose one of planarity, closeness"):
+    with pytest.raises(
+        FormatError, match="unknown color_by 'heat'; choose one of planarity, closeness"
+    ):
         polypat.save(out, p, color_by="heat")
     with pytest.raises(FormatError, match="needs a reference surface"):
         polypat.save(out, p, color_by="closeness")
@@ -174,7 +208,10 @@ def test_panels_command_writes_3dm_and_glb_with_the_schedule_ids(tmp_path, capsy
     p.metadata["meters_per_unit"] = 1.0
     src = polypat.save(tmp_path / "flat.usda", p)
     out = tmp_path / "panels"
-    assert main(["panels", str(src), "-o", str(out), "--sheet", "4x3m", "--color-by", "tile-type"]) == 0
+    assert (
+        main(["panels", str(src), "-o", str(out), "--sheet", "4x3m", "--color-by", "tile-type"])
+        == 0
+    )
     capsys.readouterr()
     with open(out / "schedule.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
@@ -193,15 +230,20 @@ def test_panels_command_writes_3dm_and_glb_with_the_schedule_ids(tmp_path, capsy
     for o in curves:
         s, r = o.Attributes, by_id[o.Attributes.Name]
         assert s.GetUserString("panel_id") == s.Name and layers[s.LayerIndex] == r["tile_type"]
-        assert s.GetUserString("type") == r["type"] and s.GetUserString("neighbors") == r["neighbors"]
-        assert float(s.GetUserString("perimeter_mm")) == pytest.approx(float(r["perimeter_mm"]), rel=1e-5)
+        assert (
+            s.GetUserString("type") == r["type"] and s.GetUserString("neighbors") == r["neighbors"]
+        )
+        assert float(s.GetUserString("perimeter_mm")) == pytest.approx(
+            float(r["perimeter_mm"]), rel=1e-5
+        )
         assert s.GetUserString("folds_deg") == r["folds_deg"]
     # glTF: valid, the same IDs in extras, with the schedule's columns
     report = validator(out / "panels.glb")
     assert report["issues"]["numErrors"] == 0, report["issues"]
     table = pygltflib.GLTF2.load_binary(str(out / "panels.glb")).meshes[0].extras["polypat"]
-    assert table["fields"]["panel_id"] == [str(i) for i in polypat.load(out / "panels.usda")
-                                           .face_data["polypat:panel_id"]]
+    assert table["fields"]["panel_id"] == [
+        str(i) for i in polypat.load(out / "panels.usda").face_data["polypat:panel_id"]
+    ]
     assert sorted(table["fields"]["panel_id"]) == sorted(ids)
     assert table["fields"]["type"] == [by_id[i]["type"] for i in table["fields"]["panel_id"]]
     assert table["color_by"] == "tile-type"

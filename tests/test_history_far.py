@@ -16,7 +16,9 @@ def test_history_frames_far_from_the_origin(tmp_path, up_axis):
     from pxr import Usd, UsdGeom
 
     far = np.array([1.0e5, -2.5e5, 3.0e3])
-    m = PolyMesh(np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0.1]]) + far, [[0, 1, 2, 3]], name="far")
+    m = PolyMesh(
+        np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0.1]]) + far, [[0, 1, 2, 3]], name="far"
+    )
     frames = [m.vertices + [0.01 * k, 0, 0.2 * k] for k in range(3)]
     path = tmp_path / "far.usda"
     polypat.save(path, m, history=frames, up_axis=up_axis)

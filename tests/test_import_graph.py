@@ -15,6 +15,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = {"polypat": "polypat", "plugins": "polypat_plugins"}  # folder -> import name
 
+
 def _modules() -> dict[str, Path]:
     mods = {}
     for folder, name in PACKAGES.items():
@@ -31,7 +32,8 @@ def _modules() -> dict[str, Path]:
 def _is_type_checking(node: ast.AST) -> bool:
     test = node.test if isinstance(node, ast.If) else None
     return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
-        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING")
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
+    )
 
 
 def _imports(tree: ast.AST):
@@ -61,10 +63,13 @@ def import_graph() -> dict[str, set[str]]:
                 if node.level:
                     up = package[: len(package) - (node.level - 1)]
                     base = ".".join([*up, *([node.module] if node.module else [])])
-                targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in mods else base
-                           for a in node.names]
+                targets = [
+                    f"{base}.{a.name}" if f"{base}.{a.name}" in mods else base for a in node.names
+                ]
             for target in targets:
-                while target and target not in mods:  # polypat.io.usd.frame_metadata -> polypat.io.usd
+                while (
+                    target and target not in mods
+                ):  # polypat.io.usd.frame_metadata -> polypat.io.usd
                     target = target.rpartition(".")[0]
                 if target and target != mod:
                     graph[mod].add(target)
@@ -148,7 +153,13 @@ def test_io_writers_and_symmetry_layers_do_not_import_upwards():
 
 
 #: the modules above polypat.io: they read their inputs (meshes, reference surfaces) through it
-_ABOVE_IO = ("polypat.render", "polypat.metrics", "polypat.fabrication", "polypat.viewer", "polypat.pipeline")
+_ABOVE_IO = (
+    "polypat.render",
+    "polypat.metrics",
+    "polypat.fabrication",
+    "polypat.viewer",
+    "polypat.pipeline",
+)
 
 
 def _reaches(g: dict[str, set[str]], start: str) -> set[str]:
@@ -168,13 +179,24 @@ def test_panel_formats_stay_below_the_modules_that_read_through_io():
     g = import_graph()
     leaves = ("polypat.colormaps", "polypat.planes", "polypat.flat_panels", "polypat.reference")
     for leaf in leaves:
-        assert not {m for m in _reaches(g, leaf) if m == "polypat.io" or m.startswith("polypat.io.")}, leaf
+        assert not {
+            m for m in _reaches(g, leaf) if m == "polypat.io" or m.startswith("polypat.io.")
+        }, leaf
         assert not set(_ABOVE_IO) & _reaches(g, leaf), leaf
-    for fmt in ("polypat.io._panels", "polypat.io.rhino", "polypat.io.gltf", "polypat.io.trimesh_formats",
-                "polypat.io.formats"):
+    for fmt in (
+        "polypat.io._panels",
+        "polypat.io.rhino",
+        "polypat.io.gltf",
+        "polypat.io.trimesh_formats",
+        "polypat.io.formats",
+    ):
         assert not set(_ABOVE_IO) & _reaches(g, fmt), fmt
-        assert "polypat.io" not in g[fmt], fmt  # no reading back through the package that registers it
-    assert {"polypat.colormaps", "polypat.flat_panels", "polypat.planes", "polypat.reference"} <= g["polypat.io._panels"]
+        assert "polypat.io" not in g[fmt], (
+            fmt
+        )  # no reading back through the package that registers it
+    assert {"polypat.colormaps", "polypat.flat_panels", "polypat.planes", "polypat.reference"} <= g[
+        "polypat.io._panels"
+    ]
     # the pieces moved down are re-exported where they were
     assert "polypat.colormaps" in g["polypat.render"] and "polypat.planes" in g["polypat.metrics"]
     assert "polypat.flat_panels" in g["polypat.fabrication"]

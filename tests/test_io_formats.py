@@ -60,14 +60,18 @@ f -4//-1 -2//-1 -1//-1
     assert m.face_counts.tolist() == [4, 3] and m.face_indices.tolist() == [0, 1, 2, 3, 0, 2, 3]
     assert "uv" not in m.corner_data  # the second face has no vt
     assert np.allclose(m.corner_data["normal"], [0, 0, 1])
-    path.write_text(text.replace("v 0 1 0", "v\t0\t1\t0").replace("f -4//-1 -2//-1 -1//-1", "f -4/1 -2/3 -1/4"))
+    path.write_text(
+        text.replace("v 0 1 0", "v\t0\t1\t0").replace("f -4//-1 -2//-1 -1//-1", "f -4/1 -2/3 -1/4")
+    )
     (m,) = polypat.load_all(path)
     assert m.corner_data["uv"].tolist()[4:] == [[0, 0], [1, 1], [0, 1]]
 
 
 def test_obj_objects_and_groups(tmp_path):
-    text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 5 0 0\nv 6 0 0\nv 5 1 0\n" \
-           "o first\ng left\nf 1 2 3\ng right\nf 1 3 2\no second\nf 4 5 6\n"
+    text = (
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 5 0 0\nv 6 0 0\nv 5 1 0\n"
+        "o first\ng left\nf 1 2 3\ng right\nf 1 3 2\no second\nf 4 5 6\n"
+    )
     path = tmp_path / "multi.obj"
     path.write_text(text)
     a, b = polypat.load_all(path)
@@ -77,7 +81,11 @@ def test_obj_objects_and_groups(tmp_path):
     groups = polypat.load_all(path, split="group")
     assert [g.name for g in groups] == ["left", "right", "second"]
     (one,) = polypat.load_all(path, split="none")
-    assert one.n_faces == 3 and one.face_data["polypat:group"].tolist() == ["left", "right", "right"]
+    assert one.n_faces == 3 and one.face_data["polypat:group"].tolist() == [
+        "left",
+        "right",
+        "right",
+    ]
     # groups survive a round trip
     polypat.save(tmp_path / "g.obj", one)
     (again,) = polypat.load_all(tmp_path / "g.obj", split="none")
@@ -90,8 +98,10 @@ def test_obj_objects_and_groups(tmp_path):
 def test_obj_attributes_round_trip(tmp_path, caplog):
     m = ngon_mesh()
     rng = np.random.default_rng(0)
-    m = m.copy(vertex_data={"color": rng.random((15, 3)), "w": rng.random(15)},
-               corner_data={"uv": rng.random((21, 2)), "normal": rng.random((21, 3))})
+    m = m.copy(
+        vertex_data={"color": rng.random((15, 3)), "w": rng.random(15)},
+        corner_data={"uv": rng.random((21, 2)), "normal": rng.random((21, 3))},
+    )
     path = tmp_path / "attrs.obj"
     with caplog.at_level(logging.WARNING, logger="polypat.io"):
         polypat.save(path, m)
@@ -126,8 +136,10 @@ def test_obj_errors(tmp_path, text, message):
 # -------------------------------------------------------------------- OFF
 def test_off_variants(tmp_path):
     path = tmp_path / "c.off"
-    path.write_text("COFF 4 2 0\n# a comment\n0 0 0 1 0 0\n1 0 0 0 1 0\n1 1 0 0 0 1\n0 1 0 1 1 1\n"
-                    "3 0 1 2 0.5 0.5 0.5\n3 0 2 3 1 1 1\n")
+    path.write_text(
+        "COFF 4 2 0\n# a comment\n0 0 0 1 0 0\n1 0 0 0 1 0\n1 1 0 0 0 1\n0 1 0 1 1 1\n"
+        "3 0 1 2 0.5 0.5 0.5\n3 0 2 3 1 1 1\n"
+    )
     m = polypat.load(path)
     assert m.face_indices.tolist() == [0, 1, 2, 0, 2, 3]
     assert m.vertex_data["color"].tolist()[1] == [0, 1, 0]
@@ -162,11 +174,22 @@ def attributed_mesh() -> PolyMesh:
     m = ngon_mesh()
     rng = np.random.default_rng(3)
     return m.copy(
-        vertex_data={"normal": rng.random((15, 3)), "color": rng.integers(0, 255, (15, 3)).astype(np.uint8),
-                     "quality": rng.random(15).astype(np.float32), "id": np.arange(15), "uv": rng.random((15, 2))},
-        face_data={"polypat:planarity": rng.random(4), "polypat:source_kind": np.array([0, 1, 2, 3], np.int8),
-                   "keep": np.array([True, False, True, True])},
-        corner_data={"texcoord": rng.random((21, 2)).astype(np.float32), "polypat:corner": np.arange(21)},
+        vertex_data={
+            "normal": rng.random((15, 3)),
+            "color": rng.integers(0, 255, (15, 3)).astype(np.uint8),
+            "quality": rng.random(15).astype(np.float32),
+            "id": np.arange(15),
+            "uv": rng.random((15, 2)),
+        },
+        face_data={
+            "polypat:planarity": rng.random(4),
+            "polypat:source_kind": np.array([0, 1, 2, 3], np.int8),
+            "keep": np.array([True, False, True, True]),
+        },
+        corner_data={
+            "texcoord": rng.random((21, 2)).astype(np.float32),
+            "polypat:corner": np.arange(21),
+        },
     )
 
 
@@ -189,14 +212,24 @@ def test_ply_round_trip_with_properties(tmp_path, binary):
 
 def test_ply_big_endian_and_foreign_names(tmp_path):
     """A binary big-endian file as other tools write it: float coordinates, 'vertex_index', extra element."""
-    header = (b"ply\nformat binary_big_endian 1.0\ncomment made by hand\nelement vertex 4\n"
-              b"property float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\n"
-              b"property uchar blue\nelement face 2\nproperty list uchar int vertex_index\nproperty int tag\n"
-              b"element edge 1\nproperty int vertex1\nproperty int vertex2\nend_header\n")
-    vdt = np.dtype([("x", ">f4"), ("y", ">f4"), ("z", ">f4"), ("r", "u1"), ("g", "u1"), ("b", "u1")])
-    verts = np.array([(0, 0, 0, 255, 0, 0), (1, 0, 0, 0, 255, 0), (1, 1, 0, 0, 0, 255), (0, 1, 0, 9, 9, 9)], vdt)
-    faces = b"".join(np.array([3], "u1").tobytes() + np.array(f, ">i4").tobytes() + np.array([t], ">i4").tobytes()
-                     for f, t in (([0, 1, 2], 5), ([0, 2, 3], 6)))
+    header = (
+        b"ply\nformat binary_big_endian 1.0\ncomment made by hand\nelement vertex 4\n"
+        b"property float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\n"
+        b"property uchar blue\nelement face 2\nproperty list uchar int vertex_index\nproperty int tag\n"
+        b"element edge 1\nproperty int vertex1\nproperty int vertex2\nend_header\n"
+    )
+    vdt = np.dtype(
+        [("x", ">f4"), ("y", ">f4"), ("z", ">f4"), ("r", "u1"), ("g", "u1"), ("b", "u1")]
+    )
+    verts = np.array(
+        [(0, 0, 0, 255, 0, 0), (1, 0, 0, 0, 255, 0), (1, 1, 0, 0, 0, 255), (0, 1, 0, 9, 9, 9)], vdt
+    )
+    faces = b"".join(
+        np.array([3], "u1").tobytes()
+        + np.array(f, ">i4").tobytes()
+        + np.array([t], ">i4").tobytes()
+        for f, t in (([0, 1, 2], 5), ([0, 2, 3], 6))
+    )
     edges = np.array([0, 1], ">i4").tobytes()
     path = tmp_path / "be.ply"
     path.write_bytes(header + verts.tobytes() + faces + edges)
@@ -220,18 +253,34 @@ def test_ply_mixed_degrees_binary_fast_and_slow_paths(tmp_path):
     [
         (b"solid x\nfacet\n", "not a PLY file"),
         (b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n", "no end_header"),
-        (b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n1 2\n",
-         "lacks property z"),
-        (b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
-         b"end_header\n1 2 3\n", "no face element"),
-        (b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
-         b"element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n", "truncated"),
-        (b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-         b"property float z\nend_header\n" + b"\x00" * 20, "truncated"),
-        (b"ply\nformat ascii 1.0\nelement vertex 1\nproperty quaternion x\nend_header\n", "header line 4"),
-        (b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
-         b"element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 a 0\n0 1 0\n3 0 1 2\n",
-         "non-numeric"),
+        (
+            b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n1 2\n",
+            "lacks property z",
+        ),
+        (
+            b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
+            b"end_header\n1 2 3\n",
+            "no face element",
+        ),
+        (
+            b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+            b"element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n",
+            "truncated",
+        ),
+        (
+            b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+            b"property float z\nend_header\n" + b"\x00" * 20,
+            "truncated",
+        ),
+        (
+            b"ply\nformat ascii 1.0\nelement vertex 1\nproperty quaternion x\nend_header\n",
+            "header line 4",
+        ),
+        (
+            b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+            b"element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 a 0\n0 1 0\n3 0 1 2\n",
+            "non-numeric",
+        ),
     ],
 )
 def test_ply_errors(tmp_path, data, message):
@@ -265,7 +314,10 @@ def test_reference_surfaces_via_trimesh(tmp_path):
     a = ngon_mesh()
     b = a.copy(name="other", vertices=a.vertices + 10)
     polypat.save(tmp_path / "s.glb", [a, b])
-    assert len(trimesh.load(tmp_path / "s.glb", process=False).geometry["ngons"].faces) == 1 + 2 + 4 + 6
+    assert (
+        len(trimesh.load(tmp_path / "s.glb", process=False).geometry["ngons"].faces)
+        == 1 + 2 + 4 + 6
+    )
     meshes = {x.name: x for x in polypat.load_all(tmp_path / "s.glb")}
     assert set(meshes) == {"ngons", "other"}
     assert meshes["ngons"].face_indices.tolist() == a.face_indices.tolist()
@@ -280,7 +332,9 @@ def test_gltf_is_y_up_and_keeps_far_positions(tmp_path, caplog):
     node's translation, so a georeferenced mesh keeps its digits; STL warns when it cannot."""
     import trimesh
 
-    up = trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [0, 2, 0]], [[0, 1, 2]], process=False)  # 2 m tall in Y
+    up = trimesh.Trimesh(
+        [[0, 0, 0], [1, 0, 0], [0, 2, 0]], [[0, 1, 2]], process=False
+    )  # 2 m tall in Y
     up.export(tmp_path / "up.glb")
     m = polypat.load(tmp_path / "up.glb")
     assert np.allclose(m.vertices, [[0, 0, 0], [1, 0, 0], [0, 0, 2]])
@@ -312,11 +366,14 @@ def test_float32_files_far_from_the_origin_warn(tmp_path, caplog):
     for shift, warns in (([0.0, 0.0, 0.0], False), ([500000.0, 5000000.0, 120.0], True)):
         caplog.clear()
         for ext in ("stl", "ply"):
-            trimesh.Trimesh(V + shift, F, process=False).export(tmp_path / f"scan.{ext}")  # float32 both
+            trimesh.Trimesh(V + shift, F, process=False).export(
+                tmp_path / f"scan.{ext}"
+            )  # float32 both
             with caplog.at_level(logging.WARNING, logger="polypat.io"):
                 polypat.load_all(tmp_path / f"scan.{ext}")
-        assert caplog.text.count("coordinates in float32: up to 5e+06 they are rounded to steps of 0.5") == (
-            2 if warns else 0), caplog.text
+        assert caplog.text.count(
+            "coordinates in float32: up to 5e+06 they are rounded to steps of 0.5"
+        ) == (2 if warns else 0), caplog.text
     # a double-precision PLY of the same far mesh does not
     caplog.clear()
     polypat.save(tmp_path / "double.ply", PolyMesh(V + shift, F))
@@ -328,7 +385,9 @@ def test_float32_files_far_from_the_origin_warn(tmp_path, caplog):
 def test_trimesh_garbage_is_a_format_error(tmp_path):
     path = tmp_path / "bad.glb"
     path.write_bytes(b"glTF-but-not-really")
-    with pytest.raises(FormatError, match="GLB header says 1953459757 bytes, the file has 19") as info:
+    with pytest.raises(
+        FormatError, match="GLB header says 1953459757 bytes, the file has 19"
+    ) as info:
         polypat.load(path)
     assert "\n" not in str(info.value)
 
@@ -346,7 +405,9 @@ def test_empty_and_missing_files(tmp_path, ext):
 
 def test_unknown_endings_and_options(tmp_path):
     (tmp_path / "m.xyz3").write_text("1 2 3")
-    with pytest.raises(FormatError, match="cannot read this file type; supported: .3dm, .glb, .gltf, .obj"):
+    with pytest.raises(
+        FormatError, match="cannot read this file type; supported: .3dm, .glb, .gltf, .obj"
+    ):
         polypat.load(tmp_path / "m.xyz3")
     with pytest.raises(FormatError, match="cannot write this file type"):
         polypat.save(tmp_path / "m.docx", ngon_mesh())
@@ -365,7 +426,10 @@ def test_explicit_format_and_third_party_endings(tmp_path, fresh_registry):
     m = ngon_mesh()
     polypat.save(tmp_path / "m.dat", m, format="ply")
     assert (tmp_path / "m.dat").read_bytes().startswith(b"ply\n")
-    assert polypat.load(tmp_path / "m.dat", format="PLY").face_indices.tolist() == m.face_indices.tolist()
+    assert (
+        polypat.load(tmp_path / "m.dat", format="PLY").face_indices.tolist()
+        == m.face_indices.tolist()
+    )
     with pytest.raises(FormatError, match="no format 'nope' that can read; known: "):
         polypat.load(tmp_path / "m.dat", format="nope")
     # a third-party format claiming .obj as well does not replace the built-in reader
@@ -375,8 +439,15 @@ def test_explicit_format_and_third_party_endings(tmp_path, fresh_registry):
     class Plugin:
         @hookimpl
         def polypat_register_formats(self):
-            return [FormatDescriptor(name="aaa-obj", description="", factory=None, extensions=(".obj", ".xobj"),
-                                     reader=lambda path: [ngon_mesh()])]
+            return [
+                FormatDescriptor(
+                    name="aaa-obj",
+                    description="",
+                    factory=None,
+                    extensions=(".obj", ".xobj"),
+                    reader=lambda path: [ngon_mesh()],
+                )
+            ]
 
     get_registry().register(Plugin(), name="third")
     assert format_for("x.obj").name == "obj" and format_for("x.xobj").name == "aaa-obj"
@@ -419,10 +490,17 @@ def test_nan_vertices_named(tmp_path):
     m = ngon_mesh()
     V = m.vertices.copy()
     V[3, 1] = np.nan
-    with pytest.raises(FormatError, match="vertex 3 .*coordinate nan: not a number; nothing was written"):
-        polypat.save(path, m.with_vertices(V))  # save refuses it: the PLY writer itself makes the file
+    with pytest.raises(
+        FormatError, match="vertex 3 .*coordinate nan: not a number; nothing was written"
+    ):
+        polypat.save(
+            path, m.with_vertices(V)
+        )  # save refuses it: the PLY writer itself makes the file
     from polypat.io.ply import write_ply
 
     write_ply(path, [m.with_vertices(V)])
-    with pytest.raises(MeshError, match="nan.ply: invalid mesh: vertex coordinate is NaN or infinite \\(vertex 3\\)"):
+    with pytest.raises(
+        MeshError,
+        match="nan.ply: invalid mesh: vertex coordinate is NaN or infinite \\(vertex 3\\)",
+    ):
         polypat.load(path)

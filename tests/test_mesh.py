@@ -135,8 +135,10 @@ def test_geometry():
     assert np.allclose(m.face_centroids, [[0.5, 0.5, 0], [1.5, 0.5, 0]])
     assert np.allclose(m.edge_lengths, 1.0) and m.mean_edge_length == pytest.approx(1.0)
     assert m.bounds.tolist() == [[0, 0, 0], [2, 1, 0]]
-    hexagon = PolyMesh(np.c_[np.cos(np.arange(6) * np.pi / 3), np.sin(np.arange(6) * np.pi / 3), np.zeros(6)],
-                       [list(range(6))])
+    hexagon = PolyMesh(
+        np.c_[np.cos(np.arange(6) * np.pi / 3), np.sin(np.arange(6) * np.pi / 3), np.zeros(6)],
+        [list(range(6))],
+    )
     assert hexagon.face_areas[0] == pytest.approx(3 * np.sqrt(3) / 2)
 
 
@@ -166,7 +168,9 @@ def test_topology_caches_are_the_marked_properties_and_do_not_depend_on_vertices
     from polypat import mesh as mesh_module
 
     cached = [n for n, v in vars(PolyMesh).items() if isinstance(v, mesh_module.cached_property)]
-    assert set(mesh_module._TOPOLOGY_CACHES) < set(cached) and len(mesh_module._TOPOLOGY_CACHES) >= 20
+    assert (
+        set(mesh_module._TOPOLOGY_CACHES) < set(cached) and len(mesh_module._TOPOLOGY_CACHES) >= 20
+    )
     m = grid(3, 2)
     rng = np.random.default_rng(0)
     moved_vertices = m.vertices + rng.normal(scale=0.3, size=m.vertices.shape)
@@ -186,8 +190,11 @@ def _assert_same(a, b, name):
         for x, y in zip(a, b):
             _assert_same(x, y, name)
     else:
-        np.testing.assert_array_equal(a.toarray() if hasattr(a, "toarray") else a,
-                                      b.toarray() if hasattr(b, "toarray") else b, err_msg=name)
+        np.testing.assert_array_equal(
+            a.toarray() if hasattr(a, "toarray") else a,
+            b.toarray() if hasattr(b, "toarray") else b,
+            err_msg=name,
+        )
 
 
 def test_flipped_reverses_faces_and_corner_data():
@@ -201,7 +208,9 @@ def test_flipped_reverses_faces_and_corner_data():
 
 
 def test_triangulate_and_trimesh():
-    m = PolyMesh(np.random.default_rng(0).random((9, 3)), [[0, 1, 2], [0, 2, 3, 4], [4, 5, 6, 7, 8, 3]])
+    m = PolyMesh(
+        np.random.default_rng(0).random((9, 3)), [[0, 1, 2], [0, 2, 3, 4], [4, 5, 6, 7, 8, 3]]
+    )
     tris, owner = m.triangulate()
     assert len(tris) == 1 + 2 + 4 and owner.tolist() == [0, 1, 1, 2, 2, 2, 2]
     assert tris[1].tolist() == [0, 2, 3] and tris[2].tolist() == [0, 3, 4]
@@ -214,7 +223,12 @@ def test_triangulate_and_trimesh():
 def test_copy_and_summary():
     m = grid(2, 1).copy(name="g", face_data={"w": [1.0, 2.0]}, metadata={"pattern": "4.4.4.4"})
     s = m.summary()
-    assert s["name"] == "g" and (s["vertices"], s["edges"], s["faces"], s["corners"]) == (6, 7, 2, 8)
+    assert s["name"] == "g" and (s["vertices"], s["edges"], s["faces"], s["corners"]) == (
+        6,
+        7,
+        2,
+        8,
+    )
     assert s["face_degrees"] == {"4": 2} and s["euler_characteristic"] == 1
     assert s["boundary_loops"] == {"count": 1, "lengths": [6]} and s["components"] == 1
     assert s["valid"] and s["findings"] == []
@@ -230,13 +244,20 @@ def test_copy_and_summary():
 def test_constructor_checks_shapes_not_index_ranges_as_documented():
     # the docstring had said the constructor checks index ranges; it checks shapes, validate() the rest
     V = [[0, 0, 0], [1, 0, 0], [0, 1, 0]]
-    for kwargs, message in (({"vertices": [[0, 0]], "faces": [[0, 1, 2]]}, "vertices must have shape (n, 3)"),
-                            ({"vertices": V, "face_counts": [3], "face_indices": [0, 1]}, "face_counts sum to 3"),
-                            ({"vertices": V, "face_counts": [3, -3], "face_indices": []}, "negative face count"),
-                            ({"vertices": V, "faces": [[0, 1, 2]], "face_data": {"x": [1, 2]}},
-                             "face attribute 'x' has 2 entries, expected 1")):
+    for kwargs, message in (
+        ({"vertices": [[0, 0]], "faces": [[0, 1, 2]]}, "vertices must have shape (n, 3)"),
+        ({"vertices": V, "face_counts": [3], "face_indices": [0, 1]}, "face_counts sum to 3"),
+        ({"vertices": V, "face_counts": [3, -3], "face_indices": []}, "negative face count"),
+        (
+            {"vertices": V, "faces": [[0, 1, 2]], "face_data": {"x": [1, 2]}},
+            "face attribute 'x' has 2 entries, expected 1",
+        ),
+    ):
         with pytest.raises(MeshError, match=re.escape(message)):
             PolyMesh(**kwargs)
     out_of_range = PolyMesh(V, [[0, 1, 7]])
-    assert out_of_range.validate().summary() == "face refers to a vertex index that does not exist (face 0)"
+    assert (
+        out_of_range.validate().summary()
+        == "face refers to a vertex index that does not exist (face 0)"
+    )
     assert "NaN" in PolyMesh([[np.nan, 0, 0], *V[1:]], [[0, 1, 2]]).validate().summary()

@@ -60,12 +60,28 @@ def test_folded_face_is_self_intersecting_and_corner_areas():
     sq = lattice.planar("quad", 1, 1)
     assert np.allclose(corner_areas(sq), 0.25)
     # crossing faces that share no vertex
-    q = PolyMesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0],
-                  [0.5, 0.5, -0.5], [0.5, 0.5, 0.5], [0.5, 1.5, 0.5], [0.5, 1.5, -0.5]],
-                 [[0, 1, 2, 3], [4, 5, 6, 7]])
-    assert compute(q).summary["n_self_intersecting"] == 0 and "n_crossing_other_faces" not in compute(q).summary
+    q = PolyMesh(
+        [
+            [0, 0, 0],
+            [1, 0, 0],
+            [1, 1, 0],
+            [0, 1, 0],
+            [0.5, 0.5, -0.5],
+            [0.5, 0.5, 0.5],
+            [0.5, 1.5, 0.5],
+            [0.5, 1.5, -0.5],
+        ],
+        [[0, 1, 2, 3], [4, 5, 6, 7]],
+    )
+    assert (
+        compute(q).summary["n_self_intersecting"] == 0
+        and "n_crossing_other_faces" not in compute(q).summary
+    )
     both = compute(q, face_intersections=True)
-    assert both.self_intersecting.tolist() == [True, True] and both.summary["n_crossing_other_faces"] == 2
+    assert (
+        both.self_intersecting.tolist() == [True, True]
+        and both.summary["n_crossing_other_faces"] == 2
+    )
 
 
 def test_simple_but_not_star_shaped_faces_are_not_self_intersecting():
@@ -127,12 +143,20 @@ def test_smallest_eigenvectors_match_eigh_including_degenerate_covariances():
     from polypat.vectors import smallest_eigenvectors
 
     rng = np.random.default_rng(8)
-    P = rng.normal(size=(300, 6, 3)) * [1.0, 0.7, 1e-4]                    # nearly planar faces
+    P = rng.normal(size=(300, 6, 3)) * [1.0, 0.7, 1e-4]  # nearly planar faces
     R = np.linalg.qr(rng.normal(size=(3, 3)))[0]
-    ang = np.arange(6) * np.pi / 3                                           # exactly planar regular
-    hexagon = np.c_[np.cos(ang), np.sin(ang), np.zeros(6)] @ R.T             # hexagon: lambda_1 = lambda_2
-    line = np.outer(np.arange(6.0), [1.0, 2.0, 3.0])                         # collinear: ill-defined
-    P = np.concatenate([P * 1e-3, P * 1e3, hexagon[None] + rng.normal(size=(20, 1, 3)), line[None], np.zeros((1, 6, 3))])
+    ang = np.arange(6) * np.pi / 3  # exactly planar regular
+    hexagon = np.c_[np.cos(ang), np.sin(ang), np.zeros(6)] @ R.T  # hexagon: lambda_1 = lambda_2
+    line = np.outer(np.arange(6.0), [1.0, 2.0, 3.0])  # collinear: ill-defined
+    P = np.concatenate(
+        [
+            P * 1e-3,
+            P * 1e3,
+            hexagon[None] + rng.normal(size=(20, 1, 3)),
+            line[None],
+            np.zeros((1, 6, 3)),
+        ]
+    )
     D = P - P.mean(axis=1, keepdims=True)
     C = np.einsum("mki,mkj->mij", D, D)
     v = smallest_eigenvectors(C)
@@ -143,9 +167,13 @@ def test_smallest_eigenvectors_match_eigh_including_degenerate_covariances():
     assert (1.0 - np.abs(np.einsum("ij,ij->i", v, U[:, :, 0])))[good].max() < 1e-12
     # the residual C v = lambda v holds for every matrix, the ill-defined ones included
     lam = np.einsum("ni,nij,nj->n", v, C, v)
-    assert np.abs(np.einsum("nij,nj->ni", C, v) - lam[:, None] * v).max() < 1e-9 * max(1.0, np.abs(C).max())
+    assert np.abs(np.einsum("nij,nj->ni", C, v) - lam[:, None] * v).max() < 1e-9 * max(
+        1.0, np.abs(C).max()
+    )
     assert np.abs(lam - w[:, 0]).max() <= 1e-9 * np.abs(w).max()
-    assert np.abs(np.einsum("mki,mi->mk", D[-22:-2], v[-22:-2])).max() < 1e-12  # planar hexagons: distance 0
+    assert (
+        np.abs(np.einsum("mki,mi->mk", D[-22:-2], v[-22:-2])).max() < 1e-12
+    )  # planar hexagons: distance 0
 
 
 def test_cross3_matches_numpy_and_perpendicular_frames_are_orthonormal():
@@ -160,7 +188,9 @@ def test_cross3_matches_numpy_and_perpendicular_frames_are_orthonormal():
     t1, t2 = perpendicular_frame(d)
     for u, v in ((t1, d), (t2, d), (t1, t2)):
         assert np.abs(np.einsum("ij,ij->i", u, v)).max() < 1e-12
-    assert np.allclose(np.linalg.norm(t1, axis=1), 1.0) and np.allclose(np.linalg.norm(t2, axis=1), 1.0)
+    assert np.allclose(np.linalg.norm(t1, axis=1), 1.0) and np.allclose(
+        np.linalg.norm(t2, axis=1), 1.0
+    )
 
 
 def test_shape_change_known_answers():
@@ -168,10 +198,14 @@ def test_shape_change_known_answers():
 
     m = lattice.planar("hex", 4, 4)
     X = m.vertices
-    st, res = shape_change(m, X @ np.diag([3.0, 1.0, 1.0]))  # an affine stretch: 3:1, nothing beyond it
+    st, res = shape_change(
+        m, X @ np.diag([3.0, 1.0, 1.0])
+    )  # an affine stretch: 3:1, nothing beyond it
     np.testing.assert_allclose(st, 3.0, rtol=1e-9)
     assert res.max() < 1e-12
-    Q = np.linalg.qr(np.random.default_rng(2).normal(size=(3, 3)))[0]  # a similarity in space, mirrored or not
+    Q = np.linalg.qr(np.random.default_rng(2).normal(size=(3, 3)))[
+        0
+    ]  # a similarity in space, mirrored or not
     st, res = shape_change(m, 2.5 * X @ Q.T + [1.0, -2.0, 0.5])
     np.testing.assert_allclose(st, 1.0, rtol=1e-6)
     assert res.max() < 1e-12
@@ -179,10 +213,17 @@ def test_shape_change_known_answers():
     first = m.faces_of_degree(6)[:, 0]
     V[first] += [0.3, 0.1, 0.0]  # one corner of each hexagon moved: no affine map explains it
     st, res = shape_change(m, V)
-    moved = np.isin(np.arange(m.n_faces), np.flatnonzero(np.isin(m.faces_of_degree(6), first).any(axis=1)))
+    moved = np.isin(
+        np.arange(m.n_faces), np.flatnonzero(np.isin(m.faces_of_degree(6), first).any(axis=1))
+    )
     assert np.all(res[moved] > 0.05) and np.all(np.isfinite(st))
     tri = lattice.planar("tri", 3, 3)  # any triangle is an affine image of any other
-    assert shape_change(tri, tri.vertices + np.random.default_rng(3).normal(0, 0.1, tri.vertices.shape))[1].max() < 1e-9
+    assert (
+        shape_change(
+            tri, tri.vertices + np.random.default_rng(3).normal(0, 0.1, tri.vertices.shape)
+        )[1].max()
+        < 1e-9
+    )
 
 
 def test_curvature_ratio_on_a_cylinder_and_a_sphere():
@@ -218,7 +259,9 @@ def test_metrics_and_render_read_a_y_up_reference_with_up_axis(tmp_path, capsys)
     pat = lattice.lift(lattice.planar("hex", 4, 4), h)
     ref = lattice.lift(lattice.planar("tri", 40, 46, edge_length=0.5), h)
     polypat.save(tmp_path / "ref.obj", ref.with_vertices(Y(ref.vertices)))
-    polypat.save(tmp_path / "result.usda", pat, up_axis="Y")  # a Y-up stage (as optimize --up-axis y writes)
+    polypat.save(
+        tmp_path / "result.usda", pat, up_axis="Y"
+    )  # a Y-up stage (as optimize --up-axis y writes)
     args = [str(tmp_path / "result.usda"), "--reference", str(tmp_path / "ref.obj")]
     assert main(["metrics", *args, "--json"]) == 0
     captured = capsys.readouterr()
@@ -244,12 +287,19 @@ def test_panel_centers_off_a_crease_are_measured_and_warned():
     gable = PolyMesh(V, np.c_[i, i + 1, i + 5, i + 4])
     rx, ry = np.meshgrid(np.linspace(-2, 2, 81), np.linspace(-1, 4, 101))
     j = (np.arange(100)[:, None] * 81 + np.arange(80)[None, :]).ravel()
-    ref = PolyMesh(np.c_[rx.ravel(), ry.ravel(), 1 - np.abs(rx.ravel())], np.r_[np.c_[j, j + 1, j + 82], np.c_[j, j + 82, j + 81]])
+    ref = PolyMesh(
+        np.c_[rx.ravel(), ry.ravel(), 1 - np.abs(rx.ravel())],
+        np.r_[np.c_[j, j + 1, j + 82], np.c_[j, j + 82, j + 81]],
+    )
     s = compute(gable, ref, face_closeness=True).summary
     assert s["closeness_max"] < 1e-9  # every corner on the surface
     # the ridge quads' centers (0, y, 0.5) lie 0.5 / sqrt(2) from the roof planes x + z = 1, -x + z = 1;
     # mean edge (8 sqrt(2) + 16) / 24 (the slopes' x edges are sqrt(2) long, the others 1)
-    assert s["closeness_face_max"] == pytest.approx(0.5 / np.sqrt(2) / ((8 * np.sqrt(2) + 16) / 24), rel=1e-6)
+    assert s["closeness_face_max"] == pytest.approx(
+        0.5 / np.sqrt(2) / ((8 * np.sqrt(2) + 16) / 24), rel=1e-6
+    )
     assert "closeness_face_max" not in compute(gable, ref).summary
     res = optimize(gable, ref, iterations=0)
-    assert any(w.startswith("panel centers off the reference: max 0.311") for w in res.warnings), res.warnings
+    assert any(w.startswith("panel centers off the reference: max 0.311") for w in res.warnings), (
+        res.warnings
+    )

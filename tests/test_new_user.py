@@ -24,8 +24,11 @@ def run(argv, capsys):
 # ------------------------------------------------------------------ 1. the default install
 def test_the_triangle_mesh_base_needs_no_extra():
     """gpytoolbox and pyinstantmeshes (polypat base MESH) and platformdirs are core dependencies."""
-    core = {r.split(";")[0].split(">")[0].split("=")[0].strip().lower()
-            for r in metadata.requires("polypat") or [] if "extra ==" not in r}
+    core = {
+        r.split(";")[0].split(">")[0].split("=")[0].strip().lower()
+        for r in metadata.requires("polypat") or []
+        if "extra ==" not in r
+    }
     assert {"gpytoolbox", "pyinstantmeshes", "platformdirs"} <= core, core
 
 
@@ -84,15 +87,48 @@ def chain(own_mesh):
     d = own_mesh.parent
     steps = {
         "base": ["base", own_mesh, "--kind", "hex", "--faces", "40", "-o", d / "base.usda"],
-        "pattern": ["pattern", d / "base.usda", "-p", "3.4.6.4", "--reference", own_mesh, "-o", d / "pattern.usda"],
-        "configured": ["symmetry", "configure", d / "pattern.usda", "--kind", "face", "-o", d / "configured.usda"],
-        "optimized": ["optimize", d / "pattern.usda", "--reference", own_mesh, "--symmetry", "face",
-                      "--iterations", "3", "-q", "-o", d / "optimized.usda"],
+        "pattern": [
+            "pattern",
+            d / "base.usda",
+            "-p",
+            "3.4.6.4",
+            "--reference",
+            own_mesh,
+            "-o",
+            d / "pattern.usda",
+        ],
+        "configured": [
+            "symmetry",
+            "configure",
+            d / "pattern.usda",
+            "--kind",
+            "face",
+            "-o",
+            d / "configured.usda",
+        ],
+        "optimized": [
+            "optimize",
+            d / "pattern.usda",
+            "--reference",
+            own_mesh,
+            "--symmetry",
+            "face",
+            "--iterations",
+            "3",
+            "-q",
+            "-o",
+            d / "optimized.usda",
+        ],
     }
     for name, argv in steps.items():
         assert main([str(a) for a in argv]) == 0, name
-    return {"base": d / "base.usda", "pattern": d / "pattern.usda", "configured": d / "configured.usda",
-            "optimized": d / "optimized.usda", "reference": own_mesh}
+    return {
+        "base": d / "base.usda",
+        "pattern": d / "pattern.usda",
+        "configured": d / "configured.usda",
+        "optimized": d / "optimized.usda",
+        "reference": own_mesh,
+    }
 
 
 # ------------------------------------------------------------------ 1 + 3. end to end, re-runnable
@@ -105,14 +141,36 @@ def test_own_mesh_base_pattern_optimize_symmetry_and_rerun_from_the_output(chain
     assert cfg is not None and cfg.kinds == ["face"] and cfg.n_pairs > 0
     # the configuration is the one 'symmetry configure' stores for the same pattern
     stored = symmetry.from_mesh(polypat.load(chain["configured"]))
-    assert np.array_equal(cfg.pairs, stored.pairs) and np.array_equal(cfg.center_index, stored.center_index)
-    code, stdout, err = run(["optimize", chain["optimized"], "--reference", chain["reference"], "--symmetry",
-                             "file", "--iterations", "1", "-q", "-o", tmp_path / "again.usda"], capsys)
+    assert np.array_equal(cfg.pairs, stored.pairs) and np.array_equal(
+        cfg.center_index, stored.center_index
+    )
+    code, stdout, err = run(
+        [
+            "optimize",
+            chain["optimized"],
+            "--reference",
+            chain["reference"],
+            "--symmetry",
+            "file",
+            "--iterations",
+            "1",
+            "-q",
+            "-o",
+            tmp_path / "again.usda",
+        ],
+        capsys,
+    )
     assert code == 0, err
-    code, stdout, err = run(["render", chain["optimized"], "--color", "symmetry", "-o", tmp_path / "s.png"], capsys)
-    assert code == 0 and "no symmetry class" not in stdout + err and "1 symmetry class" in stdout, stdout + err
+    code, stdout, err = run(
+        ["render", chain["optimized"], "--color", "symmetry", "-o", tmp_path / "s.png"], capsys
+    )
+    assert code == 0 and "no symmetry class" not in stdout + err and "1 symmetry class" in stdout, (
+        stdout + err
+    )
     how = out.metadata["polypat:optimize"]
-    assert how["iterations"] == 3 and how["boundary"] == "edge" and how["weights"]["planarity"] == 1.0
+    assert (
+        how["iterations"] == 3 and how["boundary"] == "edge" and how["weights"]["planarity"] == 1.0
+    )
 
 
 def test_output_says_which_strips_the_symmetry_followed(chain, capsys, tmp_path):
@@ -122,16 +180,50 @@ def test_output_says_which_strips_the_symmetry_followed(chain, capsys, tmp_path)
     from polypat import symmetry
 
     out = tmp_path / "strips.usda"
-    code, _, err = run(["optimize", chain["pattern"], "--reference", chain["reference"], "--symmetry", "vertex",
-                        "--strips", "canonical", "--iterations", "1", "-q", "-o", out], capsys)
+    code, _, err = run(
+        [
+            "optimize",
+            chain["pattern"],
+            "--reference",
+            chain["reference"],
+            "--symmetry",
+            "vertex",
+            "--strips",
+            "canonical",
+            "--iterations",
+            "1",
+            "-q",
+            "-o",
+            out,
+        ],
+        capsys,
+    )
     assert code == 0, err
     mesh = polypat.load(out)
     cfg = symmetry.from_mesh(mesh)
     assert cfg.kinds == ["vertex"] and cfg.n_pairs > 0 and cfg.strips == "canonical"
-    assert cfg.strip_ids is not None and len(cfg.strip_ids) == mesh.n_faces and (cfg.strip_ids >= 0).any()
+    assert (
+        cfg.strip_ids is not None
+        and len(cfg.strip_ids) == mesh.n_faces
+        and (cfg.strip_ids >= 0).any()
+    )
     assert "along canonical strips" in repr(cfg)
-    code, _, err = run(["optimize", out, "--reference", chain["reference"], "--symmetry", "file",
-                        "--iterations", "1", "-q", "-o", tmp_path / "again.usda"], capsys)
+    code, _, err = run(
+        [
+            "optimize",
+            out,
+            "--reference",
+            chain["reference"],
+            "--symmetry",
+            "file",
+            "--iterations",
+            "1",
+            "-q",
+            "-o",
+            tmp_path / "again.usda",
+        ],
+        capsys,
+    )
     assert code == 0, err
     again = symmetry.from_mesh(polypat.load(tmp_path / "again.usda"))
     assert again.strips == "canonical" and np.array_equal(again.strip_ids, cfg.strip_ids)
@@ -145,9 +237,11 @@ def test_a_run_config_output_carries_its_symmetry(chain, tmp_path, capsys):
     from polypat import symmetry
 
     cfg = tmp_path / "run.toml"
-    cfg.write_text(f'[input]\nbase = "{chain["base"].as_posix()}"\nreference = "{chain["reference"].as_posix()}"\n'
-                   '[pattern]\nname = "3.4.6.4"\n[symmetry]\nkind = "face"\n[optimize]\niterations = 1\n'
-                   '[output]\nname = "r"\nusd = true\npng = false\n')
+    cfg.write_text(
+        f'[input]\nbase = "{chain["base"].as_posix()}"\nreference = "{chain["reference"].as_posix()}"\n'
+        '[pattern]\nname = "3.4.6.4"\n[symmetry]\nkind = "face"\n[optimize]\niterations = 1\n'
+        '[output]\nname = "r"\nusd = true\npng = false\n'
+    )
     code, _, err = run(["run", cfg, "-o", tmp_path / "out", "-q"], capsys)
     assert code == 0, err
     out = tmp_path / "out" / "r.usda"
@@ -155,15 +249,31 @@ def test_a_run_config_output_carries_its_symmetry(chain, tmp_path, capsys):
     assert "PolypatSymmetryAPI" in meshes[0].GetAppliedSchemas()
     _world_centres_match_faces(stage, meshes[0])
     assert symmetry.from_mesh(polypat.load(out)).kinds == ["face"]
-    code, _, err = run(["optimize", out, "--reference", chain["reference"], "--symmetry", "file",
-                        "--iterations", "1", "-q", "-o", tmp_path / "again.usda"], capsys)
+    code, _, err = run(
+        [
+            "optimize",
+            out,
+            "--reference",
+            chain["reference"],
+            "--symmetry",
+            "file",
+            "--iterations",
+            "1",
+            "-q",
+            "-o",
+            tmp_path / "again.usda",
+        ],
+        capsys,
+    )
     assert code == 0, err
 
 
 @pytest.mark.parametrize("kind", ["quad", "tri"])
 def test_own_mesh_base_of_every_kind(own_mesh, tmp_path, capsys, kind):
-    code, out, err = run(["base", own_mesh, "--kind", kind, "--faces", "60", "-o", tmp_path / "b.usda", "--json"],
-                         capsys)
+    code, out, err = run(
+        ["base", own_mesh, "--kind", kind, "--faces", "60", "-o", tmp_path / "b.usda", "--json"],
+        capsys,
+    )
     assert code == 0, err
     assert json.loads(out)["kind"] == kind and json.loads(out)["faces"] > 20
 
@@ -175,21 +285,30 @@ def test_optimize_api_result_carries_the_configuration_with_current_centres(chai
 
     pattern = polypat.load(chain["pattern"])
     cfg = symmetry.configure(pattern, "face")
-    res = polypat.optimize(pattern, chain["reference"], iterations=2,
-                           terms=[(t, {}) for t in DEFAULT_TERMS] + cfg.energy_terms())
+    res = polypat.optimize(
+        pattern,
+        chain["reference"],
+        iterations=2,
+        terms=[(t, {}) for t in DEFAULT_TERMS] + cfg.energy_terms(),
+    )
     got = symmetry.from_mesh(res.mesh)
     assert np.array_equal(got.pairs, cfg.pairs) and got.kinds == cfg.kinds
     moved = np.abs(res.mesh.vertices - pattern.vertices).max()
     assert moved > 1e-3  # the vertices moved: centres taken before would be stale
     centres = res.mesh.metadata["symmetry"]["centers"]
-    assert np.abs(centres - res.mesh.face_centroids[cfg.center_index]).max() < 1e-9 * res.mesh.mean_edge_length
+    assert (
+        np.abs(centres - res.mesh.face_centroids[cfg.center_index]).max()
+        < 1e-9 * res.mesh.mean_edge_length
+    )
 
 
 # ------------------------------------------------------------------ 2. formats that cannot hold it
 @pytest.mark.parametrize("ext", [".obj", ".ply", ".off"])
 def test_symmetry_configure_refuses_formats_without_room_for_it(chain, tmp_path, capsys, ext):
     out = tmp_path / f"c{ext}"
-    code, stdout, err = run(["symmetry", "configure", chain["pattern"], "--kind", "face", "-o", out], capsys)
+    code, stdout, err = run(
+        ["symmetry", "configure", chain["pattern"], "--kind", "face", "-o", out], capsys
+    )
     lines = err.strip().splitlines()
     assert code == 2 and len(lines) == 1 and not out.exists(), err
     assert f"c{ext}: {ext[1:].upper()} cannot hold a symmetry configuration" in lines[0]
@@ -197,23 +316,32 @@ def test_symmetry_configure_refuses_formats_without_room_for_it(chain, tmp_path,
 
 
 def test_strips_refuse_formats_without_per_face_attributes(chain, tmp_path, capsys):
-    code, _, err = run(["strips", chain["pattern"], "--method", "canonical", "-o", tmp_path / "s.obj"], capsys)
+    code, _, err = run(
+        ["strips", chain["pattern"], "--method", "canonical", "-o", tmp_path / "s.obj"], capsys
+    )
     assert code == 2 and "OBJ cannot hold the strip ids" in err and "PLY (.ply)" in err
     assert not (tmp_path / "s.obj").exists()
-    code, _, err = run(["strips", chain["pattern"], "--method", "canonical", "-o", tmp_path / "s.ply"], capsys)
+    code, _, err = run(
+        ["strips", chain["pattern"], "--method", "canonical", "-o", tmp_path / "s.ply"], capsys
+    )
     assert code == 0, err
     import polypat
 
     assert (polypat.load(tmp_path / "s.ply").face_data["polypat:strip"] >= 0).all()
 
 
-def test_saving_a_configuration_where_it_cannot_be_kept_says_so_in_the_apis_words(chain, tmp_path, caplog):
+def test_saving_a_configuration_where_it_cannot_be_kept_says_so_in_the_apis_words(
+    chain, tmp_path, caplog
+):
     import polypat
 
     with caplog.at_level("WARNING"):
         polypat.save(tmp_path / "o.obj", polypat.load(chain["optimized"]))
     text = " ".join(r.getMessage() for r in caplog.records)
-    assert "OBJ cannot hold the symmetry configuration" in text and "polypat.symmetry.from_mesh" in text
+    assert (
+        "OBJ cannot hold the symmetry configuration" in text
+        and "polypat.symmetry.from_mesh" in text
+    )
     assert "--symmetry" not in text
 
 
@@ -252,11 +380,21 @@ def _check_against_schema(path):
                 assert str(attr.GetTypeName()) == type_name, (path.name, name, attr.GetTypeName())
                 assert attr.GetVariability() == variability, (path.name, name)
         mine = {n for api in applied for n in declared[api]}
-        stray = [a.GetName() for a in prim.GetAuthoredAttributes()
-                 if a.GetName().startswith(("polypat:pattern:", "polypat:symmetry:")) and a.GetName() not in mine]
+        stray = [
+            a.GetName()
+            for a in prim.GetAuthoredAttributes()
+            if a.GetName().startswith(("polypat:pattern:", "polypat:symmetry:"))
+            and a.GetName() not in mine
+        ]
         assert not stray, (path.name, stray)
-    ctx = UsdValidation.ValidationContext(UsdValidation.ValidationRegistry().GetOrLoadAllValidators())
-    errors = [e.GetMessage() for e in ctx.Validate(stage) if e.GetType() == UsdValidation.ValidationErrorType.Error]
+    ctx = UsdValidation.ValidationContext(
+        UsdValidation.ValidationRegistry().GetOrLoadAllValidators()
+    )
+    errors = [
+        e.GetMessage()
+        for e in ctx.Validate(stage)
+        if e.GetType() == UsdValidation.ValidationErrorType.Error
+    ]
     assert not errors, (path.name, errors)
     return stage, meshes
 
@@ -268,7 +406,9 @@ def _world_centres_match_faces(stage, prim):
 
     from pxr import Usd, UsdGeom
 
-    M = np.array(UsdGeom.XformCache(Usd.TimeCode.Default()).GetLocalToWorldTransform(prim)).reshape(4, 4)
+    M = np.array(UsdGeom.XformCache(Usd.TimeCode.Default()).GetLocalToWorldTransform(prim)).reshape(
+        4, 4
+    )
     world = lambda P: np.asarray(P, dtype=float) @ M[:3, :3] + M[3, :3]  # noqa: E731
     V = world(prim.GetAttribute("polypat:points").Get())
     counts = np.asarray(UsdGeom.Mesh(prim).GetFaceVertexCountsAttr().Get())
@@ -278,9 +418,16 @@ def _world_centres_match_faces(stage, prim):
     elems = _json.loads(prim.GetAttribute("polypat:metadata").Get())["symmetry"]["center_elements"]
     faces = [i for e, i in elems if e == "face"]
     assert len(faces) == len(elems) == len(C) > 0
-    bary = np.array([V[idx[offsets[f]:offsets[f + 1]]].mean(axis=0) for f in faces])
-    edges = np.concatenate([[V[idx[offsets[f] + k]] - V[idx[offsets[f] + (k + 1) % counts[f]]]
-                             for k in range(counts[f])] for f in range(len(counts))])
+    bary = np.array([V[idx[offsets[f] : offsets[f + 1]]].mean(axis=0) for f in faces])
+    edges = np.concatenate(
+        [
+            [
+                V[idx[offsets[f] + k]] - V[idx[offsets[f] + (k + 1) % counts[f]]]
+                for k in range(counts[f])
+            ]
+            for f in range(len(counts))
+        ]
+    )
     mean_edge = np.linalg.norm(edges, axis=1).mean()
     assert np.abs(C - bary).max() < 1e-9 * mean_edge, np.abs(C - bary).max() / mean_edge
 
@@ -292,12 +439,19 @@ def test_usd_outputs_hold_what_the_schema_declares(chain):
         applied[step] = sorted(a for a in meshes[0].GetAppliedSchemas() if a.startswith("Polypat"))
         if "PolypatSymmetryAPI" in applied[step]:
             _world_centres_match_faces(stage, meshes[0])
-    assert applied == {"base": [], "pattern": ["PolypatPatternAPI"],
-                       "configured": ["PolypatPatternAPI", "PolypatSymmetryAPI"],
-                       "optimized": ["PolypatPatternAPI", "PolypatSymmetryAPI"]}
+    assert applied == {
+        "base": [],
+        "pattern": ["PolypatPatternAPI"],
+        "configured": ["PolypatPatternAPI", "PolypatSymmetryAPI"],
+        "optimized": ["PolypatPatternAPI", "PolypatSymmetryAPI"],
+    }
     stage, meshes = _check_against_schema(chain["optimized"])
     prov = json.loads(meshes[0].GetAttribute("polypat:pattern:provenance").Get())
-    assert prov["operator"] == "expand" and prov["base"]["kind"] == "hex" and prov["origin"]["faces"]["face"] > 0
+    assert (
+        prov["operator"] == "expand"
+        and prov["base"]["kind"] == "hex"
+        and prov["origin"]["faces"]["face"] > 0
+    )
     assert not stage.GetPrimAtPath("/World").CanApplyAPI("PolypatPatternAPI")  # meshes only
     assert meshes[0].CanApplyAPI("PolypatPatternAPI")
 
@@ -316,7 +470,9 @@ def test_centres_in_world_space_under_a_transformed_prim(chain, tmp_path, capsys
     xf.AddScaleOp(opSuffix="site").Set(Gf.Vec3f(2.0, 2.0, 2.0))
     stage.GetRootLayer().Export(str(moved))
     moved_stage = Usd.Stage.Open(str(moved))
-    _world_centres_match_faces(moved_stage, next(p for p in moved_stage.Traverse() if p.IsA(UsdGeom.Mesh)))
+    _world_centres_match_faces(
+        moved_stage, next(p for p in moved_stage.Traverse() if p.IsA(UsdGeom.Mesh))
+    )
     mesh = polypat.load(moved)
     C = mesh.metadata["symmetry"]["centers"]
     cfg = polypat.symmetry.from_mesh(mesh)
@@ -351,16 +507,31 @@ def test_a_y_up_centimetre_stage_end_to_end(own_mesh, tmp_path, capsys):
     mesh.GetFaceVertexIndicesAttr().Set(tm.faces.ravel().tolist())
     stage.Save()
     paths = {k: tmp_path / f"{k}.usda" for k in ("base", "pattern", "configured", "optimized")}
-    for argv in (["base", ref, "--kind", "hex", "--faces", "40", "-o", paths["base"]],
-                 ["pattern", paths["base"], "-p", "3.4.6.4", "--reference", ref, "-o", paths["pattern"]],
-                 ["symmetry", "configure", paths["pattern"], "--kind", "face", "-o", paths["configured"]],
-                 ["optimize", paths["pattern"], "--reference", ref, "--symmetry", "face", "--iterations", "2",
-                  "-q", "-o", paths["optimized"]]):
+    for argv in (
+        ["base", ref, "--kind", "hex", "--faces", "40", "-o", paths["base"]],
+        ["pattern", paths["base"], "-p", "3.4.6.4", "--reference", ref, "-o", paths["pattern"]],
+        ["symmetry", "configure", paths["pattern"], "--kind", "face", "-o", paths["configured"]],
+        [
+            "optimize",
+            paths["pattern"],
+            "--reference",
+            ref,
+            "--symmetry",
+            "face",
+            "--iterations",
+            "2",
+            "-q",
+            "-o",
+            paths["optimized"],
+        ],
+    ):
         code, _, err = run(argv, capsys)
         assert code == 0, (argv[0], err)
     for step, path in paths.items():
         stage, meshes = _check_against_schema(path)
-        assert UsdGeom.GetStageUpAxis(stage) == "Y" and UsdGeom.GetStageMetersPerUnit(stage) == 0.01, step
+        assert (
+            UsdGeom.GetStageUpAxis(stage) == "Y" and UsdGeom.GetStageMetersPerUnit(stage) == 0.01
+        ), step
         if step in ("configured", "optimized"):
             _world_centres_match_faces(stage, meshes[0])
 
@@ -371,19 +542,38 @@ def test_a_surface_name_is_a_reference_everywhere(tmp_path, capsys):
 
     base = tmp_path / "base.usda"
     assert main(["base", "roof", "--kind", "hex", "--faces", "30", "-o", str(base)]) == 0
-    code, _, err = run(["pattern", base, "-p", "3.6.3.6", "--reference", "roof", "-o", tmp_path / "p.usda"], capsys)
+    code, _, err = run(
+        ["pattern", base, "-p", "3.6.3.6", "--reference", "roof", "-o", tmp_path / "p.usda"], capsys
+    )
     assert code == 0, err
     pattern = polypat.load(tmp_path / "p.usda")
     assert pattern.metadata["projected"] > 0
-    code, _, err = run(["optimize", tmp_path / "p.usda", "--reference", "roof", "--iterations", "1", "-q",
-                        "-o", tmp_path / "o.usda"], capsys)
+    code, _, err = run(
+        [
+            "optimize",
+            tmp_path / "p.usda",
+            "--reference",
+            "roof",
+            "--iterations",
+            "1",
+            "-q",
+            "-o",
+            tmp_path / "o.usda",
+        ],
+        capsys,
+    )
     assert code == 0, err
-    (tmp_path / "run.toml").write_text('[input]\nbase = "base.usda"\nreference = "roof"\n[pattern]\n'
-                                       'name = "3.6.3.6"\n[optimize]\niterations = 1\n[output]\nusd = true\n'
-                                       'png = false\n')
+    (tmp_path / "run.toml").write_text(
+        '[input]\nbase = "base.usda"\nreference = "roof"\n[pattern]\n'
+        'name = "3.6.3.6"\n[optimize]\niterations = 1\n[output]\nusd = true\n'
+        "png = false\n"
+    )
     code, _, err = run(["run", tmp_path / "run.toml", "-o", tmp_path / "out", "-q"], capsys)
     assert code == 0, err
-    code, _, err = run(["pattern", base, "-p", "3.6.3.6", "--reference", "rooof", "-o", tmp_path / "q.usda"], capsys)
+    code, _, err = run(
+        ["pattern", base, "-p", "3.6.3.6", "--reference", "rooof", "-o", tmp_path / "q.usda"],
+        capsys,
+    )
     assert code == 2 and "rooof: no such file, nor a built-in surface name" in err and "roof" in err
     # the surface as 'polypat surface roof' meshes it
     ref = polypat.load_reference("roof")
@@ -420,16 +610,44 @@ def test_warnings_name_the_apis_options_and_the_cli_prints_its_flags(chain, caps
     report = polypat.make_base(chain["reference"], "hex", faces=40).metadata["base"]
     api = " ".join(report.get("warnings", []))
     assert "uncovered" in api and "method='isotropic'" in api and "--" not in api
+
     # the command line (its own process: its log handler prints the logged warnings)
-    cli = lambda *argv: subprocess.run([sys.executable, "-m", "polypat", *map(str, argv)],  # noqa: E731
-                                       capture_output=True, text=True, timeout=300)
-    res = cli("pattern", chain["base"], "-p", "3.4.6.4", "--reference", chain["reference"], "-o",
-              chain["base"].parent / "p2.usda")
+    def cli(*argv):
+        return subprocess.run(
+            [sys.executable, "-m", "polypat", *map(str, argv)],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+
+    res = cli(
+        "pattern",
+        chain["base"],
+        "-p",
+        "3.4.6.4",
+        "--reference",
+        chain["reference"],
+        "-o",
+        chain["base"].parent / "p2.usda",
+    )
     err = res.stderr
     assert res.returncode == 0 and "--boundary close keeps the partial boundary tiles" in err, err
     assert "boundary='close'" not in err
-    res = cli("base", chain["reference"], "--kind", "hex", "--faces", "40", "-o", chain["base"].parent / "b2.usda")
-    assert res.returncode == 0 and "--method isotropic" in res.stderr and "method='isotropic'" not in res.stderr
+    res = cli(
+        "base",
+        chain["reference"],
+        "--kind",
+        "hex",
+        "--faces",
+        "40",
+        "-o",
+        chain["base"].parent / "b2.usda",
+    )
+    assert (
+        res.returncode == 0
+        and "--method isotropic" in res.stderr
+        and "method='isotropic'" not in res.stderr
+    )
 
 
 def test_errors_name_the_apis_options_and_the_cli_prints_its_flags(tmp_path, capsys):
@@ -447,7 +665,9 @@ def test_errors_name_the_apis_options_and_the_cli_prints_its_flags(tmp_path, cap
     code, _, err = run(["pattern", bad, "-p", "3.6.3.6", "-o", tmp_path / "p.usda"], capsys)
     assert code == 2 and len(err.strip().splitlines()) == 1, err
     assert f"polypat convert {bad} FIXED --repair" in err and "repair=True" not in err
-    code, out, _ = run(["pattern", bad, "-p", "3.6.3.6", "-o", tmp_path / "p.usda", "--json"], capsys)
+    code, out, _ = run(
+        ["pattern", bad, "-p", "3.6.3.6", "-o", tmp_path / "p.usda", "--json"], capsys
+    )
     assert code == 2 and "--repair" in json.loads(out)["error"]
 
 
@@ -465,7 +685,9 @@ def test_the_up_axis_hint_in_both_spellings(tmp_path, capsys):
     m = polypat.metrics.compute(polypat.load(tmp_path / "r.usda"), reference=tmp_path / "ref.obj")
     hint = next(w for w in m.warnings if "turned 90 degrees" in w)
     assert "up_axis='y' (polypat.load)" in hint and "--up-axis" not in hint
-    code, _, err = run(["metrics", tmp_path / "r.usda", "--reference", tmp_path / "ref.obj"], capsys)
+    code, _, err = run(
+        ["metrics", tmp_path / "r.usda", "--reference", tmp_path / "ref.obj"], capsys
+    )
     assert code == 0 and "--up-axis y (input.up_axis)" in err and "up_axis='y'" not in err, err
 
 
@@ -475,5 +697,9 @@ def test_spelling_messages_keep_both_forms():
     from polypat._spelling import Message, Option, cli_text, message
 
     m = "a " + message("{} keeps them", Option("boundary='close'", "--boundary close")) + "."
-    assert isinstance(m, Message) and str(m) == "a boundary='close' keeps them." and m.cli == "a --boundary close keeps them."
+    assert (
+        isinstance(m, Message)
+        and str(m) == "a boundary='close' keeps them."
+        and m.cli == "a --boundary close keeps them."
+    )
     assert cli_text(pickle.loads(pickle.dumps(m))) == m.cli and cli_text("plain") == "plain"

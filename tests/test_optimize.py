@@ -19,7 +19,10 @@ def _pattern(name):
         return lattice.planar("hex", 5, 5)
     if name == "quad":
         m = lattice.planar("quad", 8, 8)
-        c, s = np.cos(0.5), np.sin(0.5)  # rotated: axis-aligned quads on z = f(x) + g(y) are planar already
+        c, s = (
+            np.cos(0.5),
+            np.sin(0.5),
+        )  # rotated: axis-aligned quads on z = f(x) + g(y) are planar already
         return m.with_vertices(m.vertices @ np.array([[c, s, 0], [-s, c, 0], [0, 0, 1.0]]))
     return expand(lattice.planar("hex", 4, 4))  # (3, 4, 6, 4)
 
@@ -32,7 +35,10 @@ def test_planar_pattern_on_its_plane_stays_put():
     assert np.abs(res.mesh.vertices - m.vertices).max() < 1e-9
     assert not res.warnings
     s = res.metrics.summary
-    assert s["area_change_p10"] == pytest.approx(1.0) == s["area_change_p90"] and s["area_change_cv"] < 1e-9
+    assert (
+        s["area_change_p10"] == pytest.approx(1.0) == s["area_change_p90"]
+        and s["area_change_cv"] < 1e-9
+    )
 
 
 def test_lifted_onto_rotational_paraboloid_stays_planar():
@@ -57,26 +63,42 @@ def test_quality_on_curved_surfaces(pattern, surface):
     assert s["n_flipped"] == 0 and s["n_flipped_vs_input"] == 0
     assert s["n_self_intersecting"] == 0
     assert s["closeness_max"] <= 0.05
-    assert not [w for w in res.warnings if "flipped" in w or "collapsed" in w or "self-intersecting" in w]
+    assert not [
+        w for w in res.warnings if "flipped" in w or "collapsed" in w or "self-intersecting" in w
+    ]
 
 
-@pytest.mark.parametrize("pattern,surface", [("quad", "negative"), ("hex", "mixed"), ("3.4.6.4", "mixed")])
+@pytest.mark.parametrize(
+    "pattern,surface", [("quad", "negative"), ("hex", "mixed"), ("3.4.6.4", "mixed")]
+)
 def test_without_degeneracy_terms_the_run_degenerates(pattern, surface):
     m, ref = lifted(_pattern(pattern), surface)
     # run to a settled state (the default; stopped at the first planar iterate, the 3.4.6.4 run's
     # shortest edge is still 0.18 mean edges on its way down)
-    bare = optimize(m, ref, iterations=100, weights=W, terms=["planarity", "closeness"], max_deviation=None)
+    bare = optimize(
+        m, ref, iterations=100, weights=W, terms=["planarity", "closeness"], max_deviation=None
+    )
     # planar and on the surface -- by collapsing edges and folding faces (the paper's Fig. 4, middle): the
     # iterates show it ...
-    collapsed = [h for h in bare.history if h["planarity_max"] < 1e-3 and "min-edge" in h.get("unhealthy", [])]
+    collapsed = [
+        h
+        for h in bare.history
+        if h["planarity_max"] < 1e-3 and "min-edge" in h.get("unhealthy", [])
+    ]
     assert collapsed
     # ... and none of them is returned: a collapsed edge is never the price of a planarity figure
     s = bare.metrics.summary
     assert not bare.converged and s["min_edge_ratio"] >= bare.health["bounds"]["min_edge"]["limit"]
     assert s["planarity_max"] > 1e-3 and "planarity" in bare.health["failed"]
-    assert "returning iteration" in bare.message and bare.health["returned_iteration"] < collapsed[0]["iteration"]
+    assert (
+        "returning iteration" in bare.message
+        and bare.health["returned_iteration"] < collapsed[0]["iteration"]
+    )
     full = optimize(m, ref, iterations=100, weights=W)
-    assert full.metrics.summary["min_edge_ratio"] >= 0.3 and full.metrics.summary["n_self_intersecting"] == 0
+    assert (
+        full.metrics.summary["min_edge_ratio"] >= 0.3
+        and full.metrics.summary["n_self_intersecting"] == 0
+    )
 
 
 def test_scale_and_translation_invariance():
@@ -87,19 +109,31 @@ def test_scale_and_translation_invariance():
     b = optimize(big, (V * k + t, F), iterations=15)
     assert a.iterations == b.iterations
     assert np.allclose((b.mesh.vertices - t) / k, a.mesh.vertices, atol=1e-7)
-    assert b.metrics.summary["planarity_max"] == pytest.approx(a.metrics.summary["planarity_max"], rel=1e-4, abs=1e-9)
+    assert b.metrics.summary["planarity_max"] == pytest.approx(
+        a.metrics.summary["planarity_max"], rel=1e-4, abs=1e-9
+    )
 
 
 def test_result_report_history_and_json():
     m, ref = lifted(lattice.planar("quad", 4, 4), "mixed", grid=40)
     seen = []
-    res = optimize(m, ref, iterations=5, tolerance=1e-12, callback=lambda e: seen.append(e["iteration"]))
+    res = optimize(
+        m, ref, iterations=5, tolerance=1e-12, callback=lambda e: seen.append(e["iteration"])
+    )
     assert seen == list(range(1, res.iterations + 1)) and res.iterations == 5
     assert not res.converged and any("not converged" in w for w in res.warnings)
     d = json.loads(json.dumps(res.to_dict()))
     # the pattern's boundary runs along the reference's edge: the default 'edge' mode holds it there
-    assert set(d["history"][0]["energies"]) == {"planarity", "closeness", "self-intersection", "edge-ratio", "min-edge",
-                                               "edge-proportion", "boundary", "deviation-band"}
+    assert set(d["history"][0]["energies"]) == {
+        "planarity",
+        "closeness",
+        "self-intersection",
+        "edge-ratio",
+        "min-edge",
+        "edge-proportion",
+        "boundary",
+        "deviation-band",
+    }
     assert d["history"][0]["timing"]["factorization"] >= 0
     assert d["weights"]["closeness"] == 0.1 and d["weights"]["planarity"] == 1.0
     assert d["problem"]["blocks"]["normals"]["eliminate"] is True
@@ -123,7 +157,11 @@ def test_continuation_is_what_reaches_the_tolerance_with_paper_weights():
     w = on.solver["final_weights"]
     boost = w["planarity"]
     assert boost > 1.0 and w["closeness"] == 0.1  # closeness is relaxed relative to the rest
-    assert w["edge-ratio"] == pytest.approx(0.01 * boost) and w["self-intersection"] == pytest.approx(boost) and any("planarity_weight" in h for h in on.history)
+    assert (
+        w["edge-ratio"] == pytest.approx(0.01 * boost)
+        and w["self-intersection"] == pytest.approx(boost)
+        and any("planarity_weight" in h for h in on.history)
+    )
 
 
 def test_callback_can_stop():
@@ -146,8 +184,12 @@ def test_fixed_and_guided_boundary():
     f = lambda x, y: 0.05 * (x * x - y * y)  # noqa: E731
     m2 = lattice.lift(m2, f)
     ref2 = height_grid(f, 3.0, 61)
-    g = optimize(m2.with_vertices(m2.vertices + rng.normal(0, 0.05, m2.vertices.shape)), ref2, iterations=30,
-                 boundary="guided")
+    g = optimize(
+        m2.with_vertices(m2.vertices + rng.normal(0, 0.05, m2.vertices.shape)),
+        ref2,
+        iterations=30,
+        boundary="guided",
+    )
     Vb = g.mesh.vertices[m2.boundary_vertex_mask]
     assert np.abs(np.abs(Vb[:, :2]).max(axis=1) - 3.0).max() < 0.02
     # the default ('edge') holds them on the curve too; 'free' lets them go
@@ -226,26 +268,74 @@ def test_optimize_cli_usd_report_and_errors(tmp_path, capsys):
     from polypat.cli import main
 
     m, (V, F) = lifted(lattice.planar("hex", 3, 3), "negative", grid=40)
-    pat, ref, out, rep = tmp_path / "p.usda", tmp_path / "ref.obj", tmp_path / "out.usda", tmp_path / "r.json"
+    pat, ref, out, rep = (
+        tmp_path / "p.usda",
+        tmp_path / "ref.obj",
+        tmp_path / "out.usda",
+        tmp_path / "r.json",
+    )
     save(pat, m)
     save(ref, PolyMesh(V, F))
-    rc = main(["optimize", str(pat), "--reference", str(ref), "-o", str(out), "--report", str(rep),
-               "--iterations", "30", "--weight", "planarity=10", "--symmetry", "none"])
+    rc = main(
+        [
+            "optimize",
+            str(pat),
+            "--reference",
+            str(ref),
+            "-o",
+            str(out),
+            "--report",
+            str(rep),
+            "--iterations",
+            "30",
+            "--weight",
+            "planarity=10",
+            "--symmetry",
+            "none",
+        ]
+    )
     assert rc == 0
     err = capsys.readouterr().err
     assert "iteration    1" in err and "max planarity" in err
     got = load(out)
     d = json.loads(rep.read_text())
     assert d["weights"]["planarity"] == 10.0 and len(d["history"]) == d["iterations"]
-    assert got.face_data["polypat:planarity"].max() == pytest.approx(d["metrics"]["planarity_max"], rel=1e-6)
+    assert got.face_data["polypat:planarity"].max() == pytest.approx(
+        d["metrics"]["planarity_max"], rel=1e-6
+    )
     assert got.face_data["displayColor"].shape == (m.n_faces, 3)
-    assert main(["optimize", str(pat), "--reference", str(ref), "-o", str(out), "--weight", "nope=1"]) == 2
+    assert (
+        main(["optimize", str(pat), "--reference", str(ref), "-o", str(out), "--weight", "nope=1"])
+        == 2
+    )
     assert "unknown energy term" in capsys.readouterr().err
-    assert main(["optimize", str(tmp_path / "missing.obj"), "--reference", str(ref), "-o", str(out)]) == 2
+    assert (
+        main(["optimize", str(tmp_path / "missing.obj"), "--reference", str(ref), "-o", str(out)])
+        == 2
+    )
     # --anchor: the open-pattern anchor joins the symmetry terms; without a symmetry it is a user error
     capsys.readouterr()
-    assert main(["optimize", str(pat), "--reference", str(ref), "-o", str(out), "--report", str(rep), "-q",
-                 "--iterations", "3", "--symmetry", "face", "--anchor"]) == 0
+    assert (
+        main(
+            [
+                "optimize",
+                str(pat),
+                "--reference",
+                str(ref),
+                "-o",
+                str(out),
+                "--report",
+                str(rep),
+                "-q",
+                "--iterations",
+                "3",
+                "--symmetry",
+                "face",
+                "--anchor",
+            ]
+        )
+        == 0
+    )
     terms = {t["name"]: t for t in json.loads(rep.read_text())["problem"]["terms"]}
     assert "symmetry-axial" in terms and terms["tangential-anchor"]["rest"] == "faces"
     assert main(["optimize", str(pat), "--reference", str(ref), "-o", str(out), "--anchor"]) == 2
@@ -260,7 +350,9 @@ def test_fast_assembly_matches_sparse_products():
     m = m.with_vertices(V)
     fixed = [0, 5]
     a = optimize(m, ref, iterations=6, fixed_vertices=fixed, solver_options={"fast_assembly": True})
-    b = optimize(m, ref, iterations=6, fixed_vertices=fixed, solver_options={"fast_assembly": False})
+    b = optimize(
+        m, ref, iterations=6, fixed_vertices=fixed, solver_options={"fast_assembly": False}
+    )
     assert a.solver["assembly"] == "fixed-pattern" and b.solver["assembly"] == "sparse-products"
     assert a.iterations == b.iterations
     assert np.allclose(a.mesh.vertices, b.mesh.vertices, atol=1e-8)
@@ -284,8 +376,12 @@ def test_fast_assembly_with_eliminated_blocks_of_two_sizes():
 
         def groups(self, problem):
             vc, sc = problem.vertex_cols, problem.cols("test:scale")
-            return [ResidualGroup(np.concatenate([vc(self.e[:, 0])[:, [k]], vc(self.e[:, 1])[:, [k]], sc], axis=1))
-                    for k in range(3)]
+            return [
+                ResidualGroup(
+                    np.concatenate([vc(self.e[:, 0])[:, [k]], vc(self.e[:, 1])[:, [k]], sc], axis=1)
+                )
+                for k in range(3)
+            ]
 
         def residuals(self, x):
             V = self.p.vertices_of(x)
@@ -304,11 +400,18 @@ def test_fast_assembly_with_eliminated_blocks_of_two_sizes():
 
     @hookimpl
     def polypat_register_energy_terms():
-        return [EnergyTermDescriptor(name=Scaled.name, description="test", factory=Scaled, default_weight=0.01)]
+        return [
+            EnergyTermDescriptor(
+                name=Scaled.name, description="test", factory=Scaled, default_weight=0.01
+            )
+        ]
 
     old = get_registry()
     reg = Registry(autoload=False)  # a private registry: nothing leaks into other tests
-    reg.register(types.SimpleNamespace(polypat_register_energy_terms=polypat_register_energy_terms), "test-scaled")
+    reg.register(
+        types.SimpleNamespace(polypat_register_energy_terms=polypat_register_energy_terms),
+        "test-scaled",
+    )
     reset_registry(reg)
     try:
         _compare_assembly_paths(Scaled.name)
@@ -346,7 +449,9 @@ def test_triple_level_pattern_keys_give_the_column_level_slots():
     a, b = C.T[P], C.T[Q]  # (products, rows)
     for pk in (fast, plain):
         uniq, inv = np.unique(pk.keys, return_inverse=True)
-        pk.result = np.where(pk.slots(inv.ravel()) >= 0, uniq[np.maximum(pk.slots(inv.ravel()), 0)], -1)
+        pk.result = np.where(
+            pk.slots(inv.ravel()) >= 0, uniq[np.maximum(pk.slots(inv.ravel()), 0)], -1
+        )
     assert len(fast.keys) < len(plain.keys) / 4
     # the same key (col * nk + row) behind every product, and -1 exactly where a column is absent
     assert np.array_equal(fast.result, plain.result)
@@ -367,9 +472,13 @@ def test_guided_boundary_keeps_an_inner_pattern_from_shrinking_without_stretchin
     shrink_guided = (np.ptp(guided.mesh.vertices[:, :2], axis=0) / ext0).min()
     assert shrink_free < 0.96 and shrink_guided > 0.975  # measured 0.946 and 0.982
     s = guided.metrics.summary
-    assert s["planarity_max"] < 1e-3 and s["min_edge_ratio"] >= 0.3 and s["n_self_intersecting"] == 0
+    assert (
+        s["planarity_max"] < 1e-3 and s["min_edge_ratio"] >= 0.3 and s["n_self_intersecting"] == 0
+    )
     b = [t for t in guided.problem["terms"] if t["name"] == "boundary"][0]
-    assert b["on_reference_boundary"] == 0 and b["on_own_boundary"] == int(m.boundary_vertex_mask.sum())
+    assert b["on_reference_boundary"] == 0 and b["on_own_boundary"] == int(
+        m.boundary_vertex_mask.sum()
+    )
 
 
 def test_convergence_needs_simple_faces_not_star_shaped_ones():
@@ -385,7 +494,9 @@ def test_convergence_needs_simple_faces_not_star_shaped_ones():
     s = res.metrics.summary
     assert s["n_not_star_shaped"] > 0 and s["n_self_intersecting"] == 0
     assert s["planarity_max"] < 1e-3 and "(the solver: converged" in res.message
-    assert not res.converged and "shrank" in res.message  # it slid into the flat middle (free boundary)
+    assert (
+        not res.converged and "shrank" in res.message
+    )  # it slid into the flat middle (free boundary)
     assert "every face simple" in res.message  # never fold-free: the simple-face fallback
     assert any(h.get("defects") for h in res.history)
 
@@ -398,15 +509,19 @@ def test_pipeline_run_reports_each_optimizer_iteration(tmp_path):
     m, (V, F) = lifted(lattice.planar("hex", 3, 3), "mixed", grid=30)
     save(tmp_path / "pattern.usda", m)
     save(tmp_path / "reference.obj", PolyMesh(V, F))
-    cfg = {"input": {"pattern": "pattern.usda", "reference": "reference.obj"},
-           "optimize": {"iterations": 4, "options": {"tolerance": 1e-12}},
-           "output": {"usd": False, "png": False, "report": False}}
+    cfg = {
+        "input": {"pattern": "pattern.usda", "reference": "reference.obj"},
+        "optimize": {"iterations": 4, "options": {"tolerance": 1e-12}},
+        "output": {"usd": False, "png": False, "report": False},
+    }
     said = []
     res = run(load_config(cfg, base_dir=tmp_path), tmp_path / "out", progress=said.append)
     lines = [s for s in said if s.startswith("optimize iteration")]
     assert len(lines) == res.optimization.iterations == 4
     assert "max planarity" in lines[0] and "step" in lines[0]
-    run(load_config(cfg, base_dir=tmp_path), tmp_path / "out2")  # no progress callable: quiet, no error
+    run(
+        load_config(cfg, base_dir=tmp_path), tmp_path / "out2"
+    )  # no progress callable: quiet, no error
 
 
 class _NanTerm:
@@ -454,11 +569,17 @@ def _with_term(cls, plugin: str):
 
     @hookimpl
     def polypat_register_energy_terms():
-        return [EnergyTermDescriptor(name=cls.name, description="test", factory=cls, default_weight=0.01)]
+        return [
+            EnergyTermDescriptor(
+                name=cls.name, description="test", factory=cls, default_weight=0.01
+            )
+        ]
 
     old = get_registry()
     reg = Registry(autoload=False)
-    reg.register(types.SimpleNamespace(polypat_register_energy_terms=polypat_register_energy_terms), plugin)
+    reg.register(
+        types.SimpleNamespace(polypat_register_energy_terms=polypat_register_energy_terms), plugin
+    )
     reset_registry(reg)
     try:
         yield reg
@@ -466,18 +587,30 @@ def _with_term(cls, plugin: str):
         reset_registry(old)
 
 
-@pytest.mark.parametrize("mode, stop", [("residuals", "non-finite energy at the current iterate"),
-                                        ("jacobian", "non-finite step"),
-                                        ("moved", "the last full step gave a non-finite energy")])
+@pytest.mark.parametrize(
+    "mode, stop",
+    [
+        ("residuals", "non-finite energy at the current iterate"),
+        ("jacobian", "non-finite step"),
+        ("moved", "the last full step gave a non-finite energy"),
+    ],
+)
 @pytest.mark.parametrize("fast", [True, False])
-@pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")  # inf * 0 in the assembly
+@pytest.mark.filterwarnings(
+    "ignore:invalid value encountered:RuntimeWarning"
+)  # inf * 0 in the assembly
 def test_non_finite_term_is_named_in_the_message(mode, stop, fast, monkeypatch):
     # before: "non-finite energy at the current iterate; returning the last good iterate", no term named
     monkeypatch.setattr(_NanTerm, "mode", mode)
     with _with_term(_NanTerm, "test-nan"):
         m, ref = lifted(lattice.planar("hex", 4, 4), "mixed", grid=40)
-        res = optimize(m, ref, iterations=5, terms=[*DEFAULT_TERMS, _NanTerm.name],
-                       solver_options={"fast_assembly": fast})
+        res = optimize(
+            m,
+            ref,
+            iterations=5,
+            terms=[*DEFAULT_TERMS, _NanTerm.name],
+            solver_options={"fast_assembly": fast},
+        )
     what = {"jacobian": "(Jacobian)"}.get(mode, "(residuals)")
     assert stop in res.message and not res.converged, res.message
     assert f"from energy term 'test-nan' {what}; returning the last good iterate" in res.message
@@ -520,10 +653,14 @@ def test_the_proportion_warning_names_a_remedy_that_applies():
     m488 = generate(lattice.planar("quad", 6, 6), "4.8.8")
     w = _proportion_warning(m488, shrink(m488, 4, 0.5))
     assert w.startswith("the tiles' proportions changed: quads to ") and "edge-proportion" not in w
-    assert "align='curvature'" in w and "--align curvature" in w.cli  # the API's words, and the CLI's
+    assert (
+        "align='curvature'" in w and "--align curvature" in w.cli
+    )  # the API's words, and the CLI's
     assert _proportion_warning(m488, m488) is None
     m3464 = generate(lattice.planar("hex", 4, 4), "3.4.6.4")
-    w = _proportion_warning(m3464, shrink(m3464, 3, 1.6))  # every vertex is in one triangle: grow them
+    w = _proportion_warning(
+        m3464, shrink(m3464, 3, 1.6)
+    )  # every vertex is in one triangle: grow them
     assert "weights={'edge-proportion': 0.1}" in w and "--weight edge-proportion=0.1" in w.cli
     # a run already at 0.1 is told a higher one (it was told 0.1 again)
     w = _proportion_warning(m3464, shrink(m3464, 3, 1.6), 0.1)
@@ -541,8 +678,12 @@ def test_a_shrunk_or_irregular_result_is_warned_about():
     # planar, and a shrunk result is never reported converged
     assert free.metrics.summary["planarity_max"] < 1e-3 and not free.converged
     assert free.message.startswith("not converged: the pattern shrank to")
-    assert any(w.startswith("the pattern shrank to") and "boundary='guided'" in w and "--boundary guided" in w.cli
-               for w in free.warnings)  # the API's words, and the CLI's
+    assert any(
+        w.startswith("the pattern shrank to")
+        and "boundary='guided'" in w
+        and "--boundary guided" in w.cli
+        for w in free.warnings
+    )  # the API's words, and the CLI's
     assert any(w.startswith("the tiles lost their regularity") for w in free.warnings)
     guided = optimize(m, ref, iterations=100, boundary="guided")
     assert guided.mesh.face_areas.sum() > 0.9 * m.face_areas.sum()
@@ -586,8 +727,16 @@ def test_regularizers_that_hold_the_faces_from_planarity_are_weakened():
 
     def run(boundary, fade, band=None):
         # planar quads with bent polylines lie 0.65 mean edges off this surface: no band (below)
-        return optimize(mesh, ref, terms=terms, weights={"fairness": 1.0}, boundary=boundary, iterations=60,
-                        solver_options={"fade_regularizers": fade}, max_deviation=band)
+        return optimize(
+            mesh,
+            ref,
+            terms=terms,
+            weights={"fairness": 1.0},
+            boundary=boundary,
+            iterations=60,
+            solver_options={"fade_regularizers": fade},
+            max_deviation=band,
+        )
 
     kept = run("edge", False)
     assert kept.metrics.summary["planarity_max"] > 1e-3 and kept.solver["regularizer_fade"] == 1.0
@@ -603,7 +752,10 @@ def test_regularizers_that_hold_the_faces_from_planarity_are_weakened():
     banded = run("edge", True, "0.05e")
     assert not banded.converged and banded.metrics.summary["closeness_max"] <= 0.05 * 1.01
     assert banded.health["infeasible"]["band_binds"] and banded.health["infeasible"]["regions"]
-    assert any(w.startswith("planarity cannot be reached inside the deviation band") for w in banded.warnings)
+    assert any(
+        w.startswith("planarity cannot be reached inside the deviation band")
+        for w in banded.warnings
+    )
 
 
 def test_optimize_cli_solver_flag_passes_only_the_options_a_third_party_solver_was_given():
@@ -617,7 +769,9 @@ def test_optimize_cli_solver_flag_passes_only_the_options_a_third_party_solver_w
     assert solver_options(ours) == {"backend": "auto", "settle": True, "fade_regularizers": True}
     other = parse(base + ["--solver", "my-solver"])
     assert solver_options(other) == {}  # the built-in solver's defaults are not pushed on another
-    assert solver_options(parse(base + ["--solver", "my-solver", "--no-settle"])) == {"settle": False}
+    assert solver_options(parse(base + ["--solver", "my-solver", "--no-settle"])) == {
+        "settle": False
+    }
 
 
 def test_area_change_known_answers():
@@ -625,33 +779,53 @@ def test_area_change_known_answers():
 
     m = lattice.planar("quad", 4, 4)
     s = _area_change(m, m.with_vertices(2.0 * m.vertices))
-    assert s["area_change_p10"] == pytest.approx(4.0) == s["area_change_p90"] and s["area_change_cv"] < 1e-12
+    assert (
+        s["area_change_p10"] == pytest.approx(4.0) == s["area_change_p90"]
+        and s["area_change_cv"] < 1e-12
+    )
     V = m.vertices.copy()
     V[:, 0] *= np.where(V[:, 0] > V[:, 0].mean(), 3.0, 1.0)  # the right half's faces stretched
     s = _area_change(m, m.with_vertices(V))
-    assert s["area_change_p90"] > 2.0 and s["area_change_p10"] == pytest.approx(1.0) and s["area_change_cv"] > 0.3
+    assert (
+        s["area_change_p90"] > 2.0
+        and s["area_change_p10"] == pytest.approx(1.0)
+        and s["area_change_cv"] > 0.3
+    )
 
 
-@pytest.mark.parametrize("options,problem", [
-    ({"mu0": "x"}, "solver option mu0 must be a number, got 'x'"),
-    ({"max_step": -1}, "solver option max_step must be > 0, got -1"),
-    ({"max_step": float("nan")}, "solver option max_step must be > 0, got nan"),
-    ({"patience": 2.5}, "solver option patience must be a whole number, got 2.5"),
-    ({"backtrack": True}, "solver option backtrack must be a whole number, got True"),
-    ({"settle": "no"}, "solver option settle must be true or false, got 'no'"),
-    ({"stall_ratio": 1.5}, "solver option stall_ratio must be > 0 and <= 1, got 1.5"),
-    ({"mu_min": 1.0, "mu_max": 0.1}, "solver options: mu_min (1.0) must not exceed mu_max (0.1)"),
-    ({"keep_terms": "closeness"}, "solver option keep_terms must be a list of names, got 'closeness'"),
-    ({"keep_terms": 3}, "solver option keep_terms must be a list of names, got 3"),
-])
+@pytest.mark.parametrize(
+    "options,problem",
+    [
+        ({"mu0": "x"}, "solver option mu0 must be a number, got 'x'"),
+        ({"max_step": -1}, "solver option max_step must be > 0, got -1"),
+        ({"max_step": float("nan")}, "solver option max_step must be > 0, got nan"),
+        ({"patience": 2.5}, "solver option patience must be a whole number, got 2.5"),
+        ({"backtrack": True}, "solver option backtrack must be a whole number, got True"),
+        ({"settle": "no"}, "solver option settle must be true or false, got 'no'"),
+        ({"stall_ratio": 1.5}, "solver option stall_ratio must be > 0 and <= 1, got 1.5"),
+        (
+            {"mu_min": 1.0, "mu_max": 0.1},
+            "solver options: mu_min (1.0) must not exceed mu_max (0.1)",
+        ),
+        (
+            {"keep_terms": "closeness"},
+            "solver option keep_terms must be a list of names, got 'closeness'",
+        ),
+        ({"keep_terms": 3}, "solver option keep_terms must be a list of names, got 3"),
+    ],
+)
 def test_solver_options_are_checked_before_any_work(options, problem):
     m, _ = lifted(lattice.planar("quad", 3, 3), "mixed", grid=20)
     far = (np.array([[1e3, 0, 0], [1e3 + 1, 0, 0], [1e3, 1, 0]]), np.array([[0, 1, 2]]))
     with pytest.raises(OptimizationError) as exc:  # reported before the reference's distance check
         optimize(m, far, iterations=2, solver_options=options)
     assert str(exc.value) == problem
-    optimize(m, lifted(lattice.planar("quad", 3, 3), "mixed", grid=20)[1], iterations=1,
-             solver_options={"settle_iterations": None, "patience": 2, "max_step": 1})
+    optimize(
+        m,
+        lifted(lattice.planar("quad", 3, 3), "mixed", grid=20)[1],
+        iterations=1,
+        solver_options={"settle_iterations": None, "patience": 2, "max_step": 1},
+    )
 
 
 def test_stretched_tiles_on_a_developable_surface_are_named():
@@ -661,31 +835,59 @@ def test_stretched_tiles_on_a_developable_surface_are_named():
 
     m = lattice.planar("hex", 5, 5)
     R = float(np.abs(m.vertices[:, :2]).max())
-    for f, developable in ((lambda x, y: 0.25 * x * x / R, True), (lambda x, y: 0.25 * (x * x + y * y) / R, False)):
+    for f, developable in (
+        (lambda x, y: 0.25 * x * x / R, True),
+        (lambda x, y: 0.25 * (x * x + y * y) / R, False),
+    ):
         # no band: planar hexagons on the cylinder lie up to 0.09 mean edges off it (measured)
-        res = optimize(lattice.lift(m, f), height_grid(f, 1.3 * R, 60), iterations=60, max_deviation=None)
+        res = optimize(
+            lattice.lift(m, f), height_grid(f, 1.3 * R, 60), iterations=60, max_deviation=None
+        )
         s = res.metrics.summary
         shape = [w for w in res.warnings if w.startswith("the tiles changed shape")]
         if developable:
             assert res.converged and s["n_stretched"] >= 0.05 * m.n_faces
-            assert len(shape) == 1 and "stretched more than 3:1" in shape[0] and "nearly developable" in shape[0]
+            assert (
+                len(shape) == 1
+                and "stretched more than 3:1" in shape[0]
+                and "nearly developable" in shape[0]
+            )
         else:  # the rotational paraboloid: the lifted lattice is planar and stays put (section 3)
-            assert s["n_stretched"] == 0 and s["n_distorted"] == 0 and not shape and s["stretch_p90"] < 1.01
+            assert (
+                s["n_stretched"] == 0
+                and s["n_distorted"] == 0
+                and not shape
+                and s["stretch_p90"] < 1.01
+            )
 
 
 def test_term_options_set_options_of_the_default_terms():
     """Before, terms={"self-intersection": {...}} (as the README said) replaced the whole default list:
     the run optimized nothing but Eq. 9 and said nothing of the missing planarity."""
     m, ref = lifted(lattice.planar("hex", 4, 4), "mixed")
-    res = optimize(m, ref, iterations=2, term_options={"self-intersection": {"center": "barycenter"},
-                                                       "min-edge": {"l_min": 0.7}, "laplacian": {}})
+    res = optimize(
+        m,
+        ref,
+        iterations=2,
+        term_options={
+            "self-intersection": {"center": "barycenter"},
+            "min-edge": {"l_min": 0.7},
+            "laplacian": {},
+        },
+    )
     info = {t["name"]: t for t in res.problem["terms"]}
-    assert set(DEFAULT_TERMS) <= set(info) and "laplacian" in info  # a term not in the list is added
+    assert (
+        set(DEFAULT_TERMS) <= set(info) and "laplacian" in info
+    )  # a term not in the list is added
     assert info["self-intersection"]["center"] == "barycenter" and info["min-edge"]["l_min"] == 0.7
     assert info["edge-ratio"]["ratio"] == 0.8  # the others keep their defaults
     assert not [w for w in res.warnings if "planarity term" in w]
     only = optimize(m, ref, iterations=2, terms={"self-intersection": {"center": "barycenter"}})
-    assert [t["name"] for t in only.problem["terms"]] == ["self-intersection", "boundary", "deviation-band"]
+    assert [t["name"] for t in only.problem["terms"]] == [
+        "self-intersection",
+        "boundary",
+        "deviation-band",
+    ]
     assert any("the planarity term is not among the terms" in w for w in only.warnings)
     with pytest.raises(OptimizationError, match="not the string 'planarity'"):
         optimize(m, ref, terms="planarity")
@@ -707,7 +909,9 @@ def test_a_term_factory_that_freezes_the_layout_is_named():
 
     with _with_term(Freezing, "test-freeze"):
         m, ref = lifted(lattice.planar("hex", 3, 3), "mixed", grid=30)
-        with pytest.raises(PluginError, match="energy term 'test-freezing'.*froze the variable layout"):
+        with pytest.raises(
+            PluginError, match="energy term 'test-freezing'.*froze the variable layout"
+        ):
             optimize(m, ref, iterations=1, terms=["test-freezing", *DEFAULT_TERMS])
 
 
@@ -720,7 +924,9 @@ def test_a_flipped_face_is_named_in_the_message():
     shared = set(m.face(1).tolist())
     outer = [v for v in last if v not in shared]
     x_edge = V[[v for v in last if v in shared], 0].mean()
-    V[outer, 0] = 2 * x_edge - V[outer, 0] - 0.5 * (V[outer, 0] - x_edge)  # folded back over the middle quad
+    V[outer, 0] = (
+        2 * x_edge - V[outer, 0] - 0.5 * (V[outer, 0] - x_edge)
+    )  # folded back over the middle quad
     folded = m.with_vertices(V)
     ref = lattice.planar("tri", 12, 6, edge_length=0.8)
     res = optimize(folded, ref, iterations=0)
@@ -734,7 +940,12 @@ def test_the_inputs_normals_are_not_passed_on_after_the_vertices_moved(tmp_path)
     import polypat
 
     m, ref = lifted(lattice.planar("hex", 4, 4), "mixed", grid=40)
-    m = m.copy(vertex_data={"normals": np.tile([0.0, 0.0, 1.0], (m.n_vertices, 1)), "weight": np.arange(m.n_vertices) * 1.0})
+    m = m.copy(
+        vertex_data={
+            "normals": np.tile([0.0, 0.0, 1.0], (m.n_vertices, 1)),
+            "weight": np.arange(m.n_vertices) * 1.0,
+        }
+    )
     path = tmp_path / "with_normals.usda"
     polypat.save(path, m)
     read = polypat.load(path)
@@ -754,11 +965,52 @@ def test_a_run_that_does_not_converge_returns_its_least_nonplanar_iterate(tmp_pa
     from polypat.cli import main
 
     samples = Path(__file__).resolve().parents[1] / "samples" / "meshes"
-    ref, pattern, out, report = samples / "reference.obj", tmp_path / "p.usda", tmp_path / "o.usda", tmp_path / "r.json"
-    assert main(["pattern", str(samples / "hex_patch.usda"), "--name", "hex_patch", "-p", "3.4.6.4", "--reference",
-                 str(ref), "-o", str(pattern)]) == 0
-    assert main(["optimize", str(pattern), "--reference", str(ref), "--symmetry", "vertex", "--no-fade", "--weight",
-                 "symmetry-axial=100", "--iterations", "4", "-o", str(out), "--report", str(report), "-q"]) == 0
+    ref, pattern, out, report = (
+        samples / "reference.obj",
+        tmp_path / "p.usda",
+        tmp_path / "o.usda",
+        tmp_path / "r.json",
+    )
+    assert (
+        main(
+            [
+                "pattern",
+                str(samples / "hex_patch.usda"),
+                "--name",
+                "hex_patch",
+                "-p",
+                "3.4.6.4",
+                "--reference",
+                str(ref),
+                "-o",
+                str(pattern),
+            ]
+        )
+        == 0
+    )
+    assert (
+        main(
+            [
+                "optimize",
+                str(pattern),
+                "--reference",
+                str(ref),
+                "--symmetry",
+                "vertex",
+                "--no-fade",
+                "--weight",
+                "symmetry-axial=100",
+                "--iterations",
+                "4",
+                "-o",
+                str(out),
+                "--report",
+                str(report),
+                "-q",
+            ]
+        )
+        == 0
+    )
     d = json.loads(report.read_text())
     planarity = [h["planarity_max"] for h in d["history"]]
     assert not d["converged"] and len(planarity) == 4 and planarity[-1] > 1.5 * min(planarity)

@@ -20,17 +20,22 @@ def flat3464():
     return generate(lattice.planar("hex", 5, 4), "3.4.6.4")
 
 
-def _cylinder(kind: str, nx: int, ny: int, a: float, b: float, R: float = 6.0) -> tuple[PolyMesh, np.ndarray]:
+def _cylinder(
+    kind: str, nx: int, ny: int, a: float, b: float, R: float = 6.0
+) -> tuple[PolyMesh, np.ndarray]:
     """A planar lattice wrapped onto the cylinder (a cos t, b sin t, y), x -> t about the centres' middle:
     the lattice's y (along the hexagons' vertical edges) runs along the rulings."""
     m = lattice.planar(kind, nx, ny)
     x0 = 0.5 * (m.face_centroids[:, 0].min() + m.face_centroids[:, 0].max())
     t = np.pi / 2 + (m.vertices[:, 0] - x0) / R
     V = np.stack([a * np.cos(t), b * np.sin(t), m.vertices[:, 1]], axis=1)
-    return PolyMesh(V, face_counts=m.face_counts, face_indices=m.face_indices), m.face_centroids[:, 0] - x0
+    return PolyMesh(V, face_counts=m.face_counts, face_indices=m.face_indices), m.face_centroids[
+        :, 0
+    ] - x0
 
 
 # ------------------------------------------------------------------ distinct shapes (known answers)
+
 
 def test_flat_3464_has_three_types(flat3464):
     r = panels(flat3464, sheet=(5000, 5000))
@@ -87,12 +92,24 @@ def test_mirror_images_counted_apart_with_no_mirror():
 
 # ------------------------------------------------------------------ outlines
 
+
 def _corner_angles_3d(mesh):
     V = mesh.vertices
-    P, Pn, Pp = V[mesh.face_indices], V[mesh.face_indices[mesh.next_corner]], V[mesh.face_indices[mesh.prev_corner]]
+    P, Pn, Pp = (
+        V[mesh.face_indices],
+        V[mesh.face_indices[mesh.next_corner]],
+        V[mesh.face_indices[mesh.prev_corner]],
+    )
     a, b = Pp - P, Pn - P
-    return np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", a, b) / np.linalg.norm(a, axis=1)
-                                        / np.linalg.norm(b, axis=1), -1, 1)))
+    return np.degrees(
+        np.arccos(
+            np.clip(
+                np.einsum("ij,ij->i", a, b) / np.linalg.norm(a, axis=1) / np.linalg.norm(b, axis=1),
+                -1,
+                1,
+            )
+        )
+    )
 
 
 def test_planar_outlines_match_the_faces():
@@ -106,14 +123,18 @@ def test_planar_outlines_match_the_faces():
     for mesh in (cyl, p):
         ps = flatten(mesh)
         assert ps.flatness.max() < 1e-12
-        e3 = np.linalg.norm(mesh.vertices[mesh.face_indices[mesh.next_corner]] - mesh.vertices[mesh.face_indices],
-                            axis=1)
+        e3 = np.linalg.norm(
+            mesh.vertices[mesh.face_indices[mesh.next_corner]] - mesh.vertices[mesh.face_indices],
+            axis=1,
+        )
         assert np.abs(ps.edge_length / e3 - 1).max() < 1e-9
         a3 = _corner_angles_3d(mesh)  # all convex here: the 3D angle is the interior angle
         assert np.abs(ps.corner_angle / a3 - 1).max() < 1e-9
         mean_edge = e3.mean()
         back = np.concatenate([ps.placed(f) for f in range(ps.n)])
-        assert np.linalg.norm(back - mesh.vertices[mesh.face_indices], axis=1).max() / mean_edge < 1e-9
+        assert (
+            np.linalg.norm(back - mesh.vertices[mesh.face_indices], axis=1).max() / mean_edge < 1e-9
+        )
         # the frames are rigid
         R = ps.frames[:, :3, :3]
         assert np.abs(np.matmul(R.transpose(0, 2, 1), R) - np.eye(3)).max() < 1e-12
@@ -133,7 +154,9 @@ def test_schedule_figures_and_folds():
     chord = 2 * R * math.sin(math.pi / N) * 1000
     for row in rows:
         assert row["area"] == pytest.approx(chord * 1000, rel=1e-9)
-        assert sorted([row["rect_width"], row["rect_height"]]) == pytest.approx(sorted([chord, 1000.0]), rel=1e-9)
+        assert sorted([row["rect_width"], row["rect_height"]]) == pytest.approx(
+            sorted([chord, 1000.0]), rel=1e-9
+        )
         assert row["min_angle"] == pytest.approx(90) and row["max_angle"] == pytest.approx(90)
         assert row["shortest_edge"] == pytest.approx(min(chord, 1000.0), rel=1e-9)
         folds = [e["fold"] for e in row["edges"] if e["fold"] is not None]
@@ -178,6 +201,7 @@ def test_ids_are_readable_stable_and_everywhere(flat3464, tmp_path):
 
 # ------------------------------------------------------------------ sheets
 
+
 @pytest.mark.parametrize("method", ["rect", "shape"])
 def test_dxf_sheets_read_back_and_do_not_overlap(flat3464, tmp_path, method):
     import ezdxf
@@ -213,9 +237,13 @@ def test_dxf_sheets_read_back_and_do_not_overlap(flat3464, tmp_path, method):
         # each text inside its own panel: its box (0.6 of the height per character) as well as its centre
         for t in texts:
             pt, h, n = t.dxf.align_point, t.dxf.height, len(t.dxf.text)
-            tbox = Polygon.from_bounds(pt[0] - 0.3 * h * n, pt[1] - h / 2, pt[0] + 0.3 * h * n, pt[1] + h / 2)
+            tbox = Polygon.from_bounds(
+                pt[0] - 0.3 * h * n, pt[1] - h / 2, pt[0] + 0.3 * h * n, pt[1] + h / 2
+            )
             assert sum(p.contains(tbox) for p in polys) == 1, t.dxf.text
-            assert h > 0.02 * math.sqrt(min(p.area for p in polys))  # readable, not shrunk to nothing
+            assert h > 0.02 * math.sqrt(
+                min(p.area for p in polys)
+            )  # readable, not shrunk to nothing
         # the cut paths are the outlines offset by half the kerf
         n_cut += len(cuts)
         n_text += len(texts)
@@ -261,9 +289,15 @@ def test_a_third_party_panel_writer_runs_like_the_built_in_ones(flat3464, tmp_pa
     class Plugin:
         @hookimpl
         def polypat_register_panel_writers(self):
-            return [PanelWriterDescriptor(name="ids", description="IDs and types", factory=lambda: write_ids,
-                                          extensions=(".txt",)),
-                    PanelWriterDescriptor(name="broken", description="fails", factory=lambda: broken)]
+            return [
+                PanelWriterDescriptor(
+                    name="ids",
+                    description="IDs and types",
+                    factory=lambda: write_ids,
+                    extensions=(".txt",),
+                ),
+                PanelWriterDescriptor(name="broken", description="fails", factory=lambda: broken),
+            ]
 
     src = tmp_path / "p.usda"
     save(src, flat3464)
@@ -284,6 +318,7 @@ def test_a_third_party_panel_writer_runs_like_the_built_in_ones(flat3464, tmp_pa
 
 
 # ------------------------------------------------------------------ CLI and bad input
+
 
 def test_cli_writes_folder_and_json(flat3464, tmp_path, capsys):
     src = tmp_path / "p.usda"
@@ -308,8 +343,9 @@ def _one_error(capsys, tmp_path, out):
 
 def test_bad_input_one_line_and_no_output(flat3464, tmp_path, capsys):
     out = tmp_path / "panels"
-    bumpy = flat3464.with_vertices(flat3464.vertices + np.array([0, 0, 1.0]) *
-                                   np.sin(3 * flat3464.vertices[:, :1]) * 0.2)
+    bumpy = flat3464.with_vertices(
+        flat3464.vertices + np.array([0, 0, 1.0]) * np.sin(3 * flat3464.vertices[:, :1]) * 0.2
+    )
     src = tmp_path / "bumpy.usda"
     save(src, bumpy)
     assert main(["panels", str(src), "-o", str(out)]) == 2
@@ -320,7 +356,10 @@ def test_bad_input_one_line_and_no_output(flat3464, tmp_path, capsys):
     assert main(["panels", str(good), "-o", str(out), "--sheet", "300x300"]) == 2
     msg = _one_error(capsys, tmp_path, out)
     assert "does not fit" in msg and "--sheet" in msg
-    assert main(["panels", str(good), "-o", str(out), "--reference", str(tmp_path / "missing.obj")]) == 2
+    assert (
+        main(["panels", str(good), "-o", str(out), "--reference", str(tmp_path / "missing.obj")])
+        == 2
+    )
     msg = _one_error(capsys, tmp_path, out)
     assert "missing.obj" in msg
     assert main(["panels", str(good), "-o", str(out), "--gap", "ten"]) == 2
@@ -346,10 +385,30 @@ def test_defaults_are_millimetres_whatever_the_units(flat3464, tmp_path, capsys)
     assert panels(flat3464, units="cm").summary["sheet"] == pytest.approx([250.0, 125.0])
     src = tmp_path / "p.usda"
     save(src, mesh)
-    assert main(["panels", str(src), "-o", str(tmp_path / "o"), "--units", "m", "--sheet", "5x5", "--json",
-                 "--format", "csv"]) == 0
+    assert (
+        main(
+            [
+                "panels",
+                str(src),
+                "-o",
+                str(tmp_path / "o"),
+                "--units",
+                "m",
+                "--sheet",
+                "5x5",
+                "--json",
+                "--format",
+                "csv",
+            ]
+        )
+        == 0
+    )
     doc = json.loads(capsys.readouterr().out)
-    assert doc["n_types"] == 4 and doc["sheet"] == [5.0, 5.0] and doc["tolerance"] == pytest.approx(0.001)
+    assert (
+        doc["n_types"] == 4
+        and doc["sheet"] == [5.0, 5.0]
+        and doc["tolerance"] == pytest.approx(0.001)
+    )
 
 
 def test_ids_stay_inside_pointed_panels(tmp_path):
@@ -365,9 +424,13 @@ def test_ids_stay_inside_pointed_panels(tmp_path):
     r.write(tmp_path / "o", ["dxf"])
     for f in (tmp_path / "o").glob("sheet_*.dxf"):
         msp = ezdxf.readfile(f).modelspace()
-        polys = [Polygon([p[:2] for p in c.get_points()]) for c in msp.query("LWPOLYLINE[layer=='CUT']")]
+        polys = [
+            Polygon([p[:2] for p in c.get_points()]) for c in msp.query("LWPOLYLINE[layer=='CUT']")
+        ]
         for t in msp.query("TEXT[layer=='ID']"):
             pt, h, n = t.dxf.align_point, t.dxf.height, len(t.dxf.text)
-            tbox = Polygon.from_bounds(pt[0] - 0.3 * h * n, pt[1] - h / 2, pt[0] + 0.3 * h * n, pt[1] + h / 2)
+            tbox = Polygon.from_bounds(
+                pt[0] - 0.3 * h * n, pt[1] - h / 2, pt[0] + 0.3 * h * n, pt[1] + h / 2
+            )
             assert sum(p.contains(tbox) for p in polys) == 1, t.dxf.text
             assert h > 10.0  # mm: readable on a 1 m panel

@@ -8,13 +8,31 @@ import pytest
 
 from polypat import PolyMesh, lattice
 from polypat.errors import PatternError
-from polypat.patterns import (PATTERNS, canonical_pattern, configuration_counts, generate, list_patterns,
-                              vertex_fans)
+from polypat.patterns import (
+    PATTERNS,
+    canonical_pattern,
+    configuration_counts,
+    generate,
+    list_patterns,
+    vertex_fans,
+)
 from polypat.provenance import KIND_CODE, SOURCE_INDEX, SOURCE_KIND, TILE_TYPE
 from polypat.registry import get_registry
 
-OPERATORS = ["identity", "dual", "ambo", "truncate", "expand", "bevel", "snub", "join", "kis", "ortho",
-             "meta", "gyro"]
+OPERATORS = [
+    "identity",
+    "dual",
+    "ambo",
+    "truncate",
+    "expand",
+    "bevel",
+    "snub",
+    "join",
+    "kis",
+    "ortho",
+    "meta",
+    "gyro",
+]
 CHIRAL = {"snub", "gyro"}
 
 # closed mesh: (V, E, F) from (V0, E0, F0), as in the notes
@@ -39,7 +57,9 @@ def corner_angle_sums(base: PolyMesh) -> np.ndarray:
     a = P[base.face_indices[base.prev_corner]] - P[base.face_indices]
     b = P[base.halfedge_target] - P[base.face_indices]
     cos = (a * b).sum(1) / np.linalg.norm(a, axis=1) / np.linalg.norm(b, axis=1)
-    return np.bincount(base.face_indices, weights=np.arccos(np.clip(cos, -1, 1)), minlength=base.n_vertices)
+    return np.bincount(
+        base.face_indices, weights=np.arccos(np.clip(cos, -1, 1)), minlength=base.n_vertices
+    )
 
 
 def base_counts(base: PolyMesh) -> dict:
@@ -50,8 +70,14 @@ def base_counts(base: PolyMesh) -> dict:
     interior_e = base.edge_face_count == 2
     e = base.edges
     return dict(
-        V0=base.n_vertices, E0=base.n_edges, F0=base.n_faces, H=base.n_corners,
-        Vi=int(interior_v.sum()), Vb=int(bnd.sum()), Ei=int(interior_e.sum()), Eb=int((~interior_e).sum()),
+        V0=base.n_vertices,
+        E0=base.n_edges,
+        F0=base.n_faces,
+        H=base.n_corners,
+        Vi=int(interior_v.sum()),
+        Vb=int(bnd.sum()),
+        Ei=int(interior_e.sum()),
+        Eb=int((~interior_e).sum()),
         Vb1=int((bnd & (nfaces == 1)).sum()),
         Vc=int((bnd & (corner_angle_sums(base) < np.pi - 1e-9)).sum()),
         # for the dual with complete tiles only
@@ -79,15 +105,17 @@ def open_counts(op: str, boundary: str, c: dict) -> tuple[int, int, int]:
         "gyro": (V0 + F0 + 2 * E0, 3 * E0 + H, H),
     }
     close = dict(complete)
-    close.update({
-        "dual": (F0 + Eb + c["Vc"], E0 + Vb + c["Vc"], V0),
-        "ambo": (E0 + c["Vc"], H + Vb + c["Vc"], F0 + V0),
-        "truncate": (2 * E0 + c["Vc"], E0 + H + Vb + c["Vc"], F0 + V0),
-        "expand": (H + Vb, H + 2 * Ei + Eb + 2 * Vb - Vb1, F0 + E0 + V0 - Vb1),
-        "bevel": (2 * H + Vb, 2 * H + 2 * Ei + Eb + 2 * Vb, F0 + E0 + V0),
-        "snub": (H + Vb, H + 3 * Ei + Eb + 2 * Vb - Vb1, F0 + 2 * Ei + Eb + Vi + Vb - Vb1),
-        "join": (V0 + F0, H + Eb, E0),
-    })
+    close.update(
+        {
+            "dual": (F0 + Eb + c["Vc"], E0 + Vb + c["Vc"], V0),
+            "ambo": (E0 + c["Vc"], H + Vb + c["Vc"], F0 + V0),
+            "truncate": (2 * E0 + c["Vc"], E0 + H + Vb + c["Vc"], F0 + V0),
+            "expand": (H + Vb, H + 2 * Ei + Eb + 2 * Vb - Vb1, F0 + E0 + V0 - Vb1),
+            "bevel": (2 * H + Vb, 2 * H + 2 * Ei + Eb + 2 * Vb, F0 + E0 + V0),
+            "snub": (H + Vb, H + 3 * Ei + Eb + 2 * Vb - Vb1, F0 + 2 * Ei + Eb + Vi + Vb - Vb1),
+            "join": (V0 + F0, H + Eb, E0),
+        }
+    )
     return (complete if boundary == "complete" else close)[op]
 
 
@@ -120,8 +148,12 @@ def has_ears(base: PolyMesh) -> bool:
 def flip_edge(tris: np.ndarray, a: int, b: int) -> np.ndarray:
     """Flip the interior edge a-b of a consistently oriented triangle list."""
     tris = tris.copy()
-    has_ab = [i for i, t in enumerate(tris) if any(t[j] == a and t[(j + 1) % 3] == b for j in range(3))]
-    has_ba = [i for i, t in enumerate(tris) if any(t[j] == b and t[(j + 1) % 3] == a for j in range(3))]
+    has_ab = [
+        i for i, t in enumerate(tris) if any(t[j] == a and t[(j + 1) % 3] == b for j in range(3))
+    ]
+    has_ba = [
+        i for i, t in enumerate(tris) if any(t[j] == b and t[(j + 1) % 3] == a for j in range(3))
+    ]
     (i,), (k,) = has_ab, has_ba
     c = [x for x in tris[i] if x not in (a, b)][0]
     d = [x for x in tris[k] if x not in (a, b)][0]
@@ -140,10 +172,18 @@ def singular_hex():
     nb = [v for v in tri.vertex_neighbors(center) if interior[v]]
     F = flip_edge(tri.faces_of_degree(3), int(center), int(nb[0]))
     flipped = PolyMesh(V, F)
-    assert sorted(np.unique(flipped.vertex_degree[interior], return_counts=True)[0].tolist()) == [5, 6, 7]
+    assert sorted(np.unique(flipped.vertex_degree[interior], return_counts=True)[0].tolist()) == [
+        5,
+        6,
+        7,
+    ]
     hexes = generate(flipped, "dual")
-    hexes = PolyMesh(hexes.vertices, face_counts=hexes.face_counts, face_indices=hexes.face_indices,
-                     name="singular")
+    hexes = PolyMesh(
+        hexes.vertices,
+        face_counts=hexes.face_counts,
+        face_indices=hexes.face_indices,
+        name="singular",
+    )
     assert hexes.degree_histogram()[5] == 2 and hexes.degree_histogram()[7] == 2
     return hexes
 
@@ -155,7 +195,9 @@ def goldberg():
 
     ico = trimesh.creation.icosphere(subdivisions=2)
     g = generate(PolyMesh(ico.vertices, ico.faces), "dual")
-    return PolyMesh(g.vertices, face_counts=g.face_counts, face_indices=g.face_indices, name="goldberg")
+    return PolyMesh(
+        g.vertices, face_counts=g.face_counts, face_indices=g.face_indices, name="goldberg"
+    )
 
 
 # ------------------------------------------------------------------ registry and names
@@ -167,15 +209,35 @@ def test_operators_registered_through_entry_point():
     assert reg.find("pattern", "e").name == "expand" and reg.find("pattern", "g").chiral
 
 
-@pytest.mark.parametrize("text, canon", [
-    ("3.4.6.4", "3.4.6.4"), ("(3,4,6,4)", "3.4.6.4"), ("4.6.4.3", "3.4.6.4"), (" 3, 4, 6, 4 ", "3.4.6.4"),
-    ("3^4.6", "3.3.3.3.6"), ("(3^4,6)", "3.3.3.3.6"), ("6.3.3.3.3", "3.3.3.3.6"), ("6^3", "6.6.6"),
-    ("3^2.4.3.4", "3.3.4.3.4"), ("3.4.3.4.3", "3.3.4.3.4"), ("12.12.3", "3.12.12"), ("V4.8.8", "4.8.8*"),
-    ("4.8.8*", "4.8.8*"), ("(3,4,6,4)*", "3.4.6.4*"), ("trihexagonal", "3.6.3.6"),
-    ("Rhombitrihexagonal", "3.4.6.4"), ("truncated hexagonal", "3.12.12"), ("snub_hexagonal", "3.3.3.3.6"),
-    ("Cairo tiling", "3.3.4.3.4*"), ("rhombille", "3.6.3.6*"), ("floret", "3.3.3.3.6*"),
-    ("kisrhombille", "4.6.12*"), ("snub-square", "3.3.4.3.4"), ("truncated-square", "4.8.8"),
-])
+@pytest.mark.parametrize(
+    "text, canon",
+    [
+        ("3.4.6.4", "3.4.6.4"),
+        ("(3,4,6,4)", "3.4.6.4"),
+        ("4.6.4.3", "3.4.6.4"),
+        (" 3, 4, 6, 4 ", "3.4.6.4"),
+        ("3^4.6", "3.3.3.3.6"),
+        ("(3^4,6)", "3.3.3.3.6"),
+        ("6.3.3.3.3", "3.3.3.3.6"),
+        ("6^3", "6.6.6"),
+        ("3^2.4.3.4", "3.3.4.3.4"),
+        ("3.4.3.4.3", "3.3.4.3.4"),
+        ("12.12.3", "3.12.12"),
+        ("V4.8.8", "4.8.8*"),
+        ("4.8.8*", "4.8.8*"),
+        ("(3,4,6,4)*", "3.4.6.4*"),
+        ("trihexagonal", "3.6.3.6"),
+        ("Rhombitrihexagonal", "3.4.6.4"),
+        ("truncated hexagonal", "3.12.12"),
+        ("snub_hexagonal", "3.3.3.3.6"),
+        ("Cairo tiling", "3.3.4.3.4*"),
+        ("rhombille", "3.6.3.6*"),
+        ("floret", "3.3.3.3.6*"),
+        ("kisrhombille", "4.6.12*"),
+        ("snub-square", "3.3.4.3.4"),
+        ("truncated-square", "4.8.8"),
+    ],
+)
 def test_canonical_pattern_names(text, canon):
     assert canonical_pattern(text) == canon
 
@@ -186,15 +248,31 @@ def test_canonical_pattern_rejects_non_patterns():
     assert canonical_pattern("") is None
 
 
-@pytest.mark.parametrize("kind, pattern, operator", [
-    ("hex", "6.6.6", "identity"), ("hex", "3.3.3.3.3.3", "dual"), ("hex", "3.6.3.6", "ambo"),
-    ("hex", "3.12.12", "truncate"), ("hex", "3.4.6.4", "expand"), ("hex", "4.6.12", "bevel"),
-    ("hex", "3.3.3.3.6", "snub"), ("hex", "3.6.3.6*", "join"), ("hex", "3.4.6.4*", "ortho"),
-    ("hex", "4.6.12*", "meta"), ("hex", "3.3.3.3.6*", "gyro"), ("quad", "4.8.8", "truncate"),
-    ("quad", "3.3.4.3.4", "snub"), ("quad", "4.8.8*", "kis"), ("quad", "cairo", "gyro"),
-    ("tri", "3.12.12*", "kis"), ("tri", "6.6.6", "dual"), ("tri", "3.4.6.4", "expand"),
-    ("hex", "a", "ambo"), ("quad", "dual", "dual"),
-])
+@pytest.mark.parametrize(
+    "kind, pattern, operator",
+    [
+        ("hex", "6.6.6", "identity"),
+        ("hex", "3.3.3.3.3.3", "dual"),
+        ("hex", "3.6.3.6", "ambo"),
+        ("hex", "3.12.12", "truncate"),
+        ("hex", "3.4.6.4", "expand"),
+        ("hex", "4.6.12", "bevel"),
+        ("hex", "3.3.3.3.6", "snub"),
+        ("hex", "3.6.3.6*", "join"),
+        ("hex", "3.4.6.4*", "ortho"),
+        ("hex", "4.6.12*", "meta"),
+        ("hex", "3.3.3.3.6*", "gyro"),
+        ("quad", "4.8.8", "truncate"),
+        ("quad", "3.3.4.3.4", "snub"),
+        ("quad", "4.8.8*", "kis"),
+        ("quad", "cairo", "gyro"),
+        ("tri", "3.12.12*", "kis"),
+        ("tri", "6.6.6", "dual"),
+        ("tri", "3.4.6.4", "expand"),
+        ("hex", "a", "ambo"),
+        ("quad", "dual", "dual"),
+    ],
+)
 def test_target_pattern_picks_operator(kind, pattern, operator):
     out = generate(lattice.torus(kind, 4, 4), pattern)
     assert out.metadata["operator"] == operator
@@ -229,9 +307,21 @@ def test_bad_requests_are_pattern_errors():
                 generate(base, op, ratio=r)
         with pytest.raises(PatternError, match="must lie strictly between"):
             generate(base, op, ratio={6: 0.0, 3: 0.2})
-    mixed = PolyMesh(np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [2, 0.5, 0.0], [1.2, 2, 0],
-                               [0.5, 2.5, 0], [-0.2, 2, 0]]),
-                     [[0, 1, 2, 3], [1, 4, 2], [2, 5, 6, 7, 3]])
+    mixed = PolyMesh(
+        np.array(
+            [
+                [0, 0, 0],
+                [1, 0, 0],
+                [1, 1, 0],
+                [0, 1, 0],
+                [2, 0.5, 0.0],
+                [1.2, 2, 0],
+                [0.5, 2.5, 0],
+                [-0.2, 2, 0],
+            ]
+        ),
+        [[0, 1, 2, 3], [1, 4, 2], [2, 5, 6, 7, 3]],
+    )
     with pytest.raises(PatternError, match="cannot tell"):
         generate(mixed, "3.4.6.4")
     assert generate(mixed, "expand").n_faces == 3 + 2  # operators by name still work
@@ -245,7 +335,11 @@ def test_list_patterns_rows():
     pats = {r["pattern"] for r in rows}
     assert set(PATTERNS) == pats
     row = next(r for r in rows if r["pattern"] == "3.4.6.4")
-    assert row["operator"] == "expand" and row["bases"] == ["hex", "tri"] and row["name"] == "rhombitrihexagonal"
+    assert (
+        row["operator"] == "expand"
+        and row["bases"] == ["hex", "tri"]
+        and row["name"] == "rhombitrihexagonal"
+    )
     assert next(r for r in rows if r["pattern"] == "3.3.4.3.4*")["chiral"]
 
 
@@ -275,7 +369,12 @@ def test_closed_singular_sphere_counts(goldberg, op):
     # hex sphere with 12 pentagons, and a quad sphere (its ortho) with valence-3, -5 and -6 vertices
     quads = generate(goldberg, "ortho")
     quads = PolyMesh(quads.vertices, face_counts=quads.face_counts, face_indices=quads.face_indices)
-    assert lattice.kind_of(quads) == "quad" and set(quads.vertex_face_count.tolist()) == {3, 4, 5, 6}
+    assert lattice.kind_of(quads) == "quad" and set(quads.vertex_face_count.tolist()) == {
+        3,
+        4,
+        5,
+        6,
+    }
     for base in (goldberg, quads):
         out = generate(base, op)
         assert vef(out) == CLOSED[op](base.n_vertices, base.n_edges, base.n_faces)
@@ -283,8 +382,12 @@ def test_closed_singular_sphere_counts(goldberg, op):
 
 
 # ------------------------------------------------------------------ regular planar lattices
-REGULAR = [(k, op) for k in ("hex", "quad", "tri") for op in OPERATORS
-           if get_registry().find("pattern", op).produces.get(k)]
+REGULAR = [
+    (k, op)
+    for k in ("hex", "quad", "tri")
+    for op in OPERATORS
+    if get_registry().find("pattern", op).produces.get(k)
+]
 
 
 @pytest.mark.parametrize("kind, op", REGULAR)
@@ -292,11 +395,13 @@ def test_default_ratios_give_regular_or_congruent_tiles(kind, op):
     base = lattice.planar(kind, 4, 4)
     pattern = get_registry().find("pattern", op).produces[kind]
     boundary = "close" if (kind, op) == ("tri", "ambo") else "complete"  # tri patch ears, see ambo
-    for hand in (("right", "left") if op in CHIRAL else ("right",)):
+    for hand in ("right", "left") if op in CHIRAL else ("right",):
         out = generate(base, op, hand=hand, boundary=boundary)
         assert np.all(signed_areas_z(out) > 1e-9)  # every tile counter-clockwise, none folded
         L_all = out.edge_lengths
-        if not pattern.endswith("*") and boundary == "complete":  # one edge length, regular polygons
+        if (
+            not pattern.endswith("*") and boundary == "complete"
+        ):  # one edge length, regular polygons
             assert L_all.std() / L_all.mean() < 1e-12
         tiles = out.face_data[TILE_TYPE]
         for t in np.unique(tiles[~np.char.startswith(tiles, "boundary-")]):
@@ -331,7 +436,9 @@ def test_chirality_left_is_mirror_of_right():
         b = np.round(right_of_mirror.vertices @ mirror, 9)
         assert np.array_equal(np.unique(a, axis=0), np.unique(b, axis=0))
         right = generate(base, op, hand="right")
-        assert not np.array_equal(np.unique(np.round(right.vertices, 9), axis=0), np.unique(a, axis=0))
+        assert not np.array_equal(
+            np.unique(np.round(right.vertices, 9), axis=0), np.unique(a, axis=0)
+        )
 
 
 # ------------------------------------------------------------------ open patches
@@ -339,7 +446,7 @@ OPEN_BASES = {
     "hex": lambda: lattice.planar("hex", 5, 4),
     "quad": lambda: lattice.planar("quad", 4, 3),
     "tri": lambda: lattice.planar("tri", 4, 3),
-    "dome": lambda: lattice.lift(lattice.planar("hex", 4, 4), lambda x, y: 0.08 * (x ** 2 + y ** 2)),
+    "dome": lambda: lattice.lift(lattice.planar("hex", 4, 4), lambda x, y: 0.08 * (x**2 + y**2)),
 }
 
 
@@ -362,8 +469,10 @@ def test_open_patch_counts_follow_boundary_policy(name, boundary, op):
     assert out.euler_characteristic == 1  # still a disk
     tiles = out.face_data[TILE_TYPE]
     closed = np.char.startswith(tiles.astype(str), "boundary-")
-    assert closed.any() == (boundary == "close" and op in {"dual", "ambo", "truncate", "expand", "bevel",
-                                                           "snub", "join"})
+    assert closed.any() == (
+        boundary == "close"
+        and op in {"dual", "ambo", "truncate", "expand", "bevel", "snub", "join"}
+    )
     if name != "dome":
         assert np.all(signed_areas_z(out) > 0)
 
@@ -379,7 +488,9 @@ def test_every_interior_element_keeps_its_tile(op):
     if op != "join":
         assert np.all(per_face == 1)
     edge_tiles = np.char.startswith(tiles.astype(str), "edge-")
-    src_edge = np.where(kind == KIND_CODE["corner"], base.halfedge_edge[np.minimum(idx, base.n_corners - 1)], idx)
+    src_edge = np.where(
+        kind == KIND_CODE["corner"], base.halfedge_edge[np.minimum(idx, base.n_corners - 1)], idx
+    )
     got = np.unique(src_edge[edge_tiles])
     if op != "ambo" and op != "truncate":
         interior = np.flatnonzero(base.edge_face_count == 2)
@@ -416,10 +527,17 @@ def test_singular_hex_base(singular_hex, op, boundary):
     singular = np.flatnonzero(base.face_counts != 6)
     if op in FACE_TILE_FACTOR:
         sel = kind == KIND_CODE["face"]
-        assert np.array_equal(out.face_counts[sel], FACE_TILE_FACTOR[op] * base.face_counts[idx[sel]])
+        assert np.array_equal(
+            out.face_counts[sel], FACE_TILE_FACTOR[op] * base.face_counts[idx[sel]]
+        )
         tiles = set(out.face_data[TILE_TYPE][sel][np.isin(idx[sel], singular)].tolist())
-        expect = {"identity": {"face-pentagon", "face-heptagon"}, "truncate": {"face-decagon", "face-tetradecagon"}}
-        assert tiles == expect.get(op, expect["identity"] if FACE_TILE_FACTOR[op] == 1 else expect["truncate"])
+        expect = {
+            "identity": {"face-pentagon", "face-heptagon"},
+            "truncate": {"face-decagon", "face-tetradecagon"},
+        }
+        assert tiles == expect.get(
+            op, expect["identity"] if FACE_TILE_FACTOR[op] == 1 else expect["truncate"]
+        )
     elif op in CENTER_VALENCE_FACTOR:
         vk, vi = out.vertex_data[SOURCE_KIND], out.vertex_data[SOURCE_INDEX]
         centers = np.flatnonzero(vk == KIND_CODE["face"])
@@ -428,8 +546,10 @@ def test_singular_hex_base(singular_hex, op, boundary):
             touches[base.edge_faces[base.edge_face_count == 1, 0]] = True
             centers = centers[~touches[vi[centers]]]
             assert np.isin(singular, vi[centers]).all()
-        assert np.array_equal(out.vertex_face_count[centers],
-                              CENTER_VALENCE_FACTOR[op] * base.face_counts[vi[centers]])
+        assert np.array_equal(
+            out.vertex_face_count[centers],
+            CENTER_VALENCE_FACTOR[op] * base.face_counts[vi[centers]],
+        )
     else:  # dual: singular faces become vertices of valence 5 and 7
         vk, vi = out.vertex_data[SOURCE_KIND], out.vertex_data[SOURCE_INDEX]
         sing_v = np.flatnonzero((vk == KIND_CODE["face"]) & np.isin(vi, singular))
@@ -441,8 +561,13 @@ def test_singular_hex_base(singular_hex, op, boundary):
 def test_provenance_tags(op):
     base = OPEN_BASES["hex"]()
     out = generate(base, op, boundary="close")
-    limits = {"vertex": base.n_vertices, "edge": base.n_edges, "face": base.n_faces,
-              "corner": base.n_corners, "flag": 2 * base.n_corners}
+    limits = {
+        "vertex": base.n_vertices,
+        "edge": base.n_edges,
+        "face": base.n_faces,
+        "corner": base.n_corners,
+        "flag": 2 * base.n_corners,
+    }
     for data, n in ((out.vertex_data, out.n_vertices), (out.face_data, out.n_faces)):
         kind, idx = data[SOURCE_KIND], data[SOURCE_INDEX]
         assert kind.dtype == np.int8 and len(kind) == n and len(idx) == n
@@ -486,7 +611,10 @@ def test_flag_tags_of_edge_points_name_the_nearer_end():
         e = base.edges[base.halfedge_edge[edge_h]]
         w = np.where(e[:, 0] == v, e[:, 1], e[:, 0])
         P = out.vertices[sel]
-        assert np.all(np.linalg.norm(P - base.vertices[v], axis=1) < np.linalg.norm(P - base.vertices[w], axis=1))
+        assert np.all(
+            np.linalg.norm(P - base.vertices[v], axis=1)
+            < np.linalg.norm(P - base.vertices[w], axis=1)
+        )
         assert len(np.unique(vi[sel])) == len(sel) == 2 * base.n_edges
 
 
@@ -524,8 +652,13 @@ def remeshed_cap():
     ico = trimesh.creation.icosphere(subdivisions=3, radius=3.0)
     keep = ico.vertices[ico.faces].mean(axis=1)[:, 2] > 0.5
     cap = PolyMesh(ico.vertices, ico.faces[keep]).repaired()
-    V, F = gpy.remesh_botsch(np.array(cap.vertices, order="C"), np.array(cap.face_indices.reshape(-1, 3),
-                             dtype=np.int32, order="C"), i=5, h=0.6, project=True)
+    V, F = gpy.remesh_botsch(
+        np.array(cap.vertices, order="C"),
+        np.array(cap.face_indices.reshape(-1, 3), dtype=np.int32, order="C"),
+        i=5,
+        h=0.6,
+        project=True,
+    )
     tri = PolyMesh(np.asarray(V, float), np.asarray(F, np.int64)).repaired()
     hexes = generate(tri, "dual")
     hexes = PolyMesh(hexes.vertices, face_counts=hexes.face_counts, face_indices=hexes.face_indices)
@@ -572,17 +705,27 @@ def test_tiles_touching_at_a_point_get_separate_vertices():
     only at its midpoint; the vertex is split per fan so the mesh stays manifold (and connected)."""
     base = lattice.planar("hex", 7, 7)
     C, M = base.face_centroids, base.vertex_face_matrix.tocsr()
-    e = next(int(e) for e in np.flatnonzero(base.edge_face_count == 2)
-             if np.linalg.norm(C[base.edge_faces[e]], axis=1).max() < 3)
+    e = next(
+        int(e)
+        for e in np.flatnonzero(base.edge_face_count == 2)
+        if np.linalg.norm(C[base.edge_faces[e]], axis=1).max() < 3
+    )
     f, g = base.edge_faces[e]
-    holes = [int(x) for v in base.edges[e] for x in M.indices[M.indptr[v]:M.indptr[v + 1]] if x not in (f, g)]
+    holes = [
+        int(x)
+        for v in base.edges[e]
+        for x in M.indices[M.indptr[v] : M.indptr[v + 1]]
+        if x not in (f, g)
+    ]
     keep = np.ones(base.n_faces, bool)
     keep[holes] = False
     holed = base.submesh(keep)
     assert holed.euler_characteristic == -1
     c = base_counts(holed)
     bv = holed.boundary_vertex_mask
-    pinches = int(((holed.edge_face_count == 2) & bv[holed.edges[:, 0]] & bv[holed.edges[:, 1]]).sum())
+    pinches = int(
+        ((holed.edge_face_count == 2) & bv[holed.edges[:, 0]] & bv[holed.edges[:, 1]]).sum()
+    )
     assert pinches >= 1
     out = generate(holed, "ambo")
     assert out.metadata["pinched_vertices_split"] == pinches
@@ -601,7 +744,9 @@ def test_closed_vertex_tiles_stay_convex(kind, op):
     P = out.corner_points
     turn = np.cross(P - P[out.prev_corner], P[out.next_corner] - P)[:, 2]
     assert turn.min() > 1e-9
-    if kind == "hex" and op != "dual":  # boundary vertices with all three edges: the regular triangle
+    if (
+        kind == "hex" and op != "dual"
+    ):  # boundary vertices with all three edges: the regular triangle
         tiles = out.face_data[TILE_TYPE]
         L, A = tile_shapes(out, np.flatnonzero(tiles == "boundary-vertex-triangle"))
         full = np.abs(L - L.mean(axis=1, keepdims=True)).max(axis=1) < 1e-12
@@ -623,8 +768,16 @@ def test_a_plugin_cannot_take_over_a_builtin_pattern():
             return base
 
     plugin = types.SimpleNamespace()
-    plugin.polypat_register_patterns = hookimpl(lambda: [PatternDescriptor(
-        name="aaa-other", description="x", factory=Other, produces={"hex": "3.4.6.4", "quad": "3.4.6.4"})])
+    plugin.polypat_register_patterns = hookimpl(
+        lambda: [
+            PatternDescriptor(
+                name="aaa-other",
+                description="x",
+                factory=Other,
+                produces={"hex": "3.4.6.4", "quad": "3.4.6.4"},
+            )
+        ]
+    )
     reg = Registry(autoload=False)
     reg.register(plugin, "aaa-plugin")
     assert resolve("3.4.6.4", "hex", registry=reg)[0].name == "expand"
@@ -638,16 +791,23 @@ def test_carried_uv_is_the_pattern_of_the_parameter_domain(op):
     pattern equals the pattern generated in the flat (u, v) domain (exact 2D ratios)."""
     flat = lattice.planar("hex", 4, 3)
     uv = flat.vertices[:, :2]
-    X = np.stack([uv[:, 0] + 0.1 * uv[:, 1] ** 2, np.sin(uv[:, 1]), 0.2 * uv[:, 0] * uv[:, 1]], axis=1)
-    lifted = PolyMesh(X, face_counts=flat.face_counts, face_indices=flat.face_indices,
-                      vertex_data={"polypat:uv": uv})
+    X = np.stack(
+        [uv[:, 0] + 0.1 * uv[:, 1] ** 2, np.sin(uv[:, 1]), 0.2 * uv[:, 0] * uv[:, 1]], axis=1
+    )
+    lifted = PolyMesh(
+        X,
+        face_counts=flat.face_counts,
+        face_indices=flat.face_indices,
+        vertex_data={"polypat:uv": uv},
+    )
     for boundary in ("complete", "close"):
         ref = generate(flat, op, boundary=boundary, base_kind="hex")
         out = generate(lifted, op, boundary=boundary, attributes=["polypat:uv"])
+
         # match vertices by provenance (closed boundary tiles may take different corners: the
         # convexity of the boundary is judged on the real geometry)
         def key(m):
-            return m.vertex_data[SOURCE_KIND].astype(np.int64) * 10 ** 6 + m.vertex_data[SOURCE_INDEX]
+            return m.vertex_data[SOURCE_KIND].astype(np.int64) * 10**6 + m.vertex_data[SOURCE_INDEX]
 
         common, i, j = np.intersect1d(key(out), key(ref), return_indices=True)
         assert len(common) >= 0.9 * ref.n_vertices

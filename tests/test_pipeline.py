@@ -54,7 +54,9 @@ def error_of(path_or_cfg) -> str:
 
 # ------------------------------------------------------------------ malformed configs
 def test_wrong_type_names_key_and_expected_type(inputs):
-    msg = error_of(write(inputs, GOOD.replace("enabled = false", 'enabled = false\niterations = "ten"')))
+    msg = error_of(
+        write(inputs, GOOD.replace("enabled = false", 'enabled = false\niterations = "ten"'))
+    )
     assert "optimize.iterations: expected an integer, got string" in msg
     assert "job.toml" in msg
 
@@ -62,7 +64,10 @@ def test_wrong_type_names_key_and_expected_type(inputs):
 def test_unknown_key_names_key_and_allowed_keys(inputs):
     msg = error_of(write(inputs, GOOD.replace("enabled = false", "enabled = false\niteratons = 3")))
     assert "unknown key optimize.iteratons" in msg
-    assert "allowed keys in [optimize]: band, enabled, iterations, max_deviation, options, solver, weights" in msg
+    assert (
+        "allowed keys in [optimize]: band, enabled, iterations, max_deviation, options, solver, weights"
+        in msg
+    )
     msg = error_of(write(inputs, GOOD + "\n[outptu]\npng = true\n"))
     assert "unknown key outptu" in msg and "input, name, optimize, output, pattern, sweep" in msg
 
@@ -79,12 +84,15 @@ def test_missing_file(inputs):
 
 
 def test_unknown_pattern_lists_known_patterns(inputs):
-    cfg = write(inputs, """
+    cfg = write(
+        inputs,
+        """
         [input]
         base = "base.usda"
         [pattern]
         name = "no-such-pattern"
-    """)
+    """,
+    )
     msg = error_of(cfg)
     assert "pattern.name: unknown pattern 'no-such-pattern'; known patterns: 6.6.6, " in msg
     for d in polypat.get_registry().all("pattern"):
@@ -94,7 +102,9 @@ def test_unknown_pattern_lists_known_patterns(inputs):
     cfg.write_text('[input]\nbase = "quads.obj"\n[pattern]\nname = "3.4.6.4"\n')
     msg = error_of(cfg)
     assert "pattern.name: a quad base mesh cannot give pattern 3.4.6.4" in msg
-    assert "a quad base gives: 4.4.4.4 (square) [identity], 4.8.8 (truncated square) [truncate]" in msg
+    assert (
+        "a quad base gives: 4.4.4.4 (square) [identity], 4.8.8 (truncated square) [truncate]" in msg
+    )
 
 
 def test_unknown_weight_and_symmetry_names(inputs):
@@ -132,13 +142,17 @@ def test_fails_before_any_work(inputs, monkeypatch):
     monkeypatch.setattr(polypat.io, "load", no_work)
     bad = write(inputs, GOOD.replace('view = "top"', 'view = "below"'))
     msg = error_of(bad)
-    assert "output.render.view: 'below' is not allowed; allowed values: iso, top, front, side" in msg
+    assert (
+        "output.render.view: 'below' is not allowed; allowed values: iso, top, front, side" in msg
+    )
     assert not (inputs / "job-out").exists()
 
 
 def test_config_is_data_only(inputs):
     """Strings that look like code are only names; nothing is evaluated."""
-    msg = error_of(write(inputs, GOOD + '\n[symmetry]\nkind = "__import__(\'os\').system(\'false\')"\n'))
+    msg = error_of(
+        write(inputs, GOOD + "\n[symmetry]\nkind = \"__import__('os').system('false')\"\n")
+    )
     assert "unknown symmetry" in msg
 
 
@@ -212,15 +226,20 @@ def test_cli_run_reports_errors(inputs, capsys):
     assert out["metrics"]["planarity_max"] > 0
     assert (inputs / "cli-out" / "good.usda").exists()
     # the optimizer's warnings reach stderr, as with 'polypat optimize' (before: only the report had them)
-    warned = write(inputs, GOOD.replace("enabled = false", 'iterations = 1\noptions = { terms = ["closeness"] }'),
-                   "warned.toml")
+    warned = write(
+        inputs,
+        GOOD.replace("enabled = false", 'iterations = 1\noptions = { terms = ["closeness"] }'),
+        "warned.toml",
+    )
     assert main(["run", str(warned), "-o", str(inputs / "cli-out"), "-q"]) == 0
     assert "polypat: warning: the planarity term is not among the terms" in capsys.readouterr().err
 
 
 def test_full_pipeline_base_to_optimized_pattern(inputs):
     """base -> 3.4.6.4 pattern -> face symmetry -> a few optimizer iterations -> outputs."""
-    cfg = write(inputs, """
+    cfg = write(
+        inputs,
+        """
         name = "expand-run"
         [input]
         base = "base.usda"
@@ -234,7 +253,8 @@ def test_full_pipeline_base_to_optimized_pattern(inputs):
         weights = { closeness = 0.5 }
         [output]
         render = { color = "tile-type", size = [160, 120] }
-    """)
+    """,
+    )
     res = run(cfg)
     assert res.mesh.degree_histogram() == {3: 4, 4: 9, 6: 6}
     assert res.mesh.metadata["pattern"] == "3.4.6.4"
@@ -245,13 +265,19 @@ def test_full_pipeline_base_to_optimized_pattern(inputs):
     assert 1 <= opt["iterations"] <= 4
     written = load(res.outputs["usd"])
     assert written.metadata["run"]["optimization"]["iterations"] == opt["iterations"]
-    assert set(written.face_data["polypat:tile_type"]) == {"face-hexagon", "edge-quad", "vertex-triangle"}
+    assert set(written.face_data["polypat:tile_type"]) == {
+        "face-hexagon",
+        "edge-quad",
+        "vertex-triangle",
+    }
     assert res.outputs["png"].exists() and res.outputs["report"].name == "expand-run.report.json"
 
 
 def test_term_options_survive_symmetry_terms(inputs):
     """optimize.options.terms given as {name: options} keeps its options when symmetry adds terms."""
-    cfg = write(inputs, """
+    cfg = write(
+        inputs,
+        """
         [input]
         base = "base.usda"
         reference = "reference.obj"
@@ -265,10 +291,14 @@ def test_term_options_survive_symmetry_terms(inputs):
         [output]
         usd = false
         png = false
-    """)
+    """,
+    )
     res = run(cfg)
     terms = {t["name"]: t for t in res.report["optimization"]["problem"]["terms"]}
-    assert terms["self-intersection"]["center"] == "barycenter" and terms["self-intersection"]["margin"] == 0.2
+    assert (
+        terms["self-intersection"]["center"] == "barycenter"
+        and terms["self-intersection"]["margin"] == 0.2
+    )
     assert "symmetry-axial" in terms and "edge-ratio" not in terms
 
 
@@ -290,7 +320,9 @@ def test_unreadable_input_type_and_bad_output_names(inputs):
     assert "output.obj: 'result.ply' must end with .obj" in msg
     msg = error_of(write(inputs, GOOD.replace("obj = true", 'usd = "../up.usda"')))
     assert "output.usd: '../up.usda' must be a file name, not a path" in msg
-    msg = error_of(write(inputs, 'name = "../../escape"\n' + GOOD))  # the run name is the files' stem
+    msg = error_of(
+        write(inputs, 'name = "../../escape"\n' + GOOD)
+    )  # the run name is the files' stem
     assert "name: '../../escape' must be a plain name" in msg
 
 
@@ -302,43 +334,91 @@ def test_optimize_without_reference_and_bad_out_dir(inputs):
         run(write(inputs, GOOD), inputs / "afile" / "out")
 
 
-@pytest.mark.parametrize("terms,problem", [
-    ('["planarity", "planarty"]', "optimize.options.terms[1]: unknown energy term 'planarty'; allowed values: angles, "),
-    ('{ planarity = { refit = false } }',
-     "optimize.options.terms.planarity.refit: unknown option of energy term 'planarity'; allowed keys: refit_normals"),
-    ('[["closeness", { exact = true, fast = 1 }]]',
-     "optimize.options.terms[0].fast: unknown option of energy term 'closeness'; allowed keys: exact"),
-    ('[["closeness"]]', "optimize.options.terms[0]: expected a term name or [name, {options}]"),
-])
+@pytest.mark.parametrize(
+    "terms,problem",
+    [
+        (
+            '["planarity", "planarty"]',
+            "optimize.options.terms[1]: unknown energy term 'planarty'; allowed values: angles, ",
+        ),
+        (
+            "{ planarity = { refit = false } }",
+            "optimize.options.terms.planarity.refit: unknown option of energy term 'planarity'; allowed keys: refit_normals",
+        ),
+        (
+            '[["closeness", { exact = true, fast = 1 }]]',
+            "optimize.options.terms[0].fast: unknown option of energy term 'closeness'; allowed keys: exact",
+        ),
+        ('[["closeness"]]', "optimize.options.terms[0]: expected a term name or [name, {options}]"),
+    ],
+)
 def test_term_names_and_options_are_checked_with_the_config(inputs, terms, problem):
     # before: only when optimizing started, as a PluginError / OptimizationError naming neither file nor key
     path = write(inputs, GOOD.replace("enabled = false", f"options = {{ terms = {terms} }}"))
     with pytest.raises(ConfigError) as exc:
         load_config(path)
     assert str(exc.value).startswith(f"{path}: {problem}")
-    load_config(write(inputs, GOOD.replace("enabled = false", 'options = { terms = { planarity = '
-                                                               '{ refit_normals = false }, "symmetry-axial" = {} } }')))
+    load_config(
+        write(
+            inputs,
+            GOOD.replace(
+                "enabled = false",
+                "options = { terms = { planarity = "
+                '{ refit_normals = false }, "symmetry-axial" = {} } }',
+            ),
+        )
+    )
 
 
 def test_term_options_in_a_config_are_checked_and_reach_the_default_terms(inputs):
-    path = write(inputs, GOOD.replace("enabled = false", 'options = { term_options = { min-edge = { bogus = 1 } } }'))
-    with pytest.raises(ConfigError, match="optimize.options.term_options.min-edge.bogus: unknown option"):
+    path = write(
+        inputs,
+        GOOD.replace(
+            "enabled = false", "options = { term_options = { min-edge = { bogus = 1 } } }"
+        ),
+    )
+    with pytest.raises(
+        ConfigError, match="optimize.options.term_options.min-edge.bogus: unknown option"
+    ):
         load_config(path)
-    path = write(inputs, GOOD.replace("enabled = false", 'options = { term_options = ["min-edge"] }'))
+    path = write(
+        inputs, GOOD.replace("enabled = false", 'options = { term_options = ["min-edge"] }')
+    )
     with pytest.raises(ConfigError, match="term_options: expected a table"):
         load_config(path)
-    path = write(inputs, GOOD.replace("enabled = false", 'iterations = 2\noptions = { term_options = { min-edge = { l_min = 0.7 } } }'))
+    path = write(
+        inputs,
+        GOOD.replace(
+            "enabled = false",
+            "iterations = 2\noptions = { term_options = { min-edge = { l_min = 0.7 } } }",
+        ),
+    )
     terms = {t["name"]: t for t in run(path).optimization.problem["terms"]}
     assert terms["min-edge"]["l_min"] == 0.7 and "planarity" in terms and "edge-proportion" in terms
 
 
-@pytest.mark.parametrize("options,problem", [
-    ('{ terms = { edge-ratio = { keep = 2 } } }', "optimize: edge-ratio: keep must be in (0, 1], got 2"),
-    ('{ term_options = { min-edge = { keep = "0.9" } } }', "optimize: min-edge: keep must be a number in (0, 1], got '0.9'"),
-    ('{ term_options = { edge-ratio = { ratio = true } } }', "optimize: edge-ratio: ratio must be a number in (0, 1], got True"),
-    ('{ solver_options = { mu0 = "x" } }', "optimize: solver option mu0 must be a number, got 'x'"),
-    ('{ tolerance = -1 }', "optimize: tolerance must be a positive number, got -1"),
-])
+@pytest.mark.parametrize(
+    "options,problem",
+    [
+        (
+            "{ terms = { edge-ratio = { keep = 2 } } }",
+            "optimize: edge-ratio: keep must be in (0, 1], got 2",
+        ),
+        (
+            '{ term_options = { min-edge = { keep = "0.9" } } }',
+            "optimize: min-edge: keep must be a number in (0, 1], got '0.9'",
+        ),
+        (
+            "{ term_options = { edge-ratio = { ratio = true } } }",
+            "optimize: edge-ratio: ratio must be a number in (0, 1], got True",
+        ),
+        (
+            '{ solver_options = { mu0 = "x" } }',
+            "optimize: solver option mu0 must be a number, got 'x'",
+        ),
+        ("{ tolerance = -1 }", "optimize: tolerance must be a positive number, got -1"),
+    ],
+)
 def test_optimizer_errors_of_a_run_name_the_config_and_its_section(inputs, options, problem):
     # before: "edge-ratio: keep must be in (0, 1], got 2" naming no file; the string mu0 was an
     # internal error (ValueError)
@@ -351,7 +431,12 @@ def test_optimizer_errors_of_a_run_name_the_config_and_its_section(inputs, optio
 
 def test_a_symmetry_option_of_the_wrong_type_names_the_config(inputs):
     # before: ring = 3 was taken as true
-    path = write(inputs, GOOD.replace("[optimize]", '[symmetry]\nkind = "face"\noptions = { ring = 3 }\n\n[optimize]'))
+    path = write(
+        inputs,
+        GOOD.replace(
+            "[optimize]", '[symmetry]\nkind = "face"\noptions = { ring = 3 }\n\n[optimize]'
+        ),
+    )
     with pytest.raises(polypat.PolypatError) as exc:
         run(path)
     assert str(exc.value) == f"{path}: symmetry: ring must be true or false, got 3"
@@ -363,7 +448,11 @@ def test_a_symmetry_kind_without_pairs_is_refused_naming_the_config(inputs):
     with pytest.raises(ConfigError) as exc:
         run(path)
     msg = str(exc.value)
-    assert msg.startswith(f"{path}: ") and "'vertex' finds no symmetric pairs" in msg and "\n" not in msg
+    assert (
+        msg.startswith(f"{path}: ")
+        and "'vertex' finds no symmetric pairs" in msg
+        and "\n" not in msg
+    )
     assert not (inputs / "job-out" / "job.obj").exists()
 
 
@@ -371,11 +460,16 @@ def test_input_units_of_an_obj_pattern_reach_the_usd_output(inputs):
     from pxr import Usd, UsdGeom
 
     save(inputs / "pattern.obj", load(inputs / "pattern.usda"))
-    cfg = GOOD.replace('pattern = "pattern.usda"', 'pattern = "pattern.obj"\nunits = "mm"').replace("obj = true", "usd = true")
+    cfg = GOOD.replace('pattern = "pattern.usda"', 'pattern = "pattern.obj"\nunits = "mm"').replace(
+        "obj = true", "usd = true"
+    )
     res = run(write(inputs, cfg))
     assert UsdGeom.GetStageMetersPerUnit(Usd.Stage.Open(str(res.outputs["usd"]))) == 0.001
     msg = error_of(write(inputs, cfg.replace('units = "mm"', 'units = "furlong"')))
-    assert "input.units: 'furlong' is not allowed; allowed values: m, meters, cm, mm, km, in, ft" in msg
+    assert (
+        "input.units: 'furlong' is not allowed; allowed values: m, meters, cm, mm, km, in, ft"
+        in msg
+    )
 
 
 def test_input_up_axis_turns_the_axisless_pattern_and_reference_and_writes_y_up(inputs):
@@ -386,8 +480,11 @@ def test_input_up_axis_turns_the_axisless_pattern_and_reference_and_writes_y_up(
     for name, out in (("pattern.usda", "pattern.obj"), ("reference.obj", "reference_y.obj")):
         m = load(inputs / name)
         save(inputs / out, m.with_vertices(to_y_up(m.vertices)))  # as a Y-up scene exports them
-    cfg = (GOOD.replace('pattern = "pattern.usda"', 'pattern = "pattern.obj"\nup_axis = "y"')
-           .replace('reference = "reference.obj"', 'reference = "reference_y.obj"').replace("obj = true", "usd = true"))
+    cfg = (
+        GOOD.replace('pattern = "pattern.usda"', 'pattern = "pattern.obj"\nup_axis = "y"')
+        .replace('reference = "reference.obj"', 'reference = "reference_y.obj"')
+        .replace("obj = true", "usd = true")
+    )
     res = run(write(inputs, cfg))
     stage = Usd.Stage.Open(str(res.outputs["usd"]))
     assert UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.y
@@ -401,9 +498,15 @@ def test_input_up_axis_turns_the_axisless_pattern_and_reference_and_writes_y_up(
 
 def test_a_run_whose_output_would_overwrite_an_input_is_refused_before_any_work(inputs):
     before = (inputs / "reference.obj").read_bytes()
-    cfg = GOOD.replace("[output]", '[output]\ndir = "."').replace("obj = true", 'obj = "reference.obj"')
-    with pytest.raises(ConfigError, match=r"reference\.obj: output\.obj would overwrite the input input\.reference"):
+    cfg = GOOD.replace("[output]", '[output]\ndir = "."').replace(
+        "obj = true", 'obj = "reference.obj"'
+    )
+    with pytest.raises(
+        ConfigError, match=r"reference\.obj: output\.obj would overwrite the input input\.reference"
+    ):
         run(write(inputs, cfg))
     assert (inputs / "reference.obj").read_bytes() == before
-    with pytest.raises(ConfigError, match=r"pattern\.usda: output\.usd would overwrite the input input\.pattern"):
+    with pytest.raises(
+        ConfigError, match=r"pattern\.usda: output\.usd would overwrite the input input\.pattern"
+    ):
         run(write(inputs, GOOD.replace("[output]", '[output]\ndir = "."\nusd = "pattern.usda"')))

@@ -18,8 +18,13 @@ from polypat.io import save
 
 
 def _cli(*args, **kw):
-    return subprocess.Popen([sys.executable, "-m", "polypat", *map(str, args)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, **kw)
+    return subprocess.Popen(
+        [sys.executable, "-m", "polypat", *map(str, args)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        **kw,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -27,15 +32,28 @@ def saddle(tmp_path_factory):
     d = tmp_path_factory.mktemp("saddle")
     mesh, (V, F) = lifted(lattice.planar("hex", 24, 24), "negative", grid=60)
     rng = np.random.default_rng(0)
-    save(d / "pattern.usda", mesh.with_vertices(mesh.vertices + rng.normal(0, 0.08, mesh.vertices.shape)))
+    save(
+        d / "pattern.usda",
+        mesh.with_vertices(mesh.vertices + rng.normal(0, 0.08, mesh.vertices.shape)),
+    )
     save(d / "reference.obj", polypat.PolyMesh(V, F))
     return d
 
 
 def test_ctrl_c_exits_130_and_leaves_no_output(saddle, tmp_path):
     out = tmp_path / "planar.usda"
-    proc = _cli("optimize", saddle / "pattern.usda", "--reference", saddle / "reference.obj", "-o", out,
-                "--iterations", 100000, "--tolerance", 1e-30)
+    proc = _cli(
+        "optimize",
+        saddle / "pattern.usda",
+        "--reference",
+        saddle / "reference.obj",
+        "-o",
+        out,
+        "--iterations",
+        100000,
+        "--tolerance",
+        1e-30,
+    )
     try:
         # wait until it is iterating (its progress line on stderr), then Ctrl-C
         deadline = time.monotonic() + 60
@@ -55,8 +73,19 @@ def test_ctrl_c_exits_130_and_leaves_no_output(saddle, tmp_path):
 
 def test_render_gives_the_same_png_bytes_in_separate_processes(saddle, tmp_path):
     outs = [tmp_path / f"{k}.png" for k in range(2)]
-    procs = [_cli("render", saddle / "pattern.usda", "--reference", saddle / "reference.obj", "-o", o,
-                  "--color", "planarity") for o in outs]
+    procs = [
+        _cli(
+            "render",
+            saddle / "pattern.usda",
+            "--reference",
+            saddle / "reference.obj",
+            "-o",
+            o,
+            "--color",
+            "planarity",
+        )
+        for o in outs
+    ]
     for p in procs:
         _, err = p.communicate(timeout=120)
         assert p.returncode == 0, err
@@ -70,7 +99,9 @@ def test_reuse_factorization_solves_with_pcg_and_reaches_the_same_result():
     rng = np.random.default_rng(0)
     mesh = mesh.with_vertices(mesh.vertices + rng.normal(0, 0.05, mesh.vertices.shape))
     plain = polypat.optimize(mesh, ref)
-    reused = polypat.optimize(mesh, ref, solver_options={"reuse_factorization": 3, "reuse_min_unknowns": 0})
+    reused = polypat.optimize(
+        mesh, ref, solver_options={"reuse_factorization": 3, "reuse_min_unknowns": 0}
+    )
     sp, sr = plain.to_dict()["solver"], reused.to_dict()["solver"]
     assert sp["pcg_solves"] == 0
     assert sr["pcg_solves"] >= 1 and sr["pcg_iterations"] >= sr["pcg_solves"]
@@ -107,8 +138,10 @@ def _kill_sweep() -> str:
     """The batch tests' sweep with 4 jobs that each run 12 iterations (a second or more, not milliseconds)."""
     from test_batch import SWEEP
 
-    out = (SWEEP.replace("iterations = 3\n", "iterations = 12\noptions = { tolerance = 1e-30, step_tolerance = 1e-30 }\n")
-           .replace('pattern = ["3.6.3.6", "3.4.6.4", "4.6.12"]', 'pattern = ["3.6.3.6", "3.4.6.4"]'))
+    out = SWEEP.replace(
+        "iterations = 3\n",
+        "iterations = 12\noptions = { tolerance = 1e-30, step_tolerance = 1e-30 }\n",
+    ).replace('pattern = ["3.6.3.6", "3.4.6.4", "4.6.12"]', 'pattern = ["3.6.3.6", "3.4.6.4"]')
     assert out.count("iterations = 12") == 1 and '"4.6.12"]' not in out
     return out
 
@@ -162,7 +195,11 @@ def test_dask_local_worker_killed_mid_run_the_batch_still_finishes(tmp_path):
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and killed is None and worker.is_alive():
         # a job is running once its folder exists without its job.json
-        running = [p for p in out.glob("*/") if p.is_dir() and not (p / JOB_FILE).exists()] if out.is_dir() else []
+        running = (
+            [p for p in out.glob("*/") if p.is_dir() and not (p / JOB_FILE).exists()]
+            if out.is_dir()
+            else []
+        )
         workers = _dask_workers()
         if running and len(workers) >= 2:  # 4 jobs on 2 workers: both are busy now
             time.sleep(0.3)

@@ -22,7 +22,20 @@ from hypothesis import strategies as st
 import polypat
 from polypat import generate, get_registry, lattice
 
-OPS = ["identity", "dual", "ambo", "truncate", "expand", "bevel", "snub", "join", "kis", "ortho", "meta", "gyro"]
+OPS = [
+    "identity",
+    "dual",
+    "ambo",
+    "truncate",
+    "expand",
+    "bevel",
+    "snub",
+    "join",
+    "kis",
+    "ortho",
+    "meta",
+    "gyro",
+]
 SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
@@ -72,7 +85,11 @@ def _fan(m):
 @SETTINGS
 @given(meshes())
 def test_round_trip_through_every_writable_format(mesh):
-    formats = [d for d in polypat.io.formats.builtin_formats() if d.writer is not None and d.reader is not None]
+    formats = [
+        d
+        for d in polypat.io.formats.builtin_formats()
+        if d.writer is not None and d.reader is not None
+    ]
     assert {d.name for d in formats} >= {"usd", "obj", "off", "ply"}
     with tempfile.TemporaryDirectory() as tmp:
         for d in formats:
@@ -80,13 +97,22 @@ def test_round_trip_through_every_writable_format(mesh):
                 path = Path(tmp) / f"m{ext}"
                 polypat.save(path, mesh)
                 back = polypat.load(path)
-                if d.name in ("3dm", "gltf"):  # panel files: each face a panel, corners welded on reading
-                    tol = 1e-12 if d.name == "3dm" else 1e-5 * (1 + np.abs(mesh.vertices).max())  # glTF: float32
+                if d.name in (
+                    "3dm",
+                    "gltf",
+                ):  # panel files: each face a panel, corners welded on reading
+                    tol = (
+                        1e-12 if d.name == "3dm" else 1e-5 * (1 + np.abs(mesh.vertices).max())
+                    )  # glTF: float32
                     dist, idx = cKDTree(mesh.vertices).query(back.vertices)
                     assert back.n_vertices == mesh.n_vertices and dist.max() <= tol, path.name
-                    assert [list(idx[f]) for f in back.faces] == [list(f) for f in mesh.faces], path.name
+                    assert [list(idx[f]) for f in back.faces] == [list(f) for f in mesh.faces], (
+                        path.name
+                    )
                     continue
-                if d.polygons:  # the same vertices in the same order, bit for bit, and the same faces
+                if (
+                    d.polygons
+                ):  # the same vertices in the same order, bit for bit, and the same faces
                     if d.name == "usd":
                         # far from the origin USD stores points relative to the mesh's own translate
                         # (float32 points would lose digits): reading adds it back, one rounding
@@ -127,7 +153,9 @@ def test_barycentric_patterns_commute_with_affine_maps(base, entries, data):
     kind, m = base
     op = data.draw(st.sampled_from([o for o in _ops_for(kind) if o != "gyro"]))
     A = np.eye(3) + np.reshape(entries, (3, 3)) * 0.5
-    if np.linalg.det(A) < 0.2:  # keep the orientation (the hand of snub) and the map well conditioned
+    if (
+        np.linalg.det(A) < 0.2
+    ):  # keep the orientation (the hand of snub) and the map well conditioned
         return
     try:
         a = generate(m, op, boundary="close")

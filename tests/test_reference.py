@@ -65,7 +65,9 @@ def test_fast_path_agrees_with_exact_on_small_moves():
     hint = ref.closest(P)
     moved = P + rng.normal(0, 0.003, P.shape)
     report = ref.validate_fast_path(moved, hint)
-    assert report["previous_face"] + report["ray"] > 0.8 * report["n"]  # the fast path does the work
+    assert (
+        report["previous_face"] + report["ray"] > 0.8 * report["n"]
+    )  # the fast path does the work
     # On the concave side a point projects into two neighbouring triangles; the fast path keeps the
     # previous one, a local minimum a hair farther than the global one (measured ~4e-6 here).
     h = 4.0 / 59  # grid spacing

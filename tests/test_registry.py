@@ -32,8 +32,12 @@ def pattern_plugin(*names, aliases=()):
     class Plugin:
         @hookimpl
         def polypat_register_patterns(self):
-            return [PatternDescriptor(name=n, description=f"pattern {n}", factory=Op, aliases=tuple(aliases))
-                    for n in names]
+            return [
+                PatternDescriptor(
+                    name=n, description=f"pattern {n}", factory=Op, aliases=tuple(aliases)
+                )
+                for n in names
+            ]
 
     return Plugin()
 
@@ -90,7 +94,10 @@ def test_invalid_plugins_are_reported():
             reg.register(plugin, name=name)
     errors = {b.name: b.error for b in reg.broken}
     assert "polypat_register_pattern" in errors["misspelt"]
-    assert "returned a list holding PatternDescriptor, expected EnergyTermDescriptor" in errors["wrong"]
+    assert (
+        "returned a list holding PatternDescriptor, expected EnergyTermDescriptor"
+        in errors["wrong"]
+    )
     assert "solver backend missing" in errors["raises"]
 
 
@@ -107,19 +114,31 @@ def test_a_failing_registration_hook_is_named():
             return PatternDescriptor(name="p", description="", factory=Op)
 
     reg = Registry(autoload=False, builtins=False)
-    with pytest.raises(PluginError, match=r"^plugin 'raises' \(dist 1\.0\) not loaded: hook "
-                       r"polypat_register_surfaces\(\) raised RuntimeError: hook exploded$"):
+    with pytest.raises(
+        PluginError,
+        match=r"^plugin 'raises' \(dist 1\.0\) not loaded: hook "
+        r"polypat_register_surfaces\(\) raised RuntimeError: hook exploded$",
+    ):
         reg.register(Raises(), name="raises", distribution="dist", version="1.0")
-    with pytest.raises(PluginError, match=r"^plugin 'bare' \(dist\) not loaded: hook polypat_register_patterns\(\) "
-                       r"returned PatternDescriptor, expected a list of PatternDescriptor$"):
+    with pytest.raises(
+        PluginError,
+        match=r"^plugin 'bare' \(dist\) not loaded: hook polypat_register_patterns\(\) "
+        r"returned PatternDescriptor, expected a list of PatternDescriptor$",
+    ):
         reg.register(Bare(), name="bare", distribution="dist")
     assert [(b.name, b.error) for b in reg.broken] == [
         ("raises", "hook polypat_register_surfaces() raised RuntimeError: hook exploded"),
-        ("bare", "hook polypat_register_patterns() returned PatternDescriptor, expected a list of PatternDescriptor")]
+        (
+            "bare",
+            "hook polypat_register_patterns() returned PatternDescriptor, expected a list of PatternDescriptor",
+        ),
+    ]
     assert not reg.plugins and not reg.pm.get_plugins()
 
 
-def write_dist(site: Path, dist: str, version: str, entry_points: dict[str, str], modules: dict[str, str]):
+def write_dist(
+    site: Path, dist: str, version: str, entry_points: dict[str, str], modules: dict[str, str]
+):
     """A minimal installed distribution: *.dist-info with METADATA and entry_points.txt, plus modules."""
     info = site / f"{dist.replace('-', '_')}-{version}.dist-info"
     info.mkdir(parents=True)
@@ -147,13 +166,41 @@ def polypat_register_patterns():
 def fake_site(tmp_path, monkeypatch):
     site = tmp_path / "site"
     site.mkdir()
-    write_dist(site, "good-dist", "1.2.3", {"goodplug": "pp_good"}, {"pp_good": GOOD.format(name="good", dist="a")})
-    write_dist(site, "broken-dist", "0.1", {"brokenplug": "pp_broken"},
-               {"pp_broken": "import polypat_no_such_dependency_xyz\n"})
-    write_dist(site, "dup-one", "1.0", {"dupplug": "pp_dup1"}, {"pp_dup1": GOOD.format(name="dup-a", dist="one")})
-    write_dist(site, "dup-two", "2.0", {"dupplug": "pp_dup2"}, {"pp_dup2": GOOD.format(name="dup-b", dist="two")})
-    write_dist(site, "clash-dist", "3.0", {"zclashplug": "pp_clash"},
-               {"pp_clash": GOOD.format(name="good", dist="clash")})
+    write_dist(
+        site,
+        "good-dist",
+        "1.2.3",
+        {"goodplug": "pp_good"},
+        {"pp_good": GOOD.format(name="good", dist="a")},
+    )
+    write_dist(
+        site,
+        "broken-dist",
+        "0.1",
+        {"brokenplug": "pp_broken"},
+        {"pp_broken": "import polypat_no_such_dependency_xyz\n"},
+    )
+    write_dist(
+        site,
+        "dup-one",
+        "1.0",
+        {"dupplug": "pp_dup1"},
+        {"pp_dup1": GOOD.format(name="dup-a", dist="one")},
+    )
+    write_dist(
+        site,
+        "dup-two",
+        "2.0",
+        {"dupplug": "pp_dup2"},
+        {"pp_dup2": GOOD.format(name="dup-b", dist="two")},
+    )
+    write_dist(
+        site,
+        "clash-dist",
+        "3.0",
+        {"zclashplug": "pp_clash"},
+        {"pp_clash": GOOD.format(name="good", dist="clash")},
+    )
     monkeypatch.syspath_prepend(str(site))
     yield site
     for mod in ("pp_good", "pp_broken", "pp_dup1", "pp_dup2", "pp_clash"):
@@ -165,7 +212,9 @@ def test_entry_points_loaded_in_isolation(fake_site):
     plugins = {p.name: p for p in reg.plugins}
     broken = {b.name: b for b in reg.broken}
     # the good plugin loads with its distribution and version, despite the broken ones
-    assert plugins["goodplug"].distribution == "good-dist" and plugins["goodplug"].version == "1.2.3"
+    assert (
+        plugins["goodplug"].distribution == "good-dist" and plugins["goodplug"].version == "1.2.3"
+    )
     assert reg.get("pattern", "good").description == "from a"
     # an import error is reported, not fatal
     assert broken["brokenplug"].distribution == "broken-dist"
@@ -191,8 +240,10 @@ def test_autoload_disabled_and_blocking(fake_site, monkeypatch):
 
 
 def test_explicit_entry_points():
-    eps = [md.EntryPoint("bad", "polypat_missing_module_abc", "polypat"),
-           md.EntryPoint("attr", "polypat.mesh:NoSuchThing", "polypat")]
+    eps = [
+        md.EntryPoint("bad", "polypat_missing_module_abc", "polypat"),
+        md.EntryPoint("attr", "polypat.mesh:NoSuchThing", "polypat"),
+    ]
     reg = Registry(autoload=True, builtins=False, entry_points=eps)
     assert {b.name for b in reg.broken} == {"bad", "attr"}
     assert all(b.distribution == "<unknown>" for b in reg.broken)
@@ -204,20 +255,40 @@ def example_site(tmp_path_factory):
     """plugins/example_plugin installed for real with pip into a private target folder."""
     work = tmp_path_factory.mktemp("example")
     src = work / "src"
-    shutil.copytree(ROOT / "plugins" / "example_plugin", src,
-                    ignore=shutil.ignore_patterns("build", "*.egg-info", "__pycache__"))
+    shutil.copytree(
+        ROOT / "plugins" / "example_plugin",
+        src,
+        ignore=shutil.ignore_patterns("build", "*.egg-info", "__pycache__"),
+    )
     target = work / "site"
     out = subprocess.run(
-        [sys.executable, "-m", "pip", "install", "--no-deps", "--no-build-isolation", "--no-index", "-q",
-         "--target", str(target), str(src)],
-        capture_output=True, text=True, timeout=300,
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--no-deps",
+            "--no-build-isolation",
+            "--no-index",
+            "-q",
+            "--target",
+            str(target),
+            str(src),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert out.returncode == 0, out.stdout + out.stderr
     return target
 
 
 def _child_env(site: Path, **extra) -> dict:
-    env = {k: v for k, v in os.environ.items() if k not in ("POLYPAT_DISABLE_PLUGIN_AUTOLOAD", "PYTHONPATH")}
+    env = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("POLYPAT_DISABLE_PLUGIN_AUTOLOAD", "PYTHONPATH")
+    }
     env["PYTHONPATH"] = str(site)
     env.update(extra)
     return env
@@ -225,19 +296,34 @@ def _child_env(site: Path, **extra) -> dict:
 
 def test_example_plugin_found_through_its_entry_point(example_site):
     assert (example_site / "polypat_example_plugin-0.1.0.dist-info" / "entry_points.txt").exists()
-    out = subprocess.run([sys.executable, "-m", "polypat", "plugins", "--json"], env=_child_env(example_site),
-                         capture_output=True, text=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-m", "polypat", "plugins", "--json"],
+        env=_child_env(example_site),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode == 0, out.stderr
     report = json.loads(out.stdout)
     plugin = next(p for p in report["plugins"] if p["name"] == "example")
-    assert plugin == {"name": "example", "distribution": "polypat-example-plugin", "version": "0.1.0",
-                      "provides": {"pattern": ["example-centroid-subdivision"]}}
-    pattern = next(d for d in report["components"]["pattern"] if d["name"] == "example-centroid-subdivision")
+    assert plugin == {
+        "name": "example",
+        "distribution": "polypat-example-plugin",
+        "version": "0.1.0",
+        "provides": {"pattern": ["example-centroid-subdivision"]},
+    }
+    pattern = next(
+        d for d in report["components"]["pattern"] if d["name"] == "example-centroid-subdivision"
+    )
     assert pattern["plugin"] == "example" and pattern["produces"]["hex"] == "3.3.3.3.3.3"
     # with autoloading disabled, the third-party plugin is not loaded
-    off = subprocess.run([sys.executable, "-m", "polypat", "plugins", "--json"],
-                         env=_child_env(example_site, POLYPAT_DISABLE_PLUGIN_AUTOLOAD="1"),
-                         capture_output=True, text=True, timeout=120)
+    off = subprocess.run(
+        [sys.executable, "-m", "polypat", "plugins", "--json"],
+        env=_child_env(example_site, POLYPAT_DISABLE_PLUGIN_AUTOLOAD="1"),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert "example" not in {p["name"] for p in json.loads(off.stdout)["plugins"]}
 
 
@@ -253,9 +339,9 @@ def test_example_plugin_operator_works(example_site, monkeypatch, plugin_autoloa
         assert out.validate().ok and out.metadata["pattern"] == "3.3.3.3.3.3"
         # every interior original vertex of a hex mesh has degree 3 -> 6 triangles around it
         interior = ~base.boundary_vertex_mask
-        assert np.all(out.vertex_face_count[:base.n_vertices][interior] == 6)
-        assert np.all(out.vertex_face_count[base.n_vertices:] == 6)
-        assert np.allclose(out.vertices[base.n_vertices:], base.face_centroids)
+        assert np.all(out.vertex_face_count[: base.n_vertices][interior] == 6)
+        assert np.all(out.vertex_face_count[base.n_vertices :] == 6)
+        assert np.allclose(out.vertices[base.n_vertices :], base.face_centroids)
     finally:
         sys.modules.pop("polypat_example_plugin", None)
         sys.modules.pop("polypat_example_plugin.centroid", None)
@@ -285,8 +371,11 @@ def test_a_failing_third_party_operator_is_named(tmp_path, monkeypatch, plugin_a
     reset_registry()
     try:
         base = polypat.load(ROOT / "samples" / "meshes" / "hex_patch.usda", "hex_patch")
-        with pytest.raises(PluginError, match=r"pattern operator 'my-badop' of plugin 'badop' \(bad-op-dist 0\.3\) "
-                                              r"failed: ValueError: boom in plugin operator"):
+        with pytest.raises(
+            PluginError,
+            match=r"pattern operator 'my-badop' of plugin 'badop' \(bad-op-dist 0\.3\) "
+            r"failed: ValueError: boom in plugin operator",
+        ):
             polypat.generate(base, "my-badop")
         assert polypat.generate(base, "3.4.6.4").n_faces > base.n_faces  # the built-ins still work
     finally:
@@ -305,11 +394,14 @@ def test_blocking_a_builtin_plugin_is_reported(monkeypatch, capsys, fresh_regist
     assert "blocks 1 of polypat's built-in plugins (patterns)" in caplog.text
     assert main(["info", str(ROOT / "samples" / "meshes" / "quad_patch.obj")]) == 0
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["polypat: warning: POLYPAT_BLOCK_PLUGINS blocks 1 of polypat's built-in plugins (patterns): "
-                   "what they provide is missing"]
+    assert err == [
+        "polypat: warning: POLYPAT_BLOCK_PLUGINS blocks 1 of polypat's built-in plugins (patterns): "
+        "what they provide is missing"
+    ]
     assert main(["plugins", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["blocked"] == [
-        {"name": "patterns", "distribution": "polypat", "builtin": True}]
+        {"name": "patterns", "distribution": "polypat", "builtin": True}
+    ]
     monkeypatch.setenv("POLYPAT_BLOCK_PLUGINS", "no-such-plugin")  # a third-party name: no warning
     polypat.registry.reset_registry()
     assert main(["info", str(ROOT / "samples" / "meshes" / "quad_patch.obj")]) == 0
@@ -317,7 +409,10 @@ def test_blocking_a_builtin_plugin_is_reported(monkeypatch, capsys, fresh_regist
     # but 'polypat plugins' says that the name blocks nothing (a typo would leave the plugin loaded)
     assert polypat.registry.get_registry().blocked_unknown == ["no-such-plugin"]
     assert main(["plugins"]) == 0
-    assert "POLYPAT_BLOCK_PLUGINS names no installed plugin (so blocks nothing): no-such-plugin" in capsys.readouterr().out
+    assert (
+        "POLYPAT_BLOCK_PLUGINS names no installed plugin (so blocks nothing): no-such-plugin"
+        in capsys.readouterr().out
+    )
 
 
 def providing(*descriptors):
@@ -345,14 +440,23 @@ def local_plugin(fresh_registry):
     return install
 
 
-@pytest.mark.parametrize("result,problem", [
-    (lambda base: None, "returned NoneType, not a PolyMesh"),
-    (lambda base: polypat.PolyMesh(base.vertices, [[0, 1, 10 ** 6]]),
-     "returned an invalid mesh: face refers to a vertex index that does not exist (face 0)"),
-    (lambda base: base.with_vertices(np.full_like(base.vertices, np.nan)),
-     "returned an invalid mesh: vertex coordinate is NaN or infinite"),
-])
-def test_garbage_from_a_pattern_operator_is_refused_naming_it(local_plugin, tmp_path, capsys, result, problem):
+@pytest.mark.parametrize(
+    "result,problem",
+    [
+        (lambda base: None, "returned NoneType, not a PolyMesh"),
+        (
+            lambda base: polypat.PolyMesh(base.vertices, [[0, 1, 10**6]]),
+            "returned an invalid mesh: face refers to a vertex index that does not exist (face 0)",
+        ),
+        (
+            lambda base: base.with_vertices(np.full_like(base.vertices, np.nan)),
+            "returned an invalid mesh: vertex coordinate is NaN or infinite",
+        ),
+    ],
+)
+def test_garbage_from_a_pattern_operator_is_refused_naming_it(
+    local_plugin, tmp_path, capsys, result, problem
+):
     # before: None / a list gave an internal error (AttributeError), an out-of-range index was written
     from polypat.cli import main
 
@@ -362,14 +466,33 @@ def test_garbage_from_a_pattern_operator_is_refused_naming_it(local_plugin, tmp_
 
     local_plugin(providing(PatternDescriptor(name="garbage", description="", factory=Garbage)))
     base = polypat.load(ROOT / "samples" / "meshes" / "hex_patch.usda", "hex_patch")
-    with pytest.raises(PluginError, match=r"^pattern operator 'garbage' of plugin 'local' \(local-dist 1\.0\) "
-                       + re.escape(problem)):
+    with pytest.raises(
+        PluginError,
+        match=r"^pattern operator 'garbage' of plugin 'local' \(local-dist 1\.0\) "
+        + re.escape(problem),
+    ):
         polypat.generate(base, "garbage")
     out = tmp_path / "out.usda"
-    assert main(["pattern", str(ROOT / "samples" / "meshes" / "hex_patch.usda"), "--name", "hex_patch",
-                 "--pattern", "garbage", "-o", str(out)]) == 2
+    assert (
+        main(
+            [
+                "pattern",
+                str(ROOT / "samples" / "meshes" / "hex_patch.usda"),
+                "--name",
+                "hex_patch",
+                "--pattern",
+                "garbage",
+                "-o",
+                str(out),
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err.strip().splitlines()
-    assert err[-1].startswith("polypat: error: pattern operator 'garbage' of plugin 'local'") and not out.exists()
+    assert (
+        err[-1].startswith("polypat: error: pattern operator 'garbage' of plugin 'local'")
+        and not out.exists()
+    )
 
 
 def _garbage_term_plugin(mode):
@@ -383,7 +506,9 @@ def _garbage_term_plugin(mode):
             self.problem = problem
 
         def groups(self, problem):
-            return [ResidualGroup(problem.vertex_cols(np.arange(problem.mesh.n_vertices)), name="z")]
+            return [
+                ResidualGroup(problem.vertex_cols(np.arange(problem.mesh.n_vertices)), name="z")
+            ]
 
         def update(self, problem, x):
             if mode == "update raises":
@@ -394,39 +519,71 @@ def _garbage_term_plugin(mode):
             J = np.tile([0.0, 0.0, 1.0], (len(V), 1))
             if mode == "residuals raises":
                 raise ZeroDivisionError("residuals exploded")
-            return {"J shape": [(V[:, 2], J[:, :2])], "J dtype": [(V[:, 2], J.astype(str))],
-                    "pairs": [(V[:, 2], J)] * 2}.get(mode, [(V[:, 2], J)])
+            return {
+                "J shape": [(V[:, 2], J[:, :2])],
+                "J dtype": [(V[:, 2], J.astype(str))],
+                "pairs": [(V[:, 2], J)] * 2,
+            }.get(mode, [(V[:, 2], J)])
 
     factory = (lambda problem: None) if mode == "factory" else Garbage
     return providing(EnergyTermDescriptor(name="garbage", description="", factory=factory))
 
 
-@pytest.mark.parametrize("mode,problem", [
-    ("J shape", ": group 'z': J has shape (16, 2) and dtype float64, expected (16, 3) real numbers"),
-    ("J dtype", ": group 'z': J has shape (16, 3) and dtype <U32, expected (16, 3) real numbers"),
-    ("pairs", ": residuals() returned 2 (r, J) pairs, expected 1 (one per group of groups())"),
-    ("residuals raises", " failed: ZeroDivisionError: residuals exploded"),
-    ("update raises", " failed: ZeroDivisionError: update exploded"),
-    ("factory", ": the factory returned NoneType, which has no groups(), update(), residuals(), defects(), info() "
-                "(subclass polypat.optimization.EnergyTerm)"),
-])
+@pytest.mark.parametrize(
+    "mode,problem",
+    [
+        (
+            "J shape",
+            ": group 'z': J has shape (16, 2) and dtype float64, expected (16, 3) real numbers",
+        ),
+        (
+            "J dtype",
+            ": group 'z': J has shape (16, 3) and dtype <U32, expected (16, 3) real numbers",
+        ),
+        ("pairs", ": residuals() returned 2 (r, J) pairs, expected 1 (one per group of groups())"),
+        ("residuals raises", " failed: ZeroDivisionError: residuals exploded"),
+        ("update raises", " failed: ZeroDivisionError: update exploded"),
+        (
+            "factory",
+            ": the factory returned NoneType, which has no groups(), update(), residuals(), defects(), info() "
+            "(subclass polypat.optimization.EnergyTerm)",
+        ),
+    ],
+)
 def test_an_energy_term_breaking_the_contract_is_named(local_plugin, mode, problem):
     # before: a wrong J shape ended the run as "non-finite step" (the reshape's ValueError was taken
     # for a failed linear solve), a string J was parsed, an exception was an internal error
     from polypat import lattice
 
     local_plugin(_garbage_term_plugin(mode))
-    with pytest.raises(PluginError, match="^energy term 'garbage' of plugin 'local' \\(local-dist 1\\.0\\)"
-                       + re.escape(problem) + "$"):
-        polypat.optimize(lattice.planar("quad", 3, 3), terms=["planarity", "garbage"], boundary="free",
-                         iterations=3)
+    with pytest.raises(
+        PluginError,
+        match="^energy term 'garbage' of plugin 'local' \\(local-dist 1\\.0\\)"
+        + re.escape(problem)
+        + "$",
+    ):
+        polypat.optimize(
+            lattice.planar("quad", 3, 3),
+            terms=["planarity", "garbage"],
+            boundary="free",
+            iterations=3,
+        )
 
 
-@pytest.mark.parametrize("solve,problem", [
-    (lambda problem: None, "solver 'garbage' of plugin 'local' (local-dist 1.0) returned NoneType, not a SolverOutcome"),
-    (lambda problem: 1 / 0, "solver 'garbage' of plugin 'local' (local-dist 1.0) failed: ZeroDivisionError: "
-                            "division by zero"),
-])
+@pytest.mark.parametrize(
+    "solve,problem",
+    [
+        (
+            lambda problem: None,
+            "solver 'garbage' of plugin 'local' (local-dist 1.0) returned NoneType, not a SolverOutcome",
+        ),
+        (
+            lambda problem: 1 / 0,
+            "solver 'garbage' of plugin 'local' (local-dist 1.0) failed: ZeroDivisionError: "
+            "division by zero",
+        ),
+    ],
+)
 def test_a_solver_breaking_the_contract_is_named(local_plugin, solve, problem):
     # before: an internal error (AttributeError on None, the ZeroDivisionError itself)
     from polypat import SolverDescriptor, lattice
@@ -437,7 +594,9 @@ def test_a_solver_breaking_the_contract_is_named(local_plugin, solve, problem):
 
     local_plugin(providing(SolverDescriptor(name="garbage", description="", factory=Solver)))
     with pytest.raises(PluginError, match="^" + re.escape(problem) + "$"):
-        polypat.optimize(lattice.planar("quad", 3, 3), terms=["planarity"], boundary="free", solver="garbage")
+        polypat.optimize(
+            lattice.planar("quad", 3, 3), terms=["planarity"], boundary="free", solver="garbage"
+        )
 
 
 def refused(message, calls, argv, out, capsys):
@@ -449,7 +608,10 @@ def refused(message, calls, argv, out, capsys):
         with pytest.raises(PluginError, match="^" + re.escape(message) + "$"):
             call()
     assert main([str(a) for a in argv]) == 2
-    assert capsys.readouterr().err.strip().splitlines()[-1] == "polypat: error: " + message and not out.exists()
+    assert (
+        capsys.readouterr().err.strip().splitlines()[-1] == "polypat: error: " + message
+        and not out.exists()
+    )
 
 
 class _Generator:
@@ -462,7 +624,9 @@ class _Generator:
 
     def pairs(self, mesh, centers, *, ring=True):
         corners = mesh.face_offsets[centers]
-        return np.stack([mesh.face_indices[corners], mesh.face_indices[corners + 2]], 1), np.arange(len(centers))
+        return np.stack([mesh.face_indices[corners], mesh.face_indices[corners + 2]], 1), np.arange(
+            len(centers)
+        )
 
 
 def _garbage_symmetry_plugin(mode):
@@ -473,10 +637,12 @@ def _garbage_symmetry_plugin(mode):
 
         def pairs(self, mesh, centers, *, ring=True):
             pairs, local = super().pairs(mesh, centers, ring=ring)
-            return {"shape": (pairs.reshape(-1)[:15].reshape(-1, 3), local),
-                    "range": (pairs + mesh.n_vertices, local),
-                    "nan": (np.where(pairs == pairs[0, 0], np.nan, pairs), local),
-                    "local": (pairs, local + len(centers))}.get(mode, (pairs, local))
+            return {
+                "shape": (pairs.reshape(-1)[:15].reshape(-1, 3), local),
+                "range": (pairs + mesh.n_vertices, local),
+                "nan": (np.where(pairs == pairs[0, 0], np.nan, pairs), local),
+                "local": (pairs, local + len(centers)),
+            }.get(mode, (pairs, local))
 
     class NoPairs:
         element, energy = "face", "symmetry-axial"
@@ -485,16 +651,30 @@ def _garbage_symmetry_plugin(mode):
     return providing(SymmetryDescriptor(name="garbage", description="", factory=factory))
 
 
-@pytest.mark.parametrize("mode,problem", [
-    ("missing", ": the factory returned NoPairs, which has no centers(); no pairs()"),
-    ("element", ": the factory returned Garbage, which has element 'corner', not one of vertex, edge, face"),
-    ("factory", " failed: ZeroDivisionError: division by zero"),
-    ("shape", ": the pairs of pairs() has shape (5, 3) and dtype int64, expected (P, 2) integers"),
-    ("range", ": the pairs of pairs() contains 16, not a vertex index (0 .. 15)"),
-    ("nan", ": the pairs of pairs() contains NaN, infinite or fractional values, expected integers"),
-    ("local", ": the local_center of pairs() contains 9, not a position in centers (0 .. 8)"),
-])
-def test_a_symmetry_generator_breaking_the_contract_is_named(local_plugin, tmp_path, capsys, mode, problem):
+@pytest.mark.parametrize(
+    "mode,problem",
+    [
+        ("missing", ": the factory returned NoPairs, which has no centers(); no pairs()"),
+        (
+            "element",
+            ": the factory returned Garbage, which has element 'corner', not one of vertex, edge, face",
+        ),
+        ("factory", " failed: ZeroDivisionError: division by zero"),
+        (
+            "shape",
+            ": the pairs of pairs() has shape (5, 3) and dtype int64, expected (P, 2) integers",
+        ),
+        ("range", ": the pairs of pairs() contains 16, not a vertex index (0 .. 15)"),
+        (
+            "nan",
+            ": the pairs of pairs() contains NaN, infinite or fractional values, expected integers",
+        ),
+        ("local", ": the local_center of pairs() contains 9, not a position in centers (0 .. 8)"),
+    ],
+)
+def test_a_symmetry_generator_breaking_the_contract_is_named(
+    local_plugin, tmp_path, capsys, mode, problem
+):
     # before: missing attributes were an AttributeError, wrong shapes / NaN were reshaped or cast and
     # out-of-range pairs were stored (and written)
     from polypat import lattice
@@ -503,9 +683,16 @@ def test_a_symmetry_generator_breaking_the_contract_is_named(local_plugin, tmp_p
     mesh = lattice.planar("quad", 3, 3)
     src, out = tmp_path / "quad.obj", tmp_path / "configured.usda"
     polypat.save(src, mesh)
-    refused("symmetry generator 'garbage' of plugin 'local' (local-dist 1.0)" + problem,
-            [lambda: polypat.symmetry.configure(mesh, "garbage"), lambda: polypat.symmetry.suggest(mesh)],
-            ["symmetry", "configure", src, "--kind", "garbage", "-o", out], out, capsys)
+    refused(
+        "symmetry generator 'garbage' of plugin 'local' (local-dist 1.0)" + problem,
+        [
+            lambda: polypat.symmetry.configure(mesh, "garbage"),
+            lambda: polypat.symmetry.suggest(mesh),
+        ],
+        ["symmetry", "configure", src, "--kind", "garbage", "-o", out],
+        out,
+        capsys,
+    )
 
 
 def _garbage_strips_plugin(mode):
@@ -514,23 +701,47 @@ def _garbage_strips_plugin(mode):
 
     class Garbage:
         def decompose(self, mesh, **options):
-            rows = np.arange(mesh.n_faces).reshape(3, 3)  # the 3 x 3 quad lattice's rows: valid strips
-            strips = {"overlap": [rows[0], np.r_[rows[1], 0]], "range": [np.r_[rows[0], mesh.n_faces]],
-                      "no edge": [rows[0], rows[1][[0, 2, 1]]], "not a dual path": [[0, 1, 4, 3]]}.get(mode, list(rows))
-            return None if mode == "none" else StripDecomposition(strips, [False] * len(strips), mesh.n_faces)
+            rows = np.arange(mesh.n_faces).reshape(
+                3, 3
+            )  # the 3 x 3 quad lattice's rows: valid strips
+            strips = {
+                "overlap": [rows[0], np.r_[rows[1], 0]],
+                "range": [np.r_[rows[0], mesh.n_faces]],
+                "no edge": [rows[0], rows[1][[0, 2, 1]]],
+                "not a dual path": [[0, 1, 4, 3]],
+            }.get(mode, list(rows))
+            return (
+                None
+                if mode == "none"
+                else StripDecomposition(strips, [False] * len(strips), mesh.n_faces)
+            )
 
     return providing(StripDescriptor(name="garbage", description="", factory=Garbage))
 
 
-@pytest.mark.parametrize("mode,problem", [
-    ("none", "returned NoneType, not a StripDecomposition"),
-    ("overlap", "returned an invalid decomposition: 1 faces are in more than one strip (e.g. face 0)"),
-    ("range", "returned an invalid decomposition: face index out of range"),
-    ("no edge", "returned an invalid decomposition: strip 1: faces 3 and 5 are consecutive but share no edge"),
-    ("not a dual path", "returned an invalid decomposition: strip 0 is not a dual path: faces 0 and 3 share an edge "
-                        "but are not consecutive"),
-])
-def test_a_strip_generator_breaking_the_contract_is_named(local_plugin, tmp_path, capsys, mode, problem):
+@pytest.mark.parametrize(
+    "mode,problem",
+    [
+        ("none", "returned NoneType, not a StripDecomposition"),
+        (
+            "overlap",
+            "returned an invalid decomposition: 1 faces are in more than one strip (e.g. face 0)",
+        ),
+        ("range", "returned an invalid decomposition: face index out of range"),
+        (
+            "no edge",
+            "returned an invalid decomposition: strip 1: faces 3 and 5 are consecutive but share no edge",
+        ),
+        (
+            "not a dual path",
+            "returned an invalid decomposition: strip 0 is not a dual path: faces 0 and 3 share an edge "
+            "but are not consecutive",
+        ),
+    ],
+)
+def test_a_strip_generator_breaking_the_contract_is_named(
+    local_plugin, tmp_path, capsys, mode, problem
+):
     # before: an internal RuntimeError (exit 3), or an AttributeError on None
     from polypat import lattice
 
@@ -538,9 +749,13 @@ def test_a_strip_generator_breaking_the_contract_is_named(local_plugin, tmp_path
     mesh = lattice.planar("quad", 3, 3)
     src, out = tmp_path / "quad.obj", tmp_path / "strips.usda"
     polypat.save(src, mesh)
-    refused("strip generator 'garbage' of plugin 'local' (local-dist 1.0) " + problem,
-            [lambda: polypat.strips.decompose(mesh, "garbage")],
-            ["strips", src, "--method", "garbage", "-o", out], out, capsys)
+    refused(
+        "strip generator 'garbage' of plugin 'local' (local-dist 1.0) " + problem,
+        [lambda: polypat.strips.decompose(mesh, "garbage")],
+        ["strips", src, "--method", "garbage", "-o", out],
+        out,
+        capsys,
+    )
 
 
 def test_a_valid_third_party_strip_generator_passes(local_plugin):
@@ -566,20 +781,31 @@ def _garbage_surface_plugin(mode):
     return providing(SurfaceDescriptor(name="garbage", description="", factory=factory))
 
 
-@pytest.mark.parametrize("mode,problem", [
-    ("none", ": the factory returned NoneType, not a ParametricSurface "
-             "(subclass polypat.surfaces.ParametricSurface)"),
-    ("pair", ": _map(u, v) returned tuple of 2, expected (x, y, z)"),
-    ("shape", ": _map(u, v) returned arrays of shapes [(2,), (3, 3)] for u, v of shape (3, 3)"),
-    ("nan", ": _map(u, v) gives NaN or infinite points on its domain"),
-])
+@pytest.mark.parametrize(
+    "mode,problem",
+    [
+        (
+            "none",
+            ": the factory returned NoneType, not a ParametricSurface "
+            "(subclass polypat.surfaces.ParametricSurface)",
+        ),
+        ("pair", ": _map(u, v) returned tuple of 2, expected (x, y, z)"),
+        ("shape", ": _map(u, v) returned arrays of shapes [(2,), (3, 3)] for u, v of shape (3, 3)"),
+        ("nan", ": _map(u, v) gives NaN or infinite points on its domain"),
+    ],
+)
 def test_a_surface_breaking_the_contract_is_named(local_plugin, tmp_path, capsys, mode, problem):
     # before: AttributeError ('NoneType' object has no attribute 'mesh'), a broadcasting ValueError,
     # or a reference mesh with NaN vertices
     local_plugin(_garbage_surface_plugin(mode))
     out = tmp_path / "surface.obj"
-    refused("surface 'garbage' of plugin 'local' (local-dist 1.0)" + problem, [lambda: polypat.surfaces.get("garbage")],
-            ["surface", "garbage", "-o", out], out, capsys)
+    refused(
+        "surface 'garbage' of plugin 'local' (local-dist 1.0)" + problem,
+        [lambda: polypat.surfaces.get("garbage")],
+        ["surface", "garbage", "-o", out],
+        out,
+        capsys,
+    )
 
 
 # ------------------------------------------------------------- plugins that misbehave at import
@@ -587,9 +813,15 @@ HOSTILE = {
     # name: (distribution, module code)
     "hangplug": ("hang-dist", "import time\nwhile True:\n    time.sleep(0.05)\n"),
     "exitplug": ("exit-dist", "raise SystemExit(3)\n"),
-    "baseplug": ("base-dist", "class Boom(BaseException):\n    pass\n\nraise Boom('not an Exception')\n"),
-    "printplug": ("print-dist", "import os\nprint('hello from a plugin')\nos.write(1, b'and from fd 1\\n')\n"
-                  + GOOD.format(name="printed", dist="print")),
+    "baseplug": (
+        "base-dist",
+        "class Boom(BaseException):\n    pass\n\nraise Boom('not an Exception')\n",
+    ),
+    "printplug": (
+        "print-dist",
+        "import os\nprint('hello from a plugin')\nos.write(1, b'and from fd 1\\n')\n"
+        + GOOD.format(name="printed", dist="print"),
+    ),
 }
 
 
@@ -609,8 +841,13 @@ def test_plugins_that_hang_exit_raise_or_print_at_import_are_isolated(hostile_si
 
     env = _child_env(hostile_site, POLYPAT_PLUGIN_TIMEOUT="1.5")
     t0 = time.monotonic()
-    out = subprocess.run([sys.executable, "-m", "polypat", "plugins", "--json"], env=env,
-                         capture_output=True, text=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-m", "polypat", "plugins", "--json"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     elapsed = time.monotonic() - t0
     assert out.returncode == 0, out.stderr
     report = json.loads(out.stdout)  # stdout holds the JSON alone
@@ -623,20 +860,35 @@ def test_plugins_that_hang_exit_raise_or_print_at_import_are_isolated(hostile_si
     printed = next(p for p in report["plugins"] if p["name"] == "printplug")
     assert printed["provides"] == {"pattern": ["printed"]}
     assert "hello from a plugin" in out.stderr and "and from fd 1" in out.stderr
-    assert elapsed < 1.5 + 30  # the hanging import was given up (the rest is start-up on a loaded machine)
+    assert (
+        elapsed < 1.5 + 30
+    )  # the hanging import was given up (the rest is start-up on a loaded machine)
     # the text listing names each with its error; the hanging import is not waited for again
-    out = subprocess.run([sys.executable, "-m", "polypat", "plugins"], env=env, capture_output=True, text=True,
-                         timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-m", "polypat", "plugins"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode == 0, out.stderr
     for name in ("exitplug", "baseplug"):
         assert f"  {name} ({HOSTILE[name][0]}): {broken[name]['error']}" in out.stdout
-    assert re.search(r"  hangplug \(hang-dist\): import did not finish within 1\.5 s on an earlier run \(.+\); "
-                     r"not tried again until its files change", out.stdout), out.stdout
+    assert re.search(
+        r"  hangplug \(hang-dist\): import did not finish within 1\.5 s on an earlier run \(.+\); "
+        r"not tried again until its files change",
+        out.stdout,
+    ), out.stdout
     assert "3 plugin(s) not loaded (baseplug, exitplug, hangplug)" in out.stderr
     # ... until its files change
     (hostile_site / "pp_hangplug.py").write_text(HOSTILE["hangplug"][1] + "# edited\n")
-    out = subprocess.run([sys.executable, "-m", "polypat", "plugins", "--json"], env=env, capture_output=True,
-                         text=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-m", "polypat", "plugins", "--json"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     error = next(b["error"] for b in json.loads(out.stdout)["broken"] if b["name"] == "hangplug")
     assert error.startswith("import did not finish within 1.5 s (hangs?)")
 
@@ -648,7 +900,9 @@ def test_a_registration_hook_raising_systemexit_breaks_only_its_plugin():
             raise SystemExit("bye")
 
     reg = Registry(autoload=False, builtins=False)
-    with pytest.raises(PluginError, match=r"hook polypat_register_patterns\(\) raised SystemExit\('bye'\)"):
+    with pytest.raises(
+        PluginError, match=r"hook polypat_register_patterns\(\) raised SystemExit\('bye'\)"
+    ):
         reg.register(Exits(), name="exits")
     reg.register(pattern_plugin("fine"), name="fine")
     assert reg.names("pattern") == ["fine"]
@@ -708,15 +962,23 @@ def test_a_collapsed_result_is_never_converged(local_plugin, tmp_path, capsys, s
             return SolverOutcome(x=x, converged=True, message="converged: it says so", iterations=1)
 
     local_plugin(providing(SolverDescriptor(name="shrinks", description="", factory=Shrinks)))
-    res = polypat.optimize(lattice.planar("quad", 4, 4), terms=["planarity"], boundary="free", solver="shrinks")
+    res = polypat.optimize(
+        lattice.planar("quad", 4, 4), terms=["planarity"], boundary="free", solver="shrinks"
+    )
     assert res.metrics.summary["planarity_max"] < 1e-9
     assert res.converged is (outcome == "kept")
     if outcome == "collapsed":
-        assert res.message == ("not converged: the pattern collapsed to 0.0% of its area (below 10%, a planar "
-                               "result of no use) (the solver: converged: it says so)")
+        assert res.message == (
+            "not converged: the pattern collapsed to 0.0% of its area (below 10%, a planar "
+            "result of no use) (the solver: converged: it says so)"
+        )
         assert any(w.startswith("the pattern shrank to 0%") for w in res.warnings)
-    elif outcome == "shrunk":  # a quarter of its area and of its extent: the health check's "shrunk"
-        assert res.message.startswith("not converged: the pattern shrank to 25% of its area (25% of its extent)")
+    elif (
+        outcome == "shrunk"
+    ):  # a quarter of its area and of its extent: the health check's "shrunk"
+        assert res.message.startswith(
+            "not converged: the pattern shrank to 25% of its area (25% of its extent)"
+        )
     else:
         assert res.message == "converged: it says so"
     # --strict stops a script on it (exit 4), the output still written
@@ -724,7 +986,17 @@ def test_a_collapsed_result_is_never_converged(local_plugin, tmp_path, capsys, s
 
     polypat.save(tmp_path / "p.obj", lattice.planar("quad", 4, 4))
     polypat.save(tmp_path / "ref.obj", lattice.planar("tri", 12, 12, edge_length=1.5))
-    argv = ["optimize", tmp_path / "p.obj", "--reference", tmp_path / "ref.obj", "--solver", "shrinks", "--strict",
-            "-o", tmp_path / "o.obj", "-q"]
+    argv = [
+        "optimize",
+        tmp_path / "p.obj",
+        "--reference",
+        tmp_path / "ref.obj",
+        "--solver",
+        "shrinks",
+        "--strict",
+        "-o",
+        tmp_path / "o.obj",
+        "-q",
+    ]
     assert main([str(a) for a in argv]) == (0 if outcome == "kept" else 4), capsys.readouterr().err
     assert (tmp_path / "o.obj").exists()

@@ -22,8 +22,10 @@ REFERENCE_IMAGE = DATA / "render_quad_iso.png"
 
 def bumpy_quads(nx=5, ny=4) -> PolyMesh:
     """A quad lattice on a wavy surface: non-planar quads whose planarity varies per face."""
-    return lattice.lift(lattice.planar("quad", nx, ny),
-                        lambda x, y: 0.35 * np.sin(1.3 * x) * np.cos(0.9 * y) + 0.05 * x * y)
+    return lattice.lift(
+        lattice.planar("quad", nx, ny),
+        lambda x, y: 0.35 * np.sin(1.3 * x) * np.cos(0.9 * y) + 0.05 * x * y,
+    )
 
 
 def png_bytes(img: Image.Image) -> bytes:
@@ -99,8 +101,14 @@ def cylinder_quads(n_around=16, n_up=4) -> PolyMesh:
     th = np.linspace(-0.5 * np.pi, 0.5 * np.pi, n_around + 1)
     z = np.linspace(0.0, 2.0, n_up + 1)
     T, Z = np.meshgrid(th, z, indexing="ij")
-    V = np.stack([np.cos(T).ravel() * 0.7071 + np.sin(T).ravel() * 0.7071,
-                  np.sin(T).ravel() * 0.7071 - np.cos(T).ravel() * 0.7071, Z.ravel()], axis=1)
+    V = np.stack(
+        [
+            np.cos(T).ravel() * 0.7071 + np.sin(T).ravel() * 0.7071,
+            np.sin(T).ravel() * 0.7071 - np.cos(T).ravel() * 0.7071,
+            Z.ravel(),
+        ],
+        axis=1,
+    )
     idx = np.arange(V.shape[0]).reshape(n_around + 1, n_up + 1)
     F = np.stack([idx[:-1, :-1], idx[1:, :-1], idx[1:, 1:], idx[:-1, 1:]], axis=-1).reshape(-1, 4)
     return PolyMesh(V, F)
@@ -136,8 +144,16 @@ def test_categorical_colours_and_legend():
     base = lattice.planar("hex", 3, 2)
     kinds = np.array(["face-hexagon", "vertex-triangle"] * 3)
     mesh = base.copy(face_data={"polypat:tile_type": kinds})
-    img = render(mesh, None, color="tile-type", view="top", size=(300, 200), shading="flat",
-                 edges=False, supersample=1)
+    img = render(
+        mesh,
+        None,
+        color="tile-type",
+        view="top",
+        size=(300, 200),
+        shading="flat",
+        edges=False,
+        supersample=1,
+    )
     scale = img.info["polypat:scale"]
     assert [c[0] for c in scale.categories] == ["face-hexagon", "vertex-triangle"]
     assert scale.merit == "2 tile types"
@@ -155,7 +171,9 @@ def test_categorical_colours_and_legend():
     assert scale.label == "tile type (face degree)"
     # strips with -1 (no strip) -> grey, others coloured
     strips = np.array([0, 0, 1, 1, -1, 2])
-    img = render(base.copy(face_data={"polypat:strip": strips}), None, color="strips", size=(200, 150))
+    img = render(
+        base.copy(face_data={"polypat:strip": strips}), None, color="strips", size=(200, 150)
+    )
     assert img.info["polypat:scale"].merit == "3 strips"
 
 
@@ -191,20 +209,30 @@ def test_matches_stored_reference_image():
     # Pillow / FreeType versions) only roughly
     x0, y0, vw, vh = img.info["polypat:viewport"]
     view = np.zeros(diff.shape, dtype=bool)
-    view[y0:y0 + vh, x0:x0 + vw] = True
+    view[y0 : y0 + vh, x0 : x0 + vw] = True
     assert diff[view].mean() < 1.0
     assert (diff[view] > 24).mean() < 0.005
     assert diff[~view].mean() < 12.0
     # the tolerance is meaningful: a different view fails it
-    other = np.asarray(render(bumpy_quads(), None, size=(160, 120), title="quads", view="top")).astype(int)
+    other = np.asarray(
+        render(bumpy_quads(), None, size=(160, 120), title="quads", view="top")
+    ).astype(int)
     assert np.abs(other - ref).max(axis=2).mean() > 4.0
 
 
 def test_symmetry_colouring_greys_untagged_faces():
     base = lattice.planar("hex", 3, 2)
     kinds = np.array(["face", "", "face", "", "vertex", ""])
-    img = render(base.copy(face_data={"polypat:symmetry": kinds}), None, color="symmetry", view="top",
-                 size=(300, 200), shading="flat", edges=False, supersample=1)
+    img = render(
+        base.copy(face_data={"polypat:symmetry": kinds}),
+        None,
+        color="symmetry",
+        view="top",
+        size=(300, 200),
+        shading="flat",
+        edges=False,
+        supersample=1,
+    )
     scale = img.info["polypat:scale"]
     assert [c[0] for c in scale.categories] == ["face", "vertex"]
     x0, y0, vw, vh = img.info["polypat:viewport"]
@@ -223,12 +251,29 @@ def test_cli_render(tmp_path, capsys):
     mesh_file = tmp_path / "m.obj"
     save(mesh_file, bumpy_quads(3, 2))
     out = tmp_path / "m.png"
-    assert main(["render", str(mesh_file), "-o", str(out), "--size", "200x150", "--view", "top", "--json"]) == 0
+    assert (
+        main(
+            [
+                "render",
+                str(mesh_file),
+                "-o",
+                str(out),
+                "--size",
+                "200x150",
+                "--view",
+                "top",
+                "--json",
+            ]
+        )
+        == 0
+    )
     info = json.loads(capsys.readouterr().out)
     assert Image.open(out).size == (200, 150)
     assert info["merit"].startswith("max planarity ")
     # same bytes as the Python API with the same arguments
-    assert out.read_bytes() == png_bytes(render(load(mesh_file), None, size=(200, 150), view="top", title="m.obj"))
+    assert out.read_bytes() == png_bytes(
+        render(load(mesh_file), None, size=(200, 150), view="top", title="m.obj")
+    )
     assert main(["render", str(mesh_file), "-o", str(out), "--color", "closeness"]) == 2
     assert "--color closeness needs --reference" in capsys.readouterr().err
     with pytest.raises(SystemExit) as exc:  # argparse usage error
@@ -244,16 +289,22 @@ def test_legend_and_header_fit_the_image():
     kinds = np.array(["face-hexagon", "vertex-triangle", "a-very-long-tile-type-name"] * 2)
     mesh = base.copy(face_data={"polypat:tile_type": kinds})
     for size in ((240, 180), (160, 120), (800, 600)):
-        img = render(mesh, None, color="tile-type", view="top", size=size,
-                     title="a long title that does not fit into a thumbnail header " * 2)
+        img = render(
+            mesh,
+            None,
+            color="tile-type",
+            view="top",
+            size=size,
+            title="a long title that does not fit into a thumbnail header " * 2,
+        )
         pix = np.asarray(img).astype(int)
         W, H = size
         bg = np.abs(pix - 250).max(axis=2) <= 2
         margin = max(2, round(H / 32) // 3)
-        assert bg[:, W - margin:].all(), size  # right margin untouched
+        assert bg[:, W - margin :].all(), size  # right margin untouched
         x0, y0, vw, vh = img.info["polypat:viewport"]
         assert y0 > 0 and not bg[:y0].all()  # a header band with text in it
-        legend = ~bg[y0:, x0 + vw:]
+        legend = ~bg[y0:, x0 + vw :]
         assert legend.sum() > 50  # swatches and names are there
         # the mesh fills its viewport sensibly (the legend does not eat the picture)
         assert vw >= 0.6 * W
@@ -266,20 +317,34 @@ def test_non_convex_panel_is_drawn_inside_its_outline():
     p = np.stack([r * np.cos(ang), r * np.sin(ang)], axis=1)
     # the first corner is a tip: its fan covers the gaps between the other tips
     mesh = PolyMesh(np.c_[p, np.zeros(10)], [list(range(10))])
-    img = render(mesh, None, color="none", view="top", size=(400, 400), shading="flat",
-                 edges=False, supersample=1, legend=False)
+    img = render(
+        mesh,
+        None,
+        color="none",
+        view="top",
+        size=(400, 400),
+        shading="flat",
+        edges=False,
+        supersample=1,
+        legend=False,
+    )
     x0, y0, vw, vh = img.info["polypat:viewport"]
-    grey = np.all(np.asarray(img)[y0:y0 + vh, x0:x0 + vw] == _NEUTRAL, axis=2)
+    grey = np.all(np.asarray(img)[y0 : y0 + vh, x0 : x0 + vw] == _NEUTRAL, axis=2)
     q = np.roll(p, -1, axis=0)
     area = 0.5 * abs(np.sum(p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0]))
     px_area = project(mesh, [[0, 0, 0], [1, 0, 0]], view="top", viewport=(vw, vh))
     px_per_unit = px_area[1, 0] - px_area[0, 0]
-    assert grey.sum() == pytest.approx(area * px_per_unit ** 2, rel=0.02)
+    assert grey.sum() == pytest.approx(area * px_per_unit**2, rel=0.02)
     # the fan of the same polygon covers clearly more
     fan, _ = mesh.triangulate()
     A = p[fan]
-    fan_area = 0.5 * np.abs((A[:, 1, 0] - A[:, 0, 0]) * (A[:, 2, 1] - A[:, 0, 1])
-                            - (A[:, 1, 1] - A[:, 0, 1]) * (A[:, 2, 0] - A[:, 0, 0])).sum()
+    fan_area = (
+        0.5
+        * np.abs(
+            (A[:, 1, 0] - A[:, 0, 0]) * (A[:, 2, 1] - A[:, 0, 1])
+            - (A[:, 1, 1] - A[:, 0, 1]) * (A[:, 2, 0] - A[:, 0, 0])
+        ).sum()
+    )
     assert fan_area > 1.2 * area
 
 

@@ -22,7 +22,9 @@ from polypat.render import category_colors
 def objects(path):
     model = rhino3dm.File3dm.Read(str(path))
     layers = {layer.Index: layer.FullPath for layer in model.Layers}
-    return model, [(o.Geometry, o.Attributes, layers[o.Attributes.LayerIndex]) for o in model.Objects]
+    return model, [
+        (o.Geometry, o.Attributes, layers[o.Attributes.LayerIndex]) for o in model.Objects
+    ]
 
 
 def test_panels_read_back_with_rhino3dm(tmp_path):
@@ -34,7 +36,9 @@ def test_panels_read_back_with_rhino3dm(tmp_path):
     ids = list(p.face_data["polypat:panel_id"])
     curves = [o for o in objs if isinstance(o[0], rhino3dm.PolylineCurve)]
     breps = [o for o in objs if isinstance(o[0], rhino3dm.Brep)]
-    assert len(curves) == len(breps) == p.n_faces == len(objs) // 2  # one outline and one surface per panel
+    assert (
+        len(curves) == len(breps) == p.n_faces == len(objs) // 2
+    )  # one outline and one surface per panel
     assert sorted(a.Name for _, a, _ in curves) == sorted(ids)
     colors = panel_colors(p, "planarity")
     assert len(np.unique(colors, axis=0)) > 3  # the heat map varies over the bent pattern
@@ -46,9 +50,15 @@ def test_panels_read_back_with_rhino3dm(tmp_path):
         assert int(strings["panel_type"]) == p.face_data["polypat:panel_type"][f]
         assert int(strings["sides"]) == p.face_counts[f]
         assert float(strings["area"]) == pytest.approx(p.face_areas[f], rel=1e-10)  # mm^2
-        assert float(strings["planarity"]) == pytest.approx(polypat.metrics.pca_planes(p)[1][f], rel=1e-10, abs=1e-12)
-        pts = np.array([[geom.Point(k).X, geom.Point(k).Y, geom.Point(k).Z] for k in range(geom.PointCount)])
-        assert geom.IsClosed and np.array_equal(pts[:-1], p.vertices[p.face(f)])  # exact corners, in order
+        assert float(strings["planarity"]) == pytest.approx(
+            polypat.metrics.pca_planes(p)[1][f], rel=1e-10, abs=1e-12
+        )
+        pts = np.array(
+            [[geom.Point(k).X, geom.Point(k).Y, geom.Point(k).Z] for k in range(geom.PointCount)]
+        )
+        assert geom.IsClosed and np.array_equal(
+            pts[:-1], p.vertices[p.face(f)]
+        )  # exact corners, in order
         assert tuple(attrs.ObjectColor[:3]) == tuple(colors[f])
         assert attrs.ColorSource == rhino3dm.ObjectColorSource.ColorFromObject
     for geom, attrs, layer in breps:
@@ -58,17 +68,26 @@ def test_panels_read_back_with_rhino3dm(tmp_path):
         # the surface's corners: the panel's corners moved onto its best-fit plane (by its planarity at most)
         corners = np.array([[v.Location.X, v.Location.Y, v.Location.Z] for v in geom.Vertices])
         gap = np.linalg.norm(corners[:, None] - p.vertices[p.face(f)][None], axis=2).min(axis=1)
-        assert len(corners) == p.face_counts[f] and gap.max() <= polypat.metrics.pca_planes(p)[1][f] + 1e-9
-    assert {layer.FullPath for layer in model.Layers} == set(tiles) | {f"{t}::surfaces" for t in set(tiles)}
+        assert (
+            len(corners) == p.face_counts[f]
+            and gap.max() <= polypat.metrics.pca_planes(p)[1][f] + 1e-9
+        )
+    assert {layer.FullPath for layer in model.Layers} == set(tiles) | {
+        f"{t}::surfaces" for t in set(tiles)
+    }
 
 
 def test_fallbacks_colour_options_and_display_mesh(tmp_path):
     """A plain mesh: the IDs polypat panels gives it, layers by face degree; tile-type colours are the
     renderer's palette."""
     m = lattice.planar("quad", 3, 2)
-    path = polypat.save(tmp_path / "plain.3dm", m, color_by="tile-type", surfaces=False, display_mesh=True)
+    path = polypat.save(
+        tmp_path / "plain.3dm", m, color_by="tile-type", surfaces=False, display_mesh=True
+    )
     model, objs = objects(path)
-    assert model.Settings.ModelUnitSystem.name == "None"  # no units recorded: Rhino's "no unit system"
+    assert (
+        model.Settings.ModelUnitSystem.name == "None"
+    )  # no units recorded: Rhino's "no unit system"
     curves = [o for o in objs if isinstance(o[0], rhino3dm.PolylineCurve)]
     assert [a.Name for _, a, _ in curves] == list(polypat.panels(m, sheet=(9000, 9000)).ids)
     assert [a.Name for _, a, _ in curves] == ["A1-01", "A1-02", "A1-03", "A2-01", "A2-02", "A2-03"]
@@ -107,11 +126,16 @@ def test_panels_round_trip_through_polypat(tmp_path):
     # several meshes: a parent layer each, read back apart
     other = p.copy(name="other", vertices=p.vertices + [0.0, 0.0, 5000.0])
     model, objs = objects(polypat.save(tmp_path / "two.3dm", [p, other]))
-    assert {layer for _, _, layer in objs} == {f"{m.name}::{t}{s}" for m in (p, other) for t in set(
-        p.face_data["polypat:tile_type"]) for s in ("", "::surfaces")}
+    assert {layer for _, _, layer in objs} == {
+        f"{m.name}::{t}{s}"
+        for m in (p, other)
+        for t in set(p.face_data["polypat:tile_type"])
+        for s in ("", "::surfaces")
+    }
     both = {m.name: m for m in polypat.load_all(tmp_path / "two.3dm")}
-    assert set(both) == {p.name, "other"} and np.array_equal(both["other"].vertices[both["other"].face_indices],
-                                                             other.vertices[other.face_indices])
+    assert set(both) == {p.name, "other"} and np.array_equal(
+        both["other"].vertices[both["other"].face_indices], other.vertices[other.face_indices]
+    )
 
 
 def rhino_mesh_file(path, V, faces, unit=rhino3dm.UnitSystem.Centimeters):
@@ -135,7 +159,9 @@ def test_mesh_3dm_is_read_as_reference(tmp_path, capsys):
     V = ref.vertices.copy()
     V[:, 2] = 0.004 * (V[:, 0] ** 2 + 0.5 * V[:, 1] ** 2) + 123456.789012345  # a dome, far up
     quads = ref.face_indices.reshape(-1, 4)
-    faces = [tuple(q) for q in quads[:-6]] + [t for q in quads[-6:] for t in ((q[0], q[1], q[2]), (q[0], q[2], q[3]))]
+    faces = [tuple(q) for q in quads[:-6]] + [
+        t for q in quads[-6:] for t in ((q[0], q[1], q[2]), (q[0], q[2], q[3]))
+    ]
     path = rhino_mesh_file(tmp_path / "scan.3dm", V, faces)
     got = polypat.load_reference(path)
     assert got.name == "scan" and got.metadata["meters_per_unit"] == 0.01
@@ -152,10 +178,26 @@ def test_mesh_3dm_is_read_as_reference(tmp_path, capsys):
     # the pattern lies 1 cm above the reference's vertices: at most 1 cm from the surface, in mean edges
     assert report["closeness_max"] == pytest.approx(1.0 / report["mean_edge_length"], rel=1e-3)
     # as the surface of a base mesh
-    assert main(["base", str(path), "-o", str(tmp_path / "base.usda"), "--kind", "quad", "--faces", "16"]) == 0
+    assert (
+        main(
+            [
+                "base",
+                str(path),
+                "-o",
+                str(tmp_path / "base.usda"),
+                "--kind",
+                "quad",
+                "--faces",
+                "16",
+            ]
+        )
+        == 0
+    )
     base = polypat.load(tmp_path / "base.usda")
     assert base.n_faces >= 9 and base.metadata["meters_per_unit"] == 0.01
-    assert polypat.metrics.compute(base, reference=got).closeness.max() < 1e-6  # its vertices on the surface
+    assert (
+        polypat.metrics.compute(base, reference=got).closeness.max() < 1e-6
+    )  # its vertices on the surface
     with pytest.raises(MeshError, match="Z-up"):
         polypat.load(path, up_axis="y")
 
@@ -164,7 +206,9 @@ def test_brep_render_meshes_are_read_and_nurbs_only_is_an_error(tmp_path, capsys
     sphere = rhino3dm.Brep.CreateFromSphere(rhino3dm.Sphere(rhino3dm.Point3d(0, 0, 0), 2.0))
     model = rhino3dm.File3dm()
     model.Objects.AddBrep(sphere)
-    model.Objects.AddSurface(rhino3dm.NurbsSurface.CreateFromSphere(rhino3dm.Sphere(rhino3dm.Point3d(5, 0, 0), 1.0)))
+    model.Objects.AddSurface(
+        rhino3dm.NurbsSurface.CreateFromSphere(rhino3dm.Sphere(rhino3dm.Point3d(5, 0, 0), 1.0))
+    )
     model.Write(str(tmp_path / "nurbs.3dm"), 8)
     with pytest.raises(FormatError) as info:
         polypat.load_all(tmp_path / "nurbs.3dm")
@@ -220,7 +264,10 @@ def test_bad_inputs_one_line_errors_and_no_partial_files(tmp_path, capsys):
         polypat.save(out, p, color_by="closeness")
     with pytest.raises(FormatError, match="meters_per_unit must be a positive number"):
         polypat.save(out, p, meters_per_unit=-1)
-    assert out.read_bytes() == b"previous" and sorted(x.name for x in tmp_path.iterdir()) == ["bad.3dm", "out.3dm"]
+    assert out.read_bytes() == b"previous" and sorted(x.name for x in tmp_path.iterdir()) == [
+        "bad.3dm",
+        "out.3dm",
+    ]
     src = tmp_path / "p.usda"
     polypat.save(src, p)
     assert main(["convert", str(src), str(tmp_path / "c.3dm"), "--color-by", "closeness"]) == 2
@@ -230,7 +277,9 @@ def test_bad_inputs_one_line_errors_and_no_partial_files(tmp_path, capsys):
     assert "glTF output only" in capsys.readouterr().err
     # converting a Rhino file onto itself would drop its NURBS objects: refused
     model = rhino3dm.File3dm()
-    model.Objects.AddBrep(rhino3dm.Brep.CreateFromSphere(rhino3dm.Sphere(rhino3dm.Point3d(9, 0, 0), 1.0)))
+    model.Objects.AddBrep(
+        rhino3dm.Brep.CreateFromSphere(rhino3dm.Sphere(rhino3dm.Point3d(9, 0, 0), 1.0))
+    )
     for x, y in ((0, 0), (1, 0), (1, 1)):
         model.Objects.AddPoint(rhino3dm.Point3d(x, y, 0))
     mesh = rhino3dm.Mesh()
@@ -250,8 +299,19 @@ def test_convert_result_to_3dm_with_options(tmp_path, capsys):
     p = panel_pattern()
     src = polypat.save(tmp_path / "result.usda", p)
     ref = polypat.save(tmp_path / "ref.obj", p.with_vertices(p.vertices + [0, 0, 2.0]))
-    code = main(["convert", str(src), str(tmp_path / "out.3dm"), "--color-by", "closeness", "--reference", str(ref),
-                 "--no-surfaces", "--display-mesh"])
+    code = main(
+        [
+            "convert",
+            str(src),
+            str(tmp_path / "out.3dm"),
+            "--color-by",
+            "closeness",
+            "--reference",
+            str(ref),
+            "--no-surfaces",
+            "--display-mesh",
+        ]
+    )
     assert code == 0 and "wrote" in capsys.readouterr().out
     model, objs = objects(tmp_path / "out.3dm")
     kinds = sorted(type(g).__name__ for g, _, _ in objs)

@@ -79,7 +79,9 @@ def sample_dirs(tmp_path_factory):
 def test_every_sample_and_config_is_covered():
     ids = {(p.values[0], p.values[1]) for p in _cases()}
     assert len(ids) == sum(len(s.variants) for s in SAMPLES.values())
-    assert ids == {(name, stem) for name, rows in MEASURED.items() for stem in rows}  # a recorded row each
+    assert ids == {
+        (name, stem) for name, rows in MEASURED.items() for stem in rows
+    }  # a recorded row each
     assert set(XFAIL) <= ids and SLOW <= ids  # no stale marks
 
 
@@ -96,9 +98,11 @@ def test_coarse_sample_is_planar_and_regular(sample_dirs, name, stem):
     ref = d / cfg["input"]["reference"]
     assert out.is_file() and ref.is_file()
     m = json.loads(_polypat("metrics", str(out), "--reference", str(ref), "--json").stdout)
-    line = (f"{name}/{stem}: planarity {m['planarity_max']:.2e}, min edge {m['min_edge_ratio']:.3f}, "
-            f"closeness max {m['closeness_max']:.3f} mean {m['closeness_mean']:.3f}, "
-            f"flipped {m['n_flipped']}, self-intersecting {m['n_self_intersecting']}, {elapsed:.1f} s")
+    line = (
+        f"{name}/{stem}: planarity {m['planarity_max']:.2e}, min edge {m['min_edge_ratio']:.3f}, "
+        f"closeness max {m['closeness_max']:.3f} mean {m['closeness_mean']:.3f}, "
+        f"flipped {m['n_flipped']}, self-intersecting {m['n_self_intersecting']}, {elapsed:.1f} s"
+    )
     print(line)
     assert m["n_faces"] > 0 and m["mean_edge_length"] > 0
     if SAMPLES[name].variants[stem].planar:
@@ -109,7 +113,9 @@ def test_coarse_sample_is_planar_and_regular(sample_dirs, name, stem):
     assert m["n_self_intersecting"] == 0, line
     _, min_edge, closeness_max, *_ = MEASURED[name][stem]
     assert m["min_edge_ratio"] >= min_edge / SLACK, f"{line}; recorded min edge {min_edge}"
-    assert m["closeness_max"] <= closeness_max * SLACK, f"{line}; recorded closeness max {closeness_max}"
+    assert m["closeness_max"] <= closeness_max * SLACK, (
+        f"{line}; recorded closeness max {closeness_max}"
+    )
     assert out.with_suffix(".png").is_file() and out.with_name(f"{out.stem}.report.json").is_file()
 
 
@@ -126,7 +132,9 @@ def test_fig04_free_variants_show_the_figure(sample_dirs):
     for stem in ("no_regularizer_free", "edge_midpoint_free"):
         _polypat("run", str(d / f"{stem}.toml"), "-q", "-o", str(d / "figure"))
         mesh = polypat.load(d / "figure" / f"{stem}.usda")
-        defect[stem] = symmetry.pair_defects(mesh, symmetry.configure(mesh, "edge-midpoint"), ref).max()
+        defect[stem] = symmetry.pair_defects(
+            mesh, symmetry.configure(mesh, "edge-midpoint"), ref
+        ).max()
     assert defect["edge_midpoint_free"] < 0.1 < 0.5 < defect["no_regularizer_free"], defect
 
 
@@ -156,11 +164,15 @@ def test_fig17_ends_with_check_and_panels(sample_dirs):
     check, panels = (shlex.split(c)[1:] for c in fabrication_commands(name))
     exe = shutil.which("polypat", path=os.path.dirname(sys.executable)) or shutil.which("polypat")
     cmd = [exe] if exe else [sys.executable, "-m", "polypat"]
-    proc = subprocess.run(cmd + check + ["--json"], capture_output=True, text=True, timeout=300, cwd=d.parent)
+    proc = subprocess.run(
+        cmd + check + ["--json"], capture_output=True, text=True, timeout=300, cwd=d.parent
+    )
     assert proc.returncode == 1, proc.stderr[-2000:]
     gate = json.loads(proc.stdout)
     assert gate["counts"]["deviation"] > 0 and gate["figures"]["flatness_max_mm"] < 1.0
-    proc = subprocess.run(cmd + panels + ["--json"], capture_output=True, text=True, timeout=600, cwd=d.parent)
+    proc = subprocess.run(
+        cmd + panels + ["--json"], capture_output=True, text=True, timeout=600, cwd=d.parent
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     s = json.loads(proc.stdout)
     out = d / f"{fab.variant}-panels"

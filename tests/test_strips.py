@@ -18,8 +18,15 @@ def _pattern(base, name, n=8):
     return generate(lattice.planar(base, n, n), name)
 
 
-DECOMPOSABLE = [("hex", None), ("quad", None), ("tri", None), ("hex", "3.4.6.4"), ("hex", "4.6.12"),
-                ("quad", "4.8.8"), ("quad", "4.8.8*")]
+DECOMPOSABLE = [
+    ("hex", None),
+    ("quad", None),
+    ("tri", None),
+    ("hex", "3.4.6.4"),
+    ("hex", "4.6.12"),
+    ("quad", "4.8.8"),
+    ("quad", "4.8.8*"),
+]
 
 
 @pytest.mark.parametrize("base,name", DECOMPOSABLE)
@@ -83,8 +90,10 @@ def _axes(mesh, dec):
 def _cylinder(kind, n, along):
     """A lattice and a fine reference on a parabolic cylinder whose rulings run along x or y."""
     h = (lambda x, y: 0.15 * y * y) if along == "x" else (lambda x, y: 0.15 * x * x)
-    return (lattice.lift(lattice.planar(kind, n, n), h),
-            lattice.lift(lattice.planar("tri", 40, 40, edge_length=0.5), h))
+    return (
+        lattice.lift(lattice.planar(kind, n, n), h),
+        lattice.lift(lattice.planar("tri", 40, 40, edge_length=0.5), h),
+    )
 
 
 @pytest.mark.parametrize("kind,along", [("hex", "x"), ("quad", "x"), ("quad", "y")])
@@ -130,7 +139,9 @@ def test_cli_strips_and_symmetry(tmp_path, capsys):
     src = tmp_path / "p.usda"
     polypat.save(src, mesh)
     out, png = tmp_path / "s.usda", tmp_path / "s.png"
-    assert main(["strips", str(src), "--method", "seed:3:x", "-o", str(out), "--png", str(png)]) == 0
+    assert (
+        main(["strips", str(src), "--method", "seed:3:x", "-o", str(out), "--png", str(png)]) == 0
+    )
     back = polypat.load(out)
     dec = strips.from_mesh(back)
     assert strips.check(back, dec).valid and dec.complete
@@ -141,7 +152,11 @@ def test_cli_strips_and_symmetry(tmp_path, capsys):
     capsys.readouterr()
     assert main(["strips", str(kag), "-o", str(tmp_path / "k2.usda")]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("polypat: error:") and "no strip decomposition" in err and "Traceback" not in err
+    assert (
+        err.startswith("polypat: error:")
+        and "no strip decomposition" in err
+        and "Traceback" not in err
+    )
     assert main(["strips", str(src), "--method", "seed:1:sideways", "-o", str(out)]) == 2
     assert main(["symmetry", "suggest", str(src), "--json"]) == 0
     import json
@@ -149,14 +164,22 @@ def test_cli_strips_and_symmetry(tmp_path, capsys):
     sugg = json.loads(capsys.readouterr().out)["suggestions"]
     assert {s["kind"] for s in sugg} >= {"face"}
     conf = tmp_path / "c.usda"
-    assert main(["symmetry", "configure", str(src), "--kind", "face", "--strips", "0", "-o", str(conf)]) == 0
+    assert (
+        main(
+            ["symmetry", "configure", str(src), "--kind", "face", "--strips", "0", "-o", str(conf)]
+        )
+        == 0
+    )
     from polypat import symmetry
 
     cfg = symmetry.from_mesh(polypat.load(conf))
     # with strips, the face symmetry brings the mirror pairs across each strip axis (section 3.3)
     assert cfg.kinds == ["face", "strip-mirror"] and cfg.n_pairs > 0 and cfg.strip_ids is not None
     assert cfg.anchor is None
-    assert main(["symmetry", "configure", str(src), "--kind", "face", "--anchor", "-o", str(conf)]) == 0
+    assert (
+        main(["symmetry", "configure", str(src), "--kind", "face", "--anchor", "-o", str(conf)])
+        == 0
+    )
     cfg = symmetry.from_mesh(polypat.load(conf))  # the anchor travels with the configuration in USD
     assert cfg.anchor == symmetry.OPEN_ANCHOR and cfg.energy_terms()[-1][0] == "tangential-anchor"
 
@@ -187,21 +210,64 @@ def test_cli_optimize_symmetry_strips_and_regularizer_options(tmp_path, capsys):
     polypat.save(src, mesh)
     polypat.save(rp, ref)
     capsys.readouterr()
-    assert main(["optimize", str(src), "--reference", str(rp), "-o", str(tmp_path / "o.usda"), "--iterations", "3",
-                 "--symmetry", "face", "--strips", "canonical", "--euclidean", "--regularizer", "fairness",
-                 "--weight", "fairness=0.05", "-q", "--json"]) == 0
+    assert (
+        main(
+            [
+                "optimize",
+                str(src),
+                "--reference",
+                str(rp),
+                "-o",
+                str(tmp_path / "o.usda"),
+                "--iterations",
+                "3",
+                "--symmetry",
+                "face",
+                "--strips",
+                "canonical",
+                "--euclidean",
+                "--regularizer",
+                "fairness",
+                "--weight",
+                "fairness=0.05",
+                "-q",
+                "--json",
+            ]
+        )
+        == 0
+    )
     rep = json.loads(capsys.readouterr().out)
     assert rep["weights"]["fairness"] == 0.05 and "symmetry-axial" in rep["weights"]
     terms = {t["name"]: t for t in rep["problem"]["terms"]}
     assert terms["symmetry-axial"]["euclidean"] is True
-    assert main(["optimize", str(src), "--reference", str(rp), "-o", str(tmp_path / "o2.usda"),
-                 "--regularizer", "nope", "-q"]) == 2
+    assert (
+        main(
+            [
+                "optimize",
+                str(src),
+                "--reference",
+                str(rp),
+                "-o",
+                str(tmp_path / "o2.usda"),
+                "--regularizer",
+                "nope",
+                "-q",
+            ]
+        )
+        == 2
+    )
 
 
 # the patterns the greedy straight growth cannot decompose (section 3.3 says they admit many decompositions)
 # ((4,8,8) and (4,8,8)* the greedy finds too; here they check the axis and ring constructions)
-PROVENANCE = [("hex", "3.4.6.4*"), ("hex", "4.6.12*"), ("hex", "4.6.12"), ("hex", "3.3.3.3.6"),
-              ("quad", "4.8.8"), ("quad", "4.8.8*")]
+PROVENANCE = [
+    ("hex", "3.4.6.4*"),
+    ("hex", "4.6.12*"),
+    ("hex", "4.6.12"),
+    ("hex", "3.3.3.3.6"),
+    ("quad", "4.8.8"),
+    ("quad", "4.8.8*"),
+]
 
 
 @pytest.mark.parametrize("kind,name", PROVENANCE)
@@ -221,7 +287,9 @@ def test_provenance_strips_decompose_duals_bevel_and_snub_completely(kind, name,
         assert dec.info["isolated"] == 0
         if where == "torus":  # (on a patch, a diagonal through a corner face is one face long)
             assert (dec.strip_lengths() >= 2).all()
-    if name.endswith("*"):  # duals: each strip is the closed ring of the 6 or 12 corner tiles of one base face
+    if name.endswith(
+        "*"
+    ):  # duals: each strip is the closed ring of the 6 or 12 corner tiles of one base face
         assert dec.closed.all() and dec.n_strips == base.n_faces
     ok, reason = strips.feasible(mesh)
     assert ok, reason
@@ -249,6 +317,7 @@ def test_forced_axes_give_the_diagonal_strips_of_488_on_a_torus():
 
 # --- strips that come round a tube and meet themselves (the twisted torus-knot tube, diagonal quad bases)
 
+
 @functools.lru_cache(maxsize=None)
 def _knot(faces, pattern):
     """A pattern on the torus-knot tube (diagonal quad base / hex base of about ``faces`` faces)."""
@@ -257,7 +326,9 @@ def _knot(faces, pattern):
 
     surf = surfaces.get("torus-knot")
     kind = "hex" if pattern in ("6.6.6", "3.4.6.4", "4.6.12", "3.4.6.4*", "4.6.12*") else "quad"
-    base = basemesh.parametric_base(surf, kind, faces=faces, align="diagonal" if kind == "quad" else None)
+    base = basemesh.parametric_base(
+        surf, kind, faces=faces, align="diagonal" if kind == "quad" else None
+    )
     if pattern in ("4.4.4.4", "6.6.6"):
         return base, None
     ref = _knot_reference()
@@ -283,25 +354,35 @@ def _assert_strip_model(mesh, dec):
     adj = np.unique(np.sort(adj[adj[:, 0] != adj[:, 1]], axis=1), axis=0)
     pairs = set(map(tuple, adj.tolist()))
     sid = dec.face_strip
-    inside = adj[(sid[adj[:, 0]] >= 0) & (sid[adj[:, 0]] == sid[adj[:, 1]])]  # dual edges within one strip
+    inside = adj[
+        (sid[adj[:, 0]] >= 0) & (sid[adj[:, 0]] == sid[adj[:, 1]])
+    ]  # dual edges within one strip
     deg = np.bincount(inside.ravel(), minlength=mesh.n_faces)
     for s, (faces, cl) in enumerate(zip(dec.strips, dec.closed)):
         L = len(faces)
-        steps = list(zip(faces[:-1].tolist(), faces[1:].tolist())) + ([(int(faces[-1]), int(faces[0]))] if cl else [])
+        steps = list(zip(faces[:-1].tolist(), faces[1:].tolist())) + (
+            [(int(faces[-1]), int(faces[0]))] if cl else []
+        )
         assert all((min(a, b), max(a, b)) in pairs for a, b in steps), f"strip {s} has a gap"
         assert not cl or L >= 3, f"strip {s}: a loop of {L} faces"
         want = [2] * L if cl else ([0] if L == 1 else [1] + [2] * (L - 2) + [1])
-        assert deg[faces].tolist() == want, f"strip {s} (closed={bool(cl)}, {L} faces) touches itself"
+        assert deg[faces].tolist() == want, (
+            f"strip {s} (closed={bool(cl)}, {L} faces) touches itself"
+        )
 
 
-@pytest.mark.parametrize("faces,pattern,family", [(180, "4.8.8", 2), (180, "4.8.8*", 1), (360, "4.8.8", 0)])
+@pytest.mark.parametrize(
+    "faces,pattern,family", [(180, "4.8.8", 2), (180, "4.8.8*", 1), (360, "4.8.8", 0)]
+)
 def test_straight_strip_coming_round_the_knot_tube_closes_or_stops(faces, pattern, family):
     """Regression: the backward half of a strip came round the tube into its seed face, which already
     had its forward neighbour; the strip kept a last face next to the seed without being a loop
     ('not a dual path'). 180 requested faces (a 198-quad diagonal base) is the smallest base that
     showed it for (4,8,8) (none of 40, 44, ..., 176); 360 is the size first reported."""
     mesh, _ = _knot(faces, pattern)
-    dec = strips.decompose(mesh, "straight", family=family)  # raised RuntimeError (invalid decomposition)
+    dec = strips.decompose(
+        mesh, "straight", family=family
+    )  # raised RuntimeError (invalid decomposition)
     _assert_strip_model(mesh, dec)
     assert dec.complete
 
@@ -321,7 +402,9 @@ def test_a_backward_walk_into_a_seed_without_forward_neighbour_closes_a_loop(mon
     monkeypatch.setattr(StripGrower, "grow", record)
     mesh, _ = _knot(180, "4.8.8*")
     dec = strips.decompose(mesh, "straight", family=1)
-    back = [(f0, faces) for f0, faces, closed in grown if closed and faces[-1] == f0 and faces[0] != f0]
+    back = [
+        (f0, faces) for f0, faces, closed in grown if closed and faces[-1] == f0 and faces[0] != f0
+    ]
     assert back, "the input no longer exercises a loop closed by the backward walk"
     sid = dec.face_strip
     for f0, faces in back:
@@ -332,8 +415,15 @@ def test_a_backward_walk_into_a_seed_without_forward_neighbour_closes_a_loop(mon
 
 
 # before the fix each of these but (180, 4.4.4.4) had an invalid or a dropped decomposition
-KNOT_CASES = [(120, "4.8.8"), (180, "4.8.8"), (360, "4.8.8"), (180, "4.8.8*"), (180, "4.4.4.4"), (180, "6.6.6"),
-              (180, "3.4.6.4")]
+KNOT_CASES = [
+    (120, "4.8.8"),
+    (180, "4.8.8"),
+    (360, "4.8.8"),
+    (180, "4.8.8*"),
+    (180, "4.4.4.4"),
+    (180, "6.6.6"),
+    (180, "3.4.6.4"),
+]
 
 
 @pytest.mark.slow
@@ -349,8 +439,14 @@ def test_every_generator_returns_strips_on_the_knot_tube(faces, pattern):
     mesh, ref = _knot(faces, pattern)
     decs = list(strips.enumerate_decompositions(mesh))
     f0 = central_face(mesh)
-    decs += [strips.decompose(mesh, "seed", seed_face=f0, edge=e) for e in range(int(mesh.face_counts[f0]))]
-    decs += [strips.decompose(mesh, "seed", seed_face=f, edge=0) for f in range(0, mesh.n_faces, mesh.n_faces // 10)]
+    decs += [
+        strips.decompose(mesh, "seed", seed_face=f0, edge=e)
+        for e in range(int(mesh.face_counts[f0]))
+    ]
+    decs += [
+        strips.decompose(mesh, "seed", seed_face=f, edge=0)
+        for f in range(0, mesh.n_faces, mesh.n_faces // 10)
+    ]
     decs += [strips.decompose(mesh, m, reference=ref) for m in ("canonical", "tiles")]
     for dec in decs:
         _assert_strip_model(mesh, dec)
@@ -432,5 +528,8 @@ def test_reprs_say_what_they_are_without_the_arrays():
     from polypat import symmetry
 
     q = lattice.planar("quad", 4, 4)
-    assert repr(strips.decompose(q, "canonical")) == "<StripDecomposition canonical: 4 strips (0 closed), 16 of 16 faces>"
+    assert (
+        repr(strips.decompose(q, "canonical"))
+        == "<StripDecomposition canonical: 4 strips (0 closed), 16 of 16 faces>"
+    )
     assert repr(symmetry.configure(q, "face")) == "<SymmetryConfig face: 16 centers, 32 pairs>"

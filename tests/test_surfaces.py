@@ -12,8 +12,17 @@ from polypat.cli import main
 from polypat.errors import ConfigError, PluginError
 from polypat.surfaces import ParametricSurface
 
-NAMES = ["cyclide", "hyperbolic-paraboloid", "monkey-saddle", "torus", "torus-knot", "catenoid",
-         "roof", "six", "sphere"]
+NAMES = [
+    "cyclide",
+    "hyperbolic-paraboloid",
+    "monkey-saddle",
+    "torus",
+    "torus-knot",
+    "catenoid",
+    "roof",
+    "six",
+    "sphere",
+]
 CLOSED = {"cyclide", "torus", "torus-knot", "sphere"}
 
 
@@ -43,7 +52,11 @@ def _fd_forms(surf, u, v):
 
 
 def _form(F, a, b):
-    return F[0] * a[:, 0] * b[:, 0] + F[1] * (a[:, 0] * b[:, 1] + a[:, 1] * b[:, 0]) + F[2] * a[:, 1] * b[:, 1]
+    return (
+        F[0] * a[:, 0] * b[:, 0]
+        + F[1] * (a[:, 0] * b[:, 1] + a[:, 1] * b[:, 0])
+        + F[2] * a[:, 1] * b[:, 1]
+    )
 
 
 def test_registry_lists_every_surface():
@@ -69,7 +82,9 @@ def test_reference_mesh_watertight_and_oriented(name):
     # every triangle agrees with the analytic normal at its vertices' parameters
     uv = mesh.vertex_data["polypat:uv"]
     tris, _ = mesh.triangulate()
-    ok = ~np.isin(tris, np.flatnonzero(np.linalg.norm(surf.derivatives(uv[:, 0], uv[:, 1])[0], axis=1) < 1e-9)).any(1)
+    ok = ~np.isin(
+        tris, np.flatnonzero(np.linalg.norm(surf.derivatives(uv[:, 0], uv[:, 1])[0], axis=1) < 1e-9)
+    ).any(1)
     n_vert = surf.normal(uv[:, 0], uv[:, 1])[tris[ok]].mean(axis=1)
     assert np.all((mesh.face_normals[ok] * n_vert).sum(1) > 0.5)
 
@@ -86,7 +101,12 @@ def test_normals_and_principal_directions_match_finite_differences(name):
         kn = _form(II, w, w) / _form(I, w, w)  # normal curvature of the map along w
         assert np.abs(kn - k).max() < 1e-5 * scale
     # principal directions are conjugate and orthogonal, tangent, unit
-    assert np.abs(_form(II, pc.uv1, pc.uv2) / np.sqrt(_form(I, pc.uv1, pc.uv1) * _form(I, pc.uv2, pc.uv2))).max() < 1e-5 * scale
+    assert (
+        np.abs(
+            _form(II, pc.uv1, pc.uv2) / np.sqrt(_form(I, pc.uv1, pc.uv1) * _form(I, pc.uv2, pc.uv2))
+        ).max()
+        < 1e-5 * scale
+    )
     assert np.abs((pc.d1 * pc.d2).sum(1)).max() < 1e-9
     assert np.abs((pc.d1 * n_fd).sum(1)).max() < 1e-6
     assert np.allclose(np.linalg.norm(pc.d1, axis=1), 1)
@@ -172,7 +192,9 @@ def test_parameter_errors():
 
 def test_cli_surface(tmp_path, capsys):
     out = tmp_path / "cyc.obj"
-    assert main(["surface", "cyclide", "-o", str(out), "--resolution", "16", "--param", "c=1.0"]) == 0
+    assert (
+        main(["surface", "cyclide", "-o", str(out), "--resolution", "16", "--param", "c=1.0"]) == 0
+    )
     from polypat import load
 
     mesh = load(out)

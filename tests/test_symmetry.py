@@ -11,7 +11,9 @@ from polypat.registry import get_registry
 
 
 def _bumpy(kind, nx, ny, seed=0):
-    m = lattice.lift(lattice.planar(kind, nx, ny), lambda x, y: 0.05 * x * x - 0.03 * y * y + 0.02 * x * y)
+    m = lattice.lift(
+        lattice.planar(kind, nx, ny), lambda x, y: 0.05 * x * x - 0.03 * y * y + 0.02 * x * y
+    )
     rng = np.random.default_rng(seed)
     return m.with_vertices(m.vertices + 0.05 * rng.standard_normal(m.vertices.shape))
 
@@ -25,15 +27,25 @@ def _assert_jacobian_matches_fd(problem, term, x):
     assert check_jacobian(term, problem, x=x).ok()
 
 
-@pytest.mark.parametrize("kind,euclidean", [
-    ("face", False), ("face", True), ("vertex", False), ("vertex", True), ("edge-midpoint", True),
-    ("edge", False), ("edge", True), ("tangential-face", False), ("tangential-vertex", False),
-])
+@pytest.mark.parametrize(
+    "kind,euclidean",
+    [
+        ("face", False),
+        ("face", True),
+        ("vertex", False),
+        ("vertex", True),
+        ("edge-midpoint", True),
+        ("edge", False),
+        ("edge", True),
+        ("tangential-face", False),
+        ("tangential-vertex", False),
+    ],
+)
 def test_symmetry_jacobian_matches_finite_differences(kind, euclidean):
     mesh = _bumpy("quad", 3, 3)
     cfg = symmetry.configure(mesh, kind, euclidean=euclidean)
     assert cfg.n_pairs > 0
-    (term_name, opts), = cfg.energy_terms(anchor=False)
+    ((term_name, opts),) = cfg.energy_terms(anchor=False)
     problem = Problem(mesh, None, Frame.for_mesh(mesh))
     term = get_registry().get("energy", term_name).factory(problem, **opts)
     problem.add_term(term, 1.0)
@@ -44,8 +56,17 @@ def test_symmetry_jacobian_matches_finite_differences(kind, euclidean):
     _assert_jacobian_matches_fd(problem, term, x)
 
 
-@pytest.mark.parametrize("options", [{}, {"rest": "faces"}, {"rest": "barycenter"}, {"boundary_only": True},
-                                     {"radius": 0.5}, {"rest": "faces", "radius": 0.5}])
+@pytest.mark.parametrize(
+    "options",
+    [
+        {},
+        {"rest": "faces"},
+        {"rest": "barycenter"},
+        {"boundary_only": True},
+        {"radius": 0.5},
+        {"rest": "faces", "radius": 0.5},
+    ],
+)
 def test_tangential_anchor_jacobian_matches_finite_differences(options):
     mesh = _bumpy("hex", 3, 3)
     problem = Problem(mesh, None, Frame.for_mesh(mesh))
@@ -65,7 +86,9 @@ def test_tangential_anchor_jacobian_matches_finite_differences(options):
         nrm = np.cross(term.T[:, 0], term.T[:, 1])
         x2 = x.copy()
         x2[problem.vertex_cols(term.verts).ravel()] += (0.3 * nrm).ravel()
-        np.testing.assert_allclose(_residual_vector(term, x2), _residual_vector(term, x), atol=1e-12)
+        np.testing.assert_allclose(
+            _residual_vector(term, x2), _residual_vector(term, x), atol=1e-12
+        )
 
 
 def test_face_ring_pairs_keep_an_axis_along_the_normal():
@@ -85,13 +108,26 @@ def test_face_ring_pairs_keep_an_axis_along_the_normal():
     cfg = symmetry.configure(mesh, "face", ring=True)
     k = int(np.flatnonzero(cfg.center_index == f0)[0])
     sel = cfg.pair_center == k
-    one = SymmetryConfig(kinds=cfg.kinds, center_kind=cfg.center_kind[[k]], center_element=cfg.center_element[[k]],
-                         center_index=cfg.center_index[[k]], pairs=cfg.pairs[sel], pair_center=np.zeros(sel.sum(), np.int64))
-    own = np.isin(one.pairs, mesh.face_indices[mesh.face_offsets[f0]:mesh.face_offsets[f0] + mesh.face_counts[f0]]).all(1)
+    one = SymmetryConfig(
+        kinds=cfg.kinds,
+        center_kind=cfg.center_kind[[k]],
+        center_element=cfg.center_element[[k]],
+        center_index=cfg.center_index[[k]],
+        pairs=cfg.pairs[sel],
+        pair_center=np.zeros(sel.sum(), np.int64),
+    )
+    own = np.isin(
+        one.pairs,
+        mesh.face_indices[mesh.face_offsets[f0] : mesh.face_offsets[f0] + mesh.face_counts[f0]],
+    ).all(1)
     assert own.sum() == 3 and (~own).sum() > 0
     for mode in ("normal", "center"):
         problem = Problem(mesh, None, Frame.for_mesh(mesh))
-        term = get_registry().get("energy", "symmetry-axial").factory(problem, config=one, face_ring=mode)
+        term = (
+            get_registry()
+            .get("energy", "symmetry-axial")
+            .factory(problem, config=one, face_ring=mode)
+        )
         problem.add_term(term, 1.0)
         problem.setup()
         x = problem.initial_x()
@@ -124,12 +160,17 @@ def test_pairs_are_exact_symmetries_on_regular_lattices(kind):
     V = mesh.vertices
     C = cfg.center_points(mesh)
     i, j = cfg.pairs[:, 0], cfg.pairs[:, 1]
-    if kind == "edge":  # mirror: midpoints on the plane through the edge, differences orthogonal to the edge
+    if (
+        kind == "edge"
+    ):  # mirror: midpoints on the plane through the edge, differences orthogonal to the edge
         e = mesh.edges[cfg.center_index[cfg.pair_center]]
         t = V[e[:, 1]] - V[e[:, 0]]
         assert np.abs(np.einsum("ij,ij->i", V[i] - V[j], t)).max() < 1e-12
         nrm = np.cross(t, [0, 0, 1.0])
-        assert np.abs(np.einsum("ij,ij->i", 0.5 * (V[i] + V[j]) - C[cfg.pair_center], nrm)).max() < 1e-12
+        assert (
+            np.abs(np.einsum("ij,ij->i", 0.5 * (V[i] + V[j]) - C[cfg.pair_center], nrm)).max()
+            < 1e-12
+        )
     else:
         assert np.abs(0.5 * (V[i] + V[j]) - C[cfg.pair_center]).max() < 1e-12
     assert cfg.n_pairs > cfg.n_centers
@@ -150,7 +191,10 @@ def test_symmetry_config_round_trips_through_usd(tmp_path):
     np.testing.assert_array_equal(back.pair_center, cfg.pair_center)
     np.testing.assert_array_equal(back.center_index, cfg.center_index)
     assert back.anchor == symmetry.OPEN_ANCHOR  # the anchor goes along
-    assert symmetry.from_mesh(polypat.load(path)).energy_terms()[-1] == ("tangential-anchor", symmetry.OPEN_ANCHOR)
+    assert symmetry.from_mesh(polypat.load(path)).energy_terms()[-1] == (
+        "tangential-anchor",
+        symmetry.OPEN_ANCHOR,
+    )
     text = path.read_text()
     assert "PolypatSymmetryAPI" in text and "polypat:symmetry:pairs" in text
 
@@ -182,7 +226,10 @@ def test_comparison_regularizer_jacobians_match_finite_differences(name):
     problem.setup()
     x0 = problem.initial_x()
     r0 = _residual_vector(term, x0)
-    assert np.abs(r0).max() < 1e-9 or name in ("fairness", "laplacian")  # preservation terms vanish at the start
+    assert np.abs(r0).max() < 1e-9 or name in (
+        "fairness",
+        "laplacian",
+    )  # preservation terms vanish at the start
     x = x0 + 0.05 * np.random.default_rng(2).standard_normal(problem.n_variables)
     _assert_jacobian_matches_fd(problem, term, x)
 
@@ -198,16 +245,29 @@ _SOLVER = {"continuation": False}
 
 
 def _degeneracy_terms(margin=0.0):
-    return ["planarity", "closeness", ("min-edge", {"l_min": 0.8}), "edge-ratio",
-            ("self-intersection", {"margin": margin})]
+    return [
+        "planarity",
+        "closeness",
+        ("min-edge", {"l_min": 0.8}),
+        "edge-ratio",
+        ("self-intersection", {"margin": margin}),
+    ]
 
 
 def _run(mesh, ref, extra, weights, iterations=150, margin=0.0):
     from polypat.optimization import optimize
 
-    res = optimize(mesh, ref, terms=_degeneracy_terms(margin) + list(extra), weights=weights,
-                   iterations=iterations, solver_options=_SOLVER)
-    flips = int(np.count_nonzero(np.einsum("ij,ij->i", res.mesh.face_normals, mesh.face_normals) < 0))
+    res = optimize(
+        mesh,
+        ref,
+        terms=_degeneracy_terms(margin) + list(extra),
+        weights=weights,
+        iterations=iterations,
+        solver_options=_SOLVER,
+    )
+    flips = int(
+        np.count_nonzero(np.einsum("ij,ij->i", res.mesh.face_normals, mesh.face_normals) < 0)
+    )
     return res, _measure(res, mesh), flips
 
 
@@ -216,7 +276,9 @@ def _measure(res, mesh):
     s = dict(res.metrics.summary)
     V, V0 = res.mesh.vertices, mesh.vertices
     s["mean_edge_vs_input"] = res.mesh.mean_edge_length / mesh.mean_edge_length
-    s["extent_vs_input"] = float(min(np.ptp(V[:, 0]) / np.ptp(V0[:, 0]), np.ptp(V[:, 1]) / np.ptp(V0[:, 1])))
+    s["extent_vs_input"] = float(
+        min(np.ptp(V[:, 0]) / np.ptp(V0[:, 0]), np.ptp(V[:, 1]) / np.ptp(V0[:, 1]))
+    )
     s["min_face_area_vs_input"] = float((res.mesh.face_areas / mesh.face_areas).min())
     return s
 
@@ -225,8 +287,15 @@ def _healthy(s, flips):
     """No degeneracy: no flips, no collapsed edges or faces, no squashing, still on the surface."""
     # faces >= 0.2 of their area: Eq. 9's floor, which squares of (4,6,12) reach (the penalty lets them
     # 0.2 % below it: 0.1997 on the mixed surface)
-    return (flips == 0 and s["n_flipped"] == 0 and s["min_edge_ratio"] >= 0.3 and s["min_face_area_vs_input"] >= 0.199
-            and s["mean_edge_vs_input"] > 0.75 and s["extent_vs_input"] > 0.75 and s["closeness_max"] < 0.1)
+    return (
+        flips == 0
+        and s["n_flipped"] == 0
+        and s["min_edge_ratio"] >= 0.3
+        and s["min_face_area_vs_input"] >= 0.199
+        and s["mean_edge_vs_input"] > 0.75
+        and s["extent_vs_input"] > 0.75
+        and s["closeness_max"] < 0.1
+    )
 
 
 def _hyperbolic_paraboloid():
@@ -235,8 +304,10 @@ def _hyperbolic_paraboloid():
     The reference extends beyond the pattern, so a sliding boundary stays on the surface.
     """
     h = lambda x, y: 0.08 * x * y  # noqa: E731
-    return (lattice.lift(lattice.planar("quad", 10, 10), h),
-            lattice.lift(lattice.planar("quad", 70, 70, edge_length=0.2), h))
+    return (
+        lattice.lift(lattice.planar("quad", 10, 10), h),
+        lattice.lift(lattice.planar("quad", 70, 70, edge_length=0.2), h),
+    )
 
 
 @pytest.mark.slow
@@ -252,7 +323,9 @@ def test_fig4_edge_midpoint_symmetry_planarizes_bilinear_quads_regularly():
     cfg = symmetry.configure(mesh, "edge-midpoint")
     res, s, flips = _run(mesh, ref, cfg.energy_terms(), {"symmetry-axial": 0.1})
     assert s["planarity_max"] < 1e-3
-    assert symmetry.pair_defects(res.mesh, cfg, ref).max() < 0.05     # affine symmetric about edge midpoints
+    assert (
+        symmetry.pair_defects(res.mesh, cfg, ref).max() < 0.05
+    )  # affine symmetric about edge midpoints
     assert _healthy(s, flips), s
     # no regularizer: the faces used to get planar (< 1e-2) with the pattern irregular or folded; now
     # the returned iterate must be healthy and inside the deviation band, so the run ends not
@@ -282,43 +355,55 @@ def test_fig4_polyline_fairness_is_over_constrained():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "Fig. 4 right with the grid's boundary on the patch's edges (the figure's setting, and the fig04 "
-    "sample's): planar (9.5e-4) but not symmetric -- the edge-midpoint pairs' defect max 1.12 / mean "
-    "0.17 mean edges (input 0.009; unregularized at 196 quads 1.53 / 0.26), because the fade weakens the "
-    "symmetry term to 0.012x; with fade_regularizers=False 1.09 / 0.17, planarity 9.3e-4 (measured "
-    "2026-12-22, 144 quads; 196 quads at symmetry weight 0.01 / 0.1 / 1: max 1.06 / 0.99 / 0.93, "
-    "weight 1 not planar, 3e-3; tangential noise of 0.05 - 0.15 mean edges on the input: 0.87 - 3.0). "
-    "Probably no method can: lifted onto z = c x y, four points are coplanar iff det[1, x, y, xy] = 0, "
-    "which translations and half-turns in plan keep, so a tiling by half-turns about edge midpoints "
-    "(plan quads Q and -Q, translated) is planar iff Q is; a square of side h along the rulings has "
-    "det = -h^4 and reaches 0 only after an O(h) change of shape, while the 45-degree square has det 0. "
-    "Planar, symmetric and on the surface therefore means turned off the rulings, which a boundary on "
-    "them forbids; the passing test above, with a free boundary, turns"))
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "Fig. 4 right with the grid's boundary on the patch's edges (the figure's setting, and the fig04 "
+        "sample's): planar (9.5e-4) but not symmetric -- the edge-midpoint pairs' defect max 1.12 / mean "
+        "0.17 mean edges (input 0.009; unregularized at 196 quads 1.53 / 0.26), because the fade weakens the "
+        "symmetry term to 0.012x; with fade_regularizers=False 1.09 / 0.17, planarity 9.3e-4 (measured "
+        "2026-12-22, 144 quads; 196 quads at symmetry weight 0.01 / 0.1 / 1: max 1.06 / 0.99 / 0.93, "
+        "weight 1 not planar, 3e-3; tangential noise of 0.05 - 0.15 mean edges on the input: 0.87 - 3.0). "
+        "Probably no method can: lifted onto z = c x y, four points are coplanar iff det[1, x, y, xy] = 0, "
+        "which translations and half-turns in plan keep, so a tiling by half-turns about edge midpoints "
+        "(plan quads Q and -Q, translated) is planar iff Q is; a square of side h along the rulings has "
+        "det = -h^4 and reaches 0 only after an O(h) change of shape, while the 45-degree square has det 0. "
+        "Planar, symmetric and on the surface therefore means turned off the rulings, which a boundary on "
+        "them forbids; the passing test above, with a free boundary, turns"
+    ),
+)
 def test_fig4_right_with_the_boundary_on_the_patch_edges():
     from polypat import basemesh, surfaces
     from polypat.optimization import optimize
 
     hp = surfaces.get("hyperbolic-paraboloid")  # 10 x 10 m, corner heights 0 / 3 / 3 / 0
-    mesh = basemesh.parametric_base(hp, "quad", faces=144)  # along the rulings, boundary on the edges
+    mesh = basemesh.parametric_base(
+        hp, "quad", faces=144
+    )  # along the rulings, boundary on the edges
     ref = hp.mesh(64)
     cfg = symmetry.configure(mesh, "edge-midpoint")
     assert symmetry.pair_defects(mesh, cfg, ref).max() < 0.02  # the lattice starts symmetric
-    res = optimize(mesh, ref, terms=["planarity", "closeness", "min-edge", "edge-ratio", "self-intersection"]
-                   + cfg.energy_terms(), weights={"symmetry-axial": 0.1}, iterations=150)
+    res = optimize(
+        mesh,
+        ref,
+        terms=["planarity", "closeness", "min-edge", "edge-ratio", "self-intersection"]
+        + cfg.energy_terms(),
+        weights={"symmetry-axial": 0.1},
+        iterations=150,
+    )
     s = res.metrics.summary
     assert s["planarity_max"] < 1e-3 and s["n_flipped"] == 0 and s["min_edge_ratio"] >= 0.3
     assert symmetry.pair_defects(res.mesh, cfg, ref).max() < 0.05
 
 
 def _mixed_height(x, y):
-    return 0.03 * y * y + 0.005 * x * x + 0.0015 * x ** 3
+    return 0.03 * y * y + 0.005 * x * x + 0.0015 * x**3
 
 
 def _dome_height(x, y):
     """A freeform dome: z = 0.03 y^2 + 0.02 x^2 + 0.0015 x^3, curvature f''(x) = 0.04 + 0.009 x
     from 0.0004 to 0.08 over the patterns (positive everywhere), principal directions along x, y."""
-    return 0.03 * y * y + 0.02 * x * x + 0.0015 * x ** 3
+    return 0.03 * y * y + 0.02 * x * x + 0.0015 * x**3
 
 
 def _mixed(kind, name, n, rotate=0.0, h=None):
@@ -346,7 +431,9 @@ def _mixed(kind, name, n, rotate=0.0, h=None):
     base = lattice.planar(kind, n, n)
     if rotate:
         c, s = np.cos(np.radians(rotate)), np.sin(np.radians(rotate))
-        base = base.with_vertices(np.c_[base.vertices[:, :2] @ np.array([[c, s], [-s, c]]), base.vertices[:, 2]])
+        base = base.with_vertices(
+            np.c_[base.vertices[:, :2] @ np.array([[c, s], [-s, c]]), base.vertices[:, 2]]
+        )
     m = generate(base, name) if name else base
     m = m.with_vertices(np.c_[m.vertices[:, :2], h(m.vertices[:, 0], m.vertices[:, 1])])
     ext = np.abs(m.vertices[:, :2]).max() * 1.1
@@ -385,17 +472,30 @@ def _run_open(mesh, ref, cfg, w_plan, w_sym=0.1, iterations=200):
     """Optimize with the open-surface setup above; ``cfg=None``: the unregularized run (no anchor)."""
     from polypat.optimization import optimize
 
-    terms = ["planarity", "closeness", ("min-edge", {"l_min": 0.8}), "edge-ratio", "self-intersection"]
-    weights = {"planarity": w_plan, "self-intersection": w_plan, "edge-ratio": w_sym, "min-edge": w_sym}
+    terms = [
+        "planarity",
+        "closeness",
+        ("min-edge", {"l_min": 0.8}),
+        "edge-ratio",
+        "self-intersection",
+    ]
+    weights = {
+        "planarity": w_plan,
+        "self-intersection": w_plan,
+        "edge-ratio": w_sym,
+        "min-edge": w_sym,
+    }
     if cfg is not None:
         assert cfg.anchor == symmetry.OPEN_ANCHOR  # configured with anchor=OPEN_ANCHOR ...
-        terms += cfg.energy_terms()                # ... energy_terms() adds the term
+        terms += cfg.energy_terms()  # ... energy_terms() adds the term
         assert terms[-1] == ("tangential-anchor", symmetry.OPEN_ANCHOR)
         weights.update({t: w_sym for t, _ in cfg.energy_terms(anchor=False)})
     # the boundary floats, as these runs were measured: the reference reaches only 10 % beyond the
     # pattern, which the default 'edge' mode would take for a pattern along the reference's edge
     res = optimize(mesh, ref, terms=terms, weights=weights, iterations=iterations, boundary="free")
-    flips = int(np.count_nonzero(np.einsum("ij,ij->i", res.mesh.face_normals, mesh.face_normals) < 0))
+    flips = int(
+        np.count_nonzero(np.einsum("ij,ij->i", res.mesh.face_normals, mesh.face_normals) < 0)
+    )
     return res, _measure(res, mesh), flips
 
 
@@ -403,8 +503,13 @@ def _run_open(mesh, ref, cfg, w_plan, w_sym=0.1, iterations=200):
 def test_tangential_anchor_keeps_a_symmetric_pattern_from_sliding():
     mesh, ref = _mixed("hex", "3.4.6.4", 5)
     cfg = symmetry.configure(mesh, "face")
-    _, s, flips = _run(mesh, ref, cfg.energy_terms(anchor=False) + [("tangential-anchor", {})], {"symmetry-axial": 0.1},
-                       iterations=100)
+    _, s, flips = _run(
+        mesh,
+        ref,
+        cfg.energy_terms(anchor=False) + [("tangential-anchor", {})],
+        {"symmetry-axial": 0.1},
+        iterations=100,
+    )
     assert flips == 0 and s["n_flipped"] == 0, s
     assert s["extent_vs_input"] > 0.95 and s["mean_edge_vs_input"] > 0.95, s
     assert s["min_face_area_vs_input"] > 0.5 and s["min_edge_ratio"] > 0.5, s
@@ -435,42 +540,56 @@ SEMI_REGULAR = [
 ]
 _SEMI_REGULAR_XFAIL = {
     "4.6.12": "planar (9.1e-4, closeness max 0.061, extent 0.98, min edge 0.77, no flips) but the vertex "
-              "hexagons on the saddle side shrink to 0.12 of their area (needs >= 0.2; bases of 4 / 6 faces: 0.18 / "
-              "0.08; unregularized: 0.10). The pairs that do it are the hexagons' own half-turn (96 of the 384): "
-              "a (4,6,12) hexagon's opposite neighbours are a square and a dodecagon, so it is a symmetry of the "
-              "tile, not of the tiling (no ring pairs). Without them (dodecagons' half-turn and ring only) the run "
-              "passes on bases of 4 / 5 / 6 faces and turned 30 / 90 degrees (faces >= 0.20 - 0.30, squares at "
-              "the Eq. 9 floor 0.20 on 4, 6 and 30 degrees, hexagons >= 0.42, closeness max <= 0.072; "
-              "test_4612_without_the_hexagon_half_turn_on_the_mixed_surface), not adopted: the hexagons then "
-              "lose their central symmetry (defect mean / max 0.15 / 0.25 mean edges, with it 0.017 / 0.066) "
-              "also where it is an invariant: the affine image of the regular (4,6,12) is consistent on any "
-              "elliptic paraboloid, analysis.deform keeps it at every hexagon on the cylinder, on the dome it "
-              "holds to 0.005 (0.057 without); and the combinatorial rule (every face whose half-turn maps its "
-              "neighbours onto like tiles: dodecagons and squares) fails too (closeness max 0.112, faces 0.197; "
-              "of bases 4 / 6, turned 30 / 90 and the 6-face dome only 4 passes). With the hexagons' half-turn "
-              "nothing tried holds them: the Euclidean variant is identical (face centers have no direction "
-              "rows, the ring axis is n*), direction rows on all pairs 0.10 (Euclidean: unconverged, 1.7e-3), "
-              "canonical or tiles strips (+ strip-mirror on the 25 dodecagons) 0.11, the regularizer fade never "
-              "triggers (planar at iteration 23; --no-fade identical), min-edge / edge-ratio weight 1 / 10: "
-              "0.12 / 0.11 (without them 0.08), planarity weight 1 / 5: 0.09 / 0.11, symmetry weight 0.01: "
-              "0.07, hexagons symmetric only where K > 0: 0.19 / 0.23 / 0.20 (bases 4 / 5 / 6), every even "
-              "face symmetric: 0.23 but closeness max 0.13, Eq. 9 margin 0.2 in every face: 0.24 but "
-              "closeness max 0.12. A plane cuts a saddle in a hyperbola, so a planar hexagon or dodecagon "
-              "there must turn non-convex or leave the surface: on the saddle side 6 of 10 dodecagons have "
-              "reflex corners (up to 4), 12 of 20 squares and 4 of 12 hexagons one (elsewhere: 2 dodecagons, "
-              "no square or hexagon). On a freeform dome the same run passes "
-              "(test_semi_regular_patterns_with_symmetries_on_a_freeform_dome)",
+    "hexagons on the saddle side shrink to 0.12 of their area (needs >= 0.2; bases of 4 / 6 faces: 0.18 / "
+    "0.08; unregularized: 0.10). The pairs that do it are the hexagons' own half-turn (96 of the 384): "
+    "a (4,6,12) hexagon's opposite neighbours are a square and a dodecagon, so it is a symmetry of the "
+    "tile, not of the tiling (no ring pairs). Without them (dodecagons' half-turn and ring only) the run "
+    "passes on bases of 4 / 5 / 6 faces and turned 30 / 90 degrees (faces >= 0.20 - 0.30, squares at "
+    "the Eq. 9 floor 0.20 on 4, 6 and 30 degrees, hexagons >= 0.42, closeness max <= 0.072; "
+    "test_4612_without_the_hexagon_half_turn_on_the_mixed_surface), not adopted: the hexagons then "
+    "lose their central symmetry (defect mean / max 0.15 / 0.25 mean edges, with it 0.017 / 0.066) "
+    "also where it is an invariant: the affine image of the regular (4,6,12) is consistent on any "
+    "elliptic paraboloid, analysis.deform keeps it at every hexagon on the cylinder, on the dome it "
+    "holds to 0.005 (0.057 without); and the combinatorial rule (every face whose half-turn maps its "
+    "neighbours onto like tiles: dodecagons and squares) fails too (closeness max 0.112, faces 0.197; "
+    "of bases 4 / 6, turned 30 / 90 and the 6-face dome only 4 passes). With the hexagons' half-turn "
+    "nothing tried holds them: the Euclidean variant is identical (face centers have no direction "
+    "rows, the ring axis is n*), direction rows on all pairs 0.10 (Euclidean: unconverged, 1.7e-3), "
+    "canonical or tiles strips (+ strip-mirror on the 25 dodecagons) 0.11, the regularizer fade never "
+    "triggers (planar at iteration 23; --no-fade identical), min-edge / edge-ratio weight 1 / 10: "
+    "0.12 / 0.11 (without them 0.08), planarity weight 1 / 5: 0.09 / 0.11, symmetry weight 0.01: "
+    "0.07, hexagons symmetric only where K > 0: 0.19 / 0.23 / 0.20 (bases 4 / 5 / 6), every even "
+    "face symmetric: 0.23 but closeness max 0.13, Eq. 9 margin 0.2 in every face: 0.24 but "
+    "closeness max 0.12. A plane cuts a saddle in a hyperbola, so a planar hexagon or dodecagon "
+    "there must turn non-convex or leave the surface: on the saddle side 6 of 10 dodecagons have "
+    "reflex corners (up to 4), 12 of 20 squares and 4 of 12 hexagons one (elsewhere: 2 dodecagons, "
+    "no square or hexagon). On a freeform dome the same run passes "
+    "(test_semi_regular_patterns_with_symmetries_on_a_freeform_dome)",
 }
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("kind,name,sym,tiles,w_plan,n,rotate", [
-    pytest.param(*row, marks=[pytest.mark.xfail(reason=_SEMI_REGULAR_XFAIL[row[1]], strict=True)]
-                 if row[1] in _SEMI_REGULAR_XFAIL else []) for row in SEMI_REGULAR])
-def test_semi_regular_patterns_with_symmetries_optimize_to_planarity(kind, name, sym, tiles, w_plan, n, rotate):
+@pytest.mark.parametrize(
+    "kind,name,sym,tiles,w_plan,n,rotate",
+    [
+        pytest.param(
+            *row,
+            marks=[pytest.mark.xfail(reason=_SEMI_REGULAR_XFAIL[row[1]], strict=True)]
+            if row[1] in _SEMI_REGULAR_XFAIL
+            else [],
+        )
+        for row in SEMI_REGULAR
+    ],
+)
+def test_semi_regular_patterns_with_symmetries_optimize_to_planarity(
+    kind, name, sym, tiles, w_plan, n, rotate
+):
     mesh, ref = _mixed(kind, name, n, rotate)
-    cfgs = ([symmetry.configure(mesh, sym, tile_type=t, **_OPEN) for t in tiles] if tiles
-            else [symmetry.configure(mesh, sym, **_OPEN)])
+    cfgs = (
+        [symmetry.configure(mesh, sym, tile_type=t, **_OPEN) for t in tiles]
+        if tiles
+        else [symmetry.configure(mesh, sym, **_OPEN)]
+    )
     cfg = symmetry.combine(cfgs)
     assert cfg.n_pairs > 0
     _, s, flips = _run_open(mesh, ref, cfg, w_plan)
@@ -498,7 +617,9 @@ def test_4612_without_the_hexagon_half_turn_on_the_mixed_surface(n, rotate):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("kind,name,sym,tiles,w_plan,n,rotate", SEMI_REGULAR)
-def test_semi_regular_patterns_with_symmetries_on_a_freeform_dome(kind, name, sym, tiles, w_plan, n, rotate):
+def test_semi_regular_patterns_with_symmetries_on_a_freeform_dome(
+    kind, name, sym, tiles, w_plan, n, rotate
+):
     """The same four runs on one positively curved freeform surface (the acceptance's "one freeform
     surface"), (4,6,12) included: there its planar dodecagons can stay convex. On the saddle side of
     the mixed surface above they cannot (a plane cuts a saddle in a hyperbola, not a closed curve), and
@@ -506,8 +627,11 @@ def test_semi_regular_patterns_with_symmetries_on_a_freeform_dome(kind, name, sy
     flips, faces >= 0.54 of their input area, closeness max <= 0.052. (The unregularized runs are
     healthy on this surface too: these patterns lift to nearly planar ones on a dome.)"""
     mesh, ref = _mixed(kind, name, n, rotate, h=_dome_height)
-    cfgs = ([symmetry.configure(mesh, sym, tile_type=t, **_OPEN) for t in tiles] if tiles
-            else [symmetry.configure(mesh, sym, **_OPEN)])
+    cfgs = (
+        [symmetry.configure(mesh, sym, tile_type=t, **_OPEN) for t in tiles]
+        if tiles
+        else [symmetry.configure(mesh, sym, **_OPEN)]
+    )
     _, s, flips = _run_open(mesh, ref, symmetry.combine(cfgs), w_plan)
     assert s["planarity_max"] < 1e-3
     assert _healthy(s, flips), s
@@ -528,7 +652,10 @@ def test_rhombille_with_edge_reflections_stays_mirror_symmetric():
 
 
 def _pair_set(cfg):
-    return {(int(c), int(a), int(b)) for c, (a, b) in zip(cfg.center_index[cfg.pair_center], np.sort(cfg.pairs, 1))}
+    return {
+        (int(c), int(a), int(b))
+        for c, (a, b) in zip(cfg.center_index[cfg.pair_center], np.sort(cfg.pairs, 1))
+    }
 
 
 def test_strip_decomposition_decides_the_face_symmetry_pairs():
@@ -581,19 +708,28 @@ def test_edited_usd_symmetry_is_checked_with_the_attribute_named(tmp_path):
         stage = Usd.Stage.Open(str(tmp_path / "c.usda"))
         prim = next(p for p in stage.Traverse() if p.HasAPI("PolypatSymmetryAPI"))
         for attr, (type_name, value) in values.items():
-            prim.CreateAttribute("polypat:symmetry:" + attr, getattr(Sdf.ValueTypeNames, type_name)).Set(value)
+            prim.CreateAttribute(
+                "polypat:symmetry:" + attr, getattr(Sdf.ValueTypeNames, type_name)
+            ).Set(value)
         stage.GetRootLayer().Export(str(tmp_path / "e.usda"))
         return load(tmp_path / "e.usda")
 
     cfg = symmetry.from_mesh(load(tmp_path / "c.usda"))
     pc = cfg.pair_center.astype(np.int32)
     pc[3] = 999
-    with pytest.raises(ConfigError, match=r"polypat:symmetry:pairCenters\[3\] = 999 is not one of the "):
+    with pytest.raises(
+        ConfigError, match=r"polypat:symmetry:pairCenters\[3\] = 999 is not one of the "
+    ):
         symmetry.from_mesh(edited(pairCenters=("IntArray", Vt.IntArray.FromNumpy(pc))))
-    with pytest.raises(ConfigError, match=r"polypat:symmetry:kinds\[0\] = 'face' has face centers, but its "
-                                          r"centers are edges"):
+    with pytest.raises(
+        ConfigError,
+        match=r"polypat:symmetry:kinds\[0\] = 'face' has face centers, but its "
+        r"centers are edges",
+    ):
         symmetry.from_mesh(edited(kinds=("TokenArray", Vt.TokenArray(["face"]))))
-    with pytest.raises(ConfigError, match=r"polypat:symmetry:stripIds has 2 values, the mesh 9 faces"):
+    with pytest.raises(
+        ConfigError, match=r"polypat:symmetry:stripIds has 2 values, the mesh 9 faces"
+    ):
         symmetry.from_mesh(edited(stripIds=("IntArray", Vt.IntArray([0, 1]))))
     # every pair deleted: a configuration that acts on nothing, not a crash of the reflective term
     empty = edited(pairs=("Int2Array", Vt.Vec2iArray()), pairCenters=("IntArray", Vt.IntArray()))
@@ -619,12 +755,18 @@ def test_suggest_lists_third_party_generators_next_to_the_analysis_table(fresh_r
 
         def pairs(self, mesh, centers, *, ring=True):
             c = mesh.face_offsets[centers]
-            return np.stack([mesh.face_indices[c], mesh.face_indices[c + 3]], 1), np.arange(len(centers))
+            return np.stack([mesh.face_indices[c], mesh.face_indices[c + 3]], 1), np.arange(
+                len(centers)
+            )
 
     class Plugin:
         @hookimpl
         def polypat_register_symmetries(self):
-            return [SymmetryDescriptor(name="diagonal", description="opposite corners", factory=Diagonal)]
+            return [
+                SymmetryDescriptor(
+                    name="diagonal", description="opposite corners", factory=Diagonal
+                )
+            ]
 
     mesh = polypat.generate(lattice.planar("hex", 3, 3), "6.6.6")
     builtin = symmetry.suggest(mesh)
@@ -633,14 +775,24 @@ def test_suggest_lists_third_party_generators_next_to_the_analysis_table(fresh_r
     reg.register(Plugin(), name="local", distribution="local-dist", version="1.0")
     reset_registry(reg)
     out = symmetry.suggest(mesh)
-    assert out[:len(builtin)] == builtin
-    assert out[len(builtin):] == [{"kind": "diagonal", "element": "face", "energy": "symmetry-axial",
-                                   "centers": mesh.n_faces, "coverage": 1.0, "pairs": mesh.n_faces,
-                                   "source": "combinatorial; not analysed by section 3 (a third-party generator)",
-                                   "note": "opposite corners"}]
+    assert out[: len(builtin)] == builtin
+    assert out[len(builtin) :] == [
+        {
+            "kind": "diagonal",
+            "element": "face",
+            "energy": "symmetry-axial",
+            "centers": mesh.n_faces,
+            "coverage": 1.0,
+            "pairs": mesh.n_faces,
+            "source": "combinatorial; not analysed by section 3 (a third-party generator)",
+            "note": "opposite corners",
+        }
+    ]
 
 
-def test_cli_configure_names_a_kind_without_pairs_and_refuses_an_empty_configuration(tmp_path, capsys):
+def test_cli_configure_names_a_kind_without_pairs_and_refuses_an_empty_configuration(
+    tmp_path, capsys
+):
     # (4,8,8) has only valence-3 vertices: 'vertex' found nothing, and configure wrote the empty
     # configuration with '0 centers, 0 pairs' for 'polypat optimize --symmetry file' to ignore
     import json
@@ -653,14 +805,36 @@ def test_cli_configure_names_a_kind_without_pairs_and_refuses_an_empty_configura
     polypat.save(src, generate(lattice.planar("quad", 4, 4), "4.8.8"))
     assert main(["symmetry", "configure", str(src), "--kind", "vertex", "-o", str(out)]) == 2
     err = capsys.readouterr().err
-    assert "'vertex' finds no symmetric pairs" in err and "even-valence" in err and "not written" in err
+    assert (
+        "'vertex' finds no symmetric pairs" in err
+        and "even-valence" in err
+        and "not written" in err
+    )
     assert not out.exists()
-    assert main(["symmetry", "configure", str(src), "--kind", "face", "--kind", "vertex", "-o", str(out),
-                 "--json"]) == 0
+    assert (
+        main(
+            [
+                "symmetry",
+                "configure",
+                str(src),
+                "--kind",
+                "face",
+                "--kind",
+                "vertex",
+                "-o",
+                str(out),
+                "--json",
+            ]
+        )
+        == 0
+    )
     res = capsys.readouterr()
     summary = json.loads(res.out)
     assert summary["kinds"]["face"]["pairs"] > 0 and summary["kinds"]["vertex"]["pairs"] == 0
-    assert len(summary["warnings"]) == 1 and "'vertex' finds no symmetric pairs" in summary["warnings"][0]
+    assert (
+        len(summary["warnings"]) == 1
+        and "'vertex' finds no symmetric pairs" in summary["warnings"][0]
+    )
     assert "warning: symmetry kind 'vertex'" in res.err and out.exists()
 
 
@@ -674,7 +848,9 @@ def test_edge_proportion_keeps_3464_triangles_from_growing_at_the_hexagons_expen
     assert "edge-proportion" in DEFAULT_TERMS
     m, ref = lifted(expand(lattice.planar("hex", 7, 7)), "negative", grid=60)
     # every even face with its ring (the face kind's default before it took the main tiles' own corners)
-    every = symmetry.combine([symmetry.configure(m, "face", tile_type=t, ring=True) for t in ("deg-6", "deg-4")])
+    every = symmetry.combine(
+        [symmetry.configure(m, "face", tile_type=t, ring=True) for t in ("deg-6", "deg-4")]
+    )
     terms = [(t, {}) for t in DEFAULT_TERMS] + every.energy_terms()
     ratio, warned = {}, {}
     for w in (0.0, None):

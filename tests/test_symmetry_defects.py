@@ -28,7 +28,11 @@ def test_central_defect_of_a_regular_hexagon_and_of_one_corner_moved():
     hexagon = _hexagon()
     assert metrics.central_defect(hexagon, normalize=False)[0] < 1e-15
     V = hexagon.vertices.copy()
-    V[0] += [H, 0, 0]  # radially, in its plane: pair (0, 3)'s midpoint moves H/2, the barycenter H/6
+    V[0] += [
+        H,
+        0,
+        0,
+    ]  # radially, in its plane: pair (0, 3)'s midpoint moves H/2, the barycenter H/6
     d = metrics.central_defect(hexagon, V, normalize=False)[0]
     assert d == pytest.approx(H / 3, rel=1e-12)
     mean_edge = hexagon.with_vertices(V).edge_lengths.mean()
@@ -42,20 +46,31 @@ def test_central_defect_of_a_regular_hexagon_and_of_one_corner_moved():
     assert np.isnan(metrics.central_defect(hexagon, degree=4)[0])
 
 
-@pytest.mark.parametrize("move,expected", [((0.0, 0.0, 0.0), 0.0), ((H, 0.0, 0.0), H / 2), ((0.0, H, 0.0), H / 2),
-                                           ((0.0, 0.0, H), H / 2)])
+@pytest.mark.parametrize(
+    "move,expected",
+    [
+        ((0.0, 0.0, 0.0), 0.0),
+        ((H, 0.0, 0.0), H / 2),
+        ((0.0, H, 0.0), H / 2),
+        ((0.0, 0.0, H), H / 2),
+    ],
+)
 def test_vertex_defect_is_half_the_move_of_one_neighbour(move, expected):
     star = _quad_star()
     center = int(np.flatnonzero(~star.boundary_vertex_mask)[0])
     nb = int(star.edges[np.any(star.edges == center, axis=1)][0].sum() - center)
     V = star.vertices.copy()
-    V[nb] += move  # along the surface (x, y) or along its normal (z): the half-turn misses v_j by |move|
+    V[nb] += (
+        move  # along the surface (x, y) or along its normal (z): the half-turn misses v_j by |move|
+    )
     up = np.tile([0.0, 0.0, 1.0], (star.n_vertices, 1))  # the surface normal (z = 0)
     d = metrics.vertex_defect(star, V, up, normalize=False)
     assert d[center] == pytest.approx(expected, abs=1e-15)
     assert np.isnan(d[star.boundary_vertex_mask]).all()
     if move[2] == 0:  # the mesh's own vertex normal (the default axis) is the same here
-        assert metrics.vertex_defect(star, V, normalize=False)[center] == pytest.approx(expected, abs=1e-15)
+        assert metrics.vertex_defect(star, V, normalize=False)[center] == pytest.approx(
+            expected, abs=1e-15
+        )
 
 
 def test_edge_midpoint_defect_of_two_squares():
@@ -83,7 +98,7 @@ def test_half_turn_residual_known_answers():
 def _term(mesh, cfg, plane=False):
     """The configuration's energy term on ``mesh`` (with ``plane``: the reference z = 0, whose
     normal is the axis), its problem and the start vector."""
-    (name, opts), = cfg.energy_terms(anchor=False)
+    ((name, opts),) = cfg.energy_terms(anchor=False)
     frame = Frame.for_mesh(mesh)
     ref = None
     if plane:
@@ -120,7 +135,9 @@ def test_axial_residuals_vanish_for_symmetric_pairs_and_give_the_displacement(eu
         (r_mid, _), (r_dir, _), _ = term.residuals(x)
         np.testing.assert_allclose(r_mid.reshape(-1, 3)[0], np.asarray(want_mid) / s, atol=1e-12)
         np.testing.assert_allclose(np.abs(r_dir[0]), want_dir / s, atol=1e-12)
-        assert np.abs(r_mid.reshape(-1, 3)[1]).max() < 1e-12 and abs(r_dir[1]) < 1e-12  # the other pair
+        assert (
+            np.abs(r_mid.reshape(-1, 3)[1]).max() < 1e-12 and abs(r_dir[1]) < 1e-12
+        )  # the other pair
 
 
 def test_face_residuals_are_the_central_defect():
@@ -136,7 +153,9 @@ def test_face_residuals_are_the_central_defect():
     moved = hexagon.with_vertices(V)
     term, problem, x = _term(moved, cfg)
     r = term.residuals(x)[0][0].reshape(-1, 3) * problem.frame.scale
-    assert np.linalg.norm(r, axis=1).max() == pytest.approx(metrics.central_defect(moved, normalize=False)[0])
+    assert np.linalg.norm(r, axis=1).max() == pytest.approx(
+        metrics.central_defect(moved, normalize=False)[0]
+    )
     assert np.linalg.norm(r, axis=1).max() == pytest.approx(H / 3)
 
 
@@ -159,7 +178,9 @@ def test_face_symmetry_with_the_defaults_halves_the_hexagons_defect():
     the input's, and the run is planar, healthy and close to the surface.
     """
     pytest.importorskip("pyinstantmeshes")
-    roof = polypat.surface("roof").mesh(resolution=50)  # open, mixed curvature: two domes and a saddle
+    roof = polypat.surface("roof").mesh(
+        resolution=50
+    )  # open, mixed curvature: two domes and a saddle
     ref = PolyMesh(roof.vertices, roof.faces)
     base = polypat.make_base(ref, "hex", faces=60)
     pattern = polypat.generate(base, "3.4.6.4", reference=ref)

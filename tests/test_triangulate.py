@@ -46,8 +46,10 @@ def check_inside(poly2d: np.ndarray, tri: np.ndarray):
     area, and sample points of every triangle inside the polygon."""
     assert len(tri) == len(poly2d) - 2
     A = poly2d[tri]  # (T, 3, 2)
-    signed = 0.5 * ((A[:, 1, 0] - A[:, 0, 0]) * (A[:, 2, 1] - A[:, 0, 1])
-                    - (A[:, 1, 1] - A[:, 0, 1]) * (A[:, 2, 0] - A[:, 0, 0]))
+    signed = 0.5 * (
+        (A[:, 1, 0] - A[:, 0, 0]) * (A[:, 2, 1] - A[:, 0, 1])
+        - (A[:, 1, 1] - A[:, 0, 1]) * (A[:, 2, 0] - A[:, 0, 0])
+    )
     area = shoelace(poly2d)
     assert np.all(signed * np.sign(area) > 0)
     assert signed.sum() == pytest.approx(area, rel=1e-12)
@@ -62,7 +64,7 @@ def check_inside(poly2d: np.ndarray, tri: np.ndarray):
 def test_ear_triangles_cover_exactly_the_polygon(name, poly, reverse):
     Q, t = frame(len(poly))
     for shift in range(len(poly)):  # every corner as the face's first corner
-        p2 = np.roll(poly, -shift, axis=0)[::-1 if reverse else 1]
+        p2 = np.roll(poly, -shift, axis=0)[:: -1 if reverse else 1]
         V = np.c_[p2, np.zeros(len(p2))] @ Q.T + t
         mesh = PolyMesh(V, [list(range(len(p2)))])
         tri, tface = mesh.triangulate(method="ear")
@@ -87,7 +89,9 @@ def test_slightly_non_planar_face_and_mixed_mesh():
     p = star(6, 1.0, 0.5)
     z = 0.02 * np.cos(3 * np.arange(len(p)))
     # plus a convex quad and a triangle that keep their fan triangles
-    V = np.r_[np.c_[p, z], [[3, 0, 0], [4, 0, 0], [4, 1, 0], [3, 1, 0], [5, 0, 0], [6, 0, 0], [5, 1, 0]]]
+    V = np.r_[
+        np.c_[p, z], [[3, 0, 0], [4, 0, 0], [4, 1, 0], [3, 1, 0], [5, 0, 0], [6, 0, 0], [5, 1, 0]]
+    ]
     n = len(p)
     faces = [[n, n + 1, n + 2, n + 3], list(range(n)), [n + 4, n + 5, n + 6]]
     mesh = PolyMesh(V, faces)

@@ -17,8 +17,12 @@ def _is_warning_call(node: ast.Call) -> bool:
         return True
     if isinstance(f, ast.Attribute) and f.attr == "append" and "warn" in ast.unparse(f.value):
         return True
-    return isinstance(f, ast.Name) and f.id == "print" and bool(node.args) and \
-        "polypat: warning:" in ast.unparse(node.args[0])
+    return (
+        isinstance(f, ast.Name)
+        and f.id == "print"
+        and bool(node.args)
+        and "polypat: warning:" in ast.unparse(node.args[0])
+    )
 
 
 def _pieces(node: ast.AST) -> list[str]:

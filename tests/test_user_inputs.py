@@ -24,8 +24,10 @@ BAD_REFERENCES = {
     "badidx.obj": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n", "vertex index that does not exist"),
     "nan.obj": ("v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n", "NaN or infinite"),
     # three triangles on one edge
-    "nonmanifold.obj": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nf 1 2 3\nf 2 1 4\nf 1 2 5\n",
-                        "edge shared by more than two faces"),
+    "nonmanifold.obj": (
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nf 1 2 3\nf 2 1 4\nf 1 2 5\n",
+        "edge shared by more than two faces",
+    ),
 }
 
 
@@ -53,9 +55,27 @@ def test_broken_reference_files_are_one_line_errors(tmp_path, capsys, monkeypatc
     (tmp_path / name).write_text(text)
     argv = {
         "optimize": ["optimize", PATTERN, "--reference", name, "-o", "out.usda", "-q"],
-        "strips": ["strips", PATTERN, "--reference", name, "--method", "canonical", "-o", "out.usda"],
+        "strips": [
+            "strips",
+            PATTERN,
+            "--reference",
+            name,
+            "--method",
+            "canonical",
+            "-o",
+            "out.usda",
+        ],
         "metrics": ["metrics", PATTERN, "--reference", name],
-        "pattern": ["pattern", PATTERN, "--pattern", "4.8.8", "--reference", name, "-o", "out.usda"],
+        "pattern": [
+            "pattern",
+            PATTERN,
+            "--pattern",
+            "4.8.8",
+            "--reference",
+            name,
+            "-o",
+            "out.usda",
+        ],
     }[command]
     code, out, err = run(argv, capsys)
     _one_line_error(code, out, err, f"{name}: invalid reference surface", message)
@@ -72,21 +92,29 @@ def test_reference_orientation_is_repaired_and_pinched_vertices_accepted(tmp_pat
     assert loaded.validate().ok
     # said, not silent (before: repaired without a word)
     flipped = min(len(F[::2]), len(F[1::2]))
-    assert f"flipped.obj: re-oriented {flipped} face(s) to agree with their neighbours" in caplog.text
+    assert (
+        f"flipped.obj: re-oriented {flipped} face(s) to agree with their neighbours" in caplog.text
+    )
     n = loaded.face_normals
     assert np.all(n[:, 2] * np.sign(n[0, 2]) > 0)  # a height field: all normals to one side again
     # two triangles touching at one vertex (a scan's pinch): fine for surface queries
-    bow = polypat.PolyMesh(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0.0]]),
-                           [[0, 1, 2], [0, 3, 4]])
+    bow = polypat.PolyMesh(
+        np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0.0]]),
+        [[0, 1, 2], [0, 3, 4]],
+    )
     polypat.save(tmp_path / "bow.obj", bow)
     assert polypat.load_reference(tmp_path / "bow.obj").n_faces == 2
 
 
-@pytest.mark.parametrize("report, message", [("missing/r.json", "the folder does not exist"), (".", "is a folder")])
+@pytest.mark.parametrize(
+    "report, message", [("missing/r.json", "the folder does not exist"), (".", "is a folder")]
+)
 def test_bad_report_path_fails_before_any_work(tmp_path, capsys, monkeypatch, report, message):
     monkeypatch.chdir(tmp_path)
-    code, out, err = run(["optimize", PATTERN, "--reference", REFERENCE, "-o", "out.usda", "--report", report, "-q"],
-                         capsys)
+    code, out, err = run(
+        ["optimize", PATTERN, "--reference", REFERENCE, "-o", "out.usda", "--report", report, "-q"],
+        capsys,
+    )
     _one_line_error(code, out, err, message)
     assert not (tmp_path / "out.usda").exists()
 
@@ -94,11 +122,19 @@ def test_bad_report_path_fails_before_any_work(tmp_path, capsys, monkeypatch, re
 def test_a_pattern_far_from_its_reference_is_refused(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     m = polypat.load(PATTERN)
-    polypat.save(tmp_path / "moved.obj", m.with_vertices(m.vertices + [0.0, 0.0, 100 * m.mean_edge_length]))
-    code, out, err = run(["optimize", "moved.obj", "--reference", REFERENCE, "-o", "out.usda", "-q"], capsys)
-    _one_line_error(code, out, err, "the pattern lies", "mean edge lengths (median) from the reference surface")
+    polypat.save(
+        tmp_path / "moved.obj", m.with_vertices(m.vertices + [0.0, 0.0, 100 * m.mean_edge_length])
+    )
+    code, out, err = run(
+        ["optimize", "moved.obj", "--reference", REFERENCE, "-o", "out.usda", "-q"], capsys
+    )
+    _one_line_error(
+        code, out, err, "the pattern lies", "mean edge lengths (median) from the reference surface"
+    )
     assert not (tmp_path / "out.usda").exists()
-    with pytest.raises(MeshError, match=r"the pattern lies \d+ mean edge lengths"):  # the base of a pattern too
+    with pytest.raises(
+        MeshError, match=r"the pattern lies \d+ mean edge lengths"
+    ):  # the base of a pattern too
         polypat.generate(polypat.load("moved.obj"), "4.8.8", reference=REFERENCE)
     # on the surface (the sample lies within a fraction of an edge): accepted
     assert polypat.optimize(m, polypat.load(REFERENCE), iterations=1).iterations == 1
@@ -110,17 +146,22 @@ def test_metrics_warn_about_a_far_reference_but_still_measure(tmp_path, capsys, 
 
     monkeypatch.chdir(tmp_path)
     m = polypat.load(PATTERN)
-    polypat.save(tmp_path / "moved.obj", m.with_vertices(m.vertices + [0.0, 0.0, 100 * m.mean_edge_length]))
+    polypat.save(
+        tmp_path / "moved.obj", m.with_vertices(m.vertices + [0.0, 0.0, 100 * m.mean_edge_length])
+    )
     code, out, err = run(["metrics", "moved.obj", "--reference", REFERENCE], capsys)
     assert code == 0 and "closeness      max 9." in out
     assert err.strip().splitlines() == [
         f"polypat: warning: {REFERENCE}: the mesh lies 97.3 mean edge lengths (median) from the reference surface; "
-        "are both in the same place and the same units? (optimize refuses this reference)"]
+        "are both in the same place and the same units? (optimize refuses this reference)"
+    ]
     code, out, err = run(["metrics", "moved.obj", "--reference", REFERENCE, "--json"], capsys)
     report = json.loads(out)
     assert code == 0 and report["closeness_mean"] > 90
     assert len(report["warnings"]) == 1 and "97.3 mean edge lengths" in report["warnings"][0]
-    code, out, err = run(["metrics", PATTERN, "--reference", REFERENCE, "--json"], capsys)  # on the surface
+    code, out, err = run(
+        ["metrics", PATTERN, "--reference", REFERENCE, "--json"], capsys
+    )  # on the surface
     assert code == 0 and err == "" and "warnings" not in json.loads(out)
 
 
@@ -152,22 +193,30 @@ def test_a_reference_in_other_units_is_scaled_to_the_patterns(tmp_path, capsys):
     m = polypat.load(PATTERN)
     m.metadata["meters_per_unit"] = 1.0
     ref = polypat.load(REFERENCE)
-    polypat.save(tmp_path / "ref_cm.usda", ref.with_vertices(ref.vertices * 100), meters_per_unit=0.01)
+    polypat.save(
+        tmp_path / "ref_cm.usda", ref.with_vertices(ref.vertices * 100), meters_per_unit=0.01
+    )
     polypat.save(tmp_path / "ref_m.usda", ref, meters_per_unit=1.0)
     polypat.save(tmp_path / "p.usda", m)
-    cm, metres = polypat.load_reference(tmp_path / "ref_cm.usda"), polypat.load_reference(tmp_path / "ref_m.usda")
+    cm, metres = (
+        polypat.load_reference(tmp_path / "ref_cm.usda"),
+        polypat.load_reference(tmp_path / "ref_m.usda"),
+    )
     assert cm.metadata["meters_per_unit"] == 0.01
     a = polypat.optimize(m, cm, iterations=3)
     b = polypat.optimize(m, metres, iterations=3)
     assert np.allclose(a.mesh.vertices, b.mesh.vertices, atol=1e-9)
     from polypat.metrics import compute
+
     assert np.allclose(compute(m, cm).closeness, compute(m, metres).closeness, atol=1e-12)
     # and on the command line
     import json
 
     got = []
     for ref_file in ("ref_cm.usda", "ref_m.usda"):
-        code, out, _ = run(["metrics", tmp_path / "p.usda", "--reference", tmp_path / ref_file, "--json"], capsys)
+        code, out, _ = run(
+            ["metrics", tmp_path / "p.usda", "--reference", tmp_path / ref_file, "--json"], capsys
+        )
         assert code == 0
         got.append(json.loads(out)["closeness_mean"])
     assert got[0] == pytest.approx(got[1], rel=1e-9) and got[0] > 0
@@ -180,15 +229,49 @@ def test_a_reference_in_centimetres_gives_a_base_and_pattern_in_centimetres(tmp_
     from pxr import Usd, UsdGeom
 
     ref = polypat.load(REFERENCE)
-    polypat.save(tmp_path / "ref_cm.usda", ref.with_vertices(ref.vertices * 100), meters_per_unit=0.01)
-    assert run(["base", tmp_path / "ref_cm.usda", "--kind", "quad", "--edge-length", 60, "-o",
-                tmp_path / "base.usda"], capsys)[0] == 0
-    assert run(["pattern", tmp_path / "base.usda", "--pattern", "4.8.8", "-o", tmp_path / "p.usda"], capsys)[0] == 0
+    polypat.save(
+        tmp_path / "ref_cm.usda", ref.with_vertices(ref.vertices * 100), meters_per_unit=0.01
+    )
+    assert (
+        run(
+            [
+                "base",
+                tmp_path / "ref_cm.usda",
+                "--kind",
+                "quad",
+                "--edge-length",
+                60,
+                "-o",
+                tmp_path / "base.usda",
+            ],
+            capsys,
+        )[0]
+        == 0
+    )
+    assert (
+        run(
+            ["pattern", tmp_path / "base.usda", "--pattern", "4.8.8", "-o", tmp_path / "p.usda"],
+            capsys,
+        )[0]
+        == 0
+    )
     for name in ("base.usda", "p.usda"):
         stage = Usd.Stage.Open(str(tmp_path / name))
         assert UsdGeom.GetStageMetersPerUnit(stage) == 0.01, name
-    code, _, err = run(["optimize", tmp_path / "p.usda", "--reference", tmp_path / "ref_cm.usda", "-o",
-                        tmp_path / "o.usda", "--iterations", 1, "-q"], capsys)
+    code, _, err = run(
+        [
+            "optimize",
+            tmp_path / "p.usda",
+            "--reference",
+            tmp_path / "ref_cm.usda",
+            "-o",
+            tmp_path / "o.usda",
+            "--iterations",
+            1,
+            "-q",
+        ],
+        capsys,
+    )
     assert code == 0, err
 
 
@@ -198,20 +281,41 @@ def test_units_of_an_obj_input_reach_the_usd_outputs(tmp_path, capsys):
     from pxr import Usd, UsdGeom
 
     polypat.save(tmp_path / "p.obj", polypat.load(PATTERN))
-    for cmd, units, mpu in ((["optimize", tmp_path / "p.obj", "--reference", REFERENCE], "mm", 0.001),
-                            (["optimize", tmp_path / "p.obj", "--reference", REFERENCE], None, 1.0)):
+    for cmd, units, mpu in (
+        (["optimize", tmp_path / "p.obj", "--reference", REFERENCE], "mm", 0.001),
+        (["optimize", tmp_path / "p.obj", "--reference", REFERENCE], None, 1.0),
+    ):
         out = tmp_path / f"o_{units}.usda"
-        code, _, err = run(cmd + ["-o", out, "--iterations", 1, "-q"] + (["--units", units] if units else []), capsys)
+        code, _, err = run(
+            cmd + ["-o", out, "--iterations", 1, "-q"] + (["--units", units] if units else []),
+            capsys,
+        )
         assert code == 0, err
         assert UsdGeom.GetStageMetersPerUnit(Usd.Stage.Open(str(out))) == mpu
     # a file that says its units: --units does not silently override them
     polypat.save(tmp_path / "p_cm.usda", polypat.load(PATTERN), meters_per_unit=0.01)
-    code, out, err = run(["optimize", tmp_path / "p_cm.usda", "--reference", REFERENCE, "-o", tmp_path / "x.usda",
-                          "--units", "mm", "-q"], capsys)
-    _one_line_error(code, out, err, "p_cm.usda: the file is in units of 0.01 m (metersPerUnit), not mm")
+    code, out, err = run(
+        [
+            "optimize",
+            tmp_path / "p_cm.usda",
+            "--reference",
+            REFERENCE,
+            "-o",
+            tmp_path / "x.usda",
+            "--units",
+            "mm",
+            "-q",
+        ],
+        capsys,
+    )
+    _one_line_error(
+        code, out, err, "p_cm.usda: the file is in units of 0.01 m (metersPerUnit), not mm"
+    )
     assert not (tmp_path / "x.usda").exists()
     code, out, err = run(["base", "cyclide", "--units", "mm", "-o", tmp_path / "b.usda"], capsys)
-    _one_line_error(code, out, err, "--units applies to mesh files; the built-in surface 'cyclide' is in metres")
+    _one_line_error(
+        code, out, err, "--units applies to mesh files; the built-in surface 'cyclide' is in metres"
+    )
 
 
 def test_render_refuses_other_image_types(tmp_path, capsys):
@@ -232,8 +336,20 @@ def test_a_picture_renamed_to_stl_is_a_format_error(tmp_path, capsys):
 
 @pytest.mark.parametrize("value", ["-1", "0", "nan"])
 def test_tolerance_must_be_positive(tmp_path, capsys, value):
-    code, out, err = run(["optimize", PATTERN, "--reference", REFERENCE, "-o", tmp_path / "o.usda",
-                          "--tolerance", value, "-q"], capsys)
+    code, out, err = run(
+        [
+            "optimize",
+            PATTERN,
+            "--reference",
+            REFERENCE,
+            "-o",
+            tmp_path / "o.usda",
+            "--tolerance",
+            value,
+            "-q",
+        ],
+        capsys,
+    )
     _one_line_error(code, out, err, "tolerance must be a positive number")
     assert not (tmp_path / "o.usda").exists()
 
@@ -243,12 +359,23 @@ def test_strict_exit_status_when_not_converged(tmp_path, capsys):
 
     f = lambda x, y: 0.05 * (x * x - y * y)  # noqa: E731
     polypat.save(tmp_path / "p.usda", lattice.lift(lattice.planar("hex", 5, 5), f))
-    polypat.save(tmp_path / "ref.usda", lattice.lift(lattice.planar("tri", 40, 46, edge_length=0.4), f))
-    argv = ["optimize", tmp_path / "p.usda", "--reference", tmp_path / "ref.usda", "-o", tmp_path / "o.usda", "-q",
-            "--iterations", "1"]
-    assert run(argv, capsys)[0] == 0                      # one iteration: not converged, still status 0
-    assert run(argv + ["--strict"], capsys)[0] == 4       # ... unless asked
-    assert (tmp_path / "o.usda").exists()                 # the outputs are written either way
+    polypat.save(
+        tmp_path / "ref.usda", lattice.lift(lattice.planar("tri", 40, 46, edge_length=0.4), f)
+    )
+    argv = [
+        "optimize",
+        tmp_path / "p.usda",
+        "--reference",
+        tmp_path / "ref.usda",
+        "-o",
+        tmp_path / "o.usda",
+        "-q",
+        "--iterations",
+        "1",
+    ]
+    assert run(argv, capsys)[0] == 0  # one iteration: not converged, still status 0
+    assert run(argv + ["--strict"], capsys)[0] == 4  # ... unless asked
+    assert (tmp_path / "o.usda").exists()  # the outputs are written either way
     argv[-1] = "100"
     assert run(argv + ["--strict"], capsys)[0] == 0
 
@@ -262,7 +389,9 @@ def test_isotropic_hex_base_on_an_open_mesh_warns_about_its_boundary_faces():
     iso = mesh_base(ref, "hex", method="isotropic", edge_length=0.5)
     assert (iso.face_counts > 8).any()
     assert "faces of degree > 8" in iso.metadata["base"]["warnings"][0]
-    assert "warnings" not in mesh_base(ref, "hex", edge_length=0.5).metadata["base"]  # auto: field-aligned
+    assert (
+        "warnings" not in mesh_base(ref, "hex", edge_length=0.5).metadata["base"]
+    )  # auto: field-aligned
 
 
 class _KisOp:
@@ -271,7 +400,9 @@ class _KisOp:
     def apply(self, base, **options):
         from polypat.patterns import generate
 
-        return generate(base, "kis", **{k: v for k, v in options.items() if k in ("boundary", "hand")})
+        return generate(
+            base, "kis", **{k: v for k, v in options.items() if k in ("boundary", "hand")}
+        )
 
 
 @pytest.fixture
@@ -297,11 +428,21 @@ def test_every_pattern_listed_is_accepted_by_pattern(tmp_path, capsys, private_r
 
     @hookimpl
     def polypat_register_patterns():
-        return [PatternDescriptor(name="third-kis", description="kis, elsewhere", factory=_KisOp,
-                                  produces={"tri": "My_Pattern", "quad": "(4,8,8)*"})]
+        return [
+            PatternDescriptor(
+                name="third-kis",
+                description="kis, elsewhere",
+                factory=_KisOp,
+                produces={"tri": "My_Pattern", "quad": "(4,8,8)*"},
+            )
+        ]
 
-    private_registry.register(types.SimpleNamespace(polypat_register_patterns=polypat_register_patterns),
-                              "third", distribution="third-party-dist", version="1.0")
+    private_registry.register(
+        types.SimpleNamespace(polypat_register_patterns=polypat_register_patterns),
+        "third",
+        distribution="third-party-dist",
+        version="1.0",
+    )
     code, out, _ = run(["pattern", "--list", "--json"], capsys)
     rows = json.loads(out)
     assert code == 0 and {"my-pattern", "4.8.8*"} <= {r["pattern"] for r in rows}
@@ -311,14 +452,27 @@ def test_every_pattern_listed_is_accepted_by_pattern(tmp_path, capsys, private_r
     for r in rows:
         for kind in r["bases"]:
             for name in {r["pattern"], r["select"]}:
-                code, out, err = run(["pattern", tmp_path / f"{kind}.usda", "--pattern", name,
-                                      "-o", tmp_path / "o.usda", "--json"], capsys)
+                code, out, err = run(
+                    [
+                        "pattern",
+                        tmp_path / f"{kind}.usda",
+                        "--pattern",
+                        name,
+                        "-o",
+                        tmp_path / "o.usda",
+                        "--json",
+                    ],
+                    capsys,
+                )
                 assert code == 0, (name, kind, err)
                 assert json.loads(out)["pattern"] == r["pattern"]
             if r["select"] != r["pattern"]:  # the listing says how to pick this operator
                 assert json.loads(out)["operator"] in ("third-kis", "kis")
     third = [r for r in rows if r["operator"] == "third-kis"]
-    assert {r["select"] for r in third} == {"my-pattern", "third-kis"}  # 4.8.8* picks the built-in kis
+    assert {r["select"] for r in third} == {
+        "my-pattern",
+        "third-kis",
+    }  # 4.8.8* picks the built-in kis
     text = run(["pattern", "--list"], capsys)[1]
     assert "(--pattern third-kis)" in text and "my-pattern" in text
 
@@ -331,17 +485,29 @@ def test_optimize_help_lists_the_installed_regularizers(capsys, private_registry
 
     @hookimpl
     def polypat_register_energy_terms():
-        return [EnergyTermDescriptor(name="third-smooth", description="a third-party regularizer",
-                                     factory=object, default_weight=0.01)]
+        return [
+            EnergyTermDescriptor(
+                name="third-smooth",
+                description="a third-party regularizer",
+                factory=object,
+                default_weight=0.01,
+            )
+        ]
 
-    private_registry.register(types.SimpleNamespace(polypat_register_energy_terms=polypat_register_energy_terms),
-                              "third", distribution="third-party-dist", version="1.0")
+    private_registry.register(
+        types.SimpleNamespace(polypat_register_energy_terms=polypat_register_energy_terms),
+        "third",
+        distribution="third-party-dist",
+        version="1.0",
+    )
     with pytest.raises(SystemExit) as exit_:
         main(["optimize", "--help"])
     assert exit_.value.code == 0
     text = "".join(capsys.readouterr().out.split())  # unwrapped (argparse also breaks at hyphens)
-    assert ("--regularizerNAMEaddaregularizerenergyterm,oneofthoseinstalled:angles,area,edge-length,"
-            "fairness,laplacian,third-smooth(repeatable;") in text
+    assert (
+        "--regularizerNAMEaddaregularizerenergyterm,oneofthoseinstalled:angles,area,edge-length,"
+        "fairness,laplacian,third-smooth(repeatable;"
+    ) in text
     assert "symmetry-axial" not in text  # symmetry terms come with --symmetry
 
 
@@ -358,21 +524,31 @@ def test_a_reference_in_other_units_is_refused_or_warned_about(tmp_path, capsys,
     pat = polypat.load(PATTERN)
     c = pat.vertices.mean(axis=0)
     for unit, factor in (("mm", 1000.0), ("cm", 100.0)):  # scaled about the pattern: it stays on it
-        trimesh.Trimesh((ref.vertices - c) * factor + c, np.asarray(ref.faces), process=False).export(f"ref_{unit}.obj")
-    code, out, err = run(["optimize", PATTERN, "--reference", "ref_mm.obj", "-o", "out.usda", "-q"], capsys)
+        trimesh.Trimesh(
+            (ref.vertices - c) * factor + c, np.asarray(ref.faces), process=False
+        ).export(f"ref_{unit}.obj")
+    code, out, err = run(
+        ["optimize", PATTERN, "--reference", "ref_mm.obj", "-o", "out.usda", "-q"], capsys
+    )
     _one_line_error(code, out, err, "ref_mm.obj", "times the size of the pattern", "same units")
     assert not Path("out.usda").exists()
     res = optimize(pat, "ref_cm.obj", iterations=2)
     assert any("times the size of the pattern" in w for w in res.warnings)
     code, out, err = run(["metrics", PATTERN, "--reference", "ref_mm.obj"], capsys)
     assert code == 0 and "times the size of the mesh" in err  # measured, with a warning
-    Path("mm.toml").write_text(f'name = "mm"\n[input]\nreference = "ref_mm.obj"\npattern = "{PATTERN.as_posix()}"\n'
-                               '[optimize]\niterations = 5\n[output]\ndir = "out"\n')
+    Path("mm.toml").write_text(
+        f'name = "mm"\n[input]\nreference = "ref_mm.obj"\npattern = "{PATTERN.as_posix()}"\n'
+        '[optimize]\niterations = 5\n[output]\ndir = "out"\n'
+    )
     code, out, err = run(["run", "mm.toml"], capsys)  # a pipeline names the reference too
     assert code == 2 and "ref_mm.obj: the reference surface is" in err
     assert not Path("out").exists() or not any(Path("out").iterdir())  # nothing written
-    code, out, err = run(["optimize", PATTERN, "--reference", REFERENCE, "-o", "missing/o.usda", "-q"], capsys)
-    _one_line_error(code, out, err, "missing/o.usda", "the folder does not exist")  # before any work
+    code, out, err = run(
+        ["optimize", PATTERN, "--reference", REFERENCE, "-o", "missing/o.usda", "-q"], capsys
+    )
+    _one_line_error(
+        code, out, err, "missing/o.usda", "the folder does not exist"
+    )  # before any work
     assert not any("times the size" in w for w in optimize(pat, REFERENCE, iterations=2).warnings)
 
 
@@ -389,7 +565,9 @@ def test_json_errors_reach_stdout_and_symmetry_flags_need_a_symmetry(tmp_path, c
     out = capsys.readouterr().out
     assert exc.value.code == 2 and "--reference" in json.loads(out)["error"]
     for flags in (["--strips", "canonical"], ["--euclidean"], ["--anchor"]):
-        code, out, err = run(["optimize", PATTERN, "--reference", REFERENCE, "-o", "o.usda", "-q", *flags], capsys)
+        code, out, err = run(
+            ["optimize", PATTERN, "--reference", REFERENCE, "-o", "o.usda", "-q", *flags], capsys
+        )
         _one_line_error(code, out, err, flags[0], "give --symmetry too")
         assert not Path("o.usda").exists()
 
@@ -404,33 +582,136 @@ def test_a_symmetry_without_pairs_is_refused(tmp_path, capsys, monkeypatch):
     polypat.save("hex.usda", lattice.lift(lattice.planar("hex", 4, 4), h))
     polypat.save("ref.obj", lattice.lift(lattice.planar("tri", 40, 46, edge_length=0.5), h))
     for extra in ([], ["--anchor"]):
-        code, out, err = run(["optimize", "hex.usda", "--reference", "ref.obj", "-o", "o.usda", "-q",
-                              "--symmetry", "vertex", "--iterations", "3", *extra], capsys)
-        _one_line_error(code, out, err, "hex.usda", "--symmetry vertex: symmetry kind 'vertex' finds no symmetric pairs")
+        code, out, err = run(
+            [
+                "optimize",
+                "hex.usda",
+                "--reference",
+                "ref.obj",
+                "-o",
+                "o.usda",
+                "-q",
+                "--symmetry",
+                "vertex",
+                "--iterations",
+                "3",
+                *extra,
+            ],
+            capsys,
+        )
+        _one_line_error(
+            code,
+            out,
+            err,
+            "hex.usda",
+            "--symmetry vertex: symmetry kind 'vertex' finds no symmetric pairs",
+        )
         assert "symmetry suggest" in err and not Path("o.usda").exists()
     # the same kind on a pattern with even-valence vertices runs
     polypat.save("quad.usda", lattice.lift(lattice.planar("quad", 5, 5), h))
-    code, out, err = run(["optimize", "quad.usda", "--reference", "ref.obj", "-o", "o.usda", "-q",
-                          "--symmetry", "vertex", "--iterations", "2"], capsys)
+    code, out, err = run(
+        [
+            "optimize",
+            "quad.usda",
+            "--reference",
+            "ref.obj",
+            "-o",
+            "o.usda",
+            "-q",
+            "--symmetry",
+            "vertex",
+            "--iterations",
+            "2",
+        ],
+        capsys,
+    )
     assert code == 0 and Path("o.usda").exists(), err
 
 
-@pytest.mark.parametrize("argv,needle", [
-    (["optimize", "pat.obj", "--reference", "ref.obj", "-o", "out.usda", "--report", "ref.obj", "-q"],
-     "ref.obj: --report would overwrite the input --reference"),
-    (["optimize", "pat.obj", "--reference", "ref.obj", "-o", "ref.obj", "-q"], "ref.obj: -o would overwrite the input --reference"),
-    (["optimize", "pat.obj", "--reference", "link.obj", "-o", "ref.obj", "-q"], "-o would overwrite the input --reference"),
-    (["optimize", "pat.obj", "--reference", "ref.obj", "-o", "out.usda", "--report", "./out.usda", "-q"],
-     "-o and --report are the same file"),
-    (["optimize", "pat.obj", "--reference", "ref.obj", "-o", "out.usda", "--report", "pat.obj", "-q"],
-     "pat.obj: --report would overwrite the input PATTERN"),
-    (["pattern", "pat.obj", "--pattern", "4.8.8", "-o", "pat.obj"], "-o would overwrite the input BASE"),
-    (["base", "ref.obj", "--kind", "quad", "--faces", "20", "-o", "ref.obj"], "-o would overwrite the input REF"),
-    (["strips", "pat.obj", "-o", "s.usda", "--png", "s.usda"], "-o and --png are the same file"),
-    (["symmetry", "configure", "pat.obj", "--kind", "face", "--reference", "ref.obj", "-o", "ref.obj"],
-     "-o would overwrite the input --reference"),
-])
-def test_an_output_over_an_input_or_another_output_is_refused_before_any_work(tmp_path, capsys, monkeypatch, argv, needle):
+@pytest.mark.parametrize(
+    "argv,needle",
+    [
+        (
+            [
+                "optimize",
+                "pat.obj",
+                "--reference",
+                "ref.obj",
+                "-o",
+                "out.usda",
+                "--report",
+                "ref.obj",
+                "-q",
+            ],
+            "ref.obj: --report would overwrite the input --reference",
+        ),
+        (
+            ["optimize", "pat.obj", "--reference", "ref.obj", "-o", "ref.obj", "-q"],
+            "ref.obj: -o would overwrite the input --reference",
+        ),
+        (
+            ["optimize", "pat.obj", "--reference", "link.obj", "-o", "ref.obj", "-q"],
+            "-o would overwrite the input --reference",
+        ),
+        (
+            [
+                "optimize",
+                "pat.obj",
+                "--reference",
+                "ref.obj",
+                "-o",
+                "out.usda",
+                "--report",
+                "./out.usda",
+                "-q",
+            ],
+            "-o and --report are the same file",
+        ),
+        (
+            [
+                "optimize",
+                "pat.obj",
+                "--reference",
+                "ref.obj",
+                "-o",
+                "out.usda",
+                "--report",
+                "pat.obj",
+                "-q",
+            ],
+            "pat.obj: --report would overwrite the input PATTERN",
+        ),
+        (
+            ["pattern", "pat.obj", "--pattern", "4.8.8", "-o", "pat.obj"],
+            "-o would overwrite the input BASE",
+        ),
+        (
+            ["base", "ref.obj", "--kind", "quad", "--faces", "20", "-o", "ref.obj"],
+            "-o would overwrite the input REF",
+        ),
+        (
+            ["strips", "pat.obj", "-o", "s.usda", "--png", "s.usda"],
+            "-o and --png are the same file",
+        ),
+        (
+            [
+                "symmetry",
+                "configure",
+                "pat.obj",
+                "--kind",
+                "face",
+                "--reference",
+                "ref.obj",
+                "-o",
+                "ref.obj",
+            ],
+            "-o would overwrite the input --reference",
+        ),
+    ],
+)
+def test_an_output_over_an_input_or_another_output_is_refused_before_any_work(
+    tmp_path, capsys, monkeypatch, argv, needle
+):
     # before: each ran with exit 0 and the reference, the pattern or the USD output held JSON or the
     # wrong mesh afterwards (found by running the commands as a new user would)
     monkeypatch.chdir(tmp_path)
@@ -439,7 +720,9 @@ def test_an_output_over_an_input_or_another_output_is_refused_before_any_work(tm
     (tmp_path / "link.obj").symlink_to(tmp_path / "ref.obj")
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()}
     _one_line_error(*run(argv, capsys), needle)
-    assert {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()} == before  # nothing written
+    assert {
+        p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()
+    } == before  # nothing written
 
 
 def test_optimizing_a_pattern_in_place_still_works(tmp_path, capsys):
@@ -449,7 +732,10 @@ def test_optimizing_a_pattern_in_place_still_works(tmp_path, capsys):
     # healthy iterate and is what a non-converged run returns
     code, out, err = run(["optimize", pat, "--reference", REFERENCE, "-o", pat, "-q"], capsys)
     assert code == 0, err
-    assert pat.read_bytes() != PATTERN.read_bytes() and polypat.load(pat).n_faces == polypat.load(PATTERN).n_faces
+    assert (
+        pat.read_bytes() != PATTERN.read_bytes()
+        and polypat.load(pat).n_faces == polypat.load(PATTERN).n_faces
+    )
 
 
 def test_in_place_over_a_scene_that_holds_more_is_refused(tmp_path, capsys):
@@ -461,18 +747,31 @@ def test_in_place_over_a_scene_that_holds_more_is_refused(tmp_path, capsys):
     from polypat import lattice
 
     scene = tmp_path / "scene.usda"
-    polypat.save(scene, [lattice.planar("hex", 3, 3).copy(name="a"), lattice.planar("quad", 3, 3).copy(name="b")])
+    polypat.save(
+        scene,
+        [lattice.planar("hex", 3, 3).copy(name="a"), lattice.planar("quad", 3, 3).copy(name="b")],
+    )
     stage = Usd.Stage.Open(str(scene))
     UsdGeom.Camera.Define(stage, "/World/cam")
     stage.GetRootLayer().customLayerData = {"project": "roof"}
     stage.Save()
     before = scene.read_bytes()
-    for argv in (["convert", scene, scene, "--name", "a"],
-                 ["strips", scene, "--name", "a", "-o", scene],
-                 ["optimize", scene, "--name", "a", "--reference", REFERENCE, "-o", scene, "-q"]):
+    for argv in (
+        ["convert", scene, scene, "--name", "a"],
+        ["strips", scene, "--name", "a", "-o", scene],
+        ["optimize", scene, "--name", "a", "--reference", REFERENCE, "-o", scene, "-q"],
+    ):
         code, out, err = run(argv, capsys)
-        _one_line_error(code, out, err, "rewrites the whole file", "1 other mesh (/World/b)",
-                        "1 other prim (/World/cam (Camera))", "the layer's customLayerData", "write to another file")
+        _one_line_error(
+            code,
+            out,
+            err,
+            "rewrites the whole file",
+            "1 other mesh (/World/b)",
+            "1 other prim (/World/cam (Camera))",
+            "the layer's customLayerData",
+            "write to another file",
+        )
         assert scene.read_bytes() == before
     # a file as polypat writes it (one mesh and its subsets) is still rewritten in place
     one = tmp_path / "one.usda"
@@ -490,11 +789,23 @@ def test_a_unitless_model_kilometres_across_is_questioned(tmp_path, capsys, capl
     base = lattice.planar("quad", 3, 3)
     polypat.save("mm.obj", base.with_vertices(base.vertices * 4000.0))
     polypat.save("m.obj", base)
-    for argv, warned in ((["mm.obj"], True), (["mm.obj", "--units", "mm"], False), (["m.obj"], False)):
+    for argv, warned in (
+        (["mm.obj"], True),
+        (["mm.obj", "--units", "mm"], False),
+        (["m.obj"], False),
+    ):
         caplog.clear()
         with caplog.at_level("WARNING", logger="polypat"):
-            code, out, err = run(["pattern", argv[0], "--pattern", "ambo", "-o", "p.usda", *argv[1:]], capsys)
+            code, out, err = run(
+                ["pattern", argv[0], "--pattern", "ambo", "-o", "p.usda", *argv[1:]], capsys
+            )
         assert code == 0
         said = [r.getMessage() for r in caplog.records if "units across" in r.getMessage()]
-        assert said == (["mm.obj: 12000 units across and no units recorded: read as metres (12 km); give --units "
-                         "mm (or cm, in, ft) if they are not"] if warned else []), said
+        assert said == (
+            [
+                "mm.obj: 12000 units across and no units recorded: read as metres (12 km); give --units "
+                "mm (or cm, in, ft) if they are not"
+            ]
+            if warned
+            else []
+        ), said

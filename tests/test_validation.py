@@ -14,7 +14,11 @@ SQUARE = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
 # code -> (file name, content, offending element indices)
 BAD_FILES = {
     "empty": ("empty.obj", SQUARE, []),
-    "index-out-of-range": ("oob.off", "OFF\n4 2 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 9\n", [1]),
+    "index-out-of-range": (
+        "oob.off",
+        "OFF\n4 2 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 9\n",
+        [1],
+    ),
     "degenerate-face": ("deg.off", "OFF\n4 2 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n2 2 3\n", [1]),
     "repeated-vertex": ("rep.obj", SQUARE + "f 1 2 3\nf 1 3 3 4\n", [1]),
     "duplicate-face": ("dup.obj", SQUARE + "f 1 2 3\nf 1 3 4\nf 2 1 3\n", [2]),  # face 0 reversed
@@ -31,10 +35,18 @@ BAD_FILES = {
     ),
     # both faces run the shared edge 2 -> 0; edges sorted: (0,1) (0,2) (0,3) (1,2) (2,3)
     "inconsistent-orientation": ("flip.obj", SQUARE + "f 1 2 3\nf 1 4 3\n", [1]),
-    "zero-area-face": ("flat.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 1 1 0\nf 1 2 4\nf 2 3 4\nf 1 3 2\n", [2]),
+    "zero-area-face": (
+        "flat.obj",
+        "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 1 1 0\nf 1 2 4\nf 2 3 4\nf 1 3 2\n",
+        [2],
+    ),
     "unused-vertex": ("unused.obj", SQUARE + "v 5 5 5\nf 1 2 3 4\n", [4]),
     # a triangle soup: the second triangle lists its own copies of corners 0 and 2
-    "coincident-vertex": ("soup.obj", SQUARE[:24] + "v 0 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 4 5 6\n", [3, 4]),
+    "coincident-vertex": (
+        "soup.obj",
+        SQUARE[:24] + "v 0 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 4 5 6\n",
+        [3, 4],
+    ),
 }
 
 
@@ -69,7 +81,9 @@ def test_report_api():
     rep = validate(m)
     assert rep.ok and rep.codes() == {"unused-vertex"} and rep.warnings and not rep.errors
     d = rep.to_dict()
-    assert d["ok"] and d["findings"][0]["indices"] == [3] and d["findings"][0]["element"] == "vertex"
+    assert (
+        d["ok"] and d["findings"][0]["indices"] == [3] and d["findings"][0]["element"] == "vertex"
+    )
     assert "vertex 3" in rep.summary()
     rep.raise_if_invalid()  # warnings only: no error
 
@@ -81,8 +95,12 @@ def test_repair_orientation_and_unused(tmp_path):
     i = (np.arange(3)[:, None] * 4 + np.arange(3)[None, :]).ravel()
     F = np.stack([i, i + 1, i + 5, i + 4], axis=1)
     F[[0, 4, 7]] = F[[0, 4, 7], ::-1]
-    m = PolyMesh(np.r_[V, [[9.0, 9, 9], [8.0, 8, 8]]], F, vertex_data={"id": np.arange(18)},
-                 corner_data={"c": np.arange(36)})
+    m = PolyMesh(
+        np.r_[V, [[9.0, 9, 9], [8.0, 8, 8]]],
+        F,
+        vertex_data={"id": np.arange(18)},
+        corner_data={"c": np.arange(36)},
+    )
     assert {"inconsistent-orientation", "unused-vertex"} <= validate(m).codes()
     r = repair(m)
     assert validate(r).findings == []
@@ -91,8 +109,18 @@ def test_repair_orientation_and_unused(tmp_path):
     assert np.allclose(r.face_normals[:, 2], 1.0)
     # corner data follows its vertex through the flips
     for f in range(9):
-        src = dict(zip(m.face(f).tolist(), m.corner_data["c"][m.face_offsets[f]:m.face_offsets[f + 1]].tolist()))
-        got = dict(zip(r.face(f).tolist(), r.corner_data["c"][r.face_offsets[f]:r.face_offsets[f + 1]].tolist()))
+        src = dict(
+            zip(
+                m.face(f).tolist(),
+                m.corner_data["c"][m.face_offsets[f] : m.face_offsets[f + 1]].tolist(),
+            )
+        )
+        got = dict(
+            zip(
+                r.face(f).tolist(),
+                r.corner_data["c"][r.face_offsets[f] : r.face_offsets[f + 1]].tolist(),
+            )
+        )
         assert got == src
     # through load(repair=True) as well
     path = tmp_path / "m.ply"
@@ -123,7 +151,10 @@ def test_repair_drops_repeated_corners_and_duplicate_faces(tmp_path, caplog):
     with caplog.at_level("WARNING", logger="polypat.io"):
         ref = polypat.load_reference(path)
     assert ref.n_faces == 4
-    assert "dropped 1 duplicate face(s), 2 face(s) of fewer than 3 vertices, 1 repeated corner(s)" in caplog.text
+    assert (
+        "dropped 1 duplicate face(s), 2 face(s) of fewer than 3 vertices, 1 repeated corner(s)"
+        in caplog.text
+    )
 
 
 def test_repair_refuses_mobius_strip():
@@ -173,8 +204,16 @@ def test_weld_undoes_a_triangle_soup(tmp_path, caplog):
     polypat.save(path, soup)
     with caplog.at_level("WARNING", logger="polypat"):
         ref = polypat.load_reference(path)
-    assert ref.n_vertices == grid.n_vertices and ref.n_components == 1 and ref.boundary_loops and len(ref.boundary_loops) == 1
-    assert any("welded %d vertex(es)" % merged in r.getMessage() and str(path) in r.getMessage() for r in caplog.records)
+    assert (
+        ref.n_vertices == grid.n_vertices
+        and ref.n_components == 1
+        and ref.boundary_loops
+        and len(ref.boundary_loops) == 1
+    )
+    assert any(
+        "welded %d vertex(es)" % merged in r.getMessage() and str(path) in r.getMessage()
+        for r in caplog.records
+    )
     assert polypat.load(path, repair=True).n_vertices == grid.n_vertices
 
 
@@ -191,9 +230,18 @@ def test_reference_drops_stray_vertices(tmp_path, caplog):
 def test_reference_keeps_coincident_vertices_when_welding_breaks_it(tmp_path, caplog):
     """Two sheets touching along a line, each with its own vertices there: welding would make the
     line a non-manifold edge, so the file's own vertices are kept (with a warning)."""
-    V = [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0],  # sheet 1
-         [0, 0, 0], [1, 0, 0], [1, -1, 1],  # sheet 2 and 3 hinge on the edge (0,0,0)-(1,0,0)
-         [0, 0, 0], [1, 0, 0], [1, -1, -1]]
+    V = [
+        [0, 0, 0],
+        [1, 0, 0],
+        [1, 1, 0],
+        [0, 1, 0],  # sheet 1
+        [0, 0, 0],
+        [1, 0, 0],
+        [1, -1, 1],  # sheet 2 and 3 hinge on the edge (0,0,0)-(1,0,0)
+        [0, 0, 0],
+        [1, 0, 0],
+        [1, -1, -1],
+    ]
     path = tmp_path / "hinge.obj"
     polypat.save(path, PolyMesh(np.array(V, float), [[0, 1, 2, 3], [4, 6, 5], [7, 8, 9]]))
     with caplog.at_level("WARNING", logger="polypat"):

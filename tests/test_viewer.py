@@ -30,9 +30,17 @@ from polypat.io import save
 ROOT = Path(__file__).resolve().parents[1]
 ARTIFACTS = ROOT / "out" / "test-artifacts"
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-ARGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--disable-gpu-sandbox",
-        "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run",
-        "--disable-quic"]
+ARGS = [
+    "--no-sandbox",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--disable-gpu-sandbox",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--disable-quic",
+]
 
 
 def _need_browser():
@@ -65,7 +73,9 @@ class Page:
         self.page.goto(url)
 
     def ready(self, timeout=60):
-        self.page.wait_for_function("window.polypat && window.polypat.ready", timeout=timeout * 1000)
+        self.page.wait_for_function(
+            "window.polypat && window.polypat.ready", timeout=timeout * 1000
+        )
         return self
 
     def js(self, expr):
@@ -77,8 +87,12 @@ class Page:
 
 
 def _cli(*args, check=True):
-    proc = subprocess.run([sys.executable, "-m", "polypat", *map(str, args)], capture_output=True, text=True,
-                          timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-m", "polypat", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     if check:
         assert proc.returncode == 0, proc.stderr
     return proc
@@ -102,12 +116,21 @@ def result(tmp_path_factory):
 def test_view_page_shows_every_panel_picks_ids_and_switches_colours(browser, result, tmp_path):
     d, mesh = result
     out = tmp_path / "result.html"
-    line = _cli("view", d / "result.usda", "--reference", d / "reference.obj", "-o", out, "--json").stdout
+    line = _cli(
+        "view", d / "result.usda", "--reference", d / "reference.obj", "-o", out, "--json"
+    ).stdout
     info = json.loads(line)
-    assert info["panels"] == mesh.n_faces and set(info["modes"]) >= {"planarity", "deviation", "tile-type",
-                                                                     "panel-type", "symmetry"}
+    assert info["panels"] == mesh.n_faces and set(info["modes"]) >= {
+        "planarity",
+        "deviation",
+        "tile-type",
+        "panel-type",
+        "symmetry",
+    }
     html = out.read_text()
-    assert not re.search(r"<script[^>]+src=|https?://(?!www\.w3\.org)", html)  # nothing from the network
+    assert not re.search(
+        r"<script[^>]+src=|https?://(?!www\.w3\.org)", html
+    )  # nothing from the network
     pg = Page(browser, out.as_uri()).ready()
     stats = pg.js("window.polypat.stats")
     assert stats["panels"] == mesh.n_faces
@@ -154,8 +177,10 @@ def test_view_of_a_large_result_loads_and_turns(browser, tmp_path):
     wall = time.perf_counter() - t0
     stats = pg.js("window.polypat.stats")
     fps = pg.js("window.polypat.measureFps(1500)")
-    print(f"\nviewer, 20,000 hexagons: page ready {wall:.2f} s (script {stats['loadMs'] / 1000:.2f} s), "
-          f"{fps:.1f} frames/s turning, software renderer {stats['software']}")
+    print(
+        f"\nviewer, 20,000 hexagons: page ready {wall:.2f} s (script {stats['loadMs'] / 1000:.2f} s), "
+        f"{fps:.1f} frames/s turning, software renderer {stats['software']}"
+    )
     assert stats["panels"] == 20_000 and fps > 0
     pg.shot("viewer-20k")
     assert pg.errors == []
@@ -180,11 +205,14 @@ def test_view_bad_input_is_a_one_line_error(result, tmp_path, case):
     proc = _cli(*args, check=False)
     assert proc.returncode == 2, proc.stderr
     err = proc.stderr.strip()
-    assert err.startswith("polypat: error: ") and len(err.splitlines()) == 1 and "Traceback" not in err
+    assert (
+        err.startswith("polypat: error: ") and len(err.splitlines()) == 1 and "Traceback" not in err
+    )
     assert not out.exists() and not list(tmp_path.glob(".v.html*"))
 
 
 # ----------------------------------------------------------------------------- --watch
+
 
 @pytest.fixture(scope="module")
 def slow_run(tmp_path_factory):
@@ -192,15 +220,33 @@ def slow_run(tmp_path_factory):
     d = tmp_path_factory.mktemp("watch")
     mesh, (V, F) = lifted(lattice.planar("hex", 24, 24), "negative", grid=60)
     rng = np.random.default_rng(0)
-    save(d / "pattern.usda", mesh.with_vertices(mesh.vertices + rng.normal(0, 0.08, mesh.vertices.shape)))
+    save(
+        d / "pattern.usda",
+        mesh.with_vertices(mesh.vertices + rng.normal(0, 0.08, mesh.vertices.shape)),
+    )
     save(d / "reference.obj", polypat.PolyMesh(V, F))
     return d
 
 
 def _start_watch(d, out, *extra):
-    proc = subprocess.Popen([sys.executable, "-m", "polypat", "optimize", str(d / "pattern.usda"), "--reference",
-                             str(d / "reference.obj"), "-o", str(out), "--watch", *map(str, extra)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "polypat",
+            "optimize",
+            str(d / "pattern.usda"),
+            "--reference",
+            str(d / "reference.obj"),
+            "-o",
+            str(out),
+            "--watch",
+            *map(str, extra),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
         line = proc.stderr.readline()
@@ -277,11 +323,25 @@ def test_watch_on_a_busy_port_is_a_one_line_error(slow_run, tmp_path):
         s.bind(("127.0.0.1", 0))
         s.listen(1)
         port = s.getsockname()[1]
-        proc = _cli("optimize", slow_run / "pattern.usda", "--reference", slow_run / "reference.obj", "-o",
-                    tmp_path / "o.usda", "--watch", "--watch-port", port, check=False)
+        proc = _cli(
+            "optimize",
+            slow_run / "pattern.usda",
+            "--reference",
+            slow_run / "reference.obj",
+            "-o",
+            tmp_path / "o.usda",
+            "--watch",
+            "--watch-port",
+            port,
+            check=False,
+        )
     assert proc.returncode == 2
     err = proc.stderr.strip().splitlines()
-    assert err[-1].startswith("polypat: error: ") and "port is in use" in err[-1] and "Traceback" not in proc.stderr
+    assert (
+        err[-1].startswith("polypat: error: ")
+        and "port is in use" in err[-1]
+        and "Traceback" not in proc.stderr
+    )
 
 
 def test_batch_page_rows_open_each_jobs_viewer(browser, tmp_path):
@@ -291,11 +351,15 @@ def test_batch_page_rows_open_each_jobs_viewer(browser, tmp_path):
 
     height = lambda x, y: 0.04 * (x**2 - y**2)  # noqa: E731
     save(tmp_path / "base.usda", lattice.lift(lattice.planar("hex", 3, 2), height))
-    save(tmp_path / "reference.obj", lattice.lift(lattice.planar("tri", 12, 10, edge_length=0.7), height))
+    save(
+        tmp_path / "reference.obj",
+        lattice.lift(lattice.planar("tri", 12, 10, edge_length=0.7), height),
+    )
     (tmp_path / "sweep.toml").write_text(
         '[input]\nbase = "base.usda"\nreference = "reference.obj"\n[pattern]\nname = "3.6.3.6"\n'
-        '[optimize]\niterations = 2\n[output]\nusd = true\npng = true\nreport = true\n'
-        '[sweep]\npattern = ["3.6.3.6", "4.6.12"]\n')
+        "[optimize]\niterations = 2\n[output]\nusd = true\npng = true\nreport = true\n"
+        '[sweep]\npattern = ["3.6.3.6", "4.6.12"]\n'
+    )
     res = batch(tmp_path / "sweep.toml", tmp_path / "out", progress=False)
     assert res.count("ok") == 2
     index = (tmp_path / "out" / "index.html").read_text()

@@ -30,22 +30,47 @@ from .self_intersection import SelfIntersection
 
 
 def _descriptor(cls, description: str) -> EnergyTermDescriptor:
-    return EnergyTermDescriptor(name=cls.name, description=description, factory=cls,
-                                default_weight=cls.default_weight, role=cls.role)
+    return EnergyTermDescriptor(
+        name=cls.name,
+        description=description,
+        factory=cls,
+        default_weight=cls.default_weight,
+        role=cls.role,
+    )
 
 
 @hookimpl
 def polypat_register_energy_terms():
     return [
         _descriptor(Planarity, "face planarity: edges orthogonal to unit face normals (Eq. 2)"),
-        _descriptor(Closeness, "vertices on the tangent plane of their closest reference point (Eq. 3)"),
-        _descriptor(BarycenterCloseness, "face barycenters on the reference's tangent planes (Eq. 3 variant)"),
-        _descriptor(SelfIntersection, "corner triangles keep a positive area, margin 0.1 (Eq. 9, slacks; keep 0.95 of thinner input corners)"),
-        _descriptor(EdgeRatio, "neighbouring edge lengths within ratio r = 0.8 (Eq. 10, slacks; keep 0.95 of lower input ratios)"),
-        _descriptor(MinEdge, "edges no shorter than l_min = 0.5 (Eq. 11, slacks; keep 0.95 of shorter input edges)"),
-        _descriptor(EdgeProportion, "triangle sides keep their length ratio to the neighbour tiles' sides "
-                                    "within r = 0.6 of the input's (slacks)"),
+        _descriptor(
+            Closeness, "vertices on the tangent plane of their closest reference point (Eq. 3)"
+        ),
+        _descriptor(
+            BarycenterCloseness,
+            "face barycenters on the reference's tangent planes (Eq. 3 variant)",
+        ),
+        _descriptor(
+            SelfIntersection,
+            "corner triangles keep a positive area, margin 0.1 (Eq. 9, slacks; keep 0.95 of thinner input corners)",
+        ),
+        _descriptor(
+            EdgeRatio,
+            "neighbouring edge lengths within ratio r = 0.8 (Eq. 10, slacks; keep 0.95 of lower input ratios)",
+        ),
+        _descriptor(
+            MinEdge,
+            "edges no shorter than l_min = 0.5 (Eq. 11, slacks; keep 0.95 of shorter input edges)",
+        ),
+        _descriptor(
+            EdgeProportion,
+            "triangle sides keep their length ratio to the neighbour tiles' sides "
+            "within r = 0.6 of the input's (slacks)",
+        ),
         _descriptor(GuidedBoundary, "boundary vertices slide along the reference's boundary curve"),
-        _descriptor(DeviationBand, "vertices (and panel centres) within D of the reference: |signed distance| <= D "
-                                   "(two slacks; optimize(max_deviation=...), --max-deviation)"),
+        _descriptor(
+            DeviationBand,
+            "vertices (and panel centres) within D of the reference: |signed distance| <= D "
+            "(two slacks; optimize(max_deviation=...), --max-deviation)",
+        ),
     ]

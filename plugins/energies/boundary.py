@@ -48,7 +48,9 @@ def boundary_segments(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndar
     e = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1).astype(np.int64)
     opposite = np.concatenate([F[:, 2], F[:, 0], F[:, 1]])
     n = max(int(len(V)), int(e.max(initial=-1)) + 1, 1)
-    u, first, cnt = np.unique(e[:, 0] * n + e[:, 1], return_index=True, return_counts=True)  # 1D keys: ~10x faster
+    u, first, cnt = np.unique(
+        e[:, 0] * n + e[:, 1], return_index=True, return_counts=True
+    )  # 1D keys: ~10x faster
     b = cnt == 1
     return np.stack([u[b] // n, u[b] % n], axis=1), opposite[first[b]]
 
@@ -120,8 +122,15 @@ class GuidedBoundary(EnergyTerm):
     units = "length"
     role = "constraint"
 
-    def __init__(self, problem, *, on_boundary: float = 0.25, candidates: int = 8, inner: str = "slide",
-                 follows: float = 1.5):
+    def __init__(
+        self,
+        problem,
+        *,
+        on_boundary: float = 0.25,
+        candidates: int = 8,
+        inner: str = "slide",
+        follows: float = 1.5,
+    ):
         if problem.reference is None:
             raise OptimizationError("energy term 'boundary' needs a reference surface")
         if inner not in ("slide", "free"):
@@ -142,9 +151,16 @@ class GuidedBoundary(EnergyTerm):
             # only vertices near the reference's boundary matter: skip the curve search (and the
             # KD-tree's import) when none is within reach of a boundary vertex of the reference
             reach = max(self.on_boundary, follow_gap) + float(
-                np.linalg.norm(ref.V[seg[:, 1]] - ref.V[seg[:, 0]], axis=1).max())
-            if _min_distances(P, ref.V[np.unique(seg)]).min() > reach and to_surface.max() <= self.on_boundary:
-                seg, opposite = seg[:0], opposite[:0]  # (a vertex off the surface may be beyond the edge)
+                np.linalg.norm(ref.V[seg[:, 1]] - ref.V[seg[:, 0]], axis=1).max()
+            )
+            if (
+                _min_distances(P, ref.V[np.unique(seg)]).min() > reach
+                and to_surface.max() <= self.on_boundary
+            ):
+                seg, opposite = (
+                    seg[:0],
+                    opposite[:0],
+                )  # (a vertex off the surface may be beyond the edge)
         self.A = ref.V[seg[:, 0]] if len(seg) else np.zeros((0, 3))
         self.B = ref.V[seg[:, 1]] if len(seg) else np.zeros((0, 3))
         self.seg_out = segment_outward(ref.V, seg, opposite) if len(seg) else np.zeros((0, 3))
@@ -154,7 +170,11 @@ class GuidedBoundary(EnergyTerm):
         for k in range(2):
             np.add.at(vout, seg[:, k], self.seg_out)
         vout /= np.maximum(np.linalg.norm(vout, axis=1, keepdims=True), 1e-300)
-        self.end_out = np.stack([vout[seg[:, 0]], vout[seg[:, 1]]], axis=1) if len(seg) else np.zeros((0, 2, 3))
+        self.end_out = (
+            np.stack([vout[seg[:, 0]], vout[seg[:, 1]]], axis=1)
+            if len(seg)
+            else np.zeros((0, 2, 3))
+        )
         self.k = int(min(candidates, len(seg)))
         if len(seg) and len(allb):  # (a closed pattern has no boundary vertices: no rows)
             from scipy.spatial import cKDTree  # imported here: scipy.spatial costs ~0.2 s to import
@@ -185,15 +205,21 @@ class GuidedBoundary(EnergyTerm):
 
     def groups(self, problem):
         vc = problem.vertex_cols(self.verts)
-        return [ResidualGroup(np.concatenate([vc, vc, problem.vertex_cols(self.inner)]), name="boundary"),
-                ResidualGroup(problem.vertex_cols(self.inside), inequality=True, name="inside")]
+        return [
+            ResidualGroup(
+                np.concatenate([vc, vc, problem.vertex_cols(self.inner)]), name="boundary"
+            ),
+            ResidualGroup(problem.vertex_cols(self.inside), inequality=True, name="inside"),
+        ]
 
     def _closest_on_curve(self, P):
         _, cand = self.tree.query(P, k=self.k)
         cand = cand.reshape(len(P), -1)
         A, B = self.A[cand], self.B[cand]  # (n, k, 3)
         d = B - A
-        t = np.einsum("nkj,nkj->nk", P[:, None, :] - A, d) / np.maximum(np.einsum("nkj,nkj->nk", d, d), 1e-300)
+        t = np.einsum("nkj,nkj->nk", P[:, None, :] - A, d) / np.maximum(
+            np.einsum("nkj,nkj->nk", d, d), 1e-300
+        )
         Q = A + np.clip(t, 0, 1)[..., None] * d
         best = np.argmin(np.linalg.norm(Q - P[:, None, :], axis=2), axis=1)
         rows = np.arange(len(P))
@@ -205,28 +231,46 @@ class GuidedBoundary(EnergyTerm):
         if len(self.verts):
             self.foot, tan, _ = self._closest_on_curve(V[self.verts])
             tan = tan / np.maximum(np.linalg.norm(tan, axis=1, keepdims=True), 1e-300)
-            self.U = np.stack(perpendicular_frame(tan), axis=1)  # two unit vectors orthogonal to the tangent
+            self.U = np.stack(
+                perpendicular_frame(tan), axis=1
+            )  # two unit vectors orthogonal to the tangent
         if len(self.inside):
             self.in_foot, _, s = self._closest_on_curve(V[self.inside])
             t = self._t
-            self.in_out = np.where((t <= 0)[:, None], self.end_out[s, 0],
-                                   np.where((t >= 1)[:, None], self.end_out[s, 1], self.seg_out[s]))
+            self.in_out = np.where(
+                (t <= 0)[:, None],
+                self.end_out[s, 0],
+                np.where((t >= 1)[:, None], self.end_out[s, 1], self.seg_out[s]),
+            )
 
     def residuals(self, x):
         V = self.problem.vertices_of(x)
         d = V[self.verts] - self.foot
         di = V[self.inner] - self.v0
-        r = np.concatenate([np.einsum("ij,ij->i", d, self.U[:, 0]), np.einsum("ij,ij->i", d, self.U[:, 1]),
-                            np.einsum("ij,ij->i", di, self.out)])
+        r = np.concatenate(
+            [
+                np.einsum("ij,ij->i", d, self.U[:, 0]),
+                np.einsum("ij,ij->i", d, self.U[:, 1]),
+                np.einsum("ij,ij->i", di, self.out),
+            ]
+        )
         J = np.concatenate([self.U[:, 0], self.U[:, 1], self.out])
         k = np.sqrt(INSIDE_WEIGHT)
-        r_in = k * np.einsum("ij,ij->i", self.in_foot - V[self.inside], self.in_out)  # >= 0: inside the edge
+        r_in = k * np.einsum(
+            "ij,ij->i", self.in_foot - V[self.inside], self.in_out
+        )  # >= 0: inside the edge
         return [(r, J), (r_in, -k * self.in_out)]
 
     def info(self):
-        return {**super().info(), "on_boundary": self.on_boundary, "inner": self.inner_mode,
-                "on_reference_boundary": int(len(self.verts)), "on_own_boundary": int(len(self.inner)),
-                "kept_inside": int(len(self.inside)), "follows_edge": bool(self.follows_edge)}
+        return {
+            **super().info(),
+            "on_boundary": self.on_boundary,
+            "inner": self.inner_mode,
+            "on_reference_boundary": int(len(self.verts)),
+            "on_own_boundary": int(len(self.inner)),
+            "kept_inside": int(len(self.inside)),
+            "follows_edge": bool(self.follows_edge),
+        }
 
 
 def _boundary_tile_size(mesh) -> float:
@@ -243,6 +287,6 @@ def _min_distances(P: np.ndarray, Q: np.ndarray, chunk: int = 512) -> np.ndarray
     """(len(P),) distance of each point of P to its nearest point of Q (brute force, in chunks)."""
     out = np.empty(len(P))
     for i in range(0, len(P), chunk):
-        d2 = ((P[i:i + chunk, None, :] - Q[None, :, :]) ** 2).sum(axis=2)
-        out[i:i + chunk] = np.sqrt(d2.min(axis=1))
+        d2 = ((P[i : i + chunk, None, :] - Q[None, :, :]) ** 2).sum(axis=2)
+        out[i : i + chunk] = np.sqrt(d2.min(axis=1))
     return out

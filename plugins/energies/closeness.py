@@ -37,7 +37,9 @@ def plane_normals(P: np.ndarray, h) -> tuple[np.ndarray, int]:
     cos = np.abs(np.einsum("ij,ij->i", d, h.face_normals)) / dist
     off = (h.distances > 1e-9) & (cos < np.cos(np.radians(OFF_SURFACE_ANGLE)))
     normals = h.normals
-    if off.any():  # beyond the surface's edge: the plane across the offset (see the module docstring)
+    if (
+        off.any()
+    ):  # beyond the surface's edge: the plane across the offset (see the module docstring)
         normals = h.normals.copy()
         normals[off] = d[off] / dist[off, None]
     return normals, int(off.sum())
@@ -78,7 +80,9 @@ class Closeness(EnergyTerm):
         return V
 
     def groups(self, problem):
-        return [ResidualGroup(problem.vertex_cols(np.arange(problem.mesh.n_vertices)), name="vertices")]
+        return [
+            ResidualGroup(problem.vertex_cols(np.arange(problem.mesh.n_vertices)), name="vertices")
+        ]
 
     def update(self, problem, x):
         P = self.points(problem.vertices_of(x))
@@ -115,8 +119,12 @@ class BarycenterCloseness(Closeness):
         return np.concatenate([V[self.faces_by_degree[k]].mean(axis=1) for k in self.degrees])
 
     def groups(self, problem):
-        return [ResidualGroup(problem.vertex_cols(self.faces_by_degree[k]).reshape(-1, 3 * k), name=f"deg{k}")
-                for k in self.degrees]
+        return [
+            ResidualGroup(
+                problem.vertex_cols(self.faces_by_degree[k]).reshape(-1, 3 * k), name=f"deg{k}"
+            )
+            for k in self.degrees
+        ]
 
     def residuals(self, x):
         V = self.problem.vertices_of(x)

@@ -106,8 +106,11 @@ class DeviationBand(EnergyTerm):
         centres (in :attr:`degrees` order) to their frozen tangent planes: ``(dv, dc)``."""
         V = self.problem.vertices_of(x)
         dv = np.einsum("ij,ij->i", V - self.vfoot, self.vnormals)
-        dc = (np.einsum("ij,ij->i", self._centroids(V) - self.cfoot, self.cnormals)
-              if self.degrees else np.zeros(0))
+        dc = (
+            np.einsum("ij,ij->i", self._centroids(V) - self.cfoot, self.cnormals)
+            if self.degrees
+            else np.zeros(0)
+        )
         return dv, dc
 
     def _rows(self, d):
@@ -120,7 +123,7 @@ class DeviationBand(EnergyTerm):
         start = 0
         for k in self.degrees:
             n = len(self.faces_by_degree[k])
-            out.append(self._rows(dc[start:start + n]))
+            out.append(self._rows(dc[start : start + n]))
             start += n
         return out
 
@@ -130,7 +133,7 @@ class DeviationBand(EnergyTerm):
         start = 0
         for i, k in enumerate(self.degrees):
             n = len(self.faces_by_degree[k])
-            nk = np.tile(self.cnormals[start:start + n] / k, (1, k))
+            nk = np.tile(self.cnormals[start : start + n] / k, (1, k))
             out.append((r[1 + i], np.concatenate([-nk, nk])))
             start += n
         return out
@@ -147,5 +150,9 @@ class DeviationBand(EnergyTerm):
         return worst / max(self.bound, FLOOR)
 
     def info(self):
-        return {**super().info(), "bound": self.bound, "margin": self.margin,
-                "centres": self.centres}
+        return {
+            **super().info(),
+            "bound": self.bound,
+            "margin": self.margin,
+            "centres": self.centres,
+        }

@@ -34,8 +34,9 @@ def edge_pairs(mesh, mode: str = "opposite") -> np.ndarray:
     even = (deg % 2 == 0) & (pos < deg // 2)
     opp = mesh.face_offsets[mesh.corner_face] + (pos + deg // 2) % np.maximum(deg, 1)
     odd = deg % 2 == 1
-    return np.concatenate([np.stack([h[even], opp[even]], axis=1),
-                           np.stack([h[odd], mesh.next_corner[odd]], axis=1)])
+    return np.concatenate(
+        [np.stack([h[even], opp[even]], axis=1), np.stack([h[odd], mesh.next_corner[odd]], axis=1)]
+    )
 
 
 def triangle_side_pairs(mesh) -> np.ndarray:
@@ -46,7 +47,9 @@ def triangle_side_pairs(mesh) -> np.ndarray:
     triangle side. Pairs with a boundary edge give none, and so do patterns without triangles.
     """
     h, nxt, tw = np.arange(mesh.n_corners), mesh.next_corner, mesh.twin
-    across = np.where(tw >= 0, mesh.face_counts[mesh.corner_face[np.maximum(tw, 0)]], -1)  # -1: boundary
+    across = np.where(
+        tw >= 0, mesh.face_counts[mesh.corner_face[np.maximum(tw, 0)]], -1
+    )  # -1: boundary
     a, b = across, across[nxt]
     ok = (a != b) & (np.minimum(a, b) == 3)
     return np.stack([h[ok], nxt[ok]], axis=1)
@@ -64,7 +67,9 @@ class _LengthPairs(EnergyTerm):
     def _input_lengths2(mesh, P) -> tuple[np.ndarray, np.ndarray]:
         """Squared input lengths of both halfedges of each pair (normalized frame)."""
         V0 = mesh.vertices  # the input pattern, in the normalized frame
-        E = V0[mesh.halfedge_target[P]] - V0[mesh.halfedge_origin[P]]  # (pairs, 2, 3) input edge vectors
+        E = (
+            V0[mesh.halfedge_target[P]] - V0[mesh.halfedge_origin[P]]
+        )  # (pairs, 2, 3) input edge vectors
         la, lb = np.einsum("pkj,pkj->kp", E, E)
         return la, lb
 
@@ -84,14 +89,21 @@ class _LengthPairs(EnergyTerm):
         V = self.problem.vertices_of(x)
         ea = V[self.a1] - V[self.a0]
         eb = V[self.b1] - V[self.b0]
-        return ea, eb, self.ca * np.einsum("ij,ij->i", ea, ea) - self.cb * np.einsum("ij,ij->i", eb, eb)
+        return (
+            ea,
+            eb,
+            self.ca * np.einsum("ij,ij->i", ea, ea) - self.cb * np.einsum("ij,ij->i", eb, eb),
+        )
 
     def values(self, x):
         return [self._pairs_at(x)[2]]
 
     def residuals(self, x):
         ea, eb, r = self._pairs_at(x)
-        ca, cb = np.reshape(self.ca, (-1, 1)), np.reshape(self.cb, (-1, 1))  # numbers or one per pair
+        ca, cb = (
+            np.reshape(self.ca, (-1, 1)),
+            np.reshape(self.cb, (-1, 1)),
+        )  # numbers or one per pair
         J = np.concatenate([-2 * ca * ea, 2 * ca * ea, 2 * cb * eb, -2 * cb * eb], axis=1)
         return [(r, J)]
 
@@ -134,7 +146,11 @@ class EdgeRatio(_LengthPairs):
         self.keep = fraction(keep, "edge-ratio: keep")
         m = problem.mesh
         self.pair_mode = pairs if isinstance(pairs, str) else "explicit"
-        P = edge_pairs(m, pairs) if isinstance(pairs, str) else np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+        P = (
+            edge_pairs(m, pairs)
+            if isinstance(pairs, str)
+            else np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+        )
         self._set_pairs(m, P)
         self.n_pairs = len(P)
         la, lb = self._input_lengths2(m, P)
@@ -143,8 +159,14 @@ class EdgeRatio(_LengthPairs):
         self.ca, self.cb = 1.0, np.concatenate([bound, bound]) ** 2
 
     def info(self):
-        return {**super().info(), "ratio": self.ratio, "keep": self.keep, "pairs": self.pair_mode,
-                "n_pairs": int(self.n_pairs), "n_relative": self.n_relative}
+        return {
+            **super().info(),
+            "ratio": self.ratio,
+            "keep": self.keep,
+            "pairs": self.pair_mode,
+            "n_pairs": int(self.n_pairs),
+            "n_relative": self.n_relative,
+        }
 
 
 class EdgeProportion(_LengthPairs):
@@ -188,7 +210,7 @@ class EdgeProportion(_LengthPairs):
         self.n_pairs = len(P)
         # (a, b) rows get |b0|^2 |a|^2 - r^2 |a0|^2 |b|^2, the swapped rows the same with a, b exchanged
         self.ca = np.concatenate([lb, la])
-        self.cb = self.ratio ** 2 * np.concatenate([la, lb])
+        self.cb = self.ratio**2 * np.concatenate([la, lb])
 
     def info(self):
         return {**super().info(), "ratio": self.ratio, "n_pairs": self.n_pairs}
@@ -229,12 +251,17 @@ class MinEdge(EnergyTerm):
         V0 = problem.mesh.vertices  # the input pattern, in the normalized frame
         l0 = np.linalg.norm(V0[self.e[:, 1]] - V0[self.e[:, 0]], axis=1)
         bound, self.n_relative = relative_floor(l0, self.l_min, self.keep)
-        self.bound2 = bound ** 2
+        self.bound2 = bound**2
 
     def groups(self, problem):
         vc = problem.vertex_cols
-        return [ResidualGroup(np.concatenate([vc(self.e[:, 0]), vc(self.e[:, 1])], axis=1),
-                              inequality=True, name="edges")]
+        return [
+            ResidualGroup(
+                np.concatenate([vc(self.e[:, 0]), vc(self.e[:, 1])], axis=1),
+                inequality=True,
+                name="edges",
+            )
+        ]
 
     def _edges_at(self, x):
         """Edge vectors and the residuals."""
@@ -250,4 +277,9 @@ class MinEdge(EnergyTerm):
         return [(r, np.concatenate([-2 * d, 2 * d], axis=1))]
 
     def info(self):
-        return {**super().info(), "l_min": self.l_min, "keep": self.keep, "n_relative": self.n_relative}
+        return {
+            **super().info(),
+            "l_min": self.l_min,
+            "keep": self.keep,
+            "n_relative": self.n_relative,
+        }

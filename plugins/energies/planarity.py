@@ -42,7 +42,9 @@ class Planarity(EnergyTerm):
 
     def groups(self, problem):
         cn = problem.cols("normals")
-        edge_cols = np.concatenate([problem.vertex_cols(self.vi), problem.vertex_cols(self.vj), cn[self.f]], axis=1)
+        edge_cols = np.concatenate(
+            [problem.vertex_cols(self.vi), problem.vertex_cols(self.vj), cn[self.f]], axis=1
+        )
         return [ResidualGroup(edge_cols, name="edges"), ResidualGroup(cn[self.faces], name="unit")]
 
     def update(self, problem, x):
@@ -53,7 +55,11 @@ class Planarity(EnergyTerm):
         # shared with the solver's planarity check of this iterate
         n_new = problem.face_planes(x)[0]
         old = N[self.faces]
-        ref = np.where(np.linalg.norm(old, axis=1, keepdims=True) > 0, old, problem.mesh.face_normals[self.faces])
+        ref = np.where(
+            np.linalg.norm(old, axis=1, keepdims=True) > 0,
+            old,
+            problem.mesh.face_normals[self.faces],
+        )
         sign = np.where(np.einsum("ij,ij->i", n_new, ref) < 0, -1.0, 1.0)
         b = problem.blocks["normals"]
         xs = x[b.slice].reshape(-1, 3)
@@ -78,4 +84,8 @@ class Planarity(EnergyTerm):
         return [(r_e, np.concatenate([-n, n, e], axis=1)), (r_u, 2.0 * nf)]
 
     def info(self):
-        return {**super().info(), "refit_normals": self.refit_normals, "faces": int(len(self.faces))}
+        return {
+            **super().info(),
+            "refit_normals": self.refit_normals,
+            "faces": int(len(self.faces)),
+        }

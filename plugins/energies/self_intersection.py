@@ -82,16 +82,30 @@ class SelfIntersection(EnergyTerm):
     units = "length^2"
     role = "degeneracy"
 
-    def __init__(self, problem, *, margin: float = 0.1, nonconvex_margin: float | None = None, normal: str = "reference",
-                 center: str = "variable", keep: float = 0.95):
+    def __init__(
+        self,
+        problem,
+        *,
+        margin: float = 0.1,
+        nonconvex_margin: float | None = None,
+        normal: str = "reference",
+        center: str = "variable",
+        keep: float = 0.95,
+    ):
         self.problem = problem
         if center not in ("barycenter", "variable"):
-            raise OptimizationError(f"self-intersection: center must be 'barycenter' or 'variable', got {center!r}")
+            raise OptimizationError(
+                f"self-intersection: center must be 'barycenter' or 'variable', got {center!r}"
+            )
         self.center = center
         self.margin = float(margin)
-        self.nonconvex_margin = min(self.margin, 0.05) if nonconvex_margin is None else float(nonconvex_margin)
+        self.nonconvex_margin = (
+            min(self.margin, 0.05) if nonconvex_margin is None else float(nonconvex_margin)
+        )
         if normal not in ("face", "reference"):
-            raise OptimizationError(f"self-intersection: normal must be 'face' or 'reference', got {normal!r}")
+            raise OptimizationError(
+                f"self-intersection: normal must be 'face' or 'reference', got {normal!r}"
+            )
         if normal == "reference" and problem.reference is None:
             normal = "face"
         self.normal = normal
@@ -108,10 +122,14 @@ class SelfIntersection(EnergyTerm):
         # a corner the input itself has below the margin (the thin triangles of a kis pattern on
         # an irregular base) is bounded by keep times its input value, as Eqs. 10 and 11 are
         self.keep = fraction(keep, "self-intersection: keep")
-        a0 = 2.0 * corner_areas(m)  # the residual's measure: twice the corner area, about the barycenter
+        a0 = 2.0 * corner_areas(
+            m
+        )  # the residual's measure: twice the corner area, about the barycenter
         self._margin, self.n_relative = relative_floor(a0, margin_, self.keep)
         if center == "variable":
-            problem.add_variables("corner-centers", m.face_centroids.ravel(), block_size=3, eliminate=True)
+            problem.add_variables(
+                "corner-centers", m.face_centroids.ravel(), block_size=3, eliminate=True
+            )
 
     def groups(self, problem):
         cols = [problem.vertex_cols(self.vi), problem.vertex_cols(self.vj)]
@@ -145,11 +163,15 @@ class SelfIntersection(EnergyTerm):
             C = problem.block_of(x, "corner-centers")
 
             def violation(corners):
-                return np.bincount(self.f, weights=np.minimum(corners[0], 0.0) ** 2, minlength=m.n_faces)
+                return np.bincount(
+                    self.f, weights=np.minimum(corners[0], 0.0) ** 2, minlength=m.n_faces
+                )
 
             at = self._corners(V, C)
             vC = violation(at)
-            if vC.any():  # no corner violated at the current centers: the barycenters cannot do better
+            if (
+                vC.any()
+            ):  # no corner violated at the current centers: the barycenters cannot do better
                 at_c = self._corners(V, c)
                 reset = violation(at_c) < vC
                 if reset.any():
@@ -158,7 +180,9 @@ class SelfIntersection(EnergyTerm):
                     xs[reset] = c[reset]
                     x[b.slice] = xs.ravel()
                     on = reset[self.f]  # the corners now fanned from the barycenter: as computed
-                    at = (np.where(on, at_c[0], at[0]),) + tuple(np.where(on[:, None], u, v) for u, v in zip(at_c[1:], at[1:]))
+                    at = (np.where(on, at_c[0], at[0]),) + tuple(
+                        np.where(on[:, None], u, v) for u, v in zip(at_c[1:], at[1:])
+                    )
             # the corners at the updated centers, for the linearization at this very x
             self._kept = (V.copy(), problem.block_of(x, "corner-centers").copy(), at)
 
@@ -215,8 +239,19 @@ class SelfIntersection(EnergyTerm):
         singularity on negative curvature); the solver tells those apart with the exact crossing
         test (:func:`polypat.metrics.self_intersections`)."""
         C = self.problem.block_of(x, "corner-centers") if self.center == "variable" else None
-        return int(np.count_nonzero(corner_areas(self.problem.mesh, self.problem.vertices_of(x), centers=C) <= 1e-9))
+        return int(
+            np.count_nonzero(
+                corner_areas(self.problem.mesh, self.problem.vertices_of(x), centers=C) <= 1e-9
+            )
+        )
 
     def info(self):
-        return {**super().info(), "margin": self.margin, "nonconvex_margin": self.nonconvex_margin, "normal": self.normal,
-                "center": self.center, "keep": self.keep, "n_relative": self.n_relative}
+        return {
+            **super().info(),
+            "margin": self.margin,
+            "nonconvex_margin": self.nonconvex_margin,
+            "normal": self.normal,
+            "center": self.center,
+            "keep": self.keep,
+            "n_relative": self.n_relative,
+        }

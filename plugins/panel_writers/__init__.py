@@ -55,19 +55,51 @@ def _glb():
 @hookimpl
 def polypat_register_panel_writers():
     return [
-        PanelWriterDescriptor(name="dxf", description="cutting sheets: one DXF per sheet, layers CUT (closed "
-                              "polylines) and ID (engraved text)", factory=_dxf, extensions=(".dxf",)),
-        PanelWriterDescriptor(name="svg", description="cutting sheets as SVG (the DXF's CUT and ID layers)",
-                              factory=_svg, extensions=(".svg",)),
-        PanelWriterDescriptor(name="csv", description="panel schedule and distinct shapes as CSV",
-                              factory=_csv, extensions=(".csv",)),
-        PanelWriterDescriptor(name="json", description="panels.json: summary, schedule, types, sheet placements, "
-                              "outlines and frames", factory=_json, extensions=(".json",)),
-        PanelWriterDescriptor(name="usd", description="panels.usda: the mesh with the panel IDs and shape types "
-                              "as uniform primvars", factory=_usd, extensions=(".usda",)),
-        PanelWriterDescriptor(name="3dm", description="panels.3dm (Rhino): closed polylines and planar surfaces on "
-                              "tile-type layers, the schedule's fields as user strings", factory=_3dm,
-                              extensions=(".3dm",)),
-        PanelWriterDescriptor(name="glb", description="panels.glb (glTF): coloured panels, edges, the IDs and the "
-                              "schedule's fields in extras", factory=_glb, extensions=(".glb",)),
+        PanelWriterDescriptor(
+            name="dxf",
+            description="cutting sheets: one DXF per sheet, layers CUT (closed "
+            "polylines) and ID (engraved text)",
+            factory=_dxf,
+            extensions=(".dxf",),
+        ),
+        PanelWriterDescriptor(
+            name="svg",
+            description="cutting sheets as SVG (the DXF's CUT and ID layers)",
+            factory=_svg,
+            extensions=(".svg",),
+        ),
+        PanelWriterDescriptor(
+            name="csv",
+            description="panel schedule and distinct shapes as CSV",
+            factory=_csv,
+            extensions=(".csv",),
+        ),
+        PanelWriterDescriptor(
+            name="json",
+            description="panels.json: summary, schedule, types, sheet placements, "
+            "outlines and frames",
+            factory=_json,
+            extensions=(".json",),
+        ),
+        PanelWriterDescriptor(
+            name="usd",
+            description="panels.usda: the mesh with the panel IDs and shape types "
+            "as uniform primvars",
+            factory=_usd,
+            extensions=(".usda",),
+        ),
+        PanelWriterDescriptor(
+            name="3dm",
+            description="panels.3dm (Rhino): closed polylines and planar surfaces on "
+            "tile-type layers, the schedule's fields as user strings",
+            factory=_3dm,
+            extensions=(".3dm",),
+        ),
+        PanelWriterDescriptor(
+            name="glb",
+            description="panels.glb (glTF): coloured panels, edges, the IDs and the "
+            "schedule's fields in extras",
+            factory=_glb,
+            extensions=(".glb",),
+        ),
     ]

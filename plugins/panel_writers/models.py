@@ -14,8 +14,11 @@ from .schedule import columns
 
 
 def _options(result) -> dict:
-    return {"color_by": result.options.get("color_by") or "panel-type", "reference": result.reference,
-            "fields": columns(result)}
+    return {
+        "color_by": result.options.get("color_by") or "panel-type",
+        "reference": result.reference,
+        "fields": columns(result),
+    }
 
 
 def write_3dm(result, folder) -> list[Path]:

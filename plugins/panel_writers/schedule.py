@@ -10,9 +10,23 @@ import numpy as np
 
 from polypat.jsonutil import to_jsonable
 
-_FIELDS = ["id", "tile_type", "type", "sides", "area", "perimeter", "largest_dimension", "rect_width",
-           "rect_height", "shortest_edge", "min_angle", "max_angle", "flatness", "reference_vertex_max",
-           "reference_center"]
+_FIELDS = [
+    "id",
+    "tile_type",
+    "type",
+    "sides",
+    "area",
+    "perimeter",
+    "largest_dimension",
+    "rect_width",
+    "rect_height",
+    "shortest_edge",
+    "min_angle",
+    "max_angle",
+    "flatness",
+    "reference_vertex_max",
+    "reference_center",
+]
 
 
 def _fmt(v):
@@ -29,10 +43,14 @@ def columns(result) -> dict[str, list]:
     plain = ("id", "tile_type", "type", "sides", "min_angle", "max_angle")
     out: dict[str, list] = {}
     for f in fields:
-        out[f"area_{u}2" if f == "area" else (f if f in plain else f"{f}_{u}")] = [r[f] for r in rows]
+        out[f"area_{u}2" if f == "area" else (f if f in plain else f"{f}_{u}")] = [
+            r[f] for r in rows
+        ]
     out[f"edge_lengths_{u}"] = [";".join(f"{x['length']:.6g}" for x in r["edges"]) for r in rows]
     out["neighbors"] = [";".join(x["neighbor"] or "" for x in r["edges"]) for r in rows]
-    out["folds_deg"] = [";".join("" if x["fold"] is None else f"{x['fold']:.4f}" for x in r["edges"]) for r in rows]
+    out["folds_deg"] = [
+        ";".join("" if x["fold"] is None else f"{x['fold']:.4f}" for x in r["edges"]) for r in rows
+    ]
     return out
 
 
@@ -49,25 +67,48 @@ def write_csv(result, folder) -> list[Path]:
         w = csv.writer(fh)
         w.writerow(["type", "sides", "quantity", "representative", "members"])
         for t in result.type_table():
-            w.writerow([t["type"], t["sides"], t["quantity"], t["representative"], " ".join(t["members"])])
+            w.writerow(
+                [t["type"], t["sides"], t["quantity"], t["representative"], " ".join(t["members"])]
+            )
     return [path, tpath]
 
 
 def write_json(result, folder) -> list[Path]:
     ps = result.panels
     ids = ps.ids
-    sheets = [{"sheet": s.index + 1, "width": s.width, "height": s.height,
-               "panels": [{"id": str(ids[p.panel]), "angle_deg": float(np.degrees(p.angle)),
-                           "offset": p.offset.tolist()} for p in s.items]} for s in result.sheets]
+    sheets = [
+        {
+            "sheet": s.index + 1,
+            "width": s.width,
+            "height": s.height,
+            "panels": [
+                {
+                    "id": str(ids[p.panel]),
+                    "angle_deg": float(np.degrees(p.angle)),
+                    "offset": p.offset.tolist(),
+                }
+                for p in s.items
+            ],
+        }
+        for s in result.sheets
+    ]
     doc = {
         "summary": result.summary,
         "options": result.options,
         "types": result.type_table(),
         "schedule": result.schedule(),
         "sheets": sheets,
-        "outlines": {"units": "model", "panels": [
-            {"id": str(ids[f]), "outline": ps.polygon(f).tolist(), "frame": ps.frames[f].tolist()}
-            for f in range(ps.n)]},
+        "outlines": {
+            "units": "model",
+            "panels": [
+                {
+                    "id": str(ids[f]),
+                    "outline": ps.polygon(f).tolist(),
+                    "frame": ps.frames[f].tolist(),
+                }
+                for f in range(ps.n)
+            ],
+        },
     }
     path = Path(folder) / "panels.json"
     path.write_text(json.dumps(doc, default=to_jsonable, separators=(",", ":")), encoding="utf-8")

@@ -82,14 +82,18 @@ def write_dxf(result, folder) -> list[Path]:
     head, tail = template[:head_end], template[tail_start:]
     out = []
     for sheet in result.sheets:
-        msp.add_lwpolyline([(0, 0), (sheet.width, 0), (sheet.width, sheet.height), (0, sheet.height)],
-                           close=True, dxfattribs={"layer": "SHEET"})
+        msp.add_lwpolyline(
+            [(0, 0), (sheet.width, 0), (sheet.width, sheet.height), (0, sheet.height)],
+            close=True,
+            dxfattribs={"layer": "SHEET"},
+        )
         for pl in sheet.items:
             label = str(ids[pl.panel])
             msp.add_lwpolyline(pl.cut.tolist(), close=True, dxfattribs={"layer": "CUT"})
             xy, height = _label(pl, label)
             msp.add_text(label, height=height, dxfattribs={"layer": "ID"}).set_placement(
-                xy, align=TextEntityAlignment.MIDDLE_CENTER)
+                xy, align=TextEntityAlignment.MIDDLE_CENTER
+            )
         body = io.StringIO()
         writer = TagWriter(body, dxfversion=doc.dxfversion)
         for entity in msp:
@@ -107,23 +111,28 @@ def write_svg(result, folder) -> list[Path]:
     out = []
     for sheet in result.sheets:
         W, H = sheet.width, sheet.height
-        lines = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{W:g}{u}" height="{H:g}{u}" '
-                 f'viewBox="0 0 {W:g} {H:g}">',
-                 f'<g id="SHEET"><rect x="0" y="0" width="{W:g}" height="{H:g}" fill="none" stroke="#888" '
-                 f'stroke-width="{max(W, H) / 2000:g}"/></g>',
-                 f'<g id="CUT" fill="#dde8f3" stroke="#c00" stroke-width="{max(W, H) / 2000:g}">']
+        lines = [
+            f'<svg xmlns="http://www.w3.org/2000/svg" width="{W:g}{u}" height="{H:g}{u}" '
+            f'viewBox="0 0 {W:g} {H:g}">',
+            f'<g id="SHEET"><rect x="0" y="0" width="{W:g}" height="{H:g}" fill="none" stroke="#888" '
+            f'stroke-width="{max(W, H) / 2000:g}"/></g>',
+            f'<g id="CUT" fill="#dde8f3" stroke="#c00" stroke-width="{max(W, H) / 2000:g}">',
+        ]
         for pl in sheet.items:
             pts = " ".join(f"{x:.3f},{H - y:.3f}" for x, y in pl.cut)
             lines.append(f'<polygon data-id="{escape(str(ids[pl.panel]))}" points="{pts}"/>')
-        lines.append('</g>')
-        lines.append('<g id="ID" fill="#024" font-family="sans-serif" text-anchor="middle" '
-                     'dominant-baseline="middle">')
+        lines.append("</g>")
+        lines.append(
+            '<g id="ID" fill="#024" font-family="sans-serif" text-anchor="middle" '
+            'dominant-baseline="middle">'
+        )
         for pl in sheet.items:
             label = str(ids[pl.panel])
             (x, y), height = _label(pl, label)
-            lines.append(f'<text x="{x:.3f}" y="{H - y:.3f}" font-size="{height:.3f}">'
-                         f'{escape(label)}</text>')
-        lines.append('</g></svg>')
+            lines.append(
+                f'<text x="{x:.3f}" y="{H - y:.3f}" font-size="{height:.3f}">{escape(label)}</text>'
+            )
+        lines.append("</g></svg>")
         path = Path(folder) / f"sheet_{sheet.index + 1:03d}.svg"
         path.write_text("\n".join(lines) + "\n", encoding="utf-8")
         out.append(path)

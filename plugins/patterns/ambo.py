@@ -32,6 +32,12 @@ class Ambo(Operator):
         (M,) = element_vertices(topo, b, "edge")
         Mh = M[topo.ce]
         b.faces("face", range(topo.nF), face_cycles(topo, Mh))
-        vertex_tiles(topo, b, [Mh], boundary, chord=True,
-                     closing=lambda first, incoming: ([Mh[incoming]], []))
+        vertex_tiles(
+            topo,
+            b,
+            [Mh],
+            boundary,
+            chord=True,
+            closing=lambda first, incoming: ([Mh[incoming]], []),
+        )
         return {}

@@ -46,8 +46,12 @@ def face_cycles(topo: Topology, *per_corner: np.ndarray) -> tuple[np.ndarray, np
     return len(per_corner) * topo.fdeg, flat
 
 
-def fan_cycles(topo: Topology, per_halfedge: list[np.ndarray], vertex_mask: np.ndarray,
-               extra: list[tuple[np.ndarray, np.ndarray]] = ()) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def fan_cycles(
+    topo: Topology,
+    per_halfedge: list[np.ndarray],
+    vertex_mask: np.ndarray,
+    extra: list[tuple[np.ndarray, np.ndarray]] = (),
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """One tile per selected base vertex: its fan (counter-clockwise) of given vertex ids.
 
     Parameters
@@ -84,8 +88,14 @@ def fan_cycles(topo: Topology, per_halfedge: list[np.ndarray], vertex_mask: np.n
 
 
 # ------------------------------------------------------------------ options
-def per_face(topo: Topology, value: Any, default: Callable[[int], Any], name: str,
-             size: int, within: tuple[float, float] | None = None) -> tuple[np.ndarray, dict]:
+def per_face(
+    topo: Topology,
+    value: Any,
+    default: Callable[[int], Any],
+    name: str,
+    size: int,
+    within: tuple[float, float] | None = None,
+) -> tuple[np.ndarray, dict]:
     """Resolve a geometric option to one row of ``size`` numbers per base face.
 
     ``value`` is None (``default(degree)`` per face degree), a number / tuple for every face,
@@ -110,10 +120,14 @@ def per_face(topo: Topology, value: Any, default: Callable[[int], Any], name: st
         except (TypeError, ValueError):  # 'a', an object: not numbers
             arr = np.full(0, np.nan)
         if arr.size != size or not np.all(np.isfinite(arr)):
-            raise PatternError(f"option {name} must be {want} (or a dict face degree -> value), got {v!r}")
+            raise PatternError(
+                f"option {name} must be {want} (or a dict face degree -> value), got {v!r}"
+            )
         if within is not None and not np.all((arr > within[0]) & (arr < within[1])):
-            raise PatternError(f"option {name} must lie strictly between {within[0]:g} and {within[1]:g} "
-                               f"(at the ends edges collapse), got {v!r}")
+            raise PatternError(
+                f"option {name} must lie strictly between {within[0]:g} and {within[1]:g} "
+                f"(at the ends edges collapse), got {v!r}"
+            )
         table[d] = arr
     out = np.zeros((topo.nF, size))
     for d, arr in table.items():
@@ -123,8 +137,10 @@ def per_face(topo: Topology, value: Any, default: Callable[[int], Any], name: st
 
 
 #: how a user closes the boundary tiles, for every entry point (API keyword, CLI flag, config key)
-CLOSE_HINT = ("closing the partial boundary tiles avoids this (boundary='close'; polypat pattern --boundary close; "
-              "[pattern] boundary = \"close\" in a config)")
+CLOSE_HINT = (
+    "closing the partial boundary tiles avoids this (boundary='close'; polypat pattern --boundary close; "
+    '[pattern] boundary = "close" in a config)'
+)
 
 
 # ------------------------------------------------------------------ builder
@@ -154,8 +170,11 @@ class PatternBuilder:
         points = np.asarray(points, dtype=float).reshape(-1, 3)
         if len(points) != len(index):
             raise ValueError("one point per source index expected")
-        codes = (np.full(len(index), KIND_CODE[kind], dtype=np.int8) if isinstance(kind, str)
-                 else np.asarray(kind, dtype=np.int8))
+        codes = (
+            np.full(len(index), KIND_CODE[kind], dtype=np.int8)
+            if isinstance(kind, str)
+            else np.asarray(kind, dtype=np.int8)
+        )
         ids = self._nv + np.arange(len(index), dtype=np.int64)
         self._nv += len(index)
         self._v.append((points, codes, index))
@@ -164,7 +183,9 @@ class PatternBuilder:
             self._vbase[index[new]] = ids[new]
         return ids
 
-    def faces(self, kind: str, index, faces, *, tile: str | None = None, closed: bool = False) -> None:
+    def faces(
+        self, kind: str, index, faces, *, tile: str | None = None, closed: bool = False
+    ) -> None:
         """Add tiles made from base elements of ``kind`` (one per entry of ``index``).
 
         ``faces`` is an ``(m, k)`` id array or a ``(counts, flat)`` pair; ``tile`` names the
@@ -195,15 +216,19 @@ class PatternBuilder:
         """All vertex positions added so far, in id order."""
         return np.concatenate([g[0] for g in self._v])
 
-    def finish(self, *, name: str | None, metadata: dict, attributes: Mapping | None = None) -> PolyMesh:
+    def finish(
+        self, *, name: str | None, metadata: dict, attributes: Mapping | None = None
+    ) -> PolyMesh:
         """The pattern mesh; raises PatternError if it is empty, invalid or falls apart.
 
         ``attributes`` are extra per-vertex arrays (in id order) stored as vertex attributes.
         """
         topo = self.topo
         if not self._f:
-            raise PatternError(f"{self.operator} makes no complete tile from this base mesh "
-                               f"(too few interior elements); {CLOSE_HINT}")
+            raise PatternError(
+                f"{self.operator} makes no complete tile from this base mesh "
+                f"(too few interior elements); {CLOSE_HINT}"
+            )
         P = np.concatenate([g[0] for g in self._v])
         vk = np.concatenate([g[1] for g in self._v])
         vi = np.concatenate([g[2] for g in self._v])
@@ -225,11 +250,17 @@ class PatternBuilder:
         if self.omitted:
             meta["omitted_partial_tiles"] = dict(self.omitted)
         mesh = PolyMesh(
-            P[used], face_counts=counts, face_indices=remap[flat],
-            vertex_data={SOURCE_KIND: vk[used], SOURCE_INDEX: vi[used],
-                         **{k: np.asarray(v)[used] for k, v in (attributes or {}).items()}},
+            P[used],
+            face_counts=counts,
+            face_indices=remap[flat],
+            vertex_data={
+                SOURCE_KIND: vk[used],
+                SOURCE_INDEX: vi[used],
+                **{k: np.asarray(v)[used] for k, v in (attributes or {}).items()},
+            },
             face_data={SOURCE_KIND: fk, SOURCE_INDEX: fi, TILE_TYPE: tiles},
-            name=name, metadata=meta,
+            name=name,
+            metadata=meta,
         )
         report = mesh.validate()
         if "non-manifold-vertex" in report:
@@ -238,11 +269,15 @@ class PatternBuilder:
             report = mesh.validate()
         if not report.ok:
             hint = f"; {CLOSE_HINT}" if self.omitted else ""
-            raise PatternError(f"{self.operator} would give an invalid mesh ({report.summary()}){hint}")
+            raise PatternError(
+                f"{self.operator} would give an invalid mesh ({report.summary()}){hint}"
+            )
         if topo.n_components == 1 and mesh.n_components > 1:
-            raise PatternError(f"{self.operator} with complete tiles only would split this base into "
-                               f"{mesh.n_components} pieces (tiles that touch the rest only at a corner); "
-                               f"{CLOSE_HINT}")
+            raise PatternError(
+                f"{self.operator} with complete tiles only would split this base into "
+                f"{mesh.n_components} pieces (tiles that touch the rest only at a corner); "
+                f"{CLOSE_HINT}"
+            )
         return mesh
 
 
@@ -263,8 +298,11 @@ def split_pinched_vertices(mesh: PolyMesh) -> tuple[PolyMesh, int]:
     uniq, inv = np.unique(key, return_inverse=True)
     src = uniq // H
     n_split = int(len(src) - len(np.unique(src)))
-    return mesh.copy(vertices=mesh.vertices[src], face_indices=np.asarray(inv).ravel(),
-                     vertex_data={k: v[src] for k, v in mesh.vertex_data.items()}), n_split
+    return mesh.copy(
+        vertices=mesh.vertices[src],
+        face_indices=np.asarray(inv).ravel(),
+        vertex_data={k: v[src] for k, v in mesh.vertex_data.items()},
+    ), n_split
 
 
 def _attribute(base: PolyMesh, name: str) -> np.ndarray:
@@ -274,8 +312,10 @@ def _attribute(base: PolyMesh, name: str) -> np.ndarray:
         raise PatternError(f"the base mesh has no vertex attribute {name!r} (it has: {have})")
     A = np.asarray(base.vertex_data[name])
     if A.dtype.kind != "f" or A.ndim > 2 or (A.ndim == 2 and not 1 <= A.shape[1] <= 3):
-        raise PatternError(f"vertex attribute {name!r} must be float with at most 3 components "
-                           f"to be carried over, got {A.dtype} {A.shape}")
+        raise PatternError(
+            f"vertex attribute {name!r} must be float with at most 3 components "
+            f"to be carried over, got {A.dtype} {A.shape}"
+        )
     return A.reshape(len(A), -1).astype(float)
 
 
@@ -305,10 +345,20 @@ class Operator:
         unknown = sorted(set(options) - set(self.option_names))
         if unknown:
             accepted = ", ".join(self.option_names) or "none"
-            raise PatternError(f"{self.name} has no option {', '.join(unknown)} (options: {accepted})")
+            raise PatternError(
+                f"{self.name} has no option {', '.join(unknown)} (options: {accepted})"
+            )
 
-    def apply(self, base: PolyMesh, *, boundary: str = "complete", hand: str = "right",
-              base_kind: str | None = None, attributes: Sequence[str] = (), **options: Any) -> PolyMesh:
+    def apply(
+        self,
+        base: PolyMesh,
+        *,
+        boundary: str = "complete",
+        hand: str = "right",
+        base_kind: str | None = None,
+        attributes: Sequence[str] = (),
+        **options: Any,
+    ) -> PolyMesh:
         """Apply the operator to ``base`` (see :func:`polypat.patterns.generate`).
 
         ``attributes`` names float vertex attributes of ``base`` (up to 3 components, e.g.
@@ -330,39 +380,69 @@ class Operator:
         for name in attributes:
             A = _attribute(base, name)
             P = np.zeros((topo.nV, 3))
-            P[:, :A.shape[1]] = A
+            P[:, : A.shape[1]] = A
             twin = PatternBuilder(topo.with_points(P), self.name)
             self.build(twin.topo, twin, **args)
-            carried[name] = twin.points()[:, :A.shape[1]].reshape((-1,) + base.vertex_data[name].shape[1:])
+            carried[name] = twin.points()[:, : A.shape[1]].reshape(
+                (-1,) + base.vertex_data[name].shape[1:]
+            )
         meta = {"operator": self.name, "base_kind": kind, "options": used, "boundary": boundary}
         if self.chiral:
             meta["hand"] = hand
         p = self.produces.get(kind) if kind else None
         if p:
             meta["pattern"] = p
-        return builder.finish(name=f"{base.name or 'base'}_{self.name}", metadata=meta, attributes=carried)
+        return builder.finish(
+            name=f"{base.name or 'base'}_{self.name}", metadata=meta, attributes=carried
+        )
 
-    def build(self, topo: Topology, b: PatternBuilder, *, boundary: str, hand: str,
-              kind: str | None, **options) -> dict | None:  # pragma: no cover - abstract
+    def build(
+        self,
+        topo: Topology,
+        b: PatternBuilder,
+        *,
+        boundary: str,
+        hand: str,
+        kind: str | None,
+        **options,
+    ) -> dict | None:  # pragma: no cover - abstract
         raise NotImplementedError
 
     @classmethod
     def descriptor(cls) -> PatternDescriptor:
         names = tuple(a for a in (cls.letter, *cls.aliases) if a)
-        return PatternDescriptor(name=cls.name, description=cls.description, factory=cls,
-                                 aliases=names, produces=dict(cls.produces), chiral=cls.chiral)
+        return PatternDescriptor(
+            name=cls.name,
+            description=cls.description,
+            factory=cls,
+            aliases=names,
+            produces=dict(cls.produces),
+            chiral=cls.chiral,
+        )
 
 
 # ------------------------------------------------------------------ shared pieces
 def element_vertices(topo: Topology, b: PatternBuilder, *kinds: str) -> list[np.ndarray]:
     """Output vertices at every base vertex / edge midpoint / face centroid, as id lookups."""
-    points = {"vertex": lambda: topo.V, "edge": lambda: topo.midpoints, "face": lambda: topo.centroids}
+    points = {
+        "vertex": lambda: topo.V,
+        "edge": lambda: topo.midpoints,
+        "face": lambda: topo.centroids,
+    }
     sizes = {"vertex": topo.nV, "edge": topo.nE, "face": topo.nF}
     return [b.vertices(k, np.arange(sizes[k]), points[k]()) for k in kinds]
 
 
-def vertex_tiles(topo: Topology, b: PatternBuilder, per_halfedge: list[np.ndarray], boundary: str, *,
-                 closing: Callable | None = None, min_faces: int = 1, chord: bool = False) -> None:
+def vertex_tiles(
+    topo: Topology,
+    b: PatternBuilder,
+    per_halfedge: list[np.ndarray],
+    boundary: str,
+    *,
+    closing: Callable | None = None,
+    min_faces: int = 1,
+    chord: bool = False,
+) -> None:
     """A fan tile per interior vertex; with ``boundary='close'`` also per boundary vertex.
 
     The closed tile of boundary vertex ``v`` is its fan, then the ids ``before`` (e.g. the
@@ -394,7 +474,9 @@ def vertex_tiles(topo: Topology, b: PatternBuilder, per_halfedge: list[np.ndarra
     b.faces("vertex", verts, (counts, flat), closed=True)
 
 
-def interior_edge_quads(topo: Topology, b: PatternBuilder, at_w: np.ndarray, at_v: np.ndarray) -> None:
+def interior_edge_quads(
+    topo: Topology, b: PatternBuilder, at_w: np.ndarray, at_v: np.ndarray
+) -> None:
     """A quad per interior edge between the two face tiles beside it.
 
     ``at_v[h]`` / ``at_w[h]`` are the ids of the points of ``h``'s face tile near the
@@ -408,8 +490,13 @@ def interior_edge_quads(topo: Topology, b: PatternBuilder, at_w: np.ndarray, at_
         b.faces("edge", ie, np.stack([at_w[t], at_v[t], at_w[c], at_v[c]], axis=1))
 
 
-def boundary_edge_tiles(topo: Topology, b: PatternBuilder, boundary: str, near_w: np.ndarray,
-                        near_v: np.ndarray | None = None) -> None:
+def boundary_edge_tiles(
+    topo: Topology,
+    b: PatternBuilder,
+    boundary: str,
+    near_w: np.ndarray,
+    near_v: np.ndarray | None = None,
+) -> None:
     """With ``boundary='close'``, close each boundary edge's partial tile through the edge.
 
     For the boundary halfedge ``c`` (v -> w) the tile is (v, w, near_w[c], near_v[c]), a

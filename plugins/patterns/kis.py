@@ -21,5 +21,9 @@ class Kis(Operator):
 
     def build(self, topo, b, **_):
         Vv, Fc = element_vertices(topo, b, "vertex", "face")
-        b.faces("corner", np.arange(topo.H), np.stack([Vv[topo.orig], Vv[topo.tgt], Fc[topo.cf]], axis=1))
+        b.faces(
+            "corner",
+            np.arange(topo.H),
+            np.stack([Vv[topo.orig], Vv[topo.tgt], Fc[topo.cf]], axis=1),
+        )
         return {}

@@ -22,6 +22,9 @@ class Ortho(Operator):
 
     def build(self, topo, b, **_):
         Vv, M, Fc = element_vertices(topo, b, "vertex", "edge", "face")
-        b.faces("corner", np.arange(topo.H),
-                np.stack([Vv[topo.orig], M[topo.ce], Fc[topo.cf], M[topo.ce[topo.prv]]], axis=1))
+        b.faces(
+            "corner",
+            np.arange(topo.H),
+            np.stack([Vv[topo.orig], M[topo.ce], Fc[topo.cf], M[topo.ce[topo.prv]]], axis=1),
+        )
         return {}

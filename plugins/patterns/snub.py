@@ -29,7 +29,9 @@ from .ratios import dominant_degree, snub_weights
 class Snub(Operator):
     name = "snub"
     letter = "s"
-    description = "a vertex per corner, rotated face tiles + vertex tiles + two triangles per edge (chiral)"
+    description = (
+        "a vertex per corner, rotated face tiles + vertex tiles + two triangles per edge (chiral)"
+    )
     produces = {"hex": "3.3.3.3.6", "tri": "3.3.3.3.6", "quad": "3.3.4.3.4"}
     chiral = True
     option_names = ("weights",)
@@ -39,7 +41,11 @@ class Snub(Operator):
         a_face, used = per_face(topo, weights, lambda n: snub_weights(n, dom), "weights", 3)
         a = a_face[topo.cf]
         nb = topo.tgt if hand == "right" else topo.orig[topo.prv]
-        P = a[:, :1] * topo.centroids[topo.cf] + a[:, 1:2] * topo.V[topo.orig] + a[:, 2:] * topo.V[nb]
+        P = (
+            a[:, :1] * topo.centroids[topo.cf]
+            + a[:, 1:2] * topo.V[topo.orig]
+            + a[:, 2:] * topo.V[nb]
+        )
         S = b.vertices("corner", np.arange(topo.H), P)
         b.faces("face", np.arange(topo.nF), face_cycles(topo, S))
         nxt = topo.nxt

@@ -42,7 +42,12 @@ class Topology:
             raise PatternError(f"the base mesh is not usable: {report.summary()}")
         self.mesh = base
         self.V = base.vertices
-        self.nV, self.nF, self.nE, self.H = base.n_vertices, base.n_faces, base.n_edges, base.n_corners
+        self.nV, self.nF, self.nE, self.H = (
+            base.n_vertices,
+            base.n_faces,
+            base.n_edges,
+            base.n_corners,
+        )
         self.orig = base.halfedge_origin
         self.tgt = base.halfedge_target
         self.nxt = base.next_corner
@@ -68,8 +73,10 @@ class Topology:
         self.v_interior = self.v_used & ~self.v_boundary
         low = np.flatnonzero(self.v_interior & (self.v_nfaces < 3))
         if len(low):  # a doublet (two faces sharing two consecutive edges): a 2-corner tile
-            raise PatternError(f"the base mesh has {len(low)} interior vertices with fewer than 3 faces (first: "
-                               f"vertex {int(low[0])}); pattern tiles need >= 3 (polypat base dissolves them)")
+            raise PatternError(
+                f"the base mesh has {len(low)} interior vertices with fewer than 3 faces (first: "
+                f"vertex {int(low[0])}); pattern tiles need >= 3 (polypat base dissolves them)"
+            )
         e0 = self.edges[self.ce, 0]
         self.end_o = 2 * self.ce + (self.orig != e0)
         self.end_t = 2 * self.ce + (self.tgt != e0)

@@ -40,6 +40,12 @@ class Truncate(Operator):
         T = b.vertices("flag", topo.end_flag, P)
         To, Tt = T[topo.end_o], T[topo.end_t]
         b.faces("face", np.arange(topo.nF), face_cycles(topo, To, Tt))
-        vertex_tiles(topo, b, [To], boundary, chord=True,
-                     closing=lambda first, incoming: ([Tt[incoming]], []))
+        vertex_tiles(
+            topo,
+            b,
+            [To],
+            boundary,
+            chord=True,
+            closing=lambda first, incoming: ([Tt[incoming]], []),
+        )
         return {"ratio": used}

@@ -17,14 +17,39 @@ from .laplacian import LaplacianSmoothness
 @hookimpl
 def polypat_register_energy_terms():
     return [
-        EnergyTermDescriptor("fairness", "polyline fairness: second differences along mesh polylines (Tang et al. 2014)",
-                             PolylineFairness, default_weight=0.01, aliases=("polyline-fairness",)),
-        EnergyTermDescriptor("laplacian", "Laplacian smoothness of interior vertices", LaplacianSmoothness,
-                             default_weight=0.01, aliases=("laplacian-smoothness",)),
-        EnergyTermDescriptor("edge-length", "edge-length preservation (initial lengths)", EdgeLengthPreservation,
-                             default_weight=0.01, aliases=("edge-length-preservation",)),
-        EnergyTermDescriptor("angles", "angle preservation (initial face-corner angles)", AnglePreservation,
-                             default_weight=0.01, aliases=("angle-preservation",)),
-        EnergyTermDescriptor("area", "face-area preservation (initial vector areas)", AreaPreservation,
-                             default_weight=0.01, aliases=("face-area", "area-preservation")),
+        EnergyTermDescriptor(
+            "fairness",
+            "polyline fairness: second differences along mesh polylines (Tang et al. 2014)",
+            PolylineFairness,
+            default_weight=0.01,
+            aliases=("polyline-fairness",),
+        ),
+        EnergyTermDescriptor(
+            "laplacian",
+            "Laplacian smoothness of interior vertices",
+            LaplacianSmoothness,
+            default_weight=0.01,
+            aliases=("laplacian-smoothness",),
+        ),
+        EnergyTermDescriptor(
+            "edge-length",
+            "edge-length preservation (initial lengths)",
+            EdgeLengthPreservation,
+            default_weight=0.01,
+            aliases=("edge-length-preservation",),
+        ),
+        EnergyTermDescriptor(
+            "angles",
+            "angle preservation (initial face-corner angles)",
+            AnglePreservation,
+            default_weight=0.01,
+            aliases=("angle-preservation",),
+        ),
+        EnergyTermDescriptor(
+            "area",
+            "face-area preservation (initial vector areas)",
+            AreaPreservation,
+            default_weight=0.01,
+            aliases=("face-area", "area-preservation"),
+        ),
     ]

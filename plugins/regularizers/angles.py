@@ -37,11 +37,13 @@ class AnglePreservation(Regularizer):
 
     def groups(self, problem):
         vc = problem.vertex_cols
-        return [ResidualGroup(np.concatenate([vc(self.v), vc(self.p), vc(self.n)], 1), name="corners")]
+        return [
+            ResidualGroup(np.concatenate([vc(self.v), vc(self.p), vc(self.n)], 1), name="corners")
+        ]
 
     def residuals(self, x):
         V = self._V(x)
         c, u, w, lu, lw = corner_cosines(V, self.v, self.p, self.n)
-        du = w / (lu * lw)[:, None] - c[:, None] * u / (lu ** 2)[:, None]
-        dw = u / (lu * lw)[:, None] - c[:, None] * w / (lw ** 2)[:, None]
+        du = w / (lu * lw)[:, None] - c[:, None] * u / (lu**2)[:, None]
+        dw = u / (lu * lw)[:, None] - c[:, None] * w / (lw**2)[:, None]
         return [(c - self.c0, np.concatenate([-(du + dw), du, dw], 1))]

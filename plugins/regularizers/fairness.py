@@ -24,8 +24,8 @@ def polyline_triples(mesh) -> np.ndarray:
         if d % 2:
             continue
         h = d // 2
-        a = tgt[corners[:, :h]]          # outgoing edge targets, one half of the ring
-        b = tgt[corners[:, h:]]          # the opposite outgoing edges
+        a = tgt[corners[:, :h]]  # outgoing edge targets, one half of the ring
+        b = tgt[corners[:, h:]]  # the opposite outgoing edges
         out.append(np.stack([a.ravel(), np.repeat(vs, h), b.ravel()], 1))
     return np.concatenate(out) if out else np.zeros((0, 3), np.int64)
 
@@ -41,7 +41,7 @@ class PolylineFairness(Regularizer):
 
     def groups(self, problem):
         a, v, b = (problem.vertex_cols(self.T[:, k]) for k in range(3))
-        cols = np.stack([a, v, b], 2).reshape(-1, 3)       # rows: (triple, xyz)
+        cols = np.stack([a, v, b], 2).reshape(-1, 3)  # rows: (triple, xyz)
         return [ResidualGroup(cols, name="polylines")]
 
     def residuals(self, x):

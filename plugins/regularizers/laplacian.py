@@ -25,14 +25,25 @@ class LaplacianSmoothness(Regularizer):
         self.by_degree = []
         for d in np.unique(deg):
             vs = inner[deg == d]
-            nb = np.stack([A.indices[A.indptr[v]:A.indptr[v + 1]] for v in vs]) if len(vs) else np.zeros((0, d), int)
+            nb = (
+                np.stack([A.indices[A.indptr[v] : A.indptr[v + 1]] for v in vs])
+                if len(vs)
+                else np.zeros((0, d), int)
+            )
             self.by_degree.append((vs, nb.astype(np.int64)))
 
     def groups(self, problem):
         gs = []
         for vs, nb in self.by_degree:
-            cols = np.concatenate([problem.vertex_cols(vs)[:, None, :], problem.vertex_cols(nb)], 1)  # (m, d+1, 3)
-            gs.append(ResidualGroup(np.transpose(cols, (0, 2, 1)).reshape(-1, nb.shape[1] + 1), name=f"valence-{nb.shape[1]}"))
+            cols = np.concatenate(
+                [problem.vertex_cols(vs)[:, None, :], problem.vertex_cols(nb)], 1
+            )  # (m, d+1, 3)
+            gs.append(
+                ResidualGroup(
+                    np.transpose(cols, (0, 2, 1)).reshape(-1, nb.shape[1] + 1),
+                    name=f"valence-{nb.shape[1]}",
+                )
+            )
         return gs
 
     def residuals(self, x):

@@ -69,8 +69,11 @@ def _triple_ids(C):
         return None
     T = C[:, 0::3]
     on = T >= 0
-    if not (np.all(C[:, 1::3] == np.where(on, T + 1, -1)) and np.all(C[:, 2::3] == np.where(on, T + 2, -1))
-            and np.all(T[on] % 3 == 0)):
+    if not (
+        np.all(C[:, 1::3] == np.where(on, T + 1, -1))
+        and np.all(C[:, 2::3] == np.where(on, T + 2, -1))
+        and np.all(T[on] % 3 == 0)
+    ):
         return None
     return np.where(on, T // 3, -1)
 
@@ -105,7 +108,9 @@ class _ProductKeys:
         # how each (pair, row) maps a product (a, b) into its block: 0 as is, 1 transposed, 2 one vertex
         self.orient = np.where(ta < tb, 0, np.where(ta > tb, 1, 2)).astype(np.int8)
         a, b = P % 3, Q % 3
-        self.local = np.stack([a * 3 + b, b * 3 + a, np.minimum(a, b) * 3 + np.maximum(a, b)])  # (3, products)
+        self.local = np.stack(
+            [a * 3 + b, b * 3 + a, np.minimum(a, b) * 3 + np.maximum(a, b)]
+        )  # (3, products)
         tr, tc = u3 % nt, u3 // nt  # tr <= tc
         la, lb = np.divmod(np.arange(9), 3)  # local (row, col) in the 3x3 block
         self.evalid = (tr[:, None] < tc[:, None]) | (la <= lb)[None, :]
@@ -194,10 +199,16 @@ class SchurAssembly:
             if all(t is not None for t in trip):
                 # whole vertex triples: deduplicate (item, vertex), then expand to the coordinates
                 nt = nk // 3 + 1
-                u = np.unique(np.concatenate([it[:, None] * nt + t for (it, _), t in zip(el.pairs, trip)], axis=None))
+                u = np.unique(
+                    np.concatenate(
+                        [it[:, None] * nt + t for (it, _), t in zip(el.pairs, trip)], axis=None
+                    )
+                )
                 key = ((u // nt * nk + 3 * (u % nt))[:, None] + np.arange(3)).ravel()
             else:
-                key = np.unique(np.concatenate([it[:, None] * nk + CK for it, CK in el.pairs], axis=None))
+                key = np.unique(
+                    np.concatenate([it[:, None] * nk + CK for it, CK in el.pairs], axis=None)
+                )
             it_u, kc_u = key // nk, key % nk
             counts = np.bincount(it_u, minlength=el.n_items)
             el.q = q = int(counts.max(initial=0))
@@ -210,7 +221,10 @@ class SchurAssembly:
                 if entry is None or entry.get("elim") is not el or not len(entry["K"]):
                     continue
                 kk = entry["item"][:, None] * nk + entry["CK"]
-                entry["local"] = np.searchsorted(key, kk.ravel()).reshape(kk.shape) - start[entry["item"]][:, None]
+                entry["local"] = (
+                    np.searchsorted(key, kk.ravel()).reshape(kk.shape)
+                    - start[entry["item"]][:, None]
+                )
             P, Q = np.triu_indices(q)
             el.schur_flat = P * q + Q
             el.schur_keys = (clique, P, Q)  # made into pattern keys for the clique owners below
@@ -256,7 +270,7 @@ class SchurAssembly:
         # faster than gathering products row by row (measured on the 7,056-vertex quad
         # benchmark: the edge-ratio rows' 78 products per row 16.2 -> 7.1 ms).
         for pk, owner in producers:
-            slots = pk.slots(inv[off:off + len(pk.keys)])
+            slots = pk.slots(inv[off : off + len(pk.keys)])
             off += len(pk.keys)
             if isinstance(owner, _Eliminated):  # the Schur terms are scattered item by item
                 slots = slots.T.ravel()
@@ -272,7 +286,9 @@ class SchurAssembly:
             if "elim" in entry:  # the eliminated items' D, B and gE
                 el = entry["elim"]
                 bs, q, item, ar = el.bs, el.q, entry["item"], np.arange(el.bs)
-                entry["D_slots"] = ((ar[:, None, None] * bs + ar[None, :, None]) + item[None, None, :] * bs * bs).ravel()
+                entry["D_slots"] = (
+                    (ar[:, None, None] * bs + ar[None, :, None]) + item[None, None, :] * bs * bs
+                ).ravel()
                 entry["gE_slots"] = (ar[:, None] + item[None, :] * bs).ravel()
                 if len(entry["K"]):
                     rowq = (item[None, :] * bs + ar[:, None]) * q  # (bs, R)
@@ -284,8 +300,14 @@ class SchurAssembly:
         nk = self.nk
         S = np.zeros(self.nnz)
         gK = np.zeros(nk)
-        acc = {id(el): (np.zeros(el.n_items * el.bs * el.bs), np.zeros(el.n_items * el.bs * max(el.q, 1)),
-                        np.zeros(el.n_items * el.bs)) for el in self.elim}
+        acc = {
+            id(el): (
+                np.zeros(el.n_items * el.bs * el.bs),
+                np.zeros(el.n_items * el.bs * max(el.q, 1)),
+                np.zeros(el.n_items * el.bs),
+            )
+            for el in self.elim
+        }
         for entry, r, J in zip(self.plan, rs, Js):
             if entry is None:
                 continue
@@ -296,8 +318,10 @@ class SchurAssembly:
                 k = len(K)
                 w = np.empty((k * (k + 1) // 2, JT.shape[1]))
                 o = 0
-                for i in range(k):  # upper-triangle products (i, i..k-1), as np.triu_indices orders them
-                    np.multiply(JK[i], JK[i:], out=w[o:o + k - i])
+                for i in range(
+                    k
+                ):  # upper-triangle products (i, i..k-1), as np.triu_indices orders them
+                    np.multiply(JK[i], JK[i:], out=w[o : o + k - i])
                     o += k - i
                 if entry["kk_mult"] is not None:
                     w *= entry["kk_mult"]
@@ -307,10 +331,18 @@ class SchurAssembly:
                 el = entry["elim"]
                 D, B, gE = acc[id(el)]
                 JE = JT[E]
-                D += np.bincount(entry["D_slots"], weights=(JE[:, None, :] * JE[None, :, :]).ravel(), minlength=len(D))
+                D += np.bincount(
+                    entry["D_slots"],
+                    weights=(JE[:, None, :] * JE[None, :, :]).ravel(),
+                    minlength=len(D),
+                )
                 gE += np.bincount(entry["gE_slots"], weights=(JE * r).ravel(), minlength=len(gE))
                 if len(K):
-                    B += np.bincount(entry["B_slots"], weights=(JE[:, None, :] * JK[None, :, :]).ravel(), minlength=len(B))
+                    B += np.bincount(
+                        entry["B_slots"],
+                        weights=(JE[:, None, :] * JK[None, :, :]).ravel(),
+                        minlength=len(B),
+                    )
         S[self.diag_slots] += damping
         rhs = -gK
         ctx = []
@@ -324,7 +356,9 @@ class SchurAssembly:
             if el.clique is not None and q:
                 Bm = B.reshape(el.n_items, bs, q)
                 T = np.matmul(Dinv, Bm)  # D^-1 B (batched matmul: half the time of the einsum)
-                schur = np.matmul(Bm.transpose(0, 2, 1), T)  # batched: faster than only the upper products
+                schur = np.matmul(
+                    Bm.transpose(0, 2, 1), T
+                )  # batched: faster than only the upper products
                 u = np.einsum("naq,na->nq", T, gE)  # B^T D^-1 gE
                 o = el.clique_owner
                 if id(o) in sums:
@@ -335,8 +369,12 @@ class SchurAssembly:
             ctx.append((el, Dinv, gE, Bm))
         for o, schur, u in sums.values():
             upper = schur.reshape(o.n_items, o.q * o.q)[:, o.schur_flat]
-            S -= np.bincount(o.schur_slots, weights=upper.ravel()[o.schur_valid], minlength=self.nnz)
-            rhs = rhs + np.bincount(o.clique[o.clique_valid], weights=u[o.clique_valid], minlength=nk)
+            S -= np.bincount(
+                o.schur_slots, weights=upper.ravel()[o.schur_valid], minlength=self.nnz
+            )
+            rhs = rhs + np.bincount(
+                o.clique[o.clique_valid], weights=u[o.clique_valid], minlength=nk
+            )
         return S, rhs, ctx
 
     def upper_csc(self, S) -> sp.csc_matrix:
@@ -356,5 +394,5 @@ class SchurAssembly:
             if Bm is not None:
                 dKc = np.where(el.clique_valid, dK[np.maximum(el.clique, 0)], 0.0)
                 rhs = rhs - np.einsum("naq,nq->na", Bm, dKc)
-            dE[el.base:el.base + el.size] = np.einsum("nab,nb->na", Dinv, rhs).ravel()
+            dE[el.base : el.base + el.size] = np.einsum("nab,nb->na", Dinv, rhs).ravel()
         return np.concatenate([dK, dE])

@@ -43,7 +43,9 @@ def _upper_and_pattern(S, upper, pattern):
     """The upper triangle in CSC (``upper`` or built from ``S``) and a key of its sparsity pattern."""
     U = upper if upper is not None else sp.triu(_full(S), format="csc")
     U.sort_indices()
-    return U, (pattern if pattern is not None else (U.shape, U.indptr.tobytes(), U.indices.tobytes()))
+    return U, (
+        pattern if pattern is not None else (U.shape, U.indptr.tobytes(), U.indices.tobytes())
+    )
 
 
 class SuperLUBackend:
@@ -51,8 +53,12 @@ class SuperLUBackend:
 
     def factorize(self, S, upper=None, pattern=None):
         """A factorization of ``S`` with a ``solve(b)`` method (kept by the solver for reuse)."""
-        return spla.splu(sp.csc_matrix(_full(S)), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                         options={"SymmetricMode": True})
+        return spla.splu(
+            sp.csc_matrix(_full(S)),
+            permc_spec="MMD_AT_PLUS_A",
+            diag_pivot_thresh=0.0,
+            options={"SymmetricMode": True},
+        )
 
     def solve(self, S, b, upper=None, pattern=None):
         return self.factorize(S, upper, pattern).solve(b)
@@ -99,7 +105,9 @@ class CholmodBackend:
         try:
             from cvxopt import cholmod, matrix, spmatrix  # lazy: start-up cost
         except ImportError:
-            raise OptimizationError("backend 'cholmod' needs the cvxopt package (pip install cvxopt)") from None
+            raise OptimizationError(
+                "backend 'cholmod' needs the cvxopt package (pip install cvxopt)"
+            ) from None
 
         U, pat = _upper_and_pattern(S, upper, pattern)
         cholmod.options["supernodal"] = 2
@@ -111,13 +119,19 @@ class CholmodBackend:
                 cols = np.repeat(np.arange(U.shape[1]), np.diff(U.indptr))
                 rows = U.indices
                 self._order = np.lexsort((cols, rows))
-                self._M = spmatrix(U.data[self._order].astype(np.float64), cols[self._order].astype(np.int64),
-                                   rows[self._order].astype(np.int64), U.shape)
+                self._M = spmatrix(
+                    U.data[self._order].astype(np.float64),
+                    cols[self._order].astype(np.int64),
+                    rows[self._order].astype(np.int64),
+                    U.shape,
+                )
                 self._symbolic = cholmod.symbolic(self._M)
                 self._pattern = pat
                 self.factorizations += 1
             else:
-                self._M.V = matrix(U.data[self._order].astype(np.float64, copy=False))  # (indexing copies)
+                self._M.V = matrix(
+                    U.data[self._order].astype(np.float64, copy=False)
+                )  # (indexing copies)
                 self.refactorizations += 1
             cholmod.numeric(self._M, self._symbolic)
         except (ArithmeticError, ValueError) as exc:
@@ -148,12 +162,19 @@ class CholespyBackend:
         try:
             from cholespy import CholeskySolverD, MatrixType  # lazy: optional backend
         except ImportError:
-            raise OptimizationError("backend 'cholespy' needs the cholespy package (pip install cholespy)") from None
+            raise OptimizationError(
+                "backend 'cholespy' needs the cholespy package (pip install cholespy)"
+            ) from None
 
         C = sp.csc_matrix(_full(S))
         C.sort_indices()
-        solver = CholeskySolverD(C.shape[0], C.indptr.astype(np.int32), C.indices.astype(np.int32),
-                                 C.data.astype(np.float64), MatrixType.CSC)
+        solver = CholeskySolverD(
+            C.shape[0],
+            C.indptr.astype(np.int32),
+            C.indices.astype(np.int32),
+            C.data.astype(np.float64),
+            MatrixType.CSC,
+        )
         return _CholespyFactor(solver)
 
     def solve(self, S, b, upper=None, pattern=None):
@@ -239,8 +260,12 @@ class AutoBackend:
         return self._pick(S).solve(S, b, upper, pattern)
 
 
-BACKENDS = {"cholmod": CholmodBackend, "superlu": SuperLUBackend, "qdldl": QDLDLBackend,
-            "cholespy": CholespyBackend}
+BACKENDS = {
+    "cholmod": CholmodBackend,
+    "superlu": SuperLUBackend,
+    "qdldl": QDLDLBackend,
+    "cholespy": CholespyBackend,
+}
 
 
 def make_backend(name: str):
@@ -248,5 +273,7 @@ def make_backend(name: str):
     if name == "auto":
         return AutoBackend()
     if name not in BACKENDS:
-        raise OptimizationError(f"unknown linear solver backend {name!r}; choose auto, {', '.join(BACKENDS)}")
+        raise OptimizationError(
+            f"unknown linear solver backend {name!r}; choose auto, {', '.join(BACKENDS)}"
+        )
     return BACKENDS[name]()

@@ -80,8 +80,6 @@ def _nonfinite(what: str, problem, raw) -> str:
     return f"{what}{blame}; returning the last good iterate"
 
 
-
-
 #: the band's weight is raised only at iterates whose max planarity is below this times the tolerance
 NEAR_PLANAR = 2.0
 #: an edge shorter than this (mean edges) counts as collapsed (the "collapsed edges" warning's bar)
@@ -127,10 +125,24 @@ class _Health:
             folds = sum(t.defects(x) for t in self.fold_terms)
         edges_ok = min_edge >= self.floor * (1 - 1e-9)
         band_ok = band <= 1.0 + 1e-9
-        failed = [n for n, ok in (("min-edge", edges_ok), ("band", band_ok), ("folds", not folds)) if not ok]
-        h = {"iteration": iteration, "pmax": float(pmax), "min_edge": min_edge, "band": band, "folds": int(folds),
-             "bounds_ok": edges_ok and band_ok, "healthy": not failed, "failed": failed}
-        h["tier"] = (8 * (min_edge < COLLAPSED) + 4 * bool(folds) + 2 * (not band_ok) + (not edges_ok))
+        failed = [
+            n
+            for n, ok in (("min-edge", edges_ok), ("band", band_ok), ("folds", not folds))
+            if not ok
+        ]
+        h = {
+            "iteration": iteration,
+            "pmax": float(pmax),
+            "min_edge": min_edge,
+            "band": band,
+            "folds": int(folds),
+            "bounds_ok": edges_ok and band_ok,
+            "healthy": not failed,
+            "failed": failed,
+        }
+        h["tier"] = (
+            8 * (min_edge < COLLAPSED) + 4 * bool(folds) + 2 * (not band_ok) + (not edges_ok)
+        )
         if h["healthy"] and iteration == 0:
             self.first_healthy = True
         if self.best is None or (h["tier"], h["pmax"]) < (self.best["tier"], self.best["pmax"]):
@@ -142,14 +154,24 @@ class _Health:
         if h["healthy"]:
             return "the least non-planar iterate that keeps the tiles healthy (min edge, band, no folds)"
         t = h["tier"]
-        what = ", ".join(w for bit, w in ((8, "a collapsed edge"), (4, "folded corners"), (2, "outside the deviation "
-                                          "band"), (1, f"an edge below {self.floor:.2g} mean edges")) if t & bit)
+        what = ", ".join(
+            w
+            for bit, w in (
+                (8, "a collapsed edge"),
+                (4, "folded corners"),
+                (2, "outside the deviation band"),
+                (1, f"an edge below {self.floor:.2g} mean edges"),
+            )
+            if t & bit
+        )
         return f"the least non-planar iterate of the healthiest kind seen (with {what}: no iterate was healthier)"
 
     def summary(self, returned: int) -> dict:
         out = {"min_edge_floor": self.floor}
-        for key, h in (("returned", self.best if self.best and self.best["iteration"] == returned else None),
-                       ("last", self.last)):
+        for key, h in (
+            ("returned", self.best if self.best and self.best["iteration"] == returned else None),
+            ("last", self.last),
+        ):
             if h is not None:
                 out[key] = {k: v for k, v in h.items() if k != "x"}
         return out
@@ -161,7 +183,9 @@ def _option(name: str, value, *, low=None, high=None, open_low=False, integer=Fa
     if value is None and none:
         return None
     kind = "a whole number" if integer else "a number"
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+        value, (int, float, np.integer, np.floating)
+    ):
         raise OptimizationError(f"solver option {name} must be {kind}, got {value!r}")
     if integer and float(value) != int(value):
         raise OptimizationError(f"solver option {name} must be {kind}, got {value!r}")
@@ -170,8 +194,10 @@ def _option(name: str, value, *, low=None, high=None, open_low=False, integer=Fa
     if not np.isfinite(v) or bad_low or (high is not None and v > high):
         lo = "" if low is None else (f"> {low:g}" if open_low else f">= {low:g}")
         hi = "" if high is None else f"<= {high:g}"
-        raise OptimizationError(f"solver option {name} must be {' and '.join(b for b in (lo, hi) if b) or 'finite'}, "
-                                f"got {value!r}")
+        raise OptimizationError(
+            f"solver option {name} must be {' and '.join(b for b in (lo, hi) if b) or 'finite'}, "
+            f"got {value!r}"
+        )
     return v
 
 
@@ -289,50 +315,93 @@ class GuidedProjection:
         it saves ~40 % of the assembly on the planarity/degeneracy terms).
     """
 
-    def __init__(self, *, backend: str = "auto", mu0: float = 1e-3, mu_min: float = 1e-8,
-                 mu_max: float = 1e6, max_step: float = 0.5, max_rejections: int = 12, lm: bool = True,
-                 fast_assembly="auto", damping_update: str = "nielsen", continuation: bool = True, patience: int = 3,
-                 stall_ratio: float = 0.7, max_boost: float = 100.0, boost_factor: float = 3.0,
-                 boost_terms=None, keep_terms=("closeness", "closeness-barycenter", "boundary"),
-                 keep_roles=("regularizer",),
-                 relax_below: float = 0.25, energy_tolerance: float = 1e-3, reuse_factorization: int = 0,
-                 pcg_rtol: float = 1e-8, pcg_maxiter: int = 20, reuse_min_unknowns: int = 5000,
-                 settle: bool = True, settle_iterations: int | None = 15, backtrack: int = 2,
-                 fade_regularizers: bool = True, min_fade: float = 1e-2, band_patience: int | None = 3):
+    def __init__(
+        self,
+        *,
+        backend: str = "auto",
+        mu0: float = 1e-3,
+        mu_min: float = 1e-8,
+        mu_max: float = 1e6,
+        max_step: float = 0.5,
+        max_rejections: int = 12,
+        lm: bool = True,
+        fast_assembly="auto",
+        damping_update: str = "nielsen",
+        continuation: bool = True,
+        patience: int = 3,
+        stall_ratio: float = 0.7,
+        max_boost: float = 100.0,
+        boost_factor: float = 3.0,
+        boost_terms=None,
+        keep_terms=("closeness", "closeness-barycenter", "boundary"),
+        keep_roles=("regularizer",),
+        relax_below: float = 0.25,
+        energy_tolerance: float = 1e-3,
+        reuse_factorization: int = 0,
+        pcg_rtol: float = 1e-8,
+        pcg_maxiter: int = 20,
+        reuse_min_unknowns: int = 5000,
+        settle: bool = True,
+        settle_iterations: int | None = 15,
+        backtrack: int = 2,
+        fade_regularizers: bool = True,
+        min_fade: float = 1e-2,
+        band_patience: int | None = 3,
+    ):
         # every option checked here, before any work: a config's typo is a one-line error naming it
         self.fade_regularizers = _flag("fade_regularizers", fade_regularizers)
         self.band_patience = _option("band_patience", band_patience, low=1, integer=True, none=True)
         self.min_fade = _option("min_fade", min_fade, low=0, high=1, open_low=True)
         self.backend_name = backend
-        self.settle_iterations = _option("settle_iterations", settle_iterations, low=0, integer=True, none=True)
+        self.settle_iterations = _option(
+            "settle_iterations", settle_iterations, low=0, integer=True, none=True
+        )
         self.backtrack = _option("backtrack", backtrack, low=0, integer=True)
         self.settle = _flag("settle", settle)
-        self.reuse_min_unknowns = _option("reuse_min_unknowns", reuse_min_unknowns, low=0, integer=True)
-        self.reuse_factorization = _option("reuse_factorization", reuse_factorization, low=0, integer=True)
+        self.reuse_min_unknowns = _option(
+            "reuse_min_unknowns", reuse_min_unknowns, low=0, integer=True
+        )
+        self.reuse_factorization = _option(
+            "reuse_factorization", reuse_factorization, low=0, integer=True
+        )
         self.pcg_rtol = _option("pcg_rtol", pcg_rtol, low=0, open_low=True)
         self.pcg_maxiter = _option("pcg_maxiter", pcg_maxiter, low=1, integer=True)
         self.mu0 = _option("mu0", mu0, low=0)
         self.mu_min = _option("mu_min", mu_min, low=0)
         self.mu_max = _option("mu_max", mu_max, low=0, open_low=True)
         if self.mu_min > self.mu_max:
-            raise OptimizationError(f"solver options: mu_min ({mu_min!r}) must not exceed mu_max ({mu_max!r})")
+            raise OptimizationError(
+                f"solver options: mu_min ({mu_min!r}) must not exceed mu_max ({mu_max!r})"
+            )
         self.max_step = _option("max_step", max_step, low=0, open_low=True)
         self.max_rejections = _option("max_rejections", max_rejections, low=0, integer=True)
         self.lm = _flag("lm", lm)
         if fast_assembly not in (True, False, "auto"):
-            raise OptimizationError(f"solver option fast_assembly must be True, False or 'auto', got {fast_assembly!r}")
+            raise OptimizationError(
+                f"solver option fast_assembly must be True, False or 'auto', got {fast_assembly!r}"
+            )
         self.fast_assembly = fast_assembly
         if damping_update not in ("classic", "nielsen"):
-            raise OptimizationError(f"solver option damping_update must be 'classic' or 'nielsen', got {damping_update!r}")
+            raise OptimizationError(
+                f"solver option damping_update must be 'classic' or 'nielsen', got {damping_update!r}"
+            )
         self.damping_update = damping_update
         self.continuation = _flag("continuation", continuation)
         self.patience = _option("patience", patience, low=1, integer=True)
         self.stall_ratio = _option("stall_ratio", stall_ratio, low=0, high=1, open_low=True)
         self.max_boost = _option("max_boost", max_boost, low=1)
         self.boost_factor = _option("boost_factor", boost_factor, low=1, open_low=True)
-        for name, names in (("boost_terms", boost_terms), ("keep_terms", keep_terms), ("keep_roles", keep_roles)):
-            if names is not None and (not isinstance(names, (list, tuple)) or not all(isinstance(n, str) for n in names)):
-                raise OptimizationError(f"solver option {name} must be a list of names, got {names!r}")
+        for name, names in (
+            ("boost_terms", boost_terms),
+            ("keep_terms", keep_terms),
+            ("keep_roles", keep_roles),
+        ):
+            if names is not None and (
+                not isinstance(names, (list, tuple)) or not all(isinstance(n, str) for n in names)
+            ):
+                raise OptimizationError(
+                    f"solver option {name} must be a list of names, got {names!r}"
+                )
         self.boost_terms = None if boost_terms is None else tuple(boost_terms)
         self.keep_terms = tuple(keep_terms or ())
         self.keep_roles = tuple(keep_roles or ())
@@ -353,8 +422,10 @@ class GuidedProjection:
         t2 = time.perf_counter()
         dx = asm.back_substitute(dK, ctx)
         # energy of the linear model at the step (for the LM gain ratio)
-        model = sum(float(np.sum((r + np.einsum("ij,ij->i", J, dx[g.cols])) ** 2))
-                    for g, r, J in zip(problem.groups, rs, Js))
+        model = sum(
+            float(np.sum((r + np.einsum("ij,ij->i", J, dx[g.cols])) ** 2))
+            for g, r, J in zip(problem.groups, rs, Js)
+        )
         timing["assembly"] += t1 - t0 + (time.perf_counter() - t2)
         timing["factorization"] += t2 - t1
         return dx, model
@@ -397,14 +468,20 @@ class GuidedProjection:
 
         ``A`` is the full matrix or a callable building it (only PCG and some backends need it)."""
         f = self._factor
-        if (f is not None and self.reuse_factorization > 0 and self._factor_age <= self.reuse_factorization
-                and len(rhs) >= self.reuse_min_unknowns):
+        if (
+            f is not None
+            and self.reuse_factorization > 0
+            and self._factor_age <= self.reuse_factorization
+            and len(rhs) >= self.reuse_min_unknowns
+        ):
             x, k = pcg(_full(A), rhs, f.solve, rtol=self.pcg_rtol, maxiter=self.pcg_maxiter)
             if k >= 0:
                 self._counts["pcg_solves"] += 1
                 self._counts["pcg_iterations"] += k
                 if k > self.pcg_maxiter // 2:
-                    self._factor_age = self.reuse_factorization + 1  # getting stale: refactorize next time
+                    self._factor_age = (
+                        self.reuse_factorization + 1
+                    )  # getting stale: refactorize next time
                 return x
         self._factor = self.backend.factorize(A, upper=upper(), pattern=pattern)
         self._factor_age = 0
@@ -472,8 +549,11 @@ class GuidedProjection:
                 problem.weights[i] = w0 * self._fade
             self._last_boost = entry["iteration"]
             entry["regularizer_fade"] = self._fade
-            log.info("planarity stalled at %.2e with the core weights at their limit: regularizers x%g",
-                     pmax, self._fade)
+            log.info(
+                "planarity stalled at %.2e with the core weights at their limit: regularizers x%g",
+                pmax,
+                self._fade,
+            )
             return None
         else:  # planarity stalled above the tolerance
             new = min(self._boost * self.boost_factor, self.max_boost)
@@ -500,20 +580,41 @@ class GuidedProjection:
         surface and back, and a stiff band slows planarization down (measured on the 7,056-vertex
         quad benchmark: raised after any 3 iterates outside, 79 iterations; only near planarity, 49;
         on the 400-vertex quad, raised at every exit, closeness max 0.047 instead of 0.022)."""
-        self._band_out = self._band_out + 1 if excess > 1.0 and pmax < NEAR_PLANAR * tolerance else 0
-        if (not self._band or self.band_patience is None or self._band_out < self.band_patience
-                or self._band_boost >= self.max_boost * (1 - 1e-12)):
+        self._band_out = (
+            self._band_out + 1 if excess > 1.0 and pmax < NEAR_PLANAR * tolerance else 0
+        )
+        if (
+            not self._band
+            or self.band_patience is None
+            or self._band_out < self.band_patience
+            or self._band_boost >= self.max_boost * (1 - 1e-12)
+        ):
             return
         self._band_boost = min(self._band_boost * self.boost_factor, self.max_boost)
         self._set_band_weights(problem)
         entry["band_weight"] = self._band_boost
 
     # ----------------------------------------------------------------- loop
-    def solve(self, problem, *, iterations=100, tolerance=1e-3, step_tolerance=1e-3, callback=None,
-              verbose=False) -> SolverOutcome:
+    def solve(
+        self,
+        problem,
+        *,
+        iterations=100,
+        tolerance=1e-3,
+        step_tolerance=1e-3,
+        callback=None,
+        verbose=False,
+    ) -> SolverOutcome:
         """Run up to ``iterations`` accepted steps on ``problem`` (see :class:`_Run` for the phases)."""
-        return _Run(self, problem, iterations=iterations, tolerance=tolerance, step_tolerance=step_tolerance,
-                    callback=callback, verbose=verbose).run()
+        return _Run(
+            self,
+            problem,
+            iterations=iterations,
+            tolerance=tolerance,
+            step_tolerance=step_tolerance,
+            callback=callback,
+            verbose=verbose,
+        ).run()
 
 
 class _Run:
@@ -526,7 +627,9 @@ class _Run:
     fades) on itself, as :meth:`GuidedProjection._continuation` reads it.
     """
 
-    def __init__(self, solver, problem, *, iterations, tolerance, step_tolerance, callback, verbose):
+    def __init__(
+        self, solver, problem, *, iterations, tolerance, step_tolerance, callback, verbose
+    ):
         s = self.solver = solver
         self.problem, self.iterations, self.tolerance = problem, iterations, tolerance
         self.step_tolerance, self.callback, self.verbose = step_tolerance, callback, verbose
@@ -545,27 +648,46 @@ class _Run:
         self.accepted = 0
         if iterations == 0:
             self.message = "no iterations requested"
-        s._core = {i: w for i, (t, w) in enumerate(zip(problem.terms, problem.weights))
-                   if (t.name in s.boost_terms if s.boost_terms is not None
-                       else t.name not in s.keep_terms and getattr(t, "role", "") not in s.keep_roles)
-                   and w > 0}
+        s._core = {
+            i: w
+            for i, (t, w) in enumerate(zip(problem.terms, problem.weights))
+            if (
+                t.name in s.boost_terms
+                if s.boost_terms is not None
+                else t.name not in s.keep_terms and getattr(t, "role", "") not in s.keep_roles
+            )
+            and w > 0
+        }
         s._planarity = next((i for i, t in enumerate(problem.terms) if t.name == "planarity"), None)
         if s._planarity is None:
             s._core = {}
-        s._band = {i: w for i, (t, w) in enumerate(zip(problem.terms, problem.weights))
-                   if callable(getattr(t, "excess", None)) and w > 0}
+        s._band = {
+            i: w
+            for i, (t, w) in enumerate(zip(problem.terms, problem.weights))
+            if callable(getattr(t, "excess", None)) and w > 0
+        }
         s._band_boost = 1.0
         s._band_out = 0
         s._boost = 1.0
         s._last_boost = None
         s._fade = 1.0
-        s._regs = ({i: w for i, (t, w) in enumerate(zip(problem.terms, problem.weights))
-                    if getattr(t, "role", "") == "regularizer" and w > 0} if s.fade_regularizers else {})
+        s._regs = (
+            {
+                i: w
+                for i, (t, w) in enumerate(zip(problem.terms, problem.weights))
+                if getattr(t, "role", "") == "regularizer" and w > 0
+            }
+            if s.fade_regularizers
+            else {}
+        )
         s._factor, s._factor_age = None, 0
         s._counts = {"factorizations": 0, "pcg_solves": 0, "pcg_iterations": 0}
         try:
-            self.asm = (SchurAssembly(problem, max_kept=None if s.fast_assembly is True else 16)
-                        if s.fast_assembly else None)
+            self.asm = (
+                SchurAssembly(problem, max_kept=None if s.fast_assembly is True else 16)
+                if s.fast_assembly
+                else None
+            )
         except Unsupported as exc:
             log.info("fast assembly not applicable (%s); using sparse products", exc)
             self.asm = None
@@ -620,16 +742,32 @@ class _Run:
         best, first = self.best, self.first
         h0 = self.health.measure(x, pmax, 0)
         # planar with folded corners but simple faces (the simple-face fallback below) counts too
-        key = ("clean" if h0["healthy"] else "simple" if h0["bounds_ok"] and h0["folds"]
-               and not self_intersections(self.mesh, x[self.vsl].reshape(-1, 3))[1].any() else None)
+        key = (
+            "clean"
+            if h0["healthy"]
+            else "simple"
+            if h0["bounds_ok"]
+            and h0["folds"]
+            and not self_intersections(self.mesh, x[self.vsl].reshape(-1, 3))[1].any()
+            else None
+        )
         if pmax < tolerance and key:
             best[key] = (float(E0), x.copy(), 0)
             first[key] = 0
-            if not any(self.rows.get(t.name) for t in problem.terms if getattr(t, "role", "") == "regularizer"):
-                self.converged = True  # nothing to do: no regularizer asks for more than planar and healthy
-                self.message = (f"converged: the input is planar (max planarity {pmax:.2e} < {tolerance:.0e}) "
-                                "and healthy (edges, band, " + ("no folds" if key == "clean" else "simple faces")
-                                + "): returned unchanged")
+            if not any(
+                self.rows.get(t.name)
+                for t in problem.terms
+                if getattr(t, "role", "") == "regularizer"
+            ):
+                self.converged = (
+                    True  # nothing to do: no regularizer asks for more than planar and healthy
+                )
+                self.message = (
+                    f"converged: the input is planar (max planarity {pmax:.2e} < {tolerance:.0e}) "
+                    "and healthy (edges, band, "
+                    + ("no folds" if key == "clean" else "simple faces")
+                    + "): returned unchanged"
+                )
                 best["clean"], first["clean"] = best[key], 0
                 return True
         return False
@@ -668,7 +806,9 @@ class _Run:
                 if not s.lm:
                     ok = bool(np.isfinite(E1))
                 else:
-                    ok = bool(np.isfinite(E1) and E1 <= E0 * (1 + 1e-12) + 1e-300 and step <= s.max_step)
+                    ok = bool(
+                        np.isfinite(E1) and E1 <= E0 * (1 + 1e-12) + 1e-300 and step <= s.max_step
+                    )
                     # backtracking along the same step: energy evaluations instead of new solves;
                     # a shortened step must not fold more corners than the current iterate has
                     alpha = min(0.5, s.max_step / step) if step > 0 else 0.5
@@ -682,7 +822,14 @@ class _Run:
                             defects0 = sum(t.defects(x) for t in problem.terms)
                         defects1 = sum(t.defects(xa) for t in problem.terms) if lower else None
                         if lower and defects1 <= defects0:
-                            ok, partial, x1, E1, energies1, step = True, True, xa, Ea, ena, alpha * step
+                            ok, partial, x1, E1, energies1, step = (
+                                True,
+                                True,
+                                xa,
+                                Ea,
+                                ena,
+                                alpha * step,
+                            )
                             break
                         alpha *= 0.5
             else:
@@ -699,14 +846,19 @@ class _Run:
                 mu = min(max(mu * 10.0, 1e-6), s.mu_max)
         if not ok:
             self.mu = mu
-            self.message = ("no step reduced the energy (LM damping at its limit); "
-                            "returning the last good iterate")
+            self.message = (
+                "no step reduced the energy (LM damping at its limit); "
+                "returning the last good iterate"
+            )
             if dx is None or not np.all(np.isfinite(dx)):
                 self.message = _nonfinite("non-finite step", problem, raw)
             elif not np.isfinite(E1):  # name the terms that failed at the last trial point
-                self.message = _nonfinite("no step reduced the energy (LM damping at its limit; the last "
-                                          "full step gave a non-finite energy)", problem,
-                                          problem.raw_residuals(x1))
+                self.message = _nonfinite(
+                    "no step reduced the energy (LM damping at its limit; the last "
+                    "full step gave a non-finite energy)",
+                    problem,
+                    problem.raw_residuals(x1),
+                )
             return None
         if s.lm and partial:
             mu = min(max(mu * 2.0, 1e-6), s.mu_max)  # only a shortened step reduced the energy
@@ -718,18 +870,33 @@ class _Run:
         elif s.lm:
             mu = max(mu / 3.0, s.mu_min)
         self.mu = mu
-        return {"x": x1, "E1": E1, "energies1": energies1, "step": step, "damping": damping,
-                "partial": partial, "defects1": defects1, "rejections": rejections}
+        return {
+            "x": x1,
+            "E1": E1,
+            "energies1": energies1,
+            "step": step,
+            "damping": damping,
+            "partial": partial,
+            "defects1": defects1,
+            "rejections": rejections,
+        }
 
     def continuation(self, trial: dict, split: dict, t_it: float) -> tuple[dict, int, dict]:
         """Record the accepted iterate (its history entry and health), keep the best planar ones, and
         raise the band and core weights where the run stalls (:meth:`GuidedProjection._hold_band`,
         :meth:`GuidedProjection._continuation`). Returns the entry, the folded corners counted at a
         planar iterate (else 0) and the iterate's health."""
-        s, problem, x, pmax, tolerance = self.solver, self.problem, self.x, self.pmax, self.tolerance
+        s, problem, x, pmax, tolerance = (
+            self.solver,
+            self.problem,
+            self.x,
+            self.pmax,
+            self.tolerance,
+        )
         accepted, best, first = self.accepted, self.best, self.first
-        E1, energies1, step, partial, defects1 = (trial[k] for k in ("E1", "energies1", "step", "partial",
-                                                                     "defects1"))
+        E1, energies1, step, partial, defects1 = (
+            trial[k] for k in ("E1", "energies1", "step", "partial", "defects1")
+        )
         V = x[self.vsl].reshape(-1, 3)
         entry = {
             "iteration": accepted,
@@ -744,7 +911,11 @@ class _Run:
         }
         # folded corners (a shortened step's were counted when it was tried); reported and acted on
         # only at planar iterates, as before, but every iterate's go into its health
-        folds = defects1 if partial and defects1 is not None else sum(t.defects(x) for t in problem.terms)
+        folds = (
+            defects1
+            if partial and defects1 is not None
+            else sum(t.defects(x) for t in problem.terms)
+        )
         defects = folds if pmax < tolerance else 0
         if defects:
             entry["defects"] = defects
@@ -760,8 +931,11 @@ class _Run:
         if pmax < tolerance and hx["bounds_ok"] and (not defects or simple):
             # energy at the user's weights (undo the continuation's boost)
             cur_w = {t.name: float(w) for t, w in zip(problem.terms, problem.weights)}
-            score = sum(v * self.user_w.get(k, 0.0) / cur_w[k] for k, v in energies1.items()
-                        if cur_w.get(k, 0.0) > 0)
+            score = sum(
+                v * self.user_w.get(k, 0.0) / cur_w[k]
+                for k, v in energies1.items()
+                if cur_w.get(k, 0.0) > 0
+            )
             key = "simple" if defects else "clean"
             if best[key] is None or score < best[key][0]:
                 best[key] = (score, x.copy(), accepted)
@@ -773,49 +947,95 @@ class _Run:
             entry["planarity_weight"] = boost
         self.history.append(entry)
         if self.verbose:
-            log.info("iteration %d: energy %.4e, max planarity %.3e, step %.2e, mu %.1e",
-                     accepted, E1, pmax, step, self.mu)
+            log.info(
+                "iteration %d: energy %.4e, max planarity %.3e, step %.2e, mu %.1e",
+                accepted,
+                E1,
+                pmax,
+                step,
+                self.mu,
+            )
         return entry, defects, hx
 
     def settle(self, entry: dict, trial: dict, defects: int, hx: dict) -> bool:
         """Whether to stop after this iterate (the message set): the callback, divergence, planar with
         a small step (or energy change), planar and settled for ``settle_iterations``, or planar with
         simple faces only for twice as long."""
-        s, problem, x, pmax, tolerance = self.solver, self.problem, self.x, self.pmax, self.tolerance
-        accepted, first, first_planar, history = self.accepted, self.first, self.first_planar, self.history
+        s, problem, x, pmax, tolerance = (
+            self.solver,
+            self.problem,
+            self.x,
+            self.pmax,
+            self.tolerance,
+        )
+        accepted, first, first_planar, history = (
+            self.accepted,
+            self.first,
+            self.first_planar,
+            self.history,
+        )
         E1, step = trial["E1"], trial["step"]
         step_tolerance = self.step_tolerance
         V = x[self.vsl].reshape(-1, 3)
         # the callback also gets this iterate's vertices (user frame), which the history does not keep
-        if self.callback is not None and self.callback({**entry, "vertices": problem.user_vertices(x)}):
+        if self.callback is not None and self.callback(
+            {**entry, "vertices": problem.user_vertices(x)}
+        ):
             self.message = "stopped by the callback"
             return True
         drift = float(np.abs(V - self.V0).max(initial=0.0))
         if drift > 1e3:
-            self.message = "diverged (vertices moved more than 1000 mean edges); returning the last iterate"
+            self.message = (
+                "diverged (vertices moved more than 1000 mean edges); returning the last iterate"
+            )
             return True
-        if pmax < tolerance and not defects and hx["bounds_ok"] and (step < step_tolerance or not s.settle):
+        if (
+            pmax < tolerance
+            and not defects
+            and hx["bounds_ok"]
+            and (step < step_tolerance or not s.settle)
+        ):
             self.converged = True
-            self.message = (f"converged: max planarity {pmax:.2e} < {tolerance:.0e}, "
-                            f"step {step:.1e}" + (f" < {step_tolerance:.0e}" if s.settle else ""))
+            self.message = (
+                f"converged: max planarity {pmax:.2e} < {tolerance:.0e}, "
+                f"step {step:.1e}" + (f" < {step_tolerance:.0e}" if s.settle else "")
+            )
             return True
-        if (s.settle and s.settle_iterations is not None and first_planar is not None
-                and accepted - first_planar >= s.settle_iterations):
+        if (
+            s.settle
+            and s.settle_iterations is not None
+            and first_planar is not None
+            and accepted - first_planar >= s.settle_iterations
+        ):
             self.converged = True
-            self.message = (f"converged: max planarity < {tolerance:.0e} since iteration {first_planar}, "
-                            f"settled for {s.settle_iterations} iterations")
+            self.message = (
+                f"converged: max planarity < {tolerance:.0e} since iteration {first_planar}, "
+                f"settled for {s.settle_iterations} iterations"
+            )
             return True
-        if (first_planar is None and first["simple"] is not None and s.settle_iterations is not None
-                and accepted - first["simple"] >= 2 * s.settle_iterations):
+        if (
+            first_planar is None
+            and first["simple"] is not None
+            and s.settle_iterations is not None
+            and accepted - first["simple"] >= 2 * s.settle_iterations
+        ):
             # planar with simple faces, but corners that Eq. 9 cannot certify stay folded
             return True
         window = [h["energy"] for h in history[-6:-1]]
         boosted = any(h.get("planarity_weight") for h in history[-6:])
         rel = (min(window) - E1) / min(window) if len(window) == 5 and min(window) > 0 else np.inf
-        if pmax < tolerance and rel < s.energy_tolerance and not boosted and not defects and hx["bounds_ok"]:
+        if (
+            pmax < tolerance
+            and rel < s.energy_tolerance
+            and not boosted
+            and not defects
+            and hx["bounds_ok"]
+        ):
             self.converged = True
-            self.message = (f"converged: max planarity {pmax:.2e} < {tolerance:.0e}, energy improved "
-                            f"by {max(rel, 0):.1e} < {s.energy_tolerance:.0e} over 5 iterations")
+            self.message = (
+                f"converged: max planarity {pmax:.2e} < {tolerance:.0e}, energy improved "
+                f"by {max(rel, 0):.1e} < {s.energy_tolerance:.0e} over 5 iterations"
+            )
             return True
         return False
 
@@ -824,9 +1044,20 @@ class _Run:
         else the best by the health fallback rule), its message and the run's info."""
         s, problem, x, tolerance = self.solver, self.problem, self.x, self.tolerance
         accepted, converged, message, pmax = self.accepted, self.converged, self.message, self.pmax
-        health, history, first, first_planar = self.health, self.history, self.first, self.first_planar
+        health, history, first, first_planar = (
+            self.health,
+            self.history,
+            self.first,
+            self.first_planar,
+        )
         best = self.best
-        if self.iterations and accepted == 0 and not converged and pmax < tolerance and health.first_healthy:
+        if (
+            self.iterations
+            and accepted == 0
+            and not converged
+            and pmax < tolerance
+            and health.first_healthy
+        ):
             converged = True
             message = f"converged: max planarity {pmax:.2e} < {tolerance:.0e} with no step to take"
         returned = accepted
@@ -835,21 +1066,32 @@ class _Run:
             # never fold-free, but planar with every face simple: panels that are star-shaped about no
             # point Eq. 9 finds (non-convex heptagons at singularities on negative curvature)
             best["clean"], first_planar = best["simple"], first["simple"]
-            message = (f"converged: max planarity < {tolerance:.0e} since iteration {first_planar} with every "
-                       "face simple, some strongly non-convex (no center Eq. 9 tried sees all their corners)")
+            message = (
+                f"converged: max planarity < {tolerance:.0e} since iteration {first_planar} with every "
+                "face simple, some strongly non-convex (no center Eq. 9 tried sees all their corners)"
+            )
             converged = True
         chosen = best["clean"]
         if chosen is not None:
             if not converged:  # planar and fold-free before the run ended (e.g. while settling)
                 converged = True
                 message += f"; max planarity < {tolerance:.0e} since iteration {first_planar}"
-            returned_why = ("the planar, healthy, fold-free iterate of lowest energy at the given weights"
-                            if chosen[2] != accepted else "the last iterate: planar, healthy and fold-free")
+            returned_why = (
+                "the planar, healthy, fold-free iterate of lowest energy at the given weights"
+                if chosen[2] != accepted
+                else "the last iterate: planar, healthy and fold-free"
+            )
             if chosen[2] != accepted:
                 x, returned = chosen[1], chosen[2]
-                pm = history[returned - 1]["planarity_max"] if returned else float(self.plan0.max(initial=0.0))
-                message += (f"; returning iteration {returned}, the planar healthy fold-free iterate of lowest "
-                            f"energy at the given weights (its max planarity {pm:.2e})")
+                pm = (
+                    history[returned - 1]["planarity_max"]
+                    if returned
+                    else float(self.plan0.max(initial=0.0))
+                )
+                message += (
+                    f"; returning iteration {returned}, the planar healthy fold-free iterate of lowest "
+                    f"energy at the given weights (its max planarity {pm:.2e})"
+                )
         elif health.best is not None:
             # never planar and healthy: the best iterate by the fallback rule (healthy first, then planarity)
             fb = health.best
@@ -858,15 +1100,30 @@ class _Run:
                 x, returned = fb["x"], fb["iteration"]
                 message += f"; returning iteration {returned}, {returned_why} (its max planarity {fb['pmax']:.2e})"
             converged = False
-        info = {"backend": getattr(s.backend, "name", s.backend_name), "lm": s.lm,
-                "assembly": "fixed-pattern" if self.asm is not None else "sparse-products",
-                "continuation": s.continuation,
-                "final_weights": {t.name: float(w) for t, w in zip(problem.terms, problem.weights)},
-                "max_step": s.max_step, "final_damping": float(problem.beta + self.mu),
-                "regularizer_fade": s._fade, "band_boost": s._band_boost,
-                "reuse_factorization": s.reuse_factorization, **s._counts,
-                "returned_iteration": returned, "returned_because": returned_why,
-                "first_planar_iteration": first_planar, "health": health.summary(returned),
-                "wall_time": time.perf_counter() - self.t_start}
-        return SolverOutcome(x=x, converged=converged, message=message, iterations=accepted,
-                             history=history, timing=self.timing, info=info)
+        info = {
+            "backend": getattr(s.backend, "name", s.backend_name),
+            "lm": s.lm,
+            "assembly": "fixed-pattern" if self.asm is not None else "sparse-products",
+            "continuation": s.continuation,
+            "final_weights": {t.name: float(w) for t, w in zip(problem.terms, problem.weights)},
+            "max_step": s.max_step,
+            "final_damping": float(problem.beta + self.mu),
+            "regularizer_fade": s._fade,
+            "band_boost": s._band_boost,
+            "reuse_factorization": s.reuse_factorization,
+            **s._counts,
+            "returned_iteration": returned,
+            "returned_because": returned_why,
+            "first_planar_iteration": first_planar,
+            "health": health.summary(returned),
+            "wall_time": time.perf_counter() - self.t_start,
+        }
+        return SolverOutcome(
+            x=x,
+            converged=converged,
+            message=message,
+            iterations=accepted,
+            history=history,
+            timing=self.timing,
+            info=info,
+        )

@@ -16,12 +16,26 @@ from .tiles import TileStrips
 @hookimpl
 def polypat_register_strip_generators():
     return [
-        StripDescriptor("canonical", "straight strips along the reference surface's ruling "
-                        "(minimum-curvature) directions", CanonicalStrips),
-        StripDescriptor("seed", "straight strips grown from a seed face and direction, parallel family filled in",
-                        SeedStrips),
-        StripDescriptor("straight", "the straight strip families through the edge pairs of a central face",
-                        StraightStrips, aliases=("family",)),
-        StripDescriptor("tiles", "strips from the provenance tags: rings of corner/flag tiles around base faces "
-                        "(duals), or rows of face tiles along straight base strips", TileStrips),
+        StripDescriptor(
+            "canonical",
+            "straight strips along the reference surface's ruling (minimum-curvature) directions",
+            CanonicalStrips,
+        ),
+        StripDescriptor(
+            "seed",
+            "straight strips grown from a seed face and direction, parallel family filled in",
+            SeedStrips,
+        ),
+        StripDescriptor(
+            "straight",
+            "the straight strip families through the edge pairs of a central face",
+            StraightStrips,
+            aliases=("family",),
+        ),
+        StripDescriptor(
+            "tiles",
+            "strips from the provenance tags: rings of corner/flag tiles around base faces "
+            "(duals), or rows of face tiles along straight base strips",
+            TileStrips,
+        ),
     ]

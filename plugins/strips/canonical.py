@@ -33,7 +33,9 @@ def ruling_field(mesh, reference=None, *, radius: int = 5):
     _, nearest = cKDTree(V).query(mesh.face_centroids)
     d = ruling[nearest]
     d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-300)
-    ratio = np.minimum(np.abs(k1), np.abs(k2)) / np.maximum(np.maximum(np.abs(k1), np.abs(k2)), 1e-300)
+    ratio = np.minimum(np.abs(k1), np.abs(k2)) / np.maximum(
+        np.maximum(np.abs(k1), np.abs(k2)), 1e-300
+    )
     return d, ratio[nearest]
 
 
@@ -44,8 +46,10 @@ class CanonicalStrips:
         field, ratio = ruling_field(mesh, reference)
         f = central_face(mesh) if seed_face is None else int(seed_face)
         g = StripGrower(mesh)
-        info = {"curvature_ratio_median": float(np.median(ratio)),
-                "direction_source": "igl.principal_curvature (min |k| direction)"}
+        info = {
+            "curvature_ratio_median": float(np.median(ratio)),
+            "direction_source": "igl.principal_curvature (min |k| direction)",
+        }
         dec = g.family(f, field[f], field=field, method="canonical", info=info)
         iso = int(dec.info.get("isolated", 0))
         if iso or dec.info.get("interior_ends"):
@@ -55,12 +59,16 @@ class CanonicalStrips:
             # around the singular tiles still leave far fewer isolated faces than the greedy)
             alt = [d for d in candidates(mesh) if int(d.info.get("isolated", 0)) < max(iso, 1)]
             if alt:
+
                 def along(d):
                     s = max(d.strips, key=len)
                     if len(s) < 2:
                         return 0.0
                     t = mesh.face_centroids[s[min(2, len(s) - 1)]] - mesh.face_centroids[s[0]]
-                    return -abs(float(np.dot(t, field[s[0]]))) / max(float(np.linalg.norm(t)), 1e-300)
+                    return -abs(float(np.dot(t, field[s[0]]))) / max(
+                        float(np.linalg.norm(t)), 1e-300
+                    )
+
                 best = min(alt, key=lambda d: (_score(d), along(d)))
                 best.method = "canonical"
                 best.info.update(info, fallback="tiles")

@@ -34,5 +34,9 @@ class SeedStrips:
             if d.shape != (3,) or not np.isfinite(d).all() or np.linalg.norm(d) == 0:
                 raise ConfigError(f"strip direction must be a non-zero 3-vector, got {direction!r}")
         else:
-            raise ConfigError("the seed strip generator needs a direction or an edge of the seed face")
-        return g.family(f, d, method="seed", info={"seed_edge": None if edge is None else int(edge)})
+            raise ConfigError(
+                "the seed strip generator needs a direction or an edge of the seed face"
+            )
+        return g.family(
+            f, d, method="seed", info={"seed_edge": None if edge is None else int(edge)}
+        )

@@ -25,11 +25,15 @@ class StraightStrips:
         for k in ks:
             c = mesh.face_offsets[f] + k
             d = g.D[c]
-            out.append(g.family(f, d, method="straight", info={"family": int(k), "seed_edge": int(k)}))
+            out.append(
+                g.family(f, d, method="straight", info={"family": int(k), "seed_edge": int(k)})
+            )
         return out
 
     def decompose(self, mesh, *, family: int = 0, seed_face=None, **_ignored):
         fams = self.families(mesh, face=seed_face)
         if not (0 <= int(family) < len(fams)):
-            raise ConfigError(f"strip family {family} does not exist; the seed face has {len(fams)} families")
+            raise ConfigError(
+                f"strip family {family} does not exist; the seed face has {len(fams)} families"
+            )
         return fams[int(family)]

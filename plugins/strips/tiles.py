@@ -44,7 +44,9 @@ from polypat.strips import NoDecomposition, StripDecomposition, check
 
 from .walk import central_face
 
-_FACE, _EDGE, _CORNER, _FLAG, _VERTEX = (provenance.KIND_CODE[k] for k in ("face", "edge", "corner", "flag", "vertex"))
+_FACE, _EDGE, _CORNER, _FLAG, _VERTEX = (
+    provenance.KIND_CODE[k] for k in ("face", "edge", "corner", "flag", "vertex")
+)
 
 
 class _Topo:
@@ -60,8 +62,14 @@ class _Topo:
                 self.adj[int(a)].add(int(b))
                 self.adj[int(b)].add(int(a))
         bv = mesh.boundary_vertex_mask
-        self.touches_boundary = np.bincount(mesh.corner_face, weights=bv[mesh.face_indices].astype(float),
-                                            minlength=mesh.n_faces) > 0
+        self.touches_boundary = (
+            np.bincount(
+                mesh.corner_face,
+                weights=bv[mesh.face_indices].astype(float),
+                minlength=mesh.n_faces,
+            )
+            > 0
+        )
 
     def corner_nb(self, f, k):
         f = int(f)
@@ -159,10 +167,16 @@ def _finish(mesh, topo, strips, closed, method, info):
                 closed.append(False)
     iso = [int(s[0]) for s in strips if len(s) == 1 and not topo.touches_boundary[s[0]]]
     meta = dict(info)
-    meta.update({"isolated": len(iso), "isolated_example": iso[0] if iso else None, "interior_ends": 0})
+    meta.update(
+        {"isolated": len(iso), "isolated_example": iso[0] if iso else None, "interior_ends": 0}
+    )
     if iso:
-        meta["reason"] = f"{len(iso)} interior faces can only form one-face strips (e.g. face {iso[0]})"
-    dec = StripDecomposition(strips, np.asarray(closed, bool), mesh.n_faces, method=method, info=meta)
+        meta["reason"] = (
+            f"{len(iso)} interior faces can only form one-face strips (e.g. face {iso[0]})"
+        )
+    dec = StripDecomposition(
+        strips, np.asarray(closed, bool), mesh.n_faces, method=method, info=meta
+    )
     return dec if check(mesh, dec).valid else None
 
 
@@ -240,22 +254,37 @@ def _trace(mesh, order, direction, step, adj):
             if st is None:
                 break
             path, G, j = st
-            if (may_close and G == start and len(out) >= 2 and all(owner[p] == -1 for p in path)
-                    and not touches(path, prev, start)):
+            if (
+                may_close
+                and G == start
+                and len(out) >= 2
+                and all(owner[p] == -1 for p in path)
+                and not touches(path, prev, start)
+            ):
                 owner[path] = -2
                 out, cl = out + path, True
                 break
             new = path + [G]
-            if owner[G] != -1 or any(owner[p] != -1 for p in path) or len(set(new)) < len(new) \
-                    or touches(new, prev, tol):
+            if (
+                owner[G] != -1
+                or any(owner[p] != -1 for p in path)
+                or len(set(new)) < len(new)
+                or touches(new, prev, tol)
+            ):
                 break
             owner[new] = -2
             out += new
             prev = G
             F, k = G, j + int(deg[G]) // 2
         # past its first face, only a loop's last face may touch the start face (induced dual path)
-        cut = next((i for i, f in enumerate(out) if i > 0 and start in adj[f] and not (cl and i == len(out) - 1)),
-                   None)
+        cut = next(
+            (
+                i
+                for i, f in enumerate(out)
+                if i > 0 and start in adj[f] and not (cl and i == len(out) - 1)
+            ),
+            None,
+        )
         if cut is not None:
             owner[out[cut:]] = -1
             out, cl = out[:cut], False
@@ -289,12 +318,16 @@ def rows(mesh, seed_face=None, family=0, topo=None):
     topo = topo or _Topo(mesh)
     if seed_face is None or kind[int(seed_face)] != _FACE:
         C = mesh.face_centroids
-        d = np.linalg.norm(C[ft] - C[ft].mean(0), axis=1) + np.where(topo.touches_boundary[ft], 1e9, 0.0)
+        d = np.linalg.norm(C[ft] - C[ft].mean(0), axis=1) + np.where(
+            topo.touches_boundary[ft], 1e9, 0.0
+        )
         seed_face = int(ft[np.argmin(d)])
     seed_face = int(seed_face)
     n0 = int(topo.deg[seed_face])
     if not (0 <= int(family) < n0 // 2):
-        raise ConfigError(f"strip family {family} does not exist; the seed tile has {n0 // 2} families")
+        raise ConfigError(
+            f"strip family {family} does not exist; the seed tile has {n0 // 2} families"
+        )
     # transport the row direction (a corner of each face tile) over the face tiles
     direc = {seed_face: int(family)}
     q = deque([seed_face])
@@ -311,8 +344,14 @@ def rows(mesh, seed_face=None, family=0, topo=None):
             q.append(G)
     order = [seed_face] + [int(f) for f in ft if int(f) != seed_face]
     strips, closed = _trace(mesh, order, direc.get, lambda F, k: _step(topo, kind, F, k), topo.adj)
-    return _finish(mesh, topo, strips, closed, "tiles",
-                   {"construction": "rows", "seed_face": seed_face, "family": int(family)})
+    return _finish(
+        mesh,
+        topo,
+        strips,
+        closed,
+        "tiles",
+        {"construction": "rows", "seed_face": seed_face, "family": int(family)},
+    )
 
 
 def axes(mesh, seed_face=None, family=0, topo=None):
@@ -333,7 +372,9 @@ def axes(mesh, seed_face=None, family=0, topo=None):
         seed_face = central_face(mesh)
     seed_face = int(seed_face)
     if not (0 <= int(family) < int(deg[seed_face]) // 2):
-        raise ConfigError(f"strip family {family} does not exist; the seed face has {int(deg[seed_face]) // 2}")
+        raise ConfigError(
+            f"strip family {family} does not exist; the seed face has {int(deg[seed_face]) // 2}"
+        )
     tw, pos, cf = mesh.twin, mesh.corner_position, mesh.corner_face
     axis = np.full(mesh.n_faces, -1, np.int64)
     axis[seed_face] = int(family)
@@ -356,6 +397,7 @@ def axes(mesh, seed_face=None, family=0, topo=None):
             if axis[g] < 0:
                 axis[g] = want
                 q.append(g)
+
     def step(f, k):
         t = int(tw[int(topo.off[f]) + k % int(deg[f])])
         if t < 0:
@@ -363,11 +405,26 @@ def axes(mesh, seed_face=None, family=0, topo=None):
         g, j = int(cf[t]), int(pos[t])
         return ([], g, j) if axis[g] == j % (int(deg[g]) // 2) else None
 
-    strips, closed = _trace(mesh, [seed_face, *range(mesh.n_faces)],
-                            lambda f: int(axis[f]) if axis[f] >= 0 else None, step, topo.adj)
-    return _finish(mesh, topo, strips, closed, "tiles",
-                   {"construction": "axes", "seed_face": seed_face, "family": int(family),
-                    "unforced": int((axis < 0).sum())})
+    strips, closed = _trace(
+        mesh,
+        [seed_face, *range(mesh.n_faces)],
+        lambda f: int(axis[f]) if axis[f] >= 0 else None,
+        step,
+        topo.adj,
+    )
+    return _finish(
+        mesh,
+        topo,
+        strips,
+        closed,
+        "tiles",
+        {
+            "construction": "axes",
+            "seed_face": seed_face,
+            "family": int(family),
+            "unforced": int((axis < 0).sum()),
+        },
+    )
 
 
 def _score(dec):
@@ -382,8 +439,14 @@ def candidates(mesh, seed_face=None):
     if r is not None:
         out.append(r)
     if not (mesh.face_counts % 2).any():
-        f = central_face(mesh) if seed_face is None else int(seed_face)  # each family on its own: one may fail
-        out += [d for d in (axes(mesh, f, k, topo) for k in range(int(mesh.face_counts[f]) // 2)) if d is not None]
+        f = (
+            central_face(mesh) if seed_face is None else int(seed_face)
+        )  # each family on its own: one may fail
+        out += [
+            d
+            for d in (axes(mesh, f, k, topo) for k in range(int(mesh.face_counts[f]) // 2))
+            if d is not None
+        ]
     src = provenance.source(mesh.face_data)
     if src is not None and (src[0] == _FACE).any():
         first = rows(mesh, seed_face, 0, topo)
@@ -415,6 +478,8 @@ class TileStrips:
         else:
             d = best(mesh, seed_face)
         if d is None:
-            raise NoDecomposition("the tiles generator needs provenance tags of a ring (corner/flag tiles) "
-                                  "or row (one even face tile per base face) pattern")
+            raise NoDecomposition(
+                "the tiles generator needs provenance tags of a ring (corner/flag tiles) "
+                "or row (one even face tile per base face) pattern"
+            )
         return d

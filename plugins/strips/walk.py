@@ -44,9 +44,13 @@ class StripGrower:
         self.mesh = mesh
         self.C = mesh.face_centroids
         P = mesh.vertices
-        self.M = 0.5 * (P[mesh.halfedge_origin] + P[mesh.halfedge_target])     # edge midpoint per corner
+        self.M = 0.5 * (
+            P[mesh.halfedge_origin] + P[mesh.halfedge_target]
+        )  # edge midpoint per corner
         tw = mesh.twin
-        self.nb = np.where(tw >= 0, mesh.corner_face[np.maximum(tw, 0)], -1)  # face across each corner's edge
+        self.nb = np.where(
+            tw >= 0, mesh.corner_face[np.maximum(tw, 0)], -1
+        )  # face across each corner's edge
         # dual step direction of each corner: towards the neighbour's centroid (the edge midpoint on the boundary)
         own = self.C[mesh.corner_face]
         tgt = np.where((self.nb >= 0)[:, None], self.C[np.maximum(self.nb, 0)], self.M)
@@ -56,8 +60,14 @@ class StripGrower:
         self.pos = mesh.corner_position
         self.twin = tw
         bv = mesh.boundary_vertex_mask
-        self.touches_boundary = np.bincount(mesh.corner_face, weights=bv[mesh.face_indices].astype(float),
-                                            minlength=mesh.n_faces) > 0
+        self.touches_boundary = (
+            np.bincount(
+                mesh.corner_face,
+                weights=bv[mesh.face_indices].astype(float),
+                minlength=mesh.n_faces,
+            )
+            > 0
+        )
 
     # ------------------------------------------------------------- one strip
     def _corners(self, f):
@@ -131,7 +141,9 @@ class StripGrower:
             cur = g
             c = self._choose_exit(g, entry, axis, owner, mark, start)
         # a face touching the start face must be the loop's last one (induced dual path)
-        touch = [k for k, f in enumerate(faces) if k > 0 and start_face in self.nb[self._corners(f)]]
+        touch = [
+            k for k, f in enumerate(faces) if k > 0 and start_face in self.nb[self._corners(f)]
+        ]
         cut = next((k for k in touch if not (closed and k == len(faces) - 1)), None)
         if cut is not None:
             for f in faces[cut:]:
@@ -148,9 +160,10 @@ class StripGrower:
         mark = np.zeros(self.mesh.n_faces, dtype=bool)
         mark[f0] = True
         n = int(self.deg[f0])
-        free = [int(cs[i]) for i in order if not self._blocked(int(self.nb[cs[i]]), owner, mark, f0)]
-        cand = [c for c in free if float(np.dot(self.D[c], d)) > 0.3] or \
-            [int(cs[order[0]])]
+        free = [
+            int(cs[i]) for i in order if not self._blocked(int(self.nb[cs[i]]), owner, mark, f0)
+        ]
+        cand = [c for c in free if float(np.dot(self.D[c], d)) > 0.3] or [int(cs[order[0]])]
         # an even face keeps its straight axis even where that is blocked (e.g. cut by the boundary)
         fwd_c = int(cs[order[0]]) if n % 2 == 0 else cand[0]
         if n % 2 == 0:
@@ -193,7 +206,11 @@ class StripGrower:
                         deferred.append((f, d))
                         if not expanded[f]:
                             expanded[f] = True
-                            queue.extend((int(h), d) for h in self.nb[self._corners(f)] if h >= 0 and owner[h] < 0)
+                            queue.extend(
+                                (int(h), d)
+                                for h in self.nb[self._corners(f)]
+                                if h >= 0 and owner[h] < 0
+                            )
                         continue
                     if field is not None:
                         fd = field[f]
@@ -202,18 +219,30 @@ class StripGrower:
                     owner[faces] = len(strips)
                     strips.append(faces)
                     closed.append(cl)
-                    tang = _unit(np.gradient(self.C[faces], axis=0)) if len(faces) > 1 else d[None, :]
+                    tang = (
+                        _unit(np.gradient(self.C[faces], axis=0)) if len(faces) > 1 else d[None, :]
+                    )
                     for s_, t in zip(faces, tang):
                         for h in self.nb[self._corners(s_)]:
                             if h >= 0 and owner[h] < 0:
                                 queue.append((int(h), t))
-                nxt = next((int(f) for f in remaining if owner[f] < 0 and (phase == 2 or self.deg[f] == primary)
-                            and not expanded[f]), None)
+                nxt = next(
+                    (
+                        int(f)
+                        for f in remaining
+                        if owner[f] < 0
+                        and (phase == 2 or self.deg[f] == primary)
+                        and not expanded[f]
+                    ),
+                    None,
+                )
                 if nxt is None:
                     break
                 queue.append((nxt, d0))
         lens = np.array([len(s) for s in strips])
-        iso = [int(s[0]) for s, L in zip(strips, lens) if L == 1 and not self.touches_boundary[s[0]]]
+        iso = [
+            int(s[0]) for s, L in zip(strips, lens) if L == 1 and not self.touches_boundary[s[0]]
+        ]
         # strips should end only at the boundary or at a singularity (a face of a rare degree, or next to one)
         vals, cnt = np.unique(self.deg, return_counts=True)
         rare = np.isin(self.deg, vals[cnt < 0.05 * cnt.max()])
@@ -221,18 +250,34 @@ class StripGrower:
         adj = mesh.face_adjacency
         near[adj[rare[adj[:, 0]], 1]] = True
         near[adj[rare[adj[:, 1]], 0]] = True
-        ends = [int(f) for s, cl in zip(strips, closed) if not cl and len(s) > 1 for f in (s[0], s[-1])
-                if not self.touches_boundary[f] and not near[f]]
+        ends = [
+            int(f)
+            for s, cl in zip(strips, closed)
+            if not cl and len(s) > 1
+            for f in (s[0], s[-1])
+            if not self.touches_boundary[f] and not near[f]
+        ]
         meta = dict(info or {})
-        meta.update({"seed_face": int(seed_face), "direction": _unit(np.asarray(direction, float)).tolist(),
-                     "isolated": len(iso), "isolated_example": iso[0] if iso else None,
-                     "interior_ends": len(ends), "interior_end_example": ends[0] if ends else None})
+        meta.update(
+            {
+                "seed_face": int(seed_face),
+                "direction": _unit(np.asarray(direction, float)).tolist(),
+                "isolated": len(iso),
+                "isolated_example": iso[0] if iso else None,
+                "interior_ends": len(ends),
+                "interior_end_example": ends[0] if ends else None,
+            }
+        )
         if iso:
-            meta["reason"] = (f"{len(iso)} interior faces can only form one-face strips (e.g. face {iso[0]}, "
-                              f"degree {int(self.deg[iso[0]])})")
+            meta["reason"] = (
+                f"{len(iso)} interior faces can only form one-face strips (e.g. face {iso[0]}, "
+                f"degree {int(self.deg[iso[0]])})"
+            )
         elif ends:
-            meta["reason"] = (f"{len(ends)} strips end inside the pattern at regular faces (e.g. face {ends[0]}, "
-                              f"degree {int(self.deg[ends[0]])})")
+            meta["reason"] = (
+                f"{len(ends)} strips end inside the pattern at regular faces (e.g. face {ends[0]}, "
+                f"degree {int(self.deg[ends[0]])})"
+            )
         return StripDecomposition(strips, np.asarray(closed, bool), F, method=method, info=meta)
 
 
@@ -242,7 +287,12 @@ def central_face(mesh) -> int:
     d = np.linalg.norm(C - C.mean(0), axis=1)
     g = StripGrower.__new__(StripGrower)
     bv = mesh.boundary_vertex_mask
-    touch = np.bincount(mesh.corner_face, weights=bv[mesh.face_indices].astype(float), minlength=mesh.n_faces) > 0
+    touch = (
+        np.bincount(
+            mesh.corner_face, weights=bv[mesh.face_indices].astype(float), minlength=mesh.n_faces
+        )
+        > 0
+    )
     d = d + np.where(touch, 1e9, 0.0)
     # prefer the pattern's main tile: the face tiles (provenance), else the largest common even degree
     deg = mesh.face_counts

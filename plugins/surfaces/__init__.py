@@ -16,13 +16,32 @@ from .six import SixShape
 from .sphere import Sphere
 from .torus import Torus
 
-SURFACES = (DupinCyclide, BilinearSurface, MonkeySaddle, Torus, TorusKnotTube, Catenoid,
-            FreeformRoof, SixShape, Sphere)
-ALIASES = {"hyperbolic-paraboloid": ("bilinear", "hp"), "torus-knot": ("knot",),
-           "cyclide": ("dupin-cyclide",)}
+SURFACES = (
+    DupinCyclide,
+    BilinearSurface,
+    MonkeySaddle,
+    Torus,
+    TorusKnotTube,
+    Catenoid,
+    FreeformRoof,
+    SixShape,
+    Sphere,
+)
+ALIASES = {
+    "hyperbolic-paraboloid": ("bilinear", "hp"),
+    "torus-knot": ("knot",),
+    "cyclide": ("dupin-cyclide",),
+}
 
 
 @hookimpl
 def polypat_register_surfaces():
-    return [SurfaceDescriptor(name=cls.name, description=cls.description, factory=cls,
-                              aliases=ALIASES.get(cls.name, ())) for cls in SURFACES]
+    return [
+        SurfaceDescriptor(
+            name=cls.name,
+            description=cls.description,
+            factory=cls,
+            aliases=ALIASES.get(cls.name, ()),
+        )
+        for cls in SURFACES
+    ]

@@ -22,8 +22,9 @@ class BilinearSurface(ParametricSurface):
     def _setup(self):
         p = self.params
         hx, hy = p["length"] / 2, p["width"] / 2
-        self._P = np.array([[-hx, -hy, p["z00"]], [hx, -hy, p["z10"]],
-                            [-hx, hy, p["z01"]], [hx, hy, p["z11"]]])
+        self._P = np.array(
+            [[-hx, -hy, p["z00"]], [hx, -hy, p["z10"]], [-hx, hy, p["z01"]], [hx, hy, p["z11"]]]
+        )
 
     @property
     def domain(self):
@@ -32,7 +33,9 @@ class BilinearSurface(ParametricSurface):
     def _map(self, u, v):
         P00, P10, P01, P11 = self._P
         w = [(1 - u) * (1 - v), u * (1 - v), (1 - u) * v, u * v]
-        return tuple(w[0] * P00[k] + w[1] * P10[k] + w[2] * P01[k] + w[3] * P11[k] for k in range(3))
+        return tuple(
+            w[0] * P00[k] + w[1] * P10[k] + w[2] * P01[k] + w[3] * P11[k] for k in range(3)
+        )
 
     def second_derivatives(self, u, v):
         u, v = np.broadcast_arrays(np.asarray(u, float), np.asarray(v, float))

@@ -12,13 +12,19 @@ def _curve(t, p, q, R, r):
     """Torus-knot centre curve and its first three derivatives (complex-safe)."""
     ct, st = np.cos(q * t), np.sin(q * t)
     cp, sp = np.cos(p * t), np.sin(p * t)
-    w, w1, w2, w3 = R + r * ct, -r * q * st, -r * q * q * ct, r * q ** 3 * st
+    w, w1, w2, w3 = R + r * ct, -r * q * st, -r * q * q * ct, r * q**3 * st
     c0 = (w * cp, w * sp, -r * st)
     c1 = (w1 * cp - p * w * sp, w1 * sp + p * w * cp, -r * q * ct)
-    c2 = (w2 * cp - 2 * p * w1 * sp - p * p * w * cp,
-          w2 * sp + 2 * p * w1 * cp - p * p * w * sp, r * q * q * st)
-    c3 = (w3 * cp - 3 * p * w2 * sp - 3 * p * p * w1 * cp + p ** 3 * w * sp,
-          w3 * sp + 3 * p * w2 * cp - 3 * p * p * w1 * sp - p ** 3 * w * cp, r * q ** 3 * ct)
+    c2 = (
+        w2 * cp - 2 * p * w1 * sp - p * p * w * cp,
+        w2 * sp + 2 * p * w1 * cp - p * p * w * sp,
+        r * q * q * st,
+    )
+    c3 = (
+        w3 * cp - 3 * p * w2 * sp - 3 * p * p * w1 * cp + p**3 * w * sp,
+        w3 * sp + 3 * p * w2 * cp - 3 * p * p * w1 * sp - p**3 * w * cp,
+        r * q**3 * ct,
+    )
     return c0, c1, c2, c3
 
 
@@ -71,7 +77,7 @@ class TorusKnotTube(ParametricSurface):
         b = _cross(c1, c2)
         bb = _dot(b, b)
         speed = np.sqrt(_dot(c1, c1))
-        if np.min(np.sqrt(bb) / speed ** 3) * rho >= 1.0 or np.any(bb == 0):
+        if np.min(np.sqrt(bb) / speed**3) * rho >= 1.0 or np.any(bb == 0):
             raise ConfigError(f"tube radius {rho} exceeds the knot's radius of curvature")
         self._check_clearance(t, rho)
         if P["frame"] == "rmf":
@@ -114,8 +120,10 @@ class TorusKnotTube(ParametricSurface):
         gap = np.minimum(gap, total - gap)
         far = gap > np.pi * rho * 1.5
         if far.any() and D[far].min() <= 2 * rho:
-            raise ConfigError(f"tube radius {rho} makes the knot tube intersect itself "
-                              f"(strands {D[far].min():.3g} m apart)")
+            raise ConfigError(
+                f"tube radius {rho} makes the knot tube intersect itself "
+                f"(strands {D[far].min():.3g} m apart)"
+            )
 
     def _theta(self, t):
         if self._k is None:

@@ -10,7 +10,9 @@ class MonkeySaddle(HeightField):
     """Height field over ``[-size/2, size/2]^2`` with ``z(size/2, 0) = height``."""
 
     name = "monkey-saddle"
-    description = "monkey saddle z = a (x^3 - 3xy^2) over a size x size square, z(size/2, 0) = height"
+    description = (
+        "monkey saddle z = a (x^3 - 3xy^2) over a size x size square, z(size/2, 0) = height"
+    )
     defaults = {"size": 10.0, "height": 2.0}
 
     def _setup(self):
@@ -24,7 +26,7 @@ class MonkeySaddle(HeightField):
         return (-s, s), (-s, s)
 
     def height(self, x, y):
-        return self._a * (x ** 3 - 3 * x * y ** 2)
+        return self._a * (x**3 - 3 * x * y**2)
 
     def height_derivatives(self, x, y):
         a = self._a

@@ -20,7 +20,9 @@ class SixShape(ParametricSurface):
     """
 
     name = "six"
-    description = "architectural six-like shape: parabolic vault swept along a 1.25-turn spiral plan (metres)"
+    description = (
+        "architectural six-like shape: parabolic vault swept along a 1.25-turn spiral plan (metres)"
+    )
     defaults = {"R0": 18.0, "R1": 8.0, "half_width": 3.0, "H0": 3.0, "H1": 6.0, "turns": 1.25}
 
     def _setup(self):
@@ -30,8 +32,10 @@ class SixShape(ParametricSurface):
         if p["turns"] > 1:
             gap = abs(p["R0"] - p["R1"]) / p["turns"]
             if gap <= 2 * p["half_width"]:
-                raise ConfigError(f"six shape arms overlap: radius drops {gap:.3g} m per turn, "
-                                  f"the vault is {2 * p['half_width']:.3g} m wide")
+                raise ConfigError(
+                    f"six shape arms overlap: radius drops {gap:.3g} m per turn, "
+                    f"the vault is {2 * p['half_width']:.3g} m wide"
+                )
 
     @property
     def domain(self):

@@ -47,7 +47,10 @@ class Torus(ParametricSurface):
         one, zero = np.ones_like(u), np.zeros_like(u)
         uvu, uvv = np.stack([one, zero], -1), np.stack([zero, one], -1)
         return PrincipalCurvatures(
-            np.maximum(ku, kv), np.minimum(ku, kv),
-            np.where(first, du, dv), np.where(first, dv, du),
-            np.where(first, uvu, uvv), np.where(first, uvv, uvu),
+            np.maximum(ku, kv),
+            np.minimum(ku, kv),
+            np.where(first, du, dv),
+            np.where(first, dv, du),
+            np.where(first, uvu, uvv),
+            np.where(first, uvv, uvu),
         )

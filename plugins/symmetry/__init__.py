@@ -32,36 +32,88 @@ from .vertex import TangentialVertexSymmetry, VertexSymmetry
 @hookimpl
 def polypat_register_symmetries():
     return [
-        SymmetryDescriptor("face", "half-turn about the axis through each even face's barycenter (Eq. 5)",
-                           FaceSymmetry, center="face", aliases=("face-barycenter",)),
-        SymmetryDescriptor("vertex", "half-turn about the axis through each even-valence vertex (Eq. 5)",
-                           VertexSymmetry, center="vertex"),
-        SymmetryDescriptor("edge-midpoint", "half-turn about the axis through each edge midpoint (Eq. 5)",
-                           EdgeMidpointSymmetry, center="edge-midpoint"),
-        SymmetryDescriptor("edge", "reflection in the bisecting plane through each edge (Eq. 6)",
-                           EdgeReflection, center="edge", aliases=("edge-plane",)),
-        SymmetryDescriptor("strip-mirror", "reflection of each strip face in the plane along its strip axis "
-                           "(section 3.3; needs strips; added to 'face' when strips are given)",
-                           StripMirror, center="face"),
-        SymmetryDescriptor("tangential-face", "face symmetry in the tangential projection (Eqs. 7-8)",
-                           TangentialFaceSymmetry, center="face"),
-        SymmetryDescriptor("tangential-vertex", "vertex symmetry in the tangential projection (Eqs. 7-8)",
-                           TangentialVertexSymmetry, center="vertex"),
-        SymmetryDescriptor("tangential-edge-midpoint", "edge-midpoint symmetry in the tangential projection (Eqs. 7-8)",
-                           TangentialEdgeMidpointSymmetry, center="edge-midpoint"),
+        SymmetryDescriptor(
+            "face",
+            "half-turn about the axis through each even face's barycenter (Eq. 5)",
+            FaceSymmetry,
+            center="face",
+            aliases=("face-barycenter",),
+        ),
+        SymmetryDescriptor(
+            "vertex",
+            "half-turn about the axis through each even-valence vertex (Eq. 5)",
+            VertexSymmetry,
+            center="vertex",
+        ),
+        SymmetryDescriptor(
+            "edge-midpoint",
+            "half-turn about the axis through each edge midpoint (Eq. 5)",
+            EdgeMidpointSymmetry,
+            center="edge-midpoint",
+        ),
+        SymmetryDescriptor(
+            "edge",
+            "reflection in the bisecting plane through each edge (Eq. 6)",
+            EdgeReflection,
+            center="edge",
+            aliases=("edge-plane",),
+        ),
+        SymmetryDescriptor(
+            "strip-mirror",
+            "reflection of each strip face in the plane along its strip axis "
+            "(section 3.3; needs strips; added to 'face' when strips are given)",
+            StripMirror,
+            center="face",
+        ),
+        SymmetryDescriptor(
+            "tangential-face",
+            "face symmetry in the tangential projection (Eqs. 7-8)",
+            TangentialFaceSymmetry,
+            center="face",
+        ),
+        SymmetryDescriptor(
+            "tangential-vertex",
+            "vertex symmetry in the tangential projection (Eqs. 7-8)",
+            TangentialVertexSymmetry,
+            center="vertex",
+        ),
+        SymmetryDescriptor(
+            "tangential-edge-midpoint",
+            "edge-midpoint symmetry in the tangential projection (Eqs. 7-8)",
+            TangentialEdgeMidpointSymmetry,
+            center="edge-midpoint",
+        ),
     ]
 
 
 @hookimpl
 def polypat_register_energy_terms():
     return [
-        EnergyTermDescriptor("symmetry-axial", "affine reflection of vertex pairs in axes through vertices, "
-                             "edge midpoints or face barycenters (Eq. 5)", AxialSymmetry, default_weight=0.01),
-        EnergyTermDescriptor("symmetry-reflective", "affine reflection of vertex pairs in planes through edges (Eq. 6)",
-                             ReflectiveSymmetry, default_weight=0.01),
-        EnergyTermDescriptor("symmetry-tangential", "point symmetry of vertex pairs in the tangential projection "
-                             "(Eqs. 7-8)", TangentialSymmetry, default_weight=0.01),
-        EnergyTermDescriptor(TangentialAnchor.name, "vertices keep their input position along the reference's "
-                             "tangent planes (against sliding on the surface)", TangentialAnchor,
-                             default_weight=TangentialAnchor.default_weight, role=TangentialAnchor.role),
+        EnergyTermDescriptor(
+            "symmetry-axial",
+            "affine reflection of vertex pairs in axes through vertices, "
+            "edge midpoints or face barycenters (Eq. 5)",
+            AxialSymmetry,
+            default_weight=0.01,
+        ),
+        EnergyTermDescriptor(
+            "symmetry-reflective",
+            "affine reflection of vertex pairs in planes through edges (Eq. 6)",
+            ReflectiveSymmetry,
+            default_weight=0.01,
+        ),
+        EnergyTermDescriptor(
+            "symmetry-tangential",
+            "point symmetry of vertex pairs in the tangential projection (Eqs. 7-8)",
+            TangentialSymmetry,
+            default_weight=0.01,
+        ),
+        EnergyTermDescriptor(
+            TangentialAnchor.name,
+            "vertices keep their input position along the reference's "
+            "tangent planes (against sliding on the surface)",
+            TangentialAnchor,
+            default_weight=TangentialAnchor.default_weight,
+            role=TangentialAnchor.role,
+        ),
     ]

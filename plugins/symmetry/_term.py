@@ -33,19 +33,25 @@ class SymmetryTermBase(EnergyTerm):
     #: the generator attribute ``energy`` that selects kinds for this term
     energy_name = ""
 
-    def __init__(self, problem, *, config: SymmetryConfig | None = None, euclidean: bool | None = None):
+    def __init__(
+        self, problem, *, config: SymmetryConfig | None = None, euclidean: bool | None = None
+    ):
         mesh = problem.mesh
         if config is None:
             stored = from_mesh(mesh)
             if stored is None:
-                raise ConfigError(f"energy term {self.name!r} needs symmetry pairs: pass config= or configure the "
-                                  "pattern's symmetries first (polypat.symmetry.configure / --symmetry)")
+                raise ConfigError(
+                    f"energy term {self.name!r} needs symmetry pairs: pass config= or configure the "
+                    "pattern's symmetries first (polypat.symmetry.configure / --symmetry)"
+                )
 
             reg = get_registry()
             mine = [k for k in stored.kinds if reg.get("symmetry", k).factory().energy == self.name]
             config = stored.select(mine)
         if config.pairs.size and config.pairs.max() >= mesh.n_vertices:
-            raise ConfigError(f"energy term {self.name!r}: symmetry pairs reference vertices out of range")
+            raise ConfigError(
+                f"energy term {self.name!r}: symmetry pairs reference vertices out of range"
+            )
         self.config = config
         self.euclidean = bool(config.euclidean if euclidean is None else euclidean)
         self.mesh = mesh
@@ -69,8 +75,9 @@ class SymmetryTermBase(EnergyTerm):
         e = el == 1
         if e.any():
             ef = m.edge_faces[ix[e]]
-            out[e] = np.where(ef[:, :1] >= 0, fn[np.maximum(ef[:, 0], 0)], 0) + \
-                np.where(ef[:, 1:] >= 0, fn[np.maximum(ef[:, 1], 0)], 0)
+            out[e] = np.where(ef[:, :1] >= 0, fn[np.maximum(ef[:, 0], 0)], 0) + np.where(
+                ef[:, 1:] >= 0, fn[np.maximum(ef[:, 1], 0)], 0
+            )
         v = el == 0
         if v.any():
             vn = m.vertex_normals
@@ -95,5 +102,10 @@ class SymmetryTermBase(EnergyTerm):
         return n
 
     def info(self) -> dict:
-        return {**super().info(), "centers": int(self.config.n_centers), "pairs": int(len(self.pairs)),
-                "kinds": list(self.config.kinds), "euclidean": self.euclidean}
+        return {
+            **super().info(),
+            "centers": int(self.config.n_centers),
+            "pairs": int(len(self.pairs)),
+            "kinds": list(self.config.kinds),
+            "euclidean": self.euclidean,
+        }

@@ -13,7 +13,9 @@ def advance(mesh, corners: np.ndarray, k) -> np.ndarray:
     return mesh.face_offsets[f] + (mesh.corner_position[corners] + np.asarray(k)) % n
 
 
-def walk_pairs(mesh, ca: np.ndarray, cb: np.ndarray, center: np.ndarray, ks, reverse_b: bool = False):
+def walk_pairs(
+    mesh, ca: np.ndarray, cb: np.ndarray, center: np.ndarray, ks, reverse_b: bool = False
+):
     """Pair vertex ``advance(ca, k)`` with ``advance(cb, +-k)`` for each k in ``ks`` (same-degree faces only).
 
     ``ks`` is a function of the face degree n returning the step list.

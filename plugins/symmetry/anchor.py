@@ -77,27 +77,48 @@ class TangentialAnchor(EnergyTerm):
     units = "length"
     role = "regularizer"
 
-    def __init__(self, problem, *, rest: str = "vertices", boundary_only: bool = False, radius: float | None = None):
+    def __init__(
+        self,
+        problem,
+        *,
+        rest: str = "vertices",
+        boundary_only: bool = False,
+        radius: float | None = None,
+    ):
         if rest not in ("vertices", "faces", "barycenter"):
-            raise ConfigError(f"tangential-anchor: rest must be 'vertices', 'faces' or 'barycenter', got {rest!r}")
+            raise ConfigError(
+                f"tangential-anchor: rest must be 'vertices', 'faces' or 'barycenter', got {rest!r}"
+            )
         if radius is not None and (rest == "barycenter" or not float(radius) > 0):
-            raise ConfigError(f"tangential-anchor: radius must be a positive number (rest 'vertices' or 'faces'), "
-                              f"got {radius!r}")
+            raise ConfigError(
+                f"tangential-anchor: radius must be a positive number (rest 'vertices' or 'faces'), "
+                f"got {radius!r}"
+            )
         self.radius = None if radius is None else float(radius)
         self.problem = problem
         self.rest = rest
         self.boundary_only = bool(boundary_only)
         mesh = problem.mesh
-        verts = np.flatnonzero(mesh.boundary_vertex_mask) if self.boundary_only else np.arange(mesh.n_vertices)
+        verts = (
+            np.flatnonzero(mesh.boundary_vertex_mask)
+            if self.boundary_only
+            else np.arange(mesh.n_vertices)
+        )
         self.verts = verts.astype(np.int64)
         self.v0 = mesh.vertices[self.verts].copy()
         self._hit = None
-        self.T = tangent_frames(mesh.vertex_normals[self.verts]) if len(self.verts) else np.zeros((0, 2, 3))
+        self.T = (
+            tangent_frames(mesh.vertex_normals[self.verts])
+            if len(self.verts)
+            else np.zeros((0, 2, 3))
+        )
         if rest == "faces":
             self.degrees = [int(k) for k in np.unique(mesh.face_counts)]
             self.faces_by_degree = {k: mesh.faces_of_degree(k) for k in self.degrees}
             self.c0 = self._centroids(mesh.vertices)
-            self.face_ids = np.concatenate([np.flatnonzero(mesh.face_counts == k) for k in self.degrees])
+            self.face_ids = np.concatenate(
+                [np.flatnonzero(mesh.face_counts == k) for k in self.degrees]
+            )
             self.T = tangent_frames(mesh.face_normals[self.face_ids])
         if problem.reference is not None:
             problem.reference.aabb  # build the search structure now, not inside the first iteration
@@ -110,10 +131,15 @@ class TangentialAnchor(EnergyTerm):
             out = []
             for k in self.degrees:
                 c = problem.vertex_cols(self.faces_by_degree[k]).reshape(-1, 3 * k)
-                out.append(ResidualGroup(c if self.radius else np.concatenate([c, c]), inequality=bool(self.radius),
-                                         name=f"deg{k}"))
+                out.append(
+                    ResidualGroup(
+                        c if self.radius else np.concatenate([c, c]),
+                        inequality=bool(self.radius),
+                        name=f"deg{k}",
+                    )
+                )
             return out
-        vc = problem.vertex_cols(self.verts)                              # (n, 3)
+        vc = problem.vertex_cols(self.verts)  # (n, 3)
         if self.rest == "barycenter":
             return [ResidualGroup(np.tile(vc.reshape(1, -1), (2, 1)), name="barycenter")]
         if self.radius:
@@ -159,11 +185,16 @@ class TangentialAnchor(EnergyTerm):
                 a1, a2 = np.einsum("ij,ij->i", d, t1), np.einsum("ij,ij->i", d, t2)
                 if self.radius:
                     g = -2.0 * (a1[:, None] * t1 + a2[:, None] * t2) / k
-                    out.append((self.radius ** 2 - a1 * a1 - a2 * a2, np.tile(g, (1, k))))
+                    out.append((self.radius**2 - a1 * a1 - a2 * a2, np.tile(g, (1, k))))
                     continue
-                out.append((np.concatenate([a1, a2]), np.concatenate([np.tile(t1 / k, (1, k)), np.tile(t2 / k, (1, k))])))
+                out.append(
+                    (
+                        np.concatenate([a1, a2]),
+                        np.concatenate([np.tile(t1 / k, (1, k)), np.tile(t2 / k, (1, k))]),
+                    )
+                )
             return out
-        d = self.problem.vertices_of(x)[self.verts] - self.v0              # (n, 3)
+        d = self.problem.vertices_of(x)[self.verts] - self.v0  # (n, 3)
         if self.rest == "barycenter":
             k = max(len(self.verts), 1)
             t = T[0] if len(T) else np.zeros((2, 3))
@@ -172,9 +203,19 @@ class TangentialAnchor(EnergyTerm):
             return [(r, J)]
         a1, a2 = np.einsum("ij,ij->i", d, T[:, 0]), np.einsum("ij,ij->i", d, T[:, 1])
         if self.radius:  # free within the radius: R^2 - |T^T d|^2 >= 0
-            return [(self.radius ** 2 - a1 * a1 - a2 * a2, -2.0 * (a1[:, None] * T[:, 0] + a2[:, None] * T[:, 1]))]
+            return [
+                (
+                    self.radius**2 - a1 * a1 - a2 * a2,
+                    -2.0 * (a1[:, None] * T[:, 0] + a2[:, None] * T[:, 1]),
+                )
+            ]
         return [(np.concatenate([a1, a2]), np.concatenate([T[:, 0], T[:, 1]]))]
 
     def info(self):
-        return {**super().info(), "rest": self.rest, "boundary_only": self.boundary_only, "radius": self.radius,
-                "vertices": int(len(self.verts))}
+        return {
+            **super().info(),
+            "rest": self.rest,
+            "boundary_only": self.boundary_only,
+            "radius": self.radius,
+            "vertices": int(len(self.verts)),
+        }

@@ -53,9 +53,13 @@ class AxialSymmetry(SymmetryTermBase):
     def __init__(self, problem, *, direction: str = "local", face_ring: str = "normal", **options):
         super().__init__(problem, **options)
         if direction not in ("local", "all", "none"):
-            raise ConfigError(f"symmetry-axial: direction must be 'local', 'all' or 'none', got {direction!r}")
+            raise ConfigError(
+                f"symmetry-axial: direction must be 'local', 'all' or 'none', got {direction!r}"
+            )
         if face_ring not in ("normal", "center"):
-            raise ConfigError(f"symmetry-axial: face_ring must be 'normal' or 'center', got {face_ring!r}")
+            raise ConfigError(
+                f"symmetry-axial: face_ring must be 'normal' or 'center', got {face_ring!r}"
+            )
         self.direction = direction
         self.face_ring = face_ring
         V = problem.mesh.vertices
@@ -88,7 +92,9 @@ class AxialSymmetry(SymmetryTermBase):
         else:
             self.dmask = self.config.center_element[self.pc] != 2 if P else np.zeros(0, bool)
         self.block_a = problem.add_variables(f"{self.name}:axes", a0.ravel(), block_size=3)
-        self.block_l = problem.add_variables(f"{self.name}:lambda", lam0, block_size=1, eliminate=True)
+        self.block_l = problem.add_variables(
+            f"{self.name}:lambda", lam0, block_size=1, eliminate=True
+        )
 
     def _own_pairs(self) -> np.ndarray:
         """Pairs whose two vertices both belong to their center (a face's own corners)."""
@@ -99,12 +105,20 @@ class AxialSymmetry(SymmetryTermBase):
         i, j = self.pairs[:, 0], self.pairs[:, 1]
         P = len(i)
         m = self.cidx.shape[1]
-        vi, vj = problem.vertex_cols(i), problem.vertex_cols(j)          # (P, 3)
-        vc = problem.vertex_cols(self.cidx[self.pc])                      # (P, m, 3)
-        ac = problem.cols(self.block_a.name)[self.pc]                     # (P, 3)
-        lc = problem.cols(self.block_l.name)[:, 0]                        # (P,)
-        cols = np.concatenate([vi[:, :, None], vj[:, :, None], np.transpose(vc, (0, 2, 1)),
-                               ac[:, :, None], np.repeat(lc[:, None], 3, 1)[:, :, None]], axis=2)
+        vi, vj = problem.vertex_cols(i), problem.vertex_cols(j)  # (P, 3)
+        vc = problem.vertex_cols(self.cidx[self.pc])  # (P, m, 3)
+        ac = problem.cols(self.block_a.name)[self.pc]  # (P, 3)
+        lc = problem.cols(self.block_l.name)[:, 0]  # (P,)
+        cols = np.concatenate(
+            [
+                vi[:, :, None],
+                vj[:, :, None],
+                np.transpose(vc, (0, 2, 1)),
+                ac[:, :, None],
+                np.repeat(lc[:, None], 3, 1)[:, :, None],
+            ],
+            axis=2,
+        )
         self._m = m
         g_mid = ResidualGroup(cols.reshape(3 * P, m + 4), name="midpoint")
         dm = self.dmask
@@ -130,13 +144,13 @@ class AxialSymmetry(SymmetryTermBase):
         P, m = len(i), self._m
         C = self.centers_at(V)
         fa = self.fixed_axis
-        a = np.where(fa[:, None], self.nstar[pc], A[pc])                      # ring pairs of faces: n_k*
-        L = L * self.on_axis                                                 # face's own pairs: no axis
-        r_mid = 0.5 * (V[i] + V[j]) - C[pc] - L[:, None] * a                  # (P, 3)
+        a = np.where(fa[:, None], self.nstar[pc], A[pc])  # ring pairs of faces: n_k*
+        L = L * self.on_axis  # face's own pairs: no axis
+        r_mid = 0.5 * (V[i] + V[j]) - C[pc] - L[:, None] * a  # (P, 3)
         J_mid = np.empty((P, 3, m + 4))
         J_mid[:, :, 0] = 0.5
         J_mid[:, :, 1] = 0.5
-        J_mid[:, :, 2:2 + m] = -self.cw[pc][:, None, :]
+        J_mid[:, :, 2 : 2 + m] = -self.cw[pc][:, None, :]
         J_mid[:, :, 2 + m] = np.where(fa, 0.0, -L)[:, None]
         J_mid[:, :, 3 + m] = -a * self.on_axis[:, None]
         dm = self.dmask

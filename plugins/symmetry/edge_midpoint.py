@@ -24,8 +24,10 @@ class EdgeMidpointSymmetry:
         e = propagate(mesh, "edge", element=element, tile_type=tile_type, strips=strips)
         eh = mesh.edge_halfedges[e]
         ok = (eh[:, 1] >= 0) & (mesh.edge_face_count[e] == 2)
-        ok &= mesh.face_counts[mesh.corner_face[np.maximum(eh[:, 0], 0)]] == \
-            mesh.face_counts[mesh.corner_face[np.maximum(eh[:, 1], 0)]]
+        ok &= (
+            mesh.face_counts[mesh.corner_face[np.maximum(eh[:, 0], 0)]]
+            == mesh.face_counts[mesh.corner_face[np.maximum(eh[:, 1], 0)]]
+        )
         return e[ok]
 
     def pairs(self, mesh, centers, *, ring: bool = True):

@@ -72,8 +72,8 @@ class FaceSymmetry:
             f = centers[loc]
             h = deg // 2
             base = mesh.face_offsets[f]
-            ci = base[:, None] + np.arange(h)[None, :]           # corners 0 .. n/2-1
-            cj = base[:, None] + np.arange(h, deg)[None, :]      # opposite corners
+            ci = base[:, None] + np.arange(h)[None, :]  # corners 0 .. n/2-1
+            cj = base[:, None] + np.arange(h, deg)[None, :]  # opposite corners
             P.append(np.stack([mesh.face_indices[ci].ravel(), mesh.face_indices[cj].ravel()], 1))
             C.append(np.repeat(loc, h))
             if ring:

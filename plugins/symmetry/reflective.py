@@ -47,10 +47,18 @@ class ReflectiveSymmetry(SymmetryTermBase):
         self._problem = problem
         self.nbar = self.bisector_normals(V)
         P = len(self.pairs)
-        lam0 = np.einsum("ij,ij->i", V[self.pairs[:, 0]] - V[self.pairs[:, 1]], self.nbar[self.pc]) if P else np.zeros(0)
+        lam0 = (
+            np.einsum("ij,ij->i", V[self.pairs[:, 0]] - V[self.pairs[:, 1]], self.nbar[self.pc])
+            if P
+            else np.zeros(0)
+        )
         if not self.euclidean:
-            self.block_r = problem.add_variables(f"{self.name}:directions", self.nbar.ravel(), block_size=3)
-        self.block_l = problem.add_variables(f"{self.name}:lambda", lam0, block_size=1, eliminate=True)
+            self.block_r = problem.add_variables(
+                f"{self.name}:directions", self.nbar.ravel(), block_size=3
+            )
+        self.block_l = problem.add_variables(
+            f"{self.name}:lambda", lam0, block_size=1, eliminate=True
+        )
 
     def bisector_normals(self, V):
         """Unit normal of the plane through each center edge and the surface normal at its midpoint."""
@@ -97,7 +105,9 @@ class ReflectiveSymmetry(SymmetryTermBase):
         w = self.cw[pc]
         b = np.einsum("pm,pmd->pd", w, V[self.cidx[pc]])
         r_plane = np.einsum("ij,ij->i", 0.5 * (V[i] + V[j]) - b, nb)
-        J_plane = np.concatenate([0.5 * nb, 0.5 * nb, (-w[:, :, None] * nb[:, None, :]).reshape(P, 3 * w.shape[1])], 1)
+        J_plane = np.concatenate(
+            [0.5 * nb, 0.5 * nb, (-w[:, :, None] * nb[:, None, :]).reshape(P, 3 * w.shape[1])], 1
+        )
         R = nb if self.euclidean else x[self.block_r.slice].reshape(-1, 3)[pc]
         r_dir = (V[i] - V[j]) - L[:, None] * R
         J = np.empty((P, 3, self._k))

@@ -52,7 +52,9 @@ class StripMirror:
     def centers(self, mesh, *, strips=None, element=None, tile_type=None):
         if strips is None:
             if element is not None or tile_type is not None:
-                raise ConfigError("strip-mirror symmetry needs a strip decomposition (--strips / strips=)")
+                raise ConfigError(
+                    "strip-mirror symmetry needs a strip decomposition (--strips / strips=)"
+                )
             return np.zeros(0, np.int64)
         f = propagate(mesh, "face", element=element, tile_type=tile_type, strips=strips)
         p, _ = _axis_corners(mesh, strips, f)
@@ -70,8 +72,15 @@ class StripMirror:
         for deg in np.unique(n[ok]):
             s = ok & (n == deg)
             for j in range(int(deg) // 2):
-                P.append(np.stack([mesh.face_indices[advance(mesh, p[s], -j)],
-                                   mesh.face_indices[advance(mesh, p[s], 1 + j)]], 1))
+                P.append(
+                    np.stack(
+                        [
+                            mesh.face_indices[advance(mesh, p[s], -j)],
+                            mesh.face_indices[advance(mesh, p[s], 1 + j)],
+                        ],
+                        1,
+                    )
+                )
                 C.append(loc[s])
         if ring:
             for r in (p, q):  # the strip neighbours across the entry and exit edges
@@ -84,7 +93,14 @@ class StripMirror:
                     ss = s & (m == deg)
                     for j in range(int(deg) // 2):
                         # t runs v(r+1) -> v(r): its "+1" side is the center's "-j" side
-                        P.append(np.stack([mesh.face_indices[advance(mesh, t[ss], 1 + j)],
-                                           mesh.face_indices[advance(mesh, t[ss], -j)]], 1))
+                        P.append(
+                            np.stack(
+                                [
+                                    mesh.face_indices[advance(mesh, t[ss], 1 + j)],
+                                    mesh.face_indices[advance(mesh, t[ss], -j)],
+                                ],
+                                1,
+                            )
+                        )
                         C.append(loc[ss])
         return unique_pairs(P, C)

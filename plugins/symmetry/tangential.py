@@ -28,7 +28,11 @@ class TangentialSymmetry(SymmetryTermBase):
 
     def __init__(self, problem, **options):
         super().__init__(problem, **options)
-        n = self.reference_normals(problem, problem.mesh.vertices) if self.config.n_centers else np.zeros((0, 3))
+        n = (
+            self.reference_normals(problem, problem.mesh.vertices)
+            if self.config.n_centers
+            else np.zeros((0, 3))
+        )
         self.t1, self.t2 = perpendicular_frame(n)
 
     def groups(self, problem):
@@ -42,7 +46,9 @@ class TangentialSymmetry(SymmetryTermBase):
 
     def update(self, problem, x):
         if self.config.n_centers:
-            self.t1, self.t2 = perpendicular_frame(self.reference_normals(problem, problem.vertices_of(x)))
+            self.t1, self.t2 = perpendicular_frame(
+                self.reference_normals(problem, problem.vertices_of(x))
+            )
 
     def residuals(self, x):
         V = x[self._sv].reshape(-1, 3)
@@ -50,9 +56,9 @@ class TangentialSymmetry(SymmetryTermBase):
         P, m = len(i), self._m
         C = self.centers_at(V)
         d = 0.5 * (V[i] + V[j]) - C[pc]
-        T = np.stack([self.t1[pc], self.t2[pc]], 1)                         # (P, 2, 3)
+        T = np.stack([self.t1[pc], self.t2[pc]], 1)  # (P, 2, 3)
         r = np.einsum("pd,pld->pl", d, T).ravel()
-        w = self.cw[pc]                                                      # (P, m)
-        Jc = -w[:, None, :, None] * T[:, :, None, :]                        # (P, 2, m, 3)
+        w = self.cw[pc]  # (P, m)
+        Jc = -w[:, None, :, None] * T[:, :, None, :]  # (P, 2, m, 3)
         J = np.concatenate([0.5 * T, 0.5 * T, Jc.reshape(P, 2, 3 * m)], 2).reshape(2 * P, 6 + 3 * m)
         return [(r, J)]

@@ -28,8 +28,15 @@ import numpy as np
 from ..mesh import PolyMesh
 from .lifting import AnalysisError, Paraboloid, planar_coordinates
 
-__all__ = ["ConicFit", "conic_fit", "circumcenters", "ConsistencyReport", "consistency",
-           "halfedge_defects", "DEFAULT_TOL"]
+__all__ = [
+    "ConicFit",
+    "conic_fit",
+    "circumcenters",
+    "ConsistencyReport",
+    "consistency",
+    "halfedge_defects",
+    "DEFAULT_TOL",
+]
 
 #: defects below this count as zero (dimensionless, see :class:`ConsistencyReport`)
 DEFAULT_TOL = 1e-9
@@ -81,7 +88,11 @@ def _fit(mesh: PolyMesh, P: np.ndarray, Q: np.ndarray, hint: np.ndarray | None):
         AtA = np.einsum("mki,mkj->mij", A, A)
         Atb = np.einsum("mki,mk->mi", A, h)
         # tiny ridge keeps degenerate (e.g. collinear) tiles from producing NaN
-        AtA += 1e-14 * np.eye(3)[None] * np.maximum(np.trace(AtA, axis1=1, axis2=2), 1e-300)[:, None, None]
+        AtA += (
+            1e-14
+            * np.eye(3)[None]
+            * np.maximum(np.trace(AtA, axis1=1, axis2=2), 1e-300)[:, None, None]
+        )
         sol = np.linalg.solve(AtA, Atb[..., None])[..., 0]
         w = sol[:, :2]  # sol[:, 2]: the conic's constant term
         fit = np.einsum("mki,mi->mk", A, sol)
@@ -160,12 +171,12 @@ class ConsistencyReport:
     """
 
     paraboloid: Paraboloid
-    edges: np.ndarray          # (m,) edge indices (interior edges)
+    edges: np.ndarray  # (m,) edge indices (interior edges)
     edge_vertices: np.ndarray  # (m, 2)
-    edge_faces: np.ndarray     # (m, 2)
+    edge_faces: np.ndarray  # (m, 2)
     conjugacy: np.ndarray
     bisection: np.ndarray
-    centers: np.ndarray        # (F, 2)
+    centers: np.ndarray  # (F, 2)
     face_residual: np.ndarray  # (F,)
     tol: float = DEFAULT_TOL
     info: dict = field(default_factory=dict)
@@ -179,7 +190,9 @@ class ConsistencyReport:
         vals = [np.abs(self.conjugacy), np.abs(self.bisection), self.face_residual]
         vals = [v[np.isfinite(v)] for v in vals]
         m = max((float(v.max()) for v in vals if v.size), default=0.0)
-        bad = any((~np.isfinite(v)).any() for v in (self.conjugacy, self.bisection, self.face_residual))
+        bad = any(
+            (~np.isfinite(v)).any() for v in (self.conjugacy, self.bisection, self.face_residual)
+        )
         return float("inf") if bad else m
 
     def summary(self) -> dict:
@@ -201,23 +214,32 @@ class ConsistencyReport:
     def rows(self) -> list[dict]:
         """The per-edge table: one dict per interior edge."""
         return [
-            {"edge": int(e), "vertices": [int(a), int(b)], "faces": [int(f), int(g)],
-             "conjugacy": float(cj), "bisection": float(bs)}
-            for e, (a, b), (f, g), cj, bs in zip(self.edges, self.edge_vertices, self.edge_faces,
-                                                 self.conjugacy, self.bisection)
+            {
+                "edge": int(e),
+                "vertices": [int(a), int(b)],
+                "faces": [int(f), int(g)],
+                "conjugacy": float(cj),
+                "bisection": float(bs),
+            }
+            for e, (a, b), (f, g), cj, bs in zip(
+                self.edges, self.edge_vertices, self.edge_faces, self.conjugacy, self.bisection
+            )
         ]
 
     def to_dict(self, rows: bool = True) -> dict:
         out = self.summary()
         if rows:
             out["edges"] = self.rows()
-            out["faces"] = [{"face": int(f), "center": [float(x), float(y)], "residual": float(r)}
-                            for f, ((x, y), r) in enumerate(zip(self.centers, self.face_residual))]
+            out["faces"] = [
+                {"face": int(f), "center": [float(x), float(y)], "residual": float(r)}
+                for f, ((x, y), r) in enumerate(zip(self.centers, self.face_residual))
+            ]
         return out
 
 
-def consistency(mesh: PolyMesh, paraboloid: Paraboloid, *, xy=None, centers=None,
-                tol: float = DEFAULT_TOL) -> ConsistencyReport:
+def consistency(
+    mesh: PolyMesh, paraboloid: Paraboloid, *, xy=None, centers=None, tol: float = DEFAULT_TOL
+) -> ConsistencyReport:
     """Check conjugacy and bisection of every primal/dual edge pair.
 
     Parameters
@@ -255,11 +277,17 @@ def consistency(mesh: PolyMesh, paraboloid: Paraboloid, *, xy=None, centers=None
         # the Appendix assumes k1 k2 != 0; on a cylinder the dual line need not pass through
         # the Euclidean midpoint: what planarity needs is Lemma 2's metric form
         # <p_ij, m_ij - c> = 0 for both centers (e.g. rail edges along the ruling satisfy it anywhere)
-        ref = np.maximum(np.maximum(np.linalg.norm(mid - C[F2[:, 0]], axis=1),
-                                    np.linalg.norm(mid - C[F2[:, 1]], axis=1)), lp)
+        ref = np.maximum(
+            np.maximum(
+                np.linalg.norm(mid - C[F2[:, 0]], axis=1), np.linalg.norm(mid - C[F2[:, 1]], axis=1)
+            ),
+            lp,
+        )
         with np.errstate(divide="ignore", invalid="ignore"):
-            bis = np.maximum(np.abs(paraboloid.metric(pij, mid - C[F2[:, 0]])),
-                             np.abs(paraboloid.metric(pij, mid - C[F2[:, 1]]))) / (paraboloid.scale * lp * ref)
+            bis = np.maximum(
+                np.abs(paraboloid.metric(pij, mid - C[F2[:, 0]])),
+                np.abs(paraboloid.metric(pij, mid - C[F2[:, 1]])),
+            ) / (paraboloid.scale * lp * ref)
     # coincident centers (two tiles on one conic, e.g. the two halves of a rectangle):
     # conjugacy holds trivially; "bisection" then asks the common center to lie on the
     # edge's bisector in the metric (Lemma 2's form)

@@ -16,8 +16,10 @@ from ..patterns import canonical_pattern
 
 __all__ = ["strip_decomposability", "NOT_DECOMPOSABLE_NOTE"]
 
-NOT_DECOMPOSABLE_NOTE = ("without strips the section-3.2 construction (fixed dual centers, vertices "
-                         "moving across the strips) has nothing to work with (paper section 3.3)")
+NOT_DECOMPOSABLE_NOTE = (
+    "without strips the section-3.2 construction (fixed dual centers, vertices "
+    "moving across the strips) has nothing to work with (paper section 3.3)"
+)
 
 
 def strip_decomposability(pattern: str | PolyMesh) -> tuple[bool, str]:

@@ -67,7 +67,9 @@ def strip_vector(strips, paraboloid: Paraboloid) -> np.ndarray:
         try:
             strips = float(strips)
         except ValueError:
-            raise AnalysisError(f"strip direction must be 'canonical' or an angle in degrees, got {strips!r}") from None
+            raise AnalysisError(
+                f"strip direction must be 'canonical' or an angle in degrees, got {strips!r}"
+            ) from None
     arr = np.asarray(strips, dtype=float)
     if arr.ndim == 0:
         a = np.radians(float(arr))
@@ -146,7 +148,9 @@ class Deformation:
     def summary(self) -> dict:
         return {
             "paraboloid": self.paraboloid.to_dict(),
-            "strip_direction_deg": float(np.degrees(np.arctan2(*self.strip_direction[::-1])) % 180.0),
+            "strip_direction_deg": float(
+                np.degrees(np.arctan2(*self.strip_direction[::-1])) % 180.0
+            ),
             "move_direction_deg": float(np.degrees(np.arctan2(*self.move_direction[::-1])) % 180.0),
             "consistent": self.consistent,
             "problems": list(self.problems),
@@ -208,8 +212,9 @@ def _solve(mesh, P0, C0, free, paraboloid, d, steps, x0=None):
 
         # Gauss-Newton converges in a handful of evaluations when an exact solution exists;
         # the cap only bounds the time spent on configurations without one
-        sol = least_squares(fun, x, jac=jac, method="trf", xtol=1e-15, ftol=1e-15, gtol=1e-15,
-                            max_nfev=40)
+        sol = least_squares(
+            fun, x, jac=jac, method="trf", xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=40
+        )
         x = sol.x
     # Where the equations leave freedom (on a cylinder: where the primal rulings sit), take
     # the solution closest to the original tiling, as the paper does: project the
@@ -217,8 +222,9 @@ def _solve(mesh, P0, C0, free, paraboloid, d, steps, x0=None):
     Jx = jac(x)
     y = lsmr(Jx, Jx @ x, atol=1e-14, btol=1e-14, maxiter=20 * Jx.shape[1])[0]
     if np.linalg.norm(y - x) > 1e-12 * max(np.linalg.norm(x), 1.0):
-        sol = least_squares(fun, y, jac=jac, method="trf", xtol=1e-15, ftol=1e-15, gtol=1e-15,
-                            max_nfev=30)
+        sol = least_squares(
+            fun, y, jac=jac, method="trf", xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=30
+        )
         if np.abs(sol.fun).max(initial=0.0) <= max(np.abs(fun(x)).max(initial=0.0), 1e-13):
             x = sol.x
     P, C = unpack(x)
@@ -237,13 +243,17 @@ def _signed_areas(mesh: PolyMesh, P: np.ndarray) -> np.ndarray:
 def _problems(mesh, P0, P, residual, tol) -> list:
     out = []
     if not np.isfinite(residual) or residual > tol:
-        out.append(f"no exact solution: residual {residual:.2e} > {tol:.0e} (the construction does not "
-                   "make this tiling consistent for this strip direction)")
+        out.append(
+            f"no exact solution: residual {residual:.2e} > {tol:.0e} (the construction does not "
+            "make this tiling consistent for this strip direction)"
+        )
     A0, A = _signed_areas(mesh, P0), _signed_areas(mesh, P)
     ratio = A / np.where(A0 != 0, A0, 1.0)
     if (ratio <= 1e-6).any():
-        out.append(f"degenerate: {int((ratio <= 1e-6).sum())} tile(s) collapsed or flipped "
-                   f"(min area ratio {ratio.min():.2e})")
+        out.append(
+            f"degenerate: {int((ratio <= 1e-6).sum())} tile(s) collapsed or flipped "
+            f"(min area ratio {ratio.min():.2e})"
+        )
     # tiles must not overlap: around every interior vertex the tile angles sum to 360 degrees
     v = mesh.face_indices
     a = P[mesh.face_indices[mesh.next_corner]] - P[v]
@@ -253,8 +263,10 @@ def _problems(mesh, P0, P, residual, tol) -> list:
     inner = ~mesh.boundary_vertex_mask
     folded = inner & (np.abs(total - 2 * np.pi) > 1e-6)
     if folded.any():
-        out.append(f"folded: the tiles overlap around {int(folded.sum())} interior vertex(es) "
-                   "(angles do not sum to 360 degrees)")
+        out.append(
+            f"folded: the tiles overlap around {int(folded.sum())} interior vertex(es) "
+            "(angles do not sum to 360 degrees)"
+        )
     e = mesh.edges
     l0 = np.linalg.norm(P0[e[:, 1]] - P0[e[:, 0]], axis=1)
     l1 = np.linalg.norm(P[e[:, 1]] - P[e[:, 0]], axis=1)
@@ -263,8 +275,16 @@ def _problems(mesh, P0, P, residual, tol) -> list:
     return out
 
 
-def deform(mesh: PolyMesh, paraboloid: Paraboloid, strips="canonical", *, free="auto",
-           steps: int = 6, tol: float = DEFAULT_TOL, strict: bool = False) -> Deformation:
+def deform(
+    mesh: PolyMesh,
+    paraboloid: Paraboloid,
+    strips="canonical",
+    *,
+    free="auto",
+    steps: int = 6,
+    tol: float = DEFAULT_TOL,
+    strict: bool = False,
+) -> Deformation:
     """Deform a planar semi-regular tiling so that it lifts to planar tiles on ``paraboloid``.
 
     Parameters
@@ -297,13 +317,20 @@ def deform(mesh: PolyMesh, paraboloid: Paraboloid, strips="canonical", *, free="
     P0 = planar_coordinates(mesh)
     d = strip_vector(strips, paraboloid)
     n = paraboloid.conjugate(d)
-    if paraboloid.is_asymptotic(d, 1e-6) and np.linalg.norm(paraboloid.Q @ d) > 1e-9 * paraboloid.scale \
-            or abs(d[0] * n[1] - d[1] * n[0]) < 1e-6:
-        ang = [f"{np.degrees(np.arctan2(a[1], a[0])) % 180:.4g}" for a in paraboloid.asymptotic_directions()]
+    if (
+        paraboloid.is_asymptotic(d, 1e-6)
+        and np.linalg.norm(paraboloid.Q @ d) > 1e-9 * paraboloid.scale
+        or abs(d[0] * n[1] - d[1] * n[0]) < 1e-6
+    ):
+        ang = [
+            f"{np.degrees(np.arctan2(a[1], a[0])) % 180:.4g}"
+            for a in paraboloid.asymptotic_directions()
+        ]
         raise InvalidStripError(
             f"strip direction {np.degrees(np.arctan2(d[1], d[0])) % 180:.4g} deg is an asymptotic "
             f"(self-conjugate) direction of the {paraboloid.kind} paraboloid: the vertices would have to "
-            f"move along the strip axis itself (asymptotic directions: {', '.join(ang)} deg)")
+            f"move along the strip axis itself (asymptotic directions: {', '.join(ang)} deg)"
+        )
     C0 = circumcenters(mesh, P0)
     classes = tile_classes(mesh)
     if free == "auto":
@@ -315,8 +342,10 @@ def deform(mesh: PolyMesh, paraboloid: Paraboloid, strips="canonical", *, free="
         wanted = tuple(str(c) for c in ([free] if isinstance(free, str) else free))
         unknown = sorted(set(wanted) - set(classes.tolist()))
         if unknown:
-            raise AnalysisError(f"unknown tile class(es) {', '.join(unknown)}; this tiling has "
-                                f"{', '.join(sorted(set(classes.tolist())))}")
+            raise AnalysisError(
+                f"unknown tile class(es) {', '.join(unknown)}; this tiling has "
+                f"{', '.join(sorted(set(classes.tolist())))}"
+            )
         attempts = [wanted]
     best = None
     tried = []
@@ -333,15 +362,35 @@ def deform(mesh: PolyMesh, paraboloid: Paraboloid, strips="canonical", *, free="
             break
     P, C, x, n_end, r, mask, cls, probs = best
     out = mesh.with_vertices(np.column_stack([P, np.zeros(len(P))]))
-    out.metadata["analysis"] = {"paraboloid": paraboloid.to_dict(),
-                                "strip_direction": d.tolist(), "free_classes": cls}
+    out.metadata["analysis"] = {
+        "paraboloid": paraboloid.to_dict(),
+        "strip_direction": d.tolist(),
+        "free_classes": cls,
+    }
     lifted = lift(out, paraboloid)
     report = consistency(out, paraboloid, centers=C, tol=tol)
 
-    info = {"attempts": tried, "max_lifted_planarity": float(planarity(lifted).max(initial=0.0)),
-            "max_lifted_planarity_before": float(planarity(lift(mesh, paraboloid)).max(initial=0.0))}
-    res = Deformation(out, lifted, mesh, paraboloid, d, n_end, C, mask, cls, x[:mesh.n_vertices], report,
-                      r, probs, info)
+    info = {
+        "attempts": tried,
+        "max_lifted_planarity": float(planarity(lifted).max(initial=0.0)),
+        "max_lifted_planarity_before": float(planarity(lift(mesh, paraboloid)).max(initial=0.0)),
+    }
+    res = Deformation(
+        out,
+        lifted,
+        mesh,
+        paraboloid,
+        d,
+        n_end,
+        C,
+        mask,
+        cls,
+        x[: mesh.n_vertices],
+        report,
+        r,
+        probs,
+        info,
+    )
     if strict and probs:
         raise AnalysisError("deformation failed: " + "; ".join(probs))
     return res

@@ -96,12 +96,20 @@ class ExactLift:
         return lift(self.planar_patch(m), self.paraboloid)
 
     def summary(self) -> dict:
-        return {"pattern": self.period.name, "paraboloid": self.paraboloid.to_dict(),
-                "exact": bool(self.exact), "residual": float(self.residual), "convex": bool(self.convex),
-                "embedded": bool(self.embedded), "centrally_symmetric": bool(self.symmetric),
-                "options": dict(self.options), "verdicts": list(self.verdicts),
-                "problems": list(self.problems), "lattice": self.A.T.tolist(),
-                **{k: v for k, v in self.stats.items() if k != "identity_areas"}}
+        return {
+            "pattern": self.period.name,
+            "paraboloid": self.paraboloid.to_dict(),
+            "exact": bool(self.exact),
+            "residual": float(self.residual),
+            "convex": bool(self.convex),
+            "embedded": bool(self.embedded),
+            "centrally_symmetric": bool(self.symmetric),
+            "options": dict(self.options),
+            "verdicts": list(self.verdicts),
+            "problems": list(self.problems),
+            "lattice": self.A.T.tolist(),
+            **{k: v for k, v in self.stats.items() if k != "identity_areas"},
+        }
 
 
 # ----------------------------------------------------------------- geometry helpers
@@ -119,7 +127,9 @@ def corner_angles(per: PeriodicTiling, X, A) -> np.ndarray:
 
 def _face_areas(per, X, A):
     p = per.corner_points(X, A)
-    return np.bincount(per.corner_face, weights=0.5 * _cross(p, p[per.next_corner]), minlength=per.n_faces)
+    return np.bincount(
+        per.corner_face, weights=0.5 * _cross(p, p[per.next_corner]), minlength=per.n_faces
+    )
 
 
 def _edge_vectors(per, X, A):
@@ -133,7 +143,9 @@ def _segments_cross(P, E):
     lo, hi = np.minimum(a, b), np.maximum(a, b)
     n = len(E)
     i, j = np.triu_indices(n, 1)
-    share = (E[i, 0] == E[j, 0]) | (E[i, 0] == E[j, 1]) | (E[i, 1] == E[j, 0]) | (E[i, 1] == E[j, 1])
+    share = (
+        (E[i, 0] == E[j, 0]) | (E[i, 0] == E[j, 1]) | (E[i, 1] == E[j, 0]) | (E[i, 1] == E[j, 1])
+    )
     box = np.all(lo[i] <= hi[j], axis=1) & np.all(lo[j] <= hi[i], axis=1)
     k = ~share & box
     i, j = i[k], j[k]
@@ -146,7 +158,7 @@ def _segments_cross(P, E):
     scale = np.linalg.norm(d1, axis=1) * np.linalg.norm(d2, axis=1)
     eps = 1e-12 * scale
     # proper crossings, touching and (boxes overlapping) collinear overlaps all count
-    hit = (s1 * s2 <= eps ** 2) & (s3 * s4 <= eps ** 2)
+    hit = (s1 * s2 <= eps**2) & (s3 * s4 <= eps**2)
     return int(hit.sum())
 
 
@@ -162,7 +174,9 @@ def embedding_problems(per: PeriodicTiling, X, A) -> list:
     th = corner_angles(per, X, A)
     tot = np.bincount(per.corner_vertex, weights=th, minlength=per.n_vertices)
     if (np.abs(tot - 2 * np.pi) > 1e-8).any():
-        out.append(f"the tiles overlap around {int((np.abs(tot - 2 * np.pi) > 1e-8).sum())} vertex class(es)")
+        out.append(
+            f"the tiles overlap around {int((np.abs(tot - 2 * np.pi) > 1e-8).sum())} vertex class(es)"
+        )
     mesh = unroll(per, 3, 3, X, A, center=False)
     n = _segments_cross(mesh.vertices[:, :2], mesh.edges)
     if n:
@@ -174,8 +188,20 @@ def embedding_problems(per: PeriodicTiling, X, A) -> list:
 class _System:
     """Residuals and sparse Jacobian of the lifting problem on one period."""
 
-    def __init__(self, per: PeriodicTiling, X0, A0, *, symmetric, convex, objective,
-                 min_edge=0.15, min_angle_deg=8.0, convex_margin_deg=0.5, min_area=0.05):
+    def __init__(
+        self,
+        per: PeriodicTiling,
+        X0,
+        A0,
+        *,
+        symmetric,
+        convex,
+        objective,
+        min_edge=0.15,
+        min_angle_deg=8.0,
+        convex_margin_deg=0.5,
+        min_area=0.05,
+    ):
         self.per = per
         n, F = per.n_vertices, per.n_faces
         self.n, self.F = n, F
@@ -192,7 +218,9 @@ class _System:
         self.symmetric = symmetric
         self.min_edge = min_edge * self.L
         self.min_angle = np.radians(min_angle_deg)
-        self.max_angle = (np.pi - np.radians(convex_margin_deg)) if convex else 2 * np.pi - self.min_angle
+        self.max_angle = (
+            (np.pi - np.radians(convex_margin_deg)) if convex else 2 * np.pi - self.min_angle
+        )
         self.min_area = min_area * np.abs(_face_areas(per, X0, A0))
         self.objective = objective
         # affine objective: X_v ~ Xmean0 + A z_v, z = A_reg^-1 (X_reg - mean)
@@ -215,10 +243,10 @@ class _System:
     # unknown layout
     def unpack(self, x):
         n, F = self.n, self.F
-        X = x[:2 * n].reshape(n, 2)
-        A = x[2 * n:2 * n + 4].reshape(2, 2)
-        G = x[2 * n + 4:2 * n + 4 + 2 * F].reshape(F, 2)
-        h = x[2 * n + 4 + 2 * F:]
+        X = x[: 2 * n].reshape(n, 2)
+        A = x[2 * n : 2 * n + 4].reshape(2, 2)
+        G = x[2 * n + 4 : 2 * n + 4 + 2 * F].reshape(F, 2)
+        h = x[2 * n + 4 + 2 * F :]
         return X, A, G, h
 
     def pack(self, X, A, G, h):
@@ -229,12 +257,28 @@ class _System:
         n = self.n
         v = self.cv[corner]
         o = self.co[corner]
-        cols = np.column_stack([2 * v, 2 * v + 1, np.full_like(v, 2 * n), np.full_like(v, 2 * n + 1),
-                                np.full_like(v, 2 * n + 2), np.full_like(v, 2 * n + 3)])
+        cols = np.column_stack(
+            [
+                2 * v,
+                2 * v + 1,
+                np.full_like(v, 2 * n),
+                np.full_like(v, 2 * n + 1),
+                np.full_like(v, 2 * n + 2),
+                np.full_like(v, 2 * n + 3),
+            ]
+        )
 
         def vals(g):
-            return np.column_stack([g[:, 0], g[:, 1], g[:, 0] * o[:, 0], g[:, 0] * o[:, 1],
-                                    g[:, 1] * o[:, 0], g[:, 1] * o[:, 1]])
+            return np.column_stack(
+                [
+                    g[:, 0],
+                    g[:, 1],
+                    g[:, 0] * o[:, 0],
+                    g[:, 0] * o[:, 1],
+                    g[:, 1] * o[:, 0],
+                    g[:, 1] * o[:, 1],
+                ]
+            )
 
         return cols, vals
 
@@ -263,17 +307,28 @@ class _System:
         gp = (2 * p @ Q - G[self.cf]) * ne
         gcols = 2 * self.n + 4 + 2 * self.cf
         hcols = 2 * self.n + 4 + 2 * self.F + self.cf
-        add(r1, np.repeat(idx, 9)[:, None].reshape(-1, 9),
+        add(
+            r1,
+            np.repeat(idx, 9)[:, None].reshape(-1, 9),
             np.column_stack([all_cols, gcols, gcols + 1, hcols]),
-            np.column_stack([all_vals(gp), -p[:, 0] * ne, -p[:, 1] * ne, np.full(self.Hc, -ne)]))
+            np.column_stack([all_vals(gp), -p[:, 0] * ne, -p[:, 1] * ne, np.full(self.Hc, -ne)]),
+        )
         self.n_eq = row[0]
         # 2. area and 3. gauge
         n2 = 2 * self.n
-        add([(np.linalg.det(A) - self.detA0) / L ** 2], np.zeros(4, int),
-            [n2, n2 + 1, n2 + 2, n2 + 3], np.array([A[1, 1], -A[1, 0], -A[0, 1], A[0, 0]]) / L ** 2)
+        add(
+            [(np.linalg.det(A) - self.detA0) / L**2],
+            np.zeros(4, int),
+            [n2, n2 + 1, n2 + 2, n2 + 3],
+            np.array([A[1, 1], -A[1, 0], -A[0, 1], A[0, 0]]) / L**2,
+        )
         m = (X.mean(axis=0) - self.Xmean0) / L
-        add(m, np.repeat([0, 1], self.n), np.concatenate([2 * np.arange(self.n), 2 * np.arange(self.n) + 1]),
-            np.full(2 * self.n, 1.0 / (self.n * L)))
+        add(
+            m,
+            np.repeat([0, 1], self.n),
+            np.concatenate([2 * np.arange(self.n), 2 * np.arange(self.n) + 1]),
+            np.full(2 * self.n, 1.0 / (self.n * L)),
+        )
         # 4. central symmetry
         if self.symmetric and len(self.pairs):
             k = len(self.pairs)
@@ -298,8 +353,12 @@ class _System:
         re = wp * np.where(act, self.min_edge - ln, 0.0) / L
         u = np.where(act[:, None], -d / np.maximum(ln, 1e-300)[:, None], 0.0) * wp / L
         cj, vj = self._pt_cols(self.nxt)
-        add(re, np.repeat(idx, 12), np.column_stack([cj, all_cols]),
-            np.column_stack([vj(u), all_vals(-u)]))
+        add(
+            re,
+            np.repeat(idx, 12),
+            np.column_stack([cj, all_cols]),
+            np.column_stack([vj(u), all_vals(-u)]),
+        )
         # 5b. corner angles
         a = d
         b = p[self.prv] - p
@@ -311,15 +370,19 @@ class _System:
         ga = np.column_stack([a[:, 1], -a[:, 0]]) / (a * a).sum(1)[:, None] * sg[:, None]
         gb = np.column_stack([-b[:, 1], b[:, 0]]) / (b * b).sum(1)[:, None] * sg[:, None]
         ck, vk = self._pt_cols(self.prv)
-        add(ra, np.repeat(idx, 18), np.column_stack([cj, ck, all_cols]),
-            np.column_stack([vj(ga), vk(gb), all_vals(-ga - gb)]))
+        add(
+            ra,
+            np.repeat(idx, 18),
+            np.column_stack([cj, ck, all_cols]),
+            np.column_stack([vj(ga), vk(gb), all_vals(-ga - gb)]),
+        )
         # 5c. face areas
         ar = _face_areas(per, X, A)
         fa = ar < self.min_area
-        rf = wp * np.where(fa, self.min_area - ar, 0.0) / L ** 2
+        rf = wp * np.where(fa, self.min_area - ar, 0.0) / L**2
         pn, pp = p[self.nxt], p[self.prv]
         gar = 0.5 * np.column_stack([pn[:, 1] - pp[:, 1], pp[:, 0] - pn[:, 0]])
-        gar = -gar * (wp / L ** 2) * fa[self.cf][:, None]
+        gar = -gar * (wp / L**2) * fa[self.cf][:, None]
         add(rf, np.repeat(self.cf, 6), all_cols, all_vals(gar))
         # 6. objective
         w = self.w_obj
@@ -329,7 +392,11 @@ class _System:
             for comp in range(2):
                 r_ = 2 * np.arange(self.n) + comp
                 rows += [r_, r_, r_]
-                cols += [2 * np.arange(self.n) + comp, np.full(self.n, n2 + 2 * comp), np.full(self.n, n2 + 2 * comp + 1)]
+                cols += [
+                    2 * np.arange(self.n) + comp,
+                    np.full(self.n, n2 + 2 * comp),
+                    np.full(self.n, n2 + 2 * comp + 1),
+                ]
                 vals += [np.full(self.n, w / L), -self.z[:, 0] * w / L, -self.z[:, 1] * w / L]
             add(ro.ravel(), np.concatenate(rows), np.concatenate(cols), np.concatenate(vals))
         else:
@@ -341,11 +408,18 @@ class _System:
         if self.objective == "fair":  # every edge towards the regular tiling's mean edge
             rl = (ln - L) * w / L
             u = d / np.maximum(ln, 1e-300)[:, None] * (w / L)
-            add(rl, np.repeat(idx, 12), np.column_stack([cj, all_cols]), np.column_stack([vj(u), all_vals(-u)]))
+            add(
+                rl,
+                np.repeat(idx, 12),
+                np.column_stack([cj, all_cols]),
+                np.column_stack([vj(u), all_vals(-u)]),
+            )
         r = np.concatenate(res)
         if not want_jac:
             return r
-        J = sp.csr_matrix((np.concatenate(V), (np.concatenate(R), np.concatenate(C))), shape=(len(r), self.nx))
+        J = sp.csr_matrix(
+            (np.concatenate(V), (np.concatenate(R), np.concatenate(C))), shape=(len(r), self.nx)
+        )
         return r, J
 
     def fun(self, x):
@@ -374,16 +448,41 @@ def _least_squares(sysm, x, nfev):
     from scipy.optimize import least_squares
 
     if sysm.nx <= _DENSE_MAX:  # small periods: Levenberg-Marquardt on the dense Jacobian
-        sol = least_squares(sysm.fun, x, jac=sysm.jac, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15,
-                            max_nfev=nfev)
+        sol = least_squares(
+            sysm.fun,
+            x,
+            jac=sysm.jac,
+            method="lm",
+            xtol=1e-15,
+            ftol=1e-15,
+            gtol=1e-15,
+            max_nfev=nfev,
+        )
     else:
-        sol = least_squares(sysm.fun, x, jac=sysm.jac, method="trf", xtol=1e-15, ftol=1e-15, gtol=1e-15,
-                            max_nfev=nfev, tr_solver="lsmr")
+        sol = least_squares(
+            sysm.fun,
+            x,
+            jac=sysm.jac,
+            method="trf",
+            xtol=1e-15,
+            ftol=1e-15,
+            gtol=1e-15,
+            max_nfev=nfev,
+            tr_solver="lsmr",
+        )
     return sol.x
 
 
-def solve_lift(per: PeriodicTiling, paraboloid: Paraboloid, *, symmetric: bool = False, convex: bool = False,
-               objective: str = "nearest", steps: int = 8, start=None) -> ExactLift:
+def solve_lift(
+    per: PeriodicTiling,
+    paraboloid: Paraboloid,
+    *,
+    symmetric: bool = False,
+    convex: bool = False,
+    objective: str = "nearest",
+    steps: int = 8,
+    start=None,
+) -> ExactLift:
     """Follow an exact planar lift of the period from the rotational paraboloid to ``paraboloid``.
 
     Parameters
@@ -405,7 +504,11 @@ def solve_lift(per: PeriodicTiling, paraboloid: Paraboloid, *, symmetric: bool =
     """
     if objective not in ("nearest", "affine", "fair"):
         raise AnalysisError(f"unknown objective {objective!r}; choose nearest, affine or fair")
-    X0, A0 = (per.X, per.A) if start is None else (np.asarray(start[0], float), np.asarray(start[1], float))
+    X0, A0 = (
+        (per.X, per.A)
+        if start is None
+        else (np.asarray(start[0], float), np.asarray(start[1], float))
+    )
     sysm = _System(per, X0, A0, symmetric=symmetric, convex=convex, objective=objective)
     sysm.Q = paraboloid.blend(0.0).Q if start is None else paraboloid.Q
     G, h = _planes(per, X0, A0, sysm.Q)
@@ -424,21 +527,30 @@ def solve_lift(per: PeriodicTiling, paraboloid: Paraboloid, *, symmetric: bool =
         sysm.ref = (X.copy(), A.copy())
         sysm.w_obj = w
         x = _least_squares(sysm, x, 200)
-    return _result(per, paraboloid, sysm, x, {"symmetric": symmetric, "convex": convex,
-                                              "objective": objective, "steps": int(steps)})
+    return _result(
+        per,
+        paraboloid,
+        sysm,
+        x,
+        {"symmetric": symmetric, "convex": convex, "objective": objective, "steps": int(steps)},
+    )
 
 
 def _result(per, paraboloid, sysm, x, options) -> ExactLift:
     X, A, G, h = sysm.unpack(x)
     r = sysm.fun(x)
-    residual = float(np.abs(r[:sysm.n_eq]).max())
-    hard = float(np.abs(r[sysm.n_eq:sysm.n_hard]).max(initial=0.0))
-    pen = float(np.abs(r[sysm.n_hard:sysm.n_hard + 2 * sysm.Hc + sysm.F]).max(initial=0.0))
+    residual = float(np.abs(r[: sysm.n_eq]).max())
+    hard = float(np.abs(r[sysm.n_eq : sysm.n_hard]).max(initial=0.0))
+    pen = float(np.abs(r[sysm.n_hard : sysm.n_hard + 2 * sysm.Hc + sysm.F]).max(initial=0.0))
     problems = []
     if residual > EXACT_TOL:
-        problems.append(f"no exact solution reached: planarity residual {residual:.2e} > {EXACT_TOL:.0e}")
+        problems.append(
+            f"no exact solution reached: planarity residual {residual:.2e} > {EXACT_TOL:.0e}"
+        )
     if hard > 1e-10:
-        problems.append(f"constraints violated ({'central symmetry, ' if sysm.symmetric else ''}area, gauge): {hard:.2e}")
+        problems.append(
+            f"constraints violated ({'central symmetry, ' if sysm.symmetric else ''}area, gauge): {hard:.2e}"
+        )
     if pen > 0 and options.get("convex"):
         problems.append("a corner reached the convexity bound")
     emb = embedding_problems(per, X, A)
@@ -455,22 +567,53 @@ def _result(per, paraboloid, sysm, x, options) -> ExactLift:
     by_class = {}
     if len(sysm.pairs):
         p = per.corner_points(X, A)
-        d = np.abs(p[sysm.pairs[:, 0]] + p[sysm.pairs[:, 1]] - p[sysm.pairs[:, 2]]
-                   - p[sysm.pairs[:, 3]]).max(axis=1) / sysm.L
+        d = (
+            np.abs(
+                p[sysm.pairs[:, 0]]
+                + p[sysm.pairs[:, 1]]
+                - p[sysm.pairs[:, 2]]
+                - p[sysm.pairs[:, 3]]
+            ).max(axis=1)
+            / sysm.L
+        )
         sym_def = float(d.max())
         cls = per.face_class[per.corner_face[sysm.pairs[:, 2]]]
         by_class = {str(c): float(d[cls == c].max()) for c in sorted(set(cls.tolist()))}
-    stats = {"min_corner_deg": float(th.min()), "max_corner_deg": float(th.max()),
-             "reflex_corners": int((th > 180 + 1e-9).sum()), "corners": int(len(th)),
-             "edge_ratio": float(ln.max() / ln.min()), "affine_distance": aff,
-             "central_symmetry_defect": sym_def, "symmetry_defect_by_class": by_class,
-             "identity_sum": ident["sum"], "identity_expected": ident["expected"],
-             "identity_relative_error": ident["relative_error"], "identity_areas": ident["areas"].tolist(),
-             "period_vertices": per.n_vertices, "period_faces": per.n_faces}
+    stats = {
+        "min_corner_deg": float(th.min()),
+        "max_corner_deg": float(th.max()),
+        "reflex_corners": int((th > 180 + 1e-9).sum()),
+        "corners": int(len(th)),
+        "edge_ratio": float(ln.max() / ln.min()),
+        "affine_distance": aff,
+        "central_symmetry_defect": sym_def,
+        "symmetry_defect_by_class": by_class,
+        "identity_sum": ident["sum"],
+        "identity_expected": ident["expected"],
+        "identity_relative_error": ident["relative_error"],
+        "identity_areas": ident["areas"].tolist(),
+        "period_vertices": per.n_vertices,
+        "period_faces": per.n_faces,
+    }
     stats["at_bounds"] = bool(pen > 0)  # an edge, corner or tile area rests on its penalty bound
     exact = residual <= EXACT_TOL and hard <= 1e-10
-    return ExactLift(per, paraboloid, X, A, G, h, residual, exact, bool(th.max() < 180 - 1e-9), not emb,
-                     bool(sym_def < 1e-9 and len(sysm.pairs) > 0), options, [], problems, stats)
+    return ExactLift(
+        per,
+        paraboloid,
+        X,
+        A,
+        G,
+        h,
+        residual,
+        exact,
+        bool(th.max() < 180 - 1e-9),
+        not emb,
+        bool(sym_def < 1e-9 and len(sysm.pairs) > 0),
+        options,
+        [],
+        problems,
+        stats,
+    )
 
 
 #: rotations (degrees) of the regular tiling tried as direct starts at the target
@@ -481,23 +624,37 @@ MAX_STARTS = len(START_ANGLES)
 
 def _quality(res: ExactLift, objective: str) -> tuple:
     """Sort key: valid first, then off the penalty bounds, then the objective's measure."""
-    measure = res.stats["affine_distance"] if objective == "affine" else res.stats["edge_ratio"]  # nearest, fair
+    measure = (
+        res.stats["affine_distance"] if objective == "affine" else res.stats["edge_ratio"]
+    )  # nearest, fair
     return (not res.ok, res.stats.get("at_bounds", False), measure)
 
 
-def _search(per, paraboloid, *, symmetric, convex, objective, steps, max_starts=None, ramp=True) -> ExactLift:
+def _search(
+    per, paraboloid, *, symmetric, convex, objective, steps, max_starts=None, ramp=True
+) -> ExactLift:
     """Continuation from the rotational paraboloid, then direct solves at the target from the
     regular tiling rotated by :data:`START_ANGLES`; the first valid lift off the penalty bounds
     wins, else the best valid one; if none is valid (and ``ramp``), a milder paraboloid of the
     same kind is solved and its solution followed to the target; else the best attempt."""
-    cands = [solve_lift(per, paraboloid, symmetric=symmetric, convex=convex, objective=objective, steps=steps)]
+    cands = [
+        solve_lift(
+            per, paraboloid, symmetric=symmetric, convex=convex, objective=objective, steps=steps
+        )
+    ]
     if cands[0].ok and not cands[0].stats["at_bounds"]:
         return cands[0]
-    for ang in START_ANGLES[:max_starts or MAX_STARTS]:
+    for ang in START_ANGLES[: max_starts or MAX_STARTS]:
         a = np.radians(ang)
         R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
-        r = solve_lift(per, paraboloid, symmetric=symmetric, convex=convex, objective=objective,
-                       start=(per.X @ R.T, R @ per.A))
+        r = solve_lift(
+            per,
+            paraboloid,
+            symmetric=symmetric,
+            convex=convex,
+            objective=objective,
+            start=(per.X @ R.T, R @ per.A),
+        )
         r.options["start_rotation_deg"] = ang
         cands.append(r)
         if r.ok and not r.stats["at_bounds"]:
@@ -513,8 +670,16 @@ def _search(per, paraboloid, *, symmetric, convex, objective, steps, max_starts=
         km = k.copy()
         km[small] *= factor
         mild = Paraboloid(km[0], km[1], paraboloid.axes_angle)
-        m = _search(per, mild, symmetric=symmetric, convex=convex, objective=objective, steps=steps,
-                    max_starts=max_starts, ramp=False)
+        m = _search(
+            per,
+            mild,
+            symmetric=symmetric,
+            convex=convex,
+            objective=objective,
+            steps=steps,
+            max_starts=max_starts,
+            ramp=False,
+        )
         if not m.ok:
             continue
         ks = np.linspace(km[small], k[small], 9)[1:]
@@ -531,12 +696,27 @@ def _search(per, paraboloid, *, symmetric, convex, objective, steps, max_starts=
 
 
 def _classes_even(per):
-    return sorted({c for c, k in zip(per.face_class.tolist(), per.face_counts.tolist()) if k % 2 == 0 and k >= 4})
+    return sorted(
+        {
+            c
+            for c, k in zip(per.face_class.tolist(), per.face_counts.tolist())
+            if k % 2 == 0 and k >= 4
+        }
+    )
 
 
-def exact_lift(pattern, paraboloid: Paraboloid, *, convex: str = "prefer", symmetric: bool = False,
-               objective: str = "nearest", period=(1, 1), steps: int = 8, max_starts: int | None = None,
-               ramp: bool = True) -> ExactLift:
+def exact_lift(
+    pattern,
+    paraboloid: Paraboloid,
+    *,
+    convex: str = "prefer",
+    symmetric: bool = False,
+    objective: str = "nearest",
+    period=(1, 1),
+    steps: int = 8,
+    max_starts: int | None = None,
+    ramp: bool = True,
+) -> ExactLift:
     """An exact embedded periodic lift of ``pattern`` with honest verdicts.
 
     Parameters
@@ -567,7 +747,9 @@ def exact_lift(pattern, paraboloid: Paraboloid, *, convex: str = "prefer", symme
     if paraboloid.kind == "elliptic":
         impossible = inscribed_angle_verdict(per)
         if impossible:  # proven: report the best attempt of one continuation, with the reason
-            res = solve_lift(per, paraboloid, symmetric=symmetric, convex=False, objective=objective, steps=steps)
+            res = solve_lift(
+                per, paraboloid, symmetric=symmetric, convex=False, objective=objective, steps=steps
+            )
             res.verdicts = [impossible]
             if res.ok:  # cannot happen if the argument holds; say so rather than hide it
                 res.verdicts.append("(yet the solver found one: the angle argument needs review)")
@@ -584,45 +766,83 @@ def exact_lift(pattern, paraboloid: Paraboloid, *, convex: str = "prefer", symme
     search_objective = "nearest" if objective == "fair" else objective  # fair: refine a found lift
     for label, cvx in tries:
         # the convex attempt is a preference: fewer starts, no ramp
-        res = _search(per, paraboloid, symmetric=symmetric, convex=cvx, objective=search_objective, steps=steps,
-                      max_starts=min(max_starts or MAX_STARTS, 4) if cvx else max_starts,
-                      ramp=ramp and not cvx)
+        res = _search(
+            per,
+            paraboloid,
+            symmetric=symmetric,
+            convex=cvx,
+            objective=search_objective,
+            steps=steps,
+            max_starts=min(max_starts or MAX_STARTS, 4) if cvx else max_starts,
+            ramp=ramp and not cvx,
+        )
         if symmetric and not res.ok:
-            free = _search(per, paraboloid, symmetric=False, convex=cvx, objective=search_objective, steps=steps,
-                           max_starts=max_starts, ramp=ramp)
+            free = _search(
+                per,
+                paraboloid,
+                symmetric=False,
+                convex=cvx,
+                objective=search_objective,
+                steps=steps,
+                max_starts=max_starts,
+                ramp=ramp,
+            )
             if free.ok:
                 lost = [c for c, d in free.stats["symmetry_defect_by_class"].items() if d > 1e-9]
                 kept = [c for c, d in free.stats["symmetry_defect_by_class"].items() if d <= 1e-9]
-                verdicts.append("central symmetry had to go: no exact lift with every even tile centrally "
-                                "symmetric was found" + (" with convex tiles" if cvx else "")
-                                + f"; in the lift returned the {', '.join(lost)} tiles are not"
-                                + (f" (the {', '.join(kept)} tiles still are)" if kept else ""))
+                verdicts.append(
+                    "central symmetry had to go: no exact lift with every even tile centrally "
+                    "symmetric was found"
+                    + (" with convex tiles" if cvx else "")
+                    + f"; in the lift returned the {', '.join(lost)} tiles are not"
+                    + (f" (the {', '.join(kept)} tiles still are)" if kept else "")
+                )
                 res = free
         if res.ok and (not cvx or res.convex):
             best = res
             break
         if label == "convex":
-            best_res = (f"the best convex attempt has planarity residual {res.residual:.1e}"
-                        if res.residual > EXACT_TOL else "the exact attempts are not embedded or not convex")
-            verdicts.append("no convex exact solution found by continuation and rotated starts ("
-                            + best_res + "); not proven impossible: the signed-area identity decides "
-                            "only 3-valent patterns")
+            best_res = (
+                f"the best convex attempt has planarity residual {res.residual:.1e}"
+                if res.residual > EXACT_TOL
+                else "the exact attempts are not embedded or not convex"
+            )
+            verdicts.append(
+                "no convex exact solution found by continuation and rotated starts ("
+                + best_res
+                + "); not proven impossible: the signed-area identity decides "
+                "only 3-valent patterns"
+            )
         best = res if best is None else best
     if objective == "fair" and best.ok:  # move along the solution family towards even edges
         sym = best.options.get("symmetric", False)
         cvx = best.options.get("convex", False)
-        ref = solve_lift(per, paraboloid, symmetric=sym, convex=cvx, objective="fair", start=(best.X, best.A))
-        if ref.ok and ref.stats["edge_ratio"] < best.stats["edge_ratio"] and (ref.convex or not best.convex):
+        ref = solve_lift(
+            per, paraboloid, symmetric=sym, convex=cvx, objective="fair", start=(best.X, best.A)
+        )
+        if (
+            ref.ok
+            and ref.stats["edge_ratio"] < best.stats["edge_ratio"]
+            and (ref.convex or not best.convex)
+        ):
             ref.verdicts = best.verdicts
             best = ref
     if convex == "require" and forbidden:
         best.problems.append("convex tiles required: " + forbidden)
     if not best.ok:
-        verdicts.append(f"no exact embedded lift found (continuation, {len(START_ANGLES[:max_starts or MAX_STARTS])} "
-                        "rotated starts" + (", a milder-curvature ramp" if ramp else "")
-                        + f"; best planarity residual {best.residual:.1e}); not proven impossible")
+        verdicts.append(
+            f"no exact embedded lift found (continuation, {len(START_ANGLES[: max_starts or MAX_STARTS])} "
+            "rotated starts"
+            + (", a milder-curvature ramp" if ramp else "")
+            + f"; best planarity residual {best.residual:.1e}); not proven impossible"
+        )
     best.verdicts = verdicts + best.verdicts
-    if symmetric and best.ok and not best.symmetric and not any("symmetry" in v for v in best.verdicts):
+    if (
+        symmetric
+        and best.ok
+        and not best.symmetric
+        and not any("symmetry" in v for v in best.verdicts)
+    ):
         best.verdicts.append("central symmetry had to go")
     return best
 
@@ -649,8 +869,14 @@ def follow(start: ExactLift, paraboloids, *, symmetric: bool = False, convex: bo
     out = []
     cur = start
     for par in paraboloids:
-        cur = solve_lift(start.period, par, symmetric=symmetric, convex=convex, objective="nearest",
-                         start=(cur.X, cur.A))
+        cur = solve_lift(
+            start.period,
+            par,
+            symmetric=symmetric,
+            convex=convex,
+            objective="nearest",
+            start=(cur.X, cur.A),
+        )
         out.append(cur)
         if not cur.ok:
             break

@@ -94,8 +94,13 @@ def figure(result: Deformation, path=None, *, size=(1200, 560), display_height: 
     zr = float(np.ptp(V[:, 2])) or 1.0
     V[:, 2] *= display_height * span / zr
     pl = result.info.get("max_lifted_planarity", float("nan"))
-    right = _panel(L.with_vertices(V), colors, "iso", (W - W // 2, H),
-                   f"lifted: {par.kind} k=({par.k1:g}, {par.k2:g}), max planarity {pl:.1e} (z scaled)")
+    right = _panel(
+        L.with_vertices(V),
+        colors,
+        "iso",
+        (W - W // 2, H),
+        f"lifted: {par.kind} k=({par.k1:g}, {par.k2:g}), max planarity {pl:.1e} (z scaled)",
+    )
     img = Image.new("RGB", (W, H), _BG)
     img.paste(left, (0, 0))
     img.paste(right, (W // 2, 0))

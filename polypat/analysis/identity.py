@@ -74,9 +74,13 @@ def signed_area_identity(per, X: np.ndarray, A: np.ndarray, G: np.ndarray, H: np
     v = per.corner_vertex
     # twin map on corners: halfedge c (v_c -> v_next) pairs with halfedge d (v_next -> v_c)
     dv = per.corner_offset[nxt] - per.corner_offset
-    key = {(int(a), int(b), int(x), int(y)): c for c, (a, b, x, y) in
-           enumerate(np.column_stack([v, v[nxt], dv]).tolist())}
-    twin = np.array([key[(int(v[nxt][c]), int(v[c]), int(-dv[c, 0]), int(-dv[c, 1]))] for c in range(H_)])
+    key = {
+        (int(a), int(b), int(x), int(y)): c
+        for c, (a, b, x, y) in enumerate(np.column_stack([v, v[nxt], dv]).tolist())
+    }
+    twin = np.array(
+        [key[(int(v[nxt][c]), int(v[c]), int(-dv[c, 0]), int(-dv[c, 1]))] for c in range(H_)]
+    )
     # counter-clockwise around v: from corner c (face f) the next face is the one across the
     # incoming edge prev(c) -> c, i.e. twin of prv(c) is a halfedge starting at v: its corner
     ccw = twin[prv]
@@ -98,8 +102,12 @@ def signed_area_identity(per, X: np.ndarray, A: np.ndarray, G: np.ndarray, H: np
     total = float(areas.sum())
     expected = float(np.linalg.det(H) * np.linalg.det(A))
     denom = max(abs(expected), float(np.abs(areas).sum()), 1e-300)
-    return {"areas": areas, "sum": total, "expected": expected,
-            "relative_error": abs(total - expected) / denom}
+    return {
+        "areas": areas,
+        "sum": total,
+        "expected": expected,
+        "relative_error": abs(total - expected) / denom,
+    }
 
 
 def convexity_verdict(per, H: np.ndarray, tol: float = 1e-12) -> str | None:
@@ -113,14 +121,18 @@ def convexity_verdict(per, H: np.ndarray, tol: float = 1e-12) -> str | None:
     d = float(np.linalg.det(H))
     scale = float(np.abs(np.linalg.eigvalsh(0.5 * (H + H.T))).max()) ** 2
     if d < -tol * scale:
-        return ("the signed-area identity forbids it for k1 k2 < 0: at every vertex of this 3-valent "
-                "pattern the gradients of its three face planes form a triangle that is positively "
-                "oriented when all corners are convex, and over one period these signed areas sum to "
-                "k1 k2 det(lattice) < 0, so some corner must be reflex")
+        return (
+            "the signed-area identity forbids it for k1 k2 < 0: at every vertex of this 3-valent "
+            "pattern the gradients of its three face planes form a triangle that is positively "
+            "oriented when all corners are convex, and over one period these signed areas sum to "
+            "k1 k2 det(lattice) < 0, so some corner must be reflex"
+        )
     if d <= tol * scale:
-        return ("the signed-area identity forbids it for k1 k2 = 0: the gradient triangles of this "
-                "3-valent pattern sum to k1 k2 det(lattice) = 0 over a period, so every vertex is flat "
-                "or has a corner of 180 degrees or more")
+        return (
+            "the signed-area identity forbids it for k1 k2 = 0: the gradient triangles of this "
+            "3-valent pattern sum to k1 k2 det(lattice) = 0 over a period, so every vertex is flat "
+            "or has a corner of 180 degrees or more"
+        )
     return None
 
 
@@ -156,12 +168,21 @@ def inscribed_angle_verdict(per) -> str | None:
     A_ub = sp.hstack([-sp.eye(Hc), np.ones((Hc, 1))]).tocsr()
     cost = np.zeros(Hc + 1)
     cost[-1] = -1.0
-    res = linprog(cost, A_ub=A_ub, b_ub=np.zeros(Hc), A_eq=A_eq, b_eq=b_eq,
-                  bounds=[(0, 2 * np.pi)] * (Hc + 1), method="highs")
+    res = linprog(
+        cost,
+        A_ub=A_ub,
+        b_ub=np.zeros(Hc),
+        A_eq=A_eq,
+        b_eq=b_eq,
+        bounds=[(0, 2 * np.pi)] * (Hc + 1),
+        method="highs",
+    )
     if res.status == 0 and -res.fun > 1e-9:
         return None
     del nxt
-    return ("no embedded exact lift exists on an elliptic paraboloid: after the affine map that makes it "
-            "rotational every tile must be inscribed in a circle, and the corner angles of inscribed tiles "
-            "with this combinatorics cannot sum to 360 degrees at every vertex (the angle linear program "
-            "is infeasible)")
+    return (
+        "no embedded exact lift exists on an elliptic paraboloid: after the affine map that makes it "
+        "rotational every tile must be inscribed in a circle, and the corner angles of inscribed tiles "
+        "with this combinatorics cannot sum to 360 degrees at every vertex (the angle linear program "
+        "is infeasible)"
+    )

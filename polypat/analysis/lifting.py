@@ -74,7 +74,9 @@ class Paraboloid:
         if not np.all(np.isfinite(k)) or not np.isfinite(self.axes_angle):
             raise AnalysisError(f"curvatures must be finite numbers, got {self.k1}, {self.k2}")
         if np.abs(k).max() == 0.0:
-            raise AnalysisError("k1 = k2 = 0 is a plane: nothing to analyse (section 3.1's trivial case)")
+            raise AnalysisError(
+                "k1 = k2 = 0 is a plane: nothing to analyse (section 3.1's trivial case)"
+            )
 
     # ---------------------------------------------------------------- basics
     @property
@@ -165,7 +167,9 @@ class Paraboloid:
             return self.axes[0] if small_first else self.axes[1]
         if which == "curved":
             return self.axes[1] if small_first else self.axes[0]
-        raise AnalysisError(f"unknown principal direction {which!r}; choose flat, curved, first or second")
+        raise AnalysisError(
+            f"unknown principal direction {which!r}; choose flat, curved, first or second"
+        )
 
     def blend(self, s: float) -> "Paraboloid":
         """``(1 - s) * lam * (x^2 + y^2) + s * self``: the path from the rotational paraboloid,
@@ -175,9 +179,13 @@ class Paraboloid:
         return Paraboloid((1 - s) * lam + s * self.k1, (1 - s) * lam + s * self.k2, self.axes_angle)
 
     def to_dict(self) -> dict:
-        return {"k1": float(self.k1), "k2": float(self.k2),
-                "axes_angle_deg": float(np.degrees(self.axes_angle)), "kind": self.kind,
-                "form": "z = k1 x'^2 + k2 y'^2 (principal curvatures at the apex: 2 k1, 2 k2)"}
+        return {
+            "k1": float(self.k1),
+            "k2": float(self.k2),
+            "axes_angle_deg": float(np.degrees(self.axes_angle)),
+            "kind": self.kind,
+            "form": "z = k1 x'^2 + k2 y'^2 (principal curvatures at the apex: 2 k1, 2 k2)",
+        }
 
 
 def planar_coordinates(mesh: PolyMesh, *, what: str = "tiling") -> np.ndarray:
@@ -193,7 +201,9 @@ def planar_coordinates(mesh: PolyMesh, *, what: str = "tiling") -> np.ndarray:
         raise AnalysisError(f"the {what} has no vertices")
     span = float(np.ptp(V[:, :2], axis=0).max()) or 1.0
     if np.abs(V[:, 2]).max() > 1e-9 * span:
-        raise AnalysisError(f"the {what} must lie in the plane z = 0 (max |z| = {np.abs(V[:, 2]).max():.3g})")
+        raise AnalysisError(
+            f"the {what} must lie in the plane z = 0 (max |z| = {np.abs(V[:, 2]).max():.3g})"
+        )
     return V[:, :2].copy()
 
 

@@ -113,12 +113,16 @@ class PeriodicTiling:
         bwd = [tuple(r) for r in np.column_stack([j, i, -d]).tolist()]
         missing = sum(1 for r in bwd if r not in fwd)
         if missing or len(fwd) != len(i):
-            raise AnalysisError(f"the period of {self.name or 'the tiling'} is not closed "
-                                f"({missing} halfedge(s) without a twin)")
+            raise AnalysisError(
+                f"the period of {self.name or 'the tiling'} is not closed "
+                f"({missing} halfedge(s) without a twin)"
+            )
         E = len(self.edges()[0])
         if self.n_vertices - E + self.n_faces != 0:
-            raise AnalysisError(f"the period of {self.name or 'the tiling'} is not a torus "
-                                f"(V - E + F = {self.n_vertices - E + self.n_faces})")
+            raise AnalysisError(
+                f"the period of {self.name or 'the tiling'} is not a torus "
+                f"(V - E + F = {self.n_vertices - E + self.n_faces})"
+            )
 
     def supercell(self, m1: int, m2: int) -> "PeriodicTiling":
         """The same tiling with the period ``m1 a1, m2 a2`` (m1 m2 copies of every class)."""
@@ -140,9 +144,16 @@ class PeriodicTiling:
             fc.append(self.face_counts)
             cls.append(self.face_class)
         A = self.A * np.array([m1, m2])[None, :]
-        return PeriodicTiling(X, A, np.concatenate(cv), np.concatenate(co).astype(np.int64),
-                              np.concatenate(fc), np.concatenate(cls), self.name,
-                              {**self.info, "supercell": [m1, m2]})
+        return PeriodicTiling(
+            X,
+            A,
+            np.concatenate(cv),
+            np.concatenate(co).astype(np.int64),
+            np.concatenate(fc),
+            np.concatenate(cls),
+            self.name,
+            {**self.info, "supercell": [m1, m2]},
+        )
 
 
 def _tile_classes(mesh: PolyMesh) -> np.ndarray:
@@ -151,7 +162,9 @@ def _tile_classes(mesh: PolyMesh) -> np.ndarray:
     return tile_classes(mesh)
 
 
-def periodic_pattern(pattern: str, *, base: str | None = None, size: int = 6, tol: float = 1e-6) -> PeriodicTiling:
+def periodic_pattern(
+    pattern: str, *, base: str | None = None, size: int = 6, tol: float = 1e-6
+) -> PeriodicTiling:
     """One period of ``pattern`` (a name of ``polypat pattern --list``) as a :class:`PeriodicTiling`.
 
     The pattern is generated on a regular planar ``base`` lattice patch of ``size`` x ``size``
@@ -173,10 +186,12 @@ def periodic_pattern(pattern: str, *, base: str | None = None, size: int = 6, to
     from ..errors import PolypatError
 
     errors = []
-    for k in ([base] if base else ["hex", "quad", "tri"]):
+    for k in [base] if base else ["hex", "quad", "tri"]:
         for boundary in ("complete", "close"):
             try:
-                mesh = generate(lattice.planar(k, size, size, center=False), pattern, boundary=boundary)
+                mesh = generate(
+                    lattice.planar(k, size, size, center=False), pattern, boundary=boundary
+                )
                 out = _quotient(mesh, k, pattern, tol)
                 out.check()
                 return out
@@ -224,12 +239,15 @@ def _quotient(mesh: PolyMesh, kind: str, pattern: str, tol: float) -> PeriodicTi
     pos = P[np.concatenate([mesh.face(f) for f in first])] - co @ A.T
     Xe[cv] = pos
     Xe -= Xe.mean(axis=0)  # the period centred on the origin (the paraboloid's apex)
-    out = PeriodicTiling(Xe, A.copy(), cv, co, np.array(fc), tc[first], pattern,
-                         {"base": kind, "pattern": pattern})
+    out = PeriodicTiling(
+        Xe, A.copy(), cv, co, np.array(fc), tc[first], pattern, {"base": kind, "pattern": pattern}
+    )
     return out
 
 
-def unroll(per: PeriodicTiling, m1: int, m2: int, X=None, A=None, *, center: bool = True) -> PolyMesh:
+def unroll(
+    per: PeriodicTiling, m1: int, m2: int, X=None, A=None, *, center: bool = True
+) -> PolyMesh:
     """An ``m1`` x ``m2`` patch of translates of the period as a planar PolyMesh (z = 0).
 
     ``X``, ``A`` override the period's positions and lattice. Face data
@@ -253,7 +271,11 @@ def unroll(per: PeriodicTiling, m1: int, m2: int, X=None, A=None, *, center: boo
     counts = np.tile(per.face_counts, len(shifts))
     off = np.concatenate([[0], np.cumsum(counts)])
     flat = faces_flat.ravel()
-    faces = [flat[off[k]:off[k + 1]] for k in range(len(counts))]
-    return PolyMesh(np.column_stack([pts, np.zeros(len(pts))]), faces, name=per.name or "periodic",
-                    face_data={TILE_TYPE: np.tile(per.face_class, len(shifts))},
-                    metadata={"pattern": per.name, "periodic": {"m": [int(m1), int(m2)]}})
+    faces = [flat[off[k] : off[k + 1]] for k in range(len(counts))]
+    return PolyMesh(
+        np.column_stack([pts, np.zeros(len(pts))]),
+        faces,
+        name=per.name or "periodic",
+        face_data={TILE_TYPE: np.tile(per.face_class, len(shifts))},
+        metadata={"pattern": per.name, "periodic": {"m": [int(m1), int(m2)]}},
+    )

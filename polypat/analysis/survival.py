@@ -39,14 +39,28 @@ from .decomposability import strip_decomposability
 from .deformation import Deformation, candidate_strip_directions, deform, tile_classes
 from .lifting import AnalysisError, Paraboloid
 
-__all__ = ["KINDS", "CASES", "SymmetryTable", "symmetry_defects", "survival", "analyze_pattern",
-           "pattern_table", "pattern_invariants", "suggest", "center_classes"]
+__all__ = [
+    "KINDS",
+    "CASES",
+    "SymmetryTable",
+    "symmetry_defects",
+    "survival",
+    "analyze_pattern",
+    "pattern_table",
+    "pattern_invariants",
+    "suggest",
+    "center_classes",
+]
 
 #: symmetry kinds tested (the tangential variants are relaxations of these)
 KINDS = ("vertex", "edge-midpoint", "face", "edge")
 #: the curvature cases of Fig. 8 (k1 along the strip direction, k2 across it)
-CASES = {"rotational": (1.0, 1.0), "elliptic": (0.5, 1.0), "cylindrical": (0.0, 1.0),
-         "hyperbolic": (-0.5, 1.0)}
+CASES = {
+    "rotational": (1.0, 1.0),
+    "elliptic": (0.5, 1.0),
+    "cylindrical": (0.0, 1.0),
+    "hyperbolic": (-0.5, 1.0),
+}
 
 
 def _generator(kind: str):
@@ -66,7 +80,9 @@ def center_classes(mesh: PolyMesh, element: str, centers: np.ndarray) -> np.ndar
         b = np.where(ef[:, 1] >= 0, tc[np.maximum(ef[:, 1], 0)], "boundary")
         return np.array(["|".join(sorted(p)) for p in zip(a, b)])
     vf = mesh.vertex_face_matrix.tocsr()
-    return np.array(["+".join(sorted(tc[vf.indices[vf.indptr[v]:vf.indptr[v + 1]]])) for v in centers])
+    return np.array(
+        ["+".join(sorted(tc[vf.indices[vf.indptr[v] : vf.indptr[v + 1]]])) for v in centers]
+    )
 
 
 def _center_points(mesh: PolyMesh, V: np.ndarray, element: str, centers: np.ndarray) -> np.ndarray:
@@ -127,10 +143,13 @@ def symmetry_defects(mesh: PolyMesh, kind: str, vertices=None) -> tuple[np.ndarr
         rows = order[starts[cs][:, None] + np.arange(m)[None, :]]
         Mg, Dg = M[rows], D[rows]
         if kind == "edge":
-            ends = V[e[centers[cs]]] - C[cs][:, None, :]           # the edge lies in the plane
+            ends = V[e[centers[cs]]] - C[cs][:, None, :]  # the edge lies in the plane
             planar = _plane_defect(np.concatenate([Mg, ends], axis=1))
-            Dn = Dg / np.maximum(np.linalg.norm(Dg, axis=2, keepdims=True), 1e-300) * \
-                np.linalg.norm(Dg, axis=2, keepdims=True)
+            Dn = (
+                Dg
+                / np.maximum(np.linalg.norm(Dg, axis=2, keepdims=True), 1e-300)
+                * np.linalg.norm(Dg, axis=2, keepdims=True)
+            )
             defect[cs] = np.maximum(planar, _line_defect(Dn)) / L
         else:
             defect[cs] = np.maximum(_line_defect(Mg), _plane_defect(Dg)) / L
@@ -150,8 +169,11 @@ class SymmetryTable:
 
     def survives(self, kind: str, case: str, cls: str | None = None) -> bool:
         """All centers of ``kind`` (of class ``cls``) keep the symmetry in ``case``."""
-        sel = [r for r in self.rows if r["kind"] == kind and r["case"] == case
-               and (cls is None or r["class"] == cls)]
+        sel = [
+            r
+            for r in self.rows
+            if r["kind"] == kind and r["case"] == case and (cls is None or r["class"] == cls)
+        ]
         return bool(sel) and all(r["surviving"] == r["centers"] for r in sel)
 
     def invariant(self, cases=("elliptic", "cylindrical", "hyperbolic")) -> list[tuple[str, str]]:
@@ -163,11 +185,16 @@ class SymmetryTable:
         return [(k, c) for k, c in keys if all(self.survives(k, case, c) for case in cases)]
 
     def to_dict(self) -> dict:
-        return {"rows": list(self.rows), "invariant": [list(t) for t in self.invariant()], **self.info}
+        return {
+            "rows": list(self.rows),
+            "invariant": [list(t) for t in self.invariant()],
+            **self.info,
+        }
 
 
-def survival(result: Deformation | PolyMesh, *, case: str | None = None, tol: float = 1e-8,
-             kinds=KINDS) -> SymmetryTable:
+def survival(
+    result: Deformation | PolyMesh, *, case: str | None = None, tol: float = 1e-8, kinds=KINDS
+) -> SymmetryTable:
     """Symmetry survival table of one (deformed, lifted) pattern.
 
     Parameters
@@ -195,9 +222,18 @@ def survival(result: Deformation | PolyMesh, *, case: str | None = None, tol: fl
         for c in sorted(set(cls.tolist())):
             sel = cls == c
             d = dfc[sel]
-            rows.append({"case": case, "kind": kind, "element": gen.element, "class": str(c),
-                         "centers": int(sel.sum()), "surviving": int((d < tol).sum()),
-                         "fraction": float((d < tol).mean()), "max_defect": float(np.nanmax(d))})
+            rows.append(
+                {
+                    "case": case,
+                    "kind": kind,
+                    "element": gen.element,
+                    "class": str(c),
+                    "centers": int(sel.sum()),
+                    "surviving": int((d < tol).sum()),
+                    "fraction": float((d < tol).mean()),
+                    "max_defect": float(np.nanmax(d)),
+                }
+            )
     return SymmetryTable(rows)
 
 
@@ -241,12 +277,22 @@ def _deform_cases(mesh: PolyMesh, angle: float, cases: dict, *, stop_at_inconsis
 
 
 def _strip_angles(mesh: PolyMesh, strips, max_directions: int) -> list:
-    return [float(strips)] if strips is not None else \
-        list(candidate_strip_directions(mesh))[:max(int(max_directions), 1)] or [0.0]
+    return (
+        [float(strips)]
+        if strips is not None
+        else list(candidate_strip_directions(mesh))[: max(int(max_directions), 1)] or [0.0]
+    )
 
 
-def analyze_pattern(pattern: str | PolyMesh, *, size: int = 3, cases=None, strips=None,
-                    tol: float = 1e-8, max_directions: int = 4) -> dict:
+def analyze_pattern(
+    pattern: str | PolyMesh,
+    *,
+    size: int = 3,
+    cases=None,
+    strips=None,
+    tol: float = 1e-8,
+    max_directions: int = 4,
+) -> dict:
     """Deform a planar patch of ``pattern`` for each curvature case and tabulate symmetries.
 
     The principal axes are aligned with the strip direction: among the first
@@ -276,8 +322,13 @@ def analyze_pattern(pattern: str | PolyMesh, *, size: int = 3, cases=None, strip
     for name, D in defs.items():
         if D.consistent:
             table.rows += survival(D, case=name, tol=tol).rows
-    return {"pattern": pattern if isinstance(pattern, str) else mesh.metadata.get("pattern"),
-            "strip_direction_deg": chosen, "cases": out_cases, "deformations": defs, "table": table}
+    return {
+        "pattern": pattern if isinstance(pattern, str) else mesh.metadata.get("pattern"),
+        "strip_direction_deg": chosen,
+        "cases": out_cases,
+        "deformations": defs,
+        "table": table,
+    }
 
 
 def _cyclic_patch(pattern: str, size: int) -> PolyMesh | None:
@@ -315,8 +366,12 @@ def pattern_invariants(pattern: str, size: int = 3) -> tuple:
     (:mod:`polypat._disk_cache`, fingerprinted by the sources of polypat and of the loaded plugins):
     computed once (seconds for the larger tilings), then read back.
     """
-    value = cached("symmetry-invariants", f"{pattern}|{size}", _code_sources(),
-                   lambda: _pattern_invariants(pattern, size))
+    value = cached(
+        "symmetry-invariants",
+        f"{pattern}|{size}",
+        _code_sources(),
+        lambda: _pattern_invariants(pattern, size),
+    )
     return tuple(tuple(x) for x in value)
 
 
@@ -378,8 +433,12 @@ def suggest(mesh: PolyMesh, strips=None) -> list[dict]:
                 rung = np.asarray(strips.rung_edge_mask(mesh))[centers]
                 cls = np.char.add(np.char.add(cls.astype(str), "@"), np.where(rung, "rung", "rail"))
             else:  # without strips: only edge classes invariant in both roles
-                both = {c.split("@")[0] for c in classes
-                        if c.replace("@rung", "@rail") in classes and c.replace("@rail", "@rung") in classes}
+                both = {
+                    c.split("@")[0]
+                    for c in classes
+                    if c.replace("@rung", "@rail") in classes
+                    and c.replace("@rail", "@rung") in classes
+                }
                 both |= {c for c in classes if "@" not in c}
                 classes = sorted(both)
         keep = centers[np.isin(cls, classes)]
@@ -387,10 +446,19 @@ def suggest(mesh: PolyMesh, strips=None) -> list[dict]:
             continue
         pairs, _ = gen.pairs(mesh, keep, ring=False)
         n_el = element_count(mesh, gen.element)
-        out.append({"kind": kind, "element": gen.element, "energy": gen.energy, "centers": int(len(keep)),
-                    "coverage": len(keep) / max(n_el, 1), "pairs": int(len(pairs)), "classes": classes,
-                    "source": "section 3 analysis (polypat.analysis.survival)",
-                    "note": f"kept by the strip deformation on elliptic, cylindrical and hyperbolic "
-                            f"paraboloids for {', '.join(classes)}"})
+        out.append(
+            {
+                "kind": kind,
+                "element": gen.element,
+                "energy": gen.energy,
+                "centers": int(len(keep)),
+                "coverage": len(keep) / max(n_el, 1),
+                "pairs": int(len(pairs)),
+                "classes": classes,
+                "source": "section 3 analysis (polypat.analysis.survival)",
+                "note": f"kept by the strip deformation on elliptic, cylindrical and hyperbolic "
+                f"paraboloids for {', '.join(classes)}",
+            }
+        )
     out.sort(key=lambda s: -s["coverage"])
     return out

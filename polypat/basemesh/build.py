@@ -65,7 +65,9 @@ def mesh_base(
     """
     method, curvature = _mesh_method(mesh, kind, method, boundary_aligned, align)
     if align == "diagonal":
-        return _diagonal_mesh_base(mesh, edge_length, faces, pure=pure, boundary_aligned=boundary_aligned)
+        return _diagonal_mesh_base(
+            mesh, edge_length, faces, pure=pure, boundary_aligned=boundary_aligned
+        )
     L = _target_length(mesh, kind, edge_length, faces)
     # remeshers work in single precision (Instant Meshes) or lose digits through text files: far
     # from the origin (measured: 1e5 m away, edge-length CV 0.09 -> 0.44; 1e7 m, memory exhausted)
@@ -73,7 +75,9 @@ def mesh_base(
     offset = 0.5 * (mesh.vertices.min(axis=0) + mesh.vertices.max(axis=0))
     mesh = mesh.with_vertices(mesh.vertices - offset)
     if method == "isotropic" and kind == "quad":
-        raise ConfigError("isotropic remeshing makes triangles; use method='field-aligned' for quads")
+        raise ConfigError(
+            "isotropic remeshing makes triangles; use method='field-aligned' for quads"
+        )
     ref = _queries(mesh)  # one set of search structures for every projection and the fold check
     if method == "isotropic":
         if kind == "tri":
@@ -81,11 +85,24 @@ def mesh_base(
         else:
             out = centroid_dual(remesh_isotropic(mesh, L * _SQ3), reference=ref)
     else:
-        out = remesh_field_aligned(mesh, kind, L, pure=pure, align_to_boundaries=boundary_aligned,
-                                   curvature=curvature, reference=ref)
-    found = {k: out.metadata.pop(k, None) for k in ("boundary_aligned", "principal_alignment",
-                                                     "boundary_alignment_singularities",
-                                                     "boundary_alignment_uncovered")}
+        out = remesh_field_aligned(
+            mesh,
+            kind,
+            L,
+            pure=pure,
+            align_to_boundaries=boundary_aligned,
+            curvature=curvature,
+            reference=ref,
+        )
+    found = {
+        k: out.metadata.pop(k, None)
+        for k in (
+            "boundary_aligned",
+            "principal_alignment",
+            "boundary_alignment_singularities",
+            "boundary_alignment_uncovered",
+        )
+    }
     out, unfolded = unfold(out, ref)
     uncovered = uncovered_fraction(out, mesh) if mesh.boundary_edge_mask.any() else 0.0
     out = out.with_vertices(out.vertices + offset).copy(name=f"{kind}_base")
@@ -97,38 +114,63 @@ def mesh_base(
     return out
 
 
-def _mesh_method(mesh: PolyMesh, kind: str, method: str, boundary_aligned, align) -> tuple[str, bool]:
+def _mesh_method(
+    mesh: PolyMesh, kind: str, method: str, boundary_aligned, align
+) -> tuple[str, bool]:
     """:func:`mesh_base`'s checks of kind, method and alignment: the remeshing method (``'auto'``
     resolved) and whether to align to the principal curvature directions."""
     _check_kind(kind)
     if method not in ("auto", "isotropic", "field-aligned"):
-        raise ConfigError(f"unknown remeshing method {method!r}; use auto, isotropic or field-aligned")
+        raise ConfigError(
+            f"unknown remeshing method {method!r}; use auto, isotropic or field-aligned"
+        )
     if boundary_aligned not in (None, True, False):
-        raise ConfigError(f"boundary_aligned must be True, False or None (both tried), got {boundary_aligned!r}")
+        raise ConfigError(
+            f"boundary_aligned must be True, False or None (both tried), got {boundary_aligned!r}"
+        )
     if method == "auto":
         # remesh_botsch keeps every boundary vertex: on open meshes the boundary would stay at
         # the input's resolution (roof, 300 faces asked: CV 0.62), so open meshes go field-aligned
         closed = not mesh.boundary_edge_mask.any()
         method = "isotropic" if kind == "tri" and closed else "field-aligned"
     if method == "isotropic" and boundary_aligned is not None:
-        raise ConfigError("boundary_aligned applies to method 'field-aligned' (isotropic remeshing keeps the boundary)")
+        raise ConfigError(
+            "boundary_aligned applies to method 'field-aligned' (isotropic remeshing keeps the boundary)"
+        )
     if align not in (None, "none", "curvature", "diagonal"):
-        raise ConfigError(f"align on a mesh must be 'curvature', 'diagonal' or 'none', got {align!r}")
+        raise ConfigError(
+            f"align on a mesh must be 'curvature', 'diagonal' or 'none', got {align!r}"
+        )
     if align == "diagonal":
         if kind != "quad":
-            raise ConfigError(f"align 'diagonal' turns a quad base by 45 degrees; got kind {kind!r}")
+            raise ConfigError(
+                f"align 'diagonal' turns a quad base by 45 degrees; got kind {kind!r}"
+            )
         if method == "isotropic":
-            raise ConfigError("align 'diagonal' needs method 'field-aligned' (isotropic remeshing follows no field)")
+            raise ConfigError(
+                "align 'diagonal' needs method 'field-aligned' (isotropic remeshing follows no field)"
+            )
         return method, False
     curvature = align == "curvature"
     _check_curvature_kind(curvature, kind)
     if curvature and method == "isotropic":
-        raise ConfigError("align 'curvature' needs method 'field-aligned' (isotropic remeshing follows no field)")
+        raise ConfigError(
+            "align 'curvature' needs method 'field-aligned' (isotropic remeshing follows no field)"
+        )
     return method, curvature
 
 
-def _mesh_report(out: PolyMesh, mesh: PolyMesh, kind: str, method: str, L: float, faces, uncovered: float,
-                 unfolded: dict, found: dict) -> dict[str, Any]:
+def _mesh_report(
+    out: PolyMesh,
+    mesh: PolyMesh,
+    kind: str,
+    method: str,
+    L: float,
+    faces,
+    uncovered: float,
+    unfolded: dict,
+    found: dict,
+) -> dict[str, Any]:
     """The :func:`base_report` of a remeshed base with the route's details and its warnings
     (``found``: what the remesher left in the metadata about boundary and principal alignment)."""
     aligned = found["boundary_aligned"]
@@ -136,7 +178,14 @@ def _mesh_report(out: PolyMesh, mesh: PolyMesh, kind: str, method: str, L: float
     tried = found["boundary_alignment_singularities"]
     tried_uncovered = found["boundary_alignment_uncovered"] or {}
     report = base_report(out, kind)
-    report.update({"route": "mesh", "method": method, "target_edge_length": L, "uncovered_fraction": uncovered})
+    report.update(
+        {
+            "route": "mesh",
+            "method": method,
+            "target_edge_length": L,
+            "uncovered_fraction": uncovered,
+        }
+    )
     if faces is not None:
         report["requested_faces"] = int(faces)
     if aligned is not None and mesh.boundary_edge_mask.any():
@@ -149,52 +198,96 @@ def _mesh_report(out: PolyMesh, mesh: PolyMesh, kind: str, method: str, L: float
     warnings = []
     big = int(np.count_nonzero(out.face_counts > 8))
     if method == "isotropic" and big and mesh.boundary_edge_mask.any():
-        warnings.append(f"{big} faces of degree > 8 along the open boundary (isotropic remeshing keeps "
-                        "every boundary vertex of the input); "
-                        + message("{} avoids them", Option("method='field-aligned'", "--method field-aligned")))
+        warnings.append(
+            f"{big} faces of degree > 8 along the open boundary (isotropic remeshing keeps "
+            "every boundary vertex of the input); "
+            + message("{} avoids them", Option("method='field-aligned'", "--method field-aligned"))
+        )
     if uncovered > UNCOVERED_WARN:
         other = tried_uncovered.get("not_aligned" if aligned else "aligned")
         better = ""
         if other is not None and other < uncovered - 0.02:
             n_other = (tried or {}).get("not_aligned" if aligned else "aligned")
-            better = (f"; the {'not ' if aligned else ''}boundary-aligned field leaves {100 * other:.0f} %"
-                      + (f" (with {n_other} singularities)" if n_other is not None else "")
-                      + message(": {}", Option(f"boundary_aligned={not aligned}",
-                                               f"--boundary-align {'no' if aligned else 'yes'}")))
+            better = (
+                f"; the {'not ' if aligned else ''}boundary-aligned field leaves {100 * other:.0f} %"
+                + (f" (with {n_other} singularities)" if n_other is not None else "")
+                + message(
+                    ": {}",
+                    Option(
+                        f"boundary_aligned={not aligned}",
+                        f"--boundary-align {'no' if aligned else 'yes'}",
+                    ),
+                )
+            )
         if method != "isotropic":
-            better += message("; {} follows the boundary itself", Option("method='isotropic'", "--method isotropic"))
+            better += message(
+                "; {} follows the boundary itself",
+                Option("method='isotropic'", "--method isotropic"),
+            )
         warnings.append(_uncovered_warning(uncovered, better))
     if unfolded["flipped_faces"]:
-        warnings.append(f"{unfolded['flipped_faces']} faces are folded over (flipped against the surface) and "
-                        "could not be repaired; every pattern made from this base inherits them: ask for "
-                        "another edge length or face count")
+        warnings.append(
+            f"{unfolded['flipped_faces']} faces are folded over (flipped against the surface) and "
+            "could not be repaired; every pattern made from this base inherits them: ask for "
+            "another edge length or face count"
+        )
     if warnings:
         report["warnings"] = warnings
     return report
 
 
-def _diagonal_mesh_base(mesh: PolyMesh, edge_length, faces, *, pure: bool, boundary_aligned) -> PolyMesh:
+def _diagonal_mesh_base(
+    mesh: PolyMesh, edge_length, faces, *, pure: bool, boundary_aligned
+) -> PolyMesh:
     """``mesh_base(..., 'quad', align='diagonal')``: the curvature-aligned quad base turned by 45 degrees,
     its ``ambo`` (a vertex at each edge midpoint, projected onto the surface; partial boundary tiles
     closed), so the squares' diagonals follow the principal directions as far as the field does: the
     base a (4,8,8) pattern needs (its square-octagon edges then run along conjugate directions)."""
     from ..patterns import generate
 
-    L = _target_length(mesh, "quad", edge_length, faces)  # of the turned base; the one below is sqrt(2) x
-    base = mesh_base(mesh, "quad", edge_length=L * np.sqrt(2.0), method="field-aligned", pure=pure,
-                     boundary_aligned=boundary_aligned, align="curvature")
+    L = _target_length(
+        mesh, "quad", edge_length, faces
+    )  # of the turned base; the one below is sqrt(2) x
+    base = mesh_base(
+        mesh,
+        "quad",
+        edge_length=L * np.sqrt(2.0),
+        method="field-aligned",
+        pure=pure,
+        boundary_aligned=boundary_aligned,
+        align="curvature",
+    )
     inner = base.metadata["base"]
-    turned = generate(base, "ambo", boundary="close" if base.boundary_edge_mask.any() else "complete")
+    turned = generate(
+        base, "ambo", boundary="close" if base.boundary_edge_mask.any() else "complete"
+    )
     ref = _queries(mesh)
     V = ref.closest(turned.vertices, exact=True).points
     out = PolyMesh(V, list(turned.faces), name="quad_base")  # (no pattern bookkeeping: a base)
     out, unfolded = unfold(out, ref)
     uncovered = uncovered_fraction(out, mesh) if mesh.boundary_edge_mask.any() else 0.0
     report = base_report(out, "quad")
-    report.update({"route": "mesh", "method": "field-aligned", "align": "diagonal", "target_edge_length": L,
-                   "uncovered_fraction": uncovered, **unfolded,
-                   "diagonal_of": {k: inner[k] for k in ("faces", "singularities", "principal_alignment",
-                                                         "boundary_aligned", "uncovered_fraction") if k in inner}})
+    report.update(
+        {
+            "route": "mesh",
+            "method": "field-aligned",
+            "align": "diagonal",
+            "target_edge_length": L,
+            "uncovered_fraction": uncovered,
+            **unfolded,
+            "diagonal_of": {
+                k: inner[k]
+                for k in (
+                    "faces",
+                    "singularities",
+                    "principal_alignment",
+                    "boundary_aligned",
+                    "uncovered_fraction",
+                )
+                if k in inner
+            },
+        }
+    )
     if faces is not None:
         report["requested_faces"] = int(faces)
     warnings = [w for w in inner.get("warnings", []) if "uncovered" not in w]
@@ -249,18 +342,25 @@ def make_base(reference, kind: str = "hex", **options) -> PolyMesh:
         pass  # a surface name (a file of that name would be read instead)
     elif isinstance(reference, (str, os.PathLike)):
         reference = load_reference(reference)  # a mesh file, as generate and optimize read one
-    elif not isinstance(reference, (PolyMesh, ParametricSurface)) and hasattr(reference, "vertices") \
-            and hasattr(reference, "faces"):
+    elif (
+        not isinstance(reference, (PolyMesh, ParametricSurface))
+        and hasattr(reference, "vertices")
+        and hasattr(reference, "faces")
+    ):
         reference = PolyMesh.from_trimesh(reference)  # a trimesh.Trimesh
     if isinstance(reference, PolyMesh):
         build, allowed, what = mesh_base, _MESH_OPTIONS, "a mesh"
     elif isinstance(reference, (str, ParametricSurface)):
         build, allowed, what = parametric_base, _PARAMETRIC_OPTIONS, "a parametric surface"
     else:
-        raise ConfigError("reference must be a ParametricSurface, a surface name, a mesh file's path, a "
-                          f"PolyMesh or a trimesh.Trimesh, got {type(reference).__name__}")
+        raise ConfigError(
+            "reference must be a ParametricSurface, a surface name, a mesh file's path, a "
+            f"PolyMesh or a trimesh.Trimesh, got {type(reference).__name__}"
+        )
     unknown = sorted(set(options) - set(allowed))
     if unknown:
-        raise ConfigError(f"make_base on {what} takes no option {', '.join(map(repr, unknown))}; "
-                          f"options: {', '.join(allowed)}")
+        raise ConfigError(
+            f"make_base on {what} takes no option {', '.join(map(repr, unknown))}; "
+            f"options: {', '.join(allowed)}"
+        )
     return build(reference, kind, **options)

@@ -29,14 +29,18 @@ _CELL_AREA = {"tri": _SQ3 / 4, "quad": 1.0, "hex": 1.5 * _SQ3}
 
 
 #: what to do when a remeshing package is missing (both are core dependencies)
-REMESH_HINT = "it is a polypat dependency: reinstall polypat (pip install -e . or pip install polypat)"
+REMESH_HINT = (
+    "it is a polypat dependency: reinstall polypat (pip install -e . or pip install polypat)"
+)
 
 
 def _check_curvature_kind(curvature: bool, kind: str) -> None:
     """Curvature alignment on a mesh is for quad bases (a ConfigError otherwise)."""
     if curvature and kind != "quad":
-        raise ConfigError("curvature alignment on a mesh makes quad bases (a 4-fold field can follow both "
-                          "principal directions); ask for kind 'quad'")
+        raise ConfigError(
+            "curvature alignment on a mesh makes quad bases (a 4-fold field can follow both "
+            "principal directions); ask for kind 'quad'"
+        )
 
 
 def _check_kind(kind: str) -> None:
@@ -73,9 +77,13 @@ def _target_length(mesh: PolyMesh, kind: str, edge_length, faces) -> float:
     L = edge_length
     n_est = _area(mesh) / (L * L * _CELL_AREA[kind])
     if n_est > MAX_MESH_BASE_FACES:
-        raise ConfigError(f"edge length {L:g} asks for about {n_est:,.0f} {kind} faces on this surface "
-                          f"(area {_area(mesh):g}); at most {MAX_MESH_BASE_FACES:,} are made: use a larger edge length")
+        raise ConfigError(
+            f"edge length {L:g} asks for about {n_est:,.0f} {kind} faces on this surface "
+            f"(area {_area(mesh):g}); at most {MAX_MESH_BASE_FACES:,} are made: use a larger edge length"
+        )
     extent = float(np.linalg.norm(np.ptp(mesh.vertices, axis=0))) if mesh.n_vertices else 0.0
     if L > extent:
-        raise ConfigError(f"edge length {L:g} exceeds the surface's extent ({extent:g}, its bounding box diagonal)")
+        raise ConfigError(
+            f"edge length {L:g} exceeds the surface's extent ({extent:g}, its bounding box diagonal)"
+        )
     return L

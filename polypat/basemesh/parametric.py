@@ -146,7 +146,10 @@ def _planar_layout(kind, Lx, Ly, L, periodic, angle=0.0):
     P = m.vertices[:, :2] @ np.array([[c, s], [-s, c]]) + np.array([Lx / 2, Ly / 2])
     tol = 1e-9 * max(Lx, Ly)
     inside = (P[:, 0] >= -tol) & (P[:, 0] <= Lx + tol) & (P[:, 1] >= -tol) & (P[:, 1] <= Ly + tol)
-    keep = np.add.reduceat(inside[m.face_indices].astype(np.int64), m.face_offsets[:-1]) == m.face_counts
+    keep = (
+        np.add.reduceat(inside[m.face_indices].astype(np.int64), m.face_offsets[:-1])
+        == m.face_counts
+    )
     if not keep.any():
         raise ConfigError(f"edge length {L:g} is too large for a rotated lattice on this surface")
     sub = m.with_vertices(np.c_[P, np.zeros(len(P))]).submesh(np.flatnonzero(keep))
@@ -309,8 +312,10 @@ def parametric_base(
         raise ConfigError(f"align='diagonal' turns a quad lattice; got kind {kind!r}")
     periodic = tuple(bool(p) for p in surface.periodic)
     if any(surface.poles):
-        raise ConfigError(f"surface {surface.name!r} has poles: a lattice in its chart would "
-                          "degenerate there; mesh it and use a triangle-mesh base instead")
+        raise ConfigError(
+            f"surface {surface.name!r} has poles: a lattice in its chart would "
+            "degenerate there; mesh it and use a triangle-mesh base instead"
+        )
     if reparametrize == "auto":
         probe = ArcLengthChart(surface, arc_length=False, samples=129)
         arc = max(probe.speed_cv) > 0.05
@@ -340,27 +345,39 @@ def parametric_base(
         t = np.mod(t, 1.0)
     u, v = chart.to_uv(s, t)
     P = surface.evaluate(u, v)
-    mesh = PolyMesh(P, face_counts=counts, face_indices=flat,
-                    vertex_data={"polypat:uv": np.stack([u, v], 1)},
-                    name=f"{kind}_base")
+    mesh = PolyMesh(
+        P,
+        face_counts=counts,
+        face_indices=flat,
+        vertex_data={"polypat:uv": np.stack([u, v], 1)},
+        name=f"{kind}_base",
+    )
     if surface.orientation < 0:
         mesh = mesh.flipped()
     report = base_report(mesh, kind)
-    report.update({
-        "route": "parametric",
-        "surface": surface.name,
-        "surface_params": dict(surface.params),
-        "lattice": [int(nx), int(ny)],
-        "target_edge_length": L,
-        "chart": "arc-length" if arc else "natural",
-        "layout": "diagonal" if align == "diagonal" else "axes",
-        "rotation_deg": 45.0 if align == "diagonal" else float(np.degrees(angle)),
-        # diagonal layout: of the squares' diagonals, which run along the chart's axes
-        "alignment_error_deg": _alignment_error(surface, chart, np.stack([u, v], 1),
-                                                0.0 if align == "diagonal" else angle),
-    })
+    report.update(
+        {
+            "route": "parametric",
+            "surface": surface.name,
+            "surface_params": dict(surface.params),
+            "lattice": [int(nx), int(ny)],
+            "target_edge_length": L,
+            "chart": "arc-length" if arc else "natural",
+            "layout": "diagonal" if align == "diagonal" else "axes",
+            "rotation_deg": 45.0 if align == "diagonal" else float(np.degrees(angle)),
+            # diagonal layout: of the squares' diagonals, which run along the chart's axes
+            "alignment_error_deg": _alignment_error(
+                surface, chart, np.stack([u, v], 1), 0.0 if align == "diagonal" else angle
+            ),
+        }
+    )
     if coherence is not None:
         report["cross_field_coherence"] = coherence
-    mesh.metadata.update({"base": report, "base_kind": kind,
-                          "surface": {"name": surface.name, "params": dict(surface.params)}})
+    mesh.metadata.update(
+        {
+            "base": report,
+            "base_kind": kind,
+            "surface": {"name": surface.name, "params": dict(surface.params)},
+        }
+    )
     return mesh

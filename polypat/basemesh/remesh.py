@@ -23,7 +23,9 @@ def _need(module: str, what: str):
     try:
         return importlib.import_module(module)
     except ImportError:
-        raise PolypatError(f"{what} needs the package {module!r}, which is not installed; {REMESH_HINT}") from None
+        raise PolypatError(
+            f"{what} needs the package {module!r}, which is not installed; {REMESH_HINT}"
+        ) from None
 
 
 @contextlib.contextmanager
@@ -58,7 +60,9 @@ def remesh_isotropic(mesh: PolyMesh, edge_length: float, *, iterations: int = 10
     """
     gpy = _need("gpytoolbox", "isotropic remeshing")
     tris, _ = mesh.triangulate()
-    V = np.array(mesh.vertices, dtype=np.float64, order="C", copy=True)  # the binding needs writeable arrays
+    V = np.array(
+        mesh.vertices, dtype=np.float64, order="C", copy=True
+    )  # the binding needs writeable arrays
     F = np.array(tris, dtype=np.int32, order="C", copy=True)
     with _quiet_fds():
         V2, F2 = gpy.remesh_botsch(V, F, i=int(iterations), h=float(edge_length), project=True)
@@ -66,10 +70,17 @@ def remesh_isotropic(mesh: PolyMesh, edge_length: float, *, iterations: int = 10
     return _consistent(out, mesh)
 
 
-def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
-                         pure: bool = False, seed_deterministic: bool = True,
-                         align_to_boundaries: bool | None = None, curvature: bool = False,
-                         reference=None) -> PolyMesh:
+def remesh_field_aligned(
+    mesh: PolyMesh,
+    kind: str,
+    edge_length: float,
+    *,
+    pure: bool = False,
+    seed_deterministic: bool = True,
+    align_to_boundaries: bool | None = None,
+    curvature: bool = False,
+    reference=None,
+) -> PolyMesh:
     """Field-aligned remeshing with Instant Meshes (``pyinstantmeshes.remesh_file``).
 
     ``quad``: 4-RoSy / 4-PoSy, quad-dominant (``pure=True``: quads only);
@@ -104,7 +115,11 @@ def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
     pim = _need("pyinstantmeshes", "field-aligned remeshing")
     from ..io import save
 
-    rosy, posy, L = (4, 4, edge_length) if kind == "quad" else (6, 3, edge_length * (_SQ3 if kind == "hex" else 1.0))
+    rosy, posy, L = (
+        (4, 4, edge_length)
+        if kind == "quad"
+        else (6, 3, edge_length * (_SQ3 if kind == "hex" else 1.0))
+    )
     tris, _ = mesh.triangulate()
     open_mesh = bool(mesh.boundary_edge_mask.any())
     if align_to_boundaries is None:
@@ -118,11 +133,22 @@ def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
     with tempfile.TemporaryDirectory(prefix="polypat-im-") as tmp:
         src = Path(tmp) / "in.obj"
         save(src, PolyMesh(mesh.vertices, tris))
-        for extrinsic in ((False, True) if curvature else (False,)):
+        for extrinsic in (False, True) if curvature else (False,):
             for align in choices:
-                out = _instant_meshes(pim, src, Path(tmp), kind, edge_length, L, rosy, posy,
-                                      pure=bool(pure and kind == "quad"), align=align,
-                                      deterministic=bool(seed_deterministic), extrinsic=extrinsic)
+                out = _instant_meshes(
+                    pim,
+                    src,
+                    Path(tmp),
+                    kind,
+                    edge_length,
+                    L,
+                    rosy,
+                    posy,
+                    pure=bool(pure and kind == "quad"),
+                    align=align,
+                    deterministic=bool(seed_deterministic),
+                    extrinsic=extrinsic,
+                )
                 out = _field_aligned_base(out, kind, mesh, ref)
                 count = singularities(out, kind)["total"]
                 gap = uncovered_fraction(out, mesh) if open_mesh else 0.0
@@ -133,25 +159,40 @@ def remesh_field_aligned(mesh: PolyMesh, kind: str, edge_length: float, *,
                 angle = None
                 if directions is not None:
                     angle = principal_alignment(out, directions)
-                    angles[f"{'extrinsic' if extrinsic else 'intrinsic'}, boundary {'aligned' if align else 'free'}"] = {
-                        "angle": angle, "singularities": count}
+                    angles[
+                        f"{'extrinsic' if extrinsic else 'intrinsic'}, boundary {'aligned' if align else 'free'}"
+                    ] = {"angle": angle, "singularities": count}
                 # cost: singularities + the cells missing where the lattice stops short of the boundary
                 missing = gap / max(1.0 - gap, 1e-3) * out.n_faces
-                candidates.append((np.inf if angle is None else angle, count + missing, out, align, extrinsic, angle))
+                candidates.append(
+                    (
+                        np.inf if angle is None else angle,
+                        count + missing,
+                        out,
+                        align,
+                        extrinsic,
+                        angle,
+                    )
+                )
     # the best aligned version; within ALIGNMENT_SLACK degrees of it, the one of least cost (without
     # curvature alignment every angle is inf: least cost, ties the first tried)
     closest = min(c[0] for c in candidates)
-    _, _, out, align, extrinsic, angle = min((c for c in candidates if c[0] <= closest + ALIGNMENT_SLACK),
-                                             key=lambda c: c[1])
+    _, _, out, align, extrinsic, angle = min(
+        (c for c in candidates if c[0] <= closest + ALIGNMENT_SLACK), key=lambda c: c[1]
+    )
     out.metadata["boundary_aligned"] = align
     if len(tried) > 1:
         out.metadata["boundary_alignment_singularities"] = tried
     if uncovered:
-        out.metadata["boundary_alignment_uncovered"] = {("aligned" if a else "not_aligned"): u
-                                                        for a, u in uncovered.items()}
+        out.metadata["boundary_alignment_uncovered"] = {
+            ("aligned" if a else "not_aligned"): u for a, u in uncovered.items()
+        }
     if directions is not None:
-        out.metadata["principal_alignment"] = {"kept": angle,
-                                               "field": "extrinsic" if extrinsic else "intrinsic", "tried": angles}
+        out.metadata["principal_alignment"] = {
+            "kept": angle,
+            "field": "extrinsic" if extrinsic else "intrinsic",
+            "tried": angles,
+        }
     return out
 
 
@@ -189,24 +230,54 @@ def principal_alignment(base: PolyMesh, directions) -> float | None:
     if not keep.any():
         return None
     e = (P[E[:, 1]] - P[E[:, 0]])[keep]
-    a = np.degrees(np.arctan2(np.einsum("ij,ij->i", e, d2[idx[keep]]), np.einsum("ij,ij->i", e, d1[idx[keep]]))) % 90.0
+    a = (
+        np.degrees(
+            np.arctan2(
+                np.einsum("ij,ij->i", e, d2[idx[keep]]), np.einsum("ij,ij->i", e, d1[idx[keep]])
+            )
+        )
+        % 90.0
+    )
     return float(np.median(np.minimum(a, 90.0 - a)))
 
 
-def _instant_meshes(pim, src: Path, tmp: Path, kind: str, edge_length: float, L: float, rosy: int,
-                    posy: int, *, pure: bool, align: bool, deterministic: bool, extrinsic: bool = False) -> PolyMesh:
+def _instant_meshes(
+    pim,
+    src: Path,
+    tmp: Path,
+    kind: str,
+    edge_length: float,
+    L: float,
+    rosy: int,
+    posy: int,
+    *,
+    pure: bool,
+    align: bool,
+    deterministic: bool,
+    extrinsic: bool = False,
+) -> PolyMesh:
     """One Instant Meshes run on ``src`` (retried at nearby lengths while its mesh is not manifold)."""
     from ..io import load
 
     for f in _RETRY_LENGTHS:  # Instant Meshes now and then leaves a non-manifold spot: retry nearby
         dst = tmp / f"out{f:g}-{int(align)}{int(extrinsic)}.obj"
         with _quiet_fds():
-            pim.remesh_file(str(src), str(dst), target_edge_length=float(L * f), rosy=rosy, posy=posy,
-                            pure_quad=pure, align_to_boundaries=align, deterministic=deterministic,
-                            extrinsic=extrinsic)
+            pim.remesh_file(
+                str(src),
+                str(dst),
+                target_edge_length=float(L * f),
+                rosy=rosy,
+                posy=posy,
+                pure_quad=pure,
+                align_to_boundaries=align,
+                deterministic=deterministic,
+                extrinsic=extrinsic,
+            )
         if not dst.exists() or dst.stat().st_size == 0:
-            raise MeshError(f"Instant Meshes produced no mesh at edge length {edge_length:g} "
-                            "(too large for this surface, or the surface has no area)")
+            raise MeshError(
+                f"Instant Meshes produced no mesh at edge length {edge_length:g} "
+                "(too large for this surface, or the surface has no area)"
+            )
         out = load(dst, validate=False)
         if out.n_faces == 0:
             raise MeshError(f"Instant Meshes produced no faces at edge length {edge_length:g}")
@@ -214,9 +285,11 @@ def _instant_meshes(pim, src: Path, tmp: Path, kind: str, edge_length: float, L:
         bad = [x for x in report.errors if x.code in ("non-manifold-edge", "non-manifold-vertex")]
         if not bad:
             return out.copy(name=f"{kind}_base")
-    raise MeshError(f"Instant Meshes gave a non-manifold mesh ({bad[0].message}) at edge lengths "
-                    f"{', '.join(f'{edge_length * f:.4g}' for f in _RETRY_LENGTHS)}; ask for another "
-                    "edge length or face count")
+    raise MeshError(
+        f"Instant Meshes gave a non-manifold mesh ({bad[0].message}) at edge lengths "
+        f"{', '.join(f'{edge_length * f:.4g}' for f in _RETRY_LENGTHS)}; ask for another "
+        "edge length or face count"
+    )
 
 
 def _field_aligned_base(out: PolyMesh, kind: str, mesh: PolyMesh, ref) -> PolyMesh:

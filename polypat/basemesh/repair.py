@@ -25,8 +25,8 @@ def dissolve_doublets(mesh: PolyMesh) -> PolyMesh:
         faces = [list(map(int, f)) for f in mesh.faces]
         A, B = faces[f1], faces[f2]
         i, j = A.index(v), B.index(v)
-        path1 = A[i + 1:] + A[:i]  # around f1 from the vertex after v to the one before it
-        path2 = B[j + 1:] + B[:j]
+        path1 = A[i + 1 :] + A[:i]  # around f1 from the vertex after v to the one before it
+        path2 = B[j + 1 :] + B[:j]
         merged = path1 + path2[1:-1]
         keep = [f for k, f in enumerate(faces) if k not in (f1, f2)]
         if len(set(merged)) != len(merged) or len(merged) < 3:
@@ -46,7 +46,12 @@ def _flipped(mesh: PolyMesh, ref) -> np.ndarray:
     """Faces of ``mesh`` whose normal points against ``ref``'s normal at their centroid's closest point."""
     if not mesh.n_faces:
         return np.zeros(0, dtype=bool)
-    return np.einsum("ij,ij->i", mesh.face_normals, ref.closest(mesh.face_centroids, exact=True).normals) < 0
+    return (
+        np.einsum(
+            "ij,ij->i", mesh.face_normals, ref.closest(mesh.face_centroids, exact=True).normals
+        )
+        < 0
+    )
 
 
 def unfold(mesh: PolyMesh, surface, *, rounds: int = 5) -> tuple[PolyMesh, dict]:
@@ -75,7 +80,10 @@ def unfold(mesh: PolyMesh, surface, *, rounds: int = 5) -> tuple[PolyMesh, dict]
     if on_rim.any():
         trial = mesh.submesh(np.flatnonzero(~on_rim))
         if trial.validate().ok and trial.n_components == mesh.n_components:
-            for key, data in (("polypat:source_vertex", trial.vertex_data), ("polypat:source_face", trial.face_data)):
+            for key, data in (
+                ("polypat:source_vertex", trial.vertex_data),
+                ("polypat:source_face", trial.face_data),
+            ):
                 data.pop(key, None)  # (submesh's bookkeeping; a base carries no such attribute)
             trial.metadata = dict(mesh.metadata)
             mesh, info["dropped_faces"] = trial, int(on_rim.sum())

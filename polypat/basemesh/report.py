@@ -68,5 +68,7 @@ def base_report(mesh: PolyMesh, kind: str) -> dict[str, Any]:
 def _uncovered_warning(uncovered: float, remedy: str = "") -> str:
     """The warning of a mesh base that leaves ``uncovered`` of its surface bare (``remedy``: what to try,
     a :class:`~polypat._spelling.Message` naming options)."""
-    return (f"the base leaves {100 * uncovered:.0f} % of the surface's area uncovered (farther than half an edge "
-            f"from it: its lattice ends inside the boundary; patterns keep less)") + remedy
+    return (
+        f"the base leaves {100 * uncovered:.0f} % of the surface's area uncovered (farther than half an edge "
+        f"from it: its lattice ends inside the boundary; patterns keep less)"
+    ) + remedy

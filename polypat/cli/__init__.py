@@ -71,9 +71,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"polypat {__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="show details and tracebacks")
-    parser.add_argument("--usd-confine", action="store_true",
-                        help="open only files in a USD input's own folder: a reference, payload or sublayer "
-                             "elsewhere is an error (also POLYPAT_USD_CONFINE=1)")
+    parser.add_argument(
+        "--usd-confine",
+        action="store_true",
+        help="open only files in a USD input's own folder: a reference, payload or sublayer "
+        "elsewhere is an error (also POLYPAT_USD_CONFINE=1)",
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
         try:
@@ -168,7 +171,9 @@ class _Watchdog:
         self._fds = (r, w)
         self.raised_at = float("-inf")
         self.done.clear()
-        threading.Thread(target=self._watch, args=(r,), name="polypat-signal-watchdog", daemon=True).start()
+        threading.Thread(
+            target=self._watch, args=(r,), name="polypat-signal-watchdog", daemon=True
+        ).start()
 
     def stop(self) -> None:
         if self._fds is None:
@@ -222,7 +227,9 @@ def main(argv=None) -> int:
     previous = {}
     if in_main:
         previous[signal.SIGTERM] = signal.signal(signal.SIGTERM, _raise_terminated)
-        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not where Ctrl-C is ignored
+        if (
+            signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        ):  # not where Ctrl-C is ignored
             previous[signal.SIGINT] = signal.signal(signal.SIGINT, _raise_terminated)
         _watchdog.start()
     try:
@@ -240,7 +247,8 @@ def _main(argv) -> int:
     args, unknown = parser.parse_known_args(argv)
     if unknown:  # named by the command's parser: its usage line, not the list of commands
         parser.commands.get(getattr(args, "command", None), parser).error(
-            f"unrecognized arguments: {' '.join(unknown)}")
+            f"unrecognized arguments: {' '.join(unknown)}"
+        )
     handler = logging.StreamHandler()
     handler.setFormatter(_LowerLevelFormatter("polypat: %(levelname)s: %(message)s"))
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, handlers=[handler])
@@ -251,7 +259,9 @@ def _main(argv) -> int:
         return 1
     confine_before = os.environ.get(_USD_CONFINE_ENV)
     if getattr(args, "usd_confine", False):
-        os.environ[_USD_CONFINE_ENV] = "1"  # (the environment: batch workers in other processes see it too)
+        os.environ[_USD_CONFINE_ENV] = (
+            "1"  # (the environment: batch workers in other processes see it too)
+        )
     try:
         with warnings.catch_warnings():
             warnings.showwarning = _show_warning
@@ -271,9 +281,11 @@ def _main(argv) -> int:
     except Exception as exc:  # a bug: one line, the traceback with --verbose
         if args.verbose:
             traceback.print_exc()
-        print(f"polypat: internal error: {type(exc).__name__}: {exc} "
-              f"(run 'polypat --verbose {getattr(args, 'command', None) or '<command>'} ...' for details)",
-              file=sys.stderr)
+        print(
+            f"polypat: internal error: {type(exc).__name__}: {exc} "
+            f"(run 'polypat --verbose {getattr(args, 'command', None) or '<command>'} ...' for details)",
+            file=sys.stderr,
+        )
         _json_error(args, exc, 3)
         return 3
     finally:
@@ -285,7 +297,9 @@ def _main(argv) -> int:
         _warn_broken_plugins()
 
 
-_USD_CONFINE_ENV = "POLYPAT_USD_CONFINE"  # (polypat.io.usd.CONFINE_ENV: not imported, pxr is slow to load)
+_USD_CONFINE_ENV = (
+    "POLYPAT_USD_CONFINE"  # (polypat.io.usd.CONFINE_ENV: not imported, pxr is slow to load)
+)
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
@@ -302,8 +316,12 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 def _json_error(args, exc: BaseException, code: int) -> None:
     """With ``--json``, scripts read stdout: the error goes there too."""
     if getattr(args, "json", False):
-        _print_json_error(exc.cli if isinstance(exc, PolypatError)
-                          else f"internal error: {type(exc).__name__}: {exc}", code)
+        _print_json_error(
+            exc.cli
+            if isinstance(exc, PolypatError)
+            else f"internal error: {type(exc).__name__}: {exc}",
+            code,
+        )
 
 
 def _print_json_error(message: str, code: int) -> None:
@@ -319,8 +337,11 @@ def _warn_broken_plugins() -> None:
         return
     if reg.broken:
         names = ", ".join(b.name for b in reg.broken)
-        print(f"polypat: warning: {len(reg.broken)} plugin(s) not loaded ({names}); "
-              "see 'polypat plugins'", file=sys.stderr)
+        print(
+            f"polypat: warning: {len(reg.broken)} plugin(s) not loaded ({names}); "
+            "see 'polypat plugins'",
+            file=sys.stderr,
+        )
     if reg.blocked_builtins:
         print(f"polypat: warning: {reg.blocked_builtins_message()}", file=sys.stderr)
 
@@ -340,18 +361,30 @@ def _json_default(o):
 
 def add_name_option(parser: argparse.ArgumentParser, what: str) -> None:
     """``--name PRIM``: which mesh of a multi-mesh ``what`` file (required when it holds several)."""
-    parser.add_argument("--name", metavar="PRIM",
-                        help=f"which mesh of a multi-mesh {what} file (USD prim path or name, OBJ object "
-                             "name); needed when it holds several")
+    parser.add_argument(
+        "--name",
+        metavar="PRIM",
+        help=f"which mesh of a multi-mesh {what} file (USD prim path or name, OBJ object "
+        "name); needed when it holds several",
+    )
 
 
-def add_reference_options(parser: argparse.ArgumentParser, help: str, *, required: bool = False) -> None:
+def add_reference_options(
+    parser: argparse.ArgumentParser, help: str, *, required: bool = False
+) -> None:
     """``--reference REF`` and ``--reference-name PRIM`` (which mesh of a multi-mesh REF file)."""
-    parser.add_argument("--reference", required=required, metavar="REF",
-                        help=f"{help}; a mesh file or a built-in surface name (e.g. roof)")
-    parser.add_argument("--reference-name", metavar="PRIM",
-                        help="which mesh of a multi-mesh REF file (USD prim path or name); needed when it "
-                             "holds several")
+    parser.add_argument(
+        "--reference",
+        required=required,
+        metavar="REF",
+        help=f"{help}; a mesh file or a built-in surface name (e.g. roof)",
+    )
+    parser.add_argument(
+        "--reference-name",
+        metavar="PRIM",
+        help="which mesh of a multi-mesh REF file (USD prim path or name); needed when it "
+        "holds several",
+    )
 
 
 log = logging.getLogger("polypat.cli")
@@ -362,39 +395,70 @@ IMPLAUSIBLE_METRES = 2000.0
 
 def load_input(path, args, *, repair: bool = False):
     """The mesh of the command's input file ``path``, chosen by ``--name`` (in ``--units`` where given)."""
-    mesh = load(path, getattr(args, "name", None), option="--name", repair=repair, up_axis=getattr(args, "up_axis", None))
+    mesh = load(
+        path,
+        getattr(args, "name", None),
+        option="--name",
+        repair=repair,
+        up_axis=getattr(args, "up_axis", None),
+    )
     units = getattr(args, "units", None)
-    if units is None and "meters_per_unit" not in mesh.metadata and hasattr(args, "units") and mesh.n_vertices:
+    if (
+        units is None
+        and "meters_per_unit" not in mesh.metadata
+        and hasattr(args, "units")
+        and mesh.n_vertices
+    ):
         size = float(np.ptp(mesh.vertices, axis=0).max())
-        if size > IMPLAUSIBLE_METRES:  # a millimetre export read as metres: its USD results would say so
-            log.warning("%s: %.0f units across and no units recorded: read as metres (%.3g km); give --units mm "
-                        "(or cm, in, ft) if they are not", path, size, size / 1000)
+        if (
+            size > IMPLAUSIBLE_METRES
+        ):  # a millimetre export read as metres: its USD results would say so
+            log.warning(
+                "%s: %.0f units across and no units recorded: read as metres (%.3g km); give --units mm "
+                "(or cm, in, ft) if they are not",
+                path,
+                size,
+                size / 1000,
+            )
     return assume_units(mesh, units, path)
 
 
 def add_units_option(parser: argparse.ArgumentParser, what: str) -> None:
     """``--units U`` and ``--up-axis AXIS``: the frame of input files that carry none (units of the
     ``what`` file, written into USD outputs; up axis of every axis-less input, reference included)."""
-    parser.add_argument("--units", choices=list(UNITS), metavar="U",
-                        help=f"units of the {what} file where it carries none (OBJ, PLY, OFF, STL): {', '.join(UNITS)}; "
-                             "USD outputs then say so (metersPerUnit), else they say metres")
+    parser.add_argument(
+        "--units",
+        choices=list(UNITS),
+        metavar="U",
+        help=f"units of the {what} file where it carries none (OBJ, PLY, OFF, STL): {', '.join(UNITS)}; "
+        "USD outputs then say so (metersPerUnit), else they say metres",
+    )
     add_up_axis_option(parser)
 
 
 def add_up_axis_option(parser: argparse.ArgumentParser) -> None:
     """``--up-axis AXIS``: the up axis of every input file that carries none (reference included)."""
-    parser.add_argument("--up-axis", choices=["z", "y"], type=str.lower, metavar="AXIS",
-                        help="up axis of the input files that carry none (OBJ, PLY, OFF, STL): z (default) "
-                             "or y (Maya, Houdini, Blender exports); y: USD outputs are Y-up stages and "
-                             "OBJ/PLY/OFF/STL outputs stay in the Y-up coordinates")
+    parser.add_argument(
+        "--up-axis",
+        choices=["z", "y"],
+        type=str.lower,
+        metavar="AXIS",
+        help="up axis of the input files that carry none (OBJ, PLY, OFF, STL): z (default) "
+        "or y (Maya, Houdini, Blender exports); y: USD outputs are Y-up stages and "
+        "OBJ/PLY/OFF/STL outputs stay in the Y-up coordinates",
+    )
 
 
 def load_reference_input(args):
     """The ``--reference`` surface (chosen by ``--reference-name``), or None without ``--reference``."""
     if not args.reference:
         return None
-    return load_reference(args.reference, args.reference_name, option="--reference-name",
-                          up_axis=getattr(args, "up_axis", None))
+    return load_reference(
+        args.reference,
+        args.reference_name,
+        option="--reference-name",
+        up_axis=getattr(args, "up_axis", None),
+    )
 
 
 def add_json_flag(parser: argparse.ArgumentParser) -> None:

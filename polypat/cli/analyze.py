@@ -61,7 +61,9 @@ def _pair(text: str) -> tuple[float, float]:
         a, b = (float(t) for t in text.split(","))
         return a, b
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected K1,K2 like 0.5,1 or -1,1, got {text!r}") from None
+        raise argparse.ArgumentTypeError(
+            f"expected K1,K2 like 0.5,1 or -1,1, got {text!r}"
+        ) from None
 
 
 def _ipair(text: str) -> tuple[int, int]:
@@ -75,52 +77,117 @@ def _ipair(text: str) -> tuple[int, int]:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("analyze", help=HELP, description=DESCRIPTION, epilog=EPILOG,
-                              formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("pattern", metavar="PATTERN",
-                   help="pattern name (6.6.6, 3.4.6.4, 4.8.8, ...; see 'polypat pattern --list') or a planar tiling file")
+    p = subparsers.add_parser(
+        "analyze",
+        help=HELP,
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "pattern",
+        metavar="PATTERN",
+        help="pattern name (6.6.6, 3.4.6.4, 4.8.8, ...; see 'polypat pattern --list') or a planar tiling file",
+    )
     add_name_option(p, "PATTERN")
-    p.add_argument("--curvature", required=True, type=_pair, metavar="K1,K2",
-                   help="paraboloid coefficients along the first and second principal axis "
-                        "(negative values: --curvature -1,1 or --curvature=-1,1)")
+    p.add_argument(
+        "--curvature",
+        required=True,
+        type=_pair,
+        metavar="K1,K2",
+        help="paraboloid coefficients along the first and second principal axis "
+        "(negative values: --curvature -1,1 or --curvature=-1,1)",
+    )
     # let "-1,1" / "-0.5,1" be an option value, not an option (argparse only knows plain negative numbers)
     p._negative_number_matcher = re.compile(r"^-\d*\.?\d+(e-?\d+)?(,-?\d*\.?\d+(e-?\d+)?)?$")
-    p.add_argument("--strips", default="canonical", metavar="ANGLE_DEG|canonical",
-                   help="strip direction in degrees in the tiling's frame; canonical (default): "
-                        "the flatter principal direction (the ruling of a cylinder)")
-    p.add_argument("--axes", default="auto", metavar="ANGLE_DEG|auto",
-                   help="angle of the first principal axis in the tiling's frame; auto (default): put the "
-                        "flatter principal direction along the strips (with canonical strips: along the "
-                        "first dual-edge direction that deforms consistently)")
-    p.add_argument("--free", default="auto", metavar="auto|none|CLASS[,CLASS]",
-                   help="tile classes whose centers may move too (paper Fig. 9); default auto")
-    p.add_argument("--size", type=int, default=4, metavar="N",
-                   help="lattice cells per side for a pattern name (default 4); for an exact periodic "
-                        "lift: periods per side of the patch written (2-12)")
-    p.add_argument("-o", "--output", required=True, metavar="OUT", help="lifted pattern (.usda/.usd/.obj/...)")
+    p.add_argument(
+        "--strips",
+        default="canonical",
+        metavar="ANGLE_DEG|canonical",
+        help="strip direction in degrees in the tiling's frame; canonical (default): "
+        "the flatter principal direction (the ruling of a cylinder)",
+    )
+    p.add_argument(
+        "--axes",
+        default="auto",
+        metavar="ANGLE_DEG|auto",
+        help="angle of the first principal axis in the tiling's frame; auto (default): put the "
+        "flatter principal direction along the strips (with canonical strips: along the "
+        "first dual-edge direction that deforms consistently)",
+    )
+    p.add_argument(
+        "--free",
+        default="auto",
+        metavar="auto|none|CLASS[,CLASS]",
+        help="tile classes whose centers may move too (paper Fig. 9); default auto",
+    )
+    p.add_argument(
+        "--size",
+        type=int,
+        default=4,
+        metavar="N",
+        help="lattice cells per side for a pattern name (default 4); for an exact periodic "
+        "lift: periods per side of the patch written (2-12)",
+    )
+    p.add_argument(
+        "-o", "--output", required=True, metavar="OUT", help="lifted pattern (.usda/.usd/.obj/...)"
+    )
     p.add_argument("--no-png", action="store_true", help="do not write the PNG")
-    p.add_argument("--exact", choices=("auto", "always", "never"), default="auto",
-                   help="periodic exact solver (pattern names only): auto (default) when the paper's "
-                        "construction falls short, always, or never")
-    p.add_argument("--convex", choices=("prefer", "require", "ignore"), default="prefer",
-                   help="exact solver: prefer (default) convex tiles if they exist, require them, or ignore")
-    p.add_argument("--symmetric", action="store_true",
-                   help="exact solver: keep even tiles centrally symmetric if an exact lift allows it "
-                        "(the verdict says when the symmetry had to go)")
-    p.add_argument("--objective", choices=("nearest", "affine", "fair"), default="nearest",
-                   help="exact solver, where the solutions form a family: nearest (default) follows the "
-                        "regular tiling continuously; affine takes the closest to an affine image of the "
-                        "regular tiling (closest to regular); fair moves the lift found towards even edges")
-    p.add_argument("--follow-from", type=_pair, default=None, metavar="K1,K2",
-                   help="exact solver: find a lift at K1,K2 first and follow it continuously to "
-                        "--curvature in --follow-steps steps (e.g. from a saddle through the cylinder "
-                        "to a bowl); implies --exact always")
-    p.add_argument("--follow-steps", type=int, default=20, metavar="N",
-                   help="steps of --follow-from (default 20)")
-    p.add_argument("--period", type=_ipair, default=(1, 1), metavar="M1,M2",
-                   help="exact solver: solve on an M1 x M2 supercell of the pattern's period (default 1,1)")
-    p.add_argument("--allow-inconsistent", action="store_true",
-                   help="write the best attempt even if it is not exactly consistent")
+    p.add_argument(
+        "--exact",
+        choices=("auto", "always", "never"),
+        default="auto",
+        help="periodic exact solver (pattern names only): auto (default) when the paper's "
+        "construction falls short, always, or never",
+    )
+    p.add_argument(
+        "--convex",
+        choices=("prefer", "require", "ignore"),
+        default="prefer",
+        help="exact solver: prefer (default) convex tiles if they exist, require them, or ignore",
+    )
+    p.add_argument(
+        "--symmetric",
+        action="store_true",
+        help="exact solver: keep even tiles centrally symmetric if an exact lift allows it "
+        "(the verdict says when the symmetry had to go)",
+    )
+    p.add_argument(
+        "--objective",
+        choices=("nearest", "affine", "fair"),
+        default="nearest",
+        help="exact solver, where the solutions form a family: nearest (default) follows the "
+        "regular tiling continuously; affine takes the closest to an affine image of the "
+        "regular tiling (closest to regular); fair moves the lift found towards even edges",
+    )
+    p.add_argument(
+        "--follow-from",
+        type=_pair,
+        default=None,
+        metavar="K1,K2",
+        help="exact solver: find a lift at K1,K2 first and follow it continuously to "
+        "--curvature in --follow-steps steps (e.g. from a saddle through the cylinder "
+        "to a bowl); implies --exact always",
+    )
+    p.add_argument(
+        "--follow-steps",
+        type=int,
+        default=20,
+        metavar="N",
+        help="steps of --follow-from (default 20)",
+    )
+    p.add_argument(
+        "--period",
+        type=_ipair,
+        default=(1, 1),
+        metavar="M1,M2",
+        help="exact solver: solve on an M1 x M2 supercell of the pattern's period (default 1,1)",
+    )
+    p.add_argument(
+        "--allow-inconsistent",
+        action="store_true",
+        help="write the best attempt even if it is not exactly consistent",
+    )
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -152,29 +219,52 @@ def _run_exact(args, out, construction) -> int:
     if construction is None:
         print("polypat: solving one period exactly", file=sys.stderr)
     else:
-        print(f"polypat: the paper's construction falls short ({'; '.join(construction.problems)}); "
-              "solving one period exactly", file=sys.stderr)
+        print(
+            f"polypat: the paper's construction falls short ({'; '.join(construction.problems)}); "
+            "solving one period exactly",
+            file=sys.stderr,
+        )
     if args.follow_from is None:
-        res = exact_lift(args.pattern, par, convex=args.convex, symmetric=args.symmetric,
-                         objective=args.objective, period=args.period)
+        res = exact_lift(
+            args.pattern,
+            par,
+            convex=args.convex,
+            symmetric=args.symmetric,
+            objective=args.objective,
+            period=args.period,
+        )
     else:
         from ..analysis.exact import follow
 
         if not 1 <= args.follow_steps <= 1000:
-            raise PolypatError(f"--follow-steps must be between 1 and 1000, got {args.follow_steps}")
+            raise PolypatError(
+                f"--follow-steps must be between 1 and 1000, got {args.follow_steps}"
+            )
         a1, a2 = args.follow_from
-        start = exact_lift(args.pattern, Paraboloid(a1, a2, np.radians(angle)), convex=args.convex,
-                           symmetric=args.symmetric, objective=args.objective, period=args.period)
+        start = exact_lift(
+            args.pattern,
+            Paraboloid(a1, a2, np.radians(angle)),
+            convex=args.convex,
+            symmetric=args.symmetric,
+            objective=args.objective,
+            period=args.period,
+        )
         if not start.ok:
-            raise AnalysisError(f"no exact lift at --follow-from {a1:g},{a2:g} to follow: "
-                                + "; ".join(start.verdicts + start.problems))
+            raise AnalysisError(
+                f"no exact lift at --follow-from {a1:g},{a2:g} to follow: "
+                + "; ".join(start.verdicts + start.problems)
+            )
         t = np.linspace(0.0, 1.0, args.follow_steps + 1)[1:]
-        path = [Paraboloid((1 - s) * a1 + s * k1, (1 - s) * a2 + s * k2, np.radians(angle)) for s in t]
+        path = [
+            Paraboloid((1 - s) * a1 + s * k1, (1 - s) * a2 + s * k2, np.radians(angle)) for s in t
+        ]
         trail = follow(start, path, symmetric=args.symmetric, convex=args.convex == "require")
         res = trail[-1]
         if len(trail) < len(path) or not res.ok:
-            res.problems.append(f"the path from {a1:g},{a2:g} broke off at k = ({res.paraboloid.k1:.4g}, "
-                                f"{res.paraboloid.k2:.4g})")
+            res.problems.append(
+                f"the path from {a1:g},{a2:g} broke off at k = ({res.paraboloid.k1:.4g}, "
+                f"{res.paraboloid.k2:.4g})"
+            )
         else:
             res.verdicts = []  # the start's verdicts were about its curvature, not the target's
             from ..analysis.identity import convexity_verdict
@@ -184,8 +274,11 @@ def _run_exact(args, out, construction) -> int:
                 res.verdicts.append("no convex exact solution: " + why)
         res.options["followed_from"] = [a1, a2]
     summary = res.summary()
-    summary["construction"] = None if construction is None else {"consistent": construction.consistent,
-                                                                  "problems": list(construction.problems)}
+    summary["construction"] = (
+        None
+        if construction is None
+        else {"consistent": construction.consistent, "problems": list(construction.problems)}
+    )
     if not res.ok and not args.allow_inconsistent:
         raise AnalysisError("; ".join(res.verdicts + res.problems))
     m = max(2, min(int(args.size), 12))
@@ -204,20 +297,35 @@ def _run_exact(args, out, construction) -> int:
         from ..analysis.figure import figure
 
         png = out.with_suffix(".png")
-        figure(SimpleNamespace(mesh=planar_mesh, lifted=lifted, paraboloid=par, strip_direction=None,
-                               consistent=res.ok, info={"max_lifted_planarity": pl}), png)
-    summary["outputs"] = {"lifted": str(out), "planar": str(planar_path), "png": None if png is None else str(png)}
+        figure(
+            SimpleNamespace(
+                mesh=planar_mesh,
+                lifted=lifted,
+                paraboloid=par,
+                strip_direction=None,
+                consistent=res.ok,
+                info={"max_lifted_planarity": pl},
+            ),
+            png,
+        )
+    summary["outputs"] = {
+        "lifted": str(out),
+        "planar": str(planar_path),
+        "png": None if png is None else str(png),
+    }
     if args.json:
         print_json({"summary": summary})
     else:
         st = summary
         state = "exact" if res.ok else "NOT exact"
-        print(f"{state} periodic lift: planarity {st['residual']:.1e} (patch of {m} x {m} periods: {pl:.1e} "
-              f"mean edges = {pl * mel:.1e} model units, mean edge {mel:.3g}), "
-              f"{'convex' if res.convex else 'not convex'} (corners {st['min_corner_deg']:.1f}-"
-              f"{st['max_corner_deg']:.1f} deg, {st['reflex_corners']} reflex of {st['corners']} per period), "
-              f"{'embedded' if res.embedded else 'NOT embedded'}, edge ratio {st['edge_ratio']:.2f}, "
-              f"affine distance {st['affine_distance']:.2e} edge lengths")
+        print(
+            f"{state} periodic lift: planarity {st['residual']:.1e} (patch of {m} x {m} periods: {pl:.1e} "
+            f"mean edges = {pl * mel:.1e} model units, mean edge {mel:.3g}), "
+            f"{'convex' if res.convex else 'not convex'} (corners {st['min_corner_deg']:.1f}-"
+            f"{st['max_corner_deg']:.1f} deg, {st['reflex_corners']} reflex of {st['corners']} per period), "
+            f"{'embedded' if res.embedded else 'NOT embedded'}, edge ratio {st['edge_ratio']:.2f}, "
+            f"affine distance {st['affine_distance']:.2e} edge lengths"
+        )
         for v in res.verdicts:
             print(v)
         print(f"wrote {out}, {planar_path}" + (f", {png}" if png else ""))
@@ -229,11 +337,19 @@ def run(args) -> int:
     if not out.parent.exists():
         raise PolypatError("the folder does not exist", path=out)
 
-    check_outputs([("-o", out), ("the planar pattern", out.with_name(out.stem + ".planar" + out.suffix)),
-                   ("the PNG", None if args.no_png else out.with_suffix(".png"))], [("PATTERN", args.pattern)])
+    check_outputs(
+        [
+            ("-o", out),
+            ("the planar pattern", out.with_name(out.stem + ".planar" + out.suffix)),
+            ("the PNG", None if args.no_png else out.with_suffix(".png")),
+        ],
+        [("PATTERN", args.pattern)],
+    )
     mesh = _planar_input(args)
     k1, k2 = args.curvature
-    free = None if args.free == "none" else ("auto" if args.free == "auto" else args.free.split(","))
+    free = (
+        None if args.free == "none" else ("auto" if args.free == "auto" else args.free.split(","))
+    )
     decomposable, why = strip_decomposability(mesh)
 
     def flat_axes(angle_deg: float) -> float:
@@ -243,25 +359,34 @@ def run(args) -> int:
         try:
             axes_list = [float(args.axes)]
         except ValueError:
-            raise PolypatError(f"--axes must be an angle in degrees or auto, got {args.axes!r}") from None
+            raise PolypatError(
+                f"--axes must be an angle in degrees or auto, got {args.axes!r}"
+            ) from None
     elif args.strips != "canonical":
         try:
             axes_list = [flat_axes(float(args.strips))]
         except ValueError:
-            raise PolypatError(f"--strips must be an angle in degrees or canonical, got {args.strips!r}") from None
+            raise PolypatError(
+                f"--strips must be an angle in degrees or canonical, got {args.strips!r}"
+            ) from None
     else:
         axes_list = [flat_axes(a) for a in candidate_strip_directions(mesh)] or [0.0]
     is_file = Path(args.pattern).exists()
     if args.follow_from is not None:
         args.exact = "always"
     if args.exact == "always" and is_file:
-        raise PolypatError("--exact always needs a pattern name: a tiling file has no period to solve on",
-                           path=args.pattern)
+        raise PolypatError(
+            "--exact always needs a pattern name: a tiling file has no period to solve on",
+            path=args.pattern,
+        )
     result = None
     errors: list[str] = []
-    for ax in ([] if args.exact == "always" else axes_list):
+    for ax in [] if args.exact == "always" else axes_list:
         par = Paraboloid(k1, k2, np.radians(ax))
-        print(f"polypat: deforming for {par.kind} k=({k1:g}, {k2:g}), axes {ax:g} deg", file=sys.stderr)
+        print(
+            f"polypat: deforming for {par.kind} k=({k1:g}, {k2:g}), axes {ax:g} deg",
+            file=sys.stderr,
+        )
         try:
             D = deform(mesh, par, args.strips, free=free)
         except AnalysisError as exc:
@@ -277,8 +402,11 @@ def run(args) -> int:
         return _run_exact(args, out, result)
     if result is None:
         reasons = sorted(set(errors))
-        raise AnalysisError("no strip direction could be tried: " + "; ".join(reasons) if len(reasons) == 1
-                            else "no strip direction could be tried (" + "; ".join(reasons) + ")")
+        raise AnalysisError(
+            "no strip direction could be tried: " + "; ".join(reasons)
+            if len(reasons) == 1
+            else "no strip direction could be tried (" + "; ".join(reasons) + ")"
+        )
     if not result.consistent and not args.allow_inconsistent:
         note = "" if decomposable else f" (not strip-decomposable: {why})"
         raise AnalysisError("; ".join(result.problems) + note)
@@ -292,16 +420,32 @@ def run(args) -> int:
         figure(result, png)
     summary = result.summary()
     summary.pop("attempts", None)
-    summary.update({"strip_decomposable": decomposable, "strip_decomposability": why,
-                    "outputs": {"lifted": str(out), "planar": str(planar_path), "png": None if png is None else str(png)}})
+    summary.update(
+        {
+            "strip_decomposable": decomposable,
+            "strip_decomposability": why,
+            "outputs": {
+                "lifted": str(out),
+                "planar": str(planar_path),
+                "png": None if png is None else str(png),
+            },
+        }
+    )
     if args.json:
-        print_json({"summary": summary, "consistency": result.report.to_dict(rows=True),
-                    "symmetry": survival(result).rows})
+        print_json(
+            {
+                "summary": summary,
+                "consistency": result.report.to_dict(rows=True),
+                "symmetry": survival(result).rows,
+            }
+        )
     else:
         state = "consistent" if result.consistent else "NOT consistent"
-        print(f"{state}: residual {result.residual:.1e}, max lifted planarity "
-              f"{summary['max_lifted_planarity']:.1e} (before: {summary['max_lifted_planarity_before']:.1e}), "
-              f"free centers: {', '.join(result.free_classes) or 'none'}")
+        print(
+            f"{state}: residual {result.residual:.1e}, max lifted planarity "
+            f"{summary['max_lifted_planarity']:.1e} (before: {summary['max_lifted_planarity_before']:.1e}), "
+            f"free centers: {', '.join(result.free_classes) or 'none'}"
+        )
         if not decomposable:
             print(f"note: {why}", file=sys.stderr)
         print(f"wrote {out}, {planar_path}" + (f", {png}" if png else ""))

@@ -46,34 +46,69 @@ examples:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("base", help=HELP, description=DESCRIPTION,
-                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = subparsers.add_parser(
+        "base",
+        help=HELP,
+        description=DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("reference", metavar="REF", help="surface name or triangle mesh file")
     add_name_option(p, "REF")
     add_units_option(p, "REF")
-    p.add_argument("--kind", choices=("hex", "quad", "tri"), default="hex", help="base mesh kind (default hex)")
+    p.add_argument(
+        "--kind", choices=("hex", "quad", "tri"), default="hex", help="base mesh kind (default hex)"
+    )
     size = p.add_mutually_exclusive_group()
-    size.add_argument("--edge-length", type=float, metavar="L",
-                      help="target edge length, in the units of REF (metres for the built-in surfaces)")
-    size.add_argument("--faces", type=int, metavar="N",
-                      help="target face count (default: about 200 on a parametric surface, 500 on a mesh)")
-    p.add_argument("--align", choices=("curvature", "diagonal", "none"), default="none",
-                   help="'curvature' lays the lattice along the principal curvature directions (mesh files: "
-                        "quad only, as far as Instant Meshes' fields follow them); 'diagonal' (quad only) "
-                        "turns it 45 degrees so the squares' diagonals follow them (the base (4,8,8) needs: "
-                        "its square-octagon edges stay conjugate on negative curvature; on a mesh file the "
-                        "curvature-aligned base's ambo)")
-    p.add_argument("--method", choices=("auto", "isotropic", "field-aligned"), default="auto",
-                   help="triangle-mesh route (default auto: isotropic for tri on closed meshes, "
-                        "field-aligned otherwise)")
-    p.add_argument("--boundary-align", choices=("auto", "yes", "no"), default="auto",
-                   help="field-aligned route on an open mesh: align the field with the boundary, or not; "
-                        "auto (default) tries both and keeps the base with fewer singularities (a field "
-                        "aligned with a boundary it cannot follow piles singularities along it)")
-    p.add_argument("--no-reparametrize", action="store_true",
-                   help="parametric surfaces: keep the natural chart (no arc-length reparametrization)")
+    size.add_argument(
+        "--edge-length",
+        type=float,
+        metavar="L",
+        help="target edge length, in the units of REF (metres for the built-in surfaces)",
+    )
+    size.add_argument(
+        "--faces",
+        type=int,
+        metavar="N",
+        help="target face count (default: about 200 on a parametric surface, 500 on a mesh)",
+    )
+    p.add_argument(
+        "--align",
+        choices=("curvature", "diagonal", "none"),
+        default="none",
+        help="'curvature' lays the lattice along the principal curvature directions (mesh files: "
+        "quad only, as far as Instant Meshes' fields follow them); 'diagonal' (quad only) "
+        "turns it 45 degrees so the squares' diagonals follow them (the base (4,8,8) needs: "
+        "its square-octagon edges stay conjugate on negative curvature; on a mesh file the "
+        "curvature-aligned base's ambo)",
+    )
+    p.add_argument(
+        "--method",
+        choices=("auto", "isotropic", "field-aligned"),
+        default="auto",
+        help="triangle-mesh route (default auto: isotropic for tri on closed meshes, "
+        "field-aligned otherwise)",
+    )
+    p.add_argument(
+        "--boundary-align",
+        choices=("auto", "yes", "no"),
+        default="auto",
+        help="field-aligned route on an open mesh: align the field with the boundary, or not; "
+        "auto (default) tries both and keeps the base with fewer singularities (a field "
+        "aligned with a boundary it cannot follow piles singularities along it)",
+    )
+    p.add_argument(
+        "--no-reparametrize",
+        action="store_true",
+        help="parametric surfaces: keep the natural chart (no arc-length reparametrization)",
+    )
     add_param_option(p)
-    p.add_argument("-o", "--output", required=True, metavar="BASE", help="mesh file to write (.usda, .obj, ...)")
+    p.add_argument(
+        "-o",
+        "--output",
+        required=True,
+        metavar="BASE",
+        help="mesh file to write (.usda, .obj, ...)",
+    )
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -85,17 +120,27 @@ def build(args):
     is_surface = get_registry().find("surface", ref) is not None and not Path(ref).is_file()
     if is_surface:
         if getattr(args, "units", None):
-            raise ConfigError(f"--units applies to mesh files; the built-in surface {ref!r} is in metres")
+            raise ConfigError(
+                f"--units applies to mesh files; the built-in surface {ref!r} is in metres"
+            )
         if getattr(args, "up_axis", None):
-            raise ConfigError(f"--up-axis applies to mesh files; the built-in surface {ref!r} is Z-up")
+            raise ConfigError(
+                f"--up-axis applies to mesh files; the built-in surface {ref!r} is Z-up"
+            )
         if getattr(args, "boundary_align", "auto") != "auto":
-            raise ConfigError("--boundary-align applies to the field-aligned remeshing of a mesh file, "
-                              f"not to the parametric surface {ref!r}")
+            raise ConfigError(
+                "--boundary-align applies to the field-aligned remeshing of a mesh file, "
+                f"not to the parametric surface {ref!r}"
+            )
         surf = surfaces.get(ref, **params)
         return basemesh.parametric_base(
-            surf, args.kind, edge_length=args.edge_length, faces=args.faces,
+            surf,
+            args.kind,
+            edge_length=args.edge_length,
+            faces=args.faces,
             align=None if args.align == "none" else args.align,
-            reparametrize=False if args.no_reparametrize else "auto")
+            reparametrize=False if args.no_reparametrize else "auto",
+        )
     if not Path(ref).exists():
         known = ", ".join(get_registry().names("surface"))
         if Path(ref).suffix or "/" in ref or "\\" in ref:  # meant as a file
@@ -108,20 +153,35 @@ def build(args):
     check_outputs([("-o", args.output)], [("REF", ref)])
     mesh = load_input(ref, args, repair=True)
     with naming(ref):  # a remeshing failure is about this input
-        return basemesh.mesh_base(mesh, args.kind, edge_length=args.edge_length, faces=args.faces,
-                                  method=args.method, boundary_aligned=boundary, align=args.align)
+        return basemesh.mesh_base(
+            mesh,
+            args.kind,
+            edge_length=args.edge_length,
+            faces=args.faces,
+            method=args.method,
+            boundary_aligned=boundary,
+            align=args.align,
+        )
 
 
 def summary_line(report: dict) -> str:
     s = report["singularities"]
     asked = report.get("requested_faces")
-    off = f" (asked for {asked}: the lattice's complete cells)" if asked and abs(report["faces"] - asked) > 0.15 * asked else ""
+    off = (
+        f" (asked for {asked}: the lattice's complete cells)"
+        if asked and abs(report["faces"] - asked) > 0.15 * asked
+        else ""
+    )
     cover = report.get("uncovered_fraction")
     cover = f", {100 * cover:.0f} % of the surface uncovered" if cover and cover >= 0.01 else ""
-    return (f"{report['kind']} base: {report['faces']} faces{off}{cover}, {report['vertices']} vertices, "
-            f"edge length mean {report['edge_length_mean']:.4g} CV {report['edge_length_cv']:.3f}, "
-            f"singularities {s['total']} ({s['faces']} faces, {s['vertices']} vertices)"
-            + _boundary_note(report) + _fold_note(report) + _principal_note(report))
+    return (
+        f"{report['kind']} base: {report['faces']} faces{off}{cover}, {report['vertices']} vertices, "
+        f"edge length mean {report['edge_length_mean']:.4g} CV {report['edge_length_cv']:.3f}, "
+        f"singularities {s['total']} ({s['faces']} faces, {s['vertices']} vertices)"
+        + _boundary_note(report)
+        + _fold_note(report)
+        + _principal_note(report)
+    )
 
 
 def _principal_note(report: dict) -> str:
@@ -129,9 +189,15 @@ def _principal_note(report: dict) -> str:
     inner = report.get("diagonal_of")
     if inner is not None:  # the turned base: about its source
         kept = (inner.get("principal_alignment") or {}).get("kept")
-        return ("; turned 45 degrees from a curvature-aligned base of "
-                f"{inner.get('faces')} faces" + (f" whose edges are {kept:.1f} degrees (median) off the principal "
-                                                  "directions" if kept is not None else ""))
+        return (
+            "; turned 45 degrees from a curvature-aligned base of "
+            f"{inner.get('faces')} faces"
+            + (
+                f" whose edges are {kept:.1f} degrees (median) off the principal directions"
+                if kept is not None
+                else ""
+            )
+        )
     p = report.get("principal_alignment")
     if not p:
         return ""
@@ -141,20 +207,29 @@ def _principal_note(report: dict) -> str:
     tried = [t for t in (p.get("tried") or {}).values() if t.get("angle") is not None]
     fewest = min(tried, key=lambda t: (t["singularities"], t["angle"]), default=None)
     if fewest is not None and fewest["singularities"] < report["singularities"]["total"]:
-        note += (f" -- the trade-off: the version with fewest singularities had {fewest['singularities']}, "
-                 f"{fewest['angle']:.1f} degrees off")
+        note += (
+            f" -- the trade-off: the version with fewest singularities had {fewest['singularities']}, "
+            f"{fewest['angle']:.1f} degrees off"
+        )
     return note
 
 
 def _fold_note(report: dict) -> str:
     """Folded faces of the remesher's output that were repaired (see :func:`polypat.basemesh.unfold`)."""
-    done = [f"{n} folded {what}{'s' if n > 1 else ''} {how}"
-            for n, what, how in ((report.get("dropped_faces", 0), "boundary face", "dropped"),
-                                 (report.get("unfolded_faces", 0), "face", "smoothed out")) if n]
+    done = [
+        f"{n} folded {what}{'s' if n > 1 else ''} {how}"
+        for n, what, how in (
+            (report.get("dropped_faces", 0), "boundary face", "dropped"),
+            (report.get("unfolded_faces", 0), "face", "smoothed out"),
+        )
+        if n
+    ]
     darts = report.get("not_star_shaped_faces", 0)
     if darts:
-        done.append(f"{darts} face{'s' if darts > 1 else ''} not star-shaped about {'their' if darts > 1 else 'its'} "
-                    "barycenter (non-convex)")
+        done.append(
+            f"{darts} face{'s' if darts > 1 else ''} not star-shaped about {'their' if darts > 1 else 'its'} "
+            "barycenter (non-convex)"
+        )
     return f"; {', '.join(done)}" if done else ""
 
 
@@ -165,7 +240,9 @@ def _boundary_note(report: dict) -> str:
     kept = "aligned with" if report["boundary_aligned"] else "not aligned with"
     tried = report.get("boundary_alignment_singularities") or {}
     other = tried.get("not_aligned" if report["boundary_aligned"] else "aligned")
-    return f"; field {kept} the boundary" + (f" (the other version: {other} singularities)" if other is not None else "")
+    return f"; field {kept} the boundary" + (
+        f" (the other version: {other} singularities)" if other is not None else ""
+    )
 
 
 def run(args) -> int:

@@ -40,21 +40,46 @@ examples:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("batch", help=HELP, description=DESCRIPTION, epilog=EPILOG,
-                              formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("configs", nargs="+", metavar="CONFIG_OR_DIR", help="config files or folders of them")
-    p.add_argument("-o", "--output", metavar="DIR",
-                   help="output folder (default: <config folder>/<name>-batch for one config, "
-                        "else ./polypat-batch)")
-    p.add_argument("-j", "--jobs", type=int, default=1, metavar="N",
-                   help="worker processes on this machine (default: 1, in this process)")
-    p.add_argument("--scheduler", metavar="tcp://HOST:PORT|local:N",
-                   help="run on Dask: an existing scheduler, or local:N for a local cluster of N workers")
-    p.add_argument("--no-resume", action="store_true", help="re-run jobs even if an identical run finished")
+    p = subparsers.add_parser(
+        "batch",
+        help=HELP,
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "configs", nargs="+", metavar="CONFIG_OR_DIR", help="config files or folders of them"
+    )
+    p.add_argument(
+        "-o",
+        "--output",
+        metavar="DIR",
+        help="output folder (default: <config folder>/<name>-batch for one config, "
+        "else ./polypat-batch)",
+    )
+    p.add_argument(
+        "-j",
+        "--jobs",
+        type=int,
+        default=1,
+        metavar="N",
+        help="worker processes on this machine (default: 1, in this process)",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT|local:N",
+        help="run on Dask: an existing scheduler, or local:N for a local cluster of N workers",
+    )
+    p.add_argument(
+        "--no-resume", action="store_true", help="re-run jobs even if an identical run finished"
+    )
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
-    p.add_argument("--strict", action="store_true",
-                   help="exit with status 4 when a job's result (run or reused) did not converge or failed its "
-                        "config's [gate], and none failed, as 'polypat optimize --strict'")
+    p.add_argument(
+        "--strict",
+        action="store_true",
+        help="exit with status 4 when a job's result (run or reused) did not converge or failed its "
+        "config's [gate], and none failed, as 'polypat optimize --strict'",
+    )
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -68,21 +93,40 @@ def run(args) -> int:
         for name in list(logging.root.manager.loggerDict):
             if name.split(".")[0] in ("distributed", "dask"):
                 logging.getLogger(name).setLevel(logging.WARNING)
-    res = batch(args.configs, args.output, jobs=args.jobs, scheduler=args.scheduler,
-                resume=not args.no_resume, progress=not args.quiet)
+    res = batch(
+        args.configs,
+        args.output,
+        jobs=args.jobs,
+        scheduler=args.scheduler,
+        resume=not args.no_resume,
+        progress=not args.quiet,
+    )
     if args.json:
         print_json(res.to_dict())
     else:
-        print(f"batch: {len(res.results)} jobs ({res.counts_line()}) in {res.elapsed:.1f} s; "
-              f"summary: {res.summary['html']}")
+        print(
+            f"batch: {len(res.results)} jobs ({res.counts_line()}) in {res.elapsed:.1f} s; "
+            f"summary: {res.summary['html']}"
+        )
     for r in res.results:
         if r.status == "failed":
             print(f"polypat: job {r.id} failed: {r.error}", file=sys.stderr)
-        elif r.status == "ok":  # what 'polypat optimize' would have said (reused jobs: in their job.json)
+        elif (
+            r.status == "ok"
+        ):  # what 'polypat optimize' would have said (reused jobs: in their job.json)
             for w in r.warnings:
                 print(f"polypat: warning: job {r.id}: {cli_text(w)}", file=sys.stderr)
     for r in res.results:
         if r.ok and r.metrics.get("gate_passed") is False:
-            print(f"polypat: job {r.id} failed the quality gate ([gate]): {r.metrics.get('gate_failing_panels')} "
-                  f"panel(s); see {r.id}/ its report's gate section", file=sys.stderr)
-    return 1 if res.n_failed else 4 if args.strict and (res.n_not_converged or res.n_failed_gate) else 0
+            print(
+                f"polypat: job {r.id} failed the quality gate ([gate]): {r.metrics.get('gate_failing_panels')} "
+                f"panel(s); see {r.id}/ its report's gate section",
+                file=sys.stderr,
+            )
+    return (
+        1
+        if res.n_failed
+        else 4
+        if args.strict and (res.n_not_converged or res.n_failed_gate)
+        else 0
+    )

@@ -26,9 +26,18 @@ examples:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("cache", help=HELP, description=DESCRIPTION, epilog=EPILOG,
-                              formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--clear", action="store_true", help="delete the cached files (they are computed again when needed)")
+    p = subparsers.add_parser(
+        "cache",
+        help=HELP,
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--clear",
+        action="store_true",
+        help="delete the cached files (they are computed again when needed)",
+    )
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -51,7 +60,9 @@ def run(args) -> int:
     if not info["enabled"]:
         print("cache: off (POLYPAT_CACHE_DIR is set and empty)")
         return 0
-    where = f"{info['folder']}" + (" (from POLYPAT_CACHE_DIR)" if info["source"] != "platform" else "")
+    where = f"{info['folder']}" + (
+        " (from POLYPAT_CACHE_DIR)" if info["source"] != "platform" else ""
+    )
     held = f"{info['files']} file{'s' if info['files'] != 1 else ''}, {_size(info['bytes'])}"
     if args.clear:
         print(f"cache: {where}: removed {info['removed']} of {held}")

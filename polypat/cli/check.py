@@ -26,17 +26,31 @@ examples:
   polypat check planar.usda --reference surface.obj --max-stretch 4 --convex --json"""
 
 
-def add_gate_options(p: argparse.ArgumentParser, *, defaults: bool = True, deviation: bool = True) -> None:
+def add_gate_options(
+    p: argparse.ArgumentParser, *, defaults: bool = True, deviation: bool = True
+) -> None:
     """The gate's limit options (shared by ``check`` and ``optimize``; ``deviation=False``: no
     ``--max-deviation``, which ``optimize`` has for its deviation band: its gate keeps 20 mm)."""
     d = (lambda v: v) if defaults else (lambda v: None)
-    p.add_argument("--max-flatness", default=d("1mm"), metavar="L", help="flatness limit (default 1mm)")
+    p.add_argument(
+        "--max-flatness", default=d("1mm"), metavar="L", help="flatness limit (default 1mm)"
+    )
     if deviation:
-        p.add_argument("--max-deviation", default=d("20mm"), metavar="L",
-                       help="limit of the distance to the reference (default 20mm)")
-    p.add_argument("--min-edge", default=d("100mm"), metavar="L", help="shortest edge allowed (default 100mm)")
+        p.add_argument(
+            "--max-deviation",
+            default=d("20mm"),
+            metavar="L",
+            help="limit of the distance to the reference (default 20mm)",
+        )
+    p.add_argument(
+        "--min-edge", default=d("100mm"), metavar="L", help="shortest edge allowed (default 100mm)"
+    )
     p.add_argument("--max-stretch", default=d("3"), metavar="S", help="stretch limit (default 3)")
-    p.add_argument("--convex", action="store_true", help="fail panels with a corner angle of 180 degrees or more")
+    p.add_argument(
+        "--convex",
+        action="store_true",
+        help="fail panels with a corner angle of 180 degrees or more",
+    )
 
 
 def gate_from_args(args, *, deviation: bool = True):
@@ -62,22 +76,37 @@ def gate_from_args(args, *, deviation: bool = True):
                 stretch = float(args.max_stretch)
             except ValueError:
                 raise ConfigError(f"--max-stretch: {args.max_stretch!r} is not a number") from None
-    return Gate(max_flatness=length(args.max_flatness, "--max-flatness", DEFAULT_GATE.max_flatness),
-                max_deviation=length(args.max_deviation if deviation else None, "--max-deviation",
-                                     DEFAULT_GATE.max_deviation),
-                min_edge=length(args.min_edge, "--min-edge", DEFAULT_GATE.min_edge),
-                max_stretch=stretch, convex=bool(args.convex))
+    return Gate(
+        max_flatness=length(args.max_flatness, "--max-flatness", DEFAULT_GATE.max_flatness),
+        max_deviation=length(
+            args.max_deviation if deviation else None, "--max-deviation", DEFAULT_GATE.max_deviation
+        ),
+        min_edge=length(args.min_edge, "--min-edge", DEFAULT_GATE.min_edge),
+        max_stretch=stretch,
+        convex=bool(args.convex),
+    )
 
 
 def register(subparsers) -> None:
     from . import add_json_flag, add_name_option, add_reference_options, add_up_axis_option
 
-    p = subparsers.add_parser("check", help=HELP, description=DESCRIPTION, epilog=EPILOG,
-                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = subparsers.add_parser(
+        "check",
+        help=HELP,
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("result", metavar="RESULT", help="pattern to check (USD, OBJ, OFF, PLY, ...)")
     add_reference_options(p, "reference surface (needed for --max-deviation)")
     add_gate_options(p)
-    p.add_argument("--list", type=int, default=20, metavar="N", help="failing panels listed per limit (default 20)")
+    p.add_argument(
+        "--list",
+        type=int,
+        default=20,
+        metavar="N",
+        help="failing panels listed per limit (default 20)",
+    )
     add_name_option(p, "RESULT")
     add_up_axis_option(p)
     add_json_flag(p)
@@ -91,7 +120,9 @@ def run(args) -> int:
 
     gate = gate_from_args(args)
     if gate.max_deviation is not None and "--max-deviation" in _argv() and not args.reference:
-        raise ConfigError("--max-deviation needs --reference (the surface to measure the distance to)")
+        raise ConfigError(
+            "--max-deviation needs --reference (the surface to measure the distance to)"
+        )
     mesh = load_input(args.result, args)
     reference = load_reference_input(args)
     rep = check(mesh, reference, gate)
@@ -113,10 +144,16 @@ def _argv():
 def format_report(rep, n_list: int = 20) -> str:
     """Human-readable lines of a gate report."""
     f = rep.figures
-    lines = [f"flatness max {f['flatness_max_mm']:.3g} mm ({f['flatness_max_ratio']:.2e} mean edges); shortest edge "
-             f"{f['shortest_edge_mm']:.4g} mm (mean {f['mean_edge_mm']:.4g} mm); stretch max {f['stretch_max']:.3g}"
-             + (f"; distance to the reference max {f['deviation_max_mm']:.3g} mm "
-                f"({f['deviation_max_ratio']:.2e} mean edges)" if "deviation_max_mm" in f else "")]
+    lines = [
+        f"flatness max {f['flatness_max_mm']:.3g} mm ({f['flatness_max_ratio']:.2e} mean edges); shortest edge "
+        f"{f['shortest_edge_mm']:.4g} mm (mean {f['mean_edge_mm']:.4g} mm); stretch max {f['stretch_max']:.3g}"
+        + (
+            f"; distance to the reference max {f['deviation_max_mm']:.3g} mm "
+            f"({f['deviation_max_ratio']:.2e} mean edges)"
+            if "deviation_max_mm" in f
+            else ""
+        )
+    ]
     for s in rep.skipped:
         lines.append(f"not checked: {s}")
     if rep.passed:

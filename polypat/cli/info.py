@@ -26,13 +26,30 @@ examples:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("info", help=HELP, description=DESCRIPTION, epilog=EPILOG,
-                              formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("mesh", metavar="MESH", help="mesh file (.usda/.usdc/.usd, .obj, .off, .ply, .stl, .glb, ...)")
-    p.add_argument("--name", "--mesh", dest="name", metavar="PRIM",
-                   help="only the mesh with this name or USD prim path")
-    p.add_argument("--repair", action="store_true",
-                   help="first fix what is safe to fix (repeated corners, collapsed and duplicate faces, unused vertices, orientation) and describe the result")
+    p = subparsers.add_parser(
+        "info",
+        help=HELP,
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "mesh",
+        metavar="MESH",
+        help="mesh file (.usda/.usdc/.usd, .obj, .off, .ply, .stl, .glb, ...)",
+    )
+    p.add_argument(
+        "--name",
+        "--mesh",
+        dest="name",
+        metavar="PRIM",
+        help="only the mesh with this name or USD prim path",
+    )
+    p.add_argument(
+        "--repair",
+        action="store_true",
+        help="first fix what is safe to fix (repeated corners, collapsed and duplicate faces, unused vertices, orientation) and describe the result",
+    )
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -66,19 +83,35 @@ def _text(s: dict) -> str:
     if "boundary_loops" in s:
         bl = s["boundary_loops"]
         lens = ", ".join(map(str, bl["lengths"][:8])) + (", ..." if len(bl["lengths"]) > 8 else "")
-        lines.append(f"  boundary loops: {bl['count']}" + (f" (lengths {lens})" if bl["count"] else ""))
-        unused = f" (and {s['unused_vertices']} unused vertices)" if s.get("unused_vertices") else ""
-        lines.append(f"  Euler characteristic: {s['euler_characteristic']}, components: {s['components']}{unused}")
+        lines.append(
+            f"  boundary loops: {bl['count']}" + (f" (lengths {lens})" if bl["count"] else "")
+        )
+        unused = (
+            f" (and {s['unused_vertices']} unused vertices)" if s.get("unused_vertices") else ""
+        )
+        lines.append(
+            f"  Euler characteristic: {s['euler_characteristic']}, components: {s['components']}{unused}"
+        )
         if s["mean_edge_length"] is not None:
             lines.append(f"  mean edge length: {s['mean_edge_length']:.6g}")
     if s["bounds"]:
         lo, hi = s["bounds"]["min"], s["bounds"]["max"]
-        lines.append("  bounds: [" + ", ".join(f"{v:.6g}" for v in lo) + "] .. ["
-                     + ", ".join(f"{v:.6g}" for v in hi) + "]")
+        lines.append(
+            "  bounds: ["
+            + ", ".join(f"{v:.6g}" for v in lo)
+            + "] .. ["
+            + ", ".join(f"{v:.6g}" for v in hi)
+            + "]"
+        )
     for kind, attrs in s["attributes"].items():
         if attrs:
-            lines.append(f"  {kind} attributes: " + ", ".join(
-                f"{k} ({a['dtype']}{'x'.join([''] + [str(d) for d in a['shape'][1:]])})" for k, a in attrs.items()))
+            lines.append(
+                f"  {kind} attributes: "
+                + ", ".join(
+                    f"{k} ({a['dtype']}{'x'.join([''] + [str(d) for d in a['shape'][1:]])})"
+                    for k, a in attrs.items()
+                )
+            )
     shown = {k: v for k, v in md.items() if k != "prim_path"}
     if shown:
         text = json.dumps(shown, default=str, sort_keys=True)

@@ -37,16 +37,27 @@ examples:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("metrics", help=HELP, description=DESCRIPTION, epilog=EPILOG,
-                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = subparsers.add_parser(
+        "metrics",
+        help=HELP,
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("mesh", metavar="MESH", help="polygon mesh (USD, OBJ, OFF, PLY, ...)")
     add_reference_options(p, "reference surface (triangle mesh)")
     add_name_option(p, "MESH")
     add_up_axis_option(p)
-    p.add_argument("--intersections", action="store_true",
-                   help="also test for crossings between vertex-disjoint faces (slower)")
-    p.add_argument("--per-element", action="store_true",
-                   help="with --json: include per-face / per-edge / per-vertex arrays")
+    p.add_argument(
+        "--intersections",
+        action="store_true",
+        help="also test for crossings between vertex-disjoint faces (slower)",
+    )
+    p.add_argument(
+        "--per-element",
+        action="store_true",
+        help="with --json: include per-face / per-edge / per-vertex arrays",
+    )
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -73,24 +84,38 @@ def format_summary(s: dict) -> str:
         f"{_mm(s, 'planarity_max')})",
     ]
     if "closeness_max" in s:
-        lines.append(f"closeness      max {s['closeness_max']:.3e}  mean {s['closeness_mean']:.3e}  (mean edges; max"
-                     f"{_mm(s, 'closeness_max')})")
+        lines.append(
+            f"closeness      max {s['closeness_max']:.3e}  mean {s['closeness_mean']:.3e}  (mean edges; max"
+            f"{_mm(s, 'closeness_max')})"
+        )
     if "closeness_face_max" in s:
-        lines.append(f"  of centers   max {s['closeness_face_max']:.3e}  mean {s['closeness_face_mean']:.3e}  "
-                     f"(max{_mm(s, 'closeness_face_max')})")
+        lines.append(
+            f"  of centers   max {s['closeness_face_max']:.3e}  mean {s['closeness_face_mean']:.3e}  "
+            f"(max{_mm(s, 'closeness_face_max')})"
+        )
     lines.append(f"edge / mean    min {s['min_edge_ratio']:.3f}  max {s['max_edge_ratio']:.3f}")
     lines.append(f"flipped faces  {s['n_flipped']}")
-    lines.append(f"self-intersecting faces {s['n_self_intersecting']}"
-                 + (f" ({s['n_crossing_other_faces']} crossing another face)" if "n_crossing_other_faces" in s else ""))
+    lines.append(
+        f"self-intersecting faces {s['n_self_intersecting']}"
+        + (
+            f" ({s['n_crossing_other_faces']} crossing another face)"
+            if "n_crossing_other_faces" in s
+            else ""
+        )
+    )
     if "n_not_star_shaped" in s:
         lines.append(f"not star-shaped faces {s['n_not_star_shaped']} (about their barycenter)")
     if "area_change_cv" in s:
-        lines.append(f"face areas     x{s['area_change_p10']:.2f} .. x{s['area_change_p90']:.2f} of the input "
-                     f"(10-90 %), CV {s['area_change_cv']:.2f}")
+        lines.append(
+            f"face areas     x{s['area_change_p10']:.2f} .. x{s['area_change_p90']:.2f} of the input "
+            f"(10-90 %), CV {s['area_change_cv']:.2f}"
+        )
     if s.get("n_stretched") is not None:
         top = "" if s.get("stretch_p90") is None else f" (90 % within {s['stretch_p90']:.2f}:1)"
-        lines.append(f"tile shapes    {s['n_stretched']} stretched > 3:1{top}; {s['n_distorted']} changed by > 25 % "
-                     f"of their size beyond an affine map (90 % within {s['shape_residual_p90']:.2f})")
+        lines.append(
+            f"tile shapes    {s['n_stretched']} stretched > 3:1{top}; {s['n_distorted']} changed by > 25 % "
+            f"of their size beyond an affine map (90 % within {s['shape_residual_p90']:.2f})"
+        )
     if s.get("symmetry_max") is not None:
         lines.append(f"symmetry       max {s['symmetry_max']:.3e}  mean {s['symmetry_mean']:.3e}")
     return "\n".join(lines)

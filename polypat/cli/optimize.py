@@ -66,7 +66,9 @@ def parse_weights(text: str) -> dict[str, float]:
         try:
             out[name.strip()] = float(value)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"weight {name.strip()!r}: not a number: {value!r}") from None
+            raise argparse.ArgumentTypeError(
+                f"weight {name.strip()!r}: not a number: {value!r}"
+            ) from None
     return out
 
 
@@ -75,8 +77,11 @@ def regularizer_names() -> list[str]:
     except those of the symmetry plugins (they need a configuration: ``--symmetry``)."""
     reg = get_registry()
     symmetry_plugins = {reg.owner("symmetry", d.name) for d in reg.all("symmetry")}
-    return [d.name for d in reg.all("energy")
-            if d.role == "regularizer" and reg.owner("energy", d.name) not in symmetry_plugins]
+    return [
+        d.name
+        for d in reg.all("energy")
+        if d.role == "regularizer" and reg.owner("energy", d.name) not in symmetry_plugins
+    ]
 
 
 class _HelpFormatter(argparse.RawDescriptionHelpFormatter):
@@ -108,66 +113,140 @@ def solver_options(args) -> dict:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("optimize", help=HELP, description=DESCRIPTION, epilog=EPILOG,
-                              formatter_class=_HelpFormatter)
+    p = subparsers.add_parser(
+        "optimize",
+        help=HELP,
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=_HelpFormatter,
+    )
     p.add_argument("pattern", metavar="PATTERN", help="pattern mesh (USD, OBJ, OFF, PLY, ...)")
     add_reference_options(p, "reference surface (triangle mesh)", required=True)
-    p.add_argument("-o", "--output", required=True, metavar="OUT", help="optimized mesh to write (any format)")
-    p.add_argument("--report", metavar="R.json", help="write the JSON report (history, metrics, warnings)")
-    p.add_argument("--iterations", type=int, default=100, metavar="N", help="maximum iterations (default 100)")
-    p.add_argument("--tolerance", type=float, default=1e-3,
-                   help="stop when max planarity (/ mean edge) is below this (default 1e-3)")
-    p.add_argument("--weight", type=parse_weights, default={}, metavar="NAME=W,...",
-                   help="term weights, e.g. planarity=1,closeness=0.1,edge-ratio=0.01")
-    p.add_argument("--symmetry", default="none", metavar="KIND",
-                   help="symmetry regularizer: none (default), 'file' (the configuration stored in "
-                        "PATTERN) or a symmetry kind (see 'polypat plugins')")
-    p.add_argument("--euclidean", action="store_true",
-                   help="Euclidean instead of affine symmetries (n* = a in Eq. 5, r = n_bar in Eq. 6)")
-    p.add_argument("--strips", default="none", metavar="M",
-                   help="strip decomposition the --symmetry assignment follows: none (default), canonical, "
-                        "tiles, seed:<face>:<direction> or a family number N (see 'polypat strips')")
-    p.add_argument("--anchor", action="store_true",
-                   help="with --symmetry on an open pattern: hold face centers within half a mean edge of their "
-                        "input position along the surface (the tangential-anchor term; symmetric patterns on open "
-                        "surfaces otherwise slide into flat regions and squash)")
-    p.add_argument("--regularizer", action="append", default=[], metavar="NAME",
-                   help="add a regularizer energy term, one of those installed: {regularizers} (repeatable; "
-                        "weight with --weight NAME=W; symmetry terms come with --symmetry)")
-    p.add_argument("--boundary", default="edge", choices=("edge", "free", "fixed", "guided"),
-                   help="boundary vertices: edge (default) holds those that start on REF's boundary on it, "
-                        "holds a pattern whose boundary runs along REF's edge (within 1.5 tiles) as guided "
-                        "does, and leaves a pattern well inside REF free; free; fixed; guided (as edge, the "
-                        "others slide along the pattern's own boundary line). With edge and guided, boundary "
-                        "vertices near REF's edge may not cross it outward")
-    p.add_argument("--solver", default=DEFAULT_SOLVER, metavar="NAME",
-                   help="optimization solver, one of those installed: {solvers} (default %(default)s; "
-                        "--backend, --no-settle and --no-fade are its options)")
-    p.add_argument("--backend", default=_SOLVER_FLAG_DEFAULTS["backend"], choices=("auto", "cholmod", "qdldl", "superlu", "cholespy"),
-                   help="sparse solver of the linear systems (default auto: cholmod, i.e. CHOLMOD through cvxopt)")
-    p.add_argument("--no-settle", dest="settle", action="store_false",
-                   help="stop at the first iterate below the tolerance without folded corners (default: "
-                        "settle, i.e. keep iterating until the steps get small, the energy stalls or 15 "
-                        "iterations have passed, and return the best planar iterate)")
-    p.add_argument("--no-fade", dest="fade", action="store_false",
-                   help="keep the regularizers' weights (symmetries, --regularizer) when planarity stalls "
-                        "with the core weights at their limit (default: weaken them up to 100x until the "
-                        "faces get planar, and say so in the warnings)")
-    p.add_argument("--max-deviation", default=None, metavar="D",
-                   help="deviation band: every vertex stays within D of REF, a hard limit (an inequality with "
-                        "slacks): model units (0.02), a length with a unit (20mm; the pattern's units must be "
-                        "known: --units) or mean edges (0.05e, the default); none: no band. Where planarity "
-                        "cannot be reached inside it, the run says so and names the faces and regions")
-    p.add_argument("--band", default="vertices", choices=("vertices", "centres", "centers"),
-                   help="what the band bounds: vertices (default), or centres: the panel centres too")
+    p.add_argument(
+        "-o", "--output", required=True, metavar="OUT", help="optimized mesh to write (any format)"
+    )
+    p.add_argument(
+        "--report", metavar="R.json", help="write the JSON report (history, metrics, warnings)"
+    )
+    p.add_argument(
+        "--iterations", type=int, default=100, metavar="N", help="maximum iterations (default 100)"
+    )
+    p.add_argument(
+        "--tolerance",
+        type=float,
+        default=1e-3,
+        help="stop when max planarity (/ mean edge) is below this (default 1e-3)",
+    )
+    p.add_argument(
+        "--weight",
+        type=parse_weights,
+        default={},
+        metavar="NAME=W,...",
+        help="term weights, e.g. planarity=1,closeness=0.1,edge-ratio=0.01",
+    )
+    p.add_argument(
+        "--symmetry",
+        default="none",
+        metavar="KIND",
+        help="symmetry regularizer: none (default), 'file' (the configuration stored in "
+        "PATTERN) or a symmetry kind (see 'polypat plugins')",
+    )
+    p.add_argument(
+        "--euclidean",
+        action="store_true",
+        help="Euclidean instead of affine symmetries (n* = a in Eq. 5, r = n_bar in Eq. 6)",
+    )
+    p.add_argument(
+        "--strips",
+        default="none",
+        metavar="M",
+        help="strip decomposition the --symmetry assignment follows: none (default), canonical, "
+        "tiles, seed:<face>:<direction> or a family number N (see 'polypat strips')",
+    )
+    p.add_argument(
+        "--anchor",
+        action="store_true",
+        help="with --symmetry on an open pattern: hold face centers within half a mean edge of their "
+        "input position along the surface (the tangential-anchor term; symmetric patterns on open "
+        "surfaces otherwise slide into flat regions and squash)",
+    )
+    p.add_argument(
+        "--regularizer",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="add a regularizer energy term, one of those installed: {regularizers} (repeatable; "
+        "weight with --weight NAME=W; symmetry terms come with --symmetry)",
+    )
+    p.add_argument(
+        "--boundary",
+        default="edge",
+        choices=("edge", "free", "fixed", "guided"),
+        help="boundary vertices: edge (default) holds those that start on REF's boundary on it, "
+        "holds a pattern whose boundary runs along REF's edge (within 1.5 tiles) as guided "
+        "does, and leaves a pattern well inside REF free; free; fixed; guided (as edge, the "
+        "others slide along the pattern's own boundary line). With edge and guided, boundary "
+        "vertices near REF's edge may not cross it outward",
+    )
+    p.add_argument(
+        "--solver",
+        default=DEFAULT_SOLVER,
+        metavar="NAME",
+        help="optimization solver, one of those installed: {solvers} (default %(default)s; "
+        "--backend, --no-settle and --no-fade are its options)",
+    )
+    p.add_argument(
+        "--backend",
+        default=_SOLVER_FLAG_DEFAULTS["backend"],
+        choices=("auto", "cholmod", "qdldl", "superlu", "cholespy"),
+        help="sparse solver of the linear systems (default auto: cholmod, i.e. CHOLMOD through cvxopt)",
+    )
+    p.add_argument(
+        "--no-settle",
+        dest="settle",
+        action="store_false",
+        help="stop at the first iterate below the tolerance without folded corners (default: "
+        "settle, i.e. keep iterating until the steps get small, the energy stalls or 15 "
+        "iterations have passed, and return the best planar iterate)",
+    )
+    p.add_argument(
+        "--no-fade",
+        dest="fade",
+        action="store_false",
+        help="keep the regularizers' weights (symmetries, --regularizer) when planarity stalls "
+        "with the core weights at their limit (default: weaken them up to 100x until the "
+        "faces get planar, and say so in the warnings)",
+    )
+    p.add_argument(
+        "--max-deviation",
+        default=None,
+        metavar="D",
+        help="deviation band: every vertex stays within D of REF, a hard limit (an inequality with "
+        "slacks): model units (0.02), a length with a unit (20mm; the pattern's units must be "
+        "known: --units) or mean edges (0.05e, the default); none: no band. Where planarity "
+        "cannot be reached inside it, the run says so and names the faces and regions",
+    )
+    p.add_argument(
+        "--band",
+        default="vertices",
+        choices=("vertices", "centres", "centers"),
+        help="what the band bounds: vertices (default), or centres: the panel centres too",
+    )
     add_name_option(p, "PATTERN")
     add_units_option(p, "PATTERN")
-    p.add_argument("-q", "--quiet", action="store_true",
-                   help="no progress on stderr (the result still goes to stdout, warnings to stderr)")
-    p.add_argument("--strict", action="store_true",
-                   help="exit with status 4 when the run did not converge or its result fails the quality "
-                        "gate (polypat check; limits below, default 1mm flatness, 20mm deviation, 100mm "
-                        "edges, stretch 3); outputs are still written; for scripts that stop on a bad result")
+    p.add_argument(
+        "-q",
+        "--quiet",
+        action="store_true",
+        help="no progress on stderr (the result still goes to stdout, warnings to stderr)",
+    )
+    p.add_argument(
+        "--strict",
+        action="store_true",
+        help="exit with status 4 when the run did not converge or its result fails the quality "
+        "gate (polypat check; limits below, default 1mm flatness, 20mm deviation, 100mm "
+        "edges, stretch 3); outputs are still written; for scripts that stop on a bad result",
+    )
     from .check import add_gate_options
 
     add_gate_options(p, defaults=False, deviation=False)  # --max-deviation: the deviation band
@@ -178,13 +257,26 @@ def register(subparsers) -> None:
 
 def add_watch_options(p) -> None:
     """``--watch``, ``--watch-port``, ``--watch-wait``: the live viewer of a run (optimize, run)."""
-    p.add_argument("--watch", action="store_true",
-                   help="serve the viewer on a loopback port while optimizing (the URL goes to stderr): the "
-                        "page shows every iterate as it arrives and keeps the result after the run")
-    p.add_argument("--watch-port", type=int, default=0, metavar="PORT",
-                   help="port of --watch (default 0: a free one)")
-    p.add_argument("--watch-wait", type=float, default=0.0, metavar="S",
-                   help="with --watch: wait up to S seconds for a page to connect before optimizing (default 0)")
+    p.add_argument(
+        "--watch",
+        action="store_true",
+        help="serve the viewer on a loopback port while optimizing (the URL goes to stderr): the "
+        "page shows every iterate as it arrives and keeps the result after the run",
+    )
+    p.add_argument(
+        "--watch-port",
+        type=int,
+        default=0,
+        metavar="PORT",
+        help="port of --watch (default 0: a free one)",
+    )
+    p.add_argument(
+        "--watch-wait",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="with --watch: wait up to S seconds for a page to connect before optimizing (default 0)",
+    )
 
 
 def watching(args):
@@ -192,15 +284,31 @@ def watching(args):
     if not getattr(args, "watch", False):
         return None
 
-    return Watch(port=args.watch_port, wait=args.watch_wait,
-                 announce=lambda url: print(f"polypat: watch the optimization at {url}", file=sys.stderr, flush=True))
+    return Watch(
+        port=args.watch_port,
+        wait=args.watch_wait,
+        announce=lambda url: print(
+            f"polypat: watch the optimization at {url}", file=sys.stderr, flush=True
+        ),
+    )
 
 
-def _symmetry_terms(mesh, kind: str, *, euclidean: bool = False, strips: str = "none", reference=None,
-                    anchor: bool = False, pattern=None):
+def _symmetry_terms(
+    mesh,
+    kind: str,
+    *,
+    euclidean: bool = False,
+    strips: str = "none",
+    reference=None,
+    anchor: bool = False,
+    pattern=None,
+):
     if kind == "none":
-        for flag, given in (("--anchor", anchor), ("--euclidean", euclidean),
-                            ("--strips", strips not in (None, "", "none"))):
+        for flag, given in (
+            ("--anchor", anchor),
+            ("--euclidean", euclidean),
+            ("--strips", strips not in (None, "", "none")),
+        ):
             if given:
                 raise ConfigError(f"{flag} configures a symmetry: give --symmetry too")
         return []
@@ -216,20 +324,33 @@ def _symmetry_terms(mesh, kind: str, *, euclidean: bool = False, strips: str = "
         dec = None
         if strips not in (None, "", "none"):
             dec = strips_mod.decompose(mesh, strips, reference=reference)
-        cfg = symmetry.configure(mesh, kind, strips=dec, euclidean=True if euclidean else None,
-                                 anchor=True if anchor else None)  # None: the kind's defaults
-        if not cfg.n_pairs:  # as 'polypat symmetry configure': a symmetry run that keeps none is a mistake
-            raise ConfigError(f"--symmetry {kind}: {symmetry.no_pairs_reason(kind)}; nothing for it to keep "
-                              "('polypat symmetry suggest PATTERN' lists the kinds that apply)", path=pattern)
+        cfg = symmetry.configure(
+            mesh,
+            kind,
+            strips=dec,
+            euclidean=True if euclidean else None,
+            anchor=True if anchor else None,
+        )  # None: the kind's defaults
+        if (
+            not cfg.n_pairs
+        ):  # as 'polypat symmetry configure': a symmetry run that keeps none is a mistake
+            raise ConfigError(
+                f"--symmetry {kind}: {symmetry.no_pairs_reason(kind)}; nothing for it to keep "
+                "('polypat symmetry suggest PATTERN' lists the kinds that apply)",
+                path=pattern,
+            )
     if anchor and not cfg.n_pairs:
-        print(f"polypat: warning: --symmetry {kind} finds no symmetric pairs in this pattern, so --anchor "
-              "has nothing to hold and is left out", file=sys.stderr)
+        print(
+            f"polypat: warning: --symmetry {kind} finds no symmetric pairs in this pattern, so --anchor "
+            "has nothing to hold and is left out",
+            file=sys.stderr,
+        )
     return cfg.energy_terms()
 
 
 def heat_map(values):
     """(m, 3) float32 displayColor in 0..1 for per-face planarity (range 0 .. 1e-2)."""
-    return (heat_colors(values, 0.0, 1e-2).astype(np.float32) / 255.0)
+    return heat_colors(values, 0.0, 1e-2).astype(np.float32) / 255.0
 
 
 def manifest_path(output) -> Path:
@@ -244,16 +365,26 @@ def run(args) -> int:
     if args.report:
         atomic.check_writable(args.report)
     manifest = manifest_path(args.output) if args.report else None
-    check_outputs([("-o", args.output), ("--report", args.report), ("the manifest", manifest)],
-                  [("PATTERN", args.pattern), ("--reference", args.reference)], in_place={("-o", "PATTERN")},
-                  name=args.name)
+    check_outputs(
+        [("-o", args.output), ("--report", args.report), ("the manifest", manifest)],
+        [("PATTERN", args.pattern), ("--reference", args.reference)],
+        in_place={("-o", "PATTERN")},
+        name=args.name,
+    )
     for folder in {Path(p).parent for p in (args.output, args.report) if p}:
         atomic.prepare_folder(folder)  # an interrupted earlier output set, stale temporaries
     mesh = load_input(args.pattern, args)
     reference = load_reference_input(args)
     terms = [(t, {}) for t in DEFAULT_TERMS]  # optimize() adds the boundary term of the mode
-    terms += _symmetry_terms(mesh, args.symmetry, euclidean=args.euclidean, strips=args.strips, reference=reference,
-                             anchor=args.anchor, pattern=args.pattern)
+    terms += _symmetry_terms(
+        mesh,
+        args.symmetry,
+        euclidean=args.euclidean,
+        strips=args.strips,
+        reference=reference,
+        anchor=args.anchor,
+        pattern=args.pattern,
+    )
     terms += [(name, {}) for name in args.regularizer]
 
     live = watching(args)
@@ -268,10 +399,23 @@ def run(args) -> int:
 
     band = {} if args.max_deviation is None else {"max_deviation": args.max_deviation}
     try:
-        with naming(args.reference, "reference surface"):  # the pattern and the reference do not fit
-            res = optimize(mesh, reference, weights=args.weight, iterations=args.iterations, tolerance=args.tolerance,
-                           terms=terms, boundary=args.boundary, band=args.band, **band,
-                           solver=args.solver, solver_options=solver_options(args), callback=progress)
+        with naming(
+            args.reference, "reference surface"
+        ):  # the pattern and the reference do not fit
+            res = optimize(
+                mesh,
+                reference,
+                weights=args.weight,
+                iterations=args.iterations,
+                tolerance=args.tolerance,
+                terms=terms,
+                boundary=args.boundary,
+                band=args.band,
+                **band,
+                solver=args.solver,
+                solver_options=solver_options(args),
+                callback=progress,
+            )
         if live is not None:
             live.finish(res)
     finally:
@@ -300,7 +444,9 @@ def run(args) -> int:
             report["run_id"] = outputs.run_id
             report["manifest"] = str(manifest)
             save(outputs.path(args.output, "mesh"), out)
-            outputs.path(args.report, "report").write_text(json.dumps(report, indent=2), encoding="utf-8")
+            outputs.path(args.report, "report").write_text(
+                json.dumps(report, indent=2), encoding="utf-8"
+            )
             outputs.commit()
     else:
         save(args.output, out)
@@ -309,8 +455,11 @@ def run(args) -> int:
             continue  # "not converged: MESSAGE": the message itself is the result line on stdout
         print(f"polypat: warning: {cli_text(w)}", file=sys.stderr)
     if res.converged and not default_rep.passed:
-        print(f"polypat: warning: converged in mean edges, but the default quality gate rejects the result: "
-              f"{default_rep.message(3)}", file=sys.stderr)
+        print(
+            f"polypat: warning: converged in mean edges, but the default quality gate rejects the result: "
+            f"{default_rep.message(3)}",
+            file=sys.stderr,
+        )
     elif args.strict and not gate_rep.passed:
         print(f"polypat: warning: {gate_rep.message(3)}", file=sys.stderr)
     if args.json:
@@ -319,6 +468,8 @@ def run(args) -> int:
         print(res.message)
         print(format_summary(res.metrics.summary))
         # the verdict only: the failing panels are in the warning above (stderr) and the report
-        print(f"quality gate ({gate_rep.gate.describe()}): "
-              + ("passed" if gate_rep.passed else f"{len(gate_rep.failing_panels)} panel(s) fail"))
+        print(
+            f"quality gate ({gate_rep.gate.describe()}): "
+            + ("passed" if gate_rep.passed else f"{len(gate_rep.failing_panels)} panel(s) fail")
+        )
     return 4 if args.strict and not (res.converged and gate_rep.passed) else 0

@@ -44,23 +44,51 @@ examples:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("pattern", help=HELP, description=DESCRIPTION,
-                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = subparsers.add_parser(
+        "pattern",
+        help=HELP,
+        description=DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("base", metavar="BASE", nargs="?", help="base mesh (USD, OBJ, OFF, PLY, ...)")
-    p.add_argument("--pattern", "-p", metavar="P", help="target pattern, e.g. 3.4.6.4, 4.8.8*, cairo")
-    p.add_argument("-o", "--output", metavar="OUT", help="output mesh (.usda, .usdc, .obj, .ply, .off)")
-    add_reference_options(p, "reference surface: move the new vertices to their closest points on it")
+    p.add_argument(
+        "--pattern", "-p", metavar="P", help="target pattern, e.g. 3.4.6.4, 4.8.8*, cairo"
+    )
+    p.add_argument(
+        "-o", "--output", metavar="OUT", help="output mesh (.usda, .usdc, .obj, .ply, .off)"
+    )
+    add_reference_options(
+        p, "reference surface: move the new vertices to their closest points on it"
+    )
     add_name_option(p, "BASE")
     add_units_option(p, "BASE")
-    p.add_argument("--boundary", choices=("complete", "close"), default="complete",
-                   help="open bases: keep complete tiles only (default) or close partial boundary tiles")
-    p.add_argument("--hand", choices=("right", "left"), default=None,
-                   help="chirality of snub / gyro patterns (default right)")
-    p.add_argument("--option", metavar="NAME=VALUE", action="append", default=[],
-                   help="operator option, VALUE as JSON (e.g. ratio=0.3, weights=[0.3,0.5,0.2]); repeatable")
-    p.add_argument("--carry", metavar="ATTR", action="append", default=[],
-                   help="carry a float vertex attribute of BASE (e.g. polypat:uv) into the pattern, "
-                        "placed by the same rules; repeatable")
+    p.add_argument(
+        "--boundary",
+        choices=("complete", "close"),
+        default="complete",
+        help="open bases: keep complete tiles only (default) or close partial boundary tiles",
+    )
+    p.add_argument(
+        "--hand",
+        choices=("right", "left"),
+        default=None,
+        help="chirality of snub / gyro patterns (default right)",
+    )
+    p.add_argument(
+        "--option",
+        metavar="NAME=VALUE",
+        action="append",
+        default=[],
+        help="operator option, VALUE as JSON (e.g. ratio=0.3, weights=[0.3,0.5,0.2]); repeatable",
+    )
+    p.add_argument(
+        "--carry",
+        metavar="ATTR",
+        action="append",
+        default=[],
+        help="carry a float vertex attribute of BASE (e.g. polypat:uv) into the pattern, "
+        "placed by the same rules; repeatable",
+    )
     p.add_argument("--list", action="store_true", help="list the available patterns and exit")
     add_json_flag(p)
     p.set_defaults(func=run, _parser=p)
@@ -94,11 +122,15 @@ def run(args) -> int:
         for r in rows:
             name = f"{r['name']}: " if r["name"] else ""
             how = "" if r["select"] == r["pattern"] else f" (--pattern {r['select']})"
-            print(f"{r['pattern']:<{width}}  {','.join(r['bases']):<13} {r['operator']:<{opw}} "
-                  f"{name}{r['description']}{how}")
+            print(
+                f"{r['pattern']:<{width}}  {','.join(r['bases']):<13} {r['operator']:<{opw}} "
+                f"{name}{r['description']}{how}"
+            )
         if any(r["select"] != r["pattern"] for r in rows):
-            print("--pattern PATTERN picks the first operator listed for it; the others are picked by "
-                  "the name shown in parentheses")
+            print(
+                "--pattern PATTERN picks the first operator listed for it; the others are picked by "
+                "the name shown in parentheses"
+            )
         return 0
     if not args.base or not args.pattern or not args.output:
         args._parser.print_usage(sys.stderr)
@@ -110,16 +142,35 @@ def run(args) -> int:
     reference = load_reference_input(args)
     print(f"polypat: generating {args.pattern} from {args.base} ...", file=sys.stderr)
     with naming(args.base, "base mesh"), naming(args.reference, "reference surface"):
-        mesh = generate(base, args.pattern, reference=reference, boundary=args.boundary,
-                        hand=args.hand or "right", attributes=args.carry, **_options(args.option))
-    left = sorted(set(base.vertex_data) | set(base.face_data) | set(base.corner_data)) if base.n_faces else []
-    left = [k for k in left if k not in args.carry and not k.startswith("polypat:")]  # (its own: uv, tags)
+        mesh = generate(
+            base,
+            args.pattern,
+            reference=reference,
+            boundary=args.boundary,
+            hand=args.hand or "right",
+            attributes=args.carry,
+            **_options(args.option),
+        )
+    left = (
+        sorted(set(base.vertex_data) | set(base.face_data) | set(base.corner_data))
+        if base.n_faces
+        else []
+    )
+    left = [
+        k for k in left if k not in args.carry and not k.startswith("polypat:")
+    ]  # (its own: uv, tags)
     if left:  # a pattern has other vertices and faces: nothing is carried unless asked
-        print(f"polypat: note: the base's attributes {', '.join(left)} are not carried into the pattern "
-              "(--carry NAME places a float vertex attribute by the pattern's rules)", file=sys.stderr)
+        print(
+            f"polypat: note: the base's attributes {', '.join(left)} are not carried into the pattern "
+            "(--carry NAME places a float vertex attribute by the pattern's rules)",
+            file=sys.stderr,
+        )
     if args.hand and "hand" not in mesh.metadata:
-        print(f"polypat: warning: --hand applies to chiral patterns (snub, gyro and their duals); "
-              f"{args.pattern} is not chiral, so --hand {args.hand} changed nothing", file=sys.stderr)
+        print(
+            f"polypat: warning: --hand applies to chiral patterns (snub, gyro and their duals); "
+            f"{args.pattern} is not chiral, so --hand {args.hand} changed nothing",
+            file=sys.stderr,
+        )
     path = save(args.output, mesh)
     summary = summarize(mesh)
     summary["output"] = str(path)
@@ -127,8 +178,10 @@ def run(args) -> int:
         print_json(summary)
     else:
         tiles = ", ".join(f"{n} {t}" for t, n in summary["tiles"].items())
-        print(f"{summary['pattern']} ({summary['operator']} on a {summary['base_kind']} base): "
-              f"{summary['n_vertices']} vertices, {summary['n_faces']} faces -> {path}")
+        print(
+            f"{summary['pattern']} ({summary['operator']} on a {summary['base_kind']} base): "
+            f"{summary['n_vertices']} vertices, {summary['n_faces']} faces -> {path}"
+        )
         if tiles:  # (a third-party operator may tag no tile types)
             print(f"tiles: {tiles}")
         omitted = summary.get("omitted_partial_tiles")
@@ -145,8 +198,17 @@ def summarize(mesh) -> dict:
         names, counts = np.unique(mesh.face_data[TILE_TYPE], return_counts=True)
         tiles = {str(n): int(c) for n, c in zip(names, counts)}
     meta = mesh.metadata
-    keys = ("pattern", "operator", "base_kind", "boundary", "hand", "options", "omitted_partial_tiles",
-            "projected", "uncovered_fraction")
+    keys = (
+        "pattern",
+        "operator",
+        "base_kind",
+        "boundary",
+        "hand",
+        "options",
+        "omitted_partial_tiles",
+        "projected",
+        "uncovered_fraction",
+    )
     return {
         **{k: meta[k] for k in keys if k in meta},
         "n_vertices": mesh.n_vertices,

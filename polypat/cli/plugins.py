@@ -8,7 +8,9 @@ from ..io import usd_schema
 from ..registry import get_registry
 from . import add_json_flag, print_json
 
-HELP = "list the plugins (built-in and third-party), their versions, what they provide, and failures"
+HELP = (
+    "list the plugins (built-in and third-party), their versions, what they provide, and failures"
+)
 DESCRIPTION = """\
 Plugins are found through the 'polypat' entry-point group (built-ins are
 registered the same way). For each: its registration name, distribution,
@@ -26,10 +28,19 @@ examples:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("plugins", help=HELP, description=DESCRIPTION, epilog=EPILOG,
-                              formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("-l", "--long", action="store_true",
-                   help="also list every component with its one-line description")
+    p = subparsers.add_parser(
+        "plugins",
+        help=HELP,
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "-l",
+        "--long",
+        action="store_true",
+        help="also list every component with its one-line description",
+    )
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -38,7 +49,16 @@ def plugin_report() -> dict:
     """The registry's plugins, components and failures as a JSON-friendly dict."""
     reg = get_registry()
     components = {}
-    for kind in ("format", "pattern", "symmetry", "strips", "energy", "solver", "surface", "panel_writer"):
+    for kind in (
+        "format",
+        "pattern",
+        "symmetry",
+        "strips",
+        "energy",
+        "solver",
+        "surface",
+        "panel_writer",
+    ):
         components[kind] = [{**d.info(), "plugin": reg.owner(kind, d.name)} for d in reg.all(kind)]
     return {
         "plugins": [p.to_dict() for p in reg.plugins],
@@ -56,7 +76,10 @@ def run(args) -> int:
     if args.json:
         print_json(report)
         return 0
-    rows = [(p["name"], f"{p['distribution']} {p['version']}".strip(), p["provides"]) for p in report["plugins"]]
+    rows = [
+        (p["name"], f"{p['distribution']} {p['version']}".strip(), p["provides"])
+        for p in report["plugins"]
+    ]
     w0 = max([len(r[0]) for r in rows] + [6])
     w1 = max([len(r[1]) for r in rows] + [12])
     print(f"{'plugin':<{w0}}  {'distribution':<{w1}}  provides")
@@ -79,8 +102,12 @@ def run(args) -> int:
         for b in report["blocked"]:
             print(f"  {b['name']} ({b['distribution']}{', built-in' if b['builtin'] else ''})")
     if report["blocked_unknown"]:
-        print(f"\nPOLYPAT_BLOCK_PLUGINS names no installed plugin (so blocks nothing): "
-              f"{', '.join(report['blocked_unknown'])}")
-    print(f"\nUSD schema (PolypatPatternAPI, PolypatSymmetryAPI): {report['usd_schema']}; for USD tools that do "
-          f"not import polypat: PXR_PLUGINPATH_NAME={report['usd_schema_dir']}")
+        print(
+            f"\nPOLYPAT_BLOCK_PLUGINS names no installed plugin (so blocks nothing): "
+            f"{', '.join(report['blocked_unknown'])}"
+        )
+    print(
+        f"\nUSD schema (PolypatPatternAPI, PolypatSymmetryAPI): {report['usd_schema']}; for USD tools that do "
+        f"not import polypat: PXR_PLUGINPATH_NAME={report['usd_schema_dir']}"
+    )
     return 0

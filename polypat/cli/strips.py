@@ -46,13 +46,24 @@ examples:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("strips", help=HELP, description=DESCRIPTION, epilog=EPILOG,
-                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = subparsers.add_parser(
+        "strips",
+        help=HELP,
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("pattern", metavar="PATTERN", help="pattern mesh (USD, OBJ, OFF, PLY, ...)")
     add_reference_options(p, "reference surface (triangle mesh); default: the pattern")
-    p.add_argument("--method", default="canonical", metavar="M",
-                   help="canonical (default), seed:<face>:<dir>, a family number, tiles, or feasible")
-    p.add_argument("-o", "--output", metavar="OUT", help="mesh with the strip ids to write (any format)")
+    p.add_argument(
+        "--method",
+        default="canonical",
+        metavar="M",
+        help="canonical (default), seed:<face>:<dir>, a family number, tiles, or feasible",
+    )
+    p.add_argument(
+        "-o", "--output", metavar="OUT", help="mesh with the strip ids to write (any format)"
+    )
     p.add_argument("--png", metavar="P", help="also render the strips to this PNG")
     p.add_argument("--complete", action="store_true", help="fail unless every face is in a strip")
     add_name_option(p, "PATTERN")
@@ -64,11 +75,16 @@ def register(subparsers) -> None:
 def run(args) -> int:
     if args.method != "feasible" and not args.output and not args.png and not args.json:
         raise ConfigError("nothing to do: give -o OUT, --png P or --json")
-    check_outputs([("-o", args.output), ("--png", args.png)],
-                  [("PATTERN", args.pattern), ("--reference", args.reference)], in_place={("-o", "PATTERN")},
-                  name=args.name)
+    check_outputs(
+        [("-o", args.output), ("--png", args.png)],
+        [("PATTERN", args.pattern), ("--reference", args.reference)],
+        in_place={("-o", "PATTERN")},
+        name=args.name,
+    )
     if args.output:
-        check_keeps(args.output, "the strip ids (per-face attribute polypat:strip)", attributes=True)  # before the work
+        check_keeps(
+            args.output, "the strip ids (per-face attribute polypat:strip)", attributes=True
+        )  # before the work
     mesh = load_input(args.pattern, args)
     if args.method == "feasible":
         ok, reason = strips.feasible(mesh)
@@ -89,9 +105,11 @@ def run(args) -> int:
     if args.json:
         print_json(summary)
     else:
-        print(f"{dec.n_strips} strips ({dec.method}) covering {report.covered} of {report.n_faces} faces, "
-              f"lengths {summary['length_min']}-{summary['length_max']} (mean {summary['length_mean']:.1f}), "
-              f"{summary['closed']} closed")
+        print(
+            f"{dec.n_strips} strips ({dec.method}) covering {report.covered} of {report.n_faces} faces, "
+            f"lengths {summary['length_min']}-{summary['length_max']} (mean {summary['length_mean']:.1f}), "
+            f"{summary['closed']} closed"
+        )
         if dec.info.get("reason"):
             print(f"note: {dec.info['reason']}", file=sys.stderr)
     return 0

@@ -23,8 +23,13 @@ examples:
 
 
 def add_param_option(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--param", action="append", default=[], metavar="K=V",
-                   help="surface parameter (repeatable), e.g. --param R=8")
+    p.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="K=V",
+        help="surface parameter (repeatable), e.g. --param R=8",
+    )
 
 
 def parse_params(items) -> dict:
@@ -39,12 +44,23 @@ def parse_params(items) -> dict:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("surface", help=HELP, description=DESCRIPTION,
-                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = subparsers.add_parser(
+        "surface",
+        help=HELP,
+        description=DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("name", metavar="NAME", nargs="?", help="surface name (see --list)")
-    p.add_argument("-o", "--output", metavar="REF", help="mesh file to write (.obj, .usda, .ply, ...)")
-    p.add_argument("--resolution", type=int, default=128, metavar="N",
-                   help="about N*N grid cells, 2*N*N triangles (default 128)")
+    p.add_argument(
+        "-o", "--output", metavar="REF", help="mesh file to write (.obj, .usda, .ply, ...)"
+    )
+    p.add_argument(
+        "--resolution",
+        type=int,
+        default=128,
+        metavar="N",
+        help="about N*N grid cells, 2*N*N triangles (default 128)",
+    )
     add_param_option(p)
     p.add_argument("--list", action="store_true", help="list the surfaces and their parameters")
     add_json_flag(p)
@@ -70,10 +86,17 @@ def run(args) -> int:
     if not str(args.output).lower().endswith((".usd", ".usda", ".usdc", ".usdz")):
         mesh = mesh.copy(vertex_data={})  # (u, v) per vertex: kept in USD only
     path = save(args.output, mesh)
-    info = {**surf.info(), "output": str(path), "vertices": mesh.n_vertices,
-            "triangles": mesh.n_faces, "area": float(mesh.face_areas.sum())}
+    info = {
+        **surf.info(),
+        "output": str(path),
+        "vertices": mesh.n_vertices,
+        "triangles": mesh.n_faces,
+        "area": float(mesh.face_areas.sum()),
+    }
     if args.json:
         print_json(info)
     else:
-        print(f"wrote {path} ({surf.name}, {mesh.n_faces} triangles, {'closed' if surf.closed else 'open'})")
+        print(
+            f"wrote {path} ({surf.name}, {mesh.n_faces} triangles, {'closed' if surf.closed else 'open'})"
+        )
     return 0

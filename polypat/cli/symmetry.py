@@ -40,9 +40,11 @@ examples:
 Run 'polypat symmetry ACTION --help' for an action's options."""
 
 
-_STRIPS_HELP = ("strip decomposition: none (default), canonical, seed:<face>:<dir>, a family number N or "
-                "tiles, as 'polypat strips --method' (see 'polypat strips --help'); canonical follows --reference, "
-                "else the pattern itself")
+_STRIPS_HELP = (
+    "strip decomposition: none (default), canonical, seed:<face>:<dir>, a family number N or "
+    "tiles, as 'polypat strips --method' (see 'polypat strips --help'); canonical follows --reference, "
+    "else the pattern itself"
+)
 
 SUGGEST_DESCRIPTION = """\
 List the symmetry kinds that apply to PATTERN (with a strip decomposition: also the strip
@@ -70,37 +72,75 @@ examples:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("symmetry", help=HELP, description=DESCRIPTION, epilog=EPILOG,
-                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = subparsers.add_parser(
+        "symmetry",
+        help=HELP,
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     sub = p.add_subparsers(dest="action", metavar="ACTION")
-    s = sub.add_parser("suggest", help="feasible symmetry kinds of a pattern", description=SUGGEST_DESCRIPTION,
-                       epilog=SUGGEST_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    s = sub.add_parser(
+        "suggest",
+        help="feasible symmetry kinds of a pattern",
+        description=SUGGEST_DESCRIPTION,
+        epilog=SUGGEST_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     s.add_argument("pattern", metavar="PATTERN", help="pattern mesh (USD, OBJ, OFF, PLY, ...)")
     add_reference_options(s, "reference surface (for canonical strips)")
     s.add_argument("--strips", default="none", metavar="M", help=_STRIPS_HELP)
     add_name_option(s, "PATTERN")
     add_json_flag(s)
     s.set_defaults(func=run_suggest)
-    c = sub.add_parser("configure", help="store a symmetry configuration with a pattern",
-                       description=CONFIGURE_DESCRIPTION, epilog=CONFIGURE_EPILOG,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    c = sub.add_parser(
+        "configure",
+        help="store a symmetry configuration with a pattern",
+        description=CONFIGURE_DESCRIPTION,
+        epilog=CONFIGURE_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     c.add_argument("pattern", metavar="PATTERN", help="pattern mesh (USD, OBJ, OFF, PLY, ...)")
-    c.add_argument("--kind", required=True, action="append", metavar="KIND",
-                   help="symmetry kind: face, vertex, edge-midpoint, edge, tangential-..., a plugin's "
-                        "(repeat for several)")
-    c.add_argument("--element", type=int, metavar="I",
-                   help="assign to element I only (a vertex, edge or face index, by the kind), propagated")
-    c.add_argument("--tile-type", metavar="T",
-                   help="assign to the faces of tile type T (as 'polypat pattern' lists them, e.g. face-hexagon)")
+    c.add_argument(
+        "--kind",
+        required=True,
+        action="append",
+        metavar="KIND",
+        help="symmetry kind: face, vertex, edge-midpoint, edge, tangential-..., a plugin's "
+        "(repeat for several)",
+    )
+    c.add_argument(
+        "--element",
+        type=int,
+        metavar="I",
+        help="assign to element I only (a vertex, edge or face index, by the kind), propagated",
+    )
+    c.add_argument(
+        "--tile-type",
+        metavar="T",
+        help="assign to the faces of tile type T (as 'polypat pattern' lists them, e.g. face-hexagon)",
+    )
     c.add_argument("--strips", default="none", metavar="M", help=_STRIPS_HELP)
     add_reference_options(c, "reference surface (for canonical strips)")
-    c.add_argument("--euclidean", action="store_true", help="Euclidean instead of affine symmetries")
-    c.add_argument("--no-ring", action="store_true", help="only each center's own face(s), not the ring around")
-    c.add_argument("--anchor", action="store_true",
-                   help="store the open-pattern anchor with the configuration (face centers held within half a mean "
-                        "edge along the surface when optimized)")
-    c.add_argument("-o", "--output", required=True, metavar="OUT",
-                   help="the configured pattern to write (.usda keeps the configuration)")
+    c.add_argument(
+        "--euclidean", action="store_true", help="Euclidean instead of affine symmetries"
+    )
+    c.add_argument(
+        "--no-ring", action="store_true", help="only each center's own face(s), not the ring around"
+    )
+    c.add_argument(
+        "--anchor",
+        action="store_true",
+        help="store the open-pattern anchor with the configuration (face centers held within half a mean "
+        "edge along the surface when optimized)",
+    )
+    c.add_argument(
+        "-o",
+        "--output",
+        required=True,
+        metavar="OUT",
+        help="the configured pattern to write (.usda keeps the configuration)",
+    )
     add_name_option(c, "PATTERN")
     add_up_axis_option(c)
     add_json_flag(c)
@@ -121,39 +161,70 @@ def run_suggest(args) -> int:
     dec = _strips(mesh, args.strips, args)
     out = symmetry.suggest(mesh, strips=dec)
     if args.json:
-        print_json({"pattern": mesh.metadata.get("pattern"), "strips": None if dec is None else dec.summary(),
-                    "suggestions": out})
+        print_json(
+            {
+                "pattern": mesh.metadata.get("pattern"),
+                "strips": None if dec is None else dec.summary(),
+                "suggestions": out,
+            }
+        )
         return 0
     if not out:
         print("no symmetry kind finds symmetric pairs on this mesh")
         return 0
     for s in out:
-        print(f"{s['kind']:26s} {s['centers']:6d} centers ({100 * s['coverage']:5.1f} % of the {_PLURAL.get(s['element'], s['element'])})  "
-              f"{s['pairs']:7d} pairs  -> {s['energy']}")
+        print(
+            f"{s['kind']:26s} {s['centers']:6d} centers ({100 * s['coverage']:5.1f} % of the {_PLURAL.get(s['element'], s['element'])})  "
+            f"{s['pairs']:7d} pairs  -> {s['energy']}"
+        )
     return 0
 
 
 def _no_pairs(kind, args) -> str:
     """Why ``kind`` made no pairs: where it was assigned and the generator's rule (its description)."""
-    where = (f" at element {args.element} and its propagation" if args.element is not None else
-             f" on the faces of tile type {args.tile_type!r}" if args.tile_type else " on this pattern")
+    where = (
+        f" at element {args.element} and its propagation"
+        if args.element is not None
+        else f" on the faces of tile type {args.tile_type!r}"
+        if args.tile_type
+        else " on this pattern"
+    )
     return no_pairs_reason(kind, where)
 
 
 def run_configure(args) -> int:
-    check_outputs([("-o", args.output)], [("PATTERN", args.pattern), ("--reference", args.reference)],
-                  in_place={("-o", "PATTERN")}, name=args.name)
-    check_keeps(args.output, "a symmetry configuration (its vertex pairs, centres and strips)", metadata=True,
-                for_=" for 'polypat optimize OUT --symmetry file'")
+    check_outputs(
+        [("-o", args.output)],
+        [("PATTERN", args.pattern), ("--reference", args.reference)],
+        in_place={("-o", "PATTERN")},
+        name=args.name,
+    )
+    check_keeps(
+        args.output,
+        "a symmetry configuration (its vertex pairs, centres and strips)",
+        metadata=True,
+        for_=" for 'polypat optimize OUT --symmetry file'",
+    )
     mesh = load_input(args.pattern, args)
     dec = _strips(mesh, args.strips, args)
-    cfgs = [symmetry.configure(mesh, k, strips=dec, element=args.element, tile_type=args.tile_type,
-                               ring=False if args.no_ring else None,
-                               euclidean=True if args.euclidean else None) for k in args.kind]
+    cfgs = [
+        symmetry.configure(
+            mesh,
+            k,
+            strips=dec,
+            element=args.element,
+            tile_type=args.tile_type,
+            ring=False if args.no_ring else None,
+            euclidean=True if args.euclidean else None,
+        )
+        for k in args.kind
+    ]
     empty = [_no_pairs(k, args) for k, c in zip(args.kind, cfgs) if not c.n_pairs]
     if len(empty) == len(cfgs):
-        raise ConfigError(f"{'; '.join(empty)}: nothing to configure, {args.output} not written "
-                          "('polypat symmetry suggest PATTERN' lists the kinds that apply)")
+        raise ConfigError(
+            f"{'; '.join(empty)}: nothing to configure, {args.output} not written "
+            "('polypat symmetry suggest PATTERN' lists the kinds that apply)"
+        )
     for msg in empty:
         print(f"polypat: warning: {msg}: the configuration has none for it", file=sys.stderr)
     cfg = symmetry.combine(cfgs)
@@ -167,5 +238,7 @@ def run_configure(args) -> int:
     if args.json:
         print_json(summary)
     else:
-        print(f"{summary['centers']} centers, {summary['pairs']} pairs ({', '.join(cfg.kinds)}) -> {args.output}")
+        print(
+            f"{summary['centers']} centers, {summary['pairs']} pairs ({', '.join(cfg.kinds)}) -> {args.output}"
+        )
     return 0

@@ -37,16 +37,32 @@ examples:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("view", help=HELP, description=DESCRIPTION, epilog=EPILOG,
-                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = subparsers.add_parser(
+        "view",
+        help=HELP,
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("mesh", metavar="RESULT", help="mesh file (USD, OBJ, OFF, PLY, ...)")
     p.add_argument("-o", "--output", required=True, metavar="OUT.html", help="HTML file to write")
-    p.add_argument("--color", choices=COLOR_MODES, default=None,
-                   help="colour mode shown first (default planarity; the page switches between all that apply)")
-    add_reference_options(p, "reference surface mesh (shown ghosted; enables the deviation colours)")
+    p.add_argument(
+        "--color",
+        choices=COLOR_MODES,
+        default=None,
+        help="colour mode shown first (default planarity; the page switches between all that apply)",
+    )
+    add_reference_options(
+        p, "reference surface mesh (shown ghosted; enables the deviation colours)"
+    )
     p.add_argument("--title", help="page title (default: the file name)")
-    p.add_argument("--max-faces", type=int, default=MAX_FACES, metavar="N",
-                   help=f"refuse meshes with more faces (default {MAX_FACES:,})")
+    p.add_argument(
+        "--max-faces",
+        type=int,
+        default=MAX_FACES,
+        metavar="N",
+        help=f"refuse meshes with more faces (default {MAX_FACES:,})",
+    )
     add_name_option(p, "RESULT")
     add_up_axis_option(p)
     add_json_flag(p)
@@ -55,15 +71,22 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     if Path(args.output).suffix.lower() not in (".html", ".htm"):
-        raise PolypatError("the viewer is written as HTML: give a .html file name", path=args.output)
+        raise PolypatError(
+            "the viewer is written as HTML: give a .html file name", path=args.output
+        )
     check_outputs([("-o", args.output)], [("RESULT", args.mesh), ("--reference", args.reference)])
     mesh = load_input(args.mesh, args)
     if args.color == "deviation" and not args.reference:
         raise PolypatError("--color deviation needs --reference REF")
     reference = load_reference_input(args)
     try:
-        pg = page(mesh, reference=reference, title=args.title or Path(args.mesh).name, color=args.color,
-                  max_faces=args.max_faces)
+        pg = page(
+            mesh,
+            reference=reference,
+            title=args.title or Path(args.mesh).name,
+            color=args.color,
+            max_faces=args.max_faces,
+        )
     except PolypatError as exc:
         raise PolypatError(exc.reason, path=args.mesh) from None
 
@@ -72,11 +95,18 @@ def run(args) -> int:
         raise PolypatError("the folder does not exist", path=out)
     with atomic_path(out, suffix=".html") as tmp:
         Path(tmp).write_text(pg.html, encoding="utf-8")
-    info = {"output": str(out), "panels": pg.header["n_faces"], "modes": pg.modes,
-            "bytes": out.stat().st_size, "reference": bool(reference is not None)}
+    info = {
+        "output": str(out),
+        "panels": pg.header["n_faces"],
+        "modes": pg.modes,
+        "bytes": out.stat().st_size,
+        "reference": bool(reference is not None),
+    }
     if args.json:
         print_json(info)
     else:
-        print(f"wrote {out} ({pg.header['n_faces']:,} panels, {out.stat().st_size / 1e6:.1f} MB; "
-              f"colours: {', '.join(pg.modes)})")
+        print(
+            f"wrote {out} ({pg.header['n_faces']:,} panels, {out.stat().st_size / 1e6:.1f} MB; "
+            f"colours: {', '.join(pg.modes)})"
+        )
     return 0

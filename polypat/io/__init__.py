@@ -27,7 +27,21 @@ from ._common import from_y_up, log, to_y_up, turned
 from .atomic import atomic_path, sweep_temporaries
 from .frame import UNITS, match_units
 
-__all__ = ["load", "load_reference", "as_reference", "assume_units", "assume_up_axis", "match_units", "load_all", "save", "select", "choose", "format_for", "check_keeps", "atomic_path"]
+__all__ = [
+    "load",
+    "load_reference",
+    "as_reference",
+    "assume_units",
+    "assume_up_axis",
+    "match_units",
+    "load_all",
+    "save",
+    "select",
+    "choose",
+    "format_for",
+    "check_keeps",
+    "atomic_path",
+]
 
 
 @contextmanager
@@ -53,7 +67,9 @@ def format_for(path, *, mode: str = "read", format: str | None = None):
     formats win over third-party ones (which add endings, not replace them).
     """
     reg = get_registry()
-    usable = (lambda d: d.reader is not None) if mode == "read" else (lambda d: d.writer is not None)
+    usable = (
+        (lambda d: d.reader is not None) if mode == "read" else (lambda d: d.writer is not None)
+    )
     if format is not None:
         d = reg.find("format", format)
         if d is None or not usable(d):
@@ -63,8 +79,10 @@ def format_for(path, *, mode: str = "read", format: str | None = None):
     name = Path(path).name.lower()
     candidates = [
         (len(ext), reg.owner("format", d.name) != "polypat.core", d.name, d)
-        for d in reg.all("format") if usable(d)
-        for ext in d.extensions if name.endswith(ext)
+        for d in reg.all("format")
+        if usable(d)
+        for ext in d.extensions
+        if name.endswith(ext)
     ]
     if candidates:
         return min(candidates, key=lambda t: (-t[0], t[1], t[2]))[3]
@@ -72,7 +90,9 @@ def format_for(path, *, mode: str = "read", format: str | None = None):
     raise FormatError(f"cannot {mode} this file type; supported: {', '.join(exts)}", path=path)
 
 
-def check_keeps(path, what: str, *, metadata: bool = False, attributes: bool = False, for_: str = ""):
+def check_keeps(
+    path, what: str, *, metadata: bool = False, attributes: bool = False, for_: str = ""
+):
     """Refuse to write ``what`` to ``path`` in a format that would drop it.
 
     Parameters
@@ -102,16 +122,28 @@ def check_keeps(path, what: str, *, metadata: bool = False, attributes: bool = F
     fmt = format_for(path, mode="write")
     if (not metadata or fmt.metadata) and (not attributes or fmt.attributes):
         return fmt
-    keep = [d for d in get_registry().all("format") if d.writer is not None
-            and (not metadata or d.metadata) and (not attributes or d.attributes)]
-    names = " or ".join(f"{d.name.upper()} ({', '.join(d.extensions)})" for d in keep) or "none installed"
-    raise FormatError(f"{fmt.name.upper()} cannot hold {what}; write {names} to keep it{for_}", path=path)
+    keep = [
+        d
+        for d in get_registry().all("format")
+        if d.writer is not None
+        and (not metadata or d.metadata)
+        and (not attributes or d.attributes)
+    ]
+    names = (
+        " or ".join(f"{d.name.upper()} ({', '.join(d.extensions)})" for d in keep)
+        or "none installed"
+    )
+    raise FormatError(
+        f"{fmt.name.upper()} cannot hold {what}; write {names} to keep it{for_}", path=path
+    )
 
 
 def _as_path(path) -> Path:
     """``path`` as a :class:`~pathlib.Path` (a str or os.PathLike), else one FormatError."""
     if isinstance(path, bool) or not isinstance(path, (str, os.PathLike)):
-        raise FormatError(f"a file path (str or os.PathLike) is needed, got {type(path).__name__} {path!r}")
+        raise FormatError(
+            f"a file path (str or os.PathLike) is needed, got {type(path).__name__} {path!r}"
+        )
     return Path(path)
 
 
@@ -168,10 +200,16 @@ def _check_coordinates(mesh: PolyMesh, path, *, finite: bool = False) -> None:
         i = int(np.argmax(bad.any(axis=1)))
         value = float(V[i][bad[i]][0])
         where = f" of mesh {mesh.name!r}" if mesh.name else ""
-        raise FormatError(f"vertex {i}{where} has the coordinate {value:g}: "
-                          + (f"beyond +-{MAX_COORDINATE:g}, more than any model needs (its squares and products "
-                             "overflow); the numbers are corrupt, or in the wrong units" if math.isfinite(value)
-                             else "not a number; nothing was written"), path=path)
+        raise FormatError(
+            f"vertex {i}{where} has the coordinate {value:g}: "
+            + (
+                f"beyond +-{MAX_COORDINATE:g}, more than any model needs (its squares and products "
+                "overflow); the numbers are corrupt, or in the wrong units"
+                if math.isfinite(value)
+                else "not a number; nothing was written"
+            ),
+            path=path,
+        )
 
 
 def select(meshes: Sequence[PolyMesh], name: str | None, path=None) -> list[PolyMesh]:
@@ -186,7 +224,9 @@ def select(meshes: Sequence[PolyMesh], name: str | None, path=None) -> list[Poly
         return list(meshes)
     chosen = [m for m in meshes if name in (m.name, m.metadata.get("prim_path"))]
     if not chosen:
-        raise FormatError(f"no mesh named {name!r}; the file holds: {_mesh_names(meshes)}", path=path)
+        raise FormatError(
+            f"no mesh named {name!r}; the file holds: {_mesh_names(meshes)}", path=path
+        )
     return chosen
 
 
@@ -195,7 +235,9 @@ def _mesh_names(meshes: Sequence[PolyMesh]) -> str:
     return ", ".join(str(m.metadata.get("prim_path") or m.name) for m in meshes)
 
 
-def choose(meshes: Sequence[PolyMesh], name: str | None, path=None, *, option: str = "name=") -> PolyMesh:
+def choose(
+    meshes: Sequence[PolyMesh], name: str | None, path=None, *, option: str = "name="
+) -> PolyMesh:
     """The one mesh of a file: the only one, or the one called ``name``.
 
     Parameters
@@ -219,12 +261,22 @@ def choose(meshes: Sequence[PolyMesh], name: str | None, path=None, *, option: s
     if len(chosen) == 1:
         return chosen[0]
     what = f"{len(chosen)} meshes" if name is None else f"{len(chosen)} meshes named {name!r}"
-    raise FormatError(f"holds {what} ({_mesh_names(chosen)}); choose one with {option} "
-                      "(prim path or name)", path=path)
+    raise FormatError(
+        f"holds {what} ({_mesh_names(chosen)}); choose one with {option} (prim path or name)",
+        path=path,
+    )
 
 
-def load(path, name: str | None = None, *, validate: bool = True, repair: bool = False,
-         option: str = "name=", up_axis: str | None = None, **options) -> PolyMesh:
+def load(
+    path,
+    name: str | None = None,
+    *,
+    validate: bool = True,
+    repair: bool = False,
+    option: str = "name=",
+    up_axis: str | None = None,
+    **options,
+) -> PolyMesh:
     """Read one mesh.
 
     Parameters
@@ -255,7 +307,9 @@ def load(path, name: str | None = None, *, validate: bool = True, repair: bool =
     FormatError
         The file holds several meshes and ``name`` does not pick one (see :func:`choose`).
     """
-    mesh = assume_up_axis(choose(load_all(path, **options), name, path, option=option), up_axis, path)
+    mesh = assume_up_axis(
+        choose(load_all(path, **options), name, path, option=option), up_axis, path
+    )
     if repair:
         mesh = _drop_degenerate(_weld(mesh, path), path)
         try:
@@ -268,9 +322,13 @@ def load(path, name: str | None = None, *, validate: bool = True, repair: bool =
             hint = ""
             try:  # say so where the safe repair would fix it
                 if mesh.repaired().validate().ok:
-                    hint = message("; a safe repair fixes it: {}",
-                                   Option(f"polypat.load({str(path)!r}, repair=True)",
-                                          f"polypat convert {path} FIXED --repair"))
+                    hint = message(
+                        "; a safe repair fixes it: {}",
+                        Option(
+                            f"polypat.load({str(path)!r}, repair=True)",
+                            f"polypat convert {path} FIXED --repair",
+                        ),
+                    )
             except PolypatError:
                 pass
             raise MeshError("invalid mesh: " + report.summary() + hint, path=path)
@@ -279,11 +337,17 @@ def load(path, name: str | None = None, *, validate: bool = True, repair: bool =
 
 #: findings a reference surface may have: a scan's pinched vertex, sliver or stray vertex does not
 #: disturb closest-point queries; its orientation is made consistent on load
-_REFERENCE_TOLERATED = {"non-manifold-vertex", "inconsistent-orientation", "zero-area-face", "unused-vertex"}
+_REFERENCE_TOLERATED = {
+    "non-manifold-vertex",
+    "inconsistent-orientation",
+    "zero-area-face",
+    "unused-vertex",
+}
 
 
-def load_reference(path, name: str | None = None, *, option: str = "name=", up_axis: str | None = None,
-                   **options) -> PolyMesh:
+def load_reference(
+    path, name: str | None = None, *, option: str = "name=", up_axis: str | None = None, **options
+) -> PolyMesh:
     """Read a reference surface: a triangle (or polygon) mesh to fit patterns to.
 
     Raises :class:`~polypat.errors.MeshError` naming the file for what breaks surface
@@ -300,30 +364,52 @@ def load_reference(path, name: str | None = None, *, option: str = "name=", up_a
     """
     surface = surface_named(path)
     if surface is not None:  # "roof": the built-in surface, meshed as 'polypat surface roof' does
-        if name is not None or options:  # (Z-up already: up_axis, which turns files that carry none, is moot)
-            raise FormatError(f"{path!r} is a built-in surface (one mesh, in metres): "
-                              f"{option if name is not None else ', '.join(options)} applies to mesh files")
+        if (
+            name is not None or options
+        ):  # (Z-up already: up_axis, which turns files that carry none, is moot)
+            raise FormatError(
+                f"{path!r} is a built-in surface (one mesh, in metres): "
+                f"{option if name is not None else ', '.join(options)} applies to mesh files"
+            )
         return surface.mesh()
-    if isinstance(path, str) and not Path(path).exists() and not Path(path).suffix and "/" not in path:
-        raise FormatError(f"no such file, nor a built-in surface name (surfaces: "
-                          f"{', '.join(get_registry().names('surface'))})", path=path)
+    if (
+        isinstance(path, str)
+        and not Path(path).exists()
+        and not Path(path).suffix
+        and "/" not in path
+    ):
+        raise FormatError(
+            f"no such file, nor a built-in surface name (surfaces: "
+            f"{', '.join(get_registry().names('surface'))})",
+            path=path,
+        )
     raw = load(path, name, validate=False, option=option, up_axis=up_axis, **options)
     if raw.metadata.get("usd_subdivision"):
-        log.warning("%s: the mesh is authored as a %s subdivision surface: its control cage is used as the "
-                    "reference (no limit surface is evaluated); export it subdivided for a closer surface",
-                    path, raw.metadata["usd_subdivision"])
+        log.warning(
+            "%s: the mesh is authored as a %s subdivision surface: its control cage is used as the "
+            "reference (no limit surface is evaluated); export it subdivided for a closer surface",
+            path,
+            raw.metadata["usd_subdivision"],
+        )
     mesh = _drop_degenerate(_weld(raw, path), path)
     report = mesh.validate()
     fatal = [f for f in report.errors if f.code not in _REFERENCE_TOLERATED]
-    if fatal and mesh.n_vertices < raw.n_vertices:  # welding made it so: keep the file's own vertices
+    if (
+        fatal and mesh.n_vertices < raw.n_vertices
+    ):  # welding made it so: keep the file's own vertices
         unwelded = _drop_degenerate(raw, path)
         report_raw = unwelded.validate()
         if not [f for f in report_raw.errors if f.code not in _REFERENCE_TOLERATED]:
-            log.warning("%s: left its coincident vertices unwelded: welding them gives %s", path,
-                        ValidationReport(fatal).summary())
+            log.warning(
+                "%s: left its coincident vertices unwelded: welding them gives %s",
+                path,
+                ValidationReport(fatal).summary(),
+            )
             mesh, report, fatal = unwelded, report_raw, []
     if fatal:
-        raise MeshError("invalid reference surface: " + ValidationReport(fatal).summary(), path=path)
+        raise MeshError(
+            "invalid reference surface: " + ValidationReport(fatal).summary(), path=path
+        )
     if "unused-vertex" in report:  # stray points would count in the reference's size and extent
         n = report["unused-vertex"].count
         mesh = mesh.repaired(remove_unused=True, orient=False, degenerate=False, weld=False)
@@ -343,8 +429,14 @@ def load_reference(path, name: str | None = None, *, option: str = "name=", up_a
 def surface_named(name):
     """The registered parametric surface ``name`` (default parameters) when ``name`` is a plain
     surface name and no file of that name exists, else None (``name`` is a path)."""
-    if not isinstance(name, str) or not name or Path(name).suffix or "/" in name or "\\" in name \
-            or Path(name).exists():
+    if (
+        not isinstance(name, str)
+        or not name
+        or Path(name).suffix
+        or "/" in name
+        or "\\" in name
+        or Path(name).exists()
+    ):
         return None
     if get_registry().find("surface", name) is None:
         return None
@@ -360,11 +452,16 @@ def assume_units(mesh: PolyMesh, units, path=None) -> PolyMesh:
         return mesh
     mpu = UNITS.get(units) if isinstance(units, str) else units
     if isinstance(mpu, bool) or not isinstance(mpu, (int, float)) or not mpu > 0:
-        raise MeshError(f"unknown units {units!r}; use one of {', '.join(UNITS)} or metres per unit")
+        raise MeshError(
+            f"unknown units {units!r}; use one of {', '.join(UNITS)} or metres per unit"
+        )
     have = mesh.metadata.get("meters_per_unit")
     if have is not None and abs(float(have) - float(mpu)) > 1e-12 * float(mpu):
-        raise MeshError(f"the file is in units of {float(have):g} m (metersPerUnit), not {units}; the units "
-                        "option is for files that carry none (OBJ, PLY, OFF, STL)", path=path)
+        raise MeshError(
+            f"the file is in units of {float(have):g} m (metersPerUnit), not {units}; the units "
+            "option is for files that carry none (OBJ, PLY, OFF, STL)",
+            path=path,
+        )
     out = mesh.copy()
     out.metadata = {**mesh.metadata, "meters_per_unit": float(mpu)}
     return out
@@ -392,8 +489,11 @@ def assume_up_axis(mesh: PolyMesh, up_axis, path=None) -> PolyMesh:
     have = mesh.metadata.get("source_up_axis")
     if have is not None:
         if str(have).lower() != axis:
-            raise MeshError(f"the file is {str(have).upper()}-up (it records its up axis), not {axis.upper()}-up; "
-                            "the up-axis option is for files that carry none (OBJ, PLY, OFF, STL)", path=path)
+            raise MeshError(
+                f"the file is {str(have).upper()}-up (it records its up axis), not {axis.upper()}-up; "
+                "the up-axis option is for files that carry none (OBJ, PLY, OFF, STL)",
+                path=path,
+            )
         return mesh
     if axis == "z":
         return mesh
@@ -407,19 +507,31 @@ def _weld(mesh: PolyMesh, path) -> PolyMesh:
     """:func:`polypat.validation.weld`, logging what it merged (one line naming the file)."""
     out, merged = weld(mesh)
     if merged:
-        log.warning("%s: welded %d vertex(es) lying exactly on another one (the faces there did not share "
-                    "their corners)", path, merged)
+        log.warning(
+            "%s: welded %d vertex(es) lying exactly on another one (the faces there did not share "
+            "their corners)",
+            path,
+            merged,
+        )
     return out
 
 
 def _drop_degenerate(mesh: PolyMesh, path) -> PolyMesh:
     """:func:`polypat.validation.drop_degenerate`, logging what it dropped (one line naming the file)."""
-    if mesh.n_corners and (mesh.face_indices.min() < 0 or mesh.face_indices.max() >= mesh.n_vertices):
+    if mesh.n_corners and (
+        mesh.face_indices.min() < 0 or mesh.face_indices.max() >= mesh.n_vertices
+    ):
         return mesh  # validation names the bad indices
     out, dropped = drop_degenerate(mesh)
-    what = [f"{n} {label}" for n, label in ((dropped["duplicate_faces"], "duplicate face(s)"),
-                                            (dropped["collapsed_faces"], "face(s) of fewer than 3 vertices"),
-                                            (dropped["repeated_corners"], "repeated corner(s)")) if n]
+    what = [
+        f"{n} {label}"
+        for n, label in (
+            (dropped["duplicate_faces"], "duplicate face(s)"),
+            (dropped["collapsed_faces"], "face(s) of fewer than 3 vertices"),
+            (dropped["repeated_corners"], "repeated corner(s)"),
+        )
+        if n
+    ]
     if what:
         log.warning("%s: dropped %s", path, ", ".join(what))
     return out
@@ -433,7 +545,9 @@ def as_reference(reference, mesh: PolyMesh | None = None):
     return reference if mesh is None else match_units(reference, mesh)
 
 
-def save(path, meshes: PolyMesh | Sequence[PolyMesh], *, format: str | None = None, **options) -> Path:
+def save(
+    path, meshes: PolyMesh | Sequence[PolyMesh], *, format: str | None = None, **options
+) -> Path:
     """Write one mesh, or several (formats that hold several, like USD), atomically.
 
     Stale temporary files of ended processes in the target's folder are removed first
@@ -452,7 +566,10 @@ def save(path, meshes: PolyMesh | Sequence[PolyMesh], *, format: str | None = No
     """
     _as_path(path)
     if isinstance(meshes, (str, bytes)) or not isinstance(meshes, (PolyMesh, Sequence)):
-        raise FormatError(f"meshes must be a PolyMesh or a sequence of them, got {type(meshes).__name__}", path=path)
+        raise FormatError(
+            f"meshes must be a PolyMesh or a sequence of them, got {type(meshes).__name__}",
+            path=path,
+        )
     items = [meshes] if isinstance(meshes, PolyMesh) else list(meshes)
     if not items:
         raise FormatError("nothing to write", path=path)
@@ -465,12 +582,24 @@ def save(path, meshes: PolyMesh | Sequence[PolyMesh], *, format: str | None = No
     p = Path(path)
     if p.parent and not p.parent.exists():
         raise FormatError("the folder does not exist", path=path)
-    if not fmt.metadata and any(isinstance(m.metadata.get("symmetry"), dict) and "pairs" in m.metadata["symmetry"]
-                                for m in items):
-        log.warning("%s: %s cannot hold the symmetry configuration (vertex pairs, centres); not written: %s",
-                    path, fmt.name.upper(), message("a USD output keeps it for {}", Option(
-                        "polypat.symmetry.from_mesh(polypat.load(path))", "optimize --symmetry file")))
-    if not fmt.records_up_axis and all(str(m.metadata.get("source_up_axis", "Z")).upper() == "Y" for m in items):
+    if not fmt.metadata and any(
+        isinstance(m.metadata.get("symmetry"), dict) and "pairs" in m.metadata["symmetry"]
+        for m in items
+    ):
+        log.warning(
+            "%s: %s cannot hold the symmetry configuration (vertex pairs, centres); not written: %s",
+            path,
+            fmt.name.upper(),
+            message(
+                "a USD output keeps it for {}",
+                Option(
+                    "polypat.symmetry.from_mesh(polypat.load(path))", "optimize --symmetry file"
+                ),
+            ),
+        )
+    if not fmt.records_up_axis and all(
+        str(m.metadata.get("source_up_axis", "Z")).upper() == "Y" for m in items
+    ):
         items = [turned(m, to_y_up) for m in items]  # back in the Y-up scene's coordinates
     for m in items:
         _check_coordinates(m, path, finite=True)

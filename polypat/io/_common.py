@@ -38,8 +38,10 @@ def read_text_bytes(path, fmt: str, offset: int = 0, *, keep: bool = True) -> by
                 break
             nul = chunk.find(b"\x00")
             if nul >= 0:
-                raise FormatError(f"not a text {fmt} file (binary content: a NUL byte at offset {at + nul})",
-                                  path=path)
+                raise FormatError(
+                    f"not a text {fmt} file (binary content: a NUL byte at offset {at + nul})",
+                    path=path,
+                )
             if keep:
                 parts.append(chunk)
             at += len(chunk)
@@ -103,7 +105,11 @@ def index_tokens(tokens, what: str, path, where=None) -> np.ndarray:
     k = int(np.argmin(ok))
     at = f"{where(k)}: " if where is not None else ""
     t = str(arr[k])
-    reason = "beyond the largest index a mesh can have" if re.fullmatch(r"[+-]?\d+", t) else "not an integer"
+    reason = (
+        "beyond the largest index a mesh can have"
+        if re.fullmatch(r"[+-]?\d+", t)
+        else "not an integer"
+    )
     raise FormatError(f"{at}bad {what} {t!r} ({reason})", path=path)
 
 
@@ -136,7 +142,9 @@ def face_rows(counts: np.ndarray, tokens: np.ndarray, prefix: str = "") -> list[
     offsets = np.zeros(len(counts) + 1, dtype=np.int64)
     np.cumsum(counts, out=offsets[1:])
     tok = list(np.asarray(tokens, dtype=object))
-    return [prefix + " ".join(tok[a:b]) for a, b in zip(offsets[:-1].tolist(), offsets[1:].tolist())]
+    return [
+        prefix + " ".join(tok[a:b]) for a, b in zip(offsets[:-1].tolist(), offsets[1:].tolist())
+    ]
 
 
 def warn_dropped(path, fmt: str, mesh, kinds=("vertex", "face", "corner"), keep=()) -> None:
@@ -222,10 +230,19 @@ def warn_float32_read(path, fmt: str, V: np.ndarray, edges: np.ndarray) -> None:
     if not n or not len(edges):
         return
     edges = edges[np.all((edges >= 0) & (edges < n), axis=1)]
-    edge = float(np.linalg.norm(V[edges[:, 0]] - V[edges[:, 1]], axis=1).mean()) if len(edges) else 0.0
+    edge = (
+        float(np.linalg.norm(V[edges[:, 0]] - V[edges[:, 1]], axis=1).mean()) if len(edges) else 0.0
+    )
     top = float(np.abs(V[np.all(np.isfinite(V), axis=1)]).max(initial=0.0))
     step = float(np.spacing(np.float32(top)))
     if edge > 0 and step > FLOAT32_READ_STEP * edge:
-        log.warning("%s: %s coordinates in float32: up to %.3g they are rounded to steps of %.3g (%.2g mean "
-                    "edges), so the surface has lost that precision; export it in double precision (OBJ, "
-                    "PLY double) or nearer the origin", path, fmt, top, step, step / edge)
+        log.warning(
+            "%s: %s coordinates in float32: up to %.3g they are rounded to steps of %.3g (%.2g mean "
+            "edges), so the surface has lost that precision; export it in double precision (OBJ, "
+            "PLY double) or nearer the origin",
+            path,
+            fmt,
+            top,
+            step,
+            step / edge,
+        )

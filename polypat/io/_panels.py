@@ -34,9 +34,18 @@ from ..reference import ReferenceSurface
 from ._common import log
 from .frame import match_units
 
-__all__ = ["PANEL_ID", "PANEL_TYPE", "COLOR_BY", "panel_ids", "tile_types", "panel_fields", "with_extra_fields",
-           "panel_colors",
-           "units_of", "panels_mesh"]
+__all__ = [
+    "PANEL_ID",
+    "PANEL_TYPE",
+    "COLOR_BY",
+    "panel_ids",
+    "tile_types",
+    "panel_fields",
+    "with_extra_fields",
+    "panel_colors",
+    "units_of",
+    "panels_mesh",
+]
 
 #: the ``color_by=`` choices of the panel writers (the renderer's colourings plus the panel type)
 COLOR_BY = ("planarity", "closeness", "tile-type", "panel-type", "strips", "symmetry", "none")
@@ -90,12 +99,18 @@ def with_extra_fields(fields: dict, extra: dict | None, n_faces: int, path) -> d
     for key, values in extra.items():
         a = np.asarray(values)
         if a.ndim != 1 or len(a) != n_faces:
-            raise FormatError(f"panel field {key!r} has {len(a)} values for {n_faces} panels", path=path)
-        out[str(key)] = a if a.dtype.kind in "biuf" else np.asarray([str(v) for v in values], dtype=object)
+            raise FormatError(
+                f"panel field {key!r} has {len(a)} values for {n_faces} panels", path=path
+            )
+        out[str(key)] = (
+            a if a.dtype.kind in "biuf" else np.asarray([str(v) for v in values], dtype=object)
+        )
     return out
 
 
-def panel_colors(mesh: PolyMesh, color_by: str = "planarity", *, reference=None, path=None) -> np.ndarray:
+def panel_colors(
+    mesh: PolyMesh, color_by: str = "planarity", *, reference=None, path=None
+) -> np.ndarray:
     """(n_faces, 3) uint8 sRGB colours: the renderer's heat maps and palettes (:mod:`polypat.colormaps`).
 
     ``color_by`` is one of :data:`COLOR_BY`; ``"closeness"`` needs ``reference`` (a mesh, scaled
@@ -104,21 +119,34 @@ def panel_colors(mesh: PolyMesh, color_by: str = "planarity", *, reference=None,
     a warning, without it).
     """
     if color_by not in COLOR_BY:
-        raise FormatError(f"unknown color_by {color_by!r}; choose one of {', '.join(COLOR_BY)}", path=path)
+        raise FormatError(
+            f"unknown color_by {color_by!r}; choose one of {', '.join(COLOR_BY)}", path=path
+        )
     if color_by == "closeness" and reference is None:
-        raise FormatError("color_by='closeness' needs a reference surface (reference=...)", path=path)
+        raise FormatError(
+            "color_by='closeness' needs a reference surface (reference=...)", path=path
+        )
     if color_by == "panel-type":
         raw = mesh.face_data.get(PANEL_TYPE)
         if raw is None:
-            log.warning("%s: the mesh has no panel types (run polypat panels first); panels are grey", path)
+            log.warning(
+                "%s: the mesh has no panel types (run polypat panels first); panels are grey", path
+            )
             return colormaps.category_colors(np.full(mesh.n_faces, -1))
         return colormaps.category_colors(np.asarray(raw).astype(np.int64))
     closeness = None
     if color_by == "closeness":
         if isinstance(reference, (str, os.PathLike)):
-            raise FormatError("the panel writers take the reference surface as a mesh (polypat.save and "
-                              "polypat.load_reference read a file)", path=path)
-        ref = reference if isinstance(reference, ReferenceSurface) else ReferenceSurface(match_units(reference, mesh))
+            raise FormatError(
+                "the panel writers take the reference surface as a mesh (polypat.save and "
+                "polypat.load_reference read a file)",
+                path=path,
+            )
+        ref = (
+            reference
+            if isinstance(reference, ReferenceSurface)
+            else ReferenceSurface(match_units(reference, mesh))
+        )
         closeness = ref.closeness(mesh)
     return colormaps.face_colors(mesh, color_by, closeness=closeness)[0]
 
@@ -143,13 +171,21 @@ def units_of(meshes, meters_per_unit, path) -> tuple[float | None, list[float]]:
     meshes' own (``metadata["meters_per_unit"]``): one unit if they agree, metres if they differ;
     None (unknown units, factors 1) when no mesh records any.
     """
-    if meters_per_unit is not None and (isinstance(meters_per_unit, bool) or not isinstance(
-            meters_per_unit, (int, float)) or not meters_per_unit > 0):
-        raise FormatError(f"meters_per_unit must be a positive number, got {meters_per_unit!r}", path=path)
+    if meters_per_unit is not None and (
+        isinstance(meters_per_unit, bool)
+        or not isinstance(meters_per_unit, (int, float))
+        or not meters_per_unit > 0
+    ):
+        raise FormatError(
+            f"meters_per_unit must be a positive number, got {meters_per_unit!r}", path=path
+        )
     own = [m.metadata.get("meters_per_unit") for m in meshes]
     have = {float(u) for u in own if u}
-    target = float(meters_per_unit) if meters_per_unit is not None else \
-        (have.pop() if len(have) == 1 else (1.0 if have else None))
+    target = (
+        float(meters_per_unit)
+        if meters_per_unit is not None
+        else (have.pop() if len(have) == 1 else (1.0 if have else None))
+    )
     return target, [float(u) / target if u and target else 1.0 for u in own]
 
 
@@ -161,18 +197,33 @@ def panels_mesh(corners: np.ndarray, counts: np.ndarray, fields: dict, **kwargs)
     ``fields`` (field name -> one value per panel) gives back the panel ID, tile type and panel
     type face attributes where present; ``kwargs`` go to :class:`PolyMesh` (name, metadata).
     """
-    V, first, inverse = np.unique(np.asarray(corners, dtype=np.float64).reshape(-1, 3), axis=0,
-                                  return_index=True, return_inverse=True)
+    V, first, inverse = np.unique(
+        np.asarray(corners, dtype=np.float64).reshape(-1, 3),
+        axis=0,
+        return_index=True,
+        return_inverse=True,
+    )
     order = np.argsort(first)
     rank = np.empty_like(order)
     rank[order] = np.arange(len(order))
     mesh = PolyMesh(V[order], face_counts=counts, face_indices=rank[inverse.reshape(-1)], **kwargs)
-    for key, attr, dtype in (("panel_id", PANEL_ID, object), ("tile_type", TILE_TYPE, object),
-                             ("panel_type", PANEL_TYPE, np.int64)):
+    for key, attr, dtype in (
+        ("panel_id", PANEL_ID, object),
+        ("tile_type", TILE_TYPE, object),
+        ("panel_type", PANEL_TYPE, np.int64),
+    ):
         values = fields.get(key)
-        if values is not None and len(values) == mesh.n_faces and all(v is not None and v != "" for v in values):
+        if (
+            values is not None
+            and len(values) == mesh.n_faces
+            and all(v is not None and v != "" for v in values)
+        ):
             try:
                 mesh.face_data[attr] = np.array(values, dtype=dtype)
             except (TypeError, ValueError):
-                log.warning("%s: panel field %r is not of the expected type; not read", kwargs.get("name"), key)
+                log.warning(
+                    "%s: panel field %r is not of the expected type; not read",
+                    kwargs.get("name"),
+                    key,
+                )
     return mesh

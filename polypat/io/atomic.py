@@ -29,9 +29,21 @@ from pathlib import Path
 
 from ..errors import FormatError, PolypatError
 
-__all__ = ["atomic_path", "atomic_write_text", "atomic_write_bytes", "check_writable",
-           "temporary_path", "sweep_temporaries", "OutputSet", "ManifestStatus", "check_manifest",
-           "recover_manifest", "prepare_folder", "FolderLock", "MANIFEST_FORMAT"]
+__all__ = [
+    "atomic_path",
+    "atomic_write_text",
+    "atomic_write_bytes",
+    "check_writable",
+    "temporary_path",
+    "sweep_temporaries",
+    "OutputSet",
+    "ManifestStatus",
+    "check_manifest",
+    "recover_manifest",
+    "prepare_folder",
+    "FolderLock",
+    "MANIFEST_FORMAT",
+]
 
 
 def _read_umask() -> int:
@@ -72,12 +84,16 @@ def temporary_path(target, suffix: str | None = None) -> Path:
     except (OSError, ValueError, AttributeError):
         limit = 255
     if len(os.fsencode(target.name)) > limit:
-        raise FormatError(f"cannot write: the file name is longer than the {limit} bytes this folder allows",
-                          path=target)
+        raise FormatError(
+            f"cannot write: the file name is longer than the {limit} bytes this folder allows",
+            path=target,
+        )
     # a long name is shortened in the temporary's (which must fit the same limit), not in the target's
     name = target.name if len(target.name) <= TEMP_NAME_CHARS else target.name[:TEMP_NAME_CHARS]
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{name}.{os.getpid()}-", suffix=f".tmp{suffix[:16]}", dir=folder)
+        fd, tmp = tempfile.mkstemp(
+            prefix=f".{name}.{os.getpid()}-", suffix=f".tmp{suffix[:16]}", dir=folder
+        )
     except OSError as exc:
         raise FormatError(f"cannot write: {exc.strerror or exc}", path=target) from exc
     os.close(fd)
@@ -91,8 +107,11 @@ TEMP_NAME_CHARS = 120
 def _publish(tmp_path: Path, target: Path) -> None:
     """Rename ``tmp_path`` onto ``target`` with the mode a plain open() would give (mkstemp's
     files are private, 0600). A symbolic link at ``target`` is replaced, not written through."""
-    mode = (target.stat().st_mode & 0o7777 if target.exists() and not target.is_symlink()
-            else 0o666 & ~_UMASK)
+    mode = (
+        target.stat().st_mode & 0o7777
+        if target.exists() and not target.is_symlink()
+        else 0o666 & ~_UMASK
+    )
     os.chmod(tmp_path, mode)
     os.replace(tmp_path, target)
 
@@ -211,8 +230,11 @@ def sweep_temporaries(folder, *, now: float | None = None) -> list[Path]:
         except OSError:
             continue
         m = _TEMP_PID.match(e.name)
-        stale = (_owner_gone(int(m["pid"]), mtime) if m
-                 else bool(_TEMP_OLD.match(e.name)) and now - mtime > STALE_AGE)
+        stale = (
+            _owner_gone(int(m["pid"]), mtime)
+            if m
+            else bool(_TEMP_OLD.match(e.name)) and now - mtime > STALE_AGE
+        )
         if stale:
             try:
                 os.unlink(e.path)
@@ -292,9 +314,19 @@ class OutputSet:
         files = {}
         for kind, target, tmp in self._items:
             src = target if complete else tmp
-            files[_key(target, base)] = {"kind": kind, "sha256": file_sha256(src), "size": src.stat().st_size}
-        doc = {"format": MANIFEST_FORMAT, "run_id": self.run_id, "complete": complete,
-               "written": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), **extra, "files": files}
+            files[_key(target, base)] = {
+                "kind": kind,
+                "sha256": file_sha256(src),
+                "size": src.stat().st_size,
+            }
+        doc = {
+            "format": MANIFEST_FORMAT,
+            "run_id": self.run_id,
+            "complete": complete,
+            "written": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+            **extra,
+            "files": files,
+        }
         if not complete:
             doc["pending"] = {_key(target, base): tmp.name for _, target, tmp in self._items}
         return doc
@@ -338,7 +370,11 @@ def _read_manifest(path: Path) -> dict | None:
         doc = json.loads(Path(path).read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
-    ok = isinstance(doc, dict) and doc.get("format") == MANIFEST_FORMAT and isinstance(doc.get("files"), dict)
+    ok = (
+        isinstance(doc, dict)
+        and doc.get("format") == MANIFEST_FORMAT
+        and isinstance(doc.get("files"), dict)
+    )
     return doc if ok else None
 
 
@@ -357,7 +393,9 @@ def check_manifest(path) -> ManifestStatus:
     base = path.parent
     st = ManifestStatus(bool(doc.get("complete")), doc.get("run_id"))
     if not st.complete:
-        st.problems.append(f"{path.name}: the set of run {st.run_id} is incomplete (interrupted while renaming)")
+        st.problems.append(
+            f"{path.name}: the set of run {st.run_id} is incomplete (interrupted while renaming)"
+        )
     for key, info in doc["files"].items():
         p = _resolve(key, base)
         st.files[info.get("kind", key)] = p
@@ -383,7 +421,9 @@ def recover_manifest(path) -> ManifestStatus:
         return check_manifest(path)
     base = path.parent
     pending = doc.get("pending", {})
-    for name in pending.values():  # a writer still at work (another process's commit): leave it alone
+    for (
+        name
+    ) in pending.values():  # a writer still at work (another process's commit): leave it alone
         m = _TEMP_PID.match(str(name))
         if m and int(m["pid"]) != os.getpid() and process_alive(int(m["pid"])):
             return check_manifest(path)
@@ -421,7 +461,9 @@ def prepare_folder(folder) -> list[str]:
         doc = _read_manifest(m)
         if doc is not None and not doc.get("complete"):
             st = recover_manifest(m)
-            notes.append(f"{m}: {'finished the interrupted output set of run ' + str(st.run_id) if st.complete else '; '.join(st.problems)}")
+            notes.append(
+                f"{m}: {'finished the interrupted output set of run ' + str(st.run_id) if st.complete else '; '.join(st.problems)}"
+            )
     removed = sweep_temporaries(folder)
     if removed:
         notes.append(f"{folder}: removed {len(removed)} temporary file(s) left by ended processes")
@@ -464,8 +506,11 @@ class FolderLock:
         if fcntl is None:  # pragma: no cover - Windows
             owner = self._owner()
             if owner is not None and owner != os.getpid() and process_alive(owner):
-                raise PolypatError(f"{self.what} is already running in this folder (pid {owner}); "
-                                   "wait for it to end or use another output folder", path=self.folder)
+                raise PolypatError(
+                    f"{self.what} is already running in this folder (pid {owner}); "
+                    "wait for it to end or use another output folder",
+                    path=self.folder,
+                )
             self.stale_owner = owner
             self.path.write_text(f"{os.getpid()}\n")
             return self
@@ -473,15 +518,20 @@ class FolderLock:
             fd = os.open(self.path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
         except OSError as exc:
             why = "it is a symbolic link" if self.path.is_symlink() else exc.strerror or str(exc)
-            raise PolypatError(f"cannot lock the folder through {self.NAME}: {why}", path=self.folder) from None
+            raise PolypatError(
+                f"cannot lock the folder through {self.NAME}: {why}", path=self.folder
+            ) from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
             os.close(fd)
             owner = self._owner()
-            raise PolypatError(f"{self.what} is already running in this folder"
-                               f"{f' (pid {owner})' if owner else ''}; wait for it to end or use another "
-                               "output folder", path=self.folder) from None
+            raise PolypatError(
+                f"{self.what} is already running in this folder"
+                f"{f' (pid {owner})' if owner else ''}; wait for it to end or use another "
+                "output folder",
+                path=self.folder,
+            ) from None
         previous = os.read(fd, 64).decode("ascii", "replace").split()
         if previous and previous[0].isdigit() and int(previous[0]) != os.getpid():
             self.stale_owner = int(previous[0])  # it ended without removing its lock file

@@ -40,9 +40,15 @@ def match_units(reference, mesh: PolyMesh):
     out = reference.with_vertices(reference.vertices * (float(a) / float(b)))
     out.metadata["meters_per_unit"] = float(b)
     for what, m in (("reference surface", reference), ("pattern", mesh)):
-        if m.metadata.get("usd_units_fallback"):  # a common export gap: say what was assumed, and the fix
-            log.warning("the %s%s comes from a USD stage that authors no metersPerUnit, so it is read in USD's "
-                        "default centimetres and the reference scaled by %g to match; if that file is in "
-                        "other units, relabel it: polypat convert IN.usd OUT.usd --meters-per-unit M",
-                        what, f" {m.name!r}" if m.name else "", float(a) / float(b))
+        if m.metadata.get(
+            "usd_units_fallback"
+        ):  # a common export gap: say what was assumed, and the fix
+            log.warning(
+                "the %s%s comes from a USD stage that authors no metersPerUnit, so it is read in USD's "
+                "default centimetres and the reference scaled by %g to match; if that file is in "
+                "other units, relabel it: polypat convert IN.usd OUT.usd --meters-per-unit M",
+                what,
+                f" {m.name!r}" if m.name else "",
+                float(a) / float(b),
+            )
     return out

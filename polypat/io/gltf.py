@@ -36,7 +36,14 @@ import numpy as np
 from ..errors import FormatError
 from ..mesh import PolyMesh
 from ._common import local_origin, to_y_up
-from ._panels import COLOR_BY, panel_colors, panel_fields, srgb_to_linear, units_of, with_extra_fields
+from ._panels import (
+    COLOR_BY,
+    panel_colors,
+    panel_fields,
+    srgb_to_linear,
+    units_of,
+    with_extra_fields,
+)
 from .atomic import atomic_path
 
 __all__ = ["write_gltf", "EXTRAS_KEY"]
@@ -61,11 +68,18 @@ class _Buffer:
 
         a = np.ascontiguousarray(array, dtype=np.float32 if target == _ARRAY_BUFFER else np.uint32)
         self.data.extend(b"\0" * (-len(self.data) % 4))
-        self.gltf.bufferViews.append(pygltflib.BufferView(buffer=0, byteOffset=len(self.data),
-                                                          byteLength=a.nbytes, target=target))
+        self.gltf.bufferViews.append(
+            pygltflib.BufferView(
+                buffer=0, byteOffset=len(self.data), byteLength=a.nbytes, target=target
+            )
+        )
         self.data.extend(a.tobytes())
-        acc = pygltflib.Accessor(bufferView=len(self.gltf.bufferViews) - 1, componentType=
-                                 _FLOAT if a.dtype == np.float32 else _UINT, count=len(a), type=kind)
+        acc = pygltflib.Accessor(
+            bufferView=len(self.gltf.bufferViews) - 1,
+            componentType=_FLOAT if a.dtype == np.float32 else _UINT,
+            count=len(a),
+            type=kind,
+        )
         if bounds:
             acc.min = np.asarray(a.reshape(len(a), -1).min(axis=0), dtype=np.float64).tolist()
             acc.max = np.asarray(a.reshape(len(a), -1).max(axis=0), dtype=np.float64).tolist()
@@ -73,8 +87,16 @@ class _Buffer:
         return len(self.gltf.accessors) - 1
 
 
-def write_gltf(path, meshes, *, color_by: str = "planarity", reference=None, meters_per_unit: float | None = None,
-               edges: bool = True, fields: dict | None = None) -> None:
+def write_gltf(
+    path,
+    meshes,
+    *,
+    color_by: str = "planarity",
+    reference=None,
+    meters_per_unit: float | None = None,
+    edges: bool = True,
+    fields: dict | None = None,
+) -> None:
     """Write ``meshes`` as glTF panels (``.glb`` binary, ``.gltf`` JSON with an embedded buffer), atomically.
 
     Parameters
@@ -96,15 +118,28 @@ def write_gltf(path, meshes, *, color_by: str = "planarity", reference=None, met
     import pygltflib  # lazy: 0.2 s of imports that only this writer needs
 
     if color_by not in COLOR_BY:
-        raise FormatError(f"unknown color_by {color_by!r}; choose one of {', '.join(COLOR_BY)}", path=path)
+        raise FormatError(
+            f"unknown color_by {color_by!r}; choose one of {', '.join(COLOR_BY)}", path=path
+        )
     target, factors = units_of(meshes, meters_per_unit, path)
     to_m = 1.0 if target is None else target
     gltf = pygltflib.GLTF2(asset=pygltflib.Asset(version="2.0", generator="polypat"))
     gltf.materials = [
-        pygltflib.Material(name="panels", doubleSided=True, pbrMetallicRoughness=pygltflib.PbrMetallicRoughness(
-            baseColorFactor=[1.0, 1.0, 1.0, 1.0], metallicFactor=0.0, roughnessFactor=0.8)),
-        pygltflib.Material(name="panel edges", pbrMetallicRoughness=pygltflib.PbrMetallicRoughness(
-            baseColorFactor=[*srgb_to_linear(_EDGE_RGB).tolist(), 1.0], metallicFactor=0.0, roughnessFactor=1.0)),
+        pygltflib.Material(
+            name="panels",
+            doubleSided=True,
+            pbrMetallicRoughness=pygltflib.PbrMetallicRoughness(
+                baseColorFactor=[1.0, 1.0, 1.0, 1.0], metallicFactor=0.0, roughnessFactor=0.8
+            ),
+        ),
+        pygltflib.Material(
+            name="panel edges",
+            pbrMetallicRoughness=pygltflib.PbrMetallicRoughness(
+                baseColorFactor=[*srgb_to_linear(_EDGE_RGB).tolist(), 1.0],
+                metallicFactor=0.0,
+                roughnessFactor=1.0,
+            ),
+        ),
     ]
     if fields and len(meshes) != 1:
         raise FormatError("fields= are the panels of one mesh; got several", path=path)
@@ -117,12 +152,17 @@ def write_gltf(path, meshes, *, color_by: str = "planarity", reference=None, met
         name = mesh.name or f"mesh_{i}"
         V = to_y_up(metres.vertices)
         origin = local_origin(V)
-        if origin is not None:  # float32 accessors: the node's (double) translation carries the position
+        if (
+            origin is not None
+        ):  # float32 accessors: the node's (double) translation carries the position
             V = V - origin
         translation = None if origin is None else [float(x) for x in origin]
         colors = srgb_to_linear(panel_colors(mesh, color_by, reference=reference, path=path))
-        corner_mesh = PolyMesh(metres.corner_points, face_counts=mesh.face_counts,
-                               face_indices=np.arange(mesh.n_corners))
+        corner_mesh = PolyMesh(
+            metres.corner_points,
+            face_counts=mesh.face_counts,
+            face_indices=np.arange(mesh.n_corners),
+        )
         tris, _ = corner_mesh.triangulate("ear")
         ntri = np.maximum(mesh.face_counts - 2, 0)
         table = {
@@ -131,25 +171,42 @@ def write_gltf(path, meshes, *, color_by: str = "planarity", reference=None, met
             "units": "m",
             "triangle_start": np.concatenate([[0], np.cumsum(ntri)]).tolist(),
             "corner_start": mesh.face_offsets.tolist(),
-            "fields": {k: _json_column(v) for k, v in
-                       with_extra_fields(panel_fields(metres), fields, mesh.n_faces, path).items()},
+            "fields": {
+                k: _json_column(v)
+                for k, v in with_extra_fields(
+                    panel_fields(metres), fields, mesh.n_faces, path
+                ).items()
+            },
         }
         prim = pygltflib.Primitive(
             attributes=pygltflib.Attributes(
                 POSITION=buf.add(V[mesh.face_indices], "VEC3", _ARRAY_BUFFER, bounds=True),
-                COLOR_0=buf.add(colors[mesh.corner_face], "VEC3", _ARRAY_BUFFER)),
+                COLOR_0=buf.add(colors[mesh.corner_face], "VEC3", _ARRAY_BUFFER),
+            ),
             indices=buf.add(tris.ravel(), "SCALAR", _ELEMENT_ARRAY_BUFFER),
-            material=0, mode=_TRIANGLES)
+            material=0,
+            mode=_TRIANGLES,
+        )
         gltf.meshes.append(pygltflib.Mesh(name=name, primitives=[prim], extras={EXTRAS_KEY: table}))
-        gltf.nodes.append(pygltflib.Node(name=name, mesh=len(gltf.meshes) - 1, translation=translation))
+        gltf.nodes.append(
+            pygltflib.Node(name=name, mesh=len(gltf.meshes) - 1, translation=translation)
+        )
         roots.append(len(gltf.nodes) - 1)
         if edges and mesh.n_edges:
             lines = pygltflib.Primitive(
-                attributes=pygltflib.Attributes(POSITION=buf.add(V, "VEC3", _ARRAY_BUFFER, bounds=True)),
-                indices=buf.add(mesh.edges.ravel(), "SCALAR", _ELEMENT_ARRAY_BUFFER), material=1, mode=_LINES)
+                attributes=pygltflib.Attributes(
+                    POSITION=buf.add(V, "VEC3", _ARRAY_BUFFER, bounds=True)
+                ),
+                indices=buf.add(mesh.edges.ravel(), "SCALAR", _ELEMENT_ARRAY_BUFFER),
+                material=1,
+                mode=_LINES,
+            )
             gltf.meshes.append(pygltflib.Mesh(name=f"{name}_edges", primitives=[lines]))
-            gltf.nodes.append(pygltflib.Node(name=f"{name}_edges", mesh=len(gltf.meshes) - 1,
-                                             translation=translation))
+            gltf.nodes.append(
+                pygltflib.Node(
+                    name=f"{name}_edges", mesh=len(gltf.meshes) - 1, translation=translation
+                )
+            )
             roots.append(len(gltf.nodes) - 1)
     gltf.scenes = [pygltflib.Scene(nodes=roots)]
     gltf.scene = 0
@@ -159,12 +216,16 @@ def write_gltf(path, meshes, *, color_by: str = "planarity", reference=None, met
     if binary:
         gltf.set_binary_blob(data)
     else:
-        gltf.buffers[0].uri = "data:application/octet-stream;base64," + base64.b64encode(data).decode("ascii")
+        gltf.buffers[0].uri = "data:application/octet-stream;base64," + base64.b64encode(
+            data
+        ).decode("ascii")
     with atomic_path(path) as tmp:
         if binary:
             gltf.save_binary(str(tmp))
         else:
-            tmp.write_text(json.dumps(json.loads(gltf.to_json()), separators=(",", ":")), encoding="utf-8")
+            tmp.write_text(
+                json.dumps(json.loads(gltf.to_json()), separators=(",", ":")), encoding="utf-8"
+            )
 
 
 def _json_column(values: np.ndarray) -> list:

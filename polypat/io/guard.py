@@ -31,18 +31,26 @@ def check_outputs(outputs, inputs=(), *, in_place=(), name=None, every=False) ->
     outs = [(label, Path(p)) for label, p in outputs if p]
     ins = [(label, Path(p)) for label, p in inputs if p and Path(p).is_file()]
     for i, (label, path) in enumerate(outs):
-        for other, q in outs[i + 1:]:
+        for other, q in outs[i + 1 :]:
             if _same_file(path, q):
-                raise ConfigError(f"{label} and {other} are the same file: give each output its own", path=path)
+                raise ConfigError(
+                    f"{label} and {other} are the same file: give each output its own", path=path
+                )
         for other, q in ins:
             if not _same_file(path, q):
                 continue
             if (label, other) not in in_place:
-                raise ConfigError(f"{label} would overwrite the input {other}: write it to another file", path=path)
+                raise ConfigError(
+                    f"{label} would overwrite the input {other}: write it to another file",
+                    path=path,
+                )
             lost = _rewrite_losses(q, name, every)
             if lost:
-                raise ConfigError(f"{label} over {other} rewrites the whole file, which holds more than is written "
-                                  f"back: {'; '.join(lost)} would be lost; write to another file", path=path)
+                raise ConfigError(
+                    f"{label} over {other} rewrites the whole file, which holds more than is written "
+                    f"back: {'; '.join(lost)} would be lost; write to another file",
+                    path=path,
+                )
 
 
 def _rewrite_losses(path: Path, name, every: bool) -> list[str]:

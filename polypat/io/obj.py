@@ -163,10 +163,15 @@ def read_obj(path, *, split: str = "object") -> list[PolyMesh]:
             corner_data[key] = values[idx]
 
     vertex_data = {"color": colors} if colors is not None else {}
-    face_block = np.asarray(face_obj, dtype=np.int64) if split != "none" else np.zeros(len(counts_a), np.int64)
+    face_block = (
+        np.asarray(face_obj, dtype=np.int64)
+        if split != "none"
+        else np.zeros(len(counts_a), np.int64)
+    )
     group_a = np.asarray(face_group, dtype=np.int64)
-    whole = PolyMesh(V, face_counts=counts_a, face_indices=vi, vertex_data=vertex_data,
-                     corner_data=corner_data)
+    whole = PolyMesh(
+        V, face_counts=counts_a, face_indices=vi, vertex_data=vertex_data, corner_data=corner_data
+    )
     used_blocks = np.unique(face_block) if len(face_block) else np.zeros(1, np.int64)
     stem = Path(path).stem
     if len(used_blocks) == 1:
@@ -174,7 +179,9 @@ def read_obj(path, *, split: str = "object") -> list[PolyMesh]:
         if split == "none" and len(np.unique(group_a)) > 1:
             mesh.face_data[GROUP_KEY] = np.asarray(groups, dtype=str)[group_a]
         name = blocks[int(used_blocks[0])] if split != "none" else ""
-        mesh.name = name or (groups[int(group_a[0])] if split == "group" and len(group_a) else "") or stem
+        mesh.name = (
+            name or (groups[int(group_a[0])] if split == "group" and len(group_a) else "") or stem
+        )
         return [mesh]
     out = []
     for b in used_blocks:
@@ -200,11 +207,14 @@ def _vertices(v_tok: list[list[str]], path):
 
 
 def _indices(tokens, count_before: np.ndarray, what: str, path, f_lines, corner_face) -> np.ndarray:
-    raw = index_tokens(tokens, f"{what} index", path, lambda k: f"line {f_lines[int(corner_face[k])]}")
+    raw = index_tokens(
+        tokens, f"{what} index", path, lambda k: f"line {f_lines[int(corner_face[k])]}"
+    )
     if np.any(raw == 0):
         k = int(np.argmax(raw == 0))
-        raise FormatError(f"line {f_lines[int(corner_face[k])]}: {what} index 0 (OBJ counts from 1)",
-                          path=path)
+        raise FormatError(
+            f"line {f_lines[int(corner_face[k])]}: {what} index 0 (OBJ counts from 1)", path=path
+        )
     # positive: 1-based; negative: relative to the elements defined before the face
     return np.where(raw > 0, raw - 1, count_before + raw)
 
@@ -213,7 +223,9 @@ def _check_range(idx, n, what, path, f_lines, corner_face):
     bad = (idx < 0) | (idx >= n)
     if bad.any():
         k = int(np.argmax(bad))
-        raise FormatError(f"line {f_lines[int(corner_face[k])]}: {what} index out of range", path=path)
+        raise FormatError(
+            f"line {f_lines[int(corner_face[k])]}: {what} index out of range", path=path
+        )
 
 
 def write_obj(path, meshes, **options) -> None:

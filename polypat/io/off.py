@@ -80,7 +80,9 @@ def read_off(path) -> list[PolyMesh]:
     if len(lines) < pos + nv + nf:
         raise FormatError(
             f"truncated: header announces {nv} vertices and {nf} faces, "
-            f"the file has {len(lines) - pos} data lines", path=path)
+            f"the file has {len(lines) - pos} data lines",
+            path=path,
+        )
     vlines = [ln.split() for ln in lines[pos : pos + nv]]
     widths = {len(t) for t in vlines} or {3}
     if len(widths) != 1 or min(widths) < 3:
@@ -91,8 +93,12 @@ def read_off(path) -> list[PolyMesh]:
     col = 3
     if "N" in magic[:-3]:
         if A.shape[1] < col + 3:  # a NOFF header over plain vertex lines: no normals to read
-            log.warning("%s: the NOFF header announces vertex normals but the vertex lines have %d numbers; "
-                        "read without normals", path, A.shape[1])
+            log.warning(
+                "%s: the NOFF header announces vertex normals but the vertex lines have %d numbers; "
+                "read without normals",
+                path,
+                A.shape[1],
+            )
         else:
             vertex_data["normal"] = A[:, col : col + 3].copy()
             col += 3
@@ -111,14 +117,26 @@ def read_off(path) -> list[PolyMesh]:
     short = np.flatnonzero(lens < counts + 1)
     if short.size:
         raise FormatError(f"face {int(short[0])} has fewer indices than its count", path=path)
-    flat = index_tokens([x for t, k in zip(ftok, counts.tolist()) for x in t[1 : k + 1]], "face index", path)
+    flat = index_tokens(
+        [x for t, k in zip(ftok, counts.tolist()) for x in t[1 : k + 1]], "face index", path
+    )
     face_data = {}
     extra = lens - counts - 1
     if nf and np.all(extra == extra[0]) and extra[0] in (3, 4):
-        C = number_tokens([x for t, k in zip(ftok, counts.tolist()) for x in t[k + 1 :]], "face color", path)
+        C = number_tokens(
+            [x for t, k in zip(ftok, counts.tolist()) for x in t[k + 1 :]], "face color", path
+        )
         face_data["color"] = C.reshape(nf, -1)
-    return [PolyMesh(V, face_counts=counts, face_indices=flat, vertex_data=vertex_data,
-                     face_data=face_data, name=Path(path).stem)]
+    return [
+        PolyMesh(
+            V,
+            face_counts=counts,
+            face_indices=flat,
+            vertex_data=vertex_data,
+            face_data=face_data,
+            name=Path(path).stem,
+        )
+    ]
 
 
 def write_off(path, meshes, **options) -> None:
@@ -128,15 +146,24 @@ def write_off(path, meshes, **options) -> None:
     (mesh,) = meshes
     V = mesh.vertices
     color = mesh.vertex_data.get("color")
-    vcol = color is not None and np.asarray(color).ndim == 2 and np.asarray(color).shape[1] in (3, 4)
+    vcol = (
+        color is not None and np.asarray(color).ndim == 2 and np.asarray(color).shape[1] in (3, 4)
+    )
     fcolor = mesh.face_data.get("color")
-    fcol = fcolor is not None and np.asarray(fcolor).ndim == 2 and np.asarray(fcolor).shape[1] in (3, 4)
+    fcol = (
+        fcolor is not None
+        and np.asarray(fcolor).ndim == 2
+        and np.asarray(fcolor).shape[1] in (3, 4)
+    )
     keep = {("vertex", "color")} if vcol else set()
     if fcol:
         keep.add(("face", "color"))
     warn_dropped(path, "OFF", mesh, keep=keep)
-    lines = ["COFF" if vcol else "OFF", f"# written by polypat {__version__}",
-             f"{mesh.n_vertices} {mesh.n_faces} {mesh.n_edges}"]
+    lines = [
+        "COFF" if vcol else "OFF",
+        f"# written by polypat {__version__}",
+        f"{mesh.n_vertices} {mesh.n_faces} {mesh.n_edges}",
+    ]
     lines += format_rows(np.hstack([V, np.asarray(color, np.float64)]) if vcol else V)
     tok = np.asarray(mesh.face_indices).astype(str).astype(object)
     rows = face_rows(mesh.face_counts, tok)

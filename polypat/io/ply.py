@@ -31,13 +31,33 @@ from .atomic import atomic_path
 __all__ = ["formats", "read_ply", "write_ply"]
 
 _TYPES = {
-    "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1",
-    "short": "i2", "int16": "i2", "ushort": "u2", "uint16": "u2",
-    "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
-    "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
+    "char": "i1",
+    "int8": "i1",
+    "uchar": "u1",
+    "uint8": "u1",
+    "short": "i2",
+    "int16": "i2",
+    "ushort": "u2",
+    "uint16": "u2",
+    "int": "i4",
+    "int32": "i4",
+    "uint": "u4",
+    "uint32": "u4",
+    "float": "f4",
+    "float32": "f4",
+    "double": "f8",
+    "float64": "f8",
 }
-_NAMES = {"i1": "char", "u1": "uchar", "i2": "short", "u2": "ushort", "i4": "int", "u4": "uint",
-          "f4": "float", "f8": "double"}
+_NAMES = {
+    "i1": "char",
+    "u1": "uchar",
+    "i2": "short",
+    "u2": "ushort",
+    "i4": "int",
+    "u4": "uint",
+    "f4": "float",
+    "f8": "double",
+}
 _INDEX_LISTS = ("vertex_indices", "vertex_index")
 _GROUPS = {"normal": ("nx", "ny", "nz"), "color": ("red", "green", "blue", "alpha")}
 
@@ -96,7 +116,9 @@ def _parse_header(data: bytes, path):
             elif parts[0] == "element":
                 elements.append((parts[1], int(parts[2]), []))
                 if elements[-1][1] < 0:
-                    raise FormatError(f"header line {no}: element {parts[1]!r} has a negative count", path=path)
+                    raise FormatError(
+                        f"header line {no}: element {parts[1]!r} has a negative count", path=path
+                    )
             elif parts[0] == "property":
                 if not elements:
                     raise FormatError(f"header line {no}: property before any element", path=path)
@@ -107,7 +129,9 @@ def _parse_header(data: bytes, path):
             else:
                 raise FormatError(f"header line {no}: unknown keyword {parts[0]!r}", path=path)
         except (IndexError, KeyError, ValueError):
-            raise FormatError(f"header line {no}: cannot parse {line.strip()!r}", path=path) from None
+            raise FormatError(
+                f"header line {no}: cannot parse {line.strip()!r}", path=path
+            ) from None
     if fmt is None:
         raise FormatError("PLY header has no format line", path=path)
     return fmt, elements, body_start
@@ -122,8 +146,9 @@ def _read_header_bytes(path) -> bytes:
     """The file's first bytes up to and including the line of ``end_header`` (or what there is)."""
     with open(path, "rb") as fh:
         head = fh.read(4096)
-        while len(head) < _MAX_HEADER and (b"end_header" not in head
-                                           or b"\n" not in head[head.find(b"end_header"):]):
+        while len(head) < _MAX_HEADER and (
+            b"end_header" not in head or b"\n" not in head[head.find(b"end_header") :]
+        ):
             more = fh.read(64 * 1024)
             if not more:
                 break
@@ -143,19 +168,29 @@ def read_ply(path) -> list[PolyMesh]:
     size = Path(path).stat().st_size
     body = size - start
     if fmt == "ascii":
-        need = sum(count * len(props) for _, count, props in elements)  # a value and its separator: 2 bytes
+        need = sum(
+            count * len(props) for _, count, props in elements
+        )  # a value and its separator: 2 bytes
         if 2 * need - 1 > body:
-            raise FormatError(f"truncated: the header announces {_announced(elements)}, which need at least "
-                              f"{2 * need - 1} bytes of values; the body has {body}", path=path)
+            raise FormatError(
+                f"truncated: the header announces {_announced(elements)}, which need at least "
+                f"{2 * need - 1} bytes of values; the body has {body}",
+                path=path,
+            )
         values = _read_ascii(_ascii_text(path, start), elements, path)
     else:
         need = sum(count * _min_record(props) for _, count, props in elements)
         if need > body:
-            raise FormatError(f"truncated: the header announces {_announced(elements)}, which need at least "
-                              f"{need} bytes; the body has {body}", path=path)
+            raise FormatError(
+                f"truncated: the header announces {_announced(elements)}, which need at least "
+                f"{need} bytes; the body has {body}",
+                path=path,
+            )
         with open(path, "rb") as fh:
             data = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
-        values = _read_binary(data, start, elements, "<" if fmt == "binary_little_endian" else ">", path)
+        values = _read_binary(
+            data, start, elements, "<" if fmt == "binary_little_endian" else ">", path
+        )
     return [_to_mesh(values, path)]
 
 
@@ -184,7 +219,9 @@ def _read_ascii(text: str, elements, path) -> dict:
                 raise FormatError(f"truncated: element {name!r} needs {count} rows", path=path)
             block = np.asarray(tokens[pos : pos + need], dtype=str).reshape(count, k) if k else None
             pos += need
-            out[name] = {p.name: _convert(block[:, j], p.dtype, name, path) for j, p in enumerate(props)}
+            out[name] = {
+                p.name: _convert(block[:, j], p.dtype, name, path) for j, p in enumerate(props)
+            }
             continue
         # elements with list properties: walk the records
         idx = {p.name: [] for p in props}
@@ -239,8 +276,11 @@ def _convert(tokens: np.ndarray, dtype: str, element: str, path) -> np.ndarray:
                 return tokens.astype(np.int64).astype(dtype)
     k = int(np.argmin(ok))
     t = str(tokens[k])
-    why = (f"beyond the range of its type {_NAMES[np.dtype(dtype).str[1:]]} ({info.min} .. {info.max})"
-           if values is not None else "not an integer")
+    why = (
+        f"beyond the range of its type {_NAMES[np.dtype(dtype).str[1:]]} ({info.min} .. {info.max})"
+        if values is not None
+        else "not an integer"
+    )
     raise FormatError(f"element {element!r}: integer property value {t!r} is {why}", path=path)
 
 
@@ -259,8 +299,12 @@ def _read_binary(data: bytes, start: int, elements, order: str, path) -> dict:
             continue
         pos, out[name] = _read_binary_lists(data, buf, pos, count, props, order, name, path)
     if len(data) - pos > 16:  # (some exporters pad a little)
-        log.warning("%s: %d bytes after the last element (of %d) ignored: the header's counts may be wrong",
-                    path, len(data) - pos, len(data))
+        log.warning(
+            "%s: %d bytes after the last element (of %d) ignored: the header's counts may be wrong",
+            path,
+            len(data) - pos,
+            len(data),
+        )
     return out
 
 
@@ -278,8 +322,11 @@ def _read_binary_lists(data, buf, pos, count, props, order, name, path):
         k = int(np.frombuffer(data, count_fmt[0], 1, pos)[0])
         stride = csizes[0] + k * sizes[0]
         if k >= 0 and pos + stride * count <= n:
-            heads = np.frombuffer(data, count_fmt[0], count, pos) if stride == csizes[0] else \
-                np.ndarray((count,), count_fmt[0], data, pos, (stride,))
+            heads = (
+                np.frombuffer(data, count_fmt[0], count, pos)
+                if stride == csizes[0]
+                else np.ndarray((count,), count_fmt[0], data, pos, (stride,))
+            )
             if np.all(heads == k):
                 starts[:, 0] = pos + np.arange(count) * stride
                 lens[:, 0] = k
@@ -292,9 +339,15 @@ def _read_binary_lists(data, buf, pos, count, props, order, name, path):
                 if p.is_list:
                     if pos + csizes[j] > n:
                         raise IndexError
-                    k = int(np.frombuffer(data, count_fmt[j], 1, pos)[0]) if csizes[j] > 1 else data[pos]
+                    k = (
+                        int(np.frombuffer(data, count_fmt[j], 1, pos)[0])
+                        if csizes[j] > 1
+                        else data[pos]
+                    )
                     if k < 0:
-                        raise FormatError(f"element {name!r}: record {i} has a list of {k} values", path=path)
+                        raise FormatError(
+                            f"element {name!r}: record {i} has a list of {k} values", path=path
+                        )
                     lens[i, j] = k
                     pos += csizes[j] + k * sizes[j]
                 else:
@@ -366,7 +419,9 @@ def _to_mesh(values: dict, path) -> PolyMesh:
         raise FormatError("PLY vertex coordinates must be scalar properties", path=path)
     V = np.stack([vert[c].astype(np.float64) for c in "xyz"], axis=1)
     n = len(V)
-    vscalar = {k: v for k, v in vert.items() if k not in ("x", "y", "z") and not isinstance(v, tuple)}
+    vscalar = {
+        k: v for k, v in vert.items() if k not in ("x", "y", "z") and not isinstance(v, tuple)
+    }
     vlists = [k for k, v in vert.items() if isinstance(v, tuple)]
     if vlists:
         log.warning("%s: vertex list properties %s skipped", path, ", ".join(vlists))
@@ -375,7 +430,10 @@ def _to_mesh(values: dict, path) -> PolyMesh:
         raise FormatError("PLY file has no face element (a point cloud?)", path=path)
     key = next((k for k in _INDEX_LISTS if k in face and isinstance(face[k], tuple)), None)
     if key is None:
-        key = next((k for k, v in face.items() if isinstance(v, tuple) and k.startswith("vertex_ind")), None)
+        key = next(
+            (k for k, v in face.items() if isinstance(v, tuple) and k.startswith("vertex_ind")),
+            None,
+        )
     if key is None:
         raise FormatError("PLY face element lacks the vertex_indices list", path=path)
     counts, flat = face[key]
@@ -392,10 +450,17 @@ def _to_mesh(values: dict, path) -> PolyMesh:
             log.warning("%s: face list property %r is not per-corner; skipped", path, k)
     if all(vert[c].dtype == np.float32 for c in "xyz"):
         first = (np.cumsum(counts) - counts)[counts >= 2]
-        warn_float32_read(path, "PLY", V, np.stack([flat[first], flat[first + 1]], axis=1).astype(np.int64))
+        warn_float32_read(
+            path, "PLY", V, np.stack([flat[first], flat[first + 1]], axis=1).astype(np.int64)
+        )
     return PolyMesh(
-        V, face_counts=counts, face_indices=flat.astype(np.int64), vertex_data=_group(vscalar, n),
-        face_data=_group(fscalar, len(counts)), corner_data=corner, name=Path(path).stem,
+        V,
+        face_counts=counts,
+        face_indices=flat.astype(np.int64),
+        vertex_data=_group(vscalar, n),
+        face_data=_group(fscalar, len(counts)),
+        corner_data=corner,
+        name=Path(path).stem,
     )
 
 
@@ -438,7 +503,9 @@ def _columns(data: dict, n: int, path, what: str) -> list[tuple[str, np.ndarray]
             names = [f"{name}_{i}" for i in range(k)]
         cols += [(nm, arr[:, i]) for i, nm in enumerate(names)]
     if dropped:
-        log.warning("%s: PLY cannot hold %s attribute(s) %s; not written", path, what, ", ".join(dropped))
+        log.warning(
+            "%s: PLY cannot hold %s attribute(s) %s; not written", path, what, ", ".join(dropped)
+        )
     return cols
 
 
@@ -447,8 +514,9 @@ def write_ply(path, meshes, *, binary: bool = True) -> None:
     (mesh,) = meshes
     n, m, H = mesh.n_vertices, mesh.n_faces, mesh.n_corners
     vcols = [("x", mesh.vertices[:, 0]), ("y", mesh.vertices[:, 1]), ("z", mesh.vertices[:, 2])]
-    vcols += _columns({k: v for k, v in mesh.vertex_data.items() if k not in ("x", "y", "z")}, n, path,
-                      "vertex")
+    vcols += _columns(
+        {k: v for k, v in mesh.vertex_data.items() if k not in ("x", "y", "z")}, n, path, "vertex"
+    )
     fcols = _columns(mesh.face_data, m, path, "face")
     counts = mesh.face_counts
     cdt = np.dtype("u1") if (counts.max() if m else 0) <= 255 else np.dtype("i4")
@@ -461,15 +529,25 @@ def write_ply(path, meshes, *, binary: bool = True) -> None:
             dropped.append(key)
             continue
         k = int(np.prod(arr.shape[1:])) if arr.ndim > 1 else 1
-        lists.append(("_".join(str(key).split()), dt, counts * k, arr.reshape(H, k).astype(dt).ravel()))
+        lists.append(
+            ("_".join(str(key).split()), dt, counts * k, arr.reshape(H, k).astype(dt).ravel())
+        )
     if dropped:
-        log.warning("%s: PLY cannot hold corner attribute(s) %s; not written", path, ", ".join(dropped))
-    header = ["ply", f"format {'binary_little_endian' if binary else 'ascii'} 1.0",
-              f"comment written by polypat {__version__}", f"element vertex {n}"]
+        log.warning(
+            "%s: PLY cannot hold corner attribute(s) %s; not written", path, ", ".join(dropped)
+        )
+    header = [
+        "ply",
+        f"format {'binary_little_endian' if binary else 'ascii'} 1.0",
+        f"comment written by polypat {__version__}",
+        f"element vertex {n}",
+    ]
     header += [f"property {_NAMES[a.dtype.str[1:]]} {nm}" for nm, a in vcols]
     header.append(f"element face {m}")
     header += [f"property {_NAMES[a.dtype.str[1:]]} {nm}" for nm, a in fcols]
-    header += [f"property list {_NAMES[cdt.str[1:]]} {_NAMES[dt.str[1:]]} {nm}" for nm, dt, _, _ in lists]
+    header += [
+        f"property list {_NAMES[cdt.str[1:]]} {_NAMES[dt.str[1:]]} {nm}" for nm, dt, _, _ in lists
+    ]
     header.append("end_header")
     head = ("\n".join(header) + "\n").encode("ascii")
     if binary:

@@ -39,8 +39,16 @@ __all__ = ["formats", "read_3dm", "write_3dm", "rewrite_losses", "UNIT_SYSTEMS"]
 
 #: Rhino unit system name -> metres per unit
 UNIT_SYSTEMS = {
-    "Microns": 1e-6, "Millimeters": 1e-3, "Centimeters": 1e-2, "Decimeters": 0.1, "Meters": 1.0,
-    "Kilometers": 1e3, "Inches": 0.0254, "Feet": 0.3048, "Yards": 0.9144, "Miles": 1609.344,
+    "Microns": 1e-6,
+    "Millimeters": 1e-3,
+    "Centimeters": 1e-2,
+    "Decimeters": 0.1,
+    "Meters": 1.0,
+    "Kilometers": 1e3,
+    "Inches": 0.0254,
+    "Feet": 0.3048,
+    "Yards": 0.9144,
+    "Miles": 1609.344,
 }
 #: the user string that marks a polypat panel outline
 _ID_KEY = "panel_id"
@@ -53,7 +61,7 @@ def formats() -> list[FormatDescriptor]:
         FormatDescriptor(
             name="3dm",
             description="Rhino .3dm via rhino3dm: panels as named closed polylines and planar surfaces on "
-                        "tile-type layers with user strings; reads meshes (and cached render meshes)",
+            "tile-type layers with user strings; reads meshes (and cached render meshes)",
             factory=read_3dm,
             extensions=(".3dm",),
             reader=read_3dm,
@@ -75,8 +83,17 @@ def _rewrite_losses(path, kept) -> list[str]:
 
 
 # ------------------------------------------------------------------- write
-def write_3dm(path, meshes, *, color_by: str = "planarity", reference=None, meters_per_unit: float | None = None,
-              surfaces: bool = True, display_mesh: bool = False, fields: dict | None = None) -> None:
+def write_3dm(
+    path,
+    meshes,
+    *,
+    color_by: str = "planarity",
+    reference=None,
+    meters_per_unit: float | None = None,
+    surfaces: bool = True,
+    display_mesh: bool = False,
+    fields: dict | None = None,
+) -> None:
     """Write ``meshes`` as Rhino panels (see the module docstring), atomically.
 
     Parameters
@@ -100,7 +117,9 @@ def write_3dm(path, meshes, *, color_by: str = "planarity", reference=None, mete
     import rhino3dm  # lazy: a 10 MB extension module that only this format needs
 
     if color_by not in COLOR_BY:
-        raise FormatError(f"unknown color_by {color_by!r}; choose one of {', '.join(COLOR_BY)}", path=path)
+        raise FormatError(
+            f"unknown color_by {color_by!r}; choose one of {', '.join(COLOR_BY)}", path=path
+        )
     target, factors = units_of(meshes, meters_per_unit, path)
     unit, extra = _unit_system(target)
     model = rhino3dm.File3dm()
@@ -110,10 +129,21 @@ def write_3dm(path, meshes, *, color_by: str = "planarity", reference=None, mete
     if fields and len(meshes) != 1:
         raise FormatError("fields= are the panels of one mesh; got several", path=path)
     for mesh, factor in zip(meshes, factors):
-        scaled = mesh.with_vertices(mesh.vertices * (factor * extra)) if factor * extra != 1.0 else mesh
+        scaled = (
+            mesh.with_vertices(mesh.vertices * (factor * extra)) if factor * extra != 1.0 else mesh
+        )
         parent = layers.get(mesh.name or "mesh", None) if len(meshes) > 1 else None
-        _write_panels(model, layers, scaled, parent, panel_colors(mesh, color_by, reference=reference, path=path),
-                      surfaces, display_mesh, path, fields)
+        _write_panels(
+            model,
+            layers,
+            scaled,
+            parent,
+            panel_colors(mesh, color_by, reference=reference, path=path),
+            surfaces,
+            display_mesh,
+            path,
+            fields,
+        )
     with atomic_path(path) as tmp:
         if not model.Write(str(tmp), 8):
             raise FormatError("rhino3dm could not write the file", path=path)
@@ -149,8 +179,17 @@ class _Layers:
         return self.index[key]
 
 
-def _write_panels(model, layers: _Layers, mesh: PolyMesh, parent, colors: np.ndarray, surfaces: bool,
-                  display_mesh: bool, path, extra: dict | None = None) -> None:
+def _write_panels(
+    model,
+    layers: _Layers,
+    mesh: PolyMesh,
+    parent,
+    colors: np.ndarray,
+    surfaces: bool,
+    display_mesh: bool,
+    path,
+    extra: dict | None = None,
+) -> None:
     import rhino3dm
 
     fields = with_extra_fields(panel_fields(mesh), extra, mesh.n_faces, path)
@@ -159,8 +198,14 @@ def _write_panels(model, layers: _Layers, mesh: PolyMesh, parent, colors: np.nda
     types = fields["tile_type"]
     names = list(dict.fromkeys(types.tolist()))  # in order of first appearance
     type_layer = {t: layers.get(t, parent, category_colors([i])[0]) for i, t in enumerate(names)}
-    surface_layer = {t: layers.get(_SURFACE_LAYER, type_layer[t], category_colors([i])[0])
-                     for i, t in enumerate(names)} if surfaces else {}
+    surface_layer = (
+        {
+            t: layers.get(_SURFACE_LAYER, type_layer[t], category_colors([i])[0])
+            for i, t in enumerate(names)
+        }
+        if surfaces
+        else {}
+    )
     P, offsets = mesh.corner_points.tolist(), mesh.face_offsets.tolist()
     frames = _plane_frames(mesh, pca_planes(mesh)[0]) if surfaces else None
     color_source = rhino3dm.ObjectColorSource.ColorFromObject
@@ -183,8 +228,11 @@ def _write_panels(model, layers: _Layers, mesh: PolyMesh, parent, colors: np.nda
             attrs.LayerIndex = surface_layer[types[f]].Index
             model.Objects.AddBrep(brep, attrs)
     if failed:
-        log.warning("%s: %d panel(s) got no planar surface (degenerate outline); their polylines are written",
-                    path, failed)
+        log.warning(
+            "%s: %d panel(s) got no planar surface (degenerate outline); their polylines are written",
+            path,
+            failed,
+        )
     if display_mesh:
         attrs = rhino3dm.ObjectAttributes()
         attrs.Name = f"{mesh.name or 'panels'} (display)"
@@ -231,7 +279,9 @@ def _planar_surface(frames, f: int, a: int, b: int):
     centers, xs, ys, Q = frames
     if not any(xs[f]):
         return None
-    plane = rhino3dm.Plane(rhino3dm.Point3d(*centers[f]), rhino3dm.Vector3d(*xs[f]), rhino3dm.Vector3d(*ys[f]))
+    plane = rhino3dm.Plane(
+        rhino3dm.Point3d(*centers[f]), rhino3dm.Vector3d(*xs[f]), rhino3dm.Vector3d(*ys[f])
+    )
     brep = rhino3dm.Brep.CreateTrimmedPlane(plane, _closed_polyline(Q[a:b]))
     return brep if brep is not None and brep.IsValid else None
 
@@ -240,7 +290,9 @@ def _display_mesh(mesh: PolyMesh, colors: np.ndarray):
     """The panels triangulated (ear clipping), each panel's corners its own vertices in its colour."""
     import rhino3dm
 
-    corners = PolyMesh(mesh.corner_points, face_counts=mesh.face_counts, face_indices=np.arange(mesh.n_corners))
+    corners = PolyMesh(
+        mesh.corner_points, face_counts=mesh.face_counts, face_indices=np.arange(mesh.n_corners)
+    )
     tris, _ = corners.triangulate("ear")
     out = rhino3dm.Mesh()
     add, color = out.Vertices.AddPoint3d, out.VertexColors.Add
@@ -265,9 +317,15 @@ def read_3dm(path) -> list[PolyMesh]:
     unit = model.Settings.ModelUnitSystem.name
     mpu = UNIT_SYSTEMS.get(unit)
     if mpu is None and unit not in ("None", "Unset"):
-        log.warning("%s: Rhino unit system %s has no known scale; the mesh is read without units", path, unit)
+        log.warning(
+            "%s: Rhino unit system %s has no known scale; the mesh is read without units",
+            path,
+            unit,
+        )
     meshes: list[PolyMesh] = []
-    panels: dict[str, list[tuple[np.ndarray, dict]]] = {}  # by the mesh (parent layer) they were written from
+    panels: dict[
+        str, list[tuple[np.ndarray, dict]]
+    ] = {}  # by the mesh (parent layer) they were written from
     group = _panel_groups(model, Path(path).stem)
     nurbs = 0
     for i, obj in enumerate(model.Objects):
@@ -277,7 +335,11 @@ def read_3dm(path) -> list[PolyMesh]:
         if isinstance(geom, rhino3dm.Mesh):
             parts = [geom]
         elif isinstance(geom, rhino3dm.Brep):
-            parts = [m for m in (face.GetMesh(rhino3dm.MeshType.Any) for face in geom.Faces) if m is not None]
+            parts = [
+                m
+                for m in (face.GetMesh(rhino3dm.MeshType.Any) for face in geom.Faces)
+                if m is not None
+            ]
             nurbs += not parts
         elif isinstance(geom, rhino3dm.Extrusion):
             m = geom.GetMesh(rhino3dm.MeshType.Any)
@@ -285,9 +347,17 @@ def read_3dm(path) -> list[PolyMesh]:
             nurbs += m is None
         elif isinstance(geom, (rhino3dm.Surface, rhino3dm.SubD)):
             nurbs += 1
-        elif isinstance(geom, rhino3dm.PolylineCurve) and attrs.GetUserString(_ID_KEY) and geom.IsClosed:
-            pts = np.array([[p.X, p.Y, p.Z] for p in (geom.Point(k) for k in range(geom.PointCount))])
-            panels.setdefault(group(attrs.LayerIndex), []).append((pts[:-1], dict(attrs.GetUserStrings())))
+        elif (
+            isinstance(geom, rhino3dm.PolylineCurve)
+            and attrs.GetUserString(_ID_KEY)
+            and geom.IsClosed
+        ):
+            pts = np.array(
+                [[p.X, p.Y, p.Z] for p in (geom.Point(k) for k in range(geom.PointCount))]
+            )
+            panels.setdefault(group(attrs.LayerIndex), []).append(
+                (pts[:-1], dict(attrs.GetUserStrings()))
+            )
         if parts:
             mesh = _from_rhino(parts, name)
             if mesh.n_faces:
@@ -298,8 +368,12 @@ def read_3dm(path) -> list[PolyMesh]:
             raise FormatError(
                 f"holds {nurbs} NURBS surface/polysurface object(s) but no mesh, and polypat needs a mesh (rhino3dm "
                 "cannot mesh NURBS): in Rhino run Mesh (or ExtractRenderMesh) on them and save, or shade them and "
-                "save with 'Save small' off so their render meshes are kept", path=path)
-        raise FormatError("holds no mesh object (polypat reads Mesh objects and cached render meshes)", path=path)
+                "save with 'Save small' off so their render meshes are kept",
+                path=path,
+            )
+        raise FormatError(
+            "holds no mesh object (polypat reads Mesh objects and cached render meshes)", path=path
+        )
     for m in meshes:
         m.metadata["source_up_axis"] = "Z"
         if mpu is not None:
@@ -315,8 +389,10 @@ def rewrite_losses(path) -> list[str]:
     model = rhino3dm.File3dm.Read(str(path))
     if model is None:
         return []
-    other = sum(not isinstance(o.Geometry, rhino3dm.Mesh) and not o.Attributes.GetUserString(_ID_KEY)
-                for o in model.Objects)
+    other = sum(
+        not isinstance(o.Geometry, rhino3dm.Mesh) and not o.Attributes.GetUserString(_ID_KEY)
+        for o in model.Objects
+    )
     return [f"{other} Rhino object(s) that are not meshes (surfaces, curves, ...)"] if other else []
 
 
@@ -341,21 +417,34 @@ def _from_rhino(parts, name: str) -> PolyMesh:
     Rhino stores a triangle as a quad whose last two corners are one vertex."""
     Vs, Fs, base = [], [], 0
     for part in parts:
-        Vs.append(np.array([[p.X, p.Y, p.Z] for p in part.Vertices.ToPoint3dArray()],
-                           dtype=np.float64).reshape(-1, 3))
-        Fs.append(np.array([tuple(part.Faces[k]) for k in range(part.Faces.Count)], dtype=np.int64).reshape(-1, 4)
-                  + base)
+        Vs.append(
+            np.array(
+                [[p.X, p.Y, p.Z] for p in part.Vertices.ToPoint3dArray()], dtype=np.float64
+            ).reshape(-1, 3)
+        )
+        Fs.append(
+            np.array(
+                [tuple(part.Faces[k]) for k in range(part.Faces.Count)], dtype=np.int64
+            ).reshape(-1, 4)
+            + base
+        )
         base += len(Vs[-1])
     F = np.concatenate(Fs) if Fs else np.zeros((0, 4), np.int64)
     tri = F[:, 2] == F[:, 3]
     keep = np.ones(F.shape, dtype=bool)
     keep[tri, 3] = False
-    return PolyMesh(np.concatenate(Vs) if Vs else np.zeros((0, 3)), face_counts=np.where(tri, 3, 4),
-                    face_indices=F[keep], name=name)
+    return PolyMesh(
+        np.concatenate(Vs) if Vs else np.zeros((0, 3)),
+        face_counts=np.where(tri, 3, 4),
+        face_indices=F[keep],
+        name=name,
+    )
 
 
 def _from_panels(panels, name: str) -> PolyMesh:
     """polypat panel outlines back as one mesh (:func:`polypat.io._panels.panels_mesh`)."""
     keys = ("panel_id", "tile_type", "panel_type")
     fields = {k: [s.get(k) for _, s in panels] for k in keys}
-    return panels_mesh(np.concatenate([p for p, _ in panels]), [len(p) for p, _ in panels], fields, name=name)
+    return panels_mesh(
+        np.concatenate([p for p, _ in panels]), [len(p) for p, _ in panels], fields, name=name
+    )

@@ -52,7 +52,7 @@ def formats() -> list[FormatDescriptor]:
         FormatDescriptor(
             name="gltf",
             description="glTF / GLB: reads triangle meshes via trimesh; writes panels (pygltflib) with per-panel "
-                        "colours, IDs and fields in extras, and edges as lines",
+            "colours, IDs and fields in extras, and edges as lines",
             factory=read_trimesh,
             extensions=(".glb", ".gltf"),
             reader=read_trimesh,
@@ -78,7 +78,9 @@ def read_trimesh(path) -> list[PolyMesh]:
         kind = _TYPES.get(p.suffix.lower(), p.suffix.lstrip(".")).upper()
         raise FormatError(f"not a readable {kind} file", path=path) from None
     except Exception as exc:  # trimesh raises many kinds of errors for bad files
-        raise FormatError(f"cannot read with trimesh: {type(exc).__name__}: {_short(exc)}", path=path) from None
+        raise FormatError(
+            f"cannot read with trimesh: {type(exc).__name__}: {_short(exc)}", path=path
+        ) from None
     ftype = _TYPES.get(p.suffix.lower())
     if isinstance(loaded, trimesh.Scene):
         out = []
@@ -89,7 +91,9 @@ def read_trimesh(path) -> list[PolyMesh]:
                 continue
             F = np.asarray(geom.faces, np.int64)
             warn_float32_read(path, "glTF", np.asarray(geom.vertices, np.float64), F[:, :2])
-            V = trimesh.transformations.transform_points(np.asarray(geom.vertices, np.float64), transform)
+            V = trimesh.transformations.transform_points(
+                np.asarray(geom.vertices, np.float64), transform
+            )
             if np.linalg.det(np.asarray(transform)[:3, :3]) < 0:
                 F = F[:, ::-1]
             mesh = _from_file(V, F, str(node), ftype)
@@ -97,7 +101,9 @@ def read_trimesh(path) -> list[PolyMesh]:
             out.append(_polypat_panels(mesh, panels) if isinstance(panels, dict) else mesh)
         return out
     if not isinstance(loaded, trimesh.Trimesh):
-        raise FormatError(f"holds no triangle mesh (trimesh gave {type(loaded).__name__})", path=path)
+        raise FormatError(
+            f"holds no triangle mesh (trimesh gave {type(loaded).__name__})", path=path
+        )
     if len(loaded.faces) == 0:
         return []
     V = np.asarray(loaded.vertices, np.float64)
@@ -120,11 +126,15 @@ def _check_size(p: Path) -> None:
         length = struct.unpack("<I", head[8:12])[0]
         if length != size:
             raise FormatError(f"GLB header says {length} bytes, the file has {size}", path=p)
-    elif kind == "stl" and len(head) == 84 and size == 84 + 50 * struct.unpack("<I", head[80:84])[0]:
+    elif (
+        kind == "stl" and len(head) == 84 and size == 84 + 50 * struct.unpack("<I", head[80:84])[0]
+    ):
         return  # binary STL of the announced triangle count
     elif kind == "stl" and not head.lstrip().startswith(b"solid"):
         n = struct.unpack("<I", head[80:84])[0] if len(head) == 84 else 0
-        raise FormatError(f"binary STL announces {n} triangles ({84 + 50 * n} bytes), the file has {size}", path=p)
+        raise FormatError(
+            f"binary STL announces {n} triangles ({84 + 50 * n} bytes), the file has {size}", path=p
+        )
     elif kind in ("stl", "gltf"):
         check_text_file(p, "ascii STL" if kind == "stl" else "glTF")
 
@@ -142,11 +152,22 @@ def _polypat_panels(soup: PolyMesh, table: dict) -> PolyMesh:
     """The panels of a glTF mesh written by polypat (:mod:`polypat.io.gltf`) back as polygons: each
     panel's corners are consecutive vertices (``corner_start``); the file is in metres."""
     start = np.asarray(table.get("corner_start", ()), dtype=np.int64)
-    if start.ndim != 1 or len(start) < 2 or start[0] != 0 or start[-1] != soup.n_vertices or np.any(np.diff(start) < 3):
+    if (
+        start.ndim != 1
+        or len(start) < 2
+        or start[0] != 0
+        or start[-1] != soup.n_vertices
+        or np.any(np.diff(start) < 3)
+    ):
         return soup  # not a table that fits these vertices: keep the triangles
     fields = table.get("fields") if isinstance(table.get("fields"), dict) else {}
-    return panels_mesh(soup.vertices, np.diff(start), fields, name=soup.name,
-                       metadata={**soup.metadata, "meters_per_unit": 1.0})
+    return panels_mesh(
+        soup.vertices,
+        np.diff(start),
+        fields,
+        name=soup.name,
+        metadata={**soup.metadata, "meters_per_unit": 1.0},
+    )
 
 
 def write_trimesh(path, meshes, **options) -> None:
@@ -171,7 +192,9 @@ def write_trimesh(path, meshes, **options) -> None:
             V = to_y_up(m.vertices)
             origin = local_origin(V)
             transform = np.eye(4)
-            if origin is not None:  # float32 accessors: the node's (double) translation carries the position
+            if (
+                origin is not None
+            ):  # float32 accessors: the node's (double) translation carries the position
                 V = V - origin
                 transform[:3, 3] = origin
             t = m.with_vertices(V).to_trimesh()
@@ -192,9 +215,13 @@ def _warn_float32(path, mesh: PolyMesh) -> None:
         return
     moved = float(np.abs(V.astype(np.float32).astype(np.float64) - V).max())
     if moved > _STL_ROUNDING * edge:
-        log.warning("%s: STL stores float32: at these coordinates vertices move by up to %.3g (%.2g mean "
-                    "edges); write OBJ, PLY, glTF or USD, or move the mesh near the origin", path, moved,
-                    moved / edge)
+        log.warning(
+            "%s: STL stores float32: at these coordinates vertices move by up to %.3g (%.2g mean "
+            "edges); write OBJ, PLY, glTF or USD, or move the mesh near the origin",
+            path,
+            moved,
+            moved / edge,
+        )
 
 
 def _short(exc) -> str:

@@ -79,7 +79,19 @@ from ._common import check_text_file, from_y_up, local_origin, to_y_up
 from .atomic import atomic_path
 from .frame import FRAME_KEYS, UNITS, frame_metadata
 
-__all__ = ["formats", "read_usd", "write_usd", "open_stage", "confined", "usd_diagnostics", "UNITS", "FRAME_KEYS", "frame_metadata", "TILE_TYPE_KEY", "TILE_FAMILY"]
+__all__ = [
+    "formats",
+    "read_usd",
+    "write_usd",
+    "open_stage",
+    "confined",
+    "usd_diagnostics",
+    "UNITS",
+    "FRAME_KEYS",
+    "frame_metadata",
+    "TILE_TYPE_KEY",
+    "TILE_FAMILY",
+]
 
 log = logging.getLogger(__name__)
 
@@ -87,8 +99,15 @@ log = logging.getLogger(__name__)
 TILE_TYPE_KEY = "polypat:tile_type"
 TILE_FAMILY = "polypat:tileType"
 #: metadata keys set by the reader (never written back as metadata)
-_READER_KEYS = ("prim_path", "meters_per_unit", "source_up_axis", "usd_holes", "usd_primvars",
-                "usd_units_fallback", "usd_subdivision")
+_READER_KEYS = (
+    "prim_path",
+    "meters_per_unit",
+    "source_up_axis",
+    "usd_holes",
+    "usd_primvars",
+    "usd_units_fallback",
+    "usd_subdivision",
+)
 
 _SYMMETRY_ATTRS = {  # metadata['symmetry'] key -> (attribute, value type name, columns, dtype)
     "kinds": ("polypat:symmetry:kinds", "TokenArray", 1, str),
@@ -198,11 +217,16 @@ def _value_type(Sdf, key: str, arr: np.ndarray):
         return T.BoolArray, arr.ravel().astype(bool), cols
     if arr.dtype.kind in "iu":
         # USD's unsigned arrays have no tuple types: element size instead
-        unsigned = {np.dtype(np.uint8): T.UCharArray, np.dtype(np.uint32): T.UIntArray,
-                    np.dtype(np.uint64): T.UInt64Array}.get(arr.dtype)
+        unsigned = {
+            np.dtype(np.uint8): T.UCharArray,
+            np.dtype(np.uint32): T.UIntArray,
+            np.dtype(np.uint64): T.UInt64Array,
+        }.get(arr.dtype)
         if unsigned is not None:
             return unsigned, arr.ravel(), cols
-        big = arr.size and (arr.max() > np.iinfo(np.int32).max or arr.min() < np.iinfo(np.int32).min)
+        big = arr.size and (
+            arr.max() > np.iinfo(np.int32).max or arr.min() < np.iinfo(np.int32).min
+        )
         if big:
             return T.Int64Array, arr.ravel().astype(np.int64), cols
         table = {1: T.IntArray, 2: T.Int2Array, 3: T.Int3Array, 4: T.Int4Array}
@@ -264,8 +288,16 @@ def _vt_to_numpy(value) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------- write
-def write_usd(path, meshes, *, meters_per_unit=None, up_axis: str | None = None, root: str = "World",
-              double_points: bool = True, history=None) -> None:
+def write_usd(
+    path,
+    meshes,
+    *,
+    meters_per_unit=None,
+    up_axis: str | None = None,
+    root: str = "World",
+    double_points: bool = True,
+    history=None,
+) -> None:
     """Write ``meshes`` to a USD stage at ``path`` atomically.
 
     Parameters
@@ -294,9 +326,15 @@ def write_usd(path, meshes, *, meters_per_unit=None, up_axis: str | None = None,
     if meters_per_unit is None:
         units = {m.metadata.get("meters_per_unit") for m in meshes} - {None}
         meters_per_unit = units.pop() if len(units) == 1 else 1.0
-        if len(units) > 0:  # meshes from stages in other units: each converted to metres (were written as is)
-            meshes = [m.with_vertices(m.vertices * float(m.metadata["meters_per_unit"]))
-                      if m.metadata.get("meters_per_unit") not in (None, 1.0) else m for m in meshes]
+        if (
+            len(units) > 0
+        ):  # meshes from stages in other units: each converted to metres (were written as is)
+            meshes = [
+                m.with_vertices(m.vertices * float(m.metadata["meters_per_unit"]))
+                if m.metadata.get("meters_per_unit") not in (None, 1.0)
+                else m
+                for m in meshes
+            ]
     mpu = _unit_scale(meters_per_unit)
     if up_axis is None:
         axes = {str(m.metadata.get("source_up_axis", "Z")).upper() for m in meshes}
@@ -341,9 +379,13 @@ def _set_points(um, V: np.ndarray, double_points: bool, time=None) -> None:
     um.CreatePointsAttr().Set(Vt.Vec3fArray.FromNumpy(P32), t)
     if len(P32):
         lo, hi = P32.min(axis=0), P32.max(axis=0)
-        um.CreateExtentAttr().Set(Vt.Vec3fArray([Gf.Vec3f(*map(float, lo)), Gf.Vec3f(*map(float, hi))]), t)
+        um.CreateExtentAttr().Set(
+            Vt.Vec3fArray([Gf.Vec3f(*map(float, lo)), Gf.Vec3f(*map(float, hi))]), t
+        )
     if double_points:
-        attr = um.GetPrim().CreateAttribute("polypat:points", Sdf.ValueTypeNames.Double3Array, custom=True)
+        attr = um.GetPrim().CreateAttribute(
+            "polypat:points", Sdf.ValueTypeNames.Double3Array, custom=True
+        )
         attr.Set(Vt.Vec3dArray.FromNumpy(np.ascontiguousarray(V, dtype=np.float64)), t)
 
 
@@ -351,16 +393,19 @@ def _write_history(um, mesh: PolyMesh, frames, y_up: bool, double_points: bool) 
     frames = [np.asarray(f, dtype=np.float64) for f in frames]
     for k, V in enumerate(frames):
         if V.shape != mesh.vertices.shape or not np.all(np.isfinite(V)):
-            raise FormatError(f"history frame {k} of mesh {mesh.name!r} must be finite with shape "
-                              f"{mesh.vertices.shape}, got {V.shape}")
+            raise FormatError(
+                f"history frame {k} of mesh {mesh.name!r} must be finite with shape "
+                f"{mesh.vertices.shape}, got {V.shape}"
+            )
         V = to_y_up(V) if y_up else V
         ops = um.GetOrderedXformOps()  # the mesh's local origin, if _write_mesh gave it one
         _set_points(um, V - np.array(ops[0].Get()) if ops else V, double_points, time=k)
     return len(frames)
 
 
-def _write_mesh(stage, prim_path: str, mesh: PolyMesh, y_up: bool, double_points: bool,
-                schema_ok: bool):
+def _write_mesh(
+    stage, prim_path: str, mesh: PolyMesh, y_up: bool, double_points: bool, schema_ok: bool
+):
     Gf, Sdf, Tf, Usd, UsdGeom, Vt = _pxr()
     V = to_y_up(mesh.vertices) if y_up else mesh.vertices
     if not np.all(np.isfinite(V)):
@@ -381,10 +426,17 @@ def _write_mesh(stage, prim_path: str, mesh: PolyMesh, y_up: bool, double_points
     face_data, corner_data = mesh.face_data, mesh.corner_data
     hole_counts, hole_indices = _holes_to_write(mesh)
     if len(hole_counts):  # the hole faces read from USD go back, after the panels, as holeIndices
-        counts, indices = np.concatenate([counts, hole_counts]), np.concatenate([indices, hole_indices])
-        face_data, corner_data = _padded(face_data, len(hole_counts)), _padded(corner_data, len(hole_indices))
-        um.CreateHoleIndicesAttr().Set(Vt.IntArray.FromNumpy(
-            np.arange(mesh.n_faces, len(counts), dtype=np.int32)))
+        counts, indices = (
+            np.concatenate([counts, hole_counts]),
+            np.concatenate([indices, hole_indices]),
+        )
+        face_data, corner_data = (
+            _padded(face_data, len(hole_counts)),
+            _padded(corner_data, len(hole_indices)),
+        )
+        um.CreateHoleIndicesAttr().Set(
+            Vt.IntArray.FromNumpy(np.arange(mesh.n_faces, len(counts), dtype=np.int32))
+        )
     um.CreateFaceVertexCountsAttr().Set(Vt.IntArray.FromNumpy(counts.astype(np.int32)))
     um.CreateFaceVertexIndicesAttr().Set(Vt.IntArray.FromNumpy(indices.astype(np.int32)))
     um.CreateSubdivisionSchemeAttr().Set(UsdGeom.Tokens.none)
@@ -396,8 +448,12 @@ def _write_mesh(stage, prim_path: str, mesh: PolyMesh, y_up: bool, double_points
     if tile is not None and tile.dtype.kind in "USO" and tile.ndim == 1:
         # the uniform primvar (below) for viewers and scripts, subsets for material binding / selection;
         # hole faces are in none of them
-        _write_tile_subsets(stage, um, np.asarray(tile, dtype=str), UsdGeom.Tokens.nonOverlapping
-                            if len(hole_counts) else UsdGeom.Tokens.partition)
+        _write_tile_subsets(
+            stage,
+            um,
+            np.asarray(tile, dtype=str),
+            UsdGeom.Tokens.nonOverlapping if len(hole_counts) else UsdGeom.Tokens.partition,
+        )
     records = mesh.metadata.get("usd_primvars")
     records = records if isinstance(records, dict) else {}
     for data, interp, kind in (
@@ -410,7 +466,9 @@ def _write_mesh(stage, prim_path: str, mesh: PolyMesh, y_up: bool, double_points
             type_name, values, elem = _value_type(Sdf, key, arr)
             record = records.get(f"{kind}:{key}") or {}
             read_type = Sdf.ValueTypeNames.Find(str(record.get("type", "")))
-            if read_type and read_type.type == type_name.type:  # the same values: keep the role name
+            if (
+                read_type and read_type.type == type_name.type
+            ):  # the same values: keep the role name
                 type_name = read_type
             pv_name = _primvar_name(Sdf, Tf, key, used, str(interp))
             pv = pv_api.CreatePrimvar(pv_name, type_name, interp, elem if elem > 1 else -1)
@@ -422,7 +480,9 @@ def _write_mesh(stage, prim_path: str, mesh: PolyMesh, y_up: bool, double_points
             if pv_name != key:
                 attr.SetCustomDataByKey("polypat:name", key)
             if arr.ndim > 2:
-                attr.SetCustomDataByKey("polypat:shape", Vt.IntArray([int(s) for s in arr.shape[1:]]))
+                attr.SetCustomDataByKey(
+                    "polypat:shape", Vt.IntArray([int(s) for s in arr.shape[1:]])
+                )
             dtype = _dtype_to_record(arr)
             if dtype is not None:
                 attr.SetCustomDataByKey("polypat:dtype", dtype)
@@ -430,7 +490,7 @@ def _write_mesh(stage, prim_path: str, mesh: PolyMesh, y_up: bool, double_points
     md = {k: v for k, v in mesh.metadata.items() if k not in _READER_KEYS}
     sym = md.pop("symmetry", None)
     if isinstance(sym, dict):
-        local = (lambda P: (to_y_up(P) if y_up else P) - (0.0 if offset is None else offset))  # noqa: E731
+        local = lambda P: (to_y_up(P) if y_up else P) - (0.0 if offset is None else offset)  # noqa: E731
         rest = _write_symmetry(prim, sym, schema_ok, mesh, local)
         if rest:
             md["symmetry"] = rest
@@ -443,7 +503,9 @@ def _write_mesh(stage, prim_path: str, mesh: PolyMesh, y_up: bool, double_points
         try:
             text = json.dumps(md, default=_json_default, sort_keys=True)  # NaN kept as NaN
         except (TypeError, ValueError) as exc:
-            raise FormatError(f"metadata of mesh {mesh.name or prim_path!r} is not JSON-serializable: {exc}")
+            raise FormatError(
+                f"metadata of mesh {mesh.name or prim_path!r} is not JSON-serializable: {exc}"
+            )
         prim.CreateAttribute("polypat:metadata", Sdf.ValueTypeNames.String, custom=True).Set(text)
     return um
 
@@ -467,16 +529,23 @@ def _holes_to_write(mesh: PolyMesh) -> tuple[np.ndarray, np.ndarray]:
     counts = np.asarray(holes.get("face_counts", []), dtype=np.int64)
     indices = np.asarray(holes.get("face_indices", []), dtype=np.int64)
     if holes.get("n_vertices") != mesh.n_vertices or counts.sum() != len(indices):
-        log.warning("mesh %s: its %d USD hole faces were recorded on other vertices; not written",
-                    mesh.name, len(counts))
+        log.warning(
+            "mesh %s: its %d USD hole faces were recorded on other vertices; not written",
+            mesh.name,
+            len(counts),
+        )
         return empty
     return counts, indices
 
 
 def _padded(data: dict, k: int) -> dict:
     """Per-face or per-corner arrays with ``k`` more rows of zeros (empty strings, False)."""
-    return {key: np.concatenate([np.asarray(a), np.zeros((k, *np.shape(a)[1:]), dtype=np.asarray(a).dtype)])
-            for key, a in data.items()}
+    return {
+        key: np.concatenate(
+            [np.asarray(a), np.zeros((k, *np.shape(a)[1:]), dtype=np.asarray(a).dtype)]
+        )
+        for key, a in data.items()
+    }
 
 
 #: face attributes written under a primvar name of their own (camelCase, as polypat's schema spells them)
@@ -510,11 +579,16 @@ def _write_tile_subsets(stage, um, tile: np.ndarray, family_type) -> None:
         faces = np.sort(order[bounds[i] : bounds[i + 1]]).astype(np.int32)
         name = _valid_name(Tf, f"tile_{value}", used, "tile")
         subset = UsdGeom.Subset.CreateGeomSubset(
-            um, name, UsdGeom.Tokens.face, Vt.IntArray.FromNumpy(faces), TILE_FAMILY, family_type,
+            um,
+            name,
+            UsdGeom.Tokens.face,
+            Vt.IntArray.FromNumpy(faces),
+            TILE_FAMILY,
+            family_type,
         )
-        subset.GetPrim().CreateAttribute("polypat:tileType", Sdf.ValueTypeNames.String, custom=True).Set(
-            str(value)
-        )
+        subset.GetPrim().CreateAttribute(
+            "polypat:tileType", Sdf.ValueTypeNames.String, custom=True
+        ).Set(str(value))
 
 
 def _apply(prim, schema: str, schema_ok: bool) -> None:
@@ -537,16 +611,24 @@ def _write_pattern(prim, md: dict, schema_ok: bool) -> None:
     kind = str(fields.get("base_kind") or "unknown")
     prov = fields.get("provenance")
     if prov is None:  # a pattern made elsewhere: what is known of how it was made
-        prov = {k: fields[k] for k in ("name", "operator", "base_kind") if fields.get(k) is not None}
+        prov = {
+            k: fields[k] for k in ("name", "operator", "base_kind") if fields.get(k) is not None
+        }
     values = {  # every attribute the schema declares, authored (uniform: one value per prim)
         "polypat:pattern:name": (T.String, str(fields.get("name") or "")),
         "polypat:pattern:baseKind": (T.Token, kind if kind in _BASE_KINDS else "unknown"),
         "polypat:pattern:operator": (T.String, str(fields.get("operator") or "")),
-        "polypat:pattern:provenance": (T.String, prov if isinstance(prov, str) else
-                                       json.dumps(prov, default=_json_default, sort_keys=True)),
+        "polypat:pattern:provenance": (
+            T.String,
+            prov
+            if isinstance(prov, str)
+            else json.dumps(prov, default=_json_default, sort_keys=True),
+        ),
     }
     for name, (type_name, value) in values.items():
-        prim.CreateAttribute(name, type_name, custom=False, variability=Sdf.VariabilityUniform).Set(value)
+        prim.CreateAttribute(name, type_name, custom=False, variability=Sdf.VariabilityUniform).Set(
+            value
+        )
 
 
 def _write_symmetry(prim, sym: dict, schema_ok: bool, mesh: PolyMesh, local) -> dict:
@@ -560,7 +642,9 @@ def _write_symmetry(prim, sym: dict, schema_ok: bool, mesh: PolyMesh, local) -> 
     if not known:
         return rest
     _apply(prim, "PolypatSymmetryAPI", schema_ok)
-    centers = center_points(mesh, sym.get("center_elements"))  # None: they do not fit, the given ones are kept
+    centers = center_points(
+        mesh, sym.get("center_elements")
+    )  # None: they do not fit, the given ones are kept
     if centers is not None:
         known["centers"] = centers
     if known.get("centers") is not None:
@@ -576,7 +660,9 @@ def _write_symmetry(prim, sym: dict, schema_ok: bool, mesh: PolyMesh, local) -> 
             arr = np.asarray(value, dtype=dtype)
             if arr.size == 0:
                 arr = arr.reshape((0, cols) if cols > 1 else (0,))
-            if (cols > 1 and (arr.ndim != 2 or arr.shape[1] != cols)) or (cols == 1 and arr.ndim != 1):
+            if (cols > 1 and (arr.ndim != 2 or arr.shape[1] != cols)) or (
+                cols == 1 and arr.ndim != 1
+            ):
                 raise FormatError(
                     f"metadata['symmetry'][{key!r}] of mesh {mesh.name!r} must have shape "
                     f"{'(k, %d)' % cols if cols > 1 else '(k,)'}, got {arr.shape}"
@@ -632,9 +718,14 @@ def _read_usd(path, *, units, time, confine) -> list[PolyMesh]:
         raise FormatError(f"the stage's upAxis is {str(up)!r}: USD allows 'Y' or 'Z'", path=path)
     mpu = float(UsdGeom.GetStageMetersPerUnit(stage))
     if not (math.isfinite(mpu) and mpu > 0):
-        raise FormatError(f"the stage's metersPerUnit is {mpu:g}: it must be a positive number of metres per unit "
-                          "(0.01 for centimetres, 1 for metres); correct it in the file's layer metadata", path=path)
-    fallback = not stage.HasAuthoredMetadata(UsdGeom.Tokens.metersPerUnit)  # USD then says centimetres
+        raise FormatError(
+            f"the stage's metersPerUnit is {mpu:g}: it must be a positive number of metres per unit "
+            "(0.01 for centimetres, 1 for metres); correct it in the file's layer metadata",
+            path=path,
+        )
+    fallback = not stage.HasAuthoredMetadata(
+        UsdGeom.Tokens.metersPerUnit
+    )  # USD then says centimetres
     scale = 1.0
     out_mpu = mpu
     if units is not None:
@@ -643,7 +734,9 @@ def _read_usd(path, *, units, time, confine) -> list[PolyMesh]:
     default = stage.GetDefaultPrim()
     default_path = default.GetPath() if default else None
     # instance proxies too: repeated panels are often exported as instances of one prototype
-    prims = [prim for prim in stage.Traverse(Usd.TraverseInstanceProxies()) if prim.IsA(UsdGeom.Mesh)]
+    prims = [
+        prim for prim in stage.Traverse(Usd.TraverseInstanceProxies()) if prim.IsA(UsdGeom.Mesh)
+    ]
     if default_path is not None:
         prims.sort(key=lambda q: not q.GetPath().HasPrefix(default_path))  # stable
     cache = UsdGeom.XformCache(Usd.TimeCode.Default() if time is None else Usd.TimeCode(time))
@@ -659,7 +752,9 @@ def _read_usd(path, *, units, time, confine) -> list[PolyMesh]:
             V = V * scale
         if V is not mesh.vertices:
             mesh = mesh.with_vertices(V)
-            _move_centers(mesh.metadata, lambda C: (from_y_up(C) if up == UsdGeom.Tokens.y else C) * scale)
+            _move_centers(
+                mesh.metadata, lambda C: (from_y_up(C) if up == UsdGeom.Tokens.y else C) * scale
+            )
         mesh.metadata["meters_per_unit"] = out_mpu
         mesh.metadata["source_up_axis"] = str(up)  # "Z" too: the stage says it
         if fallback and units is None:
@@ -710,14 +805,20 @@ def open_stage(path, *, confine: bool = False):
         for layer in stage.GetUsedLayers():
             real = layer.realPath
             if real and not _inside(Path(real.split("[", 1)[0]), folder):
-                raise FormatError(f"the stage uses the layer {real}, outside the input's folder {folder} (confined "
-                                  "USD composition opens files in that folder only)", path=path)
+                raise FormatError(
+                    f"the stage uses the layer {real}, outside the input's folder {folder} (confined "
+                    "USD composition opens files in that folder only)",
+                    path=path,
+                )
     errors = stage.GetCompositionErrors()
     if errors:
         first = _strip_usd_noise(str(errors[0]), p)
         more = f" (and {len(errors) - 1} more composition error(s))" if len(errors) > 1 else ""
-        raise FormatError(f"part of the scene is missing or broken: {first}{more}; fix or remove that "
-                          "reference / sublayer / payload", path=path)
+        raise FormatError(
+            f"part of the scene is missing or broken: {first}{more}; fix or remove that "
+            "reference / sublayer / payload",
+            path=path,
+        )
     return stage
 
 
@@ -742,24 +843,34 @@ def _check_composed_files(path: Path, folder: Path, confine: bool) -> list:
         except Tf.ErrorException as exc:
             if "bad_alloc" not in str(exc):
                 raise
-            raise FormatError(f"{'' if q == path else f'composes {q}, which is '}a corrupt USD crate: reading it "
-                              f"asks for more memory than a file of {q.stat().st_size} bytes can need", path=path) \
-                from None
+            raise FormatError(
+                f"{'' if q == path else f'composes {q}, which is '}a corrupt USD crate: reading it "
+                f"asks for more memory than a file of {q.stat().st_size} bytes can need",
+                path=path,
+            ) from None
         if layer is None:
             continue  # USD reports it (a composition error) when the stage is opened
         layers.append(layer)
         for asset in layer.GetCompositionAssetDependencies():
             resolved = Sdf.ComputeAssetPathRelativeToLayer(layer, asset) if asset else ""
-            outer = resolved.split("[", 1)[0]  # a file inside a .usdz package: the package is the file
+            outer = resolved.split("[", 1)[
+                0
+            ]  # a file inside a .usdz package: the package is the file
             if not outer or not os.path.isabs(outer):
                 continue  # not a file path (a search path the resolver looks up): checked after opening
             q = Path(outer)
             if confine and not _inside(q, folder):
-                raise FormatError(f"composes @{asset}@ ({q}), outside the input's folder {folder}: confined USD "
-                                  "composition opens files in that folder only", path=path)
+                raise FormatError(
+                    f"composes @{asset}@ ({q}), outside the input's folder {folder}: confined USD "
+                    "composition opens files in that folder only",
+                    path=path,
+                )
             if q.exists() and not q.is_file():
-                raise FormatError(f"composes @{asset}@ ({q}), which is not a regular file (a FIFO, device or "
-                                  "folder): not opened", path=path)
+                raise FormatError(
+                    f"composes @{asset}@ ({q}), which is not a regular file (a FIFO, device or "
+                    "folder): not opened",
+                    path=path,
+                )
             if q.is_file() and q.suffix.lower() in _USD_ENDINGS and q.resolve() not in seen:
                 seen.add(q.resolve())
                 todo.append(q)
@@ -792,8 +903,11 @@ def _crate_memory_budget(path: Path):
     limit = in_use + CRATE_BUDGET + CRATE_FACTOR * path.stat().st_size
     if hard != resource.RLIM_INFINITY:
         limit = min(limit, hard)
-    if magic not in (b"PXR-USDC",) and not magic.startswith(b"PK") or \
-            (soft != resource.RLIM_INFINITY and soft <= limit):
+    if (
+        magic not in (b"PXR-USDC",)
+        and not magic.startswith(b"PK")
+        or (soft != resource.RLIM_INFINITY and soft <= limit)
+    ):
         yield
         return
     resource.setrlimit(resource.RLIMIT_AS, (limit, hard))
@@ -883,8 +997,10 @@ def rewrite_losses(path, kept_prims) -> list[str]:
     out = []
     for what, items in (("other mesh", meshes), ("other prim", other), ("composition arc", arcs)):
         if items:
-            out.append(f"{len(items)} {what}{'s' if len(items) > 1 else ''} ({', '.join(items[:3])}"
-                       f"{', ...' if len(items) > 3 else ''})")
+            out.append(
+                f"{len(items)} {what}{'s' if len(items) > 1 else ''} ({', '.join(items[:3])}"
+                f"{', ...' if len(items) > 3 else ''})"
+            )
     if layer.subLayerPaths:
         out.append(f"{len(layer.subLayerPaths)} sublayer(s)")
     if layer.customLayerData:
@@ -901,10 +1017,16 @@ def _first_line(exc, path=None) -> str:
     """The first USD error message of a Tf.ErrorException, without USD's source locations."""
     text = str(exc)
     found = re.findall(r" : '(.*?)'\s*(?:\n|$)", text, flags=re.S)
-    line = (found[0] if found else text.strip().splitlines()[0] if text.strip() else type(exc).__name__)
+    line = (
+        found[0] if found else text.strip().splitlines()[0] if text.strip() else type(exc).__name__
+    )
     if path is not None:
         full = str(Path(path).resolve())
-        line = line.replace(f"<{full}>", "the file").replace(f"{full}:", "line ").replace(full, "the file")
+        line = (
+            line.replace(f"<{full}>", "the file")
+            .replace(f"{full}:", "line ")
+            .replace(full, "the file")
+        )
     return " ".join(line.split())[:200]
 
 
@@ -933,7 +1055,9 @@ def _animated_time(prim, UsdGeom):
         if xf:
             attrs += [op.GetAttr() for op in xf.GetOrderedXformOps()]
         p = p.GetParent()
-    last = [a.GetTimeSamples()[-1] for a in attrs if a and a.GetNumTimeSamples() and not _has_default(a)]
+    last = [
+        a.GetTimeSamples()[-1] for a in attrs if a and a.GetNumTimeSamples() and not _has_default(a)
+    ]
     return max(last) if last else None
 
 
@@ -950,15 +1074,23 @@ def _read_mesh(prim, cache, time, path) -> PolyMesh | None:
     if time is None:
         t = _animated_time(prim, UsdGeom)
         if t is not None:  # one time for the points and every transform above them
-            log.warning("%s: %s is animated and has no default value: read at its last time sample, %g "
-                        "(polypat.load(path, time=T) reads another)", path, where, t)
+            log.warning(
+                "%s: %s is animated and has no default value: read at its last time sample, %g "
+                "(polypat.load(path, time=T) reads another)",
+                path,
+                where,
+                t,
+            )
             time, cache = t, UsdGeom.XformCache(Usd.TimeCode(t))
     pts = _get(um.GetPointsAttr(), time)
     counts = _get(um.GetFaceVertexCountsAttr(), time)
     idx = _get(um.GetFaceVertexIndicesAttr(), time)
     if pts is None or counts is None or idx is None:
-        missing = [n for n, v in (("points", pts), ("faceVertexCounts", counts), ("faceVertexIndices", idx))
-                   if v is None]
+        missing = [
+            n
+            for n, v in (("points", pts), ("faceVertexCounts", counts), ("faceVertexIndices", idx))
+            if v is None
+        ]
         raise FormatError(f"mesh {where} has no {', '.join(missing)}", path=path)
     V = np.asarray(pts, dtype=np.float64).reshape(-1, 3)
     dpts = _get(prim.GetAttribute("polypat:points"), time)
@@ -974,7 +1106,9 @@ def _read_mesh(prim, cache, time, path) -> PolyMesh | None:
     if counts.sum() != idx.size:
         raise FormatError(
             f"mesh {where}: faceVertexCounts sum to {int(counts.sum())} but there are "
-            f"{idx.size} faceVertexIndices", path=path)
+            f"{idx.size} faceVertexIndices",
+            path=path,
+        )
     xf = cache.GetLocalToWorldTransform(prim)
     flip = False
     M = None
@@ -991,14 +1125,21 @@ def _read_mesh(prim, cache, time, path) -> PolyMesh | None:
     primvars = {}  # role type names and indexing of the primvars read
     for pv in UsdGeom.PrimvarsAPI(prim).GetPrimvarsWithValues():
         interp = pv.GetInterpolation()
-        target = {"vertex": "vertex", "varying": "vertex", "uniform": "face", "faceVarying": "corner"}.get(
-            str(interp))
+        target = {
+            "vertex": "vertex",
+            "varying": "vertex",
+            "uniform": "face",
+            "faceVarying": "corner",
+        }.get(str(interp))
         if target is None:
             continue  # constant primvars: not per-element data
         attr = pv.GetAttr()
-        key = attr.GetCustomDataByKey("polypat:name") or _PRIMVAR_KEYS.get(str(pv.GetPrimvarName()),
-                                                                            str(pv.GetPrimvarName()))
-        value = pv.ComputeFlattened(Usd.TimeCode(time) if time is not None else Usd.TimeCode.Default())
+        key = attr.GetCustomDataByKey("polypat:name") or _PRIMVAR_KEYS.get(
+            str(pv.GetPrimvarName()), str(pv.GetPrimvarName())
+        )
+        value = pv.ComputeFlattened(
+            Usd.TimeCode(time) if time is not None else Usd.TimeCode.Default()
+        )
         if value is None:
             continue
         arr = _vt_to_numpy(value)
@@ -1012,12 +1153,24 @@ def _read_mesh(prim, cache, time, path) -> PolyMesh | None:
         elif elem > 1:
             arr = arr.reshape((-1, elem) + arr.shape[1:])
         if arr.shape[0] != lengths[target]:
-            log.warning("%s: %s: primvar %s has %d %s values, expected %d; skipped",
-                        path, where, key, arr.shape[0], interp, lengths[target])
+            log.warning(
+                "%s: %s: primvar %s has %d %s values, expected %d; skipped",
+                path,
+                where,
+                key,
+                arr.shape[0],
+                interp,
+                lengths[target],
+            )
             continue
         data[target][str(key)] = arr
-        if attr.GetTypeName().role or pv.IsIndexed():  # written back with these (e.g. texCoord2f[] st)
-            primvars[f"{target}:{key}"] = {"type": str(attr.GetTypeName()), "indexed": bool(pv.IsIndexed())}
+        if (
+            attr.GetTypeName().role or pv.IsIndexed()
+        ):  # written back with these (e.g. texCoord2f[] st)
+            primvars[f"{target}:{key}"] = {
+                "type": str(attr.GetTypeName()),
+                "indexed": bool(pv.IsIndexed()),
+            }
     if TILE_TYPE_KEY not in data["face"]:  # written by another tool: subsets only
         tile = _read_tile_subsets(um, m, path, where)
         if tile is not None:
@@ -1039,18 +1192,31 @@ def _read_mesh(prim, cache, time, path) -> PolyMesh | None:
         metadata["usd_primvars"] = primvars
     scheme = um.GetSubdivisionSchemeAttr()
     if scheme and scheme.HasAuthoredValue() and scheme.Get() not in (None, UsdGeom.Tokens.none):
-        metadata["usd_subdivision"] = str(scheme.Get())  # (the fallback, catmullClark, is no statement)
+        metadata["usd_subdivision"] = str(
+            scheme.Get()
+        )  # (the fallback, catmullClark, is no statement)
     holes = _get(um.GetHoleIndicesAttr(), time)
     if holes is not None and len(holes):
-        counts, idx, hole_counts, hole_idx = _drop_holes(counts, idx, np.asarray(holes, dtype=np.int64), data,
-                                                         path, where)
+        counts, idx, hole_counts, hole_idx = _drop_holes(
+            counts, idx, np.asarray(holes, dtype=np.int64), data, path, where
+        )
         if flip:
-            hole_idx = PolyMesh(V, face_counts=hole_counts, face_indices=hole_idx).flipped().face_indices
-        metadata["usd_holes"] = {"n_vertices": n, "face_counts": hole_counts.tolist(),
-                                 "face_indices": hole_idx.tolist()}
+            hole_idx = (
+                PolyMesh(V, face_counts=hole_counts, face_indices=hole_idx).flipped().face_indices
+            )
+        metadata["usd_holes"] = {
+            "n_vertices": n,
+            "face_counts": hole_counts.tolist(),
+            "face_indices": hole_idx.tolist(),
+        }
     mesh = PolyMesh(
-        V, face_counts=counts, face_indices=idx, vertex_data=data["vertex"], face_data=data["face"],
-        corner_data=data["corner"], name=prim.GetCustomDataByKey("polypat:name") or prim.GetName(),
+        V,
+        face_counts=counts,
+        face_indices=idx,
+        vertex_data=data["vertex"],
+        face_data=data["face"],
+        corner_data=data["corner"],
+        name=prim.GetCustomDataByKey("polypat:name") or prim.GetName(),
         metadata=metadata,
     )
     if flip:
@@ -1063,7 +1229,9 @@ def _drop_holes(counts, idx, holes, data, path, where):
     in place); return the other faces' counts and indices, then the hole faces'."""
     m = len(counts)
     if holes.min() < 0 or holes.max() >= m:
-        raise FormatError(f"mesh {where}: holeIndices out of range (the mesh has {m} faces)", path=path)
+        raise FormatError(
+            f"mesh {where}: holeIndices out of range (the mesh has {m} faces)", path=path
+        )
     hole = np.zeros(m, dtype=bool)
     hole[holes] = True
     corner_hole = np.repeat(hole, counts)
@@ -1089,8 +1257,10 @@ def _read_tile_subsets(um, n_faces: int, path, where) -> np.ndarray | None:
     for s, value in zip(subsets, values):
         ind = np.asarray(s.GetIndicesAttr().Get() or [], dtype=np.int64)
         if ind.size and (ind.min() < 0 or ind.max() >= n_faces):
-            raise FormatError(f"mesh {where}: subset {s.GetPrim().GetName()} has face indices out of range",
-                              path=path)
+            raise FormatError(
+                f"mesh {where}: subset {s.GetPrim().GetName()} has face indices out of range",
+                path=path,
+            )
         tile[ind] = value
     return tile
 
@@ -1127,8 +1297,11 @@ def _read_symmetry(prim, metadata: dict, M=None) -> None:
         if not attr or not attr.HasAuthoredValue():
             continue
         value = attr.Get()
-        sym[key] = [str(s) for s in value] if dtype is str else _vt_to_numpy(value).reshape(
-            (-1, cols) if cols > 1 else (-1,)).astype(dtype)
+        sym[key] = (
+            [str(s) for s in value]
+            if dtype is str
+            else _vt_to_numpy(value).reshape((-1, cols) if cols > 1 else (-1,)).astype(dtype)
+        )
     if "strip_ids" in sym and not len(sym["strip_ids"]):
         del sym["strip_ids"]  # propagated along no decomposition
     if M is not None and "centers" in sym:

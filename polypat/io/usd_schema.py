@@ -87,7 +87,9 @@ def verify() -> bool:
         return False
     from pxr import Plug, Usd  # lazy: pxr is slow to import
 
-    Plug.Registry().RegisterPlugins(schema_dir())  # no-op if already registered; too late is harmless
+    Plug.Registry().RegisterPlugins(
+        schema_dir()
+    )  # no-op if already registered; too late is harmless
     reg = Usd.SchemaRegistry()
     return all(reg.FindAppliedAPIPrimDefinition(name) is not None for name in API_SCHEMAS)
 

@@ -15,8 +15,15 @@ from .._spelling import message as spelled  # optimize() has a local 'message'
 from ..errors import OptimizationError, PluginError
 from ..mesh import PolyMesh
 from ..registry import blaming
-from .band import (DEFAULT_MAX_DEVIATION, MIN_EDGE, MIN_EDGE_KEEP, band_mode, describe_regions, format_length,
-                   parse_max_deviation)
+from .band import (
+    DEFAULT_MAX_DEVIATION,
+    MIN_EDGE,
+    MIN_EDGE_KEEP,
+    band_mode,
+    describe_regions,
+    format_length,
+    parse_max_deviation,
+)
 from .problem import Frame, Problem
 from .result import OptimizeResult, SolverOutcome
 from .terms import EnergyTerm
@@ -26,14 +33,23 @@ log = logging.getLogger(__name__)
 __all__ = ["optimize", "DEFAULT_TERMS", "BOUNDARY_MODES", "progress_line"]
 
 #: energy terms used when ``terms`` is not given (registry names)
-DEFAULT_TERMS = ("planarity", "closeness", "self-intersection", "edge-ratio", "min-edge", "edge-proportion")
+DEFAULT_TERMS = (
+    "planarity",
+    "closeness",
+    "self-intersection",
+    "edge-ratio",
+    "min-edge",
+    "edge-proportion",
+)
 BOUNDARY_MODES = ("edge", "free", "fixed", "guided")
 
 
 def progress_line(entry: Mapping) -> str:
     """One line of per-iteration progress from a history entry (what the CLIs print on stderr)."""
-    line = (f"iteration {entry['iteration']:4d}  energy {entry['energy']:.4e}  "
-            f"max planarity {entry['planarity_max']:.3e}  step {entry['step']:.2e}")
+    line = (
+        f"iteration {entry['iteration']:4d}  energy {entry['energy']:.4e}  "
+        f"max planarity {entry['planarity_max']:.3e}  step {entry['step']:.2e}"
+    )
     if "regularizer_fade" in entry:
         line += f"  regularizers weakened to {entry['regularizer_fade']:.3g}x"
     return line
@@ -84,18 +100,30 @@ def _drop_normals(mesh: PolyMesh) -> PolyMesh:
     ``vn``): the vertices moved, so they no longer fit (seen: up to 8.6 degrees off after optimizing).
     A viewer computes fresh ones from the faces."""
     records = dict(mesh.metadata.get("usd_primvars") or {})
-    stale = [(where, key) for where, data in (("vertex", mesh.vertex_data), ("corner", mesh.corner_data))
-             for key in data if key in ("normals", "normal", "N")
-             or str(records.get(f"{where}:{key}", {}).get("type", "")).startswith("normal3")]
+    stale = [
+        (where, key)
+        for where, data in (("vertex", mesh.vertex_data), ("corner", mesh.corner_data))
+        for key in data
+        if key in ("normals", "normal", "N")
+        or str(records.get(f"{where}:{key}", {}).get("type", "")).startswith("normal3")
+    ]
     if not stale:
         return mesh
-    out = mesh.copy(vertex_data={k: v for k, v in mesh.vertex_data.items() if ("vertex", k) not in stale},
-                    corner_data={k: v for k, v in mesh.corner_data.items() if ("corner", k) not in stale})
+    out = mesh.copy(
+        vertex_data={k: v for k, v in mesh.vertex_data.items() if ("vertex", k) not in stale},
+        corner_data={k: v for k, v in mesh.corner_data.items() if ("corner", k) not in stale},
+    )
     for where, key in stale:
         records.pop(f"{where}:{key}", None)
-    out.metadata = {**mesh.metadata, "usd_primvars": records} if records else \
-        {k: v for k, v in mesh.metadata.items() if k != "usd_primvars"}
-    log.info("dropped the input's %s: they do not fit the moved vertices", ", ".join(f"{w} {k}" for w, k in stale))
+    out.metadata = (
+        {**mesh.metadata, "usd_primvars": records}
+        if records
+        else {k: v for k, v in mesh.metadata.items() if k != "usd_primvars"}
+    )
+    log.info(
+        "dropped the input's %s: they do not fit the moved vertices",
+        ", ".join(f"{w} {k}" for w, k in stale),
+    )
     return out
 
 
@@ -108,18 +136,26 @@ def _check_faces(mesh: PolyMesh) -> None:
     bad = np.flatnonzero((flat < 0) | (flat >= mesh.n_vertices))
     if bad.size:
         f = int(np.searchsorted(mesh.face_offsets, bad[0], side="right") - 1)
-        raise OptimizationError(f"the pattern is invalid: face {f} refers to vertex {int(flat[bad[0]])}, which does "
-                                f"not exist ({mesh.n_vertices} vertices; mesh.validate() lists every problem)")
+        raise OptimizationError(
+            f"the pattern is invalid: face {f} refers to vertex {int(flat[bad[0]])}, which does "
+            f"not exist ({mesh.n_vertices} vertices; mesh.validate() lists every problem)"
+        )
     if counts.min() < 3:
-        raise OptimizationError(f"the pattern is invalid: face {int(np.argmin(counts))} has {int(counts.min())} "
-                                "corners (mesh.repaired() drops such faces)")
+        raise OptimizationError(
+            f"the pattern is invalid: face {int(np.argmin(counts))} has {int(counts.min())} "
+            "corners (mesh.repaired() drops such faces)"
+        )
     nxt = np.arange(flat.size) + 1
-    nxt[mesh.face_offsets[1:] - 1] = mesh.face_offsets[:-1]  # a face's last corner is followed by its first
+    nxt[mesh.face_offsets[1:] - 1] = mesh.face_offsets[
+        :-1
+    ]  # a face's last corner is followed by its first
     rep = np.flatnonzero(flat == flat[nxt])
     if rep.size:
         f = int(np.searchsorted(mesh.face_offsets, rep[0], side="right") - 1)
-        raise OptimizationError(f"the pattern is invalid: face {f} repeats vertex {int(flat[rep[0]])} "
-                                "(a collapsed edge; mesh.repaired() removes repeated corners)")
+        raise OptimizationError(
+            f"the pattern is invalid: face {f} repeats vertex {int(flat[rep[0]])} "
+            "(a collapsed edge; mesh.repaired() removes repeated corners)"
+        )
 
 
 BAND_TERM = "deviation-band"
@@ -267,18 +303,46 @@ def optimize(
     from ..registry import get_registry
 
     t0 = time.perf_counter()
-    checked = _check_arguments(mesh, boundary=boundary, iterations=iterations, tolerance=tolerance,
-                               step_tolerance=step_tolerance, beta=beta, weights=weights,
-                               callback=callback, terms=terms, term_options=term_options,
-                               solver_options=solver_options, band=band, max_deviation=max_deviation)
+    checked = _check_arguments(
+        mesh,
+        boundary=boundary,
+        iterations=iterations,
+        tolerance=tolerance,
+        step_tolerance=step_tolerance,
+        beta=beta,
+        weights=weights,
+        callback=callback,
+        terms=terms,
+        term_options=term_options,
+        solver_options=solver_options,
+        band=band,
+        max_deviation=max_deviation,
+    )
     reg = get_registry()
     # the solver first: a bad solver option is reported before the reference structures are built
     sd, slv = _make_solver(reg, solver, solver_options)
-    built = _build_problem(mesh, reference, reg, checked, terms=terms, term_options=term_options,
-                           fixed_vertices=fixed_vertices, boundary=boundary, max_deviation=max_deviation)
-    outcome = _solve(reg, sd, slv, built.problem, iterations=checked.iterations,
-                     tolerance=checked.tolerance, step_tolerance=checked.step_tolerance,
-                     callback=callback, verbose=verbose)
+    built = _build_problem(
+        mesh,
+        reference,
+        reg,
+        checked,
+        terms=terms,
+        term_options=term_options,
+        fixed_vertices=fixed_vertices,
+        boundary=boundary,
+        max_deviation=max_deviation,
+    )
+    outcome = _solve(
+        reg,
+        sd,
+        slv,
+        built.problem,
+        iterations=checked.iterations,
+        tolerance=checked.tolerance,
+        step_tolerance=checked.step_tolerance,
+        callback=callback,
+        verbose=verbose,
+    )
     return _report(mesh, built, checked, sd, outcome, t0)
 
 
@@ -312,31 +376,59 @@ class _Built:
     m0: Any
 
 
-def _check_arguments(mesh, *, boundary, iterations, tolerance, step_tolerance, beta, weights, callback,
-                     terms, term_options, solver_options, band, max_deviation) -> _Checked:
+def _check_arguments(
+    mesh,
+    *,
+    boundary,
+    iterations,
+    tolerance,
+    step_tolerance,
+    beta,
+    weights,
+    callback,
+    terms,
+    term_options,
+    solver_options,
+    band,
+    max_deviation,
+) -> _Checked:
     """:func:`optimize`'s argument checks, in the order it reports them (raises OptimizationError)."""
     if not isinstance(mesh, PolyMesh):
-        raise OptimizationError(f"mesh must be a PolyMesh pattern (polypat.load(path) reads one), "
-                                f"got {type(mesh).__name__}")
+        raise OptimizationError(
+            f"mesh must be a PolyMesh pattern (polypat.load(path) reads one), "
+            f"got {type(mesh).__name__}"
+        )
     if boundary not in BOUNDARY_MODES:
-        raise OptimizationError(f"unknown boundary mode {boundary!r}; choose one of {', '.join(BOUNDARY_MODES)}")
+        raise OptimizationError(
+            f"unknown boundary mode {boundary!r}; choose one of {', '.join(BOUNDARY_MODES)}"
+        )
     iterations = _args.integer(iterations, "iterations", OptimizationError, minimum=0)
     tolerance = _args.number(tolerance, "tolerance", OptimizationError, positive=True)
-    step_tolerance = _args.number(step_tolerance, "step_tolerance", OptimizationError, positive=True)
+    step_tolerance = _args.number(
+        step_tolerance, "step_tolerance", OptimizationError, positive=True
+    )
     beta = _args.number(beta, "beta", OptimizationError, minimum=0.0)
     user_w = _args.weights(weights, "weights", OptimizationError)
     if callback is not None and not callable(callback):
         raise OptimizationError(f"callback must be callable or None, got {type(callback).__name__}")
     if isinstance(terms, (str, bytes)):
-        raise OptimizationError(f"terms must be a list of energy term names or {{name: options}}, not the "
-                                f"string {terms!r} (terms=[{terms!r}]); to set options of the default "
-                                "terms use term_options=")
-    if term_options is not None and (not isinstance(term_options, Mapping) or not all(
-            isinstance(v, Mapping) or v is None for v in term_options.values())):
-        raise OptimizationError("term_options must be a mapping of term name -> mapping of options, e.g. "
-                                "{'self-intersection': {'center': 'barycenter'}}")
+        raise OptimizationError(
+            f"terms must be a list of energy term names or {{name: options}}, not the "
+            f"string {terms!r} (terms=[{terms!r}]); to set options of the default "
+            "terms use term_options="
+        )
+    if term_options is not None and (
+        not isinstance(term_options, Mapping)
+        or not all(isinstance(v, Mapping) or v is None for v in term_options.values())
+    ):
+        raise OptimizationError(
+            "term_options must be a mapping of term name -> mapping of options, e.g. "
+            "{'self-intersection': {'center': 'barycenter'}}"
+        )
     if solver_options is not None and not isinstance(solver_options, Mapping):
-        raise OptimizationError(f"solver_options must be a mapping, got {type(solver_options).__name__}")
+        raise OptimizationError(
+            f"solver_options must be a mapping, got {type(solver_options).__name__}"
+        )
     if not np.all(np.isfinite(mesh.vertices)):
         raise OptimizationError("the pattern has non-finite vertex coordinates")
     _check_faces(mesh)
@@ -351,13 +443,25 @@ def _make_solver(reg, solver: str, solver_options):
     try:
         with blaming("solver", sd.name, "solver"):
             slv = sd.factory(**dict(solver_options or {}))
-    except TypeError as exc:  # an option the solver does not take (a third-party bug is a PluginError)
+    except (
+        TypeError
+    ) as exc:  # an option the solver does not take (a third-party bug is a PluginError)
         raise OptimizationError(f"solver {sd.name!r}: {exc}") from exc
     return sd, slv
 
 
-def _build_problem(mesh, reference, reg, checked: _Checked, *, terms, term_options, fixed_vertices,
-                   boundary: str, max_deviation) -> _Built:
+def _build_problem(
+    mesh,
+    reference,
+    reg,
+    checked: _Checked,
+    *,
+    terms,
+    term_options,
+    fixed_vertices,
+    boundary: str,
+    max_deviation,
+) -> _Built:
     """The normalized frame and reference, the fixed vertices, the weighted energy terms and the
     problem set up on them, with the metrics of the start."""
     from .. import metrics as metrics_mod
@@ -367,35 +471,50 @@ def _build_problem(mesh, reference, reg, checked: _Checked, *, terms, term_optio
     deviation, deviation_label = parse_max_deviation(max_deviation, mesh, frame.scale)
     ref = _normalized_reference(reference, mesh, frame)
     if ref is None and deviation is not None and checked.band_given:
-        raise OptimizationError(f"max_deviation {max_deviation!r} needs a reference surface to stay close to")
+        raise OptimizationError(
+            f"max_deviation {max_deviation!r} needs a reference surface to stay close to"
+        )
     size_warning = None
     if ref is not None:
-        ref.check_near(frame.to_normalized(mesh.vertices), 1.0, origin=frame.to_normalized(np.zeros(3)))
+        ref.check_near(
+            frame.to_normalized(mesh.vertices), 1.0, origin=frame.to_normalized(np.zeros(3))
+        )
         size_warning = ref.check_size(frame.to_normalized(mesh.vertices))
     fixed = np.zeros(mesh.n_vertices, dtype=bool)
     if fixed_vertices is not None:
-        fixed |= _args.vertex_selection(fixed_vertices, mesh.n_vertices, "fixed_vertices", OptimizationError)
+        fixed |= _args.vertex_selection(
+            fixed_vertices, mesh.n_vertices, "fixed_vertices", OptimizationError
+        )
     if boundary == "fixed":
         fixed |= mesh.boundary_vertex_mask
     problem = Problem(mesh, ref, frame, fixed_vertices=fixed, beta=checked.beta)
     used_w: dict[str, float] = {}
     if boundary == "edge" and "boundary" in user_w:
-        boundary = "free"  # a weight for the boundary term asks for the term itself (guided), as before
+        boundary = (
+            "free"  # a weight for the boundary term asks for the term itself (guided), as before
+        )
     specs = _merge_term_options(_term_specs(terms, boundary, ref is not None), term_options, reg)
     if ref is not None and deviation is not None:
         specs = _with_band(specs, reg, deviation, checked.band)
     known = {n for n, _ in specs}
     for k in user_w:
         if reg.find("energy", k) is None:
-            raise PluginError(f"unknown energy term {k!r} in weights; known: {', '.join(reg.names('energy'))}")
+            raise PluginError(
+                f"unknown energy term {k!r} in weights; known: {', '.join(reg.names('energy'))}"
+            )
     for name, opts in specs:
         d = reg.get("energy", name)
         w = user_w.get(name, user_w.get(d.name, d.default_weight))
         if w == 0:
             continue
         term = _make_term(reg, d, problem, opts)
-        if boundary == "edge" and d.name == "boundary" and opts.get("inner") == "free" \
-                and not term.info().get("on_reference_boundary") and not term.info().get("on_own_boundary"):
+        if (
+            boundary == "edge"
+            and d.name == "boundary"
+            and opts.get("inner") == "free"
+            and not term.info().get("on_reference_boundary")
+            and not term.info().get("on_own_boundary")
+        ):
             continue  # the default edge mode, and no vertex starts on the reference's boundary
         problem.add_term(term, w)
         used_w[d.name] = w
@@ -407,24 +526,48 @@ def _build_problem(mesh, reference, reg, checked: _Checked, *, terms, term_optio
     if not problem.terms:
         raise OptimizationError("no energy terms with a positive weight")
     problem.setup()
-    m0 = _metrics(metrics_mod, problem.mesh, ref, frame)  # before the solve: reuses the terms' first queries
-    return _Built(problem, ref, frame, fixed, specs, used_w, boundary, deviation, deviation_label,
-                  size_warning, m0)
+    m0 = _metrics(
+        metrics_mod, problem.mesh, ref, frame
+    )  # before the solve: reuses the terms' first queries
+    return _Built(
+        problem,
+        ref,
+        frame,
+        fixed,
+        specs,
+        used_w,
+        boundary,
+        deviation,
+        deviation_label,
+        size_warning,
+        m0,
+    )
 
 
-def _solve(reg, sd, slv, problem: Problem, *, iterations, tolerance, step_tolerance, callback,
-           verbose) -> SolverOutcome:
+def _solve(
+    reg, sd, slv, problem: Problem, *, iterations, tolerance, step_tolerance, callback, verbose
+) -> SolverOutcome:
     """Run the solver on the problem (a plugin returning anything but a SolverOutcome is a PluginError)."""
     with blaming("solver", sd.name, "solver"):
-        outcome = slv.solve(problem, iterations=iterations, tolerance=tolerance,
-                            step_tolerance=step_tolerance, callback=callback, verbose=verbose)
+        outcome = slv.solve(
+            problem,
+            iterations=iterations,
+            tolerance=tolerance,
+            step_tolerance=step_tolerance,
+            callback=callback,
+            verbose=verbose,
+        )
     if not isinstance(outcome, SolverOutcome):
-        raise PluginError(f"solver {sd.name!r}{reg.describe_owner('solver', sd.name)} returned "
-                          f"{type(outcome).__name__}, not a SolverOutcome")
+        raise PluginError(
+            f"solver {sd.name!r}{reg.describe_owner('solver', sd.name)} returned "
+            f"{type(outcome).__name__}, not a SolverOutcome"
+        )
     return outcome
 
 
-def _report(mesh, built: _Built, checked: _Checked, sd, outcome: SolverOutcome, t0: float) -> OptimizeResult:
+def _report(
+    mesh, built: _Built, checked: _Checked, sd, outcome: SolverOutcome, t0: float
+) -> OptimizeResult:
     """The result: the pattern in the user's frame, its metrics, the health bounds, the verdict
     (a self-intersecting, shrunk or out-of-band iterate is not converged) and the warnings."""
     from .. import metrics as metrics_mod
@@ -439,9 +582,16 @@ def _report(mesh, built: _Built, checked: _Checked, sd, outcome: SolverOutcome, 
     out_mesh = _drop_normals(mesh.with_vertices(V))
     # metrics are scale-free (lengths / mean edge): measure in the normalized frame with the
     # reference already built there, then restore the user-frame mean edge length
-    m = _metrics(metrics_mod, problem.mesh.with_vertices(problem.vertices_of(outcome.x)), ref, frame,
-                 face_closeness=True)
-    flips_vs_input = int(np.count_nonzero(np.einsum("ij,ij->i", out_mesh.face_normals, mesh.face_normals) < 0))
+    m = _metrics(
+        metrics_mod,
+        problem.mesh.with_vertices(problem.vertices_of(outcome.x)),
+        ref,
+        frame,
+        face_closeness=True,
+    )
+    flips_vs_input = int(
+        np.count_nonzero(np.einsum("ij,ij->i", out_mesh.face_normals, mesh.face_normals) < 0)
+    )
     m.summary["n_flipped_vs_input"] = flips_vs_input
     m.summary.update(_area_change(mesh, out_mesh))
     shape = _shape_change(problem.mesh, problem.vertices_of(outcome.x), ref)
@@ -464,20 +614,41 @@ def _report(mesh, built: _Built, checked: _Checked, sd, outcome: SolverOutcome, 
         converged = False
         message = f"not converged: {shrunk} (the solver: {message})"
     n_flip = int(m.summary["n_flipped"])
-    if n_flip:  # planar and simple, yet a panel faces the wrong way: the one-line message says so too
+    if (
+        n_flip
+    ):  # planar and simple, yet a panel faces the wrong way: the one-line message says so too
         message = f"{message}; {n_flip} face{'s' if n_flip > 1 else ''} flipped against the reference normal"
-    health = _health_report(mesh, out_mesh, m, m0, problem, frame, outcome, tolerance, deviation,
-                            deviation_label if deviation is not None and ref is not None else None, band)
+    health = _health_report(
+        mesh,
+        out_mesh,
+        m,
+        m0,
+        problem,
+        frame,
+        outcome,
+        tolerance,
+        deviation,
+        deviation_label if deviation is not None and ref is not None else None,
+        band,
+    )
     if converged and health["failed_hard"]:
-        converged = False  # a shrunk or collapsed result, or one outside the band, is no converged result
+        converged = (
+            False  # a shrunk or collapsed result, or one outside the band, is no converged result
+        )
         message = f"not converged: {health['failed_hard'][0]} (the solver: {message})"
-    out_mesh.metadata["polypat:optimize"] = {"converged": converged,
-                                             "iterations": int(outcome.iterations),
-                                             "planarity_max": m.summary["planarity_max"],
-                                             "weights": dict(used_w), "boundary": boundary,
-                                             "tolerance": tolerance, "solver": sd.name}
+    out_mesh.metadata["polypat:optimize"] = {
+        "converged": converged,
+        "iterations": int(outcome.iterations),
+        "planarity_max": m.summary["planarity_max"],
+        "weights": dict(used_w),
+        "boundary": boundary,
+        "tolerance": tolerance,
+        "solver": sd.name,
+    }
     configs = _symmetry_configs(specs)
-    if configs:  # the output carries the configuration it was optimized with: re-runnable from itself
+    if (
+        configs
+    ):  # the output carries the configuration it was optimized with: re-runnable from itself
         from .. import symmetry
 
         out_mesh = symmetry.combine(configs).attach(out_mesh)
@@ -485,25 +656,46 @@ def _report(mesh, built: _Built, checked: _Checked, sd, outcome: SolverOutcome, 
     rows = problem.rows_per_term()
     names = {t.name for t in problem.terms}
     regularizers = [t.name for t in problem.terms if getattr(t, "role", "") == "regularizer"]
-    warnings += [f"the {n} term has nothing to act on in this pattern (no residual rows): it changes nothing"
-                 + (" (polypat symmetry suggest lists the feasible symmetries)" if n.startswith("symmetry") else "")
-                 for n in regularizers if not rows.get(n)]
-    warnings += _layout_warnings(m0, m, mesh, out_mesh, names, any(rows.get(n) for n in regularizers),
-                                 "boundary" in names, used_w.get("edge-proportion"))
+    warnings += [
+        f"the {n} term has nothing to act on in this pattern (no residual rows): it changes nothing"
+        + (
+            " (polypat symmetry suggest lists the feasible symmetries)"
+            if n.startswith("symmetry")
+            else ""
+        )
+        for n in regularizers
+        if not rows.get(n)
+    ]
+    warnings += _layout_warnings(
+        m0,
+        m,
+        mesh,
+        out_mesh,
+        names,
+        any(rows.get(n) for n in regularizers),
+        "boundary" in names,
+        used_w.get("edge-proportion"),
+    )
     if shape.warning:
         warnings.append(shape.warning)
     fade = float(outcome.info.get("regularizer_fade", 1.0))
     if fade < 1.0:
-        warnings.append(f"the regularizers ({', '.join(n for n in regularizers if rows.get(n))}) held the faces "
-                        f"from planarity: they were weakened to {fade:.3g}x their weights (their constraints "
-                        "cannot all hold with planar faces on this pattern, e.g. on a base whose edges do not "
-                        "follow the surface's principal or conjugate directions; "
-                        + spelled("{} keeps them)", Option("solver_options={'fade_regularizers': False}", "--no-fade")))
+        warnings.append(
+            f"the regularizers ({', '.join(n for n in regularizers if rows.get(n))}) held the faces "
+            f"from planarity: they were weakened to {fade:.3g}x their weights (their constraints "
+            "cannot all hold with planar faces on this pattern, e.g. on a base whose edges do not "
+            "follow the surface's principal or conjugate directions; "
+            + spelled(
+                "{} keeps them)", Option("solver_options={'fade_regularizers': False}", "--no-fade")
+            )
+        )
     if ref is not None and size_warning:
         warnings.append(size_warning)
     if "planarity" not in names and np.any(mesh.face_counts > 3):
-        warnings.append("the planarity term is not among the terms, so nothing made the faces planar ("
-                        "terms= replaces the default list; term_options= sets options of its terms)")
+        warnings.append(
+            "the planarity term is not among the terms, so nothing made the faces planar ("
+            "terms= replaces the default list; term_options= sets options of its terms)"
+        )
     return OptimizeResult(
         mesh=out_mesh,
         converged=converged,
@@ -521,7 +713,9 @@ def _report(mesh, built: _Built, checked: _Checked, sd, outcome: SolverOutcome, 
     )
 
 
-def _health_report(mesh, out_mesh, m, m0, problem, frame, outcome, tolerance, deviation, label, band) -> dict:
+def _health_report(
+    mesh, out_mesh, m, m0, problem, frame, outcome, tolerance, deviation, label, band
+) -> dict:
     """The bounds the returned iterate is held to, whether it meets them, and where it does not.
 
     ``bounds``: planarity (max <= tolerance), min edge (>= min(0.3, 0.75 x the input's shortest)
@@ -539,18 +733,28 @@ def _health_report(mesh, out_mesh, m, m0, problem, frame, outcome, tolerance, de
     failed_hard, warnings = [], []
     plan = m.planarity
     bad_faces = np.flatnonzero(plan > tolerance)
-    bounds["planarity"] = {"ok": not len(bad_faces), "value": float(s["planarity_max"]), "limit": tolerance,
-                           "n_faces": int(len(bad_faces))}
+    bounds["planarity"] = {
+        "ok": not len(bad_faces),
+        "value": float(s["planarity_max"]),
+        "limit": tolerance,
+        "n_faces": int(len(bad_faces)),
+    }
     er = out_mesh.edge_lengths / max(m.mean_edge_length, 1e-300)
     short = np.flatnonzero(er < floor)
-    bounds["min_edge"] = {"ok": not len(short), "value": float(s["min_edge_ratio"]), "limit": floor,
-                          "edges": [int(e) for e in short[np.argsort(er[short])][:20]]}
+    bounds["min_edge"] = {
+        "ok": not len(short),
+        "value": float(s["min_edge_ratio"]),
+        "limit": floor,
+        "edges": [int(e) for e in short[np.argsort(er[short])][:20]],
+    }
     if len(short):
         e = out_mesh.edges[short[np.argmin(er[short])]]
         at = out_mesh.vertices[e].mean(axis=0)
         bounds["min_edge"]["where"] = [float(v) for v in at]
-        failed_hard.append(f"{len(short)} edge{'s' if len(short) > 1 else ''} shorter than {floor:.2g} mean edges "
-                           f"(shortest {s['min_edge_ratio']:.3f}, at ({', '.join(f'{v:.4g}' for v in at)}))")
+        failed_hard.append(
+            f"{len(short)} edge{'s' if len(short) > 1 else ''} shorter than {floor:.2g} mean edges "
+            f"(shortest {s['min_edge_ratio']:.3f}, at ({', '.join(f'{v:.4g}' for v in at)}))"
+        )
     a0 = float(mesh.face_areas.sum())
     area = float(out_mesh.face_areas.sum()) / a0 if a0 > 0 else 1.0
     spread = _spread_ratio(mesh.vertices, out_mesh.vertices)
@@ -559,15 +763,26 @@ def _health_report(mesh, out_mesh, m, m0, problem, frame, outcome, tolerance, de
     shrunk = area < AREA_SHRINK and spread < AREA_SHRINK
     bounds["area"] = {"ok": not shrunk, "value": area, "limit": AREA_SHRINK, "spread": spread}
     if shrunk:
-        failed_hard.append(f"the pattern shrank to {area:.0%} of its area ({spread:.0%} of its extent)")
+        failed_hard.append(
+            f"the pattern shrank to {area:.0%} of its area ({spread:.0%} of its extent)"
+        )
     n = mesh.n_faces
     nst = int(s.get("n_stretched", 0))
     st_ok = nst < 3 or nst <= SHAPE_WARN * n
-    bounds["stretch"] = {"ok": st_ok, "value": nst / max(n, 1), "limit": SHAPE_WARN, "n_faces": nst,
-                         "stretch_max": s.get("stretch_max")}
-    out = {"bounds": bounds, "max_deviation": label, "band": band if label else None,
-           "returned_iteration": outcome.info.get("returned_iteration"),
-           "returned_because": outcome.info.get("returned_because")}
+    bounds["stretch"] = {
+        "ok": st_ok,
+        "value": nst / max(n, 1),
+        "limit": SHAPE_WARN,
+        "n_faces": nst,
+        "stretch_max": s.get("stretch_max"),
+    }
+    out = {
+        "bounds": bounds,
+        "max_deviation": label,
+        "band": band if label else None,
+        "returned_iteration": outcome.info.get("returned_iteration"),
+        "returned_because": outcome.info.get("returned_because"),
+    }
     if label is not None and m.closeness is not None:
         dev = m.closeness * mel_n  # vertex distances in input mean edges
         limit = max(deviation, BAND_FLOOR) * (1 + 1e-6)  # a band of 0 holds to 1e-6 mean edges
@@ -577,8 +792,14 @@ def _health_report(mesh, out_mesh, m, m0, problem, frame, outcome, tolerance, de
             worst_c = float(s["closeness_face_max"]) * mel_n
         else:
             worst_c = 0.0
-        b = {"ok": not len(outside) and worst_c <= limit, "value": worst, "limit": deviation, "label": label,
-             "value_length": format_length(worst * frame.scale, mpu), "n_vertices_outside": int(len(outside))}
+        b = {
+            "ok": not len(outside) and worst_c <= limit,
+            "value": worst,
+            "limit": deviation,
+            "label": label,
+            "value_length": format_length(worst * frame.scale, mpu),
+            "n_vertices_outside": int(len(outside)),
+        }
         if band == "centres":
             b["centres_value"] = worst_c
         if len(outside):
@@ -587,10 +808,16 @@ def _health_report(mesh, out_mesh, m, m0, problem, frame, outcome, tolerance, de
             b["vertices"] = [int(v) for v in outside[np.argsort(-dev[outside])][:20]]
         bounds["band"] = b
         if not b["ok"]:
-            where = f", farthest at ({', '.join(f'{v:.4g}' for v in b['where'])})" if "where" in b else ""
-            failed_hard.append(f"outside the deviation band of {label}: {len(outside)} vertices up to "
-                               f"{worst:.3g} mean edges{where}" + (f", face centres up to {worst_c:.3g}"
-                                                                   if worst_c > limit else ""))
+            where = (
+                f", farthest at ({', '.join(f'{v:.4g}' for v in b['where'])})"
+                if "where" in b
+                else ""
+            )
+            failed_hard.append(
+                f"outside the deviation band of {label}: {len(outside)} vertices up to "
+                f"{worst:.3g} mean edges{where}"
+                + (f", face centres up to {worst_c:.3g}" if worst_c > limit else "")
+            )
         if len(bad_faces):
             F = out_mesh.face_indices
             binds = dev >= 0.8 * deviation
@@ -598,16 +825,24 @@ def _health_report(mesh, out_mesh, m, m0, problem, frame, outcome, tolerance, de
             np.logical_or.at(at_band, out_mesh.corner_face, binds[F])
             regs, line = describe_regions(out_mesh, bad_faces)
             inside = bool(at_band[bad_faces].any())
-            out["infeasible"] = {"n_faces": int(len(bad_faces)), "regions": regs, "band_binds": inside,
-                                 "faces_at_band": int(np.count_nonzero(at_band[bad_faces]))}
+            out["infeasible"] = {
+                "n_faces": int(len(bad_faces)),
+                "regions": regs,
+                "band_binds": inside,
+                "faces_at_band": int(np.count_nonzero(at_band[bad_faces])),
+            }
             if inside:
-                warnings.append(f"planarity cannot be reached inside the deviation band of {label}: max planarity "
-                                f"{s['planarity_max']:.2e} on {len(bad_faces)} faces in {len(regs)} region"
-                                f"{'s' if len(regs) > 1 else ''} where the band binds: {line}; a wider band "
-                                "(--max-deviation, max_deviation=) lets them get planar")
+                warnings.append(
+                    f"planarity cannot be reached inside the deviation band of {label}: max planarity "
+                    f"{s['planarity_max']:.2e} on {len(bad_faces)} faces in {len(regs)} region"
+                    f"{'s' if len(regs) > 1 else ''} where the band binds: {line}; a wider band "
+                    "(--max-deviation, max_deviation=) lets them get planar"
+                )
             else:
-                warnings.append(f"planarity not reached on {len(bad_faces)} faces in {len(regs)} region"
-                                f"{'s' if len(regs) > 1 else ''} (the band does not bind there): {line}")
+                warnings.append(
+                    f"planarity not reached on {len(bad_faces)} faces in {len(regs)} region"
+                    f"{'s' if len(regs) > 1 else ''} (the band does not bind there): {line}"
+                )
     out["failed"] = [k for k, v in bounds.items() if not v["ok"]]
     out["failed_hard"] = failed_hard
     why = out["returned_because"]
@@ -650,15 +885,21 @@ def _make_term(reg, d, problem: Problem, opts: dict) -> EnergyTerm:
             term = d.factory(problem, **opts)
     except TypeError as exc:
         raise OptimizationError(f"energy term {d.name!r}: {exc}") from exc
-    if problem._frozen and not was_frozen:  # the next term's add_variables / add_term would fail, naming no one
-        raise PluginError(f"energy term {d.name!r}{reg.describe_owner('energy', d.name)}: its factory froze the "
-                          "variable layout (Problem.initial_x() / freeze() are the solver's, after every term is "
-                          "added); a term reads start values from problem.mesh or its block's .init")
+    if (
+        problem._frozen and not was_frozen
+    ):  # the next term's add_variables / add_term would fail, naming no one
+        raise PluginError(
+            f"energy term {d.name!r}{reg.describe_owner('energy', d.name)}: its factory froze the "
+            "variable layout (Problem.initial_x() / freeze() are the solver's, after every term is "
+            "added); a term reads start values from problem.mesh or its block's .init"
+        )
     missing = [m for m in _TERM_METHODS if not callable(getattr(term, m, None))]
     if missing:
-        raise PluginError(f"energy term {d.name!r}{reg.describe_owner('energy', d.name)}: the factory returned "
-                          f"{type(term).__name__}, which has no {', '.join(f'{m}()' for m in missing)} "
-                          "(subclass polypat.optimization.EnergyTerm)")
+        raise PluginError(
+            f"energy term {d.name!r}{reg.describe_owner('energy', d.name)}: the factory returned "
+            f"{type(term).__name__}, which has no {', '.join(f'{m}()' for m in missing)} "
+            "(subclass polypat.optimization.EnergyTerm)"
+        )
     term.name = d.name  # energies, weights and reports are keyed by the registry name
     return term
 
@@ -688,8 +929,10 @@ def _collapse(mesh, out_mesh) -> str | None:
         return None
     ratio = a1 / a0
     if not np.isfinite(ratio) or ratio < AREA_COLLAPSE:
-        return (f"the pattern collapsed to {ratio:.1%} of its area (below {AREA_COLLAPSE:.0%}, a "
-                "planar result of no use)")
+        return (
+            f"the pattern collapsed to {ratio:.1%} of its area (below {AREA_COLLAPSE:.0%}, a "
+            "planar result of no use)"
+        )
     return None
 
 
@@ -712,8 +955,16 @@ def _spread_ratio(V0, V1) -> float:
 REGULARITY_LOSS, REGULARITY_FLOOR = 3.0, 0.05
 
 
-def _layout_warnings(m0, m, mesh, out_mesh, term_names, regularized: bool, held: bool,
-                     proportion_weight: float | None = None) -> list[str]:
+def _layout_warnings(
+    m0,
+    m,
+    mesh,
+    out_mesh,
+    term_names,
+    regularized: bool,
+    held: bool,
+    proportion_weight: float | None = None,
+) -> list[str]:
     """What planarity and closeness do not show: the pattern shrank (an open pattern slides into
     the flattest region of its surface and squashes there) or its tiles lost their shape."""
     out = []
@@ -722,19 +973,31 @@ def _layout_warnings(m0, m, mesh, out_mesh, term_names, regularized: bool, held:
     symmetric = any(n.startswith("symmetry") for n in term_names)
     spread = _spread_ratio(mesh.vertices, out_mesh.vertices)
     if ratio < AREA_SHRINK and spread >= AREA_SHRINK:
-        out.append(f"the tiles lost area: {ratio:.0%} of the input's, the pattern's extent {spread:.0%} "
-                   "(planar tiles turned non-convex, as hexagons must on negative curvature; metrics "
-                   "--per-element shows which)")
+        out.append(
+            f"the tiles lost area: {ratio:.0%} of the input's, the pattern's extent {spread:.0%} "
+            "(planar tiles turned non-convex, as hexagons must on negative curvature; metrics "
+            "--per-element shows which)"
+        )
     elif ratio < AREA_SHRINK:
-        hint = ("the boundary was held: is the reference smaller than the pattern?" if held else
-                message("{} holds an open pattern's boundary", Option("boundary='guided'", "--boundary guided")))
+        hint = (
+            "the boundary was held: is the reference smaller than the pattern?"
+            if held
+            else message(
+                "{} holds an open pattern's boundary",
+                Option("boundary='guided'", "--boundary guided"),
+            )
+        )
         if symmetric and "tangential-anchor" not in term_names:
-            hint += message("; {} holds its face centers",
-                            Option("symmetry.configure(..., anchor=symmetry.OPEN_ANCHOR)", "--anchor"))
+            hint += message(
+                "; {} holds its face centers",
+                Option("symmetry.configure(..., anchor=symmetry.OPEN_ANCHOR)", "--anchor"),
+            )
         if not mesh.boundary_edge_mask.any():
             hint = "a closed pattern: check its closeness"  # no boundary to hold
-        out.append(f"the pattern shrank to {ratio:.0%} of its area (mean edge {m.mean_edge_length / max(m0.mean_edge_length, 1e-300):.2f}x"
-                   f" the input's): " + hint)
+        out.append(
+            f"the pattern shrank to {ratio:.0%} of its area (mean edge {m.mean_edge_length / max(m0.mean_edge_length, 1e-300):.2f}x"
+            f" the input's): " + hint
+        )
     elif ratio > AREA_GROWTH:
         out.append(f"the pattern grew to {ratio:.0%} of its area")
     prop = _proportion_warning(mesh, out_mesh, proportion_weight)
@@ -743,9 +1006,16 @@ def _layout_warnings(m0, m, mesh, out_mesh, term_names, regularized: bool, held:
     s0, s1 = m0.summary.get("symmetry_mean"), m.summary.get("symmetry_mean")
     # only without a regularizer: with one the user chose the tiles' regularity (an edge-midpoint or
     # axial symmetry lets planar quads and octagons leave central symmetry: measured on the samples)
-    if not regularized and s0 is not None and s1 is not None and s1 > max(REGULARITY_LOSS * s0, REGULARITY_FLOOR):
-        out.append(f"the tiles lost their regularity: mean central-symmetry defect {s0:.3f} -> {s1:.3f} "
-                   "mean edges; a symmetry regularizer keeps tiles regular (polypat symmetry suggest)")
+    if (
+        not regularized
+        and s0 is not None
+        and s1 is not None
+        and s1 > max(REGULARITY_LOSS * s0, REGULARITY_FLOOR)
+    ):
+        out.append(
+            f"the tiles lost their regularity: mean central-symmetry defect {s0:.3f} -> {s1:.3f} "
+            "mean edges; a symmetry regularizer keeps tiles regular (polypat symmetry suggest)"
+        )
     return out
 
 
@@ -765,8 +1035,11 @@ def _area_change(mesh, out_mesh) -> dict:
     if not ok.any():
         return {}
     mean = float(r.mean())
-    return {"area_change_p10": float(np.percentile(r, 10)), "area_change_p90": float(np.percentile(r, 90)),
-            "area_change_cv": float(r.std() / mean) if mean > 0 else 0.0}
+    return {
+        "area_change_p10": float(np.percentile(r, 10)),
+        "area_change_p90": float(np.percentile(r, 90)),
+        "area_change_cv": float(r.std() / mean) if mean > 0 else 0.0,
+    }
 
 
 #: a face stretched more than this against its input shape (ratio of the singular values of the best
@@ -784,11 +1057,13 @@ DEVELOPABLE = 0.2
 #: (4,6,12), 36 % of the faces stretched up to 13:1, for flat: 0.078 / m x 0.19 m)
 FLAT = 0.002
 #: the remedy the shape warnings give
-ALIGNED_BASE = message("a base along the principal curvature directions keeps them better, unless the base "
-                       "already follows them ({}: on a mesh file a quad base, as far as its remeshing fields follow "
-                       "them; on a parametric surface any kind, and for (4,8,8) {})",
-                       Option("polypat.make_base(reference, align='curvature')", "polypat base REF --align curvature"),
-                       Option("align='diagonal'", "--align diagonal"))
+ALIGNED_BASE = message(
+    "a base along the principal curvature directions keeps them better, unless the base "
+    "already follows them ({}: on a mesh file a quad base, as far as its remeshing fields follow "
+    "them; on a parametric surface any kind, and for (4,8,8) {})",
+    Option("polypat.make_base(reference, align='curvature')", "polypat base REF --align curvature"),
+    Option("align='diagonal'", "--align diagonal"),
+)
 
 
 @dataclass
@@ -812,38 +1087,65 @@ def _shape_change(mesh: PolyMesh, V: np.ndarray, ref) -> _ShapeChange:
     st, res = shape_change(mesh, V)
     fin = st[np.isfinite(st)]
     stretched = st > STRETCHED
-    summary = {"stretch_p90": float(np.percentile(fin, 90)) if len(fin) else None,
-               "stretch_max": float(st.max()) if len(fin) == len(st) else None,
-               "shape_residual_p90": float(np.percentile(res, 90)),
-               "shape_residual_max": float(res.max()),
-               "n_stretched": int(np.count_nonzero(stretched)),
-               "n_distorted": int(np.count_nonzero(res > DISTORTED))}
+    summary = {
+        "stretch_p90": float(np.percentile(fin, 90)) if len(fin) else None,
+        "stretch_max": float(st.max()) if len(fin) == len(st) else None,
+        "shape_residual_p90": float(np.percentile(res, 90)),
+        "shape_residual_max": float(res.max()),
+        "n_stretched": int(np.count_nonzero(stretched)),
+        "n_distorted": int(np.count_nonzero(res > DISTORTED)),
+    }
     n = mesh.n_faces
     if summary["n_stretched"] < 3 or summary["n_stretched"] <= SHAPE_WARN * n:
         return _ShapeChange(summary, None)
     top = "collapsed" if summary["stretch_max"] is None else f"{summary['stretch_max']:.3g}:1"
-    msg = (f"the tiles changed shape: {summary['n_stretched'] / n:.0%} of the faces are stretched more than "
-           f"{STRETCHED:g}:1 against their input shape (up to {top})")
+    msg = (
+        f"the tiles changed shape: {summary['n_stretched'] / n:.0%} of the faces are stretched more than "
+        f"{STRETCHED:g}:1 against their input shape (up to {top})"
+    )
     if ref is not None:
         ratio, k = curvature_ratio(mesh, ref.closest(V, exact=True).normals, V)
         share = float(np.mean(((ratio < DEVELOPABLE) & (k > FLAT))[stretched]))
         if share >= 0.5:
-            return _ShapeChange(summary, msg + (
-                f", {share:.0%} of them where the reference is nearly developable (one principal curvature below "
-                f"{DEVELOPABLE:g}x the other, as on a cylinder or cone): a plane meets such a surface in a long, "
-                "thin ellipse near it, so planar tiles there must stretch along the rulings; only quads with "
-                "edges along and across the rulings stay regular there ("
-                + message("{} lays a base so)", Option("polypat.make_base(reference, 'quad', align='curvature')",
-                                                       "polypat base REF --kind quad --align curvature"))))
-    return _ShapeChange(summary, msg + (
-        "; where a base's edges cross the surface's conjugate directions planar tiles cannot keep their shape: "
-        + ALIGNED_BASE))
+            return _ShapeChange(
+                summary,
+                msg
+                + (
+                    f", {share:.0%} of them where the reference is nearly developable (one principal curvature below "
+                    f"{DEVELOPABLE:g}x the other, as on a cylinder or cone): a plane meets such a surface in a long, "
+                    "thin ellipse near it, so planar tiles there must stretch along the rulings; only quads with "
+                    "edges along and across the rulings stay regular there ("
+                    + message(
+                        "{} lays a base so)",
+                        Option(
+                            "polypat.make_base(reference, 'quad', align='curvature')",
+                            "polypat base REF --kind quad --align curvature",
+                        ),
+                    )
+                ),
+            )
+    return _ShapeChange(
+        summary,
+        msg
+        + (
+            "; where a base's edges cross the surface's conjugate directions planar tiles cannot keep their shape: "
+            + ALIGNED_BASE
+        ),
+    )
 
 
 #: a tile kind whose median area changed this many times more than another kind's: the warning
 PROPORTION_CHANGE = 3.0
-_POLYGONS = {3: "triangles", 4: "quads", 5: "pentagons", 6: "hexagons", 7: "heptagons", 8: "octagons",
-             10: "decagons", 12: "dodecagons"}
+_POLYGONS = {
+    3: "triangles",
+    4: "quads",
+    5: "pentagons",
+    6: "hexagons",
+    7: "heptagons",
+    8: "octagons",
+    10: "decagons",
+    12: "dodecagons",
+}
 
 
 def _proportion_warning(mesh, out_mesh, weight: float | None = None) -> str | None:
@@ -865,14 +1167,23 @@ def _proportion_warning(mesh, out_mesh, weight: float | None = None) -> str | No
     if 3 in med:  # the edge-proportion term has rows (triangle sides) only here
         # ten times the weight it ran with (it suggested 0.1 to a run already at 0.1)
         higher = 10 * (weight if weight else 0.01)
-        opt = Option(f"weights={{'edge-proportion': {higher:g}}}", f"--weight edge-proportion={higher:g}")
-        remedy = (message(f"a higher edge-proportion weight keeps them (it was {weight:g}; {{}})", opt)
-                  if weight else message("the edge-proportion term keeps them ({})", opt))
+        opt = Option(
+            f"weights={{'edge-proportion': {higher:g}}}", f"--weight edge-proportion={higher:g}"
+        )
+        remedy = (
+            message(f"a higher edge-proportion weight keeps them (it was {weight:g}; {{}})", opt)
+            if weight
+            else message("the edge-proportion term keeps them ({})", opt)
+        )
     else:  # e.g. (4,8,8) squares on the saddle side of a base along the curvature lines (sample notes)
-        remedy = ("where a base's edges cross the surface's conjugate directions, planar tiles cannot keep "
-                  "their shape: " + ALIGNED_BASE)
-    return (f"the tiles' proportions changed: {name(lo)} to {med[lo]:.2f}x and {name(hi)} to {med[hi]:.2f}x "
-            f"their input area (median, relative to the whole pattern's); " + remedy)
+        remedy = (
+            "where a base's edges cross the surface's conjugate directions, planar tiles cannot keep "
+            "their shape: " + ALIGNED_BASE
+        )
+    return (
+        f"the tiles' proportions changed: {name(lo)} to {med[lo]:.2f}x and {name(hi)} to {med[hi]:.2f}x "
+        f"their input area (median, relative to the whole pattern's); " + remedy
+    )
 
 
 #: a result's shortest edge (/ mean edge) and farthest vertex (mean edges) beyond which it is warned
@@ -893,30 +1204,49 @@ def _warnings(m, outcome, tolerance: float, flips_vs_input: int) -> list[str]:
     if s["min_edge_ratio"] < 0.1:
         out.append(f"collapsed edges: min edge / mean edge = {s['min_edge_ratio']:.3f}")
     elif s["min_edge_ratio"] < SHORT_EDGE:
-        out.append(f"short edges: min edge / mean edge = {s['min_edge_ratio']:.3f} (below {SHORT_EDGE}; a larger "
-                   + message("min-edge weight, e.g. {}, holds them)",
-                             Option("weights={'min-edge': 0.1}", "--weight min-edge=0.1")))
+        out.append(
+            f"short edges: min edge / mean edge = {s['min_edge_ratio']:.3f} (below {SHORT_EDGE}; a larger "
+            + message(
+                "min-edge weight, e.g. {}, holds them)",
+                Option("weights={'min-edge': 0.1}", "--weight min-edge=0.1"),
+            )
+        )
     if s["n_flipped"]:
         out.append(f"{s['n_flipped']} faces flipped against the reference normal")
     if flips_vs_input:
         out.append(f"{flips_vs_input} faces flipped against the input pattern")
     if s["n_self_intersecting"]:
         out.append(f"{s['n_self_intersecting']} self-intersecting (folded) faces")
-    elif s.get("n_not_star_shaped"):  # simple, but not star-shaped about the barycenter: reflex corners
+    elif s.get(
+        "n_not_star_shaped"
+    ):  # simple, but not star-shaped about the barycenter: reflex corners
         n = s["n_not_star_shaped"]
-        out.append(f"{n} {'faces are' if n > 1 else 'face is'} not star-shaped about {'their' if n > 1 else 'its'} "
-                   "barycenter (simple but strongly non-convex panels, e.g. with reflex corners: check them before "
-                   + message("fabrication; {} lists them)", Option("polypat.metrics.compute(mesh).not_star_shaped",
-                                                                  "polypat metrics --json --per-element")))
+        out.append(
+            f"{n} {'faces are' if n > 1 else 'face is'} not star-shaped about {'their' if n > 1 else 'its'} "
+            "barycenter (simple but strongly non-convex panels, e.g. with reflex corners: check them before "
+            + message(
+                "fabrication; {} lists them)",
+                Option(
+                    "polypat.metrics.compute(mesh).not_star_shaped",
+                    "polypat metrics --json --per-element",
+                ),
+            )
+        )
     if s.get("closeness_max", 0.0) > 0.25:
-        out.append(f"vertices far from the reference: closeness max {s['closeness_max']:.3f} mean edges")
+        out.append(
+            f"vertices far from the reference: closeness max {s['closeness_max']:.3f} mean edges"
+        )
     elif s.get("closeness_max", 0.0) > OFF_SURFACE:
-        out.append(f"vertices off the reference: closeness max {s['closeness_max']:.3f} mean edges (more than "
-                   f"{OFF_SURFACE})")
+        out.append(
+            f"vertices off the reference: closeness max {s['closeness_max']:.3f} mean edges (more than "
+            f"{OFF_SURFACE})"
+        )
     face_off = s.get("closeness_face_max", 0.0)
     # corners on it, middles far off: a crease (a flat panel on a smooth surface of radius R is off by its
     # sagitta, about d^2 / 8R for a panel d across: 0.25 mean edges takes a radius of about two edges)
     if face_off > max(FAR_CENTER, 4 * s.get("closeness_max", 0.0)):
-        out.append(f"panel centers off the reference: max {face_off:.3f} mean edges from it (vertices: "
-                   f"{s.get('closeness_max', 0.0):.3f}); panels spanning a crease or a sharp fold of the surface")
+        out.append(
+            f"panel centers off the reference: max {face_off:.3f} mean edges from it (vertices: "
+            f"{s.get('closeness_max', 0.0):.3f}); panels spanning a crease or a sharp fold of the surface"
+        )
     return out

@@ -15,7 +15,15 @@ import numpy as np
 from ..errors import OptimizationError
 from ..mesh import PolyMesh
 
-__all__ = ["DEFAULT_MAX_DEVIATION", "BAND_MODES", "MIN_EDGE", "MIN_EDGE_KEEP", "parse_max_deviation", "regions", "describe_regions"]
+__all__ = [
+    "DEFAULT_MAX_DEVIATION",
+    "BAND_MODES",
+    "MIN_EDGE",
+    "MIN_EDGE_KEEP",
+    "parse_max_deviation",
+    "regions",
+    "describe_regions",
+]
 
 #: the band when none is given: 0.05 mean edges of the input pattern (the optimizer's closeness bar)
 DEFAULT_MAX_DEVIATION = "0.05e"
@@ -67,18 +75,24 @@ def parse_max_deviation(value, mesh: PolyMesh, mean_edge: float) -> tuple[float 
     if value is None or (isinstance(value, str) and value.strip().lower() in ("none", "off", "")):
         return None, "none"
     if isinstance(value, (bool, np.bool_)):
-        raise OptimizationError(f"max_deviation must be a length (a number in model units, '20mm' or '0.05e'), "
-                                f"got {value!r}")
+        raise OptimizationError(
+            f"max_deviation must be a length (a number in model units, '20mm' or '0.05e'), "
+            f"got {value!r}"
+        )
     if isinstance(value, (int, float, np.integer, np.floating)):
         number, unit = float(value), ""
     elif isinstance(value, str):
         m = _SPEC.match(value)
         if not m:
-            raise OptimizationError(f"max_deviation {value!r} is not a length: give a number in model units, a "
-                                    "length with a unit ('20mm', '0.3m') or mean edges ('0.05e')")
+            raise OptimizationError(
+                f"max_deviation {value!r} is not a length: give a number in model units, a "
+                "length with a unit ('20mm', '0.3m') or mean edges ('0.05e')"
+            )
         number, unit = float(m.group(1)), m.group(2).lower()
     else:
-        raise OptimizationError(f"max_deviation must be a number or a string, got {type(value).__name__}")
+        raise OptimizationError(
+            f"max_deviation must be a number or a string, got {type(value).__name__}"
+        )
     if not np.isfinite(number) or number < 0:
         raise OptimizationError(f"max_deviation must be a length >= 0, got {value!r}")
     mpu = mesh.metadata.get("meters_per_unit")
@@ -88,13 +102,17 @@ def parse_max_deviation(value, mesh: PolyMesh, mean_edge: float) -> tuple[float 
         d = number / mean_edge
     elif unit in UNITS:
         if mpu is None:
-            raise OptimizationError(f"max_deviation {value!r}: the pattern records no units (OBJ, PLY, OFF and STL "
-                                    "carry none): give its units (--units, or polypat.load(..., units=)), or the "
-                                    "band in model units (a plain number) or in mean edges ('0.05e')")
+            raise OptimizationError(
+                f"max_deviation {value!r}: the pattern records no units (OBJ, PLY, OFF and STL "
+                "carry none): give its units (--units, or polypat.load(..., units=)), or the "
+                "band in model units (a plain number) or in mean edges ('0.05e')"
+            )
         d = number * UNITS[unit] / float(mpu) / mean_edge
     else:
-        raise OptimizationError(f"max_deviation {value!r}: unknown unit {unit!r}; use one of "
-                                f"{', '.join(UNITS)}, 'e' (mean edges) or none (model units)")
+        raise OptimizationError(
+            f"max_deviation {value!r}: unknown unit {unit!r}; use one of "
+            f"{', '.join(UNITS)}, 'e' (mean edges) or none (model units)"
+        )
     return d, f"{format_length(d * mean_edge, mpu)} ({d:.3g} mean edges)"
 
 
@@ -128,17 +146,29 @@ def regions(mesh: PolyMesh, faces: np.ndarray) -> list[np.ndarray]:
     return sorted(comps, key=len, reverse=True)
 
 
-def describe_regions(mesh: PolyMesh, faces: np.ndarray, *, limit: int = 3, ids: int = 8) -> tuple[list[dict], str]:
+def describe_regions(
+    mesh: PolyMesh, faces: np.ndarray, *, limit: int = 3, ids: int = 8
+) -> tuple[list[dict], str]:
     """The regions of ``faces`` (user-frame ``mesh``) as JSON-friendly dicts (``faces``, ``n_faces``,
     ``centroid``) and one line naming the largest ``limit`` of them."""
     comps = regions(mesh, faces)
     C = mesh.face_centroids
-    out = [{"n_faces": int(len(c)), "faces": [int(f) for f in np.sort(c)],
-            "centroid": [float(v) for v in C[c].mean(axis=0)]} for c in comps]
+    out = [
+        {
+            "n_faces": int(len(c)),
+            "faces": [int(f) for f in np.sort(c)],
+            "centroid": [float(v) for v in C[c].mean(axis=0)],
+        }
+        for c in comps
+    ]
     parts = []
     for r in out[:limit]:
-        shown = ", ".join(str(f) for f in r["faces"][:ids]) + (", ..." if r["n_faces"] > ids else "")
-        parts.append(f"{r['n_faces']} face{'s' if r['n_faces'] > 1 else ''} around "
-                     f"({', '.join(f'{v:.4g}' for v in r['centroid'])}) [faces {shown}]")
+        shown = ", ".join(str(f) for f in r["faces"][:ids]) + (
+            ", ..." if r["n_faces"] > ids else ""
+        )
+        parts.append(
+            f"{r['n_faces']} face{'s' if r['n_faces'] > 1 else ''} around "
+            f"({', '.join(f'{v:.4g}' for v in r['centroid'])}) [faces {shown}]"
+        )
     more = f"; {len(out) - limit} more regions" if len(out) > limit else ""
     return out, "; ".join(parts) + more

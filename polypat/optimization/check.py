@@ -51,8 +51,17 @@ class JacobianCheck:
         return self.max_relative < tolerance
 
 
-def check_jacobian(term, mesh, reference=None, *, options=None, x=None, perturbation: float = 0.05,
-                   step: float = 1e-6, seed: int = 0) -> JacobianCheck:
+def check_jacobian(
+    term,
+    mesh,
+    reference=None,
+    *,
+    options=None,
+    x=None,
+    perturbation: float = 0.05,
+    step: float = 1e-6,
+    seed: int = 0,
+) -> JacobianCheck:
     """Compare an energy term's Jacobian with central differences of its residuals.
 
     The term is checked as the optimizer uses it: :meth:`~polypat.optimization.EnergyTerm.update` once
@@ -99,13 +108,19 @@ def check_jacobian(term, mesh, reference=None, *, options=None, x=None, perturba
     if isinstance(mesh, Problem):
         problem = mesh
         if term not in problem.terms or not hasattr(problem, "_groups"):
-            raise OptimizationError("check_jacobian: term must be a term of the given Problem, after setup()")
+            raise OptimizationError(
+                "check_jacobian: term must be a term of the given Problem, after setup()"
+            )
     elif isinstance(mesh, PolyMesh):
         problem, term = _problem_with(term, mesh, reference, dict(options or {}))
     else:
-        raise OptimizationError(f"check_jacobian: expected a PolyMesh or a Problem, got {type(mesh).__name__}")
+        raise OptimizationError(
+            f"check_jacobian: expected a PolyMesh or a Problem, got {type(mesh).__name__}"
+        )
     if x is None:
-        x = problem.initial_x() + perturbation * np.random.default_rng(seed).standard_normal(problem.n_variables)
+        x = problem.initial_x() + perturbation * np.random.default_rng(seed).standard_normal(
+            problem.n_variables
+        )
     x = np.array(x, dtype=float)
     problem.update(x)
     ti = problem.terms.index(term)
@@ -113,11 +128,17 @@ def check_jacobian(term, mesh, reference=None, *, options=None, x=None, perturba
     raw = problem.raw_residuals(x)
     own = [rj for (t, _), rj in zip(problem._groups, raw) if t == ti]
     rows = np.cumsum([0] + [g.n_rows for g in groups])
-    cols = np.unique(np.concatenate([g.cols.ravel() for g in groups])) if groups else np.zeros(0, np.int64)
+    cols = (
+        np.unique(np.concatenate([g.cols.ravel() for g in groups]))
+        if groups
+        else np.zeros(0, np.int64)
+    )
     J = np.zeros((rows[-1], len(cols)))
     for g, r0, (_, Jg) in zip(groups, rows, own):
         rr = np.repeat(np.arange(r0, r0 + g.n_rows), g.cols.shape[1])
-        np.add.at(J, (rr, np.searchsorted(cols, g.cols.ravel())), np.asarray(Jg, dtype=float).ravel())
+        np.add.at(
+            J, (rr, np.searchsorted(cols, g.cols.ravel())), np.asarray(Jg, dtype=float).ravel()
+        )
     fd = np.empty_like(J)
     for j, c in enumerate(cols):
         xp, xm = x.copy(), x.copy()
@@ -125,11 +146,17 @@ def check_jacobian(term, mesh, reference=None, *, options=None, x=None, perturba
         xm[c] -= step
         fd[:, j] = (_stacked(term, xp) - _stacked(term, xm)) / (2 * step)
     err = np.abs(J - fd)
-    per_group = [{"name": g.name, "rows": g.n_rows, "max_error": float(err[a:b].max(initial=0.0))}
-                 for g, a, b in zip(groups, rows[:-1], rows[1:])]
+    per_group = [
+        {"name": g.name, "rows": g.n_rows, "max_error": float(err[a:b].max(initial=0.0))}
+        for g, a, b in zip(groups, rows[:-1], rows[1:])
+    ]
     worst = float(err.max(initial=0.0))
-    return JacobianCheck(max_error=worst, max_relative=worst / max(1.0, float(np.abs(fd).max(initial=0.0))),
-                         groups=per_group, n_columns=len(cols))
+    return JacobianCheck(
+        max_error=worst,
+        max_relative=worst / max(1.0, float(np.abs(fd).max(initial=0.0))),
+        groups=per_group,
+        n_columns=len(cols),
+    )
 
 
 def _problem_with(term, mesh: PolyMesh, reference, options: dict):

@@ -97,7 +97,9 @@ class Problem:
         The damping weight of Eq. 4, ``beta |x - x_prev|^2``.
     """
 
-    def __init__(self, mesh: PolyMesh, reference, frame: Frame, *, fixed_vertices=None, beta: float = 1e-6):
+    def __init__(
+        self, mesh: PolyMesh, reference, frame: Frame, *, fixed_vertices=None, beta: float = 1e-6
+    ):
         self.user_mesh = mesh
         self.frame = frame
         self.mesh = mesh.with_vertices(frame.to_normalized(mesh.vertices))
@@ -126,7 +128,9 @@ class Problem:
         self.fixed_vertices = fixed
 
     # ------------------------------------------------------------- variables
-    def add_variables(self, name: str, init, *, block_size: int = 1, eliminate: bool = False) -> Block:
+    def add_variables(
+        self, name: str, init, *, block_size: int = 1, eliminate: bool = False
+    ) -> Block:
         """Allocate a block of variables (before :meth:`freeze`); returns the :class:`Block`."""
         if self._frozen:
             raise OptimizationError("cannot add variables after the layout is frozen")
@@ -134,7 +138,9 @@ class Problem:
             raise OptimizationError(f"variable block {name!r} already exists")
         init = np.asarray(init, dtype=float).ravel().copy()
         if init.size % block_size:
-            raise OptimizationError(f"block {name!r}: size {init.size} not a multiple of {block_size}")
+            raise OptimizationError(
+                f"block {name!r}: size {init.size} not a multiple of {block_size}"
+            )
         b = Block(name, init, int(block_size), bool(eliminate))
         self.blocks[name] = b
         return b
@@ -142,7 +148,9 @@ class Problem:
     def face_normals(self) -> Block:
         """The shared unit face-normal variables (one 3-vector per face), created on first call."""
         if "normals" not in self.blocks:
-            self.add_variables("normals", self.mesh.face_normals.ravel(), block_size=3, eliminate=True)
+            self.add_variables(
+                "normals", self.mesh.face_normals.ravel(), block_size=3, eliminate=True
+            )
         return self.blocks["normals"]
 
     def freeze(self) -> None:
@@ -150,7 +158,9 @@ class Problem:
         if self._frozen:
             return
         off = 0
-        order = [b for b in self.blocks.values() if not b.eliminate] + [b for b in self.blocks.values() if b.eliminate]
+        order = [b for b in self.blocks.values() if not b.eliminate] + [
+            b for b in self.blocks.values() if b.eliminate
+        ]
         for b in order:
             b.offset = off
             off += b.size
@@ -192,7 +202,9 @@ class Problem:
             raise OptimizationError("cannot add terms after the layout is frozen")
         w = float(weight)
         if not np.isfinite(w) or w < 0:
-            raise OptimizationError(f"weight of {term.name!r} must be a non-negative number, got {weight!r}")
+            raise OptimizationError(
+                f"weight of {term.name!r} must be a non-negative number, got {weight!r}"
+            )
         self.terms.append(term)
         self.weights.append(w)
 
@@ -205,8 +217,12 @@ class Problem:
         for ti, t in enumerate(self.terms):
             with blaming("energy", t.name, "energy term"):
                 groups = t.groups(self)
-            if not isinstance(groups, (list, tuple)) or not all(isinstance(g, ResidualGroup) for g in groups):
-                raise _contract_error(t, f"groups() returned {type(groups).__name__}, not a list of ResidualGroup")
+            if not isinstance(groups, (list, tuple)) or not all(
+                isinstance(g, ResidualGroup) for g in groups
+            ):
+                raise _contract_error(
+                    t, f"groups() returned {type(groups).__name__}, not a list of ResidualGroup"
+                )
             for g in groups:
                 if g.cols.size and (g.cols.min() < 0 or g.cols.max() >= self.n_variables):
                     raise _contract_error(t, f"group {g.name!r}: column index out of range")
@@ -224,7 +240,9 @@ class Problem:
         if self.fixed_vertices.any():
             fixed_cols[self.vertex_cols(np.flatnonzero(self.fixed_vertices)).ravel()] = True
         self.fixed_cols = fixed_cols
-        self._group_fixed = [fixed_cols[g.cols] if fixed_cols.any() else None for _, g in self._groups]
+        self._group_fixed = [
+            fixed_cols[g.cols] if fixed_cols.any() else None for _, g in self._groups
+        ]
 
     def rows_per_term(self) -> dict[str, int]:
         """Residual rows per term name (after :meth:`setup`)."""
@@ -319,7 +337,11 @@ class Problem:
             own = isinstance(t, EnergyTerm) and type(t).values is not EnergyTerm.values
             with blaming("energy", t.name, "energy term"):
                 res = t.values(x) if own else t.residuals(x)
-            out.extend(_checked_values(t, groups, res) if own else [r for r, _ in _checked_residuals(t, groups, res)])
+            out.extend(
+                _checked_values(t, groups, res)
+                if own
+                else [r for r, _ in _checked_residuals(t, groups, res)]
+            )
         return out
 
     def nonfinite_terms(self, raw) -> list[str]:
@@ -337,7 +359,9 @@ class Problem:
         bad: dict[int, list[str]] = {}
         for (ti, _), (r, J) in zip(self._groups, raw):
             for what, a in (("residuals", r), ("Jacobian", J)):
-                if not np.all(np.isfinite(np.asarray(a, dtype=float))) and what not in bad.get(ti, []):
+                if not np.all(np.isfinite(np.asarray(a, dtype=float))) and what not in bad.get(
+                    ti, []
+                ):
                     bad.setdefault(ti, []).append(what)
         return [f"{self.terms[ti].name!r} ({', '.join(w)})" for ti, w in sorted(bad.items())]
 
@@ -362,7 +386,9 @@ class Problem:
             # eliminating an inequality's linearized slack step exactly (Schur on a 1x1 block)
             # scales the row weight by d / (d + 4 nu^2 w)
             wr = w if nu2 is None else w * damping / (damping + 4.0 * nu2 * w)
-            energies[t.name] += float(w * np.einsum("i,i->", r, r))  # not BLAS: its threads stall on a busy machine
+            energies[t.name] += float(
+                w * np.einsum("i,i->", r, r)
+            )  # not BLAS: its threads stall on a busy machine
             sw = np.sqrt(wr)
             rs.append(r * sw)
             J = np.asarray(J, dtype=float).reshape(g.cols.shape)
@@ -420,8 +446,14 @@ class Problem:
         assembly never needs it (its ``np.unique`` took 0.4 s of setup at 50,000 vertices)."""
         if self._csr is None:
             k = [g.cols.shape[1] for _, g in self._groups]
-            rows = np.repeat(np.arange(self.n_residuals), np.repeat(k, [g.n_rows for _, g in self._groups]))
-            cols = np.concatenate([g.cols.ravel() for _, g in self._groups]) if self._groups else np.zeros(0, np.int64)
+            rows = np.repeat(
+                np.arange(self.n_residuals), np.repeat(k, [g.n_rows for _, g in self._groups])
+            )
+            cols = (
+                np.concatenate([g.cols.ravel() for _, g in self._groups])
+                if self._groups
+                else np.zeros(0, np.int64)
+            )
             uniq, pos = np.unique(rows * self.n_variables + cols, return_inverse=True)
             ur, uc = uniq // self.n_variables, uniq % self.n_variables
             indptr = np.zeros(self.n_residuals + 1, dtype=np.int64)
@@ -441,8 +473,10 @@ class Problem:
             "n_kept": int(self.n_kept),
             "n_residuals": int(getattr(self, "n_residuals", 0)),
             "n_slacks": int(sum(g.n_rows for _, g in getattr(self, "_groups", []) if g.inequality)),
-            "blocks": {b.name: {"size": b.size, "block_size": b.block_size, "eliminate": b.eliminate}
-                       for b in self.blocks.values()},
+            "blocks": {
+                b.name: {"size": b.size, "block_size": b.block_size, "eliminate": b.eliminate}
+                for b in self.blocks.values()
+            },
             "frame": {"center": self.frame.center.tolist(), "scale": self.frame.scale},
             "terms": [{**t.info(), "weight": w} for t, w in zip(self.terms, self.weights)],
         }
@@ -459,13 +493,19 @@ def _checked_values(term: EnergyTerm, groups: list[ResidualGroup], res) -> list:
     numbers per group; else the :func:`_contract_error`."""
     if not isinstance(res, (list, tuple)) or len(res) != len(groups):
         n = len(res) if isinstance(res, (list, tuple)) else type(res).__name__
-        raise _contract_error(term, f"values() returned {n} residual arrays, expected {len(groups)} "
-                                    "(one per group of groups())")
+        raise _contract_error(
+            term,
+            f"values() returned {n} residual arrays, expected {len(groups)} "
+            "(one per group of groups())",
+        )
     for g, r in zip(groups, res):
         a = np.asarray(r)
         if a.size != g.n_rows or a.dtype.kind not in "biuf":
-            raise _contract_error(term, f"group {g.name!r}: values() gave shape {a.shape} and dtype {a.dtype}, "
-                                        f"expected ({g.n_rows},) real numbers")
+            raise _contract_error(
+                term,
+                f"group {g.name!r}: values() gave shape {a.shape} and dtype {a.dtype}, "
+                f"expected ({g.n_rows},) real numbers",
+            )
     return list(res)
 
 
@@ -474,16 +514,27 @@ def _checked_residuals(term: EnergyTerm, groups: list[ResidualGroup], res) -> li
     ``r`` with ``rows`` and ``J`` with ``rows * k`` real numbers; else the :func:`_contract_error`."""
     if not isinstance(res, (list, tuple)) or len(res) != len(groups):
         n = len(res) if isinstance(res, (list, tuple)) else type(res).__name__
-        raise _contract_error(term, f"residuals() returned {n} (r, J) pairs, expected {len(groups)} "
-                                    "(one per group of groups())")
+        raise _contract_error(
+            term,
+            f"residuals() returned {n} (r, J) pairs, expected {len(groups)} "
+            "(one per group of groups())",
+        )
     for g, item in zip(groups, res):
         if not isinstance(item, (list, tuple)) or len(item) != 2:
-            raise _contract_error(term, f"group {g.name!r}: residuals() must give an (r, J) pair, "
-                                        f"got {type(item).__name__}")
-        for what, a, size, shape in (("r", item[0], g.n_rows, f"({g.n_rows},)"),
-                                     ("J", item[1], g.cols.size, f"{g.cols.shape}")):
+            raise _contract_error(
+                term,
+                f"group {g.name!r}: residuals() must give an (r, J) pair, "
+                f"got {type(item).__name__}",
+            )
+        for what, a, size, shape in (
+            ("r", item[0], g.n_rows, f"({g.n_rows},)"),
+            ("J", item[1], g.cols.size, f"{g.cols.shape}"),
+        ):
             a = np.asarray(a)
             if a.size != size or a.dtype.kind not in "biuf":
-                raise _contract_error(term, f"group {g.name!r}: {what} has shape {a.shape} and dtype {a.dtype}, "
-                                            f"expected {shape} real numbers")
+                raise _contract_error(
+                    term,
+                    f"group {g.name!r}: {what} has shape {a.shape} and dtype {a.dtype}, "
+                    f"expected {shape} real numbers",
+                )
     return list(res)

@@ -122,8 +122,8 @@ class OptimizeResult:
 
     def __repr__(self) -> str:
         s = self.metrics.summary
-        return (f"<OptimizeResult converged={self.converged} iterations={self.iterations} "
-                f"planarity_max={s['planarity_max']:.2e} min_edge={s['min_edge_ratio']:.3f} "
-                f"warnings={len(self.warnings)} time={self.time:.2f}s: {self.message}>")
-
-
+        return (
+            f"<OptimizeResult converged={self.converged} iterations={self.iterations} "
+            f"planarity_max={s['planarity_max']:.2e} min_edge={s['min_edge_ratio']:.3f} "
+            f"warnings={len(self.warnings)} time={self.time:.2f}s: {self.message}>"
+        )

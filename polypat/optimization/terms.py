@@ -36,7 +36,9 @@ class ResidualGroup:
     def __post_init__(self):
         self.cols = np.ascontiguousarray(np.asarray(self.cols, dtype=np.int64))
         if self.cols.ndim != 2:
-            raise ValueError(f"ResidualGroup.cols must be 2-D (rows, k), got shape {self.cols.shape}")
+            raise ValueError(
+                f"ResidualGroup.cols must be 2-D (rows, k), got shape {self.cols.shape}"
+            )
 
     @property
     def n_rows(self) -> int:

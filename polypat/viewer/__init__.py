@@ -137,39 +137,86 @@ def _mode_entries(mesh: PolyMesh, ref, buf: _Buffers, unit: str, factor: float, 
             hi = lo + 1.0
         colors, _ = face_colors(mesh, values=vals, vmin=lo, vmax=hi)
         top = float(finite.max()) if finite.size else float("nan")
-        modes.append({"key": key, "label": label, "kind": "heat", "vmin": lo, "vmax": hi, "unit": unit_label,
-                      "description": description, "merit": f"max {_fmt(top)}{' ' + unit_label if unit_label else ''}",
-                      "buffer": buf.add(f"color_{key}", colors, "u8")})
+        modes.append(
+            {
+                "key": key,
+                "label": label,
+                "kind": "heat",
+                "vmin": lo,
+                "vmax": hi,
+                "unit": unit_label,
+                "description": description,
+                "merit": f"max {_fmt(top)}{' ' + unit_label if unit_label else ''}",
+                "buffer": buf.add(f"color_{key}", colors, "u8"),
+            }
+        )
 
     p = _planarity(mesh)
-    heat("planarity", "planarity", p, "max vertex distance to the panel's best-fit plane / mean edge",
-         "mean edges", floor=PLANARITY_TOLERANCE)
+    heat(
+        "planarity",
+        "planarity",
+        p,
+        "max vertex distance to the panel's best-fit plane / mean edge",
+        "mean edges",
+        floor=PLANARITY_TOLERANCE,
+    )
     if closeness is not None:
         dev = np.zeros(mesh.n_faces)
         np.maximum.at(dev, mesh.corner_face, closeness[mesh.face_indices])
-        heat("deviation", "deviation", dev * mesh.mean_edge_length * factor,
-             "largest distance of the panel's corners to the reference surface", unit)
+        heat(
+            "deviation",
+            "deviation",
+            dev * mesh.mean_edge_length * factor,
+            "largest distance of the panel's corners to the reference surface",
+            unit,
+        )
     sym = symmetry_defect(mesh)
     if np.isfinite(sym).any():
-        heat("symmetry", "symmetry defect", sym, "central-symmetry defect of even panels "
-             "(max |v_i + v_(i+n/2) - 2c| / mean edge); odd panels grey", "mean edges")
+        heat(
+            "symmetry",
+            "symmetry defect",
+            sym,
+            "central-symmetry defect of even panels "
+            "(max |v_i + v_(i+n/2) - 2c| / mean edge); odd panels grey",
+            "mean edges",
+        )
     for key, color in (("tile-type", "tile-type"), ("strips", "strips")):
         if key == "strips" and provenance.STRIP not in mesh.face_data:
             continue
         colors, scale = face_colors(mesh, color)
-        modes.append({"key": key, "label": scale.label, "kind": "category", "unit": "",
-                      "categories": [[lab, list(c)] for lab, c in scale.categories], "merit": scale.merit,
-                      "description": scale.label, "buffer": buf.add(f"color_{key}", colors, "u8")})
+        modes.append(
+            {
+                "key": key,
+                "label": scale.label,
+                "kind": "category",
+                "unit": "",
+                "categories": [[lab, list(c)] for lab, c in scale.categories],
+                "merit": scale.merit,
+                "description": scale.label,
+                "buffer": buf.add(f"color_{key}", colors, "u8"),
+            }
+        )
     if PANEL_TYPE in mesh.face_data:
         t = np.asarray(mesh.face_data[PANEL_TYPE]).astype(np.int64)
         names = np.unique(t[t >= 0])
         codes = np.searchsorted(names, np.maximum(t, 0))
         codes[t < 0] = -1
-        cats = [[f"type {int(n)}", [int(c) for c in category_colors([i])[0]]] for i, n in enumerate(names)]
-        modes.append({"key": "panel-type", "label": "panel type", "kind": "category", "unit": "",
-                      "categories": cats[:64], "merit": f"{len(names)} distinct panel shapes",
-                      "description": "panels congruent within the tolerance of polypat panels",
-                      "buffer": buf.add("color_panel-type", category_colors(codes), "u8")})
+        cats = [
+            [f"type {int(n)}", [int(c) for c in category_colors([i])[0]]]
+            for i, n in enumerate(names)
+        ]
+        modes.append(
+            {
+                "key": "panel-type",
+                "label": "panel type",
+                "kind": "category",
+                "unit": "",
+                "categories": cats[:64],
+                "merit": f"{len(names)} distinct panel shapes",
+                "description": "panels congruent within the tolerance of polypat panels",
+                "buffer": buf.add("color_panel-type", category_colors(codes), "u8"),
+            }
+        )
     return modes
 
 
@@ -188,27 +235,71 @@ def _fields(mesh: PolyMesh, buf: _Buffers, unit: str, factor: float, closeness) 
     L = mesh.mean_edge_length
     out = []
     p = _planarity(mesh)
-    out.append({"label": "planarity", "unit": "mean edges", "buffer": buf.add("val_planarity", p, "f32")})
-    out.append({"label": "flatness", "unit": unit, "buffer": buf.add("val_flatness", p * L * factor, "f32")})
+    out.append(
+        {"label": "planarity", "unit": "mean edges", "buffer": buf.add("val_planarity", p, "f32")}
+    )
+    out.append(
+        {
+            "label": "flatness",
+            "unit": unit,
+            "buffer": buf.add("val_flatness", p * L * factor, "f32"),
+        }
+    )
     if closeness is not None:
         dev = np.zeros(mesh.n_faces)
         np.maximum.at(dev, mesh.corner_face, closeness[mesh.face_indices])
-        out.append({"label": "deviation", "unit": unit, "buffer": buf.add("val_deviation", dev * L * factor, "f32")})
-    out.append({"label": "sides", "unit": "", "buffer": buf.add("val_sides", mesh.face_counts, "f32")})
+        out.append(
+            {
+                "label": "deviation",
+                "unit": unit,
+                "buffer": buf.add("val_deviation", dev * L * factor, "f32"),
+            }
+        )
+    out.append(
+        {"label": "sides", "unit": "", "buffer": buf.add("val_sides", mesh.face_counts, "f32")}
+    )
     shortest, lo, hi = _edges_and_corners(mesh)
-    out.append({"label": "shortest edge", "unit": unit, "buffer": buf.add("val_shortest", shortest * factor, "f32")})
-    out.append({"label": "smallest corner", "unit": "°", "buffer": buf.add("val_corner_min", lo, "f32")})
-    out.append({"label": "largest corner", "unit": "°", "buffer": buf.add("val_corner_max", hi, "f32")})
+    out.append(
+        {
+            "label": "shortest edge",
+            "unit": unit,
+            "buffer": buf.add("val_shortest", shortest * factor, "f32"),
+        }
+    )
+    out.append(
+        {"label": "smallest corner", "unit": "°", "buffer": buf.add("val_corner_min", lo, "f32")}
+    )
+    out.append(
+        {"label": "largest corner", "unit": "°", "buffer": buf.add("val_corner_max", hi, "f32")}
+    )
     if unit == "mm":  # areas in square metres
-        out.append({"label": "area", "unit": "m²", "buffer": buf.add("val_area", mesh.face_areas * (factor / 1e3) ** 2, "f32")})
+        out.append(
+            {
+                "label": "area",
+                "unit": "m²",
+                "buffer": buf.add("val_area", mesh.face_areas * (factor / 1e3) ** 2, "f32"),
+            }
+        )
     else:
-        out.append({"label": "area", "unit": f"{unit}²", "buffer": buf.add("val_area", mesh.face_areas, "f32")})
+        out.append(
+            {
+                "label": "area",
+                "unit": f"{unit}²",
+                "buffer": buf.add("val_area", mesh.face_areas, "f32"),
+            }
+        )
     for key, label in ((provenance.TILE_TYPE, "tile type"), (PANEL_TYPE, "panel type")):
         raw = mesh.face_data.get(key)
         if raw is None:
             continue
         names, codes = np.unique(np.asarray(raw).astype(str), return_inverse=True)
-        out.append({"label": label, "strings": names.tolist(), "buffer": buf.add(f"code_{label}", codes, "u32")})
+        out.append(
+            {
+                "label": label,
+                "strings": names.tolist(),
+                "buffer": buf.add(f"code_{label}", codes, "u32"),
+            }
+        )
     skip = {provenance.TILE_TYPE, PANEL_TYPE, PANEL_ID}
     for key, raw in sorted(mesh.face_data.items()):
         a = np.asarray(raw)
@@ -252,15 +343,24 @@ def _panel_ids(mesh: PolyMesh) -> list[str]:
     return [f"F{i:0{width}d}" for i in range(mesh.n_faces)]
 
 
-def page(mesh, *, reference=None, title: str | None = None, color: str | None = None,
-         max_faces: int = MAX_FACES, live_events: str | None = None) -> Page:
+def page(
+    mesh,
+    *,
+    reference=None,
+    title: str | None = None,
+    color: str | None = None,
+    max_faces: int = MAX_FACES,
+    live_events: str | None = None,
+) -> Page:
     """Build the viewer page of ``mesh`` (see :func:`view`); returns a :class:`Page`."""
     mesh = _as_mesh(mesh)
     if mesh.n_faces == 0:
         raise PolypatError("the mesh has no faces: nothing to view")
     if mesh.n_faces > max_faces:
-        raise PolypatError(f"the mesh has {mesh.n_faces:,} faces, more than the viewer's limit of {max_faces:,} "
-                           "(view a part of it, or raise max_faces / --max-faces)")
+        raise PolypatError(
+            f"the mesh has {mesh.n_faces:,} faces, more than the viewer's limit of {max_faces:,} "
+            "(view a part of it, or raise max_faces / --max-faces)"
+        )
     if not np.all(np.isfinite(mesh.vertices)):
         raise PolypatError("the mesh has non-finite vertex coordinates")
     ref = _reference(reference, mesh)
@@ -285,20 +385,26 @@ def page(mesh, *, reference=None, title: str | None = None, color: str | None = 
     modes = _mode_entries(mesh, ref, buf, unit, factor, closeness)
     keys = [m["key"] for m in modes]
     if color is not None and color not in keys:
-        raise PolypatError(f"colour mode {color!r} is not available for this mesh; choose one of {', '.join(keys)}")
+        raise PolypatError(
+            f"colour mode {color!r} is not available for this mesh; choose one of {', '.join(keys)}"
+        )
 
     L = mesh.mean_edge_length
-    summary = (f"{mesh.n_faces:,} panels, {mesh.n_vertices:,} vertices, mean edge {_fmt(L * factor)} {unit}; "
-               f"model units: {_model_unit_name(mesh)}")
+    summary = (
+        f"{mesh.n_faces:,} panels, {mesh.n_vertices:,} vertices, mean edge {_fmt(L * factor)} {unit}; "
+        f"model units: {_model_unit_name(mesh)}"
+    )
     header = {
         "title": title or mesh.name or "polypat result",
         "summary": summary,
-        "n_faces": int(mesh.n_faces), "n_vertices": int(mesh.n_vertices),
+        "n_faces": int(mesh.n_faces),
+        "n_vertices": int(mesh.n_vertices),
         "offset": [float(x) for x in offset],
         "units": {"display": unit, "factor": factor, "model": _model_unit_name(mesh)},
         "source_up_axis": str(mesh.metadata.get("source_up_axis", "Z")),
         "mean_edge": float(L),
-        "modes": modes, "default_mode": color or keys[0],
+        "modes": modes,
+        "default_mode": color or keys[0],
         "fields": _fields(mesh, buf, unit, factor, closeness),
         "ids": _panel_ids(mesh),
         "heat": _HEAT.astype(int).tolist(),
@@ -325,8 +431,10 @@ def _template() -> str:
         three = (_ASSETS / "three.bundle.min.js").read_text(encoding="utf-8")
         html = (_ASSETS / "viewer.html").read_text(encoding="utf-8")
         html = html.replace("__THREE_REVISION__", _three_revision(three))
-        html = html.replace("__THREE_LICENSE__", (_ASSETS / "LICENSE.three.txt").read_text(encoding="utf-8")
-                            .replace("--", "- -"))
+        html = html.replace(
+            "__THREE_LICENSE__",
+            (_ASSETS / "LICENSE.three.txt").read_text(encoding="utf-8").replace("--", "- -"),
+        )
         # the page's own scripts go in last: nothing in them is a placeholder of the template
         html = html.replace("__VIEWER_JS__", (_ASSETS / "viewer.js").read_text(encoding="utf-8"), 1)
         _TEMPLATE = html.replace("__THREE_BUNDLE__", three, 1)
@@ -338,8 +446,15 @@ def _three_revision(bundle: str) -> str:
     return f"r{m.group(1)}" if m else ""
 
 
-def view(mesh, path=None, *, reference=None, title: str | None = None, color: str | None = None,
-         max_faces: int = MAX_FACES):
+def view(
+    mesh,
+    path=None,
+    *,
+    reference=None,
+    title: str | None = None,
+    color: str | None = None,
+    max_faces: int = MAX_FACES,
+):
     """Write (or return) a self-contained HTML viewer of a result.
 
     Parameters

@@ -60,14 +60,25 @@ class LiveViewer:
     Use as a context manager, or call :meth:`close`.
     """
 
-    def __init__(self, mesh: PolyMesh, *, reference=None, port: int = 0, host: str = "127.0.0.1",
-                 title: str | None = None):
+    def __init__(
+        self,
+        mesh: PolyMesh,
+        *,
+        reference=None,
+        port: int = 0,
+        host: str = "127.0.0.1",
+        title: str | None = None,
+    ):
         if not isinstance(port, int) or isinstance(port, bool) or not 0 <= port <= 65535:
             raise PolypatError(f"--watch port must be a number from 0 to 65535, got {port!r}")
         self.mesh = mesh
         self._offset = None
-        pg = page(mesh, reference=reference, title=title or f"{mesh.name or 'pattern'} (live)",
-                  live_events="/events")
+        pg = page(
+            mesh,
+            reference=reference,
+            title=title or f"{mesh.name or 'pattern'} (live)",
+            live_events="/events",
+        )
         self._offset = np.asarray(pg.header["offset"], dtype=np.float64)
         self._vrange = next(m for m in pg.header["modes"] if m["key"] == "planarity")
         self._html = pg.html.encode("utf-8")
@@ -82,12 +93,20 @@ class LiveViewer:
             self._server = _Server((host, port), handler)
         except OSError as exc:
             if exc.errno in (errno.EADDRINUSE, errno.EACCES):
-                raise PolypatError(f"cannot serve the live viewer on {host}:{port}: the port is in use "
-                                   "(choose another with --watch-port, or 0 for a free one)") from None
-            raise PolypatError(f"cannot serve the live viewer on {host}:{port}: {exc.strerror or exc}") from None
+                raise PolypatError(
+                    f"cannot serve the live viewer on {host}:{port}: the port is in use "
+                    "(choose another with --watch-port, or 0 for a free one)"
+                ) from None
+            raise PolypatError(
+                f"cannot serve the live viewer on {host}:{port}: {exc.strerror or exc}"
+            ) from None
         self.host, self.port = self._server.server_address[:2]
-        self._thread = threading.Thread(target=self._server.serve_forever, kwargs={"poll_interval": 0.1},
-                                        name="polypat-live-viewer", daemon=True)
+        self._thread = threading.Thread(
+            target=self._server.serve_forever,
+            kwargs={"poll_interval": 0.1},
+            name="polypat-live-viewer",
+            daemon=True,
+        )
         self._thread.start()
 
     @property
@@ -106,7 +125,9 @@ class LiveViewer:
         return True
 
     # ------------------------------------------------------------------ publishing
-    def _message(self, vertices, iteration: int, planarity_max: float, final: bool, message: str = "") -> bytes:
+    def _message(
+        self, vertices, iteration: int, planarity_max: float, final: bool, message: str = ""
+    ) -> bytes:
         V = np.asarray(vertices, dtype=np.float64)
         buf = _Buffers()
         buf.add("positions", V - self._offset, "f32")
@@ -120,9 +141,15 @@ class LiveViewer:
             hi = max(float(finite.max()) if finite.size else 0.0, PLANARITY_TOLERANCE)
         colors, _ = face_colors(mesh, values=values, vmin=lo, vmax=hi)
         buf.add("color_planarity", colors, "u8")
-        msg = {"iteration": int(iteration), "planarity_max": float(planarity_max), "final": bool(final),
-               "message": message, "planarity_range": [lo, hi], "buffers": buf.spec,
-               "data": base64.b64encode(b"".join(buf.parts)).decode()}
+        msg = {
+            "iteration": int(iteration),
+            "planarity_max": float(planarity_max),
+            "final": bool(final),
+            "message": message,
+            "planarity_range": [lo, hi],
+            "buffers": buf.spec,
+            "data": base64.b64encode(b"".join(buf.parts)).decode(),
+        }
         return b"data: " + json.dumps(msg, allow_nan=False).encode() + b"\n\n"
 
     def publish(self, vertices, *, iteration: int, planarity_max: float) -> None:
@@ -138,7 +165,11 @@ class LiveViewer:
         """An ``optimize(callback=...)`` that publishes each iterate (``info['vertices']``)."""
         V = info.get("vertices")
         if V is not None:
-            self.publish(V, iteration=info.get("iteration", self._seq), planarity_max=info.get("planarity_max", np.nan))
+            self.publish(
+                V,
+                iteration=info.get("iteration", self._seq),
+                planarity_max=info.get("planarity_max", np.nan),
+            )
         return None
 
     def _post(self, data: bytes) -> None:
@@ -203,7 +234,10 @@ class LiveViewer:
                             seen = frame[0]
                             self.wfile.write(frame[1])
                             self.wfile.flush()
-                            if b'"final": true' in frame[1][:200] or b'"final":true' in frame[1][:200]:
+                            if (
+                                b'"final": true' in frame[1][:200]
+                                or b'"final":true' in frame[1][:200]
+                            ):
                                 break
                         elif closed:
                             break
@@ -263,9 +297,12 @@ class Watch:
 
     def finish(self, result) -> None:
         if self.live is not None:
-            self.live.finish(result.mesh.vertices, iteration=result.iterations,
-                             planarity_max=float(np.max(result.metrics.planarity, initial=0.0)),
-                             message=result.message)
+            self.live.finish(
+                result.mesh.vertices,
+                iteration=result.iterations,
+                planarity_max=float(np.max(result.metrics.planarity, initial=0.0)),
+                message=result.message,
+            )
 
     def close(self) -> None:
         if self.live is not None:

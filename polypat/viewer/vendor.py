@@ -29,12 +29,33 @@ def build(out_dir: Path = ASSETS) -> Path:
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         subprocess.run([npm, "init", "-y"], cwd=work, check=True, capture_output=True)
-        subprocess.run([npm, "install", "--no-audit", "--no-fund", f"three@{THREE_VERSION}",
-                        f"esbuild@{ESBUILD_VERSION}"], cwd=work, check=True)
+        subprocess.run(
+            [
+                npm,
+                "install",
+                "--no-audit",
+                "--no-fund",
+                f"three@{THREE_VERSION}",
+                f"esbuild@{ESBUILD_VERSION}",
+            ],
+            cwd=work,
+            check=True,
+        )
         shutil.copy(ASSETS / "three.entry.js", work / "entry.js")
-        subprocess.run([str(work / "node_modules" / ".bin" / "esbuild"), "entry.js", "--bundle", "--minify",
-                        "--format=iife", "--global-name=THREE", "--legal-comments=none",
-                        "--outfile=three.bundle.min.js"], cwd=work, check=True)
+        subprocess.run(
+            [
+                str(work / "node_modules" / ".bin" / "esbuild"),
+                "entry.js",
+                "--bundle",
+                "--minify",
+                "--format=iife",
+                "--global-name=THREE",
+                "--legal-comments=none",
+                "--outfile=three.bundle.min.js",
+            ],
+            cwd=work,
+            check=True,
+        )
         out_dir.mkdir(parents=True, exist_ok=True)
         shutil.copy(work / "three.bundle.min.js", out_dir / "three.bundle.min.js")
         shutil.copy(work / "node_modules" / "three" / "LICENSE", out_dir / "LICENSE.three.txt")

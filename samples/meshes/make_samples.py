@@ -48,7 +48,9 @@ def hex_patch(rings: int = 3, size: float = 0.5) -> polypat.PolyMesh:
     xy = flat[first]
     V = np.c_[xy, dome(xy[:, 0], xy[:, 1])]
     faces = inverse.reshape(-1, 6)
-    return polypat.PolyMesh(V, faces, name="hex_patch", metadata={"base_kind": "hex", "surface": "dome"})
+    return polypat.PolyMesh(
+        V, faces, name="hex_patch", metadata={"base_kind": "hex", "surface": "dome"}
+    )
 
 
 def grid(n: int, half: float, height, quads: bool, name: str) -> polypat.PolyMesh:
@@ -75,7 +77,9 @@ def tri_patch(n: int = 8, size: float = 0.5) -> polypat.PolyMesh:
         for ii in range(n):
             a, b, c, d = idx(jj, ii), idx(jj, ii + 1), idx(jj + 1, ii), idx(jj + 1, ii + 1)
             faces += [[a, b, d], [a, d, c]] if jj % 2 else [[a, b, c], [b, d, c]]
-    return polypat.PolyMesh(V, faces, name="tri_patch", metadata={"base_kind": "tri", "surface": "cylinder"})
+    return polypat.PolyMesh(
+        V, faces, name="tri_patch", metadata={"base_kind": "tri", "surface": "cylinder"}
+    )
 
 
 def main() -> None:

@@ -30,9 +30,7 @@ class CentroidSubdivision:
         centers = base.face_centroids + height * base.mean_edge_length * base.face_normals
         V = np.vstack([base.vertices, centers])
         # corner c of face f -> triangle (v_c, v_next(c), centroid_f), orientation kept
-        tris = np.stack(
-            [base.face_indices, base.halfedge_target, n + base.corner_face], axis=1
-        )
+        tris = np.stack([base.face_indices, base.halfedge_target, n + base.corner_face], axis=1)
         kinds = {3: "tri", 4: "quad", 6: "hex"}
         degrees = set(np.unique(base.face_counts).tolist())
         base_kind = kinds[degrees.pop()] if len(degrees) == 1 and degrees <= set(kinds) else "mixed"
@@ -40,7 +38,9 @@ class CentroidSubdivision:
             V,
             tris,
             vertex_data={
-                "polypat:source_kind": np.r_[np.full(n, _VERTEX), np.full(m, _FACE)].astype(np.int8),
+                "polypat:source_kind": np.r_[np.full(n, _VERTEX), np.full(m, _FACE)].astype(
+                    np.int8
+                ),
                 "polypat:source_index": np.r_[np.arange(n), np.arange(m)].astype(np.int64),
             },
             face_data={
@@ -50,7 +50,9 @@ class CentroidSubdivision:
             },
             name=f"{base.name or 'base'}_kis",
             metadata={
-                "pattern": {"tri": "3.12.12*", "quad": "4.8.8*", "hex": "3.3.3.3.3.3"}.get(base_kind, "kis"),
+                "pattern": {"tri": "3.12.12*", "quad": "4.8.8*", "hex": "3.3.3.3.3.3"}.get(
+                    base_kind, "kis"
+                ),
                 "operator": "example-centroid-subdivision",
                 "base_kind": base_kind,
             },
