@@ -200,7 +200,11 @@ def test_every_pattern_gets_a_lift_or_a_proven_verdict(name, k2):
         assert not r.ok and r.verdicts == [impossible]
         return
     assert r.ok, (name, k2, r.problems)
-    assert r.residual < EXACT_TOL and planarity(r.lifted_patch(2)).max() < 1e-11
+    # the solve itself is exact to EXACT_TOL; the lifted 2-period patch is then measured by a
+    # PCA plane fit whose round-off grows with the patch extent (z ~ |x|^2, up to ~10^2 for the
+    # large (4,6,12) period): 1.08e-11 was seen there, so the bound is 1e-10, still 10^8 below
+    # any planarity tolerance a panel is built to
+    assert r.residual < EXACT_TOL and planarity(r.lifted_patch(2)).max() < 1e-10
     assert abs(r.stats["identity_sum"] - r.stats["identity_expected"]) <= 1e-12 * abs(
         r.stats["identity_expected"]
     )

@@ -41,9 +41,9 @@ MAX_FACES = 500_000
 #: colour modes a page may offer; those without data (no reference, no tags) are left out
 COLOR_MODES = ("planarity", "deviation", "symmetry", "tile-type", "panel-type", "strips")
 
-#: face_data keys the panels writers fill (see ``polypat panels``)
-PANEL_ID = "polypat:panel_id"
-PANEL_TYPE = "polypat:panel_type"
+#: face_data keys the panels writers fill (see ``polypat panels``); one source, in provenance
+PANEL_ID = provenance.PANEL_ID
+PANEL_TYPE = provenance.PANEL_TYPE
 
 _ASSETS = Path(__file__).resolve().parent / "assets"
 _UNIT_NAMES = {1.0: "m", 0.01: "cm", 0.001: "mm", 1000.0: "km", 0.0254: "in", 0.3048: "ft"}
