@@ -19,6 +19,7 @@ Run::
 
     python benchmarks/bench_symmetry.py                       # every case
     python benchmarks/bench_symmetry.py --cases roof --patterns 3.4.6.4
+    python benchmarks/bench_symmetry.py --patterns 4.4.4.4 --align curvature   # quads along curvature lines
     python benchmarks/bench_symmetry.py --json figures.json   # the table as JSON too
 
 The target (issue 19): with symmetry the defect is at most half that without and no more than
@@ -81,15 +82,18 @@ def surfaces(folder: str) -> dict:
     return out
 
 
-def build(ref_path: str, pattern: str, folder: str) -> PolyMesh:
-    """The pattern on the reference (cached in ``folder``)."""
+def build(ref_path: str, pattern: str, folder: str, align: str | None = None) -> PolyMesh:
+    """The pattern on the reference (cached in ``folder``); ``align`` is the quad base's
+    ``make_base(..., align=)`` (``'curvature'``: along the principal directions)."""
     kind, faces, _, _ = PATTERNS[pattern]
+    align = align if kind == "quad" else None
     stem = os.path.splitext(os.path.basename(ref_path))[0]
-    path = os.path.join(folder, f"{stem}_{pattern}.usda")
+    suffix = f"_{align}" if align else ""
+    path = os.path.join(folder, f"{stem}_{pattern}{suffix}.usda")
     if os.path.exists(path):
         return polypat.load(path)
     ref = polypat.load_reference(ref_path)
-    base = polypat.make_base(ref, kind, faces=faces)
+    base = polypat.make_base(ref, kind, faces=faces, **({"align": align} if align else {}))
     if pattern in ("6.6.6", "4.4.4.4"):
         pat = base
     else:
@@ -154,6 +158,13 @@ def main(argv=None) -> int:
         metavar="NAME=W",
         help="a weight for the symmetry runs (e.g. symmetry-axial=0.03); repeatable",
     )
+    ap.add_argument(
+        "--align",
+        choices=("none", "curvature"),
+        default="none",
+        help="quad bases: the default field-aligned remesh (none) or along the principal "
+        "curvature directions (curvature: make_base(..., align='curvature'))",
+    )
     args = ap.parse_args(argv)
     os.makedirs(args.cache, exist_ok=True)
     refs = surfaces(args.cache)
@@ -170,7 +181,7 @@ def main(argv=None) -> int:
         ref = polypat.load_reference(refs[case])
         for pname in args.patterns.split(","):
             _, _, kind, key = PATTERNS[pname]
-            pat = build(refs[case], pname, args.cache)
+            pat = build(refs[case], pname, args.cache, None if args.align == "none" else args.align)
             d0 = metrics.compute(pat, ref).summary.get(key)
             a = run(pat, ref, None, key)
             b = run(pat, ref, kind, key, weights=weights)

@@ -137,11 +137,28 @@ class GateReport:
             return f"gate passed ({self.gate.describe()})"
         c = self.counts()
         worst = ", ".join(f.describe() for f in self.failures[:limit])
+        more = len(self.failures) - limit
         return (
             f"gate failed: {len(self.failing_panels)} panel(s) ("
             + ", ".join(f"{n} {k}" for k, n in c.items())
             + f"): {worst}"
-            + (f" ... and {len(self.failures) - limit} more" if len(self.failures) > limit else "")
+            + (f" ... and {more} more failure(s)" if more > 0 else "")
+            + self._centre_hint()
+        )
+
+    def _centre_hint(self) -> str:
+        """When only the panels' centres break the deviation limit (every corner is within it),
+        the reason: a flat panel's middle sits off a curved surface by its sagitta."""
+        corners = self.figures.get("deviation_corners_max_mm")
+        limit = self.gate.max_deviation
+        if "deviation" not in self.counts() or corners is None or limit is None:
+            return ""
+        if corners > limit * 1000:
+            return ""
+        return (
+            f"; the corners are at most {corners:.3g} mm off: the centres of flat panels sit off the "
+            "curved surface by their sagitta (smaller panels lower it), or set the project's "
+            "limit (--max-deviation, [gate] max_deviation_mm)"
         )
 
     def to_dict(self) -> dict:
@@ -218,12 +235,11 @@ def check(mesh: PolyMesh, reference=None, gate: Gate = DEFAULT_GATE) -> GateRepo
             ref = as_reference(reference, mesh)
             ref = ref if isinstance(ref, ReferenceSurface) else ReferenceSurface(ref)
             dv = ref.closest(mesh.vertices, exact=True).distances
-            dev = np.maximum(
-                ps.per_face_max(dv[mesh.face_indices]),
-                ref.closest(ps.centroids, exact=True).distances,
-            )
+            corners = ps.per_face_max(dv[mesh.face_indices])
+            dev = np.maximum(corners, ref.closest(ps.centroids, exact=True).distances)
             rep.figures["deviation_max_mm"] = float(dev.max() * mm)
             rep.figures["deviation_max_ratio"] = float(dev.max() / mean_edge)
+            rep.figures["deviation_corners_max_mm"] = float(corners.max() * mm)
             criteria.append(("deviation", dev * mm, gate.max_deviation * 1000, True))
     if gate.min_edge is not None:
         criteria.append(("min_edge", short * mm, gate.min_edge * 1000, False))

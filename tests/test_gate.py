@@ -79,6 +79,27 @@ def test_flatness_and_deviation_in_real_units():
     assert check(m, ref, Gate(max_deviation=0.03)).passed
 
 
+def test_centre_sagitta_over_the_limit_is_named_as_such():
+    """A flat 1 m square under a pyramid whose base edges are its own: its corners lie on the
+    reference, its centre is a h / sqrt(a^2 + h^2) below the faces (a = 500 mm, h = 100 mm:
+    98.06 mm), and the message says that only the centres break the limit, and why."""
+    a, h = 500.0, 100.0
+    sq = PolyMesh([[-a, -a, 0], [a, -a, 0], [a, a, 0], [-a, a, 0]], [[0, 1, 2, 3]])
+    sq.metadata["meters_per_unit"] = 0.001
+    pyr = PolyMesh(
+        [[-a, -a, 0], [a, -a, 0], [a, a, 0], [-a, a, 0], [0, 0, h]],
+        [[0, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4]],
+    )
+    rep = check(sq, pyr)
+    (dev,) = [f for f in rep.failures if f.criterion == "deviation"]
+    assert dev.value == pytest.approx(a * h / np.hypot(a, h), rel=1e-9)
+    assert rep.figures["deviation_corners_max_mm"] == pytest.approx(0.0, abs=1e-9)
+    assert "the corners are at most 0 mm off" in rep.message() and "sagitta" in rep.message()
+    lifted = sq.with_vertices(sq.vertices + [0, 0, -30.0])  # corners 30 mm off too: no such hint
+    assert "sagitta" not in check(lifted, pyr).message()
+    assert check(sq, pyr, Gate(max_deviation=0.1)).passed
+
+
 def test_convex_limit():
     V = np.array(
         [[0, 0, 0], [2, 0, 0], [2, 2, 0], [1, 0.5, 0], [0, 2, 0]], float
