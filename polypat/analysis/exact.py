@@ -239,6 +239,8 @@ class _System:
         self.w_obj = 1e-2
         self.ref = None  # (X, A) for the 'nearest' objective
         self.w_pen = 1.0
+        self._cols = {}  # _pt_cols columns of the fixed corner selections
+        self._pattern = None  # the Jacobian's rows and columns: fixed, built on the first call
 
     # unknown layout
     def unpack(self, x):
@@ -252,21 +254,27 @@ class _System:
     def pack(self, X, A, G, h):
         return np.concatenate([np.ravel(X), np.ravel(A), np.ravel(G), np.ravel(h)])
 
-    def _pt_cols(self, corner):
-        """(m, 6) columns and a function of grad (m, 2) -> (m, 6) values for points p = X[v] + A o."""
+    def _pt_cols(self, corner, key=None):
+        """(m, 6) columns and a function of grad (m, 2) -> (m, 6) values for points p = X[v] + A o.
+
+        ``key`` names a fixed ``corner`` selection whose columns are kept (built once)."""
         n = self.n
         v = self.cv[corner]
         o = self.co[corner]
-        cols = np.column_stack(
-            [
-                2 * v,
-                2 * v + 1,
-                np.full_like(v, 2 * n),
-                np.full_like(v, 2 * n + 1),
-                np.full_like(v, 2 * n + 2),
-                np.full_like(v, 2 * n + 3),
-            ]
-        )
+        cols = self._cols.get(key) if key is not None else None
+        if cols is None:
+            cols = np.column_stack(
+                [
+                    2 * v,
+                    2 * v + 1,
+                    np.full_like(v, 2 * n),
+                    np.full_like(v, 2 * n + 1),
+                    np.full_like(v, 2 * n + 2),
+                    np.full_like(v, 2 * n + 3),
+                ]
+            )
+            if key is not None:
+                self._cols[key] = cols
 
         def vals(g):
             return np.column_stack(
@@ -289,18 +297,22 @@ class _System:
         p = X[self.cv] + self.co @ A.T
         res, R, C, V = [], [], [], []
         row = [0]
+        structure = want_jac and self._pattern is None  # rows and columns wanted this call
 
         def add(r, rows=None, cols=None, vals=None):
+            """One block: residuals ``r``; ``rows`` and ``cols`` (called for the first Jacobian
+            only: the pattern is fixed) and ``vals``, called when the Jacobian is wanted."""
             r = np.ravel(r)
-            if want_jac and rows is not None:
-                R.append(np.ravel(rows) + row[0])
-                C.append(np.ravel(cols))
-                V.append(np.ravel(vals))
+            if want_jac and vals is not None:
+                if structure:
+                    R.append(np.ravel(rows()) + row[0])
+                    C.append(np.ravel(cols()))
+                V.append(np.ravel(vals()))
             res.append(r)
             row[0] += len(r)
 
         idx = np.arange(self.Hc)
-        all_cols, all_vals = self._pt_cols(idx)
+        all_cols, all_vals = self._pt_cols(idx, "all")
         # 1. planarity
         ne = 1.0 / (s * L * L)
         r1 = (np.einsum("hi,ij,hj->h", p, Q, p) - (G[self.cf] * p).sum(1) - h[self.cf]) * ne
@@ -309,25 +321,27 @@ class _System:
         hcols = 2 * self.n + 4 + 2 * self.F + self.cf
         add(
             r1,
-            np.repeat(idx, 9)[:, None].reshape(-1, 9),
-            np.column_stack([all_cols, gcols, gcols + 1, hcols]),
-            np.column_stack([all_vals(gp), -p[:, 0] * ne, -p[:, 1] * ne, np.full(self.Hc, -ne)]),
+            lambda: np.repeat(idx, 9)[:, None].reshape(-1, 9),
+            lambda: np.column_stack([all_cols, gcols, gcols + 1, hcols]),
+            lambda: np.column_stack(
+                [all_vals(gp), -p[:, 0] * ne, -p[:, 1] * ne, np.full(self.Hc, -ne)]
+            ),
         )
         self.n_eq = row[0]
         # 2. area and 3. gauge
         n2 = 2 * self.n
         add(
             [(np.linalg.det(A) - self.detA0) / L**2],
-            np.zeros(4, int),
-            [n2, n2 + 1, n2 + 2, n2 + 3],
-            np.array([A[1, 1], -A[1, 0], -A[0, 1], A[0, 0]]) / L**2,
+            lambda: np.zeros(4, int),
+            lambda: [n2, n2 + 1, n2 + 2, n2 + 3],
+            lambda: np.array([A[1, 1], -A[1, 0], -A[0, 1], A[0, 0]]) / L**2,
         )
         m = (X.mean(axis=0) - self.Xmean0) / L
         add(
             m,
-            np.repeat([0, 1], self.n),
-            np.concatenate([2 * np.arange(self.n), 2 * np.arange(self.n) + 1]),
-            np.full(2 * self.n, 1.0 / (self.n * L)),
+            lambda: np.repeat([0, 1], self.n),
+            lambda: np.concatenate([2 * np.arange(self.n), 2 * np.arange(self.n) + 1]),
+            lambda: np.full(2 * self.n, 1.0 / (self.n * L)),
         )
         # 4. central symmetry
         if self.symmetric and len(self.pairs):
@@ -335,15 +349,21 @@ class _System:
             sgn = np.array([1.0, 1.0, -1.0, -1.0])
             rs = (p[self.pairs] * sgn[None, :, None]).sum(1) / L  # (k, 2)
             rows, cols, vals = [], [], []
-            for comp in range(2):
-                g = np.zeros((k, 2))
-                g[:, comp] = 1.0 / L
-                for t in range(4):
-                    c, fv = self._pt_cols(self.pairs[:, t])
-                    rows.append(np.repeat(2 * np.arange(k) + comp, 6))
-                    cols.append(c.ravel())
-                    vals.append((fv(g) * sgn[t]).ravel())
-            add(rs.ravel(), np.concatenate(rows), np.concatenate(cols), np.concatenate(vals))
+            if want_jac:
+                for comp in range(2):
+                    g = np.zeros((k, 2))
+                    g[:, comp] = 1.0 / L
+                    for t in range(4):
+                        c, fv = self._pt_cols(self.pairs[:, t], ("pair", t))
+                        rows.append(np.repeat(2 * np.arange(k) + comp, 6))
+                        cols.append(c.ravel())
+                        vals.append((fv(g) * sgn[t]).ravel())
+            add(
+                rs.ravel(),
+                lambda: np.concatenate(rows),
+                lambda: np.concatenate(cols),
+                lambda: np.concatenate(vals),
+            )
         self.n_hard = row[0]
         wp = self.w_pen
         # 5a. edge lengths
@@ -352,12 +372,12 @@ class _System:
         act = ln < self.min_edge
         re = wp * np.where(act, self.min_edge - ln, 0.0) / L
         u = np.where(act[:, None], -d / np.maximum(ln, 1e-300)[:, None], 0.0) * wp / L
-        cj, vj = self._pt_cols(self.nxt)
+        cj, vj = self._pt_cols(self.nxt, "next")
         add(
             re,
-            np.repeat(idx, 12),
-            np.column_stack([cj, all_cols]),
-            np.column_stack([vj(u), all_vals(-u)]),
+            lambda: np.repeat(idx, 12),
+            lambda: np.column_stack([cj, all_cols]),
+            lambda: np.column_stack([vj(u), all_vals(-u)]),
         )
         # 5b. corner angles
         a = d
@@ -367,23 +387,30 @@ class _System:
         hi = th > self.max_angle
         ra = wp * (np.where(lo, self.min_angle - th, 0.0) + np.where(hi, th - self.max_angle, 0.0))
         sg = wp * (np.where(lo, -1.0, 0.0) + np.where(hi, 1.0, 0.0))
-        ga = np.column_stack([a[:, 1], -a[:, 0]]) / (a * a).sum(1)[:, None] * sg[:, None]
-        gb = np.column_stack([-b[:, 1], b[:, 0]]) / (b * b).sum(1)[:, None] * sg[:, None]
-        ck, vk = self._pt_cols(self.prv)
+        ck, vk = self._pt_cols(self.prv, "prev")
+
+        def angle_vals():
+            ga = np.column_stack([a[:, 1], -a[:, 0]]) / (a * a).sum(1)[:, None] * sg[:, None]
+            gb = np.column_stack([-b[:, 1], b[:, 0]]) / (b * b).sum(1)[:, None] * sg[:, None]
+            return np.column_stack([vj(ga), vk(gb), all_vals(-ga - gb)])
+
         add(
             ra,
-            np.repeat(idx, 18),
-            np.column_stack([cj, ck, all_cols]),
-            np.column_stack([vj(ga), vk(gb), all_vals(-ga - gb)]),
+            lambda: np.repeat(idx, 18),
+            lambda: np.column_stack([cj, ck, all_cols]),
+            angle_vals,
         )
         # 5c. face areas
         ar = _face_areas(per, X, A)
         fa = ar < self.min_area
         rf = wp * np.where(fa, self.min_area - ar, 0.0) / L**2
-        pn, pp = p[self.nxt], p[self.prv]
-        gar = 0.5 * np.column_stack([pn[:, 1] - pp[:, 1], pp[:, 0] - pn[:, 0]])
-        gar = -gar * (wp / L**2) * fa[self.cf][:, None]
-        add(rf, np.repeat(self.cf, 6), all_cols, all_vals(gar))
+
+        def area_vals():
+            pn, pp = p[self.nxt], p[self.prv]
+            gar = 0.5 * np.column_stack([pn[:, 1] - pp[:, 1], pp[:, 0] - pn[:, 0]])
+            return all_vals(-gar * (wp / L**2) * fa[self.cf][:, None])
+
+        add(rf, lambda: np.repeat(self.cf, 6), lambda: all_cols, area_vals)
         # 6. objective
         w = self.w_obj
         if self.objective == "affine":
@@ -398,28 +425,38 @@ class _System:
                     np.full(self.n, n2 + 2 * comp + 1),
                 ]
                 vals += [np.full(self.n, w / L), -self.z[:, 0] * w / L, -self.z[:, 1] * w / L]
-            add(ro.ravel(), np.concatenate(rows), np.concatenate(cols), np.concatenate(vals))
+            add(
+                ro.ravel(),
+                lambda: np.concatenate(rows),
+                lambda: np.concatenate(cols),
+                lambda: np.concatenate(vals),
+            )
         else:
             wn = w if self.objective == "nearest" else 0.1 * w
             Xr, Ar = self.ref
             ro = np.concatenate([(X - Xr).ravel(), (A - Ar).ravel()]) * wn / L
             k = 2 * self.n + 4
-            add(ro, np.arange(k), np.arange(k), np.full(k, wn / L))
+            add(ro, lambda: np.arange(k), lambda: np.arange(k), lambda: np.full(k, wn / L))
         if self.objective == "fair":  # every edge towards the regular tiling's mean edge
             rl = (ln - L) * w / L
-            u = d / np.maximum(ln, 1e-300)[:, None] * (w / L)
+            uf = d / np.maximum(ln, 1e-300)[:, None] * (w / L)
             add(
                 rl,
-                np.repeat(idx, 12),
-                np.column_stack([cj, all_cols]),
-                np.column_stack([vj(u), all_vals(-u)]),
+                lambda: np.repeat(idx, 12),
+                lambda: np.column_stack([cj, all_cols]),
+                lambda: np.column_stack([vj(uf), all_vals(-uf)]),
             )
         r = np.concatenate(res)
         if not want_jac:
             return r
-        J = sp.csr_matrix(
-            (np.concatenate(V), (np.concatenate(R), np.concatenate(C))), shape=(len(r), self.nx)
-        )
+        if structure:
+            self._pattern = (np.concatenate(R), np.concatenate(C), (self.objective, len(r)))
+        rows, cols, key = self._pattern
+        vals = np.concatenate(V)
+        if key != (self.objective, len(r)) or len(vals) != len(rows):  # changed: build it anew
+            self._pattern = None
+            return self.blocks(x, want_jac)
+        J = sp.csr_matrix((vals, (rows, cols)), shape=(len(r), self.nx))
         return r, J
 
     def fun(self, x):
