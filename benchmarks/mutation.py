@@ -49,7 +49,10 @@ TARGETS: dict[str, tuple[list[str], list[str]]] = {
             "tests/test_properties.py::test_barycentric_patterns_commute_with_affine_maps",
         ],
     ),
-    "usd": (["polypat/io/usd.py"], ["tests/test_io_usd.py", "tests/test_history_far.py"]),
+    "usd": (
+        ["polypat/io/usd.py"],
+        ["tests/test_io_usd.py", "tests/test_usd_types.py", "tests/test_history_far.py"],
+    ),
     "batch": (["polypat/batching.py"], ["tests/test_batch.py"]),
     "step-control": (
         ["polypat_plugins/solvers/guided_projection.py"],
