@@ -51,7 +51,12 @@ TARGETS: dict[str, tuple[list[str], list[str]]] = {
     ),
     "usd": (
         ["polypat/io/usd.py"],
-        ["tests/test_io_usd.py", "tests/test_usd_types.py", "tests/test_history_far.py"],
+        [
+            "tests/test_io_usd.py",
+            "tests/test_usd_types.py",
+            "tests/test_usd_reading.py",
+            "tests/test_history_far.py",
+        ],
     ),
     "batch": (["polypat/batching.py"], ["tests/test_batch.py"]),
     "step-control": (
