@@ -158,7 +158,7 @@ class GateReport:
         return (
             f"; the corners are at most {corners:.3g} mm off: the centres of flat panels sit off the "
             "curved surface by their sagitta (smaller panels lower it), or set the project's "
-            "limit (--max-deviation, [gate] max_deviation_mm)"
+            "limit (polypat check --max-deviation, [gate] max_deviation_mm)"
         )
 
     def to_dict(self) -> dict:
