@@ -18,30 +18,21 @@ import numpy as np
 from scipy.spatial import cKDTree
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from test_patterns import OPERATORS
 
 import polypat
 from polypat import generate, get_registry, lattice
 
-OPS = [
-    "identity",
-    "dual",
-    "ambo",
-    "truncate",
-    "expand",
-    "bevel",
-    "snub",
-    "join",
-    "kis",
-    "ortho",
-    "meta",
-    "gyro",
-]
 SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 def _ops_for(kind):
     reg = get_registry()
-    return [op for op in OPS if (d := reg.find("pattern", op)) is not None and d.produces.get(kind)]
+    return [
+        op
+        for op in OPERATORS
+        if (d := reg.find("pattern", op)) is not None and d.produces.get(kind)
+    ]
 
 
 @st.composite
