@@ -16,13 +16,21 @@ gets a ``polypat_plugins -> plugins`` link and mutmut mutates through that name.
     python benchmarks/mutation.py                      # every target
     python benchmarks/mutation.py energies patterns    # some
     python benchmarks/mutation.py energies --survivors --keep
+    python benchmarks/mutation.py batch --sample 150  # a random sample: an estimate with its 95 % interval
+
+Every selected test runs under a wall-clock limit (``--test-timeout``, pytest-timeout): mutmut's
+own limit counts CPU seconds, which a mutant that leaves a worker pool waiting never spends, so
+such a mutant would hang the run. A test stopped by the limit fails, and the mutant counts as
+killed (a hang is a failure the suite shows).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
+import random
 import re
 import shutil
 import subprocess
@@ -91,7 +99,7 @@ def _copy_tree(dest: Path) -> None:
     (dest / "polypat_plugins").symlink_to("plugins", target_is_directory=True)
 
 
-def _config(paths: list[str], tests: list[str]) -> str:
+def _config(paths: list[str], tests: list[str], test_timeout: float) -> str:
     top = sorted({p.split("/")[0] + "/" for p in paths})
     q = lambda xs: "[" + ", ".join(json.dumps(x) for x in xs) + "]"  # noqa: E731
     return (
@@ -100,8 +108,24 @@ def _config(paths: list[str], tests: list[str]) -> str:
         f"only_mutate = {q([p + '*' if p.endswith('/') else p for p in paths])}\n"
         f"also_copy = {q(['polypat', 'polypat_plugins', 'schemas', 'tests', 'samples'])}\n"
         f"pytest_add_cli_args_test_selection = {q(tests)}\n"
-        'pytest_add_cli_args = ["-p", "no:cacheprovider", "-q", "-x"]\n'
+        "pytest_add_cli_args = "
+        + q(
+            ["-p", "no:cacheprovider", "-q", "-x", "-p", "pytest_timeout"]
+            + ["--timeout", f"{test_timeout:g}", "--timeout-method", "thread"]
+        )
+        + "\n"
     )
+
+
+def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """95 % Wilson score interval of a proportion ``k / n`` (a sampled mutation score)."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = k / n
+    d = 1 + z * z / n
+    c = (p + z * z / (2 * n)) / d
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
+    return (max(0.0, c - h), min(1.0, c + h))
 
 
 def _results(work: Path) -> list[tuple[str, str]]:
@@ -125,20 +149,47 @@ def _module(name: str) -> str:
     return head
 
 
-def run_target(target: str, *, keep: bool, survivors: bool, max_children: int | None) -> dict:
+def _mutmut(work: Path, env: dict, args: list[str]) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "mutmut", *args], cwd=work, env=env, capture_output=True, text=True
+    )
+
+
+def run_target(
+    target: str,
+    *,
+    keep: bool,
+    survivors: bool,
+    max_children: int | None,
+    sample: int | None = None,
+    seed: int = 0,
+    test_timeout: float = 120.0,
+) -> dict:
     paths, tests = TARGETS[target]
     work = Path(tempfile.mkdtemp(prefix=f"polypat-mutation-{target}-"))
     t0 = time.perf_counter()
     try:
         _copy_tree(work)
         with open(work / "pyproject.toml", "a") as f:
-            f.write(_config(paths, tests))
+            f.write(_config(paths, tests, test_timeout))
         env = {**os.environ, "POLYPAT_CACHE_DIR": str(work / ".cache")}
-        cmd = [sys.executable, "-m", "mutmut", "run"]
-        if max_children:
-            cmd += ["--max-children", str(max_children)]
-        run = subprocess.run(cmd, cwd=work, env=env, capture_output=True, text=True)
+        cmd = ["run"] + (["--max-children", str(max_children)] if max_children else [])
+        names: list[str] = []
+        population = 0
+        if sample:
+            # mutmut generates every mutant (and maps tests to functions) before it filters by
+            # name; a name that matches nothing stops it right there, with the names on disk
+            _mutmut(work, env, cmd + ["polypat-mutation-list-only"])
+            every = sorted(n for n, _ in _results(work))
+            if not every:
+                raise SystemExit(f"mutation.py: mutmut found no mutants for {target}")
+            population = len(every)
+            names = random.Random(seed).sample(every, min(sample, population))
+        run = _mutmut(work, env, cmd + names)
         rows = _results(work)
+        if names:
+            chosen = set(names)
+            rows = [(n, s) for n, s in rows if n in chosen]
         if run.returncode != 0 or not any(s != "not checked" for _, s in rows):
             # e.g. "Failed to run clean test": a selected test fails without any mutant
             tail = (run.stdout + run.stderr).strip().splitlines()[-8:]
@@ -155,7 +206,11 @@ def run_target(target: str, *, keep: bool, survivors: bool, max_children: int | 
         for name, status in rows:
             per.setdefault(_module(name), {}).setdefault(status, 0)
             per[_module(name)][status] += 1
-        report = {"target": target, "seconds": round(time.perf_counter() - t0, 1), "modules": {}}
+        report: dict = {
+            "target": target,
+            "seconds": round(time.perf_counter() - t0, 1),
+            "modules": {},
+        }
         for mod, counts in sorted(per.items()):
             total = sum(counts.values())
             killed = (
@@ -167,6 +222,17 @@ def run_target(target: str, *, keep: bool, survivors: bool, max_children: int | 
                 **counts,
                 "total": total,
                 "score": round(killed / total, 3) if total else None,
+            }
+        if sample:
+            k = sum(c["total"] * c["score"] for c in report["modules"].values() if c["total"])
+            n = sum(c["total"] for c in report["modules"].values())
+            lo, hi = wilson(round(k), n)
+            report["sample"] = {
+                "mutants": n,
+                "of": population,
+                "seed": seed,
+                "score": round(k / n, 3) if n else None,
+                "interval95": [round(lo, 3), round(hi, 3)],
             }
         if survivors:
             report["survivors"] = [n for n, s in rows if s in ("survived", "no tests")]
@@ -191,6 +257,20 @@ def main(argv=None) -> int:
         "--max-children", type=int, help="parallel mutants (mutmut's default: the cores)"
     )
     ap.add_argument(
+        "--sample",
+        type=int,
+        metavar="N",
+        help="test a random sample of N mutants per target; the score is then an estimate",
+    )
+    ap.add_argument("--seed", type=int, default=0, help="the sample's random seed (default 0)")
+    ap.add_argument(
+        "--test-timeout",
+        type=float,
+        default=120.0,
+        metavar="S",
+        help="wall-clock limit of each selected test, in seconds (default 120)",
+    )
+    ap.add_argument(
         "--json", action="store_true", help="one JSON object per target instead of the table"
     )
     args = ap.parse_args(argv)
@@ -199,12 +279,24 @@ def main(argv=None) -> int:
         ap.error(f"unknown target(s) {', '.join(unknown)}; choose from {', '.join(TARGETS)}")
     try:
         import mutmut  # noqa: F401
+        import pytest_timeout  # noqa: F401
     except ImportError:
-        print("mutation.py: needs mutmut (pip install mutmut)", file=sys.stderr)
+        print(
+            "mutation.py: needs mutmut and pytest-timeout (pip install mutmut pytest-timeout)",
+            file=sys.stderr,
+        )
         return 2
+    if args.sample is not None and args.sample < 1:
+        ap.error("--sample needs a positive number of mutants")
     for target in args.targets or list(TARGETS):
         rep = run_target(
-            target, keep=args.keep, survivors=args.survivors, max_children=args.max_children
+            target,
+            keep=args.keep,
+            survivors=args.survivors,
+            max_children=args.max_children,
+            sample=args.sample,
+            seed=args.seed,
+            test_timeout=args.test_timeout,
         )
         if args.json:
             print(json.dumps(rep), flush=True)
@@ -217,6 +309,13 @@ def main(argv=None) -> int:
             print(
                 f"  {mod:58s} {c.get('killed', 0):7d} {c.get('survived', 0):8d} {c.get('no tests', 0):8d} "
                 f"{c.get('timeout', 0):7d} {c['score']:6.1%}"
+            )
+        if "sample" in rep:
+            sm = rep["sample"]
+            lo, hi = sm["interval95"]
+            print(
+                f"  sample: {sm['mutants']} of {sm['of']} mutants (seed {sm['seed']}): "
+                f"score {sm['score']:.1%}, 95 % interval {lo:.1%} - {hi:.1%}"
             )
         for name in rep.get("survivors", []):
             print(f"    survived: {name}")
