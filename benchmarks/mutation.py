@@ -64,13 +64,26 @@ TARGETS: dict[str, tuple[list[str], list[str]]] = {
             "tests/test_usd_types.py",
             "tests/test_usd_reading.py",
             "tests/test_history_far.py",
+            # composition confinement, the output guard and the one-line error text
+            "tests/test_inputs_safety.py",
+            "tests/test_user_inputs.py",
+            "tests/test_fuzz_inputs.py",
         ],
     ),
-    "batch": (["polypat/batching.py"], ["tests/test_batch.py"]),
+    "batch": (
+        ["polypat/batching.py"],
+        ["tests/test_batch.py", "tests/test_batch_safety.py", "tests/test_process_gaps.py"],
+    ),
     "step-control": (
         ["polypat_plugins/solvers/guided_projection.py"],
         ["tests/test_optimize.py", "tests/test_process_gaps.py"],
     ),
+}
+
+#: tests a target leaves out: each takes a minute or more per mutant that reaches it
+DESELECT: dict[str, list[str]] = {
+    # twenty kill -9 runs of a batch (about 63 s); the other kill tests of the file stay
+    "batch": ["tests/test_batch_safety.py::test_twenty_kill_9_at_random_points_lose_nothing"],
 }
 
 STATUS = {
@@ -99,7 +112,9 @@ def _copy_tree(dest: Path) -> None:
     (dest / "polypat_plugins").symlink_to("plugins", target_is_directory=True)
 
 
-def _config(paths: list[str], tests: list[str], test_timeout: float) -> str:
+def _config(
+    paths: list[str], tests: list[str], test_timeout: float, deselect: list[str] = ()
+) -> str:
     top = sorted({p.split("/")[0] + "/" for p in paths})
     q = lambda xs: "[" + ", ".join(json.dumps(x) for x in xs) + "]"  # noqa: E731
     return (
@@ -110,8 +125,9 @@ def _config(paths: list[str], tests: list[str], test_timeout: float) -> str:
         f"pytest_add_cli_args_test_selection = {q(tests)}\n"
         "pytest_add_cli_args = "
         + q(
-            ["-p", "no:cacheprovider", "-q", "-x", "-p", "pytest_timeout"]
+            ["-p", "no:cacheprovider", "-q", "-x"]
             + ["--timeout", f"{test_timeout:g}", "--timeout-method", "thread"]
+            + [a for t in deselect for a in ("--deselect", t)]
         )
         + "\n"
     )
@@ -171,7 +187,7 @@ def run_target(
     try:
         _copy_tree(work)
         with open(work / "pyproject.toml", "a") as f:
-            f.write(_config(paths, tests, test_timeout))
+            f.write(_config(paths, tests, test_timeout, DESELECT.get(target, [])))
         env = {**os.environ, "POLYPAT_CACHE_DIR": str(work / ".cache")}
         cmd = ["run"] + (["--max-children", str(max_children)] if max_children else [])
         names: list[str] = []
