@@ -80,10 +80,18 @@ TARGETS: dict[str, tuple[list[str], list[str]]] = {
     ),
 }
 
-#: tests a target leaves out: each takes a minute or more per mutant that reaches it
+#: Ctrl-C to a ``polypat optimize`` child: mutmut's fork server ignores SIGINT, the child inherits
+#: that, and polypat leaves an ignored Ctrl-C ignored (as it should), so the test cannot pass there
+_CTRL_C = "tests/test_process_gaps.py::test_ctrl_c_exits_130_and_leaves_no_output"
+
+#: tests a target leaves out
 DESELECT: dict[str, list[str]] = {
-    # twenty kill -9 runs of a batch (about 63 s); the other kill tests of the file stay
-    "batch": ["tests/test_batch_safety.py::test_twenty_kill_9_at_random_points_lose_nothing"],
+    # and twenty kill -9 runs of a batch (about 63 s a mutant); the other kill tests stay
+    "batch": [
+        _CTRL_C,
+        "tests/test_batch_safety.py::test_twenty_kill_9_at_random_points_lose_nothing",
+    ],
+    "step-control": [_CTRL_C],
 }
 
 STATUS = {
