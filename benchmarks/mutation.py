@@ -21,7 +21,8 @@ gets a ``polypat_plugins -> plugins`` link and mutmut mutates through that name.
 Every selected test runs under a wall-clock limit (``--test-timeout``, pytest-timeout): mutmut's
 own limit counts CPU seconds, which a mutant that leaves a worker pool waiting never spends, so
 such a mutant would hang the run. A test stopped by the limit fails, and the mutant counts as
-killed (a hang is a failure the suite shows).
+killed (a hang is a failure the suite shows). The Dask scheduler such a test leaves behind is
+killed after 4 minutes (mutmut adopts it and would wait for it).
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ import os
 import random
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -92,6 +94,10 @@ DESELECT: dict[str, list[str]] = {
         "tests/test_batch_safety.py::test_twenty_kill_9_at_random_points_lose_nothing",
     ],
     "step-control": [_CTRL_C],
+    # the peak memory of a `polypat info` child: it imports mutmut's copy of usd.py, every mutant
+    # of it in one module (582 MB against the test's 400). A test that only runs children covers
+    # no function in mutmut's eyes, so it would be run for no mutant anyway
+    "usd": ["tests/test_inputs_safety.py::test_sparse_files_are_refused_before_they_are_read"],
 }
 
 STATUS = {
@@ -173,10 +179,52 @@ def _module(name: str) -> str:
     return head
 
 
-def _mutmut(work: Path, env: dict, args: list[str]) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "mutmut", *args], cwd=work, env=env, capture_output=True, text=True
-    )
+def _reap_orphans(pid: int, older_than: float) -> None:
+    """Kill the Dask processes adopted by mutmut's process ``pid`` (Linux ``/proc``).
+
+    A test stopped by the wall-clock limit leaves its Dask scheduler running; mutmut adopts it
+    (a child subreaper) and waits for it, so the run would hang. Only orphans are direct children
+    of mutmut's own process: a running test's cluster belongs to that test's process."""
+    proc = Path("/proc")
+    if not proc.is_dir():
+        return
+    tick = os.sysconf("SC_CLK_TCK")
+    uptime = float((proc / "uptime").read_text().split()[0])
+    for d in proc.iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / "stat").read_text()
+            cmd = (d / "cmdline").read_bytes()
+        except OSError:
+            continue
+        fields = stat[stat.rfind(")") + 2 :].split()
+        ppid, started = int(fields[1]), int(fields[19]) / tick
+        if ppid == pid and b"dask" in cmd and uptime - started > older_than:
+            try:
+                os.kill(int(d.name), signal.SIGKILL)
+            except OSError:
+                pass
+
+
+def _mutmut(
+    work: Path, env: dict, args: list[str], reap_after: float = 240.0
+) -> subprocess.CompletedProcess:
+    with subprocess.Popen(
+        [sys.executable, "-m", "mutmut", *args],
+        cwd=work,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    ) as p:
+        while True:
+            try:
+                out, err = p.communicate(timeout=20)
+                break
+            except subprocess.TimeoutExpired:
+                _reap_orphans(p.pid, reap_after)
+        return subprocess.CompletedProcess(p.args, p.returncode, out, err)
 
 
 def run_target(
@@ -188,6 +236,9 @@ def run_target(
     sample: int | None = None,
     seed: int = 0,
     test_timeout: float = 120.0,
+    budget: float | None = None,
+    chunk: int = 25,
+    progress: bool = True,
 ) -> dict:
     paths, tests = TARGETS[target]
     work = Path(tempfile.mkdtemp(prefix=f"polypat-mutation-{target}-"))
@@ -209,11 +260,28 @@ def run_target(
                 raise SystemExit(f"mutation.py: mutmut found no mutants for {target}")
             population = len(every)
             names = random.Random(seed).sample(every, min(sample, population))
-        run = _mutmut(work, env, cmd + names)
-        rows = _results(work)
-        if names:
-            chosen = set(names)
-            rows = [(n, s) for n, s in rows if n in chosen]
+        if not names:
+            run = _mutmut(work, env, cmd)
+            rows = _results(work)
+        else:
+            # in random chunks, so that a run stopped by the time budget is still a random sample
+            done: list[str] = []
+            for at in range(0, len(names), chunk):
+                if budget and done and time.perf_counter() - t0 > budget * 60:
+                    break
+                run = _mutmut(work, env, cmd + names[at : at + chunk])
+                if run.returncode != 0:
+                    break
+                done += names[at : at + chunk]
+                if progress:
+                    print(
+                        f"  {target}: {len(done)} of {len(names)} sampled mutants checked, "
+                        f"{(time.perf_counter() - t0) / 60:.0f} min",
+                        file=sys.stderr,
+                        flush=True,
+                    )
+            chosen = set(done)
+            rows = [(n, s) for n, s in _results(work) if n in chosen]
         if run.returncode != 0 or not any(s != "not checked" for _, s in rows):
             # e.g. "Failed to run clean test": a selected test fails without any mutant
             tail = (run.stdout + run.stderr).strip().splitlines()[-8:]
@@ -254,6 +322,7 @@ def run_target(
             report["sample"] = {
                 "mutants": n,
                 "of": population,
+                "planned": len(names),
                 "seed": seed,
                 "score": round(k / n, 3) if n else None,
                 "interval95": [round(lo, 3), round(hi, 3)],
@@ -288,6 +357,13 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--seed", type=int, default=0, help="the sample's random seed (default 0)")
     ap.add_argument(
+        "--budget",
+        type=float,
+        metavar="MIN",
+        help="with --sample: start no further chunk of 25 mutants after MIN minutes per target; "
+        "the mutants checked by then are the (smaller) random sample",
+    )
+    ap.add_argument(
         "--test-timeout",
         type=float,
         default=120.0,
@@ -321,6 +397,7 @@ def main(argv=None) -> int:
             sample=args.sample,
             seed=args.seed,
             test_timeout=args.test_timeout,
+            budget=args.budget,
         )
         if args.json:
             print(json.dumps(rep), flush=True)
