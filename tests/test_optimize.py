@@ -358,6 +358,23 @@ def test_fast_assembly_matches_sparse_products():
     assert np.allclose(a.mesh.vertices, b.mesh.vertices, atol=1e-8)
 
 
+def test_sparse_products_without_eliminated_blocks_match_the_fixed_pattern():
+    """No term with eliminated variables (no planarity normals): the sparse-products step solves
+    the normal equations without a Schur complement; both paths give the same iterates."""
+    from _surfaces import expand
+
+    m, ref = lifted(expand(lattice.planar("hex", 3, 3)), "mixed", grid=40)
+    m = m.with_vertices(m.vertices + np.random.default_rng(2).normal(0, 0.03, m.vertices.shape))
+    terms = ["closeness", "fairness"]
+    a = optimize(m, ref, iterations=4, terms=terms, solver_options={"fast_assembly": False})
+    b = optimize(m, ref, iterations=4, terms=terms, solver_options={"fast_assembly": True})
+    assert a.problem["n_kept"] == a.problem["n_variables"] == 3 * m.n_vertices
+    assert a.solver["assembly"] == "sparse-products" and b.solver["assembly"] == "fixed-pattern"
+    assert a.iterations == b.iterations == 4
+    assert np.abs(a.mesh.vertices - m.vertices).max() > 1e-3  # the steps did move the vertices
+    assert np.allclose(a.mesh.vertices, b.mesh.vertices, atol=1e-10)
+
+
 def test_fast_assembly_with_eliminated_blocks_of_two_sizes():
     """A plugin term with its own eliminated 1-vector block (like the symmetry scales lambda)."""
     from polypat import EnergyTermDescriptor, get_registry
