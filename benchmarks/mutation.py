@@ -22,7 +22,7 @@ Every selected test runs under a wall-clock limit (``--test-timeout``, pytest-ti
 own limit counts CPU seconds, which a mutant that leaves a worker pool waiting never spends, so
 such a mutant would hang the run. A test stopped by the limit fails, and the mutant counts as
 killed (a hang is a failure the suite shows). The Dask scheduler such a test leaves behind is
-killed after 4 minutes (mutmut adopts it and would wait for it).
+killed after 30 s (mutmut adopts it and would wait for it).
 """
 
 from __future__ import annotations
@@ -208,7 +208,7 @@ def _reap_orphans(pid: int, older_than: float) -> None:
 
 
 def _mutmut(
-    work: Path, env: dict, args: list[str], reap_after: float = 240.0
+    work: Path, env: dict, args: list[str], reap_after: float = 30.0
 ) -> subprocess.CompletedProcess:
     with subprocess.Popen(
         [sys.executable, "-m", "mutmut", *args],

@@ -408,8 +408,11 @@ def test_dask_cluster_equals_serial(inputs, serial, tmp_path):
         ).read_bytes()
 
 
-def test_progress_bar_with_eta(inputs, serial, capsys):
-    batch(inputs / "sweep.toml", serial.out_dir, progress=True)  # all skipped: instant
+def test_progress_bar_with_eta(inputs, serial, capsys, tmp_path):
+    # a copy of the serial run's folder: its summary stays that run's for the other tests, in
+    # any order (mutmut runs them fastest first)
+    out = shutil.copytree(serial.out_dir, tmp_path / "again")
+    batch(inputs / "sweep.toml", out, progress=True)  # all skipped: instant
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 6
     assert err[-1].startswith("[########################] 6/6 100%") and "ETA" in err[-1]
