@@ -143,3 +143,109 @@ def test_mirroring_transforms_reorder_the_faces_so_normals_keep_their_side(
     # left-handed mesh (a mirror about x or y keeps the z of the transformed normal M^-T n)
     P = m.vertices[m.face_indices[:4]]
     assert np.sign(np.cross(P[1] - P[0], P[2] - P[0])[2]) == (-1 if orientation else 1)
+
+
+# ---- errors name the file; edge cases of other tools' stages (from the mutation survivors)
+
+
+def _usda(path, text: str):
+    path.write_text("#usda 1.0\n" + text)
+    return path
+
+
+@pytest.mark.parametrize(
+    "name, text, message",
+    [
+        ("empty.usda", None, "empty file"),
+        ("x_up.usda", '(\n    upAxis = "X"\n)\n', "the stage's upAxis is 'X'"),
+        ("garbage.usda", "def Mesh (((\n", "not a readable USD file"),
+        (
+            "two_missing.usda",
+            'def Xform "A" (references = @./nowhere_a.usda@) {}\n'
+            'def Xform "B" (references = @./nowhere_b.usda@) {}\n',
+            "(and 1 more composition error(s))",
+        ),
+        (
+            "counts.usda",
+            'def Mesh "m" {\n    point3f[] points = [(0,0,0), (1,0,0), (0,1,0)]\n'
+            "    int[] faceVertexCounts = [3, 3]\n    int[] faceVertexIndices = [0, 1, 2]\n}\n",
+            "faceVertexCounts sum to 6 but there are 3 faceVertexIndices",
+        ),
+    ],
+)
+def test_usd_errors_name_the_file(tmp_path, name, text, message):
+    path = tmp_path / name
+    if text is None:
+        path.write_bytes(b"")
+    else:
+        _usda(path, text)
+    with pytest.raises(polypat.FormatError) as exc:
+        polypat.load(path)
+    assert exc.value.path == str(path), exc.value.path
+    assert str(exc.value).startswith(f"{path}: ") and message in str(exc.value), str(exc.value)
+
+
+def test_points_with_time_samples_only_are_read_at_the_last_one_and_the_warning_names_the_file(
+    tmp_path, caplog
+):
+    path = tmp_path / "animated.usda"
+    stage, um = _stage(path)
+    attr = um.GetPointsAttr()
+    attr.Clear()
+    for t in (1.0, 2.0, 3.0):
+        attr.Set(Vt.Vec3fArray([(x, y, t * 0.5) for x, y, _ in POINTS]), Usd.TimeCode(t))
+    stage.GetRootLayer().Save()
+    with caplog.at_level(logging.WARNING):
+        m = polypat.load(path)
+    assert np.allclose(m.vertices[:, 2], 1.5)  # the sample at t = 3
+    warned = [w for w in _warnings(caplog) if "animated" in w]
+    assert warned and warned[0].startswith(f"{path}: ") and "last time sample, 3" in warned[0]
+
+
+def test_string_and_token_primvars_are_read_as_strings(tmp_path):
+    path = tmp_path / "strings.usda"
+    stage, um = _stage(path)
+    api = UsdGeom.PrimvarsAPI(um)
+    api.CreatePrimvar("label", Sdf.ValueTypeNames.StringArray, UsdGeom.Tokens.uniform).Set(
+        Vt.StringArray(["north", "south"])
+    )
+    api.CreatePrimvar("kind", Sdf.ValueTypeNames.TokenArray, UsdGeom.Tokens.uniform).Set(
+        Vt.TokenArray(["glass", "wood"])
+    )
+    stage.GetRootLayer().Save()
+    m = polypat.load(path)
+    label, kind = m.face_data["label"], m.face_data["kind"]
+    assert label.dtype.kind == "U" and list(label) == ["north", "south"]
+    assert kind.dtype.kind == "U" and list(kind) == ["glass", "wood"]
+
+
+def test_overwriting_a_scene_lists_three_of_its_other_prims_then_dots(tmp_path):
+    from polypat.io.usd import rewrite_losses
+
+    path = tmp_path / "scene.usda"
+    stage, _ = _stage(path)
+    for k in range(4):
+        UsdGeom.Camera.Define(stage, f"/World/cam{k}")
+    stage.GetRootLayer().Save()
+    (line,) = rewrite_losses(path, ["/World/m"])
+    assert line == (
+        "4 other prims (/World/cam0 (Camera), /World/cam1 (Camera), /World/cam2 (Camera), ...)"
+    )
+    for k in range(3, 4):
+        stage.RemovePrim(f"/World/cam{k}")
+    stage.GetRootLayer().Save()
+    (line,) = rewrite_losses(path, ["/World/m"])
+    assert line.endswith("/World/cam2 (Camera))")  # three: all named, no dots
+
+
+def test_an_attribute_with_time_samples_only_is_read_at_its_last_sample(tmp_path):
+    """Static points, faceVertexIndices only animated: the last sample's face order."""
+    path = tmp_path / "topology.usda"
+    stage, um = _stage(path)
+    attr = um.GetFaceVertexIndicesAttr()
+    attr.Clear()
+    attr.Set(Vt.IntArray(QUADS[1] + QUADS[0]), Usd.TimeCode(1.0))
+    attr.Set(Vt.IntArray(QUADS[0] + QUADS[1]), Usd.TimeCode(2.0))
+    stage.GetRootLayer().Save()
+    m = polypat.load(path)
+    assert [f.tolist() for f in m.faces] == QUADS

@@ -145,6 +145,7 @@ def test_symmetry_annotation_attributes_as_the_schema_declares_them(tmp_path):
     for name, (type_name, variability, value) in expect.items():
         attr = prim.GetAttribute(f"polypat:symmetry:{name}")
         assert str(attr.GetTypeName()) == type_name and attr.GetVariability() == variability, name
+        assert not attr.IsCustom(), name  # declared by the applied schema, not custom
         got = attr.Get()
         got = [str(t) for t in got] if type_name == "token[]" else np.asarray(got).tolist()
         assert got == value, name
@@ -158,3 +159,48 @@ def test_symmetry_annotation_attributes_as_the_schema_declares_them(tmp_path):
     with pytest.raises(FormatError, match=r"symmetry.*'pairs'.*shape \(k, 2\), got \(3,\)"):
         polypat.save(tmp_path / "bad.usda", bad)
     assert not (tmp_path / "bad.usda").exists()
+
+
+def test_symmetry_centers_move_with_the_points_when_units_are_converted(tmp_path):
+    m = lattice.planar("quad", 2, 2)
+    centers = np.array([[0.5, 0.5, 0.0], [1.5, 0.5, 0.25]])
+    m.metadata["symmetry"] = {
+        "kinds": ["face"],
+        "centers": centers,
+        "center_kinds": np.array([0, 0]),
+        "pairs": np.array([[0, 2]]),
+        "pair_centers": np.array([0]),
+    }
+    m.metadata["meters_per_unit"] = 0.01
+    polypat.save(tmp_path / "cm.usda", m)
+    back = polypat.load(tmp_path / "cm.usda", units="m")
+    assert np.allclose(back.vertices, m.vertices * 0.01, rtol=0, atol=1e-12)
+    assert np.allclose(back.metadata["symmetry"]["centers"], centers * 0.01, rtol=0, atol=1e-12)
+
+
+def test_a_pattern_made_elsewhere_gets_its_name_operator_and_kind_as_provenance(tmp_path):
+    import json
+
+    m = lattice.planar("quad", 2, 2)
+    m.metadata["pattern"] = {"name": "4.8.8", "operator": "truncate", "base_kind": "quad"}
+    polypat.save(tmp_path / "p.usda", m)
+    stage = Usd.Stage.Open(str(tmp_path / "p.usda"))
+    prim = next(p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh))
+    prov = json.loads(prim.GetAttribute("polypat:pattern:provenance").Get())
+    assert prov == {"name": "4.8.8", "operator": "truncate", "base_kind": "quad"}
+    assert prim.GetAttribute("polypat:pattern:name").Get() == "4.8.8"
+
+
+def test_keys_that_make_the_same_primvar_name_get_numbered_names_and_come_back_as_they_were(
+    tmp_path,
+):
+    m = lattice.planar("quad", 2, 2)
+    for k, key in enumerate(["a_b", "a-b", "a.b"]):  # all three are a_b as USD identifiers
+        m.face_data[key] = np.full(m.n_faces, k)
+    polypat.save(tmp_path / "c.usda", m)
+    stage = Usd.Stage.Open(str(tmp_path / "c.usda"))
+    prim = next(p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh))
+    names = sorted(a.GetName() for a in prim.GetAttributes() if "a_b" in a.GetName())
+    assert names == ["primvars:a_b", "primvars:a_b_uniform", "primvars:a_b_uniform1"]
+    back = polypat.load(tmp_path / "c.usda").face_data
+    assert {k: int(back[k][0]) for k in ("a_b", "a-b", "a.b")} == {"a_b": 0, "a-b": 1, "a.b": 2}
