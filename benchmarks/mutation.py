@@ -91,6 +91,12 @@ DESELECT: dict[str, list[str]] = {
     # and twenty kill -9 runs of a batch (about 63 s a mutant); the other kill tests stay
     "batch": [
         _CTRL_C,
+        # Dask clusters: a test stopped by the time limit leaves its scheduler to mutmut, which
+        # then waits for; killing it made mutmut 3.10 lose track of its workers (KeyError, mutants
+        # marked "segfault")
+        "tests/test_batch.py::test_dask_cluster_equals_serial",
+        "tests/test_process_gaps.py::test_dask_local_worker_processes_equal_serial",
+        "tests/test_process_gaps.py::test_dask_local_worker_killed_mid_run_the_batch_still_finishes",
         "tests/test_batch_safety.py::test_twenty_kill_9_at_random_points_lose_nothing",
     ],
     "step-control": [_CTRL_C],

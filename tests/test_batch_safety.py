@@ -655,3 +655,19 @@ def test_a_long_file_name_is_written_or_refused_in_one_line(tmp_path):
     with pytest.raises(FormatError, match="cannot write: the file name is longer"):
         atomic.atomic_write_text(tmp_path / ("r" * 300 + ".json"), "{}")
     assert [p.name for p in tmp_path.iterdir()] == [long.name]
+
+
+@pytest.mark.parametrize(
+    "exitcode, words",
+    [
+        (-9, "was killed (SIGKILL)"),
+        (-200, "was killed (signal 200)"),  # a number no signal has
+        (1, "exited with status 1 without a result"),
+    ],
+)
+def test_a_workers_end_in_words(exitcode, words):
+    from types import SimpleNamespace
+
+    from polypat.batching import _death
+
+    assert _death(SimpleNamespace(exitcode=exitcode)) == words
