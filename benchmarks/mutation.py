@@ -86,6 +86,13 @@ TARGETS: dict[str, tuple[list[str], list[str]]] = {
 #: that, and polypat leaves an ignored Ctrl-C ignored (as it should), so the test cannot pass there
 _CTRL_C = "tests/test_process_gaps.py::test_ctrl_c_exits_130_and_leaves_no_output"
 
+#: the Dask-cluster tests (see DESELECT's batch entry)
+_DASK = [
+    "tests/test_batch.py::test_dask_cluster_equals_serial",
+    "tests/test_process_gaps.py::test_dask_local_worker_processes_equal_serial",
+    "tests/test_process_gaps.py::test_dask_local_worker_killed_mid_run_the_batch_still_finishes",
+]
+
 #: tests a target leaves out
 DESELECT: dict[str, list[str]] = {
     # and twenty kill -9 runs of a batch (about 63 s a mutant); the other kill tests stay
@@ -94,12 +101,10 @@ DESELECT: dict[str, list[str]] = {
         # Dask clusters: a test stopped by the time limit leaves its scheduler to mutmut, which
         # then waits for; killing it made mutmut 3.10 lose track of its workers (KeyError, mutants
         # marked "segfault")
-        "tests/test_batch.py::test_dask_cluster_equals_serial",
-        "tests/test_process_gaps.py::test_dask_local_worker_processes_equal_serial",
-        "tests/test_process_gaps.py::test_dask_local_worker_killed_mid_run_the_batch_still_finishes",
+        *_DASK,
         "tests/test_batch_safety.py::test_twenty_kill_9_at_random_points_lose_nothing",
     ],
-    "step-control": [_CTRL_C],
+    "step-control": [_CTRL_C, *_DASK],
     # the peak memory of a `polypat info` child: it imports mutmut's copy of usd.py, every mutant
     # of it in one module (582 MB against the test's 400). A test that only runs children covers
     # no function in mutmut's eyes, so it would be run for no mutant anyway
