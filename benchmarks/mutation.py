@@ -21,8 +21,8 @@ gets a ``polypat_plugins -> plugins`` link and mutmut mutates through that name.
 Every selected test runs under a wall-clock limit (``--test-timeout``, pytest-timeout): mutmut's
 own limit counts CPU seconds, which a mutant that leaves a worker pool waiting never spends, so
 such a mutant would hang the run. A test stopped by the limit fails, and the mutant counts as
-killed (a hang is a failure the suite shows). The Dask scheduler such a test leaves behind is
-killed after 30 s (mutmut adopts it and would wait for it).
+killed (a hang is a failure the suite shows). No target selects the Dask-cluster tests: a
+scheduler such a test leaves behind is adopted by mutmut, which waits for it (``DESELECT``).
 """
 
 from __future__ import annotations
@@ -34,7 +34,6 @@ import os
 import random
 import re
 import shutil
-import signal
 import subprocess
 import sys
 import tempfile
@@ -95,13 +94,13 @@ _DASK = [
 
 #: tests a target leaves out
 DESELECT: dict[str, list[str]] = {
-    # and twenty kill -9 runs of a batch (about 63 s a mutant); the other kill tests stay
     "batch": [
         _CTRL_C,
         # Dask clusters: a test stopped by the time limit leaves its scheduler to mutmut, which
-        # then waits for; killing it made mutmut 3.10 lose track of its workers (KeyError, mutants
-        # marked "segfault")
+        # then waits for it; killing it made mutmut 3.10 lose track of its workers (KeyError,
+        # mutants marked "segfault")
         *_DASK,
+        # twenty kill -9 runs of a batch (about 63 s a mutant); the other kill tests stay
         "tests/test_batch_safety.py::test_twenty_kill_9_at_random_points_lose_nothing",
     ],
     "step-control": [_CTRL_C, *_DASK],
@@ -190,52 +189,10 @@ def _module(name: str) -> str:
     return head
 
 
-def _reap_orphans(pid: int, older_than: float) -> None:
-    """Kill the Dask processes adopted by mutmut's process ``pid`` (Linux ``/proc``).
-
-    A test stopped by the wall-clock limit leaves its Dask scheduler running; mutmut adopts it
-    (a child subreaper) and waits for it, so the run would hang. Only orphans are direct children
-    of mutmut's own process: a running test's cluster belongs to that test's process."""
-    proc = Path("/proc")
-    if not proc.is_dir():
-        return
-    tick = os.sysconf("SC_CLK_TCK")
-    uptime = float((proc / "uptime").read_text().split()[0])
-    for d in proc.iterdir():
-        if not d.name.isdigit():
-            continue
-        try:
-            stat = (d / "stat").read_text()
-            cmd = (d / "cmdline").read_bytes()
-        except OSError:
-            continue
-        fields = stat[stat.rfind(")") + 2 :].split()
-        ppid, started = int(fields[1]), int(fields[19]) / tick
-        if ppid == pid and b"dask" in cmd and uptime - started > older_than:
-            try:
-                os.kill(int(d.name), signal.SIGKILL)
-            except OSError:
-                pass
-
-
-def _mutmut(
-    work: Path, env: dict, args: list[str], reap_after: float = 30.0
-) -> subprocess.CompletedProcess:
-    with subprocess.Popen(
-        [sys.executable, "-m", "mutmut", *args],
-        cwd=work,
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    ) as p:
-        while True:
-            try:
-                out, err = p.communicate(timeout=20)
-                break
-            except subprocess.TimeoutExpired:
-                _reap_orphans(p.pid, reap_after)
-        return subprocess.CompletedProcess(p.args, p.returncode, out, err)
+def _mutmut(work: Path, env: dict, args: list[str]) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "mutmut", *args], cwd=work, env=env, capture_output=True, text=True
+    )
 
 
 def run_target(
@@ -314,6 +271,7 @@ def run_target(
             "seconds": round(time.perf_counter() - t0, 1),
             "modules": {},
         }
+        caught = 0  # killed, timed out or caught by the type check, over all modules
         for mod, counts in sorted(per.items()):
             total = sum(counts.values())
             killed = (
@@ -321,21 +279,21 @@ def run_target(
                 + counts.get("timeout", 0)
                 + counts.get("caught by type check", 0)
             )
+            caught += killed
             report["modules"][mod] = {
                 **counts,
                 "total": total,
                 "score": round(killed / total, 3) if total else None,
             }
         if sample:
-            k = sum(c["total"] * c["score"] for c in report["modules"].values() if c["total"])
-            n = sum(c["total"] for c in report["modules"].values())
-            lo, hi = wilson(round(k), n)
+            n = len(rows)
+            lo, hi = wilson(caught, n)
             report["sample"] = {
                 "mutants": n,
                 "of": population,
                 "planned": len(names),
                 "seed": seed,
-                "score": round(k / n, 3) if n else None,
+                "score": round(caught / n, 3) if n else None,
                 "interval95": [round(lo, 3), round(hi, 3)],
             }
         if survivors:
