@@ -77,7 +77,14 @@ TARGETS: dict[str, tuple[list[str], list[str]]] = {
     ),
     "step-control": (
         ["polypat_plugins/solvers/guided_projection.py"],
-        ["tests/test_optimize.py", "tests/test_process_gaps.py"],
+        [
+            "tests/test_optimize.py",
+            "tests/test_step_control.py",
+            "tests/test_process_gaps.py",
+            # the band's weight and the regularizers' fade in runs, and the planar inputs
+            "tests/test_band.py",
+            "tests/test_symmetry.py",
+        ],
     ),
 }
 

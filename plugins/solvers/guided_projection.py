@@ -187,7 +187,7 @@ def _option(name: str, value, *, low=None, high=None, open_low=False, integer=Fa
         value, (int, float, np.integer, np.floating)
     ):
         raise OptimizationError(f"solver option {name} must be {kind}, got {value!r}")
-    if integer and float(value) != int(value):
+    if integer and (not np.isfinite(value) or float(value) != int(value)):
         raise OptimizationError(f"solver option {name} must be {kind}, got {value!r}")
     v = int(value) if integer else float(value)
     bad_low = low is not None and (v <= low if open_low else v < low)
