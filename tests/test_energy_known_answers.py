@@ -596,7 +596,38 @@ def test_every_term_has_its_residual_groups(name, groups):
             {"pairs": "diagonal"},
             "unknown edge-pair mode 'diagonal'; use 'opposite' or 'consecutive'",
         ),
-        ("min-edge", {"l_min": -1.0}, "min-edge: l_min must be >= 0"),
+        ("min-edge", {"l_min": -1.0}, "min-edge: l_min must be a number >= 0, got -1.0"),
+        # a NaN passed the "< 0" checks and left bounds no edge meets; "0.5" was read as a number
+        ("min-edge", {"l_min": float("nan")}, "min-edge: l_min must be a number >= 0, got nan"),
+        ("min-edge", {"l_min": "0.5"}, "min-edge: l_min must be a number >= 0, got '0.5'"),
+        (
+            "self-intersection",
+            {"margin": float("inf")},
+            "self-intersection: margin must be a number >= 0, got inf",
+        ),
+        (
+            "self-intersection",
+            {"nonconvex_margin": -0.1},
+            "self-intersection: nonconvex_margin must be a number >= 0, got -0.1",
+        ),
+        # the string "false" is true to bool()
+        (
+            "planarity",
+            {"refit_normals": "false"},
+            "planarity: refit_normals must be true or false, got 'false'",
+        ),
+        ("closeness", {"exact": 1}, "closeness: exact must be true or false, got 1"),
+        (
+            "deviation-band",
+            {"bound": [0.1]},
+            "deviation-band: bound must be a number >= 0, got [0.1]",
+        ),
+        ("deviation-band", {"margin": 0}, "deviation-band: margin must be in (0, 1], got 0"),
+        (
+            "deviation-band",
+            {"centres": "yes"},
+            "deviation-band: centres must be true or false, got 'yes'",
+        ),
     ],
 )
 def test_term_option_errors_name_the_option(name, opts, message):

@@ -91,6 +91,43 @@ def test_tangential_anchor_jacobian_matches_finite_differences(options):
         )
 
 
+@pytest.mark.parametrize(
+    "term,options,message",
+    [
+        # the string "false" is true to bool(); an infinite radius is no bound; "x" was a traceback
+        (
+            "tangential-anchor",
+            {"boundary_only": "false"},
+            "tangential-anchor: boundary_only must be true or false, got 'false'",
+        ),
+        *(
+            (
+                "tangential-anchor",
+                {"radius": r},
+                "tangential-anchor: radius must be a positive number (rest 'vertices' or 'faces'), "
+                f"got {r!r}",
+            )
+            for r in (float("inf"), "x", "0.5", True, 0.0)
+        ),
+        (
+            "symmetry-axial",
+            {"euclidean": "no"},
+            "symmetry-axial: euclidean must be true or false, got 'no'",
+        ),
+    ],
+)
+def test_symmetry_term_options_are_checked(term, options, message):
+    from polypat.errors import ConfigError
+
+    mesh = _bumpy("hex", 3, 3)
+    if term == "symmetry-axial":
+        options = {"config": symmetry.configure(mesh, "face"), **options}
+    problem = Problem(mesh, None, Frame.for_mesh(mesh))
+    with pytest.raises(ConfigError) as exc:
+        get_registry().get("energy", term).factory(problem, **options)
+    assert str(exc.value) == message
+
+
 def test_face_ring_pairs_keep_an_axis_along_the_normal():
     """A face's ring pairs lie on the curved surface: their midpoints sit on the normal through the center.
 

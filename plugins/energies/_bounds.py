@@ -21,6 +21,27 @@ def fraction(value, what: str) -> float:
     return v
 
 
+def length(value, what: str) -> float:
+    """A finite number >= 0 (a bound in mean edges), or an OptimizationError naming the option (a
+    NaN passed every ``< 0`` check and left a bound that no edge or corner meets)."""
+    if isinstance(value, (bool, np.bool_, str, bytes)):
+        raise OptimizationError(f"{what} must be a number >= 0, got {value!r}")
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise OptimizationError(f"{what} must be a number >= 0, got {value!r}") from None
+    if not (np.isfinite(v) and v >= 0):
+        raise OptimizationError(f"{what} must be a number >= 0, got {value!r}")
+    return v
+
+
+def flag(value, what: str) -> bool:
+    """True or False, or an OptimizationError naming the option (the string "false" is true)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise OptimizationError(f"{what} must be true or false, got {value!r}")
+    return bool(value)
+
+
 def relative_floor(start: np.ndarray, bound, keep: float) -> tuple[np.ndarray, int]:
     """Lower bounds that do not fight the input: ``bound`` where the input value ``start`` meets
     it, ``keep * start`` where the input is already below it (0 where ``start`` is negative).

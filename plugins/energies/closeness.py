@@ -23,6 +23,8 @@ import numpy as np
 from polypat.errors import OptimizationError
 from polypat.optimization import EnergyTerm, ResidualGroup
 
+from ._bounds import flag
+
 OFF_SURFACE_ANGLE = 25.0  # degrees between the offset and the foot triangle's normal
 
 
@@ -63,7 +65,7 @@ class Closeness(EnergyTerm):
         if problem.reference is None:
             raise OptimizationError(f"energy term {self.name!r} needs a reference surface")
         self.problem = problem
-        self.exact = bool(exact)
+        self.exact = flag(exact, f"{self.name}: exact")
         self._hit = None
         self.stats: dict = {}
         problem.reference.aabb  # build the search structures now, not inside the first iterations

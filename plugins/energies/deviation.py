@@ -25,6 +25,7 @@ import numpy as np
 from polypat.errors import OptimizationError
 from polypat.optimization import EnergyTerm, ResidualGroup
 
+from ._bounds import flag, fraction, length
 from .closeness import plane_normals
 
 #: the smallest band (mean edges) :meth:`DeviationBand.excess` measures against: a band of 0 holds
@@ -53,14 +54,10 @@ class DeviationBand(EnergyTerm):
     def __init__(self, problem, *, bound: float = 0.05, margin: float = 0.9, centres: bool = False):
         if problem.reference is None:
             raise OptimizationError(f"energy term {self.name!r} needs a reference surface")
-        if isinstance(bound, (bool, str)) or not np.isfinite(float(bound)) or float(bound) < 0:
-            raise OptimizationError(f"{self.name}: bound must be a number >= 0, got {bound!r}")
-        if isinstance(margin, (bool, str)) or not 0 < float(margin) <= 1:
-            raise OptimizationError(f"{self.name}: margin must be in (0, 1], got {margin!r}")
+        self.bound = length(bound, f"{self.name}: bound")
+        self.margin = fraction(margin, f"{self.name}: margin")
         self.problem = problem
-        self.bound = float(bound)
-        self.margin = float(margin)
-        self.centres = bool(centres)
+        self.centres = flag(centres, f"{self.name}: centres")
         m = problem.mesh
         self.degrees = [int(k) for k in np.unique(m.face_counts)] if self.centres else []
         self.faces_by_degree = {k: m.faces_of_degree(k) for k in self.degrees}

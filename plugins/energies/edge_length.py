@@ -19,7 +19,7 @@ import numpy as np
 from polypat.errors import OptimizationError
 from polypat.optimization import EnergyTerm, ResidualGroup
 
-from ._bounds import fraction, relative_floor
+from ._bounds import fraction, length, relative_floor
 
 
 def edge_pairs(mesh, mode: str = "opposite") -> np.ndarray:
@@ -243,9 +243,7 @@ class MinEdge(EnergyTerm):
 
     def __init__(self, problem, *, l_min: float = 0.5, keep: float = 0.95):
         self.problem = problem
-        self.l_min = float(l_min)
-        if self.l_min < 0:
-            raise OptimizationError("min-edge: l_min must be >= 0")
+        self.l_min = length(l_min, "min-edge: l_min")
         self.keep = fraction(keep, "min-edge: keep")
         self.e = problem.mesh.edges.copy()
         V0 = problem.mesh.vertices  # the input pattern, in the normalized frame

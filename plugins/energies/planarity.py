@@ -11,6 +11,8 @@ import numpy as np
 
 from polypat.optimization import EnergyTerm, ResidualGroup
 
+from ._bounds import flag
+
 
 class Planarity(EnergyTerm):
     """Eq. 2: edges orthogonal to a unit face normal (faces of degree >= 4).
@@ -30,7 +32,7 @@ class Planarity(EnergyTerm):
 
     def __init__(self, problem, *, refit_normals: bool = True):
         self.problem = problem
-        self.refit_normals = bool(refit_normals)
+        self.refit_normals = flag(refit_normals, "planarity: refit_normals")
         problem.face_normals()
         m = problem.mesh
         self.faces = np.flatnonzero(m.face_counts >= 4)

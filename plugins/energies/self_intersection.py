@@ -18,7 +18,7 @@ from polypat.metrics import corner_areas
 from polypat.optimization import EnergyTerm, ResidualGroup
 from polypat.vectors import cross3
 
-from ._bounds import fraction, relative_floor
+from ._bounds import fraction, length, relative_floor
 
 #: the vertices' reference normals of a face whose mean is shorter than this (the normals spread
 #: over more than ~25 degrees) are not averaged: that face queries its own barycenter
@@ -98,9 +98,11 @@ class SelfIntersection(EnergyTerm):
                 f"self-intersection: center must be 'barycenter' or 'variable', got {center!r}"
             )
         self.center = center
-        self.margin = float(margin)
+        self.margin = length(margin, "self-intersection: margin")
         self.nonconvex_margin = (
-            min(self.margin, 0.05) if nonconvex_margin is None else float(nonconvex_margin)
+            min(self.margin, 0.05)
+            if nonconvex_margin is None
+            else length(nonconvex_margin, "self-intersection: nonconvex_margin")
         )
         if normal not in ("face", "reference"):
             raise OptimizationError(

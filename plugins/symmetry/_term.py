@@ -10,6 +10,13 @@ from polypat.registry import get_registry
 from polypat.symmetry import SymmetryConfig, center_vertices, from_mesh
 
 
+def flag(value, what: str) -> bool:
+    """True or False, or a ConfigError naming the option (the string "false" is true to bool())."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ConfigError(f"{what} must be true or false, got {value!r}")
+    return bool(value)
+
+
 def _unit(X: np.ndarray) -> np.ndarray:
     n = np.linalg.norm(X, axis=-1, keepdims=True)
     return X / np.where(n > 1e-300, n, 1.0)
@@ -53,7 +60,11 @@ class SymmetryTermBase(EnergyTerm):
                 f"energy term {self.name!r}: symmetry pairs reference vertices out of range"
             )
         self.config = config
-        self.euclidean = bool(config.euclidean if euclidean is None else euclidean)
+        self.euclidean = (
+            bool(config.euclidean)
+            if euclidean is None
+            else flag(euclidean, f"{self.name}: euclidean")
+        )
         self.mesh = mesh
         self.pairs = config.pairs.astype(np.int64).reshape(-1, 2)
         self.pc = config.pair_center.astype(np.int64)

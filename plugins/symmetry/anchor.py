@@ -51,6 +51,8 @@ from polypat.errors import ConfigError
 from polypat.optimization import EnergyTerm, ResidualGroup
 from polypat.vectors import perpendicular_frame
 
+from ._term import flag
+
 
 def tangent_frames(normals: np.ndarray) -> np.ndarray:
     """(n, 2, 3) orthonormal bases of the planes orthogonal to the unit ``normals``."""
@@ -89,7 +91,12 @@ class TangentialAnchor(EnergyTerm):
             raise ConfigError(
                 f"tangential-anchor: rest must be 'vertices', 'faces' or 'barycenter', got {rest!r}"
             )
-        if radius is not None and (rest == "barycenter" or not float(radius) > 0):
+        if radius is not None and (
+            rest == "barycenter"
+            or isinstance(radius, (bool, np.bool_))
+            or not isinstance(radius, (int, float, np.integer, np.floating))
+            or not 0 < float(radius) < np.inf
+        ):
             raise ConfigError(
                 f"tangential-anchor: radius must be a positive number (rest 'vertices' or 'faces'), "
                 f"got {radius!r}"
@@ -97,7 +104,7 @@ class TangentialAnchor(EnergyTerm):
         self.radius = None if radius is None else float(radius)
         self.problem = problem
         self.rest = rest
-        self.boundary_only = bool(boundary_only)
+        self.boundary_only = flag(boundary_only, "tangential-anchor: boundary_only")
         mesh = problem.mesh
         verts = (
             np.flatnonzero(mesh.boundary_vertex_mask)
