@@ -566,6 +566,12 @@ def test_confined_usd_composition_refuses_files_outside(tmp_path, capfd, monkeyp
     assert (
         len(polypat.load_all(scene, confine=False)) == 2
     )  # the reader option overrides the environment
+    from polypat.io.usd import open_stage
+
+    # open_stage, the public reader of stages, confines only when asked (not by the environment)
+    assert open_stage(scene).GetPrimAtPath("/P").GetChildren()
+    with pytest.raises(FormatError, match="outside the input's folder"):
+        open_stage(scene, confine=True)
 
 
 def test_corrupt_crate_cannot_allocate_gigabytes(tmp_path):

@@ -249,3 +249,19 @@ def test_an_attribute_with_time_samples_only_is_read_at_its_last_sample(tmp_path
     stage.GetRootLayer().Save()
     m = polypat.load(path)
     assert [f.tolist() for f in m.faces] == QUADS
+
+
+def test_usd_diagnostics_lose_addresses_and_paths_and_fit_one_line(tmp_path):
+    from polypat.io.usd import _strip_usd_noise
+
+    path = tmp_path / "scene.usda"
+    text = (
+        f"Could not open asset @{path.resolve().parent / 'x.usda'}@ for reference introduced by\n"
+        f"   @{path.resolve()}@<World> (instantiating stage on stage @{path}@ <0x7f3a2c>)\n"
+        "on @anon:0x55d1c0ffee:polypat.usda@"
+    )
+    assert _strip_usd_noise(text, path) == (
+        f"Could not open asset @{path.resolve().parent / 'x.usda'}@ for reference introduced by "
+        "@scene.usda@<World> on @(session layer)@"
+    )
+    assert len(_strip_usd_noise("word " * 100)) == 300

@@ -204,3 +204,59 @@ def test_keys_that_make_the_same_primvar_name_get_numbered_names_and_come_back_a
     assert names == ["primvars:a_b", "primvars:a_b_uniform", "primvars:a_b_uniform1"]
     back = polypat.load(tmp_path / "c.usda").face_data
     assert {k: int(back[k][0]) for k in ("a_b", "a-b", "a.b")} == {"a_b": 0, "a-b": 1, "a.b": 2}
+
+
+def test_int64_at_the_int32_bounds_stays_int(tmp_path):
+    """Exactly -2**31 and 2**31 - 1 fit in int[]; one beyond either makes the attribute int64[]."""
+    m = lattice.planar("quad", 2, 2)
+    lo, hi = np.iinfo(np.int32).min, np.iinfo(np.int32).max
+    data = {
+        "fits": np.array([lo, hi, 0, 1], dtype=np.int64),
+        "below": np.array([lo - 1, 0, 0, 0], dtype=np.int64),
+        "above": np.array([hi + 1, 0, 0, 0], dtype=np.int64),
+    }
+    path = tmp_path / "bounds.usda"
+    polypat.save(path, m.copy(face_data=data))
+    stage = Usd.Stage.Open(str(path))
+    prim = next(p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh))
+    api = UsdGeom.PrimvarsAPI(prim)
+    types = {k: str(api.GetPrimvar(k).GetTypeName()) for k in data}
+    assert types == {"fits": "int[]", "below": "int64[]", "above": "int64[]"}
+    back = polypat.load(path).face_data
+    assert all(back[k].dtype == np.int64 and np.array_equal(back[k], v) for k, v in data.items())
+
+
+def test_history_frames_get_their_own_extent_and_the_default_keeps_the_result(tmp_path):
+    m = lattice.planar("quad", 2, 2, edge_length=1.0)
+    frames = [m.vertices * (k + 2.0) + [0, 0, k] for k in range(3)]
+    path = tmp_path / "hist.usda"
+    polypat.save(path, m, history=frames)
+    stage = Usd.Stage.Open(str(path))
+    prim = next(p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh))
+    extent = prim.GetAttribute("extent")
+    assert extent.GetTimeSamples() == [0, 1, 2]
+    for k, V in enumerate(frames):
+        got = np.array(extent.Get(Usd.TimeCode(k)), dtype=np.float64)
+        np.testing.assert_allclose(got, [V.min(axis=0), V.max(axis=0)], atol=1e-6)
+    got = np.array(extent.Get(Usd.TimeCode.Default()), dtype=np.float64)
+    np.testing.assert_allclose(got, [m.vertices.min(axis=0), m.vertices.max(axis=0)], atol=1e-6)
+    assert not validation_errors(path)
+
+
+def test_symmetry_pairs_are_written_as_int_tuples(tmp_path):
+    from polypat import symmetry
+
+    m = lattice.planar("hex", 3, 3)
+    cfg = symmetry.configure(m, "face")
+    path = tmp_path / "sym.usda"
+    polypat.save(path, cfg.attach(m))
+    stage = Usd.Stage.Open(str(path))
+    prim = next(p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh))
+    types = {
+        a.GetName(): str(a.GetTypeName())
+        for a in prim.GetAttributes()
+        if a.GetName().startswith("polypat:symmetry:")
+    }
+    ints = {k: t for k, t in types.items() if t.startswith("int")}
+    assert ints and all(t in ("int[]", "int2[]") for t in ints.values()), types
+    assert "int2[]" in ints.values()
