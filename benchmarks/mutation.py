@@ -73,7 +73,13 @@ TARGETS: dict[str, tuple[list[str], list[str]]] = {
     ),
     "batch": (
         ["polypat/batching.py"],
-        ["tests/test_batch.py", "tests/test_batch_safety.py", "tests/test_process_gaps.py"],
+        [
+            "tests/test_batch.py",
+            "tests/test_batch_safety.py",
+            "tests/test_process_gaps.py",
+            # a batch with a [gate]: the gate's figures in the jobs' metrics
+            "tests/test_gate.py::test_config_gate_and_batch_marks_the_failing_job",
+        ],
     ),
     "step-control": (
         ["polypat_plugins/solvers/guided_projection.py"],

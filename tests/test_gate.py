@@ -209,6 +209,11 @@ def test_config_gate_and_batch_marks_the_failing_job(tmp_path, capsys):
     assert run(tmp_path / "pass.toml", tmp_path / "out").gate["passed"] is True
     res = batch([tmp_path / "pass.toml", tmp_path / "fail.toml"], tmp_path / "b", progress=False)
     assert res.n_failed == 0 and res.n_failed_gate == 1 and "1 failed gate" in res.counts_line()
+    # the job's metrics carry the gate's figures (the summary's column is made from them)
+    gates = sorted(
+        (r.metrics["gate_passed"], r.metrics["gate_failing_panels"]) for r in res.results
+    )
+    assert gates == [(False, m.n_faces), (True, 0)]
     csv_text = (tmp_path / "b" / "summary.csv").read_text()
     assert f"failed gate ({m.n_faces} panels)" in csv_text and ",pass," in csv_text
     assert "failed-gate" in (tmp_path / "b" / "index.html").read_text()
