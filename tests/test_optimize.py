@@ -732,7 +732,7 @@ def test_a_symmetry_without_pairs_is_warned_about():
     assert any(w.startswith("the symmetry-axial term has nothing to act on") for w in res.warnings)
 
 
-def test_regularizers_that_hold_the_faces_from_planarity_are_weakened():
+def test_regularizers_that_hold_the_faces_from_planarity_are_weakened(caplog):
     """Polyline fairness at weight 1 keeps a quad grid along the rulings of z = 0.08 xy from planarity
     (planar quads need bent polylines, Fig. 4): with the core weights at their limit the solver weakens
     the regularizer until the faces are planar, and says so. Not when the regularizer is not what holds
@@ -757,7 +757,14 @@ def test_regularizers_that_hold_the_faces_from_planarity_are_weakened():
 
     kept = run("edge", False)
     assert kept.metrics.summary["planarity_max"] > 1e-3 and kept.solver["regularizer_fade"] == 1.0
-    faded = run("edge", True)
+    with caplog.at_level("INFO", logger="polypat.optimize"):
+        faded = run("edge", True)
+    fades = [e for e in faded.history if "regularizer_fade" in e]
+    assert fades and all(
+        f"planarity stalled at {e['planarity_max']:.2e} with the core weights at their limit: "
+        f"regularizers x{e['regularizer_fade']:g}" in caplog.messages
+        for e in fades
+    )
     assert faded.converged and faded.metrics.summary["planarity_max"] < 1e-3
     assert faded.solver["regularizer_fade"] < 1.0 and faded.metrics.summary["n_flipped"] == 0
     assert any("(fairness) held the faces from planarity" in w for w in faded.warnings)

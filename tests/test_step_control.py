@@ -118,7 +118,7 @@ def _mixed_3464():
     return lifted(expand(lattice.planar("hex", 4, 4)), "mixed")
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture  # per test: mutmut maps a module fixture's calls to the first test only
 def boosted():
     """(3,4,6,4) on the mixed surface at tolerance 1e-4: the paper's weights stall and the
     continuation raises and relaxes them (measured: x3 at iteration 12, relaxed at 28)."""
@@ -186,6 +186,20 @@ def test_classic_and_nielsen_damping_follow_their_rules(boosted):
     # classic: / 3 after a full step, x 2 after a shortened one, x 10 per rejected trial
     r = ratios(classic)
     assert len(r) > 20 and all(min(abs(q - 1 / 3), abs(q - 2)) < 1e-9 for q in r)
+    # with steps longer than max_step rejected (no backtracking), x 10 per rejected trial
+    short = optimize(
+        m,
+        ref,
+        iterations=15,
+        beta=1e-6,
+        solver_options={"damping_update": "classic", "max_step": 0.03, "backtrack": 0},
+    )
+    r = ratios(short)
+    assert sum(h["rejected_trials"] for h in short.history) >= 3
+    assert all(min(abs(q - 1 / 3), abs(q - 2)) < 1e-9 for q in r)
+    # without LM, no damping but beta
+    plain = optimize(m, ref, iterations=3, beta=1e-6, solver_options={"lm": False})
+    assert [h["damping"] for h in plain.history] == [1e-6] * 3
     # Nielsen's rule follows the gain ratio: factors between 1/3 and 2
     r = ratios(boosted)
     assert all(1 / 3 - 1e-9 <= q <= 2 + 1e-9 for q in r)
@@ -309,6 +323,21 @@ def test_a_planar_simple_but_folded_input_is_returned_as_simple_faces():
     assert res.message.endswith("and healthy (edges, band, simple faces): returned unchanged")
     h = res.solver["health"]["returned"]
     assert h["folds"] == 3 and h["failed"] == ["folds"] and h["bounds_ok"]
+    assert res.solver["first_planar_iteration"] == 0
+
+
+def test_a_self_intersecting_iterate_is_never_returned_for_a_simple_one():
+    # the U 0.15 mean edges above its plane (outside the band): no point sees all its corners, and
+    # the steps Eq. 9 takes cross its edges (measured: at the first step). Before the crossing test
+    # joined the health rule, the planar crossed iterate was returned as the least non-planar one
+    m, ref = _u_shape()
+    res = optimize(m.with_vertices(m.vertices + [0, 0, 0.3]), ref, iterations=20)
+    assert any("self-intersection" in h.get("unhealthy", []) for h in res.history)
+    assert res.metrics.summary["n_self_intersecting"] == 0 and not res.converged
+    h = res.solver["health"]["returned"]
+    assert "self-intersection" not in h["failed"] and h["tier"] < 16
+    assert "self-intersection" in res.solver["health"]["last"]["failed"]
+    assert res.solver["health"]["last"]["tier"] >= 16
 
 
 def test_a_planar_input_outside_the_band_is_moved_into_it():

@@ -93,9 +93,10 @@ class _Health:
     input's)`` mean edges (the min-edge bound, Eq. 11), every bounded point is within the deviation
     band (terms with an ``excess(x)`` method, e.g. ``deviation-band``: ``excess <= 1``) and no corner
     is folded (term defects). The fallback rule, for a run with no planar healthy iterate: the
-    iterate (the input counts) with the fewest and least grave failures -- a collapsed edge (below
-    ``COLLAPSED`` mean edges) 8, folded corners 4, outside the band 2, an edge below the min-edge
-    bound 1, summed -- and among those the lowest max planarity. A collapsed edge is never the price
+    iterate (the input counts) with the fewest and least grave failures -- a face whose edges cross
+    (tested exactly where corners are folded) 16, a collapsed edge (below ``COLLAPSED`` mean edges)
+    8, folded corners 4, outside the band 2, an edge below the min-edge bound 1, summed -- and among
+    those the lowest max planarity. A collapsed edge or a self-intersecting panel is never the price
     of a planarity figure, nor is leaving the band the price of a slightly short edge.
     """
 
@@ -123,11 +124,20 @@ class _Health:
         band = max((float(t.excess(x)) for t in self.band_terms), default=0.0)
         if folds is None:
             folds = sum(t.defects(x) for t in self.fold_terms)
+        # a face with folded corners may still be simple; the exact crossing test tells
+        crossed = bool(folds) and bool(
+            self_intersections(self.problem.mesh, self.problem.vertices_of(x))[1].any()
+        )
         edges_ok = min_edge >= self.floor * (1 - 1e-9)
         band_ok = band <= 1.0 + 1e-9
         failed = [
             n
-            for n, ok in (("min-edge", edges_ok), ("band", band_ok), ("folds", not folds))
+            for n, ok in (
+                ("min-edge", edges_ok),
+                ("band", band_ok),
+                ("folds", not folds),
+                ("self-intersection", not crossed),
+            )
             if not ok
         ]
         h = {
@@ -141,7 +151,11 @@ class _Health:
             "failed": failed,
         }
         h["tier"] = (
-            8 * (min_edge < COLLAPSED) + 4 * bool(folds) + 2 * (not band_ok) + (not edges_ok)
+            16 * crossed
+            + 8 * (min_edge < COLLAPSED)
+            + 4 * bool(folds)
+            + 2 * (not band_ok)
+            + (not edges_ok)
         )
         if h["healthy"] and iteration == 0:
             self.first_healthy = True
@@ -157,6 +171,7 @@ class _Health:
         what = ", ".join(
             w
             for bit, w in (
+                (16, "a self-intersecting face"),
                 (8, "a collapsed edge"),
                 (4, "folded corners"),
                 (2, "outside the deviation band"),
@@ -769,6 +784,9 @@ class _Run:
                     + "): returned unchanged"
                 )
                 best["clean"], first["clean"] = best[key], 0
+                self.first_planar = first[
+                    "clean"
+                ]  # the input: reported as planar since iteration 0
                 return True
         return False
 
