@@ -52,6 +52,24 @@ def test_the_option_table_covers_every_option():
     assert params == listed
 
 
+def test_the_defaults_are_the_documented_measured_choices():
+    """The class docstring gives each default with the measurement behind it (backtrack 2, min_fade
+    1e-2, settle_iterations 15, band_patience 3, ...): a changed default is a changed product."""
+    s = _solver()
+    documented = {
+        "mu0": 1e-3, "mu_min": 1e-8, "mu_max": 1e6, "max_step": 0.5, "max_rejections": 12,
+        "lm": True, "fast_assembly": "auto", "damping_update": "nielsen", "continuation": True,
+        "patience": 3, "stall_ratio": 0.7, "max_boost": 100.0, "boost_factor": 3.0,
+        "boost_terms": None, "keep_terms": ("closeness", "closeness-barycenter", "boundary"),
+        "keep_roles": ("regularizer",), "relax_below": 0.25, "energy_tolerance": 1e-3,
+        "reuse_factorization": 0, "pcg_rtol": 1e-8, "pcg_maxiter": 20,
+        "reuse_min_unknowns": 5000, "settle": True, "settle_iterations": 15, "backtrack": 2,
+        "fade_regularizers": True, "min_fade": 1e-2, "band_patience": 3,
+    }  # fmt: skip
+    assert {k: getattr(s, k) for k in documented} == documented
+    assert s.backend_name == "auto"
+
+
 def _bounds(low, high, open_low):
     lo = f"> {low:g}" if open_low else f">= {low:g}"
     return " and ".join(b for b in (lo, None if high is None else f"<= {high:g}") if b)
@@ -157,10 +175,17 @@ def test_the_continuation_raises_and_relaxes_the_core_weights_by_its_rule(booste
 def test_boost_terms_choose_what_the_continuation_raises():
     m, ref = _mixed_3464()
     res = optimize(
-        m, ref, iterations=14, tolerance=1e-4, solver_options={"boost_terms": ["planarity"]}
+        m,
+        ref,
+        iterations=14,
+        tolerance=1e-4,
+        weights={"planarity": 2.0},
+        solver_options={"boost_terms": ["planarity"]},
     )
+    # the history gives the planarity term's weight (the user's 2 x the boost), not the boost
+    assert [h["planarity_weight"] for h in res.history if h.get("planarity_weight")] == [6.0]
     w = res.solver["final_weights"]
-    assert w["planarity"] == 3.0 and w["self-intersection"] == res.weights["self-intersection"]
+    assert w["planarity"] == 6.0 and w["self-intersection"] == res.weights["self-intersection"]
     assert w["edge-ratio"] == res.weights["edge-ratio"]
 
 
@@ -356,6 +381,7 @@ def test_the_report_accounts_for_the_time_and_the_weights(boosted):
     info = boosted.solver
     assert 0 < info["wall_time"] <= boosted.time
     assert info["band_boost"] == 1.0 and info["regularizer_fade"] == 1.0
+    assert info["continuation"] is True and info["lm"] is True and info["max_step"] == 0.5
     assert all(v >= 0 for v in info["timing"].values())
     assert sum(info["timing"].values()) <= info["wall_time"]
     for h in boosted.history:
