@@ -10,6 +10,7 @@ import pytest
 from polypat import PolyMesh, basemesh, coverage, lattice, load, surfaces
 from polypat.cli import main
 from polypat.errors import ConfigError
+from polypat.basemesh.remesh import SHORT_EDGE
 from polypat.optimization import optimize
 
 GENUS1 = ["torus", "cyclide", "torus-knot"]
@@ -430,6 +431,32 @@ def test_a_base_with_a_doublet_is_a_one_line_pattern_error_naming_the_file(tmp_p
     assert not (tmp_path / "out.usda").exists()
 
 
+def test_a_field_whose_boundary_leaves_a_short_edge_loses_to_one_without():
+    """The saddle-bowl of the unseen set at 120 quads: the unaligned field has 2 singularities but
+    zigzags along the boundary, with an edge of 0.198 mean edges at a corner (a (4,8,8) pattern
+    inherits it and ended at 0.179 optimized); the aligned one has 23 singularities and no edge
+    below 0.56 (its (4,8,8) ended at 0.341). The short edge decides."""
+    pytest.importorskip("pyinstantmeshes")
+    from _unseen import saddle_bowl_m
+
+    from polypat.cli.base import summary_line
+
+    V, F = saddle_bowl_m()
+    base = basemesh.mesh_base(PolyMesh(V, F), "quad", faces=120)
+    rep = base.metadata["base"]
+    short = rep["boundary_alignment_shortest_edge"]
+    assert short["not_aligned"] < 0.25 and short["aligned"] > SHORT_EDGE
+    tried = rep["boundary_alignment_singularities"]
+    assert tried["not_aligned"] < tried["aligned"]  # fewer singularities did not decide
+    assert rep["boundary_aligned"] is True
+    L = base.edge_lengths
+    assert L.min() / L.mean() > SHORT_EDGE
+    assert summary_line(rep).endswith(
+        f"; field aligned with the boundary (the other version: {tried['not_aligned']} "
+        f"singularities, an edge of {short['not_aligned']:.2f} mean edges)"
+    )
+
+
 @pytest.mark.parametrize("kind", ["hex", "quad"])
 def test_field_aligned_on_an_open_mesh_keeps_the_field_of_least_cost(kind):
     """A field aligned with the roof's rectangular boundary cannot keep 6-fold (or, along its curved
@@ -456,7 +483,10 @@ def test_field_aligned_on_an_open_mesh_keeps_the_field_of_least_cost(kind):
         rep[False]["uncovered_fraction"] > rep[True]["uncovered_fraction"] + 0.05
     )  # ... but a band left bare
     kept = rep[None]["boundary_aligned"]
-    assert cost(rep[kept]) <= cost(rep[not kept]) + 1e-9 and count[None] == count[kept]
+    short = rep[None]["boundary_alignment_shortest_edge"]
+    sliver = {b: short["aligned" if b else "not_aligned"] < SHORT_EDGE for b in (True, False)}
+    assert (sliver[kept], cost(rep[kept])) <= (sliver[not kept], cost(rep[not kept]) + 1e-9)
+    assert count[None] == count[kept]
     assert all(m.validate().ok for m in made.values())
     # the report and the command's line say what the other version had
     from polypat.cli.base import summary_line
@@ -467,8 +497,11 @@ def test_field_aligned_on_an_open_mesh_keeps_the_field_of_least_cost(kind):
     }
     assert "boundary_alignment_singularities" not in rep[True]
     other = count[not kept]
+    edge = short["aligned" if not kept else "not_aligned"]
+    also = f", an edge of {edge:.2f} mean edges" if edge < SHORT_EDGE else ""
     assert summary_line(rep[None]).endswith(
-        f"; field {'' if kept else 'not '}aligned with the boundary (the other version: {other} singularities)"
+        f"; field {'' if kept else 'not '}aligned with the boundary (the other version: {other} "
+        f"singularities{also})"
     )
     assert summary_line(rep[True]).endswith("; field aligned with the boundary")
 

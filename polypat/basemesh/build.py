@@ -101,6 +101,7 @@ def mesh_base(
             "principal_alignment",
             "boundary_alignment_singularities",
             "boundary_alignment_uncovered",
+            "boundary_alignment_shortest_edge",
         )
     }
     out, unfolded = unfold(out, ref)
@@ -192,6 +193,7 @@ def _mesh_report(
         report["boundary_aligned"] = aligned
         if tried:
             report["boundary_alignment_singularities"] = tried
+            report["boundary_alignment_shortest_edge"] = found["boundary_alignment_shortest_edge"]
     report.update(unfolded)
     if principal is not None:
         report["principal_alignment"] = principal

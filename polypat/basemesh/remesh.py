@@ -93,13 +93,16 @@ def remesh_field_aligned(
     boundary. ``None`` (default) on an open mesh runs both and keeps the mesh of least cost:
     its singularities (irregular faces and vertices) plus the cells missing where its lattice
     stops short of the boundary (:func:`uncovered_fraction` of the surface, in faces; ties keep the
-    aligned one). Aligned to a boundary whose corners and curvature the field's 4- or 6-fold
+    aligned one); but a version with an edge shorter than :data:`SHORT_EDGE` mean edges loses to
+    one without (the unaligned field's boundary zigzags, and a short edge sits at a corner of it;
+    patterns inherit it). Aligned to a boundary whose corners and curvature the field's 4- or 6-fold
     symmetry cannot follow, singularities pile up along it; not aligned, the lattice ends in a
     ragged boundary of complete cells that leaves a band uncovered, so both count (the measured
     trade-off is in the base-mesh guide of the documentation).
     ``metadata['boundary_aligned']`` says which was kept and, when both ran,
     ``metadata['boundary_alignment_singularities']`` the singularity count of each (``aligned``,
-    ``not_aligned``); :func:`mesh_base` moves both into its report.
+    ``not_aligned``) and ``metadata['boundary_alignment_shortest_edge']`` the shortest edge of each
+    in mean edges; :func:`mesh_base` moves them into its report.
 
     ``curvature`` (quad only): also run Instant Meshes' *extrinsic* field smoothing, which follows
     the surface's principal curvature directions where they are distinct, and keep the version
@@ -129,7 +132,7 @@ def remesh_field_aligned(
     _check_curvature_kind(curvature, kind)
     directions = principal_directions(mesh) if curvature else None
     ref = _queries(mesh if reference is None else reference)
-    candidates, tried, angles, uncovered = [], {}, {}, {}
+    candidates, tried, angles, uncovered, shortest = [], {}, {}, {}, {}
     with tempfile.TemporaryDirectory(prefix="polypat-im-") as tmp:
         src = Path(tmp) / "in.obj"
         save(src, PolyMesh(mesh.vertices, tris))
@@ -152,8 +155,11 @@ def remesh_field_aligned(
                 out = _field_aligned_base(out, kind, mesh, ref)
                 count = singularities(out, kind)["total"]
                 gap = uncovered_fraction(out, mesh) if open_mesh else 0.0
+                L_out = out.edge_lengths
+                short = float(L_out.min() / L_out.mean()) if len(L_out) else 1.0
                 if not extrinsic:
                     tried["aligned" if align else "not_aligned"] = count
+                    shortest["aligned" if align else "not_aligned"] = short
                     if open_mesh:
                         uncovered[align] = gap
                 angle = None
@@ -167,7 +173,7 @@ def remesh_field_aligned(
                 candidates.append(
                     (
                         np.inf if angle is None else angle,
-                        count + missing,
+                        (short < SHORT_EDGE, count + missing),
                         out,
                         align,
                         extrinsic,
@@ -183,6 +189,7 @@ def remesh_field_aligned(
     out.metadata["boundary_aligned"] = align
     if len(tried) > 1:
         out.metadata["boundary_alignment_singularities"] = tried
+        out.metadata["boundary_alignment_shortest_edge"] = shortest
     if uncovered:
         out.metadata["boundary_alignment_uncovered"] = {
             ("aligned" if a else "not_aligned"): u for a, u in uncovered.items()
@@ -195,6 +202,14 @@ def remesh_field_aligned(
         }
     return out
 
+
+#: field-aligned bases on open meshes: a version with an edge shorter than this (mean edges: the
+#: optimizer's min-edge bound) loses to one without. Patterns inherit the base's edge ratios and
+#: planarization lowers the shortest one further (measured on four open surfaces, (4,8,8), shortest
+#: base edge -> result: 0.413 -> 0.301, 0.372 -> 0.279, 0.343 -> 0.291, 0.198 -> 0.179 mean edges).
+#: Not higher: at 0.4 the monkey saddle's quads (1,284 faces) swapped 22 singularities and an edge of
+#: 0.35 for 136 singularities, and the field-aligned quads did not get planar any more
+SHORT_EDGE = 0.3
 
 #: curvature-aligned mesh bases: versions this many degrees (median) farther from the principal
 #: directions than the closest one still win on fewer singularities

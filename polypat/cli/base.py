@@ -9,6 +9,7 @@ from .._spelling import cli_text
 from pathlib import Path
 
 from .. import basemesh, surfaces
+from ..basemesh.remesh import SHORT_EDGE
 from ..errors import ConfigError, naming
 from ..io import save
 from ..io.guard import check_outputs
@@ -239,9 +240,14 @@ def _boundary_note(report: dict) -> str:
         return ""
     kept = "aligned with" if report["boundary_aligned"] else "not aligned with"
     tried = report.get("boundary_alignment_singularities") or {}
-    other = tried.get("not_aligned" if report["boundary_aligned"] else "aligned")
+    key = "not_aligned" if report["boundary_aligned"] else "aligned"
+    other = tried.get(key)
+    short = (report.get("boundary_alignment_shortest_edge") or {}).get(key)
+    sliver = (
+        f", an edge of {short:.2f} mean edges" if short is not None and short < SHORT_EDGE else ""
+    )
     return f"; field {kept} the boundary" + (
-        f" (the other version: {other} singularities)" if other is not None else ""
+        f" (the other version: {other} singularities{sliver})" if other is not None else ""
     )
 
 
