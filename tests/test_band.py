@@ -303,6 +303,9 @@ UNSEEN_CI = [
     ("creased-station-roof-cm", "6.6.6"),
     ("twisted-strip-mm", "4.6.12"),
     ("wavy-hall-ft", "6.6.6"),
+    # its base's shortest edges are on the boundary (0.372 mean edges); the (4,8,8) keeps them at
+    # their length while its mean edge grows: 0.279, above the floor, and said (measured)
+    ("creased-station-roof-cm", "4.8.8"),
 ]
 
 
@@ -333,6 +336,14 @@ def test_unseen_surfaces_through_the_cli_with_defaults(unseen_rows, i):
         b["band"]["limit"] * rep["problem"]["frame"]["scale"] * 1.001
     )  # within the band (0.05 input mean edges)
     assert b["min_edge"]["ok"] and r["min_edge"] >= min(0.3, b["min_edge"]["limit"])
+    if r["min_edge"] < 0.3:  # the input's short edges kept at their length: said, and where
+        inh = b["min_edge"]["inherited"]
+        assert inh["shortest"] == pytest.approx(r["min_edge"]) and len(inh["where"]) == 3
+        assert inh["mean_edge_growth"] > 1.0 and inh["on_boundary"] >= 1
+        (w,) = [w for w in rep["warnings"] if w.startswith("short edges kept at")]
+        assert "kept at their input length" in w and "polypat base --boundary-align yes" in w
+    else:
+        assert "inherited" not in b["min_edge"]
     assert r["flipped"] == 0 and r["self_intersecting"] == 0
     if r["planarity"] < 1e-3:
         assert rep["converged"] or "area" in h["failed"], rep["message"]
@@ -347,6 +358,12 @@ def test_unseen_surfaces_through_the_cli_with_defaults(unseen_rows, i):
             w.startswith("planarity cannot be reached inside the deviation band") and "[faces " in w
             for w in rep["warnings"]
         )
+
+
+@pytest.mark.slow
+def test_the_ci_subset_has_a_run_with_kept_short_edges(unseen_rows):
+    # the roof's (4,8,8) exercises the report above; if it reaches 0.3 some day, pick another case
+    assert any("inherited" in rep["health"]["bounds"]["min_edge"] for _, rep in unseen_rows)
 
 
 def test_hexagons_that_turn_non_convex_did_not_shrink():

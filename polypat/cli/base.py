@@ -94,8 +94,9 @@ def register(subparsers) -> None:
         choices=("auto", "yes", "no"),
         default="auto",
         help="field-aligned route on an open mesh: align the field with the boundary, or not; "
-        "auto (default) tries both and keeps the base with fewer singularities (a field "
-        "aligned with a boundary it cannot follow piles singularities along it)",
+        "auto (default) tries both and keeps the base with fewer singularities and uncovered "
+        "cells (a field aligned with a boundary it cannot follow piles singularities along it), "
+        "unless it has an edge below 0.3 mean edges and the other has none",
     )
     p.add_argument(
         "--no-reparametrize",

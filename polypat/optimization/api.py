@@ -652,7 +652,16 @@ def _report(
         from .. import symmetry
 
         out_mesh = symmetry.combine(configs).attach(out_mesh)
-    warnings = _warnings(m, outcome, tolerance, flips_vs_input) + health["warnings"]
+    warnings = (
+        _warnings(
+            m,
+            outcome,
+            tolerance,
+            flips_vs_input,
+            inherited_short="inherited" in health["bounds"]["min_edge"],
+        )
+        + health["warnings"]
+    )
     rows = problem.rows_per_term()
     names = {t.name for t in problem.terms}
     regularizers = [t.name for t in problem.terms if getattr(t, "role", "") == "regularizer"]
@@ -754,6 +763,47 @@ def _health_report(
         failed_hard.append(
             f"{len(short)} edge{'s' if len(short) > 1 else ''} shorter than {floor:.2g} mean edges "
             f"(shortest {s['min_edge_ratio']:.3f}, at ({', '.join(f'{v:.4g}' for v in at)}))"
+        )
+    # above the floor but below MIN_EDGE, and about as long as in the input: short because the
+    # pattern's mean edge grew while Eq. 11 held them (it keeps an edge that starts below its bound
+    # at 0.95 x its input length); say where and why
+    kept_short = np.flatnonzero((er < MIN_EDGE) & (er >= floor))
+    L0 = mesh.edge_lengths
+    if len(kept_short):
+        kept_short = kept_short[out_mesh.edge_lengths[kept_short] >= 0.9 * L0[kept_short]]
+    if len(kept_short):
+        k = kept_short[np.argmin(er[kept_short])]
+        at = out_mesh.vertices[out_mesh.edges[k]].mean(axis=0)
+        on_boundary = int(np.count_nonzero(out_mesh.boundary_edge_mask[kept_short]))
+        bounds["min_edge"]["inherited"] = {
+            "n_edges": int(len(kept_short)),
+            "edges": [int(e) for e in kept_short[np.argsort(er[kept_short])][:20]],
+            "on_boundary": on_boundary,
+            "shortest": float(er[k]),
+            "where": [float(v) for v in at],
+            "input_shortest": float(s0.get("min_edge_ratio", 1.0)),
+            "mean_edge_growth": float(m.mean_edge_length / max(float(L0.mean()), 1e-300)),
+        }
+        n = len(kept_short)
+        where = (
+            f"{'all' if on_boundary == n else on_boundary} on the boundary"
+            if on_boundary
+            else "none on the boundary"
+        )
+        warnings.append(
+            f"short edges kept at their input length: {n} edge{'s' if n > 1 else ''} below "
+            f"{MIN_EDGE:g} mean edges (shortest {er[k]:.3f}, at "
+            f"({', '.join(f'{v:.4g}' for v in at)}); {where}) while the pattern's mean edge grew x"
+            f"{bounds['min_edge']['inherited']['mean_edge_growth']:.2f} (the input's shortest: "
+            f"{s0.get('min_edge_ratio', 1.0):.3f}); "
+            + message(
+                "a base without short edges is the remedy (on an open mesh, e.g. a field along "
+                "the boundary: {}); a heavier min-edge term ({}) lengthens them a little at most",
+                Option(
+                    "make_base(..., boundary_aligned=True)", "polypat base --boundary-align yes"
+                ),
+                Option("weights={'min-edge': 1}", "--weight min-edge=1"),
+            )
         )
     a0 = float(mesh.face_areas.sum())
     area = float(out_mesh.face_areas.sum()) / a0 if a0 > 0 else 1.0
@@ -1194,7 +1244,10 @@ SHORT_EDGE, OFF_SURFACE = 0.3, 0.05
 FAR_CENTER = 0.25
 
 
-def _warnings(m, outcome, tolerance: float, flips_vs_input: int) -> list[str]:
+def _warnings(
+    m, outcome, tolerance: float, flips_vs_input: int, inherited_short: bool = False
+) -> list[str]:
+    """The result's warnings (``inherited_short``: the health report explains the short edges)."""
     s = m.summary
     out = []
     if not outcome.converged:
@@ -1203,7 +1256,7 @@ def _warnings(m, outcome, tolerance: float, flips_vs_input: int) -> list[str]:
         out.append(f"planarity max {s['planarity_max']:.2e} above tolerance {tolerance:.0e}")
     if s["min_edge_ratio"] < 0.1:
         out.append(f"collapsed edges: min edge / mean edge = {s['min_edge_ratio']:.3f}")
-    elif s["min_edge_ratio"] < SHORT_EDGE:
+    elif s["min_edge_ratio"] < SHORT_EDGE and not inherited_short:
         out.append(
             f"short edges: min edge / mean edge = {s['min_edge_ratio']:.3f} (below {SHORT_EDGE}; a larger "
             + message(
