@@ -408,3 +408,20 @@ def test_log_lines_say_what_the_continuation_did_and_verbose_adds_the_iterations
         f"iteration 1: energy {h['energy']:.4e}, max planarity {h['planarity_max']:.3e}, "
         f"step {h['step']:.2e}, mu "
     )
+
+
+def test_no_iterations_and_the_callback_s_view_of_each_iterate():
+    m, ref = lifted(lattice.planar("hex", 4, 4), "mixed", grid=30)
+    res = optimize(m, ref, iterations=0)
+    assert res.message == "no iterations requested" and res.iterations == 0
+    m, ref = lifted(lattice.planar("hex", 5, 5), "positive", grid=40)
+    seen = []
+    res = optimize(m, ref, iterations=60, callback=seen.append)
+    assert [e["iteration"] for e in seen] == list(range(1, res.iterations + 1))
+    # each entry carries that iterate's vertices in the user's frame: the returned one among them
+    r = res.solver["returned_iteration"]
+    assert r >= 1
+    np.testing.assert_allclose(seen[r - 1]["vertices"], res.mesh.vertices, atol=1e-9)
+    assert not np.allclose(seen[0]["vertices"], seen[r - 1]["vertices"])
+    h = res.solver["health"]["last"]
+    assert h["iteration"] == res.iterations and 0.3 < h["min_edge"] < 1.0
