@@ -784,9 +784,8 @@ class _Run:
                     + "): returned unchanged"
                 )
                 best["clean"], first["clean"] = best[key], 0
-                self.first_planar = first[
-                    "clean"
-                ]  # the input: reported as planar since iteration 0
+                # the input is the answer: reported as planar since iteration 0
+                self.first_planar = first["clean"]
                 return True
         return False
 
