@@ -425,3 +425,16 @@ def test_no_iterations_and_the_callback_s_view_of_each_iterate():
     assert not np.allclose(seen[0]["vertices"], seen[r - 1]["vertices"])
     h = res.solver["health"]["last"]
     assert h["iteration"] == res.iterations and 0.3 < h["min_edge"] < 1.0
+
+
+@pytest.mark.parametrize("reuse", [1, 2, 3])
+def test_a_factorization_is_reused_for_reuse_factorization_iterations(reuse):
+    # every step accepted at once here: one linear solve per iteration; a factorization serves its
+    # own iteration and the next `reuse` ones through PCG (which converges well within its limit)
+    m, ref = _mixed_3464()
+    options = {"reuse_factorization": reuse, "reuse_min_unknowns": 0, "pcg_maxiter": 10000}
+    res = optimize(m, ref, iterations=9, tolerance=1e-12, solver_options=options)
+    assert res.iterations == 9 and not any(h["rejected_trials"] for h in res.history)
+    n_fact = -(-9 // (reuse + 1))
+    assert (res.solver["factorizations"], res.solver["pcg_solves"]) == (n_fact, 9 - n_fact)
+    assert res.solver["pcg_iterations"] >= res.solver["pcg_solves"] > 0
