@@ -438,3 +438,24 @@ def test_a_factorization_is_reused_for_reuse_factorization_iterations(reuse):
     n_fact = -(-9 // (reuse + 1))
     assert (res.solver["factorizations"], res.solver["pcg_solves"]) == (n_fact, 9 - n_fact)
     assert res.solver["pcg_iterations"] >= res.solver["pcg_solves"] > 0
+
+
+def test_a_planar_healthy_input_with_no_step_to_take_is_converged():
+    # planar in its plane, but a regularizer (Laplacian smoothing of the jittered lattice) asks for
+    # more, so the input is no answer by itself; every step is then refused (longer than max_step)
+    from polypat.optimization import DEFAULT_TERMS
+
+    m = lattice.planar("hex", 4, 4)
+    ref = lattice.planar("tri", 12, 12, edge_length=1.5)
+    jitter = np.random.default_rng(0).normal(0, [0.05, 0.05, 0.0], m.vertices.shape)
+    opts = {"max_step": 1e-9, "backtrack": 0, "mu0": 1e-3, "mu_max": 1e-3}
+    terms = [(t, {}) for t in DEFAULT_TERMS] + [("laplacian", {})]
+    res = optimize(
+        m.with_vertices(m.vertices + jitter), ref, terms=terms, iterations=10, solver_options=opts
+    )
+    assert res.converged and res.iterations == 0
+    assert res.message == "converged: max planarity 0.00e+00 < 1e-03 with no step to take"
+    # outside the band, the same input is not healthy: the damping limit's message stays
+    up = m.with_vertices(m.vertices + jitter + [0, 0, 0.3])
+    res = optimize(up, ref, terms=terms, iterations=10, solver_options=opts)
+    assert not res.converged and res.message.startswith("no step reduced the energy")
