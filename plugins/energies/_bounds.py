@@ -7,15 +7,21 @@ import numpy as np
 from polypat.errors import OptimizationError
 
 
-def fraction(value, what: str) -> float:
-    """A number in (0, 1], or an OptimizationError naming the option (a string or a bool is no number,
-    as for the solver's options: ``keep = "0.9"`` in a config is a mistake worth a message)."""
+def _number(value, what: str, bounds: str) -> float:
+    """``value`` as a float, or an OptimizationError "``what`` must be a number ``bounds``" (a string
+    or a bool is no number, as for the solver's options: ``keep = "0.9"`` in a config is a mistake
+    worth a message)."""
     if isinstance(value, (bool, np.bool_, str, bytes)):
-        raise OptimizationError(f"{what} must be a number in (0, 1], got {value!r}")
+        raise OptimizationError(f"{what} must be a number {bounds}, got {value!r}")
     try:
-        v = float(value)
+        return float(value)
     except (TypeError, ValueError):
-        raise OptimizationError(f"{what} must be a number in (0, 1], got {value!r}") from None
+        raise OptimizationError(f"{what} must be a number {bounds}, got {value!r}") from None
+
+
+def fraction(value, what: str) -> float:
+    """A number in (0, 1], or an OptimizationError naming the option."""
+    v = _number(value, what, "in (0, 1]")
     if not 0 < v <= 1:
         raise OptimizationError(f"{what} must be in (0, 1], got {value}")
     return v
@@ -24,12 +30,7 @@ def fraction(value, what: str) -> float:
 def length(value, what: str) -> float:
     """A finite number >= 0 (a bound in mean edges), or an OptimizationError naming the option (a
     NaN passed every ``< 0`` check and left a bound that no edge or corner meets)."""
-    if isinstance(value, (bool, np.bool_, str, bytes)):
-        raise OptimizationError(f"{what} must be a number >= 0, got {value!r}")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise OptimizationError(f"{what} must be a number >= 0, got {value!r}") from None
+    v = _number(value, what, ">= 0")
     if not (np.isfinite(v) and v >= 0):
         raise OptimizationError(f"{what} must be a number >= 0, got {value!r}")
     return v

@@ -106,28 +106,26 @@ class _Health:
         self.e = problem.mesh.edges
         self.band_terms = [t for t in problem.terms if callable(getattr(t, "excess", None))]
         self.fold_terms = [t for t in problem.terms if t not in self.band_terms]
-        l0 = self._lengths(x)
+        l0 = self._lengths(problem.vertices_of(x))
         mel = float(l0.mean()) if len(l0) else 1.0
         self.floor = min(MIN_EDGE, MIN_EDGE_KEEP * float(l0.min(initial=mel)) / max(mel, 1e-300))
         self.best = None
         self.first_healthy = None
         self.last = None
 
-    def _lengths(self, x):
-        V = self.problem.vertices_of(x)
+    def _lengths(self, V):
         return np.linalg.norm(V[self.e[:, 1]] - V[self.e[:, 0]], axis=1)
 
     def measure(self, x, pmax: float, iteration: int, folds=None) -> dict:
-        L = self._lengths(x)
+        V = self.problem.vertices_of(x)
+        L = self._lengths(V)
         mel = float(L.mean()) if len(L) else 1.0
         min_edge = float(L.min(initial=mel)) / max(mel, 1e-300)
         band = max((float(t.excess(x)) for t in self.band_terms), default=0.0)
         if folds is None:
             folds = sum(t.defects(x) for t in self.fold_terms)
         # a face with folded corners may still be simple; the exact crossing test tells
-        crossed = bool(folds) and bool(
-            self_intersections(self.problem.mesh, self.problem.vertices_of(x))[1].any()
-        )
+        crossed = bool(folds) and bool(self_intersections(self.problem.mesh, V)[1].any())
         edges_ok = min_edge >= self.floor * (1 - 1e-9)
         band_ok = band <= 1.0 + 1e-9
         failed = [
@@ -761,9 +759,7 @@ class _Run:
             "clean"
             if h0["healthy"]
             else "simple"
-            if h0["bounds_ok"]
-            and h0["folds"]
-            and not self_intersections(self.mesh, x[self.vsl].reshape(-1, 3))[1].any()
+            if h0["bounds_ok"] and h0["folds"] and "self-intersection" not in h0["failed"]
             else None
         )
         if pmax < tolerance and key:
@@ -914,7 +910,6 @@ class _Run:
         E1, energies1, step, partial, defects1 = (
             trial[k] for k in ("E1", "energies1", "step", "partial", "defects1")
         )
-        V = x[self.vsl].reshape(-1, 3)
         entry = {
             "iteration": accepted,
             "energy": float(E1),
@@ -942,9 +937,10 @@ class _Run:
         if self.health.band_terms:
             entry["band_excess"] = hx["band"]  # largest distance / band at this iterate
         s._hold_band(problem, hx["band"], pmax, tolerance, entry)
-        # planar with folded corners, but every face simple (exact crossing test; a face whose edges
-        # cross is star-shaped about no point, so the barycenter screening finds it): a fallback
-        simple = bool(defects) and not self_intersections(self.mesh, V)[1].any()
+        # planar with folded corners, but every face simple (the health's exact crossing test, run
+        # where corners are folded; a face whose edges cross is star-shaped about no point, so the
+        # barycenter screening finds it): a fallback
+        simple = bool(defects) and "self-intersection" not in hx["failed"]
         if pmax < tolerance and hx["bounds_ok"] and (not defects or simple):
             # energy at the user's weights (undo the continuation's boost)
             cur_w = {t.name: float(w) for t, w in zip(problem.terms, problem.weights)}

@@ -96,7 +96,7 @@ def register(subparsers) -> None:
         help="field-aligned route on an open mesh: align the field with the boundary, or not; "
         "auto (default) tries both and keeps the base with fewer singularities and uncovered "
         "cells (a field aligned with a boundary it cannot follow piles singularities along it), "
-        "unless it has an edge below 0.3 mean edges and the other has none",
+        f"unless it has an edge below {SHORT_EDGE:g} mean edges and the other has none",
     )
     p.add_argument(
         "--no-reparametrize",

@@ -767,22 +767,24 @@ def _health_report(
     # above the floor but below MIN_EDGE, and about as long as in the input: short because the
     # pattern's mean edge grew while Eq. 11 held them (it keeps an edge that starts below its bound
     # at 0.95 x its input length); say where and why
-    kept_short = np.flatnonzero((er < MIN_EDGE) & (er >= floor))
     L0 = mesh.edge_lengths
-    if len(kept_short):
-        kept_short = kept_short[out_mesh.edge_lengths[kept_short] >= 0.9 * L0[kept_short]]
+    kept_short = np.flatnonzero(
+        (er < MIN_EDGE) & (er >= floor) & (out_mesh.edge_lengths >= 0.9 * L0)
+    )
     if len(kept_short):
         k = kept_short[np.argmin(er[kept_short])]
         at = out_mesh.vertices[out_mesh.edges[k]].mean(axis=0)
         on_boundary = int(np.count_nonzero(out_mesh.boundary_edge_mask[kept_short]))
+        growth = float(m.mean_edge_length / max(float(L0.mean()), 1e-300))
+        input_shortest = float(s0.get("min_edge_ratio", 1.0))
         bounds["min_edge"]["inherited"] = {
             "n_edges": int(len(kept_short)),
             "edges": [int(e) for e in kept_short[np.argsort(er[kept_short])][:20]],
             "on_boundary": on_boundary,
             "shortest": float(er[k]),
             "where": [float(v) for v in at],
-            "input_shortest": float(s0.get("min_edge_ratio", 1.0)),
-            "mean_edge_growth": float(m.mean_edge_length / max(float(L0.mean()), 1e-300)),
+            "input_shortest": input_shortest,
+            "mean_edge_growth": growth,
         }
         n = len(kept_short)
         where = (
@@ -793,9 +795,8 @@ def _health_report(
         warnings.append(
             f"short edges kept at their input length: {n} edge{'s' if n > 1 else ''} below "
             f"{MIN_EDGE:g} mean edges (shortest {er[k]:.3f}, at "
-            f"({', '.join(f'{v:.4g}' for v in at)}); {where}) while the pattern's mean edge grew x"
-            f"{bounds['min_edge']['inherited']['mean_edge_growth']:.2f} (the input's shortest: "
-            f"{s0.get('min_edge_ratio', 1.0):.3f}); "
+            f"({', '.join(f'{v:.4g}' for v in at)}); {where}) while the pattern's mean edge grew "
+            f"x{growth:.2f} (the input's shortest: {input_shortest:.3f}); "
             + message(
                 "a base without short edges is the remedy (on an open mesh, e.g. a field along "
                 "the boundary: {}); a heavier min-edge term ({}) lengthens them a little at most",
